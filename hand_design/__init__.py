@@ -1,0 +1,32 @@
+"""hand_design: kinematic design of multi-fingered robot hands from potential dexterity.
+
+Data flows one way: parameters -> Xacro/URDF -> Pinocchio model -> joint grid ->
+metrics -> study -> outputs.
+"""
+
+from __future__ import annotations
+
+from .design_sets import DesignSpace, enumerate_designs, paper_design_set, paper_normalisation_set
+from .exceptions import HandDesignError
+from .model import Chain, HandModel
+from .params import DesignRule, FingerLayout, HandParameters, JointRange
+from .urdf import generate_urdf, validate_urdf
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Chain",
+    "DesignRule",
+    "DesignSpace",
+    "FingerLayout",
+    "HandDesignError",
+    "HandModel",
+    "HandParameters",
+    "JointRange",
+    "__version__",
+    "enumerate_designs",
+    "generate_urdf",
+    "paper_design_set",
+    "paper_normalisation_set",
+    "validate_urdf",
+]

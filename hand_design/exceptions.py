@@ -1,0 +1,145 @@
+"""Exceptions of hand_design.
+
+Every error the package raises on bad input derives from :class:`HandDesignError`,
+and each subclass names the offending value and what would be valid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+
+def _fmt(values: Iterable[object]) -> str:
+    return "(" + ", ".join(repr(v) for v in values) + ")"
+
+
+class HandDesignError(Exception):
+    """Base class of every error raised by hand_design."""
+
+
+# --- parameters -----------------------------------------------------------------
+
+
+class InvalidParameterError(HandDesignError, ValueError):
+    """A hand or study parameter has an invalid value."""
+
+
+class LengthCountError(InvalidParameterError):
+    """A chain was given the wrong number of lengths."""
+
+    def __init__(self, name: str, values: Sequence[object], expected: int) -> None:
+        self.name, self.values, self.expected = name, tuple(values), expected
+        super().__init__(f"{name} lengths {_fmt(values)} have {len(values)} values; expected exactly {expected}")
+
+
+class NonNumericLengthError(InvalidParameterError):
+    """A length is not a number."""
+
+    def __init__(self, name: str, value: object) -> None:
+        self.name, self.value = name, value
+        super().__init__(f"{name} length {value!r} is not a number")
+
+
+class NonFiniteLengthError(InvalidParameterError):
+    """A length is NaN or infinite."""
+
+    def __init__(self, name: str, value: float) -> None:
+        self.name, self.value = name, value
+        super().__init__(f"{name} length {value!r} is not finite; lengths must be finite numbers")
+
+
+class NonPositiveLengthError(InvalidParameterError):
+    """A length is zero or negative."""
+
+    def __init__(self, name: str, value: float) -> None:
+        self.name, self.value = name, value
+        super().__init__(f"{name} length {value!r} must be > 0")
+
+
+class LengthSumError(InvalidParameterError):
+    """Phalanx lengths do not add up to the chain length."""
+
+    def __init__(self, name: str, values: Sequence[float], total: float, tol: float) -> None:
+        self.name, self.values, self.total, self.tol = name, tuple(values), total, tol
+        super().__init__(
+            f"{name} lengths {_fmt(values)} sum to {sum(values)!r}; they must sum to {total!r} (within {tol:g})"
+        )
+
+
+class LengthOrderError(InvalidParameterError):
+    """Phalanx lengths are not non-increasing from proximal to distal."""
+
+    def __init__(self, name: str, values: Sequence[float]) -> None:
+        self.name, self.values = name, tuple(values)
+        super().__init__(
+            f"{name} lengths {_fmt(values)} are not ordered; the design set demands "
+            "proximal >= middle >= distal (first >= second >= third)"
+        )
+
+
+class LengthMinimumError(InvalidParameterError):
+    """A phalanx length is below the design set's minimum."""
+
+    def __init__(self, name: str, value: float, minimum: float) -> None:
+        self.name, self.value, self.minimum = name, value, minimum
+        super().__init__(f"{name} length {value!r} is below the minimum {minimum!r}")
+
+
+class InvalidJointRangeError(InvalidParameterError):
+    """A joint range is empty, reversed or not finite."""
+
+    def __init__(self, joint: str, lower: float, upper: float) -> None:
+        self.joint, self.lower, self.upper = joint, lower, upper
+        super().__init__(f"joint {joint} range [{lower!r}, {upper!r}] is invalid; need finite lower <= upper")
+
+
+class InvalidDesignRuleError(InvalidParameterError):
+    """A design-set rule (total, minimum, step) is impossible."""
+
+
+class UnknownChoiceError(InvalidParameterError):
+    """A name is not one of the valid choices."""
+
+    def __init__(self, what: str, value: object, choices: Iterable[object]) -> None:
+        self.what, self.value, self.choices = what, value, tuple(choices)
+        super().__init__(f"{what} {value!r} is not one of {list(self.choices)}")
+
+
+# --- URDF and model -------------------------------------------------------------
+
+
+class URDFGenerationError(HandDesignError):
+    """Xacro failed to expand the hand template."""
+
+
+class URDFValidationError(HandDesignError):
+    """A URDF does not validate or does not load."""
+
+
+class FrameNotFoundError(HandDesignError, KeyError):
+    """A frame name is not in the model."""
+
+    def __init__(self, name: str, frames: Iterable[str]) -> None:
+        self.name, self.frames = name, tuple(frames)
+        super().__init__(f'Name "{name}" is not a frame of the model in {list(self.frames)}')
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
+class UnknownChainError(HandDesignError, KeyError):
+    """A chain name is not in the hand model."""
+
+    def __init__(self, name: str, chains: Iterable[str]) -> None:
+        self.name, self.chains = name, tuple(chains)
+        super().__init__(f'Chain "{name}" is not a chain of the hand in {list(self.chains)}')
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+# --- output -----------------------------------------------------------------------
+
+
+class OutputError(HandDesignError, OSError):
+    """An output file cannot be written."""

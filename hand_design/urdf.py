@@ -1,0 +1,100 @@
+"""Hand parameters -> URDF text through the Xacro template, and URDF validation."""
+
+from __future__ import annotations
+
+import io
+import os
+import threading
+from functools import lru_cache
+from pathlib import Path
+
+from .exceptions import URDFGenerationError, URDFValidationError
+from .params import HandParameters
+
+_TEMPLATE_NAME = "hand.urdf.xacro"
+# xacro keeps module-level state: serialise calls within a process.
+_XACRO_LOCK = threading.Lock()
+
+
+def template_dir() -> Path:
+    """Directory of the Xacro templates (inside the wheel, or the source checkout)."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "urdf_templates", here.parent / "urdf_templates"):
+        if (candidate / _TEMPLATE_NAME).is_file():
+            return candidate
+    raise URDFGenerationError(f"cannot find {_TEMPLATE_NAME} next to the package ({here}); reinstall hand_design")
+
+
+def template_path() -> Path:
+    """Path of the hand template ``hand.urdf.xacro``."""
+    return template_dir() / _TEMPLATE_NAME
+
+
+@lru_cache(maxsize=1)
+def template_digest() -> str:
+    """sha256 of every template file, for cache keys."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for path in sorted(template_dir().glob("*.xacro")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def generate_urdf(params: HandParameters | None = None) -> str:
+    """Expand the hand template for ``params``.
+
+    Args:
+        params: The hand; the reference design when None.
+
+    Returns:
+        The URDF XML text.
+
+    Raises:
+        URDFGenerationError: Xacro failed.
+
+    """
+    import xacro
+
+    params = HandParameters() if params is None else params
+    mappings = params.xacro_arguments()
+    with _XACRO_LOCK:
+        cwd = os.getcwd()
+        try:
+            doc = xacro.process_file(str(template_path()), mappings=mappings)
+        except Exception as exc:  # xacro raises bare Exceptions of several kinds
+            raise URDFGenerationError(f"xacro failed on {template_path()}: {exc}") from exc
+        finally:
+            os.chdir(cwd)
+    return doc.toprettyxml(indent="  ")
+
+
+def validate_urdf(text: str) -> None:
+    """Check that ``text`` is a valid URDF for yourdfpy and Pinocchio.
+
+    Raises:
+        URDFValidationError: yourdfpy rejects it or Pinocchio cannot build it.
+
+    """
+    import logging
+
+    import pinocchio as pin
+    import yourdfpy
+
+    log = logging.getLogger("yourdfpy")
+    level = log.level
+    log.setLevel(logging.CRITICAL)
+    try:
+        robot = yourdfpy.URDF.load(io.StringIO(text), load_meshes=False, build_scene_graph=True)
+        ok = robot.validate()
+    except Exception as exc:
+        raise URDFValidationError(f"yourdfpy cannot load the URDF: {exc}") from exc
+    finally:
+        log.setLevel(level)
+    if not ok:
+        raise URDFValidationError("yourdfpy reports the URDF as invalid")
+    try:
+        pin.buildModelFromXML(text)
+    except Exception as exc:
+        raise URDFValidationError(f"Pinocchio cannot build the URDF: {exc}") from exc

@@ -1,0 +1,77 @@
+"""The ``hand-design urdf`` command."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pinocchio as pin
+import pytest
+
+from hand_design.cli import main
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "hand_design", *args], capture_output=True, text=True, cwd=cwd, timeout=120
+    )
+
+
+def test_urdf_to_file_loads_in_pinocchio(tmp_path):
+    """``hand-design urdf -o hand.urdf`` writes a URDF that Pinocchio loads."""
+    out = tmp_path / "hand.urdf"
+    res = run_cli("urdf", "-o", str(out))
+    assert res.returncode == 0, res.stderr
+    model = pin.buildModelFromUrdf(str(out))
+    assert model.nq == 21
+    assert model.existFrame("thumb_tip")
+
+
+def test_urdf_to_stdout_uses_given_lengths(capsys):
+    """Without -o the URDF goes to stdout, with the requested lengths."""
+    assert main(["urdf", "--thumb", "0.31", "0.1", "0.1", "--finger", "0.25", "0.1", "0.1"]) == 0
+    text = capsys.readouterr().out
+    model = pin.buildModelFromXML(text)
+    q3 = model.getJointId("thumb_q3")
+    assert model.jointPlacements[q3].translation[0] == pytest.approx(0.31, abs=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--thumb", "0.2", "0.2", "0.2"], "sum to"),
+        (["--thumb", "0.2", "0.2"], "expected exactly 3"),
+        (["--finger", "0.15", "abc", "0.15"], "not a number"),
+        (["--finger", "0.15", "nan", "0.15"], "not finite"),
+        (["--finger", "0.5", "-0.05", "0.0"], "must be > 0"),
+        (["--set", "design", "--finger", "0.1", "0.15", "0.2"], "not ordered"),
+        (["--set", "normalisation", "--finger", "0.3", "0.09", "0.06"], "minimum"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path, args, needle):
+    """Bad lengths: one line on stderr, exit 2, no traceback, no output file."""
+    out = tmp_path / "hand.urdf"
+    res = run_cli("urdf", *args, "-o", str(out))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert needle in lines[0]
+    assert "Traceback" not in res.stderr
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unwritable_output_is_exit_2(tmp_path):
+    """An output path in a missing directory is a one-line error."""
+    res = run_cli("urdf", "-o", str(tmp_path / "missing" / "hand.urdf"))
+    assert res.returncode == 2
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert "cannot write" in res.stderr
+
+
+@pytest.mark.parametrize("command", [[], ["urdf"]])
+def test_help(command):
+    """--help works on every command."""
+    res = run_cli(*command, "--help")
+    assert res.returncode == 0
+    assert "usage: hand-design" in res.stdout
