@@ -143,3 +143,43 @@ class UnknownChainError(HandDesignError, KeyError):
 
 class OutputError(HandDesignError, OSError):
     """An output file cannot be written."""
+
+
+# --- grids, voxels, engines -------------------------------------------------------
+
+
+class GridError(InvalidParameterError):
+    """A joint grid or voxel grid cannot be built."""
+
+
+class InvalidStepError(GridError):
+    """A joint step is zero, negative, NaN or infinite."""
+
+    def __init__(self, what: str, value: object) -> None:
+        self.what, self.value = what, value
+        super().__init__(f"{what} {value!r} must be a finite number > 0")
+
+
+class StepDivisionError(GridError):
+    """A joint step does not divide a joint range."""
+
+    def __init__(self, joint: str, lower_deg: float, upper_deg: float, step_deg: float) -> None:
+        self.joint, self.lower_deg, self.upper_deg, self.step_deg = joint, lower_deg, upper_deg, step_deg
+        span = upper_deg - lower_deg
+        super().__init__(
+            f"joint step {step_deg:g} deg does not divide the range of {joint} "
+            f"[{lower_deg:g}, {upper_deg:g}] deg (span {span:g} deg); "
+            f"use a step that divides {span:g}"
+        )
+
+
+class InvalidVoxelSizeError(GridError):
+    """A voxel size is zero, negative, NaN or infinite."""
+
+    def __init__(self, value: object) -> None:
+        self.value = value
+        super().__init__(f"voxel size {value!r} must be a finite number > 0")
+
+
+class GridTooLargeError(GridError):
+    """A grid would take too long or too much memory; the message states its size."""

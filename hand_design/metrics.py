@@ -1,0 +1,295 @@
+"""Metrics of one chain and terms of a (thumb, finger) design pair (SPEC sections 4-5).
+
+Per chain, over its joint grid:
+
+- global manipulability ``W``: mean of ``w(q) = sqrt(det(J J^T))``, J the 3 x n
+  translational Jacobian of the tip in the root frame's orientation;
+- workspace voxels ``V = {floor(p / voxel_size + eps)}`` and volume ``|V| voxel_size^3``;
+- sensitivity ``s``: over the flexion/extension joints only (others held at
+  ``sensitivity_hold``, 0 by default), the mean norm of J's distal column.
+
+Two engines give the same numbers: ``batched`` (default; see
+:mod:`hand_design.kinematics`) and ``reference`` (see :mod:`hand_design.reference`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .exceptions import InvalidParameterError, UnknownChoiceError
+from .grid import MAX_CONFIGURATIONS, JointGrid, check_step
+from .kinematics import ChainKinematics, manipulability
+from .model import Chain, HandModel
+from .params import FINGER_NAMES, HandParameters
+from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size
+
+#: Evaluation engines.
+ENGINES: tuple[str, ...] = ("batched", "reference")
+
+
+def check_engine(engine: str) -> str:
+    """Return ``engine`` or raise :class:`UnknownChoiceError`."""
+    if engine not in ENGINES:
+        raise UnknownChoiceError("engine", engine, ENGINES)
+    return engine
+
+
+@dataclass(frozen=True)
+class MetricSettings:
+    """How chains are sampled and measured.
+
+    Attributes:
+        thumb_step: Thumb joint step [rad] (paper: 5 deg).
+        finger_step: Finger joint step [rad] (paper: 3 deg).
+        voxel_size: Voxel edge, fraction of hand length (paper: 0.05).
+        eps: Voxel face tolerance (interpretation: 1e-9).
+        sensitivity_hold: Value [rad] of the non-flexion joints on the sensitivity grid.
+        first_joint_invariance: Compute ``W`` with the first joint held (``w`` does
+            not depend on it: it turns ``J`` rigidly).
+        engine: ``"batched"`` or ``"reference"``.
+        max_configurations: Largest joint grid accepted.
+    """
+
+    thumb_step: float = math.radians(5)
+    finger_step: float = math.radians(3)
+    voxel_size: float = 0.05
+    eps: float = VOXEL_EPS
+    sensitivity_hold: float = 0.0
+    first_joint_invariance: bool = True
+    engine: str = "batched"
+    max_configurations: int = MAX_CONFIGURATIONS
+
+    def __post_init__(self) -> None:
+        check_step(self.thumb_step, "thumb joint step")
+        check_step(self.finger_step, "finger joint step")
+        check_voxel_size(self.voxel_size)
+        check_engine(self.engine)
+        if not (math.isfinite(self.eps) and 0 <= self.eps < 0.5):
+            raise InvalidParameterError(f"voxel eps {self.eps!r} must be a finite number in [0, 0.5)")
+        if not math.isfinite(self.sensitivity_hold):
+            raise InvalidParameterError(f"sensitivity_hold {self.sensitivity_hold!r} must be finite")
+
+    def step_for(self, chain: str) -> float:
+        """Joint step [rad] of chain ``chain``."""
+        return self.thumb_step if chain == "thumb" else self.finger_step
+
+
+@dataclass(frozen=True)
+class ChainMetrics:
+    """Every metric of one chain design.
+
+    Attributes:
+        chain: Chain name.
+        lengths: Its three design lengths.
+        joint_step: Joint step [rad].
+        n_configurations: Size of the joint grid.
+        manipulability: Global manipulability W [length^3 / rad^3 for 3 x n J].
+        sensitivity: Mean distal column norm s [length/rad].
+        voxels: Workspace voxel set.
+    """
+
+    chain: str
+    lengths: tuple[float, ...]
+    joint_step: float
+    n_configurations: int
+    manipulability: float
+    sensitivity: float
+    voxels: VoxelSet = field(repr=False)
+
+    @property
+    def voxel_size(self) -> float:
+        """Voxel edge length."""
+        return self.voxels.voxel_size
+
+    @property
+    def volume(self) -> float:
+        """Workspace volume ``|V| voxel_size^3``."""
+        return self.voxels.volume
+
+
+def _manipulability_grid(chain: Chain, grid: JointGrid, invariance: bool) -> JointGrid:
+    if not invariance:
+        return grid
+    first = grid.values[0][:1]
+    return JointGrid((first, *grid.values[1:]))
+
+
+def _sensitivity_grid(chain: Chain, step: float, hold: float) -> JointGrid:
+    return JointGrid.for_chain(chain, step, only=chain.flexion, hold=hold)
+
+
+def _batched(
+    model, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings
+) -> tuple[float, float, VoxelSet]:
+    size, eps = settings.voxel_size, settings.eps
+    kin = ChainKinematics(model, chain, grid)
+    lo_p, hi_p = kin.position_bounds()
+    lo = np.floor(lo_p / size + eps).astype(np.int64) - 1
+    hi = np.floor(hi_p / size + eps).astype(np.int64) + 1
+    acc = VoxelAccumulator(lo, hi - lo + 1, size)
+    for chunk in kin.iter_positions(scale=1.0 / size, shift=eps - lo.astype(np.float64)):
+        acc.add(chunk)
+    voxels = acc.result()
+
+    w_grid = _manipulability_grid(chain, grid, settings.first_joint_invariance)
+    w_kin = kin if w_grid is grid else ChainKinematics(model, chain, w_grid)
+    w_sum = 0.0
+    for cols in w_kin.iter_jacobian_columns():
+        w_sum += float(manipulability(cols).sum())
+    w_mean = w_sum / w_grid.size
+
+    s_kin = ChainKinematics(model, chain, sens_grid)
+    s_sum = 0.0
+    for cols in s_kin.iter_jacobian_columns():
+        s_sum += float(np.sqrt((cols[:, chain.distal, :] ** 2).sum(axis=1)).sum())
+    return w_mean, s_sum / sens_grid.size, voxels
+
+
+def _reference(
+    model, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings
+) -> tuple[float, float, VoxelSet]:
+    from .reference import iter_kinematics
+    from .voxels import pack, voxel_indices
+
+    parts = []
+    w_sum = 0.0
+    for pos, jac in iter_kinematics(model, chain, grid):
+        parts.append(np.unique(pack(voxel_indices(pos, settings.voxel_size, settings.eps))))
+        w_sum += float(manipulability(np.transpose(jac, (0, 2, 1))).sum())
+    voxels = VoxelSet(np.unique(np.concatenate(parts)), settings.voxel_size)
+    s_sum = 0.0
+    for _, jac in iter_kinematics(model, chain, sens_grid):
+        s_sum += float(np.sqrt((jac[:, :, chain.distal] ** 2).sum(axis=1)).sum())
+    return w_sum / grid.size, s_sum / sens_grid.size, voxels
+
+
+def evaluate_chain(
+    hand: HandModel,
+    chain: str,
+    settings: MetricSettings | None = None,
+    *,
+    lengths: Sequence[float] = (),
+    step: float | None = None,
+) -> ChainMetrics:
+    """Evaluate one chain of a hand model.
+
+    Args:
+        hand: The hand model.
+        chain: Chain name.
+        settings: Sampling and engine settings (paper defaults when None).
+        lengths: Design lengths to record in the result.
+        step: Joint step [rad]; ``settings.step_for(chain)`` when None.
+
+    Returns:
+        The chain's metrics.
+    """
+    settings = MetricSettings() if settings is None else settings
+    c = hand.chain(chain)
+    step = settings.step_for(chain) if step is None else check_step(step)
+    grid = JointGrid.for_chain(c, step, max_configurations=settings.max_configurations)
+    sens_grid = _sensitivity_grid(c, step, settings.sensitivity_hold)
+    run = _batched if settings.engine == "batched" else _reference
+    w, s, voxels = run(hand.model, c, grid, sens_grid, settings)
+    return ChainMetrics(
+        chain=chain,
+        lengths=tuple(float(x) for x in lengths),
+        joint_step=step,
+        n_configurations=grid.size,
+        manipulability=w,
+        sensitivity=s,
+        voxels=voxels,
+    )
+
+
+def evaluate_thumb(
+    lengths: Sequence[float], settings: MetricSettings | None = None, params: HandParameters | None = None
+) -> ChainMetrics:
+    """Metrics of the thumb with ``lengths`` (other hand parameters from ``params``)."""
+    params = (HandParameters() if params is None else params).with_lengths(thumb=lengths)
+    return evaluate_chain(HandModel.from_parameters(params), "thumb", settings, lengths=params.thumb)
+
+
+def evaluate_fingers(
+    lengths: Sequence[float],
+    settings: MetricSettings | None = None,
+    params: HandParameters | None = None,
+    *,
+    fingers: Sequence[str] = FINGER_NAMES,
+) -> dict[str, ChainMetrics]:
+    """Metrics of every finger with phalanx ``lengths``, ``{finger: metrics}``."""
+    params = (HandParameters() if params is None else params).with_lengths(finger=lengths)
+    hand = HandModel.from_parameters(params)
+    return {f: evaluate_chain(hand, f, settings, lengths=params.finger) for f in fingers}
+
+
+@dataclass(frozen=True)
+class PairTerms:
+    """Objective terms of a (thumb, finger) design pair (SPEC section 5).
+
+    Attributes:
+        z1: ``0.5 W_thumb + 0.5 W_index``.
+        z2w: ``0.5 Vol_thumb + 0.5 Vol_index``.
+        z2o: ``0.25 (Ovr_index + Ovr_middle + Ovr_ring + Ovr_little)``.
+        z2: ``0.5 z2w + 0.5 z2o``.
+        z3: ``0.5 s_thumb + 0.5 s_index`` (interpretation).
+        overlaps: ``{finger: |V_thumb ∩ V_finger| voxel_size^3}``.
+        feasible: Every overlap is non-zero.
+    """
+
+    z1: float
+    z2w: float
+    z2o: float
+    z2: float
+    z3: float
+    overlaps: Mapping[str, float]
+    feasible: bool
+
+    def as_dict(self) -> dict[str, float]:
+        """``{"z1": .., "z2w": .., "z2o": .., "z2": .., "z3": ..}``."""
+        return {"z1": self.z1, "z2w": self.z2w, "z2o": self.z2o, "z2": self.z2, "z3": self.z3}
+
+
+def pair_terms(thumb: ChainMetrics, fingers: Mapping[str, ChainMetrics]) -> PairTerms:
+    """Terms of the pair (thumb, fingers); ``fingers`` holds index, middle, ring and little."""
+    index = fingers["index"]
+    overlaps = {
+        f: thumb.voxels.intersection_count(fingers[f].voxels) * thumb.voxel_size**3 for f in FINGER_NAMES
+    }
+    z1 = 0.5 * thumb.manipulability + 0.5 * index.manipulability
+    z2w = 0.5 * thumb.volume + 0.5 * index.volume
+    z2o = 0.25 * sum(overlaps[f] for f in FINGER_NAMES)
+    z3 = 0.5 * thumb.sensitivity + 0.5 * index.sensitivity
+    return PairTerms(
+        z1=z1,
+        z2w=z2w,
+        z2o=z2o,
+        z2=0.5 * z2w + 0.5 * z2o,
+        z3=z3,
+        overlaps=overlaps,
+        feasible=all(v > 0 for v in overlaps.values()),
+    )
+
+
+@dataclass(frozen=True)
+class PairEvaluation:
+    """A (thumb, finger) design pair: both chains' metrics and the pair's terms."""
+
+    thumb: ChainMetrics
+    fingers: Mapping[str, ChainMetrics]
+    terms: PairTerms
+
+
+def evaluate_pair(
+    thumb: Sequence[float],
+    finger: Sequence[float],
+    settings: MetricSettings | None = None,
+    params: HandParameters | None = None,
+) -> PairEvaluation:
+    """Evaluate the design pair (thumb lengths, finger lengths)."""
+    t = evaluate_thumb(thumb, settings, params)
+    f = evaluate_fingers(finger, settings, params)
+    return PairEvaluation(t, f, pair_terms(t, f))
