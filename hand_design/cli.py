@@ -81,6 +81,92 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_float(text: str, what: str) -> float:
+    from .exceptions import InvalidParameterError
+
+    try:
+        return float(text)
+    except ValueError:
+        raise InvalidParameterError(f"{what} {text!r} is not a number") from None
+
+
+def _settings_from_args(args: argparse.Namespace):
+    import math
+
+    from .grid import check_step
+    from .metrics import MetricSettings, check_engine
+    from .voxels import check_voxel_size
+
+    thumb_step = check_step(_parse_float(args.thumb_step, "thumb step"), "thumb joint step")
+    finger_step = check_step(_parse_float(args.finger_step, "finger step"), "finger joint step")
+    voxel = check_voxel_size(_parse_float(args.voxel, "voxel size"))
+    return MetricSettings(
+        thumb_step=math.radians(thumb_step),
+        finger_step=math.radians(finger_step),
+        voxel_size=voxel,
+        engine=check_engine(args.engine),
+    )
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    import json
+    import math
+
+    from .metrics import evaluate_pair
+
+    params = _params_from_args(args)
+    settings = _settings_from_args(args)
+    ev = evaluate_pair(params.thumb, params.finger, settings, params)
+
+    def chain(m) -> dict:
+        return {
+            "lengths": list(m.lengths),
+            "joint_step_deg": float(f"{math.degrees(m.joint_step):.12g}"),
+            "configurations": m.n_configurations,
+            "manipulability": m.manipulability,
+            "voxels": m.voxels.count,
+            "volume": m.volume,
+            "sensitivity": m.sensitivity,
+        }
+
+    out = {
+        "voxel_size": settings.voxel_size,
+        "engine": settings.engine,
+        "thumb": chain(ev.thumb),
+        "fingers": {name: {**chain(m), "overlap": ev.terms.overlaps[name]} for name, m in ev.fingers.items()},
+        "terms": ev.terms.as_dict(),
+        "feasible": ev.terms.feasible,
+    }
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    t = out["thumb"]
+    print(f"voxel size {settings.voxel_size:g}, engine {settings.engine}")
+    print(f"{'chain':<8}{'lengths':<20}{'configs':>10}{'W':>12}{'volume':>10}{'s':>8}{'overlap':>10}")
+    rows = [("thumb", t, None)] + [(n, f, f["overlap"]) for n, f in out["fingers"].items()]
+    for name, m, ovr in rows:
+        lengths = "/".join(f"{x:.2f}" for x in m["lengths"])
+        ovr_s = "" if ovr is None else f"{ovr:10.5f}"
+        print(
+            f"{name:<8}{lengths:<20}{m['configurations']:>10}{m['manipulability']:>12.6f}"
+            f"{m['volume']:>10.5f}{m['sensitivity']:>8.4f}{ovr_s}"
+        )
+    terms = "  ".join(f"{k}={v:.6g}" for k, v in out["terms"].items())
+    print(f"terms: {terms}  feasible={out['feasible']}")
+    return 0
+
+
+def _add_metric_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--thumb-step", default="5", metavar="DEG", help="thumb joint step in degrees (default 5)")
+    p.add_argument("--finger-step", default="3", metavar="DEG", help="finger joint step in degrees (default 3)")
+    p.add_argument("--voxel", default="0.05", metavar="SIZE", help="voxel edge, fraction of hand length (0.05)")
+    p.add_argument(
+        "--engine",
+        default="batched",
+        help="batched (default) or reference (Pinocchio per configuration; slow)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``hand-design``."""
     parser = argparse.ArgumentParser(
@@ -93,6 +179,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add_design_args(p)
     p.add_argument("-o", "--output", metavar="FILE", help="output file (default: stdout)")
     p.set_defaults(func=_cmd_urdf)
+
+    p = sub.add_parser(
+        "evaluate",
+        help="metrics and terms of one (thumb, finger) design pair",
+        description="Evaluate one (thumb, finger) design pair: every chain's metrics and the pair's terms.",
+    )
+    _add_design_args(p)
+    _add_metric_args(p)
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=_cmd_evaluate)
 
     for register in _EXTRA_COMMANDS:
         register(sub)

@@ -30,6 +30,16 @@ def check_step(value: object, what: str = "joint step") -> float:
     return v
 
 
+def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint") -> int:
+    """Number of samples of :func:`sample_range`, checking that ``step`` divides the range."""
+    step = check_step(step)
+    ratio = (upper - lower) / step
+    k = round(ratio) if math.isfinite(ratio) else -1
+    if k < 0 or abs(ratio - k) > DIVISION_TOLERANCE * max(1.0, abs(ratio)):
+        raise StepDivisionError(joint, math.degrees(lower), math.degrees(upper), math.degrees(step))
+    return k + 1
+
+
 def sample_range(lower: float, upper: float, step: float, *, joint: str = "joint") -> np.ndarray:
     """Samples ``lower + k * step``, ``k = 0 .. n-1``, with ``lower + (n-1) * step == upper``.
 
@@ -42,16 +52,23 @@ def sample_range(lower: float, upper: float, step: float, *, joint: str = "joint
     Raises:
         InvalidStepError: ``step`` is not a finite positive number.
         StepDivisionError: ``step`` does not divide ``upper - lower``.
+
     """
-    step = check_step(step)
-    span = upper - lower
-    ratio = span / step
-    k = round(ratio)
-    if abs(ratio - k) > DIVISION_TOLERANCE * max(1.0, abs(ratio)) or k < 0:
-        raise StepDivisionError(joint, math.degrees(lower), math.degrees(upper), math.degrees(step))
-    values = lower + np.arange(k + 1, dtype=np.float64) * step
+    n = sample_count(lower, upper, step, joint=joint)
+    values = lower + np.arange(n, dtype=np.float64) * check_step(step)
     values.setflags(write=False)
     return values
+
+
+def _check_size(shape: tuple[int, ...], max_configurations: int) -> None:
+    size = math.prod(shape)
+    if size > max_configurations:
+        dims = " x ".join(map(str, shape))
+        raise GridTooLargeError(
+            f"joint grid {dims} = {size:.3g} configurations exceeds the limit of {max_configurations:.3g} "
+            f"(positions alone would be {size * 24 / 2**30:.3g} GiB; about {size / 4e7 / 3600:.3g} h "
+            "of streamed evaluation); use a coarser step"
+        )
 
 
 @dataclass(frozen=True)
@@ -60,6 +77,7 @@ class JointGrid:
 
     Attributes:
         values: One read-only array of samples [rad] per joint.
+
     """
 
     values: tuple[np.ndarray, ...]
@@ -82,8 +100,14 @@ class JointGrid:
             only: If given, sample only the joints where it is True and hold the others at ``hold``.
             hold: Value [rad] of the joints not sampled.
             max_configurations: Raise :class:`GridTooLargeError` above this many configurations.
+
         """
         mask = [True] * chain.dof if only is None else list(only)
+        counts = [
+            sample_count(lo, hi, step, joint=name) if sampled else 1
+            for name, lo, hi, sampled in zip(chain.joint_names, chain.lower, chain.upper, mask)
+        ]
+        _check_size(tuple(counts), max_configurations)
         values = []
         for name, lo, hi, sampled in zip(chain.joint_names, chain.lower, chain.upper, mask):
             if sampled:
@@ -92,9 +116,7 @@ class JointGrid:
                 held = np.array([hold], dtype=np.float64)
                 held.setflags(write=False)
                 values.append(held)
-        grid = cls(tuple(values))
-        grid.check_size(max_configurations)
-        return grid
+        return cls(tuple(values))
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -108,13 +130,7 @@ class JointGrid:
 
     def check_size(self, max_configurations: int = MAX_CONFIGURATIONS) -> None:
         """Raise :class:`GridTooLargeError` when the grid exceeds ``max_configurations``."""
-        if self.size > max_configurations:
-            shape = " x ".join(map(str, self.shape))
-            raise GridTooLargeError(
-                f"joint grid {shape} = {self.size:,} configurations exceeds the limit of "
-                f"{max_configurations:,} (estimated {self.size * 3 * 8 / 2**30:,.1f} GiB of positions, "
-                f"about {self.size / 5e7 / 3600:,.1f} h of evaluation); use a coarser step"
-            )
+        _check_size(self.shape, max_configurations)
 
     def configurations(self, indices: np.ndarray) -> np.ndarray:
         """Joint values (B, m) [rad] at grid multi-indices ``indices`` (B, m)."""

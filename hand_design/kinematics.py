@@ -46,6 +46,13 @@ def _joint_configuration(jmodel, q: np.ndarray, value: float) -> None:
         raise ValueError(f"joint with nq={jmodel.nq} is not a one-DoF joint")
 
 
+def _rotate_all(rotations: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """``out[k, n] = rotations[k] @ vectors[n]`` as one matrix product: (K, 3, 3), (N, 3) -> (K, N, 3)."""
+    k = len(rotations)
+    prod = vectors @ rotations.reshape(3 * k, 3).T  # (N, 3K): [n, (k, i)]
+    return prod.reshape(len(vectors), k, 3).transpose(1, 0, 2)
+
+
 @dataclass(frozen=True)
 class JointSamples:
     """A joint's local placements at its sampled values.
@@ -55,6 +62,7 @@ class JointSamples:
         translations: (n, 3) translation of ``parent_M_joint(q_k)``.
         linear: (3,) linear part of the motion subspace, in the joint frame.
         angular: (3,) angular part of the motion subspace, in the joint frame.
+
     """
 
     rotations: np.ndarray
@@ -95,6 +103,7 @@ class ChainKinematics:
         grid: The joint grid, one sample array per chain joint.
         inner_limit: Largest number of inner-grid points expanded once.
         chunk_points: Target number of configurations per streamed chunk.
+
     """
 
     def __init__(
@@ -128,6 +137,7 @@ class ChainKinematics:
         Returns:
             positions (B, 3) in the root frame, and Jacobians (B, 3, m) in the root
             frame's orientation (Pinocchio ``LOCAL_WORLD_ALIGNED``) [length/rad].
+
         """
         indices = np.asarray(indices)
         b = len(indices)
@@ -190,9 +200,9 @@ class ChainKinematics:
         for js in reversed(self.joints[k:]):
             own = js.linear + np.cross(js.angular, pts)  # (N, 3), joint frame
             cols = np.concatenate([own[:, None, :], cols], axis=1)
-            r = js.rotations  # (n, 3, 3)
-            pts = (np.einsum("kij,nj->kni", r, pts) + js.translations[:, None, :]).reshape(-1, 3)
-            cols = np.einsum("kij,ncj->knci", r, cols).reshape(-1, cols.shape[1], 3)
+            pts = (_rotate_all(js.rotations, pts) + js.translations[:, None, :]).reshape(-1, 3)
+            c = cols.shape[1]
+            cols = _rotate_all(js.rotations, cols.reshape(-1, 3)).reshape(-1, c, 3)
         return pts, cols
 
     def _outer(self, k: int) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
@@ -219,6 +229,7 @@ class ChainKinematics:
 
         Yields:
             (N, 3) arrays.
+
         """
         _, (inner, _), (rot, trans, *_) = self._parts
         n_in = len(inner)
@@ -247,6 +258,7 @@ class ChainKinematics:
 
         Yields:
             (N, m, 3) arrays: N configurations, m columns.
+
         """
         k, (inner_pts, inner_cols), (rot, trans, axes, lins, origins) = self._parts
         n_in = len(inner_pts)

@@ -52,6 +52,7 @@ class MetricSettings:
             not depend on it: it turns ``J`` rigidly).
         engine: ``"batched"`` or ``"reference"``.
         max_configurations: Largest joint grid accepted.
+
     """
 
     thumb_step: float = math.radians(5)
@@ -90,6 +91,7 @@ class ChainMetrics:
         manipulability: Global manipulability W [length^3 / rad^3 for 3 x n J].
         sensitivity: Mean distal column norm s [length/rad].
         voxels: Workspace voxel set.
+
     """
 
     chain: str
@@ -186,6 +188,7 @@ def evaluate_chain(
 
     Returns:
         The chain's metrics.
+
     """
     settings = MetricSettings() if settings is None else settings
     c = hand.chain(chain)
@@ -238,6 +241,7 @@ class PairTerms:
         z3: ``0.5 s_thumb + 0.5 s_index`` (interpretation).
         overlaps: ``{finger: |V_thumb ∩ V_finger| voxel_size^3}``.
         feasible: Every overlap is non-zero.
+
     """
 
     z1: float
@@ -256,9 +260,7 @@ class PairTerms:
 def pair_terms(thumb: ChainMetrics, fingers: Mapping[str, ChainMetrics]) -> PairTerms:
     """Terms of the pair (thumb, fingers); ``fingers`` holds index, middle, ring and little."""
     index = fingers["index"]
-    overlaps = {
-        f: thumb.voxels.intersection_count(fingers[f].voxels) * thumb.voxel_size**3 for f in FINGER_NAMES
-    }
+    overlaps = {f: thumb.voxels.intersection_count(fingers[f].voxels) * thumb.voxel_size**3 for f in FINGER_NAMES}
     z1 = 0.5 * thumb.manipulability + 0.5 * index.manipulability
     z2w = 0.5 * thumb.volume + 0.5 * index.volume
     z2o = 0.25 * sum(overlaps[f] for f in FINGER_NAMES)

@@ -29,6 +29,7 @@ def iter_kinematics(model, chain: Chain, grid: JointGrid, *, limit: int | None =
         chain: The chain.
         grid: Its joint grid.
         limit: Stop after this many configurations (for timing a subsample).
+
     """
     import pinocchio as pin
 

@@ -66,6 +66,7 @@ class VoxelSet:
     Attributes:
         keys: Sorted unique int64 keys (read-only).
         voxel_size: Voxel edge length.
+
     """
 
     keys: np.ndarray
@@ -152,6 +153,7 @@ class VoxelAccumulator:
         lo: (3,) integer lower voxel corner of the bounds.
         dims: (3,) number of voxels of the bounds per axis.
         voxel_size: Voxel edge length.
+
     """
 
     def __init__(self, lo: np.ndarray, dims: np.ndarray, voxel_size: float) -> None:
@@ -177,7 +179,7 @@ class VoxelAccumulator:
 
     def result(self) -> VoxelSet:
         """The voxel set of every point added."""
-        if self.dense:
+        if self._occ is not None:
             lin = np.flatnonzero(self._occ)
             ijk = np.stack(np.unravel_index(lin, tuple(self.dims)), axis=1) + self.lo
             keys = pack(ijk)  # C order of (i, j, k) == key order
@@ -186,9 +188,7 @@ class VoxelAccumulator:
         return VoxelSet(keys, self.voxel_size)
 
 
-def overlap_counts(
-    first: Sequence[VoxelSet], second: Sequence[VoxelSet], *, block_bytes: int = 2**28
-) -> np.ndarray:
+def overlap_counts(first: Sequence[VoxelSet], second: Sequence[VoxelSet], *, block_bytes: int = 2**28) -> np.ndarray:
     """``|A_i ∩ B_j|`` for every pair, as an int64 matrix (len(first), len(second)).
 
     Only voxels occupied by some set of each family matter: the sets become

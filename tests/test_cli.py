@@ -75,3 +75,44 @@ def test_help(command):
     res = run_cli(*command, "--help")
     assert res.returncode == 0
     assert "usage: hand-design" in res.stdout
+
+
+def test_evaluate_json_structure():
+    """``evaluate --json`` has thumb, fingers.{index..little} and terms, consistent with each other."""
+    import json
+
+    res = run_cli("evaluate", "--thumb-step", "30", "--finger-step", "15", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    keys = {"lengths", "manipulability", "volume", "sensitivity"}
+    assert keys <= set(out["thumb"])
+    assert set(out["fingers"]) == {"index", "middle", "ring", "little"}
+    for f in out["fingers"].values():
+        assert keys | {"overlap"} <= set(f)
+    assert set(out["terms"]) == {"z1", "z2w", "z2o", "z2", "z3"}
+    t, i = out["thumb"], out["fingers"]["index"]
+    assert out["terms"]["z1"] == pytest.approx(0.5 * t["manipulability"] + 0.5 * i["manipulability"])
+    assert out["terms"]["z2o"] == pytest.approx(sum(f["overlap"] for f in out["fingers"].values()) / 4)
+    assert t["lengths"] == [0.17, 0.17, 0.17]
+    assert t["sensitivity"] == pytest.approx(0.17)
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--voxel", "0"], "voxel size"),
+        (["--voxel", "-0.05"], "voxel size"),
+        (["--voxel", "nan"], "voxel size"),
+        (["--thumb-step", "7"], "does not divide"),
+        (["--finger-step", "0"], "finger joint step"),
+        (["--finger-step", "abc"], "not a number"),
+        (["--engine", "gpu"], "engine 'gpu'"),
+        (["--thumb-step", "0.000001"], "exceeds the limit"),
+    ],
+)
+def test_evaluate_bad_input(args, needle):
+    """Bad steps, voxel sizes, engines and oversized grids: one line, exit 2."""
+    res = run_cli("evaluate", *args)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], res.stderr
