@@ -183,3 +183,67 @@ class InvalidVoxelSizeError(GridError):
 
 class GridTooLargeError(GridError):
     """A grid would take too long or too much memory; the message states its size."""
+
+
+# --- study ----------------------------------------------------------------------
+
+
+class ConfigError(InvalidParameterError):
+    """A study configuration (TOML) is invalid; the message names the key."""
+
+    def __init__(self, key: str, message: str) -> None:
+        self.key = key
+        super().__init__(f"config key {key!r}: {message}")
+
+
+class UnknownConfigKeyError(ConfigError):
+    """A configuration key is not known."""
+
+    def __init__(self, key: str, valid: Iterable[str]) -> None:
+        self.valid = tuple(valid)
+        super().__init__(key, f"unknown key; valid keys here are {list(self.valid)}")
+
+
+class ConfigTypeError(ConfigError):
+    """A configuration value has the wrong type."""
+
+    def __init__(self, key: str, value: object, expected: str) -> None:
+        self.value, self.expected = value, expected
+        super().__init__(key, f"{value!r} has type {type(value).__name__}; expected {expected}")
+
+
+class ConfigValueError(ConfigError):
+    """A configuration value is impossible."""
+
+
+class ConfigFileError(HandDesignError):
+    """A configuration file cannot be read or parsed."""
+
+
+class InvalidWeightsError(InvalidParameterError):
+    """Objective weights are negative, non-finite or all zero."""
+
+    def __init__(self, case: str, weights: Sequence[object]) -> None:
+        self.case, self.weights = case, tuple(weights)
+        super().__init__(
+            f"weights {_fmt(weights)} of case {case!r} are invalid; need three finite numbers >= 0, not all zero"
+        )
+
+
+class UnknownCaseError(HandDesignError, KeyError):
+    """A weight case is not defined."""
+
+    def __init__(self, case: object, cases: Iterable[str]) -> None:
+        self.case, self.cases = case, tuple(cases)
+        super().__init__(f"weight case {case!r} is not one of {list(self.cases)}")
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class NoFeasiblePairError(HandDesignError):
+    """No design pair is feasible (every pair has a zero thumb-finger overlap)."""
+
+
+class CacheError(HandDesignError):
+    """A cache entry is unreadable or corrupt."""

@@ -295,3 +295,36 @@ def evaluate_pair(
     t = evaluate_thumb(thumb, settings, params)
     f = evaluate_fingers(finger, settings, params)
     return PairEvaluation(t, f, pair_terms(t, f))
+
+
+def workspace_voxels(
+    hand: HandModel,
+    chain: str,
+    step: float,
+    voxel_sizes: Sequence[float],
+    *,
+    eps: float = VOXEL_EPS,
+    max_configurations: int = MAX_CONFIGURATIONS,
+) -> dict[float, VoxelSet]:
+    """Workspace voxel sets of one chain at several voxel sizes, streaming the grid once.
+
+    Returns:
+        ``{voxel_size: VoxelSet}``.
+
+    """
+    sizes = [check_voxel_size(v) for v in voxel_sizes]
+    c = hand.chain(chain)
+    grid = JointGrid.for_chain(c, check_step(step), max_configurations=max_configurations)
+    kin = ChainKinematics(hand.model, c, grid)
+    lo_p, hi_p = kin.position_bounds()
+    accs = []
+    for size in sizes:
+        lo = np.floor(lo_p / size + eps).astype(np.int64) - 1
+        hi = np.floor(hi_p / size + eps).astype(np.int64) + 1
+        accs.append((size, lo, VoxelAccumulator(lo, hi - lo + 1, size)))
+    for chunk in kin.iter_positions():
+        for size, lo, acc in accs:
+            shifted = chunk * (1.0 / size)
+            shifted += eps - lo.astype(np.float64)
+            acc.add(shifted)
+    return {size: acc.result() for size, _, acc in accs}

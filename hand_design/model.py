@@ -86,13 +86,32 @@ class HandModel:
         }
 
     @classmethod
-    def from_parameters(cls, params: HandParameters | None = None, *, urdf: str | None = None) -> HandModel:
-        """Build the five-chain hand of ``params`` (generated through Xacro unless ``urdf`` is given)."""
+    def from_parameters(
+        cls,
+        params: HandParameters | None = None,
+        *,
+        urdf: str | None = None,
+        chains: tuple[str, ...] = CHAIN_NAMES,
+    ) -> HandModel:
+        """Build the hand of ``params`` (generated through Xacro unless ``urdf`` is given).
+
+        Args:
+            params: The hand parameters (reference design when None).
+            urdf: URDF text to use instead of generating it.
+            chains: The chains to build; with only the thumb or only the fingers,
+                the generated URDF holds just those.
+
+        """
         from .urdf import generate_urdf
 
         params = HandParameters() if params is None else params
-        text = generate_urdf(params) if urdf is None else urdf
-        tips = {name: f"{name}_tip" for name in CHAIN_NAMES}
+        for name in chains:
+            if name not in CHAIN_NAMES:
+                raise UnknownChainError(name, CHAIN_NAMES)
+        if urdf is None:
+            urdf = generate_urdf(params, thumb="thumb" in chains, fingers=any(f in chains for f in FINGER_NAMES))
+        text = urdf
+        tips = {name: f"{name}_tip" for name in chains}
         flexion = {"thumb": params.thumb_flexion, **{f: params.finger_flexion for f in FINGER_NAMES}}
         return cls(text, tips, flexion)
 

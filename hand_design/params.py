@@ -55,10 +55,9 @@ class JointRange:
 
     @classmethod
     def from_degrees(cls, lower_deg: float, upper_deg: float, *, joint: str = "?") -> JointRange:
-        """Build a range from limits in degrees, checking them."""
-        rng = cls(math.radians(lower_deg), math.radians(upper_deg))
-        rng.check(joint)
-        return rng
+        """Build a range from limits in degrees, checking them (the error quotes degrees)."""
+        cls(lower_deg, upper_deg).check(f"{joint} (degrees)")
+        return cls(math.radians(lower_deg), math.radians(upper_deg))
 
     def check(self, joint: str) -> None:
         """Raise :class:`InvalidJointRangeError` unless finite and lower <= upper."""
@@ -289,10 +288,18 @@ class HandParameters:
             finger=self.finger if finger is None else tuple(finger),
         )
 
-    def xacro_arguments(self) -> dict[str, str]:
-        """Return the xacro mappings of ``urdf_templates/hand.urdf.xacro`` (strings)."""
+    def xacro_arguments(self, *, thumb: bool = True, fingers: bool = True) -> dict[str, str]:
+        """Return the xacro mappings of ``urdf_templates/hand.urdf.xacro`` (strings).
+
+        Args:
+            thumb: Emit the thumb chain.
+            fingers: Emit the four finger chains.
+
+        """
         r = repr
         args: dict[str, str] = {
+            "with_thumb": "true" if thumb else "false",
+            "with_fingers": "true" if fingers else "false",
             "thumb_a0": r(float(self.thumb_a0)),
             "thumb_a1": r(float(self.thumb_a1)),
             "thumb_metacarpal": r(self.thumb[0]),

@@ -7,6 +7,7 @@ import os
 import threading
 from functools import lru_cache
 from pathlib import Path
+from typing import overload
 
 from .exceptions import URDFGenerationError, URDFValidationError
 from .params import HandParameters
@@ -42,11 +43,13 @@ def template_digest() -> str:
     return h.hexdigest()
 
 
-def generate_urdf(params: HandParameters | None = None) -> str:
+def generate_urdf(params: HandParameters | None = None, *, thumb: bool = True, fingers: bool = True) -> str:
     """Expand the hand template for ``params``.
 
     Args:
         params: The hand; the reference design when None.
+        thumb: Include the thumb chain.
+        fingers: Include the four finger chains.
 
     Returns:
         The URDF XML text.
@@ -58,7 +61,7 @@ def generate_urdf(params: HandParameters | None = None) -> str:
     import xacro
 
     params = HandParameters() if params is None else params
-    mappings = params.xacro_arguments()
+    mappings = params.xacro_arguments(thumb=thumb, fingers=fingers)
     with _XACRO_LOCK:
         cwd = os.getcwd()
         try:
@@ -68,6 +71,67 @@ def generate_urdf(params: HandParameters | None = None) -> str:
         finally:
             os.chdir(cwd)
     return doc.toprettyxml(indent="  ")
+
+
+def urdf_arguments_digest(params: HandParameters, *, thumb: bool = True, fingers: bool = True) -> str:
+    """sha256 of everything the generated URDF depends on: templates, xacro arguments, xacro version."""
+    import hashlib
+    import json
+    from importlib.metadata import version
+
+    payload = {
+        "templates": template_digest(),
+        "arguments": params.xacro_arguments(thumb=thumb, fingers=fingers),
+        "xacro": version("xacro"),
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+@overload
+def cached_urdf(
+    params: HandParameters, directory: str | os.PathLike[str] | None, *, thumb: bool = ..., fingers: bool = ...
+) -> str: ...
+@overload
+def cached_urdf(
+    params: HandParameters,
+    directory: str | os.PathLike[str] | None,
+    *,
+    generate: bool,
+    thumb: bool = ...,
+    fingers: bool = ...,
+) -> str | None: ...
+
+
+def cached_urdf(
+    params: HandParameters,
+    directory: str | os.PathLike[str] | None,
+    *,
+    generate: bool = True,
+    thumb: bool = True,
+    fingers: bool = True,
+) -> str | None:
+    """:func:`generate_urdf`, cached under ``directory`` by :func:`urdf_arguments_digest`.
+
+    Entries are written atomically; an unreadable entry is regenerated. With
+    ``generate=False``, a URDF that is not cached yet gives None.
+    """
+    if directory is None:
+        return generate_urdf(params, thumb=thumb, fingers=fingers) if generate else None
+    from ._io import atomic_write_text
+
+    path = Path(directory) / f"{urdf_arguments_digest(params, thumb=thumb, fingers=fingers)}.urdf"
+    try:
+        text = path.read_text(encoding="utf-8")
+        if text.rstrip().endswith("</robot>"):
+            return text
+    except (OSError, UnicodeDecodeError):
+        pass
+    if not generate:
+        return None
+    text = generate_urdf(params, thumb=thumb, fingers=fingers)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, text)
+    return text
 
 
 def validate_urdf(text: str) -> None:

@@ -11,6 +11,10 @@
 <robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="hand_design">
   <xacro:include filename="dh_macros.xacro"/>
 
+  <!-- Which chains to emit: a study evaluating only the thumb (or only the
+       fingers) of a design builds the smaller URDF. -->
+  <xacro:arg name="with_thumb" default="true"/>
+  <xacro:arg name="with_fingers" default="true"/>
   <xacro:arg name="link_radius" default="0.018"/>
   <xacro:arg name="joint_radius" default="0.026"/>
   <xacro:arg name="palm_thickness" default="0.06"/>
@@ -74,6 +78,7 @@
     </visual>
   </link>
 
+  <xacro:if value="$(arg with_thumb)">
   <xacro:hd_thumb parent="hand_base"
       a0="${float('$(arg thumb_a0)')}" a1="${float('$(arg thumb_a1)')}"
       metacarpal="${float('$(arg thumb_metacarpal)')}"
@@ -84,6 +89,7 @@
       q4_lower="$(arg thumb_q4_lower)" q4_upper="$(arg thumb_q4_upper)"
       q5_lower="$(arg thumb_q5_lower)" q5_upper="$(arg thumb_q5_upper)"
       radius="${r_link}" sphere_radius="${r_joint}"/>
+  </xacro:if>
 
   <xacro:macro name="hd_named_finger" params="name">
     <xacro:hd_finger name="${name}" parent="hand_base" d="${fd}"
@@ -97,8 +103,10 @@
         q5_lower="$(arg finger_q5_lower)" q5_upper="$(arg finger_q5_upper)"
         radius="${r_link}" sphere_radius="${r_joint}"/>
   </xacro:macro>
-  <xacro:hd_named_finger name="index"/>
-  <xacro:hd_named_finger name="middle"/>
-  <xacro:hd_named_finger name="ring"/>
-  <xacro:hd_named_finger name="little"/>
+  <xacro:if value="$(arg with_fingers)">
+    <xacro:hd_named_finger name="index"/>
+    <xacro:hd_named_finger name="middle"/>
+    <xacro:hd_named_finger name="ring"/>
+    <xacro:hd_named_finger name="little"/>
+  </xacro:if>
 </robot>

@@ -1,0 +1,189 @@
+"""On-disk cache of per-design chain metrics.
+
+An entry holds every :class:`~hand_design.metrics.ChainMetrics` of one chain
+design (the thumb, or the four fingers of a finger design). Its key is the
+sha256 of everything the result depends on: the URDF text, the chains, the grid
+(joint step, sensitivity hold), voxel size and eps, the engine settings and the
+package version. Entries are written atomically, and each ends with the sha256
+of its own bytes, so a truncated or corrupted entry is detected, reported and
+recomputed, never trusted.
+
+File layout: ``MAGIC``, 8-byte little-endian header length, JSON header, the
+int64 voxel keys of each chain in order, 32-byte sha256 of all that precedes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import struct
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .._io import atomic_write_bytes
+from ..metrics import ChainMetrics
+from ..voxels import VoxelSet
+
+log = logging.getLogger("hand_design.cache")
+
+MAGIC = b"HDCACHE1\n"
+FORMAT = 1
+
+
+def content_key(payload: dict) -> str:
+    """sha256 of a JSON payload with sorted keys (floats as repr)."""
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def encode(key: str, chains: Sequence[ChainMetrics]) -> bytes:
+    """Serialise chain metrics to entry bytes."""
+    header = {
+        "format": FORMAT,
+        "key": key,
+        "chains": [
+            {
+                "chain": m.chain,
+                "lengths": list(m.lengths),
+                "joint_step": m.joint_step,
+                "n_configurations": m.n_configurations,
+                "manipulability": m.manipulability,
+                "sensitivity": m.sensitivity,
+                "voxel_size": m.voxel_size,
+                "n_keys": m.voxels.count,
+            }
+            for m in chains
+        ],
+    }
+    head = json.dumps(header, sort_keys=True).encode()
+    body = b"".join(np.ascontiguousarray(m.voxels.keys, dtype="<i8").tobytes() for m in chains)
+    data = MAGIC + struct.pack("<Q", len(head)) + head + body
+    return data + hashlib.sha256(data).digest()
+
+
+def decode(data: bytes, key: str) -> tuple[ChainMetrics, ...]:
+    """Parse entry bytes; raise ValueError when anything is off."""
+    if len(data) < len(MAGIC) + 8 + 32 or not data.startswith(MAGIC):
+        raise ValueError("not a cache entry (bad magic or too short)")
+    payload, digest = data[:-32], data[-32:]
+    if hashlib.sha256(payload).digest() != digest:
+        raise ValueError("checksum mismatch (truncated or corrupted)")
+    (n,) = struct.unpack_from("<Q", payload, len(MAGIC))
+    start = len(MAGIC) + 8
+    header = json.loads(payload[start : start + n])
+    if header.get("format") != FORMAT or header.get("key") != key:
+        raise ValueError("entry is for another key or format")
+    body = payload[start + n :]
+    keys = np.frombuffer(body, dtype="<i8").astype(np.int64)
+    out = []
+    offset = 0
+    for c in header["chains"]:
+        k = keys[offset : offset + c["n_keys"]]
+        offset += c["n_keys"]
+        out.append(
+            ChainMetrics(
+                chain=c["chain"],
+                lengths=tuple(c["lengths"]),
+                joint_step=c["joint_step"],
+                n_configurations=c["n_configurations"],
+                manipulability=c["manipulability"],
+                sensitivity=c["sensitivity"],
+                voxels=VoxelSet(k, c["voxel_size"]),
+            )
+        )
+    if offset != len(keys):
+        raise ValueError("voxel key count does not match the header")
+    return tuple(out)
+
+
+class DesignCache:
+    """Directory of cache entries; ``None`` disables caching.
+
+    Attributes:
+        directory: The cache root (entries under ``designs/``, URDFs under ``urdf/``).
+        corrupt: Number of corrupt entries found (and discarded) so far.
+
+    """
+
+    def __init__(self, directory: str | os.PathLike[str] | None) -> None:
+        self.directory = None if directory is None else Path(directory)
+        self.corrupt = 0
+
+    @property
+    def urdf_dir(self) -> Path | None:
+        """Where generated URDFs are cached."""
+        return None if self.directory is None else self.directory / "urdf"
+
+    def _path(self, key: str) -> Path:
+        assert self.directory is not None
+        return self.directory / "designs" / key[:2] / f"{key}.hdc"
+
+    def load(self, key: str) -> tuple[ChainMetrics, ...] | None:
+        """The entry for ``key``, or None when missing or corrupt (then reported and removed)."""
+        if self.directory is None:
+            return None
+        path = self._path(key)
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            return None
+        except OSError as exc:
+            log.warning("cache entry %s unreadable (%s); recomputing", path, exc)
+            self.corrupt += 1
+            return None
+        try:
+            return decode(data, key)
+        except (ValueError, KeyError, TypeError, json.JSONDecodeError, struct.error) as exc:
+            log.warning("cache entry %s is corrupt (%s); recomputing", path, exc)
+            self.corrupt += 1
+            try:
+                path.unlink()
+            except OSError:
+                pass
+            return None
+
+    def store(self, key: str, chains: Sequence[ChainMetrics]) -> None:
+        """Write the entry for ``key`` atomically."""
+        if self.directory is None:
+            return
+        path = self._path(key)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(path, encode(key, chains))
+
+    # ------------------------------------------------------------------ small JSON entries
+    def _json_path(self, key: str) -> Path:
+        assert self.directory is not None
+        return self.directory / "small" / f"{key}.json"
+
+    def load_json(self, key: str):  # type: ignore[no-untyped-def]
+        """A small JSON entry, or None when missing or corrupt (then reported)."""
+        if self.directory is None:
+            return None
+        path = self._json_path(key)
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            body = json.dumps(doc["value"], sort_keys=True)
+            if doc["key"] != key or doc["sha256"] != hashlib.sha256(body.encode()).hexdigest():
+                raise ValueError("checksum mismatch")
+            return doc["value"]
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            log.warning("cache entry %s is corrupt (%s); recomputing", path, exc)
+            self.corrupt += 1
+            return None
+
+    def store_json(self, key: str, value: object) -> None:
+        """Write a small JSON entry atomically."""
+        if self.directory is None:
+            return
+        from .._io import atomic_write_text
+
+        body = json.dumps(value, sort_keys=True)
+        path = self._json_path(key)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        doc = {"key": key, "sha256": hashlib.sha256(body.encode()).hexdigest(), "value": value}
+        atomic_write_text(path, json.dumps(doc, sort_keys=True))

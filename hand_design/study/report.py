@@ -1,0 +1,348 @@
+"""Study outputs: designs.csv, pairs.csv, summary.json, urdf/case_<N>.urdf, report.md, resolution tables.
+
+Every file is written atomically (temporary file, then rename), and every
+number is written as Python's shortest round-trip repr, so a rerun gives
+byte-identical tables.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from .._io import atomic_write_text
+from ..params import FINGER_NAMES
+from ..urdf import generate_urdf
+from .run import StudyResult
+from .tables import TERMS
+
+
+def _num(x: float) -> str:
+    return "" if (isinstance(x, float) and math.isnan(x)) else repr(float(x))
+
+
+def _lengths(d: tuple[float, ...]) -> str:
+    return "/".join(f"{x:.2f}" for x in d)
+
+
+def _deg(rad: float) -> float:
+    return float(f"{math.degrees(rad):.12g}")
+
+
+def _case_id(name: str) -> int | str:
+    return int(name) if name.isdigit() else name
+
+
+def _csv(rows: list[list[object]]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(rows)
+    return buf.getvalue()
+
+
+def designs_csv(result: StudyResult) -> str:
+    """One row per chain design: every metric."""
+    design = result.config.design_space()
+    norm = result.config.normalisation_space()
+    header = [
+        "kind", "chain", "design", "length_1", "length_2", "length_3", "in_design_set",
+        "in_normalisation_set", "configurations", "manipulability", "voxels", "volume", "sensitivity",
+    ]  # fmt: skip
+    rows: list[list[object]] = [header]
+    sets = {"thumb": (set(design.thumb), set(norm.thumb)), "finger": (set(design.finger), set(norm.finger))}
+    for i, m in enumerate(result.thumb):
+        d = result.thumb_designs[i]
+        rows.append(_design_row("thumb", "thumb", f"T{i:03d}", d, sets["thumb"], m))
+    for j, fd in enumerate(result.fingers):
+        d = result.finger_designs[j]
+        for name in FINGER_NAMES:
+            rows.append(_design_row("finger", name, f"F{j:03d}", d, sets["finger"], fd[name]))
+    return _csv(rows)
+
+
+def _design_row(kind, chain, ident, d, sets, m) -> list[object]:  # type: ignore[no-untyped-def]
+    return [
+        kind, chain, ident, *(_num(x) for x in d), int(d in sets[0]), int(d in sets[1]), m.n_configurations,
+        _num(m.manipulability), m.voxels.count, _num(m.volume), _num(m.sensitivity),
+    ]  # fmt: skip
+
+
+def pairs_csv(result: StudyResult) -> str:
+    """Every evaluated pair: terms, feasibility, the objective of every case."""
+    t = result.pairs
+    cases = [c.name for c in result.config.cases]
+    header = [
+        "thumb_design", "finger_design", "thumb", "finger", "in_design_set", "in_normalisation_set", "feasible",
+        *(f"overlap_{f}" for f in FINGER_NAMES), *TERMS, *(f"f_case_{c}" for c in cases),
+    ]  # fmt: skip
+    rows: list[list[object]] = [header]
+    drows, dcols = set(result.design_rows), set(result.design_cols)
+    nrows, ncols = set(result.norm_rows), set(result.norm_cols)
+    terms = [t.term(n) for n in TERMS]
+    ovr = [t.overlaps[f] for f in FINGER_NAMES]
+    objs = [result.objectives[c] for c in cases]
+    for i, td in enumerate(t.thumb):
+        for j, fd in enumerate(t.finger):
+            rows.append(
+                [
+                    f"T{i:03d}",
+                    f"F{j:03d}",
+                    _lengths(td),
+                    _lengths(fd),
+                    int(i in drows and j in dcols),
+                    int(i in nrows and j in ncols),
+                    int(t.feasible[i, j]),
+                    *(_num(o[i, j]) for o in ovr),
+                    *(_num(z[i, j]) for z in terms),
+                    *(_num(f[i, j]) for f in objs),
+                ]  # fmt: skip
+            )
+    return _csv(rows)
+
+
+def summary(result: StudyResult) -> dict:
+    """The summary document (see README)."""
+    cfg = result.config
+    design, norm = cfg.design_space(), cfg.normalisation_space()
+    dt = result.design_pairs
+    n = result.normalisation
+    m = cfg.metrics
+    out: dict = {
+        "package": {"name": "hand_design", "version": __version__},
+        "design_counts": {
+            "design": design.counts,
+            "normalisation": norm.counts,
+            "feasible_pairs": {"design": int(dt.feasible.sum()), "normalisation": n.feasible_pairs},
+        },
+        "normalisation": {"z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s, "max_z2w": n.max_z2w, "max_z2o": n.max_z2o},
+        "cases": {},
+        "groups": [[_case_id(c) for c in g] for g in result.groups],
+        "settings": {
+            "thumb_step_deg": _deg(m.thumb_step),
+            "finger_step_deg": _deg(m.finger_step),
+            "voxel_size": m.voxel_size,
+            "voxel_eps": m.eps,
+            "sensitivity_hold_deg": _deg(m.sensitivity_hold),
+            "first_joint_invariance": m.first_joint_invariance,
+            "engine": m.engine,
+            "length_step": cfg.length_step,
+            "minimum": cfg.minimum,
+            "tie_tolerance": cfg.tie_tolerance,
+            "package_version": __version__,
+        },
+    }
+    first = cfg.cases[0].name
+    for c in cfg.cases:
+        opt = result.optima[c.name]
+        out["cases"][c.name] = {
+            "weights": list(c.weights),
+            "thumb": list(opt.thumb),
+            "finger": list(opt.finger),
+            "objective": opt.objective,
+            "terms": dict(opt.terms),
+            f"vs_case_{first}_percent": dict(result.vs_case1[c.name]),
+            "ties": opt.ties,
+            "urdf": f"urdf/case_{c.name}.urdf",
+        }
+    if result.resolution is not None:
+        out["resolution"] = {
+            "rows": [
+                {
+                    "chain": r.chain,
+                    "voxel_size": r.voxel_size,
+                    "joint_step_deg": _deg(r.joint_step),
+                    "voxels": r.voxels,
+                    "volume": r.volume,
+                }
+                for r in result.resolution.rows
+            ],  # fmt: skip
+            "chosen": [
+                {
+                    "chain": ch.chain,
+                    "voxel_size": ch.voxel_size,
+                    "joint_step_deg": _deg(ch.joint_step),
+                    "converged": ch.converged,
+                    "relative_change": None if math.isnan(ch.change) else ch.change,
+                }
+                for ch in result.resolution.choices
+            ],  # fmt: skip
+            "tolerance": cfg.resolution.tolerance,
+        }
+    return out
+
+
+def resolution_csv(result: StudyResult) -> str:
+    """The resolution table: one row per chain, voxel size and joint step, the chosen ones marked."""
+    assert result.resolution is not None
+    chosen = {(c.chain, c.voxel_size): c.joint_step for c in result.resolution.choices}
+    rows: list[list[object]] = [["chain", "voxel_size", "joint_step_deg", "voxels", "volume", "chosen"]]
+    for r in result.resolution.rows:
+        rows.append(
+            [
+                r.chain,
+                _num(r.voxel_size),
+                _num(_deg(r.joint_step)),
+                r.voxels,
+                _num(r.volume),
+                int(chosen[(r.chain, r.voxel_size)] == r.joint_step),
+            ]  # fmt: skip
+        )
+    return _csv(rows)
+
+
+def _ratios(d: tuple[float, ...]) -> str:
+    total = sum(d)
+    return ":".join(f"{100 * x / total:.0f}" for x in d)
+
+
+def report_md(result: StudyResult, figures: dict[str, str] | None = None) -> str:
+    """A human-readable report of the study."""
+    cfg = result.config
+    s = summary(result)
+    lines = ["# hand_design study report", ""]
+    st = s["settings"]
+    lines += [
+        f"hand_design {__version__}. Joint steps: thumb {st['thumb_step_deg']:g}°, fingers "
+        f"{st['finger_step_deg']:g}°; voxel size {st['voxel_size']:g} (fraction of hand length), "
+        f"eps {st['voxel_eps']:g}; engine {st['engine']}.",
+        "",
+        "## Design sets",
+        "",
+        "| set | thumb designs | finger designs | pairs | feasible pairs |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    dc = s["design_counts"]
+    for label in ("design", "normalisation"):
+        c = dc[label]
+        lines.append(f"| {label} | {c['thumb']} | {c['finger']} | {c['pairs']} | {dc['feasible_pairs'][label]} |")
+    n = s["normalisation"]
+    lines += [
+        "",
+        "## Normalisation values",
+        "",
+        "Over the feasible pairs of the normalisation set (all four overlaps non-zero):",
+        "",
+        "| value | definition | |",
+        "|---|---|---:|",
+        f"| z_m | max z1 | {n['z_m']:.6g} |",
+        f"| z_w | max z2w + max z2o | {n['z_w']:.6g} |",
+        f"| | max z2w | {n['max_z2w']:.6g} |",
+        f"| | max z2o | {n['max_z2o']:.6g} |",
+        f"| z_s | max z3 | {n['z_s']:.6g} |",
+        "",
+        "## Optimum of each case",
+        "",
+        "Objective f = c1·z1/z_m + c2·z2/z_w − c3·z3/z_s over the feasible design-set pairs. Lengths are "
+        "thumb metacarpal/proximal/distal and finger proximal/middle/distal; ratios are percent of the "
+        "chain length.",
+        "",
+        "| case | c1, c2, c3 | thumb | thumb ratio | finger | finger ratio | f | z1 | z2w | z2o | z3 |",
+        "|---|---|---|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for c in cfg.cases:
+        o = s["cases"][c.name]
+        t = o["terms"]
+        w = ", ".join(f"{x:g}" for x in o["weights"])
+        lines.append(
+            f"| {c.name} | {w} | {_lengths(tuple(o['thumb']))} | {_ratios(tuple(o['thumb']))} | "
+            f"{_lengths(tuple(o['finger']))} | {_ratios(tuple(o['finger']))} | {o['objective']:.4f} | "
+            f"{t['z1']:.5f} | {t['z2w']:.4f} | {t['z2o']:.5f} | {t['z3']:.3f} |"
+        )
+    first = cfg.cases[0].name
+    lines += ["", f"Change of each term from the case-{first} optimum, percent:", ""]
+    lines += ["| case | " + " | ".join(TERMS) + " |", "|---|" + "---:|" * len(TERMS)]
+    for c in cfg.cases:
+        p = result.vs_case1[c.name]
+        lines.append(f"| {c.name} | " + " | ".join(f"{p[t]:+.1f}" for t in TERMS) + " |")
+    lines += ["", "## Groups", "", "Cases whose optima coincide:", ""]
+    for g in result.groups:
+        o = result.optima[g[0]]
+        lines.append(f"- cases {', '.join(g)}: thumb {_lengths(o.thumb)}, finger {_lengths(o.finger)}")
+    ties = [c.name for c in cfg.cases if result.optima[c.name].ties > 1]
+    if ties:
+        lines += ["", f"Cases with tied optima (broken by design order): {', '.join(ties)}."]
+    if result.resolution is not None:
+        lines += _resolution_md(result)
+    if figures:
+        lines += ["", "## Figures", ""]
+        for title, path in figures.items():
+            lines += [f"### {title}", "", f"![{title}]({path})", ""]
+    lines += [
+        "",
+        "## Files",
+        "",
+        "`designs.csv` (per chain design), `pairs.csv` (per pair, with the objective of every case), "
+        "`summary.json`, `urdf/case_<N>.urdf` (each case's optimum)"
+        + (", `resolution.csv`" if result.resolution is not None else "")
+        + ".",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _resolution_md(result: StudyResult) -> list[str]:
+    res = result.resolution
+    assert res is not None
+    cfg = result.config.resolution
+    steps = sorted({r.joint_step for r in res.rows}, reverse=True)
+    lines = [
+        "",
+        "## Resolution study",
+        "",
+        f"Workspace volume of the reference design (thumb {_lengths(cfg.thumb)}, finger {_lengths(cfg.finger)}). "
+        f"**Bold**: the coarsest step whose volume is within {100 * cfg.tolerance:g}% of the next finer step's.",
+        "",
+        "| chain | voxel | " + " | ".join(f"{_deg(s):g}°" for s in steps) + " | chosen |",
+        "|---|---|" + "---:|" * len(steps) + "---|",
+    ]
+    for ch in ("thumb", "index"):
+        for size in cfg.voxel_sizes:
+            c = res.choice(ch, size)
+            cells = []
+            for s in steps:
+                v = res.volume(ch, size, s)
+                txt = f"{v:.5g}"
+                cells.append(f"**{txt}**" if s == c.joint_step and c.converged else txt)
+            chosen = f"{_deg(c.joint_step):g}°" if c.converged else f"none ({_deg(c.joint_step):g}° finest)"
+            lines.append(f"| {ch} | {size:g} | " + " | ".join(cells) + f" | {chosen} |")
+    m = result.config.metrics
+    lines += [
+        "",
+        f"The study runs at thumb {_deg(m.thumb_step):g}°, fingers {_deg(m.finger_step):g}°, voxel "
+        f"{m.voxel_size:g}; the procedure above picks thumb {_deg(res.choice('thumb', m.voxel_size).joint_step):g}° "
+        f"and index {_deg(res.choice('index', m.voxel_size).joint_step):g}° at that voxel size."
+        if m.voxel_size in cfg.voxel_sizes
+        else "",
+    ]
+    return lines
+
+
+def write_outputs(result: StudyResult, output: str | Path, *, figures: dict[str, str] | None = None) -> list[Path]:
+    """Write every output file under ``output``; return their paths."""
+    out = Path(output)
+    (out / "urdf").mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def put(name: str, text: str) -> None:
+        atomic_write_text(out / name, text)
+        written.append(out / name)
+
+    put("designs.csv", designs_csv(result))
+    put("pairs.csv", pairs_csv(result))
+    put("summary.json", json.dumps(summary(result), indent=2) + "\n")
+    if result.resolution is not None:
+        put("resolution.csv", resolution_csv(result))
+    for c in result.config.cases:
+        opt = result.optima[c.name]
+        params = result.config.hand.with_lengths(thumb=opt.thumb, finger=opt.finger)
+        put(f"urdf/case_{c.name}.urdf", generate_urdf(params))
+    put("report.md", report_md(result, figures))
+    return written
+
+
+__all__ = ["designs_csv", "np", "pairs_csv", "report_md", "resolution_csv", "summary", "write_outputs"]

@@ -1,0 +1,177 @@
+"""The whole study: sweep both design sets, build the pair tables, normalise, search every case."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..metrics import ChainMetrics
+from ..params import FINGER_NAMES
+from .cache import DesignCache
+from .config import StudyConfig
+from .resolution import ResolutionStudy, resolution_study
+from .sweep import DesignJob, SweepStats, sweep
+from .tables import (
+    ChainTable,
+    Normalisation,
+    Optimum,
+    PairTable,
+    groups,
+    normalisation,
+    objective,
+    pair_table,
+    percent_change,
+    search,
+)
+
+log = logging.getLogger("hand_design.study")
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """Everything the study computed.
+
+    Attributes:
+        config: The configuration.
+        thumb_designs: Every thumb design evaluated (normalisation set, then design-set extras).
+        finger_designs: Every finger design evaluated.
+        thumb: Thumb metrics per thumb design.
+        fingers: ``{finger: metrics}`` per finger design.
+        design_rows: Rows of the design set's thumb designs in ``thumb_designs``.
+        design_cols: Columns of the design set's finger designs in ``finger_designs``.
+        norm_rows: Rows of the normalisation set's thumb designs.
+        norm_cols: Columns of the normalisation set's finger designs.
+        pairs: Terms of every evaluated pair.
+        normalisation: ``z_m``, ``z_w``, ``z_s``.
+        objectives: ``{case: f}`` over every evaluated pair (NaN where infeasible).
+        optima: ``{case: Optimum}`` over the design set (indices into the design set).
+        groups: Cases sharing an optimum.
+        vs_case1: ``{case: {term: percent change from the first case's optimum}}``.
+        resolution: The resolution study, when run.
+        stats: The sweep's statistics.
+
+    """
+
+    config: StudyConfig
+    thumb_designs: tuple[tuple[float, ...], ...]
+    finger_designs: tuple[tuple[float, ...], ...]
+    thumb: tuple[ChainMetrics, ...]
+    fingers: tuple[Mapping[str, ChainMetrics], ...]
+    design_rows: tuple[int, ...]
+    design_cols: tuple[int, ...]
+    norm_rows: tuple[int, ...]
+    norm_cols: tuple[int, ...]
+    pairs: PairTable
+    normalisation: Normalisation
+    objectives: Mapping[str, np.ndarray]
+    optima: Mapping[str, Optimum]
+    groups: list[list[str]]
+    vs_case1: Mapping[str, Mapping[str, float]]
+    resolution: ResolutionStudy | None = None
+    stats: SweepStats = field(default_factory=SweepStats)
+
+    @property
+    def design_pairs(self) -> PairTable:
+        """Terms of the design set's pairs."""
+        return self.pairs.subset(self.design_rows, self.design_cols)
+
+    def chain_table(self, chain: str) -> ChainTable:
+        """Per-design metrics of one chain."""
+        if chain == "thumb":
+            return ChainTable.from_metrics("thumb", self.thumb_designs, self.thumb)
+        return ChainTable.from_metrics(chain, self.finger_designs, [f[chain] for f in self.fingers])
+
+
+def _union(first: tuple, second: tuple) -> tuple:
+    seen = dict.fromkeys(first)
+    for d in second:
+        seen.setdefault(d)
+    return tuple(seen)
+
+
+def run_study(
+    config: StudyConfig,
+    *,
+    cache: DesignCache | None = None,
+    executor: str | None = None,
+    workers: int | None = None,
+    quiet: bool = False,
+    with_resolution: bool = False,
+) -> StudyResult:
+    """Run the study of ``config``.
+
+    Per-design metrics are computed once (or taken from ``cache``) and reused
+    by the normalisation and by every case.
+    """
+    cache = cache or DesignCache(None)
+    design, norm = config.design_space(), config.normalisation_space()
+    thumbs = _union(norm.thumb, design.thumb)
+    fingers = _union(norm.finger, design.finger)
+    if not quiet:
+        log.info(
+            "design set %d x %d, normalisation set %d x %d: %d thumb and %d finger designs to evaluate",
+            len(design.thumb),
+            len(design.finger),
+            len(norm.thumb),
+            len(norm.finger),
+            len(thumbs),
+            len(fingers),
+        )
+    jobs = [DesignJob("thumb", t, config.hand, config.metrics) for t in thumbs]
+    jobs += [DesignJob("finger", f, config.hand, config.metrics) for f in fingers]
+    results, stats = sweep(jobs, cache=cache, executor=executor, workers=workers, quiet=quiet)
+    thumb_metrics = tuple(r[0] for r in results[: len(thumbs)])
+    finger_metrics = tuple(dict(zip(FINGER_NAMES, r)) for r in results[len(thumbs) :])
+
+    t0 = time.perf_counter()
+    table = pair_table(thumb_metrics, finger_metrics)
+    row = {d: i for i, d in enumerate(thumbs)}
+    col = {d: j for j, d in enumerate(fingers)}
+    norm_rows = tuple(row[d] for d in norm.thumb)
+    norm_cols = tuple(col[d] for d in norm.finger)
+    design_rows = tuple(row[d] for d in design.thumb)
+    design_cols = tuple(col[d] for d in design.finger)
+    norm_values = normalisation(table.subset(norm_rows, norm_cols))
+    design_table = table.subset(design_rows, design_cols)
+    objectives = {c.name: objective(table, norm_values, c.weights) for c in config.cases}
+    ix = np.ix_(np.asarray(design_rows, dtype=np.intp), np.asarray(design_cols, dtype=np.intp))
+    optima = {c.name: search(design_table, objectives[c.name][ix], config.tie_tolerance) for c in config.cases}
+    base = optima[config.cases[0].name].terms
+    vs_case1 = {name: percent_change(opt.terms, base) for name, opt in optima.items()}
+    if not quiet:
+        log.info(
+            "pairs: %d terms, %d feasible normalisation pairs, %d cases searched in %.1f s",
+            table.z1.size,
+            norm_values.feasible_pairs,
+            len(optima),
+            time.perf_counter() - t0,
+        )
+    res = None
+    if with_resolution:
+        t1 = time.perf_counter()
+        res = resolution_study(config, cache=cache)
+        if not quiet:
+            log.info("resolution study: %d rows in %.1f s", len(res.rows), time.perf_counter() - t1)
+    return StudyResult(
+        config=config,
+        thumb_designs=thumbs,
+        finger_designs=fingers,
+        thumb=thumb_metrics,
+        fingers=finger_metrics,
+        design_rows=design_rows,
+        design_cols=design_cols,
+        norm_rows=norm_rows,
+        norm_cols=norm_cols,
+        pairs=table,
+        normalisation=norm_values,
+        objectives=objectives,
+        optima=optima,
+        groups=groups(optima),
+        vs_case1=vs_case1,
+        resolution=res,
+        stats=stats,
+    )
