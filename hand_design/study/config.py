@@ -294,7 +294,7 @@ class StudyConfig:
             for i, rng in enumerate(chain_ranges):
                 _build(
                     f"sampling.{step_key}",
-                    lambda r=rng, i=i: sample_count(r.lower, r.upper, step, joint=f"{key} joint {i + 1}"),
+                    lambda r=rng, i=i, st=step, k=key: sample_count(r.lower, r.upper, st, joint=f"{k} joint {i + 1}"),
                 )
         metrics = _build(
             "sampling",

@@ -50,10 +50,21 @@ def designs_csv(result: StudyResult) -> str:
     design = result.config.design_space()
     norm = result.config.normalisation_space()
     header = [
-        "kind", "chain", "design", "length_1", "length_2", "length_3", "in_design_set",
-        "in_normalisation_set", "configurations", "manipulability", "voxels", "volume", "sensitivity",
-    ]  # fmt: skip
-    rows: list[list[object]] = [header]
+        "kind",
+        "chain",
+        "design",
+        "length_1",
+        "length_2",
+        "length_3",
+        "in_design_set",
+        "in_normalisation_set",
+        "configurations",
+        "manipulability",
+        "voxels",
+        "volume",
+        "sensitivity",
+    ]
+    rows: list[list[object]] = [list(header)]
     sets = {"thumb": (set(design.thumb), set(norm.thumb)), "finger": (set(design.finger), set(norm.finger))}
     for i, m in enumerate(result.thumb):
         d = result.thumb_designs[i]
@@ -67,9 +78,18 @@ def designs_csv(result: StudyResult) -> str:
 
 def _design_row(kind, chain, ident, d, sets, m) -> list[object]:  # type: ignore[no-untyped-def]
     return [
-        kind, chain, ident, *(_num(x) for x in d), int(d in sets[0]), int(d in sets[1]), m.n_configurations,
-        _num(m.manipulability), m.voxels.count, _num(m.volume), _num(m.sensitivity),
-    ]  # fmt: skip
+        kind,
+        chain,
+        ident,
+        *(_num(x) for x in d),
+        int(d in sets[0]),
+        int(d in sets[1]),
+        m.n_configurations,
+        _num(m.manipulability),
+        m.voxels.count,
+        _num(m.volume),
+        _num(m.sensitivity),
+    ]
 
 
 def pairs_csv(result: StudyResult) -> str:
@@ -77,10 +97,18 @@ def pairs_csv(result: StudyResult) -> str:
     t = result.pairs
     cases = [c.name for c in result.config.cases]
     header = [
-        "thumb_design", "finger_design", "thumb", "finger", "in_design_set", "in_normalisation_set", "feasible",
-        *(f"overlap_{f}" for f in FINGER_NAMES), *TERMS, *(f"f_case_{c}" for c in cases),
-    ]  # fmt: skip
-    rows: list[list[object]] = [header]
+        "thumb_design",
+        "finger_design",
+        "thumb",
+        "finger",
+        "in_design_set",
+        "in_normalisation_set",
+        "feasible",
+        *(f"overlap_{f}" for f in FINGER_NAMES),
+        *TERMS,
+        *(f"f_case_{c}" for c in cases),
+    ]
+    rows: list[list[object]] = [list(header)]
     drows, dcols = set(result.design_rows), set(result.design_cols)
     nrows, ncols = set(result.norm_rows), set(result.norm_cols)
     terms = [t.term(n) for n in TERMS]
@@ -100,7 +128,7 @@ def pairs_csv(result: StudyResult) -> str:
                     *(_num(o[i, j]) for o in ovr),
                     *(_num(z[i, j]) for z in terms),
                     *(_num(f[i, j]) for f in objs),
-                ]  # fmt: skip
+                ]
             )
     return _csv(rows)
 
@@ -160,7 +188,7 @@ def summary(result: StudyResult) -> dict:
                     "volume": r.volume,
                 }
                 for r in result.resolution.rows
-            ],  # fmt: skip
+            ],
             "chosen": [
                 {
                     "chain": ch.chain,
@@ -170,7 +198,7 @@ def summary(result: StudyResult) -> dict:
                     "relative_change": None if math.isnan(ch.change) else ch.change,
                 }
                 for ch in result.resolution.choices
-            ],  # fmt: skip
+            ],
             "tolerance": cfg.resolution.tolerance,
         }
     return out
@@ -190,7 +218,7 @@ def resolution_csv(result: StudyResult) -> str:
                 r.voxels,
                 _num(r.volume),
                 int(chosen[(r.chain, r.voxel_size)] == r.joint_step),
-            ]  # fmt: skip
+            ]
         )
     return _csv(rows)
 

@@ -9,6 +9,7 @@ not converged.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -80,7 +81,7 @@ def choose_steps(volumes: dict[float, float], tolerance: float) -> tuple[float, 
 
     """
     steps = sorted(volumes, reverse=True)
-    for coarse, fine in zip(steps, steps[1:]):
+    for coarse, fine in itertools.pairwise(steps):
         change = abs(volumes[coarse] - volumes[fine]) / volumes[fine] if volumes[fine] else math.inf
         if change <= tolerance:
             return coarse, True, change
