@@ -167,6 +167,163 @@ def _add_metric_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _setup_logging(quiet: bool) -> None:
+    import logging
+
+    logger = logging.getLogger("hand_design")
+    if not logger.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter(f"{PROG}: %(message)s"))
+        logger.addHandler(handler)
+    logger.setLevel(logging.WARNING if quiet else logging.INFO)
+    logger.propagate = False
+
+
+def _load_config(args: argparse.Namespace):
+    from .study.config import StudyConfig
+
+    config = StudyConfig() if args.config is None else StudyConfig.from_file(args.config)
+    weights: list[tuple[float, float, float]] = []
+    for w in getattr(args, "weights", None) or []:
+        from .exceptions import InvalidWeightsError
+
+        if len(w) != 3:
+            raise InvalidWeightsError("--weights", w)
+        try:
+            c1, c2, c3 = (float(x) for x in w)
+            weights.append((c1, c2, c3))
+        except ValueError:
+            raise InvalidWeightsError("--weights", w) from None
+    return config.with_weights(*weights) if weights else config
+
+
+def _cache_for(args: argparse.Namespace, output):
+    from .study.sweep import cache_root
+
+    return cache_root(output, args.cache_dir, not args.no_cache)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from .study.report import write_outputs
+    from .study.run import run_study
+
+    config = _load_config(args)
+    if args.print_config:
+        sys.stdout.write(config.to_toml())
+        return 0
+    _setup_logging(args.quiet)
+    out = Path(args.output)
+    _check_output_dir(out)
+    t0 = time.perf_counter()
+    result = run_study(
+        config,
+        cache=_cache_for(args, out),
+        executor=args.executor,
+        workers=args.workers,
+        quiet=args.quiet,
+        with_resolution=args.resolution,
+    )
+    extra = _EXTRA_OUTPUTS[0](result, out, quiet=args.quiet) if _EXTRA_OUTPUTS else None
+    written = write_outputs(result, out, figures=extra)
+    if not args.quiet:
+        import logging
+
+        logging.getLogger("hand_design").info(
+            "wrote %d files to %s in %.1f s (%d designs computed, %d from cache)",
+            len(written),
+            out,
+            time.perf_counter() - t0,
+            result.stats.computed,
+            result.stats.cached,
+        )
+    return 0
+
+
+def _check_output_dir(out) -> None:  # type: ignore[no-untyped-def]
+    from .exceptions import OutputError
+
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"output {str(out)!r} exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from exc
+    import os
+
+    if not os.access(out, os.W_OK):
+        raise OutputError(f"output directory {str(out)!r} is not writable")
+
+
+def _cmd_resolution(args: argparse.Namespace) -> int:
+    import json
+    import math
+    from pathlib import Path
+
+    from ._io import atomic_write_text
+    from .study.resolution import resolution_study
+
+    config = _load_config(args)
+    _setup_logging(args.quiet)
+    out = None if args.output is None else Path(args.output)
+    if out is not None:
+        _check_output_dir(out)
+    cache = _cache_for(args, out) if out is not None or args.cache_dir else _cache_for(args, ".")
+    if out is None and args.cache_dir is None:
+        from .study.cache import DesignCache
+
+        cache = DesignCache(None)
+    study = resolution_study(config, cache=cache)
+    doc = {
+        "rows": [
+            {
+                "chain": r.chain,
+                "voxel_size": r.voxel_size,
+                "joint_step_deg": float(f"{math.degrees(r.joint_step):.12g}"),
+                "voxels": r.voxels,
+                "volume": r.volume,
+            }
+            for r in study.rows
+        ],
+        "chosen": [
+            {
+                "chain": c.chain,
+                "voxel_size": c.voxel_size,
+                "joint_step_deg": float(f"{math.degrees(c.joint_step):.12g}"),
+                "converged": c.converged,
+            }
+            for c in study.choices
+        ],
+        "tolerance": config.resolution.tolerance,
+    }
+    if out is not None:
+        atomic_write_text(out / "resolution.json", json.dumps(doc, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    steps = sorted({r.joint_step for r in study.rows}, reverse=True)
+    print(f"workspace volume by joint step (deg); * = chosen (within {100 * config.resolution.tolerance:g}%)")
+    print(f"{'chain':<7}{'voxel':>7}" + "".join(f"{math.degrees(s):>11.0f}" for s in steps))
+    for chain in ("thumb", "index"):
+        for size in config.resolution.voxel_sizes:
+            c = study.choice(chain, size)
+            cells = []
+            for st in steps:
+                mark = "*" if (st == c.joint_step and c.converged) else " "
+                cells.append(f"{study.volume(chain, size, st):>10.5f}{mark}")
+            print(f"{chain:<7}{size:>7g}" + "".join(cells))
+    return 0
+
+
+def _add_study_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="FILE", help="study configuration (TOML); default: the paper's study")
+    p.add_argument("--cache-dir", metavar="DIR", help="per-design cache (default: OUTPUT/cache)")
+    p.add_argument("--no-cache", action="store_true", help="do not read or write the cache")
+    p.add_argument("--quiet", action="store_true", help="no progress bars or log lines")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``hand-design``."""
     parser = argparse.ArgumentParser(
@@ -190,10 +347,55 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_evaluate)
 
+    p = sub.add_parser(
+        "reproduce",
+        help="run the paper study (or a configured one) end to end",
+        description="Run the study: evaluate both design sets, normalise, search every weight case, "
+        "and write tables, URDFs of the optima and a report.",
+    )
+    p.add_argument("-o", "--output", default="results", metavar="DIR", help="output directory (default: results)")
+    _add_study_args(p)
+    p.add_argument("--print-config", action="store_true", help="print the configuration as TOML and exit")
+    p.add_argument(
+        "--weights",
+        nargs="+",
+        action="append",
+        metavar="C",
+        help="add a weight case C1 C2 C3 (repeatable; named by the next free case number)",
+    )
+    p.add_argument("--executor", choices=("serial", "processes"), help="design sweep executor")
+    p.add_argument("--workers", type=_positive_int, metavar="N", help="worker processes (default: all cores)")
+    p.add_argument("--resolution", action="store_true", help="also run the resolution study")
+    p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser(
+        "resolution",
+        help="the resolution and voxel study of the reference design",
+        description="Tabulate the workspace volume of the thumb and the index finger by voxel size and "
+        "joint step, and mark the chosen step of each voxel size.",
+    )
+    p.add_argument("-o", "--output", metavar="DIR", help="also write resolution.json (and the cache) here")
+    _add_study_args(p)
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=_cmd_resolution)
+
     for register in _EXTRA_COMMANDS:
         register(sub)
     return parser
 
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+#: Hooks that write extra outputs (figures) and return {title: relative path}.
+_EXTRA_OUTPUTS: list[Callable] = []
 
 #: Functions that add further subcommands (filled by later modules).
 _EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []

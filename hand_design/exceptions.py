@@ -247,3 +247,7 @@ class NoFeasiblePairError(HandDesignError):
 
 class CacheError(HandDesignError):
     """A cache entry is unreadable or corrupt."""
+
+
+class ExecutorError(HandDesignError):
+    """An executor of a design sweep cannot run."""

@@ -278,7 +278,7 @@ class StudyConfig:
                 thumb_flexion=_bools("hand.flexion.thumb", flex_doc.get("thumb"), base.hand.thumb_flexion),
                 finger_flexion=_bools("hand.flexion.finger", flex_doc.get("finger"), base.hand.finger_flexion),
             )
-        except ConfigValueError:
+        except (ConfigValueError, ConfigTypeError, UnknownConfigKeyError):
             raise
         except HandDesignError as exc:
             raise ConfigValueError("hand", str(exc)) from exc

@@ -14,7 +14,7 @@ from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .config import StudyConfig
 from .resolution import ResolutionStudy, resolution_study
-from .sweep import DesignJob, SweepStats, sweep
+from .sweep import DesignJob, Progress, SweepStats, sweep
 from .tables import (
     ChainTable,
     Normalisation,
@@ -127,8 +127,11 @@ def run_study(
     thumb_metrics = tuple(r[0] for r in results[: len(thumbs)])
     finger_metrics = tuple(dict(zip(FINGER_NAMES, r)) for r in results[len(thumbs) :])
 
+    bar = Progress(len(FINGER_NAMES), "pairs", unit="finger") if not quiet else None
+    table = pair_table(thumb_metrics, finger_metrics, on_finger=None if bar is None else (lambda _f: bar.update()))
+    if bar is not None:
+        bar.close("")
     t0 = time.perf_counter()
-    table = pair_table(thumb_metrics, finger_metrics)
     row = {d: i for i, d in enumerate(thumbs)}
     col = {d: j for j, d in enumerate(fingers)}
     norm_rows = tuple(row[d] for d in norm.thumb)
@@ -153,7 +156,11 @@ def run_study(
     res = None
     if with_resolution:
         t1 = time.perf_counter()
-        res = resolution_study(config, cache=cache)
+        n_steps = 2 * len(config.resolution.joint_steps)
+        rbar = Progress(n_steps, "resolution", unit="grid") if not quiet else None
+        res = resolution_study(config, cache=cache, on_step=None if rbar is None else (lambda _c, _s: rbar.update()))
+        if rbar is not None:
+            rbar.close("")
         if not quiet:
             log.info("resolution study: %d rows in %.1f s", len(res.rows), time.perf_counter() - t1)
     return StudyResult(

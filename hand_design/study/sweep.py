@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from .. import __version__
-from ..exceptions import InvalidParameterError, UnknownChoiceError
+from ..exceptions import ExecutorError, InvalidParameterError, UnknownChoiceError
 from ..metrics import ChainMetrics, MetricSettings, evaluate_chain
 from ..model import HandModel
 from ..params import FINGER_NAMES, HandParameters
@@ -107,13 +107,13 @@ class SweepStats:
 class Progress:
     """A tqdm bar on a TTY (unless quiet), one log line per stage otherwise."""
 
-    def __init__(self, total: int, desc: str, *, quiet: bool = False) -> None:
+    def __init__(self, total: int, desc: str, *, quiet: bool = False, unit: str = "design") -> None:
         self.desc, self.total, self.quiet = desc, total, quiet
         self._bar = None
         if not quiet and sys.stderr.isatty():
             from tqdm import tqdm
 
-            self._bar = tqdm(total=total, desc=desc, unit="design", leave=False, file=sys.stderr)
+            self._bar = tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr)
         self._t0 = time.perf_counter()
 
     def update(self, n: int = 1) -> None:
@@ -122,10 +122,10 @@ class Progress:
             self._bar.update(n)
 
     def close(self, message: str) -> None:
-        """Close the bar and log the stage's summary line."""
+        """Close the bar and log the stage's summary line (none when ``message`` is empty)."""
         if self._bar is not None:
             self._bar.close()
-        if not self.quiet:
+        if not self.quiet and message:
             log.info("%s: %s in %.1f s", self.desc, message, time.perf_counter() - self._t0)
 
 
@@ -221,7 +221,14 @@ def _run_pool(
     os.environ.update({k: "1" for k in _THREAD_VARS})
     try:
         pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx)
-        pool.submit(int, 0).result()  # start the workers while the variables are set
+        try:
+            pool.submit(int, 0).result()  # start the workers while the variables are set
+        except cf.process.BrokenProcessPool as exc:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise ExecutorError(
+                "worker processes failed to start; a script that runs a sweep with the 'processes' executor "
+                "must do so under `if __name__ == \"__main__\":` (or use executor='serial')"
+            ) from exc
     finally:
         for k, v in saved.items():
             if v is None:

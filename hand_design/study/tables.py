@@ -21,7 +21,7 @@ descending lengths, longest metacarpal first), then finger designs likewise.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,12 +110,15 @@ class PairTable:
 def pair_table(
     thumb: Sequence[ChainMetrics],
     fingers: Sequence[Mapping[str, ChainMetrics]],
+    *,
+    on_finger: Callable[[str], None] | None = None,
 ) -> PairTable:
     """Terms of every (thumb design, finger design) pair.
 
     Args:
         thumb: Thumb metrics, one per thumb design.
         fingers: ``{finger: metrics}``, one per finger design.
+        on_finger: Called after each finger's overlap matrix (for progress).
 
     """
     size = thumb[0].voxel_size
@@ -124,6 +127,8 @@ def pair_table(
     for f in FINGER_NAMES:
         counts = overlap_counts([t.voxels for t in thumb], [fd[f].voxels for fd in fingers])
         overlaps[f] = counts * d3
+        if on_finger is not None:
+            on_finger(f)
     w_t = np.array([t.manipulability for t in thumb])[:, None]
     w_i = np.array([fd["index"].manipulability for fd in fingers])[None, :]
     v_t = np.array([t.volume for t in thumb])[:, None]
@@ -188,8 +193,17 @@ def normalisation(table: PairTable) -> Normalisation:
 
 def objective(table: PairTable, norm: Normalisation, weights: tuple[float, float, float]) -> np.ndarray:
     """``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s`` for every pair (NaN where infeasible)."""
-    c1, c2, c3 = weights
-    f = c1 * table.z1 / norm.z_m + c2 * table.z2 / norm.z_w - c3 * table.z3 / norm.z_s
+    f = np.zeros(table.z1.shape)
+    for c, z, scale, sign, name in (
+        (weights[0], table.z1, norm.z_m, 1.0, "z_m"),
+        (weights[1], table.z2, norm.z_w, 1.0, "z_w"),
+        (weights[2], table.z3, norm.z_s, -1.0, "z_s"),
+    ):
+        if c == 0:
+            continue  # a zero weight drops its term (even where its normaliser is 0)
+        if scale == 0:
+            raise NoFeasiblePairError(f"normalisation value {name} is 0: its term cannot be weighted")
+        f += sign * c * z / scale
     return np.where(table.feasible, f, np.nan)
 
 
@@ -224,7 +238,7 @@ def search(table: PairTable, f: np.ndarray, tie_tolerance: float = 1e-12) -> Opt
         NoFeasiblePairError: No pair is feasible.
 
     """
-    if not table.feasible.any():
+    if not table.feasible.any() or not np.isfinite(f).any():
         raise NoFeasiblePairError(f"none of the {table.feasible.size} design pairs is feasible")
     best = float(np.nanmax(f))
     tied = np.flatnonzero(np.nan_to_num(f, nan=-np.inf).ravel() >= best - tie_tolerance * max(1.0, abs(best)))
