@@ -226,8 +226,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         quiet=args.quiet,
         with_resolution=args.resolution,
     )
-    extra = _EXTRA_OUTPUTS[0](result, out, quiet=args.quiet) if _EXTRA_OUTPUTS else None
-    written = write_outputs(result, out, figures=extra)
+    from .figures import write_figures
+
+    figures = write_figures(result, out / "figures")
+    written = write_outputs(result, out, figures=figures)
     if not args.quiet:
         import logging
 
@@ -317,6 +319,114 @@ def _cmd_resolution(args: argparse.Namespace) -> int:
     return 0
 
 
+def _design_for_case(args: argparse.Namespace, config, case: str):  # type: ignore[no-untyped-def]
+    """Lengths of a case's optimum: from RESULTS/summary.json, or by running the study."""
+    import json
+    from pathlib import Path
+
+    config.case(case)  # raises UnknownCaseError
+    summary_path = Path(args.results) / "summary.json"
+    if summary_path.is_file():
+        doc = json.loads(summary_path.read_text())
+        if case in doc.get("cases", {}):
+            c = doc["cases"][case]
+            return tuple(c["thumb"]), tuple(c["finger"])
+    from .study.run import run_study
+
+    _setup_logging(args.quiet)
+    result = run_study(config, cache=_cache_for(args, Path(args.results)), quiet=args.quiet)
+    opt = result.optima[case]
+    return opt.thumb, opt.finger
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    import math
+    import signal
+    import time
+    from pathlib import Path
+
+    from ._io import atomic_write_text
+    from .metrics import MetricSettings
+    from .params import HandParameters, parse_lengths
+    from .viz.scene import build_scene, draw, open_viewer, parse_q, set_camera
+    from .viz.server import MeshcatServer
+
+    config = _load_config(args)
+    base = config.hand
+
+    def design(case, thumb, finger, label):  # type: ignore[no-untyped-def]
+        if case is not None:
+            t, f = _design_for_case(args, config, str(case))
+            return base.with_lengths(thumb=t, finger=f), f"case {case}: thumb {t}, finger {f}"
+        t = parse_lengths("thumb", thumb)
+        f = parse_lengths("finger", finger)
+        return HandParameters(**{**base.__dict__, "thumb": t, "finger": f}), f"{label}: thumb {t}, finger {f}"
+
+    if args.html is not None:
+        _check_output_file(Path(args.html))
+    m = config.metrics
+    settings = MetricSettings(
+        thumb_step=m.thumb_step if args.thumb_step is None else math.radians(float(args.thumb_step)),
+        finger_step=m.finger_step if args.finger_step is None else math.radians(float(args.finger_step)),
+        voxel_size=m.voxel_size if args.voxel is None else float(args.voxel),
+        eps=m.eps,
+    )
+    params, label = design(args.case, args.thumb, args.finger, "design")
+    from .model import HandModel
+
+    q = parse_q(args.q or [], HandModel.from_parameters(params))
+    scenes = [build_scene(params, settings, q=q, pose_name=args.pose, points=args.points, label=label)]
+    if args.compare_case is not None or args.compare_thumb is not None or args.compare_finger is not None:
+        cparams, clabel = design(
+            args.compare_case,
+            args.compare_thumb or list(REFERENCE_THUMB),
+            args.compare_finger or list(REFERENCE_FINGER),
+            "compare",
+        )
+        scenes.append(
+            build_scene(
+                cparams, settings, q=q, pose_name=args.pose, points=args.points, label=clabel, offset=(1.5, 0.0, 0.0)
+            )
+        )
+    with MeshcatServer.start() as server:
+        vis = open_viewer(server.zmq_url)
+        lines = []
+        for i, sc in enumerate(scenes):
+            lines += draw(vis, sc, prefix="" if i == 0 else "compare/")
+        set_camera(
+            vis,
+            target=(0.55, 0.0, 0.3 if len(scenes) == 1 else 1.1),
+            eye=(0.9, 1.6, 0.9) if len(scenes) == 1 else (1.2, 2.6, 1.0),
+        )
+        if not args.quiet:
+            for line in lines:
+                print(line, file=sys.stderr)
+        if args.html is not None:
+            atomic_write_text(args.html, vis.static_html())
+            print(f"wrote {args.html}")
+            return 0
+        print(f"meshcat: {server.web_url}  (Ctrl-C to stop)", flush=True)
+        signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+        try:
+            while server.process.poll() is None:
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+def _check_output_file(path) -> None:  # type: ignore[no-untyped-def]
+    import os
+
+    from .exceptions import OutputError
+
+    parent = path.parent if str(path.parent) else type(path)(".")
+    if path.is_dir():
+        raise OutputError(f"cannot write {str(path)!r}: it is a directory")
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise OutputError(f"cannot write {str(path)!r}: directory {str(parent)!r} is missing or not writable")
+
+
 def _add_study_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", metavar="FILE", help="study configuration (TOML); default: the paper's study")
     p.add_argument("--cache-dir", metavar="DIR", help="per-design cache (default: OUTPUT/cache)")
@@ -379,6 +489,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_resolution)
 
+    p = sub.add_parser(
+        "show",
+        help="show a design in meshcat with its workspace clouds and overlap voxels",
+        description="Show a hand design in meshcat (loopback only): the hand, each chain's workspace as a "
+        "point cloud, and the thumb-finger overlap voxels. Without a design, the reference design.",
+    )
+    p.add_argument("--case", help="show the optimum of this weight case (from RESULTS/summary.json, else computed)")
+    p.add_argument("--thumb", nargs="+", metavar="A", default=list(REFERENCE_THUMB), help="thumb lengths")
+    p.add_argument("--finger", nargs="+", metavar="A", default=list(REFERENCE_FINGER), help="finger lengths")
+    p.add_argument("--compare-case", metavar="N", help="also show this case's optimum, offset beside it")
+    p.add_argument("--compare-thumb", nargs="+", metavar="A", help="also show a second design (thumb lengths)")
+    p.add_argument("--compare-finger", nargs="+", metavar="A", help="... and its finger lengths")
+    p.add_argument("--pose", default="open", choices=("open", "zero", "grasp"), help="named pose (default open)")
+    p.add_argument(
+        "--q", action="append", metavar="CHAIN=DEG,...", help="joint values of one chain in degrees (repeatable)"
+    )
+    p.add_argument("--points", type=_positive_int, default=20_000, help="points per workspace cloud (20000)")
+    p.add_argument("--thumb-step", metavar="DEG", help="thumb joint step for the clouds (default: config)")
+    p.add_argument("--finger-step", metavar="DEG", help="finger joint step for the clouds (default: config)")
+    p.add_argument("--voxel", metavar="SIZE", help="voxel size of the overlap boxes (default: config)")
+    p.add_argument("--results", default="results", metavar="DIR", help="where reproduce wrote summary.json")
+    p.add_argument("--html", metavar="FILE", help="write the scene as a self-contained HTML file and exit")
+    _add_study_args(p)
+    p.set_defaults(func=_cmd_show)
+
     for register in _EXTRA_COMMANDS:
         register(sub)
     return parser
@@ -393,9 +528,6 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{value} must be >= 1")
     return value
 
-
-#: Hooks that write extra outputs (figures) and return {title: relative path}.
-_EXTRA_OUTPUTS: list[Callable] = []
 
 #: Functions that add further subcommands (filled by later modules).
 _EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []

@@ -1,0 +1,267 @@
+"""Figures of a study (matplotlib, Agg backend, PNG).
+
+Written by ``hand-design reproduce`` into ``OUTPUT/figures/`` and linked from
+``report.md``. Each function returns the figure's path.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .params import FINGER_NAMES
+from .study.run import StudyResult
+
+CHAIN_COLORS = {
+    "thumb": "#e61a1a",
+    "index": "#1a59f2",
+    "middle": "#0dbf26",
+    "ring": "#ff8c00",
+    "little": "#a626d9",
+}
+CASE_MARKERS = "o^sDvP*Xh"
+
+
+def _plt():  # type: ignore[no-untyped-def]
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
+    from ._io import atomic_open
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_open(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
+    _plt().close(fig)
+    return path
+
+
+def _group_of(result: StudyResult) -> dict[str, int]:
+    return {c: i + 1 for i, g in enumerate(result.groups) for c in g}
+
+
+def design_distributions(result: StudyResult, path: Path) -> Path:
+    """Per-design volume, manipulability and sensitivity, coloured by each design's best case objective."""
+    plt = _plt()
+    first = result.config.cases[0].name
+    f = np.where(np.isnan(result.objectives[first]), -np.inf, result.objectives[first])
+    metrics = (
+        ("volume", "workspace volume [HL³]"),
+        ("manipulability", "global manipulability W [HL³/rad³]"),
+        ("sensitivity", "distal sensitivity s [HL/rad]"),
+    )
+    fig, axes = plt.subplots(2, 3, figsize=(15, 8), constrained_layout=True)
+    for row, (chain, best, in_design) in enumerate(
+        (
+            ("thumb", f.max(axis=1), set(result.design_rows)),
+            ("index", f.max(axis=0), set(result.design_cols)),
+        )
+    ):
+        table = result.chain_table(chain)
+        order = np.argsort(table.volume, kind="stable")
+        b = best[order]
+        finite = np.isfinite(b)
+        vmin, vmax = (float(b[finite].min()), float(b[finite].max())) if finite.any() else (0.0, 1.0)
+        member = np.array([i in in_design for i in order])
+        x = np.arange(len(order))
+        for col, (attr, label) in enumerate(metrics):
+            ax = axes[row, col]
+            values = getattr(table, attr)[order]
+            ax.scatter(x[~finite], values[~finite], s=12, color="0.8", label="no feasible partner")
+            sc = ax.scatter(
+                x[finite & ~member],
+                values[finite & ~member],
+                s=14,
+                c=b[finite & ~member],
+                cmap="viridis",
+                vmin=vmin,
+                vmax=vmax,
+                marker="o",
+                label="normalisation set",
+            )
+            ax.scatter(
+                x[finite & member],
+                values[finite & member],
+                s=30,
+                c=b[finite & member],
+                cmap="viridis",
+                vmin=vmin,
+                vmax=vmax,
+                marker="D",
+                edgecolors="black",
+                linewidths=0.6,
+                label="design set",
+            )
+            ax.set_xlabel(f"{chain} designs, sorted by workspace volume")
+            ax.set_ylabel(label)
+            ax.set_title(f"{chain}: {attr}")
+            if col == 0:
+                ax.legend(loc="upper left", fontsize=8)
+        fig.colorbar(sc, ax=axes[row, :].tolist(), label=f"best objective f (case {first}) over partners")
+    fig.suptitle(f"Per-design metrics of the normalisation set, coloured by the case-{first} objective")
+    return _save(fig, path)
+
+
+def case_objectives(result: StudyResult, path: Path) -> Path:
+    """The objective over all feasible design-set pairs of every case, optimum marked, groups labelled."""
+    plt = _plt()
+    cases = result.config.cases
+    groups = _group_of(result)
+    n = len(cases)
+    cols = min(4, n)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.8 * rows), constrained_layout=True, squeeze=False)
+    ix = np.ix_(np.asarray(result.design_rows), np.asarray(result.design_cols))
+    for k, c in enumerate(cases):
+        ax = axes[k // cols, k % cols]
+        f = result.objectives[c.name][ix]
+        im = ax.imshow(np.ma.masked_invalid(f), aspect="auto", cmap="viridis", interpolation="nearest")
+        opt = result.optima[c.name]
+        ax.plot(opt.finger_index, opt.thumb_index, marker="*", color="red", ms=16, mec="white", label="optimum")
+        w = ", ".join(f"{x:g}" for x in c.weights)
+        ax.set_title(f"case {c.name} ({w}), group {groups[c.name]}", fontsize=10)
+        ax.set_xlabel("finger design (design-set order)")
+        ax.set_ylabel("thumb design (design-set order)")
+        fig.colorbar(im, ax=ax, label="objective f")
+        if k == 0:
+            ax.legend(loc="lower left", fontsize=8)
+    for k in range(n, rows * cols):
+        axes[k // cols, k % cols].axis("off")
+    fig.suptitle("Objective over the design set (white: infeasible pairs)")
+    return _save(fig, path)
+
+
+def group_ratios(result: StudyResult, path: Path) -> Path:
+    """Phalanx length ratios of each group's optimum, as stacked bars."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    labels = [f"group {i + 1}\n(cases {', '.join(g)})" for i, g in enumerate(result.groups)]
+    parts = {"thumb": ("metacarpal", "proximal", "distal"), "finger": ("proximal", "middle", "distal")}
+    colors = ("#4c72b0", "#dd8452", "#55a868")
+    for ax, kind in zip(axes, ("thumb", "finger")):
+        lengths = np.array([getattr(result.optima[g[0]], kind) for g in result.groups])
+        ratios = 100 * lengths / lengths.sum(axis=1, keepdims=True)
+        bottom = np.zeros(len(labels))
+        for j, name in enumerate(parts[kind]):
+            bars = ax.bar(labels, ratios[:, j], bottom=bottom, color=colors[j], label=name)
+            for b, v, L in zip(bars, ratios[:, j], lengths[:, j]):
+                ax.text(
+                    b.get_x() + b.get_width() / 2,
+                    b.get_y() + v / 2,
+                    f"{v:.0f}%\n({L:.2f})",
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="white",
+                )
+            bottom += ratios[:, j]
+        ax.set_ylabel("share of chain length [%]")
+        ax.set_ylim(0, 100)
+        ax.set_title(f"{kind} phalanx ratios of each group's optimum")
+        ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    return _save(fig, path)
+
+
+def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1", "2")) -> Path:
+    """Workspace voxel clouds and thumb-finger overlaps of two cases' optima, in 3D."""
+    plt = _plt()
+    names = [c for c in cases if c in result.optima] or [result.config.cases[0].name]
+    fig = plt.figure(figsize=(7 * len(names), 6.5), constrained_layout=True)
+    for k, name in enumerate(names):
+        ax = fig.add_subplot(1, len(names), k + 1, projection="3d")
+        opt = result.optima[name]
+        i = result.design_rows[opt.thumb_index]
+        j = result.design_cols[opt.finger_index]
+        thumb = result.thumb[i].voxels
+        for chain, vox in (("thumb", thumb), *((f, result.fingers[j][f].voxels) for f in FINGER_NAMES)):
+            c = vox.centers()
+            ax.scatter(
+                c[:, 0], c[:, 1], c[:, 2], s=5, alpha=0.45, color=CHAIN_COLORS[chain], label=chain, depthshade=False
+            )
+        shared = [thumb.intersection(result.fingers[j][f].voxels).centers() for f in FINGER_NAMES]
+        allshared = np.concatenate(shared) if shared else np.zeros((0, 3))
+        ax.scatter(
+            allshared[:, 0],
+            allshared[:, 1],
+            allshared[:, 2],
+            s=5,
+            color="black",
+            marker="s",
+            alpha=0.9,
+            depthshade=False,
+            label=f"thumb-finger overlap ({len(allshared)} voxels)",
+        )
+        every = np.concatenate([thumb.centers(), *(result.fingers[j][f].voxels.centers() for f in FINGER_NAMES)])
+        ax.set_box_aspect(tuple(np.ptp(every, axis=0) + 1e-9))
+        ax.set_xlabel("x [HL]")
+        ax.set_ylabel("y [HL]")
+        ax.set_zlabel("z [HL]")
+        ax.set_title(
+            f"case {name}: thumb {'/'.join(f'{x:.2f}' for x in opt.thumb)}, "
+            f"finger {'/'.join(f'{x:.2f}' for x in opt.finger)}",
+            fontsize=10,
+        )
+        ax.view_init(elev=25, azim=-60)
+        leg = ax.legend(loc="upper left", fontsize=8, markerscale=3)
+        for h in leg.legend_handles:
+            h.set_alpha(1.0)
+    fig.suptitle("Workspace voxels (voxel centres) and thumb-finger overlap of the optima")
+    return _save(fig, path)
+
+
+def resolution_plot(result: StudyResult, path: Path) -> Path:
+    """Volume against joint step per voxel size, thumb and index, chosen steps circled."""
+    plt = _plt()
+    res = result.resolution
+    assert res is not None
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    sizes = result.config.resolution.voxel_sizes
+    cmap = plt.get_cmap("viridis")
+    for ax, chain in zip(axes, ("thumb", "index")):
+        for k, size in enumerate(sizes):
+            rows = sorted(
+                (r for r in res.rows if r.chain == chain and r.voxel_size == size), key=lambda r: r.joint_step
+            )
+            x = [math.degrees(r.joint_step) for r in rows]
+            y = [r.volume for r in rows]
+            color = cmap(k / max(1, len(sizes) - 1))
+            ax.plot(x, y, marker="o", color=color, label=f"voxel {size:g}")
+            ch = res.choice(chain, size)
+            if ch.converged:
+                ax.plot(
+                    [math.degrees(ch.joint_step)],
+                    [res.volume(chain, size, ch.joint_step)],
+                    "o",
+                    ms=14,
+                    mfc="none",
+                    mec="red",
+                    mew=2,
+                )
+        ax.plot([], [], "o", ms=10, mfc="none", mec="red", mew=2, label="chosen step")
+        ax.set_xlabel("joint step [deg]")
+        ax.set_ylabel("workspace volume [HL³]")
+        ax.set_title(f"{chain}: volume vs joint step")
+        ax.invert_xaxis()
+        ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
+    """Write every figure into ``directory``; return ``{title: path relative to its parent}``."""
+    d = Path(directory)
+    out = {
+        "Per-design metrics": design_distributions(result, d / "designs.png"),
+        "Objective of every case": case_objectives(result, d / "objectives.png"),
+        "Phalanx ratios of each group": group_ratios(result, d / "ratios.png"),
+        "Workspace and overlap of the case-1 and case-2 optima": optimum_clouds(result, d / "clouds.png"),
+    }
+    if result.resolution is not None:
+        out["Resolution study"] = resolution_plot(result, d / "resolution.png")
+    return {title: f"{d.name}/{p.name}" for title, p in out.items()}

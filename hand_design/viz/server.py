@@ -1,0 +1,104 @@
+"""A meshcat server bound to the loopback interface only.
+
+meshcat's own server builds its URL from 127.0.0.1 but lets tornado listen on
+every interface. This module runs the same bridge with the HTTP listener bound
+to 127.0.0.1, as a subprocess in its own session, and stops it cleanly.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from dataclasses import dataclass
+
+from ..exceptions import HandDesignError
+
+HOST = "127.0.0.1"
+
+
+class ViewerError(HandDesignError):
+    """The meshcat server cannot be started."""
+
+
+def _main() -> None:  # pragma: no cover - runs in the server subprocess
+    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+    class LoopbackBridge(ZMQWebSocketBridge):
+        def make_app(self):  # type: ignore[no-untyped-def]
+            app = super().make_app()
+            listen = app.listen
+            app.listen = lambda port, **kw: listen(port, address=HOST, **kw)
+            return app
+
+    bridge = LoopbackBridge(host=HOST)
+    print(f"zmq_url={bridge.zmq_url}", flush=True)  # noqa: T201 (read by MeshcatServer.start)
+    print(f"web_url={bridge.web_url}", flush=True)  # noqa: T201
+    try:
+        bridge.run()
+    except KeyboardInterrupt:
+        pass
+
+
+@dataclass
+class MeshcatServer:
+    """A running loopback meshcat server.
+
+    Attributes:
+        process: The server subprocess.
+        zmq_url: Its ZeroMQ address.
+        web_url: The page to open in a browser.
+
+    """
+
+    process: subprocess.Popen
+    zmq_url: str
+    web_url: str
+
+    @classmethod
+    def start(cls, timeout: float = 30.0) -> MeshcatServer:
+        """Start the server and wait for its addresses."""
+        proc = subprocess.Popen(
+            [sys.executable, "-u", "-m", "hand_design.viz.server"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+            start_new_session=True,
+        )
+        urls: dict[str, str] = {}
+        assert proc.stdout is not None
+        while len(urls) < 2:
+            line = proc.stdout.readline()
+            if not line:
+                proc.wait(timeout=timeout)
+                raise ViewerError(f"the meshcat server exited with status {proc.returncode}")
+            key, _, value = line.strip().partition("=")
+            if key in ("zmq_url", "web_url"):
+                urls[key] = value
+        return cls(proc, urls["zmq_url"], urls["web_url"])
+
+    def stop(self) -> None:
+        """Stop the server and reap it (no orphan is left)."""
+        if self.process.poll() is None:
+            try:
+                os.killpg(self.process.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+            try:
+                self.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+        if self.process.stdout is not None:
+            self.process.stdout.close()
+
+    def __enter__(self) -> MeshcatServer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    _main()
