@@ -216,6 +216,94 @@ def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1
     return _save(fig, path)
 
 
+def pareto_projections(result: StudyResult, path: Path) -> Path:
+    """Pairwise projections of the feasible design-set pairs, the Pareto front and the cases' optima."""
+    plt = _plt()
+    assert result.pareto is not None
+    t = result.design_pairs
+    ok = t.feasible
+    front = result.pareto
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5), constrained_layout=True)
+    names = {"z1": "z1, manipulability [HL³/rad³]", "z2": "z2, workspace [HL³]", "z3": "z3, sensitivity [HL/rad]"}
+    for ax, (a, b) in zip(axes, (("z1", "z2"), ("z1", "z3"), ("z2", "z3"))):
+        x, y = t.term(a), t.term(b)
+        ax.scatter(x[ok & ~front], y[ok & ~front], s=8, color="0.7", label="feasible pair")
+        ax.scatter(x[front], y[front], s=18, color="#1f77b4", label=f"Pareto front ({int(front.sum())})")
+        for k, (name, o) in enumerate(result.optima.items()):
+            ax.scatter(
+                [x[o.thumb_index, o.finger_index]],
+                [y[o.thumb_index, o.finger_index]],
+                s=90,
+                marker=CASE_MARKERS[k % len(CASE_MARKERS)],
+                facecolors="none",
+                edgecolors="red",
+                linewidths=1.5,
+                label=f"case {name}",
+            )
+        ax.set_xlabel(names[a] + (" ↑" if a != "z3" else " ↓"))
+        ax.set_ylabel(names[b] + (" ↑" if b != "z3" else " ↓"))
+        ax.set_title(f"{a} vs {b}")
+    axes[0].legend(fontsize=8, loc="best", ncol=2)
+    fig.suptitle(f"Pareto front of the design set: {int(front.sum())} of {front.size} pairs ({int(ok.sum())} feasible)")
+    return _save(fig, path)
+
+
+def ternary_weight_map(result: StudyResult, path: Path) -> Path:
+    """The weight simplex coloured by winning pair, with the seven cases marked."""
+    plt = _plt()
+    from matplotlib.colors import ListedColormap
+
+    wm = result.weight_map
+    assert wm is not None
+    cases = {c: (o.thumb_index, o.finger_index) for c, o in result.optima.items()}
+    regions = wm.regions(cases)
+    code = {(r.thumb_index, r.finger_index): k for k, r in enumerate(regions)}
+    labels = np.array([code[(int(i), int(j))] for i, j in zip(wm.winner_thumb, wm.winner_finger)])
+    w = wm.weights
+    # barycentric -> 2D: c1 at (0, 0), c2 at (1, 0), c3 at (0.5, sqrt(3)/2)
+    xy = np.stack([w[:, 1] + 0.5 * w[:, 2], np.sqrt(3) / 2 * w[:, 2]], axis=1)
+    base = plt.get_cmap("tab20").colors
+    cmap = ListedColormap([base[k % len(base)] for k in range(len(regions))])
+    fig, ax = plt.subplots(figsize=(10, 8.5), constrained_layout=True)
+    ax.scatter(xy[:, 0], xy[:, 1], c=labels, cmap=cmap, vmin=-0.5, vmax=len(regions) - 0.5, s=9, marker="h")
+    ax.plot([0, 1, 0.5, 0], [0, 0, np.sqrt(3) / 2, 0], color="black", lw=1)
+    for name, c in (
+        ("c1 = 1\n(manipulability)", (0, 0)),
+        ("c2 = 1\n(workspace)", (1, 0)),
+        ("c3 = 1\n(sensitivity)", (0.5, np.sqrt(3) / 2)),
+    ):
+        ax.annotate(name, c, textcoords="offset points", xytext=(0, -28 if c[1] == 0 else 10), ha="center")
+    for case in result.config.cases:
+        _, c2, c3 = np.array(case.weights) / sum(case.weights)
+        p = (c2 + 0.5 * c3, np.sqrt(3) / 2 * c3)
+        ax.plot(*p, marker="*", ms=15, color="black", mec="white")
+        ax.annotate(f"case {case.name}", p, textcoords="offset points", xytext=(6, 6), fontsize=9, weight="bold")
+    handles = [plt.Line2D([], [], marker="h", ls="", color=cmap(k), ms=9) for k in range(min(len(regions), 12))]
+    texts = [
+        f"T {'/'.join(f'{x:.2f}' for x in r.thumb)}, F {'/'.join(f'{x:.2f}' for x in r.finger)}: "
+        f"{100 * r.share:.1f}%" + (f" (cases {', '.join(r.cases)})" if r.cases else "")
+        for r in regions[:12]
+    ]
+    ax.legend(
+        handles,
+        texts,
+        fontsize=8,
+        loc="upper right",
+        title="winner (share of the simplex)",
+        title_fontsize=9,
+        framealpha=0.95,
+    )
+    ax.set_aspect("equal")
+    ax.set_xlim(-0.08, 1.08)
+    ax.set_ylim(-0.12, 0.95)
+    ax.axis("off")
+    ax.set_title(
+        f"Winning design over {len(w):,} weight triples (step 0.01); "
+        f"{len(regions)} distinct winners. Case weights are normalised to sum 1."
+    )
+    return _save(fig, path)
+
+
 def resolution_plot(result: StudyResult, path: Path) -> Path:
     """Volume against joint step per voxel size, thumb and index, chosen steps circled."""
     plt = _plt()
@@ -262,6 +350,10 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
         "Phalanx ratios of each group": group_ratios(result, d / "ratios.png"),
         "Workspace and overlap of the case-1 and case-2 optima": optimum_clouds(result, d / "clouds.png"),
     }
+    if result.pareto is not None:
+        out["Pareto front"] = pareto_projections(result, d / "pareto.png")
+    if result.weight_map is not None:
+        out["Weight map"] = ternary_weight_map(result, d / "weight_map.png")
     if result.resolution is not None:
         out["Resolution study"] = resolution_plot(result, d / "resolution.png")
     return {title: f"{d.name}/{p.name}" for title, p in out.items()}

@@ -303,3 +303,24 @@ def test_no_cache_flag(tmp_path):
     assert res.returncode == 0, res.stderr
     assert not (tmp_path / "o" / "cache").exists()
     assert os.path.exists(tmp_path / "o" / "summary.json")
+
+
+def test_pareto_and_weight_map_outputs(reduced_run):
+    """pareto.csv lists the non-dominated feasible design pairs; weight_map.csv shares sum to 1."""
+    result, out, _ = reduced_run
+    summary = json.loads((out / "summary.json").read_text())
+    pareto = read_csv(out / "pareto.csv")
+    assert len(pareto) == summary["pareto"]["pairs"] == int(result.pareto.sum())
+    pairs = [p for p in read_csv(out / "pairs.csv") if p["in_design_set"] == "1" and p["feasible"] == "1"]
+    terms = [(float(p["z1"]), float(p["z2"]), float(p["z3"]), p["thumb"], p["finger"]) for p in pairs]
+    front = {
+        (t, f)
+        for a, b, c, t, f in terms
+        if not any(x >= a and y >= b and z <= c and (x > a or y > b or z < c) for x, y, z, _, _ in terms)
+    }
+    assert {(p["thumb"], p["finger"]) for p in pareto} == front
+    wmap = read_csv(out / "weight_map.csv")
+    assert sum(int(r["triples"]) for r in wmap) == summary["weight_map"]["triples"] == 5151
+    assert abs(sum(float(r["share"]) for r in wmap) - 1) < 1e-12
+    named = {c for r in wmap for c in r["cases"].split()}
+    assert named == {str(i) for i in range(1, 8)}

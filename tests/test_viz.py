@@ -211,7 +211,7 @@ def test_figures_are_written_and_not_trivial(tmp_path):
 
     result = run_study(StudyConfig.from_toml(REDUCED_TOML), executor="serial", quiet=True, with_resolution=True)
     figures = write_figures(result, tmp_path / "figures")
-    assert len(figures) == 5
+    assert len(figures) == 7
     for title, rel in figures.items():
         path = tmp_path / rel
         img = mpimg.imread(path)

@@ -177,6 +177,39 @@ def summary(result: StudyResult) -> dict:
             "ties": opt.ties,
             "urdf": f"urdf/case_{c.name}.urdf",
         }
+    if result.pareto is not None:
+        out["pareto"] = {
+            "pairs": int(result.pareto.sum()),
+            "of": int(dt.feasible.size),
+            "feasible": int(dt.feasible.sum()),
+            "objectives": "z1 maximised, z2 maximised, z3 minimised",
+            "case_optima_on_front": sorted(
+                {name for name, o in result.optima.items() if result.pareto[o.thumb_index, o.finger_index]},
+                key=lambda c: (not c.isdigit(), int(c) if c.isdigit() else 0, c),
+            ),
+        }
+    if result.weight_map is not None:
+        from .pareto import heavy_weight_counterexamples
+
+        regions = _regions(result)
+        out["weight_map"] = {
+            "step": 0.01,
+            "triples": len(result.weight_map.weights),
+            "winners": [
+                {
+                    "thumb": list(r.thumb),
+                    "finger": list(r.finger),
+                    "triples": r.count,
+                    "share": r.share,
+                    "weight_min": list(r.weight_min),
+                    "weight_max": list(r.weight_max),
+                    "centroid": list(r.centroid),
+                    "cases": [_case_id(c) for c in r.cases],
+                }
+                for r in regions
+            ],
+            "heavy_weight_misses": heavy_weight_counterexamples(result.weight_map, dt),
+        }
     if result.resolution is not None:
         out["resolution"] = {
             "rows": [
@@ -202,6 +235,71 @@ def summary(result: StudyResult) -> dict:
             "tolerance": cfg.resolution.tolerance,
         }
     return out
+
+
+def pareto_csv(result: StudyResult) -> str:
+    """The Pareto-optimal design-set pairs (z1 up, z2 up, z3 down), with the cases they are optimal for."""
+    assert result.pareto is not None
+    t = result.design_pairs
+    optimal = {(o.thumb_index, o.finger_index): [] for o in result.optima.values()}
+    for name, o in result.optima.items():
+        optimal[(o.thumb_index, o.finger_index)].append(name)
+    rows: list[list[object]] = [
+        ["thumb_design", "finger_design", "thumb", "finger", "z1", "z2w", "z2o", "z2", "z3", "optimum_of_cases"]
+    ]
+    for i, j in zip(*np.nonzero(result.pareto)):
+        rows.append(
+            [
+                f"T{result.design_rows[i]:03d}",
+                f"F{result.design_cols[j]:03d}",
+                _lengths(t.thumb[i]),
+                _lengths(t.finger[j]),
+                *(_num(t.term(n)[i, j]) for n in TERMS),
+                " ".join(optimal.get((int(i), int(j)), [])),
+            ]
+        )
+    return _csv(rows)
+
+
+def _regions(result: StudyResult):  # type: ignore[no-untyped-def]
+    assert result.weight_map is not None
+    cases = {c: (o.thumb_index, o.finger_index) for c, o in result.optima.items()}
+    return result.weight_map.regions(cases)
+
+
+def weight_map_csv(result: StudyResult) -> str:
+    """Each distinct winner over the weight simplex (step 0.01): its share and region of weights."""
+    rows: list[list[object]] = [
+        [
+            "thumb",
+            "finger",
+            "triples",
+            "share",
+            "c1_min",
+            "c1_max",
+            "c2_min",
+            "c2_max",
+            "c3_min",
+            "c3_max",
+            "c1_mean",
+            "c2_mean",
+            "c3_mean",
+            "cases",
+        ]
+    ]
+    for r in _regions(result):
+        rows.append(
+            [
+                _lengths(r.thumb),
+                _lengths(r.finger),
+                r.count,
+                _num(r.share),
+                *(_num(v) for pair in zip(r.weight_min, r.weight_max) for v in pair),
+                *(_num(v) for v in r.centroid),
+                " ".join(r.cases),
+            ]
+        )
+    return _csv(rows)
 
 
 def resolution_csv(result: StudyResult) -> str:
@@ -294,6 +392,7 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None) -> str
     ties = [c.name for c in cfg.cases if result.optima[c.name].ties > 1]
     if ties:
         lines += ["", f"Cases with tied optima (broken by design order): {', '.join(ties)}."]
+    lines += _pareto_md(result, s)
     if result.resolution is not None:
         lines += _resolution_md(result)
     if figures:
@@ -306,11 +405,54 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None) -> str
         "",
         "`designs.csv` (per chain design), `pairs.csv` (per pair, with the objective of every case), "
         "`summary.json`, `urdf/case_<N>.urdf` (each case's optimum)"
+        + ", `pareto.csv`, `weight_map.csv`"
         + (", `resolution.csv`" if result.resolution is not None else "")
         + ".",
         "",
     ]
     return "\n".join(lines)
+
+
+def _pareto_md(result: StudyResult, s: dict) -> list[str]:
+    lines: list[str] = []
+    if "pareto" in s:
+        p = s["pareto"]
+        on = ", ".join(p["case_optima_on_front"]) or "none"
+        lines += [
+            "",
+            "## Pareto front",
+            "",
+            f"{p['pairs']} of the {p['of']} design-set pairs ({p['feasible']} feasible) are Pareto-optimal on "
+            f"(z1 up, z2 up, z3 down); they are listed in `pareto.csv`. Case optima on the front: {on}.",
+        ]
+    if "weight_map" in s:
+        w = s["weight_map"]
+        lines += [
+            "",
+            "## Weight map",
+            "",
+            f"The winner of each of the {w['triples']:,} weight triples on the simplex at step {w['step']:g} "
+            f"(`weight_map.csv`): {len(w['winners'])} distinct winners.",
+            "",
+            "| thumb | finger | share | c1 range | c2 range | c3 range | cases |",
+            "|---|---|---:|---|---|---|---|",
+        ]
+        for r in w["winners"][:15]:
+            rng = [f"{lo:.2f}–{hi:.2f}" for lo, hi in zip(r["weight_min"], r["weight_max"])]
+            lines.append(
+                f"| {_lengths(tuple(r['thumb']))} | {_lengths(tuple(r['finger']))} | {100 * r['share']:.1f}% | "
+                f"{rng[0]} | {rng[1]} | {rng[2]} | {', '.join(map(str, r['cases']))} |"
+            )
+        if len(w["winners"]) > 15:
+            lines.append(f"| … | {len(w['winners']) - 15} more in `weight_map.csv` | | | | | |")
+        miss = w["heavy_weight_misses"]
+        lines += [
+            "",
+            "A heavy weight does not guarantee its metric: of the triples whose weight on a term is at least 0.5, "
+            f"{miss['z1']} (z1), {miss['z2']} (z2) and {miss['z3']} (z3) pick a winner that does not attain that "
+            "term's best value among feasible pairs.",
+        ]
+    return lines
 
 
 def _resolution_md(result: StudyResult) -> list[str]:
@@ -363,6 +505,10 @@ def write_outputs(result: StudyResult, output: str | Path, *, figures: dict[str,
     put("designs.csv", designs_csv(result))
     put("pairs.csv", pairs_csv(result))
     put("summary.json", json.dumps(summary(result), indent=2) + "\n")
+    if result.pareto is not None:
+        put("pareto.csv", pareto_csv(result))
+    if result.weight_map is not None:
+        put("weight_map.csv", weight_map_csv(result))
     if result.resolution is not None:
         put("resolution.csv", resolution_csv(result))
     for c in result.config.cases:

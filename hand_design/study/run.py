@@ -13,6 +13,7 @@ from ..metrics import ChainMetrics
 from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .config import StudyConfig
+from .pareto import WeightMap, pareto_front, simplex_weights, weight_map
 from .resolution import ResolutionStudy, resolution_study
 from .sweep import DesignJob, Progress, SweepStats, sweep
 from .tables import (
@@ -51,6 +52,8 @@ class StudyResult:
         optima: ``{case: Optimum}`` over the design set (indices into the design set).
         groups: Cases sharing an optimum.
         vs_case1: ``{case: {term: percent change from the first case's optimum}}``.
+        pareto: Mask of the Pareto-optimal design-set pairs (z1 up, z2 up, z3 down).
+        weight_map: The winner of every weight triple of the simplex (step 0.01).
         resolution: The resolution study, when run.
         stats: The sweep's statistics.
 
@@ -71,6 +74,8 @@ class StudyResult:
     optima: Mapping[str, Optimum]
     groups: list[list[str]]
     vs_case1: Mapping[str, Mapping[str, float]]
+    pareto: np.ndarray | None = None
+    weight_map: WeightMap | None = None
     resolution: ResolutionStudy | None = None
     stats: SweepStats = field(default_factory=SweepStats)
 
@@ -143,6 +148,8 @@ def run_study(
     objectives = {c.name: objective(table, norm_values, c.weights) for c in config.cases}
     ix = np.ix_(np.asarray(design_rows, dtype=np.intp), np.asarray(design_cols, dtype=np.intp))
     optima = {c.name: search(design_table, objectives[c.name][ix], config.tie_tolerance) for c in config.cases}
+    pareto = pareto_front(design_table)
+    wmap = weight_map(design_table, norm_values, simplex_weights(0.01), config.tie_tolerance)
     base = optima[config.cases[0].name].terms
     vs_case1 = {name: percent_change(opt.terms, base) for name, opt in optima.items()}
     if not quiet:
@@ -179,6 +186,8 @@ def run_study(
         optima=optima,
         groups=groups(optima),
         vs_case1=vs_case1,
+        pareto=pareto,
+        weight_map=wmap,
         resolution=res,
         stats=stats,
     )

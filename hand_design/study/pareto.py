@@ -1,0 +1,269 @@
+"""Pareto front of the pair terms and the map of winners over the whole weight simplex.
+
+The objective of :mod:`hand_design.study.tables` is a weighted sum, so each weight
+triple ``(c1, c2, c3)`` picks one pair. :func:`weight_map` evaluates every triple of a
+simplex grid at once: ``F = T @ W.T`` with ``T`` the ``(n_feasible, 3)`` matrix of
+normalised terms ``[z1/z_m, z2/z_w, -z3/z_s]``. Its winners are exactly those of
+:func:`~hand_design.study.tables.search` on :func:`~hand_design.study.tables.objective`:
+a triple whose tie decision lies within floating-point rounding of the tolerance
+boundary is settled by recomputing its objective with the same arithmetic as
+``objective`` (vectorised over those triples), and :attr:`WeightMap.refined` counts them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import GridTooLargeError, InvalidParameterError, NoFeasiblePairError
+from .tables import Normalisation, PairTable
+
+_MAX_WEIGHTS = 10_000_000
+_EPS = float(np.finfo(np.float64).eps)
+
+
+def pareto_front(table: PairTable, block: int = 512) -> np.ndarray:
+    """Non-dominated feasible pairs on (z1 max, z2 max, z3 min).
+
+    A pair dominates another when it is at least as good in all three terms and
+    strictly better in one. Infeasible pairs are never on the front and never
+    dominate; pairs with identical terms do not dominate each other.
+
+    Args:
+        table: The pair terms.
+        block: Pairs compared at once (memory ``block * n * 3`` booleans).
+
+    Returns:
+        Boolean mask of the shape of ``table.z1``.
+
+    """
+    idx = np.flatnonzero(table.feasible.ravel())
+    a = np.stack([-table.z1.ravel(), -table.z2.ravel(), table.z3.ravel()], axis=1)[idx]  # all minimised
+    # Lexicographic order: a dominating pair is lexicographically smaller, so it comes earlier.
+    order = np.lexsort((a[:, 2], a[:, 1], a[:, 0]))
+    a = a[order]
+    dominated = np.zeros(len(a), dtype=bool)
+    for start in range(0, len(a), block):
+        stop = min(start + block, len(a))
+        cand, rows = a[:stop][None, :, :], a[start:stop][:, None, :]
+        weak = np.all(cand <= rows, axis=2) & np.any(cand < rows, axis=2)
+        dominated[start:stop] = weak.any(axis=1)
+    mask = np.zeros(table.z1.size, dtype=bool)
+    mask[idx[order[~dominated]]] = True
+    return mask.reshape(table.z1.shape)
+
+
+def simplex_weights(step: float = 0.01) -> np.ndarray:
+    """Every ``(c1, c2, c3)`` on the simplex grid of ``step``.
+
+    Triples are enumerated in integer units ``k1 + k2 + k3 = n`` with ``n = 1/step``
+    and ``ci = ki / n`` (the correctly rounded ``ki * step``), ordered by ``k1``
+    descending, then ``k2`` descending.
+
+    Args:
+        step: Grid step; ``1/step`` must be a whole number and ``0 < step <= 1``.
+
+    Returns:
+        Array of shape ``((n + 1)(n + 2)/2, 3)``.
+
+    Raises:
+        InvalidParameterError: ``step`` is out of range or does not divide 1.
+        GridTooLargeError: The grid would exceed ten million triples.
+
+    """
+    if isinstance(step, bool) or not isinstance(step, (int, float, np.floating)) or not 0 < step <= 1:
+        raise InvalidParameterError(f"weight step {step!r} must be a number in (0, 1]")
+    n = round(1 / step)
+    if abs(1 / step - n) > 1e-9 * n:
+        raise InvalidParameterError(f"weight step {step!r} does not divide 1 (1/step = {1 / step!r} is not whole)")
+    rows = (n + 1) * (n + 2) // 2
+    if rows > _MAX_WEIGHTS:
+        raise GridTooLargeError(f"weight step {step!r} gives {rows} triples (more than {_MAX_WEIGHTS})")
+    sizes = np.arange(1, n + 2)  # k1 = n, n-1, .., 0 has n - k1 + 1 values of k2
+    k1 = np.repeat(np.arange(n, -1, -1), sizes)
+    k2 = (n - k1) - (np.arange(rows) - np.repeat(np.cumsum(sizes) - sizes, sizes))
+    k = np.stack([k1, k2, n - k1 - k2], axis=1)
+    return k / n
+
+
+@dataclass(frozen=True)
+class Region:
+    """The weights won by one pair.
+
+    Attributes:
+        thumb_index: Row of the pair's thumb design.
+        finger_index: Column of the pair's finger design.
+        thumb: Its thumb lengths.
+        finger: Its finger lengths.
+        count: Number of weight triples it wins.
+        share: ``count`` over the number of triples.
+        weight_min: Per-weight minimum of the triples it wins.
+        weight_max: Per-weight maximum of the triples it wins.
+        centroid: Mean of the triples it wins.
+        cases: Names of the weight cases whose optimum is this pair.
+
+    """
+
+    thumb_index: int
+    finger_index: int
+    thumb: tuple[float, ...]
+    finger: tuple[float, ...]
+    count: int
+    share: float
+    weight_min: tuple[float, float, float]
+    weight_max: tuple[float, float, float]
+    centroid: tuple[float, float, float]
+    cases: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class WeightMap:
+    """The winning pair of every weight triple (arrays are read-only).
+
+    Attributes:
+        weights: ``(W, 3)`` weight triples.
+        winner_thumb: ``(W,)`` thumb row of each triple's winner.
+        winner_finger: ``(W,)`` finger column of each triple's winner.
+        thumb: Thumb designs of the table (rows).
+        finger: Finger designs of the table (columns).
+        refined: Triples settled by exact recomputation (ties at rounding level).
+
+    """
+
+    weights: np.ndarray
+    winner_thumb: np.ndarray
+    winner_finger: np.ndarray
+    thumb: tuple[tuple[float, ...], ...]
+    finger: tuple[tuple[float, ...], ...]
+    refined: int = 0
+
+    def winner_for(self, weights: Sequence[float]) -> tuple[int, int]:
+        """``(thumb_index, finger_index)`` of the grid triple nearest to ``weights``."""
+        r = int(np.argmin(((self.weights - np.asarray(weights, dtype=np.float64)) ** 2).sum(axis=1)))
+        return int(self.winner_thumb[r]), int(self.winner_finger[r])
+
+    def regions(self, cases: Mapping[str, tuple[int, int]] | None = None) -> list[Region]:
+        """One region per distinct winner, by descending share, then by (thumb, finger) index.
+
+        Args:
+            cases: ``{case: (thumb_index, finger_index)}`` of each case's optimum, e.g.
+                ``{c: (o.thumb_index, o.finger_index) for c, o in result.optima.items()}``;
+                each region lists the cases whose optimum is its pair.
+
+        """
+        code = self.winner_thumb.astype(np.int64) * len(self.finger) + self.winner_finger
+        uniq, inverse, counts = np.unique(code, return_inverse=True, return_counts=True)
+        by_group = np.split(self.weights[np.argsort(inverse, kind="stable")], np.cumsum(counts)[:-1])
+        out = []
+        for u, count, w in zip(uniq.tolist(), counts.tolist(), by_group):
+            i, j = divmod(u, len(self.finger))
+            names = tuple(c for c, pair in (cases or {}).items() if tuple(pair) == (i, j))
+            out.append(
+                Region(
+                    thumb_index=i,
+                    finger_index=j,
+                    thumb=self.thumb[i],
+                    finger=self.finger[j],
+                    count=count,
+                    share=count / len(self.weights),
+                    weight_min=tuple(w.min(axis=0).tolist()),  # type: ignore[arg-type]
+                    weight_max=tuple(w.max(axis=0).tolist()),  # type: ignore[arg-type]
+                    centroid=tuple(w.mean(axis=0).tolist()),  # type: ignore[arg-type]
+                    cases=names,
+                )
+            )
+        return sorted(out, key=lambda r: (-r.count, r.thumb_index, r.finger_index))
+
+
+def _first_tied(f: np.ndarray, tie_tolerance: float) -> np.ndarray:
+    """Per column, the first row within the tolerance of the column's best (as ``search``)."""
+    f = np.where(np.isnan(f), -np.inf, f)
+    best = f.max(axis=0)
+    if not np.isfinite(best).all():
+        raise NoFeasiblePairError("no feasible design pair has a finite objective")
+    return np.argmax(f >= best - tie_tolerance * np.maximum(1.0, np.abs(best)), axis=0)
+
+
+def weight_map(
+    table: PairTable, norm: Normalisation, weights: np.ndarray, tie_tolerance: float = 1e-12, chunk: int = 1 << 22
+) -> WeightMap:
+    """The winner of every weight triple over the feasible pairs of ``table``.
+
+    Args:
+        table: The pair terms (usually the design set's).
+        norm: ``z_m``, ``z_w``, ``z_s``.
+        weights: ``(W, 3)`` weight triples, e.g. :func:`simplex_weights`.
+        tie_tolerance: As :func:`~hand_design.study.tables.search`.
+        chunk: Objective values computed at once (memory ``8 * chunk`` bytes).
+
+    Raises:
+        InvalidParameterError: ``weights`` is not a finite ``(W, 3)`` array.
+        NoFeasiblePairError: No pair is feasible, or a weighted term has a zero normaliser.
+
+    """
+    w = np.array(weights, dtype=np.float64)
+    if w.ndim != 2 or w.shape[1] != 3 or not np.isfinite(w).all():
+        raise InvalidParameterError(f"weights must be a finite (W, 3) array, not shape {w.shape}")
+    idx = np.flatnonzero(table.feasible.ravel())
+    if idx.size == 0:
+        raise NoFeasiblePairError(f"none of the {table.feasible.size} design pairs is feasible")
+    z = np.stack([table.z1.ravel()[idx], table.z2.ravel()[idx], table.z3.ravel()[idx]], axis=1)
+    scale = np.array([norm.z_m, norm.z_w, norm.z_s], dtype=np.float64)
+    sign = np.array([1.0, 1.0, -1.0])
+    for k, name in enumerate(("z_m", "z_w", "z_s")):
+        if scale[k] == 0 and (w[:, k] != 0).any():
+            raise NoFeasiblePairError(f"normalisation value {name} is 0: its term cannot be weighted")
+    safe = np.where(scale == 0, 1.0, scale)
+    terms = np.where(scale == 0, 0.0, sign * z / safe)  # (n, 3), built once
+    finite = bool(np.isfinite(terms).all())
+    t_max = np.abs(terms).max(axis=0) if finite else np.zeros(3)
+    winners = np.empty(len(w), dtype=np.intp)
+    refined = 0
+    step = max(1, chunk // len(idx))
+    for s in range(0, len(w), step):
+        wc = w[s : s + step]
+        f = terms @ wc.T  # (n, wc)
+        best = f.max(axis=0)
+        thr = best - tie_tolerance * np.maximum(1.0, np.abs(best))
+        # Rounding of F and of objective() differ by far less than m: decide robustly or refine.
+        m = 64 * _EPS * (1 + tie_tolerance) * (np.abs(wc) @ t_max)
+        lo = np.argmax(f >= thr - m, axis=0)
+        above = f >= thr + m
+        ok = above.any(axis=0) & (lo == np.argmax(above, axis=0)) & finite
+        winners[s : s + step] = lo
+        bad = np.flatnonzero(~ok)
+        if bad.size:
+            c = wc[bad]
+            exact = np.zeros((len(idx), bad.size))
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                for k in range(3):  # the arithmetic of tables.objective, zero weights dropped
+                    exact += np.where(c[:, k] == 0, 0.0, (sign[k] * c[:, k]) * z[:, k : k + 1] / safe[k])
+            winners[s + bad] = _first_tied(exact, tie_tolerance)
+            refined += bad.size
+    thumb_i, finger_j = np.divmod(idx[winners], table.z1.shape[1])
+    for a in (w, thumb_i, finger_j):
+        a.setflags(write=False)
+    return WeightMap(w, thumb_i, finger_j, table.thumb, table.finger, refined)
+
+
+def heavy_weight_counterexamples(wm: WeightMap, table: PairTable) -> dict[str, int]:
+    """Per term, triples weighting it ``>= 0.5`` whose winner misses that term's best feasible value.
+
+    The best is the maximum of ``z1`` and ``z2`` and the minimum of ``z3`` over the
+    feasible pairs of ``table``: a heavy weight does not guarantee its term is optimised.
+
+    Raises:
+        InvalidParameterError: ``table`` is not the table of ``wm``.
+
+    """
+    if (len(table.thumb), len(table.finger)) != (len(wm.thumb), len(wm.finger)):
+        raise InvalidParameterError("the weight map was not computed on this pair table")
+    out = {}
+    for k, (name, best) in enumerate((("z1", np.max), ("z2", np.max), ("z3", np.min))):
+        values = table.term(name)
+        target = best(values[table.feasible])
+        heavy = wm.weights[:, k] >= 0.5
+        out[name] = int((heavy & (values[wm.winner_thumb, wm.winner_finger] != target)).sum())
+    return out
