@@ -241,7 +241,7 @@ def pareto_csv(result: StudyResult) -> str:
     """The Pareto-optimal design-set pairs (z1 up, z2 up, z3 down), with the cases they are optimal for."""
     assert result.pareto is not None
     t = result.design_pairs
-    optimal = {(o.thumb_index, o.finger_index): [] for o in result.optima.values()}
+    optimal: dict[tuple[int, int], list[str]] = {(o.thumb_index, o.finger_index): [] for o in result.optima.values()}
     for name, o in result.optima.items():
         optimal[(o.thumb_index, o.finger_index)].append(name)
     rows: list[list[object]] = [
