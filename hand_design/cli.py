@@ -215,6 +215,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         sys.stdout.write(config.to_toml())
         return 0
     _setup_logging(args.quiet)
+    if args.scheduler is not None:
+        if args.executor not in (None, "dask"):
+            from .exceptions import InvalidParameterError
+
+            raise InvalidParameterError(f"--scheduler needs --executor dask, not {args.executor!r}")
+        args.executor = "dask"
     out = Path(args.output)
     _check_output_dir(out)
     t0 = time.perf_counter()
@@ -223,6 +229,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         cache=_cache_for(args, out),
         executor=args.executor,
         workers=args.workers,
+        scheduler=args.scheduler,
         quiet=args.quiet,
         with_resolution=args.resolution,
     )
@@ -473,7 +480,16 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="C",
         help="add a weight case C1 C2 C3 (repeatable; named by the next free case number)",
     )
-    p.add_argument("--executor", choices=("serial", "processes"), help="design sweep executor")
+    p.add_argument(
+        "--executor",
+        choices=("serial", "processes", "dask"),
+        help="design sweep executor (default: processes on more than one core)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="with --executor dask: a running dask.distributed scheduler (default: start a LocalCluster)",
+    )
     p.add_argument("--workers", type=_positive_int, metavar="N", help="worker processes (default: all cores)")
     p.add_argument("--resolution", action="store_true", help="also run the resolution study")
     p.set_defaults(func=_cmd_reproduce)

@@ -38,7 +38,7 @@ def _save(fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
 
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_open(path, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
+        fig.savefig(fh, format="png", dpi=110)
     _plt().close(fig)
     return path
 
@@ -341,9 +341,39 @@ def resolution_plot(result: StudyResult, path: Path) -> Path:
     return _save(fig, path)
 
 
+def _digest(result: StudyResult) -> str:
+    import hashlib
+    import json
+
+    from . import __version__
+    from .study.report import designs_csv, summary
+
+    h = hashlib.sha256(__version__.encode())
+    h.update(json.dumps(summary(result), sort_keys=True).encode())
+    h.update(designs_csv(result).encode())
+    return h.hexdigest()
+
+
 def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
-    """Write every figure into ``directory``; return ``{title: path relative to its parent}``."""
+    """Write every figure into ``directory``; return ``{title: path relative to its parent}``.
+
+    The figures are a function of the study's results: when ``directory`` holds
+    figures of the same results (``manifest.json``, a sha256 of the summary and the
+    per-design table), they are not drawn again.
+    """
+    import json
+
+    from ._io import atomic_write_text
+
     d = Path(directory)
+    digest = _digest(result)
+    manifest = d / "manifest.json"
+    try:
+        old = json.loads(manifest.read_text())
+        if old.get("digest") == digest and all((d.parent / p).is_file() for p in old["figures"].values()):
+            return dict(old["figures"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        pass
     out = {
         "Per-design metrics": design_distributions(result, d / "designs.png"),
         "Objective of every case": case_objectives(result, d / "objectives.png"),
@@ -356,4 +386,6 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
         out["Weight map"] = ternary_weight_map(result, d / "weight_map.png")
     if result.resolution is not None:
         out["Resolution study"] = resolution_plot(result, d / "resolution.png")
-    return {title: f"{d.name}/{p.name}" for title, p in out.items()}
+    figures = {title: f"{d.name}/{p.name}" for title, p in out.items()}
+    atomic_write_text(manifest, json.dumps({"digest": digest, "figures": figures}, indent=2) + "\n")
+    return figures

@@ -11,6 +11,7 @@ import csv
 import io
 import json
 import math
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -92,11 +93,11 @@ def _design_row(kind, chain, ident, d, sets, m) -> list[object]:  # type: ignore
     ]
 
 
-def pairs_csv(result: StudyResult) -> str:
-    """Every evaluated pair: terms, feasibility, the objective of every case."""
+def pairs_rows(result: StudyResult) -> Iterator[list[object]]:
+    """Rows of pairs.csv (header first), one thumb design at a time, for streaming."""
     t = result.pairs
     cases = [c.name for c in result.config.cases]
-    header = [
+    yield [
         "thumb_design",
         "finger_design",
         "thumb",
@@ -108,29 +109,30 @@ def pairs_csv(result: StudyResult) -> str:
         *TERMS,
         *(f"f_case_{c}" for c in cases),
     ]
-    rows: list[list[object]] = [list(header)]
     drows, dcols = set(result.design_rows), set(result.design_cols)
     nrows, ncols = set(result.norm_rows), set(result.norm_cols)
-    terms = [t.term(n) for n in TERMS]
-    ovr = [t.overlaps[f] for f in FINGER_NAMES]
-    objs = [result.objectives[c] for c in cases]
+    columns = [t.overlaps[f] for f in FINGER_NAMES] + [t.term(n) for n in TERMS] + [result.objectives[c] for c in cases]
+    fingers = [(f"F{j:03d}", _lengths(fd), j in dcols, j in ncols) for j, fd in enumerate(t.finger)]
     for i, td in enumerate(t.thumb):
-        for j, fd in enumerate(t.finger):
-            rows.append(
-                [
-                    f"T{i:03d}",
-                    f"F{j:03d}",
-                    _lengths(td),
-                    _lengths(fd),
-                    int(i in drows and j in dcols),
-                    int(i in nrows and j in ncols),
-                    int(t.feasible[i, j]),
-                    *(_num(o[i, j]) for o in ovr),
-                    *(_num(z[i, j]) for z in terms),
-                    *(_num(f[i, j]) for f in objs),
-                ]
-            )
-    return _csv(rows)
+        tid, tl = f"T{i:03d}", _lengths(td)
+        values = [[_num(x) for x in col[i].tolist()] for col in columns]
+        feasible = t.feasible[i].tolist()
+        for j, (fid, fl, in_d, in_n) in enumerate(fingers):
+            yield [
+                tid,
+                fid,
+                tl,
+                fl,
+                int(i in drows and in_d),
+                int(i in nrows and in_n),
+                int(feasible[j]),
+                *(v[j] for v in values),
+            ]
+
+
+def pairs_csv(result: StudyResult) -> str:
+    """Every evaluated pair: terms, feasibility, the objective of every case."""
+    return _csv(list(pairs_rows(result)))
 
 
 def summary(result: StudyResult) -> dict:
@@ -503,7 +505,11 @@ def write_outputs(result: StudyResult, output: str | Path, *, figures: dict[str,
         written.append(out / name)
 
     put("designs.csv", designs_csv(result))
-    put("pairs.csv", pairs_csv(result))
+    from .._io import atomic_open
+
+    with atomic_open(out / "pairs.csv") as fh:  # streamed: millions of rows at fine length steps
+        csv.writer(fh, lineterminator="\n").writerows(pairs_rows(result))
+    written.append(out / "pairs.csv")
     put("summary.json", json.dumps(summary(result), indent=2) + "\n")
     if result.pareto is not None:
         put("pareto.csv", pareto_csv(result))

@@ -104,13 +104,16 @@ def run_study(
     cache: DesignCache | None = None,
     executor: str | None = None,
     workers: int | None = None,
+    scheduler: str | None = None,
+    dask_processes: bool = True,
     quiet: bool = False,
     with_resolution: bool = False,
 ) -> StudyResult:
     """Run the study of ``config``.
 
     Per-design metrics are computed once (or taken from ``cache``) and reused
-    by the normalisation and by every case.
+    by the normalisation and by every case. ``executor``, ``workers``,
+    ``scheduler`` and ``dask_processes`` are those of :func:`~hand_design.study.sweep.sweep`.
     """
     cache = cache or DesignCache(None)
     design, norm = config.design_space(), config.normalisation_space()
@@ -128,7 +131,15 @@ def run_study(
         )
     jobs = [DesignJob("thumb", t, config.hand, config.metrics) for t in thumbs]
     jobs += [DesignJob("finger", f, config.hand, config.metrics) for f in fingers]
-    results, stats = sweep(jobs, cache=cache, executor=executor, workers=workers, quiet=quiet)
+    results, stats = sweep(
+        jobs,
+        cache=cache,
+        executor=executor,
+        workers=workers,
+        scheduler=scheduler,
+        dask_processes=dask_processes,
+        quiet=quiet,
+    )
     thumb_metrics = tuple(r[0] for r in results[: len(thumbs)])
     finger_metrics = tuple(dict(zip(FINGER_NAMES, r)) for r in results[len(thumbs) :])
 

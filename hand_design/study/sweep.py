@@ -28,7 +28,9 @@ from .cache import DesignCache, content_key
 log = logging.getLogger("hand_design.study")
 
 #: Executors of the design sweep.
-EXECUTORS: tuple[str, ...] = ("serial", "processes")
+EXECUTORS: tuple[str, ...] = ("serial", "processes", "dask")
+#: Seconds to wait for a dask scheduler before giving up.
+SCHEDULER_TIMEOUT = 10.0
 
 
 def default_executor() -> str:
@@ -83,14 +85,24 @@ class DesignJob:
         )
 
 
-def evaluate_job(job: DesignJob, urdf_dir: str | None = None) -> tuple[str, tuple[ChainMetrics, ...]]:
-    """Evaluate a job; return its cache key and its chains' metrics."""
+def evaluate_job(job: DesignJob, urdf_dir: str | None = None) -> tuple[str, tuple[ChainMetrics, ...], str | None]:
+    """Evaluate a job.
+
+    Args:
+        job: The design.
+        urdf_dir: The URDF cache shared with the caller; None on a remote worker.
+
+    Returns:
+        The cache key, the chains' metrics, and the URDF text when ``urdf_dir`` is
+        None (so the caller can cache it), else None.
+
+    """
     params = job.params()
     urdf = job.urdf(urdf_dir)
     assert urdf is not None
     hand = HandModel.from_parameters(params, urdf=urdf, chains=job.chains)
     metrics = tuple(evaluate_chain(hand, c, job.settings, lengths=job.lengths) for c in job.chains)
-    return job.cache_key(urdf), metrics
+    return job.cache_key(urdf), metrics, (urdf if urdf_dir is None else None)
 
 
 @dataclass
@@ -135,20 +147,29 @@ def sweep(
     cache: DesignCache,
     executor: str | None = None,
     workers: int | None = None,
+    scheduler: str | None = None,
+    dask_processes: bool = True,
+    scheduler_timeout: float = SCHEDULER_TIMEOUT,
     quiet: bool = False,
     desc: str = "designs",
     on_result: Callable[[int, tuple[ChainMetrics, ...]], None] | None = None,
+    calibrate: bool = True,
 ) -> tuple[list[tuple[ChainMetrics, ...]], SweepStats]:
     """Evaluate every job, using the cache.
 
     Args:
         jobs: The designs.
         cache: The cache (``DesignCache(None)`` for none).
-        executor: ``serial`` or ``processes`` (default: :func:`default_executor`).
-        workers: Worker processes (default: the number of cores).
+        executor: ``serial``, ``processes`` or ``dask`` (default: :func:`default_executor`).
+        workers: Worker processes (default: the number of cores; for dask, of the local cluster).
+        scheduler: ``dask`` only: address of a running ``dask.distributed`` scheduler
+            (``tcp://HOST:PORT``); None starts a ``LocalCluster`` on 127.0.0.1.
+        dask_processes: ``dask`` only: local cluster workers are processes (else threads).
+        scheduler_timeout: ``dask`` only: seconds to wait for the scheduler.
         quiet: No progress bar or log lines.
         desc: Progress label.
         on_result: Called with (job index, metrics) as each design completes.
+        calibrate: Time one design of each kind first and log the estimated sweep time.
 
     Returns:
         The metrics of each job, in job order, and the sweep's statistics.
@@ -179,7 +200,9 @@ def sweep(
         else:
             todo.append(i)
 
-    def done(i: int, key: str, metrics: tuple[ChainMetrics, ...]) -> None:
+    def done(i: int, key: str, metrics: tuple[ChainMetrics, ...], urdf: str | None = None) -> None:
+        if urdf is not None and urdf_dir is not None:
+            _store_urdf(jobs[i], urdf, urdf_dir)
         cache.store(key, metrics)
         results[i] = metrics
         stats.computed += 1
@@ -188,12 +211,26 @@ def sweep(
         if on_result is not None:
             on_result(i, metrics)
 
+    if not quiet:
+        kinds = {k: sum(1 for j in jobs if j.kind == k) for k in ("thumb", "finger")}
+        log.info(
+            "%s: %d thumb and %d finger designs, %d in the cache, %d to compute",
+            desc,
+            kinds["thumb"],
+            kinds["finger"],
+            len(jobs) - len(todo),
+            len(todo),
+        )
     try:
+        if calibrate and not quiet and len(todo) > 4:
+            todo = _calibrate(jobs, todo, urdf_dir, done, executor, workers)
         if executor == "serial" or len(todo) <= 1:
             for i in todo:
                 done(i, *evaluate_job(jobs[i], urdf_dir))
-        else:
+        elif executor == "processes":
             _run_pool(jobs, todo, urdf_dir, workers, done)
+        else:
+            _run_dask(jobs, todo, workers, scheduler, dask_processes, scheduler_timeout, done)
     finally:
         stats.corrupt = cache.corrupt - corrupt0
         stats.seconds = time.perf_counter() - t0
@@ -204,12 +241,96 @@ def sweep(
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
+def _store_urdf(job: DesignJob, urdf: str, urdf_dir: str) -> None:
+    from .._io import atomic_write_text
+    from ..urdf import urdf_arguments_digest
+
+    thumb = job.kind == "thumb"
+    path = Path(urdf_dir) / f"{urdf_arguments_digest(job.params(), thumb=thumb, fingers=not thumb)}.urdf"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, urdf)
+
+
+def _calibrate(jobs, todo, urdf_dir, done, executor, workers) -> list[int]:  # type: ignore[no-untyped-def]
+    """Evaluate one design of each kind serially, log the estimated time of the rest; return the rest."""
+    seconds: dict[str, float] = {}
+    rest = list(todo)
+    for kind in ("thumb", "finger"):
+        pick = next((i for i in rest if jobs[i].kind == kind), None)
+        if pick is None:
+            continue
+        t0 = time.perf_counter()
+        done(pick, *evaluate_job(jobs[pick], urdf_dir))
+        seconds[kind] = time.perf_counter() - t0
+        rest.remove(pick)
+    parallel = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
+    total = sum(seconds.get(jobs[i].kind, 0.0) for i in rest)
+    log.info(
+        "calibration: %s; estimated %.0f s for the other %d designs (%s, %d worker%s)",
+        ", ".join(f"{k} {v:.2f} s" for k, v in seconds.items()),
+        total / (0.9 * parallel if parallel > 1 else 1),
+        len(rest),
+        executor,
+        parallel,
+        "" if parallel == 1 else "s",
+    )
+    return rest
+
+
+def _run_dask(  # type: ignore[no-untyped-def]
+    jobs, todo, workers, scheduler, processes, timeout, done
+) -> None:
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError as exc:  # pragma: no cover - dask is a dependency
+        raise ExecutorError("the dask executor needs dask.distributed: pip install 'dask[distributed]'") from exc
+    import logging as _logging
+
+    for name in ("distributed", "distributed.nanny", "distributed.scheduler", "distributed.worker"):
+        _logging.getLogger(name).setLevel(_logging.ERROR)
+    cluster = None
+    try:
+        if scheduler is None:
+            cluster = LocalCluster(
+                n_workers=workers or os.cpu_count() or 1,
+                threads_per_worker=1,
+                processes=processes,
+                # in-process workers talk over inproc:// (no socket); process workers over loopback TCP
+                **({"host": "127.0.0.1"} if processes else {}),
+                dashboard_address=None,
+                **({"env": {k: "1" for k in _THREAD_VARS}} if processes else {}),
+            )
+            client = Client(cluster, timeout=timeout)
+        else:
+            client = Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        where = "a local cluster" if scheduler is None else f"the dask scheduler at {scheduler!r}"
+        raise ExecutorError(f"cannot reach {where} within {timeout:g} s: {exc}") from exc
+    try:
+        batch = [jobs[i] for i in todo]
+        # Remote workers may not share this filesystem: they return the URDF for the caller's cache.
+        futures = client.map(evaluate_job, batch, urdf_dir=None, pure=False)
+        index = {f.key: i for f, i in zip(futures, todo)}
+        for fut in as_completed(futures):
+            done(index[fut.key], *fut.result())
+    except BaseException:
+        client.cancel(futures) if "futures" in locals() else None
+        raise
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def _run_pool(
     jobs: Sequence[DesignJob],
     todo: Iterable[int],
     urdf_dir: str | None,
     workers: int | None,
-    done: Callable[[int, str, tuple[ChainMetrics, ...]], None],
+    done: Callable[..., None],
 ) -> None:
     import concurrent.futures as cf
     import multiprocessing as mp
