@@ -348,16 +348,14 @@ def _design_for_case(args: argparse.Namespace, config, case: str):  # type: igno
 
 def _cmd_show(args: argparse.Namespace) -> int:
     import math
-    import signal
-    import time
     from pathlib import Path
 
-    from ._io import atomic_write_text
     from .metrics import MetricSettings
     from .params import HandParameters, parse_lengths
-    from .viz.scene import build_scene, draw, open_viewer, parse_q, set_camera
-    from .viz.server import MeshcatServer
+    from .viz.scene import build_scene, parse_q
 
+    if args.urdf is not None:
+        return _show_urdf(args)
     config = _load_config(args)
     base = config.hand
 
@@ -395,16 +393,64 @@ def _cmd_show(args: argparse.Namespace) -> int:
                 cparams, settings, q=q, pose_name=args.pose, points=args.points, label=clabel, offset=(1.5, 0.0, 0.0)
             )
         )
+    return _serve(args, scenes)
+
+
+def _show_urdf(args: argparse.Namespace) -> int:
+    import math
+    from pathlib import Path
+
+    from .anyhand import read_urdf
+    from .exceptions import InvalidParameterError
+    from .viz.scene import build_urdf_scene
+
+    if not args.tip:
+        raise InvalidParameterError("--urdf needs at least one --tip FRAME")
+    if args.html is not None:
+        _check_output_file(Path(args.html))
+    ranges = {}
+    for joint, lo, hi in args.range or []:
+        ranges[joint] = (math.radians(_parse_float(lo, "range")), math.radians(_parse_float(hi, "range")))
+    step = math.radians(_parse_float(args.step, "--step"))
+    voxel = _parse_float(args.voxel or "0.05", "--voxel")
+    scene = build_urdf_scene(
+        read_urdf(Path(args.urdf)),
+        args.tip,
+        thumb=args.thumb_tip,
+        step=step,
+        voxel_size=voxel,
+        ranges=ranges,
+        fit_step=args.fit_step,
+        points=args.points,
+    )
+    return _serve(args, [scene])
+
+
+def _serve(args: argparse.Namespace, scenes) -> int:  # type: ignore[no-untyped-def]
+    """Draw the scenes into a loopback meshcat server; write --html, or serve until Ctrl-C."""
+    import signal
+    import time
+
+    import numpy as np
+
+    from ._io import atomic_write_text
+    from .viz.scene import draw, open_viewer, set_camera
+    from .viz.server import MeshcatServer
+
     with MeshcatServer.start() as server:
         vis = open_viewer(server.zmq_url)
         lines = []
         for i, sc in enumerate(scenes):
             lines += draw(vis, sc, prefix="" if i == 0 else "compare/")
-        set_camera(
-            vis,
-            target=(0.55, 0.0, 0.3 if len(scenes) == 1 else 1.1),
-            eye=(0.9, 1.6, 0.9) if len(scenes) == 1 else (1.2, 2.6, 1.0),
-        )
+        if len(scenes) == 1 and scenes[0].params is None:  # a user's URDF: frame its clouds
+            pts = np.concatenate([c.points for c in scenes[0].clouds.values()])
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            extent = float(np.max(hi - lo)) or 1.0
+            set_camera(vis, target=tuple((lo + hi) / 2), eye=tuple(extent * np.array([1.0, 1.3, 0.9])))
+        elif len(scenes) == 1:
+            set_camera(vis)
+        else:
+            set_camera(vis, target=(1.2, 0.0, 0.3), eye=(0.2, 2.4, 0.9))
         if not args.quiet:
             for line in lines:
                 print(line, file=sys.stderr)
@@ -527,8 +573,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--voxel", metavar="SIZE", help="voxel size of the overlap boxes (default: config)")
     p.add_argument("--results", default="results", metavar="DIR", help="where reproduce wrote summary.json")
     p.add_argument("--html", metavar="FILE", help="write the scene as a self-contained HTML file and exit")
+    g = p.add_argument_group("a hand URDF of your own (see evaluate-urdf)")
+    g.add_argument("--urdf", metavar="FILE", help="show this URDF's tip workspaces instead of the paper hand")
+    g.add_argument("--tip", action="append", metavar="FRAME", help="a fingertip frame (repeatable)")
+    g.add_argument("--thumb-tip", metavar="FRAME", help="the thumb's tip frame (for overlap boxes)")
+    g.add_argument("--step", default="10", metavar="DEG", help="joint step in degrees (default 10)")
+    g.add_argument("--range", nargs=3, action="append", metavar=("JOINT", "LO", "HI"), help="joint range, degrees")
+    g.add_argument("--fit-step", action="store_true", help="fit the step to ranges it does not divide")
     _add_study_args(p)
     p.set_defaults(func=_cmd_show)
+
+    from .anyhand import register as register_evaluate_urdf
+
+    register_evaluate_urdf(sub)
 
     for register in _EXTRA_COMMANDS:
         register(sub)

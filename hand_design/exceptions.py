@@ -251,3 +251,86 @@ class CacheError(HandDesignError):
 
 class ExecutorError(HandDesignError):
     """An executor of a design sweep cannot run."""
+
+
+# --- any-hand URDF reports ----------------------------------------------------------
+
+
+class URDFParseError(URDFValidationError):
+    """A URDF text is not well-formed XML or its root element is not ``<robot>``."""
+
+
+class URDFFileError(HandDesignError, OSError):
+    """A URDF file cannot be read."""
+
+    def __init__(self, path: object, reason: str) -> None:
+        self.path, self.reason = path, reason
+        super().__init__(f"cannot read URDF file {str(path)!r}: {reason}")
+
+    def __str__(self) -> str:  # OSError would format its own way
+        return str(self.args[0])
+
+
+class URDFMimicError(URDFValidationError):
+    """A ``<mimic>`` tag of a URDF joint is invalid (unknown or fixed master, bad number, cycle)."""
+
+    def __init__(self, joint: str, problem: str) -> None:
+        self.joint, self.problem = joint, problem
+        super().__init__(f"mimic joint {joint!r}: {problem}")
+
+
+class UnknownJointError(HandDesignError, KeyError):
+    """A joint name is not a joint of the model that can be sampled."""
+
+    def __init__(self, name: str, joints: Iterable[str]) -> None:
+        self.name, self.joints = name, tuple(joints)
+        super().__init__(f"joint {name!r} is not a sampled joint of the model; valid joints are {list(self.joints)}")
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class MissingJointRangeError(InvalidParameterError):
+    """A sampled joint has no finite limits (a continuous joint) and no range was given."""
+
+    def __init__(self, joints: Sequence[str]) -> None:
+        self.joints = tuple(joints)
+        self.joint = self.joints[0]
+        names = ", ".join(repr(j) for j in self.joints)
+        subject = f"joint {names} has" if len(self.joints) == 1 else f"joints {names} have"
+        super().__init__(
+            f"{subject} no finite limits (continuous); pass --range JOINT LO HI (degrees) "
+            f"or ranges={{JOINT: (lo, hi)}} (radians) for each, e.g. --range {self.joint} -180 180"
+        )
+
+
+class MimicJointRangeError(InvalidParameterError):
+    """A range was given for a mimic joint, which follows another joint and is not sampled."""
+
+    def __init__(self, joint: str, driver: str) -> None:
+        self.joint, self.driver = joint, driver
+        super().__init__(
+            f"joint {joint!r} is a mimic joint driven by {driver!r} and is not sampled; give the range of {driver!r}"
+        )
+
+
+class JointStepDivisionError(StepDivisionError):
+    """A joint step does not divide a URDF joint's range; the message also suggests ``fit_step``."""
+
+    def __init__(self, joint: str, lower_deg: float, upper_deg: float, step_deg: float) -> None:
+        super().__init__(joint, lower_deg, upper_deg, step_deg)
+        self.args = (
+            f"{self.args[0]}, pass --range {joint} LO HI, or sample every such joint with the largest step "
+            "below the requested one that divides its range (--fit-step, fit_step=True)",
+        )
+
+
+class MissingLinearStepError(InvalidParameterError):
+    """A chain samples a prismatic joint but no linear step (URDF length units) was given."""
+
+    def __init__(self, joint: str) -> None:
+        self.joint = joint
+        super().__init__(
+            f"prismatic joint {joint!r} needs a linear step in URDF length units: "
+            "pass --linear-step SIZE (linear_step=SIZE)"
+        )

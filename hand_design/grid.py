@@ -71,6 +71,14 @@ def _check_size(shape: tuple[int, ...], max_configurations: int) -> None:
         )
 
 
+def check_grid_size(shape: Sequence[int], max_configurations: int = MAX_CONFIGURATIONS) -> None:
+    """Raise :class:`GridTooLargeError` when a grid of ``shape`` exceeds ``max_configurations``.
+
+    Call it with the sample counts before allocating the samples.
+    """
+    _check_size(tuple(int(n) for n in shape), max_configurations)
+
+
 @dataclass(frozen=True)
 class JointGrid:
     """Cartesian product of per-joint samples, in chain order.

@@ -23,7 +23,7 @@ import numpy as np
 from .exceptions import InvalidParameterError, UnknownChoiceError
 from .grid import MAX_CONFIGURATIONS, JointGrid, check_step
 from .kinematics import ChainKinematics, manipulability
-from .model import Chain, HandModel
+from .model import Chain, ChainStructureError, HandModel
 from .params import FINGER_NAMES, HandParameters
 from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size
 
@@ -139,10 +139,18 @@ def _batched(
 
     w_grid = _manipulability_grid(chain, grid, settings.first_joint_invariance)
     w_kin = kin if w_grid is grid else ChainKinematics(model, chain, w_grid)
+    # Sensitivity on the full grid (``sens_grid is grid``) rides on the W pass: the
+    # first joint moves J rigidly, so column norms do not depend on it either.
+    shared = sens_grid is grid
     w_sum = 0.0
+    s_sum = 0.0
     for cols in w_kin.iter_jacobian_columns():
         w_sum += float(manipulability(cols).sum())
+        if shared:
+            s_sum += float(np.sqrt((cols[:, chain.distal, :] ** 2).sum(axis=1)).sum())
     w_mean = w_sum / w_grid.size
+    if shared:
+        return w_mean, s_sum / w_grid.size, voxels
 
     s_kin = ChainKinematics(model, chain, sens_grid)
     s_sum = 0.0
@@ -195,10 +203,58 @@ def evaluate_chain(
     step = settings.step_for(chain) if step is None else check_step(step)
     grid = JointGrid.for_chain(c, step, max_configurations=settings.max_configurations)
     sens_grid = _sensitivity_grid(c, step, settings.sensitivity_hold)
+    return evaluate_chain_grid(hand.model, c, grid, settings, sensitivity_grid=sens_grid, lengths=lengths, step=step)
+
+
+def evaluate_chain_grid(
+    model,
+    chain: Chain,
+    grid: JointGrid,
+    settings: MetricSettings | None = None,
+    *,
+    sensitivity_grid: JointGrid | None = None,
+    lengths: Sequence[float] = (),
+    step: float,
+) -> ChainMetrics:
+    """Evaluate a chain of a Pinocchio model over a given joint grid.
+
+    The building block of :func:`evaluate_chain`, for chains that do not come
+    from a :class:`HandModel` of the paper's hand (any URDF, joint ranges of the
+    caller's choosing).
+
+    Args:
+        model: The Pinocchio model.
+        chain: The chain; its joint limits are not used, ``grid`` is.
+        grid: Joint grid, one sample array per chain joint.
+        settings: Voxel size, eps, engine and first-joint invariance (paper defaults when None).
+        sensitivity_grid: Grid of the sensitivity mean; None samples it on ``grid``
+            (every joint sampled, none held).
+        lengths: Design lengths to record in the result.
+        step: Joint step [rad] to record in the result.
+
+    Returns:
+        The chain's metrics.
+
+    Raises:
+        ChainStructureError: The reference engine was asked for a chain with a
+            joint of more than one configuration coordinate (a continuous joint).
+
+    """
+    settings = MetricSettings() if settings is None else settings
+    if len(grid.values) != chain.dof:
+        raise ValueError(f"grid has {len(grid.values)} joints, chain {chain.name!r} has {chain.dof}")
+    sens_grid = grid if sensitivity_grid is None else sensitivity_grid
+    if settings.engine == "reference":
+        for j, name in zip(chain.joint_ids, chain.joint_names):
+            if model.joints[j].nq != 1:
+                raise ChainStructureError(
+                    f"chain {chain.name!r}: the reference engine cannot set joint {name!r} "
+                    f"({model.joints[j].shortname()}, nq={model.joints[j].nq}); use the batched engine"
+                )
     run = _batched if settings.engine == "batched" else _reference
-    w, s, voxels = run(hand.model, c, grid, sens_grid, settings)
+    w, s, voxels = run(model, chain, grid, sens_grid, settings)
     return ChainMetrics(
-        chain=chain,
+        chain=chain.name,
         lengths=tuple(float(x) for x in lengths),
         joint_step=step,
         n_configurations=grid.size,

@@ -19,6 +19,14 @@ class ChainStructureError(HandDesignError):
     """A chain from the model root to a tip frame cannot be evaluated."""
 
 
+class NoActuatedJointError(ChainStructureError):
+    """A tip frame hangs from the root through fixed joints only: its chain has no joint to sample."""
+
+    def __init__(self, chain: str, frame: str) -> None:
+        self.chain, self.frame = chain, frame
+        super().__init__(f"chain {chain!r}: frame {frame!r} has no actuated joint between it and the root")
+
+
 @dataclass(frozen=True)
 class Chain:
     """One serial chain of the model, from the root to a tip frame.
@@ -144,7 +152,7 @@ class HandModel:
             joint = int(model.parents[joint])
         path.reverse()
         if not path:
-            raise ChainStructureError(f"chain {name!r}: frame {frame!r} has no actuated joint between it and the root")
+            raise NoActuatedJointError(name, frame)
         for j in path:
             jm = model.joints[j]
             if jm.nv != 1:

@@ -150,7 +150,8 @@ def validate_urdf(text: str) -> None:
     level = log.level
     log.setLevel(logging.CRITICAL)
     try:
-        robot = yourdfpy.URDF.load(io.StringIO(text), load_meshes=False, build_scene_graph=True)
+        # bytes, so that an XML declaration with an encoding is accepted
+        robot = yourdfpy.URDF.load(io.BytesIO(text.encode("utf-8")), load_meshes=False, build_scene_graph=True)
         ok = robot.validate()
     except Exception as exc:
         raise URDFValidationError(f"yourdfpy cannot load the URDF: {exc}") from exc

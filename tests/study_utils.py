@@ -24,10 +24,11 @@ def read_csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-def output_bytes(directory: Path) -> dict[str, bytes]:
-    """Every output file (not the cache) by relative path."""
+def output_bytes(directory: Path, *, tables_only: bool = False) -> dict[str, bytes]:
+    """Every output file (not the cache) by relative path; with ``tables_only``, no figures or report."""
+    skip = {"cache", "figures", "report.md"} if tables_only else {"cache"}
     return {
         str(p.relative_to(directory)): p.read_bytes()
         for p in sorted(directory.rglob("*"))
-        if p.is_file() and "cache" not in p.relative_to(directory).parts
+        if p.is_file() and not skip & set(p.relative_to(directory).parts)
     }

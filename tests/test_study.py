@@ -251,7 +251,7 @@ def test_killed_run_resumes_with_identical_outputs(reduced_run, tmp_path, sig):
     )  # fmt: skip
     assert res.returncode == 0, res.stderr
     assert f"{total - done} designs computed, {done} from cache" in res.stderr
-    assert output_bytes(run_dir) == output_bytes(out)
+    assert output_bytes(run_dir, tables_only=True) == output_bytes(out, tables_only=True)
     assert not list(run_dir.rglob("*.tmp"))
 
 

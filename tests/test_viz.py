@@ -217,3 +217,35 @@ def test_figures_are_written_and_not_trivial(tmp_path):
         img = mpimg.imread(path)
         assert img.shape[0] > 300 and img.shape[1] > 400, title
         assert img[:, :, :3].reshape(-1, 3).std(axis=0).max() > 0.05, title
+
+
+def test_show_urdf_writes_html_for_a_users_hand(tmp_path):
+    """``show --urdf FILE --tip ...`` draws each tip's cloud and the thumb's overlaps."""
+    fixture = Path(__file__).parent / "fixtures" / "three_finger.urdf"
+    html = tmp_path / "u.html"
+    res = _cli(
+        "show",
+        "--urdf",
+        str(fixture),
+        "--tip",
+        "f1_tip",
+        "--tip",
+        "f3_tip",
+        "--thumb-tip",
+        "f1_tip",
+        "--step",
+        "15",
+        "--voxel",
+        "0.01",
+        "--fit-step",
+        "--html",
+        str(html),
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr
+    assert "workspace/f3_tip: 175 of 175 fingertip positions" in res.stderr
+    assert "overlap/f3_tip:" in res.stderr
+    assert html.stat().st_size > 100_000
+    bad = _cli("show", "--urdf", str(fixture), "--tip", "nope", "--html", str(tmp_path / "v.html"), timeout=120)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "v.html").exists()

@@ -107,7 +107,7 @@ class DesignScene:
     """Everything drawn for one design.
 
     Attributes:
-        params: The hand parameters.
+        params: The hand parameters (None for a user's URDF).
         hand: Its model.
         q: Full configuration vector shown.
         clouds: ``{chain: ChainCloud}``.
@@ -117,7 +117,7 @@ class DesignScene:
 
     """
 
-    params: HandParameters
+    params: HandParameters | None
     hand: HandModel
     q: np.ndarray
     clouds: Mapping[str, ChainCloud]
@@ -181,6 +181,58 @@ def build_scene(
     return DesignScene(params, hand, full, clouds, overlaps, label, np.asarray(offset, dtype=float))
 
 
+def build_urdf_scene(
+    urdf,  # type: ignore[no-untyped-def]
+    tips: Sequence[str],
+    *,
+    thumb: str | None,
+    step: float,
+    voxel_size: float = 0.05,
+    ranges: Mapping[str, tuple[float, float]] | None = None,
+    linear_step: float | None = None,
+    fit_step: bool = False,
+    points: int = 20_000,
+    seed: int = 0,
+) -> DesignScene:
+    """The scene of a user's hand URDF: one cloud per tip, the thumb's overlaps (see :mod:`hand_design.anyhand`)."""
+    from ..anyhand import URDFHand
+
+    names = list(dict.fromkeys([*tips, *([thumb] if thumb else [])]))
+    hand = URDFHand(urdf, names, ranges=ranges)
+    settings = MetricSettings(thumb_step=step, finger_step=step, voxel_size=voxel_size)
+    rng = np.random.default_rng(seed)
+    clouds = {}
+    for tip in names:
+        grid = hand.grid(tip, step, linear_step=linear_step, fit_step=fit_step)
+        m = hand.evaluate(tip, grid, settings, step=step)
+        fraction = min(1.0, points / grid.size)
+        parts = []
+        for pos, _ in hand.kinematics(tip, grid).iter_forward(jacobian=False):
+            k = round(fraction * len(pos))
+            if k:
+                parts.append(pos[rng.choice(len(pos), size=k, replace=False)])
+        clouds[tip] = ChainCloud(tip, np.concatenate(parts), grid.size, m.voxels)
+    overlaps = {}
+    if thumb is not None:
+        overlaps = {t: clouds[thumb].voxels.intersection(c.voxels) for t, c in clouds.items() if t != thumb}
+    q = hand.hand.neutral()
+    return DesignScene(None, hand.hand, q, clouds, overlaps, "URDF")
+
+
+#: Colours of chains that are not the paper hand's (cycled).
+PALETTE: tuple[tuple[float, float, float], ...] = (
+    *tuple(CHAIN_COLORS.values()),
+    (0.0, 0.7, 0.7),
+    (0.6, 0.4, 0.1),
+    (0.9, 0.4, 0.7),
+)
+
+
+def chain_color(name: str, position: int) -> tuple[float, float, float]:
+    """The colour of a chain: the paper hand's by name, else the palette by position."""
+    return CHAIN_COLORS.get(name, PALETTE[position % len(PALETTE)])
+
+
 def voxel_mesh(voxels: VoxelSet):  # type: ignore[no-untyped-def]
     """A trimesh of one box per voxel (empty mesh for an empty set)."""
     import trimesh
@@ -199,16 +251,19 @@ def draw(vis, scene: DesignScene, *, prefix: str = "", point_size: float = 0.008
 
     root = prefix.rstrip("/")
     lines = []
-    visual = pin.buildGeomFromUrdfString(scene.hand.model, scene.hand.urdf, pin.GeometryType.VISUAL)
-    collision = pin.buildGeomFromUrdfString(scene.hand.model, scene.hand.urdf, pin.GeometryType.COLLISION)
-    viz = MeshcatVisualizer(scene.hand.model, collision, visual)
-    with contextlib.redirect_stdout(io.StringIO()):  # pinocchio prints the viewer URL
-        viz.initViewer(viewer=vis)
-    viz.loadViewerModel(rootNodeName=f"{prefix}hand")
-    viz.display(scene.q)
-    lines.append(f"{prefix}hand: {scene.label or 'design'}")
-    for chain, cloud in scene.clouds.items():
-        color = np.tile(np.array(CHAIN_COLORS[chain], dtype=np.float32), (len(cloud.points), 1))
+    try:
+        visual = pin.buildGeomFromUrdfString(scene.hand.model, scene.hand.urdf, pin.GeometryType.VISUAL)
+        collision = pin.buildGeomFromUrdfString(scene.hand.model, scene.hand.urdf, pin.GeometryType.COLLISION)
+        viz = MeshcatVisualizer(scene.hand.model, collision, visual)
+        with contextlib.redirect_stdout(io.StringIO()):  # pinocchio prints the viewer URL
+            viz.initViewer(viewer=vis)
+        viz.loadViewerModel(rootNodeName=f"{prefix}hand")
+        viz.display(scene.q)
+        lines.append(f"{prefix}hand: {scene.label or 'design'}")
+    except Exception as exc:  # e.g. a user's URDF whose meshes cannot be found
+        lines.append(f"{prefix}hand: not drawn ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})")
+    for position, (chain, cloud) in enumerate(scene.clouds.items()):
+        color = np.tile(np.array(chain_color(chain, position), dtype=np.float32), (len(cloud.points), 1))
         vis[f"{prefix}workspace/{chain}"].set_object(
             g.PointCloud(position=cloud.points.T.astype(np.float32), color=color.T, size=point_size)
         )
@@ -216,10 +271,11 @@ def draw(vis, scene: DesignScene, *, prefix: str = "", point_size: float = 0.008
             f"{prefix}workspace/{chain}: {len(cloud.points):,} of {cloud.total:,} fingertip positions "
             f"({cloud.voxels.count:,} voxels, volume {cloud.voxels.volume:.4f})"
         )
+    positions = {name: k for k, name in enumerate(scene.clouds)}
     for finger, vox in scene.overlaps.items():
         mesh = voxel_mesh(vox)
         if len(mesh.faces):
-            r, gr, b = CHAIN_COLORS[finger]
+            r, gr, b = chain_color(finger, positions.get(finger, 0))
             hexcolor = int(r * 255) << 16 | int(gr * 255) << 8 | int(b * 255)
             vis[f"{prefix}overlap/{finger}"].set_object(
                 g.TriangularMeshGeometry(mesh.vertices, mesh.faces),

@@ -1,0 +1,610 @@
+"""Reports of any hand URDF: closed forms of a hand-written three-finger hand, the paper hand, bad input, CLI."""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from hand_design import HandDesignError, HandModel, generate_urdf
+from hand_design.anyhand import URDFHand, evaluate_urdf, register
+from hand_design.exceptions import (
+    FrameNotFoundError,
+    InvalidJointRangeError,
+    InvalidParameterError,
+    InvalidStepError,
+    InvalidVoxelSizeError,
+    JointStepDivisionError,
+    MimicJointRangeError,
+    MissingJointRangeError,
+    MissingLinearStepError,
+    UnknownChoiceError,
+    UnknownJointError,
+    URDFFileError,
+    URDFMimicError,
+    URDFParseError,
+    URDFValidationError,
+)
+from hand_design.metrics import MetricSettings, evaluate_chain, pair_terms
+from hand_design.model import ChainStructureError, NoActuatedJointError
+from hand_design.params import CHAIN_NAMES, FINGER_NAMES
+
+FIXTURES = Path(__file__).parent / "fixtures"
+THREE = (FIXTURES / "three_finger.urdf").read_text(encoding="utf-8")
+CYLINDRICAL = (FIXTURES / "cylindrical.urdf").read_text(encoding="utf-8")
+TIPS = ("f1_tip", "f2_tip", "f3_tip")
+F2_RANGE = {"f2_j1": (-math.pi / 6, math.pi / 6)}
+HALF = math.pi / 2
+SIXTH = math.pi / 6
+
+
+# ------------------------------------------------------------------ closed forms of the fixture (see its comment)
+
+
+def _u(t):
+    t = np.asarray(t, dtype=float)
+    return np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=-1)
+
+
+def _ry(w, p):
+    """Rotate points p (N, 3) about y by angles w (N,)."""
+    c, s = np.cos(w), np.sin(w)
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    return np.stack([c * x + s * z, y, -s * x + c * z], axis=-1)
+
+
+def f1_tip(a, b):
+    return np.array([0.06, -0.08, 0.0]) + 0.06 * _u(a) + 0.04 * _u(a + b)
+
+
+def f2_tip(w, c, d, e):
+    hand = np.array([0.03, 0.02, 0.0]) + 0.05 * _u(c) + 0.03 * _u(c + d) + 0.02 * _u(c + d + e)
+    return _ry(w, hand)
+
+
+def f3_tip(w, g, h):
+    k = 0.8 * h + 0.1  # mimic: f3_j3 = 0.8 f3_j2 + 0.1
+    hand = np.array([0.03, -0.02, 0.0]) + 0.045 * _u(g) + 0.035 * _u(g + h) + 0.025 * _u(g + h + k)
+    return _ry(w, hand)
+
+
+def samples(lo, hi, step):
+    n = round((hi - lo) / step) + 1
+    return lo + np.arange(n) * step
+
+
+def full_grid(*axes):
+    """Every configuration (N, m) of the Cartesian product of the axes, C order."""
+    return np.array(list(itertools.product(*axes)))
+
+
+def voxel_set(points, size, eps=1e-9):
+    """Python set of integer voxel coordinates floor(p / size + eps)."""
+    return {tuple(int(x) for x in v) for v in np.floor(np.asarray(points) / size + eps)}
+
+
+def report_voxels(report, tip):
+    return {tuple(int(x) for x in v) for v in report.chains[tip].voxels.indices}
+
+
+def fd_jacobian(f, q, h=1e-6):
+    """Central-difference Jacobian (3, m) of f: (m,) -> (3,)."""
+    cols = []
+    for i in range(len(q)):
+        dq = np.zeros(len(q))
+        dq[i] = h
+        cols.append((f(q + dq) - f(q - dq)) / (2 * h))
+    return np.stack(cols, axis=1)
+
+
+def _rel(a, b):
+    return abs(a - b) / max(abs(a), abs(b), 1e-300)
+
+
+# ------------------------------------------------------------------ three-finger hand
+
+
+def test_planar_2r_workspace_equals_closed_form_voxelisation():
+    """f1's voxels are those of 0.06 u(a) + 0.04 u(a + b) (plus its base) over the same 5 deg grid."""
+    step, size = math.radians(5), 0.005
+    r = evaluate_urdf(THREE, ["f1_tip"], step=step, voxel_size=size)
+    q = full_grid(samples(0, HALF, step), samples(0, HALF, step))
+    expected = voxel_set(f1_tip(q[:, 0], q[:, 1]), size)
+    assert report_voxels(r, "f1_tip") == expected
+    assert r.chains["f1_tip"].volume == pytest.approx(len(expected) * size**3, rel=1e-15)
+    assert r.chains["f1_tip"].n_configurations == 19 * 19
+
+
+def test_distal_sensitivity_is_distal_link_length():
+    """The last joint's column has norm equal to the distal link length: 0.04 (f1) and 0.02 (f2)."""
+    r = evaluate_urdf(THREE, ["f1_tip", "f2_tip"], step=math.radians(15), ranges=F2_RANGE)
+    assert r.chains["f1_tip"].sensitivity == pytest.approx(0.04, rel=1e-12)
+    assert r.chains["f2_tip"].sensitivity == pytest.approx(0.02, rel=1e-12)
+
+
+def test_two_joint_chain_has_zero_manipulability():
+    """A 3 x 2 Jacobian has det(J J^T) = 0."""
+    r = evaluate_urdf(THREE, ["f1_tip"], step=math.radians(15))
+    assert r.chains["f1_tip"].manipulability == 0.0
+
+
+def test_spatial_chain_manipulability_equals_svd_of_finite_difference_jacobian():
+    """W of wrist + 3R f2 is the mean product of singular values of the FD Jacobian of the closed form."""
+    step = math.radians(15)
+    r = evaluate_urdf(THREE, ["f2_tip"], step=step, ranges=F2_RANGE)
+    q = full_grid(samples(-SIXTH, SIXTH, step), samples(-SIXTH, SIXTH, step), *[samples(0, HALF, step)] * 2)
+    w = [np.linalg.svd(fd_jacobian(lambda x: f2_tip(*x), qq), compute_uv=False).prod() for qq in q]
+    assert np.mean(w) > 1e-5
+    assert _rel(r.chains["f2_tip"].manipulability, float(np.mean(w))) < 1e-7
+    assert r.chains["f2_tip"].n_configurations == len(q) == 5 * 5 * 7 * 7
+
+
+def test_mimic_finger_positions_and_jacobians_match_coupled_closed_form():
+    """f3 samples (wrist, f3_j1, f3_j2); positions follow f3_j3 = 0.8 f3_j2 + 0.1, Jacobian its derivative."""
+    hand = URDFHand(THREE, ["f3_tip"])
+    chain = hand.chains["f3_tip"]
+    assert chain.joints == ("wrist", "f3_j1", "f3_j2")
+    assert chain.path_names == ("wrist", "f3_j1", "f3_j2", "f3_j3")
+    step = math.radians(10)
+    grid = hand.grid("f3_tip", step)
+    kin = hand.kinematics("f3_tip", grid)
+    pos, jac = kin.forward(grid.unravel(np.arange(grid.size)))
+    q = full_grid(samples(-SIXTH, SIXTH, step), samples(-SIXTH, SIXTH, step), samples(0, HALF, step))
+    np.testing.assert_allclose(pos, f3_tip(q[:, 0], q[:, 1], q[:, 2]), rtol=0, atol=1e-15)
+    fd = np.stack([fd_jacobian(lambda x: f3_tip(*x), qq) for qq in q])
+    np.testing.assert_allclose(jac, fd, rtol=0, atol=1e-9)
+
+
+def test_mimic_finger_voxels_equal_closed_form_voxelisation():
+    """f3's workspace voxels are those of the coupled closed form over the (wrist, f3_j1, f3_j2) grid."""
+    step, size = math.radians(10), 0.005
+    r = evaluate_urdf(THREE, ["f3_tip"], step=step, voxel_size=size)
+    q = full_grid(samples(-SIXTH, SIXTH, step), samples(-SIXTH, SIXTH, step), samples(0, HALF, step))
+    assert report_voxels(r, "f3_tip") == voxel_set(f3_tip(q[:, 0], q[:, 1], q[:, 2]), size)
+
+
+def test_mimic_finger_sensitivity_closed_form():
+    """d p / d f3_j2 = 0.035 u'(g + h) + 1.8 * 0.025 u'(g + 1.8 h + 0.1): its norm depends on h only."""
+    step = math.radians(10)
+    r = evaluate_urdf(THREE, ["f3_tip"], step=step)
+    h = samples(0, HALF, step)
+    l2, l3 = 0.035, 1.8 * 0.025
+    expected = np.mean(np.sqrt(l2**2 + l3**2 + 2 * l2 * l3 * np.cos(0.8 * h + 0.1)))
+    assert r.chains["f3_tip"].sensitivity == pytest.approx(float(expected), rel=1e-12)
+
+
+def test_mimic_finger_matches_pinocchio_mimic_model_per_configuration():
+    """Voxels, W and s of f3 equal a loop over Pinocchio's own mimic model (buildModelFromXML(mimic=True))."""
+    step, size = math.radians(10), 0.01
+    r = evaluate_urdf(THREE, ["f3_tip"], step=step, voxel_size=size)
+    model = pin.buildModelFromXML(THREE, mimic=True)
+    assert model.joints[model.getJointId("f3_j3")].shortname() == "JointModelMimic"
+    data = model.createData()
+    fid = model.getFrameId("f3_tip")
+    joints = [model.joints[model.getJointId(n)] for n in ("wrist", "f3_j1", "f3_j2")]
+    q = pin.neutral(model)
+    pts, ws, ss = [], [], []
+    for values in itertools.product(samples(-SIXTH, SIXTH, step), samples(-SIXTH, SIXTH, step), samples(0, HALF, step)):
+        for jm, v in zip(joints, values):
+            q[jm.idx_q] = v
+        pin.framesForwardKinematics(model, data, q)
+        j = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3, [jm.idx_v for jm in joints]]
+        pts.append(data.oMf[fid].translation.copy())
+        ws.append(np.linalg.svd(j, compute_uv=False).prod())
+        ss.append(np.linalg.norm(j[:, 2]))
+    m = r.chains["f3_tip"]
+    assert report_voxels(r, "f3_tip") == voxel_set(pts, size)
+    assert _rel(m.manipulability, float(np.mean(ws))) < 1e-12
+    assert _rel(m.sensitivity, float(np.mean(ss))) < 1e-12
+
+
+@pytest.mark.parametrize("tip", TIPS)
+def test_batched_engine_equals_reference_engine(tip):
+    """Both engines give identical voxel sets and W, s within 1e-12 on each fixture chain."""
+    kw = dict(step=math.radians(15), voxel_size=0.01, ranges=F2_RANGE)
+    b = evaluate_urdf(THREE, [tip], **kw).chains[tip]
+    r = evaluate_urdf(THREE, [tip], engine="reference", **kw).chains[tip]
+    assert b.voxels == r.voxels
+    assert b.n_configurations == r.n_configurations
+    assert _rel(b.manipulability, r.manipulability) < 1e-12 or b.manipulability == r.manipulability == 0
+    assert _rel(b.sensitivity, r.sensitivity) < 1e-12
+
+
+def test_shared_wrist_belongs_to_each_chain_through_it():
+    """f2 and f3 both sample the wrist, each on its own grid; f1 does not."""
+    r = evaluate_urdf(THREE, TIPS, step=math.radians(15), ranges=F2_RANGE)
+    assert r.joints == {
+        "f1_tip": ("f1_j1", "f1_j2"),
+        "f2_tip": ("wrist", "f2_j1", "f2_j2", "f2_j3"),
+        "f3_tip": ("wrist", "f3_j1", "f3_j2"),
+    }
+    assert r.samples == {"f1_tip": (7, 7), "f2_tip": (5, 5, 7, 7), "f3_tip": (5, 5, 7)}
+    assert {t: m.n_configurations for t, m in r.chains.items()} == {"f1_tip": 49, "f2_tip": 1225, "f3_tip": 175}
+    assert r.mimic["f3_tip"] == {"f3_j3": ("f3_j2", 0.8, 0.1)}
+    assert r.ranges["f2_tip"][1] == F2_RANGE["f2_j1"]
+
+
+def test_overlaps_equal_python_set_intersections():
+    """Overlap with the thumb f1 is |V_f1 ∩ V_tip| voxel^3, from sets of closed-form voxels; none for f1."""
+    step, size = math.radians(10), 0.01
+    r = evaluate_urdf(THREE, TIPS, thumb="f1_tip", step=step, voxel_size=size, ranges=F2_RANGE)
+    a, h = samples(0, HALF, step), samples(-SIXTH, SIXTH, step)
+    q1, q2, q3 = full_grid(a, a), full_grid(h, h, a, a), full_grid(h, h, a)
+    v1 = voxel_set(f1_tip(q1[:, 0], q1[:, 1]), size)
+    v2 = voxel_set(f2_tip(*q2.T), size)
+    v3 = voxel_set(f3_tip(*q3.T), size)
+    assert len(v1 & v2) > 0 and len(v1 & v3) > 0
+    assert r.overlaps == {"f2_tip": len(v1 & v2) * size**3, "f3_tip": len(v1 & v3) * size**3}
+    d = r.as_dict()
+    assert "overlap" not in d["tips"]["f1_tip"]
+    assert d["tips"]["f3_tip"]["overlap"] == r.overlaps["f3_tip"]
+
+
+def test_no_thumb_means_no_overlaps():
+    """Without a thumb the report has no overlaps."""
+    r = evaluate_urdf(THREE, ["f1_tip", "f3_tip"], step=math.radians(15))
+    assert r.thumb is None and r.overlaps == {}
+    assert all("overlap" not in e for e in r.as_dict()["tips"].values())
+
+
+def test_thumb_not_among_tips_is_evaluated_too():
+    """A thumb frame missing from tips is added as one more chain."""
+    r = evaluate_urdf(THREE, ["f3_tip"], thumb="f1_tip", step=math.radians(15))
+    assert list(r.chains) == ["f3_tip", "f1_tip"]
+    assert list(r.overlaps) == ["f3_tip"]
+
+
+def test_mimic_of_mimic_and_continuous_mimic_resolve_through_the_chain():
+    """j3 mimics j2 (continuous), which mimics j1: q2 = 2 q1 + 0.2, q3 = 3 q2 + 0.5 = 6 q1 + 1.1.
+
+    Pinocchio 4.1 refuses both mimic kinds; the URDF tags are resolved here.
+    """
+    urdf = """<robot name="chain">
+      <link name="base"/>
+      <joint name="j1" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>
+        <limit lower="0" upper="0.5" effort="1" velocity="1"/></joint>
+      <link name="a"/>
+      <joint name="j2" type="continuous"><parent link="a"/><child link="b"/><origin xyz="0.1 0 0"/>
+        <axis xyz="0 0 1"/><mimic joint="j1" multiplier="2" offset="0.2"/></joint>
+      <link name="b"/>
+      <joint name="j3" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0.05 0 0"/>
+        <axis xyz="0 0 1"/><limit lower="-9" upper="9" effort="1" velocity="1"/>
+        <mimic joint="j2" multiplier="3" offset="0.5"/></joint>
+      <link name="c"/>
+      <joint name="t" type="fixed"><parent link="c"/><child link="tip"/><origin xyz="0.02 0 0"/></joint>
+      <link name="tip"/>
+    </robot>"""
+    with pytest.raises(ValueError):
+        pin.buildModelFromXML(urdf, mimic=True)
+    hand = URDFHand(urdf, ["tip"])
+    assert hand.chains["tip"].joints == ("j1",)
+    grid = hand.grid("tip", 0.05)
+    pos, jac = hand.kinematics("tip", grid).forward(grid.unravel(np.arange(grid.size)))
+    t = grid.values[0]
+    expected = 0.1 * _u(t) + 0.05 * _u(3 * t + 0.2) + 0.02 * _u(9 * t + 1.3)
+    np.testing.assert_allclose(pos, expected, rtol=0, atol=1e-15)
+    d_expected = 0.1 * _u(t + HALF) + 3 * 0.05 * _u(3 * t + 0.2 + HALF) + 9 * 0.02 * _u(9 * t + 1.3 + HALF)
+    np.testing.assert_allclose(jac[:, :, 0], d_expected, rtol=0, atol=1e-15)
+    r = evaluate_urdf(urdf, ["tip"], step=0.05)
+    assert r.chains["tip"].sensitivity == pytest.approx(float(np.linalg.norm(d_expected, axis=1).mean()), rel=1e-12)
+
+
+def test_prismatic_chain_closed_form():
+    """PRP chain: W = mean(0.05 + d), the last (prismatic) column is its unit axis, voxels of the closed form."""
+    step, lin, size = math.radians(30), 0.005, 0.01
+    r = evaluate_urdf(CYLINDRICAL, ["tip"], step=step, linear_step=lin, voxel_size=size)
+    m = r.chains["tip"]
+    hs, a, d = samples(0, 0.04, lin), samples(-HALF, HALF, step), samples(0, 0.03, lin)
+    q = full_grid(hs, a, d)
+    pts = np.stack([(0.05 + q[:, 2]) * np.cos(q[:, 1]), (0.05 + q[:, 2]) * np.sin(q[:, 1]), q[:, 0]], axis=1)
+    assert r.kinds["tip"] == ("prismatic", "revolute", "prismatic")
+    assert m.n_configurations == len(q) == 9 * 7 * 7
+    assert m.manipulability == pytest.approx(float(np.mean(0.05 + q[:, 2])), rel=1e-12)
+    assert m.sensitivity == pytest.approx(1.0, rel=1e-12)
+    assert report_voxels(r, "tip") == voxel_set(pts, size)
+    hand = URDFHand(CYLINDRICAL, ["tip"])
+    grid = hand.grid("tip", step, linear_step=lin)
+    _, jac = hand.kinematics("tip", grid).forward(grid.unravel(np.arange(grid.size)))
+    axis = np.stack([np.cos(q[:, 1]), np.sin(q[:, 1]), np.zeros(len(q))], axis=1)
+    np.testing.assert_allclose(jac[:, :, 2], axis, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(jac[:, :, 0], np.broadcast_to([0, 0, 1.0], (len(q), 3)), rtol=0, atol=0)
+
+
+def test_fit_step_samples_evenly_below_the_step():
+    """7 deg divides no fixture range; fit_step samples 60 deg in 9 steps (6.67 deg) and 90 deg in 13."""
+    with pytest.raises(JointStepDivisionError, match=r"7 deg does not divide the range of wrist.*--fit-step"):
+        evaluate_urdf(THREE, ["f3_tip"], step=math.radians(7))
+    r = evaluate_urdf(THREE, ["f3_tip"], step=math.radians(7), fit_step=True)
+    assert r.samples["f3_tip"] == (10, 10, 14)
+    grid = URDFHand(THREE, ["f3_tip"]).grid("f3_tip", math.radians(7), fit_step=True)
+    assert grid.values[0][0] == -SIXTH and grid.values[0][-1] == SIXTH
+    np.testing.assert_allclose(np.diff(grid.values[2]), HALF / 13, rtol=1e-12)
+
+
+# ------------------------------------------------------------------ paper hand
+
+
+def test_paper_hand_matches_native_pipeline_exactly():
+    """The generated hand through evaluate_urdf: native voxel sets and overlaps, W and s within 1e-12.
+
+    The native pipeline holds the thumb's non-flexion joints for s; the distal
+    column norm is the constant distal length, so both means equal it.
+    """
+    step = math.radians(15)
+    tips = [f"{c}_tip" for c in CHAIN_NAMES]
+    r = evaluate_urdf(generate_urdf(), tips, thumb="thumb_tip", step=step)
+    hand = HandModel.from_parameters()
+    settings = MetricSettings(thumb_step=step, finger_step=step)
+    native = {c: evaluate_chain(hand, c, settings) for c in CHAIN_NAMES}
+    terms = pair_terms(native["thumb"], {f: native[f] for f in FINGER_NAMES})
+    for c in CHAIN_NAMES:
+        mine, ref = r.chains[f"{c}_tip"], native[c]
+        assert r.joints[f"{c}_tip"] == hand.chain(c).joint_names
+        assert mine.voxels == ref.voxels, c
+        assert mine.n_configurations == ref.n_configurations
+        assert _rel(mine.manipulability, ref.manipulability) < 1e-12, c
+        assert _rel(mine.sensitivity, ref.sensitivity) < 1e-12, c
+        assert mine.sensitivity == pytest.approx(0.17 if c == "thumb" else 0.15, rel=1e-12)
+    assert r.overlaps == {f"{f}_tip": terms.overlaps[f] for f in FINGER_NAMES}
+
+
+# ------------------------------------------------------------------ bad input
+
+
+def test_unknown_tip_and_thumb_frames():
+    """Unknown tip or thumb frames raise FrameNotFoundError naming them."""
+    with pytest.raises(FrameNotFoundError, match=r'"f9_tip" is not a frame'):
+        evaluate_urdf(THREE, ["f1_tip", "f9_tip"], step=math.radians(15))
+    with pytest.raises(FrameNotFoundError, match=r'"thumb_tip" is not a frame'):
+        evaluate_urdf(THREE, ["f1_tip"], thumb="thumb_tip", step=math.radians(15))
+
+
+def test_tip_without_actuated_joint():
+    """A frame fixed to the root has no chain: NoActuatedJointError (a ChainStructureError)."""
+    with pytest.raises(NoActuatedJointError, match=r"'palm_marker' has no actuated joint") as info:
+        evaluate_urdf(THREE, ["palm_marker"], step=math.radians(15))
+    assert isinstance(info.value, ChainStructureError)
+
+
+@pytest.mark.parametrize(
+    ("text", "error", "needle"),
+    [
+        ("<robot name='x'><link name='a'></robot>", URDFParseError, "not well-formed XML"),
+        ("this is not a URDF", URDFParseError, "not well-formed XML"),
+        ("<html><body/></html>", URDFParseError, "<html>, not <robot>"),
+        (
+            "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='hinge'>"
+            "<parent link='a'/><child link='b'/></joint></robot>",
+            URDFValidationError,
+            "yourdfpy reports the URDF as invalid",
+        ),
+        (
+            "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"
+            "<parent link='a'/><child link='b'/><axis xyz='0 0 1'/></joint></robot>",
+            URDFValidationError,
+            r"yourdfpy reports the URDF as invalid: .*<limit>",
+        ),
+        (
+            "<robot name='x'><link name='a'/><joint name='j' type='fixed'>"
+            "<parent link='a'/><child link='zz'/></joint></robot>",
+            URDFValidationError,
+            r"Pinocchio cannot build the URDF: .*child link \[zz\] of joint \[j\] not found",
+        ),
+    ],
+    ids=["unclosed", "not-xml", "not-robot", "bad-joint-type", "revolute-without-limits", "unknown-child-link"],
+)
+def test_malformed_urdf(text, error, needle, capfd):
+    """Text that is not XML, not a robot, or refused by yourdfpy/Pinocchio: one-line URDFValidationError.
+
+    urdfdom's console errors are folded into the message, not left on stderr.
+    """
+    with pytest.raises(error, match=needle) as info:
+        evaluate_urdf(text, ["b"], step=math.radians(15))
+    assert isinstance(info.value, URDFValidationError)
+    assert "\n" not in str(info.value)
+    assert capfd.readouterr().err == ""
+
+
+def test_continuous_joint_needs_a_range():
+    """f2_j1 is continuous: without a range, MissingJointRangeError says how to give one."""
+    with pytest.raises(MissingJointRangeError, match=r"'f2_j1' has no finite limits.*--range f2_j1") as info:
+        evaluate_urdf(THREE, TIPS, step=math.radians(15))
+    assert info.value.joints == ("f2_j1",)
+    r = evaluate_urdf(THREE, ["f1_tip", "f3_tip"], step=math.radians(15))  # chains without it need none
+    assert set(r.chains) == {"f1_tip", "f3_tip"}
+
+
+def test_range_for_unknown_joint_lists_valid_joints():
+    """A range for a joint not in the model (or a merged fixed joint) raises UnknownJointError with the choices."""
+    for name in ("f9_j1", "f1_tip_joint"):
+        with pytest.raises(UnknownJointError, match=rf"joint '{name}' is not a sampled joint") as info:
+            evaluate_urdf(THREE, ["f1_tip"], step=math.radians(15), ranges={name: (0.0, 1.0)})
+        assert set(info.value.joints) == {"f1_j1", "f1_j2", "wrist", "f2_j1", "f2_j2", "f2_j3", "f3_j1", "f3_j2"}
+
+
+def test_range_for_mimic_joint_names_its_master():
+    """A mimic joint is not sampled: a range for it raises MimicJointRangeError naming f3_j2."""
+    with pytest.raises(MimicJointRangeError, match=r"'f3_j3' is a mimic joint driven by 'f3_j2'"):
+        evaluate_urdf(THREE, ["f3_tip"], step=math.radians(15), ranges={"f3_j3": (0.0, 1.0)})
+
+
+@pytest.mark.parametrize("bad", [(0.5, -0.5), (float("nan"), 0.5), (0.0, float("inf"))])
+def test_reversed_or_non_finite_range(bad):
+    """lo > hi, NaN or infinite ends raise InvalidJointRangeError."""
+    with pytest.raises(InvalidJointRangeError, match=r"joint f2_j1 range .* is invalid"):
+        evaluate_urdf(THREE, ["f2_tip"], step=math.radians(15), ranges={"f2_j1": bad})
+
+
+def test_range_that_is_not_a_pair():
+    """A range must be two numbers."""
+    with pytest.raises(InvalidParameterError, match=r"must be a pair"):
+        evaluate_urdf(THREE, ["f2_tip"], step=math.radians(15), ranges={"f2_j1": (0.1,)})
+
+
+@pytest.mark.parametrize(
+    ("mimic", "needle"),
+    [
+        ('<mimic joint="nope"/>', "mimics 'nope', which is not a joint"),
+        ('<mimic joint="fix"/>', "mimics 'fix', a fixed joint"),
+        ('<mimic joint="j1" multiplier="two"/>', "multiplier 'two' is not a number"),
+    ],
+)
+def test_bad_mimic_tags(mimic, needle):
+    """Unknown or fixed masters and bad numbers raise URDFMimicError."""
+    urdf = f"""<robot name="m"><link name="a"/><link name="b"/><link name="c"/><link name="d"/>
+      <joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+        <limit lower="0" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="j2" type="revolute"><parent link="b"/><child link="c"/><axis xyz="0 0 1"/>
+        <limit lower="0" upper="1" effort="1" velocity="1"/>{mimic}</joint>
+      <joint name="fix" type="fixed"><parent link="c"/><child link="d"/></joint></robot>"""
+    with pytest.raises(URDFMimicError, match=needle):
+        evaluate_urdf(urdf, ["d"], step=0.25)
+
+
+def test_mimic_cycle():
+    """Joints mimicking each other raise URDFMimicError naming the cycle."""
+    urdf = """<robot name="m"><link name="a"/><link name="b"/><link name="c"/>
+      <joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+        <limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="j2"/></joint>
+      <joint name="j2" type="revolute"><parent link="b"/><child link="c"/><axis xyz="0 0 1"/>
+        <limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="j1"/></joint></robot>"""
+    with pytest.raises(URDFMimicError, match=r"cycle \(j1 -> j2 -> j1\)"):
+        evaluate_urdf(urdf, ["c"], step=0.25)
+
+
+def test_prismatic_joint_needs_a_linear_step():
+    """A chain with prismatic joints needs linear_step."""
+    with pytest.raises(MissingLinearStepError, match=r"'lift' needs a linear step"):
+        evaluate_urdf(CYLINDRICAL, ["tip"], step=math.radians(30))
+
+
+def test_bad_step_voxel_engine_and_tips():
+    """Steps, voxel sizes, engines and an empty tip list are checked; every error is a HandDesignError."""
+    cases = [
+        (dict(step=0.0), InvalidStepError),
+        (dict(step=float("nan")), InvalidStepError),
+        (dict(step=0.1, voxel_size=-1.0), InvalidVoxelSizeError),
+        (dict(step=0.1, engine="fast"), UnknownChoiceError),
+        (dict(step=0.1, linear_step=0.0), InvalidStepError),
+    ]
+    for kw, error in cases:
+        with pytest.raises(error) as info:
+            evaluate_urdf(THREE, ["f1_tip"], **kw)
+        assert isinstance(info.value, HandDesignError)
+    with pytest.raises(InvalidParameterError, match="at least one tip"):
+        evaluate_urdf(THREE, [], step=0.1)
+
+
+def test_urdf_path_that_cannot_be_read(tmp_path):
+    """A path argument is read as a file; a missing one raises URDFFileError."""
+    with pytest.raises(URDFFileError, match=r"cannot read URDF file .*missing.urdf"):
+        evaluate_urdf(tmp_path / "missing.urdf", ["f1_tip"], step=0.1)
+    r = evaluate_urdf(FIXTURES / "three_finger.urdf", ["f1_tip"], step=math.radians(15))
+    assert r.chains["f1_tip"].n_configurations == 49
+
+
+# ------------------------------------------------------------------ command line
+
+
+def _run(argv):
+    p = argparse.ArgumentParser()
+    sub = p.add_subparsers()
+    register(sub)
+    args = p.parse_args(argv)
+    return args.func(args)
+
+
+THREE_FILE = str(FIXTURES / "three_finger.urdf")
+
+
+def test_cli_json_structure_and_degree_ranges(capsys):
+    """--json prints the report; --range is in degrees; --step 15 and --voxel are applied."""
+    argv = ["evaluate-urdf", THREE_FILE, "--tip", "f1_tip", "--tip", "f2_tip", "--tip", "f3_tip"]
+    argv += ["--thumb", "f1_tip", "--step", "15", "--voxel", "0.01", "--range", "f2_j1", "-30", "30", "--json"]
+    assert _run(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"thumb", "joint_step_deg", "linear_step", "voxel_size", "engine", "tips"}
+    assert out["thumb"] == "f1_tip" and out["joint_step_deg"] == 15.0 and out["voxel_size"] == 0.01
+    assert list(out["tips"]) == list(TIPS)
+    keys = {"joints", "joint_types", "ranges", "samples", "mimic", "configurations", "manipulability"}
+    keys |= {"voxels", "volume", "sensitivity"}
+    assert set(out["tips"]["f1_tip"]) == keys
+    assert set(out["tips"]["f2_tip"]) == keys | {"overlap"}
+    f2 = out["tips"]["f2_tip"]
+    assert f2["joints"] == ["wrist", "f2_j1", "f2_j2", "f2_j3"]
+    assert f2["joint_types"][1] == "continuous"
+    assert f2["ranges"][1] == [-30.0, 30.0]
+    assert f2["configurations"] == 5 * 5 * 7 * 7
+    assert out["tips"]["f3_tip"]["mimic"] == {"f3_j3": {"joint": "f3_j2", "multiplier": 0.8, "offset": 0.1}}
+    api = evaluate_urdf(THREE, TIPS, thumb="f1_tip", step=math.radians(15), voxel_size=0.01, ranges=F2_RANGE)
+    for tip in TIPS:
+        assert out["tips"][tip]["voxels"] == api.chains[tip].voxels.count
+        assert out["tips"][tip]["manipulability"] == pytest.approx(api.chains[tip].manipulability, rel=1e-12)
+        assert out["tips"][tip]["sensitivity"] == pytest.approx(api.chains[tip].sensitivity, rel=1e-12)
+    assert f2["overlap"] == api.overlaps["f2_tip"]
+
+
+def test_cli_table(capsys):
+    """Without --json a table with one row per tip and each tip's joints is printed."""
+    assert _run(["evaluate-urdf", THREE_FILE, "--tip", "f3_tip", "--tip", "f1_tip", "--thumb", "f1_tip"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("joint step 10 deg, voxel size 0.05, engine batched, thumb f1_tip\n")
+    assert "f3_tip: wrist [-30, 30] deg x7, f3_j1 [-30, 30] deg x7, f3_j2 [0, 90] deg x10" in out
+    assert "f3_j3 = 0.8 * f3_j2 + 0.1" in out
+    rows = [ln.split() for ln in out.splitlines()[2:4]]
+    assert [r[0] for r in rows] == ["f3_tip", "f1_tip"]
+    assert rows[0][1:3] == ["3", "490"]
+
+
+def test_cli_prismatic_range_is_in_urdf_units(capsys):
+    """--range of a prismatic joint is not converted from degrees."""
+    argv = ["evaluate-urdf", str(FIXTURES / "cylindrical.urdf"), "--tip", "tip", "--step", "30"]
+    argv += ["--linear-step", "0.01", "--range", "reach", "0", "0.02", "--range", "turn", "-90", "0", "--json"]
+    assert _run(argv) == 0
+    tip = json.loads(capsys.readouterr().out)["tips"]["tip"]
+    assert tip["ranges"] == [[0.0, 0.04], [-90.0, 0.0], [0.0, 0.02]]
+    assert tip["samples"] == [5, 4, 3]
+
+
+@pytest.mark.parametrize(
+    ("extra", "error", "needle"),
+    [
+        ([], MissingJointRangeError, "--range f2_j1"),
+        (["--step", "ten"], InvalidParameterError, "--step 'ten' is not a number"),
+        (["--step", "-5"], InvalidStepError, "must be a finite number > 0"),
+        (["--range", "f2_j1", "30", "-30"], InvalidJointRangeError, "is invalid"),
+        (["--range", "f2_j1", "-30", "x"], InvalidParameterError, "not a number"),
+        (["--range", "nope", "0", "10"], UnknownJointError, "'nope' is not a sampled joint"),
+        (["--range", "f2_j1", "0", "10", "--range", "f2_j1", "0", "20"], InvalidParameterError, "twice"),
+    ],
+)
+def test_cli_bad_input_raises_hand_design_errors(extra, error, needle):
+    """Bad CLI input raises a HandDesignError subclass (main() prints it as one line, exit 2)."""
+    with pytest.raises(error, match=needle) as info:
+        _run(["evaluate-urdf", THREE_FILE, "--tip", "f2_tip", *extra])
+    assert isinstance(info.value, HandDesignError)
+
+
+def test_cli_missing_file(tmp_path):
+    """A URDF file that does not exist raises URDFFileError."""
+    with pytest.raises(URDFFileError, match="No such file"):
+        _run(["evaluate-urdf", str(tmp_path / "none.urdf"), "--tip", "f1_tip"])
+
+
+def test_native_reference_engine_refuses_continuous_joints():
+    """metrics.evaluate_chain_grid's reference engine cannot set a (cos, sin) joint: ChainStructureError."""
+    from hand_design.metrics import evaluate_chain_grid
+
+    hand = URDFHand(THREE, ["f2_tip"], ranges=F2_RANGE)
+    c = hand.chains["f2_tip"]
+    grid = hand.grid("f2_tip", math.radians(30))
+    with pytest.raises(ChainStructureError, match=r"cannot set joint 'f2_j1'"):
+        evaluate_chain_grid(hand.model, c.chain, grid, MetricSettings(engine="reference"), step=math.radians(30))
+    batched = evaluate_chain_grid(hand.model, c.chain, grid, MetricSettings(), step=math.radians(30))
+    assert batched.sensitivity == pytest.approx(0.02, rel=1e-12)
