@@ -33,12 +33,10 @@ configuration for every chain.
 from __future__ import annotations
 
 import argparse
-import io
 import itertools
 import json
 import math
 import os
-import re
 import sys
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Mapping, Sequence
@@ -60,12 +58,12 @@ from .exceptions import (
     URDFFileError,
     URDFMimicError,
     URDFParseError,
-    URDFValidationError,
 )
 from .grid import MAX_CONFIGURATIONS, JointGrid, check_grid_size, check_step, sample_count, sample_range
 from .kinematics import _joint_configuration, joint_samples, manipulability
 from .metrics import ChainMetrics, MetricSettings, evaluate_chain_grid
 from .model import Chain, ChainStructureError, HandModel
+from .urdf import validate_urdf
 from .voxels import VOXEL_EPS, VoxelSet, pack, voxel_indices
 
 #: Configurations per chunk of the coupled (mimic) kinematics.
@@ -96,17 +94,6 @@ def read_urdf(source: str | os.PathLike[str]) -> str:
         raise URDFFileError(source, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
 
 
-def _one_line(text: str, limit: int = 400) -> str:
-    """Collapse a (multi-line, C++) error message to one line."""
-    lines = [ln.strip() for ln in str(text).splitlines() if ln.strip()]
-    for i, ln in enumerate(lines):  # Pinocchio's exceptions: "message:" then the message
-        if ln == "message:" and i + 1 < len(lines):
-            lines = lines[i + 1 :]
-            break
-    out = " ".join(lines)
-    return out if len(out) <= limit else out[: limit - 3] + "..."
-
-
 def parse_urdf_xml(text: str) -> ET.Element:
     """Parse URDF text and return its ``<robot>`` element.
 
@@ -121,75 +108,6 @@ def parse_urdf_xml(text: str) -> ET.Element:
     if root.tag != "robot":
         raise URDFParseError(f"the URDF's root element is <{root.tag}>, not <robot>")
     return root
-
-
-def check_urdf(text: str) -> None:
-    """Check URDF text with yourdfpy and Pinocchio, with one-line messages.
-
-    Unlike :func:`hand_design.urdf.validate_urdf`, it accepts text with an XML
-    encoding declaration and skips yourdfpy's scene graph.
-
-    Raises:
-        URDFValidationError: yourdfpy or Pinocchio refuses the URDF.
-
-    """
-    import logging
-
-    import pinocchio as pin
-    import yourdfpy
-
-    body = re.sub(r"^\s*<\?xml[^>]*\?>", "", text, count=1)  # lxml refuses declarations in str input
-    log = logging.getLogger("yourdfpy")
-    level = log.level
-    log.setLevel(logging.CRITICAL)
-    try:
-        robot = yourdfpy.URDF.load(io.StringIO(body), load_meshes=False, build_scene_graph=False)
-        ok = robot.validate()
-    except Exception as exc:
-        raise URDFValidationError(f"yourdfpy cannot load the URDF: {_one_line(str(exc))}") from exc
-    finally:
-        log.setLevel(level)
-    if not ok:
-        errors = "; ".join(_one_line(str(e)) for e in getattr(robot, "_errors", [])) or "no details"
-        raise URDFValidationError(f"yourdfpy reports the URDF as invalid: {errors}")
-    error, console = _capture_stderr(lambda: pin.buildModelFromXML(text))
-    if error is not None:
-        details = [
-            ln.strip()[len("Error:") :].strip() for ln in console.splitlines() if ln.strip().startswith("Error:")
-        ]
-        why = f" (urdfdom: {'; '.join(dict.fromkeys(details))})" if details else ""
-        raise URDFValidationError(f"Pinocchio cannot build the URDF: {_one_line(str(error))}{why}") from error
-
-
-def _capture_stderr(call) -> tuple[Exception | None, str]:
-    """Run ``call()`` with file descriptor 2 captured (urdfdom prints its errors there, not in the exception).
-
-    Returns:
-        The exception ``call`` raised (or None) and the captured text.
-
-    """
-    import tempfile
-
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError):  # no usable fd 2: run uncaptured
-        saved = -1
-    error: Exception | None = None
-    with tempfile.TemporaryFile() as tmp:
-        if saved >= 0:
-            os.dup2(tmp.fileno(), 2)
-        try:
-            call()
-        except Exception as exc:
-            error = exc
-        finally:
-            if saved >= 0:
-                os.dup2(saved, 2)
-                os.close(saved)
-        tmp.seek(0)
-        text = tmp.read().decode("utf-8", errors="replace")
-    return error, text
 
 
 # --------------------------------------------------------------------------- mimic joints
@@ -412,7 +330,7 @@ class URDFHand:
         text = read_urdf(urdf)
         robot = parse_urdf_xml(text)
         self.mimics = parse_mimics(robot)
-        check_urdf(text)
+        validate_urdf(text)
         self.urdf = text
         names = list(dict.fromkeys(tips))
         if not names:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import os
+import re
+import sys
 import threading
 from functools import lru_cache
 from pathlib import Path
@@ -134,11 +136,25 @@ def cached_urdf(
     return text
 
 
+def _one_line(text: str, limit: int = 400) -> str:
+    """Collapse a (multi-line, C++) error message to one line."""
+    lines = [ln.strip() for ln in str(text).splitlines() if ln.strip()]
+    for i, ln in enumerate(lines):  # Pinocchio's exceptions: "message:" then the message
+        if ln == "message:" and i + 1 < len(lines):
+            lines = lines[i + 1 :]
+            break
+    out = " ".join(lines)
+    return out if len(out) <= limit else out[: limit - 3] + "..."
+
+
 def validate_urdf(text: str) -> None:
-    """Check that ``text`` is a valid URDF for yourdfpy and Pinocchio.
+    """Check that ``text`` is a valid URDF for yourdfpy and Pinocchio, with one-line messages.
+
+    Text with an XML encoding declaration is accepted. urdfdom prints its errors
+    on file descriptor 2; they are captured into the message.
 
     Raises:
-        URDFValidationError: yourdfpy rejects it or Pinocchio cannot build it.
+        URDFValidationError: yourdfpy or Pinocchio refuses the URDF.
 
     """
     import logging
@@ -146,20 +162,55 @@ def validate_urdf(text: str) -> None:
     import pinocchio as pin
     import yourdfpy
 
+    body = re.sub(r"^\s*<\?xml[^>]*\?>", "", text, count=1)  # lxml refuses declarations in str input
     log = logging.getLogger("yourdfpy")
     level = log.level
     log.setLevel(logging.CRITICAL)
     try:
-        # bytes, so that an XML declaration with an encoding is accepted
-        robot = yourdfpy.URDF.load(io.BytesIO(text.encode("utf-8")), load_meshes=False, build_scene_graph=True)
+        robot = yourdfpy.URDF.load(io.StringIO(body), load_meshes=False, build_scene_graph=False)
         ok = robot.validate()
     except Exception as exc:
-        raise URDFValidationError(f"yourdfpy cannot load the URDF: {exc}") from exc
+        raise URDFValidationError(f"yourdfpy cannot load the URDF: {_one_line(str(exc))}") from exc
     finally:
         log.setLevel(level)
     if not ok:
-        raise URDFValidationError("yourdfpy reports the URDF as invalid")
+        errors = "; ".join(_one_line(str(e)) for e in getattr(robot, "_errors", [])) or "no details"
+        raise URDFValidationError(f"yourdfpy reports the URDF as invalid: {errors}")
+    error, console = _capture_stderr(lambda: pin.buildModelFromXML(text))
+    if error is not None:
+        details = [
+            ln.strip()[len("Error:") :].strip() for ln in console.splitlines() if ln.strip().startswith("Error:")
+        ]
+        why = f" (urdfdom: {'; '.join(dict.fromkeys(details))})" if details else ""
+        raise URDFValidationError(f"Pinocchio cannot build the URDF: {_one_line(str(error))}{why}") from error
+
+
+def _capture_stderr(call) -> tuple[Exception | None, str]:
+    """Run ``call()`` with file descriptor 2 captured (urdfdom prints its errors there, not in the exception).
+
+    Returns:
+        The exception ``call`` raised (or None) and the captured text.
+
+    """
+    import tempfile
+
     try:
-        pin.buildModelFromXML(text)
-    except Exception as exc:
-        raise URDFValidationError(f"Pinocchio cannot build the URDF: {exc}") from exc
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable fd 2: run uncaptured
+        saved = -1
+    error: Exception | None = None
+    with tempfile.TemporaryFile() as tmp:
+        if saved >= 0:
+            os.dup2(tmp.fileno(), 2)
+        try:
+            call()
+        except Exception as exc:
+            error = exc
+        finally:
+            if saved >= 0:
+                os.dup2(saved, 2)
+                os.close(saved)
+        tmp.seek(0)
+        text = tmp.read().decode("utf-8", errors="replace")
+    return error, text
