@@ -1,0 +1,102 @@
+"""URDF mimic joints: parse the ``<mimic>`` tags of a ``<robot>`` element and resolve chains of mimics.
+
+A mimic joint's value is ``multiplier * master + offset``; :func:`resolve_mimic`
+follows mimics of mimics down to the independent joint that drives them and
+folds the multipliers and offsets into one ``(scale, offset)`` pair. The tags are
+parsed here rather than by Pinocchio, whose 4.1 mimic support refuses mimics of
+mimics and mimics involving continuous joints.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from ..exceptions import URDFMimicError
+
+
+@dataclass(frozen=True)
+class Mimic:
+    """A URDF mimic joint: ``value = multiplier * value(master) + offset``.
+
+    Attributes:
+        joint: The mimic joint.
+        master: The joint it follows (possibly a mimic joint itself).
+        multiplier: The URDF multiplier (default 1).
+        offset: The URDF offset (default 0).
+
+    """
+
+    joint: str
+    master: str
+    multiplier: float = 1.0
+    offset: float = 0.0
+
+
+def _mimic_number(joint: str, element: ET.Element, attribute: str, default: float) -> float:
+    raw = element.get(attribute)
+    if raw is None:
+        return default
+    try:
+        value = float(raw)
+    except ValueError:
+        raise URDFMimicError(joint, f"{attribute} {raw!r} is not a number") from None
+    if not math.isfinite(value):
+        raise URDFMimicError(joint, f"{attribute} {raw!r} is not finite")
+    return value
+
+
+def parse_mimics(robot: ET.Element) -> dict[str, Mimic]:
+    """The mimic joints of a ``<robot>`` element, ``{joint: Mimic}``.
+
+    Mimic tags of fixed joints are ignored (a fixed joint has no value).
+
+    Raises:
+        URDFMimicError: A mimic names no joint, an unknown or fixed joint, has a
+            non-numeric multiplier or offset, or mimics form a cycle.
+
+    """
+    types = {j.get("name", ""): j.get("type", "") for j in robot.findall("joint")}
+    out: dict[str, Mimic] = {}
+    for j in robot.findall("joint"):
+        name, tag = j.get("name", ""), j.find("mimic")
+        if tag is None or types.get(name) == "fixed":
+            continue
+        master = tag.get("joint")
+        if not master:
+            raise URDFMimicError(name, "the <mimic> tag names no joint")
+        if master not in types:
+            raise URDFMimicError(name, f"mimics {master!r}, which is not a joint of the URDF")
+        if types[master] == "fixed":
+            raise URDFMimicError(name, f"mimics {master!r}, a fixed joint")
+        out[name] = Mimic(
+            name, master, _mimic_number(name, tag, "multiplier", 1.0), _mimic_number(name, tag, "offset", 0.0)
+        )
+    for name in out:
+        resolve_mimic(out, name)  # raises on cycles
+    return out
+
+
+def resolve_mimic(mimics: Mapping[str, Mimic], joint: str) -> tuple[str, float, float]:
+    """The independent joint driving ``joint``, and ``(scale, offset)`` with ``q_joint = scale * q_driver + offset``.
+
+    A joint that is no mimic drives itself: ``(joint, 1.0, 0.0)``.
+
+    Raises:
+        URDFMimicError: The mimics form a cycle.
+
+    """
+    scale, offset, seen = 1.0, 0.0, [joint]
+    current = joint
+    while current in mimics:
+        m = mimics[current]
+        offset += scale * m.offset
+        scale *= m.multiplier
+        current = m.master
+        if current in seen:
+            cycle = " -> ".join([*seen[seen.index(current) :], current])
+            raise URDFMimicError(joint, f"mimic joints form a cycle ({cycle})")
+        seen.append(current)
+    return current, scale, offset
