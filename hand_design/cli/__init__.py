@@ -1,0 +1,62 @@
+"""Command-line interface: ``hand-design <command> ...``.
+
+Every :class:`~hand_design.exceptions.HandDesignError` becomes a one-line
+message on stderr and exit status 2, with no traceback.
+
+Each command family lives in its own module, which adds its subcommands with
+``register(sub)``: :mod:`.design` (``urdf``, ``evaluate``), :mod:`.study`
+(``reproduce``, ``resolution``) and :mod:`.show` (``show``); ``evaluate-urdf``
+is registered by :func:`hand_design.anyhand.register`. Helpers shared by
+several commands are in :mod:`.common`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+from ..exceptions import HandDesignError
+from . import design, show, study
+from .common import EXIT_USAGE, PROG
+
+__all__ = ["EXIT_USAGE", "PROG", "build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``hand-design``."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Kinematic design of multi-fingered robot hands from potential dexterity.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    design.register(sub)
+    study.register(sub)
+    show.register(sub)
+
+    from ..anyhand import register as register_evaluate_urdf
+
+    register_evaluate_urdf(sub)
+
+    for register in _EXTRA_COMMANDS:
+        register(sub)
+    return parser
+
+
+#: Functions that add further subcommands (filled by later modules).
+_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI and return its exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except HandDesignError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130

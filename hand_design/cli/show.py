@@ -1,0 +1,202 @@
+"""The ``show`` command: a hand design, or a hand URDF of one's own, in meshcat.
+
+``show`` builds the scene of a design (lengths, a weight case's optimum, and
+optionally a second design to compare), or with ``--urdf`` the tip workspaces
+of any hand URDF, draws it into a loopback meshcat server, and either writes it
+as a self-contained HTML file or serves it until Ctrl-C. :func:`register` adds
+the subcommand to the parser.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .common import (
+    REFERENCE_FINGER,
+    REFERENCE_THUMB,
+    _add_study_args,
+    _cache_for,
+    _check_output_file,
+    _load_config,
+    _parse_float,
+    _positive_int,
+    _setup_logging,
+)
+
+
+def _design_for_case(args: argparse.Namespace, config, case: str):  # type: ignore[no-untyped-def]
+    """Lengths of a case's optimum: from RESULTS/summary.json, or by running the study."""
+    import json
+    from pathlib import Path
+
+    config.case(case)  # raises UnknownCaseError
+    summary_path = Path(args.results) / "summary.json"
+    if summary_path.is_file():
+        doc = json.loads(summary_path.read_text())
+        if case in doc.get("cases", {}):
+            c = doc["cases"][case]
+            return tuple(c["thumb"]), tuple(c["finger"])
+    from ..study.run import run_study
+
+    _setup_logging(args.quiet)
+    result = run_study(config, cache=_cache_for(args, Path(args.results)), quiet=args.quiet)
+    opt = result.optima[case]
+    return opt.thumb, opt.finger
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    import math
+    from pathlib import Path
+
+    from ..metrics import MetricSettings
+    from ..params import HandParameters, parse_lengths
+    from ..viz.scene import build_scene, parse_q
+
+    if args.urdf is not None:
+        return _show_urdf(args)
+    config = _load_config(args)
+    base = config.hand
+
+    def design(case, thumb, finger, label):  # type: ignore[no-untyped-def]
+        if case is not None:
+            t, f = _design_for_case(args, config, str(case))
+            return base.with_lengths(thumb=t, finger=f), f"case {case}: thumb {t}, finger {f}"
+        t = parse_lengths("thumb", thumb)
+        f = parse_lengths("finger", finger)
+        return HandParameters(**{**base.__dict__, "thumb": t, "finger": f}), f"{label}: thumb {t}, finger {f}"
+
+    if args.html is not None:
+        _check_output_file(Path(args.html))
+    m = config.metrics
+    settings = MetricSettings(
+        thumb_step=m.thumb_step if args.thumb_step is None else math.radians(float(args.thumb_step)),
+        finger_step=m.finger_step if args.finger_step is None else math.radians(float(args.finger_step)),
+        voxel_size=m.voxel_size if args.voxel is None else float(args.voxel),
+        eps=m.eps,
+    )
+    params, label = design(args.case, args.thumb, args.finger, "design")
+    from ..model import HandModel
+
+    q = parse_q(args.q or [], HandModel.from_parameters(params))
+    scenes = [build_scene(params, settings, q=q, pose_name=args.pose, points=args.points, label=label)]
+    if args.compare_case is not None or args.compare_thumb is not None or args.compare_finger is not None:
+        cparams, clabel = design(
+            args.compare_case,
+            args.compare_thumb or list(REFERENCE_THUMB),
+            args.compare_finger or list(REFERENCE_FINGER),
+            "compare",
+        )
+        scenes.append(
+            build_scene(
+                cparams, settings, q=q, pose_name=args.pose, points=args.points, label=clabel, offset=(1.5, 0.0, 0.0)
+            )
+        )
+    return _serve(args, scenes)
+
+
+def _show_urdf(args: argparse.Namespace) -> int:
+    import math
+    from pathlib import Path
+
+    from ..anyhand import read_urdf
+    from ..exceptions import InvalidParameterError
+    from ..viz.scene import build_urdf_scene
+
+    if not args.tip:
+        raise InvalidParameterError("--urdf needs at least one --tip FRAME")
+    if args.html is not None:
+        _check_output_file(Path(args.html))
+    ranges = {}
+    for joint, lo, hi in args.range or []:
+        ranges[joint] = (math.radians(_parse_float(lo, "range")), math.radians(_parse_float(hi, "range")))
+    step = math.radians(_parse_float(args.step, "--step"))
+    voxel = _parse_float(args.voxel or "0.05", "--voxel")
+    scene = build_urdf_scene(
+        read_urdf(Path(args.urdf)),
+        args.tip,
+        thumb=args.thumb_tip,
+        step=step,
+        voxel_size=voxel,
+        ranges=ranges,
+        fit_step=args.fit_step,
+        points=args.points,
+    )
+    return _serve(args, [scene])
+
+
+def _serve(args: argparse.Namespace, scenes) -> int:  # type: ignore[no-untyped-def]
+    """Draw the scenes into a loopback meshcat server; write --html, or serve until Ctrl-C."""
+    import signal
+    import time
+
+    import numpy as np
+
+    from .._io import atomic_write_text
+    from ..viz.scene import draw, open_viewer, set_camera
+    from ..viz.server import MeshcatServer
+
+    with MeshcatServer.start() as server:
+        vis = open_viewer(server.zmq_url)
+        lines = []
+        for i, sc in enumerate(scenes):
+            lines += draw(vis, sc, prefix="" if i == 0 else "compare/")
+        if len(scenes) == 1 and scenes[0].params is None:  # a user's URDF: frame its clouds
+            pts = np.concatenate([c.points for c in scenes[0].clouds.values()])
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            extent = float(np.max(hi - lo)) or 1.0
+            set_camera(vis, target=tuple((lo + hi) / 2), eye=tuple(extent * np.array([1.0, 1.3, 0.9])))
+        elif len(scenes) == 1:
+            set_camera(vis)
+        else:
+            set_camera(vis, target=(1.2, 0.0, 0.3), eye=(0.2, 2.4, 0.9))
+        if not args.quiet:
+            for line in lines:
+                print(line, file=sys.stderr)
+        if args.html is not None:
+            atomic_write_text(args.html, vis.static_html())
+            print(f"wrote {args.html}")
+            return 0
+        print(f"meshcat: {server.web_url}  (Ctrl-C to stop)", flush=True)
+        signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+        try:
+            while server.process.poll() is None:
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``show`` subcommand (``show --urdf`` included) to ``sub``."""
+    p = sub.add_parser(
+        "show",
+        help="show a design in meshcat with its workspace clouds and overlap voxels",
+        description="Show a hand design in meshcat (loopback only): the hand, each chain's workspace as a "
+        "point cloud, and the thumb-finger overlap voxels. Without a design, the reference design.",
+    )
+    p.add_argument("--case", help="show the optimum of this weight case (from RESULTS/summary.json, else computed)")
+    p.add_argument("--thumb", nargs="+", metavar="A", default=list(REFERENCE_THUMB), help="thumb lengths")
+    p.add_argument("--finger", nargs="+", metavar="A", default=list(REFERENCE_FINGER), help="finger lengths")
+    p.add_argument("--compare-case", metavar="N", help="also show this case's optimum, offset beside it")
+    p.add_argument("--compare-thumb", nargs="+", metavar="A", help="also show a second design (thumb lengths)")
+    p.add_argument("--compare-finger", nargs="+", metavar="A", help="... and its finger lengths")
+    p.add_argument("--pose", default="open", choices=("open", "zero", "grasp"), help="named pose (default open)")
+    p.add_argument(
+        "--q", action="append", metavar="CHAIN=DEG,...", help="joint values of one chain in degrees (repeatable)"
+    )
+    p.add_argument("--points", type=_positive_int, default=20_000, help="points per workspace cloud (20000)")
+    p.add_argument("--thumb-step", metavar="DEG", help="thumb joint step for the clouds (default: config)")
+    p.add_argument("--finger-step", metavar="DEG", help="finger joint step for the clouds (default: config)")
+    p.add_argument("--voxel", metavar="SIZE", help="voxel size of the overlap boxes (default: config)")
+    p.add_argument("--results", default="results", metavar="DIR", help="where reproduce wrote summary.json")
+    p.add_argument("--html", metavar="FILE", help="write the scene as a self-contained HTML file and exit")
+    g = p.add_argument_group("a hand URDF of your own (see evaluate-urdf)")
+    g.add_argument("--urdf", metavar="FILE", help="show this URDF's tip workspaces instead of the paper hand")
+    g.add_argument("--tip", action="append", metavar="FRAME", help="a fingertip frame (repeatable)")
+    g.add_argument("--thumb-tip", metavar="FRAME", help="the thumb's tip frame (for overlap boxes)")
+    g.add_argument("--step", default="10", metavar="DEG", help="joint step in degrees (default 10)")
+    g.add_argument("--range", nargs=3, action="append", metavar=("JOINT", "LO", "HI"), help="joint range, degrees")
+    g.add_argument("--fit-step", action="store_true", help="fit the step to ranges it does not divide")
+    _add_study_args(p)
+    p.set_defaults(func=_cmd_show)

@@ -1,0 +1,167 @@
+"""The study commands: ``reproduce`` and ``resolution``.
+
+``reproduce`` runs the whole study (both design sets, normalisation, every
+weight case) on the chosen executor and writes its tables, figures, URDFs of
+the optima and report; ``resolution`` tabulates the workspace volume of the
+reference design's thumb and index finger by voxel size and joint step.
+:func:`register` adds both subcommands to the parser.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .common import _add_study_args, _cache_for, _check_output_dir, _load_config, _positive_int, _setup_logging
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from ..study.report import write_outputs
+    from ..study.run import run_study
+
+    config = _load_config(args)
+    if args.print_config:
+        sys.stdout.write(config.to_toml())
+        return 0
+    _setup_logging(args.quiet)
+    if args.scheduler is not None:
+        if args.executor not in (None, "dask"):
+            from ..exceptions import InvalidParameterError
+
+            raise InvalidParameterError(f"--scheduler needs --executor dask, not {args.executor!r}")
+        args.executor = "dask"
+    out = Path(args.output)
+    _check_output_dir(out)
+    t0 = time.perf_counter()
+    result = run_study(
+        config,
+        cache=_cache_for(args, out),
+        executor=args.executor,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        quiet=args.quiet,
+        with_resolution=args.resolution,
+    )
+    from ..figures import write_figures
+
+    figures = write_figures(result, out / "figures")
+    written = write_outputs(result, out, figures=figures)
+    if not args.quiet:
+        import logging
+
+        logging.getLogger("hand_design").info(
+            "wrote %d files to %s in %.1f s (%d designs computed, %d from cache)",
+            len(written),
+            out,
+            time.perf_counter() - t0,
+            result.stats.computed,
+            result.stats.cached,
+        )
+    return 0
+
+
+def _cmd_resolution(args: argparse.Namespace) -> int:
+    import json
+    import math
+    from pathlib import Path
+
+    from .._io import atomic_write_text
+    from ..study.resolution import resolution_study
+
+    config = _load_config(args)
+    _setup_logging(args.quiet)
+    out = None if args.output is None else Path(args.output)
+    if out is not None:
+        _check_output_dir(out)
+    cache = _cache_for(args, out) if out is not None or args.cache_dir else _cache_for(args, ".")
+    if out is None and args.cache_dir is None:
+        from ..study.cache import DesignCache
+
+        cache = DesignCache(None)
+    study = resolution_study(config, cache=cache)
+    doc = {
+        "rows": [
+            {
+                "chain": r.chain,
+                "voxel_size": r.voxel_size,
+                "joint_step_deg": float(f"{math.degrees(r.joint_step):.12g}"),
+                "voxels": r.voxels,
+                "volume": r.volume,
+            }
+            for r in study.rows
+        ],
+        "chosen": [
+            {
+                "chain": c.chain,
+                "voxel_size": c.voxel_size,
+                "joint_step_deg": float(f"{math.degrees(c.joint_step):.12g}"),
+                "converged": c.converged,
+            }
+            for c in study.choices
+        ],
+        "tolerance": config.resolution.tolerance,
+    }
+    if out is not None:
+        atomic_write_text(out / "resolution.json", json.dumps(doc, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    steps = sorted({r.joint_step for r in study.rows}, reverse=True)
+    print(f"workspace volume by joint step (deg); * = chosen (within {100 * config.resolution.tolerance:g}%)")
+    print(f"{'chain':<7}{'voxel':>7}" + "".join(f"{math.degrees(s):>11.0f}" for s in steps))
+    for chain in ("thumb", "index"):
+        for size in config.resolution.voxel_sizes:
+            c = study.choice(chain, size)
+            cells = []
+            for st in steps:
+                mark = "*" if (st == c.joint_step and c.converged) else " "
+                cells.append(f"{study.volume(chain, size, st):>10.5f}{mark}")
+            print(f"{chain:<7}{size:>7g}" + "".join(cells))
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``reproduce`` and ``resolution`` subcommands to ``sub``."""
+    p = sub.add_parser(
+        "reproduce",
+        help="run the paper study (or a configured one) end to end",
+        description="Run the study: evaluate both design sets, normalise, search every weight case, "
+        "and write tables, URDFs of the optima and a report.",
+    )
+    p.add_argument("-o", "--output", default="results", metavar="DIR", help="output directory (default: results)")
+    _add_study_args(p)
+    p.add_argument("--print-config", action="store_true", help="print the configuration as TOML and exit")
+    p.add_argument(
+        "--weights",
+        nargs="+",
+        action="append",
+        metavar="C",
+        help="add a weight case C1 C2 C3 (repeatable; named by the next free case number)",
+    )
+    p.add_argument(
+        "--executor",
+        choices=("serial", "processes", "dask"),
+        help="design sweep executor (default: processes on more than one core)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="with --executor dask: a running dask.distributed scheduler (default: start a LocalCluster)",
+    )
+    p.add_argument("--workers", type=_positive_int, metavar="N", help="worker processes (default: all cores)")
+    p.add_argument("--resolution", action="store_true", help="also run the resolution study")
+    p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser(
+        "resolution",
+        help="the resolution and voxel study of the reference design",
+        description="Tabulate the workspace volume of the thumb and the index finger by voxel size and "
+        "joint step, and mark the chosen step of each voxel size.",
+    )
+    p.add_argument("-o", "--output", metavar="DIR", help="also write resolution.json (and the cache) here")
+    _add_study_args(p)
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=_cmd_resolution)
