@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from .design_sets import DesignSpace, enumerate_designs, paper_design_set, paper_normalisation_set
 from .exceptions import HandDesignError
+from .metrics import ChainMetrics, MetricSettings, PairTerms, evaluate_chain, evaluate_pair
 from .model import Chain, HandModel
 from .params import DesignRule, FingerLayout, HandParameters, JointRange
 from .urdf import generate_urdf, validate_urdf
@@ -16,6 +17,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Chain",
+    "ChainMetrics",
     "DesignRule",
     "DesignSpace",
     "FingerLayout",
@@ -23,8 +25,12 @@ __all__ = [
     "HandModel",
     "HandParameters",
     "JointRange",
+    "MetricSettings",
+    "PairTerms",
     "__version__",
     "enumerate_designs",
+    "evaluate_chain",
+    "evaluate_pair",
     "generate_urdf",
     "paper_design_set",
     "paper_normalisation_set",

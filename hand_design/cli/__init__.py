@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 from ..exceptions import HandDesignError
 from . import design, show, study
@@ -38,14 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     from ..anyhand import register as register_evaluate_urdf
 
     register_evaluate_urdf(sub)
-
-    for register in _EXTRA_COMMANDS:
-        register(sub)
     return parser
-
-
-#: Functions that add further subcommands (filled by later modules).
-_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
 
 
 def main(argv: Sequence[str] | None = None) -> int:
