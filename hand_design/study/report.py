@@ -525,4 +525,14 @@ def write_outputs(result: StudyResult, output: str | Path, *, figures: dict[str,
     return written
 
 
-__all__ = ["designs_csv", "np", "pairs_csv", "report_md", "resolution_csv", "summary", "write_outputs"]
+__all__ = [
+    "designs_csv",
+    "pairs_csv",
+    "pairs_rows",
+    "pareto_csv",
+    "report_md",
+    "resolution_csv",
+    "summary",
+    "weight_map_csv",
+    "write_outputs",
+]
