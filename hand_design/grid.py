@@ -110,7 +110,12 @@ class JointGrid:
             max_configurations: Raise :class:`GridTooLargeError` above this many configurations.
 
         """
+        from .exceptions import InvalidJointRangeError
+
         mask = [True] * chain.dof if only is None else list(only)
+        for name, lo, hi, sampled in zip(chain.joint_names, chain.lower, chain.upper, mask):
+            if sampled and not (math.isfinite(lo) and math.isfinite(hi)):
+                raise InvalidJointRangeError(f"{name} (continuous: give it a range)", lo, hi)
         counts = [
             sample_count(lo, hi, step, joint=name) if sampled else 1
             for name, lo, hi, sampled in zip(chain.joint_names, chain.lower, chain.upper, mask)

@@ -6,6 +6,7 @@ Later code takes joint ids, configuration indices and frame ids from a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -13,6 +14,12 @@ import numpy as np
 
 from .exceptions import FrameNotFoundError, HandDesignError, UnknownChainError, URDFValidationError
 from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters
+
+
+def _limit(model, joint: int, limits, unbounded: float) -> float:  # type: ignore[no-untyped-def]
+    """A one-DoF joint's limit; a continuous joint (stored as cos, sin) has none: +-inf."""
+    jm = model.joints[joint]
+    return unbounded if jm.nq == 2 else float(limits[jm.idx_q])
 
 
 class ChainStructureError(HandDesignError):
@@ -39,8 +46,8 @@ class Chain:
         joint_names: Their names.
         idx_q: Index of each joint in the configuration vector.
         idx_v: Index of each joint in the velocity vector (Jacobian column).
-        lower: Lower joint limits [rad].
-        upper: Upper joint limits [rad].
+        lower: Lower joint limits [rad] (-inf for a continuous joint).
+        upper: Upper joint limits [rad] (+inf for a continuous joint).
         flexion: Whether each joint is a flexion/extension joint.
         distal: Position in the chain of the distal joint (the last by default).
 
@@ -174,8 +181,8 @@ class HandModel:
             joint_names=tuple(model.names[j] for j in path),
             idx_q=idx_q,
             idx_v=tuple(int(model.joints[j].idx_v) for j in path),
-            lower=tuple(float(model.lowerPositionLimit[i]) for i in idx_q),
-            upper=tuple(float(model.upperPositionLimit[i]) for i in idx_q),
+            lower=tuple(_limit(model, j, model.lowerPositionLimit, -math.inf) for j in path),
+            upper=tuple(_limit(model, j, model.upperPositionLimit, math.inf) for j in path),
             flexion=mask,
             distal=len(path) - 1,
         )

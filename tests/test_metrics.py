@@ -170,3 +170,20 @@ def test_bad_voxel_size_and_engine():
         MetricSettings(voxel_size=0.0)
     with pytest.raises(UnknownChoiceError, match=r"engine 'fast' is not one of \['batched', 'reference'\]"):
         MetricSettings(engine="fast")
+
+
+def test_continuous_joint_has_no_limits_and_no_default_grid():
+    """A continuous joint's limits are +-inf (not its cos/sin bounds); gridding it needs a range."""
+    from pathlib import Path
+
+    from hand_design.exceptions import InvalidJointRangeError
+    from hand_design.urdf import validate_urdf
+
+    text = (Path(__file__).parent / "fixtures" / "three_finger.urdf").read_text()
+    validate_urdf(text)
+    hand = HandModel(text, {"f2": "f2_tip"})
+    c = hand.chain("f2")
+    k = c.joint_names.index("f2_j1")
+    assert (c.lower[k], c.upper[k]) == (-math.inf, math.inf)
+    with pytest.raises(InvalidJointRangeError, match="f2_j1"):
+        JointGrid.for_chain(c, math.radians(15))
