@@ -72,6 +72,11 @@ class JointRange:
             raise InvalidJointRangeError(joint, lo, hi)
 
 
+def to_degrees(rad: float) -> float:
+    """An angle [rad] in degrees for output, rounded to 12 significant digits (5.0, not 5.000000000000001)."""
+    return float(f"{math.degrees(rad):.12g}")
+
+
 def _deg(lo: float, hi: float) -> JointRange:
     return JointRange(math.radians(lo), math.radians(hi))
 

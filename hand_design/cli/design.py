@@ -48,9 +48,9 @@ def _settings_from_args(args: argparse.Namespace):
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     import json
-    import math
 
     from ..metrics import evaluate_pair
+    from ..params import to_degrees
 
     params = _params_from_args(args)
     settings = _settings_from_args(args)
@@ -59,7 +59,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     def chain(m) -> dict:
         return {
             "lengths": list(m.lengths),
-            "joint_step_deg": float(f"{math.degrees(m.joint_step):.12g}"),
+            "joint_step_deg": to_degrees(m.joint_step),
             "configurations": m.n_configurations,
             "manipulability": m.manipulability,
             "voxels": m.voxels.count,

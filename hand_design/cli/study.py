@@ -69,6 +69,7 @@ def _cmd_resolution(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .._io import atomic_write_text
+    from ..study.cache import DesignCache
     from ..study.resolution import resolution_study
 
     config = _load_config(args)
@@ -76,34 +77,9 @@ def _cmd_resolution(args: argparse.Namespace) -> int:
     out = None if args.output is None else Path(args.output)
     if out is not None:
         _check_output_dir(out)
-    cache = _cache_for(args, out) if out is not None or args.cache_dir else _cache_for(args, ".")
-    if out is None and args.cache_dir is None:
-        from ..study.cache import DesignCache
-
-        cache = DesignCache(None)
+    cache = _cache_for(args, out) if out is not None or args.cache_dir is not None else DesignCache(None)
     study = resolution_study(config, cache=cache)
-    doc = {
-        "rows": [
-            {
-                "chain": r.chain,
-                "voxel_size": r.voxel_size,
-                "joint_step_deg": float(f"{math.degrees(r.joint_step):.12g}"),
-                "voxels": r.voxels,
-                "volume": r.volume,
-            }
-            for r in study.rows
-        ],
-        "chosen": [
-            {
-                "chain": c.chain,
-                "voxel_size": c.voxel_size,
-                "joint_step_deg": float(f"{math.degrees(c.joint_step):.12g}"),
-                "converged": c.converged,
-            }
-            for c in study.choices
-        ],
-        "tolerance": config.resolution.tolerance,
-    }
+    doc = study.as_dict(config.resolution.tolerance)
     if out is not None:
         atomic_write_text(out / "resolution.json", json.dumps(doc, indent=2) + "\n")
     if args.json:

@@ -24,7 +24,7 @@ from ..exceptions import (
     UnknownConfigKeyError,
 )
 from ..metrics import MetricSettings
-from ..params import FINGER_NAMES, DesignRule, FingerLayout, HandParameters, JointRange
+from ..params import FINGER_NAMES, DesignRule, FingerLayout, HandParameters, JointRange, to_degrees
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -178,8 +178,8 @@ class StudyConfig:
                 "reference_finger": list(h.finger),
                 "layout": h.layout.offsets(),
                 "joint_ranges_deg": {
-                    "thumb": [[_deg(x.lower), _deg(x.upper)] for x in h.thumb_ranges],
-                    "finger": [[_deg(x.lower), _deg(x.upper)] for x in h.finger_ranges],
+                    "thumb": [[to_degrees(x.lower), to_degrees(x.upper)] for x in h.thumb_ranges],
+                    "finger": [[to_degrees(x.lower), to_degrees(x.upper)] for x in h.finger_ranges],
                 },
                 "flexion": {"thumb": list(h.thumb_flexion), "finger": list(h.finger_flexion)},
             },
@@ -190,11 +190,11 @@ class StudyConfig:
                 "normalisation_ordered": self.normalisation_ordered,
             },
             "sampling": {
-                "thumb_step_deg": _deg(m.thumb_step),
-                "finger_step_deg": _deg(m.finger_step),
+                "thumb_step_deg": to_degrees(m.thumb_step),
+                "finger_step_deg": to_degrees(m.finger_step),
                 "voxel_size": m.voxel_size,
                 "voxel_eps": m.eps,
-                "sensitivity_hold_deg": _deg(m.sensitivity_hold),
+                "sensitivity_hold_deg": to_degrees(m.sensitivity_hold),
                 "first_joint_invariance": m.first_joint_invariance,
                 "engine": m.engine,
             },
@@ -202,7 +202,7 @@ class StudyConfig:
             "cases": {c.name: list(c.weights) for c in self.cases},
             "resolution": {
                 "voxel_sizes": list(r.voxel_sizes),
-                "joint_steps_deg": [_deg(s) for s in r.joint_steps],
+                "joint_steps_deg": [to_degrees(s) for s in r.joint_steps],
                 "tolerance": r.tolerance,
                 "thumb": list(r.thumb),
                 "finger": list(r.finger),
@@ -380,10 +380,6 @@ def _dump_toml(doc: Mapping[str, Any], prefix: str = "") -> str:
     for k, v in tables.items():
         text += _dump_toml(v, f"{prefix}.{k}" if prefix else k)
     return text
-
-
-def _deg(rad: float) -> float:
-    return float(f"{math.degrees(rad):.12g}")
 
 
 def _dig(doc: Mapping[str, Any], dotted: str) -> Mapping[str, Any]:

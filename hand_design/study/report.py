@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import __version__
 from .._io import atomic_write_text
-from ..params import FINGER_NAMES
+from ..params import FINGER_NAMES, to_degrees
 from ..urdf import generate_urdf
 from .run import StudyResult
 from .tables import TERMS
@@ -30,10 +30,6 @@ def _num(x: float) -> str:
 
 def _lengths(d: tuple[float, ...]) -> str:
     return "/".join(f"{x:.2f}" for x in d)
-
-
-def _deg(rad: float) -> float:
-    return float(f"{math.degrees(rad):.12g}")
 
 
 def _case_id(name: str) -> int | str:
@@ -141,7 +137,6 @@ def summary(result: StudyResult) -> dict:
     design, norm = cfg.design_space(), cfg.normalisation_space()
     dt = result.design_pairs
     n = result.normalisation
-    m = cfg.metrics
     out: dict = {
         "package": {"name": "hand_design", "version": __version__},
         "design_counts": {
@@ -153,13 +148,7 @@ def summary(result: StudyResult) -> dict:
         "cases": {},
         "groups": [[_case_id(c) for c in g] for g in result.groups],
         "settings": {
-            "thumb_step_deg": _deg(m.thumb_step),
-            "finger_step_deg": _deg(m.finger_step),
-            "voxel_size": m.voxel_size,
-            "voxel_eps": m.eps,
-            "sensitivity_hold_deg": _deg(m.sensitivity_hold),
-            "first_joint_invariance": m.first_joint_invariance,
-            "engine": m.engine,
+            **cfg.to_dict()["sampling"],
             "length_step": cfg.length_step,
             "minimum": cfg.minimum,
             "tie_tolerance": cfg.tie_tolerance,
@@ -213,29 +202,7 @@ def summary(result: StudyResult) -> dict:
             "heavy_weight_misses": heavy_weight_counterexamples(result.weight_map, dt),
         }
     if result.resolution is not None:
-        out["resolution"] = {
-            "rows": [
-                {
-                    "chain": r.chain,
-                    "voxel_size": r.voxel_size,
-                    "joint_step_deg": _deg(r.joint_step),
-                    "voxels": r.voxels,
-                    "volume": r.volume,
-                }
-                for r in result.resolution.rows
-            ],
-            "chosen": [
-                {
-                    "chain": ch.chain,
-                    "voxel_size": ch.voxel_size,
-                    "joint_step_deg": _deg(ch.joint_step),
-                    "converged": ch.converged,
-                    "relative_change": None if math.isnan(ch.change) else ch.change,
-                }
-                for ch in result.resolution.choices
-            ],
-            "tolerance": cfg.resolution.tolerance,
-        }
+        out["resolution"] = result.resolution.as_dict(cfg.resolution.tolerance)
     return out
 
 
@@ -314,7 +281,7 @@ def resolution_csv(result: StudyResult) -> str:
             [
                 r.chain,
                 _num(r.voxel_size),
-                _num(_deg(r.joint_step)),
+                _num(to_degrees(r.joint_step)),
                 r.voxels,
                 _num(r.volume),
                 int(chosen[(r.chain, r.voxel_size)] == r.joint_step),
@@ -469,7 +436,7 @@ def _resolution_md(result: StudyResult) -> list[str]:
         f"Workspace volume of the reference design (thumb {_lengths(cfg.thumb)}, finger {_lengths(cfg.finger)}). "
         f"**Bold**: the coarsest step whose volume is within {100 * cfg.tolerance:g}% of the next finer step's.",
         "",
-        "| chain | voxel | " + " | ".join(f"{_deg(s):g}°" for s in steps) + " | chosen |",
+        "| chain | voxel | " + " | ".join(f"{to_degrees(s):g}°" for s in steps) + " | chosen |",
         "|---|---|" + "---:|" * len(steps) + "---|",
     ]
     for ch in ("thumb", "index"):
@@ -480,14 +447,15 @@ def _resolution_md(result: StudyResult) -> list[str]:
                 v = res.volume(ch, size, s)
                 txt = f"{v:.5g}"
                 cells.append(f"**{txt}**" if s == c.joint_step and c.converged else txt)
-            chosen = f"{_deg(c.joint_step):g}°" if c.converged else f"none ({_deg(c.joint_step):g}° finest)"
+            chosen = f"{to_degrees(c.joint_step):g}°" if c.converged else f"none ({to_degrees(c.joint_step):g}° finest)"
             lines.append(f"| {ch} | {size:g} | " + " | ".join(cells) + f" | {chosen} |")
     m = result.config.metrics
     lines += [
         "",
-        f"The study runs at thumb {_deg(m.thumb_step):g}°, fingers {_deg(m.finger_step):g}°, voxel "
-        f"{m.voxel_size:g}; the procedure above picks thumb {_deg(res.choice('thumb', m.voxel_size).joint_step):g}° "
-        f"and index {_deg(res.choice('index', m.voxel_size).joint_step):g}° at that voxel size."
+        f"The study runs at thumb {to_degrees(m.thumb_step):g}°, fingers {to_degrees(m.finger_step):g}°, voxel "
+        f"{m.voxel_size:g}; the procedure above picks thumb "
+        f"{to_degrees(res.choice('thumb', m.voxel_size).joint_step):g}° "
+        f"and index {to_degrees(res.choice('index', m.voxel_size).joint_step):g}° at that voxel size."
         if m.voxel_size in cfg.voxel_sizes
         else "",
     ]

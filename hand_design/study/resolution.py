@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from .. import __version__
 from ..metrics import MetricSettings, workspace_voxels
 from ..model import HandModel
-from ..params import HandParameters
+from ..params import HandParameters, to_degrees
 from ..urdf import cached_urdf
 from .cache import DesignCache, content_key
 from .config import StudyConfig
@@ -60,6 +60,32 @@ class ResolutionStudy:
             if (r.chain, r.voxel_size, r.joint_step) == (chain, voxel_size, joint_step):
                 return r.volume
         raise KeyError((chain, voxel_size, joint_step))
+
+    def as_dict(self, tolerance: float) -> dict:
+        """JSON-ready rows and choices (steps in degrees)."""
+        return {
+            "rows": [
+                {
+                    "chain": r.chain,
+                    "voxel_size": r.voxel_size,
+                    "joint_step_deg": to_degrees(r.joint_step),
+                    "voxels": r.voxels,
+                    "volume": r.volume,
+                }
+                for r in self.rows
+            ],
+            "chosen": [
+                {
+                    "chain": c.chain,
+                    "voxel_size": c.voxel_size,
+                    "joint_step_deg": to_degrees(c.joint_step),
+                    "converged": c.converged,
+                    "relative_change": None if math.isnan(c.change) else c.change,
+                }
+                for c in self.choices
+            ],
+            "tolerance": tolerance,
+        }
 
     def choice(self, chain: str, voxel_size: float) -> ResolutionChoice:
         """The choice of one chain and voxel size."""
