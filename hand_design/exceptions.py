@@ -305,12 +305,13 @@ class MissingJointRangeError(InvalidParameterError):
 
 
 class MimicJointRangeError(InvalidParameterError):
-    """A range was given for a mimic joint, which follows another joint and is not sampled."""
+    """A mimic joint was given a range, a held value or a pose value: it follows another joint and is not sampled."""
 
-    def __init__(self, joint: str, driver: str) -> None:
+    def __init__(self, joint: str, driver: str, what: str = "range") -> None:
         self.joint, self.driver = joint, driver
         super().__init__(
-            f"joint {joint!r} is a mimic joint driven by {driver!r} and is not sampled; give the range of {driver!r}"
+            f"joint {joint!r} is a mimic joint driven by {driver!r} and cannot be given a {what}; "
+            f"give the {what} of {driver!r}"
         )
 
 

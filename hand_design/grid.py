@@ -60,14 +60,23 @@ def sample_range(lower: float, upper: float, step: float, *, joint: str = "joint
     return values
 
 
-def _check_size(shape: tuple[int, ...], max_configurations: int) -> None:
+def _check_size(shape: tuple[int, ...], max_configurations: int, names: Sequence[str] | None = None) -> None:
     size = math.prod(shape)
     if size > max_configurations:
         dims = " x ".join(map(str, shape))
+        hint = "use a coarser step"
+        if names is not None and len(names) == len(shape):
+            most = sorted(zip(shape, names), key=lambda t: -t[0])[:3]
+            joints = ", ".join(f"{n} ({c} samples)" for c, n in most)
+            hint = (
+                f"the joints with the most samples are {joints}; hold joints at fixed values "
+                "(--hold JOINT=DEG, hold=), evaluate from a frame nearer the tips (--base FRAME, base=), "
+                "or use a coarser step"
+            )
         raise GridTooLargeError(
             f"joint grid {dims} = {size:.3g} configurations exceeds the limit of {max_configurations:.3g} "
             f"(positions alone would be {size * 24 / 2**30:.3g} GiB; about {size / 4e7 / 3600:.3g} h "
-            "of streamed evaluation); use a coarser step"
+            f"of streamed evaluation); {hint}"
         )
 
 
@@ -77,6 +86,26 @@ def check_grid_size(shape: Sequence[int], max_configurations: int = MAX_CONFIGUR
     Call it with the sample counts before allocating the samples.
     """
     _check_size(tuple(int(n) for n in shape), max_configurations)
+
+
+def _fitted_count(name: str, lo: float, hi: float, step: float, fit: bool | None, kind: str) -> int:
+    """Samples of a joint's range at ``step``; with ``fit``, of the largest step below it that divides the range."""
+    from .exceptions import InvalidParameterError, JointStepDivisionError
+
+    try:
+        return sample_count(lo, hi, step, joint=name)
+    except StepDivisionError as exc:
+        if fit:
+            return math.ceil((hi - lo) / step) + 1
+        if fit is None:
+            raise
+        if kind == "prismatic":
+            raise InvalidParameterError(
+                f"linear step {step:g} does not divide the range of prismatic joint {name!r} "
+                f"[{lo:g}, {hi:g}] (span {hi - lo:g}); use a step that divides it, give a range, "
+                "or fit the step (--fit-step, fit_step=True)"
+            ) from None
+        raise JointStepDivisionError(exc.joint, exc.lower_deg, exc.upper_deg, exc.step_deg) from None
 
 
 @dataclass(frozen=True)
@@ -98,37 +127,66 @@ class JointGrid:
         *,
         only: Sequence[bool] | None = None,
         hold: float = 0.0,
+        linear_step: float | None = None,
+        fit_step: bool | None = None,
         max_configurations: int = MAX_CONFIGURATIONS,
     ) -> JointGrid:
-        """Grid over a chain's joint limits.
+        """Grid over a chain's joint ranges.
 
         Args:
             chain: The chain.
-            step: Joint step [rad].
+            step: Step of revolute and continuous joints [rad].
             only: If given, sample only the joints where it is True and hold the others at ``hold``.
             hold: Value [rad] of the joints not sampled.
+            linear_step: Step of prismatic joints [length]; needed when the chain has one.
+            fit_step: Where a step does not divide a range, sample the range evenly with
+                the largest step below it that does, instead of raising (None: raise,
+                without suggesting it).
             max_configurations: Raise :class:`GridTooLargeError` above this many configurations.
 
-        """
-        from .exceptions import InvalidJointRangeError
+        Raises:
+            InvalidJointRangeError: A sampled joint has no finite range (continuous).
+            MissingLinearStepError: The chain has a prismatic joint and ``linear_step`` is None.
+            StepDivisionError: A step does not divide a range and ``fit_step`` is False.
+            GridTooLargeError: The grid exceeds ``max_configurations`` (checked before allocating).
 
+        """
+        from .exceptions import InvalidJointRangeError, MissingLinearStepError
+
+        step = check_step(step)
         mask = [True] * chain.dof if only is None else list(only)
-        for name, lo, hi, sampled in zip(chain.joint_names, chain.lower, chain.upper, mask):
+        steps = []
+        for name, lo, hi, sampled, kind in zip(chain.joint_names, chain.lower, chain.upper, mask, chain.kinds):
             if sampled and not (math.isfinite(lo) and math.isfinite(hi)):
                 raise InvalidJointRangeError(f"{name} (continuous: give it a range)", lo, hi)
-        counts = [
-            sample_count(lo, hi, step, joint=name) if sampled else 1
-            for name, lo, hi, sampled in zip(chain.joint_names, chain.lower, chain.upper, mask)
-        ]
-        _check_size(tuple(counts), max_configurations)
-        values = []
-        for name, lo, hi, sampled in zip(chain.joint_names, chain.lower, chain.upper, mask):
-            if sampled:
-                values.append(sample_range(lo, hi, step, joint=name))
+            if kind != "prismatic":
+                steps.append(step)
+            elif not sampled:
+                steps.append(step)
+            elif linear_step is None:
+                raise MissingLinearStepError(name)
             else:
+                steps.append(check_step(linear_step, "linear step"))
+        counts = [
+            _fitted_count(name, lo, hi, st, fit_step, kind) if sampled else 1
+            for name, lo, hi, st, sampled, kind in zip(
+                chain.joint_names, chain.lower, chain.upper, steps, mask, chain.kinds
+            )
+        ]
+        _check_size(tuple(counts), max_configurations, chain.joint_names)
+        values = []
+        for name, lo, hi, st, n, sampled in zip(chain.joint_names, chain.lower, chain.upper, steps, counts, mask):
+            if not sampled:
                 held = np.array([hold], dtype=np.float64)
                 held.setflags(write=False)
                 values.append(held)
+                continue
+            try:
+                values.append(sample_range(lo, hi, st, joint=name))
+            except StepDivisionError:
+                v = np.linspace(lo, hi, n)
+                v.setflags(write=False)
+                values.append(v)
         return cls(tuple(values))
 
     @property

@@ -1,49 +1,42 @@
 """Batched chain kinematics on a joint grid, built from the Pinocchio model.
 
 Pinocchio has no batched forward kinematics, so this module asks it for what it
-does know: each joint's placement ``model.jointPlacements[j]`` and its motion
-``jmodel.calc(jdata, q)`` at every sampled value of that joint (so Pinocchio runs
+does know: each path joint's placement ``model.jointPlacements[j]`` and its motion
+``jmodel.calc(jdata, q)`` at every sampled value of its driver (so Pinocchio runs
 once per sample per joint, not once per configuration), plus each joint's motion
-subspace ``jdata.S`` and the fingertip frame's placement. Numpy then composes the
-Cartesian product.
+subspace ``jdata.S`` and the tip point. Numpy then composes the Cartesian product.
 
-The grid is split at a joint ``k``: the *inner* joints ``k..m-1`` and the tip are
-expanded once, in the frame ``F`` of joint ``k``'s parent; the *outer* joints
-``0..k-1`` are expanded to their ``prod(n_0..n_{k-1})`` placements. A chunk of
-outer placements times all inner points is one matrix product. Jacobian columns
-are formed in frame ``F`` too: ``J J^T`` and column norms do not depend on the
-frame, so inner columns never need rotating.
+The chain's path is split at a path joint ``K`` where no grid axis drives joints
+on both sides: the *inner* joints ``K..`` and the tip are expanded once over the
+inner axes, in the frame ``F`` of joint ``K``'s parent; the *outer* joints ``..K-1``
+are expanded to one placement of ``F`` per outer grid point. A chunk of outer
+placements times all inner points is one matrix product. Jacobian columns are
+formed in frame ``F`` too: ``J J^T`` and column norms do not depend on the frame,
+so inner columns never need rotating.
+
+Coupling (mimic joints) is part of the same composition: a path joint driven by
+an axis already present is composed point by point with that axis's samples
+instead of adding a grid dimension, and its Jacobian column, times its scale, is
+added to its driver's column. A held joint is a one-sample joint with no column.
 """
 
 from __future__ import annotations
 
 import functools
 import itertools
-import math
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .grid import JointGrid
-from .model import Chain
+from .model import Chain, PathJoint, set_joint_value
 
 #: Largest number of inner-grid points expanded once.
 INNER_LIMIT = 2**16
 #: Target number of configurations per streamed chunk.
 CHUNK_POINTS = 2**20
-
-
-def _joint_configuration(jmodel, q: np.ndarray, value: float) -> None:
-    """Write joint value ``value`` into the full configuration ``q``."""
-    i = jmodel.idx_q
-    if jmodel.nq == 1:
-        q[i] = value
-    elif jmodel.nq == 2:  # continuous joint: (cos, sin)
-        q[i] = math.cos(value)
-        q[i + 1] = math.sin(value)
-    else:  # pragma: no cover - rejected by HandModel
-        raise ValueError(f"joint with nq={jmodel.nq} is not a one-DoF joint")
 
 
 def _rotate_all(rotations: np.ndarray, vectors: np.ndarray) -> np.ndarray:
@@ -60,8 +53,10 @@ class JointSamples:
     Attributes:
         rotations: (n, 3, 3) rotation of ``parent_M_joint(q_k)``.
         translations: (n, 3) translation of ``parent_M_joint(q_k)``.
-        linear: (3,) linear part of the motion subspace, in the joint frame.
-        angular: (3,) angular part of the motion subspace, in the joint frame.
+        linear: (3,) linear part of the motion subspace, in the joint frame, times
+            the joint's column scale.
+        angular: (3,) angular part of the motion subspace, in the joint frame, times
+            the joint's column scale.
 
     """
 
@@ -71,36 +66,106 @@ class JointSamples:
     angular: np.ndarray
 
 
-def joint_samples(model, joint_id: int, values: np.ndarray) -> JointSamples:
-    """Evaluate joint ``joint_id``'s placement ``jointPlacements[j] * M_j(q)`` at each of ``values``."""
+def joint_samples(model: object, joint_id: int, values: np.ndarray, *, column_scale: float = 1.0) -> JointSamples:
+    """Evaluate joint ``joint_id``'s placement ``jointPlacements[j] * M_j(q)`` at each of ``values``.
+
+    Args:
+        model: The Pinocchio model.
+        joint_id: The joint.
+        values: Values given to the joint model (for a native mimic joint, its driver's values).
+        column_scale: Factor applied to the motion subspace (the coupling's scale).
+
+    """
     import pinocchio as pin
 
-    jmodel = model.joints[joint_id]
+    jmodel = model.joints[joint_id]  # type: ignore[attr-defined]
     jdata = jmodel.createData()
-    placement = model.jointPlacements[joint_id]
+    placement = model.jointPlacements[joint_id]  # type: ignore[attr-defined]
     q = pin.neutral(model)
     n = len(values)
     rot = np.empty((n, 3, 3))
     trans = np.empty((n, 3))
     for k, v in enumerate(values):
-        _joint_configuration(jmodel, q, float(v))
+        set_joint_value(jmodel, q, float(v))
         jmodel.calc(jdata, q)
         m = placement * jdata.M
         rot[k] = m.rotation
         trans[k] = m.translation
     s = np.array(jdata.S).reshape(6, -1)[:, 0]
+    if column_scale != 1.0:
+        s = s * column_scale
     for a in (rot, trans):
         a.setflags(write=False)
     return JointSamples(rot, trans, s[:3].copy(), s[3:].copy())
 
 
+def path_samples(model: object, chain: Chain, grid: JointGrid) -> tuple[JointSamples, ...]:
+    """The samples of every path joint of ``chain``: its driver's grid values, or its held value."""
+
+    def values(p: PathJoint) -> np.ndarray:
+        return p.model_values(np.array([p.value]) if p.held else grid.values[p.axis])
+
+    return tuple(joint_samples(model, p.joint_id, values(p), column_scale=p.column_scale) for p in chain.path)
+
+
+class InnerPart(NamedTuple):
+    """The inner joints expanded once over the inner grid axes, in frame F.
+
+    Attributes:
+        points: (N, 3) tip positions.
+        columns: (N, m - k, 3) Jacobian columns of the inner axes ``k..m-1``, in axis order.
+
+    """
+
+    points: np.ndarray
+    columns: np.ndarray
+
+
+class OuterPart(NamedTuple):
+    """Placements of frame F for every outer grid point, and the outer joints' motion in the base frame.
+
+    Attributes:
+        rotations: (M, 3, 3) ``base_R_F``.
+        translations: (M, 3) ``base_t_F``.
+        axes: Per moving outer path joint, (M, 3) angular motion (scaled).
+        linear: Per moving outer path joint, (M, 3) linear motion (scaled).
+        origins: Per moving outer path joint, (M, 3) joint origin.
+        column_axes: Per moving outer path joint, the grid axis its column adds to.
+
+    """
+
+    rotations: np.ndarray
+    translations: np.ndarray
+    axes: list[np.ndarray]
+    linear: list[np.ndarray]
+    origins: list[np.ndarray]
+    column_axes: tuple[int, ...]
+
+
+class SplitParts(NamedTuple):
+    """The chain split at path joint ``level``: ``axes`` outer grid axes, the rest inner."""
+
+    level: int
+    axes: int
+    inner: InnerPart
+    outer: OuterPart
+
+
+def _axis_index(order: list[int], shape: tuple[int, ...], axis: int) -> np.ndarray:
+    """Sample index of ``axis`` for every point of a C-ordered product over the axes ``order``."""
+    dims = [shape[a] for a in order]
+    pos = order.index(axis)
+    stride = int(np.prod(dims[pos + 1 :], dtype=np.int64))
+    return (np.arange(int(np.prod(dims, dtype=np.int64))) // stride) % dims[pos]
+
+
 class ChainKinematics:
-    """Batched fingertip positions and Jacobians of one chain over one joint grid.
+    """Batched tip positions and Jacobians of one chain over one joint grid.
 
     Args:
         model: The Pinocchio model.
-        chain: The chain (joints from the root to the tip).
-        grid: The joint grid, one sample array per chain joint.
+        chain: The chain (path, drivers, holds, base and tip point).
+        grid: The joint grid, one sample array per sampled joint.
         inner_limit: Largest number of inner-grid points expanded once.
         chunk_points: Target number of configurations per streamed chunk.
 
@@ -108,7 +173,7 @@ class ChainKinematics:
 
     def __init__(
         self,
-        model,
+        model: object,
         chain: Chain,
         grid: JointGrid,
         *,
@@ -121,11 +186,10 @@ class ChainKinematics:
             raise ValueError(f"grid has {len(grid.values)} joints, chain {chain.name!r} has {chain.dof}")
         self.chain = chain
         self.grid = grid
-        self.joints = tuple(joint_samples(model, j, v) for j, v in zip(chain.joint_ids, grid.values))
-        tip = model.frames[chain.tip_frame_id]
-        if int(tip.parentJoint) != chain.joint_ids[-1]:  # pragma: no cover - guaranteed by HandModel
-            raise ValueError("the tip frame must hang from the chain's last joint")
-        self.tip = np.array(tip.placement.translation, dtype=np.float64)
+        self.joints = path_samples(model, chain, grid)
+        self.tip = np.array(chain.tip_point, dtype=np.float64)
+        self.base_rotation = None if chain.base_rotation is None else np.array(chain.base_rotation)
+        self.base_translation = None if chain.base_translation is None else np.array(chain.base_translation)
 
     # ------------------------------------------------------------------ pointwise
     def forward(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -135,48 +199,60 @@ class ChainKinematics:
             indices: (B, m) integer multi-indices into the grid.
 
         Returns:
-            positions (B, 3) in the root frame, and Jacobians (B, 3, m) in the root
-            frame's orientation (Pinocchio ``LOCAL_WORLD_ALIGNED``) [length/rad].
+            positions (B, 3) in the base frame, and Jacobians (B, 3, m) with respect
+            to the sampled joints, in the base frame's orientation (Pinocchio
+            ``LOCAL_WORLD_ALIGNED`` for the root) [length/rad].
 
         """
         indices = np.asarray(indices)
         b = len(indices)
-        rot = np.broadcast_to(np.eye(3), (b, 3, 3))
-        trans = np.zeros((b, 3))
-        axes, lins, origins = [], [], []
-        for j, js in enumerate(self.joints):
-            k = indices[:, j]
+        if self.base_rotation is None or self.base_translation is None:
+            rot = np.broadcast_to(np.eye(3), (b, 3, 3))
+            trans = np.zeros((b, 3))
+        else:
+            rot = np.broadcast_to(self.base_rotation, (b, 3, 3))
+            trans = np.broadcast_to(self.base_translation, (b, 3)).copy()
+        frames = []
+        for p, js in zip(self.chain.path, self.joints):
+            k = np.zeros(b, dtype=np.int64) if p.held else indices[:, p.axis]
             trans = trans + np.einsum("bij,bj->bi", rot, js.translations[k])
             rot = rot @ js.rotations[k]
-            axes.append(rot @ js.angular)
-            lins.append(rot @ js.linear)
-            origins.append(trans)
+            if not p.held:
+                frames.append((p.axis, rot @ js.angular, rot @ js.linear, trans))
         pos = trans + rot @ self.tip
-        jac = np.stack(
-            [lin + np.cross(ax, pos - o) for ax, lin, o in zip(axes, lins, origins)],
-            axis=2,
-        )
+        jac = np.zeros((b, 3, self.chain.dof))
+        for a, ax, lin, origin in frames:
+            jac[:, :, a] += lin + np.cross(ax, pos - origin)
         return pos, jac
 
     # ------------------------------------------------------------------ grid split
-    def split_level(self) -> int:
-        """Index ``k`` of the first inner joint: the longest suffix with at most ``inner_limit`` points.
+    def _inner_axes(self, level: int) -> set[int]:
+        return {p.axis for p in self.chain.path[level:] if not p.held}
 
-        The last joint is always inner.
+    def split_level(self) -> int:
+        """Path index ``K`` of the first inner joint.
+
+        ``K`` is the smallest split (largest inner part) with at most
+        ``inner_limit`` inner points, among the splits where no grid axis drives
+        joints on both sides; the last path joint is always inner.
         """
-        inner_limit = self.inner_limit
+        path = self.chain.path
         shape = self.grid.shape
-        k = len(shape)
-        size = 1
-        while k > 0 and size * shape[k - 1] <= inner_limit:
-            k -= 1
-            size *= shape[k]
-        return min(k, len(shape) - 1) if k == len(shape) else k
+        valid = [k for k in range(len(path)) if not ({p.axis for p in path[:k] if not p.held} & self._inner_axes(k))]
+        for k in valid:
+            size = 1
+            for a in self._inner_axes(k):
+                size *= shape[a]
+            if size <= self.inner_limit:
+                return k
+        return valid[-1]
 
     @functools.cached_property
-    def _parts(self):
-        k = self.split_level()
-        return k, self._inner(k), self._outer(k)
+    def parts(self) -> SplitParts:
+        """The split composition: inner points and columns, outer placements and joint motions."""
+        level = self.split_level()
+        axes = len({p.axis for p in self.chain.path[:level] if not p.held})
+        return SplitParts(level, axes, self._inner(level), self._outer(level))
 
     def position_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds (lo (3,), hi (3,)) enclosing every grid position.
@@ -184,42 +260,78 @@ class ChainKinematics:
         Each position is ``R p_in + t`` for an outer placement ``(R, t)``, so it
         lies within ``max |p_in|`` of ``t``.
         """
-        _, (inner, _), (_, trans, *_) = self._parts
+        parts = self.parts
+        inner, trans = parts.inner.points, parts.outer.translations
         radius = float(np.sqrt((inner**2).sum(axis=1)).max())
         return trans.min(axis=0) - radius, trans.max(axis=0) + radius
 
-    def _inner(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+    def _inner(self, level: int) -> InnerPart:
         """Inner tip positions (N, 3) and Jacobian columns (N, m-k, 3), in frame F.
 
         Built from the tip backwards: prepending joint j maps points and columns
         by its placement, and adds the column ``S_lin + S_ang x p`` of joint j in
-        its own frame.
+        its own frame (to its driver's column when that axis is already there).
         """
+        shape = self.grid.shape
         pts = self.tip[None, :]
         cols = np.zeros((1, 0, 3))
-        for js in reversed(self.joints[k:]):
-            own = js.linear + np.cross(js.angular, pts)  # (N, 3), joint frame
-            cols = np.concatenate([own[:, None, :], cols], axis=1)
+        order: list[int] = []  # grid axes of the point dimensions, leading first
+        col_axes: list[int] = []
+        for p, js in zip(reversed(self.chain.path[level:]), reversed(self.joints[level:])):
+            if not p.held and p.axis in order:
+                own = js.linear + np.cross(js.angular, pts)
+                cols = cols.copy()
+                cols[:, col_axes.index(p.axis)] += own
+                k = _axis_index(order, shape, p.axis)
+                pts = np.einsum("nij,nj->ni", js.rotations[k], pts) + js.translations[k]
+                cols = np.einsum("nij,ncj->nci", js.rotations[k], cols)
+                continue
+            if not p.held:
+                own = js.linear + np.cross(js.angular, pts)  # (N, 3), joint frame
+                cols = np.concatenate([own[:, None, :], cols], axis=1)
+                col_axes.insert(0, p.axis)
+                order.insert(0, p.axis)
             pts = (_rotate_all(js.rotations, pts) + js.translations[:, None, :]).reshape(-1, 3)
             c = cols.shape[1]
             cols = _rotate_all(js.rotations, cols.reshape(-1, 3)).reshape(-1, c, 3)
-        return pts, cols
+        if col_axes != sorted(col_axes):
+            cols = cols[:, np.argsort(col_axes)]
+        return InnerPart(pts, cols)
 
-    def _outer(self, k: int) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
-        """Outer placements of frame F (R (M,3,3), t (M,3)) and outer joint axes/linear/origins."""
-        rot = np.eye(3)[None]
-        trans = np.zeros((1, 3))
+    def _outer(self, level: int) -> OuterPart:
+        """Outer placements of frame F (R (M,3,3), t (M,3)) and the moving outer joints' motion."""
+        shape = self.grid.shape
+        if self.base_rotation is None or self.base_translation is None:
+            rot = np.eye(3)[None]
+            trans = np.zeros((1, 3))
+        else:
+            rot = self.base_rotation[None].copy()
+            trans = self.base_translation[None].copy()
         axes: list[np.ndarray] = []
         lins: list[np.ndarray] = []
         origins: list[np.ndarray] = []
-        for js in self.joints[:k]:
-            n = len(js.translations)
-            trans = (trans[:, None, :] + np.einsum("aij,kj->aki", rot, js.translations)).reshape(-1, 3)
-            rot = np.einsum("aij,kjl->akil", rot, js.rotations).reshape(-1, 3, 3)
-            axes = [np.repeat(a, n, axis=0) for a in axes] + [rot @ js.angular]
-            lins = [np.repeat(a, n, axis=0) for a in lins] + [rot @ js.linear]
-            origins = [np.repeat(a, n, axis=0) for a in origins] + [trans]
-        return rot, trans, axes, lins, origins
+        col_axes: list[int] = []
+        order: list[int] = []
+        for p, js in zip(self.chain.path[:level], self.joints[:level]):
+            if not p.held and p.axis in order:
+                k = _axis_index(order, shape, p.axis)
+                trans = trans + np.einsum("aij,aj->ai", rot, js.translations[k])
+                rot = np.einsum("aij,ajl->ail", rot, js.rotations[k])
+            else:
+                n = len(js.translations)
+                trans = (trans[:, None, :] + np.einsum("aij,kj->aki", rot, js.translations)).reshape(-1, 3)
+                rot = np.einsum("aij,kjl->akil", rot, js.rotations).reshape(-1, 3, 3)
+                axes = [np.repeat(a, n, axis=0) for a in axes]
+                lins = [np.repeat(a, n, axis=0) for a in lins]
+                origins = [np.repeat(a, n, axis=0) for a in origins]
+                if p.held:
+                    continue
+                order.append(p.axis)
+            axes.append(rot @ js.angular)
+            lins.append(rot @ js.linear)
+            origins.append(trans)
+            col_axes.append(p.axis)
+        return OuterPart(rot, trans, axes, lins, origins, tuple(col_axes))
 
     def iter_positions(self, *, scale: float = 1.0, shift: float | np.ndarray = 0.0) -> Iterator[np.ndarray]:
         """Stream ``scale * p + shift`` for every grid configuration, in chunks of about ``chunk_points``.
@@ -231,7 +343,9 @@ class ChainKinematics:
             (N, 3) arrays.
 
         """
-        _, (inner, _), (rot, trans, *_) = self._parts
+        parts = self.parts
+        inner = parts.inner.points
+        rot, trans = parts.outer.rotations, parts.outer.translations
         n_in = len(inner)
         # Homogeneous inner points [s p_in, 1] and outer rows [R^T; s t + shift]:
         # out[n, b, i] = sum_j inner[n, j] R_b[i, j] + t_b[i], one matrix product a chunk.
@@ -252,51 +366,90 @@ class ChainKinematics:
         """Stream the translational Jacobian of every configuration, in a chunk-wise frame.
 
         Each chunk's Jacobians are expressed in frame F of its configurations, a
-        rotation of the root frame: quantities invariant under rotation (``J J^T``
+        rotation of the base frame: quantities invariant under rotation (``J J^T``
         determinant, column norms) are those of Pinocchio's ``LOCAL_WORLD_ALIGNED``
         Jacobian.
 
         Yields:
-            (N, m, 3) arrays: N configurations, m columns.
+            (N, m, 3) arrays: N configurations, m columns (one per sampled joint).
 
         """
-        k, (inner_pts, inner_cols), (rot, trans, axes, lins, origins) = self._parts
+        parts = self.parts
+        k = parts.axes
+        inner_pts, inner_cols = parts.inner
+        outer = parts.outer
         n_in = len(inner_pts)
         m = self.chain.dof
-        if k == 0:
+        if parts.level == 0:
             yield inner_cols
             return
+        rot, trans = outer.rotations, outer.translations
         # Outer axes, linear parts and origins in frame F: R^T (x) and R^T (o - t).
         rt = np.transpose(rot, (0, 2, 1))
-        ax_f = np.stack([np.einsum("aij,aj->ai", rt, a) for a in axes], axis=1)  # (M, k, 3)
-        lin_f = np.stack([np.einsum("aij,aj->ai", rt, a) for a in lins], axis=1)
-        org_f = np.stack([np.einsum("aij,aj->ai", rt, o - trans) for o in origins], axis=1)
+        ax_f = np.stack([np.einsum("aij,aj->ai", rt, a) for a in outer.axes], axis=1)  # (M, e, 3)
+        lin_f = np.stack([np.einsum("aij,aj->ai", rt, a) for a in outer.linear], axis=1)
+        org_f = np.stack([np.einsum("aij,aj->ai", rt, o - trans) for o in outer.origins], axis=1)
+        one_to_one = outer.column_axes == tuple(range(k))
         per = max(1, self.chunk_points // n_in)
         for start in range(0, len(rot), per):
             sl = slice(start, start + per)
             b = len(ax_f[sl])
             out = np.empty((b, n_in, m, 3))
-            rel = inner_pts[None, :, None, :] - org_f[sl][:, None, :, :]  # (b, n_in, k, 3)
-            out[:, :, :k, :] = lin_f[sl][:, None] + np.cross(ax_f[sl][:, None], rel)
+            rel = inner_pts[None, :, None, :] - org_f[sl][:, None, :, :]  # (b, n_in, e, 3)
+            if one_to_one:
+                out[:, :, :k, :] = lin_f[sl][:, None] + np.cross(ax_f[sl][:, None], rel)
+            else:
+                cols = lin_f[sl][:, None] + np.cross(ax_f[sl][:, None], rel)
+                out[:, :, :k, :] = 0.0
+                for e, a in enumerate(outer.column_axes):
+                    out[:, :, a, :] += cols[:, :, e, :]
             out[:, :, k:, :] = inner_cols[None]
             yield out.reshape(b * n_in, m, 3)
 
 
-def manipulability(cols: np.ndarray) -> np.ndarray:
-    """``sqrt(det(J J^T))`` of a stack of 3 x m Jacobians given as columns (N, m, 3).
+#: Name of the manipulability measure used at each rank, for a chain of ``m`` sampled joints.
+def measure_name(rank: int, dof: int) -> str:
+    """The manipulability measure used for a chain of generic Jacobian rank ``rank`` and ``dof`` joints."""
+    if rank >= 3:
+        return "sqrt(det(J J^T))"
+    if rank == dof:
+        return "sqrt(det(J^T J))"
+    return f"product of the {rank} non-zero singular values"
 
-    Evaluated by the Cauchy-Binet formula, ``det(J J^T) = sum over column
-    triples S of det(J_S)^2``: a sum of non-negative terms, each a triple
-    product. Unlike expanding ``det`` of the Gram matrix, it has no cancellation
-    near singular configurations, where ``sqrt`` would amplify rounding to
-    ~1e-9. Chains with fewer than three joints have ``det(J J^T) = 0``.
+
+def manipulability(cols: np.ndarray, rank: int | None = None) -> np.ndarray:
+    """Manipulability of a stack of 3 x m Jacobians given as columns (N, m, 3).
+
+    With ``rank`` r (default ``min(m, 3)``), the product of J's r largest singular
+    values: ``sqrt(det(J J^T))`` for r = 3, ``sqrt(det(J^T J))`` for r = m < 3
+    (for m = 1 the tip speed ``|J|``). It is evaluated by the Cauchy-Binet
+    formula, as the square root of the sum of the squared r x r minors of J: for
+    r = 3 the triple products of column triples, for r = 2 the squared cross
+    products of column pairs, for r = 1 the squared column norms. A sum of
+    non-negative terms, it has no cancellation near singular configurations,
+    where expanding ``det`` of the Gram matrix would lose ~1e-9 to rounding
+    under the square root.
     """
     cols = np.asarray(cols)
     n, m, _ = cols.shape
-    if m < 3:
+    r = min(m, 3) if rank is None else int(rank)
+    if r > m or r < 0 or r > 3:
+        raise ValueError(f"rank {r} is not possible for a 3 x {m} Jacobian")
+    if r == 0:
         return np.zeros(n)
     x, y, z = (np.ascontiguousarray(cols[:, :, i].T) for i in range(3))  # (m, N) each
     total = np.zeros(n)
+    if r == 1:
+        for a in range(m):
+            total += x[a] * x[a] + y[a] * y[a] + z[a] * z[a]
+        return np.sqrt(total)
+    if r == 2:
+        for a, b in itertools.combinations(range(m), 2):
+            cx = y[a] * z[b] - z[a] * y[b]
+            cy = z[a] * x[b] - x[a] * z[b]
+            cz = x[a] * y[b] - y[a] * x[b]
+            total += cx * cx + cy * cy + cz * cz
+        return np.sqrt(total)
     for b, c in itertools.combinations(range(1, m), 2):
         # cross(col_b, col_c), then its dot with every earlier column a < b
         cx = y[b] * z[c] - z[b] * y[c]
@@ -306,3 +459,23 @@ def manipulability(cols: np.ndarray) -> np.ndarray:
             d = x[a] * cx + y[a] * cy + z[a] * cz
             total += d * d
     return np.sqrt(total)
+
+
+def jacobian_rank(kin: ChainKinematics, *, samples: int = 2048, seed: int = 0, rtol: float = 1e-9) -> int:
+    """Generic rank of the chain's 3 x m translational Jacobian: its largest numerical rank on a sample.
+
+    The rank is counted at ``samples`` grid configurations drawn with ``seed``
+    (every configuration when the grid is smaller): singular values above
+    ``rtol`` times the largest singular value seen.
+    """
+    grid = kin.grid
+    if grid.size <= samples:
+        flat = np.arange(grid.size)
+    else:
+        flat = np.random.default_rng(seed).integers(0, grid.size, size=samples)
+    _, jac = kin.forward(grid.unravel(flat))
+    sv = np.linalg.svd(jac, compute_uv=False)  # (B, min(3, m))
+    top = float(sv.max()) if sv.size else 0.0
+    if top == 0.0:
+        return 0
+    return int((sv > rtol * top).sum(axis=1).max())

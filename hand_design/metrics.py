@@ -22,10 +22,10 @@ import numpy as np
 
 from .exceptions import InvalidParameterError, UnknownChoiceError
 from .grid import MAX_CONFIGURATIONS, JointGrid, check_step
-from .kinematics import ChainKinematics, manipulability
-from .model import Chain, ChainStructureError, HandModel
+from .kinematics import ChainKinematics, jacobian_rank, manipulability, measure_name
+from .model import Chain, HandModel
 from .params import FINGER_NAMES, HandParameters
-from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size
+from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size, pack, voxel_indices
 
 #: Evaluation engines.
 ENGINES: tuple[str, ...] = ("batched", "reference")
@@ -85,12 +85,16 @@ class ChainMetrics:
 
     Attributes:
         chain: Chain name.
-        lengths: Its three design lengths.
+        lengths: Its three design lengths (empty for a model that is no paper design).
         joint_step: Joint step [rad].
         n_configurations: Size of the joint grid.
-        manipulability: Global manipulability W [length^3 / rad^3 for 3 x n J].
+        manipulability: Global manipulability W, the mean of the measure
+            ``measure`` [length^r / rad^r for r = ``rank``].
         sensitivity: Mean distal column norm s [length/rad].
         voxels: Workspace voxel set.
+        rank: Generic rank r of the 3 x m translational Jacobian: the workspace's
+            dimension (1 curve, 2 surface, 3 volume).
+        measure: The manipulability measure (see :func:`~hand_design.kinematics.measure_name`).
 
     """
 
@@ -101,6 +105,8 @@ class ChainMetrics:
     manipulability: float
     sensitivity: float
     voxels: VoxelSet = field(repr=False)
+    rank: int = 3
+    measure: str = "sqrt(det(J J^T))"
 
     @property
     def voxel_size(self) -> float:
@@ -112,9 +118,14 @@ class ChainMetrics:
         """Workspace volume ``|V| voxel_size^3``."""
         return self.voxels.volume
 
+    @property
+    def dimension(self) -> int:
+        """Dimension of the workspace: 1 a curve, 2 a surface, 3 a volume."""
+        return self.rank
+
 
 def _manipulability_grid(chain: Chain, grid: JointGrid, invariance: bool) -> JointGrid:
-    if not invariance:
+    if not (invariance and chain.first_joint_invariant) or grid.shape[0] == 1:
         return grid
     first = grid.values[0][:1]
     return JointGrid((first, *grid.values[1:]))
@@ -124,11 +135,16 @@ def _sensitivity_grid(chain: Chain, step: float, hold: float) -> JointGrid:
     return JointGrid.for_chain(chain, step, only=chain.flexion, hold=hold)
 
 
+def _distal_norms(cols: np.ndarray, distal: int) -> np.ndarray:
+    return np.sqrt((cols[:, distal, :] ** 2).sum(axis=1))
+
+
 def _batched(
-    model, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings
-) -> tuple[float, float, VoxelSet]:
+    model: object, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings, rank: int | None
+) -> tuple[float, float, VoxelSet, int]:
     size, eps = settings.voxel_size, settings.eps
     kin = ChainKinematics(model, chain, grid)
+    r = jacobian_rank(kin) if rank is None else rank
     lo_p, hi_p = kin.position_bounds()
     lo = np.floor(lo_p / size + eps).astype(np.int64) - 1
     hi = np.floor(hi_p / size + eps).astype(np.int64) + 1
@@ -145,122 +161,99 @@ def _batched(
     w_sum = 0.0
     s_sum = 0.0
     for cols in w_kin.iter_jacobian_columns():
-        w_sum += float(manipulability(cols).sum())
+        w_sum += float(manipulability(cols, r).sum())
         if shared:
-            s_sum += float(np.sqrt((cols[:, chain.distal, :] ** 2).sum(axis=1)).sum())
+            s_sum += float(_distal_norms(cols, chain.distal).sum())
     w_mean = w_sum / w_grid.size
     if shared:
-        return w_mean, s_sum / w_grid.size, voxels
+        return w_mean, s_sum / w_grid.size, voxels, r
 
     s_kin = ChainKinematics(model, chain, sens_grid)
     s_sum = 0.0
     for cols in s_kin.iter_jacobian_columns():
-        s_sum += float(np.sqrt((cols[:, chain.distal, :] ** 2).sum(axis=1)).sum())
-    return w_mean, s_sum / sens_grid.size, voxels
+        s_sum += float(_distal_norms(cols, chain.distal).sum())
+    return w_mean, s_sum / sens_grid.size, voxels, r
 
 
 def _reference(
-    model, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings
-) -> tuple[float, float, VoxelSet]:
+    model: object, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings, rank: int | None
+) -> tuple[float, float, VoxelSet, int]:
     from .reference import iter_kinematics
-    from .voxels import pack, voxel_indices
 
+    blocks = list(iter_kinematics(model, chain, grid))
+    if rank is None:
+        jac = np.concatenate([j[:: max(1, grid.size // 2048)] for _, j in blocks])
+        sv = np.linalg.svd(jac, compute_uv=False)
+        top = float(sv.max()) if sv.size else 0.0
+        rank = int((sv > 1e-9 * top).sum(axis=1).max()) if top > 0 else 0
     parts = []
     w_sum = 0.0
-    for pos, jac in iter_kinematics(model, chain, grid):
+    for pos, jac in blocks:
         parts.append(np.unique(pack(voxel_indices(pos, settings.voxel_size, settings.eps))))
-        w_sum += float(manipulability(np.transpose(jac, (0, 2, 1))).sum())
+        w_sum += float(manipulability(np.transpose(jac, (0, 2, 1)), rank).sum())
     voxels = VoxelSet(np.unique(np.concatenate(parts)), settings.voxel_size)
     s_sum = 0.0
     for _, jac in iter_kinematics(model, chain, sens_grid):
         s_sum += float(np.sqrt((jac[:, :, chain.distal] ** 2).sum(axis=1)).sum())
-    return w_sum / grid.size, s_sum / sens_grid.size, voxels
+    return w_sum / grid.size, s_sum / sens_grid.size, voxels, rank
 
 
 def evaluate_chain(
     hand: HandModel,
-    chain: str,
+    chain: str | Chain,
     settings: MetricSettings | None = None,
     *,
+    grid: JointGrid | None = None,
+    sensitivity_grid: JointGrid | None = None,
     lengths: Sequence[float] = (),
     step: float | None = None,
+    rank: int | None = None,
 ) -> ChainMetrics:
-    """Evaluate one chain of a hand model.
+    """Evaluate one chain of a hand model: W, workspace voxels and s.
 
     Args:
         hand: The hand model.
-        chain: Chain name.
+        chain: A chain of ``hand`` (its name), or any chain of its model.
         settings: Sampling and engine settings (paper defaults when None).
+        grid: The joint grid; by default every sampled joint over its range at ``step``.
+        sensitivity_grid: The grid of the sensitivity mean; by default the flexion
+            joints at ``step`` with the others at ``settings.sensitivity_hold`` (when
+            ``grid`` is given: ``grid`` itself).
         lengths: Design lengths to record in the result.
         step: Joint step [rad]; ``settings.step_for(chain)`` when None.
-
-    Returns:
-        The chain's metrics.
-
-    """
-    settings = MetricSettings() if settings is None else settings
-    c = hand.chain(chain)
-    step = settings.step_for(chain) if step is None else check_step(step)
-    grid = JointGrid.for_chain(c, step, max_configurations=settings.max_configurations)
-    sens_grid = _sensitivity_grid(c, step, settings.sensitivity_hold)
-    return evaluate_chain_grid(hand.model, c, grid, settings, sensitivity_grid=sens_grid, lengths=lengths, step=step)
-
-
-def evaluate_chain_grid(
-    model,
-    chain: Chain,
-    grid: JointGrid,
-    settings: MetricSettings | None = None,
-    *,
-    sensitivity_grid: JointGrid | None = None,
-    lengths: Sequence[float] = (),
-    step: float,
-) -> ChainMetrics:
-    """Evaluate a chain of a Pinocchio model over a given joint grid.
-
-    The building block of :func:`evaluate_chain`, for chains that do not come
-    from a :class:`HandModel` of the paper's hand (any URDF, joint ranges of the
-    caller's choosing).
-
-    Args:
-        model: The Pinocchio model.
-        chain: The chain; its joint limits are not used, ``grid`` is.
-        grid: Joint grid, one sample array per chain joint.
-        settings: Voxel size, eps, engine and first-joint invariance (paper defaults when None).
-        sensitivity_grid: Grid of the sensitivity mean; None samples it on ``grid``
-            (every joint sampled, none held).
-        lengths: Design lengths to record in the result.
-        step: Joint step [rad] to record in the result.
+        rank: Rank of the manipulability measure; by default the Jacobian's generic
+            rank (see :func:`~hand_design.kinematics.jacobian_rank`).
 
     Returns:
         The chain's metrics.
 
     Raises:
-        ChainStructureError: The reference engine was asked for a chain with a
-            joint of more than one configuration coordinate (a continuous joint).
+        UnknownChainError: ``chain`` names no chain of ``hand``.
+        GridError: The grid cannot be built (see :meth:`JointGrid.for_chain`).
 
     """
     settings = MetricSettings() if settings is None else settings
-    if len(grid.values) != chain.dof:
-        raise ValueError(f"grid has {len(grid.values)} joints, chain {chain.name!r} has {chain.dof}")
+    c = hand.chain(chain) if isinstance(chain, str) else chain
+    step = settings.step_for(c.name) if step is None else check_step(step)
+    if grid is None:
+        grid = JointGrid.for_chain(c, step, max_configurations=settings.max_configurations)
+        if sensitivity_grid is None:
+            sensitivity_grid = _sensitivity_grid(c, step, settings.sensitivity_hold)
+    if len(grid.values) != c.dof:
+        raise ValueError(f"grid has {len(grid.values)} joints, chain {c.name!r} has {c.dof}")
     sens_grid = grid if sensitivity_grid is None else sensitivity_grid
-    if settings.engine == "reference":
-        for j, name in zip(chain.joint_ids, chain.joint_names):
-            if model.joints[j].nq != 1:
-                raise ChainStructureError(
-                    f"chain {chain.name!r}: the reference engine cannot set joint {name!r} "
-                    f"({model.joints[j].shortname()}, nq={model.joints[j].nq}); use the batched engine"
-                )
     run = _batched if settings.engine == "batched" else _reference
-    w, s, voxels = run(model, chain, grid, sens_grid, settings)
+    w, s, voxels, r = run(hand.model, c, grid, sens_grid, settings, rank)
     return ChainMetrics(
-        chain=chain.name,
+        chain=c.name,
         lengths=tuple(float(x) for x in lengths),
         joint_step=step,
         n_configurations=grid.size,
         manipulability=w,
         sensitivity=s,
         voxels=voxels,
+        rank=r,
+        measure=measure_name(r, c.dof),
     )
 
 
@@ -361,8 +354,11 @@ def workspace_voxels(
     *,
     eps: float = VOXEL_EPS,
     max_configurations: int = MAX_CONFIGURATIONS,
+    grid: JointGrid | None = None,
 ) -> dict[float, VoxelSet]:
     """Workspace voxel sets of one chain at several voxel sizes, streaming the grid once.
+
+    ``grid`` replaces the chain's grid at ``step``.
 
     Returns:
         ``{voxel_size: VoxelSet}``.
@@ -370,7 +366,8 @@ def workspace_voxels(
     """
     sizes = [check_voxel_size(v) for v in voxel_sizes]
     c = hand.chain(chain)
-    grid = JointGrid.for_chain(c, check_step(step), max_configurations=max_configurations)
+    if grid is None:
+        grid = JointGrid.for_chain(c, check_step(step), max_configurations=max_configurations)
     kin = ChainKinematics(hand.model, c, grid)
     lo_p, hi_p = kin.position_bounds()
     accs = []

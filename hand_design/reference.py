@@ -1,10 +1,12 @@
 """The reference engine: Pinocchio called configuration by configuration.
 
-Slow but literal: for every grid configuration it runs
-``pin.framesForwardKinematics`` and ``pin.computeFrameJacobian`` (translational
-rows, ``LOCAL_WORLD_ALIGNED``). It is the cross-check of the batched engine and
-the baseline of the benchmarks. Formulas shared with the batched engine (voxel
-rule, manipulability) come from the same functions.
+Slow but literal: for every grid configuration it writes the chain's joint
+values into the model configuration (couplings and held values applied), runs
+``pin.framesForwardKinematics`` and ``pin.computeFrameJacobian`` of the tip frame
+(``LOCAL_WORLD_ALIGNED``), moves the result to the tip point and the base frame,
+and sums the columns of the joints each sampled joint drives. It is the
+cross-check of the batched engine. Formulas shared with the batched engine
+(voxel rule, manipulability) come from the same functions.
 """
 
 from __future__ import annotations
@@ -15,14 +17,19 @@ from collections.abc import Iterator
 import numpy as np
 
 from .grid import JointGrid
-from .model import Chain
+from .model import Chain, set_joint_value
 
 #: Configurations per block handed to numpy.
 BLOCK = 2**15
 
 
-def iter_kinematics(model, chain: Chain, grid: JointGrid, *, limit: int | None = None) -> Iterator[tuple]:
+def iter_kinematics(
+    model: object, chain: Chain, grid: JointGrid, *, limit: int | None = None
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Yield ``(positions (B, 3), jacobians (B, 3, m))`` blocks over the grid in C order.
+
+    Positions are in the chain's base frame, Jacobians in its orientation, with
+    respect to the chain's sampled joints.
 
     Args:
         model: The Pinocchio model.
@@ -33,25 +40,52 @@ def iter_kinematics(model, chain: Chain, grid: JointGrid, *, limit: int | None =
     """
     import pinocchio as pin
 
-    data = model.createData()
+    data = model.createData()  # type: ignore[attr-defined]
     q = pin.neutral(model)
-    idx_q = list(chain.idx_q)
-    idx_v = list(chain.idx_v)
+    jms = [model.joints[p.joint_id] for p in chain.path]  # type: ignore[attr-defined]
+    m = chain.dof
+    # Jacobian columns of the path -> columns of the sampled joints. A native mimic's motion is
+    # already in its driver's column (same idx_v), so only the drivers' own columns are read then.
+    native = any(p.native for p in chain.path)
+    if native:
+        cols = list(chain.idx_v)
+        mix = np.eye(m)
+    else:
+        moving = [p for p in chain.path if not p.held]
+        cols = [int(model.joints[p.joint_id].idx_v) for p in moving]  # type: ignore[attr-defined]
+        mix = np.zeros((len(moving), m))
+        for i, p in enumerate(moving):
+            mix[i, p.axis] = p.scale
     fid = chain.tip_frame_id
+    offset = np.asarray(chain.tip_offset)
+    has_offset = bool(np.any(offset != 0.0))
     frame = pin.LOCAL_WORLD_ALIGNED
     total = grid.size if limit is None else min(limit, grid.size)
     configs = itertools.islice(itertools.product(*grid.values), total)
-    m = chain.dof
+    for p, jm in zip(chain.path, jms):  # held joints once
+        if p.held:
+            set_joint_value(jm, q, float(p.model_values(np.array([p.value]))[0]))
     done = 0
     while done < total:
         b = min(BLOCK, total - done)
         pos = np.empty((b, 3))
         jac = np.empty((b, 3, m))
         for r, values in enumerate(itertools.islice(configs, b)):
-            q[idx_q] = values
+            for p, jm in zip(chain.path, jms):
+                if not p.held:
+                    set_joint_value(jm, q, float(p.model_values(np.array([values[p.axis]]))[0]))
             pin.framesForwardKinematics(model, data, q)
             j6 = pin.computeFrameJacobian(model, data, q, fid, frame)
-            pos[r] = data.oMf[fid].translation
-            jac[r] = j6[:3, idx_v]
+            world = data.oMf[fid]
+            lin = j6[:3, cols] @ mix
+            if has_offset:  # velocity of a point r = R_f offset away from the frame origin: v + w x r
+                arm = world.rotation @ offset
+                lin = lin + np.cross(j6[3:, cols] @ mix, arm, axis=0)
+                point = world.act(offset)
+            else:
+                point = world.translation
+            base = data.oMf[chain.base_frame_id]
+            pos[r] = base.actInv(point)
+            jac[r] = base.rotation.T @ lin
         done += b
         yield pos, jac

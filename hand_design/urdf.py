@@ -7,6 +7,7 @@ import os
 import re
 import sys
 import threading
+from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
 from typing import overload
@@ -176,7 +177,7 @@ def validate_urdf(text: str) -> None:
     if not ok:
         errors = "; ".join(_one_line(str(e)) for e in getattr(robot, "_errors", [])) or "no details"
         raise URDFValidationError(f"yourdfpy reports the URDF as invalid: {errors}")
-    error, console = _capture_stderr(lambda: pin.buildModelFromXML(text))
+    error, console = capture_stderr(lambda: pin.buildModelFromXML(text))
     if error is not None:
         details = [
             ln.strip()[len("Error:") :].strip() for ln in console.splitlines() if ln.strip().startswith("Error:")
@@ -185,7 +186,7 @@ def validate_urdf(text: str) -> None:
         raise URDFValidationError(f"Pinocchio cannot build the URDF: {_one_line(str(error))}{why}") from error
 
 
-def _capture_stderr(call) -> tuple[Exception | None, str]:
+def capture_stderr(call: Callable[[], object]) -> tuple[Exception | None, str]:
     """Run ``call()`` with file descriptor 2 captured (urdfdom prints its errors there, not in the exception).
 
     Returns:

@@ -101,7 +101,7 @@ ELBOW_URDF = """<?xml version="1.0"?>
 def test_anthropomorphic_arm_manipulability_closed_form():
     """The 3R elbow arm has sqrt(det(J J^T)) = a2 a3 |sin q3 (a2 cos q2 + a3 cos(q2 + q3))|."""
     a2, a3 = 0.4, 0.25
-    hand = HandModel(ELBOW_URDF.format(a2=a2, a3=a3), {"arm": "tip"})
+    hand = HandModel.from_urdf(ELBOW_URDF.format(a2=a2, a3=a3), {"arm": "tip"})
     c = hand.chain("arm")
     grid = JointGrid.for_chain(c, 0.31)
     kin = ChainKinematics(hand.model, c, grid, inner_limit=50, chunk_points=100)

@@ -173,17 +173,16 @@ def test_bad_voxel_size_and_engine():
 
 
 def test_continuous_joint_has_no_limits_and_no_default_grid():
-    """A continuous joint's limits are +-inf (not its cos/sin bounds); gridding it needs a range."""
+    """A continuous joint's limits are +-inf (not its cos/sin bounds); its chain needs a range."""
     from pathlib import Path
 
-    from hand_design.exceptions import InvalidJointRangeError
-    from hand_design.urdf import validate_urdf
+    from hand_design.exceptions import MissingJointRangeError
 
     text = (Path(__file__).parent / "fixtures" / "three_finger.urdf").read_text()
-    validate_urdf(text)
-    hand = HandModel(text, {"f2": "f2_tip"})
-    c = hand.chain("f2")
+    hand = HandModel.from_urdf(text)
+    assert hand.joint_limits("f2_j1") == (-math.inf, math.inf)
+    with pytest.raises(MissingJointRangeError, match="f2_j1"):
+        hand.make_chain("f2", "f2_tip")
+    c = hand.make_chain("f2", "f2_tip", ranges={"f2_j1": (-1.0, 1.0)})
     k = c.joint_names.index("f2_j1")
-    assert (c.lower[k], c.upper[k]) == (-math.inf, math.inf)
-    with pytest.raises(InvalidJointRangeError, match="f2_j1"):
-        JointGrid.for_chain(c, math.radians(15))
+    assert (c.lower[k], c.upper[k]) == (-1.0, 1.0)

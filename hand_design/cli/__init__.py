@@ -5,9 +5,9 @@ message on stderr and exit status 2, with no traceback.
 
 Each command family lives in its own module, which adds its subcommands with
 ``register(sub)``: :mod:`.design` (``urdf``, ``evaluate``), :mod:`.study`
-(``reproduce``, ``resolution``) and :mod:`.show` (``show``); ``evaluate-urdf``
-is registered by :func:`hand_design.anyhand.register`. Helpers shared by
-several commands are in :mod:`.common`.
+(``reproduce``, ``resolution``), :mod:`.model` (``evaluate-model``, alias
+``evaluate-urdf``) and :mod:`.show` (``show``). Helpers shared by several
+commands are in :mod:`.common`.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import sys
 from collections.abc import Sequence
 
 from ..exceptions import HandDesignError
-from . import design, show, study
+from . import design, model, show, study
 from .common import EXIT_USAGE, PROG
 
 __all__ = ["EXIT_USAGE", "PROG", "build_parser", "main"]
@@ -33,11 +33,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     design.register(sub)
     study.register(sub)
+    model.register(sub)
     show.register(sub)
-
-    from ..anyhand import register as register_evaluate_urdf
-
-    register_evaluate_urdf(sub)
     return parser
 
 

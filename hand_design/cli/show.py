@@ -99,8 +99,8 @@ def _show_urdf(args: argparse.Namespace) -> int:
     import math
     from pathlib import Path
 
-    from ..anyhand import read_urdf
     from ..exceptions import InvalidParameterError
+    from ..sources.urdf import read_urdf
     from ..viz.scene import build_urdf_scene
 
     if not args.tip:

@@ -126,19 +126,23 @@ class DesignScene:
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
-def subsample_positions(hand: HandModel, chain: str, step: float, count: int, seed: int = 0) -> tuple[np.ndarray, int]:
-    """About ``count`` fingertip positions drawn uniformly from the chain's grid, and the grid size."""
-    c = hand.chain(chain)
-    grid = JointGrid.for_chain(c, step)
-    kin = ChainKinematics(hand.model, c, grid)
-    rng = np.random.default_rng(seed)
-    fraction = min(1.0, count / grid.size)
+def _subsample(kin: ChainKinematics, count: int, rng: np.random.Generator) -> np.ndarray:
+    """About ``count`` tip positions drawn uniformly from the grid of ``kin``."""
+    fraction = min(1.0, count / kin.grid.size)
     parts = []
     for chunk in kin.iter_positions():
         k = round(fraction * len(chunk))
         if k:
             parts.append(chunk[rng.choice(len(chunk), size=k, replace=False)])
-    return np.concatenate(parts), grid.size
+    return np.concatenate(parts)
+
+
+def subsample_positions(hand: HandModel, chain: str, step: float, count: int, seed: int = 0) -> tuple[np.ndarray, int]:
+    """About ``count`` fingertip positions drawn uniformly from the chain's grid, and the grid size."""
+    c = hand.chain(chain)
+    grid = JointGrid.for_chain(c, step)
+    kin = ChainKinematics(hand.model, c, grid)
+    return _subsample(kin, count, np.random.default_rng(seed)), grid.size
 
 
 def build_scene(
@@ -194,29 +198,27 @@ def build_urdf_scene(
     points: int = 20_000,
     seed: int = 0,
 ) -> DesignScene:
-    """The scene of a user's hand URDF: one cloud per tip, the thumb's overlaps (see :mod:`hand_design.anyhand`)."""
-    from ..anyhand import URDFHand
+    """The scene of a user's hand model: one cloud per tip, and the thumb's overlaps."""
+    from ..grid import JointGrid
+    from ..metrics import evaluate_chain
 
+    hand = urdf if isinstance(urdf, HandModel) else HandModel.from_urdf(urdf)
     names = list(dict.fromkeys([*tips, *([thumb] if thumb else [])]))
-    hand = URDFHand(urdf, names, ranges=ranges)
     settings = MetricSettings(thumb_step=step, finger_step=step, voxel_size=voxel_size)
     rng = np.random.default_rng(seed)
     clouds = {}
     for tip in names:
-        grid = hand.grid(tip, step, linear_step=linear_step, fit_step=fit_step)
-        m = hand.evaluate(tip, grid, settings, step=step)
-        fraction = min(1.0, points / grid.size)
-        parts = []
-        for pos, _ in hand.kinematics(tip, grid).iter_forward(jacobian=False):
-            k = round(fraction * len(pos))
-            if k:
-                parts.append(pos[rng.choice(len(pos), size=k, replace=False)])
-        clouds[tip] = ChainCloud(tip, np.concatenate(parts), grid.size, m.voxels)
+        chain = hand.add_chain(tip, tip, ranges=ranges)
+        grid = JointGrid.for_chain(chain, step, linear_step=linear_step, fit_step=fit_step)
+        m = evaluate_chain(hand, chain, settings, grid=grid, step=step)
+        clouds[tip] = ChainCloud(
+            tip, _subsample(ChainKinematics(hand.model, chain, grid), points, rng), grid.size, m.voxels
+        )
     overlaps = {}
     if thumb is not None:
         overlaps = {t: clouds[thumb].voxels.intersection(c.voxels) for t, c in clouds.items() if t != thumb}
-    q = hand.hand.neutral()
-    return DesignScene(None, hand.hand, q, clouds, overlaps, "URDF")
+    q = hand.configuration(hand.pose("mid"))
+    return DesignScene(None, hand, q, clouds, overlaps, "URDF")
 
 
 #: Colours of chains that are not the paper hand's (cycled).

@@ -2,9 +2,7 @@
 
 A mimic joint's value is ``multiplier * master + offset``; :func:`resolve_mimic`
 follows mimics of mimics down to the independent joint that drives them and
-folds the multipliers and offsets into one ``(scale, offset)`` pair. The tags are
-parsed here rather than by Pinocchio, whose 4.1 mimic support refuses mimics of
-mimics and mimics involving continuous joints.
+folds the multipliers and offsets into one ``(scale, offset)`` pair.
 """
 
 from __future__ import annotations
@@ -48,35 +46,46 @@ def _mimic_number(joint: str, element: ET.Element, attribute: str, default: floa
     return value
 
 
-def parse_mimics(robot: ET.Element) -> dict[str, Mimic]:
-    """The mimic joints of a ``<robot>`` element, ``{joint: Mimic}``.
+def parse_mimics(robot: ET.Element) -> tuple[dict[str, Mimic], dict[str, str]]:
+    """The mimic joints of a ``<robot>`` element, and the broken ones.
 
     Mimic tags of fixed joints are ignored (a fixed joint has no value).
 
+    Returns:
+        ``({joint: Mimic}, {joint: problem})``: the valid mimic tags, and the tags
+        that name no joint, a joint the URDF does not have, or a fixed joint (such
+        a joint can only be evaluated held, or once its tag is fixed).
+
     Raises:
-        URDFMimicError: A mimic names no joint, an unknown or fixed joint, has a
-            non-numeric multiplier or offset, or mimics form a cycle.
+        URDFMimicError: A multiplier or offset is not a finite number, or the
+            mimics form a cycle.
 
     """
     types = {j.get("name", ""): j.get("type", "") for j in robot.findall("joint")}
     out: dict[str, Mimic] = {}
+    broken: dict[str, str] = {}
     for j in robot.findall("joint"):
         name, tag = j.get("name", ""), j.find("mimic")
         if tag is None or types.get(name) == "fixed":
             continue
         master = tag.get("joint")
+        multiplier = _mimic_number(name, tag, "multiplier", 1.0)
+        offset = _mimic_number(name, tag, "offset", 0.0)
         if not master:
-            raise URDFMimicError(name, "the <mimic> tag names no joint")
-        if master not in types:
-            raise URDFMimicError(name, f"mimics {master!r}, which is not a joint of the URDF")
-        if types[master] == "fixed":
-            raise URDFMimicError(name, f"mimics {master!r}, a fixed joint")
-        out[name] = Mimic(
-            name, master, _mimic_number(name, tag, "multiplier", 1.0), _mimic_number(name, tag, "offset", 0.0)
-        )
-    for name in out:
-        resolve_mimic(out, name)  # raises on cycles
-    return out
+            broken[name] = "its <mimic> tag names no joint"
+        elif master not in types:
+            broken[name] = f"it mimics {master!r}, which is not a joint of the URDF"
+        elif types[master] == "fixed":
+            broken[name] = f"it mimics {master!r}, a fixed joint"
+        else:
+            out[name] = Mimic(name, master, multiplier, offset)
+    for name in list(out):
+        driver, _, _ = resolve_mimic(out, name)  # raises on cycles
+        if driver in broken:
+            broken[name] = f"it mimics {out[name].master!r}, whose own <mimic> tag is broken"
+    for name in broken:
+        out.pop(name, None)
+    return out, broken
 
 
 def resolve_mimic(mimics: Mapping[str, Mimic], joint: str) -> tuple[str, float, float]:

@@ -1,0 +1,142 @@
+"""URDF model source: read URDF text, parse its mimic tags, and build the Pinocchio model.
+
+A ``str`` argument is URDF text and a path object a file to read. Mimic joints
+follow :mod:`.mimic`; the model is built with Pinocchio's own mimic support
+where it accepts the URDF, so that Pinocchio's Jacobians already sum a mimic's
+motion into its master's column.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..exceptions import URDFFileError, URDFParseError, URDFValidationError
+from ..urdf import capture_stderr, validate_urdf
+from .mimic import parse_mimics, resolve_mimic
+
+
+def read_urdf(source: str | os.PathLike[str]) -> str:
+    """Return URDF text: ``source`` itself if it is a ``str``, the file's text if it is a path.
+
+    Raises:
+        URDFFileError: The file cannot be read or is not UTF-8.
+
+    """
+    if isinstance(source, str):
+        return source
+    try:
+        return Path(source).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise URDFFileError(source, exc.strerror or str(exc)) from exc
+    except UnicodeDecodeError as exc:
+        raise URDFFileError(source, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+
+
+def parse_urdf_xml(text: str) -> ET.Element:
+    """Parse URDF text and return its ``<robot>`` element.
+
+    Raises:
+        URDFParseError: The text is not well-formed XML, or its root is not ``<robot>``.
+
+    """
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise URDFParseError(f"the URDF is not well-formed XML: {exc}") from None
+    if root.tag != "robot":
+        raise URDFParseError(f"the URDF's root element is <{root.tag}>, not <robot>")
+    return root
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """A mimic joint of the model: ``q_joint = scale * q_driver + offset``.
+
+    Attributes:
+        joint: The mimic joint.
+        driver: The independent joint that drives it (mimics of mimics resolved).
+        scale: ``d q_joint / d q_driver``.
+        offset: The value of ``q_joint`` when the driver is at 0.
+        native: Pinocchio applies the coupling itself (a ``JointModelMimic`` joint,
+            with no configuration coordinate of its own); otherwise the model joint
+            is independent in Pinocchio and the coupling is applied by this package.
+
+    """
+
+    joint: str
+    driver: str
+    scale: float
+    offset: float
+    native: bool
+
+
+@dataclass(frozen=True)
+class URDFSource:
+    """A URDF read for evaluation.
+
+    Attributes:
+        text: The URDF text given to Pinocchio (broken mimic tags removed).
+        model: The Pinocchio model.
+        couplings: ``{mimic joint: Coupling}``.
+        broken: ``{joint: problem}`` of mimic tags that could not be honoured; such
+            a joint is an independent joint of the model that a chain must hold.
+        path: The file it was read from, if any.
+
+    """
+
+    text: str
+    model: object = field(repr=False)
+    couplings: dict[str, Coupling]
+    broken: dict[str, str]
+    path: Path | None = None
+
+
+def _strip_mimics(robot: ET.Element, joints: set[str]) -> str:
+    for j in robot.findall("joint"):
+        tag = j.find("mimic")
+        if tag is not None and j.get("name", "") in joints:
+            j.remove(tag)
+    return ET.tostring(robot, encoding="unicode")
+
+
+def load_urdf(source: str | os.PathLike[str]) -> URDFSource:
+    """Read, validate and build a URDF.
+
+    Raises:
+        URDFFileError: The file cannot be read.
+        URDFParseError: The text is not XML, or not a ``<robot>``.
+        URDFMimicError: A mimic multiplier or offset is not a number, or mimics form a cycle.
+        URDFValidationError: yourdfpy or Pinocchio refuses the URDF.
+
+    """
+    import pinocchio as pin
+
+    path = None if isinstance(source, str) else Path(source)
+    text = read_urdf(source)
+    robot = parse_urdf_xml(text)
+    mimics, broken = parse_mimics(robot)
+    if broken:
+        text = _strip_mimics(robot, set(broken))
+    validate_urdf(text)
+    model = None
+    if mimics:
+        # Pinocchio (>= 3.4) builds JointModelMimic joints, whose Jacobian columns it sums into the
+        # master's itself; it refuses mimics of mimics and mimics of continuous joints, and for those
+        # URDFs the couplings are applied here instead, on a model whose mimic joints are independent.
+        error, _ = capture_stderr(lambda: pin.buildModelFromXML(text, mimic=True))
+        if error is None:
+            model = pin.buildModelFromXML(text, mimic=True)
+    native = model is not None
+    if model is None:
+        try:
+            model = pin.buildModelFromXML(text)
+        except Exception as exc:  # pragma: no cover - validate_urdf has built it
+            raise URDFValidationError(f"Pinocchio cannot build the URDF: {exc}") from exc
+    couplings = {}
+    for name in mimics:
+        driver, scale, offset = resolve_mimic(mimics, name)
+        couplings[name] = Coupling(name, driver, float(scale), float(offset), native)
+    return URDFSource(text=text, model=model, couplings=couplings, broken=broken, path=path)

@@ -1,0 +1,122 @@
+"""The paper's resolution procedure for any hand model: workspace volume over joint steps and voxel sizes.
+
+For each tip's chain, each joint step of :data:`STEPS_DEG` and each voxel size
+(the largest fingertip reach times :data:`VOXEL_FRACTIONS`, the paper's 0.05,
+0.025, 0.01 and 0.005 of a hand length), the workspace volume; per chain and
+voxel size, the chosen step is the coarsest whose volume is within 2% of the
+next finer step's (:func:`~hand_design.study.resolution.choose_steps`). Steps
+that do not divide a range are fitted to it; grids over ``max_configurations``
+are skipped and reported.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from ..exceptions import GridTooLargeError
+from ..grid import JointGrid
+from ..hand_metrics import chain_reach
+from ..metrics import workspace_voxels
+from ..model import HandModel
+from .resolution import choose_steps
+
+#: Joint steps of the study [deg].
+STEPS_DEG: tuple[float, ...] = (30, 15, 10, 6, 5, 3, 2)
+#: Voxel sizes of the study, as fractions of the largest fingertip reach.
+VOXEL_FRACTIONS: tuple[float, ...] = (1 / 20, 1 / 40, 1 / 100, 1 / 200)
+#: Largest grid evaluated by the study.
+STUDY_MAX_CONFIGURATIONS = 5 * 10**7
+
+
+@dataclass(frozen=True)
+class ModelResolution:
+    """Volumes ``{tip: {voxel size: {step [rad]: volume}}}``, the chosen steps and the skipped grids."""
+
+    volumes: dict[str, dict[float, dict[float, float]]]
+    chosen: dict[str, dict[float, tuple[float, bool, float]]]
+    skipped: dict[str, list[float]]
+    tolerance: float
+
+    def as_dict(self) -> dict:
+        """JSON-ready rows (steps in degrees) and choices."""
+        rows = [
+            {"tip": t, "voxel_size": v, "joint_step_deg": round(math.degrees(s), 9), "volume": vol}
+            for t, by_size in self.volumes.items()
+            for v, by_step in by_size.items()
+            for s, vol in by_step.items()
+        ]
+        chosen = [
+            {
+                "tip": t,
+                "voxel_size": v,
+                "joint_step_deg": round(math.degrees(s), 9),
+                "converged": ok,
+                "change": None if math.isnan(ch) else ch,
+            }
+            for t, by_size in self.chosen.items()
+            for v, (s, ok, ch) in by_size.items()
+        ]
+        skipped = {t: [round(math.degrees(s), 9) for s in steps] for t, steps in self.skipped.items() if steps}
+        return {"tolerance": self.tolerance, "rows": rows, "chosen": chosen, "skipped_steps_deg": skipped}
+
+    def table(self) -> str:
+        """Plain text: one line per tip and voxel size with the volume at each step, then the chosen step."""
+        lines = [f"resolution study: chosen step = coarsest within {self.tolerance:.0%} of the next finer step"]
+        for t, by_size in self.volumes.items():
+            for v, by_step in by_size.items():
+                vols = "  ".join(f"{math.degrees(s):g}deg:{vol:.4g}" for s, vol in by_step.items())
+                s, ok, _ = self.chosen[t][v]
+                mark = f"{math.degrees(s):g} deg" + ("" if ok else " (not converged)")
+                lines.append(f"{t} voxel {v:.4g}: {vols}  -> {mark}")
+            if self.skipped.get(t):
+                lines.append(
+                    f"{t}: skipped (grid too large): " + ", ".join(f"{math.degrees(s):g}" for s in self.skipped[t])
+                )
+        return "\n".join(lines) + "\n"
+
+
+def model_resolution(
+    hand: HandModel,
+    *,
+    tips: Sequence[str],
+    thumb: str | None = None,
+    base: str | None = None,
+    hold: Mapping[str, float] | None = None,
+    ranges: Mapping[str, tuple[float, float]] | None = None,
+    tip_offsets: Mapping[str, Sequence[float]] | None = None,
+    step: float | None = None,
+    linear_step: float | None = None,
+    voxel_size: float | None = None,
+    fit_step: bool = True,
+    steps_deg: Sequence[float] = STEPS_DEG,
+    tolerance: float = 0.02,
+    max_configurations: int = STUDY_MAX_CONFIGURATIONS,
+) -> ModelResolution:
+    """Run the resolution procedure on every tip's chain (``step`` and ``voxel_size`` are ignored: swept)."""
+    names = list(dict.fromkeys([*tips, *([thumb] if thumb else [])]))
+    offsets = dict(tip_offsets or {})
+    for t in names:
+        hand.add_chain(t, t, base=base, hold=hold, ranges=ranges, tip_offset=offsets.get(t))
+    reach = max(chain_reach(hand.model, hand.chain(t)) for t in names)
+    sizes = [reach * f for f in VOXEL_FRACTIONS]
+    volumes: dict[str, dict[float, dict[float, float]]] = {t: {v: {} for v in sizes} for t in names}
+    skipped: dict[str, list[float]] = {t: [] for t in names}
+    for t in names:
+        for deg in steps_deg:
+            st = math.radians(deg)
+            try:
+                grid = JointGrid.for_chain(
+                    hand.chain(t), st, linear_step=linear_step, fit_step=True, max_configurations=max_configurations
+                )
+            except GridTooLargeError:
+                skipped[t].append(st)
+                continue
+            sets = workspace_voxels(hand, t, st, sizes, grid=grid)
+            for v in sizes:
+                volumes[t][v][st] = sets[v].volume
+    chosen = {
+        t: {v: choose_steps(vols, tolerance) for v, vols in by_size.items() if vols} for t, by_size in volumes.items()
+    }
+    return ModelResolution(volumes, chosen, skipped, tolerance)
