@@ -16,6 +16,9 @@ from .model import Chain
 
 #: Relative tolerance on ``(upper - lower) / step`` being a whole number.
 DIVISION_TOLERANCE = 1e-9
+#: Looser tolerance for limits written with few digits (URDF limits in radians such as 2.0943951 = 119.99999986
+#: deg): within it the range is sampled evenly from end to end (``numpy.linspace``).
+LIMIT_DIGITS_TOLERANCE = 1e-6
 #: Largest grid (configurations) accepted by default: about an hour of batched evaluation.
 MAX_CONFIGURATIONS = 2**34
 
@@ -35,7 +38,7 @@ def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint
     step = check_step(step)
     ratio = (upper - lower) / step
     k = round(ratio) if math.isfinite(ratio) else -1
-    if k < 0 or abs(ratio - k) > DIVISION_TOLERANCE * max(1.0, abs(ratio)):
+    if k < 0 or abs(ratio - k) > LIMIT_DIGITS_TOLERANCE * max(1.0, abs(ratio)):
         raise StepDivisionError(joint, math.degrees(lower), math.degrees(upper), math.degrees(step))
     return k + 1
 
@@ -55,7 +58,11 @@ def sample_range(lower: float, upper: float, step: float, *, joint: str = "joint
 
     """
     n = sample_count(lower, upper, step, joint=joint)
-    values = lower + np.arange(n, dtype=np.float64) * check_step(step)
+    ratio = (upper - lower) / check_step(step)
+    if abs(ratio - (n - 1)) <= DIVISION_TOLERANCE * max(1.0, abs(ratio)):
+        values = lower + np.arange(n, dtype=np.float64) * step
+    else:
+        values = np.linspace(lower, upper, n)
     values.setflags(write=False)
     return values
 

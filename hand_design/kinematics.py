@@ -293,7 +293,10 @@ class ChainKinematics:
                 order.insert(0, p.axis)
             pts = (_rotate_all(js.rotations, pts) + js.translations[:, None, :]).reshape(-1, 3)
             c = cols.shape[1]
-            cols = _rotate_all(js.rotations, cols.reshape(-1, 3)).reshape(-1, c, 3)
+            if c:
+                cols = _rotate_all(js.rotations, cols.reshape(-1, 3)).reshape(-1, c, 3)
+            else:  # a held joint nearest the tip: no column yet
+                cols = np.zeros((len(pts), 0, 3))
         if col_axes != sorted(col_axes):
             cols = cols[:, np.argsort(col_axes)]
         return InnerPart(pts, cols)

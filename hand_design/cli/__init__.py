@@ -34,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     design.register(sub)
     study.register(sub)
     model.register(sub)
+    model.register_compare(sub)
     show.register(sub)
     return parser
 

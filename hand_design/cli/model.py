@@ -180,3 +180,37 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run_command)
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """Handler of ``compare``: evaluate every hand of HANDS.toml and write the tables, report and figures."""
+    from ..study.compare import compare_hands
+
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise InvalidParameterError(f"output {str(out)!r} exists and is not a folder")
+
+    def progress(line: str) -> None:
+        if not args.quiet:
+            print(line, file=sys.stderr, flush=True)
+
+    results = compare_hands(args.hands, out, progress=progress)
+    for r in results:
+        for line in r.metrics.warnings:
+            progress(f"warning: {r.entry.name}: {line}")
+    print(f"wrote {out / 'hands.csv'} and {out / 'report.md'} ({len(results)} hands)")
+    return 0
+
+
+def register_compare(sub: argparse._SubParsersAction) -> None:
+    """Add ``compare HANDS.toml -o DIR``."""
+    p = sub.add_parser(
+        "compare",
+        help="several URDF/MJCF hands side by side, in size-normalised metrics",
+        description="Evaluate every [[hand]] of a TOML file (name, model, thumb, tips, and optional base, hold, "
+        "ranges, tip_offsets, step_deg, voxel, length) and write hands.csv, report.md and figures.",
+    )
+    p.add_argument("hands", metavar="HANDS.toml")
+    p.add_argument("-o", "--output", default="compare", metavar="DIR", help="output folder (default compare/)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=run_compare)

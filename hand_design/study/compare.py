@@ -1,0 +1,342 @@
+"""``compare``: several hand models side by side, in size-normalised metrics.
+
+A ``hands.toml`` holds one ``[[hand]]`` table per hand:
+
+.. code-block:: toml
+
+    [[hand]]
+    name = "allegro"                       # unique; [A-Za-z0-9_.-]+
+    model = "path/to/allegro.urdf"         # URDF or MJCF (.xml); relative to the TOML file,
+                                           # or "example-robot-data:robots/..." inside that package
+    thumb = "link_15.0_tip"                # optional: overlaps are the thumb's with every tip
+    tips = ["link_3.0_tip", "link_7.0_tip"]
+    base = "palm"                          # optional: frame to evaluate from
+    hold = { joint_a = 0.0 }               # optional: degrees (model units for prismatic joints)
+    ranges = { joint_b = [-90, 90] }       # optional: degrees
+    tip_offsets = { frame = [0, 0, 0.02] } # optional: model units
+    step_deg = 10                          # optional (default 10)
+    voxel = 0.004                          # optional (default: largest reach / 40)
+    length = 0.1                           # optional (default: mean base-to-tip distance at mid-range)
+    fit_step = true                        # optional (default true)
+
+Every hand is evaluated by :func:`hand_design.hand_metrics.evaluate_hand`.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import re
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .._io import atomic_write_text
+from ..exceptions import ConfigFileError, ConfigTypeError, ConfigValueError, UnknownConfigKeyError
+from ..hand_metrics import HandMetrics, evaluate_hand
+from ..model import HandModel
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: Prefix of a model path inside the example-robot-data package.
+ERD_PREFIX = "example-robot-data:"
+_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+
+
+@dataclass(frozen=True)
+class HandEntry:
+    """One ``[[hand]]`` table, checked (angles still in degrees, as written)."""
+
+    name: str
+    model: Path
+    tips: tuple[str, ...]
+    thumb: str | None = None
+    base: str | None = None
+    hold: dict[str, float] = field(default_factory=dict)
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
+    tip_offsets: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    step_deg: float = 10.0
+    voxel: float | None = None
+    length: float | None = None
+    fit_step: bool = True
+
+
+def example_robot_data_dir() -> Path:
+    """The data folder of the installed ``example-robot-data`` package (``.../share/example-robot-data``).
+
+    Raises:
+        ConfigFileError: The package is not installed (``pip install example-robot-data``).
+
+    """
+    import site
+
+    roots = [Path(sys.prefix), *(Path(p).parent.parent.parent for p in site.getsitepackages())]
+    for base in roots:
+        for candidate in (
+            base / "share/example-robot-data",
+            *base.glob("lib/python*/site-packages/cmeel.prefix/share/example-robot-data"),
+        ):
+            if candidate.is_dir():
+                return candidate
+    for sp in site.getsitepackages():
+        candidate = Path(sp) / "cmeel.prefix/share/example-robot-data"
+        if candidate.is_dir():
+            return candidate
+    raise ConfigFileError(
+        "example-robot-data is not installed; install it with `pip install example-robot-data` "
+        "(or `pip install 'hand_design[models]'`)"
+    )
+
+
+def _key(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}"
+
+
+def _number(prefix: str, key: str, value: Any, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigTypeError(_key(prefix, key), value, "a number")
+    v = float(value)
+    if not math.isfinite(v) or (positive and v <= 0):
+        raise ConfigValueError(_key(prefix, key), f"{value!r} must be a finite number{' > 0' if positive else ''}")
+    return v
+
+
+def _string(prefix: str, key: str, value: Any) -> str:
+    if not isinstance(value, str) or not value:
+        raise ConfigTypeError(_key(prefix, key), value, "a non-empty string")
+    return value
+
+
+def _table(prefix: str, key: str, value: Any) -> Mapping[str, Any]:
+    if not isinstance(value, dict):
+        raise ConfigTypeError(_key(prefix, key), value, "a table")
+    return value
+
+
+def _vector(prefix: str, key: str, value: Any, n: int) -> tuple[float, ...]:
+    if not isinstance(value, list) or len(value) != n:
+        raise ConfigTypeError(_key(prefix, key), value, f"a list of {n} numbers")
+    return tuple(_number(prefix, f"{key}[{i}]", v) for i, v in enumerate(value))
+
+
+#: Schema of a [[hand]] table: key -> (required, parser(prefix, key, value, root)).
+_SCHEMA: dict[str, tuple[bool, Callable[[str, str, Any, Path], Any]]] = {
+    "name": (True, lambda p, k, v, _: _string(p, k, v)),
+    "model": (True, lambda p, k, v, root: _model_path(p, k, v, root)),
+    "tips": (True, lambda p, k, v, _: _tips(p, k, v)),
+    "thumb": (False, lambda p, k, v, _: _string(p, k, v)),
+    "base": (False, lambda p, k, v, _: _string(p, k, v)),
+    "hold": (False, lambda p, k, v, _: {j: _number(p, f"{k}.{j}", x) for j, x in _table(p, k, v).items()}),
+    "ranges": (False, lambda p, k, v, _: {j: _vector(p, f"{k}.{j}", x, 2) for j, x in _table(p, k, v).items()}),
+    "tip_offsets": (False, lambda p, k, v, _: {f: _vector(p, f"{k}.{f}", x, 3) for f, x in _table(p, k, v).items()}),
+    "step_deg": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
+    "voxel": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
+    "length": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
+    "fit_step": (False, lambda p, k, v, _: _bool(p, k, v)),
+}
+
+
+def _bool(prefix: str, key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigTypeError(_key(prefix, key), value, "true or false")
+    return value
+
+
+def _tips(prefix: str, key: str, value: Any) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value:
+        raise ConfigTypeError(_key(prefix, key), value, "a non-empty list of frame names")
+    return tuple(_string(prefix, f"{key}[{i}]", t) for i, t in enumerate(value))
+
+
+def _model_path(prefix: str, key: str, value: Any, root: Path) -> Path:
+    text = _string(prefix, key, value)
+    if text.startswith(ERD_PREFIX):
+        return example_robot_data_dir() / text[len(ERD_PREFIX) :]
+    path = Path(text)
+    return path if path.is_absolute() else root / path
+
+
+def parse_hands(doc: Mapping[str, Any], root: Path) -> list[HandEntry]:
+    """Check a parsed ``hands.toml``: ``[[hand]]`` tables only, every key known and of its type.
+
+    Raises:
+        ConfigError: The message names the key (``hand[2].tips``, ...).
+
+    """
+    for key in doc:
+        if key != "hand":
+            raise UnknownConfigKeyError(key, ["hand"])
+    hands = doc.get("hand")
+    if not isinstance(hands, list) or not hands or not all(isinstance(h, dict) for h in hands):
+        raise ConfigTypeError("hand", hands, "one or more [[hand]] tables")
+    out: list[HandEntry] = []
+    for i, table in enumerate(hands):
+        prefix = f"hand[{i}]"
+        values: dict[str, Any] = {}
+        for key, value in table.items():
+            if key not in _SCHEMA:
+                raise UnknownConfigKeyError(_key(prefix, key), list(_SCHEMA))
+            values[key] = _SCHEMA[key][1](prefix, key, value, root)
+        for key, (required, _) in _SCHEMA.items():
+            if required and key not in values:
+                raise ConfigValueError(_key(prefix, key), "is required")
+        if not _NAME.fullmatch(values["name"]):
+            raise ConfigValueError(_key(prefix, "name"), f"{values['name']!r} must match [A-Za-z0-9_.-]+")
+        if values["name"] in {h.name for h in out}:
+            raise ConfigValueError(_key(prefix, "name"), f"{values['name']!r} names two hands")
+        out.append(HandEntry(**values))
+    return out
+
+
+def load_hands(path: str | Path) -> list[HandEntry]:
+    """Read and check a ``hands.toml``.
+
+    Raises:
+        ConfigFileError: The file cannot be read or is not TOML.
+        ConfigError: A key is unknown, missing or of the wrong type.
+
+    """
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ConfigFileError(f"cannot read {str(p)!r}: {exc.strerror or exc}") from None
+    try:
+        doc = tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigFileError(f"{str(p)!r} is not UTF-8 text (byte {exc.start})") from None
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise ConfigFileError(f"{str(p)!r} is not valid TOML: {exc}") from None
+    return parse_hands(doc, p.parent)
+
+
+@dataclass(frozen=True)
+class HandResult:
+    """One compared hand: its entry, model and metrics, and the seconds it took."""
+
+    entry: HandEntry
+    hand: HandModel = field(repr=False)
+    metrics: HandMetrics = field(repr=False)
+    seconds: float
+
+
+def evaluate_entry(entry: HandEntry) -> HandResult:
+    """Load and evaluate one hand of a ``hands.toml``."""
+    t0 = time.perf_counter()
+    hand = HandModel.load(entry.model)
+
+    def value(joint: str, deg: float) -> float:
+        hand.check_sampled(joint, "value")
+        return deg if hand.joint_kind(joint) == "prismatic" else math.radians(deg)
+
+    metrics = evaluate_hand(
+        hand,
+        list(entry.tips),
+        thumb=entry.thumb,
+        base=entry.base,
+        hold={j: value(j, v) for j, v in entry.hold.items()},
+        ranges={j: (value(j, lo), value(j, hi)) for j, (lo, hi) in entry.ranges.items()},
+        tip_offsets=entry.tip_offsets,
+        step=math.radians(entry.step_deg),
+        voxel_size=entry.voxel,
+        fit_step=entry.fit_step,
+        length=entry.length,
+    )
+    return HandResult(entry, hand, metrics, time.perf_counter() - t0)
+
+
+HANDS_COLUMNS = (
+    "hand", "tip", "is_thumb", "joints", "rank", "measure", "configurations", "step_deg", "voxel_size",
+    "length", "voxels", "volume", "volume_norm", "manipulability", "manipulability_norm", "sensitivity",
+    "sensitivity_norm", "overlap", "overlap_norm",
+)  # fmt: skip
+
+
+def hands_csv(results: list[HandResult]) -> str:
+    """``hands.csv``: one row per hand and chain."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(HANDS_COLUMNS)
+    for r in results:
+        hm = r.metrics
+        for tip, m in hm.chains.items():
+            n = hm.normalised(tip)
+            c = hm.definitions[tip]
+            w.writerow(
+                [
+                    r.entry.name, tip, int(tip == hm.thumb), " ".join(c.joint_names), m.rank, m.measure,
+                    m.n_configurations, repr(r.entry.step_deg), repr(hm.voxel_size), repr(hm.length), m.voxels.count,
+                    repr(m.volume), repr(n["volume"]), repr(m.manipulability), repr(n["manipulability"]),
+                    repr(m.sensitivity), repr(n["sensitivity"]), repr(hm.overlaps.get(tip, "")) if tip in hm.overlaps
+                    else "", repr(n["overlap"]) if "overlap" in n else "",
+                ]
+            )  # fmt: skip
+    return buf.getvalue()
+
+
+def report_md(results: list[HandResult], figures: list[str]) -> str:
+    """``report.md``: per hand its settings, warnings and a table of raw and normalised metrics."""
+    lines = ["# Hand comparison", ""]
+    lines += [
+        "Metrics per chain, raw (model units) and normalised by each hand's characteristic length L:",
+        "volume / L^3, W / L^r (r the chain's rank), s / L, overlap with the thumb / L^3.",
+        "",
+    ]
+    for r in results:
+        hm = r.metrics
+        lines += [
+            f"## {r.entry.name}",
+            "",
+            f"- model: `{r.entry.model.name}`; base: `{r.entry.base or 'model root'}`; "
+            f"thumb: `{hm.thumb or '-'}`; held: {', '.join(f'{j} = {v:g}' for j, v in r.entry.hold.items()) or 'none'}",
+            f"- joint step {r.entry.step_deg:g} deg; voxel {hm.voxel_size:.4g} ({hm.voxel_source}); "
+            f"L = {hm.length:.4g} ({hm.length_source}); {r.seconds:.1f} s",
+        ]
+        lines += [f"- warning: {w}" for w in hm.warnings]
+        lines += [
+            "",
+            "| tip | joints | rank | configurations | W | W/L^r | volume | volume/L^3 | s | s/L | overlap/L^3 |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for tip, m in hm.chains.items():
+            n = hm.normalised(tip)
+            ovr = f"{n['overlap']:.4g}" if "overlap" in n else "-"
+            lines.append(
+                f"| {tip} | {hm.definitions[tip].dof} | {m.rank} | {m.n_configurations} | {m.manipulability:.4g} | "
+                f"{n['manipulability']:.4g} | {m.volume:.4g} | {n['volume']:.4g} | {m.sensitivity:.4g} | "
+                f"{n['sensitivity']:.4g} | {ovr} |"
+            )
+        lines.append("")
+    if figures:
+        lines += ["## Figures", ""] + [f"![{f}](figures/{f})" for f in figures] + [""]
+    return "\n".join(lines)
+
+
+def compare_hands(
+    path: str | Path, output: str | Path, *, progress: Callable[[str], None] | None = None
+) -> list[HandResult]:
+    """Evaluate every hand of ``path`` and write ``hands.csv``, ``report.md`` and figures under ``output``.
+
+    Every hand is loaded and checked before anything is written.
+    """
+    entries = load_hands(path)
+    out = Path(output)
+    results = []
+    for i, entry in enumerate(entries, 1):
+        results.append(evaluate_entry(entry))
+        if progress is not None:
+            progress(f"[{i}/{len(entries)}] {entry.name}: {len(entry.tips)} tips in {results[-1].seconds:.1f} s")
+    out.mkdir(parents=True, exist_ok=True)
+    from .compare_figures import write_compare_figures
+
+    figures = write_compare_figures(results, out / "figures")
+    atomic_write_text(out / "hands.csv", hands_csv(results))
+    atomic_write_text(out / "report.md", report_md(results, figures))
+    return results
