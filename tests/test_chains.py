@@ -60,7 +60,10 @@ ARM = "".join(
     ]
 )
 #: An arm (3 joints) with a hand of two coupled fingers; finger b's last joint mimics its pip.
-ARM_HAND = f'<robot name="armhand"><link name="world"/>{ARM}{_finger("a", "palm", "a_pip")}{_finger("b", "palm_site", "b_pip")}</robot>'
+ARM_HAND = (
+    f'<robot name="armhand"><link name="world"/>{ARM}'
+    f"{_finger('a', 'palm', 'a_pip')}{_finger('b', 'palm_site', 'b_pip')}</robot>"
+)
 
 
 def _pinocchio_loop(model, frame, joints, grid_values, *, base=None, offset=None, fixed=None):
@@ -207,8 +210,10 @@ def test_held_joint_equals_a_fixed_joint(arm_hand):
     assert held.joint_names == ("a_abd", "a_pip")
     text = _trimmed_hand(0.0).replace(
         '<joint name="a_mcp" type="revolute"><parent link="a_l0"/><child link="a_l1"/>'
-        '<origin xyz="0.01 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-0.3" upper="1.4" effort="1" velocity="1"/>',
-        '<joint name="a_mcp" type="fixed"><parent link="a_l0"/><child link="a_l1"/><origin xyz="0.01 0 0" rpy="0 0.7 0"/>',
+        '<origin xyz="0.01 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>'
+        '<limit lower="-0.3" upper="1.4" effort="1" velocity="1"/>',
+        '<joint name="a_mcp" type="fixed"><parent link="a_l0"/><child link="a_l1"/>'
+        '<origin xyz="0.01 0 0" rpy="0 0.7 0"/>',
     )
     fixed = HandModel.from_urdf(text)
     ref = fixed.make_chain("a", "a_tip")
