@@ -247,20 +247,27 @@ class HandModel:
 
     # ------------------------------------------------------------------ sources
     @classmethod
-    def from_urdf(cls, source: str | os.PathLike[str], tips: Mapping[str, str] | Sequence[str] = ()) -> HandModel:
+    def from_urdf(
+        cls,
+        source: str | os.PathLike[str],
+        tips: Mapping[str, str] | Sequence[str] = (),
+        *,
+        mimic: Mapping[str, tuple[str, float, float]] | None = None,
+    ) -> HandModel:
         """Load a URDF (text, or a path object), with its mimic joints, and add a chain per tip.
 
         Args:
             source: URDF text (a ``str``) or the path of a URDF file.
             tips: ``{chain name: tip frame}``, or tip frames (each chain named after its
                 tip); every chain from the model root, nothing held.
+            mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
 
         Raises:
             URDFFileError, URDFParseError, URDFMimicError, URDFValidationError: see
                 :func:`hand_design.sources.urdf.load_urdf`.
 
         """
-        src = load_urdf(source)
+        src = load_urdf(source, mimic=mimic)
         hand = cls(src.model, urdf=src.text, couplings=src.couplings, broken=src.broken, path=src.path)
         named = dict(tips) if isinstance(tips, Mapping) else {t: t for t in tips}
         for name, frame in named.items():
@@ -268,7 +275,9 @@ class HandModel:
         return hand
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> HandModel:
+    def load(
+        cls, path: str | os.PathLike[str], *, mimic: Mapping[str, tuple[str, float, float]] | None = None
+    ) -> HandModel:
         """Load a model file: URDF (``.urdf``), or MJCF (``.xml``, ``.mjcf``).
 
         Raises:
@@ -281,7 +290,7 @@ class HandModel:
             from .sources.mjcf import load_mjcf  # type: ignore[import-not-found,unused-ignore]
 
             return cls(load_mjcf(p), path=p)
-        return cls.from_urdf(p)
+        return cls.from_urdf(p, mimic=mimic)
 
     @classmethod
     def from_parameters(
@@ -546,7 +555,8 @@ class HandModel:
             if jname in self.broken and jname not in holds:
                 raise URDFMimicError(
                     jname,
-                    f"{self.broken[jname]}; fix the <mimic> tag, or hold the joint (--hold {jname}=DEG, "
+                    f"{self.broken[jname]}; fix the tag (--mimic {jname}=MASTER:MULTIPLIER:OFFSET, "
+                    f"mimic={{{jname!r}: (master, multiplier, offset)}}) or hold the joint (--hold {jname}=DEG, "
                     f"hold={{{jname!r}: value}})",
                 )
             c = self.couplings.get(jname)

@@ -64,9 +64,22 @@ def _offsets(items: list[list[str]]) -> dict[str, tuple[float, float, float]]:
     return out
 
 
+def _mimics(items: list[str]) -> dict[str, tuple[str, float, float]]:
+    out: dict[str, tuple[str, float, float]] = {}
+    for item in items:
+        joint, sep, rest = item.partition("=")
+        parts = rest.split(":")
+        if not sep or not joint or len(parts) not in (1, 3) or not parts[0]:
+            raise InvalidParameterError(f"--mimic {item!r} must be JOINT=MASTER or JOINT=MASTER:MULTIPLIER:OFFSET")
+        mult, off = (1.0, 0.0) if len(parts) == 1 else (_parse_float(parts[1], "--mimic multiplier"),
+                                                         _parse_float(parts[2], "--mimic offset"))  # fmt: skip
+        out[joint] = (parts[0], mult, off)
+    return out
+
+
 def load_model(args: argparse.Namespace) -> HandModel:
-    """The model of ``args.file`` (URDF, or MJCF for ``.xml``)."""
-    return HandModel.load(Path(args.file))
+    """The model of ``args.file`` (URDF, or MJCF for ``.xml``), with ``--mimic`` fixes applied."""
+    return HandModel.load(Path(args.file), mimic=_mimics(getattr(args, "mimic", None) or []))
 
 
 def chains_from_args(hand: HandModel, args: argparse.Namespace) -> dict[str, object]:
@@ -145,6 +158,12 @@ def add_model_args(p: argparse.ArgumentParser, *, tip_flag: str = "--tip") -> No
         metavar=("JOINT", "LO", "HI"),
         help="sample JOINT from LO to HI (within its limits) instead of its limits: degrees, or model units "
         "for a prismatic joint (repeatable; needed for continuous joints)",
+    )
+    p.add_argument(
+        "--mimic",
+        action="append",
+        metavar="JOINT=MASTER:MULT:OFFSET",
+        help="replace JOINT's <mimic> tag (fix one that names a missing joint); repeatable",
     )
     p.add_argument("--step", default="10", metavar="DEG", help="revolute joint step in degrees (default 10)")
     p.add_argument("--linear-step", metavar="SIZE", help="prismatic joint step in model units")

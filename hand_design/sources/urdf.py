@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..exceptions import URDFFileError, URDFParseError, URDFValidationError
+from ..exceptions import URDFFileError, URDFMimicError, URDFParseError, URDFValidationError
 from ..urdf import capture_stderr, validate_urdf
 from .mimic import parse_mimics, resolve_mimic
 
@@ -102,8 +103,32 @@ def _strip_mimics(robot: ET.Element, joints: set[str]) -> str:
     return ET.tostring(robot, encoding="unicode")
 
 
-def load_urdf(source: str | os.PathLike[str]) -> URDFSource:
+def _override_mimics(robot: ET.Element, overrides: Mapping[str, tuple[str, float, float]]) -> str:
+    joints = {j.get("name", ""): j for j in robot.findall("joint")}
+    for name, (master, multiplier, offset) in overrides.items():
+        if name not in joints:
+            raise URDFMimicError(name, f"a mimic override names {name!r}, which is not a joint of the URDF")
+        if master not in joints:
+            raise URDFMimicError(name, f"a mimic override makes it follow {master!r}, which is not a joint of the URDF")
+        j = joints[name]
+        old = j.find("mimic")
+        if old is not None:
+            j.remove(old)
+        ET.SubElement(
+            j, "mimic", {"joint": master, "multiplier": repr(float(multiplier)), "offset": repr(float(offset))}
+        )
+    return ET.tostring(robot, encoding="unicode")
+
+
+def load_urdf(
+    source: str | os.PathLike[str], *, mimic: Mapping[str, tuple[str, float, float]] | None = None
+) -> URDFSource:
     """Read, validate and build a URDF.
+
+    Args:
+        source: URDF text (a ``str``) or the path of a URDF file.
+        mimic: ``{joint: (master, multiplier, offset)}`` replacing or adding ``<mimic>`` tags
+            (to fix a URDF whose tags name joints it does not have).
 
     Raises:
         URDFFileError: The file cannot be read.
@@ -117,6 +142,8 @@ def load_urdf(source: str | os.PathLike[str]) -> URDFSource:
     path = None if isinstance(source, str) else Path(source)
     text = read_urdf(source)
     robot = parse_urdf_xml(text)
+    if mimic:
+        text = _override_mimics(robot, mimic)
     mimics, broken = parse_mimics(robot)
     if broken:
         text = _strip_mimics(robot, set(broken))

@@ -18,6 +18,7 @@ A ``hands.toml`` holds one ``[[hand]]`` table per hand:
     voxel = 0.004                          # optional (default: largest reach / 40)
     length = 0.1                           # optional (default: mean base-to-tip distance at mid-range)
     fit_step = true                        # optional (default true)
+    mimic = { j2 = { joint = "j1", multiplier = 1.0, offset = 0.0 } }  # optional: fix <mimic> tags
 
 Every hand is evaluated by :func:`hand_design.hand_metrics.evaluate_hand`.
 """
@@ -66,6 +67,7 @@ class HandEntry:
     voxel: float | None = None
     length: float | None = None
     fit_step: bool = True
+    mimic: dict[str, tuple[str, float, float]] = field(default_factory=dict)
 
 
 def example_robot_data_dir() -> Path:
@@ -140,7 +142,22 @@ _SCHEMA: dict[str, tuple[bool, Callable[[str, str, Any, Path], Any]]] = {
     "voxel": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
     "length": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
     "fit_step": (False, lambda p, k, v, _: _bool(p, k, v)),
+    "mimic": (False, lambda p, k, v, _: {j: _mimic(p, f"{k}.{j}", x) for j, x in _table(p, k, v).items()}),
 }
+
+
+def _mimic(prefix: str, key: str, value: Any) -> tuple[str, float, float]:
+    table = _table(prefix, key, value)
+    for k in table:
+        if k not in ("joint", "multiplier", "offset"):
+            raise UnknownConfigKeyError(_key(prefix, f"{key}.{k}"), ["joint", "multiplier", "offset"])
+    if "joint" not in table:
+        raise ConfigValueError(_key(prefix, f"{key}.joint"), "is required")
+    return (
+        _string(prefix, f"{key}.joint", table["joint"]),
+        _number(prefix, f"{key}.multiplier", table.get("multiplier", 1.0)),
+        _number(prefix, f"{key}.offset", table.get("offset", 0.0)),
+    )
 
 
 def _bool(prefix: str, key: str, value: Any) -> bool:
@@ -230,7 +247,7 @@ class HandResult:
 def evaluate_entry(entry: HandEntry) -> HandResult:
     """Load and evaluate one hand of a ``hands.toml``."""
     t0 = time.perf_counter()
-    hand = HandModel.load(entry.model)
+    hand = HandModel.load(entry.model, mimic=entry.mimic)
 
     def value(joint: str, deg: float) -> float:
         hand.check_sampled(joint, "value")
