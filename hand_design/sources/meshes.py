@@ -1,0 +1,190 @@
+"""Mesh references of a URDF resolved to files on disk, without ROS or ``ROS_PACKAGE_PATH``.
+
+A ``<mesh filename=...>`` reference is one of
+
+* ``package://NAME/REST`` (or Gazebo's ``model://NAME/REST``): ``REST`` inside the
+  first folder named ``NAME`` that holds it, looked for, in this order, in each
+  user-given package folder (a folder named ``NAME`` itself, or a folder with a
+  child ``NAME``, as in ``ROS_PACKAGE_PATH``), then in the URDF file's folder and
+  each of its ancestors, and their direct children;
+* ``file://PATH`` or an absolute path, taken as it is;
+* a relative path, resolved against the URDF file's folder (the working
+  directory for URDF text without a file).
+
+:func:`resolve_mesh_paths` rewrites every reference it finds as an absolute path,
+removes the ``<visual>`` or ``<collision>`` elements whose mesh cannot be found
+(so that Pinocchio still builds the rest of the hand), and logs one warning
+naming the missing references.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from urllib.parse import unquote, urlparse
+
+from ..exceptions import URDFParseError
+
+logger = logging.getLogger(__name__)
+
+#: URI schemes whose first path component names a package.
+PACKAGE_SCHEMES = ("package://", "model://")
+
+
+@dataclass(frozen=True)
+class ResolvedMeshes:
+    """The outcome of :func:`resolve_mesh_paths`.
+
+    Attributes:
+        urdf: The URDF text with every found mesh as an absolute path and the
+            elements of missing meshes removed (the input text itself when no
+            reference needed a change).
+        package_dirs: Folders to pass as Pinocchio's ``package_dirs`` (each holds
+            a package that was found, as a direct child), then the user's folders.
+        missing: The references that could not be found, as written, in document order.
+        resolved: ``{reference as written: absolute path}`` of the found ones.
+
+    """
+
+    urdf: str
+    package_dirs: tuple[str, ...] = ()
+    missing: tuple[str, ...] = ()
+    resolved: Mapping[str, str] = field(default_factory=dict)
+
+
+def package_candidates(
+    name: str, urdf_path: str | os.PathLike[str] | None, package_dirs: Iterable[str] = ()
+) -> list[Path]:
+    """Folders that may be package ``name``, in search order (existing folders only, no repeats).
+
+    Args:
+        name: The package name (first component of ``package://NAME/...``).
+        urdf_path: The URDF file; its folder and every ancestor are searched, each
+            as the package itself and for a direct child ``name``.
+        package_dirs: User folders, searched first the same way.
+
+    """
+    out: list[Path] = []
+
+    def consider(folder: Path) -> None:
+        for candidate in (folder, folder / name) if folder.name == name else (folder / name,):
+            if candidate.is_dir() and candidate not in out:
+                out.append(candidate)
+
+    for d in package_dirs:
+        consider(Path(d).expanduser().absolute())
+    if urdf_path is not None:
+        start = Path(urdf_path).expanduser().absolute().parent
+        for folder in (start, *start.parents):
+            consider(folder)
+    return out
+
+
+def _split_package(ref: str) -> tuple[str, str] | None:
+    for scheme in PACKAGE_SCHEMES:
+        if ref.startswith(scheme):
+            name, _, rest = ref[len(scheme) :].partition("/")
+            return name, rest
+    return None
+
+
+def resolve_reference(
+    ref: str, urdf_path: str | os.PathLike[str] | None, package_dirs: Sequence[str] = ()
+) -> tuple[Path | None, Path | None]:
+    """The file a mesh reference names, and the package folder it was found in.
+
+    Returns:
+        ``(file, package)``: ``file`` is None when nothing exists where the
+        reference points; ``package`` is the folder of a ``package://`` reference
+        (None for paths).
+
+    """
+    pkg = _split_package(ref)
+    if pkg is not None:
+        name, rest = pkg
+        for folder in package_candidates(name, urdf_path, package_dirs):
+            path = folder / rest
+            if path.is_file():
+                return path, folder
+        return None, None
+    if ref.startswith("file://"):
+        parsed = urlparse(ref)
+        path = Path(unquote(parsed.netloc + parsed.path))
+    else:
+        path = Path(ref).expanduser()
+    if not path.is_absolute():
+        base = Path(urdf_path).expanduser().absolute().parent if urdf_path is not None else Path.cwd()
+        path = base / path
+    path = Path(os.path.normpath(path))
+    return (path, None) if path.is_file() else (None, None)
+
+
+def resolve_mesh_paths(
+    urdf_text: str, urdf_path: str | os.PathLike[str] | None = None, package_dirs: Sequence[str] = ()
+) -> ResolvedMeshes:
+    """Resolve the mesh references of a URDF to absolute paths (see the module docstring for the rules).
+
+    Args:
+        urdf_text: The URDF text.
+        urdf_path: The file it was read from (None for text of no file: relative
+            references then resolve against the working directory, and packages are
+            looked for in ``package_dirs`` only).
+        package_dirs: User folders holding packages (``--package-dir``).
+
+    Returns:
+        The rewritten text, Pinocchio's ``package_dirs``, and the missing references.
+        A warning naming the missing references is logged when there are any.
+
+    Raises:
+        URDFParseError: The text is not well-formed XML.
+
+    """
+    user_dirs = [str(Path(d).expanduser().absolute()) for d in package_dirs]
+    try:
+        root = ET.fromstring(urdf_text, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
+    except ET.ParseError as exc:
+        raise URDFParseError(f"the URDF is not well-formed XML: {exc}") from None
+    resolved: dict[str, str] = {}
+    missing: list[str] = []
+    found_dirs: list[str] = []
+    changed = False
+    for parent in list(root.iter()):
+        for element in list(parent):
+            if element.tag not in ("visual", "collision"):
+                continue
+            for mesh in element.iter("mesh"):
+                ref = mesh.get("filename")
+                if ref is None:
+                    continue
+                path, package = resolve_reference(ref, urdf_path, user_dirs)
+                if path is None:
+                    if ref not in missing:
+                        missing.append(ref)
+                    parent.remove(element)
+                    changed = True
+                    break
+                resolved[ref] = str(path)
+                if package is not None and str(package.parent) not in found_dirs:
+                    found_dirs.append(str(package.parent))
+                if ref != str(path):
+                    mesh.set("filename", str(path))
+                    changed = True
+    if missing:
+        where = f" (URDF folder {Path(urdf_path).expanduser().absolute().parent})" if urdf_path is not None else ""
+        hint = "; pass --package-dir DIR" if any(_split_package(m) for m in missing) else ""
+        logger.warning(
+            "%d mesh file%s not found, the hand is drawn without %s: %s%s%s",
+            len(missing),
+            "" if len(missing) == 1 else "s",
+            "it" if len(missing) == 1 else "them",
+            ", ".join(missing),
+            where,
+            hint,
+        )
+    text = ET.tostring(root, encoding="unicode") if changed else urdf_text
+    dirs = tuple(dict.fromkeys([*found_dirs, *user_dirs]))
+    return ResolvedMeshes(text, dirs, tuple(missing), resolved)
