@@ -79,7 +79,8 @@ def _cmd_show(args: argparse.Namespace) -> int:
     from ..model import HandModel
 
     q = parse_q(args.q or [], HandModel.from_parameters(params))
-    scenes = [build_scene(params, settings, q=q, pose_name=args.pose, points=args.points, label=label)]
+    pose = args.pose or "open"
+    scenes = [build_scene(params, settings, q=q, pose_name=pose, points=args.points, label=label)]
     if args.compare_case is not None or args.compare_thumb is not None or args.compare_finger is not None:
         cparams, clabel = design(
             args.compare_case,
@@ -89,7 +90,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
         )
         scenes.append(
             build_scene(
-                cparams, settings, q=q, pose_name=args.pose, points=args.points, label=clabel, offset=(1.5, 0.0, 0.0)
+                cparams, settings, q=q, pose_name=pose, points=args.points, label=clabel, offset=(1.5, 0.0, 0.0)
             )
         )
     return _serve(args, scenes)
@@ -99,12 +100,17 @@ def _show_urdf(args: argparse.Namespace) -> int:
     import math
     from pathlib import Path
 
-    from ..anyhand import read_urdf
     from ..exceptions import InvalidParameterError
+    from ..viz.pose import LIMIT_POSES
     from ..viz.scene import build_urdf_scene
 
     if not args.tip:
         raise InvalidParameterError("--urdf needs at least one --tip FRAME")
+    pose = args.pose or "mid"
+    if pose not in LIMIT_POSES:
+        raise InvalidParameterError(
+            f"--pose {pose} is a pose of the paper hand; with --urdf use {', '.join(LIMIT_POSES)}"
+        )
     if args.html is not None:
         _check_output_file(Path(args.html))
     ranges = {}
@@ -113,7 +119,7 @@ def _show_urdf(args: argparse.Namespace) -> int:
     step = math.radians(_parse_float(args.step, "--step"))
     voxel = _parse_float(args.voxel or "0.05", "--voxel")
     scene = build_urdf_scene(
-        read_urdf(Path(args.urdf)),
+        Path(args.urdf),
         args.tip,
         thumb=args.thumb_tip,
         step=step,
@@ -121,6 +127,9 @@ def _show_urdf(args: argparse.Namespace) -> int:
         ranges=ranges,
         fit_step=args.fit_step,
         points=args.points,
+        pose_name=pose,
+        joint_items=args.joint or (),
+        package_dirs=args.package_dir or (),
     )
     return _serve(args, [scene])
 
@@ -130,10 +139,8 @@ def _serve(args: argparse.Namespace, scenes) -> int:  # type: ignore[no-untyped-
     import signal
     import time
 
-    import numpy as np
-
     from .._io import atomic_write_text
-    from ..viz.scene import draw, open_viewer, set_camera
+    from ..viz.scene import draw, frame_camera, open_viewer
     from ..viz.server import MeshcatServer
 
     with MeshcatServer.start() as server:
@@ -141,15 +148,8 @@ def _serve(args: argparse.Namespace, scenes) -> int:  # type: ignore[no-untyped-
         lines = []
         for i, sc in enumerate(scenes):
             lines += draw(vis, sc, prefix="" if i == 0 else "compare/")
-        if len(scenes) == 1 and scenes[0].params is None:  # a user's URDF: frame its clouds
-            pts = np.concatenate([c.points for c in scenes[0].clouds.values()])
-            lo, hi = pts.min(axis=0), pts.max(axis=0)
-            extent = float(np.max(hi - lo)) or 1.0
-            set_camera(vis, target=tuple((lo + hi) / 2), eye=tuple(extent * np.array([1.0, 1.3, 0.9])))
-        elif len(scenes) == 1:
-            set_camera(vis)
-        else:
-            set_camera(vis, target=(1.2, 0.0, 0.3), eye=(0.2, 2.4, 0.9))
+        # Frame the hands with their clouds; a side-by-side comparison is seen from the front.
+        frame_camera(vis, scenes, direction=(1.0, 1.3, 0.9) if len(scenes) == 1 else (0.15, 1.0, 0.35))
         if not args.quiet:
             for line in lines:
                 print(line, file=sys.stderr)
@@ -181,7 +181,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--compare-case", metavar="N", help="also show this case's optimum, offset beside it")
     p.add_argument("--compare-thumb", nargs="+", metavar="A", help="also show a second design (thumb lengths)")
     p.add_argument("--compare-finger", nargs="+", metavar="A", help="... and its finger lengths")
-    p.add_argument("--pose", default="open", choices=("open", "zero", "grasp"), help="named pose (default open)")
+    p.add_argument(
+        "--pose",
+        choices=("open", "zero", "grasp", "mid", "lower", "upper"),
+        help="named pose: open (the default), zero or grasp of the paper hand; mid, lower or upper from the joint "
+        "limits; with --urdf: mid (the default), zero (clipped into the limits), lower or upper",
+    )
     p.add_argument(
         "--q", action="append", metavar="CHAIN=DEG,...", help="joint values of one chain in degrees (repeatable)"
     )
@@ -198,5 +203,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--step", default="10", metavar="DEG", help="joint step in degrees (default 10)")
     g.add_argument("--range", nargs=3, action="append", metavar=("JOINT", "LO", "HI"), help="joint range, degrees")
     g.add_argument("--fit-step", action="store_true", help="fit the step to ranges it does not divide")
+    g.add_argument(
+        "--joint",
+        action="append",
+        metavar="JOINT=VALUE",
+        help="draw this joint at VALUE (degrees; prismatic: URDF units)",
+    )
+    g.add_argument(
+        "--package-dir",
+        action="append",
+        metavar="DIR",
+        help="where to look for package://NAME meshes: a folder NAME or a folder holding it (repeatable); the "
+        "URDF's folder, its ancestors and their children are searched too",
+    )
     _add_study_args(p)
     p.set_defaults(func=_cmd_show)

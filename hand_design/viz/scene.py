@@ -2,7 +2,7 @@
 
 Scene tree (each node can be toggled in meshcat's controls)::
 
-    hand                      the hand's visual geometry, from its generated URDF
+    hand                      the hand's visual geometry (meshes of a user's URDF resolved on disk)
     workspace/<chain>         fingertip positions of each chain, a point cloud in its colour
     overlap/<finger>          thumb-finger overlap voxels, translucent boxes
     compare/...               the same for a second design, offset sideways
@@ -13,10 +13,13 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameterError
 from ..grid import JointGrid
@@ -25,6 +28,8 @@ from ..metrics import MetricSettings, evaluate_chain
 from ..model import HandModel
 from ..params import CHAIN_NAMES, FINGER_NAMES, HandParameters
 from ..voxels import VoxelSet
+from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
+from .pose import LIMIT_POSES, InvalidConfigurationError, joint_pose, parse_joint_values
 
 #: RGB colour of each chain's cloud (saturated, easy to tell apart).
 CHAIN_COLORS: dict[str, tuple[float, float, float]] = {
@@ -34,7 +39,7 @@ CHAIN_COLORS: dict[str, tuple[float, float, float]] = {
     "ring": (1.00, 0.55, 0.00),
     "little": (0.65, 0.15, 0.85),
 }
-#: Named poses, degrees per chain (thumb q1..q5, fingers q2..q5).
+#: Named poses of the paper hand, degrees per chain (thumb q1..q5, fingers q2..q5).
 POSES_DEG: dict[str, dict[str, tuple[float, ...]]] = {
     "zero": {"thumb": (0, 0, 0, 0, 0), "finger": (0, 0, 0, 0)},
     "open": {"thumb": (30, -30, 0, -10, -10), "finger": (0, -90, 0, 0)},
@@ -42,14 +47,20 @@ POSES_DEG: dict[str, dict[str, tuple[float, ...]]] = {
 }
 
 
-class InvalidConfigurationError(InvalidParameterError):
-    """A joint configuration is malformed or outside the joint limits."""
-
-
 def pose(name: str, hand: HandModel) -> dict[str, np.ndarray]:
-    """Joint values [rad] of a named pose for every chain of ``hand``."""
+    """Joint values [rad] of a named pose for every chain of ``hand``.
+
+    ``open``, ``grasp`` and ``zero`` are the paper hand's :data:`POSES_DEG`;
+    ``mid``, ``lower`` and ``upper`` come from the model's joint limits
+    (:func:`~hand_design.viz.pose.joint_pose`).
+    """
+    if name not in POSES_DEG and name not in LIMIT_POSES:
+        raise InvalidConfigurationError(
+            f"pose {name!r} is not one of {list(dict.fromkeys([*POSES_DEG, *LIMIT_POSES]))}"
+        )
     if name not in POSES_DEG:
-        raise InvalidConfigurationError(f"pose {name!r} is not one of {list(POSES_DEG)}")
+        full = joint_pose(hand.model, name)
+        return {chain: full[list(hand.chain(chain).idx_q)] for chain in hand.chains}
     out = {}
     for chain in hand.chains:
         deg = POSES_DEG[name]["thumb" if chain == "thumb" else "finger"]
@@ -114,6 +125,11 @@ class DesignScene:
         overlaps: ``{finger: thumb ∩ finger voxels}``.
         label: Text naming the design.
         offset: (3,) translation of this design in the viewer.
+        visual_urdf: URDF text to build the drawn geometry from (the mesh
+            references resolved on disk, see :mod:`hand_design.sources.meshes`);
+            ``hand.urdf`` when None.
+        package_dirs: Pinocchio ``package_dirs`` for that text.
+        missing_meshes: Mesh references that were not found (not drawn).
 
     """
 
@@ -124,6 +140,10 @@ class DesignScene:
     overlaps: Mapping[str, VoxelSet]
     label: str
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    visual_urdf: str | None = None
+    package_dirs: tuple[str, ...] = ()
+    missing_meshes: tuple[str, ...] = ()
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
 
 def subsample_positions(hand: HandModel, chain: str, step: float, count: int, seed: int = 0) -> tuple[np.ndarray, int]:
@@ -157,7 +177,7 @@ def build_scene(
         params: The hand.
         settings: Joint steps and voxel size (paper defaults when None).
         q: Joint values [rad] per chain; the others take ``pose_name``.
-        pose_name: Named pose of the chains not in ``q``.
+        pose_name: Named pose of the chains not in ``q`` (see :func:`pose`).
         points: Points per chain cloud (a uniform subsample of the grid).
         label: Text naming the design.
         offset: Translation of the design in the viewer.
@@ -182,7 +202,7 @@ def build_scene(
 
 
 def build_urdf_scene(
-    urdf,  # type: ignore[no-untyped-def]
+    urdf: str | os.PathLike[str],
     tips: Sequence[str],
     *,
     thumb: str | None,
@@ -193,12 +213,35 @@ def build_urdf_scene(
     fit_step: bool = False,
     points: int = 20_000,
     seed: int = 0,
+    pose_name: str = "mid",
+    joint_values: Mapping[str, float] | None = None,
+    joint_items: Sequence[str] = (),
+    urdf_path: str | os.PathLike[str] | None = None,
+    package_dirs: Sequence[str] = (),
 ) -> DesignScene:
-    """The scene of a user's hand URDF: one cloud per tip, the thumb's overlaps (see :mod:`hand_design.anyhand`)."""
-    from ..anyhand import URDFHand
+    """The scene of a user's hand URDF: one cloud per tip, the thumb's overlaps (see :mod:`hand_design.anyhand`).
 
+    The hand is drawn in ``pose_name`` (``mid``, ``zero``, ``lower`` or ``upper``,
+    always inside the joint limits, mimic joints following their drivers), with
+    ``joint_values`` ({joint: rad, or URDF units for prismatic joints}) and
+    ``joint_items`` (``JOINT=VALUE`` strings as given to ``--joint``: degrees, or
+    URDF units for prismatic joints) overriding it.
+    Its mesh references are resolved against ``urdf_path`` (the file itself when
+    ``urdf`` is a path) and ``package_dirs``; meshes that are not found are logged
+    and left out of the drawing.
+    """
+    from ..anyhand import URDFHand, read_urdf
+    from ..anyhand.mimic import resolve_mimic
+    from ..sources.meshes import resolve_mesh_paths
+
+    if not isinstance(urdf, str):
+        urdf_path = urdf if urdf_path is None else urdf_path
+        urdf = read_urdf(Path(urdf))
     names = list(dict.fromkeys([*tips, *([thumb] if thumb else [])]))
     hand = URDFHand(urdf, names, ranges=ranges)
+    values = {**parse_joint_values(joint_items, hand.model), **(joint_values or {})}
+    couplings = {joint: resolve_mimic(hand.mimics, joint) for joint in hand.mimics}
+    q = joint_pose(hand.model, pose_name, values, couplings)
     settings = MetricSettings(thumb_step=step, finger_step=step, voxel_size=voxel_size)
     rng = np.random.default_rng(seed)
     clouds = {}
@@ -215,8 +258,19 @@ def build_urdf_scene(
     overlaps = {}
     if thumb is not None:
         overlaps = {t: clouds[thumb].voxels.intersection(c.voxels) for t, c in clouds.items() if t != thumb}
-    q = hand.hand.neutral()
-    return DesignScene(None, hand.hand, q, clouds, overlaps, "URDF")
+    meshes = resolve_mesh_paths(urdf, urdf_path, package_dirs)
+    label = Path(urdf_path).name if urdf_path is not None else "URDF"
+    return DesignScene(
+        None,
+        hand.hand,
+        q,
+        clouds,
+        overlaps,
+        label,
+        visual_urdf=meshes.urdf,
+        package_dirs=meshes.package_dirs,
+        missing_meshes=meshes.missing,
+    )
 
 
 #: Colours of chains that are not the paper hand's (cycled).
@@ -242,26 +296,69 @@ def voxel_mesh(voxels: VoxelSet):  # type: ignore[no-untyped-def]
     return trimesh.voxel.ops.multibox(voxels.centers(), pitch=voxels.voxel_size * 0.96)
 
 
-def draw(vis, scene: DesignScene, *, prefix: str = "", point_size: float = 0.008) -> list[str]:  # type: ignore[no-untyped-def]
-    """Draw ``scene`` into a meshcat visualizer under ``prefix``; return one summary line per node."""
+def scene_geometry(scene: DesignScene):  # type: ignore[no-untyped-def]
+    """The visual ``pin.GeometryModel`` of the scene's hand (built once), or the error that prevents it.
+
+    Returns:
+        ``(geometry, None)``, or ``(None, message)`` when Pinocchio cannot build it.
+
+    """
+    if "visual" not in scene._cache:
+        import pinocchio as pin
+
+        text = scene.hand.urdf if scene.visual_urdf is None else scene.visual_urdf
+        try:
+            geometry = pin.buildGeomFromUrdfString(
+                scene.hand.model, text, pin.GeometryType.VISUAL, package_dirs=list(scene.package_dirs)
+            )
+            scene._cache["visual"] = (geometry, None)
+        except Exception as exc:  # e.g. a mesh file that exists but cannot be read
+            scene._cache["visual"] = (
+                None,
+                str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__,
+            )
+    return scene._cache["visual"]
+
+
+def draw_model(vis, model, visual, q: np.ndarray, node: str = "hand") -> None:  # type: ignore[no-untyped-def]
+    """Draw a Pinocchio model's visual geometry at ``q`` under ``node`` (any source: URDF, MJCF)."""
+    from pinocchio.visualize import MeshcatVisualizer
+
+    viz = MeshcatVisualizer(model, None, visual)
+    with contextlib.redirect_stdout(io.StringIO()):  # pinocchio prints the viewer URL
+        viz.initViewer(viewer=vis)
+    viz.loadViewerModel(rootNodeName=node)
+    viz.display(q)
+
+
+#: Size of a cloud's points relative to the diagonal of everything drawn of its scene (0.008 for the paper hand).
+POINT_SIZE_FRACTION = 1 / 250
+
+
+def draw(vis, scene: DesignScene, *, prefix: str = "", point_size: float | None = None) -> list[str]:  # type: ignore[no-untyped-def]
+    """Draw ``scene`` into a meshcat visualizer under ``prefix``; return one summary line per node.
+
+    ``point_size`` is the side of a cloud's points in the scene's units;
+    :data:`POINT_SIZE_FRACTION` of the scene's diagonal when None.
+    """
     import meshcat.geometry as g
     import meshcat.transformations as tf
-    import pinocchio as pin
-    from pinocchio.visualize import MeshcatVisualizer
 
     root = prefix.rstrip("/")
     lines = []
-    try:
-        visual = pin.buildGeomFromUrdfString(scene.hand.model, scene.hand.urdf, pin.GeometryType.VISUAL)
-        collision = pin.buildGeomFromUrdfString(scene.hand.model, scene.hand.urdf, pin.GeometryType.COLLISION)
-        viz = MeshcatVisualizer(scene.hand.model, collision, visual)
-        with contextlib.redirect_stdout(io.StringIO()):  # pinocchio prints the viewer URL
-            viz.initViewer(viewer=vis)
-        viz.loadViewerModel(rootNodeName=f"{prefix}hand")
-        viz.display(scene.q)
-        lines.append(f"{prefix}hand: {scene.label or 'design'}")
-    except Exception as exc:  # e.g. a user's URDF whose meshes cannot be found
-        lines.append(f"{prefix}hand: not drawn ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})")
+    if point_size is None:
+        lo, hi = scene_bounds([scene])
+        point_size = float(np.linalg.norm(hi - lo)) * POINT_SIZE_FRACTION or 0.008
+    visual, error = scene_geometry(scene)
+    if visual is None:
+        lines.append(f"{prefix}hand: not drawn ({error})")
+    else:
+        draw_model(vis, scene.hand.model, visual, scene.q, f"{prefix}hand")
+        meshes = sum(1 for o in visual.geometryObjects if o.meshPath and o.meshPath.upper() not in _PRIMITIVES)
+        text = f"{prefix}hand: {scene.label or 'design'} ({visual.ngeoms} visual geometries, {meshes} from mesh files)"
+        if scene.missing_meshes:
+            text += f"; {len(scene.missing_meshes)} mesh files not found, not drawn"
+        lines.append(text)
     for position, (chain, cloud) in enumerate(scene.clouds.items()):
         color = np.tile(np.array(chain_color(chain, position), dtype=np.float32), (len(cloud.points), 1))
         vis[f"{prefix}workspace/{chain}"].set_object(
@@ -287,6 +384,48 @@ def draw(vis, scene: DesignScene, *, prefix: str = "", point_size: float = 0.008
     return lines
 
 
+#: ``meshPath`` of Pinocchio's primitive geometries.
+_PRIMITIVES = {"BOX", "SPHERE", "CYLINDER", "CAPSULE", "CONE", "ELLIPSOID", "PLANE", "HALFSPACE", "CONVEX", ""}
+
+
+def scene_points(scenes: Sequence[DesignScene]) -> np.ndarray:
+    """(N, 3) points of everything drawn in the viewer, each scene moved by its offset.
+
+    The hand's frame origins and geometry at its configuration
+    (:func:`~hand_design.viz.camera.hand_points`), its clouds, and the corners of
+    its overlap voxels.
+    """
+    parts = []
+    for sc in scenes:
+        visual, _ = scene_geometry(sc)
+        parts.append(hand_points(sc.hand.model, visual, sc.q) + sc.offset)
+        parts += [c.points + sc.offset for c in sc.clouds.values()]
+        for vox in sc.overlaps.values():
+            if vox.count:
+                centers = vox.centers()
+                parts += [centers - vox.voxel_size / 2 + sc.offset, centers + vox.voxel_size / 2 + sc.offset]
+    return np.concatenate(parts)
+
+
+def scene_bounds(scenes: Sequence[DesignScene]) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)``: the box of :func:`scene_points`."""
+    return bounds(scene_points(scenes))
+
+
+def frame_camera(
+    vis,  # type: ignore[no-untyped-def]
+    scenes: Sequence[DesignScene],
+    *,
+    direction: ArrayLike = DEFAULT_DIRECTION,
+    fill: float = 0.85,
+    aspect: float = 4 / 3,
+) -> CameraPlacement:
+    """Aim the camera so that everything drawn of ``scenes`` fills the view (see :func:`camera_placement`)."""
+    placement = camera_placement(scene_points(scenes), direction=direction, fill=fill, aspect=aspect)
+    set_camera(vis, placement.target, placement.eye, near=placement.near, far=placement.far)
+    return placement
+
+
 def open_viewer(zmq_url: str):  # type: ignore[no-untyped-def]
     """A meshcat Visualizer connected to a running server."""
     import meshcat
@@ -297,13 +436,37 @@ def open_viewer(zmq_url: str):  # type: ignore[no-untyped-def]
     return vis
 
 
-def set_camera(vis, target: Sequence[float] = (0.55, 0.0, 0.3), eye: Sequence[float] = (0.9, 1.1, 0.8)) -> None:  # type: ignore[no-untyped-def]
-    """Aim the default camera at ``target`` from ``eye`` (offset from the target, hand frame), on a white page."""
+def set_camera(  # type: ignore[no-untyped-def]
+    vis,
+    target: ArrayLike = (0.55, 0.0, 0.3),
+    eye: ArrayLike = (0.9, 1.1, 0.8),
+    *,
+    near: float | None = None,
+    far: float | None = None,
+) -> None:
+    """Aim the default camera at ``target`` from ``eye`` (offset from the target, hand frame), on a white page.
+
+    meshcat 0.3.2 has no command for the camera's target: its orbit controls
+    always look at (and turn about) the world origin, whatever the transform of
+    ``/Cameras/default``. So the drawn content (``/meshcat``) and the axes are
+    moved by ``-target`` instead, and the camera sits at ``eye`` from the origin.
+    ``near`` and ``far`` set the clipping distances (meshcat's defaults, 0.01 and
+    100, clip a small hand seen from close by).
+    """
     import meshcat.transformations as tf
 
-    vis["/Cameras/default"].set_transform(tf.translation_matrix(list(target)))
+    target, eye = np.asarray(target, dtype=float), np.asarray(eye, dtype=float)
+    shift = tf.translation_matrix(-target)
+    vis["/meshcat"].set_transform(shift)
+    vis["/Axes"].set_transform(shift)
+    vis["/Cameras/default"].set_transform(np.eye(4))
     # The camera object lives in a y-up frame: hand-frame (x, y, z) is (x, z, -y) there.
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [eye[0], eye[2], -eye[1]])
+    cam = vis["/Cameras/default/rotated/<object>"]
+    cam.set_property("position", [float(eye[0]), float(eye[2]), -float(eye[1])])
+    if near is not None:
+        cam.set_property("near", float(near))
+    if far is not None:
+        cam.set_property("far", float(far))
     vis["/Grid"].set_property("visible", False)
     vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
     vis["/Background"].set_property("bottom_color", [0.93, 0.94, 0.96])

@@ -1,0 +1,188 @@
+"""Where to put meshcat's camera so that a drawn hand fills the view.
+
+:func:`hand_points` collects what is drawn of a hand at a configuration (every
+frame's origin, every mesh vertex, the corners of each primitive's box),
+:func:`bounds` takes their box, and :func:`camera_placement` computes, for a
+viewing direction and the viewer's perspective camera, the target and distance
+at which those points (or a box's corners) fill a given fraction of the view.
+These are pure functions of numpy arrays and Pinocchio models, so they are
+tested without a browser; :func:`~hand_design.viz.scene.set_camera` sends the
+result to meshcat.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+#: meshcat 0.3.2's default camera: a three.js PerspectiveCamera with this vertical field of view [deg].
+MESHCAT_FOV_DEG = 75.0
+#: Viewing direction (from the target towards the eye) in the hand frame, z up.
+DEFAULT_DIRECTION = (1.0, 1.3, 0.9)
+
+
+@dataclass(frozen=True)
+class CameraPlacement:
+    """A perspective camera looking at ``target`` from ``target + eye``, z up.
+
+    Attributes:
+        target: (3,) point looked at, the orbit centre (hand frame).
+        eye: (3,) camera position relative to ``target`` (hand frame).
+        near: Near clipping distance.
+        far: Far clipping distance.
+
+    """
+
+    target: np.ndarray
+    eye: np.ndarray
+    near: float
+    far: float
+
+    @property
+    def distance(self) -> float:
+        """Distance from the camera to its target."""
+        return float(np.linalg.norm(self.eye))
+
+
+def view_basis(direction: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(right, up, back)``: the camera axes for a view from ``direction`` (target -> eye) with z up."""
+    back = np.asarray(direction, dtype=float)
+    n = np.linalg.norm(back)
+    if not (np.isfinite(n) and n > 0):
+        raise ValueError(f"viewing direction {back.tolist()!r} must be a non-zero finite vector")
+    back = back / n
+    hint = np.array([0.0, 0.0, 1.0]) if abs(back[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
+    right = np.cross(hint, back)
+    right /= np.linalg.norm(right)
+    return right, np.cross(back, right), back
+
+
+def bounds(*point_sets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)``: the axis-aligned box of every finite point of the given (N, 3) arrays.
+
+    Raises:
+        ValueError: There is no finite point.
+
+    """
+    pts = [np.asarray(p, dtype=float).reshape(-1, 3) for p in point_sets]
+    allp = np.concatenate(pts) if pts else np.empty((0, 3))
+    allp = allp[np.isfinite(allp).all(axis=1)]
+    if not len(allp):
+        raise ValueError("no finite point to frame")
+    return allp.min(axis=0), allp.max(axis=0)
+
+
+def box_corners(lo: ArrayLike, hi: ArrayLike) -> np.ndarray:
+    """(8, 3) corners of the axis-aligned box ``[lo, hi]``."""
+    a, b = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    return np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1]) for z in (a[2], b[2])])
+
+
+def camera_placement(
+    points: ArrayLike,
+    *,
+    direction: ArrayLike = DEFAULT_DIRECTION,
+    fov_deg: float = MESHCAT_FOV_DEG,
+    aspect: float = 4 / 3,
+    fill: float = 0.85,
+) -> CameraPlacement:
+    """The camera that frames ``points`` seen from ``direction``, z up.
+
+    The distance is the smallest at which every point projects inside ``fill``
+    times the half-width and half-height of the image (vertical field of view
+    ``fov_deg``, width/height ``aspect``), so the points reach that fraction of
+    the view on at least one side (exact: the constraints are linear in the
+    camera position), and the camera is moved across the view until the
+    perspective image of the points is centred. The target (the orbit centre) is
+    on the view axis at the points' mid-depth. Pass :func:`box_corners` to
+    frame a bounding box.
+
+    Args:
+        points: (N, 3) points to keep in view (non-finite rows are ignored).
+        direction: From the target towards the eye (hand frame).
+        fov_deg: Vertical field of view [deg].
+        aspect: Image width / height.
+        fill: Fraction of the half-view the points may take, in (0, 1].
+
+    Raises:
+        ValueError: No finite point, a zero direction, or a parameter out of range.
+
+    """
+    if not (0 < fill <= 1 and 0 < fov_deg < 180 and aspect > 0):
+        raise ValueError(f"fill {fill!r}, fov {fov_deg!r} or aspect {aspect!r} out of range")
+    lo, hi = bounds(np.asarray(points, dtype=float))
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    right, up, back = view_basis(direction)
+    k_v = math.tan(math.radians(fov_deg) / 2) * fill
+    k_h = k_v * aspect
+    size = float(np.linalg.norm(hi - lo))
+    a, b, s = pts @ right, pts @ up, pts @ back
+    # With the camera at C (axes right, up, back), a point's image is x / (k z) with x = a - C.right and depth
+    # z = C.back - s: it fits when C.back >= s + |a - C.right| / k, linear in C. Across one image axis the nearest
+    # camera is where the two widest constraints meet, C.back = (max(s + a/k) + max(s - a/k)) / 2.
+    depth = max(
+        0.5 * (float(np.max(s + a / k_h)) + float(np.max(s - a / k_h))),
+        0.5 * (float(np.max(s + b / k_v)) + float(np.max(s - b / k_v))),
+    )
+    if not depth - float(s.max()) > 1e-12 * max(size, 1e-300):  # a single point, or points along the view axis
+        depth = float(s.max()) + (size if size > 0 else 1.0)
+    z = depth - s
+
+    def centre(coord: np.ndarray) -> float:
+        # The camera offset across the view at which the image's extremes are symmetric: (coord - c) / z has
+        # max + min = 0; the sum decreases with c, so bisect between the extreme coordinates.
+        lo_c, hi_c = float(coord.min()), float(coord.max())
+        for _ in range(200):
+            mid = 0.5 * (lo_c + hi_c)
+            img = (coord - mid) / z
+            if img.max() + img.min() > 0:
+                lo_c = mid
+            else:
+                hi_c = mid
+            if hi_c - lo_c <= 1e-15 * max(abs(lo_c), abs(hi_c), 1e-300):
+                break
+        return 0.5 * (lo_c + hi_c)
+
+    camera = right * centre(a) + up * centre(b) + back * depth
+    distance = depth - 0.5 * (float(s.max()) + float(s.min()))  # the orbit centre: mid-depth of the points
+    target = camera - distance * back
+    closest = float(z.min())
+    near = min(distance / 100, 0.5 * closest)
+    far = 100 * (distance + size)
+    return CameraPlacement(target, distance * back, near, far)
+
+
+def hand_points(model, visual, q: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """(N, 3) points of a hand drawn at ``q``, in the model's root frame.
+
+    Every frame's origin, every vertex of each mesh (scaled as drawn), and the
+    eight corners of each primitive's local bounding box (a box's own corners).
+
+    Args:
+        model: The Pinocchio model.
+        visual: Its visual ``pin.GeometryModel`` (None for frames only).
+        q: The configuration drawn.
+
+    """
+    import pinocchio as pin
+
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    parts = [np.array([f.translation for f in data.oMf])]
+    if visual is not None:
+        gdata = visual.createData()
+        pin.updateGeometryPlacements(model, data, visual, gdata, q)
+        for k, obj in enumerate(visual.geometryObjects):
+            geo = obj.geometry
+            if hasattr(geo, "vertices") and hasattr(geo, "num_vertices") and geo.num_vertices > 0:
+                local = np.asarray(geo.vertices(), dtype=float)
+            else:
+                geo.computeLocalAABB()
+                local = box_corners(geo.aabb_local.min_, geo.aabb_local.max_)
+            placement = gdata.oMg[k]
+            parts.append(local @ np.asarray(placement.rotation).T + np.asarray(placement.translation))
+    return np.concatenate(parts)

@@ -1,0 +1,157 @@
+"""Joint configurations to draw a hand in, from the Pinocchio model's own limits.
+
+:func:`joint_pose` puts every joint of a model in a named pose (``mid``-range,
+``zero`` clipped into the limits, ``lower`` or ``upper`` limit), overridden by
+explicit values, with mimic joints following the joints that drive them. The
+result is always inside every joint's limits, so a hand whose zero lies outside
+a joint's range (Allegro's ``joint_12.0``) is never drawn at q = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from ..exceptions import InvalidParameterError
+
+#: Poses computed from the joint limits.
+LIMIT_POSES = ("mid", "zero", "lower", "upper")
+#: Tolerance on joint limits for explicit values [rad or model length units].
+LIMIT_TOL = 1e-9
+
+
+class InvalidConfigurationError(InvalidParameterError):
+    """A joint configuration is malformed or outside the joint limits."""
+
+
+def _kind(jmodel) -> str:  # type: ignore[no-untyped-def]
+    """``"revolute"``, ``"prismatic"``, ``"continuous"`` (cos/sin), ``"euclidean"`` or ``"other"``."""
+    name = jmodel.shortname()
+    if jmodel.nq == 1 and jmodel.nv == 1:
+        return "prismatic" if name.startswith("JointModelP") else "revolute"
+    if jmodel.nq == 2 and jmodel.nv == 1:
+        return "continuous"
+    if jmodel.nq == jmodel.nv and jmodel.nq > 0:
+        return "euclidean"
+    return "other"
+
+
+def _limit_value(pose: str, lo: float, hi: float) -> float:
+    """The value of one coordinate in ``pose``, inside ``[lo, hi]`` (infinite bounds allowed)."""
+    zero = min(max(0.0, lo), hi)
+    if pose == "mid":
+        return 0.5 * (lo + hi) if math.isfinite(lo) and math.isfinite(hi) else zero
+    if pose == "lower":
+        return lo if math.isfinite(lo) else zero
+    if pose == "upper":
+        return hi if math.isfinite(hi) else zero
+    return zero
+
+
+def joint_pose(
+    model,  # type: ignore[no-untyped-def]
+    pose: str = "mid",
+    values: Mapping[str, float] | None = None,
+    couplings: Mapping[str, tuple[str, float, float]] | None = None,
+) -> np.ndarray:
+    """A configuration of ``model`` inside its joint limits.
+
+    Args:
+        model: A Pinocchio model.
+        pose: ``mid`` (the middle of each range), ``zero`` (0 clipped into each
+            range), ``lower`` or ``upper``. A bound that is infinite is replaced by
+            the clipped zero; continuous (cos/sin) and other non-Euclidean joints
+            take their neutral value.
+        values: ``{joint name: value}`` of single-coordinate joints [rad, or model
+            length units for prismatic joints], checked against the limits.
+        couplings: ``{mimic joint: (driving joint, scale, offset)}``: the mimic joint
+            takes ``scale * q_driver + offset``, clipped into its own limits.
+
+    Raises:
+        InvalidConfigurationError: An unknown pose, an unknown joint, a value for a
+            joint with several coordinates or for a mimic joint, or a value outside
+            the joint's limits.
+
+    """
+    import pinocchio as pin
+
+    if pose not in LIMIT_POSES:
+        raise InvalidConfigurationError(f"pose {pose!r} is not one of {list(LIMIT_POSES)}")
+    values = dict(values or {})
+    couplings = dict(couplings or {})
+    q = np.array(pin.neutral(model), dtype=float)
+    lower = np.asarray(model.lowerPositionLimit, dtype=float)
+    upper = np.asarray(model.upperPositionLimit, dtype=float)
+    joints = {model.names[j]: j for j in range(1, model.njoints)}
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        if _kind(jm) in ("revolute", "prismatic", "euclidean"):
+            for i in range(jm.idx_q, jm.idx_q + jm.nq):
+                q[i] = _limit_value(pose, lower[i], upper[i])
+    for name, value in values.items():
+        if name not in joints:
+            raise InvalidConfigurationError(f"joint {name!r} is not a joint of the model; joints are {list(joints)}")
+        if name in couplings:
+            raise InvalidConfigurationError(
+                f"joint {name!r} is a mimic joint following {couplings[name][0]!r}; give a value for that joint"
+            )
+        jm = model.joints[joints[name]]
+        kind = _kind(jm)
+        if not math.isfinite(value):
+            raise InvalidConfigurationError(f"joint {name!r}: value {value!r} is not finite")
+        if kind == "continuous":
+            q[jm.idx_q : jm.idx_q + 2] = math.cos(value), math.sin(value)
+            continue
+        if kind not in ("revolute", "prismatic"):
+            raise InvalidConfigurationError(f"joint {name!r} has {jm.nq} coordinates; only 1-DoF joints take a value")
+        lo, hi = lower[jm.idx_q], upper[jm.idx_q]
+        if not lo - LIMIT_TOL <= value <= hi + LIMIT_TOL:
+            unit = (lambda v: f"{math.degrees(v):g} deg") if kind == "revolute" else (lambda v: f"{v:g}")
+            raise InvalidConfigurationError(
+                f"joint {name!r} = {unit(value)} is outside its limits [{unit(lo)}, {unit(hi)}]"
+            )
+        q[jm.idx_q] = min(max(value, lo), hi)
+    for name, (driver, scale, offset) in couplings.items():
+        if name not in joints or driver not in joints:
+            continue
+        jm, dm = model.joints[joints[name]], model.joints[joints[driver]]
+        if _kind(jm) not in ("revolute", "prismatic"):
+            continue
+        dkind = _kind(dm)
+        if dkind == "continuous":
+            driven = math.atan2(q[dm.idx_q + 1], q[dm.idx_q])
+        elif dkind in ("revolute", "prismatic"):
+            driven = q[dm.idx_q]
+        else:
+            continue
+        q[jm.idx_q] = min(max(scale * driven + offset, lower[jm.idx_q]), upper[jm.idx_q])
+    return q
+
+
+def parse_joint_values(items: Sequence[str], model) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """Parse ``JOINT=VALUE`` items: degrees for revolute and continuous joints, model units for prismatic ones.
+
+    The values are checked against the limits by :func:`joint_pose`.
+
+    Raises:
+        InvalidConfigurationError: An item is not ``JOINT=NUMBER`` or names no joint of the model.
+
+    """
+    joints = {model.names[j]: j for j in range(1, model.njoints)}
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, raw = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise InvalidConfigurationError(f"--joint {item!r} must be JOINT=VALUE (degrees, or length units)")
+        if name not in joints:
+            raise InvalidConfigurationError(f"--joint {item!r}: {name!r} is not a joint; joints are {list(joints)}")
+        try:
+            value = float(raw)
+        except ValueError:
+            raise InvalidConfigurationError(f"--joint {item!r}: {raw!r} is not a number") from None
+        kind = _kind(model.joints[joints[name]])
+        out[name] = value if kind == "prismatic" else math.radians(value)
+    return out
