@@ -334,3 +334,10 @@ class MissingLinearStepError(InvalidParameterError):
             f"prismatic joint {joint!r} needs a linear step in URDF length units: "
             "pass --linear-step SIZE (linear_step=SIZE)"
         )
+
+
+# --- other model sources ------------------------------------------------------------
+
+
+class ModelError(HandDesignError, ValueError):
+    """A robot model file of another format (MJCF) cannot be read, parsed or built by Pinocchio."""
