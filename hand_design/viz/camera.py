@@ -20,6 +20,8 @@ from numpy.typing import ArrayLike
 
 #: meshcat 0.3.2's default camera: a three.js PerspectiveCamera with this vertical field of view [deg].
 MESHCAT_FOV_DEG = 75.0
+#: coal shapes with no extent to frame (an MJCF floor); left out of :func:`hand_points`.
+UNBOUNDED_GEOMETRIES = ("Plane", "Halfspace")
 #: Viewing direction (from the target towards the eye) in the hand frame, z up.
 DEFAULT_DIRECTION = (1.0, 1.3, 0.9)
 
@@ -160,7 +162,8 @@ def hand_points(model, visual, q: np.ndarray) -> np.ndarray:  # type: ignore[no-
     """(N, 3) points of a hand drawn at ``q``, in the model's root frame.
 
     Every frame's origin, every vertex of each mesh (scaled as drawn), and the
-    eight corners of each primitive's local bounding box (a box's own corners).
+    eight corners of each primitive's local bounding box (a box's own corners);
+    planes and half-spaces (an MJCF floor) have no extent and are left out.
 
     Args:
         model: The Pinocchio model.
@@ -178,11 +181,15 @@ def hand_points(model, visual, q: np.ndarray) -> np.ndarray:  # type: ignore[no-
         pin.updateGeometryPlacements(model, data, visual, gdata, q)
         for k, obj in enumerate(visual.geometryObjects):
             geo = obj.geometry
+            if type(geo).__name__ in UNBOUNDED_GEOMETRIES:
+                continue
             if hasattr(geo, "vertices") and hasattr(geo, "num_vertices") and geo.num_vertices > 0:
                 local = np.asarray(geo.vertices(), dtype=float)
             else:
                 geo.computeLocalAABB()
                 local = box_corners(geo.aabb_local.min_, geo.aabb_local.max_)
+                if not np.all(np.abs(local) < 1e9):  # an unbounded shape of another name
+                    continue
             placement = gdata.oMg[k]
             parts.append(local @ np.asarray(placement.rotation).T + np.asarray(placement.translation))
     return np.concatenate(parts)
