@@ -246,3 +246,50 @@ def test_scenery_bodies_and_a_fixed_root_pose(tmp_path):
     )
     # Pinocchio alone reads the first body (the floor) and nothing else.
     assert pin.buildModelFromMJCF(str(path)).nq == 0
+
+
+def test_mjcf_hand_is_drawn_and_framed(tmp_path):
+    """The split model's geometry draws in meshcat; a floor plane is drawn but not framed."""
+    import pinocchio as pin
+
+    from hand_design.viz.camera import bounds, camera_placement, hand_points
+    from hand_design.viz.pose import joint_pose
+    from hand_design.viz.scene import draw_model, open_viewer, set_camera
+    from hand_design.viz.server import MeshcatServer
+
+    plain = tmp_path / "finger.xml"
+    plain.write_text(FINGER_MJCF)
+    floor = tmp_path / "floor.xml"
+    floor.write_text(FINGER_MJCF.replace("<worldbody>", '<worldbody><geom name="floor" type="plane" size="1 1 1"/>'))
+    model, visual = build_mjcf_geometry(plain)
+    fmodel, fvisual = build_mjcf_geometry(floor)
+    assert fvisual.ngeoms == visual.ngeoms + 1
+    q = joint_pose(model, "mid")
+    np.testing.assert_allclose(q, (model.lowerPositionLimit + model.upperPositionLimit) / 2)
+    lo, hi = bounds(hand_points(fmodel, fvisual, q))
+    np.testing.assert_array_equal((lo, hi), bounds(hand_points(model, visual, q)))
+    # The sphere on the distal body (radius 0.006 at z = 0.02) is inside the framed box.
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    centre = data.oMf[model.getFrameId("distal")].act(np.array([0.0, 0.0, 0.02]))
+    assert np.all(centre - 0.006 >= lo - 1e-15) and np.all(centre + 0.006 <= hi + 1e-15)
+    placement = camera_placement(hand_points(model, visual, q))
+
+    class Recorder:
+        def __init__(self, vis):
+            self.vis, self.paths = vis, []
+
+        def __getitem__(self, path):
+            self.paths.append(path)
+            return self.vis[path]
+
+        def __getattr__(self, name):
+            return getattr(self.vis, name)
+
+    with MeshcatServer.start() as server:
+        rec = Recorder(open_viewer(server.zmq_url))
+        draw_model(rec, fmodel, fvisual, q, "hand")
+        set_camera(rec, placement.target, placement.eye, near=placement.near, far=placement.far)
+        assert len(rec.vis.static_html()) > 10_000
+    drawn = {p.rsplit("/", 1)[-1] for p in rec.paths if p.startswith("hand/visuals/")}
+    assert drawn == {o.name for o in fvisual.geometryObjects}
