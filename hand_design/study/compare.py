@@ -40,6 +40,7 @@ from .._io import atomic_write_text
 from ..exceptions import ConfigFileError, ConfigTypeError, ConfigValueError, UnknownConfigKeyError
 from ..hand_metrics import HandMetrics, evaluate_hand
 from ..model import HandModel
+from ..sources import models
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -77,24 +78,13 @@ def example_robot_data_dir() -> Path:
         ConfigFileError: The package is not installed (``pip install example-robot-data``).
 
     """
-    import site
-
-    roots = [Path(sys.prefix), *(Path(p).parent.parent.parent for p in site.getsitepackages())]
-    for base in roots:
-        for candidate in (
-            base / "share/example-robot-data",
-            *base.glob("lib/python*/site-packages/cmeel.prefix/share/example-robot-data"),
-        ):
-            if candidate.is_dir():
-                return candidate
-    for sp in site.getsitepackages():
-        candidate = Path(sp) / "cmeel.prefix/share/example-robot-data"
-        if candidate.is_dir():
-            return candidate
-    raise ConfigFileError(
-        "example-robot-data is not installed; install it with `pip install example-robot-data` "
-        "(or `pip install 'hand_design[models]'`)"
-    )
+    found = models.example_robot_data_dir()
+    if found is None:
+        raise ConfigFileError(
+            "example-robot-data is not installed; install it with `pip install example-robot-data` "
+            "(or `pip install 'hand_design[models]'`)"
+        )
+    return found
 
 
 def _key(prefix: str, key: str) -> str:
