@@ -4,7 +4,7 @@ import tempfile
 
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
-from hand_design.study.report import write_outputs
+from hand_design.study.outputs import write_outputs
 from hand_design.study.run import run_study
 
 SETTINGS = """

@@ -13,7 +13,7 @@ from study_utils import REDUCED_TOML, output_bytes
 from hand_design.exceptions import ExecutorError, UnknownChoiceError
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
-from hand_design.study.report import write_outputs
+from hand_design.study.outputs import write_outputs
 from hand_design.study.run import run_study
 from hand_design.study.sweep import DesignJob, sweep
 

@@ -18,7 +18,7 @@ from study_utils import REDUCED_TOML, output_bytes, read_csv
 from hand_design.exceptions import NoFeasiblePairError
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
-from hand_design.study.report import write_outputs
+from hand_design.study.outputs import write_outputs
 from hand_design.study.run import run_study
 from hand_design.study.tables import PairTable, normalisation, objective, search
 

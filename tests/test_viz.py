@@ -205,8 +205,8 @@ def test_figures_are_written_and_not_trivial(tmp_path):
     import matplotlib.image as mpimg
     from study_utils import REDUCED_TOML
 
-    from hand_design.figures import write_figures
     from hand_design.study.config import StudyConfig
+    from hand_design.study.outputs import write_figures
     from hand_design.study.run import run_study
 
     result = run_study(StudyConfig.from_toml(REDUCED_TOML), executor="serial", quiet=True, with_resolution=True)

@@ -19,7 +19,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from ..study.report import write_outputs
+    from ..study.outputs import write_outputs
     from ..study.run import run_study
 
     config = _load_config(args)
@@ -45,7 +45,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         quiet=args.quiet,
         with_resolution=args.resolution,
     )
-    from ..figures import write_figures
+    from ..study.outputs import write_figures
 
     figures = write_figures(result, out / "figures")
     written = write_outputs(result, out, figures=figures)

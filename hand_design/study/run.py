@@ -13,7 +13,7 @@ from ..metrics import ChainMetrics
 from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .config import StudyConfig
-from .pareto import WeightMap, pareto_front, simplex_weights, weight_map
+from .pareto import Region, WeightMap, pareto_front, simplex_weights, weight_map
 from .resolution import ResolutionStudy, resolution_study
 from .sweep import DesignJob, Progress, SweepStats, sweep
 from .tables import (
@@ -89,6 +89,16 @@ class StudyResult:
         if chain == "thumb":
             return ChainTable.from_metrics("thumb", self.thumb_designs, self.thumb)
         return ChainTable.from_metrics(chain, self.finger_designs, [f[chain] for f in self.fingers])
+
+    @property
+    def optimum_pairs(self) -> dict[str, tuple[int, int]]:
+        """``{case: (thumb_index, finger_index)}`` of each case's optimum in the design set."""
+        return {name: (o.thumb_index, o.finger_index) for name, o in self.optima.items()}
+
+    def weight_regions(self) -> list[Region]:
+        """The regions of :attr:`weight_map`, each naming the cases whose optimum it is."""
+        assert self.weight_map is not None
+        return self.weight_map.regions(self.optimum_pairs)
 
 
 def _union(first: tuple, second: tuple) -> tuple:

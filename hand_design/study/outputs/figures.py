@@ -6,13 +6,19 @@ Written by ``hand-design reproduce`` into ``OUTPUT/figures/`` and linked from
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from .params import FINGER_NAMES
-from .study.run import StudyResult
+from ... import __version__
+from ..._io import atomic_open, atomic_write_text
+from ...params import FINGER_NAMES
+from ..run import StudyResult
+from .summary import summary
+from .tables import designs_csv
 
 CHAIN_COLORS = {
     "thumb": "#e61a1a",
@@ -34,8 +40,6 @@ def _plt():  # type: ignore[no-untyped-def]
 
 
 def _save(fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
-    from ._io import atomic_open
-
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_open(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=110)
@@ -255,8 +259,7 @@ def ternary_weight_map(result: StudyResult, path: Path) -> Path:
 
     wm = result.weight_map
     assert wm is not None
-    cases = {c: (o.thumb_index, o.finger_index) for c, o in result.optima.items()}
-    regions = wm.regions(cases)
+    regions = result.weight_regions()
     code = {(r.thumb_index, r.finger_index): k for k, r in enumerate(regions)}
     labels = np.array([code[(int(i), int(j))] for i, j in zip(wm.winner_thumb, wm.winner_finger)])
     w = wm.weights
@@ -342,11 +345,6 @@ def resolution_plot(result: StudyResult, path: Path) -> Path:
 
 
 def _digest(result: StudyResult) -> str:
-    import hashlib
-    import json
-
-    from . import __version__
-    from .study.report import designs_csv, summary
 
     h = hashlib.sha256(__version__.encode())
     h.update(json.dumps(summary(result), sort_keys=True).encode())
@@ -361,10 +359,6 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
     figures of the same results (``manifest.json``, a sha256 of the summary and the
     per-design table), they are not drawn again.
     """
-    import json
-
-    from ._io import atomic_write_text
-
     d = Path(directory)
     digest = _digest(result)
     manifest = d / "manifest.json"

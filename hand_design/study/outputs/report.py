@@ -1,0 +1,189 @@
+"""The study's Markdown report (``report.md``): settings, normalisation, optima, groups, front, resolution."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ... import __version__
+from ...params import to_degrees
+from ..run import StudyResult
+from ..tables import TERMS
+from .summary import summary
+from .tables import format_lengths
+
+
+def _ratios(d: tuple[float, ...]) -> str:
+    total = sum(d)
+    return ":".join(f"{100 * x / total:.0f}" for x in d)
+
+
+def report_md(result: StudyResult, figures: dict[str, str] | None = None) -> str:
+    """A human-readable report of the study."""
+    cfg = result.config
+    s = summary(result)
+    lines = ["# hand_design study report", ""]
+    st = s["settings"]
+    lines += [
+        f"hand_design {__version__}. Joint steps: thumb {st['thumb_step_deg']:g}°, fingers "
+        f"{st['finger_step_deg']:g}°; voxel size {st['voxel_size']:g} (fraction of hand length), "
+        f"eps {st['voxel_eps']:g}; engine {st['engine']}.",
+        "",
+        "## Design sets",
+        "",
+        "| set | thumb designs | finger designs | pairs | feasible pairs |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    dc = s["design_counts"]
+    for label in ("design", "normalisation"):
+        c = dc[label]
+        lines.append(f"| {label} | {c['thumb']} | {c['finger']} | {c['pairs']} | {dc['feasible_pairs'][label]} |")
+    n = s["normalisation"]
+    lines += [
+        "",
+        "## Normalisation values",
+        "",
+        "Over the feasible pairs of the normalisation set (all four overlaps non-zero):",
+        "",
+        "| value | definition | |",
+        "|---|---|---:|",
+        f"| z_m | max z1 | {n['z_m']:.6g} |",
+        f"| z_w | max z2w + max z2o | {n['z_w']:.6g} |",
+        f"| | max z2w | {n['max_z2w']:.6g} |",
+        f"| | max z2o | {n['max_z2o']:.6g} |",
+        f"| z_s | max z3 | {n['z_s']:.6g} |",
+        "",
+        "## Optimum of each case",
+        "",
+        "Objective f = c1·z1/z_m + c2·z2/z_w − c3·z3/z_s over the feasible design-set pairs. Lengths are "
+        "thumb metacarpal/proximal/distal and finger proximal/middle/distal; ratios are percent of the "
+        "chain length.",
+        "",
+        "| case | c1, c2, c3 | thumb | thumb ratio | finger | finger ratio | f | z1 | z2w | z2o | z3 |",
+        "|---|---|---|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for c in cfg.cases:
+        o = s["cases"][c.name]
+        t = o["terms"]
+        w = ", ".join(f"{x:g}" for x in o["weights"])
+        lines.append(
+            f"| {c.name} | {w} | {format_lengths(tuple(o['thumb']))} | {_ratios(tuple(o['thumb']))} | "
+            f"{format_lengths(tuple(o['finger']))} | {_ratios(tuple(o['finger']))} | {o['objective']:.4f} | "
+            f"{t['z1']:.5f} | {t['z2w']:.4f} | {t['z2o']:.5f} | {t['z3']:.3f} |"
+        )
+    first = cfg.cases[0].name
+    lines += ["", f"Change of each term from the case-{first} optimum, percent:", ""]
+    lines += ["| case | " + " | ".join(TERMS) + " |", "|---|" + "---:|" * len(TERMS)]
+    for c in cfg.cases:
+        p = result.vs_case1[c.name]
+        lines.append(f"| {c.name} | " + " | ".join(f"{p[t]:+.1f}" for t in TERMS) + " |")
+    lines += ["", "## Groups", "", "Cases whose optima coincide:", ""]
+    for g in result.groups:
+        o = result.optima[g[0]]
+        lines.append(f"- cases {', '.join(g)}: thumb {format_lengths(o.thumb)}, finger {format_lengths(o.finger)}")
+    ties = [c.name for c in cfg.cases if result.optima[c.name].ties > 1]
+    if ties:
+        lines += ["", f"Cases with tied optima (broken by design order): {', '.join(ties)}."]
+    lines += _pareto_md(s)
+    if result.resolution is not None:
+        lines += _resolution_md(result)
+    if figures:
+        lines += ["", "## Figures", ""]
+        for title, path in figures.items():
+            lines += [f"### {title}", "", f"![{title}]({path})", ""]
+    lines += [
+        "",
+        "## Files",
+        "",
+        "`designs.csv` (per chain design), `pairs.csv` (per pair, with the objective of every case), "
+        "`summary.json`, `urdf/case_<N>.urdf` (each case's optimum)"
+        + ", `pareto.csv`, `weight_map.csv`"
+        + (", `resolution.csv`" if result.resolution is not None else "")
+        + ".",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _pareto_md(s: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    if "pareto" in s:
+        p = s["pareto"]
+        on = ", ".join(p["case_optima_on_front"]) or "none"
+        lines += [
+            "",
+            "## Pareto front",
+            "",
+            f"{p['pairs']} of the {p['of']} design-set pairs ({p['feasible']} feasible) are Pareto-optimal on "
+            f"(z1 up, z2 up, z3 down); they are listed in `pareto.csv`. Case optima on the front: {on}.",
+        ]
+    if "weight_map" in s:
+        w = s["weight_map"]
+        lines += [
+            "",
+            "## Weight map",
+            "",
+            f"The winner of each of the {w['triples']:,} weight triples on the simplex at step {w['step']:g} "
+            f"(`weight_map.csv`): {len(w['winners'])} distinct winners.",
+            "",
+            "| thumb | finger | share | c1 range | c2 range | c3 range | cases |",
+            "|---|---|---:|---|---|---|---|",
+        ]
+        for r in w["winners"][:15]:
+            rng = [f"{lo:.2f}–{hi:.2f}" for lo, hi in zip(r["weight_min"], r["weight_max"])]
+            lines.append(
+                f"| {format_lengths(tuple(r['thumb']))} | {format_lengths(tuple(r['finger']))} | "
+                f"{100 * r['share']:.1f}% | "
+                f"{rng[0]} | {rng[1]} | {rng[2]} | {', '.join(map(str, r['cases']))} |"
+            )
+        if len(w["winners"]) > 15:
+            lines.append(f"| … | {len(w['winners']) - 15} more in `weight_map.csv` | | | | | |")
+        miss = w["heavy_weight_misses"]
+        lines += [
+            "",
+            "A heavy weight does not guarantee its metric: of the triples whose weight on a term is at least 0.5, "
+            f"{miss['z1']} (z1), {miss['z2']} (z2) and {miss['z3']} (z3) pick a winner that does not attain that "
+            "term's best value among feasible pairs.",
+        ]
+    return lines
+
+
+def _resolution_md(result: StudyResult) -> list[str]:
+    res = result.resolution
+    assert res is not None
+    cfg = result.config.resolution
+    steps = sorted({r.joint_step for r in res.rows}, reverse=True)
+    lines = [
+        "",
+        "## Resolution study",
+        "",
+        f"Workspace volume of the reference design (thumb {format_lengths(cfg.thumb)}, "
+        f"finger {format_lengths(cfg.finger)}). "
+        f"**Bold**: the coarsest step whose volume is within {100 * cfg.tolerance:g}% of the next finer step's.",
+        "",
+        "| chain | voxel | " + " | ".join(f"{to_degrees(s):g}°" for s in steps) + " | chosen |",
+        "|---|---|" + "---:|" * len(steps) + "---|",
+    ]
+    for ch in ("thumb", "index"):
+        for size in cfg.voxel_sizes:
+            c = res.choice(ch, size)
+            cells = []
+            for s in steps:
+                v = res.volume(ch, size, s)
+                txt = f"{v:.5g}"
+                cells.append(f"**{txt}**" if s == c.joint_step and c.converged else txt)
+            chosen = f"{to_degrees(c.joint_step):g}°" if c.converged else f"none ({to_degrees(c.joint_step):g}° finest)"
+            lines.append(f"| {ch} | {size:g} | " + " | ".join(cells) + f" | {chosen} |")
+    m = result.config.metrics
+    lines += [
+        "",
+        f"The study runs at thumb {to_degrees(m.thumb_step):g}°, fingers {to_degrees(m.finger_step):g}°, voxel "
+        f"{m.voxel_size:g}; the procedure above picks thumb "
+        f"{to_degrees(res.choice('thumb', m.voxel_size).joint_step):g}° "
+        f"and index {to_degrees(res.choice('index', m.voxel_size).joint_step):g}° at that voxel size."
+        if m.voxel_size in cfg.voxel_sizes
+        else "",
+    ]
+    return lines
+
+
+__all__ = ["report_md"]

@@ -1,0 +1,92 @@
+"""The study's JSON summary: design counts, normalisation, each case's optimum, groups, settings.
+
+The document is described key by key in the README (``summary.json``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ... import __version__
+from ..pareto import heavy_weight_counterexamples
+from ..run import StudyResult
+
+
+def case_id(name: str) -> int | str:
+    """A case name as JSON: ``"3"`` becomes 3, other names stay strings."""
+    return int(name) if name.isdigit() else name
+
+
+def summary(result: StudyResult) -> dict[str, Any]:
+    """The summary document of ``result`` (JSON-ready)."""
+    cfg = result.config
+    design, norm = cfg.design_space(), cfg.normalisation_space()
+    dt = result.design_pairs
+    n = result.normalisation
+    out: dict[str, Any] = {
+        "package": {"name": "hand_design", "version": __version__},
+        "design_counts": {
+            "design": design.counts,
+            "normalisation": norm.counts,
+            "feasible_pairs": {"design": int(dt.feasible.sum()), "normalisation": n.feasible_pairs},
+        },
+        "normalisation": {"z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s, "max_z2w": n.max_z2w, "max_z2o": n.max_z2o},
+        "cases": {},
+        "groups": [[case_id(c) for c in g] for g in result.groups],
+        "settings": {
+            **cfg.to_dict()["sampling"],
+            "length_step": cfg.length_step,
+            "minimum": cfg.minimum,
+            "tie_tolerance": cfg.tie_tolerance,
+            "package_version": __version__,
+        },
+    }
+    first = cfg.cases[0].name
+    for c in cfg.cases:
+        opt = result.optima[c.name]
+        out["cases"][c.name] = {
+            "weights": list(c.weights),
+            "thumb": list(opt.thumb),
+            "finger": list(opt.finger),
+            "objective": opt.objective,
+            "terms": dict(opt.terms),
+            f"vs_case_{first}_percent": dict(result.vs_case1[c.name]),
+            "ties": opt.ties,
+            "urdf": f"urdf/case_{c.name}.urdf",
+        }
+    if result.pareto is not None:
+        out["pareto"] = {
+            "pairs": int(result.pareto.sum()),
+            "of": int(dt.feasible.size),
+            "feasible": int(dt.feasible.sum()),
+            "objectives": "z1 maximised, z2 maximised, z3 minimised",
+            "case_optima_on_front": sorted(
+                {name for name, (i, j) in result.optimum_pairs.items() if result.pareto[i, j]},
+                key=lambda c: (not c.isdigit(), int(c) if c.isdigit() else 0, c),
+            ),
+        }
+    if result.weight_map is not None:
+        out["weight_map"] = {
+            "step": 0.01,
+            "triples": len(result.weight_map.weights),
+            "winners": [
+                {
+                    "thumb": list(r.thumb),
+                    "finger": list(r.finger),
+                    "triples": r.count,
+                    "share": r.share,
+                    "weight_min": list(r.weight_min),
+                    "weight_max": list(r.weight_max),
+                    "centroid": list(r.centroid),
+                    "cases": [case_id(c) for c in r.cases],
+                }
+                for r in result.weight_regions()
+            ],
+            "heavy_weight_misses": heavy_weight_counterexamples(result.weight_map, dt),
+        }
+    if result.resolution is not None:
+        out["resolution"] = result.resolution.as_dict(cfg.resolution.tolerance)
+    return out
+
+
+__all__ = ["case_id", "summary"]
