@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .. import __version__
-from ..metrics import MetricSettings, workspace_voxels
+from ..metrics import workspace_voxels
 from ..model import HandModel
 from ..params import HandParameters, to_degrees
 from ..urdf import cached_urdf
@@ -160,13 +160,3 @@ def resolution_study(
             choices.append(ResolutionChoice(chain, size, step, ok, change))
     return ResolutionStudy(tuple(rows), tuple(choices))
 
-
-def default_settings_match(study: ResolutionStudy, settings: MetricSettings) -> dict[str, bool]:
-    """Whether the chosen steps at the study's voxel size equal the configured steps."""
-    out = {}
-    for chain, step in (("thumb", settings.thumb_step), ("index", settings.finger_step)):
-        try:
-            out[chain] = math.isclose(study.choice(chain, settings.voxel_size).joint_step, step, rel_tol=1e-12)
-        except KeyError:
-            out[chain] = False
-    return out

@@ -135,11 +135,6 @@ def write_pairs_csv(result: StudyResult, fh: IO[str]) -> None:
     csv.writer(fh, lineterminator="\n").writerows(pairs_rows(result))
 
 
-def pairs_csv(result: StudyResult) -> str:
-    """Every evaluated pair: terms, feasibility, the objective of every case."""
-    return _csv(list(pairs_rows(result)))
-
-
 def pareto_csv(result: StudyResult) -> str:
     """The Pareto-optimal design-set pairs (z1 up, z2 up, z3 down), with the cases they are optimal for."""
     assert result.pareto is not None
@@ -222,7 +217,6 @@ __all__ = [
     "designs_csv",
     "format_lengths",
     "format_number",
-    "pairs_csv",
     "pairs_rows",
     "pareto_csv",
     "resolution_csv",
