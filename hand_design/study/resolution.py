@@ -159,4 +159,3 @@ def resolution_study(
             step, ok, change = choose_steps(vols, res.tolerance)
             choices.append(ResolutionChoice(chain, size, step, ok, change))
     return ResolutionStudy(tuple(rows), tuple(choices))
-

@@ -74,8 +74,8 @@ class StudyResult:
     optima: Mapping[str, Optimum]
     groups: list[list[str]]
     vs_case1: Mapping[str, Mapping[str, float]]
-    pareto: np.ndarray | None = None
-    weight_map: WeightMap | None = None
+    pareto: np.ndarray
+    weight_map: WeightMap
     resolution: ResolutionStudy | None = None
     stats: SweepStats = field(default_factory=SweepStats)
 
@@ -97,7 +97,6 @@ class StudyResult:
 
     def weight_regions(self) -> list[Region]:
         """The regions of :attr:`weight_map`, each naming the cases whose optimum it is."""
-        assert self.weight_map is not None
         return self.weight_map.regions(self.optimum_pairs)
 
 

@@ -54,10 +54,8 @@ def write_outputs(result: StudyResult, output: str | Path, *, figures: dict[str,
         write_pairs_csv(result, fh)
     written.append(out / "pairs.csv")
     put("summary.json", json.dumps(summary(result), indent=2) + "\n")
-    if result.pareto is not None:
-        put("pareto.csv", pareto_csv(result))
-    if result.weight_map is not None:
-        put("weight_map.csv", weight_map_csv(result))
+    put("pareto.csv", pareto_csv(result))
+    put("weight_map.csv", weight_map_csv(result))
     if result.resolution is not None:
         put("resolution.csv", resolution_csv(result))
     for name, urdf in optimum_urdfs(result).items():

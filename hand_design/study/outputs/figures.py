@@ -223,7 +223,6 @@ def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1
 def pareto_projections(result: StudyResult, path: Path) -> Path:
     """Pairwise projections of the feasible design-set pairs, the Pareto front and the cases' optima."""
     plt = _plt()
-    assert result.pareto is not None
     t = result.design_pairs
     ok = t.feasible
     front = result.pareto
@@ -258,7 +257,6 @@ def ternary_weight_map(result: StudyResult, path: Path) -> Path:
     from matplotlib.colors import ListedColormap
 
     wm = result.weight_map
-    assert wm is not None
     regions = result.weight_regions()
     code = {(r.thumb_index, r.finger_index): k for k, r in enumerate(regions)}
     labels = np.array([code[(int(i), int(j))] for i, j in zip(wm.winner_thumb, wm.winner_finger)])
@@ -373,11 +371,9 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
         "Objective of every case": case_objectives(result, d / "objectives.png"),
         "Phalanx ratios of each group": group_ratios(result, d / "ratios.png"),
         "Workspace and overlap of the case-1 and case-2 optima": optimum_clouds(result, d / "clouds.png"),
+        "Pareto front": pareto_projections(result, d / "pareto.png"),
+        "Weight map": ternary_weight_map(result, d / "weight_map.png"),
     }
-    if result.pareto is not None:
-        out["Pareto front"] = pareto_projections(result, d / "pareto.png")
-    if result.weight_map is not None:
-        out["Weight map"] = ternary_weight_map(result, d / "weight_map.png")
     if result.resolution is not None:
         out["Resolution study"] = resolution_plot(result, d / "resolution.png")
     figures = {title: f"{d.name}/{p.name}" for title, p in out.items()}

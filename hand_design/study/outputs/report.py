@@ -105,45 +105,42 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None) -> str
 
 
 def _pareto_md(s: dict[str, Any]) -> list[str]:
-    lines: list[str] = []
-    if "pareto" in s:
-        p = s["pareto"]
-        on = ", ".join(p["case_optima_on_front"]) or "none"
-        lines += [
-            "",
-            "## Pareto front",
-            "",
-            f"{p['pairs']} of the {p['of']} design-set pairs ({p['feasible']} feasible) are Pareto-optimal on "
-            f"(z1 up, z2 up, z3 down); they are listed in `pareto.csv`. Case optima on the front: {on}.",
-        ]
-    if "weight_map" in s:
-        w = s["weight_map"]
-        lines += [
-            "",
-            "## Weight map",
-            "",
-            f"The winner of each of the {w['triples']:,} weight triples on the simplex at step {w['step']:g} "
-            f"(`weight_map.csv`): {len(w['winners'])} distinct winners.",
-            "",
-            "| thumb | finger | share | c1 range | c2 range | c3 range | cases |",
-            "|---|---|---:|---|---|---|---|",
-        ]
-        for r in w["winners"][:15]:
-            rng = [f"{lo:.2f}–{hi:.2f}" for lo, hi in zip(r["weight_min"], r["weight_max"])]
-            lines.append(
-                f"| {format_lengths(tuple(r['thumb']))} | {format_lengths(tuple(r['finger']))} | "
-                f"{100 * r['share']:.1f}% | "
-                f"{rng[0]} | {rng[1]} | {rng[2]} | {', '.join(map(str, r['cases']))} |"
-            )
-        if len(w["winners"]) > 15:
-            lines.append(f"| … | {len(w['winners']) - 15} more in `weight_map.csv` | | | | | |")
-        miss = w["heavy_weight_misses"]
-        lines += [
-            "",
-            "A heavy weight does not guarantee its metric: of the triples whose weight on a term is at least 0.5, "
-            f"{miss['z1']} (z1), {miss['z2']} (z2) and {miss['z3']} (z3) pick a winner that does not attain that "
-            "term's best value among feasible pairs.",
-        ]
+    p = s["pareto"]
+    on = ", ".join(p["case_optima_on_front"]) or "none"
+    lines = [
+        "",
+        "## Pareto front",
+        "",
+        f"{p['pairs']} of the {p['of']} design-set pairs ({p['feasible']} feasible) are Pareto-optimal on "
+        f"(z1 up, z2 up, z3 down); they are listed in `pareto.csv`. Case optima on the front: {on}.",
+    ]
+    w = s["weight_map"]
+    lines += [
+        "",
+        "## Weight map",
+        "",
+        f"The winner of each of the {w['triples']:,} weight triples on the simplex at step {w['step']:g} "
+        f"(`weight_map.csv`): {len(w['winners'])} distinct winners.",
+        "",
+        "| thumb | finger | share | c1 range | c2 range | c3 range | cases |",
+        "|---|---|---:|---|---|---|---|",
+    ]
+    for r in w["winners"][:15]:
+        rng = [f"{lo:.2f}–{hi:.2f}" for lo, hi in zip(r["weight_min"], r["weight_max"])]
+        lines.append(
+            f"| {format_lengths(tuple(r['thumb']))} | {format_lengths(tuple(r['finger']))} | "
+            f"{100 * r['share']:.1f}% | "
+            f"{rng[0]} | {rng[1]} | {rng[2]} | {', '.join(map(str, r['cases']))} |"
+        )
+    if len(w["winners"]) > 15:
+        lines.append(f"| … | {len(w['winners']) - 15} more in `weight_map.csv` | | | | | |")
+    miss = w["heavy_weight_misses"]
+    lines += [
+        "",
+        "A heavy weight does not guarantee its metric: of the triples whose weight on a term is at least 0.5, "
+        f"{miss['z1']} (z1), {miss['z2']} (z2) and {miss['z3']} (z3) pick a winner that does not attain that "
+        "term's best value among feasible pairs.",
+    ]
     return lines
 
 

@@ -54,36 +54,34 @@ def summary(result: StudyResult) -> dict[str, Any]:
             "ties": opt.ties,
             "urdf": f"urdf/case_{c.name}.urdf",
         }
-    if result.pareto is not None:
-        out["pareto"] = {
-            "pairs": int(result.pareto.sum()),
-            "of": int(dt.feasible.size),
-            "feasible": int(dt.feasible.sum()),
-            "objectives": "z1 maximised, z2 maximised, z3 minimised",
-            "case_optima_on_front": sorted(
-                {name for name, (i, j) in result.optimum_pairs.items() if result.pareto[i, j]},
-                key=lambda c: (not c.isdigit(), int(c) if c.isdigit() else 0, c),
-            ),
-        }
-    if result.weight_map is not None:
-        out["weight_map"] = {
-            "step": 0.01,
-            "triples": len(result.weight_map.weights),
-            "winners": [
-                {
-                    "thumb": list(r.thumb),
-                    "finger": list(r.finger),
-                    "triples": r.count,
-                    "share": r.share,
-                    "weight_min": list(r.weight_min),
-                    "weight_max": list(r.weight_max),
-                    "centroid": list(r.centroid),
-                    "cases": [case_id(c) for c in r.cases],
-                }
-                for r in result.weight_regions()
-            ],
-            "heavy_weight_misses": heavy_weight_counterexamples(result.weight_map, dt),
-        }
+    out["pareto"] = {
+        "pairs": int(result.pareto.sum()),
+        "of": int(dt.feasible.size),
+        "feasible": int(dt.feasible.sum()),
+        "objectives": "z1 maximised, z2 maximised, z3 minimised",
+        "case_optima_on_front": sorted(
+            {name for name, (i, j) in result.optimum_pairs.items() if result.pareto[i, j]},
+            key=lambda c: (not c.isdigit(), int(c) if c.isdigit() else 0, c),
+        ),
+    }
+    out["weight_map"] = {
+        "step": 0.01,
+        "triples": len(result.weight_map.weights),
+        "winners": [
+            {
+                "thumb": list(r.thumb),
+                "finger": list(r.finger),
+                "triples": r.count,
+                "share": r.share,
+                "weight_min": list(r.weight_min),
+                "weight_max": list(r.weight_max),
+                "centroid": list(r.centroid),
+                "cases": [case_id(c) for c in r.cases],
+            }
+            for r in result.weight_regions()
+        ],
+        "heavy_weight_misses": heavy_weight_counterexamples(result.weight_map, dt),
+    }
     if result.resolution is not None:
         out["resolution"] = result.resolution.as_dict(cfg.resolution.tolerance)
     return out

@@ -137,7 +137,6 @@ def write_pairs_csv(result: StudyResult, fh: IO[str]) -> None:
 
 def pareto_csv(result: StudyResult) -> str:
     """The Pareto-optimal design-set pairs (z1 up, z2 up, z3 down), with the cases they are optimal for."""
-    assert result.pareto is not None
     t = result.design_pairs
     optimal: dict[tuple[int, int], list[str]] = {}
     for name, pair in result.optimum_pairs.items():
