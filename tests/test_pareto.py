@@ -137,7 +137,6 @@ def test_weight_map_matches_search_on_random_tables(seed, levels):
         _check_against_search(table, norm, sample, tol)
         _check_against_search(table, norm, PAPER, tol)
     full = weight_map(table, norm, grid)
-    assert full.refined <= len(grid)
     assert np.array_equal(full.weights, grid)
     assert not full.winner_thumb.flags.writeable
 
@@ -233,8 +232,6 @@ def test_reduced_weight_map_matches_search(reduced):
         opt = result.optima[c.name]
         assert (opt.thumb_index, opt.finger_index) == (cases.winner_thumb[r], cases.winner_finger[r])
     _check_against_search(table, norm, PAPER, tol)
-    # vectorised: (almost) no triple needed the exact per-triple recomputation
-    assert wm.refined <= len(wm.weights) // 100
 
 
 def test_reduced_regions_and_pareto(reduced):

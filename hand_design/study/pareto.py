@@ -1,13 +1,9 @@
 """Pareto front of the pair terms and the map of winners over the whole weight simplex.
 
 The objective of :mod:`hand_design.study.tables` is a weighted sum, so each weight
-triple ``(c1, c2, c3)`` picks one pair. :func:`weight_map` evaluates every triple of a
-simplex grid at once: ``F = T @ W.T`` with ``T`` the ``(n_feasible, 3)`` matrix of
-normalised terms ``[z1/z_m, z2/z_w, -z3/z_s]``. Its winners are exactly those of
-:func:`~hand_design.study.tables.search` on :func:`~hand_design.study.tables.objective`:
-a triple whose tie decision lies within floating-point rounding of the tolerance
-boundary is settled by recomputing its objective with the same arithmetic as
-``objective`` (vectorised over those triples), and :attr:`WeightMap.refined` counts them.
+triple ``(c1, c2, c3)`` picks one pair. :func:`weight_map` runs the study's own
+objective and search for every triple of a simplex grid, so its winners are exactly
+the optima those weights would get as a case (ties broken the same way).
 """
 
 from __future__ import annotations
@@ -17,11 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import GridTooLargeError, InvalidParameterError, NoFeasiblePairError
-from .tables import Normalisation, PairTable
+from ..exceptions import GridTooLargeError, InvalidParameterError
+from .tables import Normalisation, PairTable, objective, search
 
 _MAX_WEIGHTS = 10_000_000
-_EPS = float(np.finfo(np.float64).eps)
 
 
 def pareto_front(table: PairTable, block: int = 512) -> np.ndarray:
@@ -128,7 +123,6 @@ class WeightMap:
         winner_finger: ``(W,)`` finger column of each triple's winner.
         thumb: Thumb designs of the table (rows).
         finger: Finger designs of the table (columns).
-        refined: Triples settled by exact recomputation (ties at rounding level).
 
     """
 
@@ -137,7 +131,6 @@ class WeightMap:
     winner_finger: np.ndarray
     thumb: tuple[tuple[float, ...], ...]
     finger: tuple[tuple[float, ...], ...]
-    refined: int = 0
 
     def winner_for(self, weights: Sequence[float]) -> tuple[int, int]:
         """``(thumb_index, finger_index)`` of the grid triple nearest to ``weights``."""
@@ -177,26 +170,17 @@ class WeightMap:
         return sorted(out, key=lambda r: (-r.count, r.thumb_index, r.finger_index))
 
 
-def _first_tied(f: np.ndarray, tie_tolerance: float) -> np.ndarray:
-    """Per column, the first row within the tolerance of the column's best (as ``search``)."""
-    f = np.where(np.isnan(f), -np.inf, f)
-    best = f.max(axis=0)
-    if not np.isfinite(best).all():
-        raise NoFeasiblePairError("no feasible design pair has a finite objective")
-    return np.argmax(f >= best - tie_tolerance * np.maximum(1.0, np.abs(best)), axis=0)
-
-
-def weight_map(
-    table: PairTable, norm: Normalisation, weights: np.ndarray, tie_tolerance: float = 1e-12, chunk: int = 1 << 22
-) -> WeightMap:
+def weight_map(table: PairTable, norm: Normalisation, weights: np.ndarray, tie_tolerance: float = 1e-12) -> WeightMap:
     """The winner of every weight triple over the feasible pairs of ``table``.
+
+    Each triple is scored by :func:`~hand_design.study.tables.objective` and decided by
+    :func:`~hand_design.study.tables.search`, so every winner is exactly that case's optimum.
 
     Args:
         table: The pair terms (usually the design set's).
         norm: ``z_m``, ``z_w``, ``z_s``.
         weights: ``(W, 3)`` weight triples, e.g. :func:`simplex_weights`.
         tie_tolerance: As :func:`~hand_design.study.tables.search`.
-        chunk: Objective values computed at once (memory ``8 * chunk`` bytes).
 
     Raises:
         InvalidParameterError: ``weights`` is not a finite ``(W, 3)`` array.
@@ -206,46 +190,14 @@ def weight_map(
     w = np.array(weights, dtype=np.float64)
     if w.ndim != 2 or w.shape[1] != 3 or not np.isfinite(w).all():
         raise InvalidParameterError(f"weights must be a finite (W, 3) array, not shape {w.shape}")
-    idx = np.flatnonzero(table.feasible.ravel())
-    if idx.size == 0:
-        raise NoFeasiblePairError(f"none of the {table.feasible.size} design pairs is feasible")
-    z = np.stack([table.z1.ravel()[idx], table.z2.ravel()[idx], table.z3.ravel()[idx]], axis=1)
-    scale = np.array([norm.z_m, norm.z_w, norm.z_s], dtype=np.float64)
-    sign = np.array([1.0, 1.0, -1.0])
-    for k, name in enumerate(("z_m", "z_w", "z_s")):
-        if scale[k] == 0 and (w[:, k] != 0).any():
-            raise NoFeasiblePairError(f"normalisation value {name} is 0: its term cannot be weighted")
-    safe = np.where(scale == 0, 1.0, scale)
-    terms = np.where(scale == 0, 0.0, sign * z / safe)  # (n, 3), built once
-    finite = bool(np.isfinite(terms).all())
-    t_max = np.abs(terms).max(axis=0) if finite else np.zeros(3)
-    winners = np.empty(len(w), dtype=np.intp)
-    refined = 0
-    step = max(1, chunk // len(idx))
-    for s in range(0, len(w), step):
-        wc = w[s : s + step]
-        f = terms @ wc.T  # (n, wc)
-        best = f.max(axis=0)
-        thr = best - tie_tolerance * np.maximum(1.0, np.abs(best))
-        # Rounding of F and of objective() differ by far less than m: decide robustly or refine.
-        m = 64 * _EPS * (1 + tie_tolerance) * (np.abs(wc) @ t_max)
-        lo = np.argmax(f >= thr - m, axis=0)
-        above = f >= thr + m
-        ok = above.any(axis=0) & (lo == np.argmax(above, axis=0)) & finite
-        winners[s : s + step] = lo
-        bad = np.flatnonzero(~ok)
-        if bad.size:
-            c = wc[bad]
-            exact = np.zeros((len(idx), bad.size))
-            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-                for k in range(3):  # the arithmetic of tables.objective, zero weights dropped
-                    exact += np.where(c[:, k] == 0, 0.0, (sign[k] * c[:, k]) * z[:, k : k + 1] / safe[k])
-            winners[s + bad] = _first_tied(exact, tie_tolerance)
-            refined += bad.size
-    thumb_i, finger_j = np.divmod(idx[winners], table.z1.shape[1])
+    thumb_i = np.empty(len(w), dtype=np.intp)
+    finger_j = np.empty(len(w), dtype=np.intp)
+    for r, (c1, c2, c3) in enumerate(w.tolist()):
+        opt = search(table, objective(table, norm, (c1, c2, c3)), tie_tolerance)
+        thumb_i[r], finger_j[r] = opt.thumb_index, opt.finger_index
     for a in (w, thumb_i, finger_j):
         a.setflags(write=False)
-    return WeightMap(w, thumb_i, finger_j, table.thumb, table.finger, refined)
+    return WeightMap(w, thumb_i, finger_j, table.thumb, table.finger)
 
 
 def heavy_weight_counterexamples(wm: WeightMap, table: PairTable) -> dict[str, int]:
