@@ -190,7 +190,9 @@ class FingerLayout:
     """Base offsets ``a1`` of the four fingers (SPEC section 1, interpretation).
 
     The offset moves a finger's base along the hand frame's z axis. The default
-    puts the fingers one spacing (HW / 3 = 0.18) apart, index nearest the thumb.
+    puts the fingers one spacing (0.18) apart, index nearest the thumb, so the
+    index-to-little width is the paper's HW = 3 x 0.18 = 0.54. The layout is the
+    only description of the hand's width: nothing else depends on it.
     """
 
     index: float = 0.00
@@ -227,7 +229,6 @@ class HandParameters:
             index, middle, ring and little.
         thumb_length: Required sum of the thumb lengths, l_t.
         finger_length: Required sum of the finger lengths, l_f.
-        hand_width: Index-to-little width, HW.
         thumb_a0: Thumb base offset a0'.
         thumb_a1: Thumb second offset a1'.
         finger_d: Palm length d (HL = d + l_f).
@@ -244,7 +245,6 @@ class HandParameters:
     finger: tuple[float, ...] = (0.15, 0.15, 0.15)
     thumb_length: float = 0.51
     finger_length: float = 0.45
-    hand_width: float = 0.54
     thumb_a0: float = 0.10
     thumb_a1: float = 0.10
     finger_d: float = 0.55
@@ -257,7 +257,7 @@ class HandParameters:
 
     def __post_init__(self) -> None:
         tol = _check_real("length_tolerance", self.length_tolerance, positive=True)
-        for name in ("thumb_length", "finger_length", "hand_width", "thumb_a0", "thumb_a1", "finger_d"):
+        for name in ("thumb_length", "finger_length", "thumb_a0", "thumb_a1", "finger_d"):
             _check_real(name, getattr(self, name), positive=True)
         thumb = parse_lengths("thumb", self.thumb)
         finger = parse_lengths("finger", self.finger)

@@ -64,6 +64,7 @@ def test_partial_file_keeps_other_defaults():
         ("[sampling]\nvoxl_size = 0.05\n", UnknownConfigKeyError, "sampling.voxl_size"),
         ("[smpling]\nvoxel_size = 0.05\n", UnknownConfigKeyError, "smpling"),
         ("[hand.layout]\nthumb = 0.1\n", UnknownConfigKeyError, "hand.layout.thumb"),
+        ("[hand]\nhand_width = 0.6\n", UnknownConfigKeyError, "hand.hand_width"),  # the layout is the width
         ('[sampling]\nvoxel_size = "big"\n', ConfigTypeError, "sampling.voxel_size"),
         ("[sampling]\nfirst_joint_invariance = 1\n", ConfigTypeError, "sampling.first_joint_invariance"),
         ("[cases]\n1 = [0.3, 0.3]\n", ConfigTypeError, "cases.1"),

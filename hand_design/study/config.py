@@ -170,7 +170,6 @@ class StudyConfig:
             "hand": {
                 "thumb_length": h.thumb_length,
                 "finger_length": h.finger_length,
-                "hand_width": h.hand_width,
                 "thumb_a0": h.thumb_a0,
                 "thumb_a1": h.thumb_a1,
                 "finger_d": h.finger_d,
@@ -268,7 +267,6 @@ class StudyConfig:
                 finger=get("hand", "reference_finger", "floats3"),
                 thumb_length=get("hand", "thumb_length", "pos"),
                 finger_length=get("hand", "finger_length", "pos"),
-                hand_width=get("hand", "hand_width", "pos"),
                 thumb_a0=get("hand", "thumb_a0", "pos"),
                 thumb_a1=get("hand", "thumb_a1", "pos"),
                 finger_d=get("hand", "finger_d", "pos"),
