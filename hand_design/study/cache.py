@@ -21,10 +21,11 @@ import os
 import struct
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from .._io import atomic_write_bytes
+from .._io import atomic_write_bytes, atomic_write_text
 from ..metrics import ChainMetrics
 from ..voxels import VoxelSet
 
@@ -34,8 +35,13 @@ MAGIC = b"HDCACHE1\n"
 FORMAT = 1
 
 
-def content_key(payload: dict) -> str:
-    """sha256 of a JSON payload with sorted keys (floats as repr)."""
+def content_key(payload: object) -> str:
+    """The content key of a JSON-ready value: the hex sha256 of its JSON text with sorted keys.
+
+    Floats are written as their repr, so equal keys mean equal inputs. This is the
+    one hashing helper of the study: cache keys, checksums of small entries, the
+    figures' manifest.
+    """
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
@@ -158,15 +164,14 @@ class DesignCache:
         assert self.directory is not None
         return self.directory / "small" / f"{key}.json"
 
-    def load_json(self, key: str):  # type: ignore[no-untyped-def]
+    def load_json(self, key: str) -> Any:
         """A small JSON entry, or None when missing or corrupt (then reported)."""
         if self.directory is None:
             return None
         path = self._json_path(key)
         try:
             doc = json.loads(path.read_text(encoding="utf-8"))
-            body = json.dumps(doc["value"], sort_keys=True)
-            if doc["key"] != key or doc["sha256"] != hashlib.sha256(body.encode()).hexdigest():
+            if doc["key"] != key or doc["sha256"] != content_key(doc["value"]):
                 raise ValueError("checksum mismatch")
             return doc["value"]
         except FileNotFoundError:
@@ -180,10 +185,7 @@ class DesignCache:
         """Write a small JSON entry atomically."""
         if self.directory is None:
             return
-        from .._io import atomic_write_text
-
-        body = json.dumps(value, sort_keys=True)
         path = self._json_path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
-        doc = {"key": key, "sha256": hashlib.sha256(body.encode()).hexdigest(), "value": value}
+        doc = {"key": key, "sha256": content_key(value), "value": value}
         atomic_write_text(path, json.dumps(doc, sort_keys=True))

@@ -83,6 +83,11 @@ def simplex_weights(step: float = 0.01) -> np.ndarray:
     return k / n
 
 
+def _triple(a: np.ndarray) -> tuple[float, float, float]:
+    c1, c2, c3 = a.tolist()
+    return (c1, c2, c3)
+
+
 @dataclass(frozen=True)
 class Region:
     """The weights won by one pair.
@@ -161,9 +166,9 @@ class WeightMap:
                     finger=self.finger[j],
                     count=count,
                     share=count / len(self.weights),
-                    weight_min=tuple(w.min(axis=0).tolist()),  # type: ignore[arg-type]
-                    weight_max=tuple(w.max(axis=0).tolist()),  # type: ignore[arg-type]
-                    centroid=tuple(w.mean(axis=0).tolist()),  # type: ignore[arg-type]
+                    weight_min=_triple(w.min(axis=0)),
+                    weight_max=_triple(w.max(axis=0)),
+                    centroid=_triple(w.mean(axis=0)),
                     cases=names,
                 )
             )

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from .. import __version__
 from ..metrics import workspace_voxels
 from ..model import HandModel
-from ..params import HandParameters, to_degrees
+from ..params import to_degrees
 from ..urdf import cached_urdf
 from .cache import DesignCache, content_key
 from .config import StudyConfig
@@ -123,9 +123,7 @@ def resolution_study(
     """Run the resolution study of ``config.resolution`` (cached per chain and step)."""
     res = config.resolution
     cache = cache or DesignCache(None)
-    params = HandParameters(
-        **{**config.hand.__dict__, "thumb": res.thumb, "finger": res.finger}  # type: ignore[arg-type]
-    )
+    params = config.hand.with_lengths(thumb=res.thumb, finger=res.finger)
     urdf = cached_urdf(params, cache.urdf_dir)
     hand = HandModel.from_parameters(params, urdf=urdf)
     eps = config.metrics.eps

@@ -9,7 +9,9 @@ as it arrives, so an interrupted sweep resumes where it stopped.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import logging
+import multiprocessing as mp
 import os
 import sys
 import time
@@ -17,12 +19,15 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from tqdm import tqdm
+
 from .. import __version__
+from .._io import atomic_write_text
 from ..exceptions import ExecutorError, InvalidParameterError, UnknownChoiceError
 from ..metrics import ChainMetrics, MetricSettings, evaluate_chain
 from ..model import HandModel
 from ..params import FINGER_NAMES, HandParameters
-from ..urdf import cached_urdf
+from ..urdf import cached_urdf, urdf_arguments_digest
 from .cache import DesignCache, content_key
 
 log = logging.getLogger("hand_design.study")
@@ -123,8 +128,6 @@ class Progress:
         self.desc, self.total, self.quiet = desc, total, quiet
         self._bar = None
         if not quiet and sys.stderr.isatty():
-            from tqdm import tqdm
-
             self._bar = tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr)
         self._t0 = time.perf_counter()
 
@@ -242,9 +245,6 @@ _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _store_urdf(job: DesignJob, urdf: str, urdf_dir: str) -> None:
-    from .._io import atomic_write_text
-    from ..urdf import urdf_arguments_digest
-
     thumb = job.kind == "thumb"
     path = Path(urdf_dir) / f"{urdf_arguments_digest(job.params(), thumb=thumb, fingers=not thumb)}.urdf"
     if not path.exists():
@@ -252,7 +252,14 @@ def _store_urdf(job: DesignJob, urdf: str, urdf_dir: str) -> None:
         atomic_write_text(path, urdf)
 
 
-def _calibrate(jobs, todo, urdf_dir, done, executor, workers) -> list[int]:  # type: ignore[no-untyped-def]
+def _calibrate(
+    jobs: Sequence[DesignJob],
+    todo: Sequence[int],
+    urdf_dir: str | None,
+    done: Callable[..., None],
+    executor: str,
+    workers: int | None,
+) -> list[int]:
     """Evaluate one design of each kind serially, log the estimated time of the rest; return the rest."""
     seconds: dict[str, float] = {}
     rest = list(todo)
@@ -278,17 +285,21 @@ def _calibrate(jobs, todo, urdf_dir, done, executor, workers) -> list[int]:  # t
     return rest
 
 
-def _run_dask(  # type: ignore[no-untyped-def]
-    jobs, todo, workers, scheduler, processes, timeout, done
+def _run_dask(
+    jobs: Sequence[DesignJob],
+    todo: Sequence[int],
+    workers: int | None,
+    scheduler: str | None,
+    processes: bool,
+    timeout: float,
+    done: Callable[..., None],
 ) -> None:
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError as exc:  # pragma: no cover - dask is a dependency
         raise ExecutorError("the dask executor needs dask.distributed: pip install 'dask[distributed]'") from exc
-    import logging as _logging
-
     for name in ("distributed", "distributed.nanny", "distributed.scheduler", "distributed.worker"):
-        _logging.getLogger(name).setLevel(_logging.ERROR)
+        logging.getLogger(name).setLevel(logging.ERROR)
     cluster = None
     try:
         if scheduler is None:
@@ -332,9 +343,6 @@ def _run_pool(
     workers: int | None,
     done: Callable[..., None],
 ) -> None:
-    import concurrent.futures as cf
-    import multiprocessing as mp
-
     ctx = mp.get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
     n = workers or os.cpu_count() or 1
     # One BLAS thread per worker: the workers already use every core.

@@ -25,6 +25,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from ..exceptions import NoFeasiblePairError
 from ..metrics import ChainMetrics
@@ -52,7 +53,7 @@ class ChainTable:
     ) -> ChainTable:
         """Collect ``metrics`` (one per design)."""
 
-        def arr(values, dtype=np.float64):  # type: ignore[no-untyped-def]
+        def arr(values: Sequence[float], dtype: npt.DTypeLike = np.float64) -> np.ndarray:
             a = np.array(values, dtype=dtype)
             a.setflags(write=False)
             return a

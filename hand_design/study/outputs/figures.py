@@ -6,19 +6,24 @@ Written by ``hand-design reproduce`` into ``OUTPUT/figures/`` and linked from
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ... import __version__
 from ..._io import atomic_open, atomic_write_text
-from ...params import FINGER_NAMES
+from ...params import FINGER_NAMES, to_degrees
+from ..cache import content_key
 from ..run import StudyResult
 from .summary import summary
 from .tables import designs_csv
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 CHAIN_COLORS = {
     "thumb": "#e61a1a",
@@ -30,7 +35,7 @@ CHAIN_COLORS = {
 CASE_MARKERS = "o^sDvP*Xh"
 
 
-def _plt():  # type: ignore[no-untyped-def]
+def _plt() -> ModuleType:
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -39,7 +44,7 @@ def _plt():  # type: ignore[no-untyped-def]
     return plt
 
 
-def _save(fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
+def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_open(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=110)
@@ -318,14 +323,14 @@ def resolution_plot(result: StudyResult, path: Path) -> Path:
             rows = sorted(
                 (r for r in res.rows if r.chain == chain and r.voxel_size == size), key=lambda r: r.joint_step
             )
-            x = [math.degrees(r.joint_step) for r in rows]
+            x = [to_degrees(r.joint_step) for r in rows]
             y = [r.volume for r in rows]
             color = cmap(k / max(1, len(sizes) - 1))
             ax.plot(x, y, marker="o", color=color, label=f"voxel {size:g}")
             ch = res.choice(chain, size)
             if ch.converged:
                 ax.plot(
-                    [math.degrees(ch.joint_step)],
+                    [to_degrees(ch.joint_step)],
                     [res.volume(chain, size, ch.joint_step)],
                     "o",
                     ms=14,
@@ -343,11 +348,7 @@ def resolution_plot(result: StudyResult, path: Path) -> Path:
 
 
 def _digest(result: StudyResult) -> str:
-
-    h = hashlib.sha256(__version__.encode())
-    h.update(json.dumps(summary(result), sort_keys=True).encode())
-    h.update(designs_csv(result).encode())
-    return h.hexdigest()
+    return content_key({"package": __version__, "summary": summary(result), "designs": designs_csv(result)})
 
 
 def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
