@@ -1,30 +1,32 @@
 """Study configuration: the paper's defaults, loadable from and writable to TOML.
 
 Angles are degrees in TOML (keys end in ``_deg``) and radians in the dataclasses.
+The TOML document is described by one declarative schema, :data:`SCHEMA`: one
+:class:`~hand_design.study.schema.Table` per TOML table, each key with its type,
+its check, and the attribute it sets; a key's default is that attribute of the
+default configuration. Reading (:meth:`StudyConfig.from_dict`) and writing
+(:meth:`StudyConfig.to_dict`) both follow the schema, and every error names the
+key (``sampling.voxel_size``) by its own class (see :mod:`hand_design.study.schema`).
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import operator
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ..design_sets import DesignSpace
-from ..exceptions import (
-    ConfigFileError,
-    ConfigTypeError,
-    ConfigValueError,
-    HandDesignError,
-    InvalidWeightsError,
-    UnknownCaseError,
-    UnknownConfigKeyError,
-)
-from ..metrics import MetricSettings
-from ..params import FINGER_NAMES, DesignRule, FingerLayout, HandParameters, JointRange, to_degrees
+from ..exceptions import ConfigFileError, ConfigValueError, InvalidWeightsError, UnknownCaseError
+from ..grid import sample_count
+from ..metrics import MetricSettings, check_engine
+from ..params import FINGER_JOINT_LABELS, FINGER_NAMES, THUMB_JOINT_LABELS, DesignRule, HandParameters, JointRange
+from . import schema
+from .schema import Key, Numbers, Pair, Table, Triple, about, dump_toml, non_negative, positive
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -164,49 +166,19 @@ class StudyConfig:
 
     # ------------------------------------------------------------------ TOML
     def to_dict(self) -> dict[str, Any]:
-        """The TOML document as nested dicts (degrees for angles)."""
-        h, m, r = self.hand, self.metrics, self.resolution
-        return {
-            "hand": {
-                "thumb_length": h.thumb_length,
-                "finger_length": h.finger_length,
-                "thumb_a0": h.thumb_a0,
-                "thumb_a1": h.thumb_a1,
-                "finger_d": h.finger_d,
-                "reference_thumb": list(h.thumb),
-                "reference_finger": list(h.finger),
-                "layout": h.layout.offsets(),
-                "joint_ranges_deg": {
-                    "thumb": [[to_degrees(x.lower), to_degrees(x.upper)] for x in h.thumb_ranges],
-                    "finger": [[to_degrees(x.lower), to_degrees(x.upper)] for x in h.finger_ranges],
-                },
-                "flexion": {"thumb": list(h.thumb_flexion), "finger": list(h.finger_flexion)},
-            },
-            "designs": {
-                "length_step": self.length_step,
-                "minimum": self.minimum,
-                "design_ordered": self.design_ordered,
-                "normalisation_ordered": self.normalisation_ordered,
-            },
-            "sampling": {
-                "thumb_step_deg": to_degrees(m.thumb_step),
-                "finger_step_deg": to_degrees(m.finger_step),
-                "voxel_size": m.voxel_size,
-                "voxel_eps": m.eps,
-                "sensitivity_hold_deg": to_degrees(m.sensitivity_hold),
-                "first_joint_invariance": m.first_joint_invariance,
-                "engine": m.engine,
-            },
-            "search": {"tie_tolerance": self.tie_tolerance},
-            "cases": {c.name: list(c.weights) for c in self.cases},
-            "resolution": {
-                "voxel_sizes": list(r.voxel_sizes),
-                "joint_steps_deg": [to_degrees(s) for s in r.joint_steps],
-                "tolerance": r.tolerance,
-                "thumb": list(r.thumb),
-                "finger": list(r.finger),
-            },
-        }
+        """The TOML document as nested dicts (degrees for angles), in :data:`SCHEMA` order."""
+        doc: dict[str, Any] = {}
+        for name, table in SCHEMA.items():
+            node = doc
+            for part in name.split("."):
+                node = node.setdefault(part, {})
+            if table.entries is not None:  # [cases]
+                node.update({c.name: list(c.weights) for c in self.cases})
+                continue
+            owner = operator.attrgetter(table.owner)(self) if table.owner else self
+            for key, spec in table.keys.items():
+                node[key] = spec.dump(getattr(owner, spec.attr))
+        return doc
 
     def to_toml(self) -> str:
         """The configuration as TOML text."""
@@ -214,7 +186,7 @@ class StudyConfig:
             "# hand_design study configuration (defaults: the paper's study).\n"
             "# Lengths are fractions of the hand length; angles are degrees.\n"
         )
-        return header + _dump_toml(self.to_dict())
+        return header + dump_toml(self.to_dict())
 
     @classmethod
     def from_toml(cls, text: str, *, source: str = "<string>") -> StudyConfig:
@@ -236,240 +208,158 @@ class StudyConfig:
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> StudyConfig:
-        """Build from nested dicts (missing keys take the defaults)."""
+        """Build from nested dicts as :meth:`to_dict` gives them; missing keys take the defaults.
+
+        Raises:
+            UnknownConfigKeyError: A key or table is not in :data:`SCHEMA`.
+            ConfigTypeError: A value has the wrong type.
+            ConfigValueError: A value fails its check, or the values do not fit
+                together (named by their table: ``hand``, ``designs``, ...).
+
+        """
         base = cls()
-        default = base.to_dict()
-        _check_keys("", doc, default)
-        hand_doc = _table(doc, "hand")
-        _check_keys("hand", hand_doc, default["hand"])
-        for sub in ("layout", "joint_ranges_deg", "flexion"):
-            _check_keys(f"hand.{sub}", _table(hand_doc, sub, "hand."), default["hand"][sub])
-        for sec in ("designs", "sampling", "search", "resolution"):
-            _check_keys(sec, _table(doc, sec), default[sec])
+        sets = schema.read(SCHEMA, doc)
+        cases = base.cases
+        if "cases" in doc:
+            cases = tuple(_weight_case(name, w) for name, w in sets["cases"].items())
+        with about("hand.layout"):
+            layout = replace(base.hand.layout, **sets["hand.layout"])
+        with about("hand"):
+            hand = replace(base.hand, layout=layout, **sets["hand"])
+        with about("sampling"):
+            metrics = replace(base.metrics, **sets["metrics"])
+        with about("resolution"):
+            resolution = replace(base.resolution, **sets["resolution"])
+        with about("designs"):
+            config = replace(base, hand=hand, metrics=metrics, resolution=resolution, cases=cases, **sets[""])
+        config._check_steps()
+        config._check_design_sets()
+        return config
 
-        def get(sec: str, key: str, kind: str) -> Any:
-            table = doc.get(sec, {}) if "." not in sec else _dig(doc, sec)
-            value = table.get(key, _dig(default, sec)[key])
-            return _convert(f"{sec}.{key}", value, kind)
-
-        try:
-            ranges = _dig(doc, "hand.joint_ranges_deg")
-            layout_doc = _dig(doc, "hand.layout")
-            flex_doc = _dig(doc, "hand.flexion")
-            layout = FingerLayout(
-                **{
-                    f: get("hand.layout", f, "float") if f in layout_doc else getattr(FingerLayout(), f)
-                    for f in FINGER_NAMES
-                }
-            )
-            hand = HandParameters(
-                thumb=get("hand", "reference_thumb", "floats3"),
-                finger=get("hand", "reference_finger", "floats3"),
-                thumb_length=get("hand", "thumb_length", "pos"),
-                finger_length=get("hand", "finger_length", "pos"),
-                thumb_a0=get("hand", "thumb_a0", "pos"),
-                thumb_a1=get("hand", "thumb_a1", "pos"),
-                finger_d=get("hand", "finger_d", "pos"),
-                layout=layout,
-                thumb_ranges=_ranges("hand.joint_ranges_deg.thumb", ranges.get("thumb"), base.hand.thumb_ranges, 5),
-                finger_ranges=_ranges("hand.joint_ranges_deg.finger", ranges.get("finger"), base.hand.finger_ranges, 4),
-                thumb_flexion=_bools("hand.flexion.thumb", flex_doc.get("thumb"), base.hand.thumb_flexion),
-                finger_flexion=_bools("hand.flexion.finger", flex_doc.get("finger"), base.hand.finger_flexion),
-            )
-        except (ConfigValueError, ConfigTypeError, UnknownConfigKeyError):
-            raise
-        except HandDesignError as exc:
-            raise ConfigValueError("hand", str(exc)) from exc
-        from ..grid import sample_count
-        from ..metrics import check_engine
-
-        _build("sampling.engine", lambda: check_engine(get("sampling", "engine", "str")))
-        for key, step_key, chain_ranges in (
-            ("thumb", "thumb_step_deg", hand.thumb_ranges),
-            ("finger", "finger_step_deg", hand.finger_ranges),
+    def _check_steps(self) -> None:
+        """Each chain's joint step divides each of its joint ranges."""
+        h, m = self.hand, self.metrics
+        for chain, key, step, ranges in (
+            ("thumb", "thumb_step_deg", m.thumb_step, h.thumb_ranges),
+            ("finger", "finger_step_deg", m.finger_step, h.finger_ranges),
         ):
-            step = math.radians(get("sampling", step_key, "pos"))
-            for i, rng in enumerate(chain_ranges):
-                _build(
-                    f"sampling.{step_key}",
-                    lambda r=rng, i=i, st=step, k=key: sample_count(r.lower, r.upper, st, joint=f"{k} joint {i + 1}"),
-                )
-        metrics = _build(
-            "sampling",
-            lambda: MetricSettings(
-                thumb_step=math.radians(get("sampling", "thumb_step_deg", "pos")),
-                finger_step=math.radians(get("sampling", "finger_step_deg", "pos")),
-                voxel_size=get("sampling", "voxel_size", "pos"),
-                eps=get("sampling", "voxel_eps", "nonneg"),
-                sensitivity_hold=math.radians(get("sampling", "sensitivity_hold_deg", "float")),
-                first_joint_invariance=get("sampling", "first_joint_invariance", "bool"),
-                engine=get("sampling", "engine", "str"),
-            ),
-        )
-        cases_doc = doc.get("cases", default["cases"])
-        if not isinstance(cases_doc, Mapping):
-            raise ConfigTypeError("cases", cases_doc, "a table of name = [c1, c2, c3]")
-        cases = []
-        for name, w in cases_doc.items():
-            ws = _convert(f"cases.{name}", w, "floats3")
-            cases.append(_build(f"cases.{name}", lambda n=name, ws=ws: WeightCase(str(n), *ws)))
-        res = _build(
-            "resolution",
-            lambda: ResolutionConfig(
-                voxel_sizes=tuple(get("resolution", "voxel_sizes", "poslist")),
-                joint_steps=tuple(math.radians(s) for s in get("resolution", "joint_steps_deg", "poslist")),
-                tolerance=get("resolution", "tolerance", "nonneg"),
-                thumb=get("resolution", "thumb", "floats3"),
-                finger=get("resolution", "finger", "floats3"),
-            ),
-        )
-        length_step = get("designs", "length_step", "pos")
-        minimum = get("designs", "minimum", "pos")
-        config = _build(
-            "designs",
-            lambda: cls(
-                hand=hand,
-                length_step=length_step,
-                minimum=minimum,
-                design_ordered=get("designs", "design_ordered", "bool"),
-                normalisation_ordered=get("designs", "normalisation_ordered", "bool"),
-                metrics=metrics,
-                cases=tuple(cases),
-                tie_tolerance=get("search", "tie_tolerance", "nonneg"),
-                resolution=res,
-            ),
-        )
-        design = _build("designs", config.design_space)
-        norm = _build("designs", config.normalisation_space)
-        for label, space in (("design", design), ("normalisation", norm)):
+            with about(f"sampling.{key}"):
+                for i, r in enumerate(ranges):
+                    sample_count(r.lower, r.upper, step, joint=f"{chain} joint {i + 1}")
+
+    def _check_design_sets(self) -> None:
+        """Both design sets can be enumerated and are not empty."""
+        for label in ("design", "normalisation"):
+            with about("designs"):
+                space = self.design_space() if label == "design" else self.normalisation_space()
             if not space.thumb or not space.finger:
                 raise ConfigValueError(
                     "designs.minimum",
                     f"the {label} set is empty ({len(space.thumb)} thumb, {len(space.finger)} finger designs) "
-                    f"with minimum {config.minimum!r}",
+                    f"with minimum {self.minimum!r}",
                 )
-        return config
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, str):
-        import json
-
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {v!r} as TOML")  # pragma: no cover
+# ---------------------------------------------------------------------- the schema
 
 
-def _dump_toml(doc: Mapping[str, Any], prefix: str = "") -> str:
-    """Write nested dicts of scalars and lists as TOML (tables after their scalars)."""
-    lines = []
-    scalars = {k: v for k, v in doc.items() if not isinstance(v, Mapping)}
-    tables = {k: v for k, v in doc.items() if isinstance(v, Mapping)}
-    if prefix and scalars:
-        lines.append(f"\n[{prefix}]")
-    for k, v in scalars.items():
-        lines.append(f"{k} = {_toml_value(v)}")
-    text = "\n".join(lines) + ("\n" if lines else "")
-    for k, v in tables.items():
-        text += _dump_toml(v, f"{prefix}.{k}" if prefix else k)
-    return text
+def _ranges_of(chain: str, labels: tuple[str, ...]) -> Callable[[Any], None]:
+    """Check: each ``[lower, upper]`` pair (degrees) of the joints ``labels`` has lower <= upper."""
+
+    def check(value: Any) -> None:
+        for label, (lo, hi) in zip(labels, value):
+            JointRange(lo, hi).check(f"{chain} {label} (degrees)")
+
+    return check
 
 
-def _dig(doc: Mapping[str, Any], dotted: str) -> Mapping[str, Any]:
-    node: Any = doc
-    for part in dotted.split("."):
-        node = node.get(part, {}) if isinstance(node, Mapping) else {}
-    return node if isinstance(node, Mapping) else {}
+def _joint_ranges(pairs: tuple[Pair, ...]) -> tuple[JointRange, ...]:
+    return tuple(JointRange(lo, hi) for lo, hi in pairs)
 
 
-def _table(doc: Mapping[str, Any], key: str, prefix: str = "") -> Mapping[str, Any]:
-    value = doc.get(key, {})
-    if not isinstance(value, Mapping):
-        raise ConfigTypeError(prefix + key, value, "a table")
-    return value
+def _range_pairs(ranges: tuple[JointRange, ...]) -> tuple[Pair, ...]:
+    return tuple((r.lower, r.upper) for r in ranges)
 
 
-def _check_keys(prefix: str, doc: Mapping[str, Any], default: Mapping[str, Any]) -> None:
-    if prefix == "cases":
-        return
-    for key in doc:
-        if key not in default:
-            name = f"{prefix}.{key}" if prefix else key
-            raise UnknownConfigKeyError(name, list(default))
+ThumbRanges = tuple[Pair, Pair, Pair, Pair, Pair]
+FingerRanges = tuple[Pair, Pair, Pair, Pair]
+
+#: The TOML document, table by table, in the order :meth:`StudyConfig.to_toml` writes them.
+#: Owners: ``hand`` (HandParameters), ``hand.layout`` (FingerLayout), ``metrics``
+#: (MetricSettings), ``resolution`` (ResolutionConfig), ``""`` (StudyConfig), ``cases``.
+SCHEMA: dict[str, Table] = {
+    "hand": Table(
+        "hand",
+        {
+            "thumb_length": Key("thumb_length", float, positive),
+            "finger_length": Key("finger_length", float, positive),
+            "thumb_a0": Key("thumb_a0", float, positive),
+            "thumb_a1": Key("thumb_a1", float, positive),
+            "finger_d": Key("finger_d", float, positive),
+            "reference_thumb": Key("thumb", Triple),
+            "reference_finger": Key("finger", Triple),
+        },
+    ),
+    "hand.layout": Table("hand.layout", {f: Key(f, float) for f in FINGER_NAMES}),
+    "hand.joint_ranges_deg": Table(
+        "hand",
+        {
+            "thumb": Key(
+                "thumb_ranges", ThumbRanges, _ranges_of("thumb", THUMB_JOINT_LABELS), True, _joint_ranges, _range_pairs
+            ),
+            "finger": Key(
+                "finger_ranges",
+                FingerRanges,
+                _ranges_of("finger", FINGER_JOINT_LABELS),
+                True,
+                _joint_ranges,
+                _range_pairs,
+            ),
+        },
+    ),
+    "hand.flexion": Table(
+        "hand",
+        {
+            "thumb": Key("thumb_flexion", tuple[bool, bool, bool, bool, bool]),
+            "finger": Key("finger_flexion", tuple[bool, bool, bool, bool]),
+        },
+    ),
+    "designs": Table(
+        "",
+        {
+            "length_step": Key("length_step", float, positive),
+            "minimum": Key("minimum", float, positive),
+            "design_ordered": Key("design_ordered", bool),
+            "normalisation_ordered": Key("normalisation_ordered", bool),
+        },
+    ),
+    "sampling": Table(
+        "metrics",
+        {
+            "thumb_step_deg": Key("thumb_step", float, positive, degrees=True),
+            "finger_step_deg": Key("finger_step", float, positive, degrees=True),
+            "voxel_size": Key("voxel_size", float, positive),
+            "voxel_eps": Key("eps", float, non_negative),
+            "sensitivity_hold_deg": Key("sensitivity_hold", float, degrees=True),
+            "first_joint_invariance": Key("first_joint_invariance", bool),
+            "engine": Key("engine", str, check_engine),
+        },
+    ),
+    "search": Table("", {"tie_tolerance": Key("tie_tolerance", float, non_negative)}),
+    "cases": Table("cases", entries=Key("weights", Triple)),
+    "resolution": Table(
+        "resolution",
+        {
+            "voxel_sizes": Key("voxel_sizes", Numbers, positive),
+            "joint_steps_deg": Key("joint_steps", Numbers, positive, degrees=True),
+            "tolerance": Key("tolerance", float, non_negative),
+            "thumb": Key("thumb", Triple),
+            "finger": Key("finger", Triple),
+        },
+    ),
+}
 
 
-def _convert(key: str, value: Any, kind: str) -> Any:
-    def num(v: Any) -> bool:
-        return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ConfigTypeError(key, value, "true or false")
-        return value
-    if kind == "str":
-        if not isinstance(value, str):
-            raise ConfigTypeError(key, value, "a string")
-        return value
-    if kind in ("float", "pos", "nonneg"):
-        if not num(value):
-            raise ConfigTypeError(key, value, "a number")
-        v = float(value)
-        if not math.isfinite(v):
-            raise ConfigValueError(key, f"{value!r} must be finite")
-        if kind == "pos" and v <= 0:
-            raise ConfigValueError(key, f"{value!r} must be > 0")
-        if kind == "nonneg" and v < 0:
-            raise ConfigValueError(key, f"{value!r} must be >= 0")
-        return v
-    if kind == "floats3":
-        if not isinstance(value, list) or len(value) != 3 or not all(num(v) for v in value):
-            raise ConfigTypeError(key, value, "a list of three numbers")
-        return tuple(float(v) for v in value)
-    if kind == "poslist":
-        if not isinstance(value, list) or not value or not all(num(v) for v in value):
-            raise ConfigTypeError(key, value, "a non-empty list of numbers")
-        out = [float(v) for v in value]
-        if not all(math.isfinite(v) and v > 0 for v in out):
-            raise ConfigValueError(key, f"{value!r}: every entry must be a finite number > 0")
-        return out
-    raise AssertionError(kind)  # pragma: no cover
-
-
-def _ranges(key: str, value: Any, default: tuple[JointRange, ...], n: int) -> tuple[JointRange, ...]:
-    if value is None:
-        return default
-    if (
-        not isinstance(value, list)
-        or len(value) != n
-        or not all(isinstance(r, list) and len(r) == 2 and all(isinstance(x, (int, float)) for x in r) for r in value)
-    ):
-        raise ConfigTypeError(key, value, f"a list of {n} [lower, upper] pairs in degrees")
-    out = []
-    for i, (lo, hi) in enumerate(value):
-        try:
-            out.append(JointRange.from_degrees(float(lo), float(hi), joint=f"{key}[{i}]"))
-        except HandDesignError as exc:
-            raise ConfigValueError(f"{key}[{i}]", str(exc)) from exc
-    return tuple(out)
-
-
-def _bools(key: str, value: Any, default: tuple[bool, ...]) -> tuple[bool, ...]:
-    if value is None:
-        return default
-    if not isinstance(value, list) or len(value) != len(default) or not all(isinstance(b, bool) for b in value):
-        raise ConfigTypeError(key, value, f"a list of {len(default)} booleans")
-    return tuple(value)
-
-
-def _build(key: str, make):  # type: ignore[no-untyped-def]
-    try:
-        return make()
-    except (ConfigTypeError, ConfigValueError, UnknownConfigKeyError):
-        raise
-    except HandDesignError as exc:
-        raise ConfigValueError(key, str(exc)) from exc
+def _weight_case(name: str, weights: Triple) -> WeightCase:
+    with about(f"cases.{name}"):
+        return WeightCase(str(name), *weights)

@@ -1,0 +1,239 @@
+"""A small declarative TOML schema: tables of typed, checked keys that set dataclass attributes.
+
+:mod:`hand_design.study.config` describes the study's TOML document with it. A
+:class:`Key` names the attribute it sets, its type (``float``, ``bool``, ``str``
+or a ``tuple[...]`` of them for an array), an optional check and its unit; its
+default is the attribute of a default object. Errors name the key by their
+class: :class:`~hand_design.exceptions.UnknownConfigKeyError`,
+:class:`~hand_design.exceptions.ConfigTypeError` or
+:class:`~hand_design.exceptions.ConfigValueError`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from typing import Any, get_args
+
+from ..exceptions import (
+    ConfigError,
+    ConfigTypeError,
+    ConfigValueError,
+    HandDesignError,
+    InvalidParameterError,
+    UnknownConfigKeyError,
+)
+from ..params import to_degrees
+
+#: Array types of :class:`Key` (``tuple[float, ...]`` is any non-empty length).
+Triple = tuple[float, float, float]
+Numbers = tuple[float, ...]
+Pair = tuple[float, float]
+
+
+def positive(value: Any) -> None:
+    """Check: every number of ``value`` is > 0."""
+    if not all(x > 0 for x in _floats(value)):
+        raise InvalidParameterError(f"{_show(value)} must be > 0")
+
+
+def non_negative(value: Any) -> None:
+    """Check: every number of ``value`` is >= 0."""
+    if not all(x >= 0 for x in _floats(value)):
+        raise InvalidParameterError(f"{_show(value)} must be >= 0")
+
+
+@contextlib.contextmanager
+def about(key: str) -> Iterator[None]:
+    """Re-raise a library error from the block as a ConfigValueError naming ``key``."""
+    try:
+        yield
+    except ConfigError:
+        raise
+    except HandDesignError as exc:
+        raise ConfigValueError(key, str(exc)) from exc
+
+
+@dataclass(frozen=True)
+class Key:
+    """One TOML key: the attribute it sets, its type, its check, its unit.
+
+    Attributes:
+        attr: Attribute of the table's owner (e.g. ``MetricSettings.voxel_size``).
+        type: ``float`` (any TOML number), ``bool``, ``str``, or ``tuple[...]`` of
+            these for an array.
+        check: Raises :class:`~hand_design.exceptions.HandDesignError` when the
+            value (in TOML units) is impossible; that becomes a ConfigValueError.
+        degrees: The TOML value is in degrees, the attribute in radians.
+        make: Builds the attribute from the checked value (in radians), if not the value itself.
+        unmake: The inverse of ``make``, for writing.
+
+    """
+
+    attr: str
+    type: Any
+    check: Callable[[Any], object] | None = None
+    degrees: bool = False
+    make: Callable[[Any], Any] | None = None
+    unmake: Callable[[Any], Any] | None = None
+
+    def read(self, key: str, value: Any) -> Any:
+        """The attribute value of TOML ``value``, or an error naming ``key``."""
+        out = _as_type(value, self.type)
+        if out is _WRONG:
+            raise ConfigTypeError(key, value, describe(self.type))
+        if not all(math.isfinite(x) for x in _floats(out)):
+            raise ConfigValueError(key, f"{value!r} must be finite")
+        if self.check is not None:
+            with about(key):
+                self.check(out)
+        if self.degrees:
+            out = _map_floats(math.radians, out)
+        return out if self.make is None else self.make(out)
+
+    def dump(self, value: Any) -> Any:
+        """The TOML value of attribute ``value`` (lists for tuples, degrees for angles)."""
+        return _dump(value if self.unmake is None else self.unmake(value), self.degrees)
+
+
+@dataclass(frozen=True)
+class Table:
+    """One TOML table: the object its keys set, and its keys.
+
+    Attributes:
+        owner: Name of the object the keys set (for the configuration, a path in it).
+        keys: ``{TOML key: Key}``.
+        entries: For a table of named entries (any key): the Key of every entry.
+
+    """
+
+    owner: str
+    keys: Mapping[str, Key] = field(default_factory=dict)
+    entries: Key | None = None
+
+
+def read(schema: Mapping[str, Table], doc: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Check ``doc`` against ``schema``: ``{owner: {attribute (or entry name): value}}``.
+
+    Args:
+        schema: ``{dotted table name: Table}``; a table ``a.b`` is a sub-table of ``a``.
+        doc: The parsed TOML document.
+
+    Raises:
+        UnknownConfigKeyError, ConfigTypeError, ConfigValueError: Naming the key.
+
+    """
+    out: dict[str, dict[str, Any]] = {t.owner: {} for t in schema.values()}
+    for name, key, value in _leaves(schema, doc, ""):
+        table = schema[name]
+        if table.entries is not None:
+            out[table.owner][key] = table.entries.read(f"{name}.{key}", value)
+        else:
+            spec = table.keys[key]
+            out[table.owner][spec.attr] = spec.read(f"{name}.{key}", value)
+    return out
+
+
+def _leaves(schema: Mapping[str, Table], doc: Mapping[str, Any], name: str) -> Iterator[tuple[str, str, Any]]:
+    table = schema.get(name)
+    keys = {} if table is None else table.keys
+    children = [t.rpartition(".")[2] for t in schema if t.rpartition(".")[0] == name]
+    for key, value in doc.items():
+        dotted = f"{name}.{key}" if name else key
+        if dotted in schema:
+            if not isinstance(value, Mapping):
+                raise ConfigTypeError(dotted, value, "a table")
+            yield from _leaves(schema, value, dotted)
+        elif key in keys or (table is not None and table.entries is not None):
+            yield name, key, value
+        else:
+            raise UnknownConfigKeyError(dotted, [*keys, *children])
+
+
+def describe(tp: Any, plural: bool = False) -> str:
+    """A Key type in words: ``a number``, ``a list of 3 numbers``, ``a non-empty list of numbers``."""
+    words = {
+        float: ("a number", "numbers"),
+        bool: ("true or false", "booleans"),
+        str: ("a string", "strings"),
+        Pair: ("a [lower, upper] pair", "[lower, upper] pairs"),
+    }
+    if tp in words:
+        return words[tp][plural]
+    args = get_args(tp)
+    if args[-1] is Ellipsis:
+        return ("non-empty lists of " if plural else "a non-empty list of ") + describe(args[0], True)
+    return ("lists of " if plural else "a list of ") + f"{len(args)} {describe(args[0], True)}"
+
+
+_WRONG = object()
+
+
+def _as_type(value: Any, tp: Any) -> Any:
+    """``value`` as ``tp`` (arrays as tuples, integers as floats), or ``_WRONG``."""
+    if tp is bool or tp is str:
+        return value if isinstance(value, tp) else _WRONG
+    if tp is float:
+        return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else _WRONG
+    args = get_args(tp)
+    if not isinstance(value, list) or not value:
+        return _WRONG
+    items = args[:1] * len(value) if args[-1] is Ellipsis else args
+    if len(items) != len(value):
+        return _WRONG
+    out = tuple(_as_type(v, t) for v, t in zip(value, items))
+    return _WRONG if any(o is _WRONG for o in out) else out
+
+
+def _floats(value: Any) -> Iterator[float]:
+    if isinstance(value, tuple):
+        for v in value:
+            yield from _floats(v)
+    elif isinstance(value, float):
+        yield value
+
+
+def _map_floats(f: Callable[[float], float], value: Any) -> Any:
+    if isinstance(value, tuple):
+        return tuple(_map_floats(f, v) for v in value)
+    return f(value) if isinstance(value, float) else value
+
+
+def _dump(value: Any, degrees: bool) -> Any:
+    if isinstance(value, tuple):
+        return [_dump(v, degrees) for v in value]
+    return to_degrees(value) if degrees else value
+
+
+def _show(value: Any) -> str:
+    return repr(list(value)) if isinstance(value, tuple) else repr(value)
+
+
+def dump_toml(doc: Mapping[str, Any], prefix: str = "") -> str:
+    """Write nested dicts of scalars and lists as TOML (tables after their scalars)."""
+    lines = []
+    scalars = {k: v for k, v in doc.items() if not isinstance(v, Mapping)}
+    tables = {k: v for k, v in doc.items() if isinstance(v, Mapping)}
+    if prefix and scalars:
+        lines.append(f"\n[{prefix}]")
+    for k, v in scalars.items():
+        lines.append(f"{k} = {_toml_value(v)}")
+    text = "\n".join(lines) + ("\n" if lines else "")
+    for k, v in tables.items():
+        text += dump_toml(v, f"{prefix}.{k}" if prefix else k)
+    return text
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")  # pragma: no cover
