@@ -1,4 +1,4 @@
-"""Enumeration of the design set and the normalisation set (SPEC section 2).
+"""Enumeration of the design set and the normalisation set (docs/method.md, "Design sets").
 
 Designs are enumerated in integer multiples of the length step (hundredths by
 default), never by adding floats, so every length is the float nearest to
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from .exceptions import InvalidDesignRuleError
 from .params import DesignRule
 
-#: Paper rules (SPEC section 2).
+#: Paper rules (docs/method.md, "Design sets").
 THUMB_DESIGN_RULE = DesignRule(total=0.51, minimum=0.10, ordered=True)
 FINGER_DESIGN_RULE = DesignRule(total=0.45, minimum=0.10, ordered=True)
 THUMB_NORMALISATION_RULE = DesignRule(total=0.51, minimum=0.10, ordered=False)

@@ -1,4 +1,4 @@
-"""Joint grids (SPEC section 3): each joint sampled q_k = q_min + k * step, both ends included.
+"""Joint grids (docs/method.md, "Sampling"): each joint sampled q_k = q_min + k * step, both ends included.
 
 Steps and ranges are radians here; the CLI and configuration layer convert degrees.
 """

@@ -1,4 +1,4 @@
-"""Metrics of one chain and terms of a (thumb, finger) design pair (SPEC sections 4-5).
+"""Metrics of one chain and terms of a (thumb, finger) design pair (docs/method.md, "Metrics", "Terms").
 
 Per chain, over its joint grid:
 
@@ -287,7 +287,7 @@ def evaluate_fingers(
 
 @dataclass(frozen=True)
 class PairTerms:
-    """Objective terms of a (thumb, finger) design pair (SPEC section 5).
+    """Objective terms of a (thumb, finger) design pair (docs/method.md, "Terms of a design pair").
 
     Attributes:
         z1: ``0.5 W_thumb + 0.5 W_index``.

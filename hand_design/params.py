@@ -29,7 +29,7 @@ from .exceptions import (
 FINGER_NAMES: tuple[str, ...] = ("index", "middle", "ring", "little")
 #: Names of every chain of the hand, thumb first.
 CHAIN_NAMES: tuple[str, ...] = ("thumb", *FINGER_NAMES)
-#: Joint labels of each chain (SPEC section 1): thumb q1..q5, fingers q2..q5.
+#: Joint labels of each chain (docs/method.md, "The hand"): thumb q1..q5, fingers q2..q5.
 THUMB_JOINT_LABELS: tuple[str, ...] = ("q1", "q2", "q3", "q4", "q5")
 FINGER_JOINT_LABELS: tuple[str, ...] = ("q2", "q3", "q4", "q5")
 #: Names of the three design lengths of each chain kind, proximal to distal.
@@ -81,7 +81,7 @@ def _deg(lo: float, hi: float) -> JointRange:
     return JointRange(math.radians(lo), math.radians(hi))
 
 
-#: Thumb joint ranges q1..q5 (SPEC section 1).
+#: Thumb joint ranges q1..q5 (docs/method.md, "Joint ranges").
 THUMB_RANGES: tuple[JointRange, ...] = (
     _deg(-30, 90),  # q1 opposition/reposition
     _deg(-90, 30),  # q2 flexion/extension (CMC)
@@ -89,7 +89,7 @@ THUMB_RANGES: tuple[JointRange, ...] = (
     _deg(-90, 0),  # q4 flexion/extension (MCP)
     _deg(-90, 0),  # q5 flexion/extension (IP)
 )
-#: Finger joint ranges q2..q5 (SPEC section 1).
+#: Finger joint ranges q2..q5 (docs/method.md, "Joint ranges").
 FINGER_RANGES: tuple[JointRange, ...] = (
     _deg(-30, 30),  # q2 adduction/abduction
     _deg(-90, 30),  # q3 flexion/extension (MCP)
@@ -115,8 +115,10 @@ def parse_lengths(name: str, values: Sequence[object], count: int = 3) -> tuple[
         The lengths as a tuple of floats.
 
     Raises:
-        LengthCountError, NonNumericLengthError, NonFiniteLengthError,
-        NonPositiveLengthError.
+        LengthCountError: ``values`` is not a sequence of ``count`` items.
+        NonNumericLengthError: An item is not a number (or a string of one).
+        NonFiniteLengthError: An item is infinite or NaN.
+        NonPositiveLengthError: An item is zero or negative.
 
     """
     if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
@@ -152,7 +154,7 @@ def check_sum(name: str, lengths: Sequence[float], total: float, tol: float = LE
 
 @dataclass(frozen=True)
 class DesignRule:
-    """Membership rule of a design set for one chain kind (SPEC section 2).
+    """Membership rule of a design set for one chain kind (docs/method.md, "Design sets").
 
     Attributes:
         total: Required sum of the three lengths.
@@ -171,8 +173,10 @@ class DesignRule:
         """Validate ``values`` against the rule and return them as floats.
 
         Raises:
-            Any :func:`parse_lengths` error, LengthSumError, LengthMinimumError,
-            LengthOrderError.
+            HandDesignError: Any error of :func:`parse_lengths`.
+            LengthSumError: The lengths do not add up to ``total``.
+            LengthMinimumError: A length is below ``minimum``.
+            LengthOrderError: ``ordered`` and the lengths increase somewhere.
 
         """
         lengths = parse_lengths(name, values)
@@ -187,7 +191,7 @@ class DesignRule:
 
 @dataclass(frozen=True)
 class FingerLayout:
-    """Base offsets ``a1`` of the four fingers (SPEC section 1, interpretation).
+    """Base offsets ``a1`` of the four fingers (an interpretation: docs/method.md, "Finger layout").
 
     The offset moves a finger's base along the hand frame's z axis. The default
     puts the fingers one spacing (0.18) apart, index nearest the thumb, so the

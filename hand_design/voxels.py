@@ -1,4 +1,4 @@
-"""Voxel sets of workspaces (SPEC section 4).
+"""Voxel sets of workspaces (docs/method.md, "Metrics of one chain").
 
 A point ``p`` falls in voxel ``floor(p / voxel_size + eps)`` (per axis, grid
 anchored at the root frame's origin). ``eps`` (default 1e-9, an interpretation)
@@ -20,7 +20,7 @@ import numpy as np
 
 from .exceptions import GridTooLargeError, InvalidVoxelSizeError
 
-#: Default face tolerance (interpretation, SPEC section 4).
+#: Default face tolerance (an interpretation: docs/method.md, "Metrics of one chain").
 VOXEL_EPS = 1e-9
 #: Bits per axis in a voxel key.
 KEY_BITS = 21

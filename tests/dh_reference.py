@@ -1,4 +1,4 @@
-"""Independent modified-DH forward kinematics, written from SPEC section 1 only.
+"""Independent modified-DH forward kinematics, written from the DH tables of docs/method.md only.
 
 Nothing here imports hand_design: the tests compare the package against it.
 """

@@ -1,4 +1,4 @@
-"""Design sets of SPEC section 2, enumerated in integer hundredths."""
+"""Design sets (docs/method.md, "Design sets"), enumerated in integer hundredths."""
 
 from __future__ import annotations
 

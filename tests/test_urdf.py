@@ -1,4 +1,4 @@
-"""URDF generation: reconstruction of SPEC's modified-DH hand, validation, structure."""
+"""URDF generation: reconstruction of the modified-DH hand of docs/method.md, validation, structure."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def _spec_ranges_deg():
 
 @pytest.mark.parametrize("chain", ["thumb", *FINGER_NAMES])
 def test_tip_pose_matches_independent_dh_product(hand, chain):
-    """Pinocchio's fingertip pose equals the DH product of SPEC's table to 1e-12."""
+    """Pinocchio's fingertip pose equals the DH product of the method's tables to 1e-12."""
     params, hm = hand
     model, data = hm.model, hm.model.createData()
     c = hm.chain(chain)
@@ -106,7 +106,7 @@ def test_urdf_validates_in_yourdfpy_and_matches_pinocchio():
 
 
 def test_joint_limits_and_structure():
-    """5 thumb + 4 x 4 finger revolute joints, named tips, SPEC's limits."""
+    """5 thumb + 4 x 4 finger revolute joints, named tips, the method's joint ranges."""
     hm = HandModel.from_parameters()
     model = hm.model
     revolute = [j for j in model.joints[1:] if j.shortname().startswith("JointModelR")]

@@ -63,7 +63,7 @@ class WeightCase:
         return (float(self.c1), float(self.c2), float(self.c3))
 
 
-#: The seven weight cases of the paper (SPEC section 6); case 1 sums to 0.99, as given.
+#: The seven weight cases of the paper (docs/method.md, "Weight cases"); case 1 sums to 0.99, as given.
 PAPER_CASES: tuple[WeightCase, ...] = (
     WeightCase("1", 0.33, 0.33, 0.33),
     WeightCase("2", 0.8, 0.1, 0.1),
@@ -77,7 +77,7 @@ PAPER_CASES: tuple[WeightCase, ...] = (
 
 @dataclass(frozen=True)
 class ResolutionConfig:
-    """The resolution and voxel study (SPEC section 7).
+    """The resolution and voxel study (docs/method.md, "Resolution study").
 
     Attributes:
         voxel_sizes: Voxel edges to tabulate.

@@ -1,4 +1,4 @@
-"""The resolution and voxel study (SPEC section 7).
+"""The resolution and voxel study (docs/method.md, "Resolution study").
 
 For each voxel size and joint step, the workspace volume of the thumb and the
 index finger at the reference design. For each chain and voxel size, the

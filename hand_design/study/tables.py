@@ -1,4 +1,4 @@
-"""Pair terms over design sets, normalisation, objective and search (SPEC sections 5-6).
+"""Pair terms over design sets, normalisation, objective and search (docs/method.md, "Terms" to "Search").
 
 Symbols, defined once here:
 
