@@ -2,10 +2,7 @@
 
 import tempfile
 
-from hand_design.study.cache import DesignCache
-from hand_design.study.config import StudyConfig
-from hand_design.study.outputs import write_outputs
-from hand_design.study.run import run_study
+from hand_design.study import DesignCache, StudyConfig, run_study, write_outputs
 
 SETTINGS = """
 [designs]
