@@ -7,9 +7,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..figures import _plt, _save
 from ..grid import JointGrid
 from ..kinematics import ChainKinematics
+from .outputs.figures import _plt, _save
 
 if TYPE_CHECKING:
     from .compare import HandResult

@@ -1,4 +1,4 @@
-"""The resolution and voxel study (SPEC section 7).
+"""The resolution and voxel study (docs/method.md, "Resolution study").
 
 For each voxel size and joint step, the workspace volume of the thumb and the
 index finger at the reference design. For each chain and voxel size, the
@@ -15,9 +15,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .. import __version__
-from ..metrics import MetricSettings, workspace_voxels
+from ..metrics import workspace_voxels
 from ..model import HandModel
-from ..params import HandParameters, to_degrees
+from ..params import to_degrees
 from ..urdf import cached_urdf
 from .cache import DesignCache, content_key
 from .config import StudyConfig
@@ -123,9 +123,7 @@ def resolution_study(
     """Run the resolution study of ``config.resolution`` (cached per chain and step)."""
     res = config.resolution
     cache = cache or DesignCache(None)
-    params = HandParameters(
-        **{**config.hand.__dict__, "thumb": res.thumb, "finger": res.finger}  # type: ignore[arg-type]
-    )
+    params = config.hand.with_lengths(thumb=res.thumb, finger=res.finger)
     urdf = cached_urdf(params, cache.urdf_dir)
     hand = HandModel.from_parameters(params, urdf=urdf)
     eps = config.metrics.eps
@@ -159,14 +157,3 @@ def resolution_study(
             step, ok, change = choose_steps(vols, res.tolerance)
             choices.append(ResolutionChoice(chain, size, step, ok, change))
     return ResolutionStudy(tuple(rows), tuple(choices))
-
-
-def default_settings_match(study: ResolutionStudy, settings: MetricSettings) -> dict[str, bool]:
-    """Whether the chosen steps at the study's voxel size equal the configured steps."""
-    out = {}
-    for chain, step in (("thumb", settings.thumb_step), ("index", settings.finger_step)):
-        try:
-            out[chain] = math.isclose(study.choice(chain, settings.voxel_size).joint_step, step, rel_tol=1e-12)
-        except KeyError:
-            out[chain] = False
-    return out

@@ -6,13 +6,24 @@ Written by ``hand-design reproduce`` into ``OUTPUT/figures/`` and linked from
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .params import FINGER_NAMES
-from .study.run import StudyResult
+from ... import __version__
+from ..._io import atomic_open, atomic_write_text
+from ...params import FINGER_NAMES, to_degrees
+from ..cache import content_key
+from ..run import StudyResult
+from .summary import summary
+from .tables import designs_csv
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 CHAIN_COLORS = {
     "thumb": "#e61a1a",
@@ -24,7 +35,7 @@ CHAIN_COLORS = {
 CASE_MARKERS = "o^sDvP*Xh"
 
 
-def _plt():  # type: ignore[no-untyped-def]
+def _plt() -> ModuleType:
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -33,9 +44,7 @@ def _plt():  # type: ignore[no-untyped-def]
     return plt
 
 
-def _save(fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
-    from ._io import atomic_open
-
+def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_open(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=110)
@@ -219,7 +228,6 @@ def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1
 def pareto_projections(result: StudyResult, path: Path) -> Path:
     """Pairwise projections of the feasible design-set pairs, the Pareto front and the cases' optima."""
     plt = _plt()
-    assert result.pareto is not None
     t = result.design_pairs
     ok = t.feasible
     front = result.pareto
@@ -254,9 +262,7 @@ def ternary_weight_map(result: StudyResult, path: Path) -> Path:
     from matplotlib.colors import ListedColormap
 
     wm = result.weight_map
-    assert wm is not None
-    cases = {c: (o.thumb_index, o.finger_index) for c, o in result.optima.items()}
-    regions = wm.regions(cases)
+    regions = result.weight_regions()
     code = {(r.thumb_index, r.finger_index): k for k, r in enumerate(regions)}
     labels = np.array([code[(int(i), int(j))] for i, j in zip(wm.winner_thumb, wm.winner_finger)])
     w = wm.weights
@@ -317,14 +323,14 @@ def resolution_plot(result: StudyResult, path: Path) -> Path:
             rows = sorted(
                 (r for r in res.rows if r.chain == chain and r.voxel_size == size), key=lambda r: r.joint_step
             )
-            x = [math.degrees(r.joint_step) for r in rows]
+            x = [to_degrees(r.joint_step) for r in rows]
             y = [r.volume for r in rows]
             color = cmap(k / max(1, len(sizes) - 1))
             ax.plot(x, y, marker="o", color=color, label=f"voxel {size:g}")
             ch = res.choice(chain, size)
             if ch.converged:
                 ax.plot(
-                    [math.degrees(ch.joint_step)],
+                    [to_degrees(ch.joint_step)],
                     [res.volume(chain, size, ch.joint_step)],
                     "o",
                     ms=14,
@@ -342,16 +348,7 @@ def resolution_plot(result: StudyResult, path: Path) -> Path:
 
 
 def _digest(result: StudyResult) -> str:
-    import hashlib
-    import json
-
-    from . import __version__
-    from .study.report import designs_csv, summary
-
-    h = hashlib.sha256(__version__.encode())
-    h.update(json.dumps(summary(result), sort_keys=True).encode())
-    h.update(designs_csv(result).encode())
-    return h.hexdigest()
+    return content_key({"package": __version__, "summary": summary(result), "designs": designs_csv(result)})
 
 
 def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
@@ -361,10 +358,6 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
     figures of the same results (``manifest.json``, a sha256 of the summary and the
     per-design table), they are not drawn again.
     """
-    import json
-
-    from ._io import atomic_write_text
-
     d = Path(directory)
     digest = _digest(result)
     manifest = d / "manifest.json"
@@ -379,11 +372,9 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
         "Objective of every case": case_objectives(result, d / "objectives.png"),
         "Phalanx ratios of each group": group_ratios(result, d / "ratios.png"),
         "Workspace and overlap of the case-1 and case-2 optima": optimum_clouds(result, d / "clouds.png"),
+        "Pareto front": pareto_projections(result, d / "pareto.png"),
+        "Weight map": ternary_weight_map(result, d / "weight_map.png"),
     }
-    if result.pareto is not None:
-        out["Pareto front"] = pareto_projections(result, d / "pareto.png")
-    if result.weight_map is not None:
-        out["Weight map"] = ternary_weight_map(result, d / "weight_map.png")
     if result.resolution is not None:
         out["Resolution study"] = resolution_plot(result, d / "resolution.png")
     figures = {title: f"{d.name}/{p.name}" for title, p in out.items()}
