@@ -168,3 +168,24 @@ def test_example_hands_compare_end_to_end(tmp_path):
     assert ranks[("ability", "Right_thumb_anchor")] == 2
     assert ranks[("dex3", "right_hand_thumb_2_link")] == 3
     assert all(m.volume > 0 for r in results for m in r.metrics.chains.values())
+
+
+def test_tips_auto_lists_the_leaf_frames(capsys):
+    """--tips auto prints the body frames no link hangs from, that some joint moves."""
+    assert cli.main(["evaluate-model", str(FIXTURE), "--tips", "auto"]) == 0
+    assert capsys.readouterr().out.split() == ["f1_tip", "f2_tip", "f3_tip"]
+
+
+def test_resolution_study_chooses_the_coarsest_converged_step(capsys):
+    """--resolution: per voxel size, the chosen step is the coarsest within 2% of the next finer (recomputed here)."""
+    import json
+
+    args = ["evaluate-model", str(FIXTURE), "--tip", "f1_tip", "--resolution", "--json"]
+    assert cli.main(args) == 0
+    doc = json.loads(capsys.readouterr().out)
+    for choice in doc["chosen"]:
+        vols = {r["joint_step_deg"]: r["volume"] for r in doc["rows"] if r["voxel_size"] == choice["voxel_size"]}
+        steps = sorted(vols, reverse=True)
+        ok = [c for c, f in itertools.pairwise(steps) if abs(vols[c] - vols[f]) <= 0.02 * vols[f]]
+        assert choice["joint_step_deg"] == (ok[0] if ok else steps[-1])
+        assert choice["converged"] == bool(ok)
