@@ -293,3 +293,23 @@ def test_mjcf_hand_is_drawn_and_framed(tmp_path):
         assert len(rec.vis.static_html()) > 10_000
     drawn = {p.rsplit("/", 1)[-1] for p in rec.paths if p.startswith("hand/visuals/")}
     assert drawn == {o.name for o in fvisual.geometryObjects}
+
+
+def test_evaluate_model_gives_the_same_numbers_for_mjcf_and_urdf(finger, tmp_path, capsys):
+    """evaluate-model on the MJCF finger and on its URDF twin: identical rank, W, s, voxels and volume."""
+    import json
+
+    from hand_design import cli
+
+    urdf = tmp_path / "finger.urdf"
+    urdf.write_text(FINGER_URDF)
+    out = []
+    for path in (finger, urdf):
+        args = ["evaluate-model", str(path), "--tip", "tip", "--step", "10", "--fit-step", "--voxel", "0.002", "--json"]
+        assert cli.main(args) == 0
+        out.append(json.loads(capsys.readouterr().out)["tips"]["tip"])
+    mj, ur = out
+    assert mj["joints"] == ur["joints"] and mj["rank"] == ur["rank"] == 3
+    assert mj["voxels"] == ur["voxels"] and mj["configurations"] == ur["configurations"]
+    for key in ("manipulability", "sensitivity", "volume"):
+        assert math.isclose(mj[key], ur[key], rel_tol=1e-12), key
