@@ -410,7 +410,6 @@ class ChainKinematics:
             yield out.reshape(b * n_in, m, 3)
 
 
-#: Name of the manipulability measure used at each rank, for a chain of ``m`` sampled joints.
 def measure_name(rank: int, dof: int) -> str:
     """The manipulability measure used for a chain of generic Jacobian rank ``rank`` and ``dof`` joints."""
     if rank >= 3:
@@ -464,7 +463,7 @@ def manipulability(cols: np.ndarray, rank: int | None = None) -> np.ndarray:
     return np.sqrt(total)
 
 
-def jacobian_rank(kin: ChainKinematics, *, samples: int = 2048, seed: int = 0, rtol: float = 1e-9) -> int:
+def jacobian_rank(kin: ChainKinematics, *, samples: int = 256, seed: int = 0, rtol: float = 1e-9) -> int:
     """Generic rank of the chain's 3 x m translational Jacobian: its largest numerical rank on a sample.
 
     The rank is counted at ``samples`` grid configurations drawn with ``seed``
