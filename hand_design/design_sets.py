@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .exceptions import InvalidDesignRuleError
+from .exceptions import InvalidParameterError
 from .params import DesignRule
 
 #: Paper rules (docs/method.md, "Design sets").
@@ -23,17 +23,17 @@ FINGER_NORMALISATION_RULE = DesignRule(total=0.45, minimum=0.10, ordered=False)
 def _units(value: float, per_unit: int, what: str) -> int:
     units = round(value * per_unit)
     if abs(units - value * per_unit) > 1e-6:
-        raise InvalidDesignRuleError(f"{what}={value!r} is not a multiple of the length step 1/{per_unit}")
+        raise InvalidParameterError(f"{what}={value!r} is not a multiple of the length step 1/{per_unit}")
     return units
 
 
 def units_per_length(step: float) -> int:
     """Return ``1 / step`` as an integer, or raise if ``step`` is not ``1/n``."""
     if not (isinstance(step, (int, float)) and math.isfinite(step) and 0 < step <= 1):
-        raise InvalidDesignRuleError(f"length step {step!r} must be a finite number in (0, 1]")
+        raise InvalidParameterError(f"length step {step!r} must be a finite number in (0, 1]")
     per = round(1.0 / step)
     if per < 1 or abs(per * step - 1.0) > 1e-9:
-        raise InvalidDesignRuleError(f"length step {step!r} must be 1/n for a whole n (e.g. 0.01, 0.005)")
+        raise InvalidParameterError(f"length step {step!r} must be 1/n for a whole n (e.g. 0.01, 0.005)")
     return per
 
 
@@ -44,14 +44,14 @@ def enumerate_designs(rule: DesignRule, count: int = 3) -> tuple[tuple[float, ..
     lengths, descending (longest first phalanx first).
 
     Raises:
-        InvalidDesignRuleError: The total or minimum is not on the step grid, or negative.
+        InvalidParameterError: The total or minimum is not on the step grid, or negative.
 
     """
     per = units_per_length(rule.step)
     if not (math.isfinite(rule.total) and rule.total > 0):
-        raise InvalidDesignRuleError(f"design total {rule.total!r} must be a positive number")
+        raise InvalidParameterError(f"design total {rule.total!r} must be a positive number")
     if not (math.isfinite(rule.minimum) and rule.minimum > 0):
-        raise InvalidDesignRuleError(f"design minimum {rule.minimum!r} must be a positive number")
+        raise InvalidParameterError(f"design minimum {rule.minimum!r} must be a positive number")
     total = _units(rule.total, per, "total")
     minimum = _units(rule.minimum, per, "minimum")
     out: list[tuple[int, ...]] = []

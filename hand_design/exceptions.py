@@ -1,7 +1,25 @@
 """Exceptions of hand_design.
 
-Every error the package raises on bad input derives from :class:`HandDesignError`,
-and each subclass names the offending value and what would be valid.
+Every error the package raises on bad input derives from :class:`HandDesignError`.
+A few classes, each for one kind of failure, carry the offending name and value
+as fields; the message says what would be valid in the library's own terms
+(parameter names such as ``fit_step=True``). ``fix`` names the parameters that
+would mend the input, so that the command line can add its flags
+(:data:`hand_design.cli.common.FLAG_HINTS`).
+
+::
+
+    HandDesignError
+    ├── InvalidParameterError (ValueError)  a value breaks a rule
+    │   ├── InvalidLengthError              phalanx lengths (count, number, sum, order, minimum)
+    │   ├── GridError                       joint steps, step division, voxel sizes
+    │   │   └── GridTooLargeError           a grid, bitmap or design set over its budget
+    │   └── ConfigError                     a TOML file or key (the key is named)
+    ├── UnknownNameError (KeyError)         a frame, chain, joint, case or choice that does not exist
+    ├── ModelError                          a URDF/MJCF/template that cannot be read, built or sampled
+    ├── OutputError (OSError)               an output that cannot be written
+    ├── ExecutorError                       a worker pool, cluster or viewer server that cannot run
+    └── NoFeasiblePairError                 no design pair has every overlap non-zero
 """
 
 from __future__ import annotations
@@ -9,336 +27,150 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 
 
-def _fmt(values: Iterable[object]) -> str:
-    return "(" + ", ".join(repr(v) for v in values) + ")"
-
-
 class HandDesignError(Exception):
-    """Base class of every error raised by hand_design."""
+    """Base class of every error raised by hand_design.
 
+    Attributes:
+        fix: Names of the parameters (``ranges``, ``fit_step``, ``hold``, ...) that would mend the input.
 
-# --- parameters -----------------------------------------------------------------
+    """
+
+    fix: tuple[str, ...] = ()
+
+    def __init__(self, message: str, *, fix: Sequence[str] = ()) -> None:
+        super().__init__(message)
+        self.fix = tuple(fix)
 
 
 class InvalidParameterError(HandDesignError, ValueError):
-    """A hand or study parameter has an invalid value."""
+    """A hand, chain or study parameter has an invalid value.
 
+    Attributes:
+        name: What the value is (a parameter, joint or case name), if one thing.
+        value: The offending value, if one.
 
-class LengthCountError(InvalidParameterError):
-    """A chain was given the wrong number of lengths."""
+    """
 
-    def __init__(self, name: str, values: Sequence[object], expected: int) -> None:
-        self.name, self.values, self.expected = name, tuple(values), expected
-        super().__init__(f"{name} lengths {_fmt(values)} have {len(values)} values; expected exactly {expected}")
-
-
-class NonNumericLengthError(InvalidParameterError):
-    """A length is not a number."""
-
-    def __init__(self, name: str, value: object) -> None:
+    def __init__(self, message: str, *, name: str | None = None, value: object = None, fix: Sequence[str] = ()) -> None:
+        super().__init__(message, fix=fix)
         self.name, self.value = name, value
-        super().__init__(f"{name} length {value!r} is not a number")
 
 
-class NonFiniteLengthError(InvalidParameterError):
-    """A length is NaN or infinite."""
+class InvalidLengthError(InvalidParameterError):
+    """Phalanx lengths break a rule.
 
-    def __init__(self, name: str, value: float) -> None:
-        self.name, self.value = name, value
-        super().__init__(f"{name} length {value!r} is not finite; lengths must be finite numbers")
+    Attributes:
+        name: The chain (``thumb``, ``finger``).
+        values: The lengths as given.
+        rule: ``"count"``, ``"number"``, ``"finite"``, ``"positive"``, ``"sum"``, ``"order"`` or ``"minimum"``.
 
+    """
 
-class NonPositiveLengthError(InvalidParameterError):
-    """A length is zero or negative."""
-
-    def __init__(self, name: str, value: float) -> None:
-        self.name, self.value = name, value
-        super().__init__(f"{name} length {value!r} must be > 0")
-
-
-class LengthSumError(InvalidParameterError):
-    """Phalanx lengths do not add up to the chain length."""
-
-    def __init__(self, name: str, values: Sequence[float], total: float, tol: float) -> None:
-        self.name, self.values, self.total, self.tol = name, tuple(values), total, tol
-        super().__init__(
-            f"{name} lengths {_fmt(values)} sum to {sum(values)!r}; they must sum to {total!r} (within {tol:g})"
-        )
+    def __init__(self, name: str, values: Sequence[object], rule: str, message: str) -> None:
+        super().__init__(message, name=name, value=tuple(values))
+        self.values, self.rule = tuple(values), rule
 
 
-class LengthOrderError(InvalidParameterError):
-    """Phalanx lengths are not non-increasing from proximal to distal."""
-
-    def __init__(self, name: str, values: Sequence[float]) -> None:
-        self.name, self.values = name, tuple(values)
-        super().__init__(
-            f"{name} lengths {_fmt(values)} are not ordered; the design set demands "
-            "proximal >= middle >= distal (first >= second >= third)"
-        )
+class GridError(InvalidParameterError):
+    """A joint grid or voxel grid cannot be built (bad step, step that does not divide a range, bad voxel size)."""
 
 
-class LengthMinimumError(InvalidParameterError):
-    """A phalanx length is below the design set's minimum."""
-
-    def __init__(self, name: str, value: float, minimum: float) -> None:
-        self.name, self.value, self.minimum = name, value, minimum
-        super().__init__(f"{name} length {value!r} is below the minimum {minimum!r}")
+class GridTooLargeError(GridError):
+    """A grid, bitmap or design set would exceed its budget; the message states its size and what to change."""
 
 
-class InvalidJointRangeError(InvalidParameterError):
-    """A joint range is empty, reversed or not finite."""
+class ConfigError(InvalidParameterError):
+    """A configuration file (TOML) cannot be read, or one of its keys is invalid.
 
-    def __init__(self, joint: str, lower: float, upper: float) -> None:
-        self.joint, self.lower, self.upper = joint, lower, upper
-        super().__init__(f"joint {joint} range [{lower!r}, {upper!r}] is invalid; need finite lower <= upper")
+    Attributes:
+        key: The dotted key (``sampling.voxel_size``), or None for the file as a whole.
 
+    """
 
-class InvalidDesignRuleError(InvalidParameterError):
-    """A design-set rule (total, minimum, step) is impossible."""
+    def __init__(self, key: str | None, message: str, *, value: object = None) -> None:
+        super().__init__(message if key is None else f"config key {key!r}: {message}", name=key, value=value)
+        self.key = key
 
+    @classmethod
+    def unknown_key(cls, key: str, valid: Iterable[str]) -> ConfigError:
+        """A key that the schema does not know, with the valid keys of its table."""
+        return cls(key, f"unknown key; valid keys here are {list(valid)}")
 
-class UnknownChoiceError(InvalidParameterError):
-    """A name is not one of the valid choices."""
-
-    def __init__(self, what: str, value: object, choices: Iterable[object]) -> None:
-        self.what, self.value, self.choices = what, value, tuple(choices)
-        super().__init__(f"{what} {value!r} is not one of {list(self.choices)}")
-
-
-# --- URDF and model -------------------------------------------------------------
-
-
-class URDFGenerationError(HandDesignError):
-    """Xacro failed to expand the hand template."""
+    @classmethod
+    def wrong_type(cls, key: str, value: object, expected: str) -> ConfigError:
+        """A value of the wrong type."""
+        return cls(key, f"{value!r} has type {type(value).__name__}; expected {expected}", value=value)
 
 
-class URDFValidationError(HandDesignError):
-    """A URDF does not validate or does not load."""
+class UnknownNameError(HandDesignError, KeyError, ValueError):
+    """A name that is not one of the valid ones: a frame, chain, joint, weight case, engine, ...
 
+    Attributes:
+        kind: What was looked up (``"frame"``, ``"sampled joint"``, ``"engine"``, ...).
+        name: The name given.
+        valid: The valid names.
 
-class FrameNotFoundError(HandDesignError, KeyError):
-    """A frame name is not in the model."""
+    """
 
-    def __init__(self, name: str, frames: Iterable[str]) -> None:
-        self.name, self.frames = name, tuple(frames)
-        super().__init__(f'Name "{name}" is not a frame of the model in {list(self.frames)}')
+    def __init__(self, kind: str, name: object, valid: Iterable[object], *, note: str = "") -> None:
+        self.kind, self.name, self.valid = kind, name, tuple(valid)
+        super().__init__(f"{kind} {name!r} is not one of {list(self.valid)}{note}")
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0])
 
 
-class UnknownChainError(HandDesignError, KeyError):
-    """A chain name is not in the hand model."""
+class ModelError(HandDesignError):
+    """A model (the Xacro template, a URDF or MJCF file, a chain of it) cannot be read, built or sampled.
 
-    def __init__(self, name: str, chains: Iterable[str]) -> None:
-        self.name, self.chains = name, tuple(chains)
-        super().__init__(f'Chain "{name}" is not a chain of the hand in {list(self.chains)}')
+    Attributes:
+        source: The file or joint concerned, if any.
 
-    def __str__(self) -> str:
-        return str(self.args[0])
+    """
 
+    def __init__(self, message: str, *, source: object = None, fix: Sequence[str] = ()) -> None:
+        super().__init__(message, fix=fix)
+        self.source = source
 
-# --- output -----------------------------------------------------------------------
+    @classmethod
+    def unreadable(cls, path: object, reason: str) -> ModelError:
+        """A model file that cannot be read."""
+        return cls(f"cannot read model file {str(path)!r}: {reason}", source=path)
+
+    @classmethod
+    def mimic(cls, joint: str, problem: str, *, fix: Sequence[str] = ()) -> ModelError:
+        """A ``<mimic>`` tag that cannot be honoured (missing or fixed master, bad number, cycle)."""
+        return cls(f"mimic joint {joint!r}: {problem}", source=joint, fix=fix)
 
 
 class OutputError(HandDesignError, OSError):
-    """An output file cannot be written."""
+    """An output file or folder cannot be written."""
 
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
 
-# --- grids, voxels, engines -------------------------------------------------------
-
-
-class GridError(InvalidParameterError):
-    """A joint grid or voxel grid cannot be built."""
-
-
-class InvalidStepError(GridError):
-    """A joint step is zero, negative, NaN or infinite."""
-
-    def __init__(self, what: str, value: object) -> None:
-        self.what, self.value = what, value
-        super().__init__(f"{what} {value!r} must be a finite number > 0")
-
-
-class StepDivisionError(GridError):
-    """A joint step does not divide a joint range."""
-
-    def __init__(self, joint: str, lower_deg: float, upper_deg: float, step_deg: float) -> None:
-        self.joint, self.lower_deg, self.upper_deg, self.step_deg = joint, lower_deg, upper_deg, step_deg
-        span = upper_deg - lower_deg
-        super().__init__(
-            f"joint step {step_deg:g} deg does not divide the range of {joint} "
-            f"[{lower_deg:g}, {upper_deg:g}] deg (span {span:g} deg); "
-            f"use a step that divides {span:g}"
-        )
-
-
-class InvalidVoxelSizeError(GridError):
-    """A voxel size is zero, negative, NaN or infinite."""
-
-    def __init__(self, value: object) -> None:
-        self.value = value
-        super().__init__(f"voxel size {value!r} must be a finite number > 0")
-
-
-class GridTooLargeError(GridError):
-    """A grid would take too long or too much memory; the message states its size."""
-
-
-# --- study ----------------------------------------------------------------------
-
-
-class ConfigError(InvalidParameterError):
-    """A study configuration (TOML) is invalid; the message names the key."""
-
-    def __init__(self, key: str, message: str) -> None:
-        self.key = key
-        super().__init__(f"config key {key!r}: {message}")
-
-
-class UnknownConfigKeyError(ConfigError):
-    """A configuration key is not known."""
-
-    def __init__(self, key: str, valid: Iterable[str]) -> None:
-        self.valid = tuple(valid)
-        super().__init__(key, f"unknown key; valid keys here are {list(self.valid)}")
-
-
-class ConfigTypeError(ConfigError):
-    """A configuration value has the wrong type."""
-
-    def __init__(self, key: str, value: object, expected: str) -> None:
-        self.value, self.expected = value, expected
-        super().__init__(key, f"{value!r} has type {type(value).__name__}; expected {expected}")
-
-
-class ConfigValueError(ConfigError):
-    """A configuration value is impossible."""
-
-
-class ConfigFileError(HandDesignError):
-    """A configuration file cannot be read or parsed."""
-
-
-class InvalidWeightsError(InvalidParameterError):
-    """Objective weights are negative, non-finite or all zero."""
-
-    def __init__(self, case: str, weights: Sequence[object]) -> None:
-        self.case, self.weights = case, tuple(weights)
-        super().__init__(
-            f"weights {_fmt(weights)} of case {case!r} are invalid; need three finite numbers >= 0, not all zero"
-        )
-
-
-class UnknownCaseError(HandDesignError, KeyError):
-    """A weight case is not defined."""
-
-    def __init__(self, case: object, cases: Iterable[str]) -> None:
-        self.case, self.cases = case, tuple(cases)
-        super().__init__(f"weight case {case!r} is not one of {list(self.cases)}")
-
-    def __str__(self) -> str:
+    def __str__(self) -> str:  # OSError would format its own way
         return str(self.args[0])
+
+
+class ExecutorError(HandDesignError):
+    """A sweep executor, a cluster or the viewer's server cannot run."""
 
 
 class NoFeasiblePairError(HandDesignError):
     """No design pair is feasible (every pair has a zero thumb-finger overlap)."""
 
 
-class CacheError(HandDesignError):
-    """A cache entry is unreadable or corrupt."""
-
-
-class ExecutorError(HandDesignError):
-    """An executor of a design sweep cannot run."""
-
-
-# --- any-hand URDF reports ----------------------------------------------------------
-
-
-class URDFParseError(URDFValidationError):
-    """A URDF text is not well-formed XML or its root element is not ``<robot>``."""
-
-
-class URDFFileError(HandDesignError, OSError):
-    """A URDF file cannot be read."""
-
-    def __init__(self, path: object, reason: str) -> None:
-        self.path, self.reason = path, reason
-        super().__init__(f"cannot read URDF file {str(path)!r}: {reason}")
-
-    def __str__(self) -> str:  # OSError would format its own way
-        return str(self.args[0])
-
-
-class URDFMimicError(URDFValidationError):
-    """A ``<mimic>`` tag of a URDF joint is invalid (unknown or fixed master, bad number, cycle)."""
-
-    def __init__(self, joint: str, problem: str) -> None:
-        self.joint, self.problem = joint, problem
-        super().__init__(f"mimic joint {joint!r}: {problem}")
-
-
-class UnknownJointError(HandDesignError, KeyError):
-    """A joint name is not a joint of the model that can be sampled."""
-
-    def __init__(self, name: str, joints: Iterable[str]) -> None:
-        self.name, self.joints = name, tuple(joints)
-        super().__init__(f"joint {name!r} is not a sampled joint of the model; valid joints are {list(self.joints)}")
-
-    def __str__(self) -> str:
-        return str(self.args[0])
-
-
-class MissingJointRangeError(InvalidParameterError):
-    """A sampled joint has no finite limits (a continuous joint) and no range was given."""
-
-    def __init__(self, joints: Sequence[str]) -> None:
-        self.joints = tuple(joints)
-        self.joint = self.joints[0]
-        names = ", ".join(repr(j) for j in self.joints)
-        subject = f"joint {names} has" if len(self.joints) == 1 else f"joints {names} have"
-        super().__init__(
-            f"{subject} no finite limits (continuous); pass --range JOINT LO HI (degrees) "
-            f"or ranges={{JOINT: (lo, hi)}} (radians) for each, e.g. --range {self.joint} -180 180"
-        )
-
-
-class MimicJointRangeError(InvalidParameterError):
-    """A mimic joint was given a range, a held value or a pose value: it follows another joint and is not sampled."""
-
-    def __init__(self, joint: str, driver: str, what: str = "range") -> None:
-        self.joint, self.driver = joint, driver
-        super().__init__(
-            f"joint {joint!r} is a mimic joint driven by {driver!r} and cannot be given a {what}; "
-            f"give the {what} of {driver!r}"
-        )
-
-
-class JointStepDivisionError(StepDivisionError):
-    """A joint step does not divide a URDF joint's range; the message also suggests ``fit_step``."""
-
-    def __init__(self, joint: str, lower_deg: float, upper_deg: float, step_deg: float) -> None:
-        super().__init__(joint, lower_deg, upper_deg, step_deg)
-        self.args = (
-            f"{self.args[0]}, pass --range {joint} LO HI, or sample every such joint with the largest step "
-            "below the requested one that divides its range (--fit-step, fit_step=True)",
-        )
-
-
-class MissingLinearStepError(InvalidParameterError):
-    """A chain samples a prismatic joint but no linear step (URDF length units) was given."""
-
-    def __init__(self, joint: str) -> None:
-        self.joint = joint
-        super().__init__(
-            f"prismatic joint {joint!r} needs a linear step in URDF length units: "
-            "pass --linear-step SIZE (linear_step=SIZE)"
-        )
-
-
-# --- other model sources ------------------------------------------------------------
-
-
-class ModelError(HandDesignError, ValueError):
-    """A robot model file of another format (MJCF) cannot be read, parsed or built by Pinocchio."""
+__all__ = [
+    "ConfigError",
+    "ExecutorError",
+    "GridError",
+    "GridTooLargeError",
+    "HandDesignError",
+    "InvalidLengthError",
+    "InvalidParameterError",
+    "ModelError",
+    "NoFeasiblePairError",
+    "OutputError",
+    "UnknownNameError",
+]

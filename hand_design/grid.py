@@ -11,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .exceptions import GridTooLargeError, InvalidStepError, StepDivisionError
+from .exceptions import GridError, GridTooLargeError, InvalidParameterError
 from .model import Chain
+from .params import invalid_range
 
 #: Relative tolerance on ``(upper - lower) / step`` being a whole number.
 DIVISION_TOLERANCE = 1e-9
@@ -23,14 +24,37 @@ LIMIT_DIGITS_TOLERANCE = 1e-6
 MAX_CONFIGURATIONS = 2**34
 
 
-def check_step(value: object, what: str = "joint step") -> float:
-    """Return ``value`` as a float, or raise :class:`InvalidStepError` unless finite and > 0."""
+def check_positive(value: object, what: str) -> float:
+    """Return ``value`` as a float, or raise :class:`GridError` unless it is a finite number > 0.
+
+    The one check of a step or a size (joint steps, voxel sizes, linear steps).
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise InvalidStepError(what, value)
+        raise GridError(f"{what} {value!r} must be a finite number > 0", name=what, value=value)
     v = float(value)
     if not math.isfinite(v) or v <= 0:
-        raise InvalidStepError(what, value)
+        raise GridError(f"{what} {value!r} must be a finite number > 0", name=what, value=value)
     return v
+
+
+def check_step(value: object, what: str = "joint step") -> float:
+    """Return ``value`` as a float, or raise :class:`GridError` unless finite and > 0."""
+    return check_positive(value, what)
+
+
+def _division_error(joint: str, lower: float, upper: float, step: float, *, fit: bool) -> GridError:
+    lo, hi, st = math.degrees(lower), math.degrees(upper), math.degrees(step)
+    span = hi - lo
+    message = (
+        f"joint step {st:g} deg does not divide the range of {joint} [{lo:g}, {hi:g}] deg (span {span:g} deg); "
+        f"use a step that divides {span:g}"
+    )
+    if fit:
+        message += (
+            f", give {joint} a range, or sample every such joint with the largest step below the requested "
+            "one that divides its range (fit_step=True)"
+        )
+    return GridError(message, name=joint, value=step, fix=("ranges", "fit_step") if fit else ())
 
 
 def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint") -> int:
@@ -39,7 +63,7 @@ def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint
     ratio = (upper - lower) / step
     k = round(ratio) if math.isfinite(ratio) else -1
     if k < 0 or abs(ratio - k) > LIMIT_DIGITS_TOLERANCE * max(1.0, abs(ratio)):
-        raise StepDivisionError(joint, math.degrees(lower), math.degrees(upper), math.degrees(step))
+        raise _division_error(joint, lower, upper, step, fit=False)
     return k + 1
 
 
@@ -53,8 +77,8 @@ def sample_range(lower: float, upper: float, step: float, *, joint: str = "joint
         joint: Joint name for error messages.
 
     Raises:
-        InvalidStepError: ``step`` is not a finite positive number.
-        StepDivisionError: ``step`` does not divide ``upper - lower``.
+        GridError: ``step`` is not a finite positive number.
+        GridError: ``step`` does not divide ``upper - lower``.
 
     """
     n = sample_count(lower, upper, step, joint=joint)
@@ -77,13 +101,14 @@ def _check_size(shape: tuple[int, ...], max_configurations: int, names: Sequence
             joints = ", ".join(f"{n} ({c} samples)" for c, n in most)
             hint = (
                 f"the joints with the most samples are {joints}; hold joints at fixed values "
-                "(--hold JOINT=DEG, hold=), evaluate from a frame nearer the tips (--base FRAME, base=), "
-                "or use a coarser step"
+                "(hold=), evaluate from a frame nearer the tips (base=), or use a coarser step"
             )
         raise GridTooLargeError(
             f"joint grid {dims} = {size:.3g} configurations exceeds the limit of {max_configurations:.3g} "
             f"(positions alone would be {size * 24 / 2**30:.3g} GiB; about {size / 4e7 / 3600:.3g} h "
-            f"of streamed evaluation); {hint}"
+            f"of streamed evaluation); {hint}",
+            value=size,
+            fix=("hold", "base", "step") if names is not None else ("step",),
         )
 
 
@@ -97,11 +122,9 @@ def check_grid_size(shape: Sequence[int], max_configurations: int = MAX_CONFIGUR
 
 def _fitted_count(name: str, lo: float, hi: float, step: float, fit: bool | None, kind: str) -> int:
     """Samples of a joint's range at ``step``; with ``fit``, of the largest step below it that divides the range."""
-    from .exceptions import InvalidParameterError, JointStepDivisionError
-
     try:
         return sample_count(lo, hi, step, joint=name)
-    except StepDivisionError as exc:
+    except GridError:
         if fit:
             return math.ceil((hi - lo) / step) + 1
         if fit is None:
@@ -110,9 +133,12 @@ def _fitted_count(name: str, lo: float, hi: float, step: float, fit: bool | None
             raise InvalidParameterError(
                 f"linear step {step:g} does not divide the range of prismatic joint {name!r} "
                 f"[{lo:g}, {hi:g}] (span {hi - lo:g}); use a step that divides it, give a range, "
-                "or fit the step (--fit-step, fit_step=True)"
+                "or fit the step (fit_step=True)",
+                name=name,
+                value=step,
+                fix=("linear_step", "ranges", "fit_step"),
             ) from None
-        raise JointStepDivisionError(exc.joint, exc.lower_deg, exc.upper_deg, exc.step_deg) from None
+        raise _division_error(name, lo, hi, step, fit=True) from None
 
 
 @dataclass(frozen=True)
@@ -152,26 +178,28 @@ class JointGrid:
             max_configurations: Raise :class:`GridTooLargeError` above this many configurations.
 
         Raises:
-            InvalidJointRangeError: A sampled joint has no finite range (continuous).
-            MissingLinearStepError: The chain has a prismatic joint and ``linear_step`` is None.
-            StepDivisionError: A step does not divide a range and ``fit_step`` is False.
+            InvalidParameterError: A sampled joint has no finite range (continuous).
+            InvalidParameterError: The chain has a prismatic joint and ``linear_step`` is None.
+            GridError: A step does not divide a range and ``fit_step`` is False.
             GridTooLargeError: The grid exceeds ``max_configurations`` (checked before allocating).
 
         """
-        from .exceptions import InvalidJointRangeError, MissingLinearStepError
-
         step = check_step(step)
         mask = [True] * chain.dof if only is None else list(only)
         steps = []
         for name, lo, hi, sampled, kind in zip(chain.joint_names, chain.lower, chain.upper, mask, chain.kinds):
             if sampled and not (math.isfinite(lo) and math.isfinite(hi)):
-                raise InvalidJointRangeError(f"{name} (continuous: give it a range)", lo, hi)
+                raise invalid_range(f"{name} (continuous: give it a range)", lo, hi)
             if kind != "prismatic":
                 steps.append(step)
             elif not sampled:
                 steps.append(step)
             elif linear_step is None:
-                raise MissingLinearStepError(name)
+                raise InvalidParameterError(
+                    f"prismatic joint {name!r} needs a linear step in the model's length units (linear_step=)",
+                    name=name,
+                    fix=("linear_step",),
+                )
             else:
                 steps.append(check_step(linear_step, "linear step"))
         counts = [
@@ -190,7 +218,7 @@ class JointGrid:
                 continue
             try:
                 values.append(sample_range(lo, hi, st, joint=name))
-            except StepDivisionError:
+            except GridError:
                 v = np.linspace(lo, hi, n)
                 v.setflags(write=False)
                 values.append(v)

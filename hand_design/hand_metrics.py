@@ -207,6 +207,29 @@ class HandMetrics:
         return "\n".join(line.rstrip() for line in lines) + "\n"
 
 
+def hand_chains(
+    hand: HandModel,
+    tips: Sequence[str],
+    *,
+    thumb: str | None = None,
+    base: str | None = None,
+    hold: Mapping[str, float] | None = None,
+    ranges: Mapping[str, tuple[float, float]] | None = None,
+    tip_offsets: Mapping[str, Sequence[float]] | None = None,
+) -> dict[str, Chain]:
+    """The chain of every tip (and of the thumb), each named after its tip frame; see :func:`evaluate_hand`."""
+    names = [tips] if isinstance(tips, str) else list(dict.fromkeys(tips))
+    if not names:
+        raise InvalidParameterError("at least one tip frame is needed")
+    if thumb is not None and thumb not in names:
+        names.append(thumb)
+    offsets = dict(tip_offsets or {})
+    for frame in offsets:
+        if frame not in names:
+            raise InvalidParameterError(f"tip offset given for frame {frame!r}, which is not a tip {names}")
+    return {t: hand.make_chain(t, t, base=base, hold=hold, ranges=ranges, tip_offset=offsets.get(t)) for t in names}
+
+
 def evaluate_hand(
     hand: HandModel,
     tips: Sequence[str],
@@ -254,16 +277,8 @@ def evaluate_hand(
     step = check_step(step)
     if linear_step is not None:
         linear_step = check_step(linear_step, "linear step")
-    names = [tips] if isinstance(tips, str) else list(dict.fromkeys(tips))
-    if not names:
-        raise InvalidParameterError("at least one tip frame is needed")
-    if thumb is not None and thumb not in names:
-        names.append(thumb)
-    offsets = dict(tip_offsets or {})
-    for frame in offsets:
-        if frame not in names:
-            raise InvalidParameterError(f"tip offset given for frame {frame!r}, which is not a tip {names}")
-    chains = {t: hand.make_chain(t, t, base=base, hold=hold, ranges=ranges, tip_offset=offsets.get(t)) for t in names}
+    chains = hand_chains(hand, tips, thumb=thumb, base=base, hold=hold, ranges=ranges, tip_offsets=tip_offsets)
+    names = list(chains)
     grids = {
         t: JointGrid.for_chain(
             c, step, linear_step=linear_step, fit_step=fit_step, max_configurations=max_configurations

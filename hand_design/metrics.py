@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .exceptions import InvalidParameterError, UnknownChoiceError
+from .exceptions import InvalidParameterError, UnknownNameError
 from .grid import MAX_CONFIGURATIONS, JointGrid, check_step
 from .kinematics import ChainKinematics, jacobian_rank, manipulability, measure_name
 from .model import Chain, HandModel
@@ -32,9 +32,9 @@ ENGINES: tuple[str, ...] = ("batched", "reference")
 
 
 def check_engine(engine: str) -> str:
-    """Return ``engine`` or raise :class:`UnknownChoiceError`."""
+    """Return ``engine`` or raise :class:`UnknownNameError`."""
     if engine not in ENGINES:
-        raise UnknownChoiceError("engine", engine, ENGINES)
+        raise UnknownNameError("engine", engine, ENGINES)
     return engine
 
 
@@ -228,7 +228,7 @@ def evaluate_chain(
         The chain's metrics.
 
     Raises:
-        UnknownChainError: ``chain`` names no chain of ``hand``.
+        UnknownNameError: ``chain`` names no chain of ``hand``.
         GridError: The grid cannot be built (see :meth:`JointGrid.for_chain`).
 
     """

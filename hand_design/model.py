@@ -19,19 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import (
-    FrameNotFoundError,
-    HandDesignError,
-    InvalidJointRangeError,
-    InvalidParameterError,
-    MimicJointRangeError,
-    MissingJointRangeError,
-    UnknownChainError,
-    UnknownJointError,
-    URDFMimicError,
-    URDFValidationError,
-)
-from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters
+from .exceptions import InvalidParameterError, ModelError, UnknownNameError
+from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters, invalid_range
 from .sources.urdf import Coupling, load_urdf
 
 #: Pinocchio joint models that are prismatic.
@@ -40,27 +29,28 @@ PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismati
 MIMIC = "JointModelMimic"
 
 
-class ChainStructureError(HandDesignError):
-    """A chain from a base frame to a tip frame cannot be evaluated."""
+def _no_actuated_joint(chain: str, frame: str, base: str) -> ModelError:
+    return ModelError(f"chain {chain!r}: frame {frame!r} has no actuated joint between it and {base}", source=frame)
 
 
-class NoActuatedJointError(ChainStructureError):
-    """A tip frame hangs from its base through fixed or held joints only: its chain has no joint to sample."""
+def _outside_limits(joint: str, value: float, lower: float, upper: float, what: str) -> InvalidParameterError:
+    return InvalidParameterError(
+        f"{what} {math.degrees(value):g} deg of joint {joint!r} is outside its limits "
+        f"[{math.degrees(lower):g}, {math.degrees(upper):g}] deg",
+        name=joint,
+        value=value,
+    )
 
-    def __init__(self, chain: str, frame: str, base: str = "the root") -> None:
-        self.chain, self.frame = chain, frame
-        super().__init__(f"chain {chain!r}: frame {frame!r} has no actuated joint between it and {base}")
 
-
-class JointLimitError(InvalidParameterError):
-    """A joint value (a held value, a range end, a pose) lies outside the joint's limits."""
-
-    def __init__(self, joint: str, value: float, lower: float, upper: float, what: str = "value") -> None:
-        self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
-        super().__init__(
-            f"{what} {math.degrees(value):g} deg of joint {joint!r} is outside its limits "
-            f"[{math.degrees(lower):g}, {math.degrees(upper):g}] deg"
-        )
+def _missing_ranges(joints: Sequence[str]) -> InvalidParameterError:
+    names = ", ".join(repr(j) for j in joints)
+    subject = f"joint {names} has" if len(joints) == 1 else f"joints {names} have"
+    return InvalidParameterError(
+        f"{subject} no finite limits (continuous); give each a range, ranges={{JOINT: (lo, hi)}} (radians)",
+        name=joints[0],
+        value=tuple(joints),
+        fix=("ranges",),
+    )
 
 
 def joint_kind(jmodel: object) -> str:
@@ -263,7 +253,7 @@ class HandModel:
             mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
 
         Raises:
-            URDFFileError, URDFParseError, URDFMimicError, URDFValidationError: see
+            ModelError, ModelError, ModelError, ModelError: see
                 :func:`hand_design.sources.urdf.load_urdf`.
 
         """
@@ -281,8 +271,8 @@ class HandModel:
         """Load a model file: URDF (``.urdf``), or MJCF (``.xml``, ``.mjcf``).
 
         Raises:
-            URDFFileError: The file cannot be read.
-            URDFValidationError: The file is not a model Pinocchio accepts.
+            ModelError: The file cannot be read.
+            ModelError: The file is not a model Pinocchio accepts.
 
         """
         p = Path(path)
@@ -316,13 +306,13 @@ class HandModel:
         params = HandParameters() if params is None else params
         for name in chains:
             if name not in CHAIN_NAMES:
-                raise UnknownChainError(name, CHAIN_NAMES)
+                raise UnknownNameError("chain", name, CHAIN_NAMES)
         if urdf is None:
             urdf = generate_urdf(params, thumb="thumb" in chains, fingers=any(f in chains for f in FINGER_NAMES))
         try:
             model = pin.buildModelFromXML(urdf)
         except Exception as exc:
-            raise URDFValidationError(f"Pinocchio cannot build the URDF: {exc}") from exc
+            raise ModelError(f"Pinocchio cannot build the URDF: {exc}") from exc
         hand = cls(model, urdf=urdf)
         for name in chains:
             mask = params.thumb_flexion if name == "thumb" else params.finger_flexion
@@ -331,18 +321,18 @@ class HandModel:
 
     # ------------------------------------------------------------------ look-ups
     def frame_id(self, name: str) -> int:
-        """Return the id of frame ``name``, or raise :class:`FrameNotFoundError`."""
+        """Return the id of frame ``name``, or raise :class:`UnknownNameError`."""
         m = self.model
         if not m.existFrame(name):  # type: ignore[attr-defined]
-            raise FrameNotFoundError(name, [f.name for f in m.frames])  # type: ignore[attr-defined]
+            raise UnknownNameError("frame", name, [f.name for f in m.frames])  # type: ignore[attr-defined]
         return int(m.getFrameId(name))  # type: ignore[attr-defined]
 
     def chain(self, name: str) -> Chain:
-        """Return chain ``name``, or raise :class:`UnknownChainError`."""
+        """Return chain ``name``, or raise :class:`UnknownNameError`."""
         try:
             return self.chains[name]
         except KeyError:
-            raise UnknownChainError(name, self.chains) from None
+            raise UnknownNameError("chain", name, self.chains) from None
 
     def neutral(self) -> np.ndarray:
         """Neutral configuration of the whole model."""
@@ -416,15 +406,15 @@ class HandModel:
             values: Explicit values that override the pose.
 
         Raises:
-            UnknownChoiceError: ``kind`` is not one of those.
-            JointLimitError: An explicit value lies outside its joint's limits.
+            UnknownNameError: ``kind`` is not one of those.
+            InvalidParameterError: An explicit value lies outside its joint's limits.
 
         """
-        from .exceptions import UnknownChoiceError
+        from .exceptions import UnknownNameError
 
         kinds = ("mid", "zero", "lower", "upper")
         if kind not in kinds:
-            raise UnknownChoiceError("pose", kind, kinds)
+            raise UnknownNameError("pose", kind, kinds)
         out: dict[str, float] = {}
         for name in self.sampled_joints():
             lo, hi = self.joint_limits(name)
@@ -445,9 +435,9 @@ class HandModel:
         """Return ``value`` if ``joint`` is a sampled joint and ``value`` lies within its limits.
 
         Raises:
-            MimicJointRangeError: ``joint`` is a mimic joint.
-            UnknownJointError: ``joint`` is not a sampled joint.
-            JointLimitError: ``value`` is outside the joint's limits.
+            InvalidParameterError: ``joint`` is a mimic joint.
+            UnknownNameError: ``joint`` is not a sampled joint.
+            InvalidParameterError: ``value`` is outside the joint's limits.
 
         """
         self.check_sampled(joint, what)
@@ -458,15 +448,20 @@ class HandModel:
                 raise InvalidParameterError(
                     f"{what} {value:g} of prismatic joint {joint!r} is outside its limits [{lo:g}, {hi:g}]"
                 )
-            raise JointLimitError(joint, value, lo, hi, what)
+            raise _outside_limits(joint, value, lo, hi, what)
         return value
 
     def check_sampled(self, joint: str, what: str = "value") -> None:
         """Raise unless ``joint`` is a sampled joint (one-DoF, no mimic); ``what`` names the use in the message."""
         if joint in self.couplings:
-            raise MimicJointRangeError(joint, self.couplings[joint].driver, what)
+            driver = self.couplings[joint].driver
+            raise InvalidParameterError(
+                f"joint {joint!r} is a mimic joint driven by {driver!r} and cannot be given a {what}; "
+                f"give the {what} of {driver!r}",
+                name=joint,
+            )
         if joint not in self.sampled_joints():
-            raise UnknownJointError(joint, self.sampled_joints())
+            raise UnknownNameError("sampled joint", joint, self.sampled_joints())
 
     # ------------------------------------------------------------------ chains
     def add_chain(self, name: str, tip: str, **options: object) -> Chain:
@@ -503,16 +498,16 @@ class HandModel:
             flexion: Flexion/extension mask of the sampled joints (all True when None).
 
         Raises:
-            FrameNotFoundError: ``tip`` or ``base`` is not a frame of the model.
-            ChainStructureError: ``base`` is not an ancestor of ``tip``, or a joint of
+            UnknownNameError: ``tip`` or ``base`` is not a frame of the model.
+            ModelError: ``base`` is not an ancestor of ``tip``, or a joint of
                 the path has more than one degree of freedom.
-            NoActuatedJointError: No joint between ``base`` and ``tip`` is sampled.
-            UnknownJointError: A hold or range names a joint that is not a sampled joint.
-            MimicJointRangeError: A hold or range names a mimic joint.
-            URDFMimicError: The path has a joint with a broken mimic tag that is not held.
-            InvalidJointRangeError: A range is reversed or not finite.
-            JointLimitError: A held value or a range end is outside the joint's limits.
-            MissingJointRangeError: A sampled continuous joint has no range.
+            ModelError: No joint between ``base`` and ``tip`` is sampled.
+            UnknownNameError: A hold or range names a joint that is not a sampled joint.
+            InvalidParameterError: A hold or range names a mimic joint.
+            ModelError: The path has a joint with a broken mimic tag that is not held.
+            InvalidParameterError: A range is reversed or not finite.
+            InvalidParameterError: A held value or a range end is outside the joint's limits.
+            InvalidParameterError: A sampled continuous joint has no range.
 
         """
         m = self.model
@@ -527,14 +522,14 @@ class HandModel:
             joint = int(m.parents[joint])  # type: ignore[attr-defined]
         support.reverse()
         if jb != 0 and jb not in support:
-            raise ChainStructureError(
+            raise ModelError(
                 f"chain {name!r}: base frame {base_name!r} is not an ancestor of tip frame {tip!r} "
                 f"(it hangs from joint {m.names[jb]!r}, which does not move {tip!r})"  # type: ignore[attr-defined]
             )
         path_ids = support[support.index(jb) + 1 :] if jb != 0 else support
         where = "the root" if base is None else f"base frame {base_name!r}"
         if not path_ids:
-            raise NoActuatedJointError(name, tip, where)
+            raise _no_actuated_joint(name, tip, where)
 
         holds = {}
         for joint_name, value in (hold or {}).items():
@@ -548,16 +543,16 @@ class HandModel:
             jname = m.names[j]  # type: ignore[attr-defined]
             native_mimic = jm.shortname() == MIMIC
             if jm.nv != 1 and not native_mimic:
-                raise ChainStructureError(
+                raise ModelError(
                     f"chain {name!r}: joint {jname!r} ({jm.shortname()}) has {jm.nv} DoF; "
                     "only one-DoF joints are supported"
                 )
             if jname in self.broken and jname not in holds:
-                raise URDFMimicError(
+                raise ModelError.mimic(
                     jname,
-                    f"{self.broken[jname]}; fix the tag (--mimic {jname}=MASTER:MULTIPLIER:OFFSET, "
-                    f"mimic={{{jname!r}: (master, multiplier, offset)}}) or hold the joint (--hold {jname}=DEG, "
-                    f"hold={{{jname!r}: value}})",
+                    f"{self.broken[jname]}; fix the tag (mimic={{{jname!r}: (master, multiplier, offset)}}) "
+                    f"or hold the joint (hold={{{jname!r}: value}})",
+                    fix=("mimic", "hold"),
                 )
             c = self.couplings.get(jname)
             driver_name, scale, offset, native = (
@@ -569,14 +564,14 @@ class HandModel:
                 continue
             d = int(m.getJointId(driver_name))  # type: ignore[attr-defined]
             if m.joints[d].nv != 1:  # type: ignore[attr-defined]
-                raise ChainStructureError(
+                raise ModelError(
                     f"chain {name!r}: joint {jname!r} mimics {driver_name!r}, which is not a one-DoF joint"
                 )
             if d not in drivers:
                 drivers.append(d)
             path.append(PathJoint(j, jname, drivers.index(d), scale, offset, native))
         if not drivers:
-            raise NoActuatedJointError(name, tip, where)
+            raise _no_actuated_joint(name, tip, where)
         driver_names = [m.names[d] for d in drivers]  # type: ignore[attr-defined]
 
         ranges = dict(ranges or {})
@@ -594,11 +589,11 @@ class HandModel:
             lower.append(lo)
             upper.append(hi)
         if missing:
-            raise MissingJointRangeError(missing)
+            raise _missing_ranges(missing)
 
         mask = tuple(bool(b) for b in flexion) if flexion is not None else (True,) * len(drivers)
         if len(mask) != len(drivers):
-            raise ChainStructureError(
+            raise ModelError(
                 f"chain {name!r} has {len(drivers)} sampled joints but its flexion mask has {len(mask)} entries"
             )
         moving = [p for p in path if not p.held]
@@ -676,5 +671,5 @@ def _check_range(joint: str, value: object) -> tuple[float, float]:
             f"range of joint {joint!r} must be a pair (lower, upper) of numbers, not {value!r}"
         ) from None
     if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-        raise InvalidJointRangeError(joint, lo, hi)
+        raise invalid_range(joint, lo, hi)
     return lo, hi

@@ -13,17 +13,7 @@ import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
-from .exceptions import (
-    InvalidJointRangeError,
-    InvalidParameterError,
-    LengthCountError,
-    LengthMinimumError,
-    LengthOrderError,
-    LengthSumError,
-    NonFiniteLengthError,
-    NonNumericLengthError,
-    NonPositiveLengthError,
-)
+from .exceptions import InvalidLengthError, InvalidParameterError
 
 #: Names of the fingers, index nearest the thumb.
 FINGER_NAMES: tuple[str, ...] = ("index", "middle", "ring", "little")
@@ -60,7 +50,7 @@ class JointRange:
         return cls(math.radians(lower_deg), math.radians(upper_deg))
 
     def check(self, joint: str) -> None:
-        """Raise :class:`InvalidJointRangeError` unless finite and lower <= upper."""
+        """Raise :class:`InvalidParameterError` unless finite and lower <= upper."""
         lo, hi = self.lower, self.upper
         if not (
             isinstance(lo, numbers.Real)
@@ -69,7 +59,26 @@ class JointRange:
             and math.isfinite(hi)
             and lo <= hi
         ):
-            raise InvalidJointRangeError(joint, lo, hi)
+            raise invalid_range(joint, lo, hi)
+
+
+def _fmt(values: Sequence[object]) -> str:
+    return "(" + ", ".join(repr(v) for v in values) + ")"
+
+
+def _count_error(name: str, values: Sequence[object], count: int) -> InvalidLengthError:
+    return InvalidLengthError(
+        name, values, "count", f"{name} lengths {_fmt(values)} have {len(values)} values; expected exactly {count}"
+    )
+
+
+def invalid_range(joint: str, lower: float, upper: float) -> InvalidParameterError:
+    """The error of a joint range that is empty, reversed or not finite."""
+    return InvalidParameterError(
+        f"joint {joint} range [{lower!r}, {upper!r}] is invalid; need finite lower <= upper",
+        name=joint,
+        value=(lower, upper),
+    )
 
 
 def to_degrees(rad: float) -> float:
@@ -115,41 +124,46 @@ def parse_lengths(name: str, values: Sequence[object], count: int = 3) -> tuple[
         The lengths as a tuple of floats.
 
     Raises:
-        LengthCountError: ``values`` is not a sequence of ``count`` items.
-        NonNumericLengthError: An item is not a number (or a string of one).
-        NonFiniteLengthError: An item is infinite or NaN.
-        NonPositiveLengthError: An item is zero or negative.
+        InvalidLengthError: ``values`` is not a sequence of ``count`` items (rule ``count``), or an
+            item is not a number (``number``), is infinite or NaN (``finite``), or is <= 0 (``positive``).
 
     """
     if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
-        raise LengthCountError(name, [values], count)
+        raise _count_error(name, [values], count)
     if len(values) != count:
-        raise LengthCountError(name, values, count)
+        raise _count_error(name, values, count)
     out = []
     for v in values:
         if isinstance(v, bool):
-            raise NonNumericLengthError(name, v)
+            raise InvalidLengthError(name, values, "number", f"{name} length {v!r} is not a number")
         if isinstance(v, str):
             try:
                 f = float(v)
             except ValueError:
-                raise NonNumericLengthError(name, v) from None
+                raise InvalidLengthError(name, values, "number", f"{name} length {v!r} is not a number") from None
         elif isinstance(v, numbers.Real):
             f = float(v)
         else:
-            raise NonNumericLengthError(name, v)
+            raise InvalidLengthError(name, values, "number", f"{name} length {v!r} is not a number")
         if not math.isfinite(f):
-            raise NonFiniteLengthError(name, f)
+            raise InvalidLengthError(
+                name, values, "finite", f"{name} length {f!r} is not finite; lengths must be finite numbers"
+            )
         if f <= 0.0:
-            raise NonPositiveLengthError(name, f)
+            raise InvalidLengthError(name, values, "positive", f"{name} length {f!r} must be > 0")
         out.append(f)
     return tuple(out)
 
 
 def check_sum(name: str, lengths: Sequence[float], total: float, tol: float = LENGTH_TOLERANCE) -> None:
-    """Raise :class:`LengthSumError` unless ``sum(lengths)`` equals ``total`` within ``tol``."""
+    """Raise :class:`InvalidLengthError` (rule ``sum``) unless ``sum(lengths)`` equals ``total`` within ``tol``."""
     if abs(math.fsum(lengths) - total) > tol:
-        raise LengthSumError(name, lengths, total, tol)
+        raise InvalidLengthError(
+            name,
+            lengths,
+            "sum",
+            f"{name} lengths {_fmt(lengths)} sum to {sum(lengths)!r}; they must sum to {total!r} (within {tol:g})",
+        )
 
 
 @dataclass(frozen=True)
@@ -174,18 +188,25 @@ class DesignRule:
 
         Raises:
             HandDesignError: Any error of :func:`parse_lengths`.
-            LengthSumError: The lengths do not add up to ``total``.
-            LengthMinimumError: A length is below ``minimum``.
-            LengthOrderError: ``ordered`` and the lengths increase somewhere.
+            InvalidLengthError: The lengths do not add up to ``total`` (rule ``sum``), a length
+                is below ``minimum`` (``minimum``), or ``ordered`` and they increase (``order``).
 
         """
         lengths = parse_lengths(name, values)
         check_sum(name, lengths, self.total, tol)
         for v in lengths:
             if v < self.minimum - tol:
-                raise LengthMinimumError(name, v, self.minimum)
+                raise InvalidLengthError(
+                    name, lengths, "minimum", f"{name} length {v!r} is below the minimum {self.minimum!r}"
+                )
         if self.ordered and any(a < b - tol for a, b in itertools.pairwise(lengths)):
-            raise LengthOrderError(name, lengths)
+            raise InvalidLengthError(
+                name,
+                lengths,
+                "order",
+                f"{name} lengths {_fmt(lengths)} are not ordered; the design set demands "
+                "proximal >= middle >= distal (first >= second >= third)",
+            )
         return lengths
 
 

@@ -12,7 +12,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import overload
 
-from .exceptions import URDFGenerationError, URDFValidationError
+from .exceptions import ModelError
 from .params import HandParameters
 
 _TEMPLATE_NAME = "hand.urdf.xacro"
@@ -26,7 +26,7 @@ def template_dir() -> Path:
     for candidate in (here / "urdf_templates", here.parent / "urdf_templates"):
         if (candidate / _TEMPLATE_NAME).is_file():
             return candidate
-    raise URDFGenerationError(f"cannot find {_TEMPLATE_NAME} next to the package ({here}); reinstall hand_design")
+    raise ModelError(f"cannot find {_TEMPLATE_NAME} next to the package ({here}); reinstall hand_design")
 
 
 def template_path() -> Path:
@@ -58,7 +58,7 @@ def generate_urdf(params: HandParameters | None = None, *, thumb: bool = True, f
         The URDF XML text.
 
     Raises:
-        URDFGenerationError: Xacro failed.
+        ModelError: Xacro failed.
 
     """
     import xacro
@@ -70,7 +70,7 @@ def generate_urdf(params: HandParameters | None = None, *, thumb: bool = True, f
         try:
             doc = xacro.process_file(str(template_path()), mappings=mappings)
         except Exception as exc:  # xacro raises bare Exceptions of several kinds
-            raise URDFGenerationError(f"xacro failed on {template_path()}: {exc}") from exc
+            raise ModelError(f"xacro failed on {template_path()}: {exc}") from exc
         finally:
             os.chdir(cwd)
     return doc.toprettyxml(indent="  ")
@@ -155,7 +155,7 @@ def validate_urdf(text: str) -> None:
     on file descriptor 2; they are captured into the message.
 
     Raises:
-        URDFValidationError: yourdfpy or Pinocchio refuses the URDF.
+        ModelError: yourdfpy or Pinocchio refuses the URDF.
 
     """
     import logging
@@ -171,19 +171,19 @@ def validate_urdf(text: str) -> None:
         robot = yourdfpy.URDF.load(io.StringIO(body), load_meshes=False, build_scene_graph=False)
         ok = robot.validate()
     except Exception as exc:
-        raise URDFValidationError(f"yourdfpy cannot load the URDF: {_one_line(str(exc))}") from exc
+        raise ModelError(f"yourdfpy cannot load the URDF: {_one_line(str(exc))}") from exc
     finally:
         log.setLevel(level)
     if not ok:
         errors = "; ".join(_one_line(str(e)) for e in getattr(robot, "_errors", [])) or "no details"
-        raise URDFValidationError(f"yourdfpy reports the URDF as invalid: {errors}")
+        raise ModelError(f"yourdfpy reports the URDF as invalid: {errors}")
     error, console = capture_stderr(lambda: pin.buildModelFromXML(text))
     if error is not None:
         details = [
             ln.strip()[len("Error:") :].strip() for ln in console.splitlines() if ln.strip().startswith("Error:")
         ]
         why = f" (urdfdom: {'; '.join(dict.fromkeys(details))})" if details else ""
-        raise URDFValidationError(f"Pinocchio cannot build the URDF: {_one_line(str(error))}{why}") from error
+        raise ModelError(f"Pinocchio cannot build the URDF: {_one_line(str(error))}{why}") from error
 
 
 def capture_stderr(call: Callable[[], object]) -> tuple[Exception | None, str]:

@@ -12,13 +12,13 @@ lexicographically and intersections are merges of sorted arrays.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from .exceptions import GridTooLargeError, InvalidVoxelSizeError
+from .exceptions import GridError, GridTooLargeError
+from .grid import check_positive
 
 #: Default face tolerance (an interpretation: docs/method.md, "Metrics of one chain").
 VOXEL_EPS = 1e-9
@@ -31,13 +31,8 @@ DENSE_LIMIT = 2**28
 
 
 def check_voxel_size(value: object) -> float:
-    """Return ``value`` as a float or raise :class:`InvalidVoxelSizeError` unless finite and > 0."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise InvalidVoxelSizeError(value)
-    v = float(value)
-    if not math.isfinite(v) or v <= 0:
-        raise InvalidVoxelSizeError(value)
-    return v
+    """Return ``value`` as a float or raise :class:`GridError` unless finite and > 0."""
+    return check_positive(value, "voxel size")
 
 
 def voxel_indices(points: np.ndarray, voxel_size: float, eps: float = VOXEL_EPS) -> np.ndarray:
@@ -121,9 +116,7 @@ class VoxelSet:
 
     def _check_same_size(self, other: VoxelSet) -> None:
         if self.voxel_size != other.voxel_size:
-            raise InvalidVoxelSizeError(
-                f"cannot combine voxel sets of sizes {self.voxel_size!r} and {other.voxel_size!r}"
-            )
+            raise GridError(f"cannot combine voxel sets of sizes {self.voxel_size!r} and {other.voxel_size!r}")
 
     def intersection(self, other: VoxelSet) -> VoxelSet:
         """Voxels in both sets."""
@@ -200,7 +193,7 @@ def overlap_counts(first: Sequence[VoxelSet], second: Sequence[VoxelSet], *, blo
     size = first[0].voxel_size
     for s in (*first, *second):
         if s.voxel_size != size:
-            raise InvalidVoxelSizeError(f"cannot compare voxel sets of sizes {size!r} and {s.voxel_size!r}")
+            raise GridError(f"cannot compare voxel sets of sizes {size!r} and {s.voxel_size!r}")
     universe = np.intersect1d(_union(first), _union(second), assume_unique=True)
     out = np.zeros((len(first), len(second)), dtype=np.int64)
     if universe.size == 0:

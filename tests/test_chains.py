@@ -15,17 +15,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hand_design.exceptions import (
-    FrameNotFoundError,
-    MimicJointRangeError,
-    UnknownJointError,
-    URDFMimicError,
-)
+from hand_design.exceptions import InvalidParameterError, ModelError, UnknownNameError
 from hand_design.grid import JointGrid
 from hand_design.hand_metrics import evaluate_hand
 from hand_design.kinematics import ChainKinematics, jacobian_rank, manipulability
 from hand_design.metrics import MetricSettings, evaluate_chain
-from hand_design.model import ChainStructureError, HandModel, JointLimitError
+from hand_design.model import HandModel
 from hand_design.voxels import pack, voxel_indices
 
 
@@ -299,12 +294,12 @@ def test_planar_3r_chain_has_rank_2_and_the_area_measure():
 @pytest.mark.parametrize(
     ("kwargs", "error", "needle"),
     [
-        ({"base": "nowhere"}, FrameNotFoundError, "nowhere"),
-        ({"base": "b_l1"}, ChainStructureError, "not an ancestor"),
-        ({"hold": {"a_dip": 0.1}}, MimicJointRangeError, "'a_dip' is a mimic joint driven by 'a_pip'"),
-        ({"hold": {"palm": 0.1}}, UnknownJointError, "'palm'"),
-        ({"hold": {"a_pip": 2.0}}, JointLimitError, "outside its limits"),
-        ({"ranges": {"a_pip": (0.0, 3.0)}}, JointLimitError, "outside its limits"),
+        ({"base": "nowhere"}, UnknownNameError, "nowhere"),
+        ({"base": "b_l1"}, ModelError, "not an ancestor"),
+        ({"hold": {"a_dip": 0.1}}, InvalidParameterError, "'a_dip' is a mimic joint driven by 'a_pip'"),
+        ({"hold": {"palm": 0.1}}, UnknownNameError, "'palm'"),
+        ({"hold": {"a_pip": 2.0}}, InvalidParameterError, "outside its limits"),
+        ({"ranges": {"a_pip": (0.0, 3.0)}}, InvalidParameterError, "outside its limits"),
     ],
 )
 def test_bad_chain_requests(arm_hand, kwargs, error, needle):
@@ -318,8 +313,9 @@ def test_broken_mimic_tag_needs_a_hold_or_a_fix():
     text = ARM_HAND.replace('<mimic joint="b_pip"', '<mimic joint="b_q1"')
     hand = HandModel.from_urdf(text)
     assert "b_dip" in hand.broken
-    with pytest.raises(URDFMimicError, match=r"'b_dip'.*'b_q1'.*--hold b_dip=DEG"):
+    with pytest.raises(ModelError, match=r"'b_dip'.*'b_q1'.*mimic=.*hold=") as info:
         hand.make_chain("b", "b_tip")
+    assert info.value.fix == ("mimic", "hold") and info.value.source == "b_dip"
     chain = hand.make_chain("b", "b_tip", hold={"b_dip": 0.3})
     assert "b_dip" not in chain.joint_names
     hand.make_chain("a", "a_tip")  # other fingers are unaffected

@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from hand_design import cli
-from hand_design.exceptions import ConfigError, ConfigFileError
+from hand_design.exceptions import ConfigError
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
 from hand_design.model import HandModel
@@ -97,14 +97,14 @@ def test_compare_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "error:" in err
         assert not (tmp_path / "out").exists()
-    with pytest.raises(ConfigFileError):
+    with pytest.raises(ConfigError):
         load_hands(tmp_path / "missing.toml")
 
 
 def _erd_available() -> bool:
     try:
         example_robot_data_dir()
-    except ConfigFileError:
+    except ConfigError:
         return False
     return True
 

@@ -9,15 +9,7 @@ import sys
 
 import pytest
 
-from hand_design.exceptions import (
-    ConfigFileError,
-    ConfigTypeError,
-    ConfigValueError,
-    HandDesignError,
-    InvalidWeightsError,
-    UnknownCaseError,
-    UnknownConfigKeyError,
-)
+from hand_design.exceptions import ConfigError, HandDesignError, InvalidParameterError, UnknownNameError
 from hand_design.metrics import MetricSettings
 from hand_design.study.config import PAPER_CASES, StudyConfig, WeightCase
 
@@ -61,23 +53,23 @@ def test_partial_file_keeps_other_defaults():
 @pytest.mark.parametrize(
     ("text", "error", "key"),
     [
-        ("[sampling]\nvoxl_size = 0.05\n", UnknownConfigKeyError, "sampling.voxl_size"),
-        ("[smpling]\nvoxel_size = 0.05\n", UnknownConfigKeyError, "smpling"),
-        ("[hand.layout]\nthumb = 0.1\n", UnknownConfigKeyError, "hand.layout.thumb"),
-        ("[hand]\nhand_width = 0.6\n", UnknownConfigKeyError, "hand.hand_width"),  # the layout is the width
-        ('[sampling]\nvoxel_size = "big"\n', ConfigTypeError, "sampling.voxel_size"),
-        ("[sampling]\nfirst_joint_invariance = 1\n", ConfigTypeError, "sampling.first_joint_invariance"),
-        ("[cases]\n1 = [0.3, 0.3]\n", ConfigTypeError, "cases.1"),
-        ("[sampling]\nvoxel_size = -0.05\n", ConfigValueError, "sampling.voxel_size"),
-        ("[sampling]\nthumb_step_deg = 7\n", ConfigValueError, "sampling.thumb_step_deg"),
-        ('[sampling]\nengine = "gpu"\n', ConfigValueError, "sampling.engine"),
-        ("[cases]\n1 = [0, 0, 0]\n", ConfigValueError, "cases.1"),
-        ("[cases]\n1 = [0.5, -0.1, 0.1]\n", ConfigValueError, "cases.1"),
-        ("[designs]\nminimum = 0.2\n", ConfigValueError, "designs.minimum"),
-        ("[designs]\nlength_step = 0.003\n", ConfigValueError, "designs"),
-        ("[hand]\nthumb_length = 0.6\n", ConfigValueError, "hand"),
-        ("[hand.joint_ranges_deg]\nfinger = [[0, 1]]\n", ConfigTypeError, "hand.joint_ranges_deg.finger"),
-        ("[resolution]\nvoxel_sizes = [0.05, 0]\n", ConfigValueError, "resolution.voxel_sizes"),
+        ("[sampling]\nvoxl_size = 0.05\n", ConfigError, "sampling.voxl_size"),
+        ("[smpling]\nvoxel_size = 0.05\n", ConfigError, "smpling"),
+        ("[hand.layout]\nthumb = 0.1\n", ConfigError, "hand.layout.thumb"),
+        ("[hand]\nhand_width = 0.6\n", ConfigError, "hand.hand_width"),  # the layout is the width
+        ('[sampling]\nvoxel_size = "big"\n', ConfigError, "sampling.voxel_size"),
+        ("[sampling]\nfirst_joint_invariance = 1\n", ConfigError, "sampling.first_joint_invariance"),
+        ("[cases]\n1 = [0.3, 0.3]\n", ConfigError, "cases.1"),
+        ("[sampling]\nvoxel_size = -0.05\n", ConfigError, "sampling.voxel_size"),
+        ("[sampling]\nthumb_step_deg = 7\n", ConfigError, "sampling.thumb_step_deg"),
+        ('[sampling]\nengine = "gpu"\n', ConfigError, "sampling.engine"),
+        ("[cases]\n1 = [0, 0, 0]\n", ConfigError, "cases.1"),
+        ("[cases]\n1 = [0.5, -0.1, 0.1]\n", ConfigError, "cases.1"),
+        ("[designs]\nminimum = 0.2\n", ConfigError, "designs.minimum"),
+        ("[designs]\nlength_step = 0.003\n", ConfigError, "designs"),
+        ("[hand]\nthumb_length = 0.6\n", ConfigError, "hand"),
+        ("[hand.joint_ranges_deg]\nfinger = [[0, 1]]\n", ConfigError, "hand.joint_ranges_deg.finger"),
+        ("[resolution]\nvoxel_sizes = [0.05, 0]\n", ConfigError, "resolution.voxel_sizes"),
     ],
 )
 def test_errors_name_the_key(text, error, key):
@@ -90,10 +82,10 @@ def test_errors_name_the_key(text, error, key):
 
 
 def test_bad_toml_and_missing_file(tmp_path):
-    """A syntax error or an unreadable file is a ConfigFileError."""
-    with pytest.raises(ConfigFileError, match="not valid TOML"):
+    """A syntax error or an unreadable file is a ConfigError."""
+    with pytest.raises(ConfigError, match="not valid TOML"):
         StudyConfig.from_toml("[sampling\n")
-    with pytest.raises(ConfigFileError, match="cannot read"):
+    with pytest.raises(ConfigError, match="cannot read"):
         StudyConfig.from_file(tmp_path / "missing.toml")
 
 
@@ -101,9 +93,9 @@ def test_weight_cases_validate():
     """Weights must be finite, non-negative and not all zero; unknown cases are errors."""
     WeightCase("x", 0.0, 0.0, 1.0)
     for bad in [(0, 0, 0), (-0.1, 0.5, 0.5), (math.nan, 0.5, 0.5), (math.inf, 0, 0)]:
-        with pytest.raises(InvalidWeightsError):
+        with pytest.raises(InvalidParameterError):
             WeightCase("x", *bad)
-    with pytest.raises(UnknownCaseError, match="'9'"):
+    with pytest.raises(UnknownNameError, match="'9'"):
         StudyConfig().case("9")
 
 

@@ -7,7 +7,7 @@ import itertools
 import pytest
 
 from hand_design import DesignRule, enumerate_designs, paper_design_set, paper_normalisation_set
-from hand_design.exceptions import InvalidDesignRuleError
+from hand_design.exceptions import InvalidParameterError
 
 
 def _brute_force(total_units, minimum_units, ordered):
@@ -72,5 +72,5 @@ def test_half_hundredth_step():
 )
 def test_bad_rules(rule):
     """Totals off the step grid, steps that are not 1/n and negative minima are errors."""
-    with pytest.raises(InvalidDesignRuleError):
+    with pytest.raises(InvalidParameterError):
         enumerate_designs(rule)

@@ -10,7 +10,7 @@ import time
 import pytest
 from study_utils import REDUCED_TOML, output_bytes
 
-from hand_design.exceptions import ExecutorError, UnknownChoiceError
+from hand_design.exceptions import ExecutorError, UnknownNameError
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
 from hand_design.study.outputs import write_outputs
@@ -84,7 +84,7 @@ def test_unreachable_scheduler_is_a_bounded_error(config):
 
 def test_unknown_executor(config):
     """An unknown executor names the valid ones."""
-    with pytest.raises(UnknownChoiceError, match="serial"):
+    with pytest.raises(UnknownNameError, match="serial"):
         sweep([], cache=DesignCache(None), executor="mpi")
 
 

@@ -13,28 +13,11 @@ import pytest
 
 from hand_design import HandDesignError, HandModel, generate_urdf
 from hand_design.cli import build_parser, main
-from hand_design.exceptions import (
-    FrameNotFoundError,
-    InvalidJointRangeError,
-    InvalidParameterError,
-    InvalidStepError,
-    InvalidVoxelSizeError,
-    JointStepDivisionError,
-    MimicJointRangeError,
-    MissingJointRangeError,
-    MissingLinearStepError,
-    UnknownChoiceError,
-    UnknownJointError,
-    URDFFileError,
-    URDFMimicError,
-    URDFParseError,
-    URDFValidationError,
-)
+from hand_design.exceptions import GridError, InvalidParameterError, ModelError, UnknownNameError
 from hand_design.grid import JointGrid
 from hand_design.hand_metrics import evaluate_hand
 from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain, pair_terms
-from hand_design.model import ChainStructureError, NoActuatedJointError
 from hand_design.params import CHAIN_NAMES, FINGER_NAMES
 from hand_design.reference import iter_kinematics
 
@@ -352,7 +335,7 @@ def test_prismatic_chain_closed_form():
 
 def test_fit_step_samples_evenly_below_the_step():
     """7 deg divides no fixture range; fit_step samples 60 deg in 9 steps (6.67 deg) and 90 deg in 13."""
-    with pytest.raises(JointStepDivisionError, match=r"7 deg does not divide the range of wrist.*--fit-step"):
+    with pytest.raises(GridError, match=r"7 deg does not divide the range of wrist.*fit_step=True"):
         evaluate(THREE, ["f3_tip"], step=math.radians(7))
     r = evaluate(THREE, ["f3_tip"], step=math.radians(7), fit_step=True)
     assert r.samples["f3_tip"] == (10, 10, 14)
@@ -394,86 +377,86 @@ def test_paper_hand_matches_native_pipeline_exactly():
 
 
 def test_unknown_tip_and_thumb_frames():
-    """Unknown tip or thumb frames raise FrameNotFoundError naming them."""
-    with pytest.raises(FrameNotFoundError, match=r'"f9_tip" is not a frame'):
+    """Unknown tip or thumb frames raise UnknownNameError naming them."""
+    with pytest.raises(UnknownNameError, match=r"frame 'f9_tip' is not one of"):
         evaluate(THREE, ["f1_tip", "f9_tip"], step=math.radians(15))
-    with pytest.raises(FrameNotFoundError, match=r'"thumb_tip" is not a frame'):
+    with pytest.raises(UnknownNameError, match=r"frame 'thumb_tip' is not one of"):
         evaluate(THREE, ["f1_tip"], thumb="thumb_tip", step=math.radians(15))
 
 
 def test_tip_without_actuated_joint():
-    """A frame fixed to the root has no chain: NoActuatedJointError (a ChainStructureError)."""
-    with pytest.raises(NoActuatedJointError, match=r"'palm_marker' has no actuated joint") as info:
+    """A frame fixed to the root has no chain: ModelError (a ModelError)."""
+    with pytest.raises(ModelError, match=r"'palm_marker' has no actuated joint") as info:
         evaluate(THREE, ["palm_marker"], step=math.radians(15))
-    assert isinstance(info.value, ChainStructureError)
+    assert isinstance(info.value, ModelError)
 
 
 @pytest.mark.parametrize(
     ("text", "error", "needle"),
     [
-        ("<robot name='x'><link name='a'></robot>", URDFParseError, "not well-formed XML"),
-        ("this is not a URDF", URDFParseError, "not well-formed XML"),
-        ("<html><body/></html>", URDFParseError, "<html>, not <robot>"),
+        ("<robot name='x'><link name='a'></robot>", ModelError, "not well-formed XML"),
+        ("this is not a URDF", ModelError, "not well-formed XML"),
+        ("<html><body/></html>", ModelError, "<html>, not <robot>"),
         (
             "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='hinge'>"
             "<parent link='a'/><child link='b'/></joint></robot>",
-            URDFValidationError,
+            ModelError,
             "yourdfpy reports the URDF as invalid",
         ),
         (
             "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"
             "<parent link='a'/><child link='b'/><axis xyz='0 0 1'/></joint></robot>",
-            URDFValidationError,
+            ModelError,
             r"yourdfpy reports the URDF as invalid: .*<limit>",
         ),
         (
             "<robot name='x'><link name='a'/><joint name='j' type='fixed'>"
             "<parent link='a'/><child link='zz'/></joint></robot>",
-            URDFValidationError,
+            ModelError,
             r"Pinocchio cannot build the URDF: .*child link \[zz\] of joint \[j\] not found",
         ),
     ],
     ids=["unclosed", "not-xml", "not-robot", "bad-joint-type", "revolute-without-limits", "unknown-child-link"],
 )
 def test_malformed_urdf(text, error, needle, capfd):
-    """Text that is not XML, not a robot, or refused by yourdfpy/Pinocchio: one-line URDFValidationError.
+    """Text that is not XML, not a robot, or refused by yourdfpy/Pinocchio: one-line ModelError.
 
     urdfdom's console errors are folded into the message, not left on stderr.
     """
     with pytest.raises(error, match=needle) as info:
         evaluate(text, ["b"], step=math.radians(15))
-    assert isinstance(info.value, URDFValidationError)
+    assert isinstance(info.value, ModelError)
     assert "\n" not in str(info.value)
     assert capfd.readouterr().err == ""
 
 
 def test_continuous_joint_needs_a_range():
-    """f2_j1 is continuous: without a range, MissingJointRangeError says how to give one."""
-    with pytest.raises(MissingJointRangeError, match=r"'f2_j1' has no finite limits.*--range f2_j1") as info:
+    """f2_j1 is continuous: without a range, InvalidParameterError says how to give one."""
+    with pytest.raises(InvalidParameterError, match=r"'f2_j1' has no finite limits.*ranges=") as info:
         evaluate(THREE, TIPS, step=math.radians(15))
-    assert info.value.joints == ("f2_j1",)
+    assert info.value.value == ("f2_j1",) and info.value.fix == ("ranges",)
     r = evaluate(THREE, ["f1_tip", "f3_tip"], step=math.radians(15))  # chains without it need none
     assert set(r.chains) == {"f1_tip", "f3_tip"}
 
 
 def test_range_for_unknown_joint_lists_valid_joints():
-    """A range for a joint not in the model (or a merged fixed joint) raises UnknownJointError with the choices."""
+    """A range for a joint not in the model (or a merged fixed joint) raises UnknownNameError with the choices."""
     for name in ("f9_j1", "f1_tip_joint"):
-        with pytest.raises(UnknownJointError, match=rf"joint '{name}' is not a sampled joint") as info:
+        with pytest.raises(UnknownNameError, match=rf"sampled joint '{name}' is not one of") as info:
             evaluate(THREE, ["f1_tip"], step=math.radians(15), ranges={name: (0.0, 1.0)})
-        assert set(info.value.joints) == {"f1_j1", "f1_j2", "wrist", "f2_j1", "f2_j2", "f2_j3", "f3_j1", "f3_j2"}
+        assert set(info.value.valid) == {"f1_j1", "f1_j2", "wrist", "f2_j1", "f2_j2", "f2_j3", "f3_j1", "f3_j2"}
 
 
 def test_range_for_mimic_joint_names_its_master():
-    """A mimic joint is not sampled: a range for it raises MimicJointRangeError naming f3_j2."""
-    with pytest.raises(MimicJointRangeError, match=r"'f3_j3' is a mimic joint driven by 'f3_j2'"):
+    """A mimic joint is not sampled: a range for it raises InvalidParameterError naming f3_j2."""
+    with pytest.raises(InvalidParameterError, match=r"'f3_j3' is a mimic joint driven by 'f3_j2'"):
         evaluate(THREE, ["f3_tip"], step=math.radians(15), ranges={"f3_j3": (0.0, 1.0)})
 
 
 @pytest.mark.parametrize("bad", [(0.5, -0.5), (float("nan"), 0.5), (0.0, float("inf"))])
 def test_reversed_or_non_finite_range(bad):
-    """lo > hi, NaN or infinite ends raise InvalidJointRangeError."""
-    with pytest.raises(InvalidJointRangeError, match=r"joint f2_j1 range .* is invalid"):
+    """lo > hi, NaN or infinite ends raise InvalidParameterError."""
+    with pytest.raises(InvalidParameterError, match=r"joint f2_j1 range .* is invalid"):
         evaluate(THREE, ["f2_tip"], step=math.radians(15), ranges={"f2_j1": bad})
 
 
@@ -492,7 +475,7 @@ def test_range_that_is_not_a_pair():
     ],
 )
 def test_bad_mimic_tags(mimic, needle, at_load):
-    """Unknown or fixed masters and bad numbers raise URDFMimicError.
+    """Unknown or fixed masters and bad numbers raise ModelError.
 
     A bad number fails at load; a tag naming a missing or fixed master is now tolerated at
     load (``hand.broken``) and fails only for a chain through the joint that does not hold it.
@@ -503,16 +486,16 @@ def test_bad_mimic_tags(mimic, needle, at_load):
       <joint name="j2" type="revolute"><parent link="b"/><child link="c"/><axis xyz="0 0 1"/>
         <limit lower="0" upper="1" effort="1" velocity="1"/>{mimic}</joint>
       <joint name="fix" type="fixed"><parent link="c"/><child link="d"/></joint></robot>"""
-    with pytest.raises(URDFMimicError, match=needle):
+    with pytest.raises(ModelError, match=needle):
         evaluate(urdf, ["d"], step=0.25)
     if at_load:
-        with pytest.raises(URDFMimicError, match=needle):
+        with pytest.raises(ModelError, match=needle):
             HandModel.from_urdf(urdf)
         return
     hand = HandModel.from_urdf(urdf)
     assert list(hand.broken) == ["j2"] and needle in hand.broken["j2"]
     assert hand.couplings == {} and hand.sampled_joints() == ("j1", "j2")
-    with pytest.raises(URDFMimicError, match=rf"mimic joint 'j2': it {needle}.*hold the joint \(--hold j2=DEG"):
+    with pytest.raises(ModelError, match=rf"mimic joint 'j2': it {needle}.*hold the joint \(hold=\{{'j2'"):
         hand.make_chain("d", "d")
     chain = hand.make_chain("d", "d", hold={"j2": 0.5})  # held, the joint needs no master
     assert chain.joint_names == ("j1",) and chain.held == (("j2", 0.5),)
@@ -545,31 +528,31 @@ def test_held_broken_mimic_joint_is_evaluated(engine):
 
 
 def test_mimic_cycle():
-    """Joints mimicking each other raise URDFMimicError naming the cycle."""
+    """Joints mimicking each other raise ModelError naming the cycle."""
     urdf = """<robot name="m"><link name="a"/><link name="b"/><link name="c"/>
       <joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
         <limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="j2"/></joint>
       <joint name="j2" type="revolute"><parent link="b"/><child link="c"/><axis xyz="0 0 1"/>
         <limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="j1"/></joint></robot>"""
-    with pytest.raises(URDFMimicError, match=r"cycle \(j1 -> j2 -> j1\)"):
+    with pytest.raises(ModelError, match=r"cycle \(j1 -> j2 -> j1\)"):
         evaluate(urdf, ["c"], step=0.25)
 
 
 def test_prismatic_joint_needs_a_linear_step():
     """A chain with prismatic joints needs linear_step."""
-    with pytest.raises(MissingLinearStepError, match=r"'lift' needs a linear step"):
+    with pytest.raises(InvalidParameterError, match=r"'lift' needs a linear step"):
         evaluate(CYLINDRICAL, ["tip"], step=math.radians(30))
 
 
 def test_bad_step_voxel_engine_and_tips():
     """Steps, voxel sizes, engines and an empty tip list are checked; every error is a HandDesignError."""
     cases = [
-        (dict(step=0.0), InvalidStepError),
-        (dict(step=float("nan")), InvalidStepError),
+        (dict(step=0.0), GridError),
+        (dict(step=float("nan")), GridError),
         # voxel and engine are now checked after the grids: a step dividing f1's 90 deg ranges isolates them
-        (dict(step=math.radians(15), voxel_size=-1.0), InvalidVoxelSizeError),
-        (dict(step=math.radians(15), engine="fast"), UnknownChoiceError),
-        (dict(step=0.1, linear_step=0.0), InvalidStepError),
+        (dict(step=math.radians(15), voxel_size=-1.0), GridError),
+        (dict(step=math.radians(15), engine="fast"), UnknownNameError),
+        (dict(step=0.1, linear_step=0.0), GridError),
     ]
     for kw, error in cases:
         with pytest.raises(error) as info:
@@ -580,10 +563,10 @@ def test_bad_step_voxel_engine_and_tips():
 
 
 def test_urdf_path_that_cannot_be_read(tmp_path):
-    """A path argument is read as a file; a missing one raises URDFFileError."""
-    with pytest.raises(URDFFileError, match=r"cannot read URDF file .*missing.urdf"):
+    """A path argument is read as a file; a missing one raises ModelError."""
+    with pytest.raises(ModelError, match=r"cannot read model file .*missing.urdf"):
         evaluate(tmp_path / "missing.urdf", ["f1_tip"], step=0.1)
-    with pytest.raises(URDFFileError, match=r"cannot read URDF file .*missing.urdf"):
+    with pytest.raises(ModelError, match=r"cannot read model file .*missing.urdf"):
         HandModel.load(tmp_path / "missing.urdf")
     r = evaluate(FIXTURES / "three_finger.urdf", ["f1_tip"], step=math.radians(15))
     assert r.chains["f1_tip"].n_configurations == 49
@@ -688,12 +671,12 @@ def test_cli_prismatic_range_is_in_urdf_units(capsys):
 @pytest.mark.parametrize(
     ("extra", "error", "needle"),
     [
-        ([], MissingJointRangeError, "--range f2_j1"),
+        ([], InvalidParameterError, "ranges="),
         (["--step", "ten"], InvalidParameterError, "--step 'ten' is not a number"),
-        (["--step", "-5"], InvalidStepError, "must be a finite number > 0"),
-        (["--range", "f2_j1", "30", "-30"], InvalidJointRangeError, "is invalid"),
+        (["--step", "-5"], GridError, "must be a finite number > 0"),
+        (["--range", "f2_j1", "30", "-30"], InvalidParameterError, "is invalid"),
         (["--range", "f2_j1", "-30", "x"], InvalidParameterError, "not a number"),
-        (["--range", "nope", "0", "10"], UnknownJointError, "'nope' is not a sampled joint"),
+        (["--range", "nope", "0", "10"], UnknownNameError, "sampled joint 'nope' is not one of"),
         (["--range", "f2_j1", "0", "10", "--range", "f2_j1", "0", "20"], InvalidParameterError, "twice"),
     ],
 )
@@ -707,9 +690,9 @@ def test_cli_bad_input_raises_hand_design_errors(extra, error, needle, capsys):
 
 
 def test_cli_missing_file(tmp_path, capsys):
-    """A URDF file that does not exist raises URDFFileError."""
+    """A URDF file that does not exist raises ModelError."""
     argv = ["evaluate-urdf", str(tmp_path / "none.urdf"), "--tip", "f1_tip"]
-    with pytest.raises(URDFFileError, match="No such file"):
+    with pytest.raises(ModelError, match="No such file"):
         _run(argv)
     _fails(argv, capsys, "No such file")
 

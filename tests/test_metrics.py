@@ -9,13 +9,7 @@ import numpy as np
 import pytest
 
 from hand_design import HandModel, HandParameters
-from hand_design.exceptions import (
-    GridTooLargeError,
-    InvalidStepError,
-    InvalidVoxelSizeError,
-    StepDivisionError,
-    UnknownChoiceError,
-)
+from hand_design.exceptions import GridError, GridTooLargeError, UnknownNameError
 from hand_design.grid import JointGrid, sample_range
 from hand_design.metrics import (
     MetricSettings,
@@ -133,16 +127,16 @@ def test_finger_metrics_are_translation_invariant():
 @pytest.mark.parametrize("bad", [0, -5, float("nan"), float("inf")])
 def test_bad_steps(bad):
     """Zero, negative, NaN and infinite steps are errors."""
-    with pytest.raises(InvalidStepError):
+    with pytest.raises(GridError):
         MetricSettings(thumb_step=bad)
-    with pytest.raises(InvalidStepError):
+    with pytest.raises(GridError):
         sample_range(0.0, 1.0, bad)
 
 
 def test_step_that_does_not_divide_range():
     """7 degrees does not divide the thumb q1 range of 120 degrees; the message says so."""
     hand = HandModel.from_parameters()
-    with pytest.raises(StepDivisionError, match=r"7 deg does not divide the range of thumb_q1 \[-30, 90\]"):
+    with pytest.raises(GridError, match=r"7 deg does not divide the range of thumb_q1 \[-30, 90\]"):
         evaluate_chain(hand, "thumb", MetricSettings(thumb_step=math.radians(7)))
 
 
@@ -166,9 +160,9 @@ def test_grid_too_large_states_size():
 
 def test_bad_voxel_size_and_engine():
     """Settings validate the voxel size and the engine name."""
-    with pytest.raises(InvalidVoxelSizeError):
+    with pytest.raises(GridError):
         MetricSettings(voxel_size=0.0)
-    with pytest.raises(UnknownChoiceError, match=r"engine 'fast' is not one of \['batched', 'reference'\]"):
+    with pytest.raises(UnknownNameError, match=r"engine 'fast' is not one of \['batched', 'reference'\]"):
         MetricSettings(engine="fast")
 
 
@@ -176,12 +170,12 @@ def test_continuous_joint_has_no_limits_and_no_default_grid():
     """A continuous joint's limits are +-inf (not its cos/sin bounds); its chain needs a range."""
     from pathlib import Path
 
-    from hand_design.exceptions import MissingJointRangeError
+    from hand_design.exceptions import InvalidParameterError
 
     text = (Path(__file__).parent / "fixtures" / "three_finger.urdf").read_text()
     hand = HandModel.from_urdf(text)
     assert hand.joint_limits("f2_j1") == (-math.inf, math.inf)
-    with pytest.raises(MissingJointRangeError, match="f2_j1"):
+    with pytest.raises(InvalidParameterError, match="f2_j1"):
         hand.make_chain("f2", "f2_tip")
     c = hand.make_chain("f2", "f2_tip", ranges={"f2_j1": (-1.0, 1.0)})
     k = c.joint_names.index("f2_j1")

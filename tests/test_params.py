@@ -7,17 +7,7 @@ import math
 import pytest
 
 from hand_design import DesignRule, FingerLayout, HandDesignError, HandParameters, JointRange
-from hand_design.exceptions import (
-    InvalidJointRangeError,
-    InvalidParameterError,
-    LengthCountError,
-    LengthMinimumError,
-    LengthOrderError,
-    LengthSumError,
-    NonFiniteLengthError,
-    NonNumericLengthError,
-    NonPositiveLengthError,
-)
+from hand_design.exceptions import InvalidLengthError, InvalidParameterError
 
 DESIGN = DesignRule(total=0.51, minimum=0.10, ordered=True)
 
@@ -25,15 +15,15 @@ DESIGN = DesignRule(total=0.51, minimum=0.10, ordered=True)
 @pytest.mark.parametrize(
     ("thumb", "error"),
     [
-        ((0.2, 0.2, 0.2), LengthSumError),
-        ((0.17, 0.17), LengthCountError),
-        ((0.17, 0.17, 0.17, 0.0), LengthCountError),
-        ((0.17, math.nan, 0.17), NonFiniteLengthError),
-        ((0.17, math.inf, 0.17), NonFiniteLengthError),
-        ((0.61, -0.1, 0.0), NonPositiveLengthError),
-        ((0.17, "x", 0.17), NonNumericLengthError),
-        ((0.17, None, 0.17), NonNumericLengthError),
-        ((0.17, True, 0.17), NonNumericLengthError),
+        ((0.2, 0.2, 0.2), InvalidLengthError),
+        ((0.17, 0.17), InvalidLengthError),
+        ((0.17, 0.17, 0.17, 0.0), InvalidLengthError),
+        ((0.17, math.nan, 0.17), InvalidLengthError),
+        ((0.17, math.inf, 0.17), InvalidLengthError),
+        ((0.61, -0.1, 0.0), InvalidLengthError),
+        ((0.17, "x", 0.17), InvalidLengthError),
+        ((0.17, None, 0.17), InvalidLengthError),
+        ((0.17, True, 0.17), InvalidLengthError),
     ],
 )
 def test_bad_thumb_lengths_raise_specific_errors(thumb, error):
@@ -47,14 +37,14 @@ def test_bad_thumb_lengths_raise_specific_errors(thumb, error):
 
 def test_sum_message_names_values_and_rule():
     """The sum error states the lengths, their sum and the required total."""
-    with pytest.raises(LengthSumError, match=r"\(0\.2, 0\.2, 0\.2\).*0\.51"):
+    with pytest.raises(InvalidLengthError, match=r"\(0\.2, 0\.2, 0\.2\).*0\.51"):
         HandParameters(thumb=(0.2, 0.2, 0.2))
 
 
 def test_sum_tolerance_is_1e_9():
     """A sum off by less than 1e-9 passes; off by more fails."""
     HandParameters(finger=(0.15, 0.15, 0.15 + 5e-10))
-    with pytest.raises(LengthSumError):
+    with pytest.raises(InvalidLengthError):
         HandParameters(finger=(0.15, 0.15, 0.15 + 5e-9))
 
 
@@ -67,9 +57,9 @@ def test_string_lengths_are_parsed():
 def test_design_rule_ordering_and_minimum():
     """The design set demands non-increasing lengths and the 0.10 minimum."""
     assert DESIGN.check("thumb", (0.17, 0.17, 0.17)) == (0.17, 0.17, 0.17)
-    with pytest.raises(LengthOrderError, match="not ordered"):
+    with pytest.raises(InvalidLengthError, match="not ordered"):
         DESIGN.check("thumb", (0.11, 0.2, 0.2))
-    with pytest.raises(LengthMinimumError, match=r"0\.09.*minimum 0\.1"):
+    with pytest.raises(InvalidLengthError, match=r"0\.09.*minimum 0\.1"):
         DESIGN.check("thumb", (0.32, 0.1, 0.09))
     unordered = DesignRule(total=0.51, minimum=0.10, ordered=False)
     assert unordered.check("thumb", (0.11, 0.2, 0.2)) == (0.11, 0.2, 0.2)
@@ -78,9 +68,9 @@ def test_design_rule_ordering_and_minimum():
 def test_joint_range_checks():
     """Reversed or infinite ranges are rejected; degrees are converted once."""
     assert JointRange.from_degrees(-90, 30).lower == pytest.approx(-math.pi / 2)
-    with pytest.raises(InvalidJointRangeError, match="q3"):
+    with pytest.raises(InvalidParameterError, match="q3"):
         JointRange.from_degrees(10, -10, joint="q3")
-    with pytest.raises(InvalidJointRangeError):
+    with pytest.raises(InvalidParameterError):
         HandParameters(thumb_ranges=(JointRange(0, math.inf),) * 5)
     with pytest.raises(InvalidParameterError, match="expected 4"):
         HandParameters(finger_ranges=(JointRange(0, 1),) * 3)

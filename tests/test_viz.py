@@ -18,8 +18,9 @@ import psutil
 import pytest
 
 from hand_design import HandParameters
+from hand_design.exceptions import InvalidParameterError
 from hand_design.metrics import MetricSettings
-from hand_design.viz.scene import CHAIN_COLORS, InvalidConfigurationError, build_scene, draw, parse_q
+from hand_design.viz.scene import CHAIN_COLORS, build_scene, draw, parse_q
 
 COARSE = MetricSettings(thumb_step=math.radians(30), finger_step=math.radians(30))
 SHOW_COARSE = ["--thumb-step", "30", "--finger-step", "30", "--points", "3000"]
@@ -43,7 +44,7 @@ def test_parse_q_checks_chain_count_and_limits():
         ("index=a,0,0,0", "must be numbers"),
         ("index", "CHAIN=DEG"),
     ]:
-        with pytest.raises(InvalidConfigurationError, match=needle.replace("[", r"\[").replace("]", r"\]")):
+        with pytest.raises(InvalidParameterError, match=needle.replace("[", r"\[").replace("]", r"\]")):
             parse_q([bad], hand)
 
 
@@ -324,11 +325,11 @@ def test_joint_pose_stays_inside_the_limits():
         ({"follower": 0.1}, "mimic joint following 'negative'"),
         ({"nope": 0.1}, "not a joint of the model"),
     ]:
-        with pytest.raises(InvalidConfigurationError, match=re.escape(needle)):
+        with pytest.raises(InvalidParameterError, match=re.escape(needle)):
             joint_pose(model, "mid", bad, couplings)
-    with pytest.raises(InvalidConfigurationError, match="not one of"):
+    with pytest.raises(InvalidParameterError, match="not one of"):
         joint_pose(model, "open")
-    with pytest.raises(InvalidConfigurationError, match="is not a number"):
+    with pytest.raises(InvalidParameterError, match="is not a number"):
         parse_joint_values(["offset=x"], model)
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import hand_design.voxels as vox
-from hand_design.exceptions import HandDesignError, InvalidVoxelSizeError
+from hand_design.exceptions import GridError, HandDesignError
 from hand_design.voxels import VoxelAccumulator, VoxelSet, overlap_counts, pack, unpack
 
 
@@ -97,7 +97,7 @@ def test_accumulator_dense_and_sparse_agree(monkeypatch):
 @pytest.mark.parametrize("bad", [0, -0.05, float("nan"), float("inf"), "0.05", None, True])
 def test_bad_voxel_size(bad):
     """Zero, negative, NaN, infinite or non-numeric voxel sizes are rejected."""
-    with pytest.raises(InvalidVoxelSizeError) as info:
+    with pytest.raises(GridError) as info:
         VoxelSet.from_points(np.zeros((1, 3)), bad)
     assert isinstance(info.value, HandDesignError)
 
@@ -106,7 +106,7 @@ def test_mixing_voxel_sizes_is_an_error():
     """Sets of different voxel sizes cannot be intersected."""
     a = VoxelSet.from_points(np.zeros((1, 3)), 0.05)
     b = VoxelSet.from_points(np.zeros((1, 3)), 0.025)
-    with pytest.raises(InvalidVoxelSizeError):
+    with pytest.raises(GridError):
         a.intersection_count(b)
-    with pytest.raises(InvalidVoxelSizeError):
+    with pytest.raises(GridError):
         overlap_counts([a], [b])

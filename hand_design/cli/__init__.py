@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 from ..exceptions import HandDesignError
 from . import design, model, show, study
-from .common import EXIT_USAGE, PROG
+from .common import EXIT_USAGE, PROG, error_line
 
 __all__ = ["EXIT_USAGE", "PROG", "build_parser", "main"]
 
@@ -46,7 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except HandDesignError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        print(error_line(exc), file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)

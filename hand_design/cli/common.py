@@ -12,8 +12,29 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..exceptions import HandDesignError
+
 PROG = "hand-design"
 EXIT_USAGE = 2
+
+#: The command-line flags of the library parameters named by :attr:`HandDesignError.fix`.
+FLAG_HINTS: dict[str, str] = {
+    "ranges": "--range JOINT LO HI",
+    "fit_step": "--fit-step",
+    "hold": "--hold JOINT=DEG",
+    "mimic": "--mimic JOINT=MASTER:MULT:OFFSET",
+    "linear_step": "--linear-step SIZE",
+    "base": "--base FRAME",
+    "step": "a coarser --step (--thumb-step, --finger-step)",
+}
+
+
+def error_line(exc: HandDesignError) -> str:
+    """The one-line CLI message of a library error: its message, then the flags that would mend the input."""
+    flags = [FLAG_HINTS[f] for f in exc.fix if f in FLAG_HINTS]
+    hint = f" (on the command line: {', '.join(flags)})" if flags else ""
+    return " ".join(f"{PROG}: error: {exc}{hint}".splitlines())
+
 
 REFERENCE_THUMB = ("0.17", "0.17", "0.17")
 REFERENCE_FINGER = ("0.15", "0.15", "0.15")
@@ -94,15 +115,15 @@ def _load_config(args: argparse.Namespace):
     config = StudyConfig() if args.config is None else StudyConfig.from_file(args.config)
     weights: list[tuple[float, float, float]] = []
     for w in getattr(args, "weights", None) or []:
-        from ..exceptions import InvalidWeightsError
+        from ..study.config import invalid_weights
 
         if len(w) != 3:
-            raise InvalidWeightsError("--weights", w)
+            raise invalid_weights("--weights", w)
         try:
             c1, c2, c3 = (float(x) for x in w)
             weights.append((c1, c2, c3))
         except ValueError:
-            raise InvalidWeightsError("--weights", w) from None
+            raise invalid_weights("--weights", w) from None
     return config.with_weights(*weights) if weights else config
 
 

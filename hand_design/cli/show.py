@@ -30,7 +30,7 @@ def _design_for_case(args: argparse.Namespace, config, case: str):  # type: igno
     import json
     from pathlib import Path
 
-    config.case(case)  # raises UnknownCaseError
+    config.case(case)  # raises UnknownNameError
     summary_path = Path(args.results) / "summary.json"
     if summary_path.is_file():
         doc = json.loads(summary_path.read_text())

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
-from ..exceptions import URDFParseError
+from ..exceptions import ModelError
 
 logger = logging.getLogger(__name__)
 
@@ -140,14 +140,14 @@ def resolve_mesh_paths(
         A warning naming the missing references is logged when there are any.
 
     Raises:
-        URDFParseError: The text is not well-formed XML.
+        ModelError: The text is not well-formed XML.
 
     """
     user_dirs = [str(Path(d).expanduser().absolute()) for d in package_dirs]
     try:
         root = ET.fromstring(urdf_text, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
     except ET.ParseError as exc:
-        raise URDFParseError(f"the URDF is not well-formed XML: {exc}") from None
+        raise ModelError(f"the URDF is not well-formed XML: {exc}") from None
     resolved: dict[str, str] = {}
     missing: list[str] = []
     found_dirs: list[str] = []

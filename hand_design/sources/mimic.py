@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from ..exceptions import URDFMimicError
+from ..exceptions import ModelError
 
 
 @dataclass(frozen=True)
@@ -40,9 +40,9 @@ def _mimic_number(joint: str, element: ET.Element, attribute: str, default: floa
     try:
         value = float(raw)
     except ValueError:
-        raise URDFMimicError(joint, f"{attribute} {raw!r} is not a number") from None
+        raise ModelError.mimic(joint, f"{attribute} {raw!r} is not a number") from None
     if not math.isfinite(value):
-        raise URDFMimicError(joint, f"{attribute} {raw!r} is not finite")
+        raise ModelError.mimic(joint, f"{attribute} {raw!r} is not finite")
     return value
 
 
@@ -57,7 +57,7 @@ def parse_mimics(robot: ET.Element) -> tuple[dict[str, Mimic], dict[str, str]]:
         a joint can only be evaluated held, or once its tag is fixed).
 
     Raises:
-        URDFMimicError: A multiplier or offset is not a finite number, or the
+        ModelError: A multiplier or offset is not a finite number, or the
             mimics form a cycle.
 
     """
@@ -94,7 +94,7 @@ def resolve_mimic(mimics: Mapping[str, Mimic], joint: str) -> tuple[str, float, 
     A joint that is no mimic drives itself: ``(joint, 1.0, 0.0)``.
 
     Raises:
-        URDFMimicError: The mimics form a cycle.
+        ModelError: The mimics form a cycle.
 
     """
     scale, offset, seen = 1.0, 0.0, [joint]
@@ -106,6 +106,6 @@ def resolve_mimic(mimics: Mapping[str, Mimic], joint: str) -> tuple[str, float, 
         current = m.master
         if current in seen:
             cycle = " -> ".join([*seen[seen.index(current) :], current])
-            raise URDFMimicError(joint, f"mimic joints form a cycle ({cycle})")
+            raise ModelError.mimic(joint, f"mimic joints form a cycle ({cycle})")
         seen.append(current)
     return current, scale, offset

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..exceptions import URDFFileError, URDFMimicError, URDFParseError, URDFValidationError
+from ..exceptions import ModelError
 from ..urdf import capture_stderr, validate_urdf
 from .mimic import parse_mimics, resolve_mimic
 
@@ -23,7 +23,7 @@ def read_urdf(source: str | os.PathLike[str]) -> str:
     """Return URDF text: ``source`` itself if it is a ``str``, the file's text if it is a path.
 
     Raises:
-        URDFFileError: The file cannot be read or is not UTF-8.
+        ModelError: The file cannot be read or is not UTF-8.
 
     """
     if isinstance(source, str):
@@ -31,24 +31,24 @@ def read_urdf(source: str | os.PathLike[str]) -> str:
     try:
         return Path(source).read_text(encoding="utf-8")
     except OSError as exc:
-        raise URDFFileError(source, exc.strerror or str(exc)) from exc
+        raise ModelError.unreadable(source, exc.strerror or str(exc)) from exc
     except UnicodeDecodeError as exc:
-        raise URDFFileError(source, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+        raise ModelError.unreadable(source, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
 
 
 def parse_urdf_xml(text: str) -> ET.Element:
     """Parse URDF text and return its ``<robot>`` element.
 
     Raises:
-        URDFParseError: The text is not well-formed XML, or its root is not ``<robot>``.
+        ModelError: The text is not well-formed XML, or its root is not ``<robot>``.
 
     """
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
-        raise URDFParseError(f"the URDF is not well-formed XML: {exc}") from None
+        raise ModelError(f"the URDF is not well-formed XML: {exc}") from None
     if root.tag != "robot":
-        raise URDFParseError(f"the URDF's root element is <{root.tag}>, not <robot>")
+        raise ModelError(f"the URDF's root element is <{root.tag}>, not <robot>")
     return root
 
 
@@ -107,9 +107,9 @@ def _override_mimics(robot: ET.Element, overrides: Mapping[str, tuple[str, float
     joints = {j.get("name", ""): j for j in robot.findall("joint")}
     for name, (master, multiplier, offset) in overrides.items():
         if name not in joints:
-            raise URDFMimicError(name, f"a mimic override names {name!r}, which is not a joint of the URDF")
+            raise ModelError.mimic(name, f"a mimic override names {name!r}, which is not a joint of the URDF")
         if master not in joints:
-            raise URDFMimicError(name, f"a mimic override makes it follow {master!r}, which is not a joint of the URDF")
+            raise ModelError.mimic(name, f"an override makes it follow {master!r}, which is not a joint of the URDF")
         j = joints[name]
         old = j.find("mimic")
         if old is not None:
@@ -131,10 +131,10 @@ def load_urdf(
             (to fix a URDF whose tags name joints it does not have).
 
     Raises:
-        URDFFileError: The file cannot be read.
-        URDFParseError: The text is not XML, or not a ``<robot>``.
-        URDFMimicError: A mimic multiplier or offset is not a number, or mimics form a cycle.
-        URDFValidationError: yourdfpy or Pinocchio refuses the URDF.
+        ModelError: The file cannot be read.
+        ModelError: The text is not XML, or not a ``<robot>``.
+        ModelError: A mimic multiplier or offset is not a number, or mimics form a cycle.
+        ModelError: yourdfpy or Pinocchio refuses the URDF.
 
     """
     import pinocchio as pin
@@ -161,7 +161,7 @@ def load_urdf(
         try:
             model = pin.buildModelFromXML(text)
         except Exception as exc:  # pragma: no cover - validate_urdf has built it
-            raise URDFValidationError(f"Pinocchio cannot build the URDF: {exc}") from exc
+            raise ModelError(f"Pinocchio cannot build the URDF: {exc}") from exc
     couplings = {}
     for name in mimics:
         driver, scale, offset = resolve_mimic(mimics, name)

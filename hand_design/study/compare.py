@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from .._io import atomic_write_text
-from ..exceptions import ConfigFileError, ConfigTypeError, ConfigValueError, UnknownConfigKeyError
+from ..exceptions import ConfigError
 from ..hand_metrics import HandMetrics, evaluate_hand
 from ..model import HandModel
 from ..sources import models
@@ -75,14 +75,15 @@ def example_robot_data_dir() -> Path:
     """The data folder of the installed ``example-robot-data`` package (``.../share/example-robot-data``).
 
     Raises:
-        ConfigFileError: The package is not installed (``pip install example-robot-data``).
+        ConfigError: The package is not installed (``pip install example-robot-data``).
 
     """
     found = models.example_robot_data_dir()
     if found is None:
-        raise ConfigFileError(
+        raise ConfigError(
+            None,
             "example-robot-data is not installed; install it with `pip install example-robot-data` "
-            "(or `pip install 'hand_design[models]'`)"
+            "(or `pip install 'hand_design[models]'`)",
         )
     return found
 
@@ -93,28 +94,28 @@ def _key(prefix: str, key: str) -> str:
 
 def _number(prefix: str, key: str, value: Any, *, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigTypeError(_key(prefix, key), value, "a number")
+        raise ConfigError.wrong_type(_key(prefix, key), value, "a number")
     v = float(value)
     if not math.isfinite(v) or (positive and v <= 0):
-        raise ConfigValueError(_key(prefix, key), f"{value!r} must be a finite number{' > 0' if positive else ''}")
+        raise ConfigError(_key(prefix, key), f"{value!r} must be a finite number{' > 0' if positive else ''}")
     return v
 
 
 def _string(prefix: str, key: str, value: Any) -> str:
     if not isinstance(value, str) or not value:
-        raise ConfigTypeError(_key(prefix, key), value, "a non-empty string")
+        raise ConfigError.wrong_type(_key(prefix, key), value, "a non-empty string")
     return value
 
 
 def _table(prefix: str, key: str, value: Any) -> Mapping[str, Any]:
     if not isinstance(value, dict):
-        raise ConfigTypeError(_key(prefix, key), value, "a table")
+        raise ConfigError.wrong_type(_key(prefix, key), value, "a table")
     return value
 
 
 def _vector(prefix: str, key: str, value: Any, n: int) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != n:
-        raise ConfigTypeError(_key(prefix, key), value, f"a list of {n} numbers")
+        raise ConfigError.wrong_type(_key(prefix, key), value, f"a list of {n} numbers")
     return tuple(_number(prefix, f"{key}[{i}]", v) for i, v in enumerate(value))
 
 
@@ -140,9 +141,9 @@ def _mimic(prefix: str, key: str, value: Any) -> tuple[str, float, float]:
     table = _table(prefix, key, value)
     for k in table:
         if k not in ("joint", "multiplier", "offset"):
-            raise UnknownConfigKeyError(_key(prefix, f"{key}.{k}"), ["joint", "multiplier", "offset"])
+            raise ConfigError.unknown_key(_key(prefix, f"{key}.{k}"), ["joint", "multiplier", "offset"])
     if "joint" not in table:
-        raise ConfigValueError(_key(prefix, f"{key}.joint"), "is required")
+        raise ConfigError(_key(prefix, f"{key}.joint"), "is required")
     return (
         _string(prefix, f"{key}.joint", table["joint"]),
         _number(prefix, f"{key}.multiplier", table.get("multiplier", 1.0)),
@@ -152,13 +153,13 @@ def _mimic(prefix: str, key: str, value: Any) -> tuple[str, float, float]:
 
 def _bool(prefix: str, key: str, value: Any) -> bool:
     if not isinstance(value, bool):
-        raise ConfigTypeError(_key(prefix, key), value, "true or false")
+        raise ConfigError.wrong_type(_key(prefix, key), value, "true or false")
     return value
 
 
 def _tips(prefix: str, key: str, value: Any) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
-        raise ConfigTypeError(_key(prefix, key), value, "a non-empty list of frame names")
+        raise ConfigError.wrong_type(_key(prefix, key), value, "a non-empty list of frame names")
     return tuple(_string(prefix, f"{key}[{i}]", t) for i, t in enumerate(value))
 
 
@@ -179,25 +180,25 @@ def parse_hands(doc: Mapping[str, Any], root: Path) -> list[HandEntry]:
     """
     for key in doc:
         if key != "hand":
-            raise UnknownConfigKeyError(key, ["hand"])
+            raise ConfigError.unknown_key(key, ["hand"])
     hands = doc.get("hand")
     if not isinstance(hands, list) or not hands or not all(isinstance(h, dict) for h in hands):
-        raise ConfigTypeError("hand", hands, "one or more [[hand]] tables")
+        raise ConfigError.wrong_type("hand", hands, "one or more [[hand]] tables")
     out: list[HandEntry] = []
     for i, table in enumerate(hands):
         prefix = f"hand[{i}]"
         values: dict[str, Any] = {}
         for key, value in table.items():
             if key not in _SCHEMA:
-                raise UnknownConfigKeyError(_key(prefix, key), list(_SCHEMA))
+                raise ConfigError.unknown_key(_key(prefix, key), list(_SCHEMA))
             values[key] = _SCHEMA[key][1](prefix, key, value, root)
         for key, (required, _) in _SCHEMA.items():
             if required and key not in values:
-                raise ConfigValueError(_key(prefix, key), "is required")
+                raise ConfigError(_key(prefix, key), "is required")
         if not _NAME.fullmatch(values["name"]):
-            raise ConfigValueError(_key(prefix, "name"), f"{values['name']!r} must match [A-Za-z0-9_.-]+")
+            raise ConfigError(_key(prefix, "name"), f"{values['name']!r} must match [A-Za-z0-9_.-]+")
         if values["name"] in {h.name for h in out}:
-            raise ConfigValueError(_key(prefix, "name"), f"{values['name']!r} names two hands")
+            raise ConfigError(_key(prefix, "name"), f"{values['name']!r} names two hands")
         out.append(HandEntry(**values))
     return out
 
@@ -206,7 +207,7 @@ def load_hands(path: str | Path) -> list[HandEntry]:
     """Read and check a ``hands.toml``.
 
     Raises:
-        ConfigFileError: The file cannot be read or is not TOML.
+        ConfigError: The file cannot be read or is not TOML.
         ConfigError: A key is unknown, missing or of the wrong type.
 
     """
@@ -214,13 +215,13 @@ def load_hands(path: str | Path) -> list[HandEntry]:
     try:
         data = p.read_bytes()
     except OSError as exc:
-        raise ConfigFileError(f"cannot read {str(p)!r}: {exc.strerror or exc}") from None
+        raise ConfigError(None, f"cannot read {str(p)!r}: {exc.strerror or exc}") from None
     try:
         doc = tomllib.loads(data.decode("utf-8"))
     except UnicodeDecodeError as exc:
-        raise ConfigFileError(f"{str(p)!r} is not UTF-8 text (byte {exc.start})") from None
+        raise ConfigError(None, f"{str(p)!r} is not UTF-8 text (byte {exc.start})") from None
     except (tomllib.TOMLDecodeError, RecursionError) as exc:
-        raise ConfigFileError(f"{str(p)!r} is not valid TOML: {exc}") from None
+        raise ConfigError(None, f"{str(p)!r} is not valid TOML: {exc}") from None
     return parse_hands(doc, p.parent)
 
 

@@ -15,13 +15,13 @@ import math
 import numbers
 import operator
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ..design_sets import DesignSpace
-from ..exceptions import ConfigFileError, ConfigValueError, InvalidWeightsError, UnknownCaseError
+from ..exceptions import ConfigError, InvalidParameterError, UnknownNameError
 from ..grid import sample_count
 from ..metrics import MetricSettings, check_engine
 from ..params import FINGER_JOINT_LABELS, FINGER_NAMES, THUMB_JOINT_LABELS, DesignRule, HandParameters, JointRange
@@ -32,6 +32,16 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
+
+
+def invalid_weights(case: str, weights: Sequence[object]) -> InvalidParameterError:
+    """The error of weights that are not three finite numbers >= 0, not all zero."""
+    shown = "(" + ", ".join(repr(w) for w in weights) + ")"
+    return InvalidParameterError(
+        f"weights {shown} of case {case!r} are invalid; need three finite numbers >= 0, not all zero",
+        name=case,
+        value=tuple(weights),
+    )
 
 
 @dataclass(frozen=True)
@@ -55,7 +65,7 @@ class WeightCase:
         ws = (self.c1, self.c2, self.c3)
         ok = all(isinstance(w, numbers.Real) and not isinstance(w, bool) and math.isfinite(w) and w >= 0 for w in ws)
         if not ok or not any(w > 0 for w in ws):
-            raise InvalidWeightsError(self.name, ws)
+            raise invalid_weights(self.name, ws)
 
     @property
     def weights(self) -> tuple[float, float, float]:
@@ -125,9 +135,9 @@ class StudyConfig:
     def __post_init__(self) -> None:
         names = [c.name for c in self.cases]
         if not names:
-            raise ConfigValueError("cases", "at least one weight case is needed")
+            raise ConfigError("cases", "at least one weight case is needed")
         if len(set(names)) != len(names):
-            raise ConfigValueError("cases", f"case names {names} are not unique")
+            raise ConfigError("cases", f"case names {names} are not unique")
 
     def rules(self, *, ordered: bool) -> tuple[DesignRule, DesignRule]:
         """Thumb and finger rules with the given ordering."""
@@ -146,11 +156,11 @@ class StudyConfig:
         return DesignSpace.from_rules(*self.rules(ordered=self.normalisation_ordered))
 
     def case(self, name: object) -> WeightCase:
-        """Return case ``name`` or raise :class:`UnknownCaseError`."""
+        """Return case ``name`` or raise :class:`UnknownNameError`."""
         for c in self.cases:
             if c.name == str(name):
                 return c
-        raise UnknownCaseError(name, [c.name for c in self.cases])
+        raise UnknownNameError("weight case", name, [c.name for c in self.cases])
 
     def with_weights(self, *weights: tuple[float, float, float]) -> StudyConfig:
         """Add user weight cases, named by the next free integers."""
@@ -194,7 +204,7 @@ class StudyConfig:
         try:
             doc = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
-            raise ConfigFileError(f"{source}: not valid TOML: {exc}") from exc
+            raise ConfigError(None, f"{source}: not valid TOML: {exc}") from exc
         return cls.from_dict(doc)
 
     @classmethod
@@ -203,7 +213,7 @@ class StudyConfig:
         try:
             text = Path(path).read_text(encoding="utf-8")
         except OSError as exc:
-            raise ConfigFileError(f"cannot read config {str(path)!r}: {exc.strerror or exc}") from exc
+            raise ConfigError(None, f"cannot read config {str(path)!r}: {exc.strerror or exc}") from exc
         return cls.from_toml(text, source=str(path))
 
     @classmethod
@@ -211,9 +221,9 @@ class StudyConfig:
         """Build from nested dicts as :meth:`to_dict` gives them; missing keys take the defaults.
 
         Raises:
-            UnknownConfigKeyError: A key or table is not in :data:`SCHEMA`.
-            ConfigTypeError: A value has the wrong type.
-            ConfigValueError: A value fails its check, or the values do not fit
+            ConfigError: A key or table is not in :data:`SCHEMA`.
+            ConfigError: A value has the wrong type.
+            ConfigError: A value fails its check, or the values do not fit
                 together (named by their table: ``hand``, ``designs``, ...).
 
         """
@@ -253,7 +263,7 @@ class StudyConfig:
             with about("designs"):
                 space = self.design_space() if label == "design" else self.normalisation_space()
             if not space.thumb or not space.finger:
-                raise ConfigValueError(
+                raise ConfigError(
                     "designs.minimum",
                     f"the {label} set is empty ({len(space.thumb)} thumb, {len(space.finger)} finger designs) "
                     f"with minimum {self.minimum!r}",

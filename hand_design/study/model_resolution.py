@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from ..exceptions import GridTooLargeError
 from ..grid import JointGrid
-from ..hand_metrics import chain_reach
+from ..hand_metrics import chain_reach, hand_chains
 from ..metrics import workspace_voxels
 from ..model import HandModel
 from .resolution import choose_steps
@@ -95,10 +95,9 @@ def model_resolution(
     max_configurations: int = STUDY_MAX_CONFIGURATIONS,
 ) -> ModelResolution:
     """Run the resolution procedure on every tip's chain (``step`` and ``voxel_size`` are ignored: swept)."""
-    names = list(dict.fromkeys([*tips, *([thumb] if thumb else [])]))
-    offsets = dict(tip_offsets or {})
-    for t in names:
-        hand.add_chain(t, t, base=base, hold=hold, ranges=ranges, tip_offset=offsets.get(t))
+    chains = hand_chains(hand, tips, thumb=thumb, base=base, hold=hold, ranges=ranges, tip_offsets=tip_offsets)
+    hand.chains.update(chains)
+    names = list(chains)
     reach = max(chain_reach(hand.model, hand.chain(t)) for t in names)
     sizes = [reach * f for f in VOXEL_FRACTIONS]
     volumes: dict[str, dict[float, dict[float, float]]] = {t: {v: {} for v in sizes} for t in names}

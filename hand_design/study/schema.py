@@ -4,9 +4,9 @@
 :class:`Key` names the attribute it sets, its type (``float``, ``bool``, ``str``
 or a ``tuple[...]`` of them for an array), an optional check and its unit; its
 default is the attribute of a default object. Errors name the key by their
-class: :class:`~hand_design.exceptions.UnknownConfigKeyError`,
-:class:`~hand_design.exceptions.ConfigTypeError` or
-:class:`~hand_design.exceptions.ConfigValueError`.
+class: :class:`~hand_design.exceptions.ConfigError`,
+:class:`~hand_design.exceptions.ConfigError` or
+:class:`~hand_design.exceptions.ConfigError`.
 """
 
 from __future__ import annotations
@@ -18,14 +18,7 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, get_args
 
-from ..exceptions import (
-    ConfigError,
-    ConfigTypeError,
-    ConfigValueError,
-    HandDesignError,
-    InvalidParameterError,
-    UnknownConfigKeyError,
-)
+from ..exceptions import ConfigError, HandDesignError, InvalidParameterError
 from ..params import to_degrees
 
 #: Array types of :class:`Key` (``tuple[float, ...]`` is any non-empty length).
@@ -48,13 +41,13 @@ def non_negative(value: Any) -> None:
 
 @contextlib.contextmanager
 def about(key: str) -> Iterator[None]:
-    """Re-raise a library error from the block as a ConfigValueError naming ``key``."""
+    """Re-raise a library error from the block as a ConfigError naming ``key``."""
     try:
         yield
     except ConfigError:
         raise
     except HandDesignError as exc:
-        raise ConfigValueError(key, str(exc)) from exc
+        raise ConfigError(key, str(exc)) from exc
 
 
 @dataclass(frozen=True)
@@ -66,7 +59,7 @@ class Key:
         type: ``float`` (any TOML number), ``bool``, ``str``, or ``tuple[...]`` of
             these for an array.
         check: Raises :class:`~hand_design.exceptions.HandDesignError` when the
-            value (in TOML units) is impossible; that becomes a ConfigValueError.
+            value (in TOML units) is impossible; that becomes a ConfigError.
         degrees: The TOML value is in degrees, the attribute in radians.
         make: Builds the attribute from the checked value (in radians), if not the value itself.
         unmake: The inverse of ``make``, for writing.
@@ -84,9 +77,9 @@ class Key:
         """The attribute value of TOML ``value``, or an error naming ``key``."""
         out = _as_type(value, self.type)
         if out is _WRONG:
-            raise ConfigTypeError(key, value, describe(self.type))
+            raise ConfigError.wrong_type(key, value, describe(self.type))
         if not all(math.isfinite(x) for x in _floats(out)):
-            raise ConfigValueError(key, f"{value!r} must be finite")
+            raise ConfigError(key, f"{value!r} must be finite")
         if self.check is not None:
             with about(key):
                 self.check(out)
@@ -123,7 +116,7 @@ def read(schema: Mapping[str, Table], doc: Mapping[str, Any]) -> dict[str, dict[
         doc: The parsed TOML document.
 
     Raises:
-        UnknownConfigKeyError, ConfigTypeError, ConfigValueError: Naming the key.
+        ConfigError, ConfigError, ConfigError: Naming the key.
 
     """
     out: dict[str, dict[str, Any]] = {t.owner: {} for t in schema.values()}
@@ -145,12 +138,12 @@ def _leaves(schema: Mapping[str, Table], doc: Mapping[str, Any], name: str) -> I
         dotted = f"{name}.{key}" if name else key
         if dotted in schema:
             if not isinstance(value, Mapping):
-                raise ConfigTypeError(dotted, value, "a table")
+                raise ConfigError.wrong_type(dotted, value, "a table")
             yield from _leaves(schema, value, dotted)
         elif key in keys or (table is not None and table.entries is not None):
             yield name, key, value
         else:
-            raise UnknownConfigKeyError(dotted, [*keys, *children])
+            raise ConfigError.unknown_key(dotted, [*keys, *children])
 
 
 def describe(tp: Any, plural: bool = False) -> str:

@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from .. import __version__
 from .._io import atomic_write_text
-from ..exceptions import ExecutorError, InvalidParameterError, UnknownChoiceError
+from ..exceptions import ExecutorError, InvalidParameterError, UnknownNameError
 from ..metrics import ChainMetrics, MetricSettings, evaluate_chain
 from ..model import HandModel
 from ..params import FINGER_NAMES, HandParameters
@@ -180,7 +180,7 @@ def sweep(
     """
     executor = default_executor() if executor is None else executor
     if executor not in EXECUTORS:
-        raise UnknownChoiceError("executor", executor, EXECUTORS)
+        raise UnknownNameError("executor", executor, EXECUTORS)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise InvalidParameterError(f"workers {workers!r} must be a whole number >= 1")
     t0 = time.perf_counter()

@@ -22,10 +22,6 @@ LIMIT_POSES = ("mid", "zero", "lower", "upper")
 LIMIT_TOL = 1e-9
 
 
-class InvalidConfigurationError(InvalidParameterError):
-    """A joint configuration is malformed or outside the joint limits."""
-
-
 def _kind(jmodel) -> str:  # type: ignore[no-untyped-def]
     """``"revolute"``, ``"prismatic"``, ``"continuous"`` (cos/sin), ``"euclidean"`` or ``"other"``."""
     name = jmodel.shortname()
@@ -70,7 +66,7 @@ def joint_pose(
             takes ``scale * q_driver + offset``, clipped into its own limits.
 
     Raises:
-        InvalidConfigurationError: An unknown pose, an unknown joint, a value for a
+        InvalidParameterError: An unknown pose, an unknown joint, a value for a
             joint with several coordinates or for a mimic joint, or a value outside
             the joint's limits.
 
@@ -78,7 +74,7 @@ def joint_pose(
     import pinocchio as pin
 
     if pose not in LIMIT_POSES:
-        raise InvalidConfigurationError(f"pose {pose!r} is not one of {list(LIMIT_POSES)}")
+        raise InvalidParameterError(f"pose {pose!r} is not one of {list(LIMIT_POSES)}")
     values = dict(values or {})
     couplings = dict(couplings or {})
     q = np.array(pin.neutral(model), dtype=float)
@@ -92,24 +88,24 @@ def joint_pose(
                 q[i] = _limit_value(pose, lower[i], upper[i])
     for name, value in values.items():
         if name not in joints:
-            raise InvalidConfigurationError(f"joint {name!r} is not a joint of the model; joints are {list(joints)}")
+            raise InvalidParameterError(f"joint {name!r} is not a joint of the model; joints are {list(joints)}")
         if name in couplings:
-            raise InvalidConfigurationError(
+            raise InvalidParameterError(
                 f"joint {name!r} is a mimic joint following {couplings[name][0]!r}; give a value for that joint"
             )
         jm = model.joints[joints[name]]
         kind = _kind(jm)
         if not math.isfinite(value):
-            raise InvalidConfigurationError(f"joint {name!r}: value {value!r} is not finite")
+            raise InvalidParameterError(f"joint {name!r}: value {value!r} is not finite")
         if kind == "continuous":
             q[jm.idx_q : jm.idx_q + 2] = math.cos(value), math.sin(value)
             continue
         if kind not in ("revolute", "prismatic"):
-            raise InvalidConfigurationError(f"joint {name!r} has {jm.nq} coordinates; only 1-DoF joints take a value")
+            raise InvalidParameterError(f"joint {name!r} has {jm.nq} coordinates; only 1-DoF joints take a value")
         lo, hi = lower[jm.idx_q], upper[jm.idx_q]
         if not lo - LIMIT_TOL <= value <= hi + LIMIT_TOL:
             unit = (lambda v: f"{math.degrees(v):g} deg") if kind == "revolute" else (lambda v: f"{v:g}")
-            raise InvalidConfigurationError(
+            raise InvalidParameterError(
                 f"joint {name!r} = {unit(value)} is outside its limits [{unit(lo)}, {unit(hi)}]"
             )
         q[jm.idx_q] = min(max(value, lo), hi)
@@ -136,7 +132,7 @@ def parse_joint_values(items: Sequence[str], model) -> dict[str, float]:  # type
     The values are checked against the limits by :func:`joint_pose`.
 
     Raises:
-        InvalidConfigurationError: An item is not ``JOINT=NUMBER`` or names no joint of the model.
+        InvalidParameterError: An item is not ``JOINT=NUMBER`` or names no joint of the model.
 
     """
     joints = {model.names[j]: j for j in range(1, model.njoints)}
@@ -145,13 +141,13 @@ def parse_joint_values(items: Sequence[str], model) -> dict[str, float]:  # type
         name, sep, raw = item.partition("=")
         name = name.strip()
         if not sep or not name:
-            raise InvalidConfigurationError(f"--joint {item!r} must be JOINT=VALUE (degrees, or length units)")
+            raise InvalidParameterError(f"--joint {item!r} must be JOINT=VALUE (degrees, or length units)")
         if name not in joints:
-            raise InvalidConfigurationError(f"--joint {item!r}: {name!r} is not a joint; joints are {list(joints)}")
+            raise InvalidParameterError(f"--joint {item!r}: {name!r} is not a joint; joints are {list(joints)}")
         try:
             value = float(raw)
         except ValueError:
-            raise InvalidConfigurationError(f"--joint {item!r}: {raw!r} is not a number") from None
+            raise InvalidParameterError(f"--joint {item!r}: {raw!r} is not a number") from None
         kind = _kind(model.joints[joints[name]])
         out[name] = value if kind == "prismatic" else math.radians(value)
     return out

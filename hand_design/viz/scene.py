@@ -29,7 +29,7 @@ from ..model import HandModel
 from ..params import CHAIN_NAMES, FINGER_NAMES, HandParameters
 from ..voxels import VoxelSet
 from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
-from .pose import LIMIT_POSES, InvalidConfigurationError, joint_pose, parse_joint_values
+from .pose import LIMIT_POSES, joint_pose, parse_joint_values
 
 #: RGB colour of each chain's cloud (saturated, easy to tell apart).
 CHAIN_COLORS: dict[str, tuple[float, float, float]] = {
@@ -55,9 +55,7 @@ def pose(name: str, hand: HandModel) -> dict[str, np.ndarray]:
     (:func:`~hand_design.viz.pose.joint_pose`).
     """
     if name not in POSES_DEG and name not in LIMIT_POSES:
-        raise InvalidConfigurationError(
-            f"pose {name!r} is not one of {list(dict.fromkeys([*POSES_DEG, *LIMIT_POSES]))}"
-        )
+        raise InvalidParameterError(f"pose {name!r} is not one of {list(dict.fromkeys([*POSES_DEG, *LIMIT_POSES]))}")
     if name not in POSES_DEG:
         full = joint_pose(hand.model, name)
         return {chain: full[list(hand.chain(chain).idx_q)] for chain in hand.chains}
@@ -74,20 +72,18 @@ def parse_q(items: Sequence[str], hand: HandModel) -> dict[str, np.ndarray]:
     for item in items:
         chain, sep, values = item.partition("=")
         if not sep or chain not in hand.chains:
-            raise InvalidConfigurationError(
-                f"--q {item!r} must be CHAIN=DEG,DEG,... with CHAIN one of {list(hand.chains)}"
-            )
+            raise InvalidParameterError(f"--q {item!r} must be CHAIN=DEG,DEG,... with CHAIN one of {list(hand.chains)}")
         c = hand.chain(chain)
         try:
             deg = [float(v) for v in values.split(",")]
         except ValueError:
-            raise InvalidConfigurationError(f"--q {item!r}: joint values must be numbers (degrees)") from None
+            raise InvalidParameterError(f"--q {item!r}: joint values must be numbers (degrees)") from None
         if len(deg) != c.dof:
-            raise InvalidConfigurationError(f"--q {item!r} has {len(deg)} values; chain {chain} has {c.dof} joints")
+            raise InvalidParameterError(f"--q {item!r} has {len(deg)} values; chain {chain} has {c.dof} joints")
         q = np.radians(deg)
         for name, v, lo, hi in zip(c.joint_names, q, c.lower, c.upper):
             if not (math.isfinite(v) and lo - 1e-9 <= v <= hi + 1e-9):
-                raise InvalidConfigurationError(
+                raise InvalidParameterError(
                     f"--q {item!r}: {name} = {math.degrees(v):g} deg is outside "
                     f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg"
                 )

@@ -13,13 +13,9 @@ import subprocess
 import sys
 from dataclasses import dataclass
 
-from ..exceptions import HandDesignError
+from ..exceptions import ExecutorError
 
 HOST = "127.0.0.1"
-
-
-class ViewerError(HandDesignError):
-    """The meshcat server cannot be started."""
 
 
 def _main() -> None:  # pragma: no cover - runs in the server subprocess
@@ -72,7 +68,7 @@ class MeshcatServer:
             line = proc.stdout.readline()
             if not line:
                 proc.wait(timeout=timeout)
-                raise ViewerError(f"the meshcat server exited with status {proc.returncode}")
+                raise ExecutorError(f"the meshcat server exited with status {proc.returncode}")
             key, _, value = line.strip().partition("=")
             if key in ("zmq_url", "web_url"):
                 urls[key] = value
