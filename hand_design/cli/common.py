@@ -40,7 +40,8 @@ REFERENCE_THUMB = ("0.17", "0.17", "0.17")
 REFERENCE_FINGER = ("0.15", "0.15", "0.15")
 
 
-def _add_design_args(p: argparse.ArgumentParser) -> None:
+def add_design_args(p: argparse.ArgumentParser) -> None:
+    """Add the thumb and finger length arguments (and the design rule set) to ``p``."""
     p.add_argument(
         "--thumb",
         nargs="+",
@@ -65,7 +66,8 @@ def _add_design_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _params_from_args(args: argparse.Namespace):
+def params_from_args(args: argparse.Namespace):
+    """The :class:`HandParameters` of the parsed length arguments, checked against the chosen rule set."""
     from ..design_sets import (
         FINGER_DESIGN_RULE,
         FINGER_NORMALISATION_RULE,
@@ -88,7 +90,8 @@ def _params_from_args(args: argparse.Namespace):
     return HandParameters(thumb=thumb, finger=finger)
 
 
-def _parse_float(text: str, what: str) -> float:
+def parse_float(text: str, what: str) -> float:
+    """``text`` as a float, or an :class:`InvalidParameterError` naming ``what``."""
     from ..exceptions import InvalidParameterError
 
     try:
@@ -97,7 +100,8 @@ def _parse_float(text: str, what: str) -> float:
         raise InvalidParameterError(f"{what} {text!r} is not a number") from None
 
 
-def _setup_logging(quiet: bool) -> None:
+def setup_logging(quiet: bool) -> None:
+    """Log progress lines to stderr (nothing when ``quiet``)."""
     import logging
 
     logger = logging.getLogger("hand_design")
@@ -109,7 +113,8 @@ def _setup_logging(quiet: bool) -> None:
     logger.propagate = False
 
 
-def _load_config(args: argparse.Namespace):
+def load_config(args: argparse.Namespace):
+    """The study configuration of ``--config`` (the defaults without it), with ``--weights`` cases added."""
     from ..study.config import StudyConfig
 
     config = StudyConfig() if args.config is None else StudyConfig.from_file(args.config)
@@ -127,13 +132,15 @@ def _load_config(args: argparse.Namespace):
     return config.with_weights(*weights) if weights else config
 
 
-def _cache_for(args: argparse.Namespace, output):
+def cache_for(args: argparse.Namespace, output):
+    """The design cache of ``--cache-dir`` (or ``OUTPUT/cache``), or none with ``--no-cache``."""
     from ..study.sweep import cache_root
 
     return cache_root(output, args.cache_dir, not args.no_cache)
 
 
-def _check_output_dir(out) -> None:  # type: ignore[no-untyped-def]
+def check_output_dir(out) -> None:  # type: ignore[no-untyped-def]
+    """Raise :class:`OutputError` unless ``out`` is, or can become, a writable folder."""
     from ..exceptions import OutputError
 
     if out.exists() and not out.is_dir():
@@ -148,7 +155,8 @@ def _check_output_dir(out) -> None:  # type: ignore[no-untyped-def]
         raise OutputError(f"output directory {str(out)!r} is not writable")
 
 
-def _check_output_file(path) -> None:  # type: ignore[no-untyped-def]
+def check_output_file(path) -> None:  # type: ignore[no-untyped-def]
+    """Raise :class:`OutputError` unless ``path`` can be written (its folder exists, it is no folder)."""
     import os
 
     from ..exceptions import OutputError
@@ -160,14 +168,16 @@ def _check_output_file(path) -> None:  # type: ignore[no-untyped-def]
         raise OutputError(f"cannot write {str(path)!r}: directory {str(parent)!r} is missing or not writable")
 
 
-def _add_study_args(p: argparse.ArgumentParser) -> None:
+def add_study_args(p: argparse.ArgumentParser) -> None:
+    """Add ``--config`` and the cache arguments to ``p``."""
     p.add_argument("--config", metavar="FILE", help="study configuration (TOML); default: the paper's study")
     p.add_argument("--cache-dir", metavar="DIR", help="per-design cache (default: OUTPUT/cache)")
     p.add_argument("--no-cache", action="store_true", help="do not read or write the cache")
     p.add_argument("--quiet", action="store_true", help="no progress bars or log lines")
 
 
-def _positive_int(text: str) -> int:
+def positive_int(text: str) -> int:
+    """Argparse type: a whole number >= 1."""
     try:
         value = int(text)
     except ValueError:

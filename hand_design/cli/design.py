@@ -11,14 +11,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import _add_design_args, _params_from_args, _parse_float
+from .common import add_design_args, params_from_args, parse_float
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
     from .._io import atomic_write_text
     from ..urdf import generate_urdf, validate_urdf
 
-    params = _params_from_args(args)
+    params = params_from_args(args)
     text = generate_urdf(params)
     validate_urdf(text)
     if args.output in (None, "-"):
@@ -35,9 +35,9 @@ def _settings_from_args(args: argparse.Namespace):
     from ..metrics import MetricSettings, check_engine
     from ..voxels import check_voxel_size
 
-    thumb_step = check_step(_parse_float(args.thumb_step, "thumb step"), "thumb joint step")
-    finger_step = check_step(_parse_float(args.finger_step, "finger step"), "finger joint step")
-    voxel = check_voxel_size(_parse_float(args.voxel, "voxel size"))
+    thumb_step = check_step(parse_float(args.thumb_step, "thumb step"), "thumb joint step")
+    finger_step = check_step(parse_float(args.finger_step, "finger step"), "finger joint step")
+    voxel = check_voxel_size(parse_float(args.voxel, "voxel size"))
     return MetricSettings(
         thumb_step=math.radians(thumb_step),
         finger_step=math.radians(finger_step),
@@ -52,7 +52,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from ..metrics import evaluate_pair
     from ..params import to_degrees
 
-    params = _params_from_args(args)
+    params = params_from_args(args)
     settings = _settings_from_args(args)
     ev = evaluate_pair(params.thumb, params.finger, settings, params)
 
@@ -108,7 +108,7 @@ def _add_metric_args(p: argparse.ArgumentParser) -> None:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``urdf`` and ``evaluate`` subcommands to ``sub``."""
     p = sub.add_parser("urdf", help="write the URDF of a hand design", description="Write the URDF of a hand design.")
-    _add_design_args(p)
+    add_design_args(p)
     p.add_argument("-o", "--output", metavar="FILE", help="output file (default: stdout)")
     p.set_defaults(func=_cmd_urdf)
 
@@ -117,7 +117,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="metrics and terms of one (thumb, finger) design pair",
         description="Evaluate one (thumb, finger) design pair: every chain's metrics and the pair's terms.",
     )
-    _add_design_args(p)
+    add_design_args(p)
     _add_metric_args(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_evaluate)

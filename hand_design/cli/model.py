@@ -19,11 +19,11 @@ from ..exceptions import InvalidParameterError
 from ..grid import check_step
 from ..hand_metrics import evaluate_hand
 from ..model import HandModel
-from .common import _parse_float
+from .common import parse_float
 
 
 def _joint_value(hand: HandModel, joint: str, text: str, what: str) -> float:
-    value = _parse_float(text, what)
+    value = parse_float(text, what)
     hand.check_sampled(joint, what)
     return value if hand.joint_kind(joint) == "prismatic" else math.radians(value)
 
@@ -57,7 +57,7 @@ def _offsets(items: list[list[str]]) -> dict[str, tuple[float, float, float]]:
     for frame, *xyz in items:
         if frame in out:
             raise InvalidParameterError(f"--tip-offset given twice for frame {frame!r}")
-        vec = tuple(_parse_float(v, f"--tip-offset {frame} coordinate") for v in xyz)
+        vec = tuple(parse_float(v, f"--tip-offset {frame} coordinate") for v in xyz)
         if not all(math.isfinite(v) for v in vec):
             raise InvalidParameterError(f"--tip-offset {frame} {list(xyz)} must be finite numbers")
         out[frame] = vec  # type: ignore[assignment]
@@ -71,8 +71,8 @@ def _mimics(items: list[str]) -> dict[str, tuple[str, float, float]]:
         parts = rest.split(":")
         if not sep or not joint or len(parts) not in (1, 3) or not parts[0]:
             raise InvalidParameterError(f"--mimic {item!r} must be JOINT=MASTER or JOINT=MASTER:MULTIPLIER:OFFSET")
-        mult, off = (1.0, 0.0) if len(parts) == 1 else (_parse_float(parts[1], "--mimic multiplier"),
-                                                         _parse_float(parts[2], "--mimic offset"))  # fmt: skip
+        mult, off = (1.0, 0.0) if len(parts) == 1 else (parse_float(parts[1], "--mimic multiplier"),
+                                                         parse_float(parts[2], "--mimic offset"))  # fmt: skip
         out[joint] = (parts[0], mult, off)
     return out
 
@@ -86,7 +86,7 @@ def chains_from_args(hand: HandModel, args: argparse.Namespace) -> dict[str, obj
     """Keyword arguments of :func:`~hand_design.hand_metrics.evaluate_hand` from the parsed arguments."""
     if not args.tips:
         raise InvalidParameterError("at least one --tip FRAME is needed (--tips auto lists candidates)")
-    step_deg = check_step(_parse_float(args.step, "--step"), "joint step (--step, degrees)")
+    step_deg = check_step(parse_float(args.step, "--step"), "joint step (--step, degrees)")
     return {
         "tips": args.tips,
         "thumb": args.thumb,
@@ -95,8 +95,8 @@ def chains_from_args(hand: HandModel, args: argparse.Namespace) -> dict[str, obj
         "ranges": _ranges(hand, args.ranges or []),
         "tip_offsets": _offsets(args.tip_offsets or []),
         "step": math.radians(step_deg),
-        "linear_step": None if args.linear_step is None else _parse_float(args.linear_step, "--linear-step"),
-        "voxel_size": None if args.voxel is None else _parse_float(args.voxel, "--voxel"),
+        "linear_step": None if args.linear_step is None else parse_float(args.linear_step, "--linear-step"),
+        "voxel_size": None if args.voxel is None else parse_float(args.voxel, "--voxel"),
         "fit_step": args.fit_step,
     }
 
@@ -118,7 +118,7 @@ def run_command(args: argparse.Namespace) -> int:
     if args.list_tips:
         return _list_tips(hand)
     kwargs = chains_from_args(hand, args)
-    length = None if args.length is None else _parse_float(args.length, "--length")
+    length = None if args.length is None else parse_float(args.length, "--length")
     if args.resolution:
         from ..study.model_resolution import model_resolution
 

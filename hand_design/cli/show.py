@@ -15,13 +15,13 @@ import sys
 from .common import (
     REFERENCE_FINGER,
     REFERENCE_THUMB,
-    _add_study_args,
-    _cache_for,
-    _check_output_file,
-    _load_config,
-    _parse_float,
-    _positive_int,
-    _setup_logging,
+    add_study_args,
+    cache_for,
+    check_output_file,
+    load_config,
+    parse_float,
+    positive_int,
+    setup_logging,
 )
 
 
@@ -39,8 +39,8 @@ def _design_for_case(args: argparse.Namespace, config, case: str):  # type: igno
             return tuple(c["thumb"]), tuple(c["finger"])
     from ..study.run import run_study
 
-    _setup_logging(args.quiet)
-    result = run_study(config, cache=_cache_for(args, Path(args.results)), quiet=args.quiet)
+    setup_logging(args.quiet)
+    result = run_study(config, cache=cache_for(args, Path(args.results)), quiet=args.quiet)
     opt = result.optima[case]
     return opt.thumb, opt.finger
 
@@ -55,7 +55,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
     if args.urdf is not None:
         return _show_urdf(args)
-    config = _load_config(args)
+    config = load_config(args)
     base = config.hand
 
     def design(case, thumb, finger, label):  # type: ignore[no-untyped-def]
@@ -67,7 +67,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
         return HandParameters(**{**base.__dict__, "thumb": t, "finger": f}), f"{label}: thumb {t}, finger {f}"
 
     if args.html is not None:
-        _check_output_file(Path(args.html))
+        check_output_file(Path(args.html))
     m = config.metrics
     settings = MetricSettings(
         thumb_step=m.thumb_step if args.thumb_step is None else math.radians(float(args.thumb_step)),
@@ -112,12 +112,12 @@ def _show_urdf(args: argparse.Namespace) -> int:
             f"--pose {pose} is a pose of the paper hand; with --urdf use {', '.join(LIMIT_POSES)}"
         )
     if args.html is not None:
-        _check_output_file(Path(args.html))
+        check_output_file(Path(args.html))
     ranges = {}
     for joint, lo, hi in args.range or []:
-        ranges[joint] = (math.radians(_parse_float(lo, "range")), math.radians(_parse_float(hi, "range")))
-    step = math.radians(_parse_float(args.step, "--step"))
-    voxel = _parse_float(args.voxel or "0.05", "--voxel")
+        ranges[joint] = (math.radians(parse_float(lo, "range")), math.radians(parse_float(hi, "range")))
+    step = math.radians(parse_float(args.step, "--step"))
+    voxel = parse_float(args.voxel or "0.05", "--voxel")
     scene = build_urdf_scene(
         Path(args.urdf),
         args.tip,
@@ -190,7 +190,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--q", action="append", metavar="CHAIN=DEG,...", help="joint values of one chain in degrees (repeatable)"
     )
-    p.add_argument("--points", type=_positive_int, default=20_000, help="points per workspace cloud (20000)")
+    p.add_argument("--points", type=positive_int, default=20_000, help="points per workspace cloud (20000)")
     p.add_argument("--thumb-step", metavar="DEG", help="thumb joint step for the clouds (default: config)")
     p.add_argument("--finger-step", metavar="DEG", help="finger joint step for the clouds (default: config)")
     p.add_argument("--voxel", metavar="SIZE", help="voxel size of the overlap boxes (default: config)")
@@ -216,5 +216,5 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="where to look for package://NAME meshes: a folder NAME or a folder holding it (repeatable); the "
         "URDF's folder, its ancestors and their children are searched too",
     )
-    _add_study_args(p)
+    add_study_args(p)
     p.set_defaults(func=_cmd_show)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import _add_study_args, _cache_for, _check_output_dir, _load_config, _positive_int, _setup_logging
+from .common import add_study_args, cache_for, check_output_dir, load_config, positive_int, setup_logging
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
@@ -22,11 +22,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ..study.outputs import write_outputs
     from ..study.run import run_study
 
-    config = _load_config(args)
+    config = load_config(args)
     if args.print_config:
         sys.stdout.write(config.to_toml())
         return 0
-    _setup_logging(args.quiet)
+    setup_logging(args.quiet)
     if args.scheduler is not None:
         if args.executor not in (None, "dask"):
             from ..exceptions import InvalidParameterError
@@ -34,11 +34,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             raise InvalidParameterError(f"--scheduler needs --executor dask, not {args.executor!r}")
         args.executor = "dask"
     out = Path(args.output)
-    _check_output_dir(out)
+    check_output_dir(out)
     t0 = time.perf_counter()
     result = run_study(
         config,
-        cache=_cache_for(args, out),
+        cache=cache_for(args, out),
         executor=args.executor,
         workers=args.workers,
         scheduler=args.scheduler,
@@ -72,12 +72,12 @@ def _cmd_resolution(args: argparse.Namespace) -> int:
     from ..study.cache import DesignCache
     from ..study.resolution import resolution_study
 
-    config = _load_config(args)
-    _setup_logging(args.quiet)
+    config = load_config(args)
+    setup_logging(args.quiet)
     out = None if args.output is None else Path(args.output)
     if out is not None:
-        _check_output_dir(out)
-    cache = _cache_for(args, out) if out is not None or args.cache_dir is not None else DesignCache(None)
+        check_output_dir(out)
+    cache = cache_for(args, out) if out is not None or args.cache_dir is not None else DesignCache(None)
     study = resolution_study(config, cache=cache)
     doc = study.as_dict(config.resolution.tolerance)
     if out is not None:
@@ -108,7 +108,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and write tables, URDFs of the optima and a report.",
     )
     p.add_argument("-o", "--output", default="results", metavar="DIR", help="output directory (default: results)")
-    _add_study_args(p)
+    add_study_args(p)
     p.add_argument("--print-config", action="store_true", help="print the configuration as TOML and exit")
     p.add_argument(
         "--weights",
@@ -127,7 +127,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="tcp://HOST:PORT",
         help="with --executor dask: a running dask.distributed scheduler (default: start a LocalCluster)",
     )
-    p.add_argument("--workers", type=_positive_int, metavar="N", help="worker processes (default: all cores)")
+    p.add_argument("--workers", type=positive_int, metavar="N", help="worker processes (default: all cores)")
     p.add_argument("--resolution", action="store_true", help="also run the resolution study")
     p.set_defaults(func=_cmd_reproduce)
 
@@ -138,6 +138,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "joint step, and mark the chosen step of each voxel size.",
     )
     p.add_argument("-o", "--output", metavar="DIR", help="also write resolution.json (and the cache) here")
-    _add_study_args(p)
+    add_study_args(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_resolution)

@@ -175,7 +175,11 @@ def resolve_mesh_paths(
                     changed = True
     if missing:
         where = f" (URDF folder {Path(urdf_path).expanduser().absolute().parent})" if urdf_path is not None else ""
-        hint = "; pass --package-dir DIR" if any(_split_package(m) for m in missing) else ""
+        hint = (
+            "; give the folder that holds the package (package_dirs=, --package-dir DIR)"
+            if any(_split_package(m) for m in missing)
+            else ""
+        )
         logger.warning(
             "%d mesh file%s not found, the hand is drawn without %s: %s%s%s",
             len(missing),

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..grid import JointGrid
 from ..kinematics import ChainKinematics
-from .outputs.figures import _plt, _save
+from .outputs.figures import pyplot, save_png
 
 if TYPE_CHECKING:
     from .compare import HandResult
@@ -25,7 +25,7 @@ BARS = (
 
 def metric_bars(results: list[HandResult], path: Path) -> Path:
     """One panel per normalised metric: per hand, the mean over its chains, with each chain as a dot."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(BARS), figsize=(4 * len(BARS), 3.6))
     names = [r.entry.name for r in results]
     x = np.arange(len(results))
@@ -39,12 +39,12 @@ def metric_bars(results: list[HandResult], path: Path) -> Path:
         ax.set_title(label)
     fig.suptitle("Size-normalised potential dexterity (bar: mean over chains, dots: chains)")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def hand_clouds(result: HandResult, path: Path, points: int = 4000, seed: int = 0) -> Path:
     """Three orthogonal projections of every chain's workspace (a uniform subsample), in the base frame."""
-    plt = _plt()
+    plt = pyplot()
     rng = np.random.default_rng(seed)
     hm = result.metrics
     fig, axes = plt.subplots(1, 3, figsize=(12, 4))
@@ -63,7 +63,7 @@ def hand_clouds(result: HandResult, path: Path, points: int = 4000, seed: int = 
         f"{result.entry.name}: workspace of each tip (base frame {next(iter(hm.definitions.values())).base_frame})"
     )
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def write_compare_figures(results: list[HandResult], directory: Path) -> list[str]:

@@ -141,13 +141,13 @@ def parse_joint_values(items: Sequence[str], model) -> dict[str, float]:  # type
         name, sep, raw = item.partition("=")
         name = name.strip()
         if not sep or not name:
-            raise InvalidParameterError(f"--joint {item!r} must be JOINT=VALUE (degrees, or length units)")
+            raise InvalidParameterError(f"joint value {item!r} must be JOINT=VALUE (degrees, or length units)")
         if name not in joints:
-            raise InvalidParameterError(f"--joint {item!r}: {name!r} is not a joint; joints are {list(joints)}")
+            raise InvalidParameterError(f"joint value {item!r}: {name!r} is not a joint; joints are {list(joints)}")
         try:
             value = float(raw)
         except ValueError:
-            raise InvalidParameterError(f"--joint {item!r}: {raw!r} is not a number") from None
+            raise InvalidParameterError(f"joint value {item!r}: {raw!r} is not a number") from None
         kind = _kind(model.joints[joints[name]])
         out[name] = value if kind == "prismatic" else math.radians(value)
     return out

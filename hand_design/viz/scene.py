@@ -72,19 +72,23 @@ def parse_q(items: Sequence[str], hand: HandModel) -> dict[str, np.ndarray]:
     for item in items:
         chain, sep, values = item.partition("=")
         if not sep or chain not in hand.chains:
-            raise InvalidParameterError(f"--q {item!r} must be CHAIN=DEG,DEG,... with CHAIN one of {list(hand.chains)}")
+            raise InvalidParameterError(
+                f"chain values {item!r} must be CHAIN=DEG,DEG,... with CHAIN one of {list(hand.chains)}"
+            )
         c = hand.chain(chain)
         try:
             deg = [float(v) for v in values.split(",")]
         except ValueError:
-            raise InvalidParameterError(f"--q {item!r}: joint values must be numbers (degrees)") from None
+            raise InvalidParameterError(f"chain values {item!r}: joint values must be numbers (degrees)") from None
         if len(deg) != c.dof:
-            raise InvalidParameterError(f"--q {item!r} has {len(deg)} values; chain {chain} has {c.dof} joints")
+            raise InvalidParameterError(
+                f"chain values {item!r} has {len(deg)} values; chain {chain} has {c.dof} joints"
+            )
         q = np.radians(deg)
         for name, v, lo, hi in zip(c.joint_names, q, c.lower, c.upper):
             if not (math.isfinite(v) and lo - 1e-9 <= v <= hi + 1e-9):
                 raise InvalidParameterError(
-                    f"--q {item!r}: {name} = {math.degrees(v):g} deg is outside "
+                    f"chain values {item!r}: {name} = {math.degrees(v):g} deg is outside "
                     f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg"
                 )
         out[chain] = q

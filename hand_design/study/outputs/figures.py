@@ -35,7 +35,8 @@ CHAIN_COLORS = {
 CASE_MARKERS = "o^sDvP*Xh"
 
 
-def _plt() -> ModuleType:
+def pyplot() -> ModuleType:
+    """Matplotlib's ``pyplot`` on the Agg backend (imported on first use)."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -44,11 +45,12 @@ def _plt() -> ModuleType:
     return plt
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save_png(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` to ``path`` as PNG atomically, close it, and return ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_open(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=110)
-    _plt().close(fig)
+    pyplot().close(fig)
     return path
 
 
@@ -58,7 +60,7 @@ def _group_of(result: StudyResult) -> dict[str, int]:
 
 def design_distributions(result: StudyResult, path: Path) -> Path:
     """Per-design volume, manipulability and sensitivity, coloured by each design's best case objective."""
-    plt = _plt()
+    plt = pyplot()
     first = result.config.cases[0].name
     f = np.where(np.isnan(result.objectives[first]), -np.inf, result.objectives[first])
     metrics = (
@@ -115,12 +117,12 @@ def design_distributions(result: StudyResult, path: Path) -> Path:
                 ax.legend(loc="upper left", fontsize=8)
         fig.colorbar(sc, ax=axes[row, :].tolist(), label=f"best objective f (case {first}) over partners")
     fig.suptitle(f"Per-design metrics of the normalisation set, coloured by the case-{first} objective")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def case_objectives(result: StudyResult, path: Path) -> Path:
     """The objective over all feasible design-set pairs of every case, optimum marked, groups labelled."""
-    plt = _plt()
+    plt = pyplot()
     cases = result.config.cases
     groups = _group_of(result)
     n = len(cases)
@@ -144,12 +146,12 @@ def case_objectives(result: StudyResult, path: Path) -> Path:
     for k in range(n, rows * cols):
         axes[k // cols, k % cols].axis("off")
     fig.suptitle("Objective over the design set (white: infeasible pairs)")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def group_ratios(result: StudyResult, path: Path) -> Path:
     """Phalanx length ratios of each group's optimum, as stacked bars."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
     labels = [f"group {i + 1}\n(cases {', '.join(g)})" for i, g in enumerate(result.groups)]
     parts = {"thumb": ("metacarpal", "proximal", "distal"), "finger": ("proximal", "middle", "distal")}
@@ -175,12 +177,12 @@ def group_ratios(result: StudyResult, path: Path) -> Path:
         ax.set_ylim(0, 100)
         ax.set_title(f"{kind} phalanx ratios of each group's optimum")
         ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1", "2")) -> Path:
     """Workspace voxel clouds and thumb-finger overlaps of two cases' optima, in 3D."""
-    plt = _plt()
+    plt = pyplot()
     names = [c for c in cases if c in result.optima] or [result.config.cases[0].name]
     fig = plt.figure(figsize=(7 * len(names), 6.5), constrained_layout=True)
     for k, name in enumerate(names):
@@ -222,12 +224,12 @@ def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1
         for h in leg.legend_handles:
             h.set_alpha(1.0)
     fig.suptitle("Workspace voxels (voxel centres) and thumb-finger overlap of the optima")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def pareto_projections(result: StudyResult, path: Path) -> Path:
     """Pairwise projections of the feasible design-set pairs, the Pareto front and the cases' optima."""
-    plt = _plt()
+    plt = pyplot()
     t = result.design_pairs
     ok = t.feasible
     front = result.pareto
@@ -253,12 +255,12 @@ def pareto_projections(result: StudyResult, path: Path) -> Path:
         ax.set_title(f"{a} vs {b}")
     axes[0].legend(fontsize=8, loc="best", ncol=2)
     fig.suptitle(f"Pareto front of the design set: {int(front.sum())} of {front.size} pairs ({int(ok.sum())} feasible)")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def ternary_weight_map(result: StudyResult, path: Path) -> Path:
     """The weight simplex coloured by winning pair, with the seven cases marked."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.colors import ListedColormap
 
     wm = result.weight_map
@@ -307,12 +309,12 @@ def ternary_weight_map(result: StudyResult, path: Path) -> Path:
         f"Winning design over {len(w):,} weight triples (step 0.01); "
         f"{len(regions)} distinct winners. Case weights are normalised to sum 1."
     )
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def resolution_plot(result: StudyResult, path: Path) -> Path:
     """Volume against joint step per voxel size, thumb and index, chosen steps circled."""
-    plt = _plt()
+    plt = pyplot()
     res = result.resolution
     assert res is not None
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
@@ -344,7 +346,7 @@ def resolution_plot(result: StudyResult, path: Path) -> Path:
         ax.set_title(f"{chain}: volume vs joint step")
         ax.invert_xaxis()
         ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def _digest(result: StudyResult) -> str:
