@@ -30,6 +30,7 @@ from .exceptions import InvalidParameterError
 from .grid import MAX_CONFIGURATIONS, JointGrid, check_step
 from .metrics import ChainMetrics, MetricSettings, evaluate_chain
 from .model import Chain, HandModel
+from .typed import PinModel
 from .voxels import VOXEL_EPS, check_voxel_size
 
 #: Default voxel edge = largest fingertip reach / this.
@@ -42,7 +43,7 @@ def _rounded(x: float) -> float:
     return float(f"{x:.12g}")
 
 
-def chain_reach(model: object, chain: Chain) -> float:
+def chain_reach(model: PinModel, chain: Chain) -> float:
     """Length of the outstretched chain: an upper bound of the tip's distance from the base frame's origin.
 
     The sum of the distances between consecutive joint origins along the path,
@@ -52,20 +53,20 @@ def chain_reach(model: object, chain: Chain) -> float:
     total = 0.0 if chain.base_translation is None else float(np.linalg.norm(chain.base_translation))
     ranges = dict(zip(chain.joint_names, zip(chain.lower, chain.upper)))
     for p in chain.path:
-        total += float(np.linalg.norm(model.jointPlacements[p.joint_id].translation))  # type: ignore[attr-defined]
+        total += float(np.linalg.norm(model.jointPlacements[p.joint_id].translation))
         if not p.held and chain.kinds[p.axis] == "prismatic":
             lo, hi = ranges[chain.joint_names[p.axis]]
             total += abs(p.scale) * max(abs(lo), abs(hi)) + abs(p.offset)
     return total + float(np.linalg.norm(chain.tip_point))
 
 
-def step_displacement(model: object, chain: Chain, step: float, linear_step: float | None) -> float:
+def step_displacement(model: PinModel, chain: Chain, step: float, linear_step: float | None) -> float:
     """Upper bound of how far the tip moves when one sampled joint moves by one step.
 
     A revolute joint's step moves the tip by at most ``|scale| * step`` times its
     distance to the tip, bounded by the chain's length from that joint on.
     """
-    placements = [float(np.linalg.norm(model.jointPlacements[p.joint_id].translation)) for p in chain.path]  # type: ignore[attr-defined]
+    placements = [float(np.linalg.norm(model.jointPlacements[p.joint_id].translation)) for p in chain.path]
     tip = float(np.linalg.norm(chain.tip_point))
     per_axis = [0.0] * chain.dof
     for i, p in enumerate(chain.path):

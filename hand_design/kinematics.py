@@ -32,6 +32,7 @@ import numpy as np
 
 from .grid import JointGrid
 from .model import Chain, PathJoint, set_joint_value
+from .typed import PinModel
 
 #: Largest number of inner-grid points expanded once.
 INNER_LIMIT = 2**16
@@ -66,7 +67,7 @@ class JointSamples:
     angular: np.ndarray
 
 
-def joint_samples(model: object, joint_id: int, values: np.ndarray, *, column_scale: float = 1.0) -> JointSamples:
+def joint_samples(model: PinModel, joint_id: int, values: np.ndarray, *, column_scale: float = 1.0) -> JointSamples:
     """Evaluate joint ``joint_id``'s placement ``jointPlacements[j] * M_j(q)`` at each of ``values``.
 
     Args:
@@ -78,9 +79,9 @@ def joint_samples(model: object, joint_id: int, values: np.ndarray, *, column_sc
     """
     import pinocchio as pin
 
-    jmodel = model.joints[joint_id]  # type: ignore[attr-defined]
+    jmodel = model.joints[joint_id]
     jdata = jmodel.createData()
-    placement = model.jointPlacements[joint_id]  # type: ignore[attr-defined]
+    placement = model.jointPlacements[joint_id]
     q = pin.neutral(model)
     n = len(values)
     rot = np.empty((n, 3, 3))
@@ -99,7 +100,7 @@ def joint_samples(model: object, joint_id: int, values: np.ndarray, *, column_sc
     return JointSamples(rot, trans, s[:3].copy(), s[3:].copy())
 
 
-def path_samples(model: object, chain: Chain, grid: JointGrid) -> tuple[JointSamples, ...]:
+def path_samples(model: PinModel, chain: Chain, grid: JointGrid) -> tuple[JointSamples, ...]:
     """The samples of every path joint of ``chain``: its driver's grid values, or its held value."""
 
     def values(p: PathJoint) -> np.ndarray:
@@ -173,7 +174,7 @@ class ChainKinematics:
 
     def __init__(
         self,
-        model: object,
+        model: PinModel,
         chain: Chain,
         grid: JointGrid,
         *,

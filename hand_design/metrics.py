@@ -25,6 +25,7 @@ from .grid import MAX_CONFIGURATIONS, JointGrid, check_step
 from .kinematics import ChainKinematics, jacobian_rank, manipulability, measure_name
 from .model import Chain, HandModel
 from .params import FINGER_NAMES, HandParameters
+from .typed import PinModel
 from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size, pack, voxel_indices
 
 #: Evaluation engines.
@@ -140,7 +141,7 @@ def _distal_norms(cols: np.ndarray, distal: int) -> np.ndarray:
 
 
 def _batched(
-    model: object, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings, rank: int | None
+    model: PinModel, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings, rank: int | None
 ) -> tuple[float, float, VoxelSet, int]:
     size, eps = settings.voxel_size, settings.eps
     kin = ChainKinematics(model, chain, grid)
@@ -176,7 +177,7 @@ def _batched(
 
 
 def _reference(
-    model: object, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings, rank: int | None
+    model: PinModel, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings, rank: int | None
 ) -> tuple[float, float, VoxelSet, int]:
     from .reference import iter_kinematics
 

@@ -33,6 +33,7 @@ from .exceptions import (
 )
 from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters
 from .sources.urdf import Coupling, load_urdf
+from .typed import JointModel, PinModel
 
 #: Pinocchio joint models that are prismatic.
 PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
@@ -63,12 +64,12 @@ class JointLimitError(InvalidParameterError):
         )
 
 
-def joint_kind(jmodel: object) -> str:
+def joint_kind(jmodel: JointModel) -> str:
     """``"revolute"``, ``"continuous"`` or ``"prismatic"`` of a one-DoF Pinocchio joint model."""
-    name = jmodel.shortname()  # type: ignore[attr-defined]
+    name = jmodel.shortname()
     if name in PRISMATIC:
         return "prismatic"
-    return "continuous" if jmodel.nq == 2 else "revolute"  # type: ignore[attr-defined]
+    return "continuous" if jmodel.nq == 2 else "revolute"
 
 
 @dataclass(frozen=True)
@@ -202,13 +203,13 @@ class Chain:
         }
 
 
-def _limits(model: object, joint: int) -> tuple[float, float]:
+def _limits(model: PinModel, joint: int) -> tuple[float, float]:
     """A one-DoF joint's limits; a continuous joint (stored as cos, sin) has none: +-inf."""
-    jm = model.joints[joint]  # type: ignore[attr-defined]
+    jm = model.joints[joint]
     if jm.nq == 2:
         return -math.inf, math.inf
-    lo = float(model.lowerPositionLimit[jm.idx_q])  # type: ignore[attr-defined]
-    hi = float(model.upperPositionLimit[jm.idx_q])  # type: ignore[attr-defined]
+    lo = float(model.lowerPositionLimit[jm.idx_q])
+    hi = float(model.upperPositionLimit[jm.idx_q])
     return lo, hi
 
 
@@ -231,14 +232,14 @@ class HandModel:
 
     def __init__(
         self,
-        model: object,
+        model: PinModel,
         *,
         urdf: str | None = None,
         couplings: Mapping[str, Coupling] | None = None,
         broken: Mapping[str, str] | None = None,
         path: Path | None = None,
     ) -> None:
-        self.model = model
+        self.model: PinModel = model
         self.urdf = urdf
         self.couplings: dict[str, Coupling] = dict(couplings or {})
         self.broken: dict[str, str] = dict(broken or {})
@@ -287,7 +288,7 @@ class HandModel:
         """
         p = Path(path)
         if p.suffix.lower() in (".xml", ".mjcf"):
-            from .sources.mjcf import load_mjcf  # type: ignore[import-not-found,unused-ignore]
+            from .sources.mjcf import load_mjcf
 
             return cls(load_mjcf(p), path=p)
         return cls.from_urdf(p, mimic=mimic)
@@ -358,26 +359,24 @@ class HandModel:
         """Names of the joints that can be sampled, held or given a range: one-DoF joints that are no mimic."""
         m = self.model
         return tuple(
-            m.names[j]  # type: ignore[attr-defined]
-            for j in range(1, m.njoints)  # type: ignore[attr-defined]
-            if m.joints[j].nv == 1 and m.names[j] not in self.couplings  # type: ignore[attr-defined]
+            m.names[j] for j in range(1, m.njoints) if m.joints[j].nv == 1 and m.names[j] not in self.couplings
         )
 
     def joint_kind(self, joint: str) -> str:
         """``"revolute"``, ``"continuous"`` or ``"prismatic"`` of a sampled joint."""
         m = self.model
-        return joint_kind(m.joints[m.getJointId(joint)])  # type: ignore[attr-defined]
+        return joint_kind(m.joints[m.getJointId(joint)])
 
     def joint_limits(self, joint: str) -> tuple[float, float]:
         """Limits of a sampled joint [rad or length]; +-inf for a continuous joint."""
-        return _limits(self.model, int(self.model.getJointId(joint)))  # type: ignore[attr-defined]
+        return _limits(self.model, int(self.model.getJointId(joint)))
 
     def leaf_frames(self) -> list[str]:
         """Candidate tip frames: the body frames of links no other link hangs from, in model order."""
         import pinocchio as pin
 
         m = self.model
-        frames = list(m.frames)  # type: ignore[attr-defined]
+        frames = list(m.frames)
         parents = {int(f.parentFrame) for f in frames}
         body = pin.FrameType.BODY
         return [f.name for i, f in enumerate(frames) if f.type == body and i not in parents and f.parentJoint != 0]
@@ -393,8 +392,8 @@ class HandModel:
         m = self.model
         q = self.neutral()
         values = dict(values or {})
-        for j in range(1, m.njoints):  # type: ignore[attr-defined]
-            name = m.names[j]  # type: ignore[attr-defined]
+        for j in range(1, m.njoints):
+            name = m.names[j]
             c = self.couplings.get(name)
             if c is not None:
                 if c.native:
@@ -404,7 +403,7 @@ class HandModel:
                 v = float(values[name])
             else:
                 continue
-            set_joint_value(m.joints[j], q, v)  # type: ignore[attr-defined]
+            set_joint_value(m.joints[j], q, v)
         return q
 
     def pose(self, kind: str = "mid", values: Mapping[str, float] | None = None) -> dict[str, float]:
@@ -469,9 +468,19 @@ class HandModel:
             raise UnknownJointError(joint, self.sampled_joints())
 
     # ------------------------------------------------------------------ chains
-    def add_chain(self, name: str, tip: str, **options: object) -> Chain:
-        """Build a chain with :meth:`make_chain` and register it under ``name``."""
-        chain = self.make_chain(name, tip, **options)  # type: ignore[arg-type]
+    def add_chain(
+        self,
+        name: str,
+        tip: str,
+        *,
+        base: str | None = None,
+        hold: Mapping[str, float] | None = None,
+        ranges: Mapping[str, tuple[float, float]] | None = None,
+        tip_offset: Sequence[float] | None = None,
+        flexion: Sequence[bool] | None = None,
+    ) -> Chain:
+        """Build a chain with :meth:`make_chain` (same arguments) and register it under ``name``."""
+        chain = self.make_chain(name, tip, base=base, hold=hold, ranges=ranges, tip_offset=tip_offset, flexion=flexion)
         self.chains[name] = chain
         return chain
 
@@ -518,13 +527,13 @@ class HandModel:
         m = self.model
         fid = self.frame_id(tip)
         bid = 0 if base is None else self.frame_id(base)
-        base_name = m.frames[bid].name  # type: ignore[attr-defined]
-        jb = int(m.frames[bid].parentJoint)  # type: ignore[attr-defined]
+        base_name = m.frames[bid].name
+        jb = int(m.frames[bid].parentJoint)
         support: list[int] = []
-        joint = int(m.frames[fid].parentJoint)  # type: ignore[attr-defined]
+        joint = int(m.frames[fid].parentJoint)
         while joint != 0:
             support.append(joint)
-            joint = int(m.parents[joint])  # type: ignore[attr-defined]
+            joint = int(m.parents[joint])
         support.reverse()
         if jb != 0 and jb not in support:
             raise ChainStructureError(
@@ -539,13 +548,13 @@ class HandModel:
         holds = {}
         for joint_name, value in (hold or {}).items():
             holds[joint_name] = self.check_value(joint_name, float(value), "held value")
-        above = {m.names[j] for j in support[: len(support) - len(path_ids)]}  # type: ignore[attr-defined]
+        above = {m.names[j] for j in support[: len(support) - len(path_ids)]}
 
         drivers: list[int] = []
         path: list[PathJoint] = []
         for j in path_ids:
-            jm = m.joints[j]  # type: ignore[attr-defined]
-            jname = m.names[j]  # type: ignore[attr-defined]
+            jm = m.joints[j]
+            jname = m.names[j]
             native_mimic = jm.shortname() == MIMIC
             if jm.nv != 1 and not native_mimic:
                 raise ChainStructureError(
@@ -567,7 +576,7 @@ class HandModel:
                 value = holds.get(driver_name, 0.0)
                 path.append(PathJoint(j, jname, -1, scale, offset, native, value))
                 continue
-            d = int(m.getJointId(driver_name))  # type: ignore[attr-defined]
+            d = int(m.getJointId(driver_name))
             if m.joints[d].nv != 1:  # type: ignore[attr-defined]
                 raise ChainStructureError(
                     f"chain {name!r}: joint {jname!r} mimics {driver_name!r}, which is not a one-DoF joint"
@@ -602,14 +611,14 @@ class HandModel:
                 f"chain {name!r} has {len(drivers)} sampled joints but its flexion mask has {len(mask)} entries"
             )
         moving = [p for p in path if not p.held]
-        frame = m.frames[fid]  # type: ignore[attr-defined]
+        frame = m.frames[fid]
         offset_vec = np.zeros(3) if tip_offset is None else np.asarray(tip_offset, dtype=np.float64).reshape(3)
         if not np.all(np.isfinite(offset_vec)):
             raise InvalidParameterError(f"tip offset {list(offset_vec)} of frame {tip!r} must be finite")
         point = frame.placement.act(offset_vec) if tip_offset is not None else frame.placement.translation
         base_rot = base_trans = None
         if bid != 0:
-            inv = m.frames[bid].placement.inverse()  # type: ignore[attr-defined]
+            inv = m.frames[bid].placement.inverse()
             if not inv.isIdentity():
                 base_rot = tuple(tuple(float(x) for x in row) for row in np.asarray(inv.rotation))
                 base_trans = tuple(float(x) for x in np.asarray(inv.translation))
@@ -619,16 +628,16 @@ class HandModel:
             tip_frame_id=fid,
             joint_ids=tuple(drivers),
             joint_names=tuple(driver_names),
-            idx_q=tuple(int(m.joints[d].idx_q) for d in drivers),  # type: ignore[attr-defined]
-            idx_v=tuple(int(m.joints[d].idx_v) for d in drivers),  # type: ignore[attr-defined]
+            idx_q=tuple(int(m.joints[d].idx_q) for d in drivers),
+            idx_v=tuple(int(m.joints[d].idx_v) for d in drivers),
             lower=tuple(lower),
             upper=tuple(upper),
             flexion=mask,
             distal=moving[-1].axis,
             path=tuple(path),
-            kinds=tuple(joint_kind(m.joints[d]) for d in drivers),  # type: ignore[attr-defined]
-            tip_point=tuple(float(x) for x in np.asarray(point)),  # type: ignore[arg-type]
-            tip_offset=tuple(float(x) for x in offset_vec),  # type: ignore[arg-type]
+            kinds=tuple(joint_kind(m.joints[d]) for d in drivers),
+            tip_point=_xyz(point),
+            tip_offset=_xyz(offset_vec),
             base_frame=base_name,
             base_frame_id=bid,
             base_rotation=base_rot,
@@ -647,17 +656,17 @@ class HandModel:
         vals = dict(values or {})
         vals.update(dict(chain.held))
         q = self.configuration(vals)
-        data = m.createData()  # type: ignore[attr-defined]
+        data = m.createData()
         pin.framesForwardKinematics(m, data, q)
         world = data.oMf[chain.tip_frame_id].act(np.asarray(chain.tip_offset))
         base = data.oMf[chain.base_frame_id]
         return np.asarray(base.actInv(world))
 
 
-def set_joint_value(jmodel: object, q: np.ndarray, value: float) -> None:
+def set_joint_value(jmodel: JointModel, q: np.ndarray, value: float) -> None:
     """Write one-DoF joint value ``value`` into the configuration ``q`` (a mimic joint: its driver's slot)."""
-    i = jmodel.idx_q  # type: ignore[attr-defined]
-    nq = jmodel.nq  # type: ignore[attr-defined]
+    i = jmodel.idx_q
+    nq = jmodel.nq
     if nq in (0, 1):  # a native mimic joint reads its driver's coordinate
         q[i] = value
     elif nq == 2:  # continuous joint: (cos, sin)
@@ -667,9 +676,16 @@ def set_joint_value(jmodel: object, q: np.ndarray, value: float) -> None:
         raise ValueError(f"joint with nq={nq} is not a one-DoF joint")
 
 
-def _check_range(joint: str, value: object) -> tuple[float, float]:
+def _xyz(vector: np.ndarray) -> tuple[float, float, float]:
+    """The three coordinates of a 3-vector as floats."""
+    x, y, z = np.asarray(vector)
+    return float(x), float(y), float(z)
+
+
+def _check_range(joint: str, value: tuple[float, float]) -> tuple[float, float]:
+    # ``value`` comes from a caller's mapping, unchecked at run time: anything but a pair of numbers is rejected.
     try:
-        lo_raw, hi_raw = value  # type: ignore[misc]
+        lo_raw, hi_raw = value
         lo, hi = float(lo_raw), float(hi_raw)  # type: ignore[has-type]
     except (TypeError, ValueError):
         raise InvalidParameterError(

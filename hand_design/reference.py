@@ -18,13 +18,14 @@ import numpy as np
 
 from .grid import JointGrid
 from .model import Chain, set_joint_value
+from .typed import PinModel
 
 #: Configurations per block handed to numpy.
 BLOCK = 2**15
 
 
 def iter_kinematics(
-    model: object, chain: Chain, grid: JointGrid, *, limit: int | None = None
+    model: PinModel, chain: Chain, grid: JointGrid, *, limit: int | None = None
 ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Yield ``(positions (B, 3), jacobians (B, 3, m))`` blocks over the grid in C order.
 
@@ -40,9 +41,9 @@ def iter_kinematics(
     """
     import pinocchio as pin
 
-    data = model.createData()  # type: ignore[attr-defined]
+    data = model.createData()
     q = pin.neutral(model)
-    jms = [model.joints[p.joint_id] for p in chain.path]  # type: ignore[attr-defined]
+    jms = [model.joints[p.joint_id] for p in chain.path]
     m = chain.dof
     # Jacobian columns of the path -> columns of the sampled joints. A native mimic's motion is
     # already in its driver's column (same idx_v), so only the drivers' own columns are read then.
@@ -52,7 +53,7 @@ def iter_kinematics(
         mix = np.eye(m)
     else:
         moving = [p for p in chain.path if not p.held]
-        cols = [int(model.joints[p.joint_id].idx_v) for p in moving]  # type: ignore[attr-defined]
+        cols = [int(model.joints[p.joint_id].idx_v) for p in moving]
         mix = np.zeros((len(moving), m))
         for i, p in enumerate(moving):
             mix[i, p.axis] = p.scale

@@ -13,10 +13,14 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..exceptions import URDFFileError, URDFMimicError, URDFParseError, URDFValidationError
 from ..urdf import capture_stderr, validate_urdf
 from .mimic import parse_mimics, resolve_mimic
+
+if TYPE_CHECKING:
+    from ..typed import PinModel
 
 
 def read_urdf(source: str | os.PathLike[str]) -> str:
@@ -89,7 +93,7 @@ class URDFSource:
     """
 
     text: str
-    model: object = field(repr=False)
+    model: PinModel = field(repr=False)
     couplings: dict[str, Coupling]
     broken: dict[str, str]
     path: Path | None = None
