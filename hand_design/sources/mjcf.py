@@ -25,8 +25,12 @@ import os
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..exceptions import ModelError
+
+if TYPE_CHECKING:
+    from ..typed import GeometryModel, PinModel
 
 #: Prefix Pinocchio gives a body's composite joint.
 COMPOSITE_PREFIX = "Composite_"
@@ -162,7 +166,7 @@ def _prepared(root: ET.Element, path: Path, folder: Path, body: str | None) -> P
     return out
 
 
-def _split(model, names: Mapping[str, Sequence[str]]):  # type: ignore[no-untyped-def]
+def _split(model: PinModel, names: Mapping[str, Sequence[str]]) -> tuple[PinModel, dict[int, int]]:
     """The split model, and ``{old frame id: new frame id}``."""
     import pinocchio as pin
 
@@ -237,7 +241,7 @@ def _split(model, names: Mapping[str, Sequence[str]]):  # type: ignore[no-untype
     return new, frame_map
 
 
-def split_composite_joints(model, names: Mapping[str, Sequence[str]] | None = None):  # type: ignore[no-untyped-def]
+def split_composite_joints(model: PinModel, names: Mapping[str, Sequence[str]] | None = None) -> PinModel:
     """A copy of ``model`` with every ``JointModelComposite`` replaced by its sub-joints in sequence.
 
     Args:
@@ -256,7 +260,7 @@ def split_composite_joints(model, names: Mapping[str, Sequence[str]] | None = No
     return _split(model, names or {})[0]
 
 
-def _build(path: Path, body: str | None):  # type: ignore[no-untyped-def]
+def _build(path: Path, body: str | None) -> tuple[PinModel, dict[str, list[str]], dict[str, GeometryModel]]:
     import tempfile
 
     import pinocchio as pin
@@ -276,7 +280,7 @@ def _build(path: Path, body: str | None):  # type: ignore[no-untyped-def]
     return original, names, geometry
 
 
-def load_mjcf(path: str | os.PathLike[str], body: str | None = None):  # type: ignore[no-untyped-def]
+def load_mjcf(path: str | os.PathLike[str], body: str | None = None) -> PinModel:
     """The Pinocchio model of an MJCF file, one joint per MJCF joint (see :func:`split_composite_joints`).
 
     Args:
@@ -293,9 +297,9 @@ def load_mjcf(path: str | os.PathLike[str], body: str | None = None):  # type: i
     return split_composite_joints(original, names)
 
 
-def build_mjcf_geometry(  # type: ignore[no-untyped-def]
+def build_mjcf_geometry(
     path: str | os.PathLike[str], kind: str = "visual", body: str | None = None
-):
+) -> tuple[PinModel, GeometryModel]:
     """The split model of an MJCF file and its ``pin.GeometryModel`` (``kind``: ``visual`` or ``collision``).
 
     Pinocchio builds the geometry (primitives and meshes, ``meshdir`` honoured)

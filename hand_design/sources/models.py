@@ -28,7 +28,7 @@ def example_robot_data_dir() -> Path | None:
     folder is searched for ``cmeel.prefix/share/example-robot-data``.
     """
     try:
-        from example_robot_data import getModelPath  # type: ignore[import-not-found]
+        from example_robot_data import getModelPath
 
         found = Path(getModelPath(str(ALLEGRO_RIGHT)))
         for folder in (found, *found.parents):

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..typed import GeometryModel, PinModel
+
 #: meshcat 0.3.2's default camera: a three.js PerspectiveCamera with this vertical field of view [deg].
 MESHCAT_FOV_DEG = 75.0
 #: coal shapes with no extent to frame (an MJCF floor); left out of :func:`hand_points`.
@@ -158,7 +160,7 @@ def camera_placement(
     return CameraPlacement(target, distance * back, near, far)
 
 
-def hand_points(model, visual, q: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+def hand_points(model: PinModel, visual: GeometryModel | None, q: np.ndarray) -> np.ndarray:
     """(N, 3) points of a hand drawn at ``q``, in the model's root frame.
 
     Every frame's origin, every vertex of each mesh (scaled as drawn), and the

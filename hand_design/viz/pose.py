@@ -11,10 +11,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..exceptions import InvalidParameterError
+
+if TYPE_CHECKING:
+    from ..typed import JointModel, PinModel
 
 #: Poses computed from the joint limits.
 LIMIT_POSES = ("mid", "zero", "lower", "upper")
@@ -26,7 +30,7 @@ class InvalidConfigurationError(InvalidParameterError):
     """A joint configuration is malformed or outside the joint limits."""
 
 
-def _kind(jmodel) -> str:  # type: ignore[no-untyped-def]
+def _kind(jmodel: JointModel) -> str:
     """``"revolute"``, ``"prismatic"``, ``"continuous"`` (cos/sin), ``"euclidean"`` or ``"other"``."""
     name = jmodel.shortname()
     if jmodel.nq == 1 and jmodel.nv == 1:
@@ -51,7 +55,7 @@ def _limit_value(pose: str, lo: float, hi: float) -> float:
 
 
 def joint_pose(
-    model,  # type: ignore[no-untyped-def]
+    model: PinModel,
     pose: str = "mid",
     values: Mapping[str, float] | None = None,
     couplings: Mapping[str, tuple[str, float, float]] | None = None,
@@ -130,7 +134,7 @@ def joint_pose(
     return q
 
 
-def parse_joint_values(items: Sequence[str], model) -> dict[str, float]:  # type: ignore[no-untyped-def]
+def parse_joint_values(items: Sequence[str], model: PinModel) -> dict[str, float]:
     """Parse ``JOINT=VALUE`` items: degrees for revolute and continuous joints, model units for prismatic ones.
 
     The values are checked against the limits by :func:`joint_pose`.

@@ -17,6 +17,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -30,6 +31,11 @@ from ..params import CHAIN_NAMES, FINGER_NAMES, HandParameters
 from ..voxels import VoxelSet
 from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
 from .pose import LIMIT_POSES, InvalidConfigurationError, joint_pose, parse_joint_values
+
+if TYPE_CHECKING:
+    import trimesh
+
+    from ..typed import GeometryModel, PinModel, Visualizer
 
 #: RGB colour of each chain's cloud (saturated, easy to tell apart).
 CHAIN_COLORS: dict[str, tuple[float, float, float]] = {
@@ -292,7 +298,7 @@ def chain_color(name: str, position: int) -> tuple[float, float, float]:
     return CHAIN_COLORS.get(name, PALETTE[position % len(PALETTE)])
 
 
-def voxel_mesh(voxels: VoxelSet):  # type: ignore[no-untyped-def]
+def voxel_mesh(voxels: VoxelSet) -> trimesh.Trimesh:
     """A trimesh of one box per voxel (empty mesh for an empty set)."""
     import trimesh
 
@@ -301,7 +307,7 @@ def voxel_mesh(voxels: VoxelSet):  # type: ignore[no-untyped-def]
     return trimesh.voxel.ops.multibox(voxels.centers(), pitch=voxels.voxel_size * 0.96)
 
 
-def scene_geometry(scene: DesignScene):  # type: ignore[no-untyped-def]
+def scene_geometry(scene: DesignScene) -> tuple[GeometryModel | None, str | None]:
     """The visual ``pin.GeometryModel`` of the scene's hand (built once), or the error that prevents it.
 
     Returns:
@@ -325,7 +331,7 @@ def scene_geometry(scene: DesignScene):  # type: ignore[no-untyped-def]
     return scene._cache["visual"]
 
 
-def draw_model(vis, model, visual, q: np.ndarray, node: str = "hand") -> None:  # type: ignore[no-untyped-def]
+def draw_model(vis: Visualizer, model: PinModel, visual: GeometryModel, q: np.ndarray, node: str = "hand") -> None:
     """Draw a Pinocchio model's visual geometry at ``q`` under ``node`` (any source: URDF, MJCF)."""
     from pinocchio.visualize import MeshcatVisualizer
 
@@ -340,7 +346,7 @@ def draw_model(vis, model, visual, q: np.ndarray, node: str = "hand") -> None:  
 POINT_SIZE_FRACTION = 1 / 250
 
 
-def draw(vis, scene: DesignScene, *, prefix: str = "", point_size: float | None = None) -> list[str]:  # type: ignore[no-untyped-def]
+def draw(vis: Visualizer, scene: DesignScene, *, prefix: str = "", point_size: float | None = None) -> list[str]:
     """Draw ``scene`` into a meshcat visualizer under ``prefix``; return one summary line per node.
 
     ``point_size`` is the side of a cloud's points in the scene's units;
@@ -418,7 +424,7 @@ def scene_bounds(scenes: Sequence[DesignScene]) -> tuple[np.ndarray, np.ndarray]
 
 
 def frame_camera(
-    vis,  # type: ignore[no-untyped-def]
+    vis: Visualizer,
     scenes: Sequence[DesignScene],
     *,
     direction: ArrayLike = DEFAULT_DIRECTION,
@@ -431,7 +437,7 @@ def frame_camera(
     return placement
 
 
-def open_viewer(zmq_url: str):  # type: ignore[no-untyped-def]
+def open_viewer(zmq_url: str) -> Visualizer:
     """A meshcat Visualizer connected to a running server."""
     import meshcat
 
@@ -441,8 +447,8 @@ def open_viewer(zmq_url: str):  # type: ignore[no-untyped-def]
     return vis
 
 
-def set_camera(  # type: ignore[no-untyped-def]
-    vis,
+def set_camera(
+    vis: Visualizer,
     target: ArrayLike = (0.55, 0.0, 0.3),
     eye: ArrayLike = (0.9, 1.1, 0.8),
     *,

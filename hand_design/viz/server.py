@@ -12,8 +12,12 @@ import signal
 import subprocess
 import sys
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ..exceptions import HandDesignError
+
+if TYPE_CHECKING:
+    import tornado.web
 
 HOST = "127.0.0.1"
 
@@ -26,7 +30,7 @@ def _main() -> None:  # pragma: no cover - runs in the server subprocess
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
     class LoopbackBridge(ZMQWebSocketBridge):
-        def make_app(self):  # type: ignore[no-untyped-def]
+        def make_app(self) -> tornado.web.Application:
             app = super().make_app()
             listen = app.listen
             app.listen = lambda port, **kw: listen(port, address=HOST, **kw)
