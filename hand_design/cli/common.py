@@ -11,6 +11,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..params import HandParameters
+    from ..study.config import StudyConfig
 
 PROG = "hand-design"
 EXIT_USAGE = 2
@@ -44,7 +50,7 @@ def _add_design_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _params_from_args(args: argparse.Namespace):
+def _params_from_args(args: argparse.Namespace) -> HandParameters:
     from ..design_sets import (
         FINGER_DESIGN_RULE,
         FINGER_NORMALISATION_RULE,
@@ -88,7 +94,7 @@ def _setup_logging(quiet: bool) -> None:
     logger.propagate = False
 
 
-def _load_config(args: argparse.Namespace):
+def _load_config(args: argparse.Namespace) -> StudyConfig:
     from ..study.config import StudyConfig
 
     config = StudyConfig() if args.config is None else StudyConfig.from_file(args.config)
@@ -127,7 +133,7 @@ def _check_output_dir(out) -> None:  # type: ignore[no-untyped-def]
         raise OutputError(f"output directory {str(out)!r} is not writable")
 
 
-def _check_output_file(path) -> None:  # type: ignore[no-untyped-def]
+def _check_output_file(path: Path) -> None:
     import os
 
     from ..exceptions import OutputError

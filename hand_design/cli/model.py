@@ -14,6 +14,7 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import TypedDict
 
 from ..exceptions import InvalidParameterError
 from ..grid import check_step
@@ -82,7 +83,25 @@ def load_model(args: argparse.Namespace) -> HandModel:
     return HandModel.load(Path(args.file), mimic=_mimics(getattr(args, "mimic", None) or []))
 
 
-def chains_from_args(hand: HandModel, args: argparse.Namespace) -> dict[str, object]:
+class ChainOptions(TypedDict):
+    """The keyword arguments of :func:`~hand_design.hand_metrics.evaluate_hand` that pick and sample the chains.
+
+    ``model_resolution`` (``evaluate-model --resolution``) takes the same.
+    """
+
+    tips: list[str]
+    thumb: str | None
+    base: str | None
+    hold: dict[str, float]
+    ranges: dict[str, tuple[float, float]]
+    tip_offsets: dict[str, tuple[float, float, float]]
+    step: float
+    linear_step: float | None
+    voxel_size: float | None
+    fit_step: bool
+
+
+def chains_from_args(hand: HandModel, args: argparse.Namespace) -> ChainOptions:
     """Keyword arguments of :func:`~hand_design.hand_metrics.evaluate_hand` from the parsed arguments."""
     if not args.tips:
         raise InvalidParameterError("at least one --tip FRAME is needed (--tips auto lists candidates)")
@@ -122,10 +141,10 @@ def run_command(args: argparse.Namespace) -> int:
     if args.resolution:
         from ..study.model_resolution import model_resolution
 
-        study = model_resolution(hand, **kwargs)  # type: ignore[arg-type]
+        study = model_resolution(hand, **kwargs)
         sys.stdout.write(json.dumps(study.as_dict(), indent=2) + "\n" if args.json else study.table())
         return 0
-    report = evaluate_hand(hand, engine=args.engine, length=length, **kwargs)  # type: ignore[arg-type]
+    report = evaluate_hand(hand, engine=args.engine, length=length, **kwargs)
     for line in report.warnings:
         print(f"warning: {line}", file=sys.stderr)
     if args.json:

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from .common import (
     REFERENCE_FINGER,
@@ -24,8 +26,15 @@ from .common import (
     _setup_logging,
 )
 
+if TYPE_CHECKING:
+    from ..params import HandParameters
+    from ..study.config import StudyConfig
+    from ..viz.scene import DesignScene
 
-def _design_for_case(args: argparse.Namespace, config, case: str):  # type: ignore[no-untyped-def]
+
+def _design_for_case(
+    args: argparse.Namespace, config: StudyConfig, case: str
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Lengths of a case's optimum: from RESULTS/summary.json, or by running the study."""
     import json
     from pathlib import Path
@@ -58,7 +67,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
     config = _load_config(args)
     base = config.hand
 
-    def design(case, thumb, finger, label):  # type: ignore[no-untyped-def]
+    def design(case: str | None, thumb: Sequence[str], finger: Sequence[str], label: str) -> tuple[HandParameters, str]:
         if case is not None:
             t, f = _design_for_case(args, config, str(case))
             return base.with_lengths(thumb=t, finger=f), f"case {case}: thumb {t}, finger {f}"
@@ -134,7 +143,7 @@ def _show_urdf(args: argparse.Namespace) -> int:
     return _serve(args, [scene])
 
 
-def _serve(args: argparse.Namespace, scenes) -> int:  # type: ignore[no-untyped-def]
+def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
     """Draw the scenes into a loopback meshcat server; write --html, or serve until Ctrl-C."""
     import signal
     import time
