@@ -17,6 +17,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import DTypeLike
 
 from .exceptions import GridTooLargeError, InvalidVoxelSizeError
 
@@ -98,7 +99,7 @@ class VoxelSet:
             return NotImplemented
         return self.voxel_size == other.voxel_size and np.array_equal(self.keys, other.keys)
 
-    __hash__ = None  # type: ignore[assignment]
+    # Defining __eq__ leaves __hash__ None: voxel sets are unhashable.
 
     @property
     def count(self) -> int:
@@ -168,12 +169,12 @@ class VoxelAccumulator:
 
     def add(self, shifted: np.ndarray) -> None:
         """Add a chunk of shifted voxel-unit points (N, 3) (see class docstring)."""
-        if self.dense:
+        if self._occ is not None:  # dense
             ijk = shifted.astype(np.int32)  # truncation == floor for u >= 0
             lin = ijk[:, 0] * self._strides32[0]
             lin += ijk[:, 1] * self._strides32[1]
             lin += ijk[:, 2]
-            self._occ[lin] = True  # type: ignore[index]
+            self._occ[lin] = True
         else:
             self._parts.append(np.unique(pack(shifted.astype(np.int64) + self.lo)))
 
@@ -218,7 +219,7 @@ def _union(sets: Iterable[VoxelSet]) -> np.ndarray:
     return np.unique(np.concatenate([s.keys for s in sets]))
 
 
-def _membership(sets: Sequence[VoxelSet], universe: np.ndarray, dtype) -> np.ndarray:
+def _membership(sets: Sequence[VoxelSet], universe: np.ndarray, dtype: DTypeLike) -> np.ndarray:
     """0/1 rows (len(sets), |universe|) marking each set's voxels in ``universe``."""
     m = np.zeros((len(sets), universe.size), dtype=dtype)
     for r, s in enumerate(sets):

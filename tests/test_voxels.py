@@ -110,3 +110,11 @@ def test_mixing_voxel_sizes_is_an_error():
         a.intersection_count(b)
     with pytest.raises(InvalidVoxelSizeError):
         overlap_counts([a], [b])
+
+
+def test_voxel_sets_compare_by_value_and_are_unhashable():
+    a = VoxelSet.from_indices(np.array([[0, 0, 0], [1, 2, 3]]), 0.5)
+    assert a == VoxelSet.from_indices(np.array([[1, 2, 3], [0, 0, 0]]), 0.5)
+    assert VoxelSet.__hash__ is None
+    with pytest.raises(TypeError):
+        hash(a)
