@@ -43,9 +43,6 @@ plugins:
           paths: [.]
           options:
             docstring_style: google
-            # Some signatures (the Pinocchio model arguments) are not annotated yet.
-            docstring_options:
-              warn_missing_types: false
             show_source: false
             show_root_heading: true
             show_root_full_path: true

@@ -19,7 +19,7 @@ JointModel: TypeAlias = Any
 """A Pinocchio joint model, an element of ``PinModel.joints`` (``pinocchio.JointModel``)."""
 
 GeometryModel: TypeAlias = Any
-"""A ``pinocchio.GeometryModel``: the visual or collision geometry of a :data:`PinModel`."""
+"""A ``pinocchio.GeometryModel``: the visual or collision geometry of a ``pinocchio.Model``."""
 
 Visualizer: TypeAlias = Any
 """A ``meshcat.Visualizer`` connected to a server."""
