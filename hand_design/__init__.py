@@ -6,10 +6,11 @@ metrics -> study -> outputs.
 
 from __future__ import annotations
 
+from .chain import Chain
 from .design_sets import DesignSpace, enumerate_designs, paper_design_set, paper_normalisation_set
 from .exceptions import HandDesignError
 from .metrics import ChainMetrics, MetricSettings, PairTerms, evaluate_chain, evaluate_pair
-from .model import Chain, HandModel
+from .model import HandModel
 from .params import DesignRule, FingerLayout, HandParameters, JointRange
 from .urdf import generate_urdf, validate_urdf
 

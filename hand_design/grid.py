@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .chain import Chain
 from .exceptions import GridError, GridTooLargeError, InvalidParameterError
-from .model import Chain
 from .params import invalid_range
 
 #: Relative tolerance on ``(upper - lower) / step`` being a whole number.

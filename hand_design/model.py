@@ -1,12 +1,9 @@
-"""The Pinocchio model of a hand, and its chains: what is sampled, and how it drives the model.
+"""The Pinocchio model of a hand (:class:`HandModel`), and how it builds its chains.
 
 A :class:`HandModel` owns a Pinocchio model, from any source (the paper's Xacro
-template, a URDF, an MJCF file), with its mimic couplings. A :class:`Chain` is
-the one description of what a metric samples: the path of model joints from a
-base frame to a tip point, the independent joints that drive them (each with a
-scale and an offset, the identity for the paper hand), the joints held at fixed
-values, and the joint ranges. Later code takes joint ids, configuration indices
-and frame ids from a chain, never by looking names up itself.
+template, a URDF, an MJCF file), with its mimic couplings, and builds the
+:class:`~hand_design.chain.Chain` of a tip from a base frame, holds, ranges and
+a tip offset (:meth:`HandModel.make_chain`).
 """
 
 from __future__ import annotations
@@ -14,19 +11,15 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .chain import MIMIC, Chain, PathJoint, joint_kind, set_joint_value
 from .exceptions import InvalidParameterError, ModelError, UnknownNameError
 from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters, invalid_range
 from .sources.urdf import Coupling, load_urdf
-
-#: Pinocchio joint models that are prismatic.
-PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
-#: Pinocchio's name of a mimic joint model.
-MIMIC = "JointModelMimic"
+from .typed import PinModel
 
 
 def _no_actuated_joint(chain: str, frame: str, base: str) -> ModelError:
@@ -53,157 +46,14 @@ def _missing_ranges(joints: Sequence[str]) -> InvalidParameterError:
     )
 
 
-def joint_kind(jmodel: object) -> str:
-    """``"revolute"``, ``"continuous"`` or ``"prismatic"`` of a one-DoF Pinocchio joint model."""
-    name = jmodel.shortname()  # type: ignore[attr-defined]
-    if name in PRISMATIC:
-        return "prismatic"
-    return "continuous" if jmodel.nq == 2 else "revolute"  # type: ignore[attr-defined]
-
-
-@dataclass(frozen=True)
-class PathJoint:
-    """One model joint on a chain's path, and what drives it.
-
-    The joint's value is ``scale * q[axis] + offset``, ``q`` the values of the
-    chain's sampled joints (its grid axes); a held joint (``axis == -1``) has its
-    driver at ``value``.
-
-    Attributes:
-        joint_id: Pinocchio joint id.
-        name: Its name.
-        axis: Grid axis of the sampled joint that drives it, or -1 when held.
-        scale: ``d q_joint / d q_driver``.
-        offset: Value of the joint when its driver is at 0.
-        native: Pinocchio applies ``scale`` and ``offset`` itself (a mimic joint of
-            a model built with Pinocchio's mimic support): the joint is given its
-            driver's values, and its motion subspace already carries ``scale``.
-        value: Its driver's value when held [rad, or length for a prismatic joint].
-
-    """
-
-    joint_id: int
-    name: str
-    axis: int
-    scale: float = 1.0
-    offset: float = 0.0
-    native: bool = False
-    value: float = 0.0
-
-    @property
-    def held(self) -> bool:
-        """Whether the joint is held (drives no grid axis)."""
-        return self.axis < 0
-
-    @property
-    def identity(self) -> bool:
-        """Whether the joint is its own driver (no coupling)."""
-        return not self.native and self.scale == 1.0 and self.offset == 0.0
-
-    def model_values(self, driver_values: np.ndarray) -> np.ndarray:
-        """The values to give Pinocchio's joint model for driver values ``driver_values``."""
-        if self.identity or self.native:
-            return np.asarray(driver_values, dtype=np.float64)
-        return self.scale * np.asarray(driver_values, dtype=np.float64) + self.offset
-
-    @property
-    def column_scale(self) -> float:
-        """Factor of the joint's motion in its driver's Jacobian column (1 where Pinocchio applies it)."""
-        return 1.0 if self.native else self.scale
-
-
-@dataclass(frozen=True)
-class Chain:
-    """What a metric samples: the path from a base frame to a tip point, and the joints that drive it.
-
-    Attributes:
-        name: Chain name, e.g. ``"thumb"`` or a tip frame's name.
-        tip_frame: Name of the tip frame.
-        tip_frame_id: Its Pinocchio frame id.
-        joint_ids: Pinocchio ids of the sampled (independent) joints, in grid order:
-            order of first appearance along the path (a mimic's driver may lie off it).
-        joint_names: Their names.
-        idx_q: Index of each sampled joint in the configuration vector.
-        idx_v: Index of each sampled joint in the velocity vector (Jacobian column).
-        lower: Lower end of each sampled joint's range [rad, or length for prismatic joints].
-        upper: Upper end of each sampled joint's range.
-        flexion: Whether each sampled joint is a flexion/extension joint.
-        distal: Grid axis of the joint that drives the last moving joint of the path.
-        path: The model joints from the base to the tip, each with its driver.
-        kinds: ``"revolute"``, ``"continuous"`` or ``"prismatic"`` per sampled joint.
-        tip_point: The tip point in the frame of the path's last joint.
-        tip_offset: The tip point in the tip frame (zero: the frame's origin).
-        base_frame: Name of the frame positions are expressed in.
-        base_frame_id: Its Pinocchio frame id (0: the model's root).
-        base_rotation: ``base_R_parent`` of the base frame relative to the joint it
-            hangs from (the frame of the first path joint's parent), or None for the root.
-        base_translation: ``base_t_parent``, or None for the root.
-        held: ``((joint, value), ...)`` of held sampled joints.
-
-    """
-
-    name: str
-    tip_frame: str
-    tip_frame_id: int
-    joint_ids: tuple[int, ...]
-    joint_names: tuple[str, ...]
-    idx_q: tuple[int, ...]
-    idx_v: tuple[int, ...]
-    lower: tuple[float, ...]
-    upper: tuple[float, ...]
-    flexion: tuple[bool, ...]
-    distal: int
-    path: tuple[PathJoint, ...]
-    kinds: tuple[str, ...]
-    tip_point: tuple[float, float, float]
-    tip_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    base_frame: str = "universe"
-    base_frame_id: int = 0
-    base_rotation: tuple[tuple[float, ...], ...] | None = field(default=None, repr=False)
-    base_translation: tuple[float, ...] | None = field(default=None, repr=False)
-    held: tuple[tuple[str, float], ...] = ()
-
-    @property
-    def dof(self) -> int:
-        """Number of sampled joints."""
-        return len(self.joint_ids)
-
-    @property
-    def coupled(self) -> bool:
-        """Whether some path joint is held, or not driven one-to-one by its own grid axis."""
-        return tuple(p.axis for p in self.path) != tuple(range(self.dof)) or not all(p.identity for p in self.path)
-
-    @property
-    def first_joint_invariant(self) -> bool:
-        """Whether sampled joint 0 drives only the first moving joint of the path.
-
-        Then it moves everything after it rigidly: ``w(q)`` and column norms do
-        not depend on it.
-        """
-        moving = [p.axis for p in self.path if not p.held]
-        return bool(moving) and moving[0] == 0 and moving.count(0) == 1
-
-    def mimic(self) -> dict[str, tuple[str, float, float]]:
-        """``{coupled path joint: (driving joint, scale, offset)}``."""
-        return {
-            p.name: (self.joint_names[p.axis], p.scale, p.offset)
-            for p in self.path
-            if not p.held and (self.joint_ids[p.axis] != p.joint_id)
-        }
-
-
-def _limits(model: object, joint: int) -> tuple[float, float]:
+def _limits(model: PinModel, joint: int) -> tuple[float, float]:
     """A one-DoF joint's limits; a continuous joint (stored as cos, sin) has none: +-inf."""
-    jm = model.joints[joint]  # type: ignore[attr-defined]
+    jm = model.joints[joint]
     if jm.nq == 2:
         return -math.inf, math.inf
-    lo = float(model.lowerPositionLimit[jm.idx_q])  # type: ignore[attr-defined]
-    hi = float(model.upperPositionLimit[jm.idx_q])  # type: ignore[attr-defined]
+    lo = float(model.lowerPositionLimit[jm.idx_q])
+    hi = float(model.upperPositionLimit[jm.idx_q])
     return lo, hi
-
-
-def _angle(value: float, kind: str) -> str:
-    return f"{value:g}" if kind == "prismatic" else f"{math.degrees(value):g} deg"
 
 
 class HandModel:
@@ -221,14 +71,14 @@ class HandModel:
 
     def __init__(
         self,
-        model: object,
+        model: PinModel,
         *,
         urdf: str | None = None,
         couplings: Mapping[str, Coupling] | None = None,
         broken: Mapping[str, str] | None = None,
         path: Path | None = None,
     ) -> None:
-        self.model = model
+        self.model: PinModel = model
         self.urdf = urdf
         self.couplings: dict[str, Coupling] = dict(couplings or {})
         self.broken: dict[str, str] = dict(broken or {})
@@ -277,7 +127,7 @@ class HandModel:
         """
         p = Path(path)
         if p.suffix.lower() in (".xml", ".mjcf"):
-            from .sources.mjcf import load_mjcf  # type: ignore[import-not-found,unused-ignore]
+            from .sources.mjcf import load_mjcf
 
             return cls(load_mjcf(p), path=p)
         return cls.from_urdf(p, mimic=mimic)
@@ -323,9 +173,9 @@ class HandModel:
     def frame_id(self, name: str) -> int:
         """Return the id of frame ``name``, or raise :class:`UnknownNameError`."""
         m = self.model
-        if not m.existFrame(name):  # type: ignore[attr-defined]
-            raise UnknownNameError("frame", name, [f.name for f in m.frames])  # type: ignore[attr-defined]
-        return int(m.getFrameId(name))  # type: ignore[attr-defined]
+        if not m.existFrame(name):
+            raise UnknownNameError("frame", name, [f.name for f in m.frames])
+        return int(m.getFrameId(name))
 
     def chain(self, name: str) -> Chain:
         """Return chain ``name``, or raise :class:`UnknownNameError`."""
@@ -348,26 +198,24 @@ class HandModel:
         """Names of the joints that can be sampled, held or given a range: one-DoF joints that are no mimic."""
         m = self.model
         return tuple(
-            m.names[j]  # type: ignore[attr-defined]
-            for j in range(1, m.njoints)  # type: ignore[attr-defined]
-            if m.joints[j].nv == 1 and m.names[j] not in self.couplings  # type: ignore[attr-defined]
+            m.names[j] for j in range(1, m.njoints) if m.joints[j].nv == 1 and m.names[j] not in self.couplings
         )
 
     def joint_kind(self, joint: str) -> str:
         """``"revolute"``, ``"continuous"`` or ``"prismatic"`` of a sampled joint."""
         m = self.model
-        return joint_kind(m.joints[m.getJointId(joint)])  # type: ignore[attr-defined]
+        return joint_kind(m.joints[m.getJointId(joint)])
 
     def joint_limits(self, joint: str) -> tuple[float, float]:
         """Limits of a sampled joint [rad or length]; +-inf for a continuous joint."""
-        return _limits(self.model, int(self.model.getJointId(joint)))  # type: ignore[attr-defined]
+        return _limits(self.model, int(self.model.getJointId(joint)))
 
     def leaf_frames(self) -> list[str]:
         """Candidate tip frames: the body frames of links no other link hangs from, in model order."""
         import pinocchio as pin
 
         m = self.model
-        frames = list(m.frames)  # type: ignore[attr-defined]
+        frames = list(m.frames)
         parents = {int(f.parentFrame) for f in frames}
         body = pin.FrameType.BODY
         return [f.name for i, f in enumerate(frames) if f.type == body and i not in parents and f.parentJoint != 0]
@@ -383,8 +231,8 @@ class HandModel:
         m = self.model
         q = self.neutral()
         values = dict(values or {})
-        for j in range(1, m.njoints):  # type: ignore[attr-defined]
-            name = m.names[j]  # type: ignore[attr-defined]
+        for j in range(1, m.njoints):
+            name = m.names[j]
             c = self.couplings.get(name)
             if c is not None:
                 if c.native:
@@ -394,7 +242,7 @@ class HandModel:
                 v = float(values[name])
             else:
                 continue
-            set_joint_value(m.joints[j], q, v)  # type: ignore[attr-defined]
+            set_joint_value(m.joints[j], q, v)
         return q
 
     def pose(self, kind: str = "mid", values: Mapping[str, float] | None = None) -> dict[str, float]:
@@ -464,9 +312,19 @@ class HandModel:
             raise UnknownNameError("sampled joint", joint, self.sampled_joints())
 
     # ------------------------------------------------------------------ chains
-    def add_chain(self, name: str, tip: str, **options: object) -> Chain:
-        """Build a chain with :meth:`make_chain` and register it under ``name``."""
-        chain = self.make_chain(name, tip, **options)  # type: ignore[arg-type]
+    def add_chain(
+        self,
+        name: str,
+        tip: str,
+        *,
+        base: str | None = None,
+        hold: Mapping[str, float] | None = None,
+        ranges: Mapping[str, tuple[float, float]] | None = None,
+        tip_offset: Sequence[float] | None = None,
+        flexion: Sequence[bool] | None = None,
+    ) -> Chain:
+        """Build a chain with :meth:`make_chain` (same arguments) and register it under ``name``."""
+        chain = self.make_chain(name, tip, base=base, hold=hold, ranges=ranges, tip_offset=tip_offset, flexion=flexion)
         self.chains[name] = chain
         return chain
 
@@ -513,18 +371,18 @@ class HandModel:
         m = self.model
         fid = self.frame_id(tip)
         bid = 0 if base is None else self.frame_id(base)
-        base_name = m.frames[bid].name  # type: ignore[attr-defined]
-        jb = int(m.frames[bid].parentJoint)  # type: ignore[attr-defined]
+        base_name = m.frames[bid].name
+        jb = int(m.frames[bid].parentJoint)
         support: list[int] = []
-        joint = int(m.frames[fid].parentJoint)  # type: ignore[attr-defined]
+        joint = int(m.frames[fid].parentJoint)
         while joint != 0:
             support.append(joint)
-            joint = int(m.parents[joint])  # type: ignore[attr-defined]
+            joint = int(m.parents[joint])
         support.reverse()
         if jb != 0 and jb not in support:
             raise ModelError(
                 f"chain {name!r}: base frame {base_name!r} is not an ancestor of tip frame {tip!r} "
-                f"(it hangs from joint {m.names[jb]!r}, which does not move {tip!r})"  # type: ignore[attr-defined]
+                f"(it hangs from joint {m.names[jb]!r}, which does not move {tip!r})"
             )
         path_ids = support[support.index(jb) + 1 :] if jb != 0 else support
         where = "the root" if base is None else f"base frame {base_name!r}"
@@ -534,13 +392,13 @@ class HandModel:
         holds = {}
         for joint_name, value in (hold or {}).items():
             holds[joint_name] = self.check_value(joint_name, float(value), "held value")
-        above = {m.names[j] for j in support[: len(support) - len(path_ids)]}  # type: ignore[attr-defined]
+        above = {m.names[j] for j in support[: len(support) - len(path_ids)]}
 
         drivers: list[int] = []
         path: list[PathJoint] = []
         for j in path_ids:
-            jm = m.joints[j]  # type: ignore[attr-defined]
-            jname = m.names[j]  # type: ignore[attr-defined]
+            jm = m.joints[j]
+            jname = m.names[j]
             native_mimic = jm.shortname() == MIMIC
             if jm.nv != 1 and not native_mimic:
                 raise ModelError(
@@ -562,8 +420,8 @@ class HandModel:
                 value = holds.get(driver_name, 0.0)
                 path.append(PathJoint(j, jname, -1, scale, offset, native, value))
                 continue
-            d = int(m.getJointId(driver_name))  # type: ignore[attr-defined]
-            if m.joints[d].nv != 1:  # type: ignore[attr-defined]
+            d = int(m.getJointId(driver_name))
+            if m.joints[d].nv != 1:
                 raise ModelError(
                     f"chain {name!r}: joint {jname!r} mimics {driver_name!r}, which is not a one-DoF joint"
                 )
@@ -572,7 +430,7 @@ class HandModel:
             path.append(PathJoint(j, jname, drivers.index(d), scale, offset, native))
         if not drivers:
             raise _no_actuated_joint(name, tip, where)
-        driver_names = [m.names[d] for d in drivers]  # type: ignore[attr-defined]
+        driver_names = [m.names[d] for d in drivers]
 
         ranges = dict(ranges or {})
         lower, upper, missing = [], [], []
@@ -597,14 +455,14 @@ class HandModel:
                 f"chain {name!r} has {len(drivers)} sampled joints but its flexion mask has {len(mask)} entries"
             )
         moving = [p for p in path if not p.held]
-        frame = m.frames[fid]  # type: ignore[attr-defined]
+        frame = m.frames[fid]
         offset_vec = np.zeros(3) if tip_offset is None else np.asarray(tip_offset, dtype=np.float64).reshape(3)
         if not np.all(np.isfinite(offset_vec)):
             raise InvalidParameterError(f"tip offset {list(offset_vec)} of frame {tip!r} must be finite")
         point = frame.placement.act(offset_vec) if tip_offset is not None else frame.placement.translation
         base_rot = base_trans = None
         if bid != 0:
-            inv = m.frames[bid].placement.inverse()  # type: ignore[attr-defined]
+            inv = m.frames[bid].placement.inverse()
             if not inv.isIdentity():
                 base_rot = tuple(tuple(float(x) for x in row) for row in np.asarray(inv.rotation))
                 base_trans = tuple(float(x) for x in np.asarray(inv.translation))
@@ -614,16 +472,16 @@ class HandModel:
             tip_frame_id=fid,
             joint_ids=tuple(drivers),
             joint_names=tuple(driver_names),
-            idx_q=tuple(int(m.joints[d].idx_q) for d in drivers),  # type: ignore[attr-defined]
-            idx_v=tuple(int(m.joints[d].idx_v) for d in drivers),  # type: ignore[attr-defined]
+            idx_q=tuple(int(m.joints[d].idx_q) for d in drivers),
+            idx_v=tuple(int(m.joints[d].idx_v) for d in drivers),
             lower=tuple(lower),
             upper=tuple(upper),
             flexion=mask,
             distal=moving[-1].axis,
             path=tuple(path),
-            kinds=tuple(joint_kind(m.joints[d]) for d in drivers),  # type: ignore[attr-defined]
-            tip_point=tuple(float(x) for x in np.asarray(point)),  # type: ignore[arg-type]
-            tip_offset=tuple(float(x) for x in offset_vec),  # type: ignore[arg-type]
+            kinds=tuple(joint_kind(m.joints[d]) for d in drivers),
+            tip_point=_xyz(point),
+            tip_offset=_xyz(offset_vec),
             base_frame=base_name,
             base_frame_id=bid,
             base_rotation=base_rot,
@@ -642,30 +500,24 @@ class HandModel:
         vals = dict(values or {})
         vals.update(dict(chain.held))
         q = self.configuration(vals)
-        data = m.createData()  # type: ignore[attr-defined]
+        data = m.createData()
         pin.framesForwardKinematics(m, data, q)
         world = data.oMf[chain.tip_frame_id].act(np.asarray(chain.tip_offset))
         base = data.oMf[chain.base_frame_id]
         return np.asarray(base.actInv(world))
 
 
-def set_joint_value(jmodel: object, q: np.ndarray, value: float) -> None:
-    """Write one-DoF joint value ``value`` into the configuration ``q`` (a mimic joint: its driver's slot)."""
-    i = jmodel.idx_q  # type: ignore[attr-defined]
-    nq = jmodel.nq  # type: ignore[attr-defined]
-    if nq in (0, 1):  # a native mimic joint reads its driver's coordinate
-        q[i] = value
-    elif nq == 2:  # continuous joint: (cos, sin)
-        q[i] = math.cos(value)
-        q[i + 1] = math.sin(value)
-    else:  # pragma: no cover - rejected by make_chain
-        raise ValueError(f"joint with nq={nq} is not a one-DoF joint")
+def _xyz(vector: np.ndarray) -> tuple[float, float, float]:
+    """The three coordinates of a 3-vector as floats."""
+    x, y, z = np.asarray(vector)
+    return float(x), float(y), float(z)
 
 
-def _check_range(joint: str, value: object) -> tuple[float, float]:
+def _check_range(joint: str, value: tuple[float, float]) -> tuple[float, float]:
+    # ``value`` comes from a caller's mapping, unchecked at run time: anything but a pair of numbers is rejected.
     try:
-        lo_raw, hi_raw = value  # type: ignore[misc]
-        lo, hi = float(lo_raw), float(hi_raw)  # type: ignore[has-type]
+        lo_raw, hi_raw = value
+        lo, hi = float(lo_raw), float(hi_raw)
     except (TypeError, ValueError):
         raise InvalidParameterError(
             f"range of joint {joint!r} must be a pair (lower, upper) of numbers, not {value!r}"

@@ -11,6 +11,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..params import HandParameters
+    from ..study.cache import DesignCache
+    from ..study.config import StudyConfig
 
 from ..exceptions import HandDesignError
 
@@ -66,7 +73,7 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def params_from_args(args: argparse.Namespace):
+def params_from_args(args: argparse.Namespace) -> HandParameters:
     """The :class:`HandParameters` of the parsed length arguments, checked against the chosen rule set."""
     from ..design_sets import (
         FINGER_DESIGN_RULE,
@@ -113,7 +120,7 @@ def setup_logging(quiet: bool) -> None:
     logger.propagate = False
 
 
-def load_config(args: argparse.Namespace):
+def load_config(args: argparse.Namespace) -> StudyConfig:
     """The study configuration of ``--config`` (the defaults without it), with ``--weights`` cases added."""
     from ..study.config import StudyConfig
 
@@ -132,14 +139,14 @@ def load_config(args: argparse.Namespace):
     return config.with_weights(*weights) if weights else config
 
 
-def cache_for(args: argparse.Namespace, output):
-    """The design cache of ``--cache-dir`` (or ``OUTPUT/cache``), or none with ``--no-cache``."""
+def cache_for(args: argparse.Namespace, output: Path | None) -> DesignCache:
+    """The design cache of ``--cache-dir`` (or ``OUTPUT/cache``); a disabled one with ``--no-cache``."""
     from ..study.sweep import cache_root
 
     return cache_root(output, args.cache_dir, not args.no_cache)
 
 
-def check_output_dir(out) -> None:  # type: ignore[no-untyped-def]
+def check_output_dir(out: Path) -> None:
     """Raise :class:`OutputError` unless ``out`` is, or can become, a writable folder."""
     from ..exceptions import OutputError
 
@@ -155,7 +162,7 @@ def check_output_dir(out) -> None:  # type: ignore[no-untyped-def]
         raise OutputError(f"output directory {str(out)!r} is not writable")
 
 
-def check_output_file(path) -> None:  # type: ignore[no-untyped-def]
+def check_output_file(path: Path) -> None:
     """Raise :class:`OutputError` unless ``path`` can be written (its folder exists, it is no folder)."""
     import os
 

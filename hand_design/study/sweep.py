@@ -375,8 +375,12 @@ def _run_pool(
         pool.shutdown(wait=True)
 
 
-def cache_root(output: str | os.PathLike[str], cache_dir: str | os.PathLike[str] | None, enabled: bool) -> DesignCache:
-    """The study's cache: ``cache_dir`` or ``<output>/cache`` (None when disabled)."""
+def cache_root(
+    output: str | os.PathLike[str] | None, cache_dir: str | os.PathLike[str] | None, enabled: bool
+) -> DesignCache:
+    """The study's cache: ``cache_dir`` or ``<output>/cache`` (a disabled cache when off or neither is given)."""
     if not enabled:
         return DesignCache(None)
-    return DesignCache(Path(cache_dir) if cache_dir is not None else Path(output) / "cache")
+    if cache_dir is not None:
+        return DesignCache(Path(cache_dir))
+    return DesignCache(None if output is None else Path(output) / "cache")

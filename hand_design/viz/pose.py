@@ -11,10 +11,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..exceptions import InvalidParameterError
+
+if TYPE_CHECKING:
+    from ..typed import JointModel, PinModel
 
 #: Poses computed from the joint limits.
 LIMIT_POSES = ("mid", "zero", "lower", "upper")
@@ -22,7 +26,7 @@ LIMIT_POSES = ("mid", "zero", "lower", "upper")
 LIMIT_TOL = 1e-9
 
 
-def _kind(jmodel) -> str:  # type: ignore[no-untyped-def]
+def _kind(jmodel: JointModel) -> str:
     """``"revolute"``, ``"prismatic"``, ``"continuous"`` (cos/sin), ``"euclidean"`` or ``"other"``."""
     name = jmodel.shortname()
     if jmodel.nq == 1 and jmodel.nv == 1:
@@ -47,7 +51,7 @@ def _limit_value(pose: str, lo: float, hi: float) -> float:
 
 
 def joint_pose(
-    model,  # type: ignore[no-untyped-def]
+    model: PinModel,
     pose: str = "mid",
     values: Mapping[str, float] | None = None,
     couplings: Mapping[str, tuple[str, float, float]] | None = None,
@@ -126,7 +130,7 @@ def joint_pose(
     return q
 
 
-def parse_joint_values(items: Sequence[str], model) -> dict[str, float]:  # type: ignore[no-untyped-def]
+def parse_joint_values(items: Sequence[str], model: PinModel) -> dict[str, float]:
     """Parse ``JOINT=VALUE`` items: degrees for revolute and continuous joints, model units for prismatic ones.
 
     The values are checked against the limits by :func:`joint_pose`.
