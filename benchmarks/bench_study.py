@@ -20,8 +20,8 @@ import time
 from pathlib import Path
 
 from hand_design import HandModel
+from hand_design.engines.reference import iter_kinematics
 from hand_design.grid import JointGrid
-from hand_design.reference import iter_kinematics
 from hand_design.study.config import StudyConfig
 
 

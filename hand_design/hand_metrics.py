@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .chain import Chain
+from .engines import default_engine
 from .exceptions import InvalidParameterError
 from .grid import MAX_CONFIGURATIONS, JointGrid, check_step
 from .metrics import ChainMetrics, MetricSettings, evaluate_chain
@@ -98,7 +99,7 @@ class HandMetrics:
         reach: ``{tip: chain length}`` (see :func:`chain_reach`).
         length: Characteristic length L [length].
         length_source: ``"given"``, or how it was computed.
-        engine: ``"batched"`` or ``"reference"``.
+        engine: The engine used (see :mod:`hand_design.engines`).
         warnings: One-line warnings (rank-deficient workspaces, under-resolved steps).
 
     """
@@ -245,7 +246,7 @@ def evaluate_hand(
     linear_step: float | None = None,
     voxel_size: float | None = None,
     eps: float = VOXEL_EPS,
-    engine: str = "batched",
+    engine: str | None = None,
     fit_step: bool = False,
     length: float | None = None,
     max_configurations: int = MAX_CONFIGURATIONS,
@@ -264,7 +265,8 @@ def evaluate_hand(
         linear_step: Joint step of prismatic joints [model length units].
         voxel_size: Voxel edge [model length units]; None: largest reach / ``VOXELS_PER_REACH``.
         eps: Voxel face tolerance.
-        engine: ``"batched"`` or ``"reference"`` (Pinocchio per configuration).
+        engine: ``"compiled"``, ``"numpy"`` or ``"reference"`` (Pinocchio per configuration);
+            by default ``compiled``, or ``numpy`` without numba.
         fit_step: Where a step does not divide a joint's range, sample it evenly with
             the largest step below ``step`` that does, instead of raising.
         length: Characteristic length L; None: mean distance from the base to the tips
@@ -297,8 +299,8 @@ def evaluate_hand(
         voxel = check_voxel_size(voxel_size)
         voxel_source = "given"
     settings = MetricSettings(
-        thumb_step=step, finger_step=step, voxel_size=voxel, eps=eps, engine=engine,
-        max_configurations=max_configurations,
+        thumb_step=step, finger_step=step, voxel_size=voxel, eps=eps,
+        engine=default_engine() if engine is None else engine, max_configurations=max_configurations,
     )  # fmt: skip
     metrics = {t: evaluate_chain(hand, chains[t], settings, grid=grids[t], step=step) for t in names}
     overlaps: dict[str, float] = {}

@@ -22,6 +22,7 @@ added to its driver's column. A held joint is a one-sample joint with no column.
 
 from __future__ import annotations
 
+import copy
 import functools
 import itertools
 from collections.abc import Iterator
@@ -41,10 +42,8 @@ CHUNK_POINTS = 2**20
 
 
 def _rotate_all(rotations: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """``out[k, n] = rotations[k] @ vectors[n]`` as one matrix product: (K, 3, 3), (N, 3) -> (K, N, 3)."""
-    k = len(rotations)
-    prod = vectors @ rotations.reshape(3 * k, 3).T  # (N, 3K): [n, (k, i)]
-    return prod.reshape(len(vectors), k, 3).transpose(1, 0, 2)
+    """``out[k, n] = rotations[k] @ vectors[n]``: (K, 3, 3), (N, 3) -> (K, N, 3), C-contiguous."""
+    return np.matmul(vectors, rotations.transpose(0, 2, 1))
 
 
 @dataclass(frozen=True)
@@ -255,6 +254,40 @@ class ChainKinematics:
         axes = len({p.axis for p in self.chain.path[:level] if not p.held})
         return SplitParts(level, axes, self._inner(level), self._outer(level))
 
+    def first_sample(self) -> ChainKinematics | None:
+        """The chain on this grid with the first joint held at its first sample, sharing the inner part.
+
+        Available when the first grid axis is the leading outer axis of the split
+        (its samples vary slowest over the outer placements): the outer
+        placements with its first sample are then the leading ``M / n_0``.
+        None otherwise, or when the first axis has one sample already.
+        """
+        parts = self.parts
+        n0 = self.grid.shape[0]
+        leading = next((p.axis for p in self.chain.path[: parts.level] if not p.held), None)
+        if n0 == 1 or leading != 0:
+            return None
+        keep = len(parts.outer.rotations) // n0
+        o = parts.outer
+        outer = OuterPart(
+            o.rotations[:keep],
+            o.translations[:keep],
+            [a[:keep] for a in o.axes],
+            [a[:keep] for a in o.linear],
+            [a[:keep] for a in o.origins],
+            o.column_axes,
+        )
+        view = copy.copy(self)
+        view.grid = JointGrid((self.grid.values[0][:1], *self.grid.values[1:]))
+        view.joints = tuple(
+            JointSamples(js.rotations[:1], js.translations[:1], js.linear, js.angular)
+            if not p.held and p.axis == 0
+            else js
+            for p, js in zip(self.chain.path, self.joints)
+        )
+        view.__dict__["parts"] = SplitParts(parts.level, parts.axes, parts.inner, outer)
+        return view
+
     def position_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds (lo (3,), hi (3,)) enclosing every grid position.
 
@@ -366,6 +399,27 @@ class ChainKinematics:
             mat = np.transpose(block, (1, 0, 2)).reshape(4, 3 * b)
             yield (inner_h @ mat).reshape(n_in * b, 3)
 
+    def outer_motion_in_f(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The moving outer joints' motion in frame F, per outer grid point: axes, linear parts, origins.
+
+        Returns:
+            Three (M, e, 3) arrays ``R^T a``, ``R^T l`` and ``R^T (o - t)`` for the
+            ``e`` moving outer joints (``e = 0`` and ``M = 1`` when the whole path is
+            inner). Outer joint ``e``'s column at inner point ``p`` is
+            ``l + a x (p - o)``, added to Jacobian column ``parts.outer.column_axes[e]``.
+
+        """
+        outer = self.parts.outer
+        rot, trans = outer.rotations, outer.translations
+        if not outer.axes:
+            empty = np.zeros((len(rot), 0, 3))
+            return empty, empty.copy(), empty.copy()
+        rt = np.transpose(rot, (0, 2, 1))
+        ax_f = np.stack([np.einsum("aij,aj->ai", rt, a) for a in outer.axes], axis=1)
+        lin_f = np.stack([np.einsum("aij,aj->ai", rt, a) for a in outer.linear], axis=1)
+        org_f = np.stack([np.einsum("aij,aj->ai", rt, o - trans) for o in outer.origins], axis=1)
+        return ax_f, lin_f, org_f
+
     def iter_jacobian_columns(self) -> Iterator[np.ndarray]:
         """Stream the translational Jacobian of every configuration, in a chunk-wise frame.
 
@@ -387,15 +441,10 @@ class ChainKinematics:
         if parts.level == 0:
             yield inner_cols
             return
-        rot, trans = outer.rotations, outer.translations
-        # Outer axes, linear parts and origins in frame F: R^T (x) and R^T (o - t).
-        rt = np.transpose(rot, (0, 2, 1))
-        ax_f = np.stack([np.einsum("aij,aj->ai", rt, a) for a in outer.axes], axis=1)  # (M, e, 3)
-        lin_f = np.stack([np.einsum("aij,aj->ai", rt, a) for a in outer.linear], axis=1)
-        org_f = np.stack([np.einsum("aij,aj->ai", rt, o - trans) for o in outer.origins], axis=1)
+        ax_f, lin_f, org_f = self.outer_motion_in_f()
         one_to_one = outer.column_axes == tuple(range(k))
         per = max(1, self.chunk_points // n_in)
-        for start in range(0, len(rot), per):
+        for start in range(0, len(ax_f), per):
             sl = slice(start, start + per)
             b = len(ax_f[sl])
             out = np.empty((b, n_in, m, 3))

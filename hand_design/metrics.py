@@ -8,36 +8,26 @@ Per chain, over its joint grid:
 - sensitivity ``s``: over the flexion/extension joints only (others held at
   ``sensitivity_hold``, 0 by default), the mean norm of J's distal column.
 
-Two engines give the same numbers: ``batched`` (default; see
-:mod:`hand_design.kinematics`) and ``reference`` (see :mod:`hand_design.reference`).
+Three engines give the same numbers: ``compiled`` (default), ``numpy`` and
+``reference`` (see :mod:`hand_design.engines`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .chain import Chain
-from .exceptions import InvalidParameterError, UnknownNameError
+from .engines import EngineGrids, check_engine, default_engine, evaluate
+from .exceptions import InvalidParameterError
 from .grid import MAX_CONFIGURATIONS, JointGrid, check_step
-from .kinematics import ChainKinematics, jacobian_rank, manipulability, measure_name
+from .kinematics import ChainKinematics, measure_name
 from .model import HandModel
 from .params import FINGER_NAMES, HandParameters
-from .typed import PinModel
-from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size, pack, voxel_indices
-
-#: Evaluation engines.
-ENGINES: tuple[str, ...] = ("batched", "reference")
-
-
-def check_engine(engine: str) -> str:
-    """Return ``engine`` or raise :class:`UnknownNameError`."""
-    if engine not in ENGINES:
-        raise UnknownNameError("engine", engine, ENGINES)
-    return engine
+from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size
 
 
 @dataclass(frozen=True)
@@ -52,7 +42,8 @@ class MetricSettings:
         sensitivity_hold: Value [rad] of the non-flexion joints on the sensitivity grid.
         first_joint_invariance: Compute ``W`` with the first joint held (``w`` does
             not depend on it: it turns ``J`` rigidly).
-        engine: ``"batched"`` or ``"reference"``.
+        engine: ``"compiled"`` (default, when numba imports; else ``"numpy"``),
+            ``"numpy"`` or ``"reference"`` (see :mod:`hand_design.engines`).
         max_configurations: Largest joint grid accepted.
 
     """
@@ -63,7 +54,7 @@ class MetricSettings:
     eps: float = VOXEL_EPS
     sensitivity_hold: float = 0.0
     first_joint_invariance: bool = True
-    engine: str = "batched"
+    engine: str = field(default_factory=default_engine)
     max_configurations: int = MAX_CONFIGURATIONS
 
     def __post_init__(self) -> None:
@@ -133,71 +124,17 @@ def _manipulability_grid(chain: Chain, grid: JointGrid, invariance: bool) -> Joi
     return JointGrid((first, *grid.values[1:]))
 
 
+def _differ_in_first_joint_only(chain: Chain, a: JointGrid, b: JointGrid, settings: MetricSettings) -> bool:
+    """Grids ``a`` and ``b`` hold the first joint (at any values) and agree on the others, and it moves J rigidly."""
+    if not (settings.first_joint_invariance and chain.first_joint_invariant):
+        return False
+    if a.values[0].size != 1 or b.values[0].size != 1:
+        return False
+    return all(np.array_equal(x, y) for x, y in zip(a.values[1:], b.values[1:]))
+
+
 def _sensitivity_grid(chain: Chain, step: float, hold: float) -> JointGrid:
     return JointGrid.for_chain(chain, step, only=chain.flexion, hold=hold)
-
-
-def _distal_norms(cols: np.ndarray, distal: int) -> np.ndarray:
-    return np.sqrt((cols[:, distal, :] ** 2).sum(axis=1))
-
-
-def _batched(
-    model: PinModel, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings, rank: int | None
-) -> tuple[float, float, VoxelSet, int]:
-    size, eps = settings.voxel_size, settings.eps
-    kin = ChainKinematics(model, chain, grid)
-    r = jacobian_rank(kin) if rank is None else rank
-    lo_p, hi_p = kin.position_bounds()
-    lo = np.floor(lo_p / size + eps).astype(np.int64) - 1
-    hi = np.floor(hi_p / size + eps).astype(np.int64) + 1
-    acc = VoxelAccumulator(lo, hi - lo + 1, size)
-    for chunk in kin.iter_positions(scale=1.0 / size, shift=eps - lo.astype(np.float64)):
-        acc.add(chunk)
-    voxels = acc.result()
-
-    w_grid = _manipulability_grid(chain, grid, settings.first_joint_invariance)
-    w_kin = kin if w_grid is grid else ChainKinematics(model, chain, w_grid)
-    # Sensitivity on the full grid (``sens_grid is grid``) rides on the W pass: the
-    # first joint moves J rigidly, so column norms do not depend on it either.
-    shared = sens_grid is grid
-    w_sum = 0.0
-    s_sum = 0.0
-    for cols in w_kin.iter_jacobian_columns():
-        w_sum += float(manipulability(cols, r).sum())
-        if shared:
-            s_sum += float(_distal_norms(cols, chain.distal).sum())
-    w_mean = w_sum / w_grid.size
-    if shared:
-        return w_mean, s_sum / w_grid.size, voxels, r
-
-    s_kin = ChainKinematics(model, chain, sens_grid)
-    s_sum = 0.0
-    for cols in s_kin.iter_jacobian_columns():
-        s_sum += float(_distal_norms(cols, chain.distal).sum())
-    return w_mean, s_sum / sens_grid.size, voxels, r
-
-
-def _reference(
-    model: PinModel, chain: Chain, grid: JointGrid, sens_grid: JointGrid, settings: MetricSettings, rank: int | None
-) -> tuple[float, float, VoxelSet, int]:
-    from .reference import iter_kinematics
-
-    blocks = list(iter_kinematics(model, chain, grid))
-    if rank is None:
-        jac = np.concatenate([j[:: max(1, grid.size // 2048)] for _, j in blocks])
-        sv = np.linalg.svd(jac, compute_uv=False)
-        top = float(sv.max()) if sv.size else 0.0
-        rank = int((sv > 1e-9 * top).sum(axis=1).max()) if top > 0 else 0
-    parts = []
-    w_sum = 0.0
-    for pos, jac in blocks:
-        parts.append(np.unique(pack(voxel_indices(pos, settings.voxel_size, settings.eps))))
-        w_sum += float(manipulability(np.transpose(jac, (0, 2, 1)), rank).sum())
-    voxels = VoxelSet(np.unique(np.concatenate(parts)), settings.voxel_size)
-    s_sum = 0.0
-    for _, jac in iter_kinematics(model, chain, sens_grid):
-        s_sum += float(np.sqrt((jac[:, :, chain.distal] ** 2).sum(axis=1)).sum())
-    return w_sum / grid.size, s_sum / sens_grid.size, voxels, rank
 
 
 def evaluate_chain(
@@ -243,9 +180,15 @@ def evaluate_chain(
             sensitivity_grid = _sensitivity_grid(c, step, settings.sensitivity_hold)
     if len(grid.values) != c.dof:
         raise ValueError(f"grid has {len(grid.values)} joints, chain {c.name!r} has {c.dof}")
+    w_grid = _manipulability_grid(c, grid, settings.first_joint_invariance)
     sens_grid = grid if sensitivity_grid is None else sensitivity_grid
-    run = _batched if settings.engine == "batched" else _reference
-    w, s, voxels, r = run(hand.model, c, grid, sens_grid, settings, rank)
+    grids = EngineGrids(
+        positions=grid,
+        manipulability=w_grid,
+        sensitivity=sens_grid,
+        sensitivity_on_manipulability=sens_grid is grid or _differ_in_first_joint_only(c, sens_grid, w_grid, settings),
+    )
+    w, s, voxels, r = evaluate(settings.engine, hand.model, c, grids, settings.voxel_size, settings.eps, rank)
     return ChainMetrics(
         chain=c.name,
         lengths=tuple(float(x) for x in lengths),
@@ -357,29 +300,41 @@ def workspace_voxels(
     eps: float = VOXEL_EPS,
     max_configurations: int = MAX_CONFIGURATIONS,
     grid: JointGrid | None = None,
+    engine: str | None = None,
 ) -> dict[float, VoxelSet]:
-    """Workspace voxel sets of one chain at several voxel sizes, streaming the grid once.
+    """Workspace voxel sets of one chain at several voxel sizes.
 
-    ``grid`` replaces the chain's grid at ``step``.
+    ``grid`` replaces the chain's grid at ``step``. The compiled engine makes one
+    fused pass per size; the numpy and reference engines stream the positions
+    once for every size.
 
     Returns:
         ``{voxel_size: VoxelSet}``.
 
     """
     sizes = [check_voxel_size(v) for v in voxel_sizes]
+    engine = check_engine(default_engine() if engine is None else engine)
     c = hand.chain(chain)
     if grid is None:
         grid = JointGrid.for_chain(c, check_step(step), max_configurations=max_configurations)
     kin = ChainKinematics(hand.model, c, grid)
-    lo_p, hi_p = kin.position_bounds()
-    accs = []
-    for size in sizes:
-        lo = np.floor(lo_p / size + eps).astype(np.int64) - 1
-        hi = np.floor(hi_p / size + eps).astype(np.int64) + 1
-        accs.append((size, lo, VoxelAccumulator(lo, hi - lo + 1, size)))
-    for chunk in kin.iter_positions():
-        for size, lo, acc in accs:
+    lo, hi = kin.position_bounds()
+    accs = {size: VoxelAccumulator.for_bounds(lo, hi, size, eps) for size in sizes}
+    if engine == "compiled":
+        from .engines.compiled import fill_voxels
+
+        for acc in accs.values():
+            fill_voxels(kin, acc, eps)
+        return {size: acc.result() for size, acc in accs.items()}
+    if engine == "numpy":
+        chunks: Iterable[np.ndarray] = kin.iter_positions()
+    else:
+        from .engines.reference import iter_kinematics
+
+        chunks = (pos for pos, _ in iter_kinematics(hand.model, c, grid))
+    for chunk in chunks:
+        for size, acc in accs.items():
             shifted = chunk * (1.0 / size)
-            shifted += eps - lo.astype(np.float64)
+            shifted += acc.shift(eps)
             acc.add(shifted)
-    return {size: acc.result() for size, _, acc in accs}
+    return {size: acc.result() for size, acc in accs.items()}

@@ -76,16 +76,22 @@ def generate_urdf(params: HandParameters | None = None, *, thumb: bool = True, f
     return doc.toprettyxml(indent="  ")
 
 
+@lru_cache(maxsize=1)
+def _xacro_version() -> str:
+    from importlib.metadata import version
+
+    return version("xacro")
+
+
 def urdf_arguments_digest(params: HandParameters, *, thumb: bool = True, fingers: bool = True) -> str:
     """sha256 of everything the generated URDF depends on: templates, xacro arguments, xacro version."""
     import hashlib
     import json
-    from importlib.metadata import version
 
     payload = {
         "templates": template_digest(),
         "arguments": params.xacro_arguments(thumb=thumb, fingers=fingers),
-        "xacro": version("xacro"),
+        "xacro": _xacro_version(),
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 

@@ -156,9 +156,29 @@ class VoxelAccumulator:
         self.voxel_size = voxel_size
         size = int(np.prod(self.dims))
         self.dense = size <= DENSE_LIMIT
-        self._occ = np.zeros(size, dtype=bool) if self.dense else None
+        # one byte more: the "outside the bounds" flag of the compiled engine's kernel
+        self._occ = np.zeros(size + 1, dtype=bool) if self.dense else None
         self._parts: list[np.ndarray] = []
         self._strides32 = np.array([self.dims[1] * self.dims[2], self.dims[2], 1], dtype=np.int32)
+
+    @classmethod
+    def for_bounds(cls, lo: np.ndarray, hi: np.ndarray, voxel_size: float, eps: float = VOXEL_EPS) -> VoxelAccumulator:
+        """An accumulator whose bounds enclose every point of the box [lo, hi] (3,), with a voxel of margin."""
+        first = np.floor(np.asarray(lo) / voxel_size + eps).astype(np.int64) - 1
+        last = np.floor(np.asarray(hi) / voxel_size + eps).astype(np.int64) + 1
+        return cls(first, last - first + 1, voxel_size)
+
+    def shift(self, eps: float = VOXEL_EPS) -> np.ndarray:
+        """The shift (3,) that maps ``p / voxel_size`` to this accumulator's units: ``eps - lo``."""
+        return eps - self.lo.astype(np.float64)
+
+    @property
+    def bitmap(self) -> np.ndarray | None:
+        """The dense occupancy bitmap as uint8, writable; None for sparse bounds.
+
+        Flat, in C order of ``dims``, plus one last byte that marks a point outside the bounds.
+        """
+        return None if self._occ is None else self._occ.view(np.uint8)
 
     def add(self, shifted: np.ndarray) -> None:
         """Add a chunk of shifted voxel-unit points (N, 3) (see class docstring)."""
@@ -174,7 +194,7 @@ class VoxelAccumulator:
     def result(self) -> VoxelSet:
         """The voxel set of every point added."""
         if self._occ is not None:
-            lin = np.flatnonzero(self._occ)
+            lin = np.flatnonzero(self._occ[:-1])
             ijk = np.stack(np.unravel_index(lin, tuple(self.dims)), axis=1) + self.lo
             keys = pack(ijk)  # C order of (i, j, k) == key order
         else:

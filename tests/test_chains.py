@@ -85,7 +85,7 @@ def _pinocchio_loop(model, frame, joints, grid_values, *, base=None, offset=None
     return np.array(pos), np.array(jac)
 
 
-def _batched(hand, chain, grid, **kw):
+def _split(hand, chain, grid, **kw):
     kin = ChainKinematics(hand.model, chain, grid, **kw)
     pos, jac = kin.forward(grid.unravel(np.arange(grid.size)))
     return kin, pos, jac
@@ -112,7 +112,7 @@ def test_coupled_chain_equals_pinocchio_per_configuration(arm_hand):
     chain = arm_hand.make_chain("a", "a_tip")
     assert chain.joint_names == ("shoulder", "elbow", "wrist", "a_abd", "a_mcp", "a_pip")
     grid = _coarse_grid(chain, 3)
-    _, pos, jac = _batched(arm_hand, chain, grid)
+    _, pos, jac = _split(arm_hand, chain, grid)
     ref_pos, ref_jac = _pinocchio_loop(arm_hand.model, "a_tip", chain.joint_names, grid.values)
     np.testing.assert_allclose(pos, ref_pos, atol=1e-12)
     np.testing.assert_allclose(jac, ref_jac, atol=1e-12)
@@ -150,7 +150,7 @@ def test_mimic_of_mimic_is_coupled_by_the_package():
     )
     chain = hand.make_chain("c", "c_tip", base="palm")
     grid = _coarse_grid(chain, 3)
-    _, pos, jac = _batched(hand, chain, grid)
+    _, pos, jac = _split(hand, chain, grid)
     # finite differences of positions computed from the independent joint values, couplings applied by hand
     model, data = hand.model, hand.model.createData()
     fid, bid = model.getFrameId("c_tip"), model.getFrameId("palm")
@@ -227,7 +227,7 @@ def test_tip_offset_equals_pinocchio_point_jacobian(arm_hand):
     offset = (0.004, -0.003, 0.006)
     chain = arm_hand.make_chain("a", "a_tip", base="palm_site", tip_offset=offset)
     grid = _coarse_grid(chain, 3)
-    _, pos, jac = _batched(arm_hand, chain, grid)
+    _, pos, jac = _split(arm_hand, chain, grid)
     ref_pos, ref_jac = _pinocchio_loop(
         arm_hand.model, "a_tip", chain.joint_names, grid.values, base="palm_site", offset=offset
     )
@@ -235,16 +235,15 @@ def test_tip_offset_equals_pinocchio_point_jacobian(arm_hand):
     np.testing.assert_allclose(jac, ref_jac, atol=1e-12)
 
 
-def test_reference_engine_equals_batched_on_a_coupled_held_chain(arm_hand):
-    """The reference engine (Pinocchio per configuration) gives the batched engine's numbers."""
+@pytest.mark.parametrize("engine", ["compiled", "numpy"])
+def test_reference_engine_equals_split_engines_on_a_coupled_held_chain(arm_hand, engine):
+    """The reference engine (Pinocchio per configuration) gives the compiled and numpy engines' numbers."""
     chain = arm_hand.make_chain("b", "b_tip", base="palm", hold={"b_abd": -0.2}, tip_offset=(0.0, 0.0, 0.003))
     grid = _coarse_grid(chain, 6)
     out = {}
-    for engine in ("batched", "reference"):
-        out[engine] = evaluate_chain(
-            arm_hand, chain, MetricSettings(voxel_size=0.002, engine=engine), grid=grid, step=0.1
-        )
-    a, b = out["batched"], out["reference"]
+    for e in (engine, "reference"):
+        out[e] = evaluate_chain(arm_hand, chain, MetricSettings(voxel_size=0.002, engine=e), grid=grid, step=0.1)
+    a, b = out[engine], out["reference"]
     np.testing.assert_array_equal(a.voxels.keys, b.voxels.keys)
     assert math.isclose(a.manipulability, b.manipulability, rel_tol=1e-12)
     assert math.isclose(a.sensitivity, b.sensitivity, rel_tol=1e-12)

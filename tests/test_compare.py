@@ -141,7 +141,7 @@ def test_real_ability_coupled_finger_equals_pinocchio_per_configuration():
 
 @needs_erd
 def test_real_allegro_grid_matches_pinocchio_loop():
-    """Allegro's index finger, batched, equals Pinocchio per configuration on a coarse grid."""
+    """Allegro's index finger, split composition, equals Pinocchio per configuration on a coarse grid."""
     path = example_robot_data_dir() / "robots/allegro_hand_description/urdf/allegro_right_hand.urdf"
     hand = HandModel.load(path)
     chain = hand.make_chain("index", "link_3.0_tip")

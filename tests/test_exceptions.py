@@ -44,7 +44,7 @@ def test_errors_carry_their_fields():
     assert (info.value.name, info.value.rule, info.value.values) == ("thumb", "sum", (0.2, 0.2, 0.2))
     with pytest.raises(UnknownNameError) as info2:
         MetricSettings(engine="fast")
-    assert (info2.value.kind, info2.value.name) == ("engine", "fast") and "batched" in info2.value.valid
+    assert (info2.value.kind, info2.value.name) == ("engine", "fast") and "compiled" in info2.value.valid
     assert isinstance(info2.value, ValueError) and isinstance(info2.value, KeyError)
     err = ConfigError("sampling.voxel_size", "must be > 0", value=-1)
     assert (err.key, err.value, str(err)) == (

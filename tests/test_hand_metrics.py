@@ -13,13 +13,13 @@ import pytest
 
 from hand_design import HandDesignError, HandModel, generate_urdf
 from hand_design.cli import build_parser, main
+from hand_design.engines.reference import iter_kinematics
 from hand_design.exceptions import GridError, InvalidParameterError, ModelError, UnknownNameError
 from hand_design.grid import JointGrid
 from hand_design.hand_metrics import evaluate_hand
 from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain, pair_terms
 from hand_design.params import CHAIN_NAMES, FINGER_NAMES
-from hand_design.reference import iter_kinematics
 
 FIXTURES = Path(__file__).parent / "fixtures"
 THREE = (FIXTURES / "three_finger.urdf").read_text(encoding="utf-8")
@@ -42,7 +42,7 @@ def chain_of(source, tip, **kw):
 
 
 def forward_all(hand, chain, grid):
-    """Batched positions (N, 3) and Jacobians (N, 3, m) at every grid configuration, in C order."""
+    """Split-composition positions (N, 3) and Jacobians (N, 3, m) at every grid configuration, in C order."""
     return ChainKinematics(hand.model, chain, grid).forward(grid.unravel(np.arange(grid.size)))
 
 
@@ -216,10 +216,11 @@ def test_mimic_finger_matches_pinocchio_mimic_model_per_configuration():
 
 
 @pytest.mark.parametrize("tip", TIPS)
-def test_batched_engine_equals_reference_engine(tip):
-    """Both engines give identical voxel sets and W, s within 1e-12 on each fixture chain."""
+@pytest.mark.parametrize("engine", ["compiled", "numpy"])
+def test_engines_equal_reference_engine(tip, engine):
+    """compiled and numpy give the reference's voxel sets and W, s within 1e-12 on each fixture chain."""
     kw = dict(step=math.radians(15), voxel_size=0.01, ranges=F2_RANGE)
-    b = evaluate(THREE, [tip], **kw).chains[tip]
+    b = evaluate(THREE, [tip], engine=engine, **kw).chains[tip]
     r = evaluate(THREE, [tip], engine="reference", **kw).chains[tip]
     assert b.voxels == r.voxels
     assert b.n_configurations == r.n_configurations
@@ -509,7 +510,7 @@ BROKEN_LAST = """<robot name="m"><link name="a"/><link name="b"/><link name="c"/
   <joint name="t" type="fixed"><parent link="c"/><child link="d"/><origin xyz="0.05 0 0"/></joint></robot>"""
 
 
-@pytest.mark.parametrize("engine", ["batched", "reference"])
+@pytest.mark.parametrize("engine", ["compiled", "numpy", "reference"])
 def test_held_broken_mimic_joint_is_evaluated(engine):
     """Holding a joint whose mimic tag is broken evaluates its chain: p = 0.1 u(a) + 0.05 u(a + 0.5).
 
@@ -608,7 +609,7 @@ def test_cli_json_structure_and_degree_ranges(capsys):
         "characteristic_length", "characteristic_length_source", "engine", "warnings", "tips",
     }  # fmt: skip
     assert out["thumb"] == "f1_tip" and out["joint_step_deg"] == 15.0 and out["voxel_size"] == 0.01
-    assert out["voxel_size_source"] == "given" and out["base"] == "universe" and out["engine"] == "batched"
+    assert out["voxel_size_source"] == "given" and out["base"] == "universe" and out["engine"] == "compiled"
     assert captured.err.splitlines() == [f"warning: {w}" for w in out["warnings"]]
     assert list(out["tips"]) == list(TIPS)
     # per tip, now also held joints, rank, measure, reach and normalised metrics
@@ -646,7 +647,7 @@ def test_cli_table(capsys):
     length = float(np.mean([np.linalg.norm(f1_tip(HALF / 2, HALF / 2)), np.linalg.norm(f3_tip(0.0, 0.0, HALF / 2))]))
     assert out.startswith(
         f"joint step 10 deg, voxel size 0.005 (largest reach 0.2 / 40), L = {length:.6g} "
-        "(mean base-to-tip distance at mid-range), engine batched, thumb f1_tip\n"
+        "(mean base-to-tip distance at mid-range), engine compiled, thumb f1_tip\n"
     )
     # each tip's line now also names its manipulability measure
     assert "f3_tip (sqrt(det(J J^T))): wrist [-30, 30] deg x7, f3_j1 [-30, 30] deg x7, f3_j2 [0, 90] deg x10" in out
@@ -697,8 +698,8 @@ def test_cli_missing_file(tmp_path, capsys):
     _fails(argv, capsys, "No such file")
 
 
-def test_reference_engine_equals_batched_engine_on_a_continuous_joint():
-    """With a range, the reference engine sets f2_j1 as (cos, sin) and agrees with the batched engine.
+def test_reference_engine_equals_compiled_engine_on_a_continuous_joint():
+    """With a range, the reference engine sets f2_j1 as (cos, sin) and agrees with the compiled engine.
 
     (It used to refuse continuous joints.) Per configuration both equal the closed form of f2.
     """
@@ -717,9 +718,9 @@ def test_reference_engine_equals_batched_engine_on_a_continuous_joint():
     np.testing.assert_allclose(ref_jac, jac, rtol=0, atol=1e-15)
     settings = MetricSettings(voxel_size=0.01)
     reference = evaluate_chain(hand, chain, MetricSettings(voxel_size=0.01, engine="reference"), grid=grid, step=step)
-    batched = evaluate_chain(hand, chain, settings, grid=grid, step=step)
-    assert reference.voxels == batched.voxels
-    assert reference.rank == batched.rank == 3
-    assert _rel(reference.manipulability, batched.manipulability) < 1e-12
-    assert _rel(reference.sensitivity, batched.sensitivity) < 1e-12
-    assert batched.sensitivity == pytest.approx(0.02, rel=1e-12)
+    compiled = evaluate_chain(hand, chain, settings, grid=grid, step=step)
+    assert reference.voxels == compiled.voxels
+    assert reference.rank == compiled.rank == 3
+    assert _rel(reference.manipulability, compiled.manipulability) < 1e-12
+    assert _rel(reference.sensitivity, compiled.sensitivity) < 1e-12
+    assert compiled.sensitivity == pytest.approx(0.02, rel=1e-12)

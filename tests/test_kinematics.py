@@ -1,4 +1,4 @@
-"""Batched kinematics against Pinocchio configuration by configuration, and textbook closed forms."""
+"""Split-composition kinematics against Pinocchio configuration by configuration, and textbook closed forms."""
 
 from __future__ import annotations
 
@@ -133,7 +133,7 @@ def test_manipulability_of_short_chain_is_zero():
 
 
 def test_first_joint_rotation_leaves_w_unchanged(hand):
-    """w(q) does not depend on the first joint, the invariance the batched engine exploits."""
+    """w(q) does not depend on the first joint, the invariance the split engines exploit."""
     c = hand.chain("thumb")
     grid = JointGrid.for_chain(c, math.radians(30))
     kin = ChainKinematics(hand.model, c, grid)

@@ -1,4 +1,4 @@
-"""Chain metrics: batched engine against the reference engine, independent checks, bad input."""
+"""Chain metrics: the compiled and numpy engines against the reference engine, independent checks, bad input."""
 
 from __future__ import annotations
 
@@ -35,24 +35,27 @@ def _rel(a, b):
 
 @pytest.mark.parametrize("step_deg", [15, 10])
 @pytest.mark.parametrize("design", DESIGNS, ids=lambda d: f"{d[0]}-{d[1]}")
-def test_batched_equals_reference_on_full_coarse_grids(design, step_deg):
-    """Identical voxel sets and W, s within 1e-12 relative, for every chain."""
+def test_engines_equal_reference_on_full_coarse_grids(design, step_deg):
+    """compiled, numpy and reference: identical voxel sets and W, s within 1e-12 relative, for every chain."""
     params = HandParameters(thumb=design[0], finger=design[1])
     hand = HandModel.from_parameters(params)
     step = math.radians(step_deg)
-    batched = MetricSettings(thumb_step=step, finger_step=step, voxel_size=0.05)
-    reference = MetricSettings(thumb_step=step, finger_step=step, voxel_size=0.05, engine="reference")
+    settings = {
+        e: MetricSettings(thumb_step=step, finger_step=step, voxel_size=0.05, engine=e)
+        for e in ("compiled", "numpy", "reference")
+    }
     for chain in CHAIN_NAMES:
-        b = evaluate_chain(hand, chain, batched)
-        r = evaluate_chain(hand, chain, reference)
-        assert b.voxels == r.voxels, chain
-        assert b.n_configurations == r.n_configurations
-        assert _rel(b.manipulability, r.manipulability) < 1e-12, chain
-        assert _rel(b.sensitivity, r.sensitivity) < 1e-12, chain
+        r = evaluate_chain(hand, chain, settings["reference"])
+        for engine in ("compiled", "numpy"):
+            b = evaluate_chain(hand, chain, settings[engine])
+            assert b.voxels == r.voxels, (engine, chain)
+            assert b.n_configurations == r.n_configurations
+            assert _rel(b.manipulability, r.manipulability) < 1e-12, (engine, chain)
+            assert _rel(b.sensitivity, r.sensitivity) < 1e-12, (engine, chain)
 
 
 def test_first_joint_shortcut_equals_full_grid():
-    """W with the first joint held equals W over the full grid (batched engine both ways)."""
+    """W with the first joint held equals W over the full grid (default engine both ways)."""
     params = HandParameters(thumb=(0.12, 0.26, 0.13))
     hand = HandModel.from_parameters(params)
     for chain in ("thumb", "index"):
@@ -162,7 +165,7 @@ def test_bad_voxel_size_and_engine():
     """Settings validate the voxel size and the engine name."""
     with pytest.raises(GridError):
         MetricSettings(voxel_size=0.0)
-    with pytest.raises(UnknownNameError, match=r"engine 'fast' is not one of \['batched', 'reference'\]"):
+    with pytest.raises(UnknownNameError, match=r"engine 'fast' is not one of \['compiled', 'numpy', 'reference'\]"):
         MetricSettings(engine="fast")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import Counter
 
@@ -58,22 +59,40 @@ def _random_table(seed, shape=(23, 31), levels=None):
     return _table(*z, feasible)
 
 
-def _brute_front(table):
-    """Double Python loop over every pair."""
+def _brute_front(table, rtol=1e-9):
+    """Double Python loop over every pair; terms closer than rtol x the term's largest magnitude are equal."""
     rows, cols = table.z1.shape
     pairs = [(i, j) for i in range(rows) for j in range(cols) if table.feasible[i, j]]
-    vals = {p: (table.z1[p], table.z2[p], table.z3[p]) for p in pairs}
+    vals = {p: (table.z1[p], table.z2[p], -table.z3[p]) for p in pairs}  # all maximised
+    tol = [rtol * max(abs(v[k]) for v in vals.values()) for k in range(3)] if pairs else [0.0] * 3
+
+    def better(b, a, k):  # -1 worse, 0 equal, 1 better
+        return 0 if abs(b - a) <= tol[k] else (1 if b > a else -1)
+
     front = np.zeros((rows, cols), dtype=bool)
     for p in pairs:
-        a1, a2, a3 = vals[p]
         dominated = False
         for q in pairs:
-            b1, b2, b3 = vals[q]
-            if b1 >= a1 and b2 >= a2 and b3 <= a3 and (b1 > a1 or b2 > a2 or b3 < a3):
+            cmp = [better(vals[q][k], vals[p][k], k) for k in range(3)]
+            if min(cmp) >= 0 and max(cmp) > 0:
                 dominated = True
                 break
         front[p] = not dominated
     return front
+
+
+def test_pareto_front_ignores_last_bit_differences():
+    """Terms equal but for rounding noise tie: perturbing them by 1e-15 leaves the front of the exact values."""
+    table = _random_table(5, levels=3)  # few distinct values: many exact ties
+    exact = pareto_front(table)
+    rng = np.random.default_rng(0)
+    noisy = dataclasses.replace(
+        table,
+        z1=table.z1 * (1 + 1e-15 * rng.standard_normal(table.z1.shape)),
+        z3=table.z3 * (1 + 1e-15 * rng.standard_normal(table.z3.shape)),
+    )
+    assert np.array_equal(pareto_front(noisy), exact)
+    assert not np.array_equal(pareto_front(noisy, rtol=0), exact)  # exact comparison breaks the ties
 
 
 @pytest.mark.parametrize(("seed", "levels"), [(0, None), (1, None), (2, 4), (3, 3), (4, 8)])

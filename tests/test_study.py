@@ -312,12 +312,15 @@ def test_pareto_and_weight_map_outputs(reduced_run):
     pareto = read_csv(out / "pareto.csv")
     assert len(pareto) == summary["pareto"]["pairs"] == int(result.pareto.sum())
     pairs = [p for p in read_csv(out / "pairs.csv") if p["in_design_set"] == "1" and p["feasible"] == "1"]
-    terms = [(float(p["z1"]), float(p["z2"]), float(p["z3"]), p["thumb"], p["finger"]) for p in pairs]
-    front = {
-        (t, f)
-        for a, b, c, t, f in terms
-        if not any(x >= a and y >= b and z <= c and (x > a or y > b or z < c) for x, y, z, _, _ in terms)
-    }
+    terms = [(float(p["z1"]), float(p["z2"]), -float(p["z3"]), p["thumb"], p["finger"]) for p in pairs]
+    # terms within 1e-9 of the term's largest magnitude are equal (s is the distal length, up to rounding)
+    tol = [1e-9 * max(abs(t[k]) for t in terms) for k in range(3)]
+
+    def dominates(q, p):
+        signs = [0 if abs(q[k] - p[k]) <= tol[k] else (1 if q[k] > p[k] else -1) for k in range(3)]
+        return min(signs) >= 0 and max(signs) > 0
+
+    front = {(p[3], p[4]) for p in terms if not any(dominates(q, p) for q in terms)}
     assert {(p["thumb"], p["finger"]) for p in pareto} == front
     wmap = read_csv(out / "weight_map.csv")
     assert sum(int(r["triples"]) for r in wmap) == summary["weight_map"]["triples"] == 5151

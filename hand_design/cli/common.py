@@ -25,6 +25,9 @@ PROG = "hand-design"
 EXIT_USAGE = 2
 
 #: The command-line flags of the library parameters named by :attr:`HandDesignError.fix`.
+#: Help of every ``--engine`` flag.
+ENGINE_HELP = "compiled (default; numpy when numba is missing), numpy or reference (Pinocchio per configuration; slow)"
+
 FLAG_HINTS: dict[str, str] = {
     "ranges": "--range JOINT LO HI",
     "fit_step": "--fit-step",

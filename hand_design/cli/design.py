@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import add_design_args, params_from_args, parse_float
+from .common import ENGINE_HELP, add_design_args, params_from_args, parse_float
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
@@ -31,8 +31,9 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
 def _settings_from_args(args: argparse.Namespace):
     import math
 
+    from ..engines import check_engine, default_engine
     from ..grid import check_step
-    from ..metrics import MetricSettings, check_engine
+    from ..metrics import MetricSettings
     from ..voxels import check_voxel_size
 
     thumb_step = check_step(parse_float(args.thumb_step, "thumb step"), "thumb joint step")
@@ -42,7 +43,7 @@ def _settings_from_args(args: argparse.Namespace):
         thumb_step=math.radians(thumb_step),
         finger_step=math.radians(finger_step),
         voxel_size=voxel,
-        engine=check_engine(args.engine),
+        engine=check_engine(args.engine or default_engine()),
     )
 
 
@@ -100,8 +101,7 @@ def _add_metric_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--voxel", default="0.05", metavar="SIZE", help="voxel edge, fraction of hand length (0.05)")
     p.add_argument(
         "--engine",
-        default="batched",
-        help="batched (default) or reference (Pinocchio per configuration; slow)",
+        help=ENGINE_HELP,
     )
 
 

@@ -20,7 +20,7 @@ from ..exceptions import InvalidParameterError
 from ..grid import check_step
 from ..hand_metrics import evaluate_hand
 from ..model import HandModel
-from .common import parse_float
+from .common import ENGINE_HELP, parse_float
 
 
 def _joint_value(hand: HandModel, joint: str, text: str, what: str) -> float:
@@ -214,7 +214,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--length", metavar="L", help="characteristic length (default: mean base-to-tip distance)")
     p.add_argument("--resolution", action="store_true", help="run the convergence study (steps x voxel sizes)")
     p.add_argument(
-        "--engine", default="batched", help="batched (default) or reference (Pinocchio per configuration; slow)"
+        "--engine",
+        help=ENGINE_HELP,
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run_command)

@@ -35,10 +35,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         args.executor = "dask"
     out = Path(args.output)
     check_output_dir(out)
+    from ..study.outputs.tables import check_table_format
+
+    check_table_format(args.table_format)
     t0 = time.perf_counter()
+    cache = cache_for(args, out)
     result = run_study(
         config,
-        cache=cache_for(args, out),
+        cache=cache,
         executor=args.executor,
         workers=args.workers,
         scheduler=args.scheduler,
@@ -48,7 +52,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ..study.outputs import write_figures
 
     figures = write_figures(result, out / "figures")
-    written = write_outputs(result, out, figures=figures)
+    written = write_outputs(result, out, figures=figures, urdf_cache=cache.urdf_dir, table_format=args.table_format)
     if not args.quiet:
         import logging
 
@@ -129,6 +133,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--workers", type=positive_int, metavar="N", help="worker processes (default: all cores)")
     p.add_argument("--resolution", action="store_true", help="also run the resolution study")
+    p.add_argument(
+        "--table-format",
+        choices=("csv", "parquet"),
+        default="csv",
+        help="designs and pairs tables as csv (default) or parquet (needs pyarrow: pip install 'hand_design[parquet]')",
+    )
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser(

@@ -21,9 +21,10 @@ from pathlib import Path
 from typing import Any
 
 from ..design_sets import DesignSpace
+from ..engines import check_engine
 from ..exceptions import ConfigError, InvalidParameterError, UnknownNameError
 from ..grid import sample_count
-from ..metrics import MetricSettings, check_engine
+from ..metrics import MetricSettings
 from ..params import FINGER_JOINT_LABELS, FINGER_NAMES, THUMB_JOINT_LABELS, DesignRule, HandParameters, JointRange
 from . import schema
 from .schema import Key, Numbers, Pair, Table, Triple, about, dump_toml, non_negative, positive

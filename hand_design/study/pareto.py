@@ -19,16 +19,20 @@ from .tables import Normalisation, PairTable, objective, search
 _MAX_WEIGHTS = 10_000_000
 
 
-def pareto_front(table: PairTable, block: int = 512) -> np.ndarray:
+def pareto_front(table: PairTable, block: int = 512, *, rtol: float = 1e-9) -> np.ndarray:
     """Non-dominated feasible pairs on (z1 max, z2 max, z3 min).
 
     A pair dominates another when it is at least as good in all three terms and
     strictly better in one. Infeasible pairs are never on the front and never
-    dominate; pairs with identical terms do not dominate each other.
+    dominate; pairs with equal terms do not dominate each other. Terms are
+    compared after rounding to ``rtol`` times the term's largest magnitude, so
+    values equal in exact arithmetic but not in the last bits (the paper hand's
+    ``s`` is the distal length, whatever the other lengths) are equal.
 
     Args:
         table: The pair terms.
         block: Pairs compared at once (memory ``block * n * 3`` booleans).
+        rtol: Relative resolution of the comparison (0: exact comparison).
 
     Returns:
         Boolean mask of the shape of ``table.z1``.
@@ -36,6 +40,9 @@ def pareto_front(table: PairTable, block: int = 512) -> np.ndarray:
     """
     idx = np.flatnonzero(table.feasible.ravel())
     a = np.stack([-table.z1.ravel(), -table.z2.ravel(), table.z3.ravel()], axis=1)[idx]  # all minimised
+    if rtol > 0 and len(a):
+        unit = rtol * np.abs(a).max(axis=0)
+        a = np.round(a / np.where(unit > 0, unit, 1.0))
     # Lexicographic order: a dominating pair is lexicographically smaller, so it comes earlier.
     order = np.lexsort((a[:, 2], a[:, 1], a[:, 0]))
     a = a[order]
@@ -175,7 +182,14 @@ class WeightMap:
         return sorted(out, key=lambda r: (-r.count, r.thumb_index, r.finger_index))
 
 
-def weight_map(table: PairTable, norm: Normalisation, weights: np.ndarray, tie_tolerance: float = 1e-12) -> WeightMap:
+def weight_map(
+    table: PairTable,
+    norm: Normalisation,
+    weights: np.ndarray,
+    tie_tolerance: float = 1e-12,
+    *,
+    block_bytes: int = 2**22,
+) -> WeightMap:
     """The winner of every weight triple over the feasible pairs of ``table``.
 
     Each triple is scored by :func:`~hand_design.study.tables.objective` and decided by
@@ -186,6 +200,7 @@ def weight_map(table: PairTable, norm: Normalisation, weights: np.ndarray, tie_t
         norm: ``z_m``, ``z_w``, ``z_s``.
         weights: ``(W, 3)`` weight triples, e.g. :func:`simplex_weights`.
         tie_tolerance: As :func:`~hand_design.study.tables.search`.
+        block_bytes: Memory of the objective values of one block of triples.
 
     Raises:
         InvalidParameterError: ``weights`` is not a finite ``(W, 3)`` array.
@@ -197,9 +212,32 @@ def weight_map(table: PairTable, norm: Normalisation, weights: np.ndarray, tie_t
         raise InvalidParameterError(f"weights must be a finite (W, 3) array, not shape {w.shape}")
     thumb_i = np.empty(len(w), dtype=np.intp)
     finger_j = np.empty(len(w), dtype=np.intp)
-    for r, (c1, c2, c3) in enumerate(w.tolist()):
-        opt = search(table, objective(table, norm, (c1, c2, c3)), tie_tolerance)
-        thumb_i[r], finger_j[r] = opt.thumb_index, opt.finger_index
+    for k in range(3):  # objective() and search()'s errors, once: a weighted zero normaliser, no feasible pair
+        if (w[:, k] != 0).any():
+            objective(table, norm, (1.0 * (k == 0), 1.0 * (k == 1), 1.0 * (k == 2)))
+    if len(w):
+        search(table, objective(table, norm, (0.0, 0.0, 0.0)), tie_tolerance)
+    # objective() and search() for a block of triples at once, operation for operation
+    # over the feasible pairs only, in C order (so the first tied one is search()'s)
+    where = np.flatnonzero(table.feasible.ravel())
+    terms = [
+        (table.z1.ravel()[where], norm.z_m, 1.0),
+        (table.z2.ravel()[where], norm.z_w, 1.0),
+        (table.z3.ravel()[where], norm.z_s, -1.0),
+    ]
+    rows = max(1, block_bytes // (8 * max(1, where.size)))
+    for start in range(0, len(w), rows):
+        c = w[start : start + rows]
+        f = np.zeros((len(c), where.size))
+        for k, (z, scale, sign) in enumerate(terms):
+            on = c[:, k] != 0  # a zero weight drops its term (even where its normaliser is 0)
+            if on.all():
+                f += (sign * c[:, k])[:, None] * z[None, :] / scale
+            elif on.any():
+                f[on] += (sign * c[on, k])[:, None] * z[None, :] / scale
+        best = f.max(axis=1)
+        first = np.argmax(f >= (best - tie_tolerance * np.maximum(1.0, np.abs(best)))[:, None], axis=1)
+        thumb_i[start : start + len(c)], finger_j[start : start + len(c)] = np.divmod(where[first], table.z1.shape[1])
     for a in (w, thumb_i, finger_j):
         a.setflags(write=False)
     return WeightMap(w, thumb_i, finger_j, table.thumb, table.finger)

@@ -241,7 +241,7 @@ def sweep(
     return [r for r in results if r is not None], stats
 
 
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
 
 def _store_urdf(job: DesignJob, urdf: str, urdf_dir: str) -> None:

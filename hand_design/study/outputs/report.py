@@ -17,7 +17,7 @@ def _ratios(d: tuple[float, ...]) -> str:
     return ":".join(f"{100 * x / total:.0f}" for x in d)
 
 
-def report_md(result: StudyResult, figures: dict[str, str] | None = None) -> str:
+def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, table_format: str = "csv") -> str:
     """A human-readable report of the study."""
     cfg = result.config
     s = summary(result)
@@ -94,7 +94,8 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None) -> str
         "",
         "## Files",
         "",
-        "`designs.csv` (per chain design), `pairs.csv` (per pair, with the objective of every case), "
+        f"`designs.{table_format}` (per chain design), `pairs.{table_format}` (per pair, with the objective of "
+        "every case), "
         "`summary.json`, `urdf/case_<N>.urdf` (each case's optimum)"
         + ", `pareto.csv`, `weight_map.csv`"
         + (", `resolution.csv`" if result.resolution is not None else "")

@@ -1,7 +1,9 @@
-"""The study's CSV tables: designs, pairs, Pareto front, weight map, resolution.
+"""The study's tables: designs, pairs, Pareto front, weight map, resolution.
 
-Every number is written as Python's shortest round-trip repr (NaN as an empty
-cell), so a rerun gives byte-identical tables.
+CSV by default: every number is written as Python's shortest round-trip repr
+(NaN as an empty cell), so a rerun gives byte-identical tables. The designs and
+pairs tables (154 MiB of CSV at a 0.005 length step) can be Parquet instead
+(``table_format="parquet"``, with the optional pyarrow), with typed columns.
 """
 
 from __future__ import annotations
@@ -9,11 +11,13 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Iterator, Set
-from typing import IO
+import os
+from collections.abc import Iterator, Sequence, Set
+from typing import IO, Any
 
 import numpy as np
 
+from ...exceptions import InvalidParameterError, UnknownNameError
 from ...metrics import ChainMetrics
 from ...params import FINGER_NAMES, to_degrees
 from ..run import StudyResult
@@ -36,26 +40,37 @@ def _csv(rows: list[list[object]]) -> str:
     return buf.getvalue()
 
 
+#: Columns of the designs table.
+DESIGN_COLUMNS = (
+    "kind",
+    "chain",
+    "design",
+    "length_1",
+    "length_2",
+    "length_3",
+    "in_design_set",
+    "in_normalisation_set",
+    "configurations",
+    "manipulability",
+    "voxels",
+    "volume",
+    "sensitivity",
+)
+
+
 def designs_csv(result: StudyResult) -> str:
     """One row per chain design: every metric."""
+    rows: list[list[object]] = [list(DESIGN_COLUMNS)]
+    for row in designs_rows(result):
+        rows.append([format_number(x) if isinstance(x, float) else x for x in row])
+    return _csv(rows)
+
+
+def designs_rows(result: StudyResult) -> list[list[object]]:
+    """Rows of the designs table (:data:`DESIGN_COLUMNS`): str names, int counts and flags, float metrics."""
     design = result.config.design_space()
     norm = result.config.normalisation_space()
-    header = [
-        "kind",
-        "chain",
-        "design",
-        "length_1",
-        "length_2",
-        "length_3",
-        "in_design_set",
-        "in_normalisation_set",
-        "configurations",
-        "manipulability",
-        "voxels",
-        "volume",
-        "sensitivity",
-    ]
-    rows: list[list[object]] = [list(header)]
+    rows: list[list[object]] = []
     thumb_sets = (set(design.thumb), set(norm.thumb))
     finger_sets = (set(design.finger), set(norm.finger))
     for i, m in enumerate(result.thumb):
@@ -64,7 +79,7 @@ def designs_csv(result: StudyResult) -> str:
         d = result.finger_designs[j]
         for name in FINGER_NAMES:
             rows.append(_design_row("finger", name, f"F{j:03d}", d, finger_sets, fd[name]))
-    return _csv(rows)
+    return rows
 
 
 def _design_row(
@@ -79,25 +94,38 @@ def _design_row(
         kind,
         chain,
         ident,
-        *(format_number(x) for x in lengths),
+        *(float(x) for x in lengths),
         int(lengths in sets[0]),
         int(lengths in sets[1]),
         m.n_configurations,
-        format_number(m.manipulability),
+        float(m.manipulability),
         m.voxels.count,
-        format_number(m.volume),
-        format_number(m.sensitivity),
+        float(m.volume),
+        float(m.sensitivity),
     ]
 
 
-def pairs_rows(result: StudyResult) -> Iterator[list[object]]:
-    """Rows of ``pairs.csv`` (header first), one thumb design at a time, for streaming.
+def write_designs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[bytes]) -> None:
+    """Write the designs table to ``path`` (or a binary file) as Parquet (needs pyarrow): str, int and float columns."""
+    pa, pq = _pyarrow()
+    rows = designs_rows(result)
+    arrays = []
+    for k, name in enumerate(DESIGN_COLUMNS):
+        values = [r[k] for r in rows]
+        if k < 3:
+            arrays.append(pa.array(values, type=pa.string()))
+        elif name in ("in_design_set", "in_normalisation_set"):
+            arrays.append(pa.array(np.asarray(values, dtype=np.int8)))
+        elif name in ("configurations", "voxels"):
+            arrays.append(pa.array(np.asarray(values, dtype=np.int64)))
+        else:
+            arrays.append(pa.array(np.asarray(values, dtype=np.float64)))
+    pq.write_table(pa.Table.from_arrays(arrays, names=list(DESIGN_COLUMNS)), _sink(path))
 
-    Every evaluated pair: overlaps, terms, feasibility and the objective of every case.
-    """
-    t = result.pairs
-    cases = [c.name for c in result.config.cases]
-    yield [
+
+def pairs_header(result: StudyResult) -> list[str]:
+    """Column names of the pairs table."""
+    return [
         "thumb_design",
         "finger_design",
         "thumb",
@@ -107,32 +135,137 @@ def pairs_rows(result: StudyResult) -> Iterator[list[object]]:
         "feasible",
         *(f"overlap_{f}" for f in FINGER_NAMES),
         *TERMS,
-        *(f"f_case_{c}" for c in cases),
+        *(f"f_case_{c.name}" for c in result.config.cases),
     ]
+
+
+def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
+    """The pairs table one thumb design at a time (rows of all its finger designs), as columns.
+
+    Every evaluated pair: overlaps, terms, feasibility and the objective of every
+    case. Each block is a list of columns in :func:`pairs_header` order: the ids
+    and lengths as str, the set flags and feasibility as int, the rest as float.
+    """
+    t = result.pairs
+    cases = [c.name for c in result.config.cases]
     drows, dcols = set(result.design_rows), set(result.design_cols)
     nrows, ncols = set(result.norm_rows), set(result.norm_cols)
     columns = [t.overlaps[f] for f in FINGER_NAMES] + [t.term(n) for n in TERMS] + [result.objectives[c] for c in cases]
-    fingers = [(f"F{j:03d}", format_lengths(fd), j in dcols, j in ncols) for j, fd in enumerate(t.finger)]
+    n = len(t.finger)
+    finger_ids = [f"F{j:03d}" for j in range(n)]
+    finger_lengths = [format_lengths(fd) for fd in t.finger]
+    in_d = [int(j in dcols) for j in range(n)]
+    in_n = [int(j in ncols) for j in range(n)]
     for i, td in enumerate(t.thumb):
-        tid, tl = f"T{i:03d}", format_lengths(td)
-        values = [[format_number(x) for x in col[i].tolist()] for col in columns]
-        feasible = t.feasible[i].tolist()
-        for j, (fid, fl, in_d, in_n) in enumerate(fingers):
-            yield [
-                tid,
-                fid,
-                tl,
-                fl,
-                int(i in drows and in_d),
-                int(i in nrows and in_n),
-                int(feasible[j]),
-                *(v[j] for v in values),
-            ]
+        yield [
+            [f"T{i:03d}"] * n,
+            finger_ids,
+            [format_lengths(td)] * n,
+            finger_lengths,
+            in_d if i in drows else [0] * n,
+            in_n if i in nrows else [0] * n,
+            t.feasible[i].astype(int).tolist(),
+            *(col[i].tolist() for col in columns),
+        ]
 
 
 def write_pairs_csv(result: StudyResult, fh: IO[str]) -> None:
-    """Stream ``pairs.csv`` to ``fh`` (millions of rows at fine length steps)."""
-    csv.writer(fh, lineterminator="\n").writerows(pairs_rows(result))
+    """Stream ``pairs.csv`` to ``fh`` (millions of rows at fine length steps).
+
+    No field needs quoting (ids, ``0.17/0.17/0.17`` lengths and numbers), so rows
+    are joined directly; numbers are their shortest round-trip repr, NaN empty.
+    """
+    fh.write(",".join(pairs_header(result)) + "\n")
+    for block in pairs_blocks(result):
+        text = [c if isinstance(c[0], str) else ["" if x != x else repr(x) for x in c] for c in block if c]
+        if text:
+            fh.write("\n".join(map(",".join, zip(*text))) + "\n")
+
+
+def write_pairs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[bytes]) -> None:
+    """Write the pairs table to ``path`` (or a binary file) as Parquet in row groups of about :data:`PARQUET_ROWS`.
+
+    Columns as in ``pairs.csv``, typed: str, int8 flags, float64 numbers (NaN kept).
+    """
+    pa, pq = _pyarrow()
+    header = pairs_header(result)
+    writer = None
+    try:
+        batch: list[list[Sequence[object]]] = []
+        rows = 0
+        for block in pairs_blocks(result):
+            batch.append(block)
+            rows += len(block[0])
+            if rows >= PARQUET_ROWS:
+                writer = _write_group(pa, pq, path, header, batch, writer)
+                batch, rows = [], 0
+        if batch or writer is None:
+            writer = _write_group(pa, pq, path, header, batch, writer)
+    finally:
+        if writer is not None:
+            writer.close()
+
+
+#: Rows per Parquet row group of the pairs table.
+PARQUET_ROWS = 1 << 17
+_FLAGS = ("in_design_set", "in_normalisation_set", "feasible")
+
+
+def _sink(path: str | os.PathLike[str] | IO[bytes]) -> str | IO[bytes]:
+    return os.fspath(path) if isinstance(path, (str, os.PathLike)) else path
+
+
+def _write_group(
+    pa: Any, pq: Any, path: str | os.PathLike[str] | IO[bytes], header: list[str], batch: list, writer: Any
+) -> Any:
+    arrays = []
+    for k, name in enumerate(header):
+        values = [x for block in batch for x in block[k]]
+        if k < 4:
+            arrays.append(pa.array(values, type=pa.string()))
+        elif name in _FLAGS:
+            arrays.append(pa.array(np.asarray(values, dtype=np.int8)))
+        else:
+            arrays.append(pa.array(np.asarray(values, dtype=np.float64)))
+    table = pa.Table.from_arrays(arrays, names=header)
+    if writer is None:
+        writer = pq.ParquetWriter(_sink(path), table.schema)
+    writer.write_table(table)
+    return writer
+
+
+#: Formats of the designs and pairs tables.
+TABLE_FORMATS = ("csv", "parquet")
+
+
+def check_table_format(table_format: str) -> str:
+    """Return ``table_format`` if it is one of :data:`TABLE_FORMATS` that can be written here.
+
+    Raises:
+        UnknownNameError: Not a table format.
+        InvalidParameterError: ``parquet`` without pyarrow.
+
+    """
+    if table_format not in TABLE_FORMATS:
+        raise UnknownNameError("table format", table_format, TABLE_FORMATS)
+    if table_format == "parquet":
+        _pyarrow()
+    return table_format
+
+
+def _pyarrow() -> tuple[Any, Any]:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError as exc:
+        raise InvalidParameterError(
+            "table format 'parquet' needs pyarrow, which is not installed: "
+            "pip install 'hand_design[parquet]', or use table format 'csv'",
+            name="table_format",
+            value="parquet",
+            fix=("table_format",),
+        ) from exc
+    return pa, pq
 
 
 def pareto_csv(result: StudyResult) -> str:
@@ -213,12 +346,19 @@ def resolution_csv(result: StudyResult) -> str:
 
 
 __all__ = [
+    "DESIGN_COLUMNS",
+    "TABLE_FORMATS",
+    "check_table_format",
     "designs_csv",
+    "designs_rows",
     "format_lengths",
     "format_number",
-    "pairs_rows",
+    "pairs_blocks",
+    "pairs_header",
     "pareto_csv",
     "resolution_csv",
     "weight_map_csv",
+    "write_designs_parquet",
     "write_pairs_csv",
+    "write_pairs_parquet",
 ]

@@ -5,8 +5,9 @@ values into the model configuration (couplings and held values applied), runs
 ``pin.framesForwardKinematics`` and ``pin.computeFrameJacobian`` of the tip frame
 (``LOCAL_WORLD_ALIGNED``), moves the result to the tip point and the base frame,
 and sums the columns of the joints each sampled joint drives. It is the
-cross-check of the batched engine. Formulas shared with the batched engine
-(voxel rule, manipulability) come from the same functions.
+cross-check of the compiled and numpy engines. Formulas shared with them
+(voxel rule, manipulability) come from the same functions. It measures ``W`` on
+the full grid (it does not use the first joint's invariance).
 """
 
 from __future__ import annotations
@@ -16,9 +17,12 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from .chain import Chain, set_joint_value
-from .grid import JointGrid
-from .typed import PinModel
+from ..chain import Chain, set_joint_value
+from ..grid import JointGrid
+from ..kinematics import manipulability
+from ..typed import PinModel
+from ..voxels import VoxelSet, pack, voxel_indices
+from . import EngineGrids, EngineResult
 
 #: Configurations per block handed to numpy.
 BLOCK = 2**15
@@ -90,3 +94,30 @@ def iter_kinematics(
             jac[r] = base.rotation.T @ lin
         done += b
         yield pos, jac
+
+
+def evaluate(
+    model: PinModel, chain: Chain, grids: EngineGrids, voxel_size: float, eps: float, rank: int | None
+) -> EngineResult:
+    """The reference engine (see :func:`hand_design.engines.evaluate`).
+
+    ``rank`` None: the largest numerical rank (singular values above 1e-9 of the
+    largest) on about 2048 of the grid's Jacobians.
+    """
+    grid = grids.positions
+    blocks = list(iter_kinematics(model, chain, grid))
+    if rank is None:
+        jac = np.concatenate([j[:: max(1, grid.size // 2048)] for _, j in blocks])
+        sv = np.linalg.svd(jac, compute_uv=False)
+        top = float(sv.max()) if sv.size else 0.0
+        rank = int((sv > 1e-9 * top).sum(axis=1).max()) if top > 0 else 0
+    parts = []
+    w_sum = 0.0
+    for pos, jac in blocks:
+        parts.append(np.unique(pack(voxel_indices(pos, voxel_size, eps))))
+        w_sum += float(manipulability(np.transpose(jac, (0, 2, 1)), rank).sum())
+    voxels = VoxelSet(np.unique(np.concatenate(parts)), voxel_size)
+    s_sum = 0.0
+    for _, jac in iter_kinematics(model, chain, grids.sensitivity):
+        s_sum += float(np.sqrt((jac[:, :, chain.distal] ** 2).sum(axis=1)).sum())
+    return EngineResult(w_sum / grid.size, s_sum / grids.sensitivity.size, voxels, rank)

@@ -1,0 +1,186 @@
+"""Engines: one chain over its joint grids to ``W``, ``s``, the workspace voxels and the Jacobian rank.
+
+Three interchangeable engines give the same numbers (voxel sets identical, ``W``
+and ``s`` within 1e-12 relative; the tests hold them to it):
+
+- ``compiled`` (the default when numba imports): the split composition of
+  :mod:`hand_design.kinematics` fused into numba kernels, from outer placements
+  and inner points straight to the voxel bitmap and to the manipulability and
+  distal-norm sums (:mod:`hand_design.engines.compiled`);
+- ``numpy``: the same composition streamed through numpy in chunks of about a
+  million configurations (:mod:`hand_design.engines.numpy`);
+- ``reference``: Pinocchio per configuration, the literal cross-check
+  (:mod:`hand_design.engines.reference`).
+
+Without numba the default is ``numpy``, after one warning line, and asking for
+``compiled`` is an error; a numba that is installed but fails to import makes the
+compiled engine fall back to ``numpy``, with the same warning line.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import sys
+from collections.abc import Callable
+from typing import NamedTuple
+
+from ..chain import Chain
+from ..exceptions import InvalidParameterError, UnknownNameError
+from ..grid import JointGrid
+from ..kinematics import ChainKinematics, jacobian_rank
+from ..typed import PinModel
+from ..voxels import VoxelAccumulator, VoxelSet
+
+#: Evaluation engines.
+ENGINES: tuple[str, ...] = ("compiled", "numpy", "reference")
+
+log = logging.getLogger("hand_design")
+
+
+class EngineGrids(NamedTuple):
+    """The grids one chain is evaluated on.
+
+    Attributes:
+        positions: The joint grid of the workspace voxels.
+        manipulability: The grid of the ``W`` mean (``positions``, or it with the
+            first joint held when ``w`` does not depend on it).
+        sensitivity: The grid of the ``s`` mean.
+        sensitivity_on_manipulability: The split engines may average ``s`` over
+            the ``manipulability`` grid in the ``W`` pass: the two grids differ at
+            most in the first joint, on which column norms do not depend (the
+            reference engine always uses ``sensitivity``).
+
+    """
+
+    positions: JointGrid
+    manipulability: JointGrid
+    sensitivity: JointGrid
+    sensitivity_on_manipulability: bool = False
+
+
+class EngineResult(NamedTuple):
+    """What an engine computes for one chain: ``W``, ``s``, the voxel set and the rank used."""
+
+    manipulability: float
+    sensitivity: float
+    voxels: VoxelSet
+    rank: int
+
+
+@functools.lru_cache(maxsize=1)
+def _numba_status() -> str:
+    """Empty when the compiled kernels import, else why not (one line)."""
+    try:
+        from . import _kernels  # noqa: F401  (compiles nothing yet: kernels compile on first call)
+    except Exception as exc:  # ImportError, or a broken install (llvmlite mismatch, missing symbols, ...)
+        return f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}".rstrip(": ")
+    return ""
+
+
+def compiled_available() -> bool:
+    """Whether the compiled engine can run: numba imports (importing it, once per process)."""
+    return not _numba_status()
+
+
+def _numba_found() -> bool:
+    """Whether numba is installed, without importing it (0.2 s)."""
+    import importlib.util
+
+    return "numba" in sys.modules or importlib.util.find_spec("numba") is not None
+
+
+@functools.lru_cache(maxsize=1)
+def _fallback_warning() -> None:
+    log.warning("numba is not usable (%s): using the numpy engine, several times slower", _numba_status())
+
+
+def default_engine() -> str:
+    """``compiled`` when numba is installed, else ``numpy`` (after one warning line per process).
+
+    Only a missing numba is detected here, so that choosing the default costs no
+    import; a numba that is installed but does not import is found when the
+    compiled engine first runs, which then falls back to the numpy engine with
+    the same one warning line.
+    """
+    if _numba_found():
+        return "compiled"
+    _fallback_warning()
+    return "numpy"
+
+
+def check_engine(engine: str) -> str:
+    """Return ``engine`` if it is an engine that can run here.
+
+    Raises:
+        UnknownNameError: ``engine`` is not one of :data:`ENGINES`.
+        InvalidParameterError: ``engine`` is ``compiled`` and numba is not installed.
+
+    """
+    if engine not in ENGINES:
+        raise UnknownNameError("engine", engine, ENGINES)
+    if engine == "compiled" and not _numba_found():
+        raise InvalidParameterError(
+            f"engine 'compiled' needs numba, which cannot be imported ({_numba_status()}); "
+            "install it (pip install numba) or use engine 'numpy'",
+            name="engine",
+            value=engine,
+        )
+    return engine
+
+
+#: ``voxels(kin, accumulator, eps)`` fills the accumulator with every position of ``kin``'s grid.
+VoxelPass = Callable[[ChainKinematics, VoxelAccumulator, float], None]
+#: ``sums(kin, rank, distal, want_w, want_s)`` -> (sum of the measure, sum of the distal column norm).
+SumPass = Callable[[ChainKinematics, int, int, bool, bool], tuple[float, float]]
+
+
+def run_split(
+    model: PinModel,
+    chain: Chain,
+    grids: EngineGrids,
+    voxel_size: float,
+    eps: float,
+    rank: int | None,
+    voxels: VoxelPass,
+    sums: SumPass,
+) -> EngineResult:
+    """An engine over the split composition: one pass for the voxels, one or two for the sums.
+
+    ``rank`` None means the Jacobian's generic rank (:func:`~hand_design.kinematics.jacobian_rank`).
+    """
+    kin = ChainKinematics(model, chain, grids.positions)
+    r = jacobian_rank(kin) if rank is None else rank
+    lo, hi = kin.position_bounds()
+    acc = VoxelAccumulator.for_bounds(lo, hi, voxel_size, eps)
+    voxels(kin, acc, eps)
+    w_grid = grids.manipulability
+    if w_grid is grids.positions:
+        w_kin = kin
+    else:  # the first joint held at its first sample: share kin's inner part when the split allows
+        first = w_grid.values[0].size == 1 and w_grid.values[0][0] == kin.grid.values[0][0]
+        view = kin.first_sample() if first else None
+        w_kin = ChainKinematics(model, chain, w_grid) if view is None else view
+    shared = grids.sensitivity_on_manipulability or grids.sensitivity is w_grid
+    w_sum, s_sum = sums(w_kin, r, chain.distal, True, shared)
+    if shared:
+        return EngineResult(w_sum / w_grid.size, s_sum / w_grid.size, acc.result(), r)
+    _, s_sum = sums(ChainKinematics(model, chain, grids.sensitivity), r, chain.distal, False, True)
+    return EngineResult(w_sum / w_grid.size, s_sum / grids.sensitivity.size, acc.result(), r)
+
+
+def evaluate(
+    engine: str, model: PinModel, chain: Chain, grids: EngineGrids, voxel_size: float, eps: float, rank: int | None
+) -> EngineResult:
+    """Evaluate ``chain`` of ``model`` on ``grids`` with ``engine`` (see :data:`ENGINES`)."""
+    check_engine(engine)
+    if engine == "compiled" and not compiled_available():  # installed, but broken
+        _fallback_warning()
+        engine = "numpy"
+    if engine == "reference":
+        from .reference import evaluate as run
+    elif engine == "numpy":
+        from .numpy import evaluate as run
+    else:
+        from .compiled import evaluate as run
+    return run(model, chain, grids, voxel_size, eps, rank)

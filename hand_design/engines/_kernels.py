@@ -1,0 +1,170 @@
+"""Numba kernels of the compiled engine (import them through :mod:`hand_design.engines.compiled`).
+
+Each kernel makes one fused pass over the product of the outer placements and
+the inner points of a split chain (see :mod:`hand_design.kinematics`), so no
+array of positions or Jacobian columns of the whole grid is ever built:
+
+- :func:`occupancy_parallel` / :func:`occupancy_serial`: positions straight
+  into a dense voxel occupancy bitmap;
+- :func:`jacobian_sums_parallel` / :func:`jacobian_sums_serial`: Jacobian
+  columns straight into per-placement sums of the manipulability measure and of
+  the distal column norm.
+
+Each pair shares its per-placement body; the parallel driver runs the outer
+placements in ``prange``, the serial one in ``range`` (for callers already in a
+parallel region or on a worker thread). Per-placement sums land in an array the
+caller reduces, so results do not depend on the number of threads. The
+arithmetic (operation order, no fast-math) is that of the numpy engine, so each
+configuration's value is the numpy engine's.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _occupy(x, y, z, rot, trans, b, dims, occ, idx):
+    """Mark the voxel of ``rot[b] @ (x, y, z)[n] + trans[b]`` for every n in ``occ``.
+
+    Two loops: voxel indices without branches (so they vectorise), then the
+    stores. A point outside the bounds (only a NaN or an infinity can be) marks
+    the extra last byte of ``occ`` instead.
+    """
+    d0, d1, d2 = dims[0], dims[1], dims[2]
+    f0, f1, f2 = float(d0), float(d1), float(d2)
+    outside = d0 * d1 * d2
+    r00, r01, r02 = rot[b, 0, 0], rot[b, 0, 1], rot[b, 0, 2]
+    r10, r11, r12 = rot[b, 1, 0], rot[b, 1, 1], rot[b, 1, 2]
+    r20, r21, r22 = rot[b, 2, 0], rot[b, 2, 1], rot[b, 2, 2]
+    t0, t1, t2 = trans[b, 0], trans[b, 1], trans[b, 2]
+    for n in range(x.shape[0]):
+        u = x[n] * r00 + y[n] * r01 + z[n] * r02 + t0
+        v = x[n] * r10 + y[n] * r11 + z[n] * r12 + t1
+        w = x[n] * r20 + y[n] * r21 + z[n] * r22 + t2
+        # within the bounds u, v, w >= 0, where truncation is floor; NaN fails every comparison
+        inside = (u >= 0.0) & (u < f0) & (v >= 0.0) & (v < f1) & (w >= 0.0) & (w < f2)
+        lin = (np.int64(u) * d1 + np.int64(v)) * d2 + np.int64(w)
+        idx[n] = lin if inside else outside
+    for n in range(x.shape[0]):
+        occ[idx[n]] = 1
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
+def occupancy_parallel(inner, rot, trans, dims, occ):
+    """Mark the voxel of ``R_b p_n + t_b`` for every (b, n) in ``occ``.
+
+    ``occ`` is the flat uint8 bitmap in C order of ``dims``, plus one last byte
+    set when a point falls outside (see :func:`_occupy`).
+    """
+    x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
+    for b in nb.prange(rot.shape[0]):
+        idx = np.empty(x.shape[0], np.int64)
+        _occupy(x, y, z, rot, trans, b, dims, occ, idx)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def occupancy_serial(inner, rot, trans, dims, occ):
+    """:func:`occupancy_parallel` on the calling thread."""
+    x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
+    idx = np.empty(x.shape[0], np.int64)
+    for b in range(rot.shape[0]):
+        _occupy(x, y, z, rot, trans, b, dims, occ, idx)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _measure(jac, m, rank):
+    """Cauchy-Binet manipulability of one 3 x m Jacobian given as rows ``jac[a] = column a``."""
+    total = 0.0
+    if rank == 1:
+        for a in range(m):
+            total += jac[a, 0] * jac[a, 0] + jac[a, 1] * jac[a, 1] + jac[a, 2] * jac[a, 2]
+    elif rank == 2:
+        for a in range(m):
+            for b in range(a + 1, m):
+                cx = jac[a, 1] * jac[b, 2] - jac[a, 2] * jac[b, 1]
+                cy = jac[a, 2] * jac[b, 0] - jac[a, 0] * jac[b, 2]
+                cz = jac[a, 0] * jac[b, 1] - jac[a, 1] * jac[b, 0]
+                total += cx * cx + cy * cy + cz * cz
+    elif rank == 3:
+        for b in range(1, m):
+            for c in range(b + 1, m):
+                cx = jac[b, 1] * jac[c, 2] - jac[b, 2] * jac[c, 1]
+                cy = jac[b, 2] * jac[c, 0] - jac[b, 0] * jac[c, 2]
+                cz = jac[b, 0] * jac[c, 1] - jac[b, 1] * jac[c, 0]
+                for a in range(b):
+                    d = jac[a, 0] * cx + jac[a, 1] * cy + jac[a, 2] * cz
+                    total += d * d
+    return np.sqrt(total)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac):
+    """Sums over the inner points of outer placement ``b``: (sum of the measure, sum of the distal norm)."""
+    m = jac.shape[0]
+    c = inner_cols.shape[1]
+    k = m - c
+    outer = ax.shape[1]
+    # Neumaier-compensated sums: tens of thousands of near-equal terms would otherwise drift ~1e-12
+    sw, cw = 0.0, 0.0
+    ss, cs = 0.0, 0.0
+    for n in range(inner_pts.shape[0]):
+        px, py, pz = inner_pts[n, 0], inner_pts[n, 1], inner_pts[n, 2]
+        for q in range(k):
+            jac[q, 0] = 0.0
+            jac[q, 1] = 0.0
+            jac[q, 2] = 0.0
+        for e in range(outer):
+            rx, ry, rz = px - org[b, e, 0], py - org[b, e, 1], pz - org[b, e, 2]
+            ux, uy, uz = ax[b, e, 0], ax[b, e, 1], ax[b, e, 2]
+            a = col_axes[e]
+            jac[a, 0] += lin[b, e, 0] + (uy * rz - uz * ry)
+            jac[a, 1] += lin[b, e, 1] + (uz * rx - ux * rz)
+            jac[a, 2] += lin[b, e, 2] + (ux * ry - uy * rx)
+        for q in range(c):
+            jac[k + q, 0] = inner_cols[n, q, 0]
+            jac[k + q, 1] = inner_cols[n, q, 1]
+            jac[k + q, 2] = inner_cols[n, q, 2]
+        if want_w:
+            sw, cw = _add(sw, cw, _measure(jac, m, rank))
+        if want_s:
+            dx, dy, dz = jac[distal, 0], jac[distal, 1], jac[distal, 2]
+            ss, cs = _add(ss, cs, np.sqrt(dx * dx + dy * dy + dz * dz))
+    return sw + cw, ss + cs
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _add(total, carry, x):
+    """Neumaier's compensated step: (total + x, carry + the rounding error lost)."""
+    t = total + x
+    if abs(total) >= abs(x):
+        carry += (total - t) + x
+    else:
+        carry += (x - t) + total
+    return t, carry
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
+def jacobian_sums_parallel(inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out):
+    """Per outer placement b: ``out[b] = (sum of the measure, sum of the distal column norm)`` over the inner points.
+
+    Outer column ``e`` (in frame F: ``lin[b, e] + ax[b, e] x (p - org[b, e])``) is
+    added to Jacobian column ``col_axes[e]``; the inner columns are the last
+    ``inner_cols.shape[1]`` of the ``m``.
+    """
+    for b in nb.prange(ax.shape[0]):
+        jac = np.zeros((m, 3))
+        sw, ss = _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac)
+        out[b, 0] = sw
+        out[b, 1] = ss
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def jacobian_sums_serial(inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out):
+    """:func:`jacobian_sums_parallel` on the calling thread."""
+    jac = np.zeros((m, 3))
+    for b in range(ax.shape[0]):
+        sw, ss = _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac)
+        out[b, 0] = sw
+        out[b, 1] = ss

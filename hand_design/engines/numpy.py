@@ -1,0 +1,48 @@
+"""The numpy engine: the split composition streamed in chunks of about a million configurations.
+
+Positions come from :meth:`~hand_design.kinematics.ChainKinematics.iter_positions`
+(one matrix product a chunk) into a :class:`~hand_design.voxels.VoxelAccumulator`;
+Jacobian columns from
+:meth:`~hand_design.kinematics.ChainKinematics.iter_jacobian_columns` into the
+Cauchy-Binet measure and the distal column norm.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..chain import Chain
+from ..kinematics import ChainKinematics, manipulability
+from ..typed import PinModel
+from ..voxels import VoxelAccumulator
+from . import EngineGrids, EngineResult, run_split
+
+
+def distal_norms(cols: np.ndarray, distal: int) -> np.ndarray:
+    """Norms (N,) of column ``distal`` of Jacobians given as columns (N, m, 3)."""
+    return np.sqrt((cols[:, distal, :] ** 2).sum(axis=1))
+
+
+def add_positions(kin: ChainKinematics, acc: VoxelAccumulator, eps: float) -> None:
+    """Add every grid position of ``kin`` to ``acc``."""
+    for chunk in kin.iter_positions(scale=1.0 / acc.voxel_size, shift=acc.shift(eps)):
+        acc.add(chunk)
+
+
+def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, want_s: bool) -> tuple[float, float]:
+    """Sums over ``kin``'s grid of the measure of rank ``rank`` and of column ``distal``'s norm."""
+    w_sum = 0.0
+    s_sum = 0.0
+    for cols in kin.iter_jacobian_columns():
+        if want_w:
+            w_sum += float(manipulability(cols, rank).sum())
+        if want_s:
+            s_sum += float(distal_norms(cols, distal).sum())
+    return w_sum, s_sum
+
+
+def evaluate(
+    model: PinModel, chain: Chain, grids: EngineGrids, voxel_size: float, eps: float, rank: int | None
+) -> EngineResult:
+    """The numpy engine (see :func:`hand_design.engines.evaluate`)."""
+    return run_split(model, chain, grids, voxel_size, eps, rank, add_positions, jacobian_sums)
