@@ -18,7 +18,7 @@ nav:
       - api/index.md
       - Parameters and design sets: api/params.md
       - URDF and model: api/model.md
-      - Joint grids and kinematics: api/kinematics.md
+      - Joint grids, kinematics and engines: api/kinematics.md
       - Voxels and metrics: api/metrics.md
       - Any hand model: api/hands.md
       - Study: api/study.md

@@ -4,8 +4,9 @@
    under the ``serial`` and ``processes`` executors, in the same run, and the speed-up
    (target >= 1.7x on 2 cores).
 2. ``hand-design reproduce`` of the study on a 0.005 length grid (946 x 496 designs in
-   the normalisation set): design counts, wall time, and the peak memory of the whole
-   process tree, sampled every 0.2 s (target < 4 GB).
+   the normalisation set), with CSV and with Parquet tables: design counts, wall time
+   (target <= 60 s), and the peak memory of the whole process tree, sampled every
+   0.2 s (target <= 1 GB).
 
     python benchmarks/bench_scale.py [--skip-fine]
 """
@@ -46,15 +47,16 @@ def _tree_rss(proc: psutil.Process) -> int:
     return total
 
 
-def _fine_study() -> dict:
+def _fine_study(table_format: str = "csv") -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         cfg = Path(tmp) / "fine.toml"
         cfg.write_text("[designs]\nlength_step = 0.005\n")
         counts = StudyConfig.from_file(cfg).normalisation_space().counts
         t0 = time.perf_counter()
         proc = subprocess.Popen(
-            [sys.executable, "-m", "hand_design", "reproduce", "--config", str(cfg), "-o", f"{tmp}/out", "--quiet"]
-        )
+            [sys.executable, "-m", "hand_design", "reproduce", "--config", str(cfg), "-o", f"{tmp}/out", "--quiet",
+             "--table-format", table_format]
+        )  # fmt: skip
         ps = psutil.Process(proc.pid)
         peak = 0
         while proc.poll() is None:
@@ -63,8 +65,8 @@ def _fine_study() -> dict:
         seconds = time.perf_counter() - t0
         if proc.returncode != 0:
             raise SystemExit(f"reproduce failed with {proc.returncode}")
-        size = Path(f"{tmp}/out/pairs.csv").stat().st_size
-    return {"counts": counts, "seconds": seconds, "peak": peak, "pairs_csv": size}
+        size = Path(f"{tmp}/out/pairs.{table_format}").stat().st_size
+    return {"counts": counts, "seconds": seconds, "peak": peak, "pairs": size}
 
 
 def main() -> None:
@@ -77,14 +79,17 @@ def main() -> None:
     print(f"  serial:    {serial:7.1f} s")
     print(f"  processes: {procs:7.1f} s   speed-up {serial / procs:.2f}x (target >= 1.7x, {psutil.cpu_count()} cores)")
     if not args.skip_fine:
-        r = _fine_study()
-        c = r["counts"]
-        print("study at length step 0.005 (hand-design reproduce, processes executor)")
-        print(f"  normalisation set: {c['thumb']} thumb x {c['finger']} finger designs = {c['pairs']:,} pairs")
-        print(
-            f"  wall time: {r['seconds']:.0f} s; peak RSS of the process tree: {r['peak'] / 2**30:.2f} GiB "
-            f"(target < 4 GB); pairs.csv {r['pairs_csv'] / 2**20:.0f} MiB"
-        )
+        print("study at length step 0.005 (hand-design reproduce, processes executor, no cache)")
+        for fmt in ("csv", "parquet"):
+            r = _fine_study(fmt)
+            c = r["counts"]
+            if fmt == "csv":
+                print(f"  normalisation set: {c['thumb']} thumb x {c['finger']} finger designs = {c['pairs']:,} pairs")
+            ok = "ok" if r["seconds"] <= 60 and r["peak"] <= 1e9 else "MISSED"
+            print(
+                f"  --table-format {fmt:<8} wall time {r['seconds']:5.1f} s (target <= 60 s); peak RSS of the process "
+                f"tree {r['peak'] / 2**30:.2f} GiB (target <= 1 GB): {ok}; pairs.{fmt} {r['pairs'] / 2**20:.0f} MiB"
+            )
 
 
 if __name__ == "__main__":

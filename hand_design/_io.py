@@ -13,10 +13,13 @@ from .exceptions import OutputError
 
 
 @contextlib.contextmanager
-def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO]:
+def atomic_open(path: str | os.PathLike[str], mode: str = "w", *, durable: bool = True) -> Iterator[IO]:
     """Open a temporary file that replaces ``path`` only when the block succeeds.
 
-    Nothing is left at ``path`` (or beside it) when the block raises.
+    Nothing is left at ``path`` (or beside it) when the block raises. With
+    ``durable`` the data is flushed to disk (``fsync``) before the rename, so a
+    power cut cannot leave an empty file at ``path``; cache entries, which carry
+    their own checksum, skip it (a few ms per file).
 
     Raises:
         OutputError: The directory does not exist or is not writable.
@@ -36,7 +39,8 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO]:
         with os.fdopen(fd, mode, encoding=encoding, newline=newline) as fh:
             yield fh
             fh.flush()
-            os.fsync(fh.fileno())
+            if durable:
+                os.fsync(fh.fileno())
         os.replace(tmp, target)
     except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
@@ -46,13 +50,13 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO]:
         raise
 
 
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` atomically (UTF-8)."""
-    with atomic_open(path, "w") as fh:
+def atomic_write_text(path: str | os.PathLike[str], text: str, *, durable: bool = True) -> None:
+    """Write ``text`` to ``path`` atomically (UTF-8); see :func:`atomic_open` for ``durable``."""
+    with atomic_open(path, "w", durable=durable) as fh:
         fh.write(text)
 
 
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically."""
-    with atomic_open(path, "wb") as fh:
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, *, durable: bool = True) -> None:
+    """Write ``data`` to ``path`` atomically; see :func:`atomic_open` for ``durable``."""
+    with atomic_open(path, "wb", durable=durable) as fh:
         fh.write(data)

@@ -20,7 +20,7 @@ DIVISION_TOLERANCE = 1e-9
 #: Looser tolerance for limits written with few digits (URDF limits in radians such as 2.0943951 = 119.99999986
 #: deg): within it the range is sampled evenly from end to end (``numpy.linspace``).
 LIMIT_DIGITS_TOLERANCE = 1e-6
-#: Largest grid (configurations) accepted by default: about an hour of batched evaluation.
+#: Largest grid (configurations) accepted by default: about an hour of evaluation with the numpy engine.
 MAX_CONFIGURATIONS = 2**34
 
 

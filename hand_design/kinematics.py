@@ -22,9 +22,11 @@ added to its driver's column. A held joint is a one-sample joint with no column.
 
 from __future__ import annotations
 
+import collections
 import copy
 import functools
 import itertools
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -39,6 +41,10 @@ from .typed import PinModel
 INNER_LIMIT = 2**16
 #: Target number of configurations per streamed chunk.
 CHUNK_POINTS = 2**20
+#: Inner parts kept for reuse (a few MB each).
+INNER_CACHE_SIZE = 8
+_INNER_CACHE: collections.OrderedDict[tuple[object, ...], InnerPart] = collections.OrderedDict()
+_INNER_LOCK = threading.Lock()
 
 
 def _rotate_all(rotations: np.ndarray, vectors: np.ndarray) -> np.ndarray:
@@ -252,7 +258,32 @@ class ChainKinematics:
         """The split composition: inner points and columns, outer placements and joint motions."""
         level = self.split_level()
         axes = len({p.axis for p in self.chain.path[:level] if not p.held})
-        return SplitParts(level, axes, self._inner(level), self._outer(level))
+        return SplitParts(level, axes, self._shared_inner(level), self._outer(level))
+
+    def _shared_inner(self, level: int) -> InnerPart:
+        """:meth:`_inner`, reused across chains whose inner joints sample the same motions (the paper's fingers)."""
+        key = self._inner_key(level)
+        with _INNER_LOCK:
+            hit = _INNER_CACHE.get(key)
+            if hit is not None:
+                _INNER_CACHE.move_to_end(key)
+                return hit
+        part = self._inner(level)
+        for a in part:
+            a.setflags(write=False)
+        with _INNER_LOCK:
+            _INNER_CACHE[key] = part
+            while len(_INNER_CACHE) > INNER_CACHE_SIZE:
+                _INNER_CACHE.popitem(last=False)
+        return part
+
+    def _inner_key(self, level: int) -> tuple[object, ...]:
+        """Everything :meth:`_inner` reads: the inner joints' samples and drivers, the inner grid shape, the tip."""
+        key: list[object] = [level, self.tip.tobytes()]
+        for p, js in zip(self.chain.path[level:], self.joints[level:]):
+            key += [p.held, -1 if p.held else p.axis, -1 if p.held else self.grid.shape[p.axis]]
+            key += [js.rotations.tobytes(), js.translations.tobytes(), js.linear.tobytes(), js.angular.tobytes()]
+        return tuple(key)
 
     def first_sample(self) -> ChainKinematics | None:
         """The chain on this grid with the first joint held at its first sample, sharing the inner part.

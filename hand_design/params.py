@@ -318,18 +318,20 @@ class HandParameters:
             finger=self.finger if finger is None else tuple(finger),
         )
 
-    def xacro_arguments(self, *, thumb: bool = True, fingers: bool = True) -> dict[str, str]:
+    def xacro_arguments(self, *, thumb: bool = True, fingers: bool = True, visuals: bool = True) -> dict[str, str]:
         """Return the xacro mappings of ``urdf_templates/hand.urdf.xacro`` (strings).
 
         Args:
             thumb: Emit the thumb chain.
             fingers: Emit the four finger chains.
+            visuals: Emit the links' visual geometry (a design sweep needs only the kinematics).
 
         """
         r = repr
         args: dict[str, str] = {
             "with_thumb": "true" if thumb else "false",
             "with_fingers": "true" if fingers else "false",
+            **({} if visuals else {"visuals": "false"}),
             "thumb_a0": r(float(self.thumb_a0)),
             "thumb_a1": r(float(self.thumb_a1)),
             "thumb_metacarpal": r(self.thumb[0]),

@@ -46,13 +46,16 @@ def template_digest() -> str:
     return h.hexdigest()
 
 
-def generate_urdf(params: HandParameters | None = None, *, thumb: bool = True, fingers: bool = True) -> str:
+def generate_urdf(
+    params: HandParameters | None = None, *, thumb: bool = True, fingers: bool = True, visuals: bool = True
+) -> str:
     """Expand the hand template for ``params``.
 
     Args:
         params: The hand; the reference design when None.
         thumb: Include the thumb chain.
         fingers: Include the four finger chains.
+        visuals: Include the links' visual geometry (without it, xacro takes a third less time).
 
     Returns:
         The URDF XML text.
@@ -64,7 +67,7 @@ def generate_urdf(params: HandParameters | None = None, *, thumb: bool = True, f
     import xacro
 
     params = HandParameters() if params is None else params
-    mappings = params.xacro_arguments(thumb=thumb, fingers=fingers)
+    mappings = params.xacro_arguments(thumb=thumb, fingers=fingers, visuals=visuals)
     with _XACRO_LOCK:
         cwd = os.getcwd()
         try:
@@ -83,14 +86,16 @@ def _xacro_version() -> str:
     return version("xacro")
 
 
-def urdf_arguments_digest(params: HandParameters, *, thumb: bool = True, fingers: bool = True) -> str:
+def urdf_arguments_digest(
+    params: HandParameters, *, thumb: bool = True, fingers: bool = True, visuals: bool = True
+) -> str:
     """sha256 of everything the generated URDF depends on: templates, xacro arguments, xacro version."""
     import hashlib
     import json
 
     payload = {
         "templates": template_digest(),
-        "arguments": params.xacro_arguments(thumb=thumb, fingers=fingers),
+        "arguments": params.xacro_arguments(thumb=thumb, fingers=fingers, visuals=visuals),
         "xacro": _xacro_version(),
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
@@ -108,6 +113,7 @@ def cached_urdf(
     generate: bool,
     thumb: bool = ...,
     fingers: bool = ...,
+    visuals: bool = ...,
 ) -> str | None: ...
 
 
@@ -118,6 +124,7 @@ def cached_urdf(
     generate: bool = True,
     thumb: bool = True,
     fingers: bool = True,
+    visuals: bool = True,
 ) -> str | None:
     """:func:`generate_urdf`, cached under ``directory`` by :func:`urdf_arguments_digest`.
 
@@ -125,10 +132,10 @@ def cached_urdf(
     ``generate=False``, a URDF that is not cached yet gives None.
     """
     if directory is None:
-        return generate_urdf(params, thumb=thumb, fingers=fingers) if generate else None
+        return generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals) if generate else None
     from ._io import atomic_write_text
 
-    path = Path(directory) / f"{urdf_arguments_digest(params, thumb=thumb, fingers=fingers)}.urdf"
+    path = Path(directory) / f"{urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)}.urdf"
     try:
         text = path.read_text(encoding="utf-8")
         if text.rstrip().endswith("</robot>"):
@@ -137,9 +144,9 @@ def cached_urdf(
         pass
     if not generate:
         return None
-    text = generate_urdf(params, thumb=thumb, fingers=fingers)
+    text = generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals)
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, text)
+    atomic_write_text(path, text, durable=False)  # checked on reading (a URDF ends with </robot>)
     return text
 
 

@@ -142,6 +142,8 @@ def _check_against_search(table, norm, weights, tol):
     for r, w in enumerate(weights):
         opt = search(table, objective(table, norm, tuple(float(c) for c in w)), tol)
         assert (opt.thumb_index, opt.finger_index) == (wm.winner_thumb[r], wm.winner_finger[r]), (r, w)
+    small = weight_map(table, norm, np.asarray(weights), tol, block_bytes=64)  # one triple per block
+    assert np.array_equal(small.winner_thumb, wm.winner_thumb) and np.array_equal(small.winner_finger, wm.winner_finger)
     return wm
 
 

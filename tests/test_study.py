@@ -327,3 +327,58 @@ def test_pareto_and_weight_map_outputs(reduced_run):
     assert abs(sum(float(r["share"]) for r in wmap) - 1) < 1e-12
     named = {c for r in wmap for c in r["cases"].split()}
     assert named == {str(i) for i in range(1, 8)}
+
+
+def test_parquet_tables_hold_the_csv_values(reduced_run, tmp_path):
+    """--table-format parquet: designs and pairs with the CSV's values, typed; the report names the files."""
+    import pyarrow.parquet as pq
+
+    result, out, _ = reduced_run
+    write_outputs(result, tmp_path, table_format="parquet")
+    assert not (tmp_path / "pairs.csv").exists() and not (tmp_path / "designs.csv").exists()
+    for name in ("designs", "pairs"):
+        table = pq.read_table(tmp_path / f"{name}.parquet")
+        rows = read_csv(out / f"{name}.csv")
+        assert table.num_rows == len(rows) and table.schema.names == list(rows[0])
+        assert str(table.schema.field("in_design_set").type) == "int8"
+        for got, want in zip(table.to_pylist(), rows):
+            for key, text in want.items():
+                value = got[key]
+                if isinstance(value, float):
+                    assert (math.isnan(value) and text == "") or repr(value) == text, (name, key)
+                else:
+                    assert str(value) == text, (name, key)
+    report = (tmp_path / "report.md").read_text()
+    assert "`pairs.parquet`" in report and "`pairs.csv`" not in report
+
+
+def test_parquet_without_pyarrow_is_one_line_before_any_work(tmp_path):
+    cfg = tmp_path / "study.toml"
+    cfg.write_text(REDUCED_TOML)
+    out = tmp_path / "o"
+    code = (
+        "import sys\n"
+        "sys.modules['pyarrow'] = None\n"
+        "from hand_design.cli import main\n"
+        f"sys.exit(main(['reproduce', '--config', {str(cfg)!r}, '-o', {str(out)!r}, '--table-format', 'parquet']))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "needs pyarrow" in lines[0] and "csv" in lines[0], res.stderr
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_pairs_table_cache_is_checked_and_refreshed(reduced_run, tmp_path):
+    """pairs.csv comes from the cache when its inputs match; a damaged cached copy is discarded, not copied."""
+    result, out, _ = reduced_run
+    cache = DesignCache(tmp_path / "cache")
+    write_outputs(result, tmp_path / "a", cache=cache)
+    (entry,) = cache.tables_dir.glob("pairs-*.csv")
+    expected = (out / "pairs.csv").read_bytes()
+    assert entry.read_bytes() == expected == (tmp_path / "a" / "pairs.csv").read_bytes()
+    entry.write_bytes(expected.replace(b"T000", b"T999", 1))  # damaged, same name
+    write_outputs(result, tmp_path / "b", cache=cache)
+    assert (tmp_path / "b" / "pairs.csv").read_bytes() == expected
+    (again,) = cache.tables_dir.glob("pairs-*.csv")
+    assert again.read_bytes() == expected

@@ -23,6 +23,7 @@
   <xacro:macro name="hd_link" params="name x y z radius sphere_radius">
     <xacro:property name="seg_len" value="${sqrt(x*x + y*y + z*z)}"/>
     <link name="${name}">
+      <xacro:if value="$(arg visuals)">
       <visual>
         <origin xyz="0 0 0" rpy="0 0 0"/>
         <geometry><sphere radius="${sphere_radius}"/></geometry>
@@ -34,6 +35,7 @@
           <geometry><cylinder radius="${radius}" length="${seg_len}"/></geometry>
           <material name="hd_bone"/>
         </visual>
+      </xacro:if>
       </xacro:if>
     </link>
   </xacro:macro>
@@ -73,11 +75,13 @@
       <origin xyz="${a} ${-d*sin(alpha)} ${d*cos(alpha)}" rpy="${alpha} 0 0"/>
     </joint>
     <link name="${name}">
+      <xacro:if value="$(arg visuals)">
       <visual>
         <origin xyz="0 0 0" rpy="0 0 0"/>
         <geometry><sphere radius="${radius}"/></geometry>
         <material name="hd_tip"/>
       </visual>
+      </xacro:if>
     </link>
   </xacro:macro>
 

@@ -15,6 +15,8 @@
        fingers) of a design builds the smaller URDF. -->
   <xacro:arg name="with_thumb" default="true"/>
   <xacro:arg name="with_fingers" default="true"/>
+  <!-- Visual geometry (spheres, bones, palm plate); a design sweep turns it off. -->
+  <xacro:arg name="visuals" default="true"/>
   <xacro:arg name="link_radius" default="0.018"/>
   <xacro:arg name="joint_radius" default="0.026"/>
   <xacro:arg name="palm_thickness" default="0.06"/>
@@ -71,11 +73,13 @@
   <!-- Hand base frame O.  The palm plate spans the finger bases: x in [0, d],
        z over the finger offsets, centred on y = 0. -->
   <link name="hand_base">
+    <xacro:if value="$(arg visuals)">
     <visual>
       <origin xyz="${fd/2} 0 ${(z_lo + z_hi)/2}" rpy="0 0 0"/>
       <geometry><box size="${fd} ${float('$(arg palm_thickness)')} ${z_hi - z_lo + 2*r_joint}"/></geometry>
       <material name="hd_palm"/>
     </visual>
+    </xacro:if>
   </link>
 
   <xacro:if value="$(arg with_thumb)">

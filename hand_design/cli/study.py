@@ -52,7 +52,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ..study.outputs import write_figures
 
     figures = write_figures(result, out / "figures")
-    written = write_outputs(result, out, figures=figures, urdf_cache=cache.urdf_dir, table_format=args.table_format)
+    written = write_outputs(result, out, figures=figures, cache=cache, table_format=args.table_format)
     if not args.quiet:
         import logging
 

@@ -87,7 +87,10 @@ def _numba_found() -> bool:
     """Whether numba is installed, without importing it (0.2 s)."""
     import importlib.util
 
-    return "numba" in sys.modules or importlib.util.find_spec("numba") is not None
+    try:
+        return importlib.util.find_spec("numba") is not None  # None too when sys.modules["numba"] is None
+    except ValueError:  # a module without a spec in sys.modules
+        return sys.modules.get("numba") is not None
 
 
 @functools.lru_cache(maxsize=1)

@@ -109,7 +109,7 @@ class DesignCache:
     """Directory of cache entries; ``None`` disables caching.
 
     Attributes:
-        directory: The cache root (entries under ``designs/``, URDFs under ``urdf/``).
+        directory: The cache root (entries under ``designs/``, URDFs under ``urdf/``, tables under ``tables/``).
         corrupt: Number of corrupt entries found (and discarded) so far.
 
     """
@@ -122,6 +122,11 @@ class DesignCache:
     def urdf_dir(self) -> Path | None:
         """Where generated URDFs are cached."""
         return None if self.directory is None else self.directory / "urdf"
+
+    @property
+    def tables_dir(self) -> Path | None:
+        """Where written tables are cached (see :func:`hand_design.study.outputs.write_outputs`)."""
+        return None if self.directory is None else self.directory / "tables"
 
     def _path(self, key: str) -> Path:
         assert self.directory is not None
@@ -157,7 +162,7 @@ class DesignCache:
             return
         path = self._path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(path, encode(key, chains))
+        atomic_write_bytes(path, encode(key, chains), durable=False)  # checksummed: no fsync needed
 
     # ------------------------------------------------------------------ small JSON entries
     def _json_path(self, key: str) -> Path:
@@ -188,4 +193,4 @@ class DesignCache:
         path = self._json_path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
         doc = {"key": key, "sha256": content_key(value), "value": value}
-        atomic_write_text(path, json.dumps(doc, sort_keys=True))
+        atomic_write_text(path, json.dumps(doc, sort_keys=True), durable=False)  # checksummed

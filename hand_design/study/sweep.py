@@ -72,9 +72,9 @@ class DesignJob:
         return self.hand.with_lengths(finger=self.lengths)
 
     def urdf(self, urdf_dir: str | None, *, generate: bool = True) -> str | None:
-        """The URDF of this job's chains only (thumb, or the four fingers), cached in ``urdf_dir``."""
+        """The URDF of this job's chains only (thumb, or the four fingers), kinematics only, cached in ``urdf_dir``."""
         thumb = self.kind == "thumb"
-        return cached_urdf(self.params(), urdf_dir, generate=generate, thumb=thumb, fingers=not thumb)
+        return cached_urdf(self.params(), urdf_dir, generate=generate, thumb=thumb, fingers=not thumb, visuals=False)
 
     def cache_key(self, urdf: str) -> str:
         """Content hash of everything the result depends on."""
@@ -172,7 +172,7 @@ def sweep(
         quiet: No progress bar or log lines.
         desc: Progress label.
         on_result: Called with (job index, metrics) as each design completes.
-        calibrate: Time one design of each kind first and log the estimated sweep time.
+        calibrate: Log the estimated remaining time once the first results are in.
 
     Returns:
         The metrics of each job, in job order, and the sweep's statistics.
@@ -203,6 +203,8 @@ def sweep(
         else:
             todo.append(i)
 
+    estimate = _Estimate(len(todo), executor, workers) if calibrate and not quiet and len(todo) > 4 else None
+
     def done(i: int, key: str, metrics: tuple[ChainMetrics, ...], urdf: str | None = None) -> None:
         if urdf is not None and urdf_dir is not None:
             _store_urdf(jobs[i], urdf, urdf_dir)
@@ -211,6 +213,8 @@ def sweep(
         stats.computed += 1
         stats.per_kind[jobs[i].kind] = stats.per_kind.get(jobs[i].kind, 0) + 1
         progress.update()
+        if estimate is not None:
+            estimate.update()
         if on_result is not None:
             on_result(i, metrics)
 
@@ -225,8 +229,6 @@ def sweep(
             len(todo),
         )
     try:
-        if calibrate and not quiet and len(todo) > 4:
-            todo = _calibrate(jobs, todo, urdf_dir, done, executor, workers)
         if executor == "serial" or len(todo) <= 1:
             for i in todo:
                 done(i, *evaluate_job(jobs[i], urdf_dir))
@@ -246,43 +248,51 @@ _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "N
 
 def _store_urdf(job: DesignJob, urdf: str, urdf_dir: str) -> None:
     thumb = job.kind == "thumb"
-    path = Path(urdf_dir) / f"{urdf_arguments_digest(job.params(), thumb=thumb, fingers=not thumb)}.urdf"
+    path = Path(urdf_dir) / f"{urdf_arguments_digest(job.params(), thumb=thumb, fingers=not thumb, visuals=False)}.urdf"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(path, urdf)
+        atomic_write_text(path, urdf, durable=False)  # checked on reading
 
 
-def _calibrate(
-    jobs: Sequence[DesignJob],
-    todo: Sequence[int],
-    urdf_dir: str | None,
-    done: Callable[..., None],
-    executor: str,
-    workers: int | None,
-) -> list[int]:
-    """Evaluate one design of each kind serially, log the estimated time of the rest; return the rest."""
-    seconds: dict[str, float] = {}
-    rest = list(todo)
-    for kind in ("thumb", "finger"):
-        pick = next((i for i in rest if jobs[i].kind == kind), None)
-        if pick is None:
-            continue
-        t0 = time.perf_counter()
-        done(pick, *evaluate_job(jobs[pick], urdf_dir))
-        seconds[kind] = time.perf_counter() - t0
-        rest.remove(pick)
-    parallel = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
-    total = sum(seconds.get(jobs[i].kind, 0.0) for i in rest)
-    log.info(
-        "calibration: %s; estimated %.0f s for the other %d designs (%s, %d worker%s)",
-        ", ".join(f"{k} {v:.2f} s" for k, v in seconds.items()),
-        total / (0.9 * parallel if parallel > 1 else 1),
-        len(rest),
-        executor,
-        parallel,
-        "" if parallel == 1 else "s",
-    )
-    return rest
+class _Estimate:
+    """Logs, once, the sweep's remaining time from the pace of its first results.
+
+    The estimate comes after ``2 x workers`` results (at least 4, and after the
+    first one of each kind being computed, so that worker start-up is not counted
+    as work): remaining designs times the mean interval between results since the
+    first one arrived.
+    """
+
+    def __init__(self, total: int, executor: str, workers: int | None) -> None:
+        self.total = total
+        self.parallel = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
+        self.executor = executor
+        self.after = max(4, 2 * self.parallel)
+        self.count = 0
+        self.first: float | None = None
+        self.logged = False
+
+    def update(self) -> None:
+        self.count += 1
+        now = time.perf_counter()
+        if self.first is None:
+            self.first = now
+            return
+        if self.logged or self.count < self.after:
+            return
+        self.logged = True
+        rest = self.total - self.count
+        per = (now - self.first) / (self.count - 1)
+        log.info(
+            "%d of %d designs in; estimated %.0f s for the other %d (%s, %d worker%s)",
+            self.count,
+            self.total,
+            per * rest,
+            rest,
+            self.executor,
+            self.parallel,
+            "" if self.parallel == 1 else "s",
+        )
 
 
 def _run_dask(

@@ -169,6 +169,32 @@ def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
         ]
 
 
+def pairs_digest(result: StudyResult) -> str:
+    """sha256 of everything the pairs table is made of (what :func:`pairs_blocks` reads), and the package version."""
+    import hashlib
+
+    from ... import __version__
+
+    t = result.pairs
+    h = hashlib.sha256()
+    for part in (
+        __version__,
+        pairs_header(result),
+        t.thumb,
+        t.finger,
+        result.design_rows,
+        result.design_cols,
+        result.norm_rows,
+        result.norm_cols,
+    ):
+        h.update(repr(part).encode())
+    arrays = [t.feasible, *(t.overlaps[f] for f in FINGER_NAMES), *(t.term(n) for n in TERMS)]
+    arrays += [result.objectives[c.name] for c in result.config.cases]
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
 def write_pairs_csv(result: StudyResult, fh: IO[str]) -> None:
     """Stream ``pairs.csv`` to ``fh`` (millions of rows at fine length steps).
 
@@ -354,6 +380,7 @@ __all__ = [
     "format_lengths",
     "format_number",
     "pairs_blocks",
+    "pairs_digest",
     "pairs_header",
     "pareto_csv",
     "resolution_csv",
