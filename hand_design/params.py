@@ -157,12 +157,16 @@ def parse_lengths(name: str, values: Sequence[object], count: int = 3) -> tuple[
 
 def check_sum(name: str, lengths: Sequence[float], total: float, tol: float = LENGTH_TOLERANCE) -> None:
     """Raise :class:`InvalidLengthError` (rule ``sum``) unless ``sum(lengths)`` equals ``total`` within ``tol``."""
-    if abs(math.fsum(lengths) - total) > tol:
+    try:
+        s = math.fsum(lengths)
+    except OverflowError:  # finite lengths whose sum is not (1e308 x 3)
+        s = math.inf
+    if not abs(s - total) <= tol:
         raise InvalidLengthError(
             name,
             lengths,
             "sum",
-            f"{name} lengths {_fmt(lengths)} sum to {sum(lengths)!r}; they must sum to {total!r} (within {tol:g})",
+            f"{name} lengths {_fmt(lengths)} sum to {s!r}; they must sum to {total!r} (within {tol:g})",
         )
 
 

@@ -116,3 +116,24 @@ def test_evaluate_bad_input(args, needle):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], res.stderr
+
+
+def test_usage_errors_are_one_line(capsys):
+    """argparse errors (bad choice, missing value, no command) are one line and exit 2, like every other error."""
+    from hand_design.cli import main
+
+    for argv in (["evaluate", "--set", "bogus"], ["evaluate", "--thumb-step"], [], ["no-such-command"]):
+        with pytest.raises(SystemExit) as info:
+            main(argv)
+        assert info.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "error:" in err[0] and "--help" in err[0], (argv, err)
+
+
+def test_length_sum_overflow_is_an_invalid_length_error():
+    """Three finite lengths whose sum overflows (1e308 x 3) are refused like any wrong sum."""
+    from hand_design.exceptions import InvalidLengthError
+    from hand_design.params import HandParameters
+
+    with pytest.raises(InvalidLengthError, match="sum to inf"):
+        HandParameters(finger=(1e308, 1e308, 1e308))
