@@ -13,6 +13,17 @@ import numpy as np
 
 from .chain import Chain
 from .exceptions import GridError, GridTooLargeError, InvalidParameterError
+from .limits import (
+    GRID_HINT,
+    MAX_CONFIGURATIONS,
+    VALUE_BYTES,
+    check_bytes,
+    check_kinematics,
+    configuration_limit,
+    configuration_source,
+    format_bytes,
+    most_sampled,
+)
 from .params import invalid_range
 
 #: Relative tolerance on ``(upper - lower) / step`` being a whole number.
@@ -20,8 +31,22 @@ DIVISION_TOLERANCE = 1e-9
 #: Looser tolerance for limits written with few digits (URDF limits in radians such as 2.0943951 = 119.99999986
 #: deg): within it the range is sampled evenly from end to end (``numpy.linspace``).
 LIMIT_DIGITS_TOLERANCE = 1e-6
-#: Largest grid (configurations) accepted by default: about an hour of evaluation with the numpy engine.
-MAX_CONFIGURATIONS = 2**34
+#: Smallest joint step, in the unit it is given in (rad, degrees on the command line, model length units for
+#: prismatic joints): finer steps give sample counts that are meaningless or not representable (1e-320 rad).
+MIN_STEP = 1e-9
+
+__all__ = [
+    "DIVISION_TOLERANCE",
+    "LIMIT_DIGITS_TOLERANCE",
+    "MAX_CONFIGURATIONS",
+    "MIN_STEP",
+    "JointGrid",
+    "check_grid_size",
+    "check_positive",
+    "check_step",
+    "sample_count",
+    "sample_range",
+]
 
 
 def check_positive(value: object, what: str) -> float:
@@ -38,8 +63,16 @@ def check_positive(value: object, what: str) -> float:
 
 
 def check_step(value: object, what: str = "joint step") -> float:
-    """Return ``value`` as a float, or raise :class:`GridError` unless finite and > 0."""
-    return check_positive(value, what)
+    """Return ``value`` as a float, or raise :class:`GridError` unless finite and at least :data:`MIN_STEP`."""
+    v = check_positive(value, what)
+    if v < MIN_STEP:
+        raise GridError(
+            f"{what} {value!r} is below the smallest step {MIN_STEP:g}; use a step of at least {MIN_STEP:g}",
+            name=what,
+            value=value,
+            fix=("step",),
+        )
+    return v
 
 
 def _division_error(joint: str, lower: float, upper: float, step: float, *, fit: bool) -> GridError:
@@ -57,17 +90,77 @@ def _division_error(joint: str, lower: float, upper: float, step: float, *, fit:
     return GridError(message, name=joint, value=step, fix=("ranges", "fit_step") if fit else ())
 
 
+def _coarse_error(joint: str, lower: float, upper: float, step: float, *, linear: bool, fit: bool) -> GridError:
+    """A step larger than a joint's (non-empty) range: an error, since one sample must be asked for (hold=)."""
+    fix: tuple[str, ...]
+    if linear:
+        what, unit, lo, hi = f"linear step {step:g}", "", lower, upper
+        name, fix = f"prismatic joint {joint!r}", ("linear_step", "hold")
+    else:
+        lo, hi = math.degrees(lower), math.degrees(upper)
+        what, unit, name, fix = f"joint step {math.degrees(step):g} deg", " deg", joint, ("step", "hold")
+    message = (
+        f"{what} is larger than the range of {name} [{lo:g}, {hi:g}]{unit} (span {hi - lo:g}{unit}); "
+        f"use a step of at most {hi - lo:g}{unit}, or give {joint} one sample: hold it at a value (hold=) "
+        "or give it a zero-width range"
+    )
+    if fit:
+        message += ", or fit the step to the range (fit_step=True: both ends)"
+        fix = (*fix, "fit_step")
+    return GridError(message, name=joint, value=step, fix=fix)
+
+
+def _ratio(joint: str, lower: float, upper: float, step: float, *, linear: bool = False, fit: bool | None) -> float:
+    """``(upper - lower) / step``, once the range is finite, the count representable and the step not too coarse.
+
+    ``fit`` True: a step larger than the range is fitted to it (no error); False: the
+    error suggests fitting; None: it does not.
+    """
+    span = upper - lower
+    if not math.isfinite(span):
+        raise GridError(
+            f"the range of {joint} [{lower!r}, {upper!r}] is not finite; give it a finite range (ranges=)",
+            name=joint,
+            value=(lower, upper),
+            fix=("ranges",),
+        )
+    ratio = span / step
+    if not math.isfinite(ratio):
+        raise GridTooLargeError(
+            f"the range of {joint} [{lower:g}, {upper:g}] at step {step:g} has more samples than can be counted "
+            f"({span:g} / {step:g}); give {joint} a narrower range (ranges=) or use a coarser step",
+            name=joint,
+            value=step,
+            fix=("ranges", "step"),
+        )
+    if span > 0 and ratio < 1.0 - LIMIT_DIGITS_TOLERANCE and not fit:
+        raise _coarse_error(joint, lower, upper, step, linear=linear, fit=fit is False)
+    return ratio
+
+
 def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint") -> int:
-    """Number of samples of :func:`sample_range`, checking that ``step`` divides the range."""
+    """Number of samples of :func:`sample_range`, checking that ``step`` divides the range.
+
+    A zero-width range has one sample; a step larger than a non-empty range is
+    an error (a joint meant to have one sample is held instead).
+
+    Raises:
+        GridError: ``step`` is not a finite number >= :data:`MIN_STEP`, is larger
+            than the range, or does not divide it; the range is not finite.
+        GridTooLargeError: The count is not representable.
+
+    """
     step = check_step(step)
-    ratio = (upper - lower) / step
-    k = round(ratio) if math.isfinite(ratio) else -1
+    ratio = _ratio(joint, lower, upper, step, fit=None)
+    k = round(ratio)
     if k < 0 or abs(ratio - k) > LIMIT_DIGITS_TOLERANCE * max(1.0, abs(ratio)):
         raise _division_error(joint, lower, upper, step, fit=False)
     return k + 1
 
 
-def sample_range(lower: float, upper: float, step: float, *, joint: str = "joint") -> np.ndarray:
+def sample_range(
+    lower: float, upper: float, step: float, *, joint: str = "joint", memory_budget: int | None = None
+) -> np.ndarray:
     """Samples ``lower + k * step``, ``k = 0 .. n-1``, with ``lower + (n-1) * step == upper``.
 
     Args:
@@ -75,14 +168,26 @@ def sample_range(lower: float, upper: float, step: float, *, joint: str = "joint
         upper: Upper limit [rad].
         step: Step [rad].
         joint: Joint name for error messages.
+        memory_budget: Bytes the samples may take (:func:`hand_design.limits.memory_budget` when None).
 
     Raises:
-        GridError: ``step`` is not a finite positive number.
+        GridError: ``step`` is not a finite number >= :data:`MIN_STEP`, or is larger than the range.
         GridError: ``step`` does not divide ``upper - lower``.
+        GridTooLargeError: The samples would exceed the memory budget.
 
     """
     n = sample_count(lower, upper, step, joint=joint)
-    ratio = (upper - lower) / check_step(step)
+    _check_samples(joint, lower, upper, step, n, memory_budget)
+    return _samples(lower, upper, check_step(step), n)
+
+
+def _samples(lower: float, upper: float, step: float, n: int) -> np.ndarray:
+    """``n`` read-only samples from ``lower`` to ``upper``.
+
+    ``lower + k * step`` when the step divides the range (within
+    :data:`DIVISION_TOLERANCE`), else evenly spaced from end to end.
+    """
+    ratio = (upper - lower) / step
     if abs(ratio - (n - 1)) <= DIVISION_TOLERANCE * max(1.0, abs(ratio)):
         values = lower + np.arange(n, dtype=np.float64) * step
     else:
@@ -91,54 +196,66 @@ def sample_range(lower: float, upper: float, step: float, *, joint: str = "joint
     return values
 
 
-def _check_size(shape: tuple[int, ...], max_configurations: int, names: Sequence[str] | None = None) -> None:
+def _check_samples(joint: str, lower: float, upper: float, step: float, n: int, budget: int | None) -> None:
+    check_bytes(
+        f"the {n:.4g} samples of {joint} [{lower:g}, {upper:g}] at step {step:g}",
+        VALUE_BYTES * n,
+        budget=budget,
+        hint=f"give {joint} a narrower range (ranges=) or use a coarser step",
+        fix=("ranges", "step"),
+        name=joint,
+        value=n,
+    )
+
+
+def _check_size(shape: tuple[int, ...], max_configurations: int | None, names: Sequence[str] | None = None) -> None:
     size = math.prod(shape)
-    if size > max_configurations:
+    limit = configuration_limit(max_configurations)
+    if size > limit:
         dims = " x ".join(map(str, shape))
         hint = "use a coarser step"
         if names is not None and len(names) == len(shape):
-            most = sorted(zip(shape, names), key=lambda t: -t[0])[:3]
-            joints = ", ".join(f"{n} ({c} samples)" for c, n in most)
-            hint = (
-                f"the joints with the most samples are {joints}; hold joints at fixed values "
-                "(hold=), evaluate from a frame nearer the tips (base=), or use a coarser step"
-            )
+            hint = f"the joints with the most samples are {most_sampled(shape, names)}; {GRID_HINT}"
+        source = configuration_source(max_configurations)
         raise GridTooLargeError(
-            f"joint grid {dims} = {size:.3g} configurations exceeds the limit of {max_configurations:.3g} "
-            f"(positions alone would be {size * 24 / 2**30:.3g} GiB; about {size / 4e7 / 3600:.3g} h "
-            f"of streamed evaluation); {hint}",
+            f"joint grid {dims} = {size:.3g} configurations exceeds the limit of {limit:.3g} ({source}; "
+            f"positions alone would be {format_bytes(size * 24)}; about {size / 4e7 / 3600:.3g} h "
+            f"of streamed evaluation with the numpy engine); {hint}",
             value=size,
-            fix=("hold", "base", "step") if names is not None else ("step",),
+            fix=("hold", "ranges", "base", "step") if names is not None else ("step",),
         )
 
 
-def check_grid_size(shape: Sequence[int], max_configurations: int = MAX_CONFIGURATIONS) -> None:
+def check_grid_size(shape: Sequence[int], max_configurations: int | None = None) -> None:
     """Raise :class:`GridTooLargeError` when a grid of ``shape`` exceeds ``max_configurations``.
 
-    Call it with the sample counts before allocating the samples.
+    Call it with the sample counts before allocating the samples. None: :func:`hand_design.limits.configuration_limit`.
     """
     _check_size(tuple(int(n) for n in shape), max_configurations)
 
 
 def _fitted_count(name: str, lo: float, hi: float, step: float, fit: bool | None, kind: str) -> int:
-    """Samples of a joint's range at ``step``; with ``fit``, of the largest step below it that divides the range."""
-    try:
-        return sample_count(lo, hi, step, joint=name)
-    except GridError:
-        if fit:
-            return math.ceil((hi - lo) / step) + 1
-        if fit is None:
-            raise
-        if kind == "prismatic":
-            raise InvalidParameterError(
-                f"linear step {step:g} does not divide the range of prismatic joint {name!r} "
-                f"[{lo:g}, {hi:g}] (span {hi - lo:g}); use a step that divides it, give a range, "
-                "or fit the step (fit_step=True)",
-                name=name,
-                value=step,
-                fix=("linear_step", "ranges", "fit_step"),
-            ) from None
-        raise _division_error(name, lo, hi, step, fit=True) from None
+    """Samples of a joint's range at ``step``; with ``fit``, of the largest step below it that divides the range.
+
+    A step larger than the range is fitted to it (two samples, its ends) with ``fit``, an error otherwise.
+    """
+    ratio = _ratio(name, lo, hi, step, linear=kind == "prismatic", fit=fit)
+    coarse = hi > lo and ratio < 1.0 - LIMIT_DIGITS_TOLERANCE  # only with fit: else _ratio raised
+    k = round(ratio)
+    if not coarse and k >= 0 and abs(ratio - k) <= LIMIT_DIGITS_TOLERANCE * max(1.0, abs(ratio)):
+        return k + 1
+    if fit:
+        return math.ceil(ratio) + 1
+    if kind == "prismatic" and fit is not None:
+        raise InvalidParameterError(
+            f"linear step {step:g} does not divide the range of prismatic joint {name!r} "
+            f"[{lo:g}, {hi:g}] (span {hi - lo:g}); use a step that divides it, give a range, "
+            "or fit the step (fit_step=True)",
+            name=name,
+            value=step,
+            fix=("linear_step", "ranges", "fit_step"),
+        )
+    raise _division_error(name, lo, hi, step, fit=fit is not None)
 
 
 @dataclass(frozen=True)
@@ -162,7 +279,8 @@ class JointGrid:
         hold: float = 0.0,
         linear_step: float | None = None,
         fit_step: bool | None = None,
-        max_configurations: int = MAX_CONFIGURATIONS,
+        max_configurations: int | None = None,
+        memory_budget: int | None = None,
     ) -> JointGrid:
         """Grid over a chain's joint ranges.
 
@@ -173,15 +291,22 @@ class JointGrid:
             hold: Value [rad] of the joints not sampled.
             linear_step: Step of prismatic joints [length]; needed when the chain has one.
             fit_step: Where a step does not divide a range, sample the range evenly with
-                the largest step below it that does, instead of raising (None: raise,
-                without suggesting it).
-            max_configurations: Raise :class:`GridTooLargeError` above this many configurations.
+                the largest step below it that does (a step larger than the range: its
+                two ends), instead of raising (None: raise, without suggesting it).
+            max_configurations: Raise :class:`GridTooLargeError` above this many
+                configurations (:func:`hand_design.limits.configuration_limit` when None).
+            memory_budget: Bytes the samples and the chain's kinematics over the grid may
+                take (:func:`hand_design.limits.memory_budget` when None).
 
         Raises:
             InvalidParameterError: A sampled joint has no finite range (continuous).
             InvalidParameterError: The chain has a prismatic joint and ``linear_step`` is None.
-            GridError: A step does not divide a range and ``fit_step`` is False.
-            GridTooLargeError: The grid exceeds ``max_configurations`` (checked before allocating).
+            GridError: A step is below :data:`MIN_STEP`, or larger than a sampled joint's
+                range (a joint meant to have one sample is held: ``only``, or the chain's
+                ``hold=``), and ``fit_step`` is not True.
+            GridError: A step does not divide a range and ``fit_step`` is not True.
+            GridTooLargeError: The grid exceeds ``max_configurations``, or its samples and
+                kinematics the memory budget (both checked before allocating anything).
 
         """
         step = check_step(step)
@@ -209,19 +334,15 @@ class JointGrid:
             )
         ]
         _check_size(tuple(counts), max_configurations, chain.joint_names)
+        check_kinematics(chain.name, chain.joint_names, chain.path, counts, budget=memory_budget)
         values = []
-        for name, lo, hi, st, n, sampled in zip(chain.joint_names, chain.lower, chain.upper, steps, counts, mask):
+        for lo, hi, st, n, sampled in zip(chain.lower, chain.upper, steps, counts, mask):
             if not sampled:
                 held = np.array([hold], dtype=np.float64)
                 held.setflags(write=False)
                 values.append(held)
                 continue
-            try:
-                values.append(sample_range(lo, hi, st, joint=name))
-            except GridError:
-                v = np.linspace(lo, hi, n)
-                v.setflags(write=False)
-                values.append(v)
+            values.append(_samples(lo, hi, st, n))
         return cls(tuple(values))
 
     @property
@@ -234,8 +355,8 @@ class JointGrid:
         """Number of configurations."""
         return math.prod(self.shape)
 
-    def check_size(self, max_configurations: int = MAX_CONFIGURATIONS) -> None:
-        """Raise :class:`GridTooLargeError` when the grid exceeds ``max_configurations``."""
+    def check_size(self, max_configurations: int | None = None) -> None:
+        """Raise :class:`GridTooLargeError` when the grid exceeds ``max_configurations`` (default: the limit)."""
         _check_size(self.shape, max_configurations)
 
     def configurations(self, indices: np.ndarray) -> np.ndarray:

@@ -29,7 +29,8 @@ import numpy as np
 from .chain import Chain
 from .engines import default_engine
 from .exceptions import InvalidParameterError
-from .grid import MAX_CONFIGURATIONS, JointGrid, check_step
+from .grid import JointGrid, check_step
+from .limits import configuration_limit
 from .metrics import ChainMetrics, MetricSettings, evaluate_chain
 from .model import HandModel
 from .typed import PinModel
@@ -249,7 +250,8 @@ def evaluate_hand(
     engine: str | None = None,
     fit_step: bool = False,
     length: float | None = None,
-    max_configurations: int = MAX_CONFIGURATIONS,
+    max_configurations: int | None = None,
+    memory_budget: int | None = None,
 ) -> HandMetrics:
     """Evaluate the chain of every tip frame of a hand model, and the thumb's overlap with each other tip.
 
@@ -271,7 +273,10 @@ def evaluate_hand(
             the largest step below ``step`` that does, instead of raising.
         length: Characteristic length L; None: mean distance from the base to the tips
             at the mid-range pose.
-        max_configurations: Largest grid of any chain.
+        max_configurations: Largest grid of any chain (:func:`hand_design.limits.configuration_limit`
+            when None).
+        memory_budget: Bytes any chain's grid, kinematics and voxels may take
+            (:func:`hand_design.limits.memory_budget` when None).
 
     Raises:
         HandDesignError: On bad input; see :meth:`HandModel.make_chain` and
@@ -285,7 +290,12 @@ def evaluate_hand(
     names = list(chains)
     grids = {
         t: JointGrid.for_chain(
-            c, step, linear_step=linear_step, fit_step=fit_step, max_configurations=max_configurations
+            c,
+            step,
+            linear_step=linear_step,
+            fit_step=fit_step,
+            max_configurations=max_configurations,
+            memory_budget=memory_budget,
         )
         for t, c in chains.items()
     }
@@ -300,9 +310,13 @@ def evaluate_hand(
         voxel_source = "given"
     settings = MetricSettings(
         thumb_step=step, finger_step=step, voxel_size=voxel, eps=eps,
-        engine=default_engine() if engine is None else engine, max_configurations=max_configurations,
+        engine=default_engine() if engine is None else engine,
+        max_configurations=configuration_limit(max_configurations),
     )  # fmt: skip
-    metrics = {t: evaluate_chain(hand, chains[t], settings, grid=grids[t], step=step) for t in names}
+    metrics = {
+        t: evaluate_chain(hand, chains[t], settings, grid=grids[t], step=step, memory_budget=memory_budget)
+        for t in names
+    }
     overlaps: dict[str, float] = {}
     if thumb is not None:
         v = metrics[thumb].voxels

@@ -26,8 +26,9 @@ import collections
 import copy
 import functools
 import itertools
+import math
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -35,6 +36,7 @@ import numpy as np
 
 from .chain import Chain, PathJoint, set_joint_value
 from .grid import JointGrid
+from .limits import check_kinematics
 from .typed import PinModel
 
 #: Largest number of inner-grid points expanded once.
@@ -157,6 +159,26 @@ class SplitParts(NamedTuple):
     outer: OuterPart
 
 
+def split_level(path: Sequence[PathJoint], shape: Sequence[int], inner_limit: int = INNER_LIMIT) -> int:
+    """Path index ``K`` of the first inner joint of ``path`` over a grid of ``shape``.
+
+    ``K`` is the smallest split (largest inner part) with at most
+    ``inner_limit`` inner points, among the splits where no grid axis drives
+    joints on both sides; the last path joint is always inner. It depends on the
+    sample counts only, so sizes can be estimated before anything is sampled
+    (:func:`hand_design.limits.kinematics_bytes`).
+    """
+
+    def inner_axes(k: int) -> set[int]:
+        return {p.axis for p in path[k:] if not p.held}
+
+    valid = [k for k in range(len(path)) if not ({p.axis for p in path[:k] if not p.held} & inner_axes(k))]
+    for k in valid:
+        if math.prod(int(shape[a]) for a in inner_axes(k)) <= inner_limit:
+            return k
+    return valid[-1]
+
+
 def _axis_index(order: list[int], shape: tuple[int, ...], axis: int) -> np.ndarray:
     """Sample index of ``axis`` for every point of a C-ordered product over the axes ``order``."""
     dims = [shape[a] for a in order]
@@ -174,6 +196,12 @@ class ChainKinematics:
         grid: The joint grid, one sample array per sampled joint.
         inner_limit: Largest number of inner-grid points expanded once.
         chunk_points: Target number of configurations per streamed chunk.
+        memory_budget: Bytes the samples, parts and chunks may take
+            (:func:`hand_design.limits.memory_budget` when None).
+
+    Raises:
+        GridTooLargeError: The samples, parts and chunks would exceed the memory
+            budget (checked before Pinocchio samples anything).
 
     """
 
@@ -185,11 +213,21 @@ class ChainKinematics:
         *,
         inner_limit: int = INNER_LIMIT,
         chunk_points: int = CHUNK_POINTS,
+        memory_budget: int | None = None,
     ) -> None:
         self.inner_limit = int(inner_limit)
         self.chunk_points = int(chunk_points)
         if len(grid.values) != chain.dof:
             raise ValueError(f"grid has {len(grid.values)} joints, chain {chain.name!r} has {chain.dof}")
+        check_kinematics(
+            chain.name,
+            chain.joint_names,
+            chain.path,
+            grid.shape,
+            budget=memory_budget,
+            inner_limit=self.inner_limit,
+            chunk_points=self.chunk_points,
+        )
         self.chain = chain
         self.grid = grid
         self.joints = path_samples(model, chain, grid)
@@ -232,26 +270,9 @@ class ChainKinematics:
         return pos, jac
 
     # ------------------------------------------------------------------ grid split
-    def _inner_axes(self, level: int) -> set[int]:
-        return {p.axis for p in self.chain.path[level:] if not p.held}
-
     def split_level(self) -> int:
-        """Path index ``K`` of the first inner joint.
-
-        ``K`` is the smallest split (largest inner part) with at most
-        ``inner_limit`` inner points, among the splits where no grid axis drives
-        joints on both sides; the last path joint is always inner.
-        """
-        path = self.chain.path
-        shape = self.grid.shape
-        valid = [k for k in range(len(path)) if not ({p.axis for p in path[:k] if not p.held} & self._inner_axes(k))]
-        for k in valid:
-            size = 1
-            for a in self._inner_axes(k):
-                size *= shape[a]
-            if size <= self.inner_limit:
-                return k
-        return valid[-1]
+        """Path index ``K`` of the first inner joint (see :func:`split_level`)."""
+        return split_level(self.chain.path, self.grid.shape, self.inner_limit)
 
     @functools.cached_property
     def parts(self) -> SplitParts:

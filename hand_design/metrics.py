@@ -23,8 +23,9 @@ import numpy as np
 from .chain import Chain
 from .engines import EngineGrids, check_engine, default_engine, evaluate
 from .exceptions import InvalidParameterError
-from .grid import MAX_CONFIGURATIONS, JointGrid, check_step
+from .grid import JointGrid, check_step
 from .kinematics import ChainKinematics, measure_name
+from .limits import configuration_limit
 from .model import HandModel
 from .params import FINGER_NAMES, HandParameters
 from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size
@@ -44,7 +45,8 @@ class MetricSettings:
             not depend on it: it turns ``J`` rigidly).
         engine: ``"compiled"`` (default, when numba imports; else ``"numpy"``),
             ``"numpy"`` or ``"reference"`` (see :mod:`hand_design.engines`).
-        max_configurations: Largest joint grid accepted.
+        max_configurations: Largest joint grid accepted (the work budget: by default
+            :func:`hand_design.limits.configuration_limit`, read when the settings are made).
 
     """
 
@@ -55,7 +57,7 @@ class MetricSettings:
     sensitivity_hold: float = 0.0
     first_joint_invariance: bool = True
     engine: str = field(default_factory=default_engine)
-    max_configurations: int = MAX_CONFIGURATIONS
+    max_configurations: int = field(default_factory=configuration_limit)
 
     def __post_init__(self) -> None:
         check_step(self.thumb_step, "thumb joint step")
@@ -133,8 +135,8 @@ def _differ_in_first_joint_only(chain: Chain, a: JointGrid, b: JointGrid, settin
     return all(np.array_equal(x, y) for x, y in zip(a.values[1:], b.values[1:]))
 
 
-def _sensitivity_grid(chain: Chain, step: float, hold: float) -> JointGrid:
-    return JointGrid.for_chain(chain, step, only=chain.flexion, hold=hold)
+def _sensitivity_grid(chain: Chain, step: float, hold: float, memory_budget: int | None) -> JointGrid:
+    return JointGrid.for_chain(chain, step, only=chain.flexion, hold=hold, memory_budget=memory_budget)
 
 
 def evaluate_chain(
@@ -147,6 +149,7 @@ def evaluate_chain(
     lengths: Sequence[float] = (),
     step: float | None = None,
     rank: int | None = None,
+    memory_budget: int | None = None,
 ) -> ChainMetrics:
     """Evaluate one chain of a hand model: W, workspace voxels and s.
 
@@ -162,6 +165,8 @@ def evaluate_chain(
         step: Joint step [rad]; ``settings.step_for(chain)`` when None.
         rank: Rank of the manipulability measure; by default the Jacobian's generic
             rank (see :func:`~hand_design.kinematics.jacobian_rank`).
+        memory_budget: Bytes the grid, the kinematics and the voxels may take
+            (:func:`hand_design.limits.memory_budget` when None).
 
     Returns:
         The chain's metrics.
@@ -169,15 +174,17 @@ def evaluate_chain(
     Raises:
         UnknownNameError: ``chain`` names no chain of ``hand``.
         GridError: The grid cannot be built (see :meth:`JointGrid.for_chain`).
+        GridTooLargeError: The grid exceeds ``settings.max_configurations``, or what
+            the evaluation would allocate the memory budget (checked before allocating).
 
     """
     settings = MetricSettings() if settings is None else settings
     c = hand.chain(chain) if isinstance(chain, str) else chain
     step = settings.step_for(c.name) if step is None else check_step(step)
     if grid is None:
-        grid = JointGrid.for_chain(c, step, max_configurations=settings.max_configurations)
+        grid = JointGrid.for_chain(c, step, max_configurations=settings.max_configurations, memory_budget=memory_budget)
         if sensitivity_grid is None:
-            sensitivity_grid = _sensitivity_grid(c, step, settings.sensitivity_hold)
+            sensitivity_grid = _sensitivity_grid(c, step, settings.sensitivity_hold, memory_budget)
     if len(grid.values) != c.dof:
         raise ValueError(f"grid has {len(grid.values)} joints, chain {c.name!r} has {c.dof}")
     w_grid = _manipulability_grid(c, grid, settings.first_joint_invariance)
@@ -188,7 +195,9 @@ def evaluate_chain(
         sensitivity=sens_grid,
         sensitivity_on_manipulability=sens_grid is grid or _differ_in_first_joint_only(c, sens_grid, w_grid, settings),
     )
-    w, s, voxels, r = evaluate(settings.engine, hand.model, c, grids, settings.voxel_size, settings.eps, rank)
+    w, s, voxels, r = evaluate(
+        settings.engine, hand.model, c, grids, settings.voxel_size, settings.eps, rank, memory_budget=memory_budget
+    )
     return ChainMetrics(
         chain=c.name,
         lengths=tuple(float(x) for x in lengths),
@@ -298,15 +307,17 @@ def workspace_voxels(
     voxel_sizes: Sequence[float],
     *,
     eps: float = VOXEL_EPS,
-    max_configurations: int = MAX_CONFIGURATIONS,
+    max_configurations: int | None = None,
     grid: JointGrid | None = None,
     engine: str | None = None,
+    memory_budget: int | None = None,
 ) -> dict[float, VoxelSet]:
     """Workspace voxel sets of one chain at several voxel sizes.
 
     ``grid`` replaces the chain's grid at ``step``. The compiled engine makes one
     fused pass per size; the numpy and reference engines stream the positions
-    once for every size.
+    once for every size. Sizes are checked against ``memory_budget`` (see
+    :func:`hand_design.limits.memory_budget`) before allocating.
 
     Returns:
         ``{voxel_size: VoxelSet}``.
@@ -316,10 +327,15 @@ def workspace_voxels(
     engine = check_engine(default_engine() if engine is None else engine)
     c = hand.chain(chain)
     if grid is None:
-        grid = JointGrid.for_chain(c, check_step(step), max_configurations=max_configurations)
-    kin = ChainKinematics(hand.model, c, grid)
+        grid = JointGrid.for_chain(
+            c, check_step(step), max_configurations=max_configurations, memory_budget=memory_budget
+        )
+    kin = ChainKinematics(hand.model, c, grid, memory_budget=memory_budget)
     lo, hi = kin.position_bounds()
-    accs = {size: VoxelAccumulator.for_bounds(lo, hi, size, eps) for size in sizes}
+    accs = {
+        size: VoxelAccumulator.for_bounds(lo, hi, size, eps, configurations=grid.size, memory_budget=memory_budget)
+        for size in sizes
+    }
     if engine == "compiled":
         from .engines.compiled import fill_voxels
 

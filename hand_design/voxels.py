@@ -12,6 +12,7 @@ lexicographically and intersections are merges of sorted arrays.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -20,6 +21,8 @@ from numpy.typing import DTypeLike
 
 from .exceptions import GridError, GridTooLargeError
 from .grid import check_positive
+from .limits import check_bytes, voxel_bytes
+from .limits import memory_budget as memory_budget_of
 
 #: Default face tolerance (an interpretation: docs/method.md, "Metrics of one chain").
 VOXEL_EPS = 1e-9
@@ -29,6 +32,8 @@ _OFFSET = 1 << (KEY_BITS - 1)
 _MASK = (1 << KEY_BITS) - 1
 #: Largest dense occupancy bitmap (bytes) before falling back to sorted keys.
 DENSE_LIMIT = 2**28
+#: Occupied voxels turned into keys at a time by :meth:`VoxelAccumulator.result`.
+_RESULT_BLOCK = 2**20
 
 
 def check_voxel_size(value: object) -> float:
@@ -45,7 +50,13 @@ def pack(indices: np.ndarray) -> np.ndarray:
     """Keys (N,) of integer voxel coordinates (N, 3); coordinates must lie in [-2^20, 2^20)."""
     ijk = np.asarray(indices, dtype=np.int64) + _OFFSET
     if ijk.size and (ijk.min() < 0 or ijk.max() > _MASK):
-        raise GridTooLargeError(f"voxel coordinates exceed +/-2^{KEY_BITS - 1}; use a larger voxel size")
+        worst = max(-int(ijk.min()) + _OFFSET, int(ijk.max()) - _OFFSET)
+        raise GridTooLargeError(
+            f"voxel coordinates up to {worst:.3g} exceed the +/-2^{KEY_BITS - 1} = {_OFFSET} of a voxel key; "
+            "use a larger voxel size",
+            name="voxel size",
+            fix=("voxel_size",),
+        )
     return (ijk[:, 0] << (2 * KEY_BITS)) | (ijk[:, 1] << KEY_BITS) | ijk[:, 2]
 
 
@@ -53,6 +64,63 @@ def unpack(keys: np.ndarray) -> np.ndarray:
     """Integer voxel coordinates (N, 3) of keys (N,)."""
     keys = np.asarray(keys, dtype=np.int64)
     return np.stack([(keys >> (2 * KEY_BITS)) & _MASK, (keys >> KEY_BITS) & _MASK, keys & _MASK], axis=1) - _OFFSET
+
+
+def _round_up(x: float, digits: int = 3) -> float:
+    """``x`` rounded up to ``digits`` significant digits (a size shown in a message that must still fit)."""
+    if x <= 0 or not math.isfinite(x):
+        return x
+    scale = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return math.ceil(x / scale * (1 - 1e-12)) * scale
+
+
+def _dims(lo: np.ndarray, hi: np.ndarray, voxel_size: float, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """First and last voxel coordinates (floats) of the bounds [lo, hi], with a voxel of margin."""
+    first = np.floor(np.asarray(lo, dtype=np.float64) / voxel_size + eps) - 1
+    last = np.floor(np.asarray(hi, dtype=np.float64) / voxel_size + eps) + 1
+    return first, last
+
+
+def _voxel_count(lo: np.ndarray, hi: np.ndarray, voxel_size: float, eps: float) -> int:
+    first, last = _dims(lo, hi, voxel_size, eps)
+    return math.prod(int(b - a) + 1 for a, b in zip(first, last))
+
+
+def fitting_voxel_size(
+    lo: np.ndarray,
+    hi: np.ndarray,
+    eps: float = VOXEL_EPS,
+    *,
+    configurations: int | None = None,
+    memory_budget: int | None = None,
+) -> float:
+    """The smallest voxel size, rounded up to 3 digits, whose dense bitmap over [lo, hi] fits.
+
+    It fits when its bounds hold at most :data:`DENSE_LIMIT` voxels and the
+    bitmap with its result (:func:`hand_design.limits.voxel_bytes`, for
+    ``configurations`` points) fits the memory budget. Infinity when no voxel
+    size does.
+    """
+    budget = memory_budget_of(memory_budget)
+
+    def fits(v: float) -> bool:
+        count = _voxel_count(lo, hi, v, eps)
+        return count <= DENSE_LIMIT and voxel_bytes(count, configurations, dense=True) <= budget
+
+    extent = float(np.max(np.asarray(hi, dtype=np.float64) - np.asarray(lo, dtype=np.float64)))
+    extent = max(extent, float(np.max(np.abs(np.concatenate([np.asarray(lo), np.asarray(hi)])))) * 1e-6, 1e-300)
+    small, large = extent * 1e-9, extent * 10.0  # far too fine, and 3 or 4 voxels a side
+    if not math.isfinite(extent) or not fits(large):
+        return math.inf
+    while large / small > 1.001:
+        mid = math.sqrt(small * large)
+        small, large = (small, mid) if fits(mid) else (mid, large)
+    fit = _round_up(large)
+    for _ in range(20):  # the voxel count of bounds away from the origin is monotone only to a voxel
+        if fits(fit):
+            break
+        fit = _round_up(fit * 1.01)
+    return fit
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,23 +218,114 @@ class VoxelAccumulator:
 
     """
 
-    def __init__(self, lo: np.ndarray, dims: np.ndarray, voxel_size: float) -> None:
+    def __init__(
+        self,
+        lo: np.ndarray,
+        dims: np.ndarray,
+        voxel_size: float,
+        *,
+        configurations: int | None = None,
+        memory_budget: int | None = None,
+        box: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         self.lo = np.asarray(lo, dtype=np.int64)
         self.dims = np.asarray(dims, dtype=np.int64)
         self.voxel_size = voxel_size
-        size = int(np.prod(self.dims))
+        dims_ = [int(d) for d in self.dims]
+        if any(d < 1 for d in dims_) or len(dims_) != 3:
+            raise GridError(f"voxel bounds {dims_} must be three whole numbers >= 1", name="dims", value=dims_)
+        top = [int(a) + d - 1 for a, d in zip(self.lo, dims_)]
+        if min(int(a) for a in self.lo) < -_OFFSET or max(top) >= _OFFSET:
+            raise GridTooLargeError(
+                f"voxel bounds from {[int(a) for a in self.lo]} to {top} at voxel size {voxel_size:g} exceed "
+                f"the +/-2^{KEY_BITS - 1} = {_OFFSET} voxel coordinates of a voxel key; use a larger voxel size",
+                name="voxel size",
+                value=voxel_size,
+                fix=("voxel_size",),
+            )
+        size = math.prod(dims_)  # a Python int: 2^21 cubed overflows int64
         self.dense = size <= DENSE_LIMIT
+        nbytes = voxel_bytes(size, configurations, dense=self.dense)
+        mode = "bitmap" if self.dense else f"sorted keys (more voxels than the dense bitmap's {DENSE_LIMIT:.3g})"
+        shown = " x ".join(map(str, dims_))
+        points = "" if configurations is None else f" of {configurations:.3g} positions"
+        if nbytes > memory_budget_of(memory_budget):
+            if box is None:  # the box the bounds enclose, to a voxel
+                box = ((self.lo + 1) * voxel_size, (self.lo + self.dims - 2) * voxel_size)
+            fit = fitting_voxel_size(*box, configurations=configurations, memory_budget=memory_budget)
+            hint = "use a coarser joint step"
+            if math.isfinite(fit):
+                hint = f"use a voxel size of at least {fit:.3g} (a dense bitmap), or a coarser joint step"
+            check_bytes(
+                f"the voxel {mode}{points} at voxel size {voxel_size:g} (bounds {shown} = {size:.3g} voxels)",
+                nbytes,
+                budget=memory_budget,
+                hint=hint,
+                fix=("voxel_size", "step"),
+                name="voxel size",
+                value=voxel_size,
+            )
         # one byte more: the "outside the bounds" flag of the compiled engine's kernel
         self._occ = np.zeros(size + 1, dtype=bool) if self.dense else None
         self._parts: list[np.ndarray] = []
-        self._strides32 = np.array([self.dims[1] * self.dims[2], self.dims[2], 1], dtype=np.int32)
+        # dense bounds hold at most DENSE_LIMIT < 2^31 voxels: int32 linear indices
+        self._strides32 = np.array([dims_[1] * dims_[2], dims_[2], 1] if self.dense else [0, 0, 1], dtype=np.int32)
 
     @classmethod
-    def for_bounds(cls, lo: np.ndarray, hi: np.ndarray, voxel_size: float, eps: float = VOXEL_EPS) -> VoxelAccumulator:
-        """An accumulator whose bounds enclose every point of the box [lo, hi] (3,), with a voxel of margin."""
-        first = np.floor(np.asarray(lo) / voxel_size + eps).astype(np.int64) - 1
-        last = np.floor(np.asarray(hi) / voxel_size + eps).astype(np.int64) + 1
-        return cls(first, last - first + 1, voxel_size)
+    def for_bounds(
+        cls,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        voxel_size: float,
+        eps: float = VOXEL_EPS,
+        *,
+        configurations: int | None = None,
+        memory_budget: int | None = None,
+    ) -> VoxelAccumulator:
+        """An accumulator whose bounds enclose every point of the box [lo, hi] (3,), with a voxel of margin.
+
+        Args:
+            lo: (3,) lower corner [length].
+            hi: (3,) upper corner [length].
+            voxel_size: Voxel edge length.
+            eps: Voxel face tolerance.
+            configurations: Number of points that will be added (sizes the sparse keys).
+            memory_budget: Bytes the bitmap or keys may take (:func:`hand_design.limits.memory_budget` when None).
+
+        Raises:
+            GridTooLargeError: The bounds' voxel coordinates do not fit the 21-bit fields of a
+                key (:func:`pack`), or the bitmap or keys would exceed the memory budget;
+                the message names the voxel size that would fit.
+
+        """
+        voxel_size = check_voxel_size(voxel_size)
+        lo_, hi_ = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+        with np.errstate(over="ignore", invalid="ignore"):
+            first, last = _dims(lo_, hi_, voxel_size, eps)
+        reach = float(np.max(np.abs(np.concatenate([lo_, hi_]))))
+        if (
+            not (np.all(np.isfinite(first)) and np.all(np.isfinite(last)))
+            or first.min() < -_OFFSET
+            or last.max() >= _OFFSET
+        ):
+            worst = float(np.max(np.abs(np.concatenate([first, last]))))
+            fit = _round_up(reach / (_OFFSET - 3)) if math.isfinite(reach) else math.inf
+            raise GridTooLargeError(
+                f"voxel size {voxel_size:g} is too fine for positions within [{lo_.min():.4g}, {hi_.max():.4g}]: "
+                f"their voxel coordinates reach {worst:.3g}, beyond the +/-2^{KEY_BITS - 1} = {_OFFSET} "
+                f"a voxel key holds; use a voxel size of at least {fit:.3g}",
+                name="voxel size",
+                value=voxel_size,
+                fix=("voxel_size",),
+            )
+        return cls(
+            first.astype(np.int64),
+            (last - first + 1).astype(np.int64),
+            voxel_size,
+            configurations=configurations,
+            memory_budget=memory_budget,
+            box=(lo_, hi_),
+        )
 
     def shift(self, eps: float = VOXEL_EPS) -> np.ndarray:
         """The shift (3,) that maps ``p / voxel_size`` to this accumulator's units: ``eps - lo``."""
@@ -195,19 +354,34 @@ class VoxelAccumulator:
         """The voxel set of every point added."""
         if self._occ is not None:
             lin = np.flatnonzero(self._occ[:-1])
-            ijk = np.stack(np.unravel_index(lin, tuple(self.dims)), axis=1) + self.lo
-            keys = pack(ijk)  # C order of (i, j, k) == key order
+            keys = np.empty(lin.size, dtype=np.int64)
+            dims = tuple(int(d) for d in self.dims)
+            for start in range(0, lin.size, _RESULT_BLOCK):  # 16 bytes per voxel, not 64
+                part = lin[start : start + _RESULT_BLOCK]
+                ijk = np.stack(np.unravel_index(part, dims), axis=1) + self.lo
+                keys[start : start + part.size] = pack(ijk)  # C order of (i, j, k) == key order
         else:
             keys = np.unique(np.concatenate(self._parts)) if self._parts else np.zeros(0, np.int64)
         return VoxelSet(keys, self.voxel_size)
 
 
-def overlap_counts(first: Sequence[VoxelSet], second: Sequence[VoxelSet], *, block_bytes: int = 2**28) -> np.ndarray:
+def overlap_counts(
+    first: Sequence[VoxelSet],
+    second: Sequence[VoxelSet],
+    *,
+    block_bytes: int = 2**28,
+    memory_budget: int | None = None,
+) -> np.ndarray:
     """``|A_i ∩ B_j|`` for every pair, as an int64 matrix (len(first), len(second)).
 
     Only voxels occupied by some set of each family matter: the sets become
     0/1 rows over that common universe, and the counts one matrix product per
     block of rows (float32 sums are exact below 2^24 voxels, float64 above).
+
+    Raises:
+        GridTooLargeError: The unions or the membership rows would exceed the
+            memory budget (:func:`hand_design.limits.memory_budget` when None).
+
     """
     if not first or not second:
         return np.zeros((len(first), len(second)), dtype=np.int64)
@@ -215,11 +389,28 @@ def overlap_counts(first: Sequence[VoxelSet], second: Sequence[VoxelSet], *, blo
     for s in (*first, *second):
         if s.voxel_size != size:
             raise GridError(f"cannot compare voxel sets of sizes {size!r} and {s.voxel_size!r}")
+    keys = sum(len(s) for s in (*first, *second))
+    check_bytes(
+        f"the unions of {len(first)} and {len(second)} voxel sets ({keys:.3g} keys) at voxel size {size:g}",
+        32 * keys,
+        budget=memory_budget,
+        hint="use a larger voxel size or fewer designs",
+        fix=("voxel_size",),
+    )
     universe = np.intersect1d(_union(first), _union(second), assume_unique=True)
     out = np.zeros((len(first), len(second)), dtype=np.int64)
     if universe.size == 0:
         return out
     dtype = np.float32 if universe.size < 2**24 else np.float64
+    item = np.dtype(dtype).itemsize
+    check_bytes(
+        f"the membership rows of {len(first)} x {len(second)} voxel sets over {universe.size:.3g} common voxels "
+        f"at voxel size {size:g}",
+        (len(second) * universe.size + max(universe.size, block_bytes // item)) * item + out.nbytes,
+        budget=memory_budget,
+        hint="use a larger voxel size or fewer designs",
+        fix=("voxel_size",),
+    )
     b = _membership(second, universe, dtype)  # (n2, U)
     rows = max(1, block_bytes // (universe.size * np.dtype(dtype).itemsize))
     for start in range(0, len(first), rows):

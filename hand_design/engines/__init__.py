@@ -147,15 +147,21 @@ def run_split(
     rank: int | None,
     voxels: VoxelPass,
     sums: SumPass,
+    *,
+    memory_budget: int | None = None,
 ) -> EngineResult:
     """An engine over the split composition: one pass for the voxels, one or two for the sums.
 
     ``rank`` None means the Jacobian's generic rank (:func:`~hand_design.kinematics.jacobian_rank`).
+    Each :class:`~hand_design.kinematics.ChainKinematics` and the voxel accumulator
+    check their sizes against ``memory_budget`` before allocating.
     """
-    kin = ChainKinematics(model, chain, grids.positions)
+    kin = ChainKinematics(model, chain, grids.positions, memory_budget=memory_budget)
     r = jacobian_rank(kin) if rank is None else rank
     lo, hi = kin.position_bounds()
-    acc = VoxelAccumulator.for_bounds(lo, hi, voxel_size, eps)
+    acc = VoxelAccumulator.for_bounds(
+        lo, hi, voxel_size, eps, configurations=kin.grid.size, memory_budget=memory_budget
+    )
     voxels(kin, acc, eps)
     w_grid = grids.manipulability
     if w_grid is grids.positions:
@@ -163,19 +169,34 @@ def run_split(
     else:  # the first joint held at its first sample: share kin's inner part when the split allows
         first = w_grid.values[0].size == 1 and w_grid.values[0][0] == kin.grid.values[0][0]
         view = kin.first_sample() if first else None
-        w_kin = ChainKinematics(model, chain, w_grid) if view is None else view
+        w_kin = ChainKinematics(model, chain, w_grid, memory_budget=memory_budget) if view is None else view
     shared = grids.sensitivity_on_manipulability or grids.sensitivity is w_grid
     w_sum, s_sum = sums(w_kin, r, chain.distal, True, shared)
     if shared:
         return EngineResult(w_sum / w_grid.size, s_sum / w_grid.size, acc.result(), r)
-    _, s_sum = sums(ChainKinematics(model, chain, grids.sensitivity), r, chain.distal, False, True)
+    s_kin = ChainKinematics(model, chain, grids.sensitivity, memory_budget=memory_budget)
+    _, s_sum = sums(s_kin, r, chain.distal, False, True)
     return EngineResult(w_sum / w_grid.size, s_sum / grids.sensitivity.size, acc.result(), r)
 
 
 def evaluate(
-    engine: str, model: PinModel, chain: Chain, grids: EngineGrids, voxel_size: float, eps: float, rank: int | None
+    engine: str,
+    model: PinModel,
+    chain: Chain,
+    grids: EngineGrids,
+    voxel_size: float,
+    eps: float,
+    rank: int | None,
+    *,
+    memory_budget: int | None = None,
 ) -> EngineResult:
-    """Evaluate ``chain`` of ``model`` on ``grids`` with ``engine`` (see :data:`ENGINES`)."""
+    """Evaluate ``chain`` of ``model`` on ``grids`` with ``engine`` (see :data:`ENGINES`).
+
+    Raises:
+        GridTooLargeError: What the engine would allocate exceeds ``memory_budget``
+            (:func:`hand_design.limits.memory_budget` when None), checked before allocating.
+
+    """
     check_engine(engine)
     if engine == "compiled" and not compiled_available():  # installed, but broken
         _fallback_warning()
@@ -186,4 +207,4 @@ def evaluate(
         from .numpy import evaluate as run
     else:
         from .compiled import evaluate as run
-    return run(model, chain, grids, voxel_size, eps, rank)
+    return run(model, chain, grids, voxel_size, eps, rank, memory_budget=memory_budget)

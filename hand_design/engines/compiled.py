@@ -97,7 +97,16 @@ def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, wa
 
 
 def evaluate(
-    model: PinModel, chain: Chain, grids: EngineGrids, voxel_size: float, eps: float, rank: int | None
+    model: PinModel,
+    chain: Chain,
+    grids: EngineGrids,
+    voxel_size: float,
+    eps: float,
+    rank: int | None,
+    *,
+    memory_budget: int | None = None,
 ) -> EngineResult:
     """The compiled engine (see :func:`hand_design.engines.evaluate`)."""
-    return run_split(model, chain, grids, voxel_size, eps, rank, fill_voxels, jacobian_sums)
+    return run_split(
+        model, chain, grids, voxel_size, eps, rank, fill_voxels, jacobian_sums, memory_budget=memory_budget
+    )

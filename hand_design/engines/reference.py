@@ -20,6 +20,7 @@ import numpy as np
 from ..chain import Chain, set_joint_value
 from ..grid import JointGrid
 from ..kinematics import manipulability
+from ..limits import check_bytes
 from ..typed import PinModel
 from ..voxels import VoxelSet, pack, voxel_indices
 from . import EngineGrids, EngineResult
@@ -97,27 +98,50 @@ def iter_kinematics(
 
 
 def evaluate(
-    model: PinModel, chain: Chain, grids: EngineGrids, voxel_size: float, eps: float, rank: int | None
+    model: PinModel,
+    chain: Chain,
+    grids: EngineGrids,
+    voxel_size: float,
+    eps: float,
+    rank: int | None,
+    *,
+    memory_budget: int | None = None,
 ) -> EngineResult:
     """The reference engine (see :func:`hand_design.engines.evaluate`).
 
     ``rank`` None: the largest numerical rank (singular values above 1e-9 of the
-    largest) on about 2048 of the grid's Jacobians.
+    largest) on about 2048 of the grid's Jacobians. The grid is streamed once:
+    each block's voxel keys and its sum of the measure of every possible rank are
+    kept, so memory does not grow with the grid but for the keys (at most 8 bytes
+    a configuration, checked against ``memory_budget`` first).
     """
     grid = grids.positions
-    blocks = list(iter_kinematics(model, chain, grid))
+    check_bytes(
+        f"the reference engine's voxel keys of {grid.size:.3g} configurations of chain {chain.name!r}",
+        32 * grid.size,
+        budget=memory_budget,
+        hint="use the compiled or numpy engine, or a coarser step",
+        fix=("step",),
+        name=chain.name,
+        value=grid.size,
+    )
+    stride = max(1, grid.size // 2048)
+    ranks = [rank] if rank is not None else list(range(min(3, chain.dof) + 1))
+    samples = []
+    parts = []
+    w_sums = dict.fromkeys(ranks, 0.0)
+    for pos, jac in iter_kinematics(model, chain, grid):
+        samples.append(jac[::stride])
+        parts.append(np.unique(pack(voxel_indices(pos, voxel_size, eps))))
+        cols = np.transpose(jac, (0, 2, 1))
+        for r in ranks:
+            w_sums[r] += float(manipulability(cols, r).sum())
     if rank is None:
-        jac = np.concatenate([j[:: max(1, grid.size // 2048)] for _, j in blocks])
-        sv = np.linalg.svd(jac, compute_uv=False)
+        sv = np.linalg.svd(np.concatenate(samples), compute_uv=False)
         top = float(sv.max()) if sv.size else 0.0
         rank = int((sv > 1e-9 * top).sum(axis=1).max()) if top > 0 else 0
-    parts = []
-    w_sum = 0.0
-    for pos, jac in blocks:
-        parts.append(np.unique(pack(voxel_indices(pos, voxel_size, eps))))
-        w_sum += float(manipulability(np.transpose(jac, (0, 2, 1)), rank).sum())
     voxels = VoxelSet(np.unique(np.concatenate(parts)), voxel_size)
     s_sum = 0.0
     for _, jac in iter_kinematics(model, chain, grids.sensitivity):
         s_sum += float(np.sqrt((jac[:, :, chain.distal] ** 2).sum(axis=1)).sum())
-    return EngineResult(w_sum / grid.size, s_sum / grids.sensitivity.size, voxels, rank)
+    return EngineResult(w_sums[rank] / grid.size, s_sum / grids.sensitivity.size, voxels, rank)

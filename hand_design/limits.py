@@ -1,0 +1,381 @@
+"""Sizes in bytes, estimated before anything is allocated, and the budgets they are checked against.
+
+Every array whose size grows with user input (joint steps and ranges, voxel
+sizes, length steps) is sized here first, by arithmetic on counts, and the
+caller refuses the input with a :class:`~hand_design.exceptions.GridTooLargeError`
+when it does not fit, before it allocates anything (docs/method.md, "Limits"):
+
+- :func:`kinematics_bytes`: a chain's joint samples, their placements, the
+  inner and outer parts of its split grid and the streamed chunks
+  (:mod:`hand_design.grid`, :mod:`hand_design.kinematics`);
+- :func:`voxel_bytes`: the dense voxel bitmap, or the sorted voxel keys when the
+  bounds exceed the dense limit (:mod:`hand_design.voxels`);
+- :func:`design_set_bytes`: the design and pair tables of a length step
+  (:mod:`hand_design.design_sets`).
+
+Two budgets:
+
+- **memory**, in bytes: :func:`memory_budget`: the ``memory_budget=`` argument
+  of the function that checks, else :data:`MEMORY_BUDGET_ENV` (bytes), else half
+  of the machine's RAM (or of the process's address-space limit, when lower);
+- **work**, in configurations per chain grid: :func:`configuration_limit`,
+  the ``max_configurations=`` argument, else :data:`CONFIGURATIONS_ENV`, else
+  :data:`MAX_CONFIGURATIONS` (about 10 s per chain with the compiled engine on
+  two cores, 2 min with the numpy engine).
+
+The estimates are upper bounds of what the code holds at once: the final arrays
+and the temporaries of building them, with the factors stated per function.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from .chain import PathJoint
+from .exceptions import GridTooLargeError, InvalidParameterError
+
+#: Environment variable: the memory budget in bytes (default: half of the machine's RAM).
+MEMORY_BUDGET_ENV = "HAND_DESIGN_MEMORY_BUDGET"
+#: Environment variable: the largest joint grid, in configurations (default :data:`MAX_CONFIGURATIONS`).
+CONFIGURATIONS_ENV = "HAND_DESIGN_MAX_CONFIGURATIONS"
+#: Largest joint grid of one chain (configurations) by default: the work budget. The paper's finest
+#: resolution-study grid (thumb at 2 deg, 4.8e8) takes 0.6 s with the compiled engine on two cores;
+#: 2^32 = 4.3e9 takes about 10 s (2 min with the numpy engine), a thumb at 1 deg (1.5e10) is refused.
+MAX_CONFIGURATIONS = 2**32
+
+#: Bytes of one sample of a sampled joint (float64).
+VALUE_BYTES = 8
+#: Bytes of one placement (3 x 3 rotation and translation, float64) of a path joint at one sample.
+PLACEMENT_BYTES = 96
+#: Bytes per design held by a study: its lengths, its chains' metrics and voxel keys (a thumb has
+#: about 3,000 voxels of 8 bytes at the paper's voxel size, a finger design four chains of 700).
+DESIGN_BYTES = 32 * 1024
+#: Bytes per design of :func:`~hand_design.design_sets.enumerate_designs` alone (two tuples and a list slot).
+ENUMERATED_DESIGN_BYTES = 512
+#: Bytes per (thumb, finger) pair held by a study: 4 overlaps, 5 terms and 7 cases' objectives as float64,
+#: the feasibility mask, and the temporaries of building them.
+PAIR_BYTES = 256
+
+
+def _read_env(name: str) -> int | None:
+    text = os.environ.get(name, "").strip()
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 1 and value == int(value)):
+        raise InvalidParameterError(
+            f"environment variable {name}={text!r} must be a whole number >= 1", name=name, value=text
+        )
+    return int(value)
+
+
+def machine_memory() -> int:
+    """The machine's RAM in bytes (psutil; the POSIX page count without it)."""
+    try:
+        import psutil
+
+        return int(psutil.virtual_memory().total)
+    except Exception:  # pragma: no cover - psutil is a dependency
+        try:
+            return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+        except (AttributeError, ValueError, OSError):
+            return 8 * 2**30
+
+
+def address_space_limit() -> int | None:
+    """The process's address-space limit (``RLIMIT_AS``, as ``ulimit -v`` sets it) in bytes, or None."""
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    except (ImportError, OSError, ValueError, AttributeError):  # pragma: no cover - not POSIX
+        return None
+    return None if soft == resource.RLIM_INFINITY or soft <= 0 else int(soft)
+
+
+def _default_budget() -> tuple[int, str]:
+    ram = machine_memory()
+    limit = address_space_limit()
+    if limit is not None and limit < ram:
+        return limit // 2, f"half of this process's {format_bytes(limit)} address-space limit"
+    return ram // 2, f"half of this machine's {format_bytes(ram)} of RAM"
+
+
+def memory_budget(budget: int | None = None) -> int:
+    """The memory budget in bytes: ``budget`` if given, else :data:`MEMORY_BUDGET_ENV`, else half of the RAM.
+
+    The default is half of the machine's RAM, or half of the process's
+    address-space limit (``ulimit -v``) when that is lower.
+
+    Raises:
+        InvalidParameterError: ``budget`` or the environment variable is not a whole number >= 1.
+
+    """
+    if budget is not None:
+        if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+            raise InvalidParameterError(
+                f"memory_budget {budget!r} must be a whole number of bytes >= 1", name="memory_budget", value=budget
+            )
+        return budget
+    env = _read_env(MEMORY_BUDGET_ENV)
+    return _default_budget()[0] if env is None else env
+
+
+def budget_source(budget: int | None = None) -> str:
+    """Where :func:`memory_budget` took its value from, for messages."""
+    if budget is not None:
+        return "memory_budget="
+    if _read_env(MEMORY_BUDGET_ENV) is not None:
+        return f"{MEMORY_BUDGET_ENV}"
+    return f"{_default_budget()[1]}; {MEMORY_BUDGET_ENV} sets it in bytes"
+
+
+def configuration_limit(limit: int | None = None) -> int:
+    """The largest joint grid (configurations): ``limit``, else :data:`CONFIGURATIONS_ENV`, else the default."""
+    if limit is not None:
+        return int(limit)
+    env = _read_env(CONFIGURATIONS_ENV)
+    return MAX_CONFIGURATIONS if env is None else env
+
+
+def configuration_source(limit: int | None = None) -> str:
+    """Where :func:`configuration_limit` took ``limit`` from, for messages."""
+    env = _read_env(CONFIGURATIONS_ENV)
+    if limit is None or limit == configuration_limit():
+        return CONFIGURATIONS_ENV if env is not None else f"the default work budget; {CONFIGURATIONS_ENV} sets it"
+    return "max_configurations="
+
+
+def format_count(n: int | float) -> str:
+    """A count for messages: ``'5.64e+06'``, ``'27'``, or ``'1e+600'`` for counts no float holds."""
+    if isinstance(n, int) and abs(n) >= 10**300:
+        return f"1e+{len(str(abs(n))) - 1}"
+    return f"{n:.3g}" if abs(n) >= 10**6 else f"{n:g}"
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes in binary units, 3 significant digits: ``'13.2 GiB'``, ``'512 B'``."""
+    if isinstance(n, int) and n >= 10**300:
+        return f"{format_count(n)} B"
+    units = ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB")
+    value = float(n)
+    for unit in units:
+        if abs(value) < 1024 or unit == units[-1]:
+            break
+        value /= 1024
+    if unit == "B":
+        return f"{int(n)} B"
+    return f"{value:.3g} {unit}"
+
+
+def check_bytes(
+    what: str,
+    nbytes: int,
+    *,
+    budget: int | None = None,
+    hint: str,
+    fix: Sequence[str] = (),
+    name: str | None = None,
+    value: object = None,
+) -> None:
+    """Raise :class:`GridTooLargeError` when ``nbytes`` exceeds the memory budget.
+
+    Args:
+        what: What would be allocated (``"the voxel keys of chain 'thumb'"``).
+        nbytes: Its estimated size in bytes.
+        budget: The budget in bytes (see :func:`memory_budget`).
+        hint: What to change, in the library's terms.
+        fix: Parameter names that would mend the input (see :attr:`HandDesignError.fix`).
+        name: The offending parameter or joint, for the error's field.
+        value: The offending value, for the error's field.
+
+    """
+    limit = memory_budget(budget)
+    if nbytes <= limit:
+        return
+    raise GridTooLargeError(
+        f"{what} would need {format_bytes(nbytes)}, over the memory budget of {format_bytes(limit)} "
+        f"({budget_source(budget)}); {hint}",
+        name=name,
+        value=value,
+        fix=fix,
+    )
+
+
+# ---------------------------------------------------------------------- chains
+
+
+@dataclass(frozen=True)
+class KinematicsSize:
+    """Estimated bytes of one chain's kinematics over its grid (see :func:`kinematics_bytes`).
+
+    Attributes:
+        configurations: Grid size.
+        values: Bytes of the sampled joints' values.
+        placements: Bytes of the path joints' placements at every sample.
+        inner_points: Points of the inner part.
+        inner: Bytes of the inner part (points and Jacobian columns, with their temporaries).
+        outer_points: Placements of the outer part.
+        outer: Bytes of the outer part (placements and outer joint motions, with their temporaries).
+        chunk_points: Configurations per streamed chunk.
+        chunk: Bytes of one streamed chunk (positions or Jacobian columns, with their temporaries).
+
+    """
+
+    configurations: int
+    values: int
+    placements: int
+    inner_points: int
+    inner: int
+    outer_points: int
+    outer: int
+    chunk_points: int
+    chunk: int
+
+    @property
+    def total(self) -> int:
+        """Bytes held at once, at most."""
+        return self.values + self.placements + self.inner + self.outer + self.chunk
+
+    def breakdown(self) -> str:
+        """``'joint samples 1.2 GiB, placements ...'`` for messages."""
+        return (
+            f"joint samples {format_bytes(self.values)}, placements {format_bytes(self.placements)}, "
+            f"inner part of {self.inner_points:.4g} points {format_bytes(self.inner)}, "
+            f"outer part of {self.outer_points:.4g} placements {format_bytes(self.outer)}, "
+            f"streamed chunks {format_bytes(self.chunk)}"
+        )
+
+
+def kinematics_bytes(
+    path: Sequence[PathJoint], shape: Sequence[int], *, inner_limit: int | None = None, chunk_points: int | None = None
+) -> KinematicsSize:
+    """Bytes of :class:`~hand_design.kinematics.ChainKinematics` over a grid of ``shape``, from the counts alone.
+
+    The grid is split as :func:`~hand_design.kinematics.split_level` splits it:
+    ``N`` inner points with ``c`` inner Jacobian columns, ``M`` outer placements
+    with ``e`` moving outer joints, chunks of ``P`` configurations. Per item:
+
+    - joint values: 8 B per sample; placements: 96 B per path joint per sample;
+    - inner part: ``(24 + 24 c)`` B per point, twice while it is built, plus 96 B
+      of per-point temporaries (cross products, the engines' copies);
+    - outer part: ``(96 + 72 e)`` B per placement, three times (the placements as
+      built, the motions in frame F, the engines' homogeneous rows);
+    - a chunk: the larger of the positions pass (96 B per configuration) and the
+      Jacobian pass (``48 m + 72 e + 32`` B), m the sampled joints.
+
+    Args:
+        path: The chain's path joints (:class:`~hand_design.chain.PathJoint`).
+        shape: Samples per sampled joint (grid axis).
+        inner_limit: As :class:`~hand_design.kinematics.ChainKinematics` (its default when None).
+        chunk_points: As :class:`~hand_design.kinematics.ChainKinematics` (its default when None).
+
+    """
+    from . import kinematics
+
+    inner_limit = kinematics.INNER_LIMIT if inner_limit is None else int(inner_limit)
+    chunk_points = kinematics.CHUNK_POINTS if chunk_points is None else int(chunk_points)
+    shape = [int(n) for n in shape]
+    level = kinematics.split_level(path, shape, inner_limit)
+    held = [p.held for p in path]
+    axes = [p.axis for p in path]
+    inner_axes = {a for a, h in zip(axes[level:], held[level:]) if not h}
+    outer_axes = {a for a, h in zip(axes[:level], held[:level]) if not h}
+    moving_outer = sum(1 for h in held[:level] if not h)
+    n_in = math.prod(shape[a] for a in inner_axes)
+    n_out = math.prod(shape[a] for a in outer_axes)
+    per = max(1, chunk_points // max(1, n_in))
+    chunk = min(per, n_out) * n_in
+    m = len(shape)
+    return KinematicsSize(
+        configurations=math.prod(shape),
+        values=VALUE_BYTES * sum(shape),
+        placements=PLACEMENT_BYTES * sum(1 if h else shape[a] for a, h in zip(axes, held)),
+        inner_points=n_in,
+        inner=n_in * (2 * 24 * (1 + len(inner_axes)) + 96),
+        outer_points=n_out,
+        outer=n_out * 3 * (96 + 72 * moving_outer),
+        chunk_points=chunk,
+        chunk=chunk * max(96, 48 * m + 72 * moving_outer + 32),
+    )
+
+
+def most_sampled(shape: Sequence[int], names: Sequence[str], count: int = 3) -> str:
+    """``'j1 (121 samples), j2 (91 samples)'``: the joints with the most samples, for messages."""
+    most = sorted(zip(shape, names), key=lambda t: -t[0])[:count]
+    return ", ".join(f"{n} ({c} samples)" for c, n in most)
+
+
+#: What to change when a chain's grid is too large (the library's parameter names).
+GRID_HINT = (
+    "hold joints at fixed values (hold=), give them narrower ranges (ranges=), "
+    "evaluate from a frame nearer the tips (base=), or use a coarser step"
+)
+
+
+def check_kinematics(
+    chain: str,
+    joint_names: Sequence[str],
+    path: Sequence[PathJoint],
+    shape: Sequence[int],
+    *,
+    budget: int | None = None,
+    inner_limit: int | None = None,
+    chunk_points: int | None = None,
+) -> KinematicsSize:
+    """Raise :class:`GridTooLargeError` when chain ``chain``'s kinematics over ``shape`` exceed the memory budget.
+
+    Returns:
+        The estimate (see :func:`kinematics_bytes`).
+
+    """
+    size = kinematics_bytes(path, shape, inner_limit=inner_limit, chunk_points=chunk_points)
+    dims = " x ".join(str(int(n)) for n in shape)
+    check_bytes(
+        f"chain {chain!r} on its joint grid {dims} = {size.configurations:.3g} configurations ({size.breakdown()})",
+        size.total,
+        budget=budget,
+        hint=f"the joints with the most samples are {most_sampled(shape, joint_names)}; {GRID_HINT}",
+        fix=("hold", "ranges", "base", "step"),
+        name=chain,
+        value=size.configurations,
+    )
+    return size
+
+
+# ---------------------------------------------------------------------- voxels
+
+
+def voxel_bytes(voxels: int, configurations: int | None, *, dense: bool, chunk_points: int | None = None) -> int:
+    """Bytes of a voxel accumulator over bounds of ``voxels`` voxels fed ``configurations`` points.
+
+    Dense: the bitmap (1 B per voxel, plus the outside flag) and, for the result,
+    16 B per occupied voxel (its index and key). Sparse: each chunk's unique keys
+    (8 B per distinct voxel of a chunk) kept until the end, then concatenated and
+    sorted: 32 B per kept key. Occupied or kept voxels are at most the points.
+    ``configurations`` None: the bitmap alone (dense) or nothing known (sparse: 0).
+    """
+    if dense:
+        occupied = voxels if configurations is None else min(voxels, configurations)
+        return voxels + 1 + 16 * occupied
+    if configurations is None:
+        return 0
+    from .kinematics import CHUNK_POINTS
+
+    per = CHUNK_POINTS if chunk_points is None else max(1, int(chunk_points))
+    chunks = max(1, -(-configurations // per))
+    return 32 * min(configurations, chunks * voxels)
+
+
+# ---------------------------------------------------------------------- design sets
+
+
+def design_set_bytes(thumb: int, finger: int) -> int:
+    """Bytes of a study over ``thumb`` x ``finger`` designs: :data:`DESIGN_BYTES` each, :data:`PAIR_BYTES` a pair."""
+    return (thumb + finger) * DESIGN_BYTES + thumb * finger * PAIR_BYTES
