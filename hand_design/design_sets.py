@@ -8,9 +8,13 @@ default), never by adding floats, so every length is the float nearest to
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from fractions import Fraction
 
 from .exceptions import InvalidParameterError
+from .limits import ENUMERATED_DESIGN_BYTES, check_bytes, design_set_bytes, format_count
+from .limits import memory_budget as memory_budget_of
 from .params import DesignRule
 
 #: Paper rules (docs/method.md, "Design sets").
@@ -37,7 +41,120 @@ def units_per_length(step: float) -> int:
     return per
 
 
-def enumerate_designs(rule: DesignRule, count: int = 3) -> tuple[tuple[float, ...], ...]:
+def _rule_units(rule: DesignRule) -> tuple[int, int, int]:
+    """``(units per length, total, minimum)`` of ``rule`` in units of its step, checked."""
+    per = units_per_length(rule.step)
+    if not (math.isfinite(rule.total) and rule.total > 0):
+        raise InvalidParameterError(f"design total {rule.total!r} must be a positive number")
+    if not (math.isfinite(rule.minimum) and rule.minimum > 0):
+        raise InvalidParameterError(f"design minimum {rule.minimum!r} must be a positive number")
+    return per, _units(rule.total, per, "total"), _units(rule.minimum, per, "minimum")
+
+
+def _partitions(n: int, parts: int) -> int:
+    """Partitions of ``n`` into at most ``parts`` parts (closed forms up to 3 parts)."""
+    if n < 0:
+        return 0
+    if parts <= 1:
+        return 1 if parts == 1 or n == 0 else 0
+    if parts == 2:
+        return n // 2 + 1
+    if parts == 3:
+        return ((n + 3) ** 2 + 6) // 12  # the integer nearest (n + 3)^2 / 12
+    return sum(_partitions(n - j * parts, parts - 1) for j in range(n // parts + 1))
+
+
+def design_count(rule: DesignRule, count: int = 3) -> int:
+    """Number of designs :func:`enumerate_designs` gives, by arithmetic (nothing is enumerated).
+
+    With ``r = total - count * minimum`` (in steps), unordered designs are the
+    compositions of ``r`` into ``count`` parts ``>= 0``, ``C(r + count - 1, count - 1)``;
+    ordered ones its partitions into at most ``count`` parts (for 3 parts the integer
+    nearest ``(r + 3)^2 / 12``).
+
+    Raises:
+        InvalidParameterError: As :func:`enumerate_designs`.
+
+    """
+    _, total, minimum = _rule_units(rule)
+    r = total - count * minimum
+    if r < 0:
+        return 0
+    if not rule.ordered:
+        return math.comb(r + count - 1, count - 1)
+    return _partitions(r, count)
+
+
+def _fitting_step(rules: tuple[DesignRule, ...], nbytes: Callable[[tuple[int, ...]], int], budget: int) -> str:
+    """The finest length step ``1/n`` of ``rules`` (one step) whose designs fit ``budget``, for messages."""
+    if len({r.step for r in rules}) != 1:
+        return "use coarser length steps"
+    per = units_per_length(rules[0].step)
+    grain = 1
+    for r in rules:
+        for x in (r.total, r.minimum):
+            grain = math.lcm(grain, Fraction(x).limit_denominator(per).denominator)
+
+    def fits(n: int) -> bool:
+        return nbytes(tuple(design_count(replace(r, step=1 / n)) for r in rules)) <= budget
+
+    if not fits(grain):
+        return "no length step fits; raise the budget or the minimum"
+    lo, hi = 1, max(1, per // grain)  # fits(grain * lo); the requested step does not fit
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if fits(grain * mid) else (lo, mid)
+    n = grain * lo
+    decimal = [
+        m
+        for m in (2**a * 5**b for a in range(n.bit_length() + 1) for b in range(len(str(n)) + 1))
+        if m <= n and m % grain == 0
+    ]
+    hint = f"a length step of at least 1/{n} = {1 / n!r} fits"
+    if decimal and max(decimal) != n:
+        hint += f" (the finest decimal one is {1 / max(decimal)!r})"
+    return hint
+
+
+def _pair_table_bytes(counts: tuple[int, ...]) -> int:
+    return design_set_bytes(*counts)
+
+
+def _enumeration_bytes(counts: tuple[int, ...]) -> int:
+    return ENUMERATED_DESIGN_BYTES * sum(counts)
+
+
+def _check_designs(rules: tuple[DesignRule, ...], counts: tuple[int, ...], memory_budget: int | None) -> None:
+    """Refuse design sets whose tables would exceed the memory budget, before enumerating them.
+
+    Two rules (thumb, finger): a study's design and pair tables; one rule: its enumeration alone.
+    """
+    steps = ", ".join(dict.fromkeys(f"{r.step:g}" for r in rules))
+    if len(counts) == 2:
+        nbytes = _pair_table_bytes
+        what = (
+            f"length step {steps} gives {format_count(counts[0])} thumb and {format_count(counts[1])} finger "
+            f"designs, {format_count(counts[0] * counts[1])} pairs: their design and pair tables"
+        )
+    else:
+        nbytes = _enumeration_bytes
+        what = f"length step {steps} gives {format_count(sum(counts))} designs: enumerating them"
+    budget = memory_budget_of(memory_budget)
+    if nbytes(counts) > budget:
+        check_bytes(
+            what,
+            nbytes(counts),
+            budget=memory_budget,
+            hint=_fitting_step(rules, nbytes, budget),
+            fix=("length_step",),
+            name="length_step",
+            value=rules[0].step,
+        )
+
+
+def enumerate_designs(
+    rule: DesignRule, count: int = 3, *, memory_budget: int | None = None
+) -> tuple[tuple[float, ...], ...]:
     """All length tuples of ``count`` parts satisfying ``rule``.
 
     Lengths are multiples of ``rule.step``; the order is lexicographic in the
@@ -45,15 +162,12 @@ def enumerate_designs(rule: DesignRule, count: int = 3) -> tuple[tuple[float, ..
 
     Raises:
         InvalidParameterError: The total or minimum is not on the step grid, or negative.
+        GridTooLargeError: The designs (counted first, see :func:`design_count`) would
+            exceed ``memory_budget`` (:func:`hand_design.limits.memory_budget` when None).
 
     """
-    per = units_per_length(rule.step)
-    if not (math.isfinite(rule.total) and rule.total > 0):
-        raise InvalidParameterError(f"design total {rule.total!r} must be a positive number")
-    if not (math.isfinite(rule.minimum) and rule.minimum > 0):
-        raise InvalidParameterError(f"design minimum {rule.minimum!r} must be a positive number")
-    total = _units(rule.total, per, "total")
-    minimum = _units(rule.minimum, per, "minimum")
+    per, total, minimum = _rule_units(rule)
+    _check_designs((rule,), (design_count(rule, count),), memory_budget)
     out: list[tuple[int, ...]] = []
 
     def rec(prefix: tuple[int, ...], remaining: int, parts: int) -> None:
@@ -80,9 +194,22 @@ class DesignSpace:
     finger: tuple[tuple[float, ...], ...]
 
     @classmethod
-    def from_rules(cls, thumb: DesignRule, finger: DesignRule) -> DesignSpace:
-        """Enumerate both chain kinds."""
-        return cls(enumerate_designs(thumb), enumerate_designs(finger))
+    def from_rules(cls, thumb: DesignRule, finger: DesignRule, *, memory_budget: int | None = None) -> DesignSpace:
+        """Enumerate both chain kinds, once their designs and pairs are counted and fit the memory budget.
+
+        Raises:
+            InvalidParameterError: A rule's total or minimum is not on its step grid, or negative.
+            GridTooLargeError: A study over the designs and pairs (see
+                :func:`hand_design.limits.design_set_bytes`) would exceed ``memory_budget``
+                (:func:`hand_design.limits.memory_budget` when None); the message names the
+                length step, the counts, the bytes and the finest length step that fits.
+
+        """
+        _check_designs((thumb, finger), (design_count(thumb), design_count(finger)), memory_budget)
+        return cls(
+            enumerate_designs(thumb, memory_budget=memory_budget),
+            enumerate_designs(finger, memory_budget=memory_budget),
+        )
 
     @property
     def counts(self) -> dict[str, int]:

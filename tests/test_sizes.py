@@ -19,11 +19,13 @@ import numpy as np
 import pytest
 
 from hand_design import limits
+from hand_design.design_sets import DesignSpace, design_count, enumerate_designs
 from hand_design.exceptions import GridError, GridTooLargeError, InvalidParameterError
 from hand_design.grid import MIN_STEP, JointGrid, sample_count, sample_range
 from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain
 from hand_design.model import HandModel
+from hand_design.params import DesignRule
 from hand_design.voxels import DENSE_LIMIT, VoxelAccumulator, VoxelSet, overlap_counts, voxel_indices
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -387,3 +389,60 @@ def test_study_thumb_step_1_is_refused(tmp_path):
     cfg.write_text("[sampling]\nthumb_step_deg = 1\n")
     res = run_limited("reproduce", "--config", str(cfg), "-o", str(tmp_path / "out"), "--executor", "serial", "--quiet")
     assert "1.47e+10 configurations exceeds the limit of 4.29e+09" in one_line_error(res)
+
+
+# ---------------------------------------------------------------------- design sets
+
+
+@pytest.mark.parametrize("ordered", [True, False])
+@pytest.mark.parametrize(("total", "minimum", "step"), [(0.51, 0.1, 0.01), (0.45, 0.1, 0.005), (0.3, 0.13, 0.01)])
+@pytest.mark.parametrize("count", [2, 3, 4])
+def test_design_count_is_the_enumeration_length(ordered, total, minimum, step, count):
+    """The arithmetic count equals the number of designs enumerated."""
+    rule = DesignRule(total=total, minimum=minimum, ordered=ordered, step=step)
+    assert design_count(rule, count) == len(enumerate_designs(rule, count))
+
+
+@pytest.mark.parametrize("step", [0.000001, 0.0001])
+def test_study_length_step_is_refused_while_loading(tmp_path, step):
+    """length_step = 1e-6 reached 5.9 GB while loading (1e-4: 1.8 GB); now one line, at once."""
+    cfg = tmp_path / "fine.toml"
+    cfg.write_text(f"[designs]\nlength_step = {step}\n")
+    t0 = time.perf_counter()
+    line = one_line_error(run_limited("reproduce", "--config", str(cfg), "--print-config", address_space=GIB))
+    assert time.perf_counter() - t0 < 30
+    assert f"config key 'designs': length step {step:g} gives " in line
+    assert "thumb and" in line and "finger designs" in line and " pairs" in line
+    assert "a length step of at least 1/" in line
+    assert gib(line.split("would need", 1)[1])[0] > 100
+
+
+def test_design_space_refusal_names_counts_bytes_and_the_step_that_fits():
+    """The counts, the estimated bytes and the finest fitting step are exact; that step fits, a finer one does not."""
+    thumb = DesignRule(total=0.51, minimum=0.1, ordered=False, step=0.001)
+    finger = DesignRule(total=0.45, minimum=0.1, ordered=False, step=0.001)
+    budget = 4 * GIB
+    nbytes = limits.design_set_bytes(22366, 11476)
+    with pytest.raises(GridTooLargeError) as e:
+        DesignSpace.from_rules(thumb, finger, memory_budget=budget)
+    msg = str(e.value)
+    assert "length step 0.001 gives 22366 thumb and 11476 finger designs, 2.57e+08 pairs" in msg
+    assert f"would need {limits.format_bytes(nbytes)}, over the memory budget of 4 GiB" in msg
+    assert e.value.fix == ("length_step",)
+    n = int(re.search(r"at least 1/(\d+)", msg).group(1))
+    assert n % 100 == 0
+
+    def at(n: int) -> tuple[DesignRule, DesignRule]:
+        return DesignRule(0.51, 0.1, False, 1 / n), DesignRule(0.45, 0.1, False, 1 / n)
+
+    space = DesignSpace.from_rules(*at(n), memory_budget=budget)
+    assert limits.design_set_bytes(len(space.thumb), len(space.finger)) <= budget
+    with pytest.raises(GridTooLargeError):
+        DesignSpace.from_rules(*at(n + 100), memory_budget=budget)
+
+
+def test_enumerate_designs_checks_its_own_count():
+    """enumerate_designs alone refuses a step whose designs it cannot hold, without enumerating."""
+    rule = DesignRule(total=0.51, minimum=0.1, ordered=False, step=1e-6)
+    with pytest.raises(GridTooLargeError, match=r"2\.21e\+10 designs: enumerating them would need"):
+        enumerate_designs(rule)
