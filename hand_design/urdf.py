@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import logging
 import os
 import re
 import sys
@@ -101,6 +102,92 @@ def urdf_arguments_digest(
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
+#: The last line of a cached URDF: the sha256 of its arguments digest and text (see :func:`urdf_cache_entry`).
+_CHECKSUM = re.compile(r"<!-- sha256:([0-9a-f]{64}) -->\n\Z")
+
+log = logging.getLogger("hand_design.cache")
+
+
+def _entry_checksum(text: str, digest: str) -> str:
+    import hashlib
+
+    return hashlib.sha256(f"{digest}\n{text}".encode()).hexdigest()
+
+
+def urdf_cache_entry(text: str, digest: str) -> str:
+    """The contents of a URDF cache entry: ``text``, then a comment line with its checksum.
+
+    The checksum is the sha256 of the entry's name ``digest`` (see
+    :func:`urdf_arguments_digest`) and the text, so an edited, truncated or
+    renamed entry does not verify.
+    """
+    return f"{text}<!-- sha256:{_entry_checksum(text, digest)} -->\n"
+
+
+def read_urdf_cache_entry(entry: str, digest: str) -> str:
+    """The URDF text of a cache entry named ``digest``, without its checksum line.
+
+    Raises:
+        ValueError: The entry has no checksum line, or its checksum does not match.
+
+    """
+    match = _CHECKSUM.search(entry)
+    if match is None:
+        raise ValueError("no checksum line (truncated, or written by an older version)")
+    text = entry[: match.start()]
+    if match.group(1) != _entry_checksum(text, digest):
+        raise ValueError("checksum mismatch (edited or corrupted)")
+    return text
+
+
+def urdf_cache_path(directory: str | os.PathLike[str], digest: str) -> Path:
+    """Where the URDF of arguments digest ``digest`` is cached under ``directory``."""
+    return Path(directory) / f"{digest}.urdf"
+
+
+def store_cached_urdf(
+    params: HandParameters,
+    directory: str | os.PathLike[str],
+    text: str,
+    *,
+    thumb: bool = True,
+    fingers: bool = True,
+    visuals: bool = True,
+) -> None:
+    """Cache ``text``, the URDF :func:`generate_urdf` gives for these arguments, unless an entry exists.
+
+    Written atomically, with its checksum (see :func:`urdf_cache_entry`); a worker
+    that generated the URDF elsewhere hands it to the caller's cache this way.
+    """
+    from ._io import atomic_write_text
+
+    digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
+    path = urdf_cache_path(directory, digest)
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, urdf_cache_entry(text, digest), durable=False)  # checked on reading
+
+
+def _load_cached(path: Path, digest: str) -> str | None:
+    """The URDF text of the entry at ``path``, or None when it is missing or does not verify (then removed)."""
+    try:
+        entry = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError) as exc:
+        log.warning("URDF cache entry %s is corrupt (%s); regenerating", path, exc)
+        return None
+    try:
+        return read_urdf_cache_entry(entry, digest)
+    except ValueError as exc:
+        log.warning("URDF cache entry %s is corrupt (%s); regenerating", path, exc)
+        try:
+            path.unlink()
+        except OSError:
+            pass
+        return None
+
+
 @overload
 def cached_urdf(
     params: HandParameters, directory: str | os.PathLike[str] | None, *, thumb: bool = ..., fingers: bool = ...
@@ -128,25 +215,24 @@ def cached_urdf(
 ) -> str | None:
     """:func:`generate_urdf`, cached under ``directory`` by :func:`urdf_arguments_digest`.
 
-    Entries are written atomically; an unreadable entry is regenerated. With
-    ``generate=False``, a URDF that is not cached yet gives None.
+    Entries are written atomically and carry a checksum of their text and name
+    (:func:`urdf_cache_entry`); the text returned is the generated text, without
+    it. An entry that does not verify (edited, truncated, unreadable) is logged
+    as corrupt on the ``hand_design.cache`` logger, removed and regenerated. With
+    ``generate=False``, a URDF that is not cached (or not valid) yet gives None.
     """
     if directory is None:
         return generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals) if generate else None
     from ._io import atomic_write_text
 
-    path = Path(directory) / f"{urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)}.urdf"
-    try:
-        text = path.read_text(encoding="utf-8")
-        if text.rstrip().endswith("</robot>"):
-            return text
-    except (OSError, UnicodeDecodeError):
-        pass
-    if not generate:
-        return None
+    digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
+    path = urdf_cache_path(directory, digest)
+    text = _load_cached(path, digest)
+    if text is not None or not generate:
+        return text
     text = generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals)
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, text, durable=False)  # checked on reading (a URDF ends with </robot>)
+    atomic_write_text(path, urdf_cache_entry(text, digest), durable=False)  # checksummed: no fsync needed
     return text
 
 

@@ -1,4 +1,4 @@
-"""Sizes checked in bytes before anything is allocated, and step rules.
+"""Sizes checked in bytes before anything is allocated, step rules, and the URDF cache's checksums.
 
 Hostile inputs run in a subprocess under a low address-space limit (RLIMIT_AS):
 an input that allocated its grid, bitmap or tables before checking would die of
@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from study_utils import REDUCED_TOML, output_bytes
 
 from hand_design import limits
 from hand_design.design_sets import DesignSpace, design_count, enumerate_designs
@@ -25,7 +27,8 @@ from hand_design.grid import MIN_STEP, JointGrid, sample_count, sample_range
 from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain
 from hand_design.model import HandModel
-from hand_design.params import DesignRule
+from hand_design.params import DesignRule, HandParameters
+from hand_design.urdf import cached_urdf, generate_urdf, store_cached_urdf, urdf_arguments_digest
 from hand_design.voxels import DENSE_LIMIT, VoxelAccumulator, VoxelSet, overlap_counts, voxel_indices
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -446,3 +449,69 @@ def test_enumerate_designs_checks_its_own_count():
     rule = DesignRule(total=0.51, minimum=0.1, ordered=False, step=1e-6)
     with pytest.raises(GridTooLargeError, match=r"2\.21e\+10 designs: enumerating them would need"):
         enumerate_designs(rule)
+
+
+# ---------------------------------------------------------------------- URDF cache integrity
+
+
+def test_cached_urdf_carries_a_checksum_and_returns_the_generated_text(tmp_path):
+    """The entry is the text and a checksum line; the text returned (and given to Pinocchio) is the generated one."""
+    params = HandParameters()
+    text = cached_urdf(params, tmp_path, visuals=False, generate=True)
+    assert text == generate_urdf(params, visuals=False)
+    digest = urdf_arguments_digest(params, visuals=False)
+    entry = (tmp_path / f"{digest}.urdf").read_text()
+    assert entry.startswith(text)
+    assert re.fullmatch(r"<!-- sha256:[0-9a-f]{64} -->\n", entry[len(text) :])
+    assert cached_urdf(params, tmp_path, visuals=False, generate=False) == text
+
+
+def test_edited_urdf_entry_is_discarded_and_regenerated(tmp_path, caplog):
+    """Editing one number of a cached URDF no longer changes results: the entry fails its checksum."""
+    params = HandParameters()
+    text = cached_urdf(params, tmp_path, visuals=False, generate=True)
+    path = tmp_path / f"{urdf_arguments_digest(params, visuals=False)}.urdf"
+    edited = path.read_text().replace('xyz="0.17 0.0 0.0"', 'xyz="0.18 0.0 0.0"', 1)
+    assert edited != path.read_text()
+    path.write_text(edited)
+    with caplog.at_level("WARNING", logger="hand_design.cache"):
+        assert cached_urdf(params, tmp_path, visuals=False, generate=False) is None
+    assert any("corrupt" in r.message and "checksum mismatch" in r.message for r in caplog.records)
+    assert not path.exists()
+    assert cached_urdf(params, tmp_path, visuals=False, generate=True) == text
+    for broken in (text, path.read_text()[:-10], path.read_text() + " "):  # old format, truncated, appended
+        path.write_text(broken)
+        assert cached_urdf(params, tmp_path, visuals=False) == text
+    renamed = tmp_path / "renamed"
+    renamed.mkdir()
+    other = HandParameters().with_lengths(thumb=(0.31, 0.1, 0.1))
+    shutil.copy(path, renamed / f"{urdf_arguments_digest(other, visuals=False)}.urdf")
+    assert cached_urdf(other, renamed, visuals=False, generate=False) is None  # an entry under another name
+
+
+def test_store_cached_urdf_writes_the_checked_format(tmp_path):
+    """URDFs handed back by remote workers are stored in the same checked format."""
+    params = HandParameters()
+    text = generate_urdf(params, thumb=False, visuals=False)
+    store_cached_urdf(params, tmp_path, text, thumb=False, visuals=False)
+    assert cached_urdf(params, tmp_path, thumb=False, visuals=False, generate=False) == text
+
+
+def test_study_with_an_edited_urdf_entry_recomputes_it(tmp_path, caplog):
+    """A study whose cached URDF was edited recomputes that design and writes the same tables as before."""
+    from hand_design.study.cache import DesignCache
+    from hand_design.study.config import StudyConfig
+    from hand_design.study.outputs import write_outputs
+    from hand_design.study.run import run_study
+
+    config = StudyConfig.from_toml(REDUCED_TOML)
+    first = run_study(config, cache=DesignCache(tmp_path / "cache"), executor="serial", quiet=True)
+    write_outputs(first, tmp_path / "first")
+    entry = sorted((tmp_path / "cache" / "urdf").glob("*.urdf"))[0]
+    entry.write_text(re.sub(r'xyz="0\.(\d)', r'xyz="0.9\1', entry.read_text(), count=1))
+    with caplog.at_level("WARNING", logger="hand_design.cache"):
+        again = run_study(config, cache=DesignCache(tmp_path / "cache"), executor="serial", quiet=True)
+    assert again.stats.computed == 1
+    assert sum("URDF cache entry" in r.message and "corrupt" in r.message for r in caplog.records) == 1
+    write_outputs(again, tmp_path / "again")
+    assert output_bytes(tmp_path / "again", tables_only=True) == output_bytes(tmp_path / "first", tables_only=True)

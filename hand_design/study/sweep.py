@@ -22,12 +22,11 @@ from pathlib import Path
 from tqdm import tqdm
 
 from .. import __version__
-from .._io import atomic_write_text
 from ..exceptions import ExecutorError, InvalidParameterError, UnknownNameError
 from ..metrics import ChainMetrics, MetricSettings, evaluate_chain
 from ..model import HandModel
 from ..params import FINGER_NAMES, HandParameters
-from ..urdf import cached_urdf, urdf_arguments_digest
+from ..urdf import cached_urdf, store_cached_urdf
 from .cache import DesignCache, content_key
 
 log = logging.getLogger("hand_design.study")
@@ -248,10 +247,7 @@ _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "N
 
 def _store_urdf(job: DesignJob, urdf: str, urdf_dir: str) -> None:
     thumb = job.kind == "thumb"
-    path = Path(urdf_dir) / f"{urdf_arguments_digest(job.params(), thumb=thumb, fingers=not thumb, visuals=False)}.urdf"
-    if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(path, urdf, durable=False)  # checked on reading
+    store_cached_urdf(job.params(), urdf_dir, urdf, thumb=thumb, fingers=not thumb, visuals=False)  # checksummed
 
 
 class _Estimate:
