@@ -74,12 +74,17 @@ def gib(text: str) -> list[float]:
 
 
 def test_memory_budget_defaults_to_half_the_ram(monkeypatch):
-    """Without argument or environment variable, the budget is half of psutil's total memory."""
+    """Without argument or environment variable, the budget is half of psutil's total memory (or of ulimit -v)."""
+    import resource
+
     import psutil
 
     monkeypatch.delenv(limits.MEMORY_BUDGET_ENV, raising=False)
-    assert limits.memory_budget() == psutil.virtual_memory().total // 2
-    assert "RAM" in limits.budget_source()
+    ram = psutil.virtual_memory().total
+    soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    limited = soft != resource.RLIM_INFINITY and soft < ram
+    assert limits.memory_budget() == (soft if limited else ram) // 2
+    assert ("address-space limit" if limited else "RAM") in limits.budget_source()
 
 
 def test_memory_budget_environment_and_argument(monkeypatch):
