@@ -13,7 +13,10 @@ import concurrent.futures as cf
 import logging
 import multiprocessing as mp
 import os
+import select
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -36,11 +39,36 @@ log = logging.getLogger("hand_design.study")
 EXECUTORS: tuple[str, ...] = ("serial", "processes", "dask")
 #: Seconds to wait for a dask scheduler before giving up.
 SCHEDULER_TIMEOUT = 10.0
+#: A sweep starts at most this many worker processes per core (more only add memory and start-up time).
+WORKERS_PER_CORE = 4
+#: Seconds an interrupted pool's workers get to exit after SIGTERM before they are killed.
+STOP_TIMEOUT = 0.5
 
 
 def default_executor() -> str:
     """``processes`` when more than one core is available, else ``serial``."""
     return "processes" if (os.cpu_count() or 1) > 1 else "serial"
+
+
+def worker_count(requested: int | None, designs: int) -> int:
+    """How many workers a sweep of ``designs`` designs starts.
+
+    Args:
+        requested: The workers asked for (None: one per core).
+        designs: The designs to compute.
+
+    Returns:
+        ``requested`` bounded by ``designs`` and by :data:`WORKERS_PER_CORE` times
+        the cores (a warning is logged when that bound applies); at least 1.
+
+    """
+    cores = os.cpu_count() or 1
+    n = cores if requested is None else requested
+    limit = WORKERS_PER_CORE * cores
+    if n > limit:
+        log.warning("%d workers requested; starting at most %d (%d per core)", n, limit, WORKERS_PER_CORE)
+        n = limit
+    return max(1, min(n, designs))
 
 
 @dataclass(frozen=True)
@@ -164,7 +192,8 @@ def sweep(
         jobs: The designs.
         cache: The cache (``DesignCache(None)`` for none).
         executor: ``serial``, ``processes`` or ``dask`` (default: :func:`default_executor`).
-        workers: Worker processes (default: the number of cores; for dask, of the local cluster).
+        workers: Worker processes (default: the number of cores; for dask, of the local cluster); at
+            most one per design to compute and :data:`WORKERS_PER_CORE` per core (see :func:`worker_count`).
         scheduler: ``dask`` only: address of a running ``dask.distributed`` scheduler
             (``tcp://HOST:PORT``); None starts a ``LocalCluster`` on 127.0.0.1.
         dask_processes: ``dask`` only: local cluster workers are processes (else threads).
@@ -203,6 +232,9 @@ def sweep(
         else:
             todo.append(i)
 
+    local = executor == "processes" or (executor == "dask" and scheduler is None)
+    if local and len(todo) > 1:
+        workers = worker_count(workers, len(todo))
     estimate = _Estimate(len(todo), executor, workers) if calibrate and not quiet and len(todo) > 4 else None
 
     def done(i: int, key: str, metrics: tuple[ChainMetrics, ...], urdf: str | None = None) -> None:
@@ -346,6 +378,67 @@ def _run_dask(
             cluster.close()
 
 
+def _worker_init(parent: int) -> None:
+    """Pool initializer: leave Ctrl-C to the parent, and exit when the parent process ends.
+
+    The workers are children of the forkserver, which outlives a killed parent
+    as long as any worker holds its pipe; so each worker watches the parent itself.
+    Workers start no processes: with ``spawn`` as their default start method,
+    numba's threading layer takes no process-shared lock, which a terminated
+    worker would leak (and the resource tracker warn about on stderr).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    mp.set_start_method("spawn", force=True)
+    threading.Thread(target=_exit_with, args=(parent,), name="hand-design-parent-watch", daemon=True).start()
+
+
+def _exit_with(pid: int) -> None:  # pragma: no cover - runs in the worker processes
+    """Exit this process as soon as process ``pid`` has ended (a pidfd on Linux, else polling every 0.25 s)."""
+    if sys.platform == "linux":
+        try:
+            fd = os.pidfd_open(pid)
+        except ProcessLookupError:
+            os._exit(1)
+        except OSError:  # kernel < 5.3: poll below
+            pass
+        else:
+            select.select([fd], [], [])  # readable once the process has terminated (zombies included)
+            os._exit(1)
+    while True:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:  # the pid now belongs to another user's process
+            os._exit(1)
+        time.sleep(0.25)
+
+
+def _stop_pool(
+    pool: cf.ProcessPoolExecutor,
+    futures: dict[cf.Future, int],
+    consumed: set[cf.Future],
+    done: Callable[..., None],
+) -> None:
+    """Stop an interrupted or failed pool at once: keep what is finished, cancel the rest, end the workers."""
+    processes = list((pool._processes or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    try:
+        # Results that arrived but were not yet consumed are finished designs: cache them.
+        for fut, i in futures.items():
+            if fut not in consumed and fut.done() and not fut.cancelled() and fut.exception() is None:
+                done(i, *fut.result())
+    finally:
+        for p in processes:
+            p.terminate()
+        deadline = time.monotonic() + STOP_TIMEOUT
+        for p in processes:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.exitcode is None:
+                p.kill()
+                p.join(1.0)
+
+
 def _run_pool(
     jobs: Sequence[DesignJob],
     todo: Iterable[int],
@@ -359,7 +452,7 @@ def _run_pool(
     saved = {k: os.environ.get(k) for k in _THREAD_VARS}
     os.environ.update({k: "1" for k in _THREAD_VARS})
     try:
-        pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx)
+        pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),))
         try:
             pool.submit(int, 0).result()  # start the workers while the variables are set
         except cf.process.BrokenProcessPool as exc:
@@ -374,12 +467,19 @@ def _run_pool(
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+    futures: dict[cf.Future, int] = {}
+    consumed: set[cf.Future] = set()
     try:
         futures = {pool.submit(evaluate_job, jobs[i], urdf_dir): i for i in todo}
         for fut in cf.as_completed(futures):
-            done(futures[fut], *fut.result())
+            consumed.add(fut)
+            try:
+                result = fut.result()
+            except cf.process.BrokenProcessPool as exc:
+                raise ExecutorError(f"a worker process died unexpectedly ({exc})") from exc
+            done(futures[fut], *result)
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        _stop_pool(pool, futures, consumed, done)
         raise
     else:
         pool.shutdown(wait=True)
