@@ -10,8 +10,11 @@ the subcommand to the parser.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING
 
 from .common import (
@@ -143,16 +146,36 @@ def _show_urdf(args: argparse.Namespace) -> int:
     return _serve(args, [scene])
 
 
+@contextlib.contextmanager
+def _hangup_stops() -> Iterator[None]:
+    """Inside the block, SIGTERM and SIGHUP raise KeyboardInterrupt: they stop the command like Ctrl-C.
+
+    Only the main thread can set signal handlers; elsewhere the block runs unchanged.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    saved = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+
+
 def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
-    """Draw the scenes into a loopback meshcat server; write --html, or serve until Ctrl-C."""
-    import signal
+    """Draw the scenes into a loopback meshcat server; write --html, or serve until Ctrl-C (or SIGTERM, SIGHUP)."""
     import time
 
     from .._io import atomic_write_text
     from ..viz.scene import draw, frame_camera, open_viewer
     from ..viz.server import MeshcatServer
 
-    with MeshcatServer.start() as server:
+    with _hangup_stops(), MeshcatServer.start() as server:
         vis = open_viewer(server.zmq_url)
         lines = []
         for i, sc in enumerate(scenes):
@@ -167,7 +190,6 @@ def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
             print(f"wrote {args.html}")
             return 0
         print(f"meshcat: {server.web_url}  (Ctrl-C to stop)", flush=True)
-        signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
         try:
             while server.process.poll() is None:
                 time.sleep(0.2)

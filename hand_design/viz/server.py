@@ -2,7 +2,9 @@
 
 meshcat's own server builds its URL from 127.0.0.1 but lets tornado listen on
 every interface. This module runs the same bridge with the HTTP listener bound
-to 127.0.0.1, as a subprocess in its own session, and stops it cleanly.
+to 127.0.0.1, as a subprocess in its own session, and stops it cleanly. The
+server also exits on its own when its parent dies, however it dies (SIGKILL
+included): it watches a pipe whose write end only the parent holds.
 """
 
 from __future__ import annotations
@@ -11,7 +13,8 @@ import os
 import signal
 import subprocess
 import sys
-from dataclasses import dataclass
+import threading
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from ..exceptions import ExecutorError
@@ -22,7 +25,18 @@ if TYPE_CHECKING:
 HOST = "127.0.0.1"
 
 
-def _main() -> None:  # pragma: no cover - runs in the server subprocess
+def _exit_on_eof(fd: int) -> None:  # pragma: no cover - runs in the server subprocess
+    """Exit this process when the pipe ``fd`` reaches end of file (every write end is closed)."""
+    try:
+        while os.read(fd, 512):
+            pass
+    finally:
+        os._exit(0)
+
+
+def _main(argv: list[str]) -> None:  # pragma: no cover - runs in the server subprocess
+    if argv[:1] == ["--parent-fd"]:
+        threading.Thread(target=_exit_on_eof, args=(int(argv[1]),), name="parent-watch", daemon=True).start()
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
     class LoopbackBridge(ZMQWebSocketBridge):
@@ -49,34 +63,55 @@ class MeshcatServer:
         process: The server subprocess.
         zmq_url: Its ZeroMQ address.
         web_url: The page to open in a browser.
+        lifeline: The write end of the pipe the server watches (closed by :meth:`stop`; -1 once closed).
 
     """
 
     process: subprocess.Popen
     zmq_url: str
     web_url: str
+    lifeline: int = field(default=-1, repr=False)
 
     @classmethod
     def start(cls, timeout: float = 30.0) -> MeshcatServer:
-        """Start the server and wait for its addresses."""
-        proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "hand_design.viz.server"],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            text=True,
-            start_new_session=True,
-        )
-        urls: dict[str, str] = {}
-        assert proc.stdout is not None
-        while len(urls) < 2:
-            line = proc.stdout.readline()
-            if not line:
-                proc.wait(timeout=timeout)
-                raise ExecutorError(f"the meshcat server exited with status {proc.returncode}")
-            key, _, value = line.strip().partition("=")
-            if key in ("zmq_url", "web_url"):
-                urls[key] = value
-        return cls(proc, urls["zmq_url"], urls["web_url"])
+        """Start the server and wait for its addresses.
+
+        The server exits by itself once this process has ended: it reads a pipe
+        whose write end this process holds (not inherited by other children) and
+        stops at end of file.
+        """
+        read_end, lifeline = os.pipe()
+        try:
+            proc = subprocess.Popen(
+                [sys.executable, "-u", "-m", "hand_design.viz.server", "--parent-fd", str(read_end)],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                text=True,
+                start_new_session=True,
+                pass_fds=(read_end,),
+            )
+        except BaseException:
+            os.close(lifeline)
+            raise
+        finally:
+            os.close(read_end)
+        server = cls(proc, "", "", lifeline)
+        try:
+            urls: dict[str, str] = {}
+            assert proc.stdout is not None
+            while len(urls) < 2:
+                line = proc.stdout.readline()
+                if not line:
+                    proc.wait(timeout=timeout)
+                    raise ExecutorError(f"the meshcat server exited with status {proc.returncode}")
+                key, _, value = line.strip().partition("=")
+                if key in ("zmq_url", "web_url"):
+                    urls[key] = value
+        except BaseException:
+            server.stop()
+            raise
+        server.zmq_url, server.web_url = urls["zmq_url"], urls["web_url"]
+        return server
 
     def stop(self) -> None:
         """Stop the server and reap it (no orphan is left)."""
@@ -92,6 +127,9 @@ class MeshcatServer:
                 self.process.wait()
         if self.process.stdout is not None:
             self.process.stdout.close()
+        if self.lifeline >= 0:
+            os.close(self.lifeline)
+            self.lifeline = -1
 
     def __enter__(self) -> MeshcatServer:
         return self
@@ -101,4 +139,4 @@ class MeshcatServer:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    _main()
+    _main(sys.argv[1:])
