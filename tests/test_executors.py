@@ -88,8 +88,9 @@ def test_unknown_executor(config):
         sweep([], cache=DesignCache(None), executor="mpi")
 
 
-def test_killed_processes_run_resumes(tmp_path, serial_outputs):
-    """SIGKILL a processes-executor reproduce mid-sweep; the rerun computes only what is missing."""
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "SIGINT"])
+def test_killed_processes_run_resumes(tmp_path, serial_outputs, sig):
+    """SIGKILL or Ctrl-C a processes-executor reproduce mid-sweep; the rerun computes only what is missing."""
     cfg = tmp_path / "study.toml"
     cfg.write_text(REDUCED_TOML)
     out = tmp_path / "run"
@@ -115,8 +116,9 @@ def test_killed_processes_run_resumes(tmp_path, serial_outputs):
             break
         time.sleep(0.01)
     assert proc.poll() is None, "the run finished before it could be killed"
-    proc.send_signal(signal.SIGKILL)
+    proc.send_signal(sig)
     proc.wait(timeout=30)
+    assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL)
     done = sum(1 for _ in entries.rglob("*.hdc"))
     res = subprocess.run(args, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
