@@ -1,4 +1,4 @@
-"""Atomic file output: write to a temporary file beside the target, then ``os.replace``."""
+"""File input and output: atomic writes (a temporary file beside the target, then ``os.replace``), bounded reads."""
 
 from __future__ import annotations
 
@@ -60,3 +60,18 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, *, durable: bo
     """Write ``data`` to ``path`` atomically; see :func:`atomic_open` for ``durable``."""
     with atomic_open(path, "wb", durable=durable) as fh:
         fh.write(data)
+
+
+def read_bounded(path: str | os.PathLike[str], limit: int) -> bytes:
+    """The bytes of ``path``, reading at most ``limit + 1`` of them.
+
+    Raises:
+        OSError: The file cannot be read.
+        ValueError: The file holds more than ``limit`` bytes.
+
+    """
+    with open(path, "rb") as fh:
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"{os.fspath(path)!r} holds more than {limit} bytes")
+    return data

@@ -110,6 +110,19 @@ def parse_float(text: str, what: str) -> float:
         raise InvalidParameterError(f"{what} {text!r} is not a number") from None
 
 
+def parse_int(text: str, what: str, lower: int, upper: int) -> int:
+    """``text`` as a whole number in ``[lower, upper]``, or an :class:`InvalidParameterError` naming ``what``."""
+    from ..exceptions import InvalidParameterError
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise InvalidParameterError(f"{what} {text!r} is not a whole number", name=what, value=text) from None
+    if not lower <= value <= upper:
+        raise InvalidParameterError(f"{what} {value} must be in [{lower}, {upper}]", name=what, value=value)
+    return value
+
+
 def setup_logging(quiet: bool) -> None:
     """Log progress lines to stderr (nothing when ``quiet``)."""
     import logging
@@ -125,13 +138,21 @@ def setup_logging(quiet: bool) -> None:
 
 def load_config(args: argparse.Namespace) -> StudyConfig:
     """The study configuration of ``--config`` (the defaults without it), with ``--weights`` cases added."""
-    from ..study.config import StudyConfig
+    from ..study.config import MAX_CASES, StudyConfig, invalid_weights
 
     config = StudyConfig() if args.config is None else StudyConfig.from_file(args.config)
-    weights: list[tuple[float, float, float]] = []
-    for w in getattr(args, "weights", None) or []:
-        from ..study.config import invalid_weights
+    given = getattr(args, "weights", None) or []
+    if len(config.cases) + len(given) > MAX_CASES:
+        from ..exceptions import InvalidParameterError
 
+        raise InvalidParameterError(
+            f"{len(given)} --weights cases and {len(config.cases)} configured cases are more than the "
+            f"{MAX_CASES} weight cases a study may have",
+            name="--weights",
+            value=len(given),
+        )
+    weights: list[tuple[float, float, float]] = []
+    for w in given:
         if len(w) != 3:
             raise invalid_weights("--weights", w)
         try:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .common import (
@@ -22,30 +23,86 @@ from .common import (
     check_output_file,
     load_config,
     parse_float,
-    positive_int,
+    parse_int,
     setup_logging,
 )
 
 if TYPE_CHECKING:
+    from ..metrics import MetricSettings
     from ..params import HandParameters
     from ..study.config import StudyConfig
     from ..viz.scene import DesignScene
+
+
+#: Largest ``summary.json`` read by ``show --case`` (bytes); the paper study's is about 20 KiB.
+MAX_SUMMARY_BYTES = 2**26
+
+#: Bounds of ``--points``.
+POINTS_RANGE = (1_000, 1_000_000)
+
+
+def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
+    """Lengths of case ``case``'s optimum in the ``summary.json`` at ``path``; None when it has no such case.
+
+    Raises:
+        InvalidParameterError: The file cannot be read, is not a summary written by
+            ``reproduce``, or its optimum does not fit ``hand``'s chain lengths.
+
+    """
+    import json
+
+    from .._io import read_bounded
+    from ..exceptions import HandDesignError, InvalidParameterError
+
+    def bad(why: str) -> InvalidParameterError:
+        return InvalidParameterError(
+            f"{str(path)!r} is not a study summary ({why}); run 'hand-design reproduce' again, "
+            "or give --results the folder it wrote",
+            name="--results",
+            value=str(path),
+        )
+
+    try:
+        doc = json.loads(read_bounded(path, MAX_SUMMARY_BYTES).decode("utf-8"))
+    except OSError as exc:
+        raise InvalidParameterError(
+            f"cannot read {str(path)!r}: {exc.strerror or exc}", name="--results", value=str(path)
+        ) from exc
+    except ValueError as exc:  # too large, not UTF-8 (UnicodeDecodeError), not JSON (JSONDecodeError)
+        raise bad(str(exc).splitlines()[0][:120]) from None
+    except RecursionError:
+        raise bad("nested too deeply") from None
+    cases = doc.get("cases") if isinstance(doc, dict) else None
+    if not isinstance(cases, dict):
+        raise bad("no 'cases' table")
+    if case not in cases:
+        return None
+    entry = cases[case]
+    lengths = []
+    for chain in ("thumb", "finger"):
+        value = entry.get(chain) if isinstance(entry, dict) else None
+        if not isinstance(value, list) or len(value) != 3:
+            raise bad(f"cases.{case}.{chain} is not a list of 3 numbers")
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+            raise bad(f"cases.{case}.{chain} is not a list of 3 numbers")
+        lengths.append(tuple(float(x) for x in value))
+    try:
+        hand.with_lengths(thumb=lengths[0], finger=lengths[1])
+    except HandDesignError as exc:
+        raise bad(f"the optimum of case {case} does not fit the configured hand: {exc}") from None
+    return lengths[0], lengths[1]
 
 
 def _design_for_case(
     args: argparse.Namespace, config: StudyConfig, case: str
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Lengths of a case's optimum: from RESULTS/summary.json, or by running the study."""
-    import json
-    from pathlib import Path
-
     config.case(case)  # raises UnknownNameError
     summary_path = Path(args.results) / "summary.json"
     if summary_path.is_file():
-        doc = json.loads(summary_path.read_text())
-        if case in doc.get("cases", {}):
-            c = doc["cases"][case]
-            return tuple(c["thumb"]), tuple(c["finger"])
+        found = _summary_optimum(summary_path, case, config.hand)
+        if found is not None:
+            return found
     from ..study.run import run_study
 
     setup_logging(args.quiet)
@@ -54,11 +111,30 @@ def _design_for_case(
     return opt.thumb, opt.finger
 
 
-def _cmd_show(args: argparse.Namespace) -> int:
+def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
+    """The joint steps and voxel size of the clouds: ``--thumb-step``, ``--finger-step``, ``--voxel`` or the config."""
     import math
-    from pathlib import Path
+    from dataclasses import replace
 
-    from ..metrics import MetricSettings
+    from ..grid import check_positive, check_step
+
+    m = config.metrics
+
+    def step(text: str | None, flag: str, default: float) -> float:
+        if text is None:
+            return default
+        return math.radians(check_step(parse_float(text, flag), f"joint step ({flag}, degrees)"))
+
+    voxel = m.voxel_size if args.voxel is None else check_positive(parse_float(args.voxel, "--voxel"), "--voxel")
+    return replace(
+        m,
+        thumb_step=step(args.thumb_step, "--thumb-step", m.thumb_step),
+        finger_step=step(args.finger_step, "--finger-step", m.finger_step),
+        voxel_size=voxel,
+    )
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
     from ..params import HandParameters, parse_lengths
     from ..viz.scene import build_scene, parse_q
 
@@ -77,19 +153,14 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
     if args.html is not None:
         check_output_file(Path(args.html))
-    m = config.metrics
-    settings = MetricSettings(
-        thumb_step=m.thumb_step if args.thumb_step is None else math.radians(float(args.thumb_step)),
-        finger_step=m.finger_step if args.finger_step is None else math.radians(float(args.finger_step)),
-        voxel_size=m.voxel_size if args.voxel is None else float(args.voxel),
-        eps=m.eps,
-    )
+    settings = _settings(args, config)
+    points = parse_int(args.points, "--points", *POINTS_RANGE)
     params, label = design(args.case, args.thumb, args.finger, "design")
     from ..model import HandModel
 
     q = parse_q(args.q or [], HandModel.from_parameters(params))
     pose = args.pose or "open"
-    scenes = [build_scene(params, settings, q=q, pose_name=pose, points=args.points, label=label)]
+    scenes = [build_scene(params, settings, q=q, pose_name=pose, points=points, label=label)]
     if args.compare_case is not None or args.compare_thumb is not None or args.compare_finger is not None:
         cparams, clabel = design(
             args.compare_case,
@@ -98,9 +169,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
             "compare",
         )
         scenes.append(
-            build_scene(
-                cparams, settings, q=q, pose_name=pose, points=args.points, label=clabel, offset=(1.5, 0.0, 0.0)
-            )
+            build_scene(cparams, settings, q=q, pose_name=pose, points=points, label=clabel, offset=(1.5, 0.0, 0.0))
         )
     return _serve(args, scenes)
 
@@ -110,6 +179,7 @@ def _show_urdf(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..exceptions import InvalidParameterError
+    from ..grid import check_positive, check_step
     from ..viz.pose import LIMIT_POSES
     from ..viz.scene import build_urdf_scene
 
@@ -124,9 +194,10 @@ def _show_urdf(args: argparse.Namespace) -> int:
         check_output_file(Path(args.html))
     ranges = {}
     for joint, lo, hi in args.range or []:
-        ranges[joint] = (math.radians(parse_float(lo, "range")), math.radians(parse_float(hi, "range")))
-    step = math.radians(parse_float(args.step, "--step"))
-    voxel = parse_float(args.voxel or "0.05", "--voxel")
+        ranges[joint] = (math.radians(parse_float(lo, "--range")), math.radians(parse_float(hi, "--range")))
+    step = math.radians(check_step(parse_float(args.step, "--step"), "joint step (--step, degrees)"))
+    voxel = check_positive(parse_float(args.voxel or "0.05", "--voxel"), "--voxel")
+    points = parse_int(args.points, "--points", *POINTS_RANGE)
     scene = build_urdf_scene(
         Path(args.urdf),
         args.tip,
@@ -135,7 +206,7 @@ def _show_urdf(args: argparse.Namespace) -> int:
         voxel_size=voxel,
         ranges=ranges,
         fit_step=args.fit_step,
-        points=args.points,
+        points=points,
         pose_name=pose,
         joint_items=args.joint or (),
         package_dirs=args.package_dir or (),
@@ -199,7 +270,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--q", action="append", metavar="CHAIN=DEG,...", help="joint values of one chain in degrees (repeatable)"
     )
-    p.add_argument("--points", type=positive_int, default=20_000, help="points per workspace cloud (20000)")
+    p.add_argument(
+        "--points",
+        default="20000",
+        metavar="N",
+        help=f"points per workspace cloud, {POINTS_RANGE[0]:,} to {POINTS_RANGE[1]:,} (default 20,000)",
+    )
     p.add_argument("--thumb-step", metavar="DEG", help="thumb joint step for the clouds (default: config)")
     p.add_argument("--finger-step", metavar="DEG", help="finger joint step for the clouds (default: config)")
     p.add_argument("--voxel", metavar="SIZE", help="voxel size of the overlap boxes (default: config)")

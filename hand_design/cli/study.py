@@ -22,6 +22,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ..study.outputs import write_outputs
     from ..study.run import run_study
 
+    # Every input is checked before anything is written.
     config = load_config(args)
     if args.print_config:
         sys.stdout.write(config.to_toml())
@@ -33,11 +34,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
             raise InvalidParameterError(f"--scheduler needs --executor dask, not {args.executor!r}")
         args.executor = "dask"
-    out = Path(args.output)
-    check_output_dir(out)
     from ..study.outputs.tables import check_table_format
 
     check_table_format(args.table_format)
+    out = Path(args.output)
+    check_output_dir(out)
     t0 = time.perf_counter()
     cache = cache_for(args, out)
     result = run_study(

@@ -14,25 +14,67 @@ from __future__ import annotations
 import math
 import numbers
 import operator
+import re
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from .._io import read_bounded
 from ..design_sets import DesignSpace
 from ..engines import check_engine
 from ..exceptions import ConfigError, InvalidParameterError, UnknownNameError
-from ..grid import sample_count
+from ..grid import check_grid_size, sample_count
 from ..metrics import MetricSettings
 from ..params import FINGER_JOINT_LABELS, FINGER_NAMES, THUMB_JOINT_LABELS, DesignRule, HandParameters, JointRange
 from . import schema
-from .schema import Key, Numbers, Pair, Table, Triple, about, dump_toml, non_negative, positive
+from .schema import Key, Numbers, Pair, Table, Triple, about, distinct, dump_toml, every, non_negative, positive
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
+
+
+#: Largest configuration file read (bytes); the paper's study is 2 KiB.
+MAX_CONFIG_BYTES = 2**20
+
+#: Most weight cases of one study (``[cases]`` and ``--weights`` together).
+MAX_CASES = 1000
+
+#: Longest case name (it names ``urdf/case_<name>.urdf`` and the ``f_case_<name>`` column).
+MAX_CASE_NAME = 64
+
+_CASE_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+
+
+def check_case_name(name: object) -> str:
+    """Return ``name`` if it can name a weight case, else raise :class:`InvalidParameterError`.
+
+    A case name becomes part of file names (``urdf/case_<name>.urdf``) and of
+    column names (``f_case_<name>``), so it is 1 to :data:`MAX_CASE_NAME` ASCII
+    letters, digits, ``_``, ``.`` and ``-``, without ``..``; a name of digits is
+    written as a number in ``summary.json``, so it has no leading zero.
+    """
+    if not isinstance(name, str):
+        raise InvalidParameterError(f"case name {name!r} must be a string", name="case", value=name)
+    ok = (
+        len(name) <= MAX_CASE_NAME
+        and _CASE_NAME.fullmatch(name) is not None
+        and ".." not in name
+        and name != "."
+        and not (name.isdigit() and len(name) > 1 and name.startswith("0"))
+    )
+    if not ok:
+        shown = repr(name) if len(repr(name)) <= 80 else repr(name)[:77] + "..."
+        raise InvalidParameterError(
+            f"case name {shown} is invalid; use 1 to {MAX_CASE_NAME} of the characters A-Z a-z 0-9 _ . - "
+            "(not '.', no '..', no leading zero in a number)",
+            name="case",
+            value=name,
+        )
+    return name
 
 
 def invalid_weights(case: str, weights: Sequence[object]) -> InvalidParameterError:
@@ -63,6 +105,7 @@ class WeightCase:
     c3: float
 
     def __post_init__(self) -> None:
+        check_case_name(self.name)
         ws = (self.c1, self.c2, self.c3)
         ok = all(isinstance(w, numbers.Real) and not isinstance(w, bool) and math.isfinite(w) and w >= 0 for w in ws)
         if not ok or not any(w > 0 for w in ws):
@@ -137,8 +180,11 @@ class StudyConfig:
         names = [c.name for c in self.cases]
         if not names:
             raise ConfigError("cases", "at least one weight case is needed")
+        if len(names) > MAX_CASES:
+            raise ConfigError("cases", f"{len(names)} weight cases; at most {MAX_CASES} are allowed")
         if len(set(names)) != len(names):
-            raise ConfigError("cases", f"case names {names} are not unique")
+            twice = sorted({n for n in names if names.count(n) > 1}) if len(names) <= 100 else "some"
+            raise ConfigError("cases", f"case names are not unique: {twice} appear more than once")
 
     def rules(self, *, ordered: bool) -> tuple[DesignRule, DesignRule]:
         """Thumb and finger rules with the given ordering."""
@@ -206,15 +252,34 @@ class StudyConfig:
             doc = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(None, f"{source}: not valid TOML: {exc}") from exc
+        except RecursionError:
+            raise ConfigError(None, f"{source}: arrays or inline tables are nested too deeply") from None
         return cls.from_dict(doc)
 
     @classmethod
     def from_file(cls, path: str | Path) -> StudyConfig:
-        """Load a TOML file."""
+        """Load a TOML file (UTF-8, at most :data:`MAX_CONFIG_BYTES` bytes).
+
+        Raises:
+            ConfigError: The file cannot be read, is too large, is not UTF-8 text or
+                not TOML (naming the file), or a key is invalid (naming the key).
+
+        """
+        name = repr(str(path))
         try:
-            text = Path(path).read_text(encoding="utf-8")
+            data = read_bounded(path, MAX_CONFIG_BYTES)
         except OSError as exc:
-            raise ConfigError(None, f"cannot read config {str(path)!r}: {exc.strerror or exc}") from exc
+            raise ConfigError(None, f"cannot read config {name}: {exc.strerror or exc}") from exc
+        except ValueError:
+            raise ConfigError(
+                None, f"config {name} is larger than {MAX_CONFIG_BYTES // 1024} KiB; a study configuration is a few KiB"
+            ) from None
+        try:
+            text = data.decode("utf-8-sig")
+        except UnicodeDecodeError as exc:
+            raise ConfigError(
+                None, f"config {name} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+            ) from None
         return cls.from_toml(text, source=str(path))
 
     @classmethod
@@ -232,6 +297,8 @@ class StudyConfig:
         sets = schema.read(SCHEMA, doc)
         cases = base.cases
         if "cases" in doc:
+            if len(sets["cases"]) > MAX_CASES:
+                raise ConfigError("cases", f"{len(sets['cases'])} weight cases; at most {MAX_CASES} are allowed")
             cases = tuple(_weight_case(name, w) for name, w in sets["cases"].items())
         with about("hand.layout"):
             layout = replace(base.hand.layout, **sets["hand.layout"])
@@ -244,6 +311,7 @@ class StudyConfig:
         with about("designs"):
             config = replace(base, hand=hand, metrics=metrics, resolution=resolution, cases=cases, **sets[""])
         config._check_steps()
+        config._check_resolution()
         config._check_design_sets()
         return config
 
@@ -255,8 +323,19 @@ class StudyConfig:
             ("finger", "finger_step_deg", m.finger_step, h.finger_ranges),
         ):
             with about(f"sampling.{key}"):
-                for i, r in enumerate(ranges):
-                    sample_count(r.lower, r.upper, step, joint=f"{chain} joint {i + 1}")
+                _check_grid(chain, ranges, step, m.max_configurations)
+
+    def _check_resolution(self) -> None:
+        """The resolution study's reference lengths fit the hand, and its steps divide both chains' ranges."""
+        h, res = self.hand, self.resolution
+        with about("resolution.thumb"):
+            h.with_lengths(thumb=res.thumb)
+        with about("resolution.finger"):
+            h.with_lengths(finger=res.finger)
+        with about("resolution.joint_steps_deg"):
+            for step in res.joint_steps:
+                _check_grid("thumb", h.thumb_ranges, step, self.metrics.max_configurations)
+                _check_grid("finger", h.finger_ranges, step, self.metrics.max_configurations)
 
     def _check_design_sets(self) -> None:
         """Both design sets can be enumerated and are not empty."""
@@ -269,6 +348,12 @@ class StudyConfig:
                     f"the {label} set is empty ({len(space.thumb)} thumb, {len(space.finger)} finger designs) "
                     f"with minimum {self.minimum!r}",
                 )
+
+
+def _check_grid(chain: str, ranges: Sequence[JointRange], step: float, max_configurations: int) -> None:
+    """``step`` divides each of the chain's joint ranges, and its joint grid is within ``max_configurations``."""
+    counts = [sample_count(r.lower, r.upper, step, joint=f"{chain} joint {i + 1}") for i, r in enumerate(ranges)]
+    check_grid_size(counts, max_configurations)
 
 
 # ---------------------------------------------------------------------- the schema
@@ -361,8 +446,8 @@ SCHEMA: dict[str, Table] = {
     "resolution": Table(
         "resolution",
         {
-            "voxel_sizes": Key("voxel_sizes", Numbers, positive),
-            "joint_steps_deg": Key("joint_steps", Numbers, positive, degrees=True),
+            "voxel_sizes": Key("voxel_sizes", Numbers, every(positive, distinct)),
+            "joint_steps_deg": Key("joint_steps", Numbers, every(positive, distinct), degrees=True),
             "tolerance": Key("tolerance", float, non_negative),
             "thumb": Key("thumb", Triple),
             "finger": Key("finger", Triple),

@@ -39,6 +39,23 @@ def non_negative(value: Any) -> None:
         raise InvalidParameterError(f"{_show(value)} must be >= 0")
 
 
+def distinct(value: Any) -> None:
+    """Check: no number of ``value`` appears twice."""
+    xs = list(_floats(value))
+    if len(set(xs)) != len(xs):
+        raise InvalidParameterError(f"{_show(value)} has repeated values; each must appear once")
+
+
+def every(*checks: Callable[[Any], object]) -> Callable[[Any], None]:
+    """Check: each of ``checks``, in order."""
+
+    def check(value: Any) -> None:
+        for c in checks:
+            c(value)
+
+    return check
+
+
 @contextlib.contextmanager
 def about(key: str) -> Iterator[None]:
     """Re-raise a library error from the block as a ConfigError naming ``key``."""
@@ -77,9 +94,9 @@ class Key:
         """The attribute value of TOML ``value``, or an error naming ``key``."""
         out = _as_type(value, self.type)
         if out is _WRONG:
-            raise ConfigError.wrong_type(key, value, describe(self.type))
+            raise _wrong_type(key, value, describe(self.type))
         if not all(math.isfinite(x) for x in _floats(out)):
-            raise ConfigError(key, f"{value!r} must be finite")
+            raise ConfigError(key, f"{_short(value)} must be finite", value=value)
         if self.check is not None:
             with about(key):
                 self.check(out)
@@ -138,7 +155,7 @@ def _leaves(schema: Mapping[str, Table], doc: Mapping[str, Any], name: str) -> I
         dotted = f"{name}.{key}" if name else key
         if dotted in schema:
             if not isinstance(value, Mapping):
-                raise ConfigError.wrong_type(dotted, value, "a table")
+                raise _wrong_type(dotted, value, "a table")
             yield from _leaves(schema, value, dotted)
         elif key in keys or (table is not None and table.entries is not None):
             yield name, key, value
@@ -202,7 +219,25 @@ def _dump(value: Any, degrees: bool) -> Any:
 
 
 def _show(value: Any) -> str:
-    return repr(list(value)) if isinstance(value, tuple) else repr(value)
+    return _short(list(value) if isinstance(value, tuple) else value)
+
+
+def _wrong_type(key: str, value: Any, expected: str) -> ConfigError:
+    """:meth:`ConfigError.wrong_type`, with a long value cut short."""
+    return ConfigError(key, f"{_short(value)} has type {type(value).__name__}; expected {expected}", value=value)
+
+
+#: Longest value shown in a message (characters of its repr).
+_SHOWN = 80
+
+
+def _short(value: Any) -> str:
+    """``repr(value)``, cut to :data:`_SHOWN` characters (a TOML value can be megabytes)."""
+    try:
+        text = repr(value)
+    except RecursionError:
+        return f"a deeply nested {type(value).__name__}"
+    return text if len(text) <= _SHOWN else text[: _SHOWN - 3] + "..."
 
 
 def dump_toml(doc: Mapping[str, Any], prefix: str = "") -> str:
