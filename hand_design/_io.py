@@ -1,15 +1,34 @@
-"""File input and output: atomic writes (a temporary file beside the target, then ``os.replace``), bounded reads."""
+"""File input and output: atomic writes, leftover temporary files, output-folder locks, bounded reads.
+
+Every output is written to a hidden temporary file beside its target
+(``.NAME.XXXXXXXX.tmp``), then renamed over it (:func:`atomic_open`); a process
+killed in between leaves the temporary file, which :func:`remove_temporary`
+sweeps. :func:`output_lock` is the advisory lock (``flock`` on ``FOLDER/.lock``)
+that keeps two runs from writing one output folder at once.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import fnmatch
+import logging
 import os
+import re
+import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import IO
 
 from .exceptions import OutputError
+
+#: Name of the lock file of an output folder (empty; it may stay after a run).
+LOCK_NAME = ".lock"
+
+# mkstemp's names: the prefix, 8 characters of [a-z0-9_], the suffix.
+_TEMPORARY = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.tmp")
+
+_held: dict[Path, int] = {}  # output folders this process has locked: how many times
 
 
 @contextlib.contextmanager
@@ -60,6 +79,113 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, *, durable: bo
     """Write ``data`` to ``path`` atomically; see :func:`atomic_open` for ``durable``."""
     with atomic_open(path, "wb", durable=durable) as fh:
         fh.write(data)
+
+
+def temporary_target(name: str) -> str | None:
+    """The file name whose :func:`atomic_open` temporary file is called ``name``, or None."""
+    m = _TEMPORARY.fullmatch(name)
+    return None if m is None else m.group("name")
+
+
+def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str] | None = None) -> list[Path]:
+    """Remove the temporary files :func:`atomic_open` left in ``directory`` (a writer killed mid-write).
+
+    Args:
+        directory: The folder (nothing happens when it does not exist).
+        targets: Only the temporary files of file names that match one of these
+            ``fnmatch`` patterns (all when None).
+
+    Returns:
+        The files removed.
+
+    Raises:
+        OutputError: A temporary file cannot be removed.
+
+    """
+    d = Path(directory)
+    removed = []
+    with contextlib.suppress(FileNotFoundError, NotADirectoryError):
+        for entry in sorted(os.scandir(d), key=lambda e: e.name):
+            target = temporary_target(entry.name)
+            if target is None or (targets is not None and not any(fnmatch.fnmatchcase(target, t) for t in targets)):
+                continue
+            if not entry.is_file(follow_symlinks=False):
+                continue
+            _unlink(d / entry.name)
+            removed.append(d / entry.name)
+    return removed
+
+
+def _unlink(path: Path) -> None:
+    try:
+        path.unlink(missing_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot remove {str(path)!r}: {exc.strerror or exc}") from exc
+
+
+def remove_file(path: str | os.PathLike[str]) -> None:
+    """Remove ``path`` if it exists, or raise :class:`OutputError`."""
+    _unlink(Path(path))
+
+
+@contextlib.contextmanager
+def output_lock(directory: str | os.PathLike[str]) -> Iterator[Path]:
+    """Hold the advisory lock of the output folder ``directory`` for the block.
+
+    The lock is ``flock`` on the empty file ``directory/.lock`` (created if
+    missing, left in place afterwards): a second process that asks for it while
+    the block runs gets an :class:`OutputError` at once. Within one process the
+    lock is re-entrant. Where the file system has no ``flock`` (some network file
+    systems), a warning is logged and the block runs unlocked.
+
+    Yields:
+        The lock file.
+
+    Raises:
+        OutputError: Another process holds the lock, or the lock file cannot be created.
+
+    """
+    d = Path(directory)
+    path = d / LOCK_NAME
+    key = d.resolve()
+    if key in _held:
+        _held[key] += 1
+        try:
+            yield path
+        finally:
+            _held[key] -= 1
+        return
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as exc:
+        raise OutputError(f"cannot create the lock file {str(path)!r}: {exc.strerror or exc}") from exc
+    try:
+        _flock(fd, path, d)
+        _held[key] = 1
+        try:
+            yield path
+        finally:
+            del _held[key]
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _flock(fd: int, path: Path, directory: Path) -> None:
+    if sys.platform == "win32":  # pragma: no cover
+        return
+    import fcntl
+
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        raise OutputError(
+            f"output directory {str(directory)!r} is in use by another hand-design run (it holds the lock "
+            f"{str(path)!r}); wait for that run to end, or write to another output directory"
+        ) from None
+    except OSError as exc:
+        logging.getLogger("hand_design").warning(
+            "cannot lock %s (%s); running without the lock", path, exc.strerror or exc
+        )
 
 
 def read_bounded(path: str | os.PathLike[str], limit: int) -> bytes:

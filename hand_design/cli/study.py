@@ -19,7 +19,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from ..study.outputs import write_outputs
+    from .._io import output_lock, remove_file
+    from ..study.outputs import remove_leftovers, write_figures, write_outputs
+    from ..study.outputs.tables import check_table_format
     from ..study.run import run_study
 
     # Every input is checked before anything is written.
@@ -27,33 +29,32 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.print_config:
         sys.stdout.write(config.to_toml())
         return 0
-    setup_logging(args.quiet)
     if args.scheduler is not None:
         if args.executor not in (None, "dask"):
             from ..exceptions import InvalidParameterError
 
             raise InvalidParameterError(f"--scheduler needs --executor dask, not {args.executor!r}")
         args.executor = "dask"
-    from ..study.outputs.tables import check_table_format
-
     check_table_format(args.table_format)
+    setup_logging(args.quiet)
     out = Path(args.output)
     check_output_dir(out)
     t0 = time.perf_counter()
-    cache = cache_for(args, out)
-    result = run_study(
-        config,
-        cache=cache,
-        executor=args.executor,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        quiet=args.quiet,
-        with_resolution=args.resolution,
-    )
-    from ..study.outputs import write_figures
-
-    figures = write_figures(result, out / "figures")
-    written = write_outputs(result, out, figures=figures, cache=cache, table_format=args.table_format)
+    with output_lock(out):  # a second run on this folder is an error until this one ends
+        remove_leftovers(out)
+        cache = cache_for(args, out)
+        result = run_study(
+            config,
+            cache=cache,
+            executor=args.executor,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            quiet=args.quiet,
+            with_resolution=args.resolution,
+        )
+        remove_file(out / "summary.json")  # the outputs are being replaced; write_outputs writes it last
+        figures = write_figures(result, out / "figures")
+        written = write_outputs(result, out, figures=figures, cache=cache, table_format=args.table_format)
     if not args.quiet:
         import logging
 
@@ -69,11 +70,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_resolution(args: argparse.Namespace) -> int:
+    import contextlib
     import json
     import math
     from pathlib import Path
 
-    from .._io import atomic_write_text
+    from .._io import atomic_write_text, output_lock, remove_temporary
     from ..study.cache import DesignCache
     from ..study.resolution import resolution_study
 
@@ -82,11 +84,14 @@ def _cmd_resolution(args: argparse.Namespace) -> int:
     out = None if args.output is None else Path(args.output)
     if out is not None:
         check_output_dir(out)
-    cache = cache_for(args, out) if out is not None or args.cache_dir is not None else DesignCache(None)
-    study = resolution_study(config, cache=cache)
-    doc = study.as_dict(config.resolution.tolerance)
-    if out is not None:
-        atomic_write_text(out / "resolution.json", json.dumps(doc, indent=2) + "\n")
+    with contextlib.nullcontext() if out is None else output_lock(out):
+        if out is not None:
+            remove_temporary(out, ("resolution.json",))
+        cache = cache_for(args, out) if out is not None or args.cache_dir is not None else DesignCache(None)
+        study = resolution_study(config, cache=cache)
+        doc = study.as_dict(config.resolution.tolerance)
+        if out is not None:
+            atomic_write_text(out / "resolution.json", json.dumps(doc, indent=2) + "\n")
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0

@@ -3,15 +3,24 @@
 One module per kind of output (:mod:`.tables`, :mod:`.summary`, :mod:`.report`,
 :mod:`.figures`); :func:`write_outputs` writes them all. Every file is written
 atomically (temporary file, then rename), so a rerun gives byte-identical files.
+
+An output folder holds the outputs of one run: :func:`write_outputs` removes the
+outputs of an earlier run that this one does not write (:func:`remove_stale`:
+only the names below, never other files, never the cache), and writes
+``summary.json`` last, so a folder with a ``summary.json`` holds a complete set.
 """
 
 from __future__ import annotations
 
+import fnmatch
 import hashlib
 import json
+import os
+from collections.abc import Collection
 from pathlib import Path
 
-from ..._io import atomic_open, atomic_write_bytes, atomic_write_text
+from ..._io import atomic_open, atomic_write_bytes, atomic_write_text, output_lock, remove_file, remove_temporary
+from ...exceptions import OutputError
 from ...urdf import cached_urdf
 from ..cache import DesignCache
 from ..run import StudyResult
@@ -29,6 +38,90 @@ from .tables import (
     write_pairs_csv,
     write_pairs_parquet,
 )
+
+#: Files a study writes at the top of its output folder (each run writes some of them).
+TOP_FILES = (
+    "designs.csv",
+    "pairs.csv",
+    "designs.parquet",
+    "pairs.parquet",
+    "pareto.csv",
+    "weight_map.csv",
+    "resolution.csv",
+    "report.md",
+    "summary.json",
+)
+
+#: Files :func:`write_figures` writes into ``figures/``.
+FIGURE_FILES = (
+    "designs.png",
+    "objectives.png",
+    "ratios.png",
+    "clouds.png",
+    "pareto.png",
+    "weight_map.png",
+    "resolution.png",
+    "manifest.json",
+)
+
+#: The optima's URDFs in ``urdf/``: ``case_<name>.urdf``.
+URDF_PATTERN = "case_*.urdf"
+
+#: Files other commands write into an output folder (``hand-design resolution -o``): never stale, but
+#: their temporary files are swept.
+OTHER_FILES = ("resolution.json",)
+
+
+def output_files(output: str | Path) -> list[Path]:
+    """The files in ``output`` with the names a study writes (:data:`TOP_FILES`, figures, URDFs), sorted."""
+    out = Path(output)
+    names = [out / n for n in TOP_FILES] + [out / "figures" / n for n in FIGURE_FILES]
+    urdf = out / "urdf"
+    if urdf.is_dir():
+        names += [urdf / n for n in os.listdir(urdf) if fnmatch.fnmatchcase(n, URDF_PATTERN)]
+    return sorted(p for p in names if p.is_file() or p.is_symlink())
+
+
+def remove_stale(output: str | Path, keep: Collection[str | Path]) -> list[Path]:
+    """Remove every study output in ``output`` (:func:`output_files`) not in ``keep``.
+
+    Other files, and the cache folder, are left alone.
+
+    Returns:
+        The files removed.
+
+    Raises:
+        OutputError: A file cannot be removed.
+
+    """
+    kept = {os.path.normpath(os.fspath(p)) for p in keep}
+    removed = []
+    for p in output_files(output):
+        if os.path.normpath(os.fspath(p)) not in kept:
+            remove_file(p)
+            removed.append(p)
+    return removed
+
+
+def remove_leftovers(output: str | Path) -> list[Path]:
+    """Remove the temporary files a killed writer left in ``output``, ``figures/`` and ``urdf/``.
+
+    Only those of files a study (or ``hand-design resolution``) writes: hidden
+    ``.NAME.XXXXXXXX.tmp`` files of :func:`~hand_design._io.atomic_open`.
+
+    Returns:
+        The files removed.
+
+    Raises:
+        OutputError: A file cannot be removed.
+
+    """
+    out = Path(output)
+    return [
+        *remove_temporary(out, (*TOP_FILES, *OTHER_FILES)),
+        *remove_temporary(out / "figures", FIGURE_FILES),
+        *remove_temporary(out / "urdf", (URDF_PATTERN,)),
+    ]
 
 
 def optimum_urdfs(result: StudyResult, urdf_cache: str | Path | None = None) -> dict[str, str]:
@@ -85,11 +178,18 @@ def write_outputs(
 ) -> list[Path]:
     """Write every table, the summary, the optima's URDFs and the report under ``output``.
 
+    The folder is locked while it is written (:func:`~hand_design._io.output_lock`).
+    Outputs of an earlier run that this one does not write are removed first
+    (a ``urdf/case_8.urdf`` of a run with more cases, ``resolution.csv`` without the
+    resolution study, the CSV tables when this run writes parquet, figures not in
+    ``figures``), and so is ``summary.json``, which is written last.
+
     Args:
         result: The study.
         output: The output directory (created if missing).
         figures: ``{title: path relative to output}`` of figures to link from the
-            report, as returned by :func:`write_figures`.
+            report, as returned by :func:`write_figures`; the figures of ``figures/``
+            not among them are removed (all of them when None).
         cache: The study's cache: the optima's URDFs are read from (or added to) its
             URDF cache, and ``pairs.csv`` from (or to) its tables, by a digest of
             the table's contents (tables up to :data:`TABLE_CACHE_LIMIT` bytes).
@@ -98,10 +198,39 @@ def write_outputs(
     Returns:
         The paths written.
 
+    Raises:
+        OutputError: The folder is locked by another process, or a file cannot be written or removed.
+
     """
     check_table_format(table_format)
     out = Path(output)
-    (out / "urdf").mkdir(parents=True, exist_ok=True)
+    urdfs = optimum_urdfs(result, None if cache is None else cache.urdf_dir)
+    tables = ("designs.parquet", "pairs.parquet") if table_format == "parquet" else ("designs.csv", "pairs.csv")
+    names = [*tables, "pareto.csv", "weight_map.csv", "report.md", "summary.json"]
+    if result.resolution is not None:
+        names.append("resolution.csv")
+    names += [f"urdf/case_{name}.urdf" for name in urdfs]
+    shown = [] if figures is None else [*figures.values(), "figures/manifest.json"]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from exc
+    with output_lock(out):
+        (out / "urdf").mkdir(exist_ok=True)
+        remove_leftovers(out)
+        remove_file(out / "summary.json")
+        remove_stale(out, [out / n for n in (*names, *shown)])
+        return _write_all(result, out, urdfs, figures, cache, table_format)
+
+
+def _write_all(
+    result: StudyResult,
+    out: Path,
+    urdfs: dict[str, str],
+    figures: dict[str, str] | None,
+    cache: DesignCache | None,
+    table_format: str,
+) -> list[Path]:
     written = []
 
     def put(name: str, text: str) -> None:
@@ -117,15 +246,25 @@ def write_outputs(
         put("designs.csv", designs_csv(result))
         _write_pairs_csv(result, out / "pairs.csv", None if cache is None else cache.tables_dir)
         written.append(out / "pairs.csv")
-    put("summary.json", json.dumps(summary(result), indent=2) + "\n")
     put("pareto.csv", pareto_csv(result))
     put("weight_map.csv", weight_map_csv(result))
     if result.resolution is not None:
         put("resolution.csv", resolution_csv(result))
-    for name, urdf in optimum_urdfs(result, None if cache is None else cache.urdf_dir).items():
+    for name, urdf in urdfs.items():
         put(f"urdf/case_{name}.urdf", urdf)
     put("report.md", report_md(result, figures, table_format=table_format))
+    put("summary.json", json.dumps(summary(result), indent=2) + "\n")  # last: the set is complete
     return written
 
 
-__all__ = ["optimum_urdfs", "write_figures", "write_outputs"]
+__all__ = [
+    "FIGURE_FILES",
+    "TOP_FILES",
+    "URDF_PATTERN",
+    "optimum_urdfs",
+    "output_files",
+    "remove_leftovers",
+    "remove_stale",
+    "write_figures",
+    "write_outputs",
+]
