@@ -225,7 +225,7 @@ def test_parquet_without_pyarrow_writes_nothing(tmp_path, monkeypatch, capsys):
         (["--finger-step", "inf"], "(--finger-step, degrees) inf must be a finite number > 0"),
         (["--voxel", "-1"], "--voxel -1.0 must be a finite number > 0"),
         (["--voxel", "nan"], "--voxel nan must be a finite number > 0"),
-        (["--points", "1"], "--points 1 must be in [1000, 1000000]"),
+        (["--points", "1"], "--points 1 must be in [10, 1000000]"),
         (["--points", "abc"], "--points 'abc' is not a whole number"),
         (["--points", "100000000"], "--points 100000000 must be in"),
         (["--urdf", "hand.urdf", "--tip", "t", "--step", "abc"], "--step 'abc' is not a number"),

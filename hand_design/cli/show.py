@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 MAX_SUMMARY_BYTES = 2**26
 
 #: Bounds of ``--points``.
-POINTS_RANGE = (1_000, 1_000_000)
+POINTS_RANGE = (10, 1_000_000)
 
 
 def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
