@@ -499,3 +499,17 @@ def test_allegro_html_shows_the_hand_centred_and_filling_the_view(tmp_path):
     assert abs((top + bottom) / 2 - h / 2) < 0.05 * h and abs((left + right) / 2 - w / 2) < 0.08 * w
     ys, xs = np.nonzero(dark)
     assert abs(ys.mean() - h / 2) < 0.2 * h and abs(xs.mean() - w / 2) < 0.2 * w  # the hand is in the middle
+
+
+def test_subsample_of_a_tiny_count_on_a_large_grid_has_points():
+    """--points far below the grid size: each chunk's share rounds at random, and at least one point comes out."""
+    import math
+
+    from hand_design import HandModel, HandParameters
+    from hand_design.viz.scene import subsample_positions
+
+    hand = HandModel.from_parameters(HandParameters())
+    pts, size = subsample_positions(hand, "thumb", math.radians(3), 10)
+    assert size > 10**7 and 1 <= len(pts) <= 40 and pts.shape[1] == 3
+    many, _ = subsample_positions(hand, "index", math.radians(3), 5000)
+    assert 4000 <= len(many) <= 6000

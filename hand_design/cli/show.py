@@ -260,8 +260,8 @@ def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
             atomic_write_text(args.html, vis.static_html())
             print(f"wrote {args.html}")
             return 0
-        print(f"meshcat: {server.web_url}  (Ctrl-C to stop)", flush=True)
-        try:
+        try:  # the URL line included: a signal may arrive as soon as it is out
+            print(f"meshcat: {server.web_url}  (Ctrl-C to stop)", flush=True)
             while server.process.poll() is None:
                 time.sleep(0.2)
         except KeyboardInterrupt:

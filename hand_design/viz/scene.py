@@ -153,13 +153,23 @@ class DesignScene:
 
 
 def _subsample(kin: ChainKinematics, count: int, rng: np.random.Generator) -> np.ndarray:
-    """About ``count`` tip positions drawn uniformly from the grid of ``kin``."""
+    """About ``count`` tip positions drawn uniformly from the grid of ``kin`` (at least one).
+
+    Each chunk gives ``fraction x its size`` points, the fraction's remainder
+    rounded at random, so that the expected total is ``count`` even when every
+    chunk's share is below one point.
+    """
     fraction = min(1.0, count / kin.grid.size)
     parts = []
+    first = None
     for chunk in kin.iter_positions():
-        k = round(fraction * len(chunk))
+        first = chunk[:1] if first is None else first
+        share = fraction * len(chunk)
+        k = min(len(chunk), int(share) + int(rng.random() < share - int(share)))
         if k:
             parts.append(chunk[rng.choice(len(chunk), size=k, replace=False)])
+    if not parts:  # a tiny count on a large grid: one point still shows the workspace's place
+        return np.asarray(first).reshape(-1, 3)[:1]
     return np.concatenate(parts)
 
 
