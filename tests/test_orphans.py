@@ -182,3 +182,24 @@ def test_dask_local_cluster_workers_are_bounded(config, caplog, monkeypatch):
         sweep(jobs, cache=DesignCache(None), executor="dask", dask_processes=False, workers=5000, quiet=True)
     assert sizes == [3]
     assert any("5000 workers requested" in r.getMessage() for r in caplog.records)
+
+
+def test_a_dead_worker_is_an_executor_error(config):
+    """A worker killed mid-sweep: an ExecutorError at once (no hang), and the other workers are reaped."""
+    from hand_design.exceptions import ExecutorError
+
+    jobs = [DesignJob("thumb", t, config.hand, config.metrics) for t in config.normalisation_space().thumb[:8]]
+    me = psutil.Process()
+    workers: list[psutil.Process] = []
+
+    def on_result(_i, _metrics):
+        if not workers:
+            workers.extend(w for c in me.children() for w in c.children())  # the forkserver's children
+            workers[0].kill()
+
+    t0 = time.monotonic()
+    with pytest.raises(ExecutorError, match="a worker process died"):
+        sweep(jobs, cache=DesignCache(None), executor="processes", workers=2, quiet=True, on_result=on_result)
+    assert time.monotonic() - t0 < 30
+    assert len(workers) == 2
+    assert not _wait_gone(workers, 2.0)

@@ -131,7 +131,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="tcp://HOST:PORT",
         help="with --executor dask: a running dask.distributed scheduler (default: start a LocalCluster)",
     )
-    p.add_argument("--workers", type=positive_int, metavar="N", help="worker processes (default: all cores)")
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        metavar="N",
+        help="worker processes (default: all cores; at most 4 per core and 1 per design)",
+    )
     p.add_argument("--resolution", action="store_true", help="also run the resolution study")
     p.add_argument(
         "--table-format",

@@ -9,7 +9,7 @@ as it arrives, so an interrupted sweep resumes where it stopped.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
+import contextlib
 import logging
 import multiprocessing as mp
 import os
@@ -18,9 +18,12 @@ import signal
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
+from multiprocessing.connection import Connection, wait
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
@@ -32,6 +35,10 @@ from ..model import HandModel
 from ..params import FINGER_NAMES, HandParameters
 from ..urdf import cached_urdf, urdf_arguments_digest
 from .cache import DesignCache, content_key
+
+if TYPE_CHECKING:
+    from multiprocessing.context import ForkServerContext, SpawnContext
+    from multiprocessing.process import BaseProcess
 
 log = logging.getLogger("hand_design.study")
 
@@ -378,11 +385,11 @@ def _run_dask(
             cluster.close()
 
 
-def _worker_init(parent: int) -> None:
-    """Pool initializer: leave Ctrl-C to the parent, and exit when the parent process ends.
+def _pool_worker(conn: Connection, parent: int) -> None:  # pragma: no cover - runs in the worker processes
+    """A worker process: evaluate the jobs ``conn`` brings until it brings None or closes.
 
-    The workers are children of the forkserver, which outlives a killed parent
-    as long as any worker holds its pipe; so each worker watches the parent itself.
+    The worker leaves Ctrl-C to the parent and exits as soon as the parent
+    process ends, however it ends (a SIGKILL included; see :func:`_exit_with`).
     Workers start no processes: with ``spawn`` as their default start method,
     numba's threading layer takes no process-shared lock, which a terminated
     worker would leak (and the resource tracker warn about on stderr).
@@ -390,10 +397,33 @@ def _worker_init(parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     mp.set_start_method("spawn", force=True)
     threading.Thread(target=_exit_with, args=(parent,), name="hand-design-parent-watch", daemon=True).start()
+    conn.send(None)  # started
+    while True:
+        try:
+            item = conn.recv()
+        except (EOFError, OSError):
+            return
+        if item is None:
+            return
+        i, job, urdf_dir = item
+        try:
+            reply: tuple[int, object, BaseException | None] = (i, evaluate_job(job, urdf_dir), None)
+        except Exception as exc:
+            reply = (i, None, exc)
+        try:
+            conn.send(reply)
+        except (BrokenPipeError, ConnectionResetError):
+            return
+        except Exception as exc:  # an exception that does not pickle
+            conn.send((i, None, ExecutorError(f"design {i}: {type(exc).__name__}: {exc}")))
 
 
 def _exit_with(pid: int) -> None:  # pragma: no cover - runs in the worker processes
-    """Exit this process as soon as process ``pid`` has ended (a pidfd on Linux, else polling every 0.25 s)."""
+    """Exit this process as soon as process ``pid`` has ended (a pidfd on Linux, else polling every 0.25 s).
+
+    The workers are children of the forkserver, which outlives a killed parent as
+    long as any worker lives; so each worker watches the parent itself.
+    """
     if sys.platform == "linux":
         try:
             fd = os.pidfd_open(pid)
@@ -414,75 +444,159 @@ def _exit_with(pid: int) -> None:  # pragma: no cover - runs in the worker proce
         time.sleep(0.25)
 
 
-def _stop_pool(
-    pool: cf.ProcessPoolExecutor,
-    futures: dict[cf.Future, int],
-    consumed: set[cf.Future],
-    done: Callable[..., None],
-) -> None:
-    """Stop an interrupted or failed pool at once: keep what is finished, cancel the rest, end the workers."""
-    processes = list((pool._processes or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    try:
-        # Results that arrived but were not yet consumed are finished designs: cache them.
-        for fut, i in futures.items():
-            if fut not in consumed and fut.done() and not fut.cancelled() and fut.exception() is None:
-                done(i, *fut.result())
-    finally:
-        for p in processes:
-            p.terminate()
+class _Pool:
+    """Worker processes, each with a pipe of its own, driven from the caller's thread only.
+
+    Unlike ``concurrent.futures.ProcessPoolExecutor``, the parent runs no thread
+    and the workers share no queue, so they can be terminated at any moment: a
+    worker killed while it sends a result truncates only its own pipe, and the
+    parent reads an end of file there instead of waiting forever.
+    """
+
+    def __init__(self, n: int) -> None:
+        if sys.platform.startswith("linux"):
+            ctx: ForkServerContext | SpawnContext = mp.get_context("forkserver")
+        else:
+            ctx = mp.get_context("spawn")
+        self.procs: list[BaseProcess] = []
+        self.conns: list[Connection] = []
+        parent = os.getpid()
+        try:
+            for _ in range(n):
+                mine, theirs = ctx.Pipe()
+                self.conns.append(mine)
+                proc = ctx.Process(target=_pool_worker, args=(theirs, parent), daemon=True)
+                proc.start()
+                theirs.close()
+                self.procs.append(proc)
+        except BaseException:
+            self.stop()
+            raise
+
+    def run(
+        self, jobs: Sequence[DesignJob], todo: Iterable[int], urdf_dir: str | None, done: Callable[..., None]
+    ) -> None:
+        """Evaluate the jobs ``todo`` indexes, calling ``done`` with each result as it arrives.
+
+        Raises:
+            ExecutorError: A worker failed to start or died.
+            HandDesignError: The error a job raised in its worker.
+
+        """
+        queue = deque(todo)
+        busy = [0] * len(self.conns)
+        started = [False] * len(self.conns)
+        of_conn = {c: w for w, c in enumerate(self.conns)}
+        of_sentinel = {p.sentinel: w for w, p in enumerate(self.procs)}
+
+        def feed(w: int) -> None:
+            # Two jobs in flight per worker: the next one is there when a result goes back.
+            while queue and busy[w] < 2:
+                i = queue.popleft()
+                try:
+                    self.conns[w].send((i, jobs[i], urdf_dir))
+                except OSError as exc:
+                    raise self._died(w, started[w]) from exc
+                busy[w] += 1
+
+        def receive(w: int) -> None:
+            try:
+                message = self.conns[w].recv()
+            except (EOFError, OSError) as exc:
+                raise self._died(w, started[w]) from exc
+            if message is None:
+                started[w] = True
+                return
+            i, result, error = message
+            busy[w] -= 1
+            if error is not None:
+                raise error
+            done(i, *result)
+            feed(w)
+
+        for w in range(len(self.conns)):
+            feed(w)
+        while any(busy):
+            waiting = [w for w in range(len(self.conns)) if busy[w]]
+            for r in wait([self.conns[w] for w in waiting] + [self.procs[w].sentinel for w in waiting]):
+                if isinstance(r, Connection):
+                    if busy[of_conn[r]]:  # (else its sentinel came first in this batch)
+                        receive(of_conn[r])
+                elif isinstance(r, int):  # a worker ended: take what it sent; it cannot have been busy
+                    w = of_sentinel[r]
+                    while busy[w] and self.conns[w].poll():
+                        receive(w)
+                    if busy[w]:
+                        raise self._died(w, started[w])
+
+    def _died(self, w: int, started: bool) -> ExecutorError:
+        proc = self.procs[w]
+        proc.join(1.0)
+        if not started:
+            return ExecutorError(
+                f"worker processes failed to start (exit status {proc.exitcode}); a script that runs a sweep with "
+                "the 'processes' executor must do so under `if __name__ == \"__main__\":` (or use executor='serial')"
+            )
+        return ExecutorError(f"a worker process died (exit status {proc.exitcode})")
+
+    def close(self) -> None:
+        """Let the workers finish (they get None) and reap them."""
+        for conn in self.conns:
+            with contextlib.suppress(OSError):
+                conn.send(None)
+        deadline = time.monotonic() + 5.0
+        for proc in self.procs:
+            proc.join(max(0.0, deadline - time.monotonic()))
+        self.stop()
+
+    def stop(self, done: Callable[..., None] | None = None) -> None:
+        """End the workers at once and reap them; with ``done``, first keep the results they had sent."""
+        for proc in self.procs:
+            if proc.exitcode is None:
+                proc.terminate()
         deadline = time.monotonic() + STOP_TIMEOUT
-        for p in processes:
-            p.join(max(0.0, deadline - time.monotonic()))
-            if p.exitcode is None:
-                p.kill()
-                p.join(1.0)
+        for proc in self.procs:
+            proc.join(max(0.0, deadline - time.monotonic()))
+            if proc.exitcode is None:
+                proc.kill()
+                proc.join(1.0)
+        if done is not None:
+            # Results in the pipes are finished designs: cache them (a truncated one is an end of file).
+            with contextlib.suppress(Exception):
+                for conn in self.conns:
+                    while conn.poll():
+                        message = conn.recv()
+                        if message is not None and message[2] is None:
+                            done(message[0], *message[1])
+        for conn in self.conns:
+            conn.close()
 
 
 def _run_pool(
     jobs: Sequence[DesignJob],
-    todo: Iterable[int],
+    todo: Sequence[int],
     urdf_dir: str | None,
     workers: int | None,
     done: Callable[..., None],
 ) -> None:
-    ctx = mp.get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
-    n = workers or os.cpu_count() or 1
+    n = min(workers or os.cpu_count() or 1, len(todo))
     # One BLAS thread per worker: the workers already use every core.
     saved = {k: os.environ.get(k) for k in _THREAD_VARS}
     os.environ.update({k: "1" for k in _THREAD_VARS})
     try:
-        pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),))
-        try:
-            pool.submit(int, 0).result()  # start the workers while the variables are set
-        except cf.process.BrokenProcessPool as exc:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise ExecutorError(
-                "worker processes failed to start; a script that runs a sweep with the 'processes' executor "
-                "must do so under `if __name__ == \"__main__\":` (or use executor='serial')"
-            ) from exc
+        pool = _Pool(n)
     finally:
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
-    futures: dict[cf.Future, int] = {}
-    consumed: set[cf.Future] = set()
     try:
-        futures = {pool.submit(evaluate_job, jobs[i], urdf_dir): i for i in todo}
-        for fut in cf.as_completed(futures):
-            consumed.add(fut)
-            try:
-                result = fut.result()
-            except cf.process.BrokenProcessPool as exc:
-                raise ExecutorError(f"a worker process died unexpectedly ({exc})") from exc
-            done(futures[fut], *result)
+        pool.run(jobs, todo, urdf_dir, done)
+        pool.close()
     except BaseException:
-        _stop_pool(pool, futures, consumed, done)
+        pool.stop(done)
         raise
-    else:
-        pool.shutdown(wait=True)
 
 
 def cache_root(
