@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import time
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING
@@ -353,6 +356,60 @@ def _digest(result: StudyResult) -> str:
     return content_key({"package": __version__, "summary": summary(result), "designs": designs_csv(result)})
 
 
+FigureJob = tuple[str, Callable[[StudyResult, Path], Path], str]
+
+
+def _draw_all(result: StudyResult, d: Path, jobs: list[FigureJob]) -> None:
+    """Draw every figure; on a POSIX machine with more than one core, half of them in a forked child.
+
+    Drawing is single-threaded matplotlib (3 s for the paper study), so a child
+    draws every other figure while this process draws the rest. The child
+    inherits the result (no pickling), writes its PNGs atomically, and exits as
+    soon as it is done, or as soon as this process is gone; whatever it did not
+    draw (it failed, or could not start) is drawn here.
+    """
+    d.mkdir(parents=True, exist_ok=True)
+    theirs = jobs[1::2] if len(jobs) > 1 and (os.cpu_count() or 1) > 1 and hasattr(os, "fork") else []
+    pid = _fork_drawer(result, d, theirs) if theirs else None
+    for job in jobs if pid is None else jobs[0::2]:
+        job[1](result, d / job[2])
+    if pid is not None:
+        _, status = os.waitpid(pid, 0)
+        if status != 0:
+            for job in theirs:
+                job[1](result, d / job[2])
+
+
+def _fork_drawer(result: StudyResult, d: Path, jobs: list[FigureJob]) -> int | None:
+    """Fork a child that draws ``jobs`` and exits with 0 (1 on any error); its pid, or None when fork fails."""
+    import threading
+
+    parent = os.getpid()
+    try:
+        pid = os.fork()
+    except OSError:
+        return None
+    if pid:
+        return pid
+    code = 1
+    try:  # the child: no exception may leave this block (it would run the parent's code)
+
+        def orphaned() -> None:
+            while True:
+                if os.getppid() != parent:
+                    os._exit(1)
+                time.sleep(0.1)
+
+        threading.Thread(target=orphaned, daemon=True).start()
+        for _, draw, name in jobs:
+            draw(result, d / name)
+        code = 0
+    except BaseException:
+        code = 1
+    finally:
+        os._exit(code)
+
+
 def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
     """Write every figure into ``directory``; return ``{title: path relative to its parent}``.
 
@@ -369,16 +426,17 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
             return dict(old["figures"])
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         pass
-    out = {
-        "Per-design metrics": design_distributions(result, d / "designs.png"),
-        "Objective of every case": case_objectives(result, d / "objectives.png"),
-        "Phalanx ratios of each group": group_ratios(result, d / "ratios.png"),
-        "Workspace and overlap of the case-1 and case-2 optima": optimum_clouds(result, d / "clouds.png"),
-        "Pareto front": pareto_projections(result, d / "pareto.png"),
-        "Weight map": ternary_weight_map(result, d / "weight_map.png"),
-    }
+    jobs: list[FigureJob] = [
+        ("Per-design metrics", design_distributions, "designs.png"),
+        ("Objective of every case", case_objectives, "objectives.png"),
+        ("Phalanx ratios of each group", group_ratios, "ratios.png"),
+        ("Workspace and overlap of the case-1 and case-2 optima", optimum_clouds, "clouds.png"),
+        ("Pareto front", pareto_projections, "pareto.png"),
+        ("Weight map", ternary_weight_map, "weight_map.png"),
+    ]
     if result.resolution is not None:
-        out["Resolution study"] = resolution_plot(result, d / "resolution.png")
-    figures = {title: f"{d.name}/{p.name}" for title, p in out.items()}
+        jobs.append(("Resolution study", resolution_plot, "resolution.png"))
+    _draw_all(result, d, jobs)
+    figures = {title: f"{d.name}/{name}" for title, _, name in jobs}
     atomic_write_text(manifest, json.dumps({"digest": digest, "figures": figures}, indent=2) + "\n")
     return figures
