@@ -36,9 +36,21 @@ DENSE_LIMIT = 2**28
 _RESULT_BLOCK = 2**20
 
 
+#: Largest voxel edge accepted: beyond it a voxel's volume (edge cubed) overflows long before it means anything.
+MAX_VOXEL_SIZE = 1e6
+
+
 def check_voxel_size(value: object) -> float:
-    """Return ``value`` as a float or raise :class:`GridError` unless finite and > 0."""
-    return check_positive(value, "voxel size")
+    """Return ``value`` as a float or raise :class:`GridError` unless finite, > 0 and at most :data:`MAX_VOXEL_SIZE`."""
+    v = check_positive(value, "voxel size")
+    if v > MAX_VOXEL_SIZE:
+        raise GridError(
+            f"voxel size {value!r} is larger than {MAX_VOXEL_SIZE:g}: its volume would not be a number; "
+            "give a voxel size in the model's units (or a fraction of the hand length)",
+            name="voxel size",
+            value=value,
+        )
+    return v
 
 
 def voxel_indices(points: np.ndarray, voxel_size: float, eps: float = VOXEL_EPS) -> np.ndarray:

@@ -137,3 +137,12 @@ def test_length_sum_overflow_is_an_invalid_length_error():
 
     with pytest.raises(InvalidLengthError, match="sum to inf"):
         HandParameters(finger=(1e308, 1e308, 1e308))
+
+
+def test_huge_voxel_is_a_one_line_error(capsys):
+    """--voxel 1e308 (found by the fuzz suite): its cube overflowed; now a GridError, one line, exit 2."""
+    from hand_design.cli import main
+
+    assert main(["evaluate", "--voxel", "1e308", "--thumb-step", "30", "--finger-step", "30"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "voxel size" in err[0] and "1e+06" in err[0]

@@ -1,5 +1,6 @@
 """Figures: drawing in a forked child, and the parent's fallback."""
 
+
 def test_figures_drawn_by_a_forked_child_fall_back_to_the_parent(tmp_path):
     """Every other figure is drawn in a forked child; when the child fails, the parent draws its share."""
     import os
