@@ -33,8 +33,8 @@ def _units(value: float, per_unit: int, what: str) -> int:
 
 def units_per_length(step: float) -> int:
     """Return ``1 / step`` as an integer, or raise if ``step`` is not ``1/n``."""
-    if not (isinstance(step, (int, float)) and math.isfinite(step) and 0 < step <= 1):
-        raise InvalidParameterError(f"length step {step!r} must be a finite number in (0, 1]")
+    if not (isinstance(step, (int, float)) and math.isfinite(step) and 1e-9 <= step <= 1):
+        raise InvalidParameterError(f"length step {step!r} must be a finite number in [1e-09, 1]")
     per = round(1.0 / step)
     if per < 1 or abs(per * step - 1.0) > 1e-9:
         raise InvalidParameterError(f"length step {step!r} must be 1/n for a whole n (e.g. 0.01, 0.005)")

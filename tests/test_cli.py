@@ -146,3 +146,14 @@ def test_huge_voxel_is_a_one_line_error(capsys):
     assert main(["evaluate", "--voxel", "1e308", "--thumb-step", "30", "--finger-step", "30"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "voxel size" in err[0] and "1e+06" in err[0]
+
+
+def test_subnormal_length_step_is_a_config_error(tmp_path):
+    """length_step = 1e-320 (found by the fuzz suite): 1/step overflowed; now a ConfigError naming the key."""
+    from hand_design.exceptions import ConfigError
+    from hand_design.study.config import StudyConfig
+
+    path = tmp_path / "s.toml"
+    path.write_text("[designs]\nlength_step = 1e-320\n")
+    with pytest.raises(ConfigError, match=r"length step 1e-320 must be a finite number in \[1e-09, 1\]"):
+        StudyConfig.from_file(path)
