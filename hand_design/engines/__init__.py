@@ -203,8 +203,13 @@ def evaluate(
         engine = "numpy"
     if engine == "reference":
         from .reference import evaluate as run
-    elif engine == "numpy":
-        from .numpy import evaluate as run
+
+        return run(model, chain, grids, voxel_size, eps, rank, memory_budget=memory_budget)
+    # the split engines differ only in their two passes
+    if engine == "numpy":
+        from .numpy import add_positions as voxels
+        from .numpy import jacobian_sums as sums
     else:
-        from .compiled import evaluate as run
-    return run(model, chain, grids, voxel_size, eps, rank, memory_budget=memory_budget)
+        from .compiled import fill_voxels as voxels
+        from .compiled import jacobian_sums as sums
+    return run_split(model, chain, grids, voxel_size, eps, rank, voxels, sums, memory_budget=memory_budget)

@@ -26,12 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from ..chain import Chain
 from ..exceptions import ModelError
 from ..kinematics import ChainKinematics
-from ..typed import PinModel
 from ..voxels import VoxelAccumulator
-from . import EngineGrids, EngineResult, run_split
 from .numpy import add_positions
 
 _PARALLEL = threading.Lock()
@@ -94,19 +91,3 @@ def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, wa
         )
     w_sum, s_sum = out.sum(axis=0)
     return float(w_sum), float(s_sum)
-
-
-def evaluate(
-    model: PinModel,
-    chain: Chain,
-    grids: EngineGrids,
-    voxel_size: float,
-    eps: float,
-    rank: int | None,
-    *,
-    memory_budget: int | None = None,
-) -> EngineResult:
-    """The compiled engine (see :func:`hand_design.engines.evaluate`)."""
-    return run_split(
-        model, chain, grids, voxel_size, eps, rank, fill_voxels, jacobian_sums, memory_budget=memory_budget
-    )

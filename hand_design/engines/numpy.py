@@ -11,11 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..chain import Chain
 from ..kinematics import ChainKinematics, manipulability
-from ..typed import PinModel
 from ..voxels import VoxelAccumulator
-from . import EngineGrids, EngineResult, run_split
 
 
 def distal_norms(cols: np.ndarray, distal: int) -> np.ndarray:
@@ -39,19 +36,3 @@ def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, wa
         if want_s:
             s_sum += float(distal_norms(cols, distal).sum())
     return w_sum, s_sum
-
-
-def evaluate(
-    model: PinModel,
-    chain: Chain,
-    grids: EngineGrids,
-    voxel_size: float,
-    eps: float,
-    rank: int | None,
-    *,
-    memory_budget: int | None = None,
-) -> EngineResult:
-    """The numpy engine (see :func:`hand_design.engines.evaluate`)."""
-    return run_split(
-        model, chain, grids, voxel_size, eps, rank, add_positions, jacobian_sums, memory_budget=memory_budget
-    )
