@@ -75,12 +75,17 @@ def _check(argv: list[str], base: Path) -> None:
         assert status == 2, f"{argv}: exit {status}\n{err}"
         assert len(lines) == 1, f"{argv}: {len(lines)} stderr lines\n{err}"
     after = _outside(base, run)
-    assert after == before, f"{argv}: wrote outside its folder: {sorted(map(str, after - before))}"
+    assert after == before, f"{argv}: wrote beside its folder, in {base.parent} or {base}"
 
 
-def _outside(base: Path, run: Path) -> set[Path]:
-    """Entries beside ``base`` and beside ``run``: a run may write only inside ``run`` (its working folder)."""
-    return {p for p in base.parent.iterdir() if p != base} | {p for p in base.iterdir() if p != run}
+def _outside(base: Path, run: Path) -> tuple[int, int]:
+    """Modification times of the folders beside ``run``: a run may write only inside ``run`` (its working folder).
+
+    A new entry beside ``base`` or beside ``run`` changes its folder's mtime. Comparing
+    two stamps keeps each check O(1); listing the shared temporary folder, which grows
+    by one folder an example, made the long runs quadratic.
+    """
+    return base.parent.stat().st_mtime_ns, base.stat().st_mtime_ns
 
 
 def _opt(flag: str, pool: list[str]):
@@ -280,3 +285,9 @@ def test_fuzz_evaluate_model_long(text, step, tmp_path_factory):
     path = base.parent / f"{base.name}.urdf"
     path.write_text(text)
     _check(["evaluate-model", str(path), "--tips", "auto", "--step", step], base)
+
+
+def test_the_outside_check_catches_a_write_beside_the_folder(tmp_path_factory):
+    """The property's own check can fail: ``urdf -o ../x.urdf`` writes beside the run's folder."""
+    with pytest.raises(AssertionError, match="wrote beside its folder"):
+        _check(["urdf", "-o", "../escape.urdf"], tmp_path_factory.mktemp("fuzz_check"))
