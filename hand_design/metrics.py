@@ -22,7 +22,7 @@ import numpy as np
 
 from .chain import Chain
 from .engines import EngineGrids, check_engine, default_engine, evaluate
-from .exceptions import InvalidParameterError
+from .exceptions import InvalidParameterError, UnknownNameError
 from .grid import JointGrid, check_step
 from .kinematics import ChainKinematics, measure_name
 from .limits import configuration_limit
@@ -260,14 +260,31 @@ class PairTerms:
         return {"z1": self.z1, "z2w": self.z2w, "z2o": self.z2o, "z2": self.z2, "z3": self.z3}
 
 
-def pair_terms(thumb: ChainMetrics, fingers: Mapping[str, ChainMetrics]) -> PairTerms:
-    """Terms of the pair (thumb, fingers); ``fingers`` holds index, middle, ring and little."""
-    index = fingers["index"]
+def pair_terms(thumb: ChainMetrics, fingers: Mapping[str, ChainMetrics], *, finger_terms: str = "index") -> PairTerms:
+    """Terms of the pair (thumb, fingers); ``fingers`` holds index, middle, ring and little.
+
+    Args:
+        thumb: The thumb's metrics.
+        fingers: Each finger's metrics.
+        finger_terms: ``"index"`` (the paper: W, volume and s of the index finger) or
+            ``"mean"`` (their mean over the four fingers, for hands whose fingers differ;
+            the same value when they do not).
+
+    """
+    if finger_terms == "index":
+        w_f, v_f, s_f = fingers["index"].manipulability, fingers["index"].volume, fingers["index"].sensitivity
+    elif finger_terms == "mean":
+        fs = [fingers[f] for f in FINGER_NAMES]
+        w_f = math.fsum(m.manipulability for m in fs) / len(fs)
+        v_f = math.fsum(m.volume for m in fs) / len(fs)
+        s_f = math.fsum(m.sensitivity for m in fs) / len(fs)
+    else:
+        raise UnknownNameError("finger_terms", finger_terms, ("index", "mean"))
     overlaps = {f: thumb.voxels.intersection_count(fingers[f].voxels) * thumb.voxel_size**3 for f in FINGER_NAMES}
-    z1 = 0.5 * thumb.manipulability + 0.5 * index.manipulability
-    z2w = 0.5 * thumb.volume + 0.5 * index.volume
+    z1 = 0.5 * thumb.manipulability + 0.5 * w_f
+    z2w = 0.5 * thumb.volume + 0.5 * v_f
     z2o = 0.25 * sum(overlaps[f] for f in FINGER_NAMES)
-    z3 = 0.5 * thumb.sensitivity + 0.5 * index.sensitivity
+    z3 = 0.5 * thumb.sensitivity + 0.5 * s_f
     return PairTerms(
         z1=z1,
         z2w=z2w,

@@ -5,7 +5,7 @@ message on stderr and exit status 2, with no traceback.
 
 Each command family lives in its own module, which adds its subcommands with
 ``register(sub)``: :mod:`.design` (``urdf``, ``evaluate``), :mod:`.study`
-(``reproduce``, ``resolution``), :mod:`.model` (``evaluate-model``, alias
+(``reproduce``, ``resolution``), :mod:`.optimise` (``optimise``), :mod:`.model` (``evaluate-model``, alias
 ``evaluate-urdf``) and :mod:`.show` (``show``). Helpers shared by several
 commands are in :mod:`.common`.
 """
@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from ..exceptions import HandDesignError
-from . import design, model, show, study
+from . import design, model, optimise, show, study
 from .common import EXIT_USAGE, PROG, error_line
 
 __all__ = ["EXIT_USAGE", "PROG", "build_parser", "main"]
@@ -41,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     design.register(sub)
     study.register(sub)
+    optimise.register(sub)
     model.register(sub)
     model.register_compare(sub)
     show.register(sub)

@@ -40,11 +40,23 @@ def pareto_front(table: PairTable, block: int = 512, *, rtol: float = 1e-9) -> n
     """
     idx = np.flatnonzero(table.feasible.ravel())
     a = np.stack([-table.z1.ravel(), -table.z2.ravel(), table.z3.ravel()], axis=1)[idx]  # all minimised
+    mask = np.zeros(table.z1.size, dtype=bool)
+    mask[idx[nondominated(a, block, rtol=rtol)]] = True
+    return mask.reshape(table.z1.shape)
+
+
+def nondominated(points: np.ndarray, block: int = 512, *, rtol: float = 1e-9) -> np.ndarray:
+    """Boolean mask of the rows of ``points`` (n, k) that no other row dominates, every column minimised.
+
+    Rows are compared after rounding to ``rtol`` times each column's largest magnitude
+    (see :func:`pareto_front`); equal rows do not dominate each other.
+    """
+    a = np.asarray(points, dtype=np.float64)
     if rtol > 0 and len(a):
         unit = rtol * np.abs(a).max(axis=0)
         a = np.round(a / np.where(unit > 0, unit, 1.0))
     # Lexicographic order: a dominating pair is lexicographically smaller, so it comes earlier.
-    order = np.lexsort((a[:, 2], a[:, 1], a[:, 0]))
+    order = np.lexsort(a.T[::-1])
     a = a[order]
     dominated = np.zeros(len(a), dtype=bool)
     for start in range(0, len(a), block):
@@ -52,9 +64,20 @@ def pareto_front(table: PairTable, block: int = 512, *, rtol: float = 1e-9) -> n
         cand, rows = a[:stop][None, :, :], a[start:stop][:, None, :]
         weak = np.all(cand <= rows, axis=2) & np.any(cand < rows, axis=2)
         dominated[start:stop] = weak.any(axis=1)
-    mask = np.zeros(table.z1.size, dtype=bool)
-    mask[idx[order[~dominated]]] = True
-    return mask.reshape(table.z1.shape)
+    out = np.zeros(len(a), dtype=bool)
+    out[order[~dominated]] = True
+    return out
+
+
+def hypervolume(points: np.ndarray, reference: np.ndarray) -> float:
+    """Hypervolume dominated by ``points`` (n, k), every column minimised, up to ``reference`` (pymoo's HV)."""
+    from pymoo.indicators.hv import HV
+
+    pts = np.asarray(points, dtype=np.float64)
+    pts = pts[np.all(pts < reference, axis=1)]
+    if not len(pts):
+        return 0.0
+    return float(HV(ref_point=np.asarray(reference, dtype=np.float64))(pts))
 
 
 def simplex_weights(step: float = 0.01) -> np.ndarray:

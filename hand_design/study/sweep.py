@@ -19,7 +19,7 @@ import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
@@ -191,6 +191,7 @@ def sweep(
     desc: str = "designs",
     on_result: Callable[[int, tuple[ChainMetrics, ...]], None] | None = None,
     calibrate: bool = True,
+    pool: WorkerPool | None = None,
 ) -> tuple[list[tuple[ChainMetrics, ...]], SweepStats]:
     """Evaluate every job, using the cache.
 
@@ -208,6 +209,8 @@ def sweep(
         desc: Progress label.
         on_result: Called with (job index, metrics) as each design completes.
         calibrate: Log the estimated remaining time once the first results are in.
+        pool: ``processes`` only: run on these workers (from :func:`worker_pool`, which a caller
+            of many small sweeps keeps open) instead of starting a pool for this sweep.
 
     Returns:
         The metrics of each job, in job order, and the sweep's statistics.
@@ -267,7 +270,13 @@ def sweep(
             len(todo),
         )
     try:
-        if executor == "serial" or len(todo) <= 1:
+        if executor == "processes" and pool is not None and todo:
+            try:
+                pool.run(jobs, todo, urdf_dir, done)
+            except BaseException:
+                pool.stop(done)
+                raise
+        elif executor == "serial" or len(todo) <= 1:
             for i in todo:
                 done(i, *evaluate_job(jobs[i], urdf_dir))
         elif executor == "processes":
@@ -456,6 +465,7 @@ class _Pool:
             ctx = mp.get_context("spawn")
         self.procs: list[BaseProcess] = []
         self.conns: list[Connection] = []
+        self.started = [False] * n  # a worker sends None once it runs (a pool may serve several sweeps)
         parent = os.getpid()
         try:
             for _ in range(n):
@@ -481,7 +491,7 @@ class _Pool:
         """
         queue = deque(todo)
         busy = [0] * len(self.conns)
-        started = [False] * len(self.conns)
+        started = self.started
         of_conn = {c: w for w, c in enumerate(self.conns)}
         of_sentinel = {p.sentinel: w for w, p in enumerate(self.procs)}
 
@@ -568,6 +578,41 @@ class _Pool:
             conn.close()
 
 
+#: Worker processes of :func:`sweep` (``pool=``), from :func:`worker_pool`.
+WorkerPool = _Pool
+
+
+def _start_pool(n: int) -> _Pool:
+    # One BLAS thread per worker: the workers already use every core.
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    os.environ.update({k: "1" for k in _THREAD_VARS})
+    try:
+        return _Pool(n)
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+@contextlib.contextmanager
+def worker_pool(workers: int | None = None) -> Iterator[WorkerPool]:
+    """Worker processes that several sweeps share (``sweep(..., pool=pool)``), closed on exit.
+
+    Args:
+        workers: How many (default: one per core; at most :data:`WORKERS_PER_CORE` per core).
+
+    """
+    pool = _start_pool(worker_count(workers, WORKERS_PER_CORE * (os.cpu_count() or 1)))
+    try:
+        yield pool
+    except BaseException:
+        pool.stop()
+        raise
+    pool.close()
+
+
 def _run_pool(
     jobs: Sequence[DesignJob],
     todo: Sequence[int],
@@ -575,18 +620,7 @@ def _run_pool(
     workers: int | None,
     done: Callable[..., None],
 ) -> None:
-    n = min(workers or os.cpu_count() or 1, len(todo))
-    # One BLAS thread per worker: the workers already use every core.
-    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-    os.environ.update({k: "1" for k in _THREAD_VARS})
-    try:
-        pool = _Pool(n)
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+    pool = _start_pool(min(workers or os.cpu_count() or 1, len(todo)))
     try:
         pool.run(jobs, todo, urdf_dir, done)
         pool.close()

@@ -1,0 +1,104 @@
+"""The ``optimise`` command: search a design space from TOML, write the best design and a report.
+
+``hand-design optimise --print-config`` prints the paper's design space as a
+CMA-ES study with case 1's weights; ``--config FILE`` runs a space. The
+output folder gets ``best.urdf``, ``evaluations.csv``, ``pareto.csv``
+(``nsga2``, ``exhaustive``), ``figures/convergence.png``, ``config.toml``,
+``report.md`` and ``summary.json`` (see :mod:`hand_design.study.outputs.optimise`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .common import cache_for, check_output_dir, positive_int, setup_logging
+
+
+def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from dataclasses import replace
+
+    from ..study.optimise_config import OptimiseConfig
+
+    if args.config is None:
+        config = OptimiseConfig.paper(args.case or "1")
+    else:
+        config = OptimiseConfig.from_file(args.config)
+        if args.case is not None:
+            c = config.study.case(args.case)
+            config = replace(config, objective=replace(config.objective, weights=c.weights, case=c.name))
+    if args.method is not None:
+        config = config.with_method(args.method)
+    if args.seed is not None:
+        config = replace(config, optimiser=replace(config.optimiser, seed=args.seed))
+    return config
+
+
+def _cmd_optimise(args: argparse.Namespace) -> int:
+    import logging
+    import time
+    from dataclasses import replace
+    from pathlib import Path
+
+    from .._io import output_lock
+    from ..study.config import WeightCase
+    from ..study.optimise import run_optimise
+    from ..study.outputs.optimise import write_optimise_outputs
+    from ..study.run import run_study
+
+    config = _config(args)  # every input is checked before anything is written
+    if args.print_config:
+        sys.stdout.write(config.to_toml())
+        return 0
+    setup_logging(args.quiet)
+    out = Path(args.output)
+    check_output_dir(out)
+    t0 = time.perf_counter()
+    with output_lock(out):
+        cache = cache_for(args, out)
+        result = run_optimise(config, cache=cache, executor=args.executor, workers=args.workers, quiet=args.quiet)
+        paper = None
+        if not args.no_paper:
+            study = replace(config.study, cases=(WeightCase("optimise", *config.objective.weights),))
+            paper = run_study(study, cache=cache, executor=args.executor, workers=args.workers, quiet=True)
+        written = write_optimise_outputs(result, out, paper)
+    if not args.quiet:
+        b = result.best
+        logging.getLogger("hand_design").info(
+            "best objective %.6f after %d designs (%d chain jobs computed, %d from cache); "
+            "wrote %d files to %s in %.1f s",
+            b.objective,
+            result.search_evaluations,
+            result.stats.computed,
+            result.stats.cached,
+            len(written),
+            out,
+            time.perf_counter() - t0,
+        )
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``optimise`` subcommand to ``sub``."""
+    p = sub.add_parser(
+        "optimise",
+        help="search a design space (TOML) with exhaustive search, CMA-ES or NSGA-II",
+        description="Search a design space of template parameters (phalanx lengths of each finger, base "
+        "positions and orientations, joint ranges) and write the best design's URDF, every evaluated design, "
+        "the Pareto front, a convergence plot and a report against the paper's optimum.",
+    )
+    p.add_argument("--config", metavar="FILE", help="design space and search (TOML); default: the paper's space")
+    p.add_argument("-o", "--output", default="optimise", metavar="DIR", help="output directory (default: optimise)")
+    p.add_argument("--print-config", action="store_true", help="print the configuration as TOML and exit")
+    p.add_argument("--method", choices=("exhaustive", "cmaes", "nsga2"), help="override [optimiser] method")
+    p.add_argument("--seed", type=int, metavar="N", help="override [optimiser] seed")
+    p.add_argument("--case", metavar="NAME", help="use the weights of weight case NAME (of [cases])")
+    p.add_argument(
+        "--executor", choices=("serial", "processes"), help="design evaluation (default: processes on >1 core)"
+    )
+    p.add_argument("--workers", type=positive_int, metavar="N", help="worker processes (default: all cores)")
+    p.add_argument("--no-paper", action="store_true", help="skip the paper study the report compares with")
+    p.add_argument("--cache-dir", metavar="DIR", help="per-design cache (default: OUTPUT/cache)")
+    p.add_argument("--no-cache", action="store_true", help="do not read or write the cache")
+    p.add_argument("--quiet", action="store_true", help="no progress bars or log lines")
+    p.set_defaults(func=_cmd_optimise)

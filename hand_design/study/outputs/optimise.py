@@ -1,0 +1,264 @@
+"""What ``hand-design optimise`` writes: the best URDF, the evaluations, the front, a plot, a report, a summary.
+
+Files (in the output folder, each written atomically; ``summary.json`` last):
+
+- ``best.urdf``: the best design's hand (with visuals);
+- ``evaluations.csv``: every evaluated design (the normalisation sample first), its
+  variables, terms, overlaps and objective;
+- ``pareto.csv``: the non-dominated feasible designs of the search (``nsga2``, ``exhaustive``);
+- ``figures/convergence.png``: the best objective against the designs evaluated;
+- ``config.toml``: the configuration, as run (``--config`` it to rerun);
+- ``report.md``: the space, the search, the optimum and the paper's optimum at the same weights;
+- ``summary.json``: the same numbers for scripts (``best.thumb``, ``best.finger``, ``best.objective`` ...).
+
+Nothing in them depends on the clock or the cache, so a rerun writes the same bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from ..._io import atomic_write_text, output_lock, remove_file, remove_temporary
+from ...exceptions import OutputError
+from ...params import DESIGN_PARAMETERS, FINGER_NAMES
+from ...urdf import generate_urdf
+from ..optimise import Evaluation, OptimiseResult
+from ..run import StudyResult
+from .figures import pyplot, save_png
+from .tables import _csv, format_number
+
+#: Files ``optimise`` writes at the top of its output folder.
+OPTIMISE_FILES = ("best.urdf", "evaluations.csv", "pareto.csv", "config.toml", "report.md", "summary.json")
+#: Figures it writes into ``figures/``.
+OPTIMISE_FIGURES = ("convergence.png",)
+TERM_NAMES = ("z1", "z2w", "z2o", "z2", "z3")
+
+
+def _shown(name: str, value: float) -> float:
+    """A variable's value for output: degrees for angles, rounded to 12 significant digits."""
+    v = math.degrees(value) if DESIGN_PARAMETERS[name] == "angle" else value
+    return float(f"{v:.12g}")
+
+
+def _column(name: str) -> str:
+    return f"{name}_deg" if DESIGN_PARAMETERS[name] == "angle" else name
+
+
+def evaluations_csv(result: OptimiseResult, rows: list[Evaluation] | None = None) -> str:
+    """One row per evaluated design: index, stage, variables, feasible, objective, terms, overlaps."""
+    names = [v.name for v in result.config.space.variables]
+    header = ["index", "stage", *(_column(n) for n in names), "feasible", "objective", *TERM_NAMES]
+    header += [f"overlap_{f}" for f in FINGER_NAMES]
+    out: list[list[object]] = [header]
+    for e in result.evaluations if rows is None else rows:
+        t = e.terms
+        out.append(
+            [e.index, e.stage, *(repr(_shown(n, e.values[n])) for n in names), int(e.feasible),
+             format_number(e.objective), *(format_number(getattr(t, k)) for k in TERM_NAMES),
+             *(format_number(t.overlaps[f]) for f in FINGER_NAMES)]
+        )  # fmt: skip
+    return _csv(out)
+
+
+def best_design(result: OptimiseResult) -> dict[str, Any]:
+    """The best design for the summary: variables, every chain's lengths, objective, terms."""
+    b = result.best
+    params = result.config.space.params(b.values)
+    return {
+        "index": b.index,
+        "values": {_column(k): _shown(k, v) for k, v in b.values.items()},
+        "thumb": [float(f"{x:.12g}") for x in params.thumb],
+        "finger": [float(f"{x:.12g}") for x in params.lengths_of("index")],
+        "fingers": {f: [float(f"{x:.12g}") for x in params.lengths_of(f)] for f in FINGER_NAMES},
+        "objective": b.objective,
+        "terms": {k: getattr(b.terms, k) for k in TERM_NAMES},
+        "overlaps": dict(b.terms.overlaps),
+    }
+
+
+def paper_optimum(study: StudyResult) -> dict[str, Any]:
+    """The paper study's optimum of its only case, for the summary."""
+    (opt,) = study.optima.values()
+    return {
+        "thumb": list(opt.thumb),
+        "finger": list(opt.finger),
+        "objective": opt.objective,
+        "terms": {k: opt.terms[k] for k in TERM_NAMES},
+    }
+
+
+def summary(result: OptimiseResult, paper: StudyResult | None) -> dict[str, Any]:
+    """The summary document (JSON-ready)."""
+    cfg, info = result.config, result.normalisation
+    n = info.values
+    doc: dict[str, Any] = {
+        "method": cfg.optimiser.method,
+        "seed": cfg.optimiser.seed,
+        "weights": list(cfg.objective.weights),
+        "finger_terms": cfg.objective.finger_terms,
+        "variables": [v.name for v in cfg.space.variables],
+        "free_variables": [v.name for v in cfg.space.free],
+        "normalisation": {
+            "method": info.method, "description": info.description, "samples": info.samples, "seed": info.seed,
+            "z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s,
+        },
+        "evaluations": result.search_evaluations,
+        "normalisation_evaluations": sum(1 for e in result.evaluations if e.stage == "normalisation"),
+        "rejected": result.rejected,
+        "runs": result.restarts,
+        "best": best_design(result),
+    }  # fmt: skip
+    if result.front:
+        doc["pareto"] = {
+            "objectives": list(cfg.objective.objectives),
+            "size": len(result.front),
+            "hypervolume": result.hypervolume,
+        }
+    if paper is not None:
+        p = paper_optimum(paper)
+        b = doc["best"]
+        p["same_design"] = bool(
+            all(abs(x - y) <= 1e-9 for x, y in zip(p["thumb"], b["thumb"]))
+            and all(abs(x - y) <= 1e-9 for f in FINGER_NAMES for x, y in zip(p["finger"], b["fingers"][f]))
+        )
+        doc["paper_optimum"] = p
+    return doc
+
+
+def convergence_plot(result: OptimiseResult, path: Path, paper: StudyResult | None) -> Path:
+    """Best objective so far against the distinct designs the search evaluated."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    pts = [(n, f) for n, f in result.convergence if math.isfinite(f)]
+    if pts:
+        xs, ys = zip(*pts)
+        ax.step(xs, ys, where="post", color="#1a59f2", label=f"{result.config.optimiser.method}: best so far")
+    if paper is not None and result.normalisation.method == "paper":
+        (opt,) = paper.optima.values()
+        ax.axhline(opt.objective, color="#e61a1a", ls="--", lw=1, label="paper study's optimum (exhaustive)")
+    ax.set_xlabel("designs evaluated")
+    ax.set_ylabel("objective f (normalised)")
+    ax.set_title("Convergence")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return save_png(fig, path)
+
+
+def _lengths(xs: list[float]) -> str:
+    return "/".join(f"{x:.3g}" for x in xs)
+
+
+def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
+    """The Markdown report."""
+    cfg, s = result.config, summary(result, paper)
+    b = s["best"]
+    lines = [
+        "# Design-space optimisation",
+        "",
+        f"Method **{cfg.optimiser.method}** (seed {cfg.optimiser.seed}), weights "
+        f"(c1, c2, c3) = {tuple(cfg.objective.weights)}, finger terms: {cfg.objective.finger_terms}.",
+        "",
+        "## Design space",
+        "",
+        *cfg.space.describe(),
+        "",
+        f"Normalisation: {result.normalisation.description}.",
+        "",
+        "## Search",
+        "",
+        f"- distinct designs evaluated by the search: {s['evaluations']}"
+        + (f" (plus {s['normalisation_evaluations']} for the normalisation)" if s["normalisation_evaluations"] else ""),
+        f"- proposals rejected by the constraints (not evaluated): {s['rejected']}",
+        f"- {'runs (1 + restarts)' if cfg.optimiser.method == 'cmaes' else 'runs/generations'}: {s['runs']}",
+        "",
+        "![convergence](figures/convergence.png)",
+        "",
+        "## Optimum",
+        "",
+        "| parameter | value |",
+        "|---|---|",
+        *(f"| `{k}` | {v:.6g} |" for k, v in b["values"].items()),
+        "",
+        f"Thumb {_lengths(b['thumb'])}; "
+        + "; ".join(f"{f} {_lengths(b['fingers'][f])}" for f in FINGER_NAMES)
+        + f". Objective f = {b['objective']:.6f}.",
+        "",
+    ]
+    if "paper_optimum" in s:
+        p = s["paper_optimum"]
+        lines += [
+            "## Against the paper's optimum at the same weights",
+            "",
+            "The paper study (exhaustive over its 48 x 27 design set, its own normalisation) with these weights:",
+            "",
+            "| | thumb | finger | " + " | ".join(TERM_NAMES) + " |",
+            "|---|---|---|" + "---|" * len(TERM_NAMES),
+            f"| paper optimum | {_lengths(p['thumb'])} | {_lengths(p['finger'])} | "
+            + " | ".join(f"{p['terms'][k]:.5g}" for k in TERM_NAMES) + " |",
+            f"| this optimum | {_lengths(b['thumb'])} | {_lengths(b['finger'])} | "
+            + " | ".join(f"{b['terms'][k]:.5g}" for k in TERM_NAMES) + " |",
+            "| change | | | "
+            + " | ".join(
+                f"{100 * (b['terms'][k] - p['terms'][k]) / p['terms'][k]:+.1f} %" if p["terms"][k] else ""
+                for k in TERM_NAMES
+            )
+            + " |",
+            "",
+            ("The search found the paper's optimum." if p["same_design"] else "The optimum differs from the paper's.")
+            + (
+                f" Paper objective {p['objective']:.6f}, this one {b['objective']:.6f} (same normalisation)."
+                if result.normalisation.method == "paper"
+                else " (The objectives are normalised differently: compare the terms.)"
+            ),
+            "",
+        ]  # fmt: skip
+    if "pareto" in s:
+        lines += [
+            "## Pareto front",
+            "",
+            f"{s['pareto']['size']} non-dominated feasible designs on {', '.join(s['pareto']['objectives'])} "
+            f"(`pareto.csv`); hypervolume {s['pareto']['hypervolume']:.6g} (normalised objectives, reference point: "
+            "the worst evaluated value of each).",
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def write_optimise_outputs(result: OptimiseResult, output: str | Path, paper: StudyResult | None = None) -> list[Path]:
+    """Write every file of the module docstring under ``output``; returns the paths written.
+
+    Raises:
+        OutputError: The folder is locked by another process, or a file cannot be written.
+
+    """
+    out = Path(output)
+    try:
+        (out / "figures").mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from exc
+    written: list[Path] = []
+
+    def put(name: str, text: str) -> None:
+        atomic_write_text(out / name, text)
+        written.append(out / name)
+
+    with output_lock(out):
+        remove_temporary(out, OPTIMISE_FILES)
+        remove_temporary(out / "figures", OPTIMISE_FIGURES)
+        remove_file(out / "summary.json")
+        params = result.config.space.params(result.best.values)
+        put("best.urdf", generate_urdf(params))
+        put("evaluations.csv", evaluations_csv(result))
+        if result.front:
+            put("pareto.csv", evaluations_csv(result, [result.evaluations[i] for i in result.front]))
+        else:
+            remove_file(out / "pareto.csv")
+        put("config.toml", result.config.to_toml())
+        written.append(convergence_plot(result, out / "figures" / "convergence.png", paper))
+        put("report.md", report_md(result, paper))
+        put("summary.json", json.dumps(summary(result, paper), indent=2) + "\n")
+    return written
