@@ -85,6 +85,28 @@
     </link>
   </xacro:macro>
 
+  <!-- A chain's mount: a fixed joint ${name}_mount from ${parent} to the link ${name}_mount,
+       T = Trans(d) Trans(p) R Trans(-p), R = Rz(yaw) Ry(pitch) Rx(roll) (URDF rpy, axes of
+       ${parent}): the chain turns by R about its base point p = (px, py, pz), then moves by
+       d = (dx, dy, dz).  Its origin is xyz = d + p - R p, rpy = (roll, pitch, yaw). -->
+  <xacro:macro name="hd_mount" params="name parent px py pz dx dy dz roll pitch yaw">
+    <xacro:property name="cr" value="${cos(roll)}"/>
+    <xacro:property name="sr" value="${sin(roll)}"/>
+    <xacro:property name="cp" value="${cos(pitch)}"/>
+    <xacro:property name="sp" value="${sin(pitch)}"/>
+    <xacro:property name="cy" value="${cos(yaw)}"/>
+    <xacro:property name="sy" value="${sin(yaw)}"/>
+    <xacro:property name="rp_x" value="${cy*cp*px + (cy*sp*sr - sy*cr)*py + (cy*sp*cr + sy*sr)*pz}"/>
+    <xacro:property name="rp_y" value="${sy*cp*px + (sy*sp*sr + cy*cr)*py + (sy*sp*cr - cy*sr)*pz}"/>
+    <xacro:property name="rp_z" value="${-sp*px + cp*sr*py + cp*cr*pz}"/>
+    <joint name="${name}_mount" type="fixed">
+      <parent link="${parent}"/>
+      <child link="${name}_mount"/>
+      <origin xyz="${dx + px - rp_x} ${dy + py - rp_y} ${dz + pz - rp_z}" rpy="${roll} ${pitch} ${yaw}"/>
+    </joint>
+    <link name="${name}_mount"/>
+  </xacro:macro>
+
   <!-- Thumb, 5 revolute joints q1..q5 (SPEC section 1). -->
   <xacro:macro name="hd_thumb" params="parent a0 a1 metacarpal proximal distal
       q1_lower q1_upper q2_lower q2_upper q3_lower q3_upper q4_lower q4_upper

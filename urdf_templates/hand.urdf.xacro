@@ -15,6 +15,10 @@
        fingers) of a design builds the smaller URDF. -->
   <xacro:arg name="with_thumb" default="true"/>
   <xacro:arg name="with_fingers" default="true"/>
+  <!-- Which fingers to emit when with_fingers is true (space-separated names, in any order;
+       they are emitted in the order index, middle, ring, little): a job evaluating one finger
+       builds a one-finger URDF. -->
+  <xacro:arg name="fingers" default="index middle ring little"/>
   <!-- Visual geometry (spheres, bones, palm plate); a design sweep turns it off. -->
   <xacro:arg name="visuals" default="true"/>
   <xacro:arg name="link_radius" default="0.018"/>
@@ -46,6 +50,39 @@
   <xacro:arg name="finger_q4_upper" default="0"/>
   <xacro:arg name="finger_q5_lower" default="${radians(-90)}"/>
   <xacro:arg name="finger_q5_upper" default="0"/>
+  <!-- Each finger's own joint ranges, by default the shared finger_qK_* above. -->
+  <xacro:arg name="index_q2_lower" default="$(arg finger_q2_lower)"/>
+  <xacro:arg name="index_q2_upper" default="$(arg finger_q2_upper)"/>
+  <xacro:arg name="index_q3_lower" default="$(arg finger_q3_lower)"/>
+  <xacro:arg name="index_q3_upper" default="$(arg finger_q3_upper)"/>
+  <xacro:arg name="index_q4_lower" default="$(arg finger_q4_lower)"/>
+  <xacro:arg name="index_q4_upper" default="$(arg finger_q4_upper)"/>
+  <xacro:arg name="index_q5_lower" default="$(arg finger_q5_lower)"/>
+  <xacro:arg name="index_q5_upper" default="$(arg finger_q5_upper)"/>
+  <xacro:arg name="middle_q2_lower" default="$(arg finger_q2_lower)"/>
+  <xacro:arg name="middle_q2_upper" default="$(arg finger_q2_upper)"/>
+  <xacro:arg name="middle_q3_lower" default="$(arg finger_q3_lower)"/>
+  <xacro:arg name="middle_q3_upper" default="$(arg finger_q3_upper)"/>
+  <xacro:arg name="middle_q4_lower" default="$(arg finger_q4_lower)"/>
+  <xacro:arg name="middle_q4_upper" default="$(arg finger_q4_upper)"/>
+  <xacro:arg name="middle_q5_lower" default="$(arg finger_q5_lower)"/>
+  <xacro:arg name="middle_q5_upper" default="$(arg finger_q5_upper)"/>
+  <xacro:arg name="ring_q2_lower" default="$(arg finger_q2_lower)"/>
+  <xacro:arg name="ring_q2_upper" default="$(arg finger_q2_upper)"/>
+  <xacro:arg name="ring_q3_lower" default="$(arg finger_q3_lower)"/>
+  <xacro:arg name="ring_q3_upper" default="$(arg finger_q3_upper)"/>
+  <xacro:arg name="ring_q4_lower" default="$(arg finger_q4_lower)"/>
+  <xacro:arg name="ring_q4_upper" default="$(arg finger_q4_upper)"/>
+  <xacro:arg name="ring_q5_lower" default="$(arg finger_q5_lower)"/>
+  <xacro:arg name="ring_q5_upper" default="$(arg finger_q5_upper)"/>
+  <xacro:arg name="little_q2_lower" default="$(arg finger_q2_lower)"/>
+  <xacro:arg name="little_q2_upper" default="$(arg finger_q2_upper)"/>
+  <xacro:arg name="little_q3_lower" default="$(arg finger_q3_lower)"/>
+  <xacro:arg name="little_q3_upper" default="$(arg finger_q3_upper)"/>
+  <xacro:arg name="little_q4_lower" default="$(arg finger_q4_lower)"/>
+  <xacro:arg name="little_q4_upper" default="$(arg finger_q4_upper)"/>
+  <xacro:arg name="little_q5_lower" default="$(arg finger_q5_lower)"/>
+  <xacro:arg name="little_q5_upper" default="$(arg finger_q5_upper)"/>
 
   <xacro:arg name="index_offset" default="0.00"/>
   <xacro:arg name="middle_offset" default="0.18"/>
@@ -63,10 +100,30 @@
   <xacro:arg name="little_proximal" default="0.15"/>
   <xacro:arg name="little_middle" default="0.15"/>
   <xacro:arg name="little_distal" default="0.15"/>
+  <!-- Each chain's mount (hand_design.params.Mount): the whole chain turns by
+       R = Rz(yaw) Ry(pitch) Rx(roll) (radians, axes of hand_base) about its base point p,
+       then moves by (dx, dy, dz) (hand frame), T = Trans(d) Trans(p) R Trans(-p) before the
+       chain's DH product.  p is (thumb_a0, 0, 0) for the thumb (where q1 sits) and
+       (finger_d, 0, F_offset) for finger F (where q2 sits); F_dz therefore adds to F_offset.
+       When all six are 0 (the default), nothing is emitted and the chain hangs from hand_base. -->
+  <xacro:arg name="thumb_dx" default="0"/> <xacro:arg name="thumb_dy" default="0"/> <xacro:arg name="thumb_dz" default="0"/>
+  <xacro:arg name="thumb_roll" default="0"/> <xacro:arg name="thumb_pitch" default="0"/> <xacro:arg name="thumb_yaw" default="0"/>
+  <xacro:arg name="index_dx" default="0"/> <xacro:arg name="index_dy" default="0"/> <xacro:arg name="index_dz" default="0"/>
+  <xacro:arg name="index_roll" default="0"/> <xacro:arg name="index_pitch" default="0"/> <xacro:arg name="index_yaw" default="0"/>
+  <xacro:arg name="middle_dx" default="0"/> <xacro:arg name="middle_dy" default="0"/> <xacro:arg name="middle_dz" default="0"/>
+  <xacro:arg name="middle_roll" default="0"/> <xacro:arg name="middle_pitch" default="0"/> <xacro:arg name="middle_yaw" default="0"/>
+  <xacro:arg name="ring_dx" default="0"/> <xacro:arg name="ring_dy" default="0"/> <xacro:arg name="ring_dz" default="0"/>
+  <xacro:arg name="ring_roll" default="0"/> <xacro:arg name="ring_pitch" default="0"/> <xacro:arg name="ring_yaw" default="0"/>
+  <xacro:arg name="little_dx" default="0"/> <xacro:arg name="little_dy" default="0"/> <xacro:arg name="little_dz" default="0"/>
+  <xacro:arg name="little_roll" default="0"/> <xacro:arg name="little_pitch" default="0"/> <xacro:arg name="little_yaw" default="0"/>
 
   <xacro:property name="r_link" value="${float('$(arg link_radius)')}"/>
   <xacro:property name="r_joint" value="${float('$(arg joint_radius)')}"/>
   <xacro:property name="fd" value="${float('$(arg finger_d)')}"/>
+  <!-- mounted(C): whether chain C has a mount; chain_parent(C): the link it hangs from. -->
+  <xacro:property name="mounted" value="${lambda c: float(xacro.arg(c + '_dx')) != 0 or float(xacro.arg(c + '_dy')) != 0 or float(xacro.arg(c + '_dz')) != 0 or float(xacro.arg(c + '_roll')) != 0 or float(xacro.arg(c + '_pitch')) != 0 or float(xacro.arg(c + '_yaw')) != 0}"/>
+  <xacro:property name="chain_parent" value="${lambda c: c + '_mount' if mounted(c) else 'hand_base'}"/>
+  <xacro:property name="emitted_fingers" value="${'$(arg fingers)'.split()}"/>
   <xacro:property name="z_lo" value="${min(float('$(arg index_offset)'), float('$(arg middle_offset)'), float('$(arg ring_offset)'), float('$(arg little_offset)'))}"/>
   <xacro:property name="z_hi" value="${max(float('$(arg index_offset)'), float('$(arg middle_offset)'), float('$(arg ring_offset)'), float('$(arg little_offset)'))}"/>
 
@@ -82,8 +139,20 @@
     </xacro:if>
   </link>
 
+  <!-- A chain's mount joint and link (when any of its six mount arguments is non-zero); the
+       chain then hangs from ${name}_mount instead of hand_base. -->
+  <xacro:macro name="hd_chain_mount" params="name px py pz">
+    <xacro:if value="${mounted(name)}">
+      <xacro:hd_mount name="${name}" parent="hand_base" px="${px}" py="${py}" pz="${pz}"
+          dx="${float(xacro.arg(name + '_dx'))}" dy="${float(xacro.arg(name + '_dy'))}"
+          dz="${float(xacro.arg(name + '_dz'))}" roll="${float(xacro.arg(name + '_roll'))}"
+          pitch="${float(xacro.arg(name + '_pitch'))}" yaw="${float(xacro.arg(name + '_yaw'))}"/>
+    </xacro:if>
+  </xacro:macro>
+
   <xacro:if value="$(arg with_thumb)">
-  <xacro:hd_thumb parent="hand_base"
+  <xacro:hd_chain_mount name="thumb" px="${float('$(arg thumb_a0)')}" py="0" pz="0"/>
+  <xacro:hd_thumb parent="${chain_parent('thumb')}"
       a0="${float('$(arg thumb_a0)')}" a1="${float('$(arg thumb_a1)')}"
       metacarpal="${float('$(arg thumb_metacarpal)')}"
       proximal="${float('$(arg thumb_proximal)')}" distal="${float('$(arg thumb_distal)')}"
@@ -96,21 +165,23 @@
   </xacro:if>
 
   <xacro:macro name="hd_named_finger" params="name">
-    <xacro:hd_finger name="${name}" parent="hand_base" d="${fd}"
-        offset="${float(xacro.arg(name + '_offset'))}"
+    <xacro:property name="offset" value="${float(xacro.arg(name + '_offset'))}"/>
+    <xacro:hd_chain_mount name="${name}" px="${fd}" py="0" pz="${offset}"/>
+    <xacro:hd_finger name="${name}" parent="${chain_parent(name)}" d="${fd}"
+        offset="${offset}"
         proximal="${float(xacro.arg(name + '_proximal'))}"
         middle="${float(xacro.arg(name + '_middle'))}"
         distal="${float(xacro.arg(name + '_distal'))}"
-        q2_lower="$(arg finger_q2_lower)" q2_upper="$(arg finger_q2_upper)"
-        q3_lower="$(arg finger_q3_lower)" q3_upper="$(arg finger_q3_upper)"
-        q4_lower="$(arg finger_q4_lower)" q4_upper="$(arg finger_q4_upper)"
-        q5_lower="$(arg finger_q5_lower)" q5_upper="$(arg finger_q5_upper)"
+        q2_lower="${xacro.arg(name + '_q2_lower')}" q2_upper="${xacro.arg(name + '_q2_upper')}"
+        q3_lower="${xacro.arg(name + '_q3_lower')}" q3_upper="${xacro.arg(name + '_q3_upper')}"
+        q4_lower="${xacro.arg(name + '_q4_lower')}" q4_upper="${xacro.arg(name + '_q4_upper')}"
+        q5_lower="${xacro.arg(name + '_q5_lower')}" q5_upper="${xacro.arg(name + '_q5_upper')}"
         radius="${r_link}" sphere_radius="${r_joint}"/>
   </xacro:macro>
   <xacro:if value="$(arg with_fingers)">
-    <xacro:hd_named_finger name="index"/>
-    <xacro:hd_named_finger name="middle"/>
-    <xacro:hd_named_finger name="ring"/>
-    <xacro:hd_named_finger name="little"/>
+    <xacro:if value="${'index' in emitted_fingers}"><xacro:hd_named_finger name="index"/></xacro:if>
+    <xacro:if value="${'middle' in emitted_fingers}"><xacro:hd_named_finger name="middle"/></xacro:if>
+    <xacro:if value="${'ring' in emitted_fingers}"><xacro:hd_named_finger name="ring"/></xacro:if>
+    <xacro:if value="${'little' in emitted_fingers}"><xacro:hd_named_finger name="little"/></xacro:if>
   </xacro:if>
 </robot>
