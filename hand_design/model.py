@@ -145,8 +145,8 @@ class HandModel:
         Args:
             params: The hand parameters (reference design when None).
             urdf: URDF text to use instead of generating it.
-            chains: The chains to build; with only the thumb or only the fingers,
-                the generated URDF holds just those.
+            chains: The chains to build; the generated URDF holds just those
+                (the thumb, and the fingers named, e.g. one finger).
 
         """
         import pinocchio as pin
@@ -158,7 +158,7 @@ class HandModel:
             if name not in CHAIN_NAMES:
                 raise UnknownNameError("chain", name, CHAIN_NAMES)
         if urdf is None:
-            urdf = generate_urdf(params, thumb="thumb" in chains, fingers=any(f in chains for f in FINGER_NAMES))
+            urdf = generate_urdf(params, thumb="thumb" in chains, fingers=tuple(f for f in FINGER_NAMES if f in chains))
         try:
             model = pin.buildModelFromXML(urdf)
         except Exception as exc:

@@ -8,7 +8,7 @@ import os
 import re
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import lru_cache
 from pathlib import Path
 from typing import overload
@@ -48,14 +48,19 @@ def template_digest() -> str:
 
 
 def generate_urdf(
-    params: HandParameters | None = None, *, thumb: bool = True, fingers: bool = True, visuals: bool = True
+    params: HandParameters | None = None,
+    *,
+    thumb: bool = True,
+    fingers: bool | Sequence[str] = True,
+    visuals: bool = True,
 ) -> str:
     """Expand the hand template for ``params``.
 
     Args:
         params: The hand; the reference design when None.
         thumb: Include the thumb chain.
-        fingers: Include the four finger chains.
+        fingers: Include the four finger chains (True), none (False), or those named
+            (a sequence of finger names): see :meth:`HandParameters.xacro_arguments`.
         visuals: Include the links' visual geometry (without it, xacro takes a third less time).
 
     Returns:
@@ -88,7 +93,7 @@ def _xacro_version() -> str:
 
 
 def urdf_arguments_digest(
-    params: HandParameters, *, thumb: bool = True, fingers: bool = True, visuals: bool = True
+    params: HandParameters, *, thumb: bool = True, fingers: bool | Sequence[str] = True, visuals: bool = True
 ) -> str:
     """sha256 of everything the generated URDF depends on: templates, xacro arguments, xacro version."""
     import hashlib
@@ -151,7 +156,7 @@ def store_cached_urdf(
     text: str,
     *,
     thumb: bool = True,
-    fingers: bool = True,
+    fingers: bool | Sequence[str] = True,
     visuals: bool = True,
 ) -> None:
     """Cache ``text``, the URDF :func:`generate_urdf` gives for these arguments, unless an entry exists.
@@ -190,7 +195,12 @@ def _load_cached(path: Path, digest: str) -> str | None:
 
 @overload
 def cached_urdf(
-    params: HandParameters, directory: str | os.PathLike[str] | None, *, thumb: bool = ..., fingers: bool = ...
+    params: HandParameters,
+    directory: str | os.PathLike[str] | None,
+    *,
+    thumb: bool = ...,
+    fingers: bool | Sequence[str] = ...,
+    visuals: bool = ...,
 ) -> str: ...
 @overload
 def cached_urdf(
@@ -199,7 +209,7 @@ def cached_urdf(
     *,
     generate: bool,
     thumb: bool = ...,
-    fingers: bool = ...,
+    fingers: bool | Sequence[str] = ...,
     visuals: bool = ...,
 ) -> str | None: ...
 
@@ -210,7 +220,7 @@ def cached_urdf(
     *,
     generate: bool = True,
     thumb: bool = True,
-    fingers: bool = True,
+    fingers: bool | Sequence[str] = True,
     visuals: bool = True,
 ) -> str | None:
     """:func:`generate_urdf`, cached under ``directory`` by :func:`urdf_arguments_digest`.
