@@ -77,15 +77,25 @@ def worker_count(requested: int | None, designs: int) -> int:
     return max(1, min(n, designs))
 
 
+#: Kinds of a :class:`DesignJob`: the thumb, the four fingers together, or one finger.
+JOB_KINDS: tuple[str, ...] = ("thumb", "finger", *FINGER_NAMES)
+
+
 @dataclass(frozen=True)
 class DesignJob:
     """One chain design to evaluate.
 
     Attributes:
-        kind: ``"thumb"`` or ``"finger"``.
-        lengths: The design's three lengths.
+        kind: ``"thumb"``, ``"finger"`` (the four fingers, sharing ``lengths``), or a
+            finger name (``"index"``, ...: that finger alone, whose parameters ``hand``
+            holds already; see :meth:`for_finger`).
+        lengths: The design's three lengths (for one finger, ``hand.lengths_of(kind)``).
         hand: The hand's other parameters (its lengths of the other kind are kept).
         settings: Metric settings.
+
+    Raises:
+        UnknownNameError: ``kind`` is none of those.
+        InvalidParameterError: A one-finger job's ``lengths`` are not its hand's lengths of that finger.
 
     """
 
@@ -94,21 +104,49 @@ class DesignJob:
     hand: HandParameters
     settings: MetricSettings
 
+    def __post_init__(self) -> None:
+        if self.kind not in JOB_KINDS:
+            raise UnknownNameError("design kind", self.kind, JOB_KINDS)
+        if self.kind in FINGER_NAMES and tuple(self.lengths) != self.hand.lengths_of(self.kind):
+            raise InvalidParameterError(
+                f"a {self.kind} design's lengths {tuple(self.lengths)} must be its hand's "
+                f"{self.hand.lengths_of(self.kind)} (DesignJob.for_finger builds them)",
+                name=self.kind,
+                value=tuple(self.lengths),
+            )
+
+    @classmethod
+    def for_finger(cls, finger: str, hand: HandParameters, settings: MetricSettings) -> DesignJob:
+        """The job of finger ``finger`` alone, with the parameters ``hand`` gives it."""
+        return cls(finger, hand.lengths_of(finger), hand, settings)
+
     @property
     def chains(self) -> tuple[str, ...]:
         """The chains evaluated for this design."""
-        return ("thumb",) if self.kind == "thumb" else FINGER_NAMES
+        if self.kind == "finger":
+            return FINGER_NAMES
+        return (self.kind,)
 
     def params(self) -> HandParameters:
-        """Hand parameters with this design's lengths."""
+        """Hand parameters with this design's lengths (a one-finger job's hand as it is)."""
         if self.kind == "thumb":
             return self.hand.with_lengths(thumb=self.lengths)
-        return self.hand.with_lengths(finger=self.lengths)
+        if self.kind == "finger":
+            return self.hand.with_lengths(finger=self.lengths)
+        return self.hand
+
+    def urdf_chains(self) -> tuple[bool, bool | tuple[str, ...]]:
+        """The ``thumb`` and ``fingers`` arguments of this job's URDF (:func:`~hand_design.urdf.generate_urdf`)."""
+        if self.kind == "thumb":
+            return True, False
+        if self.kind == "finger":
+            return False, True
+        return False, (self.kind,)
 
     def urdf(self, urdf_dir: str | None, *, generate: bool = True) -> str | None:
-        """The URDF of this job's chains only (thumb, or the four fingers), kinematics only, cached in ``urdf_dir``."""
-        thumb = self.kind == "thumb"
-        return cached_urdf(self.params(), urdf_dir, generate=generate, thumb=thumb, fingers=not thumb, visuals=False)
+        """The URDF of this job's chains only (thumb, four fingers or one), kinematics only, cached in ``urdf_dir``."""
+        thumb, fingers = self.urdf_chains()
+        return cached_urdf(self.params(), urdf_dir, generate=generate, thumb=thumb, fingers=fingers, visuals=False)
 
     def cache_key(self, urdf: str) -> str:
         """Content hash of everything the result depends on."""
@@ -257,12 +295,12 @@ def sweep(
             on_result(i, metrics)
 
     if not quiet:
-        kinds = {k: sum(1 for j in jobs if j.kind == k) for k in ("thumb", "finger")}
+        thumbs = sum(1 for j in jobs if j.kind == "thumb")
         log.info(
             "%s: %d thumb and %d finger designs, %d in the cache, %d to compute",
             desc,
-            kinds["thumb"],
-            kinds["finger"],
+            thumbs,
+            len(jobs) - thumbs,  # four-finger and one-finger designs
             len(jobs) - len(todo),
             len(todo),
         )
@@ -285,8 +323,8 @@ _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "N
 
 
 def _store_urdf(job: DesignJob, urdf: str, urdf_dir: str) -> None:
-    thumb = job.kind == "thumb"
-    store_cached_urdf(job.params(), urdf_dir, urdf, thumb=thumb, fingers=not thumb, visuals=False)  # checksummed
+    thumb, fingers = job.urdf_chains()
+    store_cached_urdf(job.params(), urdf_dir, urdf, thumb=thumb, fingers=fingers, visuals=False)  # checksummed
 
 
 class _Estimate:
