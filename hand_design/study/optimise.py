@@ -51,6 +51,8 @@ log = logging.getLogger("hand_design.study")
 #: Parameters of the thumb's job; every other design parameter belongs to the fingers.
 THUMB_PARAMETERS: tuple[str, ...] = tuple(p for p in DESIGN_PARAMETERS if p.startswith("thumb_"))
 FINGER_PARAMETERS: tuple[str, ...] = tuple(p for p in DESIGN_PARAMETERS if not p.startswith("thumb_"))
+#: A CMA-ES run ends after this many generations in a row that propose no design the search has not visited.
+STALL_GENERATIONS = 10
 #: Objective value (minimised, internally) of a design that violates the constraints or is infeasible.
 PENALTY = 1e3
 
@@ -431,11 +433,14 @@ def run_cmaes(config: OptimiseConfig, search: _Search) -> int:
                 "minstd": [0.5 * s if s < 1 else 0.0 for s in steps] + [0.0] * (dim - n),
             }  # fmt: skip
             es = cma.CMAEvolutionStrategy(list(x0), opt.sigma0, options)
-            while not es.stop():
+            stalled = 0
+            while not es.stop() and stalled < STALL_GENERATIONS:
                 xs = es.ask()
                 designs = [space.from_unit(x[:n]) for x in xs]
+                before = search.count
                 evs = search.evaluate(designs)
                 es.tell(xs, [_fitness(e, space.violation(d)) for e, d in zip(evs, designs)])
+                stalled = 0 if search.count > before else stalled + 1
             x0 = rng.random(dim)
     except _Budget:
         pass

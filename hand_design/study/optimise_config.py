@@ -200,9 +200,12 @@ class OptimiseConfig:
         if "objectives" in obj:
             obj["objectives"] = tuple(obj["objectives"])
         if "case" in obj:
-            if "weights" in obj:
-                raise ConfigError("objective.case", "give either case or weights, not both")
-            obj["weights"] = study.case(obj["case"]).weights
+            weights = study.case(obj["case"]).weights
+            if "weights" in obj and tuple(obj["weights"]) != weights:
+                raise ConfigError(
+                    "objective.weights", f"{list(obj['weights'])} are not case {obj['case']!r}'s {list(weights)}"
+                )
+            obj["weights"] = weights
         objective = ObjectiveSettings(**obj)
         normalisation = NormalisationSettings(**_table(doc, "normalisation", NormalisationSettings))
         return cls(study, space, optimiser, objective, normalisation)

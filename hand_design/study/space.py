@@ -626,7 +626,7 @@ class ParameterSpace:
         tries = 0
         while len(out) < n and tries < max_tries * n:
             tries += 1
-            d = self.from_unit(rng.random(len(self.free)))
+            d = self.from_unit(rng.random(len(self.free)).tolist())
             if self.violation(d) == 0.0:
                 out.setdefault(self.key(d), d)
         if len(out) < n:

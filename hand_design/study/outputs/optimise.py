@@ -50,7 +50,7 @@ def _column(name: str) -> str:
 def evaluations_csv(result: OptimiseResult, rows: list[Evaluation] | None = None) -> str:
     """One row per evaluated design: index, stage, variables, feasible, objective, terms, overlaps."""
     names = [v.name for v in result.config.space.variables]
-    header = ["index", "stage", *(_column(n) for n in names), "feasible", "objective", *TERM_NAMES]
+    header: list[object] = ["index", "stage", *(_column(n) for n in names), "feasible", "objective", *TERM_NAMES]
     header += [f"overlap_{f}" for f in FINGER_NAMES]
     out: list[list[object]] = [header]
     for e in result.evaluations if rows is None else rows:
