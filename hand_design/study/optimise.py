@@ -571,9 +571,11 @@ def run_optimise(
     if not found:
         raise NoFeasiblePairError(f"none of the {search.count} designs the search evaluated is feasible")
     best = max(found, key=lambda e: (e.objective, -e.index))
-    front = [searched[i].index for i in pareto_indices(searched, obj.objectives, info.values)]
+    front = []  # a weighted search has no front to speak of
+    if opt.method != "cmaes":
+        front = [searched[i].index for i in pareto_indices(searched, obj.objectives, info.values)]
     hv = 0.0
-    if front and opt.method != "cmaes":
+    if front:
         pts = front_points(found, obj.objectives, info.values)
         hv = hypervolume(front_points([evals[i] for i in front], obj.objectives, info.values), reference_point(pts))
     return OptimiseResult(
