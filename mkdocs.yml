@@ -22,6 +22,7 @@ nav:
       - Voxels and metrics: api/metrics.md
       - Any hand model: api/hands.md
       - Study: api/study.md
+      - Design spaces and optimisers: api/optimise.md
       - Study outputs: api/outputs.md
       - Visualisation: api/viz.md
       - Command line: api/cli.md

@@ -67,13 +67,16 @@ def test_exhaustive_search_finds_every_case_optimum_of_the_study(cache, reduced_
         assert result.search_evaluations == len(reduced_study.design_rows) * len(reduced_study.design_cols)
 
 
-def test_cmaes_finds_the_exhaustive_optimum(cache, reduced_study):
-    for case in ("1", "2", "4"):
-        opt = reduced_study.optima[case]
-        result = run_optimise(_reduced("cmaes", case), cache=cache, executor="serial", quiet=True)
-        p = result.config.space.params(result.best.values)
-        assert (p.thumb, p.lengths_of("index")) == (opt.thumb, opt.finger), case
-        assert result.search_evaluations <= result.config.optimiser.budget
+def test_cmaes_finds_case_1_of_the_paper_space_within_its_budget(paper_cache):
+    """The paper's own 48 x 27 space (every case: -m slow)."""
+    study, cache = paper_cache
+    opt = study.optima["1"]
+    result = run_optimise(OptimiseConfig.paper("1"), cache=cache, executor="serial", quiet=True)
+    p = result.config.space.params(result.best.values)
+    assert (p.thumb, p.lengths_of("index")) == (opt.thumb, opt.finger)
+    assert result.best.objective == pytest.approx(opt.objective, rel=1e-12)
+    assert result.search_evaluations <= 400 < 1296
+    assert result.stats.computed == 0  # the paper study's cache held every chain job
 
 
 def test_nsga2_front_reaches_the_exhaustive_hypervolume(cache):
@@ -259,3 +262,47 @@ def test_paper_normalisation_refused_off_the_paper_space():
 
 def test_base_hand_is_untouched_by_a_search():
     assert paper_space().base == HandParameters()
+
+
+def _reduced_toml(method: str = "cmaes", budget: int = 60) -> str:
+    return OptimiseConfig(
+        study=StudyConfig.from_toml(REDUCED_TOML),
+        space=paper_space(StudyConfig.from_toml(REDUCED_TOML).hand, minimum=0.13),
+        optimiser=OptimiserSettings(method=method, budget=budget),
+        objective=OptimiseConfig.paper("1").objective,
+    ).to_toml()
+
+
+def test_cli_runs_a_config_quietly_and_with_progress(tmp_path, capsys, reduced_study):
+    path = tmp_path / "space.toml"
+    path.write_text(_reduced_toml("exhaustive"))
+    out = tmp_path / "out"
+    assert main(["optimise", "--config", str(path), "-o", str(out), "--quiet", "--executor", "serial"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "" and captured.out == ""
+    s = json.loads((out / "summary.json").read_text())
+    opt = reduced_study.optima["1"]
+    assert (tuple(s["best"]["thumb"]), tuple(s["best"]["finger"])) == (opt.thumb, opt.finger)
+    assert s["best"]["objective"] == pytest.approx(opt.objective, rel=1e-12)
+    assert s["paper_optimum"]["same_design"] is True
+    assert "found the paper's optimum" in (out / "report.md").read_text()
+    assert main(["optimise", "--config", str(path), "-o", str(tmp_path / "loud"), "--executor", "serial"]) == 0
+    err = capsys.readouterr().err
+    assert "normalisation: the paper's relaxed set" in err and "best objective" in err
+
+
+@pytest.mark.slow
+def test_cli_print_config_as_printed_finds_case_1(tmp_path, capsys, paper_cache):
+    """`optimise --print-config` > space.toml; `optimise --config space.toml` finds case 1's exhaustive optimum."""
+    study, cache = paper_cache
+    assert main(["optimise", "--print-config"]) == 0
+    path = tmp_path / "space.toml"
+    path.write_text(capsys.readouterr().out)
+    out = tmp_path / "out"
+    args = ["optimise", "--config", str(path), "-o", str(out), "--quiet", "--cache-dir", str(cache.directory)]
+    assert main(args) == 0
+    s = json.loads((out / "summary.json").read_text())
+    opt = study.optima["1"]
+    assert (tuple(s["best"]["thumb"]), tuple(s["best"]["finger"])) == (opt.thumb, opt.finger)
+    assert s["best"]["objective"] == pytest.approx(opt.objective, rel=1e-12)
+    assert s["evaluations"] <= 400 < 1296
