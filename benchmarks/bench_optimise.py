@@ -227,6 +227,11 @@ def main() -> None:
         )
     print("  (vs baseline: ratio of the medians; paired: median over the repeats of each repeat's ratio)")
     print(
+        f"per chain: baseline {med['baseline'] / (5 * n) * 1e3:.1f} ms (a fifth of a design's xacro, build and "
+        f"5 chains), evaluator serial {med['serial'] / total_jobs * 1e3:.1f} ms per job (its own xacro and build): "
+        f"the gain is the dedupe ({5 * n / total_jobs:.2f}x fewer chains)"
+    )
+    print(
         f"pool start-up (open, worker imports and kernels, close; {repeats} fresh pools): "
         f"{med['start-up']:.2f} s per pool (min {min(times['start-up']):.2f} s)"
     )
