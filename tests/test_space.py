@@ -245,3 +245,23 @@ def test_toml_errors_name_the_key(edit, key):
     with pytest.raises((ConfigError, UnknownNameError)) as info:
         read_space(tomllib.loads(text), HandParameters())
     assert key in str(info.value)
+
+
+def test_sample_draws_each_block_alone_so_several_ordered_chains_sample_fast():
+    """Three ordered chains leave ~0.1 % of the joint box feasible; drawn block by block, 64 designs come at once."""
+    base = HandParameters()
+    little = ("little_proximal", "little_middle", "little_distal")
+    variables = [Variable(p, 0.10, 0.31, 0.01) for p in ("thumb_metacarpal", "thumb_proximal", "thumb_distal")]
+    variables += [Variable(p, 0.10, 0.25, 0.01) for p in ("index_proximal", "index_middle", "index_distal")]
+    variables += [Variable(p, 0.10, 0.20, 0.01) for p in little]
+    space = ParameterSpace(
+        base=base,
+        variables=tuple(variables),
+        constraints=(Constraint("sum", little, 0.40),),
+        groups=(Group.of_chains(("index", "middle", "ring")),),
+    )
+    designs = space.sample(64, 0)
+    assert len({space.key(d) for d in designs}) == 64
+    assert all(space.violation(d) == 0 for d in designs)
+    # every block varies: the sample is not stuck on one thumb or one little finger
+    assert len({d["thumb_metacarpal"] for d in designs}) > 5 and len({d["little_proximal"] for d in designs}) > 3

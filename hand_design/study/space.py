@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -577,64 +577,81 @@ class ParameterSpace:
 
     def _block_designs(self, block: list[Variable]) -> Iterator[dict[str, float] | None]:
         """Each grid point of ``block`` whose block-local constraints hold (others ``None``)."""
+        ok = self._block_check(block)
         names = [v.name for v in block]
-        mine = set(names)
+        for point in itertools.product(*(v.grid() for v in block)):
+            part = dict(zip(names, point))
+            yield part if ok(part) else None
+
+    def _block_check(self, block: list[Variable]) -> Callable[[Mapping[str, float]], bool]:
+        """A test of the constraints (and dependent variables) that involve ``block``, for its values alone."""
+        mine = {v.name for v in block}
         deps = {
             d
             for d, i in self.dependents.items()
             if any(self._resolve(p) in mine for p in self.all_constraints[i].parameters)
         }
         relevant = [c for c in self.all_constraints if {self._resolve(p) for p in c.parameters} & (mine | deps)]
-        fixed = [v.snap(v.lower) for v in self.free if v.name not in mine]  # placeholders for other blocks
-        others = [v for v in self.free if v.name not in mine]
-        for point in itertools.product(*(v.grid() for v in block)):
-            part = dict(zip(names, point))
-            vals = {**dict(zip((v.name for v in others), fixed)), **part}
+        placeholders = {v.name: v.snap(v.lower) for v in self.free if v.name not in mine}  # other blocks' values
+        dep_vars = [v for v in self.variables if v.name in deps]
+
+        def ok(part: Mapping[str, float]) -> bool:
+            vals = {**placeholders, **part}
             full = self.complete([vals[v.name] for v in self.free])
-            bad = False
             for c in relevant:
                 if c.violation({p: self._value(p, full) for p in c.parameters}) > self.tolerance:
-                    bad = True
-                    break
-            if not bad:
-                for d in deps:
-                    var = next(v for v in self.variables if v.name == d)
-                    if not var.admits(full[d], self.tolerance):
-                        bad = True
-                        break
-            yield None if bad else part
+                    return False
+            return all(var.admits(full[var.name], self.tolerance) for var in dep_vars)
 
-    def sample(self, n: int, seed: int, *, max_tries: int = 200) -> list[dict[str, float]]:
-        """``n`` distinct feasible designs drawn uniformly from the free variables' box (rejection sampling).
+        return ok
 
-        A finite space with at most ``n`` feasible designs gives all of them.
+    def sample(self, n: int, seed: int, *, max_tries: int = 10_000) -> list[dict[str, float]]:
+        """``n`` distinct feasible designs, uniform over the feasible grid points (or the continuous box).
+
+        Each block of linked variables (see :meth:`blocks`) is drawn on its own, by
+        rejection of its constraint violations: feasibility factorises over the blocks,
+        so the product of uniform draws per block is uniform over the feasible designs,
+        and a space of several ordered chains needs no more draws than its worst chain.
+        A finite space with at most ``4 n`` grid points takes every feasible design
+        (or a seeded choice of ``n`` among them).
 
         Raises:
-            ConfigError: Fewer than ``n`` (and fewer than all) feasible designs were found in
-                ``max_tries * n`` draws.
+            ConfigError: A block found no feasible value in ``max_tries`` draws, or fewer than
+                ``n`` distinct designs were found.
 
         """
         rng = np.random.default_rng(seed)
+        if self.is_finite and math.prod(v.count or 1 for v in self.free) <= 4 * n:
+            designs = self.enumerate()
+            if len(designs) <= n:
+                return designs
+            pick = rng.choice(len(designs), size=n, replace=False)
+            return [designs[i] for i in sorted(pick)]
+        blocks = [(block, self._block_check(block)) for block in self.blocks()]
         out: dict[tuple[float, ...], dict[str, float]] = {}
-        if self.is_finite:
-            count = math.prod(v.count or 1 for v in self.free)
-            if count <= 4 * n:  # few grid points: take every feasible one, then draw among them
-                designs = self.enumerate()
-                if len(designs) <= n:
-                    return designs
-                pick = rng.choice(len(designs), size=n, replace=False)
-                return [designs[i] for i in sorted(pick)]
-        tries = 0
-        while len(out) < n and tries < max_tries * n:
-            tries += 1
-            d = self.from_unit(rng.random(len(self.free)).tolist())
+        draws = 0
+        while len(out) < n and draws < max_tries * n:
+            values: dict[str, float] = {}
+            for block, ok in blocks:
+                for _ in range(max_tries):
+                    draws += 1
+                    part = {v.name: v.from_unit(u) for v, u in zip(block, rng.random(len(block)))}
+                    if ok(part):
+                        values.update(part)
+                        break
+                else:
+                    raise ConfigError(
+                        "normalisation.samples",
+                        f"no feasible value of {[v.name for v in block]} in {max_tries} draws; "
+                        "the constraints leave almost none of their box: narrow the bounds",
+                    )
+            d = self.complete([values[v.name] for v in self.free])
             if self.violation(d) == 0.0:
                 out.setdefault(self.key(d), d)
         if len(out) < n:
             raise ConfigError(
                 "normalisation.samples",
-                f"found only {len(out)} feasible designs in {tries} draws; the constraints leave little of the "
-                "variables' box: narrow the bounds or lower the sample size",
+                f"found only {len(out)} distinct feasible designs; lower the sample size or widen the space",
             )
         return list(out.values())
 
