@@ -110,6 +110,9 @@ class Chain:
             hangs from (the frame of the first path joint's parent), or None for the root.
         base_translation: ``base_t_parent``, or None for the root.
         held: ``((joint, value), ...)`` of held sampled joints.
+        pad_normal: The tip's pad normal (unit) in the frame of the path's last joint,
+            like ``tip_point``; None when the chain has none (no orientation bins).
+        pad_normal_tip: The same normal in the tip frame, as given.
 
     """
 
@@ -133,6 +136,8 @@ class Chain:
     base_rotation: tuple[tuple[float, ...], ...] | None = field(default=None, repr=False)
     base_translation: tuple[float, ...] | None = field(default=None, repr=False)
     held: tuple[tuple[str, float], ...] = ()
+    pad_normal: tuple[float, float, float] | None = None
+    pad_normal_tip: tuple[float, float, float] | None = None
 
     @property
     def dof(self) -> int:

@@ -122,11 +122,13 @@ class InnerPart(NamedTuple):
     Attributes:
         points: (N, 3) tip positions.
         columns: (N, m - k, 3) Jacobian columns of the inner axes ``k..m-1``, in axis order.
+        normals: (N, 3) pad normals, or None when the chain has none.
 
     """
 
     points: np.ndarray
     columns: np.ndarray
+    normals: np.ndarray | None = None
 
 
 class OuterPart(NamedTuple):
@@ -291,7 +293,8 @@ class ChainKinematics:
                 return hit
         part = self._inner(level)
         for a in part:
-            a.setflags(write=False)
+            if a is not None:
+                a.setflags(write=False)
         with _INNER_LOCK:
             _INNER_CACHE[key] = part
             while len(_INNER_CACHE) > INNER_CACHE_SIZE:
@@ -300,7 +303,8 @@ class ChainKinematics:
 
     def _inner_key(self, level: int) -> tuple[object, ...]:
         """Everything :meth:`_inner` reads: the inner joints' samples and drivers, the inner grid shape, the tip."""
-        key: list[object] = [level, self.tip.tobytes()]
+        pad = self.chain.pad_normal
+        key: list[object] = [level, self.tip.tobytes(), None if pad is None else np.asarray(pad).tobytes()]
         for p, js in zip(self.chain.path[level:], self.joints[level:]):
             key += [p.held, -1 if p.held else p.axis, -1 if p.held else self.grid.shape[p.axis]]
             key += [js.rotations.tobytes(), js.translations.tobytes(), js.linear.tobytes(), js.angular.tobytes()]
@@ -360,6 +364,8 @@ class ChainKinematics:
         """
         shape = self.grid.shape
         pts = self.tip[None, :]
+        pad = self.chain.pad_normal
+        nrm = None if pad is None else np.asarray(pad, dtype=np.float64)[None, :]
         cols = np.zeros((1, 0, 3))
         order: list[int] = []  # grid axes of the point dimensions, leading first
         col_axes: list[int] = []
@@ -371,6 +377,8 @@ class ChainKinematics:
                 k = _axis_index(order, shape, p.axis)
                 pts = np.einsum("nij,nj->ni", js.rotations[k], pts) + js.translations[k]
                 cols = np.einsum("nij,ncj->nci", js.rotations[k], cols)
+                if nrm is not None:
+                    nrm = np.einsum("nij,nj->ni", js.rotations[k], nrm)
                 continue
             if not p.held:
                 own = js.linear + np.cross(js.angular, pts)  # (N, 3), joint frame
@@ -378,6 +386,8 @@ class ChainKinematics:
                 col_axes.insert(0, p.axis)
                 order.insert(0, p.axis)
             pts = (_rotate_all(js.rotations, pts) + js.translations[:, None, :]).reshape(-1, 3)
+            if nrm is not None:
+                nrm = _rotate_all(js.rotations, nrm).reshape(-1, 3)
             c = cols.shape[1]
             if c:
                 cols = _rotate_all(js.rotations, cols.reshape(-1, 3)).reshape(-1, c, 3)
@@ -385,7 +395,7 @@ class ChainKinematics:
                 cols = np.zeros((len(pts), 0, 3))
         if col_axes != sorted(col_axes):
             cols = cols[:, np.argsort(col_axes)]
-        return InnerPart(pts, cols)
+        return InnerPart(pts, cols, None if nrm is None else np.ascontiguousarray(nrm))
 
     def _outer(self, level: int) -> OuterPart:
         """Outer placements of frame F (R (M,3,3), t (M,3)) and the moving outer joints' motion."""
@@ -451,6 +461,27 @@ class ChainKinematics:
             mat = np.transpose(block, (1, 0, 2)).reshape(4, 3 * b)
             yield (inner_h @ mat).reshape(n_in * b, 3)
 
+    def iter_normals(self) -> Iterator[np.ndarray]:
+        """Stream the pad normal (base frame) of every grid configuration, chunk for chunk as :meth:`iter_positions`.
+
+        Raises:
+            ValueError: The chain has no pad normal.
+
+        """
+        parts = self.parts
+        normals = parts.inner.normals
+        if normals is None:
+            raise ValueError(f"chain {self.chain.name!r} has no pad normal")
+        rot = parts.outer.rotations
+        n_in = len(normals)
+        rot_t = np.transpose(rot, (0, 2, 1))
+        per = max(1, self.chunk_points // n_in)
+        for start in range(0, len(rot), per):
+            block = rot_t[start : start + per]
+            b = len(block)
+            mat = np.transpose(block, (1, 0, 2)).reshape(3, 3 * b)
+            yield (normals @ mat).reshape(n_in * b, 3)
+
     def outer_motion_in_f(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The moving outer joints' motion in frame F, per outer grid point: axes, linear parts, origins.
 
@@ -486,7 +517,7 @@ class ChainKinematics:
         """
         parts = self.parts
         k = parts.axes
-        inner_pts, inner_cols = parts.inner
+        inner_pts, inner_cols = parts.inner.points, parts.inner.columns
         outer = parts.outer
         n_in = len(inner_pts)
         m = self.chain.dof

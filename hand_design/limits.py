@@ -352,7 +352,9 @@ def check_kinematics(
 # ---------------------------------------------------------------------- voxels
 
 
-def voxel_bytes(voxels: int, configurations: int | None, *, dense: bool, chunk_points: int | None = None) -> int:
+def voxel_bytes(
+    voxels: int, configurations: int | None, *, dense: bool, chunk_points: int | None = None, words: int = 0
+) -> int:
     """Bytes of a voxel accumulator over bounds of ``voxels`` voxels fed ``configurations`` points.
 
     Dense: the bitmap (1 B per voxel, plus the outside flag) and, for the result,
@@ -360,17 +362,32 @@ def voxel_bytes(voxels: int, configurations: int | None, *, dense: bool, chunk_p
     (8 B per distinct voxel of a chunk) kept until the end, then concatenated and
     sorted: 32 B per kept key. Occupied or kept voxels are at most the points.
     ``configurations`` None: the bitmap alone (dense) or nothing known (sparse: 0).
+    With orientation masks of ``words`` uint64 words: 8 B a word per voxel of the
+    bounds (dense; twice, for the compiled engine's per-thread copies on two threads
+    and more for more threads) or per kept key and its copy (sparse).
     """
+    mask = 8 * words
     if dense:
         occupied = voxels if configurations is None else min(voxels, configurations)
-        return voxels + 1 + 16 * occupied
+        threads = max(2, _threads()) if words else 0
+        return voxels + 1 + 16 * occupied + mask * (voxels + 1) * (1 + threads) + mask * occupied
     if configurations is None:
         return 0
     from .kinematics import CHUNK_POINTS
 
     per = CHUNK_POINTS if chunk_points is None else max(1, int(chunk_points))
     chunks = max(1, -(-configurations // per))
-    return 32 * min(configurations, chunks * voxels)
+    return (32 + 2 * mask) * min(configurations, chunks * voxels)
+
+
+def _threads() -> int:
+    """Threads of numba's parallel kernels (1 without numba)."""
+    try:
+        import numba
+
+        return int(numba.get_num_threads())
+    except Exception:  # pragma: no cover - numba missing or broken
+        return 1
 
 
 # ---------------------------------------------------------------------- design sets

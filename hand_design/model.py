@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -166,7 +167,7 @@ class HandModel:
         hand = cls(model, urdf=urdf)
         for name in chains:
             mask = params.thumb_flexion if name == "thumb" else params.finger_flexion
-            hand.add_chain(name, f"{name}_tip", flexion=mask)
+            hand.add_chain(name, f"{name}_tip", flexion=mask, pad_normal="flexion")
         return hand
 
     # ------------------------------------------------------------------ look-ups
@@ -322,9 +323,13 @@ class HandModel:
         ranges: Mapping[str, tuple[float, float]] | None = None,
         tip_offset: Sequence[float] | None = None,
         flexion: Sequence[bool] | None = None,
+        pad_normal: Sequence[float] | str | None = None,
     ) -> Chain:
         """Build a chain with :meth:`make_chain` (same arguments) and register it under ``name``."""
-        chain = self.make_chain(name, tip, base=base, hold=hold, ranges=ranges, tip_offset=tip_offset, flexion=flexion)
+        chain = self.make_chain(
+            name, tip, base=base, hold=hold, ranges=ranges, tip_offset=tip_offset, flexion=flexion,
+            pad_normal=pad_normal,
+        )  # fmt: skip
         self.chains[name] = chain
         return chain
 
@@ -338,6 +343,7 @@ class HandModel:
         ranges: Mapping[str, tuple[float, float]] | None = None,
         tip_offset: Sequence[float] | None = None,
         flexion: Sequence[bool] | None = None,
+        pad_normal: Sequence[float] | str | None = None,
     ) -> Chain:
         """The chain from frame ``base`` (the model root when None) to a point of frame ``tip``.
 
@@ -354,6 +360,8 @@ class HandModel:
                 (within them; needed for continuous joints).
             tip_offset: The tip point in the tip frame (its origin when None).
             flexion: Flexion/extension mask of the sampled joints (all True when None).
+            pad_normal: The tip's pad normal (x, y, z) in the tip frame (normalised; orientation
+                bins need one), ``"flexion"`` to derive it (see :func:`flexion_normal`), or None.
 
         Raises:
             UnknownNameError: ``tip`` or ``base`` is not a frame of the model.
@@ -366,6 +374,7 @@ class HandModel:
             InvalidParameterError: A range is reversed or not finite.
             InvalidParameterError: A held value or a range end is outside the joint's limits.
             InvalidParameterError: A sampled continuous joint has no range.
+            InvalidParameterError: The pad normal is not three finite numbers, or is zero.
 
         """
         m = self.model
@@ -466,7 +475,7 @@ class HandModel:
             if not inv.isIdentity():
                 base_rot = tuple(tuple(float(x) for x in row) for row in np.asarray(inv.rotation))
                 base_trans = tuple(float(x) for x in np.asarray(inv.translation))
-        return Chain(
+        chain = Chain(
             name=name,
             tip_frame=tip,
             tip_frame_id=fid,
@@ -488,6 +497,18 @@ class HandModel:
             base_translation=base_trans,
             held=tuple(holds.items()),
         )
+        if pad_normal is None:
+            return chain
+        if isinstance(pad_normal, str):
+            if pad_normal != "flexion":
+                raise InvalidParameterError(
+                    f"pad normal {pad_normal!r} of tip {tip!r}: give three numbers or 'flexion'", name="pad_normal"
+                )
+            normal = flexion_normal(self, chain)
+        else:
+            normal = check_normal(pad_normal, tip)
+        in_joint = np.asarray(frame.placement.rotation) @ np.asarray(normal)
+        return replace(chain, pad_normal=_xyz(in_joint), pad_normal_tip=_xyz(normal))
 
     def tip_position(self, chain: Chain, values: Mapping[str, float] | None = None) -> np.ndarray:
         """Position (3,) of ``chain``'s tip point in its base frame, at the configuration of ``values``.
@@ -525,3 +546,58 @@ def _check_range(joint: str, value: tuple[float, float]) -> tuple[float, float]:
     if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
         raise invalid_range(joint, lo, hi)
     return lo, hi
+
+
+def check_normal(value: Sequence[float], tip: str) -> np.ndarray:
+    """A pad normal as a unit (3,) vector, or an :class:`InvalidParameterError` naming ``tip``."""
+    try:
+        v = np.asarray(value, dtype=np.float64).reshape(3)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            f"pad normal {value!r} of tip {tip!r} must be three numbers (x y z in the tip frame)", name="pad_normal"
+        ) from None
+    n = float(np.linalg.norm(v))
+    if not (np.all(np.isfinite(v)) and n > 1e-12):
+        raise InvalidParameterError(
+            f"pad normal {list(v)} of tip {tip!r} must be finite and non-zero", name="pad_normal", value=list(v)
+        )
+    return v / n
+
+
+def flexion_normal(hand: HandModel, chain: Chain) -> np.ndarray:
+    """The direction (tip frame, unit) in which the tip moves when the chain's distal joint flexes.
+
+    The distal joint's column of the tip frame's Jacobian in its own frame (``LOCAL``),
+    signed towards flexion: towards the end of the joint's range that lies farther
+    from 0 (the paper's distal joints flex from 0 to -90 deg, so flexion is the
+    negative direction). The column does not depend on the configuration when the
+    tip is rigidly attached after the distal joint, as it is at the end of a chain;
+    it is taken at the neutral pose with the held joints at their values.
+
+    Raises:
+        ModelError: The tip lies on the distal joint's axis (it does not move).
+
+    """
+    import pinocchio as pin
+
+    m = hand.model
+    data = m.createData()
+    q = hand.configuration(dict(chain.held))
+    pin.computeJointJacobians(m, data, q)
+    pin.updateFramePlacements(m, data)
+    jac = pin.getFrameJacobian(m, data, chain.tip_frame_id, pin.ReferenceFrame.LOCAL)
+    distal = chain.distal
+    lo, hi = chain.lower[distal], chain.upper[distal]
+    sign = -1.0 if abs(lo) > abs(hi) else 1.0
+    offset = np.asarray(chain.tip_offset)
+    ang = jac[3:, chain.idx_v[distal]]
+    v = sign * (jac[:3, chain.idx_v[distal]] + np.cross(ang, offset))
+    n = float(np.linalg.norm(v))
+    if n < 1e-12:
+        raise ModelError(
+            f"chain {chain.name!r}: the tip does not move when joint {chain.joint_names[distal]!r} flexes, so no "
+            "pad normal can be derived from it; give one (pad_normal)"
+        )
+    v = v / n
+    v[np.abs(v) < 1e-12] = 0.0  # rounding noise of the Jacobian (and no negative zeros)
+    return v / np.linalg.norm(v)

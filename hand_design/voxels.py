@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import DTypeLike
@@ -23,6 +24,9 @@ from .exceptions import GridError, GridTooLargeError
 from .grid import check_positive
 from .limits import check_bytes, voxel_bytes
 from .limits import memory_budget as memory_budget_of
+
+if TYPE_CHECKING:
+    from .orientation import OrientationBins
 
 #: Default face tolerance (an interpretation: docs/method.md, "Metrics of one chain").
 VOXEL_EPS = 1e-9
@@ -142,11 +146,16 @@ class VoxelSet:
     Attributes:
         keys: Sorted unique int64 keys (read-only).
         voxel_size: Voxel edge length.
+        orientations: (count, words) uint64 masks of the orientation bins reached in each
+            voxel, aligned with ``keys`` (see :mod:`hand_design.orientation`), or None.
+        bins: Number of orientation bins K of the masks (0 without them).
 
     """
 
     keys: np.ndarray
     voxel_size: float
+    orientations: np.ndarray | None = None
+    bins: int = 0
 
     def __post_init__(self) -> None:
         keys = np.asarray(self.keys, dtype=np.int64)
@@ -154,6 +163,14 @@ class VoxelSet:
             keys = keys.copy()
             keys.setflags(write=False)
         object.__setattr__(self, "keys", keys)
+        if self.orientations is not None:
+            masks = np.asarray(self.orientations, dtype=np.uint64)
+            if masks.ndim != 2 or len(masks) != len(keys) or masks.shape[1] != (self.bins + 63) // 64:
+                raise ValueError(f"orientation masks {masks.shape} do not fit {len(keys)} keys of {self.bins} bins")
+            if masks.flags.writeable:
+                masks = masks.copy()
+                masks.setflags(write=False)
+            object.__setattr__(self, "orientations", masks)
 
     @classmethod
     def from_points(cls, points: np.ndarray, voxel_size: float, eps: float = VOXEL_EPS) -> VoxelSet:
@@ -172,6 +189,11 @@ class VoxelSet:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, VoxelSet):
             return NotImplemented
+        if self.bins != other.bins or (self.orientations is None) != (other.orientations is None):
+            return False
+        if self.orientations is not None and other.orientations is not None:
+            if not np.array_equal(self.orientations, other.orientations):
+                return False
         return self.voxel_size == other.voxel_size and np.array_equal(self.keys, other.keys)
 
     # Defining __eq__ leaves __hash__ None: voxel sets are unhashable.
@@ -200,9 +222,13 @@ class VoxelSet:
             raise GridError(f"cannot combine voxel sets of sizes {self.voxel_size!r} and {other.voxel_size!r}")
 
     def intersection(self, other: VoxelSet) -> VoxelSet:
-        """Voxels in both sets."""
+        """Voxels in both sets (without orientation masks)."""
         self._check_same_size(other)
         return VoxelSet(np.intersect1d(self.keys, other.keys, assume_unique=True), self.voxel_size)
+
+    def positions(self) -> VoxelSet:
+        """The same voxels without their orientation masks."""
+        return self if self.orientations is None else VoxelSet(self.keys, self.voxel_size)
 
     def intersection_count(self, other: VoxelSet) -> int:
         """``|self ∩ other|``."""
@@ -239,7 +265,9 @@ class VoxelAccumulator:
         configurations: int | None = None,
         memory_budget: int | None = None,
         box: tuple[np.ndarray, np.ndarray] | None = None,
+        bins: OrientationBins | None = None,
     ) -> None:
+        self.bins = bins
         self.lo = np.asarray(lo, dtype=np.int64)
         self.dims = np.asarray(dims, dtype=np.int64)
         self.voxel_size = voxel_size
@@ -257,7 +285,7 @@ class VoxelAccumulator:
             )
         size = math.prod(dims_)  # a Python int: 2^21 cubed overflows int64
         self.dense = size <= DENSE_LIMIT
-        nbytes = voxel_bytes(size, configurations, dense=self.dense)
+        nbytes = voxel_bytes(size, configurations, dense=self.dense, words=0 if bins is None else bins.words)
         mode = "bitmap" if self.dense else f"sorted keys (more voxels than the dense bitmap's {DENSE_LIMIT:.3g})"
         shown = " x ".join(map(str, dims_))
         points = "" if configurations is None else f" of {configurations:.3g} positions"
@@ -280,6 +308,10 @@ class VoxelAccumulator:
         # one byte more: the "outside the bounds" flag of the compiled engine's kernel
         self._occ = np.zeros(size + 1, dtype=bool) if self.dense else None
         self._parts: list[np.ndarray] = []
+        w = 0 if bins is None else bins.words
+        #: dense orientation masks (size + 1, words), or the sparse chunks' masks aligned with ``_parts``
+        self._masks = np.zeros((size + 1, w), dtype=np.uint64) if (self.dense and w) else None
+        self._mask_parts: list[np.ndarray] = []
         # dense bounds hold at most DENSE_LIMIT < 2^31 voxels: int32 linear indices
         self._strides32 = np.array([dims_[1] * dims_[2], dims_[2], 1] if self.dense else [0, 0, 1], dtype=np.int32)
 
@@ -293,6 +325,7 @@ class VoxelAccumulator:
         *,
         configurations: int | None = None,
         memory_budget: int | None = None,
+        bins: OrientationBins | None = None,
     ) -> VoxelAccumulator:
         """An accumulator whose bounds enclose every point of the box [lo, hi] (3,), with a voxel of margin.
 
@@ -303,6 +336,7 @@ class VoxelAccumulator:
             eps: Voxel face tolerance.
             configurations: Number of points that will be added (sizes the sparse keys).
             memory_budget: Bytes the bitmap or keys may take (:func:`hand_design.limits.memory_budget` when None).
+            bins: Also collect each voxel's orientation bins (:meth:`add` then takes normals).
 
         Raises:
             GridTooLargeError: The bounds' voxel coordinates do not fit the 21-bit fields of a
@@ -337,6 +371,7 @@ class VoxelAccumulator:
             configurations=configurations,
             memory_budget=memory_budget,
             box=(lo_, hi_),
+            bins=bins,
         )
 
     def shift(self, eps: float = VOXEL_EPS) -> np.ndarray:
@@ -351,16 +386,36 @@ class VoxelAccumulator:
         """
         return None if self._occ is None else self._occ.view(np.uint8)
 
-    def add(self, shifted: np.ndarray) -> None:
-        """Add a chunk of shifted voxel-unit points (N, 3) (see class docstring)."""
+    @property
+    def masks(self) -> np.ndarray | None:
+        """The dense orientation masks (voxels + 1, words) uint64, writable; None when sparse or without bins."""
+        return self._masks
+
+    def add(self, shifted: np.ndarray, normals: np.ndarray | None = None) -> None:
+        """Add a chunk of shifted voxel-unit points (N, 3) (see class docstring), with normals (N, 3) if binned."""
+        bins = None
+        if self.bins is not None:
+            if normals is None:
+                raise ValueError("this accumulator collects orientation bins: add() needs the normals")
+            bins = self.bins.assign(normals)
         if self._occ is not None:  # dense
             ijk = shifted.astype(np.int32)  # truncation == floor for u >= 0
             lin = ijk[:, 0] * self._strides32[0]
             lin += ijk[:, 1] * self._strides32[1]
             lin += ijk[:, 2]
             self._occ[lin] = True
+            if bins is not None and self._masks is not None:
+                bit = np.left_shift(np.uint64(1), (bins & 63).astype(np.uint64))
+                np.bitwise_or.at(self._masks, (lin, bins >> 6), bit)
         else:
-            self._parts.append(np.unique(pack(shifted.astype(np.int64) + self.lo)))
+            keys = pack(shifted.astype(np.int64) + self.lo)
+            if bins is None:
+                self._parts.append(np.unique(keys))
+                return
+            assert self.bins is not None
+            uniq, masks = masks_by_key(keys, self.bins.masks(bins))
+            self._parts.append(uniq)
+            self._mask_parts.append(masks)
 
     def result(self) -> VoxelSet:
         """The voxel set of every point added."""
@@ -372,9 +427,27 @@ class VoxelAccumulator:
                 part = lin[start : start + _RESULT_BLOCK]
                 ijk = np.stack(np.unravel_index(part, dims), axis=1) + self.lo
                 keys[start : start + part.size] = pack(ijk)  # C order of (i, j, k) == key order
+            if self._masks is not None:
+                assert self.bins is not None
+                return VoxelSet(keys, self.voxel_size, self._masks[lin], self.bins.count)
         else:
+            if self.bins is not None:
+                w = self.bins.words
+                if not self._parts:
+                    empty = np.zeros((0, w), np.uint64)
+                    return VoxelSet(np.zeros(0, np.int64), self.voxel_size, empty, self.bins.count)
+                keys, masks = masks_by_key(np.concatenate(self._parts), np.concatenate(self._mask_parts))
+                return VoxelSet(keys, self.voxel_size, masks, self.bins.count)
             keys = np.unique(np.concatenate(self._parts)) if self._parts else np.zeros(0, np.int64)
         return VoxelSet(keys, self.voxel_size)
+
+
+def masks_by_key(keys: np.ndarray, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unique sorted keys and the OR of the masks (N, words) of each key's rows."""
+    order = np.argsort(keys, kind="stable")
+    k = keys[order]
+    starts = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]])) if len(k) else np.zeros(0, np.int64)
+    return k[starts], np.bitwise_or.reduceat(masks[order], starts, axis=0) if len(k) else masks[:0]
 
 
 def overlap_counts(

@@ -29,6 +29,7 @@ from ..chain import Chain
 from ..exceptions import InvalidParameterError, UnknownNameError
 from ..grid import JointGrid
 from ..kinematics import ChainKinematics, jacobian_rank
+from ..orientation import OrientationBins
 from ..typed import PinModel
 from ..voxels import VoxelAccumulator, VoxelSet
 
@@ -149,6 +150,7 @@ def run_split(
     sums: SumPass,
     *,
     memory_budget: int | None = None,
+    bins: OrientationBins | None = None,
 ) -> EngineResult:
     """An engine over the split composition: one pass for the voxels, one or two for the sums.
 
@@ -160,8 +162,9 @@ def run_split(
     r = jacobian_rank(kin) if rank is None else rank
     lo, hi = kin.position_bounds()
     acc = VoxelAccumulator.for_bounds(
-        lo, hi, voxel_size, eps, configurations=kin.grid.size, memory_budget=memory_budget
-    )
+        lo, hi, voxel_size, eps, configurations=kin.grid.size, memory_budget=memory_budget,
+        bins=bins if chain.pad_normal is not None else None,
+    )  # fmt: skip
     voxels(kin, acc, eps)
     w_grid = grids.manipulability
     if w_grid is grids.positions:
@@ -189,8 +192,13 @@ def evaluate(
     rank: int | None,
     *,
     memory_budget: int | None = None,
+    bins: OrientationBins | None = None,
 ) -> EngineResult:
     """Evaluate ``chain`` of ``model`` on ``grids`` with ``engine`` (see :data:`ENGINES`).
+
+    With ``bins`` and a chain with a pad normal, the voxels carry the orientation
+    bins each reaches (:class:`~hand_design.voxels.VoxelSet.orientations`), from the
+    same pass as the positions.
 
     Raises:
         GridTooLargeError: What the engine would allocate exceeds ``memory_budget``
@@ -204,7 +212,7 @@ def evaluate(
     if engine == "reference":
         from .reference import evaluate as run
 
-        return run(model, chain, grids, voxel_size, eps, rank, memory_budget=memory_budget)
+        return run(model, chain, grids, voxel_size, eps, rank, memory_budget=memory_budget, bins=bins)
     # the split engines differ only in their two passes
     if engine == "numpy":
         from .numpy import add_positions as voxels
@@ -212,4 +220,4 @@ def evaluate(
     else:
         from .compiled import fill_voxels as voxels
         from .compiled import jacobian_sums as sums
-    return run_split(model, chain, grids, voxel_size, eps, rank, voxels, sums, memory_budget=memory_budget)
+    return run_split(model, chain, grids, voxel_size, eps, rank, voxels, sums, memory_budget=memory_budget, bins=bins)

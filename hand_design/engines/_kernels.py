@@ -168,3 +168,76 @@ def jacobian_sums_serial(inner_pts, inner_cols, ax, lin, org, col_axes, m, rank,
         sw, ss = _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac)
         out[b, 0] = sw
         out[b, 1] = ss
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
+    """The orientation bin of direction (nx, ny, nz): :meth:`OrientationBins.assign`, one direction."""
+    ax, ay, az = abs(nx), abs(ny), abs(nz)
+    if ax >= ay and ax >= az:
+        axis, major, a, u, w = 0, nx, ax, ny, nz
+    elif ay >= az:
+        axis, major, a, u, w = 1, ny, ay, nz, nx
+    else:
+        axis, major, a, u, w = 2, nz, az, nx, ny
+    face = 2 * axis + (1 if major < 0 else 0)
+    scale = 1.0 / a if a > 0 else 0.0
+    iu = np.int64((u * scale + 1.0) * 0.5 * cells)
+    iw = np.int64((w * scale + 1.0) * 0.5 * cells)
+    iu = min(max(iu, 0), cells - 1)
+    iw = min(max(iw, 0), cells - 1)
+    cell = (face * cells + iu) * cells + iw
+    best = -np.inf
+    out = 0
+    for k in range(offsets[cell], offsets[cell + 1]):
+        j = cands[k]
+        d = nx * dirs[j, 0] + ny * dirs[j, 1] + nz * dirs[j, 2]
+        if d > best:
+            best = d
+            out = j
+    return out
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _occupy_bins(x, y, z, nx, ny, nz, rot, trans, b, dims, occ, masks, idx, bins, dirs, cells, offsets, cands):
+    """:func:`_occupy`, and the orientation bin of each point's normal ``rot[b] @ n`` into ``masks``."""
+    _occupy(x, y, z, rot, trans, b, dims, occ, idx)
+    r00, r01, r02 = rot[b, 0, 0], rot[b, 0, 1], rot[b, 0, 2]
+    r10, r11, r12 = rot[b, 1, 0], rot[b, 1, 1], rot[b, 1, 2]
+    r20, r21, r22 = rot[b, 2, 0], rot[b, 2, 1], rot[b, 2, 2]
+    for n in range(nx.shape[0]):
+        u = nx[n] * r00 + ny[n] * r01 + nz[n] * r02
+        v = nx[n] * r10 + ny[n] * r11 + nz[n] * r12
+        w = nx[n] * r20 + ny[n] * r21 + nz[n] * r22
+        bins[n] = _bin_of(u, v, w, dirs, cells, offsets, cands)
+    one = np.uint64(1)
+    for n in range(nx.shape[0]):
+        k = bins[n]
+        masks[idx[n], k >> 6] |= one << np.uint64(k & 63)
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
+def occupancy_bins_parallel(inner, normals, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
+    """:func:`occupancy_parallel` and each voxel's orientation bins: ``masks[thread]`` (T, voxels + 1, words).
+
+    Each thread ORs into its own copy of the masks (an OR is a read-modify-write:
+    threads sharing one copy could lose bits); the caller ORs the copies together.
+    """
+    x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
+    nx, ny, nz = normals[:, 0].copy(), normals[:, 1].copy(), normals[:, 2].copy()
+    for b in nb.prange(rot.shape[0]):
+        t = nb.get_thread_id()
+        idx = np.empty(x.shape[0], np.int64)
+        bins = np.empty(x.shape[0], np.int64)
+        _occupy_bins(x, y, z, nx, ny, nz, rot, trans, b, dims, occ, masks[t], idx, bins, dirs, cells, offsets, cands)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def occupancy_bins_serial(inner, normals, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
+    """:func:`occupancy_bins_parallel` on the calling thread (``masks`` has one copy)."""
+    x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
+    nx, ny, nz = normals[:, 0].copy(), normals[:, 1].copy(), normals[:, 2].copy()
+    idx = np.empty(x.shape[0], np.int64)
+    bins = np.empty(x.shape[0], np.int64)
+    for b in range(rot.shape[0]):
+        _occupy_bins(x, y, z, nx, ny, nz, rot, trans, b, dims, occ, masks[0], idx, bins, dirs, cells, offsets, cands)

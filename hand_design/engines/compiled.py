@@ -62,8 +62,22 @@ def fill_voxels(kin: ChainKinematics, acc: VoxelAccumulator, eps: float) -> None
     scale = 1.0 / acc.voxel_size
     inner = _c(parts.inner.points * scale)
     trans = _c(parts.outer.translations * scale + acc.shift(eps))
-    with _kernel("occupancy") as run:
-        run(inner, _c(parts.outer.rotations), trans, acc.dims.astype(np.int64), bitmap)
+    bins, masks = acc.bins, acc.masks
+    if bins is None or masks is None:
+        with _kernel("occupancy") as run:
+            run(inner, _c(parts.outer.rotations), trans, acc.dims.astype(np.int64), bitmap)
+    else:
+        normals = parts.inner.normals
+        if normals is None:
+            raise ModelError(f"chain {kin.chain.name!r} has no pad normal: its orientation bins cannot be collected")
+        import numba
+
+        with _kernel("occupancy_bins") as run:
+            copies = numba.get_num_threads() if run.__name__.endswith("parallel") else 1
+            per_thread = np.zeros((copies, *masks.shape), dtype=np.uint64)
+            run(inner, _c(normals), _c(parts.outer.rotations), trans, acc.dims.astype(np.int64), bitmap,
+                per_thread, bins.directions, bins.cells, bins.offsets, bins.candidates)  # fmt: skip
+        masks |= np.bitwise_or.reduce(per_thread, axis=0)
     if bitmap[-1]:  # a position outside the bounds can only be a NaN or an infinity
         raise ModelError(f"tip positions of chain {kin.chain.name!r} are not all finite numbers")
 

@@ -21,9 +21,14 @@ def distal_norms(cols: np.ndarray, distal: int) -> np.ndarray:
 
 
 def add_positions(kin: ChainKinematics, acc: VoxelAccumulator, eps: float) -> None:
-    """Add every grid position of ``kin`` to ``acc``."""
-    for chunk in kin.iter_positions(scale=1.0 / acc.voxel_size, shift=acc.shift(eps)):
-        acc.add(chunk)
+    """Add every grid position of ``kin`` to ``acc`` (with its pad normal when ``acc`` collects orientation bins)."""
+    chunks = kin.iter_positions(scale=1.0 / acc.voxel_size, shift=acc.shift(eps))
+    if acc.bins is None:
+        for chunk in chunks:
+            acc.add(chunk)
+        return
+    for chunk, normals in zip(chunks, kin.iter_normals()):
+        acc.add(chunk, normals)
 
 
 def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, want_s: bool) -> tuple[float, float]:

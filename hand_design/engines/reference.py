@@ -21,8 +21,9 @@ from ..chain import Chain, set_joint_value
 from ..grid import JointGrid
 from ..kinematics import manipulability
 from ..limits import check_bytes
+from ..orientation import OrientationBins
 from ..typed import PinModel
-from ..voxels import VoxelSet, pack, voxel_indices
+from ..voxels import VoxelSet, masks_by_key, pack, voxel_indices
 from . import EngineGrids, EngineResult
 
 #: Configurations per block handed to numpy.
@@ -30,18 +31,20 @@ BLOCK = 2**15
 
 
 def iter_kinematics(
-    model: PinModel, chain: Chain, grid: JointGrid, *, limit: int | None = None
-) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    model: PinModel, chain: Chain, grid: JointGrid, *, limit: int | None = None, normals: bool = False
+) -> Iterator[tuple[np.ndarray, ...]]:
     """Yield ``(positions (B, 3), jacobians (B, 3, m))`` blocks over the grid in C order.
 
     Positions are in the chain's base frame, Jacobians in its orientation, with
-    respect to the chain's sampled joints.
+    respect to the chain's sampled joints. With ``normals``, each block also has
+    the pad normals (B, 3) in the base frame: ``base_R_tip @ pad_normal_tip``.
 
     Args:
         model: The Pinocchio model.
         chain: The chain.
         grid: Its joint grid.
         limit: Stop after this many configurations (for timing a subsample).
+        normals: Also yield the pad normals (the chain must have one).
 
     """
     import pinocchio as pin
@@ -71,11 +74,17 @@ def iter_kinematics(
     for p, jm in zip(chain.path, jms):  # held joints once
         if p.held:
             set_joint_value(jm, q, float(p.model_values(np.array([p.value]))[0]))
+    pad = None
+    if normals:
+        if chain.pad_normal_tip is None:
+            raise ValueError(f"chain {chain.name!r} has no pad normal")
+        pad = np.asarray(chain.pad_normal_tip, dtype=np.float64)
     done = 0
     while done < total:
         b = min(BLOCK, total - done)
         pos = np.empty((b, 3))
         jac = np.empty((b, 3, m))
+        nrm = np.empty((b, 3))
         for r, values in enumerate(itertools.islice(configs, b)):
             for p, jm in zip(chain.path, jms):
                 if not p.held:
@@ -93,8 +102,10 @@ def iter_kinematics(
             base = data.oMf[chain.base_frame_id]
             pos[r] = base.actInv(point)
             jac[r] = base.rotation.T @ lin
+            if pad is not None:
+                nrm[r] = base.rotation.T @ (world.rotation @ pad)
         done += b
-        yield pos, jac
+        yield (pos, jac, nrm) if pad is not None else (pos, jac)
 
 
 def evaluate(
@@ -106,6 +117,7 @@ def evaluate(
     rank: int | None,
     *,
     memory_budget: int | None = None,
+    bins: OrientationBins | None = None,
 ) -> EngineResult:
     """The reference engine (see :func:`hand_design.engines.evaluate`).
 
@@ -129,10 +141,20 @@ def evaluate(
     ranks = [rank] if rank is not None else list(range(min(3, chain.dof) + 1))
     samples = []
     parts = []
+    masks = []
+    binned = bins is not None and chain.pad_normal_tip is not None
     w_sums = dict.fromkeys(ranks, 0.0)
-    for pos, jac in iter_kinematics(model, chain, grid):
+    for block in iter_kinematics(model, chain, grid, normals=binned):
+        pos, jac = block[0], block[1]
         samples.append(jac[::stride])
-        parts.append(np.unique(pack(voxel_indices(pos, voxel_size, eps))))
+        keys = pack(voxel_indices(pos, voxel_size, eps))
+        if binned:
+            assert bins is not None
+            k, mk = masks_by_key(keys, bins.masks(bins.assign(block[2])))
+            parts.append(k)
+            masks.append(mk)
+        else:
+            parts.append(np.unique(keys))
         cols = np.transpose(jac, (0, 2, 1))
         for r in ranks:
             w_sums[r] += float(manipulability(cols, r).sum())
@@ -140,8 +162,13 @@ def evaluate(
         sv = np.linalg.svd(np.concatenate(samples), compute_uv=False)
         top = float(sv.max()) if sv.size else 0.0
         rank = int((sv > 1e-9 * top).sum(axis=1).max()) if top > 0 else 0
-    voxels = VoxelSet(np.unique(np.concatenate(parts)), voxel_size)
+    if binned:
+        assert bins is not None
+        keys, mk = masks_by_key(np.concatenate(parts), np.concatenate(masks))
+        voxels = VoxelSet(keys, voxel_size, mk, bins.count)
+    else:
+        voxels = VoxelSet(np.unique(np.concatenate(parts)), voxel_size)
     s_sum = 0.0
-    for _, jac in iter_kinematics(model, chain, grids.sensitivity):
+    for _, jac in iter_kinematics(model, chain, grids.sensitivity):  # type: ignore[misc]
         s_sum += float(np.sqrt((jac[:, :, chain.distal] ** 2).sum(axis=1)).sum())
     return EngineResult(w_sums[rank] / grid.size, s_sum / grids.sensitivity.size, voxels, rank)

@@ -1,0 +1,207 @@
+"""Orientation bins: the sphere of pad-normal directions in K bins, and which bins oppose which.
+
+The bins are the points of a Fibonacci lattice on the unit sphere
+(:func:`fibonacci_directions`); a direction belongs to the bin whose centre is
+nearest (largest dot product; ties go to the lowest index). Finding it among K
+centres for every grid configuration would cost K dot products, so
+:class:`OrientationBins` keeps a cube map: each of the 6 x G x G cells of the
+cube's faces lists the only bins that can be nearest to any direction in the
+cell (those within ``d0 + 2 r`` of the cell's centre ``c``, where ``d0`` is the
+angle from ``c`` to its nearest centre and ``r`` the cell's angular radius: by
+the triangle inequality no other bin can win anywhere in the cell). A
+direction costs its cell's few candidates, and the answer is exactly the
+brute-force nearest centre.
+
+A voxel's bins are a bit mask of ``ceil(K / 64)`` uint64 words. Two directions
+*oppose* when the angle between them is at least 180 deg - theta; at bin level,
+bin i opposes bin j when their centres do (:meth:`OrientationBins.opposing`), so
+a voxel where the thumb reaches bins T and a finger bins F is opposable when
+``OR over t in T of opposing[t]`` meets F: a few bitwise operations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .exceptions import InvalidParameterError
+
+#: Default number of bins (one uint64 word per voxel).
+DEFAULT_BINS = 64
+#: Largest number of bins (16 words per voxel).
+MAX_BINS = 1024
+#: Default opposition tolerance theta [rad]: pads oppose when their normals are at least 180 - 30 deg apart.
+DEFAULT_OPPOSITION = math.radians(30.0)
+#: Cube-map cells per face edge.
+CUBE_CELLS = 24
+
+
+def check_bins(count: object) -> int:
+    """``count`` as an int, or an :class:`InvalidParameterError` unless a whole number in [2, MAX_BINS]."""
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 2 <= int(count) <= MAX_BINS:
+        raise InvalidParameterError(
+            f"orientation bins {count!r} must be a whole number in [2, {MAX_BINS}]", name="bins", value=count
+        )
+    return int(count)
+
+
+def check_opposition(angle: object) -> float:
+    """``angle`` [rad] as a float, or an error unless finite and in [0, pi]."""
+    if isinstance(angle, bool) or not isinstance(angle, (int, float)) or not (0.0 <= float(angle) <= math.pi):
+        raise InvalidParameterError(
+            f"opposition tolerance {angle!r} rad must be in [0, pi] (0 to 180 deg)", name="opposition", value=angle
+        )
+    return float(angle)
+
+
+def fibonacci_directions(count: int) -> np.ndarray:
+    """``count`` unit vectors (count, 3) of the Fibonacci lattice: z_i = 1 - (2i + 1)/count, golden-angle longitudes."""
+    i = np.arange(count, dtype=np.float64)
+    z = 1.0 - (2.0 * i + 1.0) / count
+    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    phi = i * (math.pi * (3.0 - math.sqrt(5.0)))
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def words(count: int) -> int:
+    """uint64 words of a mask of ``count`` bins."""
+    return (count + 63) // 64
+
+
+def cube_cell(v: np.ndarray, cells: int) -> np.ndarray:
+    """Cube-map cell index of directions (N, 3): ``face * cells^2 + row * cells + col`` (face 0..5 = +x, -x, ...)."""
+    a = np.abs(v)
+    axis = np.argmax(a, axis=1)  # ties to the lowest axis, as the kernel does
+    n = len(v)
+    rows = np.arange(n)
+    major = v[rows, axis]
+    face = 2 * axis + (major < 0)
+    u_axis = (axis + 1) % 3
+    w_axis = (axis + 2) % 3
+    scale = np.where(a[rows, axis] > 0, 1.0 / np.where(a[rows, axis] > 0, a[rows, axis], 1.0), 0.0)
+    u = v[rows, u_axis] * scale
+    w = v[rows, w_axis] * scale
+    iu = np.clip(((u + 1.0) * 0.5 * cells).astype(np.int64), 0, cells - 1)
+    iw = np.clip(((w + 1.0) * 0.5 * cells).astype(np.int64), 0, cells - 1)
+    return (face * cells + iu) * cells + iw
+
+
+def _cell_directions(cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (6 c^2, 3) and corners (6 c^2, 4, 3) of every cube-map cell, as unit vectors."""
+    edges = np.linspace(-1.0, 1.0, cells + 1)
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    centres, corners = [], []
+    for face in range(6):
+        axis, sign = face // 2, -1.0 if face % 2 else 1.0
+        u_axis, w_axis = (axis + 1) % 3, (axis + 2) % 3
+        for iu in range(cells):
+            for iw in range(cells):
+                c = np.zeros(3)
+                c[axis], c[u_axis], c[w_axis] = sign, mids[iu], mids[iw]
+                centres.append(c / np.linalg.norm(c))
+                cs = []
+                for du in (0, 1):
+                    for dw in (0, 1):
+                        k = np.zeros(3)
+                        k[axis], k[u_axis], k[w_axis] = sign, edges[iu + du], edges[iw + dw]
+                        cs.append(k / np.linalg.norm(k))
+                corners.append(cs)
+    return np.array(centres), np.array(corners)
+
+
+@dataclass(frozen=True)
+class OrientationBins:
+    """K direction bins on the sphere, with the cube map that finds a direction's bin.
+
+    Attributes:
+        count: K.
+        directions: (K, 3) bin centres (:func:`fibonacci_directions`).
+        cells: Cube-map cells per face edge.
+        offsets: (6 cells^2 + 1,) start of each cell's candidates in ``candidates``.
+        candidates: Bin indices, ascending within each cell.
+
+    """
+
+    count: int = DEFAULT_BINS
+    cells: int = CUBE_CELLS
+    directions: np.ndarray = field(init=False, repr=False, compare=False)
+    offsets: np.ndarray = field(init=False, repr=False, compare=False)
+    candidates: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        k = check_bins(self.count)
+        dirs = fibonacci_directions(k)
+        centres, corners = _cell_directions(self.cells)
+        radius = np.arccos(np.clip(np.einsum("cki,ci->ck", corners, centres), -1.0, 1.0)).max(axis=1)
+        angles = np.arccos(np.clip(centres @ dirs.T, -1.0, 1.0))  # (cells, K)
+        nearest = angles.min(axis=1)
+        keep = angles <= (nearest + 2.0 * radius + 1e-9)[:, None]
+        offsets = np.zeros(len(centres) + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum(keep.sum(axis=1))
+        candidates = np.nonzero(keep)[1].astype(np.int64)  # row-major: ascending bins within each cell
+        object.__setattr__(self, "directions", dirs)
+        object.__setattr__(self, "offsets", offsets)
+        object.__setattr__(self, "candidates", candidates)
+
+    @property
+    def words(self) -> int:
+        """uint64 words per voxel mask."""
+        return words(self.count)
+
+    def assign(self, normals: np.ndarray) -> np.ndarray:
+        """The bin (N,) int64 of each direction (N, 3) (need not be unit length; zero vectors go to bin 0)."""
+        v = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+        cell = cube_cell(v, self.cells)
+        out = np.zeros(len(v), dtype=np.int64)
+        best = np.full(len(v), -np.inf)
+        lo, hi = self.offsets[cell], self.offsets[cell + 1]
+        width = int((hi - lo).max()) if len(v) else 0
+        for k in range(width):
+            ok = lo + k < hi
+            j = np.where(ok, self.candidates[np.minimum(lo + k, len(self.candidates) - 1)], 0)
+            d = np.einsum("ni,ni->n", v, self.directions[j])
+            better = ok & (d > best)
+            out[better] = j[better]
+            best[better] = d[better]
+        return out
+
+    def masks(self, bins: np.ndarray) -> np.ndarray:
+        """One-bin masks (N, words) uint64 of bin indices (N,)."""
+        b = np.asarray(bins, dtype=np.int64)
+        out = np.zeros((len(b), self.words), dtype=np.uint64)
+        out[np.arange(len(b)), b >> 6] = np.left_shift(np.uint64(1), (b & 63).astype(np.uint64))
+        return out
+
+    def opposing(self, theta: float = DEFAULT_OPPOSITION) -> np.ndarray:
+        """(K, words) uint64: row i has bit j set when angle(centre i, centre j) >= pi - theta."""
+        theta = check_opposition(theta)
+        cos = self.directions @ self.directions.T
+        # angle >= pi - theta  <=>  cos(angle) <= cos(pi - theta) = -cos(theta)
+        opp = cos <= -math.cos(theta) + 1e-12
+        out = np.zeros((self.count, self.words), dtype=np.uint64)
+        for i in range(self.count):
+            js = np.flatnonzero(opp[i])
+            out[i] = np.bitwise_or.reduce(self.masks(js), axis=0) if len(js) else 0
+        return out
+
+
+def popcount(masks: np.ndarray) -> np.ndarray:
+    """Set bits of each row of masks (N, words) uint64 -> (N,) int64."""
+    m = np.ascontiguousarray(masks, dtype=np.uint64)
+    return np.unpackbits(m.view(np.uint8), axis=-1).reshape(len(m), -1).sum(axis=1).astype(np.int64)
+
+
+def opposable(thumb: np.ndarray, finger: np.ndarray, opposing: np.ndarray) -> np.ndarray:
+    """Per voxel (rows of the two (N, words) mask arrays): whether some thumb bin opposes some finger bin."""
+    t = np.asarray(thumb, dtype=np.uint64)
+    f = np.asarray(finger, dtype=np.uint64)
+    k = len(opposing)
+    reach = np.zeros_like(t)
+    for i in range(k):  # OR of the opposing masks of the thumb's bins
+        has = (t[:, i >> 6] >> np.uint64(i & 63)) & np.uint64(1)
+        sel = has.astype(bool)
+        if sel.any():
+            reach[sel] |= opposing[i]
+    return np.any(reach & f, axis=1)
