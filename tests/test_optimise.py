@@ -306,3 +306,18 @@ def test_cli_print_config_as_printed_finds_case_1(tmp_path, capsys, paper_cache)
     assert (tuple(s["best"]["thumb"]), tuple(s["best"]["finger"])) == (opt.thumb, opt.finger)
     assert s["best"]["objective"] == pytest.approx(opt.objective, rel=1e-12)
     assert s["evaluations"] <= 400 < 1296
+
+
+def test_space_must_stand_on_the_study_hand():
+    config = OptimiseConfig.paper()
+    wider = replace(config.study.hand, finger_d=0.6)
+    with pytest.raises(ConfigError, match="base hand"):
+        replace(config, study=replace(config.study, hand=wider))
+
+
+def test_angle_values_are_written_in_clean_degrees():
+    from hand_design.study.outputs.optimise import _shown
+    from hand_design.study.space import Variable
+
+    v = Variable("index_roll", math.radians(-60), math.radians(60), math.radians(10))
+    assert [_shown("index_roll", x) for x in v.grid()] == [float(d) for d in range(-60, 61, 10)]

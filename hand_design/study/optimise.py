@@ -124,6 +124,8 @@ class DesignEvaluator:
         self.space, self.settings, self.finger_terms = space, settings, finger_terms
         self.cache, self.executor, self.pool, self.quiet = cache, executor or default_executor(), pool, quiet
         self._chains: dict[DesignJob, tuple[ChainMetrics, ...]] = {}
+        self._thumb_jobs: dict[tuple[float, ...], DesignJob] = {}
+        self._finger_jobs: dict[tuple[float, ...], list[DesignJob]] = {}
         self._done: dict[tuple[float, ...], Evaluation] = {}
         self.evaluations: list[Evaluation] = []
         self.rejected = 0
@@ -131,19 +133,33 @@ class DesignEvaluator:
         self.objective: Callable[[PairTerms], float] | None = None
 
     def jobs(self, params: HandParameters) -> tuple[DesignJob, list[DesignJob]]:
-        """The thumb job and the finger job(s) of a hand (each holding only its chains' parameters)."""
+        """The thumb job and the finger job(s) of a hand (each holding only its chains' parameters).
+
+        Jobs are memoised on the values of their parameters: designs that share a
+        chain's values share its job without building it again.
+        """
         base, s = self.space.base, self.settings
-        thumb_hand = base.with_values({p: params.value(p) for p in THUMB_PARAMETERS})
-        finger_hand = base.with_values({p: params.value(p) for p in FINGER_PARAMETERS})
-        thumb = DesignJob("thumb", thumb_hand.thumb, thumb_hand, s)
+        thumb_values = tuple(params.value(p) for p in THUMB_PARAMETERS)
+        thumb = self._thumb_jobs.get(thumb_values)
+        if thumb is None:
+            thumb_hand = base.with_values(dict(zip(THUMB_PARAMETERS, thumb_values)))
+            thumb = self._thumb_jobs[thumb_values] = DesignJob("thumb", thumb_hand.thumb, thumb_hand, s)
+        finger_values = tuple(params.value(p) for p in FINGER_PARAMETERS)
+        fingers = self._finger_jobs.get(finger_values)
+        if fingers is None:
+            fingers = self._finger_jobs[finger_values] = self._fingers(dict(zip(FINGER_PARAMETERS, finger_values)))
+        return thumb, fingers
+
+    def _fingers(self, values: dict[str, float]) -> list[DesignJob]:
+        base, s = self.space.base, self.settings
+        finger_hand = base.with_values(values)
         if finger_hand.fingers_identical:
-            return thumb, [DesignJob("finger", finger_hand.finger, finger_hand, s)]
+            return [DesignJob("finger", finger_hand.finger, finger_hand, s)]
         out = []
         for f in FINGER_NAMES:
-            own = [p for p in FINGER_PARAMETERS if p.startswith(f"{f}_") or p == "finger_d"]
-            hand = base.with_values({p: params.value(p) for p in own})
+            hand = base.with_values({p: v for p, v in values.items() if p.startswith(f"{f}_") or p == "finger_d"})
             out.append(DesignJob(f, hand.lengths_of(f), hand, s))
-        return thumb, out
+        return out
 
     def known(self, values: Mapping[str, float]) -> Evaluation | None:
         """The evaluation of a design evaluated before, or None."""
@@ -213,6 +229,7 @@ class NormalisationInfo:
         description: One line for the report.
         samples: Designs sampled (``sample``), or pairs of the relaxed set (``paper``).
         seed: The sample's seed (``sample``).
+        stats: The chain jobs of the relaxed set's sweep (``paper``).
 
     """
 
@@ -221,12 +238,14 @@ class NormalisationInfo:
     description: str
     samples: int
     seed: int | None = None
+    stats: SweepStats | None = field(default=None, compare=False)
 
 
 def is_paper_space(config: OptimiseConfig) -> bool:
     """Whether the space's designs are exactly the paper's design set of ``config.study`` (same hand otherwise)."""
     space, study = config.space, config.study
-    if not space.is_finite:
+    lengths = {"thumb_metacarpal", "thumb_proximal", "thumb_distal", "index_proximal", "index_middle", "index_distal"}
+    if not space.is_finite or {v.name for v in space.variables} != lengths:
         return False
     try:
         designs = space.enumerate(limit=100_000)
@@ -253,14 +272,14 @@ def paper_normalisation(config: OptimiseConfig, cache: DesignCache, executor: st
     norm = study.normalisation_space()
     jobs = [DesignJob("thumb", t, study.hand, study.metrics) for t in norm.thumb]
     jobs += [DesignJob("finger", f, study.hand, study.metrics) for f in norm.finger]
-    results, _ = sweep(jobs, cache=cache, executor=executor, quiet=quiet, desc="normalisation set", pool=pool)
+    results, stats = sweep(jobs, cache=cache, executor=executor, quiet=quiet, desc="normalisation set", pool=pool)
     thumbs = results[: len(norm.thumb)]
     fingers = [dict(zip(FINGER_NAMES, r)) for r in results[len(norm.thumb) :]]
     values = normalisation(pair_table([t[0] for t in thumbs], fingers))
     n = len(norm.thumb) * len(norm.finger)
     return NormalisationInfo(
         values, "paper", f"the paper's relaxed set: {len(norm.thumb)} thumb x {len(norm.finger)} finger designs "
-        f"({n:,} pairs, {values.feasible_pairs:,} feasible)", n,
+        f"({n:,} pairs, {values.feasible_pairs:,} feasible)", n, stats=stats,
     )  # fmt: skip
 
 
@@ -567,6 +586,10 @@ def run_optimise(
         progress.close(f"{search.count} designs evaluated")
     evals = ev.evaluations
     searched = [evals[e.index] for e in search.seen.values()]  # rescored objects, in visiting order
+    if info.stats is not None:  # the relaxed set's sweep counts as the run's work too
+        ev.stats.computed += info.stats.computed
+        ev.stats.cached += info.stats.cached
+        ev.stats.corrupt += info.stats.corrupt
     found = [e for e in searched if e.feasible]
     if not found:
         raise NoFeasiblePairError(f"none of the {search.count} designs the search evaluated is feasible")

@@ -130,6 +130,14 @@ class OptimiseConfig:
     objective: ObjectiveSettings = field(default_factory=ObjectiveSettings)
     normalisation: NormalisationSettings = field(default_factory=NormalisationSettings)
 
+    def __post_init__(self) -> None:
+        if self.space.base != self.study.hand:
+            raise ConfigError(
+                "hand",
+                "the design space's base hand is not the study's hand; build the space on config.study.hand "
+                "(OptimiseConfig.from_toml does)",
+            )
+
     @classmethod
     def paper(cls, case: str = "1", method: str = "cmaes") -> OptimiseConfig:
         """The paper's design space as a ``method`` study with the weights of paper case ``case``."""

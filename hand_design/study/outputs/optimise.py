@@ -39,8 +39,9 @@ TERM_NAMES = ("z1", "z2w", "z2o", "z2", "z3")
 
 def _shown(name: str, value: float) -> float:
     """A variable's value for output: degrees for angles, rounded to 12 significant digits."""
-    v = math.degrees(value) if DESIGN_PARAMETERS[name] == "angle" else value
-    return float(f"{v:.12g}")
+    if DESIGN_PARAMETERS[name] == "angle":  # grid values are radians: 10 digits of degrees drop their rounding
+        return float(f"{math.degrees(value):.10g}")
+    return float(f"{value:.12g}")
 
 
 def _column(name: str) -> str:
@@ -106,7 +107,8 @@ def summary(result: OptimiseResult, paper: StudyResult | None) -> dict[str, Any]
             "z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s,
         },
         "evaluations": result.search_evaluations,
-        "normalisation_evaluations": sum(1 for e in result.evaluations if e.stage == "normalisation"),
+        "normalisation_evaluations": sum(1 for e in result.evaluations if e.stage == "normalisation")
+        - sum(1 for i in result.searched if result.evaluations[i].stage == "normalisation"),
         "rejected": result.rejected,
         "runs": result.restarts,
         "best": best_design(result),
@@ -171,7 +173,11 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
         "## Search",
         "",
         f"- distinct designs evaluated by the search: {s['evaluations']}"
-        + (f" (plus {s['normalisation_evaluations']} for the normalisation)" if s["normalisation_evaluations"] else ""),
+        + (
+            f" (plus {s['normalisation_evaluations']} sample designs it did not visit, for the normalisation)"
+            if s["normalisation_evaluations"]
+            else ""
+        ),
         f"- proposals rejected by the constraints (not evaluated): {s['rejected']}",
         f"- {'runs (1 + restarts)' if cfg.optimiser.method == 'cmaes' else 'runs/generations'}: {s['runs']}",
         "",
