@@ -43,6 +43,8 @@ from .typed import PinModel
 INNER_LIMIT = 2**16
 #: Target number of configurations per streamed chunk.
 CHUNK_POINTS = 2**20
+#: Decimals the inner pad normals are rounded to (unit vectors: 1e-12 is far below any bin's width).
+NORMAL_DIGITS = 12
 #: Inner parts kept for reuse (a few MB each).
 INNER_CACHE_SIZE = 8
 _INNER_CACHE: collections.OrderedDict[tuple[object, ...], InnerPart] = collections.OrderedDict()
@@ -395,7 +397,9 @@ class ChainKinematics:
                 cols = np.zeros((len(pts), 0, 3))
         if col_axes != sorted(col_axes):
             cols = cols[:, np.argsort(col_axes)]
-        return InnerPart(pts, cols, None if nrm is None else np.ascontiguousarray(nrm))
+        if nrm is not None:  # rounding noise off: normals equal in exact arithmetic become equal (few distinct)
+            nrm = np.ascontiguousarray(np.round(nrm, NORMAL_DIGITS)) + 0.0  # + 0.0: no negative zeros
+        return InnerPart(pts, cols, nrm)
 
     def _outer(self, level: int) -> OuterPart:
         """Outer placements of frame F (R (M,3,3), t (M,3)) and the moving outer joints' motion."""

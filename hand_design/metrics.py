@@ -27,6 +27,16 @@ from .grid import JointGrid, check_step
 from .kinematics import ChainKinematics, measure_name
 from .limits import configuration_limit
 from .model import HandModel
+from .orientation import (
+    DEFAULT_BINS,
+    DEFAULT_OPPOSITION,
+    bins_for,
+    check_bins,
+    check_opposition,
+    opposable_count,
+    opposing_masks,
+    reachability,
+)
 from .params import FINGER_NAMES, HandParameters
 from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size
 
@@ -47,6 +57,10 @@ class MetricSettings:
             ``"numpy"`` or ``"reference"`` (see :mod:`hand_design.engines`).
         max_configurations: Largest joint grid accepted (the work budget: by default
             :func:`hand_design.limits.configuration_limit`, read when the settings are made).
+        orientation_bins: Orientation bins K of the pad normals (0: none; see
+            :mod:`hand_design.orientation`); chains without a pad normal get none.
+        opposition: Opposition tolerance theta [rad]: two pads oppose when their normals
+            are at least 180 deg - theta apart.
 
     """
 
@@ -58,8 +72,13 @@ class MetricSettings:
     first_joint_invariance: bool = True
     engine: str = field(default_factory=default_engine)
     max_configurations: int = field(default_factory=configuration_limit)
+    orientation_bins: int = DEFAULT_BINS
+    opposition: float = DEFAULT_OPPOSITION
 
     def __post_init__(self) -> None:
+        if self.orientation_bins != 0:
+            check_bins(self.orientation_bins)
+        check_opposition(self.opposition)
         check_step(self.thumb_step, "thumb joint step")
         check_step(self.finger_step, "finger joint step")
         check_voxel_size(self.voxel_size)
@@ -117,6 +136,14 @@ class ChainMetrics:
     def dimension(self) -> int:
         """Dimension of the workspace: 1 a curve, 2 a surface, 3 a volume."""
         return self.rank
+
+    @property
+    def reachability_index(self) -> float:
+        """Mean over the workspace's voxels of the fraction of orientation bins reached (NaN without bins)."""
+        v = self.voxels
+        if v.orientations is None or not v.count:
+            return math.nan
+        return float(reachability(v.orientations, v.bins).mean())
 
 
 def _manipulability_grid(chain: Chain, grid: JointGrid, invariance: bool) -> JointGrid:
@@ -195,9 +222,11 @@ def evaluate_chain(
         sensitivity=sens_grid,
         sensitivity_on_manipulability=sens_grid is grid or _differ_in_first_joint_only(c, sens_grid, w_grid, settings),
     )
+    bins = bins_for(settings.orientation_bins) if settings.orientation_bins else None
     w, s, voxels, r = evaluate(
-        settings.engine, hand.model, c, grids, settings.voxel_size, settings.eps, rank, memory_budget=memory_budget
-    )
+        settings.engine, hand.model, c, grids, settings.voxel_size, settings.eps, rank, memory_budget=memory_budget,
+        bins=bins,
+    )  # fmt: skip
     return ChainMetrics(
         chain=c.name,
         lengths=tuple(float(x) for x in lengths),
@@ -244,6 +273,9 @@ class PairTerms:
         z3: ``0.5 s_thumb + 0.5 s_index`` (interpretation).
         overlaps: ``{finger: |V_thumb ∩ V_finger| voxel_size^3}``.
         feasible: Every overlap is non-zero.
+        opposable: ``{finger: opposable overlap volume}``: the voxels of the overlap where
+            a thumb pad normal opposes a finger pad normal (empty without orientation bins).
+        z2p: ``0.25 (Opp_index + Opp_middle + Opp_ring + Opp_little)`` (NaN without bins).
 
     """
 
@@ -254,13 +286,21 @@ class PairTerms:
     z3: float
     overlaps: Mapping[str, float]
     feasible: bool
+    opposable: Mapping[str, float] = field(default_factory=dict)
+    z2p: float = math.nan
 
     def as_dict(self) -> dict[str, float]:
-        """``{"z1": .., "z2w": .., "z2o": .., "z2": .., "z3": ..}``."""
-        return {"z1": self.z1, "z2w": self.z2w, "z2o": self.z2o, "z2": self.z2, "z3": self.z3}
+        """``{"z1": .., "z2w": .., "z2o": .., "z2": .., "z3": .., "z2p": ..}``."""
+        return {"z1": self.z1, "z2w": self.z2w, "z2o": self.z2o, "z2": self.z2, "z3": self.z3, "z2p": self.z2p}
 
 
-def pair_terms(thumb: ChainMetrics, fingers: Mapping[str, ChainMetrics], *, finger_terms: str = "index") -> PairTerms:
+def pair_terms(
+    thumb: ChainMetrics,
+    fingers: Mapping[str, ChainMetrics],
+    *,
+    finger_terms: str = "index",
+    opposition: float = DEFAULT_OPPOSITION,
+) -> PairTerms:
     """Terms of the pair (thumb, fingers); ``fingers`` holds index, middle, ring and little.
 
     Args:
@@ -269,6 +309,8 @@ def pair_terms(thumb: ChainMetrics, fingers: Mapping[str, ChainMetrics], *, fing
         finger_terms: ``"index"`` (the paper: W, volume and s of the index finger) or
             ``"mean"`` (their mean over the four fingers, for hands whose fingers differ;
             the same value when they do not).
+        opposition: Opposition tolerance theta [rad] of the opposable overlaps (when the
+            voxels carry orientation bins).
 
     """
     if finger_terms == "index":
@@ -285,6 +327,13 @@ def pair_terms(thumb: ChainMetrics, fingers: Mapping[str, ChainMetrics], *, fing
     z2w = 0.5 * thumb.volume + 0.5 * v_f
     z2o = 0.25 * sum(overlaps[f] for f in FINGER_NAMES)
     z3 = 0.5 * thumb.sensitivity + 0.5 * s_f
+    opposable: dict[str, float] = {}
+    z2p = math.nan
+    tv = thumb.voxels
+    if tv.orientations is not None and all(fingers[f].voxels.orientations is not None for f in FINGER_NAMES):
+        opp = opposing_masks(tv.bins, float(opposition))
+        opposable = {f: opposable_count(tv, fingers[f].voxels, opp) * thumb.voxel_size**3 for f in FINGER_NAMES}
+        z2p = 0.25 * sum(opposable[f] for f in FINGER_NAMES)
     return PairTerms(
         z1=z1,
         z2w=z2w,
@@ -293,6 +342,8 @@ def pair_terms(thumb: ChainMetrics, fingers: Mapping[str, ChainMetrics], *, fing
         z3=z3,
         overlaps=overlaps,
         feasible=all(v > 0 for v in overlaps.values()),
+        opposable=opposable,
+        z2p=z2p,
     )
 
 
@@ -314,7 +365,8 @@ def evaluate_pair(
     """Evaluate the design pair (thumb lengths, finger lengths)."""
     t = evaluate_thumb(thumb, settings, params)
     f = evaluate_fingers(finger, settings, params)
-    return PairEvaluation(t, f, pair_terms(t, f))
+    opposition = (MetricSettings() if settings is None else settings).opposition
+    return PairEvaluation(t, f, pair_terms(t, f, opposition=opposition))
 
 
 def workspace_voxels(

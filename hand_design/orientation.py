@@ -21,12 +21,15 @@ a voxel where the thumb reaches bins T and a finger bins F is opposable when
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .exceptions import InvalidParameterError
+from .voxels import VoxelSet
 
 #: Default number of bins (one uint64 word per voxel).
 DEFAULT_BINS = 64
@@ -35,7 +38,7 @@ MAX_BINS = 1024
 #: Default opposition tolerance theta [rad]: pads oppose when their normals are at least 180 - 30 deg apart.
 DEFAULT_OPPOSITION = math.radians(30.0)
 #: Cube-map cells per face edge.
-CUBE_CELLS = 24
+CUBE_CELLS = 64
 
 
 def check_bins(count: object) -> int:
@@ -205,3 +208,88 @@ def opposable(thumb: np.ndarray, finger: np.ndarray, opposing: np.ndarray) -> np
         if sel.any():
             reach[sel] |= opposing[i]
     return np.any(reach & f, axis=1)
+
+
+@functools.lru_cache(maxsize=16)
+def bins_for(count: int) -> OrientationBins:
+    """The :class:`OrientationBins` of ``count`` bins (built once per process)."""
+    return OrientationBins(check_bins(count))
+
+
+@functools.lru_cache(maxsize=64)
+def opposing_masks(count: int, theta: float) -> np.ndarray:
+    """``bins_for(count).opposing(theta)``, built once per process (read-only)."""
+    out = bins_for(count).opposing(theta)
+    out.setflags(write=False)
+    return out
+
+
+def reach_masks(masks: np.ndarray, opposing: np.ndarray) -> np.ndarray:
+    """Per voxel (rows of ``masks`` (N, words)): the OR of the opposing masks of its bins (N, words)."""
+    m = np.asarray(masks, dtype=np.uint64)
+    out = np.zeros_like(m)
+    for i in range(len(opposing)):
+        sel = ((m[:, i >> 6] >> np.uint64(i & 63)) & np.uint64(1)).astype(bool)
+        if sel.any():
+            out[sel] |= opposing[i]
+    return out
+
+
+def reachability(masks: np.ndarray, count: int) -> np.ndarray:
+    """Orientation reachability index of each voxel: the fraction of the ``count`` bins its masks reach."""
+    return popcount(masks) / float(count)
+
+
+def opposable_count(thumb: VoxelSet, finger: VoxelSet, opposing: np.ndarray) -> int:
+    """Voxels of ``thumb ∩ finger`` where a thumb bin opposes a finger bin (both sets need orientation masks)."""
+    if thumb.orientations is None or finger.orientations is None:
+        raise ValueError("opposable overlap needs voxel sets with orientation masks")
+    if thumb.bins != finger.bins:
+        raise ValueError(f"orientation bins differ: {thumb.bins} and {finger.bins}")
+    _, i, j = np.intersect1d(thumb.keys, finger.keys, assume_unique=True, return_indices=True)
+    if not len(i):
+        return 0
+    return int(opposable(thumb.orientations[i], finger.orientations[j], opposing).sum())
+
+
+def opposable_counts(
+    thumbs: Sequence[VoxelSet], fingers: Sequence[VoxelSet], opposing: np.ndarray, *, block: int = 2**24
+) -> np.ndarray:
+    """``opposable_count`` of every (thumb, finger) pair: an int64 matrix (len(thumbs), len(fingers)).
+
+    Over the voxels that some thumb and some finger share, each thumb becomes a row
+    of its voxels' reach masks (:func:`reach_masks`) and each finger a row of its
+    masks; a pair's count is the number of columns where the two rows share a bit,
+    computed ``block`` words at a time.
+    """
+    out = np.zeros((len(thumbs), len(fingers)), dtype=np.int64)
+    if not thumbs or not fingers:
+        return out
+    for s in (*thumbs, *fingers):
+        if s.orientations is None:
+            raise ValueError("opposable overlap needs voxel sets with orientation masks")
+    universe = np.intersect1d(
+        np.unique(np.concatenate([s.keys for s in thumbs])),
+        np.unique(np.concatenate([s.keys for s in fingers])),
+        assume_unique=True,
+    )
+    if universe.size == 0:
+        return out
+    w = opposing.shape[1]
+
+    def rows(sets: Sequence[VoxelSet], reach: bool) -> np.ndarray:
+        m = np.zeros((len(sets), universe.size, w), dtype=np.uint64)
+        for r, s in enumerate(sets):
+            assert s.orientations is not None
+            keep = np.isin(s.keys, universe, assume_unique=True)
+            masks = s.orientations[keep]
+            m[r, np.searchsorted(universe, s.keys[keep])] = reach_masks(masks, opposing) if reach else masks
+        return m
+
+    t = rows(thumbs, True)
+    f = rows(fingers, False)
+    per = max(1, block // max(1, len(fingers) * universe.size * w))
+    for start in range(0, len(thumbs), per):
+        both = t[start : start + per, None, :, :] & f[None, :, :, :]
+        out[start : start + per] = np.any(both != 0, axis=3).sum(axis=2)
+    return out

@@ -189,12 +189,16 @@ class VoxelSet:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, VoxelSet):
             return NotImplemented
-        if self.bins != other.bins or (self.orientations is None) != (other.orientations is None):
-            return False
-        if self.orientations is not None and other.orientations is not None:
-            if not np.array_equal(self.orientations, other.orientations):
-                return False
+        # the same voxels: orientation masks are not compared (see same_orientations)
         return self.voxel_size == other.voxel_size and np.array_equal(self.keys, other.keys)
+
+    def same_orientations(self, other: VoxelSet) -> bool:
+        """The same voxels, each with the same orientation bins (or both without masks)."""
+        if self != other or self.bins != other.bins or (self.orientations is None) != (other.orientations is None):
+            return False
+        if self.orientations is None or other.orientations is None:
+            return True
+        return bool(np.array_equal(self.orientations, other.orientations))
 
     # Defining __eq__ leaves __hash__ None: voxel sets are unhashable.
 

@@ -199,45 +199,43 @@ def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _occupy_bins(x, y, z, nx, ny, nz, rot, trans, b, dims, occ, masks, idx, bins, dirs, cells, offsets, cands):
-    """:func:`_occupy`, and the orientation bin of each point's normal ``rot[b] @ n`` into ``masks``."""
+def _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands):
+    """:func:`_occupy`, and a flag per (voxel, bin) of each point's normal ``rot[b] @ n`` in ``masks``.
+
+    ``masks`` is (voxels + 1, K) uint8: a store of 1, like the bitmap's, so threads
+    may share it (no read-modify-write). The inner points' normals are
+    ``unique[inverse[n]]``: each distinct normal is binned once per placement, and
+    each point takes its normal's bin.
+    """
     _occupy(x, y, z, rot, trans, b, dims, occ, idx)
     r00, r01, r02 = rot[b, 0, 0], rot[b, 0, 1], rot[b, 0, 2]
     r10, r11, r12 = rot[b, 1, 0], rot[b, 1, 1], rot[b, 1, 2]
     r20, r21, r22 = rot[b, 2, 0], rot[b, 2, 1], rot[b, 2, 2]
-    for n in range(nx.shape[0]):
-        u = nx[n] * r00 + ny[n] * r01 + nz[n] * r02
-        v = nx[n] * r10 + ny[n] * r11 + nz[n] * r12
-        w = nx[n] * r20 + ny[n] * r21 + nz[n] * r22
-        bins[n] = _bin_of(u, v, w, dirs, cells, offsets, cands)
-    one = np.uint64(1)
-    for n in range(nx.shape[0]):
-        k = bins[n]
-        masks[idx[n], k >> 6] |= one << np.uint64(k & 63)
+    for d in range(unique.shape[0]):
+        nx, ny, nz = unique[d, 0], unique[d, 1], unique[d, 2]
+        u = nx * r00 + ny * r01 + nz * r02
+        v = nx * r10 + ny * r11 + nz * r12
+        w = nx * r20 + ny * r21 + nz * r22
+        ubins[d] = _bin_of(u, v, w, dirs, cells, offsets, cands)
+    for n in range(x.shape[0]):
+        masks[idx[n], ubins[inverse[n]]] = 1
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def occupancy_bins_parallel(inner, normals, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
-    """:func:`occupancy_parallel` and each voxel's orientation bins: ``masks[thread]`` (T, voxels + 1, words).
-
-    Each thread ORs into its own copy of the masks (an OR is a read-modify-write:
-    threads sharing one copy could lose bits); the caller ORs the copies together.
-    """
+def occupancy_bins_parallel(inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
+    """:func:`occupancy_parallel` and each voxel's orientation bins as flags ``masks`` (voxels + 1, K) uint8."""
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
-    nx, ny, nz = normals[:, 0].copy(), normals[:, 1].copy(), normals[:, 2].copy()
     for b in nb.prange(rot.shape[0]):
-        t = nb.get_thread_id()
         idx = np.empty(x.shape[0], np.int64)
-        bins = np.empty(x.shape[0], np.int64)
-        _occupy_bins(x, y, z, nx, ny, nz, rot, trans, b, dims, occ, masks[t], idx, bins, dirs, cells, offsets, cands)
+        ubins = np.empty(unique.shape[0], np.int64)
+        _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def occupancy_bins_serial(inner, normals, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
-    """:func:`occupancy_bins_parallel` on the calling thread (``masks`` has one copy)."""
+def occupancy_bins_serial(inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
+    """:func:`occupancy_bins_parallel` on the calling thread."""
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
-    nx, ny, nz = normals[:, 0].copy(), normals[:, 1].copy(), normals[:, 2].copy()
     idx = np.empty(x.shape[0], np.int64)
-    bins = np.empty(x.shape[0], np.int64)
+    ubins = np.empty(unique.shape[0], np.int64)
     for b in range(rot.shape[0]):
-        _occupy_bins(x, y, z, nx, ny, nz, rot, trans, b, dims, occ, masks[0], idx, bins, dirs, cells, offsets, cands)
+        _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands)

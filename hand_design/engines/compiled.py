@@ -70,14 +70,13 @@ def fill_voxels(kin: ChainKinematics, acc: VoxelAccumulator, eps: float) -> None
         normals = parts.inner.normals
         if normals is None:
             raise ModelError(f"chain {kin.chain.name!r} has no pad normal: its orientation bins cannot be collected")
-        import numba
-
+        unique, inverse = unique_rows(normals)
+        flags = np.zeros((len(masks), bins.count), dtype=np.uint8)  # a byte per (voxel, bin): plain stores
         with _kernel("occupancy_bins") as run:
-            copies = numba.get_num_threads() if run.__name__.endswith("parallel") else 1
-            per_thread = np.zeros((copies, *masks.shape), dtype=np.uint64)
-            run(inner, _c(normals), _c(parts.outer.rotations), trans, acc.dims.astype(np.int64), bitmap,
-                per_thread, bins.directions, bins.cells, bins.offsets, bins.candidates)  # fmt: skip
-        masks |= np.bitwise_or.reduce(per_thread, axis=0)
+            run(inner, _c(unique), inverse.reshape(-1).astype(np.int64), _c(parts.outer.rotations), trans,
+                acc.dims.astype(np.int64), bitmap, flags, bins.directions, bins.cells, bins.offsets,
+                bins.candidates)  # fmt: skip
+        masks |= pack_flags(flags, bins.words)
     if bitmap[-1]:  # a position outside the bounds can only be a NaN or an infinity
         raise ModelError(f"tip positions of chain {kin.chain.name!r} are not all finite numbers")
 
@@ -105,3 +104,25 @@ def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, wa
         )
     w_sum, s_sum = out.sum(axis=0)
     return float(w_sum), float(s_sum)
+
+
+def pack_flags(flags: np.ndarray, words: int) -> np.ndarray:
+    """Bin flags (N, K) uint8 of 0/1 -> masks (N, words) uint64: bit j of word j // 64 for bin j."""
+    n, k = flags.shape
+    padded = np.zeros((n, 64 * words), dtype=np.uint8)
+    padded[:, :k] = flags
+    packed = np.packbits(padded, axis=1, bitorder="little")  # (N, 8 words) bytes, bin j in byte j // 8
+    return packed.view("<u8").astype(np.uint64).reshape(n, words)
+
+
+def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct rows of ``a`` (N, 3) and the index (N,) of each row's distinct row (``np.unique(axis=0)``, faster)."""
+    order = np.lexsort((a[:, 2], a[:, 1], a[:, 0]))
+    s = a[order]
+    new = np.empty(len(s), dtype=bool)
+    new[:1] = True
+    np.any(s[1:] != s[:-1], axis=1, out=new[1:])
+    group = np.cumsum(new) - 1
+    inverse = np.empty(len(a), dtype=np.int64)
+    inverse[order] = group
+    return np.ascontiguousarray(s[new]), inverse

@@ -9,7 +9,9 @@ of its own bytes, so a truncated or corrupted entry is detected, reported and
 recomputed, never trusted.
 
 File layout: ``MAGIC``, 8-byte little-endian header length, JSON header, the
-int64 voxel keys of each chain in order, 32-byte sha256 of all that precedes.
+int64 voxel keys of each chain in order, then the uint64 orientation masks of
+each chain that has them (``bins`` > 0 in its header: ``n_keys x words``), and a
+32-byte sha256 of all that precedes.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from ..voxels import VoxelSet
 log = logging.getLogger("hand_design.cache")
 
 MAGIC = b"HDCACHE1\n"
-FORMAT = 1
+FORMAT = 2
 
 
 def content_key(payload: object) -> str:
@@ -60,12 +62,20 @@ def encode(key: str, chains: Sequence[ChainMetrics]) -> bytes:
                 "sensitivity": m.sensitivity,
                 "voxel_size": m.voxel_size,
                 "n_keys": m.voxels.count,
+                "bins": m.voxels.bins if m.voxels.orientations is not None else 0,
+                "rank": m.rank,
+                "measure": m.measure,
             }
             for m in chains
         ],
     }
     head = json.dumps(header, sort_keys=True).encode()
     body = b"".join(np.ascontiguousarray(m.voxels.keys, dtype="<i8").tobytes() for m in chains)
+    body += b"".join(
+        np.ascontiguousarray(m.voxels.orientations, dtype="<u8").tobytes()
+        for m in chains
+        if m.voxels.orientations is not None
+    )
     data = MAGIC + struct.pack("<Q", len(head)) + head + body
     return data + hashlib.sha256(data).digest()
 
@@ -83,12 +93,23 @@ def decode(data: bytes, key: str) -> tuple[ChainMetrics, ...]:
     if header.get("format") != FORMAT or header.get("key") != key:
         raise ValueError("entry is for another key or format")
     body = payload[start + n :]
-    keys = np.frombuffer(body, dtype="<i8").astype(np.int64)
+    n_keys = sum(int(c["n_keys"]) for c in header["chains"])
+    n_words = sum(int(c["n_keys"]) * ((int(c["bins"]) + 63) // 64) for c in header["chains"])
+    if len(body) != 8 * (n_keys + n_words):
+        raise ValueError("voxel key and mask counts do not match the header")
+    keys = np.frombuffer(body[: 8 * n_keys], dtype="<i8").astype(np.int64)
+    words = np.frombuffer(body[8 * n_keys :], dtype="<u8").astype(np.uint64)
     out = []
-    offset = 0
+    offset = moffset = 0
     for c in header["chains"]:
         k = keys[offset : offset + c["n_keys"]]
         offset += c["n_keys"]
+        bins = int(c["bins"])
+        masks = None
+        if bins:
+            w = (bins + 63) // 64
+            masks = words[moffset : moffset + c["n_keys"] * w].reshape(c["n_keys"], w)
+            moffset += c["n_keys"] * w
         out.append(
             ChainMetrics(
                 chain=c["chain"],
@@ -97,11 +118,11 @@ def decode(data: bytes, key: str) -> tuple[ChainMetrics, ...]:
                 n_configurations=c["n_configurations"],
                 manipulability=c["manipulability"],
                 sensitivity=c["sensitivity"],
-                voxels=VoxelSet(k, c["voxel_size"]),
+                voxels=VoxelSet(k, c["voxel_size"], masks, bins),
+                rank=int(c["rank"]),
+                measure=str(c["measure"]),
             )
         )
-    if offset != len(keys):
-        raise ValueError("voxel key count does not match the header")
     return tuple(out)
 
 
