@@ -11,7 +11,8 @@ from .design_sets import DesignSpace, enumerate_designs, paper_design_set, paper
 from .exceptions import HandDesignError
 from .metrics import ChainMetrics, MetricSettings, PairTerms, evaluate_chain, evaluate_pair
 from .model import HandModel
-from .params import DesignRule, FingerLayout, HandParameters, JointRange
+from .orientation import OrientationBins
+from .params import DesignRule, FingerLayout, HandParameters, JointRange, Mount
 from .urdf import generate_urdf, validate_urdf
 
 __version__ = "0.1.0"
@@ -27,6 +28,8 @@ __all__ = [
     "HandParameters",
     "JointRange",
     "MetricSettings",
+    "Mount",
+    "OrientationBins",
     "PairTerms",
     "__version__",
     "enumerate_designs",
