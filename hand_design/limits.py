@@ -362,15 +362,17 @@ def voxel_bytes(
     (8 B per distinct voxel of a chunk) kept until the end, then concatenated and
     sorted: 32 B per kept key. Occupied or kept voxels are at most the points.
     ``configurations`` None: the bitmap alone (dense) or nothing known (sparse: 0).
-    With orientation masks of ``words`` uint64 words: 8 B a word per voxel of the
-    bounds (dense; twice, for the compiled engine's per-thread copies on two threads
-    and more for more threads) or per kept key and its copy (sparse).
+    With orientation masks of ``words`` uint64 words (K <= 64 words bins), dense: the
+    compiled engine's flag byte per (voxel, bin) and its padded copy (64 words B each
+    per voxel), the packed words and the masks (8 words B each per voxel), and the
+    result's masks (8 words B per occupied voxel); sparse: each kept key's mask and
+    its sorted copy.
     """
     mask = 8 * words
     if dense:
         occupied = voxels if configurations is None else min(voxels, configurations)
-        threads = max(2, _threads()) if words else 0
-        return voxels + 1 + 16 * occupied + mask * (voxels + 1) * (1 + threads) + mask * occupied
+        binned = (voxels + 1) * (128 * words + 2 * mask) + mask * occupied if words else 0
+        return voxels + 1 + 16 * occupied + binned
     if configurations is None:
         return 0
     from .kinematics import CHUNK_POINTS
@@ -378,16 +380,6 @@ def voxel_bytes(
     per = CHUNK_POINTS if chunk_points is None else max(1, int(chunk_points))
     chunks = max(1, -(-configurations // per))
     return (32 + 2 * mask) * min(configurations, chunks * voxels)
-
-
-def _threads() -> int:
-    """Threads of numba's parallel kernels (1 without numba)."""
-    try:
-        import numba
-
-        return int(numba.get_num_threads())
-    except Exception:  # pragma: no cover - numba missing or broken
-        return 1
 
 
 # ---------------------------------------------------------------------- design sets

@@ -158,7 +158,7 @@ class OrientationBins:
         v = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
         cell = cube_cell(v, self.cells)
         out = np.zeros(len(v), dtype=np.int64)
-        best = np.full(len(v), -np.inf)
+        best = np.where(np.any(v != 0, axis=1), -np.inf, np.inf)  # a zero vector keeps bin 0
         lo, hi = self.offsets[cell], self.offsets[cell + 1]
         width = int((hi - lo).max()) if len(v) else 0
         for k in range(width):
@@ -193,7 +193,9 @@ class OrientationBins:
 def popcount(masks: np.ndarray) -> np.ndarray:
     """Set bits of each row of masks (N, words) uint64 -> (N,) int64."""
     m = np.ascontiguousarray(masks, dtype=np.uint64)
-    return np.unpackbits(m.view(np.uint8), axis=-1).reshape(len(m), -1).sum(axis=1).astype(np.int64)
+    if m.ndim != 2:
+        raise ValueError(f"masks of shape {m.shape}: expected (N, words)")
+    return np.unpackbits(m.view(np.uint8), axis=-1).reshape(len(m), 64 * m.shape[1]).sum(axis=1).astype(np.int64)
 
 
 def opposable(thumb: np.ndarray, finger: np.ndarray, opposing: np.ndarray) -> np.ndarray:

@@ -187,7 +187,7 @@ def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
     iu = min(max(iu, 0), cells - 1)
     iw = min(max(iw, 0), cells - 1)
     cell = (face * cells + iu) * cells + iw
-    best = -np.inf
+    best = -np.inf if a > 0 else np.inf  # a zero vector keeps bin 0
     out = 0
     for k in range(offsets[cell], offsets[cell + 1]):
         j = cands[k]
