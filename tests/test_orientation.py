@@ -226,11 +226,6 @@ def test_zero_direction_gets_the_same_bin_from_numpy_and_the_kernel():
         assert kernel_bins(np.zeros((1, 3)), b).tolist() == [got[0]]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="OrientationBins.assign documents 'zero vectors go to bin 0', but a zero vector falls in the centre "
-    "cell of the +x face and takes that cell's first candidate (K = 7: bin 5, 64: 34, 1024: 521); the kernel too",
-)
 def test_zero_direction_goes_to_bin_zero_as_documented():
     for k in (7, 64, 1024):
         assert bins_for(k).assign(np.zeros((1, 3))).tolist() == [0]
@@ -284,11 +279,6 @@ def test_popcount_reach_and_opposable_equal_bit_loops(k):
         assert any(want) and not all(want)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="popcount of no rows, masks of shape (0, words), raises 'cannot reshape array of size 0 into shape "
-    "(0,newaxis)' instead of returning an empty (0,) array (reachability of an empty mask array too)",
-)
 def test_popcount_of_no_voxels_is_empty():
     assert popcount(np.zeros((0, 1), np.uint64)).shape == (0,)
 
@@ -754,12 +744,6 @@ def test_sparse_bounds_give_the_dense_masks(paper_hand, monkeypatch, engine):
 # ---------------------------------------------------------------------------- memory accounting
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="limits.voxel_bytes counts 8 B per mask word and voxel per thread for the dense binned pass, but the "
-    "compiled engine's fill_voxels allocates a (voxels + 1, K) uint8 flag array plus a (voxels + 1, 64 words) "
-    "padded copy in pack_flags: several times the estimate the memory budget is checked against",
-)
 def test_binned_pass_stays_within_its_memory_estimate(paper_hand):
     chain = paper_hand.chain("thumb")
     grid = JointGrid.for_chain(chain, math.radians(15))

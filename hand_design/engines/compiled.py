@@ -109,10 +109,12 @@ def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, wa
 def pack_flags(flags: np.ndarray, words: int) -> np.ndarray:
     """Bin flags (N, K) uint8 of 0/1 -> masks (N, words) uint64: bit j of word j // 64 for bin j."""
     n, k = flags.shape
-    padded = np.zeros((n, 64 * words), dtype=np.uint8)
-    padded[:, :k] = flags
-    packed = np.packbits(padded, axis=1, bitorder="little")  # (N, 8 words) bytes, bin j in byte j // 8
-    return packed.view("<u8").astype(np.uint64).reshape(n, words)
+    if k != 64 * words:
+        padded = np.zeros((n, 64 * words), dtype=np.uint8)
+        padded[:, :k] = flags
+        flags = padded
+    packed = np.packbits(flags, axis=1, bitorder="little")  # (N, 8 words) bytes, bin j in byte j // 8
+    return packed.view("<u8").astype(np.uint64, copy=False).reshape(n, words)
 
 
 def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
