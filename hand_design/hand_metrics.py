@@ -8,6 +8,14 @@ are fixed. Metrics are those of :func:`hand_design.metrics.evaluate_chain`, with
 every sampled joint on the sensitivity grid and the distal column that of the
 joint driving the chain's last moving joint.
 
+Orientations. A tip given a pad normal (a direction in its tip frame, or
+``"flexion"``: see :func:`hand_design.model.flexion_normal`) has its voxels
+binned by the direction of that normal too (:mod:`hand_design.orientation`):
+its *reachability index* is the mean over its voxels of the fraction of the K
+bins reached there, and when the thumb has a pad normal as well, the tip's
+*opposable overlap* is the volume of the voxels of its overlap with the thumb
+where some thumb normal and some tip normal are at least 180 deg - theta apart.
+
 Units. Lengths are the model's (metres for most URDFs). The default voxel edge
 is relative to the hand: the largest fingertip *reach* (the length of the
 outstretched chain: the sum of the joint-to-joint distances along the path from
@@ -15,7 +23,7 @@ the base, plus the tip point's) divided by :data:`VOXELS_PER_REACH`. So that
 hands of different sizes compare, each metric is also reported divided by a
 characteristic length ``L`` (by default the mean distance from the base to the
 tips at the mid-range pose): volume / L^3, W / L^r (r the chain's rank), s / L
-and overlap / L^3.
+and overlap / L^3 (and opposable overlap / L^3).
 """
 
 from __future__ import annotations
@@ -33,6 +41,7 @@ from .grid import JointGrid, check_step
 from .limits import configuration_limit
 from .metrics import ChainMetrics, MetricSettings, evaluate_chain
 from .model import HandModel
+from .orientation import DEFAULT_BINS, DEFAULT_OPPOSITION, check_bins, check_opposition, opposable_count, opposing_masks
 from .typed import PinModel
 from .voxels import VOXEL_EPS, check_voxel_size
 
@@ -44,6 +53,13 @@ DIMENSION_NAMES = {0: "point", 1: "curve", 2: "surface", 3: "volume"}
 
 def _rounded(x: float) -> float:
     return float(f"{x:.12g}")
+
+
+def check_bin_count(count: object) -> int:
+    """``count`` as an int: 0 (no orientation bins) or a bin count accepted by :func:`~.orientation.check_bins`."""
+    if isinstance(count, (int, np.integer)) and not isinstance(count, bool) and count == 0:
+        return 0
+    return check_bins(count)
 
 
 def chain_reach(model: PinModel, chain: Chain) -> float:
@@ -102,6 +118,12 @@ class HandMetrics:
         length_source: ``"given"``, or how it was computed.
         engine: The engine used (see :mod:`hand_design.engines`).
         warnings: One-line warnings (rank-deficient workspaces, under-resolved steps).
+        reachability: ``{tip: reachability index}`` (in [0, 1]) of every tip with a pad
+            normal (absent without one, or without bins).
+        opposable: ``{tip: opposable overlap volume}`` of every tip but the thumb, when
+            the tip and the thumb both have pad normals (and there are bins).
+        bins: Orientation bins K (0: none).
+        opposition: Opposition tolerance theta [rad].
 
     """
 
@@ -119,9 +141,13 @@ class HandMetrics:
     length_source: str
     engine: str
     warnings: tuple[str, ...] = ()
+    reachability: dict[str, float] = field(default_factory=dict)
+    opposable: dict[str, float] = field(default_factory=dict)
+    bins: int = DEFAULT_BINS
+    opposition: float = DEFAULT_OPPOSITION
 
     def normalised(self, tip: str) -> dict[str, float]:
-        """``{"volume", "manipulability", "sensitivity", "overlap"?}`` of ``tip`` divided by L^3, L^r, L, L^3."""
+        """``{"volume", "manipulability", "sensitivity", "overlap"?, "opposable"?}`` of ``tip`` / L^3, L^r, L, L^3."""
         m = self.chains[tip]
         ln = self.length
         out = {
@@ -131,6 +157,8 @@ class HandMetrics:
         }
         if tip in self.overlaps:
             out["overlap"] = self.overlaps[tip] / ln**3
+        if tip in self.opposable:
+            out["opposable"] = self.opposable[tip] / ln**3
         return out
 
     def as_dict(self) -> dict:
@@ -161,6 +189,12 @@ class HandMetrics:
             }
             if tip in self.overlaps:
                 entry["overlap"] = self.overlaps[tip]
+            if c.pad_normal_tip is not None:
+                entry["pad_normal"] = list(c.pad_normal_tip)
+            if tip in self.reachability:
+                entry["reachability_index"] = self.reachability[tip]
+            if tip in self.opposable:
+                entry["opposable"] = self.opposable[tip]
             entry["normalised"] = self.normalised(tip)
             tips[tip] = entry
         return {
@@ -173,6 +207,8 @@ class HandMetrics:
             "characteristic_length": self.length,
             "characteristic_length_source": self.length_source,
             "engine": self.engine,
+            "orientation_bins": self.bins,
+            "opposition_deg": _rounded(math.degrees(self.opposition)),
             "warnings": list(self.warnings),
             "tips": tips,
         }
@@ -181,22 +217,39 @@ class HandMetrics:
         """A plain-text table: one row per tip (raw and normalised metrics), then each tip's joints."""
         d = self.as_dict()
         thumb = f", thumb {self.thumb}" if self.thumb else ""
+        oriented = bool(self.reachability)
+        bins = f", {self.bins} orientation bins, opposition {d['opposition_deg']:g} deg" if oriented else ""
         lines = [
             f"joint step {d['joint_step_deg']:g} deg, voxel size {self.voxel_size:.6g} ({self.voxel_source}), "
-            f"L = {self.length:.6g} ({self.length_source}), engine {self.engine}{thumb}"
+            f"L = {self.length:.6g} ({self.length_source}), engine {self.engine}{thumb}{bins}"
         ]
         width = max(8, *(len(t) for t in d["tips"])) + 2
         lines.append(
             f"{'tip':<{width}}{'joints':>7}{'rank':>5}{'configs':>11}{'W':>12}{'W/L^r':>10}{'voxels':>8}"
-            f"{'volume':>11}{'vol/L^3':>10}{'s':>10}{'s/L':>8}{'overlap':>11}{'ovr/L^3':>10}"
+            f"{'volume':>11}{'vol/L^3':>10}{'s':>10}{'s/L':>8}"
+            + (f"{'reach idx':>10}" if oriented else "")
+            + f"{'overlap':>11}{'ovr/L^3':>10}"
+            + (f"{'opposable':>11}{'opp/L^3':>10}" if self.opposable else "")
         )
         for tip, e in d["tips"].items():
             n = e["normalised"]
-            ovr = f"{e['overlap']:11.4g}{n['overlap']:10.4g}" if "overlap" in e else ""
+            reach = (
+                (f"{e['reachability_index']:10.4g}" if "reachability_index" in e else f"{'-':>10}") if oriented else ""
+            )
+            ovr = (
+                f"{e['overlap']:11.4g}{n['overlap']:10.4g}"
+                if "overlap" in e
+                else (f"{'-':>11}{'-':>10}" if self.opposable else "")
+            )
+            opp = (
+                f"{e['opposable']:11.4g}{n['opposable']:10.4g}"
+                if "opposable" in e
+                else (f"{'-':>11}{'-':>10}" if self.opposable else "")
+            )
             lines.append(
                 f"{tip:<{width}}{len(e['joints']):>7}{e['rank']:>5}{e['configurations']:>11}"
                 f"{e['manipulability']:>12.4g}{n['manipulability']:>10.4g}{e['voxels']:>8}{e['volume']:>11.4g}"
-                f"{n['volume']:>10.4g}{e['sensitivity']:>10.4g}{n['sensitivity']:>8.4g}{ovr}"
+                f"{n['volume']:>10.4g}{e['sensitivity']:>10.4g}{n['sensitivity']:>8.4g}{reach}{ovr}{opp}"
             )
         for tip, e in d["tips"].items():
             parts = []
@@ -207,6 +260,8 @@ class HandMetrics:
                 parts.append(f"{j} = {c['multiplier']:g} * {c['joint']} + {c['offset']:g}")
             for j, v in e["held"].items():
                 parts.append(f"{j} held at {v:g} deg")
+            if "pad_normal" in e:
+                parts.append("pad normal (" + ", ".join(f"{x:.4g}" for x in e["pad_normal"]) + ")")
             lines.append(f"{tip} ({e['manipulability_measure']}): " + ", ".join(parts))
         return "\n".join(line.rstrip() for line in lines) + "\n"
 
@@ -220,6 +275,7 @@ def hand_chains(
     hold: Mapping[str, float] | None = None,
     ranges: Mapping[str, tuple[float, float]] | None = None,
     tip_offsets: Mapping[str, Sequence[float]] | None = None,
+    pad_normals: Mapping[str, Sequence[float] | str] | None = None,
 ) -> dict[str, Chain]:
     """The chain of every tip (and of the thumb), each named after its tip frame; see :func:`evaluate_hand`."""
     names = [tips] if isinstance(tips, str) else list(dict.fromkeys(tips))
@@ -231,7 +287,18 @@ def hand_chains(
     for frame in offsets:
         if frame not in names:
             raise InvalidParameterError(f"tip offset given for frame {frame!r}, which is not a tip {names}")
-    return {t: hand.make_chain(t, t, base=base, hold=hold, ranges=ranges, tip_offset=offsets.get(t)) for t in names}
+    normals = dict(pad_normals or {})
+    for frame in normals:
+        if frame not in names:
+            raise InvalidParameterError(
+                f"pad normal given for frame {frame!r}, which is not a tip {names}", name="pad_normal", value=frame
+            )
+    return {
+        t: hand.make_chain(
+            t, t, base=base, hold=hold, ranges=ranges, tip_offset=offsets.get(t), pad_normal=normals.get(t)
+        )
+        for t in names
+    }
 
 
 def evaluate_hand(
@@ -243,6 +310,9 @@ def evaluate_hand(
     hold: Mapping[str, float] | None = None,
     ranges: Mapping[str, tuple[float, float]] | None = None,
     tip_offsets: Mapping[str, Sequence[float]] | None = None,
+    pad_normals: Mapping[str, Sequence[float] | str] | None = None,
+    bins: int = DEFAULT_BINS,
+    opposition: float = DEFAULT_OPPOSITION,
     step: float,
     linear_step: float | None = None,
     voxel_size: float | None = None,
@@ -255,6 +325,9 @@ def evaluate_hand(
 ) -> HandMetrics:
     """Evaluate the chain of every tip frame of a hand model, and the thumb's overlap with each other tip.
 
+    With pad normals, also each such tip's orientation reachability index and (when
+    the thumb has one too) its opposable overlap with the thumb.
+
     Args:
         hand: The hand model (any source).
         tips: Tip frame names; each tip's chain is evaluated on its own grid.
@@ -263,6 +336,12 @@ def evaluate_hand(
         hold: ``{joint: value}`` held fixed [rad, or length for prismatic joints].
         ranges: ``{joint: (lower, upper)}`` sampled instead of the limits; continuous joints need one.
         tip_offsets: ``{tip frame: (x, y, z)}``, the tip point in the tip frame.
+        pad_normals: ``{tip frame: (x, y, z)}``, the pad normal in the tip frame (need not
+            be unit length), or ``"flexion"`` to derive it from the chain's distal joint
+            (:func:`hand_design.model.flexion_normal`); tips without one get no orientation metrics.
+        bins: Orientation bins K (0: none, so no orientation metrics); see :mod:`hand_design.orientation`.
+        opposition: Opposition tolerance theta [rad] (in [0, pi]): pads oppose when their
+            normals are at least pi - theta apart.
         step: Joint step of revolute and continuous joints [rad].
         linear_step: Joint step of prismatic joints [model length units].
         voxel_size: Voxel edge [model length units]; None: largest reach / ``VOXELS_PER_REACH``.
@@ -286,7 +365,11 @@ def evaluate_hand(
     step = check_step(step)
     if linear_step is not None:
         linear_step = check_step(linear_step, "linear step")
-    chains = hand_chains(hand, tips, thumb=thumb, base=base, hold=hold, ranges=ranges, tip_offsets=tip_offsets)
+    bins = check_bin_count(bins)
+    opposition = check_opposition(opposition)
+    chains = hand_chains(
+        hand, tips, thumb=thumb, base=base, hold=hold, ranges=ranges, tip_offsets=tip_offsets, pad_normals=pad_normals
+    )
     names = list(chains)
     grids = {
         t: JointGrid.for_chain(
@@ -311,7 +394,7 @@ def evaluate_hand(
     settings = MetricSettings(
         thumb_step=step, finger_step=step, voxel_size=voxel, eps=eps,
         engine=default_engine() if engine is None else engine,
-        max_configurations=configuration_limit(max_configurations),
+        max_configurations=configuration_limit(max_configurations), orientation_bins=bins, opposition=opposition,
     )  # fmt: skip
     metrics = {
         t: evaluate_chain(hand, chains[t], settings, grid=grids[t], step=step, memory_budget=memory_budget)
@@ -321,6 +404,14 @@ def evaluate_hand(
     if thumb is not None:
         v = metrics[thumb].voxels
         overlaps = {t: v.intersection_count(metrics[t].voxels) * voxel**3 for t in names if t != thumb}
+    reachability = {t: m.reachability_index for t, m in metrics.items() if m.voxels.orientations is not None}
+    opposable: dict[str, float] = {}
+    if thumb is not None and thumb in reachability:
+        opp = opposing_masks(bins, opposition)
+        tv = metrics[thumb].voxels
+        opposable = {
+            t: opposable_count(tv, metrics[t].voxels, opp) * voxel**3 for t in names if t != thumb and t in reachability
+        }
     if length is None:
         pose = hand.pose("mid")
         ln = float(np.mean([np.linalg.norm(hand.tip_position(c, pose)) for c in chains.values()]))
@@ -331,6 +422,8 @@ def evaluate_hand(
     if not (math.isfinite(ln) and ln > 0):
         raise InvalidParameterError(f"characteristic length {ln!r} must be a finite number > 0")
     warnings = []
+    if bins == 0 and any(c.pad_normal is not None for c in chains.values()):
+        warnings.append("pad normals given with 0 orientation bins: no reachability or opposable overlap")
     for t, m in metrics.items():
         if m.rank < 3:
             warnings.append(
@@ -359,4 +452,8 @@ def evaluate_hand(
         length_source=length_source,
         engine=settings.engine,
         warnings=tuple(warnings),
+        reachability=reachability,
+        opposable=opposable,
+        bins=bins,
+        opposition=opposition,
     )

@@ -607,6 +607,7 @@ def test_cli_json_structure_and_degree_ranges(capsys):
     assert set(out) == {
         "thumb", "base", "joint_step_deg", "linear_step", "voxel_size", "voxel_size_source",
         "characteristic_length", "characteristic_length_source", "engine", "warnings", "tips",
+        "orientation_bins", "opposition_deg",
     }  # fmt: skip
     assert out["thumb"] == "f1_tip" and out["joint_step_deg"] == 15.0 and out["voxel_size"] == 0.01
     assert out["voxel_size_source"] == "given" and out["base"] == "universe" and out["engine"] == "compiled"
