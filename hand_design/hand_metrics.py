@@ -291,7 +291,10 @@ def hand_chains(
     for frame in normals:
         if frame not in names:
             raise InvalidParameterError(
-                f"pad normal given for frame {frame!r}, which is not a tip {names}", name="pad_normal", value=frame
+                f"pad normal given for frame {frame!r}, which is not a tip {names}",
+                name="pad_normal",
+                value=frame,
+                fix=("pad_normal",),
             )
     return {
         t: hand.make_chain(

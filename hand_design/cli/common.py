@@ -216,3 +216,82 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} must be >= 1")
     return value
+
+
+# ------------------------------------------------------------------ orientation flags (pad normals, bins, opposition)
+
+FLAG_HINTS["pad_normal"] = "--pad-normal FRAME X Y Z"
+
+
+def add_orientation_args(p: argparse.ArgumentParser) -> None:
+    """Add ``--bins K`` and ``--opposition DEG`` (orientation bins of the pad normals, opposition tolerance)."""
+    p.add_argument(
+        "--bins",
+        default="64",
+        metavar="K",
+        help="orientation bins of the pad normals on the sphere (default 64; 0: no orientation metrics)",
+    )
+    p.add_argument(
+        "--opposition",
+        default="30",
+        metavar="DEG",
+        help="opposition tolerance: pads oppose when their normals are at least 180 - DEG apart (default 30)",
+    )
+
+
+def orientation_from_args(args: argparse.Namespace) -> tuple[int, float]:
+    """``(bins, opposition [rad])`` of ``--bins`` and ``--opposition``, checked."""
+    import math
+
+    from ..exceptions import InvalidParameterError
+    from ..orientation import MAX_BINS
+
+    bins = parse_int(args.bins, "--bins", 0, MAX_BINS)
+    if bins == 1:
+        raise InvalidParameterError(f"--bins {bins}: give 0 (no orientation bins) or 2 to {MAX_BINS}", name="--bins")
+    deg = parse_float(args.opposition, "--opposition")
+    if not (math.isfinite(deg) and 0.0 <= deg <= 180.0):
+        raise InvalidParameterError(
+            f"--opposition {args.opposition!r} must be in [0, 180] degrees", name="--opposition"
+        )
+    return bins, math.radians(deg)
+
+
+def add_pad_normal_arg(p: argparse.ArgumentParser) -> None:
+    """Add ``--pad-normal FRAME X Y Z`` (or ``FRAME flexion``), repeatable."""
+    p.add_argument(
+        "--pad-normal",
+        dest="pad_normals",
+        nargs="+",
+        action="append",
+        metavar=("FRAME", "X"),
+        help="pad normal of tip FRAME: X Y Z in FRAME's coordinates, or 'flexion' (the direction the tip moves "
+        "when the distal joint flexes); gives the tip a reachability index and, with the thumb's, an "
+        "opposable overlap (repeatable)",
+    )
+
+
+def pad_normals_from_args(items: list[list[str]] | None) -> dict[str, tuple[float, float, float] | str]:
+    """``{frame: (x, y, z) or "flexion"}`` of the ``--pad-normal`` items, each checked (finite, non-zero, once)."""
+    import math
+
+    from ..exceptions import InvalidParameterError
+
+    out: dict[str, tuple[float, float, float] | str] = {}
+    for frame, *rest in items or []:
+        if frame in out:
+            raise InvalidParameterError(f"--pad-normal given twice for frame {frame!r}", name="--pad-normal")
+        if rest == ["flexion"]:
+            out[frame] = "flexion"
+            continue
+        if len(rest) != 3:
+            raise InvalidParameterError(
+                f"--pad-normal {' '.join([frame, *rest])!r} must be FRAME X Y Z or FRAME flexion", name="--pad-normal"
+            )
+        x, y, z = (parse_float(v, f"--pad-normal {frame} coordinate") for v in rest)
+        if not all(math.isfinite(v) for v in (x, y, z)) or math.hypot(x, y, z) <= 1e-12:
+            raise InvalidParameterError(
+                f"--pad-normal {frame} {' '.join(rest)}: the normal must be finite and non-zero", name="--pad-normal"
+            )
+        out[frame] = (x, y, z)
+    return out

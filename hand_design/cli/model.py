@@ -1,10 +1,11 @@
 """The ``evaluate-model`` command (alias ``evaluate-urdf``): potential dexterity of any URDF or MJCF hand.
 
 :func:`add_model_args` adds the arguments that pick chains out of a model
-(tips, thumb, base, holds, ranges, tip offsets, steps); :func:`chains_from_args`
-turns them into keyword arguments of :func:`hand_design.hand_metrics.evaluate_hand`,
-converting degrees to radians except for prismatic joints, whose values stay in
-the model's length units.
+(tips, thumb, base, holds, ranges, tip offsets, pad normals, steps);
+:func:`chains_from_args` turns them into keyword arguments of
+:func:`hand_design.hand_metrics.evaluate_hand`, converting degrees to radians
+except for prismatic joints, whose values stay in the model's length units.
+``--bins`` and ``--opposition`` set the orientation bins of the pad normals.
 """
 
 from __future__ import annotations
@@ -20,7 +21,14 @@ from ..exceptions import InvalidParameterError
 from ..grid import check_step
 from ..hand_metrics import evaluate_hand
 from ..model import HandModel
-from .common import ENGINE_HELP, parse_float
+from .common import (
+    ENGINE_HELP,
+    add_orientation_args,
+    add_pad_normal_arg,
+    orientation_from_args,
+    pad_normals_from_args,
+    parse_float,
+)
 
 
 def _joint_value(hand: HandModel, joint: str, text: str, what: str) -> float:
@@ -95,6 +103,7 @@ class ChainOptions(TypedDict):
     hold: dict[str, float]
     ranges: dict[str, tuple[float, float]]
     tip_offsets: dict[str, tuple[float, float, float]]
+    pad_normals: dict[str, tuple[float, float, float] | str]
     step: float
     linear_step: float | None
     voxel_size: float | None
@@ -113,6 +122,7 @@ def chains_from_args(hand: HandModel, args: argparse.Namespace) -> ChainOptions:
         "hold": _holds(hand, args.hold or []),
         "ranges": _ranges(hand, args.ranges or []),
         "tip_offsets": _offsets(args.tip_offsets or []),
+        "pad_normals": pad_normals_from_args(getattr(args, "pad_normals", None)),
         "step": math.radians(step_deg),
         "linear_step": None if args.linear_step is None else parse_float(args.linear_step, "--linear-step"),
         "voxel_size": None if args.voxel is None else parse_float(args.voxel, "--voxel"),
@@ -137,6 +147,7 @@ def run_command(args: argparse.Namespace) -> int:
     if args.list_tips:
         return _list_tips(hand)
     kwargs = chains_from_args(hand, args)
+    bins, opposition = orientation_from_args(args)
     length = None if args.length is None else parse_float(args.length, "--length")
     if args.resolution:
         from ..study.model_resolution import model_resolution
@@ -144,7 +155,7 @@ def run_command(args: argparse.Namespace) -> int:
         study = model_resolution(hand, **kwargs)
         sys.stdout.write(json.dumps(study.as_dict(), indent=2) + "\n" if args.json else study.table())
         return 0
-    report = evaluate_hand(hand, engine=args.engine, length=length, **kwargs)
+    report = evaluate_hand(hand, engine=args.engine, length=length, bins=bins, opposition=opposition, **kwargs)
     for line in report.warnings:
         print(f"warning: {line}", file=sys.stderr)
     if args.json:
@@ -184,6 +195,7 @@ def add_model_args(p: argparse.ArgumentParser, *, tip_flag: str = "--tip") -> No
         metavar="JOINT=MASTER:MULT:OFFSET",
         help="replace JOINT's <mimic> tag (fix one that names a missing joint); repeatable",
     )
+    add_pad_normal_arg(p)
     p.add_argument("--step", default="10", metavar="DEG", help="revolute joint step in degrees (default 10)")
     p.add_argument("--linear-step", metavar="SIZE", help="prismatic joint step in model units")
     p.add_argument(
@@ -194,6 +206,7 @@ def add_model_args(p: argparse.ArgumentParser, *, tip_flag: str = "--tip") -> No
         action="store_true",
         help="sample a range the step does not divide evenly, with the largest step below it that does",
     )
+    add_orientation_args(p)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -205,7 +218,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Evaluate the chain from the base (the model root, or --base) to every tip frame of a URDF "
         "or MJCF (.xml) model: global manipulability (by rank), workspace voxels and volume, distal "
         "sensitivity, each tip's workspace overlap with the thumb, and each of them normalised by a "
-        "characteristic length. Mimic joints follow their master; --hold fixes joints.",
+        "characteristic length. Mimic joints follow their master; --hold fixes joints. Tips given a "
+        "--pad-normal also get an orientation reachability index and, when the thumb has one, an opposable "
+        "overlap (the overlap's voxels where the two pads can face each other).",
     )
     p.add_argument("file", metavar="FILE", help="URDF file, or MJCF (.xml)")
     add_model_args(p)
@@ -233,7 +248,15 @@ def run_compare(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(line, file=sys.stderr, flush=True)
 
-    results = compare_hands(args.hands, out, progress=progress)
+    bins, opposition = orientation_from_args(args)
+    results = compare_hands(
+        args.hands,
+        out,
+        progress=progress,
+        pad_normals=pad_normals_from_args(args.pad_normals),
+        bins=bins,
+        opposition=opposition,
+    )
     for r in results:
         for line in r.metrics.warnings:
             progress(f"warning: {r.entry.name}: {line}")
@@ -247,9 +270,12 @@ def register_compare(sub: argparse._SubParsersAction) -> None:
         "compare",
         help="several URDF/MJCF hands side by side, in size-normalised metrics",
         description="Evaluate every [[hand]] of a TOML file (name, model, thumb, tips, and optional base, hold, "
-        "ranges, tip_offsets, step_deg, voxel, length) and write hands.csv, report.md and figures.",
+        "ranges, tip_offsets, pad_normal, step_deg, voxel, length) and write hands.csv, report.md and figures. "
+        "--pad-normal FRAME ... sets (or replaces) the pad normal of FRAME in every hand that has that tip.",
     )
     p.add_argument("hands", metavar="HANDS.toml")
+    add_pad_normal_arg(p)
+    add_orientation_args(p)
     p.add_argument("-o", "--output", default="compare", metavar="DIR", help="output folder (default compare/)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run_compare)

@@ -14,13 +14,17 @@ A ``hands.toml`` holds one ``[[hand]]`` table per hand:
     hold = { joint_a = 0.0 }               # optional: degrees (model units for prismatic joints)
     ranges = { joint_b = [-90, 90] }       # optional: degrees
     tip_offsets = { frame = [0, 0, 0.02] } # optional: model units
+    pad_normal = { frame = [1, 0, 0], other = "flexion" }  # optional: pad normal in the tip frame,
+                                           # or "flexion" (see hand_design.model.flexion_normal)
     step_deg = 10                          # optional (default 10)
     voxel = 0.004                          # optional (default: largest reach / 40)
     length = 0.1                           # optional (default: mean base-to-tip distance at mid-range)
     fit_step = true                        # optional (default true)
     mimic = { j2 = { joint = "j1", multiplier = 1.0, offset = 0.0 } }  # optional: fix <mimic> tags
 
-Every hand is evaluated by :func:`hand_design.hand_metrics.evaluate_hand`.
+Every hand is evaluated by :func:`hand_design.hand_metrics.evaluate_hand`. Tips with a
+pad normal get a reachability index, and when the thumb has one too an opposable
+overlap (``compare --bins K --opposition DEG`` set the orientation bins).
 """
 
 from __future__ import annotations
@@ -32,14 +36,15 @@ import re
 import sys
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from .._io import atomic_write_text
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, InvalidParameterError
 from ..hand_metrics import HandMetrics, evaluate_hand
 from ..model import HandModel
+from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
 from ..sources import models
 
 if sys.version_info >= (3, 11):
@@ -69,6 +74,7 @@ class HandEntry:
     length: float | None = None
     fit_step: bool = True
     mimic: dict[str, tuple[str, float, float]] = field(default_factory=dict)
+    pad_normals: dict[str, tuple[float, ...] | str] = field(default_factory=dict)
 
 
 def example_robot_data_dir() -> Path:
@@ -134,7 +140,21 @@ _SCHEMA: dict[str, tuple[bool, Callable[[str, str, Any, Path], Any]]] = {
     "length": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
     "fit_step": (False, lambda p, k, v, _: _bool(p, k, v)),
     "mimic": (False, lambda p, k, v, _: {j: _mimic(p, f"{k}.{j}", x) for j, x in _table(p, k, v).items()}),
+    "pad_normal": (False, lambda p, k, v, _: {f: _normal(p, f"{k}.{f}", x) for f, x in _table(p, k, v).items()}),
 }
+#: Fields of :class:`HandEntry` named differently from their key.
+_FIELDS = {"pad_normal": "pad_normals"}
+
+
+def _normal(prefix: str, key: str, value: Any) -> tuple[float, ...] | str:
+    if value == "flexion":
+        return "flexion"
+    if not isinstance(value, list) or len(value) != 3:
+        raise ConfigError.wrong_type(_key(prefix, key), value, 'a list of 3 numbers, or "flexion"')
+    v = tuple(_number(prefix, f"{key}[{i}]", x) for i, x in enumerate(value))
+    if math.hypot(*v) <= 1e-12:
+        raise ConfigError(_key(prefix, key), f"{value!r} is zero; a pad normal needs a direction", value=value)
+    return v
 
 
 def _mimic(prefix: str, key: str, value: Any) -> tuple[str, float, float]:
@@ -191,10 +211,16 @@ def parse_hands(doc: Mapping[str, Any], root: Path) -> list[HandEntry]:
         for key, value in table.items():
             if key not in _SCHEMA:
                 raise ConfigError.unknown_key(_key(prefix, key), list(_SCHEMA))
-            values[key] = _SCHEMA[key][1](prefix, key, value, root)
+            values[_FIELDS.get(key, key)] = _SCHEMA[key][1](prefix, key, value, root)
         for key, (required, _) in _SCHEMA.items():
             if required and key not in values:
                 raise ConfigError(_key(prefix, key), "is required")
+        frames = {*values["tips"], values.get("thumb")}
+        for frame in values.get("pad_normals", {}):
+            if frame not in frames:
+                raise ConfigError(
+                    _key(prefix, f"pad_normal.{frame}"), f"{frame!r} is not a tip of this hand (tips and thumb)"
+                )
         if not _NAME.fullmatch(values["name"]):
             raise ConfigError(_key(prefix, "name"), f"{values['name']!r} must match [A-Za-z0-9_.-]+")
         if values["name"] in {h.name for h in out}:
@@ -235,8 +261,8 @@ class HandResult:
     seconds: float
 
 
-def evaluate_entry(entry: HandEntry) -> HandResult:
-    """Load and evaluate one hand of a ``hands.toml``."""
+def evaluate_entry(entry: HandEntry, *, bins: int = DEFAULT_BINS, opposition: float = DEFAULT_OPPOSITION) -> HandResult:
+    """Load and evaluate one hand of a ``hands.toml`` (``bins`` orientation bins, tolerance ``opposition`` [rad])."""
     t0 = time.perf_counter()
     hand = HandModel.load(entry.model, mimic=entry.mimic)
 
@@ -252,6 +278,9 @@ def evaluate_entry(entry: HandEntry) -> HandResult:
         hold={j: value(j, v) for j, v in entry.hold.items()},
         ranges={j: (value(j, lo), value(j, hi)) for j, (lo, hi) in entry.ranges.items()},
         tip_offsets=entry.tip_offsets,
+        pad_normals=entry.pad_normals,
+        bins=bins,
+        opposition=opposition,
         step=math.radians(entry.step_deg),
         voxel_size=entry.voxel,
         fit_step=entry.fit_step,
@@ -263,8 +292,15 @@ def evaluate_entry(entry: HandEntry) -> HandResult:
 HANDS_COLUMNS = (
     "hand", "tip", "is_thumb", "joints", "rank", "measure", "configurations", "step_deg", "voxel_size",
     "length", "voxels", "volume", "volume_norm", "manipulability", "manipulability_norm", "sensitivity",
-    "sensitivity_norm", "overlap", "overlap_norm",
+    "sensitivity_norm", "overlap", "overlap_norm", "reachability_index", "opposable", "opposable_norm",
+    "opposable_fraction",
 )  # fmt: skip
+
+
+def _fraction(hm: HandMetrics, tip: str) -> float:
+    """The opposable share of ``tip``'s overlap with the thumb (NaN for an empty overlap)."""
+    ovr = hm.overlaps.get(tip, 0.0)
+    return hm.opposable[tip] / ovr if ovr > 0 else math.nan
 
 
 def hands_csv(results: list[HandResult]) -> str:
@@ -284,6 +320,10 @@ def hands_csv(results: list[HandResult]) -> str:
                     repr(m.volume), repr(n["volume"]), repr(m.manipulability), repr(n["manipulability"]),
                     repr(m.sensitivity), repr(n["sensitivity"]), repr(hm.overlaps.get(tip, "")) if tip in hm.overlaps
                     else "", repr(n["overlap"]) if "overlap" in n else "",
+                    repr(hm.reachability[tip]) if tip in hm.reachability else "",
+                    repr(hm.opposable[tip]) if tip in hm.opposable else "",
+                    repr(n["opposable"]) if "opposable" in n else "",
+                    repr(_fraction(hm, tip)) if tip in hm.opposable else "",
                 ]
             )  # fmt: skip
     return buf.getvalue()
@@ -295,6 +335,10 @@ def report_md(results: list[HandResult], figures: list[str]) -> str:
     lines += [
         "Metrics per chain, raw (model units) and normalised by each hand's characteristic length L:",
         "volume / L^3, W / L^r (r the chain's rank), s / L, overlap with the thumb / L^3.",
+        "Tips with a pad normal: R, the orientation reachability index (mean over the tip's voxels of the",
+        "fraction of the orientation bins reached there), and, when the thumb has one too, the opposable",
+        "overlap (the overlap's voxels where a thumb pad and the tip's pad can face each other) / L^3 and as a",
+        "share of the overlap.",
         "",
     ]
     for r in results:
@@ -307,19 +351,31 @@ def report_md(results: list[HandResult], figures: list[str]) -> str:
             f"- joint step {r.entry.step_deg:g} deg; voxel {hm.voxel_size:.4g} ({hm.voxel_source}); "
             f"L = {hm.length:.4g} ({hm.length_source}); {r.seconds:.1f} s",
         ]
+        if hm.reachability:
+            normals = ", ".join(
+                f"{t} ({', '.join(f'{x:.3g}' for x in c.pad_normal_tip)})"
+                for t, c in hm.definitions.items()
+                if c.pad_normal_tip is not None
+            )
+            lines.append(
+                f"- {hm.bins} orientation bins, opposition {math.degrees(hm.opposition):g} deg; pad normals: {normals}"
+            )
         lines += [f"- warning: {w}" for w in hm.warnings]
         lines += [
             "",
-            "| tip | joints | rank | configurations | W | W/L^r | volume | volume/L^3 | s | s/L | overlap/L^3 |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
+            "| tip | joints | rank | configurations | W | W/L^r | volume | volume/L^3 | s | s/L | overlap/L^3 | R "
+            "| opposable/L^3 | opposable/overlap |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for tip, m in hm.chains.items():
             n = hm.normalised(tip)
             ovr = f"{n['overlap']:.4g}" if "overlap" in n else "-"
+            reach = f"{hm.reachability[tip]:.4g}" if tip in hm.reachability else "-"
+            opp = f"{n['opposable']:.4g} | {_fraction(hm, tip):.3g}" if tip in hm.opposable else "- | -"
             lines.append(
                 f"| {tip} | {hm.definitions[tip].dof} | {m.rank} | {m.n_configurations} | {m.manipulability:.4g} | "
                 f"{n['manipulability']:.4g} | {m.volume:.4g} | {n['volume']:.4g} | {m.sensitivity:.4g} | "
-                f"{n['sensitivity']:.4g} | {ovr} |"
+                f"{n['sensitivity']:.4g} | {ovr} | {reach} | {opp} |"
             )
         lines.append("")
     if figures:
@@ -327,18 +383,49 @@ def report_md(results: list[HandResult], figures: list[str]) -> str:
     return "\n".join(lines)
 
 
+def with_pad_normals(entries: list[HandEntry], pad_normals: Mapping[str, tuple[float, ...] | str]) -> list[HandEntry]:
+    """``entries`` with ``pad_normals`` set (replacing the file's) in every hand that has the frame as a tip.
+
+    Raises:
+        InvalidParameterError: A frame is a tip (or thumb) of no hand.
+
+    """
+    for frame in pad_normals:
+        if not any(frame in (*e.tips, e.thumb) for e in entries):
+            names = sorted({t for e in entries for t in (*e.tips, *([e.thumb] if e.thumb else []))})
+            raise InvalidParameterError(
+                f"pad normal given for frame {frame!r}, which is a tip of no hand {names}",
+                name="pad_normal",
+                value=frame,
+                fix=("pad_normal",),
+            )
+    out = []
+    for e in entries:
+        given = {f: v for f, v in pad_normals.items() if f in (*e.tips, e.thumb)}
+        out.append(replace(e, pad_normals={**e.pad_normals, **given}) if given else e)
+    return out
+
+
 def compare_hands(
-    path: str | Path, output: str | Path, *, progress: Callable[[str], None] | None = None
+    path: str | Path,
+    output: str | Path,
+    *,
+    progress: Callable[[str], None] | None = None,
+    pad_normals: Mapping[str, tuple[float, ...] | str] | None = None,
+    bins: int = DEFAULT_BINS,
+    opposition: float = DEFAULT_OPPOSITION,
 ) -> list[HandResult]:
     """Evaluate every hand of ``path`` and write ``hands.csv``, ``report.md`` and figures under ``output``.
 
-    Every hand is loaded and checked before anything is written.
+    Every hand is loaded and checked before anything is written. ``pad_normals``
+    (``{frame: normal}``) set the pad normal of that tip frame in every hand that has
+    it (over the file's); ``bins`` and ``opposition`` [rad] are those of every hand.
     """
-    entries = load_hands(path)
+    entries = with_pad_normals(load_hands(path), pad_normals or {})
     out = Path(output)
     results = []
     for i, entry in enumerate(entries, 1):
-        results.append(evaluate_entry(entry))
+        results.append(evaluate_entry(entry, bins=bins, opposition=opposition))
         if progress is not None:
             progress(f"[{i}/{len(entries)}] {entry.name}: {len(entry.tips)} tips in {results[-1].seconds:.1f} s")
     out.mkdir(parents=True, exist_ok=True)

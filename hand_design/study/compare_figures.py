@@ -1,4 +1,8 @@
-"""Figures of ``compare``: normalised metrics per hand as grouped bars, and each hand's workspace clouds."""
+"""Figures of ``compare``: normalised metrics per hand as grouped bars, and each hand's workspace clouds.
+
+The orientation panels (reachability index, opposable overlap) are drawn when
+some hand has them (tips with pad normals).
+"""
 
 from __future__ import annotations
 
@@ -21,17 +25,31 @@ BARS = (
     ("sensitivity", "s / L"),
     ("overlap", "overlap / L^3"),
 )
+#: Orientation metrics drawn as bars when some hand has them: (key, label).
+ORIENTATION_BARS = (
+    ("reachability_index", "reachability index"),
+    ("opposable", "opposable overlap / L^3"),
+)
+
+
+def _values(result: HandResult, key: str) -> list[float]:
+    """The metric ``key`` of every chain of ``result`` that has it (normalised, or the reachability index)."""
+    hm = result.metrics
+    if key == "reachability_index":
+        return list(hm.reachability.values())
+    return [hm.normalised(t)[key] for t in hm.chains if key in hm.normalised(t)]
 
 
 def metric_bars(results: list[HandResult], path: Path) -> Path:
     """One panel per normalised metric: per hand, the mean over its chains, with each chain as a dot."""
     plt = pyplot()
-    fig, axes = plt.subplots(1, len(BARS), figsize=(4 * len(BARS), 3.6))
+    bars = list(BARS) + [(k, label) for k, label in ORIENTATION_BARS if any(_values(r, k) for r in results)]
+    fig, axes = plt.subplots(1, len(bars), figsize=(4 * len(bars), 3.6))
     names = [r.entry.name for r in results]
     x = np.arange(len(results))
-    for ax, (key, label) in zip(axes, BARS):
+    for ax, (key, label) in zip(axes, bars):
         for i, r in enumerate(results):
-            vals = [r.metrics.normalised(t)[key] for t in r.metrics.chains if key in r.metrics.normalised(t)]
+            vals = _values(r, key)
             if vals:
                 ax.bar(i, float(np.mean(vals)), color=f"C{i}", alpha=0.7)
                 ax.plot([i] * len(vals), vals, "k.", ms=4)

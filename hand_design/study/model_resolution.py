@@ -86,6 +86,7 @@ def model_resolution(
     hold: Mapping[str, float] | None = None,
     ranges: Mapping[str, tuple[float, float]] | None = None,
     tip_offsets: Mapping[str, Sequence[float]] | None = None,
+    pad_normals: Mapping[str, Sequence[float] | str] | None = None,
     step: float | None = None,
     linear_step: float | None = None,
     voxel_size: float | None = None,
@@ -94,8 +95,14 @@ def model_resolution(
     tolerance: float = 0.02,
     max_configurations: int = STUDY_MAX_CONFIGURATIONS,
 ) -> ModelResolution:
-    """Run the resolution procedure on every tip's chain (``step`` and ``voxel_size`` are ignored: swept)."""
-    chains = hand_chains(hand, tips, thumb=thumb, base=base, hold=hold, ranges=ranges, tip_offsets=tip_offsets)
+    """Run the resolution procedure on every tip's chain (``step`` and ``voxel_size`` are ignored: swept).
+
+    The study is of workspace volumes: ``pad_normals`` are checked (as by
+    :func:`~hand_design.hand_metrics.evaluate_hand`) but bin no voxels.
+    """
+    chains = hand_chains(
+        hand, tips, thumb=thumb, base=base, hold=hold, ranges=ranges, tip_offsets=tip_offsets, pad_normals=pad_normals
+    )
     hand.chains.update(chains)
     names = list(chains)
     reach = max(chain_reach(hand.model, hand.chain(t)) for t in names)
