@@ -89,12 +89,35 @@ def test_evaluate_json_structure():
     assert set(out["fingers"]) == {"index", "middle", "ring", "little"}
     for f in out["fingers"].values():
         assert keys | {"overlap"} <= set(f)
-    assert set(out["terms"]) == {"z1", "z2w", "z2o", "z2", "z3"}
+    assert set(out["terms"]) == {"z1", "z2w", "z2o", "z2", "z3", "z2p"}
     t, i = out["thumb"], out["fingers"]["index"]
     assert out["terms"]["z1"] == pytest.approx(0.5 * t["manipulability"] + 0.5 * i["manipulability"])
     assert out["terms"]["z2o"] == pytest.approx(sum(f["overlap"] for f in out["fingers"].values()) / 4)
+    # orientation: a reachability index per chain, an opposable part of each overlap, and z2p their mean
+    assert out["orientation_bins"] == 64 and out["opposition_deg"] == 30
+    for c in (t, *out["fingers"].values()):
+        assert 0 < c["reachability_index"] <= 1
+    for f in out["fingers"].values():
+        assert 0 <= f["opposable_overlap"] <= f["overlap"]
+    assert i["opposable_overlap"] > 0
+    assert out["terms"]["z2p"] == pytest.approx(sum(f["opposable_overlap"] for f in out["fingers"].values()) / 4)
     assert t["lengths"] == [0.17, 0.17, 0.17]
     assert t["sensitivity"] == pytest.approx(0.17)
+
+
+def test_evaluate_orientation_flags():
+    """--bins 0: no orientation metrics (JSON nulls, z2p too); --opposition 180: every overlap voxel is opposable."""
+    import json
+
+    base = ("evaluate", "--thumb-step", "30", "--finger-step", "15", "--json")
+    none = json.loads(run_cli(*base, "--bins", "0").stdout)
+    assert none["orientation_bins"] == 0 and none["thumb"]["reachability_index"] is None
+    assert all(f["opposable_overlap"] is None for f in none["fingers"].values())
+    assert none["terms"]["z2p"] is None
+    full = json.loads(run_cli(*base, "--opposition", "180", "--bins", "16").stdout)
+    assert all(f["opposable_overlap"] == f["overlap"] for f in full["fingers"].values())
+    text = run_cli("evaluate", "--thumb-step", "30", "--finger-step", "15").stdout
+    assert "reach idx" in text.splitlines()[1] and "opposable" in text.splitlines()[1]
 
 
 @pytest.mark.parametrize(
@@ -108,6 +131,11 @@ def test_evaluate_json_structure():
         (["--finger-step", "abc"], "not a number"),
         (["--engine", "gpu"], "engine 'gpu'"),
         (["--thumb-step", "0.000001"], "exceeds the limit"),
+        (["--bins", "1"], "--bins 1"),
+        (["--bins", "many"], "--bins 'many'"),
+        (["--bins", "5000"], "--bins 5000"),
+        (["--opposition", "-1"], "--opposition"),
+        (["--opposition", "nan"], "--opposition"),
     ],
 )
 def test_evaluate_bad_input(args, needle):

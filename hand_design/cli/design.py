@@ -2,7 +2,11 @@
 
 ``urdf`` writes the URDF of one hand design (to stdout or a file);
 ``evaluate`` computes every chain's metrics and the terms of one (thumb, finger)
-design pair and prints them as a table or JSON. :func:`register` adds both
+design pair and prints them as a table or JSON: per chain its orientation
+reachability index (the mean over its voxels of the fraction of the ``--bins``
+pad-normal bins reached there), per finger its overlap with the thumb and the
+opposable part of it (voxels where the thumb's pad and the finger's can face
+each other, within ``--opposition`` degrees). :func:`register` adds both
 subcommands to the parser.
 """
 
@@ -11,7 +15,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import ENGINE_HELP, add_design_args, params_from_args, parse_float
+from .common import (
+    ENGINE_HELP,
+    add_design_args,
+    add_orientation_args,
+    orientation_from_args,
+    params_from_args,
+    parse_float,
+)
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
@@ -39,12 +50,22 @@ def _settings_from_args(args: argparse.Namespace):
     thumb_step = check_step(parse_float(args.thumb_step, "thumb step"), "thumb joint step")
     finger_step = check_step(parse_float(args.finger_step, "finger step"), "finger joint step")
     voxel = check_voxel_size(parse_float(args.voxel, "voxel size"))
+    bins, opposition = orientation_from_args(args)
     return MetricSettings(
         thumb_step=math.radians(thumb_step),
         finger_step=math.radians(finger_step),
         voxel_size=voxel,
         engine=check_engine(args.engine or default_engine()),
+        orientation_bins=bins,
+        opposition=opposition,
     )
+
+
+def _finite(x: float) -> float | None:
+    """``x``, or None (JSON null) when NaN."""
+    import math
+
+    return None if math.isnan(x) else x
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -66,31 +87,44 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             "voxels": m.voxels.count,
             "volume": m.volume,
             "sensitivity": m.sensitivity,
+            "reachability_index": _finite(m.reachability_index),
         }
+
+    def finger(name: str, m) -> dict:
+        opp = ev.terms.opposable.get(name)
+        return {**chain(m), "overlap": ev.terms.overlaps[name], "opposable_overlap": opp}
 
     out = {
         "voxel_size": settings.voxel_size,
         "engine": settings.engine,
+        "orientation_bins": settings.orientation_bins,
+        "opposition_deg": to_degrees(settings.opposition),
         "thumb": chain(ev.thumb),
-        "fingers": {name: {**chain(m), "overlap": ev.terms.overlaps[name]} for name, m in ev.fingers.items()},
-        "terms": ev.terms.as_dict(),
+        "fingers": {name: finger(name, m) for name, m in ev.fingers.items()},
+        "terms": {k: _finite(v) for k, v in ev.terms.as_dict().items()},
         "feasible": ev.terms.feasible,
     }
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
     t = out["thumb"]
-    print(f"voxel size {settings.voxel_size:g}, engine {settings.engine}")
-    print(f"{'chain':<8}{'lengths':<20}{'configs':>10}{'W':>12}{'volume':>10}{'s':>8}{'overlap':>10}")
+    bins = settings.orientation_bins
+    oriented = f", {bins} orientation bins, opposition {out['opposition_deg']:g} deg" if bins else ""
+    print(f"voxel size {settings.voxel_size:g}, engine {settings.engine}{oriented}")
+    head = f"{'chain':<8}{'lengths':<20}{'configs':>10}{'W':>12}{'volume':>10}{'s':>8}"
+    print(head + (f"{'reach idx':>10}" if bins else "") + f"{'overlap':>10}" + (f"{'opposable':>11}" if bins else ""))
     rows = [("thumb", t, None)] + [(n, f, f["overlap"]) for n, f in out["fingers"].items()]
     for name, m, ovr in rows:
         lengths = "/".join(f"{x:.2f}" for x in m["lengths"])
+        reach = f"{m['reachability_index']:10.4f}" if bins else ""
         ovr_s = "" if ovr is None else f"{ovr:10.5f}"
+        opp = m.get("opposable_overlap")
+        opp_s = "" if opp is None else f"{opp:11.5f}"
         print(
             f"{name:<8}{lengths:<20}{m['configurations']:>10}{m['manipulability']:>12.6f}"
-            f"{m['volume']:>10.5f}{m['sensitivity']:>8.4f}{ovr_s}"
+            f"{m['volume']:>10.5f}{m['sensitivity']:>8.4f}{reach}{ovr_s}{opp_s}"
         )
-    terms = "  ".join(f"{k}={v:.6g}" for k, v in out["terms"].items())
+    terms = "  ".join(f"{k}={v:.6g}" for k, v in out["terms"].items() if v is not None)
     print(f"terms: {terms}  feasible={out['feasible']}")
     return 0
 
@@ -99,6 +133,7 @@ def _add_metric_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--thumb-step", default="5", metavar="DEG", help="thumb joint step in degrees (default 5)")
     p.add_argument("--finger-step", default="3", metavar="DEG", help="finger joint step in degrees (default 3)")
     p.add_argument("--voxel", default="0.05", metavar="SIZE", help="voxel edge, fraction of hand length (0.05)")
+    add_orientation_args(p)
     p.add_argument(
         "--engine",
         help=ENGINE_HELP,
