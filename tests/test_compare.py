@@ -168,6 +168,15 @@ def test_example_hands_compare_end_to_end(tmp_path):
     assert ranks[("ability", "Right_thumb_anchor")] == 2
     assert ranks[("dex3", "right_hand_thumb_2_link")] == 3
     assert all(m.volume > 0 for r in results for m in r.metrics.chains.values())
+    # every tip has a pad normal: a reachability index, and an opposable part of each overlap
+    for r in results:
+        hm = r.metrics
+        assert set(hm.reachability) == set(hm.chains) and all(0 < x < 1 for x in hm.reachability.values())
+        assert set(hm.opposable) == set(hm.overlaps)
+        assert all(0 <= hm.opposable[t] <= hm.overlaps[t] for t in hm.opposable)
+    allegro = results[0].metrics
+    assert allegro.opposable["link_3.0_tip"] > 0  # the index: opposable voxels, a small part of the overlap
+    assert allegro.opposable["link_3.0_tip"] < 0.1 * allegro.overlaps["link_3.0_tip"]
 
 
 def test_tips_auto_lists_the_leaf_frames(capsys):

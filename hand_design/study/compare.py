@@ -323,7 +323,7 @@ def hands_csv(results: list[HandResult]) -> str:
                     repr(hm.reachability[tip]) if tip in hm.reachability else "",
                     repr(hm.opposable[tip]) if tip in hm.opposable else "",
                     repr(n["opposable"]) if "opposable" in n else "",
-                    repr(_fraction(hm, tip)) if tip in hm.opposable else "",
+                    repr(_fraction(hm, tip)) if tip in hm.opposable and hm.overlaps.get(tip, 0.0) > 0 else "",
                 ]
             )  # fmt: skip
     return buf.getvalue()
@@ -371,7 +371,10 @@ def report_md(results: list[HandResult], figures: list[str]) -> str:
             n = hm.normalised(tip)
             ovr = f"{n['overlap']:.4g}" if "overlap" in n else "-"
             reach = f"{hm.reachability[tip]:.4g}" if tip in hm.reachability else "-"
-            opp = f"{n['opposable']:.4g} | {_fraction(hm, tip):.3g}" if tip in hm.opposable else "- | -"
+            opp = "- | -"
+            if tip in hm.opposable:
+                share = f"{_fraction(hm, tip):.3g}" if hm.overlaps.get(tip, 0.0) > 0 else "-"
+                opp = f"{n['opposable']:.4g} | {share}"
             lines.append(
                 f"| {tip} | {hm.definitions[tip].dof} | {m.rank} | {m.n_configurations} | {m.manipulability:.4g} | "
                 f"{n['manipulability']:.4g} | {m.volume:.4g} | {n['volume']:.4g} | {m.sensitivity:.4g} | "
