@@ -128,11 +128,11 @@ def _screenshot(html: Path, png: Path) -> None:
 
 @pytest.mark.browser
 def test_static_html_renders_in_headless_chromium(tmp_path):
-    """The static HTML draws a non-blank canvas with every chain's workspace colour."""
+    """The static HTML (--color-by chain) draws a non-blank canvas with every chain's workspace colour."""
     import matplotlib.image as mpimg
 
     html = tmp_path / "scene.html"
-    res = _cli("show", *SHOW_COARSE, "--html", str(html), "--quiet", timeout=300)
+    res = _cli("show", *SHOW_COARSE, "--color-by", "chain", "--html", str(html), "--quiet", timeout=300)
     assert res.returncode == 0, res.stderr
     assert html.stat().st_size > 100_000
     png = tmp_path / "shot.png"
@@ -212,7 +212,8 @@ def test_figures_are_written_and_not_trivial(tmp_path):
 
     result = run_study(StudyConfig.from_toml(REDUCED_TOML), executor="serial", quiet=True, with_resolution=True)
     figures = write_figures(result, tmp_path / "figures")
-    assert len(figures) == 7
+    assert len(figures) == 8
+    assert "figures/opposition.png" in figures.values()
     for title, rel in figures.items():
         path = tmp_path / rel
         img = mpimg.imread(path)
@@ -482,6 +483,9 @@ def test_allegro_html_shows_the_hand_centred_and_filling_the_view(tmp_path):
     )  # fmt: skip
     assert res.returncode == 0, res.stderr
     assert "21 visual geometries, 21 from mesh files" in res.stderr
+    # The legend overlay (at the end of the body) is not part of the framed scene: take it out.
+    page = html.read_text()
+    html.write_text(page[: page.index('<div id="hand-design-legend"')] + page[page.rindex("</body>") :])
     png = tmp_path / "shot.png"
     _screenshot(html, png)
     img = mpimg.imread(png)[:, :, :3]

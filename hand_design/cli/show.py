@@ -3,8 +3,10 @@
 ``show`` builds the scene of a design (lengths, a weight case's optimum, and
 optionally a second design to compare), or with ``--urdf`` the tip workspaces
 of any hand URDF, draws it into a loopback meshcat server, and either writes it
-as a self-contained HTML file or serves it until Ctrl-C. :func:`register` adds
-the subcommand to the parser.
+as a self-contained HTML file (with a legend overlay: the colour bar of the
+reachability index, the overlap and opposable counts) or serves it until Ctrl-C
+(the legend then goes to the console). :func:`register` adds the subcommand to
+the parser.
 """
 
 from __future__ import annotations
@@ -134,7 +136,24 @@ def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
         thumb_step=step(args.thumb_step, "--thumb-step", m.thumb_step),
         finger_step=step(args.finger_step, "--finger-step", m.finger_step),
         voxel_size=voxel,
+        opposition=_opposition(args, m.opposition),
     )
+
+
+def _opposition(args: argparse.Namespace, default: float) -> float:
+    """``--opposition DEG`` in radians (``default`` when not given), checked to lie in [0, 180] deg."""
+    import math
+
+    from ..exceptions import InvalidParameterError
+
+    if args.opposition is None:
+        return default
+    deg = parse_float(args.opposition, "--opposition")
+    if not (math.isfinite(deg) and 0.0 <= deg <= 180.0):
+        raise InvalidParameterError(
+            f"--opposition {args.opposition} must be an angle in [0, 180] degrees", name="--opposition", value=deg
+        )
+    return math.radians(deg)
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
@@ -183,6 +202,7 @@ def _show_urdf(args: argparse.Namespace) -> int:
 
     from ..exceptions import InvalidParameterError
     from ..grid import check_positive, check_step
+    from ..orientation import DEFAULT_OPPOSITION
     from ..viz.pose import LIMIT_POSES
     from ..viz.scene import build_urdf_scene
 
@@ -213,6 +233,7 @@ def _show_urdf(args: argparse.Namespace) -> int:
         pose_name=pose,
         joint_items=args.joint or (),
         package_dirs=args.package_dir or (),
+        opposition=_opposition(args, DEFAULT_OPPOSITION),
     )
     return _serve(args, [scene])
 
@@ -243,21 +264,29 @@ def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
     import time
 
     from .._io import atomic_write_text
-    from ..viz.scene import draw, frame_camera, open_viewer
+    from ..viz.scene import color_scale, draw, frame_camera, legend_html, legend_lines, open_viewer, with_legend
     from ..viz.server import MeshcatServer
 
+    color_by = args.color_by
+    # None for colours by chain, or when no voxel set has orientation bins (a URDF's tips have no pad normal)
+    scale = color_scale(scenes) if color_by == "reachability" else None
     with _hangup_stops(), MeshcatServer.start() as server:
         vis = open_viewer(server.zmq_url)
         lines = []
         for i, sc in enumerate(scenes):
-            lines += draw(vis, sc, prefix="" if i == 0 else "compare/")
+            lines += draw(vis, sc, prefix="" if i == 0 else "compare/", color_by=color_by, scale=scale)
         # Frame the hands with their clouds; a side-by-side comparison is seen from the front.
-        frame_camera(vis, scenes, direction=(1.0, 1.3, 0.9) if len(scenes) == 1 else (0.15, 1.0, 0.35))
+        frame_camera(
+            vis,
+            scenes,
+            direction=(1.0, 1.3, 0.9) if len(scenes) == 1 else (0.15, 1.0, 0.35),
+            workspace_voxels=scale is not None,
+        )
         if not args.quiet:
-            for line in lines:
+            for line in [*lines, *legend_lines(scenes, color_by, scale)]:
                 print(line, file=sys.stderr)
         if args.html is not None:
-            atomic_write_text(args.html, vis.static_html())
+            atomic_write_text(args.html, with_legend(vis.static_html(), legend_html(scenes, color_by, scale)))
             print(f"wrote {args.html}")
             return 0
         try:  # the URL line included: a signal may arrive as soon as it is out
@@ -273,9 +302,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``show`` subcommand (``show --urdf`` included) to ``sub``."""
     p = sub.add_parser(
         "show",
-        help="show a design in meshcat with its workspace clouds and overlap voxels",
-        description="Show a hand design in meshcat (loopback only): the hand, each chain's workspace as a "
-        "point cloud, and the thumb-finger overlap voxels. Without a design, the reference design.",
+        help="show a design in meshcat with its workspaces, overlap and opposable-overlap voxels",
+        description="Show a hand design in meshcat (loopback only): the hand, each chain's workspace "
+        "(its voxels coloured by the orientation reachability index, or its fingertip positions), the "
+        "thumb-finger overlap voxels and, among them, those where the pads can oppose. Without a design, the "
+        "reference design.",
     )
     p.add_argument("--case", help="show the optimum of this weight case (from RESULTS/summary.json, else computed)")
     p.add_argument("--thumb", nargs="+", metavar="A", default=list(REFERENCE_THUMB), help="thumb lengths")
@@ -296,11 +327,26 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--points",
         default="20000",
         metavar="N",
-        help=f"points per workspace cloud, {POINTS_RANGE[0]:,} to {POINTS_RANGE[1]:,} (default 20,000)",
+        help=f"points per workspace cloud of fingertip positions (--color-by chain, or a workspace without "
+        f"orientation bins), {POINTS_RANGE[0]:,} to {POINTS_RANGE[1]:,} (default 20,000)",
     )
     p.add_argument("--thumb-step", metavar="DEG", help="thumb joint step for the clouds (default: config)")
     p.add_argument("--finger-step", metavar="DEG", help="finger joint step for the clouds (default: config)")
     p.add_argument("--voxel", metavar="SIZE", help="voxel size of the overlap boxes (default: config)")
+    p.add_argument(
+        "--color-by",
+        choices=("reachability", "chain"),
+        default="reachability",
+        help="reachability (the default): one point per workspace voxel, coloured (viridis) by the fraction of "
+        "pad-normal orientation bins reached there; chain: the fingertip positions in each chain's colour "
+        "(workspaces without orientation bins, such as a URDF's, are always coloured by chain)",
+    )
+    p.add_argument(
+        "--opposition",
+        metavar="DEG",
+        help="opposition tolerance: the opposable/<finger> boxes are the overlap voxels where a thumb and a "
+        "finger pad normal are at least 180 - DEG apart (default: the config's, 30)",
+    )
     p.add_argument("--results", default="results", metavar="DIR", help="where reproduce wrote summary.json")
     p.add_argument("--html", metavar="FILE", help="write the scene as a self-contained HTML file and exit")
     g = p.add_argument_group("a hand URDF of your own (see evaluate-urdf)")

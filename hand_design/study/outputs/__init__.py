@@ -60,6 +60,7 @@ FIGURE_FILES = (
     "clouds.png",
     "pareto.png",
     "weight_map.png",
+    "opposition.png",
     "resolution.png",
     "manifest.json",
 )

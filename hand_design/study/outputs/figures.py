@@ -20,6 +20,7 @@ import numpy as np
 from ... import __version__
 from ..._io import atomic_open, atomic_write_text
 from ...params import FINGER_NAMES, to_degrees
+from ...voxels import VoxelSet
 from ..cache import content_key
 from ..run import StudyResult
 from .summary import summary
@@ -230,6 +231,133 @@ def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1
     return save_png(fig, path)
 
 
+def _has_orientations(result: StudyResult, cases: tuple[str, ...] = ("1", "2")) -> bool:
+    """Whether the voxel sets of the optima of ``cases`` (or of the first case) carry orientation masks."""
+    for name in _figure_cases(result, cases):
+        opt = result.optima[name]
+        sets = [result.thumb[result.design_rows[opt.thumb_index]].voxels]
+        sets += [m.voxels for m in result.fingers[result.design_cols[opt.finger_index]].values()]
+        if any(v.orientations is None for v in sets):
+            return False
+    return True
+
+
+def _figure_cases(result: StudyResult, cases: tuple[str, ...]) -> list[str]:
+    return [c for c in cases if c in result.optima] or [result.config.cases[0].name]
+
+
+def _max_projection(voxels: VoxelSet, index: np.ndarray, axis: int) -> tuple[np.ndarray, tuple[float, ...]]:
+    """The max of ``index`` over ``axis`` on the voxels' grid (NaN where no voxel), and its imshow extent.
+
+    The image's rows are the second remaining axis (drawn upwards), its columns the first.
+    """
+    ijk = voxels.indices
+    a, b = [k for k in range(3) if k != axis]
+    lo = ijk.min(axis=0)
+    shape = ijk.max(axis=0) - lo + 1
+    image = np.full((int(shape[b]), int(shape[a])), -np.inf)
+    np.maximum.at(image, (ijk[:, b] - lo[b], ijk[:, a] - lo[a]), index)
+    image[np.isneginf(image)] = np.nan
+    s = voxels.voxel_size
+    extent = (lo[a] * s, (lo[a] + shape[a]) * s, lo[b] * s, (lo[b] + shape[b]) * s)
+    return image, tuple(float(x) for x in extent)
+
+
+def optimum_opposition(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1", "2")) -> Path:
+    """Orientation reachability and opposable overlap of two cases' optima (one row per optimum).
+
+    Columns: the thumb's and the index finger's reachability index (the fraction of
+    orientation bins reached per voxel) as a max projection along z onto the x-y
+    plane; and the thumb-finger overlap voxels seen along y (x-z plane), the cells
+    where some overlap voxel is opposable (a thumb pad normal opposes a finger pad
+    normal within the study's tolerance) filled, the others hollow.
+    """
+    plt = pyplot()
+    from matplotlib.lines import Line2D
+
+    from ...orientation import opposable, opposing_masks, reachability
+
+    names = _figure_cases(result, cases)
+    theta = result.config.metrics.opposition
+    rows = []
+    for name in names:
+        opt = result.optima[name]
+        thumb = result.thumb[result.design_rows[opt.thumb_index]].voxels
+        fingers = {f: m.voxels for f, m in result.fingers[result.design_cols[opt.finger_index]].items()}
+        rows.append((name, opt, thumb, fingers))
+    every = [v for _, _, t, fs in rows for v in (t, *fs.values()) if v.count and v.orientations is not None]
+    bins = max(v.bins for v in every)
+    index = {id(v): reachability(v.orientations, v.bins) for v in every if v.orientations is not None}
+    lo = 1.0 / bins
+    hi = max(lo * 1.0001, max(float(x.max()) for x in index.values()))
+    fig, axes = plt.subplots(
+        len(rows), 3, figsize=(18, 5 * len(rows)), constrained_layout=True, squeeze=False,
+        gridspec_kw={"width_ratios": (1.0, 1.0, 0.8)},
+    )  # fmt: skip
+    for r, (name, opt, thumb, fingers) in enumerate(rows):
+        im = None
+        finger = fingers.get("index") or next(iter(fingers.values()))
+        fname = "index" if "index" in fingers else next(iter(fingers))
+        for ax, chain, vox in ((axes[r, 0], "thumb", thumb), (axes[r, 1], fname, finger)):
+            if vox.count == 0 or id(vox) not in index:
+                ax.text(0.5, 0.5, "no voxels", ha="center", va="center", transform=ax.transAxes)
+                continue
+            image, extent = _max_projection(vox, index[id(vox)], axis=2)
+            im = ax.imshow(
+                np.ma.masked_invalid(image), origin="lower", extent=extent, cmap="viridis", vmin=lo, vmax=hi,
+                interpolation="nearest",
+            )  # fmt: skip
+            ax.set_aspect("equal")
+            ax.set_xlabel("x [HL]")
+            ax.set_ylabel("y [HL]")
+            ax.set_title(
+                f"case {name}: {chain} reachability, max over z\n"
+                f"(mean {index[id(vox)].mean():.3f} over {vox.count:,} voxels)",
+                fontsize=10,
+            )
+        ax = axes[r, 2]
+        if im is not None:
+            fig.colorbar(im, ax=axes[r, :2].tolist(), shrink=0.9, label=f"reachability index (fraction of {bins} bins)")
+        opp = opposing_masks(bins, float(theta))
+        handles, texts, filled_cells = [], [], []
+        for f, fv in fingers.items():
+            keys, i, j = np.intersect1d(thumb.keys, fv.keys, assume_unique=True, return_indices=True)
+            if thumb.orientations is None or fv.orientations is None:
+                continue
+            ok = opposable(thumb.orientations[i], fv.orientations[j], opp) if len(keys) else np.zeros(0, bool)
+            shared = VoxelSet(keys, thumb.voxel_size).centers()
+            # one marker per (x, z) cell: filled when some voxel of the column along y is opposable
+            cells: dict[tuple[float, float], bool] = {}
+            for (x, _, z), o in zip(shared, ok):
+                cells[(x, z)] = cells.get((x, z), False) or bool(o)
+            xz = np.array(list(cells), dtype=float).reshape(-1, 2)
+            filled = np.array(list(cells.values()), dtype=bool)
+            color = CHAIN_COLORS.get(f, "0.3")
+            ax.scatter(xz[~filled, 0], xz[~filled, 1], s=30, marker="s", facecolors="none", edgecolors=color, lw=1)
+            filled_cells.append((xz[filled], color))  # drawn over every hollow marker
+            handles.append(Line2D([], [], marker="s", ls="", color=color, ms=7))
+            texts.append(f"{f}: {int(ok.sum()):,} of {len(keys):,} opposable")
+        for xz, color in filled_cells:
+            ax.scatter(xz[:, 0], xz[:, 1], s=30, marker="s", color=color)
+        handles.append(Line2D([], [], marker="s", ls="", mfc="none", mec="0.3", ms=7))
+        texts.append("hollow: none opposable")
+        ax.legend(handles, texts, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), framealpha=0.9)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [HL]")
+        ax.set_ylabel("z [HL]")
+        ax.set_title(
+            f"case {name}: thumb-finger overlap voxels, seen along y\n"
+            f"filled: pads can oppose (within {math.degrees(theta):g} deg) in a voxel of the column",
+            fontsize=10,
+        )
+        axes[r, 0].annotate(
+            f"thumb {'/'.join(f'{x:.2f}' for x in opt.thumb)}, finger {'/'.join(f'{x:.2f}' for x in opt.finger)}",
+            (0, 1.22), xycoords="axes fraction", fontsize=11, weight="bold",
+        )  # fmt: skip
+    fig.suptitle("Orientation reachability (max projection along z) and opposable overlap of the optima")
+    return save_png(fig, path)
+
+
 def pareto_projections(result: StudyResult, path: Path) -> Path:
     """Pairwise projections of the feasible design-set pairs, the Pareto front and the cases' optima."""
     plt = pyplot()
@@ -434,6 +562,10 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
         ("Pareto front", pareto_projections, "pareto.png"),
         ("Weight map", ternary_weight_map, "weight_map.png"),
     ]
+    if _has_orientations(result):
+        jobs.append(
+            ("Orientation reachability and opposable overlap of the optima", optimum_opposition, "opposition.png")
+        )
     if result.resolution is not None:
         jobs.append(("Resolution study", resolution_plot, "resolution.png"))
     _draw_all(result, d, jobs)
