@@ -567,7 +567,9 @@ def check_normal(value: Sequence[float], tip: str) -> np.ndarray:
 def flexion_normal(hand: HandModel, chain: Chain) -> np.ndarray:
     """The direction (tip frame, unit) in which the tip moves when the chain's distal joint flexes.
 
-    The distal joint's column of the tip frame's Jacobian in its own frame (``LOCAL``),
+    The distal joint (the last moving joint of the path; a mimic joint flexes with
+    its driver, in the sense of its multiplier) gives its column of the tip frame's
+    Jacobian in the tip frame (``LOCAL``),
     signed towards flexion: towards the end of the joint's range that lies farther
     from 0 (the paper's distal joints flex from 0 to -90 deg, so flexion is the
     negative direction). The column does not depend on the configuration when the
@@ -588,10 +590,12 @@ def flexion_normal(hand: HandModel, chain: Chain) -> np.ndarray:
     jac = pin.getFrameJacobian(m, data, chain.tip_frame_id, pin.ReferenceFrame.LOCAL)
     distal = chain.distal
     lo, hi = chain.lower[distal], chain.upper[distal]
-    sign = -1.0 if abs(lo) > abs(hi) else 1.0
+    last = [p for p in chain.path if not p.held][-1]  # the distal joint itself (a mimic follows its driver)
+    sign = (-1.0 if abs(lo) > abs(hi) else 1.0) * (1.0 if last.native else float(np.sign(last.scale) or 1.0))
+    col = int(m.joints[last.joint_id].idx_v) if not last.native else chain.idx_v[distal]
     offset = np.asarray(chain.tip_offset)
-    ang = jac[3:, chain.idx_v[distal]]
-    v = sign * (jac[:3, chain.idx_v[distal]] + np.cross(ang, offset))
+    ang = jac[3:, col]
+    v = sign * (jac[:3, col] + np.cross(ang, offset))
     n = float(np.linalg.norm(v))
     if n < 1e-12:
         raise ModelError(
