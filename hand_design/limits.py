@@ -352,6 +352,11 @@ def check_kinematics(
 # ---------------------------------------------------------------------- voxels
 
 
+#: Largest flag array (bytes: one per voxel of the bounds and bin) of the compiled engine's binned pass; larger
+#: bounds have their bits ORed on one thread instead.
+FLAG_LIMIT = 2**26
+
+
 def voxel_bytes(
     voxels: int, configurations: int | None, *, dense: bool, chunk_points: int | None = None, words: int = 0
 ) -> int:
@@ -364,14 +369,17 @@ def voxel_bytes(
     ``configurations`` None: the bitmap alone (dense) or nothing known (sparse: 0).
     With orientation masks of ``words`` uint64 words (K <= 64 words bins), dense: the
     compiled engine's flag byte per (voxel, bin) and its padded copy (64 words B each
-    per voxel), the packed words and the masks (8 words B each per voxel), and the
-    result's masks (8 words B per occupied voxel); sparse: each kept key's mask and
-    its sorted copy.
+    per voxel, when they fit :data:`FLAG_LIMIT`), the packed words and the masks
+    (8 words B each per voxel), and the result's masks (8 words B per occupied
+    voxel); sparse: each kept key's mask and its sorted copy.
     """
     mask = 8 * words
     if dense:
         occupied = voxels if configurations is None else min(voxels, configurations)
-        binned = (voxels + 1) * (128 * words + 2 * mask) + mask * occupied if words else 0
+        binned = 0
+        if words:
+            flags = (voxels + 1) * 64 * words <= FLAG_LIMIT  # the compiled engine's flag bytes (else ORed bits)
+            binned = (voxels + 1) * ((128 * words if flags else 0) + 2 * mask) + mask * occupied
         return voxels + 1 + 16 * occupied + binned
     if configurations is None:
         return 0

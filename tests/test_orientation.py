@@ -761,3 +761,16 @@ def test_binned_pass_stays_within_its_memory_estimate(paper_hand):
         tracemalloc.stop()
     estimate = voxel_bytes(int(np.prod(acc.dims)), grid.size, dense=True, words=b.words)
     assert peak <= estimate
+
+
+def test_large_bounds_or_their_bits_and_give_the_flag_path_masks(paper_hand, monkeypatch):
+    """Bounds whose flag array would pass FLAG_LIMIT take the serial OR kernel: the same masks."""
+    from hand_design.engines import EngineGrids, evaluate
+
+    chain = paper_hand.chain("thumb")
+    grid = JointGrid.for_chain(chain, math.radians(15))
+    grids = EngineGrids(grid, grid, grid, True)
+    flags = evaluate("compiled", paper_hand.model, chain, grids, 0.05, VOXEL_EPS, None, bins=bins_for(64)).voxels
+    monkeypatch.setattr(compiled, "FLAG_LIMIT", 0)
+    ored = evaluate("compiled", paper_hand.model, chain, grids, 0.05, VOXEL_EPS, None, bins=bins_for(64)).voxels
+    assert ored.same_orientations(flags) and ored.orientations is not None and ored.orientations.any()

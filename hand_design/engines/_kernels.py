@@ -239,3 +239,30 @@ def occupancy_bins_serial(inner, unique, inverse, rot, trans, dims, occ, masks, 
     ubins = np.empty(unique.shape[0], np.int64)
     for b in range(rot.shape[0]):
         _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def occupancy_bins_or_serial(inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
+    """:func:`occupancy_bins_serial`, ORing the bits straight into ``masks`` (voxels + 1, words) uint64.
+
+    For bounds so large that a flag byte per (voxel, bin) would not pay: one thread,
+    so the read-modify-writes cannot race.
+    """
+    x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
+    idx = np.empty(x.shape[0], np.int64)
+    ubins = np.empty(unique.shape[0], np.int64)
+    one = np.uint64(1)
+    for b in range(rot.shape[0]):
+        _occupy(x, y, z, rot, trans, b, dims, occ, idx)
+        r00, r01, r02 = rot[b, 0, 0], rot[b, 0, 1], rot[b, 0, 2]
+        r10, r11, r12 = rot[b, 1, 0], rot[b, 1, 1], rot[b, 1, 2]
+        r20, r21, r22 = rot[b, 2, 0], rot[b, 2, 1], rot[b, 2, 2]
+        for d in range(unique.shape[0]):
+            nx, ny, nz = unique[d, 0], unique[d, 1], unique[d, 2]
+            u = nx * r00 + ny * r01 + nz * r02
+            v = nx * r10 + ny * r11 + nz * r12
+            w = nx * r20 + ny * r21 + nz * r22
+            ubins[d] = _bin_of(u, v, w, dirs, cells, offsets, cands)
+        for n in range(x.shape[0]):
+            k = ubins[inverse[n]]
+            masks[idx[n], k >> 6] |= one << np.uint64(k & 63)

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..exceptions import ModelError
 from ..kinematics import ChainKinematics
+from ..limits import FLAG_LIMIT
 from ..voxels import VoxelAccumulator
 from .numpy import add_positions
 
@@ -71,12 +72,18 @@ def fill_voxels(kin: ChainKinematics, acc: VoxelAccumulator, eps: float) -> None
         if normals is None:
             raise ModelError(f"chain {kin.chain.name!r} has no pad normal: its orientation bins cannot be collected")
         unique, inverse = unique_rows(normals)
-        flags = np.zeros((len(masks), bins.count), dtype=np.uint8)  # a byte per (voxel, bin): plain stores
-        with _kernel("occupancy_bins") as run:
-            run(inner, _c(unique), inverse.reshape(-1).astype(np.int64), _c(parts.outer.rotations), trans,
-                acc.dims.astype(np.int64), bitmap, flags, bins.directions, bins.cells, bins.offsets,
-                bins.candidates)  # fmt: skip
-        masks |= pack_flags(flags, bins.words)
+        args = (inner, _c(unique), inverse.reshape(-1).astype(np.int64), _c(parts.outer.rotations), trans,
+                acc.dims.astype(np.int64), bitmap)  # fmt: skip
+        table = (bins.directions, bins.cells, bins.offsets, bins.candidates)
+        if len(masks) * bins.count <= FLAG_LIMIT:
+            flags = np.zeros((len(masks), bins.count), dtype=np.uint8)  # a byte per (voxel, bin): plain stores
+            with _kernel("occupancy_bins") as run:
+                run(*args, flags, *table)
+            masks |= pack_flags(flags, bins.words)
+        else:  # large, sparsely filled bounds: OR bits on one thread instead of a flag array the size of the bounds
+            from ._kernels import occupancy_bins_or_serial
+
+            occupancy_bins_or_serial(*args, masks, *table)
     if bitmap[-1]:  # a position outside the bounds can only be a NaN or an infinity
         raise ModelError(f"tip positions of chain {kin.chain.name!r} are not all finite numbers")
 
