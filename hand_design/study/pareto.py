@@ -4,6 +4,10 @@ The objective of :mod:`hand_design.study.tables` is a weighted sum, so each weig
 triple ``(c1, c2, c3)`` picks one pair. :func:`weight_map` runs the study's own
 objective and search for every triple of a simplex grid, so its winners are exactly
 the optima those weights would get as a case (ties broken the same way).
+
+Both follow the table's overlap term: ``z2`` is ``0.5 z2w + 0.5 z2o`` (the paper) or,
+on a table whose z2p replaces z2o (:meth:`~hand_design.study.tables.PairTable.with_overlap_term`),
+``0.5 z2w + 0.5 z2p``, normalised by the matching ``z_w``.
 """
 
 from __future__ import annotations
@@ -14,13 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import GridTooLargeError, InvalidParameterError
-from .tables import Normalisation, PairTable, objective, search
+from .tables import Normalisation, PairTable, objective, search, weighted_terms
 
 _MAX_WEIGHTS = 10_000_000
 
 
 def pareto_front(table: PairTable, block: int = 512, *, rtol: float = 1e-9) -> np.ndarray:
-    """Non-dominated feasible pairs on (z1 max, z2 max, z3 min).
+    """Non-dominated feasible pairs on (z1 max, z2 max, z3 min), z2 of the table's overlap term.
 
     A pair dominates another when it is at least as good in all three terms and
     strictly better in one. Infeasible pairs are never on the front and never
@@ -219,8 +223,8 @@ def weight_map(
     :func:`~hand_design.study.tables.search`, so every winner is exactly that case's optimum.
 
     Args:
-        table: The pair terms (usually the design set's).
-        norm: ``z_m``, ``z_w``, ``z_s``.
+        table: The pair terms (usually the design set's); ``z2`` of its overlap term.
+        norm: ``z_m``, ``z_w``, ``z_s`` (and ``z_p``), of the table's overlap term.
         weights: ``(W, 3)`` weight triples, e.g. :func:`simplex_weights`.
         tie_tolerance: As :func:`~hand_design.study.tables.search`.
         block_bytes: Memory of the objective values of one block of triples.
@@ -243,16 +247,16 @@ def weight_map(
     # objective() and search() for a block of triples at once, operation for operation
     # over the feasible pairs only, in C order (so the first tied one is search()'s)
     where = np.flatnonzero(table.feasible.ravel())
+    used = tuple(1.0 * bool(x) for x in (w != 0).any(axis=0))
     terms = [
-        (table.z1.ravel()[where], norm.z_m, 1.0),
-        (table.z2.ravel()[where], norm.z_w, 1.0),
-        (table.z3.ravel()[where], norm.z_s, -1.0),
+        (k, table.term(term).ravel()[where], scale, sign)
+        for k, _, term, sign, scale in weighted_terms(norm, used, table.overlap_term)
     ]
     rows = max(1, block_bytes // (8 * max(1, where.size)))
     for start in range(0, len(w), rows):
         c = w[start : start + rows]
         f = np.zeros((len(c), where.size))
-        for k, (z, scale, sign) in enumerate(terms):
+        for k, z, scale, sign in terms:
             on = c[:, k] != 0  # a zero weight drops its term (even where its normaliser is 0)
             if on.all():
                 f += (sign * c[:, k])[:, None] * z[None, :] / scale
