@@ -27,9 +27,11 @@ from ..engines import check_engine
 from ..exceptions import ConfigError, InvalidParameterError, UnknownNameError
 from ..grid import check_grid_size, sample_count
 from ..metrics import MetricSettings
+from ..orientation import MAX_BINS
 from ..params import FINGER_JOINT_LABELS, FINGER_NAMES, THUMB_JOINT_LABELS, DesignRule, HandParameters, JointRange
 from . import schema
 from .schema import Key, Numbers, Pair, Table, Triple, about, distinct, dump_toml, every, non_negative, positive
+from .tables import check_overlap_term
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -78,10 +80,11 @@ def check_case_name(name: object) -> str:
 
 
 def invalid_weights(case: str, weights: Sequence[object]) -> InvalidParameterError:
-    """The error of weights that are not three finite numbers >= 0, not all zero."""
+    """The error of weights that are not three or four finite numbers >= 0, not all zero."""
     shown = "(" + ", ".join(repr(w) for w in weights) + ")"
     return InvalidParameterError(
-        f"weights {shown} of case {case!r} are invalid; need three finite numbers >= 0, not all zero",
+        f"weights {shown} of case {case!r} are invalid; need three (c1, c2, c3) or four (and c4) "
+        "finite numbers >= 0, not all zero",
         name=case,
         value=tuple(weights),
     )
@@ -89,13 +92,14 @@ def invalid_weights(case: str, weights: Sequence[object]) -> InvalidParameterErr
 
 @dataclass(frozen=True)
 class WeightCase:
-    """One weighting of the objective ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s``.
+    """One weighting of the objective ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p``.
 
     Attributes:
         name: Case name ("1".."7" for the paper's cases).
         c1: Weight of manipulability.
         c2: Weight of workspace (volume and overlap).
         c3: Weight of (penalised) sensitivity.
+        c4: Weight of the opposable overlap z2p, added to the paper's objective (0: the paper).
 
     """
 
@@ -103,18 +107,29 @@ class WeightCase:
     c1: float
     c2: float
     c3: float
+    c4: float = 0.0
 
     def __post_init__(self) -> None:
         check_case_name(self.name)
-        ws = (self.c1, self.c2, self.c3)
+        ws = (self.c1, self.c2, self.c3, self.c4)
         ok = all(isinstance(w, numbers.Real) and not isinstance(w, bool) and math.isfinite(w) and w >= 0 for w in ws)
         if not ok or not any(w > 0 for w in ws):
-            raise invalid_weights(self.name, ws)
+            raise invalid_weights(self.name, ws if self.c4 != 0 else ws[:3])
 
     @property
     def weights(self) -> tuple[float, float, float]:
-        """``(c1, c2, c3)``."""
+        """``(c1, c2, c3)`` (see :attr:`all_weights` for c4)."""
         return (float(self.c1), float(self.c2), float(self.c3))
+
+    @property
+    def all_weights(self) -> tuple[float, float, float, float]:
+        """``(c1, c2, c3, c4)``: the weights of the objective."""
+        return (float(self.c1), float(self.c2), float(self.c3), float(self.c4))
+
+    @property
+    def listed(self) -> list[float]:
+        """The weights as written: ``[c1, c2, c3]``, and ``c4`` when it is not 0."""
+        return list(self.all_weights if self.c4 != 0 else self.weights)
 
 
 #: The seven weight cases of the paper (docs/method.md, "Weight cases"); case 1 sums to 0.99, as given.
@@ -163,6 +178,8 @@ class StudyConfig:
         cases: Weight cases.
         tie_tolerance: Objectives within ``tie_tolerance * max(1, |f_best|)`` of the best tie.
         resolution: The resolution study.
+        overlap_term: The overlap term of z2: ``"z2o"`` (the paper: ``z2 = 0.5 z2w + 0.5 z2o``)
+            or ``"z2p"`` (z2p replaces z2o: ``z2 = 0.5 z2w + 0.5 z2p``, ``z_w = max z2w + max z2p``).
 
     """
 
@@ -175,8 +192,25 @@ class StudyConfig:
     cases: tuple[WeightCase, ...] = PAPER_CASES
     tie_tolerance: float = 1e-12
     resolution: ResolutionConfig = field(default_factory=ResolutionConfig)
+    overlap_term: str = "z2o"
 
     def __post_init__(self) -> None:
+        with about("search.overlap_term"):
+            check_overlap_term(self.overlap_term)
+        if self.metrics.orientation_bins == 0:
+            if self.overlap_term == "z2p":
+                raise ConfigError(
+                    "search.overlap_term",
+                    "'z2p' needs orientation bins (sampling.orientation_bins > 0): without them there is no "
+                    "opposable overlap",
+                )
+            for c in self.cases:
+                if c.c4 != 0:
+                    raise ConfigError(
+                        f"cases.{c.name}",
+                        f"c4 = {c.c4!r} weights the opposable overlap z2p, which needs orientation bins "
+                        "(sampling.orientation_bins > 0)",
+                    )
         names = [c.name for c in self.cases]
         if not names:
             raise ConfigError("cases", "at least one weight case is needed")
@@ -209,8 +243,8 @@ class StudyConfig:
                 return c
         raise UnknownNameError("weight case", name, [c.name for c in self.cases])
 
-    def with_weights(self, *weights: tuple[float, float, float]) -> StudyConfig:
-        """Add user weight cases, named by the next free integers."""
+    def with_weights(self, *weights: Sequence[float]) -> StudyConfig:
+        """Add user weight cases ``(c1, c2, c3)`` or ``(c1, c2, c3, c4)``, named by the next free integers."""
         cases = list(self.cases)
         taken = {c.name for c in cases}
         n = 1
@@ -230,7 +264,7 @@ class StudyConfig:
             for part in name.split("."):
                 node = node.setdefault(part, {})
             if table.entries is not None:  # [cases]
-                node.update({c.name: list(c.weights) for c in self.cases})
+                node.update({c.name: c.listed for c in self.cases})
                 continue
             owner = operator.attrgetter(table.owner)(self) if table.owner else self
             for key, spec in table.keys.items():
@@ -377,6 +411,30 @@ def _range_pairs(ranges: tuple[JointRange, ...]) -> tuple[Pair, ...]:
     return tuple((r.lower, r.upper) for r in ranges)
 
 
+def _three_or_four(weights: tuple[float, ...]) -> None:
+    """Check: 3 weights (c1, c2, c3) or 4 (and c4)."""
+    if len(weights) not in (3, 4):
+        raise InvalidParameterError(
+            f"{list(weights)!r} must be 3 numbers (c1, c2, c3) or 4 (c1, c2, c3, c4)", name="weights", value=weights
+        )
+
+
+def _orientation_bins(count: float) -> None:
+    """Check: 0 (no orientation bins) or a whole number in [2, MAX_BINS]."""
+    if count != 0 and not (count.is_integer() and 2 <= count <= MAX_BINS):
+        raise InvalidParameterError(
+            f"{count!r} must be 0 (no orientation bins) or a whole number in [2, {MAX_BINS}]",
+            name="orientation_bins",
+            value=count,
+        )
+
+
+def _opposition_deg(angle: float) -> None:
+    """Check: an opposition tolerance in [0, 180] degrees."""
+    if not 0 <= angle <= 180:
+        raise InvalidParameterError(f"{angle!r} must be in [0, 180] degrees", name="opposition", value=angle)
+
+
 ThumbRanges = tuple[Pair, Pair, Pair, Pair, Pair]
 FingerRanges = tuple[Pair, Pair, Pair, Pair]
 
@@ -439,10 +497,18 @@ SCHEMA: dict[str, Table] = {
             "sensitivity_hold_deg": Key("sensitivity_hold", float, degrees=True),
             "first_joint_invariance": Key("first_joint_invariance", bool),
             "engine": Key("engine", str, check_engine),
+            "orientation_bins": Key("orientation_bins", float, _orientation_bins, make=int),
+            "opposition_deg": Key("opposition", float, _opposition_deg, degrees=True),
         },
     ),
-    "search": Table("", {"tie_tolerance": Key("tie_tolerance", float, non_negative)}),
-    "cases": Table("cases", entries=Key("weights", Triple)),
+    "search": Table(
+        "",
+        {
+            "tie_tolerance": Key("tie_tolerance", float, non_negative),
+            "overlap_term": Key("overlap_term", str, check_overlap_term),
+        },
+    ),
+    "cases": Table("cases", entries=Key("weights", Numbers, _three_or_four)),
     "resolution": Table(
         "resolution",
         {
@@ -456,6 +522,6 @@ SCHEMA: dict[str, Table] = {
 }
 
 
-def _weight_case(name: str, weights: Triple) -> WeightCase:
+def _weight_case(name: str, weights: tuple[float, ...]) -> WeightCase:
     with about(f"cases.{name}"):
         return WeightCase(str(name), *weights)

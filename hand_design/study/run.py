@@ -56,6 +56,10 @@ class StudyResult:
         weight_map: The winner of every weight triple of the simplex (step 0.01).
         resolution: The resolution study, when run.
         stats: The sweep's statistics.
+        optima_by_overlap: ``{overlap term: {case: Optimum}}``: each case's optimum with the
+            paper's overlap term (``"z2o"``) and, when the voxels carry orientation masks, with
+            z2p replacing it (``"z2p"``); the entry of ``config.overlap_term`` is ``optima``.
+        normalisation_by_overlap: ``{overlap term: Normalisation}`` of the same runs.
 
     """
 
@@ -78,6 +82,8 @@ class StudyResult:
     weight_map: WeightMap
     resolution: ResolutionStudy | None = None
     stats: SweepStats = field(default_factory=SweepStats)
+    optima_by_overlap: Mapping[str, Mapping[str, Optimum]] = field(default_factory=dict)
+    normalisation_by_overlap: Mapping[str, Normalisation] = field(default_factory=dict)
 
     @property
     def design_pairs(self) -> PairTable:
@@ -153,7 +159,13 @@ def run_study(
     finger_metrics = tuple(dict(zip(FINGER_NAMES, r)) for r in results[len(thumbs) :])
 
     bar = Progress(len(FINGER_NAMES), "pairs", unit="finger") if not quiet else None
-    table = pair_table(thumb_metrics, finger_metrics, on_finger=None if bar is None else (lambda _f: bar.update()))
+    table = pair_table(
+        thumb_metrics,
+        finger_metrics,
+        on_finger=None if bar is None else (lambda _f: bar.update()),
+        opposition=config.metrics.opposition,
+        overlap_term=config.overlap_term,
+    )
     if bar is not None:
         bar.close("")
     t0 = time.perf_counter()
@@ -163,11 +175,23 @@ def run_study(
     norm_cols = tuple(col[d] for d in norm.finger)
     design_rows = tuple(row[d] for d in design.thumb)
     design_cols = tuple(col[d] for d in design.finger)
+    ix = np.ix_(np.asarray(design_rows, dtype=np.intp), np.asarray(design_cols, dtype=np.intp))
     norm_values = normalisation(table.subset(norm_rows, norm_cols))
     design_table = table.subset(design_rows, design_cols)
-    objectives = {c.name: objective(table, norm_values, c.weights) for c in config.cases}
-    ix = np.ix_(np.asarray(design_rows, dtype=np.intp), np.asarray(design_cols, dtype=np.intp))
+    objectives = {c.name: objective(table, norm_values, c.all_weights) for c in config.cases}
     optima = {c.name: search(design_table, objectives[c.name][ix], config.tie_tolerance) for c in config.cases}
+    by_overlap: dict[str, Mapping[str, Optimum]] = {config.overlap_term: optima}
+    norm_by_overlap = {config.overlap_term: norm_values}
+    other = "z2p" if config.overlap_term == "z2o" else "z2o"
+    if table.has_opposition:  # each case again with the other overlap term (same weights)
+        alt = table.with_overlap_term(other)
+        alt_norm = normalisation(alt.subset(norm_rows, norm_cols))
+        alt_design = alt.subset(design_rows, design_cols)
+        by_overlap[other] = {
+            c.name: search(alt_design, objective(alt, alt_norm, c.all_weights)[ix], config.tie_tolerance)
+            for c in config.cases
+        }
+        norm_by_overlap[other] = alt_norm
     pareto = pareto_front(design_table)
     wmap = weight_map(design_table, norm_values, simplex_weights(0.01), config.tie_tolerance)
     base = optima[config.cases[0].name].terms
@@ -210,4 +234,6 @@ def run_study(
         weight_map=wmap,
         resolution=res,
         stats=stats,
+        optima_by_overlap={t: by_overlap[t] for t in ("z2o", "z2p") if t in by_overlap},
+        normalisation_by_overlap={t: norm_by_overlap[t] for t in ("z2o", "z2p") if t in norm_by_overlap},
     )
