@@ -38,6 +38,8 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, tab
         c = dc[label]
         lines.append(f"| {label} | {c['thumb']} | {c['finger']} | {c['pairs']} | {dc['feasible_pairs'][label]} |")
     n = s["normalisation"]
+    term = cfg.overlap_term
+    c4 = any(c.c4 != 0 for c in cfg.cases)
     lines += [
         "",
         "## Normalisation values",
@@ -47,24 +49,30 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, tab
         "| value | definition | |",
         "|---|---|---:|",
         f"| z_m | max z1 | {n['z_m']:.6g} |",
-        f"| z_w | max z2w + max z2o | {n['z_w']:.6g} |",
+        f"| z_w | max z2w + max {term} | {n['z_w']:.6g} |",
         f"| | max z2w | {n['max_z2w']:.6g} |",
         f"| | max z2o | {n['max_z2o']:.6g} |",
         f"| z_s | max z3 | {n['z_s']:.6g} |",
+        *([f"| z_p | max z2p | {n['z_p']:.6g} |"] if n["z_p"] is not None else []),
         "",
         "## Optimum of each case",
         "",
-        "Objective f = c1·z1/z_m + c2·z2/z_w − c3·z3/z_s over the feasible design-set pairs. Lengths are "
+        "Objective f = c1·z1/z_m + c2·z2/z_w − c3·z3/z_s"
+        + (" + c4·z2p/z_p" if c4 else "")
+        + " over the feasible design-set pairs"
+        + (", with z2 = ½ z2w + ½ z2p (z2p replaces z2o)" if term == "z2p" else "")
+        + ". Lengths are "
         "thumb metacarpal/proximal/distal and finger proximal/middle/distal; ratios are percent of the "
         "chain length.",
         "",
-        "| case | c1, c2, c3 | thumb | thumb ratio | finger | finger ratio | f | z1 | z2w | z2o | z3 |",
+        f"| case | c1, c2, c3{', c4' if c4 else ''} | thumb | thumb ratio | finger | finger ratio | f | z1 | z2w | z2o "
+        "| z3 |",
         "|---|---|---|---|---|---|---:|---:|---:|---:|---:|",
     ]
     for c in cfg.cases:
         o = s["cases"][c.name]
         t = o["terms"]
-        w = ", ".join(f"{x:g}" for x in o["weights"])
+        w = ", ".join(f"{x:g}" for x in (c.all_weights if c4 else c.weights))
         lines.append(
             f"| {c.name} | {w} | {format_lengths(tuple(o['thumb']))} | {_ratios(tuple(o['thumb']))} | "
             f"{format_lengths(tuple(o['finger']))} | {_ratios(tuple(o['finger']))} | {o['objective']:.4f} | "
@@ -83,6 +91,7 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, tab
     ties = [c.name for c in cfg.cases if result.optima[c.name].ties > 1]
     if ties:
         lines += ["", f"Cases with tied optima (broken by design order): {', '.join(ties)}."]
+    lines += _opposition_md(s)
     lines += _pareto_md(s)
     if result.resolution is not None:
         lines += _resolution_md(result)
@@ -103,6 +112,41 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, tab
         "",
     ]
     return "\n".join(lines)
+
+
+def _opposition_md(s: dict[str, Any]) -> list[str]:
+    alt = s["z2p_replaces_z2o"]
+    if alt is None:
+        return []
+    st = s["settings"]
+    lines = [
+        "",
+        "## Opposable overlap: z2p replaces z2o",
+        "",
+        f"z2p is the overlap where a thumb pad normal and a finger pad normal oppose (at least "
+        f"{180 - st['opposition_deg']:g}° apart; {st['orientation_bins']} orientation bins); with it in place of "
+        f"z2o, z2 = ½ z2w + ½ z2p and z_w = max z2w + max z2p = {alt['normalisation']['z_w']:.6g}. Each case's "
+        "optimum with the same weights, and the share z2p/z2o of its overlap where the pads can oppose:",
+        "",
+        "| case | z2o optimum: thumb | finger | z2p/z2o | z2p optimum: thumb | finger | z2p/z2o | differs |",
+        "|---|---|---|---:|---|---|---:|---|",
+    ]
+
+    def ratio(x: float | None) -> str:
+        return "" if x is None else f"{x:.3f}"
+
+    for name, c in alt["cases"].items():
+        old = c["z2o_optimum"]
+        lines.append(
+            f"| {name} | {format_lengths(tuple(old['thumb']))} | {format_lengths(tuple(old['finger']))} | "
+            f"{ratio(old['opposable_ratio'])} | {format_lengths(tuple(c['thumb']))} | "
+            f"{format_lengths(tuple(c['finger']))} | {ratio(c['opposable_ratio'])} | "
+            f"{'yes' if c['differs'] else 'no'} |"
+        )
+    diff = ", ".join(map(str, alt["differing_cases"])) or "none"
+    groups = "; ".join("{" + ", ".join(map(str, g)) + "}" for g in alt["groups"])
+    lines += ["", f"Cases whose optimum changes: {diff}. Groups with z2p: {groups}."]
+    return lines
 
 
 def _pareto_md(s: dict[str, Any]) -> list[str]:

@@ -5,11 +5,62 @@ The document is described key by key in the README (``summary.json``).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from typing import Any
 
 from ... import __version__
 from ..pareto import heavy_weight_counterexamples
 from ..run import StudyResult
+from ..tables import Optimum
+
+
+def number(x: float) -> float | None:
+    """A number for JSON: None (``null``) for NaN."""
+    return None if math.isnan(x) else x
+
+
+def opposition_of(opt: Optimum) -> dict[str, Any]:
+    """An optimum's opposable overlaps ``{finger: volume}``, ``z2p`` and ``opposable_ratio`` (null without masks)."""
+    return {
+        "opposable": {f: number(v) for f, v in opt.opposable.items()},
+        "z2p": number(opt.z2p),
+        "opposable_ratio": number(opt.opposable_ratio),
+    }
+
+
+def z2p_replaces_z2o(result: StudyResult) -> dict[str, Any] | None:
+    """Each case's optimum when z2p replaces z2o (same weights), against its z2o optimum; None without masks."""
+    by = result.optima_by_overlap
+    if "z2p" not in by or "z2o" not in by:
+        return None
+    n = result.normalisation_by_overlap["z2p"]
+    cases: dict[str, Any] = {}
+    for c in result.config.cases:
+        new, old = by["z2p"][c.name], by["z2o"][c.name]
+        cases[c.name] = {
+            "weights": c.listed,
+            "thumb": list(new.thumb),
+            "finger": list(new.finger),
+            "objective": new.objective,
+            "terms": dict(new.terms),
+            **opposition_of(new),
+            "ties": new.ties,
+            "differs": (new.thumb_index, new.finger_index) != (old.thumb_index, old.finger_index),
+            "z2o_optimum": {"thumb": list(old.thumb), "finger": list(old.finger), **opposition_of(old)},
+        }
+    return {
+        "normalisation": {"z_w": n.z_w, "max_z2w": n.max_z2w, "max_z2p": number(n.z_p)},
+        "cases": cases,
+        "differing_cases": [case_id(c) for c, v in cases.items() if v["differs"]],
+    }
+
+
+def _groups(optima: Mapping[str, Optimum]) -> list[list[int | str]]:
+    out: dict[tuple[int, int], list[int | str]] = {}
+    for name, o in optima.items():
+        out.setdefault((o.thumb_index, o.finger_index), []).append(case_id(name))
+    return list(out.values())
 
 
 def case_id(name: str) -> int | str:
@@ -30,7 +81,15 @@ def summary(result: StudyResult) -> dict[str, Any]:
             "normalisation": norm.counts,
             "feasible_pairs": {"design": int(dt.feasible.sum()), "normalisation": n.feasible_pairs},
         },
-        "normalisation": {"z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s, "max_z2w": n.max_z2w, "max_z2o": n.max_z2o},
+        "normalisation": {
+            "z_m": n.z_m,
+            "z_w": n.z_w,
+            "z_s": n.z_s,
+            "max_z2w": n.max_z2w,
+            "max_z2o": n.max_z2o,
+            "z_p": number(n.z_p),
+            "overlap_term": n.overlap_term,
+        },
         "cases": {},
         "groups": [[case_id(c) for c in g] for g in result.groups],
         "settings": {
@@ -38,6 +97,7 @@ def summary(result: StudyResult) -> dict[str, Any]:
             "length_step": cfg.length_step,
             "minimum": cfg.minimum,
             "tie_tolerance": cfg.tie_tolerance,
+            "overlap_term": cfg.overlap_term,
             "package_version": __version__,
         },
     }
@@ -45,7 +105,7 @@ def summary(result: StudyResult) -> dict[str, Any]:
     for c in cfg.cases:
         opt = result.optima[c.name]
         out["cases"][c.name] = {
-            "weights": list(c.weights),
+            "weights": c.listed,
             "thumb": list(opt.thumb),
             "finger": list(opt.finger),
             "objective": opt.objective,
@@ -53,6 +113,7 @@ def summary(result: StudyResult) -> dict[str, Any]:
             f"vs_case_{first}_percent": dict(result.vs_case1[c.name]),
             "ties": opt.ties,
             "urdf": f"urdf/case_{c.name}.urdf",
+            **opposition_of(opt),
         }
     out["pareto"] = {
         "pairs": int(result.pareto.sum()),
@@ -82,9 +143,13 @@ def summary(result: StudyResult) -> dict[str, Any]:
         ],
         "heavy_weight_misses": heavy_weight_counterexamples(result.weight_map, dt),
     }
+    alt = z2p_replaces_z2o(result)
+    if alt is not None:
+        alt["groups"] = _groups(result.optima_by_overlap["z2p"])
+    out["z2p_replaces_z2o"] = alt
     if result.resolution is not None:
         out["resolution"] = result.resolution.as_dict(cfg.resolution.tolerance)
     return out
 
 
-__all__ = ["case_id", "summary"]
+__all__ = ["case_id", "number", "opposition_of", "summary", "z2p_replaces_z2o"]

@@ -55,6 +55,7 @@ DESIGN_COLUMNS = (
     "voxels",
     "volume",
     "sensitivity",
+    "reachability_index",
 )
 
 
@@ -102,6 +103,7 @@ def _design_row(
         m.voxels.count,
         float(m.volume),
         float(m.sensitivity),
+        float(m.reachability_index),
     ]
 
 
@@ -136,14 +138,17 @@ def pairs_header(result: StudyResult) -> list[str]:
         *(f"overlap_{f}" for f in FINGER_NAMES),
         *TERMS,
         *(f"f_case_{c.name}" for c in result.config.cases),
+        *(f"opposable_{f}" for f in FINGER_NAMES),
+        "z2p",
     ]
 
 
 def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
     """The pairs table one thumb design at a time (rows of all its finger designs), as columns.
 
-    Every evaluated pair: overlaps, terms, feasibility and the objective of every
-    case. Each block is a list of columns in :func:`pairs_header` order: the ids
+    Every evaluated pair: overlaps, terms, feasibility, the objective of every
+    case, then the opposable overlaps and z2p (empty without orientation masks).
+    Each block is a list of columns in :func:`pairs_header` order: the ids
     and lengths as str, the set flags and feasibility as int, the rest as float.
     """
     t = result.pairs
@@ -151,6 +156,7 @@ def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
     drows, dcols = set(result.design_rows), set(result.design_cols)
     nrows, ncols = set(result.norm_rows), set(result.norm_cols)
     columns = [t.overlaps[f] for f in FINGER_NAMES] + [t.term(n) for n in TERMS] + [result.objectives[c] for c in cases]
+    columns += [t.opposable[f] for f in FINGER_NAMES] + [t.z2p]
     n = len(t.finger)
     finger_ids = [f"F{j:03d}" for j in range(n)]
     finger_lengths = [format_lengths(fd) for fd in t.finger]
@@ -190,6 +196,7 @@ def pairs_digest(result: StudyResult) -> str:
         h.update(repr(part).encode())
     arrays = [t.feasible, *(t.overlaps[f] for f in FINGER_NAMES), *(t.term(n) for n in TERMS)]
     arrays += [result.objectives[c.name] for c in result.config.cases]
+    arrays += [*(t.opposable[f] for f in FINGER_NAMES), t.z2p]
     for a in arrays:
         h.update(np.ascontiguousarray(a).tobytes())
     return h.hexdigest()
