@@ -137,29 +137,51 @@ def setup_logging(quiet: bool) -> None:
 
 
 def load_config(args: argparse.Namespace) -> StudyConfig:
-    """The study configuration of ``--config`` (the defaults without it), with ``--weights`` cases added."""
-    from ..study.config import MAX_CASES, StudyConfig, invalid_weights
+    """The study configuration of ``--config`` (the defaults without it), with ``--weights`` cases added.
+
+    ``--weights C1 C2 C3 [C4]`` adds a case (C4 weights the opposable overlap z2p);
+    ``--overlap-term`` (where the command has it) sets ``[search] overlap_term``.
+    """
+    from dataclasses import replace
+
+    from ..exceptions import InvalidParameterError
+    from ..study.config import MAX_CASES, StudyConfig, WeightCase, invalid_weights
 
     config = StudyConfig() if args.config is None else StudyConfig.from_file(args.config)
     given = getattr(args, "weights", None) or []
     if len(config.cases) + len(given) > MAX_CASES:
-        from ..exceptions import InvalidParameterError
-
         raise InvalidParameterError(
             f"{len(given)} --weights cases and {len(config.cases)} configured cases are more than the "
             f"{MAX_CASES} weight cases a study may have",
             name="--weights",
             value=len(given),
         )
-    weights: list[tuple[float, float, float]] = []
+    weights: list[tuple[float, ...]] = []
     for w in given:
-        if len(w) != 3:
+        if len(w) not in (3, 4):
             raise invalid_weights("--weights", w)
         try:
-            c1, c2, c3 = (float(x) for x in w)
-            weights.append((c1, c2, c3))
+            weights.append(WeightCase("--weights", *(float(x) for x in w)).all_weights[: len(w)])
         except ValueError:
             raise invalid_weights("--weights", w) from None
+    no_bins = config.metrics.orientation_bins == 0
+    term = getattr(args, "overlap_term", None)
+    if term is not None:
+        if term == "z2p" and no_bins:
+            raise InvalidParameterError(
+                "--overlap-term z2p needs orientation bins, but the configuration sets "
+                "sampling.orientation_bins = 0 (no opposable overlap)",
+                name="--overlap-term",
+                value=term,
+            )
+        config = replace(config, overlap_term=term)
+    if no_bins and any(len(w) == 4 and w[3] != 0 for w in weights):
+        raise InvalidParameterError(
+            "--weights with C4 > 0 weights the opposable overlap z2p, which needs orientation bins, but the "
+            "configuration sets sampling.orientation_bins = 0",
+            name="--weights",
+            value=next(w for w in weights if len(w) == 4 and w[3] != 0),
+        )
     return config.with_weights(*weights) if weights else config
 
 

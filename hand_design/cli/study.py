@@ -125,7 +125,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         nargs="+",
         action="append",
         metavar="C",
-        help="add a weight case C1 C2 C3 (repeatable; named by the next free case number)",
+        help="add a weight case C1 C2 C3 [C4] (repeatable; named by the next free case number; "
+        "C4 weights the opposable overlap z2p, default 0)",
+    )
+    p.add_argument(
+        "--overlap-term",
+        choices=("z2o", "z2p"),
+        help="the overlap term of z2: z2o (the paper's overlap; default) or z2p (the opposable overlap, "
+        "where the thumb and finger pads can face each other, replaces it); overrides [search] overlap_term",
     )
     p.add_argument(
         "--executor",
