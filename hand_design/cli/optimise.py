@@ -26,7 +26,7 @@ def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         config = OptimiseConfig.from_file(args.config)
         if args.case is not None:
             c = config.study.case(args.case)
-            config = replace(config, objective=replace(config.objective, weights=c.weights, case=c.name))
+            config = replace(config, objective=replace(config.objective, weights=tuple(c.listed), case=c.name))
     if args.method is not None:
         config = config.with_method(args.method)
     if args.seed is not None:

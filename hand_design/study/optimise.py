@@ -9,8 +9,9 @@ two designs that share a chain share its evaluation, within a run (in memory)
 and across runs (the design cache), and a run on the paper's space shares the
 cache of ``hand-design reproduce``. An interrupted run resumes from the cache.
 
-The objective is the study's, ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s``
-(:func:`hand_design.study.tables.objective`), maximised. Its normalisation
+The objective is the study's, ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p``
+(:func:`hand_design.study.tables.objective`; ``z2`` of the objective's overlap term,
+``z2o`` or ``z2p``), maximised. Its normalisation
 values come from the paper's relaxed set when the space is the paper's design
 set (``normalisation.method = "auto"`` or ``"paper"``); otherwise from a
 sample of the space (``"sample"``: ``samples`` designs drawn with ``seed``,
@@ -44,7 +45,7 @@ from .optimise_config import OptimiseConfig
 from .pareto import hypervolume, nondominated
 from .space import ParameterSpace
 from .sweep import DesignJob, Progress, SweepStats, WorkerPool, default_executor, sweep, worker_pool
-from .tables import Normalisation, normalisation, pair_table
+from .tables import Normalisation, normalisation, pair_table, weighted_terms
 
 log = logging.getLogger("hand_design.study")
 
@@ -92,18 +93,27 @@ class Evaluation:
         return self.terms.feasible
 
 
+def term_value(terms: PairTerms, name: str, overlap_term: str = "z2o") -> float:
+    """Term ``name`` of one design; ``z2`` is ``0.5 z2w + 0.5 z2p`` when ``overlap_term`` is ``"z2p"``."""
+    if name == "z2" and overlap_term == "z2p":
+        return 0.5 * terms.z2w + 0.5 * terms.z2p
+    return float(getattr(terms, name))
+
+
 def weighted(terms: PairTerms, norm: Normalisation, weights: Sequence[float]) -> float:
-    """The study's objective of one design (NaN when infeasible), the same sum as :func:`tables.objective`."""
+    """The study's objective of one design (NaN when infeasible), the same sum as :func:`tables.objective`.
+
+    ``z2`` is that of the normalisation's overlap term; ``weights`` are 3 or 4 (c4: z2p).
+
+    Raises:
+        NoFeasiblePairError: A weighted term's normaliser is 0 or NaN.
+
+    """
     if not terms.feasible:
         return math.nan
     f = 0.0
-    for c, z, scale, sign in ((weights[0], terms.z1, norm.z_m, 1.0), (weights[1], terms.z2, norm.z_w, 1.0),
-                              (weights[2], terms.z3, norm.z_s, -1.0)):  # fmt: skip
-        if c == 0:
-            continue
-        if scale == 0:
-            raise NoFeasiblePairError("a normalisation value is 0: its term cannot be weighted")
-        f += sign * c * z / scale
+    for _, c, name, sign, scale in weighted_terms(norm, weights, norm.overlap_term):
+        f += sign * c * term_value(terms, name, norm.overlap_term) / scale
     return f
 
 
@@ -192,7 +202,7 @@ class DesignEvaluator:
                 fingers = dict(zip(FINGER_NAMES, self._chains[fs[0]]))
             else:
                 fingers = {j.kind: self._chains[j][0] for j in fs}
-            terms = pair_terms(thumb, fingers, finger_terms=self.finger_terms)
+            terms = pair_terms(thumb, fingers, finger_terms=self.finger_terms, opposition=self.settings.opposition)
             f = math.nan if self.objective is None else self.objective(terms)
             ev = Evaluation(len(self.evaluations), dict(d), stage, terms, f)
             self.evaluations.append(ev)
@@ -275,7 +285,10 @@ def paper_normalisation(config: OptimiseConfig, cache: DesignCache, executor: st
     results, stats = sweep(jobs, cache=cache, executor=executor, quiet=quiet, desc="normalisation set", pool=pool)
     thumbs = results[: len(norm.thumb)]
     fingers = [dict(zip(FINGER_NAMES, r)) for r in results[len(norm.thumb) :]]
-    values = normalisation(pair_table([t[0] for t in thumbs], fingers))
+    table = pair_table(
+        [t[0] for t in thumbs], fingers, opposition=study.metrics.opposition, overlap_term=config.objective.overlap_term
+    )
+    values = normalisation(table)
     n = len(norm.thumb) * len(norm.finger)
     return NormalisationInfo(
         values, "paper", f"the paper's relaxed set: {len(norm.thumb)} thumb x {len(norm.finger)} finger designs "
@@ -283,8 +296,10 @@ def paper_normalisation(config: OptimiseConfig, cache: DesignCache, executor: st
     )  # fmt: skip
 
 
-def sample_normalisation(evaluator: DesignEvaluator, samples: int, seed: int) -> NormalisationInfo:
-    """Normalisation values from ``samples`` designs of the space drawn with ``seed``."""
+def sample_normalisation(
+    evaluator: DesignEvaluator, samples: int, seed: int, overlap_term: str = "z2o"
+) -> NormalisationInfo:
+    """Normalisation values from ``samples`` designs of the space drawn with ``seed`` (``z_w`` by ``overlap_term``)."""
     designs = evaluator.space.sample(samples, seed)
     evs = [e for e in evaluator.evaluate(designs, stage="normalisation") if e is not None]
     ok = [e.terms for e in evs if e.feasible]
@@ -294,9 +309,11 @@ def sample_normalisation(evaluator: DesignEvaluator, samples: int, seed: int) ->
             "the objective cannot be normalised"
         )
     max_z2w, max_z2o = max(t.z2w for t in ok), max(t.z2o for t in ok)
+    z_p = math.nan if any(math.isnan(t.z2p) for t in ok) else max(t.z2p for t in ok)
     values = Normalisation(
-        z_m=max(t.z1 for t in ok), z_w=max_z2w + max_z2o, z_s=max(t.z3 for t in ok),
-        max_z2w=max_z2w, max_z2o=max_z2o, feasible_pairs=len(ok),
+        z_m=max(t.z1 for t in ok), z_w=max_z2w + (max_z2o if overlap_term == "z2o" else z_p),
+        z_s=max(t.z3 for t in ok), max_z2w=max_z2w, max_z2o=max_z2o, feasible_pairs=len(ok),
+        z_p=z_p, overlap_term=overlap_term,
     )  # fmt: skip
     return NormalisationInfo(
         values, "sample", f"a sample of {len(evs)} designs of the space (seed {seed}; {len(ok)} feasible)",
@@ -347,11 +364,14 @@ class OptimiseResult:
 
 
 def front_points(evals: Sequence[Evaluation], objectives: Sequence[str], norm: Normalisation) -> np.ndarray:
-    """Minimised, normalised objective values (n, k): ``-z/scale`` for z1, z2, z2w, z2o and ``z3/z_s``."""
-    scale = {"z1": norm.z_m, "z2": norm.z_w, "z3": norm.z_s, "z2w": norm.max_z2w, "z2o": norm.max_z2o}
+    """Minimised, normalised objective values (n, k): ``-z/scale`` for z1, z2, z2w, z2o, z2p and ``z3/z_s``.
+
+    ``z2`` is that of the normalisation's overlap term.
+    """
+    scale = {"z1": norm.z_m, "z2": norm.z_w, "z3": norm.z_s, "z2w": norm.max_z2w, "z2o": norm.max_z2o, "z2p": norm.z_p}
     cols = []
     for t in objectives:
-        v = np.array([getattr(e.terms, t) for e in evals], dtype=np.float64) / (scale[t] or 1.0)
+        v = np.array([term_value(e.terms, t, norm.overlap_term) for e in evals], dtype=np.float64) / (scale[t] or 1.0)
         cols.append(v if t == "z3" else -v)
     return np.stack(cols, axis=1) if cols else np.zeros((0, 0))
 
@@ -566,7 +586,9 @@ def run_optimise(
         if paper:
             info = paper_normalisation(config, cache, executor, pool, quiet)
         else:
-            info = sample_normalisation(ev, config.normalisation.samples, config.normalisation.seed)
+            info = sample_normalisation(
+                ev, config.normalisation.samples, config.normalisation.seed, config.objective.overlap_term
+            )
         ev.objective = lambda terms: weighted(terms, info.values, obj.weights)
         ev.rescore()
         if not quiet:

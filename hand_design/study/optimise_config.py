@@ -8,10 +8,13 @@ The TOML document holds the study's own tables (``[hand]``, ``[sampling]``,
 - ``[optimiser]``: ``method`` (``exhaustive``, ``cmaes`` or ``nsga2``), ``seed``,
   ``budget`` (most distinct designs the search evaluates), ``restarts`` and
   ``sigma0`` (CMA-ES), ``population`` (0: the method's default) and ``generations`` (NSGA-II);
-- ``[objective]``: ``weights`` (c1, c2, c3) or ``case`` (a case of ``[cases]``), and
+- ``[objective]``: ``weights`` (c1, c2, c3, and optionally c4, the weight of the
+  opposable overlap z2p) or ``case`` (a case of ``[cases]``), and
   ``finger_terms`` (``index``: the paper's z1 and z3 use the index finger; ``mean``:
-  the mean over the four fingers, which differ when their parameters do), and
-  ``objectives`` (NSGA-II: ``z1``, ``z2``, ``z3``, ``z2w``, ``z2o``);
+  the mean over the four fingers, which differ when their parameters do),
+  ``overlap_term`` (``z2o``: the paper's z2; ``z2p``: the opposable overlap replaces
+  z2o; the study's ``[search] overlap_term`` by default, and the two must agree), and
+  ``objectives`` (NSGA-II: ``z1``, ``z2``, ``z3``, ``z2w``, ``z2o``, ``z2p``);
 - ``[normalisation]``: ``method`` (``auto``, ``paper`` or ``sample``), ``samples`` and ``seed``.
 """
 
@@ -38,6 +41,7 @@ from .space import (
     paper_space,
     parameter_kind,
 )
+from .tables import OVERLAP_TERMS, check_overlap_term
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -51,7 +55,7 @@ NORMALISATIONS: tuple[str, ...] = ("auto", "paper", "sample")
 #: How z1 and z3 use the fingers.
 FINGER_TERMS: tuple[str, ...] = ("mean", "index")
 #: Terms NSGA-II can take as objectives (z3 is minimised, the others maximised).
-OBJECTIVE_TERMS: tuple[str, ...] = ("z1", "z2", "z3", "z2w", "z2o")
+OBJECTIVE_TERMS: tuple[str, ...] = ("z1", "z2", "z3", "z2w", "z2o", "z2p")
 #: Tables of the document that are not the study's.
 OWN_TABLES: tuple[str, ...] = ("space", "variable", "constraint", "group", "optimiser", "objective", "normalisation")
 
@@ -81,21 +85,36 @@ class OptimiserSettings:
 
 @dataclass(frozen=True)
 class ObjectiveSettings:
-    """The weighted objective and the NSGA-II objectives."""
+    """The weighted objective and the NSGA-II objectives.
 
-    weights: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)
+    Attributes:
+        weights: ``(c1, c2, c3)`` or ``(c1, c2, c3, c4)``, c4 the weight of the opposable overlap z2p.
+        finger_terms: ``"mean"`` or ``"index"`` (see the module docstring).
+        objectives: The NSGA-II objectives (:data:`OBJECTIVE_TERMS`).
+        case: The case of ``[cases]`` the weights are, if any.
+        overlap_term: The overlap term of z2: ``"z2o"`` (the paper) or ``"z2p"``.
+
+    """
+
+    weights: tuple[float, ...] = (1 / 3, 1 / 3, 1 / 3)
     finger_terms: str = "mean"
     objectives: tuple[str, ...] = ("z1", "z2", "z3")
     case: str | None = None
+    overlap_term: str = "z2o"
 
     def __post_init__(self) -> None:
         w = self.weights
-        if len(w) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) and x >= 0 for x in w):
-            raise ConfigError("objective.weights", f"{list(w)!r} must be three finite numbers >= 0")
+        ok = all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x >= 0 for x in w)
+        if len(w) not in (3, 4) or not ok:
+            raise ConfigError(
+                "objective.weights", f"{list(w)!r} must be three (c1, c2, c3) or four (and c4) finite numbers >= 0"
+            )
         if not any(w):
             raise ConfigError("objective.weights", "are all zero; at least one term needs a weight")
         if self.finger_terms not in FINGER_TERMS:
             raise UnknownNameError("finger_terms", self.finger_terms, FINGER_TERMS)
+        if self.overlap_term not in OVERLAP_TERMS:
+            raise ConfigError("objective.overlap_term", f"{self.overlap_term!r} is not one of {list(OVERLAP_TERMS)}")
         if not self.objectives or len(set(self.objectives)) != len(self.objectives):
             raise ConfigError("objective.objectives", f"{list(self.objectives)!r} must be distinct terms")
         for t in self.objectives:
@@ -137,6 +156,30 @@ class OptimiseConfig:
                 "the design space's base hand is not the study's hand; build the space on config.study.hand "
                 "(OptimiseConfig.from_toml does)",
             )
+        if self.objective.overlap_term != self.study.overlap_term:
+            raise ConfigError(
+                "objective.overlap_term",
+                f"{self.objective.overlap_term!r} is not the study's search.overlap_term "
+                f"{self.study.overlap_term!r}; the two must agree (give one of them)",
+            )
+        if self.study.metrics.orientation_bins == 0:
+            if self.objective.overlap_term == "z2p":
+                raise ConfigError(
+                    "objective.overlap_term",
+                    "'z2p' needs orientation bins (sampling.orientation_bins > 0): without them there is no "
+                    "opposable overlap",
+                )
+            if len(self.objective.weights) == 4 and self.objective.weights[3] != 0:
+                raise ConfigError(
+                    "objective.weights",
+                    "c4 weights the opposable overlap z2p, which needs orientation bins "
+                    "(sampling.orientation_bins > 0)",
+                )
+            if "z2p" in self.objective.objectives:
+                raise ConfigError(
+                    "objective.objectives",
+                    "'z2p' needs orientation bins (sampling.orientation_bins > 0)",
+                )
 
     @classmethod
     def paper(cls, case: str = "1", method: str = "cmaes") -> OptimiseConfig:
@@ -147,7 +190,7 @@ class OptimiseConfig:
             study=study,
             space=paper_space(study.hand, length_step=study.length_step, minimum=study.minimum),
             optimiser=OptimiserSettings(method=method),
-            objective=ObjectiveSettings(weights=c.weights, finger_terms="index", case=c.name),
+            objective=ObjectiveSettings(weights=tuple(c.listed), finger_terms="index", case=c.name),
         )
 
     # ------------------------------------------------------------------ TOML
@@ -166,6 +209,7 @@ class OptimiseConfig:
                 **({"case": self.objective.case} if self.objective.case is not None else {}),
                 "weights": list(self.objective.weights),
                 "finger_terms": self.objective.finger_terms,
+                "overlap_term": self.objective.overlap_term,
                 "objectives": list(self.objective.objectives),
             },
             "normalisation": {k: getattr(self.normalisation, k) for k in ("method", "samples", "seed")},
@@ -213,16 +257,36 @@ class OptimiseConfig:
         optimiser = OptimiserSettings(**_table(doc, "optimiser", OptimiserSettings))
         obj = _table(doc, "objective", ObjectiveSettings)
         if "weights" in obj:
-            obj["weights"] = _triple("objective.weights", obj["weights"])
+            obj["weights"] = _weights("objective.weights", obj["weights"])
         if "objectives" in obj:
             obj["objectives"] = tuple(obj["objectives"])
         if "case" in obj:
-            weights = study.case(obj["case"]).weights
-            if "weights" in obj and tuple(obj["weights"]) != weights:
+            weights = tuple(study.case(obj["case"]).listed)
+            if "weights" in obj and _padded(obj["weights"]) != _padded(weights):
                 raise ConfigError(
                     "objective.weights", f"{list(obj['weights'])} are not case {obj['case']!r}'s {list(weights)}"
                 )
             obj["weights"] = weights
+        if "overlap_term" in obj:
+            term = obj["overlap_term"]
+            if term not in OVERLAP_TERMS:
+                raise ConfigError("objective.overlap_term", f"{term!r} is not one of {list(OVERLAP_TERMS)}")
+            search = doc.get("search", {})
+            if isinstance(search, Mapping) and "overlap_term" in search and search["overlap_term"] != term:
+                raise ConfigError(
+                    "objective.overlap_term",
+                    f"{term!r} is not search.overlap_term {search['overlap_term']!r}; the two must agree (give one)",
+                )
+            if term != study.overlap_term:
+                if term == "z2p" and study.metrics.orientation_bins == 0:
+                    raise ConfigError(
+                        "objective.overlap_term",
+                        "'z2p' needs orientation bins (sampling.orientation_bins > 0): without them there is no "
+                        "opposable overlap",
+                    )
+                study = replace(study, overlap_term=check_overlap_term(term))
+        else:
+            obj["overlap_term"] = study.overlap_term
         objective = ObjectiveSettings(**obj)
         normalisation = NormalisationSettings(**_table(doc, "normalisation", NormalisationSettings))
         return cls(study, space, optimiser, objective, normalisation)
@@ -235,7 +299,7 @@ class OptimiseConfig:
 _TYPES: dict[str, tuple[type, ...]] = {
     "method": (str,), "seed": (int,), "budget": (int,), "restarts": (int,), "sigma0": (int, float),
     "population": (int,), "generations": (int,), "weights": (list,), "finger_terms": (str,),
-    "objectives": (list,), "case": (str,), "samples": (int,),
+    "objectives": (list,), "case": (str,), "samples": (int,), "overlap_term": (str,),
 }  # fmt: skip
 
 
@@ -254,10 +318,15 @@ def _table(doc: Mapping[str, Any], name: str, owner: type) -> dict[str, Any]:
     return out
 
 
-def _triple(key: str, value: Any) -> tuple[float, float, float]:
-    if len(value) != 3 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
-        raise ConfigError(key, f"{value!r} must be three numbers (c1, c2, c3)")
-    return (float(value[0]), float(value[1]), float(value[2]))
+def _weights(key: str, value: Any) -> tuple[float, ...]:
+    if len(value) not in (3, 4) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+        raise ConfigError(key, f"{value!r} must be three numbers (c1, c2, c3) or four (c1, c2, c3, c4)")
+    return tuple(float(x) for x in value)
+
+
+def _padded(weights: Sequence[float]) -> tuple[float, ...]:
+    """Weights with c4 (0 when not given)."""
+    return tuple(float(x) for x in weights) + (0.0,) * (4 - len(weights))
 
 
 # ---------------------------------------------------------------------- TOML

@@ -4,7 +4,8 @@ Files (in the output folder, each written atomically; ``summary.json`` last):
 
 - ``best.urdf``: the best design's hand (with visuals);
 - ``evaluations.csv``: every evaluated design (the normalisation sample first), its
-  variables, terms, overlaps and objective;
+  variables, terms, overlaps and objective, then its opposable overlaps and z2p
+  (empty without orientation masks);
 - ``pareto.csv``: the non-dominated feasible designs of the search (``nsga2``, ``exhaustive``);
 - ``figures/convergence.png``: the best objective against the designs evaluated;
 - ``config.toml``: the configuration, as run (``--config`` it to rerun);
@@ -53,15 +54,29 @@ def evaluations_csv(result: OptimiseResult, rows: list[Evaluation] | None = None
     names = [v.name for v in result.config.space.variables]
     header: list[object] = ["index", "stage", *(_column(n) for n in names), "feasible", "objective", *TERM_NAMES]
     header += [f"overlap_{f}" for f in FINGER_NAMES]
+    header += [*(f"opposable_{f}" for f in FINGER_NAMES), "z2p"]
     out: list[list[object]] = [header]
     for e in result.evaluations if rows is None else rows:
         t = e.terms
         out.append(
             [e.index, e.stage, *(repr(_shown(n, e.values[n])) for n in names), int(e.feasible),
              format_number(e.objective), *(format_number(getattr(t, k)) for k in TERM_NAMES),
-             *(format_number(t.overlaps[f]) for f in FINGER_NAMES)]
+             *(format_number(t.overlaps[f]) for f in FINGER_NAMES),
+             *(format_number(t.opposable.get(f, math.nan)) for f in FINGER_NAMES), format_number(t.z2p)]
         )  # fmt: skip
     return _csv(out)
+
+
+def _number(x: float) -> float | None:
+    return None if math.isnan(x) else x
+
+
+def _objective_terms(terms: Any, overlap_term: str) -> dict[str, float]:
+    """The terms for the summary; ``z2`` that of the objective's overlap term."""
+    out = {k: getattr(terms, k) for k in TERM_NAMES}
+    if overlap_term == "z2p":
+        out["z2"] = 0.5 * terms.z2w + 0.5 * terms.z2p
+    return out
 
 
 def best_design(result: OptimiseResult) -> dict[str, Any]:
@@ -75,8 +90,10 @@ def best_design(result: OptimiseResult) -> dict[str, Any]:
         "finger": [float(f"{x:.12g}") for x in params.lengths_of("index")],
         "fingers": {f: [float(f"{x:.12g}") for x in params.lengths_of(f)] for f in FINGER_NAMES},
         "objective": b.objective,
-        "terms": {k: getattr(b.terms, k) for k in TERM_NAMES},
+        "terms": _objective_terms(b.terms, result.config.objective.overlap_term),
         "overlaps": dict(b.terms.overlaps),
+        "opposable": {f: _number(b.terms.opposable.get(f, math.nan)) for f in FINGER_NAMES},
+        "z2p": _number(b.terms.z2p),
     }
 
 
@@ -88,6 +105,7 @@ def paper_optimum(study: StudyResult) -> dict[str, Any]:
         "finger": list(opt.finger),
         "objective": opt.objective,
         "terms": {k: opt.terms[k] for k in TERM_NAMES},
+        "z2p": _number(opt.z2p),
     }
 
 
@@ -100,11 +118,12 @@ def summary(result: OptimiseResult, paper: StudyResult | None) -> dict[str, Any]
         "seed": cfg.optimiser.seed,
         "weights": list(cfg.objective.weights),
         "finger_terms": cfg.objective.finger_terms,
+        "overlap_term": cfg.objective.overlap_term,
         "variables": [v.name for v in cfg.space.variables],
         "free_variables": [v.name for v in cfg.space.free],
         "normalisation": {
             "method": info.method, "description": info.description, "samples": info.samples, "seed": info.seed,
-            "z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s,
+            "z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s, "z_p": _number(n.z_p),
         },
         "evaluations": result.search_evaluations,
         "normalisation_evaluations": sum(1 for e in result.evaluations if e.stage == "normalisation")
@@ -162,7 +181,10 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
         "# Design-space optimisation",
         "",
         f"Method **{cfg.optimiser.method}** (seed {cfg.optimiser.seed}), weights "
-        f"(c1, c2, c3) = {tuple(cfg.objective.weights)}, finger terms: {cfg.objective.finger_terms}.",
+        f"({'c1, c2, c3, c4' if len(cfg.objective.weights) == 4 else 'c1, c2, c3'}) = "
+        f"{tuple(cfg.objective.weights)}, finger terms: {cfg.objective.finger_terms}"
+        + (", z2 = ½ z2w + ½ z2p (z2p replaces z2o)" if cfg.objective.overlap_term == "z2p" else "")
+        + ".",
         "",
         "## Design space",
         "",
@@ -191,7 +213,9 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
         "",
         f"Thumb {_lengths(b['thumb'])}; "
         + "; ".join(f"{f} {_lengths(b['fingers'][f])}" for f in FINGER_NAMES)
-        + f". Objective f = {b['objective']:.6f}.",
+        + f". Objective f = {b['objective']:.6f}"
+        + (f"; opposable overlap z2p = {b['z2p']:.5g}" if b["z2p"] is not None else "")
+        + ".",
         "",
     ]
     if "paper_optimum" in s:
