@@ -20,6 +20,7 @@ from hand_design.study.config import StudyConfig, WeightCase
 from hand_design.study.optimise_config import OptimiseConfig
 from hand_design.study.outputs import write_outputs
 from hand_design.study.outputs.summary import summary
+from hand_design.study.outputs.tables import reachability_index
 from hand_design.study.pareto import pareto_front, simplex_weights, weight_map
 from hand_design.study.run import run_study
 from hand_design.study.tables import (
@@ -28,6 +29,7 @@ from hand_design.study.tables import (
     normalisation,
     objective,
     opposable_matrix,
+    opposing,
     pair_table,
     search,
 )
@@ -124,6 +126,20 @@ def test_opposable_matrix_equals_opposable_counts_on_random_sets(bins):
         assert np.array_equal(opposable_matrix(ThumbReach.of(thumbs, opp, within), fingers, opp), want)
     assert opposable_matrix([], fingers, opp).shape == (0, 5)
     assert opposable_matrix(thumbs, [], opp).shape == (7, 0)
+
+
+@pytest.mark.parametrize("bins", [2, 16, 63, 64, 65, 128, 1024])
+def test_opposing_is_the_orientation_modules(bins):
+    """tables.opposing (no cube map) is orientation.opposing_masks, bit for bit."""
+    for theta in (0.0, 0.2, math.radians(30), 1.5, math.pi):
+        assert np.array_equal(opposing(bins, theta), opposing_masks(bins, theta))
+
+
+def test_designs_reachability_is_the_chain_metric(reduced):
+    """The designs table's fast reachability index is ChainMetrics.reachability_index exactly."""
+    result = reduced[0]
+    for m in (*result.thumb, *(fd[f] for fd in result.fingers for f in FINGER_NAMES)):
+        assert reachability_index(m) == m.reachability_index
 
 
 def test_opposable_matrix_needs_masks():

@@ -26,6 +26,7 @@ descending lengths, longest metacarpal first), then finger designs likewise.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -36,7 +37,7 @@ import numpy.typing as npt
 from ..exceptions import InvalidParameterError, NoFeasiblePairError, UnknownNameError
 from ..limits import check_bytes
 from ..metrics import ChainMetrics
-from ..orientation import DEFAULT_OPPOSITION, check_opposition, opposing_masks
+from ..orientation import DEFAULT_OPPOSITION, check_bins, check_opposition, fibonacci_directions, words
 from ..params import FINGER_NAMES
 from ..voxels import VoxelSet, overlap_counts
 
@@ -164,6 +165,25 @@ class PairTable:
 
 
 # ---------------------------------------------------------------------- opposable overlaps
+@functools.lru_cache(maxsize=64)
+def opposing(count: int, theta: float) -> np.ndarray:
+    """``(K, words)`` opposing masks: the same array as :func:`hand_design.orientation.opposing_masks`.
+
+    Built from the bin centres alone, without the cube map that
+    :func:`~hand_design.orientation.bins_for` also builds (a third of a second, which
+    a study whose chain metrics all come from the cache would pay only for this).
+    Read-only, built once per process.
+    """
+    k, theta = check_bins(count), check_opposition(theta)
+    dirs = fibonacci_directions(k)
+    opp = dirs @ dirs.T <= -math.cos(theta) + 1e-12  # angle >= pi - theta, as OrientationBins.opposing
+    out = np.zeros((k, words(k)), dtype=np.uint64)
+    i, j = np.nonzero(opp)
+    np.bitwise_or.at(out, (i, j >> 6), np.left_shift(np.uint64(1), (j & 63).astype(np.uint64)))
+    out.setflags(write=False)
+    return out
+
+
 def reach_table(opposing: np.ndarray) -> np.ndarray:
     """Byte lookup of the opposing masks: ``(8 words, 256, words)`` uint64.
 
@@ -389,7 +409,7 @@ def pair_table(
     size = thumb[0].voxel_size
     d3 = size**3
     bins = _orientation_bins([*thumb, *(fd[f] for fd in fingers for f in FINGER_NAMES)])
-    opp = opposing_masks(bins, opposition) if bins else None
+    opp = opposing(bins, opposition) if bins else None
     reach = None
     if opp is not None:  # the thumb voxels some finger reaches, their reach masks computed once
         within = np.unique(np.concatenate([fd[f].voxels.keys for fd in fingers for f in FINGER_NAMES]))
@@ -517,7 +537,8 @@ def weighted_terms(
 
     Raises:
         InvalidParameterError: ``overlap_term`` is not the normalisation's.
-        NoFeasiblePairError: A weighted term's normaliser is 0 or NaN.
+        NoFeasiblePairError: A weighted term's normaliser is 0, or z_p (c4) or z_w of
+            z2p is NaN (no orientation masks).
 
     """
     c = check_weights(weights)
@@ -532,7 +553,7 @@ def weighted_terms(
     ):  # fmt: skip
         if c[k] == 0:
             continue
-        if math.isnan(scale):
+        if math.isnan(scale) and (k == 3 or (k == 1 and overlap_term == "z2p")):
             why = "z2p replaces z2o" if k == 1 else "c4 weights z2p"
             raise NoFeasiblePairError(
                 f"normalisation value {name} is NaN: {why}, which needs orientation masks on every chain "
