@@ -321,6 +321,27 @@ def test_outputs_carry_the_opposable_columns_and_sections(reduced):
     assert "c4·z2p/z_p" in report
 
 
+def test_parquet_tables_carry_the_new_columns(reduced):
+    """designs.parquet and pairs.parquet: the same new columns as the CSV tables, as float64."""
+    pq = pytest.importorskip("pyarrow.parquet")
+    import io
+
+    from hand_design.study.outputs.tables import write_designs_parquet, write_pairs_parquet
+
+    result = reduced[0]
+    buf = io.BytesIO()
+    write_pairs_parquet(result, buf)
+    pairs = pq.read_table(io.BytesIO(buf.getvalue()))
+    assert pairs.column_names[-5:] == [*(f"opposable_{f}" for f in FINGER_NAMES), "z2p"]
+    assert str(pairs.schema.field("z2p").type) == "double"
+    assert np.array_equal(pairs.column("z2p").to_numpy(), result.pairs.z2p.ravel())
+    buf = io.BytesIO()
+    write_designs_parquet(result, buf)
+    designs = pq.read_table(io.BytesIO(buf.getvalue()))
+    assert designs.column_names[-1] == "reachability_index"
+    assert designs.column("reachability_index").to_numpy()[0] == result.thumb[0].reachability_index
+
+
 def test_a_z2p_study_replaces_z2o(reduced):
     """overlap_term = "z2p": the optima are those of the z2p objective; the section compares with z2o."""
     result = reduced[0]

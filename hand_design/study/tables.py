@@ -220,7 +220,7 @@ class ThumbReach:
 
     Attributes:
         count: Number of thumb sets.
-        universe: Sorted union of the thumbs' voxel keys.
+        universe: Sorted union of the thumbs' voxel keys (those among ``within``, when given).
         position: Each thumb voxel's index in ``universe`` (the sets concatenated in order).
         offsets: Start of each thumb's voxels in ``position`` and ``reach`` (count + 1,).
         reach: Each thumb voxel's reach mask (the OR of the opposing masks of its bins).
@@ -323,7 +323,7 @@ def opposable_matrix(
     fkeys = np.concatenate([s.keys for s in fingers])
     fmasks = np.concatenate([s.orientations for s in fingers if s.orientations is not None])
     owner = np.repeat(np.arange(nf), sizes)
-    # the universe: thumb voxels some finger reaches, as indices into reach.universe
+    # the universe: thumb voxels some finger occupies, as indices into reach.universe
     fu = np.unique(fkeys)
     at = np.minimum(np.searchsorted(reach.universe, fu), reach.universe.size - 1)
     cols = at[reach.universe[at] == fu]
