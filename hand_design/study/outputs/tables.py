@@ -55,6 +55,7 @@ DESIGN_COLUMNS = (
     "voxels",
     "volume",
     "sensitivity",
+    "reachability_index",
 )
 
 
@@ -102,7 +103,22 @@ def _design_row(
         m.voxels.count,
         float(m.volume),
         float(m.sensitivity),
+        reachability_index(m),
     ]
+
+
+def reachability_index(m: ChainMetrics) -> float:
+    """``m.reachability_index`` (NaN without orientation masks), with numpy's bit count where there is one.
+
+    The same numbers as :attr:`ChainMetrics.reachability_index`, about 10 times
+    faster (the designs table is written twice per run, once for the figures).
+    """
+    v = m.voxels
+    count = getattr(np, "bitwise_count", None)
+    if v.orientations is None or not v.count or count is None:
+        return float(m.reachability_index)
+    bits = count(np.ascontiguousarray(v.orientations, dtype=np.uint64)).sum(axis=1, dtype=np.int64)
+    return float((bits / float(v.bins)).mean())
 
 
 def write_designs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[bytes]) -> None:
@@ -136,14 +152,17 @@ def pairs_header(result: StudyResult) -> list[str]:
         *(f"overlap_{f}" for f in FINGER_NAMES),
         *TERMS,
         *(f"f_case_{c.name}" for c in result.config.cases),
+        *(f"opposable_{f}" for f in FINGER_NAMES),
+        "z2p",
     ]
 
 
 def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
     """The pairs table one thumb design at a time (rows of all its finger designs), as columns.
 
-    Every evaluated pair: overlaps, terms, feasibility and the objective of every
-    case. Each block is a list of columns in :func:`pairs_header` order: the ids
+    Every evaluated pair: overlaps, terms, feasibility, the objective of every
+    case, then the opposable overlaps and z2p (empty without orientation masks).
+    Each block is a list of columns in :func:`pairs_header` order: the ids
     and lengths as str, the set flags and feasibility as int, the rest as float.
     """
     t = result.pairs
@@ -151,6 +170,7 @@ def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
     drows, dcols = set(result.design_rows), set(result.design_cols)
     nrows, ncols = set(result.norm_rows), set(result.norm_cols)
     columns = [t.overlaps[f] for f in FINGER_NAMES] + [t.term(n) for n in TERMS] + [result.objectives[c] for c in cases]
+    columns += [t.opposable[f] for f in FINGER_NAMES] + [t.z2p]
     n = len(t.finger)
     finger_ids = [f"F{j:03d}" for j in range(n)]
     finger_lengths = [format_lengths(fd) for fd in t.finger]
@@ -190,6 +210,7 @@ def pairs_digest(result: StudyResult) -> str:
         h.update(repr(part).encode())
     arrays = [t.feasible, *(t.overlaps[f] for f in FINGER_NAMES), *(t.term(n) for n in TERMS)]
     arrays += [result.objectives[c.name] for c in result.config.cases]
+    arrays += [*(t.opposable[f] for f in FINGER_NAMES), t.z2p]
     for a in arrays:
         h.update(np.ascontiguousarray(a).tobytes())
     return h.hexdigest()
@@ -383,6 +404,7 @@ __all__ = [
     "pairs_digest",
     "pairs_header",
     "pareto_csv",
+    "reachability_index",
     "resolution_csv",
     "weight_map_csv",
     "write_designs_parquet",
