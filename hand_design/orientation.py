@@ -92,26 +92,25 @@ def cube_cell(v: np.ndarray, cells: int) -> np.ndarray:
 
 
 def _cell_directions(cells: int) -> tuple[np.ndarray, np.ndarray]:
-    """Centres (6 c^2, 3) and corners (6 c^2, 4, 3) of every cube-map cell, as unit vectors."""
+    """Centres (6 c^2, 3) and corners (6 c^2, 4, 3) of every cube-map cell, as unit vectors (face, row, col order)."""
     edges = np.linspace(-1.0, 1.0, cells + 1)
     mids = 0.5 * (edges[:-1] + edges[1:])
+    grid_u, grid_w = np.meshgrid(np.arange(cells), np.arange(cells), indexing="ij")
+    iu, iw = grid_u.ravel(), grid_w.ravel()
     centres, corners = [], []
     for face in range(6):
         axis, sign = face // 2, -1.0 if face % 2 else 1.0
         u_axis, w_axis = (axis + 1) % 3, (axis + 2) % 3
-        for iu in range(cells):
-            for iw in range(cells):
-                c = np.zeros(3)
-                c[axis], c[u_axis], c[w_axis] = sign, mids[iu], mids[iw]
-                centres.append(c / np.linalg.norm(c))
-                cs = []
-                for du in (0, 1):
-                    for dw in (0, 1):
-                        k = np.zeros(3)
-                        k[axis], k[u_axis], k[w_axis] = sign, edges[iu + du], edges[iw + dw]
-                        cs.append(k / np.linalg.norm(k))
-                corners.append(cs)
-    return np.array(centres), np.array(corners)
+        c = np.zeros((len(iu), 3))
+        c[:, axis], c[:, u_axis], c[:, w_axis] = sign, mids[iu], mids[iw]
+        centres.append(c)
+        k = np.zeros((len(iu), 4, 3))
+        for q, (du, dw) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+            k[:, q, axis], k[:, q, u_axis], k[:, q, w_axis] = sign, edges[iu + du], edges[iw + dw]
+        corners.append(k)
+    cen = np.concatenate(centres)
+    cor = np.concatenate(corners)
+    return cen / np.linalg.norm(cen, axis=1, keepdims=True), cor / np.linalg.norm(cor, axis=2, keepdims=True)
 
 
 @dataclass(frozen=True)

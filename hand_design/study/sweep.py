@@ -157,7 +157,10 @@ class DesignJob:
                 "urdf": content_key({"text": urdf}),
                 "chains": list(self.chains),
                 "flexion": [list(self.hand.thumb_flexion), list(self.hand.finger_flexion)],
-                "metric_settings": {k: repr(v) for k, v in asdict(s).items() if k != "max_configurations"},
+                # the opposition angle changes no chain metric (only the pair terms): it is not part of the key
+                "metric_settings": {
+                    k: repr(v) for k, v in asdict(s).items() if k not in ("max_configurations", "opposition")
+                },
             }
         )
 
