@@ -208,6 +208,14 @@ def _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx,
     each point takes its normal's bin.
     """
     _occupy(x, y, z, rot, trans, b, dims, occ, idx)
+    _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands)
+    for n in range(x.shape[0]):
+        masks[idx[n], ubins[inverse[n]]] = 1
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands):
+    """``ubins[d]`` = the bin of ``rot[b] @ unique[d]`` for every distinct inner normal d."""
     r00, r01, r02 = rot[b, 0, 0], rot[b, 0, 1], rot[b, 0, 2]
     r10, r11, r12 = rot[b, 1, 0], rot[b, 1, 1], rot[b, 1, 2]
     r20, r21, r22 = rot[b, 2, 0], rot[b, 2, 1], rot[b, 2, 2]
@@ -217,8 +225,6 @@ def _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx,
         v = nx * r10 + ny * r11 + nz * r12
         w = nx * r20 + ny * r21 + nz * r22
         ubins[d] = _bin_of(u, v, w, dirs, cells, offsets, cands)
-    for n in range(x.shape[0]):
-        masks[idx[n], ubins[inverse[n]]] = 1
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
@@ -254,15 +260,7 @@ def occupancy_bins_or_serial(inner, unique, inverse, rot, trans, dims, occ, mask
     one = np.uint64(1)
     for b in range(rot.shape[0]):
         _occupy(x, y, z, rot, trans, b, dims, occ, idx)
-        r00, r01, r02 = rot[b, 0, 0], rot[b, 0, 1], rot[b, 0, 2]
-        r10, r11, r12 = rot[b, 1, 0], rot[b, 1, 1], rot[b, 1, 2]
-        r20, r21, r22 = rot[b, 2, 0], rot[b, 2, 1], rot[b, 2, 2]
-        for d in range(unique.shape[0]):
-            nx, ny, nz = unique[d, 0], unique[d, 1], unique[d, 2]
-            u = nx * r00 + ny * r01 + nz * r02
-            v = nx * r10 + ny * r11 + nz * r12
-            w = nx * r20 + ny * r21 + nz * r22
-            ubins[d] = _bin_of(u, v, w, dirs, cells, offsets, cands)
+        _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands)
         for n in range(x.shape[0]):
             k = ubins[inverse[n]]
             masks[idx[n], k >> 6] |= one << np.uint64(k & 63)

@@ -282,13 +282,7 @@ class StudyConfig:
     @classmethod
     def from_toml(cls, text: str, *, source: str = "<string>") -> StudyConfig:
         """Parse TOML text; unknown keys, wrong types and impossible values name the key."""
-        try:
-            doc = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(None, f"{source}: not valid TOML: {exc}") from exc
-        except RecursionError:
-            raise ConfigError(None, f"{source}: arrays or inline tables are nested too deeply") from None
-        return cls.from_dict(doc)
+        return cls.from_dict(parse_toml(text, source))
 
     @classmethod
     def from_file(cls, path: str | Path) -> StudyConfig:
@@ -299,22 +293,7 @@ class StudyConfig:
                 not TOML (naming the file), or a key is invalid (naming the key).
 
         """
-        name = repr(str(path))
-        try:
-            data = read_bounded(path, MAX_CONFIG_BYTES)
-        except OSError as exc:
-            raise ConfigError(None, f"cannot read config {name}: {exc.strerror or exc}") from exc
-        except ValueError:
-            raise ConfigError(
-                None, f"config {name} is larger than {MAX_CONFIG_BYTES // 1024} KiB; a study configuration is a few KiB"
-            ) from None
-        try:
-            text = data.decode("utf-8-sig")
-        except UnicodeDecodeError as exc:
-            raise ConfigError(
-                None, f"config {name} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
-            ) from None
-        return cls.from_toml(text, source=str(path))
+        return cls.from_toml(read_config_text(path), source=str(path))
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> StudyConfig:
@@ -525,3 +504,32 @@ SCHEMA: dict[str, Table] = {
 def _weight_case(name: str, weights: tuple[float, ...]) -> WeightCase:
     with about(f"cases.{name}"):
         return WeightCase(str(name), *weights)
+
+
+def parse_toml(text: str, source: str = "<string>") -> dict[str, Any]:
+    """The TOML document of ``text``, or a :class:`ConfigError` naming ``source``."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(None, f"{source}: not valid TOML: {exc}") from exc
+    except RecursionError:
+        raise ConfigError(None, f"{source}: arrays or inline tables are nested too deeply") from None
+
+
+def read_config_text(path: str | Path) -> str:
+    """The text of a configuration file (UTF-8, at most :data:`MAX_CONFIG_BYTES`), or a ConfigError naming it."""
+    name = repr(str(path))
+    try:
+        data = read_bounded(path, MAX_CONFIG_BYTES)
+    except OSError as exc:
+        raise ConfigError(None, f"cannot read config {name}: {exc.strerror or exc}") from exc
+    except ValueError:
+        raise ConfigError(
+            None, f"config {name} is larger than {MAX_CONFIG_BYTES // 1024} KiB; a study configuration is a few KiB"
+        ) from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            None, f"config {name} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+        ) from None

@@ -21,16 +21,14 @@ The TOML document holds the study's own tables (``[hand]``, ``[sampling]``,
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from .._io import read_bounded
 from ..exceptions import ConfigError, UnknownNameError
 from ..params import DESIGN_PARAMETERS, HandParameters
-from .config import MAX_CONFIG_BYTES, StudyConfig
+from .config import StudyConfig, parse_toml, read_config_text
 from .schema import _toml_value, dump_toml
 from .space import (
     CONSTRAINT_KINDS,
@@ -42,11 +40,6 @@ from .space import (
     parameter_kind,
 )
 from .tables import OVERLAP_TERMS, check_overlap_term
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 #: Search methods.
 METHODS: tuple[str, ...] = ("exhaustive", "cmaes", "nsga2")
@@ -225,29 +218,12 @@ class OptimiseConfig:
     @classmethod
     def from_toml(cls, text: str, *, source: str = "<string>") -> OptimiseConfig:
         """Parse TOML text; unknown keys, wrong types and impossible values name the key."""
-        try:
-            doc = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(None, f"{source}: not valid TOML: {exc}") from exc
-        except RecursionError:
-            raise ConfigError(None, f"{source}: arrays or inline tables are nested too deeply") from None
-        return cls.from_dict(doc)
+        return cls.from_dict(parse_toml(text, source))
 
     @classmethod
     def from_file(cls, path: str | Path) -> OptimiseConfig:
         """Load a TOML file (UTF-8, at most :data:`~hand_design.study.config.MAX_CONFIG_BYTES`)."""
-        name = repr(str(path))
-        try:
-            data = read_bounded(path, MAX_CONFIG_BYTES)
-        except OSError as exc:
-            raise ConfigError(None, f"cannot read config {name}: {exc.strerror or exc}") from exc
-        except ValueError:
-            raise ConfigError(None, f"config {name} is larger than {MAX_CONFIG_BYTES // 1024} KiB") from None
-        try:
-            text = data.decode("utf-8-sig")
-        except UnicodeDecodeError as exc:
-            raise ConfigError(None, f"config {name} is not UTF-8 text (byte offset {exc.start})") from None
-        return cls.from_toml(text, source=str(path))
+        return cls.from_toml(read_config_text(path), source=str(path))
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> OptimiseConfig:
