@@ -7,7 +7,6 @@ import logging
 import os
 import re
 import sys
-import threading
 from collections.abc import Callable, Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -15,10 +14,9 @@ from typing import overload
 
 from .exceptions import ModelError
 from .params import HandParameters
+from .sources.xacro import run_xacro
 
 _TEMPLATE_NAME = "hand.urdf.xacro"
-# xacro keeps module-level state: serialise calls within a process.
-_XACRO_LOCK = threading.Lock()
 
 
 def template_dir() -> Path:
@@ -70,19 +68,9 @@ def generate_urdf(
         ModelError: Xacro failed.
 
     """
-    import xacro
-
     params = HandParameters() if params is None else params
     mappings = params.xacro_arguments(thumb=thumb, fingers=fingers, visuals=visuals)
-    with _XACRO_LOCK:
-        cwd = os.getcwd()
-        try:
-            doc = xacro.process_file(str(template_path()), mappings=mappings)
-        except Exception as exc:  # xacro raises bare Exceptions of several kinds
-            raise ModelError(f"xacro failed on {template_path()}: {exc}") from exc
-        finally:
-            os.chdir(cwd)
-    return doc.toprettyxml(indent="  ")
+    return run_xacro(template_path(), mappings)
 
 
 @lru_cache(maxsize=1)

@@ -1,0 +1,118 @@
+"""How a hand is sampled and measured: the one settings value of every evaluation.
+
+A :class:`Sampling` holds the joint step (one for every chain, or one per chain),
+the voxel edge or the rule that sets it, the voxel face tolerance, the engine,
+the orientation bins and opposition tolerance, the sensitivity hold, and the
+work and memory budgets. Angles are radians (degrees exist only in TOML and on
+the command line). The paper's defaults are :meth:`Sampling.paper`.
+
+The voxel edge of a study is one number for all its designs: either given
+(``voxel_size``), or set by the rule ``largest fingertip reach / voxels_per_reach``,
+which a study evaluates once, on its template's default arguments.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+
+from .engines import check_engine
+from .exceptions import InvalidParameterError
+from .grid import check_step
+from .orientation import DEFAULT_BINS, DEFAULT_OPPOSITION, check_bins, check_opposition
+from .voxels import VOXEL_EPS, check_voxel_size
+
+#: Default voxel edge of a model = largest fingertip reach / this.
+VOXELS_PER_REACH = 40
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """How chains are sampled and measured.
+
+    Attributes:
+        step: Joint step of revolute and continuous joints [rad].
+        steps: ``{chain: step}`` overriding ``step`` for some chains [rad].
+        linear_step: Joint step of prismatic joints [model length], or None (none may be sampled).
+        voxel_size: Voxel edge [model length]; None: the rule (``voxels_per_reach``).
+        voxels_per_reach: The rule's divisor of the largest fingertip reach.
+        eps: Voxel face tolerance (interpretation: 1e-9).
+        engine: ``"compiled"``, ``"numpy"`` or ``"reference"``; None: the default engine.
+        bins: Orientation bins K of the pad normals (0: none).
+        opposition: Opposition tolerance theta [rad]: pads oppose when their normals are
+            at least pi - theta apart.
+        fit_step: Where a step does not divide a joint's range, sample it with the
+            largest step below that does, instead of raising.
+        sensitivity_hold: Value [rad] of the non-flexion joints on the sensitivity grid
+            (interpretation: 0).
+        first_joint_invariance: Compute W with a chain's first joint held where it only
+            turns the chain rigidly (``w`` does not depend on it).
+        length: Characteristic length L of the size-normalised metrics; None: the mean
+            base-to-tip distance at the mid-range pose.
+        max_configurations: Largest grid of any chain; None: the budget's default.
+        memory_budget: Bytes a chain's grid, kinematics and voxels may take; None: the default.
+
+    Raises:
+        InvalidParameterError: A value is out of its range (the message names it).
+
+    """
+
+    step: float = math.radians(10)
+    steps: Mapping[str, float] = field(default_factory=dict)
+    linear_step: float | None = None
+    voxel_size: float | None = None
+    voxels_per_reach: float = VOXELS_PER_REACH
+    eps: float = VOXEL_EPS
+    engine: str | None = None
+    bins: int = DEFAULT_BINS
+    opposition: float = DEFAULT_OPPOSITION
+    fit_step: bool = False
+    sensitivity_hold: float = 0.0
+    first_joint_invariance: bool = True
+    length: float | None = None
+    max_configurations: int | None = None
+    memory_budget: int | None = None
+
+    def __post_init__(self) -> None:
+        check_step(self.step)
+        for chain, s in self.steps.items():
+            check_step(s, f"joint step of chain {chain!r}")
+        if self.linear_step is not None:
+            check_step(self.linear_step, "linear step")
+        if self.voxel_size is not None:
+            check_voxel_size(self.voxel_size)
+        if not (isinstance(self.voxels_per_reach, (int, float)) and math.isfinite(self.voxels_per_reach)) or not (
+            1 <= self.voxels_per_reach <= 10_000
+        ):
+            raise InvalidParameterError(
+                f"voxels per reach {self.voxels_per_reach!r} must be a number in [1, 10000]", name="voxels_per_reach"
+            )
+        if not (math.isfinite(self.eps) and 0 <= self.eps < 0.5):
+            raise InvalidParameterError(f"voxel eps {self.eps!r} must be a finite number in [0, 0.5)", name="eps")
+        if self.engine is not None:
+            check_engine(self.engine)
+        if self.bins != 0:
+            check_bins(self.bins)
+        check_opposition(self.opposition)
+        if not math.isfinite(self.sensitivity_hold):
+            raise InvalidParameterError(f"sensitivity_hold {self.sensitivity_hold!r} must be finite")
+        if self.length is not None and not (math.isfinite(self.length) and 0 < self.length < 1e100):
+            raise InvalidParameterError(
+                f"characteristic length {self.length!r} must be a finite number in (0, 1e100)", name="length"
+            )
+
+    def step_for(self, chain: str) -> float:
+        """Joint step [rad] of chain ``chain``."""
+        return self.steps.get(chain, self.step)
+
+    def with_voxel(self, voxel_size: float) -> Sampling:
+        """A copy with the voxel edge fixed to ``voxel_size``."""
+        return replace(self, voxel_size=voxel_size)
+
+    @classmethod
+    def paper(cls, **changes: object) -> Sampling:
+        """The paper's sampling: thumb 5 deg, fingers 3 deg, voxel 0.05 of the hand length, K = 64 bins."""
+        fingers = {f: math.radians(3) for f in ("index", "middle", "ring", "little")}
+        base = cls(step=math.radians(3), steps={"thumb": math.radians(5), **fingers}, voxel_size=0.05)
+        return replace(base, **changes)  # type: ignore[arg-type]

@@ -1,0 +1,133 @@
+"""Xacro templates: any ``.xacro`` file, its declared ``xacro:arg`` s, and its expansion to URDF text.
+
+Every call of xacro in the package goes through :func:`run_xacro`: xacro keeps
+module-level state and changes the working directory, so calls are serialised
+within a process and the directory is restored. :class:`XacroTemplate` reads a
+template's declared arguments with their defaults (xacro's own evaluation,
+includes followed) and expands it with given values, refusing an argument the
+template does not declare. The paper's template is one such template
+(:func:`hand_design.urdf.generate_urdf`).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import threading
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..exceptions import ModelError, UnknownNameError
+
+#: File name endings of Xacro templates.
+XACRO_SUFFIXES = (".xacro",)
+# xacro keeps module-level state: serialise calls within a process.
+_XACRO_LOCK = threading.Lock()
+_ROOT = re.compile(r"<([A-Za-z_][\w.:-]*)")
+
+
+def is_xacro(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` names a Xacro template (``*.xacro``, e.g. ``hand.urdf.xacro``)."""
+    return Path(path).name.lower().endswith(XACRO_SUFFIXES)
+
+
+def _one_line(text: str, limit: int = 400) -> str:
+    out = " ".join(ln.strip() for ln in str(text).splitlines() if ln.strip())
+    return out if len(out) <= limit else out[: limit - 3] + "..."
+
+
+def run_xacro(path: Path, mappings: dict[str, str]) -> str:
+    """Expand the Xacro file ``path`` with argument values ``mappings`` (mutated: xacro adds the defaults).
+
+    Returns:
+        The URDF text (``toprettyxml``, two-space indent).
+
+    Raises:
+        ModelError: xacro fails; the message names the file and gives xacro's own message.
+
+    """
+    import xacro
+
+    with _XACRO_LOCK:
+        cwd = os.getcwd()
+        try:
+            doc = xacro.process_file(str(path), mappings=mappings)
+        except Exception as exc:  # xacro raises bare Exceptions of several kinds
+            raise ModelError(f"xacro cannot expand {str(path)!r}: {_one_line(str(exc)) or type(exc).__name__}") from exc
+        finally:
+            os.chdir(cwd)
+    return doc.toprettyxml(indent="  ")
+
+
+def argument_text(value: object) -> str:
+    """A template argument's value as xacro wants it (a string): ``repr`` of a float, ``true``/``false``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+@dataclass(frozen=True)
+class XacroTemplate:
+    """A Xacro template and the arguments it declares.
+
+    Attributes:
+        path: The template file (absolute).
+        defaults: ``{argument: default}`` of every ``xacro:arg`` the template declares
+            (its includes too), as xacro evaluates them (strings).
+
+    """
+
+    path: Path
+    defaults: Mapping[str, str] = field(default_factory=dict)
+
+    @classmethod
+    def read(cls, path: str | os.PathLike[str]) -> XacroTemplate:
+        """Read the template at ``path`` and its declared arguments (by expanding it with its defaults).
+
+        Raises:
+            ModelError: The file is missing, or xacro cannot expand it with its defaults.
+
+        """
+        p = Path(path).resolve()
+        if not p.is_file():
+            raise ModelError(f"no Xacro template at {str(path)!r}")
+        declared: dict[str, str] = {}
+        run_xacro(p, declared)
+        return cls(p, dict(declared))
+
+    def check_arguments(self, args: Mapping[str, object]) -> dict[str, str]:
+        """``args`` as xacro strings, each one the template declares.
+
+        Raises:
+            UnknownNameError: An argument the template does not declare.
+
+        """
+        for name in args:
+            if name not in self.defaults:
+                raise UnknownNameError(f"argument of template {self.path.name!r}", name, sorted(self.defaults))
+        return {k: argument_text(v) for k, v in args.items()}
+
+    def arguments(self, args: Mapping[str, object] | None = None) -> dict[str, str]:
+        """Every declared argument's value: the defaults, with ``args`` (checked) over them."""
+        return {**self.defaults, **self.check_arguments(args or {})}
+
+    def expand(self, args: Mapping[str, object] | None = None) -> str:
+        """The URDF text of the template with ``args`` (every other argument at its default).
+
+        Raises:
+            UnknownNameError: An argument the template does not declare.
+            ModelError: xacro fails (the file and xacro's message), or the expansion is no ``<robot>``.
+
+        """
+        mappings = self.arguments(args)
+        text = run_xacro(self.path, dict(mappings))
+        body = re.sub(r"^\s*<\?xml[^>]*\?>", "", text, count=1)
+        body = re.sub(r"^\s*(<!--.*?-->\s*)*", "", body, flags=re.S)
+        root = _ROOT.match(body)
+        if root is None or root.group(1) != "robot":
+            what = f"<{root.group(1)}>" if root else "no element"
+            raise ModelError(f"the expansion of {str(self.path)!r} yields {what}, not a URDF <robot>")
+        return text

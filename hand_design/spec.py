@@ -1,0 +1,202 @@
+"""What to measure on a hand: its named chains, which one is the thumb, and which are the fingers.
+
+A :class:`HandSpec` is the same for every source (the paper template, any Xacro
+template, URDF, MJCF): each :class:`ChainSpec` names a tip frame (plus an
+offset in it), the base frame, the joints held and their values, sampled
+ranges, a flexion mask and a pad normal. Values are in the model's units:
+radians for revolute joints, model lengths for prismatic ones (degrees exist
+only in TOML and on the command line). Model-level mimic overrides, which
+change the model rather than one chain, are the source's business
+(``mimic=`` of :meth:`hand_design.model.HandModel.load`).
+
+:meth:`HandSpec.build` turns a spec into :class:`~hand_design.chain.Chain` s of a
+:class:`~hand_design.model.HandModel`; nothing downstream looks names up again.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+from .chain import Chain
+from .exceptions import InvalidParameterError, UnknownNameError
+from .model import HandModel
+from .terms import MEAN, check_finger_terms
+
+
+@dataclass(frozen=True)
+class ChainSpec:
+    """One chain to measure: from a base frame to a point of a tip frame.
+
+    Attributes:
+        tip: Tip frame name.
+        name: Chain name (the tip frame's name when empty).
+        tip_offset: The tip point in the tip frame (its origin when None).
+        base: Frame the chain starts from and positions are expressed in (the model root when None).
+        hold: ``{joint: value}`` held fixed [rad, or length for prismatic joints].
+        ranges: ``{joint: (lower, upper)}`` sampled instead of the joint's limits.
+        flexion: Flexion/extension mask of the sampled joints (all True when None): the
+            sensitivity grid samples only flexion joints, holding the others.
+        pad_normal: The pad normal (x, y, z) in the tip frame, ``"flexion"``, or None (no
+            orientation metrics); see :meth:`hand_design.model.HandModel.make_chain`.
+
+    """
+
+    tip: str
+    name: str = ""
+    tip_offset: tuple[float, float, float] | None = None
+    base: str | None = None
+    hold: Mapping[str, float] = field(default_factory=dict)
+    ranges: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    flexion: tuple[bool, ...] | None = None
+    pad_normal: tuple[float, float, float] | str | None = None
+
+    @property
+    def chain_name(self) -> str:
+        """The chain's name: ``name``, or the tip frame's."""
+        return self.name or self.tip
+
+    def build(self, hand: HandModel) -> Chain:
+        """Build the chain on ``hand`` (see :meth:`~hand_design.model.HandModel.make_chain` for the errors)."""
+        return hand.make_chain(
+            self.chain_name,
+            self.tip,
+            base=self.base,
+            hold=dict(self.hold) or None,
+            ranges=dict(self.ranges) or None,
+            tip_offset=self.tip_offset,
+            flexion=self.flexion,
+            pad_normal=self.pad_normal,
+        )
+
+
+@dataclass(frozen=True)
+class HandSpec:
+    """The chains of a hand, the thumb among them, and the fingers that oppose it.
+
+    Attributes:
+        chains: Every chain to measure, thumb and fingers included, in order.
+        fingers: Names of the finger chains (one or more): each is measured, and its
+            overlap with the thumb enters the terms.
+        thumb: Name of the thumb chain (the opposing digit), or None (no overlaps, no terms).
+        finger_terms: ``"mean"`` (W, volume and s of z1, z2w and z3 averaged over the
+            fingers) or one finger's name (the paper: ``"index"``).
+
+    Raises:
+        InvalidParameterError: No finger; the thumb listed as a finger; two chains of one name.
+        UnknownNameError: The thumb, a finger or ``finger_terms`` names no chain.
+
+    """
+
+    chains: tuple[ChainSpec, ...]
+    fingers: tuple[str, ...]
+    thumb: str | None = None
+    finger_terms: str = MEAN
+
+    def __post_init__(self) -> None:
+        names = [c.chain_name for c in self.chains]
+        if len(set(names)) != len(names):
+            dup = next(n for n in names if names.count(n) > 1)
+            raise InvalidParameterError(f"two chains are named {dup!r}", name="chains", value=dup)
+        if not self.fingers:
+            raise InvalidParameterError(
+                "a hand spec needs at least one finger (a tip to measure)", name="fingers", fix=("tips",)
+            )
+        for f in self.fingers:
+            if f not in names:
+                raise UnknownNameError("finger chain", f, names)
+        if len(set(self.fingers)) != len(self.fingers):
+            raise InvalidParameterError(f"fingers {list(self.fingers)} list a finger twice", name="fingers")
+        if self.thumb is not None:
+            if self.thumb not in names:
+                raise UnknownNameError("thumb chain", self.thumb, names)
+            if self.thumb in self.fingers:
+                raise InvalidParameterError(
+                    f"the thumb {self.thumb!r} is also listed as a finger; it opposes the fingers",
+                    name="thumb",
+                    value=self.thumb,
+                )
+        check_finger_terms(self.finger_terms, self.fingers)
+
+    @classmethod
+    def from_tips(
+        cls,
+        tips: Sequence[str],
+        *,
+        thumb: str | None = None,
+        base: str | None = None,
+        hold: Mapping[str, float] | None = None,
+        ranges: Mapping[str, tuple[float, float]] | None = None,
+        tip_offsets: Mapping[str, Sequence[float]] | None = None,
+        pad_normals: Mapping[str, Sequence[float] | str] | None = None,
+        finger_terms: str = MEAN,
+    ) -> HandSpec:
+        """A spec whose chains are named after their tip frames, all from one base with the same holds.
+
+        Args:
+            tips: The fingers' tip frames.
+            thumb: The thumb's tip frame, or None.
+            base: Base frame of every chain (the model root when None).
+            hold: ``{joint: value}`` held on every chain.
+            ranges: ``{joint: (lower, upper)}`` on every chain.
+            tip_offsets: ``{tip frame: (x, y, z)}``.
+            pad_normals: ``{tip frame: (x, y, z) or "flexion"}``.
+            finger_terms: See the class.
+
+        Raises:
+            InvalidParameterError: An offset or pad normal names a frame that is no tip.
+
+        """
+        fingers = [tips] if isinstance(tips, str) else list(dict.fromkeys(tips))
+        frames = [*fingers, *([thumb] if thumb is not None and thumb not in fingers else [])]
+        offsets, normals = dict(tip_offsets or {}), dict(pad_normals or {})
+        for what, given in (("tip offset", offsets), ("pad normal", normals)):
+            for frame in given:
+                if frame not in frames:
+                    key = "pad_normal" if what == "pad normal" else "tip_offset"
+                    raise InvalidParameterError(
+                        f"{what} given for frame {frame!r}, which is not a tip {frames}",
+                        name=key,
+                        value=frame,
+                        fix=(key,),
+                    )
+
+        def one(tip: str) -> ChainSpec:
+            off = offsets.get(tip)
+            normal = normals.get(tip)
+            return ChainSpec(
+                tip=tip,
+                tip_offset=None if off is None else (float(off[0]), float(off[1]), float(off[2])),
+                base=base,
+                hold=dict(hold or {}),
+                ranges=dict(ranges or {}),
+                pad_normal=normal if normal is None or isinstance(normal, str) else tuple(normal),  # type: ignore[arg-type]
+            )
+
+        return cls(
+            chains=tuple(one(t) for t in frames),
+            fingers=tuple(f for f in fingers if f != thumb),
+            thumb=thumb,
+            finger_terms=finger_terms,
+        )
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every chain's name, in order."""
+        return tuple(c.chain_name for c in self.chains)
+
+    def chain(self, name: str) -> ChainSpec:
+        """The chain named ``name``.
+
+        Raises:
+            UnknownNameError: No chain has that name.
+
+        """
+        for c in self.chains:
+            if c.chain_name == name:
+                return c
+        raise UnknownNameError("chain", name, self.names)
+
+    def build(self, hand: HandModel) -> dict[str, Chain]:
+        """``{chain name: Chain}`` of every chain on ``hand``, in order."""
+        return {c.chain_name: c.build(hand) for c in self.chains}

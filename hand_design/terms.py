@@ -1,0 +1,162 @@
+"""The objective's terms for any hand: a thumb T opposing fingers F (any number >= 1, any names).
+
+With ``agg`` the mean over the fingers (the default) or one named finger (the
+paper: the index finger), and ``Ovr(T, f) = |V_T ∩ V_f| voxel_size^3``:
+
+- ``z1  = ½ W_T + ½ agg W_F`` (global manipulability);
+- ``z2w = ½ Vol_T + ½ agg Vol_F`` (workspace volume);
+- ``z2o = mean over F of Ovr(T, f)`` (thumb–finger overlap);
+- ``z2  = ½ z2w + ½ z2o`` (or ``½ z2w + ½ z2p`` when the overlap term is ``"z2p"``);
+- ``z3  = ½ s_T + ½ agg s_F`` (distal sensitivity);
+- ``z2p = mean over F of Opp(T, f)``, the opposable overlap (NaN without orientation bins).
+
+A design is feasible iff every finger's overlap with the thumb is > 0. With the
+paper's five chains and ``agg = "index"`` these are the paper's terms
+(docs/method.md, "Terms of a design pair").
+
+Every value may be a float or a NumPy array (broadcast together): one
+definition serves one hand (:func:`hand_terms`) and a whole table of design
+pairs (:func:`hand_design.study.tables.pair_table`). Sums run over the fingers
+in their given order, left to right, so the paper's ``0.25 (Ovr_index + ... +
+Ovr_little)`` is reproduced to the bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .exceptions import InvalidParameterError, UnknownNameError
+
+#: The overlap terms ``z2`` can use.
+OVERLAP_TERMS = ("z2o", "z2p")
+#: ``agg`` that averages over the fingers.
+MEAN = "mean"
+
+
+class ChainValues(NamedTuple):
+    """What the terms take of one chain (or of one chain's designs, as arrays).
+
+    Attributes:
+        manipulability: Global manipulability W.
+        volume: Workspace volume ``|V| voxel_size^3``.
+        sensitivity: Distal sensitivity s.
+
+    """
+
+    manipulability: Any
+    volume: Any
+    sensitivity: Any
+
+
+class Terms(NamedTuple):
+    """The objective's terms of one hand (floats) or of a table of designs (arrays).
+
+    Attributes:
+        z1: ``½ W_T + ½ agg W_F``.
+        z2w: ``½ Vol_T + ½ agg Vol_F``.
+        z2o: Mean thumb–finger overlap.
+        z2: ``½ z2w + ½`` (z2o or z2p, by the overlap term).
+        z3: ``½ s_T + ½ agg s_F``.
+        z2p: Mean opposable overlap (NaN without orientation bins).
+        feasible: Every finger's overlap with the thumb is > 0.
+
+    """
+
+    z1: Any
+    z2w: Any
+    z2o: Any
+    z2: Any
+    z3: Any
+    z2p: Any
+    feasible: Any
+
+    def as_dict(self) -> dict[str, float]:
+        """``{"z1": .., "z2w": .., "z2o": .., "z2": .., "z3": .., "z2p": ..}`` (floats)."""
+        return {k: float(getattr(self, k)) for k in ("z1", "z2w", "z2o", "z2", "z3", "z2p")}
+
+
+def check_overlap_term(term: object) -> str:
+    """``term`` if it is one of :data:`OVERLAP_TERMS`.
+
+    Raises:
+        UnknownNameError: It is not.
+
+    """
+    if term not in OVERLAP_TERMS:
+        raise UnknownNameError("overlap term", str(term), OVERLAP_TERMS)
+    return str(term)
+
+
+def check_finger_terms(agg: object, fingers: Sequence[str]) -> str:
+    """``agg`` if it is ``"mean"`` or one of ``fingers``.
+
+    Raises:
+        InvalidParameterError: There is no finger.
+        UnknownNameError: ``agg`` is neither ``"mean"`` nor a finger.
+
+    """
+    if not fingers:
+        raise InvalidParameterError("the terms need at least one finger opposing the thumb", name="fingers")
+    if agg != MEAN and agg not in fingers:
+        raise UnknownNameError("finger_terms", str(agg), (MEAN, *fingers))
+    return str(agg)
+
+
+def _mean(values: Sequence[Any]) -> Any:
+    total = values[0]
+    for v in values[1:]:
+        total = total + v
+    return total / len(values)
+
+
+def combine(
+    thumb: ChainValues,
+    fingers: Mapping[str, ChainValues],
+    overlaps: Mapping[str, Any],
+    opposable: Mapping[str, Any] | None = None,
+    *,
+    finger_terms: str = MEAN,
+    overlap_term: str = "z2o",
+) -> Terms:
+    """The terms of a thumb and its fingers (the formulas in this module's docstring).
+
+    Args:
+        thumb: The thumb's W, volume and s.
+        fingers: ``{finger: its W, volume and s}``, in the order the sums run.
+        overlaps: ``{finger: Ovr(T, finger)}``, the same fingers.
+        opposable: ``{finger: opposable overlap}``; None or empty: z2p is NaN.
+        finger_terms: ``"mean"`` or the finger whose W, volume and s stand for all.
+        overlap_term: ``"z2o"`` or ``"z2p"``: the overlap term of z2.
+
+    Raises:
+        InvalidParameterError: No finger, or the overlaps name other fingers.
+        UnknownNameError: ``finger_terms`` or ``overlap_term`` is unknown.
+
+    """
+    names = list(fingers)
+    agg = check_finger_terms(finger_terms, names)
+    term = check_overlap_term(overlap_term)
+    if list(overlaps) != names or (opposable and list(opposable) != names):
+        raise InvalidParameterError(
+            f"overlaps are given for {list(overlaps)}, not for the fingers {names}", name="overlaps"
+        )
+
+    def pick(field: int) -> Any:
+        if agg == MEAN:
+            return _mean([fingers[f][field] for f in names])
+        return fingers[agg][field]
+
+    z1 = 0.5 * thumb.manipulability + 0.5 * pick(0)
+    z2w = 0.5 * thumb.volume + 0.5 * pick(1)
+    z3 = 0.5 * thumb.sensitivity + 0.5 * pick(2)
+    z2o = _mean([overlaps[f] for f in names])
+    z2p = _mean([opposable[f] for f in names]) if opposable else math.nan
+    z2 = 0.5 * z2w + 0.5 * (z2o if term == "z2o" else z2p)
+    feasible = np.logical_and.reduce([np.asarray(overlaps[f]) > 0 for f in names])
+    if np.ndim(feasible) == 0:
+        feasible = bool(feasible)
+    return Terms(z1=z1, z2w=z2w, z2o=z2o, z2=z2, z3=z3, z2p=z2p, feasible=feasible)
