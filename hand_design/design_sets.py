@@ -12,9 +12,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from fractions import Fraction
 
+from .budget import ENUMERATED_DESIGN_BYTES, check_bytes, design_set_bytes, format_count
+from .budget import memory_budget as memory_budget_of
 from .exceptions import InvalidParameterError
-from .limits import ENUMERATED_DESIGN_BYTES, check_bytes, design_set_bytes, format_count
-from .limits import memory_budget as memory_budget_of
 from .params import DesignRule
 
 #: Paper rules (docs/method.md, "Design sets").
@@ -163,7 +163,7 @@ def enumerate_designs(
     Raises:
         InvalidParameterError: The total or minimum is not on the step grid, or negative.
         GridTooLargeError: The designs (counted first, see :func:`design_count`) would
-            exceed ``memory_budget`` (:func:`hand_design.limits.memory_budget` when None).
+            exceed ``memory_budget`` (:func:`hand_design.budget.memory_budget` when None).
 
     """
     per, total, minimum = _rule_units(rule)
@@ -200,8 +200,8 @@ class DesignSpace:
         Raises:
             InvalidParameterError: A rule's total or minimum is not on its step grid, or negative.
             GridTooLargeError: A study over the designs and pairs (see
-                :func:`hand_design.limits.design_set_bytes`) would exceed ``memory_budget``
-                (:func:`hand_design.limits.memory_budget` when None); the message names the
+                :func:`hand_design.budget.design_set_bytes`) would exceed ``memory_budget``
+                (:func:`hand_design.budget.memory_budget` when None); the message names the
                 length step, the counts, the bytes and the finest length step that fits.
 
         """

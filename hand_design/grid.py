@@ -11,9 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .chain import Chain
-from .exceptions import GridError, GridTooLargeError, InvalidParameterError
-from .limits import (
+from .budget import (
     GRID_HINT,
     MAX_CONFIGURATIONS,
     VALUE_BYTES,
@@ -24,6 +22,8 @@ from .limits import (
     format_bytes,
     most_sampled,
 )
+from .chain import Chain
+from .exceptions import GridError, GridTooLargeError, InvalidParameterError
 from .params import invalid_range
 
 #: Relative tolerance on ``(upper - lower) / step`` being a whole number.
@@ -168,7 +168,7 @@ def sample_range(
         upper: Upper limit [rad].
         step: Step [rad].
         joint: Joint name for error messages.
-        memory_budget: Bytes the samples may take (:func:`hand_design.limits.memory_budget` when None).
+        memory_budget: Bytes the samples may take (:func:`hand_design.budget.memory_budget` when None).
 
     Raises:
         GridError: ``step`` is not a finite number >= :data:`MIN_STEP`, or is larger than the range.
@@ -229,7 +229,7 @@ def _check_size(shape: tuple[int, ...], max_configurations: int | None, names: S
 def check_grid_size(shape: Sequence[int], max_configurations: int | None = None) -> None:
     """Raise :class:`GridTooLargeError` when a grid of ``shape`` exceeds ``max_configurations``.
 
-    Call it with the sample counts before allocating the samples. None: :func:`hand_design.limits.configuration_limit`.
+    Call it with the sample counts before allocating the samples. None: :func:`hand_design.budget.configuration_limit`.
     """
     _check_size(tuple(int(n) for n in shape), max_configurations)
 
@@ -294,9 +294,9 @@ class JointGrid:
                 the largest step below it that does (a step larger than the range: its
                 two ends), instead of raising (None: raise, without suggesting it).
             max_configurations: Raise :class:`GridTooLargeError` above this many
-                configurations (:func:`hand_design.limits.configuration_limit` when None).
+                configurations (:func:`hand_design.budget.configuration_limit` when None).
             memory_budget: Bytes the samples and the chain's kinematics over the grid may
-                take (:func:`hand_design.limits.memory_budget` when None).
+                take (:func:`hand_design.budget.memory_budget` when None).
 
         Raises:
             InvalidParameterError: A sampled joint has no finite range (continuous).

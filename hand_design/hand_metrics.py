@@ -34,11 +34,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .budget import configuration_limit
 from .chain import Chain
 from .engines import default_engine
 from .exceptions import InvalidParameterError
 from .grid import JointGrid, check_step
-from .limits import configuration_limit
 from .metrics import ChainMetrics, MetricSettings, evaluate_chain
 from .model import HandModel
 from .orientation import DEFAULT_BINS, DEFAULT_OPPOSITION, check_bins, check_opposition, opposable_count, opposing_masks
@@ -355,10 +355,10 @@ def evaluate_hand(
             the largest step below ``step`` that does, instead of raising.
         length: Characteristic length L; None: mean distance from the base to the tips
             at the mid-range pose.
-        max_configurations: Largest grid of any chain (:func:`hand_design.limits.configuration_limit`
+        max_configurations: Largest grid of any chain (:func:`hand_design.budget.configuration_limit`
             when None).
         memory_budget: Bytes any chain's grid, kinematics and voxels may take
-            (:func:`hand_design.limits.memory_budget` when None).
+            (:func:`hand_design.budget.memory_budget` when None).
 
     Raises:
         HandDesignError: On bad input; see :meth:`HandModel.make_chain` and

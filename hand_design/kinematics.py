@@ -26,23 +26,18 @@ import collections
 import copy
 import functools
 import itertools
-import math
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
+from .budget import CHUNK_POINTS, INNER_LIMIT, check_kinematics, split_level
 from .chain import Chain, PathJoint, set_joint_value
 from .grid import JointGrid
-from .limits import check_kinematics
 from .typed import PinModel
 
-#: Largest number of inner-grid points expanded once.
-INNER_LIMIT = 2**16
-#: Target number of configurations per streamed chunk.
-CHUNK_POINTS = 2**20
 #: Decimals the inner pad normals are rounded to (unit vectors: 1e-12 is far below any bin's width).
 NORMAL_DIGITS = 12
 #: Inner parts kept for reuse (a few MB each).
@@ -163,26 +158,6 @@ class SplitParts(NamedTuple):
     outer: OuterPart
 
 
-def split_level(path: Sequence[PathJoint], shape: Sequence[int], inner_limit: int = INNER_LIMIT) -> int:
-    """Path index ``K`` of the first inner joint of ``path`` over a grid of ``shape``.
-
-    ``K`` is the smallest split (largest inner part) with at most
-    ``inner_limit`` inner points, among the splits where no grid axis drives
-    joints on both sides; the last path joint is always inner. It depends on the
-    sample counts only, so sizes can be estimated before anything is sampled
-    (:func:`hand_design.limits.kinematics_bytes`).
-    """
-
-    def inner_axes(k: int) -> set[int]:
-        return {p.axis for p in path[k:] if not p.held}
-
-    valid = [k for k in range(len(path)) if not ({p.axis for p in path[:k] if not p.held} & inner_axes(k))]
-    for k in valid:
-        if math.prod(int(shape[a]) for a in inner_axes(k)) <= inner_limit:
-            return k
-    return valid[-1]
-
-
 def _axis_index(order: list[int], shape: tuple[int, ...], axis: int) -> np.ndarray:
     """Sample index of ``axis`` for every point of a C-ordered product over the axes ``order``."""
     dims = [shape[a] for a in order]
@@ -201,7 +176,7 @@ class ChainKinematics:
         inner_limit: Largest number of inner-grid points expanded once.
         chunk_points: Target number of configurations per streamed chunk.
         memory_budget: Bytes the samples, parts and chunks may take
-            (:func:`hand_design.limits.memory_budget` when None).
+            (:func:`hand_design.budget.memory_budget` when None).
 
     Raises:
         GridTooLargeError: The samples, parts and chunks would exceed the memory

@@ -20,12 +20,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .budget import configuration_limit
 from .chain import Chain
 from .engines import EngineGrids, check_engine, default_engine, evaluate
 from .exceptions import InvalidParameterError, UnknownNameError
 from .grid import JointGrid, check_step
 from .kinematics import ChainKinematics, measure_name
-from .limits import configuration_limit
 from .model import HandModel
 from .orientation import (
     DEFAULT_BINS,
@@ -56,7 +56,7 @@ class MetricSettings:
         engine: ``"compiled"`` (default, when numba imports; else ``"numpy"``),
             ``"numpy"`` or ``"reference"`` (see :mod:`hand_design.engines`).
         max_configurations: Largest joint grid accepted (the work budget: by default
-            :func:`hand_design.limits.configuration_limit`, read when the settings are made).
+            :func:`hand_design.budget.configuration_limit`, read when the settings are made).
         orientation_bins: Orientation bins K of the pad normals (0: none; see
             :mod:`hand_design.orientation`); chains without a pad normal get none.
         opposition: Opposition tolerance theta [rad]: two pads oppose when their normals
@@ -193,7 +193,7 @@ def evaluate_chain(
         rank: Rank of the manipulability measure; by default the Jacobian's generic
             rank (see :func:`~hand_design.kinematics.jacobian_rank`).
         memory_budget: Bytes the grid, the kinematics and the voxels may take
-            (:func:`hand_design.limits.memory_budget` when None).
+            (:func:`hand_design.budget.memory_budget` when None).
 
     Returns:
         The chain's metrics.
@@ -386,7 +386,7 @@ def workspace_voxels(
     ``grid`` replaces the chain's grid at ``step``. The compiled engine makes one
     fused pass per size; the numpy and reference engines stream the positions
     once for every size. Sizes are checked against ``memory_budget`` (see
-    :func:`hand_design.limits.memory_budget`) before allocating.
+    :func:`hand_design.budget.memory_budget`) before allocating.
 
     Returns:
         ``{voxel_size: VoxelSet}``.

@@ -15,18 +15,52 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import DTypeLike
 
+from .budget import check_bytes, voxel_bytes
+from .budget import memory_budget as memory_budget_of
 from .exceptions import GridError, GridTooLargeError
 from .grid import check_positive
-from .limits import check_bytes, voxel_bytes
-from .limits import memory_budget as memory_budget_of
 
-if TYPE_CHECKING:
-    from .orientation import OrientationBins
+
+class Binning(Protocol):
+    """What a :class:`VoxelAccumulator` needs of its bins (:class:`~hand_design.orientation.OrientationBins`)."""
+
+    @property
+    def count(self) -> int:
+        """Number of bins K."""
+
+    @property
+    def words(self) -> int:
+        """uint64 words per voxel mask."""
+
+    def assign(self, normals: np.ndarray) -> np.ndarray:
+        """The bin (N,) of each direction (N, 3)."""
+
+    def masks(self, bins: np.ndarray) -> np.ndarray:
+        """One-bin masks (N, words) uint64 of bin indices (N,)."""
+
+    # the bins' cube map, which the compiled engine reads in its kernels
+
+    @property
+    def directions(self) -> np.ndarray:
+        """(K, 3) bin centres."""
+
+    @property
+    def cells(self) -> int:
+        """Cube-map cells per face edge."""
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """Start of each cube-map cell's candidates."""
+
+    @property
+    def candidates(self) -> np.ndarray:
+        """Bin indices of each cell."""
+
 
 #: Default face tolerance (an interpretation: docs/method.md, "Metrics of one chain").
 VOXEL_EPS = 1e-9
@@ -113,7 +147,7 @@ def fitting_voxel_size(
     """The smallest voxel size, rounded up to 3 digits, whose dense bitmap over [lo, hi] fits.
 
     It fits when its bounds hold at most :data:`DENSE_LIMIT` voxels and the
-    bitmap with its result (:func:`hand_design.limits.voxel_bytes`, for
+    bitmap with its result (:func:`hand_design.budget.voxel_bytes`, for
     ``configurations`` points) fits the memory budget. Infinity when no voxel
     size does.
     """
@@ -269,7 +303,7 @@ class VoxelAccumulator:
         configurations: int | None = None,
         memory_budget: int | None = None,
         box: tuple[np.ndarray, np.ndarray] | None = None,
-        bins: OrientationBins | None = None,
+        bins: Binning | None = None,
     ) -> None:
         self.bins = bins
         self.lo = np.asarray(lo, dtype=np.int64)
@@ -329,7 +363,7 @@ class VoxelAccumulator:
         *,
         configurations: int | None = None,
         memory_budget: int | None = None,
-        bins: OrientationBins | None = None,
+        bins: Binning | None = None,
     ) -> VoxelAccumulator:
         """An accumulator whose bounds enclose every point of the box [lo, hi] (3,), with a voxel of margin.
 
@@ -339,7 +373,7 @@ class VoxelAccumulator:
             voxel_size: Voxel edge length.
             eps: Voxel face tolerance.
             configurations: Number of points that will be added (sizes the sparse keys).
-            memory_budget: Bytes the bitmap or keys may take (:func:`hand_design.limits.memory_budget` when None).
+            memory_budget: Bytes the bitmap or keys may take (:func:`hand_design.budget.memory_budget` when None).
             bins: Also collect each voxel's orientation bins (:meth:`add` then takes normals).
 
         Raises:
@@ -469,7 +503,7 @@ def overlap_counts(
 
     Raises:
         GridTooLargeError: The unions or the membership rows would exceed the
-            memory budget (:func:`hand_design.limits.memory_budget` when None).
+            memory budget (:func:`hand_design.budget.memory_budget` when None).
 
     """
     if not first or not second:

@@ -66,3 +66,12 @@ FUNCTION_IMPORTS_CEILING = 76
 def test_in_function_imports_of_the_package_stay_under_the_ceiling():
     statements = house.function_import_statements()
     assert len(statements) <= FUNCTION_IMPORTS_CEILING, "\n".join(f"{m}:{line}" for m, line in statements)
+
+
+def test_no_import_cycles_among_the_package_modules():
+    """Top-level, in-function and TYPE_CHECKING imports all count."""
+    edges = house.imports()
+    found = house.cycles(edges)
+    assert not found, "\n".join(
+        f"{e.source}:{e.line} -> {e.target} ({e.kind})" for c in found for e in house.cycle_edges(edges, c)
+    )

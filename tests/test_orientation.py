@@ -23,12 +23,12 @@ from test_chains import ARM_HAND
 
 from hand_design import HandModel, HandParameters
 from hand_design import voxels as voxels_module
+from hand_design.budget import voxel_bytes
 from hand_design.engines import ENGINES, compiled
 from hand_design.engines import _kernels as kernels
 from hand_design.engines import numpy as numpy_engine
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
-from hand_design.limits import voxel_bytes
 from hand_design.metrics import MetricSettings, evaluate_chain, evaluate_fingers, evaluate_thumb, pair_terms
 from hand_design.orientation import (
     CUBE_CELLS,

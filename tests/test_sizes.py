@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from study_utils import REDUCED_TOML, output_bytes
 
-from hand_design import limits
+from hand_design import budget
 from hand_design.design_sets import DesignSpace, design_count, enumerate_designs
 from hand_design.exceptions import GridError, GridTooLargeError, InvalidParameterError
 from hand_design.grid import MIN_STEP, JointGrid, sample_count, sample_range
@@ -79,26 +79,26 @@ def test_memory_budget_defaults_to_half_the_ram(monkeypatch):
 
     import psutil
 
-    monkeypatch.delenv(limits.MEMORY_BUDGET_ENV, raising=False)
+    monkeypatch.delenv(budget.MEMORY_BUDGET_ENV, raising=False)
     ram = psutil.virtual_memory().total
     soft = resource.getrlimit(resource.RLIMIT_AS)[0]
     limited = soft != resource.RLIM_INFINITY and soft < ram
-    assert limits.memory_budget() == (soft if limited else ram) // 2
-    assert ("address-space limit" if limited else "RAM") in limits.budget_source()
+    assert budget.memory_budget() == (soft if limited else ram) // 2
+    assert ("address-space limit" if limited else "RAM") in budget.budget_source()
 
 
 def test_memory_budget_environment_and_argument(monkeypatch):
     """HAND_DESIGN_MEMORY_BUDGET (bytes) replaces the default; an argument replaces both; junk is refused."""
-    monkeypatch.setenv(limits.MEMORY_BUDGET_ENV, "123456789")
-    assert limits.memory_budget() == 123456789
-    assert limits.memory_budget(1000) == 1000
-    assert limits.budget_source() == limits.MEMORY_BUDGET_ENV
+    monkeypatch.setenv(budget.MEMORY_BUDGET_ENV, "123456789")
+    assert budget.memory_budget() == 123456789
+    assert budget.memory_budget(1000) == 1000
+    assert budget.budget_source() == budget.MEMORY_BUDGET_ENV
     for bad in ("lots", "-5", "1.5", "0"):
-        monkeypatch.setenv(limits.MEMORY_BUDGET_ENV, bad)
-        with pytest.raises(InvalidParameterError, match=limits.MEMORY_BUDGET_ENV):
-            limits.memory_budget()
+        monkeypatch.setenv(budget.MEMORY_BUDGET_ENV, bad)
+        with pytest.raises(InvalidParameterError, match=budget.MEMORY_BUDGET_ENV):
+            budget.memory_budget()
     with pytest.raises(InvalidParameterError, match="memory_budget"):
-        limits.memory_budget(0)
+        budget.memory_budget(0)
 
 
 def test_budget_follows_a_lower_address_space_limit():
@@ -106,23 +106,23 @@ def test_budget_follows_a_lower_address_space_limit():
     code = (
         "import resource\n"
         "resource.setrlimit(resource.RLIMIT_AS, (1 << 31, 1 << 31))\n"
-        "from hand_design import limits\n"
-        "print(limits.memory_budget(), limits.budget_source())\n"
+        "from hand_design import budget\n"
+        "print(budget.memory_budget(), budget.budget_source())\n"
     )
     res = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}
     )
-    budget, source = res.stdout.split(" ", 1)
-    assert int(budget) == 1 << 30
+    half, source = res.stdout.split(" ", 1)
+    assert int(half) == 1 << 30
     assert "address-space limit" in source
 
 
 def test_format_bytes():
     """Human-readable binary units, three digits."""
-    assert limits.format_bytes(512) == "512 B"
-    assert limits.format_bytes(int(13.2 * GIB)) == "13.2 GiB"
-    assert limits.format_bytes(3 * 2**40) == "3 TiB"
-    assert limits.format_bytes(10**400) == "1e+400 B"
+    assert budget.format_bytes(512) == "512 B"
+    assert budget.format_bytes(int(13.2 * GIB)) == "13.2 GiB"
+    assert budget.format_bytes(3 * 2**40) == "3 TiB"
+    assert budget.format_bytes(10**400) == "1e+400 B"
 
 
 # ---------------------------------------------------------------------- step rules
@@ -198,11 +198,11 @@ def test_study_config_refuses_a_huge_step():
 
 def test_configuration_limit_is_the_documented_work_budget(monkeypatch):
     """A thumb at 1 deg (1.47e10 configurations) is refused; the limit is 2^32 unless overridden."""
-    monkeypatch.delenv(limits.CONFIGURATIONS_ENV, raising=False)
+    monkeypatch.delenv(budget.CONFIGURATIONS_ENV, raising=False)
     hand = HandModel.from_parameters()
     with pytest.raises(GridTooLargeError, match=r"1\.47e\+10 configurations exceeds the limit of 4\.29e\+09"):
         JointGrid.for_chain(hand.chain("thumb"), math.radians(1))
-    monkeypatch.setenv(limits.CONFIGURATIONS_ENV, "1000")
+    monkeypatch.setenv(budget.CONFIGURATIONS_ENV, "1000")
     assert MetricSettings().max_configurations == 1000
     with pytest.raises(GridTooLargeError, match=r"exceeds the limit of 1e\+03 \(HAND_DESIGN_MAX_CONFIGURATIONS"):
         JointGrid.for_chain(hand.chain("index"), math.radians(15))
@@ -215,7 +215,7 @@ def test_kinematics_estimate_bounds_what_is_allocated():
         chain = hand.chain(name)
         grid = JointGrid.for_chain(chain, math.radians(step))
         kin = ChainKinematics(hand.model, chain, grid)
-        size = limits.kinematics_bytes(chain.path, grid.shape)
+        size = budget.kinematics_bytes(chain.path, grid.shape)
         assert size.values == sum(v.nbytes for v in grid.values)
         assert size.placements == sum(js.rotations.nbytes + js.translations.nbytes for js in kin.joints)
         parts = kin.parts
@@ -235,12 +235,12 @@ def test_grid_over_the_memory_budget_names_its_size():
     """A grid whose kinematics exceed the budget is a GridTooLargeError with both sizes and the joints."""
     hand = HandModel.from_parameters()
     chain = hand.chain("thumb")
-    size = limits.kinematics_bytes(chain.path, (25, 25, 25, 19, 19))
+    size = budget.kinematics_bytes(chain.path, (25, 25, 25, 19, 19))
     with pytest.raises(GridTooLargeError) as e:
         JointGrid.for_chain(chain, math.radians(5), memory_budget=size.total - 1)
     msg = str(e.value)
-    assert limits.format_bytes(size.total) in msg
-    assert f"memory budget of {limits.format_bytes(size.total - 1)} (memory_budget=)" in msg
+    assert budget.format_bytes(size.total) in msg
+    assert f"memory budget of {budget.format_bytes(size.total - 1)} (memory_budget=)" in msg
     assert "thumb_q1 (25 samples)" in msg and "hold=" in msg
     assert e.value.fix == ("hold", "ranges", "base", "step")
     JointGrid.for_chain(chain, math.radians(5), memory_budget=size.total)
@@ -290,7 +290,7 @@ def test_continuous_joint_with_a_huge_range_is_refused_by_bytes():
     line = one_line_error(res)
     assert "joint grid 200000001 = 2e+08 configurations" in line
     placements = re.search(r"placements ([\d.]+ GiB)", line)
-    assert placements is not None and placements.group(1) == limits.format_bytes(200000001 * 96)
+    assert placements is not None and placements.group(1) == budget.format_bytes(200000001 * 96)
 
 
 def test_step_1e_320_with_fit_step_is_a_grid_error():
@@ -429,13 +429,13 @@ def test_design_space_refusal_names_counts_bytes_and_the_step_that_fits():
     """The counts, the estimated bytes and the finest fitting step are exact; that step fits, a finer one does not."""
     thumb = DesignRule(total=0.51, minimum=0.1, ordered=False, step=0.001)
     finger = DesignRule(total=0.45, minimum=0.1, ordered=False, step=0.001)
-    budget = 4 * GIB
-    nbytes = limits.design_set_bytes(22366, 11476)
+    allowed = 4 * GIB
+    nbytes = budget.design_set_bytes(22366, 11476)
     with pytest.raises(GridTooLargeError) as e:
-        DesignSpace.from_rules(thumb, finger, memory_budget=budget)
+        DesignSpace.from_rules(thumb, finger, memory_budget=allowed)
     msg = str(e.value)
     assert "length step 0.001 gives 22366 thumb and 11476 finger designs, 2.57e+08 pairs" in msg
-    assert f"would need {limits.format_bytes(nbytes)}, over the memory budget of 4 GiB" in msg
+    assert f"would need {budget.format_bytes(nbytes)}, over the memory budget of 4 GiB" in msg
     assert e.value.fix == ("length_step",)
     n = int(re.search(r"at least 1/(\d+)", msg).group(1))
     assert n % 100 == 0
@@ -443,10 +443,10 @@ def test_design_space_refusal_names_counts_bytes_and_the_step_that_fits():
     def at(n: int) -> tuple[DesignRule, DesignRule]:
         return DesignRule(0.51, 0.1, False, 1 / n), DesignRule(0.45, 0.1, False, 1 / n)
 
-    space = DesignSpace.from_rules(*at(n), memory_budget=budget)
-    assert limits.design_set_bytes(len(space.thumb), len(space.finger)) <= budget
+    space = DesignSpace.from_rules(*at(n), memory_budget=allowed)
+    assert budget.design_set_bytes(len(space.thumb), len(space.finger)) <= allowed
     with pytest.raises(GridTooLargeError):
-        DesignSpace.from_rules(*at(n + 100), memory_budget=budget)
+        DesignSpace.from_rules(*at(n + 100), memory_budget=allowed)
 
 
 def test_enumerate_designs_checks_its_own_count():

@@ -23,50 +23,24 @@ import functools
 import logging
 import sys
 from collections.abc import Callable
-from typing import NamedTuple
 
 from ..chain import Chain
 from ..exceptions import InvalidParameterError, UnknownNameError
-from ..grid import JointGrid
 from ..kinematics import ChainKinematics, jacobian_rank
 from ..orientation import OrientationBins
 from ..typed import PinModel
-from ..voxels import VoxelAccumulator, VoxelSet
+from ..voxels import VoxelAccumulator
+from .base import EngineGrids, EngineResult
+from .compiled import fill_voxels as compiled_voxels
+from .compiled import jacobian_sums as compiled_sums
+from .numpy import add_positions as numpy_voxels
+from .numpy import jacobian_sums as numpy_sums
+from .reference import evaluate as reference_evaluate
 
 #: Evaluation engines.
 ENGINES: tuple[str, ...] = ("compiled", "numpy", "reference")
 
 log = logging.getLogger("hand_design")
-
-
-class EngineGrids(NamedTuple):
-    """The grids one chain is evaluated on.
-
-    Attributes:
-        positions: The joint grid of the workspace voxels.
-        manipulability: The grid of the ``W`` mean (``positions``, or it with the
-            first joint held when ``w`` does not depend on it).
-        sensitivity: The grid of the ``s`` mean.
-        sensitivity_on_manipulability: The split engines may average ``s`` over
-            the ``manipulability`` grid in the ``W`` pass: the two grids differ at
-            most in the first joint, on which column norms do not depend (the
-            reference engine always uses ``sensitivity``).
-
-    """
-
-    positions: JointGrid
-    manipulability: JointGrid
-    sensitivity: JointGrid
-    sensitivity_on_manipulability: bool = False
-
-
-class EngineResult(NamedTuple):
-    """What an engine computes for one chain: ``W``, ``s``, the voxel set and the rank used."""
-
-    manipulability: float
-    sensitivity: float
-    voxels: VoxelSet
-    rank: int
 
 
 @functools.lru_cache(maxsize=1)
@@ -202,7 +176,7 @@ def evaluate(
 
     Raises:
         GridTooLargeError: What the engine would allocate exceeds ``memory_budget``
-            (:func:`hand_design.limits.memory_budget` when None), checked before allocating.
+            (:func:`hand_design.budget.memory_budget` when None), checked before allocating.
 
     """
     check_engine(engine)
@@ -210,14 +184,7 @@ def evaluate(
         _fallback_warning()
         engine = "numpy"
     if engine == "reference":
-        from .reference import evaluate as run
-
-        return run(model, chain, grids, voxel_size, eps, rank, memory_budget=memory_budget, bins=bins)
+        return reference_evaluate(model, chain, grids, voxel_size, eps, rank, memory_budget=memory_budget, bins=bins)
     # the split engines differ only in their two passes
-    if engine == "numpy":
-        from .numpy import add_positions as voxels
-        from .numpy import jacobian_sums as sums
-    else:
-        from .compiled import fill_voxels as voxels
-        from .compiled import jacobian_sums as sums
+    voxels, sums = (numpy_voxels, numpy_sums) if engine == "numpy" else (compiled_voxels, compiled_sums)
     return run_split(model, chain, grids, voxel_size, eps, rank, voxels, sums, memory_budget=memory_budget, bins=bins)

@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from ..budget import FLAG_LIMIT
 from ..exceptions import ModelError
 from ..kinematics import ChainKinematics
-from ..limits import FLAG_LIMIT
 from ..voxels import VoxelAccumulator
 from .numpy import add_positions
 

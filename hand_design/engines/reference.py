@@ -17,14 +17,14 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from ..budget import check_bytes
 from ..chain import Chain, set_joint_value
 from ..grid import JointGrid
 from ..kinematics import manipulability
-from ..limits import check_bytes
 from ..orientation import OrientationBins
 from ..typed import PinModel
 from ..voxels import VoxelSet, masks_by_key, pack, voxel_indices
-from . import EngineGrids, EngineResult
+from .base import EngineGrids, EngineResult
 
 #: Configurations per block handed to numpy.
 BLOCK = 2**15

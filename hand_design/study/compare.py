@@ -46,6 +46,7 @@ from ..hand_metrics import HandMetrics, evaluate_hand
 from ..model import HandModel
 from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
 from ..sources import models
+from .compare_figures import write_compare_figures
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -432,8 +433,6 @@ def compare_hands(
         if progress is not None:
             progress(f"[{i}/{len(entries)}] {entry.name}: {len(entry.tips)} tips in {results[-1].seconds:.1f} s")
     out.mkdir(parents=True, exist_ok=True)
-    from .compare_figures import write_compare_figures
-
     figures = write_compare_figures(results, out / "figures")
     atomic_write_text(out / "hands.csv", hands_csv(results))
     atomic_write_text(out / "report.md", report_md(results, figures))

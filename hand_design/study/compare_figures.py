@@ -6,8 +6,9 @@ some hand has them (tips with pad normals).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -16,7 +17,30 @@ from ..kinematics import ChainKinematics
 from .outputs.figures import pyplot, save_png
 
 if TYPE_CHECKING:
-    from .compare import HandResult
+    from ..hand_metrics import HandMetrics
+    from ..model import HandModel
+
+
+class _Named(Protocol):
+    @property
+    def name(self) -> str: ...
+
+
+class ComparedHand(Protocol):
+    """What the figures need of a compared hand (:class:`~hand_design.study.compare.HandResult`)."""
+
+    @property
+    def entry(self) -> _Named:
+        """The hand's entry (its ``name``)."""
+
+    @property
+    def hand(self) -> HandModel:
+        """The loaded hand."""
+
+    @property
+    def metrics(self) -> HandMetrics:
+        """Its metrics."""
+
 
 #: Normalised metrics drawn as bars: (key, label).
 BARS = (
@@ -32,7 +56,7 @@ ORIENTATION_BARS = (
 )
 
 
-def _values(result: HandResult, key: str) -> list[float]:
+def _values(result: ComparedHand, key: str) -> list[float]:
     """The metric ``key`` of every chain of ``result`` that has it (normalised, or the reachability index)."""
     hm = result.metrics
     if key == "reachability_index":
@@ -40,7 +64,7 @@ def _values(result: HandResult, key: str) -> list[float]:
     return [hm.normalised(t)[key] for t in hm.chains if key in hm.normalised(t)]
 
 
-def metric_bars(results: list[HandResult], path: Path) -> Path:
+def metric_bars(results: Sequence[ComparedHand], path: Path) -> Path:
     """One panel per normalised metric: per hand, the mean over its chains, with each chain as a dot."""
     plt = pyplot()
     bars = list(BARS) + [(k, label) for k, label in ORIENTATION_BARS if any(_values(r, k) for r in results)]
@@ -60,7 +84,7 @@ def metric_bars(results: list[HandResult], path: Path) -> Path:
     return save_png(fig, path)
 
 
-def hand_clouds(result: HandResult, path: Path, points: int = 4000, seed: int = 0) -> Path:
+def hand_clouds(result: ComparedHand, path: Path, points: int = 4000, seed: int = 0) -> Path:
     """Three orthogonal projections of every chain's workspace (a uniform subsample), in the base frame."""
     plt = pyplot()
     rng = np.random.default_rng(seed)
@@ -84,7 +108,7 @@ def hand_clouds(result: HandResult, path: Path, points: int = 4000, seed: int = 
     return save_png(fig, path)
 
 
-def write_compare_figures(results: list[HandResult], directory: Path) -> list[str]:
+def write_compare_figures(results: Sequence[ComparedHand], directory: Path) -> list[str]:
     """Write the bars and one cloud figure per hand; return the file names."""
     names = [metric_bars(results, directory / "normalised_metrics.png").name]
     for r in results:

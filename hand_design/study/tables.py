@@ -34,8 +34,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import numpy.typing as npt
 
+from ..budget import check_bytes
 from ..exceptions import InvalidParameterError, NoFeasiblePairError, UnknownNameError
-from ..limits import check_bytes
 from ..metrics import ChainMetrics
 from ..orientation import DEFAULT_OPPOSITION, check_bins, check_opposition, fibonacci_directions, words
 from ..params import FINGER_NAMES
@@ -301,7 +301,7 @@ def opposable_matrix(
         fingers: The fingers' voxel sets.
         opposing: ``(K, words)`` opposing masks (:func:`hand_design.orientation.opposing_masks`).
         block_bytes: Memory of the thumb rows handled at once.
-        memory_budget: Bytes the token rows may take (:func:`hand_design.limits.memory_budget` when None).
+        memory_budget: Bytes the token rows may take (:func:`hand_design.budget.memory_budget` when None).
 
     Raises:
         InvalidParameterError: A set has no orientation masks, or masks of another width.

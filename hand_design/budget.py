@@ -1,30 +1,17 @@
-"""Sizes in bytes, estimated before anything is allocated, and the budgets they are checked against.
+"""The memory and work budgets, and the sizes in bytes checked against them before anything is allocated.
 
-Every array whose size grows with user input (joint steps and ranges, voxel
-sizes, length steps) is sized here first, by arithmetic on counts, and the
-caller refuses the input with a :class:`~hand_design.exceptions.GridTooLargeError`
-when it does not fit, before it allocates anything (docs/method.md, "Limits"):
+Every array whose size grows with user input (joint steps and ranges, voxel sizes, length steps) is sized
+here first, by arithmetic on counts, and refused with a :class:`~hand_design.exceptions.GridTooLargeError`
+when it does not fit (docs/method.md, "Limits"): :func:`kinematics_bytes` (a chain's samples, placements,
+split parts and streamed chunks), :func:`voxel_bytes` (the dense bitmap or sorted keys),
+:func:`design_set_bytes` (the design and pair tables of a length step).
 
-- :func:`kinematics_bytes`: a chain's joint samples, their placements, the
-  inner and outer parts of its split grid and the streamed chunks
-  (:mod:`hand_design.grid`, :mod:`hand_design.kinematics`);
-- :func:`voxel_bytes`: the dense voxel bitmap, or the sorted voxel keys when the
-  bounds exceed the dense limit (:mod:`hand_design.voxels`);
-- :func:`design_set_bytes`: the design and pair tables of a length step
-  (:mod:`hand_design.design_sets`).
-
-Two budgets:
-
-- **memory**, in bytes: :func:`memory_budget`: the ``memory_budget=`` argument
-  of the function that checks, else :data:`MEMORY_BUDGET_ENV` (bytes), else half
-  of the machine's RAM (or of the process's address-space limit, when lower);
-- **work**, in configurations per chain grid: :func:`configuration_limit`,
-  the ``max_configurations=`` argument, else :data:`CONFIGURATIONS_ENV`, else
-  :data:`MAX_CONFIGURATIONS` (about 10 s per chain with the compiled engine on
-  two cores, 2 min with the numpy engine).
-
-The estimates are upper bounds of what the code holds at once: the final arrays
-and the temporaries of building them, with the factors stated per function.
+Two budgets: **memory** in bytes, :func:`memory_budget` (the ``memory_budget=`` argument, else
+:data:`MEMORY_BUDGET_ENV`, else half of the RAM or of the address-space limit, when lower); **work** in
+configurations per chain grid, :func:`configuration_limit` (``max_configurations=``, else
+:data:`CONFIGURATIONS_ENV`, else :data:`MAX_CONFIGURATIONS`: about 10 s per chain with the compiled
+engine on two cores, 2 min with the numpy engine). The estimates are upper bounds of what the code holds
+at once, final arrays and temporaries, with the factors stated per function.
 """
 
 from __future__ import annotations
@@ -58,6 +45,10 @@ ENUMERATED_DESIGN_BYTES = 512
 #: Bytes per (thumb, finger) pair held by a study: 4 overlaps, 5 terms and 7 cases' objectives as float64,
 #: the feasibility mask, and the temporaries of building them.
 PAIR_BYTES = 256
+#: Largest number of inner-grid points :class:`~hand_design.kinematics.ChainKinematics` expands once.
+INNER_LIMIT = 2**16
+#: Target number of configurations per streamed chunk of the kinematics.
+CHUNK_POINTS = 2**20
 
 
 def _read_env(name: str) -> int | None:
@@ -253,14 +244,31 @@ class KinematicsSize:
         )
 
 
+def split_level(path: Sequence[PathJoint], shape: Sequence[int], inner_limit: int = INNER_LIMIT) -> int:
+    """Path index ``K`` of the first inner joint of ``path`` over a grid of ``shape``.
+
+    ``K`` is the smallest split (largest inner part) with at most ``inner_limit`` inner points, among the
+    splits where no grid axis drives joints on both sides; the last path joint is always inner. It depends on
+    the sample counts only, so :func:`kinematics_bytes` can estimate sizes before anything is sampled.
+    """
+
+    def inner_axes(k: int) -> set[int]:
+        return {p.axis for p in path[k:] if not p.held}
+
+    valid = [k for k in range(len(path)) if not ({p.axis for p in path[:k] if not p.held} & inner_axes(k))]
+    for k in valid:
+        if math.prod(int(shape[a]) for a in inner_axes(k)) <= inner_limit:
+            return k
+    return valid[-1]
+
+
 def kinematics_bytes(
     path: Sequence[PathJoint], shape: Sequence[int], *, inner_limit: int | None = None, chunk_points: int | None = None
 ) -> KinematicsSize:
     """Bytes of :class:`~hand_design.kinematics.ChainKinematics` over a grid of ``shape``, from the counts alone.
 
-    The grid is split as :func:`~hand_design.kinematics.split_level` splits it:
-    ``N`` inner points with ``c`` inner Jacobian columns, ``M`` outer placements
-    with ``e`` moving outer joints, chunks of ``P`` configurations. Per item:
+    The grid is split as :func:`split_level` splits it: ``N`` inner points with ``c`` inner Jacobian
+    columns, ``M`` outer placements with ``e`` moving outer joints, chunks of ``P`` configurations. Per item:
 
     - joint values: 8 B per sample; placements: 96 B per path joint per sample;
     - inner part: ``(24 + 24 c)`` B per point, twice while it is built, plus 96 B
@@ -277,12 +285,10 @@ def kinematics_bytes(
         chunk_points: As :class:`~hand_design.kinematics.ChainKinematics` (its default when None).
 
     """
-    from . import kinematics
-
-    inner_limit = kinematics.INNER_LIMIT if inner_limit is None else int(inner_limit)
-    chunk_points = kinematics.CHUNK_POINTS if chunk_points is None else int(chunk_points)
+    inner_limit = INNER_LIMIT if inner_limit is None else int(inner_limit)
+    chunk_points = CHUNK_POINTS if chunk_points is None else int(chunk_points)
     shape = [int(n) for n in shape]
-    level = kinematics.split_level(path, shape, inner_limit)
+    level = split_level(path, shape, inner_limit)
     held = [p.held for p in path]
     axes = [p.axis for p in path]
     inner_axes = {a for a, h in zip(axes[level:], held[level:]) if not h}
@@ -362,16 +368,14 @@ def voxel_bytes(
 ) -> int:
     """Bytes of a voxel accumulator over bounds of ``voxels`` voxels fed ``configurations`` points.
 
-    Dense: the bitmap (1 B per voxel, plus the outside flag) and, for the result,
-    16 B per occupied voxel (its index and key). Sparse: each chunk's unique keys
-    (8 B per distinct voxel of a chunk) kept until the end, then concatenated and
-    sorted: 32 B per kept key. Occupied or kept voxels are at most the points.
-    ``configurations`` None: the bitmap alone (dense) or nothing known (sparse: 0).
-    With orientation masks of ``words`` uint64 words (K <= 64 words bins), dense: the
-    compiled engine's flag byte per (voxel, bin) and its padded copy (64 words B each
-    per voxel, when they fit :data:`FLAG_LIMIT`), the packed words and the masks
-    (8 words B each per voxel), and the result's masks (8 words B per occupied
-    voxel); sparse: each kept key's mask and its sorted copy.
+    Dense: the bitmap (1 B per voxel, plus the outside flag) and, for the result, 16 B per occupied voxel
+    (its index and key). Sparse: each chunk's unique keys (8 B per distinct voxel of a chunk) kept until the
+    end, then concatenated and sorted: 32 B per kept key. Occupied or kept voxels are at most the points.
+    ``configurations`` None: the bitmap alone (dense) or nothing known (sparse: 0). With orientation masks
+    of ``words`` uint64 words (K <= 64 words bins), dense: the compiled engine's flag byte per (voxel, bin)
+    and its padded copy (64 words B each per voxel, when they fit :data:`FLAG_LIMIT`), the packed words and
+    the masks (8 words B each per voxel), and the result's masks (8 words B per occupied voxel); sparse:
+    each kept key's mask and its sorted copy.
     """
     mask = 8 * words
     if dense:
@@ -383,8 +387,6 @@ def voxel_bytes(
         return voxels + 1 + 16 * occupied + binned
     if configurations is None:
         return 0
-    from .kinematics import CHUNK_POINTS
-
     per = CHUNK_POINTS if chunk_points is None else max(1, int(chunk_points))
     chunks = max(1, -(-configurations // per))
     return (32 + 2 * mask) * min(configurations, chunks * voxels)
