@@ -20,7 +20,7 @@ from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import IO
 
-from .exceptions import OutputError
+from .exceptions import InvalidParameterError, OutputError
 
 #: Name of the lock file of an output folder (empty; it may stay after a run).
 LOCK_NAME = ".lock"
@@ -193,11 +193,11 @@ def read_bounded(path: str | os.PathLike[str], limit: int) -> bytes:
 
     Raises:
         OSError: The file cannot be read.
-        ValueError: The file holds more than ``limit`` bytes.
+        InvalidParameterError: The file holds more than ``limit`` bytes.
 
     """
     with open(path, "rb") as fh:
         data = fh.read(limit + 1)
     if len(data) > limit:
-        raise ValueError(f"{os.fspath(path)!r} holds more than {limit} bytes")
+        raise InvalidParameterError(f"{os.fspath(path)!r} holds more than {limit} bytes", name="path", value=path)
     return data

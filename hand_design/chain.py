@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .exceptions import ModelError
 from .typed import JointModel
 
 #: Pinocchio joint models that are prismatic.
@@ -178,4 +179,4 @@ def set_joint_value(jmodel: JointModel, q: np.ndarray, value: float) -> None:
         q[i] = math.cos(value)
         q[i + 1] = math.sin(value)
     else:  # pragma: no cover - rejected by make_chain
-        raise ValueError(f"joint with nq={nq} is not a one-DoF joint")
+        raise ModelError(f"joint with nq={nq} is not a one-DoF joint")

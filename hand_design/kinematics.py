@@ -35,6 +35,7 @@ import numpy as np
 
 from .budget import CHUNK_POINTS, INNER_LIMIT, check_kinematics, split_level
 from .chain import Chain, PathJoint, set_joint_value
+from .exceptions import InvalidParameterError, ModelError
 from .grid import JointGrid
 from .typed import PinModel
 
@@ -197,7 +198,11 @@ class ChainKinematics:
         self.inner_limit = int(inner_limit)
         self.chunk_points = int(chunk_points)
         if len(grid.values) != chain.dof:
-            raise ValueError(f"grid has {len(grid.values)} joints, chain {chain.name!r} has {chain.dof}")
+            raise InvalidParameterError(
+                f"grid has {len(grid.values)} joints, chain {chain.name!r} has {chain.dof}",
+                name="grid",
+                value=grid.shape,
+            )
         check_kinematics(
             chain.name,
             chain.joint_names,
@@ -450,7 +455,7 @@ class ChainKinematics:
         parts = self.parts
         normals = parts.inner.normals
         if normals is None:
-            raise ValueError(f"chain {self.chain.name!r} has no pad normal")
+            raise ModelError(f"chain {self.chain.name!r} has no pad normal")
         rot = parts.outer.rotations
         n_in = len(normals)
         rot_t = np.transpose(rot, (0, 2, 1))
@@ -548,7 +553,9 @@ def manipulability(cols: np.ndarray, rank: int | None = None) -> np.ndarray:
     n, m, _ = cols.shape
     r = min(m, 3) if rank is None else int(rank)
     if r > m or r < 0 or r > 3:
-        raise ValueError(f"rank {r} is not possible for a 3 x {m} Jacobian")
+        raise InvalidParameterError(
+            f"rank {r} is not possible for a 3 x {m} Jacobian (0 to {min(m, 3)})", name="rank", value=r
+        )
     if r == 0:
         return np.zeros(n)
     x, y, z = (np.ascontiguousarray(cols[:, :, i].T) for i in range(3))  # (m, N) each

@@ -213,7 +213,7 @@ def evaluate_chain(
         if sensitivity_grid is None:
             sensitivity_grid = _sensitivity_grid(c, step, settings.sensitivity_hold, memory_budget)
     if len(grid.values) != c.dof:
-        raise ValueError(f"grid has {len(grid.values)} joints, chain {c.name!r} has {c.dof}")
+        raise InvalidParameterError(f"grid has {len(grid.values)} joints, chain {c.name!r} has {c.dof}", name="grid")
     w_grid = _manipulability_grid(c, grid, settings.first_joint_invariance)
     sens_grid = grid if sensitivity_grid is None else sensitivity_grid
     grids = EngineGrids(

@@ -193,7 +193,7 @@ def popcount(masks: np.ndarray) -> np.ndarray:
     """Set bits of each row of masks (N, words) uint64 -> (N,) int64."""
     m = np.ascontiguousarray(masks, dtype=np.uint64)
     if m.ndim != 2:
-        raise ValueError(f"masks of shape {m.shape}: expected (N, words)")
+        raise InvalidParameterError(f"masks of shape {m.shape}: expected (N, words)", name="masks", value=m.shape)
     return np.unpackbits(m.view(np.uint8), axis=-1).reshape(len(m), 64 * m.shape[1]).sum(axis=1).astype(np.int64)
 
 
@@ -244,9 +244,9 @@ def reachability(masks: np.ndarray, count: int) -> np.ndarray:
 def opposable_count(thumb: VoxelSet, finger: VoxelSet, opposing: np.ndarray) -> int:
     """Voxels of ``thumb ∩ finger`` where a thumb bin opposes a finger bin (both sets need orientation masks)."""
     if thumb.orientations is None or finger.orientations is None:
-        raise ValueError("opposable overlap needs voxel sets with orientation masks")
+        raise InvalidParameterError("opposable overlap needs voxel sets with orientation masks", name="orientations")
     if thumb.bins != finger.bins:
-        raise ValueError(f"orientation bins differ: {thumb.bins} and {finger.bins}")
+        raise InvalidParameterError(f"orientation bins differ: {thumb.bins} and {finger.bins}", name="bins")
     _, i, j = np.intersect1d(thumb.keys, finger.keys, assume_unique=True, return_indices=True)
     if not len(i):
         return 0
@@ -268,7 +268,9 @@ def opposable_counts(
         return out
     for s in (*thumbs, *fingers):
         if s.orientations is None:
-            raise ValueError("opposable overlap needs voxel sets with orientation masks")
+            raise InvalidParameterError(
+                "opposable overlap needs voxel sets with orientation masks", name="orientations"
+            )
     universe = np.intersect1d(
         np.unique(np.concatenate([s.keys for s in thumbs])),
         np.unique(np.concatenate([s.keys for s in fingers])),

@@ -133,15 +133,15 @@ def read_urdf_cache_entry(entry: str, digest: str) -> str:
     """The URDF text of a cache entry named ``digest``, without its checksum line.
 
     Raises:
-        ValueError: The entry has no checksum line, or its checksum does not match.
+        ModelError: The entry has no checksum line, or its checksum does not match.
 
     """
     match = _CHECKSUM.search(entry)
     if match is None:
-        raise ValueError("no checksum line (truncated, or written by an older version)")
+        raise ModelError("no checksum line (truncated, or written by an older version)", source=digest)
     text = entry[: match.start()]
     if match.group(1) != _entry_checksum(text, digest):
-        raise ValueError("checksum mismatch (edited or corrupted)")
+        raise ModelError("checksum mismatch (edited or corrupted)", source=digest)
     return text
 
 
@@ -184,7 +184,7 @@ def _load_cached(path: Path, digest: str) -> str | None:
         return None
     try:
         return read_urdf_cache_entry(entry, digest)
-    except ValueError as exc:
+    except ModelError as exc:
         log.warning("URDF cache entry %s is corrupt (%s); regenerating", path, exc)
         try:
             path.unlink()

@@ -22,7 +22,7 @@ from numpy.typing import DTypeLike
 
 from .budget import check_bytes, voxel_bytes
 from .budget import memory_budget as memory_budget_of
-from .exceptions import GridError, GridTooLargeError
+from .exceptions import GridError, GridTooLargeError, InvalidParameterError
 from .grid import check_positive
 
 
@@ -200,7 +200,11 @@ class VoxelSet:
         if self.orientations is not None:
             masks = np.asarray(self.orientations, dtype=np.uint64)
             if masks.ndim != 2 or len(masks) != len(keys) or masks.shape[1] != (self.bins + 63) // 64:
-                raise ValueError(f"orientation masks {masks.shape} do not fit {len(keys)} keys of {self.bins} bins")
+                raise InvalidParameterError(
+                    f"orientation masks {masks.shape} do not fit {len(keys)} keys of {self.bins} bins",
+                    name="orientations",
+                    value=masks.shape,
+                )
             if masks.flags.writeable:
                 masks = masks.copy()
                 masks.setflags(write=False)
@@ -434,7 +438,9 @@ class VoxelAccumulator:
         bins = None
         if self.bins is not None:
             if normals is None:
-                raise ValueError("this accumulator collects orientation bins: add() needs the normals")
+                raise InvalidParameterError(
+                    "this accumulator collects orientation bins: add() needs the normals", name="normals"
+                )
             bins = self.bins.assign(normals)
         if self._occ is not None:  # dense
             ijk = shifted.astype(np.int32)  # truncation == floor for u >= 0

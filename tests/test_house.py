@@ -75,3 +75,9 @@ def test_no_import_cycles_among_the_package_modules():
     assert not found, "\n".join(
         f"{e.source}:{e.line} -> {e.target} ({e.kind})" for c in found for e in house.cycle_edges(edges, c)
     )
+
+
+def test_no_bare_builtin_raises_in_the_package():
+    """No bare ValueError, KeyError, RuntimeError, TypeError or IndexError: HandDesignError subclasses instead."""
+    found = house.bare_raises()
+    assert not found, "\n".join(f"{m}:{line} {exc}" for m, line, exc in found)

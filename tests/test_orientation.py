@@ -27,6 +27,7 @@ from hand_design.budget import voxel_bytes
 from hand_design.engines import ENGINES, compiled
 from hand_design.engines import _kernels as kernels
 from hand_design.engines import numpy as numpy_engine
+from hand_design.exceptions import InvalidParameterError
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain, evaluate_fingers, evaluate_thumb, pair_terms
@@ -640,12 +641,12 @@ def test_cache_round_trip_keeps_masks_and_rejects_a_truncated_body(paper_hand):
         assert b.reachability_index == a.reachability_index or math.isnan(a.reachability_index)
     assert back[0].voxels.bins == 100 and back[1].voxels.orientations is None and back[2].voxels.bins == 3
     assert not math.isnan(back[0].reachability_index) and math.isnan(back[1].reachability_index)
-    with pytest.raises(ValueError, match="checksum"):
+    with pytest.raises(InvalidParameterError, match="checksum"):
         decode(data[:-9], "k")  # truncated: the checksum no longer matches
     payload = data[:-32]
     for cut in (8, 8 * binned.voxels.count * 2):  # a mask word short, every mask of the first chain short
         short = payload[:-cut]
-        with pytest.raises(ValueError, match="do not match the header"):
+        with pytest.raises(InvalidParameterError, match="do not match the header"):
             decode(short + hashlib.sha256(short).digest(), "k")  # signed afresh: only the length check catches it
     assert payload.startswith(MAGIC)
     (n,) = struct.unpack_from("<Q", payload, len(MAGIC))
@@ -727,7 +728,7 @@ def test_accumulator_sparse_path_equals_dense_path_and_a_dict(monkeypatch):
     assert _as_dict(s) == want
     empty = VoxelAccumulator(lo, dims, 0.5, bins=b).result()
     assert len(empty) == 0 and empty.orientations.shape == (0, 2) and empty.bins == 100
-    with pytest.raises(ValueError, match="needs the normals"):
+    with pytest.raises(InvalidParameterError, match="needs the normals"):
         sparse.add(chunks[0][0])
 
 

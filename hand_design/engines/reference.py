@@ -19,6 +19,7 @@ import numpy as np
 
 from ..budget import check_bytes
 from ..chain import Chain, set_joint_value
+from ..exceptions import ModelError
 from ..grid import JointGrid
 from ..kinematics import manipulability
 from ..orientation import OrientationBins
@@ -77,7 +78,7 @@ def iter_kinematics(
     pad = None
     if normals:
         if chain.pad_normal_tip is None:
-            raise ValueError(f"chain {chain.name!r} has no pad normal")
+            raise ModelError(f"chain {chain.name!r} has no pad normal: its orientation bins cannot be collected")
         pad = np.asarray(chain.pad_normal_tip, dtype=np.float64)
     done = 0
     while done < total:

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .._io import atomic_write_bytes, atomic_write_text
+from ..exceptions import InvalidParameterError
 from ..metrics import ChainMetrics
 from ..voxels import VoxelSet
 
@@ -81,22 +82,22 @@ def encode(key: str, chains: Sequence[ChainMetrics]) -> bytes:
 
 
 def decode(data: bytes, key: str) -> tuple[ChainMetrics, ...]:
-    """Parse entry bytes; raise ValueError when anything is off."""
+    """Parse entry bytes; raise InvalidParameterError (a ValueError) when anything is off."""
     if len(data) < len(MAGIC) + 8 + 32 or not data.startswith(MAGIC):
-        raise ValueError("not a cache entry (bad magic or too short)")
+        raise InvalidParameterError("not a cache entry (bad magic or too short)", name="cache entry")
     payload, digest = data[:-32], data[-32:]
     if hashlib.sha256(payload).digest() != digest:
-        raise ValueError("checksum mismatch (truncated or corrupted)")
+        raise InvalidParameterError("checksum mismatch (truncated or corrupted)", name="cache entry")
     (n,) = struct.unpack_from("<Q", payload, len(MAGIC))
     start = len(MAGIC) + 8
     header = json.loads(payload[start : start + n])
     if header.get("format") != FORMAT or header.get("key") != key:
-        raise ValueError("entry is for another key or format")
+        raise InvalidParameterError("entry is for another key or format", name="cache entry")
     body = payload[start + n :]
     n_keys = sum(int(c["n_keys"]) for c in header["chains"])
     n_words = sum(int(c["n_keys"]) * ((int(c["bins"]) + 63) // 64) for c in header["chains"])
     if len(body) != 8 * (n_keys + n_words):
-        raise ValueError("voxel key and mask counts do not match the header")
+        raise InvalidParameterError("voxel key and mask counts do not match the header", name="cache entry")
     keys = np.frombuffer(body[: 8 * n_keys], dtype="<i8").astype(np.int64)
     words = np.frombuffer(body[8 * n_keys :], dtype="<u8").astype(np.uint64)
     out = []
@@ -198,7 +199,7 @@ class DesignCache:
         try:
             doc = json.loads(path.read_text(encoding="utf-8"))
             if doc["key"] != key or doc["sha256"] != content_key(doc["value"]):
-                raise ValueError("checksum mismatch")
+                raise InvalidParameterError("checksum mismatch", name="cache entry")
             return doc["value"]
         except FileNotFoundError:
             return None

@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .. import __version__
+from ..exceptions import UnknownNameError
 from ..metrics import workspace_voxels
 from ..model import HandModel
 from ..params import to_degrees
@@ -59,7 +60,11 @@ class ResolutionStudy:
         for r in self.rows:
             if (r.chain, r.voxel_size, r.joint_step) == (chain, voxel_size, joint_step):
                 return r.volume
-        raise KeyError((chain, voxel_size, joint_step))
+        raise UnknownNameError(
+            "resolution row",
+            (chain, voxel_size, joint_step),
+            [(r.chain, r.voxel_size, r.joint_step) for r in self.rows],
+        )
 
     def as_dict(self, tolerance: float) -> dict:
         """JSON-ready rows and choices (steps in degrees)."""
@@ -92,7 +97,9 @@ class ResolutionStudy:
         for c in self.choices:
             if (c.chain, c.voxel_size) == (chain, voxel_size):
                 return c
-        raise KeyError((chain, voxel_size))
+        raise UnknownNameError(
+            "resolution choice", (chain, voxel_size), [(c.chain, c.voxel_size) for c in self.choices]
+        )
 
 
 def choose_steps(volumes: dict[float, float], tolerance: float) -> tuple[float, bool, float]:

@@ -264,4 +264,4 @@ def _toml_value(v: Any) -> str:
         return json.dumps(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {v!r} as TOML")  # pragma: no cover
+    raise InvalidParameterError(f"cannot write {v!r} as TOML", value=v)  # pragma: no cover

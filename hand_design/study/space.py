@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import ConfigError, GridTooLargeError, UnknownNameError
+from ..exceptions import ConfigError, GridTooLargeError, InvalidParameterError, UnknownNameError
 from ..params import DESIGN_PARAMETERS, FINGER_NAMES, HandParameters
 
 #: Constraint kinds.
@@ -438,7 +438,10 @@ class ParameterSpace:
         """Every variable's value from the free variables' values (dependent ones computed, in variable order)."""
         free = self.free
         if len(free_values) != len(free):
-            raise ValueError(f"{len(free_values)} values for {len(free)} free variables")
+            raise InvalidParameterError(
+                f"{len(free_values)} values for {len(free)} free variables {[v.name for v in free]}",
+                name="free_values",
+            )
         values = {v.name: float(x) for v, x in zip(free, free_values)}
         constraints = self.all_constraints
         pending = dict(self.dependents)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..exceptions import InvalidParameterError
 from ..typed import GeometryModel, PinModel
 
 #: meshcat 0.3.2's default camera: a three.js PerspectiveCamera with this vertical field of view [deg].
@@ -56,7 +57,11 @@ def view_basis(direction: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray
     back = np.asarray(direction, dtype=float)
     n = np.linalg.norm(back)
     if not (np.isfinite(n) and n > 0):
-        raise ValueError(f"viewing direction {back.tolist()!r} must be a non-zero finite vector")
+        raise InvalidParameterError(
+            f"viewing direction {back.tolist()!r} must be a non-zero finite vector",
+            name="direction",
+            value=back.tolist(),
+        )
     back = back / n
     hint = np.array([0.0, 0.0, 1.0]) if abs(back[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
     right = np.cross(hint, back)
@@ -68,14 +73,14 @@ def bounds(*point_sets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(lo, hi)``: the axis-aligned box of every finite point of the given (N, 3) arrays.
 
     Raises:
-        ValueError: There is no finite point.
+        InvalidParameterError: There is no finite point.
 
     """
     pts = [np.asarray(p, dtype=float).reshape(-1, 3) for p in point_sets]
     allp = np.concatenate(pts) if pts else np.empty((0, 3))
     allp = allp[np.isfinite(allp).all(axis=1)]
     if not len(allp):
-        raise ValueError("no finite point to frame")
+        raise InvalidParameterError("no finite point to frame", name="points")
     return allp.min(axis=0), allp.max(axis=0)
 
 
@@ -112,11 +117,14 @@ def camera_placement(
         fill: Fraction of the half-view the points may take, in (0, 1].
 
     Raises:
-        ValueError: No finite point, a zero direction, or a parameter out of range.
+        InvalidParameterError: No finite point, a zero direction, or a parameter out of range.
 
     """
     if not (0 < fill <= 1 and 0 < fov_deg < 180 and aspect > 0):
-        raise ValueError(f"fill {fill!r}, fov {fov_deg!r} or aspect {aspect!r} out of range")
+        raise InvalidParameterError(
+            f"fill {fill!r}, fov {fov_deg!r} or aspect {aspect!r} out of range "
+            "(0 < fill <= 1, 0 < fov < 180, aspect > 0)"
+        )
     lo, hi = bounds(np.asarray(points, dtype=float))
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)]
