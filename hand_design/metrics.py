@@ -23,6 +23,8 @@ import numpy as np
 from .budget import configuration_limit
 from .chain import Chain
 from .engines import EngineGrids, check_engine, default_engine, evaluate
+from .engines.compiled import fill_voxels
+from .engines.reference import iter_kinematics
 from .exceptions import InvalidParameterError, UnknownNameError
 from .grid import JointGrid, check_step
 from .kinematics import ChainKinematics, measure_name
@@ -406,16 +408,12 @@ def workspace_voxels(
         for size in sizes
     }
     if engine == "compiled":
-        from .engines.compiled import fill_voxels
-
         for acc in accs.values():
             fill_voxels(kin, acc, eps)
         return {size: acc.result() for size, acc in accs.items()}
     if engine == "numpy":
         chunks: Iterable[np.ndarray] = kin.iter_positions()
     else:
-        from .engines.reference import iter_kinematics
-
         chunks = (pos for pos, _ in iter_kinematics(hand.model, c, grid))
     for chunk in chunks:
         for size, acc in accs.items():

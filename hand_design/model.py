@@ -19,8 +19,10 @@ import numpy as np
 from .chain import MIMIC, Chain, PathJoint, joint_kind, set_joint_value
 from .exceptions import InvalidParameterError, ModelError, UnknownNameError
 from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters, invalid_range
+from .sources.mjcf import load_mjcf
 from .sources.urdf import Coupling, load_urdf
 from .typed import PinModel
+from .urdf import generate_urdf
 
 
 def _no_actuated_joint(chain: str, frame: str, base: str) -> ModelError:
@@ -128,8 +130,6 @@ class HandModel:
         """
         p = Path(path)
         if p.suffix.lower() in (".xml", ".mjcf"):
-            from .sources.mjcf import load_mjcf
-
             return cls(load_mjcf(p), path=p)
         return cls.from_urdf(p, mimic=mimic)
 
@@ -151,8 +151,6 @@ class HandModel:
 
         """
         import pinocchio as pin
-
-        from .urdf import generate_urdf
 
         params = HandParameters() if params is None else params
         for name in chains:
@@ -259,8 +257,6 @@ class HandModel:
             InvalidParameterError: An explicit value lies outside its joint's limits.
 
         """
-        from .exceptions import UnknownNameError
-
         kinds = ("mid", "zero", "lower", "upper")
         if kind not in kinds:
             raise UnknownNameError("pose", kind, kinds)

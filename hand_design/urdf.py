@@ -13,6 +13,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import overload
 
+from ._io import atomic_write_text
 from .exceptions import ModelError
 from .params import HandParameters
 
@@ -164,8 +165,6 @@ def store_cached_urdf(
     Written atomically, with its checksum (see :func:`urdf_cache_entry`); a worker
     that generated the URDF elsewhere hands it to the caller's cache this way.
     """
-    from ._io import atomic_write_text
-
     digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
     path = urdf_cache_path(directory, digest)
     if not path.exists():
@@ -233,8 +232,6 @@ def cached_urdf(
     """
     if directory is None:
         return generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals) if generate else None
-    from ._io import atomic_write_text
-
     digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
     path = urdf_cache_path(directory, digest)
     text = _load_cached(path, digest)

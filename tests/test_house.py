@@ -60,7 +60,7 @@ def test_house_reads_the_toy_package(tmp_path):
 
 #: In-function imports of the package's own modules (statements). The ceiling only goes down: an
 #: in-function import is for an optional or heavy dependency, not for the package's own modules.
-FUNCTION_IMPORTS_CEILING = 76
+FUNCTION_IMPORTS_CEILING = 59
 
 
 def test_in_function_imports_of_the_package_stay_under_the_ceiling():

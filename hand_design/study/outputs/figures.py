@@ -19,6 +19,7 @@ import numpy as np
 
 from ... import __version__
 from ..._io import atomic_open, atomic_write_text
+from ...orientation import opposable, opposing_masks, reachability
 from ...params import FINGER_NAMES, to_degrees
 from ...voxels import VoxelSet
 from ..cache import content_key
@@ -274,8 +275,6 @@ def optimum_opposition(result: StudyResult, path: Path, cases: tuple[str, ...] =
     """
     plt = pyplot()
     from matplotlib.lines import Line2D
-
-    from ...orientation import opposable, opposing_masks, reachability
 
     names = _figure_cases(result, cases)
     theta = result.config.metrics.opposition

@@ -17,6 +17,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from ... import __version__
 from ...exceptions import InvalidParameterError, UnknownNameError
 from ...metrics import ChainMetrics
 from ...params import FINGER_NAMES, to_degrees
@@ -192,8 +193,6 @@ def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
 def pairs_digest(result: StudyResult) -> str:
     """sha256 of everything the pairs table is made of (what :func:`pairs_blocks` reads), and the package version."""
     import hashlib
-
-    from ... import __version__
 
     t = result.pairs
     h = hashlib.sha256()
