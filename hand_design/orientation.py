@@ -25,11 +25,11 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
 from .exceptions import InvalidParameterError
-from .voxels import VoxelSet
 
 #: Default number of bins (one uint64 word per voxel).
 DEFAULT_BINS = 64
@@ -241,7 +241,23 @@ def reachability(masks: np.ndarray, count: int) -> np.ndarray:
     return popcount(masks) / float(count)
 
 
-def opposable_count(thumb: VoxelSet, finger: VoxelSet, opposing: np.ndarray) -> int:
+class OrientedVoxels(Protocol):
+    """Voxels with orientation masks: a :class:`~hand_design.voxels.VoxelSet` (which imports this module)."""
+
+    @property
+    def keys(self) -> np.ndarray:
+        """Sorted voxel keys (n,) int64."""
+
+    @property
+    def orientations(self) -> np.ndarray | None:
+        """(n, words) uint64 masks of the bins reached in each voxel."""
+
+    @property
+    def bins(self) -> int:
+        """Number of bins K of the masks."""
+
+
+def opposable_count(thumb: OrientedVoxels, finger: OrientedVoxels, opposing: np.ndarray) -> int:
     """Voxels of ``thumb ∩ finger`` where a thumb bin opposes a finger bin (both sets need orientation masks)."""
     if thumb.orientations is None or finger.orientations is None:
         raise InvalidParameterError("opposable overlap needs voxel sets with orientation masks", name="orientations")
@@ -254,7 +270,7 @@ def opposable_count(thumb: VoxelSet, finger: VoxelSet, opposing: np.ndarray) -> 
 
 
 def opposable_counts(
-    thumbs: Sequence[VoxelSet], fingers: Sequence[VoxelSet], opposing: np.ndarray, *, block: int = 2**24
+    thumbs: Sequence[OrientedVoxels], fingers: Sequence[OrientedVoxels], opposing: np.ndarray, *, block: int = 2**24
 ) -> np.ndarray:
     """``opposable_count`` of every (thumb, finger) pair: an int64 matrix (len(thumbs), len(fingers)).
 
@@ -280,7 +296,7 @@ def opposable_counts(
         return out
     w = opposing.shape[1]
 
-    def rows(sets: Sequence[VoxelSet], reach: bool) -> np.ndarray:
+    def rows(sets: Sequence[OrientedVoxels], reach: bool) -> np.ndarray:
         m = np.zeros((len(sets), universe.size, w), dtype=np.uint64)
         for r, s in enumerate(sets):
             assert s.orientations is not None

@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 from numpy.typing import DTypeLike
@@ -24,43 +23,7 @@ from .budget import check_bytes, voxel_bytes
 from .budget import memory_budget as memory_budget_of
 from .exceptions import GridError, GridTooLargeError, InvalidParameterError
 from .grid import check_positive
-
-
-class Binning(Protocol):
-    """What a :class:`VoxelAccumulator` needs of its bins (:class:`~hand_design.orientation.OrientationBins`)."""
-
-    @property
-    def count(self) -> int:
-        """Number of bins K."""
-
-    @property
-    def words(self) -> int:
-        """uint64 words per voxel mask."""
-
-    def assign(self, normals: np.ndarray) -> np.ndarray:
-        """The bin (N,) of each direction (N, 3)."""
-
-    def masks(self, bins: np.ndarray) -> np.ndarray:
-        """One-bin masks (N, words) uint64 of bin indices (N,)."""
-
-    # the bins' cube map, which the compiled engine reads in its kernels
-
-    @property
-    def directions(self) -> np.ndarray:
-        """(K, 3) bin centres."""
-
-    @property
-    def cells(self) -> int:
-        """Cube-map cells per face edge."""
-
-    @property
-    def offsets(self) -> np.ndarray:
-        """Start of each cube-map cell's candidates."""
-
-    @property
-    def candidates(self) -> np.ndarray:
-        """Bin indices of each cell."""
-
+from .orientation import OrientationBins
 
 #: Default face tolerance (an interpretation: docs/method.md, "Metrics of one chain").
 VOXEL_EPS = 1e-9
@@ -307,7 +270,7 @@ class VoxelAccumulator:
         configurations: int | None = None,
         memory_budget: int | None = None,
         box: tuple[np.ndarray, np.ndarray] | None = None,
-        bins: Binning | None = None,
+        bins: OrientationBins | None = None,
     ) -> None:
         self.bins = bins
         self.lo = np.asarray(lo, dtype=np.int64)
@@ -367,7 +330,7 @@ class VoxelAccumulator:
         *,
         configurations: int | None = None,
         memory_budget: int | None = None,
-        bins: Binning | None = None,
+        bins: OrientationBins | None = None,
     ) -> VoxelAccumulator:
         """An accumulator whose bounds enclose every point of the box [lo, hi] (3,), with a voxel of margin.
 
