@@ -1,3 +1,4 @@
+import itertools
 import sys
 import time
 from pathlib import Path
@@ -14,6 +15,36 @@ if sys.platform == "linux":
     # init, so that no_orphans still sees them. They are not reaped: dead ones stay zombies until pytest exits.
     PR_SET_CHILD_SUBREAPER = 36
     ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
+
+#: Numbers the design cache folders of the tests.
+_CACHE_NUMBERS = itertools.count()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def user_cache_root(tmp_path_factory):
+    """Keep every test off the real user cache: HAND_DESIGN_CACHE and XDG_CACHE_HOME point into a temporary folder.
+
+    Set in ``os.environ``, so the CLI's subprocesses inherit them. Session and module fixtures run with the
+    session's cache folder; each test gets a folder of its own (:func:`user_cache`).
+    """
+    root = tmp_path_factory.mktemp("user-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("XDG_CACHE_HOME", str(root / "xdg"))
+        mp.setenv("HAND_DESIGN_CACHE", str(root / "session"))
+        yield root
+
+
+@pytest.fixture(autouse=True)
+def user_cache(user_cache_root, monkeypatch) -> Path:
+    """This test's design cache folder, HAND_DESIGN_CACHE (not created until a run uses it).
+
+    A fresh one per test, as ``OUTPUT/cache`` was when each output folder had its cache: a test that
+    kills a run mid-sweep starts from an empty cache whatever ran before it.
+    """
+    path = user_cache_root / f"test-{next(_CACHE_NUMBERS)}"
+    monkeypatch.setenv("HAND_DESIGN_CACHE", str(path))
+    return path
+
 
 #: Seconds a test's child processes get to exit after it ends.
 ORPHAN_GRACE = 3.0

@@ -25,7 +25,10 @@ def read_csv(path: Path) -> list[dict[str, str]]:
 
 
 def output_bytes(directory: Path, *, tables_only: bool = False) -> dict[str, bytes]:
-    """Every output file (not the cache) by relative path; with ``tables_only``, no figures or report."""
+    """Every output file by relative path; with ``tables_only``, no figures or report.
+
+    A ``cache`` folder is left out: library tests keep their ``DesignCache`` there (the CLI's cache is the user's).
+    """
     skip = {"cache", "figures", "report.md"} if tables_only else {"cache"}
     return {
         str(p.relative_to(directory)): p.read_bytes()

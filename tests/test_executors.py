@@ -89,7 +89,7 @@ def test_unknown_executor(config):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "SIGINT"])
-def test_killed_processes_run_resumes(tmp_path, serial_outputs, sig):
+def test_killed_processes_run_resumes(tmp_path, serial_outputs, sig, user_cache):
     """SIGKILL or Ctrl-C a processes-executor reproduce mid-sweep; the rerun computes only what is missing."""
     cfg = tmp_path / "study.toml"
     cfg.write_text(REDUCED_TOML)
@@ -109,7 +109,7 @@ def test_killed_processes_run_resumes(tmp_path, serial_outputs, sig):
         "2",
     ]
     proc = subprocess.Popen([*args, "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    entries = out / "cache" / "designs"
+    entries = user_cache / "designs"  # the user's cache (HAND_DESIGN_CACHE), not OUTPUT/cache
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if entries.exists() and sum(1 for _ in entries.rglob("*.hdc")) >= 20:
@@ -123,6 +123,7 @@ def test_killed_processes_run_resumes(tmp_path, serial_outputs, sig):
     res = subprocess.run(args, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert f"{done} from cache" in res.stderr
+    assert not (out / "cache").exists()
     assert output_bytes(out, tables_only=True) == {k: v for k, v in serial_outputs.items() if k != "report.md"}
 
 

@@ -292,15 +292,19 @@ def test_cli_runs_a_config_quietly_and_with_progress(tmp_path, capsys, reduced_s
 
 
 @pytest.mark.slow
-def test_cli_print_config_as_printed_finds_case_1(tmp_path, capsys, paper_cache):
-    """`optimise --print-config` > space.toml; `optimise --config space.toml` finds case 1's exhaustive optimum."""
+def test_cli_print_config_as_printed_finds_case_1(tmp_path, capsys, paper_cache, monkeypatch):
+    """`optimise --print-config` > space.toml; `optimise --config space.toml` finds case 1's exhaustive optimum.
+
+    As the README runs it: no --cache-dir, the user's cache (here HAND_DESIGN_CACHE) holds the paper study.
+    """
     study, cache = paper_cache
     assert main(["optimise", "--print-config"]) == 0
     path = tmp_path / "space.toml"
     path.write_text(capsys.readouterr().out)
     out = tmp_path / "out"
-    args = ["optimise", "--config", str(path), "-o", str(out), "--quiet", "--cache-dir", str(cache.directory)]
-    assert main(args) == 0
+    monkeypatch.setenv("HAND_DESIGN_CACHE", str(cache.directory))
+    assert main(["optimise", "--config", str(path), "-o", str(out), "--quiet"]) == 0
+    assert not (out / "cache").exists()
     s = json.loads((out / "summary.json").read_text())
     opt = study.optima["1"]
     assert (tuple(s["best"]["thumb"]), tuple(s["best"]["finger"])) == (opt.thumb, opt.finger)

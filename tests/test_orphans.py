@@ -43,13 +43,13 @@ def _wait_gone(procs: list[psutil.Process], seconds: float) -> list[psutil.Proce
     return _alive(procs)
 
 
-def _entries(out: Path) -> int:
-    designs = out / "cache" / "designs"
+def _entries(cache: Path) -> int:
+    designs = cache / "designs"
     return sum(1 for _ in designs.rglob("*.hdc")) if designs.exists() else 0
 
 
-def _reproduce_until(tmp_path: Path, entries: int) -> tuple[subprocess.Popen, Path]:
-    """A processes-executor reproduce of the reduced study, once ``entries`` designs are in its cache."""
+def _reproduce_until(tmp_path: Path, entries: int, cache: Path) -> tuple[subprocess.Popen, Path]:
+    """A processes-executor reproduce of the reduced study, once ``entries`` designs are in the cache ``cache``."""
     cfg = tmp_path / "study.toml"
     cfg.write_text(REDUCED_TOML)
     out = tmp_path / "run"
@@ -59,15 +59,15 @@ def _reproduce_until(tmp_path: Path, entries: int) -> tuple[subprocess.Popen, Pa
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None and _entries(out) < entries:
+    while time.monotonic() < deadline and proc.poll() is None and _entries(cache) < entries:
         time.sleep(0.01)
     assert proc.poll() is None, "the run finished before it could be signalled"
     return proc, out
 
 
-def test_killed_reproduce_leaves_no_process(tmp_path):
+def test_killed_reproduce_leaves_no_process(tmp_path, user_cache):
     """SIGKILL of a reproduce parent: its forkserver, resource tracker and workers exit within 3 s."""
-    proc, _out = _reproduce_until(tmp_path, 5)
+    proc, _out = _reproduce_until(tmp_path, 5, user_cache)
     tree = psutil.Process(proc.pid).children(recursive=True)
     assert len(tree) >= 4, [p.cmdline() for p in tree]  # forkserver, resource tracker, two workers
     proc.send_signal(signal.SIGKILL)
@@ -76,11 +76,11 @@ def test_killed_reproduce_leaves_no_process(tmp_path):
     assert not left, [" ".join(p.cmdline())[:100] for p in left]
 
 
-def test_interrupted_reproduce_stops_within_a_second(tmp_path):
+def test_interrupted_reproduce_stops_within_a_second(tmp_path, user_cache):
     """SIGINT mid-sweep: exit 130 within 1.5 s with one line; every design cached before stays; no process left."""
-    proc, out = _reproduce_until(tmp_path, 5)
+    proc, out = _reproduce_until(tmp_path, 5, user_cache)
     tree = psutil.Process(proc.pid).children(recursive=True)
-    before = _entries(out)
+    before = _entries(user_cache)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
@@ -88,7 +88,7 @@ def test_interrupted_reproduce_stops_within_a_second(tmp_path):
     assert proc.returncode == 130
     assert err.splitlines() == ["hand-design: interrupted"], err
     assert elapsed < 1.5, f"{elapsed:.2f} s from SIGINT to exit"
-    assert _entries(out) >= before
+    assert _entries(user_cache) >= before
     assert not (out / "pairs.csv").exists()
     assert not _wait_gone(tree, 2.0)
 

@@ -250,8 +250,8 @@ def test_rerun_with_other_settings_leaves_exactly_one_runs_outputs(tmp_path, sha
     assert "resolution" not in (out / "report.md").read_text().lower()
 
 
-def test_the_default_cache_in_the_output_folder_is_kept(tmp_path):
-    """The stale sweep never touches OUTPUT/cache."""
+def test_an_old_cache_in_the_output_folder_is_kept(tmp_path):
+    """The stale sweep never touches OUTPUT/cache (the default cache before it moved to the user's cache)."""
     out = tmp_path / "out"
     (out / "cache" / "tables").mkdir(parents=True)
     kept = out / "cache" / "tables" / "summary.json"  # a known output name, but inside the cache

@@ -223,14 +223,14 @@ def _cli(*args, **kw):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
-def test_killed_run_resumes_with_identical_outputs(reduced_run, tmp_path, sig):
+def test_killed_run_resumes_with_identical_outputs(reduced_run, tmp_path, sig, user_cache):
     """Kill a serial reproduce mid-sweep; the rerun recomputes only the missing designs."""
     result, out, _ = reduced_run
     cfg = tmp_path / "study.toml"
     cfg.write_text(REDUCED_TOML)
     run_dir = tmp_path / "run"
     proc = _cli("reproduce", "--config", str(cfg), "-o", str(run_dir), "--executor", "serial", "--quiet")
-    entries = run_dir / "cache" / "designs"
+    entries = user_cache / "designs"  # the user's cache (HAND_DESIGN_CACHE), not OUTPUT/cache
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if entries.exists() and sum(1 for _ in entries.rglob("*.hdc")) >= 20:
@@ -291,8 +291,8 @@ def test_progress_logs_one_line_per_stage_when_not_a_tty(tmp_path):
     assert quiet.returncode == 0 and quiet.stderr == ""
 
 
-def test_no_cache_flag(tmp_path):
-    """--no-cache leaves no cache directory."""
+def test_no_cache_flag(tmp_path, user_cache):
+    """--no-cache leaves no cache directory: neither the user's cache nor OUTPUT/cache."""
     cfg = tmp_path / "study.toml"
     cfg.write_text(REDUCED_TOML)
     res = subprocess.run(
@@ -302,6 +302,7 @@ def test_no_cache_flag(tmp_path):
     )  # fmt: skip
     assert res.returncode == 0, res.stderr
     assert not (tmp_path / "o" / "cache").exists()
+    assert not user_cache.exists()
     assert os.path.exists(tmp_path / "o" / "summary.json")
 
 

@@ -185,11 +185,20 @@ def load_config(args: argparse.Namespace) -> StudyConfig:
     return config.with_weights(*weights) if weights else config
 
 
-def cache_for(args: argparse.Namespace, output: Path | None) -> DesignCache:
-    """The design cache of ``--cache-dir`` (or ``OUTPUT/cache``); a disabled one with ``--no-cache``."""
-    from ..study.sweep import cache_root
+def cache_for(args: argparse.Namespace) -> DesignCache:
+    """The user's design cache, or ``--cache-dir``; a disabled one with ``--no-cache``.
 
-    return cache_root(output, args.cache_dir, not args.no_cache)
+    See :func:`hand_design.study.cache.cache_root` for where it lives and the errors of an unusable
+    folder. Call it before anything is written, and after :func:`setup_logging`: it logs the folder.
+    """
+    import logging
+
+    from ..study.cache import cache_root
+
+    cache = cache_root(args.cache_dir, enabled=not args.no_cache)
+    if cache.directory is not None:
+        logging.getLogger("hand_design").info("design cache: %s", cache.directory)
+    return cache
 
 
 def check_output_dir(out: Path) -> None:
@@ -221,11 +230,23 @@ def check_output_file(path: Path) -> None:
         raise OutputError(f"cannot write {str(path)!r}: directory {str(parent)!r} is missing or not writable")
 
 
+#: Help of ``--cache-dir``.
+CACHE_DIR_HELP = (
+    "per-design cache, shared by every output folder (default: $HAND_DESIGN_CACHE, else "
+    "$XDG_CACHE_HOME/hand_design, else ~/.cache/hand_design)"
+)
+
+
+def add_cache_args(p: argparse.ArgumentParser) -> None:
+    """Add ``--cache-dir`` and ``--no-cache`` to ``p``."""
+    p.add_argument("--cache-dir", metavar="DIR", help=CACHE_DIR_HELP)
+    p.add_argument("--no-cache", action="store_true", help="do not read or write the cache")
+
+
 def add_study_args(p: argparse.ArgumentParser) -> None:
     """Add ``--config`` and the cache arguments to ``p``."""
     p.add_argument("--config", metavar="FILE", help="study configuration (TOML); default: the paper's study")
-    p.add_argument("--cache-dir", metavar="DIR", help="per-design cache (default: OUTPUT/cache)")
-    p.add_argument("--no-cache", action="store_true", help="do not read or write the cache")
+    add_cache_args(p)
     p.add_argument("--quiet", action="store_true", help="no progress bars or log lines")
 
 

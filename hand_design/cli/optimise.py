@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import cache_for, check_output_dir, positive_int, setup_logging
+from .common import add_cache_args, cache_for, check_output_dir, positive_int, setup_logging
 
 
 def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -52,10 +52,10 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
         return 0
     setup_logging(args.quiet)
     out = Path(args.output)
+    cache = cache_for(args)  # an unusable cache folder is an error before the output folder is made
     check_output_dir(out)
     t0 = time.perf_counter()
     with output_lock(out):
-        cache = cache_for(args, out)
         result = run_optimise(config, cache=cache, executor=args.executor, workers=args.workers, quiet=args.quiet)
         paper = None
         if not args.no_paper:
@@ -98,7 +98,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--workers", type=positive_int, metavar="N", help="worker processes (default: all cores)")
     p.add_argument("--no-paper", action="store_true", help="skip the paper study the report compares with")
-    p.add_argument("--cache-dir", metavar="DIR", help="per-design cache (default: OUTPUT/cache)")
-    p.add_argument("--no-cache", action="store_true", help="do not read or write the cache")
+    add_cache_args(p)
     p.add_argument("--quiet", action="store_true", help="no progress bars or log lines")
     p.set_defaults(func=_cmd_optimise)

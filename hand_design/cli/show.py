@@ -111,7 +111,7 @@ def _design_for_case(
     from ..study.run import run_study
 
     setup_logging(args.quiet)
-    result = run_study(config, cache=cache_for(args, Path(args.results)), quiet=args.quiet)
+    result = run_study(config, cache=cache_for(args), quiet=args.quiet)
     opt = result.optima[case]
     return opt.thumb, opt.finger
 

@@ -38,11 +38,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     check_table_format(args.table_format)
     setup_logging(args.quiet)
     out = Path(args.output)
+    cache = cache_for(args)  # an unusable cache folder is an error before the output folder is made
     check_output_dir(out)
     t0 = time.perf_counter()
     with output_lock(out):  # a second run on this folder is an error until this one ends
         remove_leftovers(out)
-        cache = cache_for(args, out)
         result = run_study(
             config,
             cache=cache,
@@ -76,18 +76,17 @@ def _cmd_resolution(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .._io import atomic_write_text, output_lock, remove_temporary
-    from ..study.cache import DesignCache
     from ..study.resolution import resolution_study
 
     config = load_config(args)
     setup_logging(args.quiet)
     out = None if args.output is None else Path(args.output)
+    cache = cache_for(args)
     if out is not None:
         check_output_dir(out)
     with contextlib.nullcontext() if out is None else output_lock(out):
         if out is not None:
             remove_temporary(out, ("resolution.json",))
-        cache = cache_for(args, out) if out is not None or args.cache_dir is not None else DesignCache(None)
         study = resolution_study(config, cache=cache)
         doc = study.as_dict(config.resolution.tolerance)
         if out is not None:
@@ -165,7 +164,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Tabulate the workspace volume of the thumb and the index finger by voxel size and "
         "joint step, and mark the chosen step of each voxel size.",
     )
-    p.add_argument("-o", "--output", metavar="DIR", help="also write resolution.json (and the cache) here")
+    p.add_argument("-o", "--output", metavar="DIR", help="also write resolution.json here")
     add_study_args(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_resolution)

@@ -8,6 +8,13 @@ package version. Entries are written atomically, and each ends with the sha256
 of its own bytes, so a truncated or corrupted entry is detected, reported and
 recomputed, never trusted.
 
+One cache serves all the user's runs (:func:`cache_root`: ``--cache-dir``, else
+``$HAND_DESIGN_CACHE``, else ``$XDG_CACHE_HOME/hand_design``, else
+``~/.cache/hand_design``), so concurrent runs share it. Every writer writes a
+temporary file of its own (``mkstemp``) beside the entry and renames it over the
+entry (``os.replace``): two runs storing one entry both succeed and leave one
+whole entry, and a reader sees the old entry, the new one or none, never a part.
+
 File layout: ``MAGIC``, 8-byte little-endian header length, JSON header, the
 int64 voxel keys of each chain in order, then the uint64 orientation masks of
 each chain that has them (``bins`` > 0 in its header: ``n_keys x words``), and a
@@ -21,13 +28,14 @@ import json
 import logging
 import os
 import struct
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .._io import atomic_write_bytes, atomic_write_text
+from ..exceptions import OutputError
 from ..metrics import ChainMetrics
 from ..voxels import VoxelSet
 
@@ -215,3 +223,109 @@ class DesignCache:
         path.parent.mkdir(parents=True, exist_ok=True)
         doc = {"key": key, "sha256": content_key(value), "value": value}
         atomic_write_text(path, json.dumps(doc, sort_keys=True), durable=False)  # checksummed
+
+
+# ---------------------------------------------------------------------------- where the cache lives
+
+#: Environment variable naming the design cache folder (an absolute path).
+CACHE_ENV = "HAND_DESIGN_CACHE"
+#: The cache's folder under ``$XDG_CACHE_HOME`` (or ``~/.cache``).
+CACHE_NAME = "hand_design"
+
+
+def cache_location(
+    cache_dir: str | os.PathLike[str] | None = None, environ: Mapping[str, str] | None = None
+) -> tuple[Path, str]:
+    """The design cache folder, and what chose it.
+
+    One cache serves every output folder of the user. The first of these wins:
+    ``cache_dir`` (``--cache-dir``, taken as given), ``$HAND_DESIGN_CACHE``,
+    ``$XDG_CACHE_HOME/hand_design``, ``~/.cache/hand_design``. An empty variable
+    counts as unset. A relative ``XDG_CACHE_HOME`` is ignored, as the XDG base
+    directory specification asks; a relative ``HAND_DESIGN_CACHE`` is an error
+    (it would give each working folder a cache of its own).
+
+    Args:
+        cache_dir: The folder asked for, or None.
+        environ: The environment (default: ``os.environ``).
+
+    Returns:
+        ``(folder, source)``: source is ``"--cache-dir"``, ``"HAND_DESIGN_CACHE"``,
+        ``"XDG_CACHE_HOME"`` or ``"HOME"``.
+
+    Raises:
+        OutputError: ``cache_dir`` is empty, ``HAND_DESIGN_CACHE`` is relative, or no home folder is known.
+
+    """
+    env = os.environ if environ is None else environ
+    if cache_dir is not None:
+        if not os.fspath(cache_dir):
+            raise OutputError("--cache-dir '' is empty: give a folder, or --no-cache")
+        return Path(cache_dir), "--cache-dir"
+    value = env.get(CACHE_ENV, "")
+    if value:
+        if not os.path.isabs(value):
+            raise OutputError(
+                f"{CACHE_ENV}={value!r} is not an absolute path: set it to an absolute folder, "
+                "or pass --cache-dir DIR or --no-cache"
+            )
+        return Path(value), CACHE_ENV
+    xdg = env.get("XDG_CACHE_HOME", "")
+    if os.path.isabs(xdg):
+        return Path(xdg) / CACHE_NAME, "XDG_CACHE_HOME"
+    home = env.get("HOME", "")
+    if not os.path.isabs(home):
+        home = _account_home()
+    if not home:
+        raise OutputError(
+            f"no design cache folder: HOME is not an absolute path and neither {CACHE_ENV} nor XDG_CACHE_HOME "
+            "is set; pass --cache-dir DIR or --no-cache"
+        )
+    return Path(home) / ".cache" / CACHE_NAME, "HOME"
+
+
+def _account_home() -> str:
+    """The user account's home folder (the password database), or ``""``."""
+    try:
+        import pwd
+
+        home = pwd.getpwuid(os.getuid()).pw_dir
+    except (ImportError, KeyError, OSError):
+        return ""
+    return home if os.path.isabs(home) else ""
+
+
+def cache_root(
+    cache_dir: str | os.PathLike[str] | None = None,
+    *,
+    enabled: bool = True,
+    environ: Mapping[str, str] | None = None,
+) -> DesignCache:
+    """The user's design cache (:func:`cache_location`), its folder created; a disabled cache unless ``enabled``.
+
+    Args:
+        cache_dir: The folder asked for (``--cache-dir``), or None for the user's cache.
+        enabled: False (``--no-cache``) gives ``DesignCache(None)``, and nothing is looked up or created.
+        environ: The environment (default: ``os.environ``).
+
+    Raises:
+        OutputError: The folder cannot be used (it is a file, or cannot be created or written); the message
+            names it, what chose it, and the flags that avoid it.
+
+    """
+    if not enabled:
+        return DesignCache(None)
+    path, source = cache_location(cache_dir, environ)
+    where = f"the design cache folder {str(path)!r} (from {source})"
+    fix = "pass --cache-dir DIR or --no-cache"
+    if source == CACHE_ENV:
+        fix = f"set {CACHE_ENV} to another folder, or {fix}"
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{where} exists and is not a directory; {fix}")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create {where}: {exc.strerror or exc}; {fix}") from exc
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise OutputError(f"{where} is not writable; {fix}")
+    return DesignCache(path)

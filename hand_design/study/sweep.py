@@ -22,7 +22,6 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from multiprocessing.connection import Connection, wait
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tqdm import tqdm
@@ -668,14 +667,3 @@ def _run_pool(
     except BaseException:
         pool.stop(done)
         raise
-
-
-def cache_root(
-    output: str | os.PathLike[str] | None, cache_dir: str | os.PathLike[str] | None, enabled: bool
-) -> DesignCache:
-    """The study's cache: ``cache_dir`` or ``<output>/cache`` (a disabled cache when off or neither is given)."""
-    if not enabled:
-        return DesignCache(None)
-    if cache_dir is not None:
-        return DesignCache(Path(cache_dir))
-    return DesignCache(None if output is None else Path(output) / "cache")
