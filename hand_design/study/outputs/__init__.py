@@ -6,8 +6,9 @@ atomically (temporary file, then rename), so a rerun gives byte-identical files.
 
 An output folder holds the outputs of one run: :func:`write_outputs` removes the
 outputs of an earlier run that this one does not write (:func:`remove_stale`:
-only the names below, never other files, never the cache), and writes
-``summary.json`` last, so a folder with a ``summary.json`` holds a complete set.
+only the names below, never other files: an old ``cache/`` folder stays; the
+design cache is the user's), and writes ``summary.json`` last, so a folder with a
+``summary.json`` holds a complete set.
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ def output_files(output: str | Path) -> list[Path]:
 def remove_stale(output: str | Path, keep: Collection[str | Path]) -> list[Path]:
     """Remove every study output in ``output`` (:func:`output_files`) not in ``keep``.
 
-    Other files, and the cache folder, are left alone.
+    Other files, such as an old ``cache/`` folder of an earlier version, are left alone.
 
     Returns:
         The files removed.
