@@ -29,24 +29,25 @@ and overlap / L^3 (and opposable overlap / L^3).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from .chain import Chain
 from .engines import default_engine
 from .exceptions import InvalidParameterError
-from .grid import JointGrid, check_step
+from .grid import JointGrid
 from .limits import configuration_limit
 from .metrics import ChainMetrics, MetricSettings, evaluate_chain
 from .model import HandModel
-from .orientation import DEFAULT_BINS, DEFAULT_OPPOSITION, check_bins, check_opposition, opposable_count, opposing_masks
+from .orientation import DEFAULT_BINS, DEFAULT_OPPOSITION, check_bins, opposable_count, opposing_masks
+from .sampling import Sampling
+from .spec import HandSpec
+from .terms import ChainValues, Terms, combine
 from .typed import PinModel
-from .voxels import VOXEL_EPS, check_voxel_size
 
-#: Default voxel edge = largest fingertip reach / this.
-VOXELS_PER_REACH = 40
 #: Workspace names by dimension.
 DIMENSION_NAMES = {0: "point", 1: "curve", 2: "surface", 3: "volume"}
 
@@ -124,6 +125,8 @@ class HandMetrics:
             the tip and the thumb both have pad normals (and there are bins).
         bins: Orientation bins K (0: none).
         opposition: Opposition tolerance theta [rad].
+        fingers: The finger chains (those opposing the thumb), in order.
+        terms: The objective's terms (:mod:`hand_design.terms`) when there is a thumb, else None.
 
     """
 
@@ -145,6 +148,8 @@ class HandMetrics:
     opposable: dict[str, float] = field(default_factory=dict)
     bins: int = DEFAULT_BINS
     opposition: float = DEFAULT_OPPOSITION
+    fingers: tuple[str, ...] = ()
+    terms: Terms | None = None
 
     def normalised(self, tip: str) -> dict[str, float]:
         """``{"volume", "manipulability", "sensitivity", "overlap"?, "opposable"?}`` of ``tip`` / L^3, L^r, L, L^3."""
@@ -266,197 +271,187 @@ class HandMetrics:
         return "\n".join(line.rstrip() for line in lines) + "\n"
 
 
-def hand_chains(
-    hand: HandModel,
-    tips: Sequence[str],
-    *,
-    thumb: str | None = None,
-    base: str | None = None,
-    hold: Mapping[str, float] | None = None,
-    ranges: Mapping[str, tuple[float, float]] | None = None,
-    tip_offsets: Mapping[str, Sequence[float]] | None = None,
-    pad_normals: Mapping[str, Sequence[float] | str] | None = None,
-) -> dict[str, Chain]:
-    """The chain of every tip (and of the thumb), each named after its tip frame; see :func:`evaluate_hand`."""
-    names = [tips] if isinstance(tips, str) else list(dict.fromkeys(tips))
-    if not names:
-        raise InvalidParameterError("at least one tip frame is needed")
-    if thumb is not None and thumb not in names:
-        names.append(thumb)
-    offsets = dict(tip_offsets or {})
-    for frame in offsets:
-        if frame not in names:
-            raise InvalidParameterError(f"tip offset given for frame {frame!r}, which is not a tip {names}")
-    normals = dict(pad_normals or {})
-    for frame in normals:
-        if frame not in names:
-            raise InvalidParameterError(
-                f"pad normal given for frame {frame!r}, which is not a tip {names}",
-                name="pad_normal",
-                value=frame,
-                fix=("pad_normal",),
-            )
-    return {
-        t: hand.make_chain(
-            t, t, base=base, hold=hold, ranges=ranges, tip_offset=offsets.get(t), pad_normal=normals.get(t)
-        )
-        for t in names
-    }
+class ChainEvaluation(NamedTuple):
+    """The chains of a hand evaluated at one sampling (see :func:`evaluate_chains`).
 
-
-def evaluate_hand(
-    hand: HandModel,
-    tips: Sequence[str],
-    *,
-    thumb: str | None = None,
-    base: str | None = None,
-    hold: Mapping[str, float] | None = None,
-    ranges: Mapping[str, tuple[float, float]] | None = None,
-    tip_offsets: Mapping[str, Sequence[float]] | None = None,
-    pad_normals: Mapping[str, Sequence[float] | str] | None = None,
-    bins: int = DEFAULT_BINS,
-    opposition: float = DEFAULT_OPPOSITION,
-    step: float,
-    linear_step: float | None = None,
-    voxel_size: float | None = None,
-    eps: float = VOXEL_EPS,
-    engine: str | None = None,
-    fit_step: bool = False,
-    length: float | None = None,
-    max_configurations: int | None = None,
-    memory_budget: int | None = None,
-) -> HandMetrics:
-    """Evaluate the chain of every tip frame of a hand model, and the thumb's overlap with each other tip.
-
-    With pad normals, also each such tip's orientation reachability index and (when
-    the thumb has one too) its opposable overlap with the thumb.
-
-    Args:
-        hand: The hand model (any source).
-        tips: Tip frame names; each tip's chain is evaluated on its own grid.
-        thumb: The thumb's tip frame (evaluated too if not among ``tips``); None for no overlaps.
-        base: Frame every chain starts from and positions are expressed in (the model root when None).
-        hold: ``{joint: value}`` held fixed [rad, or length for prismatic joints].
-        ranges: ``{joint: (lower, upper)}`` sampled instead of the limits; continuous joints need one.
-        tip_offsets: ``{tip frame: (x, y, z)}``, the tip point in the tip frame.
-        pad_normals: ``{tip frame: (x, y, z)}``, the pad normal in the tip frame (need not
-            be unit length), or ``"flexion"`` to derive it from the chain's distal joint
-            (:func:`hand_design.model.flexion_normal`); tips without one get no orientation metrics.
-        bins: Orientation bins K (0: none, so no orientation metrics); see :mod:`hand_design.orientation`.
-        opposition: Opposition tolerance theta [rad] (in [0, pi]): pads oppose when their
-            normals are at least pi - theta apart.
-        step: Joint step of revolute and continuous joints [rad].
-        linear_step: Joint step of prismatic joints [model length units].
-        voxel_size: Voxel edge [model length units]; None: largest reach / ``VOXELS_PER_REACH``.
-        eps: Voxel face tolerance.
-        engine: ``"compiled"``, ``"numpy"`` or ``"reference"`` (Pinocchio per configuration);
-            by default ``compiled``, or ``numpy`` without numba.
-        fit_step: Where a step does not divide a joint's range, sample it evenly with
-            the largest step below ``step`` that does, instead of raising.
-        length: Characteristic length L; None: mean distance from the base to the tips
-            at the mid-range pose.
-        max_configurations: Largest grid of any chain (:func:`hand_design.limits.configuration_limit`
-            when None).
-        memory_budget: Bytes any chain's grid, kinematics and voxels may take
-            (:func:`hand_design.limits.memory_budget` when None).
-
-    Raises:
-        HandDesignError: On bad input; see :meth:`HandModel.make_chain` and
-            :meth:`JointGrid.for_chain` for the subclasses.
+    Attributes:
+        metrics: ``{chain: metrics}``.
+        grids: ``{chain: joint grid}``.
+        reach: ``{chain: chain length}`` (see :func:`chain_reach`).
+        voxel_size: The voxel edge used.
+        voxel_source: ``"given"``, or how the rule set it.
+        engine: The engine used.
 
     """
-    step = check_step(step)
-    if linear_step is not None:
-        linear_step = check_step(linear_step, "linear step")
-    bins = check_bin_count(bins)
-    opposition = check_opposition(opposition)
-    chains = hand_chains(
-        hand, tips, thumb=thumb, base=base, hold=hold, ranges=ranges, tip_offsets=tip_offsets, pad_normals=pad_normals
-    )
-    names = list(chains)
+
+    metrics: dict[str, ChainMetrics]
+    grids: dict[str, JointGrid]
+    reach: dict[str, float]
+    voxel_size: float
+    voxel_source: str
+    engine: str
+
+
+def voxel_edge(reach: Mapping[str, float], sampling: Sampling) -> tuple[float, str]:
+    """The voxel edge of ``sampling`` (given, or its rule on the chains' ``reach``) and where it comes from.
+
+    Raises:
+        InvalidParameterError: The rule gives no positive edge (every reach is zero).
+
+    """
+    if sampling.voxel_size is not None:
+        return sampling.voxel_size, "given"
+    top = max(reach.values())
+    voxel = top / sampling.voxels_per_reach
+    if not (math.isfinite(voxel) and voxel > 0):
+        raise InvalidParameterError("cannot size the voxels from the fingertip reach (zero); give a voxel size")
+    return voxel, f"largest reach {top:.6g} / {sampling.voxels_per_reach:g}"
+
+
+def evaluate_chains(hand: HandModel, chains: Mapping[str, Chain], sampling: Sampling) -> ChainEvaluation:
+    """Evaluate each chain on its own grid (step ``sampling.step_for(chain)``): W, workspace voxels, s.
+
+    The sensitivity grid is the chain's grid, unless the chain has a flexion mask that leaves
+    joints out: then only the flexion joints are sampled, the others held at
+    ``sampling.sensitivity_hold``.
+
+    Raises:
+        HandDesignError: A grid cannot be built (see :meth:`JointGrid.for_chain`), or exceeds a budget.
+
+    """
     grids = {
         t: JointGrid.for_chain(
             c,
-            step,
-            linear_step=linear_step,
-            fit_step=fit_step,
-            max_configurations=max_configurations,
-            memory_budget=memory_budget,
+            sampling.step_for(t),
+            linear_step=sampling.linear_step,
+            fit_step=sampling.fit_step,
+            max_configurations=sampling.max_configurations,
+            memory_budget=sampling.memory_budget,
         )
         for t, c in chains.items()
     }
     reach = {t: chain_reach(hand.model, c) for t, c in chains.items()}
-    if voxel_size is None:
-        voxel = max(reach.values()) / VOXELS_PER_REACH
-        if not (math.isfinite(voxel) and voxel > 0):
-            raise InvalidParameterError("cannot size the voxels from the fingertip reach (zero); give a voxel size")
-        voxel_source = f"largest reach {max(reach.values()):.6g} / {VOXELS_PER_REACH}"
-    else:
-        voxel = check_voxel_size(voxel_size)
-        voxel_source = "given"
+    voxel, voxel_source = voxel_edge(reach, sampling)
     settings = MetricSettings(
-        thumb_step=step, finger_step=step, voxel_size=voxel, eps=eps,
-        engine=default_engine() if engine is None else engine,
-        max_configurations=configuration_limit(max_configurations), orientation_bins=bins, opposition=opposition,
+        thumb_step=sampling.step, finger_step=sampling.step, voxel_size=voxel, eps=sampling.eps,
+        sensitivity_hold=sampling.sensitivity_hold, first_joint_invariance=sampling.first_joint_invariance,
+        engine=default_engine() if sampling.engine is None else sampling.engine,
+        max_configurations=configuration_limit(sampling.max_configurations), orientation_bins=sampling.bins,
+        opposition=sampling.opposition,
     )  # fmt: skip
-    metrics = {
-        t: evaluate_chain(hand, chains[t], settings, grid=grids[t], step=step, memory_budget=memory_budget)
-        for t in names
-    }
-    overlaps: dict[str, float] = {}
-    if thumb is not None:
-        v = metrics[thumb].voxels
-        overlaps = {t: v.intersection_count(metrics[t].voxels) * voxel**3 for t in names if t != thumb}
-    reachability = {t: m.reachability_index for t, m in metrics.items() if m.voxels.orientations is not None}
-    opposable: dict[str, float] = {}
-    if thumb is not None and thumb in reachability:
-        opp = opposing_masks(bins, opposition)
-        tv = metrics[thumb].voxels
-        opposable = {
-            t: opposable_count(tv, metrics[t].voxels, opp) * voxel**3 for t in names if t != thumb and t in reachability
-        }
-    if length is None:
-        pose = hand.pose("mid")
-        ln = float(np.mean([np.linalg.norm(hand.tip_position(c, pose)) for c in chains.values()]))
-        length_source = "mean base-to-tip distance at mid-range"
-    else:
-        ln = float(length)
-        length_source = "given"
-    if not (math.isfinite(ln) and ln > 0):
-        raise InvalidParameterError(f"characteristic length {ln!r} must be a finite number > 0")
+    metrics = {}
+    for t, c in chains.items():
+        step = sampling.step_for(t)
+        sens = None
+        if not all(c.flexion):
+            sens = JointGrid.for_chain(
+                c, step, only=c.flexion, hold=sampling.sensitivity_hold, memory_budget=sampling.memory_budget
+            )
+        metrics[t] = evaluate_chain(
+            hand, c, settings, grid=grids[t], sensitivity_grid=sens, step=step, memory_budget=sampling.memory_budget
+        )
+    return ChainEvaluation(metrics, grids, reach, voxel, voxel_source, settings.engine)
+
+
+def _step_warnings(hand: HandModel, chains: Mapping[str, Chain], ev: ChainEvaluation, sampling: Sampling) -> list[str]:
     warnings = []
-    if bins == 0 and any(c.pad_normal is not None for c in chains.values()):
+    if sampling.bins == 0 and any(c.pad_normal is not None for c in chains.values()):
         warnings.append("pad normals given with 0 orientation bins: no reachability or opposable overlap")
-    for t, m in metrics.items():
+    voxel = ev.voxel_size
+    for t, m in ev.metrics.items():
         if m.rank < 3:
             warnings.append(
                 f"tip {t!r}: the workspace is a {DIMENSION_NAMES[m.rank]} (Jacobian rank {m.rank}); its 'volume' "
                 f"counts the voxels the {DIMENSION_NAMES[m.rank]} passes through, and W is the {m.measure}"
             )
-        moved = step_displacement(hand.model, chains[t], step, linear_step)
+        step = sampling.step_for(t)
+        moved = step_displacement(hand.model, chains[t], step, sampling.linear_step)
         if moved > voxel:
             suggested = math.degrees(step) * voxel / moved
             warnings.append(
                 f"tip {t!r}: one joint step moves the tip up to {moved:.3g} (> voxel {voxel:.3g}); "
                 f"a step of at most {suggested:.2g} deg keeps it within one voxel"
             )
+    return warnings
+
+
+def _length(hand: HandModel, chains: Mapping[str, Chain], sampling: Sampling) -> tuple[float, str]:
+    if sampling.length is not None:
+        return float(sampling.length), "given"
+    pose = hand.pose("mid")
+    ln = float(np.mean([np.linalg.norm(hand.tip_position(c, pose)) for c in chains.values()]))
+    if not (math.isfinite(ln) and ln > 0):
+        raise InvalidParameterError(f"characteristic length {ln!r} must be a finite number > 0; give one (length)")
+    return ln, "mean base-to-tip distance at mid-range"
+
+
+def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMetrics:
+    """Evaluate every chain of ``spec`` on ``hand``, the thumb's overlap with each finger, and the terms.
+
+    With pad normals (and bins), also each chain's orientation reachability index and
+    (when the thumb has one too) each finger's opposable overlap with the thumb. With a
+    thumb, the terms of :func:`hand_design.terms.combine` (``spec.finger_terms``).
+
+    Args:
+        hand: The hand model (any source).
+        spec: The chains, the thumb and the fingers.
+        sampling: Steps, voxel edge (or its rule), engine, bins, opposition, budgets.
+
+    Raises:
+        HandDesignError: On bad input; see :meth:`HandModel.make_chain` and
+            :meth:`JointGrid.for_chain` for the subclasses.
+
+    """
+    chains = spec.build(hand)
+    ev = evaluate_chains(hand, chains, sampling)
+    metrics, voxel = ev.metrics, ev.voxel_size
+    thumb = spec.thumb
+    fingers = [f for f in spec.fingers]
+    overlaps: dict[str, float] = {}
+    if thumb is not None:
+        v = metrics[thumb].voxels
+        overlaps = {t: v.intersection_count(metrics[t].voxels) * voxel**3 for t in metrics if t != thumb}
+    reachability = {t: m.reachability_index for t, m in metrics.items() if m.voxels.orientations is not None}
+    opposable: dict[str, float] = {}
+    if thumb is not None and thumb in reachability:
+        opp = opposing_masks(sampling.bins, sampling.opposition)
+        tv = metrics[thumb].voxels
+        opposable = {
+            t: opposable_count(tv, metrics[t].voxels, opp) * voxel**3
+            for t in metrics
+            if t != thumb and t in reachability
+        }
+    ln, length_source = _length(hand, chains, sampling)
+    terms = None
+    if thumb is not None:
+        values = {t: ChainValues(m.manipulability, m.volume, m.sensitivity) for t, m in metrics.items()}
+        opp_f = {f: opposable[f] for f in fingers} if all(f in opposable for f in fingers) else None
+        terms = combine(
+            values[thumb],
+            {f: values[f] for f in fingers},
+            {f: overlaps[f] for f in fingers},
+            opp_f,
+            finger_terms=spec.finger_terms,
+        )
     return HandMetrics(
         chains=metrics,
         definitions=chains,
         thumb=thumb,
         overlaps=overlaps,
-        samples={t: g.shape for t, g in grids.items()},
-        step=step,
-        linear_step=linear_step,
+        samples={t: g.shape for t, g in ev.grids.items()},
+        step=sampling.step,
+        linear_step=sampling.linear_step,
         voxel_size=voxel,
-        voxel_source=voxel_source,
-        reach=reach,
+        voxel_source=ev.voxel_source,
+        reach=ev.reach,
         length=ln,
         length_source=length_source,
-        engine=settings.engine,
-        warnings=tuple(warnings),
+        engine=ev.engine,
+        warnings=tuple(_step_warnings(hand, chains, ev, sampling)),
         reachability=reachability,
         opposable=opposable,
-        bins=bins,
-        opposition=opposition,
+        bins=sampling.bins,
+        opposition=sampling.opposition,
+        fingers=tuple(fingers),
+        terms=terms,
     )

@@ -19,6 +19,7 @@ import numpy as np
 from .chain import MIMIC, Chain, PathJoint, joint_kind, set_joint_value
 from .exceptions import InvalidParameterError, ModelError, UnknownNameError
 from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters, invalid_range
+from .sources.load import HandSource
 from .sources.urdf import Coupling, load_urdf
 from .typed import PinModel
 
@@ -66,7 +67,9 @@ class HandModel:
         couplings: ``{mimic joint: Coupling}``.
         broken: ``{joint: problem}`` of mimic tags that could not be honoured (the
             joint must be held).
-        path: The model file, if any.
+        path: The model file, if any (a template's, for an expanded Xacro template).
+        origin: Where the model came from when that is more than its file (the expansion of a
+            template with its arguments), for messages.
 
     """
 
@@ -78,8 +81,10 @@ class HandModel:
         couplings: Mapping[str, Coupling] | None = None,
         broken: Mapping[str, str] | None = None,
         path: Path | None = None,
+        origin: str = "",
     ) -> None:
         self.model: PinModel = model
+        self.origin = origin
         self.urdf = urdf
         self.couplings: dict[str, Coupling] = dict(couplings or {})
         self.broken: dict[str, str] = dict(broken or {})
@@ -117,21 +122,40 @@ class HandModel:
 
     @classmethod
     def load(
-        cls, path: str | os.PathLike[str], *, mimic: Mapping[str, tuple[str, float, float]] | None = None
+        cls,
+        path: str | os.PathLike[str] | HandSource,
+        *,
+        args: Mapping[str, object] | None = None,
+        mimic: Mapping[str, tuple[str, float, float]] | None = None,
     ) -> HandModel:
-        """Load a model file: URDF (``.urdf``), or MJCF (``.xml``, ``.mjcf``).
+        """Load a model file: URDF (``.urdf``), MJCF (``.xml``, ``.mjcf``), or a Xacro template (``*.xacro``).
+
+        Args:
+            path: The model file, or a :class:`~hand_design.sources.load.HandSource` (then no
+                ``args`` or ``mimic``).
+            args: ``{argument: value}`` of a Xacro template (the others keep their defaults).
+            mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
 
         Raises:
-            ModelError: The file cannot be read.
-            ModelError: The file is not a model Pinocchio accepts.
+            InvalidParameterError: ``args`` given for a model that is no Xacro template.
+            UnknownNameError: An argument the template does not declare.
+            ModelError: The file cannot be read or built, or xacro cannot expand it (see
+                :meth:`~hand_design.sources.load.HandSource.read`).
 
         """
-        p = Path(path)
-        if p.suffix.lower() in (".xml", ".mjcf"):
-            from .sources.mjcf import load_mjcf
-
-            return cls(load_mjcf(p), path=p)
-        return cls.from_urdf(p, mimic=mimic)
+        if isinstance(path, HandSource):
+            source = path
+        else:
+            source = HandSource(Path(path), dict(args or {}), dict(mimic or {}))
+        got = source.read()
+        return cls(
+            got.model,  # type: ignore[arg-type]
+            urdf=got.urdf,
+            couplings=got.couplings,  # type: ignore[arg-type]
+            broken=got.broken,
+            path=got.path,
+            origin=got.origin,
+        )
 
     @classmethod
     def from_parameters(
@@ -175,7 +199,8 @@ class HandModel:
         """Return the id of frame ``name``, or raise :class:`UnknownNameError`."""
         m = self.model
         if not m.existFrame(name):
-            raise UnknownNameError("frame", name, [f.name for f in m.frames])
+            note = f" (frames of {self.origin})" if self.origin else ""
+            raise UnknownNameError("frame", name, [f.name for f in m.frames], note=note)
         return int(m.getFrameId(name))
 
     def chain(self, name: str) -> Chain:

@@ -144,11 +144,13 @@ class HandSpec:
             finger_terms: See the class.
 
         Raises:
-            InvalidParameterError: An offset or pad normal names a frame that is no tip.
+            InvalidParameterError: An offset or pad normal names a frame that is no tip; no tip;
+                the thumb is also one of ``tips``.
 
         """
         fingers = [tips] if isinstance(tips, str) else list(dict.fromkeys(tips))
         frames = [*fingers, *([thumb] if thumb is not None and thumb not in fingers else [])]
+        # the thumb listed among the tips stays a finger too, which the class refuses
         offsets, normals = dict(tip_offsets or {}), dict(pad_normals or {})
         for what, given in (("tip offset", offsets), ("pad normal", normals)):
             for frame in given:
@@ -175,7 +177,7 @@ class HandSpec:
 
         return cls(
             chains=tuple(one(t) for t in frames),
-            fingers=tuple(f for f in fingers if f != thumb),
+            fingers=tuple(fingers),
             thumb=thumb,
             finger_terms=finger_terms,
         )

@@ -14,10 +14,10 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from hand_utils import evaluate_tips
 
 from hand_design.exceptions import InvalidParameterError, ModelError, UnknownNameError
 from hand_design.grid import JointGrid
-from hand_design.hand_metrics import evaluate_hand
 from hand_design.kinematics import ChainKinematics, jacobian_rank, manipulability
 from hand_design.metrics import MetricSettings, evaluate_chain
 from hand_design.model import HandModel
@@ -186,10 +186,8 @@ def test_base_and_hold_equal_the_trimmed_model(arm_hand):
     """--base palm (arm held at neutral) equals evaluating a URDF that has no arm: identical numbers."""
     trimmed = HandModel.from_urdf(_trimmed_hand(0.0))
     step = math.radians(15)
-    full = evaluate_hand(
-        arm_hand, ["a_tip", "b_tip"], thumb="a_tip", base="palm", step=step, voxel_size=0.004, fit_step=True
-    )
-    ref = evaluate_hand(trimmed, ["a_tip", "b_tip"], thumb="a_tip", step=step, voxel_size=0.004, fit_step=True)
+    full = evaluate_tips(arm_hand, ["b_tip"], thumb="a_tip", base="palm", step=step, voxel_size=0.004, fit_step=True)
+    ref = evaluate_tips(trimmed, ["b_tip"], thumb="a_tip", step=step, voxel_size=0.004, fit_step=True)
     for tip in ("a_tip", "b_tip"):
         a, b = full.chains[tip], ref.chains[tip]
         assert full.definitions[tip].joint_names == ref.definitions[tip].joint_names

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from hand_utils import evaluate_tips
 
 from hand_design import HandDesignError, HandModel, generate_urdf
 from hand_design.cli import build_parser, main
 from hand_design.engines.reference import iter_kinematics
 from hand_design.exceptions import GridError, InvalidParameterError, ModelError, UnknownNameError
 from hand_design.grid import JointGrid
-from hand_design.hand_metrics import evaluate_hand
 from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain, pair_terms
 from hand_design.params import CHAIN_NAMES, FINGER_NAMES
@@ -32,7 +32,7 @@ SIXTH = math.pi / 6
 
 def evaluate(source, tips, **kw):
     """evaluate_hand on the URDF ``source`` (text, or a path)."""
-    return evaluate_hand(HandModel.from_urdf(source), tips, **kw)
+    return evaluate_tips(HandModel.from_urdf(source), tips, **kw)
 
 
 def chain_of(source, tip, **kw):
@@ -249,7 +249,7 @@ def test_shared_wrist_belongs_to_each_chain_through_it():
 def test_overlaps_equal_python_set_intersections():
     """Overlap with the thumb f1 is |V_f1 ∩ V_tip| voxel^3, from sets of closed-form voxels; none for f1."""
     step, size = math.radians(10), 0.01
-    r = evaluate(THREE, TIPS, thumb="f1_tip", step=step, voxel_size=size, ranges=F2_RANGE)
+    r = evaluate(THREE, TIPS[1:], thumb="f1_tip", step=step, voxel_size=size, ranges=F2_RANGE)
     a, h = samples(0, HALF, step), samples(-SIXTH, SIXTH, step)
     q1, q2, q3 = full_grid(a, a), full_grid(h, h, a, a), full_grid(h, h, a)
     v1 = voxel_set(f1_tip(q1[:, 0], q1[:, 1]), size)
@@ -355,7 +355,7 @@ def test_paper_hand_matches_native_pipeline_exactly():
     column norm is the constant distal length, so both means equal it.
     """
     step = math.radians(15)
-    tips = [f"{c}_tip" for c in CHAIN_NAMES]
+    tips = [f"{c}_tip" for c in FINGER_NAMES]
     # the default voxel is now relative to the reach; the native pipeline's 0.05 is given explicitly
     r = evaluate(generate_urdf(), tips, thumb="thumb_tip", step=step, voxel_size=0.05)
     hand = HandModel.from_parameters()
@@ -559,7 +559,7 @@ def test_bad_step_voxel_engine_and_tips():
         with pytest.raises(error) as info:
             evaluate(THREE, ["f1_tip"], **kw)
         assert isinstance(info.value, HandDesignError)
-    with pytest.raises(InvalidParameterError, match="at least one tip"):
+    with pytest.raises(InvalidParameterError, match="at least one finger"):
         evaluate(THREE, [], step=0.1)
 
 
@@ -571,7 +571,7 @@ def test_urdf_path_that_cannot_be_read(tmp_path):
         HandModel.load(tmp_path / "missing.urdf")
     r = evaluate(FIXTURES / "three_finger.urdf", ["f1_tip"], step=math.radians(15))
     assert r.chains["f1_tip"].n_configurations == 49
-    loaded = evaluate_hand(HandModel.load(FIXTURES / "three_finger.urdf"), ["f1_tip"], step=math.radians(15))
+    loaded = evaluate_tips(HandModel.load(FIXTURES / "three_finger.urdf"), ["f1_tip"], step=math.radians(15))
     assert loaded.chains["f1_tip"].voxels == r.chains["f1_tip"].voxels
 
 
@@ -598,7 +598,7 @@ THREE_FILE = str(FIXTURES / "three_finger.urdf")
 
 def test_cli_json_structure_and_degree_ranges(capsys):
     """--json prints the report; --range is in degrees; --step 15 and --voxel are applied."""
-    argv = ["evaluate-urdf", THREE_FILE, "--tip", "f1_tip", "--tip", "f2_tip", "--tip", "f3_tip"]
+    argv = ["evaluate-urdf", THREE_FILE, "--tip", "f2_tip", "--tip", "f3_tip"]
     argv += ["--thumb", "f1_tip", "--step", "15", "--voxel", "0.01", "--range", "f2_j1", "-30", "30", "--json"]
     assert main(argv) == 0
     captured = capsys.readouterr()
@@ -612,7 +612,7 @@ def test_cli_json_structure_and_degree_ranges(capsys):
     assert out["thumb"] == "f1_tip" and out["joint_step_deg"] == 15.0 and out["voxel_size"] == 0.01
     assert out["voxel_size_source"] == "given" and out["base"] == "universe" and out["engine"] == "compiled"
     assert captured.err.splitlines() == [f"warning: {w}" for w in out["warnings"]]
-    assert list(out["tips"]) == list(TIPS)
+    assert list(out["tips"]) == [*TIPS[1:], TIPS[0]]  # the fingers, then the thumb
     # per tip, now also held joints, rank, measure, reach and normalised metrics
     keys = {"joints", "joint_types", "ranges", "samples", "mimic", "configurations", "manipulability"}
     keys |= {"voxels", "volume", "sensitivity"}
@@ -631,7 +631,7 @@ def test_cli_json_structure_and_degree_ranges(capsys):
     reach = {"f1_tip": 0.1 + 0.06 + 0.04, "f2_tip": hand_reach + 0.1, "f3_tip": hand_reach + 0.105}
     for tip in TIPS:
         assert out["tips"][tip]["reach"] == pytest.approx(reach[tip], rel=1e-12)
-    api = evaluate(THREE, TIPS, thumb="f1_tip", step=math.radians(15), voxel_size=0.01, ranges=F2_RANGE)
+    api = evaluate(THREE, TIPS[1:], thumb="f1_tip", step=math.radians(15), voxel_size=0.01, ranges=F2_RANGE)
     for tip in TIPS:
         assert out["tips"][tip]["voxels"] == api.chains[tip].voxels.count
         assert out["tips"][tip]["manipulability"] == pytest.approx(api.chains[tip].manipulability, rel=1e-12)
@@ -641,7 +641,7 @@ def test_cli_json_structure_and_degree_ranges(capsys):
 
 def test_cli_table(capsys):
     """Without --json a table with one row per tip and each tip's joints is printed."""
-    assert main(["evaluate-urdf", THREE_FILE, "--tip", "f3_tip", "--tip", "f1_tip", "--thumb", "f1_tip"]) == 0
+    assert main(["evaluate-urdf", THREE_FILE, "--tip", "f3_tip", "--thumb", "f1_tip"]) == 0
     out = capsys.readouterr().out
     # the default voxel is now the largest reach (f1: 0.1 + 0.06 + 0.04) / 40, and L the mean
     # distance of the tips at mid-range (closed forms at f1 (45, 45) deg, f3 (0, 0, 45) deg)

@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hand_utils import evaluate_tips
 
 from hand_design import cli
 from hand_design.exceptions import ConfigError, InvalidParameterError
-from hand_design.hand_metrics import evaluate_hand
 from hand_design.model import HandModel
 from hand_design.study.compare import compare_hands, load_hands
 
@@ -112,7 +112,7 @@ def package_bins(report, tip):
 
 
 def evaluate(k=64, theta_deg=30.0, engine=None, normals=AXIAL, **kw):
-    return evaluate_hand(
+    return evaluate_tips(
         HandModel.load(FIXTURE), ["b_tip"], thumb="a_tip", pad_normals=normals, step=STEP, voxel_size=VOXEL,
         bins=k, opposition=math.radians(theta_deg), engine=engine, **kw,
     )  # fmt: skip

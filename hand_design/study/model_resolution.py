@@ -12,14 +12,16 @@ are skipped and reported.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..exceptions import GridTooLargeError
 from ..grid import JointGrid
-from ..hand_metrics import chain_reach, hand_chains
+from ..hand_metrics import chain_reach
 from ..metrics import workspace_voxels
 from ..model import HandModel
+from ..sampling import Sampling
+from ..spec import HandSpec
 from .resolution import choose_steps
 
 #: Joint steps of the study [deg].
@@ -79,30 +81,20 @@ class ModelResolution:
 
 def model_resolution(
     hand: HandModel,
+    spec: HandSpec,
+    sampling: Sampling | None = None,
     *,
-    tips: Sequence[str],
-    thumb: str | None = None,
-    base: str | None = None,
-    hold: Mapping[str, float] | None = None,
-    ranges: Mapping[str, tuple[float, float]] | None = None,
-    tip_offsets: Mapping[str, Sequence[float]] | None = None,
-    pad_normals: Mapping[str, Sequence[float] | str] | None = None,
-    step: float | None = None,
-    linear_step: float | None = None,
-    voxel_size: float | None = None,
-    fit_step: bool = True,
     steps_deg: Sequence[float] = STEPS_DEG,
     tolerance: float = 0.02,
     max_configurations: int = STUDY_MAX_CONFIGURATIONS,
 ) -> ModelResolution:
-    """Run the resolution procedure on every tip's chain (``step`` and ``voxel_size`` are ignored: swept).
+    """Run the resolution procedure on every chain of ``spec`` (the sampling's step and voxel edge are swept).
 
-    The study is of workspace volumes: ``pad_normals`` are checked (as by
-    :func:`~hand_design.hand_metrics.evaluate_hand`) but bin no voxels.
+    Of ``sampling`` only the linear step is used (every step is fitted to its ranges). The
+    study is of workspace volumes: pad normals are checked (the chains are built) but bin no voxels.
     """
-    chains = hand_chains(
-        hand, tips, thumb=thumb, base=base, hold=hold, ranges=ranges, tip_offsets=tip_offsets, pad_normals=pad_normals
-    )
+    linear_step = None if sampling is None else sampling.linear_step
+    chains = spec.build(hand)
     hand.chains.update(chains)
     names = list(chains)
     reach = max(chain_reach(hand.model, hand.chain(t)) for t in names)

@@ -1,0 +1,257 @@
+"""The command-line options that pick a model's chains and sample them, shared by ``evaluate-model`` and ``show``.
+
+:func:`add_model_args` adds them: the template arguments (``--arg NAME:=VALUE``),
+the tips and the thumb, the base, holds, ranges, tip offsets, mimic overrides,
+pad normals, the steps, the voxel edge, the engine, the orientation bins and the
+opposition tolerance. :func:`hand_from_args` turns them into the three values of
+one evaluation: the :class:`~hand_design.model.HandModel` (loaded from its
+:class:`~hand_design.sources.load.HandSource`), its
+:class:`~hand_design.spec.HandSpec` and the :class:`~hand_design.sampling.Sampling`.
+Degrees become radians here, except for prismatic joints, whose values stay in
+the model's length units.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+from ..exceptions import InvalidParameterError
+from ..grid import check_step
+from ..model import HandModel
+from ..sampling import Sampling
+from ..sources.load import HandSource, parse_arguments
+from ..spec import HandSpec
+from ..terms import MEAN
+from .common import (
+    ENGINE_HELP,
+    FLAG_HINTS,
+    add_orientation_args,
+    add_pad_normal_arg,
+    orientation_from_args,
+    pad_normals_from_args,
+    parse_float,
+)
+
+FLAG_HINTS.setdefault("args", "--arg NAME:=VALUE")
+FLAG_HINTS.setdefault("tips", "--tip FRAME")
+
+
+class ModelChoice(NamedTuple):
+    """What the options choose: the hand model, its spec and the sampling."""
+
+    hand: HandModel
+    spec: HandSpec
+    sampling: Sampling
+
+
+def _joint_value(hand: HandModel, joint: str, text: str, what: str) -> float:
+    value = parse_float(text, what)
+    hand.check_sampled(joint, what)
+    return value if hand.joint_kind(joint) == "prismatic" else math.radians(value)
+
+
+def _holds(hand: HandModel, items: list[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items:
+        joint, sep, text = item.partition("=")
+        if not sep or not joint:
+            raise InvalidParameterError(f"--hold {item!r} must be JOINT=DEG (URDF units for a prismatic joint)")
+        if joint in out:
+            raise InvalidParameterError(f"--hold given twice for joint {joint!r}")
+        out[joint] = _joint_value(hand, joint, text, f"--hold {joint} value")
+    return out
+
+
+def _ranges(hand: HandModel, items: list[list[str]]) -> dict[str, tuple[float, float]]:
+    out: dict[str, tuple[float, float]] = {}
+    for joint, lo, hi in items:
+        if joint in out:
+            raise InvalidParameterError(f"--range given twice for joint {joint!r}")
+        out[joint] = (
+            _joint_value(hand, joint, lo, f"--range {joint} lower end"),
+            _joint_value(hand, joint, hi, f"--range {joint} upper end"),
+        )
+    return out
+
+
+def _offsets(items: list[list[str]]) -> dict[str, tuple[float, float, float]]:
+    out: dict[str, tuple[float, float, float]] = {}
+    for frame, *xyz in items:
+        if frame in out:
+            raise InvalidParameterError(f"--tip-offset given twice for frame {frame!r}")
+        x, y, z = (parse_float(v, f"--tip-offset {frame} coordinate") for v in xyz)
+        if not all(math.isfinite(v) for v in (x, y, z)):
+            raise InvalidParameterError(f"--tip-offset {frame} {list(xyz)} must be finite numbers")
+        out[frame] = (x, y, z)
+    return out
+
+
+def _mimics(items: list[str]) -> dict[str, tuple[str, float, float]]:
+    out: dict[str, tuple[str, float, float]] = {}
+    for item in items:
+        joint, sep, rest = item.partition("=")
+        parts = rest.split(":")
+        if not sep or not joint or len(parts) not in (1, 3) or not parts[0]:
+            raise InvalidParameterError(f"--mimic {item!r} must be JOINT=MASTER or JOINT=MASTER:MULTIPLIER:OFFSET")
+        mult, off = (1.0, 0.0) if len(parts) == 1 else (parse_float(parts[1], "--mimic multiplier"),
+                                                         parse_float(parts[2], "--mimic offset"))  # fmt: skip
+        out[joint] = (parts[0], mult, off)
+    return out
+
+
+def source_from_args(args: argparse.Namespace, file: str | None = None) -> HandSource:
+    """The model file (``file``, else ``args.file``), its ``--arg`` values and ``--mimic`` overrides.
+
+    Raises:
+        InvalidParameterError: An ``--arg`` is not ``NAME:=VALUE``, or is given for a model that is no template.
+
+    """
+    path = Path(file if file is not None else args.file)
+    return HandSource(
+        path, parse_arguments(getattr(args, "xacro_args", None) or []), _mimics(getattr(args, "mimic", None) or [])
+    )
+
+
+def load_model(args: argparse.Namespace, file: str | None = None) -> HandModel:
+    """The hand model of :func:`source_from_args`."""
+    return HandModel.load(source_from_args(args, file))
+
+
+def spec_from_args(hand: HandModel, args: argparse.Namespace) -> HandSpec:
+    """The chains of the tips (``--tip``), the thumb, the base, holds, ranges, tip offsets and pad normals.
+
+    Raises:
+        InvalidParameterError: No ``--tip``; the thumb also given as a ``--tip``; a bad value.
+
+    """
+    tips = list(args.tips or [])
+    if not tips:
+        raise InvalidParameterError("at least one --tip FRAME is needed (--tips auto lists candidates)", name="tips")
+    thumb = getattr(args, "thumb_tip", None)
+    if thumb is not None and thumb in tips:
+        raise InvalidParameterError(
+            f"the thumb {thumb!r} is also given as a --tip; the tips are the fingers that oppose the thumb",
+            name="thumb",
+            value=thumb,
+        )
+    return HandSpec.from_tips(
+        tips,
+        thumb=thumb,
+        base=args.base,
+        hold=_holds(hand, args.hold or []),
+        ranges=_ranges(hand, args.ranges or []),
+        tip_offsets=_offsets(args.tip_offsets or []),
+        pad_normals=pad_normals_from_args(getattr(args, "pad_normals", None)),
+        finger_terms=getattr(args, "finger_terms", None) or MEAN,
+    )
+
+
+def sampling_from_args(args: argparse.Namespace) -> Sampling:
+    """The sampling of ``--step``, ``--linear-step``, ``--voxel``, ``--fit-step``, ``--engine``, ``--length``,
+    ``--bins`` and ``--opposition`` (each where the command has it).
+    """  # noqa: D205
+    step_deg = check_step(parse_float(args.step, "--step"), "joint step (--step, degrees)")
+    linear = getattr(args, "linear_step", None)
+    voxel = getattr(args, "voxel", None)
+    length = getattr(args, "length", None)
+    bins, opposition = orientation_from_args(args) if hasattr(args, "bins") else (0, math.radians(30))
+    return Sampling(
+        step=math.radians(step_deg),
+        linear_step=None if linear is None else parse_float(linear, "--linear-step"),
+        voxel_size=None if voxel is None else parse_float(voxel, "--voxel"),
+        fit_step=bool(getattr(args, "fit_step", False)),
+        engine=getattr(args, "engine", None),
+        length=None if length is None else parse_float(length, "--length"),
+        bins=bins,
+        opposition=opposition,
+    )
+
+
+def hand_from_args(args: argparse.Namespace, hand: HandModel | None = None) -> ModelChoice:
+    """The model (loaded unless given), its spec and the sampling of the parsed options."""
+    hand = load_model(args) if hand is None else hand
+    return ModelChoice(hand, spec_from_args(hand, args), sampling_from_args(args))
+
+
+def add_model_args(
+    p: argparse.ArgumentParser,
+    *,
+    tip_flag: str = "--tip",
+    thumb_flag: str | None = "--thumb",
+    engine: bool = True,
+    length: bool = True,
+) -> None:
+    """Add the options that pick and sample a model's chains to ``p``.
+
+    Args:
+        p: The parser.
+        tip_flag: The flag of the (repeatable) tip frames.
+        thumb_flag: The flag of the thumb's tip frame (None: no such option).
+        engine: Add ``--engine``.
+        length: Add ``--length`` (the characteristic length).
+
+    """
+    p.add_argument(
+        "--arg",
+        dest="xacro_args",
+        action="append",
+        metavar="NAME:=VALUE",
+        help="value of an argument a Xacro template (*.xacro) declares (repeatable; the others keep their defaults)",
+    )
+    p.add_argument(tip_flag, dest="tips", action="append", metavar="FRAME", help="tip frame (repeatable)")
+    if thumb_flag is not None:
+        p.add_argument(
+            thumb_flag, dest="thumb_tip", metavar="FRAME", help="thumb tip frame: report every tip's overlap with it"
+        )
+    p.add_argument(
+        "--finger-terms",
+        metavar="NAME",
+        help="'mean' (default) or the tip frame whose W, volume and s stand for all fingers in the terms",
+    )
+    p.add_argument("--base", metavar="FRAME", help="evaluate from this frame (e.g. the palm of a hand on an arm)")
+    p.add_argument(
+        "--hold", action="append", metavar="JOINT=DEG", help="hold a joint at a value: off the grid and out of J"
+    )
+    p.add_argument(
+        "--tip-offset",
+        dest="tip_offsets",
+        nargs=4,
+        action="append",
+        metavar=("FRAME", "X", "Y", "Z"),
+        help="tip point in FRAME's coordinates (model units), for a tip frame that is not at the fingertip",
+    )
+    p.add_argument(
+        "--range",
+        dest="ranges",
+        nargs=3,
+        action="append",
+        metavar=("JOINT", "LO", "HI"),
+        help="sample JOINT from LO to HI (within its limits) instead of its limits: degrees, or model units "
+        "for a prismatic joint (repeatable; needed for continuous joints)",
+    )
+    p.add_argument(
+        "--mimic",
+        action="append",
+        metavar="JOINT=MASTER:MULT:OFFSET",
+        help="replace JOINT's <mimic> tag (fix one that names a missing joint); repeatable",
+    )
+    add_pad_normal_arg(p)
+    p.add_argument("--step", default="10", metavar="DEG", help="revolute joint step in degrees (default 10)")
+    p.add_argument("--linear-step", metavar="SIZE", help="prismatic joint step in model units")
+    p.add_argument(
+        "--voxel", metavar="SIZE", help="voxel edge in model units (default: the largest fingertip reach / 40)"
+    )
+    p.add_argument(
+        "--fit-step",
+        action="store_true",
+        help="sample a range the step does not divide evenly, with the largest step below it that does",
+    )
+    add_orientation_args(p)
+
+    if engine:
+        p.add_argument("--engine", help=ENGINE_HELP)
+    if length:
+        p.add_argument("--length", metavar="L", help="characteristic length (default: mean base-to-tip distance)")

@@ -1,0 +1,141 @@
+"""One dispatch from a model file to a built Pinocchio model: URDF, MJCF, or a Xacro template with arguments.
+
+:class:`HandSource` names the file, a template's argument values and mimic
+overrides; :meth:`HandSource.read` expands (a template), reads and builds it,
+and :meth:`hand_design.model.HandModel.load` makes the hand of what it reads.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..exceptions import InvalidParameterError
+from .urdf import URDFSource, load_urdf
+from .xacro import XacroTemplate, argument_text, is_xacro
+
+#: File name endings of MJCF models.
+MJCF_SUFFIXES = (".xml", ".mjcf")
+
+
+def model_kind(path: str | os.PathLike[str]) -> str:
+    """``"xacro"``, ``"mjcf"`` or ``"urdf"`` of a model file, by its name."""
+    if is_xacro(path):
+        return "xacro"
+    if Path(path).suffix.lower() in MJCF_SUFFIXES:
+        return "mjcf"
+    return "urdf"
+
+
+def parse_arguments(items: Iterable[str], what: str = "--arg") -> dict[str, str]:
+    """``{NAME: VALUE}`` of template arguments written ``NAME:=VALUE`` (xacro's own form).
+
+    Raises:
+        InvalidParameterError: An item is not ``NAME:=VALUE``, or names an argument twice.
+
+    """
+    out: dict[str, str] = {}
+    for item in items:
+        name, sep, value = str(item).partition(":=")
+        name = name.strip()
+        if not sep or not name:
+            raise InvalidParameterError(f"{what} {item!r} must be NAME:=VALUE", name=what, value=item)
+        if name in out:
+            raise InvalidParameterError(f"{what} given twice for argument {name!r}", name=what, value=name)
+        out[name] = value
+    return out
+
+
+def describe_arguments(args: Mapping[str, object]) -> str:
+    """``a:=1, b:=2`` (or ``its default arguments``)."""
+    return ", ".join(f"{k}:={argument_text(v)}" for k, v in args.items()) or "its default arguments"
+
+
+@dataclass(frozen=True)
+class LoadedModel:
+    """A model read from a source, before it becomes a :class:`~hand_design.model.HandModel`.
+
+    Attributes:
+        urdf: The URDF the model was built from (None for MJCF).
+        model: The Pinocchio model.
+        couplings: ``{mimic joint: Coupling}`` (see :mod:`.urdf`).
+        broken: ``{joint: problem}`` of mimic tags that could not be honoured.
+        path: The model file (a template's file: relative meshes resolve against its folder).
+        origin: Where the model came from, for messages (empty for a plain file).
+
+    """
+
+    urdf: str | None
+    model: object = field(repr=False)
+    couplings: Mapping[str, object] = field(default_factory=dict)
+    broken: Mapping[str, str] = field(default_factory=dict)
+    path: Path | None = None
+    origin: str = ""
+
+    @classmethod
+    def of_urdf(cls, src: URDFSource, path: Path | None, origin: str = "") -> LoadedModel:
+        """The model of a read URDF, its file ``path`` (the template's, for an expansion)."""
+        return cls(src.text, src.model, src.couplings, src.broken, path, origin)
+
+
+@dataclass(frozen=True)
+class HandSource:
+    """A hand model file: URDF, MJCF, or a Xacro template with argument values.
+
+    Attributes:
+        path: The model file.
+        args: ``{argument: value}`` of a Xacro template (strings as xacro takes them, or numbers).
+        mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags (URDF and Xacro).
+
+    Raises:
+        InvalidParameterError: ``args`` given for a model that is no Xacro template.
+
+    """
+
+    path: Path
+    args: Mapping[str, object] = field(default_factory=dict)
+    mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "path", Path(self.path))
+        if self.args and self.kind != "xacro":
+            name = next(iter(self.args))
+            raise InvalidParameterError(
+                f"template argument {name!r} given for {str(self.path)!r}, which is a {self.kind.upper()} model, "
+                "not a Xacro template (*.xacro); arguments apply only to templates",
+                name="args",
+                value=name,
+            )
+
+    @property
+    def kind(self) -> str:
+        """``"xacro"``, ``"mjcf"`` or ``"urdf"``."""
+        return model_kind(self.path)
+
+    def describe(self) -> str:
+        """``template 'g.urdf.xacro' with a:=1`` or ``model 'hand.urdf'``, for messages."""
+        if self.kind == "xacro":
+            return f"template {self.path.name!r} with {describe_arguments(self.args)}"
+        return f"model {self.path.name!r}"
+
+    def read(self) -> LoadedModel:
+        """Read (expand, for a template) and build the model.
+
+        Raises:
+            ModelError: The file cannot be read or built; xacro cannot expand the template
+                (the file and xacro's message); the expansion is no ``<robot>``.
+            UnknownNameError: An argument the template does not declare.
+
+        """
+        kind = self.kind
+        if kind == "mjcf":
+            from .mjcf import load_mjcf
+
+            return LoadedModel(None, load_mjcf(self.path), path=self.path)
+        if kind == "xacro":
+            text = XacroTemplate.read(self.path).expand(self.args)
+            src = load_urdf(text, mimic=dict(self.mimic) or None)
+            return LoadedModel.of_urdf(src, self.path.resolve(), f"the expansion of {self.describe()}")
+        return LoadedModel.of_urdf(load_urdf(self.path, mimic=dict(self.mimic) or None), self.path)

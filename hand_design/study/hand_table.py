@@ -1,0 +1,356 @@
+"""The one reader of a hand's TOML table: ``[[hand]]`` of ``compare``, ``[hand]`` of ``optimise``.
+
+.. code-block:: toml
+
+    [[hand]]
+    name = "allegro"                       # unique; [A-Za-z0-9_.-]+
+    model = "path/to/allegro.urdf"         # URDF, MJCF (.xml) or Xacro template (*.xacro); relative to
+                                           # the TOML file, or "example-robot-data:robots/..." in that package
+    args = { f_prox = 0.05 }               # optional, templates only: xacro:arg values
+    thumb = "link_15.0_tip"                # optional: overlaps are the thumb's with every tip
+    tips = ["link_3.0_tip", "link_7.0_tip"]  # the fingers (the thumb is not one of them)
+    finger_terms = "mean"                  # optional: "mean" or one finger whose W, volume, s stand for all
+    base = "palm"                          # optional: frame to evaluate from
+    hold = { joint_a = 0.0 }               # optional: degrees (model units for prismatic joints)
+    ranges = { joint_b = [-90, 90] }       # optional: degrees
+    tip_offsets = { frame = [0, 0, 0.02] } # optional: model units
+    pad_normal = { frame = [1, 0, 0], other = "flexion" }  # optional: pad normal in the tip frame
+    step_deg = 10                          # optional (default 10)
+    voxel = 0.004                          # optional (default: largest reach / 40)
+    length = 0.1                           # optional (default: mean base-to-tip distance at mid-range)
+    fit_step = true                        # optional (default true)
+    mimic = { j2 = { joint = "j1", multiplier = 1.0, offset = 0.0 } }  # optional: fix <mimic> tags
+
+:func:`read_hand_table` checks one table into a :class:`HandEntry`;
+:func:`load_hand_tables` reads a file of ``[[hand]]`` tables (at most 1 MiB).
+An entry gives the :class:`~hand_design.sources.load.HandSource`, and once the
+model is loaded the :class:`~hand_design.spec.HandSpec` (degrees become radians
+except for prismatic joints) and the :class:`~hand_design.sampling.Sampling`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import re
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ConfigError, HandDesignError
+from ..model import HandModel
+from ..sampling import Sampling
+from ..sources import models
+from ..sources.load import HandSource, model_kind
+from ..spec import HandSpec
+from ..terms import MEAN
+from .config import parse_toml, read_config_text
+
+#: Prefix of a model path inside the example-robot-data package.
+ERD_PREFIX = "example-robot-data:"
+_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+
+
+@dataclass(frozen=True)
+class HandEntry:
+    """One hand table, checked (angles still in degrees, as written).
+
+    Attributes:
+        name: The hand's name.
+        model: The model file (absolute, or as resolved against the TOML file's folder).
+        tips: The fingers' tip frames.
+        thumb: The thumb's tip frame, or None.
+        args: ``{argument: value}`` of a Xacro template.
+        finger_terms: ``"mean"`` or a finger tip frame (see :mod:`hand_design.terms`).
+        key: The table's key in the file (``hand[2]``), for messages.
+
+    The other attributes are those of the TOML keys (module docstring).
+
+    """
+
+    name: str
+    model: Path
+    tips: tuple[str, ...]
+    thumb: str | None = None
+    base: str | None = None
+    hold: dict[str, float] = field(default_factory=dict)
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
+    tip_offsets: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    step_deg: float = 10.0
+    voxel: float | None = None
+    length: float | None = None
+    fit_step: bool = True
+    mimic: dict[str, tuple[str, float, float]] = field(default_factory=dict)
+    pad_normals: dict[str, tuple[float, ...] | str] = field(default_factory=dict)
+    args: dict[str, str | float | int | bool] = field(default_factory=dict)
+    finger_terms: str = MEAN
+    key: str = "hand"
+
+    @property
+    def source(self) -> HandSource:
+        """The model file, the template's arguments and the mimic overrides."""
+        return HandSource(self.model, dict(self.args), dict(self.mimic))
+
+    def load(self) -> HandModel:
+        """The hand model (errors name this hand, see :func:`about_hand`)."""
+        with about_hand(self):
+            return HandModel.load(self.source)
+
+    def spec(self, hand: HandModel) -> HandSpec:
+        """The spec of this hand on its loaded model: holds and ranges in radians (model units if prismatic).
+
+        Raises:
+            HandDesignError: A hold or range names no sampled joint (the message names this hand).
+
+        """
+        with about_hand(self):
+
+            def value(joint: str, deg: float) -> float:
+                hand.check_sampled(joint, "value")
+                return deg if hand.joint_kind(joint) == "prismatic" else math.radians(deg)
+
+            return HandSpec.from_tips(
+                self.tips,
+                thumb=self.thumb,
+                base=self.base,
+                hold={j: value(j, v) for j, v in self.hold.items()},
+                ranges={j: (value(j, lo), value(j, hi)) for j, (lo, hi) in self.ranges.items()},
+                tip_offsets=self.tip_offsets,
+                pad_normals=self.pad_normals,
+                finger_terms=self.finger_terms,
+            )
+
+    def sampling(self, **changes: Any) -> Sampling:
+        """The sampling of this hand (its step, voxel, length and fit_step), with ``changes`` over it."""
+        base = Sampling(
+            step=math.radians(self.step_deg), voxel_size=self.voxel, length=self.length, fit_step=self.fit_step
+        )
+        with about_hand(self):
+            return replace(base, **changes)
+
+
+@contextlib.contextmanager
+def about_hand(entry: HandEntry) -> Iterator[None]:
+    """Re-raise a library error from the block with the hand's name and key in front of its message."""
+    try:
+        yield
+    except HandDesignError as exc:
+        prefix = f"hand {entry.name!r} ({entry.key}): "
+        if not str(exc).startswith(prefix):
+            exc.args = (prefix + str(exc), *exc.args[1:])
+        raise
+
+
+def example_robot_data_dir() -> Path:
+    """The data folder of the installed ``example-robot-data`` package (``.../share/example-robot-data``).
+
+    Raises:
+        ConfigError: The package is not installed (``pip install example-robot-data``).
+
+    """
+    found = models.example_robot_data_dir()
+    if found is None:
+        raise ConfigError(
+            None,
+            "example-robot-data is not installed; install it with `pip install example-robot-data` "
+            "(or `pip install 'hand_design[models]'`)",
+        )
+    return found
+
+
+def _key(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}"
+
+
+def _number(prefix: str, key: str, value: Any, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError.wrong_type(_key(prefix, key), value, "a number")
+    v = float(value)
+    if not math.isfinite(v) or (positive and v <= 0):
+        raise ConfigError(_key(prefix, key), f"{value!r} must be a finite number{' > 0' if positive else ''}")
+    return v
+
+
+def _string(prefix: str, key: str, value: Any) -> str:
+    if not isinstance(value, str) or not value:
+        raise ConfigError.wrong_type(_key(prefix, key), value, "a non-empty string")
+    return value
+
+
+def _table(prefix: str, key: str, value: Any) -> Mapping[str, Any]:
+    if not isinstance(value, dict):
+        raise ConfigError.wrong_type(_key(prefix, key), value, "a table")
+    return value
+
+
+def _vector(prefix: str, key: str, value: Any, n: int) -> tuple[float, ...]:
+    if not isinstance(value, list) or len(value) != n:
+        raise ConfigError.wrong_type(_key(prefix, key), value, f"a list of {n} numbers")
+    return tuple(_number(prefix, f"{key}[{i}]", v) for i, v in enumerate(value))
+
+
+def _normal(prefix: str, key: str, value: Any) -> tuple[float, ...] | str:
+    if value == "flexion":
+        return "flexion"
+    if not isinstance(value, list) or len(value) != 3:
+        raise ConfigError.wrong_type(_key(prefix, key), value, 'a list of 3 numbers, or "flexion"')
+    v = tuple(_number(prefix, f"{key}[{i}]", x) for i, x in enumerate(value))
+    if math.hypot(*v) <= 1e-12:
+        raise ConfigError(_key(prefix, key), f"{value!r} is zero; a pad normal needs a direction", value=value)
+    return v
+
+
+def _mimic(prefix: str, key: str, value: Any) -> tuple[str, float, float]:
+    table = _table(prefix, key, value)
+    for k in table:
+        if k not in ("joint", "multiplier", "offset"):
+            raise ConfigError.unknown_key(_key(prefix, f"{key}.{k}"), ["joint", "multiplier", "offset"])
+    if "joint" not in table:
+        raise ConfigError(_key(prefix, f"{key}.joint"), "is required")
+    return (
+        _string(prefix, f"{key}.joint", table["joint"]),
+        _number(prefix, f"{key}.multiplier", table.get("multiplier", 1.0)),
+        _number(prefix, f"{key}.offset", table.get("offset", 0.0)),
+    )
+
+
+def _bool(prefix: str, key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError.wrong_type(_key(prefix, key), value, "true or false")
+    return value
+
+
+def _tips(prefix: str, key: str, value: Any) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value:
+        raise ConfigError.wrong_type(_key(prefix, key), value, "a non-empty list of frame names")
+    return tuple(_string(prefix, f"{key}[{i}]", t) for i, t in enumerate(value))
+
+
+def _argument(prefix: str, key: str, value: Any) -> str | float | int | bool:
+    if isinstance(value, (str, bool, int, float)) and not (isinstance(value, float) and not math.isfinite(value)):
+        return value
+    raise ConfigError.wrong_type(_key(prefix, key), value, "a string, number or boolean")
+
+
+def _model_path(prefix: str, key: str, value: Any, root: Path) -> Path:
+    text = _string(prefix, key, value)
+    if text.startswith(ERD_PREFIX):
+        return example_robot_data_dir() / text[len(ERD_PREFIX) :]
+    path = Path(text)
+    return path if path.is_absolute() else root / path
+
+
+#: Schema of a hand table: key -> (required, parser(prefix, key, value, root)).
+_SCHEMA: dict[str, tuple[bool, Callable[[str, str, Any, Path], Any]]] = {
+    "name": (True, lambda p, k, v, _: _string(p, k, v)),
+    "model": (True, lambda p, k, v, root: _model_path(p, k, v, root)),
+    "args": (False, lambda p, k, v, _: {a: _argument(p, f"{k}.{a}", x) for a, x in _table(p, k, v).items()}),
+    "tips": (True, lambda p, k, v, _: _tips(p, k, v)),
+    "thumb": (False, lambda p, k, v, _: _string(p, k, v)),
+    "finger_terms": (False, lambda p, k, v, _: _string(p, k, v)),
+    "base": (False, lambda p, k, v, _: _string(p, k, v)),
+    "hold": (False, lambda p, k, v, _: {j: _number(p, f"{k}.{j}", x) for j, x in _table(p, k, v).items()}),
+    "ranges": (False, lambda p, k, v, _: {j: _vector(p, f"{k}.{j}", x, 2) for j, x in _table(p, k, v).items()}),
+    "tip_offsets": (False, lambda p, k, v, _: {f: _vector(p, f"{k}.{f}", x, 3) for f, x in _table(p, k, v).items()}),
+    "step_deg": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
+    "voxel": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
+    "length": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
+    "fit_step": (False, lambda p, k, v, _: _bool(p, k, v)),
+    "mimic": (False, lambda p, k, v, _: {j: _mimic(p, f"{k}.{j}", x) for j, x in _table(p, k, v).items()}),
+    "pad_normal": (False, lambda p, k, v, _: {f: _normal(p, f"{k}.{f}", x) for f, x in _table(p, k, v).items()}),
+}
+#: Fields of :class:`HandEntry` named differently from their key.
+_FIELDS = {"pad_normal": "pad_normals"}
+
+
+def _check_names(prefix: str, values: Mapping[str, Any]) -> None:
+    """The cross-key checks of one table: the thumb, finger_terms, pad normals, args."""
+    tips, thumb = values["tips"], values.get("thumb")
+    if len(set(tips)) != len(tips):
+        raise ConfigError(_key(prefix, "tips"), f"{list(tips)} list a tip twice")
+    if thumb is not None and thumb in tips:
+        raise ConfigError(
+            _key(prefix, "thumb"), f"{thumb!r} is also listed in tips; tips are the fingers that oppose the thumb"
+        )
+    agg = values.get("finger_terms", MEAN)
+    if agg != MEAN and agg not in tips:
+        raise ConfigError(_key(prefix, "finger_terms"), f"{agg!r} is not one of {[MEAN, *tips]}", value=agg)
+    for frame in values.get("pad_normals", {}):
+        if frame not in {*tips, thumb}:
+            raise ConfigError(
+                _key(prefix, f"pad_normal.{frame}"), f"{frame!r} is not a tip of this hand (tips and thumb)"
+            )
+    for frame in values.get("tip_offsets", {}):
+        if frame not in {*tips, thumb}:
+            raise ConfigError(
+                _key(prefix, f"tip_offsets.{frame}"), f"{frame!r} is not a tip of this hand (tips and thumb)"
+            )
+    if values.get("args") and model_kind(values["model"]) != "xacro":
+        name = next(iter(values["args"]))
+        raise ConfigError(
+            _key(prefix, f"args.{name}"),
+            f"the model {values['model'].name!r} is no Xacro template (*.xacro); args apply only to templates",
+        )
+    if not _NAME.fullmatch(values["name"]):
+        raise ConfigError(_key(prefix, "name"), f"{values['name']!r} must match [A-Za-z0-9_.-]+")
+
+
+def read_hand_table(table: Mapping[str, Any], *, prefix: str = "hand", root: Path | str = ".") -> HandEntry:
+    """Check one hand table (``[hand]``, or one of ``[[hand]]``): every key known and of its type.
+
+    Args:
+        table: The parsed table.
+        prefix: Its key in the file, for messages (``hand``, ``hand[2]``).
+        root: The folder relative model paths start from (the TOML file's).
+
+    Raises:
+        ConfigError: The message names the key (``hand[2].args.f_prox``, ...).
+
+    """
+    if not isinstance(table, Mapping):
+        raise ConfigError.wrong_type(prefix, table, "a table")
+    values: dict[str, Any] = {}
+    for key, value in table.items():
+        if key not in _SCHEMA:
+            raise ConfigError.unknown_key(_key(prefix, key), list(_SCHEMA))
+        values[_FIELDS.get(key, key)] = _SCHEMA[key][1](prefix, key, value, Path(root))
+    for key, (required, _) in _SCHEMA.items():
+        if required and key not in values:
+            raise ConfigError(_key(prefix, key), "is required")
+    _check_names(prefix, values)
+    return HandEntry(**values, key=prefix)
+
+
+def parse_hand_tables(doc: Mapping[str, Any], root: Path | str) -> list[HandEntry]:
+    """Check a parsed file of ``[[hand]]`` tables (and nothing else); hand names are unique.
+
+    Raises:
+        ConfigError: The message names the key (``hand[2].tips``, ...).
+
+    """
+    for key in doc:
+        if key != "hand":
+            raise ConfigError.unknown_key(key, ["hand"])
+    hands = doc.get("hand")
+    if not isinstance(hands, list) or not hands or not all(isinstance(h, dict) for h in hands):
+        raise ConfigError.wrong_type("hand", hands, "one or more [[hand]] tables")
+    out: list[HandEntry] = []
+    for i, table in enumerate(hands):
+        entry = read_hand_table(table, prefix=f"hand[{i}]", root=root)
+        if entry.name in {h.name for h in out}:
+            raise ConfigError(f"hand[{i}].name", f"{entry.name!r} names two hands")
+        out.append(entry)
+    return out
+
+
+def load_hand_tables(path: str | Path) -> list[HandEntry]:
+    """Read and check a file of ``[[hand]]`` tables (UTF-8, at most 1 MiB); model paths relative to it.
+
+    Raises:
+        ConfigError: The file cannot be read, is too large or is not TOML; a key is unknown,
+            missing or of the wrong type.
+
+    """
+    p = Path(path)
+    return parse_hand_tables(parse_toml(read_config_text(p), str(p)), p.parent)
