@@ -1,12 +1,16 @@
-"""Potential dexterity of any hand model: every tip's chain, its metrics, and the thumb's overlaps.
+"""Potential dexterity of any hand: :func:`evaluate_hand` (a model, its spec, a sampling) -> :class:`HandMetrics`.
 
-For each tip frame the chain runs from the base frame (the model root by
+The one hand-level evaluation of the package: the paper hand (its template and
+:meth:`hand_design.spec.HandSpec.paper`), any Xacro template, URDF or MJCF model.
+For each chain of the spec the chain runs from the base frame (the model root by
 default) to the tip point, through the joints below the base (see
 :meth:`hand_design.model.HandModel.make_chain`): a joint shared by several tips
 belongs to each of their chains; mimic joints follow their driver; held joints
 are fixed. Metrics are those of :func:`hand_design.metrics.evaluate_chain`, with
-every sampled joint on the sensitivity grid and the distal column that of the
-joint driving the chain's last moving joint.
+the flexion joints on the sensitivity grid (every sampled joint, without a mask)
+and the distal column that of the joint driving the chain's last moving joint.
+With a thumb, the objective's terms are :func:`hand_design.terms.combine` of the
+thumb and the fingers (``spec.finger_terms``).
 
 Orientations. A tip given a pad normal (a direction in its tip frame, or
 ``"flexion"``: see :func:`hand_design.model.flexion_normal`) has its voxels
@@ -30,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -39,10 +43,9 @@ from .chain import Chain
 from .engines import default_engine
 from .exceptions import InvalidParameterError
 from .grid import JointGrid
-from .limits import configuration_limit
-from .metrics import ChainMetrics, MetricSettings, evaluate_chain
+from .metrics import ChainMetrics, chain_grids, evaluate_chain
 from .model import HandModel
-from .orientation import DEFAULT_BINS, DEFAULT_OPPOSITION, check_bins, opposable_count, opposing_masks
+from .orientation import DEFAULT_BINS, DEFAULT_OPPOSITION, opposable_count, opposing_masks
 from .sampling import Sampling
 from .spec import HandSpec
 from .terms import ChainValues, Terms, combine
@@ -54,13 +57,6 @@ DIMENSION_NAMES = {0: "point", 1: "curve", 2: "surface", 3: "volume"}
 
 def _rounded(x: float) -> float:
     return float(f"{x:.12g}")
-
-
-def check_bin_count(count: object) -> int:
-    """``count`` as an int: 0 (no orientation bins) or a bin count accepted by :func:`~.orientation.check_bins`."""
-    if isinstance(count, (int, np.integer)) and not isinstance(count, bool) and count == 0:
-        return 0
-    return check_bins(count)
 
 
 def chain_reach(model: PinModel, chain: Chain) -> float:
@@ -311,46 +307,23 @@ def voxel_edge(reach: Mapping[str, float], sampling: Sampling) -> tuple[float, s
 def evaluate_chains(hand: HandModel, chains: Mapping[str, Chain], sampling: Sampling) -> ChainEvaluation:
     """Evaluate each chain on its own grid (step ``sampling.step_for(chain)``): W, workspace voxels, s.
 
-    The sensitivity grid is the chain's grid, unless the chain has a flexion mask that leaves
-    joints out: then only the flexion joints are sampled, the others held at
-    ``sampling.sensitivity_hold``.
+    The grids are those of :func:`hand_design.metrics.chain_grids`: the sensitivity grid is the
+    chain's grid, unless the chain has a flexion mask that leaves joints out: then only the
+    flexion joints are sampled, the others held at ``sampling.sensitivity_hold``. The voxel
+    edge is the sampling's, or its rule on the chains' reach (:func:`voxel_edge`).
 
     Raises:
         HandDesignError: A grid cannot be built (see :meth:`JointGrid.for_chain`), or exceeds a budget.
 
     """
-    grids = {
-        t: JointGrid.for_chain(
-            c,
-            sampling.step_for(t),
-            linear_step=sampling.linear_step,
-            fit_step=sampling.fit_step,
-            max_configurations=sampling.max_configurations,
-            memory_budget=sampling.memory_budget,
-        )
-        for t, c in chains.items()
-    }
+    both = {t: chain_grids(c, sampling) for t, c in chains.items()}
     reach = {t: chain_reach(hand.model, c) for t, c in chains.items()}
     voxel, voxel_source = voxel_edge(reach, sampling)
-    settings = MetricSettings(
-        thumb_step=sampling.step, finger_step=sampling.step, voxel_size=voxel, eps=sampling.eps,
-        sensitivity_hold=sampling.sensitivity_hold, first_joint_invariance=sampling.first_joint_invariance,
-        engine=default_engine() if sampling.engine is None else sampling.engine,
-        max_configurations=configuration_limit(sampling.max_configurations), orientation_bins=sampling.bins,
-        opposition=sampling.opposition,
-    )  # fmt: skip
-    metrics = {}
-    for t, c in chains.items():
-        step = sampling.step_for(t)
-        sens = None
-        if not all(c.flexion):
-            sens = JointGrid.for_chain(
-                c, step, only=c.flexion, hold=sampling.sensitivity_hold, memory_budget=sampling.memory_budget
-            )
-        metrics[t] = evaluate_chain(
-            hand, c, settings, grid=grids[t], sensitivity_grid=sens, step=step, memory_budget=sampling.memory_budget
-        )
-    return ChainEvaluation(metrics, grids, reach, voxel, voxel_source, settings.engine)
+    engine = default_engine() if sampling.engine is None else sampling.engine
+    at = replace(sampling, voxel_size=voxel, engine=engine)
+    metrics = {t: evaluate_chain(hand, c, at, grid=both[t][0], sensitivity_grid=both[t][1]) for t, c in chains.items()}
+    grids = {t: g for t, (g, _) in both.items()}
+    return ChainEvaluation(metrics, grids, reach, voxel, voxel_source, engine)
 
 
 def _step_warnings(hand: HandModel, chains: Mapping[str, Chain], ev: ChainEvaluation, sampling: Sampling) -> list[str]:

@@ -22,7 +22,7 @@ import numpy as np
 
 from .chain import Chain
 from .engines import EngineGrids, check_engine, default_engine, evaluate
-from .exceptions import InvalidParameterError, UnknownNameError
+from .exceptions import InvalidParameterError
 from .grid import JointGrid, check_step
 from .kinematics import ChainKinematics, measure_name
 from .limits import configuration_limit
@@ -38,6 +38,8 @@ from .orientation import (
     reachability,
 )
 from .params import FINGER_NAMES, HandParameters
+from .sampling import Sampling
+from .terms import ChainValues, check_finger_terms, combine
 from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size
 
 
@@ -91,6 +93,32 @@ class MetricSettings:
     def step_for(self, chain: str) -> float:
         """Joint step [rad] of chain ``chain``."""
         return self.thumb_step if chain == "thumb" else self.finger_step
+
+    @property
+    def sampling(self) -> Sampling:
+        """The same settings as the one settings value of every evaluation (:class:`~hand_design.sampling.Sampling`).
+
+        The thumb's step is ``thumb_step``, every other chain's ``finger_step``.
+        """
+        return Sampling.paper(
+            thumb_step=self.thumb_step,
+            finger_step=self.finger_step,
+            voxel_size=self.voxel_size,
+            eps=self.eps,
+            sensitivity_hold=self.sensitivity_hold,
+            first_joint_invariance=self.first_joint_invariance,
+            engine=self.engine,
+            max_configurations=self.max_configurations,
+            bins=self.orientation_bins,
+            opposition=self.opposition,
+        )
+
+
+def as_sampling(settings: Sampling | MetricSettings | None) -> Sampling:
+    """``settings`` as a :class:`~hand_design.sampling.Sampling` (the paper's when None)."""
+    if settings is None:
+        return Sampling.paper()
+    return settings.sampling if isinstance(settings, MetricSettings) else settings
 
 
 @dataclass(frozen=True)
@@ -153,23 +181,42 @@ def _manipulability_grid(chain: Chain, grid: JointGrid, invariance: bool) -> Joi
     return JointGrid((first, *grid.values[1:]))
 
 
-def _differ_in_first_joint_only(chain: Chain, a: JointGrid, b: JointGrid, settings: MetricSettings) -> bool:
+def _differ_in_first_joint_only(chain: Chain, a: JointGrid, b: JointGrid, invariance: bool) -> bool:
     """Grids ``a`` and ``b`` hold the first joint (at any values) and agree on the others, and it moves J rigidly."""
-    if not (settings.first_joint_invariance and chain.first_joint_invariant):
+    if not (invariance and chain.first_joint_invariant):
         return False
     if a.values[0].size != 1 or b.values[0].size != 1:
         return False
     return all(np.array_equal(x, y) for x, y in zip(a.values[1:], b.values[1:]))
 
 
-def _sensitivity_grid(chain: Chain, step: float, hold: float, memory_budget: int | None) -> JointGrid:
-    return JointGrid.for_chain(chain, step, only=chain.flexion, hold=hold, memory_budget=memory_budget)
+def chain_grids(
+    chain: Chain, sampling: Sampling, step: float | None = None, memory_budget: int | None = None
+) -> tuple[JointGrid, JointGrid | None]:
+    """The joint grid of ``chain`` at ``sampling`` (step ``sampling.step_for(chain)`` unless given), and its
+    sensitivity grid: the flexion joints alone (the others at ``sampling.sensitivity_hold``) when the chain's
+    flexion mask leaves some out, else None (the joint grid itself).
+    """  # noqa: D205
+    step = sampling.step_for(chain.name) if step is None else check_step(step)
+    budget = sampling.memory_budget if memory_budget is None else memory_budget
+    grid = JointGrid.for_chain(
+        chain,
+        step,
+        linear_step=sampling.linear_step,
+        fit_step=sampling.fit_step,
+        max_configurations=sampling.max_configurations,
+        memory_budget=budget,
+    )
+    if all(chain.flexion):
+        return grid, None
+    sens = JointGrid.for_chain(chain, step, only=chain.flexion, hold=sampling.sensitivity_hold, memory_budget=budget)
+    return grid, sens
 
 
 def evaluate_chain(
     hand: HandModel,
     chain: str | Chain,
-    settings: MetricSettings | None = None,
+    settings: Sampling | MetricSettings | None = None,
     *,
     grid: JointGrid | None = None,
     sensitivity_grid: JointGrid | None = None,
@@ -183,50 +230,57 @@ def evaluate_chain(
     Args:
         hand: The hand model.
         chain: A chain of ``hand`` (its name), or any chain of its model.
-        settings: Sampling and engine settings (paper defaults when None).
-        grid: The joint grid; by default every sampled joint over its range at ``step``.
-        sensitivity_grid: The grid of the sensitivity mean; by default the flexion
-            joints at ``step`` with the others at ``settings.sensitivity_hold`` (when
-            ``grid`` is given: ``grid`` itself).
+        settings: The sampling (a :class:`MetricSettings` is taken as its ``sampling``; the
+            paper's when None). Its voxel edge must be given (a rule is resolved by the hand's
+            evaluation, :func:`hand_design.hand_metrics.evaluate_chains`).
+        grid: The joint grid; by default that of :func:`chain_grids`.
+        sensitivity_grid: The grid of the sensitivity mean; by default that of :func:`chain_grids`
+            (when ``grid`` is given: ``grid`` itself).
         lengths: Design lengths to record in the result.
         step: Joint step [rad]; ``settings.step_for(chain)`` when None.
         rank: Rank of the manipulability measure; by default the Jacobian's generic
             rank (see :func:`~hand_design.kinematics.jacobian_rank`).
         memory_budget: Bytes the grid, the kinematics and the voxels may take
-            (:func:`hand_design.limits.memory_budget` when None).
+            (``settings.memory_budget``, else :func:`hand_design.limits.memory_budget`, when None).
 
     Returns:
         The chain's metrics.
 
     Raises:
         UnknownNameError: ``chain`` names no chain of ``hand``.
+        InvalidParameterError: The sampling gives no voxel edge.
         GridError: The grid cannot be built (see :meth:`JointGrid.for_chain`).
-        GridTooLargeError: The grid exceeds ``settings.max_configurations``, or what
+        GridTooLargeError: The grid exceeds the sampling's ``max_configurations``, or what
             the evaluation would allocate the memory budget (checked before allocating).
 
     """
-    settings = MetricSettings() if settings is None else settings
+    sampling = as_sampling(settings)
+    if sampling.voxel_size is None:
+        raise InvalidParameterError("a chain's evaluation needs a voxel edge (voxel_size); the rule is the hand's")
     c = hand.chain(chain) if isinstance(chain, str) else chain
-    step = settings.step_for(c.name) if step is None else check_step(step)
+    step = sampling.step_for(c.name) if step is None else check_step(step)
+    budget = sampling.memory_budget if memory_budget is None else memory_budget
     if grid is None:
-        grid = JointGrid.for_chain(c, step, max_configurations=settings.max_configurations, memory_budget=memory_budget)
+        grid, own_sensitivity = chain_grids(c, sampling, step, budget)
         if sensitivity_grid is None:
-            sensitivity_grid = _sensitivity_grid(c, step, settings.sensitivity_hold, memory_budget)
+            sensitivity_grid = own_sensitivity
     if len(grid.values) != c.dof:
         raise ValueError(f"grid has {len(grid.values)} joints, chain {c.name!r} has {c.dof}")
-    w_grid = _manipulability_grid(c, grid, settings.first_joint_invariance)
+    invariance = sampling.first_joint_invariance
+    w_grid = _manipulability_grid(c, grid, invariance)
     sens_grid = grid if sensitivity_grid is None else sensitivity_grid
     grids = EngineGrids(
         positions=grid,
         manipulability=w_grid,
         sensitivity=sens_grid,
-        sensitivity_on_manipulability=sens_grid is grid or _differ_in_first_joint_only(c, sens_grid, w_grid, settings),
+        sensitivity_on_manipulability=sens_grid is grid
+        or _differ_in_first_joint_only(c, sens_grid, w_grid, invariance),
     )
-    bins = bins_for(settings.orientation_bins) if settings.orientation_bins else None
+    bins = bins_for(sampling.bins) if sampling.bins else None
+    engine = default_engine() if sampling.engine is None else sampling.engine
     w, s, voxels, r = evaluate(
-        settings.engine, hand.model, c, grids, settings.voxel_size, settings.eps, rank, memory_budget=memory_budget,
-        bins=bins,
-    )  # fmt: skip
+        engine, hand.model, c, grids, sampling.voxel_size, sampling.eps, rank, memory_budget=budget, bins=bins
+    )
     return ChainMetrics(
         chain=c.name,
         lengths=tuple(float(x) for x in lengths),
@@ -265,17 +319,19 @@ def evaluate_fingers(
 class PairTerms:
     """Objective terms of a (thumb, finger) design pair (docs/method.md, "Terms of a design pair").
 
+    The formulas are those of :mod:`hand_design.terms` (the paper's with ``agg`` the index finger).
+
     Attributes:
-        z1: ``0.5 W_thumb + 0.5 W_index``.
-        z2w: ``0.5 Vol_thumb + 0.5 Vol_index``.
-        z2o: ``0.25 (Ovr_index + Ovr_middle + Ovr_ring + Ovr_little)``.
+        z1: ``0.5 W_thumb + 0.5 agg W_fingers``.
+        z2w: ``0.5 Vol_thumb + 0.5 agg Vol_fingers``.
+        z2o: The mean overlap (the paper: ``0.25 (Ovr_index + Ovr_middle + Ovr_ring + Ovr_little)``).
         z2: ``0.5 z2w + 0.5 z2o``.
-        z3: ``0.5 s_thumb + 0.5 s_index`` (interpretation).
+        z3: ``0.5 s_thumb + 0.5 agg s_fingers`` (interpretation).
         overlaps: ``{finger: |V_thumb ∩ V_finger| voxel_size^3}``.
         feasible: Every overlap is non-zero.
         opposable: ``{finger: opposable overlap volume}``: the voxels of the overlap where
             a thumb pad normal opposes a finger pad normal (empty without orientation bins).
-        z2p: ``0.25 (Opp_index + Opp_middle + Opp_ring + Opp_little)`` (NaN without bins).
+        z2p: The mean opposable overlap (NaN without bins).
 
     """
 
@@ -294,6 +350,12 @@ class PairTerms:
         return {"z1": self.z1, "z2w": self.z2w, "z2o": self.z2o, "z2": self.z2, "z3": self.z3, "z2p": self.z2p}
 
 
+def finger_order(fingers: Iterable[str]) -> list[str]:
+    """The finger names in the order the terms' sums run: the paper's (index to little) first, then the others."""
+    names = list(fingers)
+    return [f for f in FINGER_NAMES if f in names] + [f for f in names if f not in FINGER_NAMES]
+
+
 def pair_terms(
     thumb: ChainMetrics,
     fingers: Mapping[str, ChainMetrics],
@@ -301,49 +363,47 @@ def pair_terms(
     finger_terms: str = "index",
     opposition: float = DEFAULT_OPPOSITION,
 ) -> PairTerms:
-    """Terms of the pair (thumb, fingers); ``fingers`` holds index, middle, ring and little.
+    """Terms of a thumb and its fingers (any names, one or more) by :func:`hand_design.terms.combine`.
 
     Args:
         thumb: The thumb's metrics.
-        fingers: Each finger's metrics.
-        finger_terms: ``"index"`` (the paper: W, volume and s of the index finger) or
-            ``"mean"`` (their mean over the four fingers, for hands whose fingers differ;
-            the same value when they do not).
+        fingers: Each finger's metrics (the paper: index, middle, ring and little).
+        finger_terms: A finger whose W, volume and s stand for all (the paper: ``"index"``), or
+            ``"mean"`` (their mean over the fingers, for hands whose fingers differ).
         opposition: Opposition tolerance theta [rad] of the opposable overlaps (when the
             voxels carry orientation bins).
 
+    Raises:
+        InvalidParameterError: No finger.
+        UnknownNameError: ``finger_terms`` is neither ``"mean"`` nor a finger.
+
     """
-    if finger_terms == "index":
-        w_f, v_f, s_f = fingers["index"].manipulability, fingers["index"].volume, fingers["index"].sensitivity
-    elif finger_terms == "mean":
-        fs = [fingers[f] for f in FINGER_NAMES]
-        w_f = math.fsum(m.manipulability for m in fs) / len(fs)
-        v_f = math.fsum(m.volume for m in fs) / len(fs)
-        s_f = math.fsum(m.sensitivity for m in fs) / len(fs)
-    else:
-        raise UnknownNameError("finger_terms", finger_terms, ("index", "mean"))
-    overlaps = {f: thumb.voxels.intersection_count(fingers[f].voxels) * thumb.voxel_size**3 for f in FINGER_NAMES}
-    z1 = 0.5 * thumb.manipulability + 0.5 * w_f
-    z2w = 0.5 * thumb.volume + 0.5 * v_f
-    z2o = 0.25 * sum(overlaps[f] for f in FINGER_NAMES)
-    z3 = 0.5 * thumb.sensitivity + 0.5 * s_f
-    opposable: dict[str, float] = {}
-    z2p = math.nan
+    names = finger_order(fingers)
+    check_finger_terms(finger_terms, names)
+    d3 = thumb.voxel_size**3
     tv = thumb.voxels
-    if tv.orientations is not None and all(fingers[f].voxels.orientations is not None for f in FINGER_NAMES):
+    overlaps = {f: tv.intersection_count(fingers[f].voxels) * d3 for f in names}
+    opposable: dict[str, float] = {}
+    if tv.orientations is not None and all(fingers[f].voxels.orientations is not None for f in names):
         opp = opposing_masks(tv.bins, float(opposition))
-        opposable = {f: opposable_count(tv, fingers[f].voxels, opp) * thumb.voxel_size**3 for f in FINGER_NAMES}
-        z2p = 0.25 * sum(opposable[f] for f in FINGER_NAMES)
+        opposable = {f: opposable_count(tv, fingers[f].voxels, opp) * d3 for f in names}
+
+    def values(m: ChainMetrics) -> ChainValues:
+        return ChainValues(m.manipulability, m.volume, m.sensitivity)
+
+    t = combine(
+        values(thumb), {f: values(fingers[f]) for f in names}, overlaps, opposable or None, finger_terms=finger_terms
+    )
     return PairTerms(
-        z1=z1,
-        z2w=z2w,
-        z2o=z2o,
-        z2=0.5 * z2w + 0.5 * z2o,
-        z3=z3,
+        z1=t.z1,
+        z2w=t.z2w,
+        z2o=t.z2o,
+        z2=t.z2,
+        z3=t.z3,
         overlaps=overlaps,
-        feasible=all(v > 0 for v in overlaps.values()),
+        feasible=bool(t.feasible),
         opposable=opposable,
-        z2p=z2p,
+        z2p=t.z2p,
     )
 
 
@@ -365,8 +425,7 @@ def evaluate_pair(
     """Evaluate the design pair (thumb lengths, finger lengths)."""
     t = evaluate_thumb(thumb, settings, params)
     f = evaluate_fingers(finger, settings, params)
-    opposition = (MetricSettings() if settings is None else settings).opposition
-    return PairEvaluation(t, f, pair_terms(t, f, opposition=opposition))
+    return PairEvaluation(t, f, pair_terms(t, f, opposition=as_sampling(settings).opposition))
 
 
 def workspace_voxels(

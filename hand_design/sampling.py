@@ -111,8 +111,17 @@ class Sampling:
         return replace(self, voxel_size=voxel_size)
 
     @classmethod
-    def paper(cls, **changes: object) -> Sampling:
-        """The paper's sampling: thumb 5 deg, fingers 3 deg, voxel 0.05 of the hand length, K = 64 bins."""
-        fingers = {f: math.radians(3) for f in ("index", "middle", "ring", "little")}
-        base = cls(step=math.radians(3), steps={"thumb": math.radians(5), **fingers}, voxel_size=0.05)
+    def paper(
+        cls, *, thumb_step: float = math.radians(5), finger_step: float = math.radians(3), **changes: object
+    ) -> Sampling:
+        """The paper's sampling: thumb 5 deg, fingers 3 deg, voxel 0.05 of the hand length, K = 64 bins.
+
+        Args:
+            thumb_step: The thumb's joint step [rad].
+            finger_step: Every other chain's joint step [rad] (the fingers').
+            **changes: Other fields over the paper's.
+
+        """
+        fingers = {f: finger_step for f in ("index", "middle", "ring", "little")}
+        base = cls(step=finger_step, steps={"thumb": thumb_step, **fingers}, voxel_size=0.05)
         return replace(base, **changes)  # type: ignore[arg-type]

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from .chain import Chain
 from .exceptions import InvalidParameterError, UnknownNameError
 from .model import HandModel
+from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters
 from .terms import MEAN, check_finger_terms
 
 
@@ -181,6 +182,21 @@ class HandSpec:
             thumb=thumb,
             finger_terms=finger_terms,
         )
+
+    @classmethod
+    def paper(cls, params: HandParameters | None = None) -> HandSpec:
+        """The paper hand's spec: the thumb and index to little, each to its ``<chain>_tip`` frame.
+
+        Each chain has its flexion mask (the sensitivity grid samples only those joints) and
+        the ``"flexion"`` pad normal; the fingers' W, volume and s are the index finger's.
+        """
+        params = HandParameters() if params is None else params
+
+        def one(name: str) -> ChainSpec:
+            mask = params.thumb_flexion if name == "thumb" else params.finger_flexion
+            return ChainSpec(tip=f"{name}_tip", name=name, flexion=tuple(mask), pad_normal="flexion")
+
+        return cls(chains=tuple(one(c) for c in CHAIN_NAMES), fingers=FINGER_NAMES, thumb="thumb", finger_terms="index")
 
     @property
     def names(self) -> tuple[str, ...]:

@@ -75,3 +75,65 @@ def test_hand_spec_checks() -> None:
     assert s.fingers == ("f1", "f2") and s.thumb == "th" and s.chain("th").pad_normal == "flexion"
     with pytest.raises(InvalidParameterError, match="not a tip"):
         HandSpec.from_tips(["f1"], thumb="th", tip_offsets={"zz": (0, 0, 0)})
+
+
+# ------------------------------------------------------------------ a hand of three fingers, end to end
+
+
+@pytest.fixture(scope="module")
+def three_fingers():
+    """The paper hand at 15 deg, its thumb and three fingers (no little finger)."""
+    from hand_design.hand_metrics import evaluate_hand
+    from hand_design.model import HandModel
+    from hand_design.sampling import Sampling
+
+    spec = HandSpec.paper()
+    spec = HandSpec(
+        chains=tuple(c for c in spec.chains if c.chain_name != "little"),
+        fingers=("index", "middle", "ring"),
+        thumb="thumb",
+        finger_terms="index",
+    )
+    s = math.radians(15)
+    return evaluate_hand(HandModel.from_parameters(), spec, Sampling(step=s, voxel_size=0.05))
+
+
+def _cells(m) -> set[tuple[int, ...]]:
+    return {tuple(int(x) for x in row) for row in np.asarray(m.voxels.indices)}
+
+
+@pytest.mark.parametrize("agg", ["index", "mean"])
+def test_pair_terms_of_three_fingers(three_fingers, agg: str) -> None:
+    """pair_terms on thumb + index, middle, ring: the terms written out here (overlaps from voxel cells)."""
+    from hand_design.metrics import pair_terms
+
+    hm = three_fingers
+    t, fs = hm.chains["thumb"], {f: hm.chains[f] for f in ("index", "middle", "ring")}
+    got = pair_terms(t, fs, finger_terms=agg)
+    ovr = {f: len(_cells(t) & _cells(m)) * 0.05**3 for f, m in fs.items()}
+    assert got.overlaps == pytest.approx(ovr, rel=1e-12)
+    if agg == "index":
+        w, v, s = fs["index"].manipulability, fs["index"].volume, fs["index"].sensitivity
+    else:
+        w = sum(m.manipulability for m in fs.values()) / 3
+        v = sum(m.volume for m in fs.values()) / 3
+        s = sum(m.sensitivity for m in fs.values()) / 3
+    assert got.z1 == pytest.approx(0.5 * t.manipulability + 0.5 * w, rel=1e-12)
+    assert got.z2w == pytest.approx(0.5 * t.volume + 0.5 * v, rel=1e-12)
+    assert got.z2o == pytest.approx(sum(ovr.values()) / 3, rel=1e-12)
+    assert got.z2 == pytest.approx(0.5 * got.z2w + 0.5 * got.z2o, rel=1e-12)
+    assert got.z3 == pytest.approx(0.5 * t.sensitivity + 0.5 * s, rel=1e-12)
+    assert got.feasible == all(x > 0 for x in ovr.values())
+    if agg == "index":  # the hand's own terms are the same numbers
+        assert hm.terms is not None
+        assert hm.terms.as_dict() == pytest.approx(got.as_dict(), rel=1e-12, nan_ok=True)
+
+
+def test_pair_terms_without_the_named_finger(three_fingers) -> None:
+    """finger_terms naming a finger the hand lacks: UnknownNameError naming the valid ones, not a KeyError."""
+    from hand_design.metrics import pair_terms
+
+    hm = three_fingers
+    fs = {f: hm.chains[f] for f in ("middle", "ring")}
+    with pytest.raises(UnknownNameError, match=r"'index'.*mean.*middle.*ring"):
+        pair_terms(hm.chains["thumb"], fs)

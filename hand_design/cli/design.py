@@ -39,24 +39,23 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
-def _settings_from_args(args: argparse.Namespace):
+def _sampling_from_args(args: argparse.Namespace):
     import math
 
-    from ..engines import check_engine, default_engine
     from ..grid import check_step
-    from ..metrics import MetricSettings
+    from ..sampling import Sampling
     from ..voxels import check_voxel_size
 
     thumb_step = check_step(parse_float(args.thumb_step, "thumb step"), "thumb joint step")
     finger_step = check_step(parse_float(args.finger_step, "finger step"), "finger joint step")
     voxel = check_voxel_size(parse_float(args.voxel, "voxel size"))
     bins, opposition = orientation_from_args(args)
-    return MetricSettings(
+    return Sampling.paper(
         thumb_step=math.radians(thumb_step),
         finger_step=math.radians(finger_step),
         voxel_size=voxel,
-        engine=check_engine(args.engine or default_engine()),
-        orientation_bins=bins,
+        engine=args.engine,
+        bins=bins,
         opposition=opposition,
     )
 
@@ -71,16 +70,20 @@ def _finite(x: float) -> float | None:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     import json
 
-    from ..metrics import evaluate_pair
+    from ..hand_metrics import evaluate_hand
+    from ..model import HandModel
     from ..params import to_degrees
+    from ..spec import HandSpec
 
     params = params_from_args(args)
-    settings = _settings_from_args(args)
-    ev = evaluate_pair(params.thumb, params.finger, settings, params)
+    sampling = _sampling_from_args(args)
+    hm = evaluate_hand(HandModel.from_parameters(params), HandSpec.paper(params), sampling)
+    assert hm.terms is not None  # the paper's spec has a thumb
 
-    def chain(m) -> dict:
+    def chain(name: str) -> dict:
+        m = hm.chains[name]
         return {
-            "lengths": list(m.lengths),
+            "lengths": list(params.thumb if name == "thumb" else params.finger),
             "joint_step_deg": to_degrees(m.joint_step),
             "configurations": m.n_configurations,
             "manipulability": m.manipulability,
@@ -90,27 +93,26 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             "reachability_index": _finite(m.reachability_index),
         }
 
-    def finger(name: str, m) -> dict:
-        opp = ev.terms.opposable.get(name)
-        return {**chain(m), "overlap": ev.terms.overlaps[name], "opposable_overlap": opp}
+    def finger(name: str) -> dict:
+        return {**chain(name), "overlap": hm.overlaps[name], "opposable_overlap": hm.opposable.get(name)}
 
     out = {
-        "voxel_size": settings.voxel_size,
-        "engine": settings.engine,
-        "orientation_bins": settings.orientation_bins,
-        "opposition_deg": to_degrees(settings.opposition),
-        "thumb": chain(ev.thumb),
-        "fingers": {name: finger(name, m) for name, m in ev.fingers.items()},
-        "terms": {k: _finite(v) for k, v in ev.terms.as_dict().items()},
-        "feasible": ev.terms.feasible,
+        "voxel_size": hm.voxel_size,
+        "engine": hm.engine,
+        "orientation_bins": hm.bins,
+        "opposition_deg": to_degrees(hm.opposition),
+        "thumb": chain("thumb"),
+        "fingers": {name: finger(name) for name in hm.fingers},
+        "terms": {k: _finite(v) for k, v in hm.terms.as_dict().items()},
+        "feasible": bool(hm.terms.feasible),
     }
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
     t = out["thumb"]
-    bins = settings.orientation_bins
+    bins = hm.bins
     oriented = f", {bins} orientation bins, opposition {out['opposition_deg']:g} deg" if bins else ""
-    print(f"voxel size {settings.voxel_size:g}, engine {settings.engine}{oriented}")
+    print(f"voxel size {hm.voxel_size:g}, engine {hm.engine}{oriented}")
     head = f"{'chain':<8}{'lengths':<20}{'configs':>10}{'W':>12}{'volume':>10}{'s':>8}"
     print(head + (f"{'reach idx':>10}" if bins else "") + f"{'overlap':>10}" + (f"{'opposable':>11}" if bins else ""))
     rows = [("thumb", t, None)] + [(n, f, f["overlap"]) for n, f in out["fingers"].items()]

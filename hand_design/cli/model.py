@@ -56,9 +56,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "evaluate-model",
         aliases=["evaluate-urdf"],
-        help="potential-dexterity metrics of the chains of any URDF or MJCF hand",
-        description="Evaluate the chain from the base (the model root, or --base) to every tip frame of a URDF "
-        "or MJCF (.xml) model: global manipulability (by rank), workspace voxels and volume, distal "
+        help="potential-dexterity metrics of the chains of any URDF, MJCF or Xacro hand",
+        description="Evaluate the chain from the base (the model root, or --base) to every tip frame of a URDF, "
+        "MJCF (.xml) or Xacro template (*.xacro, with --arg NAME:=VALUE) model: global manipulability (by rank), "
+        "workspace voxels and volume, distal "
         "sensitivity, each tip's workspace overlap with the thumb, and each of them normalised by a "
         "characteristic length. Mimic joints follow their master; --hold fixes joints. Tips given a "
         "--pad-normal also get an orientation reachability index and, when the thumb has one, an opposable "
@@ -104,9 +105,10 @@ def register_compare(sub: argparse._SubParsersAction) -> None:
     """Add ``compare HANDS.toml -o DIR``."""
     p = sub.add_parser(
         "compare",
-        help="several URDF/MJCF hands side by side, in size-normalised metrics",
-        description="Evaluate every [[hand]] of a TOML file (name, model, thumb, tips, and optional base, hold, "
-        "ranges, tip_offsets, pad_normal, step_deg, voxel, length) and write hands.csv, report.md and figures. "
+        help="several URDF, MJCF or Xacro hands side by side, in size-normalised metrics",
+        description="Evaluate every [[hand]] of a TOML file (name, model: URDF, MJCF or Xacro template, thumb, "
+        "tips, and optional args (a template's xacro:arg values), finger_terms, base, hold, ranges, tip_offsets, "
+        "pad_normal, step_deg, voxel, length, fit_step, mimic) and write hands.csv, report.md and figures. "
         "--pad-normal FRAME ... sets (or replaces) the pad normal of FRAME in every hand that has that tip.",
     )
     p.add_argument("hands", metavar="HANDS.toml")

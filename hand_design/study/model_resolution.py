@@ -4,7 +4,7 @@ For each tip's chain, each joint step of :data:`STEPS_DEG` and each voxel size
 (the largest fingertip reach times :data:`VOXEL_FRACTIONS`, the paper's 0.05,
 0.025, 0.01 and 0.005 of a hand length), the workspace volume; per chain and
 voxel size, the chosen step is the coarsest whose volume is within 2% of the
-next finer step's (:func:`~hand_design.study.resolution.choose_steps`). Steps
+next finer step's (:func:`~hand_design.study.resolution.choose`). Steps
 that do not divide a range are fitted to it; grids over ``max_configurations``
 are skipped and reported.
 """
@@ -13,16 +13,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
-from ..exceptions import GridTooLargeError
-from ..grid import JointGrid
 from ..hand_metrics import chain_reach
-from ..metrics import workspace_voxels
 from ..model import HandModel
 from ..sampling import Sampling
 from ..spec import HandSpec
-from .resolution import choose_steps
+from .resolution import choose, sweep_volumes
 
 #: Joint steps of the study [deg].
 STEPS_DEG: tuple[float, ...] = (30, 15, 10, 6, 5, 3, 2)
@@ -90,31 +87,25 @@ def model_resolution(
 ) -> ModelResolution:
     """Run the resolution procedure on every chain of ``spec`` (the sampling's step and voxel edge are swept).
 
-    Of ``sampling`` only the linear step is used (every step is fitted to its ranges). The
-    study is of workspace volumes: pad normals are checked (the chains are built) but bin no voxels.
+    Of ``sampling`` the linear step and eps are used (every step is fitted to its ranges; a grid over
+    ``max_configurations`` is skipped). The procedure is :func:`~hand_design.study.resolution.sweep_volumes`,
+    the paper's. The study is of workspace volumes: pad normals are checked (the chains are built) but
+    bin no voxels.
     """
-    linear_step = None if sampling is None else sampling.linear_step
+    sampling = replace(
+        Sampling() if sampling is None else sampling, fit_step=True, max_configurations=max_configurations
+    )
     chains = spec.build(hand)
     hand.chains.update(chains)
     names = list(chains)
     reach = max(chain_reach(hand.model, hand.chain(t)) for t in names)
     sizes = [reach * f for f in VOXEL_FRACTIONS]
+    steps = [math.radians(deg) for deg in steps_deg]
+    rows, skipped = sweep_volumes(hand, names, steps, sizes, sampling, skip_too_large=True)
     volumes: dict[str, dict[float, dict[float, float]]] = {t: {v: {} for v in sizes} for t in names}
-    skipped: dict[str, list[float]] = {t: [] for t in names}
-    for t in names:
-        for deg in steps_deg:
-            st = math.radians(deg)
-            try:
-                grid = JointGrid.for_chain(
-                    hand.chain(t), st, linear_step=linear_step, fit_step=True, max_configurations=max_configurations
-                )
-            except GridTooLargeError:
-                skipped[t].append(st)
-                continue
-            sets = workspace_voxels(hand, t, st, sizes, grid=grid)
-            for v in sizes:
-                volumes[t][v][st] = sets[v].volume
-    chosen = {
-        t: {v: choose_steps(vols, tolerance) for v, vols in by_size.items() if vols} for t, by_size in volumes.items()
-    }
+    for r in rows:
+        volumes[r.chain][r.voxel_size][r.joint_step] = r.volume
+    chosen: dict[str, dict[float, tuple[float, bool, float]]] = {t: {} for t in names}
+    for c in choose(rows, tolerance):
+        chosen[c.chain][c.voxel_size] = (c.joint_step, c.converged, c.change)
     return ModelResolution(volumes, chosen, skipped, tolerance)

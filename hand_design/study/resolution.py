@@ -1,7 +1,9 @@
 """The resolution and voxel study (docs/method.md, "Resolution study").
 
 For each voxel size and joint step, the workspace volume of the thumb and the
-index finger at the reference design. For each chain and voxel size, the
+index finger at the reference design. :func:`sweep_volumes` and :func:`choose`
+are the one procedure, for the paper hand and any model
+(:mod:`hand_design.study.model_resolution`). For each chain and voxel size, the
 chosen step is the coarsest whose volume is within ``tolerance`` (2%) of the
 next finer step's; when no step qualifies, the finest is reported, marked as
 not converged.
@@ -11,13 +13,16 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 
 from .. import __version__
+from ..exceptions import GridTooLargeError
+from ..grid import JointGrid
 from ..metrics import workspace_voxels
 from ..model import HandModel
 from ..params import to_degrees
+from ..sampling import Sampling
 from ..urdf import cached_urdf
 from .cache import DesignCache, content_key
 from .config import StudyConfig
@@ -114,6 +119,73 @@ def choose_steps(volumes: dict[float, float], tolerance: float) -> tuple[float, 
     return steps[-1], False, math.nan
 
 
+def sweep_volumes(
+    hand: HandModel,
+    chains: Sequence[str],
+    steps: Sequence[float],
+    voxel_sizes: Sequence[float],
+    sampling: Sampling,
+    *,
+    skip_too_large: bool = False,
+    cached: Callable[[str, float, Callable[[], list[int]]], list[int]] | None = None,
+    on_step: Callable[[str, float], None] | None = None,
+) -> tuple[list[ResolutionRow], dict[str, list[float]]]:
+    """The one resolution sweep: each chain's voxel count at each joint step and voxel size.
+
+    Args:
+        hand: The hand model; ``chains`` name chains of it.
+        chains: The chains, in order.
+        steps: Joint steps [rad].
+        voxel_sizes: Voxel edges.
+        sampling: Its ``eps``, ``linear_step``, ``fit_step`` and ``max_configurations`` apply.
+        skip_too_large: A grid over the budget is skipped (and reported) instead of raising.
+        cached: ``cached(chain, step, compute)``: the counts of one chain and step, from a cache
+            or ``compute()``.
+        on_step: Called after each chain and step.
+
+    Returns:
+        The rows (chain, then step, then voxel size) and ``{chain: skipped steps}``.
+
+    """
+    rows: list[ResolutionRow] = []
+    skipped: dict[str, list[float]] = {c: [] for c in chains}
+    for chain in chains:
+        for step in steps:
+
+            def compute(chain: str = chain, step: float = step) -> list[int]:
+                grid = JointGrid.for_chain(
+                    hand.chain(chain),
+                    step,
+                    linear_step=sampling.linear_step,
+                    fit_step=sampling.fit_step,
+                    max_configurations=sampling.max_configurations,
+                )
+                sets = workspace_voxels(hand, chain, step, voxel_sizes, eps=sampling.eps, grid=grid)
+                return [sets[v].count for v in voxel_sizes]
+
+            try:
+                counts = compute() if cached is None else cached(chain, step, compute)
+            except GridTooLargeError:
+                if not skip_too_large:
+                    raise
+                skipped[chain].append(step)
+                continue
+            rows += [ResolutionRow(chain, v, step, int(n), int(n) * v**3) for v, n in zip(voxel_sizes, counts)]
+            if on_step is not None:
+                on_step(chain, step)
+    return rows, skipped
+
+
+def choose(rows: Sequence[ResolutionRow], tolerance: float) -> tuple[ResolutionChoice, ...]:
+    """Per chain and voxel size (in the rows' order), the chosen step (:func:`choose_steps`)."""
+    choices = []
+    for chain, size in dict.fromkeys((r.chain, r.voxel_size) for r in rows):
+        vols = {r.joint_step: r.volume for r in rows if r.chain == chain and r.voxel_size == size}
+        step, ok, change = choose_steps(vols, tolerance)
+        choices.append(ResolutionChoice(chain, size, step, ok, change))
+    return tuple(choices)
+
+
 def resolution_study(
     config: StudyConfig,
     *,
@@ -126,34 +198,29 @@ def resolution_study(
     params = config.hand.with_lengths(thumb=res.thumb, finger=res.finger)
     urdf = cached_urdf(params, cache.urdf_dir)
     hand = HandModel.from_parameters(params, urdf=urdf)
-    eps = config.metrics.eps
-    rows = []
-    for chain in CHAINS:
-        for step in res.joint_steps:
-            key = content_key(
-                {
-                    "package": __version__,
-                    "kind": "resolution",
-                    "urdf": content_key({"text": urdf}),
-                    "chain": chain,
-                    "step": repr(step),
-                    "voxel_sizes": [repr(v) for v in res.voxel_sizes],
-                    "eps": repr(eps),
-                }
-            )
-            counts = cache.load_json(key)
-            if counts is None:
-                sets = workspace_voxels(hand, chain, step, res.voxel_sizes, eps=eps)
-                counts = [sets[v].count for v in res.voxel_sizes]
-                cache.store_json(key, counts)
-            for size, n in zip(res.voxel_sizes, counts):
-                rows.append(ResolutionRow(chain, size, step, int(n), int(n) * size**3))
-            if on_step is not None:
-                on_step(chain, step)
-    choices = []
-    for chain in CHAINS:
-        for size in res.voxel_sizes:
-            vols = {r.joint_step: r.volume for r in rows if r.chain == chain and r.voxel_size == size}
-            step, ok, change = choose_steps(vols, res.tolerance)
-            choices.append(ResolutionChoice(chain, size, step, ok, change))
-    return ResolutionStudy(tuple(rows), tuple(choices))
+    sampling = config.metrics.sampling
+    eps = sampling.eps
+
+    def cached(chain: str, step: float, compute: Callable[[], list[int]]) -> list[int]:
+        key = content_key(
+            {
+                "package": __version__,
+                "kind": "resolution",
+                "urdf": content_key({"text": urdf}),
+                "chain": chain,
+                "step": repr(step),
+                "voxel_sizes": [repr(v) for v in res.voxel_sizes],
+                "eps": repr(eps),
+            }
+        )
+        counts = cache.load_json(key)
+        if counts is None:
+            counts = compute()
+            cache.store_json(key, counts)
+        return counts
+
+    rows, _ = sweep_volumes(
+        hand, CHAINS, res.joint_steps, res.voxel_sizes, replace(sampling, max_configurations=None), cached=cached,
+        on_step=on_step,
+    )  # fmt: skip
+    return ResolutionStudy(tuple(rows), choose(rows, res.tolerance))

@@ -181,7 +181,8 @@ def evaluate_job(job: DesignJob, urdf_dir: str | None = None) -> tuple[str, tupl
     urdf = job.urdf(urdf_dir)
     assert urdf is not None
     hand = HandModel.from_parameters(params, urdf=urdf, chains=job.chains)
-    metrics = tuple(evaluate_chain(hand, c, job.settings, lengths=job.lengths) for c in job.chains)
+    sampling = job.settings.sampling
+    metrics = tuple(evaluate_chain(hand, c, sampling, lengths=job.lengths) for c in job.chains)
     return job.cache_key(urdf), metrics, (urdf if urdf_dir is None else None)
 
 

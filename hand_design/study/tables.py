@@ -36,21 +36,13 @@ import numpy.typing as npt
 
 from ..exceptions import InvalidParameterError, NoFeasiblePairError, UnknownNameError
 from ..limits import check_bytes
-from ..metrics import ChainMetrics
+from ..metrics import ChainMetrics, finger_order
 from ..orientation import DEFAULT_OPPOSITION, check_bins, check_opposition, fibonacci_directions, words
 from ..params import FINGER_NAMES
+from ..terms import OVERLAP_TERMS, ChainValues, check_finger_terms, check_overlap_term, combine  # noqa: F401 (kept names)
 from ..voxels import VoxelSet, overlap_counts
 
 TERMS: tuple[str, ...] = ("z1", "z2w", "z2o", "z2", "z3")
-#: The overlap terms z2 can take: the paper's overlap, or the opposable overlap.
-OVERLAP_TERMS: tuple[str, ...] = ("z2o", "z2p")
-
-
-def check_overlap_term(term: object) -> str:
-    """``term`` if it is one of :data:`OVERLAP_TERMS`, else an :class:`UnknownNameError`."""
-    if not isinstance(term, str) or term not in OVERLAP_TERMS:
-        raise UnknownNameError("overlap term", term, OVERLAP_TERMS)
-    return term
 
 
 @dataclass(frozen=True)
@@ -389,16 +381,19 @@ def pair_table(
     on_finger: Callable[[str], None] | None = None,
     opposition: float = DEFAULT_OPPOSITION,
     overlap_term: str = "z2o",
+    finger_terms: str = "index",
 ) -> PairTable:
-    """Terms of every (thumb design, finger design) pair.
+    """Terms of every (thumb design, finger design) pair, by :func:`hand_design.terms.combine` on arrays.
 
     Args:
         thumb: Thumb metrics, one per thumb design.
-        fingers: ``{finger: metrics}``, one per finger design.
+        fingers: ``{finger: metrics}``, one per finger design (the same fingers in each; the
+            paper's index to little; the sums run in :func:`~hand_design.metrics.finger_order`).
         on_finger: Called after each finger's overlap matrices (for progress).
         opposition: Opposition tolerance theta [rad] of the opposable overlaps
             (``MetricSettings.opposition``).
         overlap_term: The overlap term of ``z2``: ``"z2o"`` (the paper) or ``"z2p"``.
+        finger_terms: The finger whose W, volume and s stand for all (the paper: ``"index"``), or ``"mean"``.
 
     When some chain's voxels carry no orientation masks (``orientation_bins = 0``),
     the opposable overlaps and ``z2p`` are NaN.
@@ -408,15 +403,17 @@ def pair_table(
     opposition = check_opposition(opposition)
     size = thumb[0].voxel_size
     d3 = size**3
-    bins = _orientation_bins([*thumb, *(fd[f] for fd in fingers for f in FINGER_NAMES)])
+    names = finger_order(fingers[0])
+    check_finger_terms(finger_terms, names)
+    bins = _orientation_bins([*thumb, *(fd[f] for fd in fingers for f in names)])
     opp = opposing(bins, opposition) if bins else None
     reach = None
     if opp is not None:  # the thumb voxels some finger reaches, their reach masks computed once
-        within = np.unique(np.concatenate([fd[f].voxels.keys for fd in fingers for f in FINGER_NAMES]))
+        within = np.unique(np.concatenate([fd[f].voxels.keys for fd in fingers for f in names]))
         reach = ThumbReach.of([t.voxels for t in thumb], opp, within)
     shape = (len(thumb), len(fingers))
     overlaps, opposable = {}, {}
-    for f in FINGER_NAMES:
+    for f in names:
         sets = [fd[f].voxels for fd in fingers]
         counts = overlap_counts([t.voxels for t in thumb], sets)
         overlaps[f] = counts * d3
@@ -426,31 +423,36 @@ def pair_table(
             opposable[f] = np.full(shape, np.nan)
         if on_finger is not None:
             on_finger(f)
-    w_t = np.array([t.manipulability for t in thumb])[:, None]
-    w_i = np.array([fd["index"].manipulability for fd in fingers])[None, :]
-    v_t = np.array([t.volume for t in thumb])[:, None]
-    v_i = np.array([fd["index"].volume for fd in fingers])[None, :]
-    s_t = np.array([t.sensitivity for t in thumb])[:, None]
-    s_i = np.array([fd["index"].sensitivity for fd in fingers])[None, :]
-    z1 = np.broadcast_to(0.5 * w_t + 0.5 * w_i, shape).copy()
-    z2w = np.broadcast_to(0.5 * v_t + 0.5 * v_i, shape).copy()
-    z2o = 0.25 * (overlaps["index"] + overlaps["middle"] + overlaps["ring"] + overlaps["little"])
-    z2p = 0.25 * (opposable["index"] + opposable["middle"] + opposable["ring"] + opposable["little"])
-    z2 = 0.5 * z2w + 0.5 * (z2o if overlap_term == "z2o" else z2p)
-    z3 = np.broadcast_to(0.5 * s_t + 0.5 * s_i, shape).copy()
-    feasible = np.logical_and.reduce([overlaps[f] > 0 for f in FINGER_NAMES])
+    t_values = ChainValues(
+        np.array([t.manipulability for t in thumb])[:, None],
+        np.array([t.volume for t in thumb])[:, None],
+        np.array([t.sensitivity for t in thumb])[:, None],
+    )
+    f_values = {
+        f: ChainValues(
+            np.array([fd[f].manipulability for fd in fingers])[None, :],
+            np.array([fd[f].volume for fd in fingers])[None, :],
+            np.array([fd[f].sensitivity for fd in fingers])[None, :],
+        )
+        for f in names
+    }
+    terms = combine(t_values, f_values, overlaps, opposable, finger_terms=finger_terms, overlap_term=overlap_term)
+
+    def full(x: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(x, shape).copy()
+
     return PairTable(
         thumb=tuple(t.lengths for t in thumb),
-        finger=tuple(fd["index"].lengths for fd in fingers),
+        finger=tuple(fd[names[0]].lengths for fd in fingers),
         overlaps=overlaps,
-        z1=z1,
-        z2w=z2w,
-        z2o=z2o,
-        z2=z2,
-        z3=z3,
-        feasible=feasible,
+        z1=full(terms.z1),
+        z2w=full(terms.z2w),
+        z2o=terms.z2o,
+        z2=terms.z2,
+        z3=full(terms.z3),
+        feasible=terms.feasible,
         opposable=opposable,
-        z2p=z2p,
+        z2p=terms.z2p,
         overlap_term=overlap_term,
     )
 
