@@ -20,12 +20,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .budget import configuration_limit
 from .chain import Chain
 from .engines import EngineGrids, check_engine, default_engine, evaluate
+from .engines.compiled import fill_voxels
+from .engines.reference import iter_kinematics
 from .exceptions import InvalidParameterError
 from .grid import JointGrid, check_step
 from .kinematics import ChainKinematics, measure_name
-from .limits import configuration_limit
 from .model import HandModel
 from .orientation import (
     DEFAULT_BINS,
@@ -58,7 +60,7 @@ class MetricSettings:
         engine: ``"compiled"`` (default, when numba imports; else ``"numpy"``),
             ``"numpy"`` or ``"reference"`` (see :mod:`hand_design.engines`).
         max_configurations: Largest joint grid accepted (the work budget: by default
-            :func:`hand_design.limits.configuration_limit`, read when the settings are made).
+            :func:`hand_design.budget.configuration_limit`, read when the settings are made).
         orientation_bins: Orientation bins K of the pad normals (0: none; see
             :mod:`hand_design.orientation`); chains without a pad normal get none.
         opposition: Opposition tolerance theta [rad]: two pads oppose when their normals
@@ -241,7 +243,7 @@ def evaluate_chain(
         rank: Rank of the manipulability measure; by default the Jacobian's generic
             rank (see :func:`~hand_design.kinematics.jacobian_rank`).
         memory_budget: Bytes the grid, the kinematics and the voxels may take
-            (``settings.memory_budget``, else :func:`hand_design.limits.memory_budget`, when None).
+            (``settings.memory_budget``, else :func:`hand_design.budget.memory_budget`, when None).
 
     Returns:
         The chain's metrics.
@@ -265,7 +267,7 @@ def evaluate_chain(
         if sensitivity_grid is None:
             sensitivity_grid = own_sensitivity
     if len(grid.values) != c.dof:
-        raise ValueError(f"grid has {len(grid.values)} joints, chain {c.name!r} has {c.dof}")
+        raise InvalidParameterError(f"grid has {len(grid.values)} joints, chain {c.name!r} has {c.dof}", name="grid")
     invariance = sampling.first_joint_invariance
     w_grid = _manipulability_grid(c, grid, invariance)
     sens_grid = grid if sensitivity_grid is None else sensitivity_grid
@@ -445,7 +447,7 @@ def workspace_voxels(
     ``grid`` replaces the chain's grid at ``step``. The compiled engine makes one
     fused pass per size; the numpy and reference engines stream the positions
     once for every size. Sizes are checked against ``memory_budget`` (see
-    :func:`hand_design.limits.memory_budget`) before allocating.
+    :func:`hand_design.budget.memory_budget`) before allocating.
 
     Returns:
         ``{voxel_size: VoxelSet}``.
@@ -465,16 +467,12 @@ def workspace_voxels(
         for size in sizes
     }
     if engine == "compiled":
-        from .engines.compiled import fill_voxels
-
         for acc in accs.values():
             fill_voxels(kin, acc, eps)
         return {size: acc.result() for size, acc in accs.items()}
     if engine == "numpy":
         chunks: Iterable[np.ndarray] = kin.iter_positions()
     else:
-        from .engines.reference import iter_kinematics
-
         chunks = (pos for pos, _ in iter_kinematics(hand.model, c, grid))
     for chunk in chunks:
         for size, acc in accs.items():

@@ -15,18 +15,15 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import DTypeLike
 
-from .exceptions import GridError, GridTooLargeError
+from .budget import check_bytes, voxel_bytes
+from .budget import memory_budget as memory_budget_of
+from .exceptions import GridError, GridTooLargeError, InvalidParameterError
 from .grid import check_positive
-from .limits import check_bytes, voxel_bytes
-from .limits import memory_budget as memory_budget_of
-
-if TYPE_CHECKING:
-    from .orientation import OrientationBins
+from .orientation import OrientationBins
 
 #: Default face tolerance (an interpretation: docs/method.md, "Metrics of one chain").
 VOXEL_EPS = 1e-9
@@ -113,7 +110,7 @@ def fitting_voxel_size(
     """The smallest voxel size, rounded up to 3 digits, whose dense bitmap over [lo, hi] fits.
 
     It fits when its bounds hold at most :data:`DENSE_LIMIT` voxels and the
-    bitmap with its result (:func:`hand_design.limits.voxel_bytes`, for
+    bitmap with its result (:func:`hand_design.budget.voxel_bytes`, for
     ``configurations`` points) fits the memory budget. Infinity when no voxel
     size does.
     """
@@ -166,7 +163,11 @@ class VoxelSet:
         if self.orientations is not None:
             masks = np.asarray(self.orientations, dtype=np.uint64)
             if masks.ndim != 2 or len(masks) != len(keys) or masks.shape[1] != (self.bins + 63) // 64:
-                raise ValueError(f"orientation masks {masks.shape} do not fit {len(keys)} keys of {self.bins} bins")
+                raise InvalidParameterError(
+                    f"orientation masks {masks.shape} do not fit {len(keys)} keys of {self.bins} bins",
+                    name="orientations",
+                    value=masks.shape,
+                )
             if masks.flags.writeable:
                 masks = masks.copy()
                 masks.setflags(write=False)
@@ -339,7 +340,7 @@ class VoxelAccumulator:
             voxel_size: Voxel edge length.
             eps: Voxel face tolerance.
             configurations: Number of points that will be added (sizes the sparse keys).
-            memory_budget: Bytes the bitmap or keys may take (:func:`hand_design.limits.memory_budget` when None).
+            memory_budget: Bytes the bitmap or keys may take (:func:`hand_design.budget.memory_budget` when None).
             bins: Also collect each voxel's orientation bins (:meth:`add` then takes normals).
 
         Raises:
@@ -400,7 +401,9 @@ class VoxelAccumulator:
         bins = None
         if self.bins is not None:
             if normals is None:
-                raise ValueError("this accumulator collects orientation bins: add() needs the normals")
+                raise InvalidParameterError(
+                    "this accumulator collects orientation bins: add() needs the normals", name="normals"
+                )
             bins = self.bins.assign(normals)
         if self._occ is not None:  # dense
             ijk = shifted.astype(np.int32)  # truncation == floor for u >= 0
@@ -469,7 +472,7 @@ def overlap_counts(
 
     Raises:
         GridTooLargeError: The unions or the membership rows would exceed the
-            memory budget (:func:`hand_design.limits.memory_budget` when None).
+            memory budget (:func:`hand_design.budget.memory_budget` when None).
 
     """
     if not first or not second:

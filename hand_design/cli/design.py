@@ -13,8 +13,17 @@ subcommands to the parser.
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
 
+from ..grid import check_step
+from ..hand_metrics import evaluate_hand
+from ..model import HandModel
+from ..params import to_degrees
+from ..sampling import Sampling
+from ..spec import HandSpec
+from ..voxels import check_voxel_size
 from .common import (
     ENGINE_HELP,
     add_design_args,
@@ -39,13 +48,7 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sampling_from_args(args: argparse.Namespace):
-    import math
-
-    from ..grid import check_step
-    from ..sampling import Sampling
-    from ..voxels import check_voxel_size
-
+def _sampling_from_args(args: argparse.Namespace) -> Sampling:
     thumb_step = check_step(parse_float(args.thumb_step, "thumb step"), "thumb joint step")
     finger_step = check_step(parse_float(args.finger_step, "finger step"), "finger joint step")
     voxel = check_voxel_size(parse_float(args.voxel, "voxel size"))
@@ -62,19 +65,10 @@ def _sampling_from_args(args: argparse.Namespace):
 
 def _finite(x: float) -> float | None:
     """``x``, or None (JSON null) when NaN."""
-    import math
-
     return None if math.isnan(x) else x
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    import json
-
-    from ..hand_metrics import evaluate_hand
-    from ..model import HandModel
-    from ..params import to_degrees
-    from ..spec import HandSpec
-
     params = params_from_args(args)
     sampling = _sampling_from_args(args)
     hm = evaluate_hand(HandModel.from_parameters(params), HandSpec.paper(params), sampling)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..exceptions import InvalidParameterError
+from .mjcf import load_mjcf
 from .urdf import URDFSource, load_urdf
 from .xacro import XacroTemplate, argument_text, is_xacro
 
@@ -131,8 +132,6 @@ class HandSource:
         """
         kind = self.kind
         if kind == "mjcf":
-            from .mjcf import load_mjcf
-
             return LoadedModel(None, load_mjcf(self.path), path=self.path)
         if kind == "xacro":
             text = XacroTemplate.read(self.path).expand(self.args)
