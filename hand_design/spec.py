@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from .chain import Chain
 from .exceptions import InvalidParameterError, UnknownNameError
 from .model import HandModel
+from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters
 from .terms import MEAN, check_finger_terms
 
 
@@ -144,11 +145,13 @@ class HandSpec:
             finger_terms: See the class.
 
         Raises:
-            InvalidParameterError: An offset or pad normal names a frame that is no tip.
+            InvalidParameterError: An offset or pad normal names a frame that is no tip; no tip;
+                the thumb is also one of ``tips``.
 
         """
         fingers = [tips] if isinstance(tips, str) else list(dict.fromkeys(tips))
         frames = [*fingers, *([thumb] if thumb is not None and thumb not in fingers else [])]
+        # the thumb listed among the tips stays a finger too, which the class refuses
         offsets, normals = dict(tip_offsets or {}), dict(pad_normals or {})
         for what, given in (("tip offset", offsets), ("pad normal", normals)):
             for frame in given:
@@ -175,10 +178,25 @@ class HandSpec:
 
         return cls(
             chains=tuple(one(t) for t in frames),
-            fingers=tuple(f for f in fingers if f != thumb),
+            fingers=tuple(fingers),
             thumb=thumb,
             finger_terms=finger_terms,
         )
+
+    @classmethod
+    def paper(cls, params: HandParameters | None = None) -> HandSpec:
+        """The paper hand's spec: the thumb and index to little, each to its ``<chain>_tip`` frame.
+
+        Each chain has its flexion mask (the sensitivity grid samples only those joints) and
+        the ``"flexion"`` pad normal; the fingers' W, volume and s are the index finger's.
+        """
+        params = HandParameters() if params is None else params
+
+        def one(name: str) -> ChainSpec:
+            mask = params.thumb_flexion if name == "thumb" else params.finger_flexion
+            return ChainSpec(tip=f"{name}_tip", name=name, flexion=tuple(mask), pad_normal="flexion")
+
+        return cls(chains=tuple(one(c) for c in CHAIN_NAMES), fingers=FINGER_NAMES, thumb="thumb", finger_terms="index")
 
     @property
     def names(self) -> tuple[str, ...]:
