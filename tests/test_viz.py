@@ -20,7 +20,9 @@ import pytest
 from hand_design import HandParameters
 from hand_design.exceptions import InvalidParameterError
 from hand_design.metrics import MetricSettings
-from hand_design.viz.scene import CHAIN_COLORS, build_scene, draw, parse_q
+from hand_design.viz.draw import draw
+from hand_design.viz.legend import CHAIN_COLORS
+from hand_design.viz.scene import paper_scene, parse_q
 
 COARSE = MetricSettings(thumb_step=math.radians(30), finger_step=math.radians(30))
 SHOW_COARSE = ["--thumb-step", "30", "--finger-step", "30", "--points", "3000"]
@@ -50,7 +52,7 @@ def test_parse_q_checks_chain_count_and_limits():
 
 def test_scene_clouds_subsample_and_overlaps():
     """Each cloud is a stated subsample of its grid; overlaps are thumb ∩ finger voxels."""
-    sc = build_scene(HandParameters(), COARSE, points=500)
+    sc = paper_scene(HandParameters(), COARSE, points=500)
     for _chain, cloud in sc.clouds.items():
         assert 0 < len(cloud.points) <= cloud.total
         assert abs(len(cloud.points) - min(500, cloud.total)) <= 10
@@ -75,10 +77,10 @@ class _Recorder:
 
 def test_scene_tree_is_organised():
     """hand, workspace/<chain>, overlap/<finger>, and compare/... for a second design."""
-    from hand_design.viz.scene import open_viewer
+    from hand_design.viz.draw import open_viewer
     from hand_design.viz.server import MeshcatServer
 
-    sc = build_scene(HandParameters(), COARSE, points=200)
+    sc = paper_scene(HandParameters(), COARSE, points=200)
     with MeshcatServer.start() as server:
         rec = _Recorder(open_viewer(server.zmq_url))
         draw(rec, sc)
@@ -422,12 +424,14 @@ def test_allegro_scene_mid_pose_and_meshes(monkeypatch):
     """The real Allegro: drawn at mid-range (joint_12.0 is not at 0), with all 21 meshes, no ROS variable."""
     import xml.etree.ElementTree as ET
 
-    from hand_design.viz.scene import build_urdf_scene, scene_geometry
+    from hand_design import HandModel
+    from hand_design.viz.draw import scene_geometry
+    from hand_design.viz.scene import model_scene
 
     monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
     path = _allegro()
-    sc = build_urdf_scene(
-        path, ["link_3.0_tip"], thumb="link_15.0_tip", step=math.radians(30), fit_step=True, points=50
+    sc = model_scene(
+        HandModel.load(path), ["link_3.0_tip"], thumb="link_15.0_tip", step=math.radians(30), fit_step=True, points=50
     )
     model = sc.hand.model
     limits = _limits_from_xml(path.read_text())

@@ -13,18 +13,10 @@ from hand_design import HandParameters
 from hand_design.exceptions import InvalidParameterError
 from hand_design.metrics import MetricSettings
 from hand_design.orientation import bins_for
-from hand_design.viz import scene as scene_mod
-from hand_design.viz.scene import (
-    OPPOSABLE_BOX_FRACTION,
-    ChainCloud,
-    DesignScene,
-    build_scene,
-    color_scale,
-    draw,
-    legend_html,
-    opposable_voxels,
-    with_legend,
-)
+from hand_design.viz import draw as draw_mod
+from hand_design.viz.draw import OPPOSABLE_BOX_FRACTION, draw
+from hand_design.viz.legend import CHAIN_COLORS, color_scale, legend_html, with_legend
+from hand_design.viz.scene import ChainCloud, DesignScene, opposable_voxels, paper_scene
 from hand_design.voxels import VoxelSet
 
 COARSE = MetricSettings(thumb_step=math.radians(30), finger_step=math.radians(30))
@@ -55,7 +47,7 @@ class _FakeViewer:
 @pytest.fixture
 def no_hand(monkeypatch):
     """Draw no hand geometry (it needs a meshcat server): only the workspaces and the boxes."""
-    monkeypatch.setattr(scene_mod, "scene_geometry", lambda scene: (None, "not drawn in this test"))
+    monkeypatch.setattr(draw_mod, "scene_geometry", lambda scene: (None, "not drawn in this test"))
 
 
 def _bits(masks_row) -> list[int]:
@@ -82,7 +74,7 @@ def _synthetic_scene(voxels: dict[str, VoxelSet], overlaps=None, opposable=None)
     hand = HandModel.from_parameters()
     clouds = {c: ChainCloud(c, v.centers(), v.count, v) for c, v in voxels.items()}
     return DesignScene(
-        None, hand, hand.neutral(), clouds, overlaps or {}, "synthetic",
+        hand, hand.neutral(), clouds, overlaps or {}, "synthetic",
         opposable=opposable or {}, opposition=math.radians(30) if opposable else None,
     )  # fmt: skip
 
@@ -113,7 +105,7 @@ def test_voxel_colours_follow_the_reachability_index(no_hand):
 
 def test_paper_workspace_colours_match_an_independent_index(no_hand):
     """The paper hand's clouds: one point per voxel, its colour from the index counted bit by bit, several colours."""
-    sc = build_scene(HandParameters(), COARSE, points=100)
+    sc = paper_scene(HandParameters(), COARSE, points=100)
     vis = _FakeViewer()
     scale = color_scale([sc])
     draw(vis, sc, point_size=0.01, scale=scale)
@@ -132,13 +124,13 @@ def test_paper_workspace_colours_match_an_independent_index(no_hand):
 
 def test_chain_colours_and_no_bins_fall_back_to_the_fingertip_cloud(no_hand):
     """--color-by chain, or voxels without masks: the fingertip positions in the chain's colour."""
-    sc = build_scene(HandParameters(), COARSE, points=100)
+    sc = paper_scene(HandParameters(), COARSE, points=100)
     vis = _FakeViewer()
     draw(vis, sc, point_size=0.01, color_by="chain")
     points, _ = vis.objects["workspace/index"]
     np.testing.assert_allclose(np.asarray(points.geometry.position).T, sc.clouds["index"].points, atol=1e-6)
     colors = np.asarray(points.geometry.color).T
-    np.testing.assert_allclose(colors, np.tile(scene_mod.CHAIN_COLORS["index"], (len(colors), 1)), atol=1e-6)
+    np.testing.assert_allclose(colors, np.tile(CHAIN_COLORS["index"], (len(colors), 1)), atol=1e-6)
     bare = _synthetic_scene({"thumb": VoxelSet(np.array([1, 2], dtype=np.int64), 0.05)})
     vis = _FakeViewer()
     lines = draw(vis, bare, point_size=0.01)
@@ -176,7 +168,7 @@ def test_opposable_path_holds_exactly_the_opposable_voxels(no_hand, deg):
     """opposable/<finger> boxes sit at the voxels an independent loop over voxels and bins finds, and only there."""
     theta = math.radians(deg)
     settings = MetricSettings(thumb_step=math.radians(15), finger_step=math.radians(15), opposition=theta)
-    sc = build_scene(HandParameters(), settings, points=100)
+    sc = paper_scene(HandParameters(), settings, points=100)
     assert sc.opposition == theta
     vis = _FakeViewer()
     lines = draw(vis, sc, point_size=0.01)
@@ -218,7 +210,7 @@ def test_opposable_voxels_needs_masks():
 
 def test_legend_html_names_the_scale_and_the_counts():
     """The overlay holds the colour bar with its ends, the overlap and opposable counts, and goes into the body."""
-    sc = build_scene(HandParameters(), COARSE, points=100)
+    sc = paper_scene(HandParameters(), COARSE, points=100)
     scale = color_scale([sc])
     legend = legend_html([sc], "reachability", scale)
     assert 'id="hand-design-legend"' in legend and "hand-design-colorbar" in legend

@@ -158,7 +158,7 @@ def _opposition(args: argparse.Namespace, default: float) -> float:
 
 def _cmd_show(args: argparse.Namespace) -> int:
     from ..params import HandParameters, parse_lengths
-    from ..viz.scene import build_scene, parse_q
+    from ..viz.scene import paper_scene, parse_q
 
     if args.urdf is not None:
         return _show_urdf(args)
@@ -182,7 +182,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
     q = parse_q(args.q or [], HandModel.from_parameters(params))
     pose = args.pose or "open"
-    scenes = [build_scene(params, settings, q=q, pose_name=pose, points=points, label=label)]
+    scenes = [paper_scene(params, settings, q=q, pose_name=pose, points=points, label=label)]
     if args.compare_case is not None or args.compare_thumb is not None or args.compare_finger is not None:
         cparams, clabel = design(
             args.compare_case,
@@ -191,7 +191,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
             "compare",
         )
         scenes.append(
-            build_scene(cparams, settings, q=q, pose_name=pose, points=points, label=clabel, offset=(1.5, 0.0, 0.0))
+            paper_scene(cparams, settings, q=q, pose_name=pose, points=points, label=clabel, offset=(1.5, 0.0, 0.0))
         )
     return _serve(args, scenes)
 
@@ -202,9 +202,10 @@ def _show_urdf(args: argparse.Namespace) -> int:
 
     from ..exceptions import InvalidParameterError
     from ..grid import check_positive, check_step
+    from ..model import HandModel
     from ..orientation import DEFAULT_OPPOSITION
     from ..viz.pose import LIMIT_POSES
-    from ..viz.scene import build_urdf_scene
+    from ..viz.scene import model_scene
 
     if not args.tip:
         raise InvalidParameterError("--urdf needs at least one --tip FRAME")
@@ -219,10 +220,10 @@ def _show_urdf(args: argparse.Namespace) -> int:
     for joint, lo, hi in args.range or []:
         ranges[joint] = (math.radians(parse_float(lo, "--range")), math.radians(parse_float(hi, "--range")))
     step = math.radians(check_step(parse_float(args.step, "--step"), "joint step (--step, degrees)"))
-    voxel = check_positive(parse_float(args.voxel or "0.05", "--voxel"), "--voxel")
+    voxel = None if args.voxel is None else check_positive(parse_float(args.voxel, "--voxel"), "--voxel")
     points = parse_int(args.points, "--points", *POINTS_RANGE)
-    scene = build_urdf_scene(
-        Path(args.urdf),
+    scene = model_scene(
+        HandModel.load(Path(args.urdf)),
         args.tip,
         thumb=args.thumb_tip,
         step=step,
@@ -264,7 +265,8 @@ def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
     import time
 
     from .._io import atomic_write_text
-    from ..viz.scene import color_scale, draw, frame_camera, legend_html, legend_lines, open_viewer, with_legend
+    from ..viz.draw import draw, frame_camera, open_viewer
+    from ..viz.legend import color_scale, legend_html, legend_lines, with_legend
     from ..viz.server import MeshcatServer
 
     color_by = args.color_by

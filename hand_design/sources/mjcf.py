@@ -16,7 +16,7 @@ three (see :func:`_prepared`).
 
 :func:`load_mjcf` reads a file; :func:`build_mjcf_geometry` gives its visual
 (or collision) geometry for the split model, to draw with
-:func:`hand_design.viz.scene.draw_model`.
+:func:`hand_design.viz.draw.draw_model`.
 """
 
 from __future__ import annotations

@@ -1,59 +1,34 @@
-"""The meshcat scene of one or two hand designs.
+"""What the viewer shows of a hand, as data: one builder for every hand, the paper's included.
 
-Scene tree (each node can be toggled in meshcat's controls)::
-
-    hand                      the hand's visual geometry (meshes of a user's URDF resolved on disk)
-    workspace/<chain>         each chain's workspace: by default one point per voxel coloured by the
-                              voxel's orientation reachability index (viridis); with ``color_by="chain"``
-                              (or without orientation bins) fingertip positions in the chain's colour
-    overlap/<finger>          thumb-finger overlap voxels, translucent boxes in the finger's colour
-    opposable/<finger>        the overlap voxels where a thumb pad normal opposes a finger pad normal
-                              (within the opposition tolerance theta), smaller solid boxes
-    compare/...               the same for a second design, offset sideways
-
-meshcat has no colour bar: :func:`legend_html` is an HTML overlay (the colour
-scale, the overlap boxes' key and counts) that :func:`with_legend` adds to the
-exported static page; :func:`legend_lines` is the same as text.
+A :class:`DesignScene` is computed from a hand's evaluation: the hand model (drawn
+at a configuration), each chain's workspace voxels with a subsample of its
+fingertip positions (:class:`ChainCloud`), and for every finger its overlap with
+the thumb and, where the voxels carry orientation bins, the opposable part of that
+overlap. :func:`build_scene` is the one builder, over any :class:`HandModel`, its
+chains, their voxels and grids, the thumb and the fingers; :func:`paper_scene`
+evaluates the paper hand and calls it. Drawing is :mod:`hand_design.viz.draw`, the
+key of the drawing :mod:`hand_design.viz.legend`.
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike
 
+from ..chain import Chain
 from ..exceptions import InvalidParameterError
 from ..grid import JointGrid
 from ..kinematics import ChainKinematics
 from ..metrics import MetricSettings, evaluate_chain
 from ..model import HandModel
-from ..orientation import DEFAULT_OPPOSITION, opposable, opposing_masks, reachability
+from ..orientation import DEFAULT_OPPOSITION, opposable, opposing_masks
 from ..params import CHAIN_NAMES, FINGER_NAMES, HandParameters
 from ..voxels import VoxelSet
-from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
 from .pose import LIMIT_POSES, joint_pose, parse_joint_values
 
-if TYPE_CHECKING:
-    import trimesh
-
-    from ..typed import GeometryModel, PinModel, Visualizer
-
-#: RGB colour of each chain's cloud (saturated, easy to tell apart).
-CHAIN_COLORS: dict[str, tuple[float, float, float]] = {
-    "thumb": (0.90, 0.10, 0.10),
-    "index": (0.10, 0.35, 0.95),
-    "middle": (0.05, 0.75, 0.15),
-    "ring": (1.00, 0.55, 0.00),
-    "little": (0.65, 0.15, 0.85),
-}
 #: Named poses of the paper hand, degrees per chain (thumb q1..q5, fingers q2..q5).
 POSES_DEG: dict[str, dict[str, tuple[float, ...]]] = {
     "zero": {"thumb": (0, 0, 0, 0, 0), "finger": (0, 0, 0, 0)},
@@ -110,6 +85,14 @@ def parse_q(items: Sequence[str], hand: HandModel) -> dict[str, np.ndarray]:
     return out
 
 
+def chain_configuration(hand: HandModel, values: Mapping[str, np.ndarray]) -> np.ndarray:
+    """The full configuration of ``hand``: its neutral one with each chain's ``values`` [rad] set."""
+    full = hand.neutral()
+    for chain, v in values.items():
+        full[list(hand.chain(chain).idx_q)] = v
+    return full
+
+
 @dataclass(frozen=True)
 class ChainCloud:
     """A subsample of one chain's fingertip positions.
@@ -130,28 +113,27 @@ class ChainCloud:
 
 @dataclass(frozen=True)
 class DesignScene:
-    """Everything drawn for one design.
+    """Everything drawn for one hand.
 
     Attributes:
-        params: The hand parameters (None for a user's URDF).
         hand: Its model.
         q: Full configuration vector shown.
-        clouds: ``{chain: ChainCloud}``.
-        overlaps: ``{finger: thumb ∩ finger voxels}``.
-        label: Text naming the design.
-        offset: (3,) translation of this design in the viewer.
+        clouds: ``{chain: ChainCloud}``, the thumb's included.
+        overlaps: ``{finger: thumb ∩ finger voxels}`` (empty without a thumb).
+        label: Text naming the hand.
+        offset: (3,) translation of this hand in the viewer.
         visual_urdf: URDF text to build the drawn geometry from (the mesh
             references resolved on disk, see :mod:`hand_design.sources.meshes`);
-            ``hand.urdf`` when None.
+            ``hand.urdf`` when None (an MJCF hand: ``hand.path``'s geometry).
         package_dirs: Pinocchio ``package_dirs`` for that text.
         missing_meshes: Mesh references that were not found (not drawn).
         opposable: ``{finger: voxels of thumb ∩ finger where a thumb bin opposes a finger bin}``
             (see :func:`opposable_voxels`); empty when the voxels carry no orientation bins.
         opposition: The opposition tolerance theta [rad] of ``opposable`` (None without it).
+        thumb: The thumb chain's name, or None.
 
     """
 
-    params: HandParameters | None
     hand: HandModel
     q: np.ndarray
     clouds: Mapping[str, ChainCloud]
@@ -163,6 +145,7 @@ class DesignScene:
     missing_meshes: tuple[str, ...] = ()
     opposable: Mapping[str, VoxelSet] = field(default_factory=dict)
     opposition: float | None = None
+    thumb: str | None = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
 
@@ -178,18 +161,6 @@ def opposable_voxels(thumb: VoxelSet, finger: VoxelSet, theta: float) -> VoxelSe
         return VoxelSet(keys, thumb.voxel_size)
     keep = opposable(thumb.orientations[i], finger.orientations[j], opposing_masks(thumb.bins, float(theta)))
     return VoxelSet(keys[keep], thumb.voxel_size)
-
-
-def _opposable_of(clouds: Mapping[str, ChainCloud], thumb: str, theta: float) -> dict[str, VoxelSet]:
-    """``{chain: opposable voxels with the thumb}`` of every other chain; empty unless every chain has masks."""
-    out = {}
-    for name, cloud in clouds.items():
-        if name != thumb:
-            found = opposable_voxels(clouds[thumb].voxels, cloud.voxels, theta)
-            if found is None:
-                return {}
-            out[name] = found
-    return out
 
 
 def _subsample(kin: ChainKinematics, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -222,6 +193,85 @@ def subsample_positions(hand: HandModel, chain: str, step: float, count: int, se
 
 
 def build_scene(
+    hand: HandModel,
+    chains: Mapping[str, Chain],
+    voxels: Mapping[str, VoxelSet],
+    grids: Mapping[str, JointGrid],
+    *,
+    thumb: str | None,
+    fingers: Sequence[str],
+    q: np.ndarray,
+    opposition: float,
+    points: int = 20_000,
+    seed: int = 0,
+    label: str = "",
+    offset: Sequence[float] = (0.0, 0.0, 0.0),
+    visual_urdf: str | None = None,
+    package_dirs: Sequence[str] = (),
+    missing_meshes: Sequence[str] = (),
+) -> DesignScene:
+    """The scene of any evaluated hand: a cloud per chain, each finger's overlap and opposable voxels.
+
+    Args:
+        hand: The hand model.
+        chains: ``{name: Chain}`` of every chain shown (the thumb's included), in order.
+        voxels: ``{name: workspace voxels}`` of each chain, as its evaluation found them.
+        grids: ``{name: joint grid}`` each chain was evaluated on (the clouds subsample it).
+        thumb: The thumb chain's name, or None (no overlaps).
+        fingers: The chains that oppose the thumb (their overlaps are shown).
+        q: Full configuration the hand is drawn in.
+        opposition: Opposition tolerance theta [rad] of the opposable voxels.
+        points: Points per chain cloud (a uniform subsample of its grid).
+        seed: Seed of the subsample.
+        label: Text naming the hand.
+        offset: Translation of the hand in the viewer.
+        visual_urdf: URDF text to draw (meshes resolved); ``hand.urdf`` when None.
+        package_dirs: Pinocchio ``package_dirs`` for it.
+        missing_meshes: Mesh references not found (named in the summary).
+
+    Raises:
+        InvalidParameterError: ``points`` < 1, or a thumb or finger that is no chain.
+
+    """
+    if points < 1:
+        raise InvalidParameterError(f"points {points!r} must be >= 1")
+    for name in [*([thumb] if thumb is not None else []), *fingers]:
+        if name not in chains:
+            raise InvalidParameterError(f"chain {name!r} is not one of the scene's chains {list(chains)}")
+    clouds = {  # each chain's subsample from the same seed: a chain's cloud does not depend on the others
+        name: ChainCloud(
+            name,
+            _subsample(ChainKinematics(hand.model, c, grids[name]), points, np.random.default_rng(seed)),
+            grids[name].size,
+            voxels[name],
+        )
+        for name, c in chains.items()
+    }
+    overlaps: dict[str, VoxelSet] = {}
+    opp: dict[str, VoxelSet] = {}
+    if thumb is not None:
+        tv = voxels[thumb]
+        overlaps = {f: tv.intersection(voxels[f]) for f in fingers if f != thumb}
+        found = {f: opposable_voxels(tv, voxels[f], opposition) for f in overlaps}
+        if all(v is not None for v in found.values()):  # every finger carries orientation bins
+            opp = {f: v for f, v in found.items() if v is not None}
+    return DesignScene(
+        hand,
+        np.asarray(q, dtype=float),
+        clouds,
+        overlaps,
+        label,
+        np.asarray(offset, dtype=float),
+        visual_urdf=visual_urdf,
+        package_dirs=tuple(package_dirs),
+        missing_meshes=tuple(missing_meshes),
+        opposable=opp,
+        opposition=opposition if opp else None,
+        thumb=thumb,
+    )
+
+
+def paper_scene(
     params: HandParameters,
     settings: MetricSettings | None = None,
     *,
@@ -231,7 +281,7 @@ def build_scene(
     label: str = "",
     offset: Sequence[float] = (0.0, 0.0, 0.0),
 ) -> DesignScene:
-    """Compute the clouds and overlaps of one design.
+    """The scene of one paper design: its chains evaluated as the study does, then :func:`build_scene`.
 
     Args:
         params: The hand.
@@ -247,38 +297,23 @@ def build_scene(
     if points < 1:
         raise InvalidParameterError(f"points {points!r} must be >= 1")
     hand = HandModel.from_parameters(params)
-    values = {**pose(pose_name, hand), **(q or {})}
-    full = hand.neutral()
-    for chain, v in values.items():
-        full[list(hand.chain(chain).idx_q)] = v
-    clouds = {}
-    for chain in CHAIN_NAMES:
-        step = settings.step_for(chain)
-        m = evaluate_chain(hand, chain, settings)
-        pts, total = subsample_positions(hand, chain, step, points)
-        clouds[chain] = ChainCloud(chain, pts, total, m.voxels)
-    overlaps = {f: clouds["thumb"].voxels.intersection(clouds[f].voxels) for f in FINGER_NAMES}
-    opp = _opposable_of(clouds, "thumb", settings.opposition)
-    return DesignScene(
-        params,
-        hand,
-        full,
-        clouds,
-        overlaps,
-        label,
-        np.asarray(offset, dtype=float),
-        opposable=opp,
-        opposition=settings.opposition if opp else None,
-    )
+    full = chain_configuration(hand, {**pose(pose_name, hand), **(q or {})})
+    chains = {name: hand.chain(name) for name in CHAIN_NAMES}
+    grids = {name: JointGrid.for_chain(c, settings.step_for(name)) for name, c in chains.items()}
+    voxels = {name: evaluate_chain(hand, name, settings).voxels for name in chains}
+    return build_scene(
+        hand, chains, voxels, grids, thumb="thumb", fingers=FINGER_NAMES, q=full, opposition=settings.opposition,
+        points=points, label=label, offset=offset,
+    )  # fmt: skip
 
 
-def build_urdf_scene(
-    urdf: str | os.PathLike[str] | HandModel,
+def model_scene(
+    hand: HandModel,
     tips: Sequence[str],
     *,
     thumb: str | None,
     step: float,
-    voxel_size: float = 0.05,
+    voxel_size: float | None = None,
     ranges: Mapping[str, tuple[float, float]] | None = None,
     linear_step: float | None = None,
     fit_step: bool = False,
@@ -287,504 +322,37 @@ def build_urdf_scene(
     pose_name: str = "mid",
     joint_values: Mapping[str, float] | None = None,
     joint_items: Sequence[str] = (),
-    urdf_path: str | os.PathLike[str] | None = None,
     package_dirs: Sequence[str] = (),
     opposition: float = DEFAULT_OPPOSITION,
+    label: str = "",
 ) -> DesignScene:
-    """The scene of a user's hand model: one cloud per tip, and the thumb's overlaps.
+    """The scene of any hand model: its chains evaluated as ``evaluate-model`` does, then :func:`build_scene`.
 
     The hand is drawn in ``pose_name`` (``mid``, ``zero``, ``lower`` or ``upper``,
     always inside the joint limits, mimic joints following their drivers), with
-    ``joint_values`` ({joint: rad, or URDF units for prismatic joints}) and
+    ``joint_values`` ({joint: rad, or model units for prismatic joints}) and
     ``joint_items`` (``JOINT=VALUE`` strings as given to ``--joint``: degrees, or
-    URDF units for prismatic joints) overriding it. The tips are given no pad normal,
-    so their voxels carry no orientation bins (``opposition`` [rad] would apply to them).
-    Its mesh references are resolved against ``urdf_path`` (the file itself when
-    ``urdf`` is a path) and ``package_dirs``; meshes that are not found are logged
-    and left out of the drawing.
+    model units for prismatic joints) overriding it. A URDF's mesh references are
+    resolved against the model's file and ``package_dirs``; meshes that are not
+    found are logged and left out of the drawing.
     """
-    from ..grid import JointGrid
-    from ..metrics import evaluate_chain
+    from ..hand_metrics import evaluate_hand
     from ..sources.meshes import resolve_mesh_paths
-    from ..sources.urdf import read_urdf
 
-    if isinstance(urdf, HandModel):
-        hand = urdf
-    elif isinstance(urdf, str):
-        hand = HandModel.from_urdf(urdf)
-    else:
-        urdf_path = urdf if urdf_path is None else urdf_path
-        hand = HandModel.from_urdf(read_urdf(Path(urdf)))
-    names = list(dict.fromkeys([*tips, *([thumb] if thumb else [])]))
     values = {**parse_joint_values(joint_items, hand.model), **(joint_values or {})}
     couplings = {j: (c.driver, c.scale, c.offset) for j, c in hand.couplings.items()}
     q = joint_pose(hand.model, pose_name, values, couplings)
-    settings = MetricSettings(thumb_step=step, finger_step=step, voxel_size=voxel_size, opposition=opposition)
-    rng = np.random.default_rng(seed)
-    clouds = {}
-    for tip in names:
-        chain = hand.add_chain(tip, tip, ranges=ranges)
-        grid = JointGrid.for_chain(chain, step, linear_step=linear_step, fit_step=fit_step)
-        m = evaluate_chain(hand, chain, settings, grid=grid, step=step)
-        clouds[tip] = ChainCloud(
-            tip, _subsample(ChainKinematics(hand.model, chain, grid), points, rng), grid.size, m.voxels
-        )
-    overlaps: dict[str, VoxelSet] = {}
-    opp: dict[str, VoxelSet] = {}
-    if thumb is not None:
-        overlaps = {t: clouds[thumb].voxels.intersection(c.voxels) for t, c in clouds.items() if t != thumb}
-        opp = _opposable_of(clouds, thumb, settings.opposition)
-    meshes = resolve_mesh_paths(hand.urdf or "", urdf_path, package_dirs)
-    label = Path(urdf_path).name if urdf_path is not None else "URDF"
-    return DesignScene(
-        None,
-        hand,
-        q,
-        clouds,
-        overlaps,
-        label,
-        visual_urdf=meshes.urdf,
-        package_dirs=meshes.package_dirs,
-        missing_meshes=meshes.missing,
-        opposable=opp,
-        opposition=settings.opposition if opp else None,
-    )
-
-
-#: Colours of chains that are not the paper hand's (cycled).
-PALETTE: tuple[tuple[float, float, float], ...] = (
-    *tuple(CHAIN_COLORS.values()),
-    (0.0, 0.7, 0.7),
-    (0.6, 0.4, 0.1),
-    (0.9, 0.4, 0.7),
-)
-
-
-def chain_color(name: str, position: int) -> tuple[float, float, float]:
-    """The colour of a chain: the paper hand's by name, else the palette by position."""
-    return CHAIN_COLORS.get(name, PALETTE[position % len(PALETTE)])
-
-
-def voxel_mesh(voxels: VoxelSet, fraction: float = 0.96) -> trimesh.Trimesh:
-    """A trimesh of one box per voxel, ``fraction`` of the voxel edge wide (empty mesh for an empty set)."""
-    import trimesh
-
-    if voxels.count == 0:
-        return trimesh.Trimesh()
-    return trimesh.voxel.ops.multibox(voxels.centers(), pitch=voxels.voxel_size * fraction)
-
-
-def scene_geometry(scene: DesignScene) -> tuple[GeometryModel | None, str | None]:
-    """The visual ``pin.GeometryModel`` of the scene's hand (built once), or the error that prevents it.
-
-    Returns:
-        ``(geometry, None)``, or ``(None, message)`` when Pinocchio cannot build it.
-
-    """
-    if "visual" not in scene._cache:
-        import pinocchio as pin
-
-        text = scene.hand.urdf if scene.visual_urdf is None else scene.visual_urdf
-        try:
-            geometry = pin.buildGeomFromUrdfString(
-                scene.hand.model, text, pin.GeometryType.VISUAL, package_dirs=list(scene.package_dirs)
-            )
-            scene._cache["visual"] = (geometry, None)
-        except Exception as exc:  # e.g. a mesh file that exists but cannot be read
-            scene._cache["visual"] = (
-                None,
-                str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__,
-            )
-    return scene._cache["visual"]
-
-
-def draw_model(vis: Visualizer, model: PinModel, visual: GeometryModel, q: np.ndarray, node: str = "hand") -> None:
-    """Draw a Pinocchio model's visual geometry at ``q`` under ``node`` (any source: URDF, MJCF)."""
-    from pinocchio.visualize import MeshcatVisualizer
-
-    viz = MeshcatVisualizer(model, None, visual)
-    with contextlib.redirect_stdout(io.StringIO()):  # pinocchio prints the viewer URL
-        viz.initViewer(viewer=vis)
-    viz.loadViewerModel(rootNodeName=node)
-    viz.display(q)
-
-
-#: Size of a cloud's points relative to the diagonal of everything drawn of its scene (0.008 for the paper hand).
-POINT_SIZE_FRACTION = 1 / 250
-#: How :func:`draw` colours a workspace: by the orientation reachability index of its voxels, or by chain.
-COLOR_MODES = ("reachability", "chain")
-#: The (perceptually uniform) colour map of the reachability index.
-COLORMAP = "viridis"
-#: Side of a workspace voxel's point (reachability colours) relative to the voxel edge.
-VOXEL_POINT_FRACTION = 0.45
-#: Edge of an overlap box, and of an opposable box, relative to the voxel edge.
-OVERLAP_BOX_FRACTION = 0.96
-OPPOSABLE_BOX_FRACTION = 0.6
-
-
-def check_color_mode(mode: str) -> str:
-    """``mode`` if one of :data:`COLOR_MODES`, else an :class:`InvalidParameterError`."""
-    if mode not in COLOR_MODES:
-        raise InvalidParameterError(f"colour mode {mode!r} is not one of {list(COLOR_MODES)}", name="color_by")
-    return mode
-
-
-@dataclass(frozen=True)
-class ColorScale:
-    """The colour scale of the reachability index: :data:`COLORMAP` from ``lo`` (bottom) to ``hi`` (top).
-
-    Attributes:
-        lo: Index at the bottom colour: one bin, ``1 / bins`` (every workspace voxel reaches at least one).
-        hi: Index at the top colour: the largest index of the voxels shown (``lo`` when they all reach one bin).
-        bins: Orientation bins K of the voxels.
-
-    """
-
-    lo: float
-    hi: float
-    bins: int
-
-    def fraction(self, index: ArrayLike) -> np.ndarray:
-        """Position (N,) in [0, 1] of each index on the scale (0 everywhere when ``hi == lo``)."""
-        x = np.asarray(index, dtype=np.float64)
-        if self.hi <= self.lo:
-            return np.zeros_like(x)
-        return np.clip((x - self.lo) / (self.hi - self.lo), 0.0, 1.0)
-
-    def colors(self, index: ArrayLike) -> np.ndarray:
-        """RGB colours (N, 3) float32 in [0, 1] of the indices."""
-        import matplotlib
-
-        return np.asarray(matplotlib.colormaps[COLORMAP](self.fraction(index))[..., :3], dtype=np.float32)
-
-
-def color_scale(scenes: Sequence[DesignScene]) -> ColorScale | None:
-    """The one colour scale of every workspace drawn of ``scenes`` (None when no voxel set has orientation bins)."""
-    found = [
-        (float(reachability(v.orientations, v.bins).max()), v.bins)
-        for sc in scenes
-        for v in (c.voxels for c in sc.clouds.values())
-        if v.orientations is not None and v.count
-    ]
-    if not found:
-        return None
-    bins = max(k for _, k in found)
-    lo = 1.0 / bins
-    return ColorScale(lo, max(lo, *(hi for hi, _ in found)), bins)
-
-
-def _hex(rgb: Sequence[float]) -> int:
-    return int(rgb[0] * 255) << 16 | int(rgb[1] * 255) << 8 | int(rgb[2] * 255)
-
-
-def draw(
-    vis: Visualizer,
-    scene: DesignScene,
-    *,
-    prefix: str = "",
-    point_size: float | None = None,
-    color_by: str = "reachability",
-    scale: ColorScale | None = None,
-) -> list[str]:
-    """Draw ``scene`` into a meshcat visualizer under ``prefix``; return one summary line per node.
-
-    ``point_size`` is the side of a cloud's points in the scene's units;
-    :data:`POINT_SIZE_FRACTION` of the scene's diagonal when None. With
-    ``color_by="reachability"`` a workspace with orientation bins is drawn as one
-    point per voxel (at its centre, :data:`VOXEL_POINT_FRACTION` of a voxel wide)
-    coloured on ``scale`` (:func:`color_scale` of this scene when None); a
-    workspace without bins, or with ``color_by="chain"``, as its fingertip
-    positions in the chain's colour.
-    """
-    import meshcat.geometry as g
-    import meshcat.transformations as tf
-
-    check_color_mode(color_by)
-    root = prefix.rstrip("/")
-    lines = []
-    if point_size is None:
-        lo, hi = scene_bounds([scene])
-        point_size = float(np.linalg.norm(hi - lo)) * POINT_SIZE_FRACTION or 0.008
-    if color_by == "reachability" and scale is None:
-        scale = color_scale([scene])
-    visual, error = scene_geometry(scene)
-    if visual is None:
-        lines.append(f"{prefix}hand: not drawn ({error})")
-    else:
-        draw_model(vis, scene.hand.model, visual, scene.q, f"{prefix}hand")
-        meshes = sum(1 for o in visual.geometryObjects if o.meshPath and o.meshPath.upper() not in _PRIMITIVES)
-        text = f"{prefix}hand: {scene.label or 'design'} ({visual.ngeoms} visual geometries, {meshes} from mesh files)"
-        if scene.missing_meshes:
-            text += f"; {len(scene.missing_meshes)} mesh files not found, not drawn"
-        lines.append(text)
-    for position, (chain, cloud) in enumerate(scene.clouds.items()):
-        vox = cloud.voxels
-        if color_by == "reachability" and scale is not None and vox.orientations is not None and vox.count:
-            index = reachability(vox.orientations, vox.bins)
-            vis[f"{prefix}workspace/{chain}"].set_object(
-                g.PointCloud(
-                    position=vox.centers().T.astype(np.float32),
-                    color=scale.colors(index).T,
-                    size=vox.voxel_size * VOXEL_POINT_FRACTION,
-                )
-            )
-            lines.append(
-                f"{prefix}workspace/{chain}: {vox.count:,} voxels coloured by orientation reachability "
-                f"(mean {index.mean():.3f}, max {index.max():.3f} of {vox.bins} bins; volume {vox.volume:.4f})"
-            )
-            continue
-        color = np.tile(np.array(chain_color(chain, position), dtype=np.float32), (len(cloud.points), 1))
-        vis[f"{prefix}workspace/{chain}"].set_object(
-            g.PointCloud(position=cloud.points.T.astype(np.float32), color=color.T, size=point_size)
-        )
-        lines.append(
-            f"{prefix}workspace/{chain}: {len(cloud.points):,} of {cloud.total:,} fingertip positions "
-            f"({vox.count:,} voxels, volume {vox.volume:.4f})"
-            + ("; no orientation bins, coloured by chain" if color_by == "reachability" else "")
-        )
-    positions = {name: k for k, name in enumerate(scene.clouds)}
-    for finger, vox in scene.overlaps.items():
-        mesh = voxel_mesh(vox, OVERLAP_BOX_FRACTION)
-        hexcolor = _hex(chain_color(finger, positions.get(finger, 0)))
-        if len(mesh.faces):
-            vis[f"{prefix}overlap/{finger}"].set_object(
-                g.TriangularMeshGeometry(mesh.vertices, mesh.faces),
-                g.MeshLambertMaterial(color=hexcolor, opacity=0.3, transparent=True),
-            )
-        lines.append(f"{prefix}overlap/{finger}: {vox.count:,} voxels shared with the thumb")
-        opp = scene.opposable.get(finger)
-        if opp is None:
-            continue
-        mesh = voxel_mesh(opp, OPPOSABLE_BOX_FRACTION)
-        if len(mesh.faces):
-            vis[f"{prefix}opposable/{finger}"].set_object(
-                g.TriangularMeshGeometry(mesh.vertices, mesh.faces), g.MeshLambertMaterial(color=hexcolor)
-            )
-        theta = math.degrees(scene.opposition or 0.0)
-        lines.append(
-            f"{prefix}opposable/{finger}: {opp.count:,} of {vox.count:,} shared voxels where the thumb's and the "
-            f"finger's pads can oppose (within {theta:g} deg)"
-        )
-    if root and np.any(scene.offset):
-        vis[root].set_transform(tf.translation_matrix(scene.offset))
-    return lines
-
-
-def legend_lines(scenes: Sequence[DesignScene], color_by: str, scale: ColorScale | None) -> list[str]:
-    """The key of the drawing as text (for the console: the served page has no overlay)."""
-    if color_by == "reachability" and scale is not None:
-        top = round(scale.hi * scale.bins)
-        out = [
-            f"colours: orientation reachability index of each workspace voxel (fraction of the {scale.bins} "
-            f"pad-normal bins reached), {COLORMAP} from {scale.lo:.3f} (1 bin) to {scale.hi:.3f} ({top} bins)"
-        ]
-    else:
-        out = ["colours: each chain's workspace in its colour"]
-        if color_by == "reachability":
-            out[0] += " (no voxel set has orientation bins)"
-    if any(sc.overlaps for sc in scenes):
-        out.append(
-            "overlap/<finger>: translucent boxes of thumb ∩ finger"
-            + (
-                "; opposable/<finger>: the smaller solid boxes inside them, where pads can oppose"
-                if any(sc.opposable for sc in scenes)
-                else "; no opposable overlap (the voxels carry no orientation bins)"
-            )
-        )
-    return out
-
-
-def _css(rgb: Sequence[float], alpha: float = 1.0) -> str:
-    r, g_, b = (round(255 * c) for c in rgb[:3])
-    return f"rgba({r},{g_},{b},{alpha:g})"
-
-
-def legend_html(scenes: Sequence[DesignScene], color_by: str, scale: ColorScale | None) -> str:
-    """An HTML overlay with the key of the drawing: the colour bar of the index, or the chain colours; the boxes.
-
-    A ``<div id="hand-design-legend">`` fixed at the page's upper left (meshcat's controls are at the right), above the
-    viewer and transparent to the mouse.
-    """
-    from html import escape
-
-    parts = [
-        '<div id="hand-design-legend" style="position:fixed;left:12px;top:12px;z-index:1000;'
-        "pointer-events:none;background:rgba(255,255,255,0.92);border:1px solid #bbb;border-radius:6px;"
-        'padding:8px 10px;font:13px/1.35 sans-serif;color:#222;max-width:400px">'
-    ]
-    if color_by == "reachability" and scale is not None:
-        stops = ", ".join(
-            f"{_css(c)} {100 * k / 10:g}%" for k, c in enumerate(ColorScale(0.0, 1.0, 1).colors(np.linspace(0, 1, 11)))
-        )
-        top = round(scale.hi * scale.bins)
-        mid = (scale.lo + scale.hi) / 2
-        parts += [
-            "<div style='font-weight:bold'>Orientation reachability index</div>",
-            f"<div style='font-size:12px'>fraction of the {scale.bins} pad-normal bins reached in each workspace "
-            f"voxel (workspace/&lt;chain&gt;, one square per voxel)</div>",
-            f"<div id='hand-design-colorbar' style='height:16px;margin:6px 0 2px;border:1px solid #888;"
-            f"background:linear-gradient(to right, {stops})'></div>",
-            "<div style='display:flex;justify-content:space-between;font-size:12px'>"
-            f"<span>{scale.lo:.3f} (1 bin)</span><span>{mid:.3f}</span>"
-            f"<span>{scale.hi:.3f} ({top} bin{'s' if top != 1 else ''})</span></div>",
-        ]
-    else:
-        items = []
-        for sc in scenes[:1]:
-            for k, chain in enumerate(sc.clouds):
-                items.append(
-                    f"<span style='white-space:nowrap;margin-right:10px'><span style='display:inline-block;"
-                    f"width:11px;height:11px;background:{_css(chain_color(chain, k))};margin-right:4px'></span>"
-                    f"{escape(chain)}</span>"
-                )
-        parts += [
-            "<div style='font-weight:bold'>Workspaces (fingertip positions)</div>",
-            f"<div>{''.join(items)}</div>",
-        ]
-        if color_by == "reachability":
-            parts.append("<div style='font-size:12px'>no orientation bins: coloured by chain</div>")
-    shown = [(n, sc) for n, sc in enumerate(scenes) if sc.overlaps]
-    if shown:
-        with_opp = [sc for _, sc in shown if sc.opposable]
-        theta = "" if not with_opp else f" within {math.degrees(with_opp[0].opposition or 0.0):g}°"
-        counts = " (shared / opposable voxels)" if with_opp else " (shared voxels)"
-        parts.append(f"<div style='font-weight:bold;margin-top:8px'>Thumb–finger overlap{counts}</div>")
-        parts.append(
-            "<div style='font-size:12px'>translucent box: shared with the thumb (overlap/&lt;finger&gt;)"
-            + (f"; solid box: pads can oppose{theta} (opposable/&lt;finger&gt;)" if with_opp else "")
-            + "</div>"
-        )
-    for n, sc in shown:
-        positions = {name: k for k, name in enumerate(sc.clouds)}
-        if len(scenes) > 1:
-            where = "compare/" if n else ""
-            parts.append(f"<div style='font-size:12px;margin-top:4px'>{where}{escape(sc.label)}</div>")
-        items = []
-        for finger, vox in sc.overlaps.items():
-            rgb = chain_color(finger, positions.get(finger, 0))
-            opp = sc.opposable.get(finger)
-            swatch = (
-                f"<span style='display:inline-block;width:14px;height:14px;background:{_css(rgb, 0.3)};"
-                f"border:1px solid {_css(rgb)};vertical-align:middle;margin-right:4px;position:relative'>"
-                + (
-                    f"<span style='position:absolute;left:3px;top:3px;width:8px;height:8px;background:{_css(rgb)}'>"
-                    "</span>"
-                    if opp is not None
-                    else ""
-                )
-                + "</span>"
-            )
-            text = f"{escape(finger)}: {vox.count:,}" + (f" / {opp.count:,}" if opp is not None else "")
-            items.append(f"<div class='hand-design-overlap' style='white-space:nowrap'>{swatch}{text}</div>")
-        parts.append(
-            "<div style='display:grid;grid-template-columns:repeat(2, max-content);column-gap:18px'>"
-            + "".join(items)
-            + "</div>"
-        )
-    groups = ["hand", "workspace"]
-    groups += ["overlap"] if any(sc.overlaps for sc in scenes) else []
-    groups += ["opposable"] if any(sc.opposable for sc in scenes) else []
-    groups += ["compare"] if len(scenes) > 1 else []
-    parts.append(
-        "<div style='font-size:11px;color:#666;margin-top:6px'>Open Controls → Scene toggles "
-        f"{', '.join(groups[:-1])} and {groups[-1]}</div></div>"
-    )
-    return "".join(parts)
-
-
-def with_legend(page: str, legend: str) -> str:
-    """``page`` (meshcat's static HTML) with ``legend`` added at the end of its body."""
-    at = page.rfind("</body>")
-    return page + legend if at < 0 else page[:at] + legend + page[at:]
-
-
-#: ``meshPath`` of Pinocchio's primitive geometries.
-_PRIMITIVES = {"BOX", "SPHERE", "CYLINDER", "CAPSULE", "CONE", "ELLIPSOID", "PLANE", "HALFSPACE", "CONVEX", ""}
-
-
-def scene_points(scenes: Sequence[DesignScene], *, workspace_voxels: bool = False) -> np.ndarray:
-    """(N, 3) points of everything drawn in the viewer, each scene moved by its offset.
-
-    The hand's frame origins and geometry at its configuration
-    (:func:`~hand_design.viz.camera.hand_points`), its clouds, and the corners of
-    its overlap voxels; with ``workspace_voxels`` (the workspaces drawn as voxels),
-    the corners of every workspace voxel too.
-    """
-    parts = []
-    for sc in scenes:
-        visual, _ = scene_geometry(sc)
-        parts.append(hand_points(sc.hand.model, visual, sc.q) + sc.offset)
-        parts += [c.points + sc.offset for c in sc.clouds.values()]
-        boxes = [*sc.overlaps.values(), *((c.voxels for c in sc.clouds.values()) if workspace_voxels else ())]
-        for vox in boxes:
-            if vox.count:
-                centers = vox.centers()
-                parts += [centers - vox.voxel_size / 2 + sc.offset, centers + vox.voxel_size / 2 + sc.offset]
-    return np.concatenate(parts)
-
-
-def scene_bounds(scenes: Sequence[DesignScene], *, workspace_voxels: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """``(lo, hi)``: the box of :func:`scene_points`."""
-    return bounds(scene_points(scenes, workspace_voxels=workspace_voxels))
-
-
-def frame_camera(
-    vis: Visualizer,
-    scenes: Sequence[DesignScene],
-    *,
-    direction: ArrayLike = DEFAULT_DIRECTION,
-    fill: float = 0.85,
-    aspect: float = 4 / 3,
-    workspace_voxels: bool = False,
-) -> CameraPlacement:
-    """Aim the camera so that everything drawn of ``scenes`` fills the view (see :func:`camera_placement`)."""
-    points = scene_points(scenes, workspace_voxels=workspace_voxels)
-    placement = camera_placement(points, direction=direction, fill=fill, aspect=aspect)
-    set_camera(vis, placement.target, placement.eye, near=placement.near, far=placement.far)
-    return placement
-
-
-def open_viewer(zmq_url: str) -> Visualizer:
-    """A meshcat Visualizer connected to a running server."""
-    import meshcat
-
-    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL on connecting
-        vis = meshcat.Visualizer(zmq_url=zmq_url)
-    vis.delete()
-    return vis
-
-
-def set_camera(
-    vis: Visualizer,
-    target: ArrayLike = (0.55, 0.0, 0.3),
-    eye: ArrayLike = (0.9, 1.1, 0.8),
-    *,
-    near: float | None = None,
-    far: float | None = None,
-) -> None:
-    """Aim the default camera at ``target`` from ``eye`` (offset from the target, hand frame), on a white page.
-
-    meshcat 0.3.2 has no command for the camera's target: its orbit controls
-    always look at (and turn about) the world origin, whatever the transform of
-    ``/Cameras/default``. So the drawn content (``/meshcat``) and the axes are
-    moved by ``-target`` instead, and the camera sits at ``eye`` from the origin.
-    ``near`` and ``far`` set the clipping distances (meshcat's defaults, 0.01 and
-    100, clip a small hand seen from close by).
-    """
-    import meshcat.transformations as tf
-
-    target, eye = np.asarray(target, dtype=float), np.asarray(eye, dtype=float)
-    shift = tf.translation_matrix(-target)
-    vis["/meshcat"].set_transform(shift)
-    vis["/Axes"].set_transform(shift)
-    vis["/Cameras/default"].set_transform(np.eye(4))
-    # The camera object lives in a y-up frame: hand-frame (x, y, z) is (x, z, -y) there.
-    cam = vis["/Cameras/default/rotated/<object>"]
-    cam.set_property("position", [float(eye[0]), float(eye[2]), -float(eye[1])])
-    if near is not None:
-        cam.set_property("near", float(near))
-    if far is not None:
-        cam.set_property("far", float(far))
-    vis["/Grid"].set_property("visible", False)
-    vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
-    vis["/Background"].set_property("bottom_color", [0.93, 0.94, 0.96])
+    metrics = evaluate_hand(
+        hand, tips, thumb=thumb, ranges=ranges, step=step, linear_step=linear_step, voxel_size=voxel_size,
+        fit_step=fit_step, opposition=opposition,
+    )  # fmt: skip
+    chains = metrics.definitions
+    grids = {t: JointGrid.for_chain(c, step, linear_step=linear_step, fit_step=fit_step) for t, c in chains.items()}
+    meshes = resolve_mesh_paths(hand.urdf, hand.path, package_dirs) if hand.urdf is not None else None
+    return build_scene(
+        hand, chains, {t: m.voxels for t, m in metrics.chains.items()}, grids, thumb=thumb,
+        fingers=[t for t in chains if t != thumb], q=q, opposition=opposition, points=points, seed=seed,
+        label=label or (hand.path.name if hand.path is not None else "model"),
+        visual_urdf=None if meshes is None else meshes.urdf, package_dirs=() if meshes is None else meshes.package_dirs,
+        missing_meshes=() if meshes is None else meshes.missing,
+    )  # fmt: skip

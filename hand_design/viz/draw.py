@@ -1,0 +1,302 @@
+"""Drawing a :class:`~hand_design.viz.scene.DesignScene` into meshcat, and aiming meshcat's camera at it.
+
+Scene tree (each node can be toggled in meshcat's controls)::
+
+    hand                      the hand's visual geometry (a URDF's meshes resolved on disk, an MJCF's geoms)
+    workspace/<chain>         each chain's workspace: by default one point per voxel coloured by the
+                              voxel's orientation reachability index (viridis); with ``color_by="chain"``
+                              (or without orientation bins) fingertip positions in the chain's colour
+    overlap/<finger>          thumb-finger overlap voxels, translucent boxes in the finger's colour
+    opposable/<finger>        the overlap voxels where a thumb pad normal opposes a finger pad normal
+                              (within the opposition tolerance theta), smaller solid boxes
+    compare/...               the same for a second design, offset sideways
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..orientation import reachability
+from ..voxels import VoxelSet
+from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
+from .legend import ColorScale, chain_color, check_color_mode, color_scale
+from .scene import ChainCloud, DesignScene
+
+if TYPE_CHECKING:
+    import trimesh
+
+    from ..typed import GeometryModel, PinModel, Visualizer
+
+#: Size of a cloud's points relative to the diagonal of everything drawn of its scene (0.008 for the paper hand).
+POINT_SIZE_FRACTION = 1 / 250
+#: Side of a workspace voxel's point (reachability colours) relative to the voxel edge.
+VOXEL_POINT_FRACTION = 0.45
+#: Edge of an overlap box, and of an opposable box, relative to the voxel edge.
+OVERLAP_BOX_FRACTION = 0.96
+OPPOSABLE_BOX_FRACTION = 0.6
+#: ``meshPath`` of Pinocchio's primitive geometries.
+_PRIMITIVES = {"BOX", "SPHERE", "CYLINDER", "CAPSULE", "CONE", "ELLIPSOID", "PLANE", "HALFSPACE", "CONVEX", ""}
+#: Suffixes of MJCF files (their geometry is MuJoCo's geoms, not a URDF's visuals).
+_MJCF_SUFFIXES = (".xml", ".mjcf")
+
+
+def voxel_mesh(voxels: VoxelSet, fraction: float = 0.96) -> trimesh.Trimesh:
+    """A trimesh of one box per voxel, ``fraction`` of the voxel edge wide (empty mesh for an empty set)."""
+    import trimesh
+
+    if voxels.count == 0:
+        return trimesh.Trimesh()
+    return trimesh.voxel.ops.multibox(voxels.centers(), pitch=voxels.voxel_size * fraction)
+
+
+def _build_geometry(scene: DesignScene) -> GeometryModel:
+    """The visual geometry of the scene's hand: its (resolved) URDF's, or an MJCF file's (see the module docs)."""
+    import pinocchio as pin
+
+    hand = scene.hand
+    text = hand.urdf if scene.visual_urdf is None else scene.visual_urdf
+    if text is None and hand.path is not None and hand.path.suffix.lower() in _MJCF_SUFFIXES:
+        from ..sources.mjcf import build_mjcf_geometry
+
+        return build_mjcf_geometry(hand.path)[1]
+    if text is None:
+        raise ValueError("the model has no URDF text or MJCF file to draw")
+    return pin.buildGeomFromUrdfString(hand.model, text, pin.GeometryType.VISUAL, package_dirs=list(scene.package_dirs))
+
+
+def scene_geometry(scene: DesignScene) -> tuple[GeometryModel | None, str | None]:
+    """The visual ``pin.GeometryModel`` of the scene's hand (built once), or the error that prevents it.
+
+    Returns:
+        ``(geometry, None)``, or ``(None, message)`` when Pinocchio cannot build it.
+
+    """
+    if "visual" not in scene._cache:
+        try:
+            scene._cache["visual"] = (_build_geometry(scene), None)
+        except Exception as exc:  # e.g. a mesh file that exists but cannot be read
+            text = str(exc).strip()
+            scene._cache["visual"] = (None, text.splitlines()[-1] if text else type(exc).__name__)
+    return scene._cache["visual"]
+
+
+def draw_model(vis: Visualizer, model: PinModel, visual: GeometryModel, q: np.ndarray, node: str = "hand") -> None:
+    """Draw a Pinocchio model's visual geometry at ``q`` under ``node`` (any source: URDF, MJCF)."""
+    from pinocchio.visualize import MeshcatVisualizer
+
+    viz = MeshcatVisualizer(model, None, visual)
+    with contextlib.redirect_stdout(io.StringIO()):  # pinocchio prints the viewer URL
+        viz.initViewer(viewer=vis)
+    viz.loadViewerModel(rootNodeName=node)
+    viz.display(q)
+
+
+def _hex(rgb: Sequence[float]) -> int:
+    return int(rgb[0] * 255) << 16 | int(rgb[1] * 255) << 8 | int(rgb[2] * 255)
+
+
+def _draw_hand(vis: Visualizer, scene: DesignScene, prefix: str) -> str:
+    """Draw the hand's geometry; its summary line."""
+    visual, error = scene_geometry(scene)
+    if visual is None:
+        return f"{prefix}hand: not drawn ({error})"
+    draw_model(vis, scene.hand.model, visual, scene.q, f"{prefix}hand")
+    meshes = sum(1 for o in visual.geometryObjects if o.meshPath and o.meshPath.upper() not in _PRIMITIVES)
+    text = f"{prefix}hand: {scene.label or 'design'} ({visual.ngeoms} visual geometries, {meshes} from mesh files)"
+    if scene.missing_meshes:
+        text += f"; {len(scene.missing_meshes)} mesh files not found, not drawn"
+    return text
+
+
+def _draw_workspace(
+    vis: Visualizer, node: str, cloud: ChainCloud, color: tuple[float, float, float], point_size: float,
+    scale: ColorScale | None, color_by: str,
+) -> str:  # fmt: skip
+    """Draw one chain's workspace: its voxels on ``scale``, or its fingertip positions in ``color``; its summary."""
+    import meshcat.geometry as g
+
+    vox = cloud.voxels
+    if color_by == "reachability" and scale is not None and vox.orientations is not None and vox.count:
+        index = reachability(vox.orientations, vox.bins)
+        vis[node].set_object(
+            g.PointCloud(
+                position=vox.centers().T.astype(np.float32),
+                color=scale.colors(index).T,
+                size=vox.voxel_size * VOXEL_POINT_FRACTION,
+            )
+        )
+        return (
+            f"{node}: {vox.count:,} voxels coloured by orientation reachability "
+            f"(mean {index.mean():.3f}, max {index.max():.3f} of {vox.bins} bins; volume {vox.volume:.4g})"
+        )
+    colors = np.tile(np.array(color, dtype=np.float32), (len(cloud.points), 1))
+    vis[node].set_object(g.PointCloud(position=cloud.points.T.astype(np.float32), color=colors.T, size=point_size))
+    return (
+        f"{node}: {len(cloud.points):,} of {cloud.total:,} fingertip positions "
+        f"({vox.count:,} voxels, volume {vox.volume:.4g})"
+        + ("; no orientation bins, coloured by chain" if color_by == "reachability" else "")
+    )
+
+
+def _draw_boxes(vis: Visualizer, scene: DesignScene, prefix: str) -> list[str]:
+    """Draw each finger's overlap (translucent) and opposable (solid) boxes; their summary lines."""
+    import meshcat.geometry as g
+
+    lines = []
+    positions = {name: k for k, name in enumerate(scene.clouds)}
+    for finger, vox in scene.overlaps.items():
+        mesh = voxel_mesh(vox, OVERLAP_BOX_FRACTION)
+        hexcolor = _hex(chain_color(finger, positions.get(finger, 0)))
+        if len(mesh.faces):
+            vis[f"{prefix}overlap/{finger}"].set_object(
+                g.TriangularMeshGeometry(mesh.vertices, mesh.faces),
+                g.MeshLambertMaterial(color=hexcolor, opacity=0.3, transparent=True),
+            )
+        lines.append(f"{prefix}overlap/{finger}: {vox.count:,} voxels shared with the thumb")
+        opp = scene.opposable.get(finger)
+        if opp is None:
+            continue
+        mesh = voxel_mesh(opp, OPPOSABLE_BOX_FRACTION)
+        if len(mesh.faces):
+            vis[f"{prefix}opposable/{finger}"].set_object(
+                g.TriangularMeshGeometry(mesh.vertices, mesh.faces), g.MeshLambertMaterial(color=hexcolor)
+            )
+        theta = math.degrees(scene.opposition or 0.0)
+        lines.append(
+            f"{prefix}opposable/{finger}: {opp.count:,} of {vox.count:,} shared voxels where the thumb's and the "
+            f"finger's pads can oppose (within {theta:g} deg)"
+        )
+    return lines
+
+
+def draw(
+    vis: Visualizer,
+    scene: DesignScene,
+    *,
+    prefix: str = "",
+    point_size: float | None = None,
+    color_by: str = "reachability",
+    scale: ColorScale | None = None,
+) -> list[str]:
+    """Draw ``scene`` into a meshcat visualizer under ``prefix``; return one summary line per node.
+
+    ``point_size`` is the side of a cloud's points in the scene's units;
+    :data:`POINT_SIZE_FRACTION` of the scene's diagonal when None. With
+    ``color_by="reachability"`` a workspace with orientation bins is drawn as one
+    point per voxel (at its centre, :data:`VOXEL_POINT_FRACTION` of a voxel wide)
+    coloured on ``scale`` (:func:`~hand_design.viz.legend.color_scale` of this scene
+    when None); a workspace without bins, or with ``color_by="chain"``, as its
+    fingertip positions in the chain's colour.
+    """
+    import meshcat.transformations as tf
+
+    check_color_mode(color_by)
+    root = prefix.rstrip("/")
+    if point_size is None:
+        lo, hi = scene_bounds([scene])
+        point_size = float(np.linalg.norm(hi - lo)) * POINT_SIZE_FRACTION or 0.008
+    if color_by == "reachability" and scale is None:
+        scale = color_scale([scene])
+    lines = [_draw_hand(vis, scene, prefix)]
+    for position, (chain, cloud) in enumerate(scene.clouds.items()):
+        color = chain_color(chain, position)
+        lines.append(_draw_workspace(vis, f"{prefix}workspace/{chain}", cloud, color, point_size, scale, color_by))
+    lines += _draw_boxes(vis, scene, prefix)
+    if root and np.any(scene.offset):
+        vis[root].set_transform(tf.translation_matrix(scene.offset))
+    return lines
+
+
+def scene_points(scenes: Sequence[DesignScene], *, workspace_voxels: bool = False) -> np.ndarray:
+    """(N, 3) points of everything drawn in the viewer, each scene moved by its offset.
+
+    The hand's frame origins and geometry at its configuration
+    (:func:`~hand_design.viz.camera.hand_points`), its clouds, and the corners of
+    its overlap voxels; with ``workspace_voxels`` (the workspaces drawn as voxels),
+    the corners of every workspace voxel too.
+    """
+    parts = []
+    for sc in scenes:
+        visual, _ = scene_geometry(sc)
+        parts.append(hand_points(sc.hand.model, visual, sc.q) + sc.offset)
+        parts += [c.points + sc.offset for c in sc.clouds.values()]
+        boxes = [*sc.overlaps.values(), *((c.voxels for c in sc.clouds.values()) if workspace_voxels else ())]
+        for vox in boxes:
+            if vox.count:
+                centers = vox.centers()
+                parts += [centers - vox.voxel_size / 2 + sc.offset, centers + vox.voxel_size / 2 + sc.offset]
+    return np.concatenate(parts)
+
+
+def scene_bounds(scenes: Sequence[DesignScene], *, workspace_voxels: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)``: the box of :func:`scene_points`."""
+    return bounds(scene_points(scenes, workspace_voxels=workspace_voxels))
+
+
+def frame_camera(
+    vis: Visualizer,
+    scenes: Sequence[DesignScene],
+    *,
+    direction: ArrayLike = DEFAULT_DIRECTION,
+    fill: float = 0.85,
+    aspect: float = 4 / 3,
+    workspace_voxels: bool = False,
+) -> CameraPlacement:
+    """Aim the camera so that everything drawn of ``scenes`` fills the view (see :func:`camera_placement`)."""
+    points = scene_points(scenes, workspace_voxels=workspace_voxels)
+    placement = camera_placement(points, direction=direction, fill=fill, aspect=aspect)
+    set_camera(vis, placement.target, placement.eye, near=placement.near, far=placement.far)
+    return placement
+
+
+def open_viewer(zmq_url: str) -> Visualizer:
+    """A meshcat Visualizer connected to a running server."""
+    import meshcat
+
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL on connecting
+        vis = meshcat.Visualizer(zmq_url=zmq_url)
+    vis.delete()
+    return vis
+
+
+def set_camera(
+    vis: Visualizer,
+    target: ArrayLike = (0.55, 0.0, 0.3),
+    eye: ArrayLike = (0.9, 1.1, 0.8),
+    *,
+    near: float | None = None,
+    far: float | None = None,
+) -> None:
+    """Aim the default camera at ``target`` from ``eye`` (offset from the target, hand frame), on a white page.
+
+    meshcat 0.3.2 has no command for the camera's target: its orbit controls
+    always look at (and turn about) the world origin, whatever the transform of
+    ``/Cameras/default``. So the drawn content (``/meshcat``) and the axes are
+    moved by ``-target`` instead, and the camera sits at ``eye`` from the origin.
+    ``near`` and ``far`` set the clipping distances (meshcat's defaults, 0.01 and
+    100, clip a small hand seen from close by).
+    """
+    import meshcat.transformations as tf
+
+    target, eye = np.asarray(target, dtype=float), np.asarray(eye, dtype=float)
+    shift = tf.translation_matrix(-target)
+    vis["/meshcat"].set_transform(shift)
+    vis["/Axes"].set_transform(shift)
+    vis["/Cameras/default"].set_transform(np.eye(4))
+    # The camera object lives in a y-up frame: hand-frame (x, y, z) is (x, z, -y) there.
+    cam = vis["/Cameras/default/rotated/<object>"]
+    cam.set_property("position", [float(eye[0]), float(eye[2]), -float(eye[1])])
+    if near is not None:
+        cam.set_property("near", float(near))
+    if far is not None:
+        cam.set_property("far", float(far))
+    vis["/Grid"].set_property("visible", False)
+    vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+    vis["/Background"].set_property("bottom_color", [0.93, 0.94, 0.96])
