@@ -232,8 +232,6 @@ def test_show_urdf_writes_html_for_a_users_hand(tmp_path):
         "--urdf",
         str(fixture),
         "--tip",
-        "f1_tip",
-        "--tip",
         "f3_tip",
         "--thumb-tip",
         "f1_tip",
@@ -425,14 +423,15 @@ def test_allegro_scene_mid_pose_and_meshes(monkeypatch):
     import xml.etree.ElementTree as ET
 
     from hand_design import HandModel
+    from hand_design.sampling import Sampling
+    from hand_design.spec import HandSpec
     from hand_design.viz.draw import scene_geometry
     from hand_design.viz.scene import model_scene
 
     monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
     path = _allegro()
-    sc = model_scene(
-        HandModel.load(path), ["link_3.0_tip"], thumb="link_15.0_tip", step=math.radians(30), fit_step=True, points=50
-    )
+    spec = HandSpec.from_tips(["link_3.0_tip"], thumb="link_15.0_tip")
+    sc, _ = model_scene(HandModel.load(path), spec, Sampling(step=math.radians(30), fit_step=True), points=50)
     model = sc.hand.model
     limits = _limits_from_xml(path.read_text())
     assert limits["joint_12.0"][0] > 0

@@ -27,6 +27,7 @@ from .common import (
     cache_for,
     check_output_file,
     load_config,
+    orientation_from_args,
     parse_float,
     parse_int,
     setup_logging,
@@ -44,6 +45,24 @@ MAX_SUMMARY_BYTES = 2**26
 
 #: Bounds of ``--points``.
 POINTS_RANGE = (10, 1_000_000)
+#: ``{dest: flag}`` of the options that apply only to a hand model (``--model``).
+MODEL_ONLY = {
+    "xacro_args": "--arg",
+    "tips": "--tip",
+    "thumb_tip": "--thumb-tip",
+    "base": "--base",
+    "hold": "--hold",
+    "tip_offsets": "--tip-offset",
+    "ranges": "--range",
+    "mimic": "--mimic",
+    "pad_normals": "--pad-normal",
+    "linear_step": "--linear-step",
+    "fit_step": "--fit-step",
+    "engine": "--engine",
+    "finger_terms": "--finger-terms",
+    "joint": "--joint",
+    "package_dir": "--package-dir",
+}
 
 
 def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
@@ -117,7 +136,10 @@ def _design_for_case(
 
 
 def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
-    """The joint steps and voxel size of the clouds: ``--thumb-step``, ``--finger-step``, ``--voxel`` or the config."""
+    """The paper hand's sampling: ``--thumb-step``, ``--finger-step``, ``--voxel``, ``--bins``, ``--opposition``.
+
+    Each one not given is the config's.
+    """
     import math
     from dataclasses import replace
 
@@ -131,37 +153,43 @@ def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
         return math.radians(check_step(parse_float(text, flag), f"joint step ({flag}, degrees)"))
 
     voxel = m.voxel_size if args.voxel is None else check_positive(parse_float(args.voxel, "--voxel"), "--voxel")
+    bins, opposition = orientation_from_args(_orientation_defaults(args, m.orientation_bins, m.opposition))
     return replace(
         m,
         thumb_step=step(args.thumb_step, "--thumb-step", m.thumb_step),
         finger_step=step(args.finger_step, "--finger-step", m.finger_step),
         voxel_size=voxel,
-        opposition=_opposition(args, m.opposition),
+        orientation_bins=bins,
+        opposition=opposition,
     )
 
 
-def _opposition(args: argparse.Namespace, default: float) -> float:
-    """``--opposition DEG`` in radians (``default`` when not given), checked to lie in [0, 180] deg."""
+def _orientation_defaults(args: argparse.Namespace, bins: int, opposition: float) -> argparse.Namespace:
+    """``args`` with ``--bins`` and ``--opposition`` [rad] set to ``bins`` and ``opposition`` where not given."""
     import math
 
-    from ..exceptions import InvalidParameterError
-
-    if args.opposition is None:
-        return default
-    deg = parse_float(args.opposition, "--opposition")
-    if not (math.isfinite(deg) and 0.0 <= deg <= 180.0):
-        raise InvalidParameterError(
-            f"--opposition {args.opposition} must be an angle in [0, 180] degrees", name="--opposition", value=deg
-        )
-    return math.radians(deg)
+    return argparse.Namespace(
+        **{
+            **vars(args),
+            "bins": str(bins) if args.bins is None else args.bins,
+            "opposition": repr(math.degrees(opposition)) if args.opposition is None else args.opposition,
+        }
+    )
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
+    from ..exceptions import InvalidParameterError
     from ..params import HandParameters, parse_lengths
     from ..viz.scene import paper_scene, parse_q
 
-    if args.urdf is not None:
-        return _show_urdf(args)
+    if args.model is not None:
+        return _show_model(args)
+    given = [flag for dest, flag in MODEL_ONLY.items() if getattr(args, dest, None)]
+    if given:
+        raise InvalidParameterError(
+            f"{given[0]} is an option of a hand model: give the model with --model FILE (URDF, Xacro or MJCF)",
+            name=given[0],
+        )
     config = load_config(args)
     base = config.hand
 
@@ -196,46 +224,32 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return _serve(args, scenes)
 
 
-def _show_urdf(args: argparse.Namespace) -> int:
-    import math
-    from pathlib import Path
-
+def _show_model(args: argparse.Namespace) -> int:
+    """``show --model FILE``: the chains of the shared model options, evaluated as ``evaluate-model`` does."""
     from ..exceptions import InvalidParameterError
-    from ..grid import check_positive, check_step
-    from ..model import HandModel
-    from ..orientation import DEFAULT_OPPOSITION
+    from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
     from ..viz.pose import LIMIT_POSES
     from ..viz.scene import model_scene
+    from .chains import hand_from_args, load_model
 
-    if not args.tip:
-        raise InvalidParameterError("--urdf needs at least one --tip FRAME")
     pose = args.pose or "mid"
     if pose not in LIMIT_POSES:
         raise InvalidParameterError(
-            f"--pose {pose} is a pose of the paper hand; with --urdf use {', '.join(LIMIT_POSES)}"
+            f"--pose {pose} is a pose of the paper hand; with --model use {', '.join(LIMIT_POSES)}"
         )
+    if args.q:
+        raise InvalidParameterError("--q sets the paper hand's chains; with --model use --joint JOINT=DEG")
     if args.html is not None:
         check_output_file(Path(args.html))
-    ranges = {}
-    for joint, lo, hi in args.range or []:
-        ranges[joint] = (math.radians(parse_float(lo, "--range")), math.radians(parse_float(hi, "--range")))
-    step = math.radians(check_step(parse_float(args.step, "--step"), "joint step (--step, degrees)"))
-    voxel = None if args.voxel is None else check_positive(parse_float(args.voxel, "--voxel"), "--voxel")
     points = parse_int(args.points, "--points", *POINTS_RANGE)
-    scene = model_scene(
-        HandModel.load(Path(args.urdf)),
-        args.tip,
-        thumb=args.thumb_tip,
-        step=step,
-        voxel_size=voxel,
-        ranges=ranges,
-        fit_step=args.fit_step,
-        points=points,
-        pose_name=pose,
-        joint_items=args.joint or (),
+    args = _orientation_defaults(args, DEFAULT_BINS, DEFAULT_OPPOSITION)
+    hand, spec, sampling = hand_from_args(args, load_model(args, args.model))
+    scene, ev = model_scene(
+        hand, spec, sampling, points=points, pose_name=pose, joint_items=args.joint or (),
         package_dirs=args.package_dir or (),
-        opposition=_opposition(args, DEFAULT_OPPOSITION),
-    )
+    )  # fmt: skip
+    if not args.quiet:
+        print(f"voxel size {ev.voxel_size:.6g} ({ev.voxel_source})", file=sys.stderr)
     return _serve(args, [scene])
 
 
@@ -301,14 +315,17 @@ def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add the ``show`` subcommand (``show --urdf`` included) to ``sub``."""
+    """Add the ``show`` subcommand (``show --model`` included) to ``sub``."""
+    from .chains import add_model_args
+
     p = sub.add_parser(
         "show",
-        help="show a design in meshcat with its workspaces, overlap and opposable-overlap voxels",
-        description="Show a hand design in meshcat (loopback only): the hand, each chain's workspace "
+        help="show a design, or any hand model, in meshcat with its workspaces, overlap and opposable-overlap voxels",
+        description="Show a hand in meshcat (loopback only): the hand, each chain's workspace "
         "(its voxels coloured by the orientation reachability index, or its fingertip positions), the "
-        "thumb-finger overlap voxels and, among them, those where the pads can oppose. Without a design, the "
-        "reference design.",
+        "thumb-finger overlap voxels and, among them, those where the pads can oppose. Without --model, a design "
+        "of the paper hand (by default the reference design); with --model FILE, any URDF, Xacro template "
+        "(--arg NAME:=VALUE) or MJCF file, its chains picked and sampled as for evaluate-model.",
     )
     p.add_argument("--case", help="show the optimum of this weight case (from RESULTS/summary.json, else computed)")
     p.add_argument("--thumb", nargs="+", metavar="A", default=list(REFERENCE_THUMB), help="thumb lengths")
@@ -320,7 +337,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--pose",
         choices=("open", "zero", "grasp", "mid", "lower", "upper"),
         help="named pose: open (the default), zero or grasp of the paper hand; mid, lower or upper from the joint "
-        "limits; with --urdf: mid (the default), zero (clipped into the limits), lower or upper",
+        "limits; with --model: mid (the default), zero (clipped into the limits), lower or upper",
     )
     p.add_argument(
         "--q", action="append", metavar="CHAIN=DEG,...", help="joint values of one chain in degrees (repeatable)"
@@ -332,44 +349,40 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=f"points per workspace cloud of fingertip positions (--color-by chain, or a workspace without "
         f"orientation bins), {POINTS_RANGE[0]:,} to {POINTS_RANGE[1]:,} (default 20,000)",
     )
-    p.add_argument("--thumb-step", metavar="DEG", help="thumb joint step for the clouds (default: config)")
-    p.add_argument("--finger-step", metavar="DEG", help="finger joint step for the clouds (default: config)")
-    p.add_argument("--voxel", metavar="SIZE", help="voxel size of the overlap boxes (default: config)")
+    p.add_argument("--thumb-step", metavar="DEG", help="paper hand: thumb joint step (default: config)")
+    p.add_argument("--finger-step", metavar="DEG", help="paper hand: finger joint step (default: config)")
     p.add_argument(
         "--color-by",
         choices=("reachability", "chain"),
         default="reachability",
         help="reachability (the default): one point per workspace voxel, coloured (viridis) by the fraction of "
         "pad-normal orientation bins reached there; chain: the fingertip positions in each chain's colour "
-        "(workspaces without orientation bins, such as a URDF's, are always coloured by chain)",
-    )
-    p.add_argument(
-        "--opposition",
-        metavar="DEG",
-        help="opposition tolerance: the opposable/<finger> boxes are the overlap voxels where a thumb and a "
-        "finger pad normal are at least 180 - DEG apart (default: the config's, 30)",
+        "(workspaces without orientation bins, such as a model's tips without --pad-normal, are always coloured "
+        "by chain)",
     )
     p.add_argument("--results", default="results", metavar="DIR", help="where reproduce wrote summary.json")
     p.add_argument("--html", metavar="FILE", help="write the scene as a self-contained HTML file and exit")
-    g = p.add_argument_group("a hand URDF of your own (see evaluate-urdf)")
-    g.add_argument("--urdf", metavar="FILE", help="show this URDF's tip workspaces instead of the paper hand")
-    g.add_argument("--tip", action="append", metavar="FRAME", help="a fingertip frame (repeatable)")
-    g.add_argument("--thumb-tip", metavar="FRAME", help="the thumb's tip frame (for overlap boxes)")
-    g.add_argument("--step", default="10", metavar="DEG", help="joint step in degrees (default 10)")
-    g.add_argument("--range", nargs=3, action="append", metavar=("JOINT", "LO", "HI"), help="joint range, degrees")
-    g.add_argument("--fit-step", action="store_true", help="fit the step to ranges it does not divide")
+    g = p.add_argument_group(
+        "any hand model (the options of evaluate-model; --voxel, --bins and --opposition apply to the paper hand "
+        "too, where they default to the config's)"
+    )
+    g.add_argument(
+        "--model", "--urdf", dest="model", metavar="FILE", help="show this URDF, Xacro template or MJCF file"
+    )
+    add_model_args(g, tip_flag="--tip", thumb_flag="--thumb-tip", length=False)  # type: ignore[arg-type]
     g.add_argument(
         "--joint",
         action="append",
         metavar="JOINT=VALUE",
-        help="draw this joint at VALUE (degrees; prismatic: URDF units)",
+        help="draw this joint at VALUE (degrees; prismatic: model units)",
     )
     g.add_argument(
         "--package-dir",
         action="append",
         metavar="DIR",
         help="where to look for package://NAME meshes: a folder NAME or a folder holding it (repeatable); the "
-        "URDF's folder, its ancestors and their children are searched too",
+        "model's folder, its ancestors and their children are searched too",
     )
     add_study_args(p)
-    p.set_defaults(func=_cmd_show)
+    # Not given: the paper hand takes the config's, a model the defaults of evaluate-model.
+    p.set_defaults(func=_cmd_show, bins=None, opposition=None)

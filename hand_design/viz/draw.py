@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 from ..orientation import reachability
 from ..voxels import VoxelSet
 from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
-from .legend import ColorScale, chain_color, check_color_mode, color_scale
+from .legend import ColorScale, chain_colors, check_color_mode, color_scale
 from .scene import ChainCloud, DesignScene
 
 if TYPE_CHECKING:
@@ -150,10 +150,10 @@ def _draw_boxes(vis: Visualizer, scene: DesignScene, prefix: str) -> list[str]:
     import meshcat.geometry as g
 
     lines = []
-    positions = {name: k for k, name in enumerate(scene.clouds)}
+    colors = chain_colors(scene)
     for finger, vox in scene.overlaps.items():
         mesh = voxel_mesh(vox, OVERLAP_BOX_FRACTION)
-        hexcolor = _hex(chain_color(finger, positions.get(finger, 0)))
+        hexcolor = _hex(colors[finger])
         if len(mesh.faces):
             vis[f"{prefix}overlap/{finger}"].set_object(
                 g.TriangularMeshGeometry(mesh.vertices, mesh.faces),
@@ -205,9 +205,11 @@ def draw(
     if color_by == "reachability" and scale is None:
         scale = color_scale([scene])
     lines = [_draw_hand(vis, scene, prefix)]
-    for position, (chain, cloud) in enumerate(scene.clouds.items()):
-        color = chain_color(chain, position)
-        lines.append(_draw_workspace(vis, f"{prefix}workspace/{chain}", cloud, color, point_size, scale, color_by))
+    colors = chain_colors(scene)
+    for chain, cloud in scene.clouds.items():
+        lines.append(
+            _draw_workspace(vis, f"{prefix}workspace/{chain}", cloud, colors[chain], point_size, scale, color_by)
+        )
     lines += _draw_boxes(vis, scene, prefix)
     if root and np.any(scene.offset):
         vis[root].set_transform(tf.translation_matrix(scene.offset))

@@ -40,9 +40,22 @@ COLOR_MODES = ("reachability", "chain")
 COLORMAP = "viridis"
 
 
-def chain_color(name: str, position: int) -> tuple[float, float, float]:
-    """The colour of a chain: the paper hand's by name, else the palette by position."""
-    return CHAIN_COLORS.get(name, PALETTE[position % len(PALETTE)])
+def chain_colors(scene: DesignScene) -> dict[str, tuple[float, float, float]]:
+    """``{chain: RGB}`` of the scene's chains: the paper hand's by name; else the thumb's red, the others in turn.
+
+    A chain not named like a paper chain takes the thumb's colour when it is the
+    scene's thumb, and the next :data:`PALETTE` colour after red otherwise.
+    """
+    out, k = {}, 0
+    for name in scene.clouds:
+        if name in CHAIN_COLORS:
+            out[name] = CHAIN_COLORS[name]
+        elif name == scene.thumb:
+            out[name] = CHAIN_COLORS["thumb"]
+        else:
+            out[name] = PALETTE[1 + k % (len(PALETTE) - 1)]
+            k += 1
+    return out
 
 
 def check_color_mode(mode: str) -> str:
@@ -145,10 +158,10 @@ def _colour_key(scenes: Sequence[DesignScene], color_by: str, scale: ColorScale 
         ]
     items = []
     for sc in scenes[:1]:
-        for k, chain in enumerate(sc.clouds):
+        for chain, rgb in chain_colors(sc).items():
             items.append(
                 f"<span style='white-space:nowrap;margin-right:10px'><span style='display:inline-block;"
-                f"width:11px;height:11px;background:{_css(chain_color(chain, k))};margin-right:4px'></span>"
+                f"width:11px;height:11px;background:{_css(rgb)};margin-right:4px'></span>"
                 f"{escape(chain)}</span>"
             )
     out = ["<div style='font-weight:bold'>Workspaces (fingertip positions)</div>", f"<div>{''.join(items)}</div>"]
@@ -172,13 +185,13 @@ def _overlap_key(scenes: Sequence[DesignScene]) -> list[str]:
         + "</div>",
     ]
     for n, sc in shown:
-        positions = {name: k for k, name in enumerate(sc.clouds)}
+        colors = chain_colors(sc)
         if len(scenes) > 1:
             where = "compare/" if n else ""
             parts.append(f"<div style='font-size:12px;margin-top:4px'>{where}{escape(sc.label)}</div>")
         items = []
         for finger, vox in sc.overlaps.items():
-            rgb = chain_color(finger, positions.get(finger, 0))
+            rgb = colors[finger]
             opp = sc.opposable.get(finger)
             inner = (
                 f"<span style='position:absolute;left:3px;top:3px;width:8px;height:8px;background:{_css(rgb)}'></span>"

@@ -21,11 +21,15 @@ import numpy as np
 from ..chain import Chain
 from ..exceptions import InvalidParameterError
 from ..grid import JointGrid
+from ..hand_metrics import ChainEvaluation, evaluate_chains
 from ..kinematics import ChainKinematics
 from ..metrics import MetricSettings, evaluate_chain
 from ..model import HandModel
-from ..orientation import DEFAULT_OPPOSITION, opposable, opposing_masks
+from ..orientation import opposable, opposing_masks
 from ..params import CHAIN_NAMES, FINGER_NAMES, HandParameters
+from ..sampling import Sampling
+from ..sources.meshes import resolve_mesh_paths
+from ..spec import HandSpec
 from ..voxels import VoxelSet
 from .pose import LIMIT_POSES, joint_pose, parse_joint_values
 
@@ -309,50 +313,44 @@ def paper_scene(
 
 def model_scene(
     hand: HandModel,
-    tips: Sequence[str],
+    spec: HandSpec,
+    sampling: Sampling,
     *,
-    thumb: str | None,
-    step: float,
-    voxel_size: float | None = None,
-    ranges: Mapping[str, tuple[float, float]] | None = None,
-    linear_step: float | None = None,
-    fit_step: bool = False,
     points: int = 20_000,
     seed: int = 0,
     pose_name: str = "mid",
     joint_values: Mapping[str, float] | None = None,
     joint_items: Sequence[str] = (),
     package_dirs: Sequence[str] = (),
-    opposition: float = DEFAULT_OPPOSITION,
     label: str = "",
-) -> DesignScene:
+) -> tuple[DesignScene, ChainEvaluation]:
     """The scene of any hand model: its chains evaluated as ``evaluate-model`` does, then :func:`build_scene`.
 
-    The hand is drawn in ``pose_name`` (``mid``, ``zero``, ``lower`` or ``upper``,
-    always inside the joint limits, mimic joints following their drivers), with
-    ``joint_values`` ({joint: rad, or model units for prismatic joints}) and
-    ``joint_items`` (``JOINT=VALUE`` strings as given to ``--joint``: degrees, or
-    model units for prismatic joints) overriding it. A URDF's mesh references are
-    resolved against the model's file and ``package_dirs``; meshes that are not
-    found are logged and left out of the drawing.
-    """
-    from ..hand_metrics import evaluate_hand
-    from ..sources.meshes import resolve_mesh_paths
+    The chains of ``spec`` are evaluated by :func:`~hand_design.hand_metrics.evaluate_chains`
+    at ``sampling`` (so the voxel edge, unless given, is the rule's: the largest reach
+    divided by ``sampling.voxels_per_reach``). The hand is drawn in ``pose_name``
+    (``mid``, ``zero``, ``lower`` or ``upper``, always inside the joint limits, mimic
+    joints following their drivers), with ``joint_values`` ({joint: rad, or model units
+    for prismatic joints}) and ``joint_items`` (``JOINT=VALUE`` strings as given to
+    ``--joint``: degrees, or model units for prismatic joints) overriding it. A URDF's
+    (or an expanded template's) mesh references are resolved against the model's file
+    and ``package_dirs``; meshes that are not found are logged and left out of the drawing.
 
+    Returns:
+        The scene, and the evaluation it was drawn from (voxel edge and its source, every chain's metrics).
+
+    """
     values = {**parse_joint_values(joint_items, hand.model), **(joint_values or {})}
     couplings = {j: (c.driver, c.scale, c.offset) for j, c in hand.couplings.items()}
     q = joint_pose(hand.model, pose_name, values, couplings)
-    metrics = evaluate_hand(
-        hand, tips, thumb=thumb, ranges=ranges, step=step, linear_step=linear_step, voxel_size=voxel_size,
-        fit_step=fit_step, opposition=opposition,
-    )  # fmt: skip
-    chains = metrics.definitions
-    grids = {t: JointGrid.for_chain(c, step, linear_step=linear_step, fit_step=fit_step) for t, c in chains.items()}
+    chains = spec.build(hand)
+    ev = evaluate_chains(hand, chains, sampling)
     meshes = resolve_mesh_paths(hand.urdf, hand.path, package_dirs) if hand.urdf is not None else None
-    return build_scene(
-        hand, chains, {t: m.voxels for t, m in metrics.chains.items()}, grids, thumb=thumb,
-        fingers=[t for t in chains if t != thumb], q=q, opposition=opposition, points=points, seed=seed,
+    scene = build_scene(
+        hand, chains, {t: m.voxels for t, m in ev.metrics.items()}, ev.grids, thumb=spec.thumb, fingers=spec.fingers,
+        q=q, opposition=sampling.opposition, points=points, seed=seed,
         label=label or (hand.path.name if hand.path is not None else "model"),
         visual_urdf=None if meshes is None else meshes.urdf, package_dirs=() if meshes is None else meshes.package_dirs,
         missing_meshes=() if meshes is None else meshes.missing,
     )  # fmt: skip
+    return scene, ev
