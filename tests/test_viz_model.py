@@ -110,7 +110,7 @@ def test_show_model_matches_evaluate_model(tmp_path):
     html = tmp_path / "g.html"
     common = [str(GRIPPER), "--arg", "f_prox:=0.07", "--arg", "th_dist:=0.05", "--step", "5"]
     normals = ["--pad-normal", "f1_tip", "flexion", "--pad-normal", "f2_tip", "flexion", "--pad-normal", "th_tip"]
-    normals += ["flexion"]
+    normals += ["flexion", "--opposition", "60"]
     res = _cli("show", "--model", *common, *TIPS, *normals, "--html", str(html), timeout=300)
     assert res.returncode == 0, res.stderr
     ev = _cli("evaluate-model", *common, *TIPS[:4], "--thumb", "th_tip", *normals, "--json", timeout=300)
@@ -125,11 +125,14 @@ def test_show_model_matches_evaluate_model(tmp_path):
     assert counts == {tip: e["voxels"] for tip, e in doc["tips"].items()}
     assert "coloured by orientation reachability" in res.stderr  # the pad normals reached the scene
     overlaps = _overlaps(res.stderr)
+    opposable = {}
     for tip in ("f1_tip", "f2_tip"):
         assert overlaps[tip] == round(doc["tips"][tip]["overlap"] / doc["voxel_size"] ** 3)
         opp = re.search(rf"^opposable/{tip}: ([\d,]+) of", res.stderr, flags=re.M)
-        assert int(opp.group(1).replace(",", "")) == round(doc["tips"][tip]["opposable"] / doc["voxel_size"] ** 3)
-    assert sum(overlaps.values()) > 0, "no overlap at all: the comparison checks little"
+        opposable[tip] = int(opp.group(1).replace(",", ""))
+        assert opposable[tip] == round(doc["tips"][tip]["opposable"] / doc["voxel_size"] ** 3)
+    # Neither comparison is trivial: some opposable voxels, and fewer than the shared ones.
+    assert 0 < sum(opposable.values()) < sum(overlaps.values())
     assert html.stat().st_size > 100_000
 
 
@@ -172,3 +175,27 @@ def test_arg_for_a_plain_urdf_is_refused(tmp_path):
                "--html", str(tmp_path / "x.html"))  # fmt: skip
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert not (tmp_path / "x.html").exists()
+
+
+def test_mjcf_model_scene_draws_its_geoms(tmp_path):
+    """An MJCF hand's scene: its site is a tip, and every <geom> of the file is drawn (Pinocchio's geometry)."""
+    import xml.etree.ElementTree as ET
+
+    from test_mjcf import FINGER_MJCF
+
+    from hand_design import HandModel
+    from hand_design.sampling import Sampling
+    from hand_design.spec import HandSpec
+    from hand_design.viz.draw import scene_geometry
+    from hand_design.viz.scene import model_scene
+
+    path = tmp_path / "finger.xml"
+    path.write_text(FINGER_MJCF)
+    sc, ev = model_scene(
+        HandModel.load(path), HandSpec.from_tips(["tip"]), Sampling(step=math.radians(30), fit_step=True)
+    )
+    visual, error = scene_geometry(sc)
+    assert error is None
+    assert visual.ngeoms == len(ET.fromstring(FINGER_MJCF).findall(".//geom")) == 3
+    assert sc.clouds["tip"].voxels.count == ev.metrics["tip"].voxels.count > 0
+    assert sc.overlaps == {} and sc.thumb is None
