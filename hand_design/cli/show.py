@@ -227,10 +227,11 @@ def _cmd_show(args: argparse.Namespace) -> int:
 def _show_model(args: argparse.Namespace) -> int:
     """``show --model FILE``: the chains of the shared model options, evaluated as ``evaluate-model`` does."""
     from ..exceptions import InvalidParameterError
+    from ..model import HandModel
     from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
     from ..viz.pose import LIMIT_POSES
     from ..viz.scene import model_scene
-    from .chains import hand_from_args, load_model
+    from .chains import hand_from_args, source_from_args
 
     pose = args.pose or "mid"
     if pose not in LIMIT_POSES:
@@ -243,10 +244,11 @@ def _show_model(args: argparse.Namespace) -> int:
         check_output_file(Path(args.html))
     points = parse_int(args.points, "--points", *POINTS_RANGE)
     args = _orientation_defaults(args, DEFAULT_BINS, DEFAULT_OPPOSITION)
-    hand, spec, sampling = hand_from_args(args, load_model(args, args.model))
+    source = source_from_args(args, args.model)
+    hand, spec, sampling = hand_from_args(args, HandModel.load(source))
     scene, ev = model_scene(
         hand, spec, sampling, points=points, pose_name=pose, joint_items=args.joint or (),
-        package_dirs=args.package_dir or (),
+        package_dirs=args.package_dir or (), label=source.describe() if source.args else source.path.name,
     )  # fmt: skip
     if not args.quiet:
         print(f"voxel size {ev.voxel_size:.6g} ({ev.voxel_source})", file=sys.stderr)
