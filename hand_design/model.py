@@ -22,6 +22,7 @@ from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters, invalid_range
 from .sources.load import HandSource
 from .sources.urdf import Coupling, load_urdf
 from .typed import PinModel
+from .urdf import generate_urdf
 
 
 def _no_actuated_joint(chain: str, frame: str, base: str) -> ModelError:
@@ -176,8 +177,6 @@ class HandModel:
         """
         import pinocchio as pin
 
-        from .urdf import generate_urdf
-
         params = HandParameters() if params is None else params
         for name in chains:
             if name not in CHAIN_NAMES:
@@ -284,8 +283,6 @@ class HandModel:
             InvalidParameterError: An explicit value lies outside its joint's limits.
 
         """
-        from .exceptions import UnknownNameError
-
         kinds = ("mid", "zero", "lower", "upper")
         if kind not in kinds:
             raise UnknownNameError("pose", kind, kinds)

@@ -12,6 +12,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import overload
 
+from ._io import atomic_write_text
 from .exceptions import ModelError
 from .params import HandParameters
 from .sources.xacro import run_xacro
@@ -121,15 +122,15 @@ def read_urdf_cache_entry(entry: str, digest: str) -> str:
     """The URDF text of a cache entry named ``digest``, without its checksum line.
 
     Raises:
-        ValueError: The entry has no checksum line, or its checksum does not match.
+        ModelError: The entry has no checksum line, or its checksum does not match.
 
     """
     match = _CHECKSUM.search(entry)
     if match is None:
-        raise ValueError("no checksum line (truncated, or written by an older version)")
+        raise ModelError("no checksum line (truncated, or written by an older version)", source=digest)
     text = entry[: match.start()]
     if match.group(1) != _entry_checksum(text, digest):
-        raise ValueError("checksum mismatch (edited or corrupted)")
+        raise ModelError("checksum mismatch (edited or corrupted)", source=digest)
     return text
 
 
@@ -152,8 +153,6 @@ def store_cached_urdf(
     Written atomically, with its checksum (see :func:`urdf_cache_entry`); a worker
     that generated the URDF elsewhere hands it to the caller's cache this way.
     """
-    from ._io import atomic_write_text
-
     digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
     path = urdf_cache_path(directory, digest)
     if not path.exists():
@@ -172,7 +171,7 @@ def _load_cached(path: Path, digest: str) -> str | None:
         return None
     try:
         return read_urdf_cache_entry(entry, digest)
-    except ValueError as exc:
+    except ModelError as exc:
         log.warning("URDF cache entry %s is corrupt (%s); regenerating", path, exc)
         try:
             path.unlink()
@@ -221,8 +220,6 @@ def cached_urdf(
     """
     if directory is None:
         return generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals) if generate else None
-    from ._io import atomic_write_text
-
     digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
     path = urdf_cache_path(directory, digest)
     text = _load_cached(path, digest)

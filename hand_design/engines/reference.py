@@ -17,14 +17,15 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from ..budget import check_bytes
 from ..chain import Chain, set_joint_value
+from ..exceptions import ModelError
 from ..grid import JointGrid
 from ..kinematics import manipulability
-from ..limits import check_bytes
 from ..orientation import OrientationBins
 from ..typed import PinModel
 from ..voxels import VoxelSet, masks_by_key, pack, voxel_indices
-from . import EngineGrids, EngineResult
+from .base import EngineGrids, EngineResult
 
 #: Configurations per block handed to numpy.
 BLOCK = 2**15
@@ -77,7 +78,7 @@ def iter_kinematics(
     pad = None
     if normals:
         if chain.pad_normal_tip is None:
-            raise ValueError(f"chain {chain.name!r} has no pad normal")
+            raise ModelError(f"chain {chain.name!r} has no pad normal: its orientation bins cannot be collected")
         pad = np.asarray(chain.pad_normal_tip, dtype=np.float64)
     done = 0
     while done < total:
