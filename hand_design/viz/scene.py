@@ -23,10 +23,10 @@ from ..exceptions import InvalidParameterError
 from ..grid import JointGrid
 from ..hand_metrics import ChainEvaluation, evaluate_chains
 from ..kinematics import ChainKinematics
-from ..metrics import MetricSettings, evaluate_chain
+from ..metrics import MetricSettings
 from ..model import HandModel
 from ..orientation import opposable, opposing_masks
-from ..params import CHAIN_NAMES, FINGER_NAMES, HandParameters
+from ..params import HandParameters
 from ..sampling import Sampling
 from ..sources.meshes import resolve_mesh_paths
 from ..spec import HandSpec
@@ -199,8 +199,7 @@ def subsample_positions(hand: HandModel, chain: str, step: float, count: int, se
 def build_scene(
     hand: HandModel,
     chains: Mapping[str, Chain],
-    voxels: Mapping[str, VoxelSet],
-    grids: Mapping[str, JointGrid],
+    evaluation: ChainEvaluation,
     *,
     thumb: str | None,
     fingers: Sequence[str],
@@ -219,8 +218,8 @@ def build_scene(
     Args:
         hand: The hand model.
         chains: ``{name: Chain}`` of every chain shown (the thumb's included), in order.
-        voxels: ``{name: workspace voxels}`` of each chain, as its evaluation found them.
-        grids: ``{name: joint grid}`` each chain was evaluated on (the clouds subsample it).
+        evaluation: The chains' evaluation: each one's workspace voxels, and the joint grid
+            it was evaluated on (the clouds subsample it).
         thumb: The thumb chain's name, or None (no overlaps).
         fingers: The chains that oppose the thumb (their overlaps are shown).
         q: Full configuration the hand is drawn in.
@@ -242,6 +241,8 @@ def build_scene(
     for name in [*([thumb] if thumb is not None else []), *fingers]:
         if name not in chains:
             raise InvalidParameterError(f"chain {name!r} is not one of the scene's chains {list(chains)}")
+    voxels = {name: evaluation.metrics[name].voxels for name in chains}
+    grids = evaluation.grids
     clouds = {  # each chain's subsample from the same seed: a chain's cloud does not depend on the others
         name: ChainCloud(
             name,
@@ -275,6 +276,29 @@ def build_scene(
     )
 
 
+def evaluated_scene(
+    hand: HandModel, spec: HandSpec, sampling: Sampling, *, q: np.ndarray, **options: object
+) -> tuple[DesignScene, ChainEvaluation]:
+    """Evaluate the chains of ``spec`` on ``hand`` as every evaluation does, and build their scene.
+
+    The chains are evaluated by :func:`~hand_design.hand_metrics.evaluate_chains` at
+    ``sampling`` (so the voxel edge, unless given, is the rule's: the largest reach
+    divided by ``sampling.voxels_per_reach``), then drawn by :func:`build_scene`
+    (``options``: its keyword arguments from ``points`` on).
+
+    Returns:
+        The scene, and the evaluation it was built from (voxel edge and its source, each chain's metrics).
+
+    """
+    chains = spec.build(hand)
+    ev = evaluate_chains(hand, chains, sampling)
+    scene = build_scene(
+        hand, chains, ev, thumb=spec.thumb, fingers=spec.fingers, q=q, opposition=sampling.opposition,
+        **options,  # type: ignore[arg-type]
+    )  # fmt: skip
+    return scene, ev
+
+
 def paper_scene(
     params: HandParameters,
     settings: MetricSettings | None = None,
@@ -285,7 +309,7 @@ def paper_scene(
     label: str = "",
     offset: Sequence[float] = (0.0, 0.0, 0.0),
 ) -> DesignScene:
-    """The scene of one paper design: its chains evaluated as the study does, then :func:`build_scene`.
+    """The scene of one paper design: the paper hand's spec and sampling through :func:`evaluated_scene`.
 
     Args:
         params: The hand.
@@ -298,17 +322,12 @@ def paper_scene(
 
     """
     settings = MetricSettings() if settings is None else settings
-    if points < 1:
-        raise InvalidParameterError(f"points {points!r} must be >= 1")
     hand = HandModel.from_parameters(params)
     full = chain_configuration(hand, {**pose(pose_name, hand), **(q or {})})
-    chains = {name: hand.chain(name) for name in CHAIN_NAMES}
-    grids = {name: JointGrid.for_chain(c, settings.step_for(name)) for name, c in chains.items()}
-    voxels = {name: evaluate_chain(hand, name, settings).voxels for name in chains}
-    return build_scene(
-        hand, chains, voxels, grids, thumb="thumb", fingers=FINGER_NAMES, q=full, opposition=settings.opposition,
-        points=points, label=label, offset=offset,
-    )  # fmt: skip
+    scene, _ = evaluated_scene(
+        hand, HandSpec.paper(params), settings.sampling, q=full, points=points, label=label, offset=offset
+    )
+    return scene
 
 
 def model_scene(
@@ -324,33 +343,27 @@ def model_scene(
     package_dirs: Sequence[str] = (),
     label: str = "",
 ) -> tuple[DesignScene, ChainEvaluation]:
-    """The scene of any hand model: its chains evaluated as ``evaluate-model`` does, then :func:`build_scene`.
+    """The scene of any hand model (URDF, Xacro, MJCF) through :func:`evaluated_scene`, drawn within its limits.
 
-    The chains of ``spec`` are evaluated by :func:`~hand_design.hand_metrics.evaluate_chains`
-    at ``sampling`` (so the voxel edge, unless given, is the rule's: the largest reach
-    divided by ``sampling.voxels_per_reach``). The hand is drawn in ``pose_name``
-    (``mid``, ``zero``, ``lower`` or ``upper``, always inside the joint limits, mimic
-    joints following their drivers), with ``joint_values`` ({joint: rad, or model units
-    for prismatic joints}) and ``joint_items`` (``JOINT=VALUE`` strings as given to
-    ``--joint``: degrees, or model units for prismatic joints) overriding it. A URDF's
-    (or an expanded template's) mesh references are resolved against the model's file
-    and ``package_dirs``; meshes that are not found are logged and left out of the drawing.
+    The hand is drawn in ``pose_name`` (``mid``, ``zero``, ``lower`` or ``upper``,
+    always inside the joint limits, mimic joints following their drivers), with
+    ``joint_values`` ({joint: rad, or model units for prismatic joints}) and
+    ``joint_items`` (``JOINT=VALUE`` strings as given to ``--joint``: degrees, or model
+    units for prismatic joints) overriding it. A URDF's (or an expanded template's) mesh
+    references are resolved against the model's file and ``package_dirs``; meshes that
+    are not found are logged and left out of the drawing.
 
     Returns:
-        The scene, and the evaluation it was drawn from (voxel edge and its source, every chain's metrics).
+        The scene, and the evaluation it was built from (see :func:`evaluated_scene`).
 
     """
     values = {**parse_joint_values(joint_items, hand.model), **(joint_values or {})}
     couplings = {j: (c.driver, c.scale, c.offset) for j, c in hand.couplings.items()}
     q = joint_pose(hand.model, pose_name, values, couplings)
-    chains = spec.build(hand)
-    ev = evaluate_chains(hand, chains, sampling)
     meshes = resolve_mesh_paths(hand.urdf, hand.path, package_dirs) if hand.urdf is not None else None
-    scene = build_scene(
-        hand, chains, {t: m.voxels for t, m in ev.metrics.items()}, ev.grids, thumb=spec.thumb, fingers=spec.fingers,
-        q=q, opposition=sampling.opposition, points=points, seed=seed,
+    return evaluated_scene(
+        hand, spec, sampling, q=q, points=points, seed=seed,
         label=label or (hand.path.name if hand.path is not None else "model"),
         visual_urdf=None if meshes is None else meshes.urdf, package_dirs=() if meshes is None else meshes.package_dirs,
         missing_meshes=() if meshes is None else meshes.missing,
     )  # fmt: skip
-    return scene, ev
