@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..exceptions import ModelError
 from ..orientation import reachability
 from ..voxels import VoxelSet
 from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
@@ -67,7 +68,7 @@ def _build_geometry(scene: DesignScene) -> GeometryModel:
 
         return build_mjcf_geometry(hand.path)[1]
     if text is None:
-        raise ValueError("the model has no URDF text or MJCF file to draw")
+        raise ModelError("the model has no URDF text or MJCF file to draw")
     return pin.buildGeomFromUrdfString(hand.model, text, pin.GeometryType.VISUAL, package_dirs=list(scene.package_dirs))
 
 
