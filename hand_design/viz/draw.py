@@ -25,6 +25,8 @@ from numpy.typing import ArrayLike
 
 from ..exceptions import ModelError
 from ..orientation import reachability
+from ..sources.load import model_kind
+from ..sources.mjcf import build_mjcf_geometry
 from ..voxels import VoxelSet
 from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
 from .legend import ColorScale, chain_colors, check_color_mode, color_scale
@@ -44,8 +46,6 @@ OVERLAP_BOX_FRACTION = 0.96
 OPPOSABLE_BOX_FRACTION = 0.6
 #: ``meshPath`` of Pinocchio's primitive geometries.
 _PRIMITIVES = {"BOX", "SPHERE", "CYLINDER", "CAPSULE", "CONE", "ELLIPSOID", "PLANE", "HALFSPACE", "CONVEX", ""}
-#: Suffixes of MJCF files (their geometry is MuJoCo's geoms, not a URDF's visuals).
-_MJCF_SUFFIXES = (".xml", ".mjcf")
 
 
 def voxel_mesh(voxels: VoxelSet, fraction: float = 0.96) -> trimesh.Trimesh:
@@ -63,9 +63,7 @@ def _build_geometry(scene: DesignScene) -> GeometryModel:
 
     hand = scene.hand
     text = hand.urdf if scene.visual_urdf is None else scene.visual_urdf
-    if text is None and hand.path is not None and hand.path.suffix.lower() in _MJCF_SUFFIXES:
-        from ..sources.mjcf import build_mjcf_geometry
-
+    if text is None and hand.path is not None and model_kind(hand.path) == "mjcf":
         return build_mjcf_geometry(hand.path)[1]
     if text is None:
         raise ModelError("the model has no URDF text or MJCF file to draw")
