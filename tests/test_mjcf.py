@@ -253,8 +253,8 @@ def test_mjcf_hand_is_drawn_and_framed(tmp_path):
     import pinocchio as pin
 
     from hand_design.viz.camera import bounds, camera_placement, hand_points
-    from hand_design.viz.pose import joint_pose
     from hand_design.viz.draw import draw_model, open_viewer, set_camera
+    from hand_design.viz.pose import joint_pose
     from hand_design.viz.server import MeshcatServer
 
     plain = tmp_path / "finger.xml"
