@@ -1,7 +1,9 @@
 """The ``optimise`` command: search a design space from TOML, write the best design and a report.
 
 ``hand-design optimise --print-config`` prints the paper's design space as a
-CMA-ES study with case 1's weights; ``--config FILE`` runs a space. The
+CMA-ES study with case 1's weights; ``--config FILE`` runs a space (over the
+paper's hand, or over a Xacro template's arguments with ``[hand] model = ...``);
+``--list-parameters`` prints the parameters a space can vary, with their defaults. The
 output folder gets ``best.urdf``, ``evaluations.csv``, ``pareto.csv``
 (``nsga2``, ``exhaustive``), ``figures/convergence.png``, ``config.toml``,
 ``report.md`` and ``summary.json`` (see :mod:`hand_design.study.outputs.optimise`).
@@ -43,12 +45,16 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
     from .._io import output_lock
     from ..study.config import WeightCase
     from ..study.optimise import run_optimise
+    from ..study.optimise_config import parameter_lines
     from ..study.outputs.optimise import write_optimise_outputs
     from ..study.run import run_study
 
     config = _config(args)  # every input is checked before anything is written
     if args.print_config:
         sys.stdout.write(config.to_toml())
+        return 0
+    if args.list_parameters:
+        sys.stdout.write("\n".join(parameter_lines(config)) + "\n")
         return 0
     setup_logging(args.quiet)
     out = Path(args.output)
@@ -58,7 +64,7 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
         cache = cache_for(args, out)
         result = run_optimise(config, cache=cache, executor=args.executor, workers=args.workers, quiet=args.quiet)
         paper = None
-        if not args.no_paper:
+        if not args.no_paper and config.source is None:  # a template's space has no paper optimum to compare
             study = replace(config.study, cases=(WeightCase("optimise", *config.objective.weights),))
             paper = run_study(study, cache=cache, executor=args.executor, workers=args.workers, quiet=True)
         written = write_optimise_outputs(result, out, paper)
@@ -90,6 +96,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--config", metavar="FILE", help="design space and search (TOML); default: the paper's space")
     p.add_argument("-o", "--output", default="optimise", metavar="DIR", help="output directory (default: optimise)")
     p.add_argument("--print-config", action="store_true", help="print the configuration as TOML and exit")
+    p.add_argument(
+        "--list-parameters", action="store_true", help="print the design parameters (template arguments) and exit"
+    )
     p.add_argument("--method", choices=("exhaustive", "cmaes", "nsga2"), help="override [optimiser] method")
     p.add_argument("--seed", type=int, metavar="N", help="override [optimiser] seed")
     p.add_argument("--case", metavar="NAME", help="use the weights of weight case NAME (of [cases])")

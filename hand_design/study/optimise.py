@@ -8,6 +8,9 @@ parameter but their base offsets (the paper's fingers), else one job each. So
 two designs that share a chain share its evaluation, within a run (in memory)
 and across runs (the design cache), and a run on the paper's space shares the
 cache of ``hand-design reproduce``. An interrupted run resumes from the cache.
+A design of a template's space (:mod:`hand_design.study.optimise_template`) is
+evaluated whole: one job per design (expand, build, every chain of the spec),
+cached by its URDF text, its spec and its sampling, through the same sweep.
 
 The objective is the study's, ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p``
 (:func:`hand_design.study.tables.objective`; ``z2`` of the objective's overlap term,
@@ -15,7 +18,9 @@ The objective is the study's, ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z
 values come from the paper's relaxed set when the space is the paper's design
 set (``normalisation.method = "auto"`` or ``"paper"``); otherwise from a
 sample of the space (``"sample"``: ``samples`` designs drawn with ``seed``,
-the same maxima over its feasible designs). A design is *feasible* when it
+the same maxima over its feasible designs); from every feasible design of a
+finite space (``"space"``, at most :data:`~hand_design.study.optimise_config.MAX_SPACE_DESIGNS`);
+or as given (``"fixed"``). A design is *feasible* when it
 meets the constraints and its thumb's workspace overlaps every finger's.
 
 The searches are deterministic for a seed: CMA-ES runs on the free variables'
@@ -37,11 +42,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
+from ..exceptions import ConfigError, GridTooLargeError, HandDesignError, NoFeasiblePairError
 from ..metrics import ChainMetrics, MetricSettings, PairTerms, pair_terms
 from ..params import DESIGN_PARAMETERS, FINGER_NAMES, HandParameters
 from .cache import DesignCache
-from .optimise_config import OptimiseConfig
+from .optimise_config import MAX_SPACE_DESIGNS, OptimiseConfig
+from .optimise_template import TemplateJob, TemplateSource, spec_terms
 from .pareto import hypervolume, nondominated
 from .space import ParameterSpace
 from .sweep import DesignJob, Progress, SweepStats, WorkerPool, default_executor, sweep, worker_pool
@@ -130,8 +136,11 @@ class DesignEvaluator:
         executor: str | None = None,
         pool: WorkerPool | None = None,
         quiet: bool = True,
+        source: TemplateSource | None = None,
     ) -> None:
-        self.space, self.settings, self.finger_terms = space, settings, finger_terms
+        self.space, self.settings, self.finger_terms, self.source = space, settings, finger_terms, source
+        self._designs: dict[tuple[float, ...], TemplateJob] = {}  # a template space's job of each design
+        self._metrics: dict[str, tuple[ChainMetrics, ...]] = {}  # ... and its chains' metrics, by cache key
         self.cache, self.executor, self.pool, self.quiet = cache, executor or default_executor(), pool, quiet
         self._chains: dict[DesignJob, tuple[ChainMetrics, ...]] = {}
         self._thumb_jobs: dict[tuple[float, ...], DesignJob] = {}
@@ -175,8 +184,61 @@ class DesignEvaluator:
         """The evaluation of a design evaluated before, or None."""
         return self._done.get(self.space.key(values))
 
+    def _design_job(self, values: Mapping[str, float]) -> TemplateJob:
+        """The job of a template space's design (memoised on its key)."""
+        assert self.source is not None
+        k = self.space.key(values)
+        job = self._designs.get(k)
+        if job is None:
+            job = self._designs[k] = self.source.job(self.space.parameter_values(values))
+        return job
+
+    def _run(self, todo: Sequence[object]) -> list[tuple[ChainMetrics, ...]]:
+        results, stats = sweep(
+            todo,
+            cache=self.cache,
+            executor=self.executor,
+            quiet=True,
+            calibrate=False,
+            pool=self.pool,  # type: ignore[arg-type]
+        )
+        self.stats.computed += stats.computed
+        self.stats.cached += stats.cached
+        self.stats.corrupt += stats.corrupt
+        return results
+
+    def _evaluate_designs(self, designs: Sequence[Mapping[str, float]], stage: str) -> None:
+        """Evaluate a template space's designs: one job each, a URDF evaluated once."""
+        assert self.source is not None
+        space, spec, sampling = self.space, self.source.spec, self.source.sampling
+        plan: dict[tuple[float, ...], tuple[Mapping[str, float], str]] = {}
+        todo: dict[str, TemplateJob] = {}
+        for d in designs:
+            k = space.key(d)
+            if k in self._done or k in plan:
+                continue
+            if space.violation(d) > 0:
+                self.rejected += 1
+                continue
+            job = self._design_job(d)
+            key = job.cache_key(job.urdf_text)
+            plan[k] = (d, key)
+            if key not in self._metrics:
+                todo.setdefault(key, job)
+        if todo:
+            self._metrics.update(zip(todo, self._run(list(todo.values()))))
+        for k, (d, key) in plan.items():
+            terms = spec_terms(self._metrics[key], spec, sampling)
+            f = math.nan if self.objective is None else self.objective(terms)
+            ev = Evaluation(len(self.evaluations), dict(d), stage, terms, f)
+            self.evaluations.append(ev)
+            self._done[k] = ev
+
     def evaluate(self, designs: Sequence[Mapping[str, float]], stage: str = "search") -> list[Evaluation | None]:
         """Evaluate designs (None for one that violates the constraints); repeated designs cost nothing."""
+        if self.source is not None:
+            self._evaluate_designs(designs, stage)
+            return [self._done.get(self.space.key(d)) for d in designs]
         space = self.space
         plan: dict[tuple[float, ...], tuple[Mapping[str, float], DesignJob, list[DesignJob]]] = {}
         for d in designs:
@@ -189,13 +251,7 @@ class DesignEvaluator:
             plan[k] = (d, *self.jobs(space.params(d)))
         todo = list(dict.fromkeys(j for _, t, fs in plan.values() for j in (t, *fs) if j not in self._chains))
         if todo:
-            results, stats = sweep(
-                todo, cache=self.cache, executor=self.executor, quiet=True, calibrate=False, pool=self.pool
-            )
-            self._chains.update(zip(todo, results))
-            self.stats.computed += stats.computed
-            self.stats.cached += stats.cached
-            self.stats.corrupt += stats.corrupt
+            self._chains.update(zip(todo, self._run(todo)))
         for k, (d, t, fs) in plan.items():
             thumb = self._chains[t][0]
             if len(fs) == 1 and fs[0].kind == "finger":
@@ -219,6 +275,9 @@ class DesignEvaluator:
 
     def chain_metrics(self, values: Mapping[str, float]) -> dict[str, ChainMetrics]:
         """``{chain: metrics}`` of an evaluated design."""
+        if self.source is not None:
+            job = self._design_job(values)
+            return dict(zip(self.source.spec.names, self._metrics[job.cache_key(job.urdf_text)]))
         t, fs = self.jobs(self.space.params(values))
         out = {"thumb": self._chains[t][0]}
         if len(fs) == 1 and fs[0].kind == "finger":
@@ -254,6 +313,8 @@ class NormalisationInfo:
 def is_paper_space(config: OptimiseConfig) -> bool:
     """Whether the space's designs are exactly the paper's design set of ``config.study`` (same hand otherwise)."""
     space, study = config.space, config.study
+    if config.source is not None:
+        return False
     lengths = {"thumb_metacarpal", "thumb_proximal", "thumb_distal", "index_proximal", "index_middle", "index_distal"}
     if not space.is_finite or {v.name for v in space.variables} != lengths:
         return False
@@ -296,16 +357,12 @@ def paper_normalisation(config: OptimiseConfig, cache: DesignCache, executor: st
     )  # fmt: skip
 
 
-def sample_normalisation(
-    evaluator: DesignEvaluator, samples: int, seed: int, overlap_term: str = "z2o"
-) -> NormalisationInfo:
-    """Normalisation values from ``samples`` designs of the space drawn with ``seed`` (``z_w`` by ``overlap_term``)."""
-    designs = evaluator.space.sample(samples, seed)
-    evs = [e for e in evaluator.evaluate(designs, stage="normalisation") if e is not None]
+def _maxima(evs: Sequence[Evaluation], what: str, overlap_term: str) -> Normalisation:
+    """The maxima of the terms over the feasible evaluations (``z_w`` by ``overlap_term``)."""
     ok = [e.terms for e in evs if e.feasible]
     if not ok:
         raise NoFeasiblePairError(
-            f"none of the {len(evs)} sampled designs is feasible (a finger never overlaps the thumb); "
+            f"none of the {len(evs)} {what} is feasible (a finger never overlaps the thumb); "
             "the objective cannot be normalised"
         )
     max_z2w, max_z2o = max(t.z2w for t in ok), max(t.z2o for t in ok)
@@ -315,10 +372,65 @@ def sample_normalisation(
         z_s=max(t.z3 for t in ok), max_z2w=max_z2w, max_z2o=max_z2o, feasible_pairs=len(ok),
         z_p=z_p, overlap_term=overlap_term,
     )  # fmt: skip
+    return values
+
+
+def sample_normalisation(
+    evaluator: DesignEvaluator, samples: int, seed: int, overlap_term: str = "z2o"
+) -> NormalisationInfo:
+    """Normalisation values from ``samples`` designs of the space drawn with ``seed`` (``z_w`` by ``overlap_term``)."""
+    designs = evaluator.space.sample(samples, seed)
+    evs = [e for e in evaluator.evaluate(designs, stage="normalisation") if e is not None]
+    values = _maxima(evs, "sampled designs", overlap_term)
     return NormalisationInfo(
-        values, "sample", f"a sample of {len(evs)} designs of the space (seed {seed}; {len(ok)} feasible)",
-        len(evs), seed,
+        values, "sample",
+        f"a sample of {len(evs)} designs of the space (seed {seed}; {values.feasible_pairs} feasible)", len(evs), seed,
     )  # fmt: skip
+
+
+def space_normalisation(evaluator: DesignEvaluator, overlap_term: str = "z2o") -> NormalisationInfo:
+    """Normalisation values over every feasible design of a finite space (the maxima of each term).
+
+    Raises:
+        ConfigError: The space is continuous, or has more than :data:`MAX_SPACE_DESIGNS` designs.
+
+    """
+    space = evaluator.space
+    cont = [v.name for v in space.variables if v.step is None]
+    if cont:
+        raise ConfigError(
+            "normalisation.method",
+            f"'space' needs a finite space, but variable {cont[0]!r} is continuous; give it a step, "
+            "or use method 'sample' or 'fixed'",
+        )
+    try:
+        designs = space.enumerate(limit=MAX_SPACE_DESIGNS)
+    except GridTooLargeError as exc:
+        raise ConfigError(
+            "normalisation.method",
+            f"'space' evaluates every design, at most {MAX_SPACE_DESIGNS:,}: {str(exc).split(';')[0]}; "
+            "use method 'sample' (or 'fixed'), or coarser steps",
+        ) from None
+    evs = [e for e in evaluator.evaluate(designs, stage="normalisation") if e is not None]
+    values = _maxima(evs, "designs of the space", overlap_term)
+    return NormalisationInfo(
+        values, "space", f"every design of the space: {len(evs)} designs, {values.feasible_pairs} feasible", len(evs)
+    )
+
+
+def fixed_normalisation(config: OptimiseConfig) -> NormalisationInfo:
+    """The normalisation values the configuration gives (``method = "fixed"``)."""
+    n = config.normalisation
+    assert n.z_m is not None and n.z_w is not None and n.z_s is not None
+    z_p = math.nan if n.z_p is None else float(n.z_p)
+    values = Normalisation(
+        z_m=float(n.z_m), z_w=float(n.z_w), z_s=float(n.z_s), max_z2w=float(n.z_w), max_z2o=float(n.z_w),
+        feasible_pairs=0, z_p=z_p, overlap_term=config.objective.overlap_term,
+    )  # fmt: skip
+    text = f"as given: z_m = {n.z_m:.6g}, z_w = {n.z_w:.6g}, z_s = {n.z_s:.6g}" + (
+        f", z_p = {n.z_p:.6g}" if n.z_p is not None else ""
+    )
+    return NormalisationInfo(values, "fixed", text, 0)
 
 
 # ---------------------------------------------------------------------- result
@@ -570,21 +682,31 @@ def run_optimise(
     opt, obj = config.optimiser, config.objective
     if opt.method in ("cmaes", "nsga2"):
         _require("cma" if opt.method == "cmaes" else "pymoo", opt.method)
+    if config.source is not None:
+        for name in config.source.unchanged_variables(config.space.variables):
+            log.warning("variable %r: its bounds leave the template's URDF as its default does (no effect)", name)
+        if not quiet:
+            log.info("voxel edge %.6g (%s)", config.source.sampling.voxel_size, config.source.voxel_source)
     with ExitStack() as stack:
         pool = stack.enter_context(worker_pool(workers)) if executor == "processes" else None
         ev = DesignEvaluator(
             config.space, config.study.metrics, finger_terms=obj.finger_terms, cache=cache,
-            executor=executor, pool=pool,
+            executor=executor, pool=pool, source=config.source,
         )  # fmt: skip
         method = config.normalisation.method
         paper = is_paper_space(config) if method in ("auto", "paper") else False
         if method == "paper" and not paper:
             raise ConfigError(
                 "normalisation.method",
-                "'paper' needs the paper's design space (the paper's design set and hand); use 'sample' or 'auto'",
+                "'paper' needs the paper's design space (the paper's design set and hand); use 'sample', 'space', "
+                "'fixed' or 'auto'",
             )
         if paper:
             info = paper_normalisation(config, cache, executor, pool, quiet)
+        elif method == "space":
+            info = space_normalisation(ev, obj.overlap_term)
+        elif method == "fixed":
+            info = fixed_normalisation(config)
         else:
             info = sample_normalisation(
                 ev, config.normalisation.samples, config.normalisation.seed, config.objective.overlap_term

@@ -15,7 +15,14 @@ The TOML document holds the study's own tables (``[hand]``, ``[sampling]``,
   ``overlap_term`` (``z2o``: the paper's z2; ``z2p``: the opposable overlap replaces
   z2o; the study's ``[search] overlap_term`` by default, and the two must agree), and
   ``objectives`` (NSGA-II: ``z1``, ``z2``, ``z3``, ``z2w``, ``z2o``, ``z2p``);
-- ``[normalisation]``: ``method`` (``auto``, ``paper`` or ``sample``), ``samples`` and ``seed``.
+- ``[normalisation]``: ``method`` (``auto``, ``paper``, ``sample``, ``space`` or ``fixed``),
+  ``samples`` and ``seed`` (``sample``), ``z_m``, ``z_w``, ``z_s`` and ``z_p`` (``fixed``).
+
+A ``[hand]`` table with ``model = "my_hand.urdf.xacro"`` makes the space one over that
+template's arguments (:mod:`hand_design.study.optimise_template`): its keys are a
+``[[hand]]`` table's plus ``args``, ``non_flexion`` and ``voxels_per_reach``, and the
+variables, constraints and groups name the template's numeric ``xacro:arg`` s (in
+model units; no ``_deg`` keys). Without ``model``, ``[hand]`` is the paper hand's.
 """
 
 from __future__ import annotations
@@ -27,11 +34,14 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError, UnknownNameError
-from ..params import DESIGN_PARAMETERS, HandParameters
+from ..params import HandParameters
+from ..terms import check_finger_terms
 from .config import StudyConfig, parse_toml, read_config_text
+from .optimise_template import TemplateSource, read_template_hand
 from .schema import _toml_value, dump_toml
 from .space import (
     CONSTRAINT_KINDS,
+    NUMBER,
     Constraint,
     Group,
     ParameterSpace,
@@ -44,7 +54,9 @@ from .tables import OVERLAP_TERMS, check_overlap_term
 #: Search methods.
 METHODS: tuple[str, ...] = ("exhaustive", "cmaes", "nsga2")
 #: Normalisation methods.
-NORMALISATIONS: tuple[str, ...] = ("auto", "paper", "sample")
+NORMALISATIONS: tuple[str, ...] = ("auto", "paper", "sample", "space", "fixed")
+#: Most feasible designs ``normalisation.method = "space"`` evaluates.
+MAX_SPACE_DESIGNS = 5000
 #: How z1 and z3 use the fingers.
 FINGER_TERMS: tuple[str, ...] = ("mean", "index")
 #: Terms NSGA-II can take as objectives (z3 is minimised, the others maximised).
@@ -104,8 +116,8 @@ class ObjectiveSettings:
             )
         if not any(w):
             raise ConfigError("objective.weights", "are all zero; at least one term needs a weight")
-        if self.finger_terms not in FINGER_TERMS:
-            raise UnknownNameError("finger_terms", self.finger_terms, FINGER_TERMS)
+        if not isinstance(self.finger_terms, str) or not self.finger_terms:
+            raise ConfigError("objective.finger_terms", f"{self.finger_terms!r} must be 'mean' or a finger's name")
         if self.overlap_term not in OVERLAP_TERMS:
             raise ConfigError("objective.overlap_term", f"{self.overlap_term!r} is not one of {list(OVERLAP_TERMS)}")
         if not self.objectives or len(set(self.objectives)) != len(self.objectives):
@@ -117,11 +129,29 @@ class ObjectiveSettings:
 
 @dataclass(frozen=True)
 class NormalisationSettings:
-    """How the objective's terms are scaled: the paper's relaxed set, or a sample of the space."""
+    """How the objective's terms are scaled.
+
+    Attributes:
+        method: ``"paper"`` (the paper's relaxed set), ``"sample"`` (the maxima over the feasible
+            designs of a sample of the space), ``"space"`` (over every feasible design of a finite,
+            small space), ``"fixed"`` (``z_m``, ``z_w``, ``z_s``, ``z_p`` as given, so that studies
+            compare), ``"auto"`` (``paper`` on the paper's design set, else ``sample``).
+        samples: Designs of the sample (``sample``).
+        seed: The sample's seed (``sample``).
+        z_m: ``fixed``: the normaliser of z1.
+        z_w: ``fixed``: the normaliser of z2.
+        z_s: ``fixed``: the normaliser of z3.
+        z_p: ``fixed``: the normaliser of z2p (needed with a c4 weight).
+
+    """
 
     method: str = "auto"
     samples: int = 64
     seed: int = 0
+    z_m: float | None = None
+    z_w: float | None = None
+    z_s: float | None = None
+    z_p: float | None = None
 
     def __post_init__(self) -> None:
         if self.method not in NORMALISATIONS:
@@ -130,20 +160,53 @@ class NormalisationSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise ConfigError(f"normalisation.{name}", f"{v!r} must be a whole number >= {lo}")
+        fixed = ("z_m", "z_w", "z_s", "z_p")
+        for name in fixed:
+            v = getattr(self, name)
+            if v is None:
+                continue
+            if self.method != "fixed":
+                raise ConfigError(f"normalisation.{name}", f"is given with method {self.method!r}; it needs 'fixed'")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+                raise ConfigError(f"normalisation.{name}", f"{v!r} must be a finite number > 0")
+        missing = [n for n in fixed[:3] if getattr(self, n) is None]
+        if self.method == "fixed" and missing:
+            raise ConfigError(f"normalisation.{missing[0]}", "is missing; method 'fixed' needs z_m, z_w and z_s")
 
 
 @dataclass(frozen=True)
 class OptimiseConfig:
-    """Everything ``hand-design optimise`` depends on."""
+    """Everything ``hand-design optimise`` depends on.
+
+    Attributes:
+        study: The study's settings (the paper hand, sampling, cases).
+        space: The design space.
+        optimiser: The search.
+        objective: Weights and terms.
+        normalisation: How the terms are scaled.
+        source: The template whose arguments the space is over (None: the paper's hand).
+        hand_table: The ``[hand]`` table of a template space, as run (for ``config.toml``).
+
+    """
 
     study: StudyConfig
     space: ParameterSpace
     optimiser: OptimiserSettings = field(default_factory=OptimiserSettings)
     objective: ObjectiveSettings = field(default_factory=ObjectiveSettings)
     normalisation: NormalisationSettings = field(default_factory=NormalisationSettings)
+    source: TemplateSource | None = None
+    hand_table: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
-        if self.space.base != self.study.hand:
+        if self.source is not None:
+            if not self.space.is_template:
+                raise ConfigError("hand", "a template source needs a space over its arguments (read_space does)")
+            check_finger_terms(self.objective.finger_terms, self.source.spec.fingers)
+        elif self.space.is_template:
+            raise ConfigError("hand", "a space over a template's arguments needs its template ([hand] model)")
+        elif self.objective.finger_terms not in FINGER_TERMS:
+            raise UnknownNameError("finger_terms", self.objective.finger_terms, FINGER_TERMS)
+        elif self.space.base != self.study.hand:
             raise ConfigError(
                 "hand",
                 "the design space's base hand is not the study's hand; build the space on config.study.hand "
@@ -155,6 +218,11 @@ class OptimiseConfig:
                 f"{self.objective.overlap_term!r} is not the study's search.overlap_term "
                 f"{self.study.overlap_term!r}; the two must agree (give one of them)",
             )
+        if self.normalisation.method == "fixed" and self.normalisation.z_p is None:
+            if len(self.objective.weights) == 4 and self.objective.weights[3] != 0:
+                raise ConfigError("normalisation.z_p", "is missing; the weight c4 of z2p needs it")
+            if self.objective.overlap_term == "z2p":
+                raise ConfigError("normalisation.z_p", "is missing; z2 of overlap term 'z2p' needs it")
         if self.study.metrics.orientation_bins == 0:
             if self.objective.overlap_term == "z2p":
                 raise ConfigError(
@@ -205,10 +273,19 @@ class OptimiseConfig:
                 "overlap_term": self.objective.overlap_term,
                 "objectives": list(self.objective.objectives),
             },
-            "normalisation": {k: getattr(self.normalisation, k) for k in ("method", "samples", "seed")},
+            "normalisation": {
+                k: getattr(self.normalisation, k)
+                for k in ("method", "samples", "seed", "z_m", "z_w", "z_s", "z_p")
+                if getattr(self.normalisation, k) is not None
+            },
         }
         space = self.space.as_dict()
-        text = header + self.study.to_toml().split("\n", 2)[2]
+        study = self.study.to_dict()
+        if self.hand_table is not None:  # a template's [hand] replaces the paper hand's
+            header = "# hand_design optimise configuration over a Xacro template's arguments (model units).\n"
+            study = {k: v for k, v in study.items() if k not in ("hand", "designs", "resolution")}
+            study = {"hand": dict(self.hand_table), **study}
+        text = header + dump_toml(study)
         text += dump_toml({**own, "space": space["space"]})
         for name in ("variable", "constraint", "group"):
             for table in space.get(name, []):  # type: ignore[attr-defined]
@@ -216,20 +293,35 @@ class OptimiseConfig:
         return text
 
     @classmethod
-    def from_toml(cls, text: str, *, source: str = "<string>") -> OptimiseConfig:
-        """Parse TOML text; unknown keys, wrong types and impossible values name the key."""
-        return cls.from_dict(parse_toml(text, source))
+    def from_toml(cls, text: str, *, source: str = "<string>", root: str | Path | None = None) -> OptimiseConfig:
+        """Parse TOML text; unknown keys, wrong types and impossible values name the key.
+
+        ``root`` is the folder a template's ``[hand] model`` is relative to (the working directory by default).
+        """
+        return cls.from_dict(parse_toml(text, source), root=root)
 
     @classmethod
     def from_file(cls, path: str | Path) -> OptimiseConfig:
         """Load a TOML file (UTF-8, at most :data:`~hand_design.study.config.MAX_CONFIG_BYTES`)."""
-        return cls.from_toml(read_config_text(path), source=str(path))
+        return cls.from_toml(read_config_text(path), source=str(path), root=Path(path).parent)
 
     @classmethod
-    def from_dict(cls, doc: Mapping[str, Any]) -> OptimiseConfig:
-        """Build from the parsed TOML document."""
-        study = StudyConfig.from_dict({k: v for k, v in doc.items() if k not in OWN_TABLES})
-        space = read_space(doc, study.hand, minimum=study.minimum)
+    def from_dict(cls, doc: Mapping[str, Any], *, root: str | Path | None = None) -> OptimiseConfig:
+        """Build from the parsed TOML document (``root``: see :meth:`from_toml`)."""
+        hand = doc.get("hand")
+        template = isinstance(hand, Mapping) and "model" in hand
+        study = StudyConfig.from_dict(
+            {k: v for k, v in doc.items() if k not in OWN_TABLES and not (template and k == "hand")}
+        )
+        source, table = None, None
+        if template:
+            obj_table = doc.get("objective", {})
+            terms = obj_table.get("finger_terms", "mean") if isinstance(obj_table, Mapping) else "mean"
+            source, table = read_template_hand(
+                hand, Path(root or "."), finger_terms=terms if isinstance(terms, str) else "mean",  # type: ignore[arg-type]
+                metrics=study.metrics,
+            )  # fmt: skip
+        space = read_space(doc, study.hand, minimum=study.minimum, source=source)
         optimiser = OptimiserSettings(**_table(doc, "optimiser", OptimiserSettings))
         obj = _table(doc, "objective", ObjectiveSettings)
         if "weights" in obj:
@@ -265,17 +357,49 @@ class OptimiseConfig:
             obj["overlap_term"] = study.overlap_term
         objective = ObjectiveSettings(**obj)
         normalisation = NormalisationSettings(**_table(doc, "normalisation", NormalisationSettings))
-        return cls(study, space, optimiser, objective, normalisation)
+        return cls(study, space, optimiser, objective, normalisation, source, table)
 
     def with_method(self, method: str) -> OptimiseConfig:
         """A copy with another search method."""
         return replace(self, optimiser=replace(self.optimiser, method=method))
 
 
+def parameter_lines(config: OptimiseConfig) -> list[str]:
+    """The design parameters of the configuration's source, one line each: name, kind, default, variable.
+
+    A template's are its numeric arguments (defaults with the fixed ``args``); its other
+    arguments follow, marked non-numeric. The paper's are its design parameters (angles in degrees).
+    """
+    space = config.space
+    kinds = space.parameter_kinds
+    variables = {v.name: v for v in space.variables}
+    rows = []
+    for name in (space.parameters or {}) if space.is_template else sorted(kinds):
+        v = space.default(name)
+        shown = f"{math.degrees(v):.10g} deg" if kinds[name] == "angle" else f"{v:.12g}"
+        role = ""
+        if name in variables:
+            role = "variable" + (" (dependent)" if name in space.dependents else "")
+        elif name in space.leader:
+            role = f"tied to {space.leader[name]}"
+        rows.append((name, kinds[name], shown, role))
+    if config.source is not None:
+        for name, text in config.source.defaults.items():
+            if name not in (space.parameters or {}):
+                rows.append((name, "text", repr(text), "non-numeric: not a design parameter"))
+    width = max(len(r[0]) for r in rows)
+    head = (
+        f"# arguments of {config.source.template.path.name}" if config.source is not None
+        else "# design parameters of the paper's hand"
+    )  # fmt: skip
+    return [head, *(f"{n:<{width}}  {k:<6}  {d:<14}  {r}".rstrip() for n, k, d, r in rows)]
+
+
 _TYPES: dict[str, tuple[type, ...]] = {
     "method": (str,), "seed": (int,), "budget": (int,), "restarts": (int,), "sigma0": (int, float),
     "population": (int,), "generations": (int,), "weights": (list,), "finger_terms": (str,),
     "objectives": (list,), "case": (str,), "samples": (int,), "overlap_term": (str,),
+    "z_m": (int, float), "z_w": (int, float), "z_s": (int, float), "z_p": (int, float),
 }  # fmt: skip
 
 
@@ -341,14 +465,18 @@ def _check_keys(key: str, table: Mapping[str, object], valid: Sequence[str], ang
             raise ConfigError.unknown_key(f"{key}.{k}", shown)
 
 
-def _read_variable(i: int, t: Mapping[str, object]) -> Variable:
+def _read_variable(i: int, t: Mapping[str, object], source: TemplateSource | None = None) -> Variable:
     key = f"variable[{i}]"
     if "name" not in t:
         raise ConfigError(f"{key}.name", "is missing; name the design parameter this variable sets")
     name = t["name"]
     if not isinstance(name, str):
         raise ConfigError(f"{key}.name", f"{name!r} must be a string")
-    kind = parameter_kind(name, f"{key}.name")
+    if source is not None:
+        source.check_variable(name, f"{key}.name")
+        kind = NUMBER
+    else:
+        kind = parameter_kind(name, f"{key}.name")
     angle = kind == "angle"
     _check_keys(key, t, _VARIABLE_KEYS, angle)
     sfx, conv = ("_deg", math.radians) if angle else ("", float)
@@ -370,21 +498,20 @@ def _read_variable(i: int, t: Mapping[str, object]) -> Variable:
             f"{key}.step{sfx}", f"variable {name!r} needs either a grid step (step{sfx}) or continuous = true, not both"
         )
     step = conv(_number(f"{key}.step{sfx}", t[f"step{sfx}"])) if has_step else None
-    return Variable(name, vals["lower"], vals["upper"], step)
+    return Variable(name, vals["lower"], vals["upper"], step, kind)
 
 
-def _read_constraint(i: int, t: Mapping[str, object]) -> Constraint:
+def _read_constraint(i: int, t: Mapping[str, object], kinds: Mapping[str, str] | None = None) -> Constraint:
     key = f"constraint[{i}]"
-    _check_keys(key, t, _CONSTRAINT_KEYS, angle=True)
+    _check_keys(key, t, _CONSTRAINT_KEYS, angle=kinds is None)
     kind = t.get("kind")
     if kind not in CONSTRAINT_KINDS:
         raise ConfigError(f"{key}.kind", f"{kind!r} is not a constraint kind; valid kinds are {list(CONSTRAINT_KINDS)}")
     if "parameters" not in t:
         raise ConfigError(f"{key}.parameters", "is missing; list the parameters the constraint is on")
     params = _names(f"{key}.parameters", t["parameters"])
-    for p in params:
-        parameter_kind(p, f"{key}.parameters")
-    angle = DESIGN_PARAMETERS[params[0]] == "angle"
+    units = {parameter_kind(p, f"{key}.parameters", kinds) for p in params}
+    angle = "angle" in units
     vkey = "value_deg" if angle else "value"
     other = "value" if angle else "value_deg"
     if other in t:
@@ -394,7 +521,7 @@ def _read_constraint(i: int, t: Mapping[str, object]) -> Constraint:
         value = _number(f"{key}.{vkey}", t[vkey])
         value = math.radians(value) if angle else value
     try:
-        return Constraint(str(kind), params, value)
+        return Constraint(str(kind), params, value, unit=None if kinds is None else NUMBER)
     except ConfigError as exc:
         raise ConfigError(key, str(exc).split(": ", 1)[-1]) from None
 
@@ -409,8 +536,12 @@ def _read_group(i: int, t: Mapping[str, object]) -> Group:
     return Group(_names(f"{key}.parameters", t["parameters"]))
 
 
-def read_space(doc: Mapping[str, object], base: HandParameters, *, minimum: float = 0.10) -> ParameterSpace:
+def read_space(
+    doc: Mapping[str, object], base: HandParameters, *, minimum: float = 0.10, source: TemplateSource | None = None
+) -> ParameterSpace:
     """The space of the ``space``, ``variable``, ``constraint`` and ``group`` tables of a TOML document.
+
+    With a template ``source``, the space is over its numeric arguments (``base`` unused; no paper rules).
 
     Raises:
         ConfigError: A key is unknown or has a bad value (the error names it), a parameter
@@ -432,11 +563,23 @@ def read_space(doc: Mapping[str, object], base: HandParameters, *, minimum: floa
         raise ConfigError("space.minimum", f"{minimum!r} must be > 0")
     if not 0 < tolerance < 1e-3:
         raise ConfigError("space.tolerance", f"{tolerance!r} must be in (0, 1e-3)")
+    kinds = None
+    if source is not None:
+        kinds = dict.fromkeys(source.parameters(), NUMBER)
+        if "paper_rules" in table and paper_rules:
+            raise ConfigError("space.paper_rules", "the paper's rules apply only to the paper's template")
+        paper_rules = False
+    groups = tuple(_read_group(i, t) for i, t in enumerate(_tables(doc, "group")))
+    if source is not None and any(g.chains for g in groups):
+        raise ConfigError(
+            "group", "chains = [...] ties the paper hand's fingers; tie template arguments with parameters"
+        )
     return ParameterSpace(
-        base=base,
-        variables=tuple(_read_variable(i, t) for i, t in enumerate(_tables(doc, "variable"))),
-        constraints=tuple(_read_constraint(i, t) for i, t in enumerate(_tables(doc, "constraint"))),
-        groups=tuple(_read_group(i, t) for i, t in enumerate(_tables(doc, "group"))),
+        base=base if source is None else None,
+        parameters=None if source is None else source.parameters(),
+        variables=tuple(_read_variable(i, t, source) for i, t in enumerate(_tables(doc, "variable"))),
+        constraints=tuple(_read_constraint(i, t, kinds) for i, t in enumerate(_tables(doc, "constraint"))),
+        groups=groups,
         paper_rules=paper_rules,
         minimum=minimum,
         tolerance=tolerance,

@@ -1,8 +1,13 @@
 """A design space beyond the paper's: template parameters with bounds, constraints and groups.
 
-A design *variable* is a template argument of the hand (its xacro argument
-name, see :data:`hand_design.params.DESIGN_PARAMETERS`): a phalanx length of any
-chain, a chain's base position or orientation, a joint limit. Each variable has
+A design *variable* is an argument of the hand's source. For the paper's
+template it is one of :data:`hand_design.params.DESIGN_PARAMETERS` (a phalanx
+length of any chain, a chain's base position or orientation, a joint limit), of
+kind ``"length"`` or ``"angle"``. For any other Xacro template it is one of the
+template's declared numeric ``xacro:arg`` s (kind ``"number"``: in the model's
+units, as the template takes it), and the space is built on the template's
+defaults (``ParameterSpace(parameters={name: default})``) instead of a
+:class:`~hand_design.params.HandParameters`. Each variable has
 bounds and either a grid step or none (continuous). *Constraints* restrict the
 combinations: a sum of parameters equals a value, parameters are ordered
 (non-increasing), or each is at least (or at most) a value. *Groups* tie
@@ -11,11 +16,12 @@ one (``chains = ["index", "middle", "ring", "little"]`` ties every finger
 parameter but the base offset to the index finger's, which is the paper's
 assumption).
 
-By default the paper's rules hold for every chain with a length variable: its
+On the paper's template, by default, the paper's rules hold for every chain with a length variable: its
 three lengths sum to the chain's length in the base hand, are non-increasing
 proximal to distal, and are at least the minimum (0.10). A constraint of the
 same kind over the same parameters replaces the default one (a sum of 0.40 for
-a shorter little finger); ``paper_rules = false`` drops them all.
+a shorter little finger); ``paper_rules = false`` drops them all. They never apply to
+another template.
 
 A sum constraint over variables determines one of them: the last variable of
 the sum that no other sum determines is *dependent* (``value - sum(others)``),
@@ -39,6 +45,9 @@ import numpy as np
 from ..exceptions import ConfigError, GridTooLargeError, UnknownNameError
 from ..params import DESIGN_PARAMETERS, FINGER_NAMES, HandParameters
 
+#: Kind of a template argument that is not one of the paper's parameters (model units, shown as given).
+NUMBER = "number"
+
 #: Constraint kinds.
 CONSTRAINT_KINDS: tuple[str, ...] = ("sum", "order", "minimum", "maximum")
 #: Length parameters of each chain, proximal to distal.
@@ -57,11 +66,18 @@ MAX_BLOCK_CANDIDATES = 20_000_000
 MAX_DESIGNS = 2_000_000
 
 
-def parameter_kind(name: str, key: str = "variable") -> str:
-    """``"length"`` or ``"angle"`` of design parameter ``name``, or an error naming it."""
-    if not isinstance(name, str) or name not in DESIGN_PARAMETERS:
-        raise UnknownNameError("design parameter", name, sorted(DESIGN_PARAMETERS), note=f"(in {key})")
-    return DESIGN_PARAMETERS[name]
+def parameter_kind(name: str, key: str = "variable", kinds: Mapping[str, str] | None = None) -> str:
+    """``"length"``, ``"angle"`` or ``"number"`` of parameter ``name`` (of ``kinds``; the paper's by default).
+
+    Raises:
+        UnknownNameError: ``name`` is not a parameter (the message lists the valid ones).
+
+    """
+    kinds = DESIGN_PARAMETERS if kinds is None else kinds
+    if not isinstance(name, str) or name not in kinds:
+        what = "design parameter" if kinds is DESIGN_PARAMETERS else "template argument"
+        raise UnknownNameError(what, name, sorted(kinds), note=f"(in {key})")
+    return kinds[name]
 
 
 def _unit(kind: str) -> str:
@@ -81,6 +97,8 @@ class Variable:
         lower: Lower bound [length, or rad].
         upper: Upper bound.
         step: Grid step (values ``lower + k step``), or None when continuous.
+        kind: ``"length"``, ``"angle"`` or ``"number"``; None: the paper parameter's kind
+            (an error when ``name`` is none of the paper's).
 
     """
 
@@ -88,9 +106,11 @@ class Variable:
     lower: float
     upper: float
     step: float | None = None
+    kind: str | None = None
 
     def __post_init__(self) -> None:
-        kind = parameter_kind(self.name)
+        kind = parameter_kind(self.name) if self.kind is None else self.kind
+        object.__setattr__(self, "kind", kind)
         key = f"variable {self.name!r}"
         u = _unit(kind)
         for attr in ("lower", "upper") + (("step",) if self.step is not None else ()):
@@ -114,11 +134,6 @@ class Variable:
                 )
             if round(n) + 1 > MAX_BLOCK_CANDIDATES:
                 raise ConfigError(key, f"{round(n) + 1} grid values; at most {MAX_BLOCK_CANDIDATES} are allowed")
-
-    @property
-    def kind(self) -> str:
-        """``"length"`` or ``"angle"``."""
-        return DESIGN_PARAMETERS[self.name]
 
     @property
     def count(self) -> int | None:
@@ -192,6 +207,7 @@ class Constraint:
         parameters: The parameters, in order.
         value: The sum, minimum or maximum [length, or rad]; None for ``order``.
         default: One of the paper's rules (added unless replaced).
+        unit: The parameters' kind (``"length"``, ``"angle"``, ``"number"``); None: the paper's.
 
     """
 
@@ -199,6 +215,7 @@ class Constraint:
     parameters: tuple[str, ...]
     value: float | None = None
     default: bool = False
+    unit: str | None = None
 
     def __post_init__(self) -> None:
         key = f"constraint {self.kind} {list(self.parameters)}"
@@ -206,7 +223,11 @@ class Constraint:
             raise UnknownNameError("constraint kind", self.kind, CONSTRAINT_KINDS)
         if not self.parameters:
             raise ConfigError(key, "names no parameters")
-        kinds = {parameter_kind(p, key) for p in self.parameters}
+        if self.unit is None:
+            kinds = {parameter_kind(p, key) for p in self.parameters}
+            object.__setattr__(self, "unit", next(iter(kinds)))
+        else:
+            kinds = {self.unit}
         if len(kinds) > 1:
             raise ConfigError(key, "mixes lengths and angles; a constraint compares one kind of parameter")
         if len(set(self.parameters)) != len(self.parameters):
@@ -221,8 +242,9 @@ class Constraint:
 
     @property
     def parameter_kind(self) -> str:
-        """``"length"`` or ``"angle"``."""
-        return DESIGN_PARAMETERS[self.parameters[0]]
+        """``"length"``, ``"angle"`` or ``"number"``."""
+        assert self.unit is not None
+        return self.unit
 
     def violation(self, values: Mapping[str, float]) -> float:
         """How far ``values`` are from satisfying the constraint (0 when satisfied)."""
@@ -291,29 +313,51 @@ class Group:
 
 @dataclass(frozen=True)
 class ParameterSpace:
-    """Variables, constraints and groups over a base hand.
+    """Variables, constraints and groups over a base hand (the paper's template) or a template's arguments.
+
+    Give exactly one of ``base`` and ``parameters``.
 
     Attributes:
-        base: The hand whose parameters the variables change.
+        base: The paper hand whose parameters the variables change.
         variables: The design variables.
         constraints: Constraints given by the user.
         groups: Tied parameters.
         paper_rules: Add the paper's rules (sum, order, minimum) for every chain with a length variable.
         minimum: The paper rules' minimum length.
         tolerance: Tolerance of equality constraints and grid membership.
+        parameters: ``{argument: default}`` of a template's numeric arguments (a template space);
+            its variables, constraints and groups name these. The paper's rules never apply.
+        kinds: ``{argument: kind}`` of ``parameters`` (``"number"`` for each when empty).
+
+    Raises:
+        ConfigError: No variable, a variable declared twice or tied, bad groups, unsatisfiable constraints.
+        UnknownNameError: A variable, constraint or group names no parameter of the source.
 
     """
 
-    base: HandParameters
-    variables: tuple[Variable, ...]
+    base: HandParameters | None = None
+    variables: tuple[Variable, ...] = ()
     constraints: tuple[Constraint, ...] = ()
     groups: tuple[Group, ...] = ()
     paper_rules: bool = True
     minimum: float = 0.10
     tolerance: float = 1e-9
+    parameters: Mapping[str, float] | None = None
+    kinds: Mapping[str, str] = field(default_factory=dict)
     _derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        if (self.base is None) == (self.parameters is None):
+            raise ConfigError("hand", "a design space is over the paper's hand (base) or a template's arguments")
+        if self.parameters is not None:
+            object.__setattr__(self, "kinds", {p: self.kinds.get(p, NUMBER) for p in self.parameters})
+            object.__setattr__(self, "paper_rules", False)
+        for v in self.variables:
+            if parameter_kind(v.name, f"variable {v.name!r}", self.parameter_kinds) != v.kind:
+                raise ConfigError(f"variable {v.name!r}", f"is a {self.parameter_kinds[v.name]}, not a {v.kind}")
+        for c in self.constraints:
+            for p in c.parameters:
+                parameter_kind(p, f"constraint {c.kind} {list(c.parameters)}", self.parameter_kinds)
         if not self.variables:
             raise ConfigError("variable", "the design space has no [[variable]]; give at least one")
         names = [v.name for v in self.variables]
@@ -324,10 +368,10 @@ class ParameterSpace:
         for g in self.groups:
             for tie in g.ties():
                 for p in tie:
-                    parameter_kind(p, "group")
+                    parameter_kind(p, "group", self.parameter_kinds)
                 if len(set(tie)) != len(tie) or len(tie) < 2:
                     raise ConfigError("group", f"parameters {list(tie)}: a group ties two or more distinct parameters")
-                if len({DESIGN_PARAMETERS[p] for p in tie}) > 1:
+                if len({self.parameter_kinds[p] for p in tie}) > 1:
                     raise ConfigError("group", f"parameters {list(tie)} mix lengths and angles")
                 head = leader.get(tie[0], tie[0])
                 for p in tie[1:]:
@@ -357,6 +401,23 @@ class ParameterSpace:
 
     # ------------------------------------------------------------------ structure
     @property
+    def parameter_kinds(self) -> Mapping[str, str]:
+        """``{parameter: kind}`` of every parameter of the source (the paper's, or the template's)."""
+        return DESIGN_PARAMETERS if self.parameters is None else self.kinds
+
+    @property
+    def is_template(self) -> bool:
+        """The space is over a template's arguments (not the paper's hand)."""
+        return self.parameters is not None
+
+    def default(self, p: str) -> float:
+        """The source's value of parameter ``p`` (the base hand's, or the template's default)."""
+        if self.parameters is not None:
+            return float(self.parameters[p])
+        assert self.base is not None
+        return self.base.value(p)
+
+    @property
     def leader(self) -> dict[str, str]:
         """``{follower: leader}`` of every tied parameter."""
         return self._derived["leader"]
@@ -385,6 +446,7 @@ class ParameterSpace:
         return self.leader.get(p, p)
 
     def _paper_rules(self) -> list[Constraint]:
+        assert self.base is not None
         var = {v.name for v in self.variables}
         out = []
         for chain, params in CHAIN_LENGTHS.items():
@@ -419,7 +481,7 @@ class ParameterSpace:
         for i, c in enumerate(self.all_constraints):
             touched = {self._resolve(p) for p in c.parameters} & var
             if not touched:
-                values = {p: self.base.value(p) for p in c.parameters}
+                values = {p: self.default(p) for p in c.parameters}
                 if c.violation(values) > self.tolerance:
                     raise ConfigError(
                         f"constraint {c.describe()}",
@@ -459,7 +521,7 @@ class ParameterSpace:
 
     def _value(self, p: str, values: Mapping[str, float]) -> float:
         p = self._resolve(p)
-        return values[p] if p in values else self.base.value(p)
+        return values[p] if p in values else self.default(p)
 
     def parameter_values(self, values: Mapping[str, float]) -> dict[str, float]:
         """Every variable and every parameter tied to one, from the variables' values."""
@@ -481,7 +543,14 @@ class ParameterSpace:
         return total
 
     def params(self, values: Mapping[str, float]) -> HandParameters:
-        """The hand of a design (the base hand with the variables and their tied parameters set)."""
+        """The paper hand of a design (the base hand with the variables and their tied parameters set).
+
+        Raises:
+            ConfigError: The space is over a template's arguments (use :meth:`parameter_values`).
+
+        """
+        if self.base is None:
+            raise ConfigError("hand", "a template's design space has no paper hand parameters")
         return self.base.with_values(self.parameter_values(values))
 
     def snap(self, free_values: Sequence[float]) -> dict[str, float]:

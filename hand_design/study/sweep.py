@@ -177,6 +177,8 @@ def evaluate_job(job: DesignJob, urdf_dir: str | None = None) -> tuple[str, tupl
         None (so the caller can cache it), else None.
 
     """
+    if not isinstance(job, DesignJob):  # a whole design of a template space (study.optimise_template.TemplateJob)
+        return job.evaluate(urdf_dir)
     params = job.params()
     urdf = job.urdf(urdf_dir)
     assert urdf is not None

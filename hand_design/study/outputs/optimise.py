@@ -2,7 +2,8 @@
 
 Files (in the output folder, each written atomically; ``summary.json`` last):
 
-- ``best.urdf``: the best design's hand (with visuals);
+- ``best.urdf``: the best design's hand (with visuals): the paper's template, or the
+  space's template expanded with the best arguments;
 - ``evaluations.csv``: every evaluated design (the normalisation sample first), its
   variables, terms, overlaps and objective, then its opposable overlaps and z2p
   (empty without orientation masks);
@@ -10,7 +11,9 @@ Files (in the output folder, each written atomically; ``summary.json`` last):
 - ``figures/convergence.png``: the best objective against the designs evaluated;
 - ``config.toml``: the configuration, as run (``--config`` it to rerun);
 - ``report.md``: the space, the search, the optimum and the paper's optimum at the same weights;
-- ``summary.json``: the same numbers for scripts (``best.thumb``, ``best.finger``, ``best.objective`` ...).
+- ``summary.json``: the same numbers for scripts (``best.parameters``: every parameter of the
+  best design, name to value, angles of the paper hand in degrees; ``best.objective``; on the paper
+  hand ``best.thumb``, ``best.finger`` ...).
 
 Nothing in them depends on the clock or the cache, so a rerun writes the same bytes.
 """
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -38,31 +42,39 @@ OPTIMISE_FIGURES = ("convergence.png",)
 TERM_NAMES = ("z1", "z2w", "z2o", "z2", "z3")
 
 
-def _shown(name: str, value: float) -> float:
+def _shown(name: str, value: float, kinds: Mapping[str, str] = DESIGN_PARAMETERS) -> float:
     """A variable's value for output: degrees for angles, rounded to 12 significant digits."""
-    if DESIGN_PARAMETERS[name] == "angle":  # grid values are radians: 10 digits of degrees drop their rounding
+    if kinds[name] == "angle":  # grid values are radians: 10 digits of degrees drop their rounding
         return float(f"{math.degrees(value):.10g}")
     return float(f"{value:.12g}")
 
 
-def _column(name: str) -> str:
-    return f"{name}_deg" if DESIGN_PARAMETERS[name] == "angle" else name
+def _column(name: str, kinds: Mapping[str, str] = DESIGN_PARAMETERS) -> str:
+    return f"{name}_deg" if kinds[name] == "angle" else name
+
+
+def finger_names(result: OptimiseResult) -> tuple[str, ...]:
+    """The fingers whose overlaps with the thumb the outputs list (the paper's four, or the spec's)."""
+    source = result.config.source
+    return FINGER_NAMES if source is None else source.spec.fingers
 
 
 def evaluations_csv(result: OptimiseResult, rows: list[Evaluation] | None = None) -> str:
     """One row per evaluated design: index, stage, variables, feasible, objective, terms, overlaps."""
+    kinds = result.config.space.parameter_kinds
     names = [v.name for v in result.config.space.variables]
-    header: list[object] = ["index", "stage", *(_column(n) for n in names), "feasible", "objective", *TERM_NAMES]
-    header += [f"overlap_{f}" for f in FINGER_NAMES]
-    header += [*(f"opposable_{f}" for f in FINGER_NAMES), "z2p"]
+    fingers = finger_names(result)
+    header: list[object] = ["index", "stage", *(_column(n, kinds) for n in names), "feasible", "objective"]
+    header += [*TERM_NAMES, *(f"overlap_{f}" for f in fingers)]
+    header += [*(f"opposable_{f}" for f in fingers), "z2p"]
     out: list[list[object]] = [header]
     for e in result.evaluations if rows is None else rows:
         t = e.terms
         out.append(
-            [e.index, e.stage, *(repr(_shown(n, e.values[n])) for n in names), int(e.feasible),
+            [e.index, e.stage, *(repr(_shown(n, e.values[n], kinds)) for n in names), int(e.feasible),
              format_number(e.objective), *(format_number(getattr(t, k)) for k in TERM_NAMES),
-             *(format_number(t.overlaps[f]) for f in FINGER_NAMES),
-             *(format_number(t.opposable.get(f, math.nan)) for f in FINGER_NAMES), format_number(t.z2p)]
+             *(format_number(t.overlaps[f]) for f in fingers),
+             *(format_number(t.opposable.get(f, math.nan)) for f in fingers), format_number(t.z2p)]
         )  # fmt: skip
     return _csv(out)
 
@@ -80,19 +92,29 @@ def _objective_terms(terms: Any, overlap_term: str) -> dict[str, float]:
 
 
 def best_design(result: OptimiseResult) -> dict[str, Any]:
-    """The best design for the summary: variables, every chain's lengths, objective, terms."""
-    b = result.best
-    params = result.config.space.params(b.values)
+    """The best design for the summary: variables, every parameter, (the paper's) chain lengths, objective, terms."""
+    b, space = result.best, result.config.space
+    kinds = space.parameter_kinds
+    if space.is_template:
+        parameters = {**space.parameters, **space.parameter_values(b.values)}  # type: ignore[dict-item]
+        lengths: dict[str, Any] = {}
+    else:
+        params = space.params(b.values)
+        parameters = {p: params.value(p) for p in DESIGN_PARAMETERS}
+        lengths = {
+            "thumb": [float(f"{x:.12g}") for x in params.thumb],
+            "finger": [float(f"{x:.12g}") for x in params.lengths_of("index")],
+            "fingers": {f: [float(f"{x:.12g}") for x in params.lengths_of(f)] for f in FINGER_NAMES},
+        }
     return {
         "index": b.index,
-        "values": {_column(k): _shown(k, v) for k, v in b.values.items()},
-        "thumb": [float(f"{x:.12g}") for x in params.thumb],
-        "finger": [float(f"{x:.12g}") for x in params.lengths_of("index")],
-        "fingers": {f: [float(f"{x:.12g}") for x in params.lengths_of(f)] for f in FINGER_NAMES},
+        "values": {_column(k, kinds): _shown(k, v, kinds) for k, v in b.values.items()},
+        "parameters": {_column(k, kinds): _shown(k, v, kinds) for k, v in parameters.items()},
+        **lengths,
         "objective": b.objective,
         "terms": _objective_terms(b.terms, result.config.objective.overlap_term),
         "overlaps": dict(b.terms.overlaps),
-        "opposable": {f: _number(b.terms.opposable.get(f, math.nan)) for f in FINGER_NAMES},
+        "opposable": {f: _number(b.terms.opposable.get(f, math.nan)) for f in finger_names(result)},
         "z2p": _number(b.terms.z2p),
     }
 
@@ -188,6 +210,7 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
         "",
         "## Design space",
         "",
+        *(cfg.source.describe() if cfg.source is not None else []),
         *cfg.space.describe(),
         "",
         f"Normalisation: {result.normalisation.description}.",
@@ -211,9 +234,14 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
         "|---|---|",
         *(f"| `{k}` | {v:.6g} |" for k, v in b["values"].items()),
         "",
-        f"Thumb {_lengths(b['thumb'])}; "
-        + "; ".join(f"{f} {_lengths(b['fingers'][f])}" for f in FINGER_NAMES)
-        + f". Objective f = {b['objective']:.6f}"
+        (
+            f"Thumb {_lengths(b['thumb'])}; "
+            + "; ".join(f"{f} {_lengths(b['fingers'][f])}" for f in FINGER_NAMES)
+            + ". "
+            if "thumb" in b
+            else ""
+        )
+        + f"Objective f = {b['objective']:.6f}"
         + (f"; opposable overlap z2p = {b['z2p']:.5g}" if b["z2p"] is not None else "")
         + ".",
         "",
@@ -258,6 +286,14 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
     return "\n".join(lines)
 
 
+def best_urdf(result: OptimiseResult) -> str:
+    """The best design's URDF: the paper's template with its parameters, or the space's template expanded."""
+    space, source = result.config.space, result.config.source
+    if source is not None:
+        return source.expand(space.parameter_values(result.best.values))
+    return generate_urdf(space.params(result.best.values))
+
+
 def write_optimise_outputs(result: OptimiseResult, output: str | Path, paper: StudyResult | None = None) -> list[Path]:
     """Write every file of the module docstring under ``output``; returns the paths written.
 
@@ -280,8 +316,7 @@ def write_optimise_outputs(result: OptimiseResult, output: str | Path, paper: St
         remove_temporary(out, OPTIMISE_FILES)
         remove_temporary(out / "figures", OPTIMISE_FIGURES)
         remove_file(out / "summary.json")
-        params = result.config.space.params(result.best.values)
-        put("best.urdf", generate_urdf(params))
+        put("best.urdf", best_urdf(result))
         put("evaluations.csv", evaluations_csv(result))
         if result.front:
             put("pareto.csv", evaluations_csv(result, [result.evaluations[i] for i in result.front]))

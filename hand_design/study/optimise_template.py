@@ -1,0 +1,348 @@
+"""Design spaces over any Xacro template: its declared arguments are the design parameters.
+
+A :class:`TemplateSource` is what ``[hand] model = "my_hand.urdf.xacro"`` of an
+optimise TOML describes: the template (:class:`~hand_design.sources.xacro.XacroTemplate`),
+the arguments held fixed (``args``), the chains to measure (a
+:class:`~hand_design.spec.HandSpec`: the thumb and the fingers), the
+:class:`~hand_design.sampling.Sampling` and the joints left out of the
+sensitivity grid (``non_flexion``). Every numeric ``xacro:arg`` of the template
+is a design parameter, its default the template's (or the fixed ``args``'): mimic
+multipliers and joint limits too, when the template takes them as arguments.
+
+A design is evaluated whole, as one job of the study's sweep (:class:`TemplateJob`):
+the template expanded with the design's arguments (in the parent, so the cache
+can be looked up), the model built, and every chain of the spec evaluated. The
+job's cache key is the expanded URDF text, the spec and the sampling, so a design
+whose arguments change nothing shares its entry, within a run and across runs.
+
+The voxel edge is one number for all designs of a study: the ``voxel`` given, or
+the rule ``largest fingertip reach / voxels_per_reach`` evaluated once, on the
+template's default arguments (:meth:`TemplateSource.resolve_voxel`).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+from .. import __version__
+from ..exceptions import ConfigError
+from ..grid import JointGrid
+from ..hand_metrics import chain_reach
+from ..metrics import ChainMetrics, MetricSettings, PairTerms, evaluate_chain
+from ..model import HandModel
+from ..orientation import opposable_count, opposing_masks
+from ..sampling import VOXELS_PER_REACH, Sampling
+from ..sources.xacro import XacroTemplate, is_xacro
+from ..spec import HandSpec
+from ..terms import ChainValues, combine
+from . import compare  # the [[hand]] table's key checks (to become the shared hand-table reader)
+from .cache import content_key
+
+#: Kind of a template design's job in the sweep's statistics.
+TEMPLATE_JOB = "design"
+
+
+def _number(text: str) -> float | None:
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+@dataclass(frozen=True)
+class TemplateJob:
+    """One design of a template space: its expanded URDF, measured on every chain of the spec.
+
+    Attributes:
+        urdf_text: The template expanded with the design's arguments.
+        spec: The chains, the thumb and the fingers.
+        sampling: Steps, voxel edge (fixed), engine, bins.
+        mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
+        non_flexion: fnmatch patterns of the joints held on the sensitivity grid.
+
+    """
+
+    urdf_text: str = field(repr=False)
+    spec: HandSpec
+    sampling: Sampling
+    mimic: tuple[tuple[str, tuple[str, float, float]], ...] = ()
+    non_flexion: tuple[str, ...] = ()
+    kind: str = TEMPLATE_JOB
+
+    def urdf(self, urdf_dir: str | None = None, *, generate: bool = True) -> str:
+        """The design's URDF text (the sweep's cache look-up; nothing is generated)."""
+        return self.urdf_text
+
+    def cache_key(self, urdf: str) -> str:
+        """Content hash of the URDF text, the spec and the sampling."""
+        return content_key(
+            {
+                "package": __version__,
+                "urdf": content_key({"text": urdf}),
+                "spec": repr(self.spec),
+                "sampling": {k: repr(v) for k, v in asdict(self.sampling).items() if k != "opposition"},
+                "mimic": repr(self.mimic),
+                "non_flexion": list(self.non_flexion),
+            }
+        )
+
+    def evaluate(self, urdf_dir: str | None = None) -> tuple[str, tuple[ChainMetrics, ...], None]:
+        """``(cache key, metrics of every chain in spec order, None)``: what a sweep's worker returns."""
+        hand = HandModel.from_urdf(self.urdf_text, mimic=dict(self.mimic) or None)
+        return self.cache_key(self.urdf_text), evaluate_spec(hand, self.spec, self.sampling, self.non_flexion), None
+
+
+def evaluate_spec(
+    hand: HandModel, spec: HandSpec, sampling: Sampling, non_flexion: Sequence[str] = ()
+) -> tuple[ChainMetrics, ...]:
+    """The metrics of every chain of ``spec`` on ``hand``, in spec order (the one adapter to the chain metrics).
+
+    A chain samples every joint over its range at its step (fitted to the range when
+    ``sampling.fit_step``); its sensitivity grid holds the joints matching a
+    ``non_flexion`` pattern at ``sampling.sensitivity_hold``.
+    """
+    assert sampling.voxel_size is not None, "a study's voxel edge is fixed before its designs are evaluated"
+    out = []
+    for cs in spec.chains:
+        chain = cs.build(hand)
+        if non_flexion:
+            mask = tuple(not any(fnmatch.fnmatchcase(j, p) for p in non_flexion) for j in chain.joint_names)
+            chain = replace(cs, flexion=mask).build(hand)
+        step = sampling.step_for(chain.name)
+        settings = MetricSettings(
+            thumb_step=step, finger_step=step, voxel_size=sampling.voxel_size, eps=sampling.eps,
+            sensitivity_hold=sampling.sensitivity_hold, first_joint_invariance=sampling.first_joint_invariance,
+            orientation_bins=sampling.bins if chain.pad_normal is not None else 0, opposition=sampling.opposition,
+            **({"engine": sampling.engine} if sampling.engine else {}),
+        )  # fmt: skip
+        budget = {"memory_budget": sampling.memory_budget}
+        grid = JointGrid.for_chain(
+            chain, step, linear_step=sampling.linear_step, fit_step=sampling.fit_step,
+            max_configurations=settings.max_configurations, **budget,
+        )  # fmt: skip
+        sens = JointGrid.for_chain(
+            chain, step, only=chain.flexion, hold=sampling.sensitivity_hold, linear_step=sampling.linear_step,
+            fit_step=sampling.fit_step, **budget,
+        )  # fmt: skip
+        out.append(evaluate_chain(hand, chain, settings, grid=grid, sensitivity_grid=sens, step=step, **budget))
+    return tuple(out)
+
+
+def spec_terms(metrics: Sequence[ChainMetrics], spec: HandSpec, sampling: Sampling) -> PairTerms:
+    """The terms of one design from its chains' metrics (spec order), by :func:`hand_design.terms.combine`."""
+    assert spec.thumb is not None and sampling.voxel_size is not None
+    by_name = dict(zip(spec.names, metrics))
+    v3 = sampling.voxel_size**3
+    thumb = by_name[spec.thumb]
+
+    def values(m: ChainMetrics) -> ChainValues:
+        return ChainValues(m.manipulability, m.volume, m.sensitivity)
+
+    overlaps = {f: thumb.voxels.intersection_count(by_name[f].voxels) * v3 for f in spec.fingers}
+    opposable: dict[str, float] = {}
+    if sampling.bins and thumb.voxels.orientations is not None:
+        if all(by_name[f].voxels.orientations is not None for f in spec.fingers):
+            opp = opposing_masks(sampling.bins, sampling.opposition)
+            opposable = {f: opposable_count(thumb.voxels, by_name[f].voxels, opp) * v3 for f in spec.fingers}
+    t = combine(
+        values(thumb), {f: values(by_name[f]) for f in spec.fingers}, overlaps, opposable or None,
+        finger_terms=spec.finger_terms,
+    )  # fmt: skip
+    return PairTerms(
+        z1=float(t.z1), z2w=float(t.z2w), z2o=float(t.z2o), z2=float(t.z2), z3=float(t.z3), overlaps=overlaps,
+        feasible=bool(t.feasible), opposable=opposable, z2p=float(t.z2p),
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TemplateSource:
+    """A Xacro template whose declared arguments are design parameters (see the module docstring).
+
+    Attributes:
+        template: The template and its declared arguments.
+        spec: The chains to measure, the thumb and the fingers.
+        sampling: How every design is sampled (its voxel edge fixed by :meth:`resolve_voxel`).
+        args: ``{argument: value}`` held fixed (checked: each one the template declares).
+        mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
+        non_flexion: fnmatch patterns of joint names held on the sensitivity grid.
+        voxel_source: How the voxel edge was set (``"given"`` or the rule, evaluated).
+
+    """
+
+    template: XacroTemplate
+    spec: HandSpec
+    sampling: Sampling
+    args: Mapping[str, str] = field(default_factory=dict)
+    mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
+    non_flexion: tuple[str, ...] = ()
+    voxel_source: str = "given"
+
+    def __post_init__(self) -> None:
+        if self.spec.thumb is None:
+            raise ConfigError("hand.thumb", "a design space needs a thumb (the chain the fingers oppose)")
+        object.__setattr__(self, "args", self.template.check_arguments(self.args))
+
+    @property
+    def defaults(self) -> dict[str, str]:
+        """Every declared argument's value before the design: the template's defaults, the fixed ``args`` over them."""
+        return {**self.template.defaults, **self.args}
+
+    def parameters(self) -> dict[str, float]:
+        """``{argument: default}`` of every numeric argument (the design parameters), in declaration order."""
+        return {k: x for k, v in self.defaults.items() if (x := _number(v)) is not None}
+
+    def check_variable(self, name: str, key: str) -> None:
+        """Raise unless ``name`` is a numeric argument of the template.
+
+        Raises:
+            ConfigError: The argument's default is not a number.
+            UnknownNameError: The template declares no such argument.
+
+        """
+        self.template.check_arguments({name: 0})
+        if _number(self.defaults[name]) is None:
+            raise ConfigError(
+                key, f"template argument {name!r} has the non-numeric default {self.defaults[name]!r}; "
+                "only numeric arguments can be design variables",
+            )  # fmt: skip
+
+    def expand(self, values: Mapping[str, float] | None = None) -> str:
+        """The template's URDF text with the fixed ``args`` and the design's ``values``."""
+        return self.template.expand({**self.args, **dict(values or {})})
+
+    def job(self, values: Mapping[str, float]) -> TemplateJob:
+        """The sweep job of the design with arguments ``values``."""
+        return TemplateJob(
+            self.expand(values), self.spec, self.sampling, tuple(sorted(self.mimic.items())), self.non_flexion
+        )
+
+    def resolve_voxel(self) -> TemplateSource:
+        """The source with its voxel edge fixed: the given one, or the rule on the template's default arguments.
+
+        Raises:
+            ConfigError: The reach of the default hand is zero.
+
+        """
+        s = self.sampling
+        if s.voxel_size is not None:
+            return self
+        hand = HandModel.from_urdf(self.expand(), mimic=dict(self.mimic) or None)
+        reach = max(chain_reach(hand.model, c.build(hand)) for c in self.spec.chains)
+        voxel = reach / s.voxels_per_reach
+        if not (math.isfinite(voxel) and voxel > 0):
+            raise ConfigError("hand.voxel", "the fingertip reach of the default design is zero; give a voxel size")
+        rule = f"largest reach {reach:.6g} / {s.voxels_per_reach:g} on the template's defaults = {voxel:.6g}"
+        return replace(self, sampling=s.with_voxel(float(f"{voxel:.12g}")), voxel_source=rule)
+
+    def unchanged_variables(self, variables: Sequence[object]) -> list[str]:
+        """The variables (``.name``, ``.lower``, ``.upper``) whose bounds both leave the URDF as the defaults do."""
+        base = self.expand()
+        out = []
+        for v in variables:
+            ends = {float(v.lower), float(v.upper)}  # type: ignore[attr-defined]
+            if all(self.expand({v.name: x}) == base for x in ends):  # type: ignore[attr-defined]
+                out.append(v.name)  # type: ignore[attr-defined]
+        return out
+
+    def describe(self) -> list[str]:
+        """Lines for the report: the template, the chains, the fixed arguments, the voxel edge."""
+        fingers = ", ".join(f"`{f}`" for f in self.spec.fingers)
+        lines = [
+            f"- template `{self.template.path.name}`; thumb `{self.spec.thumb}`, fingers {fingers} "
+            f"(finger terms: {self.spec.finger_terms})"
+        ]
+        if self.args:
+            lines.append("- fixed arguments: " + ", ".join(f"`{k} = {v}`" for k, v in self.args.items()))
+        lines.append(f"- voxel edge {self.sampling.voxel_size:.6g} ({self.voxel_source})")
+        if self.non_flexion:
+            lines.append("- held on the sensitivity grid: joints matching " + ", ".join(self.non_flexion))
+        return lines
+
+
+#: Keys of ``[hand]`` for a template beyond a ``[[hand]]`` table's (see :mod:`hand_design.study.compare`).
+TEMPLATE_KEYS = ("args", "non_flexion", "voxels_per_reach")
+
+
+def _read_args(key: str, value: object) -> dict[str, object]:
+    if not isinstance(value, dict):
+        raise ConfigError.wrong_type(key, value, "a table of argument values")
+    for k, v in value.items():
+        if isinstance(v, (dict, list)) or v is None:
+            raise ConfigError.wrong_type(f"{key}.{k}", v, "a number, string or boolean")
+    return dict(value)
+
+
+def read_template_hand(
+    table: Mapping[str, object], root: Path, *, finger_terms: str, metrics: MetricSettings
+) -> tuple[TemplateSource, dict[str, object]]:
+    """The template source of a ``[hand] model = "x.urdf.xacro"`` table, and the table as run.
+
+    The keys are a ``[[hand]]`` table's (``name`` aside: ``model``, ``thumb``, ``tips``,
+    ``base``, ``hold``, ``ranges``, ``tip_offsets``, ``step_deg``, ``voxel``, ``length``,
+    ``fit_step``, ``mimic``, ``pad_normal``; degrees for joint values), plus ``args``
+    (arguments held fixed), ``non_flexion`` (fnmatch patterns of the joints held on
+    the sensitivity grid) and ``voxels_per_reach`` (the voxel rule without ``voxel``).
+    Orientation bins, the opposition tolerance and the engine are the ``[sampling]`` table's.
+
+    Raises:
+        ConfigError: A key is unknown or has a bad value; the template is not a Xacro file.
+        UnknownNameError: A fixed argument the template does not declare.
+        ModelError: xacro cannot expand the template with its defaults.
+
+    """
+    schema = {k: v for k, v in compare._SCHEMA.items() if k != "name"}
+    valid = [*schema, *TEMPLATE_KEYS]
+    values: dict[str, object] = {}
+    for key, value in table.items():
+        if key not in valid:
+            raise ConfigError.unknown_key(f"hand.{key}", valid)
+        if key in schema:
+            values[key] = schema[key][1]("hand", key, value, root)
+    for key in ("model", "tips", "thumb"):
+        if key not in table:
+            raise ConfigError(f"hand.{key}", "is required for a template's design space")
+    model = values["model"]
+    assert isinstance(model, Path)
+    if not is_xacro(model):
+        raise ConfigError("hand.model", f"{str(model)!r} is not a Xacro template (*.xacro); design spaces need one")
+    args = _read_args("hand.args", table.get("args", {}))
+    patterns = table.get("non_flexion", [])
+    if not isinstance(patterns, list) or not all(isinstance(x, str) and x for x in patterns):
+        raise ConfigError.wrong_type("hand.non_flexion", patterns, "a list of joint-name patterns")
+    per_reach = compare._number(
+        "hand", "voxels_per_reach", table.get("voxels_per_reach", VOXELS_PER_REACH), positive=True
+    )
+    template = XacroTemplate.read(model)
+    deg = math.radians
+    spec = HandSpec.from_tips(
+        values["tips"], thumb=values["thumb"], base=values.get("base"),  # type: ignore[arg-type]
+        hold={j: deg(v) for j, v in values.get("hold", {}).items()},  # type: ignore[attr-defined]
+        ranges={j: (deg(lo), deg(hi)) for j, (lo, hi) in values.get("ranges", {}).items()},  # type: ignore[attr-defined]
+        tip_offsets=values.get("tip_offsets"), pad_normals=values.get("pad_normal"),  # type: ignore[arg-type]
+        finger_terms=finger_terms,
+    )  # fmt: skip
+    sampling = Sampling(
+        step=deg(values.get("step_deg", 10.0)), voxel_size=values.get("voxel"), voxels_per_reach=per_reach,  # type: ignore[arg-type]
+        engine=metrics.engine, bins=metrics.orientation_bins, opposition=metrics.opposition,
+        fit_step=bool(values.get("fit_step", True)), length=values.get("length"),  # type: ignore[arg-type]
+    )  # fmt: skip
+    source = TemplateSource(
+        template,
+        spec,
+        sampling,
+        args=args,
+        mimic=values.get("mimic", {}),
+        non_flexion=tuple(patterns),  # type: ignore[arg-type]
+    ).resolve_voxel()
+    run = {k: v for k, v in table.items()}
+    run["model"] = str(template.path)
+    run["voxel"] = source.sampling.voxel_size
+    return source, run
+
+
+__all__ = ["TEMPLATE_KEYS", "TemplateJob", "TemplateSource", "evaluate_spec", "read_template_hand", "spec_terms"]
