@@ -42,11 +42,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import ConfigError, GridTooLargeError, HandDesignError, NoFeasiblePairError
+from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
 from ..metrics import ChainMetrics, MetricSettings, PairTerms, pair_terms
 from ..params import DESIGN_PARAMETERS, FINGER_NAMES, HandParameters
 from .cache import DesignCache
-from .optimise_config import MAX_SPACE_DESIGNS, OptimiseConfig
+from .optimise_config import OptimiseConfig, check_space_normalisation
 from .optimise_template import TemplateJob, TemplateSource, spec_terms
 from .pareto import hypervolume, nondominated
 from .space import ParameterSpace
@@ -395,22 +395,7 @@ def space_normalisation(evaluator: DesignEvaluator, overlap_term: str = "z2o") -
         ConfigError: The space is continuous, or has more than :data:`MAX_SPACE_DESIGNS` designs.
 
     """
-    space = evaluator.space
-    cont = [v.name for v in space.variables if v.step is None]
-    if cont:
-        raise ConfigError(
-            "normalisation.method",
-            f"'space' needs a finite space, but variable {cont[0]!r} is continuous; give it a step, "
-            "or use method 'sample' or 'fixed'",
-        )
-    try:
-        designs = space.enumerate(limit=MAX_SPACE_DESIGNS)
-    except GridTooLargeError as exc:
-        raise ConfigError(
-            "normalisation.method",
-            f"'space' evaluates every design, at most {MAX_SPACE_DESIGNS:,}: {str(exc).split(';')[0]}; "
-            "use method 'sample' (or 'fixed'), or coarser steps",
-        ) from None
+    designs = check_space_normalisation(evaluator.space)
     evs = [e for e in evaluator.evaluate(designs, stage="normalisation") if e is not None]
     values = _maxima(evs, "designs of the space", overlap_term)
     return NormalisationInfo(

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError, UnknownNameError
+from ..exceptions import ConfigError, GridTooLargeError, UnknownNameError
 from ..params import HandParameters
 from ..terms import check_finger_terms
 from .config import StudyConfig, parse_toml, read_config_text
@@ -218,6 +218,8 @@ class OptimiseConfig:
                 f"{self.objective.overlap_term!r} is not the study's search.overlap_term "
                 f"{self.study.overlap_term!r}; the two must agree (give one of them)",
             )
+        if self.normalisation.method == "space":
+            check_space_normalisation(self.space)
         if self.normalisation.method == "fixed" and self.normalisation.z_p is None:
             if len(self.objective.weights) == 4 and self.objective.weights[3] != 0:
                 raise ConfigError("normalisation.z_p", "is missing; the weight c4 of z2p needs it")
@@ -362,6 +364,31 @@ class OptimiseConfig:
     def with_method(self, method: str) -> OptimiseConfig:
         """A copy with another search method."""
         return replace(self, optimiser=replace(self.optimiser, method=method))
+
+
+def check_space_normalisation(space: ParameterSpace) -> list[dict[str, float]]:
+    """Every feasible design of ``space``, which ``normalisation.method = "space"`` evaluates.
+
+    Raises:
+        ConfigError: A variable is continuous, or the space has more than :data:`MAX_SPACE_DESIGNS`
+            feasible designs (the message gives the size and the fix).
+
+    """
+    cont = [v.name for v in space.variables if v.step is None]
+    if cont:
+        raise ConfigError(
+            "normalisation.method",
+            f"'space' needs a finite space, but variable {cont[0]!r} is continuous; give it a step, "
+            "or use method 'sample' or 'fixed'",
+        )
+    try:
+        return space.enumerate(limit=MAX_SPACE_DESIGNS)
+    except GridTooLargeError as exc:
+        raise ConfigError(
+            "normalisation.method",
+            f"'space' evaluates every design, at most {MAX_SPACE_DESIGNS:,}, but {str(exc).split(';')[0]}; "
+            "use method 'sample' (or 'fixed'), or coarser steps",
+        ) from None
 
 
 def parameter_lines(config: OptimiseConfig) -> list[str]:
