@@ -11,11 +11,12 @@ voxel 0.005 m). Measured in the same run, each a median over ``--repeats``
    ``updateFramePlacement`` per configuration), the voxel sets, the overlaps and the
    terms. It is the per-design evaluation of the independent oracle
    ``tests/template_oracle.py`` (imported by path; it imports nothing of hand_design).
-2. **Library**: :func:`library_sweep`, the same space through ``hand-design optimise``.
-   A placeholder until optimise takes templates: then the benchmark checks that its
-   terms equal the baseline's (rel 1e-10, feasibility exactly) and prints the ratio.
+2. **Library**: :func:`library_sweep`, the same space through ``hand-design optimise``
+   (``run_optimise``, exhaustive, ``space`` normalisation, no cache; ``--executor``
+   ``serial`` by default, one process like the loop). The benchmark checks that its terms
+   equal the baseline's (rel 1e-10, feasibility exactly) and prints the ratio.
 
-    python benchmarks/bench_template.py [--repeats 5] [--designs N] [--quick]
+    python benchmarks/bench_template.py [--repeats 5] [--designs N] [--quick] [--executor serial|processes]
 """
 
 from __future__ import annotations
@@ -49,16 +50,34 @@ oracle = _load_oracle()
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# PLACEHOLDER: filled in when ``hand-design optimise`` takes templates (issue 20).
+#: The library's executor (``--executor``): ``serial`` compares one process with the plain loop.
+EXECUTOR = {"name": "serial"}
+
+
 def library_sweep(space_path: Path) -> Sequence[Mapping[str, float | bool]]:
     """Evaluate every design of ``space_path`` with the library (exhaustive, as ``hand-design optimise`` does).
+
+    The whole run of :func:`hand_design.study.optimise.run_optimise`: the configuration read
+    (the template's arguments, the voxel edge), every design expanded, built and evaluated
+    as one sweep job (no cache), the ``space`` normalisation and the exhaustive search.
 
     Returns:
         One mapping per design, in the space's enumeration order (the oracle's), with the
         keys ``z1``, ``z2w``, ``z2o``, ``z3`` and ``feasible``.
 
     """
-    raise NotImplementedError("filled in when hand-design optimise takes templates")
+    from hand_design.study.cache import DesignCache
+    from hand_design.study.optimise import run_optimise
+    from hand_design.study.optimise_config import OptimiseConfig
+
+    config = OptimiseConfig.from_file(space_path).with_method("exhaustive")
+    result = run_optimise(config, cache=DesignCache(None), executor=EXECUTOR["name"], quiet=True)
+    by_design = {tuple(sorted(e.values.items())): e for e in result.evaluations}
+    out = []
+    for d in oracle.enumerate_designs(oracle.read_space(space_path)):
+        e = by_design[tuple(sorted(d.items()))]
+        out.append({**{k: getattr(e.terms, k) for k in TERMS}, "feasible": e.feasible})
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -96,7 +115,9 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--designs", type=int, default=None, help="the first N designs (default: all)")
     ap.add_argument("--quick", action="store_true", help="a smoke test: 10 designs, 1 repeat")
+    ap.add_argument("--executor", choices=("serial", "processes"), default="serial", help="the library's executor")
     args = ap.parse_args()
+    EXECUTOR["name"] = args.executor
     repeats = 1 if args.quick else args.repeats
     space = oracle.read_space(SPACE)
     designs = oracle.enumerate_designs(space)
