@@ -143,6 +143,11 @@ def test_cli_writes_best_urdf_and_parameters(tmp_path, capsys):
     expected = oracle.expand(tmp_path / "pinch2.urdf.xacro", {k: repr(v) for k, v in want.optimum.items()})
     assert urdf == expected.toprettyxml(indent="  ")
     assert "overlap_f_tip" in (out / "evaluations.csv").read_text().splitlines()[0]
+    again = OptimiseConfig.from_file(out / "config.toml")  # config.toml reruns the same space
+    first = OptimiseConfig.from_file(path)
+    assert again.space.variables == first.space.variables and again.space.constraints == first.space.constraints
+    assert again.source.spec == first.source.spec and again.source.sampling == first.source.sampling
+    assert again.normalisation == first.normalisation and again.objective == first.objective
     assert main(["optimise", "--config", str(path), "--list-parameters"]) == 0
     listed = capsys.readouterr().out.splitlines()
     assert listed[0] == "# arguments of pinch2.urdf.xacro"

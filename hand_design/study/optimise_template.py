@@ -287,7 +287,9 @@ def read_template_hand(
     ``fit_step``, ``mimic``, ``pad_normal``; degrees for joint values), plus ``args``
     (arguments held fixed), ``non_flexion`` (fnmatch patterns of the joints held on
     the sensitivity grid) and ``voxels_per_reach`` (the voxel rule without ``voxel``).
-    Orientation bins, the opposition tolerance and the engine are the ``[sampling]`` table's.
+    Orientation bins, the opposition tolerance, the engine, the voxel face tolerance, the
+    sensitivity hold and the first-joint invariance are the ``[sampling]`` table's (its steps
+    and voxel size are the paper hand's: a template's are ``step_deg`` and ``voxel`` here).
 
     Raises:
         ConfigError: A key is unknown or has a bad value; the template is not a Xacro file.
@@ -328,7 +330,8 @@ def read_template_hand(
     )  # fmt: skip
     sampling = Sampling(
         step=deg(values.get("step_deg", 10.0)), voxel_size=values.get("voxel"), voxels_per_reach=per_reach,  # type: ignore[arg-type]
-        engine=metrics.engine, bins=metrics.orientation_bins, opposition=metrics.opposition,
+        engine=metrics.engine, bins=metrics.orientation_bins, opposition=metrics.opposition, eps=metrics.eps,
+        sensitivity_hold=metrics.sensitivity_hold, first_joint_invariance=metrics.first_joint_invariance,
         fit_step=bool(values.get("fit_step", True)), length=values.get("length"),  # type: ignore[arg-type]
     )  # fmt: skip
     source = TemplateSource(
