@@ -130,7 +130,8 @@ def test_fixed_normalisation_and_other_weights(tmp_path, pinch):
 def test_cli_writes_best_urdf_and_parameters(tmp_path, capsys):
     path = _edited(tmp_path)
     out = tmp_path / "out"
-    assert main(["optimise", "--config", str(path), "-o", str(out), "--quiet", "--executor", "serial"]) == 0
+    args = ["optimise", "--config", str(path), "-o", str(out), "--quiet", "--executor", "processes", "--workers", "2"]
+    assert main(args) == 0  # the designs' jobs go through the worker pool
     summary = json.loads((out / "summary.json").read_text())
     best = summary["best"]
     want = oracle.run(path)
@@ -206,3 +207,12 @@ def test_examples_exhaustive_and_cmaes_find_the_oracle_optimum(name, tmp_path):
         assert _close(got.best.objective, want.f)
         t = want.terms[want.best]
         assert all(_close(getattr(got.best.terms, k), getattr(t, k)) for k in ("z1", "z2w", "z2o", "z2", "z3"))
+
+
+def test_voxel_rule_is_evaluated_once_on_the_defaults(tmp_path):
+    path = _edited(tmp_path, {"voxel = 0.01\n": ""})
+    source = OptimiseConfig.from_file(path).source
+    # reach = joint-to-joint distances along the path + the tip point: thumb 0 + 0 + 0.06 + 0.03,
+    # finger |(0, gap, 0)| + 0 + f_prox + f_dist = 0.05 + 0.05 + 0.04 at the defaults
+    assert source.sampling.voxel_size == pytest.approx(0.14 / 40, rel=1e-12)
+    assert "0.14 / 40" in source.voxel_source and "defaults" in source.voxel_source
