@@ -345,8 +345,9 @@ def evaluate_chains(hand: HandModel, chains: Mapping[str, Chain], sampling: Samp
         sens = None
         if not all(c.flexion):
             sens = JointGrid.for_chain(
-                c, step, only=c.flexion, hold=sampling.sensitivity_hold, memory_budget=sampling.memory_budget
-            )
+                c, step, only=c.flexion, hold=sampling.sensitivity_hold, linear_step=sampling.linear_step,
+                fit_step=sampling.fit_step, memory_budget=sampling.memory_budget,
+            )  # fmt: skip
         metrics[t] = evaluate_chain(
             hand, c, settings, grid=grids[t], sensitivity_grid=sens, step=step, memory_budget=sampling.memory_budget
         )

@@ -30,17 +30,16 @@ from pathlib import Path
 
 from .. import __version__
 from ..exceptions import ConfigError
-from ..grid import JointGrid
-from ..hand_metrics import chain_reach
-from ..metrics import ChainMetrics, MetricSettings, PairTerms, evaluate_chain
+from ..hand_metrics import chain_reach, evaluate_chains, voxel_edge
+from ..metrics import ChainMetrics, MetricSettings, PairTerms
 from ..model import HandModel
 from ..orientation import opposable_count, opposing_masks
 from ..sampling import VOXELS_PER_REACH, Sampling
 from ..sources.xacro import XacroTemplate, is_xacro
 from ..spec import HandSpec
 from ..terms import ChainValues, combine
-from . import compare  # the [[hand]] table's key checks (to become the shared hand-table reader)
 from .cache import content_key
+from .hand_table import read_hand_table
 
 #: Kind of a template design's job in the sweep's statistics.
 TEMPLATE_JOB = "design"
@@ -100,37 +99,21 @@ class TemplateJob:
 def evaluate_spec(
     hand: HandModel, spec: HandSpec, sampling: Sampling, non_flexion: Sequence[str] = ()
 ) -> tuple[ChainMetrics, ...]:
-    """The metrics of every chain of ``spec`` on ``hand``, in spec order (the one adapter to the chain metrics).
+    """The metrics of every chain of ``spec`` on ``hand``, in spec order (by ``hand_metrics.evaluate_chains``).
 
-    A chain samples every joint over its range at its step (fitted to the range when
-    ``sampling.fit_step``); its sensitivity grid holds the joints matching a
-    ``non_flexion`` pattern at ``sampling.sensitivity_hold``.
+    A chain's sensitivity grid holds the joints matching a ``non_flexion`` pattern at
+    ``sampling.sensitivity_hold`` (its flexion mask).
     """
     assert sampling.voxel_size is not None, "a study's voxel edge is fixed before its designs are evaluated"
-    out = []
+    chains = {}
     for cs in spec.chains:
         chain = cs.build(hand)
         if non_flexion:
             mask = tuple(not any(fnmatch.fnmatchcase(j, p) for p in non_flexion) for j in chain.joint_names)
             chain = replace(cs, flexion=mask).build(hand)
-        step = sampling.step_for(chain.name)
-        settings = MetricSettings(
-            thumb_step=step, finger_step=step, voxel_size=sampling.voxel_size, eps=sampling.eps,
-            sensitivity_hold=sampling.sensitivity_hold, first_joint_invariance=sampling.first_joint_invariance,
-            orientation_bins=sampling.bins if chain.pad_normal is not None else 0, opposition=sampling.opposition,
-            **({"engine": sampling.engine} if sampling.engine else {}),
-        )  # fmt: skip
-        budget = {"memory_budget": sampling.memory_budget}
-        grid = JointGrid.for_chain(
-            chain, step, linear_step=sampling.linear_step, fit_step=sampling.fit_step,
-            max_configurations=settings.max_configurations, **budget,
-        )  # fmt: skip
-        sens = JointGrid.for_chain(
-            chain, step, only=chain.flexion, hold=sampling.sensitivity_hold, linear_step=sampling.linear_step,
-            fit_step=sampling.fit_step, **budget,
-        )  # fmt: skip
-        out.append(evaluate_chain(hand, chain, settings, grid=grid, sensitivity_grid=sens, step=step, **budget))
-    return tuple(out)
+        chains[cs.chain_name] = chain
+    metrics = evaluate_chains(hand, chains, sampling).metrics
+    return tuple(metrics[n] for n in spec.names)
 
 
 def spec_terms(metrics: Sequence[ChainMetrics], spec: HandSpec, sampling: Sampling) -> PairTerms:
@@ -221,23 +204,27 @@ class TemplateSource:
             self.expand(values), self.spec, self.sampling, tuple(sorted(self.mimic.items())), self.non_flexion
         )
 
-    def resolve_voxel(self) -> TemplateSource:
+    def resolve_voxel(self, hand: HandModel | None = None) -> TemplateSource:
         """The source with its voxel edge fixed: the given one, or the rule on the template's default arguments.
 
+        Args:
+            hand: The template's model at its defaults (with the fixed ``args``), if built already.
+
         Raises:
-            ConfigError: The reach of the default hand is zero.
+            InvalidParameterError: The reach of the default hand is zero.
 
         """
         s = self.sampling
         if s.voxel_size is not None:
             return self
-        hand = HandModel.from_urdf(self.expand(), mimic=dict(self.mimic) or None)
-        reach = max(chain_reach(hand.model, c.build(hand)) for c in self.spec.chains)
-        voxel = reach / s.voxels_per_reach
-        if not (math.isfinite(voxel) and voxel > 0):
-            raise ConfigError("hand.voxel", "the fingertip reach of the default design is zero; give a voxel size")
-        rule = f"largest reach {reach:.6g} / {s.voxels_per_reach:g} on the template's defaults = {voxel:.6g}"
-        return replace(self, sampling=s.with_voxel(float(f"{voxel:.12g}")), voxel_source=rule)
+        if hand is None:
+            hand = HandModel.from_urdf(self.expand(), mimic=dict(self.mimic) or None)
+        reach = {c.chain_name: chain_reach(hand.model, c.build(hand)) for c in self.spec.chains}
+        voxel, rule = voxel_edge(reach, s)
+        voxel = float(f"{voxel:.12g}")
+        return replace(
+            self, sampling=s.with_voxel(voxel), voxel_source=f"{rule} on the template's defaults = {voxel:.6g}"
+        )
 
     def unchanged_variables(self, variables: Sequence[object]) -> list[str]:
         """The variables (``.name``, ``.lower``, ``.upper``) whose bounds both leave the URDF as the defaults do."""
@@ -264,17 +251,8 @@ class TemplateSource:
         return lines
 
 
-#: Keys of ``[hand]`` for a template beyond a ``[[hand]]`` table's (see :mod:`hand_design.study.compare`).
-TEMPLATE_KEYS = ("args", "non_flexion", "voxels_per_reach")
-
-
-def _read_args(key: str, value: object) -> dict[str, object]:
-    if not isinstance(value, dict):
-        raise ConfigError.wrong_type(key, value, "a table of argument values")
-    for k, v in value.items():
-        if isinstance(v, (dict, list)) or v is None:
-            raise ConfigError.wrong_type(f"{key}.{k}", v, "a number, string or boolean")
-    return dict(value)
+#: Keys of ``[hand]`` for a template beyond a hand table's (:mod:`hand_design.study.hand_table`).
+TEMPLATE_KEYS = ("non_flexion", "voxels_per_reach")
 
 
 def read_template_hand(
@@ -282,68 +260,52 @@ def read_template_hand(
 ) -> tuple[TemplateSource, dict[str, object]]:
     """The template source of a ``[hand] model = "x.urdf.xacro"`` table, and the table as run.
 
-    The keys are a ``[[hand]]`` table's (``name`` aside: ``model``, ``thumb``, ``tips``,
-    ``base``, ``hold``, ``ranges``, ``tip_offsets``, ``step_deg``, ``voxel``, ``length``,
-    ``fit_step``, ``mimic``, ``pad_normal``; degrees for joint values), plus ``args``
-    (arguments held fixed), ``non_flexion`` (fnmatch patterns of the joints held on
-    the sensitivity grid) and ``voxels_per_reach`` (the voxel rule without ``voxel``).
-    Orientation bins, the opposition tolerance, the engine, the voxel face tolerance, the
-    sensitivity hold and the first-joint invariance are the ``[sampling]`` table's (its steps
-    and voxel size are the paper hand's: a template's are ``step_deg`` and ``voxel`` here).
+    The keys are a hand table's (:func:`~hand_design.study.hand_table.read_hand_table`: ``model``,
+    ``args``, ``thumb``, ``tips``, ``base``, ``hold``, ``ranges``, ``tip_offsets``, ``step_deg``,
+    ``voxel``, ``length``, ``fit_step``, ``mimic``, ``pad_normal``; degrees for joint values;
+    ``name`` optional), plus ``non_flexion`` (fnmatch patterns of the joints held on the
+    sensitivity grid) and ``voxels_per_reach`` (the voxel rule without ``voxel``). Orientation
+    bins, the opposition tolerance, the engine, the voxel face tolerance, the sensitivity hold
+    and the first-joint invariance are the ``[sampling]`` table's (its steps and voxel size are
+    the paper hand's: a template's are ``step_deg`` and ``voxel`` here). ``finger_terms`` is
+    ``[objective]``'s.
 
     Raises:
-        ConfigError: A key is unknown or has a bad value; the template is not a Xacro file.
+        ConfigError: A key is unknown or has a bad value; the model is not a Xacro template.
         UnknownNameError: A fixed argument the template does not declare.
         ModelError: xacro cannot expand the template with its defaults.
 
     """
-    schema = {k: v for k, v in compare._SCHEMA.items() if k != "name"}
-    valid = [*schema, *TEMPLATE_KEYS]
-    values: dict[str, object] = {}
-    for key, value in table.items():
-        if key not in valid:
-            raise ConfigError.unknown_key(f"hand.{key}", valid)
-        if key in schema:
-            values[key] = schema[key][1]("hand", key, value, root)
-    for key in ("model", "tips", "thumb"):
-        if key not in table:
-            raise ConfigError(f"hand.{key}", "is required for a template's design space")
-    model = values["model"]
-    assert isinstance(model, Path)
-    if not is_xacro(model):
-        raise ConfigError("hand.model", f"{str(model)!r} is not a Xacro template (*.xacro); design spaces need one")
-    args = _read_args("hand.args", table.get("args", {}))
+    if "finger_terms" in table:
+        raise ConfigError("hand.finger_terms", "a design space takes finger_terms in [objective]")
+    rest = {k: v for k, v in table.items() if k not in TEMPLATE_KEYS}
+    entry = read_hand_table({"name": "template", **rest}, prefix="hand", root=root)
+    for key in ("thumb",):
+        if getattr(entry, key) is None:
+            raise ConfigError(f"hand.{key}", "is required for a design space (the digit the fingers oppose)")
+    if not is_xacro(entry.model):
+        raise ConfigError(
+            "hand.model", f"{str(entry.model)!r} is not a Xacro template (*.xacro); a design space needs one"
+        )
     patterns = table.get("non_flexion", [])
     if not isinstance(patterns, list) or not all(isinstance(x, str) and x for x in patterns):
         raise ConfigError.wrong_type("hand.non_flexion", patterns, "a list of joint-name patterns")
-    per_reach = compare._number(
-        "hand", "voxels_per_reach", table.get("voxels_per_reach", VOXELS_PER_REACH), positive=True
-    )
-    template = XacroTemplate.read(model)
-    deg = math.radians
-    spec = HandSpec.from_tips(
-        values["tips"], thumb=values["thumb"], base=values.get("base"),  # type: ignore[arg-type]
-        hold={j: deg(v) for j, v in values.get("hold", {}).items()},  # type: ignore[attr-defined]
-        ranges={j: (deg(lo), deg(hi)) for j, (lo, hi) in values.get("ranges", {}).items()},  # type: ignore[attr-defined]
-        tip_offsets=values.get("tip_offsets"), pad_normals=values.get("pad_normal"),  # type: ignore[arg-type]
-        finger_terms=finger_terms,
-    )  # fmt: skip
-    sampling = Sampling(
-        step=deg(values.get("step_deg", 10.0)), voxel_size=values.get("voxel"), voxels_per_reach=per_reach,  # type: ignore[arg-type]
-        engine=metrics.engine, bins=metrics.orientation_bins, opposition=metrics.opposition, eps=metrics.eps,
-        sensitivity_hold=metrics.sensitivity_hold, first_joint_invariance=metrics.first_joint_invariance,
-        fit_step=bool(values.get("fit_step", True)), length=values.get("length"),  # type: ignore[arg-type]
+    per_reach = table.get("voxels_per_reach", VOXELS_PER_REACH)
+    if isinstance(per_reach, bool) or not isinstance(per_reach, (int, float)):
+        raise ConfigError.wrong_type("hand.voxels_per_reach", per_reach, "a number")
+    entry = replace(entry, finger_terms=finger_terms)
+    hand = entry.load()  # the template at its defaults (and the fixed args): the spec's joints, the voxel rule
+    sampling = entry.sampling(
+        voxels_per_reach=float(per_reach), engine=metrics.engine, bins=metrics.orientation_bins,
+        opposition=metrics.opposition, eps=metrics.eps, sensitivity_hold=metrics.sensitivity_hold,
+        first_joint_invariance=metrics.first_joint_invariance,
     )  # fmt: skip
     source = TemplateSource(
-        template,
-        spec,
-        sampling,
-        args=args,
-        mimic=values.get("mimic", {}),
-        non_flexion=tuple(patterns),  # type: ignore[arg-type]
-    ).resolve_voxel()
-    run = {k: v for k, v in table.items()}
-    run["model"] = str(template.path)
+        XacroTemplate.read(entry.model), entry.spec(hand), sampling, args=entry.args, mimic=entry.mimic,
+        non_flexion=tuple(patterns),
+    ).resolve_voxel(hand)  # fmt: skip
+    run = dict(table)
+    run["model"] = str(source.template.path)
     run["voxel"] = source.sampling.voxel_size
     return source, run
 
