@@ -216,3 +216,27 @@ def test_voxel_rule_is_evaluated_once_on_the_defaults(tmp_path):
     # finger |(0, gap, 0)| + 0 + f_prox + f_dist = 0.05 + 0.05 + 0.04 at the defaults
     assert source.sampling.voxel_size == pytest.approx(0.14 / 40, rel=1e-12)
     assert "0.14 / 40" in source.voxel_source and "defaults" in source.voxel_source
+
+
+def test_paper_summary_gains_every_parameter_of_the_best_design():
+    from study_utils import REDUCED_TOML
+
+    from hand_design.params import DESIGN_PARAMETERS
+    from hand_design.study.outputs.optimise import summary
+
+    text = REDUCED_TOML + (
+        '\n[optimiser]\nmethod = "exhaustive"\n[normalisation]\nmethod = "fixed"\nz_m = 1.0\nz_w = 1.0\nz_s = 1.0\n'
+        '[space]\npaper_rules = false\n[[variable]]\nname = "index_roll"\nlower_deg = -10\nupper_deg = 10\n'
+        "step_deg = 10\n"
+    )
+    config = OptimiseConfig.from_toml(text)
+    result = run_optimise(config, cache=DesignCache(None), executor="serial", quiet=True)
+    best = summary(result, None)["best"]
+    params = config.space.params(result.best.values)
+    assert len(best["parameters"]) == len(DESIGN_PARAMETERS)
+    for name, kind in DESIGN_PARAMETERS.items():
+        key = f"{name}_deg" if kind == "angle" else name
+        want = math.degrees(params.value(name)) if kind == "angle" else params.value(name)
+        assert best["parameters"][key] == pytest.approx(want, abs=1e-9), name
+    assert best["parameters"]["index_roll_deg"] == best["values"]["index_roll_deg"]
+    assert best["thumb"] == pytest.approx(list(params.thumb))

@@ -89,9 +89,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "optimise",
         help="search a design space (TOML) with exhaustive search, CMA-ES or NSGA-II",
-        description="Search a design space of template parameters (phalanx lengths of each finger, base "
-        "positions and orientations, joint ranges) and write the best design's URDF, every evaluated design, "
-        "the Pareto front, a convergence plot and a report against the paper's optimum.",
+        description="Search a design space of template parameters (the paper hand's phalanx lengths of each "
+        "finger, base positions and orientations, joint ranges; or any Xacro template's arguments, with "
+        "[hand] model = ...) and write the best design's URDF, every evaluated design, the Pareto front, a "
+        "convergence plot and a report (against the paper's optimum, on the paper hand).",
     )
     p.add_argument("--config", metavar="FILE", help="design space and search (TOML); default: the paper's space")
     p.add_argument("-o", "--output", default="optimise", metavar="DIR", help="output directory (default: optimise)")
