@@ -61,8 +61,22 @@ def _objective(t, norm: tuple[float, float, float], c: tuple[float, ...]) -> flo
 
 
 @pytest.fixture(scope="module")
-def pinch():
-    return oracle.run(PINCH), _run(PINCH)
+def pinch_cache(tmp_path_factory):
+    return DesignCache(tmp_path_factory.mktemp("template-cache"))
+
+
+@pytest.fixture(scope="module")
+def pinch(pinch_cache):
+    return oracle.run(PINCH), _run(PINCH, cache=pinch_cache)
+
+
+@pytest.mark.parametrize("method", ["cmaes", "nsga2"])
+def test_pinch_searches_find_the_oracle_optimum_from_the_cache(pinch, pinch_cache, method):
+    want, exhaustive = pinch
+    got = _run(PINCH, method, pinch_cache)
+    assert got.stats.computed == 0 and got.stats.cached > 0  # one cached job per design, shared across runs
+    assert got.best.values == pytest.approx(want.optimum, abs=1e-12)
+    assert got.best.objective == exhaustive.best.objective
 
 
 def test_pinch_every_design_matches_the_oracle(pinch):
