@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import fnmatch
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -279,7 +280,8 @@ def read_template_hand(
     if "finger_terms" in table:
         raise ConfigError("hand.finger_terms", "a design space takes finger_terms in [objective]")
     rest = {k: v for k, v in table.items() if k not in TEMPLATE_KEYS}
-    entry = read_hand_table({"name": "template", **rest}, prefix="hand", root=root)
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", Path(str(table.get("model", "template"))).name) or "template"
+    entry = read_hand_table({"name": name, **rest}, prefix="hand", root=root)
     for key in ("thumb",):
         if getattr(entry, key) is None:
             raise ConfigError(f"hand.{key}", "is required for a design space (the digit the fingers oppose)")
