@@ -158,6 +158,7 @@ class DesignEvaluator:
         chain's values share its job without building it again.
         """
         base, s = self.space.base, self.settings
+        assert base is not None, "a paper space's jobs"
         thumb_values = tuple(params.value(p) for p in THUMB_PARAMETERS)
         thumb = self._thumb_jobs.get(thumb_values)
         if thumb is None:
@@ -171,6 +172,7 @@ class DesignEvaluator:
 
     def _fingers(self, values: dict[str, float]) -> list[DesignJob]:
         base, s = self.space.base, self.settings
+        assert base is not None, "a paper space's jobs"
         finger_hand = base.with_values(values)
         if finger_hand.fingers_identical:
             return [DesignJob("finger", finger_hand.finger, finger_hand, s)]
@@ -193,9 +195,9 @@ class DesignEvaluator:
             job = self._designs[k] = self.source.job(self.space.parameter_values(values))
         return job
 
-    def _run(self, todo: Sequence[object]) -> list[tuple[ChainMetrics, ...]]:
-        results, stats = sweep(
-            todo,
+    def _run(self, todo: Sequence[DesignJob] | Sequence[TemplateJob]) -> list[tuple[ChainMetrics, ...]]:
+        results, stats = sweep(  # a TemplateJob is a job of the sweep too (sweep.evaluate_job)
+            todo,  # type: ignore[arg-type]
             cache=self.cache,
             executor=self.executor,
             quiet=True,

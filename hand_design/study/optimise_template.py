@@ -151,7 +151,7 @@ class TemplateSource:
         template: The template and its declared arguments.
         spec: The chains to measure, the thumb and the fingers.
         sampling: How every design is sampled (its voxel edge fixed by :meth:`resolve_voxel`).
-        args: ``{argument: value}`` held fixed (checked: each one the template declares).
+        args: ``{argument: value}`` held fixed (checked: each one the template declares; strings after).
         mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
         non_flexion: fnmatch patterns of joint names held on the sensitivity grid.
         voxel_source: How the voxel edge was set (``"given"`` or the rule, evaluated).
@@ -161,7 +161,7 @@ class TemplateSource:
     template: XacroTemplate
     spec: HandSpec
     sampling: Sampling
-    args: Mapping[str, str] = field(default_factory=dict)
+    args: Mapping[str, object] = field(default_factory=dict)
     mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
     non_flexion: tuple[str, ...] = ()
     voxel_source: str = "given"
@@ -174,7 +174,7 @@ class TemplateSource:
     @property
     def defaults(self) -> dict[str, str]:
         """Every declared argument's value before the design: the template's defaults, the fixed ``args`` over them."""
-        return {**self.template.defaults, **self.args}
+        return {**self.template.defaults, **{k: str(v) for k, v in self.args.items()}}
 
     def parameters(self) -> dict[str, float]:
         """``{argument: default}`` of every numeric argument (the design parameters), in declaration order."""

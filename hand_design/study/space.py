@@ -729,7 +729,7 @@ class ParameterSpace:
         """Lines describing the space: variables, groups, constraints."""
         lines = []
         for v in self.variables:
-            k = v.kind
+            k = v.kind or NUMBER
             step = "continuous" if v.step is None else f"step {_show(k, v.step)}{_unit(k)}"
             role = " (dependent)" if v.name in self.dependents else ""
             lines.append(f"- `{v.name}` in [{_show(k, v.lower)}, {_show(k, v.upper)}]{_unit(k)}, {step}{role}")
