@@ -32,13 +32,11 @@ from pathlib import Path
 from .. import __version__
 from ..exceptions import ConfigError
 from ..hand_metrics import chain_reach, evaluate_chains, voxel_edge
-from ..metrics import ChainMetrics, MetricSettings, PairTerms
+from ..metrics import ChainMetrics, MetricSettings, PairTerms, pair_terms
 from ..model import HandModel
-from ..orientation import opposable_count, opposing_masks
 from ..sampling import VOXELS_PER_REACH, Sampling
 from ..sources.xacro import XacroTemplate, is_xacro
 from ..spec import HandSpec
-from ..terms import ChainValues, combine
 from .cache import content_key
 from .hand_table import read_hand_table
 
@@ -118,29 +116,11 @@ def evaluate_spec(
 
 
 def spec_terms(metrics: Sequence[ChainMetrics], spec: HandSpec, sampling: Sampling) -> PairTerms:
-    """The terms of one design from its chains' metrics (spec order), by :func:`hand_design.terms.combine`."""
-    assert spec.thumb is not None and sampling.voxel_size is not None
+    """The terms of one design from its chains' metrics (spec order): :func:`hand_design.metrics.pair_terms`."""
+    assert spec.thumb is not None
     by_name = dict(zip(spec.names, metrics))
-    v3 = sampling.voxel_size**3
-    thumb = by_name[spec.thumb]
-
-    def values(m: ChainMetrics) -> ChainValues:
-        return ChainValues(m.manipulability, m.volume, m.sensitivity)
-
-    overlaps = {f: thumb.voxels.intersection_count(by_name[f].voxels) * v3 for f in spec.fingers}
-    opposable: dict[str, float] = {}
-    if sampling.bins and thumb.voxels.orientations is not None:
-        if all(by_name[f].voxels.orientations is not None for f in spec.fingers):
-            opp = opposing_masks(sampling.bins, sampling.opposition)
-            opposable = {f: opposable_count(thumb.voxels, by_name[f].voxels, opp) * v3 for f in spec.fingers}
-    t = combine(
-        values(thumb), {f: values(by_name[f]) for f in spec.fingers}, overlaps, opposable or None,
-        finger_terms=spec.finger_terms,
-    )  # fmt: skip
-    return PairTerms(
-        z1=float(t.z1), z2w=float(t.z2w), z2o=float(t.z2o), z2=float(t.z2), z3=float(t.z3), overlaps=overlaps,
-        feasible=bool(t.feasible), opposable=opposable, z2p=float(t.z2p),
-    )  # fmt: skip
+    fingers = {f: by_name[f] for f in spec.fingers}
+    return pair_terms(by_name[spec.thumb], fingers, finger_terms=spec.finger_terms, opposition=sampling.opposition)
 
 
 @dataclass(frozen=True)
