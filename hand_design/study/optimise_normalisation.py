@@ -1,0 +1,223 @@
+"""The normalisation of ``optimise``'s objective: the paper's relaxed set, a sample, the whole space, or given.
+
+``[normalisation] method`` (:class:`~hand_design.study.optimise_config.NormalisationSettings`):
+
+- ``paper``: the maxima over the feasible pairs of the paper's relaxed set (the paper's space only);
+- ``sample``: the same maxima over the feasible designs of ``samples`` designs drawn with ``seed``;
+- ``space``: over every feasible design of a finite space (at most
+  :data:`~hand_design.study.optimise_config.MAX_SPACE_DESIGNS`);
+- ``fixed``: ``z_m``, ``z_w``, ``z_s`` (and ``z_p``) as given, so that studies compare;
+- ``auto``: ``paper`` on the paper's design set, else ``sample``.
+
+The maxima are ``z_m = max z1``, ``z_w = max z2w + max z2o`` (``max z2w + max z2p`` when the
+overlap term is ``z2p``), ``z_s = max z3`` and ``z_p = max z2p``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
+from ..metrics import PairTerms
+from ..params import FINGER_NAMES
+from .cache import DesignCache
+from .optimise_config import OptimiseConfig, check_space_normalisation
+from .space import ParameterSpace
+from .sweep import DesignJob, SweepStats, WorkerPool, sweep
+from .tables import Normalisation, normalisation, pair_table
+
+
+class Evaluated(Protocol):
+    """An evaluated design (:class:`hand_design.study.optimise.Evaluation`)."""
+
+    @property
+    def terms(self) -> PairTerms:
+        """Its terms."""
+
+    @property
+    def feasible(self) -> bool:
+        """Its thumb overlaps every finger."""
+
+
+class Evaluator(Protocol):
+    """What evaluates a space's designs (:class:`hand_design.study.optimise.DesignEvaluator`)."""
+
+    space: ParameterSpace
+
+    def evaluate(self, designs: Sequence[Mapping[str, float]], stage: str = "search") -> Sequence[Evaluated | None]:
+        """Evaluate designs (None for one that violates the constraints)."""
+
+
+@dataclass(frozen=True)
+class NormalisationInfo:
+    """The normalisation values and where they come from.
+
+    Attributes:
+        values: z_m, z_w, z_s (and the maxima and feasible count they came from).
+        method: ``"paper"``, ``"sample"``, ``"space"`` or ``"fixed"``.
+        description: One line for the report.
+        samples: Designs sampled (``sample``), or pairs of the relaxed set (``paper``).
+        seed: The sample's seed (``sample``).
+        stats: The chain jobs of the relaxed set's sweep (``paper``).
+
+    """
+
+    values: Normalisation
+    method: str
+    description: str
+    samples: int
+    seed: int | None = None
+    stats: SweepStats | None = field(default=None, compare=False)
+
+
+def is_paper_space(config: OptimiseConfig) -> bool:
+    """Whether the space's designs are exactly the paper's design set of ``config.study`` (same hand otherwise)."""
+    space, study = config.space, config.study
+    if config.source is not None:
+        return False
+    lengths = {"thumb_metacarpal", "thumb_proximal", "thumb_distal", "index_proximal", "index_middle", "index_distal"}
+    if not space.is_finite or {v.name for v in space.variables} != lengths:
+        return False
+    try:
+        designs = space.enumerate(limit=100_000)
+    except HandDesignError:
+        return False
+    paper = study.design_space()
+    want = {(t, f) for t in paper.thumb for f in paper.finger}
+    if len(designs) != len(want):
+        return False
+    got = set()
+    for d in designs:
+        p = space.params(d)
+        fingers = {p.lengths_of(f) for f in FINGER_NAMES}
+        if len(fingers) != 1 or p != study.hand.with_lengths(thumb=p.thumb, finger=p.finger):
+            return False
+        got.add((tuple(round(x, 9) for x in p.thumb), tuple(round(x, 9) for x in p.finger)))
+    return got == {(tuple(round(x, 9) for x in t), tuple(round(x, 9) for x in f)) for t, f in want}
+
+
+def paper_normalisation(config: OptimiseConfig, cache: DesignCache, executor: str | None, pool: WorkerPool | None,
+                        quiet: bool) -> NormalisationInfo:  # fmt: skip
+    """The paper's normalisation: the maxima over the feasible pairs of the relaxed (normalisation) set."""
+    study = config.study
+    norm = study.normalisation_space()
+    jobs = [DesignJob("thumb", t, study.hand, study.metrics) for t in norm.thumb]
+    jobs += [DesignJob("finger", f, study.hand, study.metrics) for f in norm.finger]
+    results, stats = sweep(jobs, cache=cache, executor=executor, quiet=quiet, desc="normalisation set", pool=pool)
+    thumbs = results[: len(norm.thumb)]
+    fingers = [dict(zip(FINGER_NAMES, r)) for r in results[len(norm.thumb) :]]
+    table = pair_table(
+        [t[0] for t in thumbs], fingers, opposition=study.metrics.opposition, overlap_term=config.objective.overlap_term
+    )
+    values = normalisation(table)
+    n = len(norm.thumb) * len(norm.finger)
+    return NormalisationInfo(
+        values, "paper", f"the paper's relaxed set: {len(norm.thumb)} thumb x {len(norm.finger)} finger designs "
+        f"({n:,} pairs, {values.feasible_pairs:,} feasible)", n, stats=stats,
+    )  # fmt: skip
+
+
+def _maxima(evs: Sequence[Evaluated], what: str, overlap_term: str) -> Normalisation:
+    """The maxima of the terms over the feasible evaluations (``z_w`` by ``overlap_term``)."""
+    ok = [e.terms for e in evs if e.feasible]
+    if not ok:
+        raise NoFeasiblePairError(
+            f"none of the {len(evs)} {what} is feasible (a finger never overlaps the thumb); "
+            "the objective cannot be normalised"
+        )
+    max_z2w, max_z2o = max(t.z2w for t in ok), max(t.z2o for t in ok)
+    z_p = math.nan if any(math.isnan(t.z2p) for t in ok) else max(t.z2p for t in ok)
+    values = Normalisation(
+        z_m=max(t.z1 for t in ok), z_w=max_z2w + (max_z2o if overlap_term == "z2o" else z_p),
+        z_s=max(t.z3 for t in ok), max_z2w=max_z2w, max_z2o=max_z2o, feasible_pairs=len(ok),
+        z_p=z_p, overlap_term=overlap_term,
+    )  # fmt: skip
+    return values
+
+
+def sample_normalisation(evaluator: Evaluator, samples: int, seed: int, overlap_term: str = "z2o") -> NormalisationInfo:
+    """Normalisation values from ``samples`` designs of the space drawn with ``seed`` (``z_w`` by ``overlap_term``)."""
+    designs = evaluator.space.sample(samples, seed)
+    evs = [e for e in evaluator.evaluate(designs, stage="normalisation") if e is not None]
+    values = _maxima(evs, "sampled designs", overlap_term)
+    return NormalisationInfo(
+        values, "sample",
+        f"a sample of {len(evs)} designs of the space (seed {seed}; {values.feasible_pairs} feasible)", len(evs), seed,
+    )  # fmt: skip
+
+
+def space_normalisation(evaluator: Evaluator, overlap_term: str = "z2o") -> NormalisationInfo:
+    """Normalisation values over every feasible design of a finite space (the maxima of each term).
+
+    Raises:
+        ConfigError: The space is continuous, or has more than :data:`MAX_SPACE_DESIGNS` designs.
+
+    """
+    designs = check_space_normalisation(evaluator.space)
+    evs = [e for e in evaluator.evaluate(designs, stage="normalisation") if e is not None]
+    values = _maxima(evs, "designs of the space", overlap_term)
+    return NormalisationInfo(
+        values, "space", f"every design of the space: {len(evs)} designs, {values.feasible_pairs} feasible", len(evs)
+    )
+
+
+def fixed_normalisation(config: OptimiseConfig) -> NormalisationInfo:
+    """The normalisation values the configuration gives (``method = "fixed"``)."""
+    n = config.normalisation
+    assert n.z_m is not None and n.z_w is not None and n.z_s is not None
+    z_p = math.nan if n.z_p is None else float(n.z_p)
+    values = Normalisation(
+        z_m=float(n.z_m), z_w=float(n.z_w), z_s=float(n.z_s), max_z2w=float(n.z_w), max_z2o=float(n.z_w),
+        feasible_pairs=0, z_p=z_p, overlap_term=config.objective.overlap_term,
+    )  # fmt: skip
+    text = f"as given: z_m = {n.z_m:.6g}, z_w = {n.z_w:.6g}, z_s = {n.z_s:.6g}" + (
+        f", z_p = {n.z_p:.6g}" if n.z_p is not None else ""
+    )
+    return NormalisationInfo(values, "fixed", text, 0)
+
+
+def normalise(
+    config: OptimiseConfig,
+    evaluator: Evaluator,
+    cache: DesignCache,
+    executor: str | None,
+    pool: WorkerPool | None,
+    quiet: bool,
+) -> NormalisationInfo:
+    """The normalisation ``config`` asks for (see the module docstring).
+
+    Raises:
+        ConfigError: ``paper`` off the paper's design space.
+        NoFeasiblePairError: No design the normalisation evaluates is feasible.
+
+    """
+    method = config.normalisation.method
+    paper = is_paper_space(config) if method in ("auto", "paper") else False
+    if method == "paper" and not paper:
+        raise ConfigError(
+            "normalisation.method",
+            "'paper' needs the paper's design space (the paper's design set and hand); use 'sample', 'space', "
+            "'fixed' or 'auto'",
+        )
+    term = config.objective.overlap_term
+    if paper:
+        return paper_normalisation(config, cache, executor, pool, quiet)
+    if method == "space":
+        return space_normalisation(evaluator, term)
+    if method == "fixed":
+        return fixed_normalisation(config)
+    return sample_normalisation(evaluator, config.normalisation.samples, config.normalisation.seed, term)
+
+
+__all__ = [
+    "NormalisationInfo",
+    "fixed_normalisation",
+    "is_paper_space",
+    "normalise",
+    "paper_normalisation",
+    "sample_normalisation",
+    "space_normalisation",
+]
