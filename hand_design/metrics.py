@@ -211,7 +211,10 @@ def chain_grids(
     )
     if all(chain.flexion):
         return grid, None
-    sens = JointGrid.for_chain(chain, step, only=chain.flexion, hold=sampling.sensitivity_hold, memory_budget=budget)
+    sens = JointGrid.for_chain(
+        chain, step, only=chain.flexion, hold=sampling.sensitivity_hold, linear_step=sampling.linear_step,
+        fit_step=sampling.fit_step, memory_budget=budget,
+    )  # fmt: skip
     return grid, sens
 
 

@@ -8,6 +8,9 @@ parameter but their base offsets (the paper's fingers), else one job each. So
 two designs that share a chain share its evaluation, within a run (in memory)
 and across runs (the design cache), and a run on the paper's space shares the
 cache of ``hand-design reproduce``. An interrupted run resumes from the cache.
+A design of a template's space (:mod:`hand_design.study.optimise_template`) is
+evaluated whole: one job per design (expand, build, every chain of the spec),
+cached by its URDF text, its spec and its sampling, through the same sweep.
 
 The objective is the study's, ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p``
 (:func:`hand_design.study.tables.objective`; ``z2`` of the objective's overlap term,
@@ -15,7 +18,9 @@ The objective is the study's, ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z
 values come from the paper's relaxed set when the space is the paper's design
 set (``normalisation.method = "auto"`` or ``"paper"``); otherwise from a
 sample of the space (``"sample"``: ``samples`` designs drawn with ``seed``,
-the same maxima over its feasible designs). A design is *feasible* when it
+the same maxima over its feasible designs); from every feasible design of a
+finite space (``"space"``, at most :data:`~hand_design.study.optimise_config.MAX_SPACE_DESIGNS`);
+or as given (``"fixed"``). A design is *feasible* when it
 meets the constraints and its thumb's workspace overlaps every finger's.
 
 The searches are deterministic for a seed: CMA-ES runs on the free variables'
@@ -37,15 +42,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
+from ..exceptions import ConfigError, NoFeasiblePairError
 from ..metrics import ChainMetrics, MetricSettings, PairTerms, pair_terms
 from ..params import DESIGN_PARAMETERS, FINGER_NAMES, HandParameters
 from .cache import DesignCache
 from .optimise_config import OptimiseConfig
+from .optimise_normalisation import NormalisationInfo, normalise
+from .optimise_normalisation import is_paper_space as is_paper_space  # re-exported: the search's API
+from .optimise_normalisation import sample_normalisation as sample_normalisation
+from .optimise_template import TemplateJob, TemplateSource, spec_terms
 from .pareto import hypervolume, nondominated
 from .space import ParameterSpace
 from .sweep import DesignJob, Progress, SweepStats, WorkerPool, default_executor, sweep, worker_pool
-from .tables import Normalisation, normalisation, pair_table, weighted_terms
+from .tables import Normalisation, weighted_terms
 
 log = logging.getLogger("hand_design.study")
 
@@ -130,8 +139,11 @@ class DesignEvaluator:
         executor: str | None = None,
         pool: WorkerPool | None = None,
         quiet: bool = True,
+        source: TemplateSource | None = None,
     ) -> None:
-        self.space, self.settings, self.finger_terms = space, settings, finger_terms
+        self.space, self.settings, self.finger_terms, self.source = space, settings, finger_terms, source
+        self._designs: dict[tuple[float, ...], TemplateJob] = {}  # a template space's job of each design
+        self._metrics: dict[str, tuple[ChainMetrics, ...]] = {}  # ... and its chains' metrics, by cache key
         self.cache, self.executor, self.pool, self.quiet = cache, executor or default_executor(), pool, quiet
         self._chains: dict[DesignJob, tuple[ChainMetrics, ...]] = {}
         self._thumb_jobs: dict[tuple[float, ...], DesignJob] = {}
@@ -149,6 +161,7 @@ class DesignEvaluator:
         chain's values share its job without building it again.
         """
         base, s = self.space.base, self.settings
+        assert base is not None, "a paper space's jobs"
         thumb_values = tuple(params.value(p) for p in THUMB_PARAMETERS)
         thumb = self._thumb_jobs.get(thumb_values)
         if thumb is None:
@@ -162,6 +175,7 @@ class DesignEvaluator:
 
     def _fingers(self, values: dict[str, float]) -> list[DesignJob]:
         base, s = self.space.base, self.settings
+        assert base is not None, "a paper space's jobs"
         finger_hand = base.with_values(values)
         if finger_hand.fingers_identical:
             return [DesignJob("finger", finger_hand.finger, finger_hand, s)]
@@ -175,8 +189,61 @@ class DesignEvaluator:
         """The evaluation of a design evaluated before, or None."""
         return self._done.get(self.space.key(values))
 
+    def _design_job(self, values: Mapping[str, float]) -> TemplateJob:
+        """The job of a template space's design (memoised on its key)."""
+        assert self.source is not None
+        k = self.space.key(values)
+        job = self._designs.get(k)
+        if job is None:
+            job = self._designs[k] = self.source.job(self.space.parameter_values(values))
+        return job
+
+    def _run(self, todo: Sequence[DesignJob] | Sequence[TemplateJob]) -> list[tuple[ChainMetrics, ...]]:
+        results, stats = sweep(  # a TemplateJob is a job of the sweep too (sweep.evaluate_job)
+            todo,  # type: ignore[arg-type]
+            cache=self.cache,
+            executor=self.executor,
+            quiet=True,
+            calibrate=False,
+            pool=self.pool,  # type: ignore[arg-type]
+        )
+        self.stats.computed += stats.computed
+        self.stats.cached += stats.cached
+        self.stats.corrupt += stats.corrupt
+        return results
+
+    def _evaluate_designs(self, designs: Sequence[Mapping[str, float]], stage: str) -> None:
+        """Evaluate a template space's designs: one job each, a URDF evaluated once."""
+        assert self.source is not None
+        space, spec, sampling = self.space, self.source.spec, self.source.sampling
+        plan: dict[tuple[float, ...], tuple[Mapping[str, float], str]] = {}
+        todo: dict[str, TemplateJob] = {}
+        for d in designs:
+            k = space.key(d)
+            if k in self._done or k in plan:
+                continue
+            if space.violation(d) > 0:
+                self.rejected += 1
+                continue
+            job = self._design_job(d)
+            key = job.cache_key(job.urdf_text)
+            plan[k] = (d, key)
+            if key not in self._metrics:
+                todo.setdefault(key, job)
+        if todo:
+            self._metrics.update(zip(todo, self._run(list(todo.values()))))
+        for k, (d, key) in plan.items():
+            terms = spec_terms(self._metrics[key], spec, sampling)
+            f = math.nan if self.objective is None else self.objective(terms)
+            ev = Evaluation(len(self.evaluations), dict(d), stage, terms, f)
+            self.evaluations.append(ev)
+            self._done[k] = ev
+
     def evaluate(self, designs: Sequence[Mapping[str, float]], stage: str = "search") -> list[Evaluation | None]:
         """Evaluate designs (None for one that violates the constraints); repeated designs cost nothing."""
+        if self.source is not None:
+            self._evaluate_designs(designs, stage)
+            return [self._done.get(self.space.key(d)) for d in designs]
         space = self.space
         plan: dict[tuple[float, ...], tuple[Mapping[str, float], DesignJob, list[DesignJob]]] = {}
         for d in designs:
@@ -189,13 +256,7 @@ class DesignEvaluator:
             plan[k] = (d, *self.jobs(space.params(d)))
         todo = list(dict.fromkeys(j for _, t, fs in plan.values() for j in (t, *fs) if j not in self._chains))
         if todo:
-            results, stats = sweep(
-                todo, cache=self.cache, executor=self.executor, quiet=True, calibrate=False, pool=self.pool
-            )
-            self._chains.update(zip(todo, results))
-            self.stats.computed += stats.computed
-            self.stats.cached += stats.cached
-            self.stats.corrupt += stats.corrupt
+            self._chains.update(zip(todo, self._run(todo)))
         for k, (d, t, fs) in plan.items():
             thumb = self._chains[t][0]
             if len(fs) == 1 and fs[0].kind == "finger":
@@ -219,6 +280,9 @@ class DesignEvaluator:
 
     def chain_metrics(self, values: Mapping[str, float]) -> dict[str, ChainMetrics]:
         """``{chain: metrics}`` of an evaluated design."""
+        if self.source is not None:
+            job = self._design_job(values)
+            return dict(zip(self.source.spec.names, self._metrics[job.cache_key(job.urdf_text)]))
         t, fs = self.jobs(self.space.params(values))
         out = {"thumb": self._chains[t][0]}
         if len(fs) == 1 and fs[0].kind == "finger":
@@ -226,99 +290,6 @@ class DesignEvaluator:
         else:
             out.update({j.kind: self._chains[j][0] for j in fs})
         return out
-
-
-# ---------------------------------------------------------------------- normalisation
-@dataclass(frozen=True)
-class NormalisationInfo:
-    """The normalisation values and where they come from.
-
-    Attributes:
-        values: z_m, z_w, z_s (and the maxima and feasible count they came from).
-        method: ``"paper"`` or ``"sample"``.
-        description: One line for the report.
-        samples: Designs sampled (``sample``), or pairs of the relaxed set (``paper``).
-        seed: The sample's seed (``sample``).
-        stats: The chain jobs of the relaxed set's sweep (``paper``).
-
-    """
-
-    values: Normalisation
-    method: str
-    description: str
-    samples: int
-    seed: int | None = None
-    stats: SweepStats | None = field(default=None, compare=False)
-
-
-def is_paper_space(config: OptimiseConfig) -> bool:
-    """Whether the space's designs are exactly the paper's design set of ``config.study`` (same hand otherwise)."""
-    space, study = config.space, config.study
-    lengths = {"thumb_metacarpal", "thumb_proximal", "thumb_distal", "index_proximal", "index_middle", "index_distal"}
-    if not space.is_finite or {v.name for v in space.variables} != lengths:
-        return False
-    try:
-        designs = space.enumerate(limit=100_000)
-    except HandDesignError:
-        return False
-    paper = study.design_space()
-    want = {(t, f) for t in paper.thumb for f in paper.finger}
-    if len(designs) != len(want):
-        return False
-    got = set()
-    for d in designs:
-        p = space.params(d)
-        fingers = {p.lengths_of(f) for f in FINGER_NAMES}
-        if len(fingers) != 1 or p != study.hand.with_lengths(thumb=p.thumb, finger=p.finger):
-            return False
-        got.add((tuple(round(x, 9) for x in p.thumb), tuple(round(x, 9) for x in p.finger)))
-    return got == {(tuple(round(x, 9) for x in t), tuple(round(x, 9) for x in f)) for t, f in want}
-
-
-def paper_normalisation(config: OptimiseConfig, cache: DesignCache, executor: str | None, pool: WorkerPool | None,
-                        quiet: bool) -> NormalisationInfo:  # fmt: skip
-    """The paper's normalisation: the maxima over the feasible pairs of the relaxed (normalisation) set."""
-    study = config.study
-    norm = study.normalisation_space()
-    jobs = [DesignJob("thumb", t, study.hand, study.metrics) for t in norm.thumb]
-    jobs += [DesignJob("finger", f, study.hand, study.metrics) for f in norm.finger]
-    results, stats = sweep(jobs, cache=cache, executor=executor, quiet=quiet, desc="normalisation set", pool=pool)
-    thumbs = results[: len(norm.thumb)]
-    fingers = [dict(zip(FINGER_NAMES, r)) for r in results[len(norm.thumb) :]]
-    table = pair_table(
-        [t[0] for t in thumbs], fingers, opposition=study.metrics.opposition, overlap_term=config.objective.overlap_term
-    )
-    values = normalisation(table)
-    n = len(norm.thumb) * len(norm.finger)
-    return NormalisationInfo(
-        values, "paper", f"the paper's relaxed set: {len(norm.thumb)} thumb x {len(norm.finger)} finger designs "
-        f"({n:,} pairs, {values.feasible_pairs:,} feasible)", n, stats=stats,
-    )  # fmt: skip
-
-
-def sample_normalisation(
-    evaluator: DesignEvaluator, samples: int, seed: int, overlap_term: str = "z2o"
-) -> NormalisationInfo:
-    """Normalisation values from ``samples`` designs of the space drawn with ``seed`` (``z_w`` by ``overlap_term``)."""
-    designs = evaluator.space.sample(samples, seed)
-    evs = [e for e in evaluator.evaluate(designs, stage="normalisation") if e is not None]
-    ok = [e.terms for e in evs if e.feasible]
-    if not ok:
-        raise NoFeasiblePairError(
-            f"none of the {len(evs)} sampled designs is feasible (a finger never overlaps the thumb); "
-            "the objective cannot be normalised"
-        )
-    max_z2w, max_z2o = max(t.z2w for t in ok), max(t.z2o for t in ok)
-    z_p = math.nan if any(math.isnan(t.z2p) for t in ok) else max(t.z2p for t in ok)
-    values = Normalisation(
-        z_m=max(t.z1 for t in ok), z_w=max_z2w + (max_z2o if overlap_term == "z2o" else z_p),
-        z_s=max(t.z3 for t in ok), max_z2w=max_z2w, max_z2o=max_z2o, feasible_pairs=len(ok),
-        z_p=z_p, overlap_term=overlap_term,
-    )  # fmt: skip
-    return NormalisationInfo(
-        values, "sample", f"a sample of {len(evs)} designs of the space (seed {seed}; {len(ok)} feasible)",
-        len(evs), seed,
-    )  # fmt: skip
 
 
 # ---------------------------------------------------------------------- result
@@ -570,25 +541,18 @@ def run_optimise(
     opt, obj = config.optimiser, config.objective
     if opt.method in ("cmaes", "nsga2"):
         _require("cma" if opt.method == "cmaes" else "pymoo", opt.method)
+    if config.source is not None:
+        for name in config.source.unchanged_variables(config.space.variables):
+            log.warning("variable %r: its bounds leave the template's URDF as its default does (no effect)", name)
+        if not quiet:
+            log.info("voxel edge %.6g (%s)", config.source.sampling.voxel_size, config.source.voxel_source)
     with ExitStack() as stack:
         pool = stack.enter_context(worker_pool(workers)) if executor == "processes" else None
         ev = DesignEvaluator(
             config.space, config.study.metrics, finger_terms=obj.finger_terms, cache=cache,
-            executor=executor, pool=pool,
+            executor=executor, pool=pool, source=config.source,
         )  # fmt: skip
-        method = config.normalisation.method
-        paper = is_paper_space(config) if method in ("auto", "paper") else False
-        if method == "paper" and not paper:
-            raise ConfigError(
-                "normalisation.method",
-                "'paper' needs the paper's design space (the paper's design set and hand); use 'sample' or 'auto'",
-            )
-        if paper:
-            info = paper_normalisation(config, cache, executor, pool, quiet)
-        else:
-            info = sample_normalisation(
-                ev, config.normalisation.samples, config.normalisation.seed, config.objective.overlap_term
-            )
+        info = normalise(config, ev, cache, executor, pool, quiet)
         ev.objective = lambda terms: weighted(terms, info.values, obj.weights)
         ev.rescore()
         if not quiet:

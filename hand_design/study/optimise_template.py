@@ -1,0 +1,295 @@
+"""Design spaces over any Xacro template: its declared arguments are the design parameters.
+
+A :class:`TemplateSource` is what ``[hand] model = "my_hand.urdf.xacro"`` of an
+optimise TOML describes: the template (:class:`~hand_design.sources.xacro.XacroTemplate`),
+the arguments held fixed (``args``), the chains to measure (a
+:class:`~hand_design.spec.HandSpec`: the thumb and the fingers), the
+:class:`~hand_design.sampling.Sampling` and the joints left out of the
+sensitivity grid (``non_flexion``). Every numeric ``xacro:arg`` of the template
+is a design parameter, its default the template's (or the fixed ``args``'): mimic
+multipliers and joint limits too, when the template takes them as arguments.
+
+A design is evaluated whole, as one job of the study's sweep (:class:`TemplateJob`):
+the template expanded with the design's arguments (in the parent, so the cache
+can be looked up), the model built, and every chain of the spec evaluated. The
+job's cache key is the expanded URDF text, the spec and the sampling, so a design
+whose arguments change nothing shares its entry, within a run and across runs.
+
+The voxel edge is one number for all designs of a study: the ``voxel`` given, or
+the rule ``largest fingertip reach / voxels_per_reach`` evaluated once, on the
+template's default arguments (:meth:`TemplateSource.resolve_voxel`).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+from .. import __version__
+from ..exceptions import ConfigError
+from ..hand_metrics import chain_reach, evaluate_chains, voxel_edge
+from ..metrics import ChainMetrics, MetricSettings, PairTerms, pair_terms
+from ..model import HandModel
+from ..sampling import VOXELS_PER_REACH, Sampling
+from ..sources.xacro import XacroTemplate, is_xacro
+from ..spec import HandSpec
+from .cache import content_key
+from .hand_table import read_hand_table
+
+#: Kind of a template design's job in the sweep's statistics.
+TEMPLATE_JOB = "design"
+
+
+def _number(text: str) -> float | None:
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+@dataclass(frozen=True)
+class TemplateJob:
+    """One design of a template space: its expanded URDF, measured on every chain of the spec.
+
+    Attributes:
+        urdf_text: The template expanded with the design's arguments.
+        spec: The chains, the thumb and the fingers.
+        sampling: Steps, voxel edge (fixed), engine, bins.
+        mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
+        non_flexion: fnmatch patterns of the joints held on the sensitivity grid.
+
+    """
+
+    urdf_text: str = field(repr=False)
+    spec: HandSpec
+    sampling: Sampling
+    mimic: tuple[tuple[str, tuple[str, float, float]], ...] = ()
+    non_flexion: tuple[str, ...] = ()
+    kind: str = TEMPLATE_JOB
+
+    def urdf(self, urdf_dir: str | None = None, *, generate: bool = True) -> str:
+        """The design's URDF text (the sweep's cache look-up; nothing is generated)."""
+        return self.urdf_text
+
+    def cache_key(self, urdf: str) -> str:
+        """Content hash of the URDF text, the spec and the sampling."""
+        return content_key(
+            {
+                "package": __version__,
+                "urdf": content_key({"text": urdf}),
+                "spec": repr(self.spec),
+                "sampling": {k: repr(v) for k, v in asdict(self.sampling).items() if k != "opposition"},
+                "mimic": repr(self.mimic),
+                "non_flexion": list(self.non_flexion),
+            }
+        )
+
+    def evaluate(self, urdf_dir: str | None = None) -> tuple[str, tuple[ChainMetrics, ...], None]:
+        """``(cache key, metrics of every chain in spec order, None)``: what a sweep's worker returns."""
+        hand = HandModel.from_urdf(self.urdf_text, mimic=dict(self.mimic) or None)
+        return self.cache_key(self.urdf_text), evaluate_spec(hand, self.spec, self.sampling, self.non_flexion), None
+
+
+def evaluate_spec(
+    hand: HandModel, spec: HandSpec, sampling: Sampling, non_flexion: Sequence[str] = ()
+) -> tuple[ChainMetrics, ...]:
+    """The metrics of every chain of ``spec`` on ``hand``, in spec order (by ``hand_metrics.evaluate_chains``).
+
+    A chain's sensitivity grid holds the joints matching a ``non_flexion`` pattern at
+    ``sampling.sensitivity_hold`` (its flexion mask).
+    """
+    assert sampling.voxel_size is not None, "a study's voxel edge is fixed before its designs are evaluated"
+    chains = {}
+    for cs in spec.chains:
+        chain = cs.build(hand)
+        if non_flexion:
+            mask = tuple(not any(fnmatch.fnmatchcase(j, p) for p in non_flexion) for j in chain.joint_names)
+            chain = replace(cs, flexion=mask).build(hand)
+        chains[cs.chain_name] = chain
+    metrics = evaluate_chains(hand, chains, sampling).metrics
+    return tuple(metrics[n] for n in spec.names)
+
+
+def spec_terms(metrics: Sequence[ChainMetrics], spec: HandSpec, sampling: Sampling) -> PairTerms:
+    """The terms of one design from its chains' metrics (spec order): :func:`hand_design.metrics.pair_terms`."""
+    assert spec.thumb is not None
+    by_name = dict(zip(spec.names, metrics))
+    fingers = {f: by_name[f] for f in spec.fingers}
+    return pair_terms(by_name[spec.thumb], fingers, finger_terms=spec.finger_terms, opposition=sampling.opposition)
+
+
+@dataclass(frozen=True)
+class TemplateSource:
+    """A Xacro template whose declared arguments are design parameters (see the module docstring).
+
+    Attributes:
+        template: The template and its declared arguments.
+        spec: The chains to measure, the thumb and the fingers.
+        sampling: How every design is sampled (its voxel edge fixed by :meth:`resolve_voxel`).
+        args: ``{argument: value}`` held fixed (checked: each one the template declares; strings after).
+        mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
+        non_flexion: fnmatch patterns of joint names held on the sensitivity grid.
+        voxel_source: How the voxel edge was set (``"given"`` or the rule, evaluated).
+
+    """
+
+    template: XacroTemplate
+    spec: HandSpec
+    sampling: Sampling
+    args: Mapping[str, object] = field(default_factory=dict)
+    mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
+    non_flexion: tuple[str, ...] = ()
+    voxel_source: str = "given"
+
+    def __post_init__(self) -> None:
+        if self.spec.thumb is None:
+            raise ConfigError("hand.thumb", "a design space needs a thumb (the chain the fingers oppose)")
+        object.__setattr__(self, "args", self.template.check_arguments(self.args))
+
+    @property
+    def defaults(self) -> dict[str, str]:
+        """Every declared argument's value before the design: the template's defaults, the fixed ``args`` over them."""
+        return {**self.template.defaults, **{k: str(v) for k, v in self.args.items()}}
+
+    def parameters(self) -> dict[str, float]:
+        """``{argument: default}`` of every numeric argument (the design parameters), in declaration order."""
+        return {k: x for k, v in self.defaults.items() if (x := _number(v)) is not None}
+
+    def check_variable(self, name: str, key: str) -> None:
+        """Raise unless ``name`` is a numeric argument of the template.
+
+        Raises:
+            ConfigError: The argument's default is not a number.
+            UnknownNameError: The template declares no such argument.
+
+        """
+        self.template.check_arguments({name: 0})
+        if _number(self.defaults[name]) is None:
+            raise ConfigError(
+                key, f"template argument {name!r} has the non-numeric default {self.defaults[name]!r}; "
+                "only numeric arguments can be design variables",
+            )  # fmt: skip
+
+    def expand(self, values: Mapping[str, float] | None = None) -> str:
+        """The template's URDF text with the fixed ``args`` and the design's ``values``."""
+        return self.template.expand({**self.args, **dict(values or {})})
+
+    def job(self, values: Mapping[str, float]) -> TemplateJob:
+        """The sweep job of the design with arguments ``values``."""
+        return TemplateJob(
+            self.expand(values), self.spec, self.sampling, tuple(sorted(self.mimic.items())), self.non_flexion
+        )
+
+    def resolve_voxel(self, hand: HandModel | None = None) -> TemplateSource:
+        """The source with its voxel edge fixed: the given one, or the rule on the template's default arguments.
+
+        Args:
+            hand: The template's model at its defaults (with the fixed ``args``), if built already.
+
+        Raises:
+            InvalidParameterError: The reach of the default hand is zero.
+
+        """
+        s = self.sampling
+        if s.voxel_size is not None:
+            return self
+        if hand is None:
+            hand = HandModel.from_urdf(self.expand(), mimic=dict(self.mimic) or None)
+        reach = {c.chain_name: chain_reach(hand.model, c.build(hand)) for c in self.spec.chains}
+        voxel, rule = voxel_edge(reach, s)
+        voxel = float(f"{voxel:.12g}")
+        return replace(
+            self, sampling=s.with_voxel(voxel), voxel_source=f"{rule} on the template's defaults = {voxel:.6g}"
+        )
+
+    def unchanged_variables(self, variables: Sequence[object]) -> list[str]:
+        """The variables (``.name``, ``.lower``, ``.upper``) whose bounds both leave the URDF as the defaults do."""
+        base = self.expand()
+        out = []
+        for v in variables:
+            ends = {float(v.lower), float(v.upper)}  # type: ignore[attr-defined]
+            if all(self.expand({v.name: x}) == base for x in ends):  # type: ignore[attr-defined]
+                out.append(v.name)  # type: ignore[attr-defined]
+        return out
+
+    def describe(self) -> list[str]:
+        """Lines for the report: the template, the chains, the fixed arguments, the voxel edge."""
+        fingers = ", ".join(f"`{f}`" for f in self.spec.fingers)
+        lines = [
+            f"- template `{self.template.path.name}`; thumb `{self.spec.thumb}`, fingers {fingers} "
+            f"(finger terms: {self.spec.finger_terms})"
+        ]
+        if self.args:
+            lines.append("- fixed arguments: " + ", ".join(f"`{k} = {v}`" for k, v in self.args.items()))
+        lines.append(f"- voxel edge {self.sampling.voxel_size:.6g} ({self.voxel_source})")
+        if self.non_flexion:
+            lines.append("- held on the sensitivity grid: joints matching " + ", ".join(self.non_flexion))
+        return lines
+
+
+#: Keys of ``[hand]`` for a template beyond a hand table's (:mod:`hand_design.study.hand_table`).
+TEMPLATE_KEYS = ("non_flexion", "voxels_per_reach")
+
+
+def read_template_hand(
+    table: Mapping[str, object], root: Path, *, finger_terms: str, metrics: MetricSettings
+) -> tuple[TemplateSource, dict[str, object]]:
+    """The template source of a ``[hand] model = "x.urdf.xacro"`` table, and the table as run.
+
+    The keys are a hand table's (:func:`~hand_design.study.hand_table.read_hand_table`: ``model``,
+    ``args``, ``thumb``, ``tips``, ``base``, ``hold``, ``ranges``, ``tip_offsets``, ``step_deg``,
+    ``voxel``, ``length``, ``fit_step``, ``mimic``, ``pad_normal``; degrees for joint values;
+    ``name`` optional), plus ``non_flexion`` (fnmatch patterns of the joints held on the
+    sensitivity grid) and ``voxels_per_reach`` (the voxel rule without ``voxel``). Orientation
+    bins, the opposition tolerance, the engine, the voxel face tolerance, the sensitivity hold
+    and the first-joint invariance are the ``[sampling]`` table's (its steps and voxel size are
+    the paper hand's: a template's are ``step_deg`` and ``voxel`` here). ``finger_terms`` is
+    ``[objective]``'s.
+
+    Raises:
+        ConfigError: A key is unknown or has a bad value; the model is not a Xacro template.
+        UnknownNameError: A fixed argument the template does not declare.
+        ModelError: xacro cannot expand the template with its defaults.
+
+    """
+    if "finger_terms" in table:
+        raise ConfigError("hand.finger_terms", "a design space takes finger_terms in [objective]")
+    rest = {k: v for k, v in table.items() if k not in TEMPLATE_KEYS}
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", Path(str(table.get("model", "template"))).name) or "template"
+    entry = read_hand_table({"name": name, **rest}, prefix="hand", root=root)
+    for key in ("thumb",):
+        if getattr(entry, key) is None:
+            raise ConfigError(f"hand.{key}", "is required for a design space (the digit the fingers oppose)")
+    if not is_xacro(entry.model):
+        raise ConfigError(
+            "hand.model", f"{str(entry.model)!r} is not a Xacro template (*.xacro); a design space needs one"
+        )
+    patterns = table.get("non_flexion", [])
+    if not isinstance(patterns, list) or not all(isinstance(x, str) and x for x in patterns):
+        raise ConfigError.wrong_type("hand.non_flexion", patterns, "a list of joint-name patterns")
+    per_reach = table.get("voxels_per_reach", VOXELS_PER_REACH)
+    if isinstance(per_reach, bool) or not isinstance(per_reach, (int, float)):
+        raise ConfigError.wrong_type("hand.voxels_per_reach", per_reach, "a number")
+    entry = replace(entry, finger_terms=finger_terms)
+    hand = entry.load()  # the template at its defaults (and the fixed args): the spec's joints, the voxel rule
+    sampling = entry.sampling(
+        voxels_per_reach=float(per_reach), engine=metrics.engine, bins=metrics.orientation_bins,
+        opposition=metrics.opposition, eps=metrics.eps, sensitivity_hold=metrics.sensitivity_hold,
+        first_joint_invariance=metrics.first_joint_invariance,
+    )  # fmt: skip
+    source = TemplateSource(
+        XacroTemplate.read(entry.model), entry.spec(hand), sampling, args=entry.args, mimic=entry.mimic,
+        non_flexion=tuple(patterns),
+    ).resolve_voxel(hand)  # fmt: skip
+    run = dict(table)
+    run["model"] = str(source.template.path)
+    run["voxel"] = source.sampling.voxel_size
+    return source, run
+
+
+__all__ = ["TEMPLATE_KEYS", "TemplateJob", "TemplateSource", "evaluate_spec", "read_template_hand", "spec_terms"]
