@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from ..exceptions import InvalidParameterError
-from ..grid import check_step
+from ..grid import check_positive, check_step
 from ..model import HandModel
 from ..sampling import Sampling
 from ..sources.load import HandSource, parse_arguments
@@ -161,7 +161,7 @@ def sampling_from_args(args: argparse.Namespace) -> Sampling:
     return Sampling(
         step=math.radians(step_deg),
         linear_step=None if linear is None else parse_float(linear, "--linear-step"),
-        voxel_size=None if voxel is None else parse_float(voxel, "--voxel"),
+        voxel_size=None if voxel is None else check_positive(parse_float(voxel, "--voxel"), "--voxel"),
         fit_step=bool(getattr(args, "fit_step", False)),
         engine=getattr(args, "engine", None),
         length=None if length is None else parse_float(length, "--length"),
@@ -172,8 +172,9 @@ def sampling_from_args(args: argparse.Namespace) -> Sampling:
 
 def hand_from_args(args: argparse.Namespace, hand: HandModel | None = None) -> ModelChoice:
     """The model (loaded unless given), its spec and the sampling of the parsed options."""
+    sampling = sampling_from_args(args)  # the flags' values are checked before the model is read
     hand = load_model(args) if hand is None else hand
-    return ModelChoice(hand, spec_from_args(hand, args), sampling_from_args(args))
+    return ModelChoice(hand, spec_from_args(hand, args), sampling)
 
 
 def add_model_args(

@@ -16,6 +16,7 @@ import argparse
 import json
 import math
 import sys
+from typing import Any
 
 from ..grid import check_step
 from ..hand_metrics import evaluate_hand
@@ -90,7 +91,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     def finger(name: str) -> dict:
         return {**chain(name), "overlap": hm.overlaps[name], "opposable_overlap": hm.opposable.get(name)}
 
-    out = {
+    out: dict[str, Any] = {
         "voxel_size": hm.voxel_size,
         "engine": hm.engine,
         "orientation_bins": hm.bins,

@@ -231,7 +231,7 @@ def _show_model(args: argparse.Namespace) -> int:
     from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
     from ..viz.pose import LIMIT_POSES
     from ..viz.scene import model_scene
-    from .chains import hand_from_args, source_from_args
+    from .chains import hand_from_args, sampling_from_args, source_from_args
 
     pose = args.pose or "mid"
     if pose not in LIMIT_POSES:
@@ -244,6 +244,7 @@ def _show_model(args: argparse.Namespace) -> int:
         check_output_file(Path(args.html))
     points = parse_int(args.points, "--points", *POINTS_RANGE)
     args = _orientation_defaults(args, DEFAULT_BINS, DEFAULT_OPPOSITION)
+    sampling_from_args(args)  # the flags' values are checked before the model is read
     source = source_from_args(args, args.model)
     hand, spec, sampling = hand_from_args(args, HandModel.load(source))
     scene, ev = model_scene(
