@@ -15,6 +15,7 @@ change the model rather than one chain, are the source's business
 
 from __future__ import annotations
 
+import fnmatch
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -40,6 +41,8 @@ class ChainSpec:
             sensitivity grid samples only flexion joints, holding the others.
         pad_normal: The pad normal (x, y, z) in the tip frame, ``"flexion"``, or None (no
             orientation metrics); see :meth:`hand_design.model.HandModel.make_chain`.
+        non_flexion: ``fnmatch`` patterns of joint names that are no flexion joints (e.g.
+            ``"*_abd"``): where ``flexion`` is None, the mask holds the joints they match.
 
     """
 
@@ -51,6 +54,7 @@ class ChainSpec:
     ranges: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     flexion: tuple[bool, ...] | None = None
     pad_normal: tuple[float, float, float] | str | None = None
+    non_flexion: tuple[str, ...] = ()
 
     @property
     def chain_name(self) -> str:
@@ -59,16 +63,24 @@ class ChainSpec:
 
     def build(self, hand: HandModel) -> Chain:
         """Build the chain on ``hand`` (see :meth:`~hand_design.model.HandModel.make_chain` for the errors)."""
-        return hand.make_chain(
-            self.chain_name,
-            self.tip,
-            base=self.base,
-            hold=dict(self.hold) or None,
-            ranges=dict(self.ranges) or None,
-            tip_offset=self.tip_offset,
-            flexion=self.flexion,
-            pad_normal=self.pad_normal,
-        )
+
+        def make(flexion: tuple[bool, ...] | None) -> Chain:
+            return hand.make_chain(
+                self.chain_name,
+                self.tip,
+                base=self.base,
+                hold=dict(self.hold) or None,
+                ranges=dict(self.ranges) or None,
+                tip_offset=self.tip_offset,
+                flexion=flexion,
+                pad_normal=self.pad_normal,
+            )
+
+        chain = make(self.flexion)
+        if self.flexion is None and self.non_flexion:
+            mask = tuple(not any(fnmatch.fnmatchcase(j, p) for p in self.non_flexion) for j in chain.joint_names)
+            chain = make(mask)
+        return chain
 
 
 @dataclass(frozen=True)
@@ -131,6 +143,7 @@ class HandSpec:
         tip_offsets: Mapping[str, Sequence[float]] | None = None,
         pad_normals: Mapping[str, Sequence[float] | str] | None = None,
         finger_terms: str = MEAN,
+        non_flexion: Sequence[str] = (),
     ) -> HandSpec:
         """A spec whose chains are named after their tip frames, all from one base with the same holds.
 
@@ -143,6 +156,7 @@ class HandSpec:
             tip_offsets: ``{tip frame: (x, y, z)}``.
             pad_normals: ``{tip frame: (x, y, z) or "flexion"}``.
             finger_terms: See the class.
+            non_flexion: Joint-name patterns off every chain's sensitivity grid (:class:`ChainSpec`).
 
         Raises:
             InvalidParameterError: An offset or pad normal names a frame that is no tip; no tip;
@@ -174,6 +188,7 @@ class HandSpec:
                 hold=dict(hold or {}),
                 ranges=dict(ranges or {}),
                 pad_normal=normal if normal is None or isinstance(normal, str) else tuple(normal),  # type: ignore[arg-type]
+                non_flexion=tuple(non_flexion),
             )
 
         return cls(

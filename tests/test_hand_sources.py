@@ -278,3 +278,38 @@ def test_undeclared_argument_through_load(gripper: Path) -> None:
     """HandModel.load names the undeclared argument and the declared ones."""
     with pytest.raises(UnknownNameError, match=r"'nope'.*dist_len.*prox_len"):
         HandModel.load(gripper, args={"nope": 1})
+
+
+def test_non_flexion_patterns_hold_joints_on_the_sensitivity_grid() -> None:
+    """``non_flexion = ["*_abd"]`` holds the abduction joint at 0 for s, as a Pinocchio loop in the test does."""
+    from hand_design.hand_metrics import evaluate_chains
+    from hand_design.sampling import Sampling
+    from hand_design.spec import ChainSpec
+
+    path = Path(__file__).parent / "fixtures" / "tiny_gripper.urdf.xacro"
+    hand = HandModel.load(path)
+    spec = ChainSpec("f1_tip", non_flexion=("*_abd",))
+    chain = spec.build(hand)
+    assert chain.flexion == tuple(not j.endswith("_abd") for j in chain.joint_names)
+    step = math.radians(15)
+    sampling = Sampling(step=step, voxel_size=0.01, fit_step=True, bins=0)
+    s_lib = evaluate_chains(hand, {"f1": chain}, sampling).metrics["f1"].sensitivity
+    assert ChainSpec("f1_tip").build(hand).flexion == (True, True, True)
+
+    model = pin.buildModelFromXML(xacro.process_file(str(path)).toxml())
+    data = model.createData()
+    fid = model.getFrameId("f1_tip")
+    ids = [model.getJointId(n) for n in ("f1_abd", "f1_mcp", "f1_pip")]
+
+    def samples(j: int) -> np.ndarray:
+        lo, hi = model.lowerPositionLimit[model.joints[j].idx_q], model.upperPositionLimit[model.joints[j].idx_q]
+        n = math.ceil((hi - lo) / step - 1e-9)
+        return np.linspace(lo, hi, n + 1)
+
+    norms = []
+    for a, b in itertools.product(samples(ids[1]), samples(ids[2])):
+        q = pin.neutral(model)
+        q[model.joints[ids[1]].idx_q], q[model.joints[ids[2]].idx_q] = a, b
+        jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        norms.append(np.linalg.norm(jac[:3, model.joints[ids[2]].idx_v]))
+    assert s_lib == pytest.approx(float(np.mean(norms)), rel=1e-12)

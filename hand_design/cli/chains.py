@@ -146,6 +146,7 @@ def spec_from_args(hand: HandModel, args: argparse.Namespace) -> HandSpec:
         tip_offsets=_offsets(args.tip_offsets or []),
         pad_normals=pad_normals_from_args(getattr(args, "pad_normals", None)),
         finger_terms=getattr(args, "finger_terms", None) or MEAN,
+        non_flexion=tuple(getattr(args, "non_flexion", None) or ()),
     )
 
 
@@ -211,6 +212,13 @@ def add_model_args(
         "--finger-terms",
         metavar="NAME",
         help="'mean' (default) or the tip frame whose W, volume and s stand for all fingers in the terms",
+    )
+    p.add_argument(
+        "--non-flexion",
+        action="append",
+        metavar="PATTERN",
+        help="joints that are no flexion joints (fnmatch pattern, e.g. '*_abd'; repeatable): "
+        "held on the sensitivity grid",
     )
     p.add_argument("--base", metavar="FRAME", help="evaluate from this frame (e.g. the palm of a hand on an arm)")
     p.add_argument(

@@ -15,8 +15,10 @@
     ranges = { joint_b = [-90, 90] }       # optional: degrees
     tip_offsets = { frame = [0, 0, 0.02] } # optional: model units
     pad_normal = { frame = [1, 0, 0], other = "flexion" }  # optional: pad normal in the tip frame
+    non_flexion = ["*_abd"]                # optional: joints held on the sensitivity grid (fnmatch patterns)
     step_deg = 10                          # optional (default 10)
-    voxel = 0.004                          # optional (default: largest reach / 40)
+    voxel = 0.004                          # optional (default: largest reach / voxels_per_reach)
+    voxels_per_reach = 40                  # optional (default 40)
     length = 0.1                           # optional (default: mean base-to-tip distance at mid-range)
     fit_step = true                        # optional (default true)
     mimic = { j2 = { joint = "j1", multiplier = 1.0, offset = 0.0 } }  # optional: fix <mimic> tags
@@ -40,7 +42,7 @@ from typing import Any
 
 from ..exceptions import ConfigError, HandDesignError
 from ..model import HandModel
-from ..sampling import Sampling
+from ..sampling import VOXELS_PER_REACH, Sampling
 from ..sources import models
 from ..sources.load import HandSource, model_kind
 from ..spec import HandSpec
@@ -85,6 +87,8 @@ class HandEntry:
     pad_normals: dict[str, tuple[float, ...] | str] = field(default_factory=dict)
     args: dict[str, str | float | int | bool] = field(default_factory=dict)
     finger_terms: str = MEAN
+    non_flexion: tuple[str, ...] = ()
+    voxels_per_reach: float = VOXELS_PER_REACH
     key: str = "hand"
 
     @property
@@ -119,13 +123,15 @@ class HandEntry:
                 tip_offsets=self.tip_offsets,
                 pad_normals=self.pad_normals,
                 finger_terms=self.finger_terms,
+                non_flexion=self.non_flexion,
             )
 
     def sampling(self, **changes: Any) -> Sampling:
         """The sampling of this hand (its step, voxel, length and fit_step), with ``changes`` over it."""
         base = Sampling(
-            step=math.radians(self.step_deg), voxel_size=self.voxel, length=self.length, fit_step=self.fit_step
-        )
+            step=math.radians(self.step_deg), voxel_size=self.voxel, length=self.length, fit_step=self.fit_step,
+            voxels_per_reach=self.voxels_per_reach,
+        )  # fmt: skip
         with about_hand(self):
             return replace(base, **changes)
 
@@ -227,6 +233,12 @@ def _tips(prefix: str, key: str, value: Any) -> tuple[str, ...]:
     return tuple(_string(prefix, f"{key}[{i}]", t) for i, t in enumerate(value))
 
 
+def _patterns(prefix: str, key: str, value: Any) -> tuple[str, ...]:
+    if not isinstance(value, list) or not all(isinstance(x, str) and x for x in value):
+        raise ConfigError.wrong_type(_key(prefix, key), value, "a list of joint-name patterns (e.g. ['*_abd'])")
+    return tuple(value)
+
+
 def _argument(prefix: str, key: str, value: Any) -> str | float | int | bool:
     if isinstance(value, (str, bool, int, float)) and not (isinstance(value, float) and not math.isfinite(value)):
         return value
@@ -259,6 +271,8 @@ _SCHEMA: dict[str, tuple[bool, Callable[[str, str, Any, Path], Any]]] = {
     "fit_step": (False, lambda p, k, v, _: _bool(p, k, v)),
     "mimic": (False, lambda p, k, v, _: {j: _mimic(p, f"{k}.{j}", x) for j, x in _table(p, k, v).items()}),
     "pad_normal": (False, lambda p, k, v, _: {f: _normal(p, f"{k}.{f}", x) for f, x in _table(p, k, v).items()}),
+    "non_flexion": (False, lambda p, k, v, _: _patterns(p, k, v)),
+    "voxels_per_reach": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
 }
 #: Fields of :class:`HandEntry` named differently from their key.
 _FIELDS = {"pad_normal": "pad_normals"}

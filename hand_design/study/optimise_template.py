@@ -22,7 +22,6 @@ template's default arguments (:meth:`TemplateSource.resolve_voxel`).
 
 from __future__ import annotations
 
-import fnmatch
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -34,7 +33,7 @@ from ..exceptions import ConfigError
 from ..hand_metrics import chain_reach, evaluate_chains, voxel_edge
 from ..metrics import ChainMetrics, MetricSettings, PairTerms, pair_terms
 from ..model import HandModel
-from ..sampling import VOXELS_PER_REACH, Sampling
+from ..sampling import Sampling
 from ..sources.xacro import XacroTemplate, is_xacro
 from ..spec import HandSpec
 from .cache import content_key
@@ -61,7 +60,6 @@ class TemplateJob:
         spec: The chains, the thumb and the fingers.
         sampling: Steps, voxel edge (fixed), engine, bins.
         mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
-        non_flexion: fnmatch patterns of the joints held on the sensitivity grid.
 
     """
 
@@ -69,7 +67,6 @@ class TemplateJob:
     spec: HandSpec
     sampling: Sampling
     mimic: tuple[tuple[str, tuple[str, float, float]], ...] = ()
-    non_flexion: tuple[str, ...] = ()
     kind: str = TEMPLATE_JOB
 
     def urdf(self, urdf_dir: str | None = None, *, generate: bool = True) -> str:
@@ -85,33 +82,19 @@ class TemplateJob:
                 "spec": repr(self.spec),
                 "sampling": {k: repr(v) for k, v in asdict(self.sampling).items() if k != "opposition"},
                 "mimic": repr(self.mimic),
-                "non_flexion": list(self.non_flexion),
             }
         )
 
     def evaluate(self, urdf_dir: str | None = None) -> tuple[str, tuple[ChainMetrics, ...], None]:
         """``(cache key, metrics of every chain in spec order, None)``: what a sweep's worker returns."""
         hand = HandModel.from_urdf(self.urdf_text, mimic=dict(self.mimic) or None)
-        return self.cache_key(self.urdf_text), evaluate_spec(hand, self.spec, self.sampling, self.non_flexion), None
+        return self.cache_key(self.urdf_text), evaluate_spec(hand, self.spec, self.sampling), None
 
 
-def evaluate_spec(
-    hand: HandModel, spec: HandSpec, sampling: Sampling, non_flexion: Sequence[str] = ()
-) -> tuple[ChainMetrics, ...]:
-    """The metrics of every chain of ``spec`` on ``hand``, in spec order (by ``hand_metrics.evaluate_chains``).
-
-    A chain's sensitivity grid holds the joints matching a ``non_flexion`` pattern at
-    ``sampling.sensitivity_hold`` (its flexion mask).
-    """
+def evaluate_spec(hand: HandModel, spec: HandSpec, sampling: Sampling) -> tuple[ChainMetrics, ...]:
+    """The metrics of every chain of ``spec`` on ``hand``, in spec order (by ``hand_metrics.evaluate_chains``)."""
     assert sampling.voxel_size is not None, "a study's voxel edge is fixed before its designs are evaluated"
-    chains = {}
-    for cs in spec.chains:
-        chain = cs.build(hand)
-        if non_flexion:
-            mask = tuple(not any(fnmatch.fnmatchcase(j, p) for p in non_flexion) for j in chain.joint_names)
-            chain = replace(cs, flexion=mask).build(hand)
-        chains[cs.chain_name] = chain
-    metrics = evaluate_chains(hand, chains, sampling).metrics
+    metrics = evaluate_chains(hand, spec.build(hand), sampling).metrics
     return tuple(metrics[n] for n in spec.names)
 
 
@@ -133,7 +116,6 @@ class TemplateSource:
         sampling: How every design is sampled (its voxel edge fixed by :meth:`resolve_voxel`).
         args: ``{argument: value}`` held fixed (checked: each one the template declares; strings after).
         mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
-        non_flexion: fnmatch patterns of joint names held on the sensitivity grid.
         voxel_source: How the voxel edge was set (``"given"`` or the rule, evaluated).
 
     """
@@ -143,7 +125,6 @@ class TemplateSource:
     sampling: Sampling
     args: Mapping[str, object] = field(default_factory=dict)
     mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
-    non_flexion: tuple[str, ...] = ()
     voxel_source: str = "given"
 
     def __post_init__(self) -> None:
@@ -181,9 +162,7 @@ class TemplateSource:
 
     def job(self, values: Mapping[str, float]) -> TemplateJob:
         """The sweep job of the design with arguments ``values``."""
-        return TemplateJob(
-            self.expand(values), self.spec, self.sampling, tuple(sorted(self.mimic.items())), self.non_flexion
-        )
+        return TemplateJob(self.expand(values), self.spec, self.sampling, tuple(sorted(self.mimic.items())))
 
     def resolve_voxel(self, hand: HandModel | None = None) -> TemplateSource:
         """The source with its voxel edge fixed: the given one, or the rule on the template's default arguments.
@@ -227,13 +206,10 @@ class TemplateSource:
         if self.args:
             lines.append("- fixed arguments: " + ", ".join(f"`{k} = {v}`" for k, v in self.args.items()))
         lines.append(f"- voxel edge {self.sampling.voxel_size:.6g} ({self.voxel_source})")
-        if self.non_flexion:
-            lines.append("- held on the sensitivity grid: joints matching " + ", ".join(self.non_flexion))
+        patterns = sorted({p for c in self.spec.chains for p in c.non_flexion})
+        if patterns:
+            lines.append("- held on the sensitivity grid: joints matching " + ", ".join(patterns))
         return lines
-
-
-#: Keys of ``[hand]`` for a template beyond a hand table's (:mod:`hand_design.study.hand_table`).
-TEMPLATE_KEYS = ("non_flexion", "voxels_per_reach")
 
 
 def read_template_hand(
@@ -243,9 +219,8 @@ def read_template_hand(
 
     The keys are a hand table's (:func:`~hand_design.study.hand_table.read_hand_table`: ``model``,
     ``args``, ``thumb``, ``tips``, ``base``, ``hold``, ``ranges``, ``tip_offsets``, ``step_deg``,
-    ``voxel``, ``length``, ``fit_step``, ``mimic``, ``pad_normal``; degrees for joint values;
-    ``name`` optional), plus ``non_flexion`` (fnmatch patterns of the joints held on the
-    sensitivity grid) and ``voxels_per_reach`` (the voxel rule without ``voxel``). Orientation
+    ``voxel``, ``voxels_per_reach``, ``length``, ``fit_step``, ``mimic``, ``pad_normal``,
+    ``non_flexion``; degrees for joint values; ``name`` optional). Orientation
     bins, the opposition tolerance, the engine, the voxel face tolerance, the sensitivity hold
     and the first-joint invariance are the ``[sampling]`` table's (its steps and voxel size are
     the paper hand's: a template's are ``step_deg`` and ``voxel`` here). ``finger_terms`` is
@@ -259,9 +234,8 @@ def read_template_hand(
     """
     if "finger_terms" in table:
         raise ConfigError("hand.finger_terms", "a design space takes finger_terms in [objective]")
-    rest = {k: v for k, v in table.items() if k not in TEMPLATE_KEYS}
     name = re.sub(r"[^A-Za-z0-9_.-]", "_", Path(str(table.get("model", "template"))).name) or "template"
-    entry = read_hand_table({"name": name, **rest}, prefix="hand", root=root)
+    entry = read_hand_table({"name": name, **table}, prefix="hand", root=root)
     for key in ("thumb",):
         if getattr(entry, key) is None:
             raise ConfigError(f"hand.{key}", "is required for a design space (the digit the fingers oppose)")
@@ -269,27 +243,20 @@ def read_template_hand(
         raise ConfigError(
             "hand.model", f"{str(entry.model)!r} is not a Xacro template (*.xacro); a design space needs one"
         )
-    patterns = table.get("non_flexion", [])
-    if not isinstance(patterns, list) or not all(isinstance(x, str) and x for x in patterns):
-        raise ConfigError.wrong_type("hand.non_flexion", patterns, "a list of joint-name patterns")
-    per_reach = table.get("voxels_per_reach", VOXELS_PER_REACH)
-    if isinstance(per_reach, bool) or not isinstance(per_reach, (int, float)):
-        raise ConfigError.wrong_type("hand.voxels_per_reach", per_reach, "a number")
     entry = replace(entry, finger_terms=finger_terms)
     hand = entry.load()  # the template at its defaults (and the fixed args): the spec's joints, the voxel rule
     sampling = entry.sampling(
-        voxels_per_reach=float(per_reach), engine=metrics.engine, bins=metrics.orientation_bins,
+        engine=metrics.engine, bins=metrics.orientation_bins,
         opposition=metrics.opposition, eps=metrics.eps, sensitivity_hold=metrics.sensitivity_hold,
         first_joint_invariance=metrics.first_joint_invariance,
     )  # fmt: skip
     source = TemplateSource(
-        XacroTemplate.read(entry.model), entry.spec(hand), sampling, args=entry.args, mimic=entry.mimic,
-        non_flexion=tuple(patterns),
-    ).resolve_voxel(hand)  # fmt: skip
+        XacroTemplate.read(entry.model), entry.spec(hand), sampling, args=entry.args, mimic=entry.mimic
+    ).resolve_voxel(hand)
     run = dict(table)
     run["model"] = str(source.template.path)
     run["voxel"] = source.sampling.voxel_size
     return source, run
 
 
-__all__ = ["TEMPLATE_KEYS", "TemplateJob", "TemplateSource", "evaluate_spec", "read_template_hand", "spec_terms"]
+__all__ = ["TemplateJob", "TemplateSource", "evaluate_spec", "read_template_hand", "spec_terms"]
