@@ -129,3 +129,16 @@ def test_reproduce_bad_input_is_exit_2(tmp_path, args, needle):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], res.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_partial_finger_layout_is_refused_not_filled_in():
+    """A [hand.layout] naming only some fingers is an error naming the missing ones (they were silently kept)."""
+    import pytest
+
+    from hand_design.exceptions import ConfigError
+    from hand_design.study.config import StudyConfig
+
+    with pytest.raises(ConfigError, match="not ring, little"):
+        StudyConfig.from_toml("[hand.layout]\nindex = 0.0\nmiddle = 0.18\n")
+    full = StudyConfig.from_toml("[hand.layout]\nindex = 0.0\nmiddle = 0.2\nring = 0.36\nlittle = 0.54\n")
+    assert full.hand.layout.middle == 0.2

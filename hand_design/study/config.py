@@ -313,8 +313,17 @@ class StudyConfig:
             if len(sets["cases"]) > MAX_CASES:
                 raise ConfigError("cases", f"{len(sets['cases'])} weight cases; at most {MAX_CASES} are allowed")
             cases = tuple(_weight_case(name, w) for name, w in sets["cases"].items())
+        given = sets["hand.layout"]
+        if given and len(given) != len(FINGER_NAMES):
+            missing = [f for f in FINGER_NAMES if f not in given]
+            raise ConfigError(
+                "hand.layout",
+                f"gives {', '.join(given)} but not {', '.join(missing)}: the paper hand has four fingers; give all "
+                'four offsets, or design a hand with other fingers as a template ([hand] model = "....urdf.xacro" '
+                "in an optimise configuration)",
+            )
         with about("hand.layout"):
-            layout = replace(base.hand.layout, **sets["hand.layout"])
+            layout = replace(base.hand.layout, **given)
         with about("hand"):
             hand = replace(base.hand, layout=layout, **sets["hand"])
         with about("sampling"):
