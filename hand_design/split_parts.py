@@ -1,0 +1,275 @@
+"""The parts of a chain's split composition: joint samples, the inner part and the outer part.
+
+A chain's path is split at a path joint ``K`` (see :mod:`hand_design.kinematics`): the inner joints
+``K..`` and the tip are expanded once over the inner grid axes, in the frame ``F`` of joint ``K``'s
+parent (:func:`inner_part`); the outer joints ``..K-1`` are expanded to one placement of ``F`` per
+outer grid point (:func:`outer_part`). Inner parts are shared across chains whose inner joints sample
+the same motions (:func:`shared_inner_part`).
+"""
+
+from __future__ import annotations
+
+import collections
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .chain import Chain, PathJoint, set_joint_value
+from .grid import JointGrid
+from .typed import PinModel
+
+#: Decimals the inner pad normals are rounded to (unit vectors: 1e-12 is far below any bin's width).
+NORMAL_DIGITS = 12
+#: Inner parts kept for reuse (a few MB each).
+INNER_CACHE_SIZE = 8
+_INNER_CACHE: collections.OrderedDict[tuple[object, ...], InnerPart] = collections.OrderedDict()
+_INNER_LOCK = threading.Lock()
+
+
+def _rotate_all(rotations: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """``out[k, n] = rotations[k] @ vectors[n]``: (K, 3, 3), (N, 3) -> (K, N, 3), C-contiguous."""
+    return np.matmul(vectors, rotations.transpose(0, 2, 1))
+
+
+@dataclass(frozen=True)
+class JointSamples:
+    """A joint's local placements at its sampled values.
+
+    Attributes:
+        rotations: (n, 3, 3) rotation of ``parent_M_joint(q_k)``.
+        translations: (n, 3) translation of ``parent_M_joint(q_k)``.
+        linear: (3,) linear part of the motion subspace, in the joint frame, times
+            the joint's column scale.
+        angular: (3,) angular part of the motion subspace, in the joint frame, times
+            the joint's column scale.
+
+    """
+
+    rotations: np.ndarray
+    translations: np.ndarray
+    linear: np.ndarray
+    angular: np.ndarray
+
+
+def joint_samples(model: PinModel, joint_id: int, values: np.ndarray, *, column_scale: float = 1.0) -> JointSamples:
+    """Evaluate joint ``joint_id``'s placement ``jointPlacements[j] * M_j(q)`` at each of ``values``.
+
+    Args:
+        model: The Pinocchio model.
+        joint_id: The joint.
+        values: Values given to the joint model (for a native mimic joint, its driver's values).
+        column_scale: Factor applied to the motion subspace (the coupling's scale).
+
+    """
+    import pinocchio as pin
+
+    jmodel = model.joints[joint_id]
+    jdata = jmodel.createData()
+    placement = model.jointPlacements[joint_id]
+    q = pin.neutral(model)
+    n = len(values)
+    rot = np.empty((n, 3, 3))
+    trans = np.empty((n, 3))
+    for k, v in enumerate(values):
+        set_joint_value(jmodel, q, float(v))
+        jmodel.calc(jdata, q)
+        m = placement * jdata.M
+        rot[k] = m.rotation
+        trans[k] = m.translation
+    s = np.array(jdata.S).reshape(6, -1)[:, 0]
+    if column_scale != 1.0:
+        s = s * column_scale
+    for a in (rot, trans):
+        a.setflags(write=False)
+    return JointSamples(rot, trans, s[:3].copy(), s[3:].copy())
+
+
+def path_samples(model: PinModel, chain: Chain, grid: JointGrid) -> tuple[JointSamples, ...]:
+    """The samples of every path joint of ``chain``: its driver's grid values, or its held value."""
+
+    def values(p: PathJoint) -> np.ndarray:
+        return p.model_values(np.array([p.value]) if p.held else grid.values[p.axis])
+
+    return tuple(joint_samples(model, p.joint_id, values(p), column_scale=p.column_scale) for p in chain.path)
+
+
+class InnerPart(NamedTuple):
+    """The inner joints expanded once over the inner grid axes, in frame F.
+
+    Attributes:
+        points: (N, 3) tip positions.
+        columns: (N, m - k, 3) Jacobian columns of the inner axes ``k..m-1``, in axis order.
+        normals: (N, 3) pad normals, or None when the chain has none.
+
+    """
+
+    points: np.ndarray
+    columns: np.ndarray
+    normals: np.ndarray | None = None
+
+
+class OuterPart(NamedTuple):
+    """Placements of frame F for every outer grid point, and the outer joints' motion in the base frame.
+
+    Attributes:
+        rotations: (M, 3, 3) ``base_R_F``.
+        translations: (M, 3) ``base_t_F``.
+        axes: Per moving outer path joint, (M, 3) angular motion (scaled).
+        linear: Per moving outer path joint, (M, 3) linear motion (scaled).
+        origins: Per moving outer path joint, (M, 3) joint origin.
+        column_axes: Per moving outer path joint, the grid axis its column adds to.
+
+    """
+
+    rotations: np.ndarray
+    translations: np.ndarray
+    axes: list[np.ndarray]
+    linear: list[np.ndarray]
+    origins: list[np.ndarray]
+    column_axes: tuple[int, ...]
+
+
+class SplitParts(NamedTuple):
+    """The chain split at path joint ``level``: ``axes`` outer grid axes, the rest inner."""
+
+    level: int
+    axes: int
+    inner: InnerPart
+    outer: OuterPart
+
+
+def _axis_index(order: list[int], shape: tuple[int, ...], axis: int) -> np.ndarray:
+    """Sample index of ``axis`` for every point of a C-ordered product over the axes ``order``."""
+    dims = [shape[a] for a in order]
+    pos = order.index(axis)
+    stride = int(np.prod(dims[pos + 1 :], dtype=np.int64))
+    return (np.arange(int(np.prod(dims, dtype=np.int64))) // stride) % dims[pos]
+
+
+def shared_inner_part(
+    path: Sequence[PathJoint],
+    joints: Sequence[JointSamples],
+    shape: tuple[int, ...],
+    tip: np.ndarray,
+    pad_normal: object,
+) -> InnerPart:
+    """:func:`inner_part`, reused across chains whose inner joints sample the same motions (the paper's fingers).
+
+    ``path`` and ``joints`` are the inner joints ``K..`` only; the part is read-only.
+    """
+    key: list[object] = [tip.tobytes(), None if pad_normal is None else np.asarray(pad_normal).tobytes()]
+    for p, js in zip(path, joints):
+        key += [p.held, -1 if p.held else p.axis, -1 if p.held else shape[p.axis]]
+        key += [js.rotations.tobytes(), js.translations.tobytes(), js.linear.tobytes(), js.angular.tobytes()]
+    frozen = tuple(key)
+    with _INNER_LOCK:
+        hit = _INNER_CACHE.get(frozen)
+        if hit is not None:
+            _INNER_CACHE.move_to_end(frozen)
+            return hit
+    part = inner_part(path, joints, shape, tip, pad_normal)
+    for a in part:
+        if a is not None:
+            a.setflags(write=False)
+    with _INNER_LOCK:
+        _INNER_CACHE[frozen] = part
+        while len(_INNER_CACHE) > INNER_CACHE_SIZE:
+            _INNER_CACHE.popitem(last=False)
+    return part
+
+
+def inner_part(
+    path: Sequence[PathJoint],
+    joints: Sequence[JointSamples],
+    shape: tuple[int, ...],
+    tip: np.ndarray,
+    pad_normal: object,
+) -> InnerPart:
+    """Inner tip positions (N, 3) and Jacobian columns (N, m-k, 3), in frame F.
+
+    Built from the tip backwards: prepending joint j maps points and columns
+    by its placement, and adds the column ``S_lin + S_ang x p`` of joint j in
+    its own frame (to its driver's column when that axis is already there).
+    ``path`` and ``joints`` are the inner joints ``K..`` only.
+    """
+    pts = tip[None, :]
+    nrm = None if pad_normal is None else np.asarray(pad_normal, dtype=np.float64)[None, :]
+    cols = np.zeros((1, 0, 3))
+    order: list[int] = []  # grid axes of the point dimensions, leading first
+    col_axes: list[int] = []
+    for p, js in zip(reversed(path), reversed(joints)):
+        if not p.held and p.axis in order:
+            own = js.linear + np.cross(js.angular, pts)
+            cols = cols.copy()
+            cols[:, col_axes.index(p.axis)] += own
+            k = _axis_index(order, shape, p.axis)
+            pts = np.einsum("nij,nj->ni", js.rotations[k], pts) + js.translations[k]
+            cols = np.einsum("nij,ncj->nci", js.rotations[k], cols)
+            if nrm is not None:
+                nrm = np.einsum("nij,nj->ni", js.rotations[k], nrm)
+            continue
+        if not p.held:
+            own = js.linear + np.cross(js.angular, pts)  # (N, 3), joint frame
+            cols = np.concatenate([own[:, None, :], cols], axis=1)
+            col_axes.insert(0, p.axis)
+            order.insert(0, p.axis)
+        pts = (_rotate_all(js.rotations, pts) + js.translations[:, None, :]).reshape(-1, 3)
+        if nrm is not None:
+            nrm = _rotate_all(js.rotations, nrm).reshape(-1, 3)
+        c = cols.shape[1]
+        if c:
+            cols = _rotate_all(js.rotations, cols.reshape(-1, 3)).reshape(-1, c, 3)
+        else:  # a held joint nearest the tip: no column yet
+            cols = np.zeros((len(pts), 0, 3))
+    if col_axes != sorted(col_axes):
+        cols = cols[:, np.argsort(col_axes)]
+    if nrm is not None:  # rounding noise off: normals equal in exact arithmetic become equal (few distinct)
+        nrm = np.ascontiguousarray(np.round(nrm, NORMAL_DIGITS)) + 0.0  # + 0.0: no negative zeros
+    return InnerPart(pts, cols, nrm)
+
+
+def outer_part(
+    path: Sequence[PathJoint],
+    joints: Sequence[JointSamples],
+    shape: tuple[int, ...],
+    base_rotation: np.ndarray | None,
+    base_translation: np.ndarray | None,
+) -> OuterPart:
+    """Outer placements of frame F (R (M,3,3), t (M,3)) and the moving outer joints' motion.
+
+    ``path`` and ``joints`` are the outer joints ``..K-1`` only.
+    """
+    if base_rotation is None or base_translation is None:
+        rot = np.eye(3)[None]
+        trans = np.zeros((1, 3))
+    else:
+        rot = base_rotation[None].copy()
+        trans = base_translation[None].copy()
+    axes: list[np.ndarray] = []
+    lins: list[np.ndarray] = []
+    origins: list[np.ndarray] = []
+    col_axes: list[int] = []
+    order: list[int] = []
+    for p, js in zip(path, joints):
+        if not p.held and p.axis in order:
+            k = _axis_index(order, shape, p.axis)
+            trans = trans + np.einsum("aij,aj->ai", rot, js.translations[k])
+            rot = np.einsum("aij,ajl->ail", rot, js.rotations[k])
+        else:
+            n = len(js.translations)
+            trans = (trans[:, None, :] + np.einsum("aij,kj->aki", rot, js.translations)).reshape(-1, 3)
+            rot = np.einsum("aij,kjl->akil", rot, js.rotations).reshape(-1, 3, 3)
+            axes = [np.repeat(a, n, axis=0) for a in axes]
+            lins = [np.repeat(a, n, axis=0) for a in lins]
+            origins = [np.repeat(a, n, axis=0) for a in origins]
+            if p.held:
+                continue
+            order.append(p.axis)
+        axes.append(rot @ js.angular)
+        lins.append(rot @ js.linear)
+        origins.append(trans)
+        col_axes.append(p.axis)
+    return OuterPart(rot, trans, axes, lins, origins, tuple(col_axes))
