@@ -35,7 +35,8 @@ from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain
 from hand_design.orientation import bins_for
-from hand_design.voxels import VOXEL_EPS, VoxelAccumulator
+from hand_design.voxel_accumulator import VoxelAccumulator
+from hand_design.voxels import VOXEL_EPS
 
 #: Issue 15: binned cost / position-only cost of one thumb design, at most.
 TARGET = 2.0

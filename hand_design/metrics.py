@@ -40,7 +40,8 @@ from .orientation import (
     reachability,
 )
 from .params import FINGER_NAMES, HandParameters
-from .voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet, check_voxel_size
+from .voxel_accumulator import VoxelAccumulator
+from .voxels import VOXEL_EPS, VoxelSet, check_voxel_size
 
 
 @dataclass(frozen=True)

@@ -242,7 +242,7 @@ def reachability(masks: np.ndarray, count: int) -> np.ndarray:
 
 
 class OrientedVoxels(Protocol):
-    """Voxels with orientation masks: a :class:`~hand_design.voxels.VoxelSet` (which imports this module)."""
+    """Voxels with orientation masks: a :class:`~hand_design.voxels.VoxelSet`."""
 
     @property
     def keys(self) -> np.ndarray:

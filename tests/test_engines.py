@@ -24,7 +24,8 @@ from hand_design.engines import numpy as numpy_engine
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain
-from hand_design.voxels import VoxelAccumulator, VoxelSet
+from hand_design.voxel_accumulator import VoxelAccumulator
+from hand_design.voxels import VoxelSet
 
 
 def _rel(a, b):

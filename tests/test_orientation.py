@@ -22,7 +22,7 @@ import pytest
 from test_chains import ARM_HAND
 
 from hand_design import HandModel, HandParameters
-from hand_design import voxels as voxels_module
+from hand_design import voxel_accumulator as voxels_module
 from hand_design.budget import voxel_bytes
 from hand_design.engines import ENGINES, compiled
 from hand_design.engines import _kernels as kernels
@@ -47,7 +47,8 @@ from hand_design.orientation import (
 )
 from hand_design.params import FINGER_NAMES
 from hand_design.study.cache import MAGIC, decode, encode
-from hand_design.voxels import VOXEL_EPS, VoxelAccumulator, VoxelSet
+from hand_design.voxel_accumulator import VoxelAccumulator
+from hand_design.voxels import VOXEL_EPS, VoxelSet
 
 BIN_COUNTS = (2, 3, 7, 64, 65, 200, 1024)
 GOLDEN = math.pi * (3.0 - math.sqrt(5.0))

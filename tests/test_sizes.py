@@ -29,7 +29,8 @@ from hand_design.metrics import MetricSettings, evaluate_chain
 from hand_design.model import HandModel
 from hand_design.params import DesignRule, HandParameters
 from hand_design.urdf import cached_urdf, generate_urdf, store_cached_urdf, urdf_arguments_digest
-from hand_design.voxels import DENSE_LIMIT, VoxelAccumulator, VoxelSet, overlap_counts, voxel_indices
+from hand_design.voxel_accumulator import DENSE_LIMIT, VoxelAccumulator
+from hand_design.voxels import VoxelSet, overlap_counts, voxel_indices
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = Path(__file__).parent / "fixtures"

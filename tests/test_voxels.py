@@ -7,9 +7,11 @@ import itertools
 import numpy as np
 import pytest
 
+import hand_design.voxel_accumulator as vacc
 import hand_design.voxels as vox
 from hand_design.exceptions import GridError, HandDesignError
-from hand_design.voxels import VoxelAccumulator, VoxelSet, overlap_counts, pack, unpack
+from hand_design.voxel_accumulator import VoxelAccumulator
+from hand_design.voxels import VoxelSet, overlap_counts, pack, unpack
 
 
 def test_lattice_on_faces_counts_exactly():
@@ -85,8 +87,8 @@ def test_accumulator_dense_and_sparse_agree(monkeypatch):
     expected = VoxelSet.from_points(pts, size, eps)
     lo = np.floor(pts.min(axis=0) / size + eps).astype(np.int64) - 1
     hi = np.floor(pts.max(axis=0) / size + eps).astype(np.int64) + 1
-    for limit in (vox.DENSE_LIMIT, 1):
-        monkeypatch.setattr(vox, "DENSE_LIMIT", limit)
+    for limit in (vacc.DENSE_LIMIT, 1):
+        monkeypatch.setattr(vacc, "DENSE_LIMIT", limit)
         acc = VoxelAccumulator(lo, hi - lo + 1, size)
         assert acc.dense == (limit > 1)
         for chunk in np.array_split(pts, 7):

@@ -29,7 +29,7 @@ from ..exceptions import InvalidParameterError, UnknownNameError
 from ..kinematics import ChainKinematics, jacobian_rank
 from ..orientation import OrientationBins
 from ..typed import PinModel
-from ..voxels import VoxelAccumulator
+from ..voxel_accumulator import VoxelAccumulator
 from .base import EngineGrids, EngineResult
 from .compiled import fill_voxels as compiled_voxels
 from .compiled import jacobian_sums as compiled_sums

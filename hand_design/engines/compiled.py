@@ -29,7 +29,7 @@ import numpy as np
 from ..budget import FLAG_LIMIT
 from ..exceptions import ModelError
 from ..kinematics import ChainKinematics
-from ..voxels import VoxelAccumulator
+from ..voxel_accumulator import VoxelAccumulator
 from .numpy import add_positions
 
 _PARALLEL = threading.Lock()

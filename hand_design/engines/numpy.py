@@ -1,7 +1,7 @@
 """The numpy engine: the split composition streamed in chunks of about a million configurations.
 
 Positions come from :meth:`~hand_design.kinematics.ChainKinematics.iter_positions`
-(one matrix product a chunk) into a :class:`~hand_design.voxels.VoxelAccumulator`;
+(one matrix product a chunk) into a :class:`~hand_design.voxel_accumulator.VoxelAccumulator`;
 Jacobian columns from
 :meth:`~hand_design.kinematics.ChainKinematics.iter_jacobian_columns` into the
 Cauchy-Binet measure and the distal column norm.
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kinematics import ChainKinematics, manipulability
-from ..voxels import VoxelAccumulator
+from ..voxel_accumulator import VoxelAccumulator
 
 
 def distal_norms(cols: np.ndarray, distal: int) -> np.ndarray:
