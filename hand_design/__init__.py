@@ -9,10 +9,12 @@ from __future__ import annotations
 from .chain import Chain
 from .design_sets import DesignSpace, enumerate_designs, paper_design_set, paper_normalisation_set
 from .exceptions import HandDesignError
+from .hand_parameters import HandParameters
 from .metrics import ChainMetrics, MetricSettings, PairTerms, evaluate_chain, evaluate_pair
 from .model import HandModel
+from .mounts import FingerLayout, Mount
 from .orientation import OrientationBins
-from .params import DesignRule, FingerLayout, HandParameters, JointRange, Mount
+from .params import DesignRule, JointRange
 from .urdf import generate_urdf, validate_urdf
 
 __version__ = "0.1.0"

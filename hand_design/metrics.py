@@ -27,6 +27,7 @@ from .engines.compiled import fill_voxels
 from .engines.reference import iter_kinematics
 from .exceptions import InvalidParameterError, UnknownNameError
 from .grid import JointGrid, check_step
+from .hand_parameters import HandParameters
 from .kinematics import ChainKinematics, measure_name
 from .model import HandModel
 from .orientation import (
@@ -39,7 +40,7 @@ from .orientation import (
     opposing_masks,
     reachability,
 )
-from .params import FINGER_NAMES, HandParameters
+from .params import FINGER_NAMES
 from .voxel_accumulator import VoxelAccumulator
 from .voxels import VOXEL_EPS, VoxelSet, check_voxel_size
 

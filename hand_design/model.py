@@ -18,7 +18,8 @@ import numpy as np
 
 from .chain import MIMIC, Chain, PathJoint, joint_kind, set_joint_value
 from .exceptions import InvalidParameterError, ModelError, UnknownNameError
-from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters, invalid_range
+from .hand_parameters import HandParameters
+from .params import CHAIN_NAMES, FINGER_NAMES, invalid_range
 from .sources.mjcf import load_mjcf
 from .sources.urdf import Coupling, load_urdf
 from .typed import PinModel

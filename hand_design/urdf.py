@@ -14,7 +14,7 @@ from typing import overload
 
 from ._io import atomic_write_text
 from .exceptions import ModelError
-from .params import HandParameters
+from .hand_parameters import HandParameters
 from .sources.xacro import run_xacro
 
 _TEMPLATE_NAME = "hand.urdf.xacro"

@@ -161,7 +161,7 @@ def test_usage_errors_are_one_line(capsys):
 def test_length_sum_overflow_is_an_invalid_length_error():
     """Three finite lengths whose sum overflows (1e308 x 3) are refused like any wrong sum."""
     from hand_design.exceptions import InvalidLengthError
-    from hand_design.params import HandParameters
+    from hand_design.hand_parameters import HandParameters
 
     with pytest.raises(InvalidLengthError, match="sum to inf"):
         HandParameters(finger=(1e308, 1e308, 1e308))

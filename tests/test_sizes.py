@@ -24,10 +24,11 @@ from hand_design import budget
 from hand_design.design_sets import DesignSpace, design_count, enumerate_designs
 from hand_design.exceptions import GridError, GridTooLargeError, InvalidParameterError
 from hand_design.grid import MIN_STEP, JointGrid, sample_count, sample_range
+from hand_design.hand_parameters import HandParameters
 from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain
 from hand_design.model import HandModel
-from hand_design.params import DesignRule, HandParameters
+from hand_design.params import DesignRule
 from hand_design.urdf import cached_urdf, generate_urdf, store_cached_urdf, urdf_arguments_digest
 from hand_design.voxel_accumulator import DENSE_LIMIT, VoxelAccumulator
 from hand_design.voxels import VoxelSet, overlap_counts, voxel_indices

@@ -20,7 +20,7 @@ from dh_reference import chain_tip, finger_rows, thumb_rows, trans_x
 from hand_design import FingerLayout, HandModel, HandParameters, JointRange, generate_urdf, validate_urdf
 from hand_design.exceptions import InvalidParameterError, UnknownNameError
 from hand_design.metrics import MetricSettings
-from hand_design.params import Mount
+from hand_design.mounts import Mount
 from hand_design.study.cache import DesignCache
 from hand_design.study.sweep import DesignJob, sweep
 from hand_design.urdf import template_path, urdf_arguments_digest

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from ..params import HandParameters
+    from ..hand_parameters import HandParameters
     from ..study.cache import DesignCache
     from ..study.config import StudyConfig
 
@@ -84,7 +84,8 @@ def params_from_args(args: argparse.Namespace) -> HandParameters:
         THUMB_DESIGN_RULE,
         THUMB_NORMALISATION_RULE,
     )
-    from ..params import HandParameters, parse_lengths
+    from ..hand_parameters import HandParameters
+    from ..params import parse_lengths
 
     rules = {
         "design": (THUMB_DESIGN_RULE, FINGER_DESIGN_RULE),

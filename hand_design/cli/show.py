@@ -33,8 +33,8 @@ from .common import (
 )
 
 if TYPE_CHECKING:
+    from ..hand_parameters import HandParameters
     from ..metrics import MetricSettings
-    from ..params import HandParameters
     from ..study.config import StudyConfig
     from ..viz.scene import DesignScene
 
@@ -157,7 +157,8 @@ def _opposition(args: argparse.Namespace, default: float) -> float:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from ..params import HandParameters, parse_lengths
+    from ..hand_parameters import HandParameters
+    from ..params import parse_lengths
     from ..viz.scene import build_scene, parse_q
 
     if args.urdf is not None:

@@ -35,18 +35,23 @@ from .numpy import add_positions
 _PARALLEL = threading.Lock()
 
 
+def _compiled(name: str) -> Any:
+    """The numba kernel ``name`` of :mod:`hand_design.engines._kernels` (imported, and numba with it, on first use)."""
+    from . import _kernels
+
+    return getattr(_kernels, name)
+
+
 @contextmanager
 def _kernel(name: str) -> Iterator[Any]:
     """The parallel kernel ``name`` when no other parallel call is running, else its serial twin."""
-    from . import _kernels
-
     if _PARALLEL.acquire(blocking=False):
         try:
-            yield getattr(_kernels, f"{name}_parallel")
+            yield _compiled(f"{name}_parallel")
         finally:
             _PARALLEL.release()
     else:
-        yield getattr(_kernels, f"{name}_serial")
+        yield _compiled(f"{name}_serial")
 
 
 def _c(a: np.ndarray) -> np.ndarray:
@@ -81,9 +86,7 @@ def fill_voxels(kin: ChainKinematics, acc: VoxelAccumulator, eps: float) -> None
                 run(*args, flags, *table)
             masks |= pack_flags(flags, bins.words)
         else:  # large, sparsely filled bounds: OR bits on one thread instead of a flag array the size of the bounds
-            from ._kernels import occupancy_bins_or_serial
-
-            occupancy_bins_or_serial(*args, masks, *table)
+            _compiled("occupancy_bins_or_serial")(*args, masks, *table)
     if bitmap[-1]:  # a position outside the bounds can only be a NaN or an infinity
         raise ModelError(f"tip positions of chain {kin.chain.name!r} are not all finite numbers")
 

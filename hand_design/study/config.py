@@ -26,9 +26,10 @@ from ..design_sets import DesignSpace
 from ..engines import check_engine
 from ..exceptions import ConfigError, InvalidParameterError, UnknownNameError
 from ..grid import check_grid_size, sample_count
+from ..hand_parameters import HandParameters
 from ..metrics import MetricSettings
 from ..orientation import MAX_BINS
-from ..params import FINGER_JOINT_LABELS, FINGER_NAMES, THUMB_JOINT_LABELS, DesignRule, HandParameters, JointRange
+from ..params import FINGER_JOINT_LABELS, FINGER_NAMES, THUMB_JOINT_LABELS, DesignRule, JointRange
 from . import schema
 from .schema import Key, Numbers, Pair, Table, Triple, about, distinct, dump_toml, every, non_negative, positive
 from .tables import check_overlap_term

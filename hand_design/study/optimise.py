@@ -38,8 +38,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
+from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
 from ..metrics import ChainMetrics, MetricSettings, PairTerms, pair_terms
-from ..params import DESIGN_PARAMETERS, FINGER_NAMES, HandParameters
+from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .optimise_config import OptimiseConfig
 from .pareto import hypervolume, nondominated

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError, UnknownNameError
-from ..params import DESIGN_PARAMETERS, HandParameters
+from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
 from .config import StudyConfig, parse_toml, read_config_text
 from .schema import _toml_value, dump_toml
 from .space import (

@@ -1,7 +1,7 @@
 """A design space beyond the paper's: template parameters with bounds, constraints and groups.
 
 A design *variable* is a template argument of the hand (its xacro argument
-name, see :data:`hand_design.params.DESIGN_PARAMETERS`): a phalanx length of any
+name, see :data:`hand_design.hand_parameters.DESIGN_PARAMETERS`): a phalanx length of any
 chain, a chain's base position or orientation, a joint limit. Each variable has
 bounds and either a grid step or none (continuous). *Constraints* restrict the
 combinations: a sum of parameters equals a value, parameters are ordered
@@ -37,7 +37,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import ConfigError, GridTooLargeError, InvalidParameterError, UnknownNameError
-from ..params import DESIGN_PARAMETERS, FINGER_NAMES, HandParameters
+from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
+from ..params import FINGER_NAMES
 
 #: Constraint kinds.
 CONSTRAINT_KINDS: tuple[str, ...] = ("sum", "order", "minimum", "maximum")

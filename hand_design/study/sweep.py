@@ -28,9 +28,10 @@ from tqdm import tqdm
 
 from .. import __version__
 from ..exceptions import ExecutorError, InvalidParameterError, UnknownNameError
+from ..hand_parameters import HandParameters
 from ..metrics import ChainMetrics, MetricSettings, evaluate_chain
 from ..model import HandModel
-from ..params import FINGER_NAMES, HandParameters
+from ..params import FINGER_NAMES
 from ..urdf import cached_urdf, store_cached_urdf
 from .cache import DesignCache, content_key
 

@@ -32,11 +32,12 @@ from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameterError
 from ..grid import JointGrid
+from ..hand_parameters import HandParameters
 from ..kinematics import ChainKinematics
 from ..metrics import MetricSettings, evaluate_chain
 from ..model import HandModel
 from ..orientation import DEFAULT_OPPOSITION, opposable, opposing_masks, reachability
-from ..params import CHAIN_NAMES, FINGER_NAMES, HandParameters
+from ..params import CHAIN_NAMES, FINGER_NAMES
 from ..voxels import VoxelSet
 from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
 from .pose import LIMIT_POSES, joint_pose, parse_joint_values

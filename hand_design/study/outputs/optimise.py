@@ -24,7 +24,8 @@ from typing import Any
 
 from ..._io import atomic_write_text, output_lock, remove_file, remove_temporary
 from ...exceptions import OutputError
-from ...params import DESIGN_PARAMETERS, FINGER_NAMES
+from ...hand_parameters import DESIGN_PARAMETERS
+from ...params import FINGER_NAMES
 from ...urdf import generate_urdf
 from ..optimise import Evaluation, OptimiseResult
 from ..run import StudyResult
