@@ -34,7 +34,7 @@ def test_max_projection_is_the_largest_index_of_each_column():
     """The heat map of the reachability figure: per (x, y) cell the max over z, NaN where no voxel."""
     import numpy as np
 
-    from hand_design.study.outputs.figures import _max_projection
+    from hand_design.study.outputs.workspace_figures import _max_projection
     from hand_design.voxels import VoxelSet
 
     rng = np.random.default_rng(3)
@@ -72,7 +72,7 @@ def test_opposition_figure_is_a_png_listed_in_figure_files(tmp_path, reduced_res
     import matplotlib.image as mpimg
 
     from hand_design.study.outputs import FIGURE_FILES, write_figures
-    from hand_design.study.outputs.figures import optimum_opposition
+    from hand_design.study.outputs.workspace_figures import optimum_opposition
 
     path = optimum_opposition(reduced_result, tmp_path / "opposition.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..grid import JointGrid
 from ..kinematics import ChainKinematics
-from .outputs.figures import pyplot, save_png
+from .outputs.plotting import pyplot, save_png
 
 if TYPE_CHECKING:
     from ..hand_metrics import HandMetrics

@@ -29,7 +29,7 @@ from ...params import FINGER_NAMES
 from ...urdf import generate_urdf
 from ..optimise import Evaluation, OptimiseResult
 from ..run import StudyResult
-from .figures import pyplot, save_png
+from .plotting import pyplot, save_png
 from .tables import _csv, format_number
 
 #: Files ``optimise`` writes at the top of its output folder.
