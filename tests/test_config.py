@@ -11,7 +11,8 @@ import pytest
 
 from hand_design.exceptions import ConfigError, HandDesignError, InvalidParameterError, UnknownNameError
 from hand_design.metrics import MetricSettings
-from hand_design.study.config import PAPER_CASES, StudyConfig, WeightCase
+from hand_design.study.config import StudyConfig
+from hand_design.study.weight_cases import PAPER_CASES, WeightCase
 
 
 def test_defaults_are_the_paper_study():

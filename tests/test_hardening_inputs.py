@@ -16,7 +16,8 @@ import pytest
 
 from hand_design.cli import main
 from hand_design.exceptions import ConfigError, HandDesignError, InvalidParameterError
-from hand_design.study.config import MAX_CASES, StudyConfig, WeightCase, check_case_name
+from hand_design.study.config import StudyConfig
+from hand_design.study.weight_cases import MAX_CASES, WeightCase, check_case_name
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -16,7 +16,7 @@ from hand_design.metrics import MetricSettings
 from hand_design.orientation import opposable_count, opposable_counts, opposing_masks
 from hand_design.params import FINGER_NAMES
 from hand_design.study.cache import DesignCache
-from hand_design.study.config import StudyConfig, WeightCase
+from hand_design.study.config import StudyConfig
 from hand_design.study.optimise_config import OptimiseConfig
 from hand_design.study.outputs import write_outputs
 from hand_design.study.outputs.summary import summary
@@ -33,6 +33,7 @@ from hand_design.study.tables import (
     pair_table,
     search,
 )
+from hand_design.study.weight_cases import WeightCase
 from hand_design.voxels import VoxelSet
 
 EXTRA_CASES = (WeightCase("z", 0.2, 0.3, 0.1, 0.4), WeightCase("p", 0.0, 0.0, 0.0, 1.0))

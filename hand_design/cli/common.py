@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from ..study.config import StudyConfig
 
 from ..exceptions import HandDesignError
+from ..params import parse_lengths
 
 PROG = "hand-design"
 EXIT_USAGE = 2
@@ -85,7 +86,6 @@ def params_from_args(args: argparse.Namespace) -> HandParameters:
         THUMB_NORMALISATION_RULE,
     )
     from ..hand_parameters import HandParameters
-    from ..params import parse_lengths
 
     rules = {
         "design": (THUMB_DESIGN_RULE, FINGER_DESIGN_RULE),
@@ -146,7 +146,8 @@ def load_config(args: argparse.Namespace) -> StudyConfig:
     from dataclasses import replace
 
     from ..exceptions import InvalidParameterError
-    from ..study.config import MAX_CASES, StudyConfig, WeightCase, invalid_weights
+    from ..study.config import StudyConfig
+    from ..study.weight_cases import MAX_CASES, WeightCase, invalid_weights
 
     config = StudyConfig() if args.config is None else StudyConfig.from_file(args.config)
     given = getattr(args, "weights", None) or []

@@ -41,10 +41,10 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .._io import output_lock
-    from ..study.config import WeightCase
     from ..study.optimise import run_optimise
     from ..study.outputs.optimise import write_optimise_outputs
     from ..study.run import run_study
+    from ..study.weight_cases import WeightCase
 
     config = _config(args)  # every input is checked before anything is written
     if args.print_config:

@@ -20,6 +20,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..params import parse_lengths
 from .common import (
     REFERENCE_FINGER,
     REFERENCE_THUMB,
@@ -158,7 +159,6 @@ def _opposition(args: argparse.Namespace, default: float) -> float:
 
 def _cmd_show(args: argparse.Namespace) -> int:
     from ..hand_parameters import HandParameters
-    from ..params import parse_lengths
     from ..viz.scene import build_scene, parse_q
 
     if args.urdf is not None:

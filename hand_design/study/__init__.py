@@ -9,9 +9,10 @@ The three names to start from::
 """
 
 from .cache import DesignCache
-from .config import PAPER_CASES, ResolutionConfig, StudyConfig, WeightCase
+from .config import ResolutionConfig, StudyConfig
 from .outputs import write_figures, write_outputs
 from .run import StudyResult, run_study
+from .weight_cases import PAPER_CASES, WeightCase
 
 __all__ = [
     "PAPER_CASES",

@@ -28,8 +28,8 @@ from typing import Any
 
 from ..exceptions import ConfigError, UnknownNameError
 from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
-from .config import StudyConfig, parse_toml, read_config_text
-from .schema import _toml_value, dump_toml
+from .config import StudyConfig
+from .schema import _toml_value, dump_toml, parse_toml, read_config_text
 from .space import (
     CONSTRAINT_KINDS,
     Constraint,
@@ -222,7 +222,7 @@ class OptimiseConfig:
 
     @classmethod
     def from_file(cls, path: str | Path) -> OptimiseConfig:
-        """Load a TOML file (UTF-8, at most :data:`~hand_design.study.config.MAX_CONFIG_BYTES`)."""
+        """Load a TOML file (UTF-8, at most :data:`~hand_design.study.schema.MAX_CONFIG_BYTES`)."""
         return cls.from_toml(read_config_text(path), source=str(path))
 
     @classmethod

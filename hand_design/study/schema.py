@@ -1,6 +1,7 @@
 """A small declarative TOML schema: tables of typed, checked keys that set dataclass attributes.
 
-:mod:`hand_design.study.config` describes the study's TOML document with it. A
+:mod:`hand_design.study.config_schema` describes the study's TOML document with it;
+:func:`read_config_text` and :func:`parse_toml` read a configuration file. A
 :class:`Key` names the attribute it sets, its type (``float``, ``bool``, ``str``
 or a ``tuple[...]`` of them for an array), an optional check and its unit; its
 default is the attribute of a default object. Errors name the key by their
@@ -14,17 +15,28 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import sys
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, get_args
 
+from .._io import read_bounded
 from ..exceptions import ConfigError, HandDesignError, InvalidParameterError
 from ..params import to_degrees
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 #: Array types of :class:`Key` (``tuple[float, ...]`` is any non-empty length).
 Triple = tuple[float, float, float]
 Numbers = tuple[float, ...]
 Pair = tuple[float, float]
+
+#: Largest configuration file read (bytes); the paper's study is 2 KiB.
+MAX_CONFIG_BYTES = 2**20
 
 
 def positive(value: Any) -> None:
@@ -265,3 +277,32 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise InvalidParameterError(f"cannot write {v!r} as TOML", value=v)  # pragma: no cover
+
+
+def parse_toml(text: str, source: str = "<string>") -> dict[str, Any]:
+    """The TOML document of ``text``, or a :class:`ConfigError` naming ``source``."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(None, f"{source}: not valid TOML: {exc}") from exc
+    except RecursionError:
+        raise ConfigError(None, f"{source}: arrays or inline tables are nested too deeply") from None
+
+
+def read_config_text(path: str | Path) -> str:
+    """The text of a configuration file (UTF-8, at most :data:`MAX_CONFIG_BYTES`), or a ConfigError naming it."""
+    name = repr(str(path))
+    try:
+        data = read_bounded(path, MAX_CONFIG_BYTES)
+    except OSError as exc:
+        raise ConfigError(None, f"cannot read config {name}: {exc.strerror or exc}") from exc
+    except ValueError:
+        raise ConfigError(
+            None, f"config {name} is larger than {MAX_CONFIG_BYTES // 1024} KiB; a study configuration is a few KiB"
+        ) from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            None, f"config {name} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+        ) from None
