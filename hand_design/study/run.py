@@ -6,6 +6,7 @@ import logging
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -113,6 +114,84 @@ def _union(first: tuple, second: tuple) -> tuple:
     return tuple(seen)
 
 
+class _Index(NamedTuple):
+    """The design set's rows and columns in the evaluated designs, and their ``np.ix_``."""
+
+    rows: tuple[int, ...]
+    cols: tuple[int, ...]
+    ix: tuple[np.ndarray, ...]
+
+
+class _Searched(NamedTuple):
+    """Every case searched on one pair table: the normalisation, the design set's table, objectives, optima."""
+
+    normalisation: Normalisation
+    design_table: PairTable
+    objectives: dict[str, np.ndarray]
+    optima: dict[str, Optimum]
+
+
+def _search_cases(
+    table: PairTable, config: StudyConfig, norm: tuple[tuple[int, ...], tuple[int, ...]], design: _Index
+) -> _Searched:
+    """Normalise ``table`` over the normalisation set's pairs ``norm``, then search every case over ``design``."""
+    norm_values = normalisation(table.subset(*norm))
+    design_table = table.subset(design.rows, design.cols)
+    objectives = {c.name: objective(table, norm_values, c.all_weights) for c in config.cases}
+    optima = {c.name: search(design_table, objectives[c.name][design.ix], config.tie_tolerance) for c in config.cases}
+    return _Searched(norm_values, design_table, objectives, optima)
+
+
+def _evaluate_designs(
+    config: StudyConfig,
+    thumbs: tuple[tuple[float, ...], ...],
+    fingers: tuple[tuple[float, ...], ...],
+    cache: DesignCache,
+    quiet: bool,
+    **executors: Any,
+) -> tuple[tuple[ChainMetrics, ...], tuple[dict[str, ChainMetrics], ...], SweepStats]:
+    """Sweep every thumb and finger design: thumb metrics, ``{finger: metrics}`` per finger design, the stats."""
+    jobs = [DesignJob("thumb", t, config.hand, config.metrics) for t in thumbs]
+    jobs += [DesignJob("finger", f, config.hand, config.metrics) for f in fingers]
+    results, stats = sweep(jobs, cache=cache, quiet=quiet, **executors)
+    thumb_metrics = tuple(r[0] for r in results[: len(thumbs)])
+    finger_metrics = tuple(dict(zip(FINGER_NAMES, r)) for r in results[len(thumbs) :])
+    return thumb_metrics, finger_metrics, stats
+
+
+def _pair_terms(
+    config: StudyConfig,
+    thumb_metrics: tuple[ChainMetrics, ...],
+    finger_metrics: tuple[dict[str, ChainMetrics], ...],
+    quiet: bool,
+) -> PairTable:
+    """The pair table of every evaluated thumb and finger design, with a progress bar unless ``quiet``."""
+    bar = Progress(len(FINGER_NAMES), "pairs", unit="finger") if not quiet else None
+    table = pair_table(
+        thumb_metrics,
+        finger_metrics,
+        on_finger=None if bar is None else (lambda _f: bar.update()),
+        opposition=config.metrics.opposition,
+        overlap_term=config.overlap_term,
+    )
+    if bar is not None:
+        bar.close("")
+    return table
+
+
+def _resolution(config: StudyConfig, cache: DesignCache, quiet: bool) -> ResolutionStudy:
+    """The resolution study of ``config``, with a progress bar and a log line unless ``quiet``."""
+    t1 = time.perf_counter()
+    n_steps = 2 * len(config.resolution.joint_steps)
+    rbar = Progress(n_steps, "resolution", unit="grid") if not quiet else None
+    res = resolution_study(config, cache=cache, on_step=None if rbar is None else (lambda _c, _s: rbar.update()))
+    if rbar is not None:
+        rbar.close("")
+    if not quiet:
+        log.info("resolution study: %d rows in %.1f s", len(res.rows), time.perf_counter() - t1)
+    return res
+
+
 def run_study(
     config: StudyConfig,
     *,
@@ -144,96 +223,62 @@ def run_study(
             len(thumbs),
             len(fingers),
         )
-    jobs = [DesignJob("thumb", t, config.hand, config.metrics) for t in thumbs]
-    jobs += [DesignJob("finger", f, config.hand, config.metrics) for f in fingers]
-    results, stats = sweep(
-        jobs,
-        cache=cache,
+    thumb_metrics, finger_metrics, stats = _evaluate_designs(
+        config,
+        thumbs,
+        fingers,
+        cache,
+        quiet,
         executor=executor,
         workers=workers,
         scheduler=scheduler,
         dask_processes=dask_processes,
-        quiet=quiet,
     )
-    thumb_metrics = tuple(r[0] for r in results[: len(thumbs)])
-    finger_metrics = tuple(dict(zip(FINGER_NAMES, r)) for r in results[len(thumbs) :])
-
-    bar = Progress(len(FINGER_NAMES), "pairs", unit="finger") if not quiet else None
-    table = pair_table(
-        thumb_metrics,
-        finger_metrics,
-        on_finger=None if bar is None else (lambda _f: bar.update()),
-        opposition=config.metrics.opposition,
-        overlap_term=config.overlap_term,
-    )
-    if bar is not None:
-        bar.close("")
+    table = _pair_terms(config, thumb_metrics, finger_metrics, quiet)
     t0 = time.perf_counter()
     row = {d: i for i, d in enumerate(thumbs)}
     col = {d: j for j, d in enumerate(fingers)}
-    norm_rows = tuple(row[d] for d in norm.thumb)
-    norm_cols = tuple(col[d] for d in norm.finger)
-    design_rows = tuple(row[d] for d in design.thumb)
-    design_cols = tuple(col[d] for d in design.finger)
-    ix = np.ix_(np.asarray(design_rows, dtype=np.intp), np.asarray(design_cols, dtype=np.intp))
-    norm_values = normalisation(table.subset(norm_rows, norm_cols))
-    design_table = table.subset(design_rows, design_cols)
-    objectives = {c.name: objective(table, norm_values, c.all_weights) for c in config.cases}
-    optima = {c.name: search(design_table, objectives[c.name][ix], config.tie_tolerance) for c in config.cases}
-    by_overlap: dict[str, Mapping[str, Optimum]] = {config.overlap_term: optima}
-    norm_by_overlap = {config.overlap_term: norm_values}
-    other = "z2p" if config.overlap_term == "z2o" else "z2o"
+    norm_index = (tuple(row[d] for d in norm.thumb), tuple(col[d] for d in norm.finger))
+    rows, cols = tuple(row[d] for d in design.thumb), tuple(col[d] for d in design.finger)
+    index = _Index(rows, cols, np.ix_(np.asarray(rows, dtype=np.intp), np.asarray(cols, dtype=np.intp)))
+    main = _search_cases(table, config, norm_index, index)
+    by_overlap: dict[str, _Searched] = {config.overlap_term: main}
     if table.has_opposition:  # each case again with the other overlap term (same weights)
-        alt = table.with_overlap_term(other)
-        alt_norm = normalisation(alt.subset(norm_rows, norm_cols))
-        alt_design = alt.subset(design_rows, design_cols)
-        by_overlap[other] = {
-            c.name: search(alt_design, objective(alt, alt_norm, c.all_weights)[ix], config.tie_tolerance)
-            for c in config.cases
-        }
-        norm_by_overlap[other] = alt_norm
-    pareto = pareto_front(design_table)
-    wmap = weight_map(design_table, norm_values, simplex_weights(0.01), config.tie_tolerance)
+        other = "z2p" if config.overlap_term == "z2o" else "z2o"
+        by_overlap[other] = _search_cases(table.with_overlap_term(other), config, norm_index, index)
+    optima = main.optima
+    pareto = pareto_front(main.design_table)
+    wmap = weight_map(main.design_table, main.normalisation, simplex_weights(0.01), config.tie_tolerance)
     base = optima[config.cases[0].name].terms
     vs_case1 = {name: percent_change(opt.terms, base) for name, opt in optima.items()}
     if not quiet:
         log.info(
             "pairs: %d terms, %d feasible normalisation pairs, %d cases searched in %.1f s",
             table.z1.size,
-            norm_values.feasible_pairs,
+            main.normalisation.feasible_pairs,
             len(optima),
             time.perf_counter() - t0,
         )
-    res = None
-    if with_resolution:
-        t1 = time.perf_counter()
-        n_steps = 2 * len(config.resolution.joint_steps)
-        rbar = Progress(n_steps, "resolution", unit="grid") if not quiet else None
-        res = resolution_study(config, cache=cache, on_step=None if rbar is None else (lambda _c, _s: rbar.update()))
-        if rbar is not None:
-            rbar.close("")
-        if not quiet:
-            log.info("resolution study: %d rows in %.1f s", len(res.rows), time.perf_counter() - t1)
     return StudyResult(
         config=config,
         thumb_designs=thumbs,
         finger_designs=fingers,
         thumb=thumb_metrics,
         fingers=finger_metrics,
-        design_rows=design_rows,
-        design_cols=design_cols,
-        norm_rows=norm_rows,
-        norm_cols=norm_cols,
+        design_rows=rows,
+        design_cols=cols,
+        norm_rows=norm_index[0],
+        norm_cols=norm_index[1],
         pairs=table,
-        normalisation=norm_values,
-        objectives=objectives,
+        normalisation=main.normalisation,
+        objectives=main.objectives,
         optima=optima,
         groups=groups(optima),
         vs_case1=vs_case1,
         pareto=pareto,
         weight_map=wmap,
-        resolution=res,
+        resolution=_resolution(config, cache, quiet) if with_resolution else None,
         stats=stats,
-        optima_by_overlap={t: by_overlap[t] for t in ("z2o", "z2p") if t in by_overlap},
-        normalisation_by_overlap={t: norm_by_overlap[t] for t in ("z2o", "z2p") if t in norm_by_overlap},
+        optima_by_overlap={t: by_overlap[t].optima for t in ("z2o", "z2p") if t in by_overlap},
+        normalisation_by_overlap={t: by_overlap[t].normalisation for t in ("z2o", "z2p") if t in by_overlap},
     )
