@@ -19,11 +19,39 @@ def _ratios(d: tuple[float, ...]) -> str:
 
 def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, table_format: str = "csv") -> str:
     """A human-readable report of the study."""
-    cfg = result.config
     s = summary(result)
     lines = ["# hand_design study report", ""]
-    st = s["settings"]
+    lines += _settings_md(s)
+    lines += _normalisation_md(s, result.config.overlap_term)
+    lines += _optima_md(result, s)
+    lines += _groups_md(result)
+    lines += _opposition_md(s)
+    lines += _pareto_md(s)
+    if result.resolution is not None:
+        lines += _resolution_md(result)
+    if figures:
+        lines += ["", "## Figures", ""]
+        for title, path in figures.items():
+            lines += [f"### {title}", "", f"![{title}]({path})", ""]
     lines += [
+        "",
+        "## Files",
+        "",
+        f"`designs.{table_format}` (per chain design), `pairs.{table_format}` (per pair, with the objective of "
+        "every case), "
+        "`summary.json`, `urdf/case_<N>.urdf` (each case's optimum)"
+        + ", `pareto.csv`, `weight_map.csv`"
+        + (", `resolution.csv`" if result.resolution is not None else "")
+        + ".",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _settings_md(s: dict[str, Any]) -> list[str]:
+    """The version, the sampling settings and the sizes of both design sets."""
+    st = s["settings"]
+    lines = [
         f"hand_design {__version__}. Joint steps: thumb {st['thumb_step_deg']:g}°, fingers "
         f"{st['finger_step_deg']:g}°; voxel size {st['voxel_size']:g} (fraction of hand length), "
         f"eps {st['voxel_eps']:g}; engine {st['engine']}.",
@@ -37,10 +65,13 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, tab
     for label in ("design", "normalisation"):
         c = dc[label]
         lines.append(f"| {label} | {c['thumb']} | {c['finger']} | {c['pairs']} | {dc['feasible_pairs'][label]} |")
+    return lines
+
+
+def _normalisation_md(s: dict[str, Any], term: str) -> list[str]:
+    """The normalisation values, with ``term`` the overlap term of z2."""
     n = s["normalisation"]
-    term = cfg.overlap_term
-    c4 = any(c.c4 != 0 for c in cfg.cases)
-    lines += [
+    return [
         "",
         "## Normalisation values",
         "",
@@ -54,6 +85,15 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, tab
         f"| | max z2o | {n['max_z2o']:.6g} |",
         f"| z_s | max z3 | {n['z_s']:.6g} |",
         *([f"| z_p | max z2p | {n['z_p']:.6g} |"] if n["z_p"] is not None else []),
+    ]
+
+
+def _optima_md(result: StudyResult, s: dict[str, Any]) -> list[str]:
+    """Each case's optimum, and the change of each term from the first case's."""
+    cfg = result.config
+    term = cfg.overlap_term
+    c4 = any(c.c4 != 0 for c in cfg.cases)
+    lines = [
         "",
         "## Optimum of each case",
         "",
@@ -84,34 +124,19 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, tab
     for c in cfg.cases:
         p = result.vs_case1[c.name]
         lines.append(f"| {c.name} | " + " | ".join(f"{p[t]:+.1f}" for t in TERMS) + " |")
-    lines += ["", "## Groups", "", "Cases whose optima coincide:", ""]
+    return lines
+
+
+def _groups_md(result: StudyResult) -> list[str]:
+    """The groups of cases whose optima coincide, and the cases with tied optima."""
+    lines = ["", "## Groups", "", "Cases whose optima coincide:", ""]
     for g in result.groups:
         o = result.optima[g[0]]
         lines.append(f"- cases {', '.join(g)}: thumb {format_lengths(o.thumb)}, finger {format_lengths(o.finger)}")
-    ties = [c.name for c in cfg.cases if result.optima[c.name].ties > 1]
+    ties = [c.name for c in result.config.cases if result.optima[c.name].ties > 1]
     if ties:
         lines += ["", f"Cases with tied optima (broken by design order): {', '.join(ties)}."]
-    lines += _opposition_md(s)
-    lines += _pareto_md(s)
-    if result.resolution is not None:
-        lines += _resolution_md(result)
-    if figures:
-        lines += ["", "## Figures", ""]
-        for title, path in figures.items():
-            lines += [f"### {title}", "", f"![{title}]({path})", ""]
-    lines += [
-        "",
-        "## Files",
-        "",
-        f"`designs.{table_format}` (per chain design), `pairs.{table_format}` (per pair, with the objective of "
-        "every case), "
-        "`summary.json`, `urdf/case_<N>.urdf` (each case's optimum)"
-        + ", `pareto.csv`, `weight_map.csv`"
-        + (", `resolution.csv`" if result.resolution is not None else "")
-        + ".",
-        "",
-    ]
-    return "\n".join(lines)
+    return lines
 
 
 def _opposition_md(s: dict[str, Any]) -> list[str]:

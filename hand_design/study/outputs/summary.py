@@ -6,13 +6,12 @@ The document is described key by key in the README (``summary.json``).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from typing import Any
 
 from ... import __version__
 from ..pareto import heavy_weight_counterexamples
 from ..run import StudyResult
-from ..tables import Optimum
+from ..tables import Optimum, groups
 
 
 def number(x: float) -> float | None:
@@ -56,13 +55,6 @@ def z2p_replaces_z2o(result: StudyResult) -> dict[str, Any] | None:
     }
 
 
-def _groups(optima: Mapping[str, Optimum]) -> list[list[int | str]]:
-    out: dict[tuple[int, int], list[int | str]] = {}
-    for name, o in optima.items():
-        out.setdefault((o.thumb_index, o.finger_index), []).append(case_id(name))
-    return list(out.values())
-
-
 def case_id(name: str) -> int | str:
     """A case name as JSON: ``"3"`` becomes 3, other names stay strings."""
     return int(name) if name.isdigit() else name
@@ -90,7 +82,7 @@ def summary(result: StudyResult) -> dict[str, Any]:
             "z_p": number(n.z_p),
             "overlap_term": n.overlap_term,
         },
-        "cases": {},
+        "cases": _cases(result),
         "groups": [[case_id(c) for c in g] for g in result.groups],
         "settings": {
             **cfg.to_dict()["sampling"],
@@ -101,20 +93,6 @@ def summary(result: StudyResult) -> dict[str, Any]:
             "package_version": __version__,
         },
     }
-    first = cfg.cases[0].name
-    for c in cfg.cases:
-        opt = result.optima[c.name]
-        out["cases"][c.name] = {
-            "weights": c.listed,
-            "thumb": list(opt.thumb),
-            "finger": list(opt.finger),
-            "objective": opt.objective,
-            "terms": dict(opt.terms),
-            f"vs_case_{first}_percent": dict(result.vs_case1[c.name]),
-            "ties": opt.ties,
-            "urdf": f"urdf/case_{c.name}.urdf",
-            **opposition_of(opt),
-        }
     out["pareto"] = {
         "pairs": int(result.pareto.sum()),
         "of": int(dt.feasible.size),
@@ -125,7 +103,39 @@ def summary(result: StudyResult) -> dict[str, Any]:
             key=lambda c: (not c.isdigit(), int(c) if c.isdigit() else 0, c),
         ),
     }
-    out["weight_map"] = {
+    out["weight_map"] = _weight_map(result)
+    alt = z2p_replaces_z2o(result)
+    if alt is not None:
+        alt["groups"] = [[case_id(c) for c in g] for g in groups(result.optima_by_overlap["z2p"])]
+    out["z2p_replaces_z2o"] = alt
+    if result.resolution is not None:
+        out["resolution"] = result.resolution.as_dict(cfg.resolution.tolerance)
+    return out
+
+
+def _cases(result: StudyResult) -> dict[str, Any]:
+    """Each case's weights, optimum, terms, change from the first case's optimum and opposable overlaps."""
+    first = result.config.cases[0].name
+    out: dict[str, Any] = {}
+    for c in result.config.cases:
+        opt = result.optima[c.name]
+        out[c.name] = {
+            "weights": c.listed,
+            "thumb": list(opt.thumb),
+            "finger": list(opt.finger),
+            "objective": opt.objective,
+            "terms": dict(opt.terms),
+            f"vs_case_{first}_percent": dict(result.vs_case1[c.name]),
+            "ties": opt.ties,
+            "urdf": f"urdf/case_{c.name}.urdf",
+            **opposition_of(opt),
+        }
+    return out
+
+
+def _weight_map(result: StudyResult) -> dict[str, Any]:
+    """The weight map's winners and the triples whose heavy weight misses its term's best value."""
+    return {
         "step": 0.01,
         "triples": len(result.weight_map.weights),
         "winners": [
@@ -141,15 +151,8 @@ def summary(result: StudyResult) -> dict[str, Any]:
             }
             for r in result.weight_regions()
         ],
-        "heavy_weight_misses": heavy_weight_counterexamples(result.weight_map, dt),
+        "heavy_weight_misses": heavy_weight_counterexamples(result.weight_map, result.design_pairs),
     }
-    alt = z2p_replaces_z2o(result)
-    if alt is not None:
-        alt["groups"] = _groups(result.optima_by_overlap["z2p"])
-    out["z2p_replaces_z2o"] = alt
-    if result.resolution is not None:
-        out["resolution"] = result.resolution.as_dict(cfg.resolution.tolerance)
-    return out
 
 
 __all__ = ["case_id", "number", "opposition_of", "summary", "z2p_replaces_z2o"]
