@@ -26,7 +26,6 @@ descending lengths, longest metacarpal first), then finger designs likewise.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -34,12 +33,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import numpy.typing as npt
 
-from ..budget import check_bytes
 from ..exceptions import InvalidParameterError, NoFeasiblePairError, UnknownNameError
 from ..metrics import ChainMetrics
-from ..orientation import DEFAULT_OPPOSITION, check_bins, check_opposition, fibonacci_directions, words
+from ..orientation import DEFAULT_OPPOSITION, check_opposition
 from ..params import FINGER_NAMES
-from ..voxels import VoxelSet, overlap_counts
+from ..voxels import overlap_counts
+from .opposable import ThumbReach, opposable_matrix, opposing
 
 TERMS: tuple[str, ...] = ("z1", "z2w", "z2o", "z2", "z3")
 #: The overlap terms z2 can take: the paper's overlap, or the opposable overlap.
@@ -162,214 +161,6 @@ class PairTable:
         if term == self.overlap_term:
             return self
         return replace(self, z2=0.5 * self.z2w + 0.5 * self.term(term), overlap_term=term)
-
-
-# ---------------------------------------------------------------------- opposable overlaps
-@functools.lru_cache(maxsize=64)
-def opposing(count: int, theta: float) -> np.ndarray:
-    """``(K, words)`` opposing masks: the same array as :func:`hand_design.orientation.opposing_masks`.
-
-    Built from the bin centres alone, without the cube map that
-    :func:`~hand_design.orientation.bins_for` also builds (a third of a second, which
-    a study whose chain metrics all come from the cache would pay only for this).
-    Read-only, built once per process.
-    """
-    k, theta = check_bins(count), check_opposition(theta)
-    dirs = fibonacci_directions(k)
-    opp = dirs @ dirs.T <= -math.cos(theta) + 1e-12  # angle >= pi - theta, as OrientationBins.opposing
-    out = np.zeros((k, words(k)), dtype=np.uint64)
-    i, j = np.nonzero(opp)
-    np.bitwise_or.at(out, (i, j >> 6), np.left_shift(np.uint64(1), (j & 63).astype(np.uint64)))
-    out.setflags(write=False)
-    return out
-
-
-def reach_table(opposing: np.ndarray) -> np.ndarray:
-    """Byte lookup of the opposing masks: ``(8 words, 256, words)`` uint64.
-
-    Entry ``[b, v]`` is the OR of ``opposing[i]`` over the bins ``i = 8 b + bit`` whose
-    bit is set in byte value ``v``, so a voxel's reach mask (the OR of the opposing masks
-    of its bins, :func:`hand_design.orientation.reach_masks`) is the OR of one entry per
-    byte of its mask.
-    """
-    opp = np.asarray(opposing, dtype=np.uint64)
-    k, w = opp.shape
-    rows = np.zeros((8 * 8 * w, w), dtype=np.uint64)
-    rows[:k] = opp
-    bits = ((np.arange(256)[:, None] >> np.arange(8)[None, :]) & 1).astype(bool)  # (256, 8)
-    out = np.zeros((8 * w, 256, w), dtype=np.uint64)
-    for b in range(8 * w):
-        for bit in range(8):
-            out[b, bits[:, bit]] |= rows[8 * b + bit]
-    return out
-
-
-def fast_reach_masks(masks: np.ndarray, table: np.ndarray) -> np.ndarray:
-    """:func:`hand_design.orientation.reach_masks` of ``masks`` (N, words) by the byte lookup :func:`reach_table`."""
-    m = np.ascontiguousarray(masks, dtype="<u8")
-    by = m.view(np.uint8).reshape(len(m), -1)  # byte b of word i is column 8 i + b (little-endian)
-    out = np.zeros(m.shape, dtype=np.uint64)
-    for b in range(by.shape[1]):
-        out |= table[b][by[:, b]]
-    return out
-
-
-@dataclass(frozen=True)
-class ThumbReach:
-    """The thumb side of :func:`opposable_matrix`, shared by every finger.
-
-    Attributes:
-        count: Number of thumb sets.
-        universe: Sorted union of the thumbs' voxel keys (those among ``within``, when given).
-        position: Each thumb voxel's index in ``universe`` (the sets concatenated in order).
-        offsets: Start of each thumb's voxels in ``position`` and ``reach`` (count + 1,).
-        reach: Each thumb voxel's reach mask (the OR of the opposing masks of its bins).
-
-    """
-
-    count: int
-    universe: np.ndarray
-    position: np.ndarray
-    offsets: np.ndarray
-    reach: np.ndarray
-
-    @classmethod
-    def of(cls, thumbs: Sequence[VoxelSet], opposing: np.ndarray, within: np.ndarray | None = None) -> ThumbReach:
-        """The reach masks of the voxels of ``thumbs`` (each needs orientation masks).
-
-        Args:
-            thumbs: The thumbs' voxel sets.
-            opposing: ``(K, words)`` opposing masks.
-            within: Sorted voxel keys: only the thumb voxels among them are kept (the
-                fingers' voxels: no other voxel can count).
-
-        """
-        w = opposing.shape[1]
-        for s in thumbs:
-            _check_masks(s, w)
-        sizes = [len(s.keys) for s in thumbs]
-        if not sum(sizes):
-            empty = np.zeros(0, dtype=np.int64)
-            offsets = np.zeros(len(thumbs) + 1, dtype=np.int64)
-            return cls(len(thumbs), empty, empty, offsets, np.zeros((0, w), dtype=np.uint64))
-        keys = np.concatenate([s.keys for s in thumbs])
-        masks = np.concatenate([s.orientations for s in thumbs if s.orientations is not None])
-        owner = np.repeat(np.arange(len(thumbs)), sizes)
-        within = np.unique(keys) if within is None else np.asarray(within, dtype=np.int64)
-        at = np.minimum(np.searchsorted(within, keys), max(within.size - 1, 0))
-        keep = within[at] == keys if within.size else np.zeros(len(keys), dtype=bool)
-        used = np.zeros(within.size, dtype=bool)
-        used[at[keep]] = True
-        universe = within[used]
-        position = (np.cumsum(used) - 1)[at[keep]]
-        owner = owner[keep]
-        offsets = np.searchsorted(owner, np.arange(len(thumbs) + 1)).astype(np.int64)
-        reach = fast_reach_masks(masks[keep], reach_table(opposing))
-        return cls(len(thumbs), universe, position.astype(np.int64), offsets, reach)
-
-
-def _check_masks(s: VoxelSet, words: int) -> None:
-    if s.orientations is None:
-        raise InvalidParameterError("opposable overlaps need voxel sets with orientation masks")
-    if s.orientations.shape[1] != words:
-        raise InvalidParameterError(
-            f"orientation masks of {s.orientations.shape[1]} words do not fit the {words}-word opposing masks"
-        )
-
-
-def opposable_matrix(
-    thumbs: Sequence[VoxelSet] | ThumbReach,
-    fingers: Sequence[VoxelSet],
-    opposing: np.ndarray,
-    *,
-    block_bytes: int = 2**26,
-    memory_budget: int | None = None,
-) -> np.ndarray:
-    """Opposable voxel counts of every (thumb, finger) pair: an int64 matrix (len(thumbs), len(fingers)).
-
-    The numbers of :func:`hand_design.orientation.opposable_counts` (and of one
-    :func:`~hand_design.orientation.opposable_count` per pair), computed as a matrix
-    product. Over the voxels some thumb and some finger share, each distinct
-    (voxel, finger mask) is a *token*; a thumb *hits* a token when its reach mask at
-    the voxel meets the token's mask, and a pair's count is the number of its finger's
-    tokens its thumb hits: the 0/1 hit rows of the thumbs times the 0/1 token rows of
-    the fingers. Tokens are few (the fingers of a design set share their voxels and,
-    mostly, their bins), so this is a small product.
-
-    Args:
-        thumbs: The thumbs' voxel sets, or their :class:`ThumbReach` (to share it between fingers).
-        fingers: The fingers' voxel sets.
-        opposing: ``(K, words)`` opposing masks (:func:`hand_design.orientation.opposing_masks`).
-        block_bytes: Memory of the thumb rows handled at once.
-        memory_budget: Bytes the token rows may take (:func:`hand_design.budget.memory_budget` when None).
-
-    Raises:
-        InvalidParameterError: A set has no orientation masks, or masks of another width.
-        GridTooLargeError: The token rows would exceed the memory budget.
-
-    """
-    opposing = np.asarray(opposing, dtype=np.uint64)
-    w = opposing.shape[1]
-    reach = thumbs if isinstance(thumbs, ThumbReach) else ThumbReach.of(thumbs, opposing)
-    if reach.reach.shape[1] != w:
-        raise InvalidParameterError(f"thumb reach masks of {reach.reach.shape[1]} words do not fit {w}-word masks")
-    for s in fingers:
-        _check_masks(s, w)
-    nt, nf = reach.count, len(fingers)
-    out = np.zeros((nt, nf), dtype=np.int64)
-    sizes = [len(s.keys) for s in fingers]
-    if not nt or not nf or not reach.universe.size or not sum(sizes):
-        return out
-    fkeys = np.concatenate([s.keys for s in fingers])
-    fmasks = np.concatenate([s.orientations for s in fingers if s.orientations is not None])
-    owner = np.repeat(np.arange(nf), sizes)
-    # the universe: thumb voxels some finger occupies, as indices into reach.universe
-    fu = np.unique(fkeys)
-    at = np.minimum(np.searchsorted(reach.universe, fu), reach.universe.size - 1)
-    cols = at[reach.universe[at] == fu]
-    if not cols.size:
-        return out
-    local = np.full(reach.universe.size, -1, dtype=np.int64)
-    local[cols] = np.arange(cols.size)
-    universe = reach.universe[cols]
-    # finger tokens: distinct (voxel, mask) in the universe
-    at = np.minimum(np.searchsorted(universe, fkeys), universe.size - 1)
-    inside = universe[at] == fkeys
-    pos, masks, owner = at[inside], fmasks[inside], owner[inside]
-    if not pos.size:
-        return out
-    order = np.lexsort((*(masks[:, k] for k in range(w - 1, -1, -1)), pos))
-    pos_s, masks_s = pos[order], masks[order]
-    new = np.ones(len(order), dtype=bool)
-    new[1:] = (pos_s[1:] != pos_s[:-1]) | np.any(masks_s[1:] != masks_s[:-1], axis=1)
-    token = np.empty(len(order), dtype=np.int64)
-    token[order] = np.cumsum(new) - 1
-    t_pos, t_mask = pos_s[new], masks_s[new]
-    n_tokens = len(t_pos)
-    dtype = np.float32 if universe.size < 2**24 else np.float64
-    item = np.dtype(dtype).itemsize
-    check_bytes(
-        f"the token rows of {nf} finger voxel sets ({n_tokens:,} distinct voxel bins)",
-        nf * n_tokens * item + item * n_tokens + 8 * w * (universe.size + n_tokens),
-        budget=memory_budget,
-        hint="use a larger voxel size, fewer orientation bins or fewer designs",
-        fix=("voxel_size",),
-    )
-    tokens = np.zeros((nf, n_tokens), dtype=dtype)
-    tokens[owner, token] = 1.0
-    t_local = local[reach.position]
-    per = max(1, block_bytes // max(1, 8 * w * (universe.size + n_tokens) + item * n_tokens))
-    for start in range(0, nt, per):
-        stop = min(nt, start + per)
-        lo, hi = reach.offsets[start], reach.offsets[stop]
-        p = t_local[lo:hi]
-        sel = p >= 0
-        rows = np.repeat(np.arange(stop - start), np.diff(reach.offsets[start : stop + 1]))[sel]
-        dense = np.zeros((stop - start, universe.size, w), dtype=np.uint64)
-        dense[rows, p[sel]] = reach.reach[lo:hi][sel]
-        hits = np.any((dense[:, t_pos, :] & t_mask[None, :, :]) != 0, axis=2).astype(dtype)
-        out[start:stop] = np.rint(hits @ tokens.T).astype(np.int64)
-    return out
 
 
 def _orientation_bins(metrics: Sequence[ChainMetrics]) -> int:
