@@ -10,6 +10,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..design_sets import DesignSpace
 from ..metrics import ChainMetrics
 from ..params import FINGER_NAMES
 from .cache import DesignCache
@@ -115,11 +116,21 @@ def _union(first: tuple, second: tuple) -> tuple:
 
 
 class _Index(NamedTuple):
-    """The design set's rows and columns in the evaluated designs, and their ``np.ix_``."""
+    """A design set's rows and columns in the evaluated designs, and their ``np.ix_``."""
 
     rows: tuple[int, ...]
     cols: tuple[int, ...]
     ix: tuple[np.ndarray, ...]
+
+
+def _indices(
+    thumbs: tuple[tuple[float, ...], ...], fingers: tuple[tuple[float, ...], ...], space: DesignSpace
+) -> _Index:
+    """The rows of ``space``'s thumb designs in ``thumbs`` and the columns of its finger designs in ``fingers``."""
+    row = {d: i for i, d in enumerate(thumbs)}
+    col = {d: j for j, d in enumerate(fingers)}
+    rows, cols = tuple(row[d] for d in space.thumb), tuple(col[d] for d in space.finger)
+    return _Index(rows, cols, np.ix_(np.asarray(rows, dtype=np.intp), np.asarray(cols, dtype=np.intp)))
 
 
 class _Searched(NamedTuple):
@@ -131,11 +142,9 @@ class _Searched(NamedTuple):
     optima: dict[str, Optimum]
 
 
-def _search_cases(
-    table: PairTable, config: StudyConfig, norm: tuple[tuple[int, ...], tuple[int, ...]], design: _Index
-) -> _Searched:
+def _search_cases(table: PairTable, config: StudyConfig, norm: _Index, design: _Index) -> _Searched:
     """Normalise ``table`` over the normalisation set's pairs ``norm``, then search every case over ``design``."""
-    norm_values = normalisation(table.subset(*norm))
+    norm_values = normalisation(table.subset(norm.rows, norm.cols))
     design_table = table.subset(design.rows, design.cols)
     objectives = {c.name: objective(table, norm_values, c.all_weights) for c in config.cases}
     optima = {c.name: search(design_table, objectives[c.name][design.ix], config.tie_tolerance) for c in config.cases}
@@ -223,24 +232,11 @@ def run_study(
             len(thumbs),
             len(fingers),
         )
-    thumb_metrics, finger_metrics, stats = _evaluate_designs(
-        config,
-        thumbs,
-        fingers,
-        cache,
-        quiet,
-        executor=executor,
-        workers=workers,
-        scheduler=scheduler,
-        dask_processes=dask_processes,
-    )
+    executors = {"executor": executor, "workers": workers, "scheduler": scheduler, "dask_processes": dask_processes}
+    thumb_metrics, finger_metrics, stats = _evaluate_designs(config, thumbs, fingers, cache, quiet, **executors)
     table = _pair_terms(config, thumb_metrics, finger_metrics, quiet)
     t0 = time.perf_counter()
-    row = {d: i for i, d in enumerate(thumbs)}
-    col = {d: j for j, d in enumerate(fingers)}
-    norm_index = (tuple(row[d] for d in norm.thumb), tuple(col[d] for d in norm.finger))
-    rows, cols = tuple(row[d] for d in design.thumb), tuple(col[d] for d in design.finger)
-    index = _Index(rows, cols, np.ix_(np.asarray(rows, dtype=np.intp), np.asarray(cols, dtype=np.intp)))
+    norm_index, index = _indices(thumbs, fingers, norm), _indices(thumbs, fingers, design)
     main = _search_cases(table, config, norm_index, index)
     by_overlap: dict[str, _Searched] = {config.overlap_term: main}
     if table.has_opposition:  # each case again with the other overlap term (same weights)
@@ -265,10 +261,10 @@ def run_study(
         finger_designs=fingers,
         thumb=thumb_metrics,
         fingers=finger_metrics,
-        design_rows=rows,
-        design_cols=cols,
-        norm_rows=norm_index[0],
-        norm_cols=norm_index[1],
+        design_rows=index.rows,
+        design_cols=index.cols,
+        norm_rows=norm_index.rows,
+        norm_cols=norm_index.cols,
         pairs=table,
         normalisation=main.normalisation,
         objectives=main.objectives,
