@@ -21,8 +21,9 @@ from dataclasses import dataclass, field
 
 from .chain import Chain
 from .exceptions import InvalidParameterError, UnknownNameError
+from .hand_parameters import HandParameters
 from .model import HandModel
-from .params import CHAIN_NAMES, FINGER_NAMES, HandParameters
+from .params import CHAIN_NAMES, FINGER_NAMES
 from .terms import MEAN, check_finger_terms
 
 

@@ -235,7 +235,7 @@ def test_voxel_rule_is_evaluated_once_on_the_defaults(tmp_path):
 def test_paper_summary_gains_every_parameter_of_the_best_design():
     from study_utils import REDUCED_TOML
 
-    from hand_design.params import DESIGN_PARAMETERS
+    from hand_design.hand_parameters import DESIGN_PARAMETERS
     from hand_design.study.outputs.optimise import summary
 
     text = REDUCED_TOML + (

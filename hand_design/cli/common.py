@@ -15,11 +15,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from ..params import HandParameters
+    from ..hand_parameters import HandParameters
     from ..study.cache import DesignCache
     from ..study.config import StudyConfig
 
 from ..exceptions import HandDesignError
+from ..params import parse_lengths
 
 PROG = "hand-design"
 EXIT_USAGE = 2
@@ -84,7 +85,7 @@ def params_from_args(args: argparse.Namespace) -> HandParameters:
         THUMB_DESIGN_RULE,
         THUMB_NORMALISATION_RULE,
     )
-    from ..params import HandParameters, parse_lengths
+    from ..hand_parameters import HandParameters
 
     rules = {
         "design": (THUMB_DESIGN_RULE, FINGER_DESIGN_RULE),
@@ -145,7 +146,8 @@ def load_config(args: argparse.Namespace) -> StudyConfig:
     from dataclasses import replace
 
     from ..exceptions import InvalidParameterError
-    from ..study.config import MAX_CASES, StudyConfig, WeightCase, invalid_weights
+    from ..study.config import StudyConfig
+    from ..study.weight_cases import MAX_CASES, WeightCase, invalid_weights
 
     config = StudyConfig() if args.config is None else StudyConfig.from_file(args.config)
     given = getattr(args, "weights", None) or []

@@ -20,6 +20,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..params import parse_lengths
 from .common import (
     REFERENCE_FINGER,
     REFERENCE_THUMB,
@@ -34,8 +35,8 @@ from .common import (
 )
 
 if TYPE_CHECKING:
+    from ..hand_parameters import HandParameters
     from ..metrics import MetricSettings
-    from ..params import HandParameters
     from ..study.config import StudyConfig
     from ..viz.scene import DesignScene
 
@@ -179,7 +180,7 @@ def _orientation_defaults(args: argparse.Namespace, bins: int, opposition: float
 
 def _cmd_show(args: argparse.Namespace) -> int:
     from ..exceptions import InvalidParameterError
-    from ..params import HandParameters, parse_lengths
+    from ..hand_parameters import HandParameters
     from ..viz.scene import paper_scene, parse_q
 
     if args.model is not None:

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError, GridTooLargeError, UnknownNameError
-from ..params import HandParameters
+from ..hand_parameters import HandParameters
 from ..terms import check_finger_terms
 from .config import StudyConfig, parse_toml, read_config_text
 from .optimise_template import TemplateSource, read_template_hand
@@ -304,7 +304,7 @@ class OptimiseConfig:
 
     @classmethod
     def from_file(cls, path: str | Path) -> OptimiseConfig:
-        """Load a TOML file (UTF-8, at most :data:`~hand_design.study.config.MAX_CONFIG_BYTES`)."""
+        """Load a TOML file (UTF-8, at most :data:`~hand_design.study.schema.MAX_CONFIG_BYTES`)."""
         return cls.from_toml(read_config_text(path), source=str(path), root=Path(path).parent)
 
     @classmethod

@@ -1,13 +1,13 @@
 """A design space beyond the paper's: template parameters with bounds, constraints and groups.
 
 A design *variable* is an argument of the hand's source. For the paper's
-template it is one of :data:`hand_design.params.DESIGN_PARAMETERS` (a phalanx
+template it is one of :data:`hand_design.hand_parameters.DESIGN_PARAMETERS` (a phalanx
 length of any chain, a chain's base position or orientation, a joint limit), of
 kind ``"length"`` or ``"angle"``. For any other Xacro template it is one of the
 template's declared numeric ``xacro:arg`` s (kind ``"number"``: in the model's
 units, as the template takes it), and the space is built on the template's
 defaults (``ParameterSpace(parameters={name: default})``) instead of a
-:class:`~hand_design.params.HandParameters`. Each variable has
+:class:`~hand_design.hand_parameters.HandParameters`. Each variable has
 bounds and either a grid step or none (continuous). *Constraints* restrict the
 combinations: a sum of parameters equals a value, parameters are ordered
 (non-increasing), or each is at least (or at most) a value. *Groups* tie
@@ -43,7 +43,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import ConfigError, GridTooLargeError, InvalidParameterError, UnknownNameError
-from ..params import DESIGN_PARAMETERS, FINGER_NAMES, HandParameters
+from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
+from ..params import FINGER_NAMES
 
 #: Kind of a template argument that is not one of the paper's parameters (model units, shown as given).
 NUMBER = "number"

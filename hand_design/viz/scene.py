@@ -22,11 +22,11 @@ from ..chain import Chain
 from ..exceptions import InvalidParameterError
 from ..grid import JointGrid
 from ..hand_metrics import ChainEvaluation, evaluate_chains
+from ..hand_parameters import HandParameters
 from ..kinematics import ChainKinematics
 from ..metrics import MetricSettings
 from ..model import HandModel
 from ..orientation import opposable, opposing_masks
-from ..params import HandParameters
 from ..sampling import Sampling
 from ..sources.meshes import resolve_mesh_paths
 from ..spec import HandSpec
