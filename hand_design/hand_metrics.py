@@ -123,6 +123,7 @@ class HandMetrics:
         opposition: Opposition tolerance theta [rad].
         fingers: The finger chains (those opposing the thumb), in order.
         terms: The objective's terms (:mod:`hand_design.terms`) when there is a thumb, else None.
+        finger_terms: ``"mean"`` or the finger whose W, volume and s the terms take.
 
     """
 
@@ -146,6 +147,7 @@ class HandMetrics:
     opposition: float = DEFAULT_OPPOSITION
     fingers: tuple[str, ...] = ()
     terms: Terms | None = None
+    finger_terms: str = "mean"
 
     def normalised(self, tip: str) -> dict[str, float]:
         """``{"volume", "manipulability", "sensitivity", "overlap"?, "opposable"?}`` of ``tip`` / L^3, L^r, L, L^3."""
@@ -212,7 +214,14 @@ class HandMetrics:
             "opposition_deg": _rounded(math.degrees(self.opposition)),
             "warnings": list(self.warnings),
             "tips": tips,
+            **({} if self.terms is None else {"terms": self.terms_dict()}),
         }
+
+    def terms_dict(self) -> dict[str, object]:
+        """The objective's terms (NaN as None), the feasibility and the finger aggregate, JSON-ready."""
+        assert self.terms is not None
+        values = {k: (v if math.isfinite(v) else None) for k, v in self.terms.as_dict().items()}
+        return {**values, "feasible": bool(self.terms.feasible), "finger_terms": self.finger_terms}
 
     def table(self) -> str:
         """A plain-text table: one row per tip (raw and normalised metrics), then each tip's joints."""
@@ -264,6 +273,10 @@ class HandMetrics:
             if "pad_normal" in e:
                 parts.append("pad normal (" + ", ".join(f"{x:.4g}" for x in e["pad_normal"]) + ")")
             lines.append(f"{tip} ({e['manipulability_measure']}): " + ", ".join(parts))
+        if self.terms is not None:
+            t = self.terms_dict()
+            shown = "  ".join(f"{k}={v:.6g}" for k, v in t.items() if isinstance(v, float))
+            lines.append(f"terms ({t['finger_terms']} over the fingers): {shown}  feasible={t['feasible']}")
         return "\n".join(line.rstrip() for line in lines) + "\n"
 
 
@@ -427,4 +440,5 @@ def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMe
         opposition=sampling.opposition,
         fingers=tuple(fingers),
         terms=terms,
+        finger_terms=spec.finger_terms,
     )

@@ -254,3 +254,19 @@ def test_paper_summary_gains_every_parameter_of_the_best_design():
         assert best["parameters"][key] == pytest.approx(want, abs=1e-9), name
     assert best["parameters"]["index_roll_deg"] == best["values"]["index_roll_deg"]
     assert best["thumb"] == pytest.approx(list(params.thumb))
+
+
+def test_evaluate_model_terms_of_a_template_design_equal_the_oracle(capsys: pytest.CaptureFixture[str]) -> None:
+    """``evaluate-model TEMPLATE --arg ... --thumb --json`` reports the design's terms, as the oracle computes them."""
+    path = EXAMPLES["gripper3"]
+    space = oracle.read_space(path)
+    x = {"f_prox": 0.055, "f_dist": 0.035, "th_prox": 0.04, "th_dist": 0.04, "finger_gap": 0.04}
+    want, _ = oracle.design_terms(space, x)
+    argv = ["evaluate-model", str(space.template), "--thumb", "th_tip", "--tip", "f1_tip", "--tip", "f2_tip"]
+    argv += [a for k, v in x.items() for a in ("--arg", f"{k}:={v!r}")]
+    argv += ["--step", "10", "--fit-step", "--voxel", repr(space.voxel), "--non-flexion", "*_abd", "--json"]
+    assert main(argv) == 0
+    got = json.loads(capsys.readouterr().out)["terms"]
+    for k in ("z1", "z2w", "z2o", "z2", "z3"):
+        assert got[k] == pytest.approx(getattr(want, k), rel=1e-9, abs=0), k
+    assert got["feasible"] is want.feasible and got["finger_terms"] == "mean" and got["z2p"] is None
