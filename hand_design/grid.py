@@ -355,10 +355,6 @@ class JointGrid:
         """Number of configurations."""
         return math.prod(self.shape)
 
-    def check_size(self, max_configurations: int | None = None) -> None:
-        """Raise :class:`GridTooLargeError` when the grid exceeds ``max_configurations`` (default: the limit)."""
-        _check_size(self.shape, max_configurations)
-
     def configurations(self, indices: np.ndarray) -> np.ndarray:
         """Joint values (B, m) [rad] at grid multi-indices ``indices`` (B, m)."""
         indices = np.asarray(indices)

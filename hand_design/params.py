@@ -158,12 +158,17 @@ def parse_lengths(name: str, values: Sequence[object], count: int = 3) -> tuple[
     return tuple(out)
 
 
+def _sum(lengths: Sequence[float]) -> float:
+    """The exact sum of ``lengths``; infinity for finite lengths whose sum is not finite (1e308 x 3)."""
+    try:
+        return math.fsum(lengths)
+    except OverflowError:
+        return math.inf
+
+
 def check_sum(name: str, lengths: Sequence[float], total: float, tol: float = LENGTH_TOLERANCE) -> None:
     """Raise :class:`InvalidLengthError` (rule ``sum``) unless ``sum(lengths)`` equals ``total`` within ``tol``."""
-    try:
-        s = math.fsum(lengths)
-    except OverflowError:  # finite lengths whose sum is not (1e308 x 3)
-        s = math.inf
+    s = _sum(lengths)
     if not abs(s - total) <= tol:
         raise InvalidLengthError(
             name,
@@ -228,10 +233,7 @@ def check_real(name: str, value: object, *, positive: bool = False) -> float:
 
 def chain_total(name: str, lengths: tuple[float, ...], total: float, tol: float) -> float:
     """``total``, or the sum of ``lengths`` when that is more than ``tol`` away from it (a new chain total)."""
-    try:
-        s = math.fsum(lengths)
-    except OverflowError:  # finite lengths whose sum is not (1e308 x 3)
-        s = math.inf
+    s = _sum(lengths)
     if not math.isfinite(s):
         raise InvalidLengthError(
             name, lengths, "sum", f"{name} lengths {_fmt(lengths)} sum to {s!r}; need a finite sum"
