@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -199,16 +198,7 @@ def popcount(masks: np.ndarray) -> np.ndarray:
 
 def opposable(thumb: np.ndarray, finger: np.ndarray, opposing: np.ndarray) -> np.ndarray:
     """Per voxel (rows of the two (N, words) mask arrays): whether some thumb bin opposes some finger bin."""
-    t = np.asarray(thumb, dtype=np.uint64)
-    f = np.asarray(finger, dtype=np.uint64)
-    k = len(opposing)
-    reach = np.zeros_like(t)
-    for i in range(k):  # OR of the opposing masks of the thumb's bins
-        has = (t[:, i >> 6] >> np.uint64(i & 63)) & np.uint64(1)
-        sel = has.astype(bool)
-        if sel.any():
-            reach[sel] |= opposing[i]
-    return np.any(reach & f, axis=1)
+    return np.any(reach_masks(thumb, opposing) & np.asarray(finger, dtype=np.uint64), axis=1)
 
 
 @functools.lru_cache(maxsize=16)
@@ -267,48 +257,3 @@ def opposable_count(thumb: OrientedVoxels, finger: OrientedVoxels, opposing: np.
     if not len(i):
         return 0
     return int(opposable(thumb.orientations[i], finger.orientations[j], opposing).sum())
-
-
-def opposable_counts(
-    thumbs: Sequence[OrientedVoxels], fingers: Sequence[OrientedVoxels], opposing: np.ndarray, *, block: int = 2**24
-) -> np.ndarray:
-    """``opposable_count`` of every (thumb, finger) pair: an int64 matrix (len(thumbs), len(fingers)).
-
-    Over the voxels that some thumb and some finger share, each thumb becomes a row
-    of its voxels' reach masks (:func:`reach_masks`) and each finger a row of its
-    masks; a pair's count is the number of columns where the two rows share a bit,
-    computed ``block`` words at a time.
-    """
-    out = np.zeros((len(thumbs), len(fingers)), dtype=np.int64)
-    if not thumbs or not fingers:
-        return out
-    for s in (*thumbs, *fingers):
-        if s.orientations is None:
-            raise InvalidParameterError(
-                "opposable overlap needs voxel sets with orientation masks", name="orientations"
-            )
-    universe = np.intersect1d(
-        np.unique(np.concatenate([s.keys for s in thumbs])),
-        np.unique(np.concatenate([s.keys for s in fingers])),
-        assume_unique=True,
-    )
-    if universe.size == 0:
-        return out
-    w = opposing.shape[1]
-
-    def rows(sets: Sequence[OrientedVoxels], reach: bool) -> np.ndarray:
-        m = np.zeros((len(sets), universe.size, w), dtype=np.uint64)
-        for r, s in enumerate(sets):
-            assert s.orientations is not None
-            keep = np.isin(s.keys, universe, assume_unique=True)
-            masks = s.orientations[keep]
-            m[r, np.searchsorted(universe, s.keys[keep])] = reach_masks(masks, opposing) if reach else masks
-        return m
-
-    t = rows(thumbs, True)
-    f = rows(fingers, False)
-    per = max(1, block // max(1, len(fingers) * universe.size * w))
-    for start in range(0, len(thumbs), per):
-        both = t[start : start + per, None, :, :] & f[None, :, :, :]
-        out[start : start + per] = np.any(both != 0, axis=3).sum(axis=2)
-    return out

@@ -39,7 +39,6 @@ from hand_design.orientation import (
     fibonacci_directions,
     opposable,
     opposable_count,
-    opposable_counts,
     opposing_masks,
     popcount,
     reach_masks,
@@ -286,7 +285,7 @@ def test_popcount_of_no_voxels_is_empty():
 
 
 @pytest.mark.parametrize("k", (64, 65, 200))
-def test_opposable_counts_equal_a_loop_over_shared_voxels(k):
+def test_opposable_count_equals_a_loop_over_shared_voxels(k):
     rng = np.random.default_rng(k + 2)
     opp = bins_for(k).opposing(math.radians(45.0))
     rows = [bits(o, k) for o in opp]
@@ -309,8 +308,6 @@ def test_opposable_counts_equal_a_loop_over_shared_voxels(k):
     assert want[:, :4].min() > 0
     got = np.array([[opposable_count(t, f, opp) for f in fingers] for t in thumbs])
     np.testing.assert_array_equal(got, want)
-    np.testing.assert_array_equal(opposable_counts(thumbs, fingers, opp), want)
-    np.testing.assert_array_equal(opposable_counts(thumbs, fingers, opp, block=1), want)
 
 
 # ---------------------------------------------------------------------------- masks of the engines

@@ -13,7 +13,7 @@ from study_utils import REDUCED_TOML, read_csv
 from hand_design.cli import main
 from hand_design.exceptions import ConfigError, InvalidParameterError, NoFeasiblePairError
 from hand_design.metrics import MetricSettings
-from hand_design.orientation import opposable_count, opposable_counts, opposing_masks
+from hand_design.orientation import opposable_count, opposing_masks
 from hand_design.params import FINGER_NAMES
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
@@ -106,14 +106,14 @@ def _random_sets(rng, n, bins, universe=400, density=0.3, empty=()):
 
 
 @pytest.mark.parametrize("bins", [16, 64, 100, 128])
-def test_opposable_matrix_equals_opposable_counts_on_random_sets(bins):
-    """Random masks of 1 and 2 words, empty sets among them: the same matrix as orientation.opposable_counts."""
+def test_opposable_matrix_equals_opposable_count_per_pair_on_random_sets(bins):
+    """Random masks of 1 and 2 words, empty sets among them: the matrix of orientation.opposable_count per pair."""
     rng = np.random.default_rng(bins)
     thumbs = _random_sets(rng, 7, bins, empty=(2,))
     fingers = _random_sets(rng, 5, bins, empty=(0,))
     for theta in (0.3, 1.0, math.pi):
         opp = opposing_masks(bins, theta)
-        want = opposable_counts(thumbs, fingers, opp)
+        want = np.array([[opposable_count(a, b, opp) for b in fingers] for a in thumbs], dtype=np.int64)
         assert np.array_equal(opposable_matrix(thumbs, fingers, opp), want)
         within = np.unique(np.concatenate([s.keys for s in fingers]))
         assert np.array_equal(opposable_matrix(ThumbReach.of(thumbs, opp, within), fingers, opp), want)

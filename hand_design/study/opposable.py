@@ -1,6 +1,6 @@
 """Opposable overlaps of design sets: the opposable voxel counts of every (thumb, finger) pair as a matrix.
 
-The counts are those of :func:`hand_design.orientation.opposable_counts`, computed for whole design
+The counts are those of :func:`hand_design.orientation.opposable_count` for each pair, computed for whole design
 sets at once (see :func:`opposable_matrix`); :func:`~hand_design.study.tables.pair_table` turns them
 into the opposable overlaps and ``z2p``.
 """
@@ -143,8 +143,7 @@ def opposable_matrix(
 ) -> np.ndarray:
     """Opposable voxel counts of every (thumb, finger) pair: an int64 matrix (len(thumbs), len(fingers)).
 
-    The numbers of :func:`hand_design.orientation.opposable_counts` (and of one
-    :func:`~hand_design.orientation.opposable_count` per pair), computed as a matrix
+    The numbers of one :func:`hand_design.orientation.opposable_count` per pair, computed as a matrix
     product. Over the voxels some thumb and some finger share, each distinct
     (voxel, finger mask) is a *token*; a thumb *hits* a token when its reach mask at
     the voxel meets the token's mask, and a pair's count is the number of its finger's
