@@ -177,15 +177,7 @@ class OrientationBins:
 
     def opposing(self, theta: float = DEFAULT_OPPOSITION) -> np.ndarray:
         """(K, words) uint64: row i has bit j set when angle(centre i, centre j) >= pi - theta."""
-        theta = check_opposition(theta)
-        cos = self.directions @ self.directions.T
-        # angle >= pi - theta  <=>  cos(angle) <= cos(pi - theta) = -cos(theta)
-        opp = cos <= -math.cos(theta) + 1e-12
-        out = np.zeros((self.count, self.words), dtype=np.uint64)
-        for i in range(self.count):
-            js = np.flatnonzero(opp[i])
-            out[i] = np.bitwise_or.reduce(self.masks(js), axis=0) if len(js) else 0
-        return out
+        return opposing_masks(self.count, theta).copy()
 
 
 def popcount(masks: np.ndarray) -> np.ndarray:
@@ -209,8 +201,16 @@ def bins_for(count: int) -> OrientationBins:
 
 @functools.lru_cache(maxsize=64)
 def opposing_masks(count: int, theta: float) -> np.ndarray:
-    """``bins_for(count).opposing(theta)``, built once per process (read-only)."""
-    out = bins_for(count).opposing(theta)
+    """(K, words) uint64: row i has bit j set when angle(centre i, centre j) >= pi - theta (read-only).
+
+    Built once per process, from the bin centres alone (:func:`fibonacci_directions`: no cube map).
+    """
+    k, theta = check_bins(count), check_opposition(theta)
+    dirs = fibonacci_directions(k)
+    # angle >= pi - theta  <=>  cos(angle) <= cos(pi - theta) = -cos(theta)
+    i, j = np.nonzero(dirs @ dirs.T <= -math.cos(theta) + 1e-12)
+    out = np.zeros((k, words(k)), dtype=np.uint64)
+    np.bitwise_or.at(out, (i, j >> 6), np.left_shift(np.uint64(1), (j & 63).astype(np.uint64)))
     out.setflags(write=False)
     return out
 

@@ -17,7 +17,7 @@ from hand_design.orientation import opposable_count, opposing_masks
 from hand_design.params import FINGER_NAMES
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
-from hand_design.study.opposable import ThumbReach, opposable_matrix, opposing
+from hand_design.study.opposable import ThumbReach, opposable_matrix
 from hand_design.study.optimise_config import OptimiseConfig
 from hand_design.study.outputs import write_outputs
 from hand_design.study.outputs.summary import summary
@@ -119,13 +119,6 @@ def test_opposable_matrix_equals_opposable_count_per_pair_on_random_sets(bins):
         assert np.array_equal(opposable_matrix(ThumbReach.of(thumbs, opp, within), fingers, opp), want)
     assert opposable_matrix([], fingers, opp).shape == (0, 5)
     assert opposable_matrix(thumbs, [], opp).shape == (7, 0)
-
-
-@pytest.mark.parametrize("bins", [2, 16, 63, 64, 65, 128, 1024])
-def test_opposing_is_the_orientation_modules(bins):
-    """tables.opposing (no cube map) is orientation.opposing_masks, bit for bit."""
-    for theta in (0.0, 0.2, math.radians(30), 1.5, math.pi):
-        assert np.array_equal(opposing(bins, theta), opposing_masks(bins, theta))
 
 
 def test_designs_reachability_is_the_chain_metric(reduced):

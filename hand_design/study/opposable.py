@@ -7,8 +7,6 @@ into the opposable overlaps and ``z2p``.
 
 from __future__ import annotations
 
-import functools
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -17,27 +15,7 @@ import numpy as np
 
 from ..budget import check_bytes
 from ..exceptions import InvalidParameterError
-from ..orientation import check_bins, check_opposition, fibonacci_directions, words
 from ..voxels import VoxelSet
-
-
-@functools.lru_cache(maxsize=64)
-def opposing(count: int, theta: float) -> np.ndarray:
-    """``(K, words)`` opposing masks: the same array as :func:`hand_design.orientation.opposing_masks`.
-
-    Built from the bin centres alone, without the cube map that
-    :func:`~hand_design.orientation.bins_for` also builds (a third of a second, which
-    a study whose chain metrics all come from the cache would pay only for this).
-    Read-only, built once per process.
-    """
-    k, theta = check_bins(count), check_opposition(theta)
-    dirs = fibonacci_directions(k)
-    opp = dirs @ dirs.T <= -math.cos(theta) + 1e-12  # angle >= pi - theta, as OrientationBins.opposing
-    out = np.zeros((k, words(k)), dtype=np.uint64)
-    i, j = np.nonzero(opp)
-    np.bitwise_or.at(out, (i, j >> 6), np.left_shift(np.uint64(1), (j & 63).astype(np.uint64)))
-    out.setflags(write=False)
-    return out
 
 
 def reach_table(opposing: np.ndarray) -> np.ndarray:

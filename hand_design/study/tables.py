@@ -36,9 +36,10 @@ import numpy.typing as npt
 from ..exceptions import InvalidParameterError, NoFeasiblePairError, UnknownNameError
 from ..metrics import ChainMetrics
 from ..orientation import DEFAULT_OPPOSITION, check_opposition
+from ..orientation import opposing_masks as opposing
 from ..params import FINGER_NAMES
 from ..voxels import overlap_counts
-from .opposable import ThumbReach, opposable_matrix, opposing
+from .opposable import ThumbReach, opposable_matrix
 
 TERMS: tuple[str, ...] = ("z1", "z2w", "z2o", "z2", "z3")
 #: The overlap terms z2 can take: the paper's overlap, or the opposable overlap.
