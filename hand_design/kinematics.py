@@ -205,33 +205,30 @@ class ChainKinematics:
         outer_h = np.empty((len(rot), 4, 3))
         outer_h[:, :3, :] = np.transpose(rot, (0, 2, 1))
         outer_h[:, 3, :] = trans * scale + shift
+        yield from self._stream(inner_h, outer_h)
+
+    def _stream(self, inner: np.ndarray, outer: np.ndarray) -> Iterator[np.ndarray]:
+        """``inner (n, r) @ outer[b] (r, 3)`` for every outer row b, about ``chunk_points`` products at a time."""
+        n_in, r = inner.shape
         per = max(1, self.chunk_points // n_in)
-        for start in range(0, len(rot), per):
-            block = outer_h[start : start + per]
+        for start in range(0, len(outer), per):
+            block = outer[start : start + per]
             b = len(block)
-            mat = np.transpose(block, (1, 0, 2)).reshape(4, 3 * b)
-            yield (inner_h @ mat).reshape(n_in * b, 3)
+            mat = np.transpose(block, (1, 0, 2)).reshape(r, 3 * b)
+            yield (inner @ mat).reshape(n_in * b, 3)
 
     def iter_normals(self) -> Iterator[np.ndarray]:
         """Stream the pad normal (base frame) of every grid configuration, chunk for chunk as :meth:`iter_positions`.
 
         Raises:
-            ValueError: The chain has no pad normal.
+            ModelError: The chain has no pad normal.
 
         """
         parts = self.parts
         normals = parts.inner.normals
         if normals is None:
             raise ModelError(f"chain {self.chain.name!r} has no pad normal")
-        rot = parts.outer.rotations
-        n_in = len(normals)
-        rot_t = np.transpose(rot, (0, 2, 1))
-        per = max(1, self.chunk_points // n_in)
-        for start in range(0, len(rot), per):
-            block = rot_t[start : start + per]
-            b = len(block)
-            mat = np.transpose(block, (1, 0, 2)).reshape(3, 3 * b)
-            yield (normals @ mat).reshape(n_in * b, 3)
+        yield from self._stream(normals, np.transpose(parts.outer.rotations, (0, 2, 1)))
 
     def outer_motion_in_f(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The moving outer joints' motion in frame F, per outer grid point: axes, linear parts, origins.

@@ -7,13 +7,11 @@ and "Template arguments beyond the paper").
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from .exceptions import InvalidParameterError
 from .params import FINGER_NAMES, check_real
 
 
@@ -34,9 +32,7 @@ class FingerLayout:
 
     def __post_init__(self) -> None:
         for name in FINGER_NAMES:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
-                raise InvalidParameterError(f"finger layout offset {name}={v!r} must be a finite number")
+            check_real(f"finger layout offset {name}", getattr(self, name))
 
     def offsets(self) -> dict[str, float]:
         """Return ``{finger: a1}`` in finger order."""
