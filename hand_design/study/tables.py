@@ -36,10 +36,11 @@ import numpy.typing as npt
 from ..exceptions import InvalidParameterError, NoFeasiblePairError, UnknownNameError
 from ..metrics import ChainMetrics, finger_order
 from ..orientation import DEFAULT_OPPOSITION, check_opposition
+from ..orientation import opposing_masks as opposing
 from ..params import FINGER_NAMES
 from ..terms import OVERLAP_TERMS, ChainValues, check_finger_terms, check_overlap_term, combine  # noqa: F401 (kept names)
 from ..voxels import overlap_counts
-from .opposable import ThumbReach, opposable_matrix, opposing
+from .opposable import ThumbReach, opposable_matrix
 
 TERMS: tuple[str, ...] = ("z1", "z2w", "z2o", "z2", "z3")
 
