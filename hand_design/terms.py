@@ -16,7 +16,7 @@ paper's five chains and ``agg = "index"`` these are the paper's terms
 
 Every value may be a float or a NumPy array (broadcast together): one
 definition serves one hand (:func:`hand_terms`) and a whole table of design
-pairs (:func:`hand_design.study.tables.pair_table`). Sums run over the fingers
+pairs (:func:`hand_design.study.pairs.pair_table`). Sums run over the fingers
 in their given order, left to right, so the paper's ``0.25 (Ovr_index + ... +
 Ovr_little)`` is reproduced to the bit.
 """

@@ -12,6 +12,7 @@ from study_utils import REDUCED_TOML
 
 from hand_design.exceptions import InvalidParameterError
 from hand_design.study.config import StudyConfig
+from hand_design.study.pairs import Normalisation, PairTable, normalisation, objective, search
 from hand_design.study.pareto import (
     heavy_weight_counterexamples,
     pareto_front,
@@ -19,7 +20,6 @@ from hand_design.study.pareto import (
     weight_map,
 )
 from hand_design.study.run import run_study
-from hand_design.study.tables import Normalisation, PairTable, normalisation, objective, search
 
 FINGERS = ("index", "middle", "ring", "little")
 PAPER = [(0.33, 0.33, 0.33), (0.8, 0.1, 0.1), (0.1, 0.8, 0.1), (0.1, 0.1, 0.8), (0.4, 0.4, 0.2), (0.4, 0.2, 0.4)]

@@ -19,8 +19,8 @@ from hand_design.exceptions import NoFeasiblePairError
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
 from hand_design.study.outputs import write_outputs
+from hand_design.study.pairs import PairTable, normalisation, objective, search
 from hand_design.study.run import run_study
-from hand_design.study.tables import PairTable, normalisation, objective, search
 
 FINGERS = ("index", "middle", "ring", "little")
 

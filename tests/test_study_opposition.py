@@ -22,9 +22,9 @@ from hand_design.study.optimise_config import OptimiseConfig
 from hand_design.study.outputs import write_outputs
 from hand_design.study.outputs.summary import summary
 from hand_design.study.outputs.tables import reachability_index
+from hand_design.study.pairs import PairTable, normalisation, objective, pair_table, search
 from hand_design.study.pareto import pareto_front, simplex_weights, weight_map
 from hand_design.study.run import run_study
-from hand_design.study.tables import PairTable, normalisation, objective, pair_table, search
 from hand_design.study.weight_cases import WeightCase
 from hand_design.voxels import VoxelSet
 

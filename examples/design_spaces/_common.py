@@ -12,7 +12,7 @@ from hand_design.study import DesignCache
 from hand_design.study.optimise import Evaluation, OptimiseResult, run_optimise, weighted
 from hand_design.study.optimise_config import OptimiseConfig
 from hand_design.study.outputs.optimise import write_optimise_outputs
-from hand_design.study.tables import Normalisation
+from hand_design.study.pairs import Normalisation
 
 HERE = Path(__file__).resolve().parent
 

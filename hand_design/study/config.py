@@ -27,8 +27,8 @@ from ..metrics import MetricSettings
 from ..params import FINGER_NAMES, DesignRule, JointRange
 from . import schema
 from .config_schema import SCHEMA
+from .pairs import check_overlap_term
 from .schema import about, dump_toml, parse_toml, read_config_text
-from .tables import check_overlap_term
 from .weight_cases import MAX_CASES, PAPER_CASES, WeightCase
 
 

@@ -13,8 +13,8 @@ from ..engines import check_engine
 from ..exceptions import InvalidParameterError
 from ..orientation import MAX_BINS
 from ..params import FINGER_JOINT_LABELS, FINGER_NAMES, THUMB_JOINT_LABELS, JointRange
+from .pairs import check_overlap_term
 from .schema import Key, Numbers, Pair, Table, Triple, distinct, every, non_negative, positive
-from .tables import check_overlap_term
 
 
 def _ranges_of(chain: str, labels: tuple[str, ...]) -> Callable[[Any], None]:

@@ -1,7 +1,7 @@
 """Opposable overlaps of design sets: the opposable voxel counts of every (thumb, finger) pair as a matrix.
 
 The counts are those of :func:`hand_design.orientation.opposable_count` for each pair, computed for whole design
-sets at once (see :func:`opposable_matrix`); :func:`~hand_design.study.tables.pair_table` turns them
+sets at once (see :func:`opposable_matrix`); :func:`~hand_design.study.pairs.pair_table` turns them
 into the opposable overlaps and ``z2p``.
 """
 

@@ -13,7 +13,7 @@ evaluated whole: one job per design (expand, build, every chain of the spec),
 cached by its URDF text, its spec and its sampling, through the same sweep.
 
 The objective is the study's, ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p``
-(:func:`hand_design.study.tables.objective`; ``z2`` of the objective's overlap term,
+(:func:`hand_design.study.pairs.objective`; ``z2`` of the objective's overlap term,
 ``z2o`` or ``z2p``), maximised. Its normalisation
 values come from the paper's relaxed set when the space is the paper's design
 set (``normalisation.method = "auto"`` or ``"paper"``); otherwise from a
@@ -52,10 +52,10 @@ from .optimise_normalisation import NormalisationInfo, normalise
 from .optimise_normalisation import is_paper_space as is_paper_space  # re-exported: the search's API
 from .optimise_normalisation import sample_normalisation as sample_normalisation
 from .optimise_template import TemplateJob, TemplateSource, spec_terms
+from .pairs import Normalisation, weighted_terms
 from .pareto import hypervolume, nondominated
 from .space import ParameterSpace
 from .sweep import DesignJob, Progress, SweepStats, WorkerPool, default_executor, sweep, worker_pool
-from .tables import Normalisation, weighted_terms
 
 log = logging.getLogger("hand_design.study")
 
@@ -111,7 +111,7 @@ def term_value(terms: PairTerms, name: str, overlap_term: str = "z2o") -> float:
 
 
 def weighted(terms: PairTerms, norm: Normalisation, weights: Sequence[float]) -> float:
-    """The study's objective of one design (NaN when infeasible), the same sum as :func:`tables.objective`.
+    """The study's objective of one design (NaN when infeasible), the same sum as :func:`~.pairs.objective`.
 
     ``z2`` is that of the normalisation's overlap term; ``weights`` are 3 or 4 (c4: z2p).
 

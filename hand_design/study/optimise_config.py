@@ -38,6 +38,7 @@ from ..hand_parameters import HandParameters
 from ..terms import check_finger_terms
 from .config import StudyConfig, parse_toml, read_config_text
 from .optimise_template import TemplateSource, read_template_hand
+from .pairs import OVERLAP_TERMS, check_overlap_term
 from .schema import _toml_value, dump_toml
 from .space import (
     CONSTRAINT_KINDS,
@@ -49,7 +50,6 @@ from .space import (
     paper_space,
     parameter_kind,
 )
-from .tables import OVERLAP_TERMS, check_overlap_term
 
 #: Search methods.
 METHODS: tuple[str, ...] = ("exhaustive", "cmaes", "nsga2")

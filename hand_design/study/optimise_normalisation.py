@@ -25,9 +25,9 @@ from ..metrics import PairTerms
 from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .optimise_config import OptimiseConfig, check_space_normalisation
+from .pairs import Normalisation, normalisation, pair_table
 from .space import ParameterSpace
 from .sweep import DesignJob, SweepStats, WorkerPool, sweep
-from .tables import Normalisation, normalisation, pair_table
 
 
 class Evaluated(Protocol):

@@ -1,12 +1,12 @@
 """Pareto front of the pair terms and the map of winners over the whole weight simplex.
 
-The objective of :mod:`hand_design.study.tables` is a weighted sum, so each weight
+The objective of :mod:`hand_design.study.pairs` is a weighted sum, so each weight
 triple ``(c1, c2, c3)`` picks one pair. :func:`weight_map` runs the study's own
 objective and search for every triple of a simplex grid, so its winners are exactly
 the optima those weights would get as a case (ties broken the same way).
 
 Both follow the table's overlap term: ``z2`` is ``0.5 z2w + 0.5 z2o`` (the paper) or,
-on a table whose z2p replaces z2o (:meth:`~hand_design.study.tables.PairTable.with_overlap_term`),
+on a table whose z2p replaces z2o (:meth:`~hand_design.study.pairs.PairTable.with_overlap_term`),
 ``0.5 z2w + 0.5 z2p``, normalised by the matching ``z_w``.
 """
 
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import GridTooLargeError, InvalidParameterError
-from .tables import Normalisation, PairTable, objective, search, weighted_terms
+from .pairs import Normalisation, PairTable, objective, search, weighted_terms
 
 _MAX_WEIGHTS = 10_000_000
 
@@ -219,14 +219,14 @@ def weight_map(
 ) -> WeightMap:
     """The winner of every weight triple over the feasible pairs of ``table``.
 
-    Each triple is scored by :func:`~hand_design.study.tables.objective` and decided by
-    :func:`~hand_design.study.tables.search`, so every winner is exactly that case's optimum.
+    Each triple is scored by :func:`~hand_design.study.pairs.objective` and decided by
+    :func:`~hand_design.study.pairs.search`, so every winner is exactly that case's optimum.
 
     Args:
         table: The pair terms (usually the design set's); ``z2`` of its overlap term.
         norm: ``z_m``, ``z_w``, ``z_s`` (and ``z_p``), of the table's overlap term.
         weights: ``(W, 3)`` weight triples, e.g. :func:`simplex_weights`.
-        tie_tolerance: As :func:`~hand_design.study.tables.search`.
+        tie_tolerance: As :func:`~hand_design.study.pairs.search`.
         block_bytes: Memory of the objective values of one block of triples.
 
     Raises:

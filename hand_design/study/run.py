@@ -15,10 +15,7 @@ from ..metrics import ChainMetrics
 from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .config import StudyConfig
-from .pareto import Region, WeightMap, pareto_front, simplex_weights, weight_map
-from .resolution import ResolutionStudy, resolution_study
-from .sweep import DesignJob, Progress, SweepStats, sweep
-from .tables import (
+from .pairs import (
     ChainTable,
     Normalisation,
     Optimum,
@@ -30,6 +27,9 @@ from .tables import (
     percent_change,
     search,
 )
+from .pareto import Region, WeightMap, pareto_front, simplex_weights, weight_map
+from .resolution import ResolutionStudy, resolution_study
+from .sweep import DesignJob, Progress, SweepStats, sweep
 
 log = logging.getLogger("hand_design.study")
 

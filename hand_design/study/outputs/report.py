@@ -6,8 +6,8 @@ from typing import Any
 
 from ... import __version__
 from ...params import to_degrees
+from ..pairs import TERMS
 from ..run import StudyResult
-from ..tables import TERMS
 from .summary import summary
 from .tables import format_lengths
 

@@ -9,9 +9,9 @@ import math
 from typing import Any
 
 from ... import __version__
+from ..pairs import Optimum, groups
 from ..pareto import heavy_weight_counterexamples
 from ..run import StudyResult
-from ..tables import Optimum, groups
 
 
 def number(x: float) -> float | None:

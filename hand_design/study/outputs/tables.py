@@ -21,8 +21,8 @@ from ... import __version__
 from ...exceptions import InvalidParameterError, UnknownNameError
 from ...metrics import ChainMetrics
 from ...params import FINGER_NAMES, to_degrees
+from ..pairs import TERMS
 from ..run import StudyResult
-from ..tables import TERMS
 
 
 def format_number(x: float) -> str:

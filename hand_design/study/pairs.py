@@ -1,6 +1,7 @@
-"""Pair terms over design sets, normalisation, objective and search (docs/method.md, "Terms" to "Search").
+"""The paper study's table of design pairs: their terms, the normalisation, the objective and the search.
 
-Symbols, defined once here:
+(docs/method.md, "Terms" to "Search"; the terms themselves are :func:`hand_design.terms.combine`'s,
+on arrays; ``hand_design.study.outputs.tables`` writes the tables.) On the paper hand:
 
 - ``z1  = 0.5 W_thumb + 0.5 W_index`` (global manipulability);
 - ``z2w = 0.5 Vol_thumb + 0.5 Vol_index`` (workspace volume);
