@@ -185,3 +185,27 @@ def test_subnormal_length_step_is_a_config_error(tmp_path):
     path.write_text("[designs]\nlength_step = 1e-320\n")
     with pytest.raises(ConfigError, match=r"length step 1e-320 must be a finite number in \[1e-09, 1\]"):
         StudyConfig.from_file(path)
+
+
+def test_log_lines_go_to_the_stderr_of_each_call():
+    """A second command in one process logs to its own stderr, not to the (closed) stream of an earlier call."""
+    import io
+    import logging
+    import sys
+
+    from hand_design.cli.common import setup_logging
+
+    old = sys.stderr
+    try:
+        first = io.StringIO()
+        sys.stderr = first
+        setup_logging(False)
+        logging.getLogger("hand_design").info("one")
+        first.close()
+        second = io.StringIO()
+        sys.stderr = second
+        setup_logging(False)
+        logging.getLogger("hand_design").info("two")
+    finally:
+        sys.stderr = old
+    assert second.getvalue() == "hand-design: two\n"

@@ -607,8 +607,14 @@ def test_cli_json_structure_and_degree_ranges(capsys):
     assert set(out) == {
         "thumb", "base", "joint_step_deg", "linear_step", "voxel_size", "voxel_size_source",
         "characteristic_length", "characteristic_length_source", "engine", "warnings", "tips",
-        "orientation_bins", "opposition_deg",
+        "orientation_bins", "opposition_deg", "terms",
     }  # fmt: skip
+    # with a thumb, the hand's terms: z1 = W_T/2 + mean W_F/2, z2o = mean overlap (hand_design.terms)
+    tips = out["tips"]
+    w = {t: tips[t]["manipulability"] for t in tips}
+    assert out["terms"]["z1"] == pytest.approx(0.5 * w["f1_tip"] + 0.25 * (w["f2_tip"] + w["f3_tip"]), rel=1e-12)
+    assert out["terms"]["z2o"] == pytest.approx(0.5 * (tips["f2_tip"]["overlap"] + tips["f3_tip"]["overlap"]))
+    assert out["terms"]["finger_terms"] == "mean"
     assert out["thumb"] == "f1_tip" and out["joint_step_deg"] == 15.0 and out["voxel_size"] == 0.01
     assert out["voxel_size_source"] == "given" and out["base"] == "universe" and out["engine"] == "compiled"
     assert captured.err.splitlines() == [f"warning: {w}" for w in out["warnings"]]

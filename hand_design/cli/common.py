@@ -133,6 +133,9 @@ def setup_logging(quiet: bool) -> None:
         handler = logging.StreamHandler(sys.stderr)
         handler.setFormatter(logging.Formatter(f"{PROG}: %(message)s"))
         logger.addHandler(handler)
+    for h in logger.handlers:  # each command logs to the stderr of its own call (not one an earlier call had)
+        if isinstance(h, logging.StreamHandler) and not isinstance(h, logging.FileHandler):
+            h.stream = sys.stderr  # not setStream: it flushes the old stream, which may be closed
     logger.setLevel(logging.WARNING if quiet else logging.INFO)
     logger.propagate = False
 
