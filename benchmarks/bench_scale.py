@@ -24,7 +24,8 @@ import psutil
 
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
-from hand_design.study.sweep import DesignJob, sweep
+from hand_design.study.jobs import DesignJob
+from hand_design.study.sweep import sweep
 
 
 def _sweep_seconds(executor: str) -> float:

@@ -13,9 +13,10 @@ from study_utils import REDUCED_TOML, output_bytes
 from hand_design.exceptions import ExecutorError, UnknownNameError
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
+from hand_design.study.jobs import DesignJob
 from hand_design.study.outputs import write_outputs
 from hand_design.study.run import run_study
-from hand_design.study.sweep import DesignJob, sweep
+from hand_design.study.sweep import sweep
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,9 @@ from study_utils import REDUCED_TOML
 
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
-from hand_design.study.sweep import WORKERS_PER_CORE, DesignJob, sweep, worker_count
+from hand_design.study.executors import WORKERS_PER_CORE, worker_count
+from hand_design.study.jobs import DesignJob
+from hand_design.study.sweep import sweep
 
 SHOW_COARSE = ["--thumb-step", "30", "--finger-step", "30", "--points", "3000"]
 LIMIT = WORKERS_PER_CORE * (os.cpu_count() or 1)

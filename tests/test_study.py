@@ -177,11 +177,11 @@ def test_infeasible_pairs_are_skipped():
 
 def test_warm_cache_recomputes_nothing(reduced_run, reduced_config, monkeypatch):
     """A rerun takes every design from the cache; evaluate_chain is never called."""
-    import hand_design.study.sweep as sweep_mod
+    import hand_design.study.jobs as jobs_mod
 
     calls = []
-    real = sweep_mod.evaluate_chain
-    monkeypatch.setattr(sweep_mod, "evaluate_chain", lambda *a, **k: calls.append(1) or real(*a, **k))
+    real = jobs_mod.evaluate_chain
+    monkeypatch.setattr(jobs_mod, "evaluate_chain", lambda *a, **k: calls.append(1) or real(*a, **k))
     result, out, _ = reduced_run
     again = run_study(reduced_config, cache=DesignCache(out / "cache"), executor="serial", quiet=True)
     assert calls == []

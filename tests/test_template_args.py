@@ -22,7 +22,8 @@ from hand_design.exceptions import InvalidParameterError, UnknownNameError
 from hand_design.metrics import MetricSettings
 from hand_design.mounts import Mount
 from hand_design.study.cache import DesignCache
-from hand_design.study.sweep import DesignJob, sweep
+from hand_design.study.jobs import DesignJob
+from hand_design.study.sweep import sweep
 from hand_design.urdf import template_path, urdf_arguments_digest
 
 FINGERS = ("index", "middle", "ring", "little")

@@ -2,7 +2,7 @@
 
 Each design of a :class:`~hand_design.study.space.ParameterSpace` is a whole hand.
 Its thumb and its fingers are evaluated as the study's chain jobs
-(:class:`~hand_design.study.sweep.DesignJob`): the thumb job holds only the
+(:class:`~hand_design.study.jobs.DesignJob`): the thumb job holds only the
 thumb's parameters, and the four fingers make one job when they share every
 parameter but their base offsets (the paper's fingers), else one job each. So
 two designs that share a chain share its evaluation, within a run (in memory)
@@ -47,6 +47,8 @@ from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
 from ..metrics import ChainMetrics, MetricSettings, PairTerms, pair_terms
 from ..params import FINGER_NAMES
 from .cache import DesignCache
+from .executors import WorkerPool, default_executor, worker_pool
+from .jobs import DesignJob
 from .optimise_config import OptimiseConfig
 from .optimise_normalisation import NormalisationInfo, normalise
 from .optimise_normalisation import is_paper_space as is_paper_space  # re-exported: the search's API
@@ -55,7 +57,7 @@ from .optimise_template import TemplateJob, TemplateSource, spec_terms
 from .pairs import Normalisation, weighted_terms
 from .pareto import hypervolume, nondominated
 from .space import ParameterSpace
-from .sweep import DesignJob, Progress, SweepStats, WorkerPool, default_executor, sweep, worker_pool
+from .sweep import Progress, SweepStats, sweep
 
 log = logging.getLogger("hand_design.study")
 
@@ -200,7 +202,7 @@ class DesignEvaluator:
         return job
 
     def _run(self, todo: Sequence[DesignJob] | Sequence[TemplateJob]) -> list[tuple[ChainMetrics, ...]]:
-        results, stats = sweep(  # a TemplateJob is a job of the sweep too (sweep.evaluate_job)
+        results, stats = sweep(  # a TemplateJob is a job of the sweep too (jobs.evaluate_job)
             todo,  # type: ignore[arg-type]
             cache=self.cache,
             executor=self.executor,
@@ -525,7 +527,7 @@ def run_optimise(
     Args:
         config: The space, the search and the study settings.
         cache: The design cache (``DesignCache(None)``: none).
-        executor: ``serial`` or ``processes`` (default: :func:`~hand_design.study.sweep.default_executor`).
+        executor: ``serial`` or ``processes`` (default: :func:`~hand_design.study.executors.default_executor`).
         workers: Worker processes for ``processes``.
         quiet: No progress bar or log lines.
 

@@ -24,10 +24,12 @@ from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
 from ..metrics import PairTerms
 from ..params import FINGER_NAMES
 from .cache import DesignCache
+from .executors import WorkerPool
+from .jobs import DesignJob
 from .optimise_config import OptimiseConfig, check_space_normalisation
 from .pairs import Normalisation, normalisation, pair_table
 from .space import ParameterSpace
-from .sweep import DesignJob, SweepStats, WorkerPool, sweep
+from .sweep import SweepStats, sweep
 
 
 class Evaluated(Protocol):

@@ -15,6 +15,7 @@ from ..metrics import ChainMetrics
 from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .config import StudyConfig
+from .jobs import DesignJob
 from .pairs import (
     ChainTable,
     Normalisation,
@@ -29,7 +30,7 @@ from .pairs import (
 )
 from .pareto import Region, WeightMap, pareto_front, simplex_weights, weight_map
 from .resolution import ResolutionStudy, resolution_study
-from .sweep import DesignJob, Progress, SweepStats, sweep
+from .sweep import Progress, SweepStats, sweep
 
 log = logging.getLogger("hand_design.study")
 

@@ -1,0 +1,135 @@
+"""A design job: one chain design to evaluate, its URDF, its cache key, and its evaluation.
+
+A *job* is one chain design: a thumb design (one chain) or a finger design (its
+four fingers share the lengths). Workers receive only the job (lengths, hand
+parameters and settings) and return the chain metrics, whose voxel sets are
+compact int64 key arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from .. import __version__
+from ..exceptions import InvalidParameterError, UnknownNameError
+from ..hand_parameters import HandParameters
+from ..metrics import ChainMetrics, MetricSettings, evaluate_chain
+from ..model import HandModel
+from ..params import FINGER_NAMES
+from ..urdf import cached_urdf, store_cached_urdf
+from .cache import content_key
+
+#: Kinds of a :class:`DesignJob`: the thumb, the four fingers together, or one finger.
+JOB_KINDS: tuple[str, ...] = ("thumb", "finger", *FINGER_NAMES)
+
+
+@dataclass(frozen=True)
+class DesignJob:
+    """One chain design to evaluate.
+
+    Attributes:
+        kind: ``"thumb"``, ``"finger"`` (the four fingers, sharing ``lengths``), or a
+            finger name (``"index"``, ...: that finger alone, whose parameters ``hand``
+            holds already; see :meth:`for_finger`).
+        lengths: The design's three lengths (for one finger, ``hand.lengths_of(kind)``).
+        hand: The hand's other parameters (its lengths of the other kind are kept).
+        settings: Metric settings.
+
+    Raises:
+        UnknownNameError: ``kind`` is none of those.
+        InvalidParameterError: A one-finger job's ``lengths`` are not its hand's lengths of that finger.
+
+    """
+
+    kind: str
+    lengths: tuple[float, ...]
+    hand: HandParameters
+    settings: MetricSettings
+
+    def __post_init__(self) -> None:
+        if self.kind not in JOB_KINDS:
+            raise UnknownNameError("design kind", self.kind, JOB_KINDS)
+        if self.kind in FINGER_NAMES and tuple(self.lengths) != self.hand.lengths_of(self.kind):
+            raise InvalidParameterError(
+                f"a {self.kind} design's lengths {tuple(self.lengths)} must be its hand's "
+                f"{self.hand.lengths_of(self.kind)} (DesignJob.for_finger builds them)",
+                name=self.kind,
+                value=tuple(self.lengths),
+            )
+
+    @classmethod
+    def for_finger(cls, finger: str, hand: HandParameters, settings: MetricSettings) -> DesignJob:
+        """The job of finger ``finger`` alone, with the parameters ``hand`` gives it."""
+        return cls(finger, hand.lengths_of(finger), hand, settings)
+
+    @property
+    def chains(self) -> tuple[str, ...]:
+        """The chains evaluated for this design."""
+        if self.kind == "finger":
+            return FINGER_NAMES
+        return (self.kind,)
+
+    def params(self) -> HandParameters:
+        """Hand parameters with this design's lengths (a one-finger job's hand as it is)."""
+        if self.kind == "thumb":
+            return self.hand.with_lengths(thumb=self.lengths)
+        if self.kind == "finger":
+            return self.hand.with_lengths(finger=self.lengths)
+        return self.hand
+
+    def urdf_chains(self) -> tuple[bool, bool | tuple[str, ...]]:
+        """The ``thumb`` and ``fingers`` arguments of this job's URDF (:func:`~hand_design.urdf.generate_urdf`)."""
+        if self.kind == "thumb":
+            return True, False
+        if self.kind == "finger":
+            return False, True
+        return False, (self.kind,)
+
+    def urdf(self, urdf_dir: str | None, *, generate: bool = True) -> str | None:
+        """The URDF of this job's chains only (thumb, four fingers or one), kinematics only, cached in ``urdf_dir``."""
+        thumb, fingers = self.urdf_chains()
+        return cached_urdf(self.params(), urdf_dir, generate=generate, thumb=thumb, fingers=fingers, visuals=False)
+
+    def store_urdf(self, urdf: str, urdf_dir: str) -> None:
+        """Store ``urdf``, this job's URDF as a remote worker returned it, in the URDF cache ``urdf_dir``."""
+        thumb, fingers = self.urdf_chains()
+        store_cached_urdf(self.params(), urdf_dir, urdf, thumb=thumb, fingers=fingers, visuals=False)  # checksummed
+
+    def cache_key(self, urdf: str) -> str:
+        """Content hash of everything the result depends on."""
+        s = self.settings
+        return content_key(
+            {
+                "package": __version__,
+                "urdf": content_key({"text": urdf}),
+                "chains": list(self.chains),
+                "flexion": [list(self.hand.thumb_flexion), list(self.hand.finger_flexion)],
+                # the opposition angle changes no chain metric (only the pair terms): it is not part of the key
+                "metric_settings": {
+                    k: repr(v) for k, v in asdict(s).items() if k not in ("max_configurations", "opposition")
+                },
+            }
+        )
+
+
+def evaluate_job(job: DesignJob, urdf_dir: str | None = None) -> tuple[str, tuple[ChainMetrics, ...], str | None]:
+    """Evaluate a job.
+
+    Args:
+        job: The design.
+        urdf_dir: The URDF cache shared with the caller; None on a remote worker.
+
+    Returns:
+        The cache key, the chains' metrics, and the URDF text when ``urdf_dir`` is
+        None (so the caller can cache it), else None.
+
+    """
+    if not isinstance(job, DesignJob):  # a whole design of a template space (study.optimise_template.TemplateJob)
+        return job.evaluate(urdf_dir)
+    params = job.params()
+    urdf = job.urdf(urdf_dir)
+    assert urdf is not None
+    hand = HandModel.from_parameters(params, urdf=urdf, chains=job.chains)
+    sampling = job.settings.sampling
+    metrics = tuple(evaluate_chain(hand, c, sampling, lengths=job.lengths) for c in job.chains)
+    return job.cache_key(urdf), metrics, (urdf if urdf_dir is None else None)
