@@ -45,7 +45,8 @@ from hand_design.params import FINGER_NAMES
 from hand_design.study.cache import DesignCache
 from hand_design.study.executors import worker_pool
 from hand_design.study.optimise import DesignEvaluator
-from hand_design.study.space import CHAIN_LENGTHS, Constraint, Group, ParameterSpace, Variable
+from hand_design.study.space import ParameterSpace
+from hand_design.study.variables import CHAIN_LENGTHS, Constraint, Group, Variable
 
 TERMS = ("z1", "z2w", "z2o", "z3")
 REL = 1e-12

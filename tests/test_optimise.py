@@ -20,8 +20,8 @@ from hand_design.study.config import StudyConfig
 from hand_design.study.optimise import front_points, hypervolume, is_paper_space, reference_point, run_optimise
 from hand_design.study.optimise_config import OptimiseConfig, OptimiserSettings
 from hand_design.study.outputs.optimise import write_optimise_outputs
+from hand_design.study.paper_space import paper_space
 from hand_design.study.run import run_study
-from hand_design.study.space import paper_space
 from hand_design.study.weight_cases import WeightCase
 
 
@@ -322,7 +322,7 @@ def test_space_must_stand_on_the_study_hand():
 
 def test_angle_values_are_written_in_clean_degrees():
     from hand_design.study.outputs.optimise import _shown
-    from hand_design.study.space import Variable
+    from hand_design.study.variables import Variable
 
     v = Variable("index_roll", math.radians(-60), math.radians(60), math.radians(10))
     assert [_shown("index_roll", x) for x in v.grid()] == [float(d) for d in range(-60, 61, 10)]

@@ -11,7 +11,9 @@ from hand_design import HandParameters
 from hand_design.exceptions import ConfigError, GridTooLargeError, UnknownNameError
 from hand_design.params import FINGER_NAMES
 from hand_design.study.optimise_config import read_space
-from hand_design.study.space import Constraint, Group, ParameterSpace, Variable, paper_space
+from hand_design.study.paper_space import paper_space
+from hand_design.study.space import ParameterSpace
+from hand_design.study.variables import Constraint, Group, Variable
 
 if sys.version_info >= (3, 11):
     import tomllib

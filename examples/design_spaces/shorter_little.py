@@ -13,7 +13,7 @@ from hand_design.study import DesignCache, StudyConfig, run_study
 from hand_design.study.optimise import OptimiseResult, weighted
 from hand_design.study.optimise_config import OptimiseConfig
 from hand_design.study.run import StudyResult
-from hand_design.study.space import Variable
+from hand_design.study.variables import Variable
 
 NAME = "shorter_little"
 CASES = ("1", "2")

@@ -3,7 +3,7 @@
 The TOML document holds the study's own tables (``[hand]``, ``[sampling]``,
 ``[cases]`` ..., see :mod:`hand_design.study.config`), the design space
 (``[space]``, ``[[variable]]``, ``[[constraint]]``, ``[[group]]``, see
-:mod:`hand_design.study.space`) and three tables of its own:
+:mod:`hand_design.study.space`, :mod:`hand_design.study.variables`) and three tables of its own:
 
 - ``[optimiser]``: ``method`` (``exhaustive``, ``cmaes`` or ``nsga2``), ``seed``,
   ``budget`` (most distinct designs the search evaluates), ``restarts`` and
@@ -39,17 +39,10 @@ from ..terms import check_finger_terms
 from .config import StudyConfig, parse_toml, read_config_text
 from .optimise_template import TemplateSource, read_template_hand
 from .pairs import OVERLAP_TERMS, check_overlap_term
+from .paper_space import paper_space
 from .schema import _toml_value, dump_toml
-from .space import (
-    CONSTRAINT_KINDS,
-    NUMBER,
-    Constraint,
-    Group,
-    ParameterSpace,
-    Variable,
-    paper_space,
-    parameter_kind,
-)
+from .space import ParameterSpace
+from .variables import CONSTRAINT_KINDS, NUMBER, Constraint, Group, Variable, parameter_kind
 
 #: Search methods.
 METHODS: tuple[str, ...] = ("exhaustive", "cmaes", "nsga2")

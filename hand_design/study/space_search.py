@@ -1,0 +1,202 @@
+"""The designs of a design space: linked blocks of variables, exhaustive enumeration, uniform sampling.
+
+:class:`~hand_design.study.space.ParameterSpace` calls these for its ``blocks``,
+``enumerate`` and ``sample``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import Protocol
+
+import numpy as np
+
+from ..exceptions import ConfigError, GridTooLargeError
+from .variables import MAX_BLOCK_CANDIDATES, Constraint, Variable
+
+#: Most designs of an exhaustive enumeration.
+MAX_DESIGNS = 2_000_000
+
+
+class _Space(Protocol):
+    """What the search reads of a :class:`~hand_design.study.space.ParameterSpace`."""
+
+    @property
+    def variables(self) -> tuple[Variable, ...]: ...
+    @property
+    def tolerance(self) -> float: ...
+    @property
+    def free(self) -> tuple[Variable, ...]: ...
+    @property
+    def dependents(self) -> dict[str, int]: ...
+    @property
+    def all_constraints(self) -> tuple[Constraint, ...]: ...
+    @property
+    def is_finite(self) -> bool: ...
+    def resolve(self, p: str) -> str: ...
+    def value_of(self, p: str, values: Mapping[str, float]) -> float: ...
+    def complete(self, free_values: Sequence[float]) -> dict[str, float]: ...
+    def violation(self, values: Mapping[str, float]) -> float: ...
+    def key(self, values: Mapping[str, float]) -> tuple[float, ...]: ...
+
+
+def linked_blocks(space: _Space) -> list[list[Variable]]:
+    """Free variables split into groups that no constraint links (each enumerated on its own)."""
+    free = space.free
+    index = {v.name: i for i, v in enumerate(free)}
+    parent = list(range(len(free)))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    dependents = space.dependents
+    for c in space.all_constraints:
+        members: set[int] = set()
+        for p in c.parameters:
+            r = space.resolve(p)
+            if r in index:
+                members.add(index[r])
+            elif r in dependents:  # a dependent links the free variables of its sum
+                for q in space.all_constraints[dependents[r]].parameters:
+                    if space.resolve(q) in index:
+                        members.add(index[space.resolve(q)])
+        ms = sorted(members)
+        for a in ms[1:]:
+            parent[find(a)] = find(ms[0])
+    groups: dict[int, list[Variable]] = {}
+    for i, v in enumerate(free):
+        groups.setdefault(find(i), []).append(v)
+    return list(groups.values())
+
+
+def enumerate_designs(space: _Space, *, limit: int = MAX_DESIGNS) -> list[dict[str, float]]:
+    """Every feasible design of a finite space, in lexicographic order of the free variables.
+
+    Raises:
+        ConfigError: A variable is continuous.
+        GridTooLargeError: A block has more than :data:`MAX_BLOCK_CANDIDATES` grid points, or
+            the space more than ``limit`` feasible designs.
+
+    """
+    cont = [v.name for v in space.variables if v.step is None]
+    if cont:
+        raise ConfigError(
+            f"variable {cont[0]!r}", "is continuous; an exhaustive search needs a step for every variable"
+        )
+    free = space.free
+    order = {v.name: i for i, v in enumerate(free)}
+    per_block: list[tuple[list[Variable], list[dict[str, float]]]] = []
+    for block in linked_blocks(space):
+        size = math.prod(v.count or 1 for v in block)
+        if size > MAX_BLOCK_CANDIDATES:
+            raise GridTooLargeError(
+                f"variables {[v.name for v in block]} span {size:,} grid points "
+                f"(at most {MAX_BLOCK_CANDIDATES:,} per linked block); use method cmaes or nsga2, or coarser steps"
+            )
+        feasible = [part for part in _block_designs(space, block) if part is not None]
+        per_block.append((block, feasible))
+    total = math.prod(len(f) for _, f in per_block)
+    if total == 0:
+        raise ConfigError("variable", "no design satisfies the constraints")
+    if total > limit:
+        raise GridTooLargeError(
+            f"the design space has {total:,} feasible designs (at most {limit:,} for an exhaustive "
+            "search); use method cmaes or nsga2, or coarser steps"
+        )
+    out = []
+    for combo in itertools.product(*(f for _, f in per_block)):
+        free_values: dict[str, float] = {}
+        for part in combo:
+            free_values.update(part)
+        vals = space.complete([free_values[v.name] for v in free])
+        out.append(vals)
+    out.sort(key=lambda d: tuple(d[v.name] for v in sorted(free, key=lambda v: order[v.name])))
+    return out
+
+
+def _block_designs(space: _Space, block: list[Variable]) -> Iterator[dict[str, float] | None]:
+    """Each grid point of ``block`` whose block-local constraints hold (others ``None``)."""
+    ok = _block_check(space, block)
+    names = [v.name for v in block]
+    for point in itertools.product(*(v.grid() for v in block)):
+        part = dict(zip(names, point))
+        yield part if ok(part) else None
+
+
+def _block_check(space: _Space, block: list[Variable]) -> Callable[[Mapping[str, float]], bool]:
+    """A test of the constraints (and dependent variables) that involve ``block``, for its values alone."""
+    mine = {v.name for v in block}
+    deps = {
+        d
+        for d, i in space.dependents.items()
+        if any(space.resolve(p) in mine for p in space.all_constraints[i].parameters)
+    }
+    relevant = [c for c in space.all_constraints if {space.resolve(p) for p in c.parameters} & (mine | deps)]
+    placeholders = {v.name: v.snap(v.lower) for v in space.free if v.name not in mine}  # other blocks' values
+    dep_vars = [v for v in space.variables if v.name in deps]
+
+    def ok(part: Mapping[str, float]) -> bool:
+        vals = {**placeholders, **part}
+        full = space.complete([vals[v.name] for v in space.free])
+        for c in relevant:
+            if c.violation({p: space.value_of(p, full) for p in c.parameters}) > space.tolerance:
+                return False
+        return all(var.admits(full[var.name], space.tolerance) for var in dep_vars)
+
+    return ok
+
+
+def sample_designs(space: _Space, n: int, seed: int, *, max_tries: int = 10_000) -> list[dict[str, float]]:
+    """``n`` distinct feasible designs, uniform over the feasible grid points (or the continuous box).
+
+    Each block of linked variables (see :func:`linked_blocks`) is drawn on its own, by
+    rejection of its constraint violations: feasibility factorises over the blocks,
+    so the product of uniform draws per block is uniform over the feasible designs,
+    and a space of several ordered chains needs no more draws than its worst chain.
+    A finite space with at most ``4 n`` grid points takes every feasible design
+    (or a seeded choice of ``n`` among them).
+
+    Raises:
+        ConfigError: A block found no feasible value in ``max_tries`` draws, or fewer than
+            ``n`` distinct designs were found.
+
+    """
+    rng = np.random.default_rng(seed)
+    if space.is_finite and math.prod(v.count or 1 for v in space.free) <= 4 * n:
+        designs = enumerate_designs(space)
+        if len(designs) <= n:
+            return designs
+        pick = rng.choice(len(designs), size=n, replace=False)
+        return [designs[i] for i in sorted(pick)]
+    checks = [(block, _block_check(space, block)) for block in linked_blocks(space)]
+    out: dict[tuple[float, ...], dict[str, float]] = {}
+    draws = 0
+    while len(out) < n and draws < max_tries * n:
+        values: dict[str, float] = {}
+        for block, ok in checks:
+            for _ in range(max_tries):
+                draws += 1
+                part = {v.name: v.from_unit(u) for v, u in zip(block, rng.random(len(block)))}
+                if ok(part):
+                    values.update(part)
+                    break
+            else:
+                raise ConfigError(
+                    "normalisation.samples",
+                    f"no feasible value of {[v.name for v in block]} in {max_tries} draws; "
+                    "the constraints leave almost none of their box: narrow the bounds",
+                )
+        d = space.complete([values[v.name] for v in space.free])
+        if space.violation(d) == 0.0:
+            out.setdefault(space.key(d), d)
+    if len(out) < n:
+        raise ConfigError(
+            "normalisation.samples",
+            f"found only {len(out)} distinct feasible designs; lower the sample size or widen the space",
+        )
+    return list(out.values())
