@@ -37,7 +37,7 @@ class Progress:
     """A tqdm bar on a TTY (unless quiet), one log line per stage otherwise."""
 
     def __init__(self, total: int, desc: str, *, quiet: bool = False, unit: str = "design") -> None:
-        self.desc, self.total, self.quiet = desc, total, quiet
+        self.desc, self.quiet = desc, quiet
         self._bar = None
         if not quiet and sys.stderr.isatty():
             self._bar = tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr)
