@@ -28,7 +28,7 @@ import numpy as np
 
 from ..exceptions import ConfigError, InvalidParameterError
 from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
-from .space_search import MAX_DESIGNS, enumerate_designs, linked_blocks, sample_designs
+from .space_designs import MAX_DESIGNS, enumerate_designs, linked_blocks, sample_designs
 from .variables import (
     CHAIN_LENGTHS,
     NUMBER,
@@ -310,11 +310,11 @@ class ParameterSpace:
         return linked_blocks(self)
 
     def enumerate(self, *, limit: int = MAX_DESIGNS) -> list[dict[str, float]]:
-        """Every feasible design of a finite space (see :func:`~hand_design.study.space_search.enumerate_designs`)."""
+        """Every feasible design of a finite space (see :func:`~hand_design.study.space_designs.enumerate_designs`)."""
         return enumerate_designs(self, limit=limit)
 
     def sample(self, n: int, seed: int, *, max_tries: int = 10_000) -> list[dict[str, float]]:
-        """``n`` distinct feasible designs, uniform (see :func:`~hand_design.study.space_search.sample_designs`)."""
+        """``n`` distinct feasible designs, uniform (see :func:`~hand_design.study.space_designs.sample_designs`)."""
         return sample_designs(self, n, seed, max_tries=max_tries)
 
     # ------------------------------------------------------------------ text
