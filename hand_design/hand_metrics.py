@@ -13,7 +13,7 @@ With a thumb, the objective's terms are :func:`hand_design.terms.combine` of the
 thumb and the fingers (``spec.finger_terms``).
 
 Orientations. A tip given a pad normal (a direction in its tip frame, or
-``"flexion"``: see :func:`hand_design.model.flexion_normal`) has its voxels
+``"flexion"``: see :func:`hand_design.chain_builder.flexion_normal`) has its voxels
 binned by the direction of that normal too (:mod:`hand_design.orientation`):
 its *reachability index* is the mean over its voxels of the fraction of the K
 bins reached there, and when the thumb has a pad normal as well, the tip's

@@ -11,53 +11,19 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from .chain import MIMIC, Chain, PathJoint, joint_kind, set_joint_value
+from .chain import Chain, joint_kind, set_joint_value
+from .chain_builder import build_chain, joint_limits, outside_limits
 from .exceptions import InvalidParameterError, ModelError, UnknownNameError
 from .hand_parameters import HandParameters
-from .params import CHAIN_NAMES, FINGER_NAMES, invalid_range
+from .params import CHAIN_NAMES, FINGER_NAMES
 from .sources.load import HandSource
 from .sources.urdf import Coupling, load_urdf
 from .typed import PinModel
 from .urdf import generate_urdf
-
-
-def _no_actuated_joint(chain: str, frame: str, base: str) -> ModelError:
-    return ModelError(f"chain {chain!r}: frame {frame!r} has no actuated joint between it and {base}", source=frame)
-
-
-def _outside_limits(joint: str, value: float, lower: float, upper: float, what: str) -> InvalidParameterError:
-    return InvalidParameterError(
-        f"{what} {math.degrees(value):g} deg of joint {joint!r} is outside its limits "
-        f"[{math.degrees(lower):g}, {math.degrees(upper):g}] deg",
-        name=joint,
-        value=value,
-    )
-
-
-def _missing_ranges(joints: Sequence[str]) -> InvalidParameterError:
-    names = ", ".join(repr(j) for j in joints)
-    subject = f"joint {names} has" if len(joints) == 1 else f"joints {names} have"
-    return InvalidParameterError(
-        f"{subject} no finite limits (continuous); give each a range, ranges={{JOINT: (lo, hi)}} (radians)",
-        name=joints[0],
-        value=tuple(joints),
-        fix=("ranges",),
-    )
-
-
-def _limits(model: PinModel, joint: int) -> tuple[float, float]:
-    """A one-DoF joint's limits; a continuous joint (stored as cos, sin) has none: +-inf."""
-    jm = model.joints[joint]
-    if jm.nq == 2:
-        return -math.inf, math.inf
-    lo = float(model.lowerPositionLimit[jm.idx_q])
-    hi = float(model.upperPositionLimit[jm.idx_q])
-    return lo, hi
 
 
 class HandModel:
@@ -234,7 +200,7 @@ class HandModel:
 
     def joint_limits(self, joint: str) -> tuple[float, float]:
         """Limits of a sampled joint [rad or length]; +-inf for a continuous joint."""
-        return _limits(self.model, int(self.model.getJointId(joint)))
+        return joint_limits(self.model, int(self.model.getJointId(joint)))
 
     def leaf_frames(self) -> list[str]:
         """Candidate tip frames: the body frames of links no other link hangs from, in model order."""
@@ -320,7 +286,7 @@ class HandModel:
                 raise InvalidParameterError(
                     f"{what} {value:g} of prismatic joint {joint!r} is outside its limits [{lo:g}, {hi:g}]"
                 )
-            raise _outside_limits(joint, value, lo, hi, what)
+            raise outside_limits(joint, value, lo, hi, what)
         return value
 
     def check_sampled(self, joint: str, what: str = "value") -> None:
@@ -384,7 +350,8 @@ class HandModel:
             tip_offset: The tip point in the tip frame (its origin when None).
             flexion: Flexion/extension mask of the sampled joints (all True when None).
             pad_normal: The tip's pad normal (x, y, z) in the tip frame (normalised; orientation
-                bins need one), ``"flexion"`` to derive it (see :func:`flexion_normal`), or None.
+                bins need one), ``"flexion"`` to derive it (see
+                :func:`~hand_design.chain_builder.flexion_normal`), or None.
 
         Raises:
             UnknownNameError: ``tip`` or ``base`` is not a frame of the model.
@@ -400,138 +367,10 @@ class HandModel:
             InvalidParameterError: The pad normal is not three finite numbers, or is zero.
 
         """
-        m = self.model
-        fid = self.frame_id(tip)
-        bid = 0 if base is None else self.frame_id(base)
-        base_name = m.frames[bid].name
-        jb = int(m.frames[bid].parentJoint)
-        support: list[int] = []
-        joint = int(m.frames[fid].parentJoint)
-        while joint != 0:
-            support.append(joint)
-            joint = int(m.parents[joint])
-        support.reverse()
-        if jb != 0 and jb not in support:
-            raise ModelError(
-                f"chain {name!r}: base frame {base_name!r} is not an ancestor of tip frame {tip!r} "
-                f"(it hangs from joint {m.names[jb]!r}, which does not move {tip!r})"
-            )
-        path_ids = support[support.index(jb) + 1 :] if jb != 0 else support
-        where = "the root" if base is None else f"base frame {base_name!r}"
-        if not path_ids:
-            raise _no_actuated_joint(name, tip, where)
-
-        holds = {}
-        for joint_name, value in (hold or {}).items():
-            holds[joint_name] = self.check_value(joint_name, float(value), "held value")
-        above = {m.names[j] for j in support[: len(support) - len(path_ids)]}
-
-        drivers: list[int] = []
-        path: list[PathJoint] = []
-        for j in path_ids:
-            jm = m.joints[j]
-            jname = m.names[j]
-            native_mimic = jm.shortname() == MIMIC
-            if jm.nv != 1 and not native_mimic:
-                raise ModelError(
-                    f"chain {name!r}: joint {jname!r} ({jm.shortname()}) has {jm.nv} DoF; "
-                    "only one-DoF joints are supported"
-                )
-            if jname in self.broken and jname not in holds:
-                raise ModelError.mimic(
-                    jname,
-                    f"{self.broken[jname]}; fix the tag (mimic={{{jname!r}: (master, multiplier, offset)}}) "
-                    f"or hold the joint (hold={{{jname!r}: value}})",
-                    fix=("mimic", "hold"),
-                )
-            c = self.couplings.get(jname)
-            driver_name, scale, offset, native = (
-                (c.driver, c.scale, c.offset, c.native) if c is not None else (jname, 1.0, 0.0, False)
-            )
-            if driver_name in holds or driver_name in above:
-                value = holds.get(driver_name, 0.0)
-                path.append(PathJoint(j, jname, -1, scale, offset, native, value))
-                continue
-            d = int(m.getJointId(driver_name))
-            if m.joints[d].nv != 1:
-                raise ModelError(
-                    f"chain {name!r}: joint {jname!r} mimics {driver_name!r}, which is not a one-DoF joint"
-                )
-            if d not in drivers:
-                drivers.append(d)
-            path.append(PathJoint(j, jname, drivers.index(d), scale, offset, native))
-        if not drivers:
-            raise _no_actuated_joint(name, tip, where)
-        driver_names = [m.names[d] for d in drivers]
-
-        ranges = dict(ranges or {})
-        lower, upper, missing = [], [], []
-        for joint_name in ranges:
-            self.check_sampled(joint_name, "range")
-        for d, dname in zip(drivers, driver_names):
-            lo, hi = _limits(m, d)
-            if dname in ranges:
-                lo, hi = _check_range(dname, ranges[dname])
-                self.check_value(dname, lo, "range lower end")
-                self.check_value(dname, hi, "range upper end")
-            elif not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-                missing.append(dname)
-            lower.append(lo)
-            upper.append(hi)
-        if missing:
-            raise _missing_ranges(missing)
-
-        mask = tuple(bool(b) for b in flexion) if flexion is not None else (True,) * len(drivers)
-        if len(mask) != len(drivers):
-            raise ModelError(
-                f"chain {name!r} has {len(drivers)} sampled joints but its flexion mask has {len(mask)} entries"
-            )
-        moving = [p for p in path if not p.held]
-        frame = m.frames[fid]
-        offset_vec = np.zeros(3) if tip_offset is None else np.asarray(tip_offset, dtype=np.float64).reshape(3)
-        if not np.all(np.isfinite(offset_vec)):
-            raise InvalidParameterError(f"tip offset {list(offset_vec)} of frame {tip!r} must be finite")
-        point = frame.placement.act(offset_vec) if tip_offset is not None else frame.placement.translation
-        base_rot = base_trans = None
-        if bid != 0:
-            inv = m.frames[bid].placement.inverse()
-            if not inv.isIdentity():
-                base_rot = tuple(tuple(float(x) for x in row) for row in np.asarray(inv.rotation))
-                base_trans = tuple(float(x) for x in np.asarray(inv.translation))
-        chain = Chain(
-            name=name,
-            tip_frame=tip,
-            tip_frame_id=fid,
-            joint_ids=tuple(drivers),
-            joint_names=tuple(driver_names),
-            idx_q=tuple(int(m.joints[d].idx_q) for d in drivers),
-            idx_v=tuple(int(m.joints[d].idx_v) for d in drivers),
-            lower=tuple(lower),
-            upper=tuple(upper),
-            flexion=mask,
-            distal=moving[-1].axis,
-            path=tuple(path),
-            kinds=tuple(joint_kind(m.joints[d]) for d in drivers),
-            tip_point=_xyz(point),
-            tip_offset=_xyz(offset_vec),
-            base_frame=base_name,
-            base_frame_id=bid,
-            base_rotation=base_rot,
-            base_translation=base_trans,
-            held=tuple(holds.items()),
-        )
-        if pad_normal is None:
-            return chain
-        if isinstance(pad_normal, str):
-            if pad_normal != "flexion":
-                raise InvalidParameterError(
-                    f"pad normal {pad_normal!r} of tip {tip!r}: give three numbers or 'flexion'", name="pad_normal"
-                )
-            normal = flexion_normal(self, chain)
-        else:
-            normal = check_normal(pad_normal, tip)
-        in_joint = np.asarray(frame.placement.rotation) @ np.asarray(normal)
-        return replace(chain, pad_normal=_xyz(in_joint), pad_normal_tip=_xyz(normal))
+        return build_chain(
+            self, name, tip, base=base, hold=hold, ranges=ranges, tip_offset=tip_offset, flexion=flexion,
+            pad_normal=pad_normal,
+        )  # fmt: skip
 
     def tip_position(self, chain: Chain, values: Mapping[str, float] | None = None) -> np.ndarray:
         """Position (3,) of ``chain``'s tip point in its base frame, at the configuration of ``values``.
@@ -549,82 +388,3 @@ class HandModel:
         world = data.oMf[chain.tip_frame_id].act(np.asarray(chain.tip_offset))
         base = data.oMf[chain.base_frame_id]
         return np.asarray(base.actInv(world))
-
-
-def _xyz(vector: np.ndarray) -> tuple[float, float, float]:
-    """The three coordinates of a 3-vector as floats."""
-    x, y, z = np.asarray(vector)
-    return float(x), float(y), float(z)
-
-
-def _check_range(joint: str, value: tuple[float, float]) -> tuple[float, float]:
-    # ``value`` comes from a caller's mapping, unchecked at run time: anything but a pair of numbers is rejected.
-    try:
-        lo_raw, hi_raw = value
-        lo, hi = float(lo_raw), float(hi_raw)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(
-            f"range of joint {joint!r} must be a pair (lower, upper) of numbers, not {value!r}"
-        ) from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-        raise invalid_range(joint, lo, hi)
-    return lo, hi
-
-
-def check_normal(value: Sequence[float], tip: str) -> np.ndarray:
-    """A pad normal as a unit (3,) vector, or an :class:`InvalidParameterError` naming ``tip``."""
-    try:
-        v = np.asarray(value, dtype=np.float64).reshape(3)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(
-            f"pad normal {value!r} of tip {tip!r} must be three numbers (x y z in the tip frame)", name="pad_normal"
-        ) from None
-    n = float(np.linalg.norm(v))
-    if not (np.all(np.isfinite(v)) and n > 1e-12):
-        raise InvalidParameterError(
-            f"pad normal {list(v)} of tip {tip!r} must be finite and non-zero", name="pad_normal", value=list(v)
-        )
-    return v / n
-
-
-def flexion_normal(hand: HandModel, chain: Chain) -> np.ndarray:
-    """The direction (tip frame, unit) in which the tip moves when the chain's distal joint flexes.
-
-    The distal joint (the last moving joint of the path; a mimic joint flexes with
-    its driver, in the sense of its multiplier) gives its column of the tip frame's
-    Jacobian in the tip frame (``LOCAL``),
-    signed towards flexion: towards the end of the joint's range that lies farther
-    from 0 (the paper's distal joints flex from 0 to -90 deg, so flexion is the
-    negative direction). The column does not depend on the configuration when the
-    tip is rigidly attached after the distal joint, as it is at the end of a chain;
-    it is taken at the neutral pose with the held joints at their values.
-
-    Raises:
-        ModelError: The tip lies on the distal joint's axis (it does not move).
-
-    """
-    import pinocchio as pin
-
-    m = hand.model
-    data = m.createData()
-    q = hand.configuration(dict(chain.held))
-    pin.computeJointJacobians(m, data, q)
-    pin.updateFramePlacements(m, data)
-    jac = pin.getFrameJacobian(m, data, chain.tip_frame_id, pin.ReferenceFrame.LOCAL)
-    distal = chain.distal
-    lo, hi = chain.lower[distal], chain.upper[distal]
-    last = [p for p in chain.path if not p.held][-1]  # the distal joint itself (a mimic follows its driver)
-    sign = (-1.0 if abs(lo) > abs(hi) else 1.0) * (1.0 if last.native else float(np.sign(last.scale) or 1.0))
-    col = int(m.joints[last.joint_id].idx_v) if not last.native else chain.idx_v[distal]
-    offset = np.asarray(chain.tip_offset)
-    ang = jac[3:, col]
-    v = sign * (jac[:3, col] + np.cross(ang, offset))
-    n = float(np.linalg.norm(v))
-    if n < 1e-12:
-        raise ModelError(
-            f"chain {chain.name!r}: the tip does not move when joint {chain.joint_names[distal]!r} flexes, so no "
-            "pad normal can be derived from it; give one (pad_normal)"
-        )
-    v = v / n
-    v[np.abs(v) < 1e-12] = 0.0  # rounding noise of the Jacobian (and no negative zeros)
-    return v / np.linalg.norm(v)
