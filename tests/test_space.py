@@ -10,8 +10,8 @@ import pytest
 from hand_design import HandParameters
 from hand_design.exceptions import ConfigError, GridTooLargeError, UnknownNameError
 from hand_design.params import FINGER_NAMES
-from hand_design.study.optimise_config import read_space
 from hand_design.study.space import Constraint, Group, ParameterSpace, Variable, paper_space
+from hand_design.study.space_toml import read_space
 
 if sys.version_info >= (3, 11):
     import tomllib

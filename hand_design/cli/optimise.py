@@ -12,9 +12,14 @@ output folder gets ``best.urdf``, ``evaluations.csv``, ``pareto.csv``
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+from typing import TYPE_CHECKING
 
 from .common import add_cache_args, cache_for, check_output_dir, positive_int, setup_logging
+
+if TYPE_CHECKING:
+    from ..study.optimise_config import OptimiseConfig
 
 
 def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -36,6 +41,37 @@ def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     return config
 
 
+def parameter_lines(config: OptimiseConfig) -> list[str]:
+    """The design parameters of the configuration's source, one line each: name, kind, default, variable.
+
+    A template's are its numeric arguments (defaults with the fixed ``args``); its other
+    arguments follow, marked non-numeric. The paper's are its design parameters (angles in degrees).
+    """
+    space = config.space
+    kinds = space.parameter_kinds
+    variables = {v.name: v for v in space.variables}
+    rows = []
+    for name in (space.parameters or {}) if space.is_template else sorted(kinds):
+        v = space.default(name)
+        shown = f"{math.degrees(v):.10g} deg" if kinds[name] == "angle" else f"{v:.12g}"
+        role = ""
+        if name in variables:
+            role = "variable" + (" (dependent)" if name in space.dependents else "")
+        elif name in space.leader:
+            role = f"tied to {space.leader[name]}"
+        rows.append((name, kinds[name], shown, role))
+    if config.source is not None:
+        for name, text in config.source.defaults.items():
+            if name not in (space.parameters or {}):
+                rows.append((name, "text", repr(text), "non-numeric: not a design parameter"))
+    width = max(len(r[0]) for r in rows)
+    head = (
+        f"# arguments of {config.source.template.path.name}" if config.source is not None
+        else "# design parameters of the paper's hand"
+    )  # fmt: skip
+    return [head, *(f"{n:<{width}}  {k:<6}  {d:<14}  {r}".rstrip() for n, k, d, r in rows)]
+
+
 def _cmd_optimise(args: argparse.Namespace) -> int:
     import logging
     import time
@@ -44,7 +80,6 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
 
     from .._io import output_lock
     from ..study.optimise import run_optimise
-    from ..study.optimise_config import parameter_lines
     from ..study.outputs.optimise import write_optimise_outputs
     from ..study.run import run_study
     from ..study.weight_cases import WeightCase

@@ -19,7 +19,7 @@ values come from the paper's relaxed set when the space is the paper's design
 set (``normalisation.method = "auto"`` or ``"paper"``); otherwise from a
 sample of the space (``"sample"``: ``samples`` designs drawn with ``seed``,
 the same maxima over its feasible designs); from every feasible design of a
-finite space (``"space"``, at most :data:`~hand_design.study.optimise_config.MAX_SPACE_DESIGNS`);
+finite space (``"space"``, at most :data:`~hand_design.study.space_toml.MAX_SPACE_DESIGNS`);
 or as given (``"fixed"``). A design is *feasible* when it
 meets the constraints and its thumb's workspace overlaps every finger's.
 

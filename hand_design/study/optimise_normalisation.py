@@ -5,7 +5,7 @@
 - ``paper``: the maxima over the feasible pairs of the paper's relaxed set (the paper's space only);
 - ``sample``: the same maxima over the feasible designs of ``samples`` designs drawn with ``seed``;
 - ``space``: over every feasible design of a finite space (at most
-  :data:`~hand_design.study.optimise_config.MAX_SPACE_DESIGNS`);
+  :data:`~hand_design.study.space_toml.MAX_SPACE_DESIGNS`);
 - ``fixed``: ``z_m``, ``z_w``, ``z_s`` (and ``z_p``) as given, so that studies compare;
 - ``auto``: ``paper`` on the paper's design set, else ``sample``.
 
