@@ -196,6 +196,12 @@ def add_model_args(
         length: Add ``--length`` (the characteristic length).
 
     """
+    _add_chain_args(p, tip_flag, thumb_flag)
+    _add_sampling_args(p, engine, length)
+
+
+def _add_chain_args(p: argparse.ArgumentParser, tip_flag: str, thumb_flag: str | None) -> None:
+    """The options that pick the model's chains: template arguments, tips, base, holds, ranges, mimics."""
     p.add_argument(
         "--arg",
         dest="xacro_args",
@@ -248,6 +254,10 @@ def add_model_args(
         help="replace JOINT's <mimic> tag (fix one that names a missing joint); repeatable",
     )
     add_pad_normal_arg(p)
+
+
+def _add_sampling_args(p: argparse.ArgumentParser, engine: bool, length: bool) -> None:
+    """The options that sample the chains: steps, voxel, orientation, and optionally engine and length."""
     p.add_argument("--step", default="10", metavar="DEG", help="revolute joint step in degrees (default 10)")
     p.add_argument("--linear-step", metavar="SIZE", help="prismatic joint step in model units")
     p.add_argument(
@@ -259,7 +269,6 @@ def add_model_args(
         help="sample a range the step does not divide evenly, with the largest step below it that does",
     )
     add_orientation_args(p)
-
     if engine:
         p.add_argument("--engine", help=ENGINE_HELP)
     if length:
