@@ -43,7 +43,7 @@ from hand_design import HandModel, HandParameters
 from hand_design.metrics import MetricSettings, evaluate_chain
 from hand_design.params import FINGER_NAMES
 from hand_design.study.cache import DesignCache
-from hand_design.study.optimise import DesignEvaluator
+from hand_design.study.optimise_evaluator import DesignEvaluator
 from hand_design.study.space import CHAIN_LENGTHS, Constraint, Group, ParameterSpace, Variable
 from hand_design.study.sweep import worker_pool
 

@@ -17,8 +17,9 @@ from hand_design.metrics import evaluate_chain
 from hand_design.params import FINGER_NAMES
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
-from hand_design.study.optimise import front_points, hypervolume, is_paper_space, reference_point, run_optimise
+from hand_design.study.optimise import hypervolume, is_paper_space, run_optimise
 from hand_design.study.optimise_config import OptimiseConfig, OptimiserSettings
+from hand_design.study.optimise_evaluator import front_points, reference_point
 from hand_design.study.outputs.optimise import write_optimise_outputs
 from hand_design.study.run import run_study
 from hand_design.study.space import paper_space

@@ -488,7 +488,8 @@ def _small_space_toml(extra_objective: str) -> str:
 
 def test_optimise_evaluations_carry_z2p_and_the_objective_uses_it(tmp_path):
     """An exhaustive search with z2p replacing z2o and a c4 weight: evaluations.csv and the objective formula."""
-    from hand_design.study.optimise import run_optimise, term_value
+    from hand_design.study.optimise import run_optimise
+    from hand_design.study.optimise_evaluator import term_value
     from hand_design.study.outputs.optimise import evaluations_csv
     from hand_design.study.outputs.optimise import summary as opt_summary
 

@@ -9,8 +9,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from hand_design.study import DesignCache
-from hand_design.study.optimise import Evaluation, OptimiseResult, run_optimise, weighted
+from hand_design.study.optimise import OptimiseResult, run_optimise
 from hand_design.study.optimise_config import OptimiseConfig
+from hand_design.study.optimise_evaluator import Evaluation, weighted
 from hand_design.study.outputs.optimise import write_optimise_outputs
 from hand_design.study.pairs import Normalisation
 

@@ -10,8 +10,9 @@ from pathlib import Path
 from _common import arguments, best, config, lengths, ratios, run, show, table
 
 from hand_design.study import DesignCache, StudyConfig, run_study
-from hand_design.study.optimise import OptimiseResult, weighted
+from hand_design.study.optimise import OptimiseResult
 from hand_design.study.optimise_config import OptimiseConfig
+from hand_design.study.optimise_evaluator import weighted
 from hand_design.study.run import StudyResult
 from hand_design.study.space import Variable
 

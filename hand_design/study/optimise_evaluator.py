@@ -1,0 +1,273 @@
+"""How ``hand-design optimise`` evaluates designs: :class:`DesignEvaluator`, its :class:`Evaluation` s, their objective.
+
+Each design of a :class:`~hand_design.study.space.ParameterSpace` is a whole hand: its thumb
+and fingers are evaluated as the study's chain jobs (a template space's design as one job), each
+job once, in memory and through the design cache (see :mod:`hand_design.study.optimise`).
+:func:`weighted` is the study's objective of one design; :func:`front_points` the minimised,
+normalised objectives of a multi-objective search, and :func:`pareto_indices` its front.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
+from ..metrics import ChainMetrics, MetricSettings
+from ..pair_terms import PairTerms, pair_terms
+from ..params import FINGER_NAMES
+from .cache import DesignCache
+from .optimise_template import TemplateJob, TemplateSource, spec_terms
+from .pairs import Normalisation, weighted_terms
+from .pareto import nondominated
+from .space import ParameterSpace
+from .sweep import DesignJob, SweepStats, WorkerPool, default_executor, sweep
+
+#: Parameters of the thumb's job; every other design parameter belongs to the fingers.
+THUMB_PARAMETERS: tuple[str, ...] = tuple(p for p in DESIGN_PARAMETERS if p.startswith("thumb_"))
+FINGER_PARAMETERS: tuple[str, ...] = tuple(p for p in DESIGN_PARAMETERS if not p.startswith("thumb_"))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One evaluated design.
+
+    Attributes:
+        index: Order of evaluation (0-based).
+        values: ``{variable: value}`` [length, or rad].
+        stage: ``"normalisation"`` (a sample design) or ``"search"``.
+        terms: Its terms.
+        objective: The weighted objective (NaN when infeasible).
+
+    """
+
+    index: int
+    values: Mapping[str, float]
+    stage: str
+    terms: PairTerms
+    objective: float = math.nan
+
+    @property
+    def feasible(self) -> bool:
+        """Its thumb overlaps every finger."""
+        return self.terms.feasible
+
+
+def term_value(terms: PairTerms, name: str, overlap_term: str = "z2o") -> float:
+    """Term ``name`` of one design; ``z2`` is ``0.5 z2w + 0.5 z2p`` when ``overlap_term`` is ``"z2p"``."""
+    if name == "z2" and overlap_term == "z2p":
+        return 0.5 * terms.z2w + 0.5 * terms.z2p
+    return float(getattr(terms, name))
+
+
+def weighted(terms: PairTerms, norm: Normalisation, weights: Sequence[float]) -> float:
+    """The study's objective of one design (NaN when infeasible), the same sum as :func:`~.pairs.objective`.
+
+    ``z2`` is that of the normalisation's overlap term; ``weights`` are 3 or 4 (c4: z2p).
+
+    Raises:
+        NoFeasiblePairError: A weighted term's normaliser is 0 or NaN.
+
+    """
+    if not terms.feasible:
+        return math.nan
+    f = 0.0
+    for _, c, name, sign, scale in weighted_terms(norm, weights, norm.overlap_term):
+        f += sign * c * term_value(terms, name, norm.overlap_term) / scale
+    return f
+
+
+class DesignEvaluator:
+    """Evaluates designs of a space, each chain job once (memory, then the design cache)."""
+
+    def __init__(
+        self,
+        space: ParameterSpace,
+        settings: MetricSettings,
+        *,
+        finger_terms: str,
+        cache: DesignCache,
+        executor: str | None = None,
+        pool: WorkerPool | None = None,
+        quiet: bool = True,
+        source: TemplateSource | None = None,
+    ) -> None:
+        self.space, self.settings, self.finger_terms, self.source = space, settings, finger_terms, source
+        self._designs: dict[tuple[float, ...], TemplateJob] = {}  # a template space's job of each design
+        self._metrics: dict[str, tuple[ChainMetrics, ...]] = {}  # ... and its chains' metrics, by cache key
+        self.cache, self.executor, self.pool, self.quiet = cache, executor or default_executor(), pool, quiet
+        self._chains: dict[DesignJob, tuple[ChainMetrics, ...]] = {}
+        self._thumb_jobs: dict[tuple[float, ...], DesignJob] = {}
+        self._finger_jobs: dict[tuple[float, ...], list[DesignJob]] = {}
+        self._done: dict[tuple[float, ...], Evaluation] = {}
+        self.evaluations: list[Evaluation] = []
+        self.rejected = 0
+        self.stats = SweepStats()
+        self.objective: Callable[[PairTerms], float] | None = None
+
+    def jobs(self, params: HandParameters) -> tuple[DesignJob, list[DesignJob]]:
+        """The thumb job and the finger job(s) of a hand (each holding only its chains' parameters).
+
+        Jobs are memoised on the values of their parameters: designs that share a
+        chain's values share its job without building it again.
+        """
+        base, s = self.space.base, self.settings
+        assert base is not None, "a paper space's jobs"
+        thumb_values = tuple(params.value(p) for p in THUMB_PARAMETERS)
+        thumb = self._thumb_jobs.get(thumb_values)
+        if thumb is None:
+            thumb_hand = base.with_values(dict(zip(THUMB_PARAMETERS, thumb_values)))
+            thumb = self._thumb_jobs[thumb_values] = DesignJob("thumb", thumb_hand.thumb, thumb_hand, s)
+        finger_values = tuple(params.value(p) for p in FINGER_PARAMETERS)
+        fingers = self._finger_jobs.get(finger_values)
+        if fingers is None:
+            fingers = self._finger_jobs[finger_values] = self._fingers(dict(zip(FINGER_PARAMETERS, finger_values)))
+        return thumb, fingers
+
+    def _fingers(self, values: dict[str, float]) -> list[DesignJob]:
+        base, s = self.space.base, self.settings
+        assert base is not None, "a paper space's jobs"
+        finger_hand = base.with_values(values)
+        if finger_hand.fingers_identical:
+            return [DesignJob("finger", finger_hand.finger, finger_hand, s)]
+        out = []
+        for f in FINGER_NAMES:
+            hand = base.with_values({p: v for p, v in values.items() if p.startswith(f"{f}_") or p == "finger_d"})
+            out.append(DesignJob(f, hand.lengths_of(f), hand, s))
+        return out
+
+    def known(self, values: Mapping[str, float]) -> Evaluation | None:
+        """The evaluation of a design evaluated before, or None."""
+        return self._done.get(self.space.key(values))
+
+    def _design_job(self, values: Mapping[str, float]) -> TemplateJob:
+        """The job of a template space's design (memoised on its key)."""
+        assert self.source is not None
+        k = self.space.key(values)
+        job = self._designs.get(k)
+        if job is None:
+            job = self._designs[k] = self.source.job(self.space.parameter_values(values))
+        return job
+
+    def _run(self, todo: Sequence[DesignJob] | Sequence[TemplateJob]) -> list[tuple[ChainMetrics, ...]]:
+        results, stats = sweep(  # a TemplateJob is a job of the sweep too (sweep.evaluate_job)
+            todo,  # type: ignore[arg-type]
+            cache=self.cache,
+            executor=self.executor,
+            quiet=True,
+            calibrate=False,
+            pool=self.pool,  # type: ignore[arg-type]
+        )
+        self.stats.computed += stats.computed
+        self.stats.cached += stats.cached
+        self.stats.corrupt += stats.corrupt
+        return results
+
+    def _evaluate_designs(self, designs: Sequence[Mapping[str, float]], stage: str) -> None:
+        """Evaluate a template space's designs: one job each, a URDF evaluated once."""
+        assert self.source is not None
+        space, spec, sampling = self.space, self.source.spec, self.source.sampling
+        plan: dict[tuple[float, ...], tuple[Mapping[str, float], str]] = {}
+        todo: dict[str, TemplateJob] = {}
+        for d in designs:
+            k = space.key(d)
+            if k in self._done or k in plan:
+                continue
+            if space.violation(d) > 0:
+                self.rejected += 1
+                continue
+            job = self._design_job(d)
+            key = job.cache_key(job.urdf_text)
+            plan[k] = (d, key)
+            if key not in self._metrics:
+                todo.setdefault(key, job)
+        if todo:
+            self._metrics.update(zip(todo, self._run(list(todo.values()))))
+        for k, (d, key) in plan.items():
+            terms = spec_terms(self._metrics[key], spec, sampling)
+            f = math.nan if self.objective is None else self.objective(terms)
+            ev = Evaluation(len(self.evaluations), dict(d), stage, terms, f)
+            self.evaluations.append(ev)
+            self._done[k] = ev
+
+    def evaluate(self, designs: Sequence[Mapping[str, float]], stage: str = "search") -> list[Evaluation | None]:
+        """Evaluate designs (None for one that violates the constraints); repeated designs cost nothing."""
+        if self.source is not None:
+            self._evaluate_designs(designs, stage)
+            return [self._done.get(self.space.key(d)) for d in designs]
+        space = self.space
+        plan: dict[tuple[float, ...], tuple[Mapping[str, float], DesignJob, list[DesignJob]]] = {}
+        for d in designs:
+            k = space.key(d)
+            if k in self._done or k in plan:
+                continue
+            if space.violation(d) > 0:
+                self.rejected += 1
+                continue
+            plan[k] = (d, *self.jobs(space.params(d)))
+        todo = list(dict.fromkeys(j for _, t, fs in plan.values() for j in (t, *fs) if j not in self._chains))
+        if todo:
+            self._chains.update(zip(todo, self._run(todo)))
+        for k, (d, t, fs) in plan.items():
+            thumb = self._chains[t][0]
+            if len(fs) == 1 and fs[0].kind == "finger":
+                fingers = dict(zip(FINGER_NAMES, self._chains[fs[0]]))
+            else:
+                fingers = {j.kind: self._chains[j][0] for j in fs}
+            terms = pair_terms(thumb, fingers, finger_terms=self.finger_terms, opposition=self.settings.opposition)
+            f = math.nan if self.objective is None else self.objective(terms)
+            ev = Evaluation(len(self.evaluations), dict(d), stage, terms, f)
+            self.evaluations.append(ev)
+            self._done[k] = ev
+        return [self._done.get(space.key(d)) for d in designs]
+
+    def rescore(self) -> None:
+        """Recompute every evaluation's objective (after the normalisation is known)."""
+        assert self.objective is not None
+        for i, ev in enumerate(self.evaluations):
+            new = Evaluation(ev.index, ev.values, ev.stage, ev.terms, self.objective(ev.terms))
+            self.evaluations[i] = new
+            self._done[self.space.key(ev.values)] = new
+
+    def chain_metrics(self, values: Mapping[str, float]) -> dict[str, ChainMetrics]:
+        """``{chain: metrics}`` of an evaluated design."""
+        if self.source is not None:
+            job = self._design_job(values)
+            return dict(zip(self.source.spec.names, self._metrics[job.cache_key(job.urdf_text)]))
+        t, fs = self.jobs(self.space.params(values))
+        out = {"thumb": self._chains[t][0]}
+        if len(fs) == 1 and fs[0].kind == "finger":
+            out.update(zip(FINGER_NAMES, self._chains[fs[0]]))
+        else:
+            out.update({j.kind: self._chains[j][0] for j in fs})
+        return out
+
+
+def front_points(evals: Sequence[Evaluation], objectives: Sequence[str], norm: Normalisation) -> np.ndarray:
+    """Minimised, normalised objective values (n, k): ``-z/scale`` for z1, z2, z2w, z2o, z2p and ``z3/z_s``.
+
+    ``z2`` is that of the normalisation's overlap term.
+    """
+    scale = {"z1": norm.z_m, "z2": norm.z_w, "z3": norm.z_s, "z2w": norm.max_z2w, "z2o": norm.max_z2o, "z2p": norm.z_p}
+    cols = []
+    for t in objectives:
+        v = np.array([term_value(e.terms, t, norm.overlap_term) for e in evals], dtype=np.float64) / (scale[t] or 1.0)
+        cols.append(v if t == "z3" else -v)
+    return np.stack(cols, axis=1) if cols else np.zeros((0, 0))
+
+
+def reference_point(points: np.ndarray) -> np.ndarray:
+    """The hypervolume's reference point: the worst value of each objective over ``points``, plus 1e-9."""
+    return points.max(axis=0) + 1e-9
+
+
+def pareto_indices(evals: Sequence[Evaluation], objectives: Sequence[str], norm: Normalisation) -> list[int]:
+    """Indices (into ``evals``) of the non-dominated feasible designs."""
+    ok = [i for i, e in enumerate(evals) if e.feasible]
+    if not ok:
+        return []
+    mask = nondominated(front_points([evals[i] for i in ok], objectives, norm))
+    return [i for i, m in zip(ok, mask) if m]
