@@ -198,9 +198,19 @@ def _lengths(xs: list[float]) -> str:
 
 def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
     """The Markdown report."""
-    cfg, s = result.config, summary(result, paper)
-    b = s["best"]
-    lines = [
+    s = summary(result, paper)
+    lines = [*_space_section(result), *_search_section(result, s), *_optimum_section(s["best"])]
+    if "paper_optimum" in s:
+        lines += _paper_section(result, s["paper_optimum"], s["best"])
+    if "pareto" in s:
+        lines += _pareto_section(s)
+    return "\n".join(lines)
+
+
+def _space_section(result: OptimiseResult) -> list[str]:
+    """The report's title, its method and weights, and its design space."""
+    cfg = result.config
+    return [
         "# Design-space optimisation",
         "",
         f"Method **{cfg.optimiser.method}** (seed {cfg.optimiser.seed}), weights "
@@ -216,6 +226,13 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
         "",
         f"Normalisation: {result.normalisation.description}.",
         "",
+    ]
+
+
+def _search_section(result: OptimiseResult, s: dict[str, Any]) -> list[str]:
+    """The report's search: designs evaluated, proposals rejected, runs."""
+    cfg = result.config
+    return [
         "## Search",
         "",
         f"- distinct designs evaluated by the search: {s['evaluations']}"
@@ -229,6 +246,12 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
         "",
         "![convergence](figures/convergence.png)",
         "",
+    ]
+
+
+def _optimum_section(b: dict[str, Any]) -> list[str]:
+    """The report's optimum: its parameters, lengths, objective."""
+    return [
         "## Optimum",
         "",
         "| parameter | value |",
@@ -247,44 +270,48 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
         + ".",
         "",
     ]
-    if "paper_optimum" in s:
-        p = s["paper_optimum"]
-        lines += [
-            "## Against the paper's optimum at the same weights",
-            "",
-            "The paper study (exhaustive over its 48 x 27 design set, its own normalisation) with these weights:",
-            "",
-            "| | thumb | finger | " + " | ".join(TERM_NAMES) + " |",
-            "|---|---|---|" + "---|" * len(TERM_NAMES),
-            f"| paper optimum | {_lengths(p['thumb'])} | {_lengths(p['finger'])} | "
-            + " | ".join(f"{p['terms'][k]:.5g}" for k in TERM_NAMES) + " |",
-            f"| this optimum | {_lengths(b['thumb'])} | {_lengths(b['finger'])} | "
-            + " | ".join(f"{b['terms'][k]:.5g}" for k in TERM_NAMES) + " |",
-            "| change | | | "
-            + " | ".join(
-                f"{100 * (b['terms'][k] - p['terms'][k]) / p['terms'][k]:+.1f} %" if p["terms"][k] else ""
-                for k in TERM_NAMES
-            )
-            + " |",
-            "",
-            ("The search found the paper's optimum." if p["same_design"] else "The optimum differs from the paper's.")
-            + (
-                f" Paper objective {p['objective']:.6f}, this one {b['objective']:.6f} (same normalisation)."
-                if result.normalisation.method == "paper"
-                else " (The objectives are normalised differently: compare the terms.)"
-            ),
-            "",
-        ]  # fmt: skip
-    if "pareto" in s:
-        lines += [
-            "## Pareto front",
-            "",
-            f"{s['pareto']['size']} non-dominated feasible designs on {', '.join(s['pareto']['objectives'])} "
-            f"(`pareto.csv`); hypervolume {s['pareto']['hypervolume']:.6g} (normalised objectives, reference point: "
-            "the worst evaluated value of each).",
-            "",
-        ]
-    return "\n".join(lines)
+
+
+def _paper_section(result: OptimiseResult, p: dict[str, Any], b: dict[str, Any]) -> list[str]:
+    """The report's comparison with the paper's optimum at the same weights."""
+    return [
+        "## Against the paper's optimum at the same weights",
+        "",
+        "The paper study (exhaustive over its 48 x 27 design set, its own normalisation) with these weights:",
+        "",
+        "| | thumb | finger | " + " | ".join(TERM_NAMES) + " |",
+        "|---|---|---|" + "---|" * len(TERM_NAMES),
+        f"| paper optimum | {_lengths(p['thumb'])} | {_lengths(p['finger'])} | "
+        + " | ".join(f"{p['terms'][k]:.5g}" for k in TERM_NAMES) + " |",
+        f"| this optimum | {_lengths(b['thumb'])} | {_lengths(b['finger'])} | "
+        + " | ".join(f"{b['terms'][k]:.5g}" for k in TERM_NAMES) + " |",
+        "| change | | | "
+        + " | ".join(
+            f"{100 * (b['terms'][k] - p['terms'][k]) / p['terms'][k]:+.1f} %" if p["terms"][k] else ""
+            for k in TERM_NAMES
+        )
+        + " |",
+        "",
+        ("The search found the paper's optimum." if p["same_design"] else "The optimum differs from the paper's.")
+        + (
+            f" Paper objective {p['objective']:.6f}, this one {b['objective']:.6f} (same normalisation)."
+            if result.normalisation.method == "paper"
+            else " (The objectives are normalised differently: compare the terms.)"
+        ),
+        "",
+    ]  # fmt: skip
+
+
+def _pareto_section(s: dict[str, Any]) -> list[str]:
+    """The report's Pareto front."""
+    return [
+        "## Pareto front",
+        "",
+        f"{s['pareto']['size']} non-dominated feasible designs on {', '.join(s['pareto']['objectives'])} "
+        f"(`pareto.csv`); hypervolume {s['pareto']['hypervolume']:.6g} (normalised objectives, reference point: "
+        "the worst evaluated value of each).",
+        "",
+    ]
 
 
 def best_urdf(result: OptimiseResult) -> str:
