@@ -10,10 +10,11 @@ from .chain import Chain
 from .design_sets import DesignSpace, enumerate_designs, paper_design_set, paper_normalisation_set
 from .exceptions import HandDesignError
 from .hand_parameters import HandParameters
-from .metrics import ChainMetrics, MetricSettings, PairTerms, evaluate_chain, evaluate_pair
+from .metrics import ChainMetrics, MetricSettings, evaluate_chain
 from .model import HandModel
 from .mounts import FingerLayout, Mount
 from .orientation import OrientationBins
+from .pair_terms import PairTerms, evaluate_pair
 from .params import DesignRule, JointRange
 from .urdf import generate_urdf, validate_urdf
 

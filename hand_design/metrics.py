@@ -1,4 +1,4 @@
-"""Metrics of one chain and terms of a (thumb, finger) design pair (docs/method.md, "Metrics", "Terms").
+"""Metrics of one chain (docs/method.md, "Metrics"); the terms of a design pair are :mod:`hand_design.pair_terms`'s.
 
 Per chain, over its joint grid:
 
@@ -15,7 +15,7 @@ Three engines give the same numbers: ``compiled`` (default), ``numpy`` and
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,13 +36,10 @@ from .orientation import (
     bins_for,
     check_bins,
     check_opposition,
-    opposable_count,
-    opposing_masks,
     reachability,
 )
 from .params import FINGER_NAMES
 from .sampling import Sampling
-from .terms import ChainValues, check_finger_terms, combine
 from .voxel_accumulator import VoxelAccumulator
 from .voxels import VOXEL_EPS, VoxelSet, check_voxel_size
 
@@ -320,119 +317,6 @@ def evaluate_fingers(
     params = (HandParameters() if params is None else params).with_lengths(finger=lengths)
     hand = HandModel.from_parameters(params)
     return {f: evaluate_chain(hand, f, settings, lengths=params.finger) for f in fingers}
-
-
-@dataclass(frozen=True)
-class PairTerms:
-    """Objective terms of a (thumb, finger) design pair (docs/method.md, "Terms of a design pair").
-
-    The formulas are those of :mod:`hand_design.terms` (the paper's with ``agg`` the index finger).
-
-    Attributes:
-        z1: ``0.5 W_thumb + 0.5 agg W_fingers``.
-        z2w: ``0.5 Vol_thumb + 0.5 agg Vol_fingers``.
-        z2o: The mean overlap (the paper: ``0.25 (Ovr_index + Ovr_middle + Ovr_ring + Ovr_little)``).
-        z2: ``0.5 z2w + 0.5 z2o``.
-        z3: ``0.5 s_thumb + 0.5 agg s_fingers`` (interpretation).
-        overlaps: ``{finger: |V_thumb ∩ V_finger| voxel_size^3}``.
-        feasible: Every overlap is non-zero.
-        opposable: ``{finger: opposable overlap volume}``: the voxels of the overlap where
-            a thumb pad normal opposes a finger pad normal (empty without orientation bins).
-        z2p: The mean opposable overlap (NaN without bins).
-
-    """
-
-    z1: float
-    z2w: float
-    z2o: float
-    z2: float
-    z3: float
-    overlaps: Mapping[str, float]
-    feasible: bool
-    opposable: Mapping[str, float] = field(default_factory=dict)
-    z2p: float = math.nan
-
-    def as_dict(self) -> dict[str, float]:
-        """``{"z1": .., "z2w": .., "z2o": .., "z2": .., "z3": .., "z2p": ..}``."""
-        return {"z1": self.z1, "z2w": self.z2w, "z2o": self.z2o, "z2": self.z2, "z3": self.z3, "z2p": self.z2p}
-
-
-def finger_order(fingers: Iterable[str]) -> list[str]:
-    """The finger names in the order the terms' sums run: the paper's (index to little) first, then the others."""
-    names = list(fingers)
-    return [f for f in FINGER_NAMES if f in names] + [f for f in names if f not in FINGER_NAMES]
-
-
-def pair_terms(
-    thumb: ChainMetrics,
-    fingers: Mapping[str, ChainMetrics],
-    *,
-    finger_terms: str = "index",
-    opposition: float = DEFAULT_OPPOSITION,
-) -> PairTerms:
-    """Terms of a thumb and its fingers (any names, one or more) by :func:`hand_design.terms.combine`.
-
-    Args:
-        thumb: The thumb's metrics.
-        fingers: Each finger's metrics (the paper: index, middle, ring and little).
-        finger_terms: A finger whose W, volume and s stand for all (the paper: ``"index"``), or
-            ``"mean"`` (their mean over the fingers, for hands whose fingers differ).
-        opposition: Opposition tolerance theta [rad] of the opposable overlaps (when the
-            voxels carry orientation bins).
-
-    Raises:
-        InvalidParameterError: No finger.
-        UnknownNameError: ``finger_terms`` is neither ``"mean"`` nor a finger.
-
-    """
-    names = finger_order(fingers)
-    check_finger_terms(finger_terms, names)
-    d3 = thumb.voxel_size**3
-    tv = thumb.voxels
-    overlaps = {f: tv.intersection_count(fingers[f].voxels) * d3 for f in names}
-    opposable: dict[str, float] = {}
-    if tv.orientations is not None and all(fingers[f].voxels.orientations is not None for f in names):
-        opp = opposing_masks(tv.bins, float(opposition))
-        opposable = {f: opposable_count(tv, fingers[f].voxels, opp) * d3 for f in names}
-
-    def values(m: ChainMetrics) -> ChainValues:
-        return ChainValues(m.manipulability, m.volume, m.sensitivity)
-
-    t = combine(
-        values(thumb), {f: values(fingers[f]) for f in names}, overlaps, opposable or None, finger_terms=finger_terms
-    )
-    return PairTerms(
-        z1=t.z1,
-        z2w=t.z2w,
-        z2o=t.z2o,
-        z2=t.z2,
-        z3=t.z3,
-        overlaps=overlaps,
-        feasible=bool(t.feasible),
-        opposable=opposable,
-        z2p=t.z2p,
-    )
-
-
-@dataclass(frozen=True)
-class PairEvaluation:
-    """A (thumb, finger) design pair: both chains' metrics and the pair's terms."""
-
-    thumb: ChainMetrics
-    fingers: Mapping[str, ChainMetrics]
-    terms: PairTerms
-
-
-def evaluate_pair(
-    thumb: Sequence[float],
-    finger: Sequence[float],
-    settings: MetricSettings | None = None,
-    params: HandParameters | None = None,
-) -> PairEvaluation:
-    """Evaluate the design pair (thumb lengths, finger lengths)."""
-    t = evaluate_thumb(thumb, settings, params)
-    f = evaluate_fingers(finger, settings, params)
-    return PairEvaluation(t, f, pair_terms(t, f, opposition=as_sampling(settings).opposition))
 
 
 def workspace_voxels(

@@ -18,7 +18,8 @@ from hand_design.engines.reference import iter_kinematics
 from hand_design.exceptions import GridError, InvalidParameterError, ModelError, UnknownNameError
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
-from hand_design.metrics import MetricSettings, evaluate_chain, pair_terms
+from hand_design.metrics import MetricSettings, evaluate_chain
+from hand_design.pair_terms import pair_terms
 from hand_design.params import CHAIN_NAMES, FINGER_NAMES
 
 FIXTURES = Path(__file__).parent / "fixtures"

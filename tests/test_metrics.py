@@ -15,10 +15,9 @@ from hand_design.metrics import (
     MetricSettings,
     evaluate_chain,
     evaluate_fingers,
-    evaluate_pair,
     evaluate_thumb,
-    pair_terms,
 )
+from hand_design.pair_terms import evaluate_pair, pair_terms
 from hand_design.params import CHAIN_NAMES, FINGER_NAMES
 from hand_design.voxels import VoxelSet
 

@@ -30,7 +30,7 @@ from hand_design.engines import numpy as numpy_engine
 from hand_design.exceptions import InvalidParameterError
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
-from hand_design.metrics import MetricSettings, evaluate_chain, evaluate_fingers, evaluate_thumb, pair_terms
+from hand_design.metrics import MetricSettings, evaluate_chain, evaluate_fingers, evaluate_thumb
 from hand_design.orientation import (
     CUBE_CELLS,
     DEFAULT_OPPOSITION,
@@ -44,6 +44,7 @@ from hand_design.orientation import (
     reach_masks,
     reachability,
 )
+from hand_design.pair_terms import pair_terms
 from hand_design.params import FINGER_NAMES
 from hand_design.study.cache import MAGIC, decode, encode
 from hand_design.voxel_accumulator import VoxelAccumulator

@@ -105,7 +105,7 @@ def _cells(m) -> set[tuple[int, ...]]:
 @pytest.mark.parametrize("agg", ["index", "mean"])
 def test_pair_terms_of_three_fingers(three_fingers, agg: str) -> None:
     """pair_terms on thumb + index, middle, ring: the terms written out here (overlaps from voxel cells)."""
-    from hand_design.metrics import pair_terms
+    from hand_design.pair_terms import pair_terms
 
     hm = three_fingers
     t, fs = hm.chains["thumb"], {f: hm.chains[f] for f in ("index", "middle", "ring")}
@@ -131,7 +131,7 @@ def test_pair_terms_of_three_fingers(three_fingers, agg: str) -> None:
 
 def test_pair_terms_without_the_named_finger(three_fingers) -> None:
     """finger_terms naming a finger the hand lacks: UnknownNameError naming the valid ones, not a KeyError."""
-    from hand_design.metrics import pair_terms
+    from hand_design.pair_terms import pair_terms
 
     hm = three_fingers
     fs = {f: hm.chains[f] for f in ("middle", "ring")}

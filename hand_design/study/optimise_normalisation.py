@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
-from ..metrics import PairTerms
+from ..pair_terms import PairTerms
 from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .optimise_config import OptimiseConfig, check_space_normalisation
@@ -31,7 +31,7 @@ from .sweep import DesignJob, SweepStats, WorkerPool, sweep
 
 
 class Evaluated(Protocol):
-    """An evaluated design (:class:`hand_design.study.optimise.Evaluation`)."""
+    """An evaluated design (:class:`hand_design.study.optimise_evaluator.Evaluation`)."""
 
     @property
     def terms(self) -> PairTerms:
@@ -43,7 +43,7 @@ class Evaluated(Protocol):
 
 
 class Evaluator(Protocol):
-    """What evaluates a space's designs (:class:`hand_design.study.optimise.DesignEvaluator`)."""
+    """What evaluates a space's designs (:class:`hand_design.study.optimise_evaluator.DesignEvaluator`)."""
 
     space: ParameterSpace
 

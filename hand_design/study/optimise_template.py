@@ -31,8 +31,9 @@ from pathlib import Path
 from .. import __version__
 from ..exceptions import ConfigError
 from ..hand_metrics import chain_reach, evaluate_chains, voxel_edge
-from ..metrics import ChainMetrics, MetricSettings, PairTerms, pair_terms
+from ..metrics import ChainMetrics, MetricSettings
 from ..model import HandModel
+from ..pair_terms import PairTerms, pair_terms
 from ..sampling import Sampling
 from ..sources.xacro import XacroTemplate, is_xacro
 from ..spec import HandSpec
@@ -99,7 +100,7 @@ def evaluate_spec(hand: HandModel, spec: HandSpec, sampling: Sampling) -> tuple[
 
 
 def spec_terms(metrics: Sequence[ChainMetrics], spec: HandSpec, sampling: Sampling) -> PairTerms:
-    """The terms of one design from its chains' metrics (spec order): :func:`hand_design.metrics.pair_terms`."""
+    """The terms of one design from its chains' metrics (spec order): :func:`hand_design.pair_terms.pair_terms`."""
     assert spec.thumb is not None
     by_name = dict(zip(spec.names, metrics))
     fingers = {f: by_name[f] for f in spec.fingers}

@@ -35,9 +35,10 @@ import numpy as np
 import numpy.typing as npt
 
 from ..exceptions import InvalidParameterError, NoFeasiblePairError, UnknownNameError
-from ..metrics import ChainMetrics, finger_order
+from ..metrics import ChainMetrics
 from ..orientation import DEFAULT_OPPOSITION, check_opposition
 from ..orientation import opposing_masks as opposing
+from ..pair_terms import finger_order
 from ..params import FINGER_NAMES
 from ..terms import OVERLAP_TERMS, ChainValues, check_finger_terms, check_overlap_term, combine  # noqa: F401 (kept names)
 from ..voxels import overlap_counts
@@ -181,7 +182,7 @@ def pair_table(
     Args:
         thumb: Thumb metrics, one per thumb design.
         fingers: ``{finger: metrics}``, one per finger design (the same fingers in each; the
-            paper's index to little; the sums run in :func:`~hand_design.metrics.finger_order`).
+            paper's index to little; the sums run in :func:`~hand_design.pair_terms.finger_order`).
         on_finger: Called after each finger's overlap matrices (for progress).
         opposition: Opposition tolerance theta [rad] of the opposable overlaps
             (``MetricSettings.opposition``).
