@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from hand_design.hand_metrics import HandMetrics, evaluate_hand
+from hand_design.hand_metrics import evaluate_hand
+from hand_design.hand_result import HandMetrics
 from hand_design.model import HandModel
 from hand_design.sampling import Sampling
 from hand_design.spec import HandSpec

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from .._io import atomic_write_text
 from ..exceptions import InvalidParameterError
-from ..hand_metrics import HandMetrics, evaluate_hand
+from ..hand_metrics import evaluate_hand
+from ..hand_result import HandMetrics
 from ..model import HandModel
 from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
 from .compare_figures import write_compare_figures

@@ -17,7 +17,7 @@ from ..kinematics import ChainKinematics
 from .outputs.plotting import pyplot, save_png
 
 if TYPE_CHECKING:
-    from ..hand_metrics import HandMetrics
+    from ..hand_result import HandMetrics
     from ..model import HandModel
 
 
