@@ -44,7 +44,7 @@ from hand_design.metrics import MetricSettings, evaluate_chain
 from hand_design.params import FINGER_NAMES
 from hand_design.study.cache import DesignCache
 from hand_design.study.executors import worker_pool
-from hand_design.study.optimise import DesignEvaluator
+from hand_design.study.optimise_evaluator import DesignEvaluator
 from hand_design.study.space import ParameterSpace
 from hand_design.study.variables import CHAIN_LENGTHS, Constraint, Group, Variable
 

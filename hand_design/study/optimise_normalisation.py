@@ -5,7 +5,7 @@
 - ``paper``: the maxima over the feasible pairs of the paper's relaxed set (the paper's space only);
 - ``sample``: the same maxima over the feasible designs of ``samples`` designs drawn with ``seed``;
 - ``space``: over every feasible design of a finite space (at most
-  :data:`~hand_design.study.optimise_config.MAX_SPACE_DESIGNS`);
+  :data:`~hand_design.study.space_toml.MAX_SPACE_DESIGNS`);
 - ``fixed``: ``z_m``, ``z_w``, ``z_s`` (and ``z_p``) as given, so that studies compare;
 - ``auto``: ``paper`` on the paper's design set, else ``sample``.
 
@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
-from ..metrics import PairTerms
+from ..pair_terms import PairTerms
 from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .executors import WorkerPool
@@ -33,7 +33,7 @@ from .sweep import SweepStats, sweep
 
 
 class Evaluated(Protocol):
-    """An evaluated design (:class:`hand_design.study.optimise.Evaluation`)."""
+    """An evaluated design (:class:`hand_design.study.optimise_evaluator.Evaluation`)."""
 
     @property
     def terms(self) -> PairTerms:
@@ -45,7 +45,7 @@ class Evaluated(Protocol):
 
 
 class Evaluator(Protocol):
-    """What evaluates a space's designs (:class:`hand_design.study.optimise.DesignEvaluator`)."""
+    """What evaluates a space's designs (:class:`hand_design.study.optimise_evaluator.DesignEvaluator`)."""
 
     space: ParameterSpace
 
