@@ -60,7 +60,7 @@ def test_house_reads_the_toy_package(tmp_path):
 
 #: In-function imports of the package's own modules (statements). The ceiling only goes down: an
 #: in-function import is for an optional or heavy dependency, not for the package's own modules.
-FUNCTION_IMPORTS_CEILING = 59
+FUNCTION_IMPORTS_CEILING = 51
 
 
 def test_in_function_imports_of_the_package_stay_under_the_ceiling():
@@ -81,3 +81,9 @@ def test_no_bare_builtin_raises_in_the_package():
     """No bare ValueError, KeyError, RuntimeError, TypeError or IndexError: HandDesignError subclasses instead."""
     found = house.bare_raises()
     assert not found, "\n".join(f"{m}:{line} {exc}" for m, line, exc in found)
+
+
+def test_no_module_over_400_lines_and_no_function_over_80():
+    """A long module or function is a sign of two concepts in one room (DESIGN.md): split it."""
+    assert not house.long_modules(), house.long_modules()
+    assert not house.long_functions(), house.long_functions()

@@ -18,11 +18,12 @@ from hand_design.params import FINGER_NAMES
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
 from hand_design.study.opposable import ThumbReach, opposable_matrix
+from hand_design.study.optima import search
 from hand_design.study.optimise_config import OptimiseConfig
 from hand_design.study.outputs import write_outputs
 from hand_design.study.outputs.summary import summary
 from hand_design.study.outputs.tables import reachability_index
-from hand_design.study.pairs import PairTable, normalisation, objective, pair_table, search
+from hand_design.study.pairs import PairTable, normalisation, objective, pair_table
 from hand_design.study.pareto import pareto_front, simplex_weights, weight_map
 from hand_design.study.run import run_study
 from hand_design.study.weight_cases import WeightCase

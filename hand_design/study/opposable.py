@@ -7,7 +7,7 @@ into the opposable overlaps and ``z2p``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -15,7 +15,9 @@ import numpy as np
 
 from ..budget import check_bytes
 from ..exceptions import InvalidParameterError
-from ..voxels import VoxelSet
+from ..metrics import ChainMetrics
+from ..orientation import opposing_masks
+from ..voxels import VoxelSet, overlap_counts
 
 
 def reach_table(opposing: np.ndarray) -> np.ndarray:
@@ -231,3 +233,47 @@ def _finger_tokens(reach: ThumbReach, fingers: Sequence[VoxelSet], w: int) -> _T
     token = np.empty(len(order), dtype=np.int64)
     token[order] = np.cumsum(new) - 1
     return _Tokens(local, universe, pos_s[new], masks_s[new], owner, token)
+
+
+def _orientation_bins(metrics: Sequence[ChainMetrics]) -> int:
+    """The orientation bins K every chain's voxels carry, or 0 when some chain has no masks."""
+    if any(m.voxels.orientations is None for m in metrics):
+        return 0
+    bins = {m.voxels.bins for m in metrics}
+    if len(bins) != 1:
+        raise InvalidParameterError(f"the chains' orientation masks have different bin counts: {sorted(bins)}")
+    return bins.pop()
+
+
+def overlap_matrices(
+    thumb: Sequence[ChainMetrics],
+    fingers: Sequence[Mapping[str, ChainMetrics]],
+    names: Sequence[str],
+    opposition: float,
+    *,
+    on_finger: Callable[[str], None] | None = None,
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """``{finger: (thumb designs, finger designs) overlap volumes}`` and the same of the opposable overlaps.
+
+    The opposable matrices are NaN when some chain's voxels carry no orientation masks.
+    ``on_finger`` is called after each finger's matrices (for progress).
+    """
+    d3 = thumb[0].voxel_size ** 3
+    bins = _orientation_bins([*thumb, *(fd[f] for fd in fingers for f in names)])
+    opp = opposing_masks(bins, opposition) if bins else None
+    reach = None
+    if opp is not None:  # the thumb voxels some finger reaches, their reach masks computed once
+        within = np.unique(np.concatenate([fd[f].voxels.keys for fd in fingers for f in names]))
+        reach = ThumbReach.of([t.voxels for t in thumb], opp, within)
+    shape = (len(thumb), len(fingers))
+    overlaps, opposable = {}, {}
+    for f in names:
+        sets = [fd[f].voxels for fd in fingers]
+        overlaps[f] = overlap_counts([t.voxels for t in thumb], sets) * d3
+        if reach is not None and opp is not None:
+            opposable[f] = opposable_matrix(reach, sets, opp) * d3
+        else:
+            opposable[f] = np.full(shape, np.nan)
+        if on_finger is not None:
+            on_finger(f)
+    return overlaps, opposable

@@ -19,10 +19,7 @@ on arrays; ``hand_design.study.outputs.tables`` writes the tables.) On the paper
 
 A pair is feasible when all four overlaps are non-zero.
 
-Tie-breaking: among feasible design-set pairs whose objective is within
-``tie_tolerance * max(1, |f_best|)`` of the best, the winner is the first in
-enumeration order: thumb designs in their design-set order (lexicographically
-descending lengths, longest metacarpal first), then finger designs likewise.
+The search over the table, with its tie-breaking, is :mod:`hand_design.study.optima`.
 """
 
 from __future__ import annotations
@@ -37,12 +34,10 @@ import numpy.typing as npt
 from ..exceptions import InvalidParameterError, NoFeasiblePairError, UnknownNameError
 from ..metrics import ChainMetrics
 from ..orientation import DEFAULT_OPPOSITION, check_opposition
-from ..orientation import opposing_masks as opposing
 from ..pair_terms import finger_order
 from ..params import FINGER_NAMES
 from ..terms import OVERLAP_TERMS, ChainValues, check_finger_terms, check_overlap_term, combine  # noqa: F401 (kept names)
-from ..voxels import overlap_counts
-from .opposable import ThumbReach, opposable_matrix
+from .opposable import overlap_matrices
 
 TERMS: tuple[str, ...] = ("z1", "z2w", "z2o", "z2", "z3")
 
@@ -158,16 +153,6 @@ class PairTable:
         return replace(self, z2=0.5 * self.z2w + 0.5 * self.term(term), overlap_term=term)
 
 
-def _orientation_bins(metrics: Sequence[ChainMetrics]) -> int:
-    """The orientation bins K every chain's voxels carry, or 0 when some chain has no masks."""
-    if any(m.voxels.orientations is None for m in metrics):
-        return 0
-    bins = {m.voxels.bins for m in metrics}
-    if len(bins) != 1:
-        raise InvalidParameterError(f"the chains' orientation masks have different bin counts: {sorted(bins)}")
-    return bins.pop()
-
-
 def pair_table(
     thumb: Sequence[ChainMetrics],
     fingers: Sequence[Mapping[str, ChainMetrics]],
@@ -195,28 +180,9 @@ def pair_table(
     """
     overlap_term = check_overlap_term(overlap_term)
     opposition = check_opposition(opposition)
-    size = thumb[0].voxel_size
-    d3 = size**3
     names = finger_order(fingers[0])
     check_finger_terms(finger_terms, names)
-    bins = _orientation_bins([*thumb, *(fd[f] for fd in fingers for f in names)])
-    opp = opposing(bins, opposition) if bins else None
-    reach = None
-    if opp is not None:  # the thumb voxels some finger reaches, their reach masks computed once
-        within = np.unique(np.concatenate([fd[f].voxels.keys for fd in fingers for f in names]))
-        reach = ThumbReach.of([t.voxels for t in thumb], opp, within)
-    shape = (len(thumb), len(fingers))
-    overlaps, opposable = {}, {}
-    for f in names:
-        sets = [fd[f].voxels for fd in fingers]
-        counts = overlap_counts([t.voxels for t in thumb], sets)
-        overlaps[f] = counts * d3
-        if reach is not None and opp is not None:
-            opposable[f] = opposable_matrix(reach, sets, opp) * d3
-        else:
-            opposable[f] = np.full(shape, np.nan)
-        if on_finger is not None:
-            on_finger(f)
+    overlaps, opposable = overlap_matrices(thumb, fingers, names, opposition, on_finger=on_finger)
     t_values = ChainValues(
         np.array([t.manipulability for t in thumb])[:, None],
         np.array([t.volume for t in thumb])[:, None],
@@ -233,7 +199,7 @@ def pair_table(
     terms = combine(t_values, f_values, overlaps, opposable, finger_terms=finger_terms, overlap_term=overlap_term)
 
     def full(x: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(x, shape).copy()
+        return np.broadcast_to(x, (len(thumb), len(fingers))).copy()
 
     return PairTable(
         thumb=tuple(t.lengths for t in thumb),
@@ -379,76 +345,3 @@ def objective(table: PairTable, norm: Normalisation, weights: Sequence[float]) -
     for _, c, term, sign, scale in weighted_terms(norm, weights, table.overlap_term):
         f += sign * c * table.term(term) / scale
     return np.where(table.feasible, f, np.nan)
-
-
-@dataclass(frozen=True)
-class Optimum:
-    """The best pair of a case.
-
-    Attributes:
-        thumb_index: Row of the winning thumb design.
-        finger_index: Column of the winning finger design.
-        thumb: Its thumb lengths.
-        finger: Its finger lengths.
-        objective: Its objective value.
-        terms: Its terms ``{z1, z2w, z2o, z2, z3}`` (``z2`` of the table's overlap term).
-        ties: Number of pairs tied with it (1 when unique).
-        opposable: Its opposable overlap volumes ``{finger: volume}`` (NaN without orientation masks).
-        z2p: Its opposable overlap term (NaN without orientation masks).
-
-    """
-
-    thumb_index: int
-    finger_index: int
-    thumb: tuple[float, ...]
-    finger: tuple[float, ...]
-    objective: float
-    terms: Mapping[str, float]
-    ties: int
-    opposable: Mapping[str, float] = field(default_factory=dict)
-    z2p: float = math.nan
-
-    @property
-    def opposable_ratio(self) -> float:
-        """``z2p / z2o``: the share of the overlap where the pads can oppose (NaN without masks)."""
-        z2o = self.terms.get("z2o", math.nan)
-        return self.z2p / z2o if z2o else math.nan
-
-
-def search(table: PairTable, f: np.ndarray, tie_tolerance: float = 1e-12) -> Optimum:
-    """The best feasible pair of ``table`` under objective values ``f`` (see tie-breaking above).
-
-    Raises:
-        NoFeasiblePairError: No pair is feasible.
-
-    """
-    if not table.feasible.any() or not np.isfinite(f).any():
-        raise NoFeasiblePairError(f"none of the {table.feasible.size} design pairs is feasible")
-    best = float(np.nanmax(f))
-    tied = np.flatnonzero(np.nan_to_num(f, nan=-np.inf).ravel() >= best - tie_tolerance * max(1.0, abs(best)))
-    first = int(tied[0])  # C order: thumb design first, then finger design
-    i, j = divmod(first, f.shape[1])
-    return Optimum(
-        thumb_index=i,
-        finger_index=j,
-        thumb=table.thumb[i],
-        finger=table.finger[j],
-        objective=float(f[i, j]),
-        terms={t: float(table.term(t)[i, j]) for t in TERMS},
-        ties=len(tied),
-        opposable={f: float(v[i, j]) for f, v in table.opposable.items()},
-        z2p=float(table.z2p[i, j]),
-    )
-
-
-def groups(optima: Mapping[str, Optimum]) -> list[list[str]]:
-    """Cases whose optima coincide, in order of their first case."""
-    out: dict[tuple[int, int], list[str]] = {}
-    for name, opt in optima.items():
-        out.setdefault((opt.thumb_index, opt.finger_index), []).append(name)
-    return list(out.values())
-
-
-def percent_change(terms: Mapping[str, float], base: Mapping[str, float]) -> dict[str, float]:
-    """``100 (terms - base) / base`` per term."""
-    return {t: 100.0 * (terms[t] - base[t]) / base[t] if base[t] != 0 else float("nan") for t in TERMS}

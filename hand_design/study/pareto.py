@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import GridTooLargeError, InvalidParameterError
-from .pairs import Normalisation, PairTable, objective, search, weighted_terms
+from .optima import search
+from .pairs import Normalisation, PairTable, objective, weighted_terms
 
 _MAX_WEIGHTS = 10_000_000
 
@@ -220,13 +221,13 @@ def weight_map(
     """The winner of every weight triple over the feasible pairs of ``table``.
 
     Each triple is scored by :func:`~hand_design.study.pairs.objective` and decided by
-    :func:`~hand_design.study.pairs.search`, so every winner is exactly that case's optimum.
+    :func:`~hand_design.study.optima.search`, so every winner is exactly that case's optimum.
 
     Args:
         table: The pair terms (usually the design set's); ``z2`` of its overlap term.
         norm: ``z_m``, ``z_w``, ``z_s`` (and ``z_p``), of the table's overlap term.
         weights: ``(W, 3)`` weight triples, e.g. :func:`simplex_weights`.
-        tie_tolerance: As :func:`~hand_design.study.pairs.search`.
+        tie_tolerance: As :func:`~hand_design.study.optima.search`.
         block_bytes: Memory of the objective values of one block of triples.
 
     Raises:

@@ -16,18 +16,8 @@ from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .config import StudyConfig
 from .jobs import DesignJob
-from .pairs import (
-    ChainTable,
-    Normalisation,
-    Optimum,
-    PairTable,
-    groups,
-    normalisation,
-    objective,
-    pair_table,
-    percent_change,
-    search,
-)
+from .optima import Optimum, groups, percent_change, search
+from .pairs import ChainTable, Normalisation, PairTable, normalisation, objective, pair_table
 from .pareto import Region, WeightMap, pareto_front, simplex_weights, weight_map
 from .resolution import ResolutionStudy, resolution_study
 from .sweep import Progress, SweepStats, sweep

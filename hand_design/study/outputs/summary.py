@@ -9,7 +9,7 @@ import math
 from typing import Any
 
 from ... import __version__
-from ..pairs import Optimum, groups
+from ..optima import Optimum, groups
 from ..pareto import heavy_weight_counterexamples
 from ..run import StudyResult
 

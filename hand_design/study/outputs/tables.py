@@ -339,24 +339,8 @@ def pareto_csv(result: StudyResult) -> str:
 
 def weight_map_csv(result: StudyResult) -> str:
     """Each distinct winner over the weight simplex (step 0.01): its share and region of weights."""
-    rows: list[list[object]] = [
-        [
-            "thumb",
-            "finger",
-            "triples",
-            "share",
-            "c1_min",
-            "c1_max",
-            "c2_min",
-            "c2_max",
-            "c3_min",
-            "c3_max",
-            "c1_mean",
-            "c2_mean",
-            "c3_mean",
-            "cases",
-        ]
-    ]
+    header = ["thumb", "finger", "triples", "share", *(f"c{i}_{e}" for i in (1, 2, 3) for e in ("min", "max"))]
+    rows: list[list[object]] = [[*header, "c1_mean", "c2_mean", "c3_mean", "cases"]]
     for r in result.weight_regions():
         rows.append(
             [

@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.image import AxesImage
 
-    from ..pairs import Optimum
+    from ..optima import Optimum
 
 
 def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1", "2")) -> Path:
