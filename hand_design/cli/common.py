@@ -10,9 +10,10 @@ the functions, so that building the parser stays cheap.
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TextIO
 
 if TYPE_CHECKING:
     from ..hand_parameters import HandParameters
@@ -124,18 +125,25 @@ def parse_int(text: str, what: str, lower: int, upper: int) -> int:
     return value
 
 
+class _StderrHandler(logging.StreamHandler):  # type: ignore[type-arg]
+    """Writes to the ``sys.stderr`` of the moment: each command's own, not the stream of an earlier call."""
+
+    @property  # type: ignore[override]
+    def stream(self) -> TextIO:
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value: object) -> None:  # StreamHandler.__init__ sets it; the property ignores it
+        pass
+
+
 def setup_logging(quiet: bool) -> None:
     """Log progress lines to stderr (nothing when ``quiet``)."""
-    import logging
-
     logger = logging.getLogger("hand_design")
-    if not logger.handlers:
-        handler = logging.StreamHandler(sys.stderr)
+    if not any(isinstance(h, _StderrHandler) for h in logger.handlers):
+        handler = _StderrHandler()
         handler.setFormatter(logging.Formatter(f"{PROG}: %(message)s"))
         logger.addHandler(handler)
-    for h in logger.handlers:  # each command logs to the stderr of its own call (not one an earlier call had)
-        if isinstance(h, logging.StreamHandler) and not isinstance(h, logging.FileHandler):
-            h.stream = sys.stderr  # not setStream: it flushes the old stream, which may be closed
     logger.setLevel(logging.WARNING if quiet else logging.INFO)
     logger.propagate = False
 
@@ -196,8 +204,6 @@ def cache_for(args: argparse.Namespace) -> DesignCache:
     See :func:`hand_design.study.cache.cache_root` for where it lives and the errors of an unusable
     folder. Call it before anything is written, and after :func:`setup_logging`: it logs the folder.
     """
-    import logging
-
     from ..study.cache import cache_root
 
     cache = cache_root(args.cache_dir, enabled=not args.no_cache)
