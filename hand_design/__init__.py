@@ -1,8 +1,4 @@
-"""hand_design: kinematic design of multi-fingered robot hands from potential dexterity.
-
-Data flows one way: parameters -> Xacro/URDF -> Pinocchio model -> joint grid ->
-metrics -> study -> outputs.
-"""
+"""hand_design: kinematic design of multi-fingered robot hands from potential dexterity."""
 
 from __future__ import annotations
 

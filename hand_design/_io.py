@@ -1,11 +1,4 @@
-"""File input and output: atomic writes, leftover temporary files, output-folder locks, bounded reads.
-
-Every output is written to a hidden temporary file beside its target
-(``.NAME.XXXXXXXX.tmp``), then renamed over it (:func:`atomic_open`); a process
-killed in between leaves the temporary file, which :func:`remove_temporary`
-sweeps. :func:`output_lock` is the advisory lock (``flock`` on ``FOLDER/.lock``)
-that keeps two runs from writing one output folder at once.
-"""
+"""File input and output: atomic writes, leftover temporary files, output-folder locks, bounded reads."""
 
 from __future__ import annotations
 

@@ -1,17 +1,7 @@
 """The memory and work budgets, and the sizes in bytes checked against them before anything is allocated.
 
-Every array whose size grows with user input (joint steps and ranges, voxel sizes, length steps) is sized
-here first, by arithmetic on counts, and refused with a :class:`~hand_design.exceptions.GridTooLargeError`
-when it does not fit (docs/method.md, "Limits"): :func:`kinematics_bytes` (a chain's samples, placements,
-split parts and streamed chunks), :func:`voxel_bytes` (the dense bitmap or sorted keys),
-:func:`design_set_bytes` (the design and pair tables of a length step).
-
-Two budgets: **memory** in bytes, :func:`memory_budget` (the ``memory_budget=`` argument, else
-:data:`MEMORY_BUDGET_ENV`, else half of the RAM or of the address-space limit, when lower); **work** in
-configurations per chain grid, :func:`configuration_limit` (``max_configurations=``, else
-:data:`CONFIGURATIONS_ENV`, else :data:`MAX_CONFIGURATIONS`: about 10 s per chain with the compiled
-engine on two cores, 2 min with the numpy engine). The estimates are upper bounds of what the code holds
-at once, final arrays and temporaries, with the factors stated per function.
+See docs/method.md, "Limits": the estimates are upper bounds of what the code holds at once, final arrays
+and temporaries, with the factors stated per function.
 """
 
 from __future__ import annotations
@@ -204,20 +194,7 @@ def check_bytes(
 
 @dataclass(frozen=True)
 class KinematicsSize:
-    """Estimated bytes of one chain's kinematics over its grid (see :func:`kinematics_bytes`).
-
-    Attributes:
-        configurations: Grid size.
-        values: Bytes of the sampled joints' values.
-        placements: Bytes of the path joints' placements at every sample.
-        inner_points: Points of the inner part.
-        inner: Bytes of the inner part (points and Jacobian columns, with their temporaries).
-        outer_points: Placements of the outer part.
-        outer: Bytes of the outer part (placements and outer joint motions, with their temporaries).
-        chunk_points: Configurations per streamed chunk.
-        chunk: Bytes of one streamed chunk (positions or Jacobian columns, with their temporaries).
-
-    """
+    """Estimated bytes of one chain's kinematics over its grid (see :func:`kinematics_bytes`)."""
 
     configurations: int
     values: int

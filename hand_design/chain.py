@@ -1,13 +1,4 @@
-"""A chain: what a metric samples, and how it drives the model's joints.
-
-A :class:`Chain` is the one description of what is sampled, for the paper hand
-and any URDF or MJCF hand alike: the path of model joints from a base frame to a
-tip point, the independent joints that drive them (each path joint with a scale
-and an offset, the identity for the paper hand), the joints held at fixed values,
-and the joint ranges. Later code takes joint ids, configuration indices and frame
-ids from a chain, never by looking names up itself. Chains are built by
-:meth:`hand_design.model.HandModel.make_chain`.
-"""
+"""A chain: what a metric samples, and how it drives the model's joints."""
 
 from __future__ import annotations
 
@@ -39,19 +30,8 @@ class PathJoint:
 
     The joint's value is ``scale * q[axis] + offset``, ``q`` the values of the
     chain's sampled joints (its grid axes); a held joint (``axis == -1``) has its
-    driver at ``value``.
-
-    Attributes:
-        joint_id: Pinocchio joint id.
-        name: Its name.
-        axis: Grid axis of the sampled joint that drives it, or -1 when held.
-        scale: ``d q_joint / d q_driver``.
-        offset: Value of the joint when its driver is at 0.
-        native: Pinocchio applies ``scale`` and ``offset`` itself (a mimic joint of
-            a model built with Pinocchio's mimic support): the joint is given its
-            driver's values, and its motion subspace already carries ``scale``.
-        value: Its driver's value when held [rad, or length for a prismatic joint].
-
+    driver at ``value``. ``native``: Pinocchio applies ``scale`` and ``offset`` itself (a mimic joint built
+    with Pinocchio's mimic support): the joint is given its driver's values.
     """
 
     joint_id: int
@@ -89,31 +69,15 @@ class Chain:
     """What a metric samples: the path from a base frame to a tip point, and the joints that drive it.
 
     Attributes:
-        name: Chain name, e.g. ``"thumb"`` or a tip frame's name.
-        tip_frame: Name of the tip frame.
-        tip_frame_id: Its Pinocchio frame id.
-        joint_ids: Pinocchio ids of the sampled (independent) joints, in grid order:
-            order of first appearance along the path (a mimic's driver may lie off it).
-        joint_names: Their names.
-        idx_q: Index of each sampled joint in the configuration vector.
+        joint_ids: Pinocchio ids of the sampled (independent) joints, in grid order: order of first
+            appearance along the path (a mimic's driver may lie off it).
         idx_v: Index of each sampled joint in the velocity vector (Jacobian column).
-        lower: Lower end of each sampled joint's range [rad, or length for prismatic joints].
-        upper: Upper end of each sampled joint's range.
-        flexion: Whether each sampled joint is a flexion/extension joint.
         distal: Grid axis of the joint that drives the last moving joint of the path.
-        path: The model joints from the base to the tip, each with its driver.
-        kinds: ``"revolute"``, ``"continuous"`` or ``"prismatic"`` per sampled joint.
         tip_point: The tip point in the frame of the path's last joint.
-        tip_offset: The tip point in the tip frame (zero: the frame's origin).
-        base_frame: Name of the frame positions are expressed in.
-        base_frame_id: Its Pinocchio frame id (0: the model's root).
-        base_rotation: ``base_R_parent`` of the base frame relative to the joint it
-            hangs from (the frame of the first path joint's parent), or None for the root.
-        base_translation: ``base_t_parent``, or None for the root.
-        held: ``((joint, value), ...)`` of held sampled joints.
-        pad_normal: The tip's pad normal (unit) in the frame of the path's last joint,
-            like ``tip_point``; None when the chain has none (no orientation bins).
-        pad_normal_tip: The same normal in the tip frame, as given.
+        base_rotation: ``base_R_parent`` of the base frame relative to the joint it hangs from, or None for
+            the root (``base_translation`` likewise).
+        pad_normal: The tip's unit pad normal in the frame of the path's last joint (``pad_normal_tip``: in
+            the tip frame, as given); None: no orientation bins.
 
     """
 

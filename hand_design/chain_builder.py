@@ -1,10 +1,4 @@
-"""How :meth:`hand_design.model.HandModel.make_chain` builds a chain, and the tip's pad normal.
-
-:func:`build_chain` walks the path from a base frame to a tip frame, resolves each joint's
-driver (a mimic joint follows its driver, which is sampled), checks the holds and ranges, and
-places the tip point and pad normal (:func:`check_normal`, or :func:`flexion_normal` derived
-from the distal joint).
-"""
+"""How :meth:`hand_design.model.HandModel.make_chain` builds a chain, and the tip's pad normal."""
 
 from __future__ import annotations
 

@@ -1,11 +1,4 @@
-"""Exceptions of hand_design.
-
-Every error the package raises on bad input derives from :class:`HandDesignError`.
-A few classes, each for one kind of failure, carry the offending name and value
-as fields; the message says what would be valid in the library's own terms
-(parameter names such as ``fit_step=True``). ``fix`` names the parameters that
-would mend the input, so that the command line can add its flags
-(:data:`hand_design.cli.common.FLAG_HINTS`).
+"""Exceptions of hand_design: every error raised on bad input derives from :class:`HandDesignError`.
 
 ::
 
@@ -30,9 +23,8 @@ from collections.abc import Iterable, Sequence
 class HandDesignError(Exception):
     """Base class of every error raised by hand_design.
 
-    Attributes:
-        fix: Names of the parameters (``ranges``, ``fit_step``, ``hold``, ...) that would mend the input.
-
+    ``fix`` names the parameters (``ranges``, ``fit_step``, ``hold``, ...) that would mend the input, so that
+    the command line can add its flags (:data:`hand_design.cli.common.FLAG_HINTS`).
     """
 
     fix: tuple[str, ...] = ()
@@ -43,13 +35,7 @@ class HandDesignError(Exception):
 
 
 class InvalidParameterError(HandDesignError, ValueError):
-    """A hand, chain or study parameter has an invalid value.
-
-    Attributes:
-        name: What the value is (a parameter, joint or case name), if one thing.
-        value: The offending value, if one.
-
-    """
+    """A hand, chain or study parameter has an invalid value."""
 
     def __init__(self, message: str, *, name: str | None = None, value: object = None, fix: Sequence[str] = ()) -> None:
         super().__init__(message, fix=fix)
@@ -57,14 +43,7 @@ class InvalidParameterError(HandDesignError, ValueError):
 
 
 class InvalidLengthError(InvalidParameterError):
-    """Phalanx lengths break a rule.
-
-    Attributes:
-        name: The chain (``thumb``, ``finger``).
-        values: The lengths as given.
-        rule: ``"count"``, ``"number"``, ``"finite"``, ``"positive"``, ``"sum"``, ``"order"`` or ``"minimum"``.
-
-    """
+    """Phalanx lengths break a rule."""
 
     def __init__(self, name: str, values: Sequence[object], rule: str, message: str) -> None:
         super().__init__(message, name=name, value=tuple(values))
@@ -80,12 +59,7 @@ class GridTooLargeError(GridError):
 
 
 class ConfigError(InvalidParameterError):
-    """A configuration file (TOML) cannot be read, or one of its keys is invalid.
-
-    Attributes:
-        key: The dotted key (``sampling.voxel_size``), or None for the file as a whole.
-
-    """
+    """A configuration file (TOML) cannot be read, or one of its keys is invalid."""
 
     def __init__(self, key: str | None, message: str, *, value: object = None) -> None:
         super().__init__(message if key is None else f"config key {key!r}: {message}", name=key, value=value)
@@ -103,14 +77,7 @@ class ConfigError(InvalidParameterError):
 
 
 class UnknownNameError(HandDesignError, KeyError, ValueError):
-    """A name that is not one of the valid ones: a frame, chain, joint, weight case, engine, ...
-
-    Attributes:
-        kind: What was looked up (``"frame"``, ``"sampled joint"``, ``"engine"``, ...).
-        name: The name given.
-        valid: The valid names.
-
-    """
+    """A name that is not one of the valid ones: a frame, chain, joint, weight case, engine, ..."""
 
     def __init__(self, kind: str, name: object, valid: Iterable[object], *, note: str = "") -> None:
         self.kind, self.name, self.valid = kind, name, tuple(valid)
@@ -121,12 +88,7 @@ class UnknownNameError(HandDesignError, KeyError, ValueError):
 
 
 class ModelError(HandDesignError):
-    """A model (the Xacro template, a URDF or MJCF file, a chain of it) cannot be read, built or sampled.
-
-    Attributes:
-        source: The file or joint concerned, if any.
-
-    """
+    """A model (the Xacro template, a URDF or MJCF file, a chain of it) cannot be read, built or sampled."""
 
     def __init__(self, message: str, *, source: object = None, fix: Sequence[str] = ()) -> None:
         super().__init__(message, fix=fix)

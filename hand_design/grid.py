@@ -1,7 +1,4 @@
-"""Joint grids (docs/method.md, "Sampling"): each joint sampled q_k = q_min + k * step, both ends included.
-
-Steps and ranges are radians here; the CLI and configuration layer convert degrees.
-"""
+"""Joint grids (docs/method.md, "Sampling"): each joint sampled q_k = q_min + k * step, both ends included."""
 
 from __future__ import annotations
 
@@ -260,12 +257,7 @@ def _fitted_count(name: str, lo: float, hi: float, step: float, fit: bool | None
 
 @dataclass(frozen=True)
 class JointGrid:
-    """Cartesian product of per-joint samples, in chain order.
-
-    Attributes:
-        values: One read-only array of samples [rad] per joint.
-
-    """
+    """Cartesian product of per-joint samples, in chain order."""
 
     values: tuple[np.ndarray, ...]
 

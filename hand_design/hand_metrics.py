@@ -1,33 +1,6 @@
 """Potential dexterity of any hand: :func:`evaluate_hand` (a model, its spec, a sampling) -> :class:`HandMetrics`.
 
-The one hand-level evaluation of the package: the paper hand (its template and
-:meth:`hand_design.spec.HandSpec.paper`), any Xacro template, URDF or MJCF model.
-For each chain of the spec the chain runs from the base frame (the model root by
-default) to the tip point, through the joints below the base (see
-:meth:`hand_design.model.HandModel.make_chain`): a joint shared by several tips
-belongs to each of their chains; mimic joints follow their driver; held joints
-are fixed. Metrics are those of :func:`hand_design.metrics.evaluate_chain`, with
-the flexion joints on the sensitivity grid (every sampled joint, without a mask)
-and the distal column that of the joint driving the chain's last moving joint.
-With a thumb, the objective's terms are :func:`hand_design.terms.combine` of the
-thumb and the fingers (``spec.finger_terms``).
-
-Orientations. A tip given a pad normal (a direction in its tip frame, or
-``"flexion"``: see :func:`hand_design.chain_builder.flexion_normal`) has its voxels
-binned by the direction of that normal too (:mod:`hand_design.orientation`):
-its *reachability index* is the mean over its voxels of the fraction of the K
-bins reached there, and when the thumb has a pad normal as well, the tip's
-*opposable overlap* is the volume of the voxels of its overlap with the thumb
-where some thumb normal and some tip normal are at least 180 deg - theta apart.
-
-Units. Lengths are the model's (metres for most URDFs). The default voxel edge
-is relative to the hand: the largest fingertip *reach* (the length of the
-outstretched chain: the sum of the joint-to-joint distances along the path from
-the base, plus the tip point's) divided by :data:`VOXELS_PER_REACH`. So that
-hands of different sizes compare, each metric is also reported divided by a
-characteristic length ``L`` (by default the mean distance from the base to the
-tips at the mid-range pose): volume / L^3, W / L^r (r the chain's rank), s / L
-and overlap / L^3 (and opposable overlap / L^3).
+See docs/method.md, "Any hand model" (chains, units, size normalisation) and "Opposition-aware dexterity".
 """
 
 from __future__ import annotations
@@ -91,17 +64,7 @@ def step_displacement(model: PinModel, chain: Chain, step: float, linear_step: f
 
 
 class ChainEvaluation(NamedTuple):
-    """The chains of a hand evaluated at one sampling (see :func:`evaluate_chains`).
-
-    Attributes:
-        metrics: ``{chain: metrics}``.
-        grids: ``{chain: joint grid}``.
-        reach: ``{chain: chain length}`` (see :func:`chain_reach`).
-        voxel_size: The voxel edge used.
-        voxel_source: ``"given"``, or how the rule set it.
-        engine: The engine used.
-
-    """
+    """The chains of a hand evaluated at one sampling (see :func:`evaluate_chains`)."""
 
     metrics: dict[str, ChainMetrics]
     grids: dict[str, JointGrid]

@@ -1,9 +1,4 @@
-"""What :func:`hand_design.hand_metrics.evaluate_hand` returns: :class:`HandMetrics`, and its JSON and text forms.
-
-:meth:`HandMetrics.as_dict` is the JSON-ready document of ``hand-design evaluate-model --json``
-(angles in degrees), :meth:`HandMetrics.table` its plain-text table; both report each metric
-raw and divided by the characteristic length (:meth:`HandMetrics.normalised`).
-"""
+"""What :func:`hand_design.hand_metrics.evaluate_hand` returns: :class:`HandMetrics`, and its JSON and text forms."""
 
 from __future__ import annotations
 
@@ -25,34 +20,7 @@ def _rounded(x: float) -> float:
 
 @dataclass(frozen=True)
 class HandMetrics:
-    """Potential-dexterity metrics of the chains of a hand model.
-
-    Attributes:
-        chains: ``{tip frame: metrics}``; voxels in the base frame, lengths in the model's units.
-        definitions: ``{tip frame: Chain}``.
-        thumb: The thumb's tip frame, or None.
-        overlaps: ``{tip: |V_thumb ∩ V_tip| voxel_size^3}`` for every tip but the thumb.
-        samples: ``{tip: samples per sampled joint}``.
-        step: Joint step [rad].
-        linear_step: Prismatic joint step [length], or None.
-        voxel_size: Voxel edge [length].
-        voxel_source: ``"given"``, or how the default was set.
-        reach: ``{tip: chain length}`` (see :func:`~hand_design.hand_metrics.chain_reach`).
-        length: Characteristic length L [length].
-        length_source: ``"given"``, or how it was computed.
-        engine: The engine used (see :mod:`hand_design.engines`).
-        warnings: One-line warnings (rank-deficient workspaces, under-resolved steps).
-        reachability: ``{tip: reachability index}`` (in [0, 1]) of every tip with a pad
-            normal (absent without one, or without bins).
-        opposable: ``{tip: opposable overlap volume}`` of every tip but the thumb, when
-            the tip and the thumb both have pad normals (and there are bins).
-        bins: Orientation bins K (0: none).
-        opposition: Opposition tolerance theta [rad].
-        fingers: The finger chains (those opposing the thumb), in order.
-        terms: The objective's terms (:mod:`hand_design.terms`) when there is a thumb, else None.
-        finger_terms: ``"mean"`` or the finger whose W, volume and s the terms take.
-
-    """
+    """Potential-dexterity metrics of the chains of a hand model."""
 
     chains: dict[str, ChainMetrics]
     definitions: dict[str, Chain] = field(repr=False)

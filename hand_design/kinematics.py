@@ -1,23 +1,12 @@
 """Batched chain kinematics on a joint grid, built from the Pinocchio model.
 
-Pinocchio has no batched forward kinematics, so this module asks it for what it
-does know: each path joint's placement ``model.jointPlacements[j]`` and its motion
-``jmodel.calc(jdata, q)`` at every sampled value of its driver (so Pinocchio runs
-once per sample per joint, not once per configuration), plus each joint's motion
-subspace ``jdata.S`` and the tip point. Numpy then composes the Cartesian product.
-
-The chain's path is split at a path joint ``K`` where no grid axis drives joints
-on both sides: the *inner* joints ``K..`` and the tip are expanded once over the
-inner axes, in the frame ``F`` of joint ``K``'s parent; the *outer* joints ``..K-1``
-are expanded to one placement of ``F`` per outer grid point. A chunk of outer
-placements times all inner points is one matrix product. Jacobian columns are
-formed in frame ``F`` too: ``J J^T`` and column norms do not depend on the frame,
-so inner columns never need rotating.
-
-Coupling (mimic joints) is part of the same composition: a path joint driven by
-an axis already present is composed point by point with that axis's samples
-instead of adding a grid dimension, and its Jacobian column, times its scale, is
-added to its driver's column. A held joint is a one-sample joint with no column.
+Pinocchio gives each path joint's placement and motion at every sampled value of its driver; numpy composes
+the Cartesian product. The path is split at a joint ``K`` where no grid axis drives joints on both sides: the
+inner joints ``K..`` and the tip are expanded once over the inner axes, in the frame ``F`` of ``K``'s parent;
+the outer joints to one placement of ``F`` per outer grid point; a chunk of outer placements times all inner
+points is one matrix product. Jacobian columns stay in ``F`` (``J J^T`` and column norms do not depend on
+the frame). A mimic joint is composed point by point with its driver's samples, its column times its scale
+added to the driver's; a held joint is a one-sample joint with no column.
 """
 
 from __future__ import annotations

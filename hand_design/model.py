@@ -1,10 +1,4 @@
-"""The Pinocchio model of a hand (:class:`HandModel`), and how it builds its chains.
-
-A :class:`HandModel` owns a Pinocchio model, from any source (the paper's Xacro
-template, a URDF, an MJCF file), with its mimic couplings, and builds the
-:class:`~hand_design.chain.Chain` of a tip from a base frame, holds, ranges and
-a tip offset (:meth:`HandModel.make_chain`).
-"""
+"""The Pinocchio model of a hand (:class:`HandModel`), and how it builds its chains."""
 
 from __future__ import annotations
 

@@ -1,8 +1,4 @@
-"""Where the chains sit: the fingers' base offsets and the mounts that move a chain's base pose.
-
-Both are lengths in fractions of the hand length and angles in radians (docs/method.md, "Finger layout"
-and "Template arguments beyond the paper").
-"""
+"""Where the chains sit: the fingers' base offsets and the mounts that move a chain's base pose."""
 
 from __future__ import annotations
 
@@ -51,11 +47,6 @@ class Mount:
     convention, about the axes of the hand frame O) about its base point p (see
     :meth:`HandParameters.base_point`), then moves by (dx, dy, dz) in O:
     ``T = Trans(d) Trans(p) R Trans(-p)`` premultiplies the chain's DH product.
-
-    Attributes:
-        dx, dy, dz: Translation in the hand frame [fractions of HL].
-        roll, pitch, yaw: Rotation angles [rad].
-
     """
 
     dx: float = 0.0

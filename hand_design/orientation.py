@@ -1,22 +1,7 @@
 """Orientation bins: the sphere of pad-normal directions in K bins, and which bins oppose which.
 
-The bins are the points of a Fibonacci lattice on the unit sphere
-(:func:`fibonacci_directions`); a direction belongs to the bin whose centre is
-nearest (largest dot product; ties go to the lowest index). Finding it among K
-centres for every grid configuration would cost K dot products, so
-:class:`OrientationBins` keeps a cube map: each of the 6 x G x G cells of the
-cube's faces lists the only bins that can be nearest to any direction in the
-cell (those within ``d0 + 2 r`` of the cell's centre ``c``, where ``d0`` is the
-angle from ``c`` to its nearest centre and ``r`` the cell's angular radius: by
-the triangle inequality no other bin can win anywhere in the cell). A
-direction costs its cell's few candidates, and the answer is exactly the
-brute-force nearest centre.
-
-A voxel's bins are a bit mask of ``ceil(K / 64)`` uint64 words. Two directions
-*oppose* when the angle between them is at least 180 deg - theta; at bin level,
-bin i opposes bin j when their centres do (:meth:`OrientationBins.opposing`), so
-a voxel where the thumb reaches bins T and a finger bins F is opposable when
-``OR over t in T of opposing[t]`` meets F: a few bitwise operations.
+See docs/method.md, "Opposition-aware dexterity": Fibonacci-lattice bin centres, a cube map whose cells list
+the only bins that can be nearest (exactly the brute-force nearest centre), bin masks of uint64 words.
 """
 
 from __future__ import annotations
@@ -114,16 +99,7 @@ def _cell_directions(cells: int) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class OrientationBins:
-    """K direction bins on the sphere, with the cube map that finds a direction's bin.
-
-    Attributes:
-        count: K.
-        directions: (K, 3) bin centres (:func:`fibonacci_directions`).
-        cells: Cube-map cells per face edge.
-        offsets: (6 cells^2 + 1,) start of each cell's candidates in ``candidates``.
-        candidates: Bin indices, ascending within each cell.
-
-    """
+    """K direction bins on the sphere, with the cube map that finds a direction's bin."""
 
     count: int = DEFAULT_BINS
     cells: int = CUBE_CELLS

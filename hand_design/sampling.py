@@ -1,15 +1,4 @@
-"""How a hand is sampled and measured: the one settings value of every evaluation.
-
-A :class:`Sampling` holds the joint step (one for every chain, or one per chain),
-the voxel edge or the rule that sets it, the voxel face tolerance, the engine,
-the orientation bins and opposition tolerance, the sensitivity hold, and the
-work and memory budgets. Angles are radians (degrees exist only in TOML and on
-the command line). The paper's defaults are :meth:`Sampling.paper`.
-
-The voxel edge of a study is one number for all its designs: either given
-(``voxel_size``), or set by the rule ``largest fingertip reach / voxels_per_reach``,
-which a study evaluates once, on its template's default arguments.
-"""
+"""How a hand is sampled and measured: the one settings value of every evaluation."""
 
 from __future__ import annotations
 
@@ -29,29 +18,17 @@ VOXELS_PER_REACH = 40
 
 @dataclass(frozen=True)
 class Sampling:
-    """How chains are sampled and measured.
+    """How chains are sampled and measured (angles in radians, lengths in the model's units).
 
     Attributes:
-        step: Joint step of revolute and continuous joints [rad].
-        steps: ``{chain: step}`` overriding ``step`` for some chains [rad].
-        linear_step: Joint step of prismatic joints [model length], or None (none may be sampled).
-        voxel_size: Voxel edge [model length]; None: the rule (``voxels_per_reach``).
-        voxels_per_reach: The rule's divisor of the largest fingertip reach.
-        eps: Voxel face tolerance (interpretation: 1e-9).
+        steps: ``{chain: step}`` overriding ``step`` for some chains.
+        voxel_size: Voxel edge; None: the largest fingertip reach / ``voxels_per_reach``.
         engine: ``"compiled"``, ``"numpy"`` or ``"reference"``; None: the default engine.
-        bins: Orientation bins K of the pad normals (0: none).
-        opposition: Opposition tolerance theta [rad]: pads oppose when their normals are
-            at least pi - theta apart.
-        fit_step: Where a step does not divide a joint's range, sample it with the
-            largest step below that does, instead of raising.
-        sensitivity_hold: Value [rad] of the non-flexion joints on the sensitivity grid
-            (interpretation: 0).
-        first_joint_invariance: Compute W with a chain's first joint held where it only
-            turns the chain rigidly (``w`` does not depend on it).
-        length: Characteristic length L of the size-normalised metrics; None: the mean
-            base-to-tip distance at the mid-range pose.
-        max_configurations: Largest grid of any chain; None: the budget's default.
-        memory_budget: Bytes a chain's grid, kinematics and voxels may take; None: the default.
+        opposition: Opposition tolerance theta: pads oppose when their normals are at least pi - theta apart.
+        fit_step: Where a step does not divide a range, sample with the largest step below that does.
+        sensitivity_hold: Value of the non-flexion joints on the sensitivity grid.
+        first_joint_invariance: Compute W with a chain's first joint held where it only turns the chain rigidly.
+        length: Characteristic length L; None: the mean base-to-tip distance at the mid-range pose.
 
     Raises:
         InvalidParameterError: A value is out of its range (the message names it).

@@ -1,17 +1,4 @@
-"""What to measure on a hand: its named chains, which one is the thumb, and which are the fingers.
-
-A :class:`HandSpec` is the same for every source (the paper template, any Xacro
-template, URDF, MJCF): each :class:`ChainSpec` names a tip frame (plus an
-offset in it), the base frame, the joints held and their values, sampled
-ranges, a flexion mask and a pad normal. Values are in the model's units:
-radians for revolute joints, model lengths for prismatic ones (degrees exist
-only in TOML and on the command line). Model-level mimic overrides, which
-change the model rather than one chain, are the source's business
-(``mimic=`` of :meth:`hand_design.model.HandModel.load`).
-
-:meth:`HandSpec.build` turns a spec into :class:`~hand_design.chain.Chain` s of a
-:class:`~hand_design.model.HandModel`; nothing downstream looks names up again.
-"""
+"""What to measure on a hand: its named chains, which one is the thumb, and which are the fingers."""
 
 from __future__ import annotations
 
@@ -32,18 +19,11 @@ class ChainSpec:
     """One chain to measure: from a base frame to a point of a tip frame.
 
     Attributes:
-        tip: Tip frame name.
-        name: Chain name (the tip frame's name when empty).
-        tip_offset: The tip point in the tip frame (its origin when None).
-        base: Frame the chain starts from and positions are expressed in (the model root when None).
-        hold: ``{joint: value}`` held fixed [rad, or length for prismatic joints].
-        ranges: ``{joint: (lower, upper)}`` sampled instead of the joint's limits.
-        flexion: Flexion/extension mask of the sampled joints (all True when None): the
-            sensitivity grid samples only flexion joints, holding the others.
-        pad_normal: The pad normal (x, y, z) in the tip frame, ``"flexion"``, or None (no
-            orientation metrics); see :meth:`hand_design.model.HandModel.make_chain`.
-        non_flexion: ``fnmatch`` patterns of joint names that are no flexion joints (e.g.
-            ``"*_abd"``): where ``flexion`` is None, the mask holds the joints they match.
+        flexion: Flexion/extension mask of the sampled joints (all True when None): the sensitivity grid
+            samples only flexion joints, holding the others.
+        pad_normal: The pad normal (x, y, z) in the tip frame, ``"flexion"``, or None (no orientation metrics).
+        non_flexion: ``fnmatch`` patterns of joints that are no flexion joints (e.g. ``"*_abd"``), where
+            ``flexion`` is None.
 
     """
 
@@ -87,14 +67,6 @@ class ChainSpec:
 @dataclass(frozen=True)
 class HandSpec:
     """The chains of a hand, the thumb among them, and the fingers that oppose it.
-
-    Attributes:
-        chains: Every chain to measure, thumb and fingers included, in order.
-        fingers: Names of the finger chains (one or more): each is measured, and its
-            overlap with the thumb enters the terms.
-        thumb: Name of the thumb chain (the opposing digit), or None (no overlaps, no terms).
-        finger_terms: ``"mean"`` (W, volume and s of z1, z2w and z3 averaged over the
-            fingers) or one finger's name (the paper: ``"index"``).
 
     Raises:
         InvalidParameterError: No finger; the thumb listed as a finger; two chains of one name.

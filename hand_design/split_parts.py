@@ -1,11 +1,4 @@
-"""The parts of a chain's split composition: joint samples, the inner part and the outer part.
-
-A chain's path is split at a path joint ``K`` (see :mod:`hand_design.kinematics`): the inner joints
-``K..`` and the tip are expanded once over the inner grid axes, in the frame ``F`` of joint ``K``'s
-parent (:func:`inner_part`); the outer joints ``..K-1`` are expanded to one placement of ``F`` per
-outer grid point (:func:`outer_part`). Inner parts are shared across chains whose inner joints sample
-the same motions (:func:`shared_inner_part`).
-"""
+"""The parts of a chain's split composition: joint samples, the inner part and the outer part."""
 
 from __future__ import annotations
 
@@ -36,17 +29,7 @@ def _rotate_all(rotations: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class JointSamples:
-    """A joint's local placements at its sampled values.
-
-    Attributes:
-        rotations: (n, 3, 3) rotation of ``parent_M_joint(q_k)``.
-        translations: (n, 3) translation of ``parent_M_joint(q_k)``.
-        linear: (3,) linear part of the motion subspace, in the joint frame, times
-            the joint's column scale.
-        angular: (3,) angular part of the motion subspace, in the joint frame, times
-            the joint's column scale.
-
-    """
+    """A joint's local placements at its sampled values."""
 
     rotations: np.ndarray
     translations: np.ndarray
@@ -97,14 +80,7 @@ def path_samples(model: PinModel, chain: Chain, grid: JointGrid) -> tuple[JointS
 
 
 class InnerPart(NamedTuple):
-    """The inner joints expanded once over the inner grid axes, in frame F.
-
-    Attributes:
-        points: (N, 3) tip positions.
-        columns: (N, m - k, 3) Jacobian columns of the inner axes ``k..m-1``, in axis order.
-        normals: (N, 3) pad normals, or None when the chain has none.
-
-    """
+    """The inner joints expanded once over the inner grid axes, in frame F."""
 
     points: np.ndarray
     columns: np.ndarray
@@ -112,17 +88,7 @@ class InnerPart(NamedTuple):
 
 
 class OuterPart(NamedTuple):
-    """Placements of frame F for every outer grid point, and the outer joints' motion in the base frame.
-
-    Attributes:
-        rotations: (M, 3, 3) ``base_R_F``.
-        translations: (M, 3) ``base_t_F``.
-        axes: Per moving outer path joint, (M, 3) angular motion (scaled).
-        linear: Per moving outer path joint, (M, 3) linear motion (scaled).
-        origins: Per moving outer path joint, (M, 3) joint origin.
-        column_axes: Per moving outer path joint, the grid axis its column adds to.
-
-    """
+    """Placements of frame F for every outer grid point, and the outer joints' motion in the base frame."""
 
     rotations: np.ndarray
     translations: np.ndarray

@@ -1,24 +1,7 @@
 """The objective's terms for any hand: a thumb T opposing fingers F (any number >= 1, any names).
 
-With ``agg`` the mean over the fingers (the default) or one named finger (the
-paper: the index finger), and ``Ovr(T, f) = |V_T ∩ V_f| voxel_size^3``:
-
-- ``z1  = ½ W_T + ½ agg W_F`` (global manipulability);
-- ``z2w = ½ Vol_T + ½ agg Vol_F`` (workspace volume);
-- ``z2o = mean over F of Ovr(T, f)`` (thumb–finger overlap);
-- ``z2  = ½ z2w + ½ z2o`` (or ``½ z2w + ½ z2p`` when the overlap term is ``"z2p"``);
-- ``z3  = ½ s_T + ½ agg s_F`` (distal sensitivity);
-- ``z2p = mean over F of Opp(T, f)``, the opposable overlap (NaN without orientation bins).
-
-A design is feasible iff every finger's overlap with the thumb is > 0. With the
-paper's five chains and ``agg = "index"`` these are the paper's terms
-(docs/method.md, "Terms of a design pair").
-
-Every value may be a float or a NumPy array (broadcast together): one
-definition serves one hand (:func:`hand_terms`) and a whole table of design
-pairs (:func:`hand_design.study.pairs.pair_table`). Sums run over the fingers
-in their given order, left to right, so the paper's ``0.25 (Ovr_index + ... +
-Ovr_little)`` is reproduced to the bit.
+See docs/method.md, "Terms of a design pair". Values may be floats or NumPy arrays (one hand, or a table of
+design pairs); sums run over the fingers in their given order, so the paper's terms are reproduced to the bit.
 """
 
 from __future__ import annotations
@@ -38,14 +21,7 @@ MEAN = "mean"
 
 
 class ChainValues(NamedTuple):
-    """What the terms take of one chain (or of one chain's designs, as arrays).
-
-    Attributes:
-        manipulability: Global manipulability W.
-        volume: Workspace volume ``|V| voxel_size^3``.
-        sensitivity: Distal sensitivity s.
-
-    """
+    """What the terms take of one chain (or of one chain's designs, as arrays)."""
 
     manipulability: Any
     volume: Any
@@ -53,18 +29,7 @@ class ChainValues(NamedTuple):
 
 
 class Terms(NamedTuple):
-    """The objective's terms of one hand (floats) or of a table of designs (arrays).
-
-    Attributes:
-        z1: ``½ W_T + ½ agg W_F``.
-        z2w: ``½ Vol_T + ½ agg Vol_F``.
-        z2o: Mean thumb–finger overlap.
-        z2: ``½ z2w + ½`` (z2o or z2p, by the overlap term).
-        z3: ``½ s_T + ½ agg s_F``.
-        z2p: Mean opposable overlap (NaN without orientation bins).
-        feasible: Every finger's overlap with the thumb is > 0.
-
-    """
+    """The objective's terms of one hand (floats) or of a table of designs (arrays)."""
 
     z1: Any
     z2w: Any

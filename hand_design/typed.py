@@ -1,12 +1,4 @@
-"""Type aliases for the untyped third-party objects that ``hand_design`` passes around.
-
-Pinocchio and meshcat ship no type stubs (and mypy runs with
-``ignore_missing_imports``), so to a type checker their objects are ``Any``
-whatever the annotation says. The aliases below are therefore ``Any`` too: the
-honest type, which checks nothing about these objects, but names in signatures
-and in this reference what a function expects. This module imports none of
-those packages, so modules that use the aliases keep them lazily imported.
-"""
+"""Type aliases for the untyped third-party objects that ``hand_design`` passes around."""
 
 from __future__ import annotations
 

@@ -1,10 +1,4 @@
-"""Streaming voxelisation: the accumulator that collects the voxels of point chunks within known bounds.
-
-Points arrive in voxel units (see :class:`VoxelAccumulator`); a dense occupancy bitmap over the bounds
-is used when it fits :data:`DENSE_LIMIT` voxels, sorted unique keys per chunk otherwise. When the
-bitmap or the keys would not fit the memory budget, :func:`fitting_voxel_size` names the voxel size
-that would.
-"""
+"""Streaming voxelisation: the accumulator that collects the voxels of point chunks within known bounds."""
 
 from __future__ import annotations
 

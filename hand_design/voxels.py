@@ -1,14 +1,4 @@
-"""Voxel sets of workspaces (docs/method.md, "Metrics of one chain").
-
-A point ``p`` falls in voxel ``floor(p / voxel_size + eps)`` (per axis, grid
-anchored at the root frame's origin). ``eps`` (default 1e-9, an interpretation)
-puts points that lie on a voxel face, as many grid points do, in the voxel above
-it whatever the rounding noise.
-
-Voxel sets are stored as sorted unique int64 *keys*, three 21-bit fields
-``(i + 2^20, j + 2^20, k + 2^20)``, so that sorting keys sorts voxels
-lexicographically and intersections are merges of sorted arrays.
-"""
+"""Voxel sets of workspaces (docs/method.md, "Metrics of one chain")."""
 
 from __future__ import annotations
 
@@ -75,16 +65,7 @@ def unpack(keys: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class VoxelSet:
-    """A set of voxels of one size.
-
-    Attributes:
-        keys: Sorted unique int64 keys (read-only).
-        voxel_size: Voxel edge length.
-        orientations: (count, words) uint64 masks of the orientation bins reached in each
-            voxel, aligned with ``keys`` (see :mod:`hand_design.orientation`), or None.
-        bins: Number of orientation bins K of the masks (0 without them).
-
-    """
+    """A set of voxels of one size."""
 
     keys: np.ndarray
     voxel_size: float

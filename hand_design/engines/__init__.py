@@ -1,20 +1,9 @@
 """Engines: one chain over its joint grids to ``W``, ``s``, the workspace voxels and the Jacobian rank.
 
-Three interchangeable engines give the same numbers (voxel sets identical, ``W``
-and ``s`` within 1e-12 relative; the tests hold them to it):
-
-- ``compiled`` (the default when numba imports): the split composition of
-  :mod:`hand_design.kinematics` fused into numba kernels, from outer placements
-  and inner points straight to the voxel bitmap and to the manipulability and
-  distal-norm sums (:mod:`hand_design.engines.compiled`);
-- ``numpy``: the same composition streamed through numpy in chunks of about a
-  million configurations (:mod:`hand_design.engines.numpy`);
-- ``reference``: Pinocchio per configuration, the literal cross-check
-  (:mod:`hand_design.engines.reference`).
-
-Without numba the default is ``numpy``, after one warning line, and asking for
-``compiled`` is an error; a numba that is installed but fails to import makes the
-compiled engine fall back to ``numpy``, with the same warning line.
+``compiled`` (numba kernels, the default when numba imports), ``numpy`` (the same split composition streamed
+in chunks) and ``reference`` (Pinocchio per configuration) give identical voxel sets and ``W``, ``s`` within
+1e-12 relative (docs/method.md, "Interpretations and their parameters"). Without numba the default is
+``numpy``, after one warning line, and asking for ``compiled`` is an error.
 """
 
 from __future__ import annotations

@@ -1,21 +1,8 @@
 """Numba kernels of the compiled engine (import them through :mod:`hand_design.engines.compiled`).
 
-Each kernel makes one fused pass over the product of the outer placements and
-the inner points of a split chain (see :mod:`hand_design.kinematics`), so no
-array of positions or Jacobian columns of the whole grid is ever built:
-
-- :func:`occupancy_parallel` / :func:`occupancy_serial`: positions straight
-  into a dense voxel occupancy bitmap;
-- :func:`jacobian_sums_parallel` / :func:`jacobian_sums_serial`: Jacobian
-  columns straight into per-placement sums of the manipulability measure and of
-  the distal column norm.
-
-Each pair shares its per-placement body; the parallel driver runs the outer
-placements in ``prange``, the serial one in ``range`` (for callers already in a
-parallel region or on a worker thread). Per-placement sums land in an array the
-caller reduces, so results do not depend on the number of threads. The
-arithmetic (operation order, no fast-math) is that of the numpy engine, so each
-configuration's value is the numpy engine's.
+Each ``*_parallel`` / ``*_serial`` pair shares its per-placement body (``prange`` or ``range`` over the outer
+placements). Per-placement sums land in an array the caller reduces, so results do not depend on the number
+of threads; the arithmetic (operation order, no fast-math) is the numpy engine's.
 """
 
 from __future__ import annotations

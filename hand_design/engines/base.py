@@ -9,19 +9,7 @@ from ..voxels import VoxelSet
 
 
 class EngineGrids(NamedTuple):
-    """The grids one chain is evaluated on.
-
-    Attributes:
-        positions: The joint grid of the workspace voxels.
-        manipulability: The grid of the ``W`` mean (``positions``, or it with the
-            first joint held when ``w`` does not depend on it).
-        sensitivity: The grid of the ``s`` mean.
-        sensitivity_on_manipulability: The split engines may average ``s`` over
-            the ``manipulability`` grid in the ``W`` pass: the two grids differ at
-            most in the first joint, on which column norms do not depend (the
-            reference engine always uses ``sensitivity``).
-
-    """
+    """The grids one chain is evaluated on."""
 
     positions: JointGrid
     manipulability: JointGrid

@@ -1,20 +1,8 @@
 """The compiled engine: the split composition fused into numba kernels (:mod:`hand_design.engines._kernels`).
 
-One kernel maps outer placements x inner points straight into the voxel
-bitmap; another forms each configuration's Jacobian columns (outer columns
-summed into their drivers' columns for coupled chains, inner columns as
-composed) and sums the Cauchy-Binet measure of the chain's rank and the distal
-column norm. Nothing the size of the grid is built.
-
-Kernels run on every core (``prange`` over outer placements) when called from
-one thread at a time; a call made while another is running, such as from a
-second Python thread, runs serially on its own thread instead, since numba's
-default threading layer does not allow concurrent parallel regions. Workers of
-a process pool set ``NUMBA_NUM_THREADS=1`` (they already use every core).
-
-Kernels are compiled on first use and cached on disk (numba ``cache=True``, in
-the package's ``__pycache__`` or numba's user cache directory), so a fresh
-install pays the compile once.
+Kernels run on every core (``prange`` over outer placements) when called from one thread at a time; a call
+made while another runs (a second Python thread) runs serially, since numba's default threading layer does
+not allow concurrent parallel regions. Kernels are compiled on first use and cached on disk.
 """
 
 from __future__ import annotations

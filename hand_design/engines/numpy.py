@@ -1,11 +1,4 @@
-"""The numpy engine: the split composition streamed in chunks of about a million configurations.
-
-Positions come from :meth:`~hand_design.kinematics.ChainKinematics.iter_positions`
-(one matrix product a chunk) into a :class:`~hand_design.voxel_accumulator.VoxelAccumulator`;
-Jacobian columns from
-:meth:`~hand_design.kinematics.ChainKinematics.iter_jacobian_columns` into the
-Cauchy-Binet measure and the distal column norm.
-"""
+"""The numpy engine: the split composition streamed in chunks of about a million configurations."""
 
 from __future__ import annotations
 

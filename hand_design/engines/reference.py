@@ -1,13 +1,7 @@
 """The reference engine: Pinocchio called configuration by configuration.
 
-Slow but literal: for every grid configuration it writes the chain's joint
-values into the model configuration (couplings and held values applied), runs
-``pin.framesForwardKinematics`` and ``pin.computeFrameJacobian`` of the tip frame
-(``LOCAL_WORLD_ALIGNED``), moves the result to the tip point and the base frame,
-and sums the columns of the joints each sampled joint drives. It is the
-cross-check of the compiled and numpy engines. Formulas shared with them
-(voxel rule, manipulability) come from the same functions. It measures ``W`` on
-the full grid (it does not use the first joint's invariance).
+The literal cross-check of the compiled and numpy engines (``framesForwardKinematics`` and
+``computeFrameJacobian`` per configuration); it measures ``W`` on the full grid.
 """
 
 from __future__ import annotations

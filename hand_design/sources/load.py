@@ -1,9 +1,4 @@
-"""One dispatch from a model file to a built Pinocchio model: URDF, MJCF, or a Xacro template with arguments.
-
-:class:`HandSource` names the file, a template's argument values and mimic
-overrides; :meth:`HandSource.read` expands (a template), reads and builds it,
-and :meth:`hand_design.model.HandModel.load` makes the hand of what it reads.
-"""
+"""One dispatch from a model file to a built Pinocchio model: URDF, MJCF, or a Xacro template with arguments."""
 
 from __future__ import annotations
 
@@ -56,17 +51,7 @@ def describe_arguments(args: Mapping[str, object]) -> str:
 
 @dataclass(frozen=True)
 class LoadedModel:
-    """A model read from a source, before it becomes a :class:`~hand_design.model.HandModel`.
-
-    Attributes:
-        urdf: The URDF the model was built from (None for MJCF).
-        model: The Pinocchio model.
-        couplings: ``{mimic joint: Coupling}`` (see :mod:`.urdf`).
-        broken: ``{joint: problem}`` of mimic tags that could not be honoured.
-        path: The model file (a template's file: relative meshes resolve against its folder).
-        origin: Where the model came from, for messages (empty for a plain file).
-
-    """
+    """A model read from a source, before it becomes a :class:`~hand_design.model.HandModel`."""
 
     urdf: str | None
     model: object = field(repr=False)
@@ -84,11 +69,6 @@ class LoadedModel:
 @dataclass(frozen=True)
 class HandSource:
     """A hand model file: URDF, MJCF, or a Xacro template with argument values.
-
-    Attributes:
-        path: The model file.
-        args: ``{argument: value}`` of a Xacro template (strings as xacro takes them, or numbers).
-        mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags (URDF and Xacro).
 
     Raises:
         InvalidParameterError: ``args`` given for a model that is no Xacro template.

@@ -1,20 +1,9 @@
 """Mesh references of a URDF resolved to files on disk, without ROS or ``ROS_PACKAGE_PATH``.
 
-A ``<mesh filename=...>`` reference is one of
-
-* ``package://NAME/REST`` (or Gazebo's ``model://NAME/REST``): ``REST`` inside the
-  first folder named ``NAME`` that holds it, looked for, in this order, in each
-  user-given package folder (a folder named ``NAME`` itself, or a folder with a
-  child ``NAME``, as in ``ROS_PACKAGE_PATH``), then in the URDF file's folder and
-  each of its ancestors, and their direct children;
-* ``file://PATH`` or an absolute path, taken as it is;
-* a relative path, resolved against the URDF file's folder (the working
-  directory for URDF text without a file).
-
-:func:`resolve_mesh_paths` rewrites every reference it finds as an absolute path,
-removes the ``<visual>`` or ``<collision>`` elements whose mesh cannot be found
-(so that Pinocchio still builds the rest of the hand), and logs one warning
-naming the missing references.
+``package://NAME/REST`` (or ``model://``) is looked for in each user-given package folder (``NAME`` itself or
+a folder with a child ``NAME``), then in the URDF's folder, its ancestors and their children; ``file://`` and
+absolute paths are taken as they are; a relative path resolves against the URDF's folder. Elements whose mesh
+cannot be found are removed, with one warning.
 """
 
 from __future__ import annotations
@@ -37,18 +26,7 @@ PACKAGE_SCHEMES = ("package://", "model://")
 
 @dataclass(frozen=True)
 class ResolvedMeshes:
-    """The outcome of :func:`resolve_mesh_paths`.
-
-    Attributes:
-        urdf: The URDF text with every found mesh as an absolute path and the
-            elements of missing meshes removed (the input text itself when no
-            reference needed a change).
-        package_dirs: Folders to pass as Pinocchio's ``package_dirs`` (each holds
-            a package that was found, as a direct child), then the user's folders.
-        missing: The references that could not be found, as written, in document order.
-        resolved: ``{reference as written: absolute path}`` of the found ones.
-
-    """
+    """The outcome of :func:`resolve_mesh_paths`."""
 
     urdf: str
     package_dirs: tuple[str, ...] = ()

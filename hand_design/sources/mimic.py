@@ -1,9 +1,4 @@
-"""URDF mimic joints: parse the ``<mimic>`` tags of a ``<robot>`` element and resolve chains of mimics.
-
-A mimic joint's value is ``multiplier * master + offset``; :func:`resolve_mimic`
-follows mimics of mimics down to the independent joint that drives them and
-folds the multipliers and offsets into one ``(scale, offset)`` pair.
-"""
+"""URDF mimic joints: parse the ``<mimic>`` tags of a ``<robot>`` element and resolve chains of mimics."""
 
 from __future__ import annotations
 
@@ -17,15 +12,7 @@ from ..exceptions import ModelError
 
 @dataclass(frozen=True)
 class Mimic:
-    """A URDF mimic joint: ``value = multiplier * value(master) + offset``.
-
-    Attributes:
-        joint: The mimic joint.
-        master: The joint it follows (possibly a mimic joint itself).
-        multiplier: The URDF multiplier (default 1).
-        offset: The URDF offset (default 0).
-
-    """
+    """A URDF mimic joint: ``value = multiplier * value(master) + offset``."""
 
     joint: str
     master: str

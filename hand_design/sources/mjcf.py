@@ -1,22 +1,9 @@
 """MJCF (MuJoCo) hands as Pinocchio models with one joint per hinge.
 
-``pin.buildModelFromMJCF`` turns a body with several joints into ONE
-``JointModelComposite`` (named ``Composite_<first joint>``, nq = its number of
-joints). :func:`split_composite_joints` replaces each such joint by its
-sub-joints in sequence: named after the MJCF joints, placed by the composite's
-``jointPlacements``, with their own limits, and with the body's frames, inertia
-and geometry attached to the last one. The split model has the same
-configuration vector (same ``q`` layout) and the same kinematics and dynamics.
-MJCF sites become ``OP_FRAME`` frames, usable as fingertips.
-
-Pinocchio 4.1's MJCF parser does not follow ``<include>``, reads only the first
-top-level body, and drops the pose and sites of a top-level body without
-joints; :func:`load_mjcf` hands it a prepared copy of the file that avoids all
-three (see :func:`_prepared`).
-
-:func:`load_mjcf` reads a file; :func:`build_mjcf_geometry` gives its visual
-(or collision) geometry for the split model, to draw with
-:func:`hand_design.viz.draw.draw_model`.
+``pin.buildModelFromMJCF`` turns a body with several joints into one ``JointModelComposite``;
+:func:`split_composite_joints` replaces it by its one-DoF sub-joints (same ``q`` layout, same kinematics).
+Pinocchio 4.1's parser does not follow ``<include>``, reads only the first top-level body and drops the pose
+and sites of a top-level body without joints: :func:`load_mjcf` hands it a prepared copy (:func:`_prepared`).
 """
 
 from __future__ import annotations

@@ -1,12 +1,4 @@
-"""Hand models shipped in Python wheels: where ``example-robot-data`` put its robots.
-
-``pip install example-robot-data`` (the ``models`` extra) is a cmeel wheel: its
-files land under ``<site-packages>/cmeel.prefix/share/example-robot-data``, with
-no ROS environment. Allegro's URDF then sits at
-``robots/allegro_hand_description/urdf/allegro_right_hand.urdf`` below that
-folder, and its ``package://example-robot-data/...`` meshes resolve from the
-URDF's own ancestors (:mod:`hand_design.sources.meshes`).
-"""
+"""Hand models shipped in Python wheels: where ``example-robot-data`` put its robots."""
 
 from __future__ import annotations
 

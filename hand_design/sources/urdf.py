@@ -1,10 +1,4 @@
-"""URDF model source: read URDF text, parse its mimic tags, and build the Pinocchio model.
-
-A ``str`` argument is URDF text and a path object a file to read. Mimic joints
-follow :mod:`.mimic`; the model is built with Pinocchio's own mimic support
-where it accepts the URDF, so that Pinocchio's Jacobians already sum a mimic's
-motion into its master's column.
-"""
+"""URDF model source: read URDF text, parse its mimic tags, and build the Pinocchio model."""
 
 from __future__ import annotations
 
@@ -60,15 +54,7 @@ def parse_urdf_xml(text: str) -> ET.Element:
 class Coupling:
     """A mimic joint of the model: ``q_joint = scale * q_driver + offset``.
 
-    Attributes:
-        joint: The mimic joint.
-        driver: The independent joint that drives it (mimics of mimics resolved).
-        scale: ``d q_joint / d q_driver``.
-        offset: The value of ``q_joint`` when the driver is at 0.
-        native: Pinocchio applies the coupling itself (a ``JointModelMimic`` joint,
-            with no configuration coordinate of its own); otherwise the model joint
-            is independent in Pinocchio and the coupling is applied by this package.
-
+    ``native``: Pinocchio applies the coupling itself (a ``JointModelMimic``); otherwise the package does.
     """
 
     joint: str
@@ -80,17 +66,7 @@ class Coupling:
 
 @dataclass(frozen=True)
 class URDFSource:
-    """A URDF read for evaluation.
-
-    Attributes:
-        text: The URDF text given to Pinocchio (broken mimic tags removed).
-        model: The Pinocchio model.
-        couplings: ``{mimic joint: Coupling}``.
-        broken: ``{joint: problem}`` of mimic tags that could not be honoured; such
-            a joint is an independent joint of the model that a chain must hold.
-        path: The file it was read from, if any.
-
-    """
+    """A URDF read for evaluation."""
 
     text: str
     model: PinModel = field(repr=False)

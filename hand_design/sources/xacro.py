@@ -1,13 +1,4 @@
-"""Xacro templates: any ``.xacro`` file, its declared ``xacro:arg`` s, and its expansion to URDF text.
-
-Every call of xacro in the package goes through :func:`run_xacro`: xacro keeps
-module-level state and changes the working directory, so calls are serialised
-within a process and the directory is restored. :class:`XacroTemplate` reads a
-template's declared arguments with their defaults (xacro's own evaluation,
-includes followed) and expands it with given values, refusing an argument the
-template does not declare. The paper's template is one such template
-(:func:`hand_design.urdf.generate_urdf`).
-"""
+"""Xacro templates: any ``.xacro`` file, its declared ``xacro:arg`` s, and its expansion to URDF text."""
 
 from __future__ import annotations
 
@@ -71,14 +62,7 @@ def argument_text(value: object) -> str:
 
 @dataclass(frozen=True)
 class XacroTemplate:
-    """A Xacro template and the arguments it declares.
-
-    Attributes:
-        path: The template file (absolute).
-        defaults: ``{argument: default}`` of every ``xacro:arg`` the template declares
-            (its includes too), as xacro evaluates them (strings).
-
-    """
+    """A Xacro template and the arguments it declares."""
 
     path: Path
     defaults: Mapping[str, str] = field(default_factory=dict)
