@@ -79,7 +79,32 @@ def build_chain(
     flexion: Sequence[bool] | None = None,
     pad_normal: Sequence[float] | str | None = None,
 ) -> Chain:
-    """The chain of ``hand`` from ``base`` to a point of ``tip``: see :meth:`hand_design.model.HandModel.make_chain`."""
+    """The chain from frame ``base`` (the model root when None) to a point of frame ``tip`` (``HandModel.make_chain``).
+
+    Every joint on the path is sampled over its range, except held joints; a mimic joint follows its driver,
+    which is sampled (even off the path).
+
+    Args:
+        hand: The hand model (``self`` of :meth:`hand_design.model.HandModel.make_chain`).
+        name: Chain name.
+        tip: Tip frame name.
+        base: Frame positions are expressed in; only joints below it are on the path.
+        hold: ``{sampled joint: value}`` held fixed: removed from the grid and from the Jacobian.
+        ranges: ``{sampled joint: (lower, upper)}`` sampled instead of its limits (needed for continuous joints).
+        tip_offset: The tip point in the tip frame (its origin when None).
+        flexion: Flexion/extension mask of the sampled joints (all True when None).
+        pad_normal: The tip's pad normal (x, y, z) in the tip frame (normalised), ``"flexion"`` to derive it
+            (:func:`flexion_normal`), or None.
+
+    Raises:
+        UnknownNameError: ``tip`` or ``base`` is not a frame; a hold or range names no sampled joint.
+        ModelError: ``base`` is not an ancestor of ``tip``; a path joint has more than one DoF; no joint between
+            them is sampled; an unheld path joint has a broken mimic tag.
+        InvalidParameterError: A hold or range names a mimic joint; a range is reversed or not finite; a held
+            value or range end is outside the limits; a sampled continuous joint has no range; the pad normal
+            is not three finite numbers, or is zero.
+
+    """
     m = hand.model
     fid = hand.frame_id(tip)
     bid = 0 if base is None else hand.frame_id(base)

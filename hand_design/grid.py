@@ -47,13 +47,9 @@ __all__ = [
 
 
 def check_positive(value: object, what: str) -> float:
-    """Return ``value`` as a float, or raise :class:`GridError` unless it is a finite number > 0.
-
-    The one check of a step or a size (joint steps, voxel sizes, linear steps).
-    """
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise GridError(f"{what} {value!r} must be a finite number > 0", name=what, value=value)
-    v = float(value)
+    """Return ``value`` as a float, or raise :class:`GridError` unless it is a finite number > 0 (a step or size)."""
+    number = not isinstance(value, bool) and isinstance(value, (int, float, np.floating, np.integer))
+    v = float(value) if number else math.nan  # type: ignore[arg-type]
     if not math.isfinite(v) or v <= 0:
         raise GridError(f"{what} {value!r} must be a finite number > 0", name=what, value=value)
     return v
@@ -136,14 +132,11 @@ def _ratio(joint: str, lower: float, upper: float, step: float, *, linear: bool 
 
 
 def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint") -> int:
-    """Number of samples of :func:`sample_range`, checking that ``step`` divides the range.
-
-    A zero-width range has one sample; a step larger than a non-empty range is
-    an error (a joint meant to have one sample is held instead).
+    """Number of samples of :func:`sample_range`, checking that ``step`` divides the range (zero width: one).
 
     Raises:
-        GridError: ``step`` is not a finite number >= :data:`MIN_STEP`, is larger
-            than the range, or does not divide it; the range is not finite.
+        GridError: ``step`` is not a finite number >= :data:`MIN_STEP`, is larger than a non-empty range, or
+            does not divide it; the range is not finite.
         GridTooLargeError: The count is not representable.
 
     """
@@ -168,8 +161,7 @@ def sample_range(
         memory_budget: Bytes the samples may take (:func:`hand_design.budget.memory_budget` when None).
 
     Raises:
-        GridError: ``step`` is not a finite number >= :data:`MIN_STEP`, or is larger than the range.
-        GridError: ``step`` does not divide ``upper - lower``.
+        GridError: As :func:`sample_count`.
         GridTooLargeError: The samples would exceed the memory budget.
 
     """
@@ -179,11 +171,7 @@ def sample_range(
 
 
 def _samples(lower: float, upper: float, step: float, n: int) -> np.ndarray:
-    """``n`` read-only samples from ``lower`` to ``upper``.
-
-    ``lower + k * step`` when the step divides the range (within
-    :data:`DIVISION_TOLERANCE`), else evenly spaced from end to end.
-    """
+    """``n`` read-only samples ``lower + k * step`` (evenly spaced when the step does not divide the range)."""
     ratio = (upper - lower) / step
     if abs(ratio - (n - 1)) <= DIVISION_TOLERANCE * max(1.0, abs(ratio)):
         values = lower + np.arange(n, dtype=np.float64) * step
@@ -282,23 +270,18 @@ class JointGrid:
             only: If given, sample only the joints where it is True and hold the others at ``hold``.
             hold: Value [rad] of the joints not sampled.
             linear_step: Step of prismatic joints [length]; needed when the chain has one.
-            fit_step: Where a step does not divide a range, sample the range evenly with
-                the largest step below it that does (a step larger than the range: its
-                two ends), instead of raising (None: raise, without suggesting it).
-            max_configurations: Raise :class:`GridTooLargeError` above this many
-                configurations (:func:`hand_design.budget.configuration_limit` when None).
-            memory_budget: Bytes the samples and the chain's kinematics over the grid may
-                take (:func:`hand_design.budget.memory_budget` when None).
+            fit_step: Where a step does not divide a range, sample it evenly with the largest step below that
+                does (a step larger than the range: its two ends) instead of raising (None: raise, without
+                suggesting it).
+            max_configurations: Largest grid (:func:`hand_design.budget.configuration_limit` when None).
+            memory_budget: Bytes the samples and kinematics may take (:func:`hand_design.budget.memory_budget`).
 
         Raises:
-            InvalidParameterError: A sampled joint has no finite range (continuous).
-            InvalidParameterError: The chain has a prismatic joint and ``linear_step`` is None.
-            GridError: A step is below :data:`MIN_STEP`, or larger than a sampled joint's
-                range (a joint meant to have one sample is held: ``only``, or the chain's
-                ``hold=``), and ``fit_step`` is not True.
-            GridError: A step does not divide a range and ``fit_step`` is not True.
-            GridTooLargeError: The grid exceeds ``max_configurations``, or its samples and
-                kinematics the memory budget (both checked before allocating anything).
+            InvalidParameterError: A sampled joint has no finite range, or a prismatic one no ``linear_step``.
+            GridError: A step is below :data:`MIN_STEP`, larger than a sampled joint's range or does not divide
+                it, and ``fit_step`` is not True.
+            GridTooLargeError: The grid exceeds ``max_configurations``, or its samples and kinematics the memory
+                budget (both checked before allocating anything).
 
         """
         step = check_step(step)
@@ -307,9 +290,7 @@ class JointGrid:
         for name, lo, hi, sampled, kind in zip(chain.joint_names, chain.lower, chain.upper, mask, chain.kinds):
             if sampled and not (math.isfinite(lo) and math.isfinite(hi)):
                 raise invalid_range(f"{name} (continuous: give it a range)", lo, hi)
-            if kind != "prismatic":
-                steps.append(step)
-            elif not sampled:
+            if kind != "prismatic" or not sampled:
                 steps.append(step)
             elif linear_step is None:
                 raise InvalidParameterError(
@@ -327,15 +308,14 @@ class JointGrid:
         ]
         _check_size(tuple(counts), max_configurations, chain.joint_names)
         check_kinematics(chain.name, chain.joint_names, chain.path, counts, budget=memory_budget)
-        values = []
-        for lo, hi, st, n, sampled in zip(chain.lower, chain.upper, steps, counts, mask):
-            if not sampled:
-                held = np.array([hold], dtype=np.float64)
-                held.setflags(write=False)
-                values.append(held)
-                continue
-            values.append(_samples(lo, hi, st, n))
-        return cls(tuple(values))
+        held = np.array([hold], dtype=np.float64)
+        held.setflags(write=False)
+        return cls(
+            tuple(
+                _samples(lo, hi, st, n) if sampled else held
+                for lo, hi, st, n, sampled in zip(chain.lower, chain.upper, steps, counts, mask)
+            )
+        )
 
     @property
     def shape(self) -> tuple[int, ...]:

@@ -35,12 +35,10 @@ class ChainKinematics:
         grid: The joint grid, one sample array per sampled joint.
         inner_limit: Largest number of inner-grid points expanded once.
         chunk_points: Target number of configurations per streamed chunk.
-        memory_budget: Bytes the samples, parts and chunks may take
-            (:func:`hand_design.budget.memory_budget` when None).
+        memory_budget: Bytes the samples, parts and chunks may take (:func:`hand_design.budget.memory_budget`).
 
     Raises:
-        GridTooLargeError: The samples, parts and chunks would exceed the memory
-            budget (checked before Pinocchio samples anything).
+        GridTooLargeError: The samples, parts and chunks would exceed the memory budget (checked first).
 
     """
 
@@ -78,7 +76,6 @@ class ChainKinematics:
         self.base_rotation = None if chain.base_rotation is None else np.array(chain.base_rotation)
         self.base_translation = None if chain.base_translation is None else np.array(chain.base_translation)
 
-    # ------------------------------------------------------------------ pointwise
     def forward(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tip positions and translational Jacobians at grid multi-indices.
 
@@ -86,9 +83,8 @@ class ChainKinematics:
             indices: (B, m) integer multi-indices into the grid.
 
         Returns:
-            positions (B, 3) in the base frame, and Jacobians (B, 3, m) with respect
-            to the sampled joints, in the base frame's orientation (Pinocchio
-            ``LOCAL_WORLD_ALIGNED`` for the root) [length/rad].
+            positions (B, 3) in the base frame, and Jacobians (B, 3, m) with respect to the sampled joints, in
+            the base frame's orientation (``LOCAL_WORLD_ALIGNED`` for the root).
 
         """
         indices = np.asarray(indices)
@@ -112,7 +108,6 @@ class ChainKinematics:
             jac[:, :, a] += lin + np.cross(ax, pos - origin)
         return pos, jac
 
-    # ------------------------------------------------------------------ grid split
     def split_level(self) -> int:
         """Path index ``K`` of the first inner joint (see :func:`split_level`)."""
         return split_level(self.chain.path, self.grid.shape, self.inner_limit)
@@ -130,10 +125,8 @@ class ChainKinematics:
     def first_sample(self) -> ChainKinematics | None:
         """The chain on this grid with the first joint held at its first sample, sharing the inner part.
 
-        Available when the first grid axis is the leading outer axis of the split
-        (its samples vary slowest over the outer placements): the outer
-        placements with its first sample are then the leading ``M / n_0``.
-        None otherwise, or when the first axis has one sample already.
+        None unless the first grid axis is the leading outer axis of the split (then the outer placements with
+        its first sample are the leading ``M / n_0``) and has more than one sample.
         """
         parts = self.parts
         n0 = self.grid.shape[0]
@@ -162,21 +155,14 @@ class ChainKinematics:
         return view
 
     def position_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Axis-aligned bounds (lo (3,), hi (3,)) enclosing every grid position.
-
-        Each position is ``R p_in + t`` for an outer placement ``(R, t)``, so it
-        lies within ``max |p_in|`` of ``t``.
-        """
+        """Axis-aligned bounds (lo (3,), hi (3,)) enclosing every grid position (``R p_in + t``: within |p_in| of t)."""
         parts = self.parts
         inner, trans = parts.inner.points, parts.outer.translations
         radius = float(np.sqrt((inner**2).sum(axis=1)).max())
         return trans.min(axis=0) - radius, trans.max(axis=0) + radius
 
     def iter_positions(self, *, scale: float = 1.0, shift: float | np.ndarray = 0.0) -> Iterator[np.ndarray]:
-        """Stream ``scale * p + shift`` for every grid configuration, in chunks of about ``chunk_points``.
-
-        The order of points within and across chunks is not the grid order; the
-        multiset of points is the grid's.
+        """Stream ``scale * p + shift`` at every grid configuration (not in grid order), in chunks of ~``chunk_points``.
 
         Yields:
             (N, 3) arrays.
@@ -223,9 +209,8 @@ class ChainKinematics:
         """The moving outer joints' motion in frame F, per outer grid point: axes, linear parts, origins.
 
         Returns:
-            Three (M, e, 3) arrays ``R^T a``, ``R^T l`` and ``R^T (o - t)`` for the
-            ``e`` moving outer joints (``e = 0`` and ``M = 1`` when the whole path is
-            inner). Outer joint ``e``'s column at inner point ``p`` is
+            Three (M, e, 3) arrays ``R^T a``, ``R^T l`` and ``R^T (o - t)`` of the ``e`` moving outer joints
+            (``e = 0``, ``M = 1`` when the whole path is inner); joint ``e``'s column at inner point ``p`` is
             ``l + a x (p - o)``, added to Jacobian column ``parts.outer.column_axes[e]``.
 
         """
@@ -241,12 +226,7 @@ class ChainKinematics:
         return ax_f, lin_f, org_f
 
     def iter_jacobian_columns(self) -> Iterator[np.ndarray]:
-        """Stream the translational Jacobian of every configuration, in a chunk-wise frame.
-
-        Each chunk's Jacobians are expressed in frame F of its configurations, a
-        rotation of the base frame: quantities invariant under rotation (``J J^T``
-        determinant, column norms) are those of Pinocchio's ``LOCAL_WORLD_ALIGNED``
-        Jacobian.
+        """Stream the translational Jacobian of every configuration, in frame F (a rotation of the base frame).
 
         Yields:
             (N, m, 3) arrays: N configurations, m columns (one per sampled joint).
@@ -290,17 +270,10 @@ def measure_name(rank: int, dof: int) -> str:
 
 
 def manipulability(cols: np.ndarray, rank: int | None = None) -> np.ndarray:
-    """Manipulability of a stack of 3 x m Jacobians given as columns (N, m, 3).
+    """Manipulability of a stack of 3 x m Jacobians (N, m, 3): the product of its r largest singular values.
 
-    With ``rank`` r (default ``min(m, 3)``), the product of J's r largest singular
-    values: ``sqrt(det(J J^T))`` for r = 3, ``sqrt(det(J^T J))`` for r = m < 3
-    (for m = 1 the tip speed ``|J|``). It is evaluated by the Cauchy-Binet
-    formula, as the square root of the sum of the squared r x r minors of J: for
-    r = 3 the triple products of column triples, for r = 2 the squared cross
-    products of column pairs, for r = 1 the squared column norms. A sum of
-    non-negative terms, it has no cancellation near singular configurations,
-    where expanding ``det`` of the Gram matrix would lose ~1e-9 to rounding
-    under the square root.
+    r is ``rank`` (default ``min(m, 3)``). Evaluated by Cauchy-Binet, as the root of the sum of the squared
+    r x r minors (no cancellation near singular configurations; docs/method.md, "Any hand model").
     """
     cols = np.asarray(cols)
     n, m, _ = cols.shape
@@ -317,30 +290,25 @@ def manipulability(cols: np.ndarray, rank: int | None = None) -> np.ndarray:
         for a in range(m):
             total += x[a] * x[a] + y[a] * y[a] + z[a] * z[a]
         return np.sqrt(total)
-    if r == 2:
-        for a, b in itertools.combinations(range(m), 2):
-            cx = y[a] * z[b] - z[a] * y[b]
-            cy = z[a] * x[b] - x[a] * z[b]
-            cz = x[a] * y[b] - y[a] * x[b]
-            total += cx * cx + cy * cy + cz * cz
-        return np.sqrt(total)
-    for b, c in itertools.combinations(range(1, m), 2):
-        # cross(col_b, col_c), then its dot with every earlier column a < b
+    pairs = itertools.combinations(range(1 if r == 3 else 0, m), 2)
+    for b, c in pairs:
         cx = y[b] * z[c] - z[b] * y[c]
         cy = z[b] * x[c] - x[b] * z[c]
         cz = x[b] * y[c] - y[b] * x[c]
-        for a in range(b):
+        if r == 2:
+            total += cx * cx + cy * cy + cz * cz
+            continue
+        for a in range(b):  # the triple product of columns a < b < c
             d = x[a] * cx + y[a] * cy + z[a] * cz
             total += d * d
     return np.sqrt(total)
 
 
 def jacobian_rank(kin: ChainKinematics, *, samples: int = 256, seed: int = 0, rtol: float = 1e-9) -> int:
-    """Generic rank of the chain's 3 x m translational Jacobian: its largest numerical rank on a sample.
+    """Generic rank of the chain's 3 x m Jacobian: its largest numerical rank at ``samples`` grid configurations.
 
-    The rank is counted at ``samples`` grid configurations drawn with ``seed``
-    (every configuration when the grid is smaller): singular values above
-    ``rtol`` times the largest singular value seen.
+    Configurations are drawn with ``seed`` (all of them on a smaller grid); singular values count above ``rtol``
+    times the largest one seen.
     """
     grid = kin.grid
     if grid.size <= samples:

@@ -6,6 +6,7 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +54,6 @@ class HandModel:
         self.path = path
         self.chains: dict[str, Chain] = {}
 
-    # ------------------------------------------------------------------ sources
     @classmethod
     def from_urdf(
         cls,
@@ -71,8 +71,7 @@ class HandModel:
             mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
 
         Raises:
-            ModelError, ModelError, ModelError, ModelError: see
-                :func:`hand_design.sources.urdf.load_urdf`.
+            ModelError: See :func:`hand_design.sources.urdf.load_urdf`.
 
         """
         src = load_urdf(source, mimic=mimic)
@@ -154,7 +153,6 @@ class HandModel:
             hand.add_chain(name, f"{name}_tip", flexion=mask, pad_normal="flexion")
         return hand
 
-    # ------------------------------------------------------------------ look-ups
     def frame_id(self, name: str) -> int:
         """Return the id of frame ``name``, or raise :class:`UnknownNameError`."""
         m = self.model
@@ -175,10 +173,6 @@ class HandModel:
         import pinocchio as pin
 
         return pin.neutral(self.model)
-
-    def is_mimic(self, joint: str) -> bool:
-        """Whether ``joint`` is a mimic joint (its value follows another joint)."""
-        return joint in self.couplings
 
     def sampled_joints(self) -> tuple[str, ...]:
         """Names of the joints that can be sampled, held or given a range: one-DoF joints that are no mimic."""
@@ -206,7 +200,6 @@ class HandModel:
         body = pin.FrameType.BODY
         return [f.name for i, f in enumerate(frames) if f.type == body and i not in parents and f.parentJoint != 0]
 
-    # ------------------------------------------------------------------ poses
     def configuration(self, values: Mapping[str, float] | None = None) -> np.ndarray:
         """The model configuration with sampled joints at ``values`` (others neutral), couplings applied.
 
@@ -267,9 +260,8 @@ class HandModel:
         """Return ``value`` if ``joint`` is a sampled joint and ``value`` lies within its limits.
 
         Raises:
-            InvalidParameterError: ``joint`` is a mimic joint.
+            InvalidParameterError: ``joint`` is a mimic joint, or ``value`` is outside its limits.
             UnknownNameError: ``joint`` is not a sampled joint.
-            InvalidParameterError: ``value`` is outside the joint's limits.
 
         """
         self.check_sampled(joint, what)
@@ -295,82 +287,15 @@ class HandModel:
         if joint not in self.sampled_joints():
             raise UnknownNameError("sampled joint", joint, self.sampled_joints())
 
-    # ------------------------------------------------------------------ chains
-    def add_chain(
-        self,
-        name: str,
-        tip: str,
-        *,
-        base: str | None = None,
-        hold: Mapping[str, float] | None = None,
-        ranges: Mapping[str, tuple[float, float]] | None = None,
-        tip_offset: Sequence[float] | None = None,
-        flexion: Sequence[bool] | None = None,
-        pad_normal: Sequence[float] | str | None = None,
-    ) -> Chain:
+    make_chain = build_chain
+
+    def add_chain(self, name: str, tip: str, **options: Any) -> Chain:
         """Build a chain with :meth:`make_chain` (same arguments) and register it under ``name``."""
-        chain = self.make_chain(
-            name, tip, base=base, hold=hold, ranges=ranges, tip_offset=tip_offset, flexion=flexion,
-            pad_normal=pad_normal,
-        )  # fmt: skip
-        self.chains[name] = chain
+        chain = self.chains[name] = self.make_chain(name, tip, **options)
         return chain
 
-    def make_chain(
-        self,
-        name: str,
-        tip: str,
-        *,
-        base: str | None = None,
-        hold: Mapping[str, float] | None = None,
-        ranges: Mapping[str, tuple[float, float]] | None = None,
-        tip_offset: Sequence[float] | None = None,
-        flexion: Sequence[bool] | None = None,
-        pad_normal: Sequence[float] | str | None = None,
-    ) -> Chain:
-        """The chain from frame ``base`` (the model root when None) to a point of frame ``tip``.
-
-        Every joint on the path is sampled over its range, except held joints;
-        a mimic joint follows its driver, which is sampled (even off the path).
-
-        Args:
-            name: Chain name.
-            tip: Tip frame name.
-            base: Frame positions are expressed in; only joints below it are on the path.
-            hold: ``{sampled joint: value}`` held fixed [rad, or length for prismatic
-                joints]: removed from the grid and from the Jacobian.
-            ranges: ``{sampled joint: (lower, upper)}`` sampled instead of its limits
-                (within them; needed for continuous joints).
-            tip_offset: The tip point in the tip frame (its origin when None).
-            flexion: Flexion/extension mask of the sampled joints (all True when None).
-            pad_normal: The tip's pad normal (x, y, z) in the tip frame (normalised; orientation
-                bins need one), ``"flexion"`` to derive it (see
-                :func:`~hand_design.chain_builder.flexion_normal`), or None.
-
-        Raises:
-            UnknownNameError: ``tip`` or ``base`` is not a frame of the model.
-            ModelError: ``base`` is not an ancestor of ``tip``, or a joint of
-                the path has more than one degree of freedom.
-            ModelError: No joint between ``base`` and ``tip`` is sampled.
-            UnknownNameError: A hold or range names a joint that is not a sampled joint.
-            InvalidParameterError: A hold or range names a mimic joint.
-            ModelError: The path has a joint with a broken mimic tag that is not held.
-            InvalidParameterError: A range is reversed or not finite.
-            InvalidParameterError: A held value or a range end is outside the joint's limits.
-            InvalidParameterError: A sampled continuous joint has no range.
-            InvalidParameterError: The pad normal is not three finite numbers, or is zero.
-
-        """
-        return build_chain(
-            self, name, tip, base=base, hold=hold, ranges=ranges, tip_offset=tip_offset, flexion=flexion,
-            pad_normal=pad_normal,
-        )  # fmt: skip
-
     def tip_position(self, chain: Chain, values: Mapping[str, float] | None = None) -> np.ndarray:
-        """Position (3,) of ``chain``'s tip point in its base frame, at the configuration of ``values``.
-
-        Held joints take their held values; joints not in ``values`` are neutral.
-        """
+        """Position (3,) of ``chain``'s tip point in its base frame at ``values`` (held joints held, others neutral)."""
         import pinocchio as pin
 
         m = self.model
