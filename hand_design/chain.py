@@ -110,17 +110,8 @@ class Chain:
         return len(self.joint_ids)
 
     @property
-    def coupled(self) -> bool:
-        """Whether some path joint is held, or not driven one-to-one by its own grid axis."""
-        return tuple(p.axis for p in self.path) != tuple(range(self.dof)) or not all(p.identity for p in self.path)
-
-    @property
     def first_joint_invariant(self) -> bool:
-        """Whether sampled joint 0 drives only the first moving joint of the path.
-
-        Then it moves everything after it rigidly: ``w(q)`` and column norms do
-        not depend on it.
-        """
+        """Whether sampled joint 0 drives only the first moving joint of the path (``w`` does not depend on it)."""
         moving = [p.axis for p in self.path if not p.held]
         return bool(moving) and moving[0] == 0 and moving.count(0) == 1
 

@@ -312,14 +312,9 @@ def check_normal(value: Sequence[float], tip: str) -> np.ndarray:
 def flexion_normal(hand: _Hand, chain: Chain) -> np.ndarray:
     """The direction (tip frame, unit) in which the tip moves when the chain's distal joint flexes.
 
-    The distal joint (the last moving joint of the path; a mimic joint flexes with
-    its driver, in the sense of its multiplier) gives its column of the tip frame's
-    Jacobian in the tip frame (``LOCAL``),
-    signed towards flexion: towards the end of the joint's range that lies farther
-    from 0 (the paper's distal joints flex from 0 to -90 deg, so flexion is the
-    negative direction). The column does not depend on the configuration when the
-    tip is rigidly attached after the distal joint, as it is at the end of a chain;
-    it is taken at the neutral pose with the held joints at their values.
+    The distal joint's column of the tip's ``LOCAL`` Jacobian (a mimic flexes with its driver, in the sense of
+    its multiplier), at the neutral pose with held joints held, signed towards the end of the range farther
+    from 0 (the paper's distal joints flex from 0 to -90 deg).
 
     Raises:
         ModelError: The tip lies on the distal joint's axis (it does not move).

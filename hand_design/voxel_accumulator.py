@@ -46,12 +46,9 @@ def fitting_voxel_size(
     configurations: int | None = None,
     memory_budget: int | None = None,
 ) -> float:
-    """The smallest voxel size, rounded up to 3 digits, whose dense bitmap over [lo, hi] fits.
+    """The smallest voxel size (rounded up to 3 digits) whose dense bitmap over [lo, hi] fits, or infinity.
 
-    It fits when its bounds hold at most :data:`DENSE_LIMIT` voxels and the
-    bitmap with its result (:func:`hand_design.budget.voxel_bytes`, for
-    ``configurations`` points) fits the memory budget. Infinity when no voxel
-    size does.
+    It fits with at most :data:`DENSE_LIMIT` voxels and :func:`hand_design.budget.voxel_bytes` within the budget.
     """
     budget = memory_budget_of(memory_budget)
 
@@ -76,12 +73,9 @@ def fitting_voxel_size(
 
 
 class VoxelAccumulator:
-    """Collects the voxels of streamed point chunks within known bounds.
+    """Collects the voxels of streamed point chunks within known bounds: a dense bitmap, else sorted keys.
 
-    Points arrive already scaled to voxel units and shifted so that
-    ``floor`` is truncation: ``u = p / voxel_size + eps - lo`` with ``u >= 0``.
-    A dense occupancy bitmap over the bounds is used when it fits
-    :data:`DENSE_LIMIT`, sorted unique keys per chunk otherwise.
+    Points arrive scaled and shifted so that ``floor`` is truncation: ``u = p / voxel_size + eps - lo >= 0``.
 
     Args:
         lo: (3,) integer lower voxel corner of the bounds.
@@ -164,8 +158,8 @@ class VoxelAccumulator:
         """An accumulator whose bounds enclose every point of the box [lo, hi] (3,), with a voxel of margin.
 
         Args:
-            lo: (3,) lower corner [length].
-            hi: (3,) upper corner [length].
+            lo: (3,) lower corner.
+            hi: (3,) upper corner.
             voxel_size: Voxel edge length.
             eps: Voxel face tolerance.
             configurations: Number of points that will be added (sizes the sparse keys).
@@ -173,9 +167,8 @@ class VoxelAccumulator:
             bins: Also collect each voxel's orientation bins (:meth:`add` then takes normals).
 
         Raises:
-            GridTooLargeError: The bounds' voxel coordinates do not fit the 21-bit fields of a
-                key (:func:`pack`), or the bitmap or keys would exceed the memory budget;
-                the message names the voxel size that would fit.
+            GridTooLargeError: The voxel coordinates do not fit a key's 21-bit fields, or the bitmap or keys
+                exceed the memory budget; the message names the voxel size that would fit.
 
         """
         voxel_size = check_voxel_size(voxel_size)
@@ -214,10 +207,7 @@ class VoxelAccumulator:
 
     @property
     def bitmap(self) -> np.ndarray | None:
-        """The dense occupancy bitmap as uint8, writable; None for sparse bounds.
-
-        Flat, in C order of ``dims``, plus one last byte that marks a point outside the bounds.
-        """
+        """The flat dense bitmap (C order of ``dims``, plus an "outside" byte) as writable uint8; None if sparse."""
         return None if self._occ is None else self._occ.view(np.uint8)
 
     @property

@@ -19,8 +19,6 @@ KEY_BITS = 21
 #: Offset added to each voxel coordinate in a key (coordinates lie in ``[-KEY_OFFSET, KEY_OFFSET)``).
 KEY_OFFSET = 1 << (KEY_BITS - 1)
 _MASK = (1 << KEY_BITS) - 1
-
-
 #: Largest voxel edge accepted: beyond it a voxel's volume (edge cubed) overflows long before it means anything.
 MAX_VOXEL_SIZE = 1e6
 
@@ -119,8 +117,6 @@ class VoxelSet:
             return True
         return bool(np.array_equal(self.orientations, other.orientations))
 
-    # Defining __eq__ leaves __hash__ None: voxel sets are unhashable.
-
     @property
     def count(self) -> int:
         """Number of voxels."""
@@ -158,11 +154,6 @@ class VoxelSet:
         self._check_same_size(other)
         return int(np.intersect1d(self.keys, other.keys, assume_unique=True).size)
 
-    def union(self, other: VoxelSet) -> VoxelSet:
-        """Voxels in either set."""
-        self._check_same_size(other)
-        return VoxelSet(np.union1d(self.keys, other.keys), self.voxel_size)
-
 
 def masks_by_key(keys: np.ndarray, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unique sorted keys and the OR of the masks (N, words) of each key's rows."""
@@ -179,15 +170,10 @@ def overlap_counts(
     block_bytes: int = 2**28,
     memory_budget: int | None = None,
 ) -> np.ndarray:
-    """``|A_i ∩ B_j|`` for every pair, as an int64 matrix (len(first), len(second)).
-
-    Only voxels occupied by some set of each family matter: the sets become
-    0/1 rows over that common universe, and the counts one matrix product per
-    block of rows (float32 sums are exact below 2^24 voxels, float64 above).
+    """``|A_i ∩ B_j|`` for every pair, as an int64 matrix: one product of 0/1 rows over the common voxels.
 
     Raises:
-        GridTooLargeError: The unions or the membership rows would exceed the
-            memory budget (:func:`hand_design.budget.memory_budget` when None).
+        GridTooLargeError: The unions or the membership rows would exceed the memory budget.
 
     """
     if not first or not second:

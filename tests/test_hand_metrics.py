@@ -163,7 +163,7 @@ def test_mimic_finger_positions_and_jacobians_match_coupled_closed_form():
     hand, chain = chain_of(THREE, "f3_tip")
     assert chain.joint_names == ("wrist", "f3_j1", "f3_j2")
     assert tuple(p.name for p in chain.path) == ("wrist", "f3_j1", "f3_j2", "f3_j3")
-    assert chain.coupled and chain.mimic() == {"f3_j3": ("f3_j2", 0.8, 0.1)}
+    assert chain.mimic() == {"f3_j3": ("f3_j2", 0.8, 0.1)}
     step = math.radians(10)
     grid = JointGrid.for_chain(chain, step)
     pos, jac = forward_all(hand, chain, grid)

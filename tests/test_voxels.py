@@ -64,7 +64,6 @@ def test_overlap_identical_and_disjoint():
     assert a.intersection(c) == VoxelSet.from_indices(
         np.array(list(itertools.product([2, 3], range(3), range(2)))), 0.1
     )
-    assert a.union(b).count == 48
 
 
 def test_overlap_matrix_equals_pairwise():
