@@ -27,11 +27,9 @@ from .typed import PinModel
 
 
 def chain_reach(model: PinModel, chain: Chain) -> float:
-    """Length of the outstretched chain: an upper bound of the tip's distance from the base frame's origin.
+    """Length of the outstretched chain (joint-to-joint distances, the tip point's, prismatic ranges' largest ends).
 
-    The sum of the distances between consecutive joint origins along the path,
-    from the base frame, plus the tip point's distance from the last joint; a
-    prismatic joint adds the largest magnitude of its range.
+    An upper bound of the tip's distance from the base frame's origin.
     """
     total = 0.0 if chain.base_translation is None else float(np.linalg.norm(chain.base_translation))
     ranges = dict(zip(chain.joint_names, zip(chain.lower, chain.upper)))
@@ -44,11 +42,7 @@ def chain_reach(model: PinModel, chain: Chain) -> float:
 
 
 def step_displacement(model: PinModel, chain: Chain, step: float, linear_step: float | None) -> float:
-    """Upper bound of how far the tip moves when one sampled joint moves by one step.
-
-    A revolute joint's step moves the tip by at most ``|scale| * step`` times its
-    distance to the tip, bounded by the chain's length from that joint on.
-    """
+    """Upper bound of how far the tip moves when one sampled joint moves by one step (``|scale| step`` x its arm)."""
     placements = [float(np.linalg.norm(model.jointPlacements[p.joint_id].translation)) for p in chain.path]
     tip = float(np.linalg.norm(chain.tip_point))
     per_axis = [0.0] * chain.dof
@@ -91,12 +85,7 @@ def voxel_edge(reach: Mapping[str, float], sampling: Sampling) -> tuple[float, s
 
 
 def evaluate_chains(hand: HandModel, chains: Mapping[str, Chain], sampling: Sampling) -> ChainEvaluation:
-    """Evaluate each chain on its own grid (step ``sampling.step_for(chain)``): W, workspace voxels, s.
-
-    The grids are those of :func:`hand_design.metrics.chain_grids`: the sensitivity grid is the
-    chain's grid, unless the chain has a flexion mask that leaves joints out: then only the
-    flexion joints are sampled, the others held at ``sampling.sensitivity_hold``. The voxel
-    edge is the sampling's, or its rule on the chains' reach (:func:`voxel_edge`).
+    """Evaluate each chain on its own grids (:func:`hand_design.metrics.chain_grids`): W, workspace voxels, s.
 
     Raises:
         HandDesignError: A grid cannot be built (see :meth:`JointGrid.for_chain`), or exceeds a budget.
@@ -145,11 +134,7 @@ def _length(hand: HandModel, chains: Mapping[str, Chain], sampling: Sampling) ->
 
 
 def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMetrics:
-    """Evaluate every chain of ``spec`` on ``hand``, the thumb's overlap with each finger, and the terms.
-
-    With pad normals (and bins), also each chain's orientation reachability index and
-    (when the thumb has one too) each finger's opposable overlap with the thumb. With a
-    thumb, the terms of :func:`hand_design.terms.combine` (``spec.finger_terms``).
+    """Evaluate every chain of ``spec`` on ``hand``, the thumb's (opposable) overlap with each finger, and the terms.
 
     Args:
         hand: The hand model (any source).
@@ -157,32 +142,23 @@ def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMe
         sampling: Steps, voxel edge (or its rule), engine, bins, opposition, budgets.
 
     Raises:
-        HandDesignError: On bad input; see :meth:`HandModel.make_chain` and
-            :meth:`JointGrid.for_chain` for the subclasses.
+        HandDesignError: On bad input (see :meth:`HandModel.make_chain` and :meth:`JointGrid.for_chain`).
 
     """
     chains = spec.build(hand)
     ev = evaluate_chains(hand, chains, sampling)
-    metrics, voxel = ev.metrics, ev.voxel_size
-    thumb = spec.thumb
-    fingers = [f for f in spec.fingers]
-    overlaps: dict[str, float] = {}
-    if thumb is not None:
-        v = metrics[thumb].voxels
-        overlaps = {t: v.intersection_count(metrics[t].voxels) * voxel**3 for t in metrics if t != thumb}
+    metrics, voxel, thumb, fingers = ev.metrics, ev.voxel_size, spec.thumb, list(spec.fingers)
     reachability = {t: m.reachability_index for t, m in metrics.items() if m.voxels.orientations is not None}
+    overlaps: dict[str, float] = {}
     opposable: dict[str, float] = {}
-    if thumb is not None and thumb in reachability:
-        opp = opposing_masks(sampling.bins, sampling.opposition)
-        tv = metrics[thumb].voxels
-        opposable = {
-            t: opposable_count(tv, metrics[t].voxels, opp) * voxel**3
-            for t in metrics
-            if t != thumb and t in reachability
-        }
-    ln, length_source = _length(hand, chains, sampling)
     terms = None
     if thumb is not None:
+        tv = metrics[thumb].voxels
+        others = [t for t in metrics if t != thumb]
+        overlaps = {t: tv.intersection_count(metrics[t].voxels) * voxel**3 for t in others}
+        if thumb in reachability:
+            opp = opposing_masks(sampling.bins, sampling.opposition)
+            opposable = {t: opposable_count(tv, metrics[t].voxels, opp) * voxel**3 for t in others if t in reachability}
         values = {t: ChainValues(m.manipulability, m.volume, m.sensitivity) for t, m in metrics.items()}
         opp_f = {f: opposable[f] for f in fingers} if all(f in opposable for f in fingers) else None
         terms = combine(
@@ -192,6 +168,7 @@ def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMe
             opp_f,
             finger_terms=spec.finger_terms,
         )
+    ln, length_source = _length(hand, chains, sampling)
     return HandMetrics(
         chains=metrics,
         definitions=chains,

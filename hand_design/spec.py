@@ -173,10 +173,9 @@ class HandSpec:
 
     @classmethod
     def paper(cls, params: HandParameters | None = None) -> HandSpec:
-        """The paper hand's spec: the thumb and index to little, each to its ``<chain>_tip`` frame.
+        """The paper hand's spec: each chain to its ``<chain>_tip`` frame, with its flexion mask and pad normal.
 
-        Each chain has its flexion mask (the sensitivity grid samples only those joints) and
-        the ``"flexion"`` pad normal; the fingers' W, volume and s are the index finger's.
+        The fingers' W, volume and s are the index finger's.
         """
         params = HandParameters() if params is None else params
 
@@ -192,12 +191,7 @@ class HandSpec:
         return tuple(c.chain_name for c in self.chains)
 
     def chain(self, name: str) -> ChainSpec:
-        """The chain named ``name``.
-
-        Raises:
-            UnknownNameError: No chain has that name.
-
-        """
+        """The chain named ``name``, or an :class:`UnknownNameError`."""
         for c in self.chains:
             if c.chain_name == name:
                 return c

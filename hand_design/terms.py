@@ -45,12 +45,7 @@ class Terms(NamedTuple):
 
 
 def check_overlap_term(term: object) -> str:
-    """``term`` if it is one of :data:`OVERLAP_TERMS`.
-
-    Raises:
-        UnknownNameError: It is not.
-
-    """
+    """``term`` if it is one of :data:`OVERLAP_TERMS`, else an :class:`UnknownNameError`."""
     if term not in OVERLAP_TERMS:
         raise UnknownNameError("overlap term", str(term), OVERLAP_TERMS)
     return str(term)
@@ -87,7 +82,7 @@ def combine(
     finger_terms: str = MEAN,
     overlap_term: str = "z2o",
 ) -> Terms:
-    """The terms of a thumb and its fingers (the formulas in this module's docstring).
+    """The terms of a thumb and its fingers (docs/method.md, "Terms of a design pair").
 
     Args:
         thumb: The thumb's W, volume and s.

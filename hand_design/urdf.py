@@ -58,12 +58,8 @@ def generate_urdf(
     Args:
         params: The hand; the reference design when None.
         thumb: Include the thumb chain.
-        fingers: Include the four finger chains (True), none (False), or those named
-            (a sequence of finger names): see :meth:`HandParameters.xacro_arguments`.
+        fingers: Include the four finger chains (True), none (False), or those named.
         visuals: Include the links' visual geometry (without it, xacro takes a third less time).
-
-    Returns:
-        The URDF XML text.
 
     Raises:
         ModelError: Xacro failed.
@@ -109,12 +105,7 @@ def _entry_checksum(text: str, digest: str) -> str:
 
 
 def urdf_cache_entry(text: str, digest: str) -> str:
-    """The contents of a URDF cache entry: ``text``, then a comment line with its checksum.
-
-    The checksum is the sha256 of the entry's name ``digest`` (see
-    :func:`urdf_arguments_digest`) and the text, so an edited, truncated or
-    renamed entry does not verify.
-    """
+    """A URDF cache entry: ``text``, then a comment line with the sha256 of its name ``digest`` and the text."""
     return f"{text}<!-- sha256:{_entry_checksum(text, digest)} -->\n"
 
 
@@ -148,16 +139,16 @@ def store_cached_urdf(
     fingers: bool | Sequence[str] = True,
     visuals: bool = True,
 ) -> None:
-    """Cache ``text``, the URDF :func:`generate_urdf` gives for these arguments, unless an entry exists.
-
-    Written atomically, with its checksum (see :func:`urdf_cache_entry`); a worker
-    that generated the URDF elsewhere hands it to the caller's cache this way.
-    """
+    """Cache ``text``, the URDF :func:`generate_urdf` gives for these arguments (from a worker), unless cached."""
     digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
     path = urdf_cache_path(directory, digest)
     if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(path, urdf_cache_entry(text, digest), durable=False)  # checked on reading
+        _write_entry(path, text, digest)
+
+
+def _write_entry(path: Path, text: str, digest: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, urdf_cache_entry(text, digest), durable=False)  # checksummed: no fsync needed
 
 
 def _load_cached(path: Path, digest: str) -> str | None:
@@ -212,11 +203,8 @@ def cached_urdf(
 ) -> str | None:
     """:func:`generate_urdf`, cached under ``directory`` by :func:`urdf_arguments_digest`.
 
-    Entries are written atomically and carry a checksum of their text and name
-    (:func:`urdf_cache_entry`); the text returned is the generated text, without
-    it. An entry that does not verify (edited, truncated, unreadable) is logged
-    as corrupt on the ``hand_design.cache`` logger, removed and regenerated. With
-    ``generate=False``, a URDF that is not cached (or not valid) yet gives None.
+    An entry that does not verify is logged as corrupt (``hand_design.cache`` logger), removed and
+    regenerated. With ``generate=False``, a URDF not cached (or not valid) yet gives None.
     """
     if directory is None:
         return generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals) if generate else None
@@ -226,8 +214,7 @@ def cached_urdf(
     if text is not None or not generate:
         return text
     text = generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, urdf_cache_entry(text, digest), durable=False)  # checksummed: no fsync needed
+    _write_entry(path, text, digest)
     return text
 
 
@@ -243,17 +230,12 @@ def _one_line(text: str, limit: int = 400) -> str:
 
 
 def validate_urdf(text: str) -> None:
-    """Check that ``text`` is a valid URDF for yourdfpy and Pinocchio, with one-line messages.
-
-    Text with an XML encoding declaration is accepted. urdfdom prints its errors
-    on file descriptor 2; they are captured into the message.
+    """Check that ``text`` is a valid URDF for yourdfpy and Pinocchio (urdfdom's stderr in the one-line message).
 
     Raises:
         ModelError: yourdfpy or Pinocchio refuses the URDF.
 
     """
-    import logging
-
     import pinocchio as pin
     import yourdfpy
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hand_design.exceptions import HandDesignError, ModelError
-from hand_design.sources.mjcf import build_mjcf_geometry, load_mjcf, mjcf_joint_names, split_composite_joints
+from hand_design.sources.mjcf import build_mjcf_geometry, load_mjcf, split_composite_joints
 
 # One finger: "proximal" carries two hinges at its base (abduction about x, flexion about y), then two single-hinge
 # bodies (the last about an unaligned axis) and a tip site. Orientations are single-axis rotations (axisangle), so
@@ -162,7 +162,6 @@ def test_names_through_includes_and_unnamed_joints(tmp_path):
     )
     with pytest.raises(RuntimeError, match="No such node"):
         pin.buildModelFromMJCF(str(main))  # Pinocchio 4.1 alone does not follow <include>
-    assert mjcf_joint_names(main) == {"b1": ["b1Joint_0", "second"]}
     model = load_mjcf(main)  # the compiler settings after <worldbody> apply too (angles in radians)
     assert _joint_names(model) == ["b1Joint_0", "second"]
     np.testing.assert_array_equal(model.upperPositionLimit, [1.0, 0.5])

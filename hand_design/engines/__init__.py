@@ -65,10 +65,7 @@ def _fallback_warning() -> None:
 def default_engine() -> str:
     """``compiled`` when numba is installed, else ``numpy`` (after one warning line per process).
 
-    Only a missing numba is detected here, so that choosing the default costs no
-    import; a numba that is installed but does not import is found when the
-    compiled engine first runs, which then falls back to the numpy engine with
-    the same one warning line.
+    Only a missing numba is detected here (no import); one that does not import falls back when it first runs.
     """
     if _numba_found():
         return "compiled"
@@ -117,9 +114,7 @@ def run_split(
 ) -> EngineResult:
     """An engine over the split composition: one pass for the voxels, one or two for the sums.
 
-    ``rank`` None means the Jacobian's generic rank (:func:`~hand_design.kinematics.jacobian_rank`).
-    Each :class:`~hand_design.kinematics.ChainKinematics` and the voxel accumulator
-    check their sizes against ``memory_budget`` before allocating.
+    ``rank`` None: the Jacobian's generic rank (:func:`~hand_design.kinematics.jacobian_rank`).
     """
     kin = ChainKinematics(model, chain, grids.positions, memory_budget=memory_budget)
     r = jacobian_rank(kin) if rank is None else rank
@@ -159,13 +154,10 @@ def evaluate(
 ) -> EngineResult:
     """Evaluate ``chain`` of ``model`` on ``grids`` with ``engine`` (see :data:`ENGINES`).
 
-    With ``bins`` and a chain with a pad normal, the voxels carry the orientation
-    bins each reaches (:class:`~hand_design.voxels.VoxelSet.orientations`), from the
-    same pass as the positions.
+    With ``bins`` and a chain with a pad normal, the voxels carry the orientation bins each reaches.
 
     Raises:
-        GridTooLargeError: What the engine would allocate exceeds ``memory_budget``
-            (:func:`hand_design.budget.memory_budget` when None), checked before allocating.
+        GridTooLargeError: What the engine would allocate exceeds ``memory_budget`` (checked before allocating).
 
     """
     check_engine(engine)

@@ -26,8 +26,7 @@ def add_positions(kin: ChainKinematics, acc: VoxelAccumulator, eps: float) -> No
 
 def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, want_s: bool) -> tuple[float, float]:
     """Sums over ``kin``'s grid of the measure of rank ``rank`` and of column ``distal``'s norm."""
-    w_sum = 0.0
-    s_sum = 0.0
+    w_sum = s_sum = 0.0
     for cols in kin.iter_jacobian_columns():
         if want_w:
             w_sum += float(manipulability(cols, rank).sum())

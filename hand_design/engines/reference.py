@@ -28,19 +28,10 @@ BLOCK = 2**15
 def iter_kinematics(
     model: PinModel, chain: Chain, grid: JointGrid, *, limit: int | None = None, normals: bool = False
 ) -> Iterator[tuple[np.ndarray, ...]]:
-    """Yield ``(positions (B, 3), jacobians (B, 3, m))`` blocks over the grid in C order.
+    """Yield ``(positions (B, 3), jacobians (B, 3, m)[, pad normals (B, 3)])`` blocks over the grid in C order.
 
-    Positions are in the chain's base frame, Jacobians in its orientation, with
-    respect to the chain's sampled joints. With ``normals``, each block also has
-    the pad normals (B, 3) in the base frame: ``base_R_tip @ pad_normal_tip``.
-
-    Args:
-        model: The Pinocchio model.
-        chain: The chain.
-        grid: Its joint grid.
-        limit: Stop after this many configurations (for timing a subsample).
-        normals: Also yield the pad normals (the chain must have one).
-
+    All in the chain's base frame, Jacobians with respect to the sampled joints. ``limit``: stop after this many
+    configurations; ``normals``: also yield the pad normals (the chain must have one).
     """
     import pinocchio as pin
 
@@ -114,13 +105,10 @@ def evaluate(
     memory_budget: int | None = None,
     bins: OrientationBins | None = None,
 ) -> EngineResult:
-    """The reference engine (see :func:`hand_design.engines.evaluate`).
+    """The reference engine (see :func:`hand_design.engines.evaluate`), streaming the grid once.
 
-    ``rank`` None: the largest numerical rank (singular values above 1e-9 of the
-    largest) on about 2048 of the grid's Jacobians. The grid is streamed once:
-    each block's voxel keys and its sum of the measure of every possible rank are
-    kept, so memory does not grow with the grid but for the keys (at most 8 bytes
-    a configuration, checked against ``memory_budget`` first).
+    ``rank`` None: the largest numerical rank (singular values above 1e-9 of the largest) on about 2048 of the
+    grid's Jacobians; the measure is summed for every possible rank meanwhile.
     """
     grid = grids.positions
     check_bytes(
@@ -134,9 +122,7 @@ def evaluate(
     )
     stride = max(1, grid.size // 2048)
     ranks = [rank] if rank is not None else list(range(min(3, chain.dof) + 1))
-    samples = []
-    parts = []
-    masks = []
+    samples, parts, masks = [], [], []
     binned = bins is not None and chain.pad_normal_tip is not None
     w_sums = dict.fromkeys(ranks, 0.0)
     for block in iter_kinematics(model, chain, grid, normals=binned):

@@ -60,6 +60,7 @@ def _read_tree(path: Path, seen: tuple[Path, ...] = ()) -> ET.Element:
 
 
 def _joint_names(root: ET.Element) -> dict[str, list[str]]:
+    """``{body: [its joint names]}`` of every body with several joints (unnamed: Pinocchio's ``<body>Joint_<k>``)."""
     out: dict[str, list[str]] = {}
     for body in root.iter("body"):
         name = body.get("name")
@@ -68,18 +69,6 @@ def _joint_names(root: ET.Element) -> dict[str, list[str]]:
             continue
         out[name] = [j.get("name") or f"{name}Joint_{k}" for k, j in enumerate(joints)]
     return out
-
-
-def mjcf_joint_names(path: str | os.PathLike[str]) -> dict[str, list[str]]:
-    """``{body name: [its joint names, in order]}`` for every body of the file with more than one joint.
-
-    An unnamed joint takes Pinocchio's name for it, ``<body>Joint_<k>``.
-
-    Raises:
-        ModelError: The file (or an included one) cannot be read or is not well-formed XML.
-
-    """
-    return _joint_names(_read_tree(Path(path)))
 
 
 #: Order of the top-level MJCF sections in the file handed to Pinocchio.
@@ -92,20 +81,11 @@ WRAPPER_BODY = "mjcf_world"
 def _prepared(root: ET.Element, path: Path, folder: Path, body: str | None) -> Path:
     """Write ``root`` (includes expanded) as one file in ``folder``, worked around Pinocchio 4.1's MJCF parser.
 
-    * It does not follow ``<include>``: the expanded tree is written, with the
-      asset folders (``meshdir``, ``texturedir``, ``assetdir``, relative to the
-      model file) made absolute so that they still point to the original folder.
-    * It reads the file in one pass: compiler settings, defaults and assets are
-      moved before ``<worldbody>``.
-    * It reads only the first top-level body of ``<worldbody>``: the others are
-      dropped here, keeping ``body`` (or the only one with joints).
-    * It drops the pose and the sites of a top-level body without joints: that
-      body is wrapped in a fixed body :data:`WRAPPER_BODY` at the origin, where
-      a fixed body's pose and sites are kept.
+    Asset folders are made absolute (they still point to the original folder); compiler settings, defaults and
+    assets are moved before ``<worldbody>`` (Pinocchio reads in one pass); only ``body`` (or the only top-level
+    body with joints) is kept, wrapped in a fixed body :data:`WRAPPER_BODY` whose pose and sites are kept.
     """
     base = path.absolute().parent
-    # Pinocchio reads the file in one pass: settings, defaults and assets must come before the bodies (an
-    # included assets file is often at the end); MuJoCo itself does not care about their order.
     children = sorted(enumerate(root), key=lambda item: (_SECTION_ORDER.get(item[1].tag, len(_SECTION_ORDER)), item[0]))
     for element in list(root):
         root.remove(element)
@@ -233,15 +213,13 @@ def split_composite_joints(model: PinModel, names: Mapping[str, Sequence[str]] |
 
     Args:
         model: A Pinocchio model (e.g. from ``pin.buildModelFromMJCF``).
-        names: Sub-joint names, keyed by the composite joint's name or by its body's
-            name (as :func:`mjcf_joint_names` gives them); a list whose first name is
-            the one after ``Composite_`` also matches. Without them (or with the wrong
-            count), the first sub-joint takes the name after ``Composite_`` and the
-            others ``<composite name>_<k>``.
+        names: Sub-joint names, keyed by the composite joint's name or its body's; a list whose first name is
+            the one after ``Composite_`` also matches. Without them (or with the wrong count), the first
+            sub-joint takes the name after ``Composite_`` and the others ``<composite name>_<k>``.
 
     Returns:
-        The new ``pin.Model``: same ``q`` and ``v`` layout, limits per sub-joint,
-        each composite's inertia and body/site frames on its last sub-joint.
+        The new ``pin.Model``: same ``q`` and ``v`` layout, limits per sub-joint, each composite's inertia and
+        body/site frames on its last sub-joint.
 
     """
     return _split(model, names or {})[0]
@@ -272,12 +250,11 @@ def load_mjcf(path: str | os.PathLike[str], body: str | None = None) -> PinModel
 
     Args:
         path: The MJCF file (``<include>`` files are followed).
-        body: The top-level body of ``<worldbody>`` to load; None for the only one,
-            or the only one with joints (scenery without joints is dropped).
+        body: The top-level body of ``<worldbody>`` to load; None: the only one (with joints).
 
     Raises:
-        ModelError: The file cannot be read, is not XML, has several top-level
-            bodies with joints and no ``body``, or Pinocchio refuses it (one line).
+        ModelError: The file cannot be read, is not XML, has several top-level bodies with joints and no
+            ``body``, or Pinocchio refuses it (one line).
 
     """
     original, names, _ = _build(Path(path), body)
@@ -289,10 +266,7 @@ def build_mjcf_geometry(
 ) -> tuple[PinModel, GeometryModel]:
     """The split model of an MJCF file and its ``pin.GeometryModel`` (``kind``: ``visual`` or ``collision``).
 
-    Pinocchio builds the geometry (primitives and meshes, ``meshdir`` honoured)
-    for its own model; each object is moved to the same frame of the split model.
-    Which geoms are visual and which collision is Pinocchio's choice (by
-    ``contype``/``conaffinity``/``group``).
+    Pinocchio builds (and classifies) the geometry for its own model; each object moves to the split model.
 
     Returns:
         ``(model, geometry)``; ``body`` as for :func:`load_mjcf`.
