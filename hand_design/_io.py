@@ -26,12 +26,9 @@ _held: dict[Path, int] = {}  # output folders this process has locked: how many 
 
 @contextlib.contextmanager
 def atomic_open(path: str | os.PathLike[str], mode: str = "w", *, durable: bool = True) -> Iterator[IO]:
-    """Open a temporary file that replaces ``path`` only when the block succeeds.
+    """Open a temporary file beside ``path`` that replaces it only when the block succeeds (nothing left otherwise).
 
-    Nothing is left at ``path`` (or beside it) when the block raises. With
-    ``durable`` the data is flushed to disk (``fsync``) before the rename, so a
-    power cut cannot leave an empty file at ``path``; cache entries, which carry
-    their own checksum, skip it (a few ms per file).
+    With ``durable`` the data is ``fsync``-ed before the rename (checksummed cache entries skip it).
 
     Raises:
         OutputError: The directory does not exist or is not writable.
@@ -85,8 +82,7 @@ def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str]
 
     Args:
         directory: The folder (nothing happens when it does not exist).
-        targets: Only the temporary files of file names that match one of these
-            ``fnmatch`` patterns (all when None).
+        targets: Only the temporary files of names matching one of these ``fnmatch`` patterns (all when None).
 
     Returns:
         The files removed.
@@ -123,13 +119,10 @@ def remove_file(path: str | os.PathLike[str]) -> None:
 
 @contextlib.contextmanager
 def output_lock(directory: str | os.PathLike[str]) -> Iterator[Path]:
-    """Hold the advisory lock of the output folder ``directory`` for the block.
+    """Hold the advisory lock (``flock`` on ``directory/.lock``) of an output folder for the block; re-entrant.
 
-    The lock is ``flock`` on the empty file ``directory/.lock`` (created if
-    missing, left in place afterwards): a second process that asks for it while
-    the block runs gets an :class:`OutputError` at once. Within one process the
-    lock is re-entrant. Where the file system has no ``flock`` (some network file
-    systems), a warning is logged and the block runs unlocked.
+    A second process gets an :class:`OutputError` at once; without ``flock`` (some network file systems) a
+    warning is logged and the block runs unlocked.
 
     Yields:
         The lock file.

@@ -20,6 +20,16 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 
 
+def one_line(text: object, limit: int = 400) -> str:
+    """A (multi-line, C++) error message on one line, from Pinocchio's ``message:`` on, at most ``limit`` long."""
+    lines = [ln.strip() for ln in str(text).splitlines() if ln.strip()]
+    first = next((i for i, ln in enumerate(lines) if ln.startswith("message:")), None)
+    if first is not None:
+        lines = [lines[first][len("message:") :].strip(), *lines[first + 1 :]]
+    out = " ".join(ln for ln in lines if ln)
+    return out if len(out) <= limit else out[: limit - 3] + "..."
+
+
 class HandDesignError(Exception):
     """Base class of every error raised by hand_design.
 

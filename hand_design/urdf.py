@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import overload
 
 from ._io import atomic_write_text
-from .exceptions import ModelError
+from .exceptions import ModelError, one_line
 from .hand_parameters import HandParameters
 from .sources.xacro import run_xacro
 
@@ -218,17 +218,6 @@ def cached_urdf(
     return text
 
 
-def _one_line(text: str, limit: int = 400) -> str:
-    """Collapse a (multi-line, C++) error message to one line."""
-    lines = [ln.strip() for ln in str(text).splitlines() if ln.strip()]
-    for i, ln in enumerate(lines):  # Pinocchio's exceptions: "message:" then the message
-        if ln == "message:" and i + 1 < len(lines):
-            lines = lines[i + 1 :]
-            break
-    out = " ".join(lines)
-    return out if len(out) <= limit else out[: limit - 3] + "..."
-
-
 def validate_urdf(text: str) -> None:
     """Check that ``text`` is a valid URDF for yourdfpy and Pinocchio (urdfdom's stderr in the one-line message).
 
@@ -247,11 +236,11 @@ def validate_urdf(text: str) -> None:
         robot = yourdfpy.URDF.load(io.StringIO(body), load_meshes=False, build_scene_graph=False)
         ok = robot.validate()
     except Exception as exc:
-        raise ModelError(f"yourdfpy cannot load the URDF: {_one_line(str(exc))}") from exc
+        raise ModelError(f"yourdfpy cannot load the URDF: {one_line(exc)}") from exc
     finally:
         log.setLevel(level)
     if not ok:
-        errors = "; ".join(_one_line(str(e)) for e in getattr(robot, "_errors", [])) or "no details"
+        errors = "; ".join(one_line(e) for e in getattr(robot, "_errors", [])) or "no details"
         raise ModelError(f"yourdfpy reports the URDF as invalid: {errors}")
     error, console = capture_stderr(lambda: pin.buildModelFromXML(text))
     if error is not None:
@@ -259,7 +248,7 @@ def validate_urdf(text: str) -> None:
             ln.strip()[len("Error:") :].strip() for ln in console.splitlines() if ln.strip().startswith("Error:")
         ]
         why = f" (urdfdom: {'; '.join(dict.fromkeys(details))})" if details else ""
-        raise ModelError(f"Pinocchio cannot build the URDF: {_one_line(str(error))}{why}") from error
+        raise ModelError(f"Pinocchio cannot build the URDF: {one_line(error)}{why}") from error
 
 
 def capture_stderr(call: Callable[[], object]) -> tuple[Exception | None, str]:

@@ -41,8 +41,7 @@ def package_candidates(
 
     Args:
         name: The package name (first component of ``package://NAME/...``).
-        urdf_path: The URDF file; its folder and every ancestor are searched, each
-            as the package itself and for a direct child ``name``.
+        urdf_path: The URDF file; its folder and every ancestor are searched (as the package, and for a child).
         package_dirs: User folders, searched first the same way.
 
     """
@@ -76,9 +75,7 @@ def resolve_reference(
     """The file a mesh reference names, and the package folder it was found in.
 
     Returns:
-        ``(file, package)``: ``file`` is None when nothing exists where the
-        reference points; ``package`` is the folder of a ``package://`` reference
-        (None for paths).
+        ``(file, package)``: None when nothing exists there; ``package`` is None for paths.
 
     """
     pkg = _split_package(ref)
@@ -108,14 +105,12 @@ def resolve_mesh_paths(
 
     Args:
         urdf_text: The URDF text.
-        urdf_path: The file it was read from (None for text of no file: relative
-            references then resolve against the working directory, and packages are
-            looked for in ``package_dirs`` only).
+        urdf_path: The file it was read from (None: relative references resolve against the working directory,
+            packages are looked for in ``package_dirs`` only).
         package_dirs: User folders holding packages (``--package-dir``).
 
     Returns:
-        The rewritten text, Pinocchio's ``package_dirs``, and the missing references.
-        A warning naming the missing references is logged when there are any.
+        The rewritten text, Pinocchio's ``package_dirs``, and the missing references (logged as a warning).
 
     Raises:
         ModelError: The text is not well-formed XML.

@@ -34,18 +34,14 @@ def _mimic_number(joint: str, element: ET.Element, attribute: str, default: floa
 
 
 def parse_mimics(robot: ET.Element) -> tuple[dict[str, Mimic], dict[str, str]]:
-    """The mimic joints of a ``<robot>`` element, and the broken ones.
-
-    Mimic tags of fixed joints are ignored (a fixed joint has no value).
+    """The mimic joints of a ``<robot>`` element, and the broken ones (tags of fixed joints are ignored).
 
     Returns:
-        ``({joint: Mimic}, {joint: problem})``: the valid mimic tags, and the tags
-        that name no joint, a joint the URDF does not have, or a fixed joint (such
-        a joint can only be evaluated held, or once its tag is fixed).
+        ``({joint: Mimic}, {joint: problem})``: the valid tags, and those that name no joint, a joint the URDF
+        does not have, or a fixed joint.
 
     Raises:
-        ModelError: A multiplier or offset is not a finite number, or the
-            mimics form a cycle.
+        ModelError: A multiplier or offset is not a finite number, or the mimics form a cycle.
 
     """
     types = {j.get("name", ""): j.get("type", "") for j in robot.findall("joint")}
@@ -76,9 +72,7 @@ def parse_mimics(robot: ET.Element) -> tuple[dict[str, Mimic], dict[str, str]]:
 
 
 def resolve_mimic(mimics: Mapping[str, Mimic], joint: str) -> tuple[str, float, float]:
-    """The independent joint driving ``joint``, and ``(scale, offset)`` with ``q_joint = scale * q_driver + offset``.
-
-    A joint that is no mimic drives itself: ``(joint, 1.0, 0.0)``.
+    """The independent joint driving ``joint`` (itself if no mimic), and ``(scale, offset)`` of the coupling.
 
     Raises:
         ModelError: The mimics form a cycle.

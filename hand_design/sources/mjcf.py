@@ -14,25 +14,13 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..exceptions import ModelError
+from ..exceptions import ModelError, one_line
 
 if TYPE_CHECKING:
     from ..typed import GeometryModel, PinModel
 
 #: Prefix Pinocchio gives a body's composite joint.
 COMPOSITE_PREFIX = "Composite_"
-
-
-def _one_line(exc: BaseException) -> str:
-    """Pinocchio's message without its ``From file: / in function: / at line:`` preamble, on one line."""
-    text = str(exc).strip()
-    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
-    if "message:" in lines:
-        lines = lines[lines.index("message:") + 1 :]
-    elif any(ln.startswith("message:") for ln in lines):
-        first = next(i for i, ln in enumerate(lines) if ln.startswith("message:"))
-        lines = [lines[first][len("message:") :].strip(), *lines[first + 1 :]]
-    return " ".join(lines) or type(exc).__name__
 
 
 def _read_tree(path: Path, seen: tuple[Path, ...] = ()) -> ET.Element:
@@ -241,7 +229,9 @@ def _build(path: Path, body: str | None) -> tuple[PinModel, dict[str, list[str]]
                 for kind, gtype in (("visual", pin.GeometryType.VISUAL), ("collision", pin.GeometryType.COLLISION))
             }
         except Exception as exc:
-            raise ModelError(f"Pinocchio cannot build MJCF file {str(path)!r}: {_one_line(exc)}") from None
+            raise ModelError(
+                f"Pinocchio cannot build MJCF file {str(path)!r}: {one_line(exc) or type(exc).__name__}"
+            ) from None
     return original, names, geometry
 
 

@@ -15,9 +15,7 @@ ALLEGRO_RIGHT = Path("robots", "allegro_hand_description", "urdf", "allegro_righ
 def example_robot_data_dir() -> Path | None:
     """The installed ``share/example-robot-data`` folder (holding ``robots/``), or None when not installed.
 
-    The package's own ``getModelPath`` answers when its Python module is
-    importable (older releases); otherwise each ``sys.path`` and site-packages
-    folder is searched for ``cmeel.prefix/share/example-robot-data``.
+    Its own ``getModelPath`` answers when importable; else ``sys.path`` and site-packages are searched.
     """
     try:
         from example_robot_data import getModelPath

@@ -107,14 +107,11 @@ def load_urdf(
 
     Args:
         source: URDF text (a ``str``) or the path of a URDF file.
-        mimic: ``{joint: (master, multiplier, offset)}`` replacing or adding ``<mimic>`` tags
-            (to fix a URDF whose tags name joints it does not have).
+        mimic: ``{joint: (master, multiplier, offset)}`` replacing or adding ``<mimic>`` tags.
 
     Raises:
-        ModelError: The file cannot be read.
-        ModelError: The text is not XML, or not a ``<robot>``.
-        ModelError: A mimic multiplier or offset is not a number, or mimics form a cycle.
-        ModelError: yourdfpy or Pinocchio refuses the URDF.
+        ModelError: The file cannot be read; the text is not XML or not a ``<robot>``; a mimic multiplier or
+            offset is not a number, or mimics form a cycle; yourdfpy or Pinocchio refuses the URDF.
 
     """
     import pinocchio as pin

@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..exceptions import ModelError, UnknownNameError
+from ..exceptions import ModelError, UnknownNameError, one_line
 
 #: File name endings of Xacro templates.
 XACRO_SUFFIXES = (".xacro",)
@@ -21,11 +21,6 @@ _ROOT = re.compile(r"<([A-Za-z_][\w.:-]*)")
 def is_xacro(path: str | os.PathLike[str]) -> bool:
     """Whether ``path`` names a Xacro template (``*.xacro``, e.g. ``hand.urdf.xacro``)."""
     return Path(path).name.lower().endswith(XACRO_SUFFIXES)
-
-
-def _one_line(text: str, limit: int = 400) -> str:
-    out = " ".join(ln.strip() for ln in str(text).splitlines() if ln.strip())
-    return out if len(out) <= limit else out[: limit - 3] + "..."
 
 
 def run_xacro(path: Path, mappings: dict[str, str]) -> str:
@@ -45,7 +40,7 @@ def run_xacro(path: Path, mappings: dict[str, str]) -> str:
         try:
             doc = xacro.process_file(str(path), mappings=mappings)
         except Exception as exc:  # xacro raises bare Exceptions of several kinds
-            raise ModelError(f"xacro cannot expand {str(path)!r}: {_one_line(str(exc)) or type(exc).__name__}") from exc
+            raise ModelError(f"xacro cannot expand {str(path)!r}: {one_line(exc) or type(exc).__name__}") from exc
         finally:
             os.chdir(cwd)
     return doc.toprettyxml(indent="  ")
