@@ -80,9 +80,8 @@ def temporary_target(name: str) -> str | None:
 def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str] | None = None) -> list[Path]:
     """Remove the temporary files :func:`atomic_open` left in ``directory`` (a writer killed mid-write).
 
-    Args:
-        directory: The folder (nothing happens when it does not exist).
-        targets: Only the temporary files of names matching one of these ``fnmatch`` patterns (all when None).
+    Only those of file names matching one of the ``fnmatch`` patterns ``targets`` (all when None); nothing when
+    the folder does not exist.
 
     Returns:
         The files removed.
@@ -175,13 +174,7 @@ def _flock(fd: int, path: Path, directory: Path) -> None:
 
 
 def read_bounded(path: str | os.PathLike[str], limit: int) -> bytes:
-    """The bytes of ``path``, reading at most ``limit + 1`` of them.
-
-    Raises:
-        OSError: The file cannot be read.
-        InvalidParameterError: The file holds more than ``limit`` bytes.
-
-    """
+    """The bytes of ``path`` (at most ``limit + 1`` read); OSError if unreadable, InvalidParameterError if longer."""
     with open(path, "rb") as fh:
         data = fh.read(limit + 1)
     if len(data) > limit:

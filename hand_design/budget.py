@@ -18,22 +18,18 @@ from .exceptions import GridTooLargeError, InvalidParameterError
 MEMORY_BUDGET_ENV = "HAND_DESIGN_MEMORY_BUDGET"
 #: Environment variable: the largest joint grid, in configurations (default :data:`MAX_CONFIGURATIONS`).
 CONFIGURATIONS_ENV = "HAND_DESIGN_MAX_CONFIGURATIONS"
-#: Largest joint grid of one chain (configurations) by default: the work budget. The paper's finest
-#: resolution-study grid (thumb at 2 deg, 4.8e8) takes 0.6 s with the compiled engine on two cores;
-#: 2^32 = 4.3e9 takes about 10 s (2 min with the numpy engine), a thumb at 1 deg (1.5e10) is refused.
+#: Largest joint grid of one chain (configurations) by default: the work budget (docs/method.md, "Limits").
 MAX_CONFIGURATIONS = 2**32
 
 #: Bytes of one sample of a sampled joint (float64).
 VALUE_BYTES = 8
 #: Bytes of one placement (3 x 3 rotation and translation, float64) of a path joint at one sample.
 PLACEMENT_BYTES = 96
-#: Bytes per design held by a study: its lengths, its chains' metrics and voxel keys (a thumb has
-#: about 3,000 voxels of 8 bytes at the paper's voxel size, a finger design four chains of 700).
+#: Bytes per design held by a study: its lengths, its chains' metrics and voxel keys.
 DESIGN_BYTES = 32 * 1024
 #: Bytes per design of :func:`~hand_design.design_sets.enumerate_designs` alone (two tuples and a list slot).
 ENUMERATED_DESIGN_BYTES = 512
-#: Bytes per (thumb, finger) pair held by a study: 4 overlaps, 5 terms and 7 cases' objectives as float64,
-#: the feasibility mask, and the temporaries of building them.
+#: Bytes per (thumb, finger) pair held by a study: overlaps, terms, objectives, feasibility, temporaries.
 PAIR_BYTES = 256
 #: Largest number of inner-grid points :class:`~hand_design.kinematics.ChainKinematics` expands once.
 INNER_LIMIT = 2**16
@@ -89,10 +85,7 @@ def _default_budget() -> tuple[int, str]:
 
 
 def memory_budget(budget: int | None = None) -> int:
-    """The memory budget in bytes: ``budget`` if given, else :data:`MEMORY_BUDGET_ENV`, else half of the RAM.
-
-    The default is half of the machine's RAM, or half of the process's
-    address-space limit (``ulimit -v``) when that is lower.
+    """The memory budget in bytes: ``budget``, else :data:`MEMORY_BUDGET_ENV`, else half of the RAM (or ``ulimit -v``).
 
     Raises:
         InvalidParameterError: ``budget`` or the environment variable is not a whole number >= 1.
@@ -167,15 +160,8 @@ def check_bytes(
 ) -> None:
     """Raise :class:`GridTooLargeError` when ``nbytes`` exceeds the memory budget.
 
-    Args:
-        what: What would be allocated (``"the voxel keys of chain 'thumb'"``).
-        nbytes: Its estimated size in bytes.
-        budget: The budget in bytes (see :func:`memory_budget`).
-        hint: What to change, in the library's terms.
-        fix: Parameter names that would mend the input (see :attr:`HandDesignError.fix`).
-        name: The offending parameter or joint, for the error's field.
-        value: The offending value, for the error's field.
-
+    ``what`` names what would be allocated (``"the voxel keys of chain 'thumb'"``), ``hint`` what to change;
+    ``fix``, ``name`` and ``value`` go to the error's fields.
     """
     limit = memory_budget(budget)
     if nbytes <= limit:
@@ -187,9 +173,6 @@ def check_bytes(
         value=value,
         fix=fix,
     )
-
-
-# ---------------------------------------------------------------------- chains
 
 
 @dataclass(frozen=True)
@@ -222,11 +205,9 @@ class KinematicsSize:
 
 
 def split_level(path: Sequence[PathJoint], shape: Sequence[int], inner_limit: int = INNER_LIMIT) -> int:
-    """Path index ``K`` of the first inner joint of ``path`` over a grid of ``shape``.
+    """Path index ``K`` of the first inner joint of ``path`` over a grid of ``shape`` (from the counts alone).
 
-    ``K`` is the smallest split (largest inner part) with at most ``inner_limit`` inner points, among the
-    splits where no grid axis drives joints on both sides; the last path joint is always inner. It depends on
-    the sample counts only, so :func:`kinematics_bytes` can estimate sizes before anything is sampled.
+    The smallest split with at most ``inner_limit`` inner points where no grid axis drives joints on both sides.
     """
 
     def inner_axes(k: int) -> set[int]:
@@ -244,23 +225,9 @@ def kinematics_bytes(
 ) -> KinematicsSize:
     """Bytes of :class:`~hand_design.kinematics.ChainKinematics` over a grid of ``shape``, from the counts alone.
 
-    The grid is split as :func:`split_level` splits it: ``N`` inner points with ``c`` inner Jacobian
-    columns, ``M`` outer placements with ``e`` moving outer joints, chunks of ``P`` configurations. Per item:
-
-    - joint values: 8 B per sample; placements: 96 B per path joint per sample;
-    - inner part: ``(24 + 24 c)`` B per point, twice while it is built, plus 96 B
-      of per-point temporaries (cross products, the engines' copies);
-    - outer part: ``(96 + 72 e)`` B per placement, three times (the placements as
-      built, the motions in frame F, the engines' homogeneous rows);
-    - a chunk: the larger of the positions pass (96 B per configuration) and the
-      Jacobian pass (``48 m + 72 e + 32`` B), m the sampled joints.
-
-    Args:
-        path: The chain's path joints (:class:`~hand_design.chain.PathJoint`).
-        shape: Samples per sampled joint (grid axis).
-        inner_limit: As :class:`~hand_design.kinematics.ChainKinematics` (its default when None).
-        chunk_points: As :class:`~hand_design.kinematics.ChainKinematics` (its default when None).
-
+    Split as :func:`split_level` splits it; the factors per sample, point, placement and chunk are those of
+    docs/method.md, "Limits" (a chunk: the larger of the positions pass, 96 B a configuration, and the Jacobian
+    pass, ``48 m + 72 e + 32`` B). ``inner_limit`` and ``chunk_points`` default as in ``ChainKinematics``.
     """
     inner_limit = INNER_LIMIT if inner_limit is None else int(inner_limit)
     chunk_points = CHUNK_POINTS if chunk_points is None else int(chunk_points)
@@ -312,12 +279,7 @@ def check_kinematics(
     inner_limit: int | None = None,
     chunk_points: int | None = None,
 ) -> KinematicsSize:
-    """Raise :class:`GridTooLargeError` when chain ``chain``'s kinematics over ``shape`` exceed the memory budget.
-
-    Returns:
-        The estimate (see :func:`kinematics_bytes`).
-
-    """
+    """Raise :class:`GridTooLargeError` when chain ``chain``'s kinematics exceed the budget; return the estimate."""
     size = kinematics_bytes(path, shape, inner_limit=inner_limit, chunk_points=chunk_points)
     dims = " x ".join(str(int(n)) for n in shape)
     check_bytes(
@@ -332,9 +294,6 @@ def check_kinematics(
     return size
 
 
-# ---------------------------------------------------------------------- voxels
-
-
 #: Largest flag array (bytes: one per voxel of the bounds and bin) of the compiled engine's binned pass; larger
 #: bounds have their bits ORed on one thread instead.
 FLAG_LIMIT = 2**26
@@ -345,14 +304,11 @@ def voxel_bytes(
 ) -> int:
     """Bytes of a voxel accumulator over bounds of ``voxels`` voxels fed ``configurations`` points.
 
-    Dense: the bitmap (1 B per voxel, plus the outside flag) and, for the result, 16 B per occupied voxel
-    (its index and key). Sparse: each chunk's unique keys (8 B per distinct voxel of a chunk) kept until the
-    end, then concatenated and sorted: 32 B per kept key. Occupied or kept voxels are at most the points.
-    ``configurations`` None: the bitmap alone (dense) or nothing known (sparse: 0). With orientation masks
-    of ``words`` uint64 words (K <= 64 words bins), dense: the compiled engine's flag byte per (voxel, bin)
-    and its padded copy (64 words B each per voxel, when they fit :data:`FLAG_LIMIT`), the packed words and
-    the masks (8 words B each per voxel), and the result's masks (8 words B per occupied voxel); sparse:
-    each kept key's mask and its sorted copy.
+    Dense: the bitmap and 16 B per occupied voxel; sparse: 32 B per kept key (docs/method.md, "Limits");
+    ``configurations`` None: the bitmap alone (sparse: 0). Orientation masks of ``words`` uint64 words add,
+    dense, the compiled engine's flag bytes and padded copy (64 words B each per voxel, within
+    :data:`FLAG_LIMIT`), the packed words and masks and the result's masks (8 words B each); sparse, each kept
+    key's mask and its sorted copy.
     """
     mask = 8 * words
     if dense:
@@ -367,9 +323,6 @@ def voxel_bytes(
     per = CHUNK_POINTS if chunk_points is None else max(1, int(chunk_points))
     chunks = max(1, -(-configurations // per))
     return (32 + 2 * mask) * min(configurations, chunks * voxels)
-
-
-# ---------------------------------------------------------------------- design sets
 
 
 def design_set_bytes(thumb: int, finger: int) -> int:

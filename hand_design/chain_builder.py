@@ -81,20 +81,11 @@ def build_chain(
 ) -> Chain:
     """The chain from frame ``base`` (the model root when None) to a point of frame ``tip`` (``HandModel.make_chain``).
 
-    Every joint on the path is sampled over its range, except held joints; a mimic joint follows its driver,
-    which is sampled (even off the path).
-
-    Args:
-        hand: The hand model (``self`` of :meth:`hand_design.model.HandModel.make_chain`).
-        name: Chain name.
-        tip: Tip frame name.
-        base: Frame positions are expressed in; only joints below it are on the path.
-        hold: ``{sampled joint: value}`` held fixed: removed from the grid and from the Jacobian.
-        ranges: ``{sampled joint: (lower, upper)}`` sampled instead of its limits (needed for continuous joints).
-        tip_offset: The tip point in the tip frame (its origin when None).
-        flexion: Flexion/extension mask of the sampled joints (all True when None).
-        pad_normal: The tip's pad normal (x, y, z) in the tip frame (normalised), ``"flexion"`` to derive it
-            (:func:`flexion_normal`), or None.
+    Every path joint below ``base`` is sampled over its range (or ``ranges[joint]``, needed for continuous
+    joints), except those in ``hold`` (``{joint: value}``: off the grid and the Jacobian); a mimic follows its
+    driver, sampled even off the path. ``tip_offset``: the tip point in the tip frame; ``flexion``: the sampled
+    joints' flexion mask (all True when None); ``pad_normal``: (x, y, z) in the tip frame, ``"flexion"``
+    (:func:`flexion_normal`), or None.
 
     Raises:
         UnknownNameError: ``tip`` or ``base`` is not a frame; a hold or range names no sampled joint.
@@ -114,9 +105,7 @@ def build_chain(
     if not path_ids:
         raise _no_actuated_joint(name, tip, where)
 
-    holds = {}
-    for joint_name, value in (hold or {}).items():
-        holds[joint_name] = hand.check_value(joint_name, float(value), "held value")
+    holds = {j: hand.check_value(j, float(v), "held value") for j, v in (hold or {}).items()}
     above = {m.names[j] for j in support[: len(support) - len(path_ids)]}
     drivers, path = _drivers_and_path(hand, name, path_ids, holds, above)
     if not drivers:

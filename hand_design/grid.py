@@ -151,18 +151,11 @@ def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint
 def sample_range(
     lower: float, upper: float, step: float, *, joint: str = "joint", memory_budget: int | None = None
 ) -> np.ndarray:
-    """Samples ``lower + k * step``, ``k = 0 .. n-1``, with ``lower + (n-1) * step == upper``.
-
-    Args:
-        lower: Lower limit [rad].
-        upper: Upper limit [rad].
-        step: Step [rad].
-        joint: Joint name for error messages.
-        memory_budget: Bytes the samples may take (:func:`hand_design.budget.memory_budget` when None).
+    """Samples ``lower + k * step``, ``k = 0 .. n-1``, with ``lower + (n-1) * step == upper`` [rad].
 
     Raises:
         GridError: As :func:`sample_count`.
-        GridTooLargeError: The samples would exceed the memory budget.
+        GridTooLargeError: The samples would exceed ``memory_budget``.
 
     """
     n = sample_count(lower, upper, step, joint=joint)

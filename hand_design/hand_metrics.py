@@ -69,12 +69,7 @@ class ChainEvaluation(NamedTuple):
 
 
 def voxel_edge(reach: Mapping[str, float], sampling: Sampling) -> tuple[float, str]:
-    """The voxel edge of ``sampling`` (given, or its rule on the chains' ``reach``) and where it comes from.
-
-    Raises:
-        InvalidParameterError: The rule gives no positive edge (every reach is zero).
-
-    """
+    """The voxel edge of ``sampling`` (given, or its rule on ``reach``; never zero) and where it comes from."""
     if sampling.voxel_size is not None:
         return sampling.voxel_size, "given"
     top = max(reach.values())
@@ -85,12 +80,7 @@ def voxel_edge(reach: Mapping[str, float], sampling: Sampling) -> tuple[float, s
 
 
 def evaluate_chains(hand: HandModel, chains: Mapping[str, Chain], sampling: Sampling) -> ChainEvaluation:
-    """Evaluate each chain on its own grids (:func:`hand_design.metrics.chain_grids`): W, workspace voxels, s.
-
-    Raises:
-        HandDesignError: A grid cannot be built (see :meth:`JointGrid.for_chain`), or exceeds a budget.
-
-    """
+    """Evaluate each chain on its own grids (:func:`hand_design.metrics.chain_grids`): W, workspace voxels, s."""
     both = {t: chain_grids(c, sampling) for t, c in chains.items()}
     reach = {t: chain_reach(hand.model, c) for t, c in chains.items()}
     voxel, voxel_source = voxel_edge(reach, sampling)
@@ -135,11 +125,6 @@ def _length(hand: HandModel, chains: Mapping[str, Chain], sampling: Sampling) ->
 
 def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMetrics:
     """Evaluate every chain of ``spec`` on ``hand``, the thumb's (opposable) overlap with each finger, and the terms.
-
-    Args:
-        hand: The hand model (any source).
-        spec: The chains, the thumb and the fingers.
-        sampling: Steps, voxel edge (or its rule), engine, bins, opposition, budgets.
 
     Raises:
         HandDesignError: On bad input (see :meth:`HandModel.make_chain` and :meth:`JointGrid.for_chain`).

@@ -29,17 +29,9 @@ from .typed import PinModel
 class ChainKinematics:
     """Batched tip positions and Jacobians of one chain over one joint grid.
 
-    Args:
-        model: The Pinocchio model.
-        chain: The chain (path, drivers, holds, base and tip point).
-        grid: The joint grid, one sample array per sampled joint.
-        inner_limit: Largest number of inner-grid points expanded once.
-        chunk_points: Target number of configurations per streamed chunk.
-        memory_budget: Bytes the samples, parts and chunks may take (:func:`hand_design.budget.memory_budget`).
-
-    Raises:
-        GridTooLargeError: The samples, parts and chunks would exceed the memory budget (checked first).
-
+    ``inner_limit``: largest number of inner-grid points expanded once; ``chunk_points``: target configurations
+    per streamed chunk. The samples, parts and chunks are checked against ``memory_budget`` first
+    (:class:`~hand_design.exceptions.GridTooLargeError`).
     """
 
     def __init__(
@@ -77,15 +69,9 @@ class ChainKinematics:
         self.base_translation = None if chain.base_translation is None else np.array(chain.base_translation)
 
     def forward(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Tip positions and translational Jacobians at grid multi-indices.
+        """Tip positions (B, 3) and translational Jacobians (B, 3, m) at grid multi-indices ``indices`` (B, m).
 
-        Args:
-            indices: (B, m) integer multi-indices into the grid.
-
-        Returns:
-            positions (B, 3) in the base frame, and Jacobians (B, 3, m) with respect to the sampled joints, in
-            the base frame's orientation (``LOCAL_WORLD_ALIGNED`` for the root).
-
+        In the base frame (its orientation: ``LOCAL_WORLD_ALIGNED`` for the root), with respect to the sampled joints.
         """
         indices = np.asarray(indices)
         b = len(indices)
@@ -162,12 +148,7 @@ class ChainKinematics:
         return trans.min(axis=0) - radius, trans.max(axis=0) + radius
 
     def iter_positions(self, *, scale: float = 1.0, shift: float | np.ndarray = 0.0) -> Iterator[np.ndarray]:
-        """Stream ``scale * p + shift`` at every grid configuration (not in grid order), in chunks of ~``chunk_points``.
-
-        Yields:
-            (N, 3) arrays.
-
-        """
+        """Stream (N, 3) arrays ``scale * p + shift`` of all grid configurations (not in grid order), by chunks."""
         parts = self.parts
         inner = parts.inner.points
         rot, trans = parts.outer.rotations, parts.outer.translations
@@ -193,12 +174,7 @@ class ChainKinematics:
             yield (inner @ mat).reshape(n_in * b, 3)
 
     def iter_normals(self) -> Iterator[np.ndarray]:
-        """Stream the pad normal (base frame) of every grid configuration, chunk for chunk as :meth:`iter_positions`.
-
-        Raises:
-            ModelError: The chain has no pad normal.
-
-        """
+        """Stream the pad normals (base frame) chunk for chunk as :meth:`iter_positions` (ModelError: none)."""
         parts = self.parts
         normals = parts.inner.normals
         if normals is None:
@@ -226,12 +202,7 @@ class ChainKinematics:
         return ax_f, lin_f, org_f
 
     def iter_jacobian_columns(self) -> Iterator[np.ndarray]:
-        """Stream the translational Jacobian of every configuration, in frame F (a rotation of the base frame).
-
-        Yields:
-            (N, m, 3) arrays: N configurations, m columns (one per sampled joint).
-
-        """
+        """Stream (N, m, 3) Jacobian columns of every configuration, in frame F (a rotation of the base frame)."""
         parts = self.parts
         k = parts.axes
         inner_pts, inner_cols = parts.inner.points, parts.inner.columns

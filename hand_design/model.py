@@ -24,16 +24,8 @@ from .urdf import generate_urdf
 class HandModel:
     """A Pinocchio model of a hand, its mimic couplings, and its named chains.
 
-    Args:
-        model: The Pinocchio model.
-        urdf: Its URDF text, if it came from one.
-        couplings: ``{mimic joint: Coupling}``.
-        broken: ``{joint: problem}`` of mimic tags that could not be honoured (the
-            joint must be held).
-        path: The model file, if any (a template's, for an expanded Xacro template).
-        origin: Where the model came from when that is more than its file (the expansion of a
-            template with its arguments), for messages.
-
+    ``broken``: ``{joint: problem}`` of mimic tags that could not be honoured (the joint must be held); ``path``:
+    the model file (a template's, for an expansion); ``origin``: where the model came from, for messages.
     """
 
     def __init__(
@@ -64,11 +56,8 @@ class HandModel:
     ) -> HandModel:
         """Load a URDF (text, or a path object), with its mimic joints, and add a chain per tip.
 
-        Args:
-            source: URDF text (a ``str``) or the path of a URDF file.
-            tips: ``{chain name: tip frame}``, or tip frames (each chain named after its
-                tip); every chain from the model root, nothing held.
-            mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
+        ``tips``: ``{chain name: tip frame}``, or tip frames (chains named after them); every chain from the model
+        root, nothing held. ``mimic``: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
 
         Raises:
             ModelError: See :func:`hand_design.sources.urdf.load_urdf`.
@@ -126,14 +115,9 @@ class HandModel:
         urdf: str | None = None,
         chains: tuple[str, ...] = CHAIN_NAMES,
     ) -> HandModel:
-        """Build the paper's hand of ``params`` (generated through Xacro unless ``urdf`` is given).
+        """Build the paper's hand of ``params`` (reference when None) through Xacro, or from ``urdf`` text.
 
-        Args:
-            params: The hand parameters (reference design when None).
-            urdf: URDF text to use instead of generating it.
-            chains: The chains to build; the generated URDF holds just those
-                (the thumb, and the fingers named, e.g. one finger).
-
+        ``chains``: the chains to build (the generated URDF holds just those, e.g. one finger).
         """
         import pinocchio as pin
 
@@ -201,12 +185,7 @@ class HandModel:
         return [f.name for i, f in enumerate(frames) if f.type == body and i not in parents and f.parentJoint != 0]
 
     def configuration(self, values: Mapping[str, float] | None = None) -> np.ndarray:
-        """The model configuration with sampled joints at ``values`` (others neutral), couplings applied.
-
-        Args:
-            values: ``{sampled joint: value [rad or length]}``.
-
-        """
+        """The model configuration with sampled joints at ``values`` (others neutral), couplings applied."""
         m = self.model
         q = self.neutral()
         values = dict(values or {})

@@ -91,13 +91,9 @@ class Sampling:
     def paper(
         cls, *, thumb_step: float = math.radians(5), finger_step: float = math.radians(3), **changes: object
     ) -> Sampling:
-        """The paper's sampling: thumb 5 deg, fingers 3 deg, voxel 0.05 of the hand length, K = 64 bins.
+        """The paper's sampling: thumb 5 deg, fingers 3 deg (``thumb_step``, ``finger_step``), voxel 0.05.
 
-        Args:
-            thumb_step: The thumb's joint step [rad].
-            finger_step: Every other chain's joint step [rad] (the fingers').
-            **changes: Other fields over the paper's.
-
+        ``changes``: other fields over the paper's.
         """
         fingers = {f: finger_step for f in ("index", "middle", "ring", "little")}
         base = cls(step=finger_step, steps={"thumb": thumb_step, **fingers}, voxel_size=0.05)

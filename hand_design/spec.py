@@ -118,22 +118,13 @@ class HandSpec:
         finger_terms: str = MEAN,
         non_flexion: Sequence[str] = (),
     ) -> HandSpec:
-        """A spec whose chains are named after their tip frames, all from one base with the same holds.
+        """A spec whose chains are named after their tip frames, all from one ``base`` with the same holds and ranges.
 
-        Args:
-            tips: The fingers' tip frames.
-            thumb: The thumb's tip frame, or None.
-            base: Base frame of every chain (the model root when None).
-            hold: ``{joint: value}`` held on every chain.
-            ranges: ``{joint: (lower, upper)}`` on every chain.
-            tip_offsets: ``{tip frame: (x, y, z)}``.
-            pad_normals: ``{tip frame: (x, y, z) or "flexion"}``.
-            finger_terms: See the class.
-            non_flexion: Joint-name patterns off every chain's sensitivity grid (:class:`ChainSpec`).
+        ``tip_offsets`` and ``pad_normals`` are keyed by tip frame; ``non_flexion`` as in :class:`ChainSpec`.
 
         Raises:
-            InvalidParameterError: An offset or pad normal names a frame that is no tip; no tip;
-                the thumb is also one of ``tips``.
+            InvalidParameterError: An offset or pad normal names a frame that is no tip; no tip; the thumb is also
+                one of ``tips``.
 
         """
         fingers = [tips] if isinstance(tips, str) else list(dict.fromkeys(tips))

@@ -52,13 +52,7 @@ def check_overlap_term(term: object) -> str:
 
 
 def check_finger_terms(agg: object, fingers: Sequence[str]) -> str:
-    """``agg`` if it is ``"mean"`` or one of ``fingers``.
-
-    Raises:
-        InvalidParameterError: There is no finger.
-        UnknownNameError: ``agg`` is neither ``"mean"`` nor a finger.
-
-    """
+    """``agg`` if ``"mean"`` or one of ``fingers`` (else UnknownNameError; InvalidParameterError: no finger)."""
     if not fingers:
         raise InvalidParameterError("the terms need at least one finger opposing the thumb", name="fingers")
     if agg != MEAN and agg not in fingers:

@@ -53,17 +53,10 @@ def generate_urdf(
     fingers: bool | Sequence[str] = True,
     visuals: bool = True,
 ) -> str:
-    """Expand the hand template for ``params``.
+    """Expand the hand template for ``params`` (reference design when None); ModelError when xacro fails.
 
-    Args:
-        params: The hand; the reference design when None.
-        thumb: Include the thumb chain.
-        fingers: Include the four finger chains (True), none (False), or those named.
-        visuals: Include the links' visual geometry (without it, xacro takes a third less time).
-
-    Raises:
-        ModelError: Xacro failed.
-
+    ``thumb``, ``fingers`` (True, False, or finger names): the chains included; without ``visuals`` xacro takes a
+    third less time.
     """
     params = HandParameters() if params is None else params
     mappings = params.xacro_arguments(thumb=thumb, fingers=fingers, visuals=visuals)
@@ -110,12 +103,7 @@ def urdf_cache_entry(text: str, digest: str) -> str:
 
 
 def read_urdf_cache_entry(entry: str, digest: str) -> str:
-    """The URDF text of a cache entry named ``digest``, without its checksum line.
-
-    Raises:
-        ModelError: The entry has no checksum line, or its checksum does not match.
-
-    """
+    """The URDF text of a cache entry named ``digest``; ModelError without a checksum line or when it does not match."""
     match = _CHECKSUM.search(entry)
     if match is None:
         raise ModelError("no checksum line (truncated, or written by an older version)", source=digest)
@@ -219,12 +207,7 @@ def cached_urdf(
 
 
 def validate_urdf(text: str) -> None:
-    """Check that ``text`` is a valid URDF for yourdfpy and Pinocchio (urdfdom's stderr in the one-line message).
-
-    Raises:
-        ModelError: yourdfpy or Pinocchio refuses the URDF.
-
-    """
+    """Raise ModelError unless yourdfpy and Pinocchio accept the URDF ``text`` (with urdfdom's stderr, one line)."""
     import pinocchio as pin
     import yourdfpy
 
@@ -252,12 +235,7 @@ def validate_urdf(text: str) -> None:
 
 
 def capture_stderr(call: Callable[[], object]) -> tuple[Exception | None, str]:
-    """Run ``call()`` with file descriptor 2 captured (urdfdom prints its errors there, not in the exception).
-
-    Returns:
-        The exception ``call`` raised (or None) and the captured text.
-
-    """
+    """Run ``call()`` with fd 2 captured (urdfdom prints there): ``(the exception it raised or None, the text)``."""
     import tempfile
 
     try:

@@ -170,12 +170,7 @@ def overlap_counts(
     block_bytes: int = 2**28,
     memory_budget: int | None = None,
 ) -> np.ndarray:
-    """``|A_i ∩ B_j|`` for every pair, as an int64 matrix: one product of 0/1 rows over the common voxels.
-
-    Raises:
-        GridTooLargeError: The unions or the membership rows would exceed the memory budget.
-
-    """
+    """``|A_i ∩ B_j|`` for every pair, as an int64 matrix of 0/1-row products (GridTooLargeError over the budget)."""
     if not first or not second:
         return np.zeros((len(first), len(second)), dtype=np.int64)
     size = first[0].voxel_size

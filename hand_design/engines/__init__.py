@@ -74,13 +74,7 @@ def default_engine() -> str:
 
 
 def check_engine(engine: str) -> str:
-    """Return ``engine`` if it is an engine that can run here.
-
-    Raises:
-        UnknownNameError: ``engine`` is not one of :data:`ENGINES`.
-        InvalidParameterError: ``engine`` is ``compiled`` and numba is not installed.
-
-    """
+    """Return ``engine`` if it can run here (UnknownNameError: no engine; InvalidParameterError: no numba)."""
     if engine not in ENGINES:
         raise UnknownNameError("engine", engine, ENGINES)
     if engine == "compiled" and not _numba_found():

@@ -26,12 +26,7 @@ def model_kind(path: str | os.PathLike[str]) -> str:
 
 
 def parse_arguments(items: Iterable[str], what: str = "--arg") -> dict[str, str]:
-    """``{NAME: VALUE}`` of template arguments written ``NAME:=VALUE`` (xacro's own form).
-
-    Raises:
-        InvalidParameterError: An item is not ``NAME:=VALUE``, or names an argument twice.
-
-    """
+    """``{NAME: VALUE}`` of items ``NAME:=VALUE`` (InvalidParameterError for another form or a name given twice)."""
     out: dict[str, str] = {}
     for item in items:
         name, sep, value = str(item).partition(":=")

@@ -37,13 +37,10 @@ class ResolvedMeshes:
 def package_candidates(
     name: str, urdf_path: str | os.PathLike[str] | None, package_dirs: Iterable[str] = ()
 ) -> list[Path]:
-    """Folders that may be package ``name``, in search order (existing folders only, no repeats).
+    """Existing folders that may be package ``name``, in search order, no repeats.
 
-    Args:
-        name: The package name (first component of ``package://NAME/...``).
-        urdf_path: The URDF file; its folder and every ancestor are searched (as the package, and for a child).
-        package_dirs: User folders, searched first the same way.
-
+    ``package_dirs`` first, then the URDF's folder and every ancestor: each as the package itself, and for a
+    child ``name``.
     """
     out: list[Path] = []
 
@@ -72,12 +69,7 @@ def _split_package(ref: str) -> tuple[str, str] | None:
 def resolve_reference(
     ref: str, urdf_path: str | os.PathLike[str] | None, package_dirs: Sequence[str] = ()
 ) -> tuple[Path | None, Path | None]:
-    """The file a mesh reference names, and the package folder it was found in.
-
-    Returns:
-        ``(file, package)``: None when nothing exists there; ``package`` is None for paths.
-
-    """
+    """The file a mesh reference names (None if nothing is there) and the package folder it was found in (or None)."""
     pkg = _split_package(ref)
     if pkg is not None:
         name, rest = pkg

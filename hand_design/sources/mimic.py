@@ -72,12 +72,7 @@ def parse_mimics(robot: ET.Element) -> tuple[dict[str, Mimic], dict[str, str]]:
 
 
 def resolve_mimic(mimics: Mapping[str, Mimic], joint: str) -> tuple[str, float, float]:
-    """The independent joint driving ``joint`` (itself if no mimic), and ``(scale, offset)`` of the coupling.
-
-    Raises:
-        ModelError: The mimics form a cycle.
-
-    """
+    """The independent joint driving ``joint`` (itself if no mimic) and ``(scale, offset)``; ModelError on cycles."""
     scale, offset, seen = 1.0, 0.0, [joint]
     current = joint
     while current in mimics:

@@ -18,12 +18,7 @@ if TYPE_CHECKING:
 
 
 def read_urdf(source: str | os.PathLike[str]) -> str:
-    """Return URDF text: ``source`` itself if it is a ``str``, the file's text if it is a path.
-
-    Raises:
-        ModelError: The file cannot be read or is not UTF-8.
-
-    """
+    """URDF text: ``source`` itself if a ``str``, else the file's text (ModelError when unreadable or not UTF-8)."""
     if isinstance(source, str):
         return source
     try:
@@ -35,12 +30,7 @@ def read_urdf(source: str | os.PathLike[str]) -> str:
 
 
 def parse_urdf_xml(text: str) -> ET.Element:
-    """Parse URDF text and return its ``<robot>`` element.
-
-    Raises:
-        ModelError: The text is not well-formed XML, or its root is not ``<robot>``.
-
-    """
+    """The ``<robot>`` element of URDF text (ModelError when not well-formed XML or no ``<robot>``)."""
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:

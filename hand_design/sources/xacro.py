@@ -64,12 +64,7 @@ class XacroTemplate:
 
     @classmethod
     def read(cls, path: str | os.PathLike[str]) -> XacroTemplate:
-        """Read the template at ``path`` and its declared arguments (by expanding it with its defaults).
-
-        Raises:
-            ModelError: The file is missing, or xacro cannot expand it with its defaults.
-
-        """
+        """Read the template at ``path`` and its declared arguments (ModelError: missing, or xacro fails)."""
         p = Path(path).resolve()
         if not p.is_file():
             raise ModelError(f"no Xacro template at {str(path)!r}")
@@ -78,12 +73,7 @@ class XacroTemplate:
         return cls(p, dict(declared))
 
     def check_arguments(self, args: Mapping[str, object]) -> dict[str, str]:
-        """``args`` as xacro strings, each one the template declares.
-
-        Raises:
-            UnknownNameError: An argument the template does not declare.
-
-        """
+        """``args`` as xacro strings, or UnknownNameError for an argument the template does not declare."""
         for name in args:
             if name not in self.defaults:
                 raise UnknownNameError(f"argument of template {self.path.name!r}", name, sorted(self.defaults))
