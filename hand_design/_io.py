@@ -28,11 +28,7 @@ _held: dict[Path, int] = {}  # output folders this process has locked: how many 
 def atomic_open(path: str | os.PathLike[str], mode: str = "w", *, durable: bool = True) -> Iterator[IO]:
     """Open a temporary file beside ``path`` that replaces it only when the block succeeds (nothing left otherwise).
 
-    With ``durable`` the data is ``fsync``-ed before the rename (checksummed cache entries skip it).
-
-    Raises:
-        OutputError: The directory does not exist or is not writable.
-
+    ``durable``: ``fsync`` before the rename. Raises OutputError when the directory does not exist or is not writable.
     """
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
@@ -78,13 +74,9 @@ def temporary_target(name: str) -> str | None:
 
 
 def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str] | None = None) -> list[Path]:
-    """Remove the temporary files :func:`atomic_open` left in ``directory`` (a writer killed mid-write).
+    """Remove and return the temporary files :func:`atomic_open` left in ``directory`` (a writer killed mid-write).
 
-    Only those of file names matching one of the ``fnmatch`` patterns ``targets`` (all when None); nothing when
-    the folder does not exist.
-
-    Returns:
-        The files removed.
+    Only those of names matching one of the ``fnmatch`` patterns ``targets`` (all when None).
 
     Raises:
         OutputError: A temporary file cannot be removed.
@@ -120,11 +112,8 @@ def remove_file(path: str | os.PathLike[str]) -> None:
 def output_lock(directory: str | os.PathLike[str]) -> Iterator[Path]:
     """Hold the advisory lock (``flock`` on ``directory/.lock``) of an output folder for the block; re-entrant.
 
-    A second process gets an :class:`OutputError` at once; without ``flock`` (some network file systems) a
-    warning is logged and the block runs unlocked.
-
-    Yields:
-        The lock file.
+    Yields the lock file. Without ``flock`` (some network file systems) a warning is logged and the block runs
+    unlocked.
 
     Raises:
         OutputError: Another process holds the lock, or the lock file cannot be created.

@@ -85,11 +85,9 @@ def _default_budget() -> tuple[int, str]:
 
 
 def memory_budget(budget: int | None = None) -> int:
-    """The memory budget in bytes: ``budget``, else :data:`MEMORY_BUDGET_ENV`, else half of the RAM (or ``ulimit -v``).
+    """The memory budget in bytes: ``budget``, else :data:`MEMORY_BUDGET_ENV`, else half the RAM (or ``ulimit -v``).
 
-    Raises:
-        InvalidParameterError: ``budget`` or the environment variable is not a whole number >= 1.
-
+    InvalidParameterError when ``budget`` or the environment variable is not a whole number >= 1.
     """
     if budget is not None:
         if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
@@ -205,10 +203,7 @@ class KinematicsSize:
 
 
 def split_level(path: Sequence[PathJoint], shape: Sequence[int], inner_limit: int = INNER_LIMIT) -> int:
-    """Path index ``K`` of the first inner joint of ``path`` over a grid of ``shape`` (from the counts alone).
-
-    The smallest split with at most ``inner_limit`` inner points where no grid axis drives joints on both sides.
-    """
+    """Path index ``K`` of the first inner joint: the smallest valid split with at most ``inner_limit`` inner points."""
 
     def inner_axes(k: int) -> set[int]:
         return {p.axis for p in path[k:] if not p.held}

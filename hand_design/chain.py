@@ -26,12 +26,10 @@ def joint_kind(jmodel: JointModel) -> str:
 
 @dataclass(frozen=True)
 class PathJoint:
-    """One model joint on a chain's path, and what drives it.
+    """One model joint on a chain's path, and what drives it: its value is ``scale * q[axis] + offset``.
 
-    The joint's value is ``scale * q[axis] + offset``, ``q`` the values of the
-    chain's sampled joints (its grid axes); a held joint (``axis == -1``) has its
-    driver at ``value``. ``native``: Pinocchio applies ``scale`` and ``offset`` itself (a mimic joint built
-    with Pinocchio's mimic support): the joint is given its driver's values.
+    A held joint (``axis == -1``) has its driver at ``value``. ``native``: Pinocchio applies ``scale`` and
+    ``offset`` itself (a mimic built with its mimic support): the joint is given its driver's values.
     """
 
     joint_id: int
@@ -68,17 +66,11 @@ class PathJoint:
 class Chain:
     """What a metric samples: the path from a base frame to a tip point, and the joints that drive it.
 
-    Attributes:
-        joint_ids: Pinocchio ids of the sampled (independent) joints, in grid order: order of first
-            appearance along the path (a mimic's driver may lie off it).
-        idx_v: Index of each sampled joint in the velocity vector (Jacobian column).
-        distal: Grid axis of the joint that drives the last moving joint of the path.
-        tip_point: The tip point in the frame of the path's last joint.
-        base_rotation: ``base_R_parent`` of the base frame relative to the joint it hangs from, or None for
-            the root (``base_translation`` likewise).
-        pad_normal: The tip's unit pad normal in the frame of the path's last joint (``pad_normal_tip``: in
-            the tip frame, as given); None: no orientation bins.
-
+    ``joint_ids`` are the sampled (independent) joints in grid order (first appearance along the path; a mimic's
+    driver may lie off it), ``idx_v`` their Jacobian columns; ``distal`` the grid axis driving the path's last
+    moving joint; ``tip_point`` and ``pad_normal`` (unit; None: no orientation bins) are in the frame of the
+    path's last joint (``pad_normal_tip``: in the tip frame, as given); ``base_rotation`` and
+    ``base_translation`` place the base frame relative to the joint it hangs from (None for the root).
     """
 
     name: str

@@ -299,15 +299,10 @@ def check_normal(value: Sequence[float], tip: str) -> np.ndarray:
 
 
 def flexion_normal(hand: _Hand, chain: Chain) -> np.ndarray:
-    """The direction (tip frame, unit) in which the tip moves when the chain's distal joint flexes.
+    """The direction (tip frame, unit) in which the tip moves when the chain's distal joint flexes (ModelError: none).
 
-    The distal joint's column of the tip's ``LOCAL`` Jacobian (a mimic flexes with its driver, in the sense of
-    its multiplier), at the neutral pose with held joints held, signed towards the end of the range farther
-    from 0 (the paper's distal joints flex from 0 to -90 deg).
-
-    Raises:
-        ModelError: The tip lies on the distal joint's axis (it does not move).
-
+    The distal joint's column of the tip's ``LOCAL`` Jacobian (a mimic flexes with its driver, in the sense of its
+    multiplier), at the neutral pose with held joints held, signed towards the end of the range farther from 0.
     """
     import pinocchio as pin
 

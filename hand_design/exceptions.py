@@ -31,11 +31,7 @@ def one_line(text: object, limit: int = 400) -> str:
 
 
 class HandDesignError(Exception):
-    """Base class of every error raised by hand_design.
-
-    ``fix`` names the parameters (``ranges``, ``fit_step``, ``hold``, ...) that would mend the input, so that
-    the command line can add its flags (:data:`hand_design.cli.common.FLAG_HINTS`).
-    """
+    """Base class of every error raised by hand_design; ``fix`` names the parameters that would mend the input."""
 
     fix: tuple[str, ...] = ()
 

@@ -10,7 +10,6 @@ import numpy as np
 
 from .budget import (
     GRID_HINT,
-    MAX_CONFIGURATIONS,
     VALUE_BYTES,
     check_bytes,
     check_kinematics,
@@ -31,19 +30,6 @@ LIMIT_DIGITS_TOLERANCE = 1e-6
 #: Smallest joint step, in the unit it is given in (rad, degrees on the command line, model length units for
 #: prismatic joints): finer steps give sample counts that are meaningless or not representable (1e-320 rad).
 MIN_STEP = 1e-9
-
-__all__ = [
-    "DIVISION_TOLERANCE",
-    "LIMIT_DIGITS_TOLERANCE",
-    "MAX_CONFIGURATIONS",
-    "MIN_STEP",
-    "JointGrid",
-    "check_grid_size",
-    "check_positive",
-    "check_step",
-    "sample_count",
-    "sample_range",
-]
 
 
 def check_positive(value: object, what: str) -> float:
@@ -104,11 +90,7 @@ def _coarse_error(joint: str, lower: float, upper: float, step: float, *, linear
 
 
 def _ratio(joint: str, lower: float, upper: float, step: float, *, linear: bool = False, fit: bool | None) -> float:
-    """``(upper - lower) / step``, once the range is finite, the count representable and the step not too coarse.
-
-    ``fit`` True: a step larger than the range is fitted to it (no error); False: the
-    error suggests fitting; None: it does not.
-    """
+    """``(upper - lower) / step``, checked; ``fit`` True: a too-coarse step is fitted, False: the error suggests it."""
     span = upper - lower
     if not math.isfinite(span):
         raise GridError(
@@ -135,8 +117,8 @@ def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint
     """Number of samples of :func:`sample_range`, checking that ``step`` divides the range (zero width: one).
 
     Raises:
-        GridError: ``step`` is not a finite number >= :data:`MIN_STEP`, is larger than a non-empty range, or
-            does not divide it; the range is not finite.
+        GridError: ``step`` is no finite number >= :data:`MIN_STEP`, exceeds a non-empty range or does not divide
+            it; the range is not finite.
         GridTooLargeError: The count is not representable.
 
     """
@@ -205,18 +187,12 @@ def _check_size(shape: tuple[int, ...], max_configurations: int | None, names: S
 
 
 def check_grid_size(shape: Sequence[int], max_configurations: int | None = None) -> None:
-    """Raise :class:`GridTooLargeError` when a grid of ``shape`` exceeds ``max_configurations``.
-
-    Call it with the sample counts before allocating the samples. None: :func:`hand_design.budget.configuration_limit`.
-    """
+    """Raise :class:`GridTooLargeError` when a grid of ``shape`` exceeds ``max_configurations``."""
     _check_size(tuple(int(n) for n in shape), max_configurations)
 
 
 def _fitted_count(name: str, lo: float, hi: float, step: float, fit: bool | None, kind: str) -> int:
-    """Samples of a joint's range at ``step``; with ``fit``, of the largest step below it that divides the range.
-
-    A step larger than the range is fitted to it (two samples, its ends) with ``fit``, an error otherwise.
-    """
+    """Samples of a range at ``step``; with ``fit``, at the largest step below that divides it (too coarse: 2)."""
     ratio = _ratio(name, lo, hi, step, linear=kind == "prismatic", fit=fit)
     coarse = hi > lo and ratio < 1.0 - LIMIT_DIGITS_TOLERANCE  # only with fit: else _ratio raised
     k = round(ratio)
@@ -255,19 +231,12 @@ class JointGrid:
         max_configurations: int | None = None,
         memory_budget: int | None = None,
     ) -> JointGrid:
-        """Grid over a chain's joint ranges.
+        """Grid over a chain's joint ranges, at ``step`` [rad] (``linear_step`` for prismatic joints).
 
-        Args:
-            chain: The chain.
-            step: Step of revolute and continuous joints [rad].
-            only: If given, sample only the joints where it is True and hold the others at ``hold``.
-            hold: Value [rad] of the joints not sampled.
-            linear_step: Step of prismatic joints [length]; needed when the chain has one.
-            fit_step: Where a step does not divide a range, sample it evenly with the largest step below that
-                does (a step larger than the range: its two ends) instead of raising (None: raise, without
-                suggesting it).
-            max_configurations: Largest grid (:func:`hand_design.budget.configuration_limit` when None).
-            memory_budget: Bytes the samples and kinematics may take (:func:`hand_design.budget.memory_budget`).
+        ``only``: sample only the joints where it is True, the others held at ``hold``. ``fit_step``: where a step
+        does not divide a range, sample it with the largest step below that does (a step larger than the range: its
+        two ends) instead of raising (None: raise, without suggesting it). ``max_configurations`` and
+        ``memory_budget`` default to :mod:`hand_design.budget`'s.
 
         Raises:
             InvalidParameterError: A sampled joint has no finite range, or a prismatic one no ``linear_step``.

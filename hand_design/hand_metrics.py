@@ -27,10 +27,7 @@ from .typed import PinModel
 
 
 def chain_reach(model: PinModel, chain: Chain) -> float:
-    """Length of the outstretched chain (joint-to-joint distances, the tip point's, prismatic ranges' largest ends).
-
-    An upper bound of the tip's distance from the base frame's origin.
-    """
+    """Length of the outstretched chain, an upper bound of the tip's distance from the base frame's origin."""
     total = 0.0 if chain.base_translation is None else float(np.linalg.norm(chain.base_translation))
     ranges = dict(zip(chain.joint_names, zip(chain.lower, chain.upper)))
     for p in chain.path:

@@ -182,13 +182,10 @@ class ChainKinematics:
         yield from self._stream(normals, np.transpose(parts.outer.rotations, (0, 2, 1)))
 
     def outer_motion_in_f(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The moving outer joints' motion in frame F, per outer grid point: axes, linear parts, origins.
+        """The moving outer joints' motion in frame F per outer grid point: (M, e, 3) axes, linear parts, origins.
 
-        Returns:
-            Three (M, e, 3) arrays ``R^T a``, ``R^T l`` and ``R^T (o - t)`` of the ``e`` moving outer joints
-            (``e = 0``, ``M = 1`` when the whole path is inner); joint ``e``'s column at inner point ``p`` is
-            ``l + a x (p - o)``, added to Jacobian column ``parts.outer.column_axes[e]``.
-
+        ``R^T a``, ``R^T l`` and ``R^T (o - t)`` (``e = 0``, ``M = 1`` when the whole path is inner): joint ``e``'s
+        column at inner point ``p`` is ``l + a x (p - o)``, added to column ``parts.outer.column_axes[e]``.
         """
         outer = self.parts.outer
         rot, trans = outer.rotations, outer.translations
@@ -276,10 +273,9 @@ def manipulability(cols: np.ndarray, rank: int | None = None) -> np.ndarray:
 
 
 def jacobian_rank(kin: ChainKinematics, *, samples: int = 256, seed: int = 0, rtol: float = 1e-9) -> int:
-    """Generic rank of the chain's 3 x m Jacobian: its largest numerical rank at ``samples`` grid configurations.
+    """Generic rank of the chain's 3 x m Jacobian: its largest numerical rank at ``samples`` configurations (``seed``).
 
-    Configurations are drawn with ``seed`` (all of them on a smaller grid); singular values count above ``rtol``
-    times the largest one seen.
+    Singular values count above ``rtol`` times the largest one seen.
     """
     grid = kin.grid
     if grid.size <= samples:

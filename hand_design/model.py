@@ -80,17 +80,14 @@ class HandModel:
     ) -> HandModel:
         """Load a model file: URDF (``.urdf``), MJCF (``.xml``, ``.mjcf``), or a Xacro template (``*.xacro``).
 
-        Args:
-            path: The model file, or a :class:`~hand_design.sources.load.HandSource` (then no
-                ``args`` or ``mimic``).
-            args: ``{argument: value}`` of a Xacro template (the others keep their defaults).
-            mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
+        ``path`` may be a :class:`~hand_design.sources.load.HandSource` (then no ``args`` or ``mimic``); ``args``:
+        a template's ``{argument: value}`` (others at their defaults); ``mimic``: ``{joint: (master, multiplier,
+        offset)}`` replacing ``<mimic>`` tags.
 
         Raises:
             InvalidParameterError: ``args`` given for a model that is no Xacro template.
             UnknownNameError: An argument the template does not declare.
-            ModelError: The file cannot be read or built, or xacro cannot expand it (see
-                :meth:`~hand_design.sources.load.HandSource.read`).
+            ModelError: The file cannot be read or built, or xacro cannot expand it.
 
         """
         if isinstance(path, HandSource):
@@ -204,12 +201,10 @@ class HandModel:
         return q
 
     def pose(self, kind: str = "mid", values: Mapping[str, float] | None = None) -> dict[str, float]:
-        """A pose inside every joint's limits, ``{sampled joint: value}``.
+        """A pose inside every joint's limits, ``{sampled joint: value}``, with explicit ``values`` over it.
 
-        Args:
-            kind: ``"mid"`` (mid-range), ``"zero"`` (0 clipped into the limits),
-                ``"lower"`` or ``"upper"``; continuous joints are at 0.
-            values: Explicit values that override the pose.
+        ``kind``: ``"mid"`` (mid-range), ``"zero"`` (0 clipped into the limits), ``"lower"`` or ``"upper"``;
+        continuous joints are at 0.
 
         Raises:
             UnknownNameError: ``kind`` is not one of those.
@@ -238,10 +233,7 @@ class HandModel:
     def check_value(self, joint: str, value: float, what: str = "value") -> float:
         """Return ``value`` if ``joint`` is a sampled joint and ``value`` lies within its limits.
 
-        Raises:
-            InvalidParameterError: ``joint`` is a mimic joint, or ``value`` is outside its limits.
-            UnknownNameError: ``joint`` is not a sampled joint.
-
+        Raises InvalidParameterError (a mimic joint, or outside the limits) or UnknownNameError (no sampled joint).
         """
         self.check_sampled(joint, what)
         lo, hi = self.joint_limits(joint)

@@ -177,10 +177,7 @@ def bins_for(count: int) -> OrientationBins:
 
 @functools.lru_cache(maxsize=64)
 def opposing_masks(count: int, theta: float) -> np.ndarray:
-    """(K, words) uint64: row i has bit j set when angle(centre i, centre j) >= pi - theta (read-only).
-
-    Built once per process, from the bin centres alone (:func:`fibonacci_directions`: no cube map).
-    """
+    """(K, words) uint64, read-only: row i has bit j set when angle(centre i, centre j) >= pi - theta (built once)."""
     k, theta = check_bins(count), check_opposition(theta)
     dirs = fibonacci_directions(k)
     # angle >= pi - theta  <=>  cos(angle) <= cos(pi - theta) = -cos(theta)

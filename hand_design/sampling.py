@@ -20,15 +20,12 @@ VOXELS_PER_REACH = 40
 class Sampling:
     """How chains are sampled and measured (angles in radians, lengths in the model's units).
 
-    Attributes:
-        steps: ``{chain: step}`` overriding ``step`` for some chains.
-        voxel_size: Voxel edge; None: the largest fingertip reach / ``voxels_per_reach``.
-        engine: ``"compiled"``, ``"numpy"`` or ``"reference"``; None: the default engine.
-        opposition: Opposition tolerance theta: pads oppose when their normals are at least pi - theta apart.
-        fit_step: Where a step does not divide a range, sample with the largest step below that does.
-        sensitivity_hold: Value of the non-flexion joints on the sensitivity grid.
-        first_joint_invariance: Compute W with a chain's first joint held where it only turns the chain rigidly.
-        length: Characteristic length L; None: the mean base-to-tip distance at the mid-range pose.
+    ``steps`` overrides ``step`` for some chains; ``voxel_size`` None: the largest fingertip reach /
+    ``voxels_per_reach``; ``engine`` None: the default engine; pads oppose when their normals are at least
+    pi - ``opposition`` apart; ``fit_step``: sample a range the step does not divide with the largest step below
+    that does; ``sensitivity_hold``: the non-flexion joints' value on the sensitivity grid;
+    ``first_joint_invariance``: W with a chain's first joint held where it only turns the chain rigidly;
+    ``length`` None: the mean base-to-tip distance at the mid-range pose.
 
     Raises:
         InvalidParameterError: A value is out of its range (the message names it).
@@ -91,10 +88,7 @@ class Sampling:
     def paper(
         cls, *, thumb_step: float = math.radians(5), finger_step: float = math.radians(3), **changes: object
     ) -> Sampling:
-        """The paper's sampling: thumb 5 deg, fingers 3 deg (``thumb_step``, ``finger_step``), voxel 0.05.
-
-        ``changes``: other fields over the paper's.
-        """
+        """The paper's sampling: ``thumb_step`` 5 deg, ``finger_step`` 3 deg, voxel 0.05, with ``changes`` over it."""
         fingers = {f: finger_step for f in ("index", "middle", "ring", "little")}
         base = cls(step=finger_step, steps={"thumb": thumb_step, **fingers}, voxel_size=0.05)
         return replace(base, **changes)  # type: ignore[arg-type]

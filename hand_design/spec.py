@@ -18,13 +18,9 @@ from .terms import MEAN, check_finger_terms
 class ChainSpec:
     """One chain to measure: from a base frame to a point of a tip frame.
 
-    Attributes:
-        flexion: Flexion/extension mask of the sampled joints (all True when None): the sensitivity grid
-            samples only flexion joints, holding the others.
-        pad_normal: The pad normal (x, y, z) in the tip frame, ``"flexion"``, or None (no orientation metrics).
-        non_flexion: ``fnmatch`` patterns of joints that are no flexion joints (e.g. ``"*_abd"``), where
-            ``flexion`` is None.
-
+    ``flexion``: mask of the sampled joints the sensitivity grid samples (all when None, but for the joints
+    matching the ``fnmatch`` patterns ``non_flexion``, e.g. ``"*_abd"``); ``pad_normal``: (x, y, z) in the tip
+    frame, ``"flexion"``, or None (no orientation metrics).
     """
 
     tip: str
@@ -164,10 +160,7 @@ class HandSpec:
 
     @classmethod
     def paper(cls, params: HandParameters | None = None) -> HandSpec:
-        """The paper hand's spec: each chain to its ``<chain>_tip`` frame, with its flexion mask and pad normal.
-
-        The fingers' W, volume and s are the index finger's.
-        """
+        """The paper hand's spec: each chain to its ``<chain>_tip`` frame, with its flexion mask and pad normal."""
         params = HandParameters() if params is None else params
 
         def one(name: str) -> ChainSpec:

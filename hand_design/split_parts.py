@@ -38,14 +38,9 @@ class JointSamples:
 
 
 def joint_samples(model: PinModel, joint_id: int, values: np.ndarray, *, column_scale: float = 1.0) -> JointSamples:
-    """Evaluate joint ``joint_id``'s placement ``jointPlacements[j] * M_j(q)`` at each of ``values``.
+    """Joint ``joint_id``'s placement ``jointPlacements[j] * M_j(q)`` at each of ``values``.
 
-    Args:
-        model: The Pinocchio model.
-        joint_id: The joint.
-        values: Values given to the joint model (for a native mimic joint, its driver's values).
-        column_scale: Factor applied to the motion subspace (the coupling's scale).
-
+    ``values`` of a native mimic are its driver's; ``column_scale``: factor of the motion subspace (the coupling's).
     """
     import pinocchio as pin
 
@@ -122,10 +117,7 @@ def shared_inner_part(
     tip: np.ndarray,
     pad_normal: object,
 ) -> InnerPart:
-    """:func:`inner_part`, reused across chains whose inner joints sample the same motions (the paper's fingers).
-
-    ``path`` and ``joints`` are the inner joints ``K..`` only; the part is read-only.
-    """
+    """:func:`inner_part` (read-only), shared by chains whose inner joints sample the same motions."""
     key: list[object] = [tip.tobytes(), None if pad_normal is None else np.asarray(pad_normal).tobytes()]
     for p, js in zip(path, joints):
         key += [p.held, -1 if p.held else p.axis, -1 if p.held else shape[p.axis]]
@@ -154,12 +146,10 @@ def inner_part(
     tip: np.ndarray,
     pad_normal: object,
 ) -> InnerPart:
-    """Inner tip positions (N, 3) and Jacobian columns (N, m-k, 3), in frame F.
+    """Inner tip positions (N, 3) and Jacobian columns (N, m-k, 3), in frame F, of the inner joints ``K..``.
 
-    Built from the tip backwards: prepending joint j maps points and columns
-    by its placement, and adds the column ``S_lin + S_ang x p`` of joint j in
-    its own frame (to its driver's column when that axis is already there).
-    ``path`` and ``joints`` are the inner joints ``K..`` only.
+    Built from the tip backwards: prepending joint j maps points and columns by its placement and adds its column
+    ``S_lin + S_ang x p`` (to its driver's column when that axis is already there).
     """
     pts = tip[None, :]
     nrm = None if pad_normal is None else np.asarray(pad_normal, dtype=np.float64)[None, :]
@@ -204,10 +194,7 @@ def outer_part(
     base_rotation: np.ndarray | None,
     base_translation: np.ndarray | None,
 ) -> OuterPart:
-    """Outer placements of frame F (R (M,3,3), t (M,3)) and the moving outer joints' motion.
-
-    ``path`` and ``joints`` are the outer joints ``..K-1`` only.
-    """
+    """Outer placements of frame F (R (M,3,3), t (M,3)) and the moving outer joints' motion (joints ``..K-1``)."""
     if base_rotation is None or base_translation is None:
         rot = np.eye(3)[None]
         trans = np.zeros((1, 3))

@@ -78,13 +78,9 @@ def combine(
 ) -> Terms:
     """The terms of a thumb and its fingers (docs/method.md, "Terms of a design pair").
 
-    Args:
-        thumb: The thumb's W, volume and s.
-        fingers: ``{finger: its W, volume and s}``, in the order the sums run.
-        overlaps: ``{finger: Ovr(T, finger)}``, the same fingers.
-        opposable: ``{finger: opposable overlap}``; None or empty: z2p is NaN.
-        finger_terms: ``"mean"`` or the finger whose W, volume and s stand for all.
-        overlap_term: ``"z2o"`` or ``"z2p"``: the overlap term of z2.
+    ``fingers`` (``{finger: its W, volume and s}``) in the order the sums run; ``overlaps`` and ``opposable``
+    (None or empty: z2p is NaN) for the same fingers; ``finger_terms``: ``"mean"`` or the finger standing for
+    all; ``overlap_term``: ``"z2o"`` or ``"z2p"``, the overlap term of z2.
 
     Raises:
         InvalidParameterError: No finger, or the overlaps name other fingers.

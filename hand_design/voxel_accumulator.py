@@ -46,10 +46,7 @@ def fitting_voxel_size(
     configurations: int | None = None,
     memory_budget: int | None = None,
 ) -> float:
-    """The smallest voxel size (rounded up to 3 digits) whose dense bitmap over [lo, hi] fits, or infinity.
-
-    It fits with at most :data:`DENSE_LIMIT` voxels and :func:`hand_design.budget.voxel_bytes` within the budget.
-    """
+    """The smallest voxel size (3 digits, rounded up) whose dense bitmap over [lo, hi] fits the limits, or infinity."""
     budget = memory_budget_of(memory_budget)
 
     def fits(v: float) -> bool:
@@ -75,13 +72,8 @@ def fitting_voxel_size(
 class VoxelAccumulator:
     """Collects the voxels of streamed point chunks within known bounds: a dense bitmap, else sorted keys.
 
-    Points arrive scaled and shifted so that ``floor`` is truncation: ``u = p / voxel_size + eps - lo >= 0``.
-
-    Args:
-        lo: (3,) integer lower voxel corner of the bounds.
-        dims: (3,) number of voxels of the bounds per axis.
-        voxel_size: Voxel edge length.
-
+    Bounds: integer lower voxel corner ``lo`` (3,) and ``dims`` (3,) voxels per axis. Points arrive scaled and
+    shifted so that ``floor`` is truncation: ``u = p / voxel_size + eps - lo >= 0``.
     """
 
     def __init__(
@@ -155,20 +147,13 @@ class VoxelAccumulator:
         memory_budget: int | None = None,
         bins: OrientationBins | None = None,
     ) -> VoxelAccumulator:
-        """An accumulator whose bounds enclose every point of the box [lo, hi] (3,), with a voxel of margin.
+        """An accumulator whose bounds enclose the box [lo, hi] (3,) (a voxel of margin), for ``configurations`` points.
 
-        Args:
-            lo: (3,) lower corner.
-            hi: (3,) upper corner.
-            voxel_size: Voxel edge length.
-            eps: Voxel face tolerance.
-            configurations: Number of points that will be added (sizes the sparse keys).
-            memory_budget: Bytes the bitmap or keys may take (:func:`hand_design.budget.memory_budget` when None).
-            bins: Also collect each voxel's orientation bins (:meth:`add` then takes normals).
+        With ``bins``, it also collects each voxel's orientation bins (:meth:`add` then takes normals).
 
         Raises:
-            GridTooLargeError: The voxel coordinates do not fit a key's 21-bit fields, or the bitmap or keys
-                exceed the memory budget; the message names the voxel size that would fit.
+            GridTooLargeError: The voxel coordinates do not fit a key's 21-bit fields, or the bitmap or keys exceed
+                ``memory_budget``; the message names the voxel size that would fit.
 
         """
         voxel_size = check_voxel_size(voxel_size)

@@ -63,10 +63,7 @@ def _fallback_warning() -> None:
 
 
 def default_engine() -> str:
-    """``compiled`` when numba is installed, else ``numpy`` (after one warning line per process).
-
-    Only a missing numba is detected here (no import); one that does not import falls back when it first runs.
-    """
+    """``compiled`` when numba is installed (not imported here), else ``numpy`` (after one warning line per process)."""
     if _numba_found():
         return "compiled"
     _fallback_warning()
@@ -106,10 +103,7 @@ def run_split(
     memory_budget: int | None = None,
     bins: OrientationBins | None = None,
 ) -> EngineResult:
-    """An engine over the split composition: one pass for the voxels, one or two for the sums.
-
-    ``rank`` None: the Jacobian's generic rank (:func:`~hand_design.kinematics.jacobian_rank`).
-    """
+    """An engine over the split composition: a pass for the voxels, one or two for the sums (``rank`` None: generic)."""
     kin = ChainKinematics(model, chain, grids.positions, memory_budget=memory_budget)
     r = jacobian_rank(kin) if rank is None else rank
     lo, hi = kin.position_bounds()

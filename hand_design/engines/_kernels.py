@@ -13,11 +13,9 @@ import numpy as np
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _occupy(x, y, z, rot, trans, b, dims, occ, idx):
-    """Mark the voxel of ``rot[b] @ (x, y, z)[n] + trans[b]`` for every n in ``occ``.
+    """Mark the voxel of ``rot[b] @ (x, y, z)[n] + trans[b]`` for every n in ``occ`` (outside: its last byte).
 
-    Two loops: voxel indices without branches (so they vectorise), then the
-    stores. A point outside the bounds (only a NaN or an infinity can be) marks
-    the extra last byte of ``occ`` instead.
+    Two loops: voxel indices without branches (so they vectorise), then the stores.
     """
     d0, d1, d2 = dims[0], dims[1], dims[2]
     f0, f1, f2 = float(d0), float(d1), float(d2)
@@ -40,11 +38,7 @@ def _occupy(x, y, z, rot, trans, b, dims, occ, idx):
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def occupancy_parallel(inner, rot, trans, dims, occ):
-    """Mark the voxel of ``R_b p_n + t_b`` for every (b, n) in ``occ``.
-
-    ``occ`` is the flat uint8 bitmap in C order of ``dims``, plus one last byte
-    set when a point falls outside (see :func:`_occupy`).
-    """
+    """Mark the voxel of ``R_b p_n + t_b`` for every (b, n) in the flat bitmap ``occ`` (C order, plus one)."""
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     for b in nb.prange(rot.shape[0]):
         idx = np.empty(x.shape[0], np.int64)
@@ -136,9 +130,7 @@ def _add(total, carry, x):
 def jacobian_sums_parallel(inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out):
     """Per outer placement b: ``out[b] = (sum of the measure, sum of the distal column norm)`` over the inner points.
 
-    Outer column ``e`` (in frame F: ``lin[b, e] + ax[b, e] x (p - org[b, e])``) is
-    added to Jacobian column ``col_axes[e]``; the inner columns are the last
-    ``inner_cols.shape[1]`` of the ``m``.
+    Outer column ``e`` (``lin[b, e] + ax[b, e] x (p - org[b, e])``, frame F) adds to Jacobian column ``col_axes[e]``.
     """
     for b in nb.prange(ax.shape[0]):
         jac = np.zeros((m, 3))
@@ -189,10 +181,8 @@ def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
 def _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands):
     """:func:`_occupy`, and a flag per (voxel, bin) of each point's normal ``rot[b] @ n`` in ``masks``.
 
-    ``masks`` is (voxels + 1, K) uint8: a store of 1, like the bitmap's, so threads
-    may share it (no read-modify-write). The inner points' normals are
-    ``unique[inverse[n]]``: each distinct normal is binned once per placement, and
-    each point takes its normal's bin.
+    ``masks`` (voxels + 1, K) uint8 takes stores of 1, so threads may share it; each distinct inner normal
+    ``unique[inverse[n]]`` is binned once per placement.
     """
     _occupy(x, y, z, rot, trans, b, dims, occ, idx)
     _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands)
@@ -236,11 +226,7 @@ def occupancy_bins_serial(inner, unique, inverse, rot, trans, dims, occ, masks, 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def occupancy_bins_or_serial(inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
-    """:func:`occupancy_bins_serial`, ORing the bits straight into ``masks`` (voxels + 1, words) uint64.
-
-    For bounds so large that a flag byte per (voxel, bin) would not pay: one thread,
-    so the read-modify-writes cannot race.
-    """
+    """:func:`occupancy_bins_serial`, ORing bits into ``masks`` (voxels + 1, words) uint64 on one thread."""
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     idx = np.empty(x.shape[0], np.int64)
     ubins = np.empty(unique.shape[0], np.int64)

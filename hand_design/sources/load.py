@@ -100,8 +100,7 @@ class HandSource:
         """Read (expand, for a template) and build the model.
 
         Raises:
-            ModelError: The file cannot be read or built; xacro cannot expand the template
-                (the file and xacro's message); the expansion is no ``<robot>``.
+            ModelError: The file cannot be read or built; xacro fails; the expansion is no ``<robot>``.
             UnknownNameError: An argument the template does not declare.
 
         """

@@ -95,14 +95,9 @@ def resolve_mesh_paths(
 ) -> ResolvedMeshes:
     """Resolve the mesh references of a URDF to absolute paths (see the module docstring for the rules).
 
-    Args:
-        urdf_text: The URDF text.
-        urdf_path: The file it was read from (None: relative references resolve against the working directory,
-            packages are looked for in ``package_dirs`` only).
-        package_dirs: User folders holding packages (``--package-dir``).
-
-    Returns:
-        The rewritten text, Pinocchio's ``package_dirs``, and the missing references (logged as a warning).
+    ``urdf_path``: the file it was read from (None: relative references resolve against the working directory,
+    packages are looked for in ``package_dirs`` only, the ``--package-dir`` folders). Missing references are
+    logged as one warning.
 
     Raises:
         ModelError: The text is not well-formed XML.

@@ -34,11 +34,10 @@ def _mimic_number(joint: str, element: ET.Element, attribute: str, default: floa
 
 
 def parse_mimics(robot: ET.Element) -> tuple[dict[str, Mimic], dict[str, str]]:
-    """The mimic joints of a ``<robot>`` element, and the broken ones (tags of fixed joints are ignored).
+    """The mimic joints of a ``<robot>`` element ``{joint: Mimic}``, and the broken ones ``{joint: problem}``.
 
-    Returns:
-        ``({joint: Mimic}, {joint: problem})``: the valid tags, and those that name no joint, a joint the URDF
-        does not have, or a fixed joint.
+    Broken: a tag naming no joint, a joint the URDF does not have, or a fixed joint; tags of fixed joints are
+    ignored.
 
     Raises:
         ModelError: A multiplier or offset is not a finite number, or the mimics form a cycle.

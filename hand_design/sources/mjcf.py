@@ -199,16 +199,10 @@ def _split(model: PinModel, names: Mapping[str, Sequence[str]]) -> tuple[PinMode
 def split_composite_joints(model: PinModel, names: Mapping[str, Sequence[str]] | None = None) -> PinModel:
     """A copy of ``model`` with every ``JointModelComposite`` replaced by its sub-joints in sequence.
 
-    Args:
-        model: A Pinocchio model (e.g. from ``pin.buildModelFromMJCF``).
-        names: Sub-joint names, keyed by the composite joint's name or its body's; a list whose first name is
-            the one after ``Composite_`` also matches. Without them (or with the wrong count), the first
-            sub-joint takes the name after ``Composite_`` and the others ``<composite name>_<k>``.
-
-    Returns:
-        The new ``pin.Model``: same ``q`` and ``v`` layout, limits per sub-joint, each composite's inertia and
-        body/site frames on its last sub-joint.
-
+    Same ``q`` and ``v`` layout, limits per sub-joint, each composite's inertia and body/site frames on its last
+    sub-joint. ``names``: sub-joint names keyed by the composite's name or its body's (a list whose first name is
+    the one after ``Composite_`` also matches); otherwise the first takes the name after ``Composite_`` and the
+    others ``<composite name>_<k>``.
     """
     return _split(model, names or {})[0]
 
@@ -236,11 +230,9 @@ def _build(path: Path, body: str | None) -> tuple[PinModel, dict[str, list[str]]
 
 
 def load_mjcf(path: str | os.PathLike[str], body: str | None = None) -> PinModel:
-    """The Pinocchio model of an MJCF file, one joint per MJCF joint (see :func:`split_composite_joints`).
+    """The Pinocchio model of an MJCF file (``<include>`` followed), one joint per MJCF joint.
 
-    Args:
-        path: The MJCF file (``<include>`` files are followed).
-        body: The top-level body of ``<worldbody>`` to load; None: the only one (with joints).
+    ``body``: the top-level body of ``<worldbody>`` to load; None: the only one (with joints).
 
     Raises:
         ModelError: The file cannot be read, is not XML, has several top-level bodies with joints and no
@@ -256,14 +248,8 @@ def build_mjcf_geometry(
 ) -> tuple[PinModel, GeometryModel]:
     """The split model of an MJCF file and its ``pin.GeometryModel`` (``kind``: ``visual`` or ``collision``).
 
-    Pinocchio builds (and classifies) the geometry for its own model; each object moves to the split model.
-
-    Returns:
-        ``(model, geometry)``; ``body`` as for :func:`load_mjcf`.
-
-    Raises:
-        ModelError: As :func:`load_mjcf`, or Pinocchio cannot build the geometry.
-
+    Pinocchio builds (and classifies) the geometry; each object moves to the split model. ``body`` as for
+    :func:`load_mjcf`, whose errors it raises, and ModelError when Pinocchio cannot build the geometry.
     """
     if kind not in ("visual", "collision"):
         raise ModelError(f"geometry kind {kind!r} is not 'visual' or 'collision'")

@@ -13,10 +13,7 @@ ALLEGRO_RIGHT = Path("robots", "allegro_hand_description", "urdf", "allegro_righ
 
 
 def example_robot_data_dir() -> Path | None:
-    """The installed ``share/example-robot-data`` folder (holding ``robots/``), or None when not installed.
-
-    Its own ``getModelPath`` answers when importable; else ``sys.path`` and site-packages are searched.
-    """
+    """The installed ``share/example-robot-data`` folder (holding ``robots/``), or None when not installed."""
     try:
         from example_robot_data import getModelPath
 

@@ -42,10 +42,7 @@ def parse_urdf_xml(text: str) -> ET.Element:
 
 @dataclass(frozen=True)
 class Coupling:
-    """A mimic joint of the model: ``q_joint = scale * q_driver + offset``.
-
-    ``native``: Pinocchio applies the coupling itself (a ``JointModelMimic``); otherwise the package does.
-    """
+    """A mimic joint ``q_joint = scale * q_driver + offset`` (``native``: Pinocchio applies it itself)."""
 
     joint: str
     driver: str
@@ -93,11 +90,9 @@ def _override_mimics(robot: ET.Element, overrides: Mapping[str, tuple[str, float
 def load_urdf(
     source: str | os.PathLike[str], *, mimic: Mapping[str, tuple[str, float, float]] | None = None
 ) -> URDFSource:
-    """Read, validate and build a URDF.
+    """Read (``str``: URDF text, else a file path), validate and build a URDF.
 
-    Args:
-        source: URDF text (a ``str``) or the path of a URDF file.
-        mimic: ``{joint: (master, multiplier, offset)}`` replacing or adding ``<mimic>`` tags.
+    ``mimic``: ``{joint: (master, multiplier, offset)}`` replacing or adding ``<mimic>`` tags.
 
     Raises:
         ModelError: The file cannot be read; the text is not XML or not a ``<robot>``; a mimic multiplier or

@@ -24,10 +24,7 @@ def is_xacro(path: str | os.PathLike[str]) -> bool:
 
 
 def run_xacro(path: Path, mappings: dict[str, str]) -> str:
-    """Expand the Xacro file ``path`` with argument values ``mappings`` (mutated: xacro adds the defaults).
-
-    Returns:
-        The URDF text (``toprettyxml``, two-space indent).
+    """Expand the Xacro file ``path`` with ``mappings`` (mutated: xacro adds the defaults) to URDF text.
 
     Raises:
         ModelError: xacro fails; the message names the file and gives xacro's own message.
@@ -88,7 +85,7 @@ class XacroTemplate:
 
         Raises:
             UnknownNameError: An argument the template does not declare.
-            ModelError: xacro fails (the file and xacro's message), or the expansion is no ``<robot>``.
+            ModelError: xacro fails, or the expansion is no ``<robot>``.
 
         """
         mappings = self.arguments(args)
