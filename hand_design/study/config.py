@@ -1,13 +1,7 @@
 """Study configuration: the paper's defaults, loadable from and writable to TOML.
 
-Angles are degrees in TOML (keys end in ``_deg``) and radians in the dataclasses.
-The TOML document is described by one declarative schema,
-:data:`~hand_design.study.config_schema.SCHEMA`: one
-:class:`~hand_design.study.schema.Table` per TOML table, each key with its type,
-its check, and the attribute it sets; a key's default is that attribute of the
-default configuration. Reading (:meth:`StudyConfig.from_dict`) and writing
-(:meth:`StudyConfig.to_dict`) both follow the schema, and every error names the
-key (``sampling.voxel_size``) by its own class (see :mod:`hand_design.study.schema`).
+Reading and writing follow one declarative schema (:data:`~hand_design.study.config_schema.SCHEMA`);
+angles are degrees in TOML (keys ending ``_deg``) and radians in the dataclasses.
 """
 
 from __future__ import annotations
@@ -36,13 +30,7 @@ from .weight_cases import MAX_CASES, PAPER_CASES, WeightCase
 class ResolutionConfig:
     """The resolution and voxel study (docs/method.md, "Resolution study").
 
-    Attributes:
-        voxel_sizes: Voxel edges to tabulate.
-        joint_steps: Joint steps [rad], coarse to fine.
-        tolerance: A step is adequate when its volume is within this fraction of the next finer step's.
-        thumb: Reference thumb lengths.
-        finger: Reference finger lengths.
-
+    ``tolerance``: a step is adequate when its volume is within this fraction of the next finer step's.
     """
 
     voxel_sizes: tuple[float, ...] = (0.05, 0.025, 0.01, 0.005)
@@ -58,16 +46,9 @@ class StudyConfig:
 
     Attributes:
         hand: Fixed hand parameters; its lengths are the reference design.
-        length_step: Design length grid step.
-        minimum: Smallest phalanx length of both sets.
         design_ordered: Whether the design set demands proximal >= middle >= distal.
-        normalisation_ordered: Whether the normalisation set does.
-        metrics: Joint steps, voxel size and engine.
-        cases: Weight cases.
         tie_tolerance: Objectives within ``tie_tolerance * max(1, |f_best|)`` of the best tie.
-        resolution: The resolution study.
-        overlap_term: The overlap term of z2: ``"z2o"`` (the paper: ``z2 = 0.5 z2w + 0.5 z2o``)
-            or ``"z2p"`` (z2p replaces z2o: ``z2 = 0.5 z2w + 0.5 z2p``, ``z_w = max z2w + max z2p``).
+        overlap_term: The overlap term of z2: ``"z2o"`` (the paper) or ``"z2p"`` (docs/method.md).
 
     """
 
@@ -145,10 +126,7 @@ class StudyConfig:
 
     # ------------------------------------------------------------------ TOML
     def to_dict(self) -> dict[str, Any]:
-        """The TOML document as nested dicts (degrees for angles), in the order of its schema.
-
-        The schema is :data:`~hand_design.study.config_schema.SCHEMA`.
-        """
+        """The TOML document as nested dicts (degrees for angles), in the order of its schema."""
         doc: dict[str, Any] = {}
         for name, table in SCHEMA.items():
             node = doc
@@ -180,8 +158,7 @@ class StudyConfig:
         """Load a TOML file (UTF-8, at most :data:`~hand_design.study.schema.MAX_CONFIG_BYTES` bytes).
 
         Raises:
-            ConfigError: The file cannot be read, is too large, is not UTF-8 text or
-                not TOML (naming the file), or a key is invalid (naming the key).
+            ConfigError: The file cannot be read or is not TOML (naming the file), or a key is invalid.
 
         """
         return cls.from_toml(read_config_text(path), source=str(path))
@@ -191,10 +168,7 @@ class StudyConfig:
         """Build from nested dicts as :meth:`to_dict` gives them; missing keys take the defaults.
 
         Raises:
-            ConfigError: A key or table is not in :data:`~hand_design.study.config_schema.SCHEMA`.
-            ConfigError: A value has the wrong type.
-            ConfigError: A value fails its check, or the values do not fit
-                together (named by their table: ``hand``, ``designs``, ...).
+            ConfigError: A key is unknown, of the wrong type or fails its check, or the values do not fit together.
 
         """
         base = cls()

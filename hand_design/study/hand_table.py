@@ -1,33 +1,9 @@
 """The one reader of a hand's TOML table: ``[[hand]]`` of ``compare``, ``[hand]`` of ``optimise``.
 
-.. code-block:: toml
-
-    [[hand]]
-    name = "allegro"                       # unique; [A-Za-z0-9_.-]+
-    model = "path/to/allegro.urdf"         # URDF, MJCF (.xml) or Xacro template (*.xacro); relative to
-                                           # the TOML file, or "example-robot-data:robots/..." in that package
-    args = { f_prox = 0.05 }               # optional, templates only: xacro:arg values
-    thumb = "link_15.0_tip"                # optional: overlaps are the thumb's with every tip
-    tips = ["link_3.0_tip", "link_7.0_tip"]  # the fingers (the thumb is not one of them)
-    finger_terms = "mean"                  # optional: "mean" or one finger whose W, volume, s stand for all
-    base = "palm"                          # optional: frame to evaluate from
-    hold = { joint_a = 0.0 }               # optional: degrees (model units for prismatic joints)
-    ranges = { joint_b = [-90, 90] }       # optional: degrees
-    tip_offsets = { frame = [0, 0, 0.02] } # optional: model units
-    pad_normal = { frame = [1, 0, 0], other = "flexion" }  # optional: pad normal in the tip frame
-    non_flexion = ["*_abd"]                # optional: joints held on the sensitivity grid (fnmatch patterns)
-    step_deg = 10                          # optional (default 10)
-    voxel = 0.004                          # optional (default: largest reach / voxels_per_reach)
-    voxels_per_reach = 40                  # optional (default 40)
-    length = 0.1                           # optional (default: mean base-to-tip distance at mid-range)
-    fit_step = true                        # optional (default true)
-    mimic = { j2 = { joint = "j1", multiplier = 1.0, offset = 0.0 } }  # optional: fix <mimic> tags
-
-:func:`read_hand_table` checks one table into a :class:`HandEntry`;
+The keys are listed in README.md and docs/method.md ("Any template: a hand engineer's own Xacro"):
+``name``, ``model`` (relative to the TOML file, or ``example-robot-data:robots/...``), ``tips`` and
+the optional ones of :data:`_SCHEMA`. :func:`read_hand_table` checks one table into a :class:`HandEntry`;
 :func:`load_hand_tables` reads a file of ``[[hand]]`` tables (at most 1 MiB).
-An entry gives the :class:`~hand_design.sources.load.HandSource`, and once the
-model is loaded the :class:`~hand_design.spec.HandSpec` (degrees become radians
-except for prismatic joints) and the :class:`~hand_design.sampling.Sampling`.
 """
 
 from __future__ import annotations
@@ -56,20 +32,7 @@ _NAME = re.compile(r"[A-Za-z0-9_.-]+")
 
 @dataclass(frozen=True)
 class HandEntry:
-    """One hand table, checked (angles still in degrees, as written).
-
-    Attributes:
-        name: The hand's name.
-        model: The model file (absolute, or as resolved against the TOML file's folder).
-        tips: The fingers' tip frames.
-        thumb: The thumb's tip frame, or None.
-        args: ``{argument: value}`` of a Xacro template.
-        finger_terms: ``"mean"`` or a finger tip frame (see :mod:`hand_design.terms`).
-        key: The table's key in the file (``hand[2]``), for messages.
-
-    The other attributes are those of the TOML keys (module docstring).
-
-    """
+    """One hand table, checked (angles still in degrees, as written); ``key`` is its key in the file (``hand[2]``)."""
 
     name: str
     model: Path

@@ -1,37 +1,8 @@
 """Search a design space: exhaustive, CMA-ES (``cma``) or NSGA-II (``pymoo``), over cached evaluations.
 
-Each design of a :class:`~hand_design.study.space.ParameterSpace` is a whole hand.
-Its thumb and its fingers are evaluated as the study's chain jobs
-(:class:`~hand_design.study.sweep.DesignJob`): the thumb job holds only the
-thumb's parameters, and the four fingers make one job when they share every
-parameter but their base offsets (the paper's fingers), else one job each. So
-two designs that share a chain share its evaluation, within a run (in memory)
-and across runs (the design cache), and a run on the paper's space shares the
-cache of ``hand-design reproduce``. An interrupted run resumes from the cache.
-A design of a template's space (:mod:`hand_design.study.optimise_template`) is
-evaluated whole: one job per design (expand, build, every chain of the spec),
-cached by its URDF text, its spec and its sampling, through the same sweep.
-
-The objective is the study's, ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p``
-(:func:`hand_design.study.pairs.objective`; ``z2`` of the objective's overlap term,
-``z2o`` or ``z2p``), maximised. Its normalisation
-values come from the paper's relaxed set when the space is the paper's design
-set (``normalisation.method = "auto"`` or ``"paper"``); otherwise from a
-sample of the space (``"sample"``: ``samples`` designs drawn with ``seed``,
-the same maxima over its feasible designs); from every feasible design of a
-finite space (``"space"``, at most :data:`~hand_design.study.space_toml.MAX_SPACE_DESIGNS`);
-or as given (``"fixed"``). A design is *feasible* when it
-meets the constraints and its thumb's workspace overlaps every finger's.
-
-The searches are deterministic for a seed: CMA-ES runs on the free variables'
-unit cube (each coordinate snapped to its grid before evaluation), with
-restarts from random points and a doubled population each time (IPOP); NSGA-II
-runs on the same cube with the designs snapped by a repair step, constraint
-violations as pymoo's inequality constraints. Both stop at ``budget`` distinct
-designs. Every evaluated design is kept (:attr:`OptimiseResult.evaluations`).
-
-The evaluation is :mod:`hand_design.study.optimise_evaluator`'s, the searches
-:mod:`hand_design.study.optimise_search`'s; :func:`run_optimise` runs them.
+The designs are evaluated by :mod:`hand_design.study.optimise_evaluator` (sharing the design cache of
+``reproduce`` on the paper's space), normalised by :mod:`hand_design.study.optimise_normalisation` and
+searched by :mod:`hand_design.study.optimise_search`; see docs/method.md, "Design spaces beyond the paper".
 """
 
 from __future__ import annotations
@@ -63,18 +34,13 @@ class OptimiseResult:
     """What a search found.
 
     Attributes:
-        config: The configuration.
         evaluations: Every evaluated design, in order.
         best: The best feasible design of the search.
-        normalisation: The normalisation used.
         convergence: ``(distinct designs evaluated, best objective so far)`` after each design of the search.
         front: Indices into ``evaluations`` of the non-dominated feasible designs (on ``objectives``).
         hypervolume: Hypervolume of the front (normalised objectives, see :func:`front_points`).
         restarts: CMA-ES runs (1 + restarts used); generations for NSGA-II.
         rejected: Designs the search proposed that violate the constraints (not evaluated).
-        stats: Chain jobs computed and taken from the cache.
-        seconds: Wall time.
-        evaluator: The evaluator (its chain metrics, for figures).
         searched: Indices into ``evaluations`` of the designs the search visited, in order.
 
     """

@@ -1,43 +1,24 @@
 """The configuration of ``hand-design optimise``: a study configuration plus a design space and a search.
 
-The TOML document holds the study's own tables (``[hand]``, ``[sampling]``,
-``[cases]`` ..., see :mod:`hand_design.study.config`), the design space
-(``[space]``, ``[[variable]]``, ``[[constraint]]``, ``[[group]]``, see
-:mod:`hand_design.study.space`) and three tables of its own:
-
-- ``[optimiser]``: ``method`` (``exhaustive``, ``cmaes`` or ``nsga2``), ``seed``,
-  ``budget`` (most distinct designs the search evaluates), ``restarts`` and
-  ``sigma0`` (CMA-ES), ``population`` (0: the method's default) and ``generations`` (NSGA-II);
-- ``[objective]``: ``weights`` (c1, c2, c3, and optionally c4, the weight of the
-  opposable overlap z2p) or ``case`` (a case of ``[cases]``), and
-  ``finger_terms`` (``index``: the paper's z1 and z3 use the index finger; ``mean``:
-  the mean over the four fingers, which differ when their parameters do),
-  ``overlap_term`` (``z2o``: the paper's z2; ``z2p``: the opposable overlap replaces
-  z2o; the study's ``[search] overlap_term`` by default, and the two must agree), and
-  ``objectives`` (NSGA-II: ``z1``, ``z2``, ``z3``, ``z2w``, ``z2o``, ``z2p``);
-- ``[normalisation]``: ``method`` (``auto``, ``paper``, ``sample``, ``space`` or ``fixed``),
-  ``samples`` and ``seed`` (``sample``), ``z_m``, ``z_w``, ``z_s`` and ``z_p`` (``fixed``).
-
-A ``[hand]`` table with ``model = "my_hand.urdf.xacro"`` makes the space one over that
-template's arguments (:mod:`hand_design.study.optimise_template`): its keys are a
-``[[hand]]`` table's plus ``args``, ``non_flexion`` and ``voxels_per_reach``, and the
-variables, constraints and groups name the template's numeric ``xacro:arg`` s (in
-model units; no ``_deg`` keys). Without ``model``, ``[hand]`` is the paper hand's.
+The document holds the study's tables (:mod:`hand_design.study.config`), the design space
+(:mod:`hand_design.study.space_toml`) and ``[optimiser]``, ``[objective]`` and ``[normalisation]``
+(docs/method.md, "Design spaces beyond the paper"). ``[hand] model = "x.urdf.xacro"`` makes the space one over that
+template's numeric arguments (:mod:`hand_design.study.optimise_template`, model units).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError, UnknownNameError
+from ..exceptions import ConfigError, HandDesignError, UnknownNameError
 from ..terms import check_finger_terms
 from .config import StudyConfig, parse_toml, read_config_text
 from .optimise_template import TemplateSource, read_template_hand
-from .pairs import OVERLAP_TERMS, check_overlap_term
+from .pairs import OVERLAP_TERMS
 from .paper_space import paper_space
 from .schema import _toml_value, dump_toml
 from .space import ParameterSpace
@@ -80,16 +61,7 @@ class OptimiserSettings:
 
 @dataclass(frozen=True)
 class ObjectiveSettings:
-    """The weighted objective and the NSGA-II objectives.
-
-    Attributes:
-        weights: ``(c1, c2, c3)`` or ``(c1, c2, c3, c4)``, c4 the weight of the opposable overlap z2p.
-        finger_terms: ``"mean"`` or ``"index"`` (see the module docstring).
-        objectives: The NSGA-II objectives (:data:`OBJECTIVE_TERMS`).
-        case: The case of ``[cases]`` the weights are, if any.
-        overlap_term: The overlap term of z2: ``"z2o"`` (the paper) or ``"z2p"``.
-
-    """
+    """The weighted objective (weights c1, c2, c3 and optionally c4 of z2p) and the NSGA-II objectives."""
 
     weights: tuple[float, ...] = (1 / 3, 1 / 3, 1 / 3)
     finger_terms: str = "mean"
@@ -119,21 +91,7 @@ class ObjectiveSettings:
 
 @dataclass(frozen=True)
 class NormalisationSettings:
-    """How the objective's terms are scaled.
-
-    Attributes:
-        method: ``"paper"`` (the paper's relaxed set), ``"sample"`` (the maxima over the feasible
-            designs of a sample of the space), ``"space"`` (over every feasible design of a finite,
-            small space), ``"fixed"`` (``z_m``, ``z_w``, ``z_s``, ``z_p`` as given, so that studies
-            compare), ``"auto"`` (``paper`` on the paper's design set, else ``sample``).
-        samples: Designs of the sample (``sample``).
-        seed: The sample's seed (``sample``).
-        z_m: ``fixed``: the normaliser of z1.
-        z_w: ``fixed``: the normaliser of z2.
-        z_s: ``fixed``: the normaliser of z3.
-        z_p: ``fixed``: the normaliser of z2p (needed with a c4 weight).
-
-    """
+    """How the objective's terms are scaled (:mod:`hand_design.study.optimise_normalisation`)."""
 
     method: str = "auto"
     samples: int = 64
@@ -169,11 +127,6 @@ class OptimiseConfig:
     """Everything ``hand-design optimise`` depends on.
 
     Attributes:
-        study: The study's settings (the paper hand, sampling, cases).
-        space: The design space.
-        optimiser: The search.
-        objective: Weights and terms.
-        normalisation: How the terms are scaled.
         source: The template whose arguments the space is over (None: the paper's hand).
         hand_table: The ``[hand]`` table of a template space, as run (for ``config.toml``).
 
@@ -216,12 +169,6 @@ class OptimiseConfig:
             if self.objective.overlap_term == "z2p":
                 raise ConfigError("normalisation.z_p", "is missing; z2 of overlap term 'z2p' needs it")
         if self.study.metrics.orientation_bins == 0:
-            if self.objective.overlap_term == "z2p":
-                raise ConfigError(
-                    "objective.overlap_term",
-                    "'z2p' needs orientation bins (sampling.orientation_bins > 0): without them there is no "
-                    "opposable overlap",
-                )
             if len(self.objective.weights) == 4 and self.objective.weights[3] != 0:
                 raise ConfigError(
                     "objective.weights",
@@ -254,10 +201,7 @@ class OptimiseConfig:
             "# Lengths are fractions of the hand length; angles are degrees (keys ending _deg).\n"
         )
         own: dict[str, Any] = {
-            "optimiser": {
-                k: getattr(self.optimiser, k)
-                for k in ("method", "seed", "budget", "restarts", "sigma0", "population", "generations")
-            },
+            "optimiser": asdict(self.optimiser),
             "objective": {
                 **({"case": self.objective.case} if self.objective.case is not None else {}),
                 "weights": list(self.objective.weights),
@@ -265,11 +209,7 @@ class OptimiseConfig:
                 "overlap_term": self.objective.overlap_term,
                 "objectives": list(self.objective.objectives),
             },
-            "normalisation": {
-                k: getattr(self.normalisation, k)
-                for k in ("method", "samples", "seed", "z_m", "z_w", "z_s", "z_p")
-                if getattr(self.normalisation, k) is not None
-            },
+            "normalisation": {k: v for k, v in asdict(self.normalisation).items() if v is not None},
         }
         space = self.space.as_dict()
         study = self.study.to_dict()
@@ -327,26 +267,18 @@ class OptimiseConfig:
                     "objective.weights", f"{list(obj['weights'])} are not case {obj['case']!r}'s {list(weights)}"
                 )
             obj["weights"] = weights
-        if "overlap_term" in obj:
-            term = obj["overlap_term"]
-            if term not in OVERLAP_TERMS:
-                raise ConfigError("objective.overlap_term", f"{term!r} is not one of {list(OVERLAP_TERMS)}")
-            search = doc.get("search", {})
-            if isinstance(search, Mapping) and "overlap_term" in search and search["overlap_term"] != term:
-                raise ConfigError(
-                    "objective.overlap_term",
-                    f"{term!r} is not search.overlap_term {search['overlap_term']!r}; the two must agree (give one)",
-                )
-            if term != study.overlap_term:
-                if term == "z2p" and study.metrics.orientation_bins == 0:
-                    raise ConfigError(
-                        "objective.overlap_term",
-                        "'z2p' needs orientation bins (sampling.orientation_bins > 0): without them there is no "
-                        "opposable overlap",
-                    )
-                study = replace(study, overlap_term=check_overlap_term(term))
-        else:
-            obj["overlap_term"] = study.overlap_term
+        term = obj.setdefault("overlap_term", study.overlap_term)
+        search = doc.get("search", {})
+        if isinstance(search, Mapping) and search.get("overlap_term", term) != term:
+            raise ConfigError(
+                "objective.overlap_term",
+                f"{term!r} is not search.overlap_term {search['overlap_term']!r}; the two must agree (give one)",
+            )
+        if term != study.overlap_term:
+            try:
+                study = replace(study, overlap_term=term)
+            except HandDesignError as exc:
+                raise ConfigError("objective.overlap_term", str(exc).split(": ", 1)[-1]) from None
         objective = ObjectiveSettings(**obj)
         normalisation = NormalisationSettings(**_table(doc, "normalisation", NormalisationSettings))
         return cls(study, space, optimiser, objective, normalisation, source, table)

@@ -1,8 +1,5 @@
-"""How ``hand-design optimise`` evaluates designs: :class:`DesignEvaluator`, its :class:`Evaluation` s, their objective.
+"""How ``hand-design optimise`` evaluates designs (:class:`DesignEvaluator`) and scores them.
 
-Each design of a :class:`~hand_design.study.space.ParameterSpace` is a whole hand: its thumb
-and fingers are evaluated as the study's chain jobs (a template space's design as one job), each
-job once, in memory and through the design cache (see :mod:`hand_design.study.optimise`).
 :func:`weighted` is the study's objective of one design; :func:`front_points` the minimised,
 normalised objectives of a multi-objective search, and :func:`pareto_indices` its front.
 """
@@ -22,7 +19,7 @@ from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .executors import WorkerPool, default_executor
 from .jobs import DesignJob
-from .optimise_template import TemplateJob, TemplateSource, spec_terms
+from .optimise_template import TemplateJob, TemplateSource
 from .pairs import Normalisation, weighted_terms
 from .pareto import nondominated
 from .space import ParameterSpace
@@ -35,15 +32,9 @@ FINGER_PARAMETERS: tuple[str, ...] = tuple(p for p in DESIGN_PARAMETERS if not p
 
 @dataclass(frozen=True)
 class Evaluation:
-    """One evaluated design.
+    """One evaluated design: its order of evaluation, ``{variable: value}``, stage, terms and objective.
 
-    Attributes:
-        index: Order of evaluation (0-based).
-        values: ``{variable: value}`` [length, or rad].
-        stage: ``"normalisation"`` (a sample design) or ``"search"``.
-        terms: Its terms.
-        objective: The weighted objective (NaN when infeasible).
-
+    ``stage`` is ``"normalisation"`` (a sample design) or ``"search"``; the objective is NaN when infeasible.
     """
 
     index: int
@@ -83,7 +74,11 @@ def weighted(terms: PairTerms, norm: Normalisation, weights: Sequence[float]) ->
 
 
 class DesignEvaluator:
-    """Evaluates designs of a space, each chain job once (memory, then the design cache)."""
+    """Evaluates designs of a space, each chain job once (memory, then the design cache).
+
+    A paper space's design is a thumb job and one finger job (or one per finger when they differ
+    in more than their base offsets); a template space's design is one :class:`TemplateJob`.
+    """
 
     def __init__(
         self,
@@ -98,10 +93,9 @@ class DesignEvaluator:
         source: TemplateSource | None = None,
     ) -> None:
         self.space, self.settings, self.finger_terms, self.source = space, settings, finger_terms, source
-        self._designs: dict[tuple[float, ...], TemplateJob] = {}  # a template space's job of each design
-        self._metrics: dict[str, tuple[ChainMetrics, ...]] = {}  # ... and its chains' metrics, by cache key
         self.cache, self.executor, self.pool, self.quiet = cache, executor or default_executor(), pool, quiet
-        self._chains: dict[DesignJob, tuple[ChainMetrics, ...]] = {}
+        self._designs: dict[tuple[float, ...], TemplateJob] = {}  # a template space's job of each design
+        self._chains: dict[object, tuple[ChainMetrics, ...]] = {}  # by job (a template's: by its URDF text)
         self._thumb_jobs: dict[tuple[float, ...], DesignJob] = {}
         self._finger_jobs: dict[tuple[float, ...], list[DesignJob]] = {}
         self._done: dict[tuple[float, ...], Evaluation] = {}
@@ -111,11 +105,7 @@ class DesignEvaluator:
         self.objective: Callable[[PairTerms], float] | None = None
 
     def jobs(self, params: HandParameters) -> tuple[DesignJob, list[DesignJob]]:
-        """The thumb job and the finger job(s) of a hand (each holding only its chains' parameters).
-
-        Jobs are memoised on the values of their parameters: designs that share a
-        chain's values share its job without building it again.
-        """
+        """The thumb job and the finger job(s) of a paper hand, memoised on their parameters' values."""
         base, s = self.space.base, self.settings
         assert base is not None, "a paper space's jobs"
         thumb_values = tuple(params.value(p) for p in THUMB_PARAMETERS)
@@ -145,63 +135,46 @@ class DesignEvaluator:
         """The evaluation of a design evaluated before, or None."""
         return self._done.get(self.space.key(values))
 
-    def _design_job(self, values: Mapping[str, float]) -> TemplateJob:
-        """The job of a template space's design (memoised on its key)."""
-        assert self.source is not None
+    def _jobs(self, values: Mapping[str, float]) -> tuple[DesignJob | TemplateJob, ...]:
+        """The jobs of a design (a template space's memoised on the design's key)."""
+        if self.source is None:
+            thumb, fingers = self.jobs(self.space.params(values))
+            return (thumb, *fingers)
         k = self.space.key(values)
-        job = self._designs.get(k)
-        if job is None:
-            job = self._designs[k] = self.source.job(self.space.parameter_values(values))
-        return job
+        if k not in self._designs:
+            self._designs[k] = self.source.job(self.space.parameter_values(values))
+        return (self._designs[k],)
 
-    def _run(self, todo: Sequence[DesignJob] | Sequence[TemplateJob]) -> list[tuple[ChainMetrics, ...]]:
-        results, stats = sweep(  # a TemplateJob is a job of the sweep too (sweep.evaluate_job)
-            todo,  # type: ignore[arg-type]
-            cache=self.cache,
-            executor=self.executor,
-            quiet=True,
-            calibrate=False,
-            pool=self.pool,  # type: ignore[arg-type]
-        )
-        self.stats.computed += stats.computed
-        self.stats.cached += stats.cached
-        self.stats.corrupt += stats.corrupt
-        return results
+    @staticmethod
+    def _memo(job: DesignJob | TemplateJob) -> object:
+        return job.urdf_text if isinstance(job, TemplateJob) else job
 
-    def _evaluate_designs(self, designs: Sequence[Mapping[str, float]], stage: str) -> None:
-        """Evaluate a template space's designs: one job each, a URDF evaluated once."""
-        assert self.source is not None
-        space, spec, sampling = self.space, self.source.spec, self.source.sampling
-        plan: dict[tuple[float, ...], tuple[Mapping[str, float], str]] = {}
-        todo: dict[str, TemplateJob] = {}
-        for d in designs:
-            k = space.key(d)
-            if k in self._done or k in plan:
-                continue
-            if space.violation(d) > 0:
-                self.rejected += 1
-                continue
-            job = self._design_job(d)
-            key = job.cache_key(job.urdf_text)
-            plan[k] = (d, key)
-            if key not in self._metrics:
-                todo.setdefault(key, job)
-        if todo:
-            self._metrics.update(zip(todo, self._run(list(todo.values()))))
-        for k, (d, key) in plan.items():
-            terms = spec_terms(self._metrics[key], spec, sampling)
-            f = math.nan if self.objective is None else self.objective(terms)
-            ev = Evaluation(len(self.evaluations), dict(d), stage, terms, f)
-            self.evaluations.append(ev)
-            self._done[k] = ev
+    def _by_chain(self, jobs: Sequence[DesignJob | TemplateJob]) -> dict[str, ChainMetrics]:
+        if self.source is not None:
+            return dict(zip(self.source.spec.names, self._chains[self._memo(jobs[0])]))
+        out = {"thumb": self._chains[jobs[0]][0]}
+        if len(jobs) == 2 and jobs[1].kind == "finger":
+            out.update(zip(FINGER_NAMES, self._chains[jobs[1]]))
+        else:
+            out.update({j.kind: self._chains[j][0] for j in jobs[1:]})
+        return out
+
+    def _terms(self, jobs: Sequence[DesignJob | TemplateJob]) -> PairTerms:
+        m = self._by_chain(jobs)
+        if self.source is None:
+            thumb, terms, opposition = "thumb", self.finger_terms, self.settings.opposition
+            fingers = {k: v for k, v in m.items() if k != "thumb"}
+        else:
+            spec = self.source.spec
+            thumb, terms, opposition = spec.thumb, spec.finger_terms, self.source.sampling.opposition
+            fingers = {f: m[f] for f in spec.fingers}
+        assert thumb is not None
+        return pair_terms(m[thumb], fingers, finger_terms=terms, opposition=opposition)
 
     def evaluate(self, designs: Sequence[Mapping[str, float]], stage: str = "search") -> list[Evaluation | None]:
         """Evaluate designs (None for one that violates the constraints); repeated designs cost nothing."""
-        if self.source is not None:
-            self._evaluate_designs(designs, stage)
-            return [self._done.get(self.space.key(d)) for d in designs]
         space = self.space
-        plan: dict[tuple[float, ...], tuple[Mapping[str, float], DesignJob, list[DesignJob]]] = {}
+        plan: dict[tuple[float, ...], tuple[Mapping[str, float], tuple[DesignJob | TemplateJob, ...]]] = {}
         for d in designs:
             k = space.key(d)
             if k in self._done or k in plan:
@@ -209,21 +182,22 @@ class DesignEvaluator:
             if space.violation(d) > 0:
                 self.rejected += 1
                 continue
-            plan[k] = (d, *self.jobs(space.params(d)))
-        todo = list(dict.fromkeys(j for _, t, fs in plan.values() for j in (t, *fs) if j not in self._chains))
+            plan[k] = (d, self._jobs(d))
+        todo = {self._memo(j): j for _, jobs in plan.values() for j in jobs if self._memo(j) not in self._chains}
         if todo:
-            self._chains.update(zip(todo, self._run(todo)))
-        for k, (d, t, fs) in plan.items():
-            thumb = self._chains[t][0]
-            if len(fs) == 1 and fs[0].kind == "finger":
-                fingers = dict(zip(FINGER_NAMES, self._chains[fs[0]]))
-            else:
-                fingers = {j.kind: self._chains[j][0] for j in fs}
-            terms = pair_terms(thumb, fingers, finger_terms=self.finger_terms, opposition=self.settings.opposition)
+            results, stats = sweep(  # a TemplateJob is a job of the sweep too (sweep.evaluate_job)
+                list(todo.values()),  # type: ignore[arg-type]
+                cache=self.cache, executor=self.executor, quiet=True, calibrate=False, pool=self.pool,  # type: ignore[arg-type]
+            )  # fmt: skip
+            self.stats.computed += stats.computed
+            self.stats.cached += stats.cached
+            self.stats.corrupt += stats.corrupt
+            self._chains.update(zip(todo, results))
+        for k, (d, jobs) in plan.items():
+            terms = self._terms(jobs)
             f = math.nan if self.objective is None else self.objective(terms)
-            ev = Evaluation(len(self.evaluations), dict(d), stage, terms, f)
-            self.evaluations.append(ev)
-            self._done[k] = ev
+            self._done[k] = Evaluation(len(self.evaluations), dict(d), stage, terms, f)
+            self.evaluations.append(self._done[k])
         return [self._done.get(space.key(d)) for d in designs]
 
     def rescore(self) -> None:
@@ -236,16 +210,7 @@ class DesignEvaluator:
 
     def chain_metrics(self, values: Mapping[str, float]) -> dict[str, ChainMetrics]:
         """``{chain: metrics}`` of an evaluated design."""
-        if self.source is not None:
-            job = self._design_job(values)
-            return dict(zip(self.source.spec.names, self._metrics[job.cache_key(job.urdf_text)]))
-        t, fs = self.jobs(self.space.params(values))
-        out = {"thumb": self._chains[t][0]}
-        if len(fs) == 1 and fs[0].kind == "finger":
-            out.update(zip(FINGER_NAMES, self._chains[fs[0]]))
-        else:
-            out.update({j.kind: self._chains[j][0] for j in fs})
-        return out
+        return self._by_chain(self._jobs(values))
 
 
 def front_points(evals: Sequence[Evaluation], objectives: Sequence[str], norm: Normalisation) -> np.ndarray:

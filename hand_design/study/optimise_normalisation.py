@@ -1,70 +1,31 @@
 """The normalisation of ``optimise``'s objective: the paper's relaxed set, a sample, the whole space, or given.
 
-``[normalisation] method`` (:class:`~hand_design.study.optimise_config.NormalisationSettings`):
-
-- ``paper``: the maxima over the feasible pairs of the paper's relaxed set (the paper's space only);
-- ``sample``: the same maxima over the feasible designs of ``samples`` designs drawn with ``seed``;
-- ``space``: over every feasible design of a finite space (at most
-  :data:`~hand_design.study.space_toml.MAX_SPACE_DESIGNS`);
-- ``fixed``: ``z_m``, ``z_w``, ``z_s`` (and ``z_p``) as given, so that studies compare;
-- ``auto``: ``paper`` on the paper's design set, else ``sample``.
-
-The maxima are ``z_m = max z1``, ``z_w = max z2w + max z2o`` (``max z2w + max z2p`` when the
-overlap term is ``z2p``), ``z_s = max z3`` and ``z_p = max z2p``.
+``[normalisation] method`` is ``paper``, ``sample``, ``space``, ``fixed`` or ``auto`` (``paper`` on the
+paper's design set, else ``sample``); see docs/method.md, "Weights and normalisation methods".
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
 
 from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
-from ..pair_terms import PairTerms
 from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .executors import WorkerPool
 from .jobs import DesignJob
 from .optimise_config import OptimiseConfig, check_space_normalisation
+from .optimise_evaluator import DesignEvaluator, Evaluation
 from .pairs import Normalisation, normalisation, pair_table
-from .space import ParameterSpace
 from .sweep import SweepStats, sweep
-
-
-class Evaluated(Protocol):
-    """An evaluated design (:class:`hand_design.study.optimise_evaluator.Evaluation`)."""
-
-    @property
-    def terms(self) -> PairTerms:
-        """Its terms."""
-
-    @property
-    def feasible(self) -> bool:
-        """Its thumb overlaps every finger."""
-
-
-class Evaluator(Protocol):
-    """What evaluates a space's designs (:class:`hand_design.study.optimise_evaluator.DesignEvaluator`)."""
-
-    space: ParameterSpace
-
-    def evaluate(self, designs: Sequence[Mapping[str, float]], stage: str = "search") -> Sequence[Evaluated | None]:
-        """Evaluate designs (None for one that violates the constraints)."""
 
 
 @dataclass(frozen=True)
 class NormalisationInfo:
-    """The normalisation values and where they come from.
+    """The normalisation values, their method, a line for the report, the designs (or pairs) they came from.
 
-    Attributes:
-        values: z_m, z_w, z_s (and the maxima and feasible count they came from).
-        method: ``"paper"``, ``"sample"``, ``"space"`` or ``"fixed"``.
-        description: One line for the report.
-        samples: Designs sampled (``sample``), or pairs of the relaxed set (``paper``).
-        seed: The sample's seed (``sample``).
-        stats: The chain jobs of the relaxed set's sweep (``paper``).
-
+    ``stats`` are the chain jobs of the relaxed set's sweep (``paper``).
     """
 
     values: Normalisation
@@ -122,7 +83,7 @@ def paper_normalisation(config: OptimiseConfig, cache: DesignCache, executor: st
     )  # fmt: skip
 
 
-def _maxima(evs: Sequence[Evaluated], what: str, overlap_term: str) -> Normalisation:
+def _maxima(evs: Sequence[Evaluation], what: str, overlap_term: str) -> Normalisation:
     """The maxima of the terms over the feasible evaluations (``z_w`` by ``overlap_term``)."""
     ok = [e.terms for e in evs if e.feasible]
     if not ok:
@@ -140,10 +101,10 @@ def _maxima(evs: Sequence[Evaluated], what: str, overlap_term: str) -> Normalisa
     return values
 
 
-def sample_normalisation(evaluator: Evaluator, samples: int, seed: int, overlap_term: str = "z2o") -> NormalisationInfo:
+def sample_normalisation(ev: DesignEvaluator, samples: int, seed: int, overlap_term: str = "z2o") -> NormalisationInfo:
     """Normalisation values from ``samples`` designs of the space drawn with ``seed`` (``z_w`` by ``overlap_term``)."""
-    designs = evaluator.space.sample(samples, seed)
-    evs = [e for e in evaluator.evaluate(designs, stage="normalisation") if e is not None]
+    designs = ev.space.sample(samples, seed)
+    evs = [e for e in ev.evaluate(designs, stage="normalisation") if e is not None]
     values = _maxima(evs, "sampled designs", overlap_term)
     return NormalisationInfo(
         values, "sample",
@@ -151,7 +112,7 @@ def sample_normalisation(evaluator: Evaluator, samples: int, seed: int, overlap_
     )  # fmt: skip
 
 
-def space_normalisation(evaluator: Evaluator, overlap_term: str = "z2o") -> NormalisationInfo:
+def space_normalisation(evaluator: DesignEvaluator, overlap_term: str = "z2o") -> NormalisationInfo:
     """Normalisation values over every feasible design of a finite space (the maxima of each term).
 
     Raises:
@@ -183,7 +144,7 @@ def fixed_normalisation(config: OptimiseConfig) -> NormalisationInfo:
 
 def normalise(
     config: OptimiseConfig,
-    evaluator: Evaluator,
+    evaluator: DesignEvaluator,
     cache: DesignCache,
     executor: str | None,
     pool: WorkerPool | None,
@@ -212,14 +173,3 @@ def normalise(
     if method == "fixed":
         return fixed_normalisation(config)
     return sample_normalisation(evaluator, config.normalisation.samples, config.normalisation.seed, term)
-
-
-__all__ = [
-    "NormalisationInfo",
-    "fixed_normalisation",
-    "is_paper_space",
-    "normalise",
-    "paper_normalisation",
-    "sample_normalisation",
-    "space_normalisation",
-]

@@ -1,8 +1,6 @@
 """The searches of ``hand-design optimise``: CMA-ES (``cma``) and NSGA-II (``pymoo``) over a space's unit cube.
 
-Both run on the free variables' unit cube through a :class:`Search`, which evaluates the
-designs with a :class:`~hand_design.study.optimise_evaluator.DesignEvaluator`, counts the
-distinct ones against the budget, and records the convergence (see :mod:`hand_design.study.optimise`).
+A :class:`Search` evaluates designs, counts the distinct ones against the budget and records the convergence.
 """
 
 from __future__ import annotations
@@ -55,9 +53,6 @@ class Search:
 
     def evaluate(self, designs: list[dict[str, float]]) -> list[Evaluation | None]:
         """Evaluate designs, counting the ones the search has not visited against the budget; record convergence.
-
-        A design evaluated before for the normalisation sample costs no computation, but
-        counts as visited.
 
         Raises:
             _Budget: The designs hold more unvisited ones than the budget has left (those that fit are evaluated).

@@ -1,23 +1,8 @@
-"""Design spaces over any Xacro template: its declared arguments are the design parameters.
+"""Design spaces over any Xacro template: its declared numeric arguments are the design parameters.
 
-A :class:`TemplateSource` is what ``[hand] model = "my_hand.urdf.xacro"`` of an
-optimise TOML describes: the template (:class:`~hand_design.sources.xacro.XacroTemplate`),
-the arguments held fixed (``args``), the chains to measure (a
-:class:`~hand_design.spec.HandSpec`: the thumb and the fingers), the
-:class:`~hand_design.sampling.Sampling` and the joints left out of the
-sensitivity grid (``non_flexion``). Every numeric ``xacro:arg`` of the template
-is a design parameter, its default the template's (or the fixed ``args``'): mimic
-multipliers and joint limits too, when the template takes them as arguments.
-
-A design is evaluated whole, as one job of the study's sweep (:class:`TemplateJob`):
-the template expanded with the design's arguments (in the parent, so the cache
-can be looked up), the model built, and every chain of the spec evaluated. The
-job's cache key is the expanded URDF text, the spec and the sampling, so a design
-whose arguments change nothing shares its entry, within a run and across runs.
-
-The voxel edge is one number for all designs of a study: the ``voxel`` given, or
-the rule ``largest fingertip reach / voxels_per_reach`` evaluated once, on the
-template's default arguments (:meth:`TemplateSource.resolve_voxel`).
+A :class:`TemplateSource` is what ``[hand] model = "my_hand.urdf.xacro"`` of an optimise TOML
+describes. A design is one job of the study's sweep (:class:`TemplateJob`), cached by its expanded
+URDF text, spec and sampling; the voxel edge is one for all designs (:meth:`TemplateSource.resolve_voxel`).
 """
 
 from __future__ import annotations
@@ -33,7 +18,6 @@ from ..exceptions import ConfigError
 from ..hand_metrics import chain_reach, evaluate_chains, voxel_edge
 from ..metrics import ChainMetrics, MetricSettings
 from ..model import HandModel
-from ..pair_terms import PairTerms, pair_terms
 from ..sampling import Sampling
 from ..sources.xacro import XacroTemplate, is_xacro
 from ..spec import HandSpec
@@ -56,12 +40,7 @@ def _number(text: str) -> float | None:
 class TemplateJob:
     """One design of a template space: its expanded URDF, measured on every chain of the spec.
 
-    Attributes:
-        urdf_text: The template expanded with the design's arguments.
-        spec: The chains, the thumb and the fingers.
-        sampling: Steps, voxel edge (fixed), engine, bins.
-        mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
-
+    ``mimic`` is ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
     """
 
     urdf_text: str = field(repr=False)
@@ -99,24 +78,12 @@ def evaluate_spec(hand: HandModel, spec: HandSpec, sampling: Sampling) -> tuple[
     return tuple(metrics[n] for n in spec.names)
 
 
-def spec_terms(metrics: Sequence[ChainMetrics], spec: HandSpec, sampling: Sampling) -> PairTerms:
-    """The terms of one design from its chains' metrics (spec order): :func:`hand_design.pair_terms.pair_terms`."""
-    assert spec.thumb is not None
-    by_name = dict(zip(spec.names, metrics))
-    fingers = {f: by_name[f] for f in spec.fingers}
-    return pair_terms(by_name[spec.thumb], fingers, finger_terms=spec.finger_terms, opposition=sampling.opposition)
-
-
 @dataclass(frozen=True)
 class TemplateSource:
     """A Xacro template whose declared arguments are design parameters (see the module docstring).
 
     Attributes:
-        template: The template and its declared arguments.
-        spec: The chains to measure, the thumb and the fingers.
-        sampling: How every design is sampled (its voxel edge fixed by :meth:`resolve_voxel`).
-        args: ``{argument: value}`` held fixed (checked: each one the template declares; strings after).
-        mimic: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
+        args: ``{argument: value}`` held fixed (checked: each one the template declares).
         voxel_source: How the voxel edge was set (``"given"`` or the rule, evaluated).
 
     """
@@ -218,14 +185,9 @@ def read_template_hand(
 ) -> tuple[TemplateSource, dict[str, object]]:
     """The template source of a ``[hand] model = "x.urdf.xacro"`` table, and the table as run.
 
-    The keys are a hand table's (:func:`~hand_design.study.hand_table.read_hand_table`: ``model``,
-    ``args``, ``thumb``, ``tips``, ``base``, ``hold``, ``ranges``, ``tip_offsets``, ``step_deg``,
-    ``voxel``, ``voxels_per_reach``, ``length``, ``fit_step``, ``mimic``, ``pad_normal``,
-    ``non_flexion``; degrees for joint values; ``name`` optional). Orientation
-    bins, the opposition tolerance, the engine, the voxel face tolerance, the sensitivity hold
-    and the first-joint invariance are the ``[sampling]`` table's (its steps and voxel size are
-    the paper hand's: a template's are ``step_deg`` and ``voxel`` here). ``finger_terms`` is
-    ``[objective]``'s.
+    The keys are a hand table's (:func:`~hand_design.study.hand_table.read_hand_table`, ``name``
+    optional); bins, opposition, engine, eps, sensitivity hold and first-joint invariance are
+    ``[sampling]``'s, ``finger_terms`` is ``[objective]``'s.
 
     Raises:
         ConfigError: A key is unknown or has a bad value; the model is not a Xacro template.
@@ -237,9 +199,8 @@ def read_template_hand(
         raise ConfigError("hand.finger_terms", "a design space takes finger_terms in [objective]")
     name = re.sub(r"[^A-Za-z0-9_.-]", "_", Path(str(table.get("model", "template"))).name) or "template"
     entry = read_hand_table({"name": name, **table}, prefix="hand", root=root)
-    for key in ("thumb",):
-        if getattr(entry, key) is None:
-            raise ConfigError(f"hand.{key}", "is required for a design space (the digit the fingers oppose)")
+    if entry.thumb is None:
+        raise ConfigError("hand.thumb", "is required for a design space (the digit the fingers oppose)")
     if not is_xacro(entry.model):
         raise ConfigError(
             "hand.model", f"{str(entry.model)!r} is not a Xacro template (*.xacro); a design space needs one"
@@ -260,4 +221,4 @@ def read_template_hand(
     return source, run
 
 
-__all__ = ["TemplateJob", "TemplateSource", "evaluate_spec", "read_template_hand", "spec_terms"]
+__all__ = ["TemplateJob", "TemplateSource", "evaluate_spec", "read_template_hand"]

@@ -1,13 +1,8 @@
 """A small declarative TOML schema: tables of typed, checked keys that set dataclass attributes.
 
-:mod:`hand_design.study.config_schema` describes the study's TOML document with it;
-:func:`read_config_text` and :func:`parse_toml` read a configuration file. A
-:class:`Key` names the attribute it sets, its type (``float``, ``bool``, ``str``
-or a ``tuple[...]`` of them for an array), an optional check and its unit; its
-default is the attribute of a default object. Errors name the key by their
-class: :class:`~hand_design.exceptions.ConfigError`,
-:class:`~hand_design.exceptions.ConfigError` or
-:class:`~hand_design.exceptions.ConfigError`.
+:mod:`hand_design.study.config_schema` describes the study's TOML document with it. A :class:`Key`
+names the attribute it sets, its type, an optional check and its unit; errors are
+:class:`~hand_design.exceptions.ConfigError` s naming the key.
 """
 
 from __future__ import annotations
@@ -84,14 +79,11 @@ class Key:
     """One TOML key: the attribute it sets, its type, its check, its unit.
 
     Attributes:
-        attr: Attribute of the table's owner (e.g. ``MetricSettings.voxel_size``).
-        type: ``float`` (any TOML number), ``bool``, ``str``, or ``tuple[...]`` of
-            these for an array.
-        check: Raises :class:`~hand_design.exceptions.HandDesignError` when the
-            value (in TOML units) is impossible; that becomes a ConfigError.
+        type: ``float`` (any TOML number), ``bool``, ``str``, or ``tuple[...]`` of these for an array.
+        check: Raises a :class:`~hand_design.exceptions.HandDesignError` when the value (in TOML units)
+            is impossible; that becomes a ConfigError.
         degrees: The TOML value is in degrees, the attribute in radians.
-        make: Builds the attribute from the checked value (in radians), if not the value itself.
-        unmake: The inverse of ``make``, for writing.
+        make: Builds the attribute from the checked value (in radians); ``unmake`` is its inverse.
 
     """
 
@@ -123,14 +115,7 @@ class Key:
 
 @dataclass(frozen=True)
 class Table:
-    """One TOML table: the object its keys set, and its keys.
-
-    Attributes:
-        owner: Name of the object the keys set (for the configuration, a path in it).
-        keys: ``{TOML key: Key}``.
-        entries: For a table of named entries (any key): the Key of every entry.
-
-    """
+    """One TOML table: the name of the object its keys set, ``{TOML key: Key}``, or the Key of any entry."""
 
     owner: str
     keys: Mapping[str, Key] = field(default_factory=dict)
@@ -140,12 +125,10 @@ class Table:
 def read(schema: Mapping[str, Table], doc: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     """Check ``doc`` against ``schema``: ``{owner: {attribute (or entry name): value}}``.
 
-    Args:
-        schema: ``{dotted table name: Table}``; a table ``a.b`` is a sub-table of ``a``.
-        doc: The parsed TOML document.
+    ``schema`` is ``{dotted table name: Table}``; a table ``a.b`` is a sub-table of ``a``.
 
     Raises:
-        ConfigError, ConfigError, ConfigError: Naming the key.
+        ConfigError: Naming the key.
 
     """
     out: dict[str, dict[str, Any]] = {t.owner: {} for t in schema.values()}

@@ -1,21 +1,7 @@
 """A design space: variables, constraints and groups over the paper's hand or a template's arguments.
 
-The terms (:class:`~hand_design.study.variables.Variable`, ``Constraint``, ``Group``)
-are in :mod:`hand_design.study.variables`. On the paper's template the space is
-built on a :class:`~hand_design.hand_parameters.HandParameters`; on any other Xacro
-template, on the template's defaults (``ParameterSpace(parameters={name: default})``).
-
-On the paper's template, by default, the paper's rules hold for every chain with a length variable: its
-three lengths sum to the chain's length in the base hand, are non-increasing
-proximal to distal, and are at least the minimum (0.10). A constraint of the
-same kind over the same parameters replaces the default one (a sum of 0.40 for
-a shorter little finger); ``paper_rules = false`` drops them all. They never apply to
-another template.
-
-A sum constraint over variables determines one of them: the last variable of
-the sum that no other sum determines is *dependent* (``value - sum(others)``),
-and only the other, *free*, variables are searched. A dependent variable must
-still lie within its bounds and on its grid.
+The terms are in :mod:`hand_design.study.variables`; the paper's rules, dependent variables of sums
+and groups are described in docs/method.md, "Design spaces beyond the paper".
 """
 
 from __future__ import annotations
@@ -49,15 +35,10 @@ class ParameterSpace:
     Give exactly one of ``base`` and ``parameters``.
 
     Attributes:
-        base: The paper hand whose parameters the variables change.
-        variables: The design variables.
-        constraints: Constraints given by the user.
-        groups: Tied parameters.
         paper_rules: Add the paper's rules (sum, order, minimum) for every chain with a length variable.
-        minimum: The paper rules' minimum length.
         tolerance: Tolerance of equality constraints and grid membership.
-        parameters: ``{argument: default}`` of a template's numeric arguments (a template space);
-            its variables, constraints and groups name these. The paper's rules never apply.
+        parameters: ``{argument: default}`` of a template's numeric arguments (a template space;
+            the paper's rules never apply).
         kinds: ``{argument: kind}`` of ``parameters`` (``"number"`` for each when empty).
 
     Raises:

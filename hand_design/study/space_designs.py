@@ -1,8 +1,4 @@
-"""The designs of a design space: linked blocks of variables, exhaustive enumeration, uniform sampling.
-
-:class:`~hand_design.study.space.ParameterSpace` calls these for its ``blocks``,
-``enumerate`` and ``sample``.
-"""
+"""The designs of a design space (:meth:`ParameterSpace.enumerate` and ``sample``): linked blocks, enumeration."""
 
 from __future__ import annotations
 
@@ -154,12 +150,8 @@ def _block_check(space: _Space, block: list[Variable]) -> Callable[[Mapping[str,
 def sample_designs(space: _Space, n: int, seed: int, *, max_tries: int = 10_000) -> list[dict[str, float]]:
     """``n`` distinct feasible designs, uniform over the feasible grid points (or the continuous box).
 
-    Each block of linked variables (see :func:`linked_blocks`) is drawn on its own, by
-    rejection of its constraint violations: feasibility factorises over the blocks,
-    so the product of uniform draws per block is uniform over the feasible designs,
-    and a space of several ordered chains needs no more draws than its worst chain.
-    A finite space with at most ``4 n`` grid points takes every feasible design
-    (or a seeded choice of ``n`` among them).
+    Each block of linked variables is drawn on its own, by rejection (feasibility factorises over
+    the blocks); a finite space with at most ``4 n`` grid points takes a seeded choice of its designs.
 
     Raises:
         ConfigError: A block found no feasible value in ``max_tries`` draws, or fewer than

@@ -1,10 +1,6 @@
-"""How the design space of a TOML document is read (``[space]``, ``[[variable]]``, ``[[constraint]]``, ``[[group]]``).
+"""The design space of a TOML document (``[space]``, ``[[variable]]``, ``[[constraint]]``, ``[[group]]``).
 
-:func:`read_space` makes the :class:`~hand_design.study.space.ParameterSpace` of those tables
-(see :mod:`hand_design.study.optimise_config` for the whole ``hand-design optimise`` document):
-over the paper hand's design parameters (angles in degrees, ``_deg`` keys), or over a
-template's numeric arguments (model units). :func:`check_space_normalisation` checks that a
-space is small enough for ``normalisation.method = "space"``.
+Over the paper hand's parameters (angles in ``_deg`` keys) or a template's numeric arguments (model units).
 """
 
 from __future__ import annotations
@@ -181,8 +177,7 @@ def check_space_normalisation(space: ParameterSpace) -> list[dict[str, float]]:
     """Every feasible design of ``space``, which ``normalisation.method = "space"`` evaluates.
 
     Raises:
-        ConfigError: A variable is continuous, or the space has more than :data:`MAX_SPACE_DESIGNS`
-            feasible designs (the message gives the size and the fix).
+        ConfigError: A variable is continuous, or the space has more than :data:`MAX_SPACE_DESIGNS` designs.
 
     """
     cont = [v.name for v in space.variables if v.step is None]

@@ -1,21 +1,8 @@
-"""Design variables, constraints and groups: the terms of a design space.
+"""Design variables, constraints and groups: the terms of a design space (docs/method.md, "Design spaces").
 
-A design *variable* is an argument of the hand's source. For the paper's
-template it is one of :data:`hand_design.hand_parameters.DESIGN_PARAMETERS` (a phalanx
-length of any chain, a chain's base position or orientation, a joint limit), of
-kind ``"length"`` or ``"angle"``. For any other Xacro template it is one of the
-template's declared numeric ``xacro:arg`` s (kind ``"number"``: in the model's
-units, as the template takes it). Each variable has bounds and either a grid step
-or none (continuous). *Constraints* restrict the combinations: a sum of parameters
-equals a value, parameters are ordered (non-increasing), or each is at least (or at
-most) a value. *Groups* tie parameters together: every parameter of a group takes
-the value of its first one (``chains = ["index", "middle", "ring", "little"]`` ties
-every finger parameter but the base offset to the index finger's, which is the
-paper's assumption). :class:`~hand_design.study.space.ParameterSpace` puts them together.
-
-Values are in the package's units: lengths are fractions of the hand length,
-angles are radians (the TOML gives angles in degrees, in keys ending ``_deg``;
-:func:`hand_design.study.optimise_config.read_space` reads the TOML tables).
+A variable is one of :data:`hand_design.hand_parameters.DESIGN_PARAMETERS` (kind ``"length"`` or
+``"angle"``) or a template's numeric ``xacro:arg`` (kind ``"number"``, model units). Values are in
+the package's units (radians); :mod:`hand_design.study.space_toml` reads the TOML tables.
 """
 
 from __future__ import annotations
@@ -79,16 +66,9 @@ def round12(x: float) -> float:
 
 @dataclass(frozen=True)
 class Variable:
-    """One design variable.
+    """One design variable: bounds and a grid step (values ``lower + k step``; None: continuous).
 
-    Attributes:
-        name: The design parameter (xacro argument) it sets.
-        lower: Lower bound [length, or rad].
-        upper: Upper bound.
-        step: Grid step (values ``lower + k step``), or None when continuous.
-        kind: ``"length"``, ``"angle"`` or ``"number"``; None: the paper parameter's kind
-            (an error when ``name`` is none of the paper's).
-
+    ``kind`` is ``"length"``, ``"angle"`` or ``"number"``; None: the paper parameter's kind.
     """
 
     name: str
@@ -185,16 +165,9 @@ class Variable:
 
 @dataclass(frozen=True)
 class Constraint:
-    """One constraint on design parameters.
+    """One constraint: ``sum`` (to ``value``), ``order`` (non-increasing), ``minimum`` or ``maximum`` (``value``).
 
-    Attributes:
-        kind: ``sum`` (the parameters sum to ``value``), ``order`` (non-increasing),
-            ``minimum`` / ``maximum`` (each parameter at least / at most ``value``).
-        parameters: The parameters, in order.
-        value: The sum, minimum or maximum [length, or rad]; None for ``order``.
-        default: One of the paper's rules (added unless replaced).
-        unit: The parameters' kind (``"length"``, ``"angle"``, ``"number"``); None: the paper's.
-
+    ``default`` marks one of the paper's rules; ``unit`` is the parameters' kind (None: the paper's).
     """
 
     kind: str

@@ -20,12 +20,12 @@ _CASE_NAME = re.compile(r"[A-Za-z0-9_.-]+")
 
 
 def check_case_name(name: object) -> str:
-    """Return ``name`` if it can name a weight case, else raise :class:`InvalidParameterError`.
+    """Return ``name`` if it can name a weight case (part of file and column names), else raise.
 
-    A case name becomes part of file names (``urdf/case_<name>.urdf``) and of
-    column names (``f_case_<name>``), so it is 1 to :data:`MAX_CASE_NAME` ASCII
-    letters, digits, ``_``, ``.`` and ``-``, without ``..``; a name of digits is
-    written as a number in ``summary.json``, so it has no leading zero.
+    Raises:
+        InvalidParameterError: Not 1 to :data:`MAX_CASE_NAME` of ``A-Za-z0-9_.-``, ``.``, ``..`` in it,
+            or a number with a leading zero.
+
     """
     if not isinstance(name, str):
         raise InvalidParameterError(f"case name {name!r} must be a string", name="case", value=name)
@@ -60,16 +60,7 @@ def invalid_weights(case: str, weights: Sequence[object]) -> InvalidParameterErr
 
 @dataclass(frozen=True)
 class WeightCase:
-    """One weighting of the objective ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p``.
-
-    Attributes:
-        name: Case name ("1".."7" for the paper's cases).
-        c1: Weight of manipulability.
-        c2: Weight of workspace (volume and overlap).
-        c3: Weight of (penalised) sensitivity.
-        c4: Weight of the opposable overlap z2p, added to the paper's objective (0: the paper).
-
-    """
+    """One weighting of the objective ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p`` (c4 = 0: the paper)."""
 
     name: str
     c1: float
