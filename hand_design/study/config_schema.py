@@ -1,8 +1,4 @@
-"""The study configuration's TOML document, table by table (:data:`SCHEMA`), with the checks of its keys.
-
-Each :class:`~hand_design.study.schema.Key` names the attribute of
-:class:`~hand_design.study.config.StudyConfig` (or of the object a table owns) that it sets.
-"""
+"""The study configuration's TOML document, table by table (:data:`SCHEMA`), with the checks of its keys."""
 
 from __future__ import annotations
 
@@ -82,25 +78,16 @@ SCHEMA: dict[str, Table] = {
     "hand.joint_ranges_deg": Table(
         "hand",
         {
-            "thumb": Key(
-                "thumb_ranges", ThumbRanges, _ranges_of("thumb", THUMB_JOINT_LABELS), True, _joint_ranges, _range_pairs
-            ),
-            "finger": Key(
-                "finger_ranges",
-                FingerRanges,
-                _ranges_of("finger", FINGER_JOINT_LABELS),
-                True,
-                _joint_ranges,
-                _range_pairs,
-            ),
+            chain: Key(f"{chain}_ranges", tp, _ranges_of(chain, labels), True, _joint_ranges, _range_pairs)
+            for chain, tp, labels in (
+                ("thumb", ThumbRanges, THUMB_JOINT_LABELS),
+                ("finger", FingerRanges, FINGER_JOINT_LABELS),
+            )
         },
     ),
     "hand.flexion": Table(
         "hand",
-        {
-            "thumb": Key("thumb_flexion", tuple[bool, bool, bool, bool, bool]),
-            "finger": Key("finger_flexion", tuple[bool, bool, bool, bool]),
-        },
+        {c: Key(f"{c}_flexion", tuple[(bool,) * n]) for c, n in (("thumb", 5), ("finger", 4))},  # type: ignore[misc]
     ),
     "designs": Table(
         "",

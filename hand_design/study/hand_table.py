@@ -16,14 +16,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError, HandDesignError
+from ..exceptions import ConfigError, HandDesignError, InvalidParameterError
 from ..model import HandModel
 from ..sampling import VOXELS_PER_REACH, Sampling
 from ..sources import models
 from ..sources.load import HandSource, model_kind
 from ..spec import HandSpec
 from ..terms import MEAN
-from .config import parse_toml, read_config_text
+from . import schema
+from .schema import Key, Pair, Table, Triple, parse_toml, positive, read_config_text
 
 #: Prefix of a model path inside the example-robot-data package.
 ERD_PREFIX = "example-robot-data:"
@@ -128,114 +129,94 @@ def example_robot_data_dir() -> Path:
     return found
 
 
-def _key(prefix: str, key: str) -> str:
-    return f"{prefix}.{key}"
+def _nonempty(value: str | tuple[str, ...]) -> None:
+    """Check: no name of ``value`` is empty."""
+    if "" in (value if isinstance(value, tuple) else (value,)):
+        raise InvalidParameterError(f"{value!r}: a name must not be empty", value=value)
 
 
-def _number(prefix: str, key: str, value: Any, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError.wrong_type(_key(prefix, key), value, "a number")
-    v = float(value)
-    if not math.isfinite(v) or (positive and v <= 0):
-        raise ConfigError(_key(prefix, key), f"{value!r} must be a finite number{' > 0' if positive else ''}")
-    return v
-
-
-def _string(prefix: str, key: str, value: Any) -> str:
-    if not isinstance(value, str) or not value:
-        raise ConfigError.wrong_type(_key(prefix, key), value, "a non-empty string")
-    return value
-
-
-def _table(prefix: str, key: str, value: Any) -> Mapping[str, Any]:
+def _table(key: str, value: Any) -> Mapping[str, Any]:
     if not isinstance(value, dict):
-        raise ConfigError.wrong_type(_key(prefix, key), value, "a table")
+        raise ConfigError.wrong_type(key, value, "a table")
     return value
 
 
-def _vector(prefix: str, key: str, value: Any, n: int) -> tuple[float, ...]:
-    if not isinstance(value, list) or len(value) != n:
-        raise ConfigError.wrong_type(_key(prefix, key), value, f"a list of {n} numbers")
-    return tuple(_number(prefix, f"{key}[{i}]", v) for i, v in enumerate(value))
+def _one(tp: Any, check: Callable[[Any], object] | None = None) -> Callable[[str, Any, Path], Any]:
+    """The parser of a key of type ``tp`` (a schema :class:`~hand_design.study.schema.Key`)."""
+    return lambda k, v, _: Key(k, tp, check).read(k, v)
 
 
-def _normal(prefix: str, key: str, value: Any) -> tuple[float, ...] | str:
+def _each(parse: Callable[[str, Any], Any]) -> Callable[[str, Any, Path], Any]:
+    """The parser of a table of named entries, each parsed by ``parse(key, value)``."""
+    return lambda k, v, _: {name: parse(f"{k}.{name}", x) for name, x in _table(k, v).items()}
+
+
+def _typed(tp: Any) -> Callable[[str, Any], Any]:
+    return lambda k, v: Key(k, tp).read(k, v)
+
+
+def _normal(key: str, value: Any) -> tuple[float, ...] | str:
     if value == "flexion":
         return "flexion"
-    if not isinstance(value, list) or len(value) != 3:
-        raise ConfigError.wrong_type(_key(prefix, key), value, 'a list of 3 numbers, or "flexion"')
-    v = tuple(_number(prefix, f"{key}[{i}]", x) for i, x in enumerate(value))
+    if not isinstance(value, list):
+        raise ConfigError.wrong_type(key, value, 'a list of 3 numbers, or "flexion"')
+    v = Key(key, Triple).read(key, value)
     if math.hypot(*v) <= 1e-12:
-        raise ConfigError(_key(prefix, key), f"{value!r} is zero; a pad normal needs a direction", value=value)
+        raise ConfigError(key, f"{value!r} is zero; a pad normal needs a direction", value=value)
     return v
 
 
-def _mimic(prefix: str, key: str, value: Any) -> tuple[str, float, float]:
-    table = _table(prefix, key, value)
-    for k in table:
-        if k not in ("joint", "multiplier", "offset"):
-            raise ConfigError.unknown_key(_key(prefix, f"{key}.{k}"), ["joint", "multiplier", "offset"])
-    if "joint" not in table:
-        raise ConfigError(_key(prefix, f"{key}.joint"), "is required")
-    return (
-        _string(prefix, f"{key}.joint", table["joint"]),
-        _number(prefix, f"{key}.multiplier", table.get("multiplier", 1.0)),
-        _number(prefix, f"{key}.offset", table.get("offset", 0.0)),
-    )
+_MIMIC = Table("mimic", {k: Key(k, str if k == "joint" else float) for k in ("joint", "multiplier", "offset")})
 
 
-def _bool(prefix: str, key: str, value: Any) -> bool:
-    if not isinstance(value, bool):
-        raise ConfigError.wrong_type(_key(prefix, key), value, "true or false")
-    return value
+def _mimic(key: str, value: Any) -> tuple[str, float, float]:
+    got = schema.read({key: _MIMIC}, {key: value})["mimic"]
+    if "joint" not in got:
+        raise ConfigError(f"{key}.joint", "is required")
+    return (got["joint"], got.get("multiplier", 1.0), got.get("offset", 0.0))
 
 
-def _tips(prefix: str, key: str, value: Any) -> tuple[str, ...]:
-    if not isinstance(value, list) or not value:
-        raise ConfigError.wrong_type(_key(prefix, key), value, "a non-empty list of frame names")
-    return tuple(_string(prefix, f"{key}[{i}]", t) for i, t in enumerate(value))
-
-
-def _patterns(prefix: str, key: str, value: Any) -> tuple[str, ...]:
+def _patterns(key: str, value: Any, _: Path) -> tuple[str, ...]:
     if not isinstance(value, list) or not all(isinstance(x, str) and x for x in value):
-        raise ConfigError.wrong_type(_key(prefix, key), value, "a list of joint-name patterns (e.g. ['*_abd'])")
+        raise ConfigError.wrong_type(key, value, "a list of joint-name patterns (e.g. ['*_abd'])")
     return tuple(value)
 
 
-def _argument(prefix: str, key: str, value: Any) -> str | float | int | bool:
+def _argument(key: str, value: Any) -> str | float | int | bool:
     if isinstance(value, (str, bool, int, float)) and not (isinstance(value, float) and not math.isfinite(value)):
         return value
-    raise ConfigError.wrong_type(_key(prefix, key), value, "a string, number or boolean")
+    raise ConfigError.wrong_type(key, value, "a string, number or boolean")
 
 
-def _model_path(prefix: str, key: str, value: Any, root: Path) -> Path:
-    text = _string(prefix, key, value)
+def _model_path(key: str, value: Any, root: Path) -> Path:
+    text = Key(key, str, _nonempty).read(key, value)
     if text.startswith(ERD_PREFIX):
         return example_robot_data_dir() / text[len(ERD_PREFIX) :]
     path = Path(text)
     return path if path.is_absolute() else root / path
 
 
-#: Schema of a hand table: key -> (required, parser(prefix, key, value, root)).
-_SCHEMA: dict[str, tuple[bool, Callable[[str, str, Any, Path], Any]]] = {
-    "name": (True, lambda p, k, v, _: _string(p, k, v)),
-    "model": (True, lambda p, k, v, root: _model_path(p, k, v, root)),
-    "args": (False, lambda p, k, v, _: {a: _argument(p, f"{k}.{a}", x) for a, x in _table(p, k, v).items()}),
-    "tips": (True, lambda p, k, v, _: _tips(p, k, v)),
-    "thumb": (False, lambda p, k, v, _: _string(p, k, v)),
-    "finger_terms": (False, lambda p, k, v, _: _string(p, k, v)),
-    "base": (False, lambda p, k, v, _: _string(p, k, v)),
-    "hold": (False, lambda p, k, v, _: {j: _number(p, f"{k}.{j}", x) for j, x in _table(p, k, v).items()}),
-    "ranges": (False, lambda p, k, v, _: {j: _vector(p, f"{k}.{j}", x, 2) for j, x in _table(p, k, v).items()}),
-    "tip_offsets": (False, lambda p, k, v, _: {f: _vector(p, f"{k}.{f}", x, 3) for f, x in _table(p, k, v).items()}),
-    "step_deg": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
-    "voxel": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
-    "length": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
-    "fit_step": (False, lambda p, k, v, _: _bool(p, k, v)),
-    "mimic": (False, lambda p, k, v, _: {j: _mimic(p, f"{k}.{j}", x) for j, x in _table(p, k, v).items()}),
-    "pad_normal": (False, lambda p, k, v, _: {f: _normal(p, f"{k}.{f}", x) for f, x in _table(p, k, v).items()}),
-    "non_flexion": (False, lambda p, k, v, _: _patterns(p, k, v)),
-    "voxels_per_reach": (False, lambda p, k, v, _: _number(p, k, v, positive=True)),
+_NAME_KEY, _POSITIVE = _one(str, _nonempty), _one(float, positive)
+#: Schema of a hand table: key -> (required, parser(dotted key, value, root)).
+_SCHEMA: dict[str, tuple[bool, Callable[[str, Any, Path], Any]]] = {
+    "name": (True, _NAME_KEY),
+    "model": (True, _model_path),
+    "args": (False, _each(_argument)),
+    "tips": (True, _one(tuple[str, ...], _nonempty)),
+    "thumb": (False, _NAME_KEY),
+    "finger_terms": (False, _NAME_KEY),
+    "base": (False, _NAME_KEY),
+    "hold": (False, _each(_typed(float))),
+    "ranges": (False, _each(_typed(Pair))),
+    "tip_offsets": (False, _each(_typed(Triple))),
+    "step_deg": (False, _POSITIVE),
+    "voxel": (False, _POSITIVE),
+    "length": (False, _POSITIVE),
+    "fit_step": (False, _one(bool)),
+    "mimic": (False, _each(_mimic)),
+    "pad_normal": (False, _each(_normal)),
+    "non_flexion": (False, _patterns),
+    "voxels_per_reach": (False, _POSITIVE),
 }
 #: Fields of :class:`HandEntry` named differently from their key.
 _FIELDS = {"pad_normal": "pad_normals"}
@@ -245,32 +226,26 @@ def _check_names(prefix: str, values: Mapping[str, Any]) -> None:
     """The cross-key checks of one table: the thumb, finger_terms, pad normals, args."""
     tips, thumb = values["tips"], values.get("thumb")
     if len(set(tips)) != len(tips):
-        raise ConfigError(_key(prefix, "tips"), f"{list(tips)} list a tip twice")
+        raise ConfigError(f"{prefix}.tips", f"{list(tips)} list a tip twice")
     if thumb is not None and thumb in tips:
         raise ConfigError(
-            _key(prefix, "thumb"), f"{thumb!r} is also listed in tips; tips are the fingers that oppose the thumb"
+            f"{prefix}.thumb", f"{thumb!r} is also listed in tips; tips are the fingers that oppose the thumb"
         )
     agg = values.get("finger_terms", MEAN)
     if agg != MEAN and agg not in tips:
-        raise ConfigError(_key(prefix, "finger_terms"), f"{agg!r} is not one of {[MEAN, *tips]}", value=agg)
-    for frame in values.get("pad_normals", {}):
-        if frame not in {*tips, thumb}:
-            raise ConfigError(
-                _key(prefix, f"pad_normal.{frame}"), f"{frame!r} is not a tip of this hand (tips and thumb)"
-            )
-    for frame in values.get("tip_offsets", {}):
-        if frame not in {*tips, thumb}:
-            raise ConfigError(
-                _key(prefix, f"tip_offsets.{frame}"), f"{frame!r} is not a tip of this hand (tips and thumb)"
-            )
+        raise ConfigError(f"{prefix}.finger_terms", f"{agg!r} is not one of {[MEAN, *tips]}", value=agg)
+    for key, field_ in (("pad_normal", "pad_normals"), ("tip_offsets", "tip_offsets")):
+        for frame in values.get(field_, {}):
+            if frame not in {*tips, thumb}:
+                raise ConfigError(f"{prefix}.{key}.{frame}", f"{frame!r} is not a tip of this hand (tips and thumb)")
     if values.get("args") and model_kind(values["model"]) != "xacro":
         name = next(iter(values["args"]))
         raise ConfigError(
-            _key(prefix, f"args.{name}"),
+            f"{prefix}.args.{name}",
             f"the model {values['model'].name!r} is no Xacro template (*.xacro); args apply only to templates",
         )
     if not _NAME.fullmatch(values["name"]):
-        raise ConfigError(_key(prefix, "name"), f"{values['name']!r} must match [A-Za-z0-9_.-]+")
+        raise ConfigError(f"{prefix}.name", f"{values['name']!r} must match [A-Za-z0-9_.-]+")
 
 
 def read_hand_table(table: Mapping[str, Any], *, prefix: str = "hand", root: Path | str = ".") -> HandEntry:
@@ -290,11 +265,11 @@ def read_hand_table(table: Mapping[str, Any], *, prefix: str = "hand", root: Pat
     values: dict[str, Any] = {}
     for key, value in table.items():
         if key not in _SCHEMA:
-            raise ConfigError.unknown_key(_key(prefix, key), list(_SCHEMA))
-        values[_FIELDS.get(key, key)] = _SCHEMA[key][1](prefix, key, value, Path(root))
+            raise ConfigError.unknown_key(f"{prefix}.{key}", list(_SCHEMA))
+        values[_FIELDS.get(key, key)] = _SCHEMA[key][1](f"{prefix}.{key}", value, Path(root))
     for key, (required, _) in _SCHEMA.items():
         if required and key not in values:
-            raise ConfigError(_key(prefix, key), "is required")
+            raise ConfigError(f"{prefix}.{key}", "is required")
     _check_names(prefix, values)
     return HandEntry(**values, key=prefix)
 

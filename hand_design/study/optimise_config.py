@@ -10,17 +10,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError, HandDesignError, UnknownNameError
 from ..terms import check_finger_terms
+from . import schema
 from .config import StudyConfig, parse_toml, read_config_text
 from .optimise_template import TemplateSource, read_template_hand
 from .pairs import OVERLAP_TERMS
 from .paper_space import paper_space
-from .schema import _toml_value, dump_toml
+from .schema import Key, Numbers, Table, _toml_value, dump_toml
 from .space import ParameterSpace
 from .space_toml import check_space_normalisation, read_space
 
@@ -254,12 +255,8 @@ class OptimiseConfig:
                 metrics=study.metrics,
             )  # fmt: skip
         space = read_space(doc, study.hand, minimum=study.minimum, source=source)
-        optimiser = OptimiserSettings(**_table(doc, "optimiser", OptimiserSettings))
-        obj = _table(doc, "objective", ObjectiveSettings)
-        if "weights" in obj:
-            obj["weights"] = _weights("objective.weights", obj["weights"])
-        if "objectives" in obj:
-            obj["objectives"] = tuple(obj["objectives"])
+        own = schema.read(_OWN, {k: doc[k] for k in _OWN if k in doc})
+        optimiser, obj = OptimiserSettings(**own["optimiser"]), own["objective"]
         if "case" in obj:
             weights = tuple(study.case(obj["case"]).listed)
             if "weights" in obj and _padded(obj["weights"]) != _padded(weights):
@@ -280,7 +277,7 @@ class OptimiseConfig:
             except HandDesignError as exc:
                 raise ConfigError("objective.overlap_term", str(exc).split(": ", 1)[-1]) from None
         objective = ObjectiveSettings(**obj)
-        normalisation = NormalisationSettings(**_table(doc, "normalisation", NormalisationSettings))
+        normalisation = NormalisationSettings(**own["normalisation"])
         return cls(study, space, optimiser, objective, normalisation, source, table)
 
     def with_method(self, method: str) -> OptimiseConfig:
@@ -288,33 +285,18 @@ class OptimiseConfig:
         return replace(self, optimiser=replace(self.optimiser, method=method))
 
 
-_TYPES: dict[str, tuple[type, ...]] = {
-    "method": (str,), "seed": (int,), "budget": (int,), "restarts": (int,), "sigma0": (int, float),
-    "population": (int,), "generations": (int,), "weights": (list,), "finger_terms": (str,),
-    "objectives": (list,), "case": (str,), "samples": (int,), "overlap_term": (str,),
-    "z_m": (int, float), "z_w": (int, float), "z_s": (int, float), "z_p": (int, float),
+_TYPES: dict[str, Any] = {
+    "method": str, "seed": int, "budget": int, "restarts": int, "sigma0": float, "population": int,
+    "generations": int, "weights": Numbers, "finger_terms": str, "objectives": tuple[str, ...], "case": str,
+    "samples": int, "overlap_term": str, "z_m": float, "z_w": float, "z_s": float, "z_p": float,
 }  # fmt: skip
-
-
-def _table(doc: Mapping[str, Any], name: str, owner: type) -> dict[str, Any]:
-    table = doc.get(name, {})
-    if not isinstance(table, dict):
-        raise ConfigError(name, "must be a table")
-    valid = [f for f in owner.__dataclass_fields__]  # type: ignore[attr-defined]
-    out = {}
-    for k, v in table.items():
-        if k not in valid:
-            raise ConfigError.unknown_key(f"{name}.{k}", valid)
-        if isinstance(v, bool) or not isinstance(v, _TYPES[k]):
-            raise ConfigError.wrong_type(f"{name}.{k}", v, " or ".join(t.__name__ for t in _TYPES[k]))
-        out[k] = v
-    return out
-
-
-def _weights(key: str, value: Any) -> tuple[float, ...]:
-    if len(value) not in (3, 4) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
-        raise ConfigError(key, f"{value!r} must be three numbers (c1, c2, c3) or four (c1, c2, c3, c4)")
-    return tuple(float(x) for x in value)
+#: The tables of the search, each key typed as its settings' field.
+_OWN = {
+    name: Table(name, {f.name: Key(f.name, _TYPES[f.name]) for f in fields(owner)})
+    for name, owner in (
+        ("optimiser", OptimiserSettings), ("objective", ObjectiveSettings), ("normalisation", NormalisationSettings)
+    )
+}  # fmt: skip
 
 
 def _padded(weights: Sequence[float]) -> tuple[float, ...]:

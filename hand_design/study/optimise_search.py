@@ -5,6 +5,7 @@ A :class:`Search` evaluates designs, counts the distinct ones against the budget
 
 from __future__ import annotations
 
+import importlib.util
 import math
 
 import numpy as np
@@ -21,20 +22,13 @@ STALL_GENERATIONS = 10
 PENALTY = 1e3
 
 
-def _require(module: str, method: str) -> None:
-    import importlib.util
-
-    if importlib.util.find_spec(module) is None:
-        raise ConfigError(
-            "optimiser.method",
-            f"{method} needs the {module!r} package: pip install 'hand_design[optimise]'",
-        )
-
-
 def require_method(method: str) -> None:
     """Raise :class:`~hand_design.exceptions.ConfigError` if the package of search ``method`` is missing."""
-    if method in ("cmaes", "nsga2"):
-        _require("cma" if method == "cmaes" else "pymoo", method)
+    module = {"cmaes": "cma", "nsga2": "pymoo"}.get(method)
+    if module is not None and importlib.util.find_spec(module) is None:
+        raise ConfigError(
+            "optimiser.method", f"{method} needs the {module!r} package: pip install 'hand_design[optimise]'"
+        )
 
 
 class _Budget(Exception):
@@ -93,7 +87,7 @@ def _fitness(e: Evaluation | None, violation: float) -> float:
 
 def run_cmaes(config: OptimiseConfig, search: Search) -> int:
     """CMA-ES with IPOP restarts on the free variables' unit cube; returns the runs made."""
-    _require("cma", "cmaes")
+    require_method("cmaes")
     import cma
 
     opt = config.optimiser
@@ -131,7 +125,7 @@ def run_cmaes(config: OptimiseConfig, search: Search) -> int:
 
 def run_nsga2(config: OptimiseConfig, search: Search, norm: Normalisation) -> int:
     """NSGA-II (pymoo) on the free variables' unit cube; returns the generations run."""
-    _require("pymoo", "nsga2")
+    require_method("nsga2")
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem
     from pymoo.core.repair import Repair

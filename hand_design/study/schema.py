@@ -79,7 +79,7 @@ class Key:
     """One TOML key: the attribute it sets, its type, its check, its unit.
 
     Attributes:
-        type: ``float`` (any TOML number), ``bool``, ``str``, or ``tuple[...]`` of these for an array.
+        type: ``float`` (any TOML number), ``int``, ``bool``, ``str``, or ``tuple[...]`` of these for an array.
         check: Raises a :class:`~hand_design.exceptions.HandDesignError` when the value (in TOML units)
             is impossible; that becomes a ConfigError.
         degrees: The TOML value is in degrees, the attribute in radians.
@@ -162,6 +162,7 @@ def describe(tp: Any, plural: bool = False) -> str:
     """A Key type in words: ``a number``, ``a list of 3 numbers``, ``a non-empty list of numbers``."""
     words = {
         float: ("a number", "numbers"),
+        int: ("a whole number", "whole numbers"),
         bool: ("true or false", "booleans"),
         str: ("a string", "strings"),
         Pair: ("a [lower, upper] pair", "[lower, upper] pairs"),
@@ -181,6 +182,8 @@ def _as_type(value: Any, tp: Any) -> Any:
     """``value`` as ``tp`` (arrays as tuples, integers as floats), or ``_WRONG``."""
     if tp is bool or tp is str:
         return value if isinstance(value, tp) else _WRONG
+    if tp is int:
+        return value if isinstance(value, int) and not isinstance(value, bool) else _WRONG
     if tp is float:
         return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else _WRONG
     args = get_args(tp)

@@ -5,34 +5,33 @@ Over the paper hand's parameters (angles in ``_deg`` keys) or a template's numer
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 
-from ..exceptions import ConfigError, GridTooLargeError
+from ..exceptions import ConfigError, GridTooLargeError, InvalidParameterError
 from ..hand_parameters import HandParameters
+from . import schema
 from .optimise_template import TemplateSource
+from .schema import Key, Table, positive
 from .space import ParameterSpace
 from .variables import CONSTRAINT_KINDS, NUMBER, Constraint, Group, Variable, parameter_kind
 
 #: Most feasible designs ``normalisation.method = "space"`` evaluates.
 MAX_SPACE_DESIGNS = 5000
 
-_SPACE_KEYS = ("paper_rules", "minimum", "tolerance")
-_VARIABLE_KEYS = ("name", "lower", "upper", "step", "continuous")
-_CONSTRAINT_KEYS = ("kind", "parameters", "value")
-_GROUP_KEYS = ("chains", "parameters")
+
+def _tolerance(value: float) -> None:
+    if not 0 < value < 1e-3:
+        raise InvalidParameterError(f"{value!r} must be in (0, 1e-3)", value=value)
 
 
-def _number(key: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(key, f"{value!r} must be a finite number", value=value)
-    return float(value)
-
-
-def _names(key: str, value: object) -> tuple[str, ...]:
-    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-        raise ConfigError(key, f"{value!r} must be a non-empty array of names", value=value)
-    return tuple(value)
+_SPACE = Table(
+    "space",
+    {
+        "paper_rules": Key("paper_rules", bool),
+        "minimum": Key("minimum", float, positive),
+        "tolerance": Key("tolerance", float, _tolerance),
+    },
+)
 
 
 def _tables(doc: Mapping[str, object], name: str) -> list[Mapping[str, object]]:
@@ -42,14 +41,14 @@ def _tables(doc: Mapping[str, object], name: str) -> list[Mapping[str, object]]:
     return value  # type: ignore[return-value]
 
 
-def _check_keys(key: str, table: Mapping[str, object], valid: Sequence[str], angle: bool = False) -> None:
-    allowed = set(valid) | ({f"{k}_deg" for k in ("lower", "upper", "step", "value")} if angle else set())
-    for k in table:
-        if k not in allowed:
-            shown = [k2 for k2 in valid if not (angle and k2 in ("lower", "upper", "step", "value"))]
-            if angle:
-                shown += [f"{k2}_deg" for k2 in ("lower", "upper", "step", "value") if k2 in valid]
-            raise ConfigError.unknown_key(f"{key}.{k}", shown)
+def _read(key: str, table: object, keys: dict[str, Key]) -> dict[str, object]:
+    """The values of one array table's keys (each key known and of its type; angles in radians)."""
+    return schema.read({key: Table("t", keys)}, {key: table})["t"]
+
+
+def _numbers(names: Sequence[str], angle: bool) -> dict[str, Key]:
+    """Keys of numbers ``names``: ``lower_deg`` (degrees in TOML) for an angle, else ``lower``."""
+    return {f"{n}_deg" if angle else n: Key(n, float, degrees=angle) for n in names}
 
 
 def _read_variable(i: int, t: Mapping[str, object], source: TemplateSource | None = None) -> Variable:
@@ -64,63 +63,55 @@ def _read_variable(i: int, t: Mapping[str, object], source: TemplateSource | Non
         kind = NUMBER
     else:
         kind = parameter_kind(name, f"{key}.name")
-    angle = kind == "angle"
-    _check_keys(key, t, _VARIABLE_KEYS, angle)
-    sfx, conv = ("_deg", math.radians) if angle else ("", float)
+    angle, sfx = kind == "angle", "_deg" if kind == "angle" else ""
     wrong = [k for k in ("lower", "upper", "step") if k in t] if angle else [k for k in t if k.endswith("_deg")]
     if wrong:
         want = f"{wrong[0]}_deg (degrees)" if angle else wrong[0].removesuffix("_deg")
         raise ConfigError(f"{key}.{wrong[0]}", f"{name} is {'an angle' if angle else 'a length'}; use {want}")
-    vals = {}
+    keys = {"name": Key("name", str), **_numbers(("lower", "upper", "step"), angle)}
+    got = _read(key, t, {**keys, "continuous": Key("continuous", bool)})
     for k in ("lower", "upper"):
-        if f"{k}{sfx}" not in t:
+        if k not in got:
             raise ConfigError(f"{key}.{k}{sfx}", f"is missing; variable {name!r} needs bounds")
-        vals[k] = conv(_number(f"{key}.{k}{sfx}", t[f"{k}{sfx}"]))
-    continuous = t.get("continuous", False)
-    if not isinstance(continuous, bool):
-        raise ConfigError(f"{key}.continuous", f"{continuous!r} must be true or false")
-    has_step = f"step{sfx}" in t
-    if continuous == has_step:
+    if got.get("continuous", False) == ("step" in got):
         raise ConfigError(
             f"{key}.step{sfx}", f"variable {name!r} needs either a grid step (step{sfx}) or continuous = true, not both"
         )
-    step = conv(_number(f"{key}.step{sfx}", t[f"step{sfx}"])) if has_step else None
-    return Variable(name, vals["lower"], vals["upper"], step, kind)
+    return Variable(name, got["lower"], got["upper"], got.get("step"), kind)  # type: ignore[arg-type]
 
 
 def _read_constraint(i: int, t: Mapping[str, object], kinds: Mapping[str, str] | None = None) -> Constraint:
     key = f"constraint[{i}]"
-    _check_keys(key, t, _CONSTRAINT_KEYS, angle=kinds is None)
-    kind = t.get("kind")
+    values = {"value": Key("value", float)} if kinds is not None else _numbers(("value",), False) | _DEG_VALUE
+    got = _read(key, t, {"kind": Key("kind", str), "parameters": Key("parameters", tuple[str, ...]), **values})
+    kind = got.get("kind")
     if kind not in CONSTRAINT_KINDS:
         raise ConfigError(f"{key}.kind", f"{kind!r} is not a constraint kind; valid kinds are {list(CONSTRAINT_KINDS)}")
-    if "parameters" not in t:
+    if "parameters" not in got:
         raise ConfigError(f"{key}.parameters", "is missing; list the parameters the constraint is on")
-    params = _names(f"{key}.parameters", t["parameters"])
-    units = {parameter_kind(p, f"{key}.parameters", kinds) for p in params}
-    angle = "angle" in units
-    vkey = "value_deg" if angle else "value"
-    other = "value" if angle else "value_deg"
+    params: tuple[str, ...] = got["parameters"]  # type: ignore[assignment]
+    angle = "angle" in {parameter_kind(p, f"{key}.parameters", kinds) for p in params}
+    vkey, other = ("value_deg", "value") if angle else ("value", "value_deg")
     if other in t:
         raise ConfigError(f"{key}.{other}", f"the parameters are {'angles' if angle else 'lengths'}; use {vkey}")
-    value = None
-    if vkey in t:
-        value = _number(f"{key}.{vkey}", t[vkey])
-        value = math.radians(value) if angle else value
     try:
-        return Constraint(str(kind), params, value, unit=None if kinds is None else NUMBER)
+        return Constraint(str(kind), params, got.get("value"), unit=None if kinds is None else NUMBER)  # type: ignore[arg-type]
     except ConfigError as exc:
         raise ConfigError(key, str(exc).split(": ", 1)[-1]) from None
 
 
+_DEG_VALUE = {"value_deg": Key("value", float, degrees=True)}
+_GROUP = {"chains": Key("chains", tuple[str, ...]), "parameters": Key("parameters", tuple[str, ...])}
+
+
 def _read_group(i: int, t: Mapping[str, object]) -> Group:
     key = f"group[{i}]"
-    _check_keys(key, t, _GROUP_KEYS)
-    if ("chains" in t) == ("parameters" in t):
+    got = _read(key, t, _GROUP)
+    if ("chains" in got) == ("parameters" in got):
         raise ConfigError(key, "give either chains (tie whole fingers) or parameters (tie these), not both")
-    if "chains" in t:
-        return Group.of_chains(_names(f"{key}.chains", t["chains"]))
-    return Group(_names(f"{key}.parameters", t["parameters"]))
+    if "chains" in got:
+        return Group.of_chains(got["chains"])  # type: ignore[arg-type]
+    return Group(got["parameters"])  # type: ignore[arg-type]
 
 
 def read_space(
@@ -135,25 +126,13 @@ def read_space(
             is unknown, bounds are impossible, or no design can satisfy the constraints.
 
     """
-    table = doc.get("space", {})
-    if not isinstance(table, dict):
-        raise ConfigError("space", "must be a table")
-    for k in table:
-        if k not in _SPACE_KEYS:
-            raise ConfigError.unknown_key(f"space.{k}", _SPACE_KEYS)
-    paper_rules = table.get("paper_rules", True)
-    if not isinstance(paper_rules, bool):
-        raise ConfigError("space.paper_rules", f"{paper_rules!r} must be true or false")
-    minimum = _number("space.minimum", table.get("minimum", minimum))
-    tolerance = _number("space.tolerance", table.get("tolerance", 1e-9))
-    if not minimum > 0:
-        raise ConfigError("space.minimum", f"{minimum!r} must be > 0")
-    if not 0 < tolerance < 1e-3:
-        raise ConfigError("space.tolerance", f"{tolerance!r} must be in (0, 1e-3)")
+    given = schema.read({"space": _SPACE}, {"space": doc.get("space", {})})["space"]
+    paper_rules = given.get("paper_rules", True)
+    minimum, tolerance = given.get("minimum", minimum), given.get("tolerance", 1e-9)
     kinds = None
     if source is not None:
         kinds = dict.fromkeys(source.parameters(), NUMBER)
-        if "paper_rules" in table and paper_rules:
+        if "paper_rules" in given and paper_rules:
             raise ConfigError("space.paper_rules", "the paper's rules apply only to the paper's template")
         paper_rules = False
     groups = tuple(_read_group(i, t) for i, t in enumerate(_tables(doc, "group")))

@@ -64,6 +64,12 @@ def round12(x: float) -> float:
     return float(f"{x:.12g}")
 
 
+def _in_toml(kind: str | None, **values: float) -> dict[str, object]:
+    """TOML entries of ``values`` of one kind: ``name_deg`` in degrees for an angle, else ``name``."""
+    deg = kind == "angle"
+    return {f"{k}_deg" if deg else k: round12(math.degrees(v) if deg else v) for k, v in values.items()}
+
+
 @dataclass(frozen=True)
 class Variable:
     """One design variable: bounds and a grid step (values ``lower + k step``; None: continuous).
@@ -148,19 +154,8 @@ class Variable:
 
     def as_dict(self) -> dict[str, object]:
         """The TOML table of the variable (degrees for angles)."""
-        deg = self.kind == "angle"
-        f = math.degrees if deg else float
-        sfx = "_deg" if deg else ""
-        out: dict[str, object] = {
-            "name": self.name,
-            f"lower{sfx}": round12(f(self.lower)),
-            f"upper{sfx}": round12(f(self.upper)),
-        }
-        if self.step is None:
-            out["continuous"] = True
-        else:
-            out[f"step{sfx}"] = round12(f(self.step))
-        return out
+        step = {"continuous": True} if self.step is None else _in_toml(self.kind, step=self.step)
+        return {"name": self.name, **_in_toml(self.kind, lower=self.lower, upper=self.upper), **step}
 
 
 @dataclass(frozen=True)
@@ -232,13 +227,8 @@ class Constraint:
 
     def as_dict(self) -> dict[str, object]:
         """The TOML table of the constraint."""
-        out: dict[str, object] = {"kind": self.kind, "parameters": list(self.parameters)}
-        if self.value is not None:
-            if self.parameter_kind == "angle":
-                out["value_deg"] = round12(math.degrees(self.value))
-            else:
-                out["value"] = round12(self.value)
-        return out
+        value = {} if self.value is None else _in_toml(self.parameter_kind, value=self.value)
+        return {"kind": self.kind, "parameters": list(self.parameters), **value}
 
 
 @dataclass(frozen=True)
