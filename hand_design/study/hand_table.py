@@ -151,10 +151,6 @@ def _each(parse: Callable[[str, Any], Any]) -> Callable[[str, Any, Path], Any]:
     return lambda k, v, _: {name: parse(f"{k}.{name}", x) for name, x in _table(k, v).items()}
 
 
-def _typed(tp: Any) -> Callable[[str, Any], Any]:
-    return lambda k, v: Key(k, tp).read(k, v)
-
-
 def _normal(key: str, value: Any) -> tuple[float, ...] | str:
     if value == "flexion":
         return "flexion"
@@ -206,9 +202,9 @@ _SCHEMA: dict[str, tuple[bool, Callable[[str, Any, Path], Any]]] = {
     "thumb": (False, _NAME_KEY),
     "finger_terms": (False, _NAME_KEY),
     "base": (False, _NAME_KEY),
-    "hold": (False, _each(_typed(float))),
-    "ranges": (False, _each(_typed(Pair))),
-    "tip_offsets": (False, _each(_typed(Triple))),
+    "hold": (False, _each(Key("hold", float).read)),
+    "ranges": (False, _each(Key("ranges", Pair).read)),
+    "tip_offsets": (False, _each(Key("tip_offsets", Triple).read)),
     "step_deg": (False, _POSITIVE),
     "voxel": (False, _POSITIVE),
     "length": (False, _POSITIVE),
@@ -251,10 +247,7 @@ def _check_names(prefix: str, values: Mapping[str, Any]) -> None:
 def read_hand_table(table: Mapping[str, Any], *, prefix: str = "hand", root: Path | str = ".") -> HandEntry:
     """Check one hand table (``[hand]``, or one of ``[[hand]]``): every key known and of its type.
 
-    Args:
-        table: The parsed table.
-        prefix: Its key in the file, for messages (``hand``, ``hand[2]``).
-        root: The folder relative model paths start from (the TOML file's).
+    ``prefix`` is its key in the file (``hand[2]``), ``root`` the folder relative model paths start from.
 
     Raises:
         ConfigError: The message names the key (``hand[2].args.f_prox``, ...).

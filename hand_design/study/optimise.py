@@ -19,7 +19,6 @@ from .optimise_config import OptimiseConfig
 from .optimise_evaluator import DesignEvaluator, Evaluation, front_points, pareto_indices, reference_point, weighted
 from .optimise_normalisation import NormalisationInfo, normalise
 from .optimise_normalisation import is_paper_space as is_paper_space  # re-exported: the search's API
-from .optimise_normalisation import sample_normalisation as sample_normalisation
 from .optimise_search import Search, require_method, run_cmaes, run_nsga2
 from .pairs import Normalisation
 from .pareto import hypervolume

@@ -162,14 +162,12 @@ class DesignEvaluator:
     def _terms(self, jobs: Sequence[DesignJob | TemplateJob]) -> PairTerms:
         m = self._by_chain(jobs)
         if self.source is None:
-            thumb, terms, opposition = "thumb", self.finger_terms, self.settings.opposition
             fingers = {k: v for k, v in m.items() if k != "thumb"}
-        else:
-            spec = self.source.spec
-            thumb, terms, opposition = spec.thumb, spec.finger_terms, self.source.sampling.opposition
-            fingers = {f: m[f] for f in spec.fingers}
-        assert thumb is not None
-        return pair_terms(m[thumb], fingers, finger_terms=terms, opposition=opposition)
+            return pair_terms(m["thumb"], fingers, finger_terms=self.finger_terms, opposition=self.settings.opposition)
+        spec, opposition = self.source.spec, self.source.sampling.opposition
+        assert spec.thumb is not None
+        fingers = {f: m[f] for f in spec.fingers}
+        return pair_terms(m[spec.thumb], fingers, finger_terms=spec.finger_terms, opposition=opposition)
 
     def evaluate(self, designs: Sequence[Mapping[str, float]], stage: str = "search") -> list[Evaluation | None]:
         """Evaluate designs (None for one that violates the constraints); repeated designs cost nothing."""

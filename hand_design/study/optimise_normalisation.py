@@ -7,7 +7,6 @@ paper's design set, else ``sample``); see docs/method.md, "Weights and normalisa
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
@@ -16,7 +15,7 @@ from .cache import DesignCache
 from .executors import WorkerPool
 from .jobs import DesignJob
 from .optimise_config import OptimiseConfig, check_space_normalisation
-from .optimise_evaluator import DesignEvaluator, Evaluation
+from .optimise_evaluator import DesignEvaluator
 from .pairs import Normalisation, normalisation, pair_table
 from .sweep import SweepStats, sweep
 
@@ -83,8 +82,9 @@ def paper_normalisation(config: OptimiseConfig, cache: DesignCache, executor: st
     )  # fmt: skip
 
 
-def _maxima(evs: Sequence[Evaluation], what: str, overlap_term: str) -> Normalisation:
-    """The maxima of the terms over the feasible evaluations (``z_w`` by ``overlap_term``)."""
+def _maxima(ev: DesignEvaluator, designs: list[dict[str, float]], what: str, term: str) -> tuple[Normalisation, int]:
+    """The maxima of the terms over the feasible designs, and the designs evaluated (``z_w`` by ``term``)."""
+    evs = [e for e in ev.evaluate(designs, stage="normalisation") if e is not None]
     ok = [e.terms for e in evs if e.feasible]
     if not ok:
         raise NoFeasiblePairError(
@@ -93,23 +93,18 @@ def _maxima(evs: Sequence[Evaluation], what: str, overlap_term: str) -> Normalis
         )
     max_z2w, max_z2o = max(t.z2w for t in ok), max(t.z2o for t in ok)
     z_p = math.nan if any(math.isnan(t.z2p) for t in ok) else max(t.z2p for t in ok)
-    values = Normalisation(
-        z_m=max(t.z1 for t in ok), z_w=max_z2w + (max_z2o if overlap_term == "z2o" else z_p),
+    return Normalisation(
+        z_m=max(t.z1 for t in ok), z_w=max_z2w + (max_z2o if term == "z2o" else z_p),
         z_s=max(t.z3 for t in ok), max_z2w=max_z2w, max_z2o=max_z2o, feasible_pairs=len(ok),
-        z_p=z_p, overlap_term=overlap_term,
-    )  # fmt: skip
-    return values
+        z_p=z_p, overlap_term=term,
+    ), len(evs)  # fmt: skip
 
 
 def sample_normalisation(ev: DesignEvaluator, samples: int, seed: int, overlap_term: str = "z2o") -> NormalisationInfo:
     """Normalisation values from ``samples`` designs of the space drawn with ``seed`` (``z_w`` by ``overlap_term``)."""
-    designs = ev.space.sample(samples, seed)
-    evs = [e for e in ev.evaluate(designs, stage="normalisation") if e is not None]
-    values = _maxima(evs, "sampled designs", overlap_term)
-    return NormalisationInfo(
-        values, "sample",
-        f"a sample of {len(evs)} designs of the space (seed {seed}; {values.feasible_pairs} feasible)", len(evs), seed,
-    )  # fmt: skip
+    values, n = _maxima(ev, ev.space.sample(samples, seed), "sampled designs", overlap_term)
+    text = f"a sample of {n} designs of the space (seed {seed}; {values.feasible_pairs} feasible)"
+    return NormalisationInfo(values, "sample", text, n, seed)
 
 
 def space_normalisation(evaluator: DesignEvaluator, overlap_term: str = "z2o") -> NormalisationInfo:
@@ -120,10 +115,9 @@ def space_normalisation(evaluator: DesignEvaluator, overlap_term: str = "z2o") -
 
     """
     designs = check_space_normalisation(evaluator.space)
-    evs = [e for e in evaluator.evaluate(designs, stage="normalisation") if e is not None]
-    values = _maxima(evs, "designs of the space", overlap_term)
+    values, n = _maxima(evaluator, designs, "designs of the space", overlap_term)
     return NormalisationInfo(
-        values, "space", f"every design of the space: {len(evs)} designs, {values.feasible_pairs} feasible", len(evs)
+        values, "space", f"every design of the space: {n} designs, {values.feasible_pairs} feasible", n
     )
 
 

@@ -309,10 +309,8 @@ class ParameterSpace:
             bounds = f"[{show_value(k, v.lower)}, {show_value(k, v.upper)}]{unit_suffix(k)}"
             lines.append(f"- `{v.name}` in {bounds}, {step}{role}")
         for g in self.groups:
-            if g.chains:
-                lines.append(f"- group: {', '.join(g.chains[1:])} follow {g.chains[0]} (all but the base offset)")
-            else:
-                lines.append(f"- group: {', '.join(g.parameters[1:])} follow {g.parameters[0]}")
+            tied, note = (g.chains, " (all but the base offset)") if g.chains else (g.parameters, "")
+            lines.append(f"- group: {', '.join(tied[1:])} follow {tied[0]}{note}")
         for c in self.all_constraints:
             lines.append(f"- constraint: {c.describe()}" + (" (paper rule)" if c.default else ""))
         return lines
@@ -320,13 +318,12 @@ class ParameterSpace:
     def as_dict(self) -> dict[str, object]:
         """The space's TOML tables: ``space``, ``variable``, ``constraint`` and ``group``."""
         doc: dict[str, object] = {
-            "space": {"paper_rules": self.paper_rules, "minimum": self.minimum, "tolerance": self.tolerance}
+            "space": {"paper_rules": self.paper_rules, "minimum": self.minimum, "tolerance": self.tolerance},
+            "variable": [v.as_dict() for v in self.variables],
         }
-        doc["variable"] = [v.as_dict() for v in self.variables]
-        if self.constraints:
-            doc["constraint"] = [c.as_dict() for c in self.constraints]
-        if self.groups:
-            doc["group"] = [g.as_dict() for g in self.groups]
+        for name, items in (("constraint", self.constraints), ("group", self.groups)):
+            if items:
+                doc[name] = [x.as_dict() for x in items]
         return doc
 
 
