@@ -1,45 +1,27 @@
 """The configuration of ``hand-design optimise``: a study configuration plus a design space and a search.
 
-The TOML document holds the study's own tables (``[hand]``, ``[sampling]``,
-``[cases]`` ..., see :mod:`hand_design.study.config`), the design space
-(``[space]``, ``[[variable]]``, ``[[constraint]]``, ``[[group]]``, see
-:mod:`hand_design.study.space`) and three tables of its own:
-
-- ``[optimiser]``: ``method`` (``exhaustive``, ``cmaes`` or ``nsga2``), ``seed``,
-  ``budget`` (most distinct designs the search evaluates), ``restarts`` and
-  ``sigma0`` (CMA-ES), ``population`` (0: the method's default) and ``generations`` (NSGA-II);
-- ``[objective]``: ``weights`` (c1, c2, c3, and optionally c4, the weight of the
-  opposable overlap z2p) or ``case`` (a case of ``[cases]``), and
-  ``finger_terms`` (``index``: the paper's z1 and z3 use the index finger; ``mean``:
-  the mean over the four fingers, which differ when their parameters do),
-  ``overlap_term`` (``z2o``: the paper's z2; ``z2p``: the opposable overlap replaces
-  z2o; the study's ``[search] overlap_term`` by default, and the two must agree), and
-  ``objectives`` (NSGA-II: ``z1``, ``z2``, ``z3``, ``z2w``, ``z2o``, ``z2p``);
-- ``[normalisation]``: ``method`` (``auto``, ``paper``, ``sample``, ``space`` or ``fixed``),
-  ``samples`` and ``seed`` (``sample``), ``z_m``, ``z_w``, ``z_s`` and ``z_p`` (``fixed``).
-
-A ``[hand]`` table with ``model = "my_hand.urdf.xacro"`` makes the space one over that
-template's arguments (:mod:`hand_design.study.optimise_template`): its keys are a
-``[[hand]]`` table's plus ``args``, ``non_flexion`` and ``voxels_per_reach``, and the
-variables, constraints and groups name the template's numeric ``xacro:arg`` s (in
-model units; no ``_deg`` keys). Without ``model``, ``[hand]`` is the paper hand's.
+The document holds the study's tables (:mod:`hand_design.study.config`), the design space
+(:mod:`hand_design.study.space_toml`) and ``[optimiser]``, ``[objective]`` and ``[normalisation]``
+(docs/method.md, "Design spaces beyond the paper"). ``[hand] model = "x.urdf.xacro"`` makes the space one over that
+template's numeric arguments (:mod:`hand_design.study.optimise_template`, model units).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError, UnknownNameError
+from ..exceptions import ConfigError, HandDesignError, UnknownNameError
 from ..terms import check_finger_terms
+from . import schema
 from .config import StudyConfig, parse_toml, read_config_text
 from .optimise_template import TemplateSource, read_template_hand
-from .pairs import OVERLAP_TERMS, check_overlap_term
+from .pairs import OVERLAP_TERMS
 from .paper_space import paper_space
-from .schema import _toml_value, dump_toml
+from .schema import Key, Numbers, Table, _toml_value, dump_toml
 from .space import ParameterSpace
 from .space_toml import check_space_normalisation, read_space
 
@@ -80,16 +62,7 @@ class OptimiserSettings:
 
 @dataclass(frozen=True)
 class ObjectiveSettings:
-    """The weighted objective and the NSGA-II objectives.
-
-    Attributes:
-        weights: ``(c1, c2, c3)`` or ``(c1, c2, c3, c4)``, c4 the weight of the opposable overlap z2p.
-        finger_terms: ``"mean"`` or ``"index"`` (see the module docstring).
-        objectives: The NSGA-II objectives (:data:`OBJECTIVE_TERMS`).
-        case: The case of ``[cases]`` the weights are, if any.
-        overlap_term: The overlap term of z2: ``"z2o"`` (the paper) or ``"z2p"``.
-
-    """
+    """The weighted objective (weights c1, c2, c3 and optionally c4 of z2p) and the NSGA-II objectives."""
 
     weights: tuple[float, ...] = (1 / 3, 1 / 3, 1 / 3)
     finger_terms: str = "mean"
@@ -119,21 +92,7 @@ class ObjectiveSettings:
 
 @dataclass(frozen=True)
 class NormalisationSettings:
-    """How the objective's terms are scaled.
-
-    Attributes:
-        method: ``"paper"`` (the paper's relaxed set), ``"sample"`` (the maxima over the feasible
-            designs of a sample of the space), ``"space"`` (over every feasible design of a finite,
-            small space), ``"fixed"`` (``z_m``, ``z_w``, ``z_s``, ``z_p`` as given, so that studies
-            compare), ``"auto"`` (``paper`` on the paper's design set, else ``sample``).
-        samples: Designs of the sample (``sample``).
-        seed: The sample's seed (``sample``).
-        z_m: ``fixed``: the normaliser of z1.
-        z_w: ``fixed``: the normaliser of z2.
-        z_s: ``fixed``: the normaliser of z3.
-        z_p: ``fixed``: the normaliser of z2p (needed with a c4 weight).
-
-    """
+    """How the objective's terms are scaled (:mod:`hand_design.study.optimise_normalisation`)."""
 
     method: str = "auto"
     samples: int = 64
@@ -169,11 +128,6 @@ class OptimiseConfig:
     """Everything ``hand-design optimise`` depends on.
 
     Attributes:
-        study: The study's settings (the paper hand, sampling, cases).
-        space: The design space.
-        optimiser: The search.
-        objective: Weights and terms.
-        normalisation: How the terms are scaled.
         source: The template whose arguments the space is over (None: the paper's hand).
         hand_table: The ``[hand]`` table of a template space, as run (for ``config.toml``).
 
@@ -216,12 +170,6 @@ class OptimiseConfig:
             if self.objective.overlap_term == "z2p":
                 raise ConfigError("normalisation.z_p", "is missing; z2 of overlap term 'z2p' needs it")
         if self.study.metrics.orientation_bins == 0:
-            if self.objective.overlap_term == "z2p":
-                raise ConfigError(
-                    "objective.overlap_term",
-                    "'z2p' needs orientation bins (sampling.orientation_bins > 0): without them there is no "
-                    "opposable overlap",
-                )
             if len(self.objective.weights) == 4 and self.objective.weights[3] != 0:
                 raise ConfigError(
                     "objective.weights",
@@ -254,10 +202,7 @@ class OptimiseConfig:
             "# Lengths are fractions of the hand length; angles are degrees (keys ending _deg).\n"
         )
         own: dict[str, Any] = {
-            "optimiser": {
-                k: getattr(self.optimiser, k)
-                for k in ("method", "seed", "budget", "restarts", "sigma0", "population", "generations")
-            },
+            "optimiser": asdict(self.optimiser),
             "objective": {
                 **({"case": self.objective.case} if self.objective.case is not None else {}),
                 "weights": list(self.objective.weights),
@@ -265,11 +210,7 @@ class OptimiseConfig:
                 "overlap_term": self.objective.overlap_term,
                 "objectives": list(self.objective.objectives),
             },
-            "normalisation": {
-                k: getattr(self.normalisation, k)
-                for k in ("method", "samples", "seed", "z_m", "z_w", "z_s", "z_p")
-                if getattr(self.normalisation, k) is not None
-            },
+            "normalisation": {k: v for k, v in asdict(self.normalisation).items() if v is not None},
         }
         space = self.space.as_dict()
         study = self.study.to_dict()
@@ -314,12 +255,8 @@ class OptimiseConfig:
                 metrics=study.metrics,
             )  # fmt: skip
         space = read_space(doc, study.hand, minimum=study.minimum, source=source)
-        optimiser = OptimiserSettings(**_table(doc, "optimiser", OptimiserSettings))
-        obj = _table(doc, "objective", ObjectiveSettings)
-        if "weights" in obj:
-            obj["weights"] = _weights("objective.weights", obj["weights"])
-        if "objectives" in obj:
-            obj["objectives"] = tuple(obj["objectives"])
+        own = schema.read(_OWN, {k: doc[k] for k in _OWN if k in doc})
+        optimiser, obj = OptimiserSettings(**own["optimiser"]), own["objective"]
         if "case" in obj:
             weights = tuple(study.case(obj["case"]).listed)
             if "weights" in obj and _padded(obj["weights"]) != _padded(weights):
@@ -327,28 +264,20 @@ class OptimiseConfig:
                     "objective.weights", f"{list(obj['weights'])} are not case {obj['case']!r}'s {list(weights)}"
                 )
             obj["weights"] = weights
-        if "overlap_term" in obj:
-            term = obj["overlap_term"]
-            if term not in OVERLAP_TERMS:
-                raise ConfigError("objective.overlap_term", f"{term!r} is not one of {list(OVERLAP_TERMS)}")
-            search = doc.get("search", {})
-            if isinstance(search, Mapping) and "overlap_term" in search and search["overlap_term"] != term:
-                raise ConfigError(
-                    "objective.overlap_term",
-                    f"{term!r} is not search.overlap_term {search['overlap_term']!r}; the two must agree (give one)",
-                )
-            if term != study.overlap_term:
-                if term == "z2p" and study.metrics.orientation_bins == 0:
-                    raise ConfigError(
-                        "objective.overlap_term",
-                        "'z2p' needs orientation bins (sampling.orientation_bins > 0): without them there is no "
-                        "opposable overlap",
-                    )
-                study = replace(study, overlap_term=check_overlap_term(term))
-        else:
-            obj["overlap_term"] = study.overlap_term
+        term = obj.setdefault("overlap_term", study.overlap_term)
+        search = doc.get("search", {})
+        if isinstance(search, Mapping) and search.get("overlap_term", term) != term:
+            raise ConfigError(
+                "objective.overlap_term",
+                f"{term!r} is not search.overlap_term {search['overlap_term']!r}; the two must agree (give one)",
+            )
+        if term != study.overlap_term:
+            try:
+                study = replace(study, overlap_term=term)
+            except HandDesignError as exc:
+                raise ConfigError("objective.overlap_term", str(exc).split(": ", 1)[-1]) from None
         objective = ObjectiveSettings(**obj)
-        normalisation = NormalisationSettings(**_table(doc, "normalisation", NormalisationSettings))
+        normalisation = NormalisationSettings(**own["normalisation"])
         return cls(study, space, optimiser, objective, normalisation, source, table)
 
     def with_method(self, method: str) -> OptimiseConfig:
@@ -356,33 +285,18 @@ class OptimiseConfig:
         return replace(self, optimiser=replace(self.optimiser, method=method))
 
 
-_TYPES: dict[str, tuple[type, ...]] = {
-    "method": (str,), "seed": (int,), "budget": (int,), "restarts": (int,), "sigma0": (int, float),
-    "population": (int,), "generations": (int,), "weights": (list,), "finger_terms": (str,),
-    "objectives": (list,), "case": (str,), "samples": (int,), "overlap_term": (str,),
-    "z_m": (int, float), "z_w": (int, float), "z_s": (int, float), "z_p": (int, float),
+_TYPES: dict[str, Any] = {
+    "method": str, "seed": int, "budget": int, "restarts": int, "sigma0": float, "population": int,
+    "generations": int, "weights": Numbers, "finger_terms": str, "objectives": tuple[str, ...], "case": str,
+    "samples": int, "overlap_term": str, "z_m": float, "z_w": float, "z_s": float, "z_p": float,
 }  # fmt: skip
-
-
-def _table(doc: Mapping[str, Any], name: str, owner: type) -> dict[str, Any]:
-    table = doc.get(name, {})
-    if not isinstance(table, dict):
-        raise ConfigError(name, "must be a table")
-    valid = [f for f in owner.__dataclass_fields__]  # type: ignore[attr-defined]
-    out = {}
-    for k, v in table.items():
-        if k not in valid:
-            raise ConfigError.unknown_key(f"{name}.{k}", valid)
-        if isinstance(v, bool) or not isinstance(v, _TYPES[k]):
-            raise ConfigError.wrong_type(f"{name}.{k}", v, " or ".join(t.__name__ for t in _TYPES[k]))
-        out[k] = v
-    return out
-
-
-def _weights(key: str, value: Any) -> tuple[float, ...]:
-    if len(value) not in (3, 4) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
-        raise ConfigError(key, f"{value!r} must be three numbers (c1, c2, c3) or four (c1, c2, c3, c4)")
-    return tuple(float(x) for x in value)
+#: The tables of the search, each key typed as its settings' field.
+_OWN = {
+    name: Table(name, {f.name: Key(f.name, _TYPES[f.name]) for f in fields(owner)})
+    for name, owner in (
+        ("optimiser", OptimiserSettings), ("objective", ObjectiveSettings), ("normalisation", NormalisationSettings)
+    )
+}  # fmt: skip
 
 
 def _padded(weights: Sequence[float]) -> tuple[float, ...]:
