@@ -1,15 +1,6 @@
-"""Metrics of one chain (docs/method.md, "Metrics"); the terms of a design pair are :mod:`hand_design.pair_terms`'s.
+"""Metrics of one chain: W, the workspace voxels and s (docs/method.md, "Metrics").
 
-Per chain, over its joint grid:
-
-- global manipulability ``W``: mean of ``w(q) = sqrt(det(J J^T))``, J the 3 x n
-  translational Jacobian of the tip in the root frame's orientation;
-- workspace voxels ``V = {floor(p / voxel_size + eps)}`` and volume ``|V| voxel_size^3``;
-- sensitivity ``s``: over the flexion/extension joints only (others held at
-  ``sensitivity_hold``, 0 by default), the mean norm of J's distal column.
-
-Three engines give the same numbers: ``compiled`` (default), ``numpy`` and
-``reference`` (see :mod:`hand_design.engines`).
+The terms of a design pair are :mod:`hand_design.pair_terms`'s; the engines are :mod:`hand_design.engines`'s.
 """
 
 from __future__ import annotations
@@ -30,14 +21,7 @@ from .grid import JointGrid, check_step
 from .hand_parameters import HandParameters
 from .kinematics import ChainKinematics, measure_name
 from .model import HandModel
-from .orientation import (
-    DEFAULT_BINS,
-    DEFAULT_OPPOSITION,
-    bins_for,
-    check_bins,
-    check_opposition,
-    reachability,
-)
+from .orientation import DEFAULT_BINS, DEFAULT_OPPOSITION, bins_for, reachability
 from .params import FINGER_NAMES
 from .sampling import Sampling
 from .voxel_accumulator import VoxelAccumulator
@@ -46,25 +30,12 @@ from .voxels import VOXEL_EPS, VoxelSet, check_voxel_size
 
 @dataclass(frozen=True)
 class MetricSettings:
-    """How chains are sampled and measured.
+    """The paper study's settings: the fields of :class:`~hand_design.sampling.Sampling` with a thumb and a finger step.
 
-    Attributes:
-        thumb_step: Thumb joint step [rad] (paper: 5 deg).
-        finger_step: Finger joint step [rad] (paper: 3 deg).
-        voxel_size: Voxel edge, fraction of hand length (paper: 0.05).
-        eps: Voxel face tolerance (interpretation: 1e-9).
-        sensitivity_hold: Value [rad] of the non-flexion joints on the sensitivity grid.
-        first_joint_invariance: Compute ``W`` with the first joint held (``w`` does
-            not depend on it: it turns ``J`` rigidly).
-        engine: ``"compiled"`` (default, when numba imports; else ``"numpy"``),
-            ``"numpy"`` or ``"reference"`` (see :mod:`hand_design.engines`).
-        max_configurations: Largest joint grid accepted (the work budget: by default
-            :func:`hand_design.budget.configuration_limit`, read when the settings are made).
-        orientation_bins: Orientation bins K of the pad normals (0: none; see
-            :mod:`hand_design.orientation`); chains without a pad normal get none.
-        opposition: Opposition tolerance theta [rad]: two pads oppose when their normals
-            are at least 180 deg - theta apart.
-
+    The study's TOML table ``[sampling]`` reads into it, and its fields make the design cache's key. The
+    fields are :class:`~hand_design.sampling.Sampling`'s (``orientation_bins`` is its ``bins``), but
+    ``engine`` is resolved and ``max_configurations`` read (:func:`hand_design.budget.configuration_limit`)
+    when the settings are made.
     """
 
     thumb_step: float = math.radians(5)
@@ -79,17 +50,10 @@ class MetricSettings:
     opposition: float = DEFAULT_OPPOSITION
 
     def __post_init__(self) -> None:
-        if self.orientation_bins != 0:
-            check_bins(self.orientation_bins)
-        check_opposition(self.opposition)
         check_step(self.thumb_step, "thumb joint step")
         check_step(self.finger_step, "finger joint step")
         check_voxel_size(self.voxel_size)
-        check_engine(self.engine)
-        if not (math.isfinite(self.eps) and 0 <= self.eps < 0.5):
-            raise InvalidParameterError(f"voxel eps {self.eps!r} must be a finite number in [0, 0.5)")
-        if not math.isfinite(self.sensitivity_hold):
-            raise InvalidParameterError(f"sensitivity_hold {self.sensitivity_hold!r} must be finite")
+        _ = self.sampling  # checks the other fields
 
     def step_for(self, chain: str) -> float:
         """Joint step [rad] of chain ``chain``."""
@@ -97,10 +61,7 @@ class MetricSettings:
 
     @property
     def sampling(self) -> Sampling:
-        """The same settings as the one settings value of every evaluation (:class:`~hand_design.sampling.Sampling`).
-
-        The thumb's step is ``thumb_step``, every other chain's ``finger_step``.
-        """
+        """The same settings as a :class:`~hand_design.sampling.Sampling` (every chain but the thumb at finger_step)."""
         return Sampling.paper(
             thumb_step=self.thumb_step,
             finger_step=self.finger_step,
@@ -127,17 +88,11 @@ class ChainMetrics:
     """Every metric of one chain design.
 
     Attributes:
-        chain: Chain name.
         lengths: Its three design lengths (empty for a model that is no paper design).
-        joint_step: Joint step [rad].
-        n_configurations: Size of the joint grid.
-        manipulability: Global manipulability W, the mean of the measure
-            ``measure`` [length^r / rad^r for r = ``rank``].
+        manipulability: Global manipulability W, the mean of the measure ``measure`` [length^r / rad^r].
         sensitivity: Mean distal column norm s [length/rad].
-        voxels: Workspace voxel set.
         rank: Generic rank r of the 3 x m translational Jacobian: the workspace's
             dimension (1 curve, 2 surface, 3 volume).
-        measure: The manipulability measure (see :func:`~hand_design.kinematics.measure_name`).
 
     """
 
@@ -160,11 +115,6 @@ class ChainMetrics:
     def volume(self) -> float:
         """Workspace volume ``|V| voxel_size^3``."""
         return self.voxels.volume
-
-    @property
-    def dimension(self) -> int:
-        """Dimension of the workspace: 1 a curve, 2 a surface, 3 a volume."""
-        return self.rank
 
     @property
     def reachability_index(self) -> float:
@@ -234,28 +184,21 @@ def evaluate_chain(
     Args:
         hand: The hand model.
         chain: A chain of ``hand`` (its name), or any chain of its model.
-        settings: The sampling (a :class:`MetricSettings` is taken as its ``sampling``; the
-            paper's when None). Its voxel edge must be given (a rule is resolved by the hand's
-            evaluation, :func:`hand_design.hand_metrics.evaluate_chains`).
+        settings: The sampling (the paper's when None); its voxel edge must be given (a rule is resolved
+            by :func:`hand_design.hand_metrics.evaluate_chains`).
         grid: The joint grid; by default that of :func:`chain_grids`.
         sensitivity_grid: The grid of the sensitivity mean; by default that of :func:`chain_grids`
             (when ``grid`` is given: ``grid`` itself).
         lengths: Design lengths to record in the result.
         step: Joint step [rad]; ``settings.step_for(chain)`` when None.
-        rank: Rank of the manipulability measure; by default the Jacobian's generic
-            rank (see :func:`~hand_design.kinematics.jacobian_rank`).
-        memory_budget: Bytes the grid, the kinematics and the voxels may take
-            (``settings.memory_budget``, else :func:`hand_design.budget.memory_budget`, when None).
-
-    Returns:
-        The chain's metrics.
+        rank: Rank of the manipulability measure; by default the Jacobian's generic rank.
+        memory_budget: Bytes the grid, the kinematics and the voxels may take (the sampling's when None).
 
     Raises:
         UnknownNameError: ``chain`` names no chain of ``hand``.
         InvalidParameterError: The sampling gives no voxel edge.
         GridError: The grid cannot be built (see :meth:`JointGrid.for_chain`).
-        GridTooLargeError: The grid exceeds the sampling's ``max_configurations``, or what
-            the evaluation would allocate the memory budget (checked before allocating).
+        GridTooLargeError: The grid, or what the evaluation would allocate, exceeds its budget.
 
     """
     sampling = as_sampling(settings)
@@ -331,16 +274,10 @@ def workspace_voxels(
     engine: str | None = None,
     memory_budget: int | None = None,
 ) -> dict[float, VoxelSet]:
-    """Workspace voxel sets of one chain at several voxel sizes.
+    """Workspace voxel sets ``{voxel_size: VoxelSet}`` of one chain at several voxel sizes.
 
-    ``grid`` replaces the chain's grid at ``step``. The compiled engine makes one
-    fused pass per size; the numpy and reference engines stream the positions
-    once for every size. Sizes are checked against ``memory_budget`` (see
-    :func:`hand_design.budget.memory_budget`) before allocating.
-
-    Returns:
-        ``{voxel_size: VoxelSet}``.
-
+    ``grid`` replaces the chain's grid at ``step``. The compiled engine makes one fused pass per size; the
+    others stream the positions once for every size. Sizes are checked against ``memory_budget`` first.
     """
     sizes = [check_voxel_size(v) for v in voxel_sizes]
     engine = check_engine(default_engine() if engine is None else engine)

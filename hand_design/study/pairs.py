@@ -1,25 +1,7 @@
-"""The paper study's table of design pairs: their terms, the normalisation, the objective and the search.
+"""The paper study's table of design pairs: their terms, the normalisation and the objective.
 
-(docs/method.md, "Terms" to "Search"; the terms themselves are :func:`hand_design.terms.combine`'s,
-on arrays; ``hand_design.study.outputs.tables`` writes the tables.) On the paper hand:
-
-- ``z1  = 0.5 W_thumb + 0.5 W_index`` (global manipulability);
-- ``z2w = 0.5 Vol_thumb + 0.5 Vol_index`` (workspace volume);
-- ``z2o = 0.25 (Ovr_index + Ovr_middle + Ovr_ring + Ovr_little)`` (thumb-finger overlap);
-- ``z2p = 0.25 (Opp_index + Opp_middle + Opp_ring + Opp_little)`` (opposable overlap: the
-  voxels of each overlap where a thumb pad normal opposes a finger pad normal, see
-  :mod:`hand_design.orientation`; NaN without orientation masks);
-- ``z2  = 0.5 z2w + 0.5 z2o`` (the paper; ``overlap_term = "z2o"``), or
-  ``z2 = 0.5 z2w + 0.5 z2p`` when z2p replaces z2o (``overlap_term = "z2p"``);
-- ``z3  = 0.5 s_thumb + 0.5 s_index`` (distal sensitivity, penalised);
-- over the feasible pairs of the normalisation set: ``z_m = max z1``,
-  ``z_w = max z2w + max z2o`` (``max z2w + max z2p`` when z2p replaces z2o),
-  ``z_s = max z3``, ``z_p = max z2p``;
-- objective ``f = c1 z1 / z_m + c2 z2 / z_w - c3 z3 / z_s + c4 z2p / z_p`` (``c4 = 0``: the paper).
-
-A pair is feasible when all four overlaps are non-zero.
-
-The search over the table, with its tie-breaking, is :mod:`hand_design.study.optima`.
+See docs/method.md, sections "Terms" to "Search". The terms are :func:`hand_design.terms.combine`'s, on arrays;
+the search over the table is :mod:`hand_design.study.optima`. A pair is feasible when all four overlaps are non-zero.
 """
 
 from __future__ import annotations
@@ -170,7 +152,7 @@ def pair_table(
             paper's index to little; the sums run in :func:`~hand_design.pair_terms.finger_order`).
         on_finger: Called after each finger's overlap matrices (for progress).
         opposition: Opposition tolerance theta [rad] of the opposable overlaps
-            (``MetricSettings.opposition``).
+            (the sampling's ``opposition``).
         overlap_term: The overlap term of ``z2``: ``"z2o"`` (the paper) or ``"z2p"``.
         finger_terms: The finger whose W, volume and s stand for all (the paper: ``"index"``), or ``"mean"``.
 
@@ -183,19 +165,13 @@ def pair_table(
     names = finger_order(fingers[0])
     check_finger_terms(finger_terms, names)
     overlaps, opposable = overlap_matrices(thumb, fingers, names, opposition, on_finger=on_finger)
-    t_values = ChainValues(
-        np.array([t.manipulability for t in thumb])[:, None],
-        np.array([t.volume for t in thumb])[:, None],
-        np.array([t.sensitivity for t in thumb])[:, None],
-    )
-    f_values = {
-        f: ChainValues(
-            np.array([fd[f].manipulability for fd in fingers])[None, :],
-            np.array([fd[f].volume for fd in fingers])[None, :],
-            np.array([fd[f].sensitivity for fd in fingers])[None, :],
-        )
-        for f in names
-    }
+
+    def values(ms: Sequence[ChainMetrics], axis: int) -> ChainValues:
+        cols = [np.array([getattr(m, k) for m in ms]) for k in ("manipulability", "volume", "sensitivity")]
+        return ChainValues(*(np.expand_dims(c, axis) for c in cols))
+
+    t_values = values(thumb, 1)
+    f_values = {f: values([fd[f] for fd in fingers], 0) for f in names}
     terms = combine(t_values, f_values, overlaps, opposable, finger_terms=finger_terms, overlap_term=overlap_term)
 
     def full(x: np.ndarray) -> np.ndarray:
@@ -222,14 +198,8 @@ class Normalisation:
     """``z_m``, ``z_w``, ``z_s`` and ``z_p`` over the feasible normalisation pairs.
 
     Attributes:
-        z_m: ``max z1``.
         z_w: ``max z2w + max z2o`` (``max z2w + max z2p`` when ``overlap_term`` is ``"z2p"``).
-        z_s: ``max z3``.
-        max_z2w: ``max z2w``.
-        max_z2o: ``max z2o``.
-        feasible_pairs: Feasible pairs the maxima are over.
         z_p: ``max z2p`` (NaN without orientation masks).
-        overlap_term: The overlap term of ``z2`` and ``z_w``.
 
     """
 
@@ -244,11 +214,6 @@ class Normalisation:
 
     def __post_init__(self) -> None:
         check_overlap_term(self.overlap_term)
-
-    @property
-    def max_z2p(self) -> float:
-        """``max z2p`` (``z_p``)."""
-        return self.z_p
 
 
 def normalisation(table: PairTable) -> Normalisation:
