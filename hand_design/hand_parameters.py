@@ -1,10 +1,4 @@
-"""The parameters of the paper's five-chain hand, and its design parameters by name.
-
-:class:`HandParameters` holds every length, offset, joint range and mount of the hand, kept in a
-canonical form; :data:`DESIGN_PARAMETERS` names each as the template's xacro argument, for
-:meth:`HandParameters.value`, :meth:`HandParameters.with_values` and
-:meth:`HandParameters.xacro_arguments`.
-"""
+"""The parameters of the paper's five-chain hand (:class:`HandParameters`), and its design parameters by name."""
 
 from __future__ import annotations
 
@@ -60,6 +54,28 @@ _POSITIVE_PARAMETERS = frozenset(
 )
 
 
+_HAND_WIDE = ("finger_d", "thumb_a0", "thumb_a1")
+
+
+def _locate(name: str) -> tuple[str, str, object]:
+    """``(kind, chain, where)`` of design parameter ``name``: kind ``"hand"``, ``"mount"`` (where: the field),
+    ``"offset"``, ``"lengths"`` (where: the index) or ``"ranges"`` (where: (joint index, 0 lower / 1 upper)).
+    """  # noqa: D205
+    if name in _HAND_WIDE:
+        return "hand", "", name
+    chain, rest = name.split("_", 1)
+    if rest in MOUNT_FIELDS:
+        return "mount", chain, rest
+    if rest == "offset":
+        return "offset", chain, None
+    parts = THUMB_LENGTH_NAMES if chain == "thumb" else FINGER_LENGTH_NAMES
+    if rest in parts:
+        return "lengths", chain, parts.index(rest)
+    label, bound = rest.split("_")
+    labels = THUMB_JOINT_LABELS if chain == "thumb" else FINGER_JOINT_LABELS
+    return "ranges", chain, (labels.index(label), 0 if bound == "lower" else 1)
+
+
 @dataclass(frozen=True)
 class HandParameters:
     """Every parameter of the five-chain hand.
@@ -68,17 +84,10 @@ class HandParameters:
         thumb: Thumb (metacarpal a2', proximal a4', distal a5') lengths.
         finger: Finger (proximal a3, middle a4, distal a5) lengths, shared by
             index, middle, ring and little (unless ``finger_lengths`` overrides them).
-        thumb_length: Required sum of the thumb lengths, l_t.
-        finger_length: Required sum of the finger lengths, l_f.
-        thumb_a0: Thumb base offset a0'.
-        thumb_a1: Thumb second offset a1'.
+        thumb_length: Required sum of the thumb lengths, l_t (finger_length: l_f).
+        thumb_a0: Thumb base offset a0' (thumb_a1: a1').
         finger_d: Palm length d (HL = d + l_f).
         layout: Finger base offsets a1.
-        thumb_ranges: Thumb joint ranges q1..q5 [rad].
-        finger_ranges: Finger joint ranges q2..q5 [rad].
-        thumb_flexion: Which thumb joints are flexion/extension joints.
-        finger_flexion: Which finger joints are flexion/extension joints.
-        length_tolerance: Tolerance on the chain sums.
         finger_lengths: Per-finger overrides of ``finger``, ``((finger, lengths), ...)``; each
             length > 0, with no sum rule (a finger may have its own total).
         finger_joint_ranges: Per-finger overrides of ``finger_ranges``, ``((finger, 4 ranges), ...)``.
@@ -180,11 +189,6 @@ class HandParameters:
             tuple((n, m) for n in CHAIN_NAMES if isinstance(m := mounts.get(n), Mount) and not m.is_identity),
         )
 
-    @property
-    def hand_length(self) -> float:
-        """Hand length HL = d + l_f."""
-        return self.finger_d + self.finger_length
-
     def with_lengths(
         self, *, thumb: Sequence[float] | None = None, finger: Sequence[float] | None = None
     ) -> HandParameters:
@@ -200,7 +204,6 @@ class HandParameters:
             finger_lengths=self.finger_lengths if finger is None else (),
         )
 
-    # ------------------------------------------------------------------ per chain
     @staticmethod
     def _check_chain(chain: str) -> None:
         if chain not in CHAIN_NAMES:
@@ -241,7 +244,6 @@ class HandParameters:
         mounted = {name for name, _ in self.mounts}
         return not self.finger_lengths and not self.finger_joint_ranges and not (mounted & set(FINGER_NAMES))
 
-    # ------------------------------------------------------------------ design parameters
     def value(self, name: str) -> float:
         """The value of design parameter ``name`` (:data:`DESIGN_PARAMETERS`; angles in radians).
 
@@ -251,19 +253,17 @@ class HandParameters:
         """
         if name not in DESIGN_PARAMETERS:
             raise UnknownNameError("design parameter", name, sorted(DESIGN_PARAMETERS))
-        if name in ("finger_d", "thumb_a0", "thumb_a1"):
+        kind, chain, where = _locate(name)
+        if kind == "hand":
             return float(getattr(self, name))
-        chain, rest = name.split("_", 1)
-        if rest in MOUNT_FIELDS:
-            return float(getattr(self.mount_of(chain), rest))
-        if rest == "offset":
+        if kind == "mount":
+            return float(getattr(self.mount_of(chain), str(where)))
+        if kind == "offset":
             return self.layout.offsets()[chain]
-        parts = THUMB_LENGTH_NAMES if chain == "thumb" else FINGER_LENGTH_NAMES
-        if rest in parts:
-            return float(self.lengths_of(chain)[parts.index(rest)])
-        label, bound = rest.split("_")
-        labels = THUMB_JOINT_LABELS if chain == "thumb" else FINGER_JOINT_LABELS
-        return float(getattr(self.ranges_of(chain)[labels.index(label)], bound))
+        if kind == "lengths":
+            return float(self.lengths_of(chain)[int(where)])  # type: ignore[call-overload]
+        joint, bound = where  # type: ignore[misc]
+        return float(getattr(self.ranges_of(chain)[joint], ("lower", "upper")[bound]))
 
     def with_values(self, values: Mapping[str, float]) -> HandParameters:
         """A copy with the design parameters ``values`` (``{name: value}``, angles in radians).
@@ -295,25 +295,20 @@ class HandParameters:
         changes: dict[str, object] = {}
         touched: set[tuple[str, str]] = set()
         for name, v in checked.items():
-            if name in ("finger_d", "thumb_a0", "thumb_a1"):
+            kind, chain, where = _locate(name)
+            if kind == "hand":
                 changes[name] = v
                 continue
-            chain, rest = name.split("_", 1)
-            parts = THUMB_LENGTH_NAMES if chain == "thumb" else FINGER_LENGTH_NAMES
-            labels = THUMB_JOINT_LABELS if chain == "thumb" else FINGER_JOINT_LABELS
-            if rest in MOUNT_FIELDS:
-                mounts[chain][rest] = v
-                touched.add(("mount", chain))
-            elif rest == "offset":
+            if kind == "mount":
+                mounts[chain][str(where)] = v
+            elif kind == "offset":
                 offsets[chain] = v
-                touched.add(("offset", chain))
-            elif rest in parts:
-                (thumb if chain == "thumb" else lengths[chain])[parts.index(rest)] = v
-                touched.add(("lengths", chain))
+            elif kind == "lengths":
+                (thumb if chain == "thumb" else lengths[chain])[int(where)] = v  # type: ignore[call-overload]
             else:
-                label, bound = rest.split("_")
-                ranges[chain][labels.index(label)][0 if bound == "lower" else 1] = v
-                touched.add(("ranges", chain))
+                joint, bound = where  # type: ignore[misc]
+                ranges[chain][joint][bound] = v
+            touched.add((kind, chain))
         for chain in CHAIN_NAMES:
             if ("ranges", chain) in touched:
                 labels = THUMB_JOINT_LABELS if chain == "thumb" else FINGER_JOINT_LABELS
@@ -341,11 +336,10 @@ class HandParameters:
     def xacro_arguments(
         self, *, thumb: bool = True, fingers: bool | Sequence[str] = True, visuals: bool = True
     ) -> dict[str, str]:
-        """Return the xacro mappings of ``urdf_templates/hand.urdf.xacro`` (strings).
+        """Return the xacro mappings (strings) of ``urdf_templates/hand.urdf.xacro``.
 
-        The arguments beyond the paper's (mounts, per-finger ranges, the ``fingers``
-        subset) are given only when they differ from the template's defaults, so a
-        hand without them has the same arguments, and URDF, as before they existed.
+        The arguments beyond the paper's (mounts, per-finger ranges, the ``fingers`` subset) are given only
+        when they differ from the template's defaults, so a hand without them keeps its URDF.
 
         Args:
             thumb: Emit the thumb chain.
@@ -372,12 +366,14 @@ class HandParameters:
         }
         if emitted and emitted != FINGER_NAMES:
             args["fingers"] = " ".join(emitted)
-        for lab, rng in zip(THUMB_JOINT_LABELS, self.thumb_ranges):
-            args[f"thumb_{lab}_lower"] = r(float(rng.lower))
-            args[f"thumb_{lab}_upper"] = r(float(rng.upper))
-        for lab, rng in zip(FINGER_JOINT_LABELS, self.finger_ranges):
-            args[f"finger_{lab}_lower"] = r(float(rng.lower))
-            args[f"finger_{lab}_upper"] = r(float(rng.upper))
+
+        def put_ranges(prefix: str, labels: tuple[str, ...], ranges: Sequence[JointRange]) -> None:
+            for lab, rng in zip(labels, ranges):
+                args[f"{prefix}_{lab}_lower"] = r(float(rng.lower))
+                args[f"{prefix}_{lab}_upper"] = r(float(rng.upper))
+
+        put_ranges("thumb", THUMB_JOINT_LABELS, self.thumb_ranges)
+        put_ranges("finger", FINGER_JOINT_LABELS, self.finger_ranges)
         for name, offset in self.layout.offsets().items():
             args[f"{name}_offset"] = r(offset)
             for part, value in zip(FINGER_LENGTH_NAMES, self.lengths_of(name)):
@@ -385,9 +381,7 @@ class HandParameters:
         # Beyond the paper: only for the chains emitted, and only what differs from the defaults.
         for name, own in self.finger_joint_ranges:
             if name in emitted:
-                for lab, rng in zip(FINGER_JOINT_LABELS, own):
-                    args[f"{name}_{lab}_lower"] = r(float(rng.lower))
-                    args[f"{name}_{lab}_upper"] = r(float(rng.upper))
+                put_ranges(name, FINGER_JOINT_LABELS, own)
         for name, mount in self.mounts:
             if name in emitted or (name == "thumb" and thumb):
                 for k in MOUNT_FIELDS:

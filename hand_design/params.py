@@ -1,11 +1,6 @@
-"""The paper hand's names, joint ranges and length rules.
+"""The paper hand's names, joint ranges and length rules, and the checks its parameters share.
 
-The names of its chains, joints and lengths; the default joint ranges; the checks of lengths and the
-design sets' rules; the checks shared by :mod:`hand_design.mounts` and :mod:`hand_design.hand_parameters`.
-
-All lengths are fractions of the hand length (HL = 1) and all angles are radians.
-Degrees exist only in configuration files and on the command line; use
-:meth:`JointRange.from_degrees` to cross that boundary.
+Lengths are fractions of the hand length (HL = 1); angles are radians.
 """
 
 from __future__ import annotations
@@ -35,22 +30,10 @@ LENGTH_TOLERANCE = 1e-9
 
 @dataclass(frozen=True)
 class JointRange:
-    """Closed range of a revolute joint.
-
-    Attributes:
-        lower: Lower limit [rad].
-        upper: Upper limit [rad].
-
-    """
+    """Closed range [lower, upper] of a revolute joint [rad]."""
 
     lower: float
     upper: float
-
-    @classmethod
-    def from_degrees(cls, lower_deg: float, upper_deg: float, *, joint: str = "?") -> JointRange:
-        """Build a range from limits in degrees, checking them (the error quotes degrees)."""
-        cls(lower_deg, upper_deg).check(f"{joint} (degrees)")
-        return cls(math.radians(lower_deg), math.radians(upper_deg))
 
     def check(self, joint: str) -> None:
         """Raise :class:`InvalidParameterError` unless finite and lower <= upper."""
@@ -114,17 +97,7 @@ FINGER_FLEXION: tuple[bool, ...] = (False, True, True, True)
 
 
 def parse_lengths(name: str, values: Sequence[object], count: int = 3) -> tuple[float, ...]:
-    """Check and convert a sequence of lengths.
-
-    Strings are parsed as floats (so CLI text goes through the same checks).
-
-    Args:
-        name: Chain name used in error messages.
-        values: The lengths.
-        count: The number of lengths expected.
-
-    Returns:
-        The lengths as a tuple of floats.
+    """``values``, ``count`` lengths of chain ``name``, as floats (strings are parsed, so CLI text is checked alike).
 
     Raises:
         InvalidLengthError: ``values`` is not a sequence of ``count`` items (rule ``count``), or an
@@ -137,17 +110,12 @@ def parse_lengths(name: str, values: Sequence[object], count: int = 3) -> tuple[
         raise _count_error(name, values, count)
     out = []
     for v in values:
-        if isinstance(v, bool):
-            raise InvalidLengthError(name, values, "number", f"{name} length {v!r} is not a number")
-        if isinstance(v, str):
-            try:
-                f = float(v)
-            except ValueError:
-                raise InvalidLengthError(name, values, "number", f"{name} length {v!r} is not a number") from None
-        elif isinstance(v, numbers.Real):
+        try:
+            if isinstance(v, bool) or not isinstance(v, (str, numbers.Real)):
+                raise ValueError
             f = float(v)
-        else:
-            raise InvalidLengthError(name, values, "number", f"{name} length {v!r} is not a number")
+        except ValueError:
+            raise InvalidLengthError(name, values, "number", f"{name} length {v!r} is not a number") from None
         if not math.isfinite(f):
             raise InvalidLengthError(
                 name, values, "finite", f"{name} length {f!r} is not finite; lengths must be finite numbers"
@@ -184,7 +152,6 @@ class DesignRule:
 
     Attributes:
         total: Required sum of the three lengths.
-        minimum: Smallest admissible length.
         ordered: Whether lengths must be non-increasing (proximal >= ... >= distal).
         step: Length grid step; designs are enumerated in integer multiples of it.
 
@@ -196,7 +163,7 @@ class DesignRule:
     step: float = 0.01
 
     def check(self, name: str, values: Sequence[object], tol: float = LENGTH_TOLERANCE) -> tuple[float, ...]:
-        """Validate ``values`` against the rule and return them as floats.
+        """``values`` as floats, checked against the rule.
 
         Raises:
             HandDesignError: Any error of :func:`parse_lengths`.

@@ -70,10 +70,9 @@ def test_design_rule_ordering_and_minimum():
 
 
 def test_joint_range_checks():
-    """Reversed or infinite ranges are rejected; degrees are converted once."""
-    assert JointRange.from_degrees(-90, 30).lower == pytest.approx(-math.pi / 2)
+    """Reversed or infinite ranges are rejected."""
     with pytest.raises(InvalidParameterError, match="q3"):
-        JointRange.from_degrees(10, -10, joint="q3")
+        JointRange(10, -10).check("q3")
     with pytest.raises(InvalidParameterError):
         HandParameters(thumb_ranges=(JointRange(0, math.inf),) * 5)
     with pytest.raises(InvalidParameterError, match="expected 4"):
@@ -161,7 +160,6 @@ def test_four_equal_finger_overrides_become_the_shared_values():
     # another total: finger_length becomes the sum
     longer = HandParameters(finger_lengths=tuple((f, (0.2, 0.2, 0.2)) for f in FINGERS))
     assert longer.finger == (0.2, 0.2, 0.2) and longer.finger_length == pytest.approx(0.6, abs=1e-15)
-    assert longer.hand_length == pytest.approx(1.15)
     rngs = (JointRange(-0.1, 0.1), JointRange(-1.0, 0.2), JointRange(-1.5, 0.0), JointRange(-1.2, 0.0))
     given = HandParameters(finger_joint_ranges=tuple((f, rngs) for f in FINGERS))
     assert given == HandParameters(finger_ranges=rngs)

@@ -387,7 +387,7 @@ SETTINGS = MetricSettings(thumb_step=math.radians(30), finger_step=math.radians(
 def test_one_finger_job():
     """A one-finger job evaluates its hand's finger alone, with that finger's URDF, as the four-finger job does."""
     hand = HandParameters(finger=(0.2, 0.15, 0.1))
-    job = DesignJob.for_finger("ring", hand, SETTINGS)
+    job = DesignJob("ring", hand.lengths_of("ring"), hand, SETTINGS)
     assert job.kind == "ring" and job.chains == ("ring",) and job.lengths == (0.2, 0.15, 0.1)
     assert job.params() is hand
     assert _joints(job.urdf(None)) == [f"ring_{j}" for j in ("row1_alpha", "row1", "q2", "q3", "q4", "q5", "tip_joint")]
@@ -403,7 +403,7 @@ def test_one_finger_jobs_sweep_like_the_four_finger_job(tmp_path, caplog):
     """Sweeping one-finger jobs gives each finger's metrics of the four-finger job, and caches them."""
     hand = HandParameters(finger=(0.2, 0.15, 0.1))
     jobs = [DesignJob("finger", (0.2, 0.15, 0.1), HandParameters(), SETTINGS)]
-    jobs += [DesignJob.for_finger(f, hand, SETTINGS) for f in ("index", "little")]
+    jobs += [DesignJob(f, hand.lengths_of(f), hand, SETTINGS) for f in ("index", "little")]
     cache = DesignCache(tmp_path / "cache")
     with caplog.at_level("INFO", logger="hand_design.study"):
         results, stats = sweep(jobs, cache=cache, executor="serial", calibrate=False)
