@@ -1,24 +1,10 @@
-"""On-disk cache of per-design chain metrics.
+"""On-disk cache of per-design chain metrics, one per user (:func:`cache_root`), shared by concurrent runs.
 
-An entry holds every :class:`~hand_design.metrics.ChainMetrics` of one chain
-design (the thumb, or the four fingers of a finger design). Its key is the
-sha256 of everything the result depends on: the URDF text, the chains, the grid
-(joint step, sensitivity hold), voxel size and eps, the engine settings and the
-package version. Entries are written atomically, and each ends with the sha256
-of its own bytes, so a truncated or corrupted entry is detected, reported and
-recomputed, never trusted.
-
-One cache serves all the user's runs (:func:`cache_root`: ``--cache-dir``, else
-``$HAND_DESIGN_CACHE``, else ``$XDG_CACHE_HOME/hand_design``, else
-``~/.cache/hand_design``), so concurrent runs share it. Every writer writes a
-temporary file of its own (``mkstemp``) beside the entry and renames it over the
-entry (``os.replace``): two runs storing one entry both succeed and leave one
-whole entry, and a reader sees the old entry, the new one or none, never a part.
-
-File layout: ``MAGIC``, 8-byte little-endian header length, JSON header, the
-int64 voxel keys of each chain in order, then the uint64 orientation masks of
-each chain that has them (``bins`` > 0 in its header: ``n_keys x words``), and a
-32-byte sha256 of all that precedes.
+An entry holds the :class:`~hand_design.metrics.ChainMetrics` of one chain design, under the sha256 of everything
+they depend on. It is written to a temporary file and renamed over the entry, so a reader sees a whole entry or
+none; it ends with the sha256 of its bytes, so a corrupt entry is reported and recomputed. Layout: ``MAGIC``,
+8-byte little-endian header length, JSON header, each chain's int64 voxel keys, each binned chain's uint64
+orientation masks (``n_keys x words``), and the sha256 of all that precedes.
 """
 
 from __future__ import annotations
@@ -46,12 +32,7 @@ FORMAT = 2
 
 
 def content_key(payload: object) -> str:
-    """The content key of a JSON-ready value: the hex sha256 of its JSON text with sorted keys.
-
-    Floats are written as their repr, so equal keys mean equal inputs. This is the
-    one hashing helper of the study: cache keys, checksums of small entries, the
-    figures' manifest.
-    """
+    """The content key of a JSON-ready value: the hex sha256 of its JSON text with sorted keys (the one hash)."""
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
@@ -110,35 +91,25 @@ def decode(data: bytes, key: str) -> tuple[ChainMetrics, ...]:
     out = []
     offset = moffset = 0
     for c in header["chains"]:
-        k = keys[offset : offset + c["n_keys"]]
-        offset += c["n_keys"]
-        bins = int(c["bins"])
-        masks = None
-        if bins:
-            w = (bins + 63) // 64
-            masks = words[moffset : moffset + c["n_keys"] * w].reshape(c["n_keys"], w)
-            moffset += c["n_keys"] * w
+        n, bins = int(c["n_keys"]), int(c["bins"])
+        w = (bins + 63) // 64
+        masks = words[moffset : moffset + n * w].reshape(n, w) if bins else None
+        voxels = VoxelSet(keys[offset : offset + n], c["voxel_size"], masks, bins)
+        offset, moffset = offset + n, moffset + n * w
+        fields = ("chain", "joint_step", "n_configurations", "manipulability", "sensitivity")
+        extra = {k: c[k] for k in fields}
         out.append(
             ChainMetrics(
-                chain=c["chain"],
-                lengths=tuple(c["lengths"]),
-                joint_step=c["joint_step"],
-                n_configurations=c["n_configurations"],
-                manipulability=c["manipulability"],
-                sensitivity=c["sensitivity"],
-                voxels=VoxelSet(k, c["voxel_size"], masks, bins),
-                rank=int(c["rank"]),
-                measure=str(c["measure"]),
+                lengths=tuple(c["lengths"]), voxels=voxels, rank=int(c["rank"]), measure=str(c["measure"]), **extra
             )
         )
     return tuple(out)
 
 
 class DesignCache:
-    """Directory of cache entries; ``None`` disables caching.
+    """Directory of cache entries (``designs/``, ``urdf/``, ``tables/``, ``small/``); ``None`` disables caching.
 
     Attributes:
-        directory: The cache root (entries under ``designs/``, URDFs under ``urdf/``, tables under ``tables/``).
         corrupt: Number of corrupt entries found (and discarded) so far.
 
     """
@@ -193,7 +164,6 @@ class DesignCache:
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(path, encode(key, chains), durable=False)  # checksummed: no fsync needed
 
-    # ------------------------------------------------------------------ small JSON entries
     def _json_path(self, key: str) -> Path:
         assert self.directory is not None
         return self.directory / "small" / f"{key}.json"
@@ -225,8 +195,6 @@ class DesignCache:
         atomic_write_text(path, json.dumps(doc, sort_keys=True), durable=False)  # checksummed
 
 
-# ---------------------------------------------------------------------------- where the cache lives
-
 #: Environment variable naming the design cache folder (an absolute path).
 CACHE_ENV = "HAND_DESIGN_CACHE"
 #: The cache's folder under ``$XDG_CACHE_HOME`` (or ``~/.cache``).
@@ -238,16 +206,9 @@ def cache_location(
 ) -> tuple[Path, str]:
     """The design cache folder, and what chose it.
 
-    One cache serves every output folder of the user. The first of these wins:
-    ``cache_dir`` (``--cache-dir``, taken as given), ``$HAND_DESIGN_CACHE``,
-    ``$XDG_CACHE_HOME/hand_design``, ``~/.cache/hand_design``. An empty variable
-    counts as unset. A relative ``XDG_CACHE_HOME`` is ignored, as the XDG base
-    directory specification asks; a relative ``HAND_DESIGN_CACHE`` is an error
-    (it would give each working folder a cache of its own).
-
-    Args:
-        cache_dir: The folder asked for, or None.
-        environ: The environment (default: ``os.environ``).
+    The first of these wins: ``cache_dir`` (``--cache-dir``, taken as given), ``$HAND_DESIGN_CACHE``,
+    ``$XDG_CACHE_HOME/hand_design``, ``~/.cache/hand_design``. An empty variable counts as unset. A relative
+    ``XDG_CACHE_HOME`` is ignored (as the XDG specification asks); a relative ``HAND_DESIGN_CACHE`` is an error.
 
     Returns:
         ``(folder, source)``: source is ``"--cache-dir"``, ``"HAND_DESIGN_CACHE"``,

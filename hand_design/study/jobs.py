@@ -1,10 +1,4 @@
-"""A design job: one chain design to evaluate, its URDF, its cache key, and its evaluation.
-
-A *job* is one chain design: a thumb design (one chain) or a finger design (its
-four fingers share the lengths). Workers receive only the job (lengths, hand
-parameters and settings) and return the chain metrics, whose voxel sets are
-compact int64 key arrays.
-"""
+"""A design job: one chain design (a thumb, four fingers sharing lengths, or one finger), its URDF and cache key."""
 
 from __future__ import annotations
 
@@ -29,11 +23,9 @@ class DesignJob:
 
     Attributes:
         kind: ``"thumb"``, ``"finger"`` (the four fingers, sharing ``lengths``), or a
-            finger name (``"index"``, ...: that finger alone, whose parameters ``hand``
-            holds already; see :meth:`for_finger`).
+            finger name (that finger alone, whose parameters ``hand`` holds already).
         lengths: The design's three lengths (for one finger, ``hand.lengths_of(kind)``).
         hand: The hand's other parameters (its lengths of the other kind are kept).
-        settings: Metric settings.
 
     Raises:
         UnknownNameError: ``kind`` is none of those.
@@ -52,15 +44,10 @@ class DesignJob:
         if self.kind in FINGER_NAMES and tuple(self.lengths) != self.hand.lengths_of(self.kind):
             raise InvalidParameterError(
                 f"a {self.kind} design's lengths {tuple(self.lengths)} must be its hand's "
-                f"{self.hand.lengths_of(self.kind)} (DesignJob.for_finger builds them)",
+                f"{self.hand.lengths_of(self.kind)}",
                 name=self.kind,
                 value=tuple(self.lengths),
             )
-
-    @classmethod
-    def for_finger(cls, finger: str, hand: HandParameters, settings: MetricSettings) -> DesignJob:
-        """The job of finger ``finger`` alone, with the parameters ``hand`` gives it."""
-        return cls(finger, hand.lengths_of(finger), hand, settings)
 
     @property
     def chains(self) -> tuple[str, ...]:
@@ -113,17 +100,7 @@ class DesignJob:
 
 
 def evaluate_job(job: DesignJob, urdf_dir: str | None = None) -> tuple[str, tuple[ChainMetrics, ...], str | None]:
-    """Evaluate a job.
-
-    Args:
-        job: The design.
-        urdf_dir: The URDF cache shared with the caller; None on a remote worker.
-
-    Returns:
-        The cache key, the chains' metrics, and the URDF text when ``urdf_dir`` is
-        None (so the caller can cache it), else None.
-
-    """
+    """Evaluate a job: its cache key, its chains' metrics, and its URDF when ``urdf_dir`` is None (a remote worker)."""
     if not isinstance(job, DesignJob):  # a whole design of a template space (study.optimise_template.TemplateJob)
         return job.evaluate(urdf_dir)
     params = job.params()
