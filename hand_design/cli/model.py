@@ -36,7 +36,7 @@ def run_command(args: argparse.Namespace) -> int:
         return _list_tips(hand)
     hand, spec, sampling = hand_from_args(args, hand)
     if args.resolution:
-        from ..study.model_resolution import model_resolution
+        from ..study.resolution import model_resolution
 
         study = model_resolution(hand, spec, sampling)
         sys.stdout.write(json.dumps(study.as_dict(), indent=2) + "\n" if args.json else study.table())

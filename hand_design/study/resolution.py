@@ -1,12 +1,9 @@
-"""The resolution and voxel study (docs/method.md, "Resolution study").
+"""The resolution study (docs/method.md, "Resolution study"): workspace volumes over joint steps and voxel sizes.
 
-For each voxel size and joint step, the workspace volume of the thumb and the
-index finger at the reference design. :func:`sweep_volumes` and :func:`choose`
-are the one procedure, for the paper hand and any model
-(:mod:`hand_design.study.model_resolution`). For each chain and voxel size, the
-chosen step is the coarsest whose volume is within ``tolerance`` (2%) of the
-next finer step's; when no step qualifies, the finest is reported, marked as
-not converged.
+One procedure (:func:`sweep_volumes`, :func:`choose`) for the paper hand (:func:`resolution_study`, its thumb and
+index at the reference design) and any model (:func:`model_resolution`, every chain). Per chain and voxel size the
+chosen step is the coarsest whose volume is within the tolerance (2%) of the next finer step's; when none is, the
+finest, marked as not converged.
 """
 
 from __future__ import annotations
@@ -14,20 +11,28 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from .. import __version__
 from ..exceptions import GridTooLargeError, UnknownNameError
 from ..grid import JointGrid
+from ..hand_metrics import chain_reach
 from ..metrics import workspace_voxels
 from ..model import HandModel
 from ..params import to_degrees
 from ..sampling import Sampling
+from ..spec import HandSpec
 from ..urdf import cached_urdf
 from .cache import DesignCache, content_key
 from .config import StudyConfig
 
 CHAINS: tuple[str, ...] = ("thumb", "index")
+#: Joint steps of a model's study [deg].
+STEPS_DEG: tuple[float, ...] = (30, 15, 10, 6, 5, 3, 2)
+#: Voxel sizes of a model's study, as fractions of the largest fingertip reach (the paper's 0.05 .. 0.005 HL).
+VOXEL_FRACTIONS: tuple[float, ...] = (1 / 20, 1 / 40, 1 / 100, 1 / 200)
+#: Largest grid evaluated by a model's study.
+STUDY_MAX_CONFIGURATIONS = 5 * 10**7
 
 
 @dataclass(frozen=True)
@@ -54,10 +59,12 @@ class ResolutionChoice:
 
 @dataclass(frozen=True)
 class ResolutionStudy:
-    """All rows and choices."""
+    """All rows and choices, the tolerance, and the steps skipped per chain (a model's study; None: the paper's)."""
 
     rows: tuple[ResolutionRow, ...]
     choices: tuple[ResolutionChoice, ...]
+    tolerance: float = 0.02
+    skipped: dict[str, list[float]] | None = field(default=None)
 
     def volume(self, chain: str, voxel_size: float, joint_step: float) -> float:
         """The tabulated volume."""
@@ -70,9 +77,9 @@ class ResolutionStudy:
             [(r.chain, r.voxel_size, r.joint_step) for r in self.rows],
         )
 
-    def as_dict(self, tolerance: float) -> dict:
-        """JSON-ready rows and choices (steps in degrees)."""
-        return {
+    def as_dict(self, tolerance: float | None = None) -> dict:
+        """JSON-ready rows and choices (steps in degrees); ``tolerance`` replaces the study's."""
+        doc = {
             "rows": [
                 {
                     "chain": r.chain,
@@ -93,8 +100,29 @@ class ResolutionStudy:
                 }
                 for c in self.choices
             ],
-            "tolerance": tolerance,
+            "tolerance": self.tolerance if tolerance is None else tolerance,
         }
+        if self.skipped is not None:
+            doc["skipped_steps_deg"] = {c: [to_degrees(s) for s in steps] for c, steps in self.skipped.items() if steps}
+        return doc
+
+    def table(self) -> str:
+        """Plain text: per chain and voxel size the volume at each step, and the chosen step."""
+        lines = [f"resolution study: chosen step = coarsest within {self.tolerance:.0%} of the next finer step"]
+        for chain in dict.fromkeys(r.chain for r in self.rows):
+            for size in dict.fromkeys(r.voxel_size for r in self.rows if r.chain == chain):
+                vols = "  ".join(
+                    f"{math.degrees(r.joint_step):g}deg:{r.volume:.4g}"
+                    for r in self.rows
+                    if (r.chain, r.voxel_size) == (chain, size)
+                )
+                c = self.choice(chain, size)
+                mark = f"{math.degrees(c.joint_step):g} deg" + ("" if c.converged else " (not converged)")
+                lines.append(f"{chain} voxel {size:.4g}: {vols}  -> {mark}")
+            if self.skipped and self.skipped.get(chain):
+                steps = ", ".join(f"{math.degrees(s):g}" for s in self.skipped[chain])
+                lines.append(f"{chain}: skipped (grid too large): {steps}")
+        return "\n".join(lines) + "\n"
 
     def choice(self, chain: str, voxel_size: float) -> ResolutionChoice:
         """The choice of one chain and voxel size."""
@@ -229,4 +257,31 @@ def resolution_study(
         hand, CHAINS, res.joint_steps, res.voxel_sizes, replace(sampling, max_configurations=None), cached=cached,
         on_step=on_step,
     )  # fmt: skip
-    return ResolutionStudy(tuple(rows), choose(rows, res.tolerance))
+    return ResolutionStudy(tuple(rows), choose(rows, res.tolerance), res.tolerance)
+
+
+def model_resolution(
+    hand: HandModel,
+    spec: HandSpec,
+    sampling: Sampling | None = None,
+    *,
+    steps_deg: Sequence[float] = STEPS_DEG,
+    tolerance: float = 0.02,
+    max_configurations: int = STUDY_MAX_CONFIGURATIONS,
+) -> ResolutionStudy:
+    """The resolution study of every chain of ``spec``, at voxel sizes :data:`VOXEL_FRACTIONS` of the largest reach.
+
+    Of ``sampling`` the linear step and eps are used; every step is fitted to its ranges, and a grid over
+    ``max_configurations`` is skipped. Pad normals are checked (the chains are built) but bin no voxels.
+    """
+    sampling = replace(
+        Sampling() if sampling is None else sampling, fit_step=True, max_configurations=max_configurations
+    )
+    chains = spec.build(hand)
+    hand.chains.update(chains)
+    names = list(chains)
+    reach = max(chain_reach(hand.model, hand.chain(t)) for t in names)
+    sizes = [reach * f for f in VOXEL_FRACTIONS]
+    steps = [math.radians(deg) for deg in steps_deg]
+    rows, skipped = sweep_volumes(hand, names, steps, sizes, sampling, skip_too_large=True)
+    return ResolutionStudy(tuple(rows), choose(rows, tolerance), tolerance, skipped)
