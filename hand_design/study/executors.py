@@ -45,17 +45,9 @@ def default_executor() -> str:
 
 
 def worker_count(requested: int | None, designs: int) -> int:
-    """How many workers a sweep of ``designs`` designs starts.
-
-    Args:
-        requested: The workers asked for (None: one per core).
-        designs: The designs to compute.
-
-    Returns:
-        ``requested`` bounded by ``designs`` and by :data:`WORKERS_PER_CORE` times
-        the cores (a warning is logged when that bound applies); at least 1.
-
-    """
+    """The workers a sweep of ``designs`` designs starts: ``requested`` (None: one per core), at least 1, at most
+    ``designs`` and :data:`WORKERS_PER_CORE` per core (a warning is logged when that bound applies).
+    """  # noqa: D205
     cores = os.cpu_count() or 1
     n = cores if requested is None else requested
     limit = WORKERS_PER_CORE * cores
@@ -93,10 +85,8 @@ def run_jobs(
 ) -> None:
     """Evaluate the jobs ``todo`` indexes, calling ``done(i, key, metrics, urdf=None)`` as each result arrives.
 
-    One job, or the ``serial`` executor, runs in this process; ``processes`` runs on ``pool``
-    (else on ``workers`` processes started for these jobs); ``dask`` on the ``scheduler``
-    (None: a local cluster of ``workers``). The other arguments are those of
-    :func:`~hand_design.study.sweep.sweep`.
+    One job, or ``serial``, runs in this process; ``processes`` on ``pool`` (else on ``workers`` processes started
+    for these jobs); ``dask`` on the ``scheduler`` (None: a local cluster). The rest is as in ``sweep``.
     """
     if executor == "processes" and todo and (pool is not None or len(todo) > 1):
         _run_pool(jobs, todo, urdf_dir, done, pool, workers)
@@ -181,11 +171,8 @@ def _run_dask(
 def _pool_worker(conn: Connection, parent: int) -> None:  # pragma: no cover - runs in the worker processes
     """A worker process: evaluate the jobs ``conn`` brings until it brings None or closes.
 
-    The worker leaves Ctrl-C to the parent and exits as soon as the parent
-    process ends, however it ends (a SIGKILL included; see :func:`_exit_with`).
-    Workers start no processes: with ``spawn`` as their default start method,
-    numba's threading layer takes no process-shared lock, which a terminated
-    worker would leak (and the resource tracker warn about on stderr).
+    It leaves Ctrl-C to the parent and exits as soon as the parent ends, however it ends. With ``spawn`` as its
+    start method, numba's threading layer takes no process-shared lock (a terminated worker would leak it).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     mp.set_start_method("spawn", force=True)
@@ -212,11 +199,7 @@ def _pool_worker(conn: Connection, parent: int) -> None:  # pragma: no cover - r
 
 
 def _exit_with(pid: int) -> None:  # pragma: no cover - runs in the worker processes
-    """Exit this process as soon as process ``pid`` has ended (a pidfd on Linux, else polling every 0.25 s).
-
-    The workers are children of the forkserver, which outlives a killed parent as
-    long as any worker lives; so each worker watches the parent itself.
-    """
+    """Exit as soon as process ``pid`` (the parent, which the forkserver may outlive) ends: a pidfd, else polling."""
     if sys.platform == "linux":
         try:
             fd = os.pidfd_open(pid)
@@ -240,12 +223,8 @@ def _exit_with(pid: int) -> None:  # pragma: no cover - runs in the worker proce
 class WorkerPool:
     """Worker processes of :func:`~hand_design.study.sweep.sweep` (``pool=``; see :func:`worker_pool`).
 
-    Each worker has a pipe of its own, driven from the caller's thread only.
-
-    Unlike ``concurrent.futures.ProcessPoolExecutor``, the parent runs no thread
-    and the workers share no queue, so they can be terminated at any moment: a
-    worker killed while it sends a result truncates only its own pipe, and the
-    parent reads an end of file there instead of waiting forever.
+    Each worker has a pipe of its own, driven from the caller's thread: unlike ``ProcessPoolExecutor``, there is
+    no thread and no shared queue, so a worker killed while it sends truncates only its own pipe.
     """
 
     def __init__(self, n: int) -> None:
@@ -336,7 +315,7 @@ class WorkerPool:
         return ExecutorError(f"a worker process died (exit status {proc.exitcode})")
 
     def close(self) -> None:
-        """Let the workers finish (they get None) and reap them."""
+        """Let the workers finish and reap them."""
         for conn in self.conns:
             with contextlib.suppress(OSError):
                 conn.send(None)

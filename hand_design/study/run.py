@@ -30,28 +30,17 @@ class StudyResult:
     """Everything the study computed.
 
     Attributes:
-        config: The configuration.
         thumb_designs: Every thumb design evaluated (normalisation set, then design-set extras).
-        finger_designs: Every finger design evaluated.
-        thumb: Thumb metrics per thumb design.
         fingers: ``{finger: metrics}`` per finger design.
-        design_rows: Rows of the design set's thumb designs in ``thumb_designs``.
-        design_cols: Columns of the design set's finger designs in ``finger_designs``.
-        norm_rows: Rows of the normalisation set's thumb designs.
-        norm_cols: Columns of the normalisation set's finger designs.
-        pairs: Terms of every evaluated pair.
-        normalisation: ``z_m``, ``z_w``, ``z_s``.
+        design_rows: Rows of the design set's thumb designs in ``thumb_designs`` (``design_cols``: its finger
+            designs' columns; ``norm_rows``, ``norm_cols``: the normalisation set's).
         objectives: ``{case: f}`` over every evaluated pair (NaN where infeasible).
         optima: ``{case: Optimum}`` over the design set (indices into the design set).
-        groups: Cases sharing an optimum.
         vs_case1: ``{case: {term: percent change from the first case's optimum}}``.
         pareto: Mask of the Pareto-optimal design-set pairs (z1 up, z2 up, z3 down).
         weight_map: The winner of every weight triple of the simplex (step 0.01).
-        resolution: The resolution study, when run.
-        stats: The sweep's statistics.
-        optima_by_overlap: ``{overlap term: {case: Optimum}}``: each case's optimum with the
-            paper's overlap term (``"z2o"``) and, when the voxels carry orientation masks, with
-            z2p replacing it (``"z2p"``); the entry of ``config.overlap_term`` is ``optima``.
+        optima_by_overlap: ``{overlap term: {case: Optimum}}`` with the paper's overlap term (``"z2o"``) and,
+            when the voxels carry orientation masks, with z2p replacing it; ``config.overlap_term``'s is ``optima``.
         normalisation_by_overlap: ``{overlap term: Normalisation}`` of the same runs.
 
     """
@@ -100,14 +89,11 @@ class StudyResult:
 
 
 def _union(first: tuple, second: tuple) -> tuple:
-    seen = dict.fromkeys(first)
-    for d in second:
-        seen.setdefault(d)
-    return tuple(seen)
+    return tuple(dict.fromkeys((*first, *second)))
 
 
 class _Index(NamedTuple):
-    """A design set's rows and columns in the evaluated designs, and their ``np.ix_``."""
+    """A design set's rows and columns in the evaluated designs (:func:`_indices`), and their ``np.ix_``."""
 
     rows: tuple[int, ...]
     cols: tuple[int, ...]
@@ -203,12 +189,7 @@ def run_study(
     quiet: bool = False,
     with_resolution: bool = False,
 ) -> StudyResult:
-    """Run the study of ``config``.
-
-    Per-design metrics are computed once (or taken from ``cache``) and reused
-    by the normalisation and by every case. ``executor``, ``workers``,
-    ``scheduler`` and ``dask_processes`` are those of :func:`~hand_design.study.sweep.sweep`.
-    """
+    """Run the study of ``config``; the executor arguments are :func:`~hand_design.study.sweep.sweep`'s."""
     cache = cache or DesignCache(None)
     design, norm = config.design_space(), config.normalisation_space()
     thumbs = _union(norm.thumb, design.thumb)

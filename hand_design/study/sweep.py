@@ -1,8 +1,4 @@
-"""Evaluate many chain designs: cache look-up, then an executor, with progress and statistics.
-
-The parent stores each result in the cache as soon as it arrives, so an
-interrupted sweep resumes where it stopped.
-"""
+"""Evaluate many chain designs: cache look-up, then an executor; each result is cached as it arrives (resumable)."""
 
 from __future__ import annotations
 
@@ -87,7 +83,7 @@ def sweep(
         quiet: No progress bar or log lines.
         desc: Progress label.
         on_result: Called with (job index, metrics) as each design completes.
-        calibrate: Log the estimated remaining time once the first results are in.
+        calibrate: Log the estimated remaining time once the first results are in (unless ``quiet``).
         pool: ``processes`` only: run on these workers (from :func:`~hand_design.study.executors.worker_pool`,
             which a caller of many small sweeps keeps open) instead of starting a pool for this sweep.
 
@@ -190,13 +186,9 @@ def _recorder(
 
 
 class _Estimate:
-    """Logs, once, the sweep's remaining time from the pace of its first results.
-
-    The estimate comes after ``2 x workers`` results (at least 4, and after the
-    first one of each kind being computed, so that worker start-up is not counted
-    as work): remaining designs times the mean interval between results since the
-    first one arrived.
-    """
+    """Logs, once, after ``2 x workers`` results (at least 4), the remaining designs times the mean interval
+    between results since the first one arrived (so that worker start-up is not counted as work).
+    """  # noqa: D205
 
     def __init__(self, total: int, executor: str, workers: int | None) -> None:
         self.total = total
