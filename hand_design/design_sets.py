@@ -1,8 +1,6 @@
 """Enumeration of the design set and the normalisation set (docs/method.md, "Design sets").
 
-Designs are enumerated in integer multiples of the length step (hundredths by
-default), never by adding floats, so every length is the float nearest to
-``k / units_per_length``.
+Designs are enumerated in integer multiples of the length step, so every length is the float nearest ``k / n``.
 """
 
 from __future__ import annotations
@@ -65,12 +63,10 @@ def _partitions(n: int, parts: int) -> int:
 
 
 def design_count(rule: DesignRule, count: int = 3) -> int:
-    """Number of designs :func:`enumerate_designs` gives, by arithmetic (nothing is enumerated).
+    """Number of designs :func:`enumerate_designs` gives, by arithmetic.
 
-    With ``r = total - count * minimum`` (in steps), unordered designs are the
-    compositions of ``r`` into ``count`` parts ``>= 0``, ``C(r + count - 1, count - 1)``;
-    ordered ones its partitions into at most ``count`` parts (for 3 parts the integer
-    nearest ``(r + 3)^2 / 12``).
+    With ``r = total - count * minimum`` (in steps): unordered, ``C(r + count - 1, count - 1)`` compositions;
+    ordered, the partitions of ``r`` into at most ``count`` parts.
 
     Raises:
         InvalidParameterError: As :func:`enumerate_designs`.
@@ -155,10 +151,7 @@ def _check_designs(rules: tuple[DesignRule, ...], counts: tuple[int, ...], memor
 def enumerate_designs(
     rule: DesignRule, count: int = 3, *, memory_budget: int | None = None
 ) -> tuple[tuple[float, ...], ...]:
-    """All length tuples of ``count`` parts satisfying ``rule``.
-
-    Lengths are multiples of ``rule.step``; the order is lexicographic in the
-    lengths, descending (longest first phalanx first).
+    """All length tuples of ``count`` parts satisfying ``rule``, lexicographic descending (longest first).
 
     Raises:
         InvalidParameterError: The total or minimum is not on the step grid, or negative.
@@ -199,10 +192,8 @@ class DesignSpace:
 
         Raises:
             InvalidParameterError: A rule's total or minimum is not on its step grid, or negative.
-            GridTooLargeError: A study over the designs and pairs (see
-                :func:`hand_design.budget.design_set_bytes`) would exceed ``memory_budget``
-                (:func:`hand_design.budget.memory_budget` when None); the message names the
-                length step, the counts, the bytes and the finest length step that fits.
+            GridTooLargeError: A study over the designs and pairs (:func:`hand_design.budget.design_set_bytes`)
+                would exceed ``memory_budget``; the message names the counts and the finest length step that fits.
 
         """
         _check_designs((thumb, finger), (design_count(thumb), design_count(finger)), memory_budget)
@@ -214,11 +205,7 @@ class DesignSpace:
     @property
     def counts(self) -> dict[str, int]:
         """``{"thumb": n, "finger": m, "pairs": n * m}``."""
-        return {
-            "thumb": len(self.thumb),
-            "finger": len(self.finger),
-            "pairs": len(self.thumb) * len(self.finger),
-        }
+        return {"thumb": len(self.thumb), "finger": len(self.finger), "pairs": len(self.thumb) * len(self.finger)}
 
 
 def paper_design_set() -> DesignSpace:

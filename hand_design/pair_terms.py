@@ -1,9 +1,6 @@
-"""Terms of a (thumb, finger) design pair from its chains' metrics (docs/method.md, "Terms of a design pair").
+"""Terms of a (thumb, finger) design pair from its chains' metrics, by :func:`hand_design.terms.combine`.
 
-:func:`pair_terms` combines a thumb's and its fingers' :class:`~hand_design.metrics.ChainMetrics`
-(overlaps, and opposable overlaps when the voxels carry orientation bins) into
-:class:`PairTerms` by :func:`hand_design.terms.combine`; :func:`evaluate_pair` evaluates the
-paper hand's design pair (thumb lengths, finger lengths) end to end.
+See docs/method.md, "Terms of a design pair"; :func:`evaluate_pair` evaluates a paper design pair end to end.
 """
 
 from __future__ import annotations
@@ -21,20 +18,11 @@ from .terms import ChainValues, check_finger_terms, combine
 
 @dataclass(frozen=True)
 class PairTerms:
-    """Objective terms of a (thumb, finger) design pair (docs/method.md, "Terms of a design pair").
-
-    The formulas are those of :mod:`hand_design.terms` (the paper's with ``agg`` the index finger).
+    """Objective terms of a (thumb, finger) design pair: :class:`hand_design.terms.Terms` with the overlaps.
 
     Attributes:
-        z1: ``0.5 W_thumb + 0.5 agg W_fingers``.
-        z2w: ``0.5 Vol_thumb + 0.5 agg Vol_fingers``.
-        z2o: The mean overlap (the paper: ``0.25 (Ovr_index + Ovr_middle + Ovr_ring + Ovr_little)``).
-        z2: ``0.5 z2w + 0.5 z2o``.
-        z3: ``0.5 s_thumb + 0.5 agg s_fingers`` (interpretation).
         overlaps: ``{finger: |V_thumb ∩ V_finger| voxel_size^3}``.
-        feasible: Every overlap is non-zero.
-        opposable: ``{finger: opposable overlap volume}``: the voxels of the overlap where
-            a thumb pad normal opposes a finger pad normal (empty without orientation bins).
+        opposable: ``{finger: opposable overlap volume}`` (empty without orientation bins).
         z2p: The mean opposable overlap (NaN without bins).
 
     """
@@ -98,17 +86,8 @@ def pair_terms(
     t = combine(
         values(thumb), {f: values(fingers[f]) for f in names}, overlaps, opposable or None, finger_terms=finger_terms
     )
-    return PairTerms(
-        z1=t.z1,
-        z2w=t.z2w,
-        z2o=t.z2o,
-        z2=t.z2,
-        z3=t.z3,
-        overlaps=overlaps,
-        feasible=bool(t.feasible),
-        opposable=opposable,
-        z2p=t.z2p,
-    )
+    terms = {k: getattr(t, k) for k in ("z1", "z2w", "z2o", "z2", "z3", "z2p")}
+    return PairTerms(**terms, overlaps=overlaps, feasible=bool(t.feasible), opposable=opposable)
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,6 @@
-"""Opposable overlaps of design sets: the opposable voxel counts of every (thumb, finger) pair as a matrix.
+"""Overlaps of design sets: each (thumb, finger) pair's :func:`hand_design.orientation.opposable_count`, as a matrix.
 
-The counts are those of :func:`hand_design.orientation.opposable_count` for each pair, computed for whole design
-sets at once (see :func:`opposable_matrix`); :func:`~hand_design.study.pairs.pair_table` turns them
-into the opposable overlaps and ``z2p``.
+:func:`~hand_design.study.pairs.pair_table` turns them into the opposable overlaps and ``z2p``.
 """
 
 from __future__ import annotations
@@ -55,7 +53,6 @@ class ThumbReach:
     """The thumb side of :func:`opposable_matrix`, shared by every finger.
 
     Attributes:
-        count: Number of thumb sets.
         universe: Sorted union of the thumbs' voxel keys (those among ``within``, when given).
         position: Each thumb voxel's index in ``universe`` (the sets concatenated in order).
         offsets: Start of each thumb's voxels in ``position`` and ``reach`` (count + 1,).
@@ -71,14 +68,9 @@ class ThumbReach:
 
     @classmethod
     def of(cls, thumbs: Sequence[VoxelSet], opposing: np.ndarray, within: np.ndarray | None = None) -> ThumbReach:
-        """The reach masks of the voxels of ``thumbs`` (each needs orientation masks).
+        """The reach masks of the voxels of ``thumbs`` (each with orientation masks) under ``(K, words)`` ``opposing``.
 
-        Args:
-            thumbs: The thumbs' voxel sets.
-            opposing: ``(K, words)`` opposing masks.
-            within: Sorted voxel keys: only the thumb voxels among them are kept (the
-                fingers' voxels: no other voxel can count).
-
+        Only the thumb voxels among ``within`` (sorted keys: the fingers' voxels), when given, are kept.
         """
         w = opposing.shape[1]
         for s in thumbs:
@@ -123,20 +115,17 @@ def opposable_matrix(
 ) -> np.ndarray:
     """Opposable voxel counts of every (thumb, finger) pair: an int64 matrix (len(thumbs), len(fingers)).
 
-    The numbers of one :func:`hand_design.orientation.opposable_count` per pair, computed as a matrix
-    product. Over the voxels some thumb and some finger share, each distinct
-    (voxel, finger mask) is a *token*; a thumb *hits* a token when its reach mask at
-    the voxel meets the token's mask, and a pair's count is the number of its finger's
-    tokens its thumb hits: the 0/1 hit rows of the thumbs times the 0/1 token rows of
-    the fingers. Tokens are few (the fingers of a design set share their voxels and,
-    mostly, their bins), so this is a small product.
+    Over the voxels some thumb and some finger share, each distinct (voxel, finger mask) is a *token*; a thumb
+    *hits* a token when its reach mask at the voxel meets the token's mask. A pair's count is the number of its
+    finger's tokens its thumb hits: the 0/1 hit rows of the thumbs times the 0/1 token rows of the fingers (a
+    small product: the fingers of a design set share most voxels and bins).
 
     Args:
         thumbs: The thumbs' voxel sets, or their :class:`ThumbReach` (to share it between fingers).
         fingers: The fingers' voxel sets.
         opposing: ``(K, words)`` opposing masks (:func:`hand_design.orientation.opposing_masks`).
         block_bytes: Memory of the thumb rows handled at once.
-        memory_budget: Bytes the token rows may take (:func:`hand_design.budget.memory_budget` when None).
+        memory_budget: Bytes the token rows may take (the default budget when None).
 
     Raises:
         InvalidParameterError: A set has no orientation masks, or masks of another width.

@@ -22,15 +22,10 @@ class Optimum:
     """The best pair of a case.
 
     Attributes:
-        thumb_index: Row of the winning thumb design.
-        finger_index: Column of the winning finger design.
-        thumb: Its thumb lengths.
-        finger: Its finger lengths.
-        objective: Its objective value.
+        thumb_index: Row of the winning thumb design (``finger_index``: its column).
         terms: Its terms ``{z1, z2w, z2o, z2, z3}`` (``z2`` of the table's overlap term).
         ties: Number of pairs tied with it (1 when unique).
         opposable: Its opposable overlap volumes ``{finger: volume}`` (NaN without orientation masks).
-        z2p: Its opposable overlap term (NaN without orientation masks).
 
     """
 
