@@ -111,11 +111,11 @@ def parse_lengths(name: str, values: Sequence[object], count: int = 3) -> tuple[
     out = []
     for v in values:
         try:
-            if isinstance(v, bool) or not isinstance(v, (str, numbers.Real)):
-                raise ValueError
-            f = float(v)
+            f = None if isinstance(v, bool) or not isinstance(v, (str, numbers.Real)) else float(v)
         except ValueError:
-            raise InvalidLengthError(name, values, "number", f"{name} length {v!r} is not a number") from None
+            f = None
+        if f is None:
+            raise InvalidLengthError(name, values, "number", f"{name} length {v!r} is not a number")
         if not math.isfinite(f):
             raise InvalidLengthError(
                 name, values, "finite", f"{name} length {f!r} is not finite; lengths must be finite numbers"
