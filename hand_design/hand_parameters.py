@@ -122,25 +122,21 @@ class HandParameters:
         tol = check_real("length_tolerance", self.length_tolerance, positive=True)
         for name in ("thumb_length", "finger_length", "thumb_a0", "thumb_a1", "finger_d"):
             check_real(name, getattr(self, name), positive=True)
-        thumb = parse_lengths("thumb", self.thumb)
-        finger = parse_lengths("finger", self.finger)
-        check_sum("thumb", thumb, self.thumb_length, tol)
-        check_sum("finger", finger, self.finger_length, tol)
-        object.__setattr__(self, "thumb", thumb)
-        object.__setattr__(self, "finger", finger)
-        for label, ranges, n in (
-            ("thumb", self.thumb_ranges, len(THUMB_JOINT_LABELS)),
-            ("finger", self.finger_ranges, len(FINGER_JOINT_LABELS)),
+        for kind in ("thumb", "finger"):
+            lengths = parse_lengths(kind, getattr(self, kind))
+            check_sum(kind, lengths, getattr(self, f"{kind}_length"), tol)
+            object.__setattr__(self, kind, lengths)
+        for label, ranges, labels in (
+            ("thumb", self.thumb_ranges, THUMB_JOINT_LABELS),
+            ("finger", self.finger_ranges, FINGER_JOINT_LABELS),
         ):
-            if len(ranges) != n:
-                raise InvalidParameterError(f"{label}_ranges has {len(ranges)} ranges; expected {n}")
-        for lab, rng in zip(THUMB_JOINT_LABELS, self.thumb_ranges):
-            rng.check(f"thumb {lab}")
-        for lab, rng in zip(FINGER_JOINT_LABELS, self.finger_ranges):
-            rng.check(f"finger {lab}")
+            if len(ranges) != len(labels):
+                raise InvalidParameterError(f"{label}_ranges has {len(ranges)} ranges; expected {len(labels)}")
+            for lab, rng in zip(labels, ranges):
+                rng.check(f"{label} {lab}")
         if len(self.thumb_flexion) != len(THUMB_JOINT_LABELS) or len(self.finger_flexion) != len(FINGER_JOINT_LABELS):
             raise InvalidParameterError("flexion masks must have one entry per chain joint (5 thumb, 4 finger)")
-        self._canonicalise(finger, tol)
+        self._canonicalise(self.finger, tol)
 
     def _canonicalise(self, finger: tuple[float, ...], tol: float) -> None:
         """Check the per-finger overrides and mounts and bring them to their canonical form."""
