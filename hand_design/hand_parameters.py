@@ -283,8 +283,7 @@ class HandParameters:
             if name not in DESIGN_PARAMETERS:
                 raise UnknownNameError("design parameter", name, sorted(DESIGN_PARAMETERS))
             checked[name] = check_real(name, raw, positive=name in _POSITIVE_PARAMETERS)
-        thumb = list(self.thumb)
-        lengths = {f: list(self.lengths_of(f)) for f in FINGER_NAMES}
+        lengths = {c: list(self.lengths_of(c)) for c in CHAIN_NAMES}
         ranges = {c: [[r.lower, r.upper] for r in self.ranges_of(c)] for c in CHAIN_NAMES}
         mounts = {c: {k: getattr(self.mount_of(c), k) for k in MOUNT_FIELDS} for c in CHAIN_NAMES}
         offsets = self.layout.offsets()
@@ -300,7 +299,7 @@ class HandParameters:
             elif kind == "offset":
                 offsets[chain] = v
             elif kind == "lengths":
-                (thumb if chain == "thumb" else lengths[chain])[int(where)] = v  # type: ignore[call-overload]
+                lengths[chain][int(where)] = v  # type: ignore[call-overload]
             else:
                 joint, bound = where  # type: ignore[misc]
                 ranges[chain][joint][bound] = v
@@ -312,14 +311,15 @@ class HandParameters:
                     if not lo <= hi:
                         raise invalid_range(f"{chain}_{lab}", lo, hi)
         kinds = {what for what, _ in touched}
+        fingers = {what for what, c in touched if c != "thumb"}
         if ("lengths", "thumb") in touched:
-            changes["thumb"] = tuple(thumb)
-            changes["thumb_length"] = chain_total("thumb", tuple(thumb), self.thumb_length, self.length_tolerance)
-        if any(what == "lengths" and c != "thumb" for what, c in touched):
+            changes["thumb"] = thumb = tuple(lengths["thumb"])
+            changes["thumb_length"] = chain_total("thumb", thumb, self.thumb_length, self.length_tolerance)
+        if "lengths" in fingers:
             changes["finger_lengths"] = tuple((f, tuple(lengths[f])) for f in FINGER_NAMES)
         if ("ranges", "thumb") in touched:
             changes["thumb_ranges"] = tuple(JointRange(lo, hi) for lo, hi in ranges["thumb"])
-        if any(what == "ranges" and c != "thumb" for what, c in touched):
+        if "ranges" in fingers:
             changes["finger_joint_ranges"] = tuple(
                 (f, tuple(JointRange(lo, hi) for lo, hi in ranges[f])) for f in FINGER_NAMES
             )
