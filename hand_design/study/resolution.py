@@ -79,25 +79,14 @@ class ResolutionStudy:
 
     def as_dict(self, tolerance: float | None = None) -> dict:
         """JSON-ready rows and choices (steps in degrees); ``tolerance`` replaces the study's."""
+
+        def entry(x: ResolutionRow | ResolutionChoice, **rest: object) -> dict:
+            return {"chain": x.chain, "voxel_size": x.voxel_size, "joint_step_deg": to_degrees(x.joint_step), **rest}
+
         doc = {
-            "rows": [
-                {
-                    "chain": r.chain,
-                    "voxel_size": r.voxel_size,
-                    "joint_step_deg": to_degrees(r.joint_step),
-                    "voxels": r.voxels,
-                    "volume": r.volume,
-                }
-                for r in self.rows
-            ],
+            "rows": [entry(r, voxels=r.voxels, volume=r.volume) for r in self.rows],
             "chosen": [
-                {
-                    "chain": c.chain,
-                    "voxel_size": c.voxel_size,
-                    "joint_step_deg": to_degrees(c.joint_step),
-                    "converged": c.converged,
-                    "relative_change": None if math.isnan(c.change) else c.change,
-                }
+                entry(c, converged=c.converged, relative_change=None if math.isnan(c.change) else c.change)
                 for c in self.choices
             ],
             "tolerance": self.tolerance if tolerance is None else tolerance,
