@@ -29,6 +29,7 @@ log = logging.getLogger("hand_design.cache")
 
 MAGIC = b"HDCACHE1\n"
 FORMAT = 2
+_FIELDS = ("chain", "joint_step", "n_configurations", "manipulability", "sensitivity", "rank", "measure")
 
 
 def content_key(payload: object) -> str:
@@ -43,17 +44,11 @@ def encode(key: str, chains: Sequence[ChainMetrics]) -> bytes:
         "key": key,
         "chains": [
             {
-                "chain": m.chain,
+                **{k: getattr(m, k) for k in _FIELDS},
                 "lengths": list(m.lengths),
-                "joint_step": m.joint_step,
-                "n_configurations": m.n_configurations,
-                "manipulability": m.manipulability,
-                "sensitivity": m.sensitivity,
                 "voxel_size": m.voxel_size,
                 "n_keys": m.voxels.count,
                 "bins": m.voxels.bins if m.voxels.orientations is not None else 0,
-                "rank": m.rank,
-                "measure": m.measure,
             }
             for m in chains
         ],
@@ -96,13 +91,8 @@ def decode(data: bytes, key: str) -> tuple[ChainMetrics, ...]:
         masks = words[moffset : moffset + n * w].reshape(n, w) if bins else None
         voxels = VoxelSet(keys[offset : offset + n], c["voxel_size"], masks, bins)
         offset, moffset = offset + n, moffset + n * w
-        fields = ("chain", "joint_step", "n_configurations", "manipulability", "sensitivity")
-        extra = {k: c[k] for k in fields}
-        out.append(
-            ChainMetrics(
-                lengths=tuple(c["lengths"]), voxels=voxels, rank=int(c["rank"]), measure=str(c["measure"]), **extra
-            )
-        )
+        scalars = {k: c[k] for k in _FIELDS}
+        out.append(ChainMetrics(lengths=tuple(c["lengths"]), voxels=voxels, **scalars))
     return tuple(out)
 
 
