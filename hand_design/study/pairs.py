@@ -67,14 +67,9 @@ class PairTable:
     """Terms of every (thumb, finger) pair: arrays of shape (n_thumb, n_finger).
 
     Attributes:
-        thumb: Thumb designs (rows).
-        finger: Finger designs (columns).
-        overlaps: ``{finger: overlap volume}`` arrays.
-        z1, z2w, z2o, z2, z3: The terms (see module docstring); ``z2`` uses ``overlap_term``.
-        feasible: All four overlaps non-zero.
-        opposable: ``{finger: opposable overlap volume}`` arrays (NaN without orientation masks;
-            NaN everywhere when not given).
-        z2p: The opposable overlap term (NaN without orientation masks; NaN when not given).
+        thumb: Thumb designs (rows; ``finger``: the columns).
+        opposable: ``{finger: opposable overlap volume}`` arrays (NaN without orientation masks or when not given;
+            so is ``z2p``).
         overlap_term: The overlap term of ``z2``: ``"z2o"`` (the paper) or ``"z2p"``.
 
     """
@@ -148,16 +143,13 @@ def pair_table(
 
     Args:
         thumb: Thumb metrics, one per thumb design.
-        fingers: ``{finger: metrics}``, one per finger design (the same fingers in each; the
-            paper's index to little; the sums run in :func:`~hand_design.pair_terms.finger_order`).
+        fingers: ``{finger: metrics}``, one per finger design (the same fingers in each; the sums run in
+            :func:`~hand_design.pair_terms.finger_order`).
         on_finger: Called after each finger's overlap matrices (for progress).
-        opposition: Opposition tolerance theta [rad] of the opposable overlaps
-            (the sampling's ``opposition``).
+        opposition: Opposition tolerance theta [rad] of the opposable overlaps (NaN, as ``z2p``, when some
+            chain's voxels carry no orientation masks).
         overlap_term: The overlap term of ``z2``: ``"z2o"`` (the paper) or ``"z2p"``.
         finger_terms: The finger whose W, volume and s stand for all (the paper: ``"index"``), or ``"mean"``.
-
-    When some chain's voxels carry no orientation masks (``orientation_bins = 0``),
-    the opposable overlaps and ``z2p`` are NaN.
 
     """
     overlap_term = check_overlap_term(overlap_term)
@@ -254,13 +246,10 @@ def check_weights(weights: Sequence[float]) -> tuple[float, float, float, float]
 def weighted_terms(
     norm: Normalisation, weights: Sequence[float], overlap_term: str
 ) -> list[tuple[int, float, str, float, float]]:
-    """The weighted terms of the objective, in order: ``(weight index, weight, term, sign, scale)``.
+    """The weighted terms of the objective ``sum sign * weight * term / scale``: ``(index, weight, term, sign, scale)``.
 
-    The objective is ``sum sign * weight * term / scale`` over them.
-
-    A zero weight drops its term (even where its normaliser is 0 or NaN). Shared by
-    :func:`objective`, :func:`hand_design.study.pareto.weight_map` and the optimiser's
-    objective, so that all three compute the same sum.
+    A zero weight drops its term (even where its normaliser is 0 or NaN). Shared by :func:`objective`,
+    :func:`hand_design.study.pareto.weight_map` and the optimiser's objective.
 
     Raises:
         InvalidParameterError: ``overlap_term`` is not the normalisation's.
