@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -55,25 +55,12 @@ class MetricSettings:
         check_voxel_size(self.voxel_size)
         _ = self.sampling  # checks the other fields
 
-    def step_for(self, chain: str) -> float:
-        """Joint step [rad] of chain ``chain``."""
-        return self.thumb_step if chain == "thumb" else self.finger_step
-
     @property
     def sampling(self) -> Sampling:
         """The same settings as a :class:`~hand_design.sampling.Sampling` (every chain but the thumb at finger_step)."""
-        return Sampling.paper(
-            thumb_step=self.thumb_step,
-            finger_step=self.finger_step,
-            voxel_size=self.voxel_size,
-            eps=self.eps,
-            sensitivity_hold=self.sensitivity_hold,
-            first_joint_invariance=self.first_joint_invariance,
-            engine=self.engine,
-            max_configurations=self.max_configurations,
-            bins=self.orientation_bins,
-            opposition=self.opposition,
-        )
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values["bins"] = values.pop("orientation_bins")
+        return Sampling.paper(**values)
 
 
 def as_sampling(settings: Sampling | MetricSettings | None) -> Sampling:
