@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 from .exceptions import InvalidParameterError, UnknownNameError
 from .mounts import MOUNT_FIELDS, FingerLayout, Mount
@@ -57,7 +58,7 @@ _POSITIVE_PARAMETERS = frozenset(
 _HAND_WIDE = ("finger_d", "thumb_a0", "thumb_a1")
 
 
-def _locate(name: str) -> tuple[str, str, object]:
+def _locate(name: str) -> tuple[str, str, Any]:
     """``(kind, chain, where)`` of design parameter ``name``: kind ``"hand"``, ``"mount"`` (where: the field),
     ``"offset"``, ``"lengths"`` (where: the index) or ``"ranges"`` (where: (joint index, 0 lower / 1 upper)).
     """  # noqa: D205
@@ -253,12 +254,12 @@ class HandParameters:
         if kind == "hand":
             return float(getattr(self, name))
         if kind == "mount":
-            return float(getattr(self.mount_of(chain), str(where)))
+            return float(getattr(self.mount_of(chain), where))
         if kind == "offset":
             return self.layout.offsets()[chain]
         if kind == "lengths":
-            return float(self.lengths_of(chain)[int(where)])  # type: ignore[call-overload]
-        joint, bound = where  # type: ignore[misc]
+            return float(self.lengths_of(chain)[where])
+        joint, bound = where
         return float(getattr(self.ranges_of(chain)[joint], ("lower", "upper")[bound]))
 
     def with_values(self, values: Mapping[str, float]) -> HandParameters:
@@ -295,13 +296,13 @@ class HandParameters:
                 changes[name] = v
                 continue
             if kind == "mount":
-                mounts[chain][str(where)] = v
+                mounts[chain][where] = v
             elif kind == "offset":
                 offsets[chain] = v
             elif kind == "lengths":
-                lengths[chain][int(where)] = v  # type: ignore[call-overload]
+                lengths[chain][where] = v
             else:
-                joint, bound = where  # type: ignore[misc]
+                joint, bound = where
                 ranges[chain][joint][bound] = v
             touched.add((kind, chain))
         for chain in CHAIN_NAMES:
