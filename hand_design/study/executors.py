@@ -89,32 +89,20 @@ def run_jobs(
     for these jobs); ``dask`` on the ``scheduler`` (None: a local cluster). The rest is as in ``sweep``.
     """
     if executor == "processes" and todo and (pool is not None or len(todo) > 1):
-        _run_pool(jobs, todo, urdf_dir, done, pool, workers)
+        own = pool is None
+        pool = _start_pool(min(workers or os.cpu_count() or 1, len(todo))) if pool is None else pool
+        try:
+            pool.run(jobs, todo, urdf_dir, done)
+            if own:
+                pool.close()
+        except BaseException:
+            pool.stop(done)
+            raise
     elif executor == "serial" or len(todo) <= 1:
         for i in todo:
             done(i, *evaluate_job(jobs[i], urdf_dir))
     else:
         _run_dask(jobs, todo, workers, scheduler, dask_processes, scheduler_timeout, done)
-
-
-def _run_pool(
-    jobs: Sequence[DesignJob],
-    todo: Sequence[int],
-    urdf_dir: str | None,
-    done: Callable[..., None],
-    pool: WorkerPool | None,
-    workers: int | None,
-) -> None:
-    own = pool is None
-    if pool is None:
-        pool = _start_pool(min(workers or os.cpu_count() or 1, len(todo)))
-    try:
-        pool.run(jobs, todo, urdf_dir, done)
-        if own:
-            pool.close()
-    except BaseException:
-        pool.stop(done)
-        raise
 
 
 def _run_dask(
