@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -137,21 +138,15 @@ def chain_grids(
     """  # noqa: D205
     step = sampling.step_for(chain.name) if step is None else check_step(step)
     budget = sampling.memory_budget if memory_budget is None else memory_budget
-    grid = JointGrid.for_chain(
-        chain,
-        step,
-        linear_step=sampling.linear_step,
-        fit_step=sampling.fit_step,
-        max_configurations=sampling.max_configurations,
-        memory_budget=budget,
-    )
+    common: dict[str, Any] = {
+        "linear_step": sampling.linear_step,
+        "fit_step": sampling.fit_step,
+        "memory_budget": budget,
+    }
+    grid = JointGrid.for_chain(chain, step, max_configurations=sampling.max_configurations, **common)
     if all(chain.flexion):
         return grid, None
-    sens = JointGrid.for_chain(
-        chain, step, only=chain.flexion, hold=sampling.sensitivity_hold, linear_step=sampling.linear_step,
-        fit_step=sampling.fit_step, memory_budget=budget,
-    )  # fmt: skip
-    return grid, sens
+    return grid, JointGrid.for_chain(chain, step, only=chain.flexion, hold=sampling.sensitivity_hold, **common)
 
 
 def evaluate_chain(
