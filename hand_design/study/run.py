@@ -197,12 +197,7 @@ def run_study(
     if not quiet:
         log.info(
             "design set %d x %d, normalisation set %d x %d: %d thumb and %d finger designs to evaluate",
-            len(design.thumb),
-            len(design.finger),
-            len(norm.thumb),
-            len(norm.finger),
-            len(thumbs),
-            len(fingers),
+            *map(len, (design.thumb, design.finger, norm.thumb, norm.finger, thumbs, fingers)),
         )
     executors = {"executor": executor, "workers": workers, "scheduler": scheduler, "dask_processes": dask_processes}
     thumb_metrics, finger_metrics, stats = _evaluate_designs(config, thumbs, fingers, cache, quiet, **executors)
