@@ -23,7 +23,8 @@ from pathlib import Path
 import pinocchio as pin
 
 from hand_design.grid import JointGrid
-from hand_design.study.compare import evaluate_entry, load_hands
+from hand_design.study.compare import evaluate_entry
+from hand_design.study.hand_table import load_hand_tables as load_hands
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "hands" / "hands.toml"
 

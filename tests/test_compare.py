@@ -16,7 +16,9 @@ from hand_design.exceptions import ConfigError
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
 from hand_design.model import HandModel
-from hand_design.study.compare import compare_hands, example_robot_data_dir, load_hands
+from hand_design.study.compare import compare_hands
+from hand_design.study.hand_table import example_robot_data_dir
+from hand_design.study.hand_table import load_hand_tables as load_hands
 
 FIXTURE = Path(__file__).parent / "fixtures" / "three_finger.urdf"
 EXAMPLE = Path(__file__).parent.parent / "examples" / "hands" / "hands.toml"

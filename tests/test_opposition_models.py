@@ -25,7 +25,8 @@ from hand_utils import evaluate_tips
 from hand_design import cli
 from hand_design.exceptions import ConfigError, InvalidParameterError
 from hand_design.model import HandModel
-from hand_design.study.compare import compare_hands, load_hands
+from hand_design.study.compare import compare_hands
+from hand_design.study.hand_table import load_hand_tables as load_hands
 
 FIXTURE = Path(__file__).parent / "fixtures" / "opposed_fingers.urdf"
 STEP = math.radians(3)

@@ -536,7 +536,7 @@ def test_coupled_masks_equal_pinocchio_voxel_by_voxel(arm_hand):
 
 def _erd_dir():
     from hand_design.exceptions import ConfigError
-    from hand_design.study.compare import example_robot_data_dir
+    from hand_design.study.hand_table import example_robot_data_dir
 
     try:
         return example_robot_data_dir()

@@ -174,7 +174,13 @@ def test_weight_map_exact_at_the_tolerance_boundary():
             assert wm.winner_finger[0] == (0 if v >= thr else 1)
 
 
-def test_regions_and_winner_for():
+def _winner_for(wm, weights):
+    """The winner of the grid triple nearest to ``weights``."""
+    r = int(np.argmin(((wm.weights - np.asarray(weights, dtype=np.float64)) ** 2).sum(axis=1)))
+    return int(wm.winner_thumb[r]), int(wm.winner_finger[r])
+
+
+def test_regions_and_winners():
     table = _random_table(7, levels=5)
     grid = simplex_weights(0.02)
     wm = weight_map(table, normalisation(table), grid)
@@ -201,8 +207,8 @@ def test_regions_and_winner_for():
     assert named[0].cases == ("a",) and all(r.cases == () for r in named[1:])
     for row in (0, 17, len(grid) - 1):
         expected = (wm.winner_thumb[row], wm.winner_finger[row])
-        assert wm.winner_for(tuple(grid[row])) == expected
-        assert wm.winner_for(tuple(grid[row] + 1e-4)) == expected
+        assert _winner_for(wm, tuple(grid[row])) == expected
+        assert _winner_for(wm, tuple(grid[row] + 1e-4)) == expected
 
 
 def _direct_counterexamples(wm, table):
@@ -284,5 +290,5 @@ def test_vertices_of_the_simplex_win_their_term(reduced):
     _, table, wm = reduced
     ok = table.feasible
     for triple, term, best in [((1, 0, 0), "z1", np.max), ((0, 1, 0), "z2", np.max), ((0, 0, 1), "z3", np.min)]:
-        i, j = wm.winner_for(triple)
+        i, j = _winner_for(wm, triple)
         assert table.term(term)[i, j] == best(table.term(term)[ok])

@@ -513,10 +513,18 @@ def test_subsample_of_a_tiny_count_on_a_large_grid_has_points():
     import math
 
     from hand_design import HandModel, HandParameters
-    from hand_design.viz.scene import subsample_positions
+    from hand_design.grid import JointGrid
+    from hand_design.kinematics import ChainKinematics
+    from hand_design.viz.scene import _subsample
 
     hand = HandModel.from_parameters(HandParameters())
-    pts, size = subsample_positions(hand, "thumb", math.radians(3), 10)
+
+    def subsample(chain, count):
+        grid = JointGrid.for_chain(hand.chain(chain), math.radians(3))
+        kin = ChainKinematics(hand.model, hand.chain(chain), grid)
+        return _subsample(kin, count, np.random.default_rng(0)), grid.size
+
+    pts, size = subsample("thumb", 10)
     assert size > 10**7 and 1 <= len(pts) <= 40 and pts.shape[1] == 3
-    many, _ = subsample_positions(hand, "index", math.radians(3), 5000)
+    many, _ = subsample("index", 5000)
     assert 4000 <= len(many) <= 6000

@@ -26,17 +26,7 @@ from ..hand_result import HandMetrics
 from ..model import HandModel
 from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
 from .compare_figures import write_compare_figures
-from .hand_table import (  # noqa: F401 (example_robot_data_dir: kept name)
-    HandEntry,
-    about_hand,
-    example_robot_data_dir,
-    load_hand_tables,
-    parse_hand_tables,
-)
-
-#: Kept names: the reader of hand tables lives in :mod:`.hand_table`.
-load_hands = load_hand_tables
-parse_hands = parse_hand_tables
+from .hand_table import HandEntry, about_hand, load_hand_tables
 
 
 @dataclass(frozen=True)
@@ -200,7 +190,7 @@ def compare_hands(
     (``{frame: normal}``) set the pad normal of that tip frame in every hand that has
     it (over the file's); ``bins`` and ``opposition`` [rad] are those of every hand.
     """
-    entries = with_pad_normals(load_hands(path), pad_normals or {})
+    entries = with_pad_normals(load_hand_tables(path), pad_normals or {})
     out = Path(output)
     results = []
     for i, entry in enumerate(entries, 1):

@@ -12,7 +12,7 @@ on a table whose z2p replaces z2o (:meth:`~hand_design.study.pairs.PairTable.wit
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -171,11 +171,6 @@ class WeightMap:
     winner_finger: np.ndarray
     thumb: tuple[tuple[float, ...], ...]
     finger: tuple[tuple[float, ...], ...]
-
-    def winner_for(self, weights: Sequence[float]) -> tuple[int, int]:
-        """``(thumb_index, finger_index)`` of the grid triple nearest to ``weights``."""
-        r = int(np.argmin(((self.weights - np.asarray(weights, dtype=np.float64)) ** 2).sum(axis=1)))
-        return int(self.winner_thumb[r]), int(self.winner_finger[r])
 
     def regions(self, cases: Mapping[str, tuple[int, int]] | None = None) -> list[Region]:
         """One region per distinct winner, by descending share, then by (thumb, finger) index.

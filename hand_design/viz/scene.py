@@ -20,7 +20,6 @@ import numpy as np
 
 from ..chain import Chain
 from ..exceptions import InvalidParameterError
-from ..grid import JointGrid
 from ..hand_metrics import ChainEvaluation, evaluate_chains
 from ..hand_parameters import HandParameters
 from ..kinematics import ChainKinematics
@@ -186,14 +185,6 @@ def _subsample(kin: ChainKinematics, count: int, rng: np.random.Generator) -> np
     if not parts:  # a tiny count on a large grid: one point still shows the workspace's place
         return np.asarray(first).reshape(-1, 3)[:1]
     return np.concatenate(parts)
-
-
-def subsample_positions(hand: HandModel, chain: str, step: float, count: int, seed: int = 0) -> tuple[np.ndarray, int]:
-    """About ``count`` fingertip positions drawn uniformly from the chain's grid, and the grid size."""
-    c = hand.chain(chain)
-    grid = JointGrid.for_chain(c, step)
-    kin = ChainKinematics(hand.model, c, grid)
-    return _subsample(kin, count, np.random.default_rng(seed)), grid.size
 
 
 def build_scene(
