@@ -1,13 +1,6 @@
 """Pareto front of the pair terms and the map of winners over the whole weight simplex.
 
-The objective of :mod:`hand_design.study.pairs` is a weighted sum, so each weight
-triple ``(c1, c2, c3)`` picks one pair. :func:`weight_map` runs the study's own
-objective and search for every triple of a simplex grid, so its winners are exactly
-the optima those weights would get as a case (ties broken the same way).
-
-Both follow the table's overlap term: ``z2`` is ``0.5 z2w + 0.5 z2o`` (the paper) or,
-on a table whose z2p replaces z2o (:meth:`~hand_design.study.pairs.PairTable.with_overlap_term`),
-``0.5 z2w + 0.5 z2p``, normalised by the matching ``z_w``.
+Both follow the table's overlap term (z2 of z2o or z2p); see docs/method.md.
 """
 
 from __future__ import annotations
@@ -27,12 +20,8 @@ _MAX_WEIGHTS = 10_000_000
 def pareto_front(table: PairTable, block: int = 512, *, rtol: float = 1e-9) -> np.ndarray:
     """Non-dominated feasible pairs on (z1 max, z2 max, z3 min), z2 of the table's overlap term.
 
-    A pair dominates another when it is at least as good in all three terms and
-    strictly better in one. Infeasible pairs are never on the front and never
-    dominate; pairs with equal terms do not dominate each other. Terms are
-    compared after rounding to ``rtol`` times the term's largest magnitude, so
-    values equal in exact arithmetic but not in the last bits (the paper hand's
-    ``s`` is the distal length, whatever the other lengths) are equal.
+    Infeasible pairs never dominate; equal pairs do not dominate each other. Terms are compared after
+    rounding to ``rtol`` times the term's largest magnitude (values equal but for the last bits are equal).
 
     Args:
         table: The pair terms.
@@ -51,11 +40,7 @@ def pareto_front(table: PairTable, block: int = 512, *, rtol: float = 1e-9) -> n
 
 
 def nondominated(points: np.ndarray, block: int = 512, *, rtol: float = 1e-9) -> np.ndarray:
-    """Boolean mask of the rows of ``points`` (n, k) that no other row dominates, every column minimised.
-
-    Rows are compared after rounding to ``rtol`` times each column's largest magnitude
-    (see :func:`pareto_front`); equal rows do not dominate each other.
-    """
+    """Mask of the rows of ``points`` (n, k) no other row dominates, columns minimised (see :func:`pareto_front`)."""
     a = np.asarray(points, dtype=np.float64)
     if rtol > 0 and len(a):
         unit = rtol * np.abs(a).max(axis=0)
@@ -86,17 +71,7 @@ def hypervolume(points: np.ndarray, reference: np.ndarray) -> float:
 
 
 def simplex_weights(step: float = 0.01) -> np.ndarray:
-    """Every ``(c1, c2, c3)`` on the simplex grid of ``step``.
-
-    Triples are enumerated in integer units ``k1 + k2 + k3 = n`` with ``n = 1/step``
-    and ``ci = ki / n`` (the correctly rounded ``ki * step``), ordered by ``k1``
-    descending, then ``k2`` descending.
-
-    Args:
-        step: Grid step; ``1/step`` must be a whole number and ``0 < step <= 1``.
-
-    Returns:
-        Array of shape ``((n + 1)(n + 2)/2, 3)``.
+    """Every ``(c1, c2, c3) = (k1, k2, k3) / n`` with ``k1 + k2 + k3 = n = 1/step``, by ``k1`` then ``k2`` descending.
 
     Raises:
         InvalidParameterError: ``step`` is out of range or does not divide 1.
@@ -125,21 +100,7 @@ def _triple(a: np.ndarray) -> tuple[float, float, float]:
 
 @dataclass(frozen=True)
 class Region:
-    """The weights won by one pair.
-
-    Attributes:
-        thumb_index: Row of the pair's thumb design.
-        finger_index: Column of the pair's finger design.
-        thumb: Its thumb lengths.
-        finger: Its finger lengths.
-        count: Number of weight triples it wins.
-        share: ``count`` over the number of triples.
-        weight_min: Per-weight minimum of the triples it wins.
-        weight_max: Per-weight maximum of the triples it wins.
-        centroid: Mean of the triples it wins.
-        cases: Names of the weight cases whose optimum is this pair.
-
-    """
+    """The weight triples won by one pair: their ``count``, ``share``, per-weight min, max and mean, and ``cases``."""
 
     thumb_index: int
     finger_index: int
@@ -155,16 +116,7 @@ class Region:
 
 @dataclass(frozen=True, eq=False)
 class WeightMap:
-    """The winning pair of every weight triple (arrays are read-only).
-
-    Attributes:
-        weights: ``(W, 3)`` weight triples.
-        winner_thumb: ``(W,)`` thumb row of each triple's winner.
-        winner_finger: ``(W,)`` finger column of each triple's winner.
-        thumb: Thumb designs of the table (rows).
-        finger: Finger designs of the table (columns).
-
-    """
+    """The winning pair (``winner_thumb`` row, ``winner_finger`` column) of every weight triple; read-only arrays."""
 
     weights: np.ndarray
     winner_thumb: np.ndarray
@@ -176,9 +128,7 @@ class WeightMap:
         """One region per distinct winner, by descending share, then by (thumb, finger) index.
 
         Args:
-            cases: ``{case: (thumb_index, finger_index)}`` of each case's optimum, e.g.
-                ``{c: (o.thumb_index, o.finger_index) for c, o in result.optima.items()}``;
-                each region lists the cases whose optimum is its pair.
+            cases: ``{case: (thumb_index, finger_index)}`` of each case's optimum; a region lists those of its pair.
 
         """
         code = self.winner_thumb.astype(np.int64) * len(self.finger) + self.winner_finger
@@ -213,14 +163,11 @@ def weight_map(
     *,
     block_bytes: int = 2**22,
 ) -> WeightMap:
-    """The winner of every weight triple over the feasible pairs of ``table``.
-
-    Each triple is scored by :func:`~hand_design.study.pairs.objective` and decided by
-    :func:`~hand_design.study.optima.search`, so every winner is exactly that case's optimum.
+    """The winner of every weight triple over the feasible pairs: exactly that case's optimum (ties broken alike).
 
     Args:
-        table: The pair terms (usually the design set's); ``z2`` of its overlap term.
-        norm: ``z_m``, ``z_w``, ``z_s`` (and ``z_p``), of the table's overlap term.
+        table: The pair terms; ``z2`` of its overlap term.
+        norm: The normalisation of the table's overlap term.
         weights: ``(W, 3)`` weight triples, e.g. :func:`simplex_weights`.
         tie_tolerance: As :func:`~hand_design.study.optima.search`.
         block_bytes: Memory of the objective values of one block of triples.
@@ -268,9 +215,6 @@ def weight_map(
 
 def heavy_weight_counterexamples(wm: WeightMap, table: PairTable) -> dict[str, int]:
     """Per term, triples weighting it ``>= 0.5`` whose winner misses that term's best feasible value.
-
-    The best is the maximum of ``z1`` and ``z2`` and the minimum of ``z3`` over the
-    feasible pairs of ``table``: a heavy weight does not guarantee its term is optimised.
 
     Raises:
         InvalidParameterError: ``table`` is not the table of ``wm``.

@@ -1,14 +1,4 @@
-"""Where to put meshcat's camera so that a drawn hand fills the view.
-
-:func:`hand_points` collects what is drawn of a hand at a configuration (every
-frame's origin, every mesh vertex, the corners of each primitive's box),
-:func:`bounds` takes their box, and :func:`camera_placement` computes, for a
-viewing direction and the viewer's perspective camera, the target and distance
-at which those points (or a box's corners) fill a given fraction of the view.
-These are pure functions of numpy arrays and Pinocchio models, so they are
-tested without a browser; :func:`~hand_design.viz.scene.set_camera` sends the
-result to meshcat.
-"""
+"""Where to put meshcat's camera so that a drawn hand fills the view (pure functions, tested without a browser)."""
 
 from __future__ import annotations
 
@@ -31,15 +21,7 @@ DEFAULT_DIRECTION = (1.0, 1.3, 0.9)
 
 @dataclass(frozen=True)
 class CameraPlacement:
-    """A perspective camera looking at ``target`` from ``target + eye``, z up.
-
-    Attributes:
-        target: (3,) point looked at, the orbit centre (hand frame).
-        eye: (3,) camera position relative to ``target`` (hand frame).
-        near: Near clipping distance.
-        far: Far clipping distance.
-
-    """
+    """A perspective camera looking at ``target`` (the orbit centre) from ``target + eye``, z up, hand frame."""
 
     target: np.ndarray
     eye: np.ndarray
@@ -98,16 +80,9 @@ def camera_placement(
     aspect: float = 4 / 3,
     fill: float = 0.85,
 ) -> CameraPlacement:
-    """The camera that frames ``points`` seen from ``direction``, z up.
+    """The nearest camera seen from ``direction`` at which every point fits in ``fill`` of the view, image centred.
 
-    The distance is the smallest at which every point projects inside ``fill``
-    times the half-width and half-height of the image (vertical field of view
-    ``fov_deg``, width/height ``aspect``), so the points reach that fraction of
-    the view on at least one side (exact: the constraints are linear in the
-    camera position), and the camera is moved across the view until the
-    perspective image of the points is centred. The target (the orbit centre) is
-    on the view axis at the points' mid-depth. Pass :func:`box_corners` to
-    frame a bounding box.
+    The target (the orbit centre) is on the view axis at the points' mid-depth.
 
     Args:
         points: (N, 3) points to keep in view (non-finite rows are ignored).
@@ -169,18 +144,7 @@ def camera_placement(
 
 
 def hand_points(model: PinModel, visual: GeometryModel | None, q: np.ndarray) -> np.ndarray:
-    """(N, 3) points of a hand drawn at ``q``, in the model's root frame.
-
-    Every frame's origin, every vertex of each mesh (scaled as drawn), and the
-    eight corners of each primitive's local bounding box (a box's own corners);
-    planes and half-spaces (an MJCF floor) have no extent and are left out.
-
-    Args:
-        model: The Pinocchio model.
-        visual: Its visual ``pin.GeometryModel`` (None for frames only).
-        q: The configuration drawn.
-
-    """
+    """(N, 3) frame origins, mesh vertices and primitive box corners of a hand at ``q`` (None ``visual``: frames)."""
     import pinocchio as pin
 
     data = model.createData()

@@ -1,15 +1,6 @@
 """Drawing a :class:`~hand_design.viz.scene.DesignScene` into meshcat, and aiming meshcat's camera at it.
 
-Scene tree (each node can be toggled in meshcat's controls)::
-
-    hand                      the hand's visual geometry (a URDF's meshes resolved on disk, an MJCF's geoms)
-    workspace/<chain>         each chain's workspace: by default one point per voxel coloured by the
-                              voxel's orientation reachability index (viridis); with ``color_by="chain"``
-                              (or without orientation bins) fingertip positions in the chain's colour
-    overlap/<finger>          thumb-finger overlap voxels, translucent boxes in the finger's colour
-    opposable/<finger>        the overlap voxels where a thumb pad normal opposes a finger pad normal
-                              (within the opposition tolerance theta), smaller solid boxes
-    compare/...               the same for a second design, offset sideways
+Scene tree: ``hand``, ``workspace/<chain>``, ``overlap/<finger>``, ``opposable/<finger>``, ``compare/...``.
 """
 
 from __future__ import annotations
@@ -58,7 +49,7 @@ def voxel_mesh(voxels: VoxelSet, fraction: float = 0.96) -> trimesh.Trimesh:
 
 
 def _build_geometry(scene: DesignScene) -> GeometryModel:
-    """The visual geometry of the scene's hand: its (resolved) URDF's, or an MJCF file's (see the module docs)."""
+    """The visual geometry of the scene's hand: its (resolved) URDF's, or an MJCF file's."""
     import pinocchio as pin
 
     hand = scene.hand
@@ -71,12 +62,7 @@ def _build_geometry(scene: DesignScene) -> GeometryModel:
 
 
 def scene_geometry(scene: DesignScene) -> tuple[GeometryModel | None, str | None]:
-    """The visual ``pin.GeometryModel`` of the scene's hand (built once), or the error that prevents it.
-
-    Returns:
-        ``(geometry, None)``, or ``(None, message)`` when Pinocchio cannot build it.
-
-    """
+    """``(geometry, None)``: the scene's visual ``pin.GeometryModel`` (built once), or ``(None, error message)``."""
     if "visual" not in scene._cache:
         try:
             scene._cache["visual"] = (_build_geometry(scene), None)
@@ -186,13 +172,9 @@ def draw(
 ) -> list[str]:
     """Draw ``scene`` into a meshcat visualizer under ``prefix``; return one summary line per node.
 
-    ``point_size`` is the side of a cloud's points in the scene's units;
-    :data:`POINT_SIZE_FRACTION` of the scene's diagonal when None. With
-    ``color_by="reachability"`` a workspace with orientation bins is drawn as one
-    point per voxel (at its centre, :data:`VOXEL_POINT_FRACTION` of a voxel wide)
-    coloured on ``scale`` (:func:`~hand_design.viz.legend.color_scale` of this scene
-    when None); a workspace without bins, or with ``color_by="chain"``, as its
-    fingertip positions in the chain's colour.
+    ``point_size`` defaults to :data:`POINT_SIZE_FRACTION` of the scene's diagonal. With ``color_by="reachability"``
+    a workspace with orientation bins is one point per voxel coloured on ``scale`` (this scene's when None); else
+    its fingertip positions in the chain's colour.
     """
     import meshcat.transformations as tf
 
@@ -216,13 +198,7 @@ def draw(
 
 
 def scene_points(scenes: Sequence[DesignScene], *, workspace_voxels: bool = False) -> np.ndarray:
-    """(N, 3) points of everything drawn in the viewer, each scene moved by its offset.
-
-    The hand's frame origins and geometry at its configuration
-    (:func:`~hand_design.viz.camera.hand_points`), its clouds, and the corners of
-    its overlap voxels; with ``workspace_voxels`` (the workspaces drawn as voxels),
-    the corners of every workspace voxel too.
-    """
+    """(N, 3) points of everything drawn (hands, clouds, overlap voxels; ``workspace_voxels``: those too), offset."""
     parts = []
     for sc in scenes:
         visual, _ = scene_geometry(sc)
@@ -277,12 +253,8 @@ def set_camera(
 ) -> None:
     """Aim the default camera at ``target`` from ``eye`` (offset from the target, hand frame), on a white page.
 
-    meshcat 0.3.2 has no command for the camera's target: its orbit controls
-    always look at (and turn about) the world origin, whatever the transform of
-    ``/Cameras/default``. So the drawn content (``/meshcat``) and the axes are
-    moved by ``-target`` instead, and the camera sits at ``eye`` from the origin.
-    ``near`` and ``far`` set the clipping distances (meshcat's defaults, 0.01 and
-    100, clip a small hand seen from close by).
+    meshcat 0.3.2's orbit controls always look at the origin, so the content is moved by ``-target`` instead;
+    ``near`` and ``far`` set the clipping distances.
     """
     import meshcat.transformations as tf
 

@@ -1,9 +1,4 @@
-"""The colours of a drawn scene and their key: chain colours, the reachability colour scale, the legend.
-
-meshcat has no colour bar: :func:`legend_html` is an HTML overlay (the colour
-scale, the overlap boxes' key and counts) that :func:`with_legend` adds to the
-exported static page; :func:`legend_lines` is the same as text.
-"""
+"""The colours of a drawn scene and their key (meshcat has no colour bar: an HTML overlay, or text lines)."""
 
 from __future__ import annotations
 
@@ -41,11 +36,7 @@ COLORMAP = "viridis"
 
 
 def chain_colors(scene: DesignScene) -> dict[str, tuple[float, float, float]]:
-    """``{chain: RGB}`` of the scene's chains: the paper hand's by name; else the thumb's red, the others in turn.
-
-    A chain not named like a paper chain takes the thumb's colour when it is the
-    scene's thumb, and the next :data:`PALETTE` colour after red otherwise.
-    """
+    """``{chain: RGB}`` of the scene's chains: the paper hand's by name; else the thumb's red, the others in turn."""
     out, k = {}, 0
     for name in scene.clouds:
         if name in CHAIN_COLORS:
@@ -67,14 +58,7 @@ def check_color_mode(mode: str) -> str:
 
 @dataclass(frozen=True)
 class ColorScale:
-    """The colour scale of the reachability index: :data:`COLORMAP` from ``lo`` (bottom) to ``hi`` (top).
-
-    Attributes:
-        lo: Index at the bottom colour: one bin, ``1 / bins`` (every workspace voxel reaches at least one).
-        hi: Index at the top colour: the largest index of the voxels shown (``lo`` when they all reach one bin).
-        bins: Orientation bins K of the voxels.
-
-    """
+    """The colour scale of the reachability index: :data:`COLORMAP` from ``lo`` (one bin) to ``hi`` (the largest)."""
 
     lo: float
     hi: float
@@ -214,11 +198,7 @@ def _overlap_key(scenes: Sequence[DesignScene]) -> list[str]:
 
 
 def legend_html(scenes: Sequence[DesignScene], color_by: str, scale: ColorScale | None) -> str:
-    """An HTML overlay with the key of the drawing: the colour bar of the index, or the chain colours; the boxes.
-
-    A ``<div id="hand-design-legend">`` fixed at the page's upper left (meshcat's controls are at the right), above the
-    viewer and transparent to the mouse.
-    """
+    """An HTML overlay ``<div id="hand-design-legend">`` with the key of the drawing, fixed at the upper left."""
     parts = [
         '<div id="hand-design-legend" style="position:fixed;left:12px;top:12px;z-index:1000;'
         "pointer-events:none;background:rgba(255,255,255,0.92);border:1px solid #bbb;border-radius:6px;"

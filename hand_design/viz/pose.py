@@ -1,11 +1,4 @@
-"""Joint configurations to draw a hand in, from the Pinocchio model's own limits.
-
-:func:`joint_pose` puts every joint of a model in a named pose (``mid``-range,
-``zero`` clipped into the limits, ``lower`` or ``upper`` limit), overridden by
-explicit values, with mimic joints following the joints that drive them. The
-result is always inside every joint's limits, so a hand whose zero lies outside
-a joint's range (Allegro's ``joint_12.0``) is never drawn at q = 0.
-"""
+"""Joint configurations to draw a hand in, always inside the Pinocchio model's own limits."""
 
 from __future__ import annotations
 
@@ -60,19 +53,14 @@ def joint_pose(
 
     Args:
         model: A Pinocchio model.
-        pose: ``mid`` (the middle of each range), ``zero`` (0 clipped into each
-            range), ``lower`` or ``upper``. A bound that is infinite is replaced by
-            the clipped zero; continuous (cos/sin) and other non-Euclidean joints
-            take their neutral value.
-        values: ``{joint name: value}`` of single-coordinate joints [rad, or model
-            length units for prismatic joints], checked against the limits.
-        couplings: ``{mimic joint: (driving joint, scale, offset)}``: the mimic joint
-            takes ``scale * q_driver + offset``, clipped into its own limits.
+        pose: ``mid``, ``zero`` (clipped into each range), ``lower`` or ``upper``; an infinite bound gives the
+            clipped zero, continuous and non-Euclidean joints their neutral value.
+        values: ``{joint name: value}`` of 1-DoF joints [rad, or model units for prismatic joints].
+        couplings: ``{mimic joint: (driving joint, scale, offset)}``, clipped into the mimic's limits.
 
     Raises:
-        InvalidParameterError: An unknown pose, an unknown joint, a value for a
-            joint with several coordinates or for a mimic joint, or a value outside
-            the joint's limits.
+        InvalidParameterError: An unknown pose or joint, a value for a multi-coordinate or mimic joint, or
+            outside the joint's limits.
 
     """
     import pinocchio as pin
@@ -131,9 +119,7 @@ def joint_pose(
 
 
 def parse_joint_values(items: Sequence[str], model: PinModel) -> dict[str, float]:
-    """Parse ``JOINT=VALUE`` items: degrees for revolute and continuous joints, model units for prismatic ones.
-
-    The values are checked against the limits by :func:`joint_pose`.
+    """Parse ``JOINT=VALUE`` items: degrees, or model units for prismatic joints (limits: :func:`joint_pose`).
 
     Raises:
         InvalidParameterError: An item is not ``JOINT=NUMBER`` or names no joint of the model.

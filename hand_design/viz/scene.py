@@ -1,13 +1,6 @@
-"""What the viewer shows of a hand, as data: one builder for every hand, the paper's included.
+"""What the viewer shows of a hand, as data: :func:`build_scene` for every hand, the paper's included.
 
-A :class:`DesignScene` is computed from a hand's evaluation: the hand model (drawn
-at a configuration), each chain's workspace voxels with a subsample of its
-fingertip positions (:class:`ChainCloud`), and for every finger its overlap with
-the thumb and, where the voxels carry orientation bins, the opposable part of that
-overlap. :func:`build_scene` is the one builder, over any :class:`HandModel`, its
-chains, their voxels and grids, the thumb and the fingers; :func:`paper_scene`
-evaluates the paper hand and calls it. Drawing is :mod:`hand_design.viz.draw`, the
-key of the drawing :mod:`hand_design.viz.legend`.
+Drawing is :mod:`hand_design.viz.draw`, its key :mod:`hand_design.viz.legend`.
 """
 
 from __future__ import annotations
@@ -41,12 +34,7 @@ POSES_DEG: dict[str, dict[str, tuple[float, ...]]] = {
 
 
 def pose(name: str, hand: HandModel) -> dict[str, np.ndarray]:
-    """Joint values [rad] of a named pose for every chain of ``hand``.
-
-    ``open``, ``grasp`` and ``zero`` are the paper hand's :data:`POSES_DEG`;
-    ``mid``, ``lower`` and ``upper`` come from the model's joint limits
-    (:func:`~hand_design.viz.pose.joint_pose`).
-    """
+    """Joint values [rad] of a named pose (:data:`POSES_DEG`, or :data:`LIMIT_POSES`) for every chain of ``hand``."""
     if name not in POSES_DEG and name not in LIMIT_POSES:
         raise InvalidParameterError(f"pose {name!r} is not one of {list(dict.fromkeys([*POSES_DEG, *LIMIT_POSES]))}")
     if name not in POSES_DEG:
@@ -98,15 +86,7 @@ def chain_configuration(hand: HandModel, values: Mapping[str, np.ndarray]) -> np
 
 @dataclass(frozen=True)
 class ChainCloud:
-    """A subsample of one chain's fingertip positions.
-
-    Attributes:
-        chain: Chain name.
-        points: (N, 3) positions in the hand frame.
-        total: Number of grid configurations sampled from.
-        voxels: The chain's workspace voxel set.
-
-    """
+    """A subsample (``points``, (N, 3) in the hand frame) of the ``total`` fingertip positions of one chain."""
 
     chain: str
     points: np.ndarray
@@ -116,24 +96,11 @@ class ChainCloud:
 
 @dataclass(frozen=True)
 class DesignScene:
-    """Everything drawn for one hand.
+    """Everything drawn for one hand (see :func:`build_scene`).
 
     Attributes:
-        hand: Its model.
-        q: Full configuration vector shown.
-        clouds: ``{chain: ChainCloud}``, the thumb's included.
-        overlaps: ``{finger: thumb ∩ finger voxels}`` (empty without a thumb).
-        label: Text naming the hand.
-        offset: (3,) translation of this hand in the viewer.
-        visual_urdf: URDF text to build the drawn geometry from (the mesh
-            references resolved on disk, see :mod:`hand_design.sources.meshes`);
-            ``hand.urdf`` when None (an MJCF hand: ``hand.path``'s geometry).
-        package_dirs: Pinocchio ``package_dirs`` for that text.
-        missing_meshes: Mesh references that were not found (not drawn).
-        opposable: ``{finger: voxels of thumb ∩ finger where a thumb bin opposes a finger bin}``
-            (see :func:`opposable_voxels`); empty when the voxels carry no orientation bins.
-        opposition: The opposition tolerance theta [rad] of ``opposable`` (None without it).
-        thumb: The thumb chain's name, or None.
+        visual_urdf: URDF text to draw (mesh references resolved); ``hand.urdf`` when None.
+        opposable: ``{finger: opposable voxels}`` (:func:`opposable_voxels`); empty without orientation bins.
 
     """
 
@@ -153,10 +120,7 @@ class DesignScene:
 
 
 def opposable_voxels(thumb: VoxelSet, finger: VoxelSet, theta: float) -> VoxelSet | None:
-    """The voxels of ``thumb ∩ finger`` where some thumb bin opposes some finger bin at tolerance ``theta`` [rad].
-
-    None when either set has no orientation masks (or their bins differ).
-    """
+    """The voxels of ``thumb ∩ finger`` where a thumb bin opposes a finger bin within ``theta`` (None: no bins)."""
     if thumb.orientations is None or finger.orientations is None or thumb.bins != finger.bins:
         return None
     keys, i, j = np.intersect1d(thumb.keys, finger.keys, assume_unique=True, return_indices=True)
@@ -167,12 +131,7 @@ def opposable_voxels(thumb: VoxelSet, finger: VoxelSet, theta: float) -> VoxelSe
 
 
 def _subsample(kin: ChainKinematics, count: int, rng: np.random.Generator) -> np.ndarray:
-    """About ``count`` tip positions drawn uniformly from the grid of ``kin`` (at least one).
-
-    Each chunk gives ``fraction x its size`` points, the fraction's remainder
-    rounded at random, so that the expected total is ``count`` even when every
-    chunk's share is below one point.
-    """
+    """About ``count`` tip positions drawn uniformly from the grid of ``kin`` (at least one)."""
     fraction = min(1.0, count / kin.grid.size)
     parts = []
     first = None
@@ -209,13 +168,12 @@ def build_scene(
     Args:
         hand: The hand model.
         chains: ``{name: Chain}`` of every chain shown (the thumb's included), in order.
-        evaluation: The chains' evaluation: each one's workspace voxels, and the joint grid
-            it was evaluated on (the clouds subsample it).
+        evaluation: The chains' voxels and joint grids (the clouds subsample them).
         thumb: The thumb chain's name, or None (no overlaps).
-        fingers: The chains that oppose the thumb (their overlaps are shown).
+        fingers: The chains whose overlaps with the thumb are shown.
         q: Full configuration the hand is drawn in.
         opposition: Opposition tolerance theta [rad] of the opposable voxels.
-        points: Points per chain cloud (a uniform subsample of its grid).
+        points: Points per chain cloud.
         seed: Seed of the subsample.
         label: Text naming the hand.
         offset: Translation of the hand in the viewer.
@@ -270,16 +228,9 @@ def build_scene(
 def evaluated_scene(
     hand: HandModel, spec: HandSpec, sampling: Sampling, *, q: np.ndarray, **options: object
 ) -> tuple[DesignScene, ChainEvaluation]:
-    """Evaluate the chains of ``spec`` on ``hand`` as every evaluation does, and build their scene.
+    """Evaluate ``spec``'s chains on ``hand`` (:func:`~hand_design.hand_metrics.evaluate_chains`); their scene.
 
-    The chains are evaluated by :func:`~hand_design.hand_metrics.evaluate_chains` at
-    ``sampling`` (so the voxel edge, unless given, is the rule's: the largest reach
-    divided by ``sampling.voxels_per_reach``), then drawn by :func:`build_scene`
-    (``options``: its keyword arguments from ``points`` on).
-
-    Returns:
-        The scene, and the evaluation it was built from (voxel edge and its source, each chain's metrics).
-
+    ``options`` are :func:`build_scene`'s keyword arguments from ``points`` on. Returns the scene and the evaluation.
     """
     chains = spec.build(hand)
     ev = evaluate_chains(hand, chains, sampling)
@@ -305,9 +256,9 @@ def paper_scene(
     Args:
         params: The hand.
         settings: Joint steps and voxel size (paper defaults when None).
-        q: Joint values [rad] per chain; the others take ``pose_name``.
-        pose_name: Named pose of the chains not in ``q`` (see :func:`pose`).
-        points: Points per chain cloud (a uniform subsample of the grid).
+        q: Joint values [rad] per chain; the others take ``pose_name`` (see :func:`pose`).
+        pose_name: Named pose of the chains not in ``q``.
+        points: Points per chain cloud.
         label: Text naming the design.
         offset: Translation of the design in the viewer.
 
@@ -334,19 +285,11 @@ def model_scene(
     package_dirs: Sequence[str] = (),
     label: str = "",
 ) -> tuple[DesignScene, ChainEvaluation]:
-    """The scene of any hand model (URDF, Xacro, MJCF) through :func:`evaluated_scene`, drawn within its limits.
+    """The scene of any hand model (URDF, Xacro, MJCF) and its evaluation, drawn within its joint limits.
 
-    The hand is drawn in ``pose_name`` (``mid``, ``zero``, ``lower`` or ``upper``,
-    always inside the joint limits, mimic joints following their drivers), with
-    ``joint_values`` ({joint: rad, or model units for prismatic joints}) and
-    ``joint_items`` (``JOINT=VALUE`` strings as given to ``--joint``: degrees, or model
-    units for prismatic joints) overriding it. A URDF's (or an expanded template's) mesh
-    references are resolved against the model's file and ``package_dirs``; meshes that
-    are not found are logged and left out of the drawing.
-
-    Returns:
-        The scene, and the evaluation it was built from (see :func:`evaluated_scene`).
-
+    The pose ``pose_name`` (:func:`~hand_design.viz.pose.joint_pose`) is overridden by ``joint_values``
+    ({joint: rad or model units}) and ``joint_items`` (``--joint JOINT=VALUE``: degrees or model units).
+    Mesh references are resolved against the model's file and ``package_dirs``; missing ones are not drawn.
     """
     values = {**parse_joint_values(joint_items, hand.model), **(joint_values or {})}
     couplings = {j: (c.driver, c.scale, c.offset) for j, c in hand.couplings.items()}

@@ -1,10 +1,6 @@
-"""A meshcat server bound to the loopback interface only.
+"""A meshcat server bound to the loopback interface only (meshcat's own listens on every interface).
 
-meshcat's own server builds its URL from 127.0.0.1 but lets tornado listen on
-every interface. This module runs the same bridge with the HTTP listener bound
-to 127.0.0.1, as a subprocess in its own session, and stops it cleanly. The
-server also exits on its own when its parent dies, however it dies (SIGKILL
-included): it watches a pipe whose write end only the parent holds.
+It runs in its own session and exits when its parent dies, however it dies: it watches a pipe only the parent holds.
 """
 
 from __future__ import annotations
@@ -57,15 +53,7 @@ def _main(argv: list[str]) -> None:  # pragma: no cover - runs in the server sub
 
 @dataclass
 class MeshcatServer:
-    """A running loopback meshcat server.
-
-    Attributes:
-        process: The server subprocess.
-        zmq_url: Its ZeroMQ address.
-        web_url: The page to open in a browser.
-        lifeline: The write end of the pipe the server watches (closed by :meth:`stop`; -1 once closed).
-
-    """
+    """A running loopback meshcat server; ``lifeline`` is the write end of the pipe it watches (-1 once closed)."""
 
     process: subprocess.Popen
     zmq_url: str
@@ -74,12 +62,7 @@ class MeshcatServer:
 
     @classmethod
     def start(cls, timeout: float = 30.0) -> MeshcatServer:
-        """Start the server and wait for its addresses.
-
-        The server exits by itself once this process has ended: it reads a pipe
-        whose write end this process holds (not inherited by other children) and
-        stops at end of file.
-        """
+        """Start the server and wait for its addresses."""
         read_end, lifeline = os.pipe()
         try:
             proc = subprocess.Popen(

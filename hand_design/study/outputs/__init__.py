@@ -1,14 +1,7 @@
 """Everything a study writes: CSV tables, the JSON summary, the Markdown report, URDFs and figures.
 
-One module per kind of output (:mod:`.tables`, :mod:`.summary`, :mod:`.report`,
-:mod:`.figures`); :func:`write_outputs` writes them all. Every file is written
-atomically (temporary file, then rename), so a rerun gives byte-identical files.
-
-An output folder holds the outputs of one run: :func:`write_outputs` removes the
-outputs of an earlier run that this one does not write (:func:`remove_stale`:
-only the names below, never other files: an old ``cache/`` folder stays; the
-design cache is the user's), and writes ``summary.json`` last, so a folder with a
-``summary.json`` holds a complete set.
+Every file is written atomically, so a rerun gives byte-identical files. An output folder holds the outputs
+of one run (older ones are removed, other files left alone), and ``summary.json``, written last, marks it complete.
 """
 
 from __future__ import annotations
@@ -85,12 +78,7 @@ def output_files(output: str | Path) -> list[Path]:
 
 
 def remove_stale(output: str | Path, keep: Collection[str | Path]) -> list[Path]:
-    """Remove every study output in ``output`` (:func:`output_files`) not in ``keep``.
-
-    Other files, such as an old ``cache/`` folder of an earlier version, are left alone.
-
-    Returns:
-        The files removed.
+    """Remove every study output in ``output`` (:func:`output_files`) not in ``keep``; return the files removed.
 
     Raises:
         OutputError: A file cannot be removed.
@@ -106,13 +94,7 @@ def remove_stale(output: str | Path, keep: Collection[str | Path]) -> list[Path]
 
 
 def remove_leftovers(output: str | Path) -> list[Path]:
-    """Remove the temporary files a killed writer left in ``output``, ``figures/`` and ``urdf/``.
-
-    Only those of files a study (or ``hand-design resolution``) writes: hidden
-    ``.NAME.XXXXXXXX.tmp`` files of :func:`~hand_design._io.atomic_open`.
-
-    Returns:
-        The files removed.
+    """Remove (and return) the temporary files of study outputs a killed writer left in ``output``.
 
     Raises:
         OutputError: A file cannot be removed.
@@ -144,12 +126,7 @@ TABLE_CACHE_LIMIT = 2**26
 
 
 def _write_pairs_csv(result: StudyResult, path: Path, tables: Path | None) -> None:
-    """Write ``pairs.csv``, or copy it from the cache when its contents have not changed.
-
-    Formatting half a million floats is most of a warm run. A cached table is
-    named by the digest of its contents' inputs and by the sha256 of its bytes,
-    checked on reading; a damaged copy is discarded and the table written anew.
-    """
+    """Write ``pairs.csv``, or copy it from the cache (named by its inputs' digest and its bytes' sha256, checked)."""
     key = None if tables is None else pairs_digest(result)
     if tables is not None:
         for hit in tables.glob(f"pairs-{key}-*.csv"):
@@ -178,27 +155,17 @@ def write_outputs(
     cache: DesignCache | None = None,
     table_format: str = "csv",
 ) -> list[Path]:
-    """Write every table, the summary, the optima's URDFs and the report under ``output``.
+    """Write every table, the summary, the optima's URDFs and the report under ``output`` (locked); the paths.
 
-    The folder is locked while it is written (:func:`~hand_design._io.output_lock`).
-    Outputs of an earlier run that this one does not write are removed first
-    (a ``urdf/case_8.urdf`` of a run with more cases, ``resolution.csv`` without the
-    resolution study, the CSV tables when this run writes parquet, figures not in
-    ``figures``), and so is ``summary.json``, which is written last.
+    Outputs of an earlier run that this one does not write are removed first, and so is ``summary.json``.
 
     Args:
         result: The study.
         output: The output directory (created if missing).
-        figures: ``{title: path relative to output}`` of figures to link from the
-            report, as returned by :func:`write_figures`; the figures of ``figures/``
-            not among them are removed (all of them when None).
-        cache: The study's cache: the optima's URDFs are read from (or added to) its
-            URDF cache, and ``pairs.csv`` from (or to) its tables, by a digest of
-            the table's contents (tables up to :data:`TABLE_CACHE_LIMIT` bytes).
+        figures: ``{title: path relative to output}`` of :func:`write_figures`, linked from the report; the
+            other figures are removed (all of them when None).
+        cache: The study's cache, for the optima's URDFs and ``pairs.csv`` (up to :data:`TABLE_CACHE_LIMIT`).
         table_format: ``"csv"`` or ``"parquet"`` (pyarrow) for the designs and pairs tables.
-
-    Returns:
-        The paths written.
 
     Raises:
         OutputError: The folder is locked by another process, or a file cannot be written or removed.

@@ -1,10 +1,4 @@
-"""Figures of a study (matplotlib, Agg backend, PNG).
-
-Written by ``hand-design reproduce`` into ``OUTPUT/figures/`` and linked from
-``report.md``: the design-set figures (:mod:`~hand_design.study.outputs.design_figures`) and
-the optima's workspaces (:mod:`~hand_design.study.outputs.workspace_figures`). Each figure
-function returns the figure's path.
-"""
+"""Figures of a study (matplotlib, Agg backend, PNG) in ``OUTPUT/figures/``, linked from ``report.md``."""
 
 from __future__ import annotations
 
@@ -41,11 +35,7 @@ FigureJob = tuple[str, Callable[[StudyResult, Path], Path], str]
 def _draw_all(result: StudyResult, d: Path, jobs: list[FigureJob]) -> None:
     """Draw every figure; on a POSIX machine with more than one core, half of them in a forked child.
 
-    Drawing is single-threaded matplotlib (3 s for the paper study), so a child
-    draws every other figure while this process draws the rest. The child
-    inherits the result (no pickling), writes its PNGs atomically, and exits as
-    soon as it is done, or as soon as this process is gone; whatever it did not
-    draw (it failed, or could not start) is drawn here.
+    The child exits when done or when this process is gone; whatever it did not draw is drawn here.
     """
     d.mkdir(parents=True, exist_ok=True)
     theirs = jobs[1::2] if len(jobs) > 1 and (os.cpu_count() or 1) > 1 and hasattr(os, "fork") else []
@@ -90,11 +80,11 @@ def _fork_drawer(result: StudyResult, d: Path, jobs: list[FigureJob]) -> int | N
 
 
 def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
-    """Write every figure into ``directory``; return ``{title: path relative to its parent}``.
+    """Write every figure into ``directory`` (unless ``manifest.json`` holds the same results' digest).
 
-    The figures are a function of the study's results: when ``directory`` holds
-    figures of the same results (``manifest.json``, a sha256 of the summary and the
-    per-design table), they are not drawn again.
+    Returns:
+        ``{title: path relative to the parent of directory}``.
+
     """
     d = Path(directory)
     digest = _digest(result)

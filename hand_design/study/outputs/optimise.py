@@ -1,21 +1,6 @@
-"""What ``hand-design optimise`` writes: the best URDF, the evaluations, the front, a plot, a report, a summary.
+"""What ``hand-design optimise`` writes (:data:`OPTIMISE_FILES`, :data:`OPTIMISE_FIGURES`; README: optimise).
 
-Files (in the output folder, each written atomically; ``summary.json`` last):
-
-- ``best.urdf``: the best design's hand (with visuals): the paper's template, or the
-  space's template expanded with the best arguments;
-- ``evaluations.csv``: every evaluated design (the normalisation sample first), its
-  variables, terms, overlaps and objective, then its opposable overlaps and z2p
-  (empty without orientation masks);
-- ``pareto.csv``: the non-dominated feasible designs of the search (``nsga2``, ``exhaustive``);
-- ``figures/convergence.png``: the best objective against the designs evaluated;
-- ``config.toml``: the configuration, as run (``--config`` it to rerun);
-- ``report.md``: the space, the search, the optimum and the paper's optimum at the same weights;
-- ``summary.json``: the same numbers for scripts (``best.parameters``: every parameter of the
-  best design, name to value, angles of the paper hand in degrees; ``best.objective``; on the paper
-  hand ``best.thumb``, ``best.finger`` ...).
-
-Nothing in them depends on the clock or the cache, so a rerun writes the same bytes.
+Each file is written atomically, ``summary.json`` last; nothing depends on the clock or the cache.
 """
 
 from __future__ import annotations
@@ -34,6 +19,7 @@ from ...urdf import generate_urdf
 from ..optimise import Evaluation, OptimiseResult
 from ..run import StudyResult
 from .plotting import pyplot, save_png
+from .summary import number
 from .tables import _csv, format_number
 
 #: Files ``optimise`` writes at the top of its output folder.
@@ -80,10 +66,6 @@ def evaluations_csv(result: OptimiseResult, rows: list[Evaluation] | None = None
     return _csv(out)
 
 
-def _number(x: float) -> float | None:
-    return None if math.isnan(x) else x
-
-
 def _objective_terms(terms: Any, overlap_term: str) -> dict[str, float]:
     """The terms for the summary; ``z2`` that of the objective's overlap term."""
     out = {k: getattr(terms, k) for k in TERM_NAMES}
@@ -115,8 +97,8 @@ def best_design(result: OptimiseResult) -> dict[str, Any]:
         "objective": b.objective,
         "terms": _objective_terms(b.terms, result.config.objective.overlap_term),
         "overlaps": dict(b.terms.overlaps),
-        "opposable": {f: _number(b.terms.opposable.get(f, math.nan)) for f in finger_names(result)},
-        "z2p": _number(b.terms.z2p),
+        "opposable": {f: number(b.terms.opposable.get(f, math.nan)) for f in finger_names(result)},
+        "z2p": number(b.terms.z2p),
     }
 
 
@@ -128,7 +110,7 @@ def paper_optimum(study: StudyResult) -> dict[str, Any]:
         "finger": list(opt.finger),
         "objective": opt.objective,
         "terms": {k: opt.terms[k] for k in TERM_NAMES},
-        "z2p": _number(opt.z2p),
+        "z2p": number(opt.z2p),
     }
 
 
@@ -146,7 +128,7 @@ def summary(result: OptimiseResult, paper: StudyResult | None) -> dict[str, Any]
         "free_variables": [v.name for v in cfg.space.free],
         "normalisation": {
             "method": info.method, "description": info.description, "samples": info.samples, "seed": info.seed,
-            "z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s, "z_p": _number(n.z_p),
+            "z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s, "z_p": number(n.z_p),
         },
         "evaluations": result.search_evaluations,
         "normalisation_evaluations": sum(1 for e in result.evaluations if e.stage == "normalisation")
@@ -208,7 +190,6 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
 
 
 def _space_section(result: OptimiseResult) -> list[str]:
-    """The report's title, its method and weights, and its design space."""
     cfg = result.config
     return [
         "# Design-space optimisation",
@@ -230,7 +211,6 @@ def _space_section(result: OptimiseResult) -> list[str]:
 
 
 def _search_section(result: OptimiseResult, s: dict[str, Any]) -> list[str]:
-    """The report's search: designs evaluated, proposals rejected, runs."""
     cfg = result.config
     return [
         "## Search",
@@ -250,7 +230,6 @@ def _search_section(result: OptimiseResult, s: dict[str, Any]) -> list[str]:
 
 
 def _optimum_section(b: dict[str, Any]) -> list[str]:
-    """The report's optimum: its parameters, lengths, objective."""
     return [
         "## Optimum",
         "",
@@ -273,7 +252,6 @@ def _optimum_section(b: dict[str, Any]) -> list[str]:
 
 
 def _paper_section(result: OptimiseResult, p: dict[str, Any], b: dict[str, Any]) -> list[str]:
-    """The report's comparison with the paper's optimum at the same weights."""
     return [
         "## Against the paper's optimum at the same weights",
         "",
@@ -303,7 +281,6 @@ def _paper_section(result: OptimiseResult, p: dict[str, Any], b: dict[str, Any])
 
 
 def _pareto_section(s: dict[str, Any]) -> list[str]:
-    """The report's Pareto front."""
     return [
         "## Pareto front",
         "",
@@ -323,7 +300,7 @@ def best_urdf(result: OptimiseResult) -> str:
 
 
 def write_optimise_outputs(result: OptimiseResult, output: str | Path, paper: StudyResult | None = None) -> list[Path]:
-    """Write every file of the module docstring under ``output``; returns the paths written.
+    """Write every file of ``optimise`` under ``output``; returns the paths written.
 
     Raises:
         OutputError: The folder is locked by another process, or a file cannot be written.

@@ -1,9 +1,6 @@
 """The study's tables: designs, pairs, Pareto front, weight map, resolution.
 
-CSV by default: every number is written as Python's shortest round-trip repr
-(NaN as an empty cell), so a rerun gives byte-identical tables. The designs and
-pairs tables (154 MiB of CSV at a 0.005 length step) can be Parquet instead
-(``table_format="parquet"``, with the optional pyarrow), with typed columns.
+CSV numbers are Python's shortest round-trip repr (NaN empty); the designs and pairs tables may be Parquet.
 """
 
 from __future__ import annotations
@@ -109,11 +106,7 @@ def _design_row(
 
 
 def reachability_index(m: ChainMetrics) -> float:
-    """``m.reachability_index`` (NaN without orientation masks), with numpy's bit count where there is one.
-
-    The same numbers as :attr:`ChainMetrics.reachability_index`, about 10 times
-    faster (the designs table is written twice per run, once for the figures).
-    """
+    """``m.reachability_index`` (NaN without orientation masks), 10 times faster with numpy's bit count."""
     v = m.voxels
     count = getattr(np, "bitwise_count", None)
     if v.orientations is None or not v.count or count is None:
@@ -159,13 +152,7 @@ def pairs_header(result: StudyResult) -> list[str]:
 
 
 def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
-    """The pairs table one thumb design at a time (rows of all its finger designs), as columns.
-
-    Every evaluated pair: overlaps, terms, feasibility, the objective of every
-    case, then the opposable overlaps and z2p (empty without orientation masks).
-    Each block is a list of columns in :func:`pairs_header` order: the ids
-    and lengths as str, the set flags and feasibility as int, the rest as float.
-    """
+    """The pairs table one thumb design at a time, as columns in :func:`pairs_header` order (str, int, float)."""
     t = result.pairs
     cases = [c.name for c in result.config.cases]
     drows, dcols = set(result.design_rows), set(result.design_cols)
@@ -216,11 +203,7 @@ def pairs_digest(result: StudyResult) -> str:
 
 
 def write_pairs_csv(result: StudyResult, fh: IO[str]) -> None:
-    """Stream ``pairs.csv`` to ``fh`` (millions of rows at fine length steps).
-
-    No field needs quoting (ids, ``0.17/0.17/0.17`` lengths and numbers), so rows
-    are joined directly; numbers are their shortest round-trip repr, NaN empty.
-    """
+    """Stream ``pairs.csv`` to ``fh``; no field needs quoting, so rows are joined directly."""
     fh.write(",".join(pairs_header(result)) + "\n")
     for block in pairs_blocks(result):
         text = [c if isinstance(c[0], str) else ["" if x != x else repr(x) for x in c] for c in block if c]
@@ -229,10 +212,7 @@ def write_pairs_csv(result: StudyResult, fh: IO[str]) -> None:
 
 
 def write_pairs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[bytes]) -> None:
-    """Write the pairs table to ``path`` (or a binary file) as Parquet in row groups of about :data:`PARQUET_ROWS`.
-
-    Columns as in ``pairs.csv``, typed: str, int8 flags, float64 numbers (NaN kept).
-    """
+    """Write the pairs table to ``path`` (or a binary file) as Parquet in row groups of about :data:`PARQUET_ROWS`."""
     pa, pq = _pyarrow()
     header = pairs_header(result)
     writer = None
