@@ -1,13 +1,6 @@
-"""Command-line interface: ``hand-design <command> ...``.
+"""Command-line interface: ``hand-design <command> ...``; each command family's module adds it by ``register(sub)``.
 
-Every :class:`~hand_design.exceptions.HandDesignError` becomes a one-line
-message on stderr and exit status 2, with no traceback.
-
-Each command family lives in its own module, which adds its subcommands with
-``register(sub)``: :mod:`.design` (``urdf``, ``evaluate``), :mod:`.study`
-(``reproduce``, ``resolution``), :mod:`.optimise` (``optimise``), :mod:`.model` (``evaluate-model``, alias
-``evaluate-urdf``) and :mod:`.show` (``show``). Helpers shared by several
-commands are in :mod:`.common`.
+Every :class:`~hand_design.exceptions.HandDesignError` becomes a one-line message on stderr and exit status 2.
 """
 
 from __future__ import annotations

@@ -1,14 +1,6 @@
-"""The command-line options that pick a model's chains and sample them, shared by ``evaluate-model`` and ``show``.
+"""The options that pick a model's chains and sample them, shared by ``evaluate-model`` and ``show``.
 
-:func:`add_model_args` adds them: the template arguments (``--arg NAME:=VALUE``),
-the tips and the thumb, the base, holds, ranges, tip offsets, mimic overrides,
-pad normals, the steps, the voxel edge, the engine, the orientation bins and the
-opposition tolerance. :func:`hand_from_args` turns them into the three values of
-one evaluation: the :class:`~hand_design.model.HandModel` (loaded from its
-:class:`~hand_design.sources.load.HandSource`), its
-:class:`~hand_design.spec.HandSpec` and the :class:`~hand_design.sampling.Sampling`.
-Degrees become radians here, except for prismatic joints, whose values stay in
-the model's length units.
+:func:`hand_from_args` turns them into a model, its spec and a sampling; degrees become radians here.
 """
 
 from __future__ import annotations
@@ -26,8 +18,8 @@ from ..sources.load import HandSource, parse_arguments
 from ..spec import HandSpec
 from ..terms import MEAN
 from .common import (
-    ENGINE_HELP,
     FLAG_HINTS,
+    add_options,
     add_orientation_args,
     add_pad_normal_arg,
     orientation_from_args,
@@ -151,9 +143,7 @@ def spec_from_args(hand: HandModel, args: argparse.Namespace) -> HandSpec:
 
 
 def sampling_from_args(args: argparse.Namespace) -> Sampling:
-    """The sampling of ``--step``, ``--linear-step``, ``--voxel``, ``--fit-step``, ``--engine``, ``--length``,
-    ``--bins`` and ``--opposition`` (each where the command has it).
-    """  # noqa: D205
+    """The sampling of the sampling options (each where the command has it)."""
     step_deg = check_step(parse_float(args.step, "--step"), "joint step (--step, degrees)")
     linear = getattr(args, "linear_step", None)
     voxel = getattr(args, "voxel", None)
@@ -186,22 +176,12 @@ def add_model_args(
     engine: bool = True,
     length: bool = True,
 ) -> None:
-    """Add the options that pick and sample a model's chains to ``p``.
-
-    Args:
-        p: The parser.
-        tip_flag: The flag of the (repeatable) tip frames.
-        thumb_flag: The flag of the thumb's tip frame (None: no such option).
-        engine: Add ``--engine``.
-        length: Add ``--length`` (the characteristic length).
-
-    """
+    """Add the options that pick and sample a model's chains to ``p`` (``thumb_flag`` None: no thumb option)."""
     _add_chain_args(p, tip_flag, thumb_flag)
     _add_sampling_args(p, engine, length)
 
 
 def _add_chain_args(p: argparse.ArgumentParser, tip_flag: str, thumb_flag: str | None) -> None:
-    """The options that pick the model's chains: template arguments, tips, base, holds, ranges, mimics."""
     p.add_argument(
         "--arg",
         dest="xacro_args",
@@ -257,7 +237,6 @@ def _add_chain_args(p: argparse.ArgumentParser, tip_flag: str, thumb_flag: str |
 
 
 def _add_sampling_args(p: argparse.ArgumentParser, engine: bool, length: bool) -> None:
-    """The options that sample the chains: steps, voxel, orientation, and optionally engine and length."""
     p.add_argument("--step", default="10", metavar="DEG", help="revolute joint step in degrees (default 10)")
     p.add_argument("--linear-step", metavar="SIZE", help="prismatic joint step in model units")
     p.add_argument(
@@ -270,6 +249,6 @@ def _add_sampling_args(p: argparse.ArgumentParser, engine: bool, length: bool) -
     )
     add_orientation_args(p)
     if engine:
-        p.add_argument("--engine", help=ENGINE_HELP)
+        add_options(p, "engine")
     if length:
         p.add_argument("--length", metavar="L", help="characteristic length (default: mean base-to-tip distance)")

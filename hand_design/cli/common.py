@@ -1,11 +1,4 @@
-"""Helpers shared by several ``hand-design`` commands.
-
-The program name and usage exit status, the reference lengths, the argument
-groups common to several subcommands (design lengths, study configuration and
-cache), their conversion to parameters and configurations, logging set-up and
-the checks of output files and directories. Heavy modules are imported inside
-the functions, so that building the parser stays cheap.
-"""
+"""Helpers shared by several ``hand-design`` commands: shared options, their parsing, logging, output checks."""
 
 from __future__ import annotations
 
@@ -13,7 +6,7 @@ import argparse
 import logging
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 if TYPE_CHECKING:
     from ..hand_parameters import HandParameters
@@ -27,9 +20,6 @@ PROG = "hand-design"
 EXIT_USAGE = 2
 
 #: The command-line flags of the library parameters named by :attr:`HandDesignError.fix`.
-#: Help of every ``--engine`` flag.
-ENGINE_HELP = "compiled (default; numpy when numba is missing), numpy or reference (Pinocchio per configuration; slow)"
-
 FLAG_HINTS: dict[str, str] = {
     "ranges": "--range JOINT LO HI",
     "fit_step": "--fit-step",
@@ -50,6 +40,48 @@ def error_line(exc: HandDesignError) -> str:
 
 REFERENCE_THUMB = ("0.17", "0.17", "0.17")
 REFERENCE_FINGER = ("0.15", "0.15", "0.15")
+
+
+def positive_int(text: str) -> int:
+    """Argparse type: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+#: Help of ``--engine``.
+ENGINE_HELP = "compiled (default; numpy when numba is missing), numpy or reference (Pinocchio per configuration; slow)"
+#: Options several commands share, declared once: ``{name: (flags, add_argument keywords)}``.
+OPTIONS: dict[str, tuple[tuple[str, ...], dict[str, Any]]] = {
+    "quiet": (("--quiet",), {"action": "store_true", "help": "no progress bars or log lines"}),
+    "json": (("--json",), {"action": "store_true", "help": "print JSON instead of a table"}),
+    "print_config": (("--print-config",), {"action": "store_true", "help": "print the configuration as TOML and exit"}),
+    "workers": (
+        ("--workers",),
+        {"type": positive_int, "metavar": "N", "help": "worker processes (default: all cores)"},
+    ),
+    "engine": (("--engine",), {"help": ENGINE_HELP}),
+    "cache_dir": (
+        ("--cache-dir",),
+        {
+            "metavar": "DIR",
+            "help": "per-design cache, shared by every output folder "
+            "(default: $HAND_DESIGN_CACHE, else $XDG_CACHE_HOME/hand_design, else ~/.cache/hand_design)",
+        },
+    ),
+    "no_cache": (("--no-cache",), {"action": "store_true", "help": "do not read or write the cache"}),
+}
+
+
+def add_options(p: argparse.ArgumentParser | argparse._ArgumentGroup, *names: str, **overrides: Any) -> None:
+    """Add the shared options ``names`` of :data:`OPTIONS` to ``p``; ``overrides``: keywords of each that differ."""
+    for name in names:
+        flags, kw = OPTIONS[name]
+        p.add_argument(*flags, **{**kw, **overrides.get(name, {})})
 
 
 def add_design_args(p: argparse.ArgumentParser) -> None:
@@ -149,11 +181,7 @@ def setup_logging(quiet: bool) -> None:
 
 
 def load_config(args: argparse.Namespace) -> StudyConfig:
-    """The study configuration of ``--config`` (the defaults without it), with ``--weights`` cases added.
-
-    ``--weights C1 C2 C3 [C4]`` adds a case (C4 weights the opposable overlap z2p);
-    ``--overlap-term`` (where the command has it) sets ``[search] overlap_term``.
-    """
+    """The study configuration of ``--config`` (the defaults without it), with ``--weights`` and ``--overlap-term``."""
     from dataclasses import replace
 
     from ..exceptions import InvalidParameterError
@@ -199,11 +227,7 @@ def load_config(args: argparse.Namespace) -> StudyConfig:
 
 
 def cache_for(args: argparse.Namespace) -> DesignCache:
-    """The user's design cache, or ``--cache-dir``; a disabled one with ``--no-cache``.
-
-    See :func:`hand_design.study.cache.cache_root` for where it lives and the errors of an unusable
-    folder. Call it before anything is written, and after :func:`setup_logging`: it logs the folder.
-    """
+    """The user's design cache (:func:`~hand_design.study.cache.cache_root`), ``--cache-dir``, or ``--no-cache``."""
     from ..study.cache import cache_root
 
     cache = cache_root(args.cache_dir, enabled=not args.no_cache)
@@ -241,38 +265,11 @@ def check_output_file(path: Path) -> None:
         raise OutputError(f"cannot write {str(path)!r}: directory {str(parent)!r} is missing or not writable")
 
 
-#: Help of ``--cache-dir``.
-CACHE_DIR_HELP = (
-    "per-design cache, shared by every output folder (default: $HAND_DESIGN_CACHE, else "
-    "$XDG_CACHE_HOME/hand_design, else ~/.cache/hand_design)"
-)
-
-
-def add_cache_args(p: argparse.ArgumentParser) -> None:
-    """Add ``--cache-dir`` and ``--no-cache`` to ``p``."""
-    p.add_argument("--cache-dir", metavar="DIR", help=CACHE_DIR_HELP)
-    p.add_argument("--no-cache", action="store_true", help="do not read or write the cache")
-
-
 def add_study_args(p: argparse.ArgumentParser) -> None:
-    """Add ``--config`` and the cache arguments to ``p``."""
+    """Add ``--config``, the cache arguments and ``--quiet`` to ``p``."""
     p.add_argument("--config", metavar="FILE", help="study configuration (TOML); default: the paper's study")
-    add_cache_args(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bars or log lines")
+    add_options(p, "cache_dir", "no_cache", "quiet")
 
-
-def positive_int(text: str) -> int:
-    """Argparse type: a whole number >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
-    return value
-
-
-# ------------------------------------------------------------------ orientation flags (pad normals, bins, opposition)
 
 FLAG_HINTS["pad_normal"] = "--pad-normal FRAME X Y Z"
 

@@ -1,14 +1,4 @@
-"""The single-design commands: ``urdf`` and ``evaluate``.
-
-``urdf`` writes the URDF of one hand design (to stdout or a file);
-``evaluate`` computes every chain's metrics and the terms of one (thumb, finger)
-design pair and prints them as a table or JSON: per chain its orientation
-reachability index (the mean over its voxels of the fraction of the ``--bins``
-pad-normal bins reached there), per finger its overlap with the thumb and the
-opposable part of it (voxels where the thumb's pad and the finger's can face
-each other, within ``--opposition`` degrees). :func:`register` adds both
-subcommands to the parser.
-"""
+"""The single-design commands: ``urdf`` (one design's URDF) and ``evaluate`` (one design pair's metrics and terms)."""
 
 from __future__ import annotations
 
@@ -26,8 +16,8 @@ from ..sampling import Sampling
 from ..spec import HandSpec
 from ..voxels import check_voxel_size
 from .common import (
-    ENGINE_HELP,
     add_design_args,
+    add_options,
     add_orientation_args,
     orientation_from_args,
     params_from_args,
@@ -131,10 +121,7 @@ def _add_metric_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--finger-step", default="3", metavar="DEG", help="finger joint step in degrees (default 3)")
     p.add_argument("--voxel", default="0.05", metavar="SIZE", help="voxel edge, fraction of hand length (0.05)")
     add_orientation_args(p)
-    p.add_argument(
-        "--engine",
-        help=ENGINE_HELP,
-    )
+    add_options(p, "engine")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -151,5 +138,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_design_args(p)
     _add_metric_args(p)
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_options(p, "json")
     p.set_defaults(func=_cmd_evaluate)

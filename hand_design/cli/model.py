@@ -1,8 +1,4 @@
-"""The ``evaluate-model`` command (alias ``evaluate-urdf``) and ``compare``: any URDF, MJCF or Xacro hand.
-
-The options that pick and sample the chains are those of :mod:`hand_design.cli.chains`
-(shared with ``show``); the evaluation is :func:`hand_design.hand_metrics.evaluate_hand`.
-"""
+"""The ``evaluate-model`` command (alias ``evaluate-urdf``) and ``compare``: any URDF, MJCF or Xacro hand."""
 
 from __future__ import annotations
 
@@ -15,7 +11,7 @@ from ..exceptions import InvalidParameterError
 from ..hand_metrics import evaluate_hand
 from ..model import HandModel
 from .chains import add_model_args, hand_from_args, load_model
-from .common import add_orientation_args, add_pad_normal_arg, orientation_from_args, pad_normals_from_args
+from .common import add_options, add_orientation_args, add_pad_normal_arg, orientation_from_args, pad_normals_from_args
 
 
 def _list_tips(hand: HandModel) -> int:
@@ -69,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_model_args(p)
     p.add_argument("--tips", dest="list_tips", choices=["auto"], help="list the leaf frames (candidate tips) and exit")
     p.add_argument("--resolution", action="store_true", help="run the convergence study (steps x voxel sizes)")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_options(p, "json")
     p.set_defaults(func=run_command)
 
 
@@ -115,5 +111,5 @@ def register_compare(sub: argparse._SubParsersAction) -> None:
     add_pad_normal_arg(p)
     add_orientation_args(p)
     p.add_argument("-o", "--output", default="compare", metavar="DIR", help="output folder (default compare/)")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    add_options(p, "quiet", quiet={"help": "no progress lines"})
     p.set_defaults(func=run_compare)

@@ -1,13 +1,4 @@
-"""The ``optimise`` command: search a design space from TOML, write the best design and a report.
-
-``hand-design optimise --print-config`` prints the paper's design space as a
-CMA-ES study with case 1's weights; ``--config FILE`` runs a space (over the
-paper's hand, or over a Xacro template's arguments with ``[hand] model = ...``);
-``--list-parameters`` prints the parameters a space can vary, with their defaults. The
-output folder gets ``best.urdf``, ``evaluations.csv``, ``pareto.csv``
-(``nsga2``, ``exhaustive``), ``figures/convergence.png``, ``config.toml``,
-``report.md`` and ``summary.json`` (see :mod:`hand_design.study.outputs.optimise`).
-"""
+"""The ``optimise`` command: search a design space from TOML (:mod:`hand_design.study.outputs.optimise` writes it)."""
 
 from __future__ import annotations
 
@@ -16,7 +7,7 @@ import math
 import sys
 from typing import TYPE_CHECKING
 
-from .common import add_cache_args, cache_for, check_output_dir, positive_int, setup_logging
+from .common import add_options, cache_for, check_output_dir, setup_logging
 
 if TYPE_CHECKING:
     from ..study.optimise_config import OptimiseConfig
@@ -42,11 +33,7 @@ def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def parameter_lines(config: OptimiseConfig) -> list[str]:
-    """The design parameters of the configuration's source, one line each: name, kind, default, variable.
-
-    A template's are its numeric arguments (defaults with the fixed ``args``); its other
-    arguments follow, marked non-numeric. The paper's are its design parameters (angles in degrees).
-    """
+    """The design parameters of the configuration's source (a template's arguments), one line each."""
     space = config.space
     kinds = space.parameter_kinds
     variables = {v.name: v for v in space.variables}
@@ -131,7 +118,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--config", metavar="FILE", help="design space and search (TOML); default: the paper's space")
     p.add_argument("-o", "--output", default="optimise", metavar="DIR", help="output directory (default: optimise)")
-    p.add_argument("--print-config", action="store_true", help="print the configuration as TOML and exit")
+    add_options(p, "print_config")
     p.add_argument(
         "--list-parameters", action="store_true", help="print the design parameters (template arguments) and exit"
     )
@@ -141,8 +128,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--executor", choices=("serial", "processes"), help="design evaluation (default: processes on >1 core)"
     )
-    p.add_argument("--workers", type=positive_int, metavar="N", help="worker processes (default: all cores)")
+    add_options(p, "workers")
     p.add_argument("--no-paper", action="store_true", help="skip the paper study the report compares with")
-    add_cache_args(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bars or log lines")
+    add_options(p, "cache_dir", "no_cache", "quiet")
     p.set_defaults(func=_cmd_optimise)

@@ -1,13 +1,4 @@
-"""The ``show`` command: a hand design, or a hand URDF of one's own, in meshcat.
-
-``show`` builds the scene of a design (lengths, a weight case's optimum, and
-optionally a second design to compare), or with ``--urdf`` the tip workspaces
-of any hand URDF, draws it into a loopback meshcat server, and either writes it
-as a self-contained HTML file (with a legend overlay: the colour bar of the
-reachability index, the overlap and opposable counts) or serves it until Ctrl-C
-(the legend then goes to the console). :func:`register` adds the subcommand to
-the parser.
-"""
+"""The ``show`` command: a hand design, or any hand model, in meshcat (served, or written as HTML with a legend)."""
 
 from __future__ import annotations
 
@@ -70,8 +61,7 @@ def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple
     """Lengths of case ``case``'s optimum in the ``summary.json`` at ``path``; None when it has no such case.
 
     Raises:
-        InvalidParameterError: The file cannot be read, is not a summary written by
-            ``reproduce``, or its optimum does not fit ``hand``'s chain lengths.
+        InvalidParameterError: The file cannot be read, is no summary, or its optimum does not fit ``hand``.
 
     """
     import json
@@ -137,10 +127,7 @@ def _design_for_case(
 
 
 def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
-    """The paper hand's sampling: ``--thumb-step``, ``--finger-step``, ``--voxel``, ``--bins``, ``--opposition``.
-
-    Each one not given is the config's.
-    """
+    """The paper hand's sampling of ``--thumb-step``, ``--finger-step``, ``--voxel``, ``--bins``, ``--opposition``."""
     import math
     from dataclasses import replace
 
@@ -259,15 +246,12 @@ def _show_model(args: argparse.Namespace) -> int:
 
 @contextlib.contextmanager
 def _hangup_stops() -> Iterator[None]:
-    """Inside the block, SIGTERM and SIGHUP raise KeyboardInterrupt: they stop the command like Ctrl-C.
-
-    Only the main thread can set signal handlers; elsewhere the block runs unchanged.
-    """
+    """Inside the block (on the main thread), SIGTERM and SIGHUP raise KeyboardInterrupt, like Ctrl-C."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
-    def interrupt(signum: int, frame: object) -> None:
+    def interrupt(_signum: int, _frame: object) -> None:
         raise KeyboardInterrupt
 
     saved = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}

@@ -1,18 +1,11 @@
-"""The study commands: ``reproduce`` and ``resolution``.
-
-``reproduce`` runs the whole study (both design sets, normalisation, every
-weight case) on the chosen executor and writes its tables, figures, URDFs of
-the optima and report; ``resolution`` tabulates the workspace volume of the
-reference design's thumb and index finger by voxel size and joint step.
-:func:`register` adds both subcommands to the parser.
-"""
+"""The study commands: ``reproduce`` (the whole study) and ``resolution`` (volume by voxel size and joint step)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from .common import add_study_args, cache_for, check_output_dir, load_config, positive_int, setup_logging
+from .common import add_options, add_study_args, cache_for, check_output_dir, load_config, setup_logging
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
@@ -24,8 +17,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ..study.outputs.tables import check_table_format
     from ..study.run import run_study
 
-    # Every input is checked before anything is written.
-    config = load_config(args)
+    config = load_config(args)  # every input is checked before anything is written
     if args.print_config:
         sys.stdout.write(config.to_toml())
         return 0
@@ -118,7 +110,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("-o", "--output", default="results", metavar="DIR", help="output directory (default: results)")
     add_study_args(p)
-    p.add_argument("--print-config", action="store_true", help="print the configuration as TOML and exit")
+    add_options(p, "print_config")
     p.add_argument(
         "--weights",
         nargs="+",
@@ -143,11 +135,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="tcp://HOST:PORT",
         help="with --executor dask: a running dask.distributed scheduler (default: start a LocalCluster)",
     )
-    p.add_argument(
-        "--workers",
-        type=positive_int,
-        metavar="N",
-        help="worker processes (default: all cores; at most 4 per core and 1 per design)",
+    add_options(
+        p, "workers", workers={"help": "worker processes (default: all cores; at most 4 per core and 1 per design)"}
     )
     p.add_argument("--resolution", action="store_true", help="also run the resolution study")
     p.add_argument(
@@ -166,5 +155,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("-o", "--output", metavar="DIR", help="also write resolution.json here")
     add_study_args(p)
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_options(p, "json")
     p.set_defaults(func=_cmd_resolution)
