@@ -1,8 +1,4 @@
-"""Figures of ``compare``: normalised metrics per hand as grouped bars, and each hand's workspace clouds.
-
-The orientation panels (reachability index, opposable overlap) are drawn when
-some hand has them (tips with pad normals).
-"""
+"""Figures of ``compare``: normalised metrics per hand as grouped bars, and each hand's workspace clouds."""
 
 from __future__ import annotations
 
@@ -97,8 +93,7 @@ def hand_clouds(result: ComparedHand, path: Path, points: int = 4000, seed: int 
         for ax, (i, j) in zip(axes, ((0, 1), (0, 2), (1, 2))):
             ax.scatter(pos[:, i], pos[:, j], s=1, color=f"C{k}", alpha=0.4, label=tip if i == 0 and j == 1 else None)
     for ax, (a, b) in zip(axes, (("x", "y"), ("x", "z"), ("y", "z"))):
-        ax.set_xlabel(a)
-        ax.set_ylabel(b)
+        ax.set(xlabel=a, ylabel=b)
         ax.set_aspect("equal", adjustable="datalim")
     axes[0].legend(markerscale=8, fontsize=7, loc="best")
     fig.suptitle(

@@ -1,8 +1,4 @@
-"""Figures of the design set.
-
-Per-design metrics, every case's objective, the optima's phalanx ratios, the Pareto front, the weight
-map and the resolution study.
-"""
+"""Figures of the design set: per-design metrics, objectives, ratios, Pareto front, weight map, resolution."""
 
 from __future__ import annotations
 
@@ -44,37 +40,15 @@ def design_distributions(result: StudyResult, path: Path) -> Path:
         vmin, vmax = (float(b[finite].min()), float(b[finite].max())) if finite.any() else (0.0, 1.0)
         member = np.array([i in in_design for i in order])
         x = np.arange(len(order))
+        norm, des, scale = finite & ~member, finite & member, {"cmap": "viridis", "vmin": vmin, "vmax": vmax}
+        edge = {"edgecolors": "black", "linewidths": 0.6}
         for col, (attr, label) in enumerate(metrics):
             ax = axes[row, col]
             values = getattr(table, attr)[order]
             ax.scatter(x[~finite], values[~finite], s=12, color="0.8", label="no feasible partner")
-            sc = ax.scatter(
-                x[finite & ~member],
-                values[finite & ~member],
-                s=14,
-                c=b[finite & ~member],
-                cmap="viridis",
-                vmin=vmin,
-                vmax=vmax,
-                marker="o",
-                label="normalisation set",
-            )
-            ax.scatter(
-                x[finite & member],
-                values[finite & member],
-                s=30,
-                c=b[finite & member],
-                cmap="viridis",
-                vmin=vmin,
-                vmax=vmax,
-                marker="D",
-                edgecolors="black",
-                linewidths=0.6,
-                label="design set",
-            )
-            ax.set_xlabel(f"{chain} designs, sorted by workspace volume")
-            ax.set_ylabel(label)
-            ax.set_title(f"{chain}: {attr}")
+            sc = ax.scatter(x[norm], values[norm], s=14, c=b[norm], **scale, marker="o", label="normalisation set")
+            ax.scatter(x[des], values[des], s=30, c=b[des], **scale, **edge, marker="D", label="design set")
+            ax.set(xlabel=f"{chain} designs, sorted by workspace volume", ylabel=label, title=f"{chain}: {attr}")
             if col == 0:
                 ax.legend(loc="upper left", fontsize=8)
         fig.colorbar(sc, ax=axes[row, :].tolist(), label=f"best objective f (case {first}) over partners")
@@ -100,8 +74,7 @@ def case_objectives(result: StudyResult, path: Path) -> Path:
         ax.plot(opt.finger_index, opt.thumb_index, marker="*", color="red", ms=16, mec="white", label="optimum")
         w = ", ".join(f"{x:g}" for x in c.weights)
         ax.set_title(f"case {c.name} ({w}), group {groups[c.name]}", fontsize=10)
-        ax.set_xlabel("finger design (design-set order)")
-        ax.set_ylabel("thumb design (design-set order)")
+        ax.set(xlabel="finger design (design-set order)", ylabel="thumb design (design-set order)")
         fig.colorbar(im, ax=ax, label="objective f")
         if k == 0:
             ax.legend(loc="lower left", fontsize=8)
@@ -125,19 +98,12 @@ def group_ratios(result: StudyResult, path: Path) -> Path:
         for j, name in enumerate(parts[kind]):
             bars = ax.bar(labels, ratios[:, j], bottom=bottom, color=colors[j], label=name)
             for b, v, L in zip(bars, ratios[:, j], lengths[:, j]):
-                ax.text(
-                    b.get_x() + b.get_width() / 2,
-                    b.get_y() + v / 2,
-                    f"{v:.0f}%\n({L:.2f})",
-                    ha="center",
-                    va="center",
-                    fontsize=8,
-                    color="white",
-                )
+                x, y = b.get_x() + b.get_width() / 2, b.get_y() + v / 2
+                ax.text(x, y, f"{v:.0f}%\n({L:.2f})", ha="center", va="center", fontsize=8, color="white")
             bottom += ratios[:, j]
-        ax.set_ylabel("share of chain length [%]")
-        ax.set_ylim(0, 100)
-        ax.set_title(f"{kind} phalanx ratios of each group's optimum")
+        ax.set(
+            ylabel="share of chain length [%]", ylim=(0, 100), title=f"{kind} phalanx ratios of each group's optimum"
+        )
         ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
     return save_png(fig, path)
 
@@ -150,24 +116,17 @@ def pareto_projections(result: StudyResult, path: Path) -> Path:
     front = result.pareto
     fig, axes = plt.subplots(1, 3, figsize=(16, 5), constrained_layout=True)
     names = {"z1": "z1, manipulability [HL³/rad³]", "z2": "z2, workspace [HL³]", "z3": "z3, sensitivity [HL/rad]"}
+    arrow = {"z1": " ↑", "z2": " ↑", "z3": " ↓"}
+    ring = {"facecolors": "none", "edgecolors": "red", "linewidths": 1.5}
     for ax, (a, b) in zip(axes, (("z1", "z2"), ("z1", "z3"), ("z2", "z3"))):
         x, y = t.term(a), t.term(b)
         ax.scatter(x[ok & ~front], y[ok & ~front], s=8, color="0.7", label="feasible pair")
         ax.scatter(x[front], y[front], s=18, color="#1f77b4", label=f"Pareto front ({int(front.sum())})")
         for k, (name, o) in enumerate(result.optima.items()):
-            ax.scatter(
-                [x[o.thumb_index, o.finger_index]],
-                [y[o.thumb_index, o.finger_index]],
-                s=90,
-                marker=CASE_MARKERS[k % len(CASE_MARKERS)],
-                facecolors="none",
-                edgecolors="red",
-                linewidths=1.5,
-                label=f"case {name}",
-            )
-        ax.set_xlabel(names[a] + (" ↑" if a != "z3" else " ↓"))
-        ax.set_ylabel(names[b] + (" ↑" if b != "z3" else " ↓"))
-        ax.set_title(f"{a} vs {b}")
+            i, j = o.thumb_index, o.finger_index
+            marker = CASE_MARKERS[k % len(CASE_MARKERS)]
+            ax.scatter([x[i, j]], [y[i, j]], s=90, marker=marker, **ring, label=f"case {name}")
+        ax.set(xlabel=names[a] + arrow[a], ylabel=names[b] + arrow[b], title=f"{a} vs {b}")
     axes[0].legend(fontsize=8, loc="best", ncol=2)
     fig.suptitle(f"Pareto front of the design set: {int(front.sum())} of {front.size} pairs ({int(ok.sum())} feasible)")
     return save_png(fig, path)
@@ -207,18 +166,9 @@ def ternary_weight_map(result: StudyResult, path: Path) -> Path:
         f"{100 * r.share:.1f}%" + (f" (cases {', '.join(r.cases)})" if r.cases else "")
         for r in regions[:12]
     ]
-    ax.legend(
-        handles,
-        texts,
-        fontsize=8,
-        loc="upper right",
-        title="winner (share of the simplex)",
-        title_fontsize=9,
-        framealpha=0.95,
-    )
-    ax.set_aspect("equal")
-    ax.set_xlim(-0.08, 1.08)
-    ax.set_ylim(-0.12, 0.95)
+    legend = {"title": "winner (share of the simplex)", "title_fontsize": 9, "framealpha": 0.95}
+    ax.legend(handles, texts, fontsize=8, loc="upper right", **legend)
+    ax.set(aspect="equal", xlim=(-0.08, 1.08), ylim=(-0.12, 0.95))
     ax.axis("off")
     ax.set_title(
         f"Winning design over {len(w):,} weight triples (step 0.01); "
@@ -237,28 +187,17 @@ def resolution_plot(result: StudyResult, path: Path) -> Path:
     cmap = plt.get_cmap("viridis")
     for ax, chain in zip(axes, ("thumb", "index")):
         for k, size in enumerate(sizes):
-            rows = sorted(
-                (r for r in res.rows if r.chain == chain and r.voxel_size == size), key=lambda r: r.joint_step
-            )
+            rows = sorted((r for r in res.rows if (r.chain, r.voxel_size) == (chain, size)), key=lambda r: r.joint_step)
             x = [to_degrees(r.joint_step) for r in rows]
             y = [r.volume for r in rows]
             color = cmap(k / max(1, len(sizes) - 1))
             ax.plot(x, y, marker="o", color=color, label=f"voxel {size:g}")
             ch = res.choice(chain, size)
             if ch.converged:
-                ax.plot(
-                    [to_degrees(ch.joint_step)],
-                    [res.volume(chain, size, ch.joint_step)],
-                    "o",
-                    ms=14,
-                    mfc="none",
-                    mec="red",
-                    mew=2,
-                )
+                volume = res.volume(chain, size, ch.joint_step)
+                ax.plot([to_degrees(ch.joint_step)], [volume], "o", ms=14, mfc="none", mec="red", mew=2)
         ax.plot([], [], "o", ms=10, mfc="none", mec="red", mew=2, label="chosen step")
-        ax.set_xlabel("joint step [deg]")
-        ax.set_ylabel("workspace volume [HL³]")
-        ax.set_title(f"{chain}: volume vs joint step")
+        ax.set(xlabel="joint step [deg]", ylabel="workspace volume [HL³]", title=f"{chain}: volume vs joint step")
         ax.invert_xaxis()
         ax.legend(fontsize=8)
     return save_png(fig, path)

@@ -1,8 +1,4 @@
-"""Figures of the optima's workspaces.
-
-The voxel clouds of the chains with their thumb-finger overlaps, and the orientation reachability
-with the opposable overlap.
-"""
+"""Figures of the optima's workspaces: voxel clouds with the overlaps, reachability with the opposable overlap."""
 
 from __future__ import annotations
 
@@ -28,37 +24,21 @@ if TYPE_CHECKING:
 def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1", "2")) -> Path:
     """Workspace voxel clouds and thumb-finger overlaps of two cases' optima, in 3D."""
     plt = pyplot()
-    names = [c for c in cases if c in result.optima] or [result.config.cases[0].name]
+    names = _figure_cases(result, cases)
     fig = plt.figure(figsize=(7 * len(names), 6.5), constrained_layout=True)
     for k, name in enumerate(names):
         ax = fig.add_subplot(1, len(names), k + 1, projection="3d")
-        opt = result.optima[name]
-        i = result.design_rows[opt.thumb_index]
-        j = result.design_cols[opt.finger_index]
-        thumb = result.thumb[i].voxels
-        for chain, vox in (("thumb", thumb), *((f, result.fingers[j][f].voxels) for f in FINGER_NAMES)):
+        opt, thumb, fingers = _optimum_voxels(result, name)
+        for chain, vox in (("thumb", thumb), *((f, fingers[f]) for f in FINGER_NAMES)):
             c = vox.centers()
-            ax.scatter(
-                c[:, 0], c[:, 1], c[:, 2], s=5, alpha=0.45, color=CHAIN_COLORS[chain], label=chain, depthshade=False
-            )
-        shared = [thumb.intersection(result.fingers[j][f].voxels).centers() for f in FINGER_NAMES]
+            ax.scatter(*c.T, s=5, alpha=0.45, color=CHAIN_COLORS[chain], label=chain, depthshade=False)
+        shared = [thumb.intersection(fingers[f]).centers() for f in FINGER_NAMES]
         allshared = np.concatenate(shared) if shared else np.zeros((0, 3))
-        ax.scatter(
-            allshared[:, 0],
-            allshared[:, 1],
-            allshared[:, 2],
-            s=5,
-            color="black",
-            marker="s",
-            alpha=0.9,
-            depthshade=False,
-            label=f"thumb-finger overlap ({len(allshared)} voxels)",
-        )
-        every = np.concatenate([thumb.centers(), *(result.fingers[j][f].voxels.centers() for f in FINGER_NAMES)])
+        label = f"thumb-finger overlap ({len(allshared)} voxels)"
+        ax.scatter(*allshared.T, s=5, color="black", marker="s", alpha=0.9, depthshade=False, label=label)
+        every = np.concatenate([thumb.centers(), *(fingers[f].centers() for f in FINGER_NAMES)])
         ax.set_box_aspect(tuple(np.ptp(every, axis=0) + 1e-9))
-        ax.set_xlabel("x [HL]")
-        ax.set_ylabel("y [HL]")
-        ax.set_zlabel("z [HL]")
+        ax.set(xlabel="x [HL]", ylabel="y [HL]", zlabel="z [HL]")
         ax.set_title(
             f"case {name}: thumb {'/'.join(f'{x:.2f}' for x in opt.thumb)}, "
             f"finger {'/'.join(f'{x:.2f}' for x in opt.finger)}",
@@ -88,10 +68,7 @@ def _figure_cases(result: StudyResult, cases: tuple[str, ...]) -> list[str]:
 def _max_projection(
     voxels: VoxelSet, index: np.ndarray, axis: int
 ) -> tuple[np.ndarray, tuple[float, float, float, float]]:
-    """The max of ``index`` over ``axis`` on the voxels' grid (NaN where no voxel), and its imshow extent.
-
-    The image's rows are the second remaining axis (drawn upwards), its columns the first.
-    """
+    """The max of ``index`` over ``axis`` on the voxels' grid (NaN where no voxel), and its imshow extent."""
     ijk = voxels.indices
     a, b = [k for k in range(3) if k != axis]
     lo = ijk.min(axis=0)
@@ -114,14 +91,7 @@ def _optimum_voxels(result: StudyResult, name: str) -> tuple[Optimum, VoxelSet, 
 
 
 def optimum_opposition(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1", "2")) -> Path:
-    """Orientation reachability and opposable overlap of two cases' optima (one row per optimum).
-
-    Columns: the thumb's and the index finger's reachability index (the fraction of
-    orientation bins reached per voxel) as a max projection along z onto the x-y
-    plane; and the thumb-finger overlap voxels seen along y (x-z plane), the cells
-    where some overlap voxel is opposable (a thumb pad normal opposes a finger pad
-    normal within the study's tolerance) filled, the others hollow.
-    """
+    """Per optimum: the thumb's and index finger's reachability (max along z), the overlap seen along y."""
     plt = pyplot()
     rows = [(name, *_optimum_voxels(result, name)) for name in _figure_cases(result, cases)]
     every = [v for _, _, t, fs in rows for v in (t, *fs.values()) if v.count and v.orientations is not None]
@@ -168,9 +138,7 @@ def _reachability_panels(
             np.ma.masked_invalid(image), origin="lower", extent=extent, cmap="viridis", vmin=limits[0],
             vmax=limits[1], interpolation="nearest",
         )  # fmt: skip
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [HL]")
-        ax.set_ylabel("y [HL]")
+        ax.set(aspect="equal", xlabel="x [HL]", ylabel="y [HL]")
         ax.set_title(
             f"case {name}: {chain} reachability, max over z\n"
             f"(mean {index[id(vox)].mean():.3f} over {vox.count:,} voxels)",
@@ -207,9 +175,7 @@ def _overlap_panel(ax: Axes, name: str, thumb: VoxelSet, fingers: dict[str, Voxe
     handles.append(Line2D([], [], marker="s", ls="", mfc="none", mec="0.3", ms=7))
     texts.append("hollow: none opposable")
     ax.legend(handles, texts, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), framealpha=0.9)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [HL]")
-    ax.set_ylabel("z [HL]")
+    ax.set(aspect="equal", xlabel="x [HL]", ylabel="z [HL]")
     ax.set_title(
         f"case {name}: thumb-finger overlap voxels, seen along y\n"
         f"filled: pads can oppose (within {math.degrees(theta):g} deg) in a voxel of the column",
