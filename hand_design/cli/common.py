@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
@@ -13,7 +15,7 @@ if TYPE_CHECKING:
     from ..study.cache import DesignCache
     from ..study.config import StudyConfig
 
-from ..exceptions import HandDesignError
+from ..exceptions import HandDesignError, InvalidParameterError, OutputError
 from ..params import parse_lengths
 
 PROG = "hand-design"
@@ -136,8 +138,6 @@ def params_from_args(args: argparse.Namespace) -> HandParameters:
 
 def parse_float(text: str, what: str) -> float:
     """``text`` as a float, or an :class:`InvalidParameterError` naming ``what``."""
-    from ..exceptions import InvalidParameterError
-
     try:
         return float(text)
     except ValueError:
@@ -146,8 +146,6 @@ def parse_float(text: str, what: str) -> float:
 
 def parse_int(text: str, what: str, lower: int, upper: int) -> int:
     """``text`` as a whole number in ``[lower, upper]``, or an :class:`InvalidParameterError` naming ``what``."""
-    from ..exceptions import InvalidParameterError
-
     try:
         value = int(text)
     except ValueError:
@@ -184,7 +182,6 @@ def load_config(args: argparse.Namespace) -> StudyConfig:
     """The study configuration of ``--config`` (the defaults without it), with ``--weights`` and ``--overlap-term``."""
     from dataclasses import replace
 
-    from ..exceptions import InvalidParameterError
     from ..study.config import StudyConfig
     from ..study.weight_cases import MAX_CASES, WeightCase, invalid_weights
 
@@ -238,26 +235,17 @@ def cache_for(args: argparse.Namespace) -> DesignCache:
 
 def check_output_dir(out: Path) -> None:
     """Raise :class:`OutputError` unless ``out`` is, or can become, a writable folder."""
-    from ..exceptions import OutputError
+    from ..study.outputs import make_dir
 
     if out.exists() and not out.is_dir():
         raise OutputError(f"output {str(out)!r} exists and is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from exc
-    import os
-
+    make_dir(out)
     if not os.access(out, os.W_OK):
         raise OutputError(f"output directory {str(out)!r} is not writable")
 
 
 def check_output_file(path: Path) -> None:
     """Raise :class:`OutputError` unless ``path`` can be written (its folder exists, it is no folder)."""
-    import os
-
-    from ..exceptions import OutputError
-
     parent = path.parent if str(path.parent) else type(path)(".")
     if path.is_dir():
         raise OutputError(f"cannot write {str(path)!r}: it is a directory")
@@ -292,9 +280,6 @@ def add_orientation_args(p: argparse.ArgumentParser) -> None:
 
 def orientation_from_args(args: argparse.Namespace) -> tuple[int, float]:
     """``(bins, opposition [rad])`` of ``--bins`` and ``--opposition``, checked."""
-    import math
-
-    from ..exceptions import InvalidParameterError
     from ..orientation import MAX_BINS
 
     bins = parse_int(args.bins, "--bins", 0, MAX_BINS)
@@ -324,10 +309,6 @@ def add_pad_normal_arg(p: argparse.ArgumentParser) -> None:
 
 def pad_normals_from_args(items: list[list[str]] | None) -> dict[str, tuple[float, float, float] | str]:
     """``{frame: (x, y, z) or "flexion"}`` of the ``--pad-normal`` items, each checked (finite, non-zero, once)."""
-    import math
-
-    from ..exceptions import InvalidParameterError
-
     out: dict[str, tuple[float, float, float] | str] = {}
     for frame, *rest in items or []:
         if frame in out:

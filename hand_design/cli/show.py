@@ -11,6 +11,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..exceptions import HandDesignError, InvalidParameterError
 from ..params import parse_lengths
 from .common import (
     REFERENCE_FINGER,
@@ -67,7 +68,6 @@ def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple
     import json
 
     from .._io import read_bounded
-    from ..exceptions import HandDesignError, InvalidParameterError
 
     def bad(why: str) -> InvalidParameterError:
         return InvalidParameterError(
@@ -166,7 +166,6 @@ def _orientation_defaults(args: argparse.Namespace, bins: int, opposition: float
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from ..exceptions import InvalidParameterError
     from ..hand_parameters import HandParameters
     from ..viz.scene import paper_scene, parse_q
 
@@ -214,7 +213,6 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 def _show_model(args: argparse.Namespace) -> int:
     """``show --model FILE``: the chains of the shared model options, evaluated as ``evaluate-model`` does."""
-    from ..exceptions import InvalidParameterError
     from ..model import HandModel
     from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
     from ..viz.pose import LIMIT_POSES

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..exceptions import InvalidParameterError
 from .common import add_options, add_study_args, cache_for, check_output_dir, load_config, setup_logging
 
 
@@ -23,8 +24,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         return 0
     if args.scheduler is not None:
         if args.executor not in (None, "dask"):
-            from ..exceptions import InvalidParameterError
-
             raise InvalidParameterError(f"--scheduler needs --executor dask, not {args.executor!r}")
         args.executor = "dask"
     check_table_format(args.table_format)

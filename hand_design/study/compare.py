@@ -1,13 +1,4 @@
-"""``compare``: several hand models side by side, in size-normalised metrics.
-
-A ``hands.toml`` holds one ``[[hand]]`` table per hand, read by
-:mod:`hand_design.study.hand_table` (the keys are listed there; ``model`` may be
-a Xacro template, with ``args = { NAME = VALUE }``).
-
-Every hand is evaluated by :func:`hand_design.hand_metrics.evaluate_hand`. Tips with a
-pad normal get a reachability index, and when the thumb has one too an opposable
-overlap (``compare --bins K --opposition DEG`` set the orientation bins).
-"""
+"""``compare``: several hand models (the ``[[hand]]`` tables of :mod:`.hand_table`) in size-normalised metrics."""
 
 from __future__ import annotations
 
@@ -184,11 +175,9 @@ def compare_hands(
     bins: int = DEFAULT_BINS,
     opposition: float = DEFAULT_OPPOSITION,
 ) -> list[HandResult]:
-    """Evaluate every hand of ``path`` and write ``hands.csv``, ``report.md`` and figures under ``output``.
+    """Evaluate every hand of ``path`` (all before anything is written); write ``hands.csv``, ``report.md``, figures.
 
-    Every hand is loaded and checked before anything is written. ``pad_normals``
-    (``{frame: normal}``) set the pad normal of that tip frame in every hand that has
-    it (over the file's); ``bins`` and ``opposition`` [rad] are those of every hand.
+    ``pad_normals`` (``{frame: normal}``) replace the file's in every hand with that tip (:func:`with_pad_normals`).
     """
     entries = with_pad_normals(load_hand_tables(path), pad_normals or {})
     out = Path(output)

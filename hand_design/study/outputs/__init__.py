@@ -67,6 +67,14 @@ URDF_PATTERN = "case_*.urdf"
 OTHER_FILES = ("resolution.json",)
 
 
+def make_dir(out: Path) -> None:
+    """Create the folder ``out`` (and its parents), or raise :class:`OutputError`."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from exc
+
+
 def output_files(output: str | Path) -> list[Path]:
     """The files in ``output`` with the names a study writes (:data:`TOP_FILES`, figures, URDFs), sorted."""
     out = Path(output)
@@ -180,10 +188,7 @@ def write_outputs(
         names.append("resolution.csv")
     names += [f"urdf/case_{name}.urdf" for name in urdfs]
     shown = [] if figures is None else [*figures.values(), "figures/manifest.json"]
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from exc
+    make_dir(out)
     with output_lock(out):
         (out / "urdf").mkdir(exist_ok=True)
         remove_leftovers(out)

@@ -12,12 +12,12 @@ from pathlib import Path
 from typing import Any
 
 from ..._io import atomic_write_text, output_lock, remove_file, remove_temporary
-from ...exceptions import OutputError
 from ...hand_parameters import DESIGN_PARAMETERS
 from ...params import FINGER_NAMES
 from ...urdf import generate_urdf
 from ..optimise import Evaluation, OptimiseResult
 from ..run import StudyResult
+from . import make_dir
 from .plotting import pyplot, save_png
 from .summary import number
 from .tables import _csv, format_number
@@ -307,10 +307,7 @@ def write_optimise_outputs(result: OptimiseResult, output: str | Path, paper: St
 
     """
     out = Path(output)
-    try:
-        (out / "figures").mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from exc
+    make_dir(out / "figures")
     written: list[Path] = []
 
     def put(name: str, text: str) -> None:

@@ -119,18 +119,8 @@ def write_designs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO
     """Write the designs table to ``path`` (or a binary file) as Parquet (needs pyarrow): str, int and float columns."""
     pa, pq = _pyarrow()
     rows = designs_rows(result)
-    arrays = []
-    for k, name in enumerate(DESIGN_COLUMNS):
-        values = [r[k] for r in rows]
-        if k < 3:
-            arrays.append(pa.array(values, type=pa.string()))
-        elif name in ("in_design_set", "in_normalisation_set"):
-            arrays.append(pa.array(np.asarray(values, dtype=np.int8)))
-        elif name in ("configurations", "voxels"):
-            arrays.append(pa.array(np.asarray(values, dtype=np.int64)))
-        else:
-            arrays.append(pa.array(np.asarray(values, dtype=np.float64)))
-    pq.write_table(pa.Table.from_arrays(arrays, names=list(DESIGN_COLUMNS)), _sink(path))
+    columns = [[r[k] for r in rows] for k in range(len(DESIGN_COLUMNS))]
+    pq.write_table(_arrow_table(pa, DESIGN_COLUMNS, columns, 3), _sink(path))
 
 
 def pairs_header(result: StudyResult) -> list[str]:
@@ -234,26 +224,29 @@ def write_pairs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[b
 
 #: Rows per Parquet row group of the pairs table.
 PARQUET_ROWS = 1 << 17
-_FLAGS = ("in_design_set", "in_normalisation_set", "feasible")
+#: Parquet types of the integer columns of the designs and pairs tables (the others after the ids are float64).
+_INT_COLUMNS = {"in_design_set": np.int8, "in_normalisation_set": np.int8, "feasible": np.int8}
+_INT_COLUMNS.update(configurations=np.int64, voxels=np.int64)
 
 
 def _sink(path: str | os.PathLike[str] | IO[bytes]) -> str | IO[bytes]:
     return os.fspath(path) if isinstance(path, (str, os.PathLike)) else path
 
 
+def _arrow_table(pa: Any, names: Sequence[str], columns: Sequence[Sequence[object]], strings: int) -> Any:
+    """A pyarrow table of ``columns``: the first ``strings`` as str, then :data:`_INT_COLUMNS`, the others float64."""
+    arrays = [
+        pa.array(list(v), type=pa.string()) if k < strings else pa.array(np.asarray(v, _INT_COLUMNS.get(n, np.float64)))
+        for k, (n, v) in enumerate(zip(names, columns))
+    ]
+    return pa.Table.from_arrays(arrays, names=list(names))
+
+
 def _write_group(
     pa: Any, pq: Any, path: str | os.PathLike[str] | IO[bytes], header: list[str], batch: list, writer: Any
 ) -> Any:
-    arrays = []
-    for k, name in enumerate(header):
-        values = [x for block in batch for x in block[k]]
-        if k < 4:
-            arrays.append(pa.array(values, type=pa.string()))
-        elif name in _FLAGS:
-            arrays.append(pa.array(np.asarray(values, dtype=np.int8)))
-        else:
-            arrays.append(pa.array(np.asarray(values, dtype=np.float64)))
-    table = pa.Table.from_arrays(arrays, names=header)
+    columns = [[x for block in batch for x in block[k]] for k in range(len(header))]
+    table = _arrow_table(pa, header, columns, 4)
     if writer is None:
         writer = pq.ParquetWriter(_sink(path), table.schema)
     writer.write_table(table)
