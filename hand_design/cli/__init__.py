@@ -26,10 +26,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``hand-design``."""
-    parser = _Parser(
-        prog=PROG,
-        description="Kinematic design of multi-fingered robot hands from potential dexterity.",
-    )
+    parser = _Parser(prog=PROG, description="Kinematic design of multi-fingered robot hands from potential dexterity.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     design.register(sub)

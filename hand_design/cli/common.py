@@ -114,12 +114,7 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
 
 def params_from_args(args: argparse.Namespace) -> HandParameters:
     """The :class:`HandParameters` of the parsed length arguments, checked against the chosen rule set."""
-    from ..design_sets import (
-        FINGER_DESIGN_RULE,
-        FINGER_NORMALISATION_RULE,
-        THUMB_DESIGN_RULE,
-        THUMB_NORMALISATION_RULE,
-    )
+    from ..design_sets import FINGER_DESIGN_RULE, FINGER_NORMALISATION_RULE, THUMB_DESIGN_RULE, THUMB_NORMALISATION_RULE
     from ..hand_parameters import HandParameters
 
     rules = {

@@ -46,10 +46,7 @@ BARS = (
     ("overlap", "overlap / L^3"),
 )
 #: Orientation metrics drawn as bars when some hand has them: (key, label).
-ORIENTATION_BARS = (
-    ("reachability_index", "reachability index"),
-    ("opposable", "opposable overlap / L^3"),
-)
+ORIENTATION_BARS = (("reachability_index", "reachability index"), ("opposable", "opposable overlap / L^3"))
 
 
 def _values(result: ComparedHand, key: str) -> list[float]:

@@ -28,10 +28,7 @@ def design_distributions(result: StudyResult, path: Path) -> Path:
     )
     fig, axes = plt.subplots(2, 3, figsize=(15, 8), constrained_layout=True)
     for row, (chain, best, in_design) in enumerate(
-        (
-            ("thumb", f.max(axis=1), set(result.design_rows)),
-            ("index", f.max(axis=0), set(result.design_cols)),
-        )
+        (("thumb", f.max(axis=1), set(result.design_rows)), ("index", f.max(axis=0), set(result.design_cols)))
     ):
         table = result.chain_table(chain)
         order = np.argsort(table.volume, kind="stable")

@@ -12,13 +12,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 #: Colour of each chain in every figure.
-CHAIN_COLORS = {
-    "thumb": "#e61a1a",
-    "index": "#1a59f2",
-    "middle": "#0dbf26",
-    "ring": "#ff8c00",
-    "little": "#a626d9",
-}
+CHAIN_COLORS = {"thumb": "#e61a1a", "index": "#1a59f2", "middle": "#0dbf26", "ring": "#ff8c00", "little": "#a626d9"}
 #: Markers of the cases, in case order.
 CASE_MARKERS = "o^sDvP*Xh"
 
