@@ -144,11 +144,9 @@ def pairs_header(result: StudyResult) -> list[str]:
 def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
     """The pairs table one thumb design at a time, as columns in :func:`pairs_header` order (str, int, float)."""
     t = result.pairs
-    cases = [c.name for c in result.config.cases]
     drows, dcols = set(result.design_rows), set(result.design_cols)
     nrows, ncols = set(result.norm_rows), set(result.norm_cols)
-    columns = [t.overlaps[f] for f in FINGER_NAMES] + [t.term(n) for n in TERMS] + [result.objectives[c] for c in cases]
-    columns += [t.opposable[f] for f in FINGER_NAMES] + [t.z2p]
+    columns = _pair_columns(result)
     n = len(t.finger)
     finger_ids = [f"F{j:03d}" for j in range(n)]
     finger_lengths = [format_lengths(fd) for fd in t.finger]
@@ -165,6 +163,14 @@ def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
             t.feasible[i].astype(int).tolist(),
             *(col[i].tolist() for col in columns),
         ]
+
+
+def _pair_columns(result: StudyResult) -> list[np.ndarray]:
+    """The (thumb, finger) arrays of the pairs table after its flags, in :func:`pairs_header` order."""
+    t = result.pairs
+    columns = [*(t.overlaps[f] for f in FINGER_NAMES), *(t.term(n) for n in TERMS)]
+    columns += [result.objectives[c.name] for c in result.config.cases]
+    return [*columns, *(t.opposable[f] for f in FINGER_NAMES), t.z2p]
 
 
 def pairs_digest(result: StudyResult) -> str:
@@ -184,10 +190,7 @@ def pairs_digest(result: StudyResult) -> str:
         result.norm_cols,
     ):
         h.update(repr(part).encode())
-    arrays = [t.feasible, *(t.overlaps[f] for f in FINGER_NAMES), *(t.term(n) for n in TERMS)]
-    arrays += [result.objectives[c.name] for c in result.config.cases]
-    arrays += [*(t.opposable[f] for f in FINGER_NAMES), t.z2p]
-    for a in arrays:
+    for a in [t.feasible, *_pair_columns(result)]:
         h.update(np.ascontiguousarray(a).tobytes())
     return h.hexdigest()
 
