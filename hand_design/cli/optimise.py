@@ -13,6 +13,10 @@ if TYPE_CHECKING:
     from ..study.optimise_config import OptimiseConfig
 
 
+#: The last log line of ``optimise``.
+DONE = "best objective %.6f after %d designs (%d chain jobs computed, %d from cache); wrote %d files to %s in %.1f s"
+
+
 def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from dataclasses import replace
 
@@ -91,18 +95,8 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
             paper = run_study(study, cache=cache, executor=args.executor, workers=args.workers, quiet=True)
         written = write_optimise_outputs(result, out, paper)
     if not args.quiet:
-        b = result.best
-        logging.getLogger("hand_design").info(
-            "best objective %.6f after %d designs (%d chain jobs computed, %d from cache); "
-            "wrote %d files to %s in %.1f s",
-            b.objective,
-            result.search_evaluations,
-            result.stats.computed,
-            result.stats.cached,
-            len(written),
-            out,
-            time.perf_counter() - t0,
-        )
+        numbers = (result.best.objective, result.search_evaluations, result.stats.computed, result.stats.cached)
+        logging.getLogger("hand_design").info(DONE, *numbers, len(written), out, time.perf_counter() - t0)
     return 0
 
 

@@ -49,14 +49,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if not args.quiet:
         import logging
 
-        logging.getLogger("hand_design").info(
-            "wrote %d files to %s in %.1f s (%d designs computed, %d from cache)",
-            len(written),
-            out,
-            time.perf_counter() - t0,
-            result.stats.computed,
-            result.stats.cached,
-        )
+        stats = (time.perf_counter() - t0, result.stats.computed, result.stats.cached)
+        done = "wrote %d files to %s in %.1f s (%d designs computed, %d from cache)"
+        logging.getLogger("hand_design").info(done, len(written), out, *stats)
     return 0
 
 

@@ -28,11 +28,6 @@ class CameraPlacement:
     near: float
     far: float
 
-    @property
-    def distance(self) -> float:
-        """Distance from the camera to its target."""
-        return float(np.linalg.norm(self.eye))
-
 
 def view_basis(direction: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(right, up, back)``: the camera axes for a view from ``direction`` (target -> eye) with z up."""

@@ -136,23 +136,21 @@ def _draw_boxes(vis: Visualizer, scene: DesignScene, prefix: str) -> list[str]:
 
     lines = []
     colors = chain_colors(scene)
-    for finger, vox in scene.overlaps.items():
-        mesh = voxel_mesh(vox, OVERLAP_BOX_FRACTION)
-        hexcolor = _hex(colors[finger])
+
+    def boxes(node: str, voxels: VoxelSet, fraction: float, material: object) -> None:
+        mesh = voxel_mesh(voxels, fraction)
         if len(mesh.faces):
-            vis[f"{prefix}overlap/{finger}"].set_object(
-                g.TriangularMeshGeometry(mesh.vertices, mesh.faces),
-                g.MeshLambertMaterial(color=hexcolor, opacity=0.3, transparent=True),
-            )
+            vis[node].set_object(g.TriangularMeshGeometry(mesh.vertices, mesh.faces), material)
+
+    for finger, vox in scene.overlaps.items():
+        hexcolor = _hex(colors[finger])
+        translucent = g.MeshLambertMaterial(color=hexcolor, opacity=0.3, transparent=True)
+        boxes(f"{prefix}overlap/{finger}", vox, OVERLAP_BOX_FRACTION, translucent)
         lines.append(f"{prefix}overlap/{finger}: {vox.count:,} voxels shared with the thumb")
         opp = scene.opposable.get(finger)
         if opp is None:
             continue
-        mesh = voxel_mesh(opp, OPPOSABLE_BOX_FRACTION)
-        if len(mesh.faces):
-            vis[f"{prefix}opposable/{finger}"].set_object(
-                g.TriangularMeshGeometry(mesh.vertices, mesh.faces), g.MeshLambertMaterial(color=hexcolor)
-            )
+        boxes(f"{prefix}opposable/{finger}", opp, OPPOSABLE_BOX_FRACTION, g.MeshLambertMaterial(color=hexcolor))
         theta = math.degrees(scene.opposition or 0.0)
         lines.append(
             f"{prefix}opposable/{finger}: {opp.count:,} of {vox.count:,} shared voxels where the thumb's and the "
