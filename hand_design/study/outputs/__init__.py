@@ -18,7 +18,7 @@ from ...exceptions import OutputError
 from ...urdf import cached_urdf
 from ..cache import DesignCache
 from ..run import StudyResult
-from .figures import write_figures
+from .figures import FIGURES, write_figures
 from .report import report_md
 from .summary import summary
 from .tables import (
@@ -47,17 +47,7 @@ TOP_FILES = (
 )
 
 #: Files :func:`write_figures` writes into ``figures/``.
-FIGURE_FILES = (
-    "designs.png",
-    "objectives.png",
-    "ratios.png",
-    "clouds.png",
-    "pareto.png",
-    "weight_map.png",
-    "opposition.png",
-    "resolution.png",
-    "manifest.json",
-)
+FIGURE_FILES = (*(name for *_, name in FIGURES), "manifest.json")
 
 #: The optima's URDFs in ``urdf/``: ``case_<name>.urdf``.
 URDF_PATTERN = "case_*.urdf"

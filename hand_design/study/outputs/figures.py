@@ -31,6 +31,18 @@ def _digest(result: StudyResult) -> str:
 
 FigureJob = tuple[str, Callable[[StudyResult, Path], Path], str]
 
+#: Every figure a study may draw: (title, function, file name); the last two only with their data.
+FIGURES: tuple[FigureJob, ...] = (
+    ("Per-design metrics", design_distributions, "designs.png"),
+    ("Objective of every case", case_objectives, "objectives.png"),
+    ("Phalanx ratios of each group", group_ratios, "ratios.png"),
+    ("Workspace and overlap of the case-1 and case-2 optima", optimum_clouds, "clouds.png"),
+    ("Pareto front", pareto_projections, "pareto.png"),
+    ("Weight map", ternary_weight_map, "weight_map.png"),
+    ("Orientation reachability and opposable overlap of the optima", optimum_opposition, "opposition.png"),
+    ("Resolution study", resolution_plot, "resolution.png"),
+)
+
 
 def _draw_all(result: StudyResult, d: Path, jobs: list[FigureJob]) -> None:
     """Draw every figure; on a POSIX machine with more than one core, half of them in a forked child.
@@ -95,20 +107,8 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
             return dict(old["figures"])
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         pass
-    jobs: list[FigureJob] = [
-        ("Per-design metrics", design_distributions, "designs.png"),
-        ("Objective of every case", case_objectives, "objectives.png"),
-        ("Phalanx ratios of each group", group_ratios, "ratios.png"),
-        ("Workspace and overlap of the case-1 and case-2 optima", optimum_clouds, "clouds.png"),
-        ("Pareto front", pareto_projections, "pareto.png"),
-        ("Weight map", ternary_weight_map, "weight_map.png"),
-    ]
-    if has_orientations(result):
-        jobs.append(
-            ("Orientation reachability and opposable overlap of the optima", optimum_opposition, "opposition.png")
-        )
-    if result.resolution is not None:
-        jobs.append(("Resolution study", resolution_plot, "resolution.png"))
+    skip = {"opposition.png": not has_orientations(result), "resolution.png": result.resolution is None}
+    jobs = [job for job in FIGURES if not skip.get(job[2])]
     _draw_all(result, d, jobs)
     figures = {title: f"{d.name}/{name}" for title, _, name in jobs}
     atomic_write_text(manifest, json.dumps({"digest": digest, "figures": figures}, indent=2) + "\n")
