@@ -16,6 +16,7 @@ from ...hand_parameters import DESIGN_PARAMETERS
 from ...params import FINGER_NAMES
 from ...urdf import generate_urdf
 from ..optimise import Evaluation, OptimiseResult
+from ..pairs import TERMS
 from ..run import StudyResult
 from . import make_dir
 from .plotting import pyplot, save_png
@@ -26,7 +27,6 @@ from .tables import _csv, format_number
 OPTIMISE_FILES = ("best.urdf", "evaluations.csv", "pareto.csv", "config.toml", "report.md", "summary.json")
 #: Figures it writes into ``figures/``.
 OPTIMISE_FIGURES = ("convergence.png",)
-TERM_NAMES = ("z1", "z2w", "z2o", "z2", "z3")
 
 
 def _shown(name: str, value: float, kinds: Mapping[str, str] = DESIGN_PARAMETERS) -> float:
@@ -52,14 +52,14 @@ def evaluations_csv(result: OptimiseResult, rows: list[Evaluation] | None = None
     names = [v.name for v in result.config.space.variables]
     fingers = finger_names(result)
     header: list[object] = ["index", "stage", *(_column(n, kinds) for n in names), "feasible", "objective"]
-    header += [*TERM_NAMES, *(f"overlap_{f}" for f in fingers)]
+    header += [*TERMS, *(f"overlap_{f}" for f in fingers)]
     header += [*(f"opposable_{f}" for f in fingers), "z2p"]
     out: list[list[object]] = [header]
     for e in result.evaluations if rows is None else rows:
         t = e.terms
         out.append(
             [e.index, e.stage, *(repr(_shown(n, e.values[n], kinds)) for n in names), int(e.feasible),
-             format_number(e.objective), *(format_number(getattr(t, k)) for k in TERM_NAMES),
+             format_number(e.objective), *(format_number(getattr(t, k)) for k in TERMS),
              *(format_number(t.overlaps[f]) for f in fingers),
              *(format_number(t.opposable.get(f, math.nan)) for f in fingers), format_number(t.z2p)]
         )  # fmt: skip
@@ -68,7 +68,7 @@ def evaluations_csv(result: OptimiseResult, rows: list[Evaluation] | None = None
 
 def _objective_terms(terms: Any, overlap_term: str) -> dict[str, float]:
     """The terms for the summary; ``z2`` that of the objective's overlap term."""
-    out = {k: getattr(terms, k) for k in TERM_NAMES}
+    out = {k: getattr(terms, k) for k in TERMS}
     if overlap_term == "z2p":
         out["z2"] = 0.5 * terms.z2w + 0.5 * terms.z2p
     return out
@@ -109,7 +109,7 @@ def paper_optimum(study: StudyResult) -> dict[str, Any]:
         "thumb": list(opt.thumb),
         "finger": list(opt.finger),
         "objective": opt.objective,
-        "terms": {k: opt.terms[k] for k in TERM_NAMES},
+        "terms": {k: opt.terms[k] for k in TERMS},
         "z2p": number(opt.z2p),
     }
 
@@ -257,16 +257,16 @@ def _paper_section(result: OptimiseResult, p: dict[str, Any], b: dict[str, Any])
         "",
         "The paper study (exhaustive over its 48 x 27 design set, its own normalisation) with these weights:",
         "",
-        "| | thumb | finger | " + " | ".join(TERM_NAMES) + " |",
-        "|---|---|---|" + "---|" * len(TERM_NAMES),
+        "| | thumb | finger | " + " | ".join(TERMS) + " |",
+        "|---|---|---|" + "---|" * len(TERMS),
         f"| paper optimum | {_lengths(p['thumb'])} | {_lengths(p['finger'])} | "
-        + " | ".join(f"{p['terms'][k]:.5g}" for k in TERM_NAMES) + " |",
+        + " | ".join(f"{p['terms'][k]:.5g}" for k in TERMS) + " |",
         f"| this optimum | {_lengths(b['thumb'])} | {_lengths(b['finger'])} | "
-        + " | ".join(f"{b['terms'][k]:.5g}" for k in TERM_NAMES) + " |",
+        + " | ".join(f"{b['terms'][k]:.5g}" for k in TERMS) + " |",
         "| change | | | "
         + " | ".join(
             f"{100 * (b['terms'][k] - p['terms'][k]) / p['terms'][k]:+.1f} %" if p["terms"][k] else ""
-            for k in TERM_NAMES
+            for k in TERMS
         )
         + " |",
         "",

@@ -33,8 +33,11 @@ def format_lengths(lengths: tuple[float, ...]) -> str:
 
 
 def _csv(rows: list[list[object]]) -> str:
+    """CSV text of ``rows``, floats written by :func:`format_number`."""
     buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows(rows)
+    csv.writer(buf, lineterminator="\n").writerows(
+        [format_number(x) if isinstance(x, float) else x for x in r] for r in rows
+    )
     return buf.getvalue()
 
 
@@ -59,10 +62,7 @@ DESIGN_COLUMNS = (
 
 def designs_csv(result: StudyResult) -> str:
     """One row per chain design: every metric."""
-    rows: list[list[object]] = [list(DESIGN_COLUMNS)]
-    for row in designs_rows(result):
-        rows.append([format_number(x) if isinstance(x, float) else x for x in row])
-    return _csv(rows)
+    return _csv([list(DESIGN_COLUMNS), *designs_rows(result)])
 
 
 def designs_rows(result: StudyResult) -> list[list[object]]:
@@ -300,16 +300,10 @@ def pareto_csv(result: StudyResult) -> str:
         ["thumb_design", "finger_design", "thumb", "finger", "z1", "z2w", "z2o", "z2", "z3", "optimum_of_cases"]
     ]
     for i, j in zip(*np.nonzero(result.pareto)):
-        rows.append(
-            [
-                f"T{result.design_rows[i]:03d}",
-                f"F{result.design_cols[j]:03d}",
-                format_lengths(t.thumb[i]),
-                format_lengths(t.finger[j]),
-                *(format_number(t.term(n)[i, j]) for n in TERMS),
-                " ".join(optimal.get((int(i), int(j)), [])),
-            ]
-        )
+        ids = (f"T{result.design_rows[i]:03d}", f"F{result.design_cols[j]:03d}")
+        lengths = (format_lengths(t.thumb[i]), format_lengths(t.finger[j]))
+        cases = " ".join(optimal.get((int(i), int(j)), []))
+        rows.append([*ids, *lengths, *(float(t.term(n)[i, j]) for n in TERMS), cases])
     return _csv(rows)
 
 
@@ -318,17 +312,9 @@ def weight_map_csv(result: StudyResult) -> str:
     header = ["thumb", "finger", "triples", "share", *(f"c{i}_{e}" for i in (1, 2, 3) for e in ("min", "max"))]
     rows: list[list[object]] = [[*header, "c1_mean", "c2_mean", "c3_mean", "cases"]]
     for r in result.weight_regions():
-        rows.append(
-            [
-                format_lengths(r.thumb),
-                format_lengths(r.finger),
-                r.count,
-                format_number(r.share),
-                *(format_number(v) for pair in zip(r.weight_min, r.weight_max) for v in pair),
-                *(format_number(v) for v in r.centroid),
-                " ".join(r.cases),
-            ]
-        )
+        ranges = [float(v) for pair in zip(r.weight_min, r.weight_max) for v in pair]
+        lengths = (format_lengths(r.thumb), format_lengths(r.finger))
+        rows.append([*lengths, r.count, float(r.share), *ranges, *map(float, r.centroid), " ".join(r.cases)])
     return _csv(rows)
 
 
@@ -338,16 +324,8 @@ def resolution_csv(result: StudyResult) -> str:
     chosen = {(c.chain, c.voxel_size): c.joint_step for c in result.resolution.choices}
     rows: list[list[object]] = [["chain", "voxel_size", "joint_step_deg", "voxels", "volume", "chosen"]]
     for r in result.resolution.rows:
-        rows.append(
-            [
-                r.chain,
-                format_number(r.voxel_size),
-                format_number(to_degrees(r.joint_step)),
-                r.voxels,
-                format_number(r.volume),
-                int(chosen[(r.chain, r.voxel_size)] == r.joint_step),
-            ]
-        )
+        mark = int(chosen[(r.chain, r.voxel_size)] == r.joint_step)
+        rows.append([r.chain, float(r.voxel_size), float(to_degrees(r.joint_step)), r.voxels, float(r.volume), mark])
     return _csv(rows)
 
 
