@@ -77,14 +77,8 @@ def camera_placement(
 ) -> CameraPlacement:
     """The nearest camera seen from ``direction`` at which every point fits in ``fill`` of the view, image centred.
 
-    The target (the orbit centre) is on the view axis at the points' mid-depth.
-
-    Args:
-        points: (N, 3) points to keep in view (non-finite rows are ignored).
-        direction: From the target towards the eye (hand frame).
-        fov_deg: Vertical field of view [deg].
-        aspect: Image width / height.
-        fill: Fraction of the half-view the points may take, in (0, 1].
+    The target (the orbit centre) is on the view axis at the points' mid-depth; ``direction`` points from the target
+    to the eye, ``fov_deg`` is the vertical field of view, ``aspect`` width / height; non-finite points are ignored.
 
     Raises:
         InvalidParameterError: No finite point, a zero direction, or a parameter out of range.

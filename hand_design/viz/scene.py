@@ -165,21 +165,10 @@ def build_scene(
 ) -> DesignScene:
     """The scene of any evaluated hand: a cloud per chain, each finger's overlap and opposable voxels.
 
-    Args:
-        hand: The hand model.
-        chains: ``{name: Chain}`` of every chain shown (the thumb's included), in order.
-        evaluation: The chains' voxels and joint grids (the clouds subsample them).
-        thumb: The thumb chain's name, or None (no overlaps).
-        fingers: The chains whose overlaps with the thumb are shown.
-        q: Full configuration the hand is drawn in.
-        opposition: Opposition tolerance theta [rad] of the opposable voxels.
-        points: Points per chain cloud.
-        seed: Seed of the subsample.
-        label: Text naming the hand.
-        offset: Translation of the hand in the viewer.
-        visual_urdf: URDF text to draw (meshes resolved); ``hand.urdf`` when None.
-        package_dirs: Pinocchio ``package_dirs`` for it.
-        missing_meshes: Mesh references not found (named in the summary).
+    ``chains`` are every chain shown, the thumb's included, in order, and ``evaluation`` their voxels and grids
+    (each cloud subsamples ``points`` of its grid); ``fingers`` are the chains whose overlaps with the ``thumb``
+    (None: no overlaps) are shown, ``opposition`` the tolerance theta [rad] of their opposable voxels. ``visual_urdf``
+    (``hand.urdf`` when None), ``package_dirs`` and ``missing_meshes`` are the drawn geometry's.
 
     Raises:
         InvalidParameterError: ``points`` < 1, or a thumb or finger that is no chain.
@@ -253,15 +242,7 @@ def paper_scene(
 ) -> DesignScene:
     """The scene of one paper design: the paper hand's spec and sampling through :func:`evaluated_scene`.
 
-    Args:
-        params: The hand.
-        settings: Joint steps and voxel size (paper defaults when None).
-        q: Joint values [rad] per chain; the others take ``pose_name`` (see :func:`pose`).
-        pose_name: Named pose of the chains not in ``q``.
-        points: Points per chain cloud.
-        label: Text naming the design.
-        offset: Translation of the design in the viewer.
-
+    ``settings`` default to the paper's; ``q`` gives joint values [rad] per chain, the others take ``pose_name``.
     """
     settings = MetricSettings() if settings is None else settings
     hand = HandModel.from_parameters(params)

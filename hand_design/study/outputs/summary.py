@@ -38,11 +38,7 @@ def z2p_replaces_z2o(result: StudyResult) -> dict[str, Any] | None:
     for c in result.config.cases:
         new, old = by["z2p"][c.name], by["z2o"][c.name]
         cases[c.name] = {
-            "weights": c.listed,
-            "thumb": list(new.thumb),
-            "finger": list(new.finger),
-            "objective": new.objective,
-            "terms": dict(new.terms),
+            **_optimum(c.listed, new),
             **opposition_of(new),
             "ties": new.ties,
             "differs": (new.thumb_index, new.finger_index) != (old.thumb_index, old.finger_index),
@@ -53,6 +49,12 @@ def z2p_replaces_z2o(result: StudyResult) -> dict[str, Any] | None:
         "cases": cases,
         "differing_cases": [case_id(c) for c, v in cases.items() if v["differs"]],
     }
+
+
+def _optimum(weights: list[float], opt: Optimum) -> dict[str, Any]:
+    """A case's weights and its optimum's lengths, objective and terms (the summary's keys, in order)."""
+    lengths = {"thumb": list(opt.thumb), "finger": list(opt.finger)}
+    return {"weights": weights, **lengths, "objective": opt.objective, "terms": dict(opt.terms)}
 
 
 def case_id(name: str) -> int | str:
@@ -120,11 +122,7 @@ def _cases(result: StudyResult) -> dict[str, Any]:
     for c in result.config.cases:
         opt = result.optima[c.name]
         out[c.name] = {
-            "weights": c.listed,
-            "thumb": list(opt.thumb),
-            "finger": list(opt.finger),
-            "objective": opt.objective,
-            "terms": dict(opt.terms),
+            **_optimum(c.listed, opt),
             f"vs_case_{first}_percent": dict(result.vs_case1[c.name]),
             "ties": opt.ties,
             "urdf": f"urdf/case_{c.name}.urdf",
