@@ -7,6 +7,7 @@ import logging
 import math
 import os
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -175,8 +176,6 @@ def setup_logging(quiet: bool) -> None:
 
 def load_config(args: argparse.Namespace) -> StudyConfig:
     """The study configuration of ``--config`` (the defaults without it), with ``--weights`` and ``--overlap-term``."""
-    from dataclasses import replace
-
     from ..study.config import StudyConfig
     from ..study.weight_cases import MAX_CASES, WeightCase, invalid_weights
 

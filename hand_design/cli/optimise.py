@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import sys
+import time
+from dataclasses import replace
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .common import add_options, cache_for, check_output_dir, setup_logging
@@ -18,7 +22,6 @@ DONE = "best objective %.6f after %d designs (%d chain jobs computed, %d from ca
 
 
 def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from dataclasses import replace
 
     from ..study.optimise_config import OptimiseConfig
 
@@ -64,11 +67,6 @@ def parameter_lines(config: OptimiseConfig) -> list[str]:
 
 
 def _cmd_optimise(args: argparse.Namespace) -> int:
-    import logging
-    import time
-    from dataclasses import replace
-    from pathlib import Path
-
     from .._io import output_lock
     from ..study.optimise import run_optimise
     from ..study.outputs.optimise import write_optimise_outputs

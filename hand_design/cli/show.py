@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
+import math
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -65,8 +69,6 @@ def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple
         InvalidParameterError: The file cannot be read, is no summary, or its optimum does not fit ``hand``.
 
     """
-    import json
-
     from .._io import read_bounded
 
     def bad(why: str) -> InvalidParameterError:
@@ -128,9 +130,6 @@ def _design_for_case(
 
 def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
     """The paper hand's sampling of ``--thumb-step``, ``--finger-step``, ``--voxel``, ``--bins``, ``--opposition``."""
-    import math
-    from dataclasses import replace
-
     from ..grid import check_positive, check_step
 
     m = config.metrics
@@ -154,8 +153,6 @@ def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
 
 def _orientation_defaults(args: argparse.Namespace, bins: int, opposition: float) -> argparse.Namespace:
     """``args`` with ``--bins`` and ``--opposition`` [rad] set to ``bins`` and ``opposition`` where not given."""
-    import math
-
     return argparse.Namespace(
         **{
             **vars(args),
@@ -262,8 +259,6 @@ def _hangup_stops() -> Iterator[None]:
 
 def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
     """Draw the scenes into a loopback meshcat server; write --html, or serve until Ctrl-C (or SIGTERM, SIGHUP)."""
-    import time
-
     from .._io import atomic_write_text
     from ..viz.draw import draw, frame_camera, open_viewer
     from ..viz.legend import color_scale, legend_html, legend_lines, with_legend

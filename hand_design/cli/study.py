@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
+import math
 import sys
+import time
+from pathlib import Path
 
 from ..exceptions import InvalidParameterError
 from .common import add_options, add_study_args, cache_for, check_output_dir, load_config, setup_logging
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    import time
-    from pathlib import Path
-
     from .._io import output_lock, remove_file
     from ..study.outputs import remove_leftovers, write_figures, write_outputs
     from ..study.outputs.tables import check_table_format
@@ -56,11 +58,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_resolution(args: argparse.Namespace) -> int:
-    import contextlib
-    import json
-    import math
-    from pathlib import Path
-
     from .._io import atomic_write_text, output_lock, remove_temporary
     from ..study.resolution import resolution_study
 

@@ -17,6 +17,11 @@ def _ratios(d: tuple[float, ...]) -> str:
     return ":".join(f"{100 * x / total:.0f}" for x in d)
 
 
+def _pair(d: dict[str, Any]) -> str:
+    """``thumb | finger`` lengths of a summary entry, as table cells."""
+    return f"{format_lengths(tuple(d['thumb']))} | {format_lengths(tuple(d['finger']))}"
+
+
 def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, table_format: str = "csv") -> str:
     """A human-readable report of the study."""
     s = summary(result)
@@ -162,12 +167,8 @@ def _opposition_md(s: dict[str, Any]) -> list[str]:
 
     for name, c in alt["cases"].items():
         old = c["z2o_optimum"]
-        lines.append(
-            f"| {name} | {format_lengths(tuple(old['thumb']))} | {format_lengths(tuple(old['finger']))} | "
-            f"{ratio(old['opposable_ratio'])} | {format_lengths(tuple(c['thumb']))} | "
-            f"{format_lengths(tuple(c['finger']))} | {ratio(c['opposable_ratio'])} | "
-            f"{'yes' if c['differs'] else 'no'} |"
-        )
+        cells = [_pair(old), ratio(old["opposable_ratio"]), _pair(c), ratio(c["opposable_ratio"])]
+        lines.append(f"| {name} | {' | '.join(cells)} | {'yes' if c['differs'] else 'no'} |")
     diff = ", ".join(map(str, alt["differing_cases"])) or "none"
     groups = "; ".join("{" + ", ".join(map(str, g)) + "}" for g in alt["groups"])
     lines += ["", f"Cases whose optimum changes: {diff}. Groups with z2p: {groups}."]
@@ -198,9 +199,7 @@ def _pareto_md(s: dict[str, Any]) -> list[str]:
     for r in w["winners"][:15]:
         rng = [f"{lo:.2f}–{hi:.2f}" for lo, hi in zip(r["weight_min"], r["weight_max"])]
         lines.append(
-            f"| {format_lengths(tuple(r['thumb']))} | {format_lengths(tuple(r['finger']))} | "
-            f"{100 * r['share']:.1f}% | "
-            f"{rng[0]} | {rng[1]} | {rng[2]} | {', '.join(map(str, r['cases']))} |"
+            f"| {_pair(r)} | {100 * r['share']:.1f}% | {' | '.join(rng)} | {', '.join(map(str, r['cases']))} |"
         )
     if len(w["winners"]) > 15:
         lines.append(f"| … | {len(w['winners']) - 15} more in `weight_map.csv` | | | | | |")
