@@ -89,20 +89,13 @@ def add_options(p: argparse.ArgumentParser | argparse._ArgumentGroup, *names: st
 
 def add_design_args(p: argparse.ArgumentParser) -> None:
     """Add the thumb and finger length arguments (and the design rule set) to ``p``."""
-    p.add_argument(
-        "--thumb",
-        nargs="+",
-        metavar="A",
-        default=list(REFERENCE_THUMB),
-        help="three thumb lengths: metacarpal, proximal, distal (fractions of hand length; default 0.17 0.17 0.17)",
-    )
-    p.add_argument(
-        "--finger",
-        nargs="+",
-        metavar="A",
-        default=list(REFERENCE_FINGER),
-        help="three finger lengths: proximal, middle, distal (default 0.15 0.15 0.15)",
-    )
+    parts = {
+        "thumb": "metacarpal, proximal, distal (fractions of hand length; ",
+        "finger": "proximal, middle, distal (",
+    }
+    for chain, ref in (("thumb", REFERENCE_THUMB), ("finger", REFERENCE_FINGER)):
+        text = f"three {chain} lengths: {parts[chain]}default {' '.join(ref)})"
+        p.add_argument(f"--{chain}", nargs="+", metavar="A", default=list(ref), help=text)
     p.add_argument(
         "--set",
         dest="design_set",
