@@ -76,11 +76,7 @@ def summary(result: StudyResult) -> dict[str, Any]:
             "feasible_pairs": {"design": int(dt.feasible.sum()), "normalisation": n.feasible_pairs},
         },
         "normalisation": {
-            "z_m": n.z_m,
-            "z_w": n.z_w,
-            "z_s": n.z_s,
-            "max_z2w": n.max_z2w,
-            "max_z2o": n.max_z2o,
+            **{k: getattr(n, k) for k in ("z_m", "z_w", "z_s", "max_z2w", "max_z2o")},
             "z_p": number(n.z_p),
             "overlap_term": n.overlap_term,
         },
