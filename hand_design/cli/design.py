@@ -40,18 +40,12 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
 
 
 def _sampling_from_args(args: argparse.Namespace) -> Sampling:
-    thumb_step = check_step(parse_float(args.thumb_step, "thumb step"), "thumb joint step")
-    finger_step = check_step(parse_float(args.finger_step, "finger step"), "finger joint step")
+    thumb_step = math.radians(check_step(parse_float(args.thumb_step, "thumb step"), "thumb joint step"))
+    finger_step = math.radians(check_step(parse_float(args.finger_step, "finger step"), "finger joint step"))
     voxel = check_voxel_size(parse_float(args.voxel, "voxel size"))
     bins, opposition = orientation_from_args(args)
-    return Sampling.paper(
-        thumb_step=math.radians(thumb_step),
-        finger_step=math.radians(finger_step),
-        voxel_size=voxel,
-        engine=args.engine,
-        bins=bins,
-        opposition=opposition,
-    )
+    sizes = {"thumb_step": thumb_step, "finger_step": finger_step, "voxel_size": voxel}
+    return Sampling.paper(**sizes, engine=args.engine, bins=bins, opposition=opposition)
 
 
 def _finite(x: float) -> float | None:

@@ -82,14 +82,8 @@ def run_compare(args: argparse.Namespace) -> int:
             print(line, file=sys.stderr, flush=True)
 
     bins, opposition = orientation_from_args(args)
-    results = compare_hands(
-        args.hands,
-        out,
-        progress=progress,
-        pad_normals=pad_normals_from_args(args.pad_normals),
-        bins=bins,
-        opposition=opposition,
-    )
+    normals = pad_normals_from_args(args.pad_normals)
+    results = compare_hands(args.hands, out, progress=progress, pad_normals=normals, bins=bins, opposition=opposition)
     for r in results:
         for line in r.metrics.warnings:
             progress(f"warning: {r.entry.name}: {line}")

@@ -36,15 +36,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with output_lock(out):  # a second run on this folder is an error until this one ends
         remove_leftovers(out)
-        result = run_study(
-            config,
-            cache=cache,
-            executor=args.executor,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            quiet=args.quiet,
-            with_resolution=args.resolution,
-        )
+        where = {"executor": args.executor, "workers": args.workers, "scheduler": args.scheduler}
+        result = run_study(config, cache=cache, **where, quiet=args.quiet, with_resolution=args.resolution)
         remove_file(out / "summary.json")  # the outputs are being replaced; write_outputs writes it last
         figures = write_figures(result, out / "figures")
         written = write_outputs(result, out, figures=figures, cache=cache, table_format=args.table_format)

@@ -138,20 +138,8 @@ class WeightMap:
         for u, count, w in zip(uniq.tolist(), counts.tolist(), by_group):
             i, j = divmod(u, len(self.finger))
             names = tuple(c for c, pair in (cases or {}).items() if tuple(pair) == (i, j))
-            out.append(
-                Region(
-                    thumb_index=i,
-                    finger_index=j,
-                    thumb=self.thumb[i],
-                    finger=self.finger[j],
-                    count=count,
-                    share=count / len(self.weights),
-                    weight_min=_triple(w.min(axis=0)),
-                    weight_max=_triple(w.max(axis=0)),
-                    centroid=_triple(w.mean(axis=0)),
-                    cases=names,
-                )
-            )
+            stats = (_triple(w.min(axis=0)), _triple(w.max(axis=0)), _triple(w.mean(axis=0)))
+            out.append(Region(i, j, self.thumb[i], self.finger[j], count, count / len(self.weights), *stats, names))
         return sorted(out, key=lambda r: (-r.count, r.thumb_index, r.finger_index))
 
 
