@@ -1,35 +1,28 @@
-"""Helpers shared by several ``hand-design`` commands.
-
-The program name and usage exit status, the reference lengths, the argument
-groups common to several subcommands (design lengths, study configuration and
-cache), their conversion to parameters and configurations, logging set-up and
-the checks of output files and directories. Heavy modules are imported inside
-the functions, so that building the parser stays cheap.
-"""
+"""Helpers shared by several ``hand-design`` commands: shared options, their parsing, logging, output checks."""
 
 from __future__ import annotations
 
 import argparse
 import logging
+import math
+import os
 import sys
+from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 if TYPE_CHECKING:
     from ..hand_parameters import HandParameters
     from ..study.cache import DesignCache
     from ..study.config import StudyConfig
 
-from ..exceptions import HandDesignError
+from ..exceptions import HandDesignError, InvalidParameterError, OutputError
 from ..params import parse_lengths
 
 PROG = "hand-design"
 EXIT_USAGE = 2
 
 #: The command-line flags of the library parameters named by :attr:`HandDesignError.fix`.
-#: Help of every ``--engine`` flag.
-ENGINE_HELP = "compiled (default; numpy when numba is missing), numpy or reference (Pinocchio per configuration; slow)"
-
 FLAG_HINTS: dict[str, str] = {
     "ranges": "--range JOINT LO HI",
     "fit_step": "--fit-step",
@@ -52,22 +45,57 @@ REFERENCE_THUMB = ("0.17", "0.17", "0.17")
 REFERENCE_FINGER = ("0.15", "0.15", "0.15")
 
 
+def positive_int(text: str) -> int:
+    """Argparse type: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+#: Help of ``--engine``.
+ENGINE_HELP = "compiled (default; numpy when numba is missing), numpy or reference (Pinocchio per configuration; slow)"
+#: Options several commands share, declared once: ``{name: (flags, add_argument keywords)}``.
+OPTIONS: dict[str, tuple[tuple[str, ...], dict[str, Any]]] = {
+    "quiet": (("--quiet",), {"action": "store_true", "help": "no progress bars or log lines"}),
+    "json": (("--json",), {"action": "store_true", "help": "print JSON instead of a table"}),
+    "print_config": (("--print-config",), {"action": "store_true", "help": "print the configuration as TOML and exit"}),
+    "workers": (
+        ("--workers",),
+        {"type": positive_int, "metavar": "N", "help": "worker processes (default: all cores)"},
+    ),
+    "engine": (("--engine",), {"help": ENGINE_HELP}),
+    "cache_dir": (
+        ("--cache-dir",),
+        {
+            "metavar": "DIR",
+            "help": "per-design cache, shared by every output folder "
+            "(default: $HAND_DESIGN_CACHE, else $XDG_CACHE_HOME/hand_design, else ~/.cache/hand_design)",
+        },
+    ),
+    "no_cache": (("--no-cache",), {"action": "store_true", "help": "do not read or write the cache"}),
+}
+
+
+def add_options(p: argparse.ArgumentParser | argparse._ArgumentGroup, *names: str, **overrides: Any) -> None:
+    """Add the shared options ``names`` of :data:`OPTIONS` to ``p``; ``overrides``: keywords of each that differ."""
+    for name in names:
+        flags, kw = OPTIONS[name]
+        p.add_argument(*flags, **{**kw, **overrides.get(name, {})})
+
+
 def add_design_args(p: argparse.ArgumentParser) -> None:
     """Add the thumb and finger length arguments (and the design rule set) to ``p``."""
-    p.add_argument(
-        "--thumb",
-        nargs="+",
-        metavar="A",
-        default=list(REFERENCE_THUMB),
-        help="three thumb lengths: metacarpal, proximal, distal (fractions of hand length; default 0.17 0.17 0.17)",
-    )
-    p.add_argument(
-        "--finger",
-        nargs="+",
-        metavar="A",
-        default=list(REFERENCE_FINGER),
-        help="three finger lengths: proximal, middle, distal (default 0.15 0.15 0.15)",
-    )
+    parts = {
+        "thumb": "metacarpal, proximal, distal (fractions of hand length; ",
+        "finger": "proximal, middle, distal (",
+    }
+    for chain, ref in (("thumb", REFERENCE_THUMB), ("finger", REFERENCE_FINGER)):
+        text = f"three {chain} lengths: {parts[chain]}default {' '.join(ref)})"
+        p.add_argument(f"--{chain}", nargs="+", metavar="A", default=list(ref), help=text)
     p.add_argument(
         "--set",
         dest="design_set",
@@ -80,12 +108,7 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
 
 def params_from_args(args: argparse.Namespace) -> HandParameters:
     """The :class:`HandParameters` of the parsed length arguments, checked against the chosen rule set."""
-    from ..design_sets import (
-        FINGER_DESIGN_RULE,
-        FINGER_NORMALISATION_RULE,
-        THUMB_DESIGN_RULE,
-        THUMB_NORMALISATION_RULE,
-    )
+    from ..design_sets import FINGER_DESIGN_RULE, FINGER_NORMALISATION_RULE, THUMB_DESIGN_RULE, THUMB_NORMALISATION_RULE
     from ..hand_parameters import HandParameters
 
     rules = {
@@ -104,8 +127,6 @@ def params_from_args(args: argparse.Namespace) -> HandParameters:
 
 def parse_float(text: str, what: str) -> float:
     """``text`` as a float, or an :class:`InvalidParameterError` naming ``what``."""
-    from ..exceptions import InvalidParameterError
-
     try:
         return float(text)
     except ValueError:
@@ -114,8 +135,6 @@ def parse_float(text: str, what: str) -> float:
 
 def parse_int(text: str, what: str, lower: int, upper: int) -> int:
     """``text`` as a whole number in ``[lower, upper]``, or an :class:`InvalidParameterError` naming ``what``."""
-    from ..exceptions import InvalidParameterError
-
     try:
         value = int(text)
     except ValueError:
@@ -149,14 +168,7 @@ def setup_logging(quiet: bool) -> None:
 
 
 def load_config(args: argparse.Namespace) -> StudyConfig:
-    """The study configuration of ``--config`` (the defaults without it), with ``--weights`` cases added.
-
-    ``--weights C1 C2 C3 [C4]`` adds a case (C4 weights the opposable overlap z2p);
-    ``--overlap-term`` (where the command has it) sets ``[search] overlap_term``.
-    """
-    from dataclasses import replace
-
-    from ..exceptions import InvalidParameterError
+    """The study configuration of ``--config`` (the defaults without it), with ``--weights`` and ``--overlap-term``."""
     from ..study.config import StudyConfig
     from ..study.weight_cases import MAX_CASES, WeightCase, invalid_weights
 
@@ -199,11 +211,7 @@ def load_config(args: argparse.Namespace) -> StudyConfig:
 
 
 def cache_for(args: argparse.Namespace) -> DesignCache:
-    """The user's design cache, or ``--cache-dir``; a disabled one with ``--no-cache``.
-
-    See :func:`hand_design.study.cache.cache_root` for where it lives and the errors of an unusable
-    folder. Call it before anything is written, and after :func:`setup_logging`: it logs the folder.
-    """
+    """The user's design cache (:func:`~hand_design.study.cache.cache_root`), ``--cache-dir``, or ``--no-cache``."""
     from ..study.cache import cache_root
 
     cache = cache_root(args.cache_dir, enabled=not args.no_cache)
@@ -214,26 +222,17 @@ def cache_for(args: argparse.Namespace) -> DesignCache:
 
 def check_output_dir(out: Path) -> None:
     """Raise :class:`OutputError` unless ``out`` is, or can become, a writable folder."""
-    from ..exceptions import OutputError
+    from ..study.outputs import make_dir
 
     if out.exists() and not out.is_dir():
         raise OutputError(f"output {str(out)!r} exists and is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from exc
-    import os
-
+    make_dir(out)
     if not os.access(out, os.W_OK):
         raise OutputError(f"output directory {str(out)!r} is not writable")
 
 
 def check_output_file(path: Path) -> None:
     """Raise :class:`OutputError` unless ``path`` can be written (its folder exists, it is no folder)."""
-    import os
-
-    from ..exceptions import OutputError
-
     parent = path.parent if str(path.parent) else type(path)(".")
     if path.is_dir():
         raise OutputError(f"cannot write {str(path)!r}: it is a directory")
@@ -241,38 +240,11 @@ def check_output_file(path: Path) -> None:
         raise OutputError(f"cannot write {str(path)!r}: directory {str(parent)!r} is missing or not writable")
 
 
-#: Help of ``--cache-dir``.
-CACHE_DIR_HELP = (
-    "per-design cache, shared by every output folder (default: $HAND_DESIGN_CACHE, else "
-    "$XDG_CACHE_HOME/hand_design, else ~/.cache/hand_design)"
-)
-
-
-def add_cache_args(p: argparse.ArgumentParser) -> None:
-    """Add ``--cache-dir`` and ``--no-cache`` to ``p``."""
-    p.add_argument("--cache-dir", metavar="DIR", help=CACHE_DIR_HELP)
-    p.add_argument("--no-cache", action="store_true", help="do not read or write the cache")
-
-
 def add_study_args(p: argparse.ArgumentParser) -> None:
-    """Add ``--config`` and the cache arguments to ``p``."""
+    """Add ``--config``, the cache arguments and ``--quiet`` to ``p``."""
     p.add_argument("--config", metavar="FILE", help="study configuration (TOML); default: the paper's study")
-    add_cache_args(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bars or log lines")
+    add_options(p, "cache_dir", "no_cache", "quiet")
 
-
-def positive_int(text: str) -> int:
-    """Argparse type: a whole number >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
-    return value
-
-
-# ------------------------------------------------------------------ orientation flags (pad normals, bins, opposition)
 
 FLAG_HINTS["pad_normal"] = "--pad-normal FRAME X Y Z"
 
@@ -295,9 +267,6 @@ def add_orientation_args(p: argparse.ArgumentParser) -> None:
 
 def orientation_from_args(args: argparse.Namespace) -> tuple[int, float]:
     """``(bins, opposition [rad])`` of ``--bins`` and ``--opposition``, checked."""
-    import math
-
-    from ..exceptions import InvalidParameterError
     from ..orientation import MAX_BINS
 
     bins = parse_int(args.bins, "--bins", 0, MAX_BINS)
@@ -327,10 +296,6 @@ def add_pad_normal_arg(p: argparse.ArgumentParser) -> None:
 
 def pad_normals_from_args(items: list[list[str]] | None) -> dict[str, tuple[float, float, float] | str]:
     """``{frame: (x, y, z) or "flexion"}`` of the ``--pad-normal`` items, each checked (finite, non-zero, once)."""
-    import math
-
-    from ..exceptions import InvalidParameterError
-
     out: dict[str, tuple[float, float, float] | str] = {}
     for frame, *rest in items or []:
         if frame in out:

@@ -1,25 +1,21 @@
-"""The ``show`` command: a hand design, or a hand URDF of one's own, in meshcat.
-
-``show`` builds the scene of a design (lengths, a weight case's optimum, and
-optionally a second design to compare), or with ``--urdf`` the tip workspaces
-of any hand URDF, draws it into a loopback meshcat server, and either writes it
-as a self-contained HTML file (with a legend overlay: the colour bar of the
-reachability index, the overlap and opposable counts) or serves it until Ctrl-C
-(the legend then goes to the console). :func:`register` adds the subcommand to
-the parser.
-"""
+"""The ``show`` command: a hand design, or any hand model, in meshcat (served, or written as HTML with a legend)."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import json
+import math
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..exceptions import HandDesignError, InvalidParameterError
 from ..params import parse_lengths
 from .common import (
     REFERENCE_FINGER,
@@ -70,14 +66,10 @@ def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple
     """Lengths of case ``case``'s optimum in the ``summary.json`` at ``path``; None when it has no such case.
 
     Raises:
-        InvalidParameterError: The file cannot be read, is not a summary written by
-            ``reproduce``, or its optimum does not fit ``hand``'s chain lengths.
+        InvalidParameterError: The file cannot be read, is no summary, or its optimum does not fit ``hand``.
 
     """
-    import json
-
     from .._io import read_bounded
-    from ..exceptions import HandDesignError, InvalidParameterError
 
     def bad(why: str) -> InvalidParameterError:
         return InvalidParameterError(
@@ -137,13 +129,7 @@ def _design_for_case(
 
 
 def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
-    """The paper hand's sampling: ``--thumb-step``, ``--finger-step``, ``--voxel``, ``--bins``, ``--opposition``.
-
-    Each one not given is the config's.
-    """
-    import math
-    from dataclasses import replace
-
+    """The paper hand's sampling of ``--thumb-step``, ``--finger-step``, ``--voxel``, ``--bins``, ``--opposition``."""
     from ..grid import check_positive, check_step
 
     m = config.metrics
@@ -167,8 +153,6 @@ def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
 
 def _orientation_defaults(args: argparse.Namespace, bins: int, opposition: float) -> argparse.Namespace:
     """``args`` with ``--bins`` and ``--opposition`` [rad] set to ``bins`` and ``opposition`` where not given."""
-    import math
-
     return argparse.Namespace(
         **{
             **vars(args),
@@ -179,7 +163,6 @@ def _orientation_defaults(args: argparse.Namespace, bins: int, opposition: float
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from ..exceptions import InvalidParameterError
     from ..hand_parameters import HandParameters
     from ..viz.scene import paper_scene, parse_q
 
@@ -227,7 +210,6 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 def _show_model(args: argparse.Namespace) -> int:
     """``show --model FILE``: the chains of the shared model options, evaluated as ``evaluate-model`` does."""
-    from ..exceptions import InvalidParameterError
     from ..model import HandModel
     from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
     from ..viz.pose import LIMIT_POSES
@@ -259,15 +241,12 @@ def _show_model(args: argparse.Namespace) -> int:
 
 @contextlib.contextmanager
 def _hangup_stops() -> Iterator[None]:
-    """Inside the block, SIGTERM and SIGHUP raise KeyboardInterrupt: they stop the command like Ctrl-C.
-
-    Only the main thread can set signal handlers; elsewhere the block runs unchanged.
-    """
+    """Inside the block (on the main thread), SIGTERM and SIGHUP raise KeyboardInterrupt, like Ctrl-C."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
-    def interrupt(signum: int, frame: object) -> None:
+    def interrupt(_signum: int, _frame: object) -> None:
         raise KeyboardInterrupt
 
     saved = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
@@ -280,8 +259,6 @@ def _hangup_stops() -> Iterator[None]:
 
 def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
     """Draw the scenes into a loopback meshcat server; write --html, or serve until Ctrl-C (or SIGTERM, SIGHUP)."""
-    import time
-
     from .._io import atomic_write_text
     from ..viz.draw import draw, frame_camera, open_viewer
     from ..viz.legend import color_scale, legend_html, legend_lines, with_legend

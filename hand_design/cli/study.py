@@ -1,38 +1,31 @@
-"""The study commands: ``reproduce`` and ``resolution``.
-
-``reproduce`` runs the whole study (both design sets, normalisation, every
-weight case) on the chosen executor and writes its tables, figures, URDFs of
-the optima and report; ``resolution`` tabulates the workspace volume of the
-reference design's thumb and index finger by voxel size and joint step.
-:func:`register` adds both subcommands to the parser.
-"""
+"""The study commands: ``reproduce`` (the whole study) and ``resolution`` (volume by voxel size and joint step)."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
+import math
 import sys
+import time
+from pathlib import Path
 
-from .common import add_study_args, cache_for, check_output_dir, load_config, positive_int, setup_logging
+from ..exceptions import InvalidParameterError
+from .common import add_options, add_study_args, cache_for, check_output_dir, load_config, setup_logging
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    import time
-    from pathlib import Path
-
     from .._io import output_lock, remove_file
     from ..study.outputs import remove_leftovers, write_figures, write_outputs
     from ..study.outputs.tables import check_table_format
     from ..study.run import run_study
 
-    # Every input is checked before anything is written.
-    config = load_config(args)
+    config = load_config(args)  # every input is checked before anything is written
     if args.print_config:
         sys.stdout.write(config.to_toml())
         return 0
     if args.scheduler is not None:
         if args.executor not in (None, "dask"):
-            from ..exceptions import InvalidParameterError
-
             raise InvalidParameterError(f"--scheduler needs --executor dask, not {args.executor!r}")
         args.executor = "dask"
     check_table_format(args.table_format)
@@ -43,38 +36,21 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with output_lock(out):  # a second run on this folder is an error until this one ends
         remove_leftovers(out)
-        result = run_study(
-            config,
-            cache=cache,
-            executor=args.executor,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            quiet=args.quiet,
-            with_resolution=args.resolution,
-        )
+        where = {"executor": args.executor, "workers": args.workers, "scheduler": args.scheduler}
+        result = run_study(config, cache=cache, **where, quiet=args.quiet, with_resolution=args.resolution)
         remove_file(out / "summary.json")  # the outputs are being replaced; write_outputs writes it last
         figures = write_figures(result, out / "figures")
         written = write_outputs(result, out, figures=figures, cache=cache, table_format=args.table_format)
     if not args.quiet:
         import logging
 
-        logging.getLogger("hand_design").info(
-            "wrote %d files to %s in %.1f s (%d designs computed, %d from cache)",
-            len(written),
-            out,
-            time.perf_counter() - t0,
-            result.stats.computed,
-            result.stats.cached,
-        )
+        stats = (time.perf_counter() - t0, result.stats.computed, result.stats.cached)
+        done = "wrote %d files to %s in %.1f s (%d designs computed, %d from cache)"
+        logging.getLogger("hand_design").info(done, len(written), out, *stats)
     return 0
 
 
 def _cmd_resolution(args: argparse.Namespace) -> int:
-    import contextlib
-    import json
-    import math
-    from pathlib import Path
-
     from .._io import atomic_write_text, output_lock, remove_temporary
     from ..study.resolution import resolution_study
 
@@ -118,7 +94,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("-o", "--output", default="results", metavar="DIR", help="output directory (default: results)")
     add_study_args(p)
-    p.add_argument("--print-config", action="store_true", help="print the configuration as TOML and exit")
+    add_options(p, "print_config")
     p.add_argument(
         "--weights",
         nargs="+",
@@ -143,11 +119,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="tcp://HOST:PORT",
         help="with --executor dask: a running dask.distributed scheduler (default: start a LocalCluster)",
     )
-    p.add_argument(
-        "--workers",
-        type=positive_int,
-        metavar="N",
-        help="worker processes (default: all cores; at most 4 per core and 1 per design)",
+    add_options(
+        p, "workers", workers={"help": "worker processes (default: all cores; at most 4 per core and 1 per design)"}
     )
     p.add_argument("--resolution", action="store_true", help="also run the resolution study")
     p.add_argument(
@@ -166,5 +139,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("-o", "--output", metavar="DIR", help="also write resolution.json here")
     add_study_args(p)
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_options(p, "json")
     p.set_defaults(func=_cmd_resolution)

@@ -1,21 +1,6 @@
-"""What ``hand-design optimise`` writes: the best URDF, the evaluations, the front, a plot, a report, a summary.
+"""What ``hand-design optimise`` writes (:data:`OPTIMISE_FILES`, :data:`OPTIMISE_FIGURES`; README: optimise).
 
-Files (in the output folder, each written atomically; ``summary.json`` last):
-
-- ``best.urdf``: the best design's hand (with visuals): the paper's template, or the
-  space's template expanded with the best arguments;
-- ``evaluations.csv``: every evaluated design (the normalisation sample first), its
-  variables, terms, overlaps and objective, then its opposable overlaps and z2p
-  (empty without orientation masks);
-- ``pareto.csv``: the non-dominated feasible designs of the search (``nsga2``, ``exhaustive``);
-- ``figures/convergence.png``: the best objective against the designs evaluated;
-- ``config.toml``: the configuration, as run (``--config`` it to rerun);
-- ``report.md``: the space, the search, the optimum and the paper's optimum at the same weights;
-- ``summary.json``: the same numbers for scripts (``best.parameters``: every parameter of the
-  best design, name to value, angles of the paper hand in degrees; ``best.objective``; on the paper
-  hand ``best.thumb``, ``best.finger`` ...).
-
-Nothing in them depends on the clock or the cache, so a rerun writes the same bytes.
+Each file is written atomically, ``summary.json`` last; nothing depends on the clock or the cache.
 """
 
 from __future__ import annotations
@@ -27,20 +12,21 @@ from pathlib import Path
 from typing import Any
 
 from ..._io import atomic_write_text, output_lock, remove_file, remove_temporary
-from ...exceptions import OutputError
 from ...hand_parameters import DESIGN_PARAMETERS
 from ...params import FINGER_NAMES
 from ...urdf import generate_urdf
 from ..optimise import Evaluation, OptimiseResult
+from ..pairs import TERMS
 from ..run import StudyResult
+from . import make_dir
 from .plotting import pyplot, save_png
+from .summary import number
 from .tables import _csv, format_number
 
 #: Files ``optimise`` writes at the top of its output folder.
 OPTIMISE_FILES = ("best.urdf", "evaluations.csv", "pareto.csv", "config.toml", "report.md", "summary.json")
 #: Figures it writes into ``figures/``.
 OPTIMISE_FIGURES = ("convergence.png",)
-TERM_NAMES = ("z1", "z2w", "z2o", "z2", "z3")
 
 
 def _shown(name: str, value: float, kinds: Mapping[str, str] = DESIGN_PARAMETERS) -> float:
@@ -66,27 +52,23 @@ def evaluations_csv(result: OptimiseResult, rows: list[Evaluation] | None = None
     names = [v.name for v in result.config.space.variables]
     fingers = finger_names(result)
     header: list[object] = ["index", "stage", *(_column(n, kinds) for n in names), "feasible", "objective"]
-    header += [*TERM_NAMES, *(f"overlap_{f}" for f in fingers)]
+    header += [*TERMS, *(f"overlap_{f}" for f in fingers)]
     header += [*(f"opposable_{f}" for f in fingers), "z2p"]
     out: list[list[object]] = [header]
     for e in result.evaluations if rows is None else rows:
         t = e.terms
         out.append(
             [e.index, e.stage, *(repr(_shown(n, e.values[n], kinds)) for n in names), int(e.feasible),
-             format_number(e.objective), *(format_number(getattr(t, k)) for k in TERM_NAMES),
+             format_number(e.objective), *(format_number(getattr(t, k)) for k in TERMS),
              *(format_number(t.overlaps[f]) for f in fingers),
              *(format_number(t.opposable.get(f, math.nan)) for f in fingers), format_number(t.z2p)]
         )  # fmt: skip
     return _csv(out)
 
 
-def _number(x: float) -> float | None:
-    return None if math.isnan(x) else x
-
-
 def _objective_terms(terms: Any, overlap_term: str) -> dict[str, float]:
     """The terms for the summary; ``z2`` that of the objective's overlap term."""
-    out = {k: getattr(terms, k) for k in TERM_NAMES}
+    out = {k: getattr(terms, k) for k in TERMS}
     if overlap_term == "z2p":
         out["z2"] = 0.5 * terms.z2w + 0.5 * terms.z2p
     return out
@@ -115,8 +97,8 @@ def best_design(result: OptimiseResult) -> dict[str, Any]:
         "objective": b.objective,
         "terms": _objective_terms(b.terms, result.config.objective.overlap_term),
         "overlaps": dict(b.terms.overlaps),
-        "opposable": {f: _number(b.terms.opposable.get(f, math.nan)) for f in finger_names(result)},
-        "z2p": _number(b.terms.z2p),
+        "opposable": {f: number(b.terms.opposable.get(f, math.nan)) for f in finger_names(result)},
+        "z2p": number(b.terms.z2p),
     }
 
 
@@ -127,8 +109,8 @@ def paper_optimum(study: StudyResult) -> dict[str, Any]:
         "thumb": list(opt.thumb),
         "finger": list(opt.finger),
         "objective": opt.objective,
-        "terms": {k: opt.terms[k] for k in TERM_NAMES},
-        "z2p": _number(opt.z2p),
+        "terms": {k: opt.terms[k] for k in TERMS},
+        "z2p": number(opt.z2p),
     }
 
 
@@ -146,7 +128,7 @@ def summary(result: OptimiseResult, paper: StudyResult | None) -> dict[str, Any]
         "free_variables": [v.name for v in cfg.space.free],
         "normalisation": {
             "method": info.method, "description": info.description, "samples": info.samples, "seed": info.seed,
-            "z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s, "z_p": _number(n.z_p),
+            "z_m": n.z_m, "z_w": n.z_w, "z_s": n.z_s, "z_p": number(n.z_p),
         },
         "evaluations": result.search_evaluations,
         "normalisation_evaluations": sum(1 for e in result.evaluations if e.stage == "normalisation")
@@ -208,7 +190,6 @@ def report_md(result: OptimiseResult, paper: StudyResult | None) -> str:
 
 
 def _space_section(result: OptimiseResult) -> list[str]:
-    """The report's title, its method and weights, and its design space."""
     cfg = result.config
     return [
         "# Design-space optimisation",
@@ -230,7 +211,6 @@ def _space_section(result: OptimiseResult) -> list[str]:
 
 
 def _search_section(result: OptimiseResult, s: dict[str, Any]) -> list[str]:
-    """The report's search: designs evaluated, proposals rejected, runs."""
     cfg = result.config
     return [
         "## Search",
@@ -250,7 +230,6 @@ def _search_section(result: OptimiseResult, s: dict[str, Any]) -> list[str]:
 
 
 def _optimum_section(b: dict[str, Any]) -> list[str]:
-    """The report's optimum: its parameters, lengths, objective."""
     return [
         "## Optimum",
         "",
@@ -273,22 +252,21 @@ def _optimum_section(b: dict[str, Any]) -> list[str]:
 
 
 def _paper_section(result: OptimiseResult, p: dict[str, Any], b: dict[str, Any]) -> list[str]:
-    """The report's comparison with the paper's optimum at the same weights."""
     return [
         "## Against the paper's optimum at the same weights",
         "",
         "The paper study (exhaustive over its 48 x 27 design set, its own normalisation) with these weights:",
         "",
-        "| | thumb | finger | " + " | ".join(TERM_NAMES) + " |",
-        "|---|---|---|" + "---|" * len(TERM_NAMES),
+        "| | thumb | finger | " + " | ".join(TERMS) + " |",
+        "|---|---|---|" + "---|" * len(TERMS),
         f"| paper optimum | {_lengths(p['thumb'])} | {_lengths(p['finger'])} | "
-        + " | ".join(f"{p['terms'][k]:.5g}" for k in TERM_NAMES) + " |",
+        + " | ".join(f"{p['terms'][k]:.5g}" for k in TERMS) + " |",
         f"| this optimum | {_lengths(b['thumb'])} | {_lengths(b['finger'])} | "
-        + " | ".join(f"{b['terms'][k]:.5g}" for k in TERM_NAMES) + " |",
+        + " | ".join(f"{b['terms'][k]:.5g}" for k in TERMS) + " |",
         "| change | | | "
         + " | ".join(
             f"{100 * (b['terms'][k] - p['terms'][k]) / p['terms'][k]:+.1f} %" if p["terms"][k] else ""
-            for k in TERM_NAMES
+            for k in TERMS
         )
         + " |",
         "",
@@ -303,7 +281,6 @@ def _paper_section(result: OptimiseResult, p: dict[str, Any], b: dict[str, Any])
 
 
 def _pareto_section(s: dict[str, Any]) -> list[str]:
-    """The report's Pareto front."""
     return [
         "## Pareto front",
         "",
@@ -323,17 +300,14 @@ def best_urdf(result: OptimiseResult) -> str:
 
 
 def write_optimise_outputs(result: OptimiseResult, output: str | Path, paper: StudyResult | None = None) -> list[Path]:
-    """Write every file of the module docstring under ``output``; returns the paths written.
+    """Write every file of ``optimise`` under ``output``; returns the paths written.
 
     Raises:
         OutputError: The folder is locked by another process, or a file cannot be written.
 
     """
     out = Path(output)
-    try:
-        (out / "figures").mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from exc
+    make_dir(out / "figures")
     written: list[Path] = []
 
     def put(name: str, text: str) -> None:

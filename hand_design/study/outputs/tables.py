@@ -1,9 +1,6 @@
 """The study's tables: designs, pairs, Pareto front, weight map, resolution.
 
-CSV by default: every number is written as Python's shortest round-trip repr
-(NaN as an empty cell), so a rerun gives byte-identical tables. The designs and
-pairs tables (154 MiB of CSV at a 0.005 length step) can be Parquet instead
-(``table_format="parquet"``, with the optional pyarrow), with typed columns.
+CSV numbers are Python's shortest round-trip repr (NaN empty); the designs and pairs tables may be Parquet.
 """
 
 from __future__ import annotations
@@ -36,8 +33,11 @@ def format_lengths(lengths: tuple[float, ...]) -> str:
 
 
 def _csv(rows: list[list[object]]) -> str:
+    """CSV text of ``rows``, floats written by :func:`format_number`."""
     buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows(rows)
+    csv.writer(buf, lineterminator="\n").writerows(
+        [format_number(x) if isinstance(x, float) else x for x in r] for r in rows
+    )
     return buf.getvalue()
 
 
@@ -62,10 +62,7 @@ DESIGN_COLUMNS = (
 
 def designs_csv(result: StudyResult) -> str:
     """One row per chain design: every metric."""
-    rows: list[list[object]] = [list(DESIGN_COLUMNS)]
-    for row in designs_rows(result):
-        rows.append([format_number(x) if isinstance(x, float) else x for x in row])
-    return _csv(rows)
+    return _csv([list(DESIGN_COLUMNS), *designs_rows(result)])
 
 
 def designs_rows(result: StudyResult) -> list[list[object]]:
@@ -109,11 +106,7 @@ def _design_row(
 
 
 def reachability_index(m: ChainMetrics) -> float:
-    """``m.reachability_index`` (NaN without orientation masks), with numpy's bit count where there is one.
-
-    The same numbers as :attr:`ChainMetrics.reachability_index`, about 10 times
-    faster (the designs table is written twice per run, once for the figures).
-    """
+    """``m.reachability_index`` (NaN without orientation masks), 10 times faster with numpy's bit count."""
     v = m.voxels
     count = getattr(np, "bitwise_count", None)
     if v.orientations is None or not v.count or count is None:
@@ -126,18 +119,8 @@ def write_designs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO
     """Write the designs table to ``path`` (or a binary file) as Parquet (needs pyarrow): str, int and float columns."""
     pa, pq = _pyarrow()
     rows = designs_rows(result)
-    arrays = []
-    for k, name in enumerate(DESIGN_COLUMNS):
-        values = [r[k] for r in rows]
-        if k < 3:
-            arrays.append(pa.array(values, type=pa.string()))
-        elif name in ("in_design_set", "in_normalisation_set"):
-            arrays.append(pa.array(np.asarray(values, dtype=np.int8)))
-        elif name in ("configurations", "voxels"):
-            arrays.append(pa.array(np.asarray(values, dtype=np.int64)))
-        else:
-            arrays.append(pa.array(np.asarray(values, dtype=np.float64)))
-    pq.write_table(pa.Table.from_arrays(arrays, names=list(DESIGN_COLUMNS)), _sink(path))
+    columns = [[r[k] for r in rows] for k in range(len(DESIGN_COLUMNS))]
+    pq.write_table(_arrow_table(pa, DESIGN_COLUMNS, columns, 3), _sink(path))
 
 
 def pairs_header(result: StudyResult) -> list[str]:
@@ -159,19 +142,11 @@ def pairs_header(result: StudyResult) -> list[str]:
 
 
 def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
-    """The pairs table one thumb design at a time (rows of all its finger designs), as columns.
-
-    Every evaluated pair: overlaps, terms, feasibility, the objective of every
-    case, then the opposable overlaps and z2p (empty without orientation masks).
-    Each block is a list of columns in :func:`pairs_header` order: the ids
-    and lengths as str, the set flags and feasibility as int, the rest as float.
-    """
+    """The pairs table one thumb design at a time, as columns in :func:`pairs_header` order (str, int, float)."""
     t = result.pairs
-    cases = [c.name for c in result.config.cases]
     drows, dcols = set(result.design_rows), set(result.design_cols)
     nrows, ncols = set(result.norm_rows), set(result.norm_cols)
-    columns = [t.overlaps[f] for f in FINGER_NAMES] + [t.term(n) for n in TERMS] + [result.objectives[c] for c in cases]
-    columns += [t.opposable[f] for f in FINGER_NAMES] + [t.z2p]
+    columns = _pair_columns(result)
     n = len(t.finger)
     finger_ids = [f"F{j:03d}" for j in range(n)]
     finger_lengths = [format_lengths(fd) for fd in t.finger]
@@ -188,6 +163,14 @@ def pairs_blocks(result: StudyResult) -> Iterator[list[Sequence[object]]]:
             t.feasible[i].astype(int).tolist(),
             *(col[i].tolist() for col in columns),
         ]
+
+
+def _pair_columns(result: StudyResult) -> list[np.ndarray]:
+    """The (thumb, finger) arrays of the pairs table after its flags, in :func:`pairs_header` order."""
+    t = result.pairs
+    columns = [*(t.overlaps[f] for f in FINGER_NAMES), *(t.term(n) for n in TERMS)]
+    columns += [result.objectives[c.name] for c in result.config.cases]
+    return [*columns, *(t.opposable[f] for f in FINGER_NAMES), t.z2p]
 
 
 def pairs_digest(result: StudyResult) -> str:
@@ -207,20 +190,13 @@ def pairs_digest(result: StudyResult) -> str:
         result.norm_cols,
     ):
         h.update(repr(part).encode())
-    arrays = [t.feasible, *(t.overlaps[f] for f in FINGER_NAMES), *(t.term(n) for n in TERMS)]
-    arrays += [result.objectives[c.name] for c in result.config.cases]
-    arrays += [*(t.opposable[f] for f in FINGER_NAMES), t.z2p]
-    for a in arrays:
+    for a in [t.feasible, *_pair_columns(result)]:
         h.update(np.ascontiguousarray(a).tobytes())
     return h.hexdigest()
 
 
 def write_pairs_csv(result: StudyResult, fh: IO[str]) -> None:
-    """Stream ``pairs.csv`` to ``fh`` (millions of rows at fine length steps).
-
-    No field needs quoting (ids, ``0.17/0.17/0.17`` lengths and numbers), so rows
-    are joined directly; numbers are their shortest round-trip repr, NaN empty.
-    """
+    """Stream ``pairs.csv`` to ``fh``; no field needs quoting, so rows are joined directly."""
     fh.write(",".join(pairs_header(result)) + "\n")
     for block in pairs_blocks(result):
         text = [c if isinstance(c[0], str) else ["" if x != x else repr(x) for x in c] for c in block if c]
@@ -229,10 +205,7 @@ def write_pairs_csv(result: StudyResult, fh: IO[str]) -> None:
 
 
 def write_pairs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[bytes]) -> None:
-    """Write the pairs table to ``path`` (or a binary file) as Parquet in row groups of about :data:`PARQUET_ROWS`.
-
-    Columns as in ``pairs.csv``, typed: str, int8 flags, float64 numbers (NaN kept).
-    """
+    """Write the pairs table to ``path`` (or a binary file) as Parquet in row groups of about :data:`PARQUET_ROWS`."""
     pa, pq = _pyarrow()
     header = pairs_header(result)
     writer = None
@@ -254,26 +227,29 @@ def write_pairs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[b
 
 #: Rows per Parquet row group of the pairs table.
 PARQUET_ROWS = 1 << 17
-_FLAGS = ("in_design_set", "in_normalisation_set", "feasible")
+#: Parquet types of the integer columns of the designs and pairs tables (the others after the ids are float64).
+_INT_COLUMNS = {"in_design_set": np.int8, "in_normalisation_set": np.int8, "feasible": np.int8}
+_INT_COLUMNS.update(configurations=np.int64, voxels=np.int64)
 
 
 def _sink(path: str | os.PathLike[str] | IO[bytes]) -> str | IO[bytes]:
     return os.fspath(path) if isinstance(path, (str, os.PathLike)) else path
 
 
+def _arrow_table(pa: Any, names: Sequence[str], columns: Sequence[Sequence[object]], strings: int) -> Any:
+    """A pyarrow table of ``columns``: the first ``strings`` as str, then :data:`_INT_COLUMNS`, the others float64."""
+    arrays = [
+        pa.array(list(v), type=pa.string()) if k < strings else pa.array(np.asarray(v, _INT_COLUMNS.get(n, np.float64)))
+        for k, (n, v) in enumerate(zip(names, columns))
+    ]
+    return pa.Table.from_arrays(arrays, names=list(names))
+
+
 def _write_group(
     pa: Any, pq: Any, path: str | os.PathLike[str] | IO[bytes], header: list[str], batch: list, writer: Any
 ) -> Any:
-    arrays = []
-    for k, name in enumerate(header):
-        values = [x for block in batch for x in block[k]]
-        if k < 4:
-            arrays.append(pa.array(values, type=pa.string()))
-        elif name in _FLAGS:
-            arrays.append(pa.array(np.asarray(values, dtype=np.int8)))
-        else:
-            arrays.append(pa.array(np.asarray(values, dtype=np.float64)))
-    table = pa.Table.from_arrays(arrays, names=header)
+    columns = [[x for block in batch for x in block[k]] for k in range(len(header))]
+    table = _arrow_table(pa, header, columns, 4)
     if writer is None:
         writer = pq.ParquetWriter(_sink(path), table.schema)
     writer.write_table(table)
@@ -324,16 +300,10 @@ def pareto_csv(result: StudyResult) -> str:
         ["thumb_design", "finger_design", "thumb", "finger", "z1", "z2w", "z2o", "z2", "z3", "optimum_of_cases"]
     ]
     for i, j in zip(*np.nonzero(result.pareto)):
-        rows.append(
-            [
-                f"T{result.design_rows[i]:03d}",
-                f"F{result.design_cols[j]:03d}",
-                format_lengths(t.thumb[i]),
-                format_lengths(t.finger[j]),
-                *(format_number(t.term(n)[i, j]) for n in TERMS),
-                " ".join(optimal.get((int(i), int(j)), [])),
-            ]
-        )
+        ids = (f"T{result.design_rows[i]:03d}", f"F{result.design_cols[j]:03d}")
+        lengths = (format_lengths(t.thumb[i]), format_lengths(t.finger[j]))
+        cases = " ".join(optimal.get((int(i), int(j)), []))
+        rows.append([*ids, *lengths, *(float(t.term(n)[i, j]) for n in TERMS), cases])
     return _csv(rows)
 
 
@@ -342,17 +312,9 @@ def weight_map_csv(result: StudyResult) -> str:
     header = ["thumb", "finger", "triples", "share", *(f"c{i}_{e}" for i in (1, 2, 3) for e in ("min", "max"))]
     rows: list[list[object]] = [[*header, "c1_mean", "c2_mean", "c3_mean", "cases"]]
     for r in result.weight_regions():
-        rows.append(
-            [
-                format_lengths(r.thumb),
-                format_lengths(r.finger),
-                r.count,
-                format_number(r.share),
-                *(format_number(v) for pair in zip(r.weight_min, r.weight_max) for v in pair),
-                *(format_number(v) for v in r.centroid),
-                " ".join(r.cases),
-            ]
-        )
+        ranges = [float(v) for pair in zip(r.weight_min, r.weight_max) for v in pair]
+        lengths = (format_lengths(r.thumb), format_lengths(r.finger))
+        rows.append([*lengths, r.count, float(r.share), *ranges, *map(float, r.centroid), " ".join(r.cases)])
     return _csv(rows)
 
 
@@ -362,16 +324,8 @@ def resolution_csv(result: StudyResult) -> str:
     chosen = {(c.chain, c.voxel_size): c.joint_step for c in result.resolution.choices}
     rows: list[list[object]] = [["chain", "voxel_size", "joint_step_deg", "voxels", "volume", "chosen"]]
     for r in result.resolution.rows:
-        rows.append(
-            [
-                r.chain,
-                format_number(r.voxel_size),
-                format_number(to_degrees(r.joint_step)),
-                r.voxels,
-                format_number(r.volume),
-                int(chosen[(r.chain, r.voxel_size)] == r.joint_step),
-            ]
-        )
+        mark = int(chosen[(r.chain, r.voxel_size)] == r.joint_step)
+        rows.append([r.chain, float(r.voxel_size), float(to_degrees(r.joint_step)), r.voxels, float(r.volume), mark])
     return _csv(rows)
 
 
