@@ -228,8 +228,8 @@ def write_pairs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[b
 #: Rows per Parquet row group of the pairs table.
 PARQUET_ROWS = 1 << 17
 #: Parquet types of the integer columns of the designs and pairs tables (the others after the ids are float64).
-_INT_COLUMNS = {"in_design_set": np.int8, "in_normalisation_set": np.int8, "feasible": np.int8}
-_INT_COLUMNS.update(configurations=np.int64, voxels=np.int64)
+_INT_COLUMNS: dict[str, type[np.integer]] = {"in_design_set": np.int8, "in_normalisation_set": np.int8}
+_INT_COLUMNS.update(feasible=np.int8, configurations=np.int64, voxels=np.int64)
 
 
 def _sink(path: str | os.PathLike[str] | IO[bytes]) -> str | IO[bytes]:
