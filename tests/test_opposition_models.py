@@ -316,7 +316,7 @@ def test_compare_cli_pad_normal_and_bins(tmp_path, capsys):
     [
         ("{ a_tip = [1, 0] }", "'hand[0].pad_normal.a_tip'"),
         ("{ a_tip = [0, 0, 0] }", "'hand[0].pad_normal.a_tip': [0, 0, 0] is zero"),
-        ("{ a_tip = [1, 'x', 0] }", "'hand[0].pad_normal.a_tip[1]'"),
+        ("{ a_tip = [1, 'x', 0] }", "'hand[0].pad_normal.a_tip': [1, 'x', 0]"),
         ("{ a_tip = 'up' }", "'hand[0].pad_normal.a_tip'"),
         ("{ palm = [1, 0, 0] }", "'hand[0].pad_normal.palm': 'palm' is not a tip"),
         ("[1, 0, 0]", "'hand[0].pad_normal'"),
