@@ -11,7 +11,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .chain import PathJoint
+from .chain import Chain, PathJoint
 from .exceptions import GridTooLargeError, InvalidParameterError
 
 #: Environment variable: the memory budget in bytes (default: half of the machine's RAM).
@@ -216,16 +216,14 @@ def split_level(path: Sequence[PathJoint], shape: Sequence[int], inner_limit: in
 
 
 def kinematics_bytes(
-    path: Sequence[PathJoint], shape: Sequence[int], *, inner_limit: int | None = None, chunk_points: int | None = None
+    path: Sequence[PathJoint], shape: Sequence[int], *, inner_limit: int = INNER_LIMIT, chunk_points: int = CHUNK_POINTS
 ) -> KinematicsSize:
     """Bytes of :class:`~hand_design.kinematics.ChainKinematics` over a grid of ``shape``, from the counts alone.
 
     Split as :func:`split_level` splits it; the factors per sample, point, placement and chunk are those of
     docs/method.md, "Limits" (a chunk: the larger of the positions pass, 96 B a configuration, and the Jacobian
-    pass, ``48 m + 72 e + 32`` B). ``inner_limit`` and ``chunk_points`` default as in ``ChainKinematics``.
+    pass, ``48 m + 72 e + 32`` B).
     """
-    inner_limit = INNER_LIMIT if inner_limit is None else int(inner_limit)
-    chunk_points = CHUNK_POINTS if chunk_points is None else int(chunk_points)
     shape = [int(n) for n in shape]
     level = split_level(path, shape, inner_limit)
     held = [p.held for p in path]
@@ -265,25 +263,23 @@ GRID_HINT = (
 
 
 def check_kinematics(
-    chain: str,
-    joint_names: Sequence[str],
-    path: Sequence[PathJoint],
+    chain: Chain,
     shape: Sequence[int],
     *,
     budget: int | None = None,
-    inner_limit: int | None = None,
-    chunk_points: int | None = None,
+    inner_limit: int = INNER_LIMIT,
+    chunk_points: int = CHUNK_POINTS,
 ) -> KinematicsSize:
-    """Raise :class:`GridTooLargeError` when chain ``chain``'s kinematics exceed the budget; return the estimate."""
-    size = kinematics_bytes(path, shape, inner_limit=inner_limit, chunk_points=chunk_points)
-    dims = " x ".join(str(int(n)) for n in shape)
+    """Raise :class:`GridTooLargeError` when ``chain``'s kinematics on ``shape`` exceed the budget; return the size."""
+    size = kinematics_bytes(chain.path, shape, inner_limit=inner_limit, chunk_points=chunk_points)
+    dims, n = " x ".join(str(int(n)) for n in shape), size.configurations
     check_bytes(
-        f"chain {chain!r} on its joint grid {dims} = {size.configurations:.3g} configurations ({size.breakdown()})",
+        f"chain {chain.name!r} on its joint grid {dims} = {n:.3g} configurations ({size.breakdown()})",
         size.total,
         budget=budget,
-        hint=f"the joints with the most samples are {most_sampled(shape, joint_names)}; {GRID_HINT}",
+        hint=f"the joints with the most samples are {most_sampled(shape, chain.joint_names)}; {GRID_HINT}",
         fix=("hold", "ranges", "base", "step"),
-        name=chain,
+        name=chain.name,
         value=size.configurations,
     )
     return size

@@ -269,7 +269,7 @@ class JointGrid:
             )
         ]
         _check_size(tuple(counts), max_configurations, chain.joint_names)
-        check_kinematics(chain.name, chain.joint_names, chain.path, counts, budget=memory_budget)
+        check_kinematics(chain, counts, budget=memory_budget)
         held = np.array([hold], dtype=np.float64)
         held.setflags(write=False)
         return cls(

@@ -52,21 +52,14 @@ class ChainKinematics:
                 name="grid",
                 value=grid.shape,
             )
-        check_kinematics(
-            chain.name,
-            chain.joint_names,
-            chain.path,
-            grid.shape,
-            budget=memory_budget,
-            inner_limit=self.inner_limit,
-            chunk_points=self.chunk_points,
-        )
+        check_kinematics(chain, grid.shape, budget=memory_budget, inner_limit=inner_limit, chunk_points=chunk_points)
         self.chain = chain
         self.grid = grid
         self.joints = path_samples(model, chain, grid)
         self.tip = np.array(chain.tip_point, dtype=np.float64)
-        self.base_rotation = None if chain.base_rotation is None else np.array(chain.base_rotation)
-        self.base_translation = None if chain.base_translation is None else np.array(chain.base_translation)
+        root = chain.base_rotation is None or chain.base_translation is None
+        self.base_rotation = np.eye(3) if root else np.array(chain.base_rotation)
+        self.base_translation = np.zeros(3) if root else np.array(chain.base_translation)
 
     def forward(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tip positions (B, 3) and translational Jacobians (B, 3, m) at grid multi-indices ``indices`` (B, m).
@@ -75,12 +68,8 @@ class ChainKinematics:
         """
         indices = np.asarray(indices)
         b = len(indices)
-        if self.base_rotation is None or self.base_translation is None:
-            rot = np.broadcast_to(np.eye(3), (b, 3, 3))
-            trans = np.zeros((b, 3))
-        else:
-            rot = np.broadcast_to(self.base_rotation, (b, 3, 3))
-            trans = np.broadcast_to(self.base_translation, (b, 3)).copy()
+        rot = np.broadcast_to(self.base_rotation, (b, 3, 3))
+        trans = np.broadcast_to(self.base_translation, (b, 3)).copy()
         frames = []
         for p, js in zip(self.chain.path, self.joints):
             k = np.zeros(b, dtype=np.int64) if p.held else indices[:, p.axis]
@@ -272,19 +261,18 @@ def manipulability(cols: np.ndarray, rank: int | None = None) -> np.ndarray:
     return np.sqrt(total)
 
 
-def jacobian_rank(kin: ChainKinematics, *, samples: int = 256, seed: int = 0, rtol: float = 1e-9) -> int:
-    """Generic rank of the chain's 3 x m Jacobian: its largest numerical rank at ``samples`` configurations (``seed``).
+def numerical_rank(jac: np.ndarray, rtol: float = 1e-9) -> int:
+    """Largest numerical rank of Jacobians (B, 3, m): singular values counted above ``rtol`` times the largest."""
+    sv = np.linalg.svd(jac, compute_uv=False)  # (B, min(3, m))
+    top = float(sv.max()) if sv.size else 0.0
+    return int((sv > rtol * top).sum(axis=1).max()) if top > 0 else 0
 
-    Singular values count above ``rtol`` times the largest one seen.
-    """
+
+def jacobian_rank(kin: ChainKinematics, *, samples: int = 256, seed: int = 0, rtol: float = 1e-9) -> int:
+    """Generic rank of the chain's 3 x m Jacobian: its :func:`numerical_rank` at ``samples`` configurations."""
     grid = kin.grid
     if grid.size <= samples:
         flat = np.arange(grid.size)
     else:
         flat = np.random.default_rng(seed).integers(0, grid.size, size=samples)
-    _, jac = kin.forward(grid.unravel(flat))
-    sv = np.linalg.svd(jac, compute_uv=False)  # (B, min(3, m))
-    top = float(sv.max()) if sv.size else 0.0
-    if top == 0.0:
-        return 0
-    return int((sv > rtol * top).sum(axis=1).max())
+    return numerical_rank(kin.forward(grid.unravel(flat))[1], rtol)

@@ -14,7 +14,7 @@ import numpy as np
 
 from .budget import configuration_limit
 from .chain import Chain
-from .engines import EngineGrids, check_engine, default_engine, evaluate
+from .engines import EngineGrids, EngineOptions, check_engine, default_engine, evaluate
 from .engines.compiled import fill_voxels
 from .engines.reference import iter_kinematics
 from .exceptions import InvalidParameterError
@@ -207,9 +207,8 @@ def evaluate_chain(
     )
     bins = bins_for(sampling.bins) if sampling.bins else None
     engine = default_engine() if sampling.engine is None else sampling.engine
-    w, s, voxels, r = evaluate(
-        engine, hand.model, c, grids, sampling.voxel_size, sampling.eps, rank, memory_budget=budget, bins=bins
-    )
+    options = EngineOptions(sampling.voxel_size, sampling.eps, rank, budget, bins)
+    w, s, voxels, r = evaluate(engine, hand.model, c, grids, options)
     return ChainMetrics(
         chain=c.name,
         lengths=tuple(float(x) for x in lengths),

@@ -191,16 +191,12 @@ def outer_part(
     path: Sequence[PathJoint],
     joints: Sequence[JointSamples],
     shape: tuple[int, ...],
-    base_rotation: np.ndarray | None,
-    base_translation: np.ndarray | None,
+    base_rotation: np.ndarray,
+    base_translation: np.ndarray,
 ) -> OuterPart:
     """Outer placements of frame F (R (M,3,3), t (M,3)) and the moving outer joints' motion (joints ``..K-1``)."""
-    if base_rotation is None or base_translation is None:
-        rot = np.eye(3)[None]
-        trans = np.zeros((1, 3))
-    else:
-        rot = base_rotation[None].copy()
-        trans = base_translation[None].copy()
+    rot = base_rotation[None].copy()
+    trans = base_translation[None].copy()
     axes: list[np.ndarray] = []
     lins: list[np.ndarray] = []
     origins: list[np.ndarray] = []

@@ -765,12 +765,12 @@ def test_binned_pass_stays_within_its_memory_estimate(paper_hand):
 
 def test_large_bounds_or_their_bits_and_give_the_flag_path_masks(paper_hand, monkeypatch):
     """Bounds whose flag array would pass FLAG_LIMIT take the serial OR kernel: the same masks."""
-    from hand_design.engines import EngineGrids, evaluate
+    from hand_design.engines import EngineGrids, EngineOptions, evaluate
 
     chain = paper_hand.chain("thumb")
     grid = JointGrid.for_chain(chain, math.radians(15))
-    grids = EngineGrids(grid, grid, grid, True)
-    flags = evaluate("compiled", paper_hand.model, chain, grids, 0.05, VOXEL_EPS, None, bins=bins_for(64)).voxels
+    grids, options = EngineGrids(grid, grid, grid, True), EngineOptions(0.05, VOXEL_EPS, bins=bins_for(64))
+    flags = evaluate("compiled", paper_hand.model, chain, grids, options).voxels
     monkeypatch.setattr(compiled, "FLAG_LIMIT", 0)
-    ored = evaluate("compiled", paper_hand.model, chain, grids, 0.05, VOXEL_EPS, None, bins=bins_for(64)).voxels
+    ored = evaluate("compiled", paper_hand.model, chain, grids, options).voxels
     assert ored.same_orientations(flags) and ored.orientations is not None and ored.orientations.any()

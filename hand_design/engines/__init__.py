@@ -16,10 +16,9 @@ from collections.abc import Callable
 from ..chain import Chain
 from ..exceptions import InvalidParameterError, UnknownNameError
 from ..kinematics import ChainKinematics, jacobian_rank
-from ..orientation import OrientationBins
 from ..typed import PinModel
 from ..voxel_accumulator import VoxelAccumulator
-from .base import EngineGrids, EngineResult
+from .base import EngineGrids, EngineOptions, EngineResult
 from .compiled import fill_voxels as compiled_voxels
 from .compiled import jacobian_sums as compiled_sums
 from .numpy import add_positions as numpy_voxels
@@ -91,61 +90,40 @@ SumPass = Callable[[ChainKinematics, int, int, bool, bool], tuple[float, float]]
 
 
 def run_split(
-    model: PinModel,
-    chain: Chain,
-    grids: EngineGrids,
-    voxel_size: float,
-    eps: float,
-    rank: int | None,
-    voxels: VoxelPass,
-    sums: SumPass,
-    *,
-    memory_budget: int | None = None,
-    bins: OrientationBins | None = None,
+    model: PinModel, chain: Chain, grids: EngineGrids, options: EngineOptions, voxels: VoxelPass, sums: SumPass
 ) -> EngineResult:
-    """An engine over the split composition: a pass for the voxels, one or two for the sums (``rank`` None: generic)."""
-    kin = ChainKinematics(model, chain, grids.positions, memory_budget=memory_budget)
-    r = jacobian_rank(kin) if rank is None else rank
+    """An engine over the split composition: a pass for the voxels, one or two for the sums."""
+    budget = options.memory_budget
+    kin = ChainKinematics(model, chain, grids.positions, memory_budget=budget)
+    r = jacobian_rank(kin) if options.rank is None else options.rank
     lo, hi = kin.position_bounds()
     acc = VoxelAccumulator.for_bounds(
-        lo, hi, voxel_size, eps, configurations=kin.grid.size, memory_budget=memory_budget,
-        bins=bins if chain.pad_normal is not None else None,
+        lo, hi, options.voxel_size, options.eps, configurations=kin.grid.size, memory_budget=budget,
+        bins=options.bins if chain.pad_normal is not None else None,
     )  # fmt: skip
-    voxels(kin, acc, eps)
+    voxels(kin, acc, options.eps)
     w_grid = grids.manipulability
     if w_grid is grids.positions:
         w_kin = kin
     else:  # the first joint held at its first sample: share kin's inner part when the split allows
         first = w_grid.values[0].size == 1 and w_grid.values[0][0] == kin.grid.values[0][0]
         view = kin.first_sample() if first else None
-        w_kin = ChainKinematics(model, chain, w_grid, memory_budget=memory_budget) if view is None else view
+        w_kin = ChainKinematics(model, chain, w_grid, memory_budget=budget) if view is None else view
     shared = grids.sensitivity_on_manipulability or grids.sensitivity is w_grid
     w_sum, s_sum = sums(w_kin, r, chain.distal, True, shared)
-    if shared:
-        return EngineResult(w_sum / w_grid.size, s_sum / w_grid.size, acc.result(), r)
-    s_kin = ChainKinematics(model, chain, grids.sensitivity, memory_budget=memory_budget)
-    _, s_sum = sums(s_kin, r, chain.distal, False, True)
-    return EngineResult(w_sum / w_grid.size, s_sum / grids.sensitivity.size, acc.result(), r)
+    s_grid = w_grid if shared else grids.sensitivity  # the grid s is averaged over
+    if not shared:
+        _, s_sum = sums(ChainKinematics(model, chain, s_grid, memory_budget=budget), r, chain.distal, False, True)
+    return EngineResult(w_sum / w_grid.size, s_sum / s_grid.size, acc.result(), r)
 
 
-def evaluate(
-    engine: str,
-    model: PinModel,
-    chain: Chain,
-    grids: EngineGrids,
-    voxel_size: float,
-    eps: float,
-    rank: int | None,
-    *,
-    memory_budget: int | None = None,
-    bins: OrientationBins | None = None,
-) -> EngineResult:
+def evaluate(engine: str, model: PinModel, chain: Chain, grids: EngineGrids, options: EngineOptions) -> EngineResult:
     """Evaluate ``chain`` of ``model`` on ``grids`` with ``engine`` (see :data:`ENGINES`).
 
-    With ``bins`` and a chain with a pad normal, the voxels carry the orientation bins each reaches.
+    With ``options.bins`` and a chain with a pad normal, the voxels carry the orientation bins each reaches.
 
     Raises:
-        GridTooLargeError: What the engine would allocate exceeds ``memory_budget`` (checked before allocating).
+        GridTooLargeError: What the engine would allocate exceeds the memory budget (checked before allocating).
 
     """
     check_engine(engine)
@@ -153,7 +131,7 @@ def evaluate(
         _fallback_warning()
         engine = "numpy"
     if engine == "reference":
-        return reference_evaluate(model, chain, grids, voxel_size, eps, rank, memory_budget=memory_budget, bins=bins)
+        return reference_evaluate(model, chain, grids, options)
     # the split engines differ only in their two passes
     voxels, sums = (numpy_voxels, numpy_sums) if engine == "numpy" else (compiled_voxels, compiled_sums)
-    return run_split(model, chain, grids, voxel_size, eps, rank, voxels, sums, memory_budget=memory_budget, bins=bins)
+    return run_split(model, chain, grids, options, voxels, sums)

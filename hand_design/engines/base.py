@@ -5,7 +5,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from ..grid import JointGrid
-from ..voxels import VoxelSet
+from ..orientation import OrientationBins
+from ..voxels import VOXEL_EPS, VoxelSet
 
 
 class EngineGrids(NamedTuple):
@@ -15,6 +16,16 @@ class EngineGrids(NamedTuple):
     manipulability: JointGrid
     sensitivity: JointGrid
     sensitivity_on_manipulability: bool = False
+
+
+class EngineOptions(NamedTuple):
+    """How one chain is measured: voxel edge and eps, the measure's rank (None: generic), budget, orientation bins."""
+
+    voxel_size: float
+    eps: float = VOXEL_EPS
+    rank: int | None = None
+    memory_budget: int | None = None
+    bins: OrientationBins | None = None
 
 
 class EngineResult(NamedTuple):

@@ -15,11 +15,10 @@ from ..budget import check_bytes
 from ..chain import Chain, set_joint_value
 from ..exceptions import ModelError
 from ..grid import JointGrid
-from ..kinematics import manipulability
-from ..orientation import OrientationBins
+from ..kinematics import manipulability, numerical_rank
 from ..typed import PinModel
 from ..voxels import VoxelSet, masks_by_key, pack, voxel_indices
-from .base import EngineGrids, EngineResult
+from .base import EngineGrids, EngineOptions, EngineResult
 
 #: Configurations per block handed to numpy.
 BLOCK = 2**15
@@ -94,22 +93,13 @@ def iter_kinematics(
         yield (pos, jac, nrm) if pad is not None else (pos, jac)
 
 
-def evaluate(
-    model: PinModel,
-    chain: Chain,
-    grids: EngineGrids,
-    voxel_size: float,
-    eps: float,
-    rank: int | None,
-    *,
-    memory_budget: int | None = None,
-    bins: OrientationBins | None = None,
-) -> EngineResult:
+def evaluate(model: PinModel, chain: Chain, grids: EngineGrids, options: EngineOptions) -> EngineResult:
     """The reference engine (see :func:`hand_design.engines.evaluate`), streaming the grid once.
 
-    ``rank`` None: the largest numerical rank (singular values above 1e-9 of the largest) on about 2048 of the
-    grid's Jacobians; the measure is summed for every possible rank meanwhile.
+    ``options.rank`` None: the largest numerical rank (singular values above 1e-9 of the largest) on about 2048 of
+    the grid's Jacobians; the measure is summed for every possible rank meanwhile.
     """
+    voxel_size, eps, rank, memory_budget, bins = options
     grid = grids.positions
     check_bytes(
         f"the reference engine's voxel keys of {grid.size:.3g} configurations of chain {chain.name!r}",
@@ -140,9 +130,7 @@ def evaluate(
         for r in ranks:
             w_sums[r] += float(manipulability(cols, r).sum())
     if rank is None:
-        sv = np.linalg.svd(np.concatenate(samples), compute_uv=False)
-        top = float(sv.max()) if sv.size else 0.0
-        rank = int((sv > 1e-9 * top).sum(axis=1).max()) if top > 0 else 0
+        rank = numerical_rank(np.concatenate(samples))
     if binned:
         assert bins is not None
         keys, mk = masks_by_key(np.concatenate(parts), np.concatenate(masks))
