@@ -122,12 +122,7 @@ def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint
         GridTooLargeError: The count is not representable.
 
     """
-    step = check_step(step)
-    ratio = _ratio(joint, lower, upper, step, fit=None)
-    k = round(ratio)
-    if k < 0 or abs(ratio - k) > LIMIT_DIGITS_TOLERANCE * max(1.0, abs(ratio)):
-        raise _division_error(joint, lower, upper, step, fit=False)
-    return k + 1
+    return _fitted_count(joint, lower, upper, check_step(step), None, "revolute")
 
 
 def sample_range(
@@ -252,16 +247,14 @@ class JointGrid:
         for name, lo, hi, sampled, kind in zip(chain.joint_names, chain.lower, chain.upper, mask, chain.kinds):
             if sampled and not (math.isfinite(lo) and math.isfinite(hi)):
                 raise invalid_range(f"{name} (continuous: give it a range)", lo, hi)
-            if kind != "prismatic" or not sampled:
-                steps.append(step)
-            elif linear_step is None:
+            linear = sampled and kind == "prismatic"
+            if linear and linear_step is None:
                 raise InvalidParameterError(
                     f"prismatic joint {name!r} needs a linear step in the model's length units (linear_step=)",
                     name=name,
                     fix=("linear_step",),
                 )
-            else:
-                steps.append(check_step(linear_step, "linear step"))
+            steps.append(check_step(linear_step, "linear step") if linear else step)
         counts = [
             _fitted_count(name, lo, hi, st, fit_step, kind) if sampled else 1
             for name, lo, hi, st, sampled, kind in zip(

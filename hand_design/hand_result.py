@@ -136,21 +136,13 @@ class HandMetrics:
             + f"{'overlap':>11}{'ovr/L^3':>10}"
             + (f"{'opposable':>11}{'opp/L^3':>10}" if self.opposable else "")
         )
+        none = f"{'-':>11}{'-':>10}" if self.opposable else ""
         for tip, e in d["tips"].items():
             n = e["normalised"]
             reach = (
                 (f"{e['reachability_index']:10.4g}" if "reachability_index" in e else f"{'-':>10}") if oriented else ""
             )
-            ovr = (
-                f"{e['overlap']:11.4g}{n['overlap']:10.4g}"
-                if "overlap" in e
-                else (f"{'-':>11}{'-':>10}" if self.opposable else "")
-            )
-            opp = (
-                f"{e['opposable']:11.4g}{n['opposable']:10.4g}"
-                if "opposable" in e
-                else (f"{'-':>11}{'-':>10}" if self.opposable else "")
-            )
+            ovr, opp = (f"{e[k]:11.4g}{n[k]:10.4g}" if k in e else none for k in ("overlap", "opposable"))
             lines.append(
                 f"{tip:<{width}}{len(e['joints']):>7}{e['rank']:>5}{e['configurations']:>11}"
                 f"{e['manipulability']:>12.4g}{n['manipulability']:>10.4g}{e['voxels']:>8}{e['volume']:>11.4g}"

@@ -217,14 +217,8 @@ class HandModel:
         out: dict[str, float] = {}
         for name in self.sampled_joints():
             lo, hi = self.joint_limits(name)
-            if not (math.isfinite(lo) and math.isfinite(hi)):
-                out[name] = 0.0
-            elif kind == "mid":
-                out[name] = 0.5 * (lo + hi)
-            elif kind == "zero":
-                out[name] = min(max(0.0, lo), hi)
-            else:
-                out[name] = lo if kind == "lower" else hi
+            at = {"mid": 0.5 * (lo + hi), "zero": min(max(0.0, lo), hi), "lower": lo, "upper": hi}[kind]
+            out[name] = at if math.isfinite(lo) and math.isfinite(hi) else 0.0
         for name, v in (values or {}).items():
             self.check_value(name, float(v), "pose value")
             out[name] = float(v)

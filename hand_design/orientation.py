@@ -9,11 +9,11 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
 from .exceptions import InvalidParameterError
+from .voxels import VoxelSet
 
 #: Default number of bins (one uint64 word per voxel).
 DEFAULT_BINS = 64
@@ -204,23 +204,7 @@ def reachability(masks: np.ndarray, count: int) -> np.ndarray:
     return popcount(masks) / float(count)
 
 
-class OrientedVoxels(Protocol):
-    """Voxels with orientation masks: a :class:`~hand_design.voxels.VoxelSet`."""
-
-    @property
-    def keys(self) -> np.ndarray:
-        """Sorted voxel keys (n,) int64."""
-
-    @property
-    def orientations(self) -> np.ndarray | None:
-        """(n, words) uint64 masks of the bins reached in each voxel."""
-
-    @property
-    def bins(self) -> int:
-        """Number of bins K of the masks."""
-
-
-def opposable_count(thumb: OrientedVoxels, finger: OrientedVoxels, opposing: np.ndarray) -> int:
+def opposable_count(thumb: VoxelSet, finger: VoxelSet, opposing: np.ndarray) -> int:
     """Voxels of ``thumb ∩ finger`` where a thumb bin opposes a finger bin (both sets need orientation masks)."""
     if thumb.orientations is None or finger.orientations is None:
         raise InvalidParameterError("opposable overlap needs voxel sets with orientation masks", name="orientations")

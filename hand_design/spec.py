@@ -127,10 +127,9 @@ class HandSpec:
         frames = [*fingers, *([thumb] if thumb is not None and thumb not in fingers else [])]
         # the thumb listed among the tips stays a finger too, which the class refuses
         offsets, normals = dict(tip_offsets or {}), dict(pad_normals or {})
-        for what, given in (("tip offset", offsets), ("pad normal", normals)):
+        for what, key, given in (("tip offset", "tip_offset", offsets), ("pad normal", "pad_normal", normals)):
             for frame in given:
                 if frame not in frames:
-                    key = "pad_normal" if what == "pad normal" else "tip_offset"
                     raise InvalidParameterError(
                         f"{what} given for frame {frame!r}, which is not a tip {frames}",
                         name=key,
@@ -139,8 +138,7 @@ class HandSpec:
                     )
 
         def one(tip: str) -> ChainSpec:
-            off = offsets.get(tip)
-            normal = normals.get(tip)
+            off, normal = offsets.get(tip), normals.get(tip)
             return ChainSpec(
                 tip=tip,
                 tip_offset=None if off is None else (float(off[0]), float(off[1]), float(off[2])),
@@ -151,12 +149,7 @@ class HandSpec:
                 non_flexion=tuple(non_flexion),
             )
 
-        return cls(
-            chains=tuple(one(t) for t in frames),
-            fingers=tuple(fingers),
-            thumb=thumb,
-            finger_terms=finger_terms,
-        )
+        return cls(tuple(one(t) for t in frames), tuple(fingers), thumb, finger_terms)
 
     @classmethod
     def paper(cls, params: HandParameters | None = None) -> HandSpec:

@@ -117,7 +117,12 @@ def shared_inner_part(
     tip: np.ndarray,
     pad_normal: object,
 ) -> InnerPart:
-    """:func:`inner_part` (read-only), shared by chains whose inner joints sample the same motions."""
+    """Inner tip positions (N, 3) and Jacobian columns (N, m-k, 3), in frame F, of the inner joints ``K..``.
+
+    Built from the tip backwards: prepending joint j maps points and columns by its placement and adds its column
+    ``S_lin + S_ang x p`` (to its driver's column when that axis is already there). Read-only, and shared by chains
+    whose inner joints sample the same motions.
+    """
     key: list[object] = [tip.tobytes(), None if pad_normal is None else np.asarray(pad_normal).tobytes()]
     for p, js in zip(path, joints):
         key += [p.held, -1 if p.held else p.axis, -1 if p.held else shape[p.axis]]
@@ -128,29 +133,6 @@ def shared_inner_part(
         if hit is not None:
             _INNER_CACHE.move_to_end(frozen)
             return hit
-    part = inner_part(path, joints, shape, tip, pad_normal)
-    for a in part:
-        if a is not None:
-            a.setflags(write=False)
-    with _INNER_LOCK:
-        _INNER_CACHE[frozen] = part
-        while len(_INNER_CACHE) > INNER_CACHE_SIZE:
-            _INNER_CACHE.popitem(last=False)
-    return part
-
-
-def inner_part(
-    path: Sequence[PathJoint],
-    joints: Sequence[JointSamples],
-    shape: tuple[int, ...],
-    tip: np.ndarray,
-    pad_normal: object,
-) -> InnerPart:
-    """Inner tip positions (N, 3) and Jacobian columns (N, m-k, 3), in frame F, of the inner joints ``K..``.
-
-    Built from the tip backwards: prepending joint j maps points and columns by its placement and adds its column
-    ``S_lin + S_ang x p`` (to its driver's column when that axis is already there).
-    """
     pts = tip[None, :]
     nrm = None if pad_normal is None else np.asarray(pad_normal, dtype=np.float64)[None, :]
     cols = np.zeros((1, 0, 3))
@@ -184,7 +166,15 @@ def inner_part(
         cols = cols[:, np.argsort(col_axes)]
     if nrm is not None:  # rounding noise off: normals equal in exact arithmetic become equal (few distinct)
         nrm = np.ascontiguousarray(np.round(nrm, NORMAL_DIGITS)) + 0.0  # + 0.0: no negative zeros
-    return InnerPart(pts, cols, nrm)
+    part = InnerPart(pts, cols, nrm)
+    for a in part:
+        if a is not None:
+            a.setflags(write=False)
+    with _INNER_LOCK:
+        _INNER_CACHE[frozen] = part
+        while len(_INNER_CACHE) > INNER_CACHE_SIZE:
+            _INNER_CACHE.popitem(last=False)
+    return part
 
 
 def outer_part(

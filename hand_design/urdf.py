@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import io
 import logging
 import os
@@ -142,20 +143,14 @@ def _write_entry(path: Path, text: str, digest: str) -> None:
 def _load_cached(path: Path, digest: str) -> str | None:
     """The URDF text of the entry at ``path``, or None when it is missing or does not verify (then removed)."""
     try:
-        entry = path.read_bytes().decode("utf-8")
+        return read_urdf_cache_entry(path.read_bytes().decode("utf-8"), digest)
     except FileNotFoundError:
         return None
-    except (OSError, UnicodeDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, ModelError) as exc:
         log.warning("URDF cache entry %s is corrupt (%s); regenerating", path, exc)
-        return None
-    try:
-        return read_urdf_cache_entry(entry, digest)
-    except ModelError as exc:
-        log.warning("URDF cache entry %s is corrupt (%s); regenerating", path, exc)
-        try:
-            path.unlink()
-        except OSError:
-            pass
+        if isinstance(exc, ModelError):
+            with contextlib.suppress(OSError):
+                path.unlink()
         return None
 
 

@@ -127,11 +127,10 @@ class VoxelAccumulator:
             )
         # one byte more: the "outside the bounds" flag of the compiled engine's kernel
         self._occ = np.zeros(size + 1, dtype=bool) if self.dense else None
-        self._parts: list[np.ndarray] = []
         w = 0 if bins is None else bins.words
-        #: dense orientation masks (size + 1, words), or the sparse chunks' masks aligned with ``_parts``
-        self._masks = np.zeros((size + 1, w), dtype=np.uint64) if (self.dense and w) else None
-        self._mask_parts: list[np.ndarray] = []
+        self._parts, self._mask_parts = [np.zeros(0, np.int64)], [np.zeros((0, w), np.uint64)]  # sparse chunks
+        #: The dense orientation masks (size + 1, words) uint64, writable; None when sparse or without bins.
+        self.masks = np.zeros((size + 1, w), dtype=np.uint64) if (self.dense and w) else None
         # dense bounds hold at most DENSE_LIMIT < 2^31 voxels: int32 linear indices
         self._strides32 = np.array([dims_[1] * dims_[2], dims_[2], 1] if self.dense else [0, 0, 1], dtype=np.int32)
 
@@ -195,11 +194,6 @@ class VoxelAccumulator:
         """The flat dense bitmap (C order of ``dims``, plus an "outside" byte) as writable uint8; None if sparse."""
         return None if self._occ is None else self._occ.view(np.uint8)
 
-    @property
-    def masks(self) -> np.ndarray | None:
-        """The dense orientation masks (voxels + 1, words) uint64, writable; None when sparse or without bins."""
-        return self._masks
-
     def add(self, shifted: np.ndarray, normals: np.ndarray | None = None) -> None:
         """Add a chunk of shifted voxel-unit points (N, 3) (see class docstring), with normals (N, 3) if binned."""
         bins = None
@@ -215,9 +209,9 @@ class VoxelAccumulator:
             lin += ijk[:, 1] * self._strides32[1]
             lin += ijk[:, 2]
             self._occ[lin] = True
-            if bins is not None and self._masks is not None:
+            if bins is not None and self.masks is not None:
                 bit = np.left_shift(np.uint64(1), (bins & 63).astype(np.uint64))
-                np.bitwise_or.at(self._masks, (lin, bins >> 6), bit)
+                np.bitwise_or.at(self.masks, (lin, bins >> 6), bit)
         else:
             keys = pack(shifted.astype(np.int64) + self.lo)
             if bins is None:
@@ -238,16 +232,12 @@ class VoxelAccumulator:
                 part = lin[start : start + _RESULT_BLOCK]
                 ijk = np.stack(np.unravel_index(part, dims), axis=1) + self.lo
                 keys[start : start + part.size] = pack(ijk)  # C order of (i, j, k) == key order
-            if self._masks is not None:
+            if self.masks is not None:
                 assert self.bins is not None
-                return VoxelSet(keys, self.voxel_size, self._masks[lin], self.bins.count)
+                return VoxelSet(keys, self.voxel_size, self.masks[lin], self.bins.count)
+        elif self.bins is not None:
+            keys, masks = masks_by_key(np.concatenate(self._parts), np.concatenate(self._mask_parts))
+            return VoxelSet(keys, self.voxel_size, masks, self.bins.count)
         else:
-            if self.bins is not None:
-                w = self.bins.words
-                if not self._parts:
-                    empty = np.zeros((0, w), np.uint64)
-                    return VoxelSet(np.zeros(0, np.int64), self.voxel_size, empty, self.bins.count)
-                keys, masks = masks_by_key(np.concatenate(self._parts), np.concatenate(self._mask_parts))
-                return VoxelSet(keys, self.voxel_size, masks, self.bins.count)
-            keys = np.unique(np.concatenate(self._parts)) if self._parts else np.zeros(0, np.int64)
+            keys = np.unique(np.concatenate(self._parts))
         return VoxelSet(keys, self.voxel_size)

@@ -85,21 +85,9 @@ def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, wa
     ax, lin, org = kin.outer_motion_in_f()
     col_axes = np.asarray(parts.outer.column_axes, dtype=np.int64)
     out = np.zeros((len(ax), 2))
+    arrays = (_c(a) for a in (parts.inner.points, parts.inner.columns, ax, lin, org))
     with _kernel("jacobian_sums") as run:
-        run(
-            _c(parts.inner.points),
-            _c(parts.inner.columns),
-            _c(ax),
-            _c(lin),
-            _c(org),
-            col_axes,
-            kin.chain.dof,
-            rank,
-            distal,
-            want_w,
-            want_s,
-            out,
-        )
+        run(*arrays, col_axes, kin.chain.dof, rank, distal, want_w, want_s, out)
     w_sum, s_sum = out.sum(axis=0)
     return float(w_sum), float(s_sum)
 

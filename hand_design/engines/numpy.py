@@ -8,11 +8,6 @@ from ..kinematics import ChainKinematics, manipulability
 from ..voxel_accumulator import VoxelAccumulator
 
 
-def distal_norms(cols: np.ndarray, distal: int) -> np.ndarray:
-    """Norms (N,) of column ``distal`` of Jacobians given as columns (N, m, 3)."""
-    return np.sqrt((cols[:, distal, :] ** 2).sum(axis=1))
-
-
 def add_positions(kin: ChainKinematics, acc: VoxelAccumulator, eps: float) -> None:
     """Add every grid position of ``kin`` to ``acc`` (with its pad normal when ``acc`` collects orientation bins)."""
     chunks = kin.iter_positions(scale=1.0 / acc.voxel_size, shift=acc.shift(eps))
@@ -31,5 +26,5 @@ def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, wa
         if want_w:
             w_sum += float(manipulability(cols, rank).sum())
         if want_s:
-            s_sum += float(distal_norms(cols, distal).sum())
+            s_sum += float(np.sqrt((cols[:, distal, :] ** 2).sum(axis=1)).sum())
     return w_sum, s_sum

@@ -121,6 +121,14 @@ def _prepared(root: ET.Element, path: Path, folder: Path, body: str | None) -> P
     return out
 
 
+#: The joint limits ``Model.addJoint`` takes, in its order; those in :data:`_Q_LIMITS` are per ``q``, others per ``v``.
+_LIMITS = (
+    "lowerEffortLimit upperEffortLimit lowerVelocityLimit upperVelocityLimit lowerPositionLimit upperPositionLimit "
+    "positionLimitMargin lowerDryFrictionLimit upperDryFrictionLimit damping"
+).split()
+_Q_LIMITS = ("lowerPositionLimit", "upperPositionLimit", "positionLimitMargin")
+
+
 def _split(model: PinModel, names: Mapping[str, Sequence[str]]) -> tuple[PinModel, dict[int, int]]:
     """The split model, and ``{old frame id: new frame id}``."""
     import pinocchio as pin
@@ -154,24 +162,8 @@ def _split(model: PinModel, names: Mapping[str, Sequence[str]]) -> tuple[PinMode
         ids = []
         for sub, placement, name in zip(subs, placements, sub_names):
             sq, sv = slice(iq, iq + sub.nq), slice(iv, iv + sub.nv)
-            ids.append(
-                new.addJoint(
-                    parent,
-                    sub,
-                    placement,
-                    name,
-                    model.lowerEffortLimit[sv],
-                    model.upperEffortLimit[sv],
-                    model.lowerVelocityLimit[sv],
-                    model.upperVelocityLimit[sv],
-                    model.lowerPositionLimit[sq],
-                    model.upperPositionLimit[sq],
-                    model.positionLimitMargin[sq],
-                    model.lowerDryFrictionLimit[sv],
-                    model.upperDryFrictionLimit[sv],
-                    model.damping[sv],
-                )
-            )
+            limits = [getattr(model, a)[sq if a in _Q_LIMITS else sv] for a in _LIMITS]
+            ids.append(new.addJoint(parent, sub, placement, name, *limits))
             parent = ids[-1]
             iq, iv = iq + sub.nq, iv + sub.nv
         joint_map[j] = ids[-1]

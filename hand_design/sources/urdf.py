@@ -110,20 +110,11 @@ def load_urdf(
     if broken:
         text = _strip_mimics(robot, set(broken))
     validate_urdf(text)
-    model = None
-    if mimics:
-        # Pinocchio (>= 3.4) builds JointModelMimic joints, whose Jacobian columns it sums into the
-        # master's itself; it refuses mimics of mimics and mimics of continuous joints, and for those
-        # URDFs the couplings are applied here instead, on a model whose mimic joints are independent.
-        error, _ = capture_stderr(lambda: pin.buildModelFromXML(text, mimic=True))
-        if error is None:
-            model = pin.buildModelFromXML(text, mimic=True)
-    native = model is not None
-    if model is None:
-        try:
-            model = pin.buildModelFromXML(text)
-        except Exception as exc:  # pragma: no cover - validate_urdf has built it
-            raise ModelError(f"Pinocchio cannot build the URDF: {exc}") from exc
+    # Pinocchio (>= 3.4) builds JointModelMimic joints, whose Jacobian columns it sums into the
+    # master's itself; it refuses mimics of mimics and mimics of continuous joints, and for those
+    # URDFs the couplings are applied here instead, on a model whose mimic joints are independent.
+    native = bool(mimics) and capture_stderr(lambda: pin.buildModelFromXML(text, mimic=True))[0] is None
+    model = pin.buildModelFromXML(text, mimic=native)  # validate_urdf has built it without mimics
     couplings = {}
     for name in mimics:
         driver, scale, offset = resolve_mimic(mimics, name)
