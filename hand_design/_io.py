@@ -91,21 +91,17 @@ def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str]
                 continue
             if not entry.is_file(follow_symlinks=False):
                 continue
-            _unlink(d / entry.name)
+            remove_file(d / entry.name)
             removed.append(d / entry.name)
     return removed
 
 
-def _unlink(path: Path) -> None:
-    try:
-        path.unlink(missing_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot remove {str(path)!r}: {exc.strerror or exc}") from exc
-
-
 def remove_file(path: str | os.PathLike[str]) -> None:
     """Remove ``path`` if it exists, or raise :class:`OutputError`."""
-    _unlink(Path(path))
+    try:
+        Path(path).unlink(missing_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot remove {str(path)!r}: {exc.strerror or exc}") from exc
 
 
 @contextlib.contextmanager

@@ -11,6 +11,8 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import psutil
+
 from .chain import Chain, PathJoint
 from .exceptions import GridTooLargeError, InvalidParameterError
 
@@ -52,19 +54,6 @@ def _read_env(name: str) -> int | None:
     return int(value)
 
 
-def machine_memory() -> int:
-    """The machine's RAM in bytes (psutil; the POSIX page count without it)."""
-    try:
-        import psutil
-
-        return int(psutil.virtual_memory().total)
-    except Exception:  # pragma: no cover - psutil is a dependency
-        try:
-            return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-        except (AttributeError, ValueError, OSError):
-            return 8 * 2**30
-
-
 def address_space_limit() -> int | None:
     """The process's address-space limit (``RLIMIT_AS``, as ``ulimit -v`` sets it) in bytes, or None."""
     try:
@@ -77,7 +66,7 @@ def address_space_limit() -> int | None:
 
 
 def _default_budget() -> tuple[int, str]:
-    ram = machine_memory()
+    ram = int(psutil.virtual_memory().total)
     limit = address_space_limit()
     if limit is not None and limit < ram:
         return limit // 2, f"half of this process's {format_bytes(limit)} address-space limit"

@@ -114,9 +114,6 @@ class ModelError(HandDesignError):
 class OutputError(HandDesignError, OSError):
     """An output file or folder cannot be written."""
 
-    def __init__(self, message: str) -> None:
-        super().__init__(message)
-
     def __str__(self) -> str:  # OSError would format its own way
         return str(self.args[0])
 

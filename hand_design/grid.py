@@ -163,7 +163,11 @@ def _check_samples(joint: str, lower: float, upper: float, step: float, n: int, 
     )
 
 
-def _check_size(shape: tuple[int, ...], max_configurations: int | None, names: Sequence[str] | None = None) -> None:
+def check_grid_size(
+    shape: Sequence[int], max_configurations: int | None = None, names: Sequence[str] | None = None
+) -> None:
+    """Raise :class:`GridTooLargeError` when a grid of ``shape`` exceeds ``max_configurations``."""
+    shape = tuple(int(n) for n in shape)
     size = math.prod(shape)
     limit = configuration_limit(max_configurations)
     if size > limit:
@@ -179,11 +183,6 @@ def _check_size(shape: tuple[int, ...], max_configurations: int | None, names: S
             value=size,
             fix=("hold", "ranges", "base", "step") if names is not None else ("step",),
         )
-
-
-def check_grid_size(shape: Sequence[int], max_configurations: int | None = None) -> None:
-    """Raise :class:`GridTooLargeError` when a grid of ``shape`` exceeds ``max_configurations``."""
-    _check_size(tuple(int(n) for n in shape), max_configurations)
 
 
 def _fitted_count(name: str, lo: float, hi: float, step: float, fit: bool | None, kind: str) -> int:
@@ -261,7 +260,7 @@ class JointGrid:
                 chain.joint_names, chain.lower, chain.upper, steps, mask, chain.kinds
             )
         ]
-        _check_size(tuple(counts), max_configurations, chain.joint_names)
+        check_grid_size(counts, max_configurations, chain.joint_names)
         check_kinematics(chain, counts, budget=memory_budget)
         held = np.array([hold], dtype=np.float64)
         held.setflags(write=False)

@@ -83,14 +83,10 @@ class ChainKinematics:
             jac[:, :, a] += lin + np.cross(ax, pos - origin)
         return pos, jac
 
-    def split_level(self) -> int:
-        """Path index ``K`` of the first inner joint (see :func:`split_level`)."""
-        return split_level(self.chain.path, self.grid.shape, self.inner_limit)
-
     @functools.cached_property
     def parts(self) -> SplitParts:
         """The split composition: inner points and columns, outer placements and joint motions."""
-        level = self.split_level()
+        level = split_level(self.chain.path, self.grid.shape, self.inner_limit)  # the first inner joint
         axes = len({p.axis for p in self.chain.path[:level] if not p.held})
         path, joints, shape = self.chain.path, self.joints, self.grid.shape
         inner = shared_inner_part(path[level:], joints[level:], shape, self.tip, self.chain.pad_normal)
@@ -108,16 +104,9 @@ class ChainKinematics:
         leading = next((p.axis for p in self.chain.path[: parts.level] if not p.held), None)
         if n0 == 1 or leading != 0:
             return None
-        keep = len(parts.outer.rotations) // n0
-        o = parts.outer
-        outer = OuterPart(
-            o.rotations[:keep],
-            o.translations[:keep],
-            [a[:keep] for a in o.axes],
-            [a[:keep] for a in o.linear],
-            [a[:keep] for a in o.origins],
-            o.column_axes,
-        )
+        keep, o = len(parts.outer.rotations) // n0, parts.outer
+        axes, linear, origins = ([a[:keep] for a in motion] for motion in (o.axes, o.linear, o.origins))
+        outer = OuterPart(o.rotations[:keep], o.translations[:keep], axes, linear, origins, o.column_axes)
         view = copy.copy(self)
         view.grid = JointGrid((self.grid.values[0][:1], *self.grid.values[1:]))
         view.joints = tuple(

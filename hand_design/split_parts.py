@@ -201,9 +201,7 @@ def outer_part(
             n = len(js.translations)
             trans = (trans[:, None, :] + np.einsum("aij,kj->aki", rot, js.translations)).reshape(-1, 3)
             rot = np.einsum("aij,kjl->akil", rot, js.rotations).reshape(-1, 3, 3)
-            axes = [np.repeat(a, n, axis=0) for a in axes]
-            lins = [np.repeat(a, n, axis=0) for a in lins]
-            origins = [np.repeat(a, n, axis=0) for a in origins]
+            axes, lins, origins = ([np.repeat(a, n, axis=0) for a in motion] for motion in (axes, lins, origins))
             if p.held:
                 continue
             order.append(p.axis)

@@ -41,11 +41,6 @@ def _numba_status() -> str:
     return ""
 
 
-def compiled_available() -> bool:
-    """Whether the compiled engine can run: numba imports (importing it, once per process)."""
-    return not _numba_status()
-
-
 def _numba_found() -> bool:
     """Whether numba is installed, without importing it (0.2 s)."""
     import importlib.util
@@ -127,7 +122,7 @@ def evaluate(engine: str, model: PinModel, chain: Chain, grids: EngineGrids, opt
 
     """
     check_engine(engine)
-    if engine == "compiled" and not compiled_available():  # installed, but broken
+    if engine == "compiled" and _numba_status():  # installed, but broken
         _fallback_warning()
         engine = "numpy"
     if engine == "reference":

@@ -108,14 +108,11 @@ def _prepared(root: ET.Element, path: Path, folder: Path, body: str | None) -> P
     else:
         chosen = tops
     for world, element in tops:
-        if (world, element) not in chosen:
-            world.remove(element)
-    for world, element in chosen:
         index = list(world).index(element)
         world.remove(element)
-        wrapper = ET.Element("body", {"name": WRAPPER_BODY})
-        wrapper.append(element)
-        world.insert(index, wrapper)
+        if (world, element) in chosen:
+            world.insert(index, ET.Element("body", {"name": WRAPPER_BODY}))
+            world[index].append(element)
     out = folder / path.name
     ET.ElementTree(root).write(out, encoding="unicode")
     return out
