@@ -130,9 +130,7 @@ def format_bytes(n: float) -> str:
         if abs(value) < 1024 or unit == units[-1]:
             break
         value /= 1024
-    if unit == "B":
-        return f"{int(n)} B"
-    return f"{value:.3g} {unit}"
+    return f"{int(n)} B" if unit == "B" else f"{value:.3g} {unit}"
 
 
 def check_bytes(

@@ -24,11 +24,8 @@ class _Hand(Protocol):
     broken: dict[str, str]
 
     def frame_id(self, name: str) -> int: ...
-
     def check_value(self, joint: str, value: float, what: str = ...) -> float: ...
-
     def check_sampled(self, joint: str, what: str = ...) -> None: ...
-
     def configuration(self, values: Mapping[str, float] | None = ...) -> np.ndarray: ...
 
 
@@ -62,9 +59,7 @@ def joint_limits(model: PinModel, joint: int) -> tuple[float, float]:
     jm = model.joints[joint]
     if jm.nq == 2:
         return -math.inf, math.inf
-    lo = float(model.lowerPositionLimit[jm.idx_q])
-    hi = float(model.upperPositionLimit[jm.idx_q])
-    return lo, hi
+    return float(model.lowerPositionLimit[jm.idx_q]), float(model.upperPositionLimit[jm.idx_q])
 
 
 def build_chain(
@@ -102,9 +97,6 @@ def build_chain(
     base_name = m.frames[bid].name
     support, path_ids = _support_and_path(m, name, tip, fid, bid)
     where = "the root" if base is None else f"base frame {base_name!r}"
-    if not path_ids:
-        raise _no_actuated_joint(name, tip, where)
-
     holds = {j: hand.check_value(j, float(v), "held value") for j, v in (hold or {}).items()}
     above = {m.names[j] for j in support[: len(support) - len(path_ids)]}
     drivers, path = _drivers_and_path(hand, name, path_ids, holds, above)

@@ -85,16 +85,11 @@ class HandMetrics:
                 "sensitivity": m.sensitivity,
                 "reach": self.reach[tip],
             }
-            if tip in self.overlaps:
-                entry["overlap"] = self.overlaps[tip]
-            if c.pad_normal_tip is not None:
-                entry["pad_normal"] = list(c.pad_normal_tip)
-            if tip in self.reachability:
-                entry["reachability_index"] = self.reachability[tip]
-            if tip in self.opposable:
-                entry["opposable"] = self.opposable[tip]
-            entry["normalised"] = self.normalised(tip)
-            tips[tip] = entry
+            normal = None if c.pad_normal_tip is None else list(c.pad_normal_tip)
+            optional = {"overlap": self.overlaps.get(tip), "pad_normal": normal}
+            optional.update(reachability_index=self.reachability.get(tip), opposable=self.opposable.get(tip))
+            entry.update({k: v for k, v in optional.items() if v is not None})
+            tips[tip] = {**entry, "normalised": self.normalised(tip)}
         return {
             "thumb": self.thumb,
             "base": next(iter(self.definitions.values())).base_frame if self.definitions else None,
@@ -149,14 +144,12 @@ class HandMetrics:
                 f"{n['volume']:>10.4g}{e['sensitivity']:>10.4g}{n['sensitivity']:>8.4g}{reach}{ovr}{opp}"
             )
         for tip, e in d["tips"].items():
-            parts = []
-            for name, kind, (lo, hi), n in zip(e["joints"], e["joint_types"], e["ranges"], e["samples"]):
-                unit = "" if kind == "prismatic" else " deg"
-                parts.append(f"{name} [{lo:g}, {hi:g}]{unit} x{n}")
-            for j, c in e["mimic"].items():
-                parts.append(f"{j} = {c['multiplier']:g} * {c['joint']} + {c['offset']:g}")
-            for j, v in e["held"].items():
-                parts.append(f"{j} held at {v:g} deg")
+            joints = zip(e["joints"], e["joint_types"], e["ranges"], e["samples"])
+            parts = [
+                f"{j} [{lo:g}, {hi:g}]{'' if kind == 'prismatic' else ' deg'} x{n}" for j, kind, (lo, hi), n in joints
+            ]
+            parts += [f"{j} = {c['multiplier']:g} * {c['joint']} + {c['offset']:g}" for j, c in e["mimic"].items()]
+            parts += [f"{j} held at {v:g} deg" for j, v in e["held"].items()]
             if "pad_normal" in e:
                 parts.append("pad normal (" + ", ".join(f"{x:.4g}" for x in e["pad_normal"]) + ")")
             lines.append(f"{tip} ({e['manipulability_measure']}): " + ", ".join(parts))

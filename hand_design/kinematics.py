@@ -179,11 +179,9 @@ class ChainKinematics:
     def iter_jacobian_columns(self) -> Iterator[np.ndarray]:
         """Stream (N, m, 3) Jacobian columns of every configuration, in frame F (a rotation of the base frame)."""
         parts = self.parts
-        k = parts.axes
+        k, outer, m = parts.axes, parts.outer, self.chain.dof
         inner_pts, inner_cols = parts.inner.points, parts.inner.columns
-        outer = parts.outer
         n_in = len(inner_pts)
-        m = self.chain.dof
         if parts.level == 0:
             yield inner_cols
             return

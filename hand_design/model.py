@@ -90,10 +90,7 @@ class HandModel:
             ModelError: The file cannot be read or built, or xacro cannot expand it.
 
         """
-        if isinstance(path, HandSource):
-            source = path
-        else:
-            source = HandSource(Path(path), dict(args or {}), dict(mimic or {}))
+        source = path if isinstance(path, HandSource) else HandSource(Path(path), dict(args or {}), dict(mimic or {}))
         got = source.read()
         return cls(
             got.model,  # type: ignore[arg-type]

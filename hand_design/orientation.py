@@ -118,9 +118,8 @@ class OrientationBins:
         offsets = np.zeros(len(centres) + 1, dtype=np.int64)
         offsets[1:] = np.cumsum(keep.sum(axis=1))
         candidates = np.nonzero(keep)[1].astype(np.int64)  # row-major: ascending bins within each cell
-        object.__setattr__(self, "directions", dirs)
-        object.__setattr__(self, "offsets", offsets)
-        object.__setattr__(self, "candidates", candidates)
+        for name, value in (("directions", dirs), ("offsets", offsets), ("candidates", candidates)):
+            object.__setattr__(self, name, value)
 
     @property
     def words(self) -> int:

@@ -57,9 +57,7 @@ def joint_samples(model: PinModel, joint_id: int, values: np.ndarray, *, column_
         m = placement * jdata.M
         rot[k] = m.rotation
         trans[k] = m.translation
-    s = np.array(jdata.S).reshape(6, -1)[:, 0]
-    if column_scale != 1.0:
-        s = s * column_scale
+    s = np.array(jdata.S).reshape(6, -1)[:, 0] * column_scale  # exact for a scale of 1
     for a in (rot, trans):
         a.setflags(write=False)
     return JointSamples(rot, trans, s[:3].copy(), s[3:].copy())

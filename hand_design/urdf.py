@@ -86,7 +86,7 @@ def urdf_arguments_digest(
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
-#: The last line of a cached URDF: the sha256 of its arguments digest and text (see :func:`urdf_cache_entry`).
+#: The last line of a cached URDF: the sha256 of its arguments digest and text.
 _CHECKSUM = re.compile(r"<!-- sha256:([0-9a-f]{64}) -->\n\Z")
 
 log = logging.getLogger("hand_design.cache")
@@ -96,27 +96,6 @@ def _entry_checksum(text: str, digest: str) -> str:
     import hashlib
 
     return hashlib.sha256(f"{digest}\n{text}".encode()).hexdigest()
-
-
-def urdf_cache_entry(text: str, digest: str) -> str:
-    """A URDF cache entry: ``text``, then a comment line with the sha256 of its name ``digest`` and the text."""
-    return f"{text}<!-- sha256:{_entry_checksum(text, digest)} -->\n"
-
-
-def read_urdf_cache_entry(entry: str, digest: str) -> str:
-    """The URDF text of a cache entry named ``digest``; ModelError without a checksum line or when it does not match."""
-    match = _CHECKSUM.search(entry)
-    if match is None:
-        raise ModelError("no checksum line (truncated, or written by an older version)", source=digest)
-    text = entry[: match.start()]
-    if match.group(1) != _entry_checksum(text, digest):
-        raise ModelError("checksum mismatch (edited or corrupted)", source=digest)
-    return text
-
-
-def urdf_cache_path(directory: str | os.PathLike[str], digest: str) -> Path:
-    """Where the URDF of arguments digest ``digest`` is cached under ``directory``."""
-    return Path(directory) / f"{digest}.urdf"
 
 
 def store_cached_urdf(
@@ -130,20 +109,28 @@ def store_cached_urdf(
 ) -> None:
     """Cache ``text``, the URDF :func:`generate_urdf` gives for these arguments (from a worker), unless cached."""
     digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
-    path = urdf_cache_path(directory, digest)
+    path = Path(directory) / f"{digest}.urdf"
     if not path.exists():
         _write_entry(path, text, digest)
 
 
 def _write_entry(path: Path, text: str, digest: str) -> None:
+    """Write ``text`` to ``path``, then a comment line with the sha256 of its name ``digest`` and the text."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, urdf_cache_entry(text, digest), durable=False)  # checksummed: no fsync needed
+    entry = f"{text}<!-- sha256:{_entry_checksum(text, digest)} -->\n"
+    atomic_write_text(path, entry, durable=False)  # checksummed: no fsync needed
 
 
 def _load_cached(path: Path, digest: str) -> str | None:
     """The URDF text of the entry at ``path``, or None when it is missing or does not verify (then removed)."""
     try:
-        return read_urdf_cache_entry(path.read_bytes().decode("utf-8"), digest)
+        entry = path.read_bytes().decode("utf-8")
+        match = _CHECKSUM.search(entry)
+        if match is None:
+            raise ModelError("no checksum line (truncated, or written by an older version)", source=digest)
+        if match.group(1) != _entry_checksum(entry[: match.start()], digest):
+            raise ModelError("checksum mismatch (edited or corrupted)", source=digest)
+        return entry[: match.start()]
     except FileNotFoundError:
         return None
     except (OSError, UnicodeDecodeError, ModelError) as exc:
@@ -192,7 +179,7 @@ def cached_urdf(
     if directory is None:
         return generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals) if generate else None
     digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
-    path = urdf_cache_path(directory, digest)
+    path = Path(directory) / f"{digest}.urdf"
     text = _load_cached(path, digest)
     if text is not None or not generate:
         return text

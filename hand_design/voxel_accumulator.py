@@ -159,13 +159,9 @@ class VoxelAccumulator:
         lo_, hi_ = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
         with np.errstate(over="ignore", invalid="ignore"):
             first, last = _dims(lo_, hi_, voxel_size, eps)
-        reach = float(np.max(np.abs(np.concatenate([lo_, hi_]))))
-        if (
-            not (np.all(np.isfinite(first)) and np.all(np.isfinite(last)))
-            or first.min() < -KEY_OFFSET
-            or last.max() >= KEY_OFFSET
-        ):
-            worst = float(np.max(np.abs(np.concatenate([first, last]))))
+        reach, corners = float(np.max(np.abs(np.concatenate([lo_, hi_])))), np.concatenate([first, last])
+        if not np.all(np.isfinite(corners)) or first.min() < -KEY_OFFSET or last.max() >= KEY_OFFSET:
+            worst = float(np.max(np.abs(corners)))
             fit = _round_up(reach / (KEY_OFFSET - 3)) if math.isfinite(reach) else math.inf
             raise GridTooLargeError(
                 f"voxel size {voxel_size:g} is too fine for positions within [{lo_.min():.4g}, {hi_.max():.4g}]: "

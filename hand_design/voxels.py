@@ -177,28 +177,22 @@ def overlap_counts(
     for s in (*first, *second):
         if s.voxel_size != size:
             raise GridError(f"cannot compare voxel sets of sizes {size!r} and {s.voxel_size!r}")
+
+    def check(what: str, nbytes: int) -> None:
+        hint = "use a larger voxel size or fewer designs"
+        check_bytes(f"{what} at voxel size {size:g}", nbytes, budget=memory_budget, hint=hint, fix=("voxel_size",))
+
     keys = sum(len(s) for s in (*first, *second))
-    check_bytes(
-        f"the unions of {len(first)} and {len(second)} voxel sets ({keys:.3g} keys) at voxel size {size:g}",
-        32 * keys,
-        budget=memory_budget,
-        hint="use a larger voxel size or fewer designs",
-        fix=("voxel_size",),
-    )
+    check(f"the unions of {len(first)} and {len(second)} voxel sets ({keys:.3g} keys)", 32 * keys)
     universe = np.intersect1d(_union(first), _union(second), assume_unique=True)
     out = np.zeros((len(first), len(second)), dtype=np.int64)
     if universe.size == 0:
         return out
     dtype = np.float32 if universe.size < 2**24 else np.float64
     item = np.dtype(dtype).itemsize
-    check_bytes(
-        f"the membership rows of {len(first)} x {len(second)} voxel sets over {universe.size:.3g} common voxels "
-        f"at voxel size {size:g}",
-        (len(second) * universe.size + max(universe.size, block_bytes // item)) * item + out.nbytes,
-        budget=memory_budget,
-        hint="use a larger voxel size or fewer designs",
-        fix=("voxel_size",),
-    )
+    rows_bytes = (len(second) * universe.size + max(universe.size, block_bytes // item)) * item + out.nbytes
+    common = f"{len(first)} x {len(second)} voxel sets over {universe.size:.3g} common voxels"
+    check(f"the membership rows of {common}", rows_bytes)
     b = _membership(second, universe, dtype)  # (n2, U)
     rows = max(1, block_bytes // (universe.size * np.dtype(dtype).itemsize))
     for start in range(0, len(first), rows):

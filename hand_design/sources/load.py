@@ -39,11 +39,6 @@ def parse_arguments(items: Iterable[str], what: str = "--arg") -> dict[str, str]
     return out
 
 
-def describe_arguments(args: Mapping[str, object]) -> str:
-    """``a:=1, b:=2`` (or ``its default arguments``)."""
-    return ", ".join(f"{k}:={argument_text(v)}" for k, v in args.items()) or "its default arguments"
-
-
 @dataclass(frozen=True)
 class LoadedModel:
     """A model read from a source, before it becomes a :class:`~hand_design.model.HandModel`."""
@@ -93,7 +88,8 @@ class HandSource:
     def describe(self) -> str:
         """``template 'g.urdf.xacro' with a:=1`` or ``model 'hand.urdf'``, for messages."""
         if self.kind == "xacro":
-            return f"template {self.path.name!r} with {describe_arguments(self.args)}"
+            given = ", ".join(f"{k}:={argument_text(v)}" for k, v in self.args.items())
+            return f"template {self.path.name!r} with {given or 'its default arguments'}"
         return f"model {self.path.name!r}"
 
     def read(self) -> LoadedModel:

@@ -88,8 +88,7 @@ class XacroTemplate:
             ModelError: xacro fails, or the expansion is no ``<robot>``.
 
         """
-        mappings = self.arguments(args)
-        text = run_xacro(self.path, dict(mappings))
+        text = run_xacro(self.path, self.arguments(args))
         body = re.sub(r"^\s*<\?xml[^>]*\?>", "", text, count=1)
         body = re.sub(r"^\s*(<!--.*?-->\s*)*", "", body, flags=re.S)
         root = _ROOT.match(body)
