@@ -213,11 +213,9 @@ def kinematics_bytes(
     """
     shape = [int(n) for n in shape]
     level = split_level(path, shape, inner_limit)
-    held = [p.held for p in path]
-    axes = [p.axis for p in path]
-    inner_axes = {a for a, h in zip(axes[level:], held[level:]) if not h}
-    outer_axes = {a for a, h in zip(axes[:level], held[:level]) if not h}
-    moving_outer = sum(1 for h in held[:level] if not h)
+    inner_axes = {p.axis for p in path[level:] if not p.held}
+    outer = [p.axis for p in path[:level] if not p.held]
+    outer_axes, moving_outer = set(outer), len(outer)
     n_in = math.prod(shape[a] for a in inner_axes)
     n_out = math.prod(shape[a] for a in outer_axes)
     per = max(1, chunk_points // max(1, n_in))
@@ -226,7 +224,7 @@ def kinematics_bytes(
     return KinematicsSize(
         configurations=math.prod(shape),
         values=VALUE_BYTES * sum(shape),
-        placements=PLACEMENT_BYTES * sum(1 if h else shape[a] for a, h in zip(axes, held)),
+        placements=PLACEMENT_BYTES * sum(1 if p.held else shape[p.axis] for p in path),
         inner_points=n_in,
         inner=n_in * (2 * 24 * (1 + len(inner_axes)) + 96),
         outer_points=n_out,

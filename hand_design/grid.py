@@ -243,7 +243,8 @@ class JointGrid:
         step = check_step(step)
         mask = [True] * chain.dof if only is None else list(only)
         steps = []
-        for name, lo, hi, sampled, kind in zip(chain.joint_names, chain.lower, chain.upper, mask, chain.kinds):
+        joints = list(zip(chain.joint_names, chain.lower, chain.upper, mask, chain.kinds))
+        for name, lo, hi, sampled, kind in joints:
             if sampled and not (math.isfinite(lo) and math.isfinite(hi)):
                 raise invalid_range(f"{name} (continuous: give it a range)", lo, hi)
             linear = sampled and kind == "prismatic"
@@ -256,20 +257,14 @@ class JointGrid:
             steps.append(check_step(linear_step, "linear step") if linear else step)
         counts = [
             _fitted_count(name, lo, hi, st, fit_step, kind) if sampled else 1
-            for name, lo, hi, st, sampled, kind in zip(
-                chain.joint_names, chain.lower, chain.upper, steps, mask, chain.kinds
-            )
+            for (name, lo, hi, sampled, kind), st in zip(joints, steps)
         ]
         check_grid_size(counts, max_configurations, chain.joint_names)
         check_kinematics(chain, counts, budget=memory_budget)
         held = np.array([hold], dtype=np.float64)
         held.setflags(write=False)
-        return cls(
-            tuple(
-                _samples(lo, hi, st, n) if sampled else held
-                for lo, hi, st, n, sampled in zip(chain.lower, chain.upper, steps, counts, mask)
-            )
-        )
+        values = (_samples(lo, hi, st, n) if s else held for (_, lo, hi, s, _), st, n in zip(joints, steps, counts))
+        return cls(tuple(values))
 
     @property
     def shape(self) -> tuple[int, ...]:

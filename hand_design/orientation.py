@@ -61,17 +61,12 @@ def cube_cell(v: np.ndarray, cells: int) -> np.ndarray:
     """Cube-map cell index of directions (N, 3): ``face * cells^2 + row * cells + col`` (face 0..5 = +x, -x, ...)."""
     a = np.abs(v)
     axis = np.argmax(a, axis=1)  # ties to the lowest axis, as the kernel does
-    n = len(v)
-    rows = np.arange(n)
-    major = v[rows, axis]
-    face = 2 * axis + (major < 0)
-    u_axis = (axis + 1) % 3
-    w_axis = (axis + 2) % 3
+    rows = np.arange(len(v))
+    face = 2 * axis + (v[rows, axis] < 0)
     scale = np.where(a[rows, axis] > 0, 1.0 / np.where(a[rows, axis] > 0, a[rows, axis], 1.0), 0.0)
-    u = v[rows, u_axis] * scale
-    w = v[rows, w_axis] * scale
-    iu = np.clip(((u + 1.0) * 0.5 * cells).astype(np.int64), 0, cells - 1)
-    iw = np.clip(((w + 1.0) * 0.5 * cells).astype(np.int64), 0, cells - 1)
+    iu, iw = (
+        np.clip(((v[rows, (axis + k) % 3] * scale + 1.0) * 0.5 * cells).astype(np.int64), 0, cells - 1) for k in (1, 2)
+    )
     return (face * cells + iu) * cells + iw
 
 
