@@ -11,7 +11,9 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .chain import PathJoint
+import psutil
+
+from .chain import Chain, PathJoint
 from .exceptions import GridTooLargeError, InvalidParameterError
 
 #: Environment variable: the memory budget in bytes (default: half of the machine's RAM).
@@ -52,19 +54,6 @@ def _read_env(name: str) -> int | None:
     return int(value)
 
 
-def machine_memory() -> int:
-    """The machine's RAM in bytes (psutil; the POSIX page count without it)."""
-    try:
-        import psutil
-
-        return int(psutil.virtual_memory().total)
-    except Exception:  # pragma: no cover - psutil is a dependency
-        try:
-            return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-        except (AttributeError, ValueError, OSError):
-            return 8 * 2**30
-
-
 def address_space_limit() -> int | None:
     """The process's address-space limit (``RLIMIT_AS``, as ``ulimit -v`` sets it) in bytes, or None."""
     try:
@@ -77,7 +66,7 @@ def address_space_limit() -> int | None:
 
 
 def _default_budget() -> tuple[int, str]:
-    ram = machine_memory()
+    ram = int(psutil.virtual_memory().total)
     limit = address_space_limit()
     if limit is not None and limit < ram:
         return limit // 2, f"half of this process's {format_bytes(limit)} address-space limit"
@@ -141,9 +130,7 @@ def format_bytes(n: float) -> str:
         if abs(value) < 1024 or unit == units[-1]:
             break
         value /= 1024
-    if unit == "B":
-        return f"{int(n)} B"
-    return f"{value:.3g} {unit}"
+    return f"{int(n)} B" if unit == "B" else f"{value:.3g} {unit}"
 
 
 def check_bytes(
@@ -216,23 +203,19 @@ def split_level(path: Sequence[PathJoint], shape: Sequence[int], inner_limit: in
 
 
 def kinematics_bytes(
-    path: Sequence[PathJoint], shape: Sequence[int], *, inner_limit: int | None = None, chunk_points: int | None = None
+    path: Sequence[PathJoint], shape: Sequence[int], *, inner_limit: int = INNER_LIMIT, chunk_points: int = CHUNK_POINTS
 ) -> KinematicsSize:
     """Bytes of :class:`~hand_design.kinematics.ChainKinematics` over a grid of ``shape``, from the counts alone.
 
     Split as :func:`split_level` splits it; the factors per sample, point, placement and chunk are those of
     docs/method.md, "Limits" (a chunk: the larger of the positions pass, 96 B a configuration, and the Jacobian
-    pass, ``48 m + 72 e + 32`` B). ``inner_limit`` and ``chunk_points`` default as in ``ChainKinematics``.
+    pass, ``48 m + 72 e + 32`` B).
     """
-    inner_limit = INNER_LIMIT if inner_limit is None else int(inner_limit)
-    chunk_points = CHUNK_POINTS if chunk_points is None else int(chunk_points)
     shape = [int(n) for n in shape]
     level = split_level(path, shape, inner_limit)
-    held = [p.held for p in path]
-    axes = [p.axis for p in path]
-    inner_axes = {a for a, h in zip(axes[level:], held[level:]) if not h}
-    outer_axes = {a for a, h in zip(axes[:level], held[:level]) if not h}
-    moving_outer = sum(1 for h in held[:level] if not h)
+    inner_axes = {p.axis for p in path[level:] if not p.held}
+    outer = [p.axis for p in path[:level] if not p.held]
+    outer_axes, moving_outer = set(outer), len(outer)
     n_in = math.prod(shape[a] for a in inner_axes)
     n_out = math.prod(shape[a] for a in outer_axes)
     per = max(1, chunk_points // max(1, n_in))
@@ -241,7 +224,7 @@ def kinematics_bytes(
     return KinematicsSize(
         configurations=math.prod(shape),
         values=VALUE_BYTES * sum(shape),
-        placements=PLACEMENT_BYTES * sum(1 if h else shape[a] for a, h in zip(axes, held)),
+        placements=PLACEMENT_BYTES * sum(1 if p.held else shape[p.axis] for p in path),
         inner_points=n_in,
         inner=n_in * (2 * 24 * (1 + len(inner_axes)) + 96),
         outer_points=n_out,
@@ -265,25 +248,23 @@ GRID_HINT = (
 
 
 def check_kinematics(
-    chain: str,
-    joint_names: Sequence[str],
-    path: Sequence[PathJoint],
+    chain: Chain,
     shape: Sequence[int],
     *,
     budget: int | None = None,
-    inner_limit: int | None = None,
-    chunk_points: int | None = None,
+    inner_limit: int = INNER_LIMIT,
+    chunk_points: int = CHUNK_POINTS,
 ) -> KinematicsSize:
-    """Raise :class:`GridTooLargeError` when chain ``chain``'s kinematics exceed the budget; return the estimate."""
-    size = kinematics_bytes(path, shape, inner_limit=inner_limit, chunk_points=chunk_points)
-    dims = " x ".join(str(int(n)) for n in shape)
+    """Raise :class:`GridTooLargeError` when ``chain``'s kinematics on ``shape`` exceed the budget; return the size."""
+    size = kinematics_bytes(chain.path, shape, inner_limit=inner_limit, chunk_points=chunk_points)
+    dims, n = " x ".join(str(int(n)) for n in shape), size.configurations
     check_bytes(
-        f"chain {chain!r} on its joint grid {dims} = {size.configurations:.3g} configurations ({size.breakdown()})",
+        f"chain {chain.name!r} on its joint grid {dims} = {n:.3g} configurations ({size.breakdown()})",
         size.total,
         budget=budget,
-        hint=f"the joints with the most samples are {most_sampled(shape, joint_names)}; {GRID_HINT}",
+        hint=f"the joints with the most samples are {most_sampled(shape, chain.joint_names)}; {GRID_HINT}",
         fix=("hold", "ranges", "base", "step"),
-        name=chain,
+        name=chain.name,
         value=size.configurations,
     )
     return size

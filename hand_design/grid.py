@@ -122,12 +122,7 @@ def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint
         GridTooLargeError: The count is not representable.
 
     """
-    step = check_step(step)
-    ratio = _ratio(joint, lower, upper, step, fit=None)
-    k = round(ratio)
-    if k < 0 or abs(ratio - k) > LIMIT_DIGITS_TOLERANCE * max(1.0, abs(ratio)):
-        raise _division_error(joint, lower, upper, step, fit=False)
-    return k + 1
+    return _fitted_count(joint, lower, upper, check_step(step), None, "revolute")
 
 
 def sample_range(
@@ -168,7 +163,11 @@ def _check_samples(joint: str, lower: float, upper: float, step: float, n: int, 
     )
 
 
-def _check_size(shape: tuple[int, ...], max_configurations: int | None, names: Sequence[str] | None = None) -> None:
+def check_grid_size(
+    shape: Sequence[int], max_configurations: int | None = None, names: Sequence[str] | None = None
+) -> None:
+    """Raise :class:`GridTooLargeError` when a grid of ``shape`` exceeds ``max_configurations``."""
+    shape = tuple(int(n) for n in shape)
     size = math.prod(shape)
     limit = configuration_limit(max_configurations)
     if size > limit:
@@ -184,11 +183,6 @@ def _check_size(shape: tuple[int, ...], max_configurations: int | None, names: S
             value=size,
             fix=("hold", "ranges", "base", "step") if names is not None else ("step",),
         )
-
-
-def check_grid_size(shape: Sequence[int], max_configurations: int | None = None) -> None:
-    """Raise :class:`GridTooLargeError` when a grid of ``shape`` exceeds ``max_configurations``."""
-    _check_size(tuple(int(n) for n in shape), max_configurations)
 
 
 def _fitted_count(name: str, lo: float, hi: float, step: float, fit: bool | None, kind: str) -> int:
@@ -249,35 +243,28 @@ class JointGrid:
         step = check_step(step)
         mask = [True] * chain.dof if only is None else list(only)
         steps = []
-        for name, lo, hi, sampled, kind in zip(chain.joint_names, chain.lower, chain.upper, mask, chain.kinds):
+        joints = list(zip(chain.joint_names, chain.lower, chain.upper, mask, chain.kinds))
+        for name, lo, hi, sampled, kind in joints:
             if sampled and not (math.isfinite(lo) and math.isfinite(hi)):
                 raise invalid_range(f"{name} (continuous: give it a range)", lo, hi)
-            if kind != "prismatic" or not sampled:
-                steps.append(step)
-            elif linear_step is None:
+            linear = sampled and kind == "prismatic"
+            if linear and linear_step is None:
                 raise InvalidParameterError(
                     f"prismatic joint {name!r} needs a linear step in the model's length units (linear_step=)",
                     name=name,
                     fix=("linear_step",),
                 )
-            else:
-                steps.append(check_step(linear_step, "linear step"))
+            steps.append(check_step(linear_step, "linear step") if linear else step)
         counts = [
             _fitted_count(name, lo, hi, st, fit_step, kind) if sampled else 1
-            for name, lo, hi, st, sampled, kind in zip(
-                chain.joint_names, chain.lower, chain.upper, steps, mask, chain.kinds
-            )
+            for (name, lo, hi, sampled, kind), st in zip(joints, steps)
         ]
-        _check_size(tuple(counts), max_configurations, chain.joint_names)
-        check_kinematics(chain.name, chain.joint_names, chain.path, counts, budget=memory_budget)
+        check_grid_size(counts, max_configurations, chain.joint_names)
+        check_kinematics(chain, counts, budget=memory_budget)
         held = np.array([hold], dtype=np.float64)
         held.setflags(write=False)
-        return cls(
-            tuple(
-                _samples(lo, hi, st, n) if sampled else held
-                for lo, hi, st, n, sampled in zip(chain.lower, chain.upper, steps, counts, mask)
-            )
-        )
+        values = (_samples(lo, hi, st, n) if s else held for (_, lo, hi, s, _), st, n in zip(joints, steps, counts))
+        return cls(tuple(values))
 
     @property
     def shape(self) -> tuple[int, ...]:

@@ -9,11 +9,11 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
 from .exceptions import InvalidParameterError
+from .voxels import VoxelSet
 
 #: Default number of bins (one uint64 word per voxel).
 DEFAULT_BINS = 64
@@ -61,17 +61,12 @@ def cube_cell(v: np.ndarray, cells: int) -> np.ndarray:
     """Cube-map cell index of directions (N, 3): ``face * cells^2 + row * cells + col`` (face 0..5 = +x, -x, ...)."""
     a = np.abs(v)
     axis = np.argmax(a, axis=1)  # ties to the lowest axis, as the kernel does
-    n = len(v)
-    rows = np.arange(n)
-    major = v[rows, axis]
-    face = 2 * axis + (major < 0)
-    u_axis = (axis + 1) % 3
-    w_axis = (axis + 2) % 3
+    rows = np.arange(len(v))
+    face = 2 * axis + (v[rows, axis] < 0)
     scale = np.where(a[rows, axis] > 0, 1.0 / np.where(a[rows, axis] > 0, a[rows, axis], 1.0), 0.0)
-    u = v[rows, u_axis] * scale
-    w = v[rows, w_axis] * scale
-    iu = np.clip(((u + 1.0) * 0.5 * cells).astype(np.int64), 0, cells - 1)
-    iw = np.clip(((w + 1.0) * 0.5 * cells).astype(np.int64), 0, cells - 1)
+    iu, iw = (
+        np.clip(((v[rows, (axis + k) % 3] * scale + 1.0) * 0.5 * cells).astype(np.int64), 0, cells - 1) for k in (1, 2)
+    )
     return (face * cells + iu) * cells + iw
 
 
@@ -118,9 +113,8 @@ class OrientationBins:
         offsets = np.zeros(len(centres) + 1, dtype=np.int64)
         offsets[1:] = np.cumsum(keep.sum(axis=1))
         candidates = np.nonzero(keep)[1].astype(np.int64)  # row-major: ascending bins within each cell
-        object.__setattr__(self, "directions", dirs)
-        object.__setattr__(self, "offsets", offsets)
-        object.__setattr__(self, "candidates", candidates)
+        for name, value in (("directions", dirs), ("offsets", offsets), ("candidates", candidates)):
+            object.__setattr__(self, name, value)
 
     @property
     def words(self) -> int:
@@ -204,23 +198,7 @@ def reachability(masks: np.ndarray, count: int) -> np.ndarray:
     return popcount(masks) / float(count)
 
 
-class OrientedVoxels(Protocol):
-    """Voxels with orientation masks: a :class:`~hand_design.voxels.VoxelSet`."""
-
-    @property
-    def keys(self) -> np.ndarray:
-        """Sorted voxel keys (n,) int64."""
-
-    @property
-    def orientations(self) -> np.ndarray | None:
-        """(n, words) uint64 masks of the bins reached in each voxel."""
-
-    @property
-    def bins(self) -> int:
-        """Number of bins K of the masks."""
-
-
-def opposable_count(thumb: OrientedVoxels, finger: OrientedVoxels, opposing: np.ndarray) -> int:
+def opposable_count(thumb: VoxelSet, finger: VoxelSet, opposing: np.ndarray) -> int:
     """Voxels of ``thumb ∩ finger`` where a thumb bin opposes a finger bin (both sets need orientation masks)."""
     if thumb.orientations is None or finger.orientations is None:
         raise InvalidParameterError("opposable overlap needs voxel sets with orientation masks", name="orientations")

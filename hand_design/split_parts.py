@@ -57,9 +57,7 @@ def joint_samples(model: PinModel, joint_id: int, values: np.ndarray, *, column_
         m = placement * jdata.M
         rot[k] = m.rotation
         trans[k] = m.translation
-    s = np.array(jdata.S).reshape(6, -1)[:, 0]
-    if column_scale != 1.0:
-        s = s * column_scale
+    s = np.array(jdata.S).reshape(6, -1)[:, 0] * column_scale  # exact for a scale of 1
     for a in (rot, trans):
         a.setflags(write=False)
     return JointSamples(rot, trans, s[:3].copy(), s[3:].copy())
@@ -117,7 +115,12 @@ def shared_inner_part(
     tip: np.ndarray,
     pad_normal: object,
 ) -> InnerPart:
-    """:func:`inner_part` (read-only), shared by chains whose inner joints sample the same motions."""
+    """Inner tip positions (N, 3) and Jacobian columns (N, m-k, 3), in frame F, of the inner joints ``K..``.
+
+    Built from the tip backwards: prepending joint j maps points and columns by its placement and adds its column
+    ``S_lin + S_ang x p`` (to its driver's column when that axis is already there). Read-only, and shared by chains
+    whose inner joints sample the same motions.
+    """
     key: list[object] = [tip.tobytes(), None if pad_normal is None else np.asarray(pad_normal).tobytes()]
     for p, js in zip(path, joints):
         key += [p.held, -1 if p.held else p.axis, -1 if p.held else shape[p.axis]]
@@ -128,29 +131,6 @@ def shared_inner_part(
         if hit is not None:
             _INNER_CACHE.move_to_end(frozen)
             return hit
-    part = inner_part(path, joints, shape, tip, pad_normal)
-    for a in part:
-        if a is not None:
-            a.setflags(write=False)
-    with _INNER_LOCK:
-        _INNER_CACHE[frozen] = part
-        while len(_INNER_CACHE) > INNER_CACHE_SIZE:
-            _INNER_CACHE.popitem(last=False)
-    return part
-
-
-def inner_part(
-    path: Sequence[PathJoint],
-    joints: Sequence[JointSamples],
-    shape: tuple[int, ...],
-    tip: np.ndarray,
-    pad_normal: object,
-) -> InnerPart:
-    """Inner tip positions (N, 3) and Jacobian columns (N, m-k, 3), in frame F, of the inner joints ``K..``.
-
-    Built from the tip backwards: prepending joint j maps points and columns by its placement and adds its column
-    ``S_lin + S_ang x p`` (to its driver's column when that axis is already there).
-    """
     pts = tip[None, :]
     nrm = None if pad_normal is None else np.asarray(pad_normal, dtype=np.float64)[None, :]
     cols = np.zeros((1, 0, 3))
@@ -184,23 +164,27 @@ def inner_part(
         cols = cols[:, np.argsort(col_axes)]
     if nrm is not None:  # rounding noise off: normals equal in exact arithmetic become equal (few distinct)
         nrm = np.ascontiguousarray(np.round(nrm, NORMAL_DIGITS)) + 0.0  # + 0.0: no negative zeros
-    return InnerPart(pts, cols, nrm)
+    part = InnerPart(pts, cols, nrm)
+    for a in part:
+        if a is not None:
+            a.setflags(write=False)
+    with _INNER_LOCK:
+        _INNER_CACHE[frozen] = part
+        while len(_INNER_CACHE) > INNER_CACHE_SIZE:
+            _INNER_CACHE.popitem(last=False)
+    return part
 
 
 def outer_part(
     path: Sequence[PathJoint],
     joints: Sequence[JointSamples],
     shape: tuple[int, ...],
-    base_rotation: np.ndarray | None,
-    base_translation: np.ndarray | None,
+    base_rotation: np.ndarray,
+    base_translation: np.ndarray,
 ) -> OuterPart:
     """Outer placements of frame F (R (M,3,3), t (M,3)) and the moving outer joints' motion (joints ``..K-1``)."""
-    if base_rotation is None or base_translation is None:
-        rot = np.eye(3)[None]
-        trans = np.zeros((1, 3))
-    else:
-        rot = base_rotation[None].copy()
-        trans = base_translation[None].copy()
+    rot = base_rotation[None].copy()
+    trans = base_translation[None].copy()
     axes: list[np.ndarray] = []
     lins: list[np.ndarray] = []
     origins: list[np.ndarray] = []
@@ -215,9 +199,7 @@ def outer_part(
             n = len(js.translations)
             trans = (trans[:, None, :] + np.einsum("aij,kj->aki", rot, js.translations)).reshape(-1, 3)
             rot = np.einsum("aij,kjl->akil", rot, js.rotations).reshape(-1, 3, 3)
-            axes = [np.repeat(a, n, axis=0) for a in axes]
-            lins = [np.repeat(a, n, axis=0) for a in lins]
-            origins = [np.repeat(a, n, axis=0) for a in origins]
+            axes, lins, origins = ([np.repeat(a, n, axis=0) for a in motion] for motion in (axes, lins, origins))
             if p.held:
                 continue
             order.append(p.axis)
