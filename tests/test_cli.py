@@ -127,7 +127,7 @@ def test_evaluate_orientation_flags():
         (["--voxel", "-0.05"], "voxel size"),
         (["--voxel", "nan"], "voxel size"),
         (["--thumb-step", "7"], "does not divide"),
-        (["--finger-step", "0"], "finger joint step"),
+        (["--finger-step", "0"], "joint step (--finger-step, degrees) 0.0"),
         (["--finger-step", "abc"], "not a number"),
         (["--engine", "gpu"], "engine 'gpu'"),
         (["--thumb-step", "0.000001"], "exceeds the limit"),

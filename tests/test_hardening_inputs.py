@@ -224,15 +224,15 @@ def test_parquet_without_pyarrow_writes_nothing(tmp_path, monkeypatch, capsys):
         (["--voxel", "abc"], "--voxel 'abc' is not a number"),
         (["--thumb-step", "0"], "(--thumb-step, degrees) 0.0 must be a finite number > 0"),
         (["--finger-step", "inf"], "(--finger-step, degrees) inf must be a finite number > 0"),
-        (["--voxel", "-1"], "--voxel -1.0 must be a finite number > 0"),
-        (["--voxel", "nan"], "--voxel nan must be a finite number > 0"),
+        (["--voxel", "-1"], "(--voxel) -1.0 must be a finite number > 0"),
+        (["--voxel", "nan"], "(--voxel) nan must be a finite number > 0"),
         (["--points", "1"], "--points 1 must be in [10, 1000000]"),
         (["--points", "abc"], "--points 'abc' is not a whole number"),
         (["--points", "100000000"], "--points 100000000 must be in"),
         (["--urdf", "hand.urdf", "--tip", "t", "--step", "abc"], "--step 'abc' is not a number"),
         (["--urdf", "hand.urdf", "--tip", "t", "--step", "-5"], "(--step, degrees) -5.0 must be"),
         (["--urdf", "hand.urdf", "--tip", "t", "--points", "0"], "--points 0 must be in"),
-        (["--urdf", "hand.urdf", "--tip", "t", "--voxel", "0"], "--voxel 0.0 must be"),
+        (["--urdf", "hand.urdf", "--tip", "t", "--voxel", "0"], "(--voxel) 0.0 must be"),
     ],
 )
 def test_show_option_values_are_one_line_errors(tmp_path, args, needle):

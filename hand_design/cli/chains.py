@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import NamedTuple
 
 from ..exceptions import InvalidParameterError
-from ..grid import check_positive, check_step
 from ..model import HandModel
 from ..sampling import Sampling
 from ..sources.load import HandSource, parse_arguments
@@ -22,9 +21,9 @@ from .common import (
     add_options,
     add_orientation_args,
     add_pad_normal_arg,
-    orientation_from_args,
     pad_normals_from_args,
     parse_float,
+    sampling_from_args,
 )
 
 FLAG_HINTS.setdefault("args", "--arg NAME:=VALUE")
@@ -139,25 +138,6 @@ def spec_from_args(hand: HandModel, args: argparse.Namespace) -> HandSpec:
         pad_normals=pad_normals_from_args(getattr(args, "pad_normals", None)),
         finger_terms=getattr(args, "finger_terms", None) or MEAN,
         non_flexion=tuple(getattr(args, "non_flexion", None) or ()),
-    )
-
-
-def sampling_from_args(args: argparse.Namespace) -> Sampling:
-    """The sampling of the sampling options (each where the command has it)."""
-    step_deg = check_step(parse_float(args.step, "--step"), "joint step (--step, degrees)")
-    linear = getattr(args, "linear_step", None)
-    voxel = getattr(args, "voxel", None)
-    length = getattr(args, "length", None)
-    bins, opposition = orientation_from_args(args) if hasattr(args, "bins") else (0, math.radians(30))
-    return Sampling(
-        step=math.radians(step_deg),
-        linear_step=None if linear is None else parse_float(linear, "--linear-step"),
-        voxel_size=None if voxel is None else check_positive(parse_float(voxel, "--voxel"), "--voxel"),
-        fit_step=bool(getattr(args, "fit_step", False)),
-        engine=getattr(args, "engine", None),
-        length=None if length is None else parse_float(length, "--length"),
-        bins=bins,
-        opposition=opposition,
     )
 
 

@@ -13,11 +13,12 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 if TYPE_CHECKING:
     from ..hand_parameters import HandParameters
+    from ..sampling import Sampling
     from ..study.cache import DesignCache
     from ..study.config import StudyConfig
 
 from ..exceptions import HandDesignError, InvalidParameterError, OutputError
-from ..params import parse_lengths
+from ..params import FINGER_NAMES, parse_lengths
 
 PROG = "hand-design"
 EXIT_USAGE = 2
@@ -278,6 +279,39 @@ def orientation_from_args(args: argparse.Namespace) -> tuple[int, float]:
             f"--opposition {args.opposition!r} must be in [0, 180] degrees", name="--opposition"
         )
     return bins, math.radians(deg)
+
+
+def sampling_from_args(args: argparse.Namespace, base: Sampling | None = None) -> Sampling:
+    """``base`` (default ``Sampling()``) with the sampling flags ``args`` has and gives; degrees become radians.
+
+    ``--step`` sets every chain's step, ``--thumb-step`` the thumb's and ``--finger-step`` the fingers'.
+
+    Raises:
+        InvalidParameterError: A flag's value is no number or out of its range (the message names the flag).
+
+    """
+    from ..grid import check_positive, check_step
+    from ..sampling import Sampling
+
+    base = Sampling() if base is None else base
+    flags = {k: v for k, v in vars(args).items() if v is not None}
+    changes: dict[str, Any] = {}
+    steps = dict(base.steps)
+    for dest, chains in (("step", ()), ("thumb_step", ("thumb",)), ("finger_step", FINGER_NAMES)):
+        if dest in flags:
+            flag = "--" + dest.replace("_", "-")
+            rad = math.radians(check_step(parse_float(flags[dest], flag), f"joint step ({flag}, degrees)"))
+            steps.update(dict.fromkeys(chains, rad))
+            changes.update({"step": rad} if dest != "thumb_step" else {})
+    for dest, flag in (("linear_step", "--linear-step"), ("length", "--length")):
+        if dest in flags:
+            changes[dest] = parse_float(flags[dest], flag)
+    if "voxel" in flags:
+        changes["voxel_size"] = check_positive(parse_float(flags["voxel"], "--voxel"), "voxel size (--voxel)")
+    orientation = orientation_from_args(argparse.Namespace(**{"bins": "0", "opposition": "0", **flags}))
+    changes.update({k: v for k, v in zip(("bins", "opposition"), orientation) if k in flags})
+    changes.update({"engine": flags["engine"]} if "engine" in flags else {})
+    return replace(base, **changes, steps=steps, fit_step=base.fit_step or bool(flags.get("fit_step")))
 
 
 def add_pad_normal_arg(p: argparse.ArgumentParser) -> None:

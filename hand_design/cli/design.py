@@ -8,20 +8,17 @@ import math
 import sys
 from typing import Any
 
-from ..grid import check_step
 from ..hand_metrics import evaluate_hand
 from ..model import HandModel
 from ..params import to_degrees
 from ..sampling import Sampling
 from ..spec import HandSpec
-from ..voxels import check_voxel_size
 from .common import (
     add_design_args,
     add_options,
     add_orientation_args,
-    orientation_from_args,
     params_from_args,
-    parse_float,
+    sampling_from_args,
 )
 
 
@@ -39,15 +36,6 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sampling_from_args(args: argparse.Namespace) -> Sampling:
-    thumb_step = math.radians(check_step(parse_float(args.thumb_step, "thumb step"), "thumb joint step"))
-    finger_step = math.radians(check_step(parse_float(args.finger_step, "finger step"), "finger joint step"))
-    voxel = check_voxel_size(parse_float(args.voxel, "voxel size"))
-    bins, opposition = orientation_from_args(args)
-    sizes = {"thumb_step": thumb_step, "finger_step": finger_step, "voxel_size": voxel}
-    return Sampling.paper(**sizes, engine=args.engine, bins=bins, opposition=opposition)
-
-
 def _finite(x: float) -> float | None:
     """``x``, or None (JSON null) when NaN."""
     return None if math.isnan(x) else x
@@ -55,7 +43,7 @@ def _finite(x: float) -> float | None:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     params = params_from_args(args)
-    sampling = _sampling_from_args(args)
+    sampling = sampling_from_args(args, Sampling.paper())
     hm = evaluate_hand(HandModel.from_parameters(params), HandSpec.paper(params), sampling)
     assert hm.terms is not None  # the paper's spec has a thumb
 

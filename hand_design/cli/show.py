@@ -5,13 +5,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import math
 import signal
 import sys
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -24,15 +22,13 @@ from .common import (
     cache_for,
     check_output_file,
     load_config,
-    orientation_from_args,
-    parse_float,
     parse_int,
+    sampling_from_args,
     setup_logging,
 )
 
 if TYPE_CHECKING:
     from ..hand_parameters import HandParameters
-    from ..metrics import MetricSettings
     from ..study.config import StudyConfig
     from ..viz.scene import DesignScene
 
@@ -42,24 +38,6 @@ MAX_SUMMARY_BYTES = 2**26
 
 #: Bounds of ``--points``.
 POINTS_RANGE = (10, 1_000_000)
-#: ``{dest: flag}`` of the options that apply only to a hand model (``--model``).
-MODEL_ONLY = {
-    "xacro_args": "--arg",
-    "tips": "--tip",
-    "thumb_tip": "--thumb-tip",
-    "base": "--base",
-    "hold": "--hold",
-    "tip_offsets": "--tip-offset",
-    "ranges": "--range",
-    "mimic": "--mimic",
-    "pad_normals": "--pad-normal",
-    "linear_step": "--linear-step",
-    "fit_step": "--fit-step",
-    "engine": "--engine",
-    "finger_terms": "--finger-terms",
-    "joint": "--joint",
-    "package_dir": "--package-dir",
-}
 
 
 def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
@@ -128,47 +106,13 @@ def _design_for_case(
     return opt.thumb, opt.finger
 
 
-def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
-    """The paper hand's sampling of ``--thumb-step``, ``--finger-step``, ``--voxel``, ``--bins``, ``--opposition``."""
-    from ..grid import check_positive, check_step
-
-    m = config.metrics
-
-    def step(text: str | None, flag: str, default: float) -> float:
-        if text is None:
-            return default
-        return math.radians(check_step(parse_float(text, flag), f"joint step ({flag}, degrees)"))
-
-    voxel = m.voxel_size if args.voxel is None else check_positive(parse_float(args.voxel, "--voxel"), "--voxel")
-    bins, opposition = orientation_from_args(_orientation_defaults(args, m.orientation_bins, m.opposition))
-    return replace(
-        m,
-        thumb_step=step(args.thumb_step, "--thumb-step", m.thumb_step),
-        finger_step=step(args.finger_step, "--finger-step", m.finger_step),
-        voxel_size=voxel,
-        orientation_bins=bins,
-        opposition=opposition,
-    )
-
-
-def _orientation_defaults(args: argparse.Namespace, bins: int, opposition: float) -> argparse.Namespace:
-    """``args`` with ``--bins`` and ``--opposition`` [rad] set to ``bins`` and ``opposition`` where not given."""
-    return argparse.Namespace(
-        **{
-            **vars(args),
-            "bins": str(bins) if args.bins is None else args.bins,
-            "opposition": repr(math.degrees(opposition)) if args.opposition is None else args.opposition,
-        }
-    )
-
-
 def _cmd_show(args: argparse.Namespace) -> int:
     from ..hand_parameters import HandParameters
     from ..viz.scene import paper_scene, parse_q
 
     if args.model is not None:
         return _show_model(args)
-    given = [flag for dest, flag in MODEL_ONLY.items() if getattr(args, dest, None)]
+    given = [flag for dest, flag in args.model_only.items() if getattr(args, dest, None)]
     if given:
         raise InvalidParameterError(
             f"{given[0]} is an option of a hand model: give the model with --model FILE (URDF, Xacro or MJCF)",
@@ -187,7 +131,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
     if args.html is not None:
         check_output_file(Path(args.html))
-    settings = _settings(args, config)
+    settings = sampling_from_args(argparse.Namespace(**{**vars(args), "step": None}), config.metrics.sampling)
     points = parse_int(args.points, "--points", *POINTS_RANGE)
     params, label = design(args.case, args.thumb, args.finger, "design")
     from ..model import HandModel
@@ -211,10 +155,9 @@ def _cmd_show(args: argparse.Namespace) -> int:
 def _show_model(args: argparse.Namespace) -> int:
     """``show --model FILE``: the chains of the shared model options, evaluated as ``evaluate-model`` does."""
     from ..model import HandModel
-    from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
     from ..viz.pose import LIMIT_POSES
     from ..viz.scene import model_scene
-    from .chains import hand_from_args, sampling_from_args, source_from_args
+    from .chains import hand_from_args, source_from_args
 
     pose = args.pose or "mid"
     if pose not in LIMIT_POSES:
@@ -226,7 +169,6 @@ def _show_model(args: argparse.Namespace) -> int:
     if args.html is not None:
         check_output_file(Path(args.html))
     points = parse_int(args.points, "--points", *POINTS_RANGE)
-    args = _orientation_defaults(args, DEFAULT_BINS, DEFAULT_OPPOSITION)
     sampling_from_args(args)  # the flags' values are checked before the model is read
     source = source_from_args(args, args.model)
     hand, spec, sampling = hand_from_args(args, HandModel.load(source))
@@ -365,5 +307,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "model's folder, its ancestors and their children are searched too",
     )
     add_study_args(p)
-    # Not given: the paper hand takes the config's, a model the defaults of evaluate-model.
-    p.set_defaults(func=_cmd_show, bins=None, opposition=None)
+    # --voxel, --bins and --opposition not given: the paper hand takes the config's, a model evaluate-model's.
+    shared = ("model", "step", "voxel", "bins", "opposition")
+    only = {a.dest: a.option_strings[0] for a in g._group_actions if a.dest not in shared}
+    p.set_defaults(func=_cmd_show, bins=None, opposition=None, model_only=only)
