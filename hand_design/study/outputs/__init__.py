@@ -35,16 +35,9 @@ from .tables import (
 
 #: Files a study writes at the top of its output folder (each run writes some of them).
 TOP_FILES = (
-    "designs.csv",
-    "pairs.csv",
-    "designs.parquet",
-    "pairs.parquet",
-    "pareto.csv",
-    "weight_map.csv",
-    "resolution.csv",
-    "report.md",
-    "summary.json",
-)
+    "designs.csv", "pairs.csv", "designs.parquet", "pairs.parquet", "pareto.csv", "weight_map.csv", "resolution.csv",
+    "report.md", "summary.json",
+)  # fmt: skip
 
 #: Files :func:`write_figures` writes into ``figures/``.
 FIGURE_FILES = (*(name for *_, name in FIGURES), "manifest.json")

@@ -43,21 +43,9 @@ def _csv(rows: list[list[object]]) -> str:
 
 #: Columns of the designs table.
 DESIGN_COLUMNS = (
-    "kind",
-    "chain",
-    "design",
-    "length_1",
-    "length_2",
-    "length_3",
-    "in_design_set",
-    "in_normalisation_set",
-    "configurations",
-    "manipulability",
-    "voxels",
-    "volume",
-    "sensitivity",
-    "reachability_index",
-)
+    "kind", "chain", "design", "length_1", "length_2", "length_3", "in_design_set", "in_normalisation_set",
+    "configurations", "manipulability", "voxels", "volume", "sensitivity", "reachability_index",
+)  # fmt: skip
 
 
 def designs_csv(result: StudyResult) -> str:
@@ -126,13 +114,7 @@ def write_designs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO
 def pairs_header(result: StudyResult) -> list[str]:
     """Column names of the pairs table."""
     return [
-        "thumb_design",
-        "finger_design",
-        "thumb",
-        "finger",
-        "in_design_set",
-        "in_normalisation_set",
-        "feasible",
+        *("thumb_design", "finger_design", "thumb", "finger", "in_design_set", "in_normalisation_set", "feasible"),
         *(f"overlap_{f}" for f in FINGER_NAMES),
         *TERMS,
         *(f"f_case_{c.name}" for c in result.config.cases),
@@ -179,16 +161,8 @@ def pairs_digest(result: StudyResult) -> str:
 
     t = result.pairs
     h = hashlib.sha256()
-    for part in (
-        __version__,
-        pairs_header(result),
-        t.thumb,
-        t.finger,
-        result.design_rows,
-        result.design_cols,
-        result.norm_rows,
-        result.norm_cols,
-    ):
+    parts = (__version__, pairs_header(result), t.thumb, t.finger, result.design_rows, result.design_cols)
+    for part in (*parts, result.norm_rows, result.norm_cols):
         h.update(repr(part).encode())
     for a in [t.feasible, *_pair_columns(result)]:
         h.update(np.ascontiguousarray(a).tobytes())
@@ -327,24 +301,3 @@ def resolution_csv(result: StudyResult) -> str:
         mark = int(chosen[(r.chain, r.voxel_size)] == r.joint_step)
         rows.append([r.chain, float(r.voxel_size), float(to_degrees(r.joint_step)), r.voxels, float(r.volume), mark])
     return _csv(rows)
-
-
-__all__ = [
-    "DESIGN_COLUMNS",
-    "TABLE_FORMATS",
-    "check_table_format",
-    "designs_csv",
-    "designs_rows",
-    "format_lengths",
-    "format_number",
-    "pairs_blocks",
-    "pairs_digest",
-    "pairs_header",
-    "pareto_csv",
-    "reachability_index",
-    "resolution_csv",
-    "weight_map_csv",
-    "write_designs_parquet",
-    "write_pairs_csv",
-    "write_pairs_parquet",
-]
