@@ -17,7 +17,6 @@ from ..sources.load import HandSource, parse_arguments
 from ..spec import HandSpec
 from ..terms import MEAN
 from .common import (
-    FLAG_HINTS,
     add_options,
     add_orientation_args,
     add_pad_normal_arg,
@@ -25,9 +24,6 @@ from .common import (
     parse_float,
     sampling_from_args,
 )
-
-FLAG_HINTS.setdefault("args", "--arg NAME:=VALUE")
-FLAG_HINTS.setdefault("tips", "--tip FRAME")
 
 
 class ModelChoice(NamedTuple):

@@ -32,6 +32,9 @@ FLAG_HINTS: dict[str, str] = {
     "linear_step": "--linear-step SIZE",
     "base": "--base FRAME",
     "step": "a coarser --step (--thumb-step, --finger-step)",
+    "pad_normal": "--pad-normal FRAME X Y Z",
+    "args": "--arg NAME:=VALUE",
+    "tips": "--tip FRAME",
 }
 
 
@@ -245,9 +248,6 @@ def add_study_args(p: argparse.ArgumentParser) -> None:
     """Add ``--config``, the cache arguments and ``--quiet`` to ``p``."""
     p.add_argument("--config", metavar="FILE", help="study configuration (TOML); default: the paper's study")
     add_options(p, "cache_dir", "no_cache", "quiet")
-
-
-FLAG_HINTS["pad_normal"] = "--pad-normal FRAME X Y Z"
 
 
 def add_orientation_args(p: argparse.ArgumentParser) -> None:

@@ -76,10 +76,8 @@ def _cmd_resolution(args: argparse.Namespace) -> int:
     for chain in ("thumb", "index"):
         for size in config.resolution.voxel_sizes:
             c = study.choice(chain, size)
-            cells = []
-            for st in steps:
-                mark = "*" if (st == c.joint_step and c.converged) else " "
-                cells.append(f"{study.volume(chain, size, st):>10.5f}{mark}")
+            marks = ["*" if (st == c.joint_step and c.converged) else " " for st in steps]
+            cells = [f"{study.volume(chain, size, st):>10.5f}{m}" for st, m in zip(steps, marks)]
             print(f"{chain:<7}{size:>7g}" + "".join(cells))
     return 0
 
