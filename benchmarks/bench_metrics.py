@@ -38,7 +38,8 @@ import pinocchio as pin
 from hand_design import HandModel, HandParameters
 from hand_design.engines.reference import iter_kinematics
 from hand_design.grid import JointGrid
-from hand_design.metrics import MetricSettings, evaluate_chain
+from hand_design.metrics import evaluate_chain
+from hand_design.sampling import Sampling
 
 THUMB = (0.21, 0.17, 0.13)
 FINGER = (0.19, 0.14, 0.12)
@@ -94,10 +95,11 @@ _CHILD = (
     "import json, math, resource, time, sys\n"
     "t0 = time.perf_counter()\n"
     "from hand_design import HandModel, HandParameters\n"
-    "from hand_design.metrics import MetricSettings, evaluate_chain\n"
+    "from hand_design.sampling import Sampling\n"
+    "from hand_design.metrics import evaluate_chain\n"
     "hand = HandModel.from_parameters(HandParameters(thumb={thumb!r}))\n"
     "t1 = time.perf_counter()\n"
-    "m = evaluate_chain(hand, 'thumb', MetricSettings(thumb_step=math.radians({step})))\n"
+    "m = evaluate_chain(hand, 'thumb', Sampling.paper(thumb_step=math.radians({step})))\n"
     "t2 = time.perf_counter()\n"
     "rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024\n"
     "print(json.dumps({{'setup': t1 - t0, 'seconds': t2 - t1, 'peak_rss': rss, 'configs': m.n_configurations,"
@@ -136,7 +138,7 @@ def main() -> None:
         step = math.radians(step_deg)
         row = {}
         for engine in ("compiled", "numpy"):
-            settings = MetricSettings(engine=engine)
+            settings = Sampling.paper(engine=engine)
             row[engine] = _median_time(
                 lambda s=settings, c=chain, st=step: evaluate_chain(hand, c, s, step=st), args.repeat
             )

@@ -40,8 +40,9 @@ import time
 from collections.abc import Mapping, Sequence
 
 from hand_design import HandModel, HandParameters
-from hand_design.metrics import MetricSettings, evaluate_chain
+from hand_design.metrics import evaluate_chain
 from hand_design.params import FINGER_NAMES
+from hand_design.sampling import Sampling
 from hand_design.study.cache import DesignCache
 from hand_design.study.executors import worker_pool
 from hand_design.study.optimise_evaluator import DesignEvaluator
@@ -71,7 +72,7 @@ def general_space() -> ParameterSpace:
     )
 
 
-def baseline(space: ParameterSpace, designs: Sequence[Mapping[str, float]], settings: MetricSettings) -> list[dict]:
+def baseline(space: ParameterSpace, designs: Sequence[Mapping[str, float]], settings: Sampling) -> list[dict]:
     """The plain loop: build each design's hand, evaluate its five chains, compute the terms."""
     chains = ("thumb", *FINGER_NAMES)
     v3 = settings.voxel_size**3
@@ -184,7 +185,7 @@ def main() -> None:
     n, repeats = (6, 1) if args.quick else (args.designs, args.repeats)
 
     space = general_space()
-    settings = MetricSettings(engine="compiled")  # the paper's sampling: thumb 5°, fingers 3°, voxel 0.05
+    settings = Sampling.paper(engine="compiled")  # the paper's sampling: thumb 5°, fingers 3°, voxel 0.05
     # The paper's order rule on three chains leaves ~0.12 % of the variables' box feasible: rejection
     # sampling needs ~800 draws a design, more than sample()'s default 200 (a few seconds, not timed).
     designs = space.sample(n + 1, args.seed, max_tries=2000)

@@ -33,8 +33,9 @@ from hand_design import HandModel
 from hand_design.engines import compiled
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
-from hand_design.metrics import MetricSettings, evaluate_chain
+from hand_design.metrics import evaluate_chain
 from hand_design.orientation import bins_for
+from hand_design.sampling import Sampling
 from hand_design.voxel_accumulator import VoxelAccumulator
 from hand_design.voxels import VOXEL_EPS
 
@@ -62,7 +63,7 @@ def interleaved(fns: dict[str, Callable[[], object]], repeat: int) -> dict[str, 
 def chain_rows(hand: HandModel, chain: str, step_deg: float, counts: tuple[int, ...], repeat: int) -> dict[int, float]:
     """Median seconds of ``evaluate_chain`` of ``chain`` at ``step_deg`` for each bin count."""
     step = math.radians(step_deg)
-    settings = {k: MetricSettings(orientation_bins=k) for k in counts}
+    settings = {k: Sampling.paper(bins=k) for k in counts}
     fns = {str(k): (lambda s=settings[k]: evaluate_chain(hand, chain, s, step=step)) for k in counts}
     return {int(k): t for k, t in interleaved(fns, repeat).items()}
 

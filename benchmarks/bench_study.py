@@ -45,8 +45,8 @@ def _bare_loop_seconds(sample: int) -> float:
     norm = cfg.normalisation_space()
     total = 0.0
     for chain, step, designs, chains in (
-        ("thumb", cfg.metrics.thumb_step, len(norm.thumb), 1),
-        ("index", cfg.metrics.finger_step, len(norm.finger), 4),
+        ("thumb", cfg.metrics.step_for("thumb"), len(norm.thumb), 1),
+        ("index", cfg.metrics.step_for("index"), len(norm.finger), 4),
     ):
         t, n, size = bare_loop_seconds(hand, chain, step, sample)
         total += t / n * size * designs * chains
@@ -58,7 +58,7 @@ def _reference_seconds(sample: int) -> tuple[float, dict[str, float]]:
     hand = HandModel.from_parameters(cfg.hand)
     per = {}
     configs = {}
-    for chain, step in (("thumb", cfg.metrics.thumb_step), ("index", cfg.metrics.finger_step)):
+    for chain, step in (("thumb", cfg.metrics.step_for("thumb")), ("index", cfg.metrics.step_for("index"))):
         c = hand.chain(chain)
         grid = JointGrid.for_chain(c, step)
         sens = JointGrid.for_chain(c, step, only=c.flexion)

@@ -6,7 +6,7 @@ from .chain import Chain
 from .design_sets import DesignSpace, enumerate_designs, paper_design_set, paper_normalisation_set
 from .exceptions import HandDesignError
 from .hand_parameters import HandParameters
-from .metrics import ChainMetrics, MetricSettings, evaluate_chain
+from .metrics import ChainMetrics, evaluate_chain
 from .model import HandModel
 from .mounts import FingerLayout, Mount
 from .orientation import OrientationBins
@@ -26,7 +26,6 @@ __all__ = [
     "HandModel",
     "HandParameters",
     "JointRange",
-    "MetricSettings",
     "Mount",
     "OrientationBins",
     "PairTerms",

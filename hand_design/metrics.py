@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .budget import configuration_limit
 from .chain import Chain
 from .engines import EngineGrids, check_engine, default_engine, evaluate
 from .engines.compiled import fill_voxels
@@ -22,53 +21,16 @@ from .grid import JointGrid, check_step
 from .hand_parameters import HandParameters
 from .kinematics import ChainKinematics, measure_name
 from .model import HandModel
-from .orientation import DEFAULT_BINS, DEFAULT_OPPOSITION, bins_for, reachability
+from .orientation import bins_for, reachability
 from .params import FINGER_NAMES
 from .sampling import Sampling
 from .voxel_accumulator import VoxelAccumulator
 from .voxels import VOXEL_EPS, VoxelSet, check_voxel_size
 
 
-@dataclass(frozen=True)
-class MetricSettings:
-    """The paper study's settings: the fields of :class:`~hand_design.sampling.Sampling` with a thumb and a finger step.
-
-    The study's TOML table ``[sampling]`` reads into it, and its fields make the design cache's key. The
-    fields are :class:`~hand_design.sampling.Sampling`'s (``orientation_bins`` is its ``bins``), but
-    ``engine`` is resolved and ``max_configurations`` read (:func:`hand_design.budget.configuration_limit`)
-    when the settings are made.
-    """
-
-    thumb_step: float = math.radians(5)
-    finger_step: float = math.radians(3)
-    voxel_size: float = 0.05
-    eps: float = VOXEL_EPS
-    sensitivity_hold: float = 0.0
-    first_joint_invariance: bool = True
-    engine: str = field(default_factory=default_engine)
-    max_configurations: int = field(default_factory=configuration_limit)
-    orientation_bins: int = DEFAULT_BINS
-    opposition: float = DEFAULT_OPPOSITION
-
-    def __post_init__(self) -> None:
-        check_step(self.thumb_step, "thumb joint step")
-        check_step(self.finger_step, "finger joint step")
-        check_voxel_size(self.voxel_size)
-        _ = self.sampling  # checks the other fields
-
-    @property
-    def sampling(self) -> Sampling:
-        """The same settings as a :class:`~hand_design.sampling.Sampling` (every chain but the thumb at finger_step)."""
-        values = {f.name: getattr(self, f.name) for f in fields(self)}
-        values["bins"] = values.pop("orientation_bins")
-        return Sampling.paper(**values)
-
-
-def as_sampling(settings: Sampling | MetricSettings | None) -> Sampling:
-    """``settings`` as a :class:`~hand_design.sampling.Sampling` (the paper's when None)."""
-    if settings is None:
-        return Sampling.paper()
-    return settings.sampling if isinstance(settings, MetricSettings) else settings
+def as_sampling(settings: Sampling | None) -> Sampling:
+    """``settings``, or the paper's :class:`~hand_design.sampling.Sampling` when None."""
+    return Sampling.paper() if settings is None else settings
 
 
 @dataclass(frozen=True)
@@ -152,7 +114,7 @@ def chain_grids(
 def evaluate_chain(
     hand: HandModel,
     chain: str | Chain,
-    settings: Sampling | MetricSettings | None = None,
+    settings: Sampling | None = None,
     *,
     grid: JointGrid | None = None,
     sensitivity_grid: JointGrid | None = None,
@@ -224,7 +186,7 @@ def evaluate_chain(
 
 
 def evaluate_thumb(
-    lengths: Sequence[float], settings: MetricSettings | None = None, params: HandParameters | None = None
+    lengths: Sequence[float], settings: Sampling | None = None, params: HandParameters | None = None
 ) -> ChainMetrics:
     """Metrics of the thumb with ``lengths`` (other hand parameters from ``params``)."""
     params = (HandParameters() if params is None else params).with_lengths(thumb=lengths)
@@ -233,7 +195,7 @@ def evaluate_thumb(
 
 def evaluate_fingers(
     lengths: Sequence[float],
-    settings: MetricSettings | None = None,
+    settings: Sampling | None = None,
     params: HandParameters | None = None,
     *,
     fingers: Sequence[str] = FINGER_NAMES,

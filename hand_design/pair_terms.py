@@ -10,9 +10,10 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from .hand_parameters import HandParameters
-from .metrics import ChainMetrics, MetricSettings, as_sampling, evaluate_fingers, evaluate_thumb
+from .metrics import ChainMetrics, as_sampling, evaluate_fingers, evaluate_thumb
 from .orientation import DEFAULT_OPPOSITION, opposable_count, opposing_masks
 from .params import FINGER_NAMES
+from .sampling import Sampling
 from .terms import ChainValues, check_finger_terms, combine
 
 
@@ -102,7 +103,7 @@ class PairEvaluation:
 def evaluate_pair(
     thumb: Sequence[float],
     finger: Sequence[float],
-    settings: MetricSettings | None = None,
+    settings: Sampling | None = None,
     params: HandParameters | None = None,
 ) -> PairEvaluation:
     """Evaluate the design pair (thumb lengths, finger lengths)."""

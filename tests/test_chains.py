@@ -19,8 +19,9 @@ from hand_utils import evaluate_tips
 from hand_design.exceptions import InvalidParameterError, ModelError, UnknownNameError
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics, jacobian_rank, manipulability
-from hand_design.metrics import MetricSettings, evaluate_chain
+from hand_design.metrics import evaluate_chain
 from hand_design.model import HandModel
+from hand_design.sampling import Sampling
 from hand_design.voxels import pack, voxel_indices
 
 
@@ -211,7 +212,7 @@ def test_held_joint_equals_a_fixed_joint(arm_hand):
     fixed = HandModel.from_urdf(text)
     ref = fixed.make_chain("a", "a_tip")
     assert ref.joint_names == held.joint_names
-    settings = MetricSettings(voxel_size=0.003)
+    settings = Sampling.paper(voxel_size=0.003)
     step = math.radians(5)
     a = evaluate_chain(arm_hand, held, settings, grid=JointGrid.for_chain(held, step, fit_step=True), step=step)
     b = evaluate_chain(fixed, ref, settings, grid=JointGrid.for_chain(ref, step, fit_step=True), step=step)
@@ -240,7 +241,7 @@ def test_reference_engine_equals_split_engines_on_a_coupled_held_chain(arm_hand,
     grid = _coarse_grid(chain, 6)
     out = {}
     for e in (engine, "reference"):
-        out[e] = evaluate_chain(arm_hand, chain, MetricSettings(voxel_size=0.002, engine=e), grid=grid, step=0.1)
+        out[e] = evaluate_chain(arm_hand, chain, Sampling.paper(voxel_size=0.002, engine=e), grid=grid, step=0.1)
     a, b = out[engine], out["reference"]
     np.testing.assert_array_equal(a.voxels.keys, b.voxels.keys)
     assert math.isclose(a.manipulability, b.manipulability, rel_tol=1e-12)
@@ -257,7 +258,7 @@ def test_one_joint_chain_manipulability_is_the_tip_speed():
         + "</robot>"
     )
     hand = HandModel.from_urdf(text, ["tip"])
-    m = evaluate_chain(hand, "tip", MetricSettings(voxel_size=0.01), step=0.1)
+    m = evaluate_chain(hand, "tip", Sampling.paper(voxel_size=0.01), step=0.1)
     assert (m.rank, m.measure) == (1, "sqrt(det(J^T J))")
     assert math.isclose(m.manipulability, 0.05, rel_tol=1e-12)
 
@@ -281,7 +282,7 @@ def test_planar_3r_chain_has_rank_2_and_the_area_measure():
     grid = JointGrid.for_chain(chain, 0.25)
     kin = ChainKinematics(hand.model, chain, grid)
     assert jacobian_rank(kin) == 2
-    m = evaluate_chain(hand, "tip", MetricSettings(voxel_size=0.01), step=0.25)
+    m = evaluate_chain(hand, "tip", Sampling.paper(voxel_size=0.01), step=0.25)
     _, jac = kin.forward(grid.unravel(np.arange(grid.size)))
     sv = np.linalg.svd(jac, compute_uv=False)
     assert math.isclose(m.manipulability, float((sv[:, 0] * sv[:, 1]).mean()), rel_tol=1e-10)

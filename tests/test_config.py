@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from hand_design.exceptions import ConfigError, HandDesignError, InvalidParameterError, UnknownNameError
-from hand_design.metrics import MetricSettings
+from hand_design.sampling import Sampling
 from hand_design.study.config import StudyConfig
 from hand_design.study.weight_cases import PAPER_CASES, WeightCase
 
@@ -18,8 +18,8 @@ from hand_design.study.weight_cases import PAPER_CASES, WeightCase
 def test_defaults_are_the_paper_study():
     """Paper defaults: 5 and 3 degrees, voxel 0.05, seven cases, 48 x 27 and 253 x 136 designs."""
     c = StudyConfig()
-    assert c.metrics.thumb_step == math.radians(5)
-    assert c.metrics.finger_step == math.radians(3)
+    assert c.metrics.step_for("thumb") == math.radians(5)
+    assert c.metrics.step_for("index") == math.radians(3)
     assert c.metrics.voxel_size == 0.05
     assert [x.weights for x in c.cases] == [
         (0.33, 0.33, 0.33), (0.8, 0.1, 0.1), (0.1, 0.8, 0.1), (0.1, 0.1, 0.8),
@@ -36,7 +36,7 @@ def test_round_trip_of_defaults_and_of_a_changed_config():
     changed = dataclasses.replace(
         base.with_weights((0.5, 0.25, 0.25)),
         minimum=0.12,
-        metrics=MetricSettings(thumb_step=math.radians(10), finger_step=math.radians(6), voxel_size=0.025),
+        metrics=Sampling.paper(thumb_step=math.radians(10), finger_step=math.radians(6), voxel_size=0.025),
     )
     again = StudyConfig.from_toml(changed.to_toml())
     assert again == changed
@@ -47,7 +47,7 @@ def test_partial_file_keeps_other_defaults():
     """Only the keys given change."""
     c = StudyConfig.from_toml("[sampling]\nvoxel_size = 0.025\n")
     assert c.metrics.voxel_size == 0.025
-    assert c.metrics.thumb_step == math.radians(5)
+    assert c.metrics.step_for("thumb") == math.radians(5)
     assert c.cases == PAPER_CASES
 
 

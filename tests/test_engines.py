@@ -23,7 +23,9 @@ from hand_design.engines import _kernels as kernels
 from hand_design.engines import numpy as numpy_engine
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
-from hand_design.metrics import MetricSettings, evaluate_chain
+from hand_design.metrics import evaluate_chain
+from hand_design.sampling import Sampling
+from hand_design.study.config import StudyConfig
 from hand_design.voxel_accumulator import VoxelAccumulator
 from hand_design.voxels import VoxelSet
 
@@ -40,7 +42,7 @@ def _rotation(rng):
 def test_engine_names_and_default():
     assert ENGINES == ("compiled", "numpy", "reference")
     assert default_engine() == "compiled"
-    assert MetricSettings().engine == "compiled"
+    assert StudyConfig().metrics.engine == "compiled"  # the study resolves it once (its cache keys name it)
 
 
 def test_occupancy_kernel_marks_exactly_the_voxels_of_known_points():
@@ -118,7 +120,7 @@ def test_engines_agree_on_random_configurations_at_paper_steps_of_a_coupled_chai
     rng = np.random.default_rng(7)
     grid = JointGrid(tuple(np.sort(rng.choice(v, size=min(4, v.size), replace=False)) for v in full.values))
     out = {
-        e: evaluate_chain(arm_hand, chain, MetricSettings(voxel_size=0.003, engine=e), grid=grid, step=0.05)
+        e: evaluate_chain(arm_hand, chain, Sampling.paper(voxel_size=0.003, engine=e), grid=grid, step=0.05)
         for e in ENGINES
     }
     ref = out["reference"]
@@ -132,7 +134,7 @@ def test_engines_agree_on_random_configurations_at_paper_steps_of_a_coupled_chai
 def test_concurrent_threads_get_the_sequential_numbers():
     """Two threads in the compiled engine at once (one runs the serial kernels): same numbers as one at a time."""
     hand = HandModel.from_parameters(HandParameters())
-    settings = MetricSettings(thumb_step=math.radians(10), finger_step=math.radians(10))
+    settings = Sampling.paper(thumb_step=math.radians(10), finger_step=math.radians(10))
     chains = ["thumb", "index", "middle", "ring", "little", "thumb"]
     expected = {c: evaluate_chain(hand, c, settings) for c in set(chains)}
     got: dict[int, object] = {}
@@ -165,15 +167,18 @@ def _run_python(code: str, *, pythonpath: str | None = None) -> subprocess.Compl
 
 _FALLBACK = """\
 import math, sys
+from dataclasses import replace
 {block}
 from hand_design import HandModel, HandParameters
-from hand_design.metrics import MetricSettings, evaluate_chain
+from hand_design.engines import default_engine
+from hand_design.sampling import Sampling
+from hand_design.metrics import evaluate_chain
 hand = HandModel.from_parameters(HandParameters())
-s = MetricSettings(thumb_step=math.radians(15), finger_step=math.radians(15))
+s = Sampling.paper(thumb_step=math.radians(15), finger_step=math.radians(15))
 a = evaluate_chain(hand, "index", s)
 b = evaluate_chain(hand, "thumb", s)
-n = evaluate_chain(hand, "index", MetricSettings(thumb_step=s.thumb_step, finger_step=s.finger_step, engine="numpy"))
-print(s.engine, a.voxels == n.voxels, a.manipulability == n.manipulability, len(b.voxels) > 0)
+n = evaluate_chain(hand, "index", replace(s, engine="numpy"))
+print(default_engine(), a.voxels == n.voxels, a.manipulability == n.manipulability, len(b.voxels) > 0)
 """
 
 
@@ -200,10 +205,10 @@ def test_compiled_without_numba_is_a_clear_error():
     code = (
         "import sys\n"
         "sys.modules['numba'] = None\n"
-        "from hand_design.metrics import MetricSettings\n"
+        "from hand_design.sampling import Sampling\n"
         "from hand_design.exceptions import InvalidParameterError\n"
         "try:\n"
-        "    MetricSettings(engine='compiled')\n"
+        "    Sampling.paper(engine='compiled')\n"
         "except InvalidParameterError as exc:\n"
         "    print('error:', exc)\n"
         "from hand_design.cli import main\n"

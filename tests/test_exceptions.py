@@ -12,7 +12,7 @@ import pytest
 import hand_design
 from hand_design import HandParameters, cli, exceptions
 from hand_design.exceptions import ConfigError, HandDesignError, InvalidLengthError, UnknownNameError
-from hand_design.metrics import MetricSettings
+from hand_design.sampling import Sampling
 
 FIXTURE = Path(__file__).parent / "fixtures" / "three_finger.urdf"
 
@@ -43,7 +43,7 @@ def test_errors_carry_their_fields():
         HandParameters(thumb=(0.2, 0.2, 0.2))
     assert (info.value.name, info.value.rule, info.value.values) == ("thumb", "sum", (0.2, 0.2, 0.2))
     with pytest.raises(UnknownNameError) as info2:
-        MetricSettings(engine="fast")
+        Sampling.paper(engine="fast")
     assert (info2.value.kind, info2.value.name) == ("engine", "fast") and "compiled" in info2.value.valid
     assert isinstance(info2.value, ValueError) and isinstance(info2.value, KeyError)
     err = ConfigError("sampling.voxel_size", "must be > 0", value=-1)

@@ -18,9 +18,10 @@ from hand_design.engines.reference import iter_kinematics
 from hand_design.exceptions import GridError, InvalidParameterError, ModelError, UnknownNameError
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
-from hand_design.metrics import MetricSettings, evaluate_chain
+from hand_design.metrics import evaluate_chain
 from hand_design.pair_terms import pair_terms
 from hand_design.params import CHAIN_NAMES, FINGER_NAMES
+from hand_design.sampling import Sampling
 
 FIXTURES = Path(__file__).parent / "fixtures"
 THREE = (FIXTURES / "three_finger.urdf").read_text(encoding="utf-8")
@@ -360,7 +361,7 @@ def test_paper_hand_matches_native_pipeline_exactly():
     # the default voxel is now relative to the reach; the native pipeline's 0.05 is given explicitly
     r = evaluate(generate_urdf(), tips, thumb="thumb_tip", step=step, voxel_size=0.05)
     hand = HandModel.from_parameters()
-    settings = MetricSettings(thumb_step=step, finger_step=step)
+    settings = Sampling.paper(thumb_step=step, finger_step=step)
     native = {c: evaluate_chain(hand, c, settings) for c in CHAIN_NAMES}
     terms = pair_terms(native["thumb"], {f: native[f] for f in FINGER_NAMES})
     for c in CHAIN_NAMES:
@@ -724,8 +725,8 @@ def test_reference_engine_equals_compiled_engine_on_a_continuous_joint():
     np.testing.assert_allclose(ref_pos, f2_tip(*q.T), rtol=0, atol=1e-15)
     np.testing.assert_allclose(ref_pos, pos, rtol=0, atol=1e-15)
     np.testing.assert_allclose(ref_jac, jac, rtol=0, atol=1e-15)
-    settings = MetricSettings(voxel_size=0.01)
-    reference = evaluate_chain(hand, chain, MetricSettings(voxel_size=0.01, engine="reference"), grid=grid, step=step)
+    settings = Sampling.paper(voxel_size=0.01)
+    reference = evaluate_chain(hand, chain, Sampling.paper(voxel_size=0.01, engine="reference"), grid=grid, step=step)
     compiled = evaluate_chain(hand, chain, settings, grid=grid, step=step)
     assert reference.voxels == compiled.voxels
     assert reference.rank == compiled.rank == 3

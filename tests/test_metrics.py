@@ -12,13 +12,13 @@ from hand_design import HandModel, HandParameters
 from hand_design.exceptions import GridError, GridTooLargeError, UnknownNameError
 from hand_design.grid import JointGrid, sample_range
 from hand_design.metrics import (
-    MetricSettings,
     evaluate_chain,
     evaluate_fingers,
     evaluate_thumb,
 )
 from hand_design.pair_terms import evaluate_pair, pair_terms
 from hand_design.params import CHAIN_NAMES, FINGER_NAMES
+from hand_design.sampling import Sampling
 from hand_design.voxels import VoxelSet
 
 DESIGNS = [
@@ -40,7 +40,7 @@ def test_engines_equal_reference_on_full_coarse_grids(design, step_deg):
     hand = HandModel.from_parameters(params)
     step = math.radians(step_deg)
     settings = {
-        e: MetricSettings(thumb_step=step, finger_step=step, voxel_size=0.05, engine=e)
+        e: Sampling.paper(thumb_step=step, finger_step=step, voxel_size=0.05, engine=e)
         for e in ("compiled", "numpy", "reference")
     }
     for chain in CHAIN_NAMES:
@@ -58,11 +58,11 @@ def test_first_joint_shortcut_equals_full_grid():
     params = HandParameters(thumb=(0.12, 0.26, 0.13))
     hand = HandModel.from_parameters(params)
     for chain in ("thumb", "index"):
-        a = evaluate_chain(hand, chain, MetricSettings(thumb_step=math.radians(10), finger_step=math.radians(10)))
+        a = evaluate_chain(hand, chain, Sampling.paper(thumb_step=math.radians(10), finger_step=math.radians(10)))
         b = evaluate_chain(
             hand,
             chain,
-            MetricSettings(thumb_step=math.radians(10), finger_step=math.radians(10), first_joint_invariance=False),
+            Sampling.paper(thumb_step=math.radians(10), finger_step=math.radians(10), first_joint_invariance=False),
         )
         assert _rel(a.manipulability, b.manipulability) < 1e-12
 
@@ -70,7 +70,7 @@ def test_first_joint_shortcut_equals_full_grid():
 @pytest.mark.parametrize("design", DESIGNS, ids=lambda d: f"{d[0]}-{d[1]}")
 def test_sensitivity_equals_distal_length(design):
     """The distal column's norm is the tip's distance from the distal axis: the distal length."""
-    settings = MetricSettings(thumb_step=math.radians(15), finger_step=math.radians(15))
+    settings = Sampling.paper(thumb_step=math.radians(15), finger_step=math.radians(15))
     thumb = evaluate_thumb(design[0], settings)
     assert thumb.sensitivity == pytest.approx(design[0][2], rel=1e-12)
     for m in evaluate_fingers(design[1], settings).values():
@@ -81,7 +81,7 @@ def test_voxels_equal_direct_voxelisation_of_grid_points():
     """The workspace voxel set is exactly the voxelisation of every grid fingertip position."""
     hand = HandModel.from_parameters()
     c = hand.chain("thumb")
-    settings = MetricSettings(thumb_step=math.radians(15), voxel_size=0.025)
+    settings = Sampling.paper(thumb_step=math.radians(15), voxel_size=0.025)
     m = evaluate_chain(hand, "thumb", settings)
     from hand_design.kinematics import ChainKinematics
 
@@ -93,7 +93,7 @@ def test_voxels_equal_direct_voxelisation_of_grid_points():
 
 def test_pair_terms_follow_spec_formulas():
     """z1, z2w, z2o, z2, z3 and feasibility from the chain metrics, recomputed here."""
-    settings = MetricSettings(thumb_step=math.radians(15), finger_step=math.radians(10))
+    settings = Sampling.paper(thumb_step=math.radians(15), finger_step=math.radians(10))
     ev = evaluate_pair((0.21, 0.17, 0.13), (0.19, 0.14, 0.12), settings)
     t, f = ev.thumb, ev.fingers
     d3 = settings.voxel_size**3
@@ -109,7 +109,7 @@ def test_pair_terms_follow_spec_formulas():
 
 def test_zero_overlap_is_infeasible():
     """A finger whose workspace misses the thumb's makes the pair infeasible."""
-    settings = MetricSettings(thumb_step=math.radians(30), finger_step=math.radians(30))
+    settings = Sampling.paper(thumb_step=math.radians(30), finger_step=math.radians(30))
     ev = evaluate_pair((0.17, 0.17, 0.17), (0.15, 0.15, 0.15), settings)
     far = {**ev.fingers}
     little = far["little"]
@@ -121,7 +121,7 @@ def test_zero_overlap_is_infeasible():
 
 def test_finger_metrics_are_translation_invariant():
     """W and s of the four fingers agree (they differ by a base translation only)."""
-    ms = evaluate_fingers((0.2, 0.15, 0.1), MetricSettings(finger_step=math.radians(10)))
+    ms = evaluate_fingers((0.2, 0.15, 0.1), Sampling.paper(finger_step=math.radians(10)))
     ws = [ms[f].manipulability for f in FINGER_NAMES]
     assert max(ws) - min(ws) < 1e-12 * max(ws)
 
@@ -130,7 +130,7 @@ def test_finger_metrics_are_translation_invariant():
 def test_bad_steps(bad):
     """Zero, negative, NaN and infinite steps are errors."""
     with pytest.raises(GridError):
-        MetricSettings(thumb_step=bad)
+        Sampling.paper(thumb_step=bad)
     with pytest.raises(GridError):
         sample_range(0.0, 1.0, bad)
 
@@ -139,7 +139,7 @@ def test_step_that_does_not_divide_range():
     """7 degrees does not divide the thumb q1 range of 120 degrees; the message says so."""
     hand = HandModel.from_parameters()
     with pytest.raises(GridError, match=r"7 deg does not divide the range of thumb_q1 \[-30, 90\]"):
-        evaluate_chain(hand, "thumb", MetricSettings(thumb_step=math.radians(7)))
+        evaluate_chain(hand, "thumb", Sampling.paper(thumb_step=math.radians(7)))
 
 
 def test_samples_include_both_ends():
@@ -163,9 +163,9 @@ def test_grid_too_large_states_size():
 def test_bad_voxel_size_and_engine():
     """Settings validate the voxel size and the engine name."""
     with pytest.raises(GridError):
-        MetricSettings(voxel_size=0.0)
+        Sampling.paper(voxel_size=0.0)
     with pytest.raises(UnknownNameError, match=r"engine 'fast' is not one of \['compiled', 'numpy', 'reference'\]"):
-        MetricSettings(engine="fast")
+        Sampling.paper(engine="fast")
 
 
 def test_continuous_joint_has_no_limits_and_no_default_grid():

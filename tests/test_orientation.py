@@ -30,7 +30,7 @@ from hand_design.engines import numpy as numpy_engine
 from hand_design.exceptions import InvalidParameterError
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
-from hand_design.metrics import MetricSettings, evaluate_chain, evaluate_fingers, evaluate_thumb
+from hand_design.metrics import evaluate_chain, evaluate_fingers, evaluate_thumb
 from hand_design.orientation import (
     CUBE_CELLS,
     DEFAULT_OPPOSITION,
@@ -46,6 +46,7 @@ from hand_design.orientation import (
 )
 from hand_design.pair_terms import pair_terms
 from hand_design.params import FINGER_NAMES
+from hand_design.sampling import Sampling
 from hand_design.study.cache import MAGIC, decode, encode
 from hand_design.voxel_accumulator import VoxelAccumulator
 from hand_design.voxels import VOXEL_EPS, VoxelSet
@@ -339,7 +340,7 @@ def _check_masks(v: VoxelSet, k: int) -> None:
 
 def _engine_sets(hand, chain, k, **settings):
     return {
-        e: evaluate_chain(hand, chain, MetricSettings(engine=e, orientation_bins=k, **settings)).voxels for e in ENGINES
+        e: evaluate_chain(hand, chain, Sampling.paper(engine=e, bins=k, **settings)).voxels for e in ENGINES
     }
 
 
@@ -355,7 +356,7 @@ def test_engines_give_identical_masks_on_the_paper_hand(paper_hand, chain, step,
         assert out[e] == ref, e
         assert out[e].same_orientations(ref), e
     positions = evaluate_chain(
-        paper_hand, chain, MetricSettings(orientation_bins=0, **{key: math.radians(step)})
+        paper_hand, chain, Sampling.paper(bins=0, **{key: math.radians(step)})
     ).voxels
     assert positions.orientations is None and positions.bins == 0
     assert positions == ref  # the bins change no voxel
@@ -381,7 +382,7 @@ def test_engines_give_identical_masks_on_a_coupled_chain(arm_hand, name, kw, n, 
     grid = _coarse_grid(chain, n)
     out = {
         e: evaluate_chain(
-            arm_hand, chain, MetricSettings(engine=e, voxel_size=size, orientation_bins=k), grid=grid, step=0.05
+            arm_hand, chain, Sampling.paper(engine=e, voxel_size=size, bins=k), grid=grid, step=0.05
         ).voxels
         for e in ENGINES
     }
@@ -400,7 +401,7 @@ def test_engines_give_identical_masks_on_the_fixture_mimic_finger():
     grid = _coarse_grid(chain, 9)
     out = {
         e: evaluate_chain(
-            hand, chain, MetricSettings(engine=e, voxel_size=0.004, orientation_bins=65), grid=grid, step=0.05
+            hand, chain, Sampling.paper(engine=e, voxel_size=0.004, bins=65), grid=grid, step=0.05
         ).voxels
         for e in ENGINES
     }
@@ -513,7 +514,7 @@ def test_paper_masks_equal_pinocchio_voxel_by_voxel(paper_hand, k):
         assert max(len(s) for s in want.values()) > 1
         for e in ("compiled", "numpy"):
             got = evaluate_chain(
-                paper_hand, chain, MetricSettings(engine=e, voxel_size=size, orientation_bins=k), grid=grid
+                paper_hand, chain, Sampling.paper(engine=e, voxel_size=size, bins=k), grid=grid
             ).voxels
             assert _as_dict(got) == want, (name, e)
 
@@ -528,7 +529,7 @@ def test_coupled_masks_equal_pinocchio_voxel_by_voxel(arm_hand):
         assert max(len(s) for s in want.values()) > 1
         for e in ("compiled", "numpy"):
             got = evaluate_chain(
-                arm_hand, chain, MetricSettings(engine=e, voxel_size=size * 3, orientation_bins=100), grid=grid,
+                arm_hand, chain, Sampling.paper(engine=e, voxel_size=size * 3, bins=100), grid=grid,
                 step=0.05,
             ).voxels  # fmt: skip
             assert _as_dict(got) == want, (name, e)
@@ -567,7 +568,7 @@ def test_real_hands_masks_equal_pinocchio_and_agree_across_engines():
             assert max(len(s) for s in want.values()) > 1
             for e in ENGINES:
                 got = evaluate_chain(
-                    hand, chain, MetricSettings(engine=e, voxel_size=size, orientation_bins=k), grid=grid, step=0.05
+                    hand, chain, Sampling.paper(engine=e, voxel_size=size, bins=k), grid=grid, step=0.05
                 ).voxels
                 _check_masks(got, k)
                 assert _as_dict(got) == want, (chain.name, e, k)
@@ -626,9 +627,9 @@ def test_given_pad_normal_is_normalised_and_kept_in_the_tip_frame(arm_hand):
 
 
 def test_cache_round_trip_keeps_masks_and_rejects_a_truncated_body(paper_hand):
-    binned = evaluate_chain(paper_hand, "thumb", MetricSettings(thumb_step=math.radians(15), orientation_bins=100))
-    plain = evaluate_chain(paper_hand, "index", MetricSettings(finger_step=math.radians(10), orientation_bins=0))
-    small = evaluate_chain(paper_hand, "index", MetricSettings(finger_step=math.radians(10), orientation_bins=3))
+    binned = evaluate_chain(paper_hand, "thumb", Sampling.paper(thumb_step=math.radians(15), bins=100))
+    plain = evaluate_chain(paper_hand, "index", Sampling.paper(finger_step=math.radians(10), bins=0))
+    small = evaluate_chain(paper_hand, "index", Sampling.paper(finger_step=math.radians(10), bins=3))
     chains = (binned, plain, small)
     data = encode("k", chains)
     back = decode(data, "k")
@@ -661,7 +662,7 @@ FINGERS = ((0.15, 0.15, 0.15), (0.19, 0.14, 0.12))
 
 @pytest.fixture(scope="module")
 def paper_designs():
-    settings = MetricSettings()
+    settings = Sampling.paper()
     thumbs = {t: evaluate_thumb(t, settings) for t in THUMBS}
     fingers = {f: evaluate_fingers(f, settings) for f in FINGERS}
     return thumbs, fingers
@@ -733,7 +734,7 @@ def test_accumulator_sparse_path_equals_dense_path_and_a_dict(monkeypatch):
 
 @pytest.mark.parametrize("engine", ["compiled", "numpy"])
 def test_sparse_bounds_give_the_dense_masks(paper_hand, monkeypatch, engine):
-    settings = MetricSettings(engine=engine, thumb_step=math.radians(15), orientation_bins=65)
+    settings = Sampling.paper(engine=engine, thumb_step=math.radians(15), bins=65)
     dense = evaluate_chain(paper_hand, "thumb", settings).voxels
     monkeypatch.setattr(voxels_module, "DENSE_LIMIT", 0)
     sparse = evaluate_chain(paper_hand, "thumb", settings).voxels

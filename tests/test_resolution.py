@@ -8,7 +8,8 @@ import pytest
 from study_utils import REDUCED_TOML
 
 from hand_design import HandModel, HandParameters
-from hand_design.metrics import MetricSettings, evaluate_chain, workspace_voxels
+from hand_design.metrics import evaluate_chain, workspace_voxels
+from hand_design.sampling import Sampling
 from hand_design.study.config import StudyConfig
 from hand_design.study.resolution import choose_steps, resolution_study
 
@@ -26,7 +27,7 @@ def test_multi_size_voxels_equal_single_size_evaluation():
     hand = HandModel.from_parameters()
     sets = workspace_voxels(hand, "index", math.radians(15), [0.05, 0.025])
     for size, vs in sets.items():
-        m = evaluate_chain(hand, "index", MetricSettings(finger_step=math.radians(15), voxel_size=size))
+        m = evaluate_chain(hand, "index", Sampling.paper(finger_step=math.radians(15), voxel_size=size))
         assert vs == m.voxels
 
 
@@ -41,7 +42,7 @@ def test_reduced_resolution_study():
             m = evaluate_chain(
                 hand,
                 r.chain,
-                MetricSettings(thumb_step=r.joint_step, finger_step=r.joint_step, voxel_size=r.voxel_size),
+                Sampling.paper(thumb_step=r.joint_step, finger_step=r.joint_step, voxel_size=r.voxel_size),
             )
             assert r.volume == pytest.approx(m.volume, rel=1e-15)
     for c in study.choices:

@@ -1,4 +1,4 @@
-"""The one settings value: the paper's Sampling, and the study's MetricSettings read as one."""
+"""The one settings value: the paper's Sampling."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 
 from hand_design.exceptions import InvalidParameterError
 from hand_design.hand_metrics import evaluate_chains
-from hand_design.metrics import MetricSettings, evaluate_chain
+from hand_design.metrics import evaluate_chain
 from hand_design.model import HandModel
 from hand_design.sampling import Sampling
 
@@ -21,30 +21,16 @@ def test_paper_sampling_steps() -> None:
     assert s.voxel_size == 0.05 and s.bins == 64 and s.opposition == math.radians(30)
 
 
-def test_metric_settings_are_a_sampling() -> None:
-    """MetricSettings' fields land in the Sampling it stands for (steps per chain, bins, eps, hold...)."""
-    m = MetricSettings(
-        thumb_step=math.radians(15), finger_step=math.radians(10), voxel_size=0.02, eps=1e-6,
-        sensitivity_hold=0.1, orientation_bins=0, opposition=math.radians(40), first_joint_invariance=False,
-    )  # fmt: skip
-    s = m.sampling
-    assert (s.step_for("thumb"), s.step_for("index"), s.step_for("x")) == (m.thumb_step, m.finger_step, m.finger_step)
-    assert (s.voxel_size, s.eps, s.sensitivity_hold, s.bins, s.opposition) == (0.02, 1e-6, 0.1, 0, math.radians(40))
-    assert s.first_joint_invariance is False and s.engine == m.engine
-    assert s.max_configurations == m.max_configurations
-
-
-def test_chain_evaluation_is_one_for_both_settings() -> None:
-    """evaluate_chain with MetricSettings, with its Sampling, and evaluate_chains: the same numbers."""
+def test_chain_evaluation_is_one_for_both_paths() -> None:
+    """evaluate_chain and evaluate_chains at one Sampling: the same numbers."""
     hand = HandModel.from_parameters()
-    m = MetricSettings(thumb_step=math.radians(15), finger_step=math.radians(15), voxel_size=0.05)
+    m = Sampling.paper(thumb_step=math.radians(15), finger_step=math.radians(15), voxel_size=0.05)
     a = evaluate_chain(hand, "thumb", m)
-    b = evaluate_chain(hand, "thumb", m.sampling)
-    c = evaluate_chains(hand, {"thumb": hand.chain("thumb")}, m.sampling).metrics["thumb"]
+    c = evaluate_chains(hand, {"thumb": hand.chain("thumb")}, m).metrics["thumb"]
     chain = hand.chain("thumb")
     size = math.prod(round((hi - lo) / math.radians(15)) + 1 for lo, hi in zip(chain.lower, chain.upper))
     assert a.n_configurations == size
-    for x in (b, c):
+    for x in (c,):
         assert x.voxels == a.voxels
         assert (x.manipulability, x.sensitivity, x.n_configurations) == (a.manipulability, a.sensitivity, size)
 

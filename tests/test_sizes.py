@@ -26,9 +26,10 @@ from hand_design.exceptions import GridError, GridTooLargeError, InvalidParamete
 from hand_design.grid import MIN_STEP, JointGrid, sample_count, sample_range
 from hand_design.hand_parameters import HandParameters
 from hand_design.kinematics import ChainKinematics
-from hand_design.metrics import MetricSettings, evaluate_chain
+from hand_design.metrics import evaluate_chain
 from hand_design.model import HandModel
 from hand_design.params import DesignRule
+from hand_design.sampling import Sampling
 from hand_design.urdf import cached_urdf, generate_urdf, store_cached_urdf, urdf_arguments_digest
 from hand_design.voxel_accumulator import DENSE_LIMIT, VoxelAccumulator
 from hand_design.voxels import VoxelSet, overlap_counts, voxel_indices
@@ -163,7 +164,7 @@ def test_thumb_step_larger_than_the_range_is_refused_and_holding_gives_one_sampl
     with pytest.raises(GridError, match=r"larger than the range of thumb_q1 \[-30, 90\] deg"):
         JointGrid.for_chain(chain, 1e12)
     with pytest.raises(GridError, match=r"larger than the range of thumb_q1"):
-        evaluate_chain(hand, "thumb", MetricSettings(thumb_step=1e12))
+        evaluate_chain(hand, "thumb", Sampling.paper(thumb_step=1e12))
     held = JointGrid.for_chain(chain, 1e12, only=[False] * chain.dof)
     assert held.shape == (1,) * chain.dof
 
@@ -205,7 +206,7 @@ def test_configuration_limit_is_the_documented_work_budget(monkeypatch):
     with pytest.raises(GridTooLargeError, match=r"1\.47e\+10 configurations exceeds the limit of 4\.29e\+09"):
         JointGrid.for_chain(hand.chain("thumb"), math.radians(1))
     monkeypatch.setenv(budget.CONFIGURATIONS_ENV, "1000")
-    assert MetricSettings().max_configurations == 1000
+    assert budget.configuration_limit() == 1000
     with pytest.raises(GridTooLargeError, match=r"exceeds the limit of 1e\+03 \(HAND_DESIGN_MAX_CONFIGURATIONS"):
         JointGrid.for_chain(hand.chain("index"), math.radians(15))
 
@@ -346,7 +347,7 @@ def test_suggested_voxel_size_fits_and_a_finer_one_does_not():
 def test_voxel_1e_5_uses_sorted_keys_without_overflow():
     """--voxel 1e-5 overflowed int32 strides; its bounds fit the key fields, so the sparse keys are used."""
     hand = HandModel.from_parameters()
-    m = evaluate_chain(hand, "index", MetricSettings(voxel_size=1e-5, finger_step=math.radians(15)))
+    m = evaluate_chain(hand, "index", Sampling.paper(voxel_size=1e-5, finger_step=math.radians(15)))
     grid = JointGrid.for_chain(hand.chain("index"), math.radians(15))
     kin = ChainKinematics(hand.model, hand.chain("index"), grid)
     points = np.concatenate(list(kin.iter_positions()))

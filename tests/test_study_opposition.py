@@ -12,9 +12,9 @@ from study_utils import REDUCED_TOML, read_csv
 
 from hand_design.cli import main
 from hand_design.exceptions import ConfigError, InvalidParameterError, NoFeasiblePairError
-from hand_design.metrics import MetricSettings
 from hand_design.orientation import opposable_count, opposing_masks
 from hand_design.params import FINGER_NAMES
+from hand_design.sampling import Sampling
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
 from hand_design.study.opposable import ThumbReach, opposable_matrix
@@ -48,7 +48,7 @@ def no_bins(tmp_path_factory):
     """The reduced study without orientation bins (the paper's metrics only)."""
     out = tmp_path_factory.mktemp("no_bins")
     base = StudyConfig.from_toml(REDUCED_TOML)
-    config = replace(base, metrics=replace(base.metrics, orientation_bins=0))
+    config = replace(base, metrics=replace(base.metrics, bins=0))
     result = run_study(config, cache=DesignCache(out / "cache"), executor="serial", quiet=True)
     write_outputs(result, out)
     return result, out
@@ -84,7 +84,7 @@ def test_opposition_of_180_degrees_makes_every_overlap_opposable(reduced):
 def test_pair_table_matrices_equal_per_pair_opposable_count(reduced):
     """The table's opposable matrices are opposable_count of each pair, called pair by pair."""
     result = reduced[0]
-    opp = opposing_masks(result.config.metrics.orientation_bins, result.config.metrics.opposition)
+    opp = opposing_masks(result.config.metrics.bins, result.config.metrics.opposition)
     d3 = result.config.metrics.voxel_size**3
     for f in FINGER_NAMES:
         thumbs, fingers = _sets(result, f)
@@ -352,7 +352,7 @@ def test_toml_round_trip_of_the_new_keys():
         "[cases]\na = [0.5, 0.2, 0.1, 0.2]\nb = [1, 0, 0]\n"
     )
     c = StudyConfig.from_toml(text)
-    assert c.overlap_term == "z2p" and c.metrics.orientation_bins == 32
+    assert c.overlap_term == "z2p" and c.metrics.bins == 32
     assert c.metrics.opposition == pytest.approx(math.radians(45))
     assert c.case("a").all_weights == (0.5, 0.2, 0.1, 0.2) and c.case("b").c4 == 0
     assert StudyConfig.from_toml(c.to_toml()) == c
@@ -523,7 +523,7 @@ def test_metric_settings_opposition_reaches_the_pair_terms(reduced):
     result = reduced[0]
     wide = pair_table(result.thumb, result.fingers, opposition=math.radians(60))
     assert (wide.z2p >= result.pairs.z2p).all() and (wide.z2p > result.pairs.z2p).any()
-    assert MetricSettings().opposition == result.config.metrics.opposition
+    assert Sampling.paper().opposition == result.config.metrics.opposition
 
 
 # ---------------------------------------------------------------------- paper scale

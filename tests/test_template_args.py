@@ -19,8 +19,8 @@ from dh_reference import chain_tip, finger_rows, thumb_rows, trans_x
 
 from hand_design import FingerLayout, HandModel, HandParameters, JointRange, generate_urdf, validate_urdf
 from hand_design.exceptions import InvalidParameterError, UnknownNameError
-from hand_design.metrics import MetricSettings
 from hand_design.mounts import Mount
+from hand_design.sampling import Sampling
 from hand_design.study.cache import DesignCache
 from hand_design.study.jobs import DesignJob
 from hand_design.study.sweep import sweep
@@ -381,7 +381,7 @@ def test_urdf_of_design_parameters_equals_the_xacro_arguments_of_those_names():
 # ---------------------------------------------------------------- one-finger design jobs
 
 
-SETTINGS = MetricSettings(thumb_step=math.radians(30), finger_step=math.radians(15))
+SETTINGS = Sampling.paper(thumb_step=math.radians(30), finger_step=math.radians(15))
 
 
 def test_one_finger_job():

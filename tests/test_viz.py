@@ -19,12 +19,12 @@ import pytest
 
 from hand_design import HandParameters
 from hand_design.exceptions import InvalidParameterError
-from hand_design.metrics import MetricSettings
+from hand_design.sampling import Sampling
 from hand_design.viz.draw import draw
 from hand_design.viz.legend import CHAIN_COLORS
 from hand_design.viz.scene import paper_scene, parse_q
 
-COARSE = MetricSettings(thumb_step=math.radians(30), finger_step=math.radians(30))
+COARSE = Sampling.paper(thumb_step=math.radians(30), finger_step=math.radians(30))
 SHOW_COARSE = ["--thumb-step", "30", "--finger-step", "30", "--points", "3000"]
 
 

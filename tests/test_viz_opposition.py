@@ -11,15 +11,15 @@ import pytest
 
 from hand_design import HandParameters
 from hand_design.exceptions import InvalidParameterError
-from hand_design.metrics import MetricSettings
 from hand_design.orientation import bins_for
+from hand_design.sampling import Sampling
 from hand_design.viz import draw as draw_mod
 from hand_design.viz.draw import OPPOSABLE_BOX_FRACTION, draw
 from hand_design.viz.legend import CHAIN_COLORS, color_scale, legend_html, with_legend
 from hand_design.viz.scene import ChainCloud, DesignScene, opposable_voxels, paper_scene
 from hand_design.voxels import VoxelSet
 
-COARSE = MetricSettings(thumb_step=math.radians(30), finger_step=math.radians(30))
+COARSE = Sampling.paper(thumb_step=math.radians(30), finger_step=math.radians(30))
 K = 64
 
 
@@ -167,7 +167,7 @@ def _opposable_by_loop(thumb: VoxelSet, finger: VoxelSet, theta: float) -> set[i
 def test_opposable_path_holds_exactly_the_opposable_voxels(no_hand, deg):
     """opposable/<finger> boxes sit at the voxels an independent loop over voxels and bins finds, and only there."""
     theta = math.radians(deg)
-    settings = MetricSettings(thumb_step=math.radians(15), finger_step=math.radians(15), opposition=theta)
+    settings = Sampling.paper(thumb_step=math.radians(15), finger_step=math.radians(15), opposition=theta)
     sc = paper_scene(HandParameters(), settings, points=100)
     assert sc.opposition == theta
     vis = _FakeViewer()

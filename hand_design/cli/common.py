@@ -189,7 +189,7 @@ def load_config(args: argparse.Namespace) -> StudyConfig:
             weights.append(WeightCase("--weights", *(float(x) for x in w)).all_weights[: len(w)])
         except ValueError:
             raise invalid_weights("--weights", w) from None
-    no_bins = config.metrics.orientation_bins == 0
+    no_bins = config.metrics.bins == 0
     term = getattr(args, "overlap_term", None)
     if term is not None:
         if term == "z2p" and no_bins:

@@ -32,7 +32,7 @@ from .common import (
 
 if TYPE_CHECKING:
     from ..hand_parameters import HandParameters
-    from ..metrics import MetricSettings
+    from ..sampling import Sampling
     from ..study.config import StudyConfig
     from ..viz.scene import DesignScene
 
@@ -128,7 +128,7 @@ def _design_for_case(
     return opt.thumb, opt.finger
 
 
-def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
+def _settings(args: argparse.Namespace, config: StudyConfig) -> Sampling:
     """The paper hand's sampling of ``--thumb-step``, ``--finger-step``, ``--voxel``, ``--bins``, ``--opposition``."""
     from ..grid import check_positive, check_step
 
@@ -140,15 +140,11 @@ def _settings(args: argparse.Namespace, config: StudyConfig) -> MetricSettings:
         return math.radians(check_step(parse_float(text, flag), f"joint step ({flag}, degrees)"))
 
     voxel = m.voxel_size if args.voxel is None else check_positive(parse_float(args.voxel, "--voxel"), "--voxel")
-    bins, opposition = orientation_from_args(_orientation_defaults(args, m.orientation_bins, m.opposition))
-    return replace(
-        m,
-        thumb_step=step(args.thumb_step, "--thumb-step", m.thumb_step),
-        finger_step=step(args.finger_step, "--finger-step", m.finger_step),
-        voxel_size=voxel,
-        orientation_bins=bins,
-        opposition=opposition,
-    )
+    bins, opposition = orientation_from_args(_orientation_defaults(args, m.bins, m.opposition))
+    thumb = step(args.thumb_step, "--thumb-step", m.step_for("thumb"))
+    finger = step(args.finger_step, "--finger-step", m.step_for("index"))
+    steps = {c: thumb if c == "thumb" else finger for c in m.steps}  # the paper's: the thumb and four fingers
+    return replace(m, step=finger, steps=steps, voxel_size=voxel, bins=bins, opposition=opposition)
 
 
 def _orientation_defaults(args: argparse.Namespace, bins: int, opposition: float) -> argparse.Namespace:

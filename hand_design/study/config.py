@@ -9,16 +9,17 @@ from __future__ import annotations
 import math
 import operator
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ..design_sets import DesignSpace
+from ..engines import default_engine
 from ..exceptions import ConfigError, UnknownNameError
 from ..grid import check_grid_size, sample_count
 from ..hand_parameters import HandParameters
-from ..metrics import MetricSettings
 from ..params import FINGER_NAMES, DesignRule, JointRange
+from ..sampling import Sampling
 from . import schema
 from .config_schema import SCHEMA
 from .pairs import check_overlap_term
@@ -57,16 +58,18 @@ class StudyConfig:
     minimum: float = 0.10
     design_ordered: bool = True
     normalisation_ordered: bool = False
-    metrics: MetricSettings = field(default_factory=MetricSettings)
+    metrics: Sampling = field(default_factory=Sampling.paper)
     cases: tuple[WeightCase, ...] = PAPER_CASES
     tie_tolerance: float = 1e-12
     resolution: ResolutionConfig = field(default_factory=ResolutionConfig)
     overlap_term: str = "z2o"
 
     def __post_init__(self) -> None:
+        if self.metrics.engine is None:  # resolved once: the cache keys and the TOML name it
+            object.__setattr__(self, "metrics", replace(self.metrics, engine=default_engine()))
         with about("search.overlap_term"):
             check_overlap_term(self.overlap_term)
-        if self.metrics.orientation_bins == 0:
+        if self.metrics.bins == 0:
             if self.overlap_term == "z2p":
                 raise ConfigError(
                     "search.overlap_term",
@@ -136,8 +139,9 @@ class StudyConfig:
                 node.update({c.name: c.listed for c in self.cases})
                 continue
             owner = operator.attrgetter(table.owner)(self) if table.owner else self
+            values = _sampling_keys(owner) if isinstance(owner, Sampling) else None
             for key, spec in table.keys.items():
-                node[key] = spec.dump(getattr(owner, spec.attr))
+                node[key] = spec.dump(values[spec.attr] if values else getattr(owner, spec.attr))
         return doc
 
     def to_toml(self) -> str:
@@ -192,7 +196,7 @@ class StudyConfig:
         with about("hand"):
             hand = replace(base.hand, layout=layout, **sets["hand"])
         with about("sampling"):
-            metrics = replace(base.metrics, **sets["metrics"])
+            metrics = Sampling.paper(**sets["metrics"])
         with about("resolution"):
             resolution = replace(base.resolution, **sets["resolution"])
         with about("designs"):
@@ -206,8 +210,8 @@ class StudyConfig:
         """Each chain's joint step divides each of its joint ranges."""
         h, m = self.hand, self.metrics
         for chain, key, step, ranges in (
-            ("thumb", "thumb_step_deg", m.thumb_step, h.thumb_ranges),
-            ("finger", "finger_step_deg", m.finger_step, h.finger_ranges),
+            ("thumb", "thumb_step_deg", m.step_for("thumb"), h.thumb_ranges),
+            ("finger", "finger_step_deg", m.step_for("index"), h.finger_ranges),
         ):
             with about(f"sampling.{key}"):
                 _check_grid(chain, ranges, step, m.max_configurations)
@@ -237,10 +241,15 @@ class StudyConfig:
                 )
 
 
-def _check_grid(chain: str, ranges: Sequence[JointRange], step: float, max_configurations: int) -> None:
+def _check_grid(chain: str, ranges: Sequence[JointRange], step: float, max_configurations: int | None) -> None:
     """``step`` divides each of the chain's joint ranges, and its joint grid is within ``max_configurations``."""
     counts = [sample_count(r.lower, r.upper, step, joint=f"{chain} joint {i + 1}") for i, r in enumerate(ranges)]
     check_grid_size(counts, max_configurations)
+
+
+def _sampling_keys(sampling: Sampling) -> dict[str, Any]:
+    """The attributes of ``[sampling]``'s keys: the fields of ``sampling``, with its thumb's and fingers' steps."""
+    return {**asdict(sampling), "thumb_step": sampling.step_for("thumb"), "finger_step": sampling.step_for("index")}
 
 
 def _weight_case(name: str, weights: tuple[float, ...]) -> WeightCase:

@@ -60,7 +60,7 @@ FingerRanges = tuple[Pair, Pair, Pair, Pair]
 
 #: The TOML document, table by table, in the order :meth:`StudyConfig.to_toml` writes them.
 #: Owners: ``hand`` (HandParameters), ``hand.layout`` (FingerLayout), ``metrics``
-#: (MetricSettings), ``resolution`` (ResolutionConfig), ``""`` (StudyConfig), ``cases``.
+#: (Sampling), ``resolution`` (ResolutionConfig), ``""`` (StudyConfig), ``cases``.
 SCHEMA: dict[str, Table] = {
     "hand": Table(
         "hand",
@@ -108,7 +108,7 @@ SCHEMA: dict[str, Table] = {
             "sensitivity_hold_deg": Key("sensitivity_hold", float, degrees=True),
             "first_joint_invariance": Key("first_joint_invariance", bool),
             "engine": Key("engine", str, check_engine),
-            "orientation_bins": Key("orientation_bins", float, _orientation_bins, make=int),
+            "orientation_bins": Key("bins", float, _orientation_bins, make=int),
             "opposition_deg": Key("opposition", float, _opposition_deg, degrees=True),
         },
     ),

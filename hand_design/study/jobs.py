@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field
 
 from .. import __version__
+from ..engines import default_engine
 from ..exceptions import InvalidParameterError, UnknownNameError
 from ..hand_parameters import HandParameters
-from ..metrics import ChainMetrics, MetricSettings, evaluate_chain
+from ..metrics import ChainMetrics, evaluate_chain
 from ..model import HandModel
 from ..params import FINGER_NAMES
+from ..sampling import Sampling
 from ..urdf import cached_urdf, store_cached_urdf
 from .cache import content_key
 
@@ -36,7 +38,7 @@ class DesignJob:
     kind: str
     lengths: tuple[float, ...]
     hand: HandParameters
-    settings: MetricSettings
+    settings: Sampling = field(hash=False)  # its steps are a dict
 
     def __post_init__(self) -> None:
         if self.kind not in JOB_KINDS:
@@ -83,18 +85,26 @@ class DesignJob:
         store_cached_urdf(self.params(), urdf_dir, urdf, thumb=thumb, fingers=fingers, visuals=False)  # checksummed
 
     def cache_key(self, urdf: str) -> str:
-        """Content hash of everything the result depends on."""
+        """Content hash of everything the chains' metrics depend on (not the opposition angle nor the budget)."""
         s = self.settings
+        settings = {
+            "thumb_step": s.step_for("thumb"),
+            "finger_step": s.step_for("index"),
+            "voxel_size": s.voxel_size,
+            "eps": s.eps,
+            "sensitivity_hold": s.sensitivity_hold,
+            "first_joint_invariance": s.first_joint_invariance,
+            "engine": default_engine() if s.engine is None else s.engine,
+            "orientation_bins": s.bins,
+            **{k: getattr(s, k) for k in ("linear_step", "fit_step") if getattr(s, k) != getattr(Sampling, k)},
+        }
         return content_key(
             {
                 "package": __version__,
                 "urdf": content_key({"text": urdf}),
                 "chains": list(self.chains),
                 "flexion": [list(self.hand.thumb_flexion), list(self.hand.finger_flexion)],
-                # the opposition angle changes no chain metric (only the pair terms): it is not part of the key
-                "metric_settings": {
-                    k: repr(v) for k, v in asdict(s).items() if k not in ("max_configurations", "opposition")
-                },
+                "metric_settings": {k: repr(v) for k, v in settings.items()},
             }
         )
 
@@ -107,6 +117,5 @@ def evaluate_job(job: DesignJob, urdf_dir: str | None = None) -> tuple[str, tupl
     urdf = job.urdf(urdf_dir)
     assert urdf is not None
     hand = HandModel.from_parameters(params, urdf=urdf, chains=job.chains)
-    sampling = job.settings.sampling
-    metrics = tuple(evaluate_chain(hand, c, sampling, lengths=job.lengths) for c in job.chains)
+    metrics = tuple(evaluate_chain(hand, c, job.settings, lengths=job.lengths) for c in job.chains)
     return job.cache_key(urdf), metrics, (urdf if urdf_dir is None else None)

@@ -169,7 +169,7 @@ class OptimiseConfig:
                 raise ConfigError("normalisation.z_p", "is missing; the weight c4 of z2p needs it")
             if self.objective.overlap_term == "z2p":
                 raise ConfigError("normalisation.z_p", "is missing; z2 of overlap term 'z2p' needs it")
-        if self.study.metrics.orientation_bins == 0:
+        if self.study.metrics.bins == 0:
             if len(self.objective.weights) == 4 and self.objective.weights[3] != 0:
                 raise ConfigError(
                     "objective.weights",

@@ -13,9 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
-from ..metrics import ChainMetrics, MetricSettings
+from ..metrics import ChainMetrics
 from ..pair_terms import PairTerms, pair_terms
 from ..params import FINGER_NAMES
+from ..sampling import Sampling
 from .cache import DesignCache
 from .executors import WorkerPool, default_executor
 from .jobs import DesignJob
@@ -83,7 +84,7 @@ class DesignEvaluator:
     def __init__(
         self,
         space: ParameterSpace,
-        settings: MetricSettings,
+        settings: Sampling,
         *,
         finger_terms: str,
         cache: DesignCache,

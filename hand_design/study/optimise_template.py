@@ -16,7 +16,7 @@ from pathlib import Path
 from .. import __version__
 from ..exceptions import ConfigError
 from ..hand_metrics import chain_reach, evaluate_chains, voxel_edge
-from ..metrics import ChainMetrics, MetricSettings
+from ..metrics import ChainMetrics
 from ..model import HandModel
 from ..sampling import Sampling
 from ..sources.xacro import XacroTemplate, is_xacro
@@ -181,7 +181,7 @@ class TemplateSource:
 
 
 def read_template_hand(
-    table: Mapping[str, object], root: Path, *, finger_terms: str, metrics: MetricSettings
+    table: Mapping[str, object], root: Path, *, finger_terms: str, metrics: Sampling
 ) -> tuple[TemplateSource, dict[str, object]]:
     """The template source of a ``[hand] model = "x.urdf.xacro"`` table, and the table as run.
 
@@ -208,7 +208,7 @@ def read_template_hand(
     entry = replace(entry, finger_terms=finger_terms)
     hand = entry.load()  # the template at its defaults (and the fixed args): the spec's joints, the voxel rule
     sampling = entry.sampling(
-        engine=metrics.engine, bins=metrics.orientation_bins,
+        engine=metrics.engine, bins=metrics.bins,
         opposition=metrics.opposition, eps=metrics.eps, sensitivity_hold=metrics.sensitivity_hold,
         first_joint_invariance=metrics.first_joint_invariance,
     )  # fmt: skip

@@ -221,7 +221,7 @@ def resolution_study(
     params = config.hand.with_lengths(thumb=res.thumb, finger=res.finger)
     urdf = cached_urdf(params, cache.urdf_dir)
     hand = HandModel.from_parameters(params, urdf=urdf)
-    sampling = config.metrics.sampling
+    sampling = config.metrics
     eps = sampling.eps
 
     def cached(chain: str, step: float, compute: Callable[[], list[int]]) -> list[int]:

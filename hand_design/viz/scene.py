@@ -16,7 +16,6 @@ from ..exceptions import InvalidParameterError
 from ..hand_metrics import ChainEvaluation, evaluate_chains
 from ..hand_parameters import HandParameters
 from ..kinematics import ChainKinematics
-from ..metrics import MetricSettings
 from ..model import HandModel
 from ..orientation import opposable, opposing_masks
 from ..sampling import Sampling
@@ -232,7 +231,7 @@ def evaluated_scene(
 
 def paper_scene(
     params: HandParameters,
-    settings: MetricSettings | None = None,
+    settings: Sampling | None = None,
     *,
     q: Mapping[str, np.ndarray] | None = None,
     pose_name: str = "open",
@@ -244,11 +243,10 @@ def paper_scene(
 
     ``settings`` default to the paper's; ``q`` gives joint values [rad] per chain, the others take ``pose_name``.
     """
-    settings = MetricSettings() if settings is None else settings
     hand = HandModel.from_parameters(params)
     full = chain_configuration(hand, {**pose(pose_name, hand), **(q or {})})
     scene, _ = evaluated_scene(
-        hand, HandSpec.paper(params), settings.sampling, q=full, points=points, label=label, offset=offset
+        hand, HandSpec.paper(params), settings or Sampling.paper(), q=full, points=points, label=label, offset=offset
     )
     return scene
 

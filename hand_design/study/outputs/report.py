@@ -242,7 +242,8 @@ def _resolution_md(result: StudyResult) -> list[str]:
     m = result.config.metrics
     lines += [
         "",
-        f"The study runs at thumb {to_degrees(m.thumb_step):g}°, fingers {to_degrees(m.finger_step):g}°, voxel "
+        f"The study runs at thumb {to_degrees(m.step_for('thumb')):g}°, "
+        f"fingers {to_degrees(m.step_for('index')):g}°, voxel "
         f"{m.voxel_size:g}; the procedure above picks thumb "
         f"{to_degrees(res.choice('thumb', m.voxel_size).joint_step):g}° "
         f"and index {to_degrees(res.choice('index', m.voxel_size).joint_step):g}° at that voxel size."
