@@ -339,9 +339,7 @@ def _check_masks(v: VoxelSet, k: int) -> None:
 
 
 def _engine_sets(hand, chain, k, **settings):
-    return {
-        e: evaluate_chain(hand, chain, Sampling.paper(engine=e, bins=k, **settings)).voxels for e in ENGINES
-    }
+    return {e: evaluate_chain(hand, chain, Sampling.paper(engine=e, bins=k, **settings)).voxels for e in ENGINES}
 
 
 @pytest.mark.parametrize("k", (64, 100))
@@ -355,9 +353,7 @@ def test_engines_give_identical_masks_on_the_paper_hand(paper_hand, chain, step,
     for e in ("compiled", "numpy"):
         assert out[e] == ref, e
         assert out[e].same_orientations(ref), e
-    positions = evaluate_chain(
-        paper_hand, chain, Sampling.paper(bins=0, **{key: math.radians(step)})
-    ).voxels
+    positions = evaluate_chain(paper_hand, chain, Sampling.paper(bins=0, **{key: math.radians(step)})).voxels
     assert positions.orientations is None and positions.bins == 0
     assert positions == ref  # the bins change no voxel
     assert not positions.same_orientations(ref)
@@ -400,9 +396,7 @@ def test_engines_give_identical_masks_on_the_fixture_mimic_finger():
     chain = hand.make_chain("f3", "f3_tip", pad_normal=(0.0, 0.6, 0.8))
     grid = _coarse_grid(chain, 9)
     out = {
-        e: evaluate_chain(
-            hand, chain, Sampling.paper(engine=e, voxel_size=0.004, bins=65), grid=grid, step=0.05
-        ).voxels
+        e: evaluate_chain(hand, chain, Sampling.paper(engine=e, voxel_size=0.004, bins=65), grid=grid, step=0.05).voxels
         for e in ENGINES
     }
     _check_masks(out["reference"], 65)
@@ -513,9 +507,7 @@ def test_paper_masks_equal_pinocchio_voxel_by_voxel(paper_hand, k):
         want = pinocchio_masks(paper_hand.model, chain, grid, np.asarray(chain.pad_normal_tip), size, centres)
         assert max(len(s) for s in want.values()) > 1
         for e in ("compiled", "numpy"):
-            got = evaluate_chain(
-                paper_hand, chain, Sampling.paper(engine=e, voxel_size=size, bins=k), grid=grid
-            ).voxels
+            got = evaluate_chain(paper_hand, chain, Sampling.paper(engine=e, voxel_size=size, bins=k), grid=grid).voxels
             assert _as_dict(got) == want, (name, e)
 
 
