@@ -24,7 +24,7 @@ from . import schema
 from .config_schema import SCHEMA
 from .pairs import check_overlap_term
 from .schema import about, dump_toml, parse_toml, read_config_text
-from .weight_cases import MAX_CASES, PAPER_CASES, WeightCase
+from .weight_cases import MAX_CASES, PAPER_CASES, WeightCase, check_weights
 
 
 @dataclass(frozen=True)
@@ -69,20 +69,9 @@ class StudyConfig:
             object.__setattr__(self, "metrics", replace(self.metrics, engine=default_engine()))
         with about("search.overlap_term"):
             check_overlap_term(self.overlap_term)
-        if self.metrics.bins == 0:
-            if self.overlap_term == "z2p":
-                raise ConfigError(
-                    "search.overlap_term",
-                    "'z2p' needs orientation bins (sampling.orientation_bins > 0): without them there is no "
-                    "opposable overlap",
-                )
-            for c in self.cases:
-                if c.c4 != 0:
-                    raise ConfigError(
-                        f"cases.{c.name}",
-                        f"c4 = {c.c4!r} weights the opposable overlap z2p, which needs orientation bins "
-                        "(sampling.orientation_bins > 0)",
-                    )
+        check_bins(self.metrics.bins, "search.overlap_term", self.overlap_term == "z2p", "'z2p'")
+        for c in self.cases:
+            check_bins(self.metrics.bins, f"cases.{c.name}", c.c4 != 0, f"c4 = {c.c4!r} weights z2p, which")
         names = [c.name for c in self.cases]
         if not names:
             raise ConfigError("cases", "at least one weight case is needed")
@@ -179,7 +168,7 @@ class StudyConfig:
         sets = schema.read(SCHEMA, doc)
         cases = base.cases
         if "cases" in doc:
-            if len(sets["cases"]) > MAX_CASES:
+            if len(sets["cases"]) > MAX_CASES:  # before any is built
                 raise ConfigError("cases", f"{len(sets['cases'])} weight cases; at most {MAX_CASES} are allowed")
             cases = tuple(_weight_case(name, w) for name, w in sets["cases"].items())
         given = sets["hand.layout"]
@@ -241,6 +230,14 @@ class StudyConfig:
                 )
 
 
+def check_bins(bins: int, key: str, needed: bool, what: str) -> None:
+    """Raise a ConfigError on ``key`` when ``needed`` (``what`` needs the opposable overlap) but ``bins`` is 0."""
+    if needed and bins == 0:
+        raise ConfigError(
+            key, f"{what} needs orientation bins (sampling.orientation_bins > 0) for the opposable overlap"
+        )
+
+
 def _check_grid(chain: str, ranges: Sequence[JointRange], step: float, max_configurations: int | None) -> None:
     """``step`` divides each of the chain's joint ranges, and its joint grid is within ``max_configurations``."""
     counts = [sample_count(r.lower, r.upper, step, joint=f"{chain} joint {i + 1}") for i, r in enumerate(ranges)]
@@ -254,4 +251,4 @@ def _sampling_keys(sampling: Sampling) -> dict[str, Any]:
 
 def _weight_case(name: str, weights: tuple[float, ...]) -> WeightCase:
     with about(f"cases.{name}"):
-        return WeightCase(str(name), *weights)
+        return WeightCase(str(name), *check_weights(weights, str(name)))

@@ -31,14 +31,6 @@ def _range_pairs(ranges: tuple[JointRange, ...]) -> tuple[Pair, ...]:
     return tuple((r.lower, r.upper) for r in ranges)
 
 
-def _three_or_four(weights: tuple[float, ...]) -> None:
-    """Check: 3 weights (c1, c2, c3) or 4 (and c4)."""
-    if len(weights) not in (3, 4):
-        raise InvalidParameterError(
-            f"{list(weights)!r} must be 3 numbers (c1, c2, c3) or 4 (c1, c2, c3, c4)", name="weights", value=weights
-        )
-
-
 def _orientation_bins(count: float) -> None:
     """Check: 0 (no orientation bins) or a whole number in [2, MAX_BINS]."""
     if count != 0 and not (count.is_integer() and 2 <= count <= MAX_BINS):
@@ -119,7 +111,7 @@ SCHEMA: dict[str, Table] = {
             "overlap_term": Key("overlap_term", str, check_overlap_term),
         },
     ),
-    "cases": Table("cases", entries=Key("weights", Numbers, _three_or_four)),
+    "cases": Table("cases", entries=Key("weights", Numbers)),  # checked by weight_cases.check_weights
     "resolution": Table(
         "resolution",
         {

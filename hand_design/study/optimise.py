@@ -145,9 +145,7 @@ def _result(
     evals = ev.evaluations
     searched = [evals[e.index] for e in search.seen.values()]  # rescored objects, in visiting order
     if info.stats is not None:  # the relaxed set's sweep counts as the run's work too
-        ev.stats.computed += info.stats.computed
-        ev.stats.cached += info.stats.cached
-        ev.stats.corrupt += info.stats.corrupt
+        ev.add_stats(info.stats)
     found = [e for e in searched if e.feasible]
     if not found:
         raise NoFeasiblePairError(f"none of the {search.count} designs the search evaluated is feasible")

@@ -17,13 +17,14 @@ from typing import Any
 from ..exceptions import ConfigError, HandDesignError, UnknownNameError
 from ..terms import check_finger_terms
 from . import schema
-from .config import StudyConfig, parse_toml, read_config_text
+from .config import StudyConfig, check_bins, parse_toml, read_config_text
 from .optimise_template import TemplateSource, read_template_hand
 from .pairs import OVERLAP_TERMS
 from .paper_space import paper_space
 from .schema import Key, Numbers, Table, _toml_value, dump_toml
 from .space import ParameterSpace
 from .space_toml import check_space_normalisation, read_space
+from .weight_cases import check_weights
 
 #: Search methods.
 METHODS: tuple[str, ...] = ("exhaustive", "cmaes", "nsga2")
@@ -35,6 +36,14 @@ FINGER_TERMS: tuple[str, ...] = ("mean", "index")
 OBJECTIVE_TERMS: tuple[str, ...] = ("z1", "z2", "z3", "z2w", "z2o", "z2p")
 #: Tables of the document that are not the study's.
 OWN_TABLES: tuple[str, ...] = ("space", "variable", "constraint", "group", "optimiser", "objective", "normalisation")
+
+
+def _whole_numbers(settings: object, table: str, **lowest: int) -> None:
+    """Each field of ``lowest`` is a whole number at least its value (ConfigError on ``table.field``)."""
+    for name, lo in lowest.items():
+        v = getattr(settings, name)
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise ConfigError(f"{table}.{name}", f"{v!r} must be a whole number >= {lo}")
 
 
 @dataclass(frozen=True)
@@ -52,10 +61,7 @@ class OptimiserSettings:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise UnknownNameError("optimiser method", self.method, METHODS)
-        for name, lo in (("seed", 0), ("budget", 1), ("restarts", 0), ("population", 0), ("generations", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise ConfigError(f"optimiser.{name}", f"{v!r} must be a whole number >= {lo}")
+        _whole_numbers(self, "optimiser", seed=0, budget=1, restarts=0, population=0, generations=1)
         if not (isinstance(self.sigma0, (int, float)) and 0 < self.sigma0 <= 1):
             raise ConfigError("optimiser.sigma0", f"{self.sigma0!r} must be in (0, 1] (a fraction of each range)")
 
@@ -64,21 +70,15 @@ class OptimiserSettings:
 class ObjectiveSettings:
     """The weighted objective (weights c1, c2, c3 and optionally c4 of z2p) and the NSGA-II objectives."""
 
+    case: str | None = None  # the fields in the order config.toml writes them
     weights: tuple[float, ...] = (1 / 3, 1 / 3, 1 / 3)
     finger_terms: str = "mean"
-    objectives: tuple[str, ...] = ("z1", "z2", "z3")
-    case: str | None = None
     overlap_term: str = "z2o"
+    objectives: tuple[str, ...] = ("z1", "z2", "z3")
 
     def __post_init__(self) -> None:
-        w = self.weights
-        ok = all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x >= 0 for x in w)
-        if len(w) not in (3, 4) or not ok:
-            raise ConfigError(
-                "objective.weights", f"{list(w)!r} must be three (c1, c2, c3) or four (and c4) finite numbers >= 0"
-            )
-        if not any(w):
-            raise ConfigError("objective.weights", "are all zero; at least one term needs a weight")
+        with schema.about("objective.weights"):
+            check_weights(self.weights, self.case or "[objective]")
         if not isinstance(self.finger_terms, str) or not self.finger_terms:
             raise ConfigError("objective.finger_terms", f"{self.finger_terms!r} must be 'mean' or a finger's name")
         if self.overlap_term not in OVERLAP_TERMS:
@@ -105,10 +105,7 @@ class NormalisationSettings:
     def __post_init__(self) -> None:
         if self.method not in NORMALISATIONS:
             raise UnknownNameError("normalisation method", self.method, NORMALISATIONS)
-        for name, lo in (("samples", 2), ("seed", 0)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise ConfigError(f"normalisation.{name}", f"{v!r} must be a whole number >= {lo}")
+        _whole_numbers(self, "normalisation", samples=2, seed=0)
         fixed = ("z_m", "z_w", "z_s", "z_p")
         for name in fixed:
             v = getattr(self, name)
@@ -165,22 +162,13 @@ class OptimiseConfig:
         if self.normalisation.method == "space":
             check_space_normalisation(self.space)
         if self.normalisation.method == "fixed" and self.normalisation.z_p is None:
-            if len(self.objective.weights) == 4 and self.objective.weights[3] != 0:
+            if _padded(self.objective.weights)[3] != 0:
                 raise ConfigError("normalisation.z_p", "is missing; the weight c4 of z2p needs it")
             if self.objective.overlap_term == "z2p":
                 raise ConfigError("normalisation.z_p", "is missing; z2 of overlap term 'z2p' needs it")
-        if self.study.metrics.bins == 0:
-            if len(self.objective.weights) == 4 and self.objective.weights[3] != 0:
-                raise ConfigError(
-                    "objective.weights",
-                    "c4 weights the opposable overlap z2p, which needs orientation bins "
-                    "(sampling.orientation_bins > 0)",
-                )
-            if "z2p" in self.objective.objectives:
-                raise ConfigError(
-                    "objective.objectives",
-                    "'z2p' needs orientation bins (sampling.orientation_bins > 0)",
-                )
+        bins, c4 = self.study.metrics.bins, _padded(self.objective.weights)[3]
+        check_bins(bins, "objective.weights", c4 != 0, "c4 weights z2p, which")
+        check_bins(bins, "objective.objectives", "z2p" in self.objective.objectives, "'z2p'")
 
     @classmethod
     def paper(cls, case: str = "1", method: str = "cmaes") -> OptimiseConfig:
@@ -202,15 +190,7 @@ class OptimiseConfig:
             "# Lengths are fractions of the hand length; angles are degrees (keys ending _deg).\n"
         )
         own: dict[str, Any] = {
-            "optimiser": asdict(self.optimiser),
-            "objective": {
-                **({"case": self.objective.case} if self.objective.case is not None else {}),
-                "weights": list(self.objective.weights),
-                "finger_terms": self.objective.finger_terms,
-                "overlap_term": self.objective.overlap_term,
-                "objectives": list(self.objective.objectives),
-            },
-            "normalisation": {k: v for k, v in asdict(self.normalisation).items() if v is not None},
+            name: {k: v for k, v in asdict(getattr(self, name)).items() if v is not None} for name in _OWN
         }
         space = self.space.as_dict()
         study = self.study.to_dict()
@@ -266,12 +246,7 @@ class OptimiseConfig:
             obj["weights"] = weights
         term = obj.setdefault("overlap_term", study.overlap_term)
         search = doc.get("search", {})
-        if isinstance(search, Mapping) and search.get("overlap_term", term) != term:
-            raise ConfigError(
-                "objective.overlap_term",
-                f"{term!r} is not search.overlap_term {search['overlap_term']!r}; the two must agree (give one)",
-            )
-        if term != study.overlap_term:
+        if term != study.overlap_term and "overlap_term" not in search:  # else __post_init__ says they disagree
             try:
                 study = replace(study, overlap_term=term)
             except HandDesignError as exc:

@@ -170,6 +170,11 @@ class DesignEvaluator:
         fingers = {f: m[f] for f in spec.fingers}
         return pair_terms(m[spec.thumb], fingers, finger_terms=spec.finger_terms, opposition=opposition)
 
+    def add_stats(self, stats: SweepStats) -> None:
+        """Count a sweep's designs (computed, cached, corrupt) in :attr:`stats`."""
+        for k in ("computed", "cached", "corrupt"):
+            setattr(self.stats, k, getattr(self.stats, k) + getattr(stats, k))
+
     def evaluate(self, designs: Sequence[Mapping[str, float]], stage: str = "search") -> list[Evaluation | None]:
         """Evaluate designs (None for one that violates the constraints); repeated designs cost nothing."""
         space = self.space
@@ -188,9 +193,7 @@ class DesignEvaluator:
                 list(todo.values()),  # type: ignore[arg-type]
                 cache=self.cache, executor=self.executor, quiet=True, calibrate=False, pool=self.pool,  # type: ignore[arg-type]
             )  # fmt: skip
-            self.stats.computed += stats.computed
-            self.stats.cached += stats.cached
-            self.stats.corrupt += stats.corrupt
+            self.add_stats(stats)
             self._chains.update(zip(todo, results))
         for k, (d, jobs) in plan.items():
             terms = self._terms(jobs)

@@ -207,11 +207,8 @@ def read_template_hand(
         )
     entry = replace(entry, finger_terms=finger_terms)
     hand = entry.load()  # the template at its defaults (and the fixed args): the spec's joints, the voxel rule
-    sampling = entry.sampling(
-        engine=metrics.engine, bins=metrics.bins,
-        opposition=metrics.opposition, eps=metrics.eps, sensitivity_hold=metrics.sensitivity_hold,
-        first_joint_invariance=metrics.first_joint_invariance,
-    )  # fmt: skip
+    shared = ("engine", "bins", "opposition", "eps", "sensitivity_hold", "first_joint_invariance")
+    sampling = entry.sampling(**{k: getattr(metrics, k) for k in shared})
     source = TemplateSource(
         XacroTemplate.read(entry.model), entry.spec(hand), sampling, args=entry.args, mimic=entry.mimic
     ).resolve_voxel(hand)

@@ -194,40 +194,31 @@ class Constraint:
         elif self.value is None or not math.isfinite(self.value):
             raise ConfigError(key, f"a {self.kind} constraint needs a finite value")
 
-    @property
-    def parameter_kind(self) -> str:
-        """``"length"``, ``"angle"`` or ``"number"``."""
-        assert self.unit is not None
-        return self.unit
-
     def violation(self, values: Mapping[str, float]) -> float:
         """How far ``values`` are from satisfying the constraint (0 when satisfied)."""
         x = [values[p] for p in self.parameters]
-        if self.kind == "sum":
-            assert self.value is not None
-            return abs(math.fsum(x) - self.value)
         if self.kind == "order":
             return sum(max(0.0, b - a) for a, b in itertools.pairwise(x))
         assert self.value is not None
+        if self.kind == "sum":
+            return abs(math.fsum(x) - self.value)
         if self.kind == "minimum":
             return sum(max(0.0, self.value - v) for v in x)
         return sum(max(0.0, v - self.value) for v in x)
 
     def describe(self) -> str:
         """One line: ``thumb_metacarpal + thumb_proximal + thumb_distal = 0.51``."""
-        k = self.parameter_kind
-        if self.kind == "sum":
-            assert self.value is not None
-            return " + ".join(self.parameters) + f" = {show_value(k, self.value)}{unit_suffix(k)}"
         if self.kind == "order":
             return " >= ".join(self.parameters)
-        assert self.value is not None
-        op = ">=" if self.kind == "minimum" else "<="
-        return ", ".join(self.parameters) + f" {op} {show_value(k, self.value)}{unit_suffix(k)}"
+        assert self.value is not None and self.unit is not None
+        value = f"{show_value(self.unit, self.value)}{unit_suffix(self.unit)}"
+        if self.kind == "sum":
+            return " + ".join(self.parameters) + f" = {value}"
+        return ", ".join(self.parameters) + f" {'>=' if self.kind == 'minimum' else '<='} {value}"
 
     def as_dict(self) -> dict[str, object]:
         """The TOML table of the constraint."""
-        value = {} if self.value is None else _in_toml(self.parameter_kind, value=self.value)
+        value = {} if self.value is None else _in_toml(self.unit, value=self.value)
         return {"kind": self.kind, "parameters": list(self.parameters), **value}
 
 

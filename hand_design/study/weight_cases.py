@@ -58,6 +58,16 @@ def invalid_weights(case: str, weights: Sequence[object]) -> InvalidParameterErr
     )
 
 
+def check_weights(weights: Sequence[object], case: str) -> tuple[float, ...]:
+    """``weights`` of case ``case`` as floats, or :func:`invalid_weights` (the one check of every weight source)."""
+    ok = len(weights) in (3, 4) and all(
+        isinstance(w, numbers.Real) and not isinstance(w, bool) and math.isfinite(w) and w >= 0 for w in weights
+    )
+    if not ok or not any(w > 0 for w in weights):  # type: ignore[operator]
+        raise invalid_weights(case, weights)
+    return tuple(float(w) for w in weights)  # type: ignore[arg-type]
+
+
 @dataclass(frozen=True)
 class WeightCase:
     """One weighting of the objective ``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p`` (c4 = 0: the paper)."""
@@ -71,9 +81,7 @@ class WeightCase:
     def __post_init__(self) -> None:
         check_case_name(self.name)
         ws = (self.c1, self.c2, self.c3, self.c4)
-        ok = all(isinstance(w, numbers.Real) and not isinstance(w, bool) and math.isfinite(w) and w >= 0 for w in ws)
-        if not ok or not any(w > 0 for w in ws):
-            raise invalid_weights(self.name, ws if self.c4 != 0 else ws[:3])
+        check_weights(ws if self.c4 != 0 else ws[:3], self.name)
 
     @property
     def weights(self) -> tuple[float, float, float]:
