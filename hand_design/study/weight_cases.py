@@ -61,7 +61,8 @@ def invalid_weights(case: str, weights: Sequence[object]) -> InvalidParameterErr
 def check_weights(weights: Sequence[object], case: str) -> tuple[float, ...]:
     """``weights`` of case ``case`` as floats, or :func:`invalid_weights` (the one check of every weight source)."""
     ok = len(weights) in (3, 4) and all(
-        isinstance(w, numbers.Real) and not isinstance(w, bool) and math.isfinite(w) and w >= 0 for w in weights
+        isinstance(w, numbers.Real) and not isinstance(w, bool) and math.isfinite(w) and w >= 0  # type: ignore[operator]
+        for w in weights
     )
     if not ok or not any(w > 0 for w in weights):  # type: ignore[operator]
         raise invalid_weights(case, weights)
