@@ -131,7 +131,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
     if args.html is not None:
         check_output_file(Path(args.html))
-    settings = sampling_from_args(argparse.Namespace(**{**vars(args), "step": None}), config.metrics.sampling)
+    settings = sampling_from_args(argparse.Namespace(**{**vars(args), "step": None}), config.metrics)
     points = parse_int(args.points, "--points", *POINTS_RANGE)
     params, label = design(args.case, args.thumb, args.finger, "design")
     from ..model import HandModel

@@ -9,21 +9,22 @@ from __future__ import annotations
 import math
 import operator
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ..design_sets import DesignSpace
+from ..engines import default_engine
 from ..exceptions import ConfigError, UnknownNameError
 from ..grid import check_grid_size, sample_count
 from ..hand_parameters import HandParameters
-from ..metrics import MetricSettings
 from ..params import FINGER_NAMES, DesignRule, JointRange
+from ..sampling import Sampling
 from . import schema
 from .config_schema import SCHEMA
 from .pairs import check_overlap_term
 from .schema import about, dump_toml, parse_toml, read_config_text
-from .weight_cases import MAX_CASES, PAPER_CASES, WeightCase
+from .weight_cases import MAX_CASES, PAPER_CASES, WeightCase, check_weights
 
 
 @dataclass(frozen=True)
@@ -57,29 +58,20 @@ class StudyConfig:
     minimum: float = 0.10
     design_ordered: bool = True
     normalisation_ordered: bool = False
-    metrics: MetricSettings = field(default_factory=MetricSettings)
+    metrics: Sampling = field(default_factory=Sampling.paper)
     cases: tuple[WeightCase, ...] = PAPER_CASES
     tie_tolerance: float = 1e-12
     resolution: ResolutionConfig = field(default_factory=ResolutionConfig)
     overlap_term: str = "z2o"
 
     def __post_init__(self) -> None:
+        if self.metrics.engine is None:  # resolved once: the cache keys and the TOML name it
+            object.__setattr__(self, "metrics", replace(self.metrics, engine=default_engine()))
         with about("search.overlap_term"):
             check_overlap_term(self.overlap_term)
-        if self.metrics.orientation_bins == 0:
-            if self.overlap_term == "z2p":
-                raise ConfigError(
-                    "search.overlap_term",
-                    "'z2p' needs orientation bins (sampling.orientation_bins > 0): without them there is no "
-                    "opposable overlap",
-                )
-            for c in self.cases:
-                if c.c4 != 0:
-                    raise ConfigError(
-                        f"cases.{c.name}",
-                        f"c4 = {c.c4!r} weights the opposable overlap z2p, which needs orientation bins "
-                        "(sampling.orientation_bins > 0)",
-                    )
+        check_bins(self.metrics.bins, "search.overlap_term", self.overlap_term == "z2p", "'z2p'")
+        for c in self.cases:
+            check_bins(self.metrics.bins, f"cases.{c.name}", c.c4 != 0, f"c4 = {c.c4!r} weights z2p, which")
         names = [c.name for c in self.cases]
         if not names:
             raise ConfigError("cases", "at least one weight case is needed")
@@ -136,8 +128,9 @@ class StudyConfig:
                 node.update({c.name: c.listed for c in self.cases})
                 continue
             owner = operator.attrgetter(table.owner)(self) if table.owner else self
+            values = _sampling_keys(owner) if isinstance(owner, Sampling) else None
             for key, spec in table.keys.items():
-                node[key] = spec.dump(getattr(owner, spec.attr))
+                node[key] = spec.dump(values[spec.attr] if values else getattr(owner, spec.attr))
         return doc
 
     def to_toml(self) -> str:
@@ -175,7 +168,7 @@ class StudyConfig:
         sets = schema.read(SCHEMA, doc)
         cases = base.cases
         if "cases" in doc:
-            if len(sets["cases"]) > MAX_CASES:
+            if len(sets["cases"]) > MAX_CASES:  # before any is built
                 raise ConfigError("cases", f"{len(sets['cases'])} weight cases; at most {MAX_CASES} are allowed")
             cases = tuple(_weight_case(name, w) for name, w in sets["cases"].items())
         given = sets["hand.layout"]
@@ -192,7 +185,7 @@ class StudyConfig:
         with about("hand"):
             hand = replace(base.hand, layout=layout, **sets["hand"])
         with about("sampling"):
-            metrics = replace(base.metrics, **sets["metrics"])
+            metrics = Sampling.paper(**sets["metrics"])
         with about("resolution"):
             resolution = replace(base.resolution, **sets["resolution"])
         with about("designs"):
@@ -206,8 +199,8 @@ class StudyConfig:
         """Each chain's joint step divides each of its joint ranges."""
         h, m = self.hand, self.metrics
         for chain, key, step, ranges in (
-            ("thumb", "thumb_step_deg", m.thumb_step, h.thumb_ranges),
-            ("finger", "finger_step_deg", m.finger_step, h.finger_ranges),
+            ("thumb", "thumb_step_deg", m.step_for("thumb"), h.thumb_ranges),
+            ("finger", "finger_step_deg", m.step_for("index"), h.finger_ranges),
         ):
             with about(f"sampling.{key}"):
                 _check_grid(chain, ranges, step, m.max_configurations)
@@ -237,12 +230,25 @@ class StudyConfig:
                 )
 
 
-def _check_grid(chain: str, ranges: Sequence[JointRange], step: float, max_configurations: int) -> None:
+def check_bins(bins: int, key: str, needed: bool, what: str) -> None:
+    """Raise a ConfigError on ``key`` when ``needed`` (``what`` needs the opposable overlap) but ``bins`` is 0."""
+    if needed and bins == 0:
+        raise ConfigError(
+            key, f"{what} needs orientation bins (sampling.orientation_bins > 0) for the opposable overlap"
+        )
+
+
+def _check_grid(chain: str, ranges: Sequence[JointRange], step: float, max_configurations: int | None) -> None:
     """``step`` divides each of the chain's joint ranges, and its joint grid is within ``max_configurations``."""
     counts = [sample_count(r.lower, r.upper, step, joint=f"{chain} joint {i + 1}") for i, r in enumerate(ranges)]
     check_grid_size(counts, max_configurations)
 
 
+def _sampling_keys(sampling: Sampling) -> dict[str, Any]:
+    """The attributes of ``[sampling]``'s keys: the fields of ``sampling``, with its thumb's and fingers' steps."""
+    return {**asdict(sampling), "thumb_step": sampling.step_for("thumb"), "finger_step": sampling.step_for("index")}
+
+
 def _weight_case(name: str, weights: tuple[float, ...]) -> WeightCase:
     with about(f"cases.{name}"):
-        return WeightCase(str(name), *weights)
+        return WeightCase(str(name), *check_weights(weights, str(name)))

@@ -31,14 +31,6 @@ def _range_pairs(ranges: tuple[JointRange, ...]) -> tuple[Pair, ...]:
     return tuple((r.lower, r.upper) for r in ranges)
 
 
-def _three_or_four(weights: tuple[float, ...]) -> None:
-    """Check: 3 weights (c1, c2, c3) or 4 (and c4)."""
-    if len(weights) not in (3, 4):
-        raise InvalidParameterError(
-            f"{list(weights)!r} must be 3 numbers (c1, c2, c3) or 4 (c1, c2, c3, c4)", name="weights", value=weights
-        )
-
-
 def _orientation_bins(count: float) -> None:
     """Check: 0 (no orientation bins) or a whole number in [2, MAX_BINS]."""
     if count != 0 and not (count.is_integer() and 2 <= count <= MAX_BINS):
@@ -60,7 +52,7 @@ FingerRanges = tuple[Pair, Pair, Pair, Pair]
 
 #: The TOML document, table by table, in the order :meth:`StudyConfig.to_toml` writes them.
 #: Owners: ``hand`` (HandParameters), ``hand.layout`` (FingerLayout), ``metrics``
-#: (MetricSettings), ``resolution`` (ResolutionConfig), ``""`` (StudyConfig), ``cases``.
+#: (Sampling), ``resolution`` (ResolutionConfig), ``""`` (StudyConfig), ``cases``.
 SCHEMA: dict[str, Table] = {
     "hand": Table(
         "hand",
@@ -108,7 +100,7 @@ SCHEMA: dict[str, Table] = {
             "sensitivity_hold_deg": Key("sensitivity_hold", float, degrees=True),
             "first_joint_invariance": Key("first_joint_invariance", bool),
             "engine": Key("engine", str, check_engine),
-            "orientation_bins": Key("orientation_bins", float, _orientation_bins, make=int),
+            "orientation_bins": Key("bins", float, _orientation_bins, make=int),
             "opposition_deg": Key("opposition", float, _opposition_deg, degrees=True),
         },
     ),
@@ -119,7 +111,7 @@ SCHEMA: dict[str, Table] = {
             "overlap_term": Key("overlap_term", str, check_overlap_term),
         },
     ),
-    "cases": Table("cases", entries=Key("weights", Numbers, _three_or_four)),
+    "cases": Table("cases", entries=Key("weights", Numbers)),  # checked by weight_cases.check_weights
     "resolution": Table(
         "resolution",
         {
