@@ -10,8 +10,6 @@ import numpy as np
 
 from .budget import (
     GRID_HINT,
-    VALUE_BYTES,
-    check_bytes,
     check_kinematics,
     configuration_limit,
     configuration_source,
@@ -114,7 +112,7 @@ def _ratio(joint: str, lower: float, upper: float, step: float, *, linear: bool 
 
 
 def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint") -> int:
-    """Number of samples of :func:`sample_range`, checking that ``step`` divides the range (zero width: one).
+    """Number of samples ``lower + k * step`` up to ``upper``; ``step`` must divide the range (zero width: one).
 
     Raises:
         GridError: ``step`` is no finite number >= :data:`MIN_STEP`, exceeds a non-empty range or does not divide
@@ -123,21 +121,6 @@ def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint
 
     """
     return _fitted_count(joint, lower, upper, check_step(step), None, "revolute")
-
-
-def sample_range(
-    lower: float, upper: float, step: float, *, joint: str = "joint", memory_budget: int | None = None
-) -> np.ndarray:
-    """Samples ``lower + k * step``, ``k = 0 .. n-1``, with ``lower + (n-1) * step == upper`` [rad].
-
-    Raises:
-        GridError: As :func:`sample_count`.
-        GridTooLargeError: The samples would exceed ``memory_budget``.
-
-    """
-    n = sample_count(lower, upper, step, joint=joint)
-    _check_samples(joint, lower, upper, step, n, memory_budget)
-    return _samples(lower, upper, check_step(step), n)
 
 
 def _samples(lower: float, upper: float, step: float, n: int) -> np.ndarray:
@@ -149,18 +132,6 @@ def _samples(lower: float, upper: float, step: float, n: int) -> np.ndarray:
         values = np.linspace(lower, upper, n)
     values.setflags(write=False)
     return values
-
-
-def _check_samples(joint: str, lower: float, upper: float, step: float, n: int, budget: int | None) -> None:
-    check_bytes(
-        f"the {n:.4g} samples of {joint} [{lower:g}, {upper:g}] at step {step:g}",
-        VALUE_BYTES * n,
-        budget=budget,
-        hint=f"give {joint} a narrower range (ranges=) or use a coarser step",
-        fix=("ranges", "step"),
-        name=joint,
-        value=n,
-    )
 
 
 def check_grid_size(

@@ -10,7 +10,7 @@ import pytest
 
 from hand_design import HandModel, HandParameters
 from hand_design.exceptions import GridError, GridTooLargeError, UnknownNameError
-from hand_design.grid import JointGrid, sample_range
+from hand_design.grid import JointGrid, sample_count
 from hand_design.metrics import (
     MetricSettings,
     evaluate_chain,
@@ -132,7 +132,7 @@ def test_bad_steps(bad):
     with pytest.raises(GridError):
         MetricSettings(thumb_step=bad)
     with pytest.raises(GridError):
-        sample_range(0.0, 1.0, bad)
+        sample_count(0.0, 1.0, bad)
 
 
 def test_step_that_does_not_divide_range():
@@ -143,12 +143,12 @@ def test_step_that_does_not_divide_range():
 
 
 def test_samples_include_both_ends():
-    """-90..30 at 5 degrees: 25 samples, both ends, lower + k * step."""
-    v = sample_range(math.radians(-90), math.radians(30), math.radians(5))
+    """Thumb q1, -30..90 at 5 degrees: 25 samples, both ends, lower + k * step."""
+    v = JointGrid.for_chain(HandModel.from_parameters().chain("thumb"), math.radians(5)).values[0]
     assert len(v) == 25
-    assert v[0] == math.radians(-90)
-    assert v[-1] == pytest.approx(math.radians(30), abs=1e-15)
-    assert v[7] == math.radians(-90) + 7 * math.radians(5)
+    assert v[0] == math.radians(-30)
+    assert v[-1] == pytest.approx(math.radians(90), abs=1e-15)
+    assert v[7] == math.radians(-30) + 7 * math.radians(5)
 
 
 def test_grid_too_large_states_size():

@@ -23,7 +23,7 @@ from study_utils import REDUCED_TOML, output_bytes
 from hand_design import budget
 from hand_design.design_sets import DesignSpace, design_count, enumerate_designs
 from hand_design.exceptions import GridError, GridTooLargeError, InvalidParameterError
-from hand_design.grid import MIN_STEP, JointGrid, sample_count, sample_range
+from hand_design.grid import MIN_STEP, JointGrid, sample_count
 from hand_design.hand_parameters import HandParameters
 from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain
@@ -249,12 +249,6 @@ def test_grid_over_the_memory_budget_names_its_size():
     grid = JointGrid.for_chain(chain, math.radians(5))
     with pytest.raises(GridTooLargeError, match="chain 'thumb' on its joint grid 25 x 25 x 25 x 19 x 19"):
         ChainKinematics(hand.model, chain, grid, memory_budget=size.total - 1)
-
-
-def test_sample_range_checks_its_bytes():
-    """sample_range sizes its array first."""
-    with pytest.raises(GridTooLargeError, match=r"the 1e\+08 samples of q .* 763 MiB"):
-        sample_range(0.0, 1.0, 1e-8, joint="q", memory_budget=10**6)
 
 
 def _wide_urdf(tmp_path: Path, limit: str) -> Path:
