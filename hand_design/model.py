@@ -16,7 +16,7 @@ from .exceptions import InvalidParameterError, ModelError, UnknownNameError
 from .hand_parameters import HandParameters
 from .params import CHAIN_NAMES, FINGER_NAMES
 from .sources.load import HandSource
-from .sources.urdf import Coupling, load_urdf
+from .sources.urdf import Coupling, LoadedModel, load_urdf
 from .typed import PinModel
 from .urdf import generate_urdf
 
@@ -63,8 +63,7 @@ class HandModel:
             ModelError: See :func:`hand_design.sources.urdf.load_urdf`.
 
         """
-        src = load_urdf(source, mimic=mimic)
-        hand = cls(src.model, urdf=src.text, couplings=src.couplings, broken=src.broken, path=src.path)
+        hand = cls._of(load_urdf(source, mimic=mimic))
         named = dict(tips) if isinstance(tips, Mapping) else {t: t for t in tips}
         for name, frame in named.items():
             hand.add_chain(name, frame)
@@ -91,15 +90,11 @@ class HandModel:
 
         """
         source = path if isinstance(path, HandSource) else HandSource(Path(path), dict(args or {}), dict(mimic or {}))
-        got = source.read()
-        return cls(
-            got.model,  # type: ignore[arg-type]
-            urdf=got.urdf,
-            couplings=got.couplings,  # type: ignore[arg-type]
-            broken=got.broken,
-            path=got.path,
-            origin=got.origin,
-        )
+        return cls._of(source.read())
+
+    @classmethod
+    def _of(cls, m: LoadedModel) -> HandModel:
+        return cls(m.model, urdf=m.urdf, couplings=m.couplings, broken=m.broken, path=m.path, origin=m.origin)
 
     @classmethod
     def from_parameters(

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..exceptions import InvalidParameterError
 from .mjcf import load_mjcf
-from .urdf import URDFSource, load_urdf
+from .urdf import LoadedModel, load_urdf
 from .xacro import XacroTemplate, argument_text, is_xacro
 
 #: File name endings of MJCF models.
@@ -37,23 +37,6 @@ def parse_arguments(items: Iterable[str], what: str = "--arg") -> dict[str, str]
             raise InvalidParameterError(f"{what} given twice for argument {name!r}", name=what, value=name)
         out[name] = value
     return out
-
-
-@dataclass(frozen=True)
-class LoadedModel:
-    """A model read from a source, before it becomes a :class:`~hand_design.model.HandModel`."""
-
-    urdf: str | None
-    model: object = field(repr=False)
-    couplings: Mapping[str, object] = field(default_factory=dict)
-    broken: Mapping[str, str] = field(default_factory=dict)
-    path: Path | None = None
-    origin: str = ""
-
-    @classmethod
-    def of_urdf(cls, src: URDFSource, path: Path | None, origin: str = "") -> LoadedModel:
-        """The model of a read URDF, its file ``path`` (the template's, for an expansion)."""
-        return cls(src.text, src.model, src.couplings, src.broken, path, origin)
 
 
 @dataclass(frozen=True)
@@ -106,5 +89,5 @@ class HandSource:
         if kind == "xacro":
             text = XacroTemplate.read(self.path).expand(self.args)
             src = load_urdf(text, mimic=dict(self.mimic) or None)
-            return LoadedModel.of_urdf(src, self.path.resolve(), f"the expansion of {self.describe()}")
-        return LoadedModel.of_urdf(load_urdf(self.path, mimic=dict(self.mimic) or None), self.path)
+            return replace(src, path=self.path.resolve(), origin=f"the expansion of {self.describe()}")
+        return load_urdf(self.path, mimic=dict(self.mimic) or None)

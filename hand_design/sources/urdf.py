@@ -52,14 +52,15 @@ class Coupling:
 
 
 @dataclass(frozen=True)
-class URDFSource:
-    """A URDF read for evaluation."""
+class LoadedModel:
+    """A model read from a source (``urdf``: its URDF text, None for MJCF), before it becomes a ``HandModel``."""
 
-    text: str
+    urdf: str | None
     model: PinModel = field(repr=False)
-    couplings: dict[str, Coupling]
-    broken: dict[str, str]
+    couplings: Mapping[str, Coupling] = field(default_factory=dict)
+    broken: Mapping[str, str] = field(default_factory=dict)
     path: Path | None = None
+    origin: str = ""
 
 
 def _strip_mimics(robot: ET.Element, joints: set[str]) -> str:
@@ -89,7 +90,7 @@ def _override_mimics(robot: ET.Element, overrides: Mapping[str, tuple[str, float
 
 def load_urdf(
     source: str | os.PathLike[str], *, mimic: Mapping[str, tuple[str, float, float]] | None = None
-) -> URDFSource:
+) -> LoadedModel:
     """Read (``str``: URDF text, else a file path), validate and build a URDF.
 
     ``mimic``: ``{joint: (master, multiplier, offset)}`` replacing or adding ``<mimic>`` tags.
@@ -119,4 +120,4 @@ def load_urdf(
     for name in mimics:
         driver, scale, offset = resolve_mimic(mimics, name)
         couplings[name] = Coupling(name, driver, float(scale), float(offset), native)
-    return URDFSource(text=text, model=model, couplings=couplings, broken=broken, path=path)
+    return LoadedModel(text, model, couplings, broken, path)
