@@ -61,6 +61,14 @@ def unpack(keys: np.ndarray) -> np.ndarray:
     return np.stack([(keys >> (2 * KEY_BITS)) & _MASK, (keys >> KEY_BITS) & _MASK, keys & _MASK], axis=1) - KEY_OFFSET
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """``a`` itself if read-only, else a read-only copy."""
+    if a.flags.writeable:
+        a = a.copy()
+        a.setflags(write=False)
+    return a
+
+
 @dataclass(frozen=True, eq=False)
 class VoxelSet:
     """A set of voxels of one size."""
@@ -71,10 +79,7 @@ class VoxelSet:
     bins: int = 0
 
     def __post_init__(self) -> None:
-        keys = np.asarray(self.keys, dtype=np.int64)
-        if keys.flags.writeable:
-            keys = keys.copy()
-            keys.setflags(write=False)
+        keys = _read_only(np.asarray(self.keys, dtype=np.int64))
         object.__setattr__(self, "keys", keys)
         if self.orientations is not None:
             masks = np.asarray(self.orientations, dtype=np.uint64)
@@ -84,10 +89,7 @@ class VoxelSet:
                     name="orientations",
                     value=masks.shape,
                 )
-            if masks.flags.writeable:
-                masks = masks.copy()
-                masks.setflags(write=False)
-            object.__setattr__(self, "orientations", masks)
+            object.__setattr__(self, "orientations", _read_only(masks))
 
     @classmethod
     def from_points(cls, points: np.ndarray, voxel_size: float, eps: float = VOXEL_EPS) -> VoxelSet:
