@@ -11,7 +11,6 @@ import sys
 from collections.abc import Callable, Sequence
 from functools import lru_cache
 from pathlib import Path
-from typing import overload
 
 from ._io import atomic_write_text
 from .exceptions import ModelError, one_line
@@ -141,50 +140,39 @@ def _load_cached(path: Path, digest: str) -> str | None:
         return None
 
 
-@overload
-def cached_urdf(
+def find_cached_urdf(
     params: HandParameters,
     directory: str | os.PathLike[str] | None,
     *,
-    thumb: bool = ...,
-    fingers: bool | Sequence[str] = ...,
-    visuals: bool = ...,
-) -> str: ...
-@overload
-def cached_urdf(
-    params: HandParameters,
-    directory: str | os.PathLike[str] | None,
-    *,
-    generate: bool,
-    thumb: bool = ...,
-    fingers: bool | Sequence[str] = ...,
-    visuals: bool = ...,
-) -> str | None: ...
-
-
-def cached_urdf(
-    params: HandParameters,
-    directory: str | os.PathLike[str] | None,
-    *,
-    generate: bool = True,
     thumb: bool = True,
     fingers: bool | Sequence[str] = True,
     visuals: bool = True,
 ) -> str | None:
+    """The URDF cached under ``directory`` for these arguments, or None when not cached or not valid (then removed)."""
+    if directory is None:
+        return None
+    digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
+    return _load_cached(Path(directory) / f"{digest}.urdf", digest)
+
+
+def cached_urdf(
+    params: HandParameters,
+    directory: str | os.PathLike[str] | None,
+    *,
+    thumb: bool = True,
+    fingers: bool | Sequence[str] = True,
+    visuals: bool = True,
+) -> str:
     """:func:`generate_urdf`, cached under ``directory`` by :func:`urdf_arguments_digest`.
 
-    An entry that does not verify is logged as corrupt (``hand_design.cache`` logger), removed and
-    regenerated. With ``generate=False``, a URDF not cached (or not valid) yet gives None.
+    An entry that does not verify is logged as corrupt (``hand_design.cache`` logger), removed and regenerated.
     """
-    if directory is None:
-        return generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals) if generate else None
-    digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
-    path = Path(directory) / f"{digest}.urdf"
-    text = _load_cached(path, digest)
-    if text is not None or not generate:
-        return text
-    text = generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals)
-    _write_entry(path, text, digest)
+    text = find_cached_urdf(params, directory, thumb=thumb, fingers=fingers, visuals=visuals)
+    if text is None:
+        text = generate_urdf(params, thumb=thumb, fingers=fingers, visuals=visuals)
+        if directory is not None:
+            digest = urdf_arguments_digest(params, thumb=thumb, fingers=fingers, visuals=visuals)
+            _write_entry(Path(directory) / f"{digest}.urdf", text, digest)
     return text
 
 

@@ -29,7 +29,7 @@ from hand_design.kinematics import ChainKinematics
 from hand_design.metrics import MetricSettings, evaluate_chain
 from hand_design.model import HandModel
 from hand_design.params import DesignRule
-from hand_design.urdf import cached_urdf, generate_urdf, store_cached_urdf, urdf_arguments_digest
+from hand_design.urdf import cached_urdf, find_cached_urdf, generate_urdf, store_cached_urdf, urdf_arguments_digest
 from hand_design.voxel_accumulator import DENSE_LIMIT, VoxelAccumulator
 from hand_design.voxels import VoxelSet, overlap_counts, voxel_indices
 
@@ -458,28 +458,28 @@ def test_enumerate_designs_checks_its_own_count():
 def test_cached_urdf_carries_a_checksum_and_returns_the_generated_text(tmp_path):
     """The entry is the text and a checksum line; the text returned (and given to Pinocchio) is the generated one."""
     params = HandParameters()
-    text = cached_urdf(params, tmp_path, visuals=False, generate=True)
+    text = cached_urdf(params, tmp_path, visuals=False)
     assert text == generate_urdf(params, visuals=False)
     digest = urdf_arguments_digest(params, visuals=False)
     entry = (tmp_path / f"{digest}.urdf").read_text()
     assert entry.startswith(text)
     assert re.fullmatch(r"<!-- sha256:[0-9a-f]{64} -->\n", entry[len(text) :])
-    assert cached_urdf(params, tmp_path, visuals=False, generate=False) == text
+    assert find_cached_urdf(params, tmp_path, visuals=False) == text
 
 
 def test_edited_urdf_entry_is_discarded_and_regenerated(tmp_path, caplog):
     """Editing one number of a cached URDF no longer changes results: the entry fails its checksum."""
     params = HandParameters()
-    text = cached_urdf(params, tmp_path, visuals=False, generate=True)
+    text = cached_urdf(params, tmp_path, visuals=False)
     path = tmp_path / f"{urdf_arguments_digest(params, visuals=False)}.urdf"
     edited = path.read_text().replace('xyz="0.17 0.0 0.0"', 'xyz="0.18 0.0 0.0"', 1)
     assert edited != path.read_text()
     path.write_text(edited)
     with caplog.at_level("WARNING", logger="hand_design.cache"):
-        assert cached_urdf(params, tmp_path, visuals=False, generate=False) is None
+        assert find_cached_urdf(params, tmp_path, visuals=False) is None
     assert any("corrupt" in r.message and "checksum mismatch" in r.message for r in caplog.records)
     assert not path.exists()
-    assert cached_urdf(params, tmp_path, visuals=False, generate=True) == text
+    assert cached_urdf(params, tmp_path, visuals=False) == text
     for broken in (text, path.read_text()[:-10], path.read_text() + " "):  # old format, truncated, appended
         path.write_text(broken)
         assert cached_urdf(params, tmp_path, visuals=False) == text
@@ -487,7 +487,7 @@ def test_edited_urdf_entry_is_discarded_and_regenerated(tmp_path, caplog):
     renamed.mkdir()
     other = HandParameters().with_lengths(thumb=(0.31, 0.1, 0.1))
     shutil.copy(path, renamed / f"{urdf_arguments_digest(other, visuals=False)}.urdf")
-    assert cached_urdf(other, renamed, visuals=False, generate=False) is None  # an entry under another name
+    assert find_cached_urdf(other, renamed, visuals=False) is None  # an entry under another name
 
 
 def test_store_cached_urdf_writes_the_checked_format(tmp_path):
@@ -495,7 +495,7 @@ def test_store_cached_urdf_writes_the_checked_format(tmp_path):
     params = HandParameters()
     text = generate_urdf(params, thumb=False, visuals=False)
     store_cached_urdf(params, tmp_path, text, thumb=False, visuals=False)
-    assert cached_urdf(params, tmp_path, thumb=False, visuals=False, generate=False) == text
+    assert find_cached_urdf(params, tmp_path, thumb=False, visuals=False) == text
 
 
 def test_study_with_an_edited_urdf_entry_recomputes_it(tmp_path, caplog):

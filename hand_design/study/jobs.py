@@ -10,7 +10,7 @@ from ..hand_parameters import HandParameters
 from ..metrics import ChainMetrics, MetricSettings, evaluate_chain
 from ..model import HandModel
 from ..params import FINGER_NAMES
-from ..urdf import cached_urdf, store_cached_urdf
+from ..urdf import cached_urdf, find_cached_urdf, store_cached_urdf
 from .cache import content_key
 
 #: Kinds of a :class:`DesignJob`: the thumb, the four fingers together, or one finger.
@@ -75,7 +75,8 @@ class DesignJob:
     def urdf(self, urdf_dir: str | None, *, generate: bool = True) -> str | None:
         """The URDF of this job's chains only (thumb, four fingers or one), kinematics only, cached in ``urdf_dir``."""
         thumb, fingers = self.urdf_chains()
-        return cached_urdf(self.params(), urdf_dir, generate=generate, thumb=thumb, fingers=fingers, visuals=False)
+        find = cached_urdf if generate else find_cached_urdf
+        return find(self.params(), urdf_dir, thumb=thumb, fingers=fingers, visuals=False)
 
     def store_urdf(self, urdf: str, urdf_dir: str) -> None:
         """Store ``urdf``, this job's URDF as a remote worker returned it, in the URDF cache ``urdf_dir``."""
