@@ -33,11 +33,6 @@ def _dims(lo: np.ndarray, hi: np.ndarray, voxel_size: float, eps: float) -> tupl
     return first, last
 
 
-def _voxel_count(lo: np.ndarray, hi: np.ndarray, voxel_size: float, eps: float) -> int:
-    first, last = _dims(lo, hi, voxel_size, eps)
-    return math.prod(int(b - a) + 1 for a, b in zip(first, last))
-
-
 def fitting_voxel_size(
     lo: np.ndarray,
     hi: np.ndarray,
@@ -50,7 +45,7 @@ def fitting_voxel_size(
     budget = memory_budget_of(memory_budget)
 
     def fits(v: float) -> bool:
-        count = _voxel_count(lo, hi, v, eps)
+        count = math.prod(int(b - a) + 1 for a, b in zip(*_dims(lo, hi, v, eps)))
         return count <= DENSE_LIMIT and voxel_bytes(count, configurations, dense=True) <= budget
 
     extent = float(np.max(np.asarray(hi, dtype=np.float64) - np.asarray(lo, dtype=np.float64)))

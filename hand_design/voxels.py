@@ -138,13 +138,10 @@ class VoxelSet:
         """Voxel centres (N, 3) in the root frame."""
         return (self.indices + 0.5) * self.voxel_size
 
-    def _check_same_size(self, other: VoxelSet) -> None:
-        if self.voxel_size != other.voxel_size:
-            raise GridError(f"cannot combine voxel sets of sizes {self.voxel_size!r} and {other.voxel_size!r}")
-
     def intersection(self, other: VoxelSet) -> VoxelSet:
         """Voxels in both sets (without orientation masks)."""
-        self._check_same_size(other)
+        if self.voxel_size != other.voxel_size:
+            raise GridError(f"cannot combine voxel sets of sizes {self.voxel_size!r} and {other.voxel_size!r}")
         return VoxelSet(np.intersect1d(self.keys, other.keys, assume_unique=True), self.voxel_size)
 
     def positions(self) -> VoxelSet:
@@ -153,8 +150,7 @@ class VoxelSet:
 
     def intersection_count(self, other: VoxelSet) -> int:
         """``|self ∩ other|``."""
-        self._check_same_size(other)
-        return int(np.intersect1d(self.keys, other.keys, assume_unique=True).size)
+        return len(self.intersection(other))
 
 
 def masks_by_key(keys: np.ndarray, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
