@@ -87,12 +87,10 @@ def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str]
     with contextlib.suppress(FileNotFoundError, NotADirectoryError):
         for entry in sorted(os.scandir(d), key=lambda e: e.name):
             target = temporary_target(entry.name)
-            if target is None or (targets is not None and not any(fnmatch.fnmatchcase(target, t) for t in targets)):
-                continue
-            if not entry.is_file(follow_symlinks=False):
-                continue
-            remove_file(d / entry.name)
-            removed.append(d / entry.name)
+            keep = target is not None and (targets is None or any(fnmatch.fnmatchcase(target, t) for t in targets))
+            if keep and entry.is_file(follow_symlinks=False):
+                remove_file(d / entry.name)
+                removed.append(d / entry.name)
     return removed
 
 
