@@ -256,9 +256,7 @@ class HandModel:
         import pinocchio as pin
 
         m = self.model
-        vals = dict(values or {})
-        vals.update(dict(chain.held))
-        q = self.configuration(vals)
+        q = self.configuration({**(values or {}), **dict(chain.held)})
         data = m.createData()
         pin.framesForwardKinematics(m, data, q)
         world = data.oMf[chain.tip_frame_id].act(np.asarray(chain.tip_offset))

@@ -166,9 +166,8 @@ def _split(model: PinModel, names: Mapping[str, Sequence[str]]) -> tuple[PinMode
         joint_map[j] = ids[-1]
         sub_ids[j] = ids
         new.inertias[ids[-1]] = model.inertias[j]
-    new.armature[:] = model.armature
-    new.rotorInertia[:] = model.rotorInertia
-    new.rotorGearRatio[:] = model.rotorGearRatio
+    for attribute in ("armature", "rotorInertia", "rotorGearRatio"):
+        getattr(new, attribute)[:] = getattr(model, attribute)
     for entry in model.referenceConfigurations:  # e.g. MJCF keyframes; the q layout is unchanged
         new.referenceConfigurations[entry.key()] = entry.data()
     frame_map = {0: 0}
