@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 from .. import __version__
 from ..exceptions import GridTooLargeError, UnknownNameError
@@ -68,14 +69,7 @@ class ResolutionStudy:
 
     def volume(self, chain: str, voxel_size: float, joint_step: float) -> float:
         """The tabulated volume."""
-        for r in self.rows:
-            if (r.chain, r.voxel_size, r.joint_step) == (chain, voxel_size, joint_step):
-                return r.volume
-        raise UnknownNameError(
-            "resolution row",
-            (chain, voxel_size, joint_step),
-            [(r.chain, r.voxel_size, r.joint_step) for r in self.rows],
-        )
+        return _find(self.rows, "resolution row", chain, voxel_size, joint_step).volume
 
     def as_dict(self, tolerance: float | None = None) -> dict:
         """JSON-ready rows and choices (steps in degrees); ``tolerance`` replaces the study's."""
@@ -115,12 +109,15 @@ class ResolutionStudy:
 
     def choice(self, chain: str, voxel_size: float) -> ResolutionChoice:
         """The choice of one chain and voxel size."""
-        for c in self.choices:
-            if (c.chain, c.voxel_size) == (chain, voxel_size):
-                return c
-        raise UnknownNameError(
-            "resolution choice", (chain, voxel_size), [(c.chain, c.voxel_size) for c in self.choices]
-        )
+        return _find(self.choices, "resolution choice", chain, voxel_size)
+
+
+def _find(items: Sequence[Any], what: str, *key: object) -> Any:
+    """The item of ``items`` whose (chain, voxel size[, joint step]) is ``key``, else UnknownNameError."""
+    keys = [(x.chain, x.voxel_size, x.joint_step)[: len(key)] for x in items]
+    if key not in keys:
+        raise UnknownNameError(what, key, keys)
+    return items[keys.index(key)]
 
 
 def choose_steps(volumes: dict[float, float], tolerance: float) -> tuple[float, bool, float]:
@@ -142,71 +139,68 @@ def choose_steps(volumes: dict[float, float], tolerance: float) -> tuple[float, 
     return steps[-1], False, math.nan
 
 
+def _counts(hand: HandModel, chain: str, step: float, voxel_sizes: Sequence[float], sampling: Sampling) -> list[int]:
+    grid = JointGrid.for_chain(
+        hand.chain(chain),
+        step,
+        linear_step=sampling.linear_step,
+        fit_step=sampling.fit_step,
+        max_configurations=sampling.max_configurations,
+    )
+    sets = workspace_voxels(hand, chain, step, voxel_sizes, eps=sampling.eps, grid=grid)
+    return [sets[v].count for v in voxel_sizes]
+
+
 def sweep_volumes(
     hand: HandModel,
     chains: Sequence[str],
     steps: Sequence[float],
     voxel_sizes: Sequence[float],
     sampling: Sampling,
+    tolerance: float,
     *,
     skip_too_large: bool = False,
-    cached: Callable[[str, float, Callable[[], list[int]]], list[int]] | None = None,
+    cache: DesignCache = DesignCache(None),  # noqa: B008 (it holds no state when disabled)
+    cache_key: Mapping[str, object] = {},
     on_step: Callable[[str, float], None] | None = None,
-) -> tuple[list[ResolutionRow], dict[str, list[float]]]:
-    """The one resolution sweep: each chain's voxel count at each joint step and voxel size.
+) -> ResolutionStudy:
+    """The one resolution study: each chain's voxel count at each joint step and voxel size, and the choices.
 
     Args:
-        hand: The hand model; ``chains`` name chains of it.
+        hand: The hand model; ``chains`` name chains of it, in order.
         chains: The chains, in order.
         steps: Joint steps [rad].
         voxel_sizes: Voxel edges.
         sampling: Its ``eps``, ``linear_step``, ``fit_step`` and ``max_configurations`` apply.
+        tolerance: Relative tolerance of :func:`choose_steps`.
         skip_too_large: A grid over the budget is skipped (and reported) instead of raising.
-        cached: ``cached(chain, step, compute)``: the counts of one chain and step, from a cache
-            or ``compute()``.
+        cache: Where the counts of each chain and step are cached (none by default).
+        cache_key: What the counts depend on besides the chain and step.
         on_step: Called after each chain and step.
-
-    Returns:
-        The rows (chain, then step, then voxel size) and ``{chain: skipped steps}``.
 
     """
     rows: list[ResolutionRow] = []
     skipped: dict[str, list[float]] = {c: [] for c in chains}
-    for chain in chains:
-        for step in steps:
-
-            def compute(chain: str = chain, step: float = step) -> list[int]:
-                grid = JointGrid.for_chain(
-                    hand.chain(chain),
-                    step,
-                    linear_step=sampling.linear_step,
-                    fit_step=sampling.fit_step,
-                    max_configurations=sampling.max_configurations,
-                )
-                sets = workspace_voxels(hand, chain, step, voxel_sizes, eps=sampling.eps, grid=grid)
-                return [sets[v].count for v in voxel_sizes]
-
+    for chain, step in itertools.product(chains, steps):
+        key = content_key({**cache_key, "chain": chain, "step": repr(step)})
+        counts = cache.load_json(key)
+        if counts is None:
             try:
-                counts = compute() if cached is None else cached(chain, step, compute)
+                counts = _counts(hand, chain, step, voxel_sizes, sampling)
             except GridTooLargeError:
                 if not skip_too_large:
                     raise
                 skipped[chain].append(step)
                 continue
-            rows += [ResolutionRow(chain, v, step, int(n), int(n) * v**3) for v, n in zip(voxel_sizes, counts)]
-            if on_step is not None:
-                on_step(chain, step)
-    return rows, skipped
-
-
-def choose(rows: Sequence[ResolutionRow], tolerance: float) -> tuple[ResolutionChoice, ...]:
-    """Per chain and voxel size (in the rows' order), the chosen step (:func:`choose_steps`)."""
+            cache.store_json(key, counts)
+        rows += [ResolutionRow(chain, v, step, int(n), int(n) * v**3) for v, n in zip(voxel_sizes, counts)]
+        if on_step is not None:
+            on_step(chain, step)
     choices = []
     for chain, size in dict.fromkeys((r.chain, r.voxel_size) for r in rows):
         vols = {r.joint_step: r.volume for r in rows if r.chain == chain and r.voxel_size == size}
-        step, ok, change = choose_steps(vols, tolerance)
-        choices.append(ResolutionChoice(chain, size, step, ok, change))
-    return tuple(choices)
+        choices.append(ResolutionChoice(chain, size, *choose_steps(vols, tolerance)))
+    return ResolutionStudy(tuple(rows), tuple(choices), tolerance, skipped if skip_too_large else None)
 
 
 def resolution_study(
@@ -220,33 +214,19 @@ def resolution_study(
     cache = cache or DesignCache(None)
     params = config.hand.with_lengths(thumb=res.thumb, finger=res.finger)
     urdf = cached_urdf(params, cache.urdf_dir)
+    sampling = replace(config.metrics.sampling, max_configurations=None)
+    key = {
+        "package": __version__,
+        "kind": "resolution",
+        "urdf": content_key({"text": urdf}),
+        "voxel_sizes": [repr(v) for v in res.voxel_sizes],
+        "eps": repr(sampling.eps),
+    }
     hand = HandModel.from_parameters(params, urdf=urdf)
-    sampling = config.metrics.sampling
-    eps = sampling.eps
-
-    def cached(chain: str, step: float, compute: Callable[[], list[int]]) -> list[int]:
-        key = content_key(
-            {
-                "package": __version__,
-                "kind": "resolution",
-                "urdf": content_key({"text": urdf}),
-                "chain": chain,
-                "step": repr(step),
-                "voxel_sizes": [repr(v) for v in res.voxel_sizes],
-                "eps": repr(eps),
-            }
-        )
-        counts = cache.load_json(key)
-        if counts is None:
-            counts = compute()
-            cache.store_json(key, counts)
-        return counts
-
-    rows, _ = sweep_volumes(
-        hand, CHAINS, res.joint_steps, res.voxel_sizes, replace(sampling, max_configurations=None), cached=cached,
+    return sweep_volumes(
+        hand, CHAINS, res.joint_steps, res.voxel_sizes, sampling, res.tolerance, cache=cache, cache_key=key,
         on_step=on_step,
     )  # fmt: skip
-    return ResolutionStudy(tuple(rows), choose(rows, res.tolerance), res.tolerance)
 
 
 def model_resolution(
@@ -268,9 +248,7 @@ def model_resolution(
     )
     chains = spec.build(hand)
     hand.chains.update(chains)
-    names = list(chains)
-    reach = max(chain_reach(hand.model, hand.chain(t)) for t in names)
+    reach = max(chain_reach(hand.model, c) for c in chains.values())
     sizes = [reach * f for f in VOXEL_FRACTIONS]
     steps = [math.radians(deg) for deg in steps_deg]
-    rows, skipped = sweep_volumes(hand, names, steps, sizes, sampling, skip_too_large=True)
-    return ResolutionStudy(tuple(rows), choose(rows, tolerance), tolerance, skipped)
+    return sweep_volumes(hand, list(chains), steps, sizes, sampling, tolerance, skip_too_large=True)
