@@ -9,18 +9,19 @@ orientation masks (``n_keys x words``), and the sha256 of all that precedes.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
 import os
 import struct
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._io import atomic_write_bytes, atomic_write_text
+from .._io import atomic_write_bytes
 from ..exceptions import InvalidParameterError, OutputError
 from ..metrics import ChainMetrics
 from ..voxels import VoxelSet
@@ -118,71 +119,57 @@ class DesignCache:
         """Where written tables are cached (see :func:`hand_design.study.outputs.write_outputs`)."""
         return None if self.directory is None else self.directory / "tables"
 
-    def _path(self, key: str) -> Path:
+    def _path(self, key: str, kind: str = "designs") -> Path:
         assert self.directory is not None
+        if kind == "small":
+            return self.directory / "small" / f"{key}.json"
         return self.directory / "designs" / key[:2] / f"{key}.hdc"
+
+    def _read(self, key: str, kind: str, parse: Callable[[bytes], Any]) -> Any:
+        """``parse`` of the entry's bytes, or None when missing or corrupt (then reported and removed)."""
+        if self.directory is None:
+            return None
+        path = self._path(key, kind)
+        try:
+            return parse(path.read_bytes())
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError, KeyError, TypeError, struct.error) as exc:
+            log.warning("cache entry %s is corrupt or unreadable (%s); recomputing", path, exc)
+            self.corrupt += 1
+            with contextlib.suppress(OSError):
+                path.unlink()
+            return None
+
+    def _write(self, key: str, kind: str, data: bytes) -> None:
+        if self.directory is not None:
+            path = self._path(key, kind)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(path, data, durable=False)  # checksummed: no fsync needed
 
     def load(self, key: str) -> tuple[ChainMetrics, ...] | None:
         """The entry for ``key``, or None when missing or corrupt (then reported and removed)."""
-        if self.directory is None:
-            return None
-        path = self._path(key)
-        try:
-            data = path.read_bytes()
-        except FileNotFoundError:
-            return None
-        except OSError as exc:
-            log.warning("cache entry %s unreadable (%s); recomputing", path, exc)
-            self.corrupt += 1
-            return None
-        try:
-            return decode(data, key)
-        except (ValueError, KeyError, TypeError, json.JSONDecodeError, struct.error) as exc:
-            log.warning("cache entry %s is corrupt (%s); recomputing", path, exc)
-            self.corrupt += 1
-            try:
-                path.unlink()
-            except OSError:
-                pass
-            return None
+        return self._read(key, "designs", lambda data: decode(data, key))
 
     def store(self, key: str, chains: Sequence[ChainMetrics]) -> None:
         """Write the entry for ``key`` atomically."""
-        if self.directory is None:
-            return
-        path = self._path(key)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(path, encode(key, chains), durable=False)  # checksummed: no fsync needed
-
-    def _json_path(self, key: str) -> Path:
-        assert self.directory is not None
-        return self.directory / "small" / f"{key}.json"
+        self._write(key, "designs", encode(key, chains))
 
     def load_json(self, key: str) -> Any:
-        """A small JSON entry, or None when missing or corrupt (then reported)."""
-        if self.directory is None:
-            return None
-        path = self._json_path(key)
-        try:
-            doc = json.loads(path.read_text(encoding="utf-8"))
+        """A small JSON entry, or None when missing or corrupt (then reported and removed)."""
+
+        def parse(data: bytes) -> Any:
+            doc = json.loads(data)
             if doc["key"] != key or doc["sha256"] != content_key(doc["value"]):
                 raise InvalidParameterError("checksum mismatch", name="cache entry")
             return doc["value"]
-        except FileNotFoundError:
-            return None
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            log.warning("cache entry %s is corrupt (%s); recomputing", path, exc)
-            self.corrupt += 1
-            return None
+
+        return self._read(key, "small", parse)
 
     def store_json(self, key: str, value: object) -> None:
         """Write a small JSON entry atomically."""
-        if self.directory is None:
-            return
-        path = self._json_path(key)
-        path.parent.mkdir(parents=True, exist_ok=True)
         doc = {"key": key, "sha256": content_key(value), "value": value}
-        atomic_write_text(path, json.dumps(doc, sort_keys=True), durable=False)  # checksummed
+        self._write(key, "small", json.dumps(doc, sort_keys=True).encode())
 
 
 #: Environment variable naming the design cache folder (an absolute path).
