@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 from .exceptions import InvalidParameterError, UnknownNameError
 from .mounts import MOUNT_FIELDS, FingerLayout, Mount
@@ -32,15 +31,26 @@ from .params import (
 )
 
 
+def _parts(chain: str) -> tuple[str, ...]:
+    return THUMB_LENGTH_NAMES if chain == "thumb" else FINGER_LENGTH_NAMES
+
+
+def _labels(chain: str) -> tuple[str, ...]:
+    return THUMB_JOINT_LABELS if chain == "thumb" else FINGER_JOINT_LABELS
+
+
+_HAND_WIDE = ("finger_d", "thumb_a0", "thumb_a1")
+
+
 def _design_parameters() -> dict[str, str]:
-    out = {"finger_d": "length", "thumb_a0": "length", "thumb_a1": "length"}
+    out = dict.fromkeys(_HAND_WIDE, "length")
     for chain in CHAIN_NAMES:
-        parts = THUMB_LENGTH_NAMES if chain == "thumb" else (*FINGER_LENGTH_NAMES, "offset")
-        labels = THUMB_JOINT_LABELS if chain == "thumb" else FINGER_JOINT_LABELS
-        out.update({f"{chain}_{part}": "length" for part in parts})
+        out.update(
+            {f"{chain}_{part}": "length" for part in (*_parts(chain), *(("offset",) if chain != "thumb" else ()))}
+        )
         out.update({f"{chain}_{k}": "length" for k in MOUNT_FIELDS[:3]})
         out.update({f"{chain}_{k}": "angle" for k in MOUNT_FIELDS[3:]})
-        out.update({f"{chain}_{lab}_{bound}": "angle" for lab in labels for bound in ("lower", "upper")})
+        out.update({f"{chain}_{lab}_{bound}": "angle" for lab in _labels(chain) for bound in ("lower", "upper")})
     return out
 
 
@@ -48,33 +58,7 @@ def _design_parameters() -> dict[str, str]:
 #: argument names of ``urdf_templates/hand.urdf.xacro`` (angles in radians, lengths in HL).
 DESIGN_PARAMETERS: dict[str, str] = _design_parameters()
 #: Design parameters that must be > 0 (the others need only be finite).
-_POSITIVE_PARAMETERS = frozenset(
-    ["finger_d", "thumb_a0", "thumb_a1"]
-    + [f"thumb_{part}" for part in THUMB_LENGTH_NAMES]
-    + [f"{f}_{part}" for f in FINGER_NAMES for part in FINGER_LENGTH_NAMES]
-)
-
-
-_HAND_WIDE = ("finger_d", "thumb_a0", "thumb_a1")
-
-
-def _locate(name: str) -> tuple[str, str, Any]:
-    """``(kind, chain, where)`` of design parameter ``name``: kind ``"hand"``, ``"mount"`` (where: the field),
-    ``"offset"``, ``"lengths"`` (where: the index) or ``"ranges"`` (where: (joint index, 0 lower / 1 upper)).
-    """  # noqa: D205
-    if name in _HAND_WIDE:
-        return "hand", "", name
-    chain, rest = name.split("_", 1)
-    if rest in MOUNT_FIELDS:
-        return "mount", chain, rest
-    if rest == "offset":
-        return "offset", chain, None
-    parts = THUMB_LENGTH_NAMES if chain == "thumb" else FINGER_LENGTH_NAMES
-    if rest in parts:
-        return "lengths", chain, parts.index(rest)
-    label, bound = rest.split("_")
-    labels = THUMB_JOINT_LABELS if chain == "thumb" else FINGER_JOINT_LABELS
-    return "ranges", chain, (labels.index(label), 0 if bound == "lower" else 1)
+_POSITIVE_PARAMETERS = frozenset([*_HAND_WIDE, *(f"{c}_{part}" for c in CHAIN_NAMES for part in _parts(c))])
 
 
 @dataclass(frozen=True)
@@ -137,45 +121,31 @@ class HandParameters:
                 rng.check(f"{label} {lab}")
         if len(self.thumb_flexion) != len(THUMB_JOINT_LABELS) or len(self.finger_flexion) != len(FINGER_JOINT_LABELS):
             raise InvalidParameterError("flexion masks must have one entry per chain joint (5 thumb, 4 finger)")
-        self._canonicalise(self.finger, tol)
+        self._canonicalise(tol)
 
-    def _canonicalise(self, finger: tuple[float, ...], tol: float) -> None:
+    def _canonicalise(self, tol: float) -> None:
         """Check the per-finger overrides and mounts and bring them to their canonical form."""
-        lengths = {
-            name: parse_lengths(name, value)  # type: ignore[arg-type]
-            for name, value in named_pairs("finger_lengths", self.finger_lengths, FINGER_NAMES, "finger").items()
-        }
-        if len(lengths) == len(FINGER_NAMES) and len(set(lengths.values())) == 1:
-            finger = lengths[FINGER_NAMES[0]]
-            object.__setattr__(self, "finger", finger)
-            object.__setattr__(self, "finger_length", chain_total("finger", finger, self.finger_length, tol))
-            lengths = {}
-        object.__setattr__(
-            self,
-            "finger_lengths",
-            tuple((n, lengths[n]) for n in FINGER_NAMES if n in lengths and lengths[n] != finger),
-        )
 
-        ranges: dict[str, tuple[JointRange, ...]] = {}
-        given = named_pairs("finger_joint_ranges", self.finger_joint_ranges, FINGER_NAMES, "finger")
-        for name, value in given.items():
+        def ranges(name: str, value: object) -> tuple[JointRange, ...]:
             if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 4:
                 raise InvalidParameterError(
-                    f"finger_joint_ranges of {name} must hold 4 ranges (q2..q5), not {value!r}",
-                    name=name,
-                    value=value,
+                    f"finger_joint_ranges of {name} must hold 4 ranges (q2..q5), not {value!r}", name=name, value=value
                 )
-            ranges[name] = tuple(as_range(f"{name} {lab}", r) for lab, r in zip(FINGER_JOINT_LABELS, value))
-        if len(ranges) == len(FINGER_NAMES) and len(set(ranges.values())) == 1:
-            object.__setattr__(self, "finger_ranges", ranges[FINGER_NAMES[0]])
-            ranges = {}
-        shared = tuple(self.finger_ranges)
-        object.__setattr__(
-            self,
-            "finger_joint_ranges",
-            tuple((n, ranges[n]) for n in FINGER_NAMES if n in ranges and ranges[n] != shared),
-        )
+            return tuple(as_range(f"{name} {lab}", r) for lab, r in zip(FINGER_JOINT_LABELS, value))
 
+        for label, shared, parse in (
+            ("finger_lengths", "finger", parse_lengths),
+            ("finger_joint_ranges", "finger_ranges", ranges),
+        ):
+            given = {
+                n: parse(n, v) for n, v in named_pairs(label, getattr(self, label), FINGER_NAMES, "finger").items()
+            }
+            if len(given) == len(FINGER_NAMES) and len(set(given.values())) == 1:
+                object.__setattr__(self, shared, given[FINGER_NAMES[0]])
+                given = {}
+            ref = tuple(getattr(self, shared))
+            object.__setattr__(self, label, tuple((n, given[n]) for n in FINGER_NAMES if given.get(n, ref) != ref))
+        object.__setattr__(self, "finger_length", chain_total("finger", self.finger, self.finger_length, tol))
         mounts = named_pairs("mounts", self.mounts, CHAIN_NAMES, "chain")
         for name, mount in mounts.items():
             if not isinstance(mount, Mount):
@@ -241,6 +211,19 @@ class HandParameters:
         mounted = {name for name, _ in self.mounts}
         return not self.finger_lengths and not self.finger_joint_ranges and not (mounted & set(FINGER_NAMES))
 
+    def _values(self) -> dict[str, float]:
+        """Every design parameter's value, ``{name: value}``."""
+        out = {k: float(getattr(self, k)) for k in _HAND_WIDE}
+        offsets = self.layout.offsets()
+        for c in CHAIN_NAMES:
+            out.update(zip((f"{c}_{p}" for p in _parts(c)), self.lengths_of(c)))
+            if c != "thumb":
+                out[f"{c}_offset"] = offsets[c]
+            out.update({f"{c}_{k}": float(getattr(self.mount_of(c), k)) for k in MOUNT_FIELDS})
+            for lab, r in zip(_labels(c), self.ranges_of(c)):
+                out[f"{c}_{lab}_lower"], out[f"{c}_{lab}_upper"] = float(r.lower), float(r.upper)
+        return out
+
     def value(self, name: str) -> float:
         """The value of design parameter ``name`` (:data:`DESIGN_PARAMETERS`; angles in radians).
 
@@ -250,17 +233,7 @@ class HandParameters:
         """
         if name not in DESIGN_PARAMETERS:
             raise UnknownNameError("design parameter", name, sorted(DESIGN_PARAMETERS))
-        kind, chain, where = _locate(name)
-        if kind == "hand":
-            return float(getattr(self, name))
-        if kind == "mount":
-            return float(getattr(self.mount_of(chain), where))
-        if kind == "offset":
-            return self.layout.offsets()[chain]
-        if kind == "lengths":
-            return float(self.lengths_of(chain)[where])
-        joint, bound = where
-        return float(getattr(self.ranges_of(chain)[joint], ("lower", "upper")[bound]))
+        return self._values()[name]
 
     def with_values(self, values: Mapping[str, float]) -> HandParameters:
         """A copy with the design parameters ``values`` (``{name: value}``, angles in radians).
@@ -279,56 +252,28 @@ class HandParameters:
         """
         if not isinstance(values, Mapping):
             raise InvalidParameterError(f"design parameter values must be a mapping {{name: value}}, not {values!r}")
-        checked: dict[str, float] = {}
+        v = self._values()
         for name, raw in values.items():
             if name not in DESIGN_PARAMETERS:
                 raise UnknownNameError("design parameter", name, sorted(DESIGN_PARAMETERS))
-            checked[name] = check_real(name, raw, positive=name in _POSITIVE_PARAMETERS)
-        lengths = {c: list(self.lengths_of(c)) for c in CHAIN_NAMES}
-        ranges = {c: [[r.lower, r.upper] for r in self.ranges_of(c)] for c in CHAIN_NAMES}
-        mounts = {c: {k: getattr(self.mount_of(c), k) for k in MOUNT_FIELDS} for c in CHAIN_NAMES}
-        offsets = self.layout.offsets()
-        changes: dict[str, object] = {}
-        touched: set[tuple[str, str]] = set()
-        for name, v in checked.items():
-            kind, chain, where = _locate(name)
-            if kind == "hand":
-                changes[name] = v
-                continue
-            if kind == "mount":
-                mounts[chain][where] = v
-            elif kind == "offset":
-                offsets[chain] = v
-            elif kind == "lengths":
-                lengths[chain][where] = v
-            else:
-                joint, bound = where
-                ranges[chain][joint][bound] = v
-            touched.add((kind, chain))
-        for chain in CHAIN_NAMES:
-            if ("ranges", chain) in touched:
-                labels = THUMB_JOINT_LABELS if chain == "thumb" else FINGER_JOINT_LABELS
-                for lab, (lo, hi) in zip(labels, ranges[chain]):
-                    if not lo <= hi:
-                        raise invalid_range(f"{chain}_{lab}", lo, hi)
-        kinds = {what for what, _ in touched}
-        fingers = {what for what, c in touched if c != "thumb"}
-        if ("lengths", "thumb") in touched:
-            changes["thumb"] = thumb = tuple(lengths["thumb"])
-            changes["thumb_length"] = chain_total("thumb", thumb, self.thumb_length, self.length_tolerance)
-        if "lengths" in fingers:
-            changes["finger_lengths"] = tuple((f, tuple(lengths[f])) for f in FINGER_NAMES)
-        if ("ranges", "thumb") in touched:
-            changes["thumb_ranges"] = tuple(JointRange(lo, hi) for lo, hi in ranges["thumb"])
-        if "ranges" in fingers:
-            changes["finger_joint_ranges"] = tuple(
-                (f, tuple(JointRange(lo, hi) for lo, hi in ranges[f])) for f in FINGER_NAMES
-            )
-        if "mount" in kinds:
-            changes["mounts"] = tuple((c, Mount(**mounts[c])) for c in CHAIN_NAMES)
-        if "offset" in kinds:
-            changes["layout"] = replace(self.layout, **offsets)
-        return replace(self, **changes)  # type: ignore[arg-type]
+            v[name] = check_real(name, raw, positive=name in _POSITIVE_PARAMETERS)
+        lengths = {c: tuple(v[f"{c}_{p}"] for p in _parts(c)) for c in CHAIN_NAMES}
+        ranges = {c: tuple((v[f"{c}_{q}_lower"], v[f"{c}_{q}_upper"]) for q in _labels(c)) for c in CHAIN_NAMES}
+        for c in CHAIN_NAMES:
+            for q, (lo, hi) in zip(_labels(c), ranges[c]):
+                if not lo <= hi:
+                    raise invalid_range(f"{c}_{q}", lo, hi)
+        return replace(
+            self,
+            **{k: v[k] for k in _HAND_WIDE},
+            thumb=lengths["thumb"],
+            thumb_length=chain_total("thumb", lengths["thumb"], self.thumb_length, self.length_tolerance),
+            finger_lengths=tuple((f, lengths[f]) for f in FINGER_NAMES),
+            thumb_ranges=tuple(JointRange(lo, hi) for lo, hi in ranges["thumb"]),
+            finger_joint_ranges=tuple((f, tuple(JointRange(lo, hi) for lo, hi in ranges[f])) for f in FINGER_NAMES),
+            mounts=tuple((c, Mount(**{k: v[f"{c}_{k}"] for k in MOUNT_FIELDS})) for c in CHAIN_NAMES),
+            layout=replace(self.layout, **{f: v[f"{f}_offset"] for f in FINGER_NAMES}),
+        )
 
     def xacro_arguments(
         self, *, thumb: bool = True, fingers: bool | Sequence[str] = True, visuals: bool = True

@@ -123,18 +123,13 @@ def _run_dask(
     cluster = None
     try:
         if scheduler is None:
+            # in-process workers talk over inproc:// (no socket); process workers over loopback TCP, one thread each
+            local = {"host": "127.0.0.1", "env": {k: "1" for k in _THREAD_VARS}} if processes else {}
+            n = workers or os.cpu_count() or 1
             cluster = LocalCluster(
-                n_workers=workers or os.cpu_count() or 1,
-                threads_per_worker=1,
-                processes=processes,
-                # in-process workers talk over inproc:// (no socket); process workers over loopback TCP
-                **({"host": "127.0.0.1"} if processes else {}),
-                dashboard_address=None,
-                **({"env": {k: "1" for k in _THREAD_VARS}} if processes else {}),
+                n_workers=n, threads_per_worker=1, processes=processes, dashboard_address=None, **local
             )
-            client = Client(cluster, timeout=timeout)
-        else:
-            client = Client(scheduler, timeout=timeout)
+        client = Client(scheduler if cluster is None else cluster, timeout=timeout)
     except (OSError, TimeoutError) as exc:
         if cluster is not None:
             cluster.close()
@@ -201,9 +196,7 @@ def _exit_with(pid: int) -> None:  # pragma: no cover - runs in the worker proce
     while True:
         try:
             os.kill(pid, 0)
-        except ProcessLookupError:
-            os._exit(1)
-        except PermissionError:  # the pid now belongs to another user's process
+        except (ProcessLookupError, PermissionError):  # gone, or the pid now is another user's process
             os._exit(1)
         time.sleep(0.25)
 
@@ -248,7 +241,6 @@ class WorkerPool:
         """
         queue = deque(todo)
         busy = [0] * len(self.conns)
-        started = self.started
         of_conn = {c: w for w, c in enumerate(self.conns)}
         of_sentinel = {p.sentinel: w for w, p in enumerate(self.procs)}
 
@@ -259,16 +251,16 @@ class WorkerPool:
                 try:
                     self.conns[w].send((i, jobs[i], urdf_dir))
                 except OSError as exc:
-                    raise self._died(w, started[w]) from exc
+                    raise self._died(w) from exc
                 busy[w] += 1
 
         def receive(w: int) -> None:
             try:
                 message = self.conns[w].recv()
             except (EOFError, OSError) as exc:
-                raise self._died(w, started[w]) from exc
+                raise self._died(w) from exc
             if message is None:
-                started[w] = True
+                self.started[w] = True
                 return
             i, result, error = message
             busy[w] -= 1
@@ -290,12 +282,12 @@ class WorkerPool:
                     while busy[w] and self.conns[w].poll():
                         receive(w)
                     if busy[w]:
-                        raise self._died(w, started[w])
+                        raise self._died(w)
 
-    def _died(self, w: int, started: bool) -> ExecutorError:
+    def _died(self, w: int) -> ExecutorError:
         proc = self.procs[w]
         proc.join(1.0)
-        if not started:
+        if not self.started[w]:
             return ExecutorError(
                 f"worker processes failed to start (exit status {proc.exitcode}); a script that runs a sweep with "
                 "the 'processes' executor must do so under `if __name__ == \"__main__\":` (or use executor='serial')"
