@@ -6,7 +6,6 @@ Designs are enumerated in integer multiples of the length step, so every length 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 from fractions import Fraction
 
@@ -42,10 +41,9 @@ def units_per_length(step: float) -> int:
 def _rule_units(rule: DesignRule) -> tuple[int, int, int]:
     """``(units per length, total, minimum)`` of ``rule`` in units of its step, checked."""
     per = units_per_length(rule.step)
-    if not (math.isfinite(rule.total) and rule.total > 0):
-        raise InvalidParameterError(f"design total {rule.total!r} must be a positive number")
-    if not (math.isfinite(rule.minimum) and rule.minimum > 0):
-        raise InvalidParameterError(f"design minimum {rule.minimum!r} must be a positive number")
+    for what, x in (("total", rule.total), ("minimum", rule.minimum)):
+        if not (math.isfinite(x) and x > 0):
+            raise InvalidParameterError(f"design {what} {x!r} must be a positive number")
     return per, _units(rule.total, per, "total"), _units(rule.minimum, per, "minimum")
 
 
@@ -81,7 +79,7 @@ def design_count(rule: DesignRule, count: int = 3) -> int:
     return _partitions(r, count)
 
 
-def _fitting_step(rules: tuple[DesignRule, ...], nbytes: Callable[[tuple[int, ...]], int], budget: int) -> str:
+def _fitting_step(rules: tuple[DesignRule, ...], budget: int) -> str:
     """The finest length step ``1/n`` of ``rules`` (one step) whose designs fit ``budget``, for messages."""
     if len({r.step for r in rules}) != 1:
         return "use coarser length steps"
@@ -92,7 +90,7 @@ def _fitting_step(rules: tuple[DesignRule, ...], nbytes: Callable[[tuple[int, ..
             grain = math.lcm(grain, Fraction(x).limit_denominator(per).denominator)
 
     def fits(n: int) -> bool:
-        return nbytes(tuple(design_count(replace(r, step=1 / n)) for r in rules)) <= budget
+        return _table_bytes(tuple(design_count(replace(r, step=1 / n)) for r in rules)) <= budget
 
     if not fits(grain):
         return "no length step fits; raise the budget or the minimum"
@@ -112,12 +110,9 @@ def _fitting_step(rules: tuple[DesignRule, ...], nbytes: Callable[[tuple[int, ..
     return hint
 
 
-def _pair_table_bytes(counts: tuple[int, ...]) -> int:
-    return design_set_bytes(*counts)
-
-
-def _enumeration_bytes(counts: tuple[int, ...]) -> int:
-    return ENUMERATED_DESIGN_BYTES * sum(counts)
+def _table_bytes(counts: tuple[int, ...]) -> int:
+    """Bytes of a study's design and pair tables (two counts: thumb, finger), or of one enumeration."""
+    return design_set_bytes(*counts) if len(counts) == 2 else ENUMERATED_DESIGN_BYTES * sum(counts)
 
 
 def _check_designs(rules: tuple[DesignRule, ...], counts: tuple[int, ...], memory_budget: int | None) -> None:
@@ -127,21 +122,19 @@ def _check_designs(rules: tuple[DesignRule, ...], counts: tuple[int, ...], memor
     """
     steps = ", ".join(dict.fromkeys(f"{r.step:g}" for r in rules))
     if len(counts) == 2:
-        nbytes = _pair_table_bytes
         what = (
             f"length step {steps} gives {format_count(counts[0])} thumb and {format_count(counts[1])} finger "
             f"designs, {format_count(counts[0] * counts[1])} pairs: their design and pair tables"
         )
     else:
-        nbytes = _enumeration_bytes
         what = f"length step {steps} gives {format_count(sum(counts))} designs: enumerating them"
     budget = memory_budget_of(memory_budget)
-    if nbytes(counts) > budget:
+    if _table_bytes(counts) > budget:
         check_bytes(
             what,
-            nbytes(counts),
+            _table_bytes(counts),
             budget=memory_budget,
-            hint=_fitting_step(rules, nbytes, budget),
+            hint=_fitting_step(rules, budget),
             fix=("length_step",),
             name="length_step",
             value=rules[0].step,

@@ -78,11 +78,10 @@ class HandParameters:
         finger_joint_ranges: Per-finger overrides of ``finger_ranges``, ``((finger, 4 ranges), ...)``.
         mounts: Changes of the chains' base poses, ``((chain, Mount), ...)``.
 
-    The last three are kept in a canonical form (so that equal hands compare and
-    hash equal, and share their caches): in chain order, without identity mounts
-    or overrides equal to the shared value; when all four fingers carry the same
-    override, it moves into ``finger`` (``finger_length`` becomes its sum when that
-    differs by more than the tolerance) or ``finger_ranges``.
+    The last three are kept in a canonical form (so that equal hands compare and hash equal, and share their caches): in
+    chain order, without identity mounts or overrides equal to the shared value; when all four fingers carry the same
+    override, it moves into ``finger`` (``finger_length`` becomes its sum when that differs by more than the tolerance)
+    or ``finger_ranges``.
 
     """
 
@@ -111,14 +110,11 @@ class HandParameters:
             lengths = parse_lengths(kind, getattr(self, kind))
             check_sum(kind, lengths, getattr(self, f"{kind}_length"), tol)
             object.__setattr__(self, kind, lengths)
-        for label, ranges, labels in (
-            ("thumb", self.thumb_ranges, THUMB_JOINT_LABELS),
-            ("finger", self.finger_ranges, FINGER_JOINT_LABELS),
-        ):
+            ranges, labels = getattr(self, f"{kind}_ranges"), _labels(kind)
             if len(ranges) != len(labels):
-                raise InvalidParameterError(f"{label}_ranges has {len(ranges)} ranges; expected {len(labels)}")
+                raise InvalidParameterError(f"{kind}_ranges has {len(ranges)} ranges; expected {len(labels)}")
             for lab, rng in zip(labels, ranges):
-                rng.check(f"{label} {lab}")
+                rng.check(f"{kind} {lab}")
         if len(self.thumb_flexion) != len(THUMB_JOINT_LABELS) or len(self.finger_flexion) != len(FINGER_JOINT_LABELS):
             raise InvalidParameterError("flexion masks must have one entry per chain joint (5 thumb, 4 finger)")
         self._canonicalise(tol)
@@ -161,8 +157,7 @@ class HandParameters:
     ) -> HandParameters:
         """Return a copy with other thumb and/or finger lengths.
 
-        ``finger`` is the lengths of all four fingers: it drops any per-finger
-        length override (``finger_lengths``).
+        ``finger`` is the lengths of all four fingers: it drops any per-finger length override (``finger_lengths``).
         """
         return replace(
             self,
@@ -238,16 +233,14 @@ class HandParameters:
     def with_values(self, values: Mapping[str, float]) -> HandParameters:
         """A copy with the design parameters ``values`` (``{name: value}``, angles in radians).
 
-        Thumb lengths set ``thumb_length`` to their sum (when it differs by more than
-        the tolerance); a finger's lengths or range bounds become its own override,
-        ``F_offset`` moves it in the layout, and a mount field changes that chain's
-        :class:`Mount`. The result is canonical (see :class:`HandParameters`).
+        Thumb lengths set ``thumb_length`` to their sum (when it differs by more than the tolerance); a finger's lengths
+        or range bounds become its own override, ``F_offset`` moves it in the layout, and a mount field changes that
+        chain's :class:`Mount`. The result is canonical (see :class:`HandParameters`).
 
         Raises:
             UnknownNameError: A name is not a design parameter.
-            InvalidParameterError: A value is not a finite number, a length or
-                ``finger_d``/``thumb_a0``/``thumb_a1`` is not > 0, or a range becomes
-                reversed (the error names the joint, e.g. ``little_q3``).
+            InvalidParameterError: A value is not a finite number, a length or ``finger_d``/``thumb_a0``/``thumb_a1`` is
+                not > 0, or a range becomes reversed (the error names the joint, e.g. ``little_q3``).
 
         """
         if not isinstance(values, Mapping):
@@ -294,40 +287,22 @@ class HandParameters:
 
         """
         emitted = finger_subset(fingers)
-        r = repr
-        args: dict[str, str] = {
-            "with_thumb": "true" if thumb else "false",
-            "with_fingers": "true" if emitted else "false",
-            **({} if visuals else {"visuals": "false"}),
-            "thumb_a0": r(float(self.thumb_a0)),
-            "thumb_a1": r(float(self.thumb_a1)),
-            "thumb_metacarpal": r(self.thumb[0]),
-            "thumb_proximal": r(self.thumb[1]),
-            "thumb_distal": r(self.thumb[2]),
-            "finger_d": r(float(self.finger_d)),
-        }
+        v = self._values()
+        bounds = ("lower", "upper")
+        args = {"with_thumb": "true" if thumb else "false", "with_fingers": "true" if emitted else "false"}
+        if not visuals:
+            args["visuals"] = "false"
         if emitted and emitted != FINGER_NAMES:
             args["fingers"] = " ".join(emitted)
-
-        def put_ranges(prefix: str, labels: tuple[str, ...], ranges: Sequence[JointRange]) -> None:
-            for lab, rng in zip(labels, ranges):
-                args[f"{prefix}_{lab}_lower"] = r(float(rng.lower))
-                args[f"{prefix}_{lab}_upper"] = r(float(rng.upper))
-
-        put_ranges("thumb", THUMB_JOINT_LABELS, self.thumb_ranges)
-        put_ranges("finger", FINGER_JOINT_LABELS, self.finger_ranges)
-        for name, offset in self.layout.offsets().items():
-            args[f"{name}_offset"] = r(offset)
-            for part, value in zip(FINGER_LENGTH_NAMES, self.lengths_of(name)):
-                args[f"{name}_{part}"] = r(value)
+        names = [*_HAND_WIDE, *(f"thumb_{p}" for p in THUMB_LENGTH_NAMES)]
+        names += [f"thumb_{q}_{b}" for q in THUMB_JOINT_LABELS for b in bounds]
+        names += [f"{f}_{p}" for f in FINGER_NAMES for p in ("offset", *FINGER_LENGTH_NAMES)]
         # Beyond the paper: only for the chains emitted, and only what differs from the defaults.
-        for name, own in self.finger_joint_ranges:
-            if name in emitted:
-                put_ranges(name, FINGER_JOINT_LABELS, own)
-        for name, mount in self.mounts:
-            if name in emitted or (name == "thumb" and thumb):
-                for k in MOUNT_FIELDS:
-                    v = getattr(mount, k)
-                    if v != 0.0:
-                        args[f"{name}_{k}"] = r(v)
+        own = dict(self.finger_joint_ranges)
+        names += [f"{f}_{q}_{b}" for f in emitted if f in own for q in FINGER_JOINT_LABELS for b in bounds]
+        mounted = [c for c, _ in self.mounts if c in emitted or (c == "thumb" and thumb)]
+        names += [f"{c}_{k}" for c in mounted for k in MOUNT_FIELDS if v[f"{c}_{k}"] != 0.0]
+        args.update({n: repr(v[n]) for n in names})
+        shared = zip(FINGER_JOINT_LABELS, self.finger_ranges)
+        args.update({f"finger_{q}_{b}": repr(float(getattr(rng, b))) for q, rng in shared for b in bounds})
         return args

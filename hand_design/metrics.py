@@ -6,7 +6,7 @@ The terms of a design pair are :mod:`hand_design.pair_terms`'s; the engines are 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -33,10 +33,9 @@ from .voxels import VOXEL_EPS, VoxelSet, check_voxel_size
 class MetricSettings:
     """The paper study's settings: the fields of :class:`~hand_design.sampling.Sampling` with a thumb and a finger step.
 
-    The study's TOML table ``[sampling]`` reads into it, and its fields make the design cache's key. The
-    fields are :class:`~hand_design.sampling.Sampling`'s (``orientation_bins`` is its ``bins``), but
-    ``engine`` is resolved and ``max_configurations`` read (:func:`hand_design.budget.configuration_limit`)
-    when the settings are made.
+    The study's TOML table ``[sampling]`` reads into it, and its fields make the design cache's key. The fields are
+    :class:`~hand_design.sampling.Sampling`'s (``orientation_bins`` is its ``bins``), but ``engine`` is resolved and
+    ``max_configurations`` read (:func:`hand_design.budget.configuration_limit`) when the settings are made.
     """
 
     thumb_step: float = math.radians(5)
@@ -277,14 +276,9 @@ def workspace_voxels(
     if engine == "compiled":
         for acc in accs.values():
             fill_voxels(kin, acc, eps)
-        return {size: acc.result() for size, acc in accs.items()}
-    if engine == "numpy":
-        chunks: Iterable[np.ndarray] = kin.iter_positions()
     else:
-        chunks = (pos for pos, _ in iter_kinematics(hand.model, c, grid))
-    for chunk in chunks:
-        for size, acc in accs.items():
-            shifted = chunk * (1.0 / size)
-            shifted += acc.shift(eps)
-            acc.add(shifted)
+        chunks = kin.iter_positions() if engine == "numpy" else (pos for pos, _ in iter_kinematics(hand.model, c, grid))
+        for chunk in chunks:
+            for size, acc in accs.items():
+                acc.add(chunk * (1.0 / size) + acc.shift(eps))
     return {size: acc.result() for size, acc in accs.items()}

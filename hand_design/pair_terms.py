@@ -62,8 +62,7 @@ def pair_terms(
         fingers: Each finger's metrics (the paper: index, middle, ring and little).
         finger_terms: A finger whose W, volume and s stand for all (the paper: ``"index"``), or
             ``"mean"`` (their mean over the fingers, for hands whose fingers differ).
-        opposition: Opposition tolerance theta [rad] of the opposable overlaps (when the
-            voxels carry orientation bins).
+        opposition: Opposition tolerance theta [rad] of the opposable overlaps (when the voxels carry orientation bins).
 
     Raises:
         InvalidParameterError: No finger.

@@ -38,13 +38,7 @@ class JointRange:
     def check(self, joint: str) -> None:
         """Raise :class:`InvalidParameterError` unless finite and lower <= upper."""
         lo, hi = self.lower, self.upper
-        if not (
-            isinstance(lo, numbers.Real)
-            and isinstance(hi, numbers.Real)
-            and math.isfinite(lo)
-            and math.isfinite(hi)
-            and lo <= hi
-        ):
+        if not all(isinstance(x, numbers.Real) and math.isfinite(x) for x in (lo, hi)) or not lo <= hi:
             raise invalid_range(joint, lo, hi)
 
 

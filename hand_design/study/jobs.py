@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 from .. import __version__
 from ..exceptions import InvalidParameterError, UnknownNameError
@@ -52,35 +53,26 @@ class DesignJob:
     @property
     def chains(self) -> tuple[str, ...]:
         """The chains evaluated for this design."""
-        if self.kind == "finger":
-            return FINGER_NAMES
-        return (self.kind,)
+        return FINGER_NAMES if self.kind == "finger" else (self.kind,)
 
     def params(self) -> HandParameters:
         """Hand parameters with this design's lengths (a one-finger job's hand as it is)."""
-        if self.kind == "thumb":
-            return self.hand.with_lengths(thumb=self.lengths)
-        if self.kind == "finger":
-            return self.hand.with_lengths(finger=self.lengths)
-        return self.hand
+        if self.kind in FINGER_NAMES:
+            return self.hand
+        return self.hand.with_lengths(**{self.kind: self.lengths})
 
-    def urdf_chains(self) -> tuple[bool, bool | tuple[str, ...]]:
-        """The ``thumb`` and ``fingers`` arguments of this job's URDF (:func:`~hand_design.urdf.generate_urdf`)."""
-        if self.kind == "thumb":
-            return True, False
-        if self.kind == "finger":
-            return False, True
-        return False, (self.kind,)
+    def _urdf_args(self) -> dict[str, Any]:
+        """The chains of this job's URDF (:func:`~hand_design.urdf.generate_urdf`), kinematics only."""
+        fingers = {"thumb": False, "finger": True}.get(self.kind, self.chains)
+        return {"thumb": self.kind == "thumb", "fingers": fingers, "visuals": False}
 
     def urdf(self, urdf_dir: str | None, *, generate: bool = True) -> str | None:
         """The URDF of this job's chains only (thumb, four fingers or one), kinematics only, cached in ``urdf_dir``."""
-        thumb, fingers = self.urdf_chains()
-        return cached_urdf(self.params(), urdf_dir, generate=generate, thumb=thumb, fingers=fingers, visuals=False)
+        return cached_urdf(self.params(), urdf_dir, generate=generate, **self._urdf_args())
 
     def store_urdf(self, urdf: str, urdf_dir: str) -> None:
         """Store ``urdf``, this job's URDF as a remote worker returned it, in the URDF cache ``urdf_dir``."""
-        thumb, fingers = self.urdf_chains()
-        store_cached_urdf(self.params(), urdf_dir, urdf, thumb=thumb, fingers=fingers, visuals=False)  # checksummed
+        store_cached_urdf(self.params(), urdf_dir, urdf, **self._urdf_args())  # checksummed
 
     def cache_key(self, urdf: str) -> str:
         """Content hash of everything the result depends on."""

@@ -21,10 +21,9 @@ from ..voxels import VoxelSet, overlap_counts
 def reach_table(opposing: np.ndarray) -> np.ndarray:
     """Byte lookup of the opposing masks: ``(8 words, 256, words)`` uint64.
 
-    Entry ``[b, v]`` is the OR of ``opposing[i]`` over the bins ``i = 8 b + bit`` whose
-    bit is set in byte value ``v``, so a voxel's reach mask (the OR of the opposing masks
-    of its bins, :func:`hand_design.orientation.reach_masks`) is the OR of one entry per
-    byte of its mask.
+    Entry ``[b, v]`` is the OR of ``opposing[i]`` over the bins ``i = 8 b + bit`` whose bit is set in byte value ``v``,
+    so a voxel's reach mask (the OR of the opposing masks of its bins, :func:`hand_design.orientation.reach_masks`) is
+    the OR of one entry per byte of its mask.
     """
     opp = np.asarray(opposing, dtype=np.uint64)
     k, w = opp.shape

@@ -111,15 +111,13 @@ class PairTable:
     def subset(self, thumb_rows: Sequence[int], finger_cols: Sequence[int]) -> PairTable:
         """The pairs of the given thumb rows and finger columns."""
         ix = np.ix_(np.asarray(thumb_rows, dtype=np.intp), np.asarray(finger_cols, dtype=np.intp))
-        return PairTable(
+        return replace(
+            self,
             thumb=tuple(self.thumb[i] for i in thumb_rows),
             finger=tuple(self.finger[j] for j in finger_cols),
             overlaps={f: v[ix] for f, v in self.overlaps.items()},
-            **{t: self.term(t)[ix] for t in TERMS},
-            feasible=self.feasible[ix],
             opposable={f: v[ix] for f, v in self.opposable.items()},
-            z2p=self.z2p[ix],
-            overlap_term=self.overlap_term,
+            **{t: getattr(self, t)[ix] for t in (*TERMS, "z2p", "feasible")},
         )
 
     def with_overlap_term(self, term: str) -> PairTable:
@@ -235,14 +233,6 @@ def normalisation(table: PairTable) -> Normalisation:
     )
 
 
-def check_weights(weights: Sequence[float]) -> tuple[float, float, float, float]:
-    """``(c1, c2, c3, c4)`` of 3 or 4 weights (``c4 = 0`` when 3), or an :class:`InvalidParameterError`."""
-    if len(weights) not in (3, 4):
-        raise InvalidParameterError(f"weights {tuple(weights)!r} must be 3 numbers (c1, c2, c3) or 4 (and c4)")
-    c = tuple(float(x) for x in weights) + (0.0,) * (4 - len(weights))
-    return (c[0], c[1], c[2], c[3])
-
-
 def weighted_terms(
     norm: Normalisation, weights: Sequence[float], overlap_term: str
 ) -> list[tuple[int, float, str, float, float]]:
@@ -253,11 +243,12 @@ def weighted_terms(
 
     Raises:
         InvalidParameterError: ``overlap_term`` is not the normalisation's.
-        NoFeasiblePairError: A weighted term's normaliser is 0, or z_p (c4) or z_w of
-            z2p is NaN (no orientation masks).
+        NoFeasiblePairError: A weighted term's normaliser is 0, or z_p (c4) or z_w of z2p is NaN (no orientation masks).
 
     """
-    c = check_weights(weights)
+    if len(weights) not in (3, 4):
+        raise InvalidParameterError(f"weights {tuple(weights)!r} must be 3 numbers (c1, c2, c3) or 4 (and c4)")
+    c = [float(x) for x in weights] + [0.0] * (4 - len(weights))
     if overlap_term != norm.overlap_term:
         raise InvalidParameterError(
             f"the pair terms use overlap term {overlap_term!r} but the normalisation {norm.overlap_term!r}"

@@ -152,29 +152,23 @@ def _pair_terms(
     quiet: bool,
 ) -> PairTable:
     """The pair table of every evaluated thumb and finger design, with a progress bar unless ``quiet``."""
-    bar = Progress(len(FINGER_NAMES), "pairs", unit="finger") if not quiet else None
+    bar = Progress(len(FINGER_NAMES), "pairs", quiet=quiet, unit="finger")
     table = pair_table(
         thumb_metrics,
         finger_metrics,
-        on_finger=None if bar is None else (lambda _f: bar.update()),
+        on_finger=lambda _f: bar.update(),
         opposition=config.metrics.opposition,
         overlap_term=config.overlap_term,
     )
-    if bar is not None:
-        bar.close("")
+    bar.close("")
     return table
 
 
 def _resolution(config: StudyConfig, cache: DesignCache, quiet: bool) -> ResolutionStudy:
     """The resolution study of ``config``, with a progress bar and a log line unless ``quiet``."""
-    t1 = time.perf_counter()
-    n_steps = 2 * len(config.resolution.joint_steps)
-    rbar = Progress(n_steps, "resolution", unit="grid") if not quiet else None
-    res = resolution_study(config, cache=cache, on_step=None if rbar is None else (lambda _c, _s: rbar.update()))
-    if rbar is not None:
-        rbar.close("")
-    if not quiet:
-        log.info("resolution study: %d rows in %.1f s", len(res.rows), time.perf_counter() - t1)
+    bar = Progress(2 * len(config.resolution.joint_steps), "resolution study", quiet=quiet, unit="grid")
+    res = resolution_study(config, cache=cache, on_step=lambda _c, _s: bar.update())
+    bar.close(f"{len(res.rows)} rows")
     return res
 
 

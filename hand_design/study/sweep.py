@@ -103,7 +103,9 @@ def sweep(
         workers = worker_count(workers, len(todo))
     estimate = _Estimate(len(todo), executor, workers) if calibrate and not quiet and len(todo) > 4 else None
     if not quiet:
-        _log_plan(desc, jobs, len(todo))
+        thumbs = sum(1 for j in jobs if j.kind == "thumb")
+        n = (thumbs, len(jobs) - thumbs, len(jobs) - len(todo), len(todo))
+        log.info("%s: %d thumb and %d finger designs, %d in the cache, %d to compute", desc, *n)
     done = _recorder(jobs, cache, urdf_dir, results, stats, progress, estimate, on_result)
     try:
         run_jobs(
@@ -146,18 +148,6 @@ def _from_cache(
     return results, todo
 
 
-def _log_plan(desc: str, jobs: Sequence[DesignJob], todo: int) -> None:
-    thumbs = sum(1 for j in jobs if j.kind == "thumb")
-    log.info(
-        "%s: %d thumb and %d finger designs, %d in the cache, %d to compute",
-        desc,
-        thumbs,
-        len(jobs) - thumbs,  # four-finger and one-finger designs
-        len(jobs) - todo,
-        todo,
-    )
-
-
 def _recorder(
     jobs: Sequence[DesignJob],
     cache: DesignCache,
@@ -191,32 +181,18 @@ class _Estimate:
     """  # noqa: D205
 
     def __init__(self, total: int, executor: str, workers: int | None) -> None:
-        self.total = total
+        self.total, self.executor = total, executor
         self.parallel = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
-        self.executor = executor
         self.after = max(4, 2 * self.parallel)
-        self.count = 0
-        self.first: float | None = None
-        self.logged = False
+        self.times: list[float] = []
 
     def update(self) -> None:
-        self.count += 1
-        now = time.perf_counter()
-        if self.first is None:
-            self.first = now
-            return
-        if self.logged or self.count < self.after:
-            return
-        self.logged = True
-        rest = self.total - self.count
-        per = (now - self.first) / (self.count - 1)
-        log.info(
-            "%d of %d designs in; estimated %.0f s for the other %d (%s, %d worker%s)",
-            self.count,
-            self.total,
-            per * rest,
-            rest,
-            self.executor,
-            self.parallel,
-            "" if self.parallel == 1 else "s",
-        )
+        self.times.append(time.perf_counter())
+        n = len(self.times)
+        if n == self.after:
+            rest, per = self.total - n, (self.times[-1] - self.times[0]) / (n - 1)
+            plural = "" if self.parallel == 1 else "s"
+            what = f"{self.executor}, {self.parallel} worker{plural}"
+            log.info(
+                "%d of %d designs in; estimated %.0f s for the other %d (%s)", n, self.total, per * rest, rest, what
+            )
