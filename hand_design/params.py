@@ -144,11 +144,8 @@ def check_sum(name: str, lengths: Sequence[float], total: float, tol: float = LE
 class DesignRule:
     """Membership rule of a design set for one chain kind (docs/method.md, "Design sets").
 
-    Attributes:
-        total: Required sum of the three lengths.
-        ordered: Whether lengths must be non-increasing (proximal >= ... >= distal).
-        step: Length grid step; designs are enumerated in integer multiples of it.
-
+    ``ordered`` lengths are non-increasing (proximal >= ... >= distal); designs are enumerated in integer
+    multiples of ``step``.
     """
 
     total: float

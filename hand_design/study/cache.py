@@ -100,9 +100,7 @@ def decode(data: bytes, key: str) -> tuple[ChainMetrics, ...]:
 class DesignCache:
     """Directory of cache entries (``designs/``, ``urdf/``, ``tables/``, ``small/``); ``None`` disables caching.
 
-    Attributes:
-        corrupt: Number of corrupt entries found (and discarded) so far.
-
+    ``corrupt`` counts the corrupt entries found (and discarded) so far.
     """
 
     def __init__(self, directory: str | os.PathLike[str] | None) -> None:

@@ -343,12 +343,7 @@ def _start_pool(n: int) -> WorkerPool:
 
 @contextlib.contextmanager
 def worker_pool(workers: int | None = None) -> Iterator[WorkerPool]:
-    """Worker processes that several sweeps share (``sweep(..., pool=pool)``), closed on exit.
-
-    Args:
-        workers: How many (default: one per core; at most :data:`WORKERS_PER_CORE` per core).
-
-    """
+    """``workers`` processes (default: one a core, at most :data:`WORKERS_PER_CORE`) for many sweeps; closed on exit."""
     pool = _start_pool(worker_count(workers, WORKERS_PER_CORE * (os.cpu_count() or 1)))
     try:
         yield pool

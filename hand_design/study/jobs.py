@@ -23,8 +23,8 @@ class DesignJob:
     """One chain design to evaluate.
 
     Attributes:
-        kind: ``"thumb"``, ``"finger"`` (the four fingers, sharing ``lengths``), or a
-            finger name (that finger alone, whose parameters ``hand`` holds already).
+        kind: ``"thumb"``, ``"finger"`` (the four fingers, sharing ``lengths``), or a finger name (that finger
+            alone, whose parameters ``hand`` holds already).
         lengths: The design's three lengths (for one finger, ``hand.lengths_of(kind)``).
         hand: The hand's other parameters (its lengths of the other kind are kept).
 

@@ -58,10 +58,6 @@ class ChainTable:
         )
 
 
-def _no_array() -> np.ndarray:
-    return np.full((0, 0), np.nan)
-
-
 @dataclass(frozen=True)
 class PairTable:
     """Terms of every (thumb, finger) pair: arrays of shape (n_thumb, n_finger).
@@ -84,7 +80,7 @@ class PairTable:
     z3: np.ndarray
     feasible: np.ndarray
     opposable: Mapping[str, np.ndarray] = field(default_factory=dict)
-    z2p: np.ndarray = field(default_factory=_no_array)
+    z2p: np.ndarray = field(default_factory=lambda: np.full((0, 0), np.nan))
     overlap_term: str = "z2o"
 
     def __post_init__(self) -> None:
@@ -141,11 +137,10 @@ def pair_table(
 
     Args:
         thumb: Thumb metrics, one per thumb design.
-        fingers: ``{finger: metrics}``, one per finger design (the same fingers in each; the sums run in
+        fingers: ``{finger: metrics}`` per finger design (the same fingers in each, summed in
             :func:`~hand_design.pair_terms.finger_order`).
         on_finger: Called after each finger's overlap matrices (for progress).
-        opposition: Opposition tolerance theta [rad] of the opposable overlaps (NaN, as ``z2p``, when some
-            chain's voxels carry no orientation masks).
+        opposition: Opposition tolerance theta [rad] of the opposable overlaps (NaN, as ``z2p``, without masks).
         overlap_term: The overlap term of ``z2``: ``"z2o"`` (the paper) or ``"z2p"``.
         finger_terms: The finger whose W, volume and s stand for all (the paper: ``"index"``), or ``"mean"``.
 
@@ -276,10 +271,7 @@ def weighted_terms(
 def objective(table: PairTable, norm: Normalisation, weights: Sequence[float]) -> np.ndarray:
     """``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p`` for every pair (NaN where infeasible).
 
-    Args:
-        table: The pair terms.
-        norm: The normalisation (of the same ``overlap_term`` as ``table``).
-        weights: ``(c1, c2, c3)`` or ``(c1, c2, c3, c4)``.
+    ``norm`` is of the same ``overlap_term`` as ``table``; ``weights`` are ``(c1, c2, c3)`` or ``(c1, c2, c3, c4)``.
 
     Raises:
         InvalidParameterError: Not 3 or 4 weights, or the table and the normalisation use different overlap terms.

@@ -121,15 +121,9 @@ def _find(items: Sequence[Any], what: str, *key: object) -> Any:
 
 
 def choose_steps(volumes: dict[float, float], tolerance: float) -> tuple[float, bool, float]:
-    """The coarsest step whose volume is within ``tolerance`` of the next finer step's.
+    """``(step, converged, relative change)``: the coarsest step of ``{step: volume}`` within ``tolerance``.
 
-    Args:
-        volumes: ``{joint step: volume}``.
-        tolerance: Relative tolerance.
-
-    Returns:
-        (step, converged, relative change to the next finer step).
-
+    The change is relative to the next finer step's volume; when no step converges, the finest (change NaN).
     """
     steps = sorted(volumes, reverse=True)
     for coarse, fine in itertools.pairwise(steps):

@@ -67,28 +67,23 @@ def sweep(
     calibrate: bool = True,
     pool: WorkerPool | None = None,
 ) -> tuple[list[tuple[ChainMetrics, ...]], SweepStats]:
-    """Evaluate every job, using the cache.
+    """Evaluate every job, from the cache where it can: each job's metrics (in job order) and the sweep's stats.
 
     Args:
         jobs: The designs.
         cache: The cache (``DesignCache(None)`` for none).
-        executor: ``serial``, ``processes`` or ``dask`` (default:
-            :func:`~hand_design.study.executors.default_executor`).
-        workers: Worker processes (default: the number of cores; for dask, of the local cluster); at most one per
-            design to compute and ``WORKERS_PER_CORE`` per core (see :func:`~hand_design.study.executors.worker_count`).
-        scheduler: ``dask`` only: address of a running ``dask.distributed`` scheduler
-            (``tcp://HOST:PORT``); None starts a ``LocalCluster`` on 127.0.0.1.
+        executor: ``serial``, ``processes`` or ``dask`` (default: :func:`.executors.default_executor`).
+        workers: Worker processes (default: one per core; for dask, of the local cluster), bounded by
+            :func:`.executors.worker_count`.
+        scheduler: ``dask`` only: a running scheduler's address (``tcp://HOST:PORT``); None starts a local cluster.
         dask_processes: ``dask`` only: local cluster workers are processes (else threads).
         scheduler_timeout: ``dask`` only: seconds to wait for the scheduler.
         quiet: No progress bar or log lines.
-        desc: Progress label.
+        desc: The progress label.
         on_result: Called with (job index, metrics) as each design completes.
-        calibrate: Log the estimated remaining time once the first results are in (unless ``quiet``).
-        pool: ``processes`` only: run on these workers (from :func:`~hand_design.study.executors.worker_pool`,
-            which a caller of many small sweeps keeps open) instead of starting a pool for this sweep.
-
-    Returns:
-        The metrics of each job, in job order, and the sweep's statistics.
+        calibrate: Log the estimated remaining time once the first results are in.
+        pool: ``processes`` only: run on these workers (:func:`.executors.worker_pool`, kept open by a caller of
+            many small sweeps) instead of starting a pool for this sweep.
 
     """
     executor = check_executor(executor, workers)
