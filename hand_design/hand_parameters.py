@@ -190,16 +190,6 @@ class HandParameters:
         self._check_chain(chain)
         return dict(self.mounts).get(chain, Mount())
 
-    def base_point(self, chain: str) -> tuple[float, float, float]:
-        """The point of the hand frame a chain's mount turns it about, before the mount.
-
-        The thumb's is (a0', 0, 0), where q1 sits; finger F's is (d, 0, a1_F), where q2 sits.
-        """
-        self._check_chain(chain)
-        if chain == "thumb":
-            return (float(self.thumb_a0), 0.0, 0.0)
-        return (float(self.finger_d), 0.0, self.layout.offsets()[chain])
-
     @property
     def fingers_identical(self) -> bool:
         """Whether the four fingers differ only in their base offsets (no per-finger lengths, ranges or mounts)."""

@@ -145,7 +145,7 @@ def test_four_equal_finger_overrides_become_the_shared_values():
 
 
 def test_overrides_are_sorted_and_looked_up_per_chain():
-    """Overrides come out in chain order; lengths_of/ranges_of/mount_of/base_point give each chain's own."""
+    """Overrides come out in chain order; lengths_of/ranges_of/mount_of give each chain's own."""
     r3 = JointRange(-1.0, 0.25)
     ring_ranges = (FINGER_RANGES[0], r3, FINGER_RANGES[2], FINGER_RANGES[3])
     m = Mount(dz=0.01, yaw=0.2)
@@ -165,12 +165,10 @@ def test_overrides_are_sorted_and_looked_up_per_chain():
     assert p.ranges_of("ring") == ring_ranges and p.ranges_of("middle") == FINGER_RANGES
     assert p.ranges_of("thumb") == THUMB_RANGES
     assert p.mount_of("little") == m and p.mount_of("ring") == Mount()
-    assert p.base_point("thumb") == (0.12, 0.0, 0.0)
-    assert p.base_point("little") == (0.5, 0.0, 0.5)
     assert not p.fingers_identical
     assert HandParameters(mounts=(("thumb", Mount(yaw=1.0)),)).fingers_identical  # a thumb mount is no finger's
     assert not HandParameters(mounts=(("ring", Mount(yaw=1.0)),)).fingers_identical
-    for call in (p.lengths_of, p.ranges_of, p.mount_of, p.base_point):
+    for call in (p.lengths_of, p.ranges_of, p.mount_of):
         with pytest.raises(UnknownNameError, match="pinky"):
             call("pinky")
 

@@ -258,7 +258,6 @@ def test_base_points_are_the_first_joint_origins():
         for chain, point in expected.items():
             joint = hm.model.getJointId("thumb_q1" if chain == "thumb" else f"{chain}_q2")
             np.testing.assert_allclose(data.oMi[joint].translation, point, atol=1e-15)
-            np.testing.assert_allclose(params.base_point(chain), point, atol=0)
 
 
 def test_finger_dz_adds_to_its_offset():

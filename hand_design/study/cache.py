@@ -210,25 +210,19 @@ def cache_location(
     if os.path.isabs(xdg):
         return Path(xdg) / CACHE_NAME, "XDG_CACHE_HOME"
     home = env.get("HOME", "")
+    if not os.path.isabs(home):  # the user account's home folder (the password database)
+        try:
+            import pwd
+
+            home = pwd.getpwuid(os.getuid()).pw_dir
+        except (ImportError, KeyError, OSError):
+            home = ""
     if not os.path.isabs(home):
-        home = _account_home()
-    if not home:
         raise OutputError(
             f"no design cache folder: HOME is not an absolute path and neither {CACHE_ENV} nor XDG_CACHE_HOME "
             "is set; pass --cache-dir DIR or --no-cache"
         )
     return Path(home) / ".cache" / CACHE_NAME, "HOME"
-
-
-def _account_home() -> str:
-    """The user account's home folder (the password database), or ``""``."""
-    try:
-        import pwd
-
-        home = pwd.getpwuid(os.getuid()).pw_dir
-    except (ImportError, KeyError, OSError):
-        return ""
-    return home if os.path.isabs(home) else ""
 
 
 def cache_root(

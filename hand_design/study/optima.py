@@ -1,8 +1,7 @@
 """The optimum of a weight case over a pair table, its ties, and the groups of cases that share one.
 
-Tie-breaking: among feasible design-set pairs whose objective is within
-``tie_tolerance * max(1, |f_best|)`` of the best, the winner is the first in
-enumeration order: thumb designs in their design-set order, then finger designs.
+Tie-breaking: among feasible design-set pairs whose objective is within ``tie_tolerance * max(1, |f_best|)`` of the
+best, the winner is the first in enumeration order: thumb designs in their design-set order, then finger designs.
 """
 
 from __future__ import annotations
