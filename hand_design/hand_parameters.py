@@ -266,11 +266,8 @@ class HandParameters:
         The arguments beyond the paper's (mounts, per-finger ranges, the ``fingers`` subset) are given only
         when they differ from the template's defaults, so a hand without them keeps its URDF.
 
-        Args:
-            thumb: Emit the thumb chain.
-            fingers: Emit the four finger chains (True), none (False), or those named
-                (a sequence of finger names, or one space-separated string).
-            visuals: Emit the links' visual geometry (a design sweep needs only the kinematics).
+        ``thumb``, ``fingers`` (all, none, or those named: a sequence or one space-separated string) and
+        ``visuals`` (the links' visual geometry) choose what is emitted.
 
         Raises:
             UnknownNameError: ``fingers`` names a finger that does not exist.
