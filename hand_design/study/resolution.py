@@ -1,9 +1,7 @@
 """The resolution study (docs/method.md, "Resolution study"): workspace volumes over joint steps and voxel sizes.
 
-One procedure (:func:`sweep_volumes`, :func:`choose`) for the paper hand (:func:`resolution_study`, its thumb and
-index at the reference design) and any model (:func:`model_resolution`, every chain). Per chain and voxel size the
-chosen step is the coarsest whose volume is within the tolerance (2%) of the next finer step's; when none is, the
-finest, marked as not converged.
+One procedure (:func:`sweep_volumes`) for the paper hand (:func:`resolution_study`, its thumb and index at the
+reference design) and any model (:func:`model_resolution`, every chain); the chosen step is :func:`choose_steps`'s.
 """
 
 from __future__ import annotations

@@ -101,7 +101,19 @@ def sweep(
         thumbs = sum(1 for j in jobs if j.kind == "thumb")
         n = (thumbs, len(jobs) - thumbs, len(jobs) - len(todo), len(todo))
         log.info("%s: %d thumb and %d finger designs, %d in the cache, %d to compute", desc, *n)
-    done = _recorder(jobs, cache, urdf_dir, results, stats, progress, estimate, on_result)
+
+    def done(i: int, key: str, metrics: tuple[ChainMetrics, ...], urdf: str | None = None) -> None:
+        if urdf is not None and urdf_dir is not None:
+            jobs[i].store_urdf(urdf, urdf_dir)
+        cache.store(key, metrics)
+        results[i] = metrics
+        stats.computed += 1
+        progress.update()
+        if estimate is not None:
+            estimate.update()
+        if on_result is not None:
+            on_result(i, metrics)
+
     try:
         run_jobs(
             executor,
@@ -141,33 +153,6 @@ def _from_cache(
         else:
             todo.append(i)
     return results, todo
-
-
-def _recorder(
-    jobs: Sequence[DesignJob],
-    cache: DesignCache,
-    urdf_dir: str | None,
-    results: list[tuple[ChainMetrics, ...] | None],
-    stats: SweepStats,
-    progress: Progress,
-    estimate: _Estimate | None,
-    on_result: Callable[[int, tuple[ChainMetrics, ...]], None] | None,
-) -> Callable[..., None]:
-    """The ``done`` callback of the executors: store a result (and a remote worker's URDF), count it, report it."""
-
-    def done(i: int, key: str, metrics: tuple[ChainMetrics, ...], urdf: str | None = None) -> None:
-        if urdf is not None and urdf_dir is not None:
-            jobs[i].store_urdf(urdf, urdf_dir)
-        cache.store(key, metrics)
-        results[i] = metrics
-        stats.computed += 1
-        progress.update()
-        if estimate is not None:
-            estimate.update()
-        if on_result is not None:
-            on_result(i, metrics)
-
-    return done
 
 
 class _Estimate:
