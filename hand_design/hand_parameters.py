@@ -134,7 +134,8 @@ class HandParameters:
             ("finger_joint_ranges", "finger_ranges", ranges),
         ):
             given = {
-                n: parse(n, v) for n, v in named_pairs(label, getattr(self, label), FINGER_NAMES, "finger").items()
+                n: parse(n, v)  # type: ignore[arg-type]
+                for n, v in named_pairs(label, getattr(self, label), FINGER_NAMES, "finger").items()
             }
             if len(given) == len(FINGER_NAMES) and len(set(given.values())) == 1:
                 object.__setattr__(self, shared, given[FINGER_NAMES[0]])
@@ -248,7 +249,9 @@ class HandParameters:
                     raise invalid_range(f"{c}_{q}", lo, hi)
         return replace(
             self,
-            **{k: v[k] for k in _HAND_WIDE},
+            finger_d=v["finger_d"],
+            thumb_a0=v["thumb_a0"],
+            thumb_a1=v["thumb_a1"],
             thumb=lengths["thumb"],
             thumb_length=chain_total("thumb", lengths["thumb"], self.thumb_length, self.length_tolerance),
             finger_lengths=tuple((f, lengths[f]) for f in FINGER_NAMES),

@@ -18,27 +18,21 @@ from ..orientation import opposing_masks
 from ..voxels import VoxelSet, overlap_counts
 
 
-def reach_table(opposing: np.ndarray) -> np.ndarray:
-    """Byte lookup of the opposing masks: ``(8 words, 256, words)`` uint64.
+def fast_reach_masks(masks: np.ndarray, opposing: np.ndarray) -> np.ndarray:
+    """:func:`hand_design.orientation.reach_masks` of ``masks`` (N, words) by a byte lookup of ``opposing``.
 
-    Entry ``[b, v]`` is the OR of ``opposing[i]`` over the bins ``i = 8 b + bit`` whose bit is set in byte value ``v``,
-    so a voxel's reach mask (the OR of the opposing masks of its bins, :func:`hand_design.orientation.reach_masks`) is
-    the OR of one entry per byte of its mask.
+    The lookup ``table[b, v]``, ``(8 words, 256, words)``, is the OR of ``opposing[i]`` over the bins ``i = 8 b + bit``
+    whose bit is set in byte value ``v``, so a voxel's reach mask is the OR of one entry per byte of its mask.
     """
     opp = np.asarray(opposing, dtype=np.uint64)
     k, w = opp.shape
     rows = np.zeros((8 * 8 * w, w), dtype=np.uint64)
     rows[:k] = opp
     bits = ((np.arange(256)[:, None] >> np.arange(8)[None, :]) & 1).astype(bool)  # (256, 8)
-    out = np.zeros((8 * w, 256, w), dtype=np.uint64)
+    table = np.zeros((8 * w, 256, w), dtype=np.uint64)
     for b in range(8 * w):
         for bit in range(8):
-            out[b, bits[:, bit]] |= rows[8 * b + bit]
-    return out
-
-
-def fast_reach_masks(masks: np.ndarray, table: np.ndarray) -> np.ndarray:
-    """:func:`hand_design.orientation.reach_masks` of ``masks`` (N, words) by the byte lookup :func:`reach_table`."""
+            table[b, bits[:, bit]] |= rows[8 * b + bit]
     m = np.ascontiguousarray(masks, dtype="<u8")
     by = m.view(np.uint8).reshape(len(m), -1)  # byte b of word i is column 8 i + b (little-endian)
     out = np.zeros(m.shape, dtype=np.uint64)
@@ -91,7 +85,7 @@ class ThumbReach:
         position = (np.cumsum(used) - 1)[at[keep]]
         owner = owner[keep]
         offsets = np.searchsorted(owner, np.arange(len(thumbs) + 1)).astype(np.int64)
-        reach = fast_reach_masks(masks[keep], reach_table(opposing))
+        reach = fast_reach_masks(masks[keep], opposing)
         return cls(len(thumbs), universe, position.astype(np.int64), offsets, reach)
 
 
