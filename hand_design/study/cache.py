@@ -78,22 +78,19 @@ def decode(data: bytes, key: str) -> tuple[ChainMetrics, ...]:
     if header.get("format") != FORMAT or header.get("key") != key:
         raise InvalidParameterError("entry is for another key or format", name="cache entry")
     body = payload[start + n :]
-    n_keys = sum(int(c["n_keys"]) for c in header["chains"])
-    n_words = sum(int(c["n_keys"]) * ((int(c["bins"]) + 63) // 64) for c in header["chains"])
+    sizes = [(int(c["n_keys"]), (int(c["bins"]) + 63) // 64) for c in header["chains"]]
+    n_keys, n_words = sum(k for k, _ in sizes), sum(k * w for k, w in sizes)
     if len(body) != 8 * (n_keys + n_words):
         raise InvalidParameterError("voxel key and mask counts do not match the header", name="cache entry")
     keys = np.frombuffer(body[: 8 * n_keys], dtype="<i8").astype(np.int64)
     words = np.frombuffer(body[8 * n_keys :], dtype="<u8").astype(np.uint64)
     out = []
     offset = moffset = 0
-    for c in header["chains"]:
-        n, bins = int(c["n_keys"]), int(c["bins"])
-        w = (bins + 63) // 64
-        masks = words[moffset : moffset + n * w].reshape(n, w) if bins else None
-        voxels = VoxelSet(keys[offset : offset + n], c["voxel_size"], masks, bins)
+    for c, (n, w) in zip(header["chains"], sizes):
+        masks = words[moffset : moffset + n * w].reshape(n, w) if w else None
+        voxels = VoxelSet(keys[offset : offset + n], c["voxel_size"], masks, int(c["bins"]))
         offset, moffset = offset + n, moffset + n * w
-        scalars = {k: c[k] for k in _FIELDS}
-        out.append(ChainMetrics(lengths=tuple(c["lengths"]), voxels=voxels, **scalars))
+        out.append(ChainMetrics(lengths=tuple(c["lengths"]), voxels=voxels, **{k: c[k] for k in _FIELDS}))
     return tuple(out)
 
 

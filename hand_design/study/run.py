@@ -88,10 +88,6 @@ class StudyResult:
         return self.weight_map.regions(self.optimum_pairs)
 
 
-def _union(first: tuple, second: tuple) -> tuple:
-    return tuple(dict.fromkeys((*first, *second)))
-
-
 class _Index(NamedTuple):
     """A design set's rows and columns in the evaluated designs (:func:`_indices`), and their ``np.ix_``."""
 
@@ -186,8 +182,8 @@ def run_study(
     """Run the study of ``config``; the executor arguments are :func:`~hand_design.study.sweep.sweep`'s."""
     cache = cache or DesignCache(None)
     design, norm = config.design_space(), config.normalisation_space()
-    thumbs = _union(norm.thumb, design.thumb)
-    fingers = _union(norm.finger, design.finger)
+    thumbs = tuple(dict.fromkeys((*norm.thumb, *design.thumb)))
+    fingers = tuple(dict.fromkeys((*norm.finger, *design.finger)))
     if not quiet:
         log.info(
             "design set %d x %d, normalisation set %d x %d: %d thumb and %d finger designs to evaluate",
