@@ -182,10 +182,8 @@ def pair_table(
 class Normalisation:
     """``z_m``, ``z_w``, ``z_s`` and ``z_p`` over the feasible normalisation pairs.
 
-    Attributes:
-        z_w: ``max z2w + max z2o`` (``max z2w + max z2p`` when ``overlap_term`` is ``"z2p"``).
-        z_p: ``max z2p`` (NaN without orientation masks).
-
+    ``z_w`` is ``max z2w + max z2o`` (``max z2w + max z2p`` when ``overlap_term`` is ``"z2p"``); ``z_p`` is
+    ``max z2p`` (NaN without orientation masks).
     """
 
     z_m: float
