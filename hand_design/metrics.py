@@ -6,7 +6,7 @@ The terms of a design pair are :mod:`hand_design.pair_terms`'s; the engines are 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -238,14 +238,9 @@ def workspace_voxels(
     if engine == "compiled":
         for acc in accs.values():
             fill_voxels(kin, acc, eps)
-        return {size: acc.result() for size, acc in accs.items()}
-    if engine == "numpy":
-        chunks: Iterable[np.ndarray] = kin.iter_positions()
     else:
-        chunks = (pos for pos, _ in iter_kinematics(hand.model, c, grid))
-    for chunk in chunks:
-        for size, acc in accs.items():
-            shifted = chunk * (1.0 / size)
-            shifted += acc.shift(eps)
-            acc.add(shifted)
+        chunks = kin.iter_positions() if engine == "numpy" else (pos for pos, _ in iter_kinematics(hand.model, c, grid))
+        for chunk in chunks:
+            for size, acc in accs.items():
+                acc.add(chunk * (1.0 / size) + acc.shift(eps))
     return {size: acc.result() for size, acc in accs.items()}

@@ -38,13 +38,7 @@ class JointRange:
     def check(self, joint: str) -> None:
         """Raise :class:`InvalidParameterError` unless finite and lower <= upper."""
         lo, hi = self.lower, self.upper
-        if not (
-            isinstance(lo, numbers.Real)
-            and isinstance(hi, numbers.Real)
-            and math.isfinite(lo)
-            and math.isfinite(hi)
-            and lo <= hi
-        ):
+        if not all(isinstance(x, numbers.Real) and math.isfinite(x) for x in (lo, hi)) or not lo <= hi:
             raise invalid_range(joint, lo, hi)
 
 
@@ -150,11 +144,8 @@ def check_sum(name: str, lengths: Sequence[float], total: float, tol: float = LE
 class DesignRule:
     """Membership rule of a design set for one chain kind (docs/method.md, "Design sets").
 
-    Attributes:
-        total: Required sum of the three lengths.
-        ordered: Whether lengths must be non-increasing (proximal >= ... >= distal).
-        step: Length grid step; designs are enumerated in integer multiples of it.
-
+    ``ordered`` lengths are non-increasing (proximal >= ... >= distal); designs are enumerated in integer
+    multiples of ``step``.
     """
 
     total: float

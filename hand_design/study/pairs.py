@@ -58,10 +58,6 @@ class ChainTable:
         )
 
 
-def _no_array() -> np.ndarray:
-    return np.full((0, 0), np.nan)
-
-
 @dataclass(frozen=True)
 class PairTable:
     """Terms of every (thumb, finger) pair: arrays of shape (n_thumb, n_finger).
@@ -84,7 +80,7 @@ class PairTable:
     z3: np.ndarray
     feasible: np.ndarray
     opposable: Mapping[str, np.ndarray] = field(default_factory=dict)
-    z2p: np.ndarray = field(default_factory=_no_array)
+    z2p: np.ndarray = field(default_factory=lambda: np.full((0, 0), np.nan))
     overlap_term: str = "z2o"
 
     def __post_init__(self) -> None:
@@ -111,15 +107,13 @@ class PairTable:
     def subset(self, thumb_rows: Sequence[int], finger_cols: Sequence[int]) -> PairTable:
         """The pairs of the given thumb rows and finger columns."""
         ix = np.ix_(np.asarray(thumb_rows, dtype=np.intp), np.asarray(finger_cols, dtype=np.intp))
-        return PairTable(
+        return replace(
+            self,
             thumb=tuple(self.thumb[i] for i in thumb_rows),
             finger=tuple(self.finger[j] for j in finger_cols),
             overlaps={f: v[ix] for f, v in self.overlaps.items()},
-            **{t: self.term(t)[ix] for t in TERMS},
-            feasible=self.feasible[ix],
             opposable={f: v[ix] for f, v in self.opposable.items()},
-            z2p=self.z2p[ix],
-            overlap_term=self.overlap_term,
+            **{t: getattr(self, t)[ix] for t in (*TERMS, "z2p", "feasible")},
         )
 
     def with_overlap_term(self, term: str) -> PairTable:
@@ -143,11 +137,10 @@ def pair_table(
 
     Args:
         thumb: Thumb metrics, one per thumb design.
-        fingers: ``{finger: metrics}``, one per finger design (the same fingers in each; the sums run in
+        fingers: ``{finger: metrics}`` per finger design (the same fingers in each, summed in
             :func:`~hand_design.pair_terms.finger_order`).
         on_finger: Called after each finger's overlap matrices (for progress).
-        opposition: Opposition tolerance theta [rad] of the opposable overlaps (NaN, as ``z2p``, when some
-            chain's voxels carry no orientation masks).
+        opposition: Opposition tolerance theta [rad] of the opposable overlaps (NaN, as ``z2p``, without masks).
         overlap_term: The overlap term of ``z2``: ``"z2o"`` (the paper) or ``"z2p"``.
         finger_terms: The finger whose W, volume and s stand for all (the paper: ``"index"``), or ``"mean"``.
 
@@ -189,10 +182,8 @@ def pair_table(
 class Normalisation:
     """``z_m``, ``z_w``, ``z_s`` and ``z_p`` over the feasible normalisation pairs.
 
-    Attributes:
-        z_w: ``max z2w + max z2o`` (``max z2w + max z2p`` when ``overlap_term`` is ``"z2p"``).
-        z_p: ``max z2p`` (NaN without orientation masks).
-
+    ``z_w`` is ``max z2w + max z2o`` (``max z2w + max z2p`` when ``overlap_term`` is ``"z2p"``); ``z_p`` is
+    ``max z2p`` (NaN without orientation masks).
     """
 
     z_m: float
@@ -235,14 +226,6 @@ def normalisation(table: PairTable) -> Normalisation:
     )
 
 
-def check_weights(weights: Sequence[float]) -> tuple[float, float, float, float]:
-    """``(c1, c2, c3, c4)`` of 3 or 4 weights (``c4 = 0`` when 3), or an :class:`InvalidParameterError`."""
-    if len(weights) not in (3, 4):
-        raise InvalidParameterError(f"weights {tuple(weights)!r} must be 3 numbers (c1, c2, c3) or 4 (and c4)")
-    c = tuple(float(x) for x in weights) + (0.0,) * (4 - len(weights))
-    return (c[0], c[1], c[2], c[3])
-
-
 def weighted_terms(
     norm: Normalisation, weights: Sequence[float], overlap_term: str
 ) -> list[tuple[int, float, str, float, float]]:
@@ -253,11 +236,12 @@ def weighted_terms(
 
     Raises:
         InvalidParameterError: ``overlap_term`` is not the normalisation's.
-        NoFeasiblePairError: A weighted term's normaliser is 0, or z_p (c4) or z_w of
-            z2p is NaN (no orientation masks).
+        NoFeasiblePairError: A weighted term's normaliser is 0, or z_p (c4) or z_w of z2p is NaN (no orientation masks).
 
     """
-    c = check_weights(weights)
+    if len(weights) not in (3, 4):
+        raise InvalidParameterError(f"weights {tuple(weights)!r} must be 3 numbers (c1, c2, c3) or 4 (and c4)")
+    c = [float(x) for x in weights] + [0.0] * (4 - len(weights))
     if overlap_term != norm.overlap_term:
         raise InvalidParameterError(
             f"the pair terms use overlap term {overlap_term!r} but the normalisation {norm.overlap_term!r}"
@@ -285,10 +269,7 @@ def weighted_terms(
 def objective(table: PairTable, norm: Normalisation, weights: Sequence[float]) -> np.ndarray:
     """``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p`` for every pair (NaN where infeasible).
 
-    Args:
-        table: The pair terms.
-        norm: The normalisation (of the same ``overlap_term`` as ``table``).
-        weights: ``(c1, c2, c3)`` or ``(c1, c2, c3, c4)``.
+    ``norm`` is of the same ``overlap_term`` as ``table``; ``weights`` are ``(c1, c2, c3)`` or ``(c1, c2, c3, c4)``.
 
     Raises:
         InvalidParameterError: Not 3 or 4 weights, or the table and the normalisation use different overlap terms.

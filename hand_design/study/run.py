@@ -88,10 +88,6 @@ class StudyResult:
         return self.weight_map.regions(self.optimum_pairs)
 
 
-def _union(first: tuple, second: tuple) -> tuple:
-    return tuple(dict.fromkeys((*first, *second)))
-
-
 class _Index(NamedTuple):
     """A design set's rows and columns in the evaluated designs (:func:`_indices`), and their ``np.ix_``."""
 
@@ -152,29 +148,23 @@ def _pair_terms(
     quiet: bool,
 ) -> PairTable:
     """The pair table of every evaluated thumb and finger design, with a progress bar unless ``quiet``."""
-    bar = Progress(len(FINGER_NAMES), "pairs", unit="finger") if not quiet else None
+    bar = Progress(len(FINGER_NAMES), "pairs", quiet=quiet, unit="finger")
     table = pair_table(
         thumb_metrics,
         finger_metrics,
-        on_finger=None if bar is None else (lambda _f: bar.update()),
+        on_finger=lambda _f: bar.update(),
         opposition=config.metrics.opposition,
         overlap_term=config.overlap_term,
     )
-    if bar is not None:
-        bar.close("")
+    bar.close("")
     return table
 
 
 def _resolution(config: StudyConfig, cache: DesignCache, quiet: bool) -> ResolutionStudy:
     """The resolution study of ``config``, with a progress bar and a log line unless ``quiet``."""
-    t1 = time.perf_counter()
-    n_steps = 2 * len(config.resolution.joint_steps)
-    rbar = Progress(n_steps, "resolution", unit="grid") if not quiet else None
-    res = resolution_study(config, cache=cache, on_step=None if rbar is None else (lambda _c, _s: rbar.update()))
-    if rbar is not None:
-        rbar.close("")
-    if not quiet:
-        log.info("resolution study: %d rows in %.1f s", len(res.rows), time.perf_counter() - t1)
+    bar = Progress(2 * len(config.resolution.joint_steps), "resolution study", quiet=quiet, unit="grid")
+    res = resolution_study(config, cache=cache, on_step=lambda _c, _s: bar.update())
+    bar.close(f"{len(res.rows)} rows")
     return res
 
 
@@ -192,8 +182,8 @@ def run_study(
     """Run the study of ``config``; the executor arguments are :func:`~hand_design.study.sweep.sweep`'s."""
     cache = cache or DesignCache(None)
     design, norm = config.design_space(), config.normalisation_space()
-    thumbs = _union(norm.thumb, design.thumb)
-    fingers = _union(norm.finger, design.finger)
+    thumbs = tuple(dict.fromkeys((*norm.thumb, *design.thumb)))
+    fingers = tuple(dict.fromkeys((*norm.finger, *design.finger)))
     if not quiet:
         log.info(
             "design set %d x %d, normalisation set %d x %d: %d thumb and %d finger designs to evaluate",

@@ -67,28 +67,23 @@ def sweep(
     calibrate: bool = True,
     pool: WorkerPool | None = None,
 ) -> tuple[list[tuple[ChainMetrics, ...]], SweepStats]:
-    """Evaluate every job, using the cache.
+    """Evaluate every job, from the cache where it can: each job's metrics (in job order) and the sweep's stats.
 
     Args:
         jobs: The designs.
         cache: The cache (``DesignCache(None)`` for none).
-        executor: ``serial``, ``processes`` or ``dask`` (default:
-            :func:`~hand_design.study.executors.default_executor`).
-        workers: Worker processes (default: the number of cores; for dask, of the local cluster); at most one per
-            design to compute and ``WORKERS_PER_CORE`` per core (see :func:`~hand_design.study.executors.worker_count`).
-        scheduler: ``dask`` only: address of a running ``dask.distributed`` scheduler
-            (``tcp://HOST:PORT``); None starts a ``LocalCluster`` on 127.0.0.1.
+        executor: ``serial``, ``processes`` or ``dask`` (default: :func:`.executors.default_executor`).
+        workers: Worker processes (default: one per core; for dask, of the local cluster), bounded by
+            :func:`.executors.worker_count`.
+        scheduler: ``dask`` only: a running scheduler's address (``tcp://HOST:PORT``); None starts a local cluster.
         dask_processes: ``dask`` only: local cluster workers are processes (else threads).
         scheduler_timeout: ``dask`` only: seconds to wait for the scheduler.
         quiet: No progress bar or log lines.
-        desc: Progress label.
+        desc: The progress label.
         on_result: Called with (job index, metrics) as each design completes.
-        calibrate: Log the estimated remaining time once the first results are in (unless ``quiet``).
-        pool: ``processes`` only: run on these workers (from :func:`~hand_design.study.executors.worker_pool`,
-            which a caller of many small sweeps keeps open) instead of starting a pool for this sweep.
-
-    Returns:
-        The metrics of each job, in job order, and the sweep's statistics.
+        calibrate: Log the estimated remaining time once the first results are in.
+        pool: ``processes`` only: run on these workers (:func:`.executors.worker_pool`, kept open by a caller of
+            many small sweeps) instead of starting a pool for this sweep.
 
     """
     executor = check_executor(executor, workers)
@@ -103,8 +98,22 @@ def sweep(
         workers = worker_count(workers, len(todo))
     estimate = _Estimate(len(todo), executor, workers) if calibrate and not quiet and len(todo) > 4 else None
     if not quiet:
-        _log_plan(desc, jobs, len(todo))
-    done = _recorder(jobs, cache, urdf_dir, results, stats, progress, estimate, on_result)
+        thumbs = sum(1 for j in jobs if j.kind == "thumb")
+        n = (thumbs, len(jobs) - thumbs, len(jobs) - len(todo), len(todo))
+        log.info("%s: %d thumb and %d finger designs, %d in the cache, %d to compute", desc, *n)
+
+    def done(i: int, key: str, metrics: tuple[ChainMetrics, ...], urdf: str | None = None) -> None:
+        if urdf is not None and urdf_dir is not None:
+            jobs[i].store_urdf(urdf, urdf_dir)
+        cache.store(key, metrics)
+        results[i] = metrics
+        stats.computed += 1
+        progress.update()
+        if estimate is not None:
+            estimate.update()
+        if on_result is not None:
+            on_result(i, metrics)
+
     try:
         run_jobs(
             executor,
@@ -146,77 +155,24 @@ def _from_cache(
     return results, todo
 
 
-def _log_plan(desc: str, jobs: Sequence[DesignJob], todo: int) -> None:
-    thumbs = sum(1 for j in jobs if j.kind == "thumb")
-    log.info(
-        "%s: %d thumb and %d finger designs, %d in the cache, %d to compute",
-        desc,
-        thumbs,
-        len(jobs) - thumbs,  # four-finger and one-finger designs
-        len(jobs) - todo,
-        todo,
-    )
-
-
-def _recorder(
-    jobs: Sequence[DesignJob],
-    cache: DesignCache,
-    urdf_dir: str | None,
-    results: list[tuple[ChainMetrics, ...] | None],
-    stats: SweepStats,
-    progress: Progress,
-    estimate: _Estimate | None,
-    on_result: Callable[[int, tuple[ChainMetrics, ...]], None] | None,
-) -> Callable[..., None]:
-    """The ``done`` callback of the executors: store a result (and a remote worker's URDF), count it, report it."""
-
-    def done(i: int, key: str, metrics: tuple[ChainMetrics, ...], urdf: str | None = None) -> None:
-        if urdf is not None and urdf_dir is not None:
-            jobs[i].store_urdf(urdf, urdf_dir)
-        cache.store(key, metrics)
-        results[i] = metrics
-        stats.computed += 1
-        progress.update()
-        if estimate is not None:
-            estimate.update()
-        if on_result is not None:
-            on_result(i, metrics)
-
-    return done
-
-
 class _Estimate:
     """Logs, once, after ``2 x workers`` results (at least 4), the remaining designs times the mean interval
     between results since the first one arrived (so that worker start-up is not counted as work).
     """  # noqa: D205
 
     def __init__(self, total: int, executor: str, workers: int | None) -> None:
-        self.total = total
+        self.total, self.executor = total, executor
         self.parallel = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
-        self.executor = executor
         self.after = max(4, 2 * self.parallel)
-        self.count = 0
-        self.first: float | None = None
-        self.logged = False
+        self.times: list[float] = []
 
     def update(self) -> None:
-        self.count += 1
-        now = time.perf_counter()
-        if self.first is None:
-            self.first = now
-            return
-        if self.logged or self.count < self.after:
-            return
-        self.logged = True
-        rest = self.total - self.count
-        per = (now - self.first) / (self.count - 1)
-        log.info(
-            "%d of %d designs in; estimated %.0f s for the other %d (%s, %d worker%s)",
-            self.count,
-            self.total,
-            per * rest,
-            rest,
-            self.executor,
-            self.parallel,
-            "" if self.parallel == 1 else "s",
-        )
+        self.times.append(time.perf_counter())
+        n = len(self.times)
+        if n == self.after:
+            rest, per = self.total - n, (self.times[-1] - self.times[0]) / (n - 1)
+            plural = "" if self.parallel == 1 else "s"
+            what = f"{self.executor}, {self.parallel} worker{plural}"
+            log.info(
+                "%d of %d designs in; estimated %.0f s for the other %d (%s)", n, self.total, per * rest, rest, what
+            )
