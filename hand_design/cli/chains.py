@@ -144,20 +144,8 @@ def hand_from_args(args: argparse.Namespace, hand: HandModel | None = None) -> M
     return ModelChoice(hand, spec_from_args(hand, args), sampling)
 
 
-def add_model_args(
-    p: argparse.ArgumentParser,
-    *,
-    tip_flag: str = "--tip",
-    thumb_flag: str | None = "--thumb",
-    engine: bool = True,
-    length: bool = True,
-) -> None:
-    """Add the options that pick and sample a model's chains to ``p`` (``thumb_flag`` None: no thumb option)."""
-    _add_chain_args(p, tip_flag, thumb_flag)
-    _add_sampling_args(p, engine, length)
-
-
-def _add_chain_args(p: argparse.ArgumentParser, tip_flag: str, thumb_flag: str | None) -> None:
+def add_model_args(p: argparse.ArgumentParser, *, thumb_flag: str = "--thumb", length: bool = True) -> None:
+    """Add the options that pick and sample a model's chains to ``p`` (``length``: also ``--length``)."""
     p.add_argument(
         "--arg",
         dest="xacro_args",
@@ -165,11 +153,10 @@ def _add_chain_args(p: argparse.ArgumentParser, tip_flag: str, thumb_flag: str |
         metavar="NAME:=VALUE",
         help="value of an argument a Xacro template (*.xacro) declares (repeatable; the others keep their defaults)",
     )
-    p.add_argument(tip_flag, dest="tips", action="append", metavar="FRAME", help="tip frame (repeatable)")
-    if thumb_flag is not None:
-        p.add_argument(
-            thumb_flag, dest="thumb_tip", metavar="FRAME", help="thumb tip frame: report every tip's overlap with it"
-        )
+    p.add_argument("--tip", dest="tips", action="append", metavar="FRAME", help="tip frame (repeatable)")
+    p.add_argument(
+        thumb_flag, dest="thumb_tip", metavar="FRAME", help="thumb tip frame: report every tip's overlap with it"
+    )
     p.add_argument(
         "--finger-terms",
         metavar="NAME",
@@ -210,9 +197,6 @@ def _add_chain_args(p: argparse.ArgumentParser, tip_flag: str, thumb_flag: str |
         help="replace JOINT's <mimic> tag (fix one that names a missing joint); repeatable",
     )
     add_pad_normal_arg(p)
-
-
-def _add_sampling_args(p: argparse.ArgumentParser, engine: bool, length: bool) -> None:
     p.add_argument("--step", default="10", metavar="DEG", help="revolute joint step in degrees (default 10)")
     p.add_argument("--linear-step", metavar="SIZE", help="prismatic joint step in model units")
     p.add_argument(
@@ -224,7 +208,6 @@ def _add_sampling_args(p: argparse.ArgumentParser, engine: bool, length: bool) -
         help="sample a range the step does not divide evenly, with the largest step below it that does",
     )
     add_orientation_args(p)
-    if engine:
-        add_options(p, "engine")
+    add_options(p, "engine")
     if length:
         p.add_argument("--length", metavar="L", help="characteristic length (default: mean base-to-tip distance)")

@@ -6,18 +6,12 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..exceptions import InvalidParameterError
 from ..hand_metrics import evaluate_hand
-from ..model import HandModel
 from .chains import add_model_args, hand_from_args, load_model
 from .common import add_options, add_orientation_args, add_pad_normal_arg, orientation_from_args, pad_normals_from_args
-
-
-def _list_tips(hand: HandModel) -> int:
-    for name in hand.leaf_frames():
-        sys.stdout.write(name + "\n")
-    return 0
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -29,21 +23,18 @@ def run_command(args: argparse.Namespace) -> int:
     """
     hand = load_model(args)
     if args.list_tips:
-        return _list_tips(hand)
+        sys.stdout.write("".join(name + "\n" for name in hand.leaf_frames()))
+        return 0
     hand, spec, sampling = hand_from_args(args, hand)
     if args.resolution:
         from ..study.resolution import model_resolution
 
-        study = model_resolution(hand, spec, sampling)
-        sys.stdout.write(json.dumps(study.as_dict(), indent=2) + "\n" if args.json else study.table())
-        return 0
-    report = evaluate_hand(hand, spec, sampling)
-    for line in report.warnings:
-        print(f"warning: {line}", file=sys.stderr)
-    if args.json:
-        sys.stdout.write(json.dumps(report.as_dict(), indent=2) + "\n")
+        report: Any = model_resolution(hand, spec, sampling)
     else:
-        sys.stdout.write(report.table())
+        report = evaluate_hand(hand, spec, sampling)
+        for line in report.warnings:
+            print(f"warning: {line}", file=sys.stderr)
+    sys.stdout.write(json.dumps(report.as_dict(), indent=2) + "\n" if args.json else report.table())
     return 0
 
 

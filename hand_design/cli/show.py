@@ -76,9 +76,8 @@ def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple
     lengths = []
     for chain in ("thumb", "finger"):
         value = entry.get(chain) if isinstance(entry, dict) else None
-        if not isinstance(value, list) or len(value) != 3:
-            raise bad(f"cases.{case}.{chain} is not a list of 3 numbers")
-        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+        numbers = isinstance(value, list) and all(type(x) in (int, float) for x in value)
+        if not numbers or len(value) != 3:
             raise bad(f"cases.{case}.{chain} is not a list of 3 numbers")
         lengths.append(tuple(float(x) for x in value))
     try:
@@ -292,7 +291,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument(
         "--model", "--urdf", dest="model", metavar="FILE", help="show this URDF, Xacro template or MJCF file"
     )
-    add_model_args(g, tip_flag="--tip", thumb_flag="--thumb-tip", length=False)  # type: ignore[arg-type]
+    add_model_args(g, thumb_flag="--thumb-tip", length=False)  # type: ignore[arg-type]
     g.add_argument(
         "--joint",
         action="append",

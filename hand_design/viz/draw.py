@@ -24,8 +24,6 @@ from .legend import ColorScale, chain_colors, check_color_mode, color_scale
 from .scene import ChainCloud, DesignScene
 
 if TYPE_CHECKING:
-    import trimesh
-
     from ..typed import GeometryModel, PinModel, Visualizer
 
 #: Size of a cloud's points relative to the diagonal of everything drawn of its scene (0.008 for the paper hand).
@@ -37,15 +35,6 @@ OVERLAP_BOX_FRACTION = 0.96
 OPPOSABLE_BOX_FRACTION = 0.6
 #: ``meshPath`` of Pinocchio's primitive geometries.
 _PRIMITIVES = {"BOX", "SPHERE", "CYLINDER", "CAPSULE", "CONE", "ELLIPSOID", "PLANE", "HALFSPACE", "CONVEX", ""}
-
-
-def voxel_mesh(voxels: VoxelSet, fraction: float = 0.96) -> trimesh.Trimesh:
-    """A trimesh of one box per voxel, ``fraction`` of the voxel edge wide (empty mesh for an empty set)."""
-    import trimesh
-
-    if voxels.count == 0:
-        return trimesh.Trimesh()
-    return trimesh.voxel.ops.multibox(voxels.centers(), pitch=voxels.voxel_size * fraction)
 
 
 def _build_geometry(scene: DesignScene) -> GeometryModel:
@@ -133,13 +122,14 @@ def _draw_workspace(
 def _draw_boxes(vis: Visualizer, scene: DesignScene, prefix: str) -> list[str]:
     """Draw each finger's overlap (translucent) and opposable (solid) boxes; their summary lines."""
     import meshcat.geometry as g
+    import trimesh
 
     lines = []
     colors = chain_colors(scene)
 
     def boxes(node: str, voxels: VoxelSet, fraction: float, material: object) -> None:
-        mesh = voxel_mesh(voxels, fraction)
-        if len(mesh.faces):
+        if voxels.count:  # one box per voxel, ``fraction`` of the voxel edge wide
+            mesh = trimesh.voxel.ops.multibox(voxels.centers(), pitch=voxels.voxel_size * fraction)
             vis[node].set_object(g.TriangularMeshGeometry(mesh.vertices, mesh.faces), material)
 
     for finger, vox in scene.overlaps.items():
@@ -179,7 +169,7 @@ def draw(
     check_color_mode(color_by)
     root = prefix.rstrip("/")
     if point_size is None:
-        lo, hi = scene_bounds([scene])
+        lo, hi = bounds(scene_points([scene]))
         point_size = float(np.linalg.norm(hi - lo)) * POINT_SIZE_FRACTION or 0.008
     if color_by == "reachability" and scale is None:
         scale = color_scale([scene])
@@ -208,11 +198,6 @@ def scene_points(scenes: Sequence[DesignScene], *, workspace_voxels: bool = Fals
                 centers = vox.centers()
                 parts += [centers - vox.voxel_size / 2 + sc.offset, centers + vox.voxel_size / 2 + sc.offset]
     return np.concatenate(parts)
-
-
-def scene_bounds(scenes: Sequence[DesignScene], *, workspace_voxels: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """``(lo, hi)``: the box of :func:`scene_points`."""
-    return bounds(scene_points(scenes, workspace_voxels=workspace_voxels))
 
 
 def frame_camera(

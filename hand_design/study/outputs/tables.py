@@ -9,7 +9,7 @@ import csv
 import io
 import math
 import os
-from collections.abc import Iterator, Sequence, Set
+from collections.abc import Iterator, Sequence
 from typing import IO, Any
 
 import numpy as np
@@ -57,40 +57,17 @@ def designs_rows(result: StudyResult) -> list[list[object]]:
     """Rows of the designs table (:data:`DESIGN_COLUMNS`): str names, int counts and flags, float metrics."""
     design = result.config.design_space()
     norm = result.config.normalisation_space()
-    rows: list[list[object]] = []
-    thumb_sets = (set(design.thumb), set(norm.thumb))
-    finger_sets = (set(design.finger), set(norm.finger))
-    for i, m in enumerate(result.thumb):
-        rows.append(_design_row("thumb", "thumb", f"T{i:03d}", result.thumb_designs[i], thumb_sets, m))
+    sets = {kind: (set(getattr(design, kind)), set(getattr(norm, kind))) for kind in ("thumb", "finger")}
+
+    def row(kind: str, chain: str, ident: str, lengths: tuple[float, ...], m: ChainMetrics) -> list[object]:
+        flags = [int(lengths in s) for s in sets[kind]]
+        metrics = [m.n_configurations, float(m.manipulability), m.voxels.count, float(m.volume), float(m.sensitivity)]
+        return [kind, chain, ident, *(float(x) for x in lengths), *flags, *metrics, reachability_index(m)]
+
+    rows = [row("thumb", "thumb", f"T{i:03d}", result.thumb_designs[i], m) for i, m in enumerate(result.thumb)]
     for j, fd in enumerate(result.fingers):
-        d = result.finger_designs[j]
-        for name in FINGER_NAMES:
-            rows.append(_design_row("finger", name, f"F{j:03d}", d, finger_sets, fd[name]))
+        rows += [row("finger", name, f"F{j:03d}", result.finger_designs[j], fd[name]) for name in FINGER_NAMES]
     return rows
-
-
-def _design_row(
-    kind: str,
-    chain: str,
-    ident: str,
-    lengths: tuple[float, ...],
-    sets: tuple[Set[tuple[float, ...]], Set[tuple[float, ...]]],
-    m: ChainMetrics,
-) -> list[object]:
-    return [
-        kind,
-        chain,
-        ident,
-        *(float(x) for x in lengths),
-        int(lengths in sets[0]),
-        int(lengths in sets[1]),
-        m.n_configurations,
-        float(m.manipulability),
-        m.voxels.count,
-        float(m.volume),
-        float(m.sensitivity),
-        reachability_index(m),
-    ]
 
 
 def reachability_index(m: ChainMetrics) -> float:
