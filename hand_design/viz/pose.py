@@ -34,13 +34,8 @@ def _kind(jmodel: JointModel) -> str:
 def _limit_value(pose: str, lo: float, hi: float) -> float:
     """The value of one coordinate in ``pose``, inside ``[lo, hi]`` (infinite bounds allowed)."""
     zero = min(max(0.0, lo), hi)
-    if pose == "mid":
-        return 0.5 * (lo + hi) if math.isfinite(lo) and math.isfinite(hi) else zero
-    if pose == "lower":
-        return lo if math.isfinite(lo) else zero
-    if pose == "upper":
-        return hi if math.isfinite(hi) else zero
-    return zero
+    value = {"mid": 0.5 * lo + 0.5 * hi, "lower": lo, "upper": hi}.get(pose, zero)
+    return value if math.isfinite(value) else zero
 
 
 def joint_pose(
