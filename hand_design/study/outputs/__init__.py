@@ -172,45 +172,34 @@ def write_outputs(
     names += [f"urdf/case_{name}.urdf" for name in urdfs]
     shown = [] if figures is None else [*figures.values(), "figures/manifest.json"]
     make_dir(out)
-    with output_lock(out):
-        (out / "urdf").mkdir(exist_ok=True)
-        remove_leftovers(out)
-        remove_file(out / "summary.json")
-        remove_stale(out, [out / n for n in (*names, *shown)])
-        return _write_all(result, out, urdfs, figures, cache, table_format)
-
-
-def _write_all(
-    result: StudyResult,
-    out: Path,
-    urdfs: dict[str, str],
-    figures: dict[str, str] | None,
-    cache: DesignCache | None,
-    table_format: str,
-) -> list[Path]:
-    written = []
+    written: list[Path] = []
 
     def put(name: str, text: str) -> None:
         atomic_write_text(out / name, text)
         written.append(out / name)
 
-    if table_format == "parquet":
-        for name, write in (("designs.parquet", write_designs_parquet), ("pairs.parquet", write_pairs_parquet)):
-            with atomic_open(out / name, "wb") as fh:
-                write(result, fh)
-            written.append(out / name)
-    else:
-        put("designs.csv", designs_csv(result))
-        _write_pairs_csv(result, out / "pairs.csv", None if cache is None else cache.tables_dir)
-        written.append(out / "pairs.csv")
-    put("pareto.csv", pareto_csv(result))
-    put("weight_map.csv", weight_map_csv(result))
-    if result.resolution is not None:
-        put("resolution.csv", resolution_csv(result))
-    for name, urdf in urdfs.items():
-        put(f"urdf/case_{name}.urdf", urdf)
-    put("report.md", report_md(result, figures, table_format=table_format))
-    put("summary.json", json.dumps(summary(result), indent=2) + "\n")  # last: the set is complete
+    with output_lock(out):
+        (out / "urdf").mkdir(exist_ok=True)
+        remove_leftovers(out)
+        remove_file(out / "summary.json")
+        remove_stale(out, [out / n for n in (*names, *shown)])
+        if table_format == "parquet":
+            for name, write in (("designs.parquet", write_designs_parquet), ("pairs.parquet", write_pairs_parquet)):
+                with atomic_open(out / name, "wb") as fh:
+                    write(result, fh)
+                written.append(out / name)
+        else:
+            put("designs.csv", designs_csv(result))
+            _write_pairs_csv(result, out / "pairs.csv", None if cache is None else cache.tables_dir)
+            written.append(out / "pairs.csv")
+        put("pareto.csv", pareto_csv(result))
+        put("weight_map.csv", weight_map_csv(result))
+        if result.resolution is not None:
+            put("resolution.csv", resolution_csv(result))
+        for name, urdf in urdfs.items():
+            put(f"urdf/case_{name}.urdf", urdf)
+        put("report.md", report_md(result, figures, table_format=table_format))
+        put("summary.json", json.dumps(summary(result), indent=2) + "\n")  # last: the set is complete
     return written
 
 

@@ -66,14 +66,6 @@ def evaluations_csv(result: OptimiseResult, rows: list[Evaluation] | None = None
     return _csv(out)
 
 
-def _objective_terms(terms: Any, overlap_term: str) -> dict[str, float]:
-    """The terms for the summary; ``z2`` that of the objective's overlap term."""
-    out = {k: getattr(terms, k) for k in TERMS}
-    if overlap_term == "z2p":
-        out["z2"] = 0.5 * terms.z2w + 0.5 * terms.z2p
-    return out
-
-
 def best_design(result: OptimiseResult) -> dict[str, Any]:
     """The best design for the summary: variables, every parameter, (the paper's) chain lengths, objective, terms."""
     b, space = result.best, result.config.space
@@ -89,13 +81,16 @@ def best_design(result: OptimiseResult) -> dict[str, Any]:
             "finger": [float(f"{x:.12g}") for x in params.lengths_of("index")],
             "fingers": {f: [float(f"{x:.12g}") for x in params.lengths_of(f)] for f in FINGER_NAMES},
         }
+    terms = {k: getattr(b.terms, k) for k in TERMS}
+    if result.config.objective.overlap_term == "z2p":  # z2 of the objective's overlap term
+        terms["z2"] = 0.5 * b.terms.z2w + 0.5 * b.terms.z2p
     return {
         "index": b.index,
         "values": {_column(k, kinds): _shown(k, v, kinds) for k, v in b.values.items()},
         "parameters": {_column(k, kinds): _shown(k, v, kinds) for k, v in parameters.items()},
         **lengths,
         "objective": b.objective,
-        "terms": _objective_terms(b.terms, result.config.objective.overlap_term),
+        "terms": terms,
         "overlaps": dict(b.terms.overlaps),
         "opposable": {f: number(b.terms.opposable.get(f, math.nan)) for f in finger_names(result)},
         "z2p": number(b.terms.z2p),

@@ -134,13 +134,8 @@ def _weight_map(result: StudyResult) -> dict[str, Any]:
         "triples": len(result.weight_map.weights),
         "winners": [
             {
-                "thumb": list(r.thumb),
-                "finger": list(r.finger),
-                "triples": r.count,
-                "share": r.share,
-                "weight_min": list(r.weight_min),
-                "weight_max": list(r.weight_max),
-                "centroid": list(r.centroid),
+                **{"thumb": list(r.thumb), "finger": list(r.finger), "triples": r.count, "share": r.share},
+                **{k: list(getattr(r, k)) for k in ("weight_min", "weight_max", "centroid")},
                 "cases": [case_id(c) for c in r.cases],
             }
             for r in result.weight_regions()
