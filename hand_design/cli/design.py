@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from typing import Any
 
@@ -36,12 +35,9 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
-def _finite(x: float) -> float | None:
-    """``x``, or None (JSON null) when NaN."""
-    return None if math.isnan(x) else x
-
-
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from ..study.outputs.summary import number
+
     params = params_from_args(args)
     sampling = sampling_from_args(args, Sampling.paper())
     hm = evaluate_hand(HandModel.from_parameters(params), HandSpec.paper(params), sampling)
@@ -57,7 +53,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             "voxels": m.voxels.count,
             "volume": m.volume,
             "sensitivity": m.sensitivity,
-            "reachability_index": _finite(m.reachability_index),
+            "reachability_index": number(m.reachability_index),
         }
 
     def finger(name: str) -> dict:
@@ -70,7 +66,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         "opposition_deg": to_degrees(hm.opposition),
         "thumb": chain("thumb"),
         "fingers": {name: finger(name) for name in hm.fingers},
-        "terms": {k: _finite(v) for k, v in hm.terms.as_dict().items()},
+        "terms": {k: number(v) for k, v in hm.terms.as_dict().items()},
         "feasible": bool(hm.terms.feasible),
     }
     if args.json:

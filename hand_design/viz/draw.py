@@ -72,10 +72,6 @@ def draw_model(vis: Visualizer, model: PinModel, visual: GeometryModel, q: np.nd
     viz.display(q)
 
 
-def _hex(rgb: Sequence[float]) -> int:
-    return int(rgb[0] * 255) << 16 | int(rgb[1] * 255) << 8 | int(rgb[2] * 255)
-
-
 def _draw_hand(vis: Visualizer, scene: DesignScene, prefix: str) -> str:
     """Draw the hand's geometry; its summary line."""
     visual, error = scene_geometry(scene)
@@ -133,7 +129,7 @@ def _draw_boxes(vis: Visualizer, scene: DesignScene, prefix: str) -> list[str]:
             vis[node].set_object(g.TriangularMeshGeometry(mesh.vertices, mesh.faces), material)
 
     for finger, vox in scene.overlaps.items():
-        hexcolor = _hex(colors[finger])
+        hexcolor = int.from_bytes(bytes(int(c * 255) for c in colors[finger][:3]), "big")
         translucent = g.MeshLambertMaterial(color=hexcolor, opacity=0.3, transparent=True)
         boxes(f"{prefix}overlap/{finger}", vox, OVERLAP_BOX_FRACTION, translucent)
         lines.append(f"{prefix}overlap/{finger}: {vox.count:,} voxels shared with the thumb")

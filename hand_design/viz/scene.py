@@ -40,11 +40,8 @@ def pose(name: str, hand: HandModel) -> dict[str, np.ndarray]:
     if name not in POSES_DEG:
         full = joint_pose(hand.model, name)
         return {chain: full[list(hand.chain(chain).idx_q)] for chain in hand.chains}
-    out = {}
-    for chain in hand.chains:
-        deg = POSES_DEG[name]["thumb" if chain == "thumb" else "finger"]
-        out[chain] = np.radians(np.array(deg, dtype=float))
-    return out
+    degrees = POSES_DEG[name]
+    return {c: np.radians(np.array(degrees["thumb" if c == "thumb" else "finger"], dtype=float)) for c in hand.chains}
 
 
 def parse_q(items: Sequence[str], hand: HandModel) -> dict[str, np.ndarray]:
