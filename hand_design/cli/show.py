@@ -76,8 +76,7 @@ def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple
     lengths = []
     for chain in ("thumb", "finger"):
         value = entry.get(chain) if isinstance(entry, dict) else None
-        numbers = isinstance(value, list) and all(type(x) in (int, float) for x in value)
-        if not numbers or len(value) != 3:
+        if not (isinstance(value, list) and len(value) == 3 and all(type(x) in (int, float) for x in value)):
             raise bad(f"cases.{case}.{chain} is not a list of 3 numbers")
         lengths.append(tuple(float(x) for x in value))
     try:
