@@ -60,12 +60,19 @@ def test_house_reads_the_toy_package(tmp_path):
 
 #: In-function imports of the package's own modules (statements). The ceiling only goes down: an
 #: in-function import is for an optional or heavy dependency, not for the package's own modules.
-FUNCTION_IMPORTS_CEILING = 51
+FUNCTION_IMPORTS_CEILING = 42
+#: Physical lines of the package. Issue 20's target is 16,000; the ceiling only goes down, and a capability
+#: that must raise it says why in its issue note.
+PACKAGE_LINES_CEILING = 16_700
 
 
 def test_in_function_imports_of_the_package_stay_under_the_ceiling():
     statements = house.function_import_statements()
     assert len(statements) <= FUNCTION_IMPORTS_CEILING, "\n".join(f"{m}:{line}" for m, line in statements)
+
+
+def test_the_package_stays_under_its_line_ceiling():
+    assert house.package_lines() <= PACKAGE_LINES_CEILING, house.long_modules(limit=300)
 
 
 def test_no_import_cycles_among_the_package_modules():
