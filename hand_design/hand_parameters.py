@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 from .exceptions import InvalidParameterError, UnknownNameError
 from .mounts import MOUNT_FIELDS, FingerLayout, Mount
@@ -198,7 +199,12 @@ class HandParameters:
         return not self.finger_lengths and not self.finger_joint_ranges and not (mounted & set(FINGER_NAMES))
 
     def _values(self) -> dict[str, float]:
-        """Every design parameter's value, ``{name: value}``."""
+        """Every design parameter's value, ``{name: value}`` (a fresh copy)."""
+        return dict(self._value_table)
+
+    @cached_property
+    def _value_table(self) -> dict[str, float]:
+        """Every design parameter's value, computed once per (immutable) instance."""
         out = {k: float(getattr(self, k)) for k in _HAND_WIDE}
         offsets = self.layout.offsets()
         for c in CHAIN_NAMES:
@@ -219,7 +225,7 @@ class HandParameters:
         """
         if name not in DESIGN_PARAMETERS:
             raise UnknownNameError("design parameter", name, sorted(DESIGN_PARAMETERS))
-        return self._values()[name]
+        return self._value_table[name]
 
     def with_values(self, values: Mapping[str, float]) -> HandParameters:
         """A copy with the design parameters ``values`` (``{name: value}``, angles in radians).
