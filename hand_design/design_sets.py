@@ -1,7 +1,4 @@
-"""Enumeration of the design set and the normalisation set (docs/method.md, "Design sets").
-
-Designs are enumerated in integer multiples of the length step, so every length is the float nearest ``k / n``.
-"""
+"""The design set and the normalisation set (docs/method.md, "Design sets"), enumerated in whole length steps."""
 
 from __future__ import annotations
 
@@ -61,15 +58,7 @@ def _partitions(n: int, parts: int) -> int:
 
 
 def design_count(rule: DesignRule, count: int = 3) -> int:
-    """Number of designs :func:`enumerate_designs` gives, by arithmetic.
-
-    With ``r = total - count * minimum`` (in steps): unordered, ``C(r + count - 1, count - 1)`` compositions;
-    ordered, the partitions of ``r`` into at most ``count`` parts.
-
-    Raises:
-        InvalidParameterError: As :func:`enumerate_designs`.
-
-    """
+    """Number of designs :func:`enumerate_designs` gives: compositions (unordered) or partitions of the slack."""
     _, total, minimum = _rule_units(rule)
     r = total - count * minimum
     if r < 0:
@@ -116,10 +105,7 @@ def _table_bytes(counts: tuple[int, ...]) -> int:
 
 
 def _check_designs(rules: tuple[DesignRule, ...], counts: tuple[int, ...], memory_budget: int | None) -> None:
-    """Refuse design sets whose tables would exceed the memory budget, before enumerating them.
-
-    Two rules (thumb, finger): a study's design and pair tables; one rule: its enumeration alone.
-    """
+    """Refuse design sets whose tables (two rules: a study's; one: an enumeration) would exceed the memory budget."""
     steps = ", ".join(dict.fromkeys(f"{r.step:g}" for r in rules))
     if len(counts) == 2:
         what = (
@@ -148,8 +134,7 @@ def enumerate_designs(
 
     Raises:
         InvalidParameterError: The total or minimum is not on the step grid, or negative.
-        GridTooLargeError: The designs (counted first, see :func:`design_count`) would
-            exceed ``memory_budget`` (:func:`hand_design.budget.memory_budget` when None).
+        GridTooLargeError: The designs (counted first) would exceed ``memory_budget``.
 
     """
     per, total, minimum = _rule_units(rule)
@@ -185,8 +170,8 @@ class DesignSpace:
 
         Raises:
             InvalidParameterError: A rule's total or minimum is not on its step grid, or negative.
-            GridTooLargeError: A study over the designs and pairs (:func:`hand_design.budget.design_set_bytes`)
-                would exceed ``memory_budget``; the message names the counts and the finest length step that fits.
+            GridTooLargeError: The design and pair tables would exceed ``memory_budget`` (the message names the
+                finest length step that fits).
 
         """
         _check_designs((thumb, finger), (design_count(thumb), design_count(finger)), memory_budget)

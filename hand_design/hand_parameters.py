@@ -64,26 +64,11 @@ _POSITIVE_PARAMETERS = frozenset([*_HAND_WIDE, *(f"{c}_{part}" for c in CHAIN_NA
 
 @dataclass(frozen=True)
 class HandParameters:
-    """Every parameter of the five-chain hand.
+    """Every parameter of the five-chain hand (docs/method.md, "The hand"; lengths in HL, angles in radians).
 
-    Attributes:
-        thumb: Thumb (metacarpal a2', proximal a4', distal a5') lengths.
-        finger: Finger (proximal a3, middle a4, distal a5) lengths, shared by
-            index, middle, ring and little (unless ``finger_lengths`` overrides them).
-        thumb_length: Required sum of the thumb lengths, l_t (finger_length: l_f).
-        thumb_a0: Thumb base offset a0' (thumb_a1: a1').
-        finger_d: Palm length d (HL = d + l_f).
-        layout: Finger base offsets a1.
-        finger_lengths: Per-finger overrides of ``finger``, ``((finger, lengths), ...)``; each
-            length > 0, with no sum rule (a finger may have its own total).
-        finger_joint_ranges: Per-finger overrides of ``finger_ranges``, ``((finger, 4 ranges), ...)``.
-        mounts: Changes of the chains' base poses, ``((chain, Mount), ...)``.
-
-    The last three are kept in a canonical form (so that equal hands compare and hash equal, and share their caches): in
-    chain order, without identity mounts or overrides equal to the shared value; when all four fingers carry the same
-    override, it moves into ``finger`` (``finger_length`` becomes its sum when that differs by more than the tolerance)
-    or ``finger_ranges``.
-
+    ``finger_lengths``, ``finger_joint_ranges`` and ``mounts`` are per-chain overrides, ``((name, value), ...)``,
+    kept canonical so that equal hands compare and hash equal: in chain order, without identity mounts or overrides
+    equal to the shared value; four equal finger overrides move into ``finger`` (or ``finger_ranges``).
     """
 
     thumb: tuple[float, ...] = (0.17, 0.17, 0.17)
@@ -198,10 +183,6 @@ class HandParameters:
         mounted = {name for name, _ in self.mounts}
         return not self.finger_lengths and not self.finger_joint_ranges and not (mounted & set(FINGER_NAMES))
 
-    def _values(self) -> dict[str, float]:
-        """Every design parameter's value, ``{name: value}`` (a fresh copy)."""
-        return dict(self._value_table)
-
     @cached_property
     def _value_table(self) -> dict[str, float]:
         """Every design parameter's value, computed once per (immutable) instance."""
@@ -228,11 +209,9 @@ class HandParameters:
         return self._value_table[name]
 
     def with_values(self, values: Mapping[str, float]) -> HandParameters:
-        """A copy with the design parameters ``values`` (``{name: value}``, angles in radians).
+        """A copy with the design parameters ``values`` (``{name: value}``, angles in radians), canonical.
 
-        Thumb lengths set ``thumb_length`` to their sum (when it differs by more than the tolerance); a finger's lengths
-        or range bounds become its own override, ``F_offset`` moves it in the layout, and a mount field changes that
-        chain's :class:`Mount`. The result is canonical (see :class:`HandParameters`).
+        Thumb lengths set ``thumb_length`` to their sum (when it differs by more than the tolerance).
 
         Raises:
             UnknownNameError: A name is not a design parameter.
@@ -242,27 +221,27 @@ class HandParameters:
         """
         if not isinstance(values, Mapping):
             raise InvalidParameterError(f"design parameter values must be a mapping {{name: value}}, not {values!r}")
-        v = self._values()
+        v = dict(self._value_table)
         for name, raw in values.items():
             if name not in DESIGN_PARAMETERS:
                 raise UnknownNameError("design parameter", name, sorted(DESIGN_PARAMETERS))
             v[name] = check_real(name, raw, positive=name in _POSITIVE_PARAMETERS)
         lengths = {c: tuple(v[f"{c}_{p}"] for p in _parts(c)) for c in CHAIN_NAMES}
-        ranges = {c: tuple((v[f"{c}_{q}_lower"], v[f"{c}_{q}_upper"]) for q in _labels(c)) for c in CHAIN_NAMES}
+        ranges = {
+            c: tuple(JointRange(v[f"{c}_{q}_lower"], v[f"{c}_{q}_upper"]) for q in _labels(c)) for c in CHAIN_NAMES
+        }
         for c in CHAIN_NAMES:
-            for q, (lo, hi) in zip(_labels(c), ranges[c]):
-                if not lo <= hi:
-                    raise invalid_range(f"{c}_{q}", lo, hi)
+            for q, r in zip(_labels(c), ranges[c]):
+                if not r.lower <= r.upper:
+                    raise invalid_range(f"{c}_{q}", r.lower, r.upper)
         return replace(
             self,
-            finger_d=v["finger_d"],
-            thumb_a0=v["thumb_a0"],
-            thumb_a1=v["thumb_a1"],
+            **{k: v[k] for k in _HAND_WIDE},
             thumb=lengths["thumb"],
             thumb_length=chain_total("thumb", lengths["thumb"], self.thumb_length, self.length_tolerance),
             finger_lengths=tuple((f, lengths[f]) for f in FINGER_NAMES),
-            thumb_ranges=tuple(JointRange(lo, hi) for lo, hi in ranges["thumb"]),
-            finger_joint_ranges=tuple((f, tuple(JointRange(lo, hi) for lo, hi in ranges[f])) for f in FINGER_NAMES),
+            thumb_ranges=ranges["thumb"],
+            finger_joint_ranges=tuple((f, ranges[f]) for f in FINGER_NAMES),
             mounts=tuple((c, Mount(**{k: v[f"{c}_{k}"] for k in MOUNT_FIELDS})) for c in CHAIN_NAMES),
             layout=replace(self.layout, **{f: v[f"{f}_offset"] for f in FINGER_NAMES}),
         )
@@ -272,18 +251,15 @@ class HandParameters:
     ) -> dict[str, str]:
         """Return the xacro mappings (strings) of ``urdf_templates/hand.urdf.xacro``.
 
-        The arguments beyond the paper's (mounts, per-finger ranges, the ``fingers`` subset) are given only
-        when they differ from the template's defaults, so a hand without them keeps its URDF.
-
-        ``thumb``, ``fingers`` (all, none, or those named: a sequence or one space-separated string) and
-        ``visuals`` (the links' visual geometry) choose what is emitted.
+        ``thumb``, ``fingers`` (all, none, or those named: a sequence or a space-separated string) and ``visuals``
+        choose what is emitted; arguments beyond the paper's are given only when they differ from the defaults.
 
         Raises:
             UnknownNameError: ``fingers`` names a finger that does not exist.
 
         """
         emitted = finger_subset(fingers)
-        v = self._values()
+        v = dict(self._value_table)
         bounds = ("lower", "upper")
         args = {"with_thumb": "true" if thumb else "false", "with_fingers": "true" if emitted else "false"}
         if not visuals:

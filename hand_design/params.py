@@ -1,7 +1,4 @@
-"""The paper hand's names, joint ranges and length rules, and the checks its parameters share.
-
-Lengths are fractions of the hand length (HL = 1); angles are radians.
-"""
+"""The paper hand's names, joint ranges and length rules, and the checks its parameters share (lengths in HL)."""
 
 from __future__ import annotations
 
@@ -94,8 +91,7 @@ def parse_lengths(name: str, values: Sequence[object], count: int = 3) -> tuple[
     """``values``, ``count`` lengths of chain ``name``, as floats (strings are parsed, so CLI text is checked alike).
 
     Raises:
-        InvalidLengthError: ``values`` is not a sequence of ``count`` items (rule ``count``), or an
-            item is not a number (``number``), is infinite or NaN (``finite``), or is <= 0 (``positive``).
+        InvalidLengthError: Rule ``count``, ``number``, ``finite`` or ``positive`` is broken.
 
     """
     if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
@@ -142,11 +138,7 @@ def check_sum(name: str, lengths: Sequence[float], total: float, tol: float = LE
 
 @dataclass(frozen=True)
 class DesignRule:
-    """Membership rule of a design set for one chain kind (docs/method.md, "Design sets").
-
-    ``ordered`` lengths are non-increasing (proximal >= ... >= distal); designs are enumerated in integer
-    multiples of ``step``.
-    """
+    """Membership rule of a design set for one chain kind (docs/method.md, "Design sets")."""
 
     total: float
     minimum: float = 0.10
@@ -154,14 +146,7 @@ class DesignRule:
     step: float = 0.01
 
     def check(self, name: str, values: Sequence[object], tol: float = LENGTH_TOLERANCE) -> tuple[float, ...]:
-        """``values`` as floats, checked against the rule.
-
-        Raises:
-            HandDesignError: Any error of :func:`parse_lengths`.
-            InvalidLengthError: The lengths do not add up to ``total`` (rule ``sum``), a length
-                is below ``minimum`` (``minimum``), or ``ordered`` and they increase (``order``).
-
-        """
+        """``values`` as floats, checked against the rule (:class:`InvalidLengthError` naming the rule broken)."""
         lengths = parse_lengths(name, values)
         check_sum(name, lengths, self.total, tol)
         for v in lengths:
@@ -232,9 +217,7 @@ def as_range(joint: str, value: object) -> JointRange:
 
 
 def finger_subset(fingers: bool | Sequence[str]) -> tuple[str, ...]:
-    """The fingers ``fingers`` selects, in finger order: all (True), none (False), or those named.
-
-    A string is a space-separated list of names (as the template's ``fingers`` argument).
+    """The fingers ``fingers`` selects, in finger order: all (True), none (False), or those named (or space-separated).
 
     Raises:
         UnknownNameError: A name is not a finger.

@@ -12,6 +12,7 @@ from hand_design.exceptions import ConfigError, GridTooLargeError, UnknownNameEr
 from hand_design.params import FINGER_NAMES
 from hand_design.study.paper_space import paper_space
 from hand_design.study.space import ParameterSpace
+from hand_design.study.space_designs import linked_blocks
 from hand_design.study.space_toml import read_space
 from hand_design.study.variables import Constraint, Group, Variable
 
@@ -165,7 +166,7 @@ def test_sample_is_seeded_feasible_and_distinct():
 
 
 def test_blocks_split_unlinked_variables():
-    blocks = paper_space().blocks()
+    blocks = linked_blocks(paper_space())
     assert sorted([v.name for v in b] for b in blocks) == [
         ["index_proximal", "index_middle"],
         ["thumb_metacarpal", "thumb_proximal"],

@@ -1,20 +1,17 @@
-"""A design space: variables, constraints and groups over the paper's hand or a template's arguments.
-
-The terms are in :mod:`hand_design.study.variables`; the paper's rules, dependent variables of sums
-and groups are described in docs/method.md, "Design spaces beyond the paper".
-"""
+"""A design space over the paper's hand or a template's arguments (docs/method.md, "Design spaces beyond the paper")."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from ..exceptions import ConfigError, InvalidParameterError
 from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
-from .space_designs import MAX_DESIGNS, enumerate_designs, linked_blocks, sample_designs
+from .space_designs import MAX_DESIGNS, enumerate_designs, sample_designs
 from .variables import (
     CHAIN_LENGTHS,
     NUMBER,
@@ -30,16 +27,10 @@ from .variables import (
 
 @dataclass(frozen=True)
 class ParameterSpace:
-    """Variables, constraints and groups over a base hand (the paper's template) or a template's arguments.
+    """Variables, constraints and groups over a base hand (the paper's) or a template's ``parameters`` (defaults).
 
-    Give exactly one of ``base`` and ``parameters``.
-
-    Attributes:
-        paper_rules: Add the paper's rules (sum, order, minimum) for every chain with a length variable.
-        tolerance: Tolerance of equality constraints and grid membership.
-        parameters: ``{argument: default}`` of a template's numeric arguments (a template space;
-            the paper's rules never apply).
-        kinds: ``{argument: kind}`` of ``parameters`` (``"number"`` for each when empty).
+    Give exactly one of ``base`` and ``parameters``. ``paper_rules`` adds the paper's sum, order and minimum for
+    every chain with a length variable (never for a template); ``kinds`` defaults to ``"number"``.
 
     Raises:
         ConfigError: No variable, a variable declared twice or tied, bad groups, unsatisfiable constraints.
@@ -56,7 +47,6 @@ class ParameterSpace:
     tolerance: float = 1e-9
     parameters: Mapping[str, float] | None = None
     kinds: Mapping[str, str] = field(default_factory=dict)
-    _derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if (self.base is None) == (self.parameters is None):
@@ -76,42 +66,9 @@ class ParameterSpace:
         twice = sorted({n for n in names if names.count(n) > 1})
         if twice:
             raise ConfigError(f"variable {twice[0]!r}", "is declared twice")
-        leader: dict[str, str] = {}
-        for g in self.groups:
-            for tie in g.ties():
-                for p in tie:
-                    parameter_kind(p, "group", self.parameter_kinds)
-                if len(set(tie)) != len(tie) or len(tie) < 2:
-                    raise ConfigError("group", f"parameters {list(tie)}: a group ties two or more distinct parameters")
-                if len({self.parameter_kinds[p] for p in tie}) > 1:
-                    raise ConfigError("group", f"parameters {list(tie)} mix lengths and angles")
-                head = leader.get(tie[0], tie[0])
-                for p in tie[1:]:
-                    if p in leader or p == head:
-                        raise ConfigError(f"group {list(tie)}", f"parameter {p!r} is already tied")
-                    leader[p] = head
-        # a leader of one group may be a follower of a later one: resolve chains
-        for p in list(leader):
-            seen = {p}
-            while leader[p] in leader:
-                leader[p] = leader[leader[p]]
-                if leader[p] in seen:
-                    raise ConfigError("group", f"parameter {p!r} is tied in a cycle")
-                seen.add(leader[p])
-        for n in names:
-            if n in leader:
-                raise ConfigError(
-                    f"variable {n!r}", f"is tied to {leader[n]!r} by a group; make {leader[n]!r} the variable"
-                )
-        self._derived["leader"] = leader
-        constraints = list(self.constraints)
-        if self.paper_rules:
-            constraints += [c for c in self._paper_rules() if not any(_replaces(u, c) for u in self.constraints)]
-        self._derived["constraints"] = tuple(constraints)
-        self._derived["dependents"] = self._choose_dependents()
+        self.leader  # noqa: B018 - computed (and checked) now, in this order
         self._check_satisfiable()
 
-    # ------------------------------------------------------------------ structure
     @property
     def parameter_kinds(self) -> Mapping[str, str]:
         """``{parameter: kind}`` of every parameter of the source (the paper's, or the template's)."""
@@ -129,20 +86,41 @@ class ParameterSpace:
         assert self.base is not None
         return self.base.value(p)
 
-    @property
+    @cached_property
     def leader(self) -> dict[str, str]:
         """``{follower: leader}`` of every tied parameter."""
-        return self._derived["leader"]
+        leader: dict[str, str] = {}
+        for g in self.groups:
+            for tie in g.ties():
+                for p in tie:
+                    parameter_kind(p, "group", self.parameter_kinds)
+                if len(set(tie)) != len(tie) or len(tie) < 2:
+                    raise ConfigError("group", f"parameters {list(tie)}: a group ties two or more distinct parameters")
+                if len({self.parameter_kinds[p] for p in tie}) > 1:
+                    raise ConfigError("group", f"parameters {list(tie)} mix lengths and angles")
+                head = leader.get(tie[0], tie[0])
+                for p in tie[1:]:
+                    if p in leader or p == head:
+                        raise ConfigError(f"group {list(tie)}", f"parameter {p!r} is already tied")
+                    leader[p] = head
+        for p in list(leader):  # a leader of one group may follow in a later one
+            seen = {p}
+            while leader[p] in leader:
+                leader[p] = leader[leader[p]]
+                if leader[p] in seen:
+                    raise ConfigError("group", f"parameter {p!r} is tied in a cycle")
+                seen.add(leader[p])
+        for v in self.variables:
+            if v.name in leader:
+                head = leader[v.name]
+                raise ConfigError(f"variable {v.name!r}", f"is tied to {head!r} by a group; make {head!r} the variable")
+        return leader
 
-    @property
+    @cached_property
     def all_constraints(self) -> tuple[Constraint, ...]:
         """The user's constraints, then the paper rules that apply."""
-        return self._derived["constraints"]
-
-    @property
-    def dependents(self) -> dict[str, int]:
-        """``{variable: index of the sum constraint that determines it}``."""
-        return self._derived["dependents"]
+        rules = self._paper_rules() if self.paper_rules else []
+        return (*self.constraints, *(c for c in rules if not any(_replaces(u, c) for u in self.constraints)))
 
     @property
     def free(self) -> tuple[Variable, ...]:
@@ -173,7 +151,9 @@ class ParameterSpace:
             ]
         return out
 
-    def _choose_dependents(self) -> dict[str, int]:
+    @cached_property
+    def dependents(self) -> dict[str, int]:
+        """``{variable: index of the sum constraint that determines it}``."""
         var = {v.name for v in self.variables}
         dependents: dict[str, int] = {}
         for i, c in enumerate(self.all_constraints):
@@ -189,7 +169,7 @@ class ParameterSpace:
         return dependents
 
     def _check_satisfiable(self) -> None:
-        """Constraints that no variable touches must hold for the base hand; continuous sums need a dependent."""
+        """Constraints no variable touches must hold for the base hand; continuous sums need a dependent."""
         var = {v.name for v in self.variables}
         for i, c in enumerate(self.all_constraints):
             touched = {self.resolve(p) for p in c.parameters} & var
@@ -208,7 +188,6 @@ class ParameterSpace:
                         "variables needs one variable of its own",
                     )
 
-    # ------------------------------------------------------------------ designs
     def complete(self, free_values: Sequence[float]) -> dict[str, float]:
         """Every variable's value from the free variables' values (dependent ones computed, in variable order)."""
         free = self.free
@@ -286,10 +265,6 @@ class ParameterSpace:
         """Hashable identity of a design: its variables' values, rounded to 12 significant digits."""
         return tuple(round12(values[v.name]) for v in self.variables)
 
-    def blocks(self) -> list[list[Variable]]:
-        """Free variables split into groups that no constraint links (each enumerated on its own)."""
-        return linked_blocks(self)
-
     def enumerate(self, *, limit: int = MAX_DESIGNS) -> list[dict[str, float]]:
         """Every feasible design of a finite space (see :func:`~hand_design.study.space_designs.enumerate_designs`)."""
         return enumerate_designs(self, limit=limit)
@@ -298,7 +273,6 @@ class ParameterSpace:
         """``n`` distinct feasible designs, uniform (see :func:`~hand_design.study.space_designs.sample_designs`)."""
         return sample_designs(self, n, seed, max_tries=max_tries)
 
-    # ------------------------------------------------------------------ text
     def describe(self) -> list[str]:
         """Lines describing the space: variables, groups, constraints."""
         lines = []

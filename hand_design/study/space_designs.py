@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Protocol
 
 import numpy as np
@@ -75,8 +75,7 @@ def enumerate_designs(space: _Space, *, limit: int = MAX_DESIGNS) -> list[dict[s
 
     Raises:
         ConfigError: A variable is continuous.
-        GridTooLargeError: A block has more than :data:`MAX_BLOCK_CANDIDATES` grid points, or
-            the space more than ``limit`` feasible designs.
+        GridTooLargeError: A block has too many grid points, or the space more than ``limit`` feasible designs.
 
     """
     cont = [v.name for v in space.variables if v.step is None]
@@ -85,8 +84,7 @@ def enumerate_designs(space: _Space, *, limit: int = MAX_DESIGNS) -> list[dict[s
             f"variable {cont[0]!r}", "is continuous; an exhaustive search needs a step for every variable"
         )
     free = space.free
-    order = {v.name: i for i, v in enumerate(free)}
-    per_block: list[tuple[list[Variable], list[dict[str, float]]]] = []
+    per_block: list[list[dict[str, float]]] = []
     for block in linked_blocks(space):
         size = math.prod(v.count or 1 for v in block)
         if size > MAX_BLOCK_CANDIDATES:
@@ -94,9 +92,10 @@ def enumerate_designs(space: _Space, *, limit: int = MAX_DESIGNS) -> list[dict[s
                 f"variables {[v.name for v in block]} span {size:,} grid points "
                 f"(at most {MAX_BLOCK_CANDIDATES:,} per linked block); use method cmaes or nsga2, or coarser steps"
             )
-        feasible = [part for part in _block_designs(space, block) if part is not None]
-        per_block.append((block, feasible))
-    total = math.prod(len(f) for _, f in per_block)
+        ok, names = _block_check(space, block), [v.name for v in block]
+        points = (dict(zip(names, point)) for point in itertools.product(*(v.grid() for v in block)))
+        per_block.append([part for part in points if ok(part)])
+    total = math.prod(len(f) for f in per_block)
     if total == 0:
         raise ConfigError("variable", "no design satisfies the constraints")
     if total > limit:
@@ -105,23 +104,11 @@ def enumerate_designs(space: _Space, *, limit: int = MAX_DESIGNS) -> list[dict[s
             "search); use method cmaes or nsga2, or coarser steps"
         )
     out = []
-    for combo in itertools.product(*(f for _, f in per_block)):
-        free_values: dict[str, float] = {}
-        for part in combo:
-            free_values.update(part)
-        vals = space.complete([free_values[v.name] for v in free])
-        out.append(vals)
-    out.sort(key=lambda d: tuple(d[v.name] for v in sorted(free, key=lambda v: order[v.name])))
+    for combo in itertools.product(*per_block):
+        free_values = {k: x for part in combo for k, x in part.items()}
+        out.append(space.complete([free_values[v.name] for v in free]))
+    out.sort(key=lambda d: tuple(d[v.name] for v in free))
     return out
-
-
-def _block_designs(space: _Space, block: list[Variable]) -> Iterator[dict[str, float] | None]:
-    """Each grid point of ``block`` whose block-local constraints hold (others ``None``)."""
-    ok = _block_check(space, block)
-    names = [v.name for v in block]
-    for point in itertools.product(*(v.grid() for v in block)):
-        part = dict(zip(names, point))
-        yield part if ok(part) else None
 
 
 def _block_check(space: _Space, block: list[Variable]) -> Callable[[Mapping[str, float]], bool]:
@@ -150,12 +137,10 @@ def _block_check(space: _Space, block: list[Variable]) -> Callable[[Mapping[str,
 def sample_designs(space: _Space, n: int, seed: int, *, max_tries: int = 10_000) -> list[dict[str, float]]:
     """``n`` distinct feasible designs, uniform over the feasible grid points (or the continuous box).
 
-    Each block of linked variables is drawn on its own, by rejection (feasibility factorises over
-    the blocks); a finite space with at most ``4 n`` grid points takes a seeded choice of its designs.
+    Each block of linked variables is drawn by rejection; a space of at most ``4 n`` grid points is enumerated.
 
     Raises:
-        ConfigError: A block found no feasible value in ``max_tries`` draws, or fewer than
-            ``n`` distinct designs were found.
+        ConfigError: A block found no feasible value in ``max_tries`` draws, or fewer than ``n`` designs were found.
 
     """
     rng = np.random.default_rng(seed)

@@ -1,8 +1,7 @@
 """Design variables, constraints and groups: the terms of a design space (docs/method.md, "Design spaces").
 
-A variable is one of :data:`hand_design.hand_parameters.DESIGN_PARAMETERS` (kind ``"length"`` or
-``"angle"``) or a template's numeric ``xacro:arg`` (kind ``"number"``, model units). Values are in
-the package's units (radians); :mod:`hand_design.study.space_toml` reads the TOML tables.
+A variable is a paper design parameter (kind ``"length"`` or ``"angle"``, radians) or a template's numeric
+argument (kind ``"number"``, model units).
 """
 
 from __future__ import annotations
@@ -16,9 +15,8 @@ from ..exceptions import ConfigError, UnknownNameError
 from ..hand_parameters import DESIGN_PARAMETERS
 from ..params import FINGER_NAMES
 
-#: Kind of a template argument that is not one of the paper's parameters (model units, shown as given).
+#: Kind of a template argument (model units, shown as given).
 NUMBER = "number"
-
 #: Constraint kinds.
 CONSTRAINT_KINDS: tuple[str, ...] = ("sum", "order", "minimum", "maximum")
 #: Length parameters of each chain, proximal to distal.
@@ -72,10 +70,7 @@ def _in_toml(kind: str | None, **values: float) -> dict[str, object]:
 
 @dataclass(frozen=True)
 class Variable:
-    """One design variable: bounds and a grid step (values ``lower + k step``; None: continuous).
-
-    ``kind`` is ``"length"``, ``"angle"`` or ``"number"``; None: the paper parameter's kind.
-    """
+    """One design variable: bounds and a grid step (values ``lower + k step``; None: continuous); ``kind`` as above."""
 
     name: str
     lower: float
@@ -117,7 +112,7 @@ class Variable:
         return None if self.step is None else round((self.upper - self.lower) / self.step) + 1
 
     def at(self, k: int) -> float:
-        """The ``k``-th grid value (rounded to 12 significant digits, so 0.1 + 7 x 0.01 is 0.17)."""
+        """The ``k``-th grid value (rounded to 12 significant digits)."""
         assert self.step is not None
         return round12(self.lower + k * self.step)
 
@@ -160,10 +155,7 @@ class Variable:
 
 @dataclass(frozen=True)
 class Constraint:
-    """One constraint: ``sum`` (to ``value``), ``order`` (non-increasing), ``minimum`` or ``maximum`` (``value``).
-
-    ``default`` marks one of the paper's rules; ``unit`` is the parameters' kind (None: the paper's).
-    """
+    """``sum`` (to ``value``), ``order`` (non-increasing), ``minimum`` or ``maximum``; ``default``: a paper rule."""
 
     kind: str
     parameters: tuple[str, ...]
