@@ -8,10 +8,9 @@ from .exceptions import HandDesignError
 from .hand_parameters import HandParameters
 from .metrics import ChainMetrics, evaluate_chain
 from .model import HandModel
-from .mounts import FingerLayout, Mount
 from .orientation import OrientationBins
 from .pair_terms import PairTerms, evaluate_pair
-from .params import DesignRule, JointRange
+from .params import DesignRule, FingerLayout, JointRange, Mount
 from .urdf import generate_urdf, validate_urdf
 
 __version__ = "0.1.0"

@@ -77,18 +77,14 @@ def build_chain(
     """The chain from frame ``base`` (the model root when None) to a point of frame ``tip`` (``HandModel.make_chain``).
 
     Every path joint below ``base`` is sampled over its range (or ``ranges[joint]``, needed for continuous
-    joints), except those in ``hold`` (``{joint: value}``: off the grid and the Jacobian); a mimic follows its
-    driver, sampled even off the path. ``tip_offset``: the tip point in the tip frame; ``flexion``: the sampled
-    joints' flexion mask (all True when None); ``pad_normal``: (x, y, z) in the tip frame, ``"flexion"``
-    (:func:`flexion_normal`), or None.
+    joints), except those in ``hold`` (``{joint: value}``); a mimic follows its driver. ``flexion``: the sampled
+    joints' flexion mask (all True when None); ``pad_normal``: (x, y, z) in the tip frame, ``"flexion"``, or None.
 
     Raises:
         UnknownNameError: ``tip`` or ``base`` is not a frame; a hold or range names no sampled joint.
-        ModelError: ``base`` is not an ancestor of ``tip``; a path joint has more than one DoF; no joint between
-            them is sampled; an unheld path joint has a broken mimic tag.
-        InvalidParameterError: A hold or range names a mimic joint; a range is reversed or not finite; a held
-            value or range end is outside the limits; a sampled continuous joint has no range; the pad normal
-            is not three finite numbers, or is zero.
+        ModelError: ``base`` is not an ancestor of ``tip``; a path joint has more than one DoF; no joint is
+            sampled; an unheld path joint has a broken mimic tag.
+        InvalidParameterError: A hold, range, held value or pad normal is invalid (the message says which).
 
     """
     m = hand.model
@@ -261,7 +257,6 @@ def _xyz(vector: np.ndarray) -> tuple[float, float, float]:
 
 
 def _check_range(joint: str, value: tuple[float, float]) -> tuple[float, float]:
-    # ``value`` comes from a caller's mapping, unchecked at run time: anything but a pair of numbers is rejected.
     try:
         lo_raw, hi_raw = value
         lo, hi = float(lo_raw), float(hi_raw)
@@ -291,10 +286,10 @@ def check_normal(value: Sequence[float], tip: str) -> np.ndarray:
 
 
 def flexion_normal(hand: _Hand, chain: Chain) -> np.ndarray:
-    """The direction (tip frame, unit) in which the tip moves when the chain's distal joint flexes (ModelError: none).
+    """The unit direction (tip frame) the tip moves in when the distal joint flexes (ModelError: none).
 
-    The distal joint's column of the tip's ``LOCAL`` Jacobian (a mimic flexes with its driver, in the sense of its
-    multiplier), at the neutral pose with held joints held, signed towards the end of the range farther from 0.
+    The distal joint's column of the tip's ``LOCAL`` Jacobian at the neutral pose (held joints held), signed towards
+    the end of the range farther from 0.
     """
     import pinocchio as pin
 

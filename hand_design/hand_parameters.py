@@ -7,7 +7,6 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 from .exceptions import InvalidParameterError, UnknownNameError
-from .mounts import MOUNT_FIELDS, FingerLayout, Mount
 from .params import (
     CHAIN_NAMES,
     FINGER_FLEXION,
@@ -16,11 +15,14 @@ from .params import (
     FINGER_NAMES,
     FINGER_RANGES,
     LENGTH_TOLERANCE,
+    MOUNT_FIELDS,
     THUMB_FLEXION,
     THUMB_JOINT_LABELS,
     THUMB_LENGTH_NAMES,
     THUMB_RANGES,
+    FingerLayout,
     JointRange,
+    Mount,
     as_range,
     chain_total,
     check_real,

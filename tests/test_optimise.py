@@ -21,8 +21,8 @@ from hand_design.study.optimise import hypervolume, is_paper_space, run_optimise
 from hand_design.study.optimise_config import OptimiseConfig, OptimiserSettings
 from hand_design.study.optimise_evaluator import front_points, reference_point
 from hand_design.study.outputs.optimise import write_optimise_outputs
-from hand_design.study.paper_space import paper_space
 from hand_design.study.run import run_study
+from hand_design.study.space import paper_space
 from hand_design.study.weight_cases import WeightCase
 
 

@@ -9,8 +9,7 @@ import pytest
 from hand_design import DesignRule, FingerLayout, HandDesignError, HandParameters, JointRange
 from hand_design.exceptions import InvalidLengthError, InvalidParameterError, UnknownNameError
 from hand_design.hand_parameters import DESIGN_PARAMETERS
-from hand_design.mounts import Mount
-from hand_design.params import FINGER_RANGES, THUMB_RANGES
+from hand_design.params import FINGER_RANGES, THUMB_RANGES, Mount
 
 DESIGN = DesignRule(total=0.51, minimum=0.10, ordered=True)
 

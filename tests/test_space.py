@@ -10,8 +10,7 @@ import pytest
 from hand_design import HandParameters
 from hand_design.exceptions import ConfigError, GridTooLargeError, UnknownNameError
 from hand_design.params import FINGER_NAMES
-from hand_design.study.paper_space import paper_space
-from hand_design.study.space import ParameterSpace
+from hand_design.study.space import ParameterSpace, paper_space
 from hand_design.study.space_designs import linked_blocks
 from hand_design.study.space_toml import read_space
 from hand_design.study.variables import Constraint, Group, Variable

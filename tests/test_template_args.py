@@ -19,7 +19,7 @@ from dh_reference import chain_tip, finger_rows, thumb_rows, trans_x
 
 from hand_design import FingerLayout, HandModel, HandParameters, JointRange, generate_urdf, validate_urdf
 from hand_design.exceptions import InvalidParameterError, UnknownNameError
-from hand_design.mounts import Mount
+from hand_design.params import Mount
 from hand_design.sampling import Sampling
 from hand_design.study.cache import DesignCache
 from hand_design.study.jobs import DesignJob

@@ -1,8 +1,4 @@
-"""Study configuration: the paper's defaults, loadable from and writable to TOML.
-
-Reading and writing follow one declarative schema (:data:`~hand_design.study.config_schema.SCHEMA`);
-angles are degrees in TOML (keys ending ``_deg``) and radians in the dataclasses.
-"""
+"""Study configuration: the paper's defaults, read from and written to TOML by one schema (``config_schema``)."""
 
 from __future__ import annotations
 
@@ -29,10 +25,7 @@ from .weight_cases import MAX_CASES, PAPER_CASES, WeightCase, check_weights
 
 @dataclass(frozen=True)
 class ResolutionConfig:
-    """The resolution and voxel study (docs/method.md, "Resolution study").
-
-    ``tolerance``: a step is adequate when its volume is within this fraction of the next finer step's.
-    """
+    """The resolution and voxel study (docs/method.md, "Resolution study")."""
 
     voxel_sizes: tuple[float, ...] = (0.05, 0.025, 0.01, 0.005)
     joint_steps: tuple[float, ...] = tuple(math.radians(s) for s in (30, 15, 10, 6, 5, 3, 2))
@@ -43,14 +36,9 @@ class ResolutionConfig:
 
 @dataclass(frozen=True)
 class StudyConfig:
-    """Everything the study depends on, with the paper's defaults.
+    """Everything the study depends on, with the paper's defaults (``hand``'s lengths are the reference design).
 
-    Attributes:
-        hand: Fixed hand parameters; its lengths are the reference design.
-        design_ordered: Whether the design set demands proximal >= middle >= distal.
-        tie_tolerance: Objectives within ``tie_tolerance * max(1, |f_best|)`` of the best tie.
-        overlap_term: The overlap term of z2: ``"z2o"`` (the paper) or ``"z2p"`` (docs/method.md).
-
+    Objectives within ``tie_tolerance * max(1, |f_best|)`` of the best tie; ``overlap_term`` is ``"z2o"`` or ``"z2p"``.
     """
 
     hand: HandParameters = field(default_factory=HandParameters)
@@ -81,21 +69,17 @@ class StudyConfig:
             twice = sorted({n for n in names if names.count(n) > 1}) if len(names) <= 100 else "some"
             raise ConfigError("cases", f"case names are not unique: {twice} appear more than once")
 
-    def rules(self, *, ordered: bool) -> tuple[DesignRule, DesignRule]:
-        """Thumb and finger rules with the given ordering."""
-        h = self.hand
-        return (
-            DesignRule(total=h.thumb_length, minimum=self.minimum, ordered=ordered, step=self.length_step),
-            DesignRule(total=h.finger_length, minimum=self.minimum, ordered=ordered, step=self.length_step),
-        )
+    def _space(self, ordered: bool) -> DesignSpace:
+        totals = (self.hand.thumb_length, self.hand.finger_length)
+        return DesignSpace.from_rules(*(DesignRule(t, self.minimum, ordered, self.length_step) for t in totals))
 
     def design_space(self) -> DesignSpace:
         """The design set (where the optimisation runs)."""
-        return DesignSpace.from_rules(*self.rules(ordered=self.design_ordered))
+        return self._space(self.design_ordered)
 
     def normalisation_space(self) -> DesignSpace:
         """The normalisation set."""
-        return DesignSpace.from_rules(*self.rules(ordered=self.normalisation_ordered))
+        return self._space(self.normalisation_ordered)
 
     def case(self, name: object) -> WeightCase:
         """Return case ``name`` or raise :class:`UnknownNameError`."""
@@ -116,7 +100,6 @@ class StudyConfig:
             taken.add(str(n))
         return replace(self, cases=tuple(cases))
 
-    # ------------------------------------------------------------------ TOML
     def to_dict(self) -> dict[str, Any]:
         """The TOML document as nested dicts (degrees for angles), in the order of its schema."""
         doc: dict[str, Any] = {}
@@ -148,22 +131,12 @@ class StudyConfig:
 
     @classmethod
     def from_file(cls, path: str | Path) -> StudyConfig:
-        """Load a TOML file (UTF-8, at most :data:`~hand_design.study.schema.MAX_CONFIG_BYTES` bytes).
-
-        Raises:
-            ConfigError: The file cannot be read or is not TOML (naming the file), or a key is invalid.
-
-        """
+        """Load a TOML file (UTF-8, at most :data:`~hand_design.study.schema.MAX_CONFIG_BYTES` bytes; ConfigError)."""
         return cls.from_toml(read_config_text(path), source=str(path))
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> StudyConfig:
-        """Build from nested dicts as :meth:`to_dict` gives them; missing keys take the defaults.
-
-        Raises:
-            ConfigError: A key is unknown, of the wrong type or fails its check, or the values do not fit together.
-
-        """
+        """Build from nested dicts as :meth:`to_dict` gives them; missing keys take the defaults (ConfigError)."""
         base = cls()
         sets = schema.read(SCHEMA, doc)
         cases = base.cases
@@ -219,9 +192,9 @@ class StudyConfig:
 
     def _check_design_sets(self) -> None:
         """Both design sets can be enumerated and are not empty."""
-        for label in ("design", "normalisation"):
+        for label, ordered in (("design", self.design_ordered), ("normalisation", self.normalisation_ordered)):
             with about("designs"):
-                space = self.design_space() if label == "design" else self.normalisation_space()
+                space = self._space(ordered)
             if not space.thumb or not space.finger:
                 raise ConfigError(
                     "designs.minimum",

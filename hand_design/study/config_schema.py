@@ -51,8 +51,6 @@ ThumbRanges = tuple[Pair, Pair, Pair, Pair, Pair]
 FingerRanges = tuple[Pair, Pair, Pair, Pair]
 
 #: The TOML document, table by table, in the order :meth:`StudyConfig.to_toml` writes them.
-#: Owners: ``hand`` (HandParameters), ``hand.layout`` (FingerLayout), ``metrics``
-#: (Sampling), ``resolution`` (ResolutionConfig), ``""`` (StudyConfig), ``cases``.
 SCHEMA: dict[str, Table] = {
     "hand": Table(
         "hand",

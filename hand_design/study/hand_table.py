@@ -1,9 +1,6 @@
 """The one reader of a hand's TOML table: ``[[hand]]`` of ``compare``, ``[hand]`` of ``optimise``.
 
-The keys are listed in README.md and docs/method.md ("Any template: a hand engineer's own Xacro"):
-``name``, ``model`` (relative to the TOML file, or ``example-robot-data:robots/...``), ``tips`` and
-the optional ones of :data:`_SCHEMA`. :func:`read_hand_table` checks one table into a :class:`HandEntry`;
-:func:`load_hand_tables` reads a file of ``[[hand]]`` tables (at most 1 MiB).
+The keys are listed in docs/method.md ("Any template: a hand engineer's own Xacro") and in :data:`_SCHEMA`.
 """
 
 from __future__ import annotations
@@ -55,23 +52,13 @@ class HandEntry:
     voxels_per_reach: float = VOXELS_PER_REACH
     key: str = "hand"
 
-    @property
-    def source(self) -> HandSource:
-        """The model file, the template's arguments and the mimic overrides."""
-        return HandSource(self.model, dict(self.args), dict(self.mimic))
-
     def load(self) -> HandModel:
         """The hand model (errors name this hand, see :func:`about_hand`)."""
         with about_hand(self):
-            return HandModel.load(self.source)
+            return HandModel.load(HandSource(self.model, dict(self.args), dict(self.mimic)))
 
     def spec(self, hand: HandModel) -> HandSpec:
-        """The spec of this hand on its loaded model: holds and ranges in radians (model units if prismatic).
-
-        Raises:
-            HandDesignError: A hold or range names no sampled joint (the message names this hand).
-
-        """
+        """The spec of this hand on its loaded model: holds and ranges in radians (model units if prismatic)."""
         with about_hand(self):
 
             def value(joint: str, deg: float) -> float:
@@ -113,12 +100,7 @@ def about_hand(entry: HandEntry) -> Iterator[None]:
 
 
 def example_robot_data_dir() -> Path:
-    """The data folder of the installed ``example-robot-data`` package (``.../share/example-robot-data``).
-
-    Raises:
-        ConfigError: The package is not installed (``pip install example-robot-data``).
-
-    """
+    """The data folder of the installed ``example-robot-data`` package (ConfigError when it is not installed)."""
     found = models.example_robot_data_dir()
     if found is None:
         raise ConfigError(
@@ -245,9 +227,7 @@ def _check_names(prefix: str, values: Mapping[str, Any]) -> None:
 
 
 def read_hand_table(table: Mapping[str, Any], *, prefix: str = "hand", root: Path | str = ".") -> HandEntry:
-    """Check one hand table (``[hand]``, or one of ``[[hand]]``): every key known and of its type.
-
-    ``prefix`` is its key in the file (``hand[2]``), ``root`` the folder relative model paths start from.
+    """Check one hand table (key ``prefix`` in the file; relative model paths start at ``root``).
 
     Raises:
         ConfigError: The message names the key (``hand[2].args.f_prox``, ...).
@@ -268,12 +248,7 @@ def read_hand_table(table: Mapping[str, Any], *, prefix: str = "hand", root: Pat
 
 
 def parse_hand_tables(doc: Mapping[str, Any], root: Path | str) -> list[HandEntry]:
-    """Check a parsed file of ``[[hand]]`` tables (and nothing else); hand names are unique.
-
-    Raises:
-        ConfigError: The message names the key (``hand[2].tips``, ...).
-
-    """
+    """Check a parsed file of ``[[hand]]`` tables (and nothing else); hand names are unique (ConfigError)."""
     for key in doc:
         if key != "hand":
             raise ConfigError.unknown_key(key, ["hand"])
@@ -290,12 +265,6 @@ def parse_hand_tables(doc: Mapping[str, Any], root: Path | str) -> list[HandEntr
 
 
 def load_hand_tables(path: str | Path) -> list[HandEntry]:
-    """Read and check a file of ``[[hand]]`` tables (UTF-8, at most 1 MiB); model paths relative to it.
-
-    Raises:
-        ConfigError: The file cannot be read, is too large or is not TOML; a key is unknown,
-            missing or of the wrong type.
-
-    """
+    """Read and check a file of ``[[hand]]`` tables (UTF-8, at most 1 MiB; ConfigError); model paths relative to it."""
     p = Path(path)
     return parse_hand_tables(parse_toml(read_config_text(p), str(p)), p.parent)

@@ -20,9 +20,8 @@ from . import schema
 from .config import StudyConfig, check_bins, parse_toml, read_config_text
 from .optimise_template import TemplateSource, read_template_hand
 from .pairs import OVERLAP_TERMS
-from .paper_space import paper_space
 from .schema import Key, Numbers, Table, _toml_value, dump_toml
-from .space import ParameterSpace
+from .space import ParameterSpace, paper_space
 from .space_toml import check_space_normalisation, read_space
 from .weight_cases import check_weights
 

@@ -1,9 +1,4 @@
-"""A small declarative TOML schema: tables of typed, checked keys that set dataclass attributes.
-
-:mod:`hand_design.study.config_schema` describes the study's TOML document with it. A :class:`Key`
-names the attribute it sets, its type, an optional check and its unit; errors are
-:class:`~hand_design.exceptions.ConfigError` s naming the key.
-"""
+"""A small declarative TOML schema: tables of typed, checked keys that set attributes (errors name the key)."""
 
 from __future__ import annotations
 
@@ -76,15 +71,10 @@ def about(key: str) -> Iterator[None]:
 
 @dataclass(frozen=True)
 class Key:
-    """One TOML key: the attribute it sets, its type, its check, its unit.
+    """One TOML key: the attribute it sets, its type (``float``, ``int``, ``bool``, ``str`` or a ``tuple[...]``).
 
-    Attributes:
-        type: ``float`` (any TOML number), ``int``, ``bool``, ``str``, or ``tuple[...]`` of these for an array.
-        check: Raises a :class:`~hand_design.exceptions.HandDesignError` when the value (in TOML units)
-            is impossible; that becomes a ConfigError.
-        degrees: The TOML value is in degrees, the attribute in radians.
-        make: Builds the attribute from the checked value (in radians); ``unmake`` is its inverse.
-
+    ``check`` raises a HandDesignError on an impossible value (in TOML units); ``degrees``: degrees in TOML, radians
+    in the attribute; ``make`` builds the attribute from the checked value and ``unmake`` is its inverse.
     """
 
     attr: str
@@ -123,14 +113,7 @@ class Table:
 
 
 def read(schema: Mapping[str, Table], doc: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
-    """Check ``doc`` against ``schema``: ``{owner: {attribute (or entry name): value}}``.
-
-    ``schema`` is ``{dotted table name: Table}``; a table ``a.b`` is a sub-table of ``a``.
-
-    Raises:
-        ConfigError: Naming the key.
-
-    """
+    """Check ``doc`` against ``schema`` (``{dotted table name: Table}``): ``{owner: {attribute: value}}``."""
     out: dict[str, dict[str, Any]] = {t.owner: {} for t in schema.values()}
     for name, key, value in _leaves(schema, doc, ""):
         table = schema[name]

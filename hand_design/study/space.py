@@ -11,6 +11,7 @@ import numpy as np
 
 from ..exceptions import ConfigError, InvalidParameterError
 from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
+from ..params import FINGER_NAMES
 from .space_designs import MAX_DESIGNS, enumerate_designs, sample_designs
 from .variables import (
     CHAIN_LENGTHS,
@@ -120,7 +121,8 @@ class ParameterSpace:
     def all_constraints(self) -> tuple[Constraint, ...]:
         """The user's constraints, then the paper rules that apply."""
         rules = self._paper_rules() if self.paper_rules else []
-        return (*self.constraints, *(c for c in rules if not any(_replaces(u, c) for u in self.constraints)))
+        user = {(c.kind, frozenset(c.parameters)) for c in self.constraints}
+        return (*self.constraints, *(c for c in rules if (c.kind, frozenset(c.parameters)) not in user))
 
     @property
     def free(self) -> tuple[Variable, ...]:
@@ -301,5 +303,18 @@ class ParameterSpace:
         return doc
 
 
-def _replaces(user: Constraint, rule: Constraint) -> bool:
-    return user.kind == rule.kind and set(user.parameters) == set(rule.parameters)
+def paper_space(
+    base: HandParameters | None = None, *, length_step: float = 0.01, minimum: float = 0.10
+) -> ParameterSpace:
+    """The paper's design space: thumb and index lengths on a grid, middle to little tied to the index.
+
+    With the paper rules it holds the 48 thumb x 27 finger designs of :func:`hand_design.design_sets.paper_design_set`.
+    """
+    base = HandParameters() if base is None else base
+    variables = []
+    for chain in ("thumb", "index"):
+        upper = round12(math.fsum(base.lengths_of(chain)) - 2 * minimum)
+        variables += [Variable(p, minimum, upper, length_step) for p in CHAIN_LENGTHS[chain]]
+    return ParameterSpace(
+        base=base, variables=tuple(variables), groups=(Group.of_chains(FINGER_NAMES),), minimum=minimum
+    )
