@@ -29,10 +29,6 @@ class _Hand(Protocol):
     def configuration(self, values: Mapping[str, float] | None = ...) -> np.ndarray: ...
 
 
-def _no_actuated_joint(chain: str, frame: str, base: str) -> ModelError:
-    return ModelError(f"chain {chain!r}: frame {frame!r} has no actuated joint between it and {base}", source=frame)
-
-
 def outside_limits(joint: str, value: float, lower: float, upper: float, what: str) -> InvalidParameterError:
     """The error of ``value`` (``what``, radians) outside the limits of revolute joint ``joint``."""
     return InvalidParameterError(
@@ -76,9 +72,8 @@ def build_chain(
 ) -> Chain:
     """The chain from frame ``base`` (the model root when None) to a point of frame ``tip`` (``HandModel.make_chain``).
 
-    Every path joint below ``base`` is sampled over its range (or ``ranges[joint]``, needed for continuous
-    joints), except those in ``hold`` (``{joint: value}``); a mimic follows its driver. ``flexion``: the sampled
-    joints' flexion mask (all True when None); ``pad_normal``: (x, y, z) in the tip frame, ``"flexion"``, or None.
+    Every path joint below ``base`` is sampled over its range (or ``ranges[joint]``), except those in ``hold``;
+    a mimic follows its driver. ``pad_normal``: (x, y, z) in the tip frame, ``"flexion"``, or None.
 
     Raises:
         UnknownNameError: ``tip`` or ``base`` is not a frame; a hold or range names no sampled joint.
@@ -92,12 +87,12 @@ def build_chain(
     bid = 0 if base is None else hand.frame_id(base)
     base_name = m.frames[bid].name
     support, path_ids = _support_and_path(m, name, tip, fid, bid)
-    where = "the root" if base is None else f"base frame {base_name!r}"
     holds = {j: hand.check_value(j, float(v), "held value") for j, v in (hold or {}).items()}
     above = {m.names[j] for j in support[: len(support) - len(path_ids)]}
     drivers, path = _drivers_and_path(hand, name, path_ids, holds, above)
     if not drivers:
-        raise _no_actuated_joint(name, tip, where)
+        where = "the root" if base is None else f"base frame {base_name!r}"
+        raise ModelError(f"chain {name!r}: frame {tip!r} has no actuated joint between it and {where}", source=tip)
     driver_names = [m.names[d] for d in drivers]
     lower, upper = _driver_ranges(hand, drivers, driver_names, dict(ranges or {}))
 
@@ -106,7 +101,6 @@ def build_chain(
         raise ModelError(
             f"chain {name!r} has {len(drivers)} sampled joints but its flexion mask has {len(mask)} entries"
         )
-    moving = [p for p in path if not p.held]
     frame = m.frames[fid]
     point, offset_vec = _tip_point(frame, tip, tip_offset)
     base_rot, base_trans = _base_inverse(m, bid)
@@ -121,7 +115,7 @@ def build_chain(
         lower=tuple(lower),
         upper=tuple(upper),
         flexion=mask,
-        distal=moving[-1].axis,
+        distal=[p for p in path if not p.held][-1].axis,
         path=tuple(path),
         kinds=tuple(joint_kind(m.joints[d]) for d in drivers),
         tip_point=_xyz(point),

@@ -144,10 +144,7 @@ class HandParameters:
     def with_lengths(
         self, *, thumb: Sequence[float] | None = None, finger: Sequence[float] | None = None
     ) -> HandParameters:
-        """Return a copy with other thumb and/or finger lengths.
-
-        ``finger`` is the lengths of all four fingers: it drops any per-finger length override (``finger_lengths``).
-        """
+        """Return a copy with other thumb and/or finger lengths (``finger``: all four, dropping ``finger_lengths``)."""
         return replace(
             self,
             thumb=self.thumb if thumb is None else tuple(thumb),
@@ -200,12 +197,7 @@ class HandParameters:
         return out
 
     def value(self, name: str) -> float:
-        """The value of design parameter ``name`` (:data:`DESIGN_PARAMETERS`; angles in radians).
-
-        Raises:
-            UnknownNameError: ``name`` is not a design parameter.
-
-        """
+        """The value of design parameter ``name`` (:data:`DESIGN_PARAMETERS`, radians; else UnknownNameError)."""
         if name not in DESIGN_PARAMETERS:
             raise UnknownNameError("design parameter", name, sorted(DESIGN_PARAMETERS))
         return self._value_table[name]
@@ -261,7 +253,7 @@ class HandParameters:
 
         """
         emitted = finger_subset(fingers)
-        v = dict(self._value_table)
+        v = self._value_table
         bounds = ("lower", "upper")
         args = {"with_thumb": "true" if thumb else "false", "with_fingers": "true" if emitted else "false"}
         if not visuals:
@@ -271,7 +263,6 @@ class HandParameters:
         names = [*_HAND_WIDE, *(f"thumb_{p}" for p in THUMB_LENGTH_NAMES)]
         names += [f"thumb_{q}_{b}" for q in THUMB_JOINT_LABELS for b in bounds]
         names += [f"{f}_{p}" for f in FINGER_NAMES for p in ("offset", *FINGER_LENGTH_NAMES)]
-        # Beyond the paper: only for the chains emitted, and only what differs from the defaults.
         own = dict(self.finger_joint_ranges)
         names += [f"{f}_{q}_{b}" for f in emitted if f in own for q in FINGER_JOINT_LABELS for b in bounds]
         mounted = [c for c, _ in self.mounts if c in emitted or (c == "thumb" and thumb)]

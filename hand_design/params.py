@@ -63,25 +63,13 @@ def to_degrees(rad: float) -> float:
     return float(f"{math.degrees(rad):.12g}")
 
 
-def _deg(lo: float, hi: float) -> JointRange:
-    return JointRange(math.radians(lo), math.radians(hi))
+def _deg(*pairs: tuple[float, float]) -> tuple[JointRange, ...]:
+    return tuple(JointRange(math.radians(lo), math.radians(hi)) for lo, hi in pairs)
 
 
-#: Thumb joint ranges q1..q5 (docs/method.md, "Joint ranges").
-THUMB_RANGES: tuple[JointRange, ...] = (
-    _deg(-30, 90),  # q1 opposition/reposition
-    _deg(-90, 30),  # q2 flexion/extension (CMC)
-    _deg(-60, 60),  # q3 adduction/abduction
-    _deg(-90, 0),  # q4 flexion/extension (MCP)
-    _deg(-90, 0),  # q5 flexion/extension (IP)
-)
-#: Finger joint ranges q2..q5 (docs/method.md, "Joint ranges").
-FINGER_RANGES: tuple[JointRange, ...] = (
-    _deg(-30, 30),  # q2 adduction/abduction
-    _deg(-90, 30),  # q3 flexion/extension (MCP)
-    _deg(-90, 0),  # q4 flexion/extension (PIP)
-    _deg(-90, 0),  # q5 flexion/extension (DIP)
-)
+#: Joint ranges (docs/method.md, "Joint ranges"): thumb q1..q5, finger q2..q5.
+THUMB_RANGES: tuple[JointRange, ...] = _deg((-30, 90), (-90, 30), (-60, 60), (-90, 0), (-90, 0))
+FINGER_RANGES: tuple[JointRange, ...] = _deg((-30, 30), (-90, 30), (-90, 0), (-90, 0))
 #: Which joints are flexion/extension joints (used by the sensitivity grid).
 THUMB_FLEXION: tuple[bool, ...] = (False, True, False, True, True)
 FINGER_FLEXION: tuple[bool, ...] = (False, True, True, True)

@@ -247,8 +247,10 @@ def read_hand_table(table: Mapping[str, Any], *, prefix: str = "hand", root: Pat
     return HandEntry(**values, key=prefix)
 
 
-def parse_hand_tables(doc: Mapping[str, Any], root: Path | str) -> list[HandEntry]:
-    """Check a parsed file of ``[[hand]]`` tables (and nothing else); hand names are unique (ConfigError)."""
+def load_hand_tables(path: str | Path) -> list[HandEntry]:
+    """Read and check a file of ``[[hand]]`` tables (UTF-8, at most 1 MiB; ConfigError); model paths relative to it."""
+    p = Path(path)
+    doc = parse_toml(read_config_text(p), str(p))
     for key in doc:
         if key != "hand":
             raise ConfigError.unknown_key(key, ["hand"])
@@ -257,14 +259,8 @@ def parse_hand_tables(doc: Mapping[str, Any], root: Path | str) -> list[HandEntr
         raise ConfigError.wrong_type("hand", hands, "one or more [[hand]] tables")
     out: list[HandEntry] = []
     for i, table in enumerate(hands):
-        entry = read_hand_table(table, prefix=f"hand[{i}]", root=root)
+        entry = read_hand_table(table, prefix=f"hand[{i}]", root=p.parent)
         if entry.name in {h.name for h in out}:
             raise ConfigError(f"hand[{i}].name", f"{entry.name!r} names two hands")
         out.append(entry)
     return out
-
-
-def load_hand_tables(path: str | Path) -> list[HandEntry]:
-    """Read and check a file of ``[[hand]]`` tables (UTF-8, at most 1 MiB; ConfigError); model paths relative to it."""
-    p = Path(path)
-    return parse_hand_tables(parse_toml(read_config_text(p), str(p)), p.parent)

@@ -1,7 +1,4 @@
-"""The design space of a TOML document (``[space]``, ``[[variable]]``, ``[[constraint]]``, ``[[group]]``).
-
-Over the paper hand's parameters (angles in ``_deg`` keys) or a template's numeric arguments (model units).
-"""
+"""The design space of a TOML document (``[space]``, ``[[variable]]``, ``[[constraint]]``, ``[[group]]``)."""
 
 from __future__ import annotations
 
@@ -117,13 +114,10 @@ def _read_group(i: int, t: Mapping[str, object]) -> Group:
 def read_space(
     doc: Mapping[str, object], base: HandParameters, *, minimum: float = 0.10, source: TemplateSource | None = None
 ) -> ParameterSpace:
-    """The space of the ``space``, ``variable``, ``constraint`` and ``group`` tables of a TOML document.
-
-    With a template ``source``, the space is over its numeric arguments (``base`` unused; no paper rules).
+    """The space of a TOML document's tables; with a template ``source``, over its arguments (``base`` unused).
 
     Raises:
-        ConfigError: A key is unknown or has a bad value (the error names it), a parameter
-            is unknown, bounds are impossible, or no design can satisfy the constraints.
+        ConfigError: A key or parameter is unknown or has a bad value, or no design can satisfy the constraints.
 
     """
     given = schema.read({"space": _SPACE}, {"space": doc.get("space", {})})["space"]
@@ -153,12 +147,7 @@ def read_space(
 
 
 def check_space_normalisation(space: ParameterSpace) -> list[dict[str, float]]:
-    """Every feasible design of ``space``, which ``normalisation.method = "space"`` evaluates.
-
-    Raises:
-        ConfigError: A variable is continuous, or the space has more than :data:`MAX_SPACE_DESIGNS` designs.
-
-    """
+    """Every feasible design of ``space`` for ``normalisation.method = "space"`` (ConfigError: too many)."""
     cont = [v.name for v in space.variables if v.step is None]
     if cont:
         raise ConfigError(
