@@ -39,17 +39,6 @@ def outside_limits(joint: str, value: float, lower: float, upper: float, what: s
     )
 
 
-def _missing_ranges(joints: Sequence[str]) -> InvalidParameterError:
-    names = ", ".join(repr(j) for j in joints)
-    subject = f"joint {names} has" if len(joints) == 1 else f"joints {names} have"
-    return InvalidParameterError(
-        f"{subject} no finite limits (continuous); give each a range, ranges={{JOINT: (lo, hi)}} (radians)",
-        name=joints[0],
-        value=tuple(joints),
-        fix=("ranges",),
-    )
-
-
 def joint_limits(model: PinModel, joint: int) -> tuple[float, float]:
     """A one-DoF joint's limits; a continuous joint (stored as cos, sin) has none: +-inf."""
     jm = model.joints[joint]
@@ -205,7 +194,14 @@ def _driver_ranges(
         lower.append(lo)
         upper.append(hi)
     if missing:
-        raise _missing_ranges(missing)
+        names = ", ".join(repr(j) for j in missing)
+        subject = f"joint {names} has" if len(missing) == 1 else f"joints {names} have"
+        raise InvalidParameterError(
+            f"{subject} no finite limits (continuous); give each a range, ranges={{JOINT: (lo, hi)}} (radians)",
+            name=missing[0],
+            value=tuple(missing),
+            fix=("ranges",),
+        )
     return lower, upper
 
 

@@ -88,15 +88,10 @@ def _fitting_step(rules: tuple[DesignRule, ...], budget: int) -> str:
         mid = (lo + hi) // 2
         lo, hi = (mid, hi) if fits(grain * mid) else (lo, mid)
     n = grain * lo
-    decimal = [
-        m
-        for m in (2**a * 5**b for a in range(n.bit_length() + 1) for b in range(len(str(n)) + 1))
-        if m <= n and m % grain == 0
-    ]
+    powers = (2**a * 5**b for a in range(n.bit_length() + 1) for b in range(len(str(n)) + 1))
+    decimal = max((m for m in powers if m <= n and m % grain == 0), default=n)
     hint = f"a length step of at least 1/{n} = {1 / n!r} fits"
-    if decimal and max(decimal) != n:
-        hint += f" (the finest decimal one is {1 / max(decimal)!r})"
-    return hint
+    return hint + (f" (the finest decimal one is {1 / decimal!r})" if decimal != n else "")
 
 
 def _table_bytes(counts: tuple[int, ...]) -> int:
@@ -134,7 +129,7 @@ def enumerate_designs(
 
     Raises:
         InvalidParameterError: The total or minimum is not on the step grid, or negative.
-        GridTooLargeError: The designs (counted first) would exceed ``memory_budget``.
+        GridTooLargeError: The designs would exceed ``memory_budget``.
 
     """
     per, total, minimum = _rule_units(rule)

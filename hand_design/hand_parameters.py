@@ -47,13 +47,11 @@ _HAND_WIDE = ("finger_d", "thumb_a0", "thumb_a1")
 
 def _design_parameters() -> dict[str, str]:
     out = dict.fromkeys(_HAND_WIDE, "length")
-    for chain in CHAIN_NAMES:
-        out.update(
-            {f"{chain}_{part}": "length" for part in (*_parts(chain), *(("offset",) if chain != "thumb" else ()))}
-        )
-        out.update({f"{chain}_{k}": "length" for k in MOUNT_FIELDS[:3]})
-        out.update({f"{chain}_{k}": "angle" for k in MOUNT_FIELDS[3:]})
-        out.update({f"{chain}_{lab}_{bound}": "angle" for lab in _labels(chain) for bound in ("lower", "upper")})
+    for c in CHAIN_NAMES:
+        lengths = (*_parts(c), *(("offset",) if c != "thumb" else ()), *MOUNT_FIELDS[:3])
+        out.update({f"{c}_{part}": "length" for part in lengths})
+        out.update({f"{c}_{k}": "angle" for k in MOUNT_FIELDS[3:]})
+        out.update({f"{c}_{lab}_{bound}": "angle" for lab in _labels(c) for bound in ("lower", "upper")})
     return out
 
 
@@ -135,11 +133,8 @@ class HandParameters:
         for name, mount in mounts.items():
             if not isinstance(mount, Mount):
                 raise InvalidParameterError(f"mount of {name} must be a Mount, not {mount!r}", name=name, value=mount)
-        object.__setattr__(
-            self,
-            "mounts",
-            tuple((n, m) for n in CHAIN_NAMES if isinstance(m := mounts.get(n), Mount) and not m.is_identity),
-        )
+        kept = tuple((n, m) for n in CHAIN_NAMES if isinstance(m := mounts.get(n), Mount) and not m.is_identity)
+        object.__setattr__(self, "mounts", kept)
 
     def with_lengths(
         self, *, thumb: Sequence[float] | None = None, finger: Sequence[float] | None = None
@@ -230,7 +225,9 @@ class HandParameters:
                     raise invalid_range(f"{c}_{q}", r.lower, r.upper)
         return replace(
             self,
-            **{k: v[k] for k in _HAND_WIDE},
+            finger_d=v["finger_d"],
+            thumb_a0=v["thumb_a0"],
+            thumb_a1=v["thumb_a1"],
             thumb=lengths["thumb"],
             thumb_length=chain_total("thumb", lengths["thumb"], self.thumb_length, self.length_tolerance),
             finger_lengths=tuple((f, lengths[f]) for f in FINGER_NAMES),

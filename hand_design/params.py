@@ -43,12 +43,6 @@ def _fmt(values: Sequence[object]) -> str:
     return "(" + ", ".join(repr(v) for v in values) + ")"
 
 
-def _count_error(name: str, values: Sequence[object], count: int) -> InvalidLengthError:
-    return InvalidLengthError(
-        name, values, "count", f"{name} lengths {_fmt(values)} have {len(values)} values; expected exactly {count}"
-    )
-
-
 def invalid_range(joint: str, lower: float, upper: float) -> InvalidParameterError:
     """The error of a joint range that is empty, reversed or not finite."""
     return InvalidParameterError(
@@ -82,10 +76,10 @@ def parse_lengths(name: str, values: Sequence[object], count: int = 3) -> tuple[
         InvalidLengthError: Rule ``count``, ``number``, ``finite`` or ``positive`` is broken.
 
     """
-    if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
-        raise _count_error(name, [values], count)
-    if len(values) != count:
-        raise _count_error(name, values, count)
+    shown = values if isinstance(values, Sequence) and not isinstance(values, (str, bytes)) else [values]
+    if shown is not values or len(values) != count:
+        what = f"{name} lengths {_fmt(shown)} have {len(shown)} values; expected exactly {count}"
+        raise InvalidLengthError(name, shown, "count", what)
     out = []
     for v in values:
         try:

@@ -241,12 +241,7 @@ class ParameterSpace:
         return total
 
     def params(self, values: Mapping[str, float]) -> HandParameters:
-        """The paper hand of a design (the base hand with the variables and their tied parameters set).
-
-        Raises:
-            ConfigError: The space is over a template's arguments (use :meth:`parameter_values`).
-
-        """
+        """The paper hand of a design (ConfigError for a template's space: use :meth:`parameter_values`)."""
         if self.base is None:
             raise ConfigError("hand", "a template's design space has no paper hand parameters")
         return self.base.with_values(self.parameter_values(values))

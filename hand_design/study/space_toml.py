@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 from ..exceptions import ConfigError, GridTooLargeError, InvalidParameterError
 from ..hand_parameters import HandParameters
@@ -43,11 +43,6 @@ def _read(key: str, table: object, keys: dict[str, Key]) -> dict[str, object]:
     return schema.read({key: Table("t", keys)}, {key: table})["t"]
 
 
-def _numbers(names: Sequence[str], angle: bool) -> dict[str, Key]:
-    """Keys of numbers ``names``: ``lower_deg`` (degrees in TOML) for an angle, else ``lower``."""
-    return {f"{n}_deg" if angle else n: Key(n, float, degrees=angle) for n in names}
-
-
 def _read_variable(i: int, t: Mapping[str, object], source: TemplateSource | None = None) -> Variable:
     key = f"variable[{i}]"
     if "name" not in t:
@@ -65,7 +60,7 @@ def _read_variable(i: int, t: Mapping[str, object], source: TemplateSource | Non
     if wrong:
         want = f"{wrong[0]}_deg (degrees)" if angle else wrong[0].removesuffix("_deg")
         raise ConfigError(f"{key}.{wrong[0]}", f"{name} is {'an angle' if angle else 'a length'}; use {want}")
-    keys = {"name": Key("name", str), **_numbers(("lower", "upper", "step"), angle)}
+    keys = {"name": Key("name", str), **{f"{n}{sfx}": Key(n, float, degrees=angle) for n in ("lower", "upper", "step")}}
     got = _read(key, t, {**keys, "continuous": Key("continuous", bool)})
     for k in ("lower", "upper"):
         if k not in got:
@@ -79,8 +74,9 @@ def _read_variable(i: int, t: Mapping[str, object], source: TemplateSource | Non
 
 def _read_constraint(i: int, t: Mapping[str, object], kinds: Mapping[str, str] | None = None) -> Constraint:
     key = f"constraint[{i}]"
-    values = {"value": Key("value", float)} if kinds is not None else _numbers(("value",), False) | _DEG_VALUE
-    got = _read(key, t, {"kind": Key("kind", str), "parameters": Key("parameters", tuple[str, ...]), **values})
+    deg = {} if kinds is not None else {"value_deg": Key("value", float, degrees=True)}
+    keys = {"kind": Key("kind", str), "parameters": Key("parameters", tuple[str, ...]), "value": Key("value", float)}
+    got = _read(key, t, {**keys, **deg})
     kind = got.get("kind")
     if kind not in CONSTRAINT_KINDS:
         raise ConfigError(f"{key}.kind", f"{kind!r} is not a constraint kind; valid kinds are {list(CONSTRAINT_KINDS)}")
@@ -97,13 +93,9 @@ def _read_constraint(i: int, t: Mapping[str, object], kinds: Mapping[str, str] |
         raise ConfigError(key, str(exc).split(": ", 1)[-1]) from None
 
 
-_DEG_VALUE = {"value_deg": Key("value", float, degrees=True)}
-_GROUP = {"chains": Key("chains", tuple[str, ...]), "parameters": Key("parameters", tuple[str, ...])}
-
-
 def _read_group(i: int, t: Mapping[str, object]) -> Group:
     key = f"group[{i}]"
-    got = _read(key, t, _GROUP)
+    got = _read(key, t, {k: Key(k, tuple[str, ...]) for k in ("chains", "parameters")})
     if ("chains" in got) == ("parameters" in got):
         raise ConfigError(key, "give either chains (tie whole fingers) or parameters (tie these), not both")
     if "chains" in got:

@@ -34,12 +34,7 @@ MAX_BLOCK_CANDIDATES = 20_000_000
 
 
 def parameter_kind(name: str, key: str = "variable", kinds: Mapping[str, str] | None = None) -> str:
-    """``"length"``, ``"angle"`` or ``"number"`` of parameter ``name`` (of ``kinds``; the paper's by default).
-
-    Raises:
-        UnknownNameError: ``name`` is not a parameter (the message lists the valid ones).
-
-    """
+    """``"length"``, ``"angle"`` or ``"number"`` of parameter ``name`` (of ``kinds``, the paper's by default)."""
     kinds = DESIGN_PARAMETERS if kinds is None else kinds
     if not isinstance(name, str) or name not in kinds:
         what = "design parameter" if kinds is DESIGN_PARAMETERS else "template argument"
