@@ -294,9 +294,7 @@ def flexion_normal(hand: _Hand, chain: Chain) -> np.ndarray:
     last = [p for p in chain.path if not p.held][-1]  # the distal joint itself (a mimic follows its driver)
     sign = (-1.0 if abs(lo) > abs(hi) else 1.0) * (1.0 if last.native else float(np.sign(last.scale) or 1.0))
     col = int(m.joints[last.joint_id].idx_v) if not last.native else chain.idx_v[distal]
-    offset = np.asarray(chain.tip_offset)
-    ang = jac[3:, col]
-    v = sign * (jac[:3, col] + np.cross(ang, offset))
+    v = sign * (jac[:3, col] + np.cross(jac[3:, col], np.asarray(chain.tip_offset)))
     n = float(np.linalg.norm(v))
     if n < 1e-12:
         raise ModelError(

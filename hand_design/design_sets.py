@@ -18,13 +18,6 @@ THUMB_NORMALISATION_RULE = DesignRule(total=0.51, minimum=0.10, ordered=False)
 FINGER_NORMALISATION_RULE = DesignRule(total=0.45, minimum=0.10, ordered=False)
 
 
-def _units(value: float, per_unit: int, what: str) -> int:
-    units = round(value * per_unit)
-    if abs(units - value * per_unit) > 1e-6:
-        raise InvalidParameterError(f"{what}={value!r} is not a multiple of the length step 1/{per_unit}")
-    return units
-
-
 def units_per_length(step: float) -> int:
     """Return ``1 / step`` as an integer, or raise if ``step`` is not ``1/n``."""
     if not (isinstance(step, (int, float)) and math.isfinite(step) and 1e-9 <= step <= 1):
@@ -41,7 +34,10 @@ def _rule_units(rule: DesignRule) -> tuple[int, int, int]:
     for what, x in (("total", rule.total), ("minimum", rule.minimum)):
         if not (math.isfinite(x) and x > 0):
             raise InvalidParameterError(f"design {what} {x!r} must be a positive number")
-    return per, _units(rule.total, per, "total"), _units(rule.minimum, per, "minimum")
+    for what, x in (("total", rule.total), ("minimum", rule.minimum)):
+        if abs(round(x * per) - x * per) > 1e-6:
+            raise InvalidParameterError(f"{what}={x!r} is not a multiple of the length step 1/{per}")
+    return per, round(rule.total * per), round(rule.minimum * per)
 
 
 def _partitions(n: int, parts: int) -> int:
@@ -165,8 +161,7 @@ class DesignSpace:
 
         Raises:
             InvalidParameterError: A rule's total or minimum is not on its step grid, or negative.
-            GridTooLargeError: The design and pair tables would exceed ``memory_budget`` (the message names the
-                finest length step that fits).
+            GridTooLargeError: The tables would exceed ``memory_budget`` (naming the finest length step that fits).
 
         """
         _check_designs((thumb, finger), (design_count(thumb), design_count(finger)), memory_budget)

@@ -155,16 +155,13 @@ class HandParameters:
     def lengths_of(self, chain: str) -> tuple[float, ...]:
         """The three design lengths of ``chain`` (its own override, or the shared ``finger``)."""
         self._check_chain(chain)
-        if chain == "thumb":
-            return self.thumb
-        return dict(self.finger_lengths).get(chain, self.finger)
+        return self.thumb if chain == "thumb" else dict(self.finger_lengths).get(chain, self.finger)
 
     def ranges_of(self, chain: str) -> tuple[JointRange, ...]:
         """The joint ranges of ``chain`` [rad]: thumb q1..q5, or the finger's q2..q5."""
         self._check_chain(chain)
-        if chain == "thumb":
-            return tuple(self.thumb_ranges)
-        return dict(self.finger_joint_ranges).get(chain, tuple(self.finger_ranges))
+        own = tuple(self.thumb_ranges) if chain == "thumb" else tuple(self.finger_ranges)
+        return dict(self.finger_joint_ranges).get(chain, own)
 
     def mount_of(self, chain: str) -> Mount:
         """The mount of ``chain`` (the identity :class:`Mount` when it has none)."""
@@ -204,8 +201,7 @@ class HandParameters:
 
         Raises:
             UnknownNameError: A name is not a design parameter.
-            InvalidParameterError: A value is not a finite number, a length or ``finger_d``/``thumb_a0``/``thumb_a1`` is
-                not > 0, or a range becomes reversed (the error names the joint, e.g. ``little_q3``).
+            InvalidParameterError: A value is not finite, a length or offset is not > 0, or a range becomes reversed.
 
         """
         if not isinstance(values, Mapping):
@@ -243,11 +239,8 @@ class HandParameters:
         """Return the xacro mappings (strings) of ``urdf_templates/hand.urdf.xacro``.
 
         ``thumb``, ``fingers`` (all, none, or those named: a sequence or a space-separated string) and ``visuals``
-        choose what is emitted; arguments beyond the paper's are given only when they differ from the defaults.
-
-        Raises:
-            UnknownNameError: ``fingers`` names a finger that does not exist.
-
+        choose what is emitted (UnknownNameError: no such finger); arguments beyond the paper's are given only when
+        they differ from the defaults.
         """
         emitted = finger_subset(fingers)
         v = self._value_table

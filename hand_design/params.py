@@ -72,9 +72,7 @@ FINGER_FLEXION: tuple[bool, ...] = (False, True, True, True)
 def parse_lengths(name: str, values: Sequence[object], count: int = 3) -> tuple[float, ...]:
     """``values``, ``count`` lengths of chain ``name``, as floats (strings are parsed, so CLI text is checked alike).
 
-    Raises:
-        InvalidLengthError: Rule ``count``, ``number``, ``finite`` or ``positive`` is broken.
-
+    InvalidLengthError names the rule broken: ``count``, ``number``, ``finite`` or ``positive``.
     """
     shown = values if isinstance(values, Sequence) and not isinstance(values, (str, bytes)) else [values]
     if shown is not values or len(values) != count:
@@ -199,12 +197,7 @@ def as_range(joint: str, value: object) -> JointRange:
 
 
 def finger_subset(fingers: bool | Sequence[str]) -> tuple[str, ...]:
-    """The fingers ``fingers`` selects, in finger order: all (True), none (False), or those named (or space-separated).
-
-    Raises:
-        UnknownNameError: A name is not a finger.
-
-    """
+    """The fingers ``fingers`` selects, in order: all (True), none (False), or those named (UnknownNameError if not)."""
     if isinstance(fingers, bool):
         return FINGER_NAMES if fingers else ()
     names = fingers.split() if isinstance(fingers, str) else list(fingers)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import operator
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -111,18 +111,17 @@ class StudyConfig:
                 node.update({c.name: c.listed for c in self.cases})
                 continue
             owner = operator.attrgetter(table.owner)(self) if table.owner else self
-            values = _sampling_keys(owner) if isinstance(owner, Sampling) else None
+            steps: dict[str, float] = {}
+            if isinstance(owner, Sampling):  # [sampling] names the thumb's and the fingers' steps
+                steps = {"thumb_step": owner.step_for("thumb"), "finger_step": owner.step_for("index")}
             for key, spec in table.keys.items():
-                node[key] = spec.dump(values[spec.attr] if values else getattr(owner, spec.attr))
+                node[key] = spec.dump(steps[spec.attr] if spec.attr in steps else getattr(owner, spec.attr))
         return doc
 
     def to_toml(self) -> str:
         """The configuration as TOML text."""
-        header = (
-            "# hand_design study configuration (defaults: the paper's study).\n"
-            "# Lengths are fractions of the hand length; angles are degrees.\n"
-        )
-        return header + dump_toml(self.to_dict())
+        header = "# hand_design study configuration (defaults: the paper's study).\n"
+        return header + "# Lengths are fractions of the hand length; angles are degrees.\n" + dump_toml(self.to_dict())
 
     @classmethod
     def from_toml(cls, text: str, *, source: str = "<string>") -> StudyConfig:
@@ -143,7 +142,10 @@ class StudyConfig:
         if "cases" in doc:
             if len(sets["cases"]) > MAX_CASES:  # before any is built
                 raise ConfigError("cases", f"{len(sets['cases'])} weight cases; at most {MAX_CASES} are allowed")
-            cases = tuple(_weight_case(name, w) for name, w in sets["cases"].items())
+            cases = ()
+            for name, w in sets["cases"].items():
+                with about(f"cases.{name}"):
+                    cases += (WeightCase(str(name), *check_weights(w, str(name))),)
         given = sets["hand.layout"]
         if given and len(given) != len(FINGER_NAMES):
             missing = [f for f in FINGER_NAMES if f not in given]
@@ -215,13 +217,3 @@ def _check_grid(chain: str, ranges: Sequence[JointRange], step: float, max_confi
     """``step`` divides each of the chain's joint ranges, and its joint grid is within ``max_configurations``."""
     counts = [sample_count(r.lower, r.upper, step, joint=f"{chain} joint {i + 1}") for i, r in enumerate(ranges)]
     check_grid_size(counts, max_configurations)
-
-
-def _sampling_keys(sampling: Sampling) -> dict[str, Any]:
-    """The attributes of ``[sampling]``'s keys: the fields of ``sampling``, with its thumb's and fingers' steps."""
-    return {**asdict(sampling), "thumb_step": sampling.step_for("thumb"), "finger_step": sampling.step_for("index")}
-
-
-def _weight_case(name: str, weights: tuple[float, ...]) -> WeightCase:
-    with about(f"cases.{name}"):
-        return WeightCase(str(name), *check_weights(weights, str(name)))

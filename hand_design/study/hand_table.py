@@ -227,12 +227,7 @@ def _check_names(prefix: str, values: Mapping[str, Any]) -> None:
 
 
 def read_hand_table(table: Mapping[str, Any], *, prefix: str = "hand", root: Path | str = ".") -> HandEntry:
-    """Check one hand table (key ``prefix`` in the file; relative model paths start at ``root``).
-
-    Raises:
-        ConfigError: The message names the key (``hand[2].args.f_prox``, ...).
-
-    """
+    """Check one hand table (key ``prefix`` in the file; model paths from ``root``); ConfigErrors name the key."""
     if not isinstance(table, Mapping):
         raise ConfigError.wrong_type(prefix, table, "a table")
     values: dict[str, Any] = {}

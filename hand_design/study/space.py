@@ -143,14 +143,10 @@ class ParameterSpace:
         var = {v.name for v in self.variables}
         out = []
         for chain, params in CHAIN_LENGTHS.items():
-            if not any(p in var for p in params):
-                continue
-            total = round12(math.fsum(self.base.lengths_of(chain)))
-            out += [
-                Constraint("sum", params, total, default=True),
-                Constraint("order", params, default=True),
-                Constraint("minimum", params, self.minimum, default=True),
-            ]
+            if any(p in var for p in params):
+                total = round12(math.fsum(self.base.lengths_of(chain)))
+                out += [Constraint("sum", params, total, default=True), Constraint("order", params, default=True)]
+                out.append(Constraint("minimum", params, self.minimum, default=True))
         return out
 
     @cached_property

@@ -108,19 +108,15 @@ def read_space(
 ) -> ParameterSpace:
     """The space of a TOML document's tables; with a template ``source``, over its arguments (``base`` unused).
 
-    Raises:
-        ConfigError: A key or parameter is unknown or has a bad value, or no design can satisfy the constraints.
-
+    ConfigError: a key or parameter is unknown or has a bad value, or no design can satisfy the constraints.
     """
     given = schema.read({"space": _SPACE}, {"space": doc.get("space", {})})["space"]
     paper_rules = given.get("paper_rules", True)
     minimum, tolerance = given.get("minimum", minimum), given.get("tolerance", 1e-9)
-    kinds = None
-    if source is not None:
-        kinds = dict.fromkeys(source.parameters(), NUMBER)
-        if "paper_rules" in given and paper_rules:
-            raise ConfigError("space.paper_rules", "the paper's rules apply only to the paper's template")
-        paper_rules = False
+    kinds = None if source is None else dict.fromkeys(source.parameters(), NUMBER)
+    if source is not None and "paper_rules" in given and paper_rules:
+        raise ConfigError("space.paper_rules", "the paper's rules apply only to the paper's template")
+    paper_rules = paper_rules and source is None
     groups = tuple(_read_group(i, t) for i, t in enumerate(_tables(doc, "group")))
     if source is not None and any(g.chains for g in groups):
         raise ConfigError(
