@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,9 @@ from .sources.load import HandSource
 from .sources.urdf import Coupling, LoadedModel, load_urdf
 from .typed import PinModel
 from .urdf import generate_urdf
+
+#: Names that look like fingertips (a regular expression over lower-case frame names).
+TIP_LIKE = r"tip|distal|nail|pad"
 
 
 class HandModel:
@@ -164,14 +168,29 @@ class HandModel:
         return joint_limits(self.model, int(self.model.getJointId(joint)))
 
     def leaf_frames(self) -> list[str]:
-        """Candidate tip frames: the body frames of links no other link hangs from, in model order."""
+        """Candidate tip frames: sites, and body frames no body hangs from, that a joint moves.
+
+        Fingertip-like names (:data:`TIP_LIKE`) come first, then the others, each in model order.
+        """
         import pinocchio as pin
 
-        m = self.model
-        frames = list(m.frames)
-        parents = {int(f.parentFrame) for f in frames}
-        body = pin.FrameType.BODY
-        return [f.name for i, f in enumerate(frames) if f.type == body and i not in parents and f.parentJoint != 0]
+        frames = list(self.model.frames)
+        parents = {int(f.parentFrame) for f in frames if f.type == pin.FrameType.BODY}
+        kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+        out = [
+            f.name
+            for i, f in enumerate(frames)
+            if f.type in kinds and f.parentJoint != 0 and (f.type == pin.FrameType.OP_FRAME or i not in parents)
+        ]
+        return sorted(out, key=lambda name: re.search(TIP_LIKE, name.lower()) is None)
+
+    def frame_positions(self, names: Sequence[str]) -> dict[str, np.ndarray]:
+        """World positions of frames ``names`` at the mid-range pose (model units)."""
+        import pinocchio as pin
+
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, self.configuration(self.pose("mid")))
+        return {n: np.asarray(data.oMf[self.frame_id(n)].translation) for n in names}
 
     def configuration(self, values: Mapping[str, float] | None = None) -> np.ndarray:
         """The model configuration with sampled joints at ``values`` (others neutral), couplings applied."""

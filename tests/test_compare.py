@@ -182,9 +182,10 @@ def test_example_hands_compare_end_to_end(tmp_path):
 
 
 def test_tips_auto_lists_the_leaf_frames(capsys):
-    """--tips auto prints the body frames no link hangs from, that some joint moves."""
+    """--tips auto prints the body frames no link hangs from, that some joint moves, with their positions."""
     assert cli.main(["evaluate-model", str(FIXTURE), "--tips", "auto"]) == 0
-    assert capsys.readouterr().out.split() == ["f1_tip", "f2_tip", "f3_tip"]
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()]
+    assert [r[0] for r in rows] == ["f1_tip", "f2_tip", "f3_tip"] and all(len(r) == 4 for r in rows)
 
 
 def test_resolution_study_chooses_the_coarsest_converged_step(capsys):

@@ -22,11 +22,11 @@ FINGER_MJCF = """<mujoco model="finger">
       <body name="proximal" pos="0.01 0.02 0.03" axisangle="0 0 1 0.4">
         <joint name="abd" type="hinge" axis="1 0 0" range="-0.3 0.4" pos="0 0.002 0"/>
         <joint name="mcp" type="hinge" axis="0 1 0" range="-0.2 1.5" pos="0 0 0.003"/>
-        <inertial pos="0 0 0.02" mass="0.05" diaginertia="2e-5 3e-5 1e-6"/>
+        <inertial pos="0 0 0.02" mass="0.05" diaginertia="2e-5 2.5e-5 1e-5"/>
         <geom type="capsule" fromto="0 0 0 0 0 0.04" size="0.008"/>
         <body name="middle" pos="0 0.001 0.04" axisangle="1 0 0 0.2">
           <joint name="pip" type="hinge" axis="0 1 0" range="0 1.6"/>
-          <inertial pos="0 0 0.015" mass="0.03" diaginertia="1e-5 2e-5 1e-6"/>
+          <inertial pos="0 0 0.015" mass="0.03" diaginertia="1e-5 2e-5 1e-5"/>
           <geom type="box" pos="0 0 0.015" size="0.006 0.007 0.015"/>
           <body name="distal" pos="0.002 0 0.03">
             <joint name="dip" type="hinge" axis="0 0.8 0.6" range="0 1.2"/>
@@ -51,12 +51,12 @@ FINGER_URDF = f"""<robot name="finger">
   <joint name="mcp" type="revolute"><parent link="abd_link"/><child link="proximal"/>
     <origin xyz="0 -0.002 0.003"/><axis xyz="0 1 0"/><limit lower="-0.2" upper="1.5" effort="1" velocity="1"/></joint>
   <link name="proximal"><inertial><origin xyz="0 0 0.017"/><mass value="0.05"/>
-    <inertia ixx="2e-5" iyy="3e-5" izz="1e-6" ixy="0" ixz="0" iyz="0"/></inertial></link>
+    <inertia ixx="2e-5" iyy="2.5e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <joint name="pip" type="revolute"><parent link="proximal"/><child link="middle"/>
     <origin xyz="0 0.001 0.037" rpy="0.2 0 0"/><axis xyz="0 1 0"/>
     <limit lower="0" upper="1.6" effort="1" velocity="1"/></joint>
   <link name="middle"><inertial><origin xyz="0 0 0.015"/><mass value="0.03"/>
-    <inertia ixx="1e-5" iyy="2e-5" izz="1e-6" ixy="0" ixz="0" iyz="0"/></inertial></link>
+    <inertia ixx="1e-5" iyy="2e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <joint name="dip" type="revolute"><parent link="middle"/><child link="distal"/>
     <origin xyz="0.002 0 0.03"/><axis xyz="0 0.8 0.6"/>
     <limit lower="0" upper="1.2" effort="1" velocity="1"/></joint>

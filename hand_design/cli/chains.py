@@ -77,16 +77,25 @@ def _offsets(items: list[list[str]]) -> dict[str, tuple[float, float, float]]:
 
 
 def _mimics(items: list[str]) -> dict[str, tuple[str, float, float]]:
+    """``{joint: (master, multiplier, offset)}`` of ``JOINT=MASTER[:MULT:OFFSET]`` (names may hold ``:``)."""
     out: dict[str, tuple[str, float, float]] = {}
     for item in items:
         joint, sep, rest = item.partition("=")
-        parts = rest.split(":")
-        if not sep or not joint or len(parts) not in (1, 3) or not parts[0]:
+        parts = rest.rsplit(":", 2)
+        numbers = len(parts) == 3 and all(_is_number(p) for p in parts[1:])
+        master, mult, off = (parts[0], parts[1], parts[2]) if numbers else (rest, "1", "0")
+        if not sep or not joint or not master:
             raise InvalidParameterError(f"--mimic {item!r} must be JOINT=MASTER or JOINT=MASTER:MULTIPLIER:OFFSET")
-        mult, off = (1.0, 0.0) if len(parts) == 1 else (parse_float(parts[1], "--mimic multiplier"),
-                                                         parse_float(parts[2], "--mimic offset"))  # fmt: skip
-        out[joint] = (parts[0], mult, off)
+        out[joint] = (master, parse_float(mult, "--mimic multiplier"), parse_float(off, "--mimic offset"))
     return out
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def source_from_args(args: argparse.Namespace, file: str | None = None) -> HandSource:
@@ -98,7 +107,10 @@ def source_from_args(args: argparse.Namespace, file: str | None = None) -> HandS
     """
     path = Path(file if file is not None else args.file)
     return HandSource(
-        path, parse_arguments(getattr(args, "xacro_args", None) or []), _mimics(getattr(args, "mimic", None) or [])
+        path,
+        parse_arguments(getattr(args, "xacro_args", None) or []),
+        _mimics(getattr(args, "mimic", None) or []),
+        getattr(args, "body", None),
     )
 
 
@@ -153,7 +165,8 @@ def add_model_args(p: argparse.ArgumentParser, *, thumb_flag: str = "--thumb", l
         metavar="NAME:=VALUE",
         help="value of an argument a Xacro template (*.xacro) declares (repeatable; the others keep their defaults)",
     )
-    p.add_argument("--tip", dest="tips", action="append", metavar="FRAME", help="tip frame (repeatable)")
+    p.add_argument("--tip", dest="tips", action="append", metavar="FRAME", help="tip frame or MJCF site (repeatable)")
+    p.add_argument("--body", metavar="NAME", help="the top-level body of an MJCF scene that is the hand")
     p.add_argument(
         thumb_flag, dest="thumb_tip", metavar="FRAME", help="thumb tip frame: report every tip's overlap with it"
     )
@@ -194,7 +207,8 @@ def add_model_args(p: argparse.ArgumentParser, *, thumb_flag: str = "--thumb", l
         "--mimic",
         action="append",
         metavar="JOINT=MASTER:MULT:OFFSET",
-        help="replace JOINT's <mimic> tag (fix one that names a missing joint); repeatable",
+        help="couple JOINT to MASTER, replacing its <mimic> tag or MJCF coupling (fix one that names a missing "
+        "joint); repeatable",
     )
     add_pad_normal_arg(p)
     p.add_argument("--step", default="10", metavar="DEG", help="revolute joint step in degrees (default 10)")

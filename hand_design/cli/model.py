@@ -23,7 +23,8 @@ def run_command(args: argparse.Namespace) -> int:
     """
     hand = load_model(args)
     if args.list_tips:
-        sys.stdout.write("".join(name + "\n" for name in hand.leaf_frames()))
+        found = hand.frame_positions(hand.leaf_frames())
+        sys.stdout.write("".join(f"{n}  {x:.6g} {y:.6g} {z:.6g}\n" for n, (x, y, z) in found.items()))
         return 0
     hand, spec, sampling = hand_from_args(args, hand)
     if args.resolution:
@@ -54,7 +55,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("file", metavar="FILE", help="URDF file, MJCF (.xml), or Xacro template (*.xacro; see --arg)")
     add_model_args(p)
-    p.add_argument("--tips", dest="list_tips", choices=["auto"], help="list the leaf frames (candidate tips) and exit")
+    p.add_argument(
+        "--tips",
+        dest="list_tips",
+        choices=["auto"],
+        help="list candidate tips (sites and leaf frames, fingertip-like names first) with their positions at "
+        "mid-range, and exit",
+    )
     p.add_argument("--resolution", action="store_true", help="run the convergence study (steps x voxel sizes)")
     add_options(p, "json")
     p.set_defaults(func=run_command)

@@ -7,8 +7,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..exceptions import InvalidParameterError
+from ..exceptions import InvalidParameterError, ModelError
 from .mjcf import load_mjcf
+from .mjspec import mujoco_available, read_mujoco
 from .urdf import LoadedModel, load_urdf
 from .xacro import XacroTemplate, argument_text, is_xacro
 
@@ -43,17 +44,28 @@ def parse_arguments(items: Iterable[str], what: str = "--arg") -> dict[str, str]
 class HandSource:
     """A hand model file: URDF, MJCF, or a Xacro template with argument values.
 
+    ``mimic``: ``{joint: (master, multiplier, offset)}`` over the file's couplings; ``body``: an MJCF scene's
+    top-level body to load (None: the only jointed one).
+
     Raises:
-        InvalidParameterError: ``args`` given for a model that is no Xacro template.
+        InvalidParameterError: ``args`` given for a model that is no Xacro template, or ``body`` for no MJCF.
 
     """
 
     path: Path
     args: Mapping[str, object] = field(default_factory=dict)
     mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
+    body: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "path", Path(self.path))
+        if self.body is not None and self.kind != "mjcf":
+            raise InvalidParameterError(
+                f"body {self.body!r} given for {str(self.path)!r}, which is a {self.kind.upper()} model; "
+                "a body is chosen only in an MJCF scene",
+                name="body",
+                value=self.body,
+            )
         if self.args and self.kind != "xacro":
             name = next(iter(self.args))
             raise InvalidParameterError(
@@ -85,7 +97,11 @@ class HandSource:
         """
         kind = self.kind
         if kind == "mjcf":
-            return LoadedModel(None, load_mjcf(self.path), path=self.path)
+            if mujoco_available():
+                return read_mujoco(self.path, self.body, dict(self.mimic))
+            if self.mimic:
+                raise ModelError("couplings (--mimic) of an MJCF model need MuJoCo: pip install mujoco")
+            return LoadedModel(None, load_mjcf(self.path, self.body), path=self.path)
         if kind == "xacro":
             text = XacroTemplate.read(self.path).expand(self.args)
             src = load_urdf(text, mimic=dict(self.mimic) or None)

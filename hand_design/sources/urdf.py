@@ -42,13 +42,25 @@ def parse_urdf_xml(text: str) -> ET.Element:
 
 @dataclass(frozen=True)
 class Coupling:
-    """A mimic joint ``q_joint = scale * q_driver + offset`` (``native``: Pinocchio applies it itself)."""
+    """A coupled joint ``q_joint = scale * q_driver + offset`` (``native``: Pinocchio applies it itself).
+
+    ``source``: where it comes from (a ``<mimic>`` tag, an MJCF equality or tendon, an override).
+    """
 
     joint: str
     driver: str
     scale: float
     offset: float
     native: bool
+    source: str = "<mimic>"
+
+    def describe(self) -> str:
+        """``'dip = 1.1418 * mcp + 0 (tendon equality 'E')'``."""
+        return f"{self.joint} = {self.scale:.6g} * {self.driver} + {self.offset:.6g} ({self.source})"
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready ``{"joint": driver, "multiplier", "offset", "source"}``."""
+        return {"joint": self.driver, "multiplier": self.scale, "offset": self.offset, "source": self.source}
 
 
 @dataclass(frozen=True)
