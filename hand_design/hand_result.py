@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from .chain import Chain
 from .metrics import ChainMetrics
 from .orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
+from .sources.urdf import Coupling
 from .terms import Terms
 
 #: Workspace names by dimension.
@@ -43,6 +44,7 @@ class HandMetrics:
     fingers: tuple[str, ...] = ()
     terms: Terms | None = None
     finger_terms: str = "mean"
+    couplings: tuple[Coupling, ...] = ()
 
     def normalised(self, tip: str) -> dict[str, float]:
         """``{"volume", "manipulability", "sensitivity", "overlap"?, "opposable"?}`` of ``tip`` / L^3, L^r, L, L^3."""
@@ -103,6 +105,7 @@ class HandMetrics:
             "orientation_bins": self.bins,
             "opposition_deg": _rounded(math.degrees(self.opposition)),
             "warnings": list(self.warnings),
+            "couplings": {c.joint: c.as_dict() for c in self.couplings},
             "tips": tips,
             **({} if self.terms is None else {"terms": self.terms_dict()}),
         }
@@ -153,6 +156,8 @@ class HandMetrics:
             if "pad_normal" in e:
                 parts.append("pad normal (" + ", ".join(f"{x:.4g}" for x in e["pad_normal"]) + ")")
             lines.append(f"{tip} ({e['manipulability_measure']}): " + ", ".join(parts))
+        if self.couplings:
+            lines.append("couplings: " + ", ".join(c.describe() for c in self.couplings))
         if self.terms is not None:
             t = self.terms_dict()
             shown = "  ".join(f"{k}={v:.6g}" for k, v in t.items() if isinstance(v, float))

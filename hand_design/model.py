@@ -175,7 +175,7 @@ class HandModel:
         import pinocchio as pin
 
         frames = list(self.model.frames)
-        parents = {int(f.parentFrame) for f in frames if f.type == pin.FrameType.BODY}
+        parents = {int(f.parentFrame) for f in frames if f.type != pin.FrameType.OP_FRAME}
         kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
         out = [
             f.name

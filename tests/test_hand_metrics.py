@@ -609,8 +609,10 @@ def test_cli_json_structure_and_degree_ranges(capsys):
     assert set(out) == {
         "thumb", "base", "joint_step_deg", "linear_step", "voxel_size", "voxel_size_source",
         "characteristic_length", "characteristic_length_source", "engine", "warnings", "tips",
-        "orientation_bins", "opposition_deg", "terms",
+        "orientation_bins", "opposition_deg", "terms", "couplings",
     }  # fmt: skip
+    # the fixture's <mimic joint="f3_j2" multiplier="0.8" offset="0.1"/> on f3_j3
+    assert out["couplings"] == {"f3_j3": {"joint": "f3_j2", "multiplier": 0.8, "offset": 0.1, "source": "<mimic>"}}
     # with a thumb, the hand's terms: z1 = W_T/2 + mean W_F/2, z2o = mean overlap (hand_design.terms)
     tips = out["tips"]
     w = {t: tips[t]["manipulability"] for t in tips}
