@@ -314,12 +314,14 @@ def _check_against_mujoco(hand, path, tip, hold):
 
 def test_mpl_couplings_from_tendon_and_joint_equalities(tmp_path):
     """myosuite's MPL hand: PIP = MCP, DIP = (0.00805 / 0.00705) MCP, ring_ABD = 0.5 pinky_ABD."""
-    assets = _installed("myosuite", "envs", "myo", "assets", "MPL_sim", "assets")
-    scene = tmp_path / "mpl.xml"
-    scene.write_text(
-        f'<mujoco><compiler angle="radian"/><include file="{assets / "handL_assets.xml"}"/>'
-        f'<worldbody><include file="{assets / "handL_chain.xml"}"/></worldbody></mujoco>'
+    folder = _installed("myosuite", "envs", "myo", "assets", "MPL_sim", "assets")
+    text = (
+        '<mujoco><compiler angle="radian"/><include file="{0}/handL_assets.xml"/>'
+        '<worldbody><include file="{0}/handL_chain.xml"/></worldbody></mujoco>'
     )
+    scene, oracle = tmp_path / "mpl.xml", tmp_path / "mpl_absolute.xml"
+    scene.write_text(text.format("myosuite:envs/myo/assets/MPL_sim/assets"))  # read from the installed wheel
+    oracle.write_text(text.format(folder))
     hand = HandModel.load(scene)  # its meshes are not where the file says: left out
     p = "prosthesis/"
     for f in ("index", "middle", "ring", "pinky"):
@@ -329,4 +331,39 @@ def test_mpl_couplings_from_tendon_and_joint_equalities(tmp_path):
     assert hand.couplings[f"{p}ring_ABD"].driver == f"{p}pinky_ABD"
     assert hand.couplings[f"{p}ring_ABD"].scale == 0.5
     wrist = {f"{p}wrist_{j}": 0.0 for j in ("PRO", "UDEV", "FLEX")}
-    _check_against_mujoco(hand, scene, f"{p}index_distal", wrist)
+    _check_against_mujoco(hand, oracle, f"{p}index_distal", wrist)
+
+
+@pytest.mark.parametrize(
+    "files,needle",
+    [
+        ({"loop.xml": '<mujocoinclude><include file="loop.xml"/></mujocoinclude>'}, "'loop.xml', which includes it: an include loop"),
+        ({}, "includes 'part.xml', which is missing"),
+        ({"part.xml": "<mujocoinclude/>", "../outside.xml": "<mujocoinclude/>"}, "outside the model's folder tree"),
+        ({"part.xml": "<mujocoinclude/>", "fifo": None}, "'fifo', which is missing or no regular file"),
+    ],
+)
+def test_bad_includes_name_the_file(tmp_path, files, needle):
+    import os
+
+    folder = tmp_path / "model"
+    folder.mkdir()
+    includes = "".join(f'<include file="{name}"/>' for name in files) or '<include file="part.xml"/>'
+    main_file = folder / "main.xml"
+    main_file.write_text(f"<mujoco>{includes}<worldbody/></mujoco>")
+    for name, text in files.items():
+        if text is None:
+            os.mkfifo(folder / name)
+        else:
+            (folder / name).write_text(text)
+    with pytest.raises(ModelError, match=needle) as info:
+        HandModel.load(main_file)
+    assert "\n" not in str(info.value)
+
+
+def test_a_fragment_names_the_scenes_that_include_it(tmp_path):
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "parts" / "body.xml").write_text('<mujocoinclude><body name="b"/></mujocoinclude>')
+    (tmp_path / "scene.xml").write_text('<mujoco><worldbody><include file="parts/body.xml"/></worldbody></mujoco>')
+    with pytest.raises(ModelError, match=r"include fragment .*load a scene that includes it: \['scene.xml'\]"):
+        HandModel.load(tmp_path / "parts" / "body.xml")

@@ -10,14 +10,18 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._io import read_bounded
 from ..exceptions import ModelError, one_line
+from .couplings import TENDON_BAND_TOLERANCE, _name, mujoco_couplings
 from .mimic import Mimic, resolve_mimic
+from .models import installed_path
 from .urdf import Coupling, LoadedModel
 
 if TYPE_CHECKING:
@@ -25,9 +29,8 @@ if TYPE_CHECKING:
 
 logger = logging.getLogger(__name__)
 
-#: MuJoCo's joint types (``mjtJoint``) and the one wrap type of a fixed tendon (``mjWRAP_JOINT``).
+#: MuJoCo's joint types (``mjtJoint``).
 FREE, BALL, SLIDE, HINGE = 0, 1, 2, 3
-WRAP_JOINT = 1
 
 
 def mujoco_available() -> bool:
@@ -76,18 +79,103 @@ def _drop_missing_assets(spec: Any, path: Path) -> list[str]:
     return [a.name for a in gone]
 
 
+#: Largest MJCF file (the main file or an include) read, and most include elements followed.
+MAX_MJCF_BYTES, MAX_INCLUDES = 64 * 1024 * 1024, 1000
+
+
+def _include_files(path: Path) -> list[tuple[str, Path]]:
+    """``(as written, resolved)`` of the ``<include file>`` elements of one MJCF file, and its root tag checked.
+
+    Raises:
+        ModelError: The file cannot be read, is too large or not XML, or is an include fragment (main file only).
+
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(read_bounded(path, MAX_MJCF_BYTES))
+    except OSError as exc:
+        raise ModelError(f"cannot read MJCF file {str(path)!r}: {exc.strerror or exc}") from None
+    except ValueError:
+        raise ModelError(f"MJCF file {str(path)!r} is larger than {MAX_MJCF_BYTES >> 20} MiB") from None
+    except ET.ParseError as exc:
+        raise ModelError(f"MJCF file {str(path)!r} is not well-formed XML: {exc}") from None
+    out = []
+    for element in root.iter("include"):
+        text = element.get("file", "")
+        target = installed_path(text) or Path(text)
+        out.append((text, target if target.is_absolute() else path.parent / target))
+    return [*out, ("<root>", Path(root.tag))]
+
+
+def _check_includes(path: Path) -> dict[str, Path]:
+    """The includes written as ``PACKAGE:path`` in ``path`` (resolved), after checking every include file.
+
+    Raises:
+        ModelError: ``path`` is an include fragment; an include is missing, no regular file, outside the model's
+            folder tree (unless it names an installed package), or there are more than :data:`MAX_INCLUDES`.
+
+    """
+    if not path.is_file():
+        raise ModelError(f"cannot read MJCF file {str(path)!r}: it is missing or no regular file")
+    *includes, (_, tag) = _include_files(path)
+    if str(tag) == "mujocoinclude":
+        folder = path.parent
+        scenes = sorted(
+            str(p.relative_to(folder.parent))
+            for p in [*folder.glob("*.xml"), *folder.parent.glob("*.xml")]
+            if p != path and p.is_file() and path.name in p.read_text(errors="replace")
+        )
+        hint = f"load a scene that includes it: {scenes}" if scenes else "write a scene that includes it"
+        raise ModelError(f"MJCF file {str(path)!r} is an include fragment (<mujocoinclude>), not a model; {hint}")
+    trees = [path.parent.resolve()]
+    prefixed = {text: target for text, target in includes if installed_path(text) is not None}
+    todo, count = [((path.resolve(),), text, target) for text, target in includes], 0
+    while todo:
+        chain, text, target = todo.pop()
+        parent = chain[-1]
+        count += 1
+        if count > MAX_INCLUDES:
+            raise ModelError(f"MJCF file {str(path)!r} has more than {MAX_INCLUDES} include elements")
+        if not target.is_file():
+            raise ModelError(f"MJCF file {str(parent)!r} includes {text!r}, which is missing or no regular file")
+        if target.resolve() in chain:
+            raise ModelError(f"MJCF file {str(parent)!r} includes {text!r}, which includes it: an include loop")
+        if installed_path(text) is not None:
+            trees.append(target.resolve().parent)
+        elif not any(target.resolve().is_relative_to(tree) for tree in trees):
+            raise ModelError(f"MJCF file {str(parent)!r} includes {text!r}, outside the model's folder tree")
+        todo += [((*chain, target.resolve()), t, p) for t, p in _include_files(target)[:-1]]
+    return prefixed
+
+
 def compile_mjcf(path: str | Path) -> Any:
     """The ``mujoco.MjModel`` of an MJCF file, compiled by MuJoCo with missing asset files left out.
 
+    Includes may name files of installed wheels (``myosuite:envs/...``, see :func:`.models.installed_path`).
+
     Raises:
-        ModelError: MuJoCo cannot parse or compile the file (its message, on one line).
+        ModelError: A bad include (see :func:`_check_includes`), or MuJoCo cannot parse or compile the file (its
+            message, on one line).
 
     """
+    import tempfile
+
     import mujoco
 
     path = Path(path)
+    prefixed = _check_includes(path)
     try:
-        spec = mujoco.MjSpec.from_file(str(path))
+        with tempfile.TemporaryDirectory(prefix="hand_design_mjcf_") as folder:
+            source = path
+            if prefixed:  # a copy whose includes are absolute; asset files stay relative to the original folder
+                text = read_bounded(path, MAX_MJCF_BYTES).decode("utf-8", errors="replace")
+                for written, target in prefixed.items():
+                    text = text.replace(f'"{written}"', f'"{target}"').replace(f"'{written}'", f"'{target}'")
+                source = Path(folder, path.name)
+                source.write_text(text, encoding="utf-8")
+            spec = mujoco.MjSpec.from_file(str(source))
+            spec.modelfiledir = str(path.parent.absolute()) + os.sep
         _drop_missing_assets(spec, path)
         return spec.compile()
     except ValueError as exc:
@@ -97,12 +185,6 @@ def compile_mjcf(path: str | Path) -> Any:
 def top_bodies(m: Any) -> list[int]:
     """Ids of the bodies directly below the world."""
     return [b for b in range(1, m.nbody) if int(m.body_parentid[b]) == 0]
-
-
-def _name(m: Any, kind: Any, i: int, fallback: str) -> str:
-    import mujoco
-
-    return mujoco.mj_id2name(m, kind, i) or f"{fallback}{i}"
 
 
 def choose_body(m: Any, path: Path, body: str | None) -> int:
@@ -218,130 +300,6 @@ def pin_model(m: Any, root: int, path: Path) -> PinModel:
             )
             model.addFrame(site, False)
     return model
-
-
-#: A fixed tendon whose limits leave a band at most this fraction of its span over its joints' limits couples them.
-TENDON_BAND_TOLERANCE = 0.1
-
-
-def _tendon(m: Any, t: int, name: str) -> dict[int, float]:
-    """``{joint id: coefficient}`` of fixed tendon ``t`` (ModelError for a spatial tendon)."""
-    out: dict[int, float] = {}
-    for w in range(int(m.tendon_adr[t]), int(m.tendon_adr[t] + m.tendon_num[t])):
-        if int(m.wrap_type[w]) != WRAP_JOINT:
-            raise ModelError(f"MJCF equality constraint names tendon {name!r}, which is spatial, not fixed")
-        out[int(m.wrap_objid[w])] = out.get(int(m.wrap_objid[w]), 0.0) + float(m.wrap_prm[w])
-    return out
-
-
-def _polycoef(m: Any, k: int, name: str) -> tuple[float, float]:
-    coef = [float(v) for v in m.eq_data[k][:5]]
-    if not all(math.isfinite(c) for c in coef):
-        raise ModelError(f"MJCF equality {name!r} has a polycoef that is not finite: {coef}")
-    if any(c != 0.0 for c in coef[2:]):
-        raise ModelError(f"MJCF equality {name!r} is not linear (polycoef {coef}); hand_design couples joints linearly")
-    return coef[0], coef[1]
-
-
-def _equations(m: Any, kept: set[int], tolerance: float) -> list[tuple[dict[int, float], float, str]]:
-    """Linear equations ``sum a_j q_j = b`` over joint ids, each with the equality or tendon it comes from."""
-    import mujoco
-
-    eqs: list[tuple[dict[int, float], float, str]] = []
-    for k in range(m.neq):
-        kind, name = int(m.eq_type[k]), _name(m, mujoco.mjtObj.mjOBJ_EQUALITY, k, "equality")
-        if kind not in (int(mujoco.mjtEq.mjEQ_JOINT), int(mujoco.mjtEq.mjEQ_TENDON)) or not m.eq_active0[k]:
-            continue
-        c0, c1 = _polycoef(m, k, name)
-        one, two = int(m.eq_obj1id[k]), int(m.eq_obj2id[k])
-        if kind == int(mujoco.mjtEq.mjEQ_JOINT):
-            first, second = {one: 1.0}, ({two: 1.0} if two >= 0 else {})
-            ref1 = float(m.qpos0[m.jnt_qposadr[one]])
-            ref2 = float(m.qpos0[m.jnt_qposadr[two]]) if two >= 0 else 0.0
-            what = f"equality {name!r}"
-        else:
-            first = _tendon(m, one, _name(m, mujoco.mjtObj.mjOBJ_TENDON, one, "tendon"))
-            second = _tendon(m, two, _name(m, mujoco.mjtObj.mjOBJ_TENDON, two, "tendon")) if two >= 0 else {}
-            ref1 = float(m.tendon_length0[one])
-            ref2 = float(m.tendon_length0[two]) if two >= 0 else 0.0
-            what = f"tendon equality {name!r}"
-        coefs = dict(first)
-        for j, a in second.items():
-            coefs[j] = coefs.get(j, 0.0) - c1 * a
-        eqs.append((coefs, c0 + ref1 - c1 * ref2, what))
-    for t in range(m.ntendon):
-        name = _name(m, mujoco.mjtObj.mjOBJ_TENDON, t, "tendon")
-        if not m.tendon_limited[t] or any(int(m.wrap_type[w]) != WRAP_JOINT for w in range(
-                int(m.tendon_adr[t]), int(m.tendon_adr[t] + m.tendon_num[t]))):  # fmt: skip
-            continue
-        coefs = _tendon(m, t, name)
-        if len(coefs) < 2 or not all(m.jnt_limited[j] for j in coefs):
-            continue
-        lo, hi = (float(v) for v in m.tendon_range[t])
-        span = sum(abs(a) * float(m.jnt_range[j][1] - m.jnt_range[j][0]) for j, a in coefs.items())
-        if hi - lo <= tolerance * span:
-            logger.info(
-                "fixed tendon %r limited to [%g, %g], %.1f%% of its span: a coupling at the band's centre",
-                name, lo, hi, 100 * (hi - lo) / span,
-            )  # fmt: skip
-            eqs.append((coefs, 0.5 * (lo + hi), f"tendon {name!r} (band centre)"))
-    return [e for e in eqs if set(e[0]) & kept]
-
-
-def mujoco_couplings(
-    m: Any, kept: set[int], tolerance: float = TENDON_BAND_TOLERANCE
-) -> dict[str, tuple[str, float, float, str]]:
-    """``{joint: (driver, scale, offset, source)}`` of the couplings MuJoCo's equalities and narrow tendons impose.
-
-    Each equation makes its most distal free joint (``joint1`` of a joint equality) depend on the others; the
-    dependents are then expressed in the independent joints. ``kept``: ids of the joints in the built model.
-
-    Raises:
-        ModelError: A non-linear or non-finite polycoef, a spatial tendon, joints outside the model, a cycle, or a
-            joint left depending on several joints or on none.
-
-    """
-    import mujoco
-
-    def name(j: int) -> str:
-        return _name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
-
-    defined: dict[int, tuple[dict[int, float], float, str]] = {}  # q_d = b + sum c_k q_k
-    for coefs, rhs, what in _equations(m, kept, tolerance):
-        if not set(coefs) <= kept:
-            raise ModelError(f"MJCF {what} couples joints outside the hand: {sorted(name(j) for j in coefs)}")
-        free = [j for j, a in coefs.items() if a != 0.0 and j not in defined]
-        if not free:
-            raise ModelError(f"MJCF {what} forms a coupling cycle over joints {sorted(name(j) for j in coefs)}")
-        d = free[0] if what.startswith("equality") and free[0] == next(iter(coefs)) else max(free)
-        a = coefs[d]
-        defined[d] = ({j: -c / a for j, c in coefs.items() if j != d and c != 0.0}, rhs / a, what)
-
-    def resolve(j: int, seen: tuple[int, ...]) -> tuple[dict[int, float], float]:
-        if j not in defined:
-            return {j: 1.0}, 0.0
-        if j in seen:
-            raise ModelError(f"MJCF couplings form a cycle: {' -> '.join(name(k) for k in (*seen, j))}")
-        coefs, const, _ = defined[j]
-        out: dict[int, float] = {}
-        for k, c in coefs.items():
-            sub, b = resolve(k, (*seen, j))
-            const += c * b
-            for i, v in sub.items():
-                out[i] = out.get(i, 0.0) + c * v
-        return {i: v for i, v in out.items() if abs(v) > 1e-15}, const
-
-    result: dict[str, tuple[str, float, float, str]] = {}
-    for j, (_, _, what) in defined.items():
-        coefs, const = resolve(j, ())
-        if len(coefs) != 1:
-            drivers = sorted(name(k) for k in coefs) or "no joint"
-            raise ModelError(
-                f"MJCF {what} makes joint {name(j)!r} depend on {drivers}; hand_design couples a joint to one driver"
-            )
-        ((driver, scale),) = coefs.items()
-        result[name(j)] = (name(driver), scale, const, what)
-    return result
 
 
 def read_mujoco(

@@ -1,10 +1,12 @@
-"""Hand models shipped in Python wheels: where ``example-robot-data`` put its robots."""
+"""Hand models shipped in Python wheels: example-robot-data's robots, myosuite's and gymnasium-robotics' MJCF files."""
 
 from __future__ import annotations
 
 import site
 import sys
 from pathlib import Path
+
+from ..exceptions import ModelError
 
 #: The folder of example-robot-data below a site-packages folder.
 EXAMPLE_ROBOT_DATA_SHARE = Path("cmeel.prefix", "share", "example-robot-data")
@@ -29,3 +31,41 @@ def example_robot_data_dir() -> Path | None:
         if (candidate / "robots").is_dir():
             return candidate
     return None
+
+
+def _package_dir(module: str) -> Path | None:
+    """The folder of an installed package, found without importing it (myosuite's import needs gym and torch)."""
+    import importlib.util
+
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError):
+        return None
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    return Path(next(iter(spec.submodule_search_locations)))
+
+
+#: ``prefix: (folder finder, pip requirement)`` of the wheels whose model files a path ``prefix:relative`` names.
+PACKAGES = {
+    "example-robot-data": (example_robot_data_dir, "example-robot-data"),
+    "myosuite": (lambda: _package_dir("myosuite"), "myosuite==3.0.0 --no-deps"),
+    "gymnasium-robotics": (lambda: _package_dir("gymnasium_robotics"), "gymnasium-robotics==1.4.2 --no-deps"),
+}
+
+
+def installed_path(text: str) -> Path | None:
+    """The file that ``PACKAGE:relative/path`` names in an installed wheel (see :data:`PACKAGES`); None for no prefix.
+
+    Raises:
+        ModelError: The package is not installed (the message gives the ``pip install`` line).
+
+    """
+    prefix, sep, rest = text.partition(":")
+    if not sep or prefix not in PACKAGES:
+        return None
+    find, requirement = PACKAGES[prefix]
+    folder = find()
+    if folder is None:
+        raise ModelError(f"{text!r} names a file of {prefix}, which is not installed: pip install {requirement}")
+    return folder / rest

@@ -1,0 +1,149 @@
+"""Couplings that an MJCF model imposes: linear joint and tendon equalities, and fixed tendons in a narrow band.
+
+A joint equality reads ``q1 - q1_0 = c0 + c1 (q2 - q2_0)``, a tendon equality ``L1 - L1_0 = c0 + c1 (L2 - L2_0)``
+with ``L = sum coef_j q_j`` for a fixed tendon (``_0``: at ``qpos0``); a limited fixed tendon whose band is at most
+:data:`TENDON_BAND_TOLERANCE` of its span over its joints' limits is taken at the band's centre.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+from ..exceptions import ModelError
+
+logger = logging.getLogger(__name__)
+
+#: The wrap type of a fixed tendon's joint (``mjWRAP_JOINT``).
+WRAP_JOINT = 1
+
+
+def _name(m: Any, kind: Any, i: int, fallback: str) -> str:
+    import mujoco
+
+    return mujoco.mj_id2name(m, kind, i) or f"{fallback}{i}"
+
+
+#: A fixed tendon whose limits leave a band at most this fraction of its span over its joints' limits couples them.
+TENDON_BAND_TOLERANCE = 0.1
+
+
+def _tendon(m: Any, t: int, name: str) -> dict[int, float]:
+    """``{joint id: coefficient}`` of fixed tendon ``t`` (ModelError for a spatial tendon)."""
+    out: dict[int, float] = {}
+    for w in range(int(m.tendon_adr[t]), int(m.tendon_adr[t] + m.tendon_num[t])):
+        if int(m.wrap_type[w]) != WRAP_JOINT:
+            raise ModelError(f"MJCF equality constraint names tendon {name!r}, which is spatial, not fixed")
+        out[int(m.wrap_objid[w])] = out.get(int(m.wrap_objid[w]), 0.0) + float(m.wrap_prm[w])
+    return out
+
+
+def _polycoef(m: Any, k: int, name: str) -> tuple[float, float]:
+    coef = [float(v) for v in m.eq_data[k][:5]]
+    if not all(math.isfinite(c) for c in coef):
+        raise ModelError(f"MJCF equality {name!r} has a polycoef that is not finite: {coef}")
+    if any(c != 0.0 for c in coef[2:]):
+        raise ModelError(f"MJCF equality {name!r} is not linear (polycoef {coef}); hand_design couples joints linearly")
+    return coef[0], coef[1]
+
+
+def _equations(m: Any, kept: set[int], tolerance: float) -> list[tuple[dict[int, float], float, str]]:
+    """Linear equations ``sum a_j q_j = b`` over joint ids, each with the equality or tendon it comes from."""
+    import mujoco
+
+    eqs: list[tuple[dict[int, float], float, str]] = []
+    for k in range(m.neq):
+        kind, name = int(m.eq_type[k]), _name(m, mujoco.mjtObj.mjOBJ_EQUALITY, k, "equality")
+        if kind not in (int(mujoco.mjtEq.mjEQ_JOINT), int(mujoco.mjtEq.mjEQ_TENDON)) or not m.eq_active0[k]:
+            continue
+        c0, c1 = _polycoef(m, k, name)
+        one, two = int(m.eq_obj1id[k]), int(m.eq_obj2id[k])
+        if kind == int(mujoco.mjtEq.mjEQ_JOINT):
+            first, second = {one: 1.0}, ({two: 1.0} if two >= 0 else {})
+            ref1 = float(m.qpos0[m.jnt_qposadr[one]])
+            ref2 = float(m.qpos0[m.jnt_qposadr[two]]) if two >= 0 else 0.0
+            what = f"equality {name!r}"
+        else:
+            first = _tendon(m, one, _name(m, mujoco.mjtObj.mjOBJ_TENDON, one, "tendon"))
+            second = _tendon(m, two, _name(m, mujoco.mjtObj.mjOBJ_TENDON, two, "tendon")) if two >= 0 else {}
+            ref1 = float(m.tendon_length0[one])
+            ref2 = float(m.tendon_length0[two]) if two >= 0 else 0.0
+            what = f"tendon equality {name!r}"
+        coefs = dict(first)
+        for j, a in second.items():
+            coefs[j] = coefs.get(j, 0.0) - c1 * a
+        eqs.append((coefs, c0 + ref1 - c1 * ref2, what))
+    for t in range(m.ntendon):
+        name = _name(m, mujoco.mjtObj.mjOBJ_TENDON, t, "tendon")
+        if not m.tendon_limited[t] or any(int(m.wrap_type[w]) != WRAP_JOINT for w in range(
+                int(m.tendon_adr[t]), int(m.tendon_adr[t] + m.tendon_num[t]))):  # fmt: skip
+            continue
+        coefs = _tendon(m, t, name)
+        if len(coefs) < 2 or not all(m.jnt_limited[j] for j in coefs):
+            continue
+        lo, hi = (float(v) for v in m.tendon_range[t])
+        span = sum(abs(a) * float(m.jnt_range[j][1] - m.jnt_range[j][0]) for j, a in coefs.items())
+        if hi - lo <= tolerance * span:
+            logger.info(
+                "fixed tendon %r limited to [%g, %g], %.1f%% of its span: a coupling at the band's centre",
+                name, lo, hi, 100 * (hi - lo) / span,
+            )  # fmt: skip
+            eqs.append((coefs, 0.5 * (lo + hi), f"tendon {name!r} (band centre)"))
+    return [e for e in eqs if set(e[0]) & kept]
+
+
+def mujoco_couplings(
+    m: Any, kept: set[int], tolerance: float = TENDON_BAND_TOLERANCE
+) -> dict[str, tuple[str, float, float, str]]:
+    """``{joint: (driver, scale, offset, source)}`` of the couplings MuJoCo's equalities and narrow tendons impose.
+
+    Each equation makes its most distal free joint (``joint1`` of a joint equality) depend on the others; the
+    dependents are then expressed in the independent joints. ``kept``: ids of the joints in the built model.
+
+    Raises:
+        ModelError: A non-linear or non-finite polycoef, a spatial tendon, joints outside the model, a cycle, or a
+            joint left depending on several joints or on none.
+
+    """
+    import mujoco
+
+    def name(j: int) -> str:
+        return _name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
+
+    defined: dict[int, tuple[dict[int, float], float, str]] = {}  # q_d = b + sum c_k q_k
+    for coefs, rhs, what in _equations(m, kept, tolerance):
+        if not set(coefs) <= kept:
+            raise ModelError(f"MJCF {what} couples joints outside the hand: {sorted(name(j) for j in coefs)}")
+        free = [j for j, a in coefs.items() if a != 0.0 and j not in defined]
+        if not free:
+            raise ModelError(f"MJCF {what} forms a coupling cycle over joints {sorted(name(j) for j in coefs)}")
+        d = free[0] if what.startswith("equality") and free[0] == next(iter(coefs)) else max(free)
+        a = coefs[d]
+        defined[d] = ({j: -c / a for j, c in coefs.items() if j != d and c != 0.0}, rhs / a, what)
+
+    def resolve(j: int, seen: tuple[int, ...]) -> tuple[dict[int, float], float]:
+        if j not in defined:
+            return {j: 1.0}, 0.0
+        if j in seen:
+            raise ModelError(f"MJCF couplings form a cycle: {' -> '.join(name(k) for k in (*seen, j))}")
+        coefs, const, _ = defined[j]
+        out: dict[int, float] = {}
+        for k, c in coefs.items():
+            sub, b = resolve(k, (*seen, j))
+            const += c * b
+            for i, v in sub.items():
+                out[i] = out.get(i, 0.0) + c * v
+        return {i: v for i, v in out.items() if abs(v) > 1e-15}, const
+
+    result: dict[str, tuple[str, float, float, str]] = {}
+    for j, (_, _, what) in defined.items():
+        coefs, const = resolve(j, ())
+        if len(coefs) != 1:
+            drivers = sorted(name(k) for k in coefs) or "no joint"
+            raise ModelError(
+                f"MJCF {what} makes joint {name(j)!r} depend on {drivers}; hand_design couples a joint to one driver"
+            )
+        ((driver, scale),) = coefs.items()
+        result[name(j)] = (name(driver), scale, const, what)
+    return result
