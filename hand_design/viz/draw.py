@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 from ..exceptions import ModelError
 from ..orientation import reachability
 from ..sources.load import model_kind
-from ..sources.mjcf import build_mjcf_geometry
+from ..sources.mjcf_geometry import mjcf_visual
 from ..voxels import VoxelSet
 from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
 from .legend import ColorScale, chain_colors, check_color_mode, color_scale
@@ -44,7 +44,7 @@ def _build_geometry(scene: DesignScene) -> GeometryModel:
     hand = scene.hand
     text = hand.urdf if scene.visual_urdf is None else scene.visual_urdf
     if text is None and hand.path is not None and model_kind(hand.path) == "mjcf":
-        return build_mjcf_geometry(hand.path)[1]
+        return mjcf_visual(hand.path, hand.model)
     if text is None:
         raise ModelError("the model has no URDF text or MJCF file to draw")
     return pin.buildGeomFromUrdfString(hand.model, text, pin.GeometryType.VISUAL, package_dirs=list(scene.package_dirs))
