@@ -216,7 +216,12 @@ def test_mimic_overrides_a_coupling_and_names_with_colons_parse(coupled, tmp_pat
     colons.write_text(COUPLED.replace('"dip"', '"r0:dip"').replace('"pip"', '"r0:pip"').replace('"mcp"', '"r0:mcp"'))
     assert main(["evaluate-model", str(colons), "--tip", "tip", "--json", "--mimic", "r0:dip=r0:pip:0.5:0"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["couplings"]["r0:dip"] == {"joint": "r0:mcp", "multiplier": 0.5, "offset": 0.0, "source": "mimic override"}
+    assert doc["couplings"]["r0:dip"] == {
+        "joint": "r0:mcp",
+        "multiplier": 0.5,
+        "offset": 0.0,
+        "source": "mimic override",
+    }
     assert main(["evaluate-model", str(coupled), "--tip", "tip", "--mimic", "nosuch=mcp"]) == 2
     assert "'nosuch', which is not a joint of the model" in capsys.readouterr().err
 
@@ -242,10 +247,20 @@ def test_tips_auto_lists_sites_first(coupled, capsys):
     "edit,needle",
     [
         (('polycoef="0.05 0.5 0 0 0"', 'polycoef="0 0.5 0.1 0 0"'), "is not linear"),
-        (('<joint name="E_ab" joint1="b" joint2="a"', '<joint name="E_ba" joint1="a" joint2="b"/><joint joint1="b" '
-          'joint2="a"'), "cycle"),  # fmt: skip
-        (('<joint joint="mcp"\n      coef="-0.01"/>', '<joint joint="mcp" coef="-0.01"/><joint joint="abd" coef="1"/>'),
-         "depend on"),  # fmt: skip
+        (
+            (
+                '<joint name="E_ab" joint1="b" joint2="a"',
+                '<joint name="E_ba" joint1="a" joint2="b"/><joint joint1="b" joint2="a"',
+            ),
+            "cycle",
+        ),  # fmt: skip
+        (
+            (
+                '<joint joint="mcp"\n      coef="-0.01"/>',
+                '<joint joint="mcp" coef="-0.01"/><joint joint="abd" coef="1"/>',
+            ),
+            "depend on",
+        ),  # fmt: skip
         (('joint1="b"', 'joint1="nosuch"'), "nosuch"),
     ],
 )
@@ -337,7 +352,10 @@ def test_mpl_couplings_from_tendon_and_joint_equalities(tmp_path):
 @pytest.mark.parametrize(
     "files,needle",
     [
-        ({"loop.xml": '<mujocoinclude><include file="loop.xml"/></mujocoinclude>'}, "'loop.xml', which includes it: an include loop"),
+        (
+            {"loop.xml": '<mujocoinclude><include file="loop.xml"/></mujocoinclude>'},
+            "'loop.xml', which includes it: an include loop",
+        ),
         ({}, "includes 'part.xml', which is missing"),
         ({"part.xml": "<mujocoinclude/>", "../outside.xml": "<mujocoinclude/>"}, "outside the model's folder tree"),
         ({"part.xml": "<mujocoinclude/>", "fifo": None}, "'fifo', which is missing or no regular file"),
@@ -367,3 +385,32 @@ def test_a_fragment_names_the_scenes_that_include_it(tmp_path):
     (tmp_path / "scene.xml").write_text('<mujoco><worldbody><include file="parts/body.xml"/></worldbody></mujoco>')
     with pytest.raises(ModelError, match=r"include fragment .*load a scene that includes it: \['scene.xml'\]"):
         HandModel.load(tmp_path / "parts" / "body.xml")
+
+
+def test_viewer_geometry_uses_mujoco_meshes_and_stands_in_for_missing_ones(tmp_path, caplog):
+    """A present mesh is drawn from MuJoCo's compiled vertices; a body whose mesh is missing gets capsules."""
+    import trimesh
+
+    from hand_design.sources.mjcf_geometry import mjcf_visual
+
+    trimesh.creation.box(extents=(0.02, 0.01, 0.04)).export(tmp_path / "box.stl")
+    (tmp_path / "hand.xml").write_text(
+        '<mujoco><asset><mesh name="box" file="box.stl"/><mesh name="gone" file="gone.stl"/></asset><worldbody>'
+        '<body name="a"><joint name="j1" axis="0 1 0" range="0 1"/><geom type="mesh" mesh="box"/>'
+        '<body name="b" pos="0 0 0.04"><joint name="j2" axis="0 1 0" range="0 1"/><geom type="mesh" mesh="gone"/>'
+        '<site name="tip" pos="0 0 0.03"/></body></body></worldbody></mujoco>'
+    )
+    with caplog.at_level("WARNING"):
+        hand = HandModel.load(tmp_path / "hand.xml")
+    (line,) = [r.getMessage() for r in caplog.records]
+    assert line == "hand.xml: 1 asset file(s) not found, left out (kinematics do not need them), e.g. gone.stl"
+    visual = mjcf_visual(tmp_path / "hand.xml", hand.model)
+    objects = {o.name: o for o in visual.geometryObjects}
+    assert set(objects) == {"geom0", "b_link0"}
+    m = mujoco.MjModel.from_xml_string((tmp_path / "hand.xml").read_text().replace(
+        '<mesh name="gone" file="gone.stl"/>', "").replace('<geom type="mesh" mesh="gone"/>', '<geom size="0.01"/>'),
+        {"box.stl": (tmp_path / "box.stl").read_bytes()})  # fmt: skip
+    assert objects["geom0"].geometry.num_vertices == m.mesh_vertnum[0]
+    stick = objects["b_link0"]  # from b's origin to its site, 0.03 long, on b's joint
+    assert stick.geometry.halfLength == pytest.approx(0.015) and hand.model.names[stick.parentJoint] == "j2"
+    np.testing.assert_allclose(stick.placement.translation, [0, 0, 0.015], atol=1e-12)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Collection
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -56,10 +57,10 @@ def _shape(m: Any, g: int) -> Any:
     return None
 
 
-def mujoco_geometry(m: Any, model: PinModel) -> GeometryModel:
+def mujoco_geometry(m: Any, model: PinModel, bare: Collection[str] = ()) -> GeometryModel:
     """A ``pin.GeometryModel`` of the visible geoms of MjModel ``m`` on the bodies that ``model`` has as frames.
 
-    A body that no geom draws (its meshes missing) gets capsules to its child bodies and its sites instead.
+    A body of ``bare`` (its meshes missing) that no geom draws gets capsules to its child bodies and sites instead.
     """
     import mujoco
     import pinocchio as pin
@@ -81,7 +82,7 @@ def mujoco_geometry(m: Any, model: PinModel) -> GeometryModel:
         obj.meshColor = np.asarray(m.mat_rgba[material] if material >= 0 else m.geom_rgba[g], dtype=float)
         geometry.addGeometryObject(obj)
         drawn.add(int(m.geom_bodyid[g]))
-    _sticks(m, model, geometry, drawn)
+    _sticks(m, model, geometry, drawn, bare)
     return geometry
 
 
@@ -89,7 +90,7 @@ def mujoco_geometry(m: Any, model: PinModel) -> GeometryModel:
 STICK_RADIUS, STICK_RGBA = 0.12, (0.75, 0.75, 0.8, 1.0)
 
 
-def _sticks(m: Any, model: PinModel, geometry: GeometryModel, drawn: set[int]) -> None:
+def _sticks(m: Any, model: PinModel, geometry: GeometryModel, drawn: set[int], bare: Collection[str]) -> None:
     """Stand-ins for bodies drawn by no geom (their meshes missing): capsules to their child bodies and sites."""
     import coal
     import mujoco
@@ -97,7 +98,7 @@ def _sticks(m: Any, model: PinModel, geometry: GeometryModel, drawn: set[int]) -
 
     for b in range(1, m.nbody):
         body = _name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body")
-        if b in drawn or not model.existFrame(body, pin.FrameType.BODY):
+        if b in drawn or body not in bare or not model.existFrame(body, pin.FrameType.BODY):
             continue
         ends = [m.body_pos[c] for c in range(b + 1, m.nbody) if int(m.body_parentid[c]) == b]
         ends += [m.site_pos[s] for s in range(m.nsite) if int(m.site_bodyid[s]) == b]
@@ -117,5 +118,6 @@ def _sticks(m: Any, model: PinModel, geometry: GeometryModel, drawn: set[int]) -
 def mjcf_visual(path: str | os.PathLike[str], model: PinModel) -> GeometryModel:
     """The visual geometry of MJCF file ``path`` on the hand's ``model``: MuJoCo's geoms, else Pinocchio's parser."""
     if mujoco_available():
-        return mujoco_geometry(compile_mjcf(path), model)
+        bare: set[str] = set()
+        return mujoco_geometry(compile_mjcf(path, bare), model, bare)
     return build_mjcf_geometry(path)[1]

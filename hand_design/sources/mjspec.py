@@ -52,12 +52,16 @@ def _missing_file(spec: Any, asset: Any, folder: str) -> bool:
     return not path.is_file()
 
 
-def _drop_missing_assets(spec: Any, path: Path) -> list[str]:
-    """Remove meshes (and the geoms on them), textures and height fields whose files are missing; their names."""
+def _drop_missing_assets(spec: Any, path: Path) -> set[str]:
+    """Remove meshes (and the geoms on them), textures and height fields whose files are missing.
+
+    Returns the names of the bodies that lost geoms.
+    """
     missing = [m for m in spec.meshes if _missing_file(spec, m, spec.meshdir)]
-    names = {m.name for m in missing}
+    names, bodies = {m.name for m in missing}, set()
     for geom in list(spec.geoms):
         if geom.meshname in names:
+            bodies.add(geom.parent.name)
             spec.delete(geom)
     textures = [t for t in spec.textures if _missing_file(spec, t, spec.texturedir)]
     for material in spec.materials:
@@ -76,7 +80,7 @@ def _drop_missing_assets(spec: Any, path: Path) -> list[str]:
             len(gone),
             gone[0].file,
         )
-    return [a.name for a in gone]
+    return bodies
 
 
 #: Largest MJCF file (the main file or an include) read, and most include elements followed.
@@ -149,8 +153,10 @@ def _check_includes(path: Path) -> dict[str, Path]:
     return prefixed
 
 
-def compile_mjcf(path: str | Path) -> Any:
+def compile_mjcf(path: str | Path, bare_bodies: set[str] | None = None) -> Any:
     """The ``mujoco.MjModel`` of an MJCF file, compiled by MuJoCo with missing asset files left out.
+
+    ``bare_bodies``: filled with the names of the bodies whose mesh geoms were left out.
 
     Includes may name files of installed wheels (``myosuite:envs/...``, see :func:`.models.installed_path`).
 
@@ -176,7 +182,7 @@ def compile_mjcf(path: str | Path) -> Any:
                 source.write_text(text, encoding="utf-8")
             spec = mujoco.MjSpec.from_file(str(source))
             spec.modelfiledir = str(path.parent.absolute()) + os.sep
-        _drop_missing_assets(spec, path)
+        (bare_bodies if bare_bodies is not None else set()).update(_drop_missing_assets(spec, path))
         return spec.compile()
     except ValueError as exc:
         raise ModelError(f"MuJoCo cannot read MJCF file {str(path)!r}: {one_line(exc)}") from None
