@@ -413,4 +413,10 @@ def test_viewer_geometry_uses_mujoco_meshes_and_stands_in_for_missing_ones(tmp_p
     assert objects["geom0"].geometry.num_vertices == m.mesh_vertnum[0]
     stick = objects["b_link0"]  # from b's origin to its site, 0.03 long, on b's joint
     assert stick.geometry.halfLength == pytest.approx(0.015) and hand.model.names[stick.parentJoint] == "j2"
-    np.testing.assert_allclose(stick.placement.translation, [0, 0, 0.015], atol=1e-12)
+    import pinocchio as pin
+
+    data = hand.model.createData()
+    pin.forwardKinematics(hand.model, data, pin.neutral(hand.model))
+    world = data.oMi[stick.parentJoint] * stick.placement  # midway between b (z = 0.04) and its site (z = 0.07)
+    np.testing.assert_allclose(world.translation, [0, 0, 0.055], atol=1e-12)
+    np.testing.assert_allclose(world.rotation[:, 2], [0, 0, 1], atol=1e-12)
