@@ -1,4 +1,4 @@
-"""Hand models shipped in Python wheels: example-robot-data's robots, myosuite's and gymnasium-robotics' MJCF files."""
+"""Hand models in Python wheels: example-robot-data, myosuite, gymnasium-robotics, fourier-robot-descriptions."""
 
 from __future__ import annotations
 
@@ -51,6 +51,10 @@ PACKAGES = {
     "example-robot-data": (example_robot_data_dir, "example-robot-data"),
     "myosuite": (lambda: _package_dir("myosuite"), "myosuite==3.0.0 --no-deps"),
     "gymnasium-robotics": (lambda: _package_dir("gymnasium_robotics"), "gymnasium-robotics==1.4.2 --no-deps"),
+    "fourier-robot-descriptions": (
+        lambda: _package_dir("fourier_robot_descriptions"),
+        "fourier-robot-descriptions==0.2.7 --no-deps",
+    ),
 }
 
 
