@@ -253,14 +253,14 @@ def test_tips_auto_lists_sites_first(coupled, capsys):
                 '<joint name="E_ba" joint1="a" joint2="b"/><joint joint1="b" joint2="a"',
             ),
             "cycle",
-        ),  # fmt: skip
+        ),
         (
             (
                 '<joint joint="mcp"\n      coef="-0.01"/>',
                 '<joint joint="mcp" coef="-0.01"/><joint joint="abd" coef="1"/>',
             ),
             "depend on",
-        ),  # fmt: skip
+        ),
         (('joint1="b"', 'joint1="nosuch"'), "nosuch"),
     ],
 )
@@ -273,7 +273,7 @@ def test_bad_couplings_are_one_line_errors(coupled, edit, needle):
 
 
 def test_body_choice(coupled, capsys):
-    with pytest.raises(ModelError, match="no top-level body 'nope'.*'palm', 'ball'"):
+    with pytest.raises(ModelError, match=r"no top-level body 'nope'.*'palm', 'ball'"):
         HandModel.load(_source(coupled, "nope"))
     assert main(["evaluate-model", str(coupled), "--body", "nope", "--tip", "tip"]) == 2
     assert "no top-level body 'nope'" in capsys.readouterr().err
@@ -420,3 +420,35 @@ def test_viewer_geometry_uses_mujoco_meshes_and_stands_in_for_missing_ones(tmp_p
     world = data.oMi[stick.parentJoint] * stick.placement  # midway between b (z = 0.04) and its site (z = 0.07)
     np.testing.assert_allclose(world.translation, [0, 0, 0.055], atol=1e-12)
     np.testing.assert_allclose(world.rotation[:, 2], [0, 0, 1], atol=1e-12)
+
+
+def test_both_parsers_on_the_gym_hands():
+    """Adroit: Pinocchio's parser (the fallback) and MuJoCo's agree on every site; the Shadow's touch sites take
+    their position from a default class, which only MuJoCo's parser applies (Pinocchio's is 18 mm off)."""
+    import pinocchio as pin
+
+    from hand_design.sources.mjcf import load_mjcf
+
+    folder = _installed("gymnasium_robotics", "envs", "assets")
+    for name, body in (("adroit_hand/adroit_pen.xml", "forearm"), ("hand/reach.xml", None)):
+        path = folder / name
+        ours, theirs = HandModel.load(_source(path, body)).model, load_mjcf(path, body)
+        m = _compiled_without_meshes(path)
+        d = mujoco.MjData(m)
+        mujoco.mj_kinematics(m, d)
+        do, dt = ours.createData(), theirs.createData()
+        pin.framesForwardKinematics(ours, do, pin.neutral(ours))
+        pin.framesForwardKinematics(theirs, dt, pin.neutral(theirs))
+        gap = {}
+        for s in range(m.nsite):
+            site = m.site(s).name
+            if not ours.existFrame(site):  # on the table, the object or the target, not on the hand
+                assert not theirs.existFrame(site)
+                continue
+            np.testing.assert_allclose(do.oMf[ours.getFrameId(site)].translation, d.site_xpos[s], atol=1e-12)
+            gap[site] = float(np.abs(dt.oMf[theirs.getFrameId(site)].translation - d.site_xpos[s]).max())
+        assert len(gap) >= 10
+        if name.startswith("adroit"):
+            assert max(gap.values()) < 1e-12
+        else:
+            assert gap["robot0:S_fftip"] < 1e-12 and gap["robot0:Tch_fftip"] == pytest.approx(0.018, abs=1e-7)

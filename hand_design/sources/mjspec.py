@@ -196,6 +196,8 @@ def top_bodies(m: Any) -> list[int]:
 def choose_body(m: Any, path: Path, body: str | None) -> int:
     """The top-level body to build: ``body``, else the only one with joints that is no free-floating object.
 
+    An object: a body whose joints are all free or unlimited (a hand's joints have limits).
+
     Raises:
         ModelError: ``body`` names no top-level body, or the choice is ambiguous.
 
@@ -210,9 +212,9 @@ def choose_body(m: Any, path: Path, body: str | None) -> int:
                 f"MJCF file {str(path)!r} has no top-level body {body!r}; its top-level bodies are {names}"
             )
         return tops[names.index(body)]
-    subtree = m.body_rootid
-    jointed = [b for b in tops if any(int(subtree[int(m.jnt_bodyid[j])]) == b for j in range(m.njnt))]
-    objects = [b for b in jointed if m.body_jntnum[b] and int(m.jnt_type[m.body_jntadr[b]]) == FREE]
+    joints = {b: [j for j in range(m.njnt) if int(m.body_rootid[int(m.jnt_bodyid[j])]) == b] for b in tops}
+    jointed = [b for b in tops if joints[b]]
+    objects = [b for b in jointed if all(int(m.jnt_type[j]) == FREE or not m.jnt_limited[j] for j in joints[b])]
     hands = [b for b in jointed if b not in objects]
     if len(hands) == 1:
         for b in objects:
