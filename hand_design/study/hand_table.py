@@ -188,6 +188,9 @@ def _model_path(key: str, value: Any, root: Path) -> Path:
     text = Key(key, str, _nonempty).read(key, value)
     if text.startswith(ERD_PREFIX):
         return example_robot_data_dir() / text[len(ERD_PREFIX) :]
+    installed = models.installed_path(text)  # myosuite:..., gymnasium-robotics:..., fourier-robot-descriptions:...
+    if installed is not None:
+        return installed
     path = Path(text)
     return path if path.is_absolute() else root / path
 
