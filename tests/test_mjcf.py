@@ -1,4 +1,5 @@
-"""MJCF hands: composite joints split into one joint per hinge, checked against the same finger written as URDF."""
+"""MJCF hands read by MuJoCo: one joint per hinge, checked against the same finger written as URDF and against
+Pinocchio's own MJCF parser (which joins a body's hinges into one composite joint)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,21 @@ import numpy as np
 import pytest
 
 from hand_design.exceptions import HandDesignError, ModelError
-from hand_design.sources.mjcf import build_mjcf_geometry, load_mjcf, split_composite_joints
+from hand_design.sources.mjcf import read_mujoco
+from hand_design.sources.mjcf_geometry import mjcf_visual
+
+pytest.importorskip("mujoco")
+
+
+def load_mjcf(path, body=None):
+    """The Pinocchio model of an MJCF file, as hand_design builds it."""
+    return read_mujoco(path, body).model
+
+
+def build_mjcf_geometry(path):
+    model = load_mjcf(path)
+    return model, mjcf_visual(path, model)
+
 
 # One finger: "proximal" carries two hinges at its base (abduction about x, flexion about y), then two single-hinge
 # bodies (the last about an unaligned axis) and a tip site. Orientations are single-axis rotations (axisangle), so
@@ -84,16 +99,7 @@ def _random_q(lower, upper, rng, n):
     return lower + (upper - lower) * rng.random((n, len(lower)))
 
 
-def test_pinocchio_makes_a_composite_joint(finger):
-    """The premise: Pinocchio joins the two hinges of "proximal" into one composite joint."""
-    import pinocchio as pin
-
-    raw = pin.buildModelFromMJCF(str(finger))
-    assert _joint_names(raw) == ["Composite_abd", "pip", "dip"]
-    assert raw.joints[1].shortname() == "JointModelComposite" and raw.joints[1].nq == 2
-
-
-def test_split_finger_matches_the_hand_written_urdf(finger):
+def test_finger_matches_the_hand_written_urdf(finger):
     """Same joints in order, same limits, and the tip's placement and 3 x n Jacobian agree to 1e-12 at 200 q."""
     import pinocchio as pin
 
@@ -122,8 +128,8 @@ def test_split_finger_matches_the_hand_written_urdf(finger):
     assert worst_m < 1e-15  # inertias on the right joints: the mass matrices agree too (entries ~1e-5)
 
 
-def test_split_model_keeps_pinocchio_composite_kinematics(finger):
-    """Against Pinocchio's own composite model: every frame, the mass matrix, and the geometry agree."""
+def test_model_keeps_pinocchio_composite_kinematics(finger):
+    """Against Pinocchio's own parser (a composite joint): every frame, the mass matrix, and the geometry agree."""
     import pinocchio as pin
 
     raw = pin.buildModelFromMJCF(str(finger))
@@ -143,8 +149,9 @@ def test_split_model_keeps_pinocchio_composite_kinematics(finger):
         np.testing.assert_allclose(pin.crba(model, data, q), pin.crba(raw, rdata, q), atol=1e-18)
         pin.updateGeometryPlacements(model, data, visual, gdata, q)
         pin.updateGeometryPlacements(raw, rdata, raw_visual, rgdata, q)
-        for a, b in zip(gdata.oMg, rgdata.oMg):
-            np.testing.assert_allclose(a.homogeneous, b.homogeneous, atol=1e-14)
+        for a, b in zip(gdata.oMg, rgdata.oMg):  # the same centre and axis (a capsule may be turned end to end)
+            np.testing.assert_allclose(a.translation, b.translation, atol=1e-14)
+            assert abs(float(a.rotation[:, 2] @ b.rotation[:, 2])) == pytest.approx(1.0, abs=1e-12)
 
 
 def test_names_through_includes_and_unnamed_joints(tmp_path):
@@ -168,8 +175,6 @@ def test_names_through_includes_and_unnamed_joints(tmp_path):
     flat = tmp_path / "flat.xml"
     flat.write_text(f'<mujoco model="m"><compiler angle="radian"/><worldbody>{body}</worldbody></mujoco>')
     raw = pin.buildModelFromMJCF(str(flat))
-    assert _joint_names(split_composite_joints(raw)) == ["b1Joint_0", "Composite_b1Joint_0_1"]
-    assert _joint_names(split_composite_joints(raw, {"b1": ["x", "y"]})) == ["x", "y"]
     q = np.array([0.3, -0.2])
     d1, d2 = model.createData(), raw.createData()
     pin.framesForwardKinematics(model, d1, q)
@@ -195,14 +200,14 @@ def _ry(a):
         ('<mujoco><worldbody><body name="a"><joint name="j"/></body></worldbod></mujoco>', "not well-formed XML"),
         (
             '<mujoco><worldbody><body name="a"><joint name="j" type="wobble"/></body></worldbody></mujoco>',
-            "Unknown joint type",
+            "invalid keyword: 'wobble'",
         ),
-        ('<robot name="x"/>', "not a standard mujoco model"),
-        ('<mujoco><worldbody><include file="missing.xml"/></worldbody></mujoco>', "cannot read MJCF file"),
+        ('<robot name="x"/>', "its root element is <robot>, not <mujoco>"),
+        ('<mujoco><worldbody><include file="missing.xml"/></worldbody></mujoco>', "'missing.xml', which is missing"),
     ],
 )
 def test_bad_mjcf_is_one_line_model_error(tmp_path, text, needle):
-    """Files that are not XML, that Pinocchio refuses, or that include a missing file: one-line ModelError."""
+    """Files that are not XML, that MuJoCo refuses, or that include a missing file: one-line ModelError."""
     path = tmp_path / "bad.xml"
     path.write_text(text)
     for call in (load_mjcf, build_mjcf_geometry):
@@ -215,7 +220,8 @@ def test_bad_mjcf_is_one_line_model_error(tmp_path, text, needle):
 
 
 def test_scenery_bodies_and_a_fixed_root_pose(tmp_path):
-    """Several top-level bodies: the only one with joints is loaded; a jointless root keeps its pose and sites."""
+    """Several top-level bodies: the only jointed one that is no object is loaded; a jointless root keeps its pose
+    and sites."""
     import pinocchio as pin
 
     hand = (
@@ -228,8 +234,7 @@ def test_scenery_bodies_and_a_fixed_root_pose(tmp_path):
         f'<mujoco><compiler angle="radian"/><worldbody><body name="floor"><site name="mark"/></body>{hand}'
         '<body name="object"><freejoint/></body></worldbody></mujoco>'
     )
-    with pytest.raises(ModelError, match=r"3 top-level bodies \['floor', 'mount', 'object'\], 2 of them with joints"):
-        load_mjcf(path)
+    assert _joint_names(load_mjcf(path)) == ["j"]  # the object (a free joint) is skipped: the mount is the hand
     with pytest.raises(ModelError, match="no top-level body 'nope'"):
         load_mjcf(path, body="nope")
     model = load_mjcf(path, body="mount")
@@ -248,7 +253,7 @@ def test_scenery_bodies_and_a_fixed_root_pose(tmp_path):
 
 
 def test_mjcf_hand_is_drawn_and_framed(tmp_path):
-    """The split model's geometry draws in meshcat; a floor plane is drawn but not framed."""
+    """The model's geometry draws in meshcat; a floor plane is neither drawn nor framed."""
     import pinocchio as pin
 
     from hand_design.viz.camera import bounds, camera_placement, hand_points
@@ -262,7 +267,7 @@ def test_mjcf_hand_is_drawn_and_framed(tmp_path):
     floor.write_text(FINGER_MJCF.replace("<worldbody>", '<worldbody><geom name="floor" type="plane" size="1 1 1"/>'))
     model, visual = build_mjcf_geometry(plain)
     fmodel, fvisual = build_mjcf_geometry(floor)
-    assert fvisual.ngeoms == visual.ngeoms + 1
+    assert fvisual.ngeoms == visual.ngeoms == 3
     q = joint_pose(model, "mid")
     np.testing.assert_allclose(q, (model.lowerPositionLimit + model.upperPositionLimit) / 2)
     lo, hi = bounds(hand_points(fmodel, fvisual, q))

@@ -422,33 +422,23 @@ def test_viewer_geometry_uses_mujoco_meshes_and_stands_in_for_missing_ones(tmp_p
     np.testing.assert_allclose(world.rotation[:, 2], [0, 0, 1], atol=1e-12)
 
 
-def test_both_parsers_on_the_gym_hands():
-    """Adroit: Pinocchio's parser (the fallback) and MuJoCo's agree on every site; the Shadow's touch sites take
-    their position from a default class, which only MuJoCo's parser applies (Pinocchio's is 18 mm off)."""
+def test_sites_of_the_gym_hands_equal_mujoco():
+    """Adroit and Shadow: every site of the hand where MuJoCo puts it (the Shadow's touch sites take their position
+    from a default class, which Pinocchio's own MJCF parser does not apply: 18 mm off)."""
     import pinocchio as pin
-
-    from hand_design.sources.mjcf import load_mjcf
 
     folder = _installed("gymnasium_robotics", "envs", "assets")
     for name, body in (("adroit_hand/adroit_pen.xml", "forearm"), ("hand/reach.xml", None)):
         path = folder / name
-        ours, theirs = HandModel.load(_source(path, body)).model, load_mjcf(path, body)
+        ours = HandModel.load(_source(path, body)).model
         m = _compiled_without_meshes(path)
         d = mujoco.MjData(m)
         mujoco.mj_kinematics(m, d)
-        do, dt = ours.createData(), theirs.createData()
-        pin.framesForwardKinematics(ours, do, pin.neutral(ours))
-        pin.framesForwardKinematics(theirs, dt, pin.neutral(theirs))
-        gap = {}
-        for s in range(m.nsite):
-            site = m.site(s).name
-            if not ours.existFrame(site):  # on the table, the object or the target, not on the hand
-                assert not theirs.existFrame(site)
-                continue
-            np.testing.assert_allclose(do.oMf[ours.getFrameId(site)].translation, d.site_xpos[s], atol=1e-12)
-            gap[site] = float(np.abs(dt.oMf[theirs.getFrameId(site)].translation - d.site_xpos[s]).max())
-        assert len(gap) >= 10
-        if name.startswith("adroit"):
-            assert max(gap.values()) < 1e-12
-        else:
-            assert gap["robot0:S_fftip"] < 1e-12 and gap["robot0:Tch_fftip"] == pytest.approx(0.018, abs=1e-7)
+        data = ours.createData()
+        pin.framesForwardKinematics(ours, data, pin.neutral(ours))
+        sites = [s for s in range(m.nsite) if ours.existFrame(m.site(s).name)]  # not the table's, object's, target's
+        assert len(sites) >= 10
+        for s in sites:
+            np.testing.assert_allclose(
+                data.oMf[ours.getFrameId(m.site(s).name)].translation, d.site_xpos[s], atol=1e-12
+            )

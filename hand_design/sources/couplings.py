@@ -25,6 +25,16 @@ def _name(m: Any, kind: Any, i: int, fallback: str) -> str:
     return mujoco.mj_id2name(m, kind, i) or f"{fallback}{i}"
 
 
+def joint_name(m: Any, j: int) -> str:
+    """Joint ``j``'s name; an unnamed one: ``<body>Joint_<k>``, the k-th joint of its body (Pinocchio's naming)."""
+    import mujoco
+
+    b = int(m.jnt_bodyid[j])
+    return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or (
+        f"{_name(m, mujoco.mjtObj.mjOBJ_BODY, b, 'body')}Joint_{j - int(m.body_jntadr[b])}"
+    )
+
+
 #: A fixed tendon whose limits leave a band at most this fraction of its span over its joints' limits couples them.
 TENDON_BAND_TOLERANCE = 0.1
 
@@ -106,10 +116,9 @@ def mujoco_couplings(
             joint left depending on several joints or on none.
 
     """
-    import mujoco
 
     def name(j: int) -> str:
-        return _name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
+        return joint_name(m, j)
 
     defined: dict[int, tuple[dict[int, float], float, str]] = {}  # q_d = b + sum c_k q_k
     for coefs, rhs, what in _equations(m, kept, tolerance):

@@ -7,9 +7,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..exceptions import InvalidParameterError, ModelError
-from .mjcf import load_mjcf
-from .mjspec import mujoco_available, read_mujoco
+from ..exceptions import InvalidParameterError
+from .mjcf import read_mujoco
 from .urdf import LoadedModel, load_urdf
 from .xacro import XacroTemplate, argument_text, is_xacro
 
@@ -97,11 +96,7 @@ class HandSource:
         """
         kind = self.kind
         if kind == "mjcf":
-            if mujoco_available():
-                return read_mujoco(self.path, self.body, dict(self.mimic))
-            if self.mimic:
-                raise ModelError("couplings (--mimic) of an MJCF model need MuJoCo: pip install mujoco")
-            return LoadedModel(None, load_mjcf(self.path, self.body), path=self.path)
+            return read_mujoco(self.path, self.body, dict(self.mimic))
         if kind == "xacro":
             text = XacroTemplate.read(self.path).expand(self.args)
             src = load_urdf(text, mimic=dict(self.mimic) or None)

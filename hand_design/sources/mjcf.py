@@ -1,251 +1,343 @@
-"""MJCF (MuJoCo) hands as Pinocchio models with one joint per hinge.
+"""MJCF read by MuJoCo itself (``mujoco.MjSpec``), turned into a Pinocchio model with one joint per MJCF joint.
 
-``pin.buildModelFromMJCF`` turns a body with several joints into one ``JointModelComposite``;
-:func:`split_composite_joints` replaces it by its one-DoF sub-joints (same ``q`` layout, same kinematics).
-Pinocchio 4.1's parser does not follow ``<include>``, reads only the first top-level body and drops the pose
-and sites of a top-level body without joints: :func:`load_mjcf` hands it a prepared copy (:func:`_prepared`).
+MuJoCo resolves includes, defaults, compiler settings and orientations; the compiled ``MjModel`` gives each body's
+pose in its parent, each joint's anchor and axis in its body, ``qpos0`` and the limits. A hinge at anchor ``p`` about
+axis ``a`` moves its body by ``T(p) R(a, q - q0) T(-p)``; a body's joints act in the order of the file. Mesh files
+that cannot be found are left out (kinematics do not need them), with one warning.
 """
 
 from __future__ import annotations
 
+import logging
+import math
 import os
-import xml.etree.ElementTree as ET
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from .._io import read_bounded
 from ..exceptions import ModelError, one_line
+from .couplings import TENDON_BAND_TOLERANCE, _name, joint_name, mujoco_couplings
+from .mimic import Mimic, resolve_mimic
+from .models import installed_path
+from .urdf import Coupling, LoadedModel
 
 if TYPE_CHECKING:
-    from ..typed import GeometryModel, PinModel
+    from ..typed import PinModel
 
-#: Prefix Pinocchio gives a body's composite joint.
-COMPOSITE_PREFIX = "Composite_"
+logger = logging.getLogger(__name__)
+
+#: MuJoCo's joint types (``mjtJoint``).
+FREE, BALL, SLIDE, HINGE = 0, 1, 2, 3
 
 
-def _read_tree(path: Path, seen: tuple[Path, ...] = ()) -> ET.Element:
-    """The MJCF root element with every ``<include file=...>`` replaced by the included file's children."""
+def _missing_file(spec: Any, asset: Any, folder: str) -> bool:
+    file = getattr(asset, "file", "")
+    if not file:
+        return False
+    path = Path(file)
+    if not path.is_absolute():
+        path = Path(spec.modelfiledir or ".") / (folder or "") / path
+    return not path.is_file()
+
+
+def _drop_missing_assets(spec: Any, path: Path) -> set[str]:
+    """Remove meshes (and the geoms on them), textures and height fields whose files are missing.
+
+    Returns the names of the bodies that lost geoms.
+    """
+    missing = [m for m in spec.meshes if _missing_file(spec, m, spec.meshdir)]
+    names, bodies = {m.name for m in missing}, set()
+    for geom in list(spec.geoms):
+        if geom.meshname in names:
+            bodies.add(geom.parent.name)
+            spec.delete(geom)
+    textures = [t for t in spec.textures if _missing_file(spec, t, spec.texturedir)]
+    for material in spec.materials:
+        if any(name in {t.name for t in textures} for name in material.textures):
+            material.textures = [""] * len(material.textures)
+    hfields = [h for h in spec.hfields if _missing_file(spec, h, spec.meshdir)]
+    gone = [*missing, *textures, *hfields]
+    for asset in gone:
+        spec.delete(asset)
+    if gone:
+        logger.warning(
+            "%s: %d asset file(s) not found, left out (kinematics do not need them), e.g. %s",
+            path.name,
+            len(gone),
+            gone[0].file,
+        )
+    return bodies
+
+
+#: Largest MJCF file (the main file or an include) read, and most include elements followed.
+MAX_MJCF_BYTES, MAX_INCLUDES = 64 * 1024 * 1024, 1000
+
+
+def _include_files(path: Path) -> list[tuple[str, Path]]:
+    """``(as written, resolved)`` of the ``<include file>`` elements of one MJCF file, and its root tag checked.
+
+    Raises:
+        ModelError: The file cannot be read, is too large or not XML, or is an include fragment (main file only).
+
+    """
+    import xml.etree.ElementTree as ET
+
     try:
-        root = ET.parse(path).getroot()
+        root = ET.fromstring(read_bounded(path, MAX_MJCF_BYTES))
     except OSError as exc:
         raise ModelError(f"cannot read MJCF file {str(path)!r}: {exc.strerror or exc}") from None
+    except ValueError:
+        raise ModelError(f"MJCF file {str(path)!r} is larger than {MAX_MJCF_BYTES >> 20} MiB") from None
     except ET.ParseError as exc:
         raise ModelError(f"MJCF file {str(path)!r} is not well-formed XML: {exc}") from None
-    base = (seen[0] if seen else path).parent  # MuJoCo resolves includes from the main file's folder
-    for parent in list(root.iter()):
-        for k, child in enumerate(list(parent)):
-            if child.tag != "include" or child.get("file") is None:
-                continue
-            target = Path(child.get("file", ""))
-            target = target if target.is_absolute() else base / target
-            if target in seen or target == path:
-                raise ModelError(f"MJCF file {str(path)!r} includes itself through {str(target)!r}")
-            included = _read_tree(target, (*(seen or (path,)), target))
-            parent.remove(child)
-            for offset, element in enumerate(list(included)):
-                parent.insert(k + offset, element)
-    return root
+    out = []
+    for element in root.iter("include"):
+        text = element.get("file", "")
+        target = installed_path(text) or Path(text)
+        out.append((text, target if target.is_absolute() else path.parent / target))
+    return [*out, ("<root>", Path(root.tag))]
 
 
-def _joint_names(root: ET.Element) -> dict[str, list[str]]:
-    """``{body: [its joint names]}`` of every body with several joints (unnamed: Pinocchio's ``<body>Joint_<k>``)."""
-    out: dict[str, list[str]] = {}
-    for body in root.iter("body"):
-        name = body.get("name")
-        joints = [j for j in body if j.tag in ("joint", "freejoint")]
-        if name is None or len(joints) < 2:
-            continue
-        out[name] = [j.get("name") or f"{name}Joint_{k}" for k, j in enumerate(joints)]
-    return out
+def _check_includes(path: Path) -> dict[str, Path]:
+    """The includes written as ``PACKAGE:path`` in ``path`` (resolved), after checking every include file.
 
+    Raises:
+        ModelError: ``path`` is an include fragment; an include is missing, no regular file, outside the model's
+            folder tree (unless it names an installed package), or there are more than :data:`MAX_INCLUDES`.
 
-#: Order of the top-level MJCF sections in the file handed to Pinocchio.
-_SECTION_ORDER = {"compiler": 0, "option": 1, "size": 1, "visual": 1, "statistic": 1, "default": 2, "asset": 3}
-
-#: Name of the fixed body that :func:`load_mjcf` wraps the hand's top-level body in.
-WRAPPER_BODY = "mjcf_world"
-
-
-def _prepared(root: ET.Element, path: Path, folder: Path, body: str | None) -> Path:
-    """Write ``root`` (includes expanded) as one file in ``folder``, worked around Pinocchio 4.1's MJCF parser.
-
-    Asset folders are made absolute (they still point to the original folder); compiler settings, defaults and
-    assets are moved before ``<worldbody>`` (Pinocchio reads in one pass); only ``body`` (or the only top-level
-    body with joints) is kept, wrapped in a fixed body :data:`WRAPPER_BODY` whose pose and sites are kept.
     """
-    base = path.absolute().parent
-    children = sorted(enumerate(root), key=lambda item: (_SECTION_ORDER.get(item[1].tag, len(_SECTION_ORDER)), item[0]))
-    for element in list(root):
-        root.remove(element)
-    root.extend(element for _, element in children)
-    compilers = list(root.iter("compiler"))
-    if not compilers:
-        compilers = [ET.Element("compiler")]
-        root.insert(0, compilers[0])
-    for compiler in compilers:
-        for attribute in ("meshdir", "texturedir", "assetdir"):
-            value = compiler.get(attribute)
-            if value is not None and not Path(value).is_absolute():
-                compiler.set(attribute, str(base / value))
-        if compiler.get("meshdir") is None and compiler.get("assetdir") is None:
-            compiler.set("meshdir", str(base))
-    worlds = list(root.iter("worldbody"))
-    tops = [(w, b) for w in worlds for b in w if b.tag == "body"]
-    names = [b.get("name") or "(unnamed)" for _, b in tops]
+    if not path.is_file():
+        raise ModelError(f"cannot read MJCF file {str(path)!r}: it is missing or no regular file")
+    *includes, (_, tag) = _include_files(path)
+    if str(tag) == "mujocoinclude":
+        folder = path.parent
+        scenes = sorted(
+            str(p.relative_to(folder.parent))
+            for p in [*folder.glob("*.xml"), *folder.parent.glob("*.xml")]
+            if p != path and p.is_file() and path.name in p.read_text(errors="replace")
+        )
+        hint = f"load a scene that includes it: {scenes}" if scenes else "write a scene that includes it"
+        raise ModelError(f"MJCF file {str(path)!r} is an include fragment (<mujocoinclude>), not a model; {hint}")
+    if str(tag) != "mujoco":
+        raise ModelError(f"{str(path)!r} is no MJCF model: its root element is <{tag}>, not <mujoco>")
+    trees = [path.parent.resolve()]
+    prefixed = {text: target for text, target in includes if installed_path(text) is not None}
+    todo, count = [((path.resolve(),), text, target) for text, target in includes], 0
+    while todo:
+        chain, text, target = todo.pop()
+        parent = chain[-1]
+        count += 1
+        if count > MAX_INCLUDES:
+            raise ModelError(f"MJCF file {str(path)!r} has more than {MAX_INCLUDES} include elements")
+        if not target.is_file():
+            raise ModelError(f"MJCF file {str(parent)!r} includes {text!r}, which is missing or no regular file")
+        if target.resolve() in chain:
+            raise ModelError(f"MJCF file {str(parent)!r} includes {text!r}, which includes it: an include loop")
+        if installed_path(text) is not None:
+            trees.append(target.resolve().parent)
+        elif not any(target.resolve().is_relative_to(tree) for tree in trees):
+            raise ModelError(f"MJCF file {str(parent)!r} includes {text!r}, outside the model's folder tree")
+        todo += [((*chain, target.resolve()), t, p) for t, p in _include_files(target)[:-1]]
+    return prefixed
+
+
+def compile_mjcf(path: str | Path, bare_bodies: set[str] | None = None) -> Any:
+    """The ``mujoco.MjModel`` of an MJCF file, compiled by MuJoCo with missing asset files left out.
+
+    ``bare_bodies``: filled with the names of the bodies whose mesh geoms were left out.
+
+    Includes may name files of installed wheels (``myosuite:envs/...``, see :func:`.models.installed_path`).
+
+    Raises:
+        ModelError: A bad include (see :func:`_check_includes`), or MuJoCo cannot parse or compile the file (its
+            message, on one line).
+
+    """
+    import tempfile
+
+    try:
+        import mujoco
+    except ImportError:
+        raise ModelError(f"reading MJCF file {str(path)!r} needs MuJoCo: pip install 'hand_design[mjcf]'") from None
+    path = Path(path)
+    prefixed = _check_includes(path)
+    try:
+        with tempfile.TemporaryDirectory(prefix="hand_design_mjcf_") as folder:
+            source = path
+            if prefixed:  # a copy whose includes are absolute; asset files stay relative to the original folder
+                text = read_bounded(path, MAX_MJCF_BYTES).decode("utf-8", errors="replace")
+                for written, target in prefixed.items():
+                    text = text.replace(f'"{written}"', f'"{target}"').replace(f"'{written}'", f"'{target}'")
+                source = Path(folder, path.name)
+                source.write_text(text, encoding="utf-8")
+            spec = mujoco.MjSpec.from_file(str(source))
+            spec.modelfiledir = str(path.parent.absolute()) + os.sep
+        (bare_bodies if bare_bodies is not None else set()).update(_drop_missing_assets(spec, path))
+        # massless bodies (no geom, or only missing meshes) compile too: kinematics do not depend on inertia
+        spec.compiler.boundmass = max(spec.compiler.boundmass, 1e-9)
+        spec.compiler.boundinertia = max(spec.compiler.boundinertia, 1e-15)
+        return spec.compile()
+    except ValueError as exc:
+        raise ModelError(f"MuJoCo cannot read MJCF file {str(path)!r}: {one_line(exc)}") from None
+
+
+def top_bodies(m: Any) -> list[int]:
+    """Ids of the bodies directly below the world."""
+    return [b for b in range(1, m.nbody) if int(m.body_parentid[b]) == 0]
+
+
+def choose_body(m: Any, path: Path, body: str | None) -> int:
+    """The top-level body to build: ``body``, else the only one with joints that is no free-floating object.
+
+    An object: a body whose joints are all free or unlimited (a hand's joints have limits).
+
+    Raises:
+        ModelError: ``body`` names no top-level body, or the choice is ambiguous.
+
+    """
+    import mujoco
+
+    tops = top_bodies(m)
+    names = [_name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body") for b in tops]
     if body is not None:
-        chosen = [(w, b) for w, b in tops if b.get("name") == body]
-        if not chosen:
+        if body not in names:
             raise ModelError(
                 f"MJCF file {str(path)!r} has no top-level body {body!r}; its top-level bodies are {names}"
             )
-    elif len(tops) > 1:
-        chosen = [(w, b) for w, b in tops if any(e.tag in ("joint", "freejoint") for e in b.iter())]
-        if len(chosen) != 1:
-            raise ModelError(
-                f"MJCF file {str(path)!r} has {len(tops)} top-level bodies {names}, {len(chosen)} of them with "
-                "joints; Pinocchio reads only one: choose it with body=NAME"
-            )
-    else:
-        chosen = tops
-    for world, element in tops:
-        index = list(world).index(element)
-        world.remove(element)
-        if (world, element) in chosen:
-            world.insert(index, ET.Element("body", {"name": WRAPPER_BODY}))
-            world[index].append(element)
-    out = folder / path.name
-    ET.ElementTree(root).write(out, encoding="unicode")
-    return out
+        return tops[names.index(body)]
+    joints = {b: [j for j in range(m.njnt) if int(m.body_rootid[int(m.jnt_bodyid[j])]) == b] for b in tops}
+    jointed = [b for b in tops if joints[b]]
+    objects = [b for b in jointed if all(int(m.jnt_type[j]) == FREE or not m.jnt_limited[j] for j in joints[b])]
+    hands = [b for b in jointed if b not in objects]
+    if len(hands) == 1:
+        for b in objects:
+            logger.info("%s: skipped free-floating body %r (an object)", path.name, names[tops.index(b)])
+        return hands[0]
+    if len(tops) == 1:
+        return tops[0]
+    raise ModelError(
+        f"MJCF file {str(path)!r} has {len(tops)} top-level bodies {names}, {len(hands)} of them jointed and not "
+        "free-floating; choose the hand with --body NAME (body=NAME)"
+    )
 
 
-#: The joint limits ``Model.addJoint`` takes, in its order; those in :data:`_Q_LIMITS` are per ``q``, others per ``v``.
-_LIMITS = (
-    "lowerEffortLimit upperEffortLimit lowerVelocityLimit upperVelocityLimit lowerPositionLimit upperPositionLimit "
-    "positionLimitMargin lowerDryFrictionLimit upperDryFrictionLimit damping"
-).split()
-_Q_LIMITS = ("lowerPositionLimit", "upperPositionLimit", "positionLimitMargin")
-
-
-def _split(model: PinModel, names: Mapping[str, Sequence[str]]) -> tuple[PinModel, dict[int, int]]:
-    """The split model, and ``{old frame id: new frame id}``."""
+def _se3(pos: np.ndarray, quat: np.ndarray) -> Any:
     import pinocchio as pin
 
-    new = pin.Model()
-    new.name = model.name
-    new.gravity = model.gravity
-    joint_map = {0: 0}
-    sub_ids: dict[int, list[int]] = {}
-    body_of: dict[int, str] = {}
-    for f in model.frames:  # the first body frame of a joint is the body that holds it
-        if f.type == pin.FrameType.BODY:
-            body_of.setdefault(int(f.parentJoint), f.name)
-    by_first = {v[0]: list(v) for v in names.values() if len(v)}
-    for j in range(1, model.njoints):
-        jm = model.joints[j]
-        parent = joint_map[int(model.parents[j])]
-        if jm.shortname() == "JointModelComposite":
-            comp = jm.extract()
-            subs = list(comp.joints)
-            placements = [model.jointPlacements[j] * comp.jointPlacements[0], *list(comp.jointPlacements)[1:]]
-            first = model.names[j][len(COMPOSITE_PREFIX) :] if model.names[j].startswith(COMPOSITE_PREFIX) else ""
-            given = names.get(model.names[j]) or by_first.get(first) or names.get(body_of.get(j, ""))
-            if given is not None and len(given) == len(subs):
-                sub_names = list(given)
-            else:
-                sub_names = [first or f"{model.names[j]}_0", *(f"{model.names[j]}_{k}" for k in range(1, len(subs)))]
-        else:
-            subs, placements, sub_names = [jm], [model.jointPlacements[j]], [model.names[j]]
-        iq, iv = jm.idx_q, jm.idx_v
-        ids = []
-        for sub, placement, name in zip(subs, placements, sub_names):
-            sq, sv = slice(iq, iq + sub.nq), slice(iv, iv + sub.nv)
-            limits = [getattr(model, a)[sq if a in _Q_LIMITS else sv] for a in _LIMITS]
-            ids.append(new.addJoint(parent, sub, placement, name, *limits))
-            parent = ids[-1]
-            iq, iv = iq + sub.nq, iv + sub.nv
-        joint_map[j] = ids[-1]
-        sub_ids[j] = ids
-        new.inertias[ids[-1]] = model.inertias[j]
-    for attribute in ("armature", "rotorInertia", "rotorGearRatio"):
-        getattr(new, attribute)[:] = getattr(model, attribute)
-    for entry in model.referenceConfigurations:  # e.g. MJCF keyframes; the q layout is unchanged
-        new.referenceConfigurations[entry.key()] = entry.data()
-    frame_map = {0: 0}
-    for k in range(1, model.nframes):
-        f = model.frames[k]
-        parent_frame = frame_map[int(f.parentFrame)]
-        if f.type == pin.FrameType.JOINT:
-            for nid in sub_ids[int(f.parentJoint)]:
-                parent_frame = new.addJointFrame(nid, parent_frame)
-            frame_map[k] = parent_frame
-        else:
-            frame = pin.Frame(f.name, joint_map[int(f.parentJoint)], parent_frame, f.placement, f.type, f.inertia)
-            frame_map[k] = new.addFrame(frame, False)
-    return new, frame_map
+    w, x, y, z = (float(v) for v in quat)
+    return pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(), np.asarray(pos, dtype=float))
 
 
-def split_composite_joints(model: PinModel, names: Mapping[str, Sequence[str]] | None = None) -> PinModel:
-    """A copy of ``model`` with every ``JointModelComposite`` replaced by its sub-joints in sequence.
-
-    Same ``q`` and ``v`` layout, limits per sub-joint, each composite's inertia and body/site frames on its last
-    sub-joint. ``names``: sub-joint names keyed by the composite's name or its body's (a list whose first name is
-    the one after ``Composite_`` also matches); otherwise the first takes the name after ``Composite_`` and the
-    others ``<composite name>_<k>``.
-    """
-    return _split(model, names or {})[0]
-
-
-def _build(path: Path, body: str | None) -> tuple[PinModel, dict[str, list[str]], dict[str, GeometryModel]]:
-    import tempfile
-
+def _z_to(axis: np.ndarray) -> np.ndarray:
+    """A rotation taking the z axis to unit vector ``axis``."""
     import pinocchio as pin
 
-    root = _read_tree(path)  # also rejects files that are not XML (Pinocchio reads some of them)
-    names = _joint_names(root)
-    with tempfile.TemporaryDirectory(prefix="hand_design_mjcf_") as folder:
-        source = _prepared(root, path, Path(folder), body)
-        try:
-            original = pin.buildModelFromMJCF(str(source))
-            geometry = {
-                kind: pin.buildGeomFromMJCF(original, str(source), gtype)
-                for kind, gtype in (("visual", pin.GeometryType.VISUAL), ("collision", pin.GeometryType.COLLISION))
-            }
-        except Exception as exc:
-            raise ModelError(
-                f"Pinocchio cannot build MJCF file {str(path)!r}: {one_line(exc) or type(exc).__name__}"
-            ) from None
-    return original, names, geometry
+    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    return np.asarray(pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), a).matrix())
 
 
-def load_mjcf(path: str | os.PathLike[str], body: str | None = None) -> PinModel:
-    """The Pinocchio model of an MJCF file (``<include>`` followed), one joint per MJCF joint.
+def pin_model(m: Any, root: int, path: Path) -> PinModel:
+    """The Pinocchio model of body ``root``'s subtree of MjModel ``m`` (joint values equal MuJoCo's ``qpos``).
 
-    ``body``: the top-level body of ``<worldbody>`` to load; None: the only one (with joints).
+    Hinges become revolute joints (unlimited ones continuous), slides prismatic joints, a free joint a fixed one
+    (at the body's pose in the file, announced); bodies become body frames, sites operational frames.
 
     Raises:
-        ModelError: The file cannot be read, is not XML, has several top-level bodies with joints and no
-            ``body``, or Pinocchio refuses it (one line).
+        ModelError: A ball joint.
 
     """
-    original, names, _ = _build(Path(path), body)
-    return split_composite_joints(original, names)
+    import mujoco
+    import pinocchio as pin
+
+    model = pin.Model()
+    model.name = Path(path).stem
+    at: dict[int, tuple[int, Any, int]] = {0: (0, pin.SE3.Identity(), 0)}  # body -> (joint, placement, frame)
+    for b in range(1, m.nbody):
+        parent = int(m.body_parentid[b])
+        if parent not in at or (parent == 0 and b != root):
+            continue
+        joint, placement, frame = at[parent]
+        placement = placement * _se3(m.body_pos[b], m.body_quat[b])
+        for j in range(int(m.body_jntadr[b]), int(m.body_jntadr[b] + m.body_jntnum[b])):
+            kind, name = int(m.jnt_type[j]), joint_name(m, j)
+            if kind == FREE:
+                logger.info("%s: free joint %r held at the body's pose in the file", path.name, name)
+                continue
+            if kind == BALL:
+                raise ModelError(f"MJCF joint {name!r} is a ball joint; hand_design samples hinges and slides only")
+            anchor = pin.SE3(_z_to(m.jnt_axis[j]), np.asarray(m.jnt_pos[j], dtype=float))
+            ref = float(m.qpos0[m.jnt_qposadr[j]])
+            limited = bool(m.jnt_limited[j])
+            lo, hi = (float(v) for v in m.jnt_range[j]) if limited else (-math.inf, math.inf)
+            if kind == HINGE:
+                jm = pin.JointModelRZ() if limited else pin.JointModelRUBZ()
+                after = pin.SE3(pin.utils.rotate("z", -ref), np.zeros(3))
+            else:
+                jm, after = pin.JointModelPZ(), pin.SE3(np.eye(3), np.array([0.0, 0.0, -ref]))
+            big = np.array([1e10])
+            bounds = (np.array([lo]), np.array([hi])) if jm.nq == 1 else (np.full(2, -1.01), np.full(2, 1.01))
+            joint = model.addJoint(joint, jm, placement * anchor, name, big, big, *bounds)
+            frame = model.addJointFrame(joint, frame)
+            placement = after * anchor.inverse()
+        name = _name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body")
+        inertia = pin.Inertia(
+            float(m.body_mass[b]),
+            np.zeros(3),
+            np.diag(np.asarray(m.body_inertia[b], dtype=float)),
+        )
+        model.appendBodyToJoint(joint, inertia, placement * _se3(m.body_ipos[b], m.body_iquat[b]))
+        frame = model.addBodyFrame(name, joint, placement, frame)
+        at[b] = (joint, placement, frame)
+    for s in range(m.nsite):
+        b = int(m.site_bodyid[s])
+        if b in at and (b != 0 or root == 0):
+            joint, placement, frame = at[b]
+            site = pin.Frame(
+                _name(m, mujoco.mjtObj.mjOBJ_SITE, s, "site"),
+                joint,
+                frame,
+                placement * _se3(m.site_pos[s], m.site_quat[s]),
+                pin.FrameType.OP_FRAME,
+            )
+            model.addFrame(site, False)
+    return model
 
 
-def build_mjcf_geometry(
-    path: str | os.PathLike[str], kind: str = "visual", body: str | None = None
-) -> tuple[PinModel, GeometryModel]:
-    """The split model of an MJCF file and its ``pin.GeometryModel`` (``kind``: ``visual`` or ``collision``).
+def read_mujoco(
+    path: str | Path,
+    body: str | None = None,
+    mimic: Mapping[str, tuple[str, float, float]] | None = None,
+    tolerance: float = TENDON_BAND_TOLERANCE,
+) -> LoadedModel:
+    """The hand of an MJCF file as MuJoCo reads it: its Pinocchio model and its couplings (``mimic`` over them).
 
-    Pinocchio builds (and classifies) the geometry; each object moves to the split model. ``body`` as for
-    :func:`load_mjcf`, whose errors it raises, and ModelError when Pinocchio cannot build the geometry.
+    ``body``: the top-level body to build (see :func:`choose_body`); ``mimic``: ``{joint: (master, multiplier,
+    offset)}`` replacing or adding couplings; ``tolerance``: see :data:`TENDON_BAND_TOLERANCE`.
+
+    Raises:
+        ModelError: MuJoCo cannot read the file; a bad ``body``; a coupling that cannot be honoured; a ``mimic``
+            naming a joint the model does not have.
+
     """
-    if kind not in ("visual", "collision"):
-        raise ModelError(f"geometry kind {kind!r} is not 'visual' or 'collision'")
-    original, names, geometries = _build(Path(path), body)
-    model, frame_map = _split(original, names)
-    geometry = geometries[kind]
-    for obj in geometry.geometryObjects:
-        frame = frame_map[int(obj.parentFrame)]
-        obj.parentFrame = frame
-        obj.parentJoint = model.frames[frame].parentJoint
-    return model, geometry
+    path = Path(path)
+    m = compile_mjcf(path)
+    model = pin_model(m, choose_body(m, path, body), path)
+    joints = {model.names[j] for j in range(1, model.njoints)}
+    kept = {j for j in range(m.njnt) if joint_name(m, j) in joints}
+    found = mujoco_couplings(m, kept, tolerance)
+    mimics = {j: Mimic(j, d, s, o) for j, (d, s, o, _) in found.items()}
+    sources = {j: w for j, (_, _, _, w) in found.items()}
+    for joint, (master, multiplier, offset) in (mimic or {}).items():
+        for name in (joint, master):
+            if name not in joints:
+                raise ModelError.mimic(joint, f"a mimic override names {name!r}, which is not a joint of the model")
+        mimics[joint], sources[joint] = Mimic(joint, master, float(multiplier), float(offset)), "mimic override"
+    couplings = {}
+    for joint in mimics:
+        driver, scale, offset = resolve_mimic(mimics, joint)
+        couplings[joint] = Coupling(joint, driver, scale, offset, False, sources[joint])
+        logger.info("%s: coupling %s", path.name, couplings[joint].describe())
+    return LoadedModel(None, model, couplings, {}, path.resolve(), f"MJCF file {path.name!r} as MuJoCo reads it")

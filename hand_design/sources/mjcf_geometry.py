@@ -9,8 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .couplings import _name
-from .mjcf import build_mjcf_geometry
-from .mjspec import _se3, compile_mjcf, mujoco_available
+from .mjcf import _se3, compile_mjcf
 
 if TYPE_CHECKING:
     from ..typed import GeometryModel, PinModel
@@ -116,8 +115,6 @@ def _sticks(m: Any, model: PinModel, geometry: GeometryModel, drawn: set[int], b
 
 
 def mjcf_visual(path: str | os.PathLike[str], model: PinModel) -> GeometryModel:
-    """The visual geometry of MJCF file ``path`` on the hand's ``model``: MuJoCo's geoms, else Pinocchio's parser."""
-    if mujoco_available():
-        bare: set[str] = set()
-        return mujoco_geometry(compile_mjcf(path, bare), model, bare)
-    return build_mjcf_geometry(path)[1]
+    """The visual geometry of MJCF file ``path`` on the hand's ``model`` (see :func:`mujoco_geometry`)."""
+    bare: set[str] = set()
+    return mujoco_geometry(compile_mjcf(path, bare), model, bare)
