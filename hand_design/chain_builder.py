@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
@@ -15,6 +16,14 @@ from .params import invalid_range
 from .sources.urdf import Coupling
 from .typed import PinModel
 
+logger = logging.getLogger(__name__)
+#: The pad-normal rules derived from the distal joint, and the sense each takes.
+FLEXION_RULES = {"flexion": 1.0, "-flexion": -1.0}
+#: The poses of the whole hand in which the flexion sense is judged (``HandModel.pose`` kinds).
+FLEXION_POSES = ("zero", "mid")
+#: Below this mean |cos| between the tip's motion and the direction to the target, the sense is ambiguous.
+FLEXION_AMBIGUOUS = 0.1
+
 
 class _Hand(Protocol):
     """What :func:`build_chain` needs of a :class:`~hand_design.model.HandModel`."""
@@ -27,6 +36,7 @@ class _Hand(Protocol):
     def check_value(self, joint: str, value: float, what: str = ...) -> float: ...
     def check_sampled(self, joint: str, what: str = ...) -> None: ...
     def configuration(self, values: Mapping[str, float] | None = ...) -> np.ndarray: ...
+    def pose(self, kind: str = ..., values: Mapping[str, float] | None = ...) -> dict[str, float]: ...
 
 
 def _no_actuated_joint(chain: str, frame: str, base: str) -> ModelError:
@@ -73,14 +83,15 @@ def build_chain(
     tip_offset: Sequence[float] | None = None,
     flexion: Sequence[bool] | None = None,
     pad_normal: Sequence[float] | str | None = None,
+    flexion_target: Mapping[str, np.ndarray] | None = None,
 ) -> Chain:
     """The chain from frame ``base`` (the model root when None) to a point of frame ``tip`` (``HandModel.make_chain``).
 
     Every path joint below ``base`` is sampled over its range (or ``ranges[joint]``, needed for continuous
     joints), except those in ``hold`` (``{joint: value}``: off the grid and the Jacobian); a mimic follows its
     driver, sampled even off the path. ``tip_offset``: the tip point in the tip frame; ``flexion``: the sampled
-    joints' flexion mask (all True when None); ``pad_normal``: (x, y, z) in the tip frame, ``"flexion"``
-    (:func:`flexion_normal`), or None.
+    joints' flexion mask (all True when None); ``pad_normal``: (x, y, z) in the tip frame, ``"flexion"`` or
+    ``"-flexion"`` (:func:`flexion_normal`, towards ``flexion_target``), or None.
 
     Raises:
         UnknownNameError: ``tip`` or ``base`` is not a frame; a hold or range names no sampled joint.
@@ -138,7 +149,7 @@ def build_chain(
     )
     if pad_normal is None:
         return chain
-    return _with_pad_normal(hand, chain, frame, pad_normal)
+    return with_pad_normal(hand, chain, pad_normal, flexion_target)
 
 
 def _support_and_path(m: PinModel, name: str, tip: str, fid: int, bid: int) -> tuple[list[int], list[int]]:
@@ -239,18 +250,21 @@ def _base_inverse(m: PinModel, bid: int) -> tuple[Any, Any]:
     return None, None
 
 
-def _with_pad_normal(hand: _Hand, chain: Chain, frame: Any, pad_normal: Sequence[float] | str) -> Chain:
-    """``chain`` with its pad normal: given (three numbers) or ``"flexion"`` (derived)."""
+def with_pad_normal(
+    hand: _Hand, chain: Chain, pad_normal: Sequence[float] | str, target: Mapping[str, np.ndarray] | None = None
+) -> Chain:
+    """``chain`` with its pad normal: three numbers, or ``"flexion"``/``"-flexion"`` (:func:`flexion_normal`)."""
     tip = chain.tip_frame
     if isinstance(pad_normal, str):
-        if pad_normal != "flexion":
+        if pad_normal not in FLEXION_RULES:
             raise InvalidParameterError(
-                f"pad normal {pad_normal!r} of tip {tip!r}: give three numbers or 'flexion'", name="pad_normal"
+                f"pad normal {pad_normal!r} of tip {tip!r}: give three numbers, 'flexion' or '-flexion'",
+                name="pad_normal",
             )
-        normal = flexion_normal(hand, chain)
+        normal = FLEXION_RULES[pad_normal] * flexion_normal(hand, chain, target) + 0.0  # no negative zeros
     else:
         normal = check_normal(pad_normal, tip)
-    in_joint = np.asarray(frame.placement.rotation) @ np.asarray(normal)
+    in_joint = np.asarray(hand.model.frames[chain.tip_frame_id].placement.rotation) @ np.asarray(normal)
     return replace(chain, pad_normal=_xyz(in_joint), pad_normal_tip=_xyz(normal))
 
 
@@ -290,11 +304,31 @@ def check_normal(value: Sequence[float], tip: str) -> np.ndarray:
     return v / n
 
 
-def flexion_normal(hand: _Hand, chain: Chain) -> np.ndarray:
+def reference_tip(hand: _Hand, chain: Chain, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    """The tip point (world) and the tip frame's rotation in the hand's pose ``kind``.
+
+    ``"zero"``: every joint at 0 clipped into its range; ``"mid"``: mid-range (the chain's joints within its sampled
+    ranges, held joints held).
+    """
+    import pinocchio as pin
+
+    at = {"mid": lambda lo, hi: 0.5 * (lo + hi), "zero": lambda lo, hi: min(max(0.0, lo), hi)}[kind]
+    own = {j: at(lo, hi) for j, lo, hi in zip(chain.joint_names, chain.lower, chain.upper)}
+    m = hand.model
+    data = m.createData()
+    pin.framesForwardKinematics(m, data, hand.configuration({**hand.pose(kind), **own, **dict(chain.held)}))
+    frame = data.oMf[chain.tip_frame_id]
+    return np.asarray(frame.act(np.asarray(chain.tip_offset))), np.asarray(frame.rotation)
+
+
+def flexion_normal(hand: _Hand, chain: Chain, target: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
     """The direction (tip frame, unit) in which the tip moves when the chain's distal joint flexes (ModelError: none).
 
-    The distal joint's column of the tip's ``LOCAL`` Jacobian (a mimic flexes with its driver, in the sense of its
-    multiplier), at the neutral pose with held joints held, signed towards the end of the range farther from 0.
+    The distal joint's column of the tip's ``LOCAL`` Jacobian (a mimic moves with its driver), at the neutral pose
+    with held joints held. Its sense is flexion's: the one that moves the tip towards ``target`` (``{pose kind:
+    world point}``, the opposing tips in the poses :data:`FLEXION_POSES`), by the sign of the mean cosine between
+    the tip's motion and the direction to the target. Without a target, or when that mean is below
+    :data:`FLEXION_AMBIGUOUS` (logged), the range rule: towards the end of the distal range farther from 0.
     """
     import pinocchio as pin
 
@@ -307,17 +341,41 @@ def flexion_normal(hand: _Hand, chain: Chain) -> np.ndarray:
     distal = chain.distal
     lo, hi = chain.lower[distal], chain.upper[distal]
     last = [p for p in chain.path if not p.held][-1]  # the distal joint itself (a mimic follows its driver)
-    sign = (-1.0 if abs(lo) > abs(hi) else 1.0) * (1.0 if last.native else float(np.sign(last.scale) or 1.0))
     col = int(m.joints[last.joint_id].idx_v) if not last.native else chain.idx_v[distal]
     offset = np.asarray(chain.tip_offset)
-    ang = jac[3:, col]
-    v = sign * (jac[:3, col] + np.cross(ang, offset))
+    v = jac[:3, col] + np.cross(jac[3:, col], offset)
     n = float(np.linalg.norm(v))
     if n < 1e-12:
         raise ModelError(
             f"chain {chain.name!r}: the tip does not move when joint {chain.joint_names[distal]!r} flexes, so no "
             "pad normal can be derived from it; give one (pad_normal)"
         )
-    v = v / n
+    sign = (-1.0 if abs(lo) > abs(hi) else 1.0) * (1.0 if last.native else float(np.sign(last.scale) or 1.0))
+    if target is not None:
+        sign = _geometric_sense(hand, chain, v / n, target, sign)
+    v = sign * v / n
     v[np.abs(v) < 1e-12] = 0.0  # rounding noise of the Jacobian (and no negative zeros)
     return v / np.linalg.norm(v)
+
+
+def _geometric_sense(
+    hand: _Hand, chain: Chain, motion: np.ndarray, target: Mapping[str, np.ndarray], fallback: float
+) -> float:
+    """+1 or -1: the sense of ``motion`` (tip frame) towards ``target`` in its poses; ``fallback`` when ambiguous."""
+    cosines = []
+    for kind, point in target.items():
+        tip, rot = reference_tip(hand, chain, kind)
+        towards = np.asarray(point, dtype=np.float64) - tip
+        dist = float(np.linalg.norm(towards))
+        cosines.append(float(rot @ motion @ towards) / dist if dist > 1e-12 else 0.0)
+    mean = float(np.mean(cosines)) if cosines else 0.0
+    if abs(mean) >= FLEXION_AMBIGUOUS:
+        return 1.0 if mean > 0 else -1.0
+    logger.warning(
+        "chain %r: flexion sense ambiguous from the geometry (mean cos %.2f towards the opposing tips); "
+        "using the range rule (towards the end of %r's range farther from 0)",
+        chain.name,
+        mean,
+        chain.joint_names[chain.distal],
+    )
+    return fallback

@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import fnmatch
+import logging
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+
+import numpy as np
 
 from .chain import Chain
+from .chain_builder import FLEXION_POSES, reference_tip, with_pad_normal
 from .exceptions import InvalidParameterError, UnknownNameError
 from .hand_parameters import HandParameters
 from .model import HandModel
 from .params import CHAIN_NAMES, FINGER_NAMES
 from .terms import MEAN, check_finger_terms
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -175,5 +181,24 @@ class HandSpec:
         raise UnknownNameError("chain", name, self.names)
 
     def build(self, hand: HandModel) -> dict[str, Chain]:
-        """``{chain name: Chain}`` of every chain on ``hand``, in order."""
-        return {c.chain_name: c.build(hand) for c in self.chains}
+        """``{chain name: Chain}`` of every chain on ``hand``, in order.
+
+        A ``"flexion"`` pad normal's sense moves the tip towards the opposing tips: a finger's (or any other
+        chain's) towards the thumb's, the thumb's towards the fingers' mean (see
+        :func:`~hand_design.chain_builder.flexion_normal`); with no thumb, the range rule (logged).
+        """
+        derived = {c.chain_name: c.pad_normal for c in self.chains if isinstance(c.pad_normal, str)}
+        chains = {c.chain_name: (replace(c, pad_normal=None) if c.chain_name in derived else c).build(hand)
+                  for c in self.chains}  # fmt: skip
+        if not derived:
+            return chains
+        if self.thumb is None:
+            logger.warning("flexion pad normals of %s from the range rule: no thumb to flex towards", list(derived))
+            return {n: with_pad_normal(hand, c, derived[n]) if n in derived else c for n, c in chains.items()}
+        tips = {k: {n: reference_tip(hand, c, k)[0] for n, c in chains.items()} for k in FLEXION_POSES}
+
+        def target(name: str) -> dict[str, np.ndarray]:
+            others = self.fingers if name == self.thumb else (self.thumb,)
+            return {k: np.mean([tips[k][o] for o in others], axis=0) for k in FLEXION_POSES}
+
+        return {n: with_pad_normal(hand, c, derived[n], target(n)) if n in derived else c for n, c in chains.items()}

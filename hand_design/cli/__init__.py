@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from ..exceptions import HandDesignError
 from . import design, model, optimise, show, study
@@ -22,6 +22,10 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+    def _parse_optional(self, arg_string: str) -> Any:
+        # ``--pad-normal FRAME -flexion``: the value, not an option
+        return None if arg_string == "-flexion" else super()._parse_optional(arg_string)  # type: ignore[misc]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -315,7 +315,7 @@ def sampling_from_args(args: argparse.Namespace, base: Sampling | None = None) -
 
 
 def add_pad_normal_arg(p: argparse.ArgumentParser) -> None:
-    """Add ``--pad-normal FRAME X Y Z`` (or ``FRAME flexion``), repeatable."""
+    """Add ``--pad-normal FRAME X Y Z`` (or ``FRAME flexion``, ``FRAME -flexion``), repeatable."""
     p.add_argument(
         "--pad-normal",
         dest="pad_normals",
@@ -323,23 +323,24 @@ def add_pad_normal_arg(p: argparse.ArgumentParser) -> None:
         action="append",
         metavar=("FRAME", "X"),
         help="pad normal of tip FRAME: X Y Z in FRAME's coordinates, or 'flexion' (the direction the tip moves "
-        "when the distal joint flexes); gives the tip a reachability index and, with the thumb's, an "
-        "opposable overlap (repeatable)",
+        "when the distal joint flexes, towards the opposing tips), or '-flexion' (its opposite); gives the tip a "
+        "reachability index and, with the thumb's, an opposable overlap (repeatable)",
     )
 
 
 def pad_normals_from_args(items: list[list[str]] | None) -> dict[str, tuple[float, float, float] | str]:
-    """``{frame: (x, y, z) or "flexion"}`` of the ``--pad-normal`` items, each checked (finite, non-zero, once)."""
+    """``{frame: (x, y, z), "flexion" or "-flexion"}`` of the ``--pad-normal`` items, each checked (once)."""
     out: dict[str, tuple[float, float, float] | str] = {}
     for frame, *rest in items or []:
         if frame in out:
             raise InvalidParameterError(f"--pad-normal given twice for frame {frame!r}", name="--pad-normal")
-        if rest == ["flexion"]:
-            out[frame] = "flexion"
+        if rest in (["flexion"], ["-flexion"]):
+            out[frame] = rest[0]
             continue
         if len(rest) != 3:
             raise InvalidParameterError(
-                f"--pad-normal {' '.join([frame, *rest])!r} must be FRAME X Y Z or FRAME flexion", name="--pad-normal"
+                f"--pad-normal {' '.join([frame, *rest])!r} must be FRAME X Y Z, FRAME flexion or FRAME -flexion",
+                name="--pad-normal",
             )
         x, y, z = (parse_float(v, f"--pad-normal {frame} coordinate") for v in rest)
         if not all(math.isfinite(v) for v in (x, y, z)) or math.hypot(x, y, z) <= 1e-12:

@@ -152,10 +152,10 @@ def _each(parse: Callable[[str, Any], Any]) -> Callable[[str, Any, Path], Any]:
 
 
 def _normal(key: str, value: Any) -> tuple[float, ...] | str:
-    if value == "flexion":
-        return "flexion"
+    if value in ("flexion", "-flexion"):
+        return str(value)
     if not isinstance(value, list):
-        raise ConfigError.wrong_type(key, value, 'a list of 3 numbers, or "flexion"')
+        raise ConfigError.wrong_type(key, value, 'a list of 3 numbers, "flexion" or "-flexion"')
     v = Key(key, Triple).read(key, value)
     if math.hypot(*v) <= 1e-12:
         raise ConfigError(key, f"{value!r} is zero; a pad normal needs a direction", value=value)
