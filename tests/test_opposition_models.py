@@ -170,12 +170,35 @@ def test_other_bin_counts(k, theta):
     assert r.reachability["b_tip"] == pytest.approx(reachability(b, k), rel=1e-12)
 
 
+def _closed_form_flexion_sense(tip):
+    """+1 or -1: the sense of q2 whose tip motion (+y of the tip frame as q2 grows) points at the other tip, by the
+    sign of the mean cosine over the zero pose (q = 0 clipped: (0, 0)) and the mid-range pose (-pi/4, pi/4)."""
+    lengths = {"a_tip": (-0.05, 1.0, 0.05, 0.03), "b_tip": (0.05, -1.0, 0.04, 0.035)}
+
+    def at(name, q1, q2):
+        x0, sx, l1, l2 = lengths[name]
+        pos = np.array(
+            [x0 + sx * (l1 * math.cos(q1) + l2 * math.cos(q1 + q2)), l1 * math.sin(q1) + l2 * math.sin(q1 + q2)]
+        )
+        return pos, np.array([-sx * math.sin(q1 + q2), math.cos(q1 + q2)])  # d pos / d q2, unnormalised
+
+    other = "b_tip" if tip == "a_tip" else "a_tip"
+    cosines = []
+    for q in ((0.0, 0.0), (-math.pi / 4, math.pi / 4)):
+        (p, v), (o, _) = at(tip, *q), at(other, *q)
+        cosines.append(v @ (o - p) / np.linalg.norm(v) / np.linalg.norm(o - p))
+    assert abs(np.mean(cosines)) > 0.1  # not ambiguous
+    return float(np.sign(np.mean(cosines)))
+
+
 def test_flexion_normals_equal_brute_force():
-    """'flexion' gives each tip frame's +y (the distal joint turns the tip that way): the oracle agrees."""
+    """'flexion' gives each tip frame's +-y, the sense moving the tip towards the other tip: the oracle agrees."""
     r = evaluate(normals={"a_tip": "flexion", "b_tip": "flexion"}, theta_deg=60)
-    assert r.definitions["a_tip"].pad_normal_tip == pytest.approx((0.0, 1.0, 0.0))
-    assert r.definitions["b_tip"].pad_normal_tip == pytest.approx((0.0, 1.0, 0.0))
-    a, b = voxel_bins("a_tip", 64, normal=(0, 1, 0)), voxel_bins("b_tip", 64, normal=(0, 1, 0))
+    sa, sb = _closed_form_flexion_sense("a_tip"), _closed_form_flexion_sense("b_tip")
+    assert (sa, sb) == (1.0, -1.0)  # at mid-range the two tips have crossed: b moves down towards a
+    assert r.definitions["a_tip"].pad_normal_tip == pytest.approx((0.0, sa, 0.0))
+    assert r.definitions["b_tip"].pad_normal_tip == pytest.approx((0.0, sb, 0.0))
+    a, b = voxel_bins("a_tip", 64, normal=(0, sa, 0)), voxel_bins("b_tip", 64, normal=(0, sb, 0))
     assert package_bins(r, "a_tip") == a and package_bins(r, "b_tip") == b
     expected = opposable_voxels(a, b, 64, 60)
     assert 0 < len(expected) < len(a.keys() & b.keys())
@@ -203,7 +226,7 @@ def test_tips_without_pad_normals_get_no_orientation_metrics():
         ({"normals": {"a_tip": (0, 0, 0)}}, "must be finite and non-zero"),
         ({"normals": {"a_tip": (1, math.nan, 0)}}, "must be finite and non-zero"),
         ({"normals": {"a_tip": (1, 0)}}, "must be three numbers"),
-        ({"normals": {"a_tip": "up"}}, "give three numbers or 'flexion'"),
+        ({"normals": {"a_tip": "up"}}, "give three numbers, 'flexion' or '-flexion'"),
         ({"k": 1}, "orientation bins 1"),
         ({"theta_deg": 181}, "opposition tolerance"),
     ],
@@ -238,7 +261,7 @@ def test_evaluate_model_cli_matches_the_oracle(oracle64, capsys):
         (["--pad-normal", "palm", "1", "0", "0"], "'palm', which is not a tip"),
         (["--pad-normal", "b_tip", "0", "0", "0"], "finite and non-zero"),
         (["--pad-normal", "b_tip", "inf", "0", "0"], "finite and non-zero"),
-        (["--pad-normal", "b_tip", "1", "0"], "must be FRAME X Y Z or FRAME flexion"),
+        (["--pad-normal", "b_tip", "1", "0"], "must be FRAME X Y Z, FRAME flexion or FRAME -flexion"),
         (["--pad-normal", "b_tip", "1", "x", "0"], "is not a number"),
         (["--pad-normal", "b_tip", "flexion", "--pad-normal", "b_tip", "1", "0", "0"], "given twice"),
         (["--bins", "1"], "--bins 1"),
