@@ -310,7 +310,9 @@ def test_compare_has_reachability_and_opposable_columns(tmp_path, oracle64):
     assert float(b["reachability_index"]) == pytest.approx(reachability(oracle64["b_tip"], 64), rel=1e-12)
     a = rows[("facing", "a_tip")]
     assert a["opposable"] == "" and a["reachability_index"] != ""
-    assert results[1].metrics.definitions["b_tip"].pad_normal_tip == pytest.approx((0.0, 1.0, 0.0))
+    assert results[1].metrics.definitions["b_tip"].pad_normal_tip == pytest.approx(
+        (0.0, _closed_form_flexion_sense("b_tip"), 0.0)
+    )
     report = (tmp_path / "out" / "report.md").read_text()
     assert "| opposable/L^3 | opposable/overlap |" in report
     assert "pad normals: b_tip (1, 0, 0), a_tip (1, 0, 0)" in report
