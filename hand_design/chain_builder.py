@@ -21,7 +21,7 @@ logger = logging.getLogger(__name__)
 FLEXION_RULES = {"flexion": 1.0, "-flexion": -1.0}
 #: The poses of the whole hand in which the flexion sense is judged (``HandModel.pose`` kinds).
 FLEXION_POSES = ("zero", "mid")
-#: Below this mean |cos| between the tip's motion and the direction to the target, the sense is ambiguous.
+#: Below this |mean cos| (distance-weighted) of the tip's motion towards the target, the sense is ambiguous.
 FLEXION_AMBIGUOUS = 0.1
 
 
@@ -326,9 +326,10 @@ def flexion_normal(hand: _Hand, chain: Chain, target: Mapping[str, np.ndarray] |
 
     The distal joint's column of the tip's ``LOCAL`` Jacobian (a mimic moves with its driver), at the neutral pose
     with held joints held. Its sense is flexion's: the one that moves the tip towards ``target`` (``{pose kind:
-    world point}``, the opposing tips in the poses :data:`FLEXION_POSES`), by the sign of the mean cosine between
-    the tip's motion and the direction to the target. Without a target, or when that mean is below
-    :data:`FLEXION_AMBIGUOUS` (logged), the range rule: towards the end of the distal range farther from 0.
+    world point}``, the opposing tips in the poses :data:`FLEXION_POSES`), by the sign of the cosines between the
+    tip's motion and the direction to the target, averaged with the distances as weights. Without a target, or
+    when that mean is below :data:`FLEXION_AMBIGUOUS` (logged), the range rule: towards the end of the distal range
+    farther from 0.
     """
     import pinocchio as pin
 
@@ -362,18 +363,18 @@ def _geometric_sense(
     hand: _Hand, chain: Chain, motion: np.ndarray, target: Mapping[str, np.ndarray], fallback: float
 ) -> float:
     """+1 or -1: the sense of ``motion`` (tip frame) towards ``target`` in its poses; ``fallback`` when ambiguous."""
-    cosines = []
+    towards_target, distances = 0.0, 0.0
     for kind, point in target.items():
         tip, rot = reference_tip(hand, chain, kind)
         towards = np.asarray(point, dtype=np.float64) - tip
-        dist = float(np.linalg.norm(towards))
-        cosines.append(float(rot @ motion @ towards) / dist if dist > 1e-12 else 0.0)
-    mean = float(np.mean(cosines)) if cosines else 0.0
+        towards_target += float(rot @ motion @ towards)
+        distances += float(np.linalg.norm(towards))
+    mean = towards_target / distances if distances > 1e-12 else 0.0  # cosines weighted by the distances
     if abs(mean) >= FLEXION_AMBIGUOUS:
         return 1.0 if mean > 0 else -1.0
     logger.warning(
         "chain %r: flexion sense ambiguous from the geometry (mean cos %.2f towards the opposing tips); "
-        "using the range rule (towards the end of %r's range farther from 0)",
+        "using the range rule (towards the end of joint %r's range farther from 0)",
         chain.name,
         mean,
         chain.joint_names[chain.distal],

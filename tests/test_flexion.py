@@ -2,8 +2,9 @@
 
 The oracle: for each tip, the distal joint (the tip frame's parent joint) is moved by +-h and the tip's motion
 taken by central differences. Its sense is the one that moves the tip towards the opposing tips (a finger's
-towards the thumb's, the thumb's towards the mean of the fingers'), by the sign of the mean cosine over two
-poses of the whole hand, every joint at 0 clipped into its limits and every joint at mid-range. The pad normal
+towards the thumb's, the thumb's towards the mean of the fingers'), by the sign of the cosines over two poses
+of the whole hand (every joint at 0 clipped into its limits, every joint at mid-range) averaged with the
+distances to the target as weights. The pad normal
 is that motion in the tip frame. Real hands: the paper hand, Allegro right and left (example-robot-data) and
 MyoHand (myosuite), each where installed.
 """
@@ -55,22 +56,24 @@ def _motion(model, data, q, fid):
 
 
 def oracle(model, fingers, thumb):
-    """``{tip: (pad normal in the tip frame, mean cosine)}`` of the rule, computed from the model alone."""
+    """``{tip: (pad normal in the tip frame, weighted mean cosine)}`` of the rule, computed from the model alone."""
     data = model.createData()
     poses = _poses(model)
     fid = {t: int(model.getFrameId(t)) for t in [*fingers, thumb]}
     out = {}
     for t in fid:
         others = fingers if t == thumb else [thumb]
-        cosines = []
+        dots, dists = [], []
         for q in poses.values():
             p = _tip(model, data, q, fid[t])[0]
             target = np.mean([_tip(model, data, q, fid[o])[0] for o in others], axis=0)
             v = _motion(model, data, q, fid[t])[0]
-            cosines.append(v @ (target - p) / np.linalg.norm(v) / np.linalg.norm(target - p))
+            dots.append(v @ (target - p) / np.linalg.norm(v))
+            dists.append(np.linalg.norm(target - p))
+        mean = sum(dots) / sum(dists)
         v, rot = _motion(model, data, poses["mid"], fid[t])
         local = rot.T @ v
-        out[t] = (np.sign(np.mean(cosines)) * local / np.linalg.norm(local), float(np.mean(cosines)))
+        out[t] = (np.sign(mean) * local / np.linalg.norm(local), float(mean))
     return out
 
 
