@@ -374,7 +374,7 @@ def _geometric_sense(
         return 1.0 if mean > 0 else -1.0
     logger.warning(
         "chain %r: flexion sense ambiguous from the geometry (mean cos %.2f towards the opposing tips); "
-        "using the range rule (towards the end of joint %r's range farther from 0)",
+        "using the range rule (towards the end of the range of joint %r farther from 0)",
         chain.name,
         mean,
         chain.joint_names[chain.distal],
