@@ -196,9 +196,10 @@ class HandSpec:
             logger.warning("flexion pad normals of %s from the range rule: no thumb to flex towards", list(derived))
             return {n: with_pad_normal(hand, c, derived[n]) if n in derived else c for n, c in chains.items()}
         tips = {k: {n: reference_tip(hand, c, k)[0] for n, c in chains.items()} for k in FLEXION_POSES}
+        thumb = self.thumb
 
         def target(name: str) -> dict[str, np.ndarray]:
-            others = self.fingers if name == self.thumb else (self.thumb,)
+            others = self.fingers if name == thumb else (thumb,)
             return {k: np.mean([tips[k][o] for o in others], axis=0) for k in FLEXION_POSES}
 
         return {n: with_pad_normal(hand, c, derived[n], target(n)) if n in derived else c for n, c in chains.items()}
