@@ -45,14 +45,9 @@ class PathJoint:
         """Whether the joint is held (drives no grid axis)."""
         return self.axis < 0
 
-    @property
-    def identity(self) -> bool:
-        """Whether the joint is its own driver (no coupling)."""
-        return not self.native and self.scale == 1.0 and self.offset == 0.0
-
     def model_values(self, driver_values: np.ndarray) -> np.ndarray:
         """The values to give Pinocchio's joint model for driver values ``driver_values``."""
-        if self.identity or self.native:
+        if self.native or (self.scale == 1.0 and self.offset == 0.0):
             return np.asarray(driver_values, dtype=np.float64)
         return self.scale * np.asarray(driver_values, dtype=np.float64) + self.offset
 

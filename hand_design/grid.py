@@ -247,11 +247,6 @@ class JointGrid:
         """Number of configurations."""
         return math.prod(self.shape)
 
-    def configurations(self, indices: np.ndarray) -> np.ndarray:
-        """Joint values (B, m) [rad] at grid multi-indices ``indices`` (B, m)."""
-        indices = np.asarray(indices)
-        return np.stack([v[indices[:, j]] for j, v in enumerate(self.values)], axis=1)
-
     def unravel(self, flat: np.ndarray) -> np.ndarray:
         """Multi-indices (B, m) of C-order flat indices ``flat`` (B,)."""
         return np.stack(np.unravel_index(np.asarray(flat), self.shape), axis=1)

@@ -145,10 +145,6 @@ class OrientationBins:
         out[np.arange(len(b)), b >> 6] = np.left_shift(np.uint64(1), (b & 63).astype(np.uint64))
         return out
 
-    def opposing(self, theta: float = DEFAULT_OPPOSITION) -> np.ndarray:
-        """(K, words) uint64: row i has bit j set when angle(centre i, centre j) >= pi - theta."""
-        return opposing_masks(self.count, theta).copy()
-
 
 def popcount(masks: np.ndarray) -> np.ndarray:
     """Set bits of each row of masks (N, words) uint64 -> (N,) int64."""

@@ -80,10 +80,6 @@ class Sampling:
         """Joint step [rad] of chain ``chain``."""
         return self.steps.get(chain, self.step)
 
-    def with_voxel(self, voxel_size: float) -> Sampling:
-        """A copy with the voxel edge fixed to ``voxel_size``."""
-        return replace(self, voxel_size=voxel_size)
-
     @classmethod
     def paper(
         cls, *, thumb_step: float = math.radians(5), finger_step: float = math.radians(3), **changes: object

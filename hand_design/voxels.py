@@ -144,10 +144,6 @@ class VoxelSet:
             raise GridError(f"cannot combine voxel sets of sizes {self.voxel_size!r} and {other.voxel_size!r}")
         return VoxelSet(np.intersect1d(self.keys, other.keys, assume_unique=True), self.voxel_size)
 
-    def positions(self) -> VoxelSet:
-        """The same voxels without their orientation masks."""
-        return self if self.orientations is None else VoxelSet(self.keys, self.voxel_size)
-
     def intersection_count(self, other: VoxelSet) -> int:
         """``|self ∩ other|``."""
         return len(self.intersection(other))

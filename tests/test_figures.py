@@ -73,6 +73,7 @@ def test_opposition_figure_is_a_png_listed_in_figure_files(tmp_path, reduced_res
 
     from hand_design.study.outputs import FIGURE_FILES, write_figures
     from hand_design.study.outputs.workspace_figures import optimum_opposition
+    from hand_design.voxels import VoxelSet
 
     path = optimum_opposition(reduced_result, tmp_path / "opposition.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -86,6 +87,6 @@ def test_opposition_figure_is_a_png_listed_in_figure_files(tmp_path, reduced_res
         assert (tmp_path / rel).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     bare = replace(
         reduced_result,
-        thumb=tuple(replace(m, voxels=m.voxels.positions()) for m in reduced_result.thumb),
+        thumb=tuple(replace(m, voxels=VoxelSet(m.voxels.keys, m.voxels.voxel_size)) for m in reduced_result.thumb),
     )
     assert "figures/opposition.png" not in write_figures(bare, tmp_path / "bare" / "figures").values()

@@ -35,7 +35,7 @@ def test_forward_matches_pinocchio_at_random_grid_configurations(hand, chain):
     idx = np.stack([rng.integers(0, n, 1200) for n in grid.shape], axis=1)
     pos, jac = kin.forward(idx)
     data = hand.model.createData()
-    qs = grid.configurations(idx)
+    qs = np.stack([v[idx[:, j]] for j, v in enumerate(grid.values)], axis=1)
     q = pin.neutral(hand.model)
     for b in range(len(idx)):
         q[list(c.idx_q)] = qs[b]
@@ -105,7 +105,7 @@ def test_anthropomorphic_arm_manipulability_closed_form():
     c = hand.chain("arm")
     grid = JointGrid.for_chain(c, 0.31)
     kin = ChainKinematics(hand.model, c, grid, inner_limit=50, chunk_points=100)
-    q = grid.configurations(grid.unravel(np.arange(grid.size)))
+    q = np.array(list(itertools.product(*grid.values)))
     expected = a2 * a3 * np.abs(np.sin(q[:, 2]) * (a2 * np.cos(q[:, 1]) + a3 * np.cos(q[:, 1] + q[:, 2])))
     _, jac = kin.forward(grid.unravel(np.arange(grid.size)))
     np.testing.assert_allclose(manipulability(np.transpose(jac, (0, 2, 1))), expected, atol=1e-15)
@@ -143,8 +143,8 @@ def test_first_joint_rotation_leaves_w_unchanged(hand):
 
 
 def test_cartesian_product_order_is_c_order():
-    """unravel/configurations enumerate the grid like itertools.product."""
+    """unravel enumerates the grid's multi-indices like itertools.product."""
     hand = HandModel.from_parameters()
     grid = JointGrid.for_chain(hand.chain("index"), math.radians(30))
-    got = grid.configurations(grid.unravel(np.arange(grid.size)))
-    np.testing.assert_array_equal(got, np.array(list(itertools.product(*grid.values))))
+    got = grid.unravel(np.arange(grid.size))
+    np.testing.assert_array_equal(got, np.array(list(itertools.product(*(range(n) for n in grid.shape)))))

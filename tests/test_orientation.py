@@ -242,7 +242,7 @@ def test_opposing_equals_the_angle_between_centres(k):
     b = bins_for(k)
     previous = None
     for theta_deg in (0.0, 10.0, 30.0, 45.0, 60.0, 90.0, 135.0, 180.0):
-        masks = b.opposing(math.radians(theta_deg))
+        masks = opposing_masks(k, math.radians(theta_deg))
         assert masks.shape == (k, b.words) and masks.dtype == np.uint64
         want = opposing_oracle(k, theta_deg)
         got = np.array([[j in row for j in range(k)] for row in (bits(m, 64 * b.words) for m in masks)])
@@ -253,7 +253,6 @@ def test_opposing_equals_the_angle_between_centres(k):
             assert not (previous & ~got).any()
         previous = got
     assert previous is not None and previous.all()  # theta = 180 deg: every pair, each bin with itself included
-    np.testing.assert_array_equal(opposing_masks(k, DEFAULT_OPPOSITION), b.opposing(DEFAULT_OPPOSITION))
 
 
 @pytest.mark.parametrize("k", (3, 64, 65, 200))
@@ -272,7 +271,7 @@ def test_popcount_reach_and_opposable_equal_bit_loops(k):
     assert popcount(everything).tolist() == [64 * w] * 3
     assert popcount(thumb).tolist() == [len(bits(r, k)) for r in thumb]
     np.testing.assert_array_equal(reachability(thumb, k), [len(bits(r, k)) / k for r in thumb])
-    for opp in (bins_for(k).opposing(math.radians(90.0)), random_masks(rng, k, k, density)):
+    for opp in (opposing_masks(k, math.radians(90.0)), random_masks(rng, k, k, density)):
         rows = [bits(o, k) for o in opp]
         reach = reach_masks(thumb, opp)
         want_reach = [set().union(*(rows[t] for t in bits(r, k))) for r in thumb]
@@ -289,7 +288,7 @@ def test_popcount_of_no_voxels_is_empty():
 @pytest.mark.parametrize("k", (64, 65, 200))
 def test_opposable_count_equals_a_loop_over_shared_voxels(k):
     rng = np.random.default_rng(k + 2)
-    opp = bins_for(k).opposing(math.radians(45.0))
+    opp = opposing_masks(k, math.radians(45.0))
     rows = [bits(o, k) for o in opp]
 
     def voxel_set(n):
@@ -374,7 +373,7 @@ COUPLED = [
 def test_engines_give_identical_masks_on_a_coupled_chain(arm_hand, name, kw, n, size, k):
     """A native-mimic 6-joint chain from the root, and one on a base frame: same masks from all three engines."""
     chain = arm_hand.make_chain(name, **kw)
-    assert any(p.native or not p.identity for p in chain.path)  # coupled
+    assert any(p.native or (p.scale, p.offset) != (1.0, 0.0) for p in chain.path)  # coupled
     grid = _coarse_grid(chain, n)
     out = {
         e: evaluate_chain(
@@ -551,7 +550,8 @@ def test_real_hands_masks_equal_pinocchio_and_agree_across_engines():
                                      pad_normal="flexion"), 121, 0.005),
         (allegro, allegro.make_chain("index", "link_3.0_tip", pad_normal="flexion"), 5, 0.005),
     ]  # fmt: skip
-    assert len(cases[0][1].path) == 2 and not cases[0][1].path[1].identity  # two joints, one coupled to the other
+    coupled = cases[0][1].path[1]
+    assert len(cases[0][1].path) == 2 and (coupled.native or (coupled.scale, coupled.offset) != (1.0, 0.0))
     for k in (64, 100):
         centres = lattice(k)
         for hand, chain, n, size in cases:

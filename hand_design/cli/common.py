@@ -11,14 +11,17 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
+from ..design_sets import FINGER_DESIGN_RULE, FINGER_NORMALISATION_RULE, THUMB_DESIGN_RULE, THUMB_NORMALISATION_RULE
+from ..exceptions import HandDesignError, InvalidParameterError, OutputError
+from ..grid import check_positive, check_step
+from ..hand_parameters import HandParameters
+from ..orientation import MAX_BINS
+from ..params import FINGER_NAMES, parse_lengths
+from ..sampling import Sampling
+
 if TYPE_CHECKING:
-    from ..hand_parameters import HandParameters
-    from ..sampling import Sampling
     from ..study.cache import DesignCache
     from ..study.config import StudyConfig
-
-from ..exceptions import HandDesignError, InvalidParameterError, OutputError
-from ..params import FINGER_NAMES, parse_lengths
 
 PROG = "hand-design"
 EXIT_USAGE = 2
@@ -112,9 +115,6 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
 
 def params_from_args(args: argparse.Namespace) -> HandParameters:
     """The :class:`HandParameters` of the parsed length arguments, checked against the chosen rule set."""
-    from ..design_sets import FINGER_DESIGN_RULE, FINGER_NORMALISATION_RULE, THUMB_DESIGN_RULE, THUMB_NORMALISATION_RULE
-    from ..hand_parameters import HandParameters
-
     rules = {
         "design": (THUMB_DESIGN_RULE, FINGER_DESIGN_RULE),
         "normalisation": (THUMB_NORMALISATION_RULE, FINGER_NORMALISATION_RULE),
@@ -268,8 +268,6 @@ def add_orientation_args(p: argparse.ArgumentParser) -> None:
 
 def orientation_from_args(args: argparse.Namespace) -> tuple[int, float]:
     """``(bins, opposition [rad])`` of ``--bins`` and ``--opposition``, checked."""
-    from ..orientation import MAX_BINS
-
     bins = parse_int(args.bins, "--bins", 0, MAX_BINS)
     if bins == 1:
         raise InvalidParameterError(f"--bins {bins}: give 0 (no orientation bins) or 2 to {MAX_BINS}", name="--bins")
@@ -290,9 +288,6 @@ def sampling_from_args(args: argparse.Namespace, base: Sampling | None = None) -
         InvalidParameterError: A flag's value is no number or out of its range (the message names the flag).
 
     """
-    from ..grid import check_positive, check_step
-    from ..sampling import Sampling
-
     base = Sampling() if base is None else base
     flags = {k: v for k, v in vars(args).items() if v is not None}
     changes: dict[str, Any] = {}

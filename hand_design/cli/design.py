@@ -7,11 +7,13 @@ import json
 import sys
 from typing import Any
 
+from .._io import atomic_write_text
 from ..hand_metrics import evaluate_hand
 from ..model import HandModel
 from ..params import to_degrees
 from ..sampling import Sampling
 from ..spec import HandSpec
+from ..urdf import generate_urdf, validate_urdf
 from .common import (
     add_design_args,
     add_options,
@@ -22,9 +24,6 @@ from .common import (
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
-    from .._io import atomic_write_text
-    from ..urdf import generate_urdf, validate_urdf
-
     params = params_from_args(args)
     text = generate_urdf(params)
     validate_urdf(text)

@@ -15,12 +15,7 @@ from .common import add_options, add_orientation_args, add_pad_normal_arg, orien
 
 
 def run_command(args: argparse.Namespace) -> int:
-    """Handler of ``evaluate-model``: print the report as a table or JSON; return 0.
-
-    Raises:
-        HandDesignError: On bad input (the CLI prints one line and exits 2).
-
-    """
+    """Handler of ``evaluate-model``: print the report as a table or JSON; return 0."""
     hand = load_model(args)
     if args.list_tips:
         sys.stdout.write("".join(name + "\n" for name in hand.leaf_frames()))

@@ -11,6 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .._io import output_lock
 from .common import add_options, cache_for, check_output_dir, setup_logging
 
 if TYPE_CHECKING:
@@ -21,8 +22,7 @@ if TYPE_CHECKING:
 DONE = "best objective %.6f after %d designs (%d chain jobs computed, %d from cache); wrote %d files to %s in %.1f s"
 
 
-def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-
+def _config(args: argparse.Namespace) -> OptimiseConfig:
     from ..study.optimise_config import OptimiseConfig
 
     if args.config is None:
@@ -67,7 +67,6 @@ def parameter_lines(config: OptimiseConfig) -> list[str]:
 
 
 def _cmd_optimise(args: argparse.Namespace) -> int:
-    from .._io import output_lock
     from ..study.optimise import run_optimise
     from ..study.outputs.optimise import write_optimise_outputs
     from ..study.run import run_study

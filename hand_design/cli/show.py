@@ -13,8 +13,14 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .._io import atomic_write_text, read_bounded
 from ..exceptions import HandDesignError, InvalidParameterError
+from ..hand_parameters import HandParameters
+from ..model import HandModel
 from ..params import parse_lengths
+from ..viz.pose import LIMIT_POSES
+from ..viz.scene import DesignScene, model_scene, paper_scene, parse_q
+from .chains import add_model_args, hand_from_args, source_from_args
 from .common import (
     REFERENCE_FINGER,
     REFERENCE_THUMB,
@@ -28,9 +34,7 @@ from .common import (
 )
 
 if TYPE_CHECKING:
-    from ..hand_parameters import HandParameters
     from ..study.config import StudyConfig
-    from ..viz.scene import DesignScene
 
 
 #: Largest ``summary.json`` read by ``show --case`` (bytes); the paper study's is about 20 KiB.
@@ -47,7 +51,6 @@ def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple
         InvalidParameterError: The file cannot be read, is no summary, or its optimum does not fit ``hand``.
 
     """
-    from .._io import read_bounded
 
     def bad(why: str) -> InvalidParameterError:
         return InvalidParameterError(
@@ -105,11 +108,11 @@ def _design_for_case(
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from ..hand_parameters import HandParameters
-    from ..viz.scene import paper_scene, parse_q
-
+    if args.html is not None:
+        check_output_file(Path(args.html))
+    points = parse_int(args.points, "--points", *POINTS_RANGE)
     if args.model is not None:
-        return _show_model(args)
+        return _show_model(args, points)
     given = [flag for dest, flag in args.model_only.items() if getattr(args, dest, None)]
     if given:
         raise InvalidParameterError(
@@ -127,13 +130,8 @@ def _cmd_show(args: argparse.Namespace) -> int:
         f = parse_lengths("finger", finger)
         return HandParameters(**{**base.__dict__, "thumb": t, "finger": f}), f"{label}: thumb {t}, finger {f}"
 
-    if args.html is not None:
-        check_output_file(Path(args.html))
     settings = sampling_from_args(argparse.Namespace(**{**vars(args), "step": None}), config.metrics)
-    points = parse_int(args.points, "--points", *POINTS_RANGE)
     params, label = design(args.case, args.thumb, args.finger, "design")
-    from ..model import HandModel
-
     q = parse_q(args.q or [], HandModel.from_parameters(params))
     pose = args.pose or "open"
     scenes = [paper_scene(params, settings, q=q, pose_name=pose, points=points, label=label)]
@@ -150,13 +148,8 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return _serve(args, scenes)
 
 
-def _show_model(args: argparse.Namespace) -> int:
+def _show_model(args: argparse.Namespace, points: int) -> int:
     """``show --model FILE``: the chains of the shared model options, evaluated as ``evaluate-model`` does."""
-    from ..model import HandModel
-    from ..viz.pose import LIMIT_POSES
-    from ..viz.scene import model_scene
-    from .chains import hand_from_args, source_from_args
-
     pose = args.pose or "mid"
     if pose not in LIMIT_POSES:
         raise InvalidParameterError(
@@ -164,9 +157,6 @@ def _show_model(args: argparse.Namespace) -> int:
         )
     if args.q:
         raise InvalidParameterError("--q sets the paper hand's chains; with --model use --joint JOINT=DEG")
-    if args.html is not None:
-        check_output_file(Path(args.html))
-    points = parse_int(args.points, "--points", *POINTS_RANGE)
     sampling_from_args(args)  # the flags' values are checked before the model is read
     source = source_from_args(args, args.model)
     hand, spec, sampling = hand_from_args(args, HandModel.load(source))
@@ -199,7 +189,6 @@ def _hangup_stops() -> Iterator[None]:
 
 def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
     """Draw the scenes into a loopback meshcat server; write --html, or serve until Ctrl-C (or SIGTERM, SIGHUP)."""
-    from .._io import atomic_write_text
     from ..viz.draw import draw, frame_camera, open_viewer
     from ..viz.legend import color_scale, legend_html, legend_lines, with_legend
     from ..viz.server import MeshcatServer
@@ -237,8 +226,6 @@ def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``show`` subcommand (``show --model`` included) to ``sub``."""
-    from .chains import add_model_args
-
     p = sub.add_parser(
         "show",
         help="show a design, or any hand model, in meshcat with its workspaces, overlap and opposable-overlap voxels",

@@ -5,17 +5,18 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import logging
 import math
 import sys
 import time
 from pathlib import Path
 
+from .._io import atomic_write_text, output_lock, remove_file, remove_temporary
 from ..exceptions import InvalidParameterError
 from .common import add_options, add_study_args, cache_for, check_output_dir, load_config, setup_logging
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .._io import output_lock, remove_file
     from ..study.outputs import remove_leftovers, write_figures, write_outputs
     from ..study.outputs.tables import check_table_format
     from ..study.run import run_study
@@ -42,8 +43,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         figures = write_figures(result, out / "figures")
         written = write_outputs(result, out, figures=figures, cache=cache, table_format=args.table_format)
     if not args.quiet:
-        import logging
-
         stats = (time.perf_counter() - t0, result.stats.computed, result.stats.cached)
         done = "wrote %d files to %s in %.1f s (%d designs computed, %d from cache)"
         logging.getLogger("hand_design").info(done, len(written), out, *stats)
@@ -51,7 +50,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_resolution(args: argparse.Namespace) -> int:
-    from .._io import atomic_write_text, output_lock, remove_temporary
     from ..study.resolution import resolution_study
 
     config = load_config(args)

@@ -18,12 +18,9 @@ from ..exceptions import InvalidParameterError, UnknownNameError
 from ..kinematics import ChainKinematics, jacobian_rank
 from ..typed import PinModel
 from ..voxel_accumulator import VoxelAccumulator
+from . import compiled, reference
+from . import numpy as numpy_engine
 from .base import EngineGrids, EngineOptions, EngineResult
-from .compiled import fill_voxels as compiled_voxels
-from .compiled import jacobian_sums as compiled_sums
-from .numpy import add_positions as numpy_voxels
-from .numpy import jacobian_sums as numpy_sums
-from .reference import evaluate as reference_evaluate
 
 #: Evaluation engines.
 ENGINES: tuple[str, ...] = ("compiled", "numpy", "reference")
@@ -126,7 +123,7 @@ def evaluate(engine: str, model: PinModel, chain: Chain, grids: EngineGrids, opt
         _fallback_warning()
         engine = "numpy"
     if engine == "reference":
-        return reference_evaluate(model, chain, grids, options)
-    # the split engines differ only in their two passes
-    voxels, sums = (numpy_voxels, numpy_sums) if engine == "numpy" else (compiled_voxels, compiled_sums)
-    return run_split(model, chain, grids, options, voxels, sums)
+        return reference.evaluate(model, chain, grids, options)
+    if engine == "numpy":  # the split engines differ only in their two passes
+        return run_split(model, chain, grids, options, numpy_engine.add_positions, numpy_engine.jacobian_sums)
+    return run_split(model, chain, grids, options, compiled.fill_voxels, compiled.jacobian_sums)

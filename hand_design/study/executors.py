@@ -334,11 +334,9 @@ def _start_pool(n: int) -> WorkerPool:
     try:
         return WorkerPool(n)
     finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        os.environ.update({k: v for k, v in saved.items() if v is not None})
+        for k in (k for k, v in saved.items() if v is None):
+            os.environ.pop(k, None)
 
 
 @contextlib.contextmanager

@@ -151,7 +151,7 @@ class TemplateSource:
         voxel, rule = voxel_edge(reach, s)
         voxel = float(f"{voxel:.12g}")
         return replace(
-            self, sampling=s.with_voxel(voxel), voxel_source=f"{rule} on the template's defaults = {voxel:.6g}"
+            self, sampling=replace(s, voxel_size=voxel), voxel_source=f"{rule} on the template's defaults = {voxel:.6g}"
         )
 
     def unchanged_variables(self, variables: Sequence[object]) -> list[str]:

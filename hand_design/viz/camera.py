@@ -47,12 +47,7 @@ def view_basis(direction: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 def bounds(*point_sets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(lo, hi)``: the axis-aligned box of every finite point of the given (N, 3) arrays.
-
-    Raises:
-        InvalidParameterError: There is no finite point.
-
-    """
+    """``(lo, hi)``: the axis-aligned box of every finite point of the (N, 3) arrays (InvalidParameterError: none)."""
     pts = [np.asarray(p, dtype=float).reshape(-1, 3) for p in point_sets]
     allp = np.concatenate(pts) if pts else np.empty((0, 3))
     allp = allp[np.isfinite(allp).all(axis=1)]

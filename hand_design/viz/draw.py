@@ -245,10 +245,9 @@ def set_camera(
     # The camera object lives in a y-up frame: hand-frame (x, y, z) is (x, z, -y) there.
     cam = vis["/Cameras/default/rotated/<object>"]
     cam.set_property("position", [float(eye[0]), float(eye[2]), -float(eye[1])])
-    if near is not None:
-        cam.set_property("near", float(near))
-    if far is not None:
-        cam.set_property("far", float(far))
+    for key, value in (("near", near), ("far", far)):
+        if value is not None:
+            cam.set_property(key, float(value))
     vis["/Grid"].set_property("visible", False)
     vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
     vis["/Background"].set_property("bottom_color", [0.93, 0.94, 0.96])

@@ -140,14 +140,12 @@ def _colour_key(scenes: Sequence[DesignScene], color_by: str, scale: ColorScale 
             f"<span>{scale.lo:.3f} (1 bin)</span><span>{mid:.3f}</span>"
             f"<span>{scale.hi:.3f} ({top} bin{'s' if top != 1 else ''})</span></div>",
         ]
-    items = []
-    for sc in scenes[:1]:
-        for chain, rgb in chain_colors(sc).items():
-            items.append(
-                f"<span style='white-space:nowrap;margin-right:10px'><span style='display:inline-block;"
-                f"width:11px;height:11px;background:{_css(rgb)};margin-right:4px'></span>"
-                f"{escape(chain)}</span>"
-            )
+    items = [
+        f"<span style='white-space:nowrap;margin-right:10px'><span style='display:inline-block;"
+        f"width:11px;height:11px;background:{_css(rgb)};margin-right:4px'></span>{escape(chain)}</span>"
+        for sc in scenes[:1]
+        for chain, rgb in chain_colors(sc).items()
+    ]
     out = ["<div style='font-weight:bold'>Workspaces (fingertip positions)</div>", f"<div>{''.join(items)}</div>"]
     if color_by == "reachability":
         out.append("<div style='font-size:12px'>no orientation bins: coloured by chain</div>")

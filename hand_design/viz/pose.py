@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..chain import joint_kind
 from ..exceptions import InvalidParameterError
 
 if TYPE_CHECKING:
@@ -20,15 +21,10 @@ LIMIT_TOL = 1e-9
 
 
 def _kind(jmodel: JointModel) -> str:
-    """``"revolute"``, ``"prismatic"``, ``"continuous"`` (cos/sin), ``"euclidean"`` or ``"other"``."""
-    name = jmodel.shortname()
-    if jmodel.nq == 1 and jmodel.nv == 1:
-        return "prismatic" if name.startswith("JointModelP") else "revolute"
-    if jmodel.nq == 2 and jmodel.nv == 1:
-        return "continuous"
-    if jmodel.nq == jmodel.nv and jmodel.nq > 0:
-        return "euclidean"
-    return "other"
+    """:func:`~hand_design.chain.joint_kind` of a one-DoF joint, else ``"euclidean"`` (nq == nv) or ``"other"``."""
+    if jmodel.nv == 1 and jmodel.nq in (1, 2):
+        return joint_kind(jmodel)
+    return "euclidean" if jmodel.nq == jmodel.nv and jmodel.nq > 0 else "other"
 
 
 def _limit_value(pose: str, lo: float, hi: float) -> float:
@@ -114,11 +110,9 @@ def joint_pose(
 
 
 def parse_joint_values(items: Sequence[str], model: PinModel) -> dict[str, float]:
-    """Parse ``JOINT=VALUE`` items: degrees, or model units for prismatic joints (limits: :func:`joint_pose`).
+    """``JOINT=VALUE`` items [deg, or model units for prismatic joints] in radians (limits: :func:`joint_pose`).
 
-    Raises:
-        InvalidParameterError: An item is not ``JOINT=NUMBER`` or names no joint of the model.
-
+    Raises InvalidParameterError when an item is not ``JOINT=NUMBER`` or names no joint of the model.
     """
     joints = {model.names[j]: j for j in range(1, model.njoints)}
     out: dict[str, float] = {}

@@ -72,14 +72,6 @@ def parse_q(items: Sequence[str], hand: HandModel) -> dict[str, np.ndarray]:
     return out
 
 
-def chain_configuration(hand: HandModel, values: Mapping[str, np.ndarray]) -> np.ndarray:
-    """The full configuration of ``hand``: its neutral one with each chain's ``values`` [rad] set."""
-    full = hand.neutral()
-    for chain, v in values.items():
-        full[list(hand.chain(chain).idx_q)] = v
-    return full
-
-
 @dataclass(frozen=True)
 class ChainCloud:
     """A subsample (``points``, (N, 3) in the hand frame) of the ``total`` fingertip positions of one chain."""
@@ -92,13 +84,7 @@ class ChainCloud:
 
 @dataclass(frozen=True)
 class DesignScene:
-    """Everything drawn for one hand (see :func:`build_scene`).
-
-    Attributes:
-        visual_urdf: URDF text to draw (mesh references resolved); ``hand.urdf`` when None.
-        opposable: ``{finger: opposable voxels}`` (:func:`opposable_voxels`); empty without orientation bins.
-
-    """
+    """Everything drawn for one hand (see :func:`build_scene`; ``visual_urdf`` None: ``hand.urdf``'s text)."""
 
     hand: HandModel
     q: np.ndarray
@@ -215,7 +201,7 @@ def evaluated_scene(
 ) -> tuple[DesignScene, ChainEvaluation]:
     """Evaluate ``spec``'s chains on ``hand`` (:func:`~hand_design.hand_metrics.evaluate_chains`); their scene.
 
-    ``options`` are :func:`build_scene`'s keyword arguments from ``points`` on. Returns the scene and the evaluation.
+    ``options`` are :func:`build_scene`'s keyword arguments from ``points`` on.
     """
     chains = spec.build(hand)
     ev = evaluate_chains(hand, chains, sampling)
@@ -241,7 +227,9 @@ def paper_scene(
     ``settings`` default to the paper's; ``q`` gives joint values [rad] per chain, the others take ``pose_name``.
     """
     hand = HandModel.from_parameters(params)
-    full = chain_configuration(hand, {**pose(pose_name, hand), **(q or {})})
+    full = hand.neutral()  # each chain at its value in ``q``, else in the pose
+    for chain, v in {**pose(pose_name, hand), **(q or {})}.items():
+        full[list(hand.chain(chain).idx_q)] = v
     scene, _ = evaluated_scene(
         hand, HandSpec.paper(params), settings or Sampling.paper(), q=full, points=points, label=label, offset=offset
     )
