@@ -76,11 +76,8 @@ def temporary_target(name: str) -> str | None:
 def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str] | None = None) -> list[Path]:
     """Remove and return the temporary files :func:`atomic_open` left in ``directory`` (a writer killed mid-write).
 
-    Only those of names matching one of the ``fnmatch`` patterns ``targets`` (all when None).
-
-    Raises:
-        OutputError: A temporary file cannot be removed.
-
+    Only those of names matching one of the ``fnmatch`` patterns ``targets`` (all when None). Raises OutputError
+    when a temporary file cannot be removed.
     """
     d = Path(directory)
     removed = []
@@ -107,11 +104,7 @@ def output_lock(directory: str | os.PathLike[str]) -> Iterator[Path]:
     """Hold the advisory lock (``flock`` on ``directory/.lock``) of an output folder for the block; re-entrant.
 
     Yields the lock file. Without ``flock`` (some network file systems) a warning is logged and the block runs
-    unlocked.
-
-    Raises:
-        OutputError: Another process holds the lock, or the lock file cannot be created.
-
+    unlocked. Raises OutputError when another process holds the lock, or the lock file cannot be created.
     """
     d = Path(directory)
     path = d / LOCK_NAME

@@ -113,12 +113,10 @@ class Chain:
 
 def set_joint_value(jmodel: JointModel, q: np.ndarray, value: float) -> None:
     """Write one-DoF joint value ``value`` into the configuration ``q`` (a mimic joint: its driver's slot)."""
-    i = jmodel.idx_q
-    nq = jmodel.nq
+    i, nq = jmodel.idx_q, jmodel.nq
     if nq in (0, 1):  # a native mimic joint reads its driver's coordinate
         q[i] = value
     elif nq == 2:  # continuous joint: (cos, sin)
-        q[i] = math.cos(value)
-        q[i + 1] = math.sin(value)
+        q[i], q[i + 1] = math.cos(value), math.sin(value)
     else:  # pragma: no cover - rejected by make_chain
         raise ModelError(f"joint with nq={nq} is not a one-DoF joint")

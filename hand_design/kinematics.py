@@ -193,10 +193,10 @@ class ChainKinematics:
             b = len(ax_f[sl])
             out = np.empty((b, n_in, m, 3))
             rel = inner_pts[None, :, None, :] - org_f[sl][:, None, :, :]  # (b, n_in, e, 3)
+            cols = lin_f[sl][:, None] + np.cross(ax_f[sl][:, None], rel)
             if one_to_one:
-                out[:, :, :k, :] = lin_f[sl][:, None] + np.cross(ax_f[sl][:, None], rel)
+                out[:, :, :k, :] = cols
             else:
-                cols = lin_f[sl][:, None] + np.cross(ax_f[sl][:, None], rel)
                 out[:, :, :k, :] = 0.0
                 for e, a in enumerate(outer.column_axes):
                     out[:, :, a, :] += cols[:, :, e, :]

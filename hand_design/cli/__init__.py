@@ -28,12 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``hand-design``."""
     parser = _Parser(prog=PROG, description="Kinematic design of multi-fingered robot hands from potential dexterity.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-
-    design.register(sub)
-    study.register(sub)
-    optimise.register(sub)
-    model.register(sub)
-    model.register_compare(sub)
+    for register in (design.register, study.register, optimise.register, model.register, model.register_compare):
+        register(sub)
     show.register(sub)
     return parser
 

@@ -92,9 +92,7 @@ def _mimics(items: list[str]) -> dict[str, tuple[str, float, float]]:
 def source_from_args(args: argparse.Namespace, file: str | None = None) -> HandSource:
     """The model file (``file``, else ``args.file``), its ``--arg`` values and ``--mimic`` overrides.
 
-    Raises:
-        InvalidParameterError: An ``--arg`` is not ``NAME:=VALUE``, or is given for a model that is no template.
-
+    Raises InvalidParameterError when an ``--arg`` is not ``NAME:=VALUE``, or is given for a model that is no template.
     """
     path = Path(file if file is not None else args.file)
     return HandSource(
@@ -110,9 +108,7 @@ def load_model(args: argparse.Namespace, file: str | None = None) -> HandModel:
 def spec_from_args(hand: HandModel, args: argparse.Namespace) -> HandSpec:
     """The chains of the tips (``--tip``), the thumb, the base, holds, ranges, tip offsets and pad normals.
 
-    Raises:
-        InvalidParameterError: No ``--tip``; the thumb also given as a ``--tip``; a bad value.
-
+    Raises InvalidParameterError for no ``--tip``, the thumb also given as a ``--tip``, or a bad value.
     """
     tips = list(args.tips or [])
     if not tips:

@@ -282,11 +282,8 @@ def orientation_from_args(args: argparse.Namespace) -> tuple[int, float]:
 def sampling_from_args(args: argparse.Namespace, base: Sampling | None = None) -> Sampling:
     """``base`` (default ``Sampling()``) with the sampling flags ``args`` has and gives; degrees become radians.
 
-    ``--step`` sets every chain's step, ``--thumb-step`` the thumb's and ``--finger-step`` the fingers'.
-
-    Raises:
-        InvalidParameterError: A flag's value is no number or out of its range (the message names the flag).
-
+    ``--step`` sets every chain's step, ``--thumb-step`` the thumb's and ``--finger-step`` the fingers'. Raises
+    InvalidParameterError when a flag's value is no number or out of its range (the message names the flag).
     """
     base = Sampling() if base is None else base
     flags = {k: v for k, v in vars(args).items() if v is not None}

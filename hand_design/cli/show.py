@@ -47,9 +47,7 @@ POINTS_RANGE = (10, 1_000_000)
 def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
     """Lengths of case ``case``'s optimum in the ``summary.json`` at ``path``; None when it has no such case.
 
-    Raises:
-        InvalidParameterError: The file cannot be read, is no summary, or its optimum does not fit ``hand``.
-
+    Raises InvalidParameterError when the file cannot be read, is no summary, or its optimum does not fit ``hand``.
     """
 
     def bad(why: str) -> InvalidParameterError:
@@ -215,12 +213,10 @@ def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
             atomic_write_text(args.html, with_legend(vis.static_html(), legend_html(scenes, color_by, scale)))
             print(f"wrote {args.html}")
             return 0
-        try:  # the URL line included: a signal may arrive as soon as it is out
+        with contextlib.suppress(KeyboardInterrupt):  # the URL line included: a signal may come as soon as it is out
             print(f"meshcat: {server.web_url}  (Ctrl-C to stop)", flush=True)
             while server.process.poll() is None:
                 time.sleep(0.2)
-        except KeyboardInterrupt:
-            pass
     return 0
 
 

@@ -40,8 +40,7 @@ def iter_kinematics(
     m = chain.dof
     # Jacobian columns of the path -> columns of the sampled joints. A native mimic's motion is
     # already in its driver's column (same idx_v), so only the drivers' own columns are read then.
-    native = any(p.native for p in chain.path)
-    if native:
+    if any(p.native for p in chain.path):
         cols = list(chain.idx_v)
         mix = np.eye(m)
     else:
@@ -53,7 +52,6 @@ def iter_kinematics(
     fid = chain.tip_frame_id
     offset = np.asarray(chain.tip_offset)
     has_offset = bool(np.any(offset != 0.0))
-    frame = pin.LOCAL_WORLD_ALIGNED
     total = grid.size if limit is None else min(limit, grid.size)
     configs = itertools.islice(itertools.product(*grid.values), total)
     for p, jm in zip(chain.path, jms):  # held joints once
@@ -75,7 +73,7 @@ def iter_kinematics(
                 if not p.held:
                     set_joint_value(jm, q, float(p.model_values(np.array([values[p.axis]]))[0]))
             pin.framesForwardKinematics(model, data, q)
-            j6 = pin.computeFrameJacobian(model, data, q, fid, frame)
+            j6 = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
             world = data.oMf[fid]
             lin = j6[:3, cols] @ mix
             if has_offset:  # velocity of a point r = R_f offset away from the frame origin: v + w x r

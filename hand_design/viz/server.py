@@ -5,6 +5,7 @@ It runs in its own session and exits when its parent dies, however it dies: it w
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -45,10 +46,8 @@ def _main(argv: list[str]) -> None:  # pragma: no cover - runs in the server sub
     bridge = LoopbackBridge(host=HOST)
     print(f"zmq_url={bridge.zmq_url}", flush=True)  # noqa: T201 (read by MeshcatServer.start)
     print(f"web_url={bridge.web_url}", flush=True)  # noqa: T201
-    try:
+    with contextlib.suppress(KeyboardInterrupt):
         bridge.run()
-    except KeyboardInterrupt:
-        pass
 
 
 @dataclass
@@ -99,10 +98,8 @@ class MeshcatServer:
     def stop(self) -> None:
         """Stop the server and reap it (no orphan is left)."""
         if self.process.poll() is None:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.process.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
             try:
                 self.process.wait(timeout=5)
             except subprocess.TimeoutExpired:
