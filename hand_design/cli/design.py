@@ -71,13 +71,12 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
-    t = out["thumb"]
     bins = hm.bins
     oriented = f", {bins} orientation bins, opposition {out['opposition_deg']:g} deg" if bins else ""
     print(f"voxel size {hm.voxel_size:g}, engine {hm.engine}{oriented}")
     head = f"{'chain':<8}{'lengths':<20}{'configs':>10}{'W':>12}{'volume':>10}{'s':>8}"
     print(head + (f"{'reach idx':>10}" if bins else "") + f"{'overlap':>10}" + (f"{'opposable':>11}" if bins else ""))
-    rows = [("thumb", t, None)] + [(n, f, f["overlap"]) for n, f in out["fingers"].items()]
+    rows = [("thumb", out["thumb"], None)] + [(n, f, f["overlap"]) for n, f in out["fingers"].items()]
     for name, m, ovr in rows:
         lengths = "/".join(f"{x:.2f}" for x in m["lengths"])
         reach = f"{m['reachability_index']:10.4f}" if bins else ""

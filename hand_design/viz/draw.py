@@ -169,12 +169,11 @@ def draw(
         point_size = float(np.linalg.norm(hi - lo)) * POINT_SIZE_FRACTION or 0.008
     if color_by == "reachability" and scale is None:
         scale = color_scale([scene])
-    lines = [_draw_hand(vis, scene, prefix)]
     colors = chain_colors(scene)
-    for chain, cloud in scene.clouds.items():
-        lines.append(
-            _draw_workspace(vis, f"{prefix}workspace/{chain}", cloud, colors[chain], point_size, scale, color_by)
-        )
+    lines = [_draw_hand(vis, scene, prefix)] + [
+        _draw_workspace(vis, f"{prefix}workspace/{chain}", cloud, colors[chain], point_size, scale, color_by)
+        for chain, cloud in scene.clouds.items()
+    ]
     lines += _draw_boxes(vis, scene, prefix)
     if root and np.any(scene.offset):
         vis[root].set_transform(tf.translation_matrix(scene.offset))
