@@ -125,7 +125,8 @@ def _check_includes(path: Path) -> dict[str, Path]:
         raise ModelError(f"{str(path)!r} is no MJCF model: its root element is <{tag}>, not <mujoco>")
     trees = [path.parent.resolve()]
     prefixed = {text: target for text, target in includes if installed_path(text) is not None}
-    todo, count = [((path.resolve(),), text, target) for text, target in includes], 0
+    todo: list[tuple[tuple[Path, ...], str, Path]] = [((path.resolve(),), text, target) for text, target in includes]
+    count = 0
     while todo:
         chain, text, target = todo.pop()
         parent = chain[-1]

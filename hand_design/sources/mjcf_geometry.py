@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Collection
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -117,4 +118,4 @@ def _sticks(m: Any, model: PinModel, geometry: GeometryModel, drawn: set[int], b
 def mjcf_visual(path: str | os.PathLike[str], model: PinModel) -> GeometryModel:
     """The visual geometry of MJCF file ``path`` on the hand's ``model`` (see :func:`mujoco_geometry`)."""
     bare: set[str] = set()
-    return mujoco_geometry(compile_mjcf(path, bare), model, bare)
+    return mujoco_geometry(compile_mjcf(Path(path), bare), model, bare)
