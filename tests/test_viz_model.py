@@ -199,3 +199,26 @@ def test_mjcf_model_scene_draws_its_geoms(tmp_path):
     assert visual.ngeoms == len(ET.fromstring(FINGER_MJCF).findall(".//geom")) == 3
     assert sc.clouds["tip"].voxels.count == ev.metrics["tip"].voxels.count > 0
     assert sc.overlaps == {} and sc.thumb is None
+
+
+def test_a_hand_on_a_base_frame_is_drawn_where_its_clouds_are():
+    """With a base below the wrist (clouds in the base frame), the hand is drawn moved by the base's inverse: the
+    tip frame drawn at q is where the chain's own kinematics put the tip, at a wrist angle that is not 0."""
+    import pinocchio as pin
+
+    from hand_design import HandModel
+    from hand_design.sampling import Sampling
+    from hand_design.spec import HandSpec
+    from hand_design.viz.scene import model_scene
+
+    hand = HandModel.from_urdf(FIXTURES / "three_finger.urdf")
+    spec = HandSpec.from_tips(["f3_tip"], base="hand")
+    sc, _ = model_scene(hand, spec, Sampling(step=math.radians(30)), joint_values={"wrist": 0.3})
+    data = hand.model.createData()
+    pin.framesForwardKinematics(hand.model, data, sc.q)
+    drawn = sc.base @ data.oMf[hand.model.getFrameId("f3_tip")].homogeneous
+    np.testing.assert_allclose(sc.base @ data.oMf[hand.model.getFrameId("hand")].homogeneous, np.eye(4), atol=1e-12)
+    chain = hand.make_chain("f3", "f3_tip", base="hand")
+    values = {n: sc.q[hand.model.joints[hand.model.getJointId(n)].idx_q] for n in chain.joint_names}
+    np.testing.assert_allclose(drawn[:3, 3], hand.tip_position(chain, values), atol=1e-12)
+    assert not np.allclose(sc.base, np.eye(4))  # the wrist turns the base

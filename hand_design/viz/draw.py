@@ -78,6 +78,7 @@ def _draw_hand(vis: Visualizer, scene: DesignScene, prefix: str) -> str:
     if visual is None:
         return f"{prefix}hand: not drawn ({error})"
     draw_model(vis, scene.hand.model, visual, scene.q, f"{prefix}hand")
+    vis[f"{prefix}hand"].set_transform(scene.base)  # the hand's base frame on the clouds' origin
     meshes = sum(1 for o in visual.geometryObjects if o.meshPath and o.meshPath.upper() not in _PRIMITIVES)
     text = f"{prefix}hand: {scene.label or 'design'} ({visual.ngeoms} visual geometries, {meshes} from mesh files)"
     if scene.missing_meshes:
@@ -185,7 +186,8 @@ def scene_points(scenes: Sequence[DesignScene], *, workspace_voxels: bool = Fals
     parts = []
     for sc in scenes:
         visual, _ = scene_geometry(sc)
-        parts.append(hand_points(sc.hand.model, visual, sc.q) + sc.offset)
+        hand = hand_points(sc.hand.model, visual, sc.q)
+        parts.append(hand @ sc.base[:3, :3].T + sc.base[:3, 3] + sc.offset)
         parts += [c.points + sc.offset for c in sc.clouds.values()]
         boxes = [*sc.overlaps.values(), *((c.voxels for c in sc.clouds.values()) if workspace_voxels else ())]
         for vox in boxes:

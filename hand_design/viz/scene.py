@@ -98,6 +98,7 @@ class DesignScene:
     opposable: Mapping[str, VoxelSet] = field(default_factory=dict)
     opposition: float | None = None
     thumb: str | None = None
+    base: np.ndarray = field(default_factory=lambda: np.eye(4))  # world -> the chains' base frame at ``q``
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
 
@@ -193,7 +194,17 @@ def build_scene(
         opposable=opp,
         opposition=opposition if opp else None,
         thumb=thumb,
+        base=_base_inverse(hand, next(iter(chains.values())), q),
     )
+
+
+def _base_inverse(hand: HandModel, chain: Chain, q: np.ndarray) -> np.ndarray:
+    """The 4 x 4 transform from the world to ``chain``'s base frame at ``q``: the clouds are in the base frame."""
+    import pinocchio as pin
+
+    data = hand.model.createData()
+    pin.framesForwardKinematics(hand.model, data, np.asarray(q, dtype=float))
+    return np.asarray(data.oMf[chain.base_frame_id].inverse().homogeneous)
 
 
 def evaluated_scene(
