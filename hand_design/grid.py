@@ -25,6 +25,9 @@ DIVISION_TOLERANCE = 1e-9
 #: Looser tolerance for limits written with few digits (URDF limits in radians such as 2.0943951 = 119.99999986
 #: deg): within it the range is sampled evenly from end to end (``numpy.linspace``).
 LIMIT_DIGITS_TOLERANCE = 1e-6
+#: Absolute tolerance [rad] on a revolute range being a whole number of steps: limits written in radians with few
+#: digits (1.5708 for 90 deg) are sampled end to end, with that number of intervals (docs/method.md, "Sampling").
+LIMIT_RADIANS_TOLERANCE = 1e-4
 #: Smallest joint step, in the unit it is given in (rad, degrees on the command line, model length units for
 #: prismatic joints): finer steps give sample counts that are meaningless or not representable (1e-320 rad).
 MIN_STEP = 1e-9
@@ -52,12 +55,19 @@ def check_step(value: object, what: str = "joint step") -> float:
     return v
 
 
+def _tolerance(ratio: float, step: float, *, linear: bool) -> float:
+    """Tolerance on ``ratio = span / step`` being whole: relative, and for a revolute joint at least 1e-4 rad."""
+    relative = LIMIT_DIGITS_TOLERANCE * max(1.0, abs(ratio))
+    return relative if linear else max(relative, min(0.5, LIMIT_RADIANS_TOLERANCE / step))
+
+
 def _division_error(joint: str, lower: float, upper: float, step: float, *, fit: bool) -> GridError:
     lo, hi, st = math.degrees(lower), math.degrees(upper), math.degrees(step)
     span = hi - lo
     message = (
-        f"joint step {st:g} deg does not divide the range of {joint} [{lo:g}, {hi:g}] deg (span {span:g} deg); "
-        f"use a step that divides {span:g}"
+        f"joint step {st:.10g} deg does not divide the range of {joint} [{lo:.10g}, {hi:.10g}] deg "
+        f"(span {span:.10g} deg = {(upper - lower) / step:.8g} steps, not within {LIMIT_RADIANS_TOLERANCE:g} rad of "
+        f"a whole number of steps); use a step that divides {span:.10g}"
     )
     if fit:
         message += (
@@ -75,10 +85,10 @@ def _coarse_error(joint: str, lower: float, upper: float, step: float, *, linear
         name, fix = f"prismatic joint {joint!r}", ("linear_step", "hold")
     else:
         lo, hi = math.degrees(lower), math.degrees(upper)
-        what, unit, name, fix = f"joint step {math.degrees(step):g} deg", " deg", joint, ("step", "hold")
+        what, unit, name, fix = f"joint step {math.degrees(step):.10g} deg", " deg", joint, ("step", "hold")
     message = (
-        f"{what} is larger than the range of {name} [{lo:g}, {hi:g}]{unit} (span {hi - lo:g}{unit}); "
-        f"use a step of at most {hi - lo:g}{unit}, or give {joint} one sample: hold it at a value (hold=) "
+        f"{what} is larger than the range of {name} [{lo:.10g}, {hi:.10g}]{unit} (span {hi - lo:.10g}{unit}); "
+        f"use a step of at most {hi - lo:.10g}{unit}, or give {joint} one sample: hold it at a value (hold=) "
         "or give it a zero-width range"
     )
     if fit:
@@ -106,7 +116,7 @@ def _ratio(joint: str, lower: float, upper: float, step: float, *, linear: bool 
             value=step,
             fix=("ranges", "step"),
         )
-    if span > 0 and ratio < 1.0 - LIMIT_DIGITS_TOLERANCE and not fit:
+    if span > 0 and ratio < 1.0 - _tolerance(ratio, step, linear=linear) and not fit:
         raise _coarse_error(joint, lower, upper, step, linear=linear, fit=fit is False)
     return ratio
 
@@ -159,16 +169,17 @@ def check_grid_size(
 def _fitted_count(name: str, lo: float, hi: float, step: float, fit: bool | None, kind: str) -> int:
     """Samples of a range at ``step``; with ``fit``, at the largest step below that divides it (too coarse: 2)."""
     ratio = _ratio(name, lo, hi, step, linear=kind == "prismatic", fit=fit)
-    coarse = hi > lo and ratio < 1.0 - LIMIT_DIGITS_TOLERANCE  # only with fit: else _ratio raised
+    tolerance = _tolerance(ratio, step, linear=kind == "prismatic")
+    coarse = hi > lo and ratio < 1.0 - tolerance  # only with fit: else _ratio raised
     k = round(ratio)
-    if not coarse and k >= 0 and abs(ratio - k) <= LIMIT_DIGITS_TOLERANCE * max(1.0, abs(ratio)):
+    if not coarse and k >= 0 and abs(ratio - k) <= tolerance:
         return k + 1
     if fit:
         return math.ceil(ratio) + 1
     if kind == "prismatic" and fit is not None:
         raise InvalidParameterError(
-            f"linear step {step:g} does not divide the range of prismatic joint {name!r} "
-            f"[{lo:g}, {hi:g}] (span {hi - lo:g}); use a step that divides it, give a range, "
+            f"linear step {step:.10g} does not divide the range of prismatic joint {name!r} "
+            f"[{lo:.10g}, {hi:.10g}] (span {hi - lo:.10g}); use a step that divides it, give a range, "
             "or fit the step (fit_step=True)",
             name=name,
             value=step,
@@ -241,6 +252,11 @@ class JointGrid:
     def shape(self) -> tuple[int, ...]:
         """Number of samples of each joint."""
         return tuple(len(v) for v in self.values)
+
+    @property
+    def steps(self) -> tuple[float | None, ...]:
+        """The step each joint is sampled at (fitted or not; None for one sample), in the joint's unit."""
+        return tuple(float(v[-1] - v[0]) / (len(v) - 1) if len(v) > 1 else None for v in self.values)
 
     @property
     def size(self) -> int:

@@ -110,6 +110,20 @@ def _step_warnings(hand: HandModel, chains: Mapping[str, Chain], ev: ChainEvalua
     return warnings
 
 
+def unit_warnings(chains: Mapping[str, Chain]) -> list[str]:
+    """One line per chain whose sampled joints mix prismatic and revolute ones: its W mixes units."""
+    warnings = []
+    for t, c in chains.items():
+        slides = [j for j, k in zip(c.joint_names, c.kinds) if k == "prismatic"]
+        if slides and len(slides) < len(c.kinds):
+            warnings.append(
+                f"tip {t!r}: W mixes units (metres and radians): the chain samples prismatic joints "
+                f"{', '.join(slides)} beside revolute ones; hold them or start the chain below them (base) for W "
+                "in one unit"
+            )
+    return warnings
+
+
 def _length(hand: HandModel, chains: Mapping[str, Chain], sampling: Sampling) -> tuple[float, str]:
     if sampling.length is not None:
         return float(sampling.length), "given"
@@ -157,6 +171,7 @@ def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMe
         thumb=thumb,
         overlaps=overlaps,
         samples={t: g.shape for t, g in ev.grids.items()},
+        steps={t: g.steps for t, g in ev.grids.items()},
         step=sampling.step,
         linear_step=sampling.linear_step,
         voxel_size=voxel,
@@ -165,7 +180,7 @@ def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMe
         length=ln,
         length_source=length_source,
         engine=ev.engine,
-        warnings=tuple(_step_warnings(hand, chains, ev, sampling)),
+        warnings=tuple(_step_warnings(hand, chains, ev, sampling) + unit_warnings(chains)),
         reachability=reachability,
         opposable=opposable,
         bins=sampling.bins,

@@ -45,6 +45,7 @@ class HandMetrics:
     terms: Terms | None = None
     finger_terms: str = "mean"
     couplings: tuple[Coupling, ...] = ()
+    steps: dict[str, tuple[float | None, ...]] = field(default_factory=dict)
 
     def normalised(self, tip: str) -> dict[str, float]:
         """``{"volume", "manipulability", "sensitivity", "overlap"?, "opposable"?}`` of ``tip`` / L^3, L^r, L, L^3."""
@@ -75,6 +76,7 @@ class HandMetrics:
                 "joint_types": list(c.kinds),
                 "ranges": ranges,
                 "samples": list(self.samples[tip]),
+                "steps": self._steps(tip),
                 "held": {j: _rounded(math.degrees(v)) for j, v in c.held},
                 "mimic": {j: {"joint": d, "multiplier": s, "offset": o} for j, (d, s, o) in c.mimic().items()},
                 "configurations": m.n_configurations,
@@ -109,6 +111,19 @@ class HandMetrics:
             "tips": tips,
             **({} if self.terms is None else {"terms": self.terms_dict()}),
         }
+
+    def _steps(self, tip: str) -> list[float | None]:
+        """The steps ``tip``'s joints are sampled at, as ``ranges``: degrees, model units if prismatic."""
+        kinds = self.definitions[tip].kinds
+        steps = self.steps.get(tip, (None,) * len(kinds))
+        return [s if s is None or k == "prismatic" else _rounded(math.degrees(s)) for s, k in zip(steps, kinds)]
+
+    def _step_note(self, tip: str, step: float | None, kind: str) -> str:
+        """`` (6.43 deg)`` for a step of ``tip`` that differs from the one asked for (fitted), else nothing."""
+        asked = self.linear_step if kind == "prismatic" else math.degrees(self.chains[tip].joint_step)
+        shown = "" if step is None else f"{step:.6g}"
+        unit = "" if kind == "prismatic" else " deg"
+        return "" if asked is None or shown in ("", f"{asked:.6g}") else f" ({shown}{unit})"
 
     def terms_dict(self) -> dict[str, object]:
         """The objective's terms (NaN as None), the feasibility and the finger aggregate, JSON-ready."""
@@ -147,9 +162,10 @@ class HandMetrics:
                 f"{n['volume']:>10.4g}{e['sensitivity']:>10.4g}{n['sensitivity']:>8.4g}{reach}{ovr}{opp}"
             )
         for tip, e in d["tips"].items():
-            joints = zip(e["joints"], e["joint_types"], e["ranges"], e["samples"])
+            joints = zip(e["joints"], e["joint_types"], e["ranges"], e["samples"], e["steps"])
             parts = [
-                f"{j} [{lo:g}, {hi:g}]{'' if kind == 'prismatic' else ' deg'} x{n}" for j, kind, (lo, hi), n in joints
+                f"{j} [{lo:g}, {hi:g}]{'' if kind == 'prismatic' else ' deg'} x{n}{self._step_note(tip, st, kind)}"
+                for j, kind, (lo, hi), n, st in joints
             ]
             parts += [f"{j} = {c['multiplier']:g} * {c['joint']} + {c['offset']:g}" for j, c in e["mimic"].items()]
             parts += [f"{j} held at {v:g} deg" for j, v in e["held"].items()]

@@ -624,7 +624,7 @@ def test_cli_json_structure_and_degree_ranges(capsys):
     assert captured.err.splitlines() == [f"warning: {w}" for w in out["warnings"]]
     assert list(out["tips"]) == [*TIPS[1:], TIPS[0]]  # the fingers, then the thumb
     # per tip, now also held joints, rank, measure, reach and normalised metrics
-    keys = {"joints", "joint_types", "ranges", "samples", "mimic", "configurations", "manipulability"}
+    keys = {"joints", "joint_types", "ranges", "samples", "steps", "mimic", "configurations", "manipulability"}
     keys |= {"voxels", "volume", "sensitivity"}
     keys |= {"held", "rank", "workspace_dimension", "manipulability_measure", "reach", "normalised"}
     assert set(out["tips"]["f1_tip"]) == keys

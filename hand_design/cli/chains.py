@@ -151,7 +151,8 @@ def spec_from_args(hand: HandModel, args: argparse.Namespace) -> HandSpec:
 
 def hand_from_args(args: argparse.Namespace, hand: HandModel | None = None) -> ModelChoice:
     """The model (loaded unless given), its spec and the sampling of the parsed options."""
-    sampling = sampling_from_args(args)  # the flags' values are checked before the model is read
+    # a model's steps are fitted to its ranges unless --exact-step; the flags' values are checked before it is read
+    sampling = sampling_from_args(args, Sampling(fit_step=not getattr(args, "exact_step", False)))
     hand = load_model(args) if hand is None else hand
     return ModelChoice(hand, spec_from_args(hand, args), sampling)
 
@@ -216,10 +217,16 @@ def add_model_args(p: argparse.ArgumentParser, *, thumb_flag: str = "--thumb", l
     p.add_argument(
         "--voxel", metavar="SIZE", help="voxel edge in model units (default: the largest fingertip reach / 40)"
     )
-    p.add_argument(
+    exact = p.add_mutually_exclusive_group()
+    exact.add_argument(
         "--fit-step",
         action="store_true",
-        help="sample a range the step does not divide evenly, with the largest step below it that does",
+        help="sample a range the step does not divide with the largest step below it that does (the default)",
+    )
+    exact.add_argument(
+        "--exact-step",
+        action="store_true",
+        help="refuse a range the step does not divide (within 1e-4 rad) instead of fitting the step to it",
     )
     add_orientation_args(p)
     add_options(p, "engine")
