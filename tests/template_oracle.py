@@ -22,8 +22,10 @@ Given a design-space TOML (``[hand] model = "x.urdf.xacro"``, see
    * its *independent* joints are the drivers of its moving path joints (a
      mimic follower is driven by its master), in order of first appearance;
    * each is sampled from its URDF lower to upper limit, both ends included,
-     with n = ceil(span / step - 1e-9) equal intervals (the largest step <= the
-     given one that divides the span evenly; ``step_deg`` in radians);
+     in n equal intervals: n = round(span / step) when the span is within
+     1e-4 rad of n steps (limits written in radians, 1.5708), else
+     n = ceil(span / step - 1e-9) (the largest step <= the given one that
+     divides the span evenly; ``step_deg`` in radians);
    * per configuration (``pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED)``,
      first 3 rows, then ``pin.updateFramePlacement``): the tip position p; the
      reduced Jacobian Jc, one column per independent joint (a follower's column
@@ -236,13 +238,15 @@ class ChainMetrics(NamedTuple):
 
 
 def joint_grid(lower: float, upper: float, step: float) -> np.ndarray:
-    """``lower`` to ``upper``, both included, in n = ceil(span/step - 1e-9) equal intervals."""
+    """``lower`` to ``upper``, both included, in n equal intervals: round(span/step) within 1e-4 rad, else ceil."""
     span = upper - lower
     if span < 0:
         raise ValueError(f"joint range [{lower}, {upper}] is empty")
     if span == 0:
         return np.array([lower])
-    n = math.ceil(span / step - 1e-9)
+    n = round(span / step)
+    if n < 1 or abs(span - n * step) > 1e-4:
+        n = math.ceil(span / step - 1e-9)
     return np.linspace(lower, upper, n + 1)
 
 

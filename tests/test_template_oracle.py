@@ -128,6 +128,8 @@ def test_joint_grid_fits_the_step_and_keeps_both_ends():
     assert len(g) == 16
     np.testing.assert_allclose(np.diff(g), math.radians(10), rtol=1e-14)
     assert list(oracle.joint_grid(0.2, 0.2, 0.1)) == [0.2]
+    # limits in radians: 1.5708 is 6 steps of 15 deg to within 1.2e-5 rad: 6 intervals, not 7
+    np.testing.assert_allclose(oracle.joint_grid(0.0, 1.5708, math.radians(15)), np.linspace(0, 1.5708, 7), atol=0)
 
 
 def test_finger_chain_matches_closed_form(tmp_path):

@@ -130,6 +130,9 @@ def test_exact_step_refuses_in_one_line(model_file, capsys):
     assert main(["evaluate-model", str(model_file), "--tip", "tip", "--exact-step"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "joint step 10 deg does not divide the range of j1" in err[0]
+    assert err[0].endswith(
+        "(on the command line: --range JOINT LO HI, --fit-step (a model file's default: drop --exact-step))"
+    )
     with pytest.raises(SystemExit) as info:
         main(["evaluate-model", str(model_file), "--tip", "tip", "--exact-step", "--fit-step"])
     assert info.value.code == 2

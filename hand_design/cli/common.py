@@ -26,7 +26,7 @@ EXIT_USAGE = 2
 #: The command-line flags of the library parameters named by :attr:`HandDesignError.fix`.
 FLAG_HINTS: dict[str, str] = {
     "ranges": "--range JOINT LO HI",
-    "fit_step": "--fit-step",
+    "fit_step": "--fit-step (a model file's default: drop --exact-step)",
     "hold": "--hold JOINT=DEG",
     "mimic": "--mimic JOINT=MASTER:MULT:OFFSET",
     "linear_step": "--linear-step SIZE",
