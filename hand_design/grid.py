@@ -124,6 +124,8 @@ def _ratio(joint: str, lower: float, upper: float, step: float, *, linear: bool 
 def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint") -> int:
     """Number of samples ``lower + k * step`` up to ``upper``; ``step`` must divide the range (zero width: one).
 
+    A range within 1e-4 rad of a whole number of steps divides (:data:`LIMIT_RADIANS_TOLERANCE`).
+
     Raises:
         GridError: ``step`` is no finite number >= :data:`MIN_STEP`, exceeds a non-empty range or does not divide
             it; the range is not finite.
