@@ -7,11 +7,13 @@ import json
 import sys
 from typing import Any
 
+from .._io import atomic_write_text
 from ..hand_metrics import evaluate_hand
 from ..model import HandModel
 from ..params import to_degrees
 from ..sampling import Sampling
 from ..spec import HandSpec
+from ..urdf import generate_urdf, validate_urdf
 from .common import (
     add_design_args,
     add_options,
@@ -22,9 +24,6 @@ from .common import (
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
-    from .._io import atomic_write_text
-    from ..urdf import generate_urdf, validate_urdf
-
     params = params_from_args(args)
     text = generate_urdf(params)
     validate_urdf(text)
@@ -72,13 +71,12 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
-    t = out["thumb"]
     bins = hm.bins
     oriented = f", {bins} orientation bins, opposition {out['opposition_deg']:g} deg" if bins else ""
     print(f"voxel size {hm.voxel_size:g}, engine {hm.engine}{oriented}")
     head = f"{'chain':<8}{'lengths':<20}{'configs':>10}{'W':>12}{'volume':>10}{'s':>8}"
     print(head + (f"{'reach idx':>10}" if bins else "") + f"{'overlap':>10}" + (f"{'opposable':>11}" if bins else ""))
-    rows = [("thumb", t, None)] + [(n, f, f["overlap"]) for n, f in out["fingers"].items()]
+    rows = [("thumb", out["thumb"], None)] + [(n, f, f["overlap"]) for n, f in out["fingers"].items()]
     for name, m, ovr in rows:
         lengths = "/".join(f"{x:.2f}" for x in m["lengths"])
         reach = f"{m['reachability_index']:10.4f}" if bins else ""

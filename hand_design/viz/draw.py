@@ -169,12 +169,11 @@ def draw(
         point_size = float(np.linalg.norm(hi - lo)) * POINT_SIZE_FRACTION or 0.008
     if color_by == "reachability" and scale is None:
         scale = color_scale([scene])
-    lines = [_draw_hand(vis, scene, prefix)]
     colors = chain_colors(scene)
-    for chain, cloud in scene.clouds.items():
-        lines.append(
-            _draw_workspace(vis, f"{prefix}workspace/{chain}", cloud, colors[chain], point_size, scale, color_by)
-        )
+    lines = [_draw_hand(vis, scene, prefix)] + [
+        _draw_workspace(vis, f"{prefix}workspace/{chain}", cloud, colors[chain], point_size, scale, color_by)
+        for chain, cloud in scene.clouds.items()
+    ]
     lines += _draw_boxes(vis, scene, prefix)
     if root and np.any(scene.offset):
         vis[root].set_transform(tf.translation_matrix(scene.offset))
@@ -245,10 +244,9 @@ def set_camera(
     # The camera object lives in a y-up frame: hand-frame (x, y, z) is (x, z, -y) there.
     cam = vis["/Cameras/default/rotated/<object>"]
     cam.set_property("position", [float(eye[0]), float(eye[2]), -float(eye[1])])
-    if near is not None:
-        cam.set_property("near", float(near))
-    if far is not None:
-        cam.set_property("far", float(far))
+    for key, value in (("near", near), ("far", far)):
+        if value is not None:
+            cam.set_property(key, float(value))
     vis["/Grid"].set_property("visible", False)
     vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
     vis["/Background"].set_property("bottom_color", [0.93, 0.94, 0.96])
