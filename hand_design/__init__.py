@@ -10,7 +10,7 @@ from .metrics import ChainMetrics, evaluate_chain
 from .model import HandModel
 from .mounts import FingerLayout, Mount
 from .orientation import OrientationBins
-from .pair_terms import PairTerms, evaluate_pair
+from .pair_terms import evaluate_pair
 from .params import DesignRule, JointRange
 from .urdf import generate_urdf, validate_urdf
 
@@ -28,7 +28,6 @@ __all__ = [
     "JointRange",
     "Mount",
     "OrientationBins",
-    "PairTerms",
     "__version__",
     "enumerate_designs",
     "evaluate_chain",

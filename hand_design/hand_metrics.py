@@ -22,7 +22,7 @@ from .model import HandModel
 from .orientation import opposable_count, opposing_masks
 from .sampling import Sampling
 from .spec import HandSpec
-from .terms import ChainValues, combine
+from .terms import ChainValues, Terms, combine
 from .typed import PinModel
 
 
@@ -120,6 +120,39 @@ def _length(hand: HandModel, chains: Mapping[str, Chain], sampling: Sampling) ->
     return ln, "mean base-to-tip distance at mid-range"
 
 
+def thumb_overlaps(
+    thumb: ChainMetrics, others: Mapping[str, ChainMetrics], opposition: float
+) -> tuple[dict[str, float], dict[str, float]]:
+    """The thumb's overlap volume with each other chain, and its opposable overlap with those with orientation masks.
+
+    The opposable overlaps (tolerance ``opposition`` [rad]) are empty when the thumb's voxels carry no masks.
+    """
+    tv, d3 = thumb.voxels, thumb.voxel_size**3
+    overlaps = {t: tv.intersection_count(m.voxels) * d3 for t, m in others.items()}
+    if tv.orientations is None:
+        return overlaps, {}
+    opp = opposing_masks(tv.bins, float(opposition))
+    oriented = {t: m.voxels for t, m in others.items() if m.voxels.orientations is not None}
+    return overlaps, {t: opposable_count(tv, v, opp) * d3 for t, v in oriented.items()}
+
+
+def chain_terms(
+    thumb: ChainMetrics,
+    fingers: Mapping[str, ChainMetrics],
+    overlaps: Mapping[str, float],
+    opposable: Mapping[str, float],
+    finger_terms: str,
+) -> Terms:
+    """:func:`~hand_design.terms.combine` of the chains' metrics and :func:`thumb_overlaps` (z2p: every finger's)."""
+
+    def values(m: ChainMetrics) -> ChainValues:
+        return ChainValues(m.manipulability, m.volume, m.sensitivity)
+
+    opp = {f: opposable[f] for f in fingers} if all(f in opposable for f in fingers) else None
+    over = {f: overlaps[f] for f in fingers}
+    return combine(values(thumb), {f: values(m) for f, m in fingers.items()}, over, opp, finger_terms=finger_terms)
+
+
 def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMetrics:
     """Evaluate every chain of ``spec`` on ``hand``, the thumb's (opposable) overlap with each finger, and the terms.
 
@@ -129,27 +162,15 @@ def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMe
     """
     chains = spec.build(hand)
     ev = evaluate_chains(hand, chains, sampling)
-    metrics, voxel, thumb, fingers = ev.metrics, ev.voxel_size, spec.thumb, list(spec.fingers)
+    metrics, thumb, fingers = ev.metrics, spec.thumb, list(spec.fingers)
     reachability = {t: m.reachability_index for t, m in metrics.items() if m.voxels.orientations is not None}
     overlaps: dict[str, float] = {}
     opposable: dict[str, float] = {}
     terms = None
     if thumb is not None:
-        tv = metrics[thumb].voxels
-        others = [t for t in metrics if t != thumb]
-        overlaps = {t: tv.intersection_count(metrics[t].voxels) * voxel**3 for t in others}
-        if thumb in reachability:
-            opp = opposing_masks(sampling.bins, sampling.opposition)
-            opposable = {t: opposable_count(tv, metrics[t].voxels, opp) * voxel**3 for t in others if t in reachability}
-        values = {t: ChainValues(m.manipulability, m.volume, m.sensitivity) for t, m in metrics.items()}
-        opp_f = {f: opposable[f] for f in fingers} if all(f in opposable for f in fingers) else None
-        terms = combine(
-            values[thumb],
-            {f: values[f] for f in fingers},
-            {f: overlaps[f] for f in fingers},
-            opp_f,
-            finger_terms=spec.finger_terms,
-        )
+        others = {t: m for t, m in metrics.items() if t != thumb}
+        overlaps, opposable = thumb_overlaps(metrics[thumb], others, sampling.opposition)
+        terms = chain_terms(metrics[thumb], {f: metrics[f] for f in fingers}, overlaps, opposable, spec.finger_terms)
     ln, length_source = _length(hand, chains, sampling)
     return HandMetrics(
         chains=metrics,
@@ -159,7 +180,7 @@ def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMe
         samples={t: g.shape for t, g in ev.grids.items()},
         step=sampling.step,
         linear_step=sampling.linear_step,
-        voxel_size=voxel,
+        voxel_size=ev.voxel_size,
         voxel_source=ev.voxel_source,
         reach=ev.reach,
         length=ln,

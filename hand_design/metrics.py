@@ -1,7 +1,4 @@
-"""Metrics of one chain: W, the workspace voxels and s (docs/method.md, "Metrics").
-
-The terms of a design pair are :mod:`hand_design.pair_terms`'s; the engines are :mod:`hand_design.engines`'s.
-"""
+"""Metrics of one chain: W, the workspace voxels and s (docs/method.md, "Metrics")."""
 
 from __future__ import annotations
 
@@ -18,11 +15,9 @@ from .engines.compiled import fill_voxels
 from .engines.reference import iter_kinematics
 from .exceptions import InvalidParameterError
 from .grid import JointGrid, check_step
-from .hand_parameters import HandParameters
 from .kinematics import ChainKinematics, measure_name
 from .model import HandModel
-from .orientation import bins_for, reachability
-from .params import FINGER_NAMES
+from .orientation import bins_for, popcount
 from .sampling import Sampling
 from .voxel_accumulator import VoxelAccumulator
 from .voxels import VOXEL_EPS, VoxelSet, check_voxel_size
@@ -72,7 +67,9 @@ class ChainMetrics:
         v = self.voxels
         if v.orientations is None or not v.count:
             return math.nan
-        return float(reachability(v.orientations, v.bins).mean())
+        count = getattr(np, "bitwise_count", None)  # numpy >= 2: 10 times faster than popcount
+        bits = popcount(v.orientations) if count is None else count(v.orientations).sum(axis=1, dtype=np.int64)
+        return float((bits / float(v.bins)).mean())
 
 
 def _manipulability_grid(chain: Chain, grid: JointGrid, invariance: bool) -> JointGrid:
@@ -182,27 +179,6 @@ def evaluate_chain(
         rank=r,
         measure=measure_name(r, c.dof),
     )
-
-
-def evaluate_thumb(
-    lengths: Sequence[float], settings: Sampling | None = None, params: HandParameters | None = None
-) -> ChainMetrics:
-    """Metrics of the thumb with ``lengths`` (other hand parameters from ``params``)."""
-    params = (HandParameters() if params is None else params).with_lengths(thumb=lengths)
-    return evaluate_chain(HandModel.from_parameters(params), "thumb", settings, lengths=params.thumb)
-
-
-def evaluate_fingers(
-    lengths: Sequence[float],
-    settings: Sampling | None = None,
-    params: HandParameters | None = None,
-    *,
-    fingers: Sequence[str] = FINGER_NAMES,
-) -> dict[str, ChainMetrics]:
-    """Metrics of every finger with phalanx ``lengths``, ``{finger: metrics}``."""
-    params = (HandParameters() if params is None else params).with_lengths(finger=lengths)
-    hand = HandModel.from_parameters(params)
-    return {f: evaluate_chain(hand, f, settings, lengths=params.finger) for f in fingers}
 
 
 def workspace_voxels(

@@ -1,7 +1,6 @@
-"""The objective's terms for any hand: a thumb T opposing fingers F (any number >= 1, any names).
+"""The objective's terms for any hand: a thumb opposing fingers (docs/method.md, "Terms of a design pair").
 
-See docs/method.md, "Terms of a design pair". Values may be floats or NumPy arrays (one hand, or a table of
-design pairs); sums run over the fingers in their given order, so the paper's terms are reproduced to the bit.
+Values may be floats or arrays (a table of design pairs); sums run over the fingers in their given order.
 """
 
 from __future__ import annotations
@@ -29,7 +28,10 @@ class ChainValues(NamedTuple):
 
 
 class Terms(NamedTuple):
-    """The objective's terms of one hand (floats) or of a table of designs (arrays)."""
+    """The objective's terms of one hand (floats) or of a table of designs (arrays), with the overlaps they took.
+
+    ``opposable`` is empty when z2p is NaN (no orientation masks).
+    """
 
     z1: Any
     z2w: Any
@@ -38,6 +40,8 @@ class Terms(NamedTuple):
     z3: Any
     z2p: Any
     feasible: Any
+    overlaps: Mapping[str, Any]
+    opposable: Mapping[str, Any]
 
     def as_dict(self) -> dict[str, float]:
         """``{"z1": .., "z2w": .., "z2o": .., "z2": .., "z3": .., "z2p": ..}`` (floats)."""
@@ -109,4 +113,4 @@ def combine(
     feasible = np.logical_and.reduce([np.asarray(overlaps[f]) > 0 for f in names])
     if np.ndim(feasible) == 0:
         feasible = bool(feasible)
-    return Terms(z1=z1, z2w=z2w, z2o=z2o, z2=z2, z3=z3, z2p=z2p, feasible=feasible)
+    return Terms(z1, z2w, z2o, z2, z3, z2p, feasible, dict(overlaps), dict(opposable or {}))

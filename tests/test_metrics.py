@@ -11,11 +11,7 @@ import pytest
 from hand_design import HandModel, HandParameters
 from hand_design.exceptions import GridError, GridTooLargeError, UnknownNameError
 from hand_design.grid import JointGrid, sample_count
-from hand_design.metrics import (
-    evaluate_chain,
-    evaluate_fingers,
-    evaluate_thumb,
-)
+from hand_design.metrics import evaluate_chain
 from hand_design.pair_terms import evaluate_pair, pair_terms
 from hand_design.params import CHAIN_NAMES, FINGER_NAMES
 from hand_design.sampling import Sampling
@@ -71,9 +67,9 @@ def test_first_joint_shortcut_equals_full_grid():
 def test_sensitivity_equals_distal_length(design):
     """The distal column's norm is the tip's distance from the distal axis: the distal length."""
     settings = Sampling.paper(thumb_step=math.radians(15), finger_step=math.radians(15))
-    thumb = evaluate_thumb(design[0], settings)
-    assert thumb.sensitivity == pytest.approx(design[0][2], rel=1e-12)
-    for m in evaluate_fingers(design[1], settings).values():
+    ev = evaluate_pair(design[0], design[1], settings)
+    assert ev.thumb.sensitivity == pytest.approx(design[0][2], rel=1e-12)
+    for m in ev.fingers.values():
         assert m.sensitivity == pytest.approx(design[1][2], rel=1e-12)
 
 
@@ -121,7 +117,8 @@ def test_zero_overlap_is_infeasible():
 
 def test_finger_metrics_are_translation_invariant():
     """W and s of the four fingers agree (they differ by a base translation only)."""
-    ms = evaluate_fingers((0.2, 0.15, 0.1), Sampling.paper(finger_step=math.radians(10)))
+    settings = Sampling.paper(thumb_step=math.radians(30), finger_step=math.radians(10))
+    ms = evaluate_pair((0.17, 0.17, 0.17), (0.2, 0.15, 0.1), settings).fingers
     ws = [ms[f].manipulability for f in FINGER_NAMES]
     assert max(ws) - min(ws) < 1e-12 * max(ws)
 

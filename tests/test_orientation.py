@@ -30,7 +30,7 @@ from hand_design.engines import numpy as numpy_engine
 from hand_design.exceptions import InvalidParameterError
 from hand_design.grid import JointGrid
 from hand_design.kinematics import ChainKinematics
-from hand_design.metrics import evaluate_chain, evaluate_fingers, evaluate_thumb
+from hand_design.metrics import evaluate_chain
 from hand_design.orientation import (
     CUBE_CELLS,
     DEFAULT_OPPOSITION,
@@ -655,8 +655,11 @@ FINGERS = ((0.15, 0.15, 0.15), (0.19, 0.14, 0.12))
 @pytest.fixture(scope="module")
 def paper_designs():
     settings = Sampling.paper()
-    thumbs = {t: evaluate_thumb(t, settings) for t in THUMBS}
-    fingers = {f: evaluate_fingers(f, settings) for f in FINGERS}
+    hand = HandParameters()
+    thumbs = {t: HandModel.from_parameters(hand.with_lengths(thumb=t)) for t in THUMBS}
+    thumbs = {t: evaluate_chain(model, "thumb", settings) for t, model in thumbs.items()}
+    models = {f: HandModel.from_parameters(hand.with_lengths(finger=f)) for f in FINGERS}
+    fingers = {f: {g: evaluate_chain(models[f], g, settings) for g in FINGER_NAMES} for f in FINGERS}
     return thumbs, fingers
 
 

@@ -12,8 +12,7 @@ from study_utils import REDUCED_TOML
 
 from hand_design.exceptions import InvalidParameterError
 from hand_design.study.config import StudyConfig
-from hand_design.study.optima import search
-from hand_design.study.pairs import Normalisation, PairTable, normalisation, objective
+from hand_design.study.pairs import Normalisation, PairTable, normalisation, objective, search
 from hand_design.study.pareto import (
     heavy_weight_counterexamples,
     pareto_front,

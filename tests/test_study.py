@@ -18,9 +18,8 @@ from study_utils import REDUCED_TOML, output_bytes, read_csv
 from hand_design.exceptions import NoFeasiblePairError
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
-from hand_design.study.optima import search
 from hand_design.study.outputs import write_outputs
-from hand_design.study.pairs import PairTable, normalisation, objective
+from hand_design.study.pairs import PairTable, normalisation, objective, search
 from hand_design.study.run import run_study
 
 FINGERS = ("index", "middle", "ring", "little")

@@ -12,18 +12,16 @@ from study_utils import REDUCED_TOML, read_csv
 
 from hand_design.cli import main
 from hand_design.exceptions import ConfigError, InvalidParameterError, NoFeasiblePairError
-from hand_design.orientation import opposable_count, opposing_masks
+from hand_design.orientation import opposable_count, opposing_masks, reachability
 from hand_design.params import FINGER_NAMES
 from hand_design.sampling import Sampling
 from hand_design.study.cache import DesignCache
 from hand_design.study.config import StudyConfig
 from hand_design.study.opposable import ThumbReach, opposable_matrix
-from hand_design.study.optima import search
 from hand_design.study.optimise_config import OptimiseConfig
 from hand_design.study.outputs import write_outputs
 from hand_design.study.outputs.summary import summary
-from hand_design.study.outputs.tables import reachability_index
-from hand_design.study.pairs import PairTable, normalisation, objective, pair_table
+from hand_design.study.pairs import PairTable, normalisation, objective, pair_table, search
 from hand_design.study.pareto import pareto_front, simplex_weights, weight_map
 from hand_design.study.run import run_study
 from hand_design.study.weight_cases import WeightCase
@@ -122,11 +120,11 @@ def test_opposable_matrix_equals_opposable_count_per_pair_on_random_sets(bins):
     assert opposable_matrix(thumbs, [], opp).shape == (7, 0)
 
 
-def test_designs_reachability_is_the_chain_metric(reduced):
-    """The designs table's fast reachability index is ChainMetrics.reachability_index exactly."""
+def test_fast_reachability_index_is_the_mean_bin_fraction(reduced):
+    """ChainMetrics.reachability_index (numpy's bit count) is the mean of orientation.reachability exactly."""
     result = reduced[0]
     for m in (*result.thumb, *(fd[f] for fd in result.fingers for f in FINGER_NAMES)):
-        assert reachability_index(m) == m.reachability_index
+        assert m.reachability_index == float(reachability(m.voxels.orientations, m.voxels.bins).mean())
 
 
 def test_opposable_matrix_needs_masks():

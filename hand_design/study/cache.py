@@ -230,10 +230,7 @@ def cache_root(
 ) -> DesignCache:
     """The user's design cache (:func:`cache_location`), its folder created; a disabled cache unless ``enabled``.
 
-    Args:
-        cache_dir: The folder asked for (``--cache-dir``), or None for the user's cache.
-        enabled: False (``--no-cache``) gives ``DesignCache(None)``, and nothing is looked up or created.
-        environ: The environment (default: ``os.environ``).
+    ``cache_dir`` is ``--cache-dir``; ``enabled=False`` (``--no-cache``) looks nothing up and creates nothing.
 
     Raises:
         OutputError: The folder cannot be used (it is a file, or cannot be created or written); the message

@@ -1,12 +1,7 @@
-"""``compare``: several hand models (the ``[[hand]]`` tables of :mod:`.hand_table`) in size-normalised metrics.
-
-Its figures: normalised metrics per hand as grouped bars, and each hand's workspace clouds.
-"""
+"""``compare``: several hand models (the ``[[hand]]`` tables of :mod:`.hand_table`) in size-normalised metrics."""
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -25,6 +20,7 @@ from ..model import HandModel
 from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
 from .hand_table import HandEntry, about_hand, load_hand_tables
 from .outputs.plotting import pyplot, save_png
+from .outputs.tables import csv_text
 
 
 @dataclass(frozen=True)
@@ -68,29 +64,19 @@ def _fraction(hm: HandMetrics, tip: str) -> float:
 
 
 def hands_csv(results: list[HandResult]) -> str:
-    """``hands.csv``: one row per hand and chain."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(HANDS_COLUMNS)
+    """``hands.csv``: one row per hand and chain (an empty cell where a chain has no such value)."""
+    rows: list[list[object]] = [list(HANDS_COLUMNS)]
     for r in results:
         hm = r.metrics
         for tip, m in hm.chains.items():
             n = hm.normalised(tip)
-            c = hm.definitions[tip]
-            w.writerow(
-                [
-                    r.entry.name, tip, int(tip == hm.thumb), " ".join(c.joint_names), m.rank, m.measure,
-                    m.n_configurations, repr(r.entry.step_deg), repr(hm.voxel_size), repr(hm.length), m.voxels.count,
-                    repr(m.volume), repr(n["volume"]), repr(m.manipulability), repr(n["manipulability"]),
-                    repr(m.sensitivity), repr(n["sensitivity"]), repr(hm.overlaps.get(tip, "")) if tip in hm.overlaps
-                    else "", repr(n["overlap"]) if "overlap" in n else "",
-                    repr(hm.reachability[tip]) if tip in hm.reachability else "",
-                    repr(hm.opposable[tip]) if tip in hm.opposable else "",
-                    repr(n["opposable"]) if "opposable" in n else "",
-                    repr(_fraction(hm, tip)) if tip in hm.opposable and hm.overlaps.get(tip, 0.0) > 0 else "",
-                ]
-            )  # fmt: skip
-    return buf.getvalue()
+            head = [r.entry.name, tip, int(tip == hm.thumb), " ".join(hm.definitions[tip].joint_names), m.rank]
+            head += [m.measure, m.n_configurations, r.entry.step_deg, hm.voxel_size, hm.length, m.voxels.count]
+            raw = [m.volume, n["volume"], m.manipulability, n["manipulability"], m.sensitivity, n["sensitivity"]]
+            fraction = _fraction(hm, tip) if tip in hm.opposable and hm.overlaps.get(tip, 0.0) > 0 else ""
+            given = ((hm.overlaps, tip), (n, "overlap"), (hm.reachability, tip), (hm.opposable, tip), (n, "opposable"))
+            rows.append([*head, *raw, *(d.get(k, "") for d, k in given), fraction])
+    return csv_text(rows)
 
 
 def report_md(results: list[HandResult], figures: list[str]) -> str:
@@ -139,11 +125,9 @@ def report_md(results: list[HandResult], figures: list[str]) -> str:
             if tip in hm.opposable:
                 share = f"{_fraction(hm, tip):.3g}" if hm.overlaps.get(tip, 0.0) > 0 else "-"
                 opp = f"{n['opposable']:.4g} | {share}"
-            lines.append(
-                f"| {tip} | {hm.definitions[tip].dof} | {m.rank} | {m.n_configurations} | {m.manipulability:.4g} | "
-                f"{n['manipulability']:.4g} | {m.volume:.4g} | {n['volume']:.4g} | {m.sensitivity:.4g} | "
-                f"{n['sensitivity']:.4g} | {ovr} | {reach} | {opp} |"
-            )
+            raw = (m.manipulability, n["manipulability"], m.volume, n["volume"], m.sensitivity, n["sensitivity"])
+            cells = [tip, hm.definitions[tip].dof, m.rank, m.n_configurations, *(f"{x:.4g}" for x in raw), ovr, reach]
+            lines.append(f"| {' | '.join(map(str, cells))} | {opp} |")
         lines.append("")
     if figures:
         lines += ["## Figures", ""] + [f"![{f}](figures/{f})" for f in figures] + [""]

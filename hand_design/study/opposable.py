@@ -1,7 +1,4 @@
-"""Overlaps of design sets: each (thumb, finger) pair's :func:`hand_design.orientation.opposable_count`, as a matrix.
-
-:func:`~hand_design.study.pairs.pair_table` turns them into the opposable overlaps and ``z2p``.
-"""
+"""Overlaps of design sets: each (thumb, finger) pair's :func:`hand_design.orientation.opposable_count`, as a matrix."""
 
 from __future__ import annotations
 
@@ -113,12 +110,8 @@ def opposable_matrix(
     finger's tokens its thumb hits: the 0/1 hit rows of the thumbs times the 0/1 token rows of the fingers (a
     small product: the fingers of a design set share most voxels and bins).
 
-    Args:
-        thumbs: The thumbs' voxel sets, or their :class:`ThumbReach` (to share it between fingers).
-        fingers: The fingers' voxel sets.
-        opposing: ``(K, words)`` opposing masks (:func:`hand_design.orientation.opposing_masks`).
-        block_bytes: Memory of the thumb rows handled at once.
-        memory_budget: Bytes the token rows may take (the default budget when None).
+    ``thumbs`` may be their :class:`ThumbReach` (shared between fingers); ``block_bytes`` bounds the thumb rows handled
+    at once, ``memory_budget`` the token rows (the default budget when None).
 
     Raises:
         InvalidParameterError: A set has no orientation masks, or masks of another width.
@@ -193,8 +186,7 @@ def _finger_tokens(reach: ThumbReach, fingers: Sequence[VoxelSet], w: int) -> _T
     fkeys = np.concatenate([s.keys for s in fingers])
     fmasks = np.concatenate([s.orientations for s in fingers if s.orientations is not None])
     owner = np.repeat(np.arange(len(fingers)), sizes)
-    # the universe: thumb voxels some finger occupies, as indices into reach.universe
-    fu = np.unique(fkeys)
+    fu = np.unique(fkeys)  # the universe: thumb voxels some finger occupies, as indices into reach.universe
     at = np.minimum(np.searchsorted(reach.universe, fu), reach.universe.size - 1)
     cols = at[reach.universe[at] == fu]
     if not cols.size:
@@ -202,7 +194,6 @@ def _finger_tokens(reach: ThumbReach, fingers: Sequence[VoxelSet], w: int) -> _T
     local = np.full(reach.universe.size, -1, dtype=np.int64)
     local[cols] = np.arange(cols.size)
     universe = reach.universe[cols]
-    # finger tokens: distinct (voxel, mask) in the universe
     at = np.minimum(np.searchsorted(universe, fkeys), universe.size - 1)
     inside = universe[at] == fkeys
     pos, masks, owner = at[inside], fmasks[inside], owner[inside]

@@ -1,43 +1,160 @@
 """Search a design space: exhaustive, CMA-ES (``cma``) or NSGA-II (``pymoo``), over cached evaluations.
 
-The designs are evaluated by :mod:`hand_design.study.optimise_evaluator` (sharing the design cache of
-``reproduce`` on the paper's space), normalised by :mod:`hand_design.study.optimise_normalisation` and
-searched by :mod:`hand_design.study.optimise_search`; see docs/method.md, "Design spaces beyond the paper".
+The objective's normalisation, ``[normalisation] method``, is ``paper`` (the paper's relaxed set), ``sample``,
+``space``, ``fixed`` or ``auto`` (``paper`` on the paper's design set, else ``sample``); see docs/method.md, "Design
+spaces beyond the paper" and "Weights and normalisation methods".
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import time
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 
-from ..exceptions import ConfigError, NoFeasiblePairError
+from ..exceptions import ConfigError, HandDesignError, NoFeasiblePairError
+from ..params import FINGER_NAMES
 from .cache import DesignCache
-from .executors import default_executor, worker_pool
-from .optimise_config import OptimiseConfig
+from .executors import WorkerPool, default_executor, worker_pool
+from .optimise_config import OptimiseConfig, check_space_normalisation
 from .optimise_evaluator import DesignEvaluator, Evaluation, front_points, pareto_indices, reference_point, weighted
-from .optimise_normalisation import NormalisationInfo, normalise
-from .optimise_normalisation import is_paper_space as is_paper_space  # re-exported: the search's API
 from .optimise_search import Search, require_method, run_cmaes, run_nsga2
-from .pairs import Normalisation
+from .pairs import Normalisation, normalisation, term_maxima
 from .pareto import hypervolume
+from .run import evaluate_designs
 from .sweep import Progress, SweepStats
 
 log = logging.getLogger("hand_design.study")
 
 
-# ---------------------------------------------------------------------- result
+@dataclass(frozen=True)
+class NormalisationInfo:
+    """The normalisation values, their method, a line for the report, the designs (or pairs) they came from.
+
+    ``stats`` are the chain jobs of the relaxed set's sweep (``paper``).
+    """
+
+    values: Normalisation
+    method: str
+    description: str
+    samples: int
+    seed: int | None = None
+    stats: SweepStats | None = field(default=None, compare=False)
+
+
+def is_paper_space(config: OptimiseConfig) -> bool:
+    """Whether the space's designs are exactly the paper's design set of ``config.study`` (same hand otherwise)."""
+    space, study = config.space, config.study
+    if config.source is not None:
+        return False
+    lengths = {"thumb_metacarpal", "thumb_proximal", "thumb_distal", "index_proximal", "index_middle", "index_distal"}
+    if not space.is_finite or {v.name for v in space.variables} != lengths:
+        return False
+    try:
+        designs = space.enumerate(limit=100_000)
+    except HandDesignError:
+        return False
+    paper = study.design_space()
+    want = {(t, f) for t in paper.thumb for f in paper.finger}
+    if len(designs) != len(want):
+        return False
+    got = set()
+    for d in designs:
+        p = space.params(d)
+        fingers = {p.lengths_of(f) for f in FINGER_NAMES}
+        if len(fingers) != 1 or p != study.hand.with_lengths(thumb=p.thumb, finger=p.finger):
+            return False
+        got.add((tuple(round(x, 9) for x in p.thumb), tuple(round(x, 9) for x in p.finger)))
+    return got == {(tuple(round(x, 9) for x in t), tuple(round(x, 9) for x in f)) for t, f in want}
+
+
+def paper_normalisation(config: OptimiseConfig, cache: DesignCache, executor: str | None, pool: WorkerPool | None,
+                        quiet: bool) -> NormalisationInfo:  # fmt: skip
+    """The paper's normalisation: the maxima over the feasible pairs of the relaxed (normalisation) set."""
+    study = config.study
+    norm = study.normalisation_space()
+    sweep_args = {"executor": executor, "pool": pool, "desc": "normalisation set"}
+    table, _, _, stats = evaluate_designs(study, norm.thumb, norm.finger, cache, quiet, **sweep_args)
+    values = normalisation(table)
+    n = len(norm.thumb) * len(norm.finger)
+    return NormalisationInfo(
+        values, "paper", f"the paper's relaxed set: {len(norm.thumb)} thumb x {len(norm.finger)} finger designs "
+        f"({n:,} pairs, {values.feasible_pairs:,} feasible)", n, stats=stats,
+    )  # fmt: skip
+
+
+def _maxima(ev: DesignEvaluator, designs: list[dict[str, float]], what: str, term: str) -> tuple[Normalisation, int]:
+    """The maxima of the terms over the feasible designs, and the designs evaluated (``z_w`` by ``term``)."""
+    evs = [e for e in ev.evaluate(designs, stage="normalisation") if e is not None]
+    ok = [e.terms for e in evs if e.feasible]
+    if not ok:
+        raise NoFeasiblePairError(
+            f"none of the {len(evs)} {what} is feasible (a finger never overlaps the thumb); "
+            "the objective cannot be normalised"
+        )
+    return term_maxima({k: [getattr(t, k) for t in ok] for k in ("z1", "z2w", "z2o", "z3", "z2p")}, term), len(evs)
+
+
+def fixed_normalisation(config: OptimiseConfig) -> NormalisationInfo:
+    """The normalisation values the configuration gives (``method = "fixed"``)."""
+    n = config.normalisation
+    assert n.z_m is not None and n.z_w is not None and n.z_s is not None
+    z_p = math.nan if n.z_p is None else float(n.z_p)
+    values = Normalisation(
+        z_m=float(n.z_m), z_w=float(n.z_w), z_s=float(n.z_s), max_z2w=float(n.z_w), max_z2o=float(n.z_w),
+        feasible_pairs=0, z_p=z_p, overlap_term=config.objective.overlap_term,
+    )  # fmt: skip
+    text = f"as given: z_m = {n.z_m:.6g}, z_w = {n.z_w:.6g}, z_s = {n.z_s:.6g}" + (
+        f", z_p = {n.z_p:.6g}" if n.z_p is not None else ""
+    )
+    return NormalisationInfo(values, "fixed", text, 0)
+
+
+def normalise(
+    config: OptimiseConfig,
+    evaluator: DesignEvaluator,
+    cache: DesignCache,
+    executor: str | None,
+    pool: WorkerPool | None,
+    quiet: bool,
+) -> NormalisationInfo:
+    """The normalisation ``config`` asks for (see the module docstring).
+
+    Raises:
+        ConfigError: ``paper`` off the paper's design space; ``space`` on a continuous or too large space.
+        NoFeasiblePairError: No design the normalisation evaluates is feasible.
+
+    """
+    method = config.normalisation.method
+    paper = is_paper_space(config) if method in ("auto", "paper") else False
+    if method == "paper" and not paper:
+        raise ConfigError(
+            "normalisation.method",
+            "'paper' needs the paper's design space (the paper's design set and hand); use 'sample', 'space', "
+            "'fixed' or 'auto'",
+        )
+    if paper:
+        return paper_normalisation(config, cache, executor, pool, quiet)
+    if method == "fixed":
+        return fixed_normalisation(config)
+    s, term = config.normalisation, config.objective.overlap_term
+    if method == "space":  # every design of a finite space
+        values, n = _maxima(evaluator, check_space_normalisation(evaluator.space), "designs of the space", term)
+        text = f"every design of the space: {n} designs, {values.feasible_pairs} feasible"
+        return NormalisationInfo(values, "space", text, n)
+    values, n = _maxima(evaluator, evaluator.space.sample(s.samples, s.seed), "sampled designs", term)
+    text = f"a sample of {n} designs of the space (seed {s.seed}; {values.feasible_pairs} feasible)"
+    return NormalisationInfo(values, "sample", text, n, s.seed)
+
+
 @dataclass
 class OptimiseResult:
     """What a search found.
 
     Attributes:
-        evaluations: Every evaluated design, in order.
-        best: The best feasible design of the search.
         convergence: ``(distinct designs evaluated, best objective so far)`` after each design of the search.
         front: Indices into ``evaluations`` of the non-dominated feasible designs (on ``objectives``).
-        hypervolume: Hypervolume of the front (normalised objectives, see :func:`front_points`).
         restarts: CMA-ES runs (1 + restarts used); generations for NSGA-II.
         rejected: Designs the search proposed that violate the constraints (not evaluated).
         searched: Indices into ``evaluations`` of the designs the search visited, in order.
@@ -74,12 +191,7 @@ def run_optimise(
 ) -> OptimiseResult:
     """Search the design space of ``config``.
 
-    Args:
-        config: The space, the search and the study settings.
-        cache: The design cache (``DesignCache(None)``: none).
-        executor: ``serial`` or ``processes`` (default: :func:`~hand_design.study.sweep.default_executor`).
-        workers: Worker processes for ``processes``.
-        quiet: No progress bar or log lines.
+    ``executor`` is ``serial`` or ``processes`` (default: :func:`~hand_design.study.executors.default_executor`).
 
     Raises:
         ConfigError: The method's package is missing, or the normalisation cannot apply.

@@ -1,9 +1,7 @@
 """The configuration of ``hand-design optimise``: a study configuration plus a design space and a search.
 
-The document holds the study's tables (:mod:`hand_design.study.config`), the design space
-(:mod:`hand_design.study.space_toml`) and ``[optimiser]``, ``[objective]`` and ``[normalisation]``
-(docs/method.md, "Design spaces beyond the paper"). ``[hand] model = "x.urdf.xacro"`` makes the space one over that
-template's numeric arguments (:mod:`hand_design.study.optimise_template`, model units).
+The study's tables, the space's and ``[optimiser]``, ``[objective]``, ``[normalisation]`` (docs/method.md, "Design
+spaces beyond the paper"); ``[hand] model = "x.urdf.xacro"`` makes it a space over that template's arguments.
 """
 
 from __future__ import annotations
@@ -15,11 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError, HandDesignError, UnknownNameError
-from ..terms import check_finger_terms
+from ..terms import OVERLAP_TERMS, check_finger_terms
 from . import schema
 from .config import StudyConfig, check_bins, parse_toml, read_config_text
 from .optimise_template import TemplateSource, read_template_hand
-from .pairs import OVERLAP_TERMS
 from .paper_space import paper_space
 from .schema import Key, Numbers, Table, _toml_value, dump_toml
 from .space import ParameterSpace
@@ -92,7 +89,7 @@ class ObjectiveSettings:
 
 @dataclass(frozen=True)
 class NormalisationSettings:
-    """How the objective's terms are scaled (:mod:`hand_design.study.optimise_normalisation`)."""
+    """How the objective's terms are scaled (:func:`hand_design.study.optimise.normalise`)."""
 
     method: str = "auto"
     samples: int = 64
@@ -122,13 +119,7 @@ class NormalisationSettings:
 
 @dataclass(frozen=True)
 class OptimiseConfig:
-    """Everything ``hand-design optimise`` depends on.
-
-    Attributes:
-        source: The template whose arguments the space is over (None: the paper's hand).
-        hand_table: The ``[hand]`` table of a template space, as run (for ``config.toml``).
-
-    """
+    """Everything ``hand-design optimise`` depends on (``source``: the template of a space over its arguments)."""
 
     study: StudyConfig
     space: ParameterSpace
@@ -182,7 +173,6 @@ class OptimiseConfig:
             objective=ObjectiveSettings(weights=tuple(c.listed), finger_terms="index", case=c.name),
         )
 
-    # ------------------------------------------------------------------ TOML
     def to_toml(self) -> str:
         """The configuration as TOML text (the study's tables, then the space and the search)."""
         header = (

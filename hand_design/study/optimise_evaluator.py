@@ -1,8 +1,4 @@
-"""How ``hand-design optimise`` evaluates designs (:class:`DesignEvaluator`) and scores them.
-
-:func:`weighted` is the study's objective of one design; :func:`front_points` the minimised,
-normalised objectives of a multi-objective search, and :func:`pareto_indices` its front.
-"""
+"""How ``hand-design optimise`` evaluates designs (:class:`DesignEvaluator`) and scores them."""
 
 from __future__ import annotations
 
@@ -14,9 +10,10 @@ import numpy as np
 
 from ..hand_parameters import DESIGN_PARAMETERS, HandParameters
 from ..metrics import ChainMetrics
-from ..pair_terms import PairTerms, pair_terms
+from ..pair_terms import pair_terms
 from ..params import FINGER_NAMES
 from ..sampling import Sampling
+from ..terms import Terms
 from .cache import DesignCache
 from .executors import WorkerPool, default_executor
 from .jobs import DesignJob
@@ -41,7 +38,7 @@ class Evaluation:
     index: int
     values: Mapping[str, float]
     stage: str
-    terms: PairTerms
+    terms: Terms
     objective: float = math.nan
 
     @property
@@ -50,14 +47,14 @@ class Evaluation:
         return self.terms.feasible
 
 
-def term_value(terms: PairTerms, name: str, overlap_term: str = "z2o") -> float:
+def term_value(terms: Terms, name: str, overlap_term: str = "z2o") -> float:
     """Term ``name`` of one design; ``z2`` is ``0.5 z2w + 0.5 z2p`` when ``overlap_term`` is ``"z2p"``."""
     if name == "z2" and overlap_term == "z2p":
         return 0.5 * terms.z2w + 0.5 * terms.z2p
     return float(getattr(terms, name))
 
 
-def weighted(terms: PairTerms, norm: Normalisation, weights: Sequence[float]) -> float:
+def weighted(terms: Terms, norm: Normalisation, weights: Sequence[float]) -> float:
     """The study's objective of one design (NaN when infeasible), the same sum as :func:`~.pairs.objective`.
 
     ``z2`` is that of the normalisation's overlap term; ``weights`` are 3 or 4 (c4: z2p).
@@ -103,7 +100,7 @@ class DesignEvaluator:
         self.evaluations: list[Evaluation] = []
         self.rejected = 0
         self.stats = SweepStats()
-        self.objective: Callable[[PairTerms], float] | None = None
+        self.objective: Callable[[Terms], float] | None = None
 
     def jobs(self, params: HandParameters) -> tuple[DesignJob, list[DesignJob]]:
         """The thumb job and the finger job(s) of a paper hand, memoised on their parameters' values."""
@@ -160,15 +157,14 @@ class DesignEvaluator:
             out.update({j.kind: self._chains[j][0] for j in jobs[1:]})
         return out
 
-    def _terms(self, jobs: Sequence[DesignJob | TemplateJob]) -> PairTerms:
+    def _terms(self, jobs: Sequence[DesignJob | TemplateJob]) -> Terms:
         m = self._by_chain(jobs)
         if self.source is None:
             fingers = {k: v for k, v in m.items() if k != "thumb"}
             return pair_terms(m["thumb"], fingers, finger_terms=self.finger_terms, opposition=self.settings.opposition)
         spec, opposition = self.source.spec, self.source.sampling.opposition
-        assert spec.thumb is not None
         fingers = {f: m[f] for f in spec.fingers}
-        return pair_terms(m[spec.thumb], fingers, finger_terms=spec.finger_terms, opposition=opposition)
+        return pair_terms(m[str(spec.thumb)], fingers, finger_terms=spec.finger_terms, opposition=opposition)
 
     def add_stats(self, stats: SweepStats) -> None:
         """Count a sweep's designs (computed, cached, corrupt) in :attr:`stats`."""

@@ -1,7 +1,4 @@
-"""The searches of ``hand-design optimise``: CMA-ES (``cma``) and NSGA-II (``pymoo``) over a space's unit cube.
-
-A :class:`Search` evaluates designs, counts the distinct ones against the budget and records the convergence.
-"""
+"""The searches of ``hand-design optimise``: CMA-ES (``cma``) and NSGA-II (``pymoo``) over a space's unit cube."""
 
 from __future__ import annotations
 
@@ -36,7 +33,7 @@ class _Budget(Exception):
 
 
 class Search:
-    """Evaluation bookkeeping shared by the methods: budget, convergence, progress."""
+    """Evaluates designs for a method, counts the distinct ones against the budget and records the convergence."""
 
     def __init__(self, evaluator: DesignEvaluator, budget: int, progress: Progress) -> None:
         self.ev, self.budget, self.progress = evaluator, budget, progress
@@ -135,12 +132,9 @@ def run_nsga2(config: OptimiseConfig, search: Search, norm: Normalisation) -> in
     space = search.ev.space
     n = len(space.free)
 
-    def snapped(x: np.ndarray) -> np.ndarray:
-        return np.array([space.to_unit(space.from_unit(row)) for row in x])
-
     class Snap(Repair):  # type: ignore[misc]
         def _do(self, problem: object, X: np.ndarray, **kwargs: object) -> np.ndarray:
-            return snapped(np.clip(X, 0.0, 1.0))
+            return np.array([space.to_unit(space.from_unit(row)) for row in np.clip(X, 0.0, 1.0)])
 
     class HandProblem(Problem):  # type: ignore[misc]
         def __init__(self) -> None:
@@ -160,18 +154,12 @@ def run_nsga2(config: OptimiseConfig, search: Search, norm: Normalisation) -> in
                     F[i] = front_points([e], objectives, norm)[0]
             out["F"], out["G"] = F, G
 
-    gens = 0
-    pop = opt.population or 40
-
-    def count(algorithm: object) -> None:
-        nonlocal gens
-        gens += 1
-
+    generations: list[object] = []  # the algorithm, once per generation
     try:
         minimize(
-            HandProblem(), NSGA2(pop_size=pop, repair=Snap(), eliminate_duplicates=True),
-            ("n_gen", opt.generations), seed=opt.seed, verbose=False, callback=count,
+            HandProblem(), NSGA2(pop_size=opt.population or 40, repair=Snap(), eliminate_duplicates=True),
+            ("n_gen", opt.generations), seed=opt.seed, verbose=False, callback=generations.append,
         )  # fmt: skip
     except _Budget:
         pass
-    return gens
+    return len(generations)

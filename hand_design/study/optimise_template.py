@@ -1,8 +1,6 @@
-"""Design spaces over any Xacro template: its declared numeric arguments are the design parameters.
+"""Design spaces over any Xacro template (``[hand] model = "my_hand.urdf.xacro"``): its numeric arguments.
 
-A :class:`TemplateSource` is what ``[hand] model = "my_hand.urdf.xacro"`` of an optimise TOML
-describes. A design is one job of the study's sweep (:class:`TemplateJob`), cached by its expanded
-URDF text, spec and sampling; the voxel edge is one for all designs (:meth:`TemplateSource.resolve_voxel`).
+A design is one job of the study's sweep (:class:`TemplateJob`); the voxel edge is one for all designs.
 """
 
 from __future__ import annotations
@@ -24,9 +22,6 @@ from ..spec import HandSpec
 from .cache import content_key
 from .hand_table import read_hand_table
 
-#: Kind of a template design's job in the sweep's statistics.
-TEMPLATE_JOB = "design"
-
 
 def _number(text: str) -> float | None:
     try:
@@ -47,7 +42,7 @@ class TemplateJob:
     spec: HandSpec
     sampling: Sampling
     mimic: tuple[tuple[str, tuple[str, float, float]], ...] = ()
-    kind: str = TEMPLATE_JOB
+    kind: str = "design"  # its kind in the sweep's statistics
 
     def urdf(self, urdf_dir: str | None = None, *, generate: bool = True) -> str:
         """The design's URDF text (the sweep's cache look-up; nothing is generated)."""
@@ -80,13 +75,7 @@ def evaluate_spec(hand: HandModel, spec: HandSpec, sampling: Sampling) -> tuple[
 
 @dataclass(frozen=True)
 class TemplateSource:
-    """A Xacro template whose declared arguments are design parameters (see the module docstring).
-
-    Attributes:
-        args: ``{argument: value}`` held fixed (checked: each one the template declares).
-        voxel_source: How the voxel edge was set (``"given"`` or the rule, evaluated).
-
-    """
+    """A Xacro template whose declared arguments are design parameters, ``args`` of them held fixed."""
 
     template: XacroTemplate
     spec: HandSpec
@@ -185,9 +174,7 @@ def read_template_hand(
 ) -> tuple[TemplateSource, dict[str, object]]:
     """The template source of a ``[hand] model = "x.urdf.xacro"`` table, and the table as run.
 
-    The keys are a hand table's (:func:`~hand_design.study.hand_table.read_hand_table`, ``name``
-    optional); bins, opposition, engine, eps, sensitivity hold and first-joint invariance are
-    ``[sampling]``'s, ``finger_terms`` is ``[objective]``'s.
+    The keys are a hand table's (``name`` optional); the sampling's shared keys are ``[sampling]``'s.
 
     Raises:
         ConfigError: A key is unknown or has a bad value; the model is not a Xacro template.

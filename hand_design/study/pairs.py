@@ -1,7 +1,6 @@
-"""The paper study's table of design pairs: their terms, the normalisation and the objective.
+"""The paper study's table of design pairs: their terms, the normalisation, the objective and each case's optimum.
 
-See docs/method.md, sections "Terms" to "Search". The terms are :func:`hand_design.terms.combine`'s, on arrays;
-the search over the table is :mod:`hand_design.study.optima`. A pair is feasible when all four overlaps are non-zero.
+See docs/method.md, sections "Terms" to "Search". A pair is feasible when all four overlaps are non-zero.
 """
 
 from __future__ import annotations
@@ -18,56 +17,17 @@ from ..metrics import ChainMetrics
 from ..orientation import DEFAULT_OPPOSITION, check_opposition
 from ..pair_terms import finger_order
 from ..params import FINGER_NAMES
-from ..terms import OVERLAP_TERMS, ChainValues, check_finger_terms, check_overlap_term, combine  # noqa: F401 (kept names)
+from ..terms import ChainValues, check_finger_terms, check_overlap_term, combine
 from .opposable import overlap_matrices
 
 TERMS: tuple[str, ...] = ("z1", "z2w", "z2o", "z2", "z3")
 
 
 @dataclass(frozen=True)
-class ChainTable:
-    """Per-design metrics of one chain over a list of designs (arrays are read-only)."""
-
-    chain: str
-    designs: tuple[tuple[float, ...], ...]
-    manipulability: np.ndarray
-    volume: np.ndarray
-    voxels: np.ndarray
-    sensitivity: np.ndarray
-    configurations: np.ndarray
-
-    @classmethod
-    def from_metrics(
-        cls, chain: str, designs: Sequence[tuple[float, ...]], metrics: Sequence[ChainMetrics]
-    ) -> ChainTable:
-        """Collect ``metrics`` (one per design)."""
-
-        def arr(values: Sequence[float], dtype: npt.DTypeLike = np.float64) -> np.ndarray:
-            a = np.array(values, dtype=dtype)
-            a.setflags(write=False)
-            return a
-
-        return cls(
-            chain=chain,
-            designs=tuple(designs),
-            manipulability=arr([m.manipulability for m in metrics]),
-            volume=arr([m.volume for m in metrics]),
-            voxels=arr([m.voxels.count for m in metrics], np.int64),
-            sensitivity=arr([m.sensitivity for m in metrics]),
-            configurations=arr([m.n_configurations for m in metrics], np.int64),
-        )
-
-
-@dataclass(frozen=True)
 class PairTable:
-    """Terms of every (thumb, finger) pair: arrays of shape (n_thumb, n_finger).
+    """Terms of every (thumb, finger) pair: arrays of shape (n_thumb, n_finger), rows ``thumb``, columns ``finger``.
 
-    Attributes:
-        thumb: Thumb designs (rows; ``finger``: the columns).
-        opposable: ``{finger: opposable overlap volume}`` arrays (NaN without orientation masks or when not given;
-            so is ``z2p``).
-        overlap_term: The overlap term of ``z2``: ``"z2o"`` (the paper) or ``"z2p"``.
-
+    ``opposable`` and ``z2p`` are NaN without orientation masks (or when not given); ``overlap_term`` is that of z2.
     """
 
     thumb: tuple[tuple[float, ...], ...]
@@ -135,15 +95,9 @@ def pair_table(
 ) -> PairTable:
     """Terms of every (thumb design, finger design) pair, by :func:`hand_design.terms.combine` on arrays.
 
-    Args:
-        thumb: Thumb metrics, one per thumb design.
-        fingers: ``{finger: metrics}`` per finger design (the same fingers in each, summed in
-            :func:`~hand_design.pair_terms.finger_order`).
-        on_finger: Called after each finger's overlap matrices (for progress).
-        opposition: Opposition tolerance theta [rad] of the opposable overlaps (NaN, as ``z2p``, without masks).
-        overlap_term: The overlap term of ``z2``: ``"z2o"`` (the paper) or ``"z2p"``.
-        finger_terms: The finger whose W, volume and s stand for all (the paper: ``"index"``), or ``"mean"``.
-
+    ``fingers`` holds ``{finger: metrics}`` per finger design (the same fingers in each, summed in
+    :func:`~hand_design.pair_terms.finger_order`); ``opposition`` [rad] is the tolerance of the opposable overlaps
+    (NaN, as ``z2p``, without masks); ``on_finger`` is called after each finger's matrices (for progress).
     """
     overlap_term = check_overlap_term(overlap_term)
     opposition = check_opposition(opposition)
@@ -211,18 +165,21 @@ def normalisation(table: PairTable) -> Normalisation:
         raise NoFeasiblePairError(
             f"none of the {ok.size} normalisation pairs is feasible (some finger never overlaps the thumb)"
         )
-    max_z2w = float(table.z2w[ok].max())
-    max_z2o = float(table.z2o[ok].max())
-    z_p = float(table.z2p[ok].max())
+    return term_maxima({k: table.term(k)[ok] for k in ("z1", "z2w", "z2o", "z3", "z2p")}, table.overlap_term)
+
+
+def term_maxima(terms: Mapping[str, npt.ArrayLike], overlap_term: str) -> Normalisation:
+    """The normalisation values of the feasible pairs' (or designs') ``terms`` (``z_p`` NaN when some z2p is NaN)."""
+    top = {k: float(np.max(v)) for k, v in terms.items()}
     return Normalisation(
-        z_m=float(table.z1[ok].max()),
-        z_w=max_z2w + (max_z2o if table.overlap_term == "z2o" else z_p),
-        z_s=float(table.z3[ok].max()),
-        max_z2w=max_z2w,
-        max_z2o=max_z2o,
-        feasible_pairs=int(ok.sum()),
-        z_p=z_p,
-        overlap_term=table.overlap_term,
+        z_m=top["z1"],
+        z_w=top["z2w"] + (top["z2o"] if overlap_term == "z2o" else top["z2p"]),
+        z_s=top["z3"],
+        max_z2w=top["z2w"],
+        max_z2o=top["z2o"],
+        feasible_pairs=int(np.size(terms["z1"])),
+        z_p=top["z2p"],
+        overlap_term=overlap_term,
     )
 
 
@@ -280,3 +237,58 @@ def objective(table: PairTable, norm: Normalisation, weights: Sequence[float]) -
     for _, c, term, sign, scale in weighted_terms(norm, weights, table.overlap_term):
         f += sign * c * table.term(term) / scale
     return np.where(table.feasible, f, np.nan)
+
+
+@dataclass(frozen=True)
+class Optimum:
+    """The best pair of a case (``ties``: the pairs tied with it, 1 when unique; ``opposable``: NaN without masks)."""
+
+    thumb_index: int
+    finger_index: int
+    thumb: tuple[float, ...]
+    finger: tuple[float, ...]
+    objective: float
+    terms: Mapping[str, float]
+    ties: int
+    opposable: Mapping[str, float] = field(default_factory=dict)
+    z2p: float = math.nan
+
+    @property
+    def opposable_ratio(self) -> float:
+        """``z2p / z2o``: the share of the overlap where the pads can oppose (NaN without masks)."""
+        z2o = self.terms.get("z2o", math.nan)
+        return self.z2p / z2o if z2o else math.nan
+
+
+def search(table: PairTable, f: np.ndarray, tie_tolerance: float = 1e-12) -> Optimum:
+    """The best feasible pair of ``table`` under objective values ``f`` (ties: docs/method.md, "Interpretations").
+
+    Raises:
+        NoFeasiblePairError: No pair is feasible.
+
+    """
+    if not table.feasible.any() or not np.isfinite(f).any():
+        raise NoFeasiblePairError(f"none of the {table.feasible.size} design pairs is feasible")
+    best = float(np.nanmax(f))
+    tied = np.flatnonzero(np.nan_to_num(f, nan=-np.inf).ravel() >= best - tie_tolerance * max(1.0, abs(best)))
+    first = int(tied[0])  # C order: thumb design first, then finger design
+    i, j = divmod(first, f.shape[1])
+    return Optimum(
+        thumb_index=i,
+        finger_index=j,
+        thumb=table.thumb[i],
+        finger=table.finger[j],
+        objective=float(f[i, j]),
+        terms={t: float(table.term(t)[i, j]) for t in TERMS},
+        ties=len(tied),
+        opposable={f: float(v[i, j]) for f, v in table.opposable.items()},
+        z2p=float(table.z2p[i, j]),
+    )
+
+
+def groups(optima: Mapping[str, Optimum]) -> list[list[str]]:
+    """Cases whose optima coincide, in order of their first case."""
+    out: dict[tuple[int, int], list[str]] = {}
+    for name, opt in optima.items():
+        out.setdefault((opt.thumb_index, opt.finger_index), []).append(name)
+    return list(out.values())

@@ -1,7 +1,4 @@
-"""Pareto front of the pair terms and the map of winners over the whole weight simplex.
-
-Both follow the table's overlap term (z2 of z2o or z2p); see docs/method.md.
-"""
+"""Pareto front of the pair terms and the map of winners over the whole weight simplex (z2 of the table's term)."""
 
 from __future__ import annotations
 
@@ -11,26 +8,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import GridTooLargeError, InvalidParameterError
-from .optima import search
-from .pairs import Normalisation, PairTable, objective, weighted_terms
+from .pairs import Normalisation, PairTable, objective, search, weighted_terms
 
 _MAX_WEIGHTS = 10_000_000
 
 
 def pareto_front(table: PairTable, block: int = 512, *, rtol: float = 1e-9) -> np.ndarray:
-    """Non-dominated feasible pairs on (z1 max, z2 max, z3 min), z2 of the table's overlap term.
+    """Mask of the non-dominated feasible pairs on (z1 max, z2 max, z3 min), z2 of the table's overlap term.
 
-    Infeasible pairs never dominate; equal pairs do not dominate each other. Terms are compared after
-    rounding to ``rtol`` times the term's largest magnitude (values equal but for the last bits are equal).
-
-    Args:
-        table: The pair terms.
-        block: Pairs compared at once (memory ``block * n * 3`` booleans).
-        rtol: Relative resolution of the comparison (0: exact comparison).
-
-    Returns:
-        Boolean mask of the shape of ``table.z1``.
-
+    Equal pairs do not dominate each other; terms are rounded to ``rtol`` times their largest magnitude first (0:
+    exact). ``block`` pairs are compared at once (memory ``block * n * 3`` booleans).
     """
     idx = np.flatnonzero(table.feasible.ravel())
     a = np.stack([-table.z1.ravel(), -table.z2.ravel(), table.z3.ravel()], axis=1)[idx]  # all minimised
@@ -151,14 +138,9 @@ def weight_map(
     *,
     block_bytes: int = 2**22,
 ) -> WeightMap:
-    """The winner of every weight triple over the feasible pairs: exactly that case's optimum (ties broken alike).
+    """The winner of every ``(W, 3)`` weight triple over the feasible pairs: exactly that case's optimum (ties alike).
 
-    Args:
-        table: The pair terms; ``z2`` of its overlap term.
-        norm: The normalisation of the table's overlap term.
-        weights: ``(W, 3)`` weight triples, e.g. :func:`simplex_weights`.
-        tie_tolerance: As :func:`~hand_design.study.optima.search`.
-        block_bytes: Memory of the objective values of one block of triples.
+    ``norm`` is of the table's overlap term; ``block_bytes`` bounds the objective values of one block of triples.
 
     Raises:
         InvalidParameterError: ``weights`` is not a finite ``(W, 3)`` array.

@@ -1,7 +1,6 @@
 """The resolution study (docs/method.md, "Resolution study"): workspace volumes over joint steps and voxel sizes.
 
-One procedure (:func:`sweep_volumes`) for the paper hand (:func:`resolution_study`, its thumb and index at the
-reference design) and any model (:func:`model_resolution`, every chain); the chosen step is :func:`choose_steps`'s.
+One procedure (:func:`sweep_volumes`) for the paper hand (:func:`resolution_study`) and any model.
 """
 
 from __future__ import annotations
@@ -156,20 +155,11 @@ def sweep_volumes(
     cache_key: Mapping[str, object] = {},
     on_step: Callable[[str, float], None] | None = None,
 ) -> ResolutionStudy:
-    """The one resolution study: each chain's voxel count at each joint step and voxel size, and the choices.
+    """The one resolution study: each chain's voxel count at each joint step [rad] and voxel size, and the choices.
 
-    Args:
-        hand: The hand model; ``chains`` name chains of it, in order.
-        chains: The chains, in order.
-        steps: Joint steps [rad].
-        voxel_sizes: Voxel edges.
-        sampling: Its ``eps``, ``linear_step``, ``fit_step`` and ``max_configurations`` apply.
-        tolerance: Relative tolerance of :func:`choose_steps`.
-        skip_too_large: A grid over the budget is skipped (and reported) instead of raising.
-        cache: Where the counts of each chain and step are cached (none by default).
-        cache_key: What the counts depend on besides the chain and step.
-        on_step: Called after each chain and step.
-
+    Of ``sampling``, ``eps``, ``linear_step``, ``fit_step`` and ``max_configurations`` apply. With ``skip_too_large`` a
+    grid over the budget is skipped (and reported) instead of raising. The counts of each chain and step are cached in
+    ``cache`` under ``cache_key`` (what they depend on besides them); ``on_step`` is called after each.
     """
     rows: list[ResolutionRow] = []
     skipped: dict[str, list[float]] = {c: [] for c in chains}

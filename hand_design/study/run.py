@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -16,8 +16,7 @@ from ..params import FINGER_NAMES
 from .cache import DesignCache
 from .config import StudyConfig
 from .jobs import DesignJob
-from .optima import Optimum, groups, percent_change, search
-from .pairs import ChainTable, Normalisation, PairTable, normalisation, objective, pair_table
+from .pairs import TERMS, Normalisation, Optimum, PairTable, groups, normalisation, objective, pair_table, search
 from .pareto import Region, WeightMap, pareto_front, simplex_weights, weight_map
 from .resolution import ResolutionStudy, resolution_study
 from .sweep import Progress, SweepStats, sweep
@@ -31,17 +30,13 @@ class StudyResult:
 
     Attributes:
         thumb_designs: Every thumb design evaluated (normalisation set, then design-set extras).
-        fingers: ``{finger: metrics}`` per finger design.
         design_rows: Rows of the design set's thumb designs in ``thumb_designs`` (``design_cols``: its finger
             designs' columns; ``norm_rows``, ``norm_cols``: the normalisation set's).
         objectives: ``{case: f}`` over every evaluated pair (NaN where infeasible).
         optima: ``{case: Optimum}`` over the design set (indices into the design set).
         vs_case1: ``{case: {term: percent change from the first case's optimum}}``.
-        pareto: Mask of the Pareto-optimal design-set pairs (z1 up, z2 up, z3 down).
-        weight_map: The winner of every weight triple of the simplex (step 0.01).
-        optima_by_overlap: ``{overlap term: {case: Optimum}}`` with the paper's overlap term (``"z2o"``) and,
-            when the voxels carry orientation masks, with z2p replacing it; ``config.overlap_term``'s is ``optima``.
-        normalisation_by_overlap: ``{overlap term: Normalisation}`` of the same runs.
+        optima_by_overlap: ``{overlap term: {case: Optimum}}`` with ``"z2o"`` and, when the voxels carry
+            orientation masks, ``"z2p"`` (``normalisation_by_overlap``: their normalisations).
 
     """
 
@@ -71,12 +66,6 @@ class StudyResult:
     def design_pairs(self) -> PairTable:
         """Terms of the design set's pairs."""
         return self.pairs.subset(self.design_rows, self.design_cols)
-
-    def chain_table(self, chain: str) -> ChainTable:
-        """Per-design metrics of one chain."""
-        if chain == "thumb":
-            return ChainTable.from_metrics("thumb", self.thumb_designs, self.thumb)
-        return ChainTable.from_metrics(chain, self.finger_designs, [f[chain] for f in self.fingers])
 
     @property
     def optimum_pairs(self) -> dict[str, tuple[int, int]]:
@@ -124,48 +113,27 @@ def _search_cases(table: PairTable, config: StudyConfig, norm: _Index, design: _
     return _Searched(norm_values, design_table, objectives, optima)
 
 
-def _evaluate_designs(
+def evaluate_designs(
     config: StudyConfig,
-    thumbs: tuple[tuple[float, ...], ...],
-    fingers: tuple[tuple[float, ...], ...],
+    thumbs: Sequence[tuple[float, ...]],
+    fingers: Sequence[tuple[float, ...]],
     cache: DesignCache,
     quiet: bool,
-    **executors: Any,
-) -> tuple[tuple[ChainMetrics, ...], tuple[dict[str, ChainMetrics], ...], SweepStats]:
-    """Sweep every thumb and finger design: thumb metrics, ``{finger: metrics}`` per finger design, the stats."""
+    **sweep_args: Any,
+) -> tuple[PairTable, tuple[ChainMetrics, ...], tuple[dict[str, ChainMetrics], ...], SweepStats]:
+    """Sweep every thumb and finger design, and build their pair table: it, thumb metrics, finger metrics, stats."""
     jobs = [DesignJob("thumb", t, config.hand, config.metrics) for t in thumbs]
     jobs += [DesignJob("finger", f, config.hand, config.metrics) for f in fingers]
-    results, stats = sweep(jobs, cache=cache, quiet=quiet, **executors)
+    results, stats = sweep(jobs, cache=cache, quiet=quiet, **sweep_args)
     thumb_metrics = tuple(r[0] for r in results[: len(thumbs)])
     finger_metrics = tuple(dict(zip(FINGER_NAMES, r)) for r in results[len(thumbs) :])
-    return thumb_metrics, finger_metrics, stats
-
-
-def _pair_terms(
-    config: StudyConfig,
-    thumb_metrics: tuple[ChainMetrics, ...],
-    finger_metrics: tuple[dict[str, ChainMetrics], ...],
-    quiet: bool,
-) -> PairTable:
-    """The pair table of every evaluated thumb and finger design, with a progress bar unless ``quiet``."""
     bar = Progress(len(FINGER_NAMES), "pairs", quiet=quiet, unit="finger")
+    opposition, term = config.metrics.opposition, config.overlap_term
     table = pair_table(
-        thumb_metrics,
-        finger_metrics,
-        on_finger=lambda _f: bar.update(),
-        opposition=config.metrics.opposition,
-        overlap_term=config.overlap_term,
+        thumb_metrics, finger_metrics, on_finger=lambda _f: bar.update(), opposition=opposition, overlap_term=term
     )
     bar.close("")
-    return table
-
-
-def _resolution(config: StudyConfig, cache: DesignCache, quiet: bool) -> ResolutionStudy:
-    """The resolution study of ``config``, with a progress bar and a log line unless ``quiet``."""
-    bar = Progress(2 * len(config.resolution.joint_steps), "resolution study", quiet=quiet, unit="grid")
-    res = resolution_study(config, cache=cache, on_step=lambda _c, _s: bar.update())
-    bar.close(f"{len(res.rows)} rows")
-    return res
+    return table, thumb_metrics, finger_metrics, stats
 
 
 def run_study(
@@ -190,8 +158,7 @@ def run_study(
             *map(len, (design.thumb, design.finger, norm.thumb, norm.finger, thumbs, fingers)),
         )
     executors = {"executor": executor, "workers": workers, "scheduler": scheduler, "dask_processes": dask_processes}
-    thumb_metrics, finger_metrics, stats = _evaluate_designs(config, thumbs, fingers, cache, quiet, **executors)
-    table = _pair_terms(config, thumb_metrics, finger_metrics, quiet)
+    table, thumb_metrics, finger_metrics, stats = evaluate_designs(config, thumbs, fingers, cache, quiet, **executors)
     t0 = time.perf_counter()
     norm_index, index = _indices(thumbs, fingers, norm), _indices(thumbs, fingers, design)
     main = _search_cases(table, config, norm_index, index)
@@ -203,7 +170,7 @@ def run_study(
     pareto = pareto_front(main.design_table)
     wmap = weight_map(main.design_table, main.normalisation, simplex_weights(0.01), config.tie_tolerance)
     base = optima[config.cases[0].name].terms
-    vs_case1 = {name: percent_change(opt.terms, base) for name, opt in optima.items()}
+    vs_case1 = {name: _percent_change(opt.terms, base) for name, opt in optima.items()}
     if not quiet:
         log.info(
             "pairs: %d terms, %d feasible normalisation pairs, %d cases searched in %.1f s",
@@ -212,6 +179,11 @@ def run_study(
             len(optima),
             time.perf_counter() - t0,
         )
+    resolution = None
+    if with_resolution:
+        bar = Progress(2 * len(config.resolution.joint_steps), "resolution study", quiet=quiet, unit="grid")
+        resolution = resolution_study(config, cache=cache, on_step=lambda _c, _s: bar.update())
+        bar.close(f"{len(resolution.rows)} rows")
     return StudyResult(
         config=config,
         thumb_designs=thumbs,
@@ -230,8 +202,13 @@ def run_study(
         vs_case1=vs_case1,
         pareto=pareto,
         weight_map=wmap,
-        resolution=_resolution(config, cache, quiet) if with_resolution else None,
+        resolution=resolution,
         stats=stats,
         optima_by_overlap={t: by_overlap[t].optima for t in ("z2o", "z2p") if t in by_overlap},
         normalisation_by_overlap={t: by_overlap[t].normalisation for t in ("z2o", "z2p") if t in by_overlap},
     )
+
+
+def _percent_change(terms: Mapping[str, float], base: Mapping[str, float]) -> dict[str, float]:
+    """``100 (terms - base) / base`` per term."""
+    return {t: 100.0 * (terms[t] - base[t]) / base[t] if base[t] != 0 else float("nan") for t in TERMS}

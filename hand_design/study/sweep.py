@@ -73,8 +73,7 @@ def sweep(
         jobs: The designs.
         cache: The cache (``DesignCache(None)`` for none).
         executor: ``serial``, ``processes`` or ``dask`` (default: :func:`.executors.default_executor`).
-        workers: Worker processes (default: one per core; for dask, of the local cluster), bounded by
-            :func:`.executors.worker_count`.
+        workers: Worker processes (default: one per core; for dask, of the local cluster).
         scheduler: ``dask`` only: a running scheduler's address (``tcp://HOST:PORT``); None starts a local cluster.
         dask_processes: ``dask`` only: local cluster workers are processes (else threads).
         scheduler_timeout: ``dask`` only: seconds to wait for the scheduler.
@@ -82,8 +81,7 @@ def sweep(
         desc: The progress label.
         on_result: Called with (job index, metrics) as each design completes.
         calibrate: Log the estimated remaining time once the first results are in.
-        pool: ``processes`` only: run on these workers (:func:`.executors.worker_pool`, kept open by a caller of
-            many small sweeps) instead of starting a pool for this sweep.
+        pool: ``processes`` only: run on these workers (:func:`.executors.worker_pool`) instead of a new pool.
 
     """
     executor = check_executor(executor, workers)
@@ -142,8 +140,7 @@ def _from_cache(
     todo: list[int] = []
     for i, job in enumerate(jobs):
         hit = None
-        if cache.directory is not None:
-            # A design whose URDF was never generated cannot have an entry yet.
+        if cache.directory is not None:  # a design whose URDF was never generated has no entry yet
             urdf = job.urdf(urdf_dir, generate=False)
             hit = None if urdf is None else cache.load(job.cache_key(urdf))
         if hit is not None:
@@ -156,9 +153,7 @@ def _from_cache(
 
 
 class _Estimate:
-    """Logs, once, after ``2 x workers`` results (at least 4), the remaining designs times the mean interval
-    between results since the first one arrived (so that worker start-up is not counted as work).
-    """  # noqa: D205
+    """Logs the remaining time once, after ``2 x workers`` results (at least 4), from the intervals since the first."""
 
     def __init__(self, total: int, executor: str, workers: int | None) -> None:
         self.total, self.executor = total, executor

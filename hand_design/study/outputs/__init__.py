@@ -1,7 +1,6 @@
-"""Everything a study writes: CSV tables, the JSON summary, the Markdown report, URDFs and figures.
+"""Everything a study writes, atomically: CSV tables, the JSON summary, the Markdown report, URDFs and figures.
 
-Every file is written atomically, so a rerun gives byte-identical files. An output folder holds the outputs
-of one run (older ones are removed, other files left alone), and ``summary.json``, written last, marks it complete.
+An output folder holds one run's outputs (older ones removed, other files left alone); ``summary.json`` comes last.
 """
 
 from __future__ import annotations
@@ -150,13 +149,8 @@ def write_outputs(
 
     Outputs of an earlier run that this one does not write are removed first, and so is ``summary.json``.
 
-    Args:
-        result: The study.
-        output: The output directory (created if missing).
-        figures: ``{title: path relative to output}`` of :func:`write_figures`, linked from the report; the
-            other figures are removed (all of them when None).
-        cache: The study's cache, for the optima's URDFs and ``pairs.csv`` (up to :data:`TABLE_CACHE_LIMIT`).
-        table_format: ``"csv"`` or ``"parquet"`` (pyarrow) for the designs and pairs tables.
+    ``figures`` (``{title: path relative to output}`` of :func:`write_figures`) are linked from the report, the other
+    figures removed (all of them when None); ``cache`` serves the optima's URDFs and ``pairs.csv``.
 
     Raises:
         OutputError: The folder is locked by another process, or a file cannot be written or removed.

@@ -10,6 +10,7 @@ import numpy as np
 from ...params import to_degrees
 from ..run import StudyResult
 from .plotting import CASE_MARKERS, pyplot, save_png
+from .tables import format_lengths
 
 
 def _group_of(result: StudyResult) -> dict[str, int]:
@@ -30,8 +31,9 @@ def design_distributions(result: StudyResult, path: Path) -> Path:
     for row, (chain, best, in_design) in enumerate(
         (("thumb", f.max(axis=1), set(result.design_rows)), ("index", f.max(axis=0), set(result.design_cols)))
     ):
-        table = result.chain_table(chain)
-        order = np.argsort(table.volume, kind="stable")
+        chains = result.thumb if chain == "thumb" else [fd[chain] for fd in result.fingers]
+        table = {attr: np.array([getattr(m, attr) for m in chains]) for attr, _ in metrics}
+        order = np.argsort(table["volume"], kind="stable")
         b = best[order]
         finite = np.isfinite(b)
         vmin, vmax = (float(b[finite].min()), float(b[finite].max())) if finite.any() else (0.0, 1.0)
@@ -41,7 +43,7 @@ def design_distributions(result: StudyResult, path: Path) -> Path:
         edge = {"edgecolors": "black", "linewidths": 0.6}
         for col, (attr, label) in enumerate(metrics):
             ax = axes[row, col]
-            values = getattr(table, attr)[order]
+            values = table[attr][order]
             ax.scatter(x[~finite], values[~finite], s=12, color="0.8", label="no feasible partner")
             sc = ax.scatter(x[norm], values[norm], s=14, c=b[norm], **scale, marker="o", label="normalisation set")
             ax.scatter(x[des], values[des], s=30, c=b[des], **scale, **edge, marker="D", label="design set")
@@ -159,7 +161,7 @@ def ternary_weight_map(result: StudyResult, path: Path) -> Path:
         ax.annotate(f"case {case.name}", p, textcoords="offset points", xytext=(6, 6), fontsize=9, weight="bold")
     handles = [plt.Line2D([], [], marker="h", ls="", color=cmap(k), ms=9) for k in range(min(len(regions), 12))]
     texts = [
-        f"T {'/'.join(f'{x:.2f}' for x in r.thumb)}, F {'/'.join(f'{x:.2f}' for x in r.finger)}: "
+        f"T {format_lengths(r.thumb)}, F {format_lengths(r.finger)}: "
         f"{100 * r.share:.1f}%" + (f" (cases {', '.join(r.cases)})" if r.cases else "")
         for r in regions[:12]
     ]

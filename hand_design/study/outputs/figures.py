@@ -24,11 +24,6 @@ from .summary import summary
 from .tables import designs_csv
 from .workspace_figures import has_orientations, optimum_clouds, optimum_opposition
 
-
-def _digest(result: StudyResult) -> str:
-    return content_key({"package": __version__, "summary": summary(result), "designs": designs_csv(result)})
-
-
 FigureJob = tuple[str, Callable[[StudyResult, Path], Path], str]
 
 #: Every figure a study may draw: (title, function, file name); the last two only with their data.
@@ -99,7 +94,7 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
 
     """
     d = Path(directory)
-    digest = _digest(result)
+    digest = content_key({"package": __version__, "summary": summary(result), "designs": designs_csv(result)})
     manifest = d / "manifest.json"
     try:
         old = json.loads(manifest.read_text())

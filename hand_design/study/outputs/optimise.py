@@ -1,7 +1,4 @@
-"""What ``hand-design optimise`` writes (:data:`OPTIMISE_FILES`, :data:`OPTIMISE_FIGURES`; README: optimise).
-
-Each file is written atomically, ``summary.json`` last; nothing depends on the clock or the cache.
-"""
+"""What ``hand-design optimise`` writes (README: optimise); ``summary.json`` last, nothing from the clock or cache."""
 
 from __future__ import annotations
 
@@ -16,12 +13,13 @@ from ...hand_parameters import DESIGN_PARAMETERS
 from ...params import FINGER_NAMES
 from ...urdf import generate_urdf
 from ..optimise import Evaluation, OptimiseResult
+from ..optimise_evaluator import term_value
 from ..pairs import TERMS
 from ..run import StudyResult
 from . import make_dir
 from .plotting import pyplot, save_png
 from .summary import number
-from .tables import _csv, format_number
+from .tables import csv_text
 
 #: Files ``optimise`` writes at the top of its output folder.
 OPTIMISE_FILES = ("best.urdf", "evaluations.csv", "pareto.csv", "config.toml", "report.md", "summary.json")
@@ -58,12 +56,11 @@ def evaluations_csv(result: OptimiseResult, rows: list[Evaluation] | None = None
     for e in result.evaluations if rows is None else rows:
         t = e.terms
         out.append(
-            [e.index, e.stage, *(repr(_shown(n, e.values[n], kinds)) for n in names), int(e.feasible),
-             format_number(e.objective), *(format_number(getattr(t, k)) for k in TERMS),
-             *(format_number(t.overlaps[f]) for f in fingers),
-             *(format_number(t.opposable.get(f, math.nan)) for f in fingers), format_number(t.z2p)]
+            [e.index, e.stage, *(_shown(n, e.values[n], kinds) for n in names), int(e.feasible), e.objective,
+             *(getattr(t, k) for k in TERMS), *(t.overlaps[f] for f in fingers),
+             *(t.opposable.get(f, math.nan) for f in fingers), t.z2p]
         )  # fmt: skip
-    return _csv(out)
+    return csv_text(out)
 
 
 def best_design(result: OptimiseResult) -> dict[str, Any]:
@@ -76,14 +73,9 @@ def best_design(result: OptimiseResult) -> dict[str, Any]:
     else:
         params = space.params(b.values)
         parameters = {p: params.value(p) for p in DESIGN_PARAMETERS}
-        lengths = {
-            "thumb": [float(f"{x:.12g}") for x in params.thumb],
-            "finger": [float(f"{x:.12g}") for x in params.lengths_of("index")],
-            "fingers": {f: [float(f"{x:.12g}") for x in params.lengths_of(f)] for f in FINGER_NAMES},
-        }
-    terms = {k: getattr(b.terms, k) for k in TERMS}
-    if result.config.objective.overlap_term == "z2p":  # z2 of the objective's overlap term
-        terms["z2"] = 0.5 * b.terms.z2w + 0.5 * b.terms.z2p
+        fingers = {f: [float(f"{x:.12g}") for x in params.lengths_of(f)] for f in FINGER_NAMES}
+        lengths = {"thumb": [float(f"{x:.12g}") for x in params.thumb], "finger": fingers["index"], "fingers": fingers}
+    terms = {k: term_value(b.terms, k, result.config.objective.overlap_term) for k in TERMS}
     return {
         "index": b.index,
         "values": {_column(k, kinds): _shown(k, v, kinds) for k, v in b.values.items()},
@@ -100,13 +92,8 @@ def best_design(result: OptimiseResult) -> dict[str, Any]:
 def paper_optimum(study: StudyResult) -> dict[str, Any]:
     """The paper study's optimum of its only case, for the summary."""
     (opt,) = study.optima.values()
-    return {
-        "thumb": list(opt.thumb),
-        "finger": list(opt.finger),
-        "objective": opt.objective,
-        "terms": {k: opt.terms[k] for k in TERMS},
-        "z2p": number(opt.z2p),
-    }
+    lengths = {"thumb": list(opt.thumb), "finger": list(opt.finger)}
+    return {**lengths, "objective": opt.objective, "terms": dict(opt.terms), "z2p": number(opt.z2p)}
 
 
 def summary(result: OptimiseResult, paper: StudyResult | None) -> dict[str, Any]:

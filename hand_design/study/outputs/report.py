@@ -42,12 +42,9 @@ def report_md(result: StudyResult, figures: dict[str, str] | None = None, *, tab
         "",
         "## Files",
         "",
-        f"`designs.{table_format}` (per chain design), `pairs.{table_format}` (per pair, with the objective of "
-        "every case), "
-        "`summary.json`, `urdf/case_<N>.urdf` (each case's optimum)"
-        + ", `pareto.csv`, `weight_map.csv`"
-        + (", `resolution.csv`" if result.resolution is not None else "")
-        + ".",
+        f"`designs.{table_format}` (per chain design), `pairs.{table_format}` (per pair, with the objective of every "
+        "case), `summary.json`, `urdf/case_<N>.urdf` (each case's optimum), `pareto.csv`, `weight_map.csv`"
+        + (", `resolution.csv`." if result.resolution is not None else "."),
         "",
     ]
     return "\n".join(lines)

@@ -1,7 +1,4 @@
-"""The study's JSON summary: design counts, normalisation, each case's optimum, groups, settings.
-
-The document is described key by key in the README (``summary.json``).
-"""
+"""The study's JSON summary (described key by key in the README, ``summary.json``)."""
 
 from __future__ import annotations
 
@@ -9,7 +6,7 @@ import math
 from typing import Any
 
 from ... import __version__
-from ..optima import Optimum, groups
+from ..pairs import Optimum, groups
 from ..pareto import heavy_weight_counterexamples
 from ..run import StudyResult
 

@@ -32,7 +32,7 @@ def format_lengths(lengths: tuple[float, ...]) -> str:
     return "/".join(f"{x:.2f}" for x in lengths)
 
 
-def _csv(rows: list[list[object]]) -> str:
+def csv_text(rows: list[list[object]]) -> str:
     """CSV text of ``rows``, floats written by :func:`format_number`."""
     buf = io.StringIO()
     csv.writer(buf, lineterminator="\n").writerows(
@@ -50,7 +50,7 @@ DESIGN_COLUMNS = (
 
 def designs_csv(result: StudyResult) -> str:
     """One row per chain design: every metric."""
-    return _csv([list(DESIGN_COLUMNS), *designs_rows(result)])
+    return csv_text([list(DESIGN_COLUMNS), *designs_rows(result)])
 
 
 def designs_rows(result: StudyResult) -> list[list[object]]:
@@ -62,22 +62,12 @@ def designs_rows(result: StudyResult) -> list[list[object]]:
     def row(kind: str, chain: str, ident: str, lengths: tuple[float, ...], m: ChainMetrics) -> list[object]:
         flags = [int(lengths in s) for s in sets[kind]]
         metrics = [m.n_configurations, float(m.manipulability), m.voxels.count, float(m.volume), float(m.sensitivity)]
-        return [kind, chain, ident, *(float(x) for x in lengths), *flags, *metrics, reachability_index(m)]
+        return [kind, chain, ident, *(float(x) for x in lengths), *flags, *metrics, m.reachability_index]
 
     rows = [row("thumb", "thumb", f"T{i:03d}", result.thumb_designs[i], m) for i, m in enumerate(result.thumb)]
     for j, fd in enumerate(result.fingers):
         rows += [row("finger", name, f"F{j:03d}", result.finger_designs[j], fd[name]) for name in FINGER_NAMES]
     return rows
-
-
-def reachability_index(m: ChainMetrics) -> float:
-    """``m.reachability_index`` (NaN without orientation masks), 10 times faster with numpy's bit count."""
-    v = m.voxels
-    count = getattr(np, "bitwise_count", None)
-    if v.orientations is None or not v.count or count is None:
-        return float(m.reachability_index)
-    bits = count(np.ascontiguousarray(v.orientations, dtype=np.uint64)).sum(axis=1, dtype=np.int64)
-    return float((bits / float(v.bins)).mean())
 
 
 def write_designs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[bytes]) -> None:
@@ -255,7 +245,7 @@ def pareto_csv(result: StudyResult) -> str:
         lengths = (format_lengths(t.thumb[i]), format_lengths(t.finger[j]))
         cases = " ".join(optimal.get((int(i), int(j)), []))
         rows.append([*ids, *lengths, *(float(t.term(n)[i, j]) for n in TERMS), cases])
-    return _csv(rows)
+    return csv_text(rows)
 
 
 def weight_map_csv(result: StudyResult) -> str:
@@ -266,7 +256,7 @@ def weight_map_csv(result: StudyResult) -> str:
         ranges = [float(v) for pair in zip(r.weight_min, r.weight_max) for v in pair]
         lengths = (format_lengths(r.thumb), format_lengths(r.finger))
         rows.append([*lengths, r.count, float(r.share), *ranges, *map(float, r.centroid), " ".join(r.cases)])
-    return _csv(rows)
+    return csv_text(rows)
 
 
 def resolution_csv(result: StudyResult) -> str:
@@ -277,4 +267,4 @@ def resolution_csv(result: StudyResult) -> str:
     for r in result.resolution.rows:
         mark = int(chosen[(r.chain, r.voxel_size)] == r.joint_step)
         rows.append([r.chain, float(r.voxel_size), float(to_degrees(r.joint_step)), r.voxels, float(r.volume), mark])
-    return _csv(rows)
+    return csv_text(rows)

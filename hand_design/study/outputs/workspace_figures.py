@@ -13,12 +13,13 @@ from ...params import FINGER_NAMES
 from ...voxels import VoxelSet
 from ..run import StudyResult
 from .plotting import CHAIN_COLORS, pyplot, save_png
+from .tables import format_lengths
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.image import AxesImage
 
-    from ..optima import Optimum
+    from ..pairs import Optimum
 
 
 def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1", "2")) -> Path:
@@ -39,11 +40,7 @@ def optimum_clouds(result: StudyResult, path: Path, cases: tuple[str, ...] = ("1
         every = np.concatenate([thumb.centers(), *(fingers[f].centers() for f in FINGER_NAMES)])
         ax.set_box_aspect(tuple(np.ptp(every, axis=0) + 1e-9))
         ax.set(xlabel="x [HL]", ylabel="y [HL]", zlabel="z [HL]")
-        ax.set_title(
-            f"case {name}: thumb {'/'.join(f'{x:.2f}' for x in opt.thumb)}, "
-            f"finger {'/'.join(f'{x:.2f}' for x in opt.finger)}",
-            fontsize=10,
-        )
+        ax.set_title(f"case {name}: thumb {format_lengths(opt.thumb)}, finger {format_lengths(opt.finger)}", size=10)
         ax.view_init(elev=25, azim=-60)
         leg = ax.legend(loc="upper left", fontsize=8, markerscale=3)
         for h in leg.legend_handles:
@@ -109,7 +106,7 @@ def optimum_opposition(result: StudyResult, path: Path, cases: tuple[str, ...] =
             fig.colorbar(im, ax=axes[r, :2].tolist(), shrink=0.9, label=f"reachability index (fraction of {bins} bins)")
         _overlap_panel(axes[r, 2], name, thumb, fingers, bins, result.config.metrics.opposition)
         axes[r, 0].annotate(
-            f"thumb {'/'.join(f'{x:.2f}' for x in opt.thumb)}, finger {'/'.join(f'{x:.2f}' for x in opt.finger)}",
+            f"thumb {format_lengths(opt.thumb)}, finger {format_lengths(opt.finger)}",
             (0, 1.22), xycoords="axes fraction", fontsize=11, weight="bold",
         )  # fmt: skip
     fig.suptitle("Orientation reachability (max projection along z) and opposable overlap of the optima")
