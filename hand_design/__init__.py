@@ -9,7 +9,7 @@ from .hand_parameters import HandParameters
 from .metrics import ChainMetrics, evaluate_chain
 from .model import HandModel
 from .orientation import OrientationBins
-from .pair_terms import PairTerms, evaluate_pair
+from .pair_terms import evaluate_pair
 from .params import DesignRule, FingerLayout, JointRange, Mount
 from .urdf import generate_urdf, validate_urdf
 
@@ -27,7 +27,6 @@ __all__ = [
     "JointRange",
     "Mount",
     "OrientationBins",
-    "PairTerms",
     "__version__",
     "enumerate_designs",
     "evaluate_chain",
