@@ -201,3 +201,28 @@ def test_resolution_study_chooses_the_coarsest_converged_step(capsys):
         ok = [c for c, f in itertools.pairwise(steps) if abs(vols[c] - vols[f]) <= 0.02 * vols[f]]
         assert choice["joint_step_deg"] == (ok[0] if ok else steps[-1])
         assert choice["converged"] == bool(ok)
+
+
+def test_reference_hand_ratios_in_the_report(tmp_path, capsys):
+    """reference = "three": the report divides each hand's mean over its chains by the reference's, from hands.csv."""
+    toml = tmp_path / "hands.toml"
+    toml.write_text('reference = "three"\n' + GOOD)
+    compare_hands(toml, tmp_path / "out")
+    rows = list(csv.DictReader((tmp_path / "out" / "hands.csv").open()))
+    report = (tmp_path / "out" / "report.md").read_text()
+    table = report.split("## Relative to the reference hand (three)")[1].split("## Figures")[0]
+    cells = {
+        line.split("|")[1].strip(): line.split("|")[2:-1] for line in table.splitlines() if line.startswith("| three")
+    }
+
+    def mean(hand, column):
+        return np.mean([float(r[column]) for r in rows if r["hand"] == hand and r[column] != ""])
+
+    for column, k in (("volume_norm", 0), ("manipulability_norm", 1), ("sensitivity_norm", 2), ("overlap_norm", 3)):
+        assert float(cells["three"][k]) == 1
+        expected = mean("three_scaled_L", column) / mean("three", column)
+        assert float(cells["three_scaled_L"][k]) == pytest.approx(expected, rel=2e-4)  # printed to 4 digits
+    toml.write_text('reference = "four"\n' + GOOD)
+    assert cli.main(["compare", str(toml), "-o", str(tmp_path / "bad")]) == 2
+    assert "reference: 'four' is not one of the hands ['three', 'three_scaled_L']" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()

@@ -18,7 +18,7 @@ from ..hand_result import HandMetrics
 from ..kinematics import ChainKinematics
 from ..model import HandModel
 from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
-from .hand_table import HandEntry, about_hand, load_hand_tables
+from .hand_table import HandEntry, about_hand, load_comparison
 from .outputs.plotting import pyplot, save_png
 from .outputs.tables import csv_text
 
@@ -79,8 +79,28 @@ def hands_csv(results: list[HandResult]) -> str:
     return csv_text(rows)
 
 
-def report_md(results: list[HandResult], figures: list[str]) -> str:
-    """``report.md``: per hand its settings, warnings and a table of raw and normalised metrics."""
+def relative(results: Sequence[HandResult], reference: str) -> dict[str, dict[str, float]]:
+    """``{hand: {metric: its mean over chains / the reference hand's}}`` of the bars' normalised metrics."""
+    means = {r.entry.name: {k: _values(r, k) for k, _ in (*BARS, *ORIENTATION_BARS)} for r in results}
+    ref = {k: float(np.mean(v)) if v else math.nan for k, v in means[reference].items()}
+    return {
+        hand: {k: float(np.mean(v)) / ref[k] if v and ref[k] > 0 else math.nan for k, v in values.items()}
+        for hand, values in means.items()
+    }
+
+
+def _relative_md(results: Sequence[HandResult], reference: str) -> list[str]:
+    labels = [label for _, label in (*BARS, *ORIENTATION_BARS)]
+    lines = [f"## Relative to the reference hand ({reference})", ""]
+    lines += ["Each hand's mean over its chains of a size-normalised metric, divided by the reference hand's.", ""]
+    lines += ["| hand | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
+    for hand, ratios in relative(results, reference).items():
+        lines.append(f"| {hand} | " + " | ".join("-" if math.isnan(x) else f"{x:.4g}" for x in ratios.values()) + " |")
+    return [*lines, ""]
+
+
+def report_md(results: list[HandResult], figures: list[str], reference: str | None = None) -> str:
+    """``report.md``: per hand its settings, warnings and metrics; with a ``reference`` hand, the ratios to it."""
     lines = ["# Hand comparison", ""]
     lines += [
         "Metrics per chain, raw (model units) and normalised by each hand's characteristic length L:",
@@ -129,6 +149,8 @@ def report_md(results: list[HandResult], figures: list[str]) -> str:
             cells = [tip, hm.definitions[tip].dof, m.rank, m.n_configurations, *(f"{x:.4g}" for x in raw), ovr, reach]
             lines.append(f"| {' | '.join(map(str, cells))} | {opp} |")
         lines.append("")
+    if reference is not None:
+        lines += _relative_md(results, reference)
     if figures:
         lines += ["## Figures", ""] + [f"![{f}](figures/{f})" for f in figures] + [""]
     return "\n".join(lines)
@@ -170,7 +192,8 @@ def compare_hands(
 
     ``pad_normals`` (``{frame: normal}``) replace the file's in every hand with that tip (:func:`with_pad_normals`).
     """
-    entries = with_pad_normals(load_hand_tables(path), pad_normals or {})
+    entries, reference = load_comparison(path)
+    entries = with_pad_normals(entries, pad_normals or {})
     out = Path(output)
     results = []
     for i, entry in enumerate(entries, 1):
@@ -178,9 +201,9 @@ def compare_hands(
         if progress is not None:
             progress(f"[{i}/{len(entries)}] {entry.name}: {len(entry.tips)} tips in {results[-1].seconds:.1f} s")
     out.mkdir(parents=True, exist_ok=True)
-    figures = write_compare_figures(results, out / "figures")
+    figures = write_compare_figures(results, out / "figures", reference)
     atomic_write_text(out / "hands.csv", hands_csv(results))
-    atomic_write_text(out / "report.md", report_md(results, figures))
+    atomic_write_text(out / "report.md", report_md(results, figures, reference))
     return results
 
 
@@ -203,8 +226,8 @@ def _values(result: HandResult, key: str) -> list[float]:
     return [hm.normalised(t)[key] for t in hm.chains if key in hm.normalised(t)]
 
 
-def metric_bars(results: Sequence[HandResult], path: Path) -> Path:
-    """One panel per normalised metric: per hand, the mean over its chains, with each chain as a dot."""
+def metric_bars(results: Sequence[HandResult], path: Path, reference: str | None = None) -> Path:
+    """One panel per normalised metric: per hand its chains' mean (bar) and values (dots); the reference's dashed."""
     plt = pyplot()
     bars = list(BARS) + [(k, label) for k, label in ORIENTATION_BARS if any(_values(r, k) for r in results)]
     fig, axes = plt.subplots(1, len(bars), figsize=(4 * len(bars), 3.6))
@@ -216,6 +239,10 @@ def metric_bars(results: Sequence[HandResult], path: Path) -> Path:
             if vals:
                 ax.bar(i, float(np.mean(vals)), color=f"C{i}", alpha=0.7)
                 ax.plot([i] * len(vals), vals, "k.", ms=4)
+        ref = [r for r in results if r.entry.name == reference and _values(r, key)]
+        if ref:
+            ax.axhline(float(np.mean(_values(ref[0], key))), color="k", ls="--", lw=1, label=f"{reference} (reference)")
+            ax.legend(fontsize=7, loc="best")
         ax.set_xticks(x, names, rotation=30, ha="right")
         ax.set_title(label)
     fig.suptitle("Size-normalised potential dexterity (bar: mean over chains, dots: chains)")
@@ -246,9 +273,9 @@ def hand_clouds(result: HandResult, path: Path, points: int = 4000, seed: int = 
     return save_png(fig, path)
 
 
-def write_compare_figures(results: Sequence[HandResult], directory: Path) -> list[str]:
+def write_compare_figures(results: Sequence[HandResult], directory: Path, reference: str | None = None) -> list[str]:
     """Write the bars and one cloud figure per hand; return the file names."""
-    names = [metric_bars(results, directory / "normalised_metrics.png").name]
+    names = [metric_bars(results, directory / "normalised_metrics.png", reference).name]
     for r in results:
         names.append(hand_clouds(r, directory / f"clouds_{r.entry.name}.png").name)
     return names

@@ -245,13 +245,20 @@ def read_hand_table(table: Mapping[str, Any], *, prefix: str = "hand", root: Pat
     return HandEntry(**values, key=prefix)
 
 
-def load_hand_tables(path: str | Path) -> list[HandEntry]:
-    """Read and check a file of ``[[hand]]`` tables (UTF-8, at most 1 MiB; ConfigError); model paths relative to it."""
+def load_comparison(path: str | Path) -> tuple[list[HandEntry], str | None]:
+    """The ``[[hand]]`` tables of a file (model paths relative to it) and its optional ``reference = "NAME"``.
+
+    The file is UTF-8, at most 1 MiB; the reference is the hand the others are measured against.
+
+    Raises:
+        ConfigError: An unknown, missing or malformed key; two hands of one name; a reference naming no hand.
+
+    """
     p = Path(path)
     doc = parse_toml(read_config_text(p), str(p))
     for key in doc:
-        if key != "hand":
-            raise ConfigError.unknown_key(key, ["hand"])
+        if key not in ("hand", "reference"):
+            raise ConfigError.unknown_key(key, ["hand", "reference"])
     hands = doc.get("hand")
     if not isinstance(hands, list) or not hands or not all(isinstance(h, dict) for h in hands):
         raise ConfigError.wrong_type("hand", hands, "one or more [[hand]] tables")
@@ -261,4 +268,12 @@ def load_hand_tables(path: str | Path) -> list[HandEntry]:
         if entry.name in {h.name for h in out}:
             raise ConfigError(f"hand[{i}].name", f"{entry.name!r} names two hands")
         out.append(entry)
-    return out
+    reference = doc.get("reference")
+    if reference is not None and reference not in [h.name for h in out]:
+        raise ConfigError("reference", f"{reference!r} is not one of the hands {[h.name for h in out]}")
+    return out, reference
+
+
+def load_hand_tables(path: str | Path) -> list[HandEntry]:
+    """The ``[[hand]]`` tables of a file (see :func:`load_comparison`)."""
+    return load_comparison(path)[0]
