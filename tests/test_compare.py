@@ -224,5 +224,5 @@ def test_reference_hand_ratios_in_the_report(tmp_path, capsys):
         assert float(cells["three_scaled_L"][k]) == pytest.approx(expected, rel=2e-4)  # printed to 4 digits
     toml.write_text('reference = "four"\n' + GOOD)
     assert cli.main(["compare", str(toml), "-o", str(tmp_path / "bad")]) == 2
-    assert "reference: 'four' is not one of the hands ['three', 'three_scaled_L']" in capsys.readouterr().err
+    assert "config key 'reference': 'four' is not one of the hands ['three', 'three_scaled_L']" in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()
