@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import importlib.util
 import itertools
 import math
 from pathlib import Path
@@ -224,5 +225,28 @@ def test_reference_hand_ratios_in_the_report(tmp_path, capsys):
         assert float(cells["three_scaled_L"][k]) == pytest.approx(expected, rel=2e-4)  # printed to 4 digits
     toml.write_text('reference = "four"\n' + GOOD)
     assert cli.main(["compare", str(toml), "-o", str(tmp_path / "bad")]) == 2
-    assert "config key 'reference': 'four' is not one of the hands ['three', 'three_scaled_L']" in capsys.readouterr().err
+    assert (
+        "config key 'reference': 'four' is not one of the hands ['three', 'three_scaled_L']" in capsys.readouterr().err
+    )
     assert not (tmp_path / "bad").exists()
+
+
+def test_human_and_robots_example_myohand_and_mpl():
+    """The human-hand example's MyoHand (from the myosuite wheel, meshes absent) has a thumb-index opposable
+    overlap above 0; its MPL is coupled by the file's equalities."""
+    pytest.importorskip("mujoco")
+    if importlib.util.find_spec("myosuite") is None:
+        pytest.skip("myosuite is not installed")
+    from hand_design.study.compare import evaluate_entry
+    from hand_design.study.hand_table import load_comparison
+
+    entries, reference = load_comparison(EXAMPLE.parent / "human_and_robots.toml")
+    assert reference == "myohand"
+    by_name = {e.name: e for e in entries}
+    human = evaluate_entry(by_name["myohand"]).metrics
+    assert human.thumb == "THtip" and human.opposable["IFtip"] > 0
+    mpl = evaluate_entry(by_name["mpl"])
+    assert mpl.hand.couplings["prosthesis/index_DIP"].driver == "prosthesis/index_MCP"
+    assert mpl.metrics.definitions["prosthesis/index_distal"].joint_names == (
+        "prosthesis/index_ABD", "prosthesis/index_MCP"
+    )  # fmt: skip
