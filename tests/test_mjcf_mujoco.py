@@ -262,6 +262,7 @@ def test_tips_auto_lists_sites_first(coupled, capsys):
             "depend on",
         ),
         (('joint1="b"', 'joint1="nosuch"'), "nosuch"),
+        (('polycoef="0.05 0.5 0 0 0"', 'polycoef="0.05 nan 0 0 0"'), "not finite|nan"),
     ],
 )
 def test_bad_couplings_are_one_line_errors(coupled, edit, needle):
@@ -301,14 +302,18 @@ def _installed(package, *parts):
     return Path(next(iter(spec.submodule_search_locations)), *parts)
 
 
-def test_gym_shadow_tendon_bands_couple_the_distal_joints():
-    """gymnasium-robotics' Shadow hand: T_*J1c (±1 mm) couples J0 = (0.00805 / 0.00705) J1 in four fingers."""
+@pytest.mark.parametrize("finger", ["ff", "mf", "rf", "lf"])
+def test_gym_shadow_tendon_bands_couple_the_distal_joints(finger, capsys):
+    """gymnasium-robotics' Shadow hand: T_*J1c (±1 mm) couples J0 = (0.00805 / 0.00705) J1 in each finger."""
     path = _installed("gymnasium_robotics", "envs", "assets", "hand", "reach.xml")
     hand = HandModel.load(path)
-    for f in ("FF", "MF", "RF", "LF"):
-        c = hand.couplings[f"robot0:{f}J0"]
-        assert c.driver == f"robot0:{f}J1" and c.scale == pytest.approx(0.00805 / 0.00705, rel=1e-12)
-    _check_against_mujoco(hand, path, "robot0:S_fftip", {"robot0:WRJ1": 0.0, "robot0:WRJ0": 0.0})
+    f = finger.upper()
+    c = hand.couplings[f"robot0:{f}J0"]
+    assert c.driver == f"robot0:{f}J1" and c.scale == pytest.approx(0.00805 / 0.00705, rel=1e-12)
+    _check_against_mujoco(hand, path, f"robot0:S_{finger}tip", {"robot0:WRJ1": 0.0, "robot0:WRJ0": 0.0})
+    assert main(["evaluate-model", str(path), "--tips", "auto"]) == 0
+    listed = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
+    assert f"robot0:S_{finger}tip" in listed[: listed.index("robot0:S_thtip") + 1]  # the tip sites come first
 
 
 def _check_against_mujoco(hand, path, tip, hold):
@@ -327,7 +332,8 @@ def _check_against_mujoco(hand, path, tip, hold):
     assert m.manipulability == pytest.approx(float(w), rel=1e-10)
 
 
-def test_mpl_couplings_from_tendon_and_joint_equalities(tmp_path):
+@pytest.mark.parametrize("finger", ["index", "middle", "ring", "pinky"])
+def test_mpl_couplings_from_tendon_and_joint_equalities(tmp_path, finger):
     """myosuite's MPL hand: PIP = MCP, DIP = (0.00805 / 0.00705) MCP, ring_ABD = 0.5 pinky_ABD."""
     folder = _installed("myosuite", "envs", "myo", "assets", "MPL_sim", "assets")
     text = (
@@ -346,7 +352,7 @@ def test_mpl_couplings_from_tendon_and_joint_equalities(tmp_path):
     assert hand.couplings[f"{p}ring_ABD"].driver == f"{p}pinky_ABD"
     assert hand.couplings[f"{p}ring_ABD"].scale == 0.5
     wrist = {f"{p}wrist_{j}": 0.0 for j in ("PRO", "UDEV", "FLEX")}
-    _check_against_mujoco(hand, oracle, f"{p}index_distal", wrist)
+    _check_against_mujoco(hand, oracle, f"{p}{finger}_distal", wrist)
 
 
 @pytest.mark.parametrize(
