@@ -448,3 +448,16 @@ def test_sites_of_the_gym_hands_equal_mujoco():
             np.testing.assert_allclose(
                 data.oMf[ours.getFrameId(m.site(s).name)].translation, d.site_xpos[s], atol=1e-12
             )
+
+
+def test_a_hand_table_chooses_the_body(coupled, tmp_path):
+    from hand_design.study.hand_table import load_hand_tables
+
+    toml = tmp_path / "hands.toml"
+    text = '[[hand]]\nname = "c"\nmodel = "coupled.xml"\nthumb = "tip2"\ntips = ["tip"]\nbody = "{}"\n'
+    toml.write_text(text.format("palm"))
+    (entry,) = load_hand_tables(toml)
+    assert entry.load().sampled_joints() == ("abd", "mcp", "a")
+    toml.write_text(text.format("nope"))
+    with pytest.raises(ModelError, match="hand 'c'.*no top-level body 'nope'"):
+        load_hand_tables(toml)[0].load()
