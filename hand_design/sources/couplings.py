@@ -1,12 +1,12 @@
 """Couplings that an MJCF model imposes: linear joint and tendon equalities, and fixed tendons in a narrow band.
 
-A joint equality reads ``q1 - q1_0 = c0 + c1 (q2 - q2_0)``, a tendon equality ``L1 - L1_0 = c0 + c1 (L2 - L2_0)``
-with ``L = sum coef_j q_j`` for a fixed tendon (``_0``: at ``qpos0``); a limited fixed tendon whose band is at most
-:data:`TENDON_BAND_TOLERANCE` of its span over its joints' limits is taken at the band's centre.
+An equality reads ``x1 - x1_0 = c0 + c1 (x2 - x2_0)`` (``x``: a joint's ``q`` or a fixed tendon's length
+``sum coef_j q_j``, ``_0`` at ``qpos0``); a narrow limited fixed tendon is taken at its band's centre.
 """
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from typing import Any
@@ -116,10 +116,7 @@ def mujoco_couplings(
             joint left depending on several joints or on none.
 
     """
-
-    def name(j: int) -> str:
-        return joint_name(m, j)
-
+    name = functools.partial(joint_name, m)
     defined: dict[int, tuple[dict[int, float], float, str]] = {}  # q_d = b + sum c_k q_k
     for coefs, rhs, what in _equations(m, kept, tolerance):
         if not set(coefs) <= kept:

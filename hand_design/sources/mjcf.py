@@ -1,9 +1,7 @@
 """MJCF read by MuJoCo itself (``mujoco.MjSpec``), turned into a Pinocchio model with one joint per MJCF joint.
 
-MuJoCo resolves includes, defaults, compiler settings and orientations; the compiled ``MjModel`` gives each body's
-pose in its parent, each joint's anchor and axis in its body, ``qpos0`` and the limits. A hinge at anchor ``p`` about
-axis ``a`` moves its body by ``T(p) R(a, q - q0) T(-p)``; a body's joints act in the order of the file. Mesh files
-that cannot be found are left out (kinematics do not need them), with one warning.
+A hinge at anchor ``p`` about axis ``a`` moves its body by ``T(p) R(a, q - q0) T(-p)``; a body's joints act in the
+order of the file. Missing mesh files are left out (kinematics do not need them), with one warning.
 """
 
 from __future__ import annotations
@@ -44,10 +42,7 @@ def _missing_file(spec: Any, asset: Any, folder: str) -> bool:
 
 
 def _drop_missing_assets(spec: Any, path: Path) -> set[str]:
-    """Remove meshes (and the geoms on them), textures and height fields whose files are missing.
-
-    Returns the names of the bodies that lost geoms.
-    """
+    """Remove meshes (and their geoms), textures and height fields with missing files; the bodies that lost geoms."""
     missing = [m for m in spec.meshes if _missing_file(spec, m, spec.meshdir)]
     names, bodies = {m.name for m in missing}, set()
     for geom in list(spec.geoms):
@@ -77,12 +72,7 @@ MAX_MJCF_BYTES, MAX_INCLUDES = 64 * 1024 * 1024, 1000
 
 
 def _include_files(path: Path) -> list[tuple[str, Path]]:
-    """``(as written, resolved)`` of the ``<include file>`` elements of one MJCF file, and its root tag checked.
-
-    Raises:
-        ModelError: The file cannot be read, is too large or not XML, or is an include fragment (main file only).
-
-    """
+    """``(as written, resolved)`` of the ``<include file>`` elements of one MJCF file, then ``("<root>", tag)``."""
     import xml.etree.ElementTree as ET
 
     try:
@@ -102,13 +92,7 @@ def _include_files(path: Path) -> list[tuple[str, Path]]:
 
 
 def _check_includes(path: Path) -> dict[str, Path]:
-    """The includes written as ``PACKAGE:path`` in ``path`` (resolved), after checking every include file.
-
-    Raises:
-        ModelError: ``path`` is an include fragment; an include is missing, no regular file, outside the model's
-            folder tree (unless it names an installed package), or there are more than :data:`MAX_INCLUDES`.
-
-    """
+    """The includes written as ``PACKAGE:path`` in ``path`` (resolved), after checking every include file."""
     if not path.is_file():
         raise ModelError(f"cannot read MJCF file {str(path)!r}: it is missing or no regular file")
     *includes, (_, tag) = _include_files(path)
@@ -148,13 +132,11 @@ def _check_includes(path: Path) -> dict[str, Path]:
 def compile_mjcf(path: str | Path, bare_bodies: set[str] | None = None) -> Any:
     """The ``mujoco.MjModel`` of an MJCF file, compiled by MuJoCo with missing asset files left out.
 
-    ``bare_bodies``: filled with the names of the bodies whose mesh geoms were left out.
-
-    Includes may name files of installed wheels (``myosuite:envs/...``, see :func:`.models.installed_path`).
+    ``bare_bodies``: filled with the names of the bodies whose mesh geoms were left out. Includes may name files of
+    installed wheels (``myosuite:envs/...``, see :func:`.models.installed_path`).
 
     Raises:
-        ModelError: A bad include (see :func:`_check_includes`), or MuJoCo cannot parse or compile the file (its
-            message, on one line).
+        ModelError: A bad include, or MuJoCo cannot parse or compile the file (its message, on one line).
 
     """
     import tempfile
@@ -185,23 +167,15 @@ def compile_mjcf(path: str | Path, bare_bodies: set[str] | None = None) -> Any:
         raise ModelError(f"MuJoCo cannot read MJCF file {str(path)!r}: {one_line(exc)}") from None
 
 
-def top_bodies(m: Any) -> list[int]:
-    """Ids of the bodies directly below the world."""
-    return [b for b in range(1, m.nbody) if int(m.body_parentid[b]) == 0]
-
-
 def choose_body(m: Any, path: Path, body: str | None) -> int:
     """The top-level body to build: ``body``, else the only one with joints that is no free-floating object.
 
-    An object: a body whose joints are all free or unlimited (a hand's joints have limits).
-
-    Raises:
-        ModelError: ``body`` names no top-level body, or the choice is ambiguous.
-
+    An object: a body whose joints are all free or unlimited (a hand's joints have limits). ModelError: ``body``
+    names no top-level body, or the choice is ambiguous.
     """
     import mujoco
 
-    tops = top_bodies(m)
+    tops = [b for b in range(1, m.nbody) if int(m.body_parentid[b]) == 0]
     names = [_name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body") for b in tops]
     if body is not None:
         if body not in names:
@@ -232,23 +206,12 @@ def _se3(pos: np.ndarray, quat: np.ndarray) -> Any:
     return pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(), np.asarray(pos, dtype=float))
 
 
-def _z_to(axis: np.ndarray) -> np.ndarray:
-    """A rotation taking the z axis to unit vector ``axis``."""
-    import pinocchio as pin
-
-    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    return np.asarray(pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), a).matrix())
-
-
 def pin_model(m: Any, root: int, path: Path) -> PinModel:
     """The Pinocchio model of body ``root``'s subtree of MjModel ``m`` (joint values equal MuJoCo's ``qpos``).
 
     Hinges become revolute joints (unlimited ones continuous), slides prismatic joints, a free joint a fixed one
-    (at the body's pose in the file, announced); bodies become body frames, sites operational frames.
-
-    Raises:
-        ModelError: A ball joint.
-
+    (at the body's pose in the file, announced), a ball joint a ModelError; bodies become body frames, sites
+    operational frames.
     """
     import mujoco
     import pinocchio as pin
@@ -269,7 +232,9 @@ def pin_model(m: Any, root: int, path: Path) -> PinModel:
                 continue
             if kind == BALL:
                 raise ModelError(f"MJCF joint {name!r} is a ball joint; hand_design samples hinges and slides only")
-            anchor = pin.SE3(_z_to(m.jnt_axis[j]), np.asarray(m.jnt_pos[j], dtype=float))
+            axis = np.asarray(m.jnt_axis[j], dtype=float) / np.linalg.norm(m.jnt_axis[j])
+            z_to_axis = np.asarray(pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), axis).matrix())
+            anchor = pin.SE3(z_to_axis, np.asarray(m.jnt_pos[j], dtype=float))
             ref = float(m.qpos0[m.jnt_qposadr[j]])
             limited = bool(m.jnt_limited[j])
             lo, hi = (float(v) for v in m.jnt_range[j]) if limited else (-math.inf, math.inf)
@@ -284,11 +249,7 @@ def pin_model(m: Any, root: int, path: Path) -> PinModel:
             frame = model.addJointFrame(joint, frame)
             placement = after * anchor.inverse()
         name = _name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body")
-        inertia = pin.Inertia(
-            float(m.body_mass[b]),
-            np.zeros(3),
-            np.diag(np.asarray(m.body_inertia[b], dtype=float)),
-        )
+        inertia = pin.Inertia(float(m.body_mass[b]), np.zeros(3), np.diag(np.asarray(m.body_inertia[b], dtype=float)))
         model.appendBodyToJoint(joint, inertia, placement * _se3(m.body_ipos[b], m.body_iquat[b]))
         frame = model.addBodyFrame(name, joint, placement, frame)
         at[b] = (joint, placement, frame)
@@ -296,14 +257,9 @@ def pin_model(m: Any, root: int, path: Path) -> PinModel:
         b = int(m.site_bodyid[s])
         if b in at and (b != 0 or root == 0):
             joint, placement, frame = at[b]
-            site = pin.Frame(
-                _name(m, mujoco.mjtObj.mjOBJ_SITE, s, "site"),
-                joint,
-                frame,
-                placement * _se3(m.site_pos[s], m.site_quat[s]),
-                pin.FrameType.OP_FRAME,
-            )
-            model.addFrame(site, False)
+            site_at = placement * _se3(m.site_pos[s], m.site_quat[s])
+            name = _name(m, mujoco.mjtObj.mjOBJ_SITE, s, "site")
+            model.addFrame(pin.Frame(name, joint, frame, site_at, pin.FrameType.OP_FRAME), False)
     return model
 
 

@@ -37,14 +37,9 @@ def _shape(m: Any, g: int) -> Any:
     import coal
 
     kind, size = int(m.geom_type[g]), np.asarray(m.geom_size[g], dtype=float)
-    if kind == SPHERE:
-        return coal.Sphere(size[0])
-    if kind == CAPSULE:
-        return coal.Capsule(size[0], 2 * size[1])
-    if kind == CYLINDER:
-        return coal.Cylinder(size[0], 2 * size[1])
-    if kind == BOX:
-        return coal.Box(*(2 * size))
+    if kind in (SPHERE, CAPSULE, CYLINDER, BOX):
+        shape = {SPHERE: coal.Sphere, CAPSULE: coal.Capsule, CYLINDER: coal.Cylinder, BOX: coal.Box}[kind]
+        return shape(*{SPHERE: size[:1], BOX: 2 * size}.get(kind, (size[0], 2 * size[1])))
     if kind == ELLIPSOID:  # no ellipsoid in Pinocchio's meshcat viewer: a scaled icosphere
         import trimesh
 
@@ -57,14 +52,16 @@ def _shape(m: Any, g: int) -> Any:
     return None
 
 
-def mujoco_geometry(m: Any, model: PinModel, bare: Collection[str] = ()) -> GeometryModel:
-    """A ``pin.GeometryModel`` of the visible geoms of MjModel ``m`` on the bodies that ``model`` has as frames.
+def mjcf_visual(path: str | os.PathLike[str], model: PinModel) -> GeometryModel:
+    """The visible geoms of MJCF file ``path`` on the bodies that the hand's ``model`` has as frames.
 
-    A body of ``bare`` (its meshes missing) that no geom draws gets capsules to its child bodies and sites instead.
+    A body whose meshes are missing and that no geom draws gets capsules to its child bodies and sites instead.
     """
     import mujoco
     import pinocchio as pin
 
+    bare: set[str] = set()
+    m = compile_mjcf(Path(path), bare)
     geometry, drawn = pin.GeometryModel(), set()
     for g in range(m.ngeom):
         body = _name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g]), "body")
@@ -74,10 +71,9 @@ def mujoco_geometry(m: Any, model: PinModel, bare: Collection[str] = ()) -> Geom
         if shape is None:
             continue
         fid = model.getFrameId(body, pin.FrameType.BODY)
-        frame = model.frames[fid]
-        placement = frame.placement * _se3(m.geom_pos[g], m.geom_quat[g])
+        placement = model.frames[fid].placement * _se3(m.geom_pos[g], m.geom_quat[g])
         name = _name(m, mujoco.mjtObj.mjOBJ_GEOM, g, "geom")
-        obj = pin.GeometryObject(name, int(frame.parentJoint), fid, placement, shape)
+        obj = pin.GeometryObject(name, int(model.frames[fid].parentJoint), fid, placement, shape)
         material = int(m.geom_matid[g])
         obj.meshColor = np.asarray(m.mat_rgba[material] if material >= 0 else m.geom_rgba[g], dtype=float)
         geometry.addGeometryObject(obj)
@@ -113,9 +109,3 @@ def _sticks(m: Any, model: PinModel, geometry: GeometryModel, drawn: set[int], b
             obj = pin.GeometryObject(f"{body}_link{k}", int(frame.parentJoint), frame.parentFrame, placement, shape)
             obj.meshColor = np.array(STICK_RGBA)
             geometry.addGeometryObject(obj)
-
-
-def mjcf_visual(path: str | os.PathLike[str], model: PinModel) -> GeometryModel:
-    """The visual geometry of MJCF file ``path`` on the hand's ``model`` (see :func:`mujoco_geometry`)."""
-    bare: set[str] = set()
-    return mujoco_geometry(compile_mjcf(Path(path), bare), model, bare)
