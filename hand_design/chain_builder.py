@@ -127,9 +127,7 @@ def build_chain(
         base_translation=base_trans,
         held=tuple(holds.items()),
     )
-    if pad_normal is None:
-        return chain
-    return with_pad_normal(hand, chain, pad_normal, flexion_target)
+    return chain if pad_normal is None else with_pad_normal(hand, chain, pad_normal, flexion_target)
 
 
 def _support_and_path(m: PinModel, name: str, tip: str, fid: int, bid: int) -> tuple[list[int], list[int]]:

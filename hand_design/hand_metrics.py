@@ -170,9 +170,7 @@ def chain_terms(
 def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMetrics:
     """Evaluate every chain of ``spec`` on ``hand``, the thumb's (opposable) overlap with each finger, and the terms.
 
-    Raises:
-        HandDesignError: On bad input (see :meth:`HandModel.make_chain` and :meth:`JointGrid.for_chain`).
-
+    Bad input raises a HandDesignError (see :meth:`HandModel.make_chain` and :meth:`JointGrid.for_chain`).
     """
     chains = spec.build(hand)
     ev = evaluate_chains(hand, chains, sampling)

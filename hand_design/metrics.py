@@ -97,11 +97,7 @@ def chain_grids(
     """  # noqa: D205
     step = sampling.step_for(chain.name) if step is None else check_step(step)
     budget = sampling.memory_budget if memory_budget is None else memory_budget
-    common: dict[str, Any] = {
-        "linear_step": sampling.linear_step,
-        "fit_step": sampling.fit_step,
-        "memory_budget": budget,
-    }
+    common: dict[str, Any] = dict(linear_step=sampling.linear_step, fit_step=sampling.fit_step, memory_budget=budget)
     grid = JointGrid.for_chain(chain, step, max_configurations=sampling.max_configurations, **common)
     if all(chain.flexion):
         return grid, None

@@ -62,10 +62,7 @@ class HandModel:
 
         ``tips``: ``{chain name: tip frame}``, or tip frames (chains named after them); every chain from the model
         root, nothing held. ``mimic``: ``{joint: (master, multiplier, offset)}`` replacing ``<mimic>`` tags.
-
-        Raises:
-            ModelError: See :func:`hand_design.sources.urdf.load_urdf`.
-
+        Errors: see :func:`hand_design.sources.urdf.load_urdf`.
         """
         hand = cls._of(load_urdf(source, mimic=mimic))
         named = dict(tips) if isinstance(tips, Mapping) else {t: t for t in tips}
@@ -267,8 +264,8 @@ class HandModel:
 
     def add_chain(self, name: str, tip: str, **options: Any) -> Chain:
         """Build a chain with :meth:`make_chain` (same arguments) and register it under ``name``."""
-        chain = self.chains[name] = self.make_chain(name, tip, **options)
-        return chain
+        self.chains[name] = self.make_chain(name, tip, **options)
+        return self.chains[name]
 
     def tip_position(self, chain: Chain, values: Mapping[str, float] | None = None) -> np.ndarray:
         """Position (3,) of ``chain``'s tip point in its base frame at ``values`` (held joints held, others neutral)."""

@@ -44,11 +44,8 @@ class HandSource:
     """A hand model file: URDF, MJCF, or a Xacro template with argument values.
 
     ``mimic``: ``{joint: (master, multiplier, offset)}`` over the file's couplings; ``body``: an MJCF scene's
-    top-level body to load (None: the only jointed one).
-
-    Raises:
-        InvalidParameterError: ``args`` given for a model that is no Xacro template, or ``body`` for no MJCF.
-
+    top-level body to load (None: the only jointed one). ``args`` for no Xacro template, or ``body`` for no MJCF,
+    is an InvalidParameterError.
     """
 
     path: Path
@@ -89,10 +86,8 @@ class HandSource:
     def read(self) -> LoadedModel:
         """Read (expand, for a template) and build the model.
 
-        Raises:
-            ModelError: The file cannot be read or built; xacro fails; the expansion is no ``<robot>``.
-            UnknownNameError: An argument the template does not declare.
-
+        ModelError: the file cannot be read or built, xacro fails, or the expansion is no ``<robot>``;
+        UnknownNameError: an argument the template does not declare.
         """
         kind = self.kind
         if kind == "mjcf":

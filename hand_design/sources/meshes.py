@@ -97,11 +97,7 @@ def resolve_mesh_paths(
 
     ``urdf_path``: the file it was read from (None: relative references resolve against the working directory,
     packages are looked for in ``package_dirs`` only, the ``--package-dir`` folders). Missing references are
-    logged as one warning.
-
-    Raises:
-        ModelError: The text is not well-formed XML.
-
+    logged as one warning; text that is no well-formed XML is a ModelError.
     """
     user_dirs = [str(Path(d).expanduser().absolute()) for d in package_dirs]
     try:

@@ -37,11 +37,7 @@ def parse_mimics(robot: ET.Element) -> tuple[dict[str, Mimic], dict[str, str]]:
     """The mimic joints of a ``<robot>`` element ``{joint: Mimic}``, and the broken ones ``{joint: problem}``.
 
     Broken: a tag naming no joint, a joint the URDF does not have, or a fixed joint; tags of fixed joints are
-    ignored.
-
-    Raises:
-        ModelError: A multiplier or offset is not a finite number, or the mimics form a cycle.
-
+    ignored. ModelError: a multiplier or offset is not a finite number, or the mimics form a cycle.
     """
     types = {j.get("name", ""): j.get("type", "") for j in robot.findall("joint")}
     out: dict[str, Mimic] = {}

@@ -59,11 +59,9 @@ PACKAGES = {
 
 
 def installed_path(text: str) -> Path | None:
-    """The file that ``PACKAGE:relative/path`` names in an installed wheel (see :data:`PACKAGES`); None for no prefix.
+    """The file that ``PACKAGE:relative/path`` names in an installed wheel (:data:`PACKAGES`); None for no prefix.
 
-    Raises:
-        ModelError: The package is not installed (the message gives the ``pip install`` line).
-
+    A ModelError, giving the ``pip install`` line, when the package is not installed.
     """
     prefix, sep, rest = text.partition(":")
     if not sep or prefix not in PACKAGES:

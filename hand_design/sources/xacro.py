@@ -83,10 +83,8 @@ class XacroTemplate:
     def expand(self, args: Mapping[str, object] | None = None) -> str:
         """The URDF text of the template with ``args`` (every other argument at its default).
 
-        Raises:
-            UnknownNameError: An argument the template does not declare.
-            ModelError: xacro fails, or the expansion is no ``<robot>``.
-
+        UnknownNameError: an argument the template does not declare; ModelError: xacro fails, or the expansion is
+        no ``<robot>``.
         """
         text = run_xacro(self.path, self.arguments(args))
         body = re.sub(r"^\s*<\?xml[^>]*\?>", "", text, count=1)
