@@ -54,21 +54,15 @@ def _read_env(name: str) -> int | None:
     return int(value)
 
 
-def address_space_limit() -> int | None:
-    """The process's address-space limit (``RLIMIT_AS``, as ``ulimit -v`` sets it) in bytes, or None."""
-    try:
-        import resource
-
-        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
-    except (ImportError, OSError, ValueError, AttributeError):  # pragma: no cover - not POSIX
-        return None
-    return None if soft == resource.RLIM_INFINITY or soft <= 0 else int(soft)
-
-
 def _default_budget() -> tuple[int, str]:
     ram = int(psutil.virtual_memory().total)
-    limit = address_space_limit()
-    if limit is not None and limit < ram:
+    try:  # the address-space limit (RLIMIT_AS, as ulimit -v sets it)
+        import resource
+
+        limit = resource.getrlimit(resource.RLIMIT_AS)[0]
+    except (ImportError, OSError, ValueError, AttributeError):  # pragma: no cover - not POSIX
+        limit = -1
+    if 0 < limit < ram and limit != resource.RLIM_INFINITY:
         return limit // 2, f"half of this process's {format_bytes(limit)} address-space limit"
     return ram // 2, f"half of this machine's {format_bytes(ram)} of RAM"
 

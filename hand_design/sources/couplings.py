@@ -49,15 +49,6 @@ def _tendon(m: Any, t: int, name: str) -> dict[int, float]:
     return out
 
 
-def _polycoef(m: Any, k: int, name: str) -> tuple[float, float]:
-    coef = [float(v) for v in m.eq_data[k][:5]]
-    if not all(math.isfinite(c) for c in coef):
-        raise ModelError(f"MJCF equality {name!r} has a polycoef that is not finite: {coef}")
-    if any(c != 0.0 for c in coef[2:]):
-        raise ModelError(f"MJCF equality {name!r} is not linear (polycoef {coef}); hand_design couples joints linearly")
-    return coef[0], coef[1]
-
-
 def _equations(m: Any, kept: set[int], tolerance: float) -> list[tuple[dict[int, float], float, str]]:
     """Linear equations ``sum a_j q_j = b`` over joint ids, each with the equality or tendon it comes from."""
     import mujoco
@@ -67,19 +58,23 @@ def _equations(m: Any, kept: set[int], tolerance: float) -> list[tuple[dict[int,
         kind, name = int(m.eq_type[k]), _name(m, mujoco.mjtObj.mjOBJ_EQUALITY, k, "equality")
         if kind not in (int(mujoco.mjtEq.mjEQ_JOINT), int(mujoco.mjtEq.mjEQ_TENDON)) or not m.eq_active0[k]:
             continue
-        c0, c1 = _polycoef(m, k, name)
-        one, two = int(m.eq_obj1id[k]), int(m.eq_obj2id[k])
+        coef = [float(v) for v in m.eq_data[k][:5]]
+        if not all(math.isfinite(c) for c in coef):
+            raise ModelError(f"MJCF equality {name!r} has a polycoef that is not finite: {coef}")
+        if any(c != 0.0 for c in coef[2:]):
+            raise ModelError(
+                f"MJCF equality {name!r} is not linear (polycoef {coef}); hand_design couples joints linearly"
+            )
+        c0, c1 = coef[:2]
+        ids = [i for i in (int(m.eq_obj1id[k]), int(m.eq_obj2id[k])) if i >= 0]
         if kind == int(mujoco.mjtEq.mjEQ_JOINT):
-            first, second = {one: 1.0}, ({two: 1.0} if two >= 0 else {})
-            ref1 = float(m.qpos0[m.jnt_qposadr[one]])
-            ref2 = float(m.qpos0[m.jnt_qposadr[two]]) if two >= 0 else 0.0
+            sides = [({i: 1.0}, float(m.qpos0[m.jnt_qposadr[i]])) for i in ids]
             what = f"equality {name!r}"
         else:
-            first = _tendon(m, one, _name(m, mujoco.mjtObj.mjOBJ_TENDON, one, "tendon"))
-            second = _tendon(m, two, _name(m, mujoco.mjtObj.mjOBJ_TENDON, two, "tendon")) if two >= 0 else {}
-            ref1 = float(m.tendon_length0[one])
-            ref2 = float(m.tendon_length0[two]) if two >= 0 else 0.0
+            tendon = [_tendon(m, i, _name(m, mujoco.mjtObj.mjOBJ_TENDON, i, "tendon")) for i in ids]
+            sides = [(t, float(m.tendon_length0[i])) for t, i in zip(tendon, ids)]
             what = f"tendon equality {name!r}"
+        (first, ref1), (second, ref2) = [*sides, ({}, 0.0)][:2]
         coefs = dict(first)
         for j, a in second.items():
             coefs[j] = coefs.get(j, 0.0) - c1 * a

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Collection
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -19,6 +18,8 @@ if TYPE_CHECKING:
 SPHERE, CAPSULE, ELLIPSOID, CYLINDER, BOX, MESH = 2, 3, 4, 5, 6, 7
 #: Geom groups MuJoCo's viewer shows by default.
 VISIBLE_GROUPS = (0, 1, 2)
+#: Radius of a stand-in link relative to its length, and its colour.
+STICK_RADIUS, STICK_RGBA = 0.12, (0.75, 0.75, 0.8, 1.0)
 
 
 def _mesh(vertices: np.ndarray, faces: np.ndarray) -> Any:
@@ -57,6 +58,7 @@ def mjcf_visual(path: str | os.PathLike[str], model: PinModel) -> GeometryModel:
 
     A body whose meshes are missing and that no geom draws gets capsules to its child bodies and sites instead.
     """
+    import coal
     import mujoco
     import pinocchio as pin
 
@@ -65,10 +67,8 @@ def mjcf_visual(path: str | os.PathLike[str], model: PinModel) -> GeometryModel:
     geometry, drawn = pin.GeometryModel(), set()
     for g in range(m.ngeom):
         body = _name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g]), "body")
-        if int(m.geom_group[g]) not in VISIBLE_GROUPS or not model.existFrame(body, pin.FrameType.BODY):
-            continue
-        shape = _shape(m, g)
-        if shape is None:
+        visible = int(m.geom_group[g]) in VISIBLE_GROUPS and model.existFrame(body, pin.FrameType.BODY)
+        if not visible or (shape := _shape(m, g)) is None:
             continue
         fid = model.getFrameId(body, pin.FrameType.BODY)
         placement = model.frames[fid].placement * _se3(m.geom_pos[g], m.geom_quat[g])
@@ -78,21 +78,7 @@ def mjcf_visual(path: str | os.PathLike[str], model: PinModel) -> GeometryModel:
         obj.meshColor = np.asarray(m.mat_rgba[material] if material >= 0 else m.geom_rgba[g], dtype=float)
         geometry.addGeometryObject(obj)
         drawn.add(int(m.geom_bodyid[g]))
-    _sticks(m, model, geometry, drawn, bare)
-    return geometry
-
-
-#: Radius of a stand-in link relative to its length, and its colour.
-STICK_RADIUS, STICK_RGBA = 0.12, (0.75, 0.75, 0.8, 1.0)
-
-
-def _sticks(m: Any, model: PinModel, geometry: GeometryModel, drawn: set[int], bare: Collection[str]) -> None:
-    """Stand-ins for bodies drawn by no geom (their meshes missing): capsules to their child bodies and sites."""
-    import coal
-    import mujoco
-    import pinocchio as pin
-
-    for b in range(1, m.nbody):
+    for b in range(1, m.nbody):  # stand-ins for bodies drawn by no geom: capsules to their child bodies and sites
         body = _name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body")
         if b in drawn or body not in bare or not model.existFrame(body, pin.FrameType.BODY):
             continue
@@ -109,3 +95,4 @@ def _sticks(m: Any, model: PinModel, geometry: GeometryModel, drawn: set[int], b
             obj = pin.GeometryObject(f"{body}_link{k}", int(frame.parentJoint), frame.parentFrame, placement, shape)
             obj.meshColor = np.array(STICK_RGBA)
             geometry.addGeometryObject(obj)
+    return geometry

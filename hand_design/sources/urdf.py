@@ -17,29 +17,6 @@ if TYPE_CHECKING:
     from ..typed import PinModel
 
 
-def read_urdf(source: str | os.PathLike[str]) -> str:
-    """URDF text: ``source`` itself if a ``str``, else the file's text (ModelError when unreadable or not UTF-8)."""
-    if isinstance(source, str):
-        return source
-    try:
-        return Path(source).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ModelError.unreadable(source, exc.strerror or str(exc)) from exc
-    except UnicodeDecodeError as exc:
-        raise ModelError.unreadable(source, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
-
-
-def parse_urdf_xml(text: str) -> ET.Element:
-    """The ``<robot>`` element of URDF text (ModelError when not well-formed XML or no ``<robot>``)."""
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise ModelError(f"the URDF is not well-formed XML: {exc}") from None
-    if root.tag != "robot":
-        raise ModelError(f"the URDF's root element is <{root.tag}>, not <robot>")
-    return root
-
-
 @dataclass(frozen=True)
 class Coupling:
     """A coupled joint ``q_joint = scale * q_driver + offset`` (``native``: Pinocchio applies it itself).
@@ -115,8 +92,18 @@ def load_urdf(
     import pinocchio as pin
 
     path = None if isinstance(source, str) else Path(source)
-    text = read_urdf(source)
-    robot = parse_urdf_xml(text)
+    try:
+        text = source if isinstance(source, str) else Path(source).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ModelError.unreadable(source, exc.strerror or str(exc)) from exc
+    except UnicodeDecodeError as exc:
+        raise ModelError.unreadable(source, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+    try:
+        robot = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ModelError(f"the URDF is not well-formed XML: {exc}") from None
+    if robot.tag != "robot":
+        raise ModelError(f"the URDF's root element is <{robot.tag}>, not <robot>")
     if mimic:
         text = _override_mimics(robot, mimic)
     mimics, broken = parse_mimics(robot)
