@@ -155,8 +155,7 @@ def _drivers_and_path(
     drivers: list[int] = []
     path: list[PathJoint] = []
     for j in path_ids:
-        jm = m.joints[j]
-        jname = m.names[j]
+        jm, jname = m.joints[j], m.names[j]
         native_mimic = jm.shortname() == MIMIC
         if jm.nv != 1 and not native_mimic:
             raise ModelError(
@@ -308,11 +307,9 @@ def reference_tip(hand: _Hand, chain: Chain, kind: str) -> tuple[np.ndarray, np.
 def flexion_normal(hand: _Hand, chain: Chain, target: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
     """The direction (tip frame, unit) in which the tip moves when the chain's distal joint flexes (ModelError: none).
 
-    The distal joint's column of the tip's ``LOCAL`` Jacobian (a mimic moves with its driver), at the neutral pose
-    with held joints held. Its sense is flexion's: the one that moves the tip towards ``target`` (``{pose kind:
-    world point}``, the opposing tips in the poses :data:`FLEXION_POSES`), by the sign of the cosines between the
-    tip's motion and the direction to the target, averaged with the distances as weights. Without a target, or
-    when that mean is below :data:`FLEXION_AMBIGUOUS` (logged), the range rule: towards the end of the distal range
+    The distal joint's column of the tip's ``LOCAL`` Jacobian at the neutral pose, held joints held, in the sense
+    that moves the tip towards ``target`` (``{pose kind: world point}``; docs/method.md, "Opposition-aware
+    dexterity"); without a target, or below :data:`FLEXION_AMBIGUOUS` (logged), towards the end of the distal range
     farther from 0.
     """
     import pinocchio as pin

@@ -214,14 +214,12 @@ class JointGrid:
         ``only``: sample only the joints where it is True, the others held at ``hold``. ``fit_step``: where a step
         does not divide a range, sample it with the largest step below that does (a step larger than the range: its
         two ends) instead of raising (None: raise, without suggesting it). ``max_configurations`` and
-        ``memory_budget`` default to :mod:`hand_design.budget`'s.
+        ``memory_budget`` default to :mod:`hand_design.budget`'s, and are checked before allocating anything.
 
         Raises:
             InvalidParameterError: A sampled joint has no finite range, or a prismatic one no ``linear_step``.
-            GridError: A step is below :data:`MIN_STEP`, larger than a sampled joint's range or does not divide
-                it, and ``fit_step`` is not True.
-            GridTooLargeError: The grid exceeds ``max_configurations``, or its samples and kinematics the memory
-                budget (both checked before allocating anything).
+            GridError: A step is below :data:`MIN_STEP`, or (unless ``fit_step``) too large or not dividing a range.
+            GridTooLargeError: The grid exceeds ``max_configurations``, or its kinematics the memory budget.
 
         """
         step = check_step(step)

@@ -258,8 +258,6 @@ def numerical_rank(jac: np.ndarray, rtol: float = 1e-9) -> int:
 def jacobian_rank(kin: ChainKinematics, *, samples: int = 256, seed: int = 0, rtol: float = 1e-9) -> int:
     """Generic rank of the chain's 3 x m Jacobian: its :func:`numerical_rank` at ``samples`` configurations."""
     grid = kin.grid
-    if grid.size <= samples:
-        flat = np.arange(grid.size)
-    else:
-        flat = np.random.default_rng(seed).integers(0, grid.size, size=samples)
+    rng = np.random.default_rng(seed)
+    flat = np.arange(grid.size) if grid.size <= samples else rng.integers(0, grid.size, size=samples)
     return numerical_rank(kin.forward(grid.unravel(flat))[1], rtol)

@@ -75,17 +75,13 @@ class ChainMetrics:
 def _manipulability_grid(chain: Chain, grid: JointGrid, invariance: bool) -> JointGrid:
     if not (invariance and chain.first_joint_invariant) or grid.shape[0] == 1:
         return grid
-    first = grid.values[0][:1]
-    return JointGrid((first, *grid.values[1:]))
+    return JointGrid((grid.values[0][:1], *grid.values[1:]))
 
 
 def _differ_in_first_joint_only(chain: Chain, a: JointGrid, b: JointGrid, invariance: bool) -> bool:
     """Grids ``a`` and ``b`` hold the first joint (at any values) and agree on the others, and it moves J rigidly."""
-    if not (invariance and chain.first_joint_invariant):
-        return False
-    if a.values[0].size != 1 or b.values[0].size != 1:
-        return False
-    return all(np.array_equal(x, y) for x, y in zip(a.values[1:], b.values[1:]))
+    held = invariance and chain.first_joint_invariant and a.values[0].size == 1 and b.values[0].size == 1
+    return bool(held) and all(np.array_equal(x, y) for x, y in zip(a.values[1:], b.values[1:]))
 
 
 def chain_grids(
@@ -118,18 +114,12 @@ def evaluate_chain(
 ) -> ChainMetrics:
     """Evaluate one chain of a hand model: W, workspace voxels and s.
 
-    Args:
-        hand: The hand model.
-        chain: A chain of ``hand`` (its name), or any chain of its model.
-        settings: The sampling (the paper's when None); its voxel edge must be given (a rule is resolved
-            by :func:`hand_design.hand_metrics.evaluate_chains`).
-        grid: The joint grid; by default that of :func:`chain_grids`.
-        sensitivity_grid: The grid of the sensitivity mean; by default that of :func:`chain_grids`
-            (when ``grid`` is given: ``grid`` itself).
-        lengths: Design lengths to record in the result.
-        step: Joint step [rad]; ``settings.step_for(chain)`` when None.
-        rank: Rank of the manipulability measure; by default the Jacobian's generic rank.
-        memory_budget: Bytes the grid, the kinematics and the voxels may take (the sampling's when None).
+    ``chain``: a chain of ``hand`` (its name), or any chain of its model; ``settings``: the sampling (the paper's
+    when None), whose voxel edge must be given (:func:`hand_design.hand_metrics.evaluate_chains` resolves a rule);
+    ``grid`` and ``sensitivity_grid``: by default those of :func:`chain_grids` (when ``grid`` is given: ``grid``
+    itself for both); ``lengths``: design lengths to record; ``step`` [rad]: ``settings.step_for(chain)`` when None;
+    ``rank``: of the measure, by default the Jacobian's generic rank; ``memory_budget``: bytes the grid, the
+    kinematics and the voxels may take (the sampling's when None).
 
     Raises:
         UnknownNameError: ``chain`` names no chain of ``hand``.

@@ -82,13 +82,7 @@ class HandModel:
 
         ``path`` may be a :class:`~hand_design.sources.load.HandSource` (then no ``args`` or ``mimic``); ``args``:
         a template's ``{argument: value}`` (others at their defaults); ``mimic``: ``{joint: (master, multiplier,
-        offset)}`` replacing ``<mimic>`` tags.
-
-        Raises:
-            InvalidParameterError: ``args`` given for a model that is no Xacro template.
-            UnknownNameError: An argument the template does not declare.
-            ModelError: The file cannot be read or built, or xacro cannot expand it.
-
+        offset)}`` replacing ``<mimic>`` tags. Errors: those of :class:`~hand_design.sources.load.HandSource`.
         """
         source = path if isinstance(path, HandSource) else HandSource(Path(path), dict(args or {}), dict(mimic or {}))
         return cls._of(source.read())

@@ -70,10 +70,8 @@ class ChainSpec:
 class HandSpec:
     """The chains of a hand, the thumb among them, and the fingers that oppose it.
 
-    Raises:
-        InvalidParameterError: No finger; the thumb listed as a finger; two chains of one name.
-        UnknownNameError: The thumb, a finger or ``finger_terms`` names no chain.
-
+    InvalidParameterError: no finger, the thumb listed as a finger, or two chains of one name; UnknownNameError:
+    the thumb, a finger or ``finger_terms`` names no chain.
     """
 
     chains: tuple[ChainSpec, ...]
@@ -122,12 +120,8 @@ class HandSpec:
     ) -> HandSpec:
         """A spec whose chains are named after their tip frames, all from one ``base`` with the same holds and ranges.
 
-        ``tip_offsets`` and ``pad_normals`` are keyed by tip frame; ``non_flexion`` as in :class:`ChainSpec`.
-
-        Raises:
-            InvalidParameterError: An offset or pad normal names a frame that is no tip; no tip; the thumb is also
-                one of ``tips``.
-
+        ``tip_offsets`` and ``pad_normals`` are keyed by tip frame; ``non_flexion`` as in :class:`ChainSpec`. An
+        offset or pad normal naming a frame that is no tip, no tip, or the thumb among ``tips``: InvalidParameterError.
         """
         fingers = [tips] if isinstance(tips, str) else list(dict.fromkeys(tips))
         frames = [*fingers, *([thumb] if thumb is not None and thumb not in fingers else [])]
@@ -183,9 +177,8 @@ class HandSpec:
     def build(self, hand: HandModel) -> dict[str, Chain]:
         """``{chain name: Chain}`` of every chain on ``hand``, in order.
 
-        A ``"flexion"`` pad normal's sense moves the tip towards the opposing tips: a finger's (or any other
-        chain's) towards the thumb's, the thumb's towards the fingers' mean (see
-        :func:`~hand_design.chain_builder.flexion_normal`); with no thumb, the range rule (logged).
+        A ``"flexion"`` pad normal moves the tip towards the opposing tips (docs/method.md, "Opposition-aware
+        dexterity"); with no thumb, the range rule (logged).
         """
         derived = {c.chain_name: c.pad_normal for c in self.chains if isinstance(c.pad_normal, str)}
         chains = {c.chain_name: (replace(c, pad_normal=None) if c.chain_name in derived else c).build(hand)
