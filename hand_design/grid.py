@@ -97,30 +97,6 @@ def _coarse_error(joint: str, lower: float, upper: float, step: float, *, linear
     return GridError(message, name=joint, value=step, fix=fix)
 
 
-def _ratio(joint: str, lower: float, upper: float, step: float, *, linear: bool = False, fit: bool | None) -> float:
-    """``(upper - lower) / step``, checked; ``fit`` True: a too-coarse step is fitted, False: the error suggests it."""
-    span = upper - lower
-    if not math.isfinite(span):
-        raise GridError(
-            f"the range of {joint} [{lower!r}, {upper!r}] is not finite; give it a finite range (ranges=)",
-            name=joint,
-            value=(lower, upper),
-            fix=("ranges",),
-        )
-    ratio = span / step
-    if not math.isfinite(ratio):
-        raise GridTooLargeError(
-            f"the range of {joint} [{lower:g}, {upper:g}] at step {step:g} has more samples than can be counted "
-            f"({span:g} / {step:g}); give {joint} a narrower range (ranges=) or use a coarser step",
-            name=joint,
-            value=step,
-            fix=("ranges", "step"),
-        )
-    if span > 0 and ratio < 1.0 - _tolerance(ratio, step, linear=linear) and not fit:
-        raise _coarse_error(joint, lower, upper, step, linear=linear, fit=fit is False)
-    return ratio
-
-
 def sample_count(lower: float, upper: float, step: float, *, joint: str = "joint") -> int:
     """Number of samples ``lower + k * step`` up to ``upper``; ``step`` must divide the range (zero width: one).
 
@@ -169,16 +145,37 @@ def check_grid_size(
 
 
 def _fitted_count(name: str, lo: float, hi: float, step: float, fit: bool | None, kind: str) -> int:
-    """Samples of a range at ``step``; with ``fit``, at the largest step below that divides it (too coarse: 2)."""
-    ratio = _ratio(name, lo, hi, step, linear=kind == "prismatic", fit=fit)
-    tolerance = _tolerance(ratio, step, linear=kind == "prismatic")
-    coarse = hi > lo and ratio < 1.0 - tolerance  # only with fit: else _ratio raised
+    """Samples of a range at ``step``, checked; with ``fit``, at the largest step below that divides it (too coarse: 2).
+
+    ``fit`` False: the errors suggest fitting; None: they do not.
+    """
+    span, linear = hi - lo, kind == "prismatic"
+    if not math.isfinite(span):
+        raise GridError(
+            f"the range of {name} [{lo!r}, {hi!r}] is not finite; give it a finite range (ranges=)",
+            name=name,
+            value=(lo, hi),
+            fix=("ranges",),
+        )
+    ratio = span / step
+    if not math.isfinite(ratio):
+        raise GridTooLargeError(
+            f"the range of {name} [{lo:g}, {hi:g}] at step {step:g} has more samples than can be counted "
+            f"({span:g} / {step:g}); give {name} a narrower range (ranges=) or use a coarser step",
+            name=name,
+            value=step,
+            fix=("ranges", "step"),
+        )
+    tolerance = _tolerance(ratio, step, linear=linear)
+    coarse = span > 0 and ratio < 1.0 - tolerance
+    if coarse and not fit:
+        raise _coarse_error(name, lo, hi, step, linear=linear, fit=fit is False)
     k = round(ratio)
     if not coarse and k >= 0 and abs(ratio - k) <= tolerance:
         return k + 1
     if fit:
         return math.ceil(ratio) + 1
-    if kind == "prismatic" and fit is not None:
+    if linear and fit is not None:
         raise InvalidParameterError(
             f"linear step {step:.10g} does not divide the range of prismatic joint {name!r} "
             f"[{lo:.10g}, {hi:.10g}] (span {hi - lo:.10g}); use a step that divides it, give a range, "
