@@ -105,11 +105,8 @@ def mujoco_couplings(
 
     Each equation makes its most distal free joint (``joint1`` of a joint equality) depend on the others; the
     dependents are then expressed in the independent joints. ``kept``: ids of the joints in the built model.
-
-    Raises:
-        ModelError: A non-linear or non-finite polycoef, a spatial tendon, joints outside the model, a cycle, or a
-            joint left depending on several joints or on none.
-
+    ModelError: a non-linear or non-finite polycoef, a spatial tendon, joints outside the model, a cycle, or a joint
+    left depending on several joints or on none.
     """
     name = functools.partial(joint_name, m)
     defined: dict[int, tuple[dict[int, float], float, str]] = {}  # q_d = b + sum c_k q_k

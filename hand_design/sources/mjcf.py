@@ -272,12 +272,8 @@ def read_mujoco(
     """The hand of an MJCF file as MuJoCo reads it: its Pinocchio model and its couplings (``mimic`` over them).
 
     ``body``: the top-level body to build (see :func:`choose_body`); ``mimic``: ``{joint: (master, multiplier,
-    offset)}`` replacing or adding couplings; ``tolerance``: see :data:`TENDON_BAND_TOLERANCE`.
-
-    Raises:
-        ModelError: MuJoCo cannot read the file; a bad ``body``; a coupling that cannot be honoured; a ``mimic``
-            naming a joint the model does not have.
-
+    offset)}`` replacing or adding couplings; ``tolerance``: see :data:`TENDON_BAND_TOLERANCE`. ModelError: MuJoCo
+    cannot read the file, a bad ``body``, a coupling that cannot be honoured, or a ``mimic`` naming no joint.
     """
     path = Path(path)
     m = compile_mjcf(path)
