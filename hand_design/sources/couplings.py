@@ -1,12 +1,12 @@
 """Couplings that an MJCF model imposes: linear joint and tendon equalities, and fixed tendons in a narrow band.
 
-A joint equality reads ``q1 - q1_0 = c0 + c1 (q2 - q2_0)``, a tendon equality ``L1 - L1_0 = c0 + c1 (L2 - L2_0)``
-with ``L = sum coef_j q_j`` for a fixed tendon (``_0``: at ``qpos0``); a limited fixed tendon whose band is at most
-:data:`TENDON_BAND_TOLERANCE` of its span over its joints' limits is taken at the band's centre.
+An equality reads ``x1 - x1_0 = c0 + c1 (x2 - x2_0)`` (``x``: a joint's ``q`` or a fixed tendon's length
+``sum coef_j q_j``, ``_0`` at ``qpos0``); a narrow limited fixed tendon is taken at its band's centre.
 """
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from typing import Any
@@ -49,15 +49,6 @@ def _tendon(m: Any, t: int, name: str) -> dict[int, float]:
     return out
 
 
-def _polycoef(m: Any, k: int, name: str) -> tuple[float, float]:
-    coef = [float(v) for v in m.eq_data[k][:5]]
-    if not all(math.isfinite(c) for c in coef):
-        raise ModelError(f"MJCF equality {name!r} has a polycoef that is not finite: {coef}")
-    if any(c != 0.0 for c in coef[2:]):
-        raise ModelError(f"MJCF equality {name!r} is not linear (polycoef {coef}); hand_design couples joints linearly")
-    return coef[0], coef[1]
-
-
 def _equations(m: Any, kept: set[int], tolerance: float) -> list[tuple[dict[int, float], float, str]]:
     """Linear equations ``sum a_j q_j = b`` over joint ids, each with the equality or tendon it comes from."""
     import mujoco
@@ -67,19 +58,23 @@ def _equations(m: Any, kept: set[int], tolerance: float) -> list[tuple[dict[int,
         kind, name = int(m.eq_type[k]), _name(m, mujoco.mjtObj.mjOBJ_EQUALITY, k, "equality")
         if kind not in (int(mujoco.mjtEq.mjEQ_JOINT), int(mujoco.mjtEq.mjEQ_TENDON)) or not m.eq_active0[k]:
             continue
-        c0, c1 = _polycoef(m, k, name)
-        one, two = int(m.eq_obj1id[k]), int(m.eq_obj2id[k])
+        coef = [float(v) for v in m.eq_data[k][:5]]
+        if not all(math.isfinite(c) for c in coef):
+            raise ModelError(f"MJCF equality {name!r} has a polycoef that is not finite: {coef}")
+        if any(c != 0.0 for c in coef[2:]):
+            raise ModelError(
+                f"MJCF equality {name!r} is not linear (polycoef {coef}); hand_design couples joints linearly"
+            )
+        c0, c1 = coef[:2]
+        ids = [i for i in (int(m.eq_obj1id[k]), int(m.eq_obj2id[k])) if i >= 0]
         if kind == int(mujoco.mjtEq.mjEQ_JOINT):
-            first, second = {one: 1.0}, ({two: 1.0} if two >= 0 else {})
-            ref1 = float(m.qpos0[m.jnt_qposadr[one]])
-            ref2 = float(m.qpos0[m.jnt_qposadr[two]]) if two >= 0 else 0.0
+            sides = [({i: 1.0}, float(m.qpos0[m.jnt_qposadr[i]])) for i in ids]
             what = f"equality {name!r}"
         else:
-            first = _tendon(m, one, _name(m, mujoco.mjtObj.mjOBJ_TENDON, one, "tendon"))
-            second = _tendon(m, two, _name(m, mujoco.mjtObj.mjOBJ_TENDON, two, "tendon")) if two >= 0 else {}
-            ref1 = float(m.tendon_length0[one])
-            ref2 = float(m.tendon_length0[two]) if two >= 0 else 0.0
+            tendon = [_tendon(m, i, _name(m, mujoco.mjtObj.mjOBJ_TENDON, i, "tendon")) for i in ids]
+            sides = [(t, float(m.tendon_length0[i])) for t, i in zip(tendon, ids)]
             what = f"tendon equality {name!r}"
+        (first, ref1), (second, ref2) = [*sides, ({}, 0.0)][:2]
         coefs = dict(first)
         for j, a in second.items():
             coefs[j] = coefs.get(j, 0.0) - c1 * a
@@ -110,16 +105,10 @@ def mujoco_couplings(
 
     Each equation makes its most distal free joint (``joint1`` of a joint equality) depend on the others; the
     dependents are then expressed in the independent joints. ``kept``: ids of the joints in the built model.
-
-    Raises:
-        ModelError: A non-linear or non-finite polycoef, a spatial tendon, joints outside the model, a cycle, or a
-            joint left depending on several joints or on none.
-
+    ModelError: a non-linear or non-finite polycoef, a spatial tendon, joints outside the model, a cycle, or a joint
+    left depending on several joints or on none.
     """
-
-    def name(j: int) -> str:
-        return joint_name(m, j)
-
+    name = functools.partial(joint_name, m)
     defined: dict[int, tuple[dict[int, float], float, str]] = {}  # q_d = b + sum c_k q_k
     for coefs, rhs, what in _equations(m, kept, tolerance):
         if not set(coefs) <= kept:
