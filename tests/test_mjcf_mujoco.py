@@ -459,5 +459,5 @@ def test_a_hand_table_chooses_the_body(coupled, tmp_path):
     (entry,) = load_hand_tables(toml)
     assert entry.load().sampled_joints() == ("abd", "mcp", "a")
     toml.write_text(text.format("nope"))
-    with pytest.raises(ModelError, match="hand 'c'.*no top-level body 'nope'"):
+    with pytest.raises(ModelError, match=r"hand 'c'.*no top-level body 'nope'"):
         load_hand_tables(toml)[0].load()
