@@ -222,3 +222,20 @@ def test_a_hand_on_a_base_frame_is_drawn_where_its_clouds_are():
     values = {n: sc.q[hand.model.joints[hand.model.getJointId(n)].idx_q] for n in chain.joint_names}
     np.testing.assert_allclose(drawn[:3, 3], hand.tip_position(chain, values), atol=1e-12)
     assert not np.allclose(sc.base, np.eye(4))  # the wrist turns the base
+
+
+def test_the_camera_frames_what_the_base_joint_moves():
+    """hand_points(below=wrist): the frames the wrist moves (f2, f3), not f1's, which hangs off the palm."""
+    import pinocchio as pin
+
+    from hand_design import HandModel
+    from hand_design.viz.camera import hand_points
+
+    model = HandModel.from_urdf(FIXTURES / "three_finger.urdf").model
+    q = pin.neutral(model)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    wrist = model.getJointId("wrist")
+    moved = [data.oMf[k].translation for k, f in enumerate(model.frames) if wrist in model.supports[f.parentJoint]]
+    np.testing.assert_array_equal(hand_points(model, None, q, wrist), np.array(moved))
+    assert len(hand_points(model, None, q)) == model.nframes > len(moved) > 0

@@ -127,19 +127,23 @@ def camera_placement(
     return CameraPlacement(target, distance * back, near, far)
 
 
-def hand_points(model: PinModel, visual: GeometryModel | None, q: np.ndarray) -> np.ndarray:
-    """(N, 3) frame origins, mesh vertices and primitive box corners of a hand at ``q`` (None ``visual``: frames)."""
+def hand_points(model: PinModel, visual: GeometryModel | None, q: np.ndarray, below: int = 0) -> np.ndarray:
+    """(N, 3) frame origins, mesh vertices and primitive box corners of a hand at ``q`` (None ``visual``: frames).
+
+    ``below``: only what joint ``below`` moves (its subtree; 0: everything), e.g. a hand on an arm from its base.
+    """
     import pinocchio as pin
 
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
-    parts = [np.array([f.translation for f in data.oMf])]
+    moved = {j for j in range(model.njoints) if below in model.supports[j]}
+    parts = [np.array([data.oMf[k].translation for k, f in enumerate(model.frames) if f.parentJoint in moved])]
     if visual is not None:
         gdata = visual.createData()
         pin.updateGeometryPlacements(model, data, visual, gdata, q)
         for k, obj in enumerate(visual.geometryObjects):
             geo = obj.geometry
-            if type(geo).__name__ in UNBOUNDED_GEOMETRIES:
+            if type(geo).__name__ in UNBOUNDED_GEOMETRIES or obj.parentJoint not in moved:
                 continue
             if hasattr(geo, "vertices") and hasattr(geo, "num_vertices") and geo.num_vertices > 0:
                 local = np.asarray(geo.vertices(), dtype=float)

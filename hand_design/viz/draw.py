@@ -186,7 +186,7 @@ def scene_points(scenes: Sequence[DesignScene], *, workspace_voxels: bool = Fals
     parts = []
     for sc in scenes:
         visual, _ = scene_geometry(sc)
-        hand = hand_points(sc.hand.model, visual, sc.q)
+        hand = hand_points(sc.hand.model, visual, sc.q, sc.base_joint)
         parts.append(hand @ sc.base[:3, :3].T + sc.base[:3, 3] + sc.offset)
         parts += [c.points + sc.offset for c in sc.clouds.values()]
         boxes = [*sc.overlaps.values(), *((c.voxels for c in sc.clouds.values()) if workspace_voxels else ())]

@@ -99,6 +99,7 @@ class DesignScene:
     opposition: float | None = None
     thumb: str | None = None
     base: np.ndarray = field(default_factory=lambda: np.eye(4))  # world -> the chains' base frame at ``q``
+    base_joint: int = 0  # the joint that moves the base frame: the camera frames what it moves
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
 
@@ -195,6 +196,7 @@ def build_scene(
         opposition=opposition if opp else None,
         thumb=thumb,
         base=_base_inverse(hand, next(iter(chains.values())), q),
+        base_joint=int(hand.model.frames[next(iter(chains.values())).base_frame_id].parentJoint),
     )
 
 
