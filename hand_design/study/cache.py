@@ -232,10 +232,8 @@ def cache_root(
 
     ``cache_dir`` is ``--cache-dir``; ``enabled=False`` (``--no-cache``) looks nothing up and creates nothing.
 
-    Raises:
-        OutputError: The folder cannot be used (it is a file, or cannot be created or written); the message
-            names it, what chose it, and the flags that avoid it.
-
+    Raises OutputError when the folder cannot be used (it is a file, or cannot be created or written); the message
+    names it, what chose it, and the flags that avoid it.
     """
     if not enabled:
         return DesignCache(None)

@@ -232,13 +232,7 @@ class WorkerPool:
     def run(
         self, jobs: Sequence[DesignJob], todo: Iterable[int], urdf_dir: str | None, done: Callable[..., None]
     ) -> None:
-        """Evaluate the jobs ``todo`` indexes, calling ``done`` with each result as it arrives.
-
-        Raises:
-            ExecutorError: A worker failed to start or died.
-            HandDesignError: The error a job raised in its worker.
-
-        """
+        """Evaluate the jobs ``todo`` indexes, calling ``done`` with each result as it arrives (errors re-raised)."""
         queue = deque(todo)
         busy = [0] * len(self.conns)
         of_conn = {c: w for w, c in enumerate(self.conns)}

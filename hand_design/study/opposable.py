@@ -113,10 +113,8 @@ def opposable_matrix(
     ``thumbs`` may be their :class:`ThumbReach` (shared between fingers); ``block_bytes`` bounds the thumb rows handled
     at once, ``memory_budget`` the token rows (the default budget when None).
 
-    Raises:
-        InvalidParameterError: A set has no orientation masks, or masks of another width.
-        GridTooLargeError: The token rows would exceed the memory budget.
-
+    Raises InvalidParameterError (a set has no orientation masks, or masks of another width), GridTooLargeError (the
+    token rows would exceed the memory budget).
     """
     opposing = np.asarray(opposing, dtype=np.uint64)
     w = opposing.shape[1]

@@ -121,10 +121,8 @@ def normalise(
 ) -> NormalisationInfo:
     """The normalisation ``config`` asks for (see the module docstring).
 
-    Raises:
-        ConfigError: ``paper`` off the paper's design space; ``space`` on a continuous or too large space.
-        NoFeasiblePairError: No design the normalisation evaluates is feasible.
-
+    Raises ConfigError (``paper`` off the paper's design space; ``space`` on a continuous or too large space),
+    NoFeasiblePairError (no design the normalisation evaluates is feasible).
     """
     method = config.normalisation.method
     paper = is_paper_space(config) if method in ("auto", "paper") else False
@@ -193,10 +191,8 @@ def run_optimise(
 
     ``executor`` is ``serial`` or ``processes`` (default: :func:`~hand_design.study.executors.default_executor`).
 
-    Raises:
-        ConfigError: The method's package is missing, or the normalisation cannot apply.
-        NoFeasiblePairError: No evaluated design is feasible.
-
+    Raises ConfigError (the method's package is missing, or the normalisation cannot apply), NoFeasiblePairError (no
+    evaluated design is feasible).
     """
     t0 = time.perf_counter()
     cache = cache or DesignCache(None)
@@ -249,9 +245,7 @@ def _result(
 ) -> OptimiseResult:
     """The result of a finished search: its best design, its front and their hypervolume.
 
-    Raises:
-        NoFeasiblePairError: No design the search visited is feasible.
-
+    Raises NoFeasiblePairError (no design the search visited is feasible).
     """
     obj = config.objective
     evals = ev.evaluations

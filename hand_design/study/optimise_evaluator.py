@@ -58,10 +58,6 @@ def weighted(terms: Terms, norm: Normalisation, weights: Sequence[float]) -> flo
     """The study's objective of one design (NaN when infeasible), the same sum as :func:`~.pairs.objective`.
 
     ``z2`` is that of the normalisation's overlap term; ``weights`` are 3 or 4 (c4: z2p).
-
-    Raises:
-        NoFeasiblePairError: A weighted term's normaliser is 0 or NaN.
-
     """
     if not terms.feasible:
         return math.nan

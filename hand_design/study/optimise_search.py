@@ -45,9 +45,7 @@ class Search:
     def evaluate(self, designs: list[dict[str, float]]) -> list[Evaluation | None]:
         """Evaluate designs, counting the ones the search has not visited against the budget; record convergence.
 
-        Raises:
-            _Budget: The designs hold more unvisited ones than the budget has left (those that fit are evaluated).
-
+        Raises _Budget when the designs have more unvisited ones than the budget has left; those that fit are evaluated.
         """
         space, ev = self.ev.space, self.ev
         unique = {space.key(d): d for d in designs}

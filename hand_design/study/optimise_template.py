@@ -101,10 +101,8 @@ class TemplateSource:
     def check_variable(self, name: str, key: str) -> None:
         """Raise unless ``name`` is a numeric argument of the template.
 
-        Raises:
-            ConfigError: The argument's default is not a number.
-            UnknownNameError: The template declares no such argument.
-
+        Raises ConfigError (the argument's default is not a number), UnknownNameError (the template declares no such
+        argument).
         """
         self.template.check_arguments({name: 0})
         if _number(self.defaults[name]) is None:
@@ -176,11 +174,8 @@ def read_template_hand(
 
     The keys are a hand table's (``name`` optional); the sampling's shared keys are ``[sampling]``'s.
 
-    Raises:
-        ConfigError: A key is unknown or has a bad value; the model is not a Xacro template.
-        UnknownNameError: A fixed argument the template does not declare.
-        ModelError: xacro cannot expand the template with its defaults.
-
+    Raises ConfigError (a key is unknown or has a bad value; the model is not a Xacro template), UnknownNameError (a
+    fixed argument the template does not declare), ModelError (xacro cannot expand the template with its defaults).
     """
     if "finger_terms" in table:
         raise ConfigError("hand.finger_terms", "a design space takes finger_terms in [objective]")

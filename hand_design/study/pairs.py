@@ -154,12 +154,7 @@ class Normalisation:
 
 
 def normalisation(table: PairTable) -> Normalisation:
-    """Normalisation values over the feasible pairs of ``table`` (``z_w`` by its ``overlap_term``).
-
-    Raises:
-        NoFeasiblePairError: No pair is feasible.
-
-    """
+    """Normalisation values over the feasible pairs of ``table`` (``z_w`` by its ``overlap_term``)."""
     ok = table.feasible
     if not ok.any():
         raise NoFeasiblePairError(
@@ -191,10 +186,8 @@ def weighted_terms(
     A zero weight drops its term (even where its normaliser is 0 or NaN). Shared by :func:`objective`,
     :func:`hand_design.study.pareto.weight_map` and the optimiser's objective.
 
-    Raises:
-        InvalidParameterError: ``overlap_term`` is not the normalisation's.
-        NoFeasiblePairError: A weighted term's normaliser is 0, or z_p (c4) or z_w of z2p is NaN (no orientation masks).
-
+    Raises InvalidParameterError (``overlap_term`` is not the normalisation's), NoFeasiblePairError (a weighted term's
+    normaliser is 0, or z_p (c4) or z_w of z2p is NaN (no orientation masks)).
     """
     if len(weights) not in (3, 4):
         raise InvalidParameterError(f"weights {tuple(weights)!r} must be 3 numbers (c1, c2, c3) or 4 (and c4)")
@@ -226,12 +219,8 @@ def weighted_terms(
 def objective(table: PairTable, norm: Normalisation, weights: Sequence[float]) -> np.ndarray:
     """``f = c1 z1/z_m + c2 z2/z_w - c3 z3/z_s + c4 z2p/z_p`` for every pair (NaN where infeasible).
 
-    ``norm`` is of the same ``overlap_term`` as ``table``; ``weights`` are ``(c1, c2, c3)`` or ``(c1, c2, c3, c4)``.
-
-    Raises:
-        InvalidParameterError: Not 3 or 4 weights, or the table and the normalisation use different overlap terms.
-        NoFeasiblePairError: A weighted term's normaliser is 0 or NaN.
-
+    ``norm`` is of the same ``overlap_term`` as ``table``; ``weights`` are ``(c1, c2, c3)`` or ``(c1, c2, c3, c4)``;
+    errors as in :func:`weighted_terms`.
     """
     f = np.zeros(table.z1.shape)
     for _, c, term, sign, scale in weighted_terms(norm, weights, table.overlap_term):
@@ -261,12 +250,7 @@ class Optimum:
 
 
 def search(table: PairTable, f: np.ndarray, tie_tolerance: float = 1e-12) -> Optimum:
-    """The best feasible pair of ``table`` under objective values ``f`` (ties: docs/method.md, "Interpretations").
-
-    Raises:
-        NoFeasiblePairError: No pair is feasible.
-
-    """
+    """The best feasible pair of ``table`` under objective values ``f`` (ties: docs/method.md, "Interpretations")."""
     if not table.feasible.any() or not np.isfinite(f).any():
         raise NoFeasiblePairError(f"none of the {table.feasible.size} design pairs is feasible")
     best = float(np.nanmax(f))

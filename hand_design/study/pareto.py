@@ -60,10 +60,8 @@ def hypervolume(points: np.ndarray, reference: np.ndarray) -> float:
 def simplex_weights(step: float = 0.01) -> np.ndarray:
     """Every ``(c1, c2, c3) = (k1, k2, k3) / n`` with ``k1 + k2 + k3 = n = 1/step``, by ``k1`` then ``k2`` descending.
 
-    Raises:
-        InvalidParameterError: ``step`` is out of range or does not divide 1.
-        GridTooLargeError: The grid would exceed ten million triples.
-
+    Raises InvalidParameterError (``step`` is out of range or does not divide 1), GridTooLargeError (the grid would
+    exceed ten million triples).
     """
     if isinstance(step, bool) or not isinstance(step, (int, float, np.floating)) or not 0 < step <= 1:
         raise InvalidParameterError(f"weight step {step!r} must be a number in (0, 1]")
@@ -142,10 +140,8 @@ def weight_map(
 
     ``norm`` is of the table's overlap term; ``block_bytes`` bounds the objective values of one block of triples.
 
-    Raises:
-        InvalidParameterError: ``weights`` is not a finite ``(W, 3)`` array.
-        NoFeasiblePairError: No pair is feasible, or a weighted term has a zero normaliser.
-
+    Raises InvalidParameterError (``weights`` is not a finite ``(W, 3)`` array), NoFeasiblePairError (no pair is
+    feasible, or a weighted term has a zero normaliser).
     """
     w = np.array(weights, dtype=np.float64)
     if w.ndim != 2 or w.shape[1] != 3 or not np.isfinite(w).all():
@@ -186,9 +182,7 @@ def weight_map(
 def heavy_weight_counterexamples(wm: WeightMap, table: PairTable) -> dict[str, int]:
     """Per term, triples weighting it ``>= 0.5`` whose winner misses that term's best feasible value.
 
-    Raises:
-        InvalidParameterError: ``table`` is not the table of ``wm``.
-
+    Raises InvalidParameterError (``table`` is not the table of ``wm``).
     """
     if (len(table.thumb), len(table.finger)) != (len(wm.thumb), len(wm.finger)):
         raise InvalidParameterError("the weight map was not computed on this pair table")

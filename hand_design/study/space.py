@@ -33,10 +33,8 @@ class ParameterSpace:
     Give exactly one of ``base`` and ``parameters``. ``paper_rules`` adds the paper's sum, order and minimum for
     every chain with a length variable (never for a template); ``kinds`` defaults to ``"number"``.
 
-    Raises:
-        ConfigError: No variable, a variable declared twice or tied, bad groups, unsatisfiable constraints.
-        UnknownNameError: A variable, constraint or group names no parameter of the source.
-
+    Raises ConfigError (no variable, a variable declared twice or tied, bad groups, unsatisfiable constraints),
+    UnknownNameError (a variable, constraint or group names no parameter of the source).
     """
 
     base: HandParameters | None = None

@@ -73,10 +73,8 @@ def linked_blocks(space: _Space) -> list[list[Variable]]:
 def enumerate_designs(space: _Space, *, limit: int = MAX_DESIGNS) -> list[dict[str, float]]:
     """Every feasible design of a finite space, in lexicographic order of the free variables.
 
-    Raises:
-        ConfigError: A variable is continuous.
-        GridTooLargeError: A block has too many grid points, or the space more than ``limit`` feasible designs.
-
+    Raises ConfigError (a variable is continuous), GridTooLargeError (a block has too many grid points, or the space
+    more than ``limit`` feasible designs).
     """
     cont = [v.name for v in space.variables if v.step is None]
     if cont:
@@ -139,9 +137,7 @@ def sample_designs(space: _Space, n: int, seed: int, *, max_tries: int = 10_000)
 
     Each block of linked variables is drawn by rejection; a space of at most ``4 n`` grid points is enumerated.
 
-    Raises:
-        ConfigError: A block found no feasible value in ``max_tries`` draws, or fewer than ``n`` designs were found.
-
+    Raises ConfigError (a block found no feasible value in ``max_tries`` draws, or fewer than ``n`` designs were found).
     """
     rng = np.random.default_rng(seed)
     if space.is_finite and math.prod(v.count or 1 for v in space.free) <= 4 * n:

@@ -22,10 +22,8 @@ _CASE_NAME = re.compile(r"[A-Za-z0-9_.-]+")
 def check_case_name(name: object) -> str:
     """Return ``name`` if it can name a weight case (part of file and column names), else raise.
 
-    Raises:
-        InvalidParameterError: Not 1 to :data:`MAX_CASE_NAME` of ``A-Za-z0-9_.-``, ``.``, ``..`` in it,
-            or a number with a leading zero.
-
+    Raises InvalidParameterError (not 1 to :data:`MAX_CASE_NAME` of ``A-Za-z0-9_.-``, ``.``, ``..`` in it, or a number
+    with a leading zero).
     """
     if not isinstance(name, str):
         raise InvalidParameterError(f"case name {name!r} must be a string", name="case", value=name)

@@ -153,9 +153,7 @@ def build_scene(
     (None: no overlaps) are shown, ``opposition`` the tolerance theta [rad] of their opposable voxels. ``visual_urdf``
     (``hand.urdf`` when None), ``package_dirs`` and ``missing_meshes`` are the drawn geometry's.
 
-    Raises:
-        InvalidParameterError: ``points`` < 1, or a thumb or finger that is no chain.
-
+    Raises InvalidParameterError (``points`` < 1, or a thumb or finger that is no chain).
     """
     if points < 1:
         raise InvalidParameterError(f"points {points!r} must be >= 1")

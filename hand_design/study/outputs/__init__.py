@@ -68,12 +68,7 @@ def output_files(output: str | Path) -> list[Path]:
 
 
 def remove_stale(output: str | Path, keep: Collection[str | Path]) -> list[Path]:
-    """Remove every study output in ``output`` (:func:`output_files`) not in ``keep``; return the files removed.
-
-    Raises:
-        OutputError: A file cannot be removed.
-
-    """
+    """Remove every study output in ``output`` (:func:`output_files`) not in ``keep``; return the files removed."""
     kept = {os.path.normpath(os.fspath(p)) for p in keep}
     removed = []
     for p in output_files(output):
@@ -84,12 +79,7 @@ def remove_stale(output: str | Path, keep: Collection[str | Path]) -> list[Path]
 
 
 def remove_leftovers(output: str | Path) -> list[Path]:
-    """Remove (and return) the temporary files of study outputs a killed writer left in ``output``.
-
-    Raises:
-        OutputError: A file cannot be removed.
-
-    """
+    """Remove (and return) the temporary files of study outputs a killed writer left in ``output``."""
     out = Path(output)
     return [
         *remove_temporary(out, (*TOP_FILES, *OTHER_FILES)),
@@ -150,11 +140,8 @@ def write_outputs(
     Outputs of an earlier run that this one does not write are removed first, and so is ``summary.json``.
 
     ``figures`` (``{title: path relative to output}`` of :func:`write_figures`) are linked from the report, the other
-    figures removed (all of them when None); ``cache`` serves the optima's URDFs and ``pairs.csv``.
-
-    Raises:
-        OutputError: The folder is locked by another process, or a file cannot be written or removed.
-
+    figures removed (all of them when None); ``cache`` serves the optima's URDFs and ``pairs.csv``. OutputError
+    when the folder is locked by another process.
     """
     check_table_format(table_format)
     out = Path(output)

@@ -282,12 +282,7 @@ def best_urdf(result: OptimiseResult) -> str:
 
 
 def write_optimise_outputs(result: OptimiseResult, output: str | Path, paper: StudyResult | None = None) -> list[Path]:
-    """Write every file of ``optimise`` under ``output``; returns the paths written.
-
-    Raises:
-        OutputError: The folder is locked by another process, or a file cannot be written.
-
-    """
+    """Write every file of ``optimise`` under ``output`` (OutputError when another process locks it); the paths."""
     out = Path(output)
     make_dir(out / "figures")
     written: list[Path] = []

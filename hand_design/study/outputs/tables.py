@@ -202,13 +202,7 @@ TABLE_FORMATS = ("csv", "parquet")
 
 
 def check_table_format(table_format: str) -> str:
-    """Return ``table_format`` if it is one of :data:`TABLE_FORMATS` that can be written here.
-
-    Raises:
-        UnknownNameError: Not a table format.
-        InvalidParameterError: ``parquet`` without pyarrow.
-
-    """
+    """Return ``table_format`` if it is one of :data:`TABLE_FORMATS` that can be written here (parquet: pyarrow)."""
     if table_format not in TABLE_FORMATS:
         raise UnknownNameError("table format", table_format, TABLE_FORMATS)
     if table_format == "parquet":
