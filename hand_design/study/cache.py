@@ -180,15 +180,9 @@ def cache_location(
 
     The first of these wins: ``cache_dir`` (``--cache-dir``, taken as given), ``$HAND_DESIGN_CACHE``,
     ``$XDG_CACHE_HOME/hand_design``, ``~/.cache/hand_design``. An empty variable counts as unset. A relative
-    ``XDG_CACHE_HOME`` is ignored (as the XDG specification asks); a relative ``HAND_DESIGN_CACHE`` is an error.
-
-    Returns:
-        ``(folder, source)``: source is ``"--cache-dir"``, ``"HAND_DESIGN_CACHE"``,
-        ``"XDG_CACHE_HOME"`` or ``"HOME"``.
-
-    Raises:
-        OutputError: ``cache_dir`` is empty, ``HAND_DESIGN_CACHE`` is relative, or no home folder is known.
-
+    ``XDG_CACHE_HOME`` is ignored (as the XDG specification asks); a relative ``HAND_DESIGN_CACHE`` is an error, and
+    so are an empty ``cache_dir`` and no known home folder (OutputError). The source is ``"--cache-dir"``,
+    ``"HAND_DESIGN_CACHE"``, ``"XDG_CACHE_HOME"`` or ``"HOME"``.
     """
     env = os.environ if environ is None else environ
     if cache_dir is not None:

@@ -26,13 +26,10 @@ class DesignJob:
 
     Attributes:
         kind: ``"thumb"``, ``"finger"`` (the four fingers, sharing ``lengths``), or a finger name (that finger
-            alone, whose parameters ``hand`` holds already).
+            alone, whose parameters ``hand`` holds already); else UnknownNameError.
         lengths: The design's three lengths (for one finger, ``hand.lengths_of(kind)``).
-        hand: The hand's other parameters (its lengths of the other kind are kept).
-
-    Raises:
-        UnknownNameError: ``kind`` is none of those.
-        InvalidParameterError: A one-finger job's ``lengths`` are not its hand's lengths of that finger.
+        hand: The hand's other parameters (its lengths of the other kind are kept); a one-finger job's ``lengths``
+            must be its hand's lengths of that finger (InvalidParameterError).
 
     """
 

@@ -122,12 +122,8 @@ class TemplateSource:
     def resolve_voxel(self, hand: HandModel | None = None) -> TemplateSource:
         """The source with its voxel edge fixed: the given one, or the rule on the template's default arguments.
 
-        Args:
-            hand: The template's model at its defaults (with the fixed ``args``), if built already.
-
-        Raises:
-            InvalidParameterError: The reach of the default hand is zero.
-
+        ``hand`` is the template's model at its defaults (with the fixed ``args``), if built already. Raises
+        InvalidParameterError when the reach of the default hand is zero.
         """
         s = self.sampling
         if s.voxel_size is not None:

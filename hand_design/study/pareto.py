@@ -112,9 +112,7 @@ class WeightMap:
     def regions(self, cases: Mapping[str, tuple[int, int]] | None = None) -> list[Region]:
         """One region per distinct winner, by descending share, then by (thumb, finger) index.
 
-        Args:
-            cases: ``{case: (thumb_index, finger_index)}`` of each case's optimum; a region lists those of its pair.
-
+        ``cases``: ``{case: (thumb_index, finger_index)}`` of each case's optimum; a region lists those of its pair.
         """
         code = self.winner_thumb.astype(np.int64) * len(self.finger) + self.winner_finger
         uniq, inverse, counts = np.unique(code, return_inverse=True, return_counts=True)

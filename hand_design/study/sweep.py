@@ -69,20 +69,12 @@ def sweep(
 ) -> tuple[list[tuple[ChainMetrics, ...]], SweepStats]:
     """Evaluate every job, from the cache where it can: each job's metrics (in job order) and the sweep's stats.
 
-    Args:
-        jobs: The designs.
-        cache: The cache (``DesignCache(None)`` for none).
-        executor: ``serial``, ``processes`` or ``dask`` (default: :func:`.executors.default_executor`).
-        workers: Worker processes (default: one per core; for dask, of the local cluster).
-        scheduler: ``dask`` only: a running scheduler's address (``tcp://HOST:PORT``); None starts a local cluster.
-        dask_processes: ``dask`` only: local cluster workers are processes (else threads).
-        scheduler_timeout: ``dask`` only: seconds to wait for the scheduler.
-        quiet: No progress bar or log lines.
-        desc: The progress label.
-        on_result: Called with (job index, metrics) as each design completes.
-        calibrate: Log the estimated remaining time once the first results are in.
-        pool: ``processes`` only: run on these workers (:func:`.executors.worker_pool`) instead of a new pool.
-
+    ``cache`` may be ``DesignCache(None)``; ``executor`` is ``serial``, ``processes`` or ``dask`` (default:
+    :func:`.executors.default_executor`); ``workers`` (default: one per core) also sizes dask's local cluster, which
+    ``scheduler`` (``tcp://HOST:PORT``, waited for ``scheduler_timeout`` s) replaces and whose workers are processes
+    unless ``dask_processes`` is False; ``pool`` (:func:`.executors.worker_pool`) serves ``processes`` instead of a
+    new pool. ``desc`` labels the progress; ``on_result(job index, metrics)`` is called as each design completes;
+    ``calibrate`` logs the estimated remaining time once the first results are in.
     """
     executor = check_executor(executor, workers)
     t0 = time.perf_counter()

@@ -40,19 +40,13 @@ def joint_pose(
     values: Mapping[str, float] | None = None,
     couplings: Mapping[str, tuple[str, float, float]] | None = None,
 ) -> np.ndarray:
-    """A configuration of ``model`` inside its joint limits.
+    """A configuration of the Pinocchio ``model`` inside its joint limits.
 
-    Args:
-        model: A Pinocchio model.
-        pose: ``mid``, ``zero`` (clipped into each range), ``lower`` or ``upper``; an infinite bound gives the
-            clipped zero, continuous and non-Euclidean joints their neutral value.
-        values: ``{joint name: value}`` of 1-DoF joints [rad, or model units for prismatic joints].
-        couplings: ``{mimic joint: (driving joint, scale, offset)}``, clipped into the mimic's limits.
-
-    Raises:
-        InvalidParameterError: An unknown pose or joint, a value for a multi-coordinate or mimic joint, or
-            outside the joint's limits.
-
+    ``pose`` is ``mid``, ``zero`` (clipped into each range), ``lower`` or ``upper``; an infinite bound gives the
+    clipped zero, continuous and non-Euclidean joints their neutral value. ``values``: ``{joint name: value}`` of
+    1-DoF joints [rad, or model units for prismatic joints]; ``couplings``: ``{mimic joint: (driving joint, scale,
+    offset)}``, clipped into the mimic's limits. Raises InvalidParameterError for an unknown pose or joint, a value
+    for a multi-coordinate or mimic joint, or one outside the joint's limits.
     """
     import pinocchio as pin
 
