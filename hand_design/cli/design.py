@@ -14,13 +14,7 @@ from ..params import to_degrees
 from ..sampling import Sampling
 from ..spec import HandSpec
 from ..urdf import generate_urdf, validate_urdf
-from .common import (
-    add_design_args,
-    add_options,
-    add_orientation_args,
-    params_from_args,
-    sampling_from_args,
-)
+from .common import add_design_args, add_options, add_orientation_args, params_from_args, sampling_from_args
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:

@@ -217,10 +217,7 @@ def cache_location(
 
 
 def cache_root(
-    cache_dir: str | os.PathLike[str] | None = None,
-    *,
-    enabled: bool = True,
-    environ: Mapping[str, str] | None = None,
+    cache_dir: str | os.PathLike[str] | None = None, *, enabled: bool = True, environ: Mapping[str, str] | None = None
 ) -> DesignCache:
     """The user's design cache (:func:`cache_location`), its folder created; a disabled cache unless ``enabled``.
 

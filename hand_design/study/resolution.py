@@ -186,10 +186,7 @@ def sweep_volumes(
 
 
 def resolution_study(
-    config: StudyConfig,
-    *,
-    cache: DesignCache | None = None,
-    on_step: Callable[[str, float], None] | None = None,
+    config: StudyConfig, *, cache: DesignCache | None = None, on_step: Callable[[str, float], None] | None = None
 ) -> ResolutionStudy:
     """Run the resolution study of ``config.resolution`` (cached per chain and step)."""
     res = config.resolution

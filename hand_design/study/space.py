@@ -189,8 +189,7 @@ class ParameterSpace:
         free = self.free
         if len(free_values) != len(free):
             raise InvalidParameterError(
-                f"{len(free_values)} values for {len(free)} free variables {[v.name for v in free]}",
-                name="free_values",
+                f"{len(free_values)} values for {len(free)} free variables {[v.name for v in free]}", name="free_values"
             )
         values = {v.name: float(x) for v, x in zip(free, free_values)}
         constraints = self.all_constraints
