@@ -40,21 +40,13 @@ def fast_reach_masks(masks: np.ndarray, opposing: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ThumbReach:
-    """The thumb side of :func:`opposable_matrix`, shared by every finger.
-
-    Attributes:
-        universe: Sorted union of the thumbs' voxel keys (those among ``within``, when given).
-        position: Each thumb voxel's index in ``universe`` (the sets concatenated in order).
-        offsets: Start of each thumb's voxels in ``position`` and ``reach`` (count + 1,).
-        reach: Each thumb voxel's reach mask (the OR of the opposing masks of its bins).
-
-    """
+    """The thumb side of :func:`opposable_matrix`, shared by every finger."""
 
     count: int
-    universe: np.ndarray
-    position: np.ndarray
-    offsets: np.ndarray
-    reach: np.ndarray
+    universe: np.ndarray  # sorted union of the thumbs' voxel keys (those among ``within``, when given)
+    position: np.ndarray  # each thumb voxel's index in ``universe`` (the sets concatenated in order)
+    offsets: np.ndarray  # start of each thumb's voxels in ``position`` and ``reach`` (count + 1,)
+    reach: np.ndarray  # each thumb voxel's reach mask (the OR of the opposing masks of its bins)
 
     @classmethod
     def of(cls, thumbs: Sequence[VoxelSet], opposing: np.ndarray, within: np.ndarray | None = None) -> ThumbReach:
@@ -158,24 +150,14 @@ def opposable_matrix(
 
 
 class _Tokens(NamedTuple):
-    """The fingers' *tokens*: each distinct (voxel, finger mask) among the thumb voxels some finger occupies.
+    """The fingers' *tokens*: each distinct (voxel, finger mask) among the thumb voxels some finger occupies."""
 
-    Attributes:
-        local: Per voxel of the thumbs' universe, its index in ``universe`` (-1 when no finger occupies it).
-        universe: The thumb voxels some finger occupies (sorted keys).
-        pos: Each token's voxel, an index into ``universe``.
-        mask: Each token's finger mask (tokens, words).
-        owner: The finger of each finger voxel in ``universe``.
-        token: The token of each finger voxel in ``universe``.
-
-    """
-
-    local: np.ndarray
-    universe: np.ndarray
-    pos: np.ndarray
-    mask: np.ndarray
-    owner: np.ndarray
-    token: np.ndarray
+    local: np.ndarray  # per voxel of the thumbs' universe, its index in ``universe`` (-1: no finger occupies it)
+    universe: np.ndarray  # the thumb voxels some finger occupies (sorted keys)
+    pos: np.ndarray  # each token's voxel, an index into ``universe``
+    mask: np.ndarray  # each token's finger mask (tokens, words)
+    owner: np.ndarray  # the finger of each finger voxel in ``universe``
+    token: np.ndarray  # the token of each finger voxel in ``universe``
 
 
 def _finger_tokens(reach: ThumbReach, fingers: Sequence[VoxelSet], w: int) -> _Tokens | None:

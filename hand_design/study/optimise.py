@@ -148,30 +148,21 @@ def normalise(
 
 @dataclass
 class OptimiseResult:
-    """What a search found.
-
-    Attributes:
-        convergence: ``(distinct designs evaluated, best objective so far)`` after each design of the search.
-        front: Indices into ``evaluations`` of the non-dominated feasible designs (on ``objectives``).
-        restarts: CMA-ES runs (1 + restarts used); generations for NSGA-II.
-        rejected: Designs the search proposed that violate the constraints (not evaluated).
-        searched: Indices into ``evaluations`` of the designs the search visited, in order.
-
-    """
+    """What a search found."""
 
     config: OptimiseConfig
     evaluations: list[Evaluation]
     best: Evaluation
     normalisation: NormalisationInfo
-    convergence: list[tuple[int, float]]
-    front: list[int]
+    convergence: list[tuple[int, float]]  # (distinct designs evaluated, best objective so far) after each one
+    front: list[int]  # indices into ``evaluations`` of the non-dominated feasible designs (on ``objectives``)
     hypervolume: float
-    restarts: int
-    rejected: int
+    restarts: int  # CMA-ES runs (1 + restarts used); generations for NSGA-II
+    rejected: int  # designs the search proposed that violate the constraints (not evaluated)
     stats: SweepStats
     seconds: float
     evaluator: DesignEvaluator = field(repr=False)
-    searched: list[int] = field(default_factory=list)
+    searched: list[int] = field(default_factory=list)  # indices into ``evaluations`` the search visited, in order
 
     @property
     def search_evaluations(self) -> int:
