@@ -221,10 +221,9 @@ def cache_root(
 ) -> DesignCache:
     """The user's design cache (:func:`cache_location`), its folder created; a disabled cache unless ``enabled``.
 
-    ``cache_dir`` is ``--cache-dir``; ``enabled=False`` (``--no-cache``) looks nothing up and creates nothing.
-
-    Raises OutputError when the folder cannot be used (it is a file, or cannot be created or written); the message
-    names it, what chose it, and the flags that avoid it.
+    ``cache_dir`` is ``--cache-dir``; ``enabled=False`` (``--no-cache``) looks nothing up and creates nothing. Raises
+    OutputError when the folder cannot be used (it is a file, or cannot be created or written); the message names it,
+    what chose it, and the flags that avoid it.
     """
     if not enabled:
         return DesignCache(None)

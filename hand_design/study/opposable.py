@@ -103,10 +103,8 @@ def opposable_matrix(
     small product: the fingers of a design set share most voxels and bins).
 
     ``thumbs`` may be their :class:`ThumbReach` (shared between fingers); ``block_bytes`` bounds the thumb rows handled
-    at once, ``memory_budget`` the token rows (the default budget when None).
-
-    Raises InvalidParameterError (a set has no orientation masks, or masks of another width), GridTooLargeError (the
-    token rows would exceed the memory budget).
+    at once, ``memory_budget`` the token rows (the default budget when None). Raises InvalidParameterError (a set has no
+    orientation masks, or masks of another width), GridTooLargeError (the token rows would exceed the memory budget).
     """
     opposing = np.asarray(opposing, dtype=np.uint64)
     w = opposing.shape[1]

@@ -180,10 +180,9 @@ def run_optimise(
 ) -> OptimiseResult:
     """Search the design space of ``config``.
 
-    ``executor`` is ``serial`` or ``processes`` (default: :func:`~hand_design.study.executors.default_executor`).
-
-    Raises ConfigError (the method's package is missing, or the normalisation cannot apply), NoFeasiblePairError (no
-    evaluated design is feasible).
+    ``executor`` is ``serial`` or ``processes`` (default: :func:`~hand_design.study.executors.default_executor`). Raises
+    ConfigError (the method's package is missing, or the normalisation cannot apply), NoFeasiblePairError (no evaluated
+    design is feasible).
     """
     t0 = time.perf_counter()
     cache = cache or DesignCache(None)

@@ -168,10 +168,9 @@ def read_template_hand(
 ) -> tuple[TemplateSource, dict[str, object]]:
     """The template source of a ``[hand] model = "x.urdf.xacro"`` table, and the table as run.
 
-    The keys are a hand table's (``name`` optional); the sampling's shared keys are ``[sampling]``'s.
-
-    Raises ConfigError (a key is unknown or has a bad value; the model is not a Xacro template), UnknownNameError (a
-    fixed argument the template does not declare), ModelError (xacro cannot expand the template with its defaults).
+    The keys are a hand table's (``name`` optional); the sampling's shared keys are ``[sampling]``'s. Raises ConfigError
+    (a key is unknown or has a bad value; the model is not a Xacro template), UnknownNameError (a fixed argument the
+    template does not declare), ModelError (xacro cannot expand the template with its defaults).
     """
     if "finger_terms" in table:
         raise ConfigError("hand.finger_terms", "a design space takes finger_terms in [objective]")

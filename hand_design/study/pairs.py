@@ -184,10 +184,9 @@ def weighted_terms(
     """The weighted terms of the objective ``sum sign * weight * term / scale``: ``(index, weight, term, sign, scale)``.
 
     A zero weight drops its term (even where its normaliser is 0 or NaN). Shared by :func:`objective`,
-    :func:`hand_design.study.pareto.weight_map` and the optimiser's objective.
-
-    Raises InvalidParameterError (``overlap_term`` is not the normalisation's), NoFeasiblePairError (a weighted term's
-    normaliser is 0, or z_p (c4) or z_w of z2p is NaN (no orientation masks)).
+    :func:`hand_design.study.pareto.weight_map` and the optimiser's objective. Raises InvalidParameterError
+    (``overlap_term`` is not the normalisation's), NoFeasiblePairError (a weighted term's normaliser is 0, or z_p (c4)
+    or z_w of z2p is NaN (no orientation masks)).
     """
     if len(weights) not in (3, 4):
         raise InvalidParameterError(f"weights {tuple(weights)!r} must be 3 numbers (c1, c2, c3) or 4 (and c4)")

@@ -136,10 +136,9 @@ def weight_map(
 ) -> WeightMap:
     """The winner of every ``(W, 3)`` weight triple over the feasible pairs: exactly that case's optimum (ties alike).
 
-    ``norm`` is of the table's overlap term; ``block_bytes`` bounds the objective values of one block of triples.
-
-    Raises InvalidParameterError (``weights`` is not a finite ``(W, 3)`` array), NoFeasiblePairError (no pair is
-    feasible, or a weighted term has a zero normaliser).
+    ``norm`` is of the table's overlap term; ``block_bytes`` bounds the objective values of one block of triples. Raises
+    InvalidParameterError (``weights`` is not a finite ``(W, 3)`` array), NoFeasiblePairError (no pair is feasible, or a
+    weighted term has a zero normaliser).
     """
     w = np.array(weights, dtype=np.float64)
     if w.ndim != 2 or w.shape[1] != 3 or not np.isfinite(w).all():

@@ -30,11 +30,10 @@ from .variables import (
 class ParameterSpace:
     """Variables, constraints and groups over a base hand (the paper's) or a template's ``parameters`` (defaults).
 
-    Give exactly one of ``base`` and ``parameters``. ``paper_rules`` adds the paper's sum, order and minimum for
-    every chain with a length variable (never for a template); ``kinds`` defaults to ``"number"``.
-
-    Raises ConfigError (no variable, a variable declared twice or tied, bad groups, unsatisfiable constraints),
-    UnknownNameError (a variable, constraint or group names no parameter of the source).
+    Give exactly one of ``base`` and ``parameters``. ``paper_rules`` adds the paper's sum, order and minimum for every
+    chain with a length variable (never for a template); ``kinds`` defaults to ``"number"``. Raises ConfigError (no
+    variable, a variable declared twice or tied, bad groups, unsatisfiable constraints), UnknownNameError (a variable,
+    constraint or group names no parameter of the source).
     """
 
     base: HandParameters | None = None

@@ -135,9 +135,8 @@ def _block_check(space: _Space, block: list[Variable]) -> Callable[[Mapping[str,
 def sample_designs(space: _Space, n: int, seed: int, *, max_tries: int = 10_000) -> list[dict[str, float]]:
     """``n`` distinct feasible designs, uniform over the feasible grid points (or the continuous box).
 
-    Each block of linked variables is drawn by rejection; a space of at most ``4 n`` grid points is enumerated.
-
-    Raises ConfigError (a block found no feasible value in ``max_tries`` draws, or fewer than ``n`` designs were found).
+    Each block of linked variables is drawn by rejection; a space of at most ``4 n`` grid points is enumerated. Raises
+    ConfigError (a block found no feasible value in ``max_tries`` draws, or fewer than ``n`` designs were found).
     """
     rng = np.random.default_rng(seed)
     if space.is_finite and math.prod(v.count or 1 for v in space.free) <= 4 * n:

@@ -72,10 +72,9 @@ def camera_placement(
 ) -> CameraPlacement:
     """The nearest camera seen from ``direction`` at which every point fits in ``fill`` of the view, image centred.
 
-    The target (the orbit centre) is on the view axis at the points' mid-depth; ``direction`` points from the target
-    to the eye, ``fov_deg`` is the vertical field of view, ``aspect`` width / height; non-finite points are ignored.
-
-    Raises InvalidParameterError (no finite point, a zero direction, or a parameter out of range).
+    The target (the orbit centre) is on the view axis at the points' mid-depth; ``direction`` points from the target to
+    the eye, ``fov_deg`` is the vertical field of view, ``aspect`` width / height; non-finite points are ignored. Raises
+    InvalidParameterError (no finite point, a zero direction, or a parameter out of range).
     """
     if not (0 < fill <= 1 and 0 < fov_deg < 180 and aspect > 0):
         raise InvalidParameterError(

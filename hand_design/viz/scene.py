@@ -148,12 +148,11 @@ def build_scene(
 ) -> DesignScene:
     """The scene of any evaluated hand: a cloud per chain, each finger's overlap and opposable voxels.
 
-    ``chains`` are every chain shown, the thumb's included, in order, and ``evaluation`` their voxels and grids
-    (each cloud subsamples ``points`` of its grid); ``fingers`` are the chains whose overlaps with the ``thumb``
-    (None: no overlaps) are shown, ``opposition`` the tolerance theta [rad] of their opposable voxels. ``visual_urdf``
-    (``hand.urdf`` when None), ``package_dirs`` and ``missing_meshes`` are the drawn geometry's.
-
-    Raises InvalidParameterError (``points`` < 1, or a thumb or finger that is no chain).
+    ``chains`` are every chain shown, the thumb's included, in order, and ``evaluation`` their voxels and grids (each
+    cloud subsamples ``points`` of its grid); ``fingers`` are the chains whose overlaps with the ``thumb`` (None: no
+    overlaps) are shown, ``opposition`` the tolerance theta [rad] of their opposable voxels. ``visual_urdf``
+    (``hand.urdf`` when None), ``package_dirs`` and ``missing_meshes`` are the drawn geometry's. Raises
+    InvalidParameterError (``points`` < 1, or a thumb or finger that is no chain).
     """
     if points < 1:
         raise InvalidParameterError(f"points {points!r} must be >= 1")
