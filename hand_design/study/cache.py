@@ -180,15 +180,9 @@ def cache_location(
 
     The first of these wins: ``cache_dir`` (``--cache-dir``, taken as given), ``$HAND_DESIGN_CACHE``,
     ``$XDG_CACHE_HOME/hand_design``, ``~/.cache/hand_design``. An empty variable counts as unset. A relative
-    ``XDG_CACHE_HOME`` is ignored (as the XDG specification asks); a relative ``HAND_DESIGN_CACHE`` is an error.
-
-    Returns:
-        ``(folder, source)``: source is ``"--cache-dir"``, ``"HAND_DESIGN_CACHE"``,
-        ``"XDG_CACHE_HOME"`` or ``"HOME"``.
-
-    Raises:
-        OutputError: ``cache_dir`` is empty, ``HAND_DESIGN_CACHE`` is relative, or no home folder is known.
-
+    ``XDG_CACHE_HOME`` is ignored (as the XDG specification asks); a relative ``HAND_DESIGN_CACHE`` is an error, and
+    so are an empty ``cache_dir`` and no known home folder (OutputError). The source is ``"--cache-dir"``,
+    ``"HAND_DESIGN_CACHE"``, ``"XDG_CACHE_HOME"`` or ``"HOME"``.
     """
     env = os.environ if environ is None else environ
     if cache_dir is not None:
@@ -223,19 +217,13 @@ def cache_location(
 
 
 def cache_root(
-    cache_dir: str | os.PathLike[str] | None = None,
-    *,
-    enabled: bool = True,
-    environ: Mapping[str, str] | None = None,
+    cache_dir: str | os.PathLike[str] | None = None, *, enabled: bool = True, environ: Mapping[str, str] | None = None
 ) -> DesignCache:
     """The user's design cache (:func:`cache_location`), its folder created; a disabled cache unless ``enabled``.
 
-    ``cache_dir`` is ``--cache-dir``; ``enabled=False`` (``--no-cache``) looks nothing up and creates nothing.
-
-    Raises:
-        OutputError: The folder cannot be used (it is a file, or cannot be created or written); the message
-            names it, what chose it, and the flags that avoid it.
-
+    ``cache_dir`` is ``--cache-dir``; ``enabled=False`` (``--no-cache``) looks nothing up and creates nothing. Raises
+    OutputError when the folder cannot be used (it is a file, or cannot be created or written); the message names it,
+    what chose it, and the flags that avoid it.
     """
     if not enabled:
         return DesignCache(None)

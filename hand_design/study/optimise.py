@@ -121,10 +121,8 @@ def normalise(
 ) -> NormalisationInfo:
     """The normalisation ``config`` asks for (see the module docstring).
 
-    Raises:
-        ConfigError: ``paper`` off the paper's design space; ``space`` on a continuous or too large space.
-        NoFeasiblePairError: No design the normalisation evaluates is feasible.
-
+    Raises ConfigError (``paper`` off the paper's design space; ``space`` on a continuous or too large space),
+    NoFeasiblePairError (no design the normalisation evaluates is feasible).
     """
     method = config.normalisation.method
     paper = is_paper_space(config) if method in ("auto", "paper") else False
@@ -150,30 +148,21 @@ def normalise(
 
 @dataclass
 class OptimiseResult:
-    """What a search found.
-
-    Attributes:
-        convergence: ``(distinct designs evaluated, best objective so far)`` after each design of the search.
-        front: Indices into ``evaluations`` of the non-dominated feasible designs (on ``objectives``).
-        restarts: CMA-ES runs (1 + restarts used); generations for NSGA-II.
-        rejected: Designs the search proposed that violate the constraints (not evaluated).
-        searched: Indices into ``evaluations`` of the designs the search visited, in order.
-
-    """
+    """What a search found."""
 
     config: OptimiseConfig
     evaluations: list[Evaluation]
     best: Evaluation
     normalisation: NormalisationInfo
-    convergence: list[tuple[int, float]]
-    front: list[int]
+    convergence: list[tuple[int, float]]  # (distinct designs evaluated, best objective so far) after each one
+    front: list[int]  # indices into ``evaluations`` of the non-dominated feasible designs (on ``objectives``)
     hypervolume: float
-    restarts: int
-    rejected: int
+    restarts: int  # CMA-ES runs (1 + restarts used); generations for NSGA-II
+    rejected: int  # designs the search proposed that violate the constraints (not evaluated)
     stats: SweepStats
     seconds: float
     evaluator: DesignEvaluator = field(repr=False)
-    searched: list[int] = field(default_factory=list)
+    searched: list[int] = field(default_factory=list)  # indices into ``evaluations`` the search visited, in order
 
     @property
     def search_evaluations(self) -> int:
@@ -191,12 +180,9 @@ def run_optimise(
 ) -> OptimiseResult:
     """Search the design space of ``config``.
 
-    ``executor`` is ``serial`` or ``processes`` (default: :func:`~hand_design.study.executors.default_executor`).
-
-    Raises:
-        ConfigError: The method's package is missing, or the normalisation cannot apply.
-        NoFeasiblePairError: No evaluated design is feasible.
-
+    ``executor`` is ``serial`` or ``processes`` (default: :func:`~hand_design.study.executors.default_executor`). Raises
+    ConfigError (the method's package is missing, or the normalisation cannot apply), NoFeasiblePairError (no evaluated
+    design is feasible).
     """
     t0 = time.perf_counter()
     cache = cache or DesignCache(None)
@@ -249,9 +235,7 @@ def _result(
 ) -> OptimiseResult:
     """The result of a finished search: its best design, its front and their hypervolume.
 
-    Raises:
-        NoFeasiblePairError: No design the search visited is feasible.
-
+    Raises NoFeasiblePairError (no design the search visited is feasible).
     """
     obj = config.objective
     evals = ev.evaluations

@@ -101,10 +101,8 @@ class TemplateSource:
     def check_variable(self, name: str, key: str) -> None:
         """Raise unless ``name`` is a numeric argument of the template.
 
-        Raises:
-            ConfigError: The argument's default is not a number.
-            UnknownNameError: The template declares no such argument.
-
+        Raises ConfigError (the argument's default is not a number), UnknownNameError (the template declares no such
+        argument).
         """
         self.template.check_arguments({name: 0})
         if _number(self.defaults[name]) is None:
@@ -124,12 +122,8 @@ class TemplateSource:
     def resolve_voxel(self, hand: HandModel | None = None) -> TemplateSource:
         """The source with its voxel edge fixed: the given one, or the rule on the template's default arguments.
 
-        Args:
-            hand: The template's model at its defaults (with the fixed ``args``), if built already.
-
-        Raises:
-            InvalidParameterError: The reach of the default hand is zero.
-
+        ``hand`` is the template's model at its defaults (with the fixed ``args``), if built already. Raises
+        InvalidParameterError when the reach of the default hand is zero.
         """
         s = self.sampling
         if s.voxel_size is not None:
@@ -174,13 +168,9 @@ def read_template_hand(
 ) -> tuple[TemplateSource, dict[str, object]]:
     """The template source of a ``[hand] model = "x.urdf.xacro"`` table, and the table as run.
 
-    The keys are a hand table's (``name`` optional); the sampling's shared keys are ``[sampling]``'s.
-
-    Raises:
-        ConfigError: A key is unknown or has a bad value; the model is not a Xacro template.
-        UnknownNameError: A fixed argument the template does not declare.
-        ModelError: xacro cannot expand the template with its defaults.
-
+    The keys are a hand table's (``name`` optional); the sampling's shared keys are ``[sampling]``'s. Raises ConfigError
+    (a key is unknown or has a bad value; the model is not a Xacro template), UnknownNameError (a fixed argument the
+    template does not declare), ModelError (xacro cannot expand the template with its defaults).
     """
     if "finger_terms" in table:
         raise ConfigError("hand.finger_terms", "a design space takes finger_terms in [objective]")
