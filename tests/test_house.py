@@ -61,9 +61,9 @@ def test_house_reads_the_toy_package(tmp_path):
 #: In-function imports of the package's own modules (statements). The ceiling only goes down: an
 #: in-function import is for an optional or heavy dependency, not for the package's own modules.
 FUNCTION_IMPORTS_CEILING = 22
-#: Physical lines of the package (issue 20: at most 16,000). The ceiling only goes down, and a capability
-#: that must raise it says why in its issue note.
-PACKAGE_LINES_CEILING = 16_000
+#: Physical lines of the package (issue 20: at most 16,000; issue 21, MJCF read by MuJoCo, raised it to 16,240).
+#: The ceiling only goes down, and a capability that must raise it says why in its issue note.
+PACKAGE_LINES_CEILING = 16_240
 
 
 def test_in_function_imports_of_the_package_stay_under_the_ceiling():
