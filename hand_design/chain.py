@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -57,6 +58,20 @@ class PathJoint:
         return 1.0 if self.native else self.scale
 
 
+#: Slack of a band's ends (in its units) so that samples on an end are kept despite rounding.
+BAND_SLACK = 1e-9
+
+
+class ChainBand(NamedTuple):
+    """A band over a chain's grid axes: configurations with ``lower <= constant + coefficients . x <= upper``."""
+
+    source: str
+    coefficients: tuple[float, ...]
+    constant: float
+    lower: float
+    upper: float
+
+
 @dataclass(frozen=True)
 class Chain:
     """What a metric samples: the path from a base frame to a tip point, and the joints that drive it.
@@ -65,7 +80,8 @@ class Chain:
     driver may lie off it), ``idx_v`` their Jacobian columns; ``distal`` the grid axis driving the path's last
     moving joint; ``tip_point`` and ``pad_normal`` (unit; None: no orientation bins) are in the frame of the
     path's last joint (``pad_normal_tip``: in the tip frame, as given); ``base_rotation`` and
-    ``base_translation`` place the base frame relative to the joint it hangs from (None for the root).
+    ``base_translation`` place the base frame relative to the joint it hangs from (None for the root);
+    ``bands``: only the configurations inside them count (``--keep-tendon-bands``).
     """
 
     name: str
@@ -90,6 +106,7 @@ class Chain:
     held: tuple[tuple[str, float], ...] = ()
     pad_normal: tuple[float, float, float] | None = None
     pad_normal_tip: tuple[float, float, float] | None = None
+    bands: tuple[ChainBand, ...] = ()
 
     @property
     def dof(self) -> int:
@@ -100,7 +117,25 @@ class Chain:
     def first_joint_invariant(self) -> bool:
         """Whether sampled joint 0 drives only the first moving joint of the path (``w`` does not depend on it)."""
         moving = [p.axis for p in self.path if not p.held]
-        return bool(moving) and moving[0] == 0 and moving.count(0) == 1
+        banded = any(b.coefficients[0] for b in self.bands)
+        return bool(moving) and moving[0] == 0 and moving.count(0) == 1 and not banded
+
+    def keep(self, values: tuple[np.ndarray, ...]) -> np.ndarray | None:
+        """Whether each configuration of the grid with axis samples ``values`` is inside every band (flat, C order).
+
+        None without bands (every configuration is kept).
+        """
+        if not self.bands:
+            return None
+        shape = tuple(len(v) for v in values)
+        keep = np.ones(shape, dtype=bool)
+        for band in self.bands:
+            length = np.full(shape, band.constant)
+            for a, c in enumerate(band.coefficients):
+                if c:
+                    length = length + c * np.reshape(values[a], [-1 if i == a else 1 for i in range(len(shape))])
+            keep &= (length >= band.lower - BAND_SLACK) & (length <= band.upper + BAND_SLACK)
+        return keep.reshape(-1)
 
     def mimic(self) -> dict[str, tuple[str, float, float]]:
         """``{coupled path joint: (driving joint, scale, offset)}``."""

@@ -10,9 +10,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .chain import MIMIC, Chain, PathJoint, joint_kind
+from .chain import MIMIC, Chain, ChainBand, PathJoint, joint_kind
 from .exceptions import InvalidParameterError, ModelError
 from .params import invalid_range
+from .sources.couplings import Band
 from .sources.urdf import Coupling
 from .typed import PinModel
 
@@ -31,6 +32,7 @@ class _Hand(Protocol):
     model: PinModel
     couplings: dict[str, Coupling]
     broken: dict[str, str]
+    bands: tuple[Band, ...]
 
     def frame_id(self, name: str) -> int: ...
     def check_value(self, joint: str, value: float, what: str = ...) -> float: ...
@@ -126,8 +128,26 @@ def build_chain(
         base_rotation=base_rot,
         base_translation=base_trans,
         held=tuple(holds.items()),
+        bands=_chain_bands(hand.bands, path, len(drivers)),
     )
     return chain if pad_normal is None else with_pad_normal(hand, chain, pad_normal, flexion_target)
+
+
+def _chain_bands(bands: Sequence[Band], path: Sequence[PathJoint], dof: int) -> tuple[ChainBand, ...]:
+    """The model's tendon bands over the chain's grid axes: those whose joints all lie on its path."""
+    on_path = {p.name: p for p in path}
+    out = []
+    for band in bands:
+        if not all(j in on_path for j, _ in band.coefficients):
+            continue
+        coefs, const = [0.0] * dof, 0.0
+        for joint, a in band.coefficients:  # q = scale * x + offset, x the grid axis or the held driver's value
+            p = on_path[joint]
+            const += a * (p.offset + (p.scale * p.value if p.held else 0.0))
+            if not p.held:
+                coefs[p.axis] += a * p.scale
+        out.append(ChainBand(band.source, tuple(coefs), const, band.lower, band.upper))
+    return tuple(out)
 
 
 def _support_and_path(m: PinModel, name: str, tip: str, fid: int, bid: int) -> tuple[list[int], list[int]]:

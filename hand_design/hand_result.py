@@ -90,7 +90,8 @@ class HandMetrics:
                 "reach": self.reach[tip],
             }
             normal = None if c.pad_normal_tip is None else list(c.pad_normal_tip)
-            optional = {"overlap": self.overlaps.get(tip), "pad_normal": normal}
+            bands = [b.source for b in c.bands] or None
+            optional = {"overlap": self.overlaps.get(tip), "pad_normal": normal, "tendon_bands": bands}
             optional.update(reachability_index=self.reachability.get(tip), opposable=self.opposable.get(tip))
             entry.update({k: v for k, v in optional.items() if v is not None})
             tips[tip] = {**entry, "normalised": self.normalised(tip)}
@@ -171,6 +172,9 @@ class HandMetrics:
             parts += [f"{j} held at {v:g} deg" for j, v in e["held"].items()]
             if "pad_normal" in e:
                 parts.append("pad normal (" + ", ".join(f"{x:.4g}" for x in e["pad_normal"]) + ")")
+            if "tendon_bands" in e:
+                kept = f"{e['configurations']} of {math.prod(e['samples'])} configurations"
+                parts.append(f"inside {', '.join(e['tendon_bands'])} ({kept})")
             lines.append(f"{tip} ({e['manipulability_measure']}): " + ", ".join(parts))
         if self.couplings:
             lines.append("couplings: " + ", ".join(c.describe() for c in self.couplings))

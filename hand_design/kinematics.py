@@ -61,10 +61,11 @@ class ChainKinematics:
         self.base_rotation = np.eye(3) if root else np.array(chain.base_rotation)
         self.base_translation = np.zeros(3) if root else np.array(chain.base_translation)
 
-    def forward(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def forward(self, indices: np.ndarray, *, normals: bool = False) -> tuple[np.ndarray, ...]:
         """Tip positions (B, 3) and translational Jacobians (B, 3, m) at grid multi-indices ``indices`` (B, m).
 
-        In the base frame (its orientation: ``LOCAL_WORLD_ALIGNED`` for the root), with respect to the sampled joints.
+        In the base frame (its orientation: ``LOCAL_WORLD_ALIGNED`` for the root), with respect to the sampled joints;
+        ``normals``: the pad normals (B, 3) too (ModelError: the chain has none).
         """
         indices = np.asarray(indices)
         b = len(indices)
@@ -81,7 +82,11 @@ class ChainKinematics:
         jac = np.zeros((b, 3, self.chain.dof))
         for a, ax, lin, origin in frames:
             jac[:, :, a] += lin + np.cross(ax, pos - origin)
-        return pos, jac
+        if not normals:
+            return pos, jac
+        if self.chain.pad_normal is None:
+            raise ModelError(f"chain {self.chain.name!r} has no pad normal")
+        return pos, jac, rot @ np.asarray(self.chain.pad_normal)
 
     @functools.cached_property
     def parts(self) -> SplitParts:

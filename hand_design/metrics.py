@@ -153,12 +153,12 @@ def evaluate_chain(
     bins = bins_for(sampling.bins) if sampling.bins else None
     engine = default_engine() if sampling.engine is None else sampling.engine
     options = EngineOptions(sampling.voxel_size, sampling.eps, rank, budget, bins)
-    w, s, voxels, r = evaluate(engine, hand.model, c, grids, options)
+    w, s, voxels, r, kept = evaluate(engine, hand.model, c, grids, options)
     return ChainMetrics(
         chain=c.name,
         lengths=tuple(float(x) for x in lengths),
         joint_step=step,
-        n_configurations=grid.size,
+        n_configurations=grid.size if kept is None else kept,
         manipulability=w,
         sensitivity=s,
         voxels=voxels,

@@ -16,6 +16,7 @@ from .chain_builder import build_chain, joint_limits, outside_limits
 from .exceptions import InvalidParameterError, ModelError, UnknownNameError
 from .hand_parameters import HandParameters
 from .params import CHAIN_NAMES, FINGER_NAMES
+from .sources.couplings import Band
 from .sources.load import HandSource
 from .sources.urdf import Coupling, LoadedModel, load_urdf
 from .typed import PinModel
@@ -41,6 +42,7 @@ class HandModel:
         broken: Mapping[str, str] | None = None,
         path: Path | None = None,
         origin: str = "",
+        bands: Sequence[Band] = (),
     ) -> None:
         self.model: PinModel = model
         self.origin = origin
@@ -48,6 +50,7 @@ class HandModel:
         self.couplings: dict[str, Coupling] = dict(couplings or {})
         self.broken: dict[str, str] = dict(broken or {})
         self.path = path
+        self.bands: tuple[Band, ...] = tuple(bands)
         self.chains: dict[str, Chain] = {}
 
     @classmethod
@@ -89,7 +92,9 @@ class HandModel:
 
     @classmethod
     def _of(cls, m: LoadedModel) -> HandModel:
-        return cls(m.model, urdf=m.urdf, couplings=m.couplings, broken=m.broken, path=m.path, origin=m.origin)
+        return cls(
+            m.model, urdf=m.urdf, couplings=m.couplings, broken=m.broken, path=m.path, origin=m.origin, bands=m.bands
+        )
 
     @classmethod
     def from_parameters(

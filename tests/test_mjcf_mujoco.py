@@ -97,10 +97,11 @@ def _compiled_without_meshes(path):
     return spec.compile()
 
 
-def _mujoco_loop(path, site, drivers, couplings, step, fitted=None):
+def _mujoco_loop(path, site, drivers, couplings, step, fitted=None, bands=()):
     """Site positions, Jacobians reduced to the drivers' columns, at every grid point, by MuJoCo.
 
-    ``fitted``: the number of samples per driver (end to end over its range) instead of ``step``.
+    ``fitted``: the number of samples per driver (end to end over its range) instead of ``step``; ``bands``: fixed
+    tendons whose length (MuJoCo's ``ten_length``) must lie in their range for a grid point to count.
     """
     m = _compiled_without_meshes(path)
     d = mujoco.MjData(m)
@@ -124,6 +125,10 @@ def _mujoco_loop(path, site, drivers, couplings, step, fitted=None):
             d.qpos[joint(n).qposadr[0]] = v
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
+        mujoco.mj_tendon(m, d)
+        ranges = [m.tendon_range[m.tendon(t).id] for t in bands]
+        if any(not (lo - 1e-9 <= d.ten_length[m.tendon(t).id] <= hi + 1e-9) for t, (lo, hi) in zip(bands, ranges)):
+            continue
         jp = np.zeros((3, m.nv))
         mujoco.mj_jacSite(m, d, jp, None, sid)
         cols = []
@@ -316,15 +321,47 @@ def test_gym_shadow_tendon_bands_couple_the_distal_joints(finger, capsys):
     assert f"robot0:S_{finger}tip" in listed[: listed.index("robot0:S_thtip") + 1]  # the tip sites come first
 
 
-def _check_against_mujoco(hand, path, tip, hold):
-    """The chain to ``tip`` (``hold`` held) equals a MuJoCo loop that applies the couplings itself."""
+@pytest.mark.parametrize("engine", ["compiled", "numpy", "reference"])
+@pytest.mark.parametrize("finger", ["ff", "lf"])
+def test_gym_shadow_tendon_bands_kept_drop_the_configurations_outside(finger, engine, capsys):
+    """--keep-tendon-bands: J0 and J1 sampled apart, and only the grid points inside T_*J1c (±1 mm) count."""
+    from hand_design.sources.load import HandSource
+
+    path = _installed("gymnasium_robotics", "envs", "assets", "hand", "reach.xml")
+    hand = HandModel.load(HandSource(path, keep_tendon_bands=True))
+    f = finger.upper()
+    assert f"robot0:{f}J0" not in hand.couplings
+    tendon = f"robot0:T_{f}J1c"
+    assert f"tendon {tendon!r}" in [b.source for b in hand.bands]
+    _check_against_mujoco(
+        hand, path, f"robot0:S_{finger}tip", {"robot0:WRJ1": 0.0, "robot0:WRJ0": 0.0}, [tendon], engine
+    )
+    args = ["evaluate-model", str(path), "--keep-tendon-bands", "--tip", f"robot0:S_{finger}tip", "--json"]
+    assert main([*args, "--hold", "robot0:WRJ1=0", "--hold", "robot0:WRJ0=0", "--step", "15"]) == 0
+    tip = json.loads(capsys.readouterr().out)["tips"][f"robot0:S_{finger}tip"]
+    assert tip["tendon_bands"] == [f"tendon {tendon!r}"] and tip["configurations"] < math.prod(tip["samples"])
+
+
+def test_kept_band_on_the_coupled_fixture(coupled):
+    """COUPLED's T_pm kept as a band: pip is sampled, dip follows it, and |pip - mcp| <= 0.05 selects the points."""
+    from hand_design.sources.load import HandSource
+
+    hand = HandModel.load(HandSource(coupled, keep_tendon_bands=True))
+    assert set(hand.couplings) == {"dip", "b"} and [b.source for b in hand.bands] == ["tendon 'T_pm'"]
+    _check_against_mujoco(hand, coupled, "tip", {}, ["T_pm"])
+    with pytest.raises(InvalidParameterError, match="tendon bands exist only in MJCF"):
+        HandSource(coupled.with_suffix(".urdf"), keep_tendon_bands=True)
+
+
+def _check_against_mujoco(hand, path, tip, hold, bands=(), engine=None):
+    """The chain to ``tip`` (``hold`` held) equals a MuJoCo loop that applies the couplings (and ``bands``) itself."""
     step, size = math.radians(15), 0.005
-    r = evaluate_tips(hand, [tip], step=step, voxel_size=size, hold=hold, fit_step=True)
+    r = evaluate_tips(hand, [tip], step=step, voxel_size=size, hold=hold, fit_step=True, engine=engine)
     chain, m = r.definitions[tip], r.chains[tip]
     couplings = {j: (c.driver, c.scale, c.offset) for j, c in hand.couplings.items() if c.driver in chain.joint_names}
-    assert couplings  # the chain is coupled
-    pts, jacs = _mujoco_loop(path, tip, chain.joint_names, couplings, step, fitted=r.samples[tip])
-    assert m.n_configurations == len(pts)
+    assert couplings or bands  # the chain is coupled, or banded
+    pts, jacs = _mujoco_loop(path, tip, chain.joint_names, couplings, step, fitted=r.samples[tip], bands=bands)
+    assert m.n_configurations == len(pts) < (math.prod(r.samples[tip]) if bands else math.inf)
     assert {tuple(int(x) for x in v) for v in m.voxels.indices} == {
         tuple(int(x) for x in v) for v in np.floor(pts / size + 1e-9)
     }

@@ -109,6 +109,7 @@ def source_from_args(args: argparse.Namespace, file: str | None = None) -> HandS
         parse_arguments(getattr(args, "xacro_args", None) or []),
         _mimics(getattr(args, "mimic", None) or []),
         getattr(args, "body", None),
+        bool(getattr(args, "keep_tendon_bands", False)),
     )
 
 
@@ -164,6 +165,11 @@ def add_model_args(p: argparse.ArgumentParser, *, thumb_flag: str = "--thumb", l
     )
     p.add_argument("--tip", dest="tips", action="append", metavar="FRAME", help="tip frame or MJCF site (repeatable)")
     p.add_argument("--body", metavar="NAME", help="the top-level body of an MJCF scene that is the hand")
+    p.add_argument(
+        "--keep-tendon-bands",
+        action="store_true",
+        help="MJCF: drop the configurations outside a narrow tendon band instead of coupling its joints at the centre",
+    )
     p.add_argument(
         thumb_flag, dest="thumb_tip", metavar="FRAME", help="thumb tip frame: report every tip's overlap with it"
     )

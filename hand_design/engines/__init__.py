@@ -2,7 +2,8 @@
 
 ``compiled`` (numba kernels, the default when numba imports), ``numpy`` (the same split composition streamed
 in chunks) and ``reference`` (Pinocchio per configuration) give identical voxel sets and ``W``, ``s`` within
-1e-12 relative (docs/method.md, "Interpretations and their parameters"). Without numba the default is
+1e-12 relative (docs/method.md, "Interpretations and their parameters"); a chain with tendon bands is
+evaluated on the configurations inside them, by the reference engine's loop (batched). Without numba the default is
 ``numpy``, after one warning line, and asking for ``compiled`` is an error.
 """
 
@@ -122,8 +123,8 @@ def evaluate(engine: str, model: PinModel, chain: Chain, grids: EngineGrids, opt
     if engine == "compiled" and _numba_status():  # installed, but broken
         _fallback_warning()
         engine = "numpy"
-    if engine == "reference":
-        return reference.evaluate(model, chain, grids, options)
+    if engine == "reference" or chain.bands:  # bands: the configurations inside, batched unless "reference"
+        return reference.evaluate(model, chain, grids, options, fast=engine != "reference")
     if engine == "numpy":  # the split engines differ only in their two passes
         return run_split(model, chain, grids, options, numpy_engine.add_positions, numpy_engine.jacobian_sums)
     return run_split(model, chain, grids, options, compiled.fill_voxels, compiled.jacobian_sums)

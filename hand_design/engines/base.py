@@ -29,9 +29,10 @@ class EngineOptions(NamedTuple):
 
 
 class EngineResult(NamedTuple):
-    """What an engine computes for one chain: ``W``, ``s``, the voxel set and the rank used."""
+    """What an engine computes for one chain: ``W``, ``s``, the voxel set, the rank used, configurations counted."""
 
     manipulability: float
     sensitivity: float
     voxels: VoxelSet
     rank: int
+    configurations: int | None = None

@@ -1,7 +1,8 @@
 """The reference engine: Pinocchio called configuration by configuration.
 
 The literal cross-check of the compiled and numpy engines (``framesForwardKinematics`` and
-``computeFrameJacobian`` per configuration); it measures ``W`` on the full grid.
+``computeFrameJacobian`` per configuration); it measures ``W`` on the full grid. A chain with bands counts only
+the configurations inside them; the other engines evaluate such a chain here, batched (``fast``).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from ..budget import check_bytes
 from ..chain import Chain, set_joint_value
 from ..exceptions import ModelError
 from ..grid import JointGrid
-from ..kinematics import manipulability, numerical_rank
+from ..kinematics import ChainKinematics, manipulability, numerical_rank
 from ..typed import PinModel
 from ..voxels import VoxelSet, masks_by_key, pack, voxel_indices
 from .base import EngineGrids, EngineOptions, EngineResult
@@ -91,11 +92,51 @@ def iter_kinematics(
         yield (pos, jac, nrm) if pad is not None else (pos, jac)
 
 
-def evaluate(model: PinModel, chain: Chain, grids: EngineGrids, options: EngineOptions) -> EngineResult:
+def kept_kinematics(
+    model: PinModel,
+    chain: Chain,
+    grid: JointGrid,
+    *,
+    normals: bool = False,
+    fast: bool = False,
+    budget: int | None = None,
+) -> Iterator[tuple[np.ndarray, ...]]:
+    """:func:`iter_kinematics` blocks of the configurations ``chain.keep`` keeps (all without bands), in C order.
+
+    ``fast``: batched :meth:`ChainKinematics.forward` instead of Pinocchio per configuration.
+    """
+    keep = chain.keep(grid.values)
+    if not fast:
+        start = 0
+        for block in iter_kinematics(model, chain, grid, normals=normals):
+            n = len(block[0])
+            yield block if keep is None else tuple(a[keep[start : start + n]] for a in block)
+            start += n
+        return
+    kin = ChainKinematics(model, chain, grid, memory_budget=budget)
+    flat = np.arange(grid.size) if keep is None else np.flatnonzero(keep)
+    for start in range(0, len(flat), BLOCK):
+        yield kin.forward(grid.unravel(flat[start : start + BLOCK]), normals=normals)
+
+
+def _counted(n: int, chain: Chain, grid: JointGrid, what: str) -> int:
+    if n == 0:
+        bands = ", ".join(b.source for b in chain.bands)
+        raise ModelError(
+            f"no configuration of chain {chain.name!r}'s {what} grid ({grid.size} configurations) lies inside "
+            f"its band(s) {bands}; use a finer step, or couple the joints at the band's centre"
+        )
+    return n
+
+
+def evaluate(
+    model: PinModel, chain: Chain, grids: EngineGrids, options: EngineOptions, *, fast: bool = False
+) -> EngineResult:
     """The reference engine (see :func:`hand_design.engines.evaluate`), streaming the grid once.
 
     ``options.rank`` None: the largest numerical rank (singular values above 1e-9 of the largest) on about 2048 of
-    the grid's Jacobians; the measure is summed for every possible rank meanwhile.
+    the grid's Jacobians; the measure is summed for every possible rank meanwhile. ``fast``: see
+    :func:`kept_kinematics`.
     """
     voxel_size, eps, rank, memory_budget, bins = options
     grid = grids.positions
@@ -113,8 +154,10 @@ def evaluate(model: PinModel, chain: Chain, grids: EngineGrids, options: EngineO
     samples, parts, masks = [], [], []
     binned = bins is not None and chain.pad_normal_tip is not None
     w_sums = dict.fromkeys(ranks, 0.0)
-    for block in iter_kinematics(model, chain, grid, normals=binned):
+    n = 0
+    for block in kept_kinematics(model, chain, grid, normals=binned, fast=fast, budget=memory_budget):
         pos, jac = block[0], block[1]
+        n += len(pos)
         samples.append(jac[::stride])
         keys = pack(voxel_indices(pos, voxel_size, eps))
         if binned:
@@ -127,6 +170,7 @@ def evaluate(model: PinModel, chain: Chain, grids: EngineGrids, options: EngineO
         cols = np.transpose(jac, (0, 2, 1))
         for r in ranks:
             w_sums[r] += float(manipulability(cols, r).sum())
+    _counted(n, chain, grid, "position")
     if rank is None:
         rank = numerical_rank(np.concatenate(samples))
     if binned:
@@ -135,7 +179,9 @@ def evaluate(model: PinModel, chain: Chain, grids: EngineGrids, options: EngineO
         voxels = VoxelSet(keys, voxel_size, mk, bins.count)
     else:
         voxels = VoxelSet(np.unique(np.concatenate(parts)), voxel_size)
-    s_sum = 0.0
-    for _, jac in iter_kinematics(model, chain, grids.sensitivity):  # type: ignore[misc]
+    s_sum, n_s = 0.0, 0
+    for _, jac in kept_kinematics(model, chain, grids.sensitivity, fast=fast, budget=memory_budget):  # type: ignore[misc]
         s_sum += float(np.sqrt((jac[:, :, chain.distal] ** 2).sum(axis=1)).sum())
-    return EngineResult(w_sums[rank] / grid.size, s_sum / grids.sensitivity.size, voxels, rank)
+        n_s += len(jac)
+    _counted(n_s, chain, grids.sensitivity, "sensitivity")
+    return EngineResult(w_sums[rank] / n, s_sum / n_s, voxels, rank, n if chain.bands else None)

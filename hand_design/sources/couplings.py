@@ -9,7 +9,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..exceptions import ModelError
 
@@ -35,6 +35,20 @@ def joint_name(m: Any, j: int) -> str:
     )
 
 
+class Band(NamedTuple):
+    """A fixed tendon's band: configurations with ``lower <= sum coefficient * q[joint] <= upper`` are kept."""
+
+    source: str
+    coefficients: tuple[tuple[str, float], ...]
+    lower: float
+    upper: float
+
+    def describe(self) -> str:
+        """``'0.01 <= FFJ0 - 1.1418 * FFJ1 <= 0.02'``."""
+        terms = " + ".join(f"{a:g} * {j}" for j, a in self.coefficients).replace("+ -", "- ")
+        return f"{self.lower:g} <= {terms} <= {self.upper:g}"
+
+
 #: A fixed tendon whose limits leave a band at most this fraction of its span over its joints' limits couples them.
 TENDON_BAND_TOLERANCE = 0.1
 
@@ -49,8 +63,43 @@ def _tendon(m: Any, t: int, name: str) -> dict[int, float]:
     return out
 
 
+def narrow_tendons(m: Any, tolerance: float) -> list[tuple[str, dict[int, float], float, float, float]]:
+    """``(name, {joint id: coefficient}, lower, upper, span)`` of the limited fixed tendons over several limited
+    joints whose band is at most ``tolerance`` of their span (none when ``tolerance`` is negative).
+    """  # noqa: D205
+    import mujoco
+
+    out = []
+    for t in range(m.ntendon):
+        name = _name(m, mujoco.mjtObj.mjOBJ_TENDON, t, "tendon")
+        if not m.tendon_limited[t] or any(int(m.wrap_type[w]) != WRAP_JOINT for w in range(
+                int(m.tendon_adr[t]), int(m.tendon_adr[t] + m.tendon_num[t]))):  # fmt: skip
+            continue
+        coefs = _tendon(m, t, name)
+        if len(coefs) < 2 or not all(m.jnt_limited[j] for j in coefs):
+            continue
+        lo, hi = (float(v) for v in m.tendon_range[t])
+        span = sum(abs(a) * float(m.jnt_range[j][1] - m.jnt_range[j][0]) for j, a in coefs.items())
+        if hi - lo <= tolerance * span:
+            out.append((name, coefs, lo, hi, span))
+    return out
+
+
+def tendon_bands(m: Any, kept: set[int], tolerance: float = TENDON_BAND_TOLERANCE) -> tuple[Band, ...]:
+    """The narrow fixed tendons over joints of the built model, kept as bands (``--keep-tendon-bands``)."""
+    bands = []
+    for name, coefs, lo, hi, _ in narrow_tendons(m, tolerance):
+        if set(coefs) <= kept:
+            bands.append(Band(f"tendon {name!r}", tuple((joint_name(m, j), a) for j, a in coefs.items()), lo, hi))
+            logger.info("fixed tendon %r kept as a band: %s", name, bands[-1].describe())
+    return tuple(bands)
+
+
 def _equations(m: Any, kept: set[int], tolerance: float) -> list[tuple[dict[int, float], float, str]]:
-    """Linear equations ``sum a_j q_j = b`` over joint ids, each with the equality or tendon it comes from."""
+    """Linear equations ``sum a_j q_j = b`` over joint ids, each with the equality or tendon it comes from.
+
+    Narrow tendon bands (within ``tolerance``) are equations at their centre; a negative ``tolerance`` keeps none.
+    """
     import mujoco
 
     eqs: list[tuple[dict[int, float], float, str]] = []
@@ -79,22 +128,12 @@ def _equations(m: Any, kept: set[int], tolerance: float) -> list[tuple[dict[int,
         for j, a in second.items():
             coefs[j] = coefs.get(j, 0.0) - c1 * a
         eqs.append((coefs, c0 + ref1 - c1 * ref2, what))
-    for t in range(m.ntendon):
-        name = _name(m, mujoco.mjtObj.mjOBJ_TENDON, t, "tendon")
-        if not m.tendon_limited[t] or any(int(m.wrap_type[w]) != WRAP_JOINT for w in range(
-                int(m.tendon_adr[t]), int(m.tendon_adr[t] + m.tendon_num[t]))):  # fmt: skip
-            continue
-        coefs = _tendon(m, t, name)
-        if len(coefs) < 2 or not all(m.jnt_limited[j] for j in coefs):
-            continue
-        lo, hi = (float(v) for v in m.tendon_range[t])
-        span = sum(abs(a) * float(m.jnt_range[j][1] - m.jnt_range[j][0]) for j, a in coefs.items())
-        if hi - lo <= tolerance * span:
-            logger.info(
-                "fixed tendon %r limited to [%g, %g], %.1f%% of its span: a coupling at the band's centre",
-                name, lo, hi, 100 * (hi - lo) / span,
-            )  # fmt: skip
-            eqs.append((coefs, 0.5 * (lo + hi), f"tendon {name!r} (band centre)"))
+    for name, coefs, lo, hi, span in narrow_tendons(m, tolerance):
+        logger.info(
+            "fixed tendon %r limited to [%g, %g], %.1f%% of its span: a coupling at the band's centre",
+            name, lo, hi, 100 * (hi - lo) / span,
+        )  # fmt: skip
+        eqs.append((coefs, 0.5 * (lo + hi), f"tendon {name!r} (band centre)"))
     return [e for e in eqs if set(e[0]) & kept]
 
 

@@ -44,14 +44,16 @@ class HandSource:
     """A hand model file: URDF, MJCF, or a Xacro template with argument values.
 
     ``mimic``: ``{joint: (master, multiplier, offset)}`` over the file's couplings; ``body``: an MJCF scene's
-    top-level body to load (None: the only jointed one). ``args`` for no Xacro template, or ``body`` for no MJCF,
-    is an InvalidParameterError.
+    top-level body to load (None: the only jointed one); ``keep_tendon_bands``: an MJCF's narrow tendon bands drop
+    the configurations outside them instead of coupling their joints at the centre. ``args`` for no Xacro
+    template, ``body`` or ``keep_tendon_bands`` for no MJCF, is an InvalidParameterError.
     """
 
     path: Path
     args: Mapping[str, object] = field(default_factory=dict)
     mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
     body: str | None = None
+    keep_tendon_bands: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "path", Path(self.path))
@@ -61,6 +63,13 @@ class HandSource:
                 "a body is chosen only in an MJCF scene",
                 name="body",
                 value=self.body,
+            )
+        if self.keep_tendon_bands and self.kind != "mjcf":
+            raise InvalidParameterError(
+                f"keep_tendon_bands given for {str(self.path)!r}, which is a {self.kind.upper()} model; "
+                "tendon bands exist only in MJCF",
+                name="keep_tendon_bands",
+                value=True,
             )
         if self.args and self.kind != "xacro":
             name = next(iter(self.args))
@@ -91,7 +100,7 @@ class HandSource:
         """
         kind = self.kind
         if kind == "mjcf":
-            return read_mujoco(self.path, self.body, dict(self.mimic))
+            return read_mujoco(self.path, self.body, dict(self.mimic), keep_bands=self.keep_tendon_bands)
         if kind == "xacro":
             text = XacroTemplate.read(self.path).expand(self.args)
             src = load_urdf(text, mimic=dict(self.mimic) or None)

@@ -17,7 +17,7 @@ import numpy as np
 
 from .._io import read_bounded
 from ..exceptions import ModelError, one_line
-from .couplings import TENDON_BAND_TOLERANCE, _name, joint_name, mujoco_couplings
+from .couplings import TENDON_BAND_TOLERANCE, _name, joint_name, mujoco_couplings, tendon_bands
 from .mimic import Mimic, resolve_mimic
 from .models import installed_path
 from .urdf import Coupling, LoadedModel
@@ -268,19 +268,23 @@ def read_mujoco(
     body: str | None = None,
     mimic: Mapping[str, tuple[str, float, float]] | None = None,
     tolerance: float = TENDON_BAND_TOLERANCE,
+    keep_bands: bool = False,
 ) -> LoadedModel:
     """The hand of an MJCF file as MuJoCo reads it: its Pinocchio model and its couplings (``mimic`` over them).
 
     ``body``: the top-level body to build (see :func:`choose_body`); ``mimic``: ``{joint: (master, multiplier,
-    offset)}`` replacing or adding couplings; ``tolerance``: see :data:`TENDON_BAND_TOLERANCE`. ModelError: MuJoCo
-    cannot read the file, a bad ``body``, a coupling that cannot be honoured, or a ``mimic`` naming no joint.
+    offset)}`` replacing or adding couplings; ``tolerance``: see :data:`TENDON_BAND_TOLERANCE`; ``keep_bands``:
+    narrow tendon bands are kept as bands (configurations outside are dropped), not coupled at their centres.
+    ModelError: MuJoCo cannot read the file, a bad ``body``, a coupling that cannot be honoured, or a ``mimic``
+    naming no joint.
     """
     path = Path(path)
     m = compile_mjcf(path)
     model = pin_model(m, choose_body(m, path, body), path)
     joints = {model.names[j] for j in range(1, model.njoints)}
     kept = {j for j in range(m.njnt) if joint_name(m, j) in joints}
-    found = mujoco_couplings(m, kept, tolerance)
+    found = mujoco_couplings(m, kept, -1.0 if keep_bands else tolerance)
+    bands = tendon_bands(m, kept, tolerance) if keep_bands else ()
     mimics = {j: Mimic(j, d, s, o) for j, (d, s, o, _) in found.items()}
     sources = {j: w for j, (_, _, _, w) in found.items()}
     for joint, (master, multiplier, offset) in (mimic or {}).items():
@@ -293,4 +297,5 @@ def read_mujoco(
         driver, scale, offset = resolve_mimic(mimics, joint)
         couplings[joint] = Coupling(joint, driver, scale, offset, False, sources[joint])
         logger.info("%s: coupling %s", path.name, couplings[joint].describe())
-    return LoadedModel(None, model, couplings, {}, path.resolve(), f"MJCF file {path.name!r} as MuJoCo reads it")
+    origin = f"MJCF file {path.name!r} as MuJoCo reads it"
+    return LoadedModel(None, model, couplings, {}, path.resolve(), origin, bands)

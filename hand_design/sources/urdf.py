@@ -15,6 +15,7 @@ from .mimic import parse_mimics, resolve_mimic
 
 if TYPE_CHECKING:
     from ..typed import PinModel
+    from .couplings import Band
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,7 @@ class LoadedModel:
     broken: Mapping[str, str] = field(default_factory=dict)
     path: Path | None = None
     origin: str = ""
+    bands: tuple[Band, ...] = ()
 
 
 def _strip_mimics(robot: ET.Element, joints: set[str]) -> str:

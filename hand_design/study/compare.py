@@ -258,7 +258,9 @@ def hand_clouds(result: HandResult, path: Path, points: int = 4000, seed: int = 
     fig, axes = plt.subplots(1, 3, figsize=(12, 4))
     for k, (tip, c) in enumerate(hm.definitions.items()):
         grid = JointGrid.for_chain(c, hm.step, linear_step=hm.linear_step, fit_step=True)
-        flat = rng.integers(0, grid.size, size=min(points, grid.size))
+        keep = c.keep(grid.values)
+        pool = np.arange(grid.size) if keep is None else np.flatnonzero(keep)
+        flat = pool[rng.integers(0, len(pool), size=min(points, len(pool)))]
         pos, _ = ChainKinematics(result.hand.model, c, grid).forward(grid.unravel(flat))
         for ax, (i, j) in zip(axes, ((0, 1), (0, 2), (1, 2))):
             ax.scatter(pos[:, i], pos[:, j], s=1, color=f"C{k}", alpha=0.4, label=tip if i == 0 and j == 1 else None)

@@ -38,6 +38,7 @@ class HandEntry:
     thumb: str | None = None
     base: str | None = None
     body: str | None = None
+    keep_tendon_bands: bool = False
     hold: dict[str, float] = field(default_factory=dict)
     ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
     tip_offsets: dict[str, tuple[float, float, float]] = field(default_factory=dict)
@@ -56,7 +57,8 @@ class HandEntry:
     def load(self) -> HandModel:
         """The hand model (errors name this hand, see :func:`about_hand`)."""
         with about_hand(self):
-            return HandModel.load(HandSource(self.model, dict(self.args), dict(self.mimic), self.body))
+            source = HandSource(self.model, dict(self.args), dict(self.mimic), self.body, self.keep_tendon_bands)
+            return HandModel.load(source)
 
     def spec(self, hand: HandModel) -> HandSpec:
         """The spec of this hand on its loaded model: holds and ranges in radians (model units if prismatic)."""
@@ -189,6 +191,7 @@ _SCHEMA: dict[str, tuple[bool, Callable[[str, Any, Path], Any]]] = {
     "finger_terms": (False, _NAME_KEY),
     "base": (False, _NAME_KEY),
     "body": (False, _NAME_KEY),
+    "keep_tendon_bands": (False, _one(bool)),
     "hold": (False, _each(Key("hold", float).read)),
     "ranges": (False, _each(Key("ranges", Pair).read)),
     "tip_offsets": (False, _each(Key("tip_offsets", Triple).read)),

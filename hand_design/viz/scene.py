@@ -115,7 +115,11 @@ def opposable_voxels(thumb: VoxelSet, finger: VoxelSet, theta: float) -> VoxelSe
 
 
 def _subsample(kin: ChainKinematics, count: int, rng: np.random.Generator) -> np.ndarray:
-    """About ``count`` tip positions drawn uniformly from the grid of ``kin`` (at least one)."""
+    """About ``count`` tip positions drawn uniformly from the grid of ``kin`` (at least one; inside its bands)."""
+    keep = kin.chain.keep(kin.grid.values)
+    if keep is not None:
+        kept = np.flatnonzero(keep)
+        return kin.forward(kin.grid.unravel(rng.choice(kept, size=min(count, len(kept)), replace=False)))[0]
     fraction = min(1.0, count / kin.grid.size)
     parts = []
     first = None
