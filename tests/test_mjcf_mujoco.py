@@ -321,8 +321,10 @@ def test_gym_shadow_tendon_bands_couple_the_distal_joints(finger, capsys):
     assert f"robot0:S_{finger}tip" in listed[: listed.index("robot0:S_thtip") + 1]  # the tip sites come first
 
 
-@pytest.mark.parametrize("engine", ["compiled", "numpy", "reference"])
-@pytest.mark.parametrize("finger", ["ff", "lf"])
+@pytest.mark.parametrize(
+    "finger,engine", [("ff", "compiled"), ("mf", "compiled"), ("rf", "compiled"), ("lf", "compiled"),
+                      ("ff", "numpy"), ("lf", "reference")],
+)  # fmt: skip
 def test_gym_shadow_tendon_bands_kept_drop_the_configurations_outside(finger, engine, capsys):
     """--keep-tendon-bands: J0 and J1 sampled apart, and only the grid points inside T_*J1c (±1 mm) count."""
     from hand_design.sources.load import HandSource
