@@ -208,4 +208,5 @@ def evaluate_hand(hand: HandModel, spec: HandSpec, sampling: Sampling) -> HandMe
         terms=terms,
         finger_terms=spec.finger_terms,
         couplings=tuple(c for c in hand.couplings.values() if any(c.joint in ch.mimic() for ch in chains.values())),
+        collisions=sampling.collisions,
     )

@@ -46,6 +46,7 @@ class HandMetrics:
     finger_terms: str = "mean"
     couplings: tuple[Coupling, ...] = ()
     steps: dict[str, tuple[float | None, ...]] = field(default_factory=dict)
+    collisions: str = "none"
 
     def normalised(self, tip: str) -> dict[str, float]:
         """``{"volume", "manipulability", "sensitivity", "overlap"?, "opposable"?}`` of ``tip`` / L^3, L^r, L, L^3."""
@@ -91,6 +92,9 @@ class HandMetrics:
             }
             normal = None if c.pad_normal_tip is None else list(c.pad_normal_tip)
             bands = [b.source for b in c.bands] or None
+            entry.update(
+                {} if m.collision_free_fraction is None else {"collision_free_fraction": m.collision_free_fraction}
+            )
             optional = {"overlap": self.overlaps.get(tip), "pad_normal": normal, "tendon_bands": bands}
             optional.update(reachability_index=self.reachability.get(tip), opposable=self.opposable.get(tip))
             entry.update({k: v for k, v in optional.items() if v is not None})
@@ -105,6 +109,7 @@ class HandMetrics:
             "characteristic_length": self.length,
             "characteristic_length_source": self.length_source,
             "engine": self.engine,
+            "collisions": self.collisions,
             "orientation_bins": self.bins,
             "opposition_deg": _rounded(math.degrees(self.opposition)),
             "warnings": list(self.warnings),
@@ -141,6 +146,7 @@ class HandMetrics:
         lines = [
             f"joint step {d['joint_step_deg']:g} deg, voxel size {self.voxel_size:.6g} ({self.voxel_source}), "
             f"L = {self.length:.6g} ({self.length_source}), engine {self.engine}{thumb}{bins}"
+            + ("" if self.collisions == "none" else f", collisions {self.collisions}")
         ]
         width = max(8, *(len(t) for t in d["tips"])) + 2
         lines.append(
@@ -172,6 +178,8 @@ class HandMetrics:
             parts += [f"{j} held at {v:g} deg" for j, v in e["held"].items()]
             if "pad_normal" in e:
                 parts.append("pad normal (" + ", ".join(f"{x:.4g}" for x in e["pad_normal"]) + ")")
+            if "collision_free_fraction" in e:
+                parts.append(f"{100 * e['collision_free_fraction']:.4g}% of the configurations free of collisions")
             if "tendon_bands" in e:
                 kept = f"{e['configurations']} of {math.prod(e['samples'])} configurations"
                 parts.append(f"inside {', '.join(e['tendon_bands'])} ({kept})")

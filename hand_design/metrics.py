@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .chain import Chain
+from .collisions import chain_collisions
 from .engines import EngineGrids, EngineOptions, check_engine, default_engine, evaluate
 from .engines.compiled import fill_voxels
 from .engines.reference import iter_kinematics
@@ -38,6 +39,7 @@ class ChainMetrics:
         sensitivity: Mean distal column norm s [length/rad].
         rank: Generic rank r of the 3 x m translational Jacobian: the workspace's
             dimension (1 curve, 2 surface, 3 volume).
+        collision_free_fraction: Free configurations / grid configurations (inside the bands), when tested.
 
     """
 
@@ -50,6 +52,7 @@ class ChainMetrics:
     voxels: VoxelSet = field(repr=False)
     rank: int = 3
     measure: str = "sqrt(det(J J^T))"
+    collision_free_fraction: float | None = None
 
     @property
     def voxel_size(self) -> float:
@@ -140,7 +143,9 @@ def evaluate_chain(
             sensitivity_grid = own_sensitivity
     if len(grid.values) != c.dof:
         raise InvalidParameterError(f"grid has {len(grid.values)} joints, chain {c.name!r} has {c.dof}", name="grid")
-    invariance = sampling.first_joint_invariance
+    mode = sampling.collisions
+    tested = None if mode == "none" else chain_collisions(hand.geometry(), hand.model, c, mode)
+    invariance = sampling.first_joint_invariance and tested is None  # joint 0 moves the chain against the palm
     w_grid = _manipulability_grid(c, grid, invariance)
     sens_grid = grid if sensitivity_grid is None else sensitivity_grid
     grids = EngineGrids(
@@ -152,8 +157,10 @@ def evaluate_chain(
     )
     bins = bins_for(sampling.bins) if sampling.bins else None
     engine = default_engine() if sampling.engine is None else sampling.engine
-    options = EngineOptions(sampling.voxel_size, sampling.eps, rank, budget, bins)
-    w, s, voxels, r, kept = evaluate(engine, hand.model, c, grids, options)
+    options = EngineOptions(sampling.voxel_size, sampling.eps, rank, budget, bins, tested)
+    w, s, voxels, r, kept, free = evaluate(engine, hand.model, c, grids, options)
+    if free is None and sampling.collisions != "none":
+        free = 1.0  # nothing to test: every configuration is free
     return ChainMetrics(
         chain=c.name,
         lengths=tuple(float(x) for x in lengths),
@@ -164,6 +171,7 @@ def evaluate_chain(
         voxels=voxels,
         rank=r,
         measure=measure_name(r, c.dof),
+        collision_free_fraction=free,
     )
 
 

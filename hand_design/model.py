@@ -13,6 +13,7 @@ import numpy as np
 
 from .chain import Chain, joint_kind, set_joint_value
 from .chain_builder import build_chain, joint_limits, outside_limits
+from .collisions import HandGeometry
 from .exceptions import InvalidParameterError, ModelError, UnknownNameError
 from .hand_parameters import HandParameters
 from .params import CHAIN_NAMES, FINGER_NAMES
@@ -52,6 +53,7 @@ class HandModel:
         self.path = path
         self.bands: tuple[Band, ...] = tuple(bands)
         self.chains: dict[str, Chain] = {}
+        self.collision_geometry: HandGeometry | None = None
 
     @classmethod
     def from_urdf(
@@ -125,6 +127,12 @@ class HandModel:
             mask = params.thumb_flexion if name == "thumb" else params.finger_flexion
             hand.add_chain(name, f"{name}_tip", flexion=mask, pad_normal="flexion")
         return hand
+
+    def geometry(self) -> HandGeometry:
+        """The hand's collision geometry (``collision_geometry``; read from its file on first use when None)."""
+        if self.collision_geometry is None:
+            self.collision_geometry = HandGeometry.of(self)
+        return self.collision_geometry
 
     def frame_id(self, name: str) -> int:
         """Return the id of frame ``name``, or raise :class:`UnknownNameError`."""

@@ -6,6 +6,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
+from .collisions import check_collisions
 from .engines import check_engine
 from .exceptions import InvalidParameterError
 from .grid import check_step
@@ -25,7 +26,8 @@ class Sampling:
     pi - ``opposition`` apart; ``fit_step``: sample a range the step does not divide with the largest step below
     that does; ``sensitivity_hold``: the non-flexion joints' value on the sensitivity grid;
     ``first_joint_invariance``: W with a chain's first joint held where it only turns the chain rigidly;
-    ``length`` None: the mean base-to-tip distance at the mid-range pose.
+    ``length`` None: the mean base-to-tip distance at the mid-range pose; ``collisions``: what a configuration must
+    not collide with to count (:data:`~hand_design.collisions.COLLISIONS`).
 
     Raises:
         InvalidParameterError: A value is out of its range (the message names it).
@@ -47,9 +49,11 @@ class Sampling:
     length: float | None = None
     max_configurations: int | None = None
     memory_budget: int | None = None
+    collisions: str = "none"
 
     def __post_init__(self) -> None:
         check_step(self.step)
+        check_collisions(self.collisions)
         for chain, s in self.steps.items():
             check_step(s, f"joint step of chain {chain!r}")
         if self.linear_step is not None:

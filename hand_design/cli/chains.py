@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 from typing import NamedTuple
 
+from ..collisions import COLLISIONS, HandGeometry
 from ..exceptions import InvalidParameterError
 from ..model import HandModel
 from ..sampling import Sampling
@@ -151,7 +152,27 @@ def hand_from_args(args: argparse.Namespace, hand: HandModel | None = None) -> M
     # a model's steps are fitted to its ranges unless --exact-step; the flags' values are checked before it is read
     sampling = sampling_from_args(args, Sampling(fit_step=not getattr(args, "exact_step", False)))
     hand = load_model(args) if hand is None else hand
+    if sampling.collisions != "none":
+        dirs = getattr(args, "package_dirs", None) or ()
+        skip = bool(getattr(args, "skip_missing_geometry", False))
+        hand.collision_geometry = HandGeometry.of(hand, dirs, skip_missing=skip)
     return ModelChoice(hand, spec_from_args(hand, args), sampling)
+
+
+def add_engine_args(p: argparse.ArgumentParser) -> None:
+    """Add ``--engine``, ``--collisions`` and ``--skip-missing-geometry`` to ``p``."""
+    add_options(p, "engine")
+    p.add_argument(
+        "--collisions",
+        choices=COLLISIONS,
+        help="count only configurations free of collisions: none (default), palm (the chain's links against its "
+        "base body and the links fixed to it) or self (palm, and the chain's non-adjacent links)",
+    )
+    p.add_argument(
+        "--skip-missing-geometry",
+        action="store_true",
+        help="with --collisions: a link whose collision mesh cannot be read has no geometry (else an error)",
+    )
 
 
 def add_model_args(p: argparse.ArgumentParser, *, thumb_flag: str = "--thumb", length: bool = True) -> None:
@@ -231,6 +252,6 @@ def add_model_args(p: argparse.ArgumentParser, *, thumb_flag: str = "--thumb", l
         help="refuse a range the step does not divide (within 1e-4 rad) instead of fitting the step to it",
     )
     add_orientation_args(p)
-    add_options(p, "engine")
+    add_engine_args(p)
     if length:
         p.add_argument("--length", metavar="L", help="characteristic length (default: mean base-to-tip distance)")

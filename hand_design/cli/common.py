@@ -302,7 +302,7 @@ def sampling_from_args(args: argparse.Namespace, base: Sampling | None = None) -
         changes["voxel_size"] = check_positive(parse_float(flags["voxel"], "--voxel"), "voxel size (--voxel)")
     orientation = orientation_from_args(argparse.Namespace(**{"bins": "0", "opposition": "0", **flags}))
     changes.update({k: v for k, v in zip(("bins", "opposition"), orientation) if k in flags})
-    changes.update({"engine": flags["engine"]} if "engine" in flags else {})
+    changes.update({k: flags[k] for k in ("engine", "collisions") if k in flags})
     return replace(base, **changes, steps=steps, fit_step=base.fit_step or bool(flags.get("fit_step")))
 
 

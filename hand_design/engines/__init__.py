@@ -123,7 +123,7 @@ def evaluate(engine: str, model: PinModel, chain: Chain, grids: EngineGrids, opt
     if engine == "compiled" and _numba_status():  # installed, but broken
         _fallback_warning()
         engine = "numpy"
-    if engine == "reference" or chain.bands:  # bands: the configurations inside, batched unless "reference"
+    if engine == "reference" or chain.bands or options.collisions is not None:  # some configurations dropped
         return reference.evaluate(model, chain, grids, options, fast=engine != "reference")
     if engine == "numpy":  # the split engines differ only in their two passes
         return run_split(model, chain, grids, options, numpy_engine.add_positions, numpy_engine.jacobian_sums)

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from ..grid import JointGrid
 from ..orientation import OrientationBins
 from ..voxels import VOXEL_EPS, VoxelSet
+
+if TYPE_CHECKING:
+    from ..collisions import ChainCollisions
 
 
 class EngineGrids(NamedTuple):
@@ -19,20 +22,26 @@ class EngineGrids(NamedTuple):
 
 
 class EngineOptions(NamedTuple):
-    """How one chain is measured: voxel edge and eps, the measure's rank (None: generic), budget, orientation bins."""
+    """How one chain is measured: voxel edge and eps, the measure's rank (None: generic), budget, orientation bins,
+    and the collisions its configurations are tested for (None: none).
+    """  # noqa: D205
 
     voxel_size: float
     eps: float = VOXEL_EPS
     rank: int | None = None
     memory_budget: int | None = None
     bins: OrientationBins | None = None
+    collisions: ChainCollisions | None = None
 
 
 class EngineResult(NamedTuple):
-    """What an engine computes for one chain: ``W``, ``s``, the voxel set, the rank used, configurations counted."""
+    """What an engine computes for one chain: ``W``, ``s``, the voxel set, the rank used, configurations counted
+    (None: the whole grid), and the collision-free fraction of the configurations inside the bands (None: untested).
+    """  # noqa: D205
 
     manipulability: float
     sensitivity: float
     voxels: VoxelSet
     rank: int
     configurations: int | None = None
+    collision_free_fraction: float | None = None

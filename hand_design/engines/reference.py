@@ -14,6 +14,7 @@ import numpy as np
 
 from ..budget import check_bytes
 from ..chain import Chain, set_joint_value
+from ..collisions import ChainCollisions, collision_free
 from ..exceptions import ModelError
 from ..grid import JointGrid
 from ..kinematics import ChainKinematics, manipulability, numerical_rank
@@ -92,20 +93,35 @@ def iter_kinematics(
         yield (pos, jac, nrm) if pad is not None else (pos, jac)
 
 
+def kept_configurations(
+    model: PinModel, chain: Chain, grid: JointGrid, collisions: ChainCollisions | None = None
+) -> tuple[np.ndarray | None, float | None]:
+    """The configurations of ``grid`` that count (flat, C order; None: all): inside the chain's bands and free of
+    ``collisions``; and the collision-free fraction of those inside the bands (None: untested).
+    """  # noqa: D205
+    keep = chain.keep(grid.values)
+    if collisions is None:
+        return keep, None
+    free = collision_free(model, chain, grid, collisions)
+    inside = grid.size if keep is None else int(keep.sum())
+    keep = free if keep is None else keep & free
+    return keep, int(keep.sum()) / inside if inside else 0.0
+
+
 def kept_kinematics(
     model: PinModel,
     chain: Chain,
     grid: JointGrid,
+    keep: np.ndarray | None,
     *,
     normals: bool = False,
     fast: bool = False,
     budget: int | None = None,
 ) -> Iterator[tuple[np.ndarray, ...]]:
-    """:func:`iter_kinematics` blocks of the configurations ``chain.keep`` keeps (all without bands), in C order.
+    """:func:`iter_kinematics` blocks of the configurations ``keep`` keeps (None: all), in C order.
 
     ``fast``: batched :meth:`ChainKinematics.forward` instead of Pinocchio per configuration.
     """
-    keep = chain.keep(grid.values)
     if not fast:
         start = 0
         for block in iter_kinematics(model, chain, grid, normals=normals):
@@ -119,12 +135,14 @@ def kept_kinematics(
         yield kin.forward(grid.unravel(flat[start : start + BLOCK]), normals=normals)
 
 
-def _counted(n: int, chain: Chain, grid: JointGrid, what: str) -> int:
+def _counted(n: int, chain: Chain, grid: JointGrid, what: str, collisions: bool) -> int:
     if n == 0:
-        bands = ", ".join(b.source for b in chain.bands)
+        why = [f"lies inside its band(s) {', '.join(b.source for b in chain.bands)}"] if chain.bands else []
+        why += ["is free of collisions"] if collisions else []
         raise ModelError(
-            f"no configuration of chain {chain.name!r}'s {what} grid ({grid.size} configurations) lies inside "
-            f"its band(s) {bands}; use a finer step, or couple the joints at the band's centre"
+            f"no configuration of chain {chain.name!r}'s {what} grid ({grid.size} configurations) "
+            f"{' and '.join(why)}; use a finer step or other ranges"
+            + (", or collisions 'none'" if collisions else ", or couple the joints at the band's centre")
         )
     return n
 
@@ -138,7 +156,7 @@ def evaluate(
     the grid's Jacobians; the measure is summed for every possible rank meanwhile. ``fast``: see
     :func:`kept_kinematics`.
     """
-    voxel_size, eps, rank, memory_budget, bins = options
+    voxel_size, eps, rank, memory_budget, bins, _ = options
     grid = grids.positions
     check_bytes(
         f"the reference engine's voxel keys of {grid.size:.3g} configurations of chain {chain.name!r}",
@@ -155,7 +173,8 @@ def evaluate(
     binned = bins is not None and chain.pad_normal_tip is not None
     w_sums = dict.fromkeys(ranks, 0.0)
     n = 0
-    for block in kept_kinematics(model, chain, grid, normals=binned, fast=fast, budget=memory_budget):
+    keep, free = kept_configurations(model, chain, grid, options.collisions)
+    for block in kept_kinematics(model, chain, grid, keep, normals=binned, fast=fast, budget=memory_budget):
         pos, jac = block[0], block[1]
         n += len(pos)
         samples.append(jac[::stride])
@@ -170,7 +189,7 @@ def evaluate(
         cols = np.transpose(jac, (0, 2, 1))
         for r in ranks:
             w_sums[r] += float(manipulability(cols, r).sum())
-    _counted(n, chain, grid, "position")
+    _counted(n, chain, grid, "position", options.collisions is not None)
     if rank is None:
         rank = numerical_rank(np.concatenate(samples))
     if binned:
@@ -180,8 +199,10 @@ def evaluate(
     else:
         voxels = VoxelSet(np.unique(np.concatenate(parts)), voxel_size)
     s_sum, n_s = 0.0, 0
-    for _, jac in kept_kinematics(model, chain, grids.sensitivity, fast=fast, budget=memory_budget):  # type: ignore[misc]
+    s_grid = grids.sensitivity
+    s_keep = keep if s_grid is grid else kept_configurations(model, chain, s_grid, options.collisions)[0]
+    for _, jac in kept_kinematics(model, chain, s_grid, s_keep, fast=fast, budget=memory_budget):  # type: ignore[misc]
         s_sum += float(np.sqrt((jac[:, :, chain.distal] ** 2).sum(axis=1)).sum())
         n_s += len(jac)
-    _counted(n_s, chain, grids.sensitivity, "sensitivity")
-    return EngineResult(w_sums[rank] / n, s_sum / n_s, voxels, rank, n if chain.bands else None)
+    _counted(n_s, chain, grids.sensitivity, "sensitivity", options.collisions is not None)
+    return EngineResult(w_sums[rank] / n, s_sum / n_s, voxels, rank, None if keep is None else n, free)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ..collisions import HandGeometry, check_collisions
 from ..exceptions import ConfigError, HandDesignError, InvalidParameterError
 from ..model import HandModel
 from ..sampling import VOXELS_PER_REACH, Sampling
@@ -39,6 +40,8 @@ class HandEntry:
     base: str | None = None
     body: str | None = None
     keep_tendon_bands: bool = False
+    collisions: str = "none"
+    skip_missing_geometry: bool = False
     hold: dict[str, float] = field(default_factory=dict)
     ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
     tip_offsets: dict[str, tuple[float, float, float]] = field(default_factory=dict)
@@ -58,7 +61,10 @@ class HandEntry:
         """The hand model (errors name this hand, see :func:`about_hand`)."""
         with about_hand(self):
             source = HandSource(self.model, dict(self.args), dict(self.mimic), self.body, self.keep_tendon_bands)
-            return HandModel.load(source)
+            hand = HandModel.load(source)
+            if self.collisions != "none":
+                hand.collision_geometry = HandGeometry.of(hand, skip_missing=self.skip_missing_geometry)
+            return hand
 
     def spec(self, hand: HandModel) -> HandSpec:
         """The spec of this hand on its loaded model: holds and ranges in radians (model units if prismatic)."""
@@ -84,7 +90,7 @@ class HandEntry:
         """The sampling of this hand (its step, voxel, length and fit_step), with ``changes`` over it."""
         base = Sampling(
             step=math.radians(self.step_deg), voxel_size=self.voxel, length=self.length, fit_step=self.fit_step,
-            voxels_per_reach=self.voxels_per_reach,
+            voxels_per_reach=self.voxels_per_reach, collisions=self.collisions,
         )  # fmt: skip
         with about_hand(self):
             return replace(base, **changes)
@@ -192,6 +198,8 @@ _SCHEMA: dict[str, tuple[bool, Callable[[str, Any, Path], Any]]] = {
     "base": (False, _NAME_KEY),
     "body": (False, _NAME_KEY),
     "keep_tendon_bands": (False, _one(bool)),
+    "collisions": (False, _one(str, check_collisions)),
+    "skip_missing_geometry": (False, _one(bool)),
     "hold": (False, _each(Key("hold", float).read)),
     "ranges": (False, _each(Key("ranges", Pair).read)),
     "tip_offsets": (False, _each(Key("tip_offsets", Triple).read)),
