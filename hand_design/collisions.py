@@ -183,7 +183,7 @@ class ChainCollisions:
         return len(self.geometry.collisionPairs)
 
 
-def _segments(model: PinModel, chain: Chain, used: set[int]) -> dict[int, int]:
+def segments(model: PinModel, chain: Chain, used: set[int]) -> dict[int, int]:
     """Rigid-segment index of the base joint and each path joint: segments change where a joint carries geometry."""
     base = int(model.frames[chain.base_frame_id].parentJoint)
     first = next(k for k, p in enumerate(chain.path) if not p.held)
@@ -195,7 +195,7 @@ def _segments(model: PinModel, chain: Chain, used: set[int]) -> dict[int, int]:
     return out
 
 
-def _held_configuration(model: PinModel, chain: Chain) -> np.ndarray:
+def held_configuration(model: PinModel, chain: Chain) -> np.ndarray:
     """The neutral configuration with the chain's held joints at their values."""
     import pinocchio as pin
 
@@ -220,7 +220,7 @@ def chain_collisions(
         return None
     geoms = hand_geometry.geometry.geometryObjects
     used = {int(g.parentJoint) for g in geoms}
-    seg = _segments(model, chain, used)
+    seg = segments(model, chain, used)
     place = {i: seg[int(g.parentJoint)] for i, g in enumerate(geoms) if int(g.parentJoint) in seg}
     sub = pin.GeometryModel()
     kept = {i: sub.addGeometryObject(geoms[i]) for i in sorted(place)}
@@ -231,7 +231,7 @@ def chain_collisions(
                 sub.addCollisionPair(pin.CollisionPair(kept[i], kept[j]))
     if skip_rest_contacts and sub.collisionPairs:
         data = pin.GeometryData(sub)
-        pin.computeCollisions(model, model.createData(), sub, data, _held_configuration(model, chain), False)
+        pin.computeCollisions(model, model.createData(), sub, data, held_configuration(model, chain), False)
         rest = [cp for cp, r in zip(sub.collisionPairs, data.collisionResults) if r.isCollision()]
         for cp in rest:
             sub.removeCollisionPair(cp)
@@ -253,7 +253,7 @@ def collision_free(model: PinModel, chain: Chain, grid: JointGrid, tested: Chain
     import pinocchio as pin
 
     data, gdata = model.createData(), pin.GeometryData(tested.geometry)
-    q = _held_configuration(model, chain)
+    q = held_configuration(model, chain)
     jms = [model.joints[p.joint_id] for p in chain.path]
     free = np.empty(grid.size, dtype=bool)
     for k, values in enumerate(itertools.product(*grid.values)):

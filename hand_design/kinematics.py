@@ -156,6 +156,12 @@ class ChainKinematics:
             mat = np.transpose(block, (1, 0, 2)).reshape(r, 3 * b)
             yield (inner @ mat).reshape(n_in * b, 3)
 
+    def chunk_masks(self, keep: np.ndarray) -> Iterator[np.ndarray]:
+        """``keep`` (outer placements, inner points) as boolean masks of :meth:`iter_positions`' chunks."""
+        per = max(1, self.chunk_points // len(self.parts.inner.points))
+        for start in range(0, len(keep), per):
+            yield keep[start : start + per].T.reshape(-1) != 0
+
     def iter_normals(self) -> Iterator[np.ndarray]:
         """Stream the pad normals (base frame) chunk for chunk as :meth:`iter_positions` (ModelError: none)."""
         parts = self.parts

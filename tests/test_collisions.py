@@ -98,7 +98,7 @@ def test_allegro_against_a_coal_loop_over_the_urdf_link_tree(tip, mode):
     path = _allegro()
     hand = HandModel.load(path)
     step, size = math.radians(20), 0.005
-    r = evaluate_tips(hand, [tip], step=step, voxel_size=size, fit_step=True, collisions=mode, engine="compiled")
+    r = evaluate_tips(hand, [tip], step=step, voxel_size=size, fit_step=True, collisions=mode, engine="reference")
     chain = r.definitions[tip]
     model = hand.model
     geom = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION)
@@ -146,6 +146,17 @@ def test_allegro_against_a_coal_loop_over_the_urdf_link_tree(tip, mode):
     assert {tuple(int(x) for x in v) for v in m.voxels.indices} == expected
 
 
+@pytest.mark.parametrize("tip", ["link_15.0_tip", "link_3.0_tip"])
+def test_allegro_compiled_capsules_only_add_collisions(tip):
+    """The compiled engine's stand-ins enclose Allegro's boxes: its free set lies within the exact one."""
+    hand = HandModel.load(_allegro())
+    kw = dict(step=math.radians(20), voxel_size=0.005, fit_step=True, collisions="self")
+    exact = evaluate_tips(hand, [tip], engine="reference", **kw).chains[tip]
+    approx = evaluate_tips(hand, [tip], engine="compiled", **kw).chains[tip]
+    assert 0 < approx.n_configurations <= exact.n_configurations
+    assert set(approx.voxels.keys.tolist()) <= set(exact.voxels.keys.tolist())
+
+
 MJCF_FINGER = """<mujoco>
   <compiler angle="radian"/>
   <worldbody>
@@ -165,8 +176,9 @@ MJCF_FINGER = """<mujoco>
 """
 
 
+@pytest.mark.parametrize("engine", ["compiled", "reference"])
 @pytest.mark.parametrize("mode", ["palm", "self"])
-def test_mjcf_capsule_finger_against_mujoco_contacts(tmp_path, mode):
+def test_mjcf_capsule_finger_against_mujoco_contacts(tmp_path, mode, engine):
     """MuJoCo's own collision detection (mj_collision) decides which configurations collide.
 
     MuJoCo does not filter a static body's contacts with its children; adjacent links are never tested here, so
@@ -177,7 +189,7 @@ def test_mjcf_capsule_finger_against_mujoco_contacts(tmp_path, mode):
     path.write_text(MJCF_FINGER)
     hand = HandModel.load(path)
     step, size = math.radians(15), 0.004
-    r = evaluate_tips(hand, ["tip"], step=step, voxel_size=size, fit_step=True, collisions=mode)
+    r = evaluate_tips(hand, ["tip"], step=step, voxel_size=size, fit_step=True, collisions=mode, engine=engine)
     chain = r.definitions["tip"]
     m = mujoco.MjModel.from_xml_path(str(path))
     d = mujoco.MjData(m)
@@ -227,3 +239,31 @@ def test_a_collision_mesh_that_cannot_be_read_names_its_link(planar, tmp_path, c
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "--skip-missing-geometry" in err
     assert main([*args, "--skip-missing-geometry"]) == 0
+
+
+def test_capsule_and_box_distances_against_coal():
+    """The compiled engine's segment-segment and segment-box distances equal coal's capsule distances."""
+    pytest.importorskip("numba")
+    from hand_design.capsules import box_shape, capsule_shape, coal_distance
+    from hand_design.engines._collide import seg_box2, seg_seg2
+
+    rng = np.random.default_rng(7)
+    w = np.empty((3, 3))
+    for _ in range(300):
+        p1, q1, p2, q2 = rng.normal(scale=0.05, size=(4, 3))
+        if rng.random() < 0.2:
+            q1 = p1.copy()  # a sphere
+        r1, r2 = rng.uniform(0.001, 0.02, size=2)
+        gap = coal_distance(capsule_shape(p1, q1, r1), capsule_shape(p2, q2, r2))
+        if gap > 1e-9:
+            assert math.sqrt(seg_seg2(p1, q1, p2, q2, w)) - r1 - r2 == pytest.approx(gap, abs=1e-9)
+        else:
+            assert seg_seg2(p1, q1, p2, q2, w) <= (r1 + r2 + 1e-9) ** 2
+        rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        half = rng.uniform(0.005, 0.04, size=3)
+        centre = rng.normal(scale=0.05, size=3)
+        gap = coal_distance(capsule_shape(p1, q1, r1), box_shape(centre, rot, half))
+        if gap > 1e-9:
+            assert math.sqrt(seg_box2(p1, q1, centre, rot, half, w)) - r1 == pytest.approx(gap, abs=1e-9)
+        else:
+            assert seg_box2(p1, q1, centre, rot, half, w) <= (r1 + 1e-9) ** 2

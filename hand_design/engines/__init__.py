@@ -14,8 +14,10 @@ import logging
 import sys
 from collections.abc import Callable
 
+import numpy as np
+
 from ..chain import Chain
-from ..exceptions import InvalidParameterError, UnknownNameError
+from ..exceptions import InvalidParameterError, ModelError, UnknownNameError
 from ..kinematics import ChainKinematics, jacobian_rank
 from ..typed import PinModel
 from ..voxel_accumulator import VoxelAccumulator
@@ -76,38 +78,56 @@ def check_engine(engine: str) -> str:
     return engine
 
 
-#: ``voxels(kin, accumulator, eps)`` fills the accumulator with every position of ``kin``'s grid.
-VoxelPass = Callable[[ChainKinematics, VoxelAccumulator, float], None]
-#: ``sums(kin, rank, distal, want_w, want_s)`` -> (sum of the measure, sum of the distal column norm).
-SumPass = Callable[[ChainKinematics, int, int, bool, bool], tuple[float, float]]
+#: ``voxels(kin, accumulator, eps, keep)`` fills the accumulator with every position of ``kin``'s grid (where
+#: ``keep``, (outer placements, inner points), is nonzero; None: everywhere).
+VoxelPass = Callable[[ChainKinematics, VoxelAccumulator, float, "np.ndarray | None"], None]
+#: ``sums(kin, rank, distal, want_w, want_s, keep)`` -> (sum of the measure, sum of the distal column norm).
+SumPass = Callable[[ChainKinematics, int, int, bool, bool, "np.ndarray | None"], tuple[float, float]]
 
 
 def run_split(
     model: PinModel, chain: Chain, grids: EngineGrids, options: EngineOptions, voxels: VoxelPass, sums: SumPass
 ) -> EngineResult:
-    """An engine over the split composition: a pass for the voxels, one or two for the sums."""
+    """An engine over the split composition: a pass for the voxels, one or two for the sums.
+
+    With ``options.collisions`` (the compiled engine only): over the configurations free of collisions of the
+    capsule stand-ins (:func:`hand_design.engines.compiled.collision_keep`).
+    """
     budget = options.memory_budget
     kin = ChainKinematics(model, chain, grids.positions, memory_budget=budget)
+    tested = options.collisions
+    keep = None if tested is None else compiled.collision_keep(model, kin, tested)
+    count = kin.grid.size if keep is None else int(np.count_nonzero(keep))
+    if count == 0:
+        raise ModelError(f"no configuration of chain {chain.name!r} ({kin.grid.size}) is free of collisions")
     r = jacobian_rank(kin) if options.rank is None else options.rank
     lo, hi = kin.position_bounds()
     acc = VoxelAccumulator.for_bounds(
         lo, hi, options.voxel_size, options.eps, configurations=kin.grid.size, memory_budget=budget,
         bins=options.bins if chain.pad_normal is not None else None,
     )  # fmt: skip
-    voxels(kin, acc, options.eps)
+    voxels(kin, acc, options.eps, keep)
     w_grid = grids.manipulability
     if w_grid is grids.positions:
         w_kin = kin
+    elif keep is not None:  # pragma: no cover - the first-joint invariance is off with collisions
+        raise ModelError("collisions need W on the position grid")
     else:  # the first joint held at its first sample: share kin's inner part when the split allows
         first = w_grid.values[0].size == 1 and w_grid.values[0][0] == kin.grid.values[0][0]
         view = kin.first_sample() if first else None
         w_kin = ChainKinematics(model, chain, w_grid, memory_budget=budget) if view is None else view
     shared = grids.sensitivity_on_manipulability or grids.sensitivity is w_grid
-    w_sum, s_sum = sums(w_kin, r, chain.distal, True, shared)
+    w_sum, s_sum = sums(w_kin, r, chain.distal, True, shared, keep)
     s_grid = w_grid if shared else grids.sensitivity  # the grid s is averaged over
+    s_count = count
     if not shared:
-        _, s_sum = sums(ChainKinematics(model, chain, s_grid, memory_budget=budget), r, chain.distal, False, True)
-    return EngineResult(w_sum / w_grid.size, s_sum / s_grid.size, acc.result(), r)
+        s_kin = ChainKinematics(model, chain, s_grid, memory_budget=budget)
+        s_keep = None if tested is None else compiled.collision_keep(model, s_kin, tested)
+        s_count = s_grid.size if s_keep is None else max(1, int(np.count_nonzero(s_keep)))
+        _, s_sum = sums(s_kin, r, chain.distal, False, True, s_keep)
+    if keep is None:
+        return EngineResult(w_sum / w_grid.size, s_sum / s_grid.size, acc.result(), r)
+    return EngineResult(w_sum / count, s_sum / s_count, acc.result(), r, count, count / kin.grid.size)
 
 
 def evaluate(engine: str, model: PinModel, chain: Chain, grids: EngineGrids, options: EngineOptions) -> EngineResult:
@@ -123,7 +143,7 @@ def evaluate(engine: str, model: PinModel, chain: Chain, grids: EngineGrids, opt
     if engine == "compiled" and _numba_status():  # installed, but broken
         _fallback_warning()
         engine = "numpy"
-    if engine == "reference" or chain.bands or options.collisions is not None:  # some configurations dropped
+    if engine == "reference" or chain.bands or (options.collisions is not None and engine == "numpy"):
         return reference.evaluate(model, chain, grids, options, fast=engine != "reference")
     if engine == "numpy":  # the split engines differ only in their two passes
         return run_split(model, chain, grids, options, numpy_engine.add_positions, numpy_engine.jacobian_sums)

@@ -10,12 +10,15 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ._collide import collision_keep_parallel, collision_keep_serial  # noqa: F401  (reached through _compiled)
+
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _occupy(x, y, z, rot, trans, b, dims, occ, idx):
+def _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked):
     """Mark the voxel of ``rot[b] @ (x, y, z)[n] + trans[b]`` for every n in ``occ`` (outside: its last byte).
 
-    Two loops: voxel indices without branches (so they vectorise), then the stores.
+    Two loops: voxel indices without branches (so they vectorise), then the stores. ``masked``: a point with
+    ``keep[b, n] == 0`` is sent to the last byte too.
     """
     d0, d1, d2 = dims[0], dims[1], dims[2]
     f0, f1, f2 = float(d0), float(d1), float(d2)
@@ -32,26 +35,30 @@ def _occupy(x, y, z, rot, trans, b, dims, occ, idx):
         inside = (u >= 0.0) & (u < f0) & (v >= 0.0) & (v < f1) & (w >= 0.0) & (w < f2)
         lin = (np.int64(u) * d1 + np.int64(v)) * d2 + np.int64(w)
         idx[n] = lin if inside else outside
+    if masked:
+        for n in range(x.shape[0]):
+            if keep[b, n] == 0:
+                idx[n] = outside
     for n in range(x.shape[0]):
         occ[idx[n]] = 1
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def occupancy_parallel(inner, rot, trans, dims, occ):
+def occupancy_parallel(inner, rot, trans, dims, occ, keep, masked):
     """Mark the voxel of ``R_b p_n + t_b`` for every (b, n) in the flat bitmap ``occ`` (C order, plus one)."""
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     for b in nb.prange(rot.shape[0]):
         idx = np.empty(x.shape[0], np.int64)
-        _occupy(x, y, z, rot, trans, b, dims, occ, idx)
+        _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def occupancy_serial(inner, rot, trans, dims, occ):
+def occupancy_serial(inner, rot, trans, dims, occ, keep, masked):
     """:func:`occupancy_parallel` on the calling thread."""
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     idx = np.empty(x.shape[0], np.int64)
     for b in range(rot.shape[0]):
-        _occupy(x, y, z, rot, trans, b, dims, occ, idx)
+        _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -81,8 +88,11 @@ def _measure(jac, m, rank):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac):
-    """Sums over the inner points of outer placement ``b``: (sum of the measure, sum of the distal norm)."""
+def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, keep, masked):
+    """Sums over the inner points of outer placement ``b``: (sum of the measure, sum of the distal norm).
+
+    ``masked``: only over the points with ``keep[b, n] != 0``.
+    """
     m = jac.shape[0]
     c = inner_cols.shape[1]
     k = m - c
@@ -91,6 +101,8 @@ def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, dist
     sw, cw = 0.0, 0.0
     ss, cs = 0.0, 0.0
     for n in range(inner_pts.shape[0]):
+        if masked and keep[b, n] == 0:
+            continue
         px, py, pz = inner_pts[n, 0], inner_pts[n, 1], inner_pts[n, 2]
         for q in range(k):
             jac[q, 0] = 0.0
@@ -127,24 +139,32 @@ def _add(total, carry, x):
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def jacobian_sums_parallel(inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out):
+def jacobian_sums_parallel(
+    inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out, keep, masked
+):
     """Per outer placement b: ``out[b] = (sum of the measure, sum of the distal column norm)`` over the inner points.
 
     Outer column ``e`` (``lin[b, e] + ax[b, e] x (p - org[b, e])``, frame F) adds to Jacobian column ``col_axes[e]``.
     """
     for b in nb.prange(ax.shape[0]):
         jac = np.zeros((m, 3))
-        sw, ss = _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac)
+        sw, ss = _jacobian_block(
+            b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, keep, masked
+        )
         out[b, 0] = sw
         out[b, 1] = ss
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def jacobian_sums_serial(inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out):
+def jacobian_sums_serial(
+    inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out, keep, masked
+):
     """:func:`jacobian_sums_parallel` on the calling thread."""
     jac = np.zeros((m, 3))
     for b in range(ax.shape[0]):
-        sw, ss = _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac)
+        sw, ss = _jacobian_block(
+            b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, keep, masked
+        )
         out[b, 0] = sw
         out[b, 1] = ss
 
@@ -178,13 +198,14 @@ def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands):
+def _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands,
+                 keep, masked):  # fmt: skip
     """:func:`_occupy`, and a flag per (voxel, bin) of each point's normal ``rot[b] @ n`` in ``masks``.
 
     ``masks`` (voxels + 1, K) uint8 takes stores of 1, so threads may share it; each distinct inner normal
     ``unique[inverse[n]]`` is binned once per placement.
     """
-    _occupy(x, y, z, rot, trans, b, dims, occ, idx)
+    _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked)
     _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands)
     for n in range(x.shape[0]):
         masks[idx[n], ubins[inverse[n]]] = 1
@@ -205,34 +226,80 @@ def _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands):
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def occupancy_bins_parallel(inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
+def occupancy_bins_parallel(
+    inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands, keep, masked
+):
     """:func:`occupancy_parallel` and each voxel's orientation bins as flags ``masks`` (voxels + 1, K) uint8."""
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     for b in nb.prange(rot.shape[0]):
         idx = np.empty(x.shape[0], np.int64)
         ubins = np.empty(unique.shape[0], np.int64)
-        _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands)
+        _occupy_bins(
+            x,
+            y,
+            z,
+            unique,
+            inverse,
+            rot,
+            trans,
+            b,
+            dims,
+            occ,
+            masks,
+            idx,
+            ubins,
+            dirs,
+            cells,
+            offsets,
+            cands,
+            keep,
+            masked,
+        )
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def occupancy_bins_serial(inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
+def occupancy_bins_serial(
+    inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands, keep, masked
+):
     """:func:`occupancy_bins_parallel` on the calling thread."""
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     idx = np.empty(x.shape[0], np.int64)
     ubins = np.empty(unique.shape[0], np.int64)
     for b in range(rot.shape[0]):
-        _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands)
+        _occupy_bins(
+            x,
+            y,
+            z,
+            unique,
+            inverse,
+            rot,
+            trans,
+            b,
+            dims,
+            occ,
+            masks,
+            idx,
+            ubins,
+            dirs,
+            cells,
+            offsets,
+            cands,
+            keep,
+            masked,
+        )
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def occupancy_bins_or_serial(inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands):
+def occupancy_bins_or_serial(
+    inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands, keep, masked
+):
     """:func:`occupancy_bins_serial`, ORing bits into ``masks`` (voxels + 1, words) uint64 on one thread."""
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     idx = np.empty(x.shape[0], np.int64)
     ubins = np.empty(unique.shape[0], np.int64)
     one = np.uint64(1)
     for b in range(rot.shape[0]):
-        _occupy(x, y, z, rot, trans, b, dims, occ, idx)
+        _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked)
         _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands)
         for n in range(x.shape[0]):
             k = ubins[inverse[n]]

@@ -15,8 +15,11 @@ from typing import Any
 import numpy as np
 
 from ..budget import FLAG_LIMIT
+from ..capsules import chain_capsules, split_capsules
+from ..collisions import ChainCollisions
 from ..exceptions import ModelError
 from ..kinematics import ChainKinematics
+from ..typed import PinModel
 from ..voxel_accumulator import VoxelAccumulator
 from .numpy import add_positions
 
@@ -46,20 +49,30 @@ def _c(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
-def fill_voxels(kin: ChainKinematics, acc: VoxelAccumulator, eps: float) -> None:
-    """Mark every grid position of ``kin`` in ``acc``'s bitmap (numpy positions when the bounds are sparse)."""
+#: No mask: every configuration counts.
+_ALL = np.ones((1, 1), dtype=np.uint8)
+
+
+def fill_voxels(kin: ChainKinematics, acc: VoxelAccumulator, eps: float, keep: np.ndarray | None = None) -> None:
+    """Mark every grid position of ``kin`` in ``acc``'s bitmap (numpy positions when the bounds are sparse).
+
+    ``keep`` (outer placements, inner points) uint8: only the configurations where it is 1.
+    """
     bitmap = acc.bitmap
     if bitmap is None:
-        add_positions(kin, acc, eps)
+        add_positions(kin, acc, eps, keep)
         return
     parts = kin.parts
     scale = 1.0 / acc.voxel_size
     inner = _c(parts.inner.points * scale)
     trans = _c(parts.outer.translations * scale + acc.shift(eps))
     bins, masks = acc.bins, acc.masks
+    kept = (_ALL, False) if keep is None else (keep, True)
+    if keep is not None and not (np.isfinite(inner).all() and np.isfinite(trans).all()):
+        raise ModelError(f"tip positions of chain {kin.chain.name!r} are not all finite numbers")
     if bins is None or masks is None:
         with _kernel("occupancy") as run:
-            run(inner, _c(parts.outer.rotations), trans, acc.dims.astype(np.int64), bitmap)
+            run(inner, _c(parts.outer.rotations), trans, acc.dims.astype(np.int64), bitmap, *kept)
     else:
         normals = parts.inner.normals
         if normals is None:
@@ -71,23 +84,37 @@ def fill_voxels(kin: ChainKinematics, acc: VoxelAccumulator, eps: float) -> None
         if len(masks) * bins.count <= FLAG_LIMIT:
             flags = np.zeros((len(masks), bins.count), dtype=np.uint8)  # a byte per (voxel, bin): plain stores
             with _kernel("occupancy_bins") as run:
-                run(*args, flags, *table)
+                run(*args, flags, *table, *kept)
             masks |= pack_flags(flags, bins.words)
         else:  # large, sparsely filled bounds: OR bits on one thread instead of a flag array the size of the bounds
-            _compiled("occupancy_bins_or_serial")(*args, masks, *table)
-    if bitmap[-1]:  # a position outside the bounds can only be a NaN or an infinity
+            _compiled("occupancy_bins_or_serial")(*args, masks, *table, *kept)
+    if keep is None and bitmap[-1]:  # a position outside the bounds can only be a NaN or an infinity
         raise ModelError(f"tip positions of chain {kin.chain.name!r} are not all finite numbers")
 
 
-def jacobian_sums(kin: ChainKinematics, rank: int, distal: int, want_w: bool, want_s: bool) -> tuple[float, float]:
-    """Sums over ``kin``'s grid of the measure of rank ``rank`` and of column ``distal``'s norm."""
+def jacobian_sums(
+    kin: ChainKinematics, rank: int, distal: int, want_w: bool, want_s: bool, keep: np.ndarray | None = None
+) -> tuple[float, float]:
+    """Sums over ``kin``'s grid (where ``keep`` is 1, see :func:`fill_voxels`) of the measure of rank ``rank`` and
+    of column ``distal``'s norm.
+    """  # noqa: D205
     parts = kin.parts
     ax, lin, org = kin.outer_motion_in_f()
     col_axes = np.asarray(parts.outer.column_axes, dtype=np.int64)
     out = np.zeros((len(ax), 2))
     arrays = (_c(a) for a in (parts.inner.points, parts.inner.columns, ax, lin, org))
     with _kernel("jacobian_sums") as run:
-        run(*arrays, col_axes, kin.chain.dof, rank, distal, want_w, want_s, out)
+        run(
+            *arrays,
+            col_axes,
+            kin.chain.dof,
+            rank,
+            distal,
+            want_w,
+            want_s,
+            out,
+            *((_ALL, False) if keep is None else (keep, True)),
+        )
     w_sum, s_sum = out.sum(axis=0)
     return float(w_sum), float(s_sum)
 
@@ -114,3 +141,17 @@ def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     inverse = np.empty(len(a), dtype=np.int64)
     inverse[order] = group
     return np.ascontiguousarray(s[new]), inverse
+
+
+def collision_keep(model: PinModel, kin: ChainKinematics, tested: ChainCollisions) -> np.ndarray:
+    """``keep`` (outer placements, inner points) uint8 of :func:`fill_voxels`: 1 where the chain's capsule and box
+    stand-ins (:mod:`hand_design.capsules`) collide in no tested pair.
+    """  # noqa: D205
+    caps = chain_capsules(model, kin.chain, tested)
+    arrays = split_capsules(kin, caps)
+    parts = kin.parts
+    keep = np.empty((len(parts.outer.rotations), len(parts.inner.points)), dtype=np.uint8)
+    order = ("ie", "ir", "oe", "orad", "bc", "br", "bh", "ii", "io", "oo", "pi", "po")
+    with _kernel("collision_keep") as run:
+        run(_c(parts.outer.rotations), _c(parts.outer.translations), *(arrays[k] for k in order), keep)
+    return keep

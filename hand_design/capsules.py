@@ -1,0 +1,272 @@
+"""Capsules and boxes that stand in for a chain's collision geometry in the compiled engine.
+
+Each link object becomes an enclosing capsule (segment ``a``-``b`` in its joint's frame, radius ``r``): exact for
+capsules and spheres, enclosing for cylinders, boxes and meshes (the segment along the principal axis of the
+vertices); each palm object an oriented box in the base frame (exact for boxes, the principal-axes bounding box
+otherwise). The stand-ins can only add collisions. See docs/method.md, "Collisions".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .chain import Chain, PathJoint
+from .collisions import ChainCollisions, held_configuration, segments
+from .exceptions import ModelError
+from .kinematics import ChainKinematics
+from .split_parts import _axis_index, outer_part, shared_inner_part
+from .typed import PinModel
+
+
+def _vertices(shape: Any) -> np.ndarray:
+    for name in ("points", "vertices"):
+        get = getattr(shape, name, None)
+        if callable(get):
+            return np.asarray(get(), dtype=float).reshape(-1, 3)
+    raise ModelError(f"cannot approximate a {type(shape).__name__} collision shape")
+
+
+def _principal(points: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and principal axes (rows, largest spread first) of ``points``; ModelError when degenerate."""
+    if len(points) < 2 or not np.all(np.isfinite(points)):
+        raise ModelError(f"the collision mesh of {what} has {len(points)} usable vertices; cannot fit a capsule to it")
+    centre = points.mean(axis=0)
+    _, spread, axes = np.linalg.svd(points - centre, full_matrices=False)
+    if spread[0] <= 1e-12 * max(1.0, float(np.abs(points).max())):
+        raise ModelError(f"the collision mesh of {what} is degenerate (all its vertices coincide)")
+    if axes.shape[0] < 3:
+        axes = np.vstack([axes, np.cross(axes[0], axes[1]) if axes.shape[0] == 2 else np.zeros((2, 3))])
+    axes[2] = np.cross(axes[0], axes[1])
+    return centre, axes
+
+
+#: Segment half-lengths tried by :func:`enclosing_capsule` (evenly from 0 to the axial half-extent).
+FIT_STEPS = 64
+
+
+def enclosing_capsule(axial: np.ndarray, radial: np.ndarray) -> tuple[float, float, float]:
+    """The smallest-volume capsule along an axis enclosing points at ``axial`` coordinates and ``radial``
+    distances from it, over :data:`FIT_STEPS` half-lengths: (centre, half-length, radius).
+    """  # noqa: D205
+    lo, hi = float(axial.min()), float(axial.max())
+    mid, reach = (lo + hi) / 2, (hi - lo) / 2
+    best = (np.inf, 0.0, 0.0)
+    for s in np.linspace(0.0, reach, FIT_STEPS):
+        r = float(np.sqrt(radial**2 + np.maximum(np.abs(axial - mid) - s, 0.0) ** 2).max())
+        volume = np.pi * r * r * (2 * s + 4 * r / 3)
+        best = min(best, (volume, float(s), r))
+    return mid, best[1], best[2]
+
+
+def capsule_of(shape: Any, what: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """An enclosing capsule ``(a, b, r)`` of a coal shape, in the shape's frame: exact for capsules and spheres, the
+    smallest-volume enclosing one (:func:`enclosing_capsule`) along the longest axis of a cylinder or box, or along
+    the principal axis of a mesh's vertices.
+    """  # noqa: D205
+    kind = type(shape).__name__
+    z = np.array([0.0, 0.0, 1.0])
+    if kind == "Capsule":
+        return -shape.halfLength * z, shape.halfLength * z, float(shape.radius)
+    if kind == "Sphere":
+        return np.zeros(3), np.zeros(3), float(shape.radius)
+    if kind == "Cylinder":  # its rims: radius r at +-h
+        h = float(shape.halfLength)
+        mid, s, r = enclosing_capsule(np.array([-h, h]), np.full(2, float(shape.radius)))
+        return (mid - s) * z, (mid + s) * z, r
+    if kind in ("Box", "Ellipsoid"):
+        half = np.asarray(shape.halfSide if kind == "Box" else shape.radii, dtype=float)
+        points = np.array(np.meshgrid(*[[-h, h] for h in half])).reshape(3, -1).T  # the corners (enclose both)
+        centre, axes = np.zeros(3), np.eye(3)[np.argsort(-half)]
+    else:
+        points = _vertices(shape)
+        centre, axes = _principal(points, what)
+    axial = (points - centre) @ axes[0]
+    radial = np.sqrt((((points - centre) - np.outer(axial, axes[0])) ** 2).sum(axis=1))
+    mid, s, r = enclosing_capsule(axial, radial)
+    return centre + (mid - s) * axes[0], centre + (mid + s) * axes[0], r
+
+
+def box_of(shape: Any, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An enclosing oriented box ``(centre, rotation (columns: its axes), half extents)`` in the shape's frame."""
+    if type(shape).__name__ == "Box":
+        return np.zeros(3), np.eye(3), np.asarray(shape.halfSide, dtype=float)
+    if type(shape).__name__ in ("Capsule", "Cylinder", "Sphere", "Ellipsoid"):
+        a, b, r = capsule_of(shape, what)
+        half = np.abs(b - a) / 2 + r
+        return (a + b) / 2, np.eye(3), half
+    points = _vertices(shape)
+    centre, axes = _principal(points, what)
+    local = (points - centre) @ axes.T
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    return centre + ((lo + hi) / 2) @ axes, axes.T.copy(), (hi - lo) / 2
+
+
+@dataclass(frozen=True)
+class ChainCapsules:
+    """A chain's stand-ins: link capsules (per path joint index), palm boxes (base frame), and the pairs to test.
+
+    ``links``: (path index, a, b, r) with ``a``, ``b`` in that joint's frame; ``boxes``: (centre, rotation, half)
+    in the base frame; ``link_pairs`` / ``palm_pairs``: index pairs into ``links`` / (link, box).
+    """
+
+    links: tuple[tuple[int, np.ndarray, np.ndarray, float], ...]
+    boxes: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
+    link_pairs: tuple[tuple[int, int], ...]
+    palm_pairs: tuple[tuple[int, int], ...]
+
+
+def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> ChainCapsules:
+    """The stand-ins of ``tested``'s objects on ``chain``, with the pairs ``tested`` names (none that touch at rest).
+
+    A pair whose stand-ins already collide at the neutral pose (the exact objects did not: :func:`chain_collisions`
+    drops those) is not tested either.
+    """
+    import pinocchio as pin
+
+    geom = tested.geometry
+    objects = geom.geometryObjects
+    where = {p.joint_id: k for k, p in enumerate(chain.path)}
+    seg = segments(model, chain, {int(g.parentJoint) for g in objects})
+    q = held_configuration(model, chain)
+    data, gdata = model.createData(), pin.GeometryData(geom)
+    pin.framesForwardKinematics(model, data, q)
+    pin.updateGeometryPlacements(model, data, geom, gdata, q)
+    base = data.oMf[chain.base_frame_id]
+    link_of: dict[int, int] = {}
+    links: list[tuple[int, np.ndarray, np.ndarray, float]] = []
+    boxes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    box_of_obj: dict[int, int] = {}
+    for i, g in enumerate(objects):
+        what = f"link {model.frames[g.parentFrame].name!r}"
+        if seg[int(g.parentJoint)] == 0:
+            c, rot, half = box_of(g.geometry, what)
+            placed = base.actInv(gdata.oMg[i])
+            box_of_obj[i] = len(boxes)
+            boxes.append((placed.act(c), placed.rotation @ rot, half))
+        else:
+            a, b, r = capsule_of(g.geometry, what)
+            link_of[i] = len(links)
+            links.append((where[int(g.parentJoint)], g.placement.act(a), g.placement.act(b), r))
+
+    def at_rest(link: tuple[int, np.ndarray, np.ndarray, float]) -> list[np.ndarray]:
+        joint = data.oMi[chain.path[link[0]].joint_id]
+        return [base.actInv(joint.act(e)) for e in (link[1], link[2])]
+
+    link_pairs, palm_pairs = [], []
+    for cp in geom.collisionPairs:
+        i, j = (cp.first, cp.second) if cp.first in link_of else (cp.second, cp.first)
+        li = links[link_of[i]]
+        ends = at_rest(li)
+        if j in link_of:
+            lj = links[link_of[j]]
+            other = at_rest(lj)
+            if coal_distance(capsule_shape(ends[0], ends[1], li[3]), capsule_shape(other[0], other[1], lj[3])) > 0.0:
+                link_pairs.append((link_of[i], link_of[j]))
+        else:
+            c, rot, half = boxes[box_of_obj[j]]
+            if coal_distance(capsule_shape(ends[0], ends[1], li[3]), box_shape(c, rot, half)) > 0.0:
+                palm_pairs.append((link_of[i], box_of_obj[j]))
+    return ChainCapsules(tuple(links), tuple(boxes), tuple(link_pairs), tuple(palm_pairs))
+
+
+def capsule_shape(a: np.ndarray, b: np.ndarray, r: float) -> tuple[Any, Any]:
+    """The coal capsule of segment ``a b`` and radius ``r``, and its placement."""
+    import coal
+    import pinocchio as pin
+
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    rot = np.eye(3) if length == 0 else np.asarray(pin.Quaternion.FromTwoVectors(np.eye(3)[2], axis).matrix())
+    return coal.Capsule(r, length), coal.Transform3s(rot, (a + b) / 2)
+
+
+def box_shape(centre: np.ndarray, rot: np.ndarray, half: np.ndarray) -> tuple[Any, Any]:
+    """The coal box of an oriented box, and its placement."""
+    import coal
+
+    return coal.Box(*(2 * half)), coal.Transform3s(np.asarray(rot, dtype=float), np.asarray(centre, dtype=float))
+
+
+def coal_distance(first: tuple[Any, Any], second: tuple[Any, Any]) -> float:
+    """The distance coal computes between two placed shapes (negative: penetrating)."""
+    import coal
+
+    return float(coal.distance(first[0], first[1], second[0], second[1], coal.DistanceRequest(), coal.DistanceResult()))
+
+
+def _inner_order(path: Sequence[PathJoint]) -> list[int]:
+    """Grid axes of an inner part's point dimensions, leading first (as :func:`shared_inner_part` builds them)."""
+    order: list[int] = []
+    for p in reversed(path):
+        if not p.held and p.axis not in order:
+            order.insert(0, p.axis)
+    return order
+
+
+def _flat(order: Sequence[int], shape: tuple[int, ...], digits: dict[int, np.ndarray], n: int) -> np.ndarray:
+    """Flat indices over ``order`` of the multi-indices ``digits`` (axis -> (n,) sample indices)."""
+    flat = np.zeros(n, dtype=np.int64)
+    for a in order:
+        flat = flat * shape[a] + digits[a]
+    return flat
+
+
+def split_capsules(kin: ChainKinematics, caps: ChainCapsules) -> dict[str, np.ndarray]:
+    """The kernel arrays of ``caps`` over ``kin``'s split: inner capsules (L_in, N, 2, 3) in frame F, outer ones
+    (L_out, B, 2, 3) in the base frame, boxes, radii and pair lists (``collision_keep_parallel``'s arguments).
+    """  # noqa: D205
+    parts, path, joints, shape = kin.parts, kin.chain.path, kin.joints, kin.grid.shape
+    level, n_in, b_out = parts.level, len(parts.inner.points), len(parts.outer.rotations)
+    full = _inner_order(path[level:])
+    digits = {a: _axis_index(full, shape, a) for a in full}
+    outer_axes = [a for a in dict.fromkeys(p.axis for p in path[:level] if not p.held)]
+    inner: list[np.ndarray] = []
+    outer: list[np.ndarray] = []
+    where: list[tuple[str, int]] = []
+    for k, a, b, _ in caps.links:
+        if k >= level:
+            order = _inner_order(path[level : k + 1])
+            index = _flat(order, shape, digits, n_in)
+            ends = [shared_inner_part(path[level : k + 1], joints[level : k + 1], shape, e, None).points[index]
+                    for e in (a, b)]  # fmt: skip
+            where.append(("inner", len(inner)))
+            inner.append(np.stack(ends, axis=1))
+        else:
+            o = outer_part(path[: k + 1], joints[: k + 1], shape, kin.base_rotation, kin.base_translation)
+            prefix = {p.axis for p in path[: k + 1] if not p.held}
+            stride = int(np.prod([shape[x] for x in outer_axes if x not in prefix], dtype=np.int64))
+            rows = np.arange(b_out) // stride
+            ends = [np.einsum("bij,j->bi", o.rotations, e)[rows] + o.translations[rows] for e in (a, b)]
+            where.append(("outer", len(outer)))
+            outer.append(np.stack(ends, axis=1))
+    radius = {"inner": [], "outer": []}  # type: dict[str, list[float]]
+    for (side, _), link in zip(where, caps.links):
+        radius[side].append(link[3])
+    pairs: dict[str, list[tuple[int, int]]] = {"ii": [], "io": [], "oo": [], "pi": [], "po": []}
+    for i, j in caps.link_pairs:
+        (si, ki), (sj, kj) = where[i], where[j]
+        if si == "outer" and sj == "inner":
+            (si, ki), (sj, kj) = (sj, kj), (si, ki)
+        pairs[si[0] + sj[0]].append((ki, kj))
+    for i, j in caps.palm_pairs:
+        side, ki = where[i]
+        pairs["p" + side[0]].append((ki, j))
+
+    def arr(values: list, shape_: tuple[int, ...]) -> np.ndarray:
+        return np.ascontiguousarray(np.array(values, dtype=np.float64).reshape(shape_))
+
+    boxes = caps.boxes or ((np.zeros(3), np.eye(3), np.zeros(3)),)
+    return {
+        "ie": arr(inner, (len(inner), n_in, 2, 3)),
+        "ir": arr(radius["inner"], (len(inner),)),
+        "oe": arr(outer, (len(outer), b_out, 2, 3)),
+        "orad": arr(radius["outer"], (len(outer),)),
+        "bc": arr([c for c, _, _ in boxes], (len(boxes), 3)),
+        "br": arr([r for _, r, _ in boxes], (len(boxes), 3, 3)),
+        "bh": arr([h for _, _, h in boxes], (len(boxes), 3)),
+        **{k: np.array(v, dtype=np.int64).reshape(-1, 2) for k, v in pairs.items()},
+    }
