@@ -45,6 +45,10 @@ def test_engine_names_and_default():
     assert StudyConfig().metrics.engine == "compiled"  # the study resolves it once (its cache keys name it)
 
 
+#: The kernels' "no mask" arguments.
+NO_MASK = (np.ones((1, 1), np.uint8), False)
+
+
 def test_occupancy_kernel_marks_exactly_the_voxels_of_known_points():
     """R_b p_n + t_b for random rotations: the bitmap's voxels are numpy's floor/unique of those points."""
     rng = np.random.default_rng(3)
@@ -58,16 +62,38 @@ def test_occupancy_kernel_marks_exactly_the_voxels_of_known_points():
     for kernel in (kernels.occupancy_parallel, kernels.occupancy_serial):
         acc = VoxelAccumulator.for_bounds(lo, hi, size)
         shift = acc.shift()
-        kernel(inner / size, rot, trans / size + shift, acc.dims, acc.bitmap)
+        kernel(inner / size, rot, trans / size + shift, acc.dims, acc.bitmap, *NO_MASK)
         assert acc.bitmap[-1] == 0  # nothing outside the bounds
         assert acc.result() == expected
+
+
+def test_masked_kernels_count_only_the_kept_configurations():
+    """With a keep mask, the voxels and the sums are those of the kept (placement, point) pairs alone."""
+    rng = np.random.default_rng(11)
+    inner = rng.uniform(-0.3, 0.3, size=(300, 3))
+    rot = np.stack([_rotation(rng) for _ in range(5)])
+    trans = rng.uniform(-0.2, 0.2, size=(5, 3))
+    keep = (rng.random((5, 300)) < 0.3).astype(np.uint8)
+    pts = np.einsum("bij,nj->bni", rot, inner) + trans[:, None, :]
+    size = 0.041
+    acc = VoxelAccumulator.for_bounds(pts.reshape(-1, 3).min(axis=0), pts.reshape(-1, 3).max(axis=0), size)
+    kernels.occupancy_parallel(inner / size, rot, trans / size + acc.shift(), acc.dims, acc.bitmap, keep, True)
+    assert acc.result() == VoxelSet.from_points(pts[keep.astype(bool)], size)
+    cols = np.ascontiguousarray(rng.standard_normal((300, 4, 3)))
+    out = np.zeros((1, 2))
+    empty = np.zeros((1, 0, 3))
+    kernels.jacobian_sums_serial(inner, cols, empty, empty, empty, np.zeros(0, np.int64), 4, 3, 1, True, True, out,
+                                 keep[:1], True)  # fmt: skip
+    kept = np.transpose(cols[keep[0].astype(bool)], (0, 2, 1))
+    assert _rel(out[0, 0], np.linalg.svd(kept, compute_uv=False).prod(axis=1).sum()) < 1e-12
+    assert _rel(out[0, 1], np.linalg.norm(kept[:, :, 1], axis=1).sum()) < 1e-12
 
 
 def test_occupancy_kernel_flags_non_finite_points():
     """A NaN or infinite point marks the out-of-bounds byte instead of writing anywhere."""
     acc = VoxelAccumulator(np.zeros(3, np.int64), np.array([4, 4, 4]), 1.0)
     inner = np.array([[0.5, 0.5, 0.5], [np.nan, 0.0, 0.0], [np.inf, 1.0, 1.0], [9.0, 0.0, 0.0]])
-    kernels.occupancy_serial(inner, np.eye(3)[None], np.zeros((1, 3)), acc.dims, acc.bitmap)
+    kernels.occupancy_serial(inner, np.eye(3)[None], np.zeros((1, 3)), acc.dims, acc.bitmap, *NO_MASK)
     assert acc.bitmap[-1] == 1
     assert acc.result() == VoxelSet.from_indices(np.array([[0, 0, 0]]), 1.0)
 
@@ -84,7 +110,9 @@ def test_jacobian_kernel_measure_equals_singular_value_products(rank):
     out = np.zeros((1, 2))
     empty = np.zeros((1, 0, 3))
     for kernel in (kernels.jacobian_sums_parallel, kernels.jacobian_sums_serial):
-        kernel(np.zeros((64, 3)), cols, empty, empty, empty, np.zeros(0, np.int64), m, rank, 2, True, True, out)
+        kernel(
+            np.zeros((64, 3)), cols, empty, empty, empty, np.zeros(0, np.int64), m, rank, 2, True, True, out, *NO_MASK
+        )
         sv = np.linalg.svd(np.transpose(cols, (0, 2, 1)), compute_uv=False)
         expected = sv[:, :rank].prod(axis=1).sum() if rank else 0.0  # rank 0: no motion, W = 0
         assert out[0, 0] == expected == 0.0 if rank == 0 else _rel(out[0, 0], expected) < 1e-12

@@ -445,7 +445,8 @@ def test_bins_kernels_serial_and_parallel_agree_on_random_input():
     for kernel in (kernels.occupancy_bins_parallel, kernels.occupancy_bins_serial):
         occ = np.zeros(int(dims.prod()) + 1, np.uint8)
         flags = np.zeros((len(occ), b.count), np.uint8)
-        kernel(inner, normals, inverse, rot, trans, dims, occ, flags, b.directions, b.cells, b.offsets, b.candidates)
+        table = (b.directions, b.cells, b.offsets, b.candidates)
+        kernel(inner, normals, inverse, rot, trans, dims, occ, flags, *table, np.ones((1, 1), np.uint8), False)
         runs.append((occ, flags))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
