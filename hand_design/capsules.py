@@ -64,19 +64,15 @@ def enclosing_capsule(axial: np.ndarray, radial: np.ndarray) -> tuple[float, flo
 
 def capsule_of(shape: Any, what: str) -> tuple[np.ndarray, np.ndarray, float]:
     """An enclosing capsule ``(a, b, r)`` of a coal shape, in the shape's frame: exact for capsules and spheres, the
-    smallest-volume enclosing one (:func:`enclosing_capsule`) along the longest axis of a cylinder or box, or along
-    the principal axis of a mesh's vertices.
+    tangent capsule of a cylinder, the smallest-volume enclosing one (:func:`enclosing_capsule`) along the longest
+    axis of a box, or along the principal axis of a mesh's vertices.
     """  # noqa: D205
     kind = type(shape).__name__
     z = np.array([0.0, 0.0, 1.0])
-    if kind == "Capsule":
+    if kind in ("Capsule", "Cylinder"):  # a cylinder: the tangent capsule (with its end spheres, exact)
         return -shape.halfLength * z, shape.halfLength * z, float(shape.radius)
     if kind == "Sphere":
         return np.zeros(3), np.zeros(3), float(shape.radius)
-    if kind == "Cylinder":  # its rims: radius r at +-h
-        h = float(shape.halfLength)
-        mid, s, r = enclosing_capsule(np.array([-h, h]), np.full(2, float(shape.radius)))
-        return (mid - s) * z, (mid + s) * z, r
     if kind in ("Box", "Ellipsoid"):
         half = np.asarray(shape.halfSide if kind == "Box" else shape.radii, dtype=float)
         points = np.array(np.meshgrid(*[[-h, h] for h in half])).reshape(3, -1).T  # the corners (enclose both)
@@ -105,11 +101,18 @@ def box_of(shape: Any, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return centre + ((lo + hi) / 2) @ axes, axes.T.copy(), (hi - lo) / 2
 
 
+#: Shapes the palm keeps as capsules (exactly: see :func:`capsule_of`); the others become boxes.
+ROUND = ("Capsule", "Cylinder", "Sphere")
+#: The path index of a palm capsule (fixed in the base frame).
+PALM = -1
+
+
 @dataclass(frozen=True)
 class ChainCapsules:
     """A chain's stand-ins: link capsules (per path joint index), palm boxes (base frame), and the pairs to test.
 
-    ``links``: (path index, a, b, r) with ``a``, ``b`` in that joint's frame; ``boxes``: (centre, rotation, half)
+    ``links``: (path index, a, b, r) with ``a``, ``b`` in that joint's frame (:data:`PALM`: a palm capsule, in
+    the base frame); ``boxes``: (centre, rotation, half)
     in the base frame; ``link_pairs`` / ``palm_pairs``: index pairs into ``links`` / (link, box).
     """
 
@@ -120,10 +123,10 @@ class ChainCapsules:
 
 
 def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> ChainCapsules:
-    """The stand-ins of ``tested``'s objects on ``chain``, with the pairs ``tested`` names (none that touch at rest).
+    """The stand-ins of ``tested``'s objects on ``chain``, with the pairs ``tested`` names.
 
-    A pair whose stand-ins already collide at the neutral pose (the exact objects did not: :func:`chain_collisions`
-    drops those) is not tested either.
+    As for the exact objects (:func:`~hand_design.collisions.chain_collisions`), links whose stand-ins already
+    touch at the neutral pose are not tested against each other.
     """
     import pinocchio as pin
 
@@ -142,7 +145,12 @@ def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> Ch
     box_of_obj: dict[int, int] = {}
     for i, g in enumerate(objects):
         what = f"link {model.frames[g.parentFrame].name!r}"
-        if seg[int(g.parentJoint)] == 0:
+        if seg[int(g.parentJoint)] == 0 and type(g.geometry).__name__ in ROUND:  # a palm capsule, base frame
+            a, b, r = capsule_of(g.geometry, what)
+            placed = base.actInv(gdata.oMg[i])
+            link_of[i] = len(links)
+            links.append((PALM, placed.act(a), placed.act(b), r))
+        elif seg[int(g.parentJoint)] == 0:
             c, rot, half = box_of(g.geometry, what)
             placed = base.actInv(gdata.oMg[i])
             box_of_obj[i] = len(boxes)
@@ -152,24 +160,24 @@ def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> Ch
             link_of[i] = len(links)
             links.append((where[int(g.parentJoint)], g.placement.act(a), g.placement.act(b), r))
 
-    def at_rest(link: tuple[int, np.ndarray, np.ndarray, float]) -> list[np.ndarray]:
-        joint = data.oMi[chain.path[link[0]].joint_id]
-        return [base.actInv(joint.act(e)) for e in (link[1], link[2])]
+    def shape(i: int) -> tuple[Any, Any]:
+        if i in box_of_obj:
+            return box_shape(*boxes[box_of_obj[i]])
+        k, a, b, r = links[link_of[i]]
+        joint = base if k == PALM else base.actInv(data.oMi[chain.path[k].joint_id])
+        return capsule_shape(joint.act(a), joint.act(b), r)
 
+    pairs = [(cp.first, cp.second) if cp.first in link_of else (cp.second, cp.first) for cp in geom.collisionPairs]
+    touching = {frozenset((objects[i].parentFrame, objects[j].parentFrame))
+                for i, j in pairs if coal_distance(shape(i), shape(j)) <= 0.0}  # fmt: skip
     link_pairs, palm_pairs = [], []
-    for cp in geom.collisionPairs:
-        i, j = (cp.first, cp.second) if cp.first in link_of else (cp.second, cp.first)
-        li = links[link_of[i]]
-        ends = at_rest(li)
+    for i, j in pairs:
+        if frozenset((objects[i].parentFrame, objects[j].parentFrame)) in touching:
+            continue  # the stand-ins of these links touch at rest: not tested (as for the exact objects)
         if j in link_of:
-            lj = links[link_of[j]]
-            other = at_rest(lj)
-            if coal_distance(capsule_shape(ends[0], ends[1], li[3]), capsule_shape(other[0], other[1], lj[3])) > 0.0:
-                link_pairs.append((link_of[i], link_of[j]))
+            link_pairs.append((link_of[i], link_of[j]))
         else:
-            c, rot, half = boxes[box_of_obj[j]]
-            if coal_distance(capsule_shape(ends[0], ends[1], li[3]), box_shape(c, rot, half)) > 0.0:
-                palm_pairs.append((link_of[i], box_of_obj[j]))
+            palm_pairs.append((link_of[i], box_of_obj[j]))
     return ChainCapsules(tuple(links), tuple(boxes), tuple(link_pairs), tuple(palm_pairs))
 
 
@@ -192,7 +200,7 @@ def box_shape(centre: np.ndarray, rot: np.ndarray, half: np.ndarray) -> tuple[An
 
 
 def coal_distance(first: tuple[Any, Any], second: tuple[Any, Any]) -> float:
-    """The distance coal computes between two placed shapes (negative: penetrating)."""
+    """The distance coal computes between two placed shapes (at most 0: they touch)."""
     import coal
 
     return float(coal.distance(first[0], first[1], second[0], second[1], coal.DistanceRequest(), coal.DistanceResult()))
@@ -235,6 +243,9 @@ def split_capsules(kin: ChainKinematics, caps: ChainCapsules) -> dict[str, np.nd
                     for e in (a, b)]  # fmt: skip
             where.append(("inner", len(inner)))
             inner.append(np.stack(ends, axis=1))
+        elif k == PALM:
+            where.append(("outer", len(outer)))
+            outer.append(np.broadcast_to(np.stack([a, b]), (b_out, 2, 3)))
         else:
             o = outer_part(path[: k + 1], joints[: k + 1], shape, kin.base_rotation, kin.base_translation)
             prefix = {p.axis for p in path[: k + 1] if not p.held}

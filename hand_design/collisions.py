@@ -206,13 +206,28 @@ def held_configuration(model: PinModel, chain: Chain) -> np.ndarray:
     return q
 
 
+def drop_link_pairs(geometry: GeometryModel, touching: Sequence[tuple[int, int]], what: str) -> None:
+    """Remove every pair of ``geometry`` between two links (bodies) that ``touching`` object pairs join."""
+    import pinocchio as pin
+
+    objects = geometry.geometryObjects
+    links = {frozenset((objects[i].parentFrame, objects[j].parentFrame)) for i, j in touching}
+    pairs = [(cp.first, cp.second) for cp in geometry.collisionPairs]  # copies: removing moves the elements
+    gone = [(i, j) for i, j in pairs if frozenset((objects[i].parentFrame, objects[j].parentFrame)) in links]
+    for i, j in gone:
+        geometry.removeCollisionPair(pin.CollisionPair(i, j))
+    if gone:
+        names = sorted({" - ".join(sorted(objects[k].name.rsplit("_", 1)[0] for k in p)) for p in gone})
+        logger.info("%s: not testing links in contact at the neutral pose: %s", what, ", ".join(names))
+
+
 def chain_collisions(
     hand_geometry: HandGeometry, model: PinModel, chain: Chain, mode: str, *, skip_rest_contacts: bool = True
 ) -> ChainCollisions | None:
     """What ``chain`` tests under ``mode`` (see the module docstring); None for ``"none"`` or no pair to test.
 
-    ``skip_rest_contacts``: pairs already in collision at the neutral pose (every sampled joint at 0) are not
-    tested, as their geometry overlaps by construction (MoveIt's "default" pairs). **(interpretation)**
+    ``skip_rest_contacts``: links already in contact at the neutral pose (every sampled joint at 0) are not tested
+    against each other, as their geometry overlaps by construction (MoveIt's "default" pairs). **(interpretation)**
     """
     import pinocchio as pin
 
@@ -232,14 +247,8 @@ def chain_collisions(
     if skip_rest_contacts and sub.collisionPairs:
         data = pin.GeometryData(sub)
         pin.computeCollisions(model, model.createData(), sub, data, held_configuration(model, chain), False)
-        rest = [cp for cp, r in zip(sub.collisionPairs, data.collisionResults) if r.isCollision()]
-        for cp in rest:
-            sub.removeCollisionPair(cp)
-        names = [f"{sub.geometryObjects[cp.first].name}-{sub.geometryObjects[cp.second].name}" for cp in rest]
-        if names:
-            logger.info(
-                "chain %r: not testing pairs in collision at the neutral pose: %s", chain.name, ", ".join(names)
-            )
+        hit = [(cp.first, cp.second) for cp, r in zip(sub.collisionPairs, data.collisionResults) if r.isCollision()]
+        drop_link_pairs(sub, hit, f"chain {chain.name!r}")
     if not sub.collisionPairs:
         logger.info("chain %r: no pair of its links to test for collisions (%s)", chain.name, mode)
         return None

@@ -19,7 +19,9 @@
   <material name="hd_tip"><color rgba="0.80 0.25 0.20 1"/></material>
 
   <!-- A link with a joint sphere at its origin and a bone (cylinder) from its
-       origin to the point (x, y, z) of the next joint, given in this link's frame. -->
+       origin to the point (x, y, z) of the next joint, given in this link's frame.
+       With collision_radius > 0 the bone's collision geometry is a capsule of that radius:
+       a cylinder and a sphere at each end (URDF has no capsule). -->
   <xacro:macro name="hd_link" params="name x y z radius sphere_radius">
     <xacro:property name="seg_len" value="${sqrt(x*x + y*y + z*z)}"/>
     <link name="${name}">
@@ -36,6 +38,15 @@
           <material name="hd_bone"/>
         </visual>
       </xacro:if>
+      </xacro:if>
+      <xacro:if value="${float('$(arg collision_radius)') > 0 and seg_len > 1e-9}">
+        <xacro:property name="rc" value="${float('$(arg collision_radius)')}"/>
+        <collision>
+          <origin xyz="${x/2} ${y/2} ${z/2}" rpy="0 ${atan2(sqrt(x*x + y*y), z)} ${atan2(y, x)}"/>
+          <geometry><cylinder radius="${rc}" length="${seg_len}"/></geometry>
+        </collision>
+        <collision><origin xyz="0 0 0"/><geometry><sphere radius="${rc}"/></geometry></collision>
+        <collision><origin xyz="${x} ${y} ${z}"/><geometry><sphere radius="${rc}"/></geometry></collision>
       </xacro:if>
     </link>
   </xacro:macro>

@@ -24,6 +24,9 @@
   <xacro:arg name="link_radius" default="0.018"/>
   <xacro:arg name="joint_radius" default="0.026"/>
   <xacro:arg name="palm_thickness" default="0.06"/>
+  <!-- Collision geometry (off at 0): a capsule of this radius per phalanx, and the palm plate
+       as a box (palm_thickness thick). -->
+  <xacro:arg name="collision_radius" default="0"/>
 
   <xacro:arg name="thumb_a0" default="0.10"/>
   <xacro:arg name="thumb_a1" default="0.10"/>
@@ -136,6 +139,12 @@
       <geometry><box size="${fd} ${float('$(arg palm_thickness)')} ${z_hi - z_lo + 2*r_joint}"/></geometry>
       <material name="hd_palm"/>
     </visual>
+    </xacro:if>
+    <xacro:if value="${float('$(arg collision_radius)') > 0}">
+    <collision>
+      <origin xyz="${fd/2} 0 ${(z_lo + z_hi)/2}" rpy="0 0 0"/>
+      <geometry><box size="${fd} ${float('$(arg palm_thickness)')} ${z_hi - z_lo + 2*r_joint}"/></geometry>
+    </collision>
     </xacro:if>
   </link>
 
