@@ -160,6 +160,11 @@ def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> Ch
             link_of[i] = len(links)
             links.append((where[int(g.parentJoint)], g.placement.act(a), g.placement.act(b), r))
 
+    for i in list(link_of):  # a stand-in within another of its link adds nothing (a bone's end spheres)
+        if any(j != i and objects[j].parentFrame == objects[i].parentFrame and _within(links[link_of[i]],
+               links[link_of[j]]) for j in link_of):  # fmt: skip
+            del link_of[i]
+
     def shape(i: int) -> tuple[Any, Any]:
         if i in box_of_obj:
             return box_shape(*boxes[box_of_obj[i]])
@@ -167,7 +172,9 @@ def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> Ch
         joint = base if k == PALM else base.actInv(data.oMi[chain.path[k].joint_id])
         return capsule_shape(joint.act(a), joint.act(b), r)
 
-    pairs = [(cp.first, cp.second) if cp.first in link_of else (cp.second, cp.first) for cp in geom.collisionPairs]
+    kept = set(link_of) | set(box_of_obj)
+    pairs = [(cp.first, cp.second) if cp.first in link_of else (cp.second, cp.first) for cp in geom.collisionPairs
+             if cp.first in kept and cp.second in kept]  # fmt: skip
     touching = {frozenset((objects[i].parentFrame, objects[j].parentFrame))
                 for i, j in pairs if coal_distance(shape(i), shape(j)) <= 0.0}  # fmt: skip
     link_pairs, palm_pairs = [], []
@@ -179,6 +186,17 @@ def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> Ch
         else:
             palm_pairs.append((link_of[i], box_of_obj[j]))
     return ChainCapsules(tuple(links), tuple(boxes), tuple(link_pairs), tuple(palm_pairs))
+
+
+def _within(inner: tuple[int, np.ndarray, np.ndarray, float], outer: tuple[int, np.ndarray, np.ndarray, float]) -> bool:
+    """Whether capsule ``inner`` lies within capsule ``outer`` (both (joint, a, b, r), same frame)."""
+    _, a, b, r = outer
+    d = b - a
+    for p in inner[1:3]:
+        t = 0.0 if not d @ d else float(np.clip((p - a) @ d / (d @ d), 0.0, 1.0))
+        if np.linalg.norm(p - (a + t * d)) + inner[3] > r + 1e-12:
+            return False
+    return bool(inner[0] == outer[0])
 
 
 def capsule_shape(a: np.ndarray, b: np.ndarray, r: float) -> tuple[Any, Any]:

@@ -206,6 +206,20 @@ def held_configuration(model: PinModel, chain: Chain) -> np.ndarray:
     return q
 
 
+#: coal's GJK tolerance here: its default (1e-6) misjudges near-tangent convex pairs (one in 1e5 configurations).
+GJK_TOLERANCE = 1e-10
+
+
+def geometry_data(geometry: GeometryModel) -> Any:
+    """Pinocchio's geometry data of ``geometry``, its collision requests at :data:`GJK_TOLERANCE`."""
+    import pinocchio as pin
+
+    data = pin.GeometryData(geometry)
+    for request in data.collisionRequests:
+        request.gjk_tolerance = GJK_TOLERANCE
+    return data
+
+
 def drop_link_pairs(geometry: GeometryModel, touching: Sequence[tuple[int, int]], what: str) -> None:
     """Remove every pair of ``geometry`` between two links (bodies) that ``touching`` object pairs join."""
     import pinocchio as pin
@@ -245,7 +259,7 @@ def chain_collisions(
             if i < j and b - a > 1 and (a == 0 or mode == "self") and (i, j) not in hand_geometry.excluded:
                 sub.addCollisionPair(pin.CollisionPair(kept[i], kept[j]))
     if skip_rest_contacts and sub.collisionPairs:
-        data = pin.GeometryData(sub)
+        data = geometry_data(sub)
         pin.computeCollisions(model, model.createData(), sub, data, held_configuration(model, chain), False)
         hit = [(cp.first, cp.second) for cp, r in zip(sub.collisionPairs, data.collisionResults) if r.isCollision()]
         drop_link_pairs(sub, hit, f"chain {chain.name!r}")
@@ -261,7 +275,7 @@ def collision_free(model: PinModel, chain: Chain, grid: JointGrid, tested: Chain
 
     import pinocchio as pin
 
-    data, gdata = model.createData(), pin.GeometryData(tested.geometry)
+    data, gdata = model.createData(), geometry_data(tested.geometry)
     q = held_configuration(model, chain)
     jms = [model.joints[p.joint_id] for p in chain.path]
     free = np.empty(grid.size, dtype=bool)

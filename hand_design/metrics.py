@@ -145,7 +145,7 @@ def evaluate_chain(
         raise InvalidParameterError(f"grid has {len(grid.values)} joints, chain {c.name!r} has {c.dof}", name="grid")
     mode = sampling.collisions
     tested = None if mode == "none" else chain_collisions(hand.geometry(), hand.model, c, mode)
-    invariance = sampling.first_joint_invariance and tested is None  # joint 0 moves the chain against the palm
+    invariance = sampling.first_joint_invariance
     w_grid = _manipulability_grid(c, grid, invariance)
     sens_grid = grid if sensitivity_grid is None else sensitivity_grid
     grids = EngineGrids(

@@ -107,17 +107,22 @@ def run_split(
         bins=options.bins if chain.pad_normal is not None else None,
     )  # fmt: skip
     voxels(kin, acc, options.eps, keep)
-    w_grid = grids.manipulability
+    w_grid, w_keep = grids.manipulability, keep
     if w_grid is grids.positions:
         w_kin = kin
-    elif keep is not None:  # pragma: no cover - the first-joint invariance is off with collisions
-        raise ModelError("collisions need W on the position grid")
     else:  # the first joint held at its first sample: share kin's inner part when the split allows
         first = w_grid.values[0].size == 1 and w_grid.values[0][0] == kin.grid.values[0][0]
         view = kin.first_sample() if first else None
+        if keep is not None and view is not None:  # each point weighted by its free first-joint samples
+            w_keep = keep.reshape(kin.grid.shape[0], -1, keep.shape[1]).sum(axis=0, dtype=np.float64)
+        elif keep is not None:
+            view, w_grid = kin, grids.positions
         w_kin = ChainKinematics(model, chain, w_grid, memory_budget=budget) if view is None else view
-    shared = grids.sensitivity_on_manipulability or grids.sensitivity is w_grid
-    w_sum, s_sum = sums(w_kin, r, chain.distal, True, shared, keep)
+    if keep is None:
+        shared = grids.sensitivity_on_manipulability or grids.sensitivity is w_grid
+    else:  # s, invariant to the first joint too, shares the weights only on the position grid itself
+        shared = grids.sensitivity is grids.positions
+    w_sum, s_sum = sums(w_kin, r, chain.distal, True, shared, w_keep)
     s_grid = w_grid if shared else grids.sensitivity  # the grid s is averaged over
     s_count = count
     if not shared:

@@ -107,59 +107,100 @@ def seg_box2(p, q, centre, rot, half, w):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _place(r, t, v, out):
-    """``out = r @ v + t``."""
+def _unplace(r, t, v, out):
+    """``out = r^T (v - t)``."""
     for k in range(3):
-        out[k] = r[k, 0] * v[0] + r[k, 1] * v[1] + r[k, 2] * v[2] + t[k]
+        out[k] = r[0, k] * (v[0] - t[0]) + r[1, k] * (v[1] - t[1]) + r[2, k] * (v[2] - t[2])
+
+
+#: Inner points per bounding sphere: a block whose spheres reach nothing at a placement skips its points' tests.
+BLOCK = 32
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _row(b, rot, trans, ie, ir, rho, oe, orad, bc, br, bh, ii_ok, io, oo, pi, po, keep):
+def _row(b, rot, trans, ie, ir, centres, radii, oe, orad, bc, br, bh, ii_ok, io, oo, pi, po, keep):
     """``keep[b, :]`` for outer placement ``b`` (see :func:`collision_keep_parallel`)."""
     w = np.empty((3, 3))
-    p = np.empty(3)
-    q = np.empty(3)
     for k in range(oo.shape[0]):
         i, j = oo[k, 0], oo[k, 1]
-        if seg_seg2(oe[i, b, 0], oe[i, b, 1], oe[j, b, 0], oe[j, b, 1], w) < (orad[i] + orad[j]) ** 2:
+        if seg_seg2(oe[i, b, 0], oe[i, b, 1], oe[j, b, 0], oe[j, b, 1], w) <= (orad[i] + orad[j]) ** 2:
             keep[b, :] = 0
             return
     for k in range(po.shape[0]):
         i, j = po[k, 0], po[k, 1]
-        if seg_box2(oe[i, b, 0], oe[i, b, 1], bc[j], br[j], bh[j], w) < orad[i] ** 2:
+        if seg_box2(oe[i, b, 0], oe[i, b, 1], bc[j], br[j], bh[j], w) <= orad[i] ** 2:
             keep[b, :] = 0
             return
     t = trans[b]
     r = rot[b]
-    near_p = np.zeros(pi.shape[0], np.bool_)  # pairs an inner capsule can reach at this placement
-    for k in range(pi.shape[0]):
-        near_p[k] = seg_box2(t, t, bc[pi[k, 1]], br[pi[k, 1]], bh[pi[k, 1]], w) < rho[pi[k, 0]] ** 2
+    # everything in frame F at this placement: the inner capsules and their bounds are there already
+    seg_f = np.empty((oe.shape[0], 2, 3))
+    for j in range(oe.shape[0]):
+        for e in range(2):
+            _unplace(r, t, oe[j, b, e], seg_f[j, e])
+    box_c = np.empty((bc.shape[0], 3))
+    box_r = np.empty((bc.shape[0], 3, 3))
+    for j in range(bc.shape[0]):
+        _unplace(r, t, bc[j], box_c[j])
+        for x in range(3):
+            for y in range(3):
+                box_r[j, x, y] = r[0, x] * br[j, 0, y] + r[1, x] * br[j, 1, y] + r[2, x] * br[j, 2, y]
+    near_p = np.zeros(pi.shape[0], np.bool_)  # the pairs a block's bounding spheres reach at this placement
     near_o = np.zeros(io.shape[0], np.bool_)
-    for k in range(io.shape[0]):
-        i, j = io[k, 0], io[k, 1]
-        near_o[k] = seg_seg2(t, t, oe[j, b, 0], oe[j, b, 1], w) < (rho[i] + orad[j]) ** 2
-    any_near = near_p.any() or near_o.any()
-    for n in range(ie.shape[1]):
-        ok = ii_ok[n]
-        if ok and any_near:
-            for k in range(pi.shape[0]):
-                if near_p[k]:
+    n_in = ie.shape[1]
+    for blk in range(centres.shape[1]):
+        lo, hi = blk * BLOCK, min(n_in, (blk + 1) * BLOCK)
+        any_near = False
+        for k in range(pi.shape[0]):
+            i, j = pi[k, 0], pi[k, 1]
+            c = centres[i, blk]
+            near_p[k] = seg_box2(c, c, box_c[j], box_r[j], bh[j], w) <= radii[i, blk] ** 2
+            any_near |= near_p[k]
+        for k in range(io.shape[0]):
+            i, j = io[k, 0], io[k, 1]
+            c = centres[i, blk]
+            near_o[k] = seg_seg2(c, c, seg_f[j, 0], seg_f[j, 1], w) <= (radii[i, blk] + orad[j]) ** 2
+            any_near |= near_o[k]
+        for n in range(lo, hi):
+            ok = ii_ok[n]
+            if ok and any_near:
+                for k in range(pi.shape[0]):
                     i, j = pi[k, 0], pi[k, 1]
-                    _place(r, t, ie[i, n, 0], p)
-                    _place(r, t, ie[i, n, 1], q)
-                    if seg_box2(p, q, bc[j], br[j], bh[j], w) < ir[i] ** 2:
+                    if near_p[k] and seg_box2(ie[i, n, 0], ie[i, n, 1], box_c[j], box_r[j], bh[j], w) <= ir[i] ** 2:
                         ok = 0
                         break
-            if ok:
-                for k in range(io.shape[0]):
-                    if near_o[k]:
+                if ok:
+                    for k in range(io.shape[0]):
                         i, j = io[k, 0], io[k, 1]
-                        _place(r, t, ie[i, n, 0], p)
-                        _place(r, t, ie[i, n, 1], q)
-                        if seg_seg2(p, q, oe[j, b, 0], oe[j, b, 1], w) < (ir[i] + orad[j]) ** 2:
+                        if (
+                            near_o[k]
+                            and seg_seg2(ie[i, n, 0], ie[i, n, 1], seg_f[j, 0], seg_f[j, 1], w)
+                            <= (ir[i] + orad[j]) ** 2
+                        ):
                             ok = 0
                             break
-        keep[b, n] = ok
+            keep[b, n] = ok
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _bounds(ie, ir):
+    """Bounding spheres (centres (L, K, 3), radii (L, K)) of each inner capsule over blocks of :data:`BLOCK` points."""
+    count = (ie.shape[1] + BLOCK - 1) // BLOCK
+    centres = np.zeros((ie.shape[0], count, 3))
+    radii = np.zeros((ie.shape[0], count))
+    for i in range(ie.shape[0]):
+        for blk in range(count):
+            lo, hi = blk * BLOCK, min(ie.shape[1], (blk + 1) * BLOCK)
+            for n in range(lo, hi):
+                for e in range(2):
+                    centres[i, blk] += ie[i, n, e]
+            centres[i, blk] /= 2 * (hi - lo)
+            for n in range(lo, hi):
+                for e in range(2):
+                    d = ie[i, n, e] - centres[i, blk]
+                    radii[i, blk] = max(radii[i, blk], np.sqrt(_dot(d, d)))
+            radii[i, blk] += ir[i]
+    return centres, radii
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -170,21 +211,10 @@ def _inner_ok(ie, ir, ii):
     for n in range(ie.shape[1]):
         for k in range(ii.shape[0]):
             i, j = ii[k, 0], ii[k, 1]
-            if seg_seg2(ie[i, n, 0], ie[i, n, 1], ie[j, n, 0], ie[j, n, 1], w) < (ir[i] + ir[j]) ** 2:
+            if seg_seg2(ie[i, n, 0], ie[i, n, 1], ie[j, n, 0], ie[j, n, 1], w) <= (ir[i] + ir[j]) ** 2:
                 ok[n] = 0
                 break
     return ok
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _reach(ie, ir):
-    """Reach of each inner capsule about the origin of frame F (its radius included)."""
-    rho = np.zeros(ie.shape[0])
-    for i in range(ie.shape[0]):
-        for n in range(ie.shape[1]):
-            for e in range(2):
-                rho[i] = max(rho[i], np.sqrt(_dot(ie[i, n, e], ie[i, n, e])) + ir[i])
-    return rho
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
@@ -196,15 +226,15 @@ def collision_keep_parallel(rot, trans, ie, ir, oe, orad, bc, br, bh, ii, io, oo
     (outer, outer), ``pi`` (inner, box), ``po`` (outer, box), each (K, 2) int64.
     """
     ii_ok = _inner_ok(ie, ir, ii)
-    rho = _reach(ie, ir)
+    centres, radii = _bounds(ie, ir)
     for b in nb.prange(rot.shape[0]):
-        _row(b, rot, trans, ie, ir, rho, oe, orad, bc, br, bh, ii_ok, io, oo, pi, po, keep)
+        _row(b, rot, trans, ie, ir, centres, radii, oe, orad, bc, br, bh, ii_ok, io, oo, pi, po, keep)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def collision_keep_serial(rot, trans, ie, ir, oe, orad, bc, br, bh, ii, io, oo, pi, po, keep):
     """:func:`collision_keep_parallel` on the calling thread."""
     ii_ok = _inner_ok(ie, ir, ii)
-    rho = _reach(ie, ir)
+    centres, radii = _bounds(ie, ir)
     for b in range(rot.shape[0]):
-        _row(b, rot, trans, ie, ir, rho, oe, orad, bc, br, bh, ii_ok, io, oo, pi, po, keep)
+        _row(b, rot, trans, ie, ir, centres, radii, oe, orad, bc, br, bh, ii_ok, io, oo, pi, po, keep)

@@ -91,7 +91,7 @@ def _measure(jac, m, rank):
 def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, keep, masked):
     """Sums over the inner points of outer placement ``b``: (sum of the measure, sum of the distal norm).
 
-    ``masked``: only over the points with ``keep[b, n] != 0``.
+    ``masked``: only over the points with ``keep[b, n] != 0``, each weighted by it.
     """
     m = jac.shape[0]
     c = inner_cols.shape[1]
@@ -101,8 +101,11 @@ def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, dist
     sw, cw = 0.0, 0.0
     ss, cs = 0.0, 0.0
     for n in range(inner_pts.shape[0]):
-        if masked and keep[b, n] == 0:
-            continue
+        weight = 1.0
+        if masked:
+            weight = keep[b, n]
+            if weight == 0:
+                continue
         px, py, pz = inner_pts[n, 0], inner_pts[n, 1], inner_pts[n, 2]
         for q in range(k):
             jac[q, 0] = 0.0
@@ -120,10 +123,10 @@ def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, dist
             jac[k + q, 1] = inner_cols[n, q, 1]
             jac[k + q, 2] = inner_cols[n, q, 2]
         if want_w:
-            sw, cw = _add(sw, cw, _measure(jac, m, rank))
+            sw, cw = _add(sw, cw, _measure(jac, m, rank) * weight)
         if want_s:
             dx, dy, dz = jac[distal, 0], jac[distal, 1], jac[distal, 2]
-            ss, cs = _add(ss, cs, np.sqrt(dx * dx + dy * dy + dz * dz))
+            ss, cs = _add(ss, cs, np.sqrt(dx * dx + dy * dy + dz * dz) * weight)
     return sw + cw, ss + cs
 
 
