@@ -8,6 +8,7 @@ otherwise). The stand-ins can only add collisions. See docs/method.md, "Collisio
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -20,6 +21,8 @@ from .exceptions import ModelError
 from .kinematics import ChainKinematics
 from .split_parts import _axis_index, outer_part, shared_inner_part
 from .typed import PinModel
+
+logger = logging.getLogger(__name__)
 
 
 def _vertices(shape: Any) -> np.ndarray:
@@ -160,6 +163,13 @@ def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> Ch
             link_of[i] = len(links)
             links.append((where[int(g.parentJoint)], g.placement.act(a), g.placement.act(b), r))
 
+    approximate = sorted({model.frames[objects[i].parentFrame].name for i in link_of
+                          if type(objects[i].geometry).__name__ not in ROUND})  # fmt: skip
+    if approximate:
+        logger.warning(
+            "chain %r: the compiled engine tests enclosing capsules for the links %s (they only add collisions); "
+            "engine 'reference' tests their exact geometry", chain.name, ", ".join(approximate),
+        )  # fmt: skip
     for i in list(link_of):  # a stand-in within another of its link adds nothing (a bone's end spheres)
         if any(j != i and objects[j].parentFrame == objects[i].parentFrame and _within(links[link_of[i]],
                links[link_of[j]]) for j in link_of):  # fmt: skip

@@ -267,3 +267,21 @@ def test_capsule_and_box_distances_against_coal():
             assert math.sqrt(seg_box2(p1, q1, centre, rot, half, w)) - r1 == pytest.approx(gap, abs=1e-9)
         else:
             assert seg_box2(p1, q1, centre, rot, half, w) <= (r1 + 1e-9) ** 2
+
+
+@pytest.mark.parametrize("tip", ["thumb_tip", "index_tip"])
+def test_paper_template_capsules_compiled_equals_reference(tip):
+    """The template's capsules (a cylinder and its end spheres) and palm box: the two engines agree exactly."""
+    from pathlib import Path
+
+    from hand_design.sources.load import HandSource
+
+    template = Path(__file__).parent.parent / "urdf_templates" / "hand.urdf.xacro"
+    hand = HandModel.load(HandSource(template, {"collision_radius": 0.018}))
+    kw = dict(step=math.radians(15), voxel_size=0.05, collisions="self")
+    exact = evaluate_tips(hand, [tip], engine="reference", **kw).chains[tip]
+    fast = evaluate_tips(hand, [tip], engine="compiled", **kw).chains[tip]
+    assert 0 < fast.n_configurations == exact.n_configurations < fast.n_configurations / fast.collision_free_fraction
+    assert fast.voxels == exact.voxels
+    assert fast.manipulability == pytest.approx(exact.manipulability, rel=1e-12)
+    assert fast.sensitivity == pytest.approx(exact.sensitivity, rel=1e-12)

@@ -1,0 +1,90 @@
+"""Benchmark collision-free workspaces: the compiled engine with ``self`` collisions against its two baselines.
+
+On the paper template with capsules (``collision_radius`` 0.018, the link radius) it times, medians of
+``--repeat`` runs of ``evaluate_chain``:
+
+- the thumb at ``--step`` (default 5 deg) without collisions, and with ``self`` collisions (target: at most 3x);
+- the thumb at ``--ref-step`` (default 10 deg) with ``self`` collisions in the compiled engine, and a bare
+  Pinocchio + coal loop on the same grid (``computeCollisions`` per configuration, what a user would write: the
+  reference engine's mask, without its kinematics), timed on up to ``--sample`` configurations and scaled
+  (target: the compiled engine at least 50x faster).
+
+    python benchmarks/bench_collisions.py [--repeat 5] [--step 5] [--ref-step 10] [--sample 20000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import statistics
+import time
+from pathlib import Path
+
+import pinocchio as pin
+
+from hand_design import HandModel
+from hand_design.collisions import chain_collisions, geometry_data
+from hand_design.grid import JointGrid
+from hand_design.metrics import evaluate_chain
+from hand_design.sampling import Sampling
+from hand_design.sources.load import HandSource
+
+TEMPLATE = Path(__file__).parent.parent / "urdf_templates" / "hand.urdf.xacro"
+
+
+def _median(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _coal_loop_seconds(hand: HandModel, chain, grid: JointGrid, sample: int) -> float:
+    """Seconds per configuration of a bare per-configuration Pinocchio + coal collision loop."""
+    tested = chain_collisions(hand.geometry(), hand.model, chain, "self")
+    model, geom = hand.model, tested.geometry
+    data, gdata = model.createData(), geometry_data(geom)
+    q = pin.neutral(model)
+    idx = [(int(model.joints[p.joint_id].idx_q), p.axis) for p in chain.path]
+    n = min(sample, grid.size)
+    t0 = time.perf_counter()
+    for values in itertools.islice(itertools.product(*grid.values), n):
+        for i, a in idx:
+            q[i] = values[a]
+        pin.computeCollisions(model, data, geom, gdata, q, True)
+    return (time.perf_counter() - t0) / n
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--step", type=float, default=5.0)
+    ap.add_argument("--ref-step", type=float, default=10.0)
+    ap.add_argument("--sample", type=int, default=20_000)
+    args = ap.parse_args()
+    hand = HandModel.load(HandSource(TEMPLATE, {"collision_radius": 0.018}))
+    chain = hand.make_chain("thumb", "thumb_tip")
+
+    def run(step: float, mode: str) -> float:
+        sampling = Sampling(step=math.radians(step), voxel_size=0.05, collisions=mode, engine="compiled")
+        evaluate_chain(hand, chain, sampling)  # compile and warm the caches
+        return _median(lambda: evaluate_chain(hand, chain, sampling), args.repeat)
+
+    free, coll = run(args.step, "none"), run(args.step, "self")
+    size = JointGrid.for_chain(chain, math.radians(args.step)).size
+    print(f"thumb at {args.step:g} deg ({size} configurations), medians of {args.repeat}:")
+    print(f"  no collisions      {free:9.3f} s")
+    print(f"  self collisions    {coll:9.3f} s   ratio {coll / free:6.1f}x   (target <= 3x)")
+    grid = JointGrid.for_chain(chain, math.radians(args.ref_step))
+    compiled = run(args.ref_step, "self")
+    coal = _coal_loop_seconds(hand, chain, grid, args.sample) * grid.size
+    print(f"thumb at {args.ref_step:g} deg ({grid.size} configurations):")
+    print(f"  compiled, self     {compiled:9.3f} s")
+    print(f"  coal loop (mask)   {coal:9.3f} s   ratio {coal / compiled:6.1f}x   (target >= 50x)")
+
+
+if __name__ == "__main__":
+    main()
