@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..chain import Chain
+from ..collisions import chain_collisions
+from ..engines.compiled import collision_keep
 from ..exceptions import InvalidParameterError
 from ..hand_metrics import ChainEvaluation, evaluate_chains
 from ..hand_parameters import HandParameters
@@ -114,16 +116,24 @@ def opposable_voxels(thumb: VoxelSet, finger: VoxelSet, theta: float) -> VoxelSe
     return VoxelSet(keys[keep], thumb.voxel_size)
 
 
-def _subsample(kin: ChainKinematics, count: int, rng: np.random.Generator) -> np.ndarray:
-    """About ``count`` tip positions drawn uniformly from the grid of ``kin`` (at least one; inside its bands)."""
+def _subsample(
+    kin: ChainKinematics, count: int, rng: np.random.Generator, free: np.ndarray | None = None
+) -> np.ndarray:
+    """About ``count`` tip positions drawn uniformly from the grid of ``kin`` (at least one; inside its bands, and
+    where ``free`` (outer placements, inner points), the collision-free configurations, is nonzero).
+    """  # noqa: D205
     keep = kin.chain.keep(kin.grid.values)
     if keep is not None:
         kept = np.flatnonzero(keep)
         return kin.forward(kin.grid.unravel(rng.choice(kept, size=min(count, len(kept)), replace=False)))[0]
-    fraction = min(1.0, count / kin.grid.size)
+    total = kin.grid.size if free is None else max(1, int(np.count_nonzero(free)))
+    fraction = min(1.0, count / total)
     parts = []
     first = None
-    for chunk in kin.iter_positions():
+    chunks = kin.iter_positions()
+    if free is not None:
+        chunks = (c[m] for c, m in zip(chunks, kin.chunk_masks(free)))
+    for chunk in chunks:
         first = chunk[:1] if first is None else first
         share = fraction * len(chunk)
         k = min(len(chunk), int(share) + int(rng.random() < share - int(share)))
@@ -150,8 +160,11 @@ def build_scene(
     visual_urdf: str | None = None,
     package_dirs: Sequence[str] = (),
     missing_meshes: Sequence[str] = (),
+    collisions: str = "none",
 ) -> DesignScene:
     """The scene of any evaluated hand: a cloud per chain, each finger's overlap and opposable voxels.
+
+    ``collisions``: the clouds show only the configurations free of them (the compiled engine's stand-ins).
 
     ``chains`` are every chain shown, the thumb's included, in order, and ``evaluation`` their voxels and grids (each
     cloud subsamples ``points`` of its grid); ``fingers`` are the chains whose overlaps with the ``thumb`` (None: no
@@ -166,15 +179,13 @@ def build_scene(
             raise InvalidParameterError(f"chain {name!r} is not one of the scene's chains {list(chains)}")
     voxels = {name: evaluation.metrics[name].voxels for name in chains}
     grids = evaluation.grids
-    clouds = {  # each chain's subsample from the same seed: a chain's cloud does not depend on the others
-        name: ChainCloud(
-            name,
-            _subsample(ChainKinematics(hand.model, c, grids[name]), points, np.random.default_rng(seed)),
-            grids[name].size,
-            voxels[name],
-        )
-        for name, c in chains.items()
-    }
+    clouds = {}
+    for name, c in chains.items():  # each chain's subsample from the same seed: it does not depend on the others
+        kin = ChainKinematics(hand.model, c, grids[name])
+        tested = None if collisions == "none" else chain_collisions(hand.geometry(), hand.model, c, collisions)
+        free = None if tested is None else collision_keep(hand.model, kin, tested)
+        cloud = _subsample(kin, points, np.random.default_rng(seed), free)
+        clouds[name] = ChainCloud(name, cloud, grids[name].size, voxels[name])
     overlaps: dict[str, VoxelSet] = {}
     opp: dict[str, VoxelSet] = {}
     if thumb is not None:
@@ -221,7 +232,7 @@ def evaluated_scene(
     ev = evaluate_chains(hand, chains, sampling)
     scene = build_scene(
         hand, chains, ev, thumb=spec.thumb, fingers=spec.fingers, q=q, opposition=sampling.opposition,
-        **options,  # type: ignore[arg-type]
+        collisions=sampling.collisions, **options,  # type: ignore[arg-type]
     )  # fmt: skip
     return scene, ev
 
