@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import fnmatch
 import logging
 import os
 import re
+import shutil
+import signal
+import stat
 import sys
 import tempfile
-from collections.abc import Collection, Iterator
+import threading
+from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
 from typing import IO
 
@@ -22,6 +27,64 @@ LOCK_NAME = ".lock"
 _TEMPORARY = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.tmp")
 
 _held: dict[Path, int] = {}  # output folders this process has locked: how many times
+_staged: dict[str, Staging] = {}  # absolute folders whose atomic writes are staged (:func:`staging`)
+#: Prefix of a run's temporary folder (:func:`run_temporary`), followed by its process id and ``_``.
+RUN_PREFIX = "hand_design_run_"
+
+_KINDS = ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+          (stat.S_ISCHR, "a device node"), (stat.S_ISBLK, "a device node"), (stat.S_ISSOCK, "a socket"))  # fmt: skip
+
+
+def _kind(mode: int) -> str:
+    return next((name for test, name in _KINDS if test(mode)), "a file" if stat.S_ISREG(mode) else "a special file")
+
+
+def check_target(path: str | os.PathLike[str]) -> None:
+    """Raise :class:`OutputError` unless ``path`` is missing or a regular file (a link or node is never replaced)."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise OutputError(f"cannot write {os.fspath(path)!r}: {exc.strerror or exc}") from exc
+    if not stat.S_ISREG(mode):
+        raise OutputError(f"{os.fspath(path)!r} is {_kind(mode)}: it is not replaced; remove it or write elsewhere")
+
+
+def _culprit(path: Path) -> str:
+    """Why the folder ``path`` cannot be created: the first of its ancestors that is not a folder, or ''."""
+    for p in reversed((path, *path.parents)):
+        with contextlib.suppress(OSError):
+            mode = os.lstat(p).st_mode
+            if not stat.S_ISDIR(mode) and not (p != path and stat.S_ISLNK(mode) and p.is_dir()):
+                return f"{str(p)!r} is {_kind(mode)}"
+    return ""
+
+
+def output_dir(path: str | os.PathLike[str], *subfolders: str, create: bool = True) -> Path:
+    """Create the output folder ``path`` (and its parents) and its ``subfolders`` (unless not ``create``); return it.
+
+    Each must be (or become) a real folder: a symbolic link, file or special file there is an :class:`OutputError`
+    naming it, never followed. So is a folder that cannot be created or written.
+    """
+    top = Path(path)
+    for d in (top, *(top / s for s in subfolders)):
+        try:
+            mode = os.lstat(d).st_mode
+        except (FileNotFoundError, NotADirectoryError):
+            if d != top and not create:
+                continue
+            try:
+                d.mkdir(parents=d == top)
+            except OSError as exc:
+                why = f"{exc.strerror or exc}" + (f" ({_culprit(d)})" if _culprit(d) else "")
+                raise OutputError(f"cannot create the folder {str(d)!r}: {why}") from exc
+            continue
+        if not stat.S_ISDIR(mode):
+            raise OutputError(f"{str(d)!r} is {_kind(mode)}, not a folder: remove it or write elsewhere")
+    if not os.access(top, os.W_OK | os.X_OK):
+        raise OutputError(f"folder {str(top)!r} is not writable")
+    return top
 
 
 @contextlib.contextmanager
@@ -32,6 +95,10 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", *, durable: bool 
     """
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
+    check_target(target)
+    staged = _staged.get(os.path.abspath(directory))
+    if staged is not None:  # written beside its target, renamed into place by Staging.commit
+        target = directory / f".{target.name}.{staged.token}.tmp"
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     except OSError as exc:
@@ -70,7 +137,9 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, *, durable: bo
 def temporary_target(name: str) -> str | None:
     """The file name whose :func:`atomic_open` temporary file is called ``name``, or None."""
     m = _TEMPORARY.fullmatch(name)
-    return None if m is None else m.group("name")
+    if m is None:
+        return None
+    return temporary_target(m.group("name")) or m.group("name")  # a staged file's own temporary file
 
 
 def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str] | None = None) -> list[Path]:
@@ -81,10 +150,13 @@ def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str]
     """
     d = Path(directory)
     removed = []
+    staged = _staged.get(os.path.abspath(d))
     with contextlib.suppress(FileNotFoundError, NotADirectoryError):
         for entry in sorted(os.scandir(d), key=lambda e: e.name):
             target = temporary_target(entry.name)
             keep = target is not None and (targets is None or any(fnmatch.fnmatchcase(target, t) for t in targets))
+            if staged is not None and entry.name.endswith(f".{staged.token}.tmp"):  # this run's, staged
+                continue
             if keep and entry.is_file(follow_symlinks=False):
                 remove_file(d / entry.name)
                 removed.append(d / entry.name)
@@ -116,11 +188,14 @@ def output_lock(directory: str | os.PathLike[str]) -> Iterator[Path]:
         finally:
             _held[key] -= 1
         return
+    check_target(path)
     try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK, 0o666)
     except OSError as exc:
         raise OutputError(f"cannot create the lock file {str(path)!r}: {exc.strerror or exc}") from exc
     try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise OutputError(f"the lock file {str(path)!r} is not a regular file: remove it")
         _flock(fd, path, d)
         _held[key] = 1
         try:
@@ -150,9 +225,174 @@ def _flock(fd: int, path: Path, directory: Path) -> None:
 
 
 def read_bounded(path: str | os.PathLike[str], limit: int) -> bytes:
-    """The bytes of ``path`` (at most ``limit + 1`` read); OSError if unreadable, InvalidParameterError if longer."""
-    with open(path, "rb") as fh:
+    """The bytes of the regular file ``path`` (at most ``limit + 1`` read).
+
+    OSError if unreadable or not a regular file (a FIFO, device or folder: never waited on), InvalidParameterError if
+    longer than ``limit``.
+    """
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    with os.fdopen(fd, "rb") as fh:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise OSError(errno.EINVAL, f"not a regular file ({_kind(mode)})", os.fspath(path))
         data = fh.read(limit + 1)
     if len(data) > limit:
         raise InvalidParameterError(f"{os.fspath(path)!r} holds more than {limit} bytes", name="path", value=path)
     return data
+
+
+class Staging:
+    """One run's outputs in ``folders``, staged: see :func:`staging`."""
+
+    def __init__(self, folders: Iterable[str | os.PathLike[str]]) -> None:
+        self.folders = [Path(f) for f in folders]
+        self.token = os.urandom(6).hex()[:8]
+
+    def staged(self) -> list[tuple[Path, Path]]:
+        """The staged files and their targets, sorted."""
+        pattern = re.compile(rf"\.(?P<name>.+)\.{self.token}\.tmp")
+        found = []
+        for d in self.folders:
+            with contextlib.suppress(FileNotFoundError, NotADirectoryError):
+                found += [(d / n, d / m["name"]) for n in sorted(os.listdir(d)) if (m := pattern.fullmatch(n))]
+        return found
+
+    def commit(self, remove: Iterable[Path] = (), last: str = "summary.json") -> list[Path]:
+        """Remove the old ``last`` and the stale outputs ``remove``, move every staged file into place, ``last`` last.
+
+        SIGINT and SIGTERM wait until it is done. Returns the targets; OutputError when one cannot be written.
+        """
+        pairs = sorted(self.staged(), key=lambda p: p[1].name == last)
+        for _, target in pairs:
+            check_target(target)
+        with _signals_held():
+            for p in [*(t for _, t in pairs if t.name == last), *remove]:
+                remove_file(p)
+            for tmp, target in pairs:
+                try:
+                    os.replace(tmp, target)
+                except OSError as exc:
+                    raise OutputError(f"cannot write {str(target)!r}: {exc.strerror or exc}") from exc
+        return [t for _, t in pairs]
+
+    def discard(self) -> None:
+        """Remove every staged file."""
+        for tmp, _ in self.staged():
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+
+
+@contextlib.contextmanager
+def staging(folders: Iterable[str | os.PathLike[str]]) -> Iterator[Staging]:
+    """Stage the block's atomic writes into ``folders`` (not their subfolders): all appear at :meth:`Staging.commit`.
+
+    Each file is written as a temporary file beside its target (``.NAME.<token>.tmp``, swept by
+    :func:`remove_temporary` after a kill); the ones not committed are removed when the block ends. Re-entrant: inside
+    another staging of the first folder, that one is yielded.
+    """
+    keys = [os.path.abspath(f) for f in folders]
+    if keys[0] in _staged:
+        yield _staged[keys[0]]
+        return
+    st = Staging(folders)
+    _staged.update(dict.fromkeys(keys, st))
+    try:
+        yield st
+    finally:
+        for k in keys:
+            _staged.pop(k, None)
+        st.discard()
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM (in the main thread) for the block: they arrive when it ends."""
+    held = threading.current_thread() is threading.main_thread() and hasattr(signal, "pthread_sigmask")
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM}) if held else None
+    try:
+        yield
+    finally:
+        if old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+@contextlib.contextmanager
+def new_output(path: str | os.PathLike[str]) -> Iterator[None]:
+    """Undo the folder ``path`` if the block fails and ``path`` did not exist before it.
+
+    On an error the folder is removed; on an interrupt (SIGINT, SIGTERM) only when nothing but its empty subfolders
+    and lock file are in it (the design cache, if under it, is kept for a resumed run).
+    """
+    fresh = not os.path.lexists(path)
+    try:
+        yield
+    except Exception:
+        if fresh:
+            shutil.rmtree(path, ignore_errors=True)
+        raise
+    except BaseException:
+        if fresh:
+            for d, _, files in os.walk(path, topdown=False):
+                with contextlib.suppress(OSError):
+                    if files == [LOCK_NAME]:
+                        os.unlink(os.path.join(d, LOCK_NAME))
+                    os.rmdir(d)
+        raise
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def remove_dead_runs(base: str | os.PathLike[str]) -> list[Path]:
+    """Remove (and return) the run folders (:func:`run_temporary`) of ours in ``base`` whose process is gone."""
+    removed = []
+    with contextlib.suppress(OSError):
+        for e in os.scandir(base):
+            m = re.fullmatch(rf"{RUN_PREFIX}(\d+)_\w+", e.name)
+            if m and e.is_dir(follow_symlinks=False) and e.stat(follow_symlinks=False).st_uid == os.getuid():
+                if not _alive(int(m[1])):
+                    shutil.rmtree(e.path, ignore_errors=True)
+                    removed.append(Path(e.path))
+    return removed
+
+
+def _sigterm(signum: int, frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
+@contextlib.contextmanager
+def run_temporary() -> Iterator[Path]:
+    """A temporary folder for the block (``TMPDIR``: ours and multiprocessing's go inside), removed when it ends.
+
+    SIGTERM raises SystemExit in the block, so it ends then too; the folders that dead runs (SIGKILL) left are
+    removed first (:func:`remove_dead_runs`).
+    """
+    import multiprocessing.util as mp_util
+
+    base = tempfile.gettempdir()
+    remove_dead_runs(base)
+    d = tempfile.mkdtemp(prefix=f"{RUN_PREFIX}{os.getpid()}_", dir=base)
+    old = tempfile.tempdir, os.environ.get("TMPDIR")
+    tempfile.tempdir, os.environ["TMPDIR"] = d, d
+    main = threading.current_thread() is threading.main_thread()
+    handler = signal.signal(signal.SIGTERM, _sigterm) if main else None
+    try:
+        yield Path(d)
+    finally:
+        if handler is not None:
+            signal.signal(signal.SIGTERM, handler)
+        tempfile.tempdir = old[0]
+        os.environ.pop("TMPDIR") if old[1] is None else os.environ.__setitem__("TMPDIR", old[1])
+        mp_dir = mp_util.process.current_process()._config.get("tempdir")
+        if mp_dir is not None and os.path.abspath(mp_dir).startswith(d + os.sep):  # its own clean-up, now
+            for f in list(mp_util._finalizer_registry.values()):
+                if getattr(f, "_args", ())[1:] == (mp_dir,):
+                    f()
+        shutil.rmtree(d, ignore_errors=True)

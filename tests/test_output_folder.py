@@ -270,7 +270,7 @@ def reduced_result(shared_cache):
 
 
 def test_write_outputs_writes_summary_last_and_removes_it_first(tmp_path, reduced_result, monkeypatch):
-    """summary.json marks a complete set: removed before the outputs are replaced, written after all of them."""
+    """summary.json marks a complete set: the old set stays whole while the new one is staged, summary.json last."""
     from hand_design.study import outputs
 
     order: list[str] = []
@@ -278,8 +278,9 @@ def test_write_outputs_writes_summary_last_and_removes_it_first(tmp_path, reduce
 
     def spy(path, text, **kw):
         order.append(Path(path).name)
-        if Path(path).name == "pareto.csv":
-            assert not (tmp_path / "summary.json").exists()
+        if Path(path).name == "pareto.csv":  # staged: nothing of the new set is visible yet
+            assert json.loads((tmp_path / "summary.json").read_text()) == {"old": True}
+            assert not (tmp_path / "designs.csv").exists()
         real(path, text, **kw)
 
     (tmp_path / "summary.json").write_text('{"old": true}')

@@ -10,6 +10,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
+from .._io import run_temporary
 from ..exceptions import HandDesignError
 from . import design, model, optimise, show, study
 from .common import EXIT_USAGE, PROG, error_line
@@ -43,7 +44,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with run_temporary():  # TMPDIR: removed on every exit (SIGTERM raises SystemExit)
+            return int(args.func(args) or 0)
     except HandDesignError as exc:
         print(error_line(exc), file=sys.stderr)
         return EXIT_USAGE

@@ -11,6 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
+from .._io import check_target, output_dir
 from ..design_sets import FINGER_DESIGN_RULE, FINGER_NORMALISATION_RULE, THUMB_DESIGN_RULE, THUMB_NORMALISATION_RULE
 from ..exceptions import HandDesignError, InvalidParameterError, OutputError
 from ..grid import check_positive, check_step
@@ -224,20 +225,15 @@ def cache_for(args: argparse.Namespace) -> DesignCache:
     return cache
 
 
-def check_output_dir(out: Path) -> None:
-    """Raise :class:`OutputError` unless ``out`` is, or can become, a writable folder."""
-    from ..study.outputs import make_dir
-
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"output {str(out)!r} exists and is not a directory")
-    make_dir(out)
-    if not os.access(out, os.W_OK):
-        raise OutputError(f"output directory {str(out)!r} is not writable")
+def check_output_dir(out: Path, *subfolders: str) -> None:
+    """Create the writable folder ``out`` (:func:`~hand_design._io.output_dir`; ``subfolders``, if any, are folders)."""
+    output_dir(out, *subfolders, create=False)
 
 
 def check_output_file(path: Path) -> None:
     """Raise :class:`OutputError` unless ``path`` can be written (its folder exists, it is no folder)."""
     parent = path.parent if str(path.parent) else type(path)(".")
+    check_target(path)
     if path.is_dir():
         raise OutputError(f"cannot write {str(path)!r}: it is a directory")
     if not parent.is_dir() or not os.access(parent, os.W_OK):

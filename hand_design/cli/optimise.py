@@ -11,7 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .._io import output_lock
+from .._io import new_output, output_lock
 from .common import add_options, cache_for, check_output_dir, setup_logging
 
 if TYPE_CHECKING:
@@ -81,16 +81,17 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
         return 0
     setup_logging(args.quiet)
     out = Path(args.output)
-    cache = cache_for(args)  # an unusable cache folder is an error before the output folder is made
-    check_output_dir(out)
     t0 = time.perf_counter()
-    with output_lock(out):
-        result = run_optimise(config, cache=cache, executor=args.executor, workers=args.workers, quiet=args.quiet)
-        paper = None
-        if not args.no_paper and config.source is None:  # a template's space has no paper optimum to compare
-            study = replace(config.study, cases=(WeightCase("optimise", *config.objective.weights),))
-            paper = run_study(study, cache=cache, executor=args.executor, workers=args.workers, quiet=True)
-        written = write_optimise_outputs(result, out, paper)
+    with new_output(out):  # a run refused (HandDesignError) leaves no folder it made: no lock, no cache entry
+        cache = cache_for(args)
+        check_output_dir(out, "figures")
+        with output_lock(out):
+            result = run_optimise(config, cache=cache, executor=args.executor, workers=args.workers, quiet=args.quiet)
+            paper = None
+            if not args.no_paper and config.source is None:  # a template's space has no paper optimum to compare
+                study = replace(config.study, cases=(WeightCase("optimise", *config.objective.weights),))
+                paper = run_study(study, cache=cache, executor=args.executor, workers=args.workers, quiet=True)
+            written = write_optimise_outputs(result, out, paper)
     if not args.quiet:
         numbers = (result.best.objective, result.search_evaluations, result.stats.computed, result.stats.cached)
         logging.getLogger("hand_design").info(DONE, *numbers, len(written), out, time.perf_counter() - t0)

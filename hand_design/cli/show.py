@@ -106,7 +106,7 @@ def _design_for_case(
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    if args.html is not None:
+    if args.html not in (None, "-"):
         check_output_file(Path(args.html))
     points = parse_int(args.points, "--points", *POINTS_RANGE)
     if args.model is not None:
@@ -210,8 +210,12 @@ def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
             for line in [*lines, *legend_lines(scenes, color_by, scale)]:
                 print(line, file=sys.stderr)
         if args.html is not None:
-            atomic_write_text(args.html, with_legend(vis.static_html(), legend_html(scenes, color_by, scale)))
-            print(f"wrote {args.html}")
+            html = with_legend(vis.static_html(), legend_html(scenes, color_by, scale))
+            if args.html == "-":
+                sys.stdout.write(html)
+            else:
+                atomic_write_text(args.html, html)
+                print(f"wrote {args.html}")
             return 0
         with contextlib.suppress(KeyboardInterrupt):  # the URL line included: a signal may come as soon as it is out
             print(f"meshcat: {server.web_url}  (Ctrl-C to stop)", flush=True)
@@ -265,7 +269,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "by chain)",
     )
     p.add_argument("--results", default="results", metavar="DIR", help="where reproduce wrote summary.json")
-    p.add_argument("--html", metavar="FILE", help="write the scene as a self-contained HTML file and exit")
+    p.add_argument(
+        "--html", metavar="FILE", help="write the scene as a self-contained HTML file (- is stdout) and exit"
+    )
     g = p.add_argument_group(
         "any hand model (the options of evaluate-model; --voxel, --bins and --opposition apply to the paper hand "
         "too, where they default to the config's)"

@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from .._io import atomic_write_text, output_lock, remove_file, remove_temporary
+from .._io import atomic_write_text, new_output, output_lock, remove_temporary, staging
 from ..exceptions import InvalidParameterError
 from .common import add_options, add_study_args, cache_for, check_output_dir, load_config, setup_logging
 
@@ -32,16 +32,17 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     check_table_format(args.table_format)
     setup_logging(args.quiet)
     out = Path(args.output)
-    cache = cache_for(args)  # an unusable cache folder is an error before the output folder is made
-    check_output_dir(out)
     t0 = time.perf_counter()
-    with output_lock(out):  # a second run on this folder is an error until this one ends
-        remove_leftovers(out)
-        where = {"executor": args.executor, "workers": args.workers, "scheduler": args.scheduler}
-        result = run_study(config, cache=cache, **where, quiet=args.quiet, with_resolution=args.resolution)
-        remove_file(out / "summary.json")  # the outputs are being replaced; write_outputs writes it last
-        figures = write_figures(result, out / "figures")
-        written = write_outputs(result, out, figures=figures, cache=cache, table_format=args.table_format)
+    with new_output(out):  # a run refused (HandDesignError) leaves no folder it made
+        cache = cache_for(args)
+        check_output_dir(out, "figures", "urdf")
+        with output_lock(out):  # a second run on this folder is an error until this one ends
+            remove_leftovers(out)
+            where = {"executor": args.executor, "workers": args.workers, "scheduler": args.scheduler}
+            result = run_study(config, cache=cache, **where, quiet=args.quiet, with_resolution=args.resolution)
+            with staging((out, out / "figures", out / "urdf")):  # every file appears at once, at the end
+                figures = write_figures(result, out / "figures")
+                written = write_outputs(result, out, figures=figures, cache=cache, table_format=args.table_format)
     if not args.quiet:
         stats = (time.perf_counter() - t0, result.stats.computed, result.stats.cached)
         done = "wrote %d files to %s in %.1f s (%d designs computed, %d from cache)"
@@ -55,16 +56,17 @@ def _cmd_resolution(args: argparse.Namespace) -> int:
     config = load_config(args)
     setup_logging(args.quiet)
     out = None if args.output is None else Path(args.output)
-    cache = cache_for(args)
-    if out is not None:
-        check_output_dir(out)
-    with contextlib.nullcontext() if out is None else output_lock(out):
+    with contextlib.nullcontext() if out is None else new_output(out):
+        cache = cache_for(args)
         if out is not None:
-            remove_temporary(out, ("resolution.json",))
-        study = resolution_study(config, cache=cache)
-        doc = study.as_dict(config.resolution.tolerance)
-        if out is not None:
-            atomic_write_text(out / "resolution.json", json.dumps(doc, indent=2) + "\n")
+            check_output_dir(out)
+        with contextlib.nullcontext() if out is None else output_lock(out):
+            if out is not None:
+                remove_temporary(out, ("resolution.json",))
+            study = resolution_study(config, cache=cache)
+            doc = study.as_dict(config.resolution.tolerance)
+            if out is not None:
+                atomic_write_text(out / "resolution.json", json.dumps(doc, indent=2) + "\n")
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0

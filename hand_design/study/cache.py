@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import atomic_write_bytes
+from .._io import atomic_write_bytes, output_dir, read_bounded
 from ..exceptions import InvalidParameterError, OutputError
 from ..metrics import ChainMetrics
 from ..voxels import VoxelSet
@@ -126,7 +126,7 @@ class DesignCache:
             return None
         path = self._path(key, kind)
         try:
-            return parse(path.read_bytes())
+            return parse(read_bounded(path, ENTRY_LIMIT))
         except FileNotFoundError:
             return None
         except (OSError, ValueError, KeyError, TypeError, struct.error) as exc:
@@ -139,7 +139,7 @@ class DesignCache:
     def _write(self, key: str, kind: str, data: bytes) -> None:
         if self.directory is not None:
             path = self._path(key, kind)
-            path.parent.mkdir(parents=True, exist_ok=True)
+            output_dir(path.parent.parent, path.parent.name)
             atomic_write_bytes(path, data, durable=False)  # checksummed: no fsync needed
 
     def load(self, key: str) -> tuple[ChainMetrics, ...] | None:
@@ -166,6 +166,9 @@ class DesignCache:
         doc = {"key": key, "sha256": content_key(value), "value": value}
         self._write(key, "small", json.dumps(doc, sort_keys=True).encode())
 
+
+#: Largest cache entry read (bytes); a longer one is corrupt.
+ENTRY_LIMIT = 2**31
 
 #: Environment variable naming the design cache folder (an absolute path).
 CACHE_ENV = "HAND_DESIGN_CACHE"
@@ -234,10 +237,8 @@ def cache_root(
         fix = f"set {CACHE_ENV} to another folder, or {fix}"
     if path.exists() and not path.is_dir():
         raise OutputError(f"{where} exists and is not a directory; {fix}")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create {where}: {exc.strerror or exc}; {fix}") from exc
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise OutputError(f"{where} is not writable; {fix}")
+    try:  # the folder may be a link to a folder; its subfolders may not
+        output_dir(path.resolve() if path.is_dir() else path, "designs", "small", "urdf", "tables")
+    except OutputError as exc:
+        raise OutputError(f"{where}: {exc}; {fix}") from exc
     return DesignCache(path)

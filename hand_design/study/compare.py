@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import fnmatch
 import math
+import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -10,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import atomic_write_text
+from .._io import atomic_write_text, check_target, new_output, output_dir, output_lock, remove_temporary, staging
 from ..exceptions import InvalidParameterError
 from ..grid import JointGrid
 from ..hand_metrics import evaluate_hand
@@ -195,16 +197,35 @@ def compare_hands(
     entries, reference = load_comparison(path)
     entries = with_pad_normals(entries, pad_normals or {})
     out = Path(output)
-    results = []
-    for i, entry in enumerate(entries, 1):
-        results.append(evaluate_entry(entry, bins=bins, opposition=opposition))
-        if progress is not None:
-            progress(f"[{i}/{len(entries)}] {entry.name}: {len(entry.tips)} tips in {results[-1].seconds:.1f} s")
-    out.mkdir(parents=True, exist_ok=True)
-    figures = write_compare_figures(results, out / "figures", reference)
-    atomic_write_text(out / "hands.csv", hands_csv(results))
-    atomic_write_text(out / "report.md", report_md(results, figures, reference))
+    with new_output(out):  # a refused run leaves no folder it made
+        with output_lock(output_dir(out, "figures")):
+            remove_temporary(out, ("hands.csv", "report.md"))
+            remove_temporary(out / "figures", COMPARE_FIGURES)
+            results = []
+            for i, entry in enumerate(entries, 1):
+                results.append(evaluate_entry(entry, bins=bins, opposition=opposition))
+                if progress is not None:
+                    took = results[-1].seconds
+                    progress(f"[{i}/{len(entries)}] {entry.name}: {len(entry.tips)} tips in {took:.1f} s")
+            with staging((out, out / "figures")) as st:  # every file appears at once; old figures removed then
+                figures = write_compare_figures(results, out / "figures", reference)
+                atomic_write_text(out / "hands.csv", hands_csv(results))
+                atomic_write_text(out / "report.md", report_md(results, figures, reference))
+                st.commit(_stale_figures(out / "figures", figures), last="report.md")
     return results
+
+
+#: The figures ``compare`` writes into ``figures/`` (``fnmatch`` patterns).
+COMPARE_FIGURES = ("normalised_metrics.png", "clouds_*.png")
+
+
+def _stale_figures(directory: Path, keep: Sequence[str]) -> list[Path]:
+    """The compare figures in ``directory`` not in ``keep`` (OutputError when one is a link or special file)."""
+    stale = [directory / n for n in sorted(os.listdir(directory)) if n not in keep]
+    stale = [p for p in stale if any(fnmatch.fnmatchcase(p.name, pat) for pat in COMPARE_FIGURES)]
+    for p in stale:
+        check_target(p)
+    return stale
 
 
 #: Normalised metrics drawn as bars: (key, label).

@@ -25,7 +25,7 @@ from .schema import Key, Pair, Table, Triple, parse_toml, positive, read_config_
 
 #: Prefix of a model path inside the example-robot-data package.
 ERD_PREFIX = "example-robot-data:"
-_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+_NAME = re.compile(r"[A-Za-z0-9_.-]{1,64}")
 
 
 @dataclass(frozen=True)
@@ -228,7 +228,7 @@ def _check_names(prefix: str, values: Mapping[str, Any]) -> None:
             f"the model {values['model'].name!r} is no Xacro template (*.xacro); args apply only to templates",
         )
     if not _NAME.fullmatch(values["name"]):
-        raise ConfigError(f"{prefix}.name", f"{values['name']!r} must match [A-Za-z0-9_.-]+")
+        raise ConfigError(f"{prefix}.name", f"{values['name']!r} must match [A-Za-z0-9_.-]{{1,64}}")
 
 
 def read_hand_table(table: Mapping[str, Any], *, prefix: str = "hand", root: Path | str = ".") -> HandEntry:

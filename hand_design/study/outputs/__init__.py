@@ -7,13 +7,23 @@ from __future__ import annotations
 
 import fnmatch
 import hashlib
+import io
 import json
 import os
+import stat
 from collections.abc import Collection
 from pathlib import Path
 
-from ..._io import atomic_open, atomic_write_bytes, atomic_write_text, output_lock, remove_file, remove_temporary
-from ...exceptions import OutputError
+from ..._io import (
+    atomic_open,
+    atomic_write_bytes,
+    atomic_write_text,
+    check_target,
+    output_dir,
+    output_lock,
+    remove_temporary,
+    staging,
+)
 from ...urdf import cached_urdf
 from ..cache import DesignCache
 from ..run import StudyResult
@@ -49,32 +59,33 @@ URDF_PATTERN = "case_*.urdf"
 OTHER_FILES = ("resolution.json",)
 
 
-def make_dir(out: Path) -> None:
-    """Create the folder ``out`` (and its parents), or raise :class:`OutputError`."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create output directory {str(out)!r}: {exc.strerror or exc}") from exc
-
-
 def output_files(output: str | Path) -> list[Path]:
-    """The files in ``output`` with the names a study writes (:data:`TOP_FILES`, figures, URDFs), sorted."""
+    """The files in ``output`` with the names a study writes (:data:`TOP_FILES`, figures, URDFs), sorted.
+
+    OutputError when one of them, or ``figures/`` or ``urdf/``, is a link or a special file (it is never removed).
+    """
     out = Path(output)
     names = [out / n for n in TOP_FILES] + [out / "figures" / n for n in FIGURE_FILES]
     urdf = out / "urdf"
-    if urdf.is_dir():
+    if os.path.lexists(urdf):
+        output_dir(out, "urdf")
         names += [urdf / n for n in os.listdir(urdf) if fnmatch.fnmatchcase(n, URDF_PATTERN)]
-    return sorted(p for p in names if p.is_file() or p.is_symlink())
+    for p in names:
+        check_target(p)
+    return sorted(p for p in names if os.path.lexists(p))
+
+
+def stale(output: str | Path, keep: Collection[str | Path]) -> list[Path]:
+    """The study outputs in ``output`` (:func:`output_files`) not in ``keep``."""
+    kept = {os.path.normpath(os.fspath(p)) for p in keep}
+    return [p for p in output_files(output) if os.path.normpath(os.fspath(p)) not in kept]
 
 
 def remove_stale(output: str | Path, keep: Collection[str | Path]) -> list[Path]:
     """Remove every study output in ``output`` (:func:`output_files`) not in ``keep``; return the files removed."""
-    kept = {os.path.normpath(os.fspath(p)) for p in keep}
-    removed = []
-    for p in output_files(output):
-        if os.path.normpath(os.fspath(p)) not in kept:
-            remove_file(p)
-            removed.append(p)
+    removed = stale(output, keep)
+    for p in removed:
+        os.unlink(p)
     return removed
 
 
@@ -111,6 +122,8 @@ def _write_pairs_csv(result: StudyResult, path: Path, tables: Path | None) -> No
     if tables is not None:
         for hit in tables.glob(f"pairs-{key}-*.csv"):
             try:
+                if not stat.S_ISREG(os.lstat(hit).st_mode) or hit.stat().st_size > TABLE_CACHE_LIMIT:
+                    raise OSError
                 data = hit.read_bytes()
             except OSError:
                 continue
@@ -118,10 +131,11 @@ def _write_pairs_csv(result: StudyResult, path: Path, tables: Path | None) -> No
                 atomic_write_bytes(path, data)
                 return
             hit.unlink(missing_ok=True)
-    with atomic_open(path) as fh:
-        write_pairs_csv(result, fh)
-    if tables is not None and path.stat().st_size <= TABLE_CACHE_LIMIT:
-        data = path.read_bytes()
+    buf = io.StringIO(newline="\n")
+    write_pairs_csv(result, buf)
+    data = buf.getvalue().encode()
+    atomic_write_bytes(path, data)
+    if tables is not None and len(data) <= TABLE_CACHE_LIMIT:
         tables.mkdir(parents=True, exist_ok=True)
         name = f"pairs-{key}-{hashlib.sha256(data).hexdigest()[:16]}.csv"
         atomic_write_bytes(tables / name, data, durable=False)  # checked on reading
@@ -137,7 +151,8 @@ def write_outputs(
 ) -> list[Path]:
     """Write every table, the summary, the optima's URDFs and the report under ``output`` (locked); the paths.
 
-    Outputs of an earlier run that this one does not write are removed first, and so is ``summary.json``.
+    Every file (and the figures written in an enclosing :func:`~hand_design._io.staging`) appears at the end, at once;
+    outputs of an earlier run that this one does not write are removed then, ``summary.json`` first and written last.
 
     ``figures`` (``{title: path relative to output}`` of :func:`write_figures`) are linked from the report, the other
     figures removed (all of them when None); ``cache`` serves the optima's URDFs and ``pairs.csv``. OutputError
@@ -152,27 +167,20 @@ def write_outputs(
         names.append("resolution.csv")
     names += [f"urdf/case_{name}.urdf" for name in urdfs]
     shown = [] if figures is None else [*figures.values(), "figures/manifest.json"]
-    make_dir(out)
-    written: list[Path] = []
 
     def put(name: str, text: str) -> None:
         atomic_write_text(out / name, text)
-        written.append(out / name)
 
-    with output_lock(out):
-        (out / "urdf").mkdir(exist_ok=True)
+    with output_lock(output_dir(out)), staging((out, out / "figures", out / "urdf")) as st:
+        output_dir(out, "figures", "urdf")
         remove_leftovers(out)
-        remove_file(out / "summary.json")
-        remove_stale(out, [out / n for n in (*names, *shown)])
         if table_format == "parquet":
             for name, write in (("designs.parquet", write_designs_parquet), ("pairs.parquet", write_pairs_parquet)):
                 with atomic_open(out / name, "wb") as fh:
                     write(result, fh)
-                written.append(out / name)
         else:
             put("designs.csv", designs_csv(result))
             _write_pairs_csv(result, out / "pairs.csv", None if cache is None else cache.tables_dir)
-            written.append(out / "pairs.csv")
         put("pareto.csv", pareto_csv(result))
         put("weight_map.csv", weight_map_csv(result))
         if result.resolution is not None:
@@ -180,7 +188,8 @@ def write_outputs(
         for name, urdf in urdfs.items():
             put(f"urdf/case_{name}.urdf", urdf)
         put("report.md", report_md(result, figures, table_format=table_format))
-        put("summary.json", json.dumps(summary(result), indent=2) + "\n")  # last: the set is complete
+        put("summary.json", json.dumps(summary(result), indent=2) + "\n")
+        written = st.commit(stale(out, [out / n for n in (*names, *shown)]))  # summary.json last: the set is complete
     return written
 
 
@@ -192,6 +201,7 @@ __all__ = [
     "output_files",
     "remove_leftovers",
     "remove_stale",
+    "stale",
     "write_figures",
     "write_outputs",
 ]

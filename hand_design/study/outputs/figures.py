@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import time
 from collections.abc import Callable
 from pathlib import Path
 
 from ... import __version__
-from ..._io import atomic_write_text
+from ..._io import atomic_write_text, output_dir
 from ..cache import content_key
 from ..run import StudyResult
 from .design_figures import (
@@ -44,16 +45,21 @@ def _draw_all(result: StudyResult, d: Path, jobs: list[FigureJob]) -> None:
 
     The child exits when done or when this process is gone; whatever it did not draw is drawn here.
     """
-    d.mkdir(parents=True, exist_ok=True)
+    output_dir(d.parent, d.name)
     theirs = jobs[1::2] if len(jobs) > 1 and (os.cpu_count() or 1) > 1 and hasattr(os, "fork") else []
     pid = _fork_drawer(result, d, theirs) if theirs else None
-    for job in jobs if pid is None else jobs[0::2]:
-        job[1](result, d / job[2])
-    if pid is not None:
-        _, status = os.waitpid(pid, 0)
-        if status != 0:
-            for job in theirs:
-                job[1](result, d / job[2])
+    try:
+        for job in jobs if pid is None else jobs[0::2]:
+            job[1](result, d / job[2])
+        status = 0 if pid is None else os.waitpid(pid, 0)[1]
+    except BaseException:  # the child writes nothing more
+        if pid is not None:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        raise
+    if status != 0:
+        for job in theirs:
+            job[1](result, d / job[2])
 
 
 def _fork_drawer(result: StudyResult, d: Path, jobs: list[FigureJob]) -> int | None:

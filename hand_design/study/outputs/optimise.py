@@ -8,7 +8,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..._io import atomic_write_text, output_lock, remove_file, remove_temporary
+from ..._io import atomic_write_text, check_target, output_dir, output_lock, remove_temporary, staging
 from ...hand_parameters import DESIGN_PARAMETERS
 from ...params import FINGER_NAMES
 from ...urdf import generate_urdf
@@ -16,7 +16,6 @@ from ..optimise import Evaluation, OptimiseResult
 from ..optimise_evaluator import term_value
 from ..pairs import TERMS
 from ..run import StudyResult
-from . import make_dir
 from .plotting import pyplot, save_png
 from .summary import number
 from .tables import csv_text
@@ -282,27 +281,23 @@ def best_urdf(result: OptimiseResult) -> str:
 
 
 def write_optimise_outputs(result: OptimiseResult, output: str | Path, paper: StudyResult | None = None) -> list[Path]:
-    """Write every file of ``optimise`` under ``output`` (OutputError when another process locks it); the paths."""
+    """Write every file of ``optimise`` under ``output``, all at once at the end; the paths.
+
+    OutputError when another process locks it, or an output path is a link or a special file.
+    """
     out = Path(output)
-    make_dir(out / "figures")
-    written: list[Path] = []
-
-    def put(name: str, text: str) -> None:
-        atomic_write_text(out / name, text)
-        written.append(out / name)
-
-    with output_lock(out):
+    with output_lock(output_dir(out)), staging((out, out / "figures")) as st:
+        output_dir(out, "figures")
         remove_temporary(out, OPTIMISE_FILES)
         remove_temporary(out / "figures", OPTIMISE_FIGURES)
-        remove_file(out / "summary.json")
-        put("best.urdf", best_urdf(result))
-        put("evaluations.csv", evaluations_csv(result))
-        if result.front:
-            put("pareto.csv", evaluations_csv(result, [result.evaluations[i] for i in result.front]))
-        else:
-            remove_file(out / "pareto.csv")
-        put("config.toml", result.config.to_toml())
-        written.append(convergence_plot(result, out / "figures" / "convergence.png", paper))
-        put("report.md", report_md(result, paper))
-        put("summary.json", json.dumps(summary(result, paper), indent=2) + "\n")
-    return written
+        atomic_write_text(out / "best.urdf", best_urdf(result))
+        atomic_write_text(out / "evaluations.csv", evaluations_csv(result))
+        front = [result.evaluations[i] for i in result.front]
+        if front:
+            atomic_write_text(out / "pareto.csv", evaluations_csv(result, front))
+        check_target(out / "pareto.csv")
+        atomic_write_text(out / "config.toml", result.config.to_toml())
+        convergence_plot(result, out / "figures" / "convergence.png", paper)
+        atomic_write_text(out / "report.md", report_md(result, paper))
+        atomic_write_text(out / "summary.json", json.dumps(summary(result, paper), indent=2) + "\n")
+        return st.commit([] if result.front else [out / "pareto.csv"])
