@@ -14,6 +14,7 @@ import stat
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
 from typing import IO
@@ -29,7 +30,7 @@ _TEMPORARY = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.tmp")
 _held: dict[Path, int] = {}  # output folders this process has locked: how many times
 _staged: dict[str, Staging] = {}  # absolute folders whose atomic writes are staged (:func:`staging`)
 #: Prefix of a run's temporary folder (:func:`run_temporary`), followed by its process id and ``_``.
-RUN_PREFIX = "hand_design_run_"
+RUN_PREFIX = "hd_run_"
 
 _KINDS = ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
           (stat.S_ISCHR, "a device node"), (stat.S_ISBLK, "a device node"), (stat.S_ISSOCK, "a socket"))  # fmt: skip
@@ -142,11 +143,13 @@ def temporary_target(name: str) -> str | None:
     return temporary_target(m.group("name")) or m.group("name")  # a staged file's own temporary file
 
 
-def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str] | None = None) -> list[Path]:
+def remove_temporary(
+    directory: str | os.PathLike[str], targets: Collection[str] | None = None, *, min_age: float = 0.0
+) -> list[Path]:
     """Remove and return the temporary files :func:`atomic_open` left in ``directory`` (a writer killed mid-write).
 
-    Only those of names matching one of the ``fnmatch`` patterns ``targets`` (all when None). Raises OutputError
-    when a temporary file cannot be removed.
+    Only those of names matching one of the ``fnmatch`` patterns ``targets`` (all when None), and at least
+    ``min_age`` seconds old (in a folder other runs may be writing). Raises OutputError when one cannot be removed.
     """
     d = Path(directory)
     removed = []
@@ -157,7 +160,7 @@ def remove_temporary(directory: str | os.PathLike[str], targets: Collection[str]
             keep = target is not None and (targets is None or any(fnmatch.fnmatchcase(target, t) for t in targets))
             if staged is not None and entry.name.endswith(f".{staged.token}.tmp"):  # this run's, staged
                 continue
-            if keep and entry.is_file(follow_symlinks=False):
+            if keep and entry.is_file(follow_symlinks=False) and entry.stat().st_mtime <= time.time() - min_age:
                 remove_file(d / entry.name)
                 removed.append(d / entry.name)
     return removed
@@ -378,6 +381,9 @@ def run_temporary() -> Iterator[Path]:
 
     base = tempfile.gettempdir()
     remove_dead_runs(base)
+    if len(os.path.abspath(base)) > 60:  # multiprocessing's sockets inside must stay within AF_UNIX's 108 bytes
+        yield Path(base)
+        return
     d = tempfile.mkdtemp(prefix=f"{RUN_PREFIX}{os.getpid()}_", dir=base)
     old = tempfile.tempdir, os.environ.get("TMPDIR")
     tempfile.tempdir, os.environ["TMPDIR"] = d, d
@@ -392,6 +398,10 @@ def run_temporary() -> Iterator[Path]:
         os.environ.pop("TMPDIR") if old[1] is None else os.environ.__setitem__("TMPDIR", old[1])
         mp_dir = mp_util.process.current_process()._config.get("tempdir")
         if mp_dir is not None and os.path.abspath(mp_dir).startswith(d + os.sep):  # its own clean-up, now
+            from multiprocessing import forkserver
+
+            if str(getattr(forkserver._forkserver, "_forkserver_address", None) or "").startswith(d + os.sep):
+                forkserver._forkserver._stop()  # its socket is in there: a later run starts another
             for f in list(mp_util._finalizer_registry.values()):
                 if getattr(f, "_args", ())[1:] == (mp_dir,):
                     f()

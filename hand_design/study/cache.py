@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import atomic_write_bytes, output_dir, read_bounded
+from .._io import atomic_write_bytes, output_dir, read_bounded, remove_temporary
 from ..exceptions import InvalidParameterError, OutputError
 from ..metrics import ChainMetrics
 from ..voxels import VoxelSet
@@ -238,7 +238,11 @@ def cache_root(
     if path.exists() and not path.is_dir():
         raise OutputError(f"{where} exists and is not a directory; {fix}")
     try:  # the folder may be a link to a folder; its subfolders may not
-        output_dir(path.resolve() if path.is_dir() else path, "designs", "small", "urdf", "tables")
+        subfolders = ("designs", "small", "urdf", "tables")
+        top = output_dir(path.resolve() if path.is_dir() else path, *subfolders, create=False)
+        output_dir(top, *subfolders)
+        for sub in ("urdf", "tables"):  # what killed writers left (an hour old: not another run's, mid-write)
+            remove_temporary(top / sub, min_age=3600)
     except OutputError as exc:
         raise OutputError(f"{where}: {exc}; {fix}") from exc
     return DesignCache(path)

@@ -198,7 +198,7 @@ def compare_hands(
     entries = with_pad_normals(entries, pad_normals or {})
     out = Path(output)
     with new_output(out):  # a refused run leaves no folder it made
-        with output_lock(output_dir(out, "figures")):
+        with output_lock(output_dir(out, "figures", create=False)):
             remove_temporary(out, ("hands.csv", "report.md"))
             remove_temporary(out / "figures", COMPARE_FIGURES)
             results = []
@@ -208,6 +208,7 @@ def compare_hands(
                     took = results[-1].seconds
                     progress(f"[{i}/{len(entries)}] {entry.name}: {len(entry.tips)} tips in {took:.1f} s")
             with staging((out, out / "figures")) as st:  # every file appears at once; old figures removed then
+                output_dir(out, "figures")
                 figures = write_compare_figures(results, out / "figures", reference)
                 atomic_write_text(out / "hands.csv", hands_csv(results))
                 atomic_write_text(out / "report.md", report_md(results, figures, reference))

@@ -67,8 +67,8 @@ def output_files(output: str | Path) -> list[Path]:
     out = Path(output)
     names = [out / n for n in TOP_FILES] + [out / "figures" / n for n in FIGURE_FILES]
     urdf = out / "urdf"
-    if os.path.lexists(urdf):
-        output_dir(out, "urdf")
+    output_dir(out, "figures", "urdf", create=False)  # real folders, if there
+    if urdf.is_dir():
         names += [urdf / n for n in os.listdir(urdf) if fnmatch.fnmatchcase(n, URDF_PATTERN)]
     for p in names:
         check_target(p)
