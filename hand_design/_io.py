@@ -29,8 +29,6 @@ _TEMPORARY = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.tmp")
 
 _held: dict[Path, int] = {}  # output folders this process has locked: how many times
 _staged: dict[str, Staging] = {}  # absolute folders whose atomic writes are staged (:func:`staging`)
-#: Prefix of a run's temporary folder (:func:`run_temporary`), followed by its process id and ``_``.
-RUN_PREFIX = "hd_run_"
 
 _KINDS = ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
           (stat.S_ISCHR, "a device node"), (stat.S_ISBLK, "a device node"), (stat.S_ISSOCK, "a socket"))  # fmt: skip
@@ -341,68 +339,3 @@ def new_output(path: str | os.PathLike[str]) -> Iterator[None]:
                         os.unlink(os.path.join(d, LOCK_NAME))
                     os.rmdir(d)
         raise
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:
-        return True
-    return True
-
-
-def remove_dead_runs(base: str | os.PathLike[str]) -> list[Path]:
-    """Remove (and return) the run folders (:func:`run_temporary`) of ours in ``base`` whose process is gone."""
-    removed = []
-    with contextlib.suppress(OSError):
-        for e in os.scandir(base):
-            m = re.fullmatch(rf"{RUN_PREFIX}(\d+)_\w+", e.name)
-            if m and e.is_dir(follow_symlinks=False) and e.stat(follow_symlinks=False).st_uid == os.getuid():
-                if not _alive(int(m[1])):
-                    shutil.rmtree(e.path, ignore_errors=True)
-                    removed.append(Path(e.path))
-    return removed
-
-
-def _sigterm(signum: int, frame: object) -> None:
-    raise SystemExit(128 + signum)
-
-
-@contextlib.contextmanager
-def run_temporary() -> Iterator[Path]:
-    """A temporary folder for the block (``TMPDIR``: ours and multiprocessing's go inside), removed when it ends.
-
-    SIGTERM raises SystemExit in the block, so it ends then too; the folders that dead runs (SIGKILL) left are
-    removed first (:func:`remove_dead_runs`).
-    """
-    import multiprocessing.util as mp_util
-
-    base = tempfile.gettempdir()
-    remove_dead_runs(base)
-    if len(os.path.abspath(base)) > 60:  # multiprocessing's sockets inside must stay within AF_UNIX's 108 bytes
-        yield Path(base)
-        return
-    d = tempfile.mkdtemp(prefix=f"{RUN_PREFIX}{os.getpid()}_", dir=base)
-    old = tempfile.tempdir, os.environ.get("TMPDIR")
-    tempfile.tempdir, os.environ["TMPDIR"] = d, d
-    main = threading.current_thread() is threading.main_thread()
-    handler = signal.signal(signal.SIGTERM, _sigterm) if main else None
-    try:
-        yield Path(d)
-    finally:
-        if handler is not None:
-            signal.signal(signal.SIGTERM, handler)
-        tempfile.tempdir = old[0]
-        os.environ.pop("TMPDIR") if old[1] is None else os.environ.__setitem__("TMPDIR", old[1])
-        mp_dir = mp_util.process.current_process()._config.get("tempdir")
-        if mp_dir is not None and os.path.abspath(mp_dir).startswith(d + os.sep):  # its own clean-up, now
-            from multiprocessing import forkserver
-
-            if str(getattr(forkserver._forkserver, "_forkserver_address", None) or "").startswith(d + os.sep):
-                forkserver._forkserver._stop()  # its socket is in there: a later run starts another
-            for f in list(mp_util._finalizer_registry.values()):
-                if getattr(f, "_args", ())[1:] == (mp_dir,):
-                    f()
-        shutil.rmtree(d, ignore_errors=True)

@@ -17,7 +17,8 @@ import pytest
 from study_utils import REDUCED_TOML, output_bytes
 
 from hand_design import _io
-from hand_design._io import LOCK_NAME, RUN_PREFIX, atomic_write_text, output_lock, remove_dead_runs
+from hand_design._io import LOCK_NAME, atomic_write_text, output_lock
+from hand_design._runs import RUN_PREFIX, remove_dead_runs
 from hand_design.cli import main
 from hand_design.exceptions import ConfigError, ExecutorError, OutputError
 from hand_design.study.cache import DesignCache

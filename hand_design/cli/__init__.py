@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from .._io import run_temporary
+from .._runs import run_temporary
 from ..exceptions import HandDesignError
 from . import design, model, optimise, show, study
 from .common import EXIT_USAGE, PROG, error_line
