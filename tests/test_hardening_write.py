@@ -397,3 +397,9 @@ def test_a_signalled_run_leaves_no_temporary_folder(tmp_path, sig):
     left = os.listdir(tmp)
     tmp.rmdir()
     assert left == [] and not (tmp_path / "out" / "summary.json").exists()
+
+
+def test_show_html_dash_is_stdout(capsys):
+    assert main(["show", "--model", str(FIXTURE), "--tip", "f3_tip", "--html", "-", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "<title>MeshCat</title>" in out and "wrote" not in out

@@ -139,7 +139,7 @@ class DesignCache:
     def _write(self, key: str, kind: str, data: bytes) -> None:
         if self.directory is not None:
             path = self._path(key, kind)
-            output_dir(path.parent.parent, path.parent.name)
+            output_dir(path.parent)  # a real folder, not a link
             atomic_write_bytes(path, data, durable=False)  # checksummed: no fsync needed
 
     def load(self, key: str) -> tuple[ChainMetrics, ...] | None:
