@@ -609,7 +609,7 @@ def test_cli_json_structure_and_degree_ranges(capsys):
     assert set(out) == {
         "thumb", "base", "joint_step_deg", "linear_step", "voxel_size", "voxel_size_source",
         "characteristic_length", "characteristic_length_source", "engine", "warnings", "tips",
-        "orientation_bins", "opposition_deg", "terms", "couplings",
+        "orientation_bins", "opposition_deg", "terms", "couplings", "collisions",
     }  # fmt: skip
     # the fixture's <mimic joint="f3_j2" multiplier="0.8" offset="0.1"/> on f3_j3
     assert out["couplings"] == {"f3_j3": {"joint": "f3_j2", "multiplier": 0.8, "offset": 0.1, "source": "<mimic>"}}
