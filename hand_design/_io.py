@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import fnmatch
 import logging
 import os
 import re
+import stat
 import sys
 import tempfile
 from collections.abc import Collection, Iterator
@@ -150,9 +152,21 @@ def _flock(fd: int, path: Path, directory: Path) -> None:
 
 
 def read_bounded(path: str | os.PathLike[str], limit: int) -> bytes:
-    """The bytes of ``path`` (at most ``limit + 1`` read); OSError if unreadable, InvalidParameterError if longer."""
-    with open(path, "rb") as fh:
+    """The bytes of regular file ``path`` (at most ``limit + 1`` read); InvalidParameterError if longer.
+
+    OSError if unreadable or no regular file: a FIFO or device is refused before and after opening (never blocking).
+    """
+    _regular(os.stat(path).st_mode, path)
+    with open(os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)), "rb") as fh:
+        _regular(os.fstat(fh.fileno()).st_mode, path)
         data = fh.read(limit + 1)
     if len(data) > limit:
         raise InvalidParameterError(f"{os.fspath(path)!r} holds more than {limit} bytes", name="path", value=path)
     return data
+
+
+def _regular(mode: int, path: str | os.PathLike[str]) -> None:
+    if not stat.S_ISREG(mode):
+        kinds = {stat.S_IFDIR: "a directory", stat.S_IFIFO: "a FIFO", stat.S_IFCHR: "a device"}
+        kind = kinds.get(stat.S_IFMT(mode), "a special file")
+        raise OSError(errno.EINVAL, f"it is {kind}, not a regular file", os.fspath(path))

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .budget import check_bytes
 from .chain import Chain, joint_kind, set_joint_value
 from .chain_builder import build_chain, joint_limits, outside_limits
 from .exceptions import InvalidParameterError, ModelError, UnknownNameError
@@ -20,6 +21,12 @@ from .sources.load import HandSource
 from .sources.urdf import Coupling, LoadedModel, load_urdf
 from .typed import PinModel
 from .urdf import generate_urdf
+
+
+def data_bytes(model: PinModel) -> int:
+    """Peak bytes of Pinocchio's ``Data`` of ``model``: 64 nv^3, 64 KiB a joint and frame (pin 4.1: 538 MB at 200)."""
+    return 64 * int(model.nv) ** 3 + 2**16 * (int(model.njoints) + int(model.nframes))
+
 
 #: Names that look like fingertips (a regular expression over lower-case frame names).
 TIP_LIKE = r"tip|distal|nail|pad"
@@ -89,7 +96,10 @@ class HandModel:
 
     @classmethod
     def _of(cls, m: LoadedModel) -> HandModel:
-        return cls(m.model, urdf=m.urdf, couplings=m.couplings, broken=m.broken, path=m.path, origin=m.origin)
+        model, what = m.model, m.origin or (f"model {m.path.name!r}" if m.path else "the URDF")
+        size = f"Pinocchio's data of {what} ({model.nv} degrees of freedom, {model.nframes} frames)"
+        check_bytes(size, data_bytes(model), hint="load a model of the hand alone, with fewer joints")
+        return cls(model, urdf=m.urdf, couplings=m.couplings, broken=m.broken, path=m.path, origin=m.origin)
 
     @classmethod
     def from_parameters(

@@ -8,13 +8,15 @@ import logging
 import os
 import re
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from functools import lru_cache
 from pathlib import Path
 
-from ._io import atomic_write_text
+from ._io import atomic_write_text, read_bounded
 from .exceptions import ModelError, one_line
 from .hand_parameters import HandParameters
+from .sources.models import MAX_MODEL_BYTES
 from .sources.xacro import run_xacro
 
 _TEMPLATE_NAME = "hand.urdf.xacro"
@@ -123,7 +125,7 @@ def _write_entry(path: Path, text: str, digest: str) -> None:
 def _load_cached(path: Path, digest: str) -> str | None:
     """The URDF text of the entry at ``path``, or None when it is missing or does not verify (then removed)."""
     try:
-        entry = path.read_bytes().decode("utf-8")
+        entry = read_bounded(path, MAX_MODEL_BYTES).decode("utf-8")  # no FIFO or device, bounded
         match = _CHECKSUM.search(entry)
         if match is None:
             raise ModelError("no checksum line (truncated, or written by an older version)", source=digest)
@@ -132,7 +134,7 @@ def _load_cached(path: Path, digest: str) -> str | None:
         return entry[: match.start()]
     except FileNotFoundError:
         return None
-    except (OSError, UnicodeDecodeError, ModelError) as exc:
+    except (OSError, ValueError, ModelError) as exc:  # ValueError: not UTF-8, or too large
         log.warning("URDF cache entry %s is corrupt (%s); regenerating", path, exc)
         if isinstance(exc, ModelError):
             with contextlib.suppress(OSError):
@@ -186,8 +188,10 @@ def validate_urdf(text: str) -> None:
     level = log.level
     log.setLevel(logging.CRITICAL)
     try:
-        robot = yourdfpy.URDF.load(io.StringIO(body), load_meshes=False, build_scene_graph=False)
-        ok = robot.validate()
+        with warnings.catch_warnings():  # numpy's, on non-finite angles that urdfdom refuses below
+            warnings.simplefilter("ignore")
+            robot = yourdfpy.URDF.load(io.StringIO(body), load_meshes=False, build_scene_graph=False)
+            ok = robot.validate()
     except Exception as exc:
         raise ModelError(f"yourdfpy cannot load the URDF: {one_line(exc)}") from exc
     finally:

@@ -407,10 +407,11 @@ def test_viewer_geometry_uses_mujoco_meshes_and_stands_in_for_missing_ones(tmp_p
         '<site name="tip" pos="0 0 0.03"/></body></body></worldbody></mujoco>'
     )
     with caplog.at_level("WARNING"):
-        hand = HandModel.load(tmp_path / "hand.xml")
+        hand = HandModel.load(tmp_path / "hand.xml")  # kinematics read no mesh: nothing to warn about
+        assert not caplog.records
+        visual = mjcf_visual(tmp_path / "hand.xml", hand.model)
     (line,) = [r.getMessage() for r in caplog.records]
     assert line == "hand.xml: 1 asset file(s) not found, left out (kinematics do not need them), e.g. gone.stl"
-    visual = mjcf_visual(tmp_path / "hand.xml", hand.model)
     objects = {o.name: o for o in visual.geometryObjects}
     assert set(objects) == {"geom0", "b_link0"}
     m = mujoco.MjModel.from_xml_string((tmp_path / "hand.xml").read_text().replace(

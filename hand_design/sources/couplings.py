@@ -40,12 +40,17 @@ TENDON_BAND_TOLERANCE = 0.1
 
 
 def _tendon(m: Any, t: int, name: str) -> dict[int, float]:
-    """``{joint id: coefficient}`` of fixed tendon ``t`` (ModelError for a spatial tendon)."""
+    """``{joint id: coefficient}`` of fixed tendon ``t`` (ModelError: spatial, a coefficient or range not finite)."""
     out: dict[int, float] = {}
+    bounds = [float(v) for v in m.tendon_range[t]] if m.tendon_limited[t] else []
     for w in range(int(m.tendon_adr[t]), int(m.tendon_adr[t] + m.tendon_num[t])):
         if int(m.wrap_type[w]) != WRAP_JOINT:
             raise ModelError(f"MJCF equality constraint names tendon {name!r}, which is spatial, not fixed")
-        out[int(m.wrap_objid[w])] = out.get(int(m.wrap_objid[w]), 0.0) + float(m.wrap_prm[w])
+        c = float(m.wrap_prm[w])
+        if not all(math.isfinite(v) for v in (c, *bounds)):
+            what = f"range {bounds}" if math.isfinite(c) else f"joint coefficient {c}"
+            raise ModelError(f"MJCF tendon {name!r} has a {what} that is not finite; give finite numbers")
+        out[int(m.wrap_objid[w])] = out.get(int(m.wrap_objid[w]), 0.0) + c
     return out
 
 

@@ -3,7 +3,7 @@
 ``package://NAME/REST`` (or ``model://``) is looked for in each user-given package folder (``NAME`` itself or
 a folder with a child ``NAME``), then in the URDF's folder, its ancestors and their children; ``file://`` and
 absolute paths are taken as they are; a relative path resolves against the URDF's folder. Elements whose mesh
-cannot be found are removed, with one warning.
+cannot be found (or is no regular file, or too large) are removed, with one warning.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from pathlib import Path
 from urllib.parse import unquote, urlparse
 
 from ..exceptions import ModelError
+from .models import usable_asset
 
 logger = logging.getLogger(__name__)
 
@@ -69,13 +70,13 @@ def _split_package(ref: str) -> tuple[str, str] | None:
 def resolve_reference(
     ref: str, urdf_path: str | os.PathLike[str] | None, package_dirs: Sequence[str] = ()
 ) -> tuple[Path | None, Path | None]:
-    """The file a mesh reference names (None if nothing is there) and the package folder it was found in (or None)."""
+    """The file a mesh reference names (None if no usable file is there) and the package folder it was found in."""
     pkg = _split_package(ref)
     if pkg is not None:
         name, rest = pkg
         for folder in package_candidates(name, urdf_path, package_dirs):
             path = folder / rest
-            if path.is_file():
+            if usable_asset(path):
                 return path, folder
         return None, None
     if ref.startswith("file://"):
@@ -87,7 +88,7 @@ def resolve_reference(
         base = Path(urdf_path).expanduser().absolute().parent if urdf_path is not None else Path.cwd()
         path = base / path
     path = Path(os.path.normpath(path))
-    return (path, None) if path.is_file() else (None, None)
+    return (path, None) if usable_asset(path) else (None, None)
 
 
 def resolve_mesh_paths(

@@ -15,11 +15,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._io import read_bounded
 from ..exceptions import ModelError, one_line
 from .couplings import TENDON_BAND_TOLERANCE, _name, joint_name, mujoco_couplings
 from .mimic import Mimic, resolve_mimic
-from .models import installed_path
+from .models import installed_path, read_model, usable_asset
 from .urdf import Coupling, LoadedModel
 
 if TYPE_CHECKING:
@@ -38,11 +37,11 @@ def _missing_file(spec: Any, asset: Any, folder: str) -> bool:
     path = Path(file)
     if not path.is_absolute():
         path = Path(spec.modelfiledir or ".") / (folder or "") / path
-    return not path.is_file()
+    return not usable_asset(path)
 
 
 def _drop_missing_assets(spec: Any, path: Path) -> set[str]:
-    """Remove meshes (and their geoms), textures and height fields with missing files; the bodies that lost geoms."""
+    """Remove meshes (and geoms), textures and height fields of missing or special files; the bodies that lost geoms."""
     missing = [m for m in spec.meshes if _missing_file(spec, m, spec.meshdir)]
     names, bodies = {m.name for m in missing}, set()
     for geom in list(spec.geoms):
@@ -67,56 +66,79 @@ def _drop_missing_assets(spec: Any, path: Path) -> set[str]:
     return bodies
 
 
-#: Largest MJCF file (the main file or an include) read, and most include elements followed.
-MAX_MJCF_BYTES, MAX_INCLUDES = 64 * 1024 * 1024, 1000
+def _without_assets(spec: Any) -> None:
+    """Kinematics need no asset file: meshes, height fields, textures, skins removed, geoms on them small spheres."""
+    import mujoco
+
+    shaped = (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_HFIELD)
+    for geom in spec.geoms:
+        if geom.meshname or geom.hfieldname or geom.type in shaped:
+            geom.type, geom.meshname, geom.hfieldname, geom.size = mujoco.mjtGeom.mjGEOM_SPHERE, "", "", [1e-3, 0, 0]
+    for material in spec.materials:
+        material.textures = [""] * len(material.textures)
+    for asset in [*spec.meshes, *spec.hfields, *spec.textures, *spec.skins]:
+        spec.delete(asset)
 
 
-def _include_files(path: Path) -> list[tuple[str, Path]]:
-    """``(as written, resolved)`` of the ``<include file>`` elements of one MJCF file, then ``("<root>", tag)``."""
+#: Most include elements followed, deepest body nesting (across includes), most bodies (``<replicate>`` counted).
+MAX_INCLUDES, MAX_BODY_DEPTH, MAX_BODIES = 1000, 200, 10_000
+
+
+def _scan(path: Path) -> tuple[str, list[tuple[str, Path, int, int]], int, int]:
+    """Root tag, includes (as written, resolved, body depth, ``<replicate>`` multiplicity), depth, bodies: iterative."""
     import xml.etree.ElementTree as ET
 
     try:
-        root = ET.fromstring(read_bounded(path, MAX_MJCF_BYTES))
-    except OSError as exc:
-        raise ModelError(f"cannot read MJCF file {str(path)!r}: {exc.strerror or exc}") from None
-    except ValueError:
-        raise ModelError(f"MJCF file {str(path)!r} is larger than {MAX_MJCF_BYTES >> 20} MiB") from None
+        root = ET.fromstring(read_model(path))
     except ET.ParseError as exc:
         raise ModelError(f"MJCF file {str(path)!r} is not well-formed XML: {exc}") from None
-    out = []
-    for element in root.iter("include"):
-        text = element.get("file", "")
-        target = installed_path(text) or Path(text)
-        out.append((text, target if target.is_absolute() else path.parent / target))
-    return [*out, ("<root>", Path(root.tag))]
+    includes, deepest, bodies = [], 0, 0
+    todo = [(root, 0, 1)]
+    while todo:
+        element, depth, times = todo.pop()
+        for child in element:
+            count = child.get("count", "1") if child.tag == "replicate" else "1"
+            d, n = depth + (child.tag == "body"), times * (int(count) if count.isdigit() else 1)
+            deepest, bodies = max(deepest, d), bodies + n * (child.tag == "body")
+            if child.tag == "include":
+                text = child.get("file", "")
+                target = installed_path(text) or Path(text)
+                includes.append((text, target if target.is_absolute() else path.parent / target, d, n))
+            todo.append((child, d, n))
+    return str(root.tag), includes[::-1], deepest, bodies
+
+
+def _mentions(scene: Path, name: str) -> bool:
+    try:
+        return name in read_model(scene).decode("utf-8", errors="replace")
+    except ModelError:
+        return False
 
 
 def _check_includes(path: Path) -> dict[str, Path]:
-    """The includes written as ``PACKAGE:path`` in ``path`` (resolved), after checking every include file."""
+    """The includes written as ``PACKAGE:path`` in ``path`` (resolved), after checking every include file and count."""
     if not path.is_file():
         raise ModelError(f"cannot read MJCF file {str(path)!r}: it is missing or no regular file")
-    *includes, (_, tag) = _include_files(path)
-    if str(tag) == "mujocoinclude":
+    tag, includes, depth, bodies = _scan(path)
+    if tag == "mujocoinclude":
         folder = path.parent
         scenes = sorted(
             str(p.relative_to(folder.parent))
             for p in [*folder.glob("*.xml"), *folder.parent.glob("*.xml")]
-            if p != path and p.is_file() and path.name in p.read_text(errors="replace")
+            if p != path and p.is_file() and _mentions(p, path.name)
         )
         hint = f"load a scene that includes it: {scenes}" if scenes else "write a scene that includes it"
         raise ModelError(f"MJCF file {str(path)!r} is an include fragment (<mujocoinclude>), not a model; {hint}")
-    if str(tag) != "mujoco":
+    if tag != "mujoco":
         raise ModelError(f"{str(path)!r} is no MJCF model: its root element is <{tag}>, not <mujoco>")
     trees = [path.parent.resolve()]
-    prefixed = {text: target for text, target in includes if installed_path(text) is not None}
-    todo: list[tuple[tuple[Path, ...], str, Path]] = [((path.resolve(),), text, target) for text, target in includes]
+    prefixed = {include[0]: include[1] for include in includes if installed_path(include[0]) is not None}
+    todo: list[tuple[tuple[Path, ...], str, Path, int, int]] = [((path.resolve(),), *i) for i in includes]
     count = 0
-    while todo:
-        chain, text, target = todo.pop()
+    while _limits(path, count, depth, bodies) and todo:
+        chain, text, target, at, times = todo.pop()
         parent = chain[-1]
         count += 1
-        if count > MAX_INCLUDES:
-            raise ModelError(f"MJCF file {str(path)!r} has more than {MAX_INCLUDES} include elements")
         if not target.is_file():
             raise ModelError(f"MJCF file {str(parent)!r} includes {text!r}, which is missing or no regular file")
         if target.resolve() in chain:
@@ -125,15 +147,26 @@ def _check_includes(path: Path) -> dict[str, Path]:
             trees.append(target.resolve().parent)
         elif not any(target.resolve().is_relative_to(tree) for tree in trees):
             raise ModelError(f"MJCF file {str(parent)!r} includes {text!r}, outside the model's folder tree")
-        todo += [((*chain, target.resolve()), t, p) for t, p in _include_files(target)[:-1]]
+        _, inner, deepest, n = _scan(target)
+        depth, bodies = max(depth, at + deepest), bodies + times * n
+        todo += [((*chain, target.resolve()), t, p, at + d, times * k) for t, p, d, k in inner]
     return prefixed
 
 
-def compile_mjcf(path: str | Path, bare_bodies: set[str] | None = None) -> Any:
-    """The ``mujoco.MjModel`` of an MJCF file, compiled by MuJoCo with missing asset files left out.
+def _limits(path: Path, includes: int, depth: int, bodies: int) -> bool:
+    counts = (("include elements", includes, MAX_INCLUDES), ("levels of body nesting", depth, MAX_BODY_DEPTH))
+    for what, value, limit in (*counts, ("bodies", bodies, MAX_BODIES)):
+        if value > limit:
+            raise ModelError(f"MJCF file {str(path)!r} has more than {limit} {what} ({value} with its includes so far)")
+    return True
 
-    ``bare_bodies``: filled with the names of the bodies whose mesh geoms were left out. Includes may name files of
-    installed wheels (``myosuite:envs/...``, see :func:`.models.installed_path`).
+
+def compile_mjcf(path: str | Path, bare_bodies: set[str] | None = None, *, meshes: bool = False) -> Any:
+    """The ``mujoco.MjModel`` of an MJCF file, compiled by MuJoCo.
+
+    ``meshes``: read the mesh, texture and height-field files (for drawing; missing ones are left out, and
+    ``bare_bodies`` filled with the names of the bodies whose mesh geoms were); else none is read (kinematics).
+    Includes may name files of installed wheels (``myosuite:envs/...``, see :func:`.models.installed_path`).
 
     Raises:
         ModelError: A bad include, or MuJoCo cannot parse or compile the file (its message, on one line).
@@ -147,24 +180,31 @@ def compile_mjcf(path: str | Path, bare_bodies: set[str] | None = None) -> Any:
         raise ModelError(f"reading MJCF file {str(path)!r} needs MuJoCo: pip install 'hand_design[mjcf]'") from None
     path = Path(path)
     prefixed = _check_includes(path)
+    previous = mujoco.get_mju_user_warning()  # MuJoCo's own prints to stderr and appends to ./MUJOCO_LOG.TXT
+    mujoco.set_mju_user_warning(lambda text: logger.warning("%s: MuJoCo: %s", path.name, text))
     try:
         with tempfile.TemporaryDirectory(prefix="hand_design_mjcf_") as folder:
             source = path
             if prefixed:  # a copy whose includes are absolute; asset files stay relative to the original folder
-                text = read_bounded(path, MAX_MJCF_BYTES).decode("utf-8", errors="replace")
+                text = read_model(path).decode("utf-8", errors="replace")
                 for written, target in prefixed.items():
                     text = text.replace(f'"{written}"', f'"{target}"').replace(f"'{written}'", f"'{target}'")
                 source = Path(folder, path.name)
                 source.write_text(text, encoding="utf-8")
             spec = mujoco.MjSpec.from_file(str(source))
             spec.modelfiledir = str(path.parent.absolute()) + os.sep
-        (bare_bodies if bare_bodies is not None else set()).update(_drop_missing_assets(spec, path))
+        if meshes:
+            (bare_bodies if bare_bodies is not None else set()).update(_drop_missing_assets(spec, path))
+        else:
+            _without_assets(spec)
         # massless bodies (no geom, or only missing meshes) compile too: kinematics do not depend on inertia
         spec.compiler.boundmass = max(spec.compiler.boundmass, 1e-9)
         spec.compiler.boundinertia = max(spec.compiler.boundinertia, 1e-15)
         return spec.compile()
     except ValueError as exc:
         raise ModelError(f"MuJoCo cannot read MJCF file {str(path)!r}: {one_line(exc)}") from None
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 def choose_body(m: Any, path: Path, body: str | None) -> int:
@@ -206,6 +246,18 @@ def _se3(pos: np.ndarray, quat: np.ndarray) -> Any:
     return pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(), np.asarray(pos, dtype=float))
 
 
+def _checked_axis(m: Any, j: int, name: str) -> np.ndarray:
+    """Joint ``j``'s axis; ModelError unless it is a direction and its range and reference are finite."""
+    values = {"range": m.jnt_range[j], "reference": m.qpos0[m.jnt_qposadr[j]], "axis": m.jnt_axis[j]}
+    for key, value in values.items():
+        v = np.atleast_1d(np.asarray(value, dtype=float))
+        if not np.isfinite(v).all() or (key == "axis" and not abs(float(np.linalg.norm(v)) - 1.0) < 1e-9):
+            unit = " (radians)" if key != "axis" and int(m.jnt_type[j]) == HINGE else ""
+            raise ModelError(f"MJCF joint {name!r} has {key} {' '.join(f'{x:g}' for x in v)}{unit}: give finite "
+                             "numbers and a non-zero axis (and no range to an unlimited joint)")  # fmt: skip
+    return np.asarray(m.jnt_axis[j], dtype=float)
+
+
 def pin_model(m: Any, root: int, path: Path) -> PinModel:
     """The Pinocchio model of body ``root``'s subtree of MjModel ``m`` (joint values equal MuJoCo's ``qpos``).
 
@@ -232,7 +284,7 @@ def pin_model(m: Any, root: int, path: Path) -> PinModel:
                 continue
             if kind == BALL:
                 raise ModelError(f"MJCF joint {name!r} is a ball joint; hand_design samples hinges and slides only")
-            axis = np.asarray(m.jnt_axis[j], dtype=float) / np.linalg.norm(m.jnt_axis[j])
+            axis = _checked_axis(m, j, name)
             z_to_axis = np.asarray(pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), axis).matrix())
             anchor = pin.SE3(z_to_axis, np.asarray(m.jnt_pos[j], dtype=float))
             ref = float(m.qpos0[m.jnt_qposadr[j]])
@@ -260,6 +312,9 @@ def pin_model(m: Any, root: int, path: Path) -> PinModel:
             site_at = placement * _se3(m.site_pos[s], m.site_quat[s])
             name = _name(m, mujoco.mjtObj.mjOBJ_SITE, s, "site")
             model.addFrame(pin.Frame(name, joint, frame, site_at, pin.FrameType.OP_FRAME), False)
+    placements = [*zip(model.names, model.jointPlacements), *((f.name, f.placement) for f in model.frames)]
+    if (bad := next((n for n, at in placements if not np.isfinite(at.homogeneous).all()), None)) is not None:
+        raise ModelError(f"MJCF body, joint or site {bad!r} has a position or orientation that is not finite")
     return model
 
 

@@ -63,7 +63,7 @@ def mjcf_visual(path: str | os.PathLike[str], model: PinModel) -> GeometryModel:
     import pinocchio as pin
 
     bare: set[str] = set()
-    m = compile_mjcf(Path(path), bare)
+    m = compile_mjcf(Path(path), bare, meshes=True)
     geometry, drawn = pin.GeometryModel(), set()
     for g in range(m.ngeom):
         body = _name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g]), "body")

@@ -1,12 +1,36 @@
-"""Hand models in Python wheels: example-robot-data, myosuite, gymnasium-robotics, fourier-robot-descriptions."""
+"""Reading model files (bounded, regular files only), and hand models in Python wheels (example-robot-data, ...)."""
 
 from __future__ import annotations
 
+import os
 import site
 import sys
 from pathlib import Path
 
+from .._io import read_bounded
 from ..exceptions import ModelError
+
+#: Largest model file read (a URDF, MJCF, Xacro file or include), and largest mesh or texture file drawn.
+MAX_MODEL_BYTES, MAX_ASSET_BYTES = 64 * 2**20, 512 * 2**20
+
+
+def read_model(path: str | os.PathLike[str]) -> bytes:
+    """The bytes of model file ``path``: ModelError unless it is a regular file of at most :data:`MAX_MODEL_BYTES`."""
+    try:
+        return read_bounded(path, MAX_MODEL_BYTES)
+    except OSError as exc:
+        raise ModelError.unreadable(path, exc.strerror or str(exc)) from None
+    except ValueError:
+        raise ModelError.unreadable(path, f"larger than {MAX_MODEL_BYTES >> 20} MiB; a model file is smaller") from None
+
+
+def usable_asset(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` is a regular file (no FIFO or device) of at most :data:`MAX_ASSET_BYTES`: a mesh to draw."""
+    try:
+        return Path(path).is_file() and os.stat(path).st_size <= MAX_ASSET_BYTES
+    except OSError:
+        return False
+
 
 #: The folder of example-robot-data below a site-packages folder.
 EXAMPLE_ROBOT_DATA_SHARE = Path("cmeel.prefix", "share", "example-robot-data")

@@ -9,9 +9,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from ..exceptions import ModelError
 from ..urdf import capture_stderr, validate_urdf
 from .mimic import parse_mimics, resolve_mimic
+from .models import read_model
 
 if TYPE_CHECKING:
     from ..typed import PinModel
@@ -77,6 +80,20 @@ def _override_mimics(robot: ET.Element, overrides: Mapping[str, tuple[str, float
     return ET.tostring(robot, encoding="unicode")
 
 
+def _check_joints(model: PinModel, robot: ET.Element) -> None:
+    """ModelError for a joint with lower > upper, or an axis that is no direction (zero, too small or large)."""
+    for j in range(1, model.njoints):
+        jm, name, lower, upper = model.joints[j], model.names[j], model.lowerPositionLimit, model.upperPositionLimit
+        if not abs(float(np.linalg.norm(getattr(jm.extract(), "axis", np.ones(1)))) - 1.0) < 1e-9:
+            xyz = [a.get("xyz") for e in robot.iter("joint") if e.get("name") == name for a in e.iter("axis")]
+            raise ModelError(
+                f"URDF joint {name!r} has axis xyz={xyz[0]!r}, which is no direction; give a non-zero axis"
+            )
+        if jm.nq == 1 and not lower[jm.idx_q] <= upper[jm.idx_q]:
+            lo, hi = lower[jm.idx_q], upper[jm.idx_q]
+            raise ModelError(f"URDF joint {name!r} has limits lower={lo:g} > upper={hi:g}; give lower <= upper")
+
+
 def load_urdf(
     source: str | os.PathLike[str], *, mimic: Mapping[str, tuple[str, float, float]] | None = None
 ) -> LoadedModel:
@@ -93,9 +110,7 @@ def load_urdf(
 
     path = None if isinstance(source, str) else Path(source)
     try:
-        text = source if isinstance(source, str) else Path(source).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ModelError.unreadable(source, exc.strerror or str(exc)) from exc
+        text = source if isinstance(source, str) else read_model(source).decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ModelError.unreadable(source, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
     try:
@@ -115,6 +130,7 @@ def load_urdf(
     # URDFs the couplings are applied here instead, on a model whose mimic joints are independent.
     native = bool(mimics) and capture_stderr(lambda: pin.buildModelFromXML(text, mimic=True))[0] is None
     model = pin.buildModelFromXML(text, mimic=native)  # validate_urdf has built it without mimics
+    _check_joints(model, robot)
     couplings = {}
     for name in mimics:
         driver, scale, offset = resolve_mimic(mimics, name)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import threading
@@ -10,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..exceptions import ModelError, UnknownNameError, one_line
+from .models import read_model
 
 #: File name endings of Xacro templates.
 XACRO_SUFFIXES = (".xacro",)
@@ -32,14 +34,21 @@ def run_xacro(path: Path, mappings: dict[str, str]) -> str:
     """
     import xacro
 
+    def parse(inp: object, filename: str | None = None) -> object:  # the file and its includes: bounded reads
+        if inp is None and filename is not None:
+            inp = io.BytesIO(read_model(os.path.join(xacro.root_dir, filename)))
+        return xacro_parse(inp, filename)
+
     with _XACRO_LOCK:
-        cwd = os.getcwd()
+        cwd, xacro_parse = os.getcwd(), xacro.parse
+        xacro.parse = parse
         try:
             doc = xacro.process_file(str(path), mappings=mappings)
         except Exception as exc:  # xacro raises bare Exceptions of several kinds
             raise ModelError(f"xacro cannot expand {str(path)!r}: {one_line(exc) or type(exc).__name__}") from exc
         finally:
             os.chdir(cwd)
+            xacro.parse = xacro_parse
     return doc.toprettyxml(indent="  ")
 
 
