@@ -226,16 +226,14 @@ def _flock(fd: int, path: Path, directory: Path) -> None:
 
 
 def read_bounded(path: str | os.PathLike[str], limit: int) -> bytes:
-    """The bytes of the regular file ``path`` (at most ``limit + 1`` read).
+    """The bytes of regular file ``path`` (at most ``limit + 1`` read); InvalidParameterError if longer.
 
-    OSError if unreadable or not a regular file (a FIFO, device or folder: never waited on), InvalidParameterError if
-    longer than ``limit``.
+    OSError if unreadable or no regular file: a FIFO, device or folder is refused before and after opening (never
+    blocking).
     """
-    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
-    with os.fdopen(fd, "rb") as fh:
-        mode = os.fstat(fd).st_mode
-        if not stat.S_ISREG(mode):
-            raise OSError(errno.EINVAL, f"not a regular file ({_kind(mode)})", os.fspath(path))
+    _regular(os.stat(path).st_mode, path)
+    with open(os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)), "rb") as fh:
+        _regular(os.fstat(fh.fileno()).st_mode, path)
         data = fh.read(limit + 1)
     if len(data) > limit:
         raise InvalidParameterError(f"{os.fspath(path)!r} holds more than {limit} bytes", name="path", value=path)
@@ -339,3 +337,8 @@ def new_output(path: str | os.PathLike[str]) -> Iterator[None]:
                         os.unlink(os.path.join(d, LOCK_NAME))
                     os.rmdir(d)
         raise
+
+
+def _regular(mode: int, path: str | os.PathLike[str]) -> None:
+    if not stat.S_ISREG(mode):
+        raise OSError(errno.EINVAL, f"it is {_kind(mode)}, not a regular file", os.fspath(path))
