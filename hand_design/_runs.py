@@ -67,13 +67,13 @@ def run_temporary() -> Iterator[Path]:
             signal.signal(signal.SIGTERM, handler)
         tempfile.tempdir = old[0]
         os.environ.pop("TMPDIR") if old[1] is None else os.environ.__setitem__("TMPDIR", old[1])
-        mp_dir = mp_util.process.current_process()._config.get("tempdir")
+        mp_dir = mp_util.process.current_process()._config.get("tempdir")  # type: ignore[attr-defined]
         if mp_dir is not None and os.path.abspath(mp_dir).startswith(d + os.sep):  # its own clean-up, now
             from multiprocessing import forkserver
 
             if str(getattr(forkserver._forkserver, "_forkserver_address", None) or "").startswith(d + os.sep):
-                forkserver._forkserver._stop()  # its socket is in there: a later run starts another
-            for f in list(mp_util._finalizer_registry.values()):
+                forkserver._forkserver._stop()  # type: ignore[attr-defined]  # its socket is in there: restart later
+            for f in list(mp_util._finalizer_registry.values()):  # type: ignore[attr-defined]
                 if getattr(f, "_args", ())[1:] == (mp_dir,):
                     f()
         if d != base:

@@ -106,7 +106,7 @@ def test_compare_of_dev_zero_and_a_linked_model_are_refused(tmp_path, capsys):
     assert "'/dev/zero': it is a device" in one_line_error(capsys, ["compare", "/dev/zero", "-o", str(tmp_path / "o")])
     (tmp_path / "hand.urdf").symlink_to("/dev/zero")
     line = one_line_error(capsys, ["evaluate-model", str(tmp_path / "hand.urdf"), "--tip", "tip"])
-    assert "it is a device, not a regular file" in line
+    assert "it is a device node, not a regular file" in line
 
 
 def test_a_model_file_over_the_size_limit_is_refused(tmp_path, monkeypatch):
