@@ -14,6 +14,7 @@ from .budget import (
     configuration_limit,
     configuration_source,
     format_bytes,
+    format_count,
     most_sampled,
 )
 from .chain import Chain
@@ -122,6 +123,11 @@ def _samples(lower: float, upper: float, step: float, n: int) -> np.ndarray:
     return values
 
 
+def _hours(configurations: int) -> float | int:
+    """Hours of streamed evaluation with the numpy engine (4e7 configurations a second); an int past floats."""
+    return configurations / 4e7 / 3600 if configurations < 10**300 else configurations // 144_000_000_000
+
+
 def check_grid_size(
     shape: Sequence[int], max_configurations: int | None = None, names: Sequence[str] | None = None
 ) -> None:
@@ -130,14 +136,14 @@ def check_grid_size(
     size = math.prod(shape)
     limit = configuration_limit(max_configurations)
     if size > limit:
-        dims = " x ".join(map(str, shape))
+        dims = " x ".join(map(str, shape)) if len(shape) <= 12 else f"of {len(shape)} joints"
         hint = "use a coarser step"
         if names is not None and len(names) == len(shape):
             hint = f"the joints with the most samples are {most_sampled(shape, names)}; {GRID_HINT}"
         source = configuration_source(max_configurations)
         raise GridTooLargeError(
-            f"joint grid {dims} = {size:.3g} configurations exceeds the limit of {limit:.3g} ({source}; "
-            f"positions alone would be {format_bytes(size * 24)}; about {size / 4e7 / 3600:.3g} h "
+            f"joint grid {dims} = {format_count(size)} configurations exceeds the limit of {limit:.3g} ({source}; "
+            f"positions alone would be {format_bytes(size * 24)}; about {format_count(_hours(size))} h "
             f"of streamed evaluation with the numpy engine); {hint}",
             value=size,
             fix=("hold", "ranges", "base", "step") if names is not None else ("step",),

@@ -20,7 +20,7 @@ from .hand_result import DIMENSION_NAMES, HandMetrics
 from .metrics import ChainMetrics, chain_grids, evaluate_chain
 from .model import HandModel
 from .orientation import opposable_count, opposing_masks
-from .sampling import Sampling
+from .sampling import LENGTH_RANGE, Sampling, check_length
 from .spec import HandSpec
 from .terms import ChainValues, Terms, combine
 from .typed import PinModel
@@ -28,20 +28,20 @@ from .typed import PinModel
 
 def chain_reach(model: PinModel, chain: Chain) -> float:
     """Length of the outstretched chain, an upper bound of the tip's distance from the base frame's origin."""
-    total = 0.0 if chain.base_translation is None else float(np.linalg.norm(chain.base_translation))
+    total = 0.0 if chain.base_translation is None else math.hypot(*chain.base_translation)
     ranges = dict(zip(chain.joint_names, zip(chain.lower, chain.upper)))
     for p in chain.path:
-        total += float(np.linalg.norm(model.jointPlacements[p.joint_id].translation))
+        total += math.hypot(*model.jointPlacements[p.joint_id].translation)
         if not p.held and chain.kinds[p.axis] == "prismatic":
             lo, hi = ranges[chain.joint_names[p.axis]]
             total += abs(p.scale) * max(abs(lo), abs(hi)) + abs(p.offset)
-    return total + float(np.linalg.norm(chain.tip_point))
+    return total + math.hypot(*chain.tip_point)
 
 
 def step_displacement(model: PinModel, chain: Chain, step: float, linear_step: float | None) -> float:
     """Upper bound of how far the tip moves when one sampled joint moves by one step (``|scale| step`` x its arm)."""
-    placements = [float(np.linalg.norm(model.jointPlacements[p.joint_id].translation)) for p in chain.path]
-    tip = float(np.linalg.norm(chain.tip_point))
+    placements = [math.hypot(*model.jointPlacements[p.joint_id].translation) for p in chain.path]
+    tip = math.hypot(*chain.tip_point)
     per_axis = [0.0] * chain.dof
     for i, p in enumerate(chain.path):
         if p.held:
@@ -69,10 +69,13 @@ def voxel_edge(reach: Mapping[str, float], sampling: Sampling) -> tuple[float, s
     """The voxel edge of ``sampling`` (given, or its rule on ``reach``; never zero) and where it comes from."""
     if sampling.voxel_size is not None:
         return sampling.voxel_size, "given"
-    top = max(reach.values())
+    top = max(reach.values(), key=lambda r: r if math.isfinite(r) else math.inf)
     voxel = top / sampling.voxels_per_reach
-    if not (math.isfinite(voxel) and voxel > 0):
-        raise InvalidParameterError("cannot size the voxels from the fingertip reach (zero); give a voxel size")
+    if not (math.isfinite(top) and 0 < top <= LENGTH_RANGE[1] and voxel > 0):
+        problem = "non-finite" if not math.isfinite(top) else "zero" if voxel <= 0 else f"over {LENGTH_RANGE[1]:g}"
+        raise InvalidParameterError(
+            f"cannot size the voxels from the largest fingertip reach {top!r} ({problem}); give a voxel size"
+        )
     return voxel, f"largest reach {top:.6g} / {sampling.voxels_per_reach:g}"
 
 
@@ -128,10 +131,11 @@ def _length(hand: HandModel, chains: Mapping[str, Chain], sampling: Sampling) ->
     if sampling.length is not None:
         return float(sampling.length), "given"
     pose = hand.pose("mid")
-    ln = float(np.mean([np.linalg.norm(hand.tip_position(c, pose)) for c in chains.values()]))
-    if not (math.isfinite(ln) and ln > 0):
-        raise InvalidParameterError(f"characteristic length {ln!r} must be a finite number > 0; give one (length)")
-    return ln, "mean base-to-tip distance at mid-range"
+    with np.errstate(all="ignore"):
+        ln = float(np.mean([np.linalg.norm(hand.tip_position(c, pose)) for c in chains.values()]))
+    return check_length(ln, "characteristic length (mean base-to-tip distance)", "; give one (length)"), (
+        "mean base-to-tip distance at mid-range"
+    )
 
 
 def thumb_overlaps(

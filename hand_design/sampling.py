@@ -15,6 +15,18 @@ from .voxels import VOXEL_EPS, check_voxel_size
 #: Default voxel edge of a model = largest fingertip reach / this.
 VOXELS_PER_REACH = 40
 
+#: Range of a characteristic length (model units): its cube divides volumes, so it stays far from under/overflow.
+LENGTH_RANGE = (1e-9, 1e9)
+
+
+def check_length(value: object, what: str, hint: str = "") -> float:
+    """``value`` as a float, or InvalidParameterError naming ``what`` and :data:`LENGTH_RANGE` (``hint``: a fix)."""
+    lo, hi = LENGTH_RANGE
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and lo <= value <= hi  # False for NaN
+    if not ok:
+        raise InvalidParameterError(f"{what} {value!r} must be a number in [{lo:g}, {hi:g}]{hint}", name="length")
+    return float(value)  # type: ignore[arg-type]
+
 
 @dataclass(frozen=True)
 class Sampling:
@@ -71,10 +83,8 @@ class Sampling:
         check_opposition(self.opposition)
         if not math.isfinite(self.sensitivity_hold):
             raise InvalidParameterError(f"sensitivity_hold {self.sensitivity_hold!r} must be finite")
-        if self.length is not None and not (math.isfinite(self.length) and 0 < self.length < 1e100):
-            raise InvalidParameterError(
-                f"characteristic length {self.length!r} must be a finite number in (0, 1e100)", name="length"
-            )
+        if self.length is not None:
+            check_length(self.length, "characteristic length")
 
     def step_for(self, chain: str) -> float:
         """Joint step [rad] of chain ``chain``."""

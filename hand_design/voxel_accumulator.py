@@ -155,9 +155,15 @@ class VoxelAccumulator:
         with np.errstate(over="ignore", invalid="ignore"):
             first, last = _dims(lo_, hi_, voxel_size, eps)
         reach, corners = float(np.max(np.abs(np.concatenate([lo_, hi_])))), np.concatenate([first, last])
+        if not math.isfinite(reach):
+            raise GridTooLargeError(
+                f"the positions to voxelise are not finite (within [{lo_.min():.4g}, {hi_.max():.4g}]): the model's "
+                "geometry is too large or not a number; check its origins, axes and limits",
+                name="positions",
+            )
         if not np.all(np.isfinite(corners)) or first.min() < -KEY_OFFSET or last.max() >= KEY_OFFSET:
             worst = float(np.max(np.abs(corners)))
-            fit = _round_up(reach / (KEY_OFFSET - 3)) if math.isfinite(reach) else math.inf
+            fit = _round_up(reach / (KEY_OFFSET - 3))
             raise GridTooLargeError(
                 f"voxel size {voxel_size:g} is too fine for positions within [{lo_.min():.4g}, {hi_.max():.4g}]: "
                 f"their voxel coordinates reach {worst:.3g}, beyond the +/-2^{KEY_BITS - 1} = {KEY_OFFSET} "

@@ -6,7 +6,9 @@ Every :class:`~hand_design.exceptions.HandDesignError` becomes a one-line messag
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
@@ -38,12 +40,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _log_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int, *_: object) -> None:
+    logging.getLogger("hand_design").debug("%s:%d: %s: %s", filename, lineno, category.__name__, message)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return its exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():  # numpy's, matplotlib's, trimesh's: to the debug log, never to stderr
+            warnings.showwarning = _log_warning
+            return int(args.func(args) or 0)
     except HandDesignError as exc:
         print(error_line(exc), file=sys.stderr)
         return EXIT_USAGE

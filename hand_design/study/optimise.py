@@ -214,7 +214,11 @@ def run_optimise(
 def _search(config: OptimiseConfig, ev: DesignEvaluator, norm: Normalisation, quiet: bool) -> tuple[Search, int]:
     """Run the configuration's search on ``ev``; the search's record, and its runs (restarts, generations)."""
     opt = config.optimiser
-    designs = config.space.enumerate() if opt.method == "exhaustive" else None
+    designs = None
+    if not config.space.free:  # every variable set by a sum: the space's single design
+        designs = config.space.sample(1, 0)
+    elif opt.method == "exhaustive":
+        designs = config.space.enumerate()
     total = len(designs) if designs is not None else opt.budget
     progress = Progress(total, f"{opt.method} search", quiet=quiet)
     search = Search(ev, total, progress)

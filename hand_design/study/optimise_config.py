@@ -34,12 +34,37 @@ OBJECTIVE_TERMS: tuple[str, ...] = ("z1", "z2", "z3", "z2w", "z2o", "z2p")
 OWN_TABLES: tuple[str, ...] = ("space", "variable", "constraint", "group", "optimiser", "objective", "normalisation")
 
 
-def _whole_numbers(settings: object, table: str, **lowest: int) -> None:
-    """Each field of ``lowest`` is a whole number at least its value (ConfigError on ``table.field``)."""
-    for name, lo in lowest.items():
+#: Seeds are in [0, SEED_LIMIT) (NumPy's legacy generators, which ``cma`` and ``pymoo`` seed, take 32 bits).
+SEED_LIMIT = 2**32
+#: Largest population of a generation (NSGA-II's, or CMA-ES's last restart's ``popsize * 2**restarts``).
+MAX_POPULATION = 100_000
+#: Largest normalisation sample (each sampled design is evaluated; ``"space"`` evaluates at most 5,000).
+MAX_SAMPLES = 100_000
+
+
+def cmaes_popsize(population: int, free: int) -> int:
+    """CMA-ES's first population: ``population``, or its default ``4 + int(3 ln n)`` of ``n = max(free, 2)``."""
+    return population or (4 + int(3 * math.log(max(free, 2))))
+
+
+def _check_restarts(opt: OptimiserSettings, free: int) -> None:
+    """ConfigError when CMA-ES's last restart's population ``popsize * 2**restarts`` is over MAX_POPULATION."""
+    popsize = cmaes_popsize(opt.population, free)
+    if opt.method == "cmaes" and popsize * 2**opt.restarts > MAX_POPULATION:
+        raise ConfigError(
+            "optimiser.restarts",
+            f"{opt.restarts} restarts double the population {popsize} to {popsize * 2**opt.restarts:,}, over "
+            f"{MAX_POPULATION:,} a generation; give at most {int(math.log2(MAX_POPULATION / popsize))} restarts",
+            value=opt.restarts,
+        )
+
+
+def _whole_numbers(settings: object, table: str, **ranges: tuple[int, int]) -> None:
+    """Each field of ``ranges`` is a whole number in its ``[lo, hi]`` (ConfigError on ``table.field``)."""
+    for name, (lo, hi) in ranges.items():
         v = getattr(settings, name)
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise ConfigError(f"{table}.{name}", f"{v!r} must be a whole number >= {lo}")
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise ConfigError(f"{table}.{name}", f"{v!r} must be a whole number in [{lo}, {hi:,}]", value=v)
 
 
 @dataclass(frozen=True)
@@ -57,7 +82,9 @@ class OptimiserSettings:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise UnknownNameError("optimiser method", self.method, METHODS)
-        _whole_numbers(self, "optimiser", seed=0, budget=1, restarts=0, population=0, generations=1)
+        big = MAX_POPULATION * 10_000
+        ranges = {"seed": (0, SEED_LIMIT - 1), "budget": (1, big), "restarts": (0, 64), "generations": (1, big)}
+        _whole_numbers(self, "optimiser", **ranges, population=(0, MAX_POPULATION))
         if not (isinstance(self.sigma0, (int, float)) and 0 < self.sigma0 <= 1):
             raise ConfigError("optimiser.sigma0", f"{self.sigma0!r} must be in (0, 1] (a fraction of each range)")
 
@@ -101,7 +128,7 @@ class NormalisationSettings:
     def __post_init__(self) -> None:
         if self.method not in NORMALISATIONS:
             raise UnknownNameError("normalisation method", self.method, NORMALISATIONS)
-        _whole_numbers(self, "normalisation", samples=2, seed=0)
+        _whole_numbers(self, "normalisation", samples=(2, MAX_SAMPLES), seed=(0, SEED_LIMIT - 1))
         fixed = ("z_m", "z_w", "z_s", "z_p")
         for name in fixed:
             v = getattr(self, name)
@@ -143,6 +170,7 @@ class OptimiseConfig:
                 "the design space's base hand is not the study's hand; build the space on config.study.hand "
                 "(OptimiseConfig.from_toml does)",
             )
+        _check_restarts(self.optimiser, len(self.space.free))
         if self.objective.overlap_term != self.study.overlap_term:
             raise ConfigError(
                 "objective.overlap_term",

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from ..exceptions import ConfigError
-from .optimise_config import OptimiseConfig
+from .optimise_config import SEED_LIMIT, OptimiseConfig, cmaes_popsize
 from .optimise_evaluator import DesignEvaluator, Evaluation, front_points
 from .pairs import Normalisation
 from .sweep import Progress
@@ -41,6 +41,14 @@ class Search:
         self.seen: dict[tuple[float, ...], Evaluation] = {}
         self.best = -math.inf
         self.convergence: list[tuple[int, float]] = []
+        self.proposed: set[tuple[float, ...]] = set()
+        space = evaluator.space
+        self.points = math.prod(v.count or 1 for v in space.free) if space.is_finite else math.inf
+
+    @property
+    def exhausted(self) -> bool:
+        """Every grid point of a finite space has been proposed: no restart or generation can find another."""
+        return len(self.proposed) >= self.points
 
     def evaluate(self, designs: list[dict[str, float]]) -> list[Evaluation | None]:
         """Evaluate designs, counting the ones the search has not visited against the budget; record convergence.
@@ -49,6 +57,7 @@ class Search:
         """
         space, ev = self.ev.space, self.ev
         unique = {space.key(d): d for d in designs}
+        self.proposed.update(unique)
         fresh = [k for k, d in unique.items() if k not in self.seen and space.violation(d) == 0]
         room = self.budget - self.count
         over = len(fresh) > room
@@ -93,25 +102,27 @@ def run_cmaes(config: OptimiseConfig, search: Search) -> int:
     x0 = np.full(dim, 0.5)
     x0[:n] = space.to_unit(space.snap([v.snap((v.lower + v.upper) / 2) for v in space.free]))
     runs = 0
-    popsize = opt.population or (4 + int(3 * math.log(dim)))
+    popsize = cmaes_popsize(opt.population, n)
     steps = [1.0 if v.step is None or v.upper == v.lower else v.step / (v.upper - v.lower) for v in space.free]
     try:
         for r in range(opt.restarts + 1):
             runs += 1
             options = {
-                "bounds": [0.0, 1.0], "seed": opt.seed * 1000 + r + 1, "popsize": popsize * 2**r,
+                "bounds": [0.0, 1.0], "seed": 1 + (opt.seed * 1000 + r) % (SEED_LIMIT - 1), "popsize": popsize * 2**r,
                 "verbose": -9, "tolfun": 1e-12, "tolx": 1e-6, "maxiter": 10_000,
                 "minstd": [0.5 * s if s < 1 else 0.0 for s in steps] + [0.0] * (dim - n),
             }  # fmt: skip
             es = cma.CMAEvolutionStrategy(list(x0), opt.sigma0, options)
             stalled = 0
-            while not es.stop() and stalled < STALL_GENERATIONS:
+            while not es.stop() and stalled < STALL_GENERATIONS and not search.exhausted:
                 xs = es.ask()
                 designs = [space.from_unit(x[:n]) for x in xs]
                 before = search.count
                 evs = search.evaluate(designs)
                 es.tell(xs, [_fitness(e, space.violation(d)) for e, d in zip(evs, designs)])
                 stalled = 0 if search.count > before else stalled + 1
+            if search.exhausted:
+                break
             x0 = rng.random(dim)
     except _Budget:
         pass
@@ -140,6 +151,8 @@ def run_nsga2(config: OptimiseConfig, search: Search, norm: Normalisation) -> in
 
         def _evaluate(self, X: np.ndarray, out: dict, *args: object, **kwargs: object) -> None:
             designs = [space.from_unit(x) for x in X]
+            if search.exhausted:
+                raise _Budget
             evs = search.evaluate(designs)
             F = np.full((len(X), len(objectives)), PENALTY)
             G = np.zeros((len(X), 1))

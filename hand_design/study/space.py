@@ -138,9 +138,11 @@ class ParameterSpace:
     def _paper_rules(self) -> list[Constraint]:
         assert self.base is not None
         var = {v.name for v in self.variables}
-        out = []
+        out, ruled = [], set()
         for chain, params in CHAIN_LENGTHS.items():
-            if any(p in var for p in params):
+            resolved = tuple(self.resolve(p) for p in params)  # a chain a [[group]] ties to a variable obeys them too
+            if any(p in var for p in resolved) and resolved not in ruled:  # (a whole tied chain: its leader's rules)
+                ruled.add(resolved)
                 total = round12(math.fsum(self.base.lengths_of(chain)))
                 out += [Constraint("sum", params, total, default=True), Constraint("order", params, default=True)]
                 out.append(Constraint("minimum", params, self.minimum, default=True))

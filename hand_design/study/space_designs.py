@@ -10,10 +10,12 @@ from typing import Protocol
 import numpy as np
 
 from ..exceptions import ConfigError, GridTooLargeError
-from .variables import MAX_BLOCK_CANDIDATES, Constraint, Variable
+from .variables import Constraint, Variable
 
 #: Most designs of an exhaustive enumeration.
 MAX_DESIGNS = 2_000_000
+#: Most grid points of one linked block an enumeration tests (about 13 us each: 1e6 points take ~15 s).
+MAX_BLOCK_POINTS = 1_000_000
 
 
 class _Space(Protocol):
@@ -85,10 +87,10 @@ def enumerate_designs(space: _Space, *, limit: int = MAX_DESIGNS) -> list[dict[s
     per_block: list[list[dict[str, float]]] = []
     for block in linked_blocks(space):
         size = math.prod(v.count or 1 for v in block)
-        if size > MAX_BLOCK_CANDIDATES:
+        if size > MAX_BLOCK_POINTS:
             raise GridTooLargeError(
                 f"variables {[v.name for v in block]} span {size:,} grid points "
-                f"(at most {MAX_BLOCK_CANDIDATES:,} per linked block); use method cmaes or nsga2, or coarser steps"
+                f"(at most {MAX_BLOCK_POINTS:,} per linked block); use method cmaes or nsga2, or coarser steps"
             )
         ok, names = _block_check(space, block), [v.name for v in block]
         points = (dict(zip(names, point)) for point in itertools.product(*(v.grid() for v in block)))
@@ -139,6 +141,11 @@ def sample_designs(space: _Space, n: int, seed: int, *, max_tries: int = 10_000)
     ConfigError (a block found no feasible value in ``max_tries`` draws, or fewer than ``n`` designs were found).
     """
     rng = np.random.default_rng(seed)
+    if not space.free:  # every variable set by a sum: one design, or none
+        d = space.complete([])
+        if space.violation(d) > 0:
+            raise ConfigError("variable", "no design satisfies the constraints (every variable is set by a sum)")
+        return [d]
     if space.is_finite and math.prod(v.count or 1 for v in space.free) <= 4 * n:
         designs = enumerate_designs(space)
         if len(designs) <= n:
