@@ -13,6 +13,7 @@ import numpy as np
 from .chain import MIMIC, Chain, PathJoint, joint_kind
 from .exceptions import InvalidParameterError, ModelError
 from .params import invalid_range
+from .sources.mimic import check_follower
 from .sources.urdf import Coupling
 from .typed import PinModel
 
@@ -96,6 +97,9 @@ def build_chain(
         raise ModelError(f"chain {name!r}: frame {tip!r} has no actuated joint between it and {where}", source=tip)
     driver_names = [m.names[d] for d in drivers]
     lower, upper = _driver_ranges(hand, drivers, driver_names, dict(ranges or {}))
+    for p in (p for p in path if p.axis >= 0 and not p.native and p.name != driver_names[p.axis]):
+        check_follower(p.name, driver_names[p.axis], p.scale, p.offset, (lower[p.axis], upper[p.axis]),
+                       joint_limits(m, p.joint_id))  # fmt: skip
 
     mask = tuple(bool(b) for b in flexion) if flexion is not None else (True,) * len(drivers)
     if len(mask) != len(drivers):
