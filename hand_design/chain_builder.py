@@ -283,12 +283,12 @@ def check_normal(value: Sequence[float], tip: str) -> np.ndarray:
         raise InvalidParameterError(
             f"pad normal {value!r} of tip {tip!r} must be three numbers (x y z in the tip frame)", name="pad_normal"
         ) from None
-    n = float(np.linalg.norm(v))
-    if not (np.all(np.isfinite(v)) and n > 1e-12):
+    top = float(np.max(np.abs(v)))  # scaled by its largest component first: its norm cannot overflow
+    if not (np.all(np.isfinite(v)) and top > 1e-12):
         raise InvalidParameterError(
-            f"pad normal {list(v)} of tip {tip!r} must be finite and non-zero", name="pad_normal", value=list(v)
+            f"pad normal {v.tolist()} of tip {tip!r} must be finite and non-zero", name="pad_normal", value=v.tolist()
         )
-    return v / n
+    return (v / top) / np.linalg.norm(v / top)
 
 
 def reference_tip(hand: _Hand, chain: Chain, kind: str) -> tuple[np.ndarray, np.ndarray]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import numbers
 from collections.abc import Iterable, Mapping, Sequence
@@ -50,6 +51,24 @@ def invalid_range(joint: str, lower: float, upper: float) -> InvalidParameterErr
         name=joint,
         value=(lower, upper),
     )
+
+
+def json_text(doc: object, indent: int | None = 2) -> str:
+    """JSON text of ``doc``: NaN (a value that is missing) as ``null``; an infinity is an error naming its key.
+
+    Every JSON the package writes goes through here, so none holds the non-standard ``NaN`` or ``Infinity``.
+    """
+
+    def clean(x: object, key: str) -> object:
+        if isinstance(x, float) and not math.isfinite(x):
+            if math.isnan(x):
+                return None
+            raise InvalidParameterError(f"{key.lstrip('.')} is {x}, which JSON cannot hold; check the inputs behind it")
+        if isinstance(x, Mapping):
+            return {k: clean(v, f"{key}.{k}") for k, v in x.items()}
+        return [clean(v, f"{key}[{i}]") for i, v in enumerate(x)] if isinstance(x, (list, tuple)) else x
+
+    return json.dumps(clean(doc, ""), indent=indent, allow_nan=False)
 
 
 def to_degrees(rad: float) -> float:

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
 from .._io import atomic_write_text
 from ..hand_metrics import evaluate_hand
 from ..model import HandModel
-from ..params import to_degrees
+from ..params import json_text, to_degrees
 from ..sampling import Sampling
 from ..spec import HandSpec
 from ..urdf import generate_urdf, validate_urdf
@@ -63,7 +62,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         "feasible": bool(hm.terms.feasible),
     }
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json_text(out))
         return 0
     bins = hm.bins
     oriented = f", {bins} orientation bins, opposition {out['opposition_deg']:g} deg" if bins else ""

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 from ..exceptions import InvalidParameterError
 from ..hand_metrics import evaluate_hand
+from ..params import json_text
 from .chains import add_model_args, hand_from_args, load_model
 from .common import add_options, add_orientation_args, add_pad_normal_arg, orientation_from_args, pad_normals_from_args
 
@@ -30,7 +30,7 @@ def run_command(args: argparse.Namespace) -> int:
         report = evaluate_hand(hand, spec, sampling)
         for line in report.warnings:
             print(f"warning: {line}", file=sys.stderr)
-    sys.stdout.write(json.dumps(report.as_dict(), indent=2) + "\n" if args.json else report.table())
+    sys.stdout.write(json_text(report.as_dict()) + "\n" if args.json else report.table())
     return 0
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import logging
 import math
 import sys
@@ -13,6 +12,7 @@ from pathlib import Path
 
 from .._io import atomic_write_text, output_lock, remove_file, remove_temporary
 from ..exceptions import InvalidParameterError
+from ..params import json_text
 from .common import add_options, add_study_args, cache_for, check_output_dir, load_config, setup_logging
 
 
@@ -64,9 +64,9 @@ def _cmd_resolution(args: argparse.Namespace) -> int:
         study = resolution_study(config, cache=cache)
         doc = study.as_dict(config.resolution.tolerance)
         if out is not None:
-            atomic_write_text(out / "resolution.json", json.dumps(doc, indent=2) + "\n")
+            atomic_write_text(out / "resolution.json", json_text(doc) + "\n")
     if args.json:
-        print(json.dumps(doc, indent=2))
+        print(json_text(doc))
         return 0
     steps = sorted({r.joint_step for r in study.rows}, reverse=True)
     print(f"workspace volume by joint step (deg); * = chosen (within {100 * config.resolution.tolerance:g}%)")

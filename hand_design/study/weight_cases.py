@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import numbers
 import re
 from collections.abc import Sequence
@@ -15,6 +14,9 @@ MAX_CASES = 1000
 
 #: Longest case name (it names ``urdf/case_<name>.urdf`` and the ``f_case_<name>`` column).
 MAX_CASE_NAME = 64
+
+#: Largest weight: the weights are relative, and the objective (a weighted sum of normalised terms) must stay finite.
+MAX_WEIGHT = 1e9
 
 _CASE_NAME = re.compile(r"[A-Za-z0-9_.-]+")
 
@@ -46,11 +48,11 @@ def check_case_name(name: object) -> str:
 
 
 def invalid_weights(case: str, weights: Sequence[object]) -> InvalidParameterError:
-    """The error of weights that are not three or four finite numbers >= 0, not all zero."""
+    """The error of weights that are not three or four numbers in [0, MAX_WEIGHT], not all zero."""
     shown = "(" + ", ".join(repr(w) for w in weights) + ")"
     return InvalidParameterError(
         f"weights {shown} of case {case!r} are invalid; need three (c1, c2, c3) or four (and c4) "
-        "finite numbers >= 0, not all zero",
+        f"numbers in [0, {MAX_WEIGHT:g}], not all zero",
         name=case,
         value=tuple(weights),
     )
@@ -59,7 +61,7 @@ def invalid_weights(case: str, weights: Sequence[object]) -> InvalidParameterErr
 def check_weights(weights: Sequence[object], case: str) -> tuple[float, ...]:
     """``weights`` of case ``case`` as floats, or :func:`invalid_weights` (the one check of every weight source)."""
     ok = len(weights) in (3, 4) and all(
-        isinstance(w, numbers.Real) and not isinstance(w, bool) and math.isfinite(w) and w >= 0  # type: ignore[operator]
+        isinstance(w, numbers.Real) and not isinstance(w, bool) and 0 <= w <= MAX_WEIGHT  # type: ignore[operator]
         for w in weights
     )
     if not ok or not any(w > 0 for w in weights):  # type: ignore[operator]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -10,7 +9,7 @@ from typing import Any
 
 from ..._io import atomic_write_text, output_lock, remove_file, remove_temporary
 from ...hand_parameters import DESIGN_PARAMETERS
-from ...params import FINGER_NAMES
+from ...params import FINGER_NAMES, json_text
 from ...urdf import generate_urdf
 from ..optimise import Evaluation, OptimiseResult
 from ..optimise_evaluator import term_value
@@ -304,5 +303,5 @@ def write_optimise_outputs(result: OptimiseResult, output: str | Path, paper: St
         put("config.toml", result.config.to_toml())
         written.append(convergence_plot(result, out / "figures" / "convergence.png", paper))
         put("report.md", report_md(result, paper))
-        put("summary.json", json.dumps(summary(result, paper), indent=2) + "\n")
+        put("summary.json", json_text(summary(result, paper)) + "\n")
     return written
