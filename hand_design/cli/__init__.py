@@ -16,7 +16,7 @@ from ..exceptions import HandDesignError
 from . import design, model, optimise, show, study
 from .common import EXIT_USAGE, PROG, error_line
 
-__all__ = ["EXIT_USAGE", "PROG", "build_parser", "main"]
+__all__ = ["EXIT_USAGE", "PROG", "WARNINGS_LOGGER", "build_parser", "main"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,8 +40,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The logger Python warnings go to during a command, at debug level (it has no handler: they are dropped).
+WARNINGS_LOGGER = "hand_design.warnings"
+logging.getLogger(WARNINGS_LOGGER).propagate = False
+
+
 def _log_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int, *_: object) -> None:
-    logging.getLogger("hand_design").debug("%s:%d: %s: %s", filename, lineno, category.__name__, message)
+    logging.getLogger(WARNINGS_LOGGER).debug("%s:%d: %s: %s", filename, lineno, category.__name__, message)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
