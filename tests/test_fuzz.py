@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import traceback
 from pathlib import Path
@@ -22,7 +23,7 @@ from pathlib import Path
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from hand_design.cli import main  # noqa: E402
@@ -76,6 +77,12 @@ def _check(argv: list[str], base: Path) -> None:
         assert len(lines) == 1, f"{argv}: {len(lines)} stderr lines\n{err}"
     after = _outside(base, run)
     assert after == before, f"{argv}: wrote beside its folder, in {base.parent} or {base}"
+    for path in run.rglob("*.json"):  # strict JSON: no NaN or Infinity
+        json.loads(path.read_text(), parse_constant=_no_constant)
+
+
+def _no_constant(name: str) -> None:
+    raise AssertionError(f"non-standard JSON constant {name}")
 
 
 def _outside(base: Path, run: Path) -> tuple[int, int]:
@@ -86,6 +93,17 @@ def _outside(base: Path, run: Path) -> tuple[int, int]:
     by one folder an example, made the long runs quadratic.
     """
     return base.parent.stat().st_mtime_ns, base.stat().st_mtime_ns
+
+
+def _examples(name: str, values: list[str]):
+    """Hypothesis ``@example`` for each of ``values`` (argument ``name``): the known cases run every time."""
+
+    def decorate(test):
+        for value in reversed(values):
+            test = example(**{name: value})(test)
+        return test
+
+    return decorate
 
 
 def _opt(flag: str, pool: list[str]):
@@ -131,13 +149,13 @@ _FUZZ = settings(
 )
 
 
-@_FUZZ
+@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 2)  # the slow variant runs ten times as many
 @given(parts=evaluate_args)
 def test_fuzz_evaluate(parts, tmp_path_factory):
     _check(_evaluate_argv(parts), tmp_path_factory.mktemp("fuzz_eval"))
 
 
-@_FUZZ
+@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 2)
 @given(parts=urdf_args)
 def test_fuzz_urdf(parts, tmp_path_factory):
     _check(["urdf", *(a for p in parts for a in p)], tmp_path_factory.mktemp("fuzz_urdf"))
@@ -259,9 +277,143 @@ def test_fuzz_evaluate_model(text, tips, step, tmp_path_factory):
     _check(["evaluate-model", str(path), *tips, "--step", step, "--fit-step"], base)
 
 
+# ------------------------------------------------------------------ optimise TOML and hands.toml
+FIXTURES = Path(__file__).parent / "fixtures"
+HOSTILE = ["0", "-1", "1", "2", "3", "1e308", "5e-324", "nan", "inf", "-inf", "4294967296", "100000000", "1e9",
+           "0.5", '"x"', "true", "[]", "[1, 2]"]  # fmt: skip
+OPTIMISER_KEYS = [
+    ("optimiser", "method", ['"cmaes"', '"nsga2"', '"exhaustive"', '"bogus"']), ("optimiser", "seed", HOSTILE),
+    ("optimiser", "restarts", HOSTILE), ("optimiser", "population", HOSTILE), ("optimiser", "generations", HOSTILE),
+    ("optimiser", "sigma0", HOSTILE), ("normalisation", "method", ['"sample"', '"space"', '"fixed"', '"paper"']),
+    ("normalisation", "samples", HOSTILE), ("normalisation", "seed", HOSTILE), ("normalisation", "z_m", HOSTILE),
+    ("objective", "weights", ["[1.7e308, 1.7e308, 0]", "[nan, 0, 0]", "[1, 0, 0]", "[0, 0, 0]", "[1e9, 1, 1]"]),
+    ("objective", "objectives", ['["z1", "z2"]', '["z1", "z1"]', "[]"]), ("space", "tolerance", HOSTILE),
+    ("space", "paper_rules", ["false", "true", "1"]), ("space", "minimum", HOSTILE),
+]  # fmt: skip
+VARIABLES = ["thumb_metacarpal", "thumb_proximal", "thumb_distal", "index_proximal", "index_middle", "bogus"]
+VALID_SPACE = "".join(
+    f'\n[[variable]]\nname = "{n}"\nlower = {lo}\nupper = {hi}\nstep = 0.01\n'
+    for n, lo, hi in (("thumb_metacarpal", 0.17, 0.21), ("thumb_distal", 0.10, 0.14))
+)
+BOUNDS = ["0.1", "0.17", "0.2", "0.31", "0.0001", "-1", "1e308", "nan", "inf", "5e-324"]
+
+
+@st.composite
+def optimise_docs(draw) -> str:
+    """An optimise configuration: coarse sampling, a small budget, hostile values for some keys and variables."""
+    head = {
+        "optimiser": {"budget": "3", "method": '"cmaes"'},
+        "sampling": {"thumb_step_deg": "30", "finger_step_deg": "30"},
+        "objective": {"case": '"1"', "finger_terms": '"index"'},
+        "normalisation": {"samples": "2"},
+    }
+    for table, key, pool in draw(st.lists(st.sampled_from(OPTIMISER_KEYS), max_size=2)):
+        head.setdefault(table, {})[key] = draw(st.sampled_from(pool))
+    if "weights" in head["objective"]:
+        del head["objective"]["case"]
+    text = "".join(f"[{t}]\n" + "".join(f"{k} = {v}\n" for k, v in kv.items()) for t, kv in head.items())
+    if draw(st.integers(0, 2)):  # a valid space (2 designs), to which the draws below add
+        text += VALID_SPACE
+    for _ in range(draw(st.sampled_from([0, 0, 1, 2]))):
+        lo, hi = draw(st.sampled_from(BOUNDS)), draw(st.sampled_from(BOUNDS))
+        step = draw(st.sampled_from(["step = 0.01", "step = 0.0001", "continuous = true", "step = nan", "step = 0"]))
+        text += f'\n[[variable]]\nname = "{draw(st.sampled_from(VARIABLES))}"\nlower = {lo}\nupper = {hi}\n{step}\n'
+    if draw(st.integers(0, 3)) == 0:
+        params = draw(st.lists(st.sampled_from(VARIABLES), min_size=1, max_size=2))
+        value = draw(st.sampled_from(BOUNDS))
+        text += f'\n[[constraint]]\nkind = "sum"\nparameters = {json.dumps(params)}\nvalue = {value}\n'
+    if draw(st.integers(0, 3)) == 0:
+        text += f"\n[[group]]\nparameters = {json.dumps(draw(st.lists(st.sampled_from(VARIABLES), max_size=3)))}\n"
+    if "[[variable]]" not in text or draw(st.booleans()):
+        text += VALID_SPACE.replace("thumb_metacarpal", "index_proximal").replace("thumb_distal", "index_distal")
+    return text
+
+
+_HEAD = "[sampling]\nthumb_step_deg = 30\nfinger_step_deg = 30\n[normalisation]\nsamples = 2\n"
+_OBJ = '[objective]\ncase = "1"\nfinger_terms = "index"\n'
+_FIXED = '[space]\npaper_rules = false\n[[variable]]\nname = "thumb_metacarpal"\nlower = 0.1\nupper = 0.3\n'
+_HUGE_WEIGHTS = '[objective]\nweights = [1.7e308, 1.7e308, 0]\nfinger_terms = "index"\n'
+#: The red-team's optimise cases (issue 22): each gave a traceback, a hang or an invalid JSON before.
+OPTIMISE_CASES = [
+    f'[optimiser]\nmethod = "cmaes"\nbudget = 2\nseed = 4294967296\n{_HEAD}{_OBJ}{VALID_SPACE}',
+    f'[optimiser]\nmethod = "cmaes"\nbudget = 4000\nrestarts = 1000000000\n{_HEAD}{_OBJ}{VALID_SPACE}',
+    f'[optimiser]\nmethod = "nsga2"\npopulation = 100000000\n{_HEAD}{_OBJ}{VALID_SPACE}',
+    f"[optimiser]\nbudget = 2\n{_HEAD.replace('samples = 2', 'samples = 100000000')}{_OBJ}{VALID_SPACE}",
+    f'[optimiser]\nmethod = "nsga2"\n{_HEAD}{_OBJ}{_FIXED}continuous = true\n'
+    '[[constraint]]\nkind = "sum"\nparameters = ["thumb_metacarpal"]\nvalue = 0.2\n',
+    f'[optimiser]\nmethod = "exhaustive"\n{_HEAD}{_HUGE_WEIGHTS}{VALID_SPACE}',
+    f'[optimiser]\nmethod = "exhaustive"\n{_HEAD}{_OBJ}{VALID_SPACE}'
+    '[[group]]\nparameters = ["thumb_metacarpal", "index_proximal"]\n',
+    f'[optimiser]\nmethod = "cmaes"\n{_HEAD}{_OBJ}{_FIXED.replace("upper = 0.3", "upper = 1e308")}step = 5e-324\n',
+]
+
+
+@settings(_FUZZ, max_examples=max(10, FUZZ_EXAMPLES // 10))
+@given(doc=optimise_docs())
+@_examples("doc", OPTIMISE_CASES)
+def test_fuzz_optimise_config(doc, tmp_path_factory):
+    """Any optimise configuration: exit 0 or one line and 2, and strict JSON (the runs in-process, serial)."""
+    base = tmp_path_factory.mktemp("fuzz_opt")
+    cfg = base.parent / f"{base.name}.toml"
+    cfg.write_text(doc)
+    _check(["optimise", "--config", str(cfg), "-o", "out", "--no-paper", "--executor", "serial", "--quiet"], base)
+
+
+HAND_VALUES = {
+    "step_deg": ["30", "45", "0", "-1", "nan", "inf", "1e-320", "1e308"],
+    "voxel": ["0.01", "0.005", "0", "-1", "nan", "1e308", "5e-324"],
+    "length": ["0.1", "5e-324", "1e300", "nan", "-1", "1e-10"],
+    "pad_normal": ['{ f1_tip = [1e155, 1e155, 0] }', '{ f1_tip = [0, 0, 0] }', '{ f1_tip = "flexion" }',
+                   '{ f1_tip = [nan, 0, 1] }', '{ f3_tip = [1.7e308, 0, -1.7e308] }'],
+    "mimic": ['{ f2_j1 = { joint = "f1_j1", multiplier = 1e300 } }', '{ f2_j1 = { joint = "f1_j1", offset = nan } }',
+              '{ f2_j1 = { joint = "bogus" } }', '{ f2_j1 = { joint = "f1_j1", offset = 1e308 } }'],
+    "hold": ["{ f2_j1 = 1e308 }", "{ f2_j1 = nan }", "{ f2_j1 = 0 }", "{ bogus = 0 }"],
+    "ranges": ["{ f2_j1 = [-90, 90] }", "{ f2_j1 = [90, -90] }", "{ f2_j1 = [nan, 1] }", "{ f2_j1 = [-1e308, 1e308] }"],
+    "voxels_per_reach": ["40", "0", "1e308", "nan"],
+}  # fmt: skip
+
+
+@st.composite
+def hands_docs(draw) -> str:
+    """A hands.toml of one or two hands on the three-finger fixture, some keys hostile."""
+    text = ""
+    for i in range(draw(st.integers(1, 2))):
+        keys = {"step_deg": "30", "voxel": "0.01", "ranges": "{ f2_j1 = [-90, 90] }"}
+        for key in draw(st.lists(st.sampled_from(sorted(HAND_VALUES)), max_size=2)):
+            keys[key] = draw(st.sampled_from(HAND_VALUES[key]))
+        name = draw(st.sampled_from([f"h{i}", "h0", "a/b", ""]))
+        text += (
+            f'[[hand]]\nname = "{name}"\nmodel = "{FIXTURES / "three_finger.urdf"}"\nthumb = "f1_tip"\n'
+            f'tips = ["f3_tip"]\n' + "".join(f"{k} = {v}\n" for k, v in keys.items())
+        )
+    return text
+
+
+_HAND = f'[[hand]]\nname = "h"\nmodel = "{FIXTURES / "three_finger.urdf"}"\nthumb = "f1_tip"\ntips = ["f3_tip"]\n'
+_HAND += "step_deg = 30\nvoxel = 0.01\nranges = { f2_j1 = [-90, 90] }\n"
+#: The red-team's hands.toml cases (issue 22).
+HANDS_CASES = [
+    f"{_HAND}length = 5e-324\n",
+    f"{_HAND}length = 1e300\n",
+    f'{_HAND}mimic = {{ f2_j2 = {{ joint = "f2_j1", multiplier = 1e300 }} }}\n',
+    f"{_HAND}pad_normal = {{ f1_tip = [1e155, 1e155, 0], f3_tip = [0, 1e200, 0] }}\n",
+]
+
+
+@settings(_FUZZ, max_examples=max(10, FUZZ_EXAMPLES // 32))  # a valid run draws figures
+@given(doc=hands_docs())
+@_examples("doc", HANDS_CASES)
+def test_fuzz_compare_hands(doc, tmp_path_factory):
+    """Any hands.toml: exit 0 or one line and 2, and strict JSON."""
+    base = tmp_path_factory.mktemp("fuzz_hands")
+    toml = base.parent / f"{base.name}.toml"
+    toml.write_text(doc)
+    _check(["compare", str(toml), "-o", "out", "--quiet"], base)
+
+
 # ------------------------------------------------------------------ longer runs
 @pytest.mark.slow
-@settings(_FUZZ, max_examples=10 * FUZZ_EXAMPLES)
+@settings(_FUZZ, max_examples=5 * FUZZ_EXAMPLES)  # in-process: about 2 minutes here
 @given(parts=evaluate_args)
 def test_fuzz_evaluate_long(parts, tmp_path_factory):
     _check(_evaluate_argv(parts), tmp_path_factory.mktemp("fuzz_eval"))
@@ -285,6 +437,20 @@ def test_fuzz_evaluate_model_long(text, step, tmp_path_factory):
     path = base.parent / f"{base.name}.urdf"
     path.write_text(text)
     _check(["evaluate-model", str(path), "--tips", "auto", "--step", step], base)
+
+
+@pytest.mark.slow
+@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 2)
+@given(doc=optimise_docs())
+def test_fuzz_optimise_config_long(doc, tmp_path_factory):
+    test_fuzz_optimise_config.hypothesis.inner_test(doc, tmp_path_factory)
+
+
+@pytest.mark.slow
+@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 8)
+@given(doc=hands_docs())
+def test_fuzz_compare_hands_long(doc, tmp_path_factory):
+    test_fuzz_compare_hands.hypothesis.inner_test(doc, tmp_path_factory)
 
 
 def test_the_outside_check_catches_a_write_beside_the_folder(tmp_path_factory):

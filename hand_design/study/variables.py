@@ -82,24 +82,24 @@ class Variable:
             v = getattr(self, attr)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(key, f"{attr} {v!r} must be a finite number")
-        if not self.lower <= self.upper:
+        if not (self.lower <= self.upper and math.isfinite(self.upper - self.lower)):
             raise ConfigError(
                 key,
                 f"bounds [{show_value(kind, self.lower)}, {show_value(kind, self.upper)}]{u} are impossible; "
-                "need lower <= upper",
+                "need lower <= upper, a finite span apart",
             )
         if self.step is not None:
             if not self.step > 0:
                 raise ConfigError(key, f"step {show_value(kind, self.step)}{u} must be > 0")
             n = (self.upper - self.lower) / self.step
+            if not n + 1 <= MAX_BLOCK_CANDIDATES:  # (inf too)
+                raise ConfigError(key, f"{n + 1:.3g} grid values; at most {MAX_BLOCK_CANDIDATES} are allowed")
             if abs(n - round(n)) > 1e-6 * max(1.0, n):
                 raise ConfigError(
                     key,
                     f"step {show_value(kind, self.step)}{u} does not divide the bounds "
                     f"[{show_value(kind, self.lower)}, {show_value(kind, self.upper)}]{u}",
                 )
-            if round(n) + 1 > MAX_BLOCK_CANDIDATES:
-                raise ConfigError(key, f"{round(n) + 1} grid values; at most {MAX_BLOCK_CANDIDATES} are allowed")
 
     @property
     def count(self) -> int | None:
