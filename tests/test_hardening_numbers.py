@@ -338,3 +338,27 @@ def test_a_3000_joint_chain_with_fit_step_is_one_line(tmp_path, capsys):
     path.write_text(f'<robot name="r">{links}{joints}</robot>')
     status, err = run(["evaluate-model", str(path), "--tip", "l2999", "--step", "30", "--fit-step"], capsys)
     assert status == 2 and "joint grid of 3000 joints = 1e+903 configurations" in err, err
+
+
+@pytest.mark.parametrize(
+    ("optimiser", "body", "message"),
+    [
+        (
+            'method = "exhaustive"',
+            "".join(
+                f'[[variable]]\nname = "thumb_{p}"\nlower = 0.1\nupper = 0.31\nstep = 0.0001\n'
+                for p in ("metacarpal", "proximal", "distal")
+            ),
+            "4,414,201 grid points",
+        ),
+        ('method = "nsga2"', FIXED.replace("value = 0.2", "value = 0.35"), "no design satisfies"),
+    ],
+)
+def test_a_search_that_cannot_run_is_refused_before_the_output_folder_is_made(tmp_path, capsys, optimiser, body,
+                                                                              message):  # fmt: skip
+    """The block size and the single design are checked before ``out/`` and its lock exist (they were left before)."""
+    cfg = optimise_toml(tmp_path, optimiser, body)
+    with within(30):
+        status, err = run(["optimise", "--config", str(cfg), "-o", str(tmp_path / "out"), *FAST], capsys)
+    assert status == 2 and message in err
+    assert not (tmp_path / "out").exists()

@@ -67,7 +67,7 @@ def parameter_lines(config: OptimiseConfig) -> list[str]:
 
 
 def _cmd_optimise(args: argparse.Namespace) -> int:
-    from ..study.optimise import run_optimise
+    from ..study.optimise import check_search, run_optimise
     from ..study.outputs.optimise import write_optimise_outputs
     from ..study.run import run_study
     from ..study.weight_cases import WeightCase
@@ -82,6 +82,7 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
     setup_logging(args.quiet)
     out = Path(args.output)
     cache = cache_for(args)  # an unusable cache folder is an error before the output folder is made
+    check_search(config, args.executor)  # and so is a search that cannot run
     check_output_dir(out)
     t0 = time.perf_counter()
     with output_lock(out):

@@ -23,6 +23,7 @@ from .optimise_search import Search, require_method, run_cmaes, run_nsga2
 from .pairs import Normalisation, normalisation, term_maxima
 from .pareto import hypervolume
 from .run import evaluate_designs
+from .space_designs import check_blocks
 from .sweep import Progress, SweepStats
 
 log = logging.getLogger("hand_design.study")
@@ -125,14 +126,7 @@ def normalise(
     NoFeasiblePairError (no design the normalisation evaluates is feasible).
     """
     method = config.normalisation.method
-    paper = is_paper_space(config) if method in ("auto", "paper") else False
-    if method == "paper" and not paper:
-        raise ConfigError(
-            "normalisation.method",
-            "'paper' needs the paper's design space (the paper's design set and hand); use 'sample', 'space', "
-            "'fixed' or 'auto'",
-        )
-    if paper:
+    if method == "paper" or (method == "auto" and is_paper_space(config)):  # (check_search checked 'paper')
         return paper_normalisation(config, cache, executor, pool, quiet)
     if method == "fixed":
         return fixed_normalisation(config)
@@ -170,6 +164,28 @@ class OptimiseResult:
         return len(self.searched)
 
 
+def check_search(config: OptimiseConfig, executor: str | None = None) -> None:
+    """The checks of :func:`run_optimise` that evaluate nothing: a CLI makes them before it writes anything.
+
+    ConfigError: ``executor`` is not ``serial`` or ``processes``, the method's package is missing, ``paper``
+    normalisation off the paper's space, no design satisfies a space without free variable; GridTooLargeError: an
+    exhaustive search's linked block is too large.
+    """
+    if executor is not None and executor not in ("serial", "processes"):
+        raise ConfigError("executor", f"optimise runs on 'serial' or 'processes', not {executor!r}")
+    require_method(config.optimiser.method)
+    if config.normalisation.method == "paper" and not is_paper_space(config):
+        raise ConfigError(
+            "normalisation.method",
+            "'paper' needs the paper's design space (the paper's design set and hand); use 'sample', 'space', "
+            "'fixed' or 'auto'",
+        )
+    if not config.space.free:
+        config.space.sample(1, 0)  # its single design, or ConfigError
+    elif config.optimiser.method == "exhaustive":
+        check_blocks(config.space)
+
+
 def run_optimise(
     config: OptimiseConfig,
     *,
@@ -187,10 +203,8 @@ def run_optimise(
     t0 = time.perf_counter()
     cache = cache or DesignCache(None)
     executor = executor or default_executor()
-    if executor not in ("serial", "processes"):
-        raise ConfigError("executor", f"optimise runs on 'serial' or 'processes', not {executor!r}")
+    check_search(config, executor)
     obj = config.objective
-    require_method(config.optimiser.method)
     if config.source is not None:
         for name in config.source.unchanged_variables(config.space.variables):
             log.warning("variable %r: its bounds leave the template's URDF as its default does (no effect)", name)

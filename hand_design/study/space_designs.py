@@ -72,26 +72,33 @@ def linked_blocks(space: _Space) -> list[list[Variable]]:
     return list(groups.values())
 
 
-def enumerate_designs(space: _Space, *, limit: int = MAX_DESIGNS) -> list[dict[str, float]]:
-    """Every feasible design of a finite space, in lexicographic order of the free variables.
-
-    Raises ConfigError (a variable is continuous), GridTooLargeError (a block has too many grid points, or the space
-    more than ``limit`` feasible designs).
-    """
+def check_blocks(space: _Space) -> list[list[Variable]]:
+    """The linked blocks of a finite space, each sized before it is enumerated (errors: see enumerate_designs)."""
     cont = [v.name for v in space.variables if v.step is None]
     if cont:
         raise ConfigError(
             f"variable {cont[0]!r}", "is continuous; an exhaustive search needs a step for every variable"
         )
-    free = space.free
-    per_block: list[list[dict[str, float]]] = []
-    for block in linked_blocks(space):
+    blocks = linked_blocks(space)
+    for block in blocks:
         size = math.prod(v.count or 1 for v in block)
         if size > MAX_BLOCK_POINTS:
             raise GridTooLargeError(
                 f"variables {[v.name for v in block]} span {size:,} grid points "
                 f"(at most {MAX_BLOCK_POINTS:,} per linked block); use method cmaes or nsga2, or coarser steps"
             )
+    return blocks
+
+
+def enumerate_designs(space: _Space, *, limit: int = MAX_DESIGNS) -> list[dict[str, float]]:
+    """Every feasible design of a finite space, in lexicographic order of the free variables.
+
+    Raises ConfigError (a variable is continuous), GridTooLargeError (a block has too many grid points, or the space
+    more than ``limit`` feasible designs).
+    """
+    free = space.free
+    per_block: list[list[dict[str, float]]] = []
+    for block in check_blocks(space):
         ok, names = _block_check(space, block), [v.name for v in block]
         points = (dict(zip(names, point)) for point in itertools.product(*(v.grid() for v in block)))
         per_block.append([part for part in points if ok(part)])
