@@ -7,8 +7,10 @@ so that hundreds of examples fit in about a minute; the examples are drawn from
 pools of hostile values (non-numbers, signs, zero, tiny and huge magnitudes, NaN,
 inf, unicode, path tricks) mixed with valid ones, so most runs get past parsing.
 
-The default run is bounded (``FUZZ_EXAMPLES`` examples per property); ``-m slow``
-runs the ``slow`` variants with ten times as many.
+The default run is bounded (``FUZZ_EXAMPLES`` examples per property, fewer for the
+costly ones; under a minute here); ``-m slow`` runs the ``slow`` variants with five
+to ten times as many. The optimise and hands.toml properties also run the red-team's
+cases of issue 22 as explicit examples, and every JSON a run writes must be strict.
 """
 
 from __future__ import annotations
@@ -149,7 +151,7 @@ _FUZZ = settings(
 )
 
 
-@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 2)  # the slow variant runs ten times as many
+@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 2)  # the slow variant runs ten times this
 @given(parts=evaluate_args)
 def test_fuzz_evaluate(parts, tmp_path_factory):
     _check(_evaluate_argv(parts), tmp_path_factory.mktemp("fuzz_eval"))
