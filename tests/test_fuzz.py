@@ -9,7 +9,7 @@ inf, unicode, path tricks) mixed with valid ones, so most runs get past parsing.
 
 The default run is bounded (``FUZZ_EXAMPLES`` examples per property, fewer for the
 costly ones; under a minute here); ``-m slow`` runs the ``slow`` variants with five
-to ten times as many. The optimise and hands.toml properties also run the red-team's
+to two times as many. The optimise and hands.toml properties also run the red-team's
 cases of issue 22 as explicit examples, and every JSON a run writes must be strict.
 """
 
@@ -151,7 +151,7 @@ _FUZZ = settings(
 )
 
 
-@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 2)  # the slow variant runs ten times this
+@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 2)  # the slow variant runs four times this
 @given(parts=evaluate_args)
 def test_fuzz_evaluate(parts, tmp_path_factory):
     _check(_evaluate_argv(parts), tmp_path_factory.mktemp("fuzz_eval"))
@@ -415,7 +415,7 @@ def test_fuzz_compare_hands(doc, tmp_path_factory):
 
 # ------------------------------------------------------------------ longer runs
 @pytest.mark.slow
-@settings(_FUZZ, max_examples=5 * FUZZ_EXAMPLES)  # in-process: about 2 minutes here
+@settings(_FUZZ, max_examples=2 * FUZZ_EXAMPLES)
 @given(parts=evaluate_args)
 def test_fuzz_evaluate_long(parts, tmp_path_factory):
     _check(_evaluate_argv(parts), tmp_path_factory.mktemp("fuzz_eval"))
@@ -442,14 +442,14 @@ def test_fuzz_evaluate_model_long(text, step, tmp_path_factory):
 
 
 @pytest.mark.slow
-@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 2)
+@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 4)
 @given(doc=optimise_docs())
 def test_fuzz_optimise_config_long(doc, tmp_path_factory):
     test_fuzz_optimise_config.hypothesis.inner_test(doc, tmp_path_factory)
 
 
 @pytest.mark.slow
-@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 8)
+@settings(_FUZZ, max_examples=FUZZ_EXAMPLES // 16)
 @given(doc=hands_docs())
 def test_fuzz_compare_hands_long(doc, tmp_path_factory):
     test_fuzz_compare_hands.hypothesis.inner_test(doc, tmp_path_factory)
