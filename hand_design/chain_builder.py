@@ -14,6 +14,7 @@ from .chain import MIMIC, Chain, ChainBand, PathJoint, joint_kind
 from .exceptions import InvalidParameterError, ModelError
 from .params import invalid_range
 from .sources.couplings import Band
+from .sources.mimic import check_follower
 from .sources.urdf import Coupling
 from .typed import PinModel
 
@@ -98,6 +99,9 @@ def build_chain(
         raise ModelError(f"chain {name!r}: frame {tip!r} has no actuated joint between it and {where}", source=tip)
     driver_names = [m.names[d] for d in drivers]
     lower, upper = _driver_ranges(hand, drivers, driver_names, dict(ranges or {}))
+    for p in (p for p in path if p.axis >= 0 and not p.native and p.name != driver_names[p.axis]):
+        check_follower(p.name, driver_names[p.axis], p.scale, p.offset, (lower[p.axis], upper[p.axis]),
+                       joint_limits(m, p.joint_id))  # fmt: skip
 
     mask = tuple(bool(b) for b in flexion) if flexion is not None else (True,) * len(drivers)
     if len(mask) != len(drivers):
@@ -299,12 +303,12 @@ def check_normal(value: Sequence[float], tip: str) -> np.ndarray:
         raise InvalidParameterError(
             f"pad normal {value!r} of tip {tip!r} must be three numbers (x y z in the tip frame)", name="pad_normal"
         ) from None
-    n = float(np.linalg.norm(v))
-    if not (np.all(np.isfinite(v)) and n > 1e-12):
+    top = float(np.max(np.abs(v)))  # scaled by its largest component first: its norm cannot overflow
+    if not (np.all(np.isfinite(v)) and top > 1e-12):
         raise InvalidParameterError(
-            f"pad normal {list(v)} of tip {tip!r} must be finite and non-zero", name="pad_normal", value=list(v)
+            f"pad normal {v.tolist()} of tip {tip!r} must be finite and non-zero", name="pad_normal", value=v.tolist()
         )
-    return v / n
+    return (v / top) / np.linalg.norm(v / top)
 
 
 def reference_tip(hand: _Hand, chain: Chain, kind: str) -> tuple[np.ndarray, np.ndarray]:

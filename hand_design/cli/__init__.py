@@ -6,7 +6,9 @@ Every :class:`~hand_design.exceptions.HandDesignError` becomes a one-line messag
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
@@ -15,7 +17,7 @@ from ..exceptions import HandDesignError
 from . import design, model, optimise, show, study
 from .common import EXIT_USAGE, PROG, error_line
 
-__all__ = ["EXIT_USAGE", "PROG", "build_parser", "main"]
+__all__ = ["EXIT_USAGE", "PROG", "WARNINGS_LOGGER", "build_parser", "main"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,12 +41,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The logger Python warnings go to during a command, at debug level (it has no handler: they are dropped).
+WARNINGS_LOGGER = "hand_design.warnings"
+logging.getLogger(WARNINGS_LOGGER).propagate = False
+
+
+def _log_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int, *_: object) -> None:
+    logging.getLogger(WARNINGS_LOGGER).debug("%s:%d: %s: %s", filename, lineno, category.__name__, message)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return its exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        with run_temporary():  # TMPDIR: removed on every exit (SIGTERM raises SystemExit)
+        with run_temporary(), warnings.catch_warnings():  # TMPDIR removed on every exit; warnings to the debug log
+            warnings.showwarning = _log_warning
             return int(args.func(args) or 0)
     except HandDesignError as exc:
         print(error_line(exc), file=sys.stderr)

@@ -67,7 +67,7 @@ def parameter_lines(config: OptimiseConfig) -> list[str]:
 
 
 def _cmd_optimise(args: argparse.Namespace) -> int:
-    from ..study.optimise import run_optimise
+    from ..study.optimise import check_search, run_optimise
     from ..study.outputs.optimise import write_optimise_outputs
     from ..study.run import run_study
     from ..study.weight_cases import WeightCase
@@ -81,6 +81,7 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
         return 0
     setup_logging(args.quiet)
     out = Path(args.output)
+    check_search(config, args.executor)  # a search that cannot run is an error before the output folder is made
     t0 = time.perf_counter()
     with new_output(out):  # a run refused (HandDesignError) leaves no folder it made: no lock, no cache entry
         cache = cache_for(args)
