@@ -46,7 +46,9 @@ WARNINGS_LOGGER = "hand_design.warnings"
 logging.getLogger(WARNINGS_LOGGER).propagate = False
 
 
-def _log_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int, *_: object) -> None:
+def _log_warning(
+    message: Warning | str, category: type[Warning], filename: str, lineno: int, file: Any = None, line: Any = None
+) -> None:
     logging.getLogger(WARNINGS_LOGGER).debug("%s:%d: %s: %s", filename, lineno, category.__name__, message)
 
 
