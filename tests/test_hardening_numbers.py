@@ -337,7 +337,13 @@ def test_a_3000_joint_chain_with_fit_step_is_one_line(tmp_path, capsys):
     path = tmp_path / "long.urdf"
     path.write_text(f'<robot name="r">{links}{joints}</robot>')
     status, err = run(["evaluate-model", str(path), "--tip", "l2999", "--step", "30", "--fit-step"], capsys)
-    assert status == 2 and "joint grid of 3000 joints = 1e+903 configurations" in err, err
+    # Pinocchio's data for 3000 joints is refused first (before createData); the grid's message formats the count
+    assert status == 2 and "would need 1.57 TiB" in err and len(err.strip().splitlines()) == 1, err
+    from hand_design.exceptions import GridTooLargeError
+    from hand_design.grid import check_grid_size
+
+    with pytest.raises(GridTooLargeError, match=r"joint grid of 3000 joints = 1e\+903 configurations"):
+        check_grid_size([2] * 3000)
 
 
 @pytest.mark.parametrize(

@@ -238,26 +238,9 @@ def occupancy_bins_parallel(
         idx = np.empty(x.shape[0], np.int64)
         ubins = np.empty(unique.shape[0], np.int64)
         _occupy_bins(
-            x,
-            y,
-            z,
-            unique,
-            inverse,
-            rot,
-            trans,
-            b,
-            dims,
-            occ,
-            masks,
-            idx,
-            ubins,
-            dirs,
-            cells,
-            offsets,
-            cands,
-            keep,
-            masked,
-        )
+            x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets,
+            cands, keep, masked,
+        )  # fmt: skip
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -270,26 +253,9 @@ def occupancy_bins_serial(
     ubins = np.empty(unique.shape[0], np.int64)
     for b in range(rot.shape[0]):
         _occupy_bins(
-            x,
-            y,
-            z,
-            unique,
-            inverse,
-            rot,
-            trans,
-            b,
-            dims,
-            occ,
-            masks,
-            idx,
-            ubins,
-            dirs,
-            cells,
-            offsets,
-            cands,
-            keep,
-            masked,
-        )
+            x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets,
+            cands, keep, masked,
+        )  # fmt: skip
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
