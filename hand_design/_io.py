@@ -75,10 +75,13 @@ def output_dir(path: str | os.PathLike[str], *subfolders: str, create: bool = Tr
                 continue
             try:
                 d.mkdir(parents=d == top)
+            except FileExistsError:  # made meanwhile (another thread or run): checked below as any other
+                mode = os.lstat(d).st_mode
             except OSError as exc:
                 why = f"{exc.strerror or exc}" + (f" ({_culprit(d)})" if _culprit(d) else "")
                 raise OutputError(f"cannot create the folder {str(d)!r}: {why}") from exc
-            continue
+            else:
+                continue
         if not stat.S_ISDIR(mode):
             raise OutputError(f"{str(d)!r} is {_kind(mode)}, not a folder: remove it or write elsewhere")
     if not os.access(top, os.W_OK | os.X_OK):
