@@ -142,7 +142,9 @@ def _mjcf_geometry(model: PinModel, path: Path, skip: bool) -> HandGeometry:
     import mujoco
     import pinocchio as pin
 
-    m = compile_mjcf(path)
+    bare: set[str] = set()
+    m = compile_mjcf(path, bare, meshes=True)  # the meshes' own shapes (kinematics replaces them by dots)
+    without = _missing(sorted(bare), ["(its mesh file)"] * len(bare), skip)
     geometry = pin.GeometryModel()
     index: dict[int, int] = {}
     for g in range(m.ngeom):
@@ -167,7 +169,7 @@ def _mjcf_geometry(model: PinModel, path: Path, skip: bool) -> HandGeometry:
             compatible = (m.geom_contype[a] & m.geom_conaffinity[b]) or (m.geom_contype[b] & m.geom_conaffinity[a])
             if i < j and (not compatible or bodies in banned):
                 excluded.add((i, j))
-    return HandGeometry(geometry, frozenset(excluded), ())
+    return HandGeometry(geometry, frozenset(excluded), without)
 
 
 @dataclass(frozen=True)

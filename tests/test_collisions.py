@@ -285,3 +285,24 @@ def test_paper_template_capsules_compiled_equals_reference(tip):
     assert fast.voxels == exact.voxels
     assert fast.manipulability == pytest.approx(exact.manipulability, rel=1e-12)
     assert fast.sensitivity == pytest.approx(exact.sensitivity, rel=1e-12)
+
+
+def test_mjcf_mesh_geoms_collide_as_their_hulls_and_missing_files_name_the_body(tmp_path):
+    """A mesh geom is its convex hull (not kinematics' stand-in dot); a mesh file that is missing names its body."""
+    pytest.importorskip("mujoco")
+    from hand_design.collisions import HandGeometry
+
+    text = MJCF_FINGER.replace(
+        '<compiler angle="radian"/>',
+        '<compiler angle="radian"/><asset><mesh name="tet" vertex="0 0 0  0.02 0 0  0 0.02 0  0 0 0.02"/></asset>',
+    ).replace('<geom type="capsule" fromto="0 0 0.004 0 0 0.02" size="0.005"/>', '<geom type="mesh" mesh="tet"/>')
+    path = tmp_path / "mesh.xml"
+    path.write_text(text)
+    geometry = HandGeometry.of(HandModel.load(path)).geometry
+    hull = [g.geometry for g in geometry.geometryObjects if type(g.geometry).__name__ not in ("Box", "Capsule")]
+    assert len(hull) == 1 and hull[0].num_points == 4
+    path.write_text(text.replace('vertex="0 0 0  0.02 0 0  0 0.02 0  0 0 0.02"', 'file="gone.stl"'))
+    hand = HandModel.load(path)
+    with pytest.raises(ModelError, match="of link 'p3' cannot be read"):
+        HandGeometry.of(hand)
+    assert HandGeometry.of(hand, skip_missing=True).without == ("p3",)
