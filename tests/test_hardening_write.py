@@ -403,3 +403,17 @@ def test_show_html_dash_is_stdout(capsys):
     assert main(["show", "--model", str(FIXTURE), "--tip", "f3_tip", "--html", "-", "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "<title>MeshCat</title>" in out and "wrote" not in out
+
+
+def test_compare_checks_every_hand_before_it_evaluates_or_writes(tmp_path, capsys, monkeypatch):
+    """A bad second hand (a tip its model lacks) is refused before the first is evaluated, and nothing is made."""
+    from hand_design.study import compare
+
+    evaluated = []
+    monkeypatch.setattr(compare, "evaluate_hand", lambda *a, **k: evaluated.append(a) or pytest.fail("evaluated"))
+    toml = tmp_path / "hands.toml"
+    toml.write_text(HAND.format(name="good") + HAND.format(name="bad").replace('"f3_tip"', '"no_such_tip"'))
+    out = tmp_path / "out"
+    assert main(["compare", str(toml), "-o", str(out)]) == 2
+    one_error(capsys, "hand 'bad'", "no_such_tip")
+    assert not evaluated and not out.exists()

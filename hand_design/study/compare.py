@@ -20,6 +20,7 @@ from ..hand_result import HandMetrics
 from ..kinematics import ChainKinematics
 from ..model import HandModel
 from ..orientation import DEFAULT_BINS, DEFAULT_OPPOSITION
+from ..spec import HandSpec
 from .hand_table import HandEntry, about_hand, load_comparison
 from .outputs.plotting import pyplot, save_png
 from .outputs.tables import csv_text
@@ -35,20 +36,37 @@ class HandResult:
     seconds: float
 
 
-def evaluate_entry(entry: HandEntry, *, bins: int = DEFAULT_BINS, opposition: float = DEFAULT_OPPOSITION) -> HandResult:
+def evaluate_entry(
+    entry: HandEntry,
+    *,
+    bins: int = DEFAULT_BINS,
+    opposition: float = DEFAULT_OPPOSITION,
+    loaded: tuple[HandModel, HandSpec] | None = None,
+) -> HandResult:
     """Load and evaluate one hand of a ``hands.toml`` (``bins`` orientation bins, tolerance ``opposition`` [rad]).
+
+    ``loaded``: its model and spec, already checked (:func:`check_entry`).
 
     Raises:
         HandDesignError: The hand cannot be loaded or evaluated; the message names the hand.
 
     """
     t0 = time.perf_counter()
-    hand = entry.load()
-    spec = entry.spec(hand)
+    hand, spec = check_entry(entry, bins, opposition) if loaded is None else loaded
     sampling = entry.sampling(bins=bins, opposition=opposition)
     with about_hand(entry):
         metrics = evaluate_hand(hand, spec, sampling)
     return HandResult(entry, hand, metrics, time.perf_counter() - t0)
+
+
+def check_entry(entry: HandEntry, bins: int, opposition: float) -> tuple[HandModel, HandSpec]:
+    """The hand's model and spec, its chains built and its sampling checked (errors name the hand)."""
+    hand = entry.load()
+    spec = entry.spec(hand)
+    entry.sampling(bins=bins, opposition=opposition)
+    with about_hand(entry):
+        spec.build(hand)
+    return hand, spec
 
 
 HANDS_COLUMNS = (
@@ -196,14 +214,15 @@ def compare_hands(
     """
     entries, reference = load_comparison(path)
     entries = with_pad_normals(entries, pad_normals or {})
+    loaded = [check_entry(e, bins, opposition) for e in entries]  # every hand checked before anything is made
     out = Path(output)
     with new_output(out):  # a refused run leaves no folder it made
         with output_lock(output_dir(out, "figures", create=False)):
             remove_temporary(out, ("hands.csv", "report.md"))
             remove_temporary(out / "figures", COMPARE_FIGURES)
             results = []
-            for i, entry in enumerate(entries, 1):
-                results.append(evaluate_entry(entry, bins=bins, opposition=opposition))
+            for i, (entry, hl) in enumerate(zip(entries, loaded), 1):
+                results.append(evaluate_entry(entry, bins=bins, opposition=opposition, loaded=hl))
                 if progress is not None:
                     took = results[-1].seconds
                     progress(f"[{i}/{len(entries)}] {entry.name}: {len(entry.tips)} tips in {took:.1f} s")
