@@ -21,7 +21,7 @@ from typing import IO
 
 from .exceptions import InvalidParameterError, OutputError
 
-#: Name of the lock file of an output folder (empty; it may stay after a run).
+#: Name of the lock file of an output folder (empty; removed when the run ends, left only by a killed run).
 LOCK_NAME = ".lock"
 
 # mkstemp's names: the prefix, 8 characters of [a-z0-9_], the suffix.
@@ -200,23 +200,32 @@ def output_lock(directory: str | os.PathLike[str]) -> Iterator[Path]:
     try:
         if not stat.S_ISREG(os.fstat(fd).st_mode):
             raise OutputError(f"the lock file {str(path)!r} is not a regular file: remove it")
-        _flock(fd, path, d)
+        if _flock(fd, path, d) and not os.path.samestat(os.fstat(fd), os.lstat(path)):  # unlinked by its holder
+            raise OutputError(
+                f"output directory {str(d)!r} is in use by another hand-design run (it just replaced the lock "
+                f"{str(path)!r}); wait for that run to end, or write to another output directory"
+            )
         _held[key] = 1
         try:
             yield path
         finally:
             del _held[key]
+            with contextlib.suppress(OSError):  # still held: a run that opened it meanwhile sees it unlinked
+                if os.path.samestat(os.fstat(fd), os.lstat(path)):
+                    os.unlink(path)
     finally:
         os.close(fd)  # releases the lock
 
 
-def _flock(fd: int, path: Path, directory: Path) -> None:
+def _flock(fd: int, path: Path, directory: Path) -> bool:
+    """Lock ``fd`` (OutputError: another run holds it); whether it is locked (False: no ``flock`` here)."""
     if sys.platform == "win32":  # pragma: no cover
-        return
+        return False
     import fcntl
 
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
     except BlockingIOError:
         raise OutputError(
             f"output directory {str(directory)!r} is in use by another hand-design run (it holds the lock "
@@ -226,6 +235,7 @@ def _flock(fd: int, path: Path, directory: Path) -> None:
         logging.getLogger("hand_design").warning(
             "cannot lock %s (%s); running without the lock", path, exc.strerror or exc
         )
+        return False
 
 
 def read_bounded(path: str | os.PathLike[str], limit: int) -> bytes:

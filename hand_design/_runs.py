@@ -43,6 +43,25 @@ def _sigterm(signum: int, frame: object) -> None:
     raise SystemExit(128 + signum)
 
 
+def _forget_multiprocessing_tempdir(d: str) -> None:
+    """Run multiprocessing's own clean-up of its ``pymp-*`` folder now, if that is in ``d`` (about to go).
+
+    Its socket (and its forkserver's) are in there: the next use in this process makes a new folder and server.
+    The standard library offers no public call for this, so it goes through ``multiprocessing.util`` internals.
+    """
+    import multiprocessing.util as mp_util
+    from multiprocessing import forkserver
+
+    mp_dir = mp_util.process.current_process()._config.get("tempdir")  # type: ignore[attr-defined]
+    if mp_dir is None or not os.path.abspath(mp_dir).startswith(d + os.sep):
+        return
+    if str(getattr(forkserver._forkserver, "_forkserver_address", None) or "").startswith(d + os.sep):
+        forkserver._forkserver._stop()  # type: ignore[attr-defined]
+    for f in list(mp_util._finalizer_registry.values()):  # type: ignore[attr-defined]
+        if getattr(f, "_args", ())[1:] == (mp_dir,):
+            f()
+
+
 @contextlib.contextmanager
 def run_temporary() -> Iterator[Path]:
     """A temporary folder for the block (``TMPDIR``: ours and multiprocessing's go inside), removed when it ends.
@@ -50,8 +69,6 @@ def run_temporary() -> Iterator[Path]:
     SIGTERM raises SystemExit in the block, so it ends then too; the folders that dead runs (SIGKILL) left are
     removed first (:func:`remove_dead_runs`).
     """
-    import multiprocessing.util as mp_util
-
     base = tempfile.gettempdir()
     remove_dead_runs(base)
     main = threading.current_thread() is threading.main_thread()
@@ -67,14 +84,7 @@ def run_temporary() -> Iterator[Path]:
             signal.signal(signal.SIGTERM, handler)
         tempfile.tempdir = old[0]
         os.environ.pop("TMPDIR") if old[1] is None else os.environ.__setitem__("TMPDIR", old[1])
-        mp_dir = mp_util.process.current_process()._config.get("tempdir")  # type: ignore[attr-defined]
-        if mp_dir is not None and os.path.abspath(mp_dir).startswith(d + os.sep):  # its own clean-up, now
-            from multiprocessing import forkserver
-
-            if str(getattr(forkserver._forkserver, "_forkserver_address", None) or "").startswith(d + os.sep):
-                forkserver._forkserver._stop()  # type: ignore[attr-defined]  # its socket is in there: restart later
-            for f in list(mp_util._finalizer_registry.values()):  # type: ignore[attr-defined]
-                if getattr(f, "_args", ())[1:] == (mp_dir,):
-                    f()
+        with contextlib.suppress(AttributeError, IndexError):  # CPython 3.8-3.13 internals; else rmtree alone
+            _forget_multiprocessing_tempdir(d)
         if d != base:
             shutil.rmtree(d, ignore_errors=True)

@@ -119,6 +119,39 @@ def test_a_model_file_over_the_size_limit_is_refused(tmp_path, monkeypatch):
             HandModel.load(p)
 
 
+def test_an_mjcf_model_asset_file_is_checked_and_read_like_an_include(tmp_path):
+    """``<asset><model file=...>`` (MuJoCo's attachable models) is read by us, bounded, never by MuJoCo."""
+    os.mkfifo(tmp_path / "other.xml")
+    path = mjcf(tmp_path / "h.xml", extra='<asset><model name="o" file="other.xml"/></asset>')
+    start = time.monotonic()
+    with pytest.raises(ModelError, match=r"includes 'other.xml', which is missing or no regular file"):
+        HandModel.load(path)
+    assert time.monotonic() - start < 10
+    os.unlink(tmp_path / "other.xml")
+    (tmp_path / "other.xml").write_text("<mujoco><worldbody><body name='o'/></worldbody></mujoco>")
+    assert HandModel.load(path).model.existFrame("tip")
+
+
+def test_mujoco_compiles_the_bytes_that_were_checked_not_the_file_at_its_path(tmp_path, monkeypatch):
+    """No time-of-check race: a file replaced after our check is not read again (by MuJoCo or by us)."""
+    from hand_design.sources import mjcf as mjcf_module
+
+    (tmp_path / "part.xml").write_text('<mujoco><worldbody><body name="checked"/></worldbody></mujoco>')
+    path = mjcf(tmp_path / "scene.xml", extra='<include file="part.xml"/>')
+    check = mjcf_module._check_includes
+
+    def check_then_swap(p: Path) -> tuple[bytes, dict[str, bytes]]:
+        found = check(p)
+        (tmp_path / "part.xml").write_text('<mujoco><worldbody><body name="swapped"/></worldbody></mujoco>')
+        p.write_text(p.read_text().replace('name="tip"', 'name="swapped_tip"'))
+        return found
+
+    monkeypatch.setattr(mjcf_module, "_check_includes", check_then_swap)
+    m = mjcf_module.compile_mjcf(path)
+    names = {m.body(i).name for i in range(m.nbody)} | {m.site(i).name for i in range(m.nsite)}
+    assert {"checked", "tip"} <= names and not {"swapped", "swapped_tip"} & names
+
+
 # ---------------------------------------------------------------------- MJCF counts, iteratively
 
 

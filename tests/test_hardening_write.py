@@ -399,6 +399,28 @@ def test_a_signalled_run_leaves_no_temporary_folder(tmp_path, sig):
     assert left == [] and not (tmp_path / "out" / "summary.json").exists()
 
 
+@pytest.mark.slow  # two whole reproduce runs
+def test_sigint_in_a_real_processs_write_phase_completes_the_set_then_exits_130(tmp_path):
+    """A whole process: SIGINT (sent by the process itself at its first move into place) is held until every file
+    and summary.json are in place; then it exits 130, with the set equal to an uninterrupted run's."""
+    (tmp_path / "study.toml").write_text(REDUCED_TOML)
+    code = (
+        "import os, signal, sys; from hand_design.cli import main; real = os.replace\n"
+        "def replace(a, b, **k):\n"
+        "    if os.path.basename(str(b)) == 'designs.csv': os.kill(os.getpid(), signal.SIGINT)\n"
+        "    return real(a, b, **k)\n"
+        "os.replace = replace; sys.exit(main(sys.argv[1:]))\n"
+    )
+    args = ["reproduce", "--config", "study.toml", "--no-cache", "--quiet", "-o"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = [subprocess.run([sys.executable, *how, *args, out], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, timeout=300) for how, out in ((["-c", code], "interrupted"),
+                                                                   (["-m", "hand_design"], "whole"))]  # fmt: skip
+    assert run[0].returncode == 130 and run[1].returncode == 0, (run[0].stderr, run[1].stderr)
+    assert output_bytes(tmp_path / "interrupted") == output_bytes(tmp_path / "whole")
+    assert not [p for p in (tmp_path / "interrupted").rglob("*") if p.name.endswith(".tmp") or p.name == LOCK_NAME]
+
+
 def test_show_html_dash_is_stdout(capsys):
     assert main(["show", "--model", str(FIXTURE), "--tip", "f3_tip", "--html", "-", "--quiet"]) == 0
     out = capsys.readouterr().out

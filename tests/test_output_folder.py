@@ -182,6 +182,27 @@ def test_lock_is_exclusive_between_processes_and_reentrant_within_one(tmp_path, 
     assert (tmp_path / LOCK_NAME).stat().st_size == 0
 
 
+def test_the_lock_file_goes_with_its_run_and_a_replaced_one_is_not_taken(tmp_path, monkeypatch):
+    """The holder unlinks ``.lock`` as it ends; a run that opened the unlinked file must not count it as held."""
+    import hand_design._io as io
+
+    with output_lock(tmp_path):
+        assert os.listdir(tmp_path) == [LOCK_NAME]
+    assert os.listdir(tmp_path) == []
+    flock = io._flock
+
+    def holder_ended_meanwhile(fd: int, path: Path, directory: Path) -> bool:
+        os.unlink(path)  # the holder released and unlinked it after we opened it; a third run made a new one
+        path.touch()
+        return flock(fd, path, directory)
+
+    monkeypatch.setattr(io, "_flock", holder_ended_meanwhile)
+    with pytest.raises(OutputError, match="it just replaced the lock"):
+        with output_lock(tmp_path):
+            pass  # pragma: no cover
+    assert os.listdir(tmp_path) == [LOCK_NAME]  # the third run's, untouched
+
+
 # ---------------------------------------------------------------------- the commands
 
 
@@ -233,7 +254,7 @@ def test_rerun_with_other_settings_leaves_exactly_one_runs_outputs(tmp_path, sha
     assert fresh.returncode == 0, fresh.stderr
 
     expected = files(tmp_path / "fresh")
-    assert "urdf/case_7.urdf" in expected and "pairs.csv" in expected and LOCK_NAME in expected
+    assert "urdf/case_7.urdf" in expected and "pairs.csv" in expected and LOCK_NAME not in expected  # unlinked
     assert files(out) == expected | set(mine)
     for gone in ("designs.parquet", "pairs.parquet", "resolution.csv", "urdf/case_8.urdf", "figures/resolution.png"):
         assert not (out / gone).exists()

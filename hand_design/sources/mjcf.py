@@ -84,12 +84,13 @@ def _without_assets(spec: Any) -> None:
 MAX_INCLUDES, MAX_BODY_DEPTH, MAX_BODIES = 1000, 200, 10_000
 
 
-def _scan(path: Path) -> tuple[str, list[tuple[str, Path, int, int]], int, int]:
-    """Root tag, includes (as written, resolved, body depth, ``<replicate>`` multiplicity), depth, bodies: iterative."""
+def _scan(path: Path) -> tuple[bytes, str, list[tuple[str, Path, int, int]], int, int]:
+    """Bytes, root tag, includes and ``<model file>`` s (written, resolved, depth, multiplicity), depth, bodies."""
     import xml.etree.ElementTree as ET
 
+    data = read_model(path)
     try:
-        root = ET.fromstring(read_model(path))
+        root = ET.fromstring(data)
     except ET.ParseError as exc:
         raise ModelError(f"MJCF file {str(path)!r} is not well-formed XML: {exc}") from None
     includes, deepest, bodies = [], 0, 0
@@ -100,12 +101,12 @@ def _scan(path: Path) -> tuple[str, list[tuple[str, Path, int, int]], int, int]:
             count = child.get("count", "1") if child.tag == "replicate" else "1"
             d, n = depth + (child.tag == "body"), times * (int(count) if count.isdigit() else 1)
             deepest, bodies = max(deepest, d), bodies + n * (child.tag == "body")
-            if child.tag == "include":
+            if child.tag == "include" or (child.tag == "model" and element.tag == "asset"):
                 text = child.get("file", "")
                 target = installed_path(text) or Path(text)
                 includes.append((text, target if target.is_absolute() else path.parent / target, d, n))
             todo.append((child, d, n))
-    return str(root.tag), includes[::-1], deepest, bodies
+    return data, str(root.tag), includes[::-1], deepest, bodies
 
 
 def _mentions(scene: Path, name: str) -> bool:
@@ -115,11 +116,14 @@ def _mentions(scene: Path, name: str) -> bool:
         return False
 
 
-def _check_includes(path: Path) -> dict[str, Path]:
-    """The includes written as ``PACKAGE:path`` in ``path`` (resolved), after checking every include file and count."""
+def _check_includes(path: Path) -> tuple[bytes, dict[str, bytes]]:
+    """The bytes of ``path`` and of every file it includes (by the name written), each checked and read once.
+
+    MuJoCo is given these bytes (it opens no XML file itself): what was checked is what it reads.
+    """
     if not path.is_file():
         raise ModelError(f"cannot read MJCF file {str(path)!r}: it is missing or no regular file")
-    tag, includes, depth, bodies = _scan(path)
+    data, tag, includes, depth, bodies = _scan(path)
     if tag == "mujocoinclude":
         folder = path.parent
         scenes = sorted(
@@ -131,8 +135,7 @@ def _check_includes(path: Path) -> dict[str, Path]:
         raise ModelError(f"MJCF file {str(path)!r} is an include fragment (<mujocoinclude>), not a model; {hint}")
     if tag != "mujoco":
         raise ModelError(f"{str(path)!r} is no MJCF model: its root element is <{tag}>, not <mujoco>")
-    trees = [path.parent.resolve()]
-    prefixed = {include[0]: include[1] for include in includes if installed_path(include[0]) is not None}
+    trees, read = [path.parent.resolve()], dict[str, tuple[Path, bytes]]()
     todo: list[tuple[tuple[Path, ...], str, Path, int, int]] = [((path.resolve(),), *i) for i in includes]
     count = 0
     while _limits(path, count, depth, bodies) and todo:
@@ -147,10 +150,12 @@ def _check_includes(path: Path) -> dict[str, Path]:
             trees.append(target.resolve().parent)
         elif not any(target.resolve().is_relative_to(tree) for tree in trees):
             raise ModelError(f"MJCF file {str(parent)!r} includes {text!r}, outside the model's folder tree")
-        _, inner, deepest, n = _scan(target)
+        inner_data, _, inner, deepest, n = _scan(target)
+        if read.setdefault(text, (target.resolve(), inner_data))[0] != target.resolve():
+            raise ModelError(f"MJCF file {str(path)!r} includes {text!r} from two folders: two different files")
         depth, bodies = max(depth, at + deepest), bodies + times * n
         todo += [((*chain, target.resolve()), t, p, at + d, times * k) for t, p, d, k in inner]
-    return prefixed
+    return data, {text: inner for text, (_, inner) in read.items()}
 
 
 def _limits(path: Path, includes: int, depth: int, bodies: int) -> bool:
@@ -172,27 +177,17 @@ def compile_mjcf(path: str | Path, bare_bodies: set[str] | None = None, *, meshe
         ModelError: A bad include, or MuJoCo cannot parse or compile the file (its message, on one line).
 
     """
-    import tempfile
-
     try:
         import mujoco
     except ImportError:
         raise ModelError(f"reading MJCF file {str(path)!r} needs MuJoCo: pip install 'hand_design[mjcf]'") from None
     path = Path(path)
-    prefixed = _check_includes(path)
+    data, include = _check_includes(path)
     previous = mujoco.get_mju_user_warning()  # MuJoCo's own prints to stderr and appends to ./MUJOCO_LOG.TXT
     mujoco.set_mju_user_warning(lambda text: logger.warning("%s: MuJoCo: %s", path.name, text))
     try:
-        with tempfile.TemporaryDirectory(prefix="hand_design_mjcf_") as folder:
-            source = path
-            if prefixed:  # a copy whose includes are absolute; asset files stay relative to the original folder
-                text = read_model(path).decode("utf-8", errors="replace")
-                for written, target in prefixed.items():
-                    text = text.replace(f'"{written}"', f'"{target}"').replace(f"'{written}'", f"'{target}'")
-                source = Path(folder, path.name)
-                source.write_text(text, encoding="utf-8")
-            spec = mujoco.MjSpec.from_file(str(source))
-            spec.modelfiledir = str(path.parent.absolute()) + os.sep
+        spec = mujoco.MjSpec.from_string(data.decode("utf-8", errors="replace"), include=include)
+        spec.modelfiledir = str(path.parent.absolute()) + os.sep  # asset files relative to the model's folder
         if meshes:
             (bare_bodies if bare_bodies is not None else set()).update(_drop_missing_assets(spec, path))
         else:
