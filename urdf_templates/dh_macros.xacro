@@ -21,34 +21,44 @@
   <!-- A link with a joint sphere at its origin and a bone (cylinder) from its
        origin to the point (x, y, z) of the next joint, given in this link's frame.
        With collision_radius > 0 the bone's collision geometry is a capsule of that radius:
-       a cylinder and a sphere at each end (URDF has no capsule). -->
+       a cylinder and a sphere at each end (URDF has no capsule). The geometry is in macros of
+       its own, so that a link without it (a design sweep's) does not copy their bodies. -->
   <xacro:macro name="hd_link" params="name x y z radius sphere_radius">
-    <xacro:property name="seg_len" value="${sqrt(x*x + y*y + z*z)}"/>
     <link name="${name}">
       <xacro:if value="$(arg visuals)">
-      <visual>
-        <origin xyz="0 0 0" rpy="0 0 0"/>
-        <geometry><sphere radius="${sphere_radius}"/></geometry>
-        <material name="hd_joint"/>
-      </visual>
-      <xacro:if value="${seg_len > 1e-9}">
-        <visual>
-          <origin xyz="${x/2} ${y/2} ${z/2}" rpy="0 ${atan2(sqrt(x*x + y*y), z)} ${atan2(y, x)}"/>
-          <geometry><cylinder radius="${radius}" length="${seg_len}"/></geometry>
-          <material name="hd_bone"/>
-        </visual>
+        <xacro:hd_link_visuals x="${x}" y="${y}" z="${z}" radius="${radius}" sphere_radius="${sphere_radius}"/>
       </xacro:if>
-      </xacro:if>
-      <xacro:if value="${float('$(arg collision_radius)') > 0 and seg_len > 1e-9}">
-        <xacro:property name="rc" value="${float('$(arg collision_radius)')}"/>
-        <collision>
-          <origin xyz="${x/2} ${y/2} ${z/2}" rpy="0 ${atan2(sqrt(x*x + y*y), z)} ${atan2(y, x)}"/>
-          <geometry><cylinder radius="${rc}" length="${seg_len}"/></geometry>
-        </collision>
-        <collision><origin xyz="0 0 0"/><geometry><sphere radius="${rc}"/></geometry></collision>
-        <collision><origin xyz="${x} ${y} ${z}"/><geometry><sphere radius="${rc}"/></geometry></collision>
+      <xacro:if value="${hd_collide}">
+        <xacro:hd_link_collisions x="${x}" y="${y}" z="${z}"/>
       </xacro:if>
     </link>
+  </xacro:macro>
+  <xacro:macro name="hd_link_visuals" params="x y z radius sphere_radius">
+    <xacro:property name="seg_len" value="${sqrt(x*x + y*y + z*z)}"/>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="${sphere_radius}"/></geometry>
+      <material name="hd_joint"/>
+    </visual>
+    <xacro:if value="${seg_len > 1e-9}">
+      <visual>
+        <origin xyz="${x/2} ${y/2} ${z/2}" rpy="0 ${atan2(sqrt(x*x + y*y), z)} ${atan2(y, x)}"/>
+        <geometry><cylinder radius="${radius}" length="${seg_len}"/></geometry>
+        <material name="hd_bone"/>
+      </visual>
+    </xacro:if>
+  </xacro:macro>
+  <xacro:macro name="hd_link_collisions" params="x y z">
+    <xacro:property name="seg_len" value="${sqrt(x*x + y*y + z*z)}"/>
+    <xacro:if value="${seg_len > 1e-9}">
+      <xacro:property name="rc" value="${float(xacro.arg('collision_radius'))}"/>
+      <collision>
+        <origin xyz="${x/2} ${y/2} ${z/2}" rpy="0 ${atan2(sqrt(x*x + y*y), z)} ${atan2(y, x)}"/>
+        <geometry><cylinder radius="${rc}" length="${seg_len}"/></geometry>
+      </collision>
+      <collision><origin xyz="0 0 0"/><geometry><sphere radius="${rc}"/></geometry></collision>
+      <collision><origin xyz="${x} ${y} ${z}"/><geometry><sphere radius="${rc}"/></geometry></collision>
+    </xacro:if>
   </xacro:macro>
 
   <!-- A revolute DH row as a URDF joint about its own z axis. -->

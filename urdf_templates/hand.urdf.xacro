@@ -120,15 +120,17 @@
   <xacro:arg name="little_dx" default="0"/> <xacro:arg name="little_dy" default="0"/> <xacro:arg name="little_dz" default="0"/>
   <xacro:arg name="little_roll" default="0"/> <xacro:arg name="little_pitch" default="0"/> <xacro:arg name="little_yaw" default="0"/>
 
-  <xacro:property name="r_link" value="${float('$(arg link_radius)')}"/>
-  <xacro:property name="r_joint" value="${float('$(arg joint_radius)')}"/>
-  <xacro:property name="fd" value="${float('$(arg finger_d)')}"/>
+  <xacro:property name="r_link" value="${float(xacro.arg('link_radius'))}"/>
+  <xacro:property name="r_joint" value="${float(xacro.arg('joint_radius'))}"/>
+  <xacro:property name="fd" value="${float(xacro.arg('finger_d'))}"/>
+  <!-- Whether the links carry collision geometry (dh_macros.xacro). -->
+  <xacro:property name="hd_collide" value="${float(xacro.arg('collision_radius')) > 0}"/>
   <!-- mounted(C): whether chain C has a mount; chain_parent(C): the link it hangs from. -->
   <xacro:property name="mounted" value="${lambda c: float(xacro.arg(c + '_dx')) != 0 or float(xacro.arg(c + '_dy')) != 0 or float(xacro.arg(c + '_dz')) != 0 or float(xacro.arg(c + '_roll')) != 0 or float(xacro.arg(c + '_pitch')) != 0 or float(xacro.arg(c + '_yaw')) != 0}"/>
   <xacro:property name="chain_parent" value="${lambda c: c + '_mount' if mounted(c) else 'hand_base'}"/>
-  <xacro:property name="emitted_fingers" value="${'$(arg fingers)'.split()}"/>
-  <xacro:property name="z_lo" value="${min(float('$(arg index_offset)'), float('$(arg middle_offset)'), float('$(arg ring_offset)'), float('$(arg little_offset)'))}"/>
-  <xacro:property name="z_hi" value="${max(float('$(arg index_offset)'), float('$(arg middle_offset)'), float('$(arg ring_offset)'), float('$(arg little_offset)'))}"/>
+  <xacro:property name="emitted_fingers" value="${xacro.arg('fingers').split()}"/>
+  <xacro:property name="z_lo" value="${min(float(xacro.arg('index_offset')), float(xacro.arg('middle_offset')), float(xacro.arg('ring_offset')), float(xacro.arg('little_offset')))}"/>
+  <xacro:property name="z_hi" value="${max(float(xacro.arg('index_offset')), float(xacro.arg('middle_offset')), float(xacro.arg('ring_offset')), float(xacro.arg('little_offset')))}"/>
 
   <!-- Hand base frame O.  The palm plate spans the finger bases: x in [0, d],
        z over the finger offsets, centred on y = 0. -->
@@ -136,14 +138,14 @@
     <xacro:if value="$(arg visuals)">
     <visual>
       <origin xyz="${fd/2} 0 ${(z_lo + z_hi)/2}" rpy="0 0 0"/>
-      <geometry><box size="${fd} ${float('$(arg palm_thickness)')} ${z_hi - z_lo + 2*r_joint}"/></geometry>
+      <geometry><box size="${fd} ${float(xacro.arg('palm_thickness'))} ${z_hi - z_lo + 2*r_joint}"/></geometry>
       <material name="hd_palm"/>
     </visual>
     </xacro:if>
-    <xacro:if value="${float('$(arg collision_radius)') > 0}">
+    <xacro:if value="${hd_collide}">
     <collision>
       <origin xyz="${fd/2} 0 ${(z_lo + z_hi)/2}" rpy="0 0 0"/>
-      <geometry><box size="${fd} ${float('$(arg palm_thickness)')} ${z_hi - z_lo + 2*r_joint}"/></geometry>
+      <geometry><box size="${fd} ${float(xacro.arg('palm_thickness'))} ${z_hi - z_lo + 2*r_joint}"/></geometry>
     </collision>
     </xacro:if>
   </link>
@@ -160,11 +162,11 @@
   </xacro:macro>
 
   <xacro:if value="$(arg with_thumb)">
-  <xacro:hd_chain_mount name="thumb" px="${float('$(arg thumb_a0)')}" py="0" pz="0"/>
+  <xacro:hd_chain_mount name="thumb" px="${float(xacro.arg('thumb_a0'))}" py="0" pz="0"/>
   <xacro:hd_thumb parent="${chain_parent('thumb')}"
-      a0="${float('$(arg thumb_a0)')}" a1="${float('$(arg thumb_a1)')}"
-      metacarpal="${float('$(arg thumb_metacarpal)')}"
-      proximal="${float('$(arg thumb_proximal)')}" distal="${float('$(arg thumb_distal)')}"
+      a0="${float(xacro.arg('thumb_a0'))}" a1="${float(xacro.arg('thumb_a1'))}"
+      metacarpal="${float(xacro.arg('thumb_metacarpal'))}"
+      proximal="${float(xacro.arg('thumb_proximal'))}" distal="${float(xacro.arg('thumb_distal'))}"
       q1_lower="$(arg thumb_q1_lower)" q1_upper="$(arg thumb_q1_upper)"
       q2_lower="$(arg thumb_q2_lower)" q2_upper="$(arg thumb_q2_upper)"
       q3_lower="$(arg thumb_q3_lower)" q3_upper="$(arg thumb_q3_upper)"
