@@ -19,6 +19,7 @@ Medians over ``--repeats`` (default 3; the cold reproduce takes 10-50 s a run on
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
 import statistics
@@ -26,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 from bench_metrics import bare_loop_seconds
@@ -38,9 +40,11 @@ WORKERS = 2
 
 
 def _process(args: list[str]) -> float:
-    """Wall seconds of ``python -m hand_design ARGS`` (checked)."""
+    """Wall seconds of ``python -m hand_design ARGS`` (its output dropped; its errors end the benchmark)."""
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "hand_design", *args], check=True, stdout=subprocess.DEVNULL)
+    run = subprocess.run([sys.executable, "-m", "hand_design", *args], capture_output=True, text=True)
+    if run.returncode:
+        raise SystemExit(f"hand-design {' '.join(args)} failed: {run.stderr.strip()}")
     return time.perf_counter() - t0
 
 
@@ -93,6 +97,8 @@ def template_sweep(repeats: int) -> None:
         run_optimise(config, cache=DesignCache(None), executor="processes", workers=WORKERS, quiet=True)
         return time.perf_counter() - t0
 
+    logging.disable(logging.WARNING)  # the template's "flexion sense ambiguous" lines, once a design
+    warnings.simplefilter("ignore")
     sweep()  # warm-up: imports, kernels
     inproc, whole, xacro_s = [], [], []
     with tempfile.TemporaryDirectory() as tmp:

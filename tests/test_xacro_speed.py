@@ -103,6 +103,19 @@ def test_edited_template_is_parsed_again(tmp_path: Path) -> None:
     assert run_xacro(top, {}) == plain_xacro(top, {}) and '<link name="bb"/>' in plain_xacro(top, {})
 
 
+def test_missing_includes_as_plain_xacro(tmp_path: Path) -> None:
+    """A missing optional include is skipped, a missing required one is a ModelError naming it, as in xacro."""
+    top = tmp_path / "t.urdf.xacro"
+    top.write_text(
+        '<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="r">'
+        '<xacro:include filename="nowhere.xacro" optional="true"/><link name="a"/></robot>'
+    )
+    assert run_xacro(top, {}) == plain_xacro(top, {}) and '<link name="a"/>' in plain_xacro(top, {})
+    top.write_text(top.read_text().replace(' optional="true"', ""))
+    with pytest.raises(ModelError, match=r"nowhere\.xacro"):
+        run_xacro(top, {})
+
+
 def _yaml_template(tmp_path: Path, target: str) -> Path:
     path = tmp_path / "y.urdf.xacro"
     path.write_text(

@@ -120,7 +120,11 @@ def _fast_xacro() -> Iterator[Any]:
 
     def fast_parse(inp: object, filename: str | None = None) -> Any:
         if inp is None and filename is not None:
-            return _parsed(os.path.join(xacro.root_dir, filename), parse)
+            try:
+                return _parsed(os.path.join(xacro.root_dir, filename), parse)
+            except FileNotFoundError as exc:  # as xacro's own parse: an optional include may be missing
+                xacro.filestack.pop()
+                raise xacro.XacroException(f"{exc.strerror}: {exc.filename}", exc=exc) from None
         return parse(inp, filename)
 
     def fast_eval_text(text: object, symbols: Any) -> Any:
