@@ -25,6 +25,7 @@ _ROOT = re.compile(r"<([A-Za-z_][\w.:-]*)")
 #: Parsed files (never processed; xacro processes a deep copy), by path and the file's identity on disk.
 _PARSED: dict[tuple[str, int, int, int], object] = {}
 _PARSED_MAX = 64
+_clone_node: Any = minidom._clone_node  # type: ignore[attr-defined]  # minidom's own copy of other nodes
 _ELEMENT, _TEXT, _COMMENT = minidom.Node.ELEMENT_NODE, minidom.Node.TEXT_NODE, minidom.Node.COMMENT_NODE
 
 
@@ -37,33 +38,33 @@ class _Element(minidom.Element):
 
     __slots__ = ()
 
-    def cloneNode(self, deep: bool) -> minidom.Node:
+    def cloneNode(self, deep: bool) -> Any:  # type: ignore[override]
         """A copy of this element, owned by its document (the whole subtree when ``deep``)."""
         return _copy(self, self.ownerDocument) if deep else super().cloneNode(deep)
 
 
-def _copy(node: minidom.Element, doc: minidom.Document) -> _Element:
+def _copy(node: Any, doc: Any) -> Any:
     """A deep copy of element ``node`` owned by ``doc`` (text and comments copied; other nodes as minidom does)."""
-    out = _Element(node.tagName, node.namespaceURI, node.prefix)
+    out: Any = _Element(node.tagName, node.namespaceURI, node.prefix)
     out.ownerDocument = doc
     if node._attrs:
         out._attrs, out._attrsNS = {}, {}
         for old in node._attrs.values():
-            attr = minidom.Attr(old.name, old.namespaceURI, old.localName, old.prefix)
+            attr: Any = minidom.Attr(old.name, old.namespaceURI, old.localName, old.prefix)
             attr.ownerDocument, attr.ownerElement = doc, out
             attr._value = attr.childNodes[0].data = old.value
             attr.specified = old.specified
             out._attrs[attr.name] = out._attrsNS[(attr.namespaceURI, attr.localName)] = attr
-    previous = None
+    previous: Any = None
     for child in node.childNodes:
-        kind = child.nodeType
+        kind, new = child.nodeType, None
         if kind == _TEXT or kind == _COMMENT:
             new = minidom.Text() if kind == _TEXT else minidom.Comment(child.data)
             new.data, new.ownerDocument = child.data, doc
         elif kind == _ELEMENT:
             new = _copy(child, doc)
         else:
-            new = minidom._clone_node(child, True, doc)
+            new = _clone_node(child, True, doc)
         new.parentNode, new.previousSibling = out, previous
         if previous is not None:
             previous.nextSibling = new
@@ -72,13 +73,13 @@ def _copy(node: minidom.Element, doc: minidom.Document) -> _Element:
     return out
 
 
-def _copy_document(doc: minidom.Document) -> minidom.Document:
+def _copy_document(doc: Any) -> Any:
     """A deep copy of ``doc`` whose elements are :class:`_Element` (fast to copy again)."""
     out = minidom.Document()
     for name in ("encoding", "standalone", "version"):
         setattr(out, name, getattr(doc, name))
     for child in doc.childNodes:
-        out.appendChild(_copy(child, out) if child.nodeType == _ELEMENT else minidom._clone_node(child, True, out))
+        out.appendChild(_copy(child, out) if child.nodeType == _ELEMENT else _clone_node(child, True, out))
     return out
 
 
