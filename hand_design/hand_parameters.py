@@ -87,9 +87,12 @@ class HandParameters:
     finger_lengths: tuple[tuple[str, tuple[float, ...]], ...] = ()
     finger_joint_ranges: tuple[tuple[str, tuple[JointRange, ...]], ...] = ()
     mounts: tuple[tuple[str, Mount], ...] = ()
+    collision_radius: float = 0.0  # the template's capsule radius per phalanx (0: no collision geometry)
 
     def __post_init__(self) -> None:
         tol = check_real("length_tolerance", self.length_tolerance, positive=True)
+        if check_real("collision_radius", self.collision_radius) < 0:
+            raise InvalidParameterError(f"collision_radius={self.collision_radius!r} must be >= 0 (0: no capsules)")
         for name in ("thumb_length", "finger_length", "thumb_a0", "thumb_a1", "finger_d"):
             check_real(name, getattr(self, name), positive=True)
         for kind in ("thumb", "finger"):
@@ -248,6 +251,8 @@ class HandParameters:
         args = {"with_thumb": "true" if thumb else "false", "with_fingers": "true" if emitted else "false"}
         if not visuals:
             args["visuals"] = "false"
+        if self.collision_radius:
+            args["collision_radius"] = repr(float(self.collision_radius))
         if emitted and emitted != FINGER_NAMES:
             args["fingers"] = " ".join(emitted)
         names = [*_HAND_WIDE, *(f"thumb_{p}" for p in THUMB_LENGTH_NAMES)]

@@ -31,6 +31,8 @@ log = logging.getLogger("hand_design.cache")
 MAGIC = b"HDCACHE1\n"
 FORMAT = 2
 _FIELDS = ("chain", "joint_step", "n_configurations", "manipulability", "sensitivity", "rank", "measure")
+#: Fields an older entry may lack (read as None): entries before collisions were tested.
+_LATER = ("collision_free_fraction",)
 
 
 def content_key(payload: object) -> str:
@@ -45,7 +47,7 @@ def encode(key: str, chains: Sequence[ChainMetrics]) -> bytes:
         "key": key,
         "chains": [
             {
-                **{k: getattr(m, k) for k in _FIELDS},
+                **{k: getattr(m, k) for k in (*_FIELDS, *_LATER)},
                 "lengths": list(m.lengths),
                 "voxel_size": m.voxel_size,
                 "n_keys": m.voxels.count,
@@ -90,7 +92,8 @@ def decode(data: bytes, key: str) -> tuple[ChainMetrics, ...]:
         masks = words[moffset : moffset + n * w].reshape(n, w) if w else None
         voxels = VoxelSet(keys[offset : offset + n], c["voxel_size"], masks, int(c["bins"]))
         offset, moffset = offset + n, moffset + n * w
-        out.append(ChainMetrics(lengths=tuple(c["lengths"]), voxels=voxels, **{k: c[k] for k in _FIELDS}))
+        later = {k: c.get(k) for k in _LATER}
+        out.append(ChainMetrics(lengths=tuple(c["lengths"]), voxels=voxels, **{k: c[k] for k in _FIELDS}, **later))
     return tuple(out)
 
 

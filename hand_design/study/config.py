@@ -115,7 +115,9 @@ class StudyConfig:
             if isinstance(owner, Sampling):  # [sampling] names the thumb's and the fingers' steps
                 steps = {"thumb_step": owner.step_for("thumb"), "finger_step": owner.step_for("index")}
             for key, spec in table.keys.items():
-                node[key] = spec.dump(steps[spec.attr] if spec.attr in steps else getattr(owner, spec.attr))
+                value = steps[spec.attr] if spec.attr in steps else getattr(owner, spec.attr)
+                if value != spec.omit:
+                    node[key] = spec.dump(value)
         return doc
 
     def to_toml(self) -> str:
@@ -134,8 +136,12 @@ class StudyConfig:
         return cls.from_toml(read_config_text(path), source=str(path))
 
     @classmethod
-    def from_dict(cls, doc: Mapping[str, Any]) -> StudyConfig:
-        """Build from nested dicts as :meth:`to_dict` gives them; missing keys take the defaults (ConfigError)."""
+    def from_dict(cls, doc: Mapping[str, Any], *, paper_hand: bool = True) -> StudyConfig:
+        """Build from nested dicts as :meth:`to_dict` gives them; missing keys take the defaults (ConfigError).
+
+        ``paper_hand``: the study's hand is the paper's (False: an optimise configuration's template, whose
+        collision geometry is its own), so ``sampling.collisions`` needs ``hand.collision_radius > 0``.
+        """
         base = cls()
         sets = schema.read(SCHEMA, doc)
         cases = base.cases
@@ -165,6 +171,12 @@ class StudyConfig:
             resolution = replace(base.resolution, **sets["resolution"])
         with about("designs"):
             config = replace(base, hand=hand, metrics=metrics, resolution=resolution, cases=cases, **sets[""])
+        if paper_hand and config.metrics.collisions != "none" and config.hand.collision_radius == 0:
+            raise ConfigError(
+                "sampling.collisions",
+                f"{config.metrics.collisions!r} needs collision geometry: the paper hand has none unless "
+                "hand.collision_radius > 0 (a capsule radius per phalanx, fraction of hand length)",
+            )
         config._check_steps()
         config._check_resolution()
         config._check_design_sets()

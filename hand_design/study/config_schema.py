@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from ..collisions import check_collisions
 from ..engines import check_engine
 from ..exceptions import InvalidParameterError
 from ..orientation import MAX_BINS
@@ -62,6 +63,7 @@ SCHEMA: dict[str, Table] = {
             "finger_d": Key("finger_d", float, positive),
             "reference_thumb": Key("thumb", Triple),
             "reference_finger": Key("finger", Triple),
+            "collision_radius": Key("collision_radius", float, non_negative, omit=0.0),
         },
     ),
     "hand.layout": Table("hand.layout", {f: Key(f, float) for f in FINGER_NAMES}),
@@ -100,6 +102,7 @@ SCHEMA: dict[str, Table] = {
             "engine": Key("engine", str, check_engine),
             "orientation_bins": Key("bins", float, _orientation_bins, make=int),
             "opposition_deg": Key("opposition", float, _opposition_deg, degrees=True),
+            "collisions": Key("collisions", str, check_collisions, omit="none"),
         },
     ),
     "search": Table(

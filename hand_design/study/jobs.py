@@ -16,6 +16,8 @@ from ..sampling import Sampling
 from ..urdf import cached_urdf, find_cached_urdf, store_cached_urdf
 from .cache import content_key
 
+#: Settings in a job's cache key only when they differ from their defaults (so older keys stay valid).
+_OPTIONAL = ("linear_step", "fit_step", "collisions")
 #: Kinds of a :class:`DesignJob`: the thumb, the four fingers together, or one finger.
 JOB_KINDS: tuple[str, ...] = ("thumb", "finger", *FINGER_NAMES)
 
@@ -86,7 +88,7 @@ class DesignJob:
             "first_joint_invariance": s.first_joint_invariance,
             "engine": default_engine() if s.engine is None else s.engine,
             "orientation_bins": s.bins,
-            **{k: getattr(s, k) for k in ("linear_step", "fit_step") if getattr(s, k) != getattr(Sampling, k)},
+            **{k: getattr(s, k) for k in _OPTIONAL if getattr(s, k) != getattr(Sampling, k)},
         }
         return content_key(
             {

@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from ..collisions import check_collisions
 from ..exceptions import ConfigError, HandDesignError, UnknownNameError
 from ..terms import OVERLAP_TERMS, check_finger_terms
 from . import schema
@@ -241,10 +242,12 @@ class OptimiseConfig:
         hand = doc.get("hand")
         template = isinstance(hand, Mapping) and "model" in hand
         study = StudyConfig.from_dict(
-            {k: v for k, v in doc.items() if k not in OWN_TABLES and not (template and k == "hand")}
+            {k: v for k, v in doc.items() if k not in OWN_TABLES and not (template and k == "hand")},
+            paper_hand=not template,
         )
         source, table = None, None
         if template:
+            study = _template_collisions(study, hand, doc.get("sampling"))  # type: ignore[arg-type]
             obj_table = doc.get("objective", {})
             terms = obj_table.get("finger_terms", "mean") if isinstance(obj_table, Mapping) else "mean"
             source, table = read_template_hand(
@@ -289,6 +292,20 @@ _OWN = {
         ("optimiser", OptimiserSettings), ("objective", ObjectiveSettings), ("normalisation", NormalisationSettings)
     )
 }  # fmt: skip
+
+
+def _template_collisions(study: StudyConfig, hand: Mapping[str, Any], sampling: object) -> StudyConfig:
+    """The study with a template's ``[hand] collisions`` as ``[sampling]``'s (ConfigError when the two disagree)."""
+    given = sampling.get("collisions") if isinstance(sampling, Mapping) else None
+    if "collisions" not in hand:
+        return study
+    with schema.about("hand.collisions"):
+        check_collisions(hand["collisions"])
+    if given is not None and given != hand["collisions"]:
+        raise ConfigError(
+            "hand.collisions", f"{hand['collisions']!r} is not sampling.collisions {given!r}; give one of them"
+        )
+    return replace(study, metrics=replace(study.metrics, collisions=hand["collisions"]))
 
 
 def _padded(weights: Sequence[float]) -> tuple[float, ...]:

@@ -184,7 +184,7 @@ def read_template_hand(
         )
     entry = replace(entry, finger_terms=finger_terms)
     hand = entry.load()  # the template at its defaults (and the fixed args): the spec's joints, the voxel rule
-    shared = ("engine", "bins", "opposition", "eps", "sensitivity_hold", "first_joint_invariance")
+    shared = ("engine", "bins", "opposition", "eps", "sensitivity_hold", "first_joint_invariance", "collisions")
     sampling = entry.sampling(**{k: getattr(metrics, k) for k in shared})
     source = TemplateSource(
         XacroTemplate.read(entry.model), entry.spec(hand), sampling, args=entry.args, mimic=entry.mimic

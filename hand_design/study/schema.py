@@ -25,6 +25,8 @@ Triple = tuple[float, float, float]
 Numbers = tuple[float, ...]
 Pair = tuple[float, float]
 
+_KEEP = object()  # Key.omit of a key always written
+
 #: Largest configuration file read (bytes); the paper's study is 2 KiB.
 MAX_CONFIG_BYTES = 2**20
 
@@ -74,7 +76,8 @@ class Key:
     """One TOML key: the attribute it sets, its type (``float``, ``int``, ``bool``, ``str`` or a ``tuple[...]``).
 
     ``check`` raises a HandDesignError on an impossible value (in TOML units); ``degrees``: degrees in TOML, radians
-    in the attribute; ``make`` builds the attribute from the checked value and ``unmake`` is its inverse.
+    in the attribute; ``make`` builds the attribute from the checked value and ``unmake`` is its inverse; a document
+    written leaves the key out when its attribute is ``omit`` (a later setting at its default: older outputs stay).
     """
 
     attr: str
@@ -83,6 +86,7 @@ class Key:
     degrees: bool = False
     make: Callable[[Any], Any] | None = None
     unmake: Callable[[Any], Any] | None = None
+    omit: Any = _KEEP
 
     def read(self, key: str, value: Any) -> Any:
         """The attribute value of TOML ``value``, or an error naming ``key``."""

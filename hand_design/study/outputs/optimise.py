@@ -104,6 +104,7 @@ def summary(result: OptimiseResult, paper: StudyResult | None) -> dict[str, Any]
         "weights": list(cfg.objective.weights),
         "finger_terms": cfg.objective.finger_terms,
         "overlap_term": cfg.objective.overlap_term,
+        "collisions": cfg.study.metrics.collisions,
         "variables": [v.name for v in cfg.space.variables],
         "free_variables": [v.name for v in cfg.space.free],
         "normalisation": {
@@ -178,6 +179,7 @@ def _space_section(result: OptimiseResult) -> list[str]:
         f"({'c1, c2, c3, c4' if len(cfg.objective.weights) == 4 else 'c1, c2, c3'}) = "
         f"{tuple(cfg.objective.weights)}, finger terms: {cfg.objective.finger_terms}"
         + (", z2 = ½ z2w + ½ z2p (z2p replaces z2o)" if cfg.objective.overlap_term == "z2p" else "")
+        + ("" if cfg.study.metrics.collisions == "none" else f"; collisions {cfg.study.metrics.collisions}")
         + ".",
         "",
         "## Design space",

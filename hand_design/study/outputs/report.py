@@ -56,7 +56,9 @@ def _settings_md(s: dict[str, Any]) -> list[str]:
     lines = [
         f"hand_design {__version__}. Joint steps: thumb {st['thumb_step_deg']:g}°, fingers "
         f"{st['finger_step_deg']:g}°; voxel size {st['voxel_size']:g} (fraction of hand length), "
-        f"eps {st['voxel_eps']:g}; engine {st['engine']}.",
+        f"eps {st['voxel_eps']:g}; engine {st['engine']}"
+        + (f"; collisions {st['collisions']} (radius {st.get('collision_radius', 0):g})" if "collisions" in st else "")
+        + ".",
         "",
         "## Design sets",
         "",

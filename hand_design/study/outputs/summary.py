@@ -80,7 +80,8 @@ def summary(result: StudyResult) -> dict[str, Any]:
         "cases": _cases(result),
         "groups": [[case_id(c) for c in g] for g in result.groups],
         "settings": {
-            **cfg.to_dict()["sampling"],
+            **cfg.to_dict()["sampling"],  # with "collisions" when not "none"
+            **({"collision_radius": cfg.hand.collision_radius} if cfg.hand.collision_radius else {}),
             "length_step": cfg.length_step,
             "minimum": cfg.minimum,
             "tie_tolerance": cfg.tie_tolerance,

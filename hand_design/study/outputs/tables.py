@@ -48,13 +48,19 @@ DESIGN_COLUMNS = (
 )  # fmt: skip
 
 
+def design_columns(result: StudyResult) -> tuple[str, ...]:
+    """Columns of the designs table: :data:`DESIGN_COLUMNS`, and ``collision_free_fraction`` when tested."""
+    return DESIGN_COLUMNS + (("collision_free_fraction",) if result.config.metrics.collisions != "none" else ())
+
+
 def designs_csv(result: StudyResult) -> str:
     """One row per chain design: every metric."""
-    return csv_text([list(DESIGN_COLUMNS), *designs_rows(result)])
+    return csv_text([list(design_columns(result)), *designs_rows(result)])
 
 
 def designs_rows(result: StudyResult) -> list[list[object]]:
-    """Rows of the designs table (:data:`DESIGN_COLUMNS`): str names, int counts and flags, float metrics."""
+    """Rows of the designs table (:func:`design_columns`): str names, int counts and flags, float metrics."""
+    tested = result.config.metrics.collisions != "none"
     design = result.config.design_space()
     norm = result.config.normalisation_space()
     sets = {kind: (set(getattr(design, kind)), set(getattr(norm, kind))) for kind in ("thumb", "finger")}
@@ -62,7 +68,8 @@ def designs_rows(result: StudyResult) -> list[list[object]]:
     def row(kind: str, chain: str, ident: str, lengths: tuple[float, ...], m: ChainMetrics) -> list[object]:
         flags = [int(lengths in s) for s in sets[kind]]
         metrics = [m.n_configurations, float(m.manipulability), m.voxels.count, float(m.volume), float(m.sensitivity)]
-        return [kind, chain, ident, *(float(x) for x in lengths), *flags, *metrics, m.reachability_index]
+        free = [float("nan") if m.collision_free_fraction is None else m.collision_free_fraction] if tested else []
+        return [kind, chain, ident, *(float(x) for x in lengths), *flags, *metrics, m.reachability_index, *free]
 
     rows = [row("thumb", "thumb", f"T{i:03d}", result.thumb_designs[i], m) for i, m in enumerate(result.thumb)]
     for j, fd in enumerate(result.fingers):
@@ -73,9 +80,9 @@ def designs_rows(result: StudyResult) -> list[list[object]]:
 def write_designs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[bytes]) -> None:
     """Write the designs table to ``path`` (or a binary file) as Parquet (needs pyarrow): str, int and float columns."""
     pa, pq = _pyarrow()
-    rows = designs_rows(result)
-    columns = [[r[k] for r in rows] for k in range(len(DESIGN_COLUMNS))]
-    pq.write_table(_arrow_table(pa, DESIGN_COLUMNS, columns, 3), _sink(path))
+    rows, names = designs_rows(result), design_columns(result)
+    columns = [[r[k] for r in rows] for k in range(len(names))]
+    pq.write_table(_arrow_table(pa, names, columns, 3), _sink(path))
 
 
 def pairs_header(result: StudyResult) -> list[str]:
