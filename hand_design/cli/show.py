@@ -132,7 +132,8 @@ def _cmd_show(args: argparse.Namespace) -> int:
     params, label = design(args.case, args.thumb, args.finger, "design")
     q = parse_q(args.q or [], HandModel.from_parameters(params))
     pose = args.pose or "open"
-    scenes = [paper_scene(params, settings, q=q, pose_name=pose, points=points, label=label)]
+    apart = not args.hide_colliding
+    scenes = [paper_scene(params, settings, q=q, pose_name=pose, points=points, label=label, colliding=apart)]
     if args.compare_case is not None or args.compare_thumb is not None or args.compare_finger is not None:
         cparams, clabel = design(
             args.compare_case,
@@ -141,7 +142,9 @@ def _cmd_show(args: argparse.Namespace) -> int:
             "compare",
         )
         scenes.append(
-            paper_scene(cparams, settings, q=q, pose_name=pose, points=points, label=clabel, offset=(1.5, 0.0, 0.0))
+            paper_scene(
+                cparams, settings, q=q, pose_name=pose, points=points, label=clabel, offset=(1.5, 0, 0), colliding=apart
+            )
         )
     return _serve(args, scenes)
 
@@ -161,6 +164,7 @@ def _show_model(args: argparse.Namespace, points: int) -> int:
     scene, ev = model_scene(
         hand, spec, sampling, points=points, pose_name=pose, joint_items=args.joint or (),
         package_dirs=args.package_dir or (), label=source.describe() if source.args else source.path.name,
+        colliding=not args.hide_colliding,
     )  # fmt: skip
     if not args.quiet:
         print(f"voxel size {ev.voxel_size:.6g} ({ev.voxel_source})", file=sys.stderr)
@@ -267,6 +271,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "pad-normal orientation bins reached there; chain: the fingertip positions in each chain's colour "
         "(workspaces without orientation bins, such as a model's tips without --pad-normal, are always coloured "
         "by chain)",
+    )
+    p.add_argument(
+        "--hide-colliding",
+        action="store_true",
+        help="with collisions tested: leave out the colliding configurations (by default drawn apart, dimmed, as "
+        "colliding/<chain>)",
     )
     p.add_argument("--results", default="results", metavar="DIR", help="where reproduce wrote summary.json")
     p.add_argument(

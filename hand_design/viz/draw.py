@@ -1,6 +1,7 @@
 """Drawing a :class:`~hand_design.viz.scene.DesignScene` into meshcat, and aiming meshcat's camera at it.
 
-Scene tree: ``hand``, ``workspace/<chain>``, ``overlap/<finger>``, ``opposable/<finger>``, ``compare/...``.
+Scene tree: ``hand``, ``workspace/<chain>``, ``colliding/<chain>``, ``overlap/<finger>``, ``opposable/<finger>``,
+``compare/...``.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from ..sources.load import model_kind
 from ..sources.mjcf_geometry import mjcf_visual
 from ..voxels import VoxelSet
 from .camera import DEFAULT_DIRECTION, CameraPlacement, bounds, camera_placement, hand_points
-from .legend import ColorScale, chain_colors, check_color_mode, color_scale
+from .legend import ColorScale, chain_colors, check_color_mode, colliding_color, color_scale
 from .scene import ChainCloud, DesignScene
 
 if TYPE_CHECKING:
@@ -116,6 +117,15 @@ def _draw_workspace(
     )
 
 
+def _draw_colliding(vis: Visualizer, node: str, cloud: ChainCloud, rgb: tuple[float, ...], size: float) -> str:
+    """Draw one chain's colliding configurations' fingertip positions, dimmed; its summary line."""
+    import meshcat.geometry as g
+
+    colors = np.tile(np.array(colliding_color(rgb), dtype=np.float32), (len(cloud.colliding), 1))
+    vis[node].set_object(g.PointCloud(position=cloud.colliding.T.astype(np.float32), color=colors.T, size=size))
+    return f"{node}: {len(cloud.colliding):,} of the {cloud.n_colliding:,} colliding configurations' fingertips"
+
+
 def _draw_boxes(vis: Visualizer, scene: DesignScene, prefix: str) -> list[str]:
     """Draw each finger's overlap (translucent) and opposable (solid) boxes; their summary lines."""
     import meshcat.geometry as g
@@ -175,6 +185,11 @@ def draw(
         _draw_workspace(vis, f"{prefix}workspace/{chain}", cloud, colors[chain], point_size, scale, color_by)
         for chain, cloud in scene.clouds.items()
     ]
+    lines += [
+        _draw_colliding(vis, f"{prefix}colliding/{chain}", cloud, colors[chain], point_size)
+        for chain, cloud in scene.clouds.items()
+        if len(cloud.colliding)
+    ]
     lines += _draw_boxes(vis, scene, prefix)
     if root and np.any(scene.offset):
         vis[root].set_transform(tf.translation_matrix(scene.offset))
@@ -188,7 +203,7 @@ def scene_points(scenes: Sequence[DesignScene], *, workspace_voxels: bool = Fals
         visual, _ = scene_geometry(sc)
         hand = hand_points(sc.hand.model, visual, sc.q, sc.base_joint)
         parts.append(hand @ sc.base[:3, :3].T + sc.base[:3, 3] + sc.offset)
-        parts += [c.points + sc.offset for c in sc.clouds.values()]
+        parts += [p + sc.offset for c in sc.clouds.values() for p in (c.points, c.colliding)]
         boxes = [*sc.overlaps.values(), *((c.voxels for c in sc.clouds.values()) if workspace_voxels else ())]
         for vox in boxes:
             if vox.count:

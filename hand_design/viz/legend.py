@@ -49,6 +49,27 @@ def chain_colors(scene: DesignScene) -> dict[str, tuple[float, float, float]]:
     return out
 
 
+#: How far a colliding configuration's point is dimmed towards grey (0: the chain's colour, 1: grey).
+COLLIDING_DIM = 0.7
+_GREY = 0.55
+
+
+def colliding_color(rgb: Sequence[float]) -> tuple[float, float, float]:
+    """The dimmed colour of a chain's colliding configurations (``colliding/<chain>``)."""
+    r, g_, b = ((1 - COLLIDING_DIM) * c + COLLIDING_DIM * _GREY for c in rgb[:3])
+    return (r, g_, b)
+
+
+def _collisions_text(scenes: Sequence[DesignScene]) -> str | None:
+    """What ``colliding/<chain>`` shows, with each chain's count (None: no colliding configuration drawn)."""
+    counts = [f"{c.chain} {c.n_colliding:,}" for sc in scenes for c in sc.clouds.values() if len(c.colliding)]
+    if not counts:
+        return None
+    return "colliding/<chain>: dimmed points, fingertips of configurations that collide (not counted): " + ", ".join(
+        counts
+    )
+
+
 def check_color_mode(mode: str) -> str:
     """``mode`` if one of :data:`COLOR_MODES`, else an :class:`InvalidParameterError`."""
     if mode not in COLOR_MODES:
@@ -114,7 +135,8 @@ def legend_lines(scenes: Sequence[DesignScene], color_by: str, scale: ColorScale
                 else "; no opposable overlap (the voxels carry no orientation bins)"
             )
         )
-    return out
+    hit = _collisions_text(scenes)
+    return out if hit is None else [*out, hit]
 
 
 def _css(rgb: Sequence[float], alpha: float = 1.0) -> str:
@@ -195,6 +217,24 @@ def _overlap_key(scenes: Sequence[DesignScene]) -> list[str]:
     return parts
 
 
+def _colliding_key(scenes: Sequence[DesignScene]) -> list[str]:
+    """The legend's block of the colliding configurations (dimmed chain colours), when any is drawn."""
+    shown = [(c.chain, chain_colors(sc)[c.chain], c.n_colliding) for sc in scenes for c in sc.clouds.values()]
+    items = [
+        f"<span style='white-space:nowrap;margin-right:10px'><span style='display:inline-block;width:11px;"
+        f"height:11px;background:{_css(colliding_color(rgb))};margin-right:4px'></span>{escape(chain)} {n:,}</span>"
+        for chain, rgb, n in shown
+        if n
+    ]
+    if not items:
+        return []
+    return [
+        "<div style='font-weight:bold;margin-top:8px'>Colliding configurations (not counted)</div>",
+        "<div style='font-size:12px'>dimmed points: fingertips where the hand collides (colliding/&lt;chain&gt;)"
+        f"</div><div>{''.join(items)}</div>",
+    ]
+
+
 def legend_html(scenes: Sequence[DesignScene], color_by: str, scale: ColorScale | None) -> str:
     """An HTML overlay ``<div id="hand-design-legend">`` with the key of the drawing, fixed at the upper left."""
     parts = [
@@ -203,8 +243,10 @@ def legend_html(scenes: Sequence[DesignScene], color_by: str, scale: ColorScale 
         'padding:8px 10px;font:13px/1.35 sans-serif;color:#222;max-width:400px">',
         *_colour_key(scenes, color_by, scale),
         *_overlap_key(scenes),
+        *_colliding_key(scenes),
     ]
     groups = ["hand", "workspace"]
+    groups += ["colliding"] if any(len(c.colliding) for sc in scenes for c in sc.clouds.values()) else []
     groups += ["overlap"] if any(sc.overlaps for sc in scenes) else []
     groups += ["opposable"] if any(sc.opposable for sc in scenes) else []
     groups += ["compare"] if len(scenes) > 1 else []

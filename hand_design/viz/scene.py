@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..chain import Chain
-from ..collisions import chain_collisions
+from ..collisions import chain_collisions, collision_free
+from ..engines import default_engine
 from ..engines.compiled import collision_keep
 from ..exceptions import InvalidParameterError
 from ..hand_metrics import ChainEvaluation, evaluate_chains
@@ -76,12 +77,18 @@ def parse_q(items: Sequence[str], hand: HandModel) -> dict[str, np.ndarray]:
 
 @dataclass(frozen=True)
 class ChainCloud:
-    """A subsample (``points``, (N, 3) in the hand frame) of the ``total`` fingertip positions of one chain."""
+    """A subsample (``points``, (N, 3) in the hand frame) of the ``total`` fingertip positions of one chain.
+
+    ``colliding``: a subsample of the positions of its colliding configurations (drawn apart), ``n_colliding`` of
+    them in all (0: collisions not tested, or none found).
+    """
 
     chain: str
     points: np.ndarray
     total: int
     voxels: VoxelSet
+    colliding: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    n_colliding: int = 0
 
 
 @dataclass(frozen=True)
@@ -120,9 +127,11 @@ def _subsample(
     kin: ChainKinematics, count: int, rng: np.random.Generator, free: np.ndarray | None = None
 ) -> np.ndarray:
     """About ``count`` tip positions drawn uniformly from the grid of ``kin`` (at least one; inside its bands, and
-    where ``free`` (outer placements, inner points), the collision-free configurations, is nonzero).
+    where ``free`` is nonzero: flat in C order, or (outer placements, inner points) as the compiled engine's).
     """  # noqa: D205
     keep = kin.chain.keep(kin.grid.values)
+    if free is not None and free.ndim == 1:
+        keep = free if keep is None else keep & free
     if keep is not None:
         kept = np.flatnonzero(keep)
         return kin.forward(kin.grid.unravel(rng.choice(kept, size=min(count, len(kept)), replace=False)))[0]
@@ -161,10 +170,13 @@ def build_scene(
     package_dirs: Sequence[str] = (),
     missing_meshes: Sequence[str] = (),
     collisions: str = "none",
+    engine: str | None = None,
+    colliding: bool = True,
 ) -> DesignScene:
     """The scene of any evaluated hand: a cloud per chain, each finger's overlap and opposable voxels.
 
-    ``collisions``: the clouds show only the configurations free of them (the compiled engine's stand-ins).
+    ``collisions``: the clouds show only the configurations free of them, as ``engine`` tests them (the compiled
+    engine's stand-ins, or coal); ``colliding``: a second cloud per chain subsamples the colliding ones.
 
     ``chains`` are every chain shown, the thumb's included, in order, and ``evaluation`` their voxels and grids (each
     cloud subsamples ``points`` of its grid); ``fingers`` are the chains whose overlaps with the ``thumb`` (None: no
@@ -182,10 +194,12 @@ def build_scene(
     clouds = {}
     for name, c in chains.items():  # each chain's subsample from the same seed: it does not depend on the others
         kin = ChainKinematics(hand.model, c, grids[name])
-        tested = None if collisions == "none" else chain_collisions(hand.geometry(), hand.model, c, collisions)
-        free = None if tested is None else collision_keep(hand.model, kin, tested)
+        free = _free(hand, kin, collisions, engine)
         cloud = _subsample(kin, points, np.random.default_rng(seed), free)
-        clouds[name] = ChainCloud(name, cloud, grids[name].size, voxels[name])
+        hit, n_hit = np.zeros((0, 3)), 0
+        if free is not None and (n_hit := free.size - int(np.count_nonzero(free))) and colliding:
+            hit = _subsample(kin, points, np.random.default_rng(seed), (free == 0).astype(free.dtype))
+        clouds[name] = ChainCloud(name, cloud, grids[name].size, voxels[name], hit, n_hit)
     overlaps: dict[str, VoxelSet] = {}
     opp: dict[str, VoxelSet] = {}
     if thumb is not None:
@@ -212,6 +226,16 @@ def build_scene(
     )
 
 
+def _free(hand: HandModel, kin: ChainKinematics, collisions: str, engine: str | None) -> np.ndarray | None:
+    """The collision-free configurations of ``kin``'s grid as ``engine`` finds them (None: none tested)."""
+    tested = None if collisions == "none" else chain_collisions(hand.geometry(), hand.model, kin.chain, collisions)
+    if tested is None:
+        return None
+    if (engine or default_engine()) == "compiled":
+        return collision_keep(hand.model, kin, tested)  # (outer placements, inner points)
+    return collision_free(hand.model, kin.chain, kin.grid, tested)  # flat, C order (Pinocchio and coal)
+
+
 def _base_inverse(hand: HandModel, chain: Chain, q: np.ndarray) -> np.ndarray:
     """The 4 x 4 transform from the world to ``chain``'s base frame at ``q``: the clouds are in the base frame."""
     import pinocchio as pin
@@ -232,7 +256,7 @@ def evaluated_scene(
     ev = evaluate_chains(hand, chains, sampling)
     scene = build_scene(
         hand, chains, ev, thumb=spec.thumb, fingers=spec.fingers, q=q, opposition=sampling.opposition,
-        collisions=sampling.collisions, **options,  # type: ignore[arg-type]
+        collisions=sampling.collisions, engine=sampling.engine, **options,  # type: ignore[arg-type]
     )  # fmt: skip
     return scene, ev
 
@@ -246,18 +270,21 @@ def paper_scene(
     points: int = 20_000,
     label: str = "",
     offset: Sequence[float] = (0.0, 0.0, 0.0),
+    colliding: bool = True,
 ) -> DesignScene:
     """The scene of one paper design: the paper hand's spec and sampling through :func:`evaluated_scene`.
 
-    ``settings`` default to the paper's; ``q`` gives joint values [rad] per chain, the others take ``pose_name``.
+    ``settings`` default to the paper's; ``q`` gives joint values [rad] per chain, the others take ``pose_name``;
+    ``colliding``: :func:`build_scene`'s.
     """
     hand = HandModel.from_parameters(params)
     full = hand.neutral()  # each chain at its value in ``q``, else in the pose
     for chain, v in {**pose(pose_name, hand), **(q or {})}.items():
         full[list(hand.chain(chain).idx_q)] = v
     scene, _ = evaluated_scene(
-        hand, HandSpec.paper(params), settings or Sampling.paper(), q=full, points=points, label=label, offset=offset
-    )
+        hand, HandSpec.paper(params), settings or Sampling.paper(), q=full, points=points, label=label, offset=offset,
+        colliding=colliding,
+    )  # fmt: skip
     return scene
 
 
@@ -273,9 +300,11 @@ def model_scene(
     joint_items: Sequence[str] = (),
     package_dirs: Sequence[str] = (),
     label: str = "",
+    colliding: bool = True,
 ) -> tuple[DesignScene, ChainEvaluation]:
     """The scene of any hand model (URDF, Xacro, MJCF) and its evaluation, drawn within its joint limits.
 
+    ``colliding``: :func:`build_scene`'s.
     The pose ``pose_name`` (:func:`~hand_design.viz.pose.joint_pose`) is overridden by ``joint_values``
     ({joint: rad or model units}) and ``joint_items`` (``--joint JOINT=VALUE``: degrees or model units).
     Mesh references are resolved against the model's file and ``package_dirs``; missing ones are not drawn.
@@ -288,5 +317,5 @@ def model_scene(
         hand, spec, sampling, q=q, points=points, seed=seed,
         label=label or (hand.path.name if hand.path is not None else "model"),
         visual_urdf=None if meshes is None else meshes.urdf, package_dirs=() if meshes is None else meshes.package_dirs,
-        missing_meshes=() if meshes is None else meshes.missing,
+        missing_meshes=() if meshes is None else meshes.missing, colliding=colliding,
     )  # fmt: skip
