@@ -219,12 +219,11 @@ def _overlap_key(scenes: Sequence[DesignScene]) -> list[str]:
 
 def _colliding_key(scenes: Sequence[DesignScene]) -> list[str]:
     """The legend's block of the colliding configurations (dimmed chain colours), when any is drawn."""
-    shown = [(c.chain, chain_colors(sc)[c.chain], c.n_colliding) for sc in scenes for c in sc.clouds.values()]
+    shown = [(c, chain_colors(sc)[c.chain]) for sc in scenes for c in sc.clouds.values() if len(c.colliding)]
     items = [
-        f"<span style='white-space:nowrap;margin-right:10px'><span style='display:inline-block;width:11px;"
-        f"height:11px;background:{_css(colliding_color(rgb))};margin-right:4px'></span>{escape(chain)} {n:,}</span>"
-        for chain, rgb, n in shown
-        if n
+        f"<span style='white-space:nowrap;margin-right:10px'><span style='display:inline-block;width:11px;height:11px;"
+        f"background:{_css(colliding_color(rgb))};margin-right:4px'></span>{escape(c.chain)} {c.n_colliding:,}</span>"
+        for c, rgb in shown
     ]
     if not items:
         return []
