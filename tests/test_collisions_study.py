@@ -215,3 +215,18 @@ def test_show_draws_the_colliding_layer_and_its_key(planar, tmp_path, capsys):
 
     scene, _ = model_scene(HandModel.load(planar), HandSpec.from_tips(["tip"]), Sampling(step=math.radians(10)))
     assert "Colliding" not in legend_html([scene], "chain", None)  # no collisions tested: no key
+
+
+def test_compare_names_the_setting_and_the_free_fraction(planar, tmp_path):
+    import csv
+
+    free, hit = _planar_tips()
+    table = tmp_path / "hands.toml"
+    entry = '[[hand]]\nname = "{0}"\nmodel = "planar.urdf"\ntips = ["tip"]\nvoxel = 0.004\n{1}'
+    table.write_text(entry.format("plain", "") + "\n" + entry.format("free", 'collisions = "self"\n'))
+    assert main(["compare", str(table), "-o", str(tmp_path / "out"), "--quiet"]) == 0
+    rows = {r["hand"]: r for r in csv.DictReader((tmp_path / "out" / "hands.csv").open())}
+    assert rows["plain"]["collisions"] == "none" and rows["plain"]["collision_free_fraction"] == ""
+    assert rows["free"]["collisions"] == "self" and int(rows["free"]["configurations"]) == len(free)
+    assert float(rows["free"]["collision_free_fraction"]) == pytest.approx(len(free) / (len(free) + len(hit)))
+    assert "collisions self" in (tmp_path / "out" / "report.md").read_text()

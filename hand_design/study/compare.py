@@ -73,7 +73,7 @@ HANDS_COLUMNS = (
     "hand", "tip", "is_thumb", "joints", "rank", "measure", "configurations", "step_deg", "voxel_size",
     "length", "voxels", "volume", "volume_norm", "manipulability", "manipulability_norm", "sensitivity",
     "sensitivity_norm", "overlap", "overlap_norm", "reachability_index", "opposable", "opposable_norm",
-    "opposable_fraction",
+    "opposable_fraction", "collisions", "collision_free_fraction",
 )  # fmt: skip
 
 
@@ -95,7 +95,8 @@ def hands_csv(results: list[HandResult]) -> str:
             raw = [m.volume, n["volume"], m.manipulability, n["manipulability"], m.sensitivity, n["sensitivity"]]
             fraction = _fraction(hm, tip) if tip in hm.opposable and hm.overlaps.get(tip, 0.0) > 0 else ""
             given = ((hm.overlaps, tip), (n, "overlap"), (hm.reachability, tip), (hm.opposable, tip), (n, "opposable"))
-            rows.append([*head, *raw, *(d.get(k, "") for d, k in given), fraction])
+            free = "" if m.collision_free_fraction is None else m.collision_free_fraction
+            rows.append([*head, *raw, *(d.get(k, "") for d, k in given), fraction, hm.collisions, free])
     return csv_text(rows)
 
 
@@ -139,7 +140,8 @@ def report_md(results: list[HandResult], figures: list[str], reference: str | No
             f"- model: `{r.entry.model.name}`; base: `{r.entry.base or 'model root'}`; "
             f"thumb: `{hm.thumb or '-'}`; held: {', '.join(f'{j} = {v:g}' for j, v in r.entry.hold.items()) or 'none'}",
             f"- joint step {r.entry.step_deg:g} deg; voxel {hm.voxel_size:.4g} ({hm.voxel_source}); "
-            f"L = {hm.length:.4g} ({hm.length_source}); {r.seconds:.1f} s",
+            f"L = {hm.length:.4g} ({hm.length_source}); {r.seconds:.1f} s"
+            + ("" if hm.collisions == "none" else f"; collisions {hm.collisions} (free configurations only)"),
         ]
         if hm.reachability:
             normals = ", ".join(

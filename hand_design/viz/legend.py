@@ -60,16 +60,6 @@ def colliding_color(rgb: Sequence[float]) -> tuple[float, float, float]:
     return (r, g_, b)
 
 
-def _collisions_text(scenes: Sequence[DesignScene]) -> str | None:
-    """What ``colliding/<chain>`` shows, with each chain's count (None: no colliding configuration drawn)."""
-    counts = [f"{c.chain} {c.n_colliding:,}" for sc in scenes for c in sc.clouds.values() if len(c.colliding)]
-    if not counts:
-        return None
-    return "colliding/<chain>: dimmed points, fingertips of configurations that collide (not counted): " + ", ".join(
-        counts
-    )
-
-
 def check_color_mode(mode: str) -> str:
     """``mode`` if one of :data:`COLOR_MODES`, else an :class:`InvalidParameterError`."""
     if mode not in COLOR_MODES:
@@ -135,8 +125,12 @@ def legend_lines(scenes: Sequence[DesignScene], color_by: str, scale: ColorScale
                 else "; no opposable overlap (the voxels carry no orientation bins)"
             )
         )
-    hit = _collisions_text(scenes)
-    return out if hit is None else [*out, hit]
+    hit = [f"{c.chain} {c.n_colliding:,}" for sc in scenes for c in sc.clouds.values() if len(c.colliding)]
+    if hit:
+        out.append(
+            "colliding/<chain>: dimmed points, fingertips of colliding configurations (not counted): " + ", ".join(hit)
+        )
+    return out
 
 
 def _css(rgb: Sequence[float], alpha: float = 1.0) -> str:
