@@ -233,7 +233,9 @@ def _free(hand: HandModel, kin: ChainKinematics, collisions: str, engine: str | 
         return None
     if (engine or default_engine()) == "compiled":
         return collision_keep(hand.model, kin, tested)  # (outer placements, inner points)
-    return collision_free(hand.model, kin.chain, kin.grid, tested)  # flat, C order (Pinocchio and coal)
+    free = collision_free(hand.model, kin.chain, kin.grid, tested)  # flat, C order (Pinocchio and coal)
+    band = kin.chain.keep(kin.grid.values)
+    return free if band is None else free | ~band  # outside the bands: never drawn, so never colliding
 
 
 def _base_inverse(hand: HandModel, chain: Chain, q: np.ndarray) -> np.ndarray:
@@ -304,10 +306,10 @@ def model_scene(
 ) -> tuple[DesignScene, ChainEvaluation]:
     """The scene of any hand model (URDF, Xacro, MJCF) and its evaluation, drawn within its joint limits.
 
-    ``colliding``: :func:`build_scene`'s.
     The pose ``pose_name`` (:func:`~hand_design.viz.pose.joint_pose`) is overridden by ``joint_values``
     ({joint: rad or model units}) and ``joint_items`` (``--joint JOINT=VALUE``: degrees or model units).
     Mesh references are resolved against the model's file and ``package_dirs``; missing ones are not drawn.
+    ``colliding``: :func:`build_scene`'s.
     """
     values = {**parse_joint_values(joint_items, hand.model), **(joint_values or {})}
     couplings = {j: (c.driver, c.scale, c.offset) for j, c in hand.couplings.items()}
