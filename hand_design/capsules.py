@@ -11,18 +11,20 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from .budget import INNER_LIMIT, split_level
 from .chain import Chain, PathJoint
 from .collisions import ChainCollisions, held_configuration, segments
 from .exceptions import ModelError
 from .kinematics import ChainKinematics
-from .split_parts import _axis_index, outer_part, shared_inner_part
+from .split_parts import JointSamples, _axis_index, _rotate_all
 from .typed import PinModel
 
 logger = logging.getLogger(__name__)
+Shape = tuple[int, ...]
 
 
 def _vertices(shape: Any) -> np.ndarray:
@@ -129,8 +131,15 @@ def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> Ch
     """The stand-ins of ``tested``'s objects on ``chain``, with the pairs ``tested`` names.
 
     As for the exact objects (:func:`~hand_design.collisions.chain_collisions`), links whose stand-ins already
-    touch at the neutral pose are not tested against each other.
+    touch at the neutral pose are not tested against each other. Made once per chain (``tested.cache``).
     """
+    key = ("capsules", id(model), chain)
+    if key not in tested.cache:
+        tested.cache[key] = _chain_capsules(model, chain, tested)
+    return tested.cache[key]
+
+
+def _chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> ChainCapsules:
     import pinocchio as pin
 
     geom = tested.geometry
@@ -234,78 +243,129 @@ def coal_distance(first: tuple[Any, Any], second: tuple[Any, Any]) -> float:
     return float(coal.distance(first[0], first[1], second[0], second[1], coal.DistanceRequest(), coal.DistanceResult()))
 
 
-def _inner_order(path: Sequence[PathJoint]) -> list[int]:
-    """Grid axes of an inner part's point dimensions, leading first (as :func:`shared_inner_part` builds them)."""
-    order: list[int] = []
-    for p in reversed(path):
-        if not p.held and p.axis not in order:
-            order.insert(0, p.axis)
-    return order
+class PairGroup(NamedTuple):
+    """The tested pairs between one moving link's capsules and stand-ins fixed in one frame (the palm's base frame,
+    or an earlier link's joint frame), over the grid axes of the joints between them only.
 
-
-def _flat(order: Sequence[int], shape: tuple[int, ...], digits: dict[int, np.ndarray], n: int) -> np.ndarray:
-    """Flat indices over ``order`` of the multi-indices ``digits`` (axis -> (n,) sample indices)."""
-    flat = np.zeros(n, dtype=np.int64)
-    for a in order:
-        flat = flat * shape[a] + digits[a]
-    return flat
-
-
-def split_capsules(kin: ChainKinematics, caps: ChainCapsules) -> dict[str, np.ndarray]:
-    """The kernel arrays of ``caps`` over ``kin``'s split: inner capsules (L_in, N, 2, 3) in frame F, outer ones
-    (L_out, B, 2, 3) in the base frame, boxes, radii and pair lists (``collision_keep_parallel``'s arguments).
+    ``order``: the grid axes of the group's mask (B', N') in C order, its B' outer placements ``rot``, ``trans`` of
+    frame F' in the fixed frame, then its N' inner points; ``ends`` (L, N', 2, 3), ``radii``: the moving capsules
+    in F'; ``fixed`` (J, 2, 3), ``fixed_radii``, ``bc``, ``br``, ``bh``: the fixed capsules and boxes; ``cc`` /
+    ``pairs`` (K, 3): (moving, fixed capsule or box, 0: capsule / 1: box); ``starts``: the inner blocks' first
+    points, at most :data:`BLOCK` along the last inner axis; ``tops``: the first block of each run of that axis.
     """  # noqa: D205
-    parts, path, joints, shape = kin.parts, kin.chain.path, kin.joints, kin.grid.shape
-    level, n_in, b_out = parts.level, len(parts.inner.points), len(parts.outer.rotations)
-    full = _inner_order(path[level:])
-    digits = {a: _axis_index(full, shape, a) for a in full}
-    outer_axes = [a for a in dict.fromkeys(p.axis for p in path[:level] if not p.held)]
-    inner: list[np.ndarray] = []
-    outer: list[np.ndarray] = []
-    where: list[tuple[str, int]] = []
-    for k, a, b, _ in caps.links:
-        if k >= level:
-            order = _inner_order(path[level : k + 1])
-            index = _flat(order, shape, digits, n_in)
-            ends = [shared_inner_part(path[level : k + 1], joints[level : k + 1], shape, e, None).points[index]
-                    for e in (a, b)]  # fmt: skip
-            where.append(("inner", len(inner)))
-            inner.append(np.stack(ends, axis=1))
-        elif k == PALM:
-            where.append(("outer", len(outer)))
-            outer.append(np.broadcast_to(np.stack([a, b]), (b_out, 2, 3)))
-        else:
-            o = outer_part(path[: k + 1], joints[: k + 1], shape, kin.base_rotation, kin.base_translation)
-            prefix = {p.axis for p in path[: k + 1] if not p.held}
-            stride = int(np.prod([shape[x] for x in outer_axes if x not in prefix], dtype=np.int64))
-            rows = np.arange(b_out) // stride
-            ends = [np.einsum("bij,j->bi", o.rotations, e)[rows] + o.translations[rows] for e in (a, b)]
-            where.append(("outer", len(outer)))
-            outer.append(np.stack(ends, axis=1))
-    radius = {"inner": [], "outer": []}  # type: dict[str, list[float]]
-    for (side, _), link in zip(where, caps.links):
-        radius[side].append(link[3])
-    pairs: dict[str, list[tuple[int, int]]] = {"ii": [], "io": [], "oo": [], "pi": [], "po": []}
+
+    order: tuple[int, ...]
+    outer: int
+    rot: np.ndarray
+    trans: np.ndarray
+    ends: np.ndarray
+    radii: np.ndarray
+    fixed: np.ndarray
+    fixed_radii: np.ndarray
+    bc: np.ndarray
+    br: np.ndarray
+    bh: np.ndarray
+    pairs: np.ndarray
+    starts: np.ndarray
+    tops: np.ndarray
+
+
+#: Largest run of an inner block along the last inner axis (a block's stand-ins share one bounding capsule).
+BLOCK = 8
+
+
+def keep_order(kin: ChainKinematics) -> tuple[int, ...]:
+    """The grid axes of ``keep`` (outer placements, inner points) of ``kin``'s split, in C order."""
+    path, level = kin.chain.path, kin.parts.level
+    inner: list[int] = []
+    for p in reversed(path[level:]):  # leading first, as shared_inner_part orders its points
+        if not p.held and p.axis not in inner:
+            inner.insert(0, p.axis)
+    return (*_axes(path[:level]), *inner)
+
+
+def _axes(path: Sequence[PathJoint]) -> tuple[int, ...]:
+    return tuple(dict.fromkeys(p.axis for p in path if not p.held))
+
+
+def _grouped(caps: ChainCapsules) -> dict[tuple[int, int], tuple[list[tuple[int, int]], list[tuple[int, int]]]]:
+    """Pairs by (first path index of the joints between, moving link's path index): capsule pairs, box pairs."""
+    groups: dict[tuple[int, int], tuple[list[tuple[int, int]], list[tuple[int, int]]]] = {}
     for i, j in caps.link_pairs:
-        (si, ki), (sj, kj) = where[i], where[j]
-        if si == "outer" and sj == "inner":
-            (si, ki), (sj, kj) = (sj, kj), (si, ki)
-        pairs[si[0] + sj[0]].append((ki, kj))
+        if caps.links[i][0] < caps.links[j][0]:
+            i, j = j, i
+        k = caps.links[j][0]
+        groups.setdefault((0 if k == PALM else k + 1, caps.links[i][0]), ([], []))[0].append((i, j))
     for i, j in caps.palm_pairs:
-        side, ki = where[i]
-        pairs["p" + side[0]].append((ki, j))
+        groups.setdefault((0, caps.links[i][0]), ([], []))[1].append((i, j))
+    return groups
 
-    def arr(values: list, shape_: tuple[int, ...]) -> np.ndarray:
-        return np.ascontiguousarray(np.array(values, dtype=np.float64).reshape(shape_))
 
-    boxes = caps.boxes or ((np.zeros(3), np.eye(3), np.zeros(3)),)
-    return {
-        "ie": arr(inner, (len(inner), n_in, 2, 3)),
-        "ir": arr(radius["inner"], (len(inner),)),
-        "oe": arr(outer, (len(outer), b_out, 2, 3)),
-        "orad": arr(radius["outer"], (len(outer),)),
-        "bc": arr([c for c, _, _ in boxes], (len(boxes), 3)),
-        "br": arr([r for _, r, _ in boxes], (len(boxes), 3, 3)),
-        "bh": arr([h for _, _, h in boxes], (len(boxes), 3)),
-        **{k: np.array(v, dtype=np.int64).reshape(-1, 2) for k, v in pairs.items()},
-    }
+def group_sizes(kin: ChainKinematics, caps: ChainCapsules) -> list[tuple[int, int, int]]:
+    """(outer placements, inner points, moving capsules) of each :func:`pair_groups` group, from the counts alone."""
+    path, shape, out = kin.chain.path, kin.grid.shape, []
+    for (start, stop), (cc, cb) in _grouped(caps).items():
+        part = path[start : stop + 1]
+        level = split_level(part, shape, INNER_LIMIT)
+        sizes = [int(np.prod([shape[a] for a in _axes(x)], dtype=np.int64)) for x in (part[:level], part[level:])]
+        out.append((*sizes, len({i for i, _ in cc + cb})))
+    return out
+
+
+def pair_groups(kin: ChainKinematics, caps: ChainCapsules) -> list[PairGroup]:
+    """The kernel arrays of ``caps`` over ``kin``'s grid, a :class:`PairGroup` per moving link and fixed frame."""
+    path, joints, shape = kin.chain.path, kin.joints, kin.grid.shape
+    out = []
+    for (start, stop), (cc, cb) in _grouped(caps).items():
+        part, samples = path[start : stop + 1], joints[start : stop + 1]
+        level = split_level(part, shape, INNER_LIMIT)
+        base = (kin.base_rotation, kin.base_translation) if start == 0 else (np.eye(3), np.zeros(3))
+        outer = _placements(part[:level], samples[:level], shape, *base)
+        inner = _placements(part[level:], samples[level:], shape, np.eye(3), np.zeros(3))
+        moving = list(dict.fromkeys(i for i, _ in cc + cb))
+        fixed = list(dict.fromkeys(j for _, j in cc))
+        boxes = list(dict.fromkeys(j for _, j in cb))
+        ends = [
+            [(inner[0].reshape(-1, 3) @ caps.links[i][e]).reshape(-1, 3) + inner[1] for e in (1, 2)] for i in moving
+        ]
+        inner_axes = _axes(part[level:])
+        last = shape[inner_axes[-1]] if inner_axes else 1
+        runs = np.arange(0, len(inner[0]), last)[:, None] + np.arange(0, last, BLOCK)[None, :]
+        box = [caps.boxes[j] for j in boxes] or [(np.zeros(3), np.eye(3), np.zeros(3))]
+        out.append(PairGroup(
+            (*_axes(part[:level]), *inner_axes), len(outer[0]), _c(outer[0]), _c(outer[1]),
+            _c(np.transpose(np.array(ends, dtype=np.float64).reshape(len(moving), 2, -1, 3), (0, 2, 1, 3))),
+            _c([caps.links[i][3] for i in moving]),
+            _c(np.array([caps.links[j][1:3] for j in fixed], dtype=np.float64).reshape(-1, 2, 3)),
+            _c([caps.links[j][3] for j in fixed]),
+            *(_c(np.array([b[x] for b in box], dtype=np.float64)) for x in range(3)),
+            np.array([(moving.index(i), fixed.index(j), 0) for i, j in cc]
+                     + [(moving.index(i), boxes.index(j), 1) for i, j in cb], dtype=np.int64).reshape(-1, 3),
+            np.append(runs.reshape(-1), len(inner[0])).astype(np.int64),
+            np.arange(0, runs.size + 1, runs.shape[1], dtype=np.int64),
+        ))  # fmt: skip
+    return out
+
+
+def _placements(
+    path: Sequence[PathJoint], joints: Sequence[JointSamples], shape: Shape, rot: np.ndarray, trans: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Placements (M, 3, 3), (M, 3) of ``path``'s last joint frame, from (``rot``, ``trans``), over the C-ordered
+    product of its axes (first appearance first); a joint whose axis already appeared follows it point by point.
+    """  # noqa: D205
+    rot, trans, order = rot[None], trans[None], []  # type: ignore[var-annotated]
+    for p, js in zip(path, joints):
+        if not p.held and p.axis in order:
+            k = _axis_index(order, shape, p.axis)
+            trans = trans + np.einsum("aij,aj->ai", rot, js.translations[k])
+            rot = rot @ js.rotations[k]
+            continue
+        trans = (trans[:, None, :] + _rotate_all(rot, js.translations)).reshape(-1, 3)
+        rot = (rot[:, None] @ js.rotations[None]).reshape(-1, 3, 3)
+        if not p.held:
+            order.append(p.axis)
+    return rot, trans
+
+
+def _c(values: object) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(values, dtype=np.float64))

@@ -12,7 +12,7 @@ import logging
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -54,12 +54,13 @@ class HandGeometry:
     """A hand's collision geometry: Pinocchio geometry objects on its model, and pairs never tested.
 
     ``excluded``: pairs of geometry indices the model filters out; ``without``: links (bodies) left without
-    geometry because theirs could not be read.
+    geometry because theirs could not be read; ``cache``: what :func:`chain_collisions` made of it, per chain.
     """
 
     geometry: GeometryModel
     excluded: frozenset[tuple[int, int]] = frozenset()
     without: tuple[str, ...] = ()
+    cache: dict[tuple[object, ...], ChainCollisions | None] = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def of(cls, hand: _Hand, package_dirs: Sequence[str] = (), *, skip_missing: bool = False) -> HandGeometry:
@@ -174,10 +175,14 @@ def _mjcf_geometry(model: PinModel, path: Path, skip: bool) -> HandGeometry:
 
 @dataclass(frozen=True)
 class ChainCollisions:
-    """The geometry one chain tests at each configuration (only its objects and pairs), and the setting."""
+    """The geometry one chain tests at each configuration (only its objects and pairs), and the setting.
+
+    ``cache``: what the compiled engine made of it (:func:`hand_design.capsules.chain_capsules`).
+    """
 
     geometry: GeometryModel
     mode: str
+    cache: dict[tuple[object, ...], Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def pairs(self) -> int:
@@ -245,10 +250,19 @@ def chain_collisions(
     ``skip_rest_contacts``: links already in contact at the neutral pose (every sampled joint at 0) are not tested
     against each other, as their geometry overlaps by construction (MoveIt's "default" pairs). **(interpretation)**
     """
-    import pinocchio as pin
-
     if check_collisions(mode) == "none":
         return None
+    key = (id(model), chain, mode, skip_rest_contacts)
+    if key not in hand_geometry.cache:
+        hand_geometry.cache[key] = _chain_collisions(hand_geometry, model, chain, mode, skip_rest_contacts)
+    return hand_geometry.cache[key]
+
+
+def _chain_collisions(
+    hand_geometry: HandGeometry, model: PinModel, chain: Chain, mode: str, skip_rest_contacts: bool
+) -> ChainCollisions | None:
+    import pinocchio as pin
+
     geoms = hand_geometry.geometry.geometryObjects
     used = {int(g.parentJoint) for g in geoms}
     seg = segments(model, chain, used)

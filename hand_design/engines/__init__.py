@@ -96,7 +96,7 @@ def run_split(
     budget = options.memory_budget
     kin = ChainKinematics(model, chain, grids.positions, memory_budget=budget)
     tested = options.collisions
-    keep = None if tested is None else compiled.collision_keep(model, kin, tested)
+    keep = None if tested is None else compiled.collision_keep(model, kin, tested, budget)
     count = kin.grid.size if keep is None else int(np.count_nonzero(keep))
     if count == 0:
         raise ModelError(f"no configuration of chain {chain.name!r} ({kin.grid.size}) is free of collisions")
@@ -127,7 +127,7 @@ def run_split(
     s_count = count
     if not shared:
         s_kin = ChainKinematics(model, chain, s_grid, memory_budget=budget)
-        s_keep = None if tested is None else compiled.collision_keep(model, s_kin, tested)
+        s_keep = None if tested is None else compiled.collision_keep(model, s_kin, tested, budget)
         s_count = s_grid.size if s_keep is None else max(1, int(np.count_nonzero(s_keep)))
         _, s_sum = sums(s_kin, r, chain.distal, False, True, s_keep)
     if keep is None:

@@ -1,8 +1,8 @@
 """Numba kernels of the compiled engine's collision test: capsules against capsules and oriented boxes.
 
-Over the split composition: ``keep[b, n]`` is 1 where configuration (outer placement b, inner point n) is free.
-Inner capsules are given in frame F per inner point, outer capsules in the base frame per outer placement, boxes
-in the base frame. Distances are exact for the stand-ins (segment-segment: Ericson 5.1.9; segment-box: the
+Per group of pairs (:class:`~hand_design.capsules.PairGroup`: one moving link against stand-ins fixed in one
+frame, over the grid axes of the joints between them): ``keep[b, n]`` is 1 where configuration (outer placement
+b, inner point n) is free. Distances are exact for the stand-ins (segment-segment: Ericson 5.1.9; segment-box: the
 convex piecewise quadratic minimised on each interval between its breakpoints).
 """
 
@@ -17,27 +17,32 @@ def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def seg_seg2(p1, q1, p2, q2, w):
-    """Squared distance between segments p1 q1 and p2 q2 (3-vectors); ``w`` (3, 3) scratch."""
-    d1, d2, r = w[0], w[1], w[2]
-    for k in range(3):
-        d1[k] = q1[k] - p1[k]
-        d2[k] = q2[k] - p2[k]
-        r[k] = p1[k] - p2[k]
-    a, e, f = _dot(d1, d1), _dot(d2, d2), _dot(d2, r)
+    """Squared distance between segments p1 q1 and p2 q2 (3-vectors); ``w`` unused (the signature of seg_box2)."""
+    return _seg_seg2(p1[0], p1[1], p1[2], q1[0] - p1[0], q1[1] - p1[1], q1[2] - p1[2],
+                     p2[0], p2[1], p2[2], q2[0] - p2[0], q2[1] - p2[1], q2[2] - p2[2])  # fmt: skip
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _seg_seg2(p1x, p1y, p1z, d1x, d1y, d1z, p2x, p2y, p2z, d2x, d2y, d2z):
+    """Squared distance between segments p1 p1 + d1 and p2 p2 + d2 (Ericson 5.1.9), on scalars (in registers)."""
+    rx, ry, rz = p1x - p2x, p1y - p2y, p1z - p2z
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
     s = 0.0
     t = 0.0
     if a <= 1e-30 and e <= 1e-30:
-        return _dot(r, r)
+        return rx * rx + ry * ry + rz * rz
     if a <= 1e-30:
         t = min(max(f / e, 0.0), 1.0)
     else:
-        c = _dot(d1, r)
+        c = d1x * rx + d1y * ry + d1z * rz
         if e <= 1e-30:
             s = min(max(-c / a, 0.0), 1.0)
         else:
-            b = _dot(d1, d2)
+            b = d1x * d2x + d1y * d2y + d1z * d2z
             den = a * e - b * b
             s = min(max((b * f - c * e) / den, 0.0), 1.0) if den > 0.0 else 0.0
             t = (b * s + f) / e
@@ -47,11 +52,10 @@ def seg_seg2(p1, q1, p2, q2, w):
             elif t > 1.0:
                 t = 1.0
                 s = min(max((b - c) / a, 0.0), 1.0)
-    total = 0.0
-    for k in range(3):
-        x = r[k] + d1[k] * s - d2[k] * t
-        total += x * x
-    return total
+    x = rx + d1x * s - d2x * t
+    y = ry + d1y * s - d2y * t
+    z = rz + d1z * s - d2z * t
+    return x * x + y * y + z * z
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -113,31 +117,80 @@ def _unplace(r, t, v, out):
         out[k] = r[0, k] * (v[0] - t[0]) + r[1, k] * (v[1] - t[1]) + r[2, k] * (v[2] - t[2])
 
 
-#: Inner points per bounding sphere: a block whose spheres reach nothing at a placement skips its points' tests.
-BLOCK = 32
+#: Slack (m) of the block bounds: a block is skipped only when clear of the fixed stand-ins by more than rounding,
+#: so skipping never changes a point's exact test.
+SLACK = 1e-9
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _row(b, rot, trans, ie, ir, centres, radii, oe, orad, bc, br, bh, ii_ok, io, oo, pi, po, keep):
-    """``keep[b, :]`` for outer placement ``b`` (see :func:`collision_keep_parallel`)."""
-    w = np.empty((3, 3))
-    for k in range(oo.shape[0]):
-        i, j = oo[k, 0], oo[k, 1]
-        if seg_seg2(oe[i, b, 0], oe[i, b, 1], oe[j, b, 0], oe[j, b, 1], w) <= (orad[i] + orad[j]) ** 2:
-            keep[b, :] = 0
-            return
-    for k in range(po.shape[0]):
-        i, j = po[k, 0], po[k, 1]
-        if seg_box2(oe[i, b, 0], oe[i, b, 1], bc[j], br[j], bh[j], w) <= orad[i] ** 2:
-            keep[b, :] = 0
-            return
-    t = trans[b]
-    r = rot[b]
-    # everything in frame F at this placement: the inner capsules and their bounds are there already
-    seg_f = np.empty((oe.shape[0], 2, 3))
-    for j in range(oe.shape[0]):
+def _bounds(ends, starts):
+    """Per moving capsule and block: the mean segment (L, K, 2, 3) and the largest distance of an end from its
+    mean end (L, K): every capsule of the block lies within that distance of the mean segment's capsule.
+    """  # noqa: D205
+    count = starts.shape[0] - 1
+    mean = np.zeros((ends.shape[0], count, 2, 3))
+    dev = np.zeros((ends.shape[0], count))
+    for i in range(ends.shape[0]):
+        for blk in range(count):
+            lo, hi = starts[blk], starts[blk + 1]
+            for n in range(lo, hi):
+                mean[i, blk] += ends[i, n]
+            mean[i, blk] /= hi - lo
+            for n in range(lo, hi):
+                for e in range(2):
+                    d = ends[i, n, e] - mean[i, blk, e]
+                    dev[i, blk] = max(dev[i, blk], np.sqrt(_dot(d, d)) + SLACK)
+    return mean, dev
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _hits(seg, n, extra, k, pairs, radii, fr, seg_f):
+    """Whether moving capsule ``seg[pairs[k, 0], n]`` grown by ``extra`` reaches pair k's fixed capsule."""
+    i, j = pairs[k, 0], pairs[k, 1]
+    reach = radii[i] + fr[j] + extra
+    gap = _seg_seg2(  # on scalars: array views would be reference-counted
+        seg[i, n, 0, 0], seg[i, n, 0, 1], seg[i, n, 0, 2], seg[i, n, 1, 0] - seg[i, n, 0, 0],
+        seg[i, n, 1, 1] - seg[i, n, 0, 1], seg[i, n, 1, 2] - seg[i, n, 0, 2], seg_f[j, 0, 0], seg_f[j, 0, 1],
+        seg_f[j, 0, 2], seg_f[j, 1, 0] - seg_f[j, 0, 0], seg_f[j, 1, 1] - seg_f[j, 0, 1],
+        seg_f[j, 1, 2] - seg_f[j, 0, 2],
+    )  # fmt: skip
+    return gap <= reach * reach
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _box_hits(seg, n, extra, k, pairs, radii, box_c, box_r, bh):
+    """Whether moving capsule ``seg[pairs[k, 0], n]`` grown by ``extra`` reaches pair k's box (not inlined: the
+    capsule loops run several times faster without its array views).
+    """  # noqa: D205
+    i, j = pairs[k, 0], pairs[k, 1]
+    reach = radii[i] + extra
+    return seg_box2(seg[i, n, 0], seg[i, n, 1], box_c[j], box_r[j], bh[j], np.empty((3, 3))) <= reach * reach
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _near(mean, dev, blk, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near_in, near_out):
+    """``near_out[k]``: pair k is ``near_in`` and block ``blk``'s bounding capsule reaches it; whether any is.
+
+    Pairs ``:caps`` are capsule pairs, the others box pairs.
+    """
+    found = False
+    for k in range(caps):
+        near_out[k] = near_in[k] and _hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, fr, seg_f)
+        found |= near_out[k]
+    for k in range(caps, pairs.shape[0]):
+        near_out[k] = near_in[k] and _box_hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, box_c, box_r, bh)
+        found |= near_out[k]
+    return found
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops, bounds, keep):
+    """``keep[b, :]`` for outer placement ``b`` (see :func:`pair_keep_parallel`)."""
+    r, t = rot[b], trans[b]
+    seg_f = np.empty((fixed.shape[0], 2, 3))  # the fixed stand-ins in frame F' at this placement
+    for j in range(fixed.shape[0]):
         for e in range(2):
-            _unplace(r, t, oe[j, b, e], seg_f[j, e])
+            _unplace(r, t, fixed[j, e], seg_f[j, e])
     box_c = np.empty((bc.shape[0], 3))
     box_r = np.empty((bc.shape[0], 3, 3))
     for j in range(bc.shape[0]):
@@ -145,96 +198,57 @@ def _row(b, rot, trans, ie, ir, centres, radii, oe, orad, bc, br, bh, ii_ok, io,
         for x in range(3):
             for y in range(3):
                 box_r[j, x, y] = r[0, x] * br[j, 0, y] + r[1, x] * br[j, 1, y] + r[2, x] * br[j, 2, y]
-    near_p = np.zeros(pi.shape[0], np.bool_)  # the pairs a block's bounding spheres reach at this placement
-    near_o = np.zeros(io.shape[0], np.bool_)
-    n_in = ie.shape[1]
-    for blk in range(centres.shape[1]):
-        lo, hi = blk * BLOCK, min(n_in, (blk + 1) * BLOCK)
-        any_near = False
-        for k in range(pi.shape[0]):
-            i, j = pi[k, 0], pi[k, 1]
-            c = centres[i, blk]
-            near_p[k] = seg_box2(c, c, box_c[j], box_r[j], bh[j], w) <= radii[i, blk] ** 2
-            any_near |= near_p[k]
-        for k in range(io.shape[0]):
-            i, j = io[k, 0], io[k, 1]
-            c = centres[i, blk]
-            near_o[k] = seg_seg2(c, c, seg_f[j, 0], seg_f[j, 1], w) <= (radii[i, blk] + orad[j]) ** 2
-            any_near |= near_o[k]
-        for n in range(lo, hi):
-            ok = ii_ok[n]
-            if ok and any_near:
-                for k in range(pi.shape[0]):
-                    i, j = pi[k, 0], pi[k, 1]
-                    if near_p[k] and seg_box2(ie[i, n, 0], ie[i, n, 1], box_c[j], box_r[j], bh[j], w) <= ir[i] ** 2:
-                        ok = 0
-                        break
-                if ok:
-                    for k in range(io.shape[0]):
-                        i, j = io[k, 0], io[k, 1]
-                        if (
-                            near_o[k]
-                            and seg_seg2(ie[i, n, 0], ie[i, n, 1], seg_f[j, 0], seg_f[j, 1], w)
-                            <= (ir[i] + orad[j]) ** 2
-                        ):
-                            ok = 0
-                            break
-            keep[b, n] = ok
+    caps = 0
+    while caps < pairs.shape[0] and pairs[caps, 2] == 0:
+        caps += 1
+    every = np.ones(pairs.shape[0], np.bool_)  # per level (all, top blocks, blocks): the pairs reached
+    near_a, near_t, near_b = every.copy(), every.copy(), every.copy()  # (1-d: views would be reference-counted)
+    mean_a, dev_a, mean_t, dev_t, mean_b, dev_b = bounds
+    if not _near(mean_a, dev_a, 0, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, every, near_a):
+        return
+    for top in range(tops.shape[0] - 1):
+        if not _near(mean_t, dev_t, top, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near_a, near_t):
+            continue
+        for blk in range(tops[top], tops[top + 1]):
+            if not _near(mean_b, dev_b, blk, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near_t, near_b):
+                continue
+            for n in range(starts[blk], starts[blk + 1]):
+                for k in range(caps):
+                    if keep[b, n] and near_b[k] and _hits(ends, n, 0.0, k, pairs, radii, fr, seg_f):
+                        keep[b, n] = 0
+                for k in range(caps, pairs.shape[0]):
+                    if keep[b, n] and near_b[k] and _box_hits(ends, n, 0.0, k, pairs, radii, box_c, box_r, bh):
+                        keep[b, n] = 0
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _bounds(ie, ir):
-    """Bounding spheres (centres (L, K, 3), radii (L, K)) of each inner capsule over blocks of :data:`BLOCK` points."""
-    count = (ie.shape[1] + BLOCK - 1) // BLOCK
-    centres = np.zeros((ie.shape[0], count, 3))
-    radii = np.zeros((ie.shape[0], count))
-    for i in range(ie.shape[0]):
-        for blk in range(count):
-            lo, hi = blk * BLOCK, min(ie.shape[1], (blk + 1) * BLOCK)
-            for n in range(lo, hi):
-                for e in range(2):
-                    centres[i, blk] += ie[i, n, e]
-            centres[i, blk] /= 2 * (hi - lo)
-            for n in range(lo, hi):
-                for e in range(2):
-                    d = ie[i, n, e] - centres[i, blk]
-                    radii[i, blk] = max(radii[i, blk], np.sqrt(_dot(d, d)))
-            radii[i, blk] += ir[i]
-    return centres, radii
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _inner_ok(ie, ir, ii):
-    """1 where no pair ``ii`` of inner capsules collides (independent of the outer placement)."""
-    ok = np.ones(ie.shape[1], np.uint8)
-    w = np.empty((3, 3))
-    for n in range(ie.shape[1]):
-        for k in range(ii.shape[0]):
-            i, j = ii[k, 0], ii[k, 1]
-            if seg_seg2(ie[i, n, 0], ie[i, n, 1], ie[j, n, 0], ie[j, n, 1], w) <= (ir[i] + ir[j]) ** 2:
-                ok[n] = 0
-                break
-    return ok
+def _all_bounds(ends, starts, tops):
+    """Bounding capsules of the moving capsules over all points, each top block and each block."""
+    every = np.array([0, ends.shape[1]], dtype=np.int64)
+    mean_a, dev_a = _bounds(ends, every)
+    mean_t, dev_t = _bounds(ends, starts[tops])
+    mean_b, dev_b = _bounds(ends, starts)
+    return mean_a, dev_a, mean_t, dev_t, mean_b, dev_b
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def collision_keep_parallel(rot, trans, ie, ir, oe, orad, bc, br, bh, ii, io, oo, pi, po, keep):
-    """``keep[b, n]`` = 1 where no tested pair of stand-ins collides at configuration (b, n).
+def pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops, keep):
+    """``keep[b, n]`` set to 0 where a pair of a :class:`~hand_design.capsules.PairGroup` collides at (b, n).
 
-    ``ie`` (L_in, N, 2, 3), ``ir``: inner capsules in frame F; ``oe`` (L_out, B, 2, 3), ``orad``: outer capsules in
-    the base frame; ``bc``, ``br``, ``bh``: boxes; pairs ``ii`` (inner, inner), ``io`` (inner, outer), ``oo``
-    (outer, outer), ``pi`` (inner, box), ``po`` (outer, box), each (K, 2) int64.
+    Moving capsules ``ends`` (L, N, 2, 3), ``radii`` in frame F' per inner point n; fixed capsules ``fixed``
+    (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``, ``trans[b]``;
+    ``pairs`` (moving, fixed, 0: capsule / 1: box). Only the points where ``keep`` is 1 are tested; blocks of
+    points (``starts``), top blocks of blocks (``tops``) and all points are bounded by capsules, and skipped
+    where these reach no fixed stand-in.
     """
-    ii_ok = _inner_ok(ie, ir, ii)
-    centres, radii = _bounds(ie, ir)
+    bounds = _all_bounds(ends, starts, tops)
     for b in nb.prange(rot.shape[0]):
-        _row(b, rot, trans, ie, ir, centres, radii, oe, orad, bc, br, bh, ii_ok, io, oo, pi, po, keep)
+        _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops, bounds, keep)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def collision_keep_serial(rot, trans, ie, ir, oe, orad, bc, br, bh, ii, io, oo, pi, po, keep):
-    """:func:`collision_keep_parallel` on the calling thread."""
-    ii_ok = _inner_ok(ie, ir, ii)
-    centres, radii = _bounds(ie, ir)
+def pair_keep_serial(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops, keep):
+    """:func:`pair_keep_parallel` on the calling thread."""
+    bounds = _all_bounds(ends, starts, tops)
     for b in range(rot.shape[0]):
-        _row(b, rot, trans, ie, ir, centres, radii, oe, orad, bc, br, bh, ii_ok, io, oo, pi, po, keep)
+        _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops, bounds, keep)

@@ -8,14 +8,14 @@ not allow concurrent parallel regions. Kernels are compiled on first use and cac
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
 
-from ..budget import FLAG_LIMIT
-from ..capsules import chain_capsules, split_capsules
+from ..budget import FLAG_LIMIT, check_bytes
+from ..capsules import chain_capsules, group_sizes, keep_order, pair_groups
 from ..collisions import ChainCollisions
 from ..exceptions import ModelError
 from ..kinematics import ChainKinematics
@@ -24,6 +24,7 @@ from ..voxel_accumulator import VoxelAccumulator
 from .numpy import add_positions
 
 _PARALLEL = threading.Lock()
+Shape = tuple[int, ...]
 
 
 def _compiled(name: str) -> Any:
@@ -143,15 +144,54 @@ def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(s[new]), inverse
 
 
-def collision_keep(model: PinModel, kin: ChainKinematics, tested: ChainCollisions) -> np.ndarray:
+#: Configurations below which a group of collision pairs is tested on the calling thread (waking the threads costs
+#: more).
+SERIAL_WORK = 2**18
+
+
+def collision_keep(
+    model: PinModel, kin: ChainKinematics, tested: ChainCollisions, memory_budget: int | None = None
+) -> np.ndarray:
     """``keep`` (outer placements, inner points) uint8 of :func:`fill_voxels`: 1 where the chain's capsule and box
     stand-ins (:mod:`hand_design.capsules`) collide in no tested pair.
+
+    Each :class:`~hand_design.capsules.PairGroup` is tested on the grid axes it depends on only, smallest first;
+    a group's mask is folded into the next group over a superset of its axes (or into ``keep``) before that one
+    is tested, which then tests only the configurations still free. GridTooLargeError: the masks and capsule
+    arrays would exceed ``memory_budget``.
     """  # noqa: D205
     caps = chain_capsules(model, kin.chain, tested)
-    arrays = split_capsules(kin, caps)
-    parts = kin.parts
-    keep = np.empty((len(parts.outer.rotations), len(parts.inner.points)), dtype=np.uint8)
-    order = ("ie", "ir", "oe", "orad", "bc", "br", "bh", "ii", "io", "oo", "pi", "po")
-    with _kernel("collision_keep") as run:
-        run(_c(parts.outer.rotations), _c(parts.outer.translations), *(arrays[k] for k in order), keep)
+    shape, parts = kin.grid.shape, kin.parts
+    sizes = group_sizes(kin, caps)
+    keep_bytes = len(parts.outer.rotations) * len(parts.inner.points)
+    check_bytes(
+        f"the collision masks of chain {kin.chain.name!r} ({len(sizes)} groups of pairs)",
+        keep_bytes + sum(b * n + (b + n) * 600 + 120 * n * m for b, n, m in sizes),
+        budget=memory_budget, hint="use a coarser step or collisions 'palm'", fix=("step",), name=kin.chain.name,
+        value=keep_bytes,
+    )  # fmt: skip
+    order = keep_order(kin)
+    keep = np.ones((len(parts.outer.rotations), len(parts.inner.points)), dtype=np.uint8)
+    done: list[tuple[tuple[int, ...], np.ndarray]] = []
+    for group in sorted(pair_groups(kin, caps), key=lambda g: g.outer * g.ends.shape[1]):
+        direct = group.order == order
+        mask = keep.reshape(group.outer, -1) if direct else np.ones((group.outer, group.ends.shape[1]), dtype=np.uint8)
+        done = [(o, m) for o, m in done if not (set(o) <= set(group.order) and _fold(mask, group.order, m, o, shape))]
+        if group.outer * group.ends.shape[1] < SERIAL_WORK:
+            _compiled("pair_keep_serial")(*group[2:], mask)
+        else:
+            with _kernel("pair_keep") as run:
+                run(*group[2:], mask)
+        if not direct:
+            done.append((group.order, mask))
+    for o, m in done:
+        _fold(keep, order, m, o, shape)
     return keep
+
+
+def _fold(dst: np.ndarray, dst_order: Sequence[int], src: np.ndarray, src_order: Sequence[int], shape: Shape) -> bool:
+    """``dst &= src`` broadcast, each over its grid axes (``src``'s a subset of ``dst``'s) in C order; True."""
+    view = dst.reshape([shape[a] for a in dst_order])
+    s = src.reshape([shape[a] for a in src_order]).transpose([src_order.index(a) for a in dst_order if a in src_order])
+    view &= s.reshape([shape[a] if a in src_order else 1 for a in dst_order])
+    return True
