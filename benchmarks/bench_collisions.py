@@ -9,6 +9,9 @@ On the paper template with capsules (``collision_radius`` 0.018, the link radius
   reference engine's mask, without its kinematics), timed on up to ``--sample`` configurations and scaled
   (target: the compiled engine at least 50x faster).
 
+Both ratios come from one run; the machine's load average is printed with them (a loaded machine slows the
+parallel kernels most).
+
     python benchmarks/bench_collisions.py [--repeat 5] [--step 5] [--ref-step 10] [--sample 20000]
 """
 
@@ -17,6 +20,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import os
 import statistics
 import time
 from pathlib import Path
@@ -73,6 +77,7 @@ def main() -> None:
         evaluate_chain(hand, chain, sampling)  # compile and warm the caches
         return _median(lambda: evaluate_chain(hand, chain, sampling), args.repeat)
 
+    print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start")
     free, coll = run(args.step, "none"), run(args.step, "self")
     size = JointGrid.for_chain(chain, math.radians(args.step)).size
     print(f"thumb at {args.step:g} deg ({size} configurations), medians of {args.repeat}:")
@@ -84,6 +89,7 @@ def main() -> None:
     print(f"thumb at {args.ref_step:g} deg ({grid.size} configurations):")
     print(f"  compiled, self     {compiled:9.3f} s")
     print(f"  coal loop (mask)   {coal:9.3f} s   ratio {coal / compiled:6.1f}x   (target >= 50x)")
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
 
 
 if __name__ == "__main__":

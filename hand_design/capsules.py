@@ -8,6 +8,7 @@ otherwise). The stand-ins can only add collisions. See docs/method.md, "Collisio
 
 from __future__ import annotations
 
+import itertools
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -250,8 +251,8 @@ class PairGroup(NamedTuple):
     ``order``: the grid axes of the group's mask (B', N') in C order, its B' outer placements ``rot``, ``trans`` of
     frame F' in the fixed frame, then its N' inner points; ``ends`` (L, N', 2, 3), ``radii``: the moving capsules
     in F'; ``fixed`` (J, 2, 3), ``fixed_radii``, ``bc``, ``br``, ``bh``: the fixed capsules and boxes; ``cc`` /
-    ``pairs`` (K, 3): (moving, fixed capsule or box, 0: capsule / 1: box); ``starts``: the inner blocks' first
-    points, at most :data:`BLOCK` along the last inner axis; ``tops``: the first block of each run of that axis.
+    ``pairs`` (K, 3): (moving, fixed capsule or box, 0: capsule / 1: box), capsule pairs first; ``blocks``,
+    ``kids``: the inner points' :func:`block_tree`.
     """  # noqa: D205
 
     order: tuple[int, ...]
@@ -266,8 +267,8 @@ class PairGroup(NamedTuple):
     br: np.ndarray
     bh: np.ndarray
     pairs: np.ndarray
-    starts: np.ndarray
-    tops: np.ndarray
+    blocks: np.ndarray
+    kids: np.ndarray
 
 
 #: Largest run of an inner block along the last inner axis (a block's stand-ins share one bounding capsule).
@@ -329,8 +330,6 @@ def pair_groups(kin: ChainKinematics, caps: ChainCapsules) -> list[PairGroup]:
             [(inner[0].reshape(-1, 3) @ caps.links[i][e]).reshape(-1, 3) + inner[1] for e in (1, 2)] for i in moving
         ]
         inner_axes = _axes(part[level:])
-        last = shape[inner_axes[-1]] if inner_axes else 1
-        runs = np.arange(0, len(inner[0]), last)[:, None] + np.arange(0, last, BLOCK)[None, :]
         box = [caps.boxes[j] for j in boxes] or [(np.zeros(3), np.eye(3), np.zeros(3))]
         out.append(PairGroup(
             (*_axes(part[:level]), *inner_axes), len(outer[0]), _c(outer[0]), _c(outer[1]),
@@ -341,10 +340,32 @@ def pair_groups(kin: ChainKinematics, caps: ChainCapsules) -> list[PairGroup]:
             *(_c(np.array([b[x] for b in box], dtype=np.float64)) for x in range(3)),
             np.array([(moving.index(i), fixed.index(j), 0) for i, j in cc]
                      + [(moving.index(i), boxes.index(j), 1) for i, j in cb], dtype=np.int64).reshape(-1, 3),
-            np.append(runs.reshape(-1), len(inner[0])).astype(np.int64),
-            np.arange(0, runs.size + 1, runs.shape[1], dtype=np.int64),
+            *block_tree([shape[a] for a in inner_axes]),
         ))  # fmt: skip
     return out
+
+
+def block_tree(sizes: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Blocks of the C-ordered product of axes of ``sizes``: all points, then each leading axis fixed in turn, then
+    runs of at most :data:`BLOCK` along the last axis (the leaves). ``(bounds (T, 2): each block's first point and
+    end, kids (T, 2): the range of its child blocks (empty: a leaf))``, the root first.
+    """  # noqa: D205
+    n = int(np.prod(sizes, dtype=np.int64))
+    levels, size = [np.array([0, n])], n
+    for s in sizes[:-1]:
+        size //= s
+        if BLOCK < size < levels[-1][1] - levels[-1][0]:
+            levels.append(np.arange(0, n + 1, size))
+    last = sizes[-1] if sizes else 1
+    levels.append(np.append((np.arange(0, n, last)[:, None] + np.arange(0, last, BLOCK)[None, :]).reshape(-1), n))
+    offsets = np.cumsum([0] + [len(v) - 1 for v in levels])
+    bounds = np.concatenate([np.stack([v[:-1], v[1:]], axis=1) for v in levels])
+    kids = np.full((offsets[-1], 2), offsets[-1], dtype=np.int64)
+    for k, (v, w) in enumerate(itertools.pairwise(levels)):
+        kids[offsets[k] : offsets[k + 1]] = offsets[k + 1] + np.stack(
+            [np.searchsorted(w, v[:-1]), np.searchsorted(w, v[1:])], axis=1
+        )
+    return bounds.astype(np.int64), kids
 
 
 def _placements(

@@ -123,23 +123,28 @@ SLACK = 1e-9
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _bounds(ends, starts):
-    """Per moving capsule and block: the mean segment (L, K, 2, 3) and the largest distance of an end from its
-    mean end (L, K): every capsule of the block lies within that distance of the mean segment's capsule.
+def _bounds(ends, blocks):
+    """Per moving capsule and block (``blocks`` (T, 2): first point, end): the mean segment (L, T, 2, 3) and the
+    largest distance of an end from its mean end (L, T): each capsule of the block lies within that distance of
+    the mean segment's capsule.
     """  # noqa: D205
-    count = starts.shape[0] - 1
-    mean = np.zeros((ends.shape[0], count, 2, 3))
-    dev = np.zeros((ends.shape[0], count))
+    mean = np.zeros((ends.shape[0], blocks.shape[0], 2, 3))
+    dev = np.zeros((ends.shape[0], blocks.shape[0]))
     for i in range(ends.shape[0]):
-        for blk in range(count):
-            lo, hi = starts[blk], starts[blk + 1]
-            for n in range(lo, hi):
-                mean[i, blk] += ends[i, n]
-            mean[i, blk] /= hi - lo
+        for blk in range(blocks.shape[0]):
+            lo, hi = blocks[blk, 0], blocks[blk, 1]
+            for e in range(2):
+                for x in range(3):
+                    total = 0.0
+                    for n in range(lo, hi):
+                        total += ends[i, n, e, x]
+                    mean[i, blk, e, x] = total / (hi - lo)
             for n in range(lo, hi):
                 for e in range(2):
-                    d = ends[i, n, e] - mean[i, blk, e]
-                    dev[i, blk] = max(dev[i, blk], np.sqrt(_dot(d, d)) + SLACK)
+                    d = 0.0
+                    for x in range(3):
+                        d += (ends[i, n, e, x] - mean[i, blk, e, x]) ** 2
+                    dev[i, blk] = max(dev[i, blk], np.sqrt(d) + SLACK)
     return mean, dev
 
 
@@ -168,23 +173,23 @@ def _box_hits(seg, n, extra, k, pairs, radii, box_c, box_r, bh):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _near(mean, dev, blk, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near_in, near_out):
-    """``near_out[k]``: pair k is ``near_in`` and block ``blk``'s bounding capsule reaches it; whether any is.
+def _near(mean, dev, blk, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near, d):
+    """``near[d + 1, k]``: pair k is ``near[d, k]`` and block ``blk``'s bounding capsule reaches it; whether any is.
 
     Pairs ``:caps`` are capsule pairs, the others box pairs.
     """
     found = False
     for k in range(caps):
-        near_out[k] = near_in[k] and _hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, fr, seg_f)
-        found |= near_out[k]
+        near[d + 1, k] = near[d, k] and _hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, fr, seg_f)
+        found |= near[d + 1, k]
     for k in range(caps, pairs.shape[0]):
-        near_out[k] = near_in[k] and _box_hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, box_c, box_r, bh)
-        found |= near_out[k]
+        near[d + 1, k] = near[d, k] and _box_hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, box_c, box_r, bh)
+        found |= near[d + 1, k]
     return found
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops, bounds, keep):
+def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, mean, dev, keep):
     """``keep[b, :]`` for outer placement ``b`` (see :func:`pair_keep_parallel`)."""
     r, t = rot[b], trans[b]
     seg_f = np.empty((fixed.shape[0], 2, 3))  # the fixed stand-ins in frame F' at this placement
@@ -201,54 +206,54 @@ def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops,
     caps = 0
     while caps < pairs.shape[0] and pairs[caps, 2] == 0:
         caps += 1
-    every = np.ones(pairs.shape[0], np.bool_)  # per level (all, top blocks, blocks): the pairs reached
-    near_a, near_t, near_b = every.copy(), every.copy(), every.copy()  # (1-d: views would be reference-counted)
-    mean_a, dev_a, mean_t, dev_t, mean_b, dev_b = bounds
-    if not _near(mean_a, dev_a, 0, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, every, near_a):
+    depth, x = 1, 0
+    while kids[x, 0] < kids[x, 1]:
+        depth, x = depth + 1, kids[x, 0]
+    near = np.ones((depth + 1, pairs.shape[0]), np.bool_)  # per depth: the pairs its block reaches
+    if not _near(mean, dev, 0, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near, 0):
         return
-    for top in range(tops.shape[0] - 1):
-        if not _near(mean_t, dev_t, top, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near_a, near_t):
+    node = np.zeros(depth, np.int64)  # depth-first over the tree: the next child at each depth
+    node[0] = kids[0, 0]
+    d = 0
+    while d >= 0:
+        parent = 0 if d == 0 else node[d - 1] - 1
+        if node[d] >= kids[parent, 1]:
+            d -= 1
             continue
-        for blk in range(tops[top], tops[top + 1]):
-            if not _near(mean_b, dev_b, blk, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near_t, near_b):
-                continue
-            for n in range(starts[blk], starts[blk + 1]):
-                for k in range(caps):
-                    if keep[b, n] and near_b[k] and _hits(ends, n, 0.0, k, pairs, radii, fr, seg_f):
-                        keep[b, n] = 0
-                for k in range(caps, pairs.shape[0]):
-                    if keep[b, n] and near_b[k] and _box_hits(ends, n, 0.0, k, pairs, radii, box_c, box_r, bh):
-                        keep[b, n] = 0
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _all_bounds(ends, starts, tops):
-    """Bounding capsules of the moving capsules over all points, each top block and each block."""
-    every = np.array([0, ends.shape[1]], dtype=np.int64)
-    mean_a, dev_a = _bounds(ends, every)
-    mean_t, dev_t = _bounds(ends, starts[tops])
-    mean_b, dev_b = _bounds(ends, starts)
-    return mean_a, dev_a, mean_t, dev_t, mean_b, dev_b
+        blk = node[d]
+        node[d] += 1
+        if not _near(mean, dev, blk, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near, d + 1):
+            continue
+        if kids[blk, 0] < kids[blk, 1]:
+            d += 1
+            node[d] = kids[blk, 0]
+            continue
+        for n in range(blocks[blk, 0], blocks[blk, 1]):
+            for k in range(caps):
+                if keep[b, n] and near[d + 2, k] and _hits(ends, n, 0.0, k, pairs, radii, fr, seg_f):
+                    keep[b, n] = 0
+            for k in range(caps, pairs.shape[0]):
+                if keep[b, n] and near[d + 2, k] and _box_hits(ends, n, 0.0, k, pairs, radii, box_c, box_r, bh):
+                    keep[b, n] = 0
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops, keep):
+def pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
     """``keep[b, n]`` set to 0 where a pair of a :class:`~hand_design.capsules.PairGroup` collides at (b, n).
 
     Moving capsules ``ends`` (L, N, 2, 3), ``radii`` in frame F' per inner point n; fixed capsules ``fixed``
     (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``, ``trans[b]``;
-    ``pairs`` (moving, fixed, 0: capsule / 1: box). Only the points where ``keep`` is 1 are tested; blocks of
-    points (``starts``), top blocks of blocks (``tops``) and all points are bounded by capsules, and skipped
-    where these reach no fixed stand-in.
+    ``pairs`` (moving, fixed, 0: capsule / 1: box), capsule pairs first. Only the points where ``keep`` is 1 are
+    tested; a block of the tree ``blocks``, ``kids`` whose bounding capsules reach no fixed stand-in is skipped.
     """
-    bounds = _all_bounds(ends, starts, tops)
+    mean, dev = _bounds(ends, blocks)
     for b in nb.prange(rot.shape[0]):
-        _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops, bounds, keep)
+        _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, mean, dev, keep)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def pair_keep_serial(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops, keep):
+def pair_keep_serial(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
     """:func:`pair_keep_parallel` on the calling thread."""
-    bounds = _all_bounds(ends, starts, tops)
+    mean, dev = _bounds(ends, blocks)
     for b in range(rot.shape[0]):
-        _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, starts, tops, bounds, keep)
+        _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, mean, dev, keep)

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..budget import FLAG_LIMIT, check_bytes
-from ..capsules import chain_capsules, group_sizes, keep_order, pair_groups
+from ..capsules import ChainCapsules, chain_capsules, group_sizes, keep_order, pair_groups
 from ..collisions import ChainCollisions
 from ..exceptions import ModelError
 from ..kinematics import ChainKinematics
@@ -160,7 +160,11 @@ def collision_keep(
     is tested, which then tests only the configurations still free. GridTooLargeError: the masks and capsule
     arrays would exceed ``memory_budget``.
     """  # noqa: D205
-    caps = chain_capsules(model, kin.chain, tested)
+    return capsule_keep(kin, chain_capsules(model, kin.chain, tested), memory_budget)
+
+
+def capsule_keep(kin: ChainKinematics, caps: ChainCapsules, memory_budget: int | None = None) -> np.ndarray:
+    """:func:`collision_keep` of the stand-ins ``caps`` on ``kin``'s chain."""
     shape, parts = kin.grid.shape, kin.parts
     sizes = group_sizes(kin, caps)
     keep_bytes = len(parts.outer.rotations) * len(parts.inner.points)

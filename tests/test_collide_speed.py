@@ -1,0 +1,124 @@
+"""The compiled engine's factored collision test against a plain per-configuration loop, exactly.
+
+The factored test (``hand_design.engines.compiled.capsule_keep``) tests each group of pairs on the grid axes it
+depends on only, folds the masks together and skips blocks by bounding capsules. The loop here places every
+stand-in with Pinocchio's forward kinematics at every configuration and tests every pair, nothing skipped.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hand_design import HandModel
+from hand_design.exceptions import GridTooLargeError
+from hand_design.grid import JointGrid
+from hand_design.kinematics import ChainKinematics
+from hand_design.sources.load import HandSource
+
+pytest.importorskip("numba")
+
+TEMPLATE = Path(__file__).parent.parent / "urdf_templates" / "hand.urdf.xacro"
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return HandModel.load(HandSource(TEMPLATE, {}))
+
+
+def _random_capsules(chain, rng):
+    """Capsules on every path joint and the palm (-1), two palm boxes, and every pair the kernel may be given."""
+    from hand_design.capsules import PALM, ChainCapsules
+
+    links = []
+    for k in [PALM, PALM, *range(len(chain.path))]:
+        centre = rng.normal(scale=0.12, size=3)
+        half = rng.normal(scale=0.06, size=3) * (rng.random() > 0.2)  # some spheres
+        links.append((k, centre - half, centre + half, float(rng.uniform(0.01, 0.04))))
+    boxes = []
+    for _ in range(2):
+        rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        boxes.append((rng.normal(scale=0.15, size=3), rot, rng.uniform(0.01, 0.06, size=3)))
+    pairs = [(i, j) for i, j in itertools.combinations(range(len(links)), 2) if links[i][0] != links[j][0]]
+    link_pairs = tuple((j, i) if rng.random() < 0.5 else (i, j) for i, j in pairs if rng.random() < 0.6)
+    palm_pairs = tuple((i, b) for i in range(2, len(links)) for b in range(2) if rng.random() < 0.6)
+    return ChainCapsules(tuple(links), tuple(boxes), link_pairs, palm_pairs)
+
+
+def _loop_keep(hand, chain, grid, caps):
+    """1 where no pair collides, per configuration of ``grid`` in C order: Pinocchio placements, every pair."""
+    import pinocchio as pin
+
+    from hand_design.chain import set_joint_value
+    from hand_design.collisions import held_configuration
+    from hand_design.engines._collide import seg_box2, seg_seg2
+
+    model = hand.model
+    data, q, w = model.createData(), held_configuration(model, chain), np.empty((3, 3))
+    keep = np.ones(grid.size, dtype=np.uint8)
+    for flat, values in enumerate(itertools.product(*grid.values)):
+        for p in chain.path:
+            if not p.held:
+                set_joint_value(model.joints[p.joint_id], q, float(p.model_values(np.array([values[p.axis]]))[0]))
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+        base = data.oMf[chain.base_frame_id]
+        ends = []
+        for k, a, b, _ in caps.links:
+            place = pin.SE3.Identity() if k < 0 else base.actInv(data.oMi[chain.path[k].joint_id])
+            ends.append((place.act(a), place.act(b)))
+        hit = any(seg_seg2(*ends[i], *ends[j], w) <= (caps.links[i][3] + caps.links[j][3]) ** 2
+                  for i, j in caps.link_pairs)  # fmt: skip
+        hit = hit or any(seg_box2(*ends[i], *caps.boxes[b], w) <= caps.links[i][3] ** 2 for i, b in caps.palm_pairs)
+        keep[flat] = not hit
+    return keep
+
+
+@pytest.mark.parametrize(("seed", "hold"), [(0, {}), (1, {}), (2, {"thumb_q3": 0.3})])
+def test_factored_mask_equals_a_loop_over_every_configuration(hand, seed, hold):
+    from hand_design.capsules import keep_order
+    from hand_design.engines.compiled import capsule_keep
+
+    chain = hand.make_chain("thumb", "thumb_tip", hold=hold)
+    rng = np.random.default_rng(seed)
+    caps = _random_capsules(chain, rng)
+    grid = JointGrid.for_chain(chain, math.radians(30))
+    kin = ChainKinematics(hand.model, chain, grid, inner_limit=60)  # a split with outer and inner joints
+    assert keep_order(kin) == tuple(range(chain.dof))  # keep in grid C order
+    got = capsule_keep(kin, caps).reshape(-1)
+    expected = _loop_keep(hand, chain, grid, caps)
+    assert 0 < expected.sum() < grid.size
+    np.testing.assert_array_equal(got, expected)
+
+
+def test_block_tree_partitions_the_points():
+    from hand_design.capsules import BLOCK, block_tree
+
+    sizes = (3, 5, 19)
+    bounds, kids = block_tree(sizes)
+    n = math.prod(sizes)
+    assert bounds[0].tolist() == [0, n]
+    leaves = [k for k in range(len(bounds)) if kids[k, 0] == kids[k, 1]]
+    assert [int(bounds[k, 0]) for k in leaves] == sorted(int(bounds[k, 0]) for k in leaves)
+    assert np.concatenate([np.arange(*bounds[k]) for k in leaves]).tolist() == list(range(n))
+    assert all(0 < bounds[k, 1] - bounds[k, 0] <= BLOCK for k in leaves)
+    assert all(bounds[k, 0] // 19 == (bounds[k, 1] - 1) // 19 for k in leaves)  # no leaf spans two runs
+    for k in range(len(bounds)):
+        if kids[k, 0] < kids[k, 1]:
+            children = bounds[kids[k, 0] : kids[k, 1]]
+            assert children[0, 0] == bounds[k, 0] and children[-1, 1] == bounds[k, 1]
+            assert (children[1:, 0] == children[:-1, 1]).all()
+
+
+def test_collision_masks_are_checked_against_the_memory_budget(hand):
+    from hand_design.engines.compiled import capsule_keep
+
+    chain = hand.make_chain("thumb", "thumb_tip")
+    caps = _random_capsules(chain, np.random.default_rng(0))
+    kin = ChainKinematics(hand.model, chain, JointGrid.for_chain(chain, math.radians(30)))
+    with pytest.raises(GridTooLargeError, match="collision masks of chain 'thumb'"):
+        capsule_keep(kin, caps, memory_budget=1000)
