@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -271,6 +272,7 @@ class PairGroup(NamedTuple):
     kids: np.ndarray
 
 
+_IDENTITY = (np.eye(3), np.zeros(3))
 #: Largest run of an inner block along the last inner axis (a block's stand-ins share one bounding capsule).
 BLOCK = 8
 
@@ -308,7 +310,7 @@ def group_sizes(kin: ChainKinematics, caps: ChainCapsules) -> list[tuple[int, in
     for (start, stop), (cc, cb) in _grouped(caps).items():
         part = path[start : stop + 1]
         level = split_level(part, shape, INNER_LIMIT)
-        sizes = [int(np.prod([shape[a] for a in _axes(x)], dtype=np.int64)) for x in (part[:level], part[level:])]
+        sizes = [math.prod(shape[a] for a in _axes(x)) for x in (part[:level], part[level:])]
         out.append((*sizes, len({i for i, _ in cc + cb})))
     return out
 
@@ -320,20 +322,18 @@ def pair_groups(kin: ChainKinematics, caps: ChainCapsules) -> list[PairGroup]:
     for (start, stop), (cc, cb) in _grouped(caps).items():
         part, samples = path[start : stop + 1], joints[start : stop + 1]
         level = split_level(part, shape, INNER_LIMIT)
-        base = (kin.base_rotation, kin.base_translation) if start == 0 else (np.eye(3), np.zeros(3))
+        base = (kin.base_rotation, kin.base_translation) if start == 0 else _IDENTITY
         outer = _placements(part[:level], samples[:level], shape, *base)
-        inner = _placements(part[level:], samples[level:], shape, np.eye(3), np.zeros(3))
         moving = list(dict.fromkeys(i for i, _ in cc + cb))
         fixed = list(dict.fromkeys(j for _, j in cc))
         boxes = list(dict.fromkeys(j for _, j in cb))
-        ends = [
-            [(inner[0].reshape(-1, 3) @ caps.links[i][e]).reshape(-1, 3) + inner[1] for e in (1, 2)] for i in moving
-        ]
-        inner_axes = _axes(part[level:])
+        ends, inner_axes = _points(
+            part[level:], samples[level:], shape, [caps.links[i][e] for i in moving for e in (1, 2)]
+        )
         box = [caps.boxes[j] for j in boxes] or [(np.zeros(3), np.eye(3), np.zeros(3))]
         out.append(PairGroup(
             (*_axes(part[:level]), *inner_axes), len(outer[0]), _c(outer[0]), _c(outer[1]),
-            _c(np.transpose(np.array(ends, dtype=np.float64).reshape(len(moving), 2, -1, 3), (0, 2, 1, 3))),
+            _c(np.transpose(ends.reshape(len(ends), len(moving), 2, 3), (1, 0, 2, 3))),
             _c([caps.links[i][3] for i in moving]),
             _c(np.array([caps.links[j][1:3] for j in fixed], dtype=np.float64).reshape(-1, 2, 3)),
             _c([caps.links[j][3] for j in fixed]),
@@ -350,7 +350,7 @@ def block_tree(sizes: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
     runs of at most :data:`BLOCK` along the last axis (the leaves). ``(bounds (T, 2): each block's first point and
     end, kids (T, 2): the range of its child blocks (empty: a leaf))``, the root first.
     """  # noqa: D205
-    n = int(np.prod(sizes, dtype=np.int64))
+    n = math.prod(sizes)
     levels, size = [np.array([0, n])], n
     for s in sizes[:-1]:
         size //= s
@@ -386,6 +386,26 @@ def _placements(
         if not p.held:
             order.append(p.axis)
     return rot, trans
+
+
+def _points(
+    path: Sequence[PathJoint], joints: Sequence[JointSamples], shape: Shape, points: Sequence[np.ndarray]
+) -> tuple[np.ndarray, tuple[int, ...]]:
+    """``points`` given in ``path``'s last joint frame, in the frame its first joint hangs from, over the C-ordered
+    product of its axes (N, P, 3), and these axes (leading first); built from the tip backwards, as
+    :func:`~hand_design.split_parts.shared_inner_part` builds its points.
+    """  # noqa: D205
+    pts, order = np.array(points, dtype=np.float64)[None], []  # type: ignore[var-annotated]
+    for p, js in zip(reversed(path), reversed(joints)):
+        if not p.held and p.axis in order:  # a mimic of an axis already there: point by point
+            k = _axis_index(order, shape, p.axis)
+            pts = np.einsum("nij,npj->npi", js.rotations[k], pts) + js.translations[k][:, None, :]
+            continue
+        flat = _rotate_all(js.rotations, pts.reshape(-1, 3)) + js.translations[:, None, :]
+        pts = flat.reshape(-1, *pts.shape[1:])
+        if not p.held:
+            order.insert(0, p.axis)
+    return pts, tuple(order)
 
 
 def _c(values: object) -> np.ndarray:
