@@ -10,7 +10,7 @@ On the paper template with capsules (``collision_radius`` 0.018, the link radius
   (target: the compiled engine at least 50x faster).
 
 Both ratios come from one run; the machine's load average is printed with them (a loaded machine slows the
-parallel kernels most).
+parallel kernels most), and the CPU times (all threads) beside the wall times.
 
     python benchmarks/bench_collisions.py [--repeat 5] [--step 5] [--ref-step 10] [--sample 20000]
 """
@@ -37,13 +37,15 @@ from hand_design.sources.load import HandSource
 TEMPLATE = Path(__file__).parent.parent / "urdf_templates" / "hand.urdf.xacro"
 
 
-def _median(fn, repeat: int) -> float:
-    times = []
+def _median(fn, repeat: int) -> tuple[float, float]:
+    """Medians of the wall time and of the process's CPU time (all threads) of ``fn``."""
+    wall, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def _coal_loop_seconds(hand: HandModel, chain, grid: JointGrid, sample: int) -> float:
@@ -72,7 +74,7 @@ def main() -> None:
     hand = HandModel.load(HandSource(TEMPLATE, {"collision_radius": 0.018}))
     chain = hand.make_chain("thumb", "thumb_tip")
 
-    def run(step: float, mode: str) -> float:
+    def run(step: float, mode: str) -> tuple[float, float]:
         sampling = Sampling(step=math.radians(step), voxel_size=0.05, collisions=mode, engine="compiled")
         evaluate_chain(hand, chain, sampling)  # compile and warm the caches
         return _median(lambda: evaluate_chain(hand, chain, sampling), args.repeat)
@@ -81,10 +83,13 @@ def main() -> None:
     free, coll = run(args.step, "none"), run(args.step, "self")
     size = JointGrid.for_chain(chain, math.radians(args.step)).size
     print(f"thumb at {args.step:g} deg ({size} configurations), medians of {args.repeat}:")
-    print(f"  no collisions      {free:9.3f} s")
-    print(f"  self collisions    {coll:9.3f} s   ratio {coll / free:6.1f}x   (target <= 3x)")
+    print(f"  no collisions      {free[0]:9.3f} s   (CPU {free[1]:.3f} s)")
+    print(
+        f"  self collisions    {coll[0]:9.3f} s   (CPU {coll[1]:.3f} s)   ratio {coll[0] / free[0]:6.1f}x "
+        f"(CPU {coll[1] / free[1]:.1f}x)   (target <= 3x)"
+    )
     grid = JointGrid.for_chain(chain, math.radians(args.ref_step))
-    compiled = run(args.ref_step, "self")
+    compiled = run(args.ref_step, "self")[0]
     coal = _coal_loop_seconds(hand, chain, grid, args.sample) * grid.size
     print(f"thumb at {args.ref_step:g} deg ({grid.size} configurations):")
     print(f"  compiled, self     {compiled:9.3f} s")
