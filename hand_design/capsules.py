@@ -249,10 +249,10 @@ class PairGroup(NamedTuple):
     """The tested pairs between one moving link's capsules and stand-ins fixed in one frame (the palm's base frame,
     or an earlier link's joint frame), over the grid axes of the joints between them only.
 
-    ``order``: the grid axes of the group's mask (B', N') in C order, its B' outer placements ``rot``, ``trans`` of
-    frame F' in the fixed frame, then its N' inner points; ``ends`` (L, N', 2, 3), ``radii``: the moving capsules
-    in F'; ``fixed`` (J, 2, 3), ``fixed_radii``, ``bc``, ``br``, ``bh``: the fixed capsules and boxes; ``cc`` /
-    ``pairs`` (K, 3): (moving, fixed capsule or box, 0: capsule / 1: box), capsule pairs first; ``blocks``,
+    ``order``: the grid axes of the group's mask (B', N') in C order, its ``outer`` = B' placements ``rot``,
+    ``trans`` of frame F' in the fixed frame, then its N' inner points; ``ends`` (L, N', 2, 3), ``radii``: the
+    moving capsules in F'; ``fixed`` (J, 2, 3), ``fixed_radii``, ``bc``, ``br``, ``bh``: the fixed capsules and
+    boxes; ``pairs`` (K, 3): (moving, fixed capsule or box, 0: capsule / 1: box), capsule pairs first; ``blocks``,
     ``kids``: the inner points' :func:`block_tree`.
     """  # noqa: D205
 
@@ -272,6 +272,7 @@ class PairGroup(NamedTuple):
     kids: np.ndarray
 
 
+#: The placement of a frame in itself (rotation, translation).
 _IDENTITY = (np.eye(3), np.zeros(3))
 #: Largest run of an inner block along the last inner axis (a block's stand-ins share one bounding capsule).
 BLOCK = 8
@@ -310,8 +311,8 @@ def group_sizes(kin: ChainKinematics, caps: ChainCapsules) -> list[tuple[int, in
     for (start, stop), (cc, cb) in _grouped(caps).items():
         part = path[start : stop + 1]
         level = split_level(part, shape, INNER_LIMIT)
-        sizes = [math.prod(shape[a] for a in _axes(x)) for x in (part[:level], part[level:])]
-        out.append((*sizes, len({i for i, _ in cc + cb})))
+        b, n = (math.prod(shape[a] for a in _axes(x)) for x in (part[:level], part[level:]))
+        out.append((b, n, len({i for i, _ in cc + cb})))
     return out
 
 
@@ -327,11 +328,10 @@ def pair_groups(kin: ChainKinematics, caps: ChainCapsules) -> list[PairGroup]:
         moving = list(dict.fromkeys(i for i, _ in cc + cb))
         fixed = list(dict.fromkeys(j for _, j in cc))
         boxes = list(dict.fromkeys(j for _, j in cb))
-        ends, inner_axes = _points(
-            part[level:], samples[level:], shape, [caps.links[i][e] for i in moving for e in (1, 2)]
-        )
+        tips = [np.asarray(caps.links[i][e]) for i in moving for e in (1, 2)]
+        ends, inner_axes = _points(part[level:], samples[level:], shape, tips)
         box = [caps.boxes[j] for j in boxes] or [(np.zeros(3), np.eye(3), np.zeros(3))]
-        out.append(PairGroup(
+        out.append(PairGroup(  # type: ignore[call-arg]
             (*_axes(part[:level]), *inner_axes), len(outer[0]), _c(outer[0]), _c(outer[1]),
             _c(np.transpose(ends.reshape(len(ends), len(moving), 2, 3), (1, 0, 2, 3))),
             _c([caps.links[i][3] for i in moving]),
