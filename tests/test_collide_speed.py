@@ -80,8 +80,8 @@ def _loop_keep(hand, chain, grid, caps):
 
 @pytest.mark.parametrize(("seed", "hold"), [(0, {}), (1, {}), (2, {"thumb_q3": 0.3})])
 def test_factored_mask_equals_a_loop_over_every_configuration(hand, seed, hold):
-    from hand_design.capsules import keep_order
     from hand_design.engines.compiled import capsule_keep
+    from hand_design.engines.pair_groups import keep_order
 
     chain = hand.make_chain("thumb", "thumb_tip", hold=hold)
     rng = np.random.default_rng(seed)
@@ -96,7 +96,7 @@ def test_factored_mask_equals_a_loop_over_every_configuration(hand, seed, hold):
 
 
 def test_block_tree_partitions_the_points():
-    from hand_design.capsules import BLOCK, block_tree
+    from hand_design.engines.pair_groups import BLOCK, block_tree
 
     sizes = (3, 5, 19)
     bounds, kids = block_tree(sizes)

@@ -1,6 +1,6 @@
 """Numba kernels of the compiled engine's collision test: capsules against capsules and oriented boxes.
 
-Per group of pairs (:class:`~hand_design.capsules.PairGroup`: one moving link against stand-ins fixed in one
+Per group of pairs (:class:`~hand_design.engines.pair_groups.PairGroup`: one moving link against stand-ins fixed in one
 frame, over the grid axes of the joints between them): ``keep[b, n]`` is 1 where configuration (outer placement
 b, inner point n) is free. Distances are exact for the stand-ins (segment-segment: Ericson 5.1.9; segment-box: the
 convex piecewise quadratic minimised on each interval between its breakpoints).
@@ -239,7 +239,7 @@ def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
-    """``keep[b, n]`` set to 0 where a pair of a :class:`~hand_design.capsules.PairGroup` collides at (b, n).
+    """``keep[b, n]`` set to 0 where a pair of a :class:`~hand_design.engines.pair_groups.PairGroup` collides at (b, n).
 
     Moving capsules ``ends`` (L, N, 2, 3), ``radii`` in frame F' per inner point n; fixed capsules ``fixed``
     (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``, ``trans[b]``;

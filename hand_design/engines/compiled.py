@@ -15,13 +15,14 @@ from typing import Any
 import numpy as np
 
 from ..budget import FLAG_LIMIT, check_bytes
-from ..capsules import ChainCapsules, chain_capsules, group_sizes, keep_order, pair_groups
+from ..capsules import ChainCapsules, chain_capsules
 from ..collisions import ChainCollisions
 from ..exceptions import ModelError
 from ..kinematics import ChainKinematics
 from ..typed import PinModel
 from ..voxel_accumulator import VoxelAccumulator
 from .numpy import add_positions
+from .pair_groups import group_sizes, keep_order, pair_groups
 
 _PARALLEL = threading.Lock()
 Shape = tuple[int, ...]
@@ -155,10 +156,10 @@ def collision_keep(
     """``keep`` (outer placements, inner points) uint8 of :func:`fill_voxels`: 1 where the chain's capsule and box
     stand-ins (:mod:`hand_design.capsules`) collide in no tested pair.
 
-    Each :class:`~hand_design.capsules.PairGroup` is tested on the grid axes it depends on only, smallest first;
-    a group's mask is folded into the next group over a superset of its axes (or into ``keep``) before that one
-    is tested, which then tests only the configurations still free. GridTooLargeError: the masks and capsule
-    arrays would exceed ``memory_budget``.
+    Each :class:`~hand_design.engines.pair_groups.PairGroup` is tested on the grid axes it depends on only,
+    smallest first; a group's mask is folded into the next group over a superset of its axes (or into ``keep``)
+    before that one is tested, which then tests only the configurations still free. GridTooLargeError: the masks
+    and capsule arrays would exceed ``memory_budget``.
     """  # noqa: D205
     return capsule_keep(kin, chain_capsules(model, kin.chain, tested), memory_budget)
 
