@@ -9,17 +9,14 @@ otherwise). The stand-ins can only add collisions. See docs/method.md, "Collisio
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .chain import Chain, PathJoint
+from .chain import Chain
 from .collisions import ChainCollisions, held_configuration, segments
 from .exceptions import ModelError
-from .kinematics import ChainKinematics
-from .split_parts import _axis_index, outer_part, shared_inner_part
 from .typed import PinModel
 
 logger = logging.getLogger(__name__)
@@ -129,8 +126,15 @@ def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> Ch
     """The stand-ins of ``tested``'s objects on ``chain``, with the pairs ``tested`` names.
 
     As for the exact objects (:func:`~hand_design.collisions.chain_collisions`), links whose stand-ins already
-    touch at the neutral pose are not tested against each other.
+    touch at the neutral pose are not tested against each other. Made once per chain (``tested.cache``).
     """
+    key = ("capsules", id(model), chain)
+    if key not in tested.cache:
+        tested.cache[key] = _chain_capsules(model, chain, tested)
+    return tested.cache[key]
+
+
+def _chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> ChainCapsules:
     import pinocchio as pin
 
     geom = tested.geometry
@@ -232,80 +236,3 @@ def coal_distance(first: tuple[Any, Any], second: tuple[Any, Any]) -> float:
     import coal
 
     return float(coal.distance(first[0], first[1], second[0], second[1], coal.DistanceRequest(), coal.DistanceResult()))
-
-
-def _inner_order(path: Sequence[PathJoint]) -> list[int]:
-    """Grid axes of an inner part's point dimensions, leading first (as :func:`shared_inner_part` builds them)."""
-    order: list[int] = []
-    for p in reversed(path):
-        if not p.held and p.axis not in order:
-            order.insert(0, p.axis)
-    return order
-
-
-def _flat(order: Sequence[int], shape: tuple[int, ...], digits: dict[int, np.ndarray], n: int) -> np.ndarray:
-    """Flat indices over ``order`` of the multi-indices ``digits`` (axis -> (n,) sample indices)."""
-    flat = np.zeros(n, dtype=np.int64)
-    for a in order:
-        flat = flat * shape[a] + digits[a]
-    return flat
-
-
-def split_capsules(kin: ChainKinematics, caps: ChainCapsules) -> dict[str, np.ndarray]:
-    """The kernel arrays of ``caps`` over ``kin``'s split: inner capsules (L_in, N, 2, 3) in frame F, outer ones
-    (L_out, B, 2, 3) in the base frame, boxes, radii and pair lists (``collision_keep_parallel``'s arguments).
-    """  # noqa: D205
-    parts, path, joints, shape = kin.parts, kin.chain.path, kin.joints, kin.grid.shape
-    level, n_in, b_out = parts.level, len(parts.inner.points), len(parts.outer.rotations)
-    full = _inner_order(path[level:])
-    digits = {a: _axis_index(full, shape, a) for a in full}
-    outer_axes = [a for a in dict.fromkeys(p.axis for p in path[:level] if not p.held)]
-    inner: list[np.ndarray] = []
-    outer: list[np.ndarray] = []
-    where: list[tuple[str, int]] = []
-    for k, a, b, _ in caps.links:
-        if k >= level:
-            order = _inner_order(path[level : k + 1])
-            index = _flat(order, shape, digits, n_in)
-            ends = [shared_inner_part(path[level : k + 1], joints[level : k + 1], shape, e, None).points[index]
-                    for e in (a, b)]  # fmt: skip
-            where.append(("inner", len(inner)))
-            inner.append(np.stack(ends, axis=1))
-        elif k == PALM:
-            where.append(("outer", len(outer)))
-            outer.append(np.broadcast_to(np.stack([a, b]), (b_out, 2, 3)))
-        else:
-            o = outer_part(path[: k + 1], joints[: k + 1], shape, kin.base_rotation, kin.base_translation)
-            prefix = {p.axis for p in path[: k + 1] if not p.held}
-            stride = int(np.prod([shape[x] for x in outer_axes if x not in prefix], dtype=np.int64))
-            rows = np.arange(b_out) // stride
-            ends = [np.einsum("bij,j->bi", o.rotations, e)[rows] + o.translations[rows] for e in (a, b)]
-            where.append(("outer", len(outer)))
-            outer.append(np.stack(ends, axis=1))
-    radius = {"inner": [], "outer": []}  # type: dict[str, list[float]]
-    for (side, _), link in zip(where, caps.links):
-        radius[side].append(link[3])
-    pairs: dict[str, list[tuple[int, int]]] = {"ii": [], "io": [], "oo": [], "pi": [], "po": []}
-    for i, j in caps.link_pairs:
-        (si, ki), (sj, kj) = where[i], where[j]
-        if si == "outer" and sj == "inner":
-            (si, ki), (sj, kj) = (sj, kj), (si, ki)
-        pairs[si[0] + sj[0]].append((ki, kj))
-    for i, j in caps.palm_pairs:
-        side, ki = where[i]
-        pairs["p" + side[0]].append((ki, j))
-
-    def arr(values: list, shape_: tuple[int, ...]) -> np.ndarray:
-        return np.ascontiguousarray(np.array(values, dtype=np.float64).reshape(shape_))
-
-    boxes = caps.boxes or ((np.zeros(3), np.eye(3), np.zeros(3)),)
-    return {
-        "ie": arr(inner, (len(inner), n_in, 2, 3)),
-        "ir": arr(radius["inner"], (len(inner),)),
-        "oe": arr(outer, (len(outer), b_out, 2, 3)),
-        "orad": arr(radius["outer"], (len(outer),)),
-        "bc": arr([c for c, _, _ in boxes], (len(boxes), 3)),
-        "br": arr([r for _, r, _ in boxes], (len(boxes), 3, 3)),
-        "bh": arr([h for _, _, h in boxes], (len(boxes), 3)),
-        **{k: np.array(v, dtype=np.int64).reshape(-1, 2) for k, v in pairs.items()},
-    }
