@@ -1,19 +1,49 @@
-"""hand_design: kinematic design of multi-fingered robot hands from potential dexterity."""
+"""hand_design: kinematic design of multi-fingered robot hands from potential dexterity.
+
+The public names are imported on first use (PEP 562), so ``import hand_design`` (and the CLI's ``--help``)
+loads neither numpy nor the computation modules.
+"""
 
 from __future__ import annotations
 
-from .chain import Chain
-from .design_sets import DesignSpace, enumerate_designs, paper_design_set, paper_normalisation_set
-from .exceptions import HandDesignError
-from .hand_parameters import HandParameters
-from .metrics import ChainMetrics, evaluate_chain
-from .model import HandModel
-from .orientation import OrientationBins
-from .pair_terms import evaluate_pair
-from .params import DesignRule, FingerLayout, JointRange, Mount
-from .urdf import generate_urdf, validate_urdf
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .chain import Chain
+    from .design_sets import DesignSpace, enumerate_designs, paper_design_set, paper_normalisation_set
+    from .exceptions import HandDesignError
+    from .hand_parameters import HandParameters
+    from .metrics import ChainMetrics, evaluate_chain
+    from .model import HandModel
+    from .orientation import OrientationBins
+    from .pair_terms import evaluate_pair
+    from .params import DesignRule, FingerLayout, JointRange, Mount
+    from .urdf import generate_urdf, validate_urdf
 
 __version__ = "0.1.0"
+
+#: The module of each public name, imported when the name is first read.
+_HOMES = {
+    "Chain": "chain",
+    "ChainMetrics": "metrics",
+    "DesignRule": "params",
+    "DesignSpace": "design_sets",
+    "FingerLayout": "params",
+    "HandDesignError": "exceptions",
+    "HandModel": "model",
+    "HandParameters": "hand_parameters",
+    "JointRange": "params",
+    "Mount": "params",
+    "OrientationBins": "orientation",
+    "enumerate_designs": "design_sets",
+    "evaluate_chain": "metrics",
+    "evaluate_pair": "pair_terms",
+    "generate_urdf": "urdf",
+    "paper_design_set": "design_sets",
+    "paper_normalisation_set": "design_sets",
+    "validate_urdf": "urdf",
+}
 
 __all__ = [
     "Chain",
@@ -36,3 +66,17 @@ __all__ = [
     "paper_normalisation_set",
     "validate_urdf",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """The public name ``name``, imported from its module on first use."""
+    if name not in _HOMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_HOMES[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """The module's names, the lazy public ones included."""
+    return sorted({*globals(), *__all__})

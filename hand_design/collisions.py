@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from .chain import Chain, set_joint_value
+from .choices import COLLISIONS
 from .exceptions import ModelError, UnknownNameError
 from .grid import JointGrid
 from .sources.meshes import resolve_reference
@@ -28,9 +29,6 @@ if TYPE_CHECKING:
     from .typed import GeometryModel, PinModel
 
 logger = logging.getLogger(__name__)
-
-#: What counts as a collision (``Sampling.collisions``).
-COLLISIONS: tuple[str, ...] = ("none", "palm", "self")
 
 
 def check_collisions(value: object) -> str:

@@ -1,4 +1,7 @@
-"""Command-line interface: ``hand-design <command> ...``; each command family's module adds it by ``register(sub)``.
+"""Command-line interface: ``hand-design <command> ...``.
+
+:mod:`hand_design.cli.commands` declares the parsers; each command family's module, imported when its command
+runs, holds the handlers.
 
 Every :class:`~hand_design.exceptions.HandDesignError` becomes a one-line message on stderr and exit status 2.
 """
@@ -14,8 +17,8 @@ from typing import Any, NoReturn
 
 from .._runs import run_temporary
 from ..exceptions import HandDesignError
-from . import design, model, optimise, show, study
-from .common import EXIT_USAGE, PROG, error_line
+from .commands import REGISTERS
+from .options import EXIT_USAGE, PROG, error_line
 
 __all__ = ["EXIT_USAGE", "PROG", "WARNINGS_LOGGER", "build_parser", "main"]
 
@@ -35,9 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``hand-design``."""
     parser = _Parser(prog=PROG, description="Kinematic design of multi-fingered robot hands from potential dexterity.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for register in (design.register, study.register, optimise.register, model.register, model.register_compare):
+    for register in REGISTERS:
         register(sub)
-    show.register(sub)
     return parser
 
 

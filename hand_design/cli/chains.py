@@ -1,6 +1,7 @@
-"""The options that pick a model's chains and sample them, shared by ``evaluate-model`` and ``show``.
+"""What the options that pick a model's chains and sample them choose, for ``evaluate-model`` and ``show``.
 
-:func:`hand_from_args` turns them into a model, its spec and a sampling; degrees become radians here.
+The options are declared in :func:`hand_design.cli.options.add_model_args`; :func:`hand_from_args` turns them
+into a model, its spec and a sampling; degrees become radians here.
 """
 
 from __future__ import annotations
@@ -10,21 +11,14 @@ import math
 from pathlib import Path
 from typing import NamedTuple
 
-from ..collisions import COLLISIONS, HandGeometry
+from ..collisions import HandGeometry
 from ..exceptions import InvalidParameterError
 from ..model import HandModel
 from ..sampling import Sampling
 from ..sources.load import HandSource, parse_arguments
 from ..spec import HandSpec
 from ..terms import MEAN
-from .common import (
-    add_options,
-    add_orientation_args,
-    add_pad_normal_arg,
-    pad_normals_from_args,
-    parse_float,
-    sampling_from_args,
-)
+from .common import pad_normals_from_args, parse_float, sampling_from_args
 
 
 class ModelChoice(NamedTuple):
@@ -157,101 +151,3 @@ def hand_from_args(args: argparse.Namespace, hand: HandModel | None = None) -> M
         skip = bool(getattr(args, "skip_missing_geometry", False))
         hand.collision_geometry = HandGeometry.of(hand, dirs, skip_missing=skip)
     return ModelChoice(hand, spec_from_args(hand, args), sampling)
-
-
-def add_engine_args(p: argparse.ArgumentParser) -> None:
-    """Add ``--engine``, ``--collisions`` and ``--skip-missing-geometry`` to ``p``."""
-    add_options(p, "engine")
-    p.add_argument(
-        "--collisions",
-        choices=COLLISIONS,
-        help="count only configurations free of collisions: none (default), palm (the chain's links against its "
-        "base body and the links fixed to it) or self (palm, and the chain's non-adjacent links)",
-    )
-    p.add_argument(
-        "--skip-missing-geometry",
-        action="store_true",
-        help="with --collisions: a link whose collision mesh cannot be read has no geometry (else an error)",
-    )
-
-
-def add_model_args(p: argparse.ArgumentParser, *, thumb_flag: str = "--thumb", length: bool = True) -> None:
-    """Add the options that pick and sample a model's chains to ``p`` (``length``: also ``--length``)."""
-    p.add_argument(
-        "--arg",
-        dest="xacro_args",
-        action="append",
-        metavar="NAME:=VALUE",
-        help="value of an argument a Xacro template (*.xacro) declares (repeatable; the others keep their defaults)",
-    )
-    p.add_argument("--tip", dest="tips", action="append", metavar="FRAME", help="tip frame or MJCF site (repeatable)")
-    p.add_argument("--body", metavar="NAME", help="the top-level body of an MJCF scene that is the hand")
-    p.add_argument(
-        "--keep-tendon-bands",
-        action="store_true",
-        help="MJCF: drop the configurations outside a narrow tendon band instead of coupling its joints at the centre",
-    )
-    p.add_argument(
-        thumb_flag, dest="thumb_tip", metavar="FRAME", help="thumb tip frame: report every tip's overlap with it"
-    )
-    p.add_argument(
-        "--finger-terms",
-        metavar="NAME",
-        help="'mean' (default) or the tip frame whose W, volume and s stand for all fingers in the terms",
-    )
-    p.add_argument(
-        "--non-flexion",
-        action="append",
-        metavar="PATTERN",
-        help="joints that are no flexion joints (fnmatch pattern, e.g. '*_abd'; repeatable): "
-        "held on the sensitivity grid",
-    )
-    p.add_argument("--base", metavar="FRAME", help="evaluate from this frame (e.g. the palm of a hand on an arm)")
-    p.add_argument(
-        "--hold", action="append", metavar="JOINT=DEG", help="hold a joint at a value: off the grid and out of J"
-    )
-    p.add_argument(
-        "--tip-offset",
-        dest="tip_offsets",
-        nargs=4,
-        action="append",
-        metavar=("FRAME", "X", "Y", "Z"),
-        help="tip point in FRAME's coordinates (model units), for a tip frame that is not at the fingertip",
-    )
-    p.add_argument(
-        "--range",
-        dest="ranges",
-        nargs=3,
-        action="append",
-        metavar=("JOINT", "LO", "HI"),
-        help="sample JOINT from LO to HI (within its limits) instead of its limits: degrees, or model units "
-        "for a prismatic joint (repeatable; needed for continuous joints)",
-    )
-    p.add_argument(
-        "--mimic",
-        action="append",
-        metavar="JOINT=MASTER:MULT:OFFSET",
-        help="couple JOINT to MASTER, replacing its <mimic> tag or MJCF coupling (fix one that names a missing "
-        "joint); repeatable",
-    )
-    add_pad_normal_arg(p)
-    p.add_argument("--step", default="10", metavar="DEG", help="revolute joint step in degrees (default 10)")
-    p.add_argument("--linear-step", metavar="SIZE", help="prismatic joint step in model units")
-    p.add_argument(
-        "--voxel", metavar="SIZE", help="voxel edge in model units (default: the largest fingertip reach / 40)"
-    )
-    exact = p.add_mutually_exclusive_group()
-    exact.add_argument(
-        "--fit-step",
-        action="store_true",
-        help="sample a range the step does not divide with the largest step below it that does (the default)",
-    )
-    exact.add_argument(
-        "--exact-step",
-        action="store_true",
-        help="refuse a range the step does not divide (within 1e-4 rad) instead of fitting the step to it",
-    )
-    add_orientation_args(p)
-    add_engine_args(p)
-    if length:
-        p.add_argument("--length", metavar="L", help="characteristic length (default: mean base-to-tip distance)")

@@ -1,4 +1,7 @@
-"""Helpers shared by several ``hand-design`` commands: shared options, their parsing, logging, output checks."""
+"""Helpers shared by several ``hand-design`` commands: parsing the options' values, logging, output checks.
+
+The options themselves are declared in :mod:`hand_design.cli.options` (light to import).
+"""
 
 from __future__ import annotations
 
@@ -13,105 +16,17 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from .._io import check_target, output_dir
 from ..design_sets import FINGER_DESIGN_RULE, FINGER_NORMALISATION_RULE, THUMB_DESIGN_RULE, THUMB_NORMALISATION_RULE
-from ..exceptions import HandDesignError, InvalidParameterError, OutputError
+from ..exceptions import InvalidParameterError, OutputError
 from ..grid import check_positive, check_step
 from ..hand_parameters import HandParameters
 from ..orientation import MAX_BINS
 from ..params import FINGER_NAMES, parse_lengths
 from ..sampling import Sampling
+from .options import PROG
 
 if TYPE_CHECKING:
     from ..study.cache import DesignCache
     from ..study.config import StudyConfig
-
-PROG = "hand-design"
-EXIT_USAGE = 2
-
-#: The command-line flags of the library parameters named by :attr:`HandDesignError.fix`.
-FLAG_HINTS: dict[str, str] = {
-    "ranges": "--range JOINT LO HI",
-    "fit_step": "--fit-step (a model file's default: drop --exact-step)",
-    "hold": "--hold JOINT=DEG",
-    "mimic": "--mimic JOINT=MASTER:MULT:OFFSET",
-    "linear_step": "--linear-step SIZE",
-    "base": "--base FRAME",
-    "step": "a coarser --step (--thumb-step, --finger-step)",
-    "pad_normal": "--pad-normal FRAME X Y Z",
-    "args": "--arg NAME:=VALUE",
-    "tips": "--tip FRAME",
-}
-
-
-def error_line(exc: HandDesignError) -> str:
-    """The one-line CLI message of a library error: its message, then the flags that would mend the input."""
-    flags = [FLAG_HINTS[f] for f in exc.fix if f in FLAG_HINTS]
-    hint = f" (on the command line: {', '.join(flags)})" if flags else ""
-    return " ".join(f"{PROG}: error: {exc}{hint}".splitlines())
-
-
-REFERENCE_THUMB = ("0.17", "0.17", "0.17")
-REFERENCE_FINGER = ("0.15", "0.15", "0.15")
-
-
-def positive_int(text: str) -> int:
-    """Argparse type: a whole number >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
-    return value
-
-
-#: Help of ``--engine``.
-ENGINE_HELP = "compiled (default; numpy when numba is missing), numpy or reference (Pinocchio per configuration; slow)"
-#: Options several commands share, declared once: ``{name: (flags, add_argument keywords)}``.
-OPTIONS: dict[str, tuple[tuple[str, ...], dict[str, Any]]] = {
-    "quiet": (("--quiet",), {"action": "store_true", "help": "no progress bars or log lines"}),
-    "json": (("--json",), {"action": "store_true", "help": "print JSON instead of a table"}),
-    "print_config": (("--print-config",), {"action": "store_true", "help": "print the configuration as TOML and exit"}),
-    "workers": (
-        ("--workers",),
-        {"type": positive_int, "metavar": "N", "help": "worker processes (default: all cores)"},
-    ),
-    "engine": (("--engine",), {"help": ENGINE_HELP}),
-    "cache_dir": (
-        ("--cache-dir",),
-        {
-            "metavar": "DIR",
-            "help": "per-design cache, shared by every output folder "
-            "(default: $HAND_DESIGN_CACHE, else $XDG_CACHE_HOME/hand_design, else ~/.cache/hand_design)",
-        },
-    ),
-    "no_cache": (("--no-cache",), {"action": "store_true", "help": "do not read or write the cache"}),
-}
-
-
-def add_options(p: argparse.ArgumentParser | argparse._ArgumentGroup, *names: str, **overrides: Any) -> None:
-    """Add the shared options ``names`` of :data:`OPTIONS` to ``p``; ``overrides``: keywords of each that differ."""
-    for name in names:
-        flags, kw = OPTIONS[name]
-        p.add_argument(*flags, **{**kw, **overrides.get(name, {})})
-
-
-def add_design_args(p: argparse.ArgumentParser) -> None:
-    """Add the thumb and finger length arguments (and the design rule set) to ``p``."""
-    parts = {
-        "thumb": "metacarpal, proximal, distal (fractions of hand length; ",
-        "finger": "proximal, middle, distal (",
-    }
-    for chain, ref in (("thumb", REFERENCE_THUMB), ("finger", REFERENCE_FINGER)):
-        text = f"three {chain} lengths: {parts[chain]}default {' '.join(ref)})"
-        p.add_argument(f"--{chain}", nargs="+", metavar="A", default=list(ref), help=text)
-    p.add_argument(
-        "--set",
-        dest="design_set",
-        choices=("free", "design", "normalisation"),
-        default="free",
-        help="membership to enforce: free (sums and positivity only), normalisation "
-        "(also the 0.10 minimum) or design (also proximal >= middle >= distal); default free",
-    )
 
 
 def params_from_args(args: argparse.Namespace) -> HandParameters:
@@ -240,28 +155,6 @@ def check_output_file(path: Path) -> None:
         raise OutputError(f"cannot write {str(path)!r}: directory {str(parent)!r} is missing or not writable")
 
 
-def add_study_args(p: argparse.ArgumentParser) -> None:
-    """Add ``--config``, the cache arguments and ``--quiet`` to ``p``."""
-    p.add_argument("--config", metavar="FILE", help="study configuration (TOML); default: the paper's study")
-    add_options(p, "cache_dir", "no_cache", "quiet")
-
-
-def add_orientation_args(p: argparse.ArgumentParser) -> None:
-    """Add ``--bins K`` and ``--opposition DEG`` (orientation bins of the pad normals, opposition tolerance)."""
-    p.add_argument(
-        "--bins",
-        default="64",
-        metavar="K",
-        help="orientation bins of the pad normals on the sphere (default 64; 0: no orientation metrics)",
-    )
-    p.add_argument(
-        "--opposition",
-        default="30",
-        metavar="DEG",
-        help="opposition tolerance: pads oppose when their normals are at least 180 - DEG apart (default 30)",
-    )
-
-
 def orientation_from_args(args: argparse.Namespace) -> tuple[int, float]:
     """``(bins, opposition [rad])`` of ``--bins`` and ``--opposition``, checked."""
     bins = parse_int(args.bins, "--bins", 0, MAX_BINS)
@@ -300,20 +193,6 @@ def sampling_from_args(args: argparse.Namespace, base: Sampling | None = None) -
     changes.update({k: v for k, v in zip(("bins", "opposition"), orientation) if k in flags})
     changes.update({k: flags[k] for k in ("engine", "collisions") if k in flags})
     return replace(base, **changes, steps=steps, fit_step=base.fit_step or bool(flags.get("fit_step")))
-
-
-def add_pad_normal_arg(p: argparse.ArgumentParser) -> None:
-    """Add ``--pad-normal FRAME X Y Z`` (or ``FRAME flexion``, ``FRAME -flexion``), repeatable."""
-    p.add_argument(
-        "--pad-normal",
-        dest="pad_normals",
-        nargs="+",
-        action="append",
-        metavar=("FRAME", "X"),
-        help="pad normal of tip FRAME: X Y Z in FRAME's coordinates, or 'flexion' (the direction the tip moves "
-        "when the distal joint flexes, towards the opposing tips), or '-flexion' (its opposite); gives the tip a "
-        "reachability index and, with the thumb's, an opposable overlap (repeatable)",
-    )
 
 
 def pad_normals_from_args(items: list[list[str]] | None) -> dict[str, tuple[float, float, float] | str]:

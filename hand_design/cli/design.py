@@ -12,8 +12,9 @@ from ..model import HandModel
 from ..params import json_text, to_degrees
 from ..sampling import Sampling
 from ..spec import HandSpec
+from ..study.outputs.summary import number
 from ..urdf import generate_urdf, validate_urdf
-from .common import add_design_args, add_options, add_orientation_args, params_from_args, sampling_from_args
+from .common import params_from_args, sampling_from_args
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
@@ -28,8 +29,6 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from ..study.outputs.summary import number
-
     params = params_from_args(args)
     sampling = sampling_from_args(args, Sampling.paper())
     hm = evaluate_hand(HandModel.from_parameters(params), HandSpec.paper(params), sampling)
@@ -83,29 +82,3 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     terms = "  ".join(f"{k}={v:.6g}" for k, v in out["terms"].items() if v is not None)
     print(f"terms: {terms}  feasible={out['feasible']}")
     return 0
-
-
-def _add_metric_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--thumb-step", default="5", metavar="DEG", help="thumb joint step in degrees (default 5)")
-    p.add_argument("--finger-step", default="3", metavar="DEG", help="finger joint step in degrees (default 3)")
-    p.add_argument("--voxel", default="0.05", metavar="SIZE", help="voxel edge, fraction of hand length (0.05)")
-    add_orientation_args(p)
-    add_options(p, "engine")
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add the ``urdf`` and ``evaluate`` subcommands to ``sub``."""
-    p = sub.add_parser("urdf", help="write the URDF of a hand design", description="Write the URDF of a hand design.")
-    add_design_args(p)
-    p.add_argument("-o", "--output", metavar="FILE", help="output file (default: stdout)")
-    p.set_defaults(func=_cmd_urdf)
-
-    p = sub.add_parser(
-        "evaluate",
-        help="metrics and terms of one (thumb, finger) design pair",
-        description="Evaluate one (thumb, finger) design pair: every chain's metrics and the pair's terms.",
-    )
-    add_design_args(p)
-    _add_metric_args(p)
-    add_options(p, "json")
-    p.set_defaults(func=_cmd_evaluate)

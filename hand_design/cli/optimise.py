@@ -9,22 +9,20 @@ import sys
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from .._io import new_output, output_lock
-from .common import add_options, cache_for, check_output_dir, setup_logging
-
-if TYPE_CHECKING:
-    from ..study.optimise_config import OptimiseConfig
-
+from ..study.optimise import check_search, run_optimise
+from ..study.optimise_config import OptimiseConfig
+from ..study.outputs.optimise import write_optimise_outputs
+from ..study.run import run_study
+from ..study.weight_cases import WeightCase
+from .common import cache_for, check_output_dir, setup_logging
 
 #: The last log line of ``optimise``.
 DONE = "best objective %.6f after %d designs (%d chain jobs computed, %d from cache); wrote %d files to %s in %.1f s"
 
 
 def _config(args: argparse.Namespace) -> OptimiseConfig:
-    from ..study.optimise_config import OptimiseConfig
-
     if args.config is None:
         config = OptimiseConfig.paper(args.case or "1")
     else:
@@ -67,11 +65,6 @@ def parameter_lines(config: OptimiseConfig) -> list[str]:
 
 
 def _cmd_optimise(args: argparse.Namespace) -> int:
-    from ..study.optimise import check_search, run_optimise
-    from ..study.outputs.optimise import write_optimise_outputs
-    from ..study.run import run_study
-    from ..study.weight_cases import WeightCase
-
     config = _config(args)  # every input is checked before anything is written
     if args.print_config:
         sys.stdout.write(config.to_toml())
@@ -97,31 +90,3 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
         numbers = (result.best.objective, result.search_evaluations, result.stats.computed, result.stats.cached)
         logging.getLogger("hand_design").info(DONE, *numbers, len(written), out, time.perf_counter() - t0)
     return 0
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add the ``optimise`` subcommand to ``sub``."""
-    p = sub.add_parser(
-        "optimise",
-        help="search a design space (TOML) with exhaustive search, CMA-ES or NSGA-II",
-        description="Search a design space of template parameters (the paper hand's phalanx lengths of each "
-        "finger, base positions and orientations, joint ranges; or any Xacro template's arguments, with "
-        "[hand] model = ...) and write the best design's URDF, every evaluated design, the Pareto front, a "
-        "convergence plot and a report (against the paper's optimum, on the paper hand).",
-    )
-    p.add_argument("--config", metavar="FILE", help="design space and search (TOML); default: the paper's space")
-    p.add_argument("-o", "--output", default="optimise", metavar="DIR", help="output directory (default: optimise)")
-    add_options(p, "print_config")
-    p.add_argument(
-        "--list-parameters", action="store_true", help="print the design parameters (template arguments) and exit"
-    )
-    p.add_argument("--method", choices=("exhaustive", "cmaes", "nsga2"), help="override [optimiser] method")
-    p.add_argument("--seed", type=int, metavar="N", help="override [optimiser] seed")
-    p.add_argument("--case", metavar="NAME", help="use the weights of weight case NAME (of [cases])")
-    p.add_argument(
-        "--executor", choices=("serial", "processes"), help="design evaluation (default: processes on >1 core)"
-    )
-    add_options(p, "workers")
-    p.add_argument("--no-paper", action="store_true", help="skip the paper study the report compares with")
-    add_options(p, "cache_dir", "no_cache", "quiet")
-    p.set_defaults(func=_cmd_optimise)

@@ -18,20 +18,16 @@ from ..exceptions import HandDesignError, InvalidParameterError
 from ..hand_parameters import HandParameters
 from ..model import HandModel
 from ..params import parse_lengths
+from ..study.run import run_study
+from ..viz.draw import draw, frame_camera, open_viewer
+from ..viz.legend import color_scale, legend_html, legend_lines, with_legend
 from ..viz.pose import LIMIT_POSES
 from ..viz.scene import DesignScene, model_scene, paper_scene, parse_q
-from .chains import add_model_args, hand_from_args, source_from_args
-from .common import (
-    REFERENCE_FINGER,
-    REFERENCE_THUMB,
-    add_study_args,
-    cache_for,
-    check_output_file,
-    load_config,
-    parse_int,
-    sampling_from_args,
-    setup_logging,
-)
+from ..viz.server import MeshcatServer
+from .chains import hand_from_args, source_from_args
+from .commands import POINTS_RANGE
+from .common import cache_for, check_output_file, load_config, parse_int, sampling_from_args, setup_logging
+from .options import REFERENCE_FINGER, REFERENCE_THUMB
 
 if TYPE_CHECKING:
     from ..study.config import StudyConfig
@@ -39,9 +35,6 @@ if TYPE_CHECKING:
 
 #: Largest ``summary.json`` read by ``show --case`` (bytes); the paper study's is about 20 KiB.
 MAX_SUMMARY_BYTES = 2**26
-
-#: Bounds of ``--points``.
-POINTS_RANGE = (10, 1_000_000)
 
 
 def _summary_optimum(path: Path, case: str, hand: HandParameters) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
@@ -97,8 +90,6 @@ def _design_for_case(
         found = _summary_optimum(summary_path, case, config.hand)
         if found is not None:
             return found
-    from ..study.run import run_study
-
     setup_logging(args.quiet)
     result = run_study(config, cache=cache_for(args), quiet=args.quiet)
     opt = result.optima[case]
@@ -187,10 +178,6 @@ def _hangup_stops() -> Iterator[None]:
 
 def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
     """Draw the scenes into a loopback meshcat server; write --html, or serve until Ctrl-C (or SIGTERM, SIGHUP)."""
-    from ..viz.draw import draw, frame_camera, open_viewer
-    from ..viz.legend import color_scale, legend_html, legend_lines, with_legend
-    from ..viz.server import MeshcatServer
-
     color_by = args.color_by
     # None for colours by chain, or when no voxel set has orientation bins (a URDF's tips have no pad normal)
     scale = color_scale(scenes) if color_by == "reachability" else None
@@ -222,79 +209,3 @@ def _serve(args: argparse.Namespace, scenes: Sequence[DesignScene]) -> int:
             while server.process.poll() is None:
                 time.sleep(0.2)
     return 0
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add the ``show`` subcommand (``show --model`` included) to ``sub``."""
-    p = sub.add_parser(
-        "show",
-        help="show a design, or any hand model, in meshcat with its workspaces, overlap and opposable-overlap voxels",
-        description="Show a hand in meshcat (loopback only): the hand, each chain's workspace "
-        "(its voxels coloured by the orientation reachability index, or its fingertip positions), the "
-        "thumb-finger overlap voxels and, among them, those where the pads can oppose. Without --model, a design "
-        "of the paper hand (by default the reference design); with --model FILE, any URDF, Xacro template "
-        "(--arg NAME:=VALUE) or MJCF file, its chains picked and sampled as for evaluate-model.",
-    )
-    p.add_argument("--case", help="show the optimum of this weight case (from RESULTS/summary.json, else computed)")
-    p.add_argument("--thumb", nargs="+", metavar="A", default=list(REFERENCE_THUMB), help="thumb lengths")
-    p.add_argument("--finger", nargs="+", metavar="A", default=list(REFERENCE_FINGER), help="finger lengths")
-    p.add_argument("--compare-case", metavar="N", help="also show this case's optimum, offset beside it")
-    p.add_argument("--compare-thumb", nargs="+", metavar="A", help="also show a second design (thumb lengths)")
-    p.add_argument("--compare-finger", nargs="+", metavar="A", help="... and its finger lengths")
-    p.add_argument(
-        "--pose",
-        choices=("open", "zero", "grasp", "mid", "lower", "upper"),
-        help="named pose: open (the default), zero or grasp of the paper hand; mid, lower or upper from the joint "
-        "limits; with --model: mid (the default), zero (clipped into the limits), lower or upper",
-    )
-    p.add_argument(
-        "--q", action="append", metavar="CHAIN=DEG,...", help="joint values of one chain in degrees (repeatable)"
-    )
-    p.add_argument(
-        "--points",
-        default="20000",
-        metavar="N",
-        help=f"points per workspace cloud of fingertip positions (--color-by chain, or a workspace without "
-        f"orientation bins), {POINTS_RANGE[0]:,} to {POINTS_RANGE[1]:,} (default 20,000)",
-    )
-    p.add_argument("--thumb-step", metavar="DEG", help="paper hand: thumb joint step (default: config)")
-    p.add_argument("--finger-step", metavar="DEG", help="paper hand: finger joint step (default: config)")
-    p.add_argument(
-        "--color-by",
-        choices=("reachability", "chain"),
-        default="reachability",
-        help="reachability (the default): one point per workspace voxel, coloured (viridis) by the fraction of "
-        "pad-normal orientation bins reached there; chain: the fingertip positions in each chain's colour "
-        "(workspaces without orientation bins, such as a model's tips without --pad-normal, are always coloured "
-        "by chain)",
-    )
-    p.add_argument("--results", default="results", metavar="DIR", help="where reproduce wrote summary.json")
-    p.add_argument(
-        "--html", metavar="FILE", help="write the scene as a self-contained HTML file (- is stdout) and exit"
-    )
-    g = p.add_argument_group(
-        "any hand model (the options of evaluate-model; --voxel, --bins and --opposition apply to the paper hand "
-        "too, where they default to the config's)"
-    )
-    g.add_argument(
-        "--model", "--urdf", dest="model", metavar="FILE", help="show this URDF, Xacro template or MJCF file"
-    )
-    add_model_args(g, thumb_flag="--thumb-tip", length=False)  # type: ignore[arg-type]
-    g.add_argument(
-        "--joint",
-        action="append",
-        metavar="JOINT=VALUE",
-        help="draw this joint at VALUE (degrees; prismatic: model units)",
-    )
-    g.add_argument(
-        "--package-dir",
-        action="append",
-        metavar="DIR",
-        help="where to look for package://NAME meshes: a folder NAME or a folder holding it (repeatable); the "
-        "model's folder, its ancestors and their children are searched too",
-    )
-    add_study_args(p)
-    # --voxel, --bins and --opposition not given: the paper hand takes the config's, a model evaluate-model's.
-    shared = ("model", "step", "voxel", "bins", "opposition")
-    only = {a.dest: a.option_strings[0] for a in g._group_actions if a.dest not in shared}
-    p.set_defaults(func=_cmd_show, bins=None, opposition=None, model_only=only)

@@ -13,14 +13,14 @@ from pathlib import Path
 from .._io import atomic_write_text, new_output, output_lock, remove_temporary, staging
 from ..exceptions import InvalidParameterError
 from ..params import json_text
-from .common import add_options, add_study_args, cache_for, check_output_dir, load_config, setup_logging
+from ..study.outputs import remove_leftovers, write_figures, write_outputs
+from ..study.outputs.tables import check_table_format
+from ..study.resolution import resolution_study
+from ..study.run import run_study
+from .common import cache_for, check_output_dir, load_config, setup_logging
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from ..study.outputs import remove_leftovers, write_figures, write_outputs
-    from ..study.outputs.tables import check_table_format
-    from ..study.run import run_study
-
     config = load_config(args)  # every input is checked before anything is written
     if args.print_config:
         sys.stdout.write(config.to_toml())
@@ -51,8 +51,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_resolution(args: argparse.Namespace) -> int:
-    from ..study.resolution import resolution_study
-
     config = load_config(args)
     setup_logging(args.quiet)
     out = None if args.output is None else Path(args.output)
@@ -80,62 +78,3 @@ def _cmd_resolution(args: argparse.Namespace) -> int:
             cells = [f"{study.volume(chain, size, st):>10.5f}{m}" for st, m in zip(steps, marks)]
             print(f"{chain:<7}{size:>7g}" + "".join(cells))
     return 0
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add the ``reproduce`` and ``resolution`` subcommands to ``sub``."""
-    p = sub.add_parser(
-        "reproduce",
-        help="run the paper study (or a configured one) end to end",
-        description="Run the study: evaluate both design sets, normalise, search every weight case, "
-        "and write tables, URDFs of the optima and a report.",
-    )
-    p.add_argument("-o", "--output", default="results", metavar="DIR", help="output directory (default: results)")
-    add_study_args(p)
-    add_options(p, "print_config")
-    p.add_argument(
-        "--weights",
-        nargs="+",
-        action="append",
-        metavar="C",
-        help="add a weight case C1 C2 C3 [C4] (repeatable; named by the next free case number; "
-        "C4 weights the opposable overlap z2p, default 0)",
-    )
-    p.add_argument(
-        "--overlap-term",
-        choices=("z2o", "z2p"),
-        help="the overlap term of z2: z2o (the paper's overlap; default) or z2p (the opposable overlap, "
-        "where the thumb and finger pads can face each other, replaces it); overrides [search] overlap_term",
-    )
-    p.add_argument(
-        "--executor",
-        choices=("serial", "processes", "dask"),
-        help="design sweep executor (default: processes on more than one core)",
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="tcp://HOST:PORT",
-        help="with --executor dask: a running dask.distributed scheduler (default: start a LocalCluster)",
-    )
-    add_options(
-        p, "workers", workers={"help": "worker processes (default: all cores; at most 4 per core and 1 per design)"}
-    )
-    p.add_argument("--resolution", action="store_true", help="also run the resolution study")
-    p.add_argument(
-        "--table-format",
-        choices=("csv", "parquet"),
-        default="csv",
-        help="designs and pairs tables as csv (default) or parquet (needs pyarrow: pip install 'hand_design[parquet]')",
-    )
-    p.set_defaults(func=_cmd_reproduce)
-
-    p = sub.add_parser(
-        "resolution",
-        help="the resolution and voxel study of the reference design",
-        description="Tabulate the workspace volume of the thumb and the index finger by voxel size and "
-        "joint step, and mark the chosen step of each voxel size.",
-    )
-    p.add_argument("-o", "--output", metavar="DIR", help="also write resolution.json here")
-    add_study_args(p)
-    add_options(p, "json")
-    p.set_defaults(func=_cmd_resolution)

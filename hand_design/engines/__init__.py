@@ -17,6 +17,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..chain import Chain
+from ..choices import ENGINES
 from ..exceptions import InvalidParameterError, ModelError, UnknownNameError
 from ..kinematics import ChainKinematics, jacobian_rank
 from ..typed import PinModel
@@ -24,9 +25,6 @@ from ..voxel_accumulator import VoxelAccumulator
 from . import compiled, reference
 from . import numpy as numpy_engine
 from .base import EngineGrids, EngineOptions, EngineResult
-
-#: Evaluation engines.
-ENGINES: tuple[str, ...] = ("compiled", "numpy", "reference")
 
 log = logging.getLogger("hand_design")
 

@@ -1,0 +1,8 @@
+"""The values some settings choose from, in a module light to import (the CLI's parsers read them)."""
+
+from __future__ import annotations
+
+#: Evaluation engines (:mod:`hand_design.engines`).
+ENGINES: tuple[str, ...] = ("compiled", "numpy", "reference")
+#: What a configuration must not collide with to count (:mod:`hand_design.collisions`).
+COLLISIONS: tuple[str, ...] = ("none", "palm", "self")
