@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import contextlib
-import io
 import logging
 import os
 import re
 import sys
-import warnings
+import xml.etree.ElementTree as ET
 from collections.abc import Callable, Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -178,27 +177,94 @@ def cached_urdf(
     return text
 
 
-def validate_urdf(text: str) -> None:
-    """Raise ModelError unless yourdfpy and Pinocchio accept the URDF ``text`` (with urdfdom's stderr, one line)."""
-    import pinocchio as pin
-    import yourdfpy
+#: URDF joint types.
+JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+#: Numeric attributes under a ``<joint>``, ``<link>`` or ``<material>``: (path, attributes, how many numbers (0: 1
+#: or 3), required).
+_NUMBERS = {
+    "joint": (
+        (".//origin", "xyz rpy", 3, False), ("axis", "xyz", 3, False),
+        ("limit", "lower upper effort velocity", 1, False), ("mimic", "multiplier offset", 1, False),
+        ("calibration", "rising falling", 1, False),
+        ("safety_controller", "soft_lower_limit soft_upper_limit k_position k_velocity", 1, False),
+    ),
+    "link": (
+        (".//origin", "xyz rpy", 3, False), ("inertial/mass", "value", 1, False),
+        ("inertial/inertia", "ixx ixy ixz iyy iyz izz", 1, False), ("*/geometry/box", "size", 3, True),
+        ("*/geometry/cylinder", "radius length", 1, True), ("*/geometry/sphere", "radius", 1, True),
+        ("*/geometry/mesh", "scale", 0, False), (".//color", "rgba", 4, False),
+    ),
+    "material": (("color", "rgba", 4, False),),
+}  # fmt: skip
 
-    body = re.sub(r"^\s*<\?xml[^>]*\?>", "", text, count=1)  # lxml refuses declarations in str input
-    log = logging.getLogger("yourdfpy")
-    level = log.level
-    log.setLevel(logging.CRITICAL)
+
+def _numbers(text: str, count: int) -> bool:
+    parts = text.replace(",", " ").split()
     try:
-        with warnings.catch_warnings():  # numpy's, on non-finite angles that urdfdom refuses below
-            warnings.simplefilter("ignore")
-            robot = yourdfpy.URDF.load(io.StringIO(body), load_meshes=False, build_scene_graph=False)
-            ok = robot.validate()
-    except Exception as exc:
-        raise ModelError(f"yourdfpy cannot load the URDF: {one_line(exc)}") from exc
-    finally:
-        log.setLevel(level)
-    if not ok:
-        errors = "; ".join(one_line(e) for e in getattr(robot, "_errors", [])) or "no details"
-        raise ModelError(f"yourdfpy reports the URDF as invalid: {errors}")
+        [float(x) for x in parts]
+    except ValueError:
+        return False
+    return len(parts) in ((1, 3) if count == 0 else (count,))
+
+
+def _joint_problems(joint: ET.Element, name: str | None) -> list[str]:
+    kind = joint.get("type")
+    problems = [] if kind in JOINT_TYPES else [f"joint {name!r} has type {kind!r}, not one of {list(JOINT_TYPES)}"]
+    for end in ("parent", "child"):
+        if not any(e.get("link") for e in joint.findall(end)):
+            problems.append(f"The <{end}> of joint {name!r} is missing.")
+    limit, bounded = joint.find("limit"), kind in ("revolute", "prismatic")
+    if limit is None:
+        return problems + ([f"The <limit> of the {kind} joint {name!r} is missing."] if bounded else [])
+    needed = ("lower", "upper", "effort", "velocity") if bounded else ("effort", "velocity")
+    missing = [a for a in needed if limit.get(a) is None]
+    return problems + [f"Tag <limit> of joint {name!r} is missing attribute {a!r}." for a in missing]
+
+
+def urdf_problems(robot: ET.Element) -> list[str]:
+    """What makes a URDF ``<robot>`` invalid, by yourdfpy's checks but without yourdfpy (whose meshes need trimesh).
+
+    Names of the robot, links and joints; joint types, parents, children and limits; geometry shapes; numbers.
+    """
+    problems = [] if robot.get("name") else ["The <robot> tag misses a 'name' attribute."]
+    for top in robot:
+        name = top.get("name")
+        if top.tag in ("link", "joint") and not name:
+            problems.append(f"The <{top.tag}> tag misses a 'name' attribute.")
+        if top.tag == "joint":
+            problems += _joint_problems(top, name)
+        for part in top.findall("visual") + top.findall("collision") if top.tag == "link" else []:
+            geometry = part.find("geometry")
+            shape = [] if geometry is None else [e.tag for e in geometry][:1]
+            if shape not in (["box"], ["cylinder"], ["sphere"], ["mesh"]):
+                problems.append(
+                    f"a <{part.tag}> of link {name!r} needs a <geometry> of <box>, <cylinder>, <sphere> or <mesh>"
+                    + (f", not <{shape[0]}>" if shape else "")
+                )
+        for path, attributes, count, required in _NUMBERS.get(top.tag, ()):
+            for e in top.iterfind(path):
+                for a in attributes.split():
+                    text = e.get(a)
+                    if (text is None and required) or not (text is None or _numbers(text, count)):
+                        what = {0: "1 or 3 numbers", 1: "a number"}.get(count, f"{count} numbers")
+                        problems.append(f"{top.tag} {name!r}: <{e.tag} {a}={text!r}> must be {what}")
+    return problems
+
+
+def validate_urdf(text: str) -> None:
+    """Raise ModelError unless the URDF ``text`` passes :func:`urdf_problems` and Pinocchio builds it.
+
+    Pinocchio's refusals come with urdfdom's stderr, in one line.
+    """
+    import pinocchio as pin
+
+    try:
+        robot = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ModelError(f"the URDF is not well-formed XML: {exc}") from None
+    problems = urdf_problems(robot) if robot.tag == "robot" else [f"its root element is <{robot.tag}>, not <robot>"]
+    if problems:
+        raise ModelError(f"the URDF is invalid: {'; '.join(problems)}")
     error, console = capture_stderr(lambda: pin.buildModelFromXML(text))
     if error is not None:
         details = [

@@ -404,13 +404,13 @@ def test_tip_without_actuated_joint():
             "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='hinge'>"
             "<parent link='a'/><child link='b'/></joint></robot>",
             ModelError,
-            "yourdfpy reports the URDF as invalid",
+            "the URDF is invalid: joint 'j' has type 'hinge'",
         ),
         (
             "<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"
             "<parent link='a'/><child link='b'/><axis xyz='0 0 1'/></joint></robot>",
             ModelError,
-            r"yourdfpy reports the URDF as invalid: .*<limit>",
+            r"the URDF is invalid: .*<limit>",
         ),
         (
             "<robot name='x'><link name='a'/><joint name='j' type='fixed'>"
@@ -422,7 +422,7 @@ def test_tip_without_actuated_joint():
     ids=["unclosed", "not-xml", "not-robot", "bad-joint-type", "revolute-without-limits", "unknown-child-link"],
 )
 def test_malformed_urdf(text, error, needle, capfd):
-    """Text that is not XML, not a robot, or refused by yourdfpy/Pinocchio: one-line ModelError.
+    """Text that is not XML, not a robot, or refused by the URDF checks or Pinocchio: one-line ModelError.
 
     urdfdom's console errors are folded into the message, not left on stderr.
     """

@@ -105,7 +105,7 @@ def load_urdf(
 
     Raises:
         ModelError: The file cannot be read; the text is not XML or not a ``<robot>``; a mimic multiplier or
-            offset is not a number, or mimics form a cycle; yourdfpy or Pinocchio refuses the URDF.
+            offset is not a number, or mimics form a cycle; :func:`~hand_design.urdf.validate_urdf` refuses the URDF.
 
     """
     import pinocchio as pin
