@@ -11,8 +11,6 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import psutil
-
 from .chain import Chain, PathJoint
 from .exceptions import GridTooLargeError, InvalidParameterError
 
@@ -54,8 +52,18 @@ def _read_env(name: str) -> int | None:
     return int(value)
 
 
+def _ram() -> int:
+    """The machine's RAM in bytes: what psutil reads on POSIX, without importing it (0.05-0.1 s)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):  # pragma: no cover - not POSIX
+        import psutil
+
+        return int(psutil.virtual_memory().total)
+
+
 def _default_budget() -> tuple[int, str]:
-    ram = int(psutil.virtual_memory().total)
+    ram = _ram()
     try:  # the address-space limit (RLIMIT_AS, as ulimit -v sets it)
         import resource
 

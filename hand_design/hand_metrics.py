@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .chain import Chain
-from .engines import default_engine
+from .engines import choose_engine
 from .exceptions import InvalidParameterError
 from .grid import JointGrid
 from .hand_result import DIMENSION_NAMES, HandMetrics
@@ -84,7 +84,8 @@ def evaluate_chains(hand: HandModel, chains: Mapping[str, Chain], sampling: Samp
     both = {t: chain_grids(c, sampling) for t, c in chains.items()}
     reach = {t: chain_reach(hand.model, c) for t, c in chains.items()}
     voxel, voxel_source = voxel_edge(reach, sampling)
-    engine = default_engine() if sampling.engine is None else sampling.engine
+    size = sum(g.size for g, _ in both.values())
+    engine = choose_engine(sampling.engine, size, collisions=sampling.collisions != "none")
     at = replace(sampling, voxel_size=voxel, engine=engine)
     metrics = {t: evaluate_chain(hand, c, at, grid=both[t][0], sensitivity_grid=both[t][1]) for t, c in chains.items()}
     grids = {t: g for t, (g, _) in both.items()}

@@ -11,7 +11,7 @@ import numpy as np
 
 from .chain import Chain
 from .collisions import chain_collisions
-from .engines import EngineGrids, EngineOptions, check_engine, default_engine, evaluate
+from .engines import EngineGrids, EngineOptions, check_engine, choose_engine, default_engine, evaluate
 from .engines.compiled import fill_voxels
 from .engines.reference import iter_kinematics
 from .exceptions import InvalidParameterError
@@ -156,7 +156,7 @@ def evaluate_chain(
         or _differ_in_first_joint_only(c, sens_grid, w_grid, invariance),
     )
     bins = bins_for(sampling.bins) if sampling.bins else None
-    engine = default_engine() if sampling.engine is None else sampling.engine
+    engine = choose_engine(sampling.engine, grid.size, collisions=mode != "none")
     options = EngineOptions(sampling.voxel_size, sampling.eps, rank, budget, bins, tested)
     w, s, voxels, r, kept, free = evaluate(engine, hand.model, c, grids, options)
     if free is None and sampling.collisions != "none":

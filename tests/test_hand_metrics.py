@@ -620,7 +620,8 @@ def test_cli_json_structure_and_degree_ranges(capsys):
     assert out["terms"]["z2o"] == pytest.approx(0.5 * (tips["f2_tip"]["overlap"] + tips["f3_tip"]["overlap"]))
     assert out["terms"]["finger_terms"] == "mean"
     assert out["thumb"] == "f1_tip" and out["joint_step_deg"] == 15.0 and out["voxel_size"] == 0.01
-    assert out["voxel_size_source"] == "given" and out["base"] == "universe" and out["engine"] == "compiled"
+    # no engine named: a grid this small (under NUMPY_BELOW configurations) runs on numpy
+    assert out["voxel_size_source"] == "given" and out["base"] == "universe" and out["engine"] == "numpy"
     assert captured.err.splitlines() == [f"warning: {w}" for w in out["warnings"]]
     assert list(out["tips"]) == [*TIPS[1:], TIPS[0]]  # the fingers, then the thumb
     # per tip, now also held joints, rank, measure, reach and normalised metrics
@@ -658,7 +659,7 @@ def test_cli_table(capsys):
     length = float(np.mean([np.linalg.norm(f1_tip(HALF / 2, HALF / 2)), np.linalg.norm(f3_tip(0.0, 0.0, HALF / 2))]))
     assert out.startswith(
         f"joint step 10 deg, voxel size 0.005 (largest reach 0.2 / 40), L = {length:.6g} "
-        "(mean base-to-tip distance at mid-range), engine compiled, thumb f1_tip\n"
+        "(mean base-to-tip distance at mid-range), engine numpy, thumb f1_tip\n"  # a small grid: numpy
     )
     # each tip's line now also names its manipulability measure
     assert "f3_tip (sqrt(det(J J^T))): wrist [-30, 30] deg x7, f3_j1 [-30, 30] deg x7, f3_j2 [0, 90] deg x10" in out

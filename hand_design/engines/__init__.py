@@ -5,6 +5,10 @@ in chunks) and ``reference`` (Pinocchio per configuration) give identical voxel 
 1e-12 relative (docs/method.md, "Interpretations and their parameters"); a chain with tendon bands is
 evaluated on the configurations inside them, by the reference engine's loop (batched). Without numba the default is
 ``numpy``, after one warning line, and asking for ``compiled`` is an error.
+
+When no engine is named, an evaluation smaller than :data:`NUMPY_BELOW` configurations runs on ``numpy``
+(:func:`choose_engine`): the compiled engine's first use in a process imports numba and loads its cached kernels,
+which costs more than the numpy engine needs for such a grid.
 """
 
 from __future__ import annotations
@@ -60,6 +64,21 @@ def default_engine() -> str:
         return "compiled"
     _fallback_warning()
     return "numpy"
+
+
+#: Configurations (the position grids of an evaluation's chains, summed) below which an evaluation that names no
+#: engine runs on ``numpy``; measured end to end in fresh processes by ``benchmarks/bench_startup.py --crossover``.
+NUMPY_BELOW = 1_000_000
+
+
+def choose_engine(engine: str | None, configurations: int, *, collisions: bool = False) -> str:
+    """``engine`` if named, else ``numpy`` below :data:`NUMPY_BELOW` configurations, else :func:`default_engine`.
+
+    An evaluation that tests collisions keeps the default: the numpy engine tests them with the reference loop.
+    """
+    if engine is not None:
+        return engine
+    return "numpy" if configurations < NUMPY_BELOW and not collisions else default_engine()
 
 
 def check_engine(engine: str) -> str:
