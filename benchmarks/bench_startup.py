@@ -1,7 +1,8 @@
 """Benchmark start-up: whole ``hand-design`` processes against ``python -c "import pinocchio, numpy"``.
 
-Each entry point runs as a fresh process; the figure is the median wall time of ``--repeats`` runs (default 5),
-interleaved with the baseline's runs so that load from other processes hits each alike:
+Each entry point runs as a fresh process, outside any checkout, with its bytecode cached (``PYTHONPYCACHEPREFIX``,
+after one untimed run) as an installed package has it; the figure is the median wall time of ``--repeats`` runs
+(default 5), interleaved with the baseline's runs so that load from other processes hits each alike:
 
 - ``hand-design --help``;
 - ``hand-design evaluate`` at the paper's defaults (thumb step 5°, finger step 3°, voxel 0.05);
@@ -22,8 +23,10 @@ thumb (5 joints, 64 orientation bins) at several steps, evaluated by ``evaluate_
 from __future__ import annotations
 
 import argparse
+import atexit
 import itertools
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -45,12 +48,19 @@ CHAIN_RUN = (
 )
 
 
+#: Bytecode of every run goes here (as an installed package has its own), not into the checkouts.
+PYCACHE = tempfile.mkdtemp(prefix="bench_startup_pycache_")
+atexit.register(shutil.rmtree, PYCACHE, ignore_errors=True)
+
+
 def _wall(cmd: Sequence[str], pythonpath: str | None) -> tuple[float, str]:
-    env = dict(os.environ)
+    """Wall time and stdout of ``cmd``, run outside any checkout (``PYTHONPATH`` alone picks the package)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONDONTWRITEBYTECODE")}
+    env["PYTHONPYCACHEPREFIX"] = PYCACHE
     if pythonpath is not None:
         env["PYTHONPATH"] = pythonpath
     t0 = time.perf_counter()
-    res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT, check=False)
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tempfile.gettempdir(), check=False)
     elapsed = time.perf_counter() - t0
     if res.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({res.returncode}): {res.stderr.strip()[-500:]}")
@@ -59,6 +69,8 @@ def _wall(cmd: Sequence[str], pythonpath: str | None) -> tuple[float, str]:
 
 def _medians(rows: dict[str, tuple[list[str], str | None]], repeats: int) -> dict[str, float]:
     times: dict[str, list[float]] = {name: [] for name in rows}
+    for cmd, path in rows.values():  # untimed: writes the bytecode
+        _wall(cmd, path)
     for _ in range(repeats):
         for name, (cmd, path) in rows.items():
             times[name].append(_wall(cmd, path)[0])
@@ -102,7 +114,7 @@ def crossover(repeats: int) -> None:
     rows = []
     for step in CROSSOVER_STEPS:
         t: dict[str, list[float]] = {"numpy": [], "compiled": []}
-        size = ""
+        size = _wall([sys.executable, "-c", CHAIN_RUN, str(step), "numpy"], str(ROOT))[1]  # untimed: the bytecode
         for _ in range(repeats):
             for engine in t:
                 elapsed, size = _wall([sys.executable, "-c", CHAIN_RUN, str(step), engine], str(ROOT))

@@ -25,47 +25,21 @@ __version__ = "0.1.0"
 
 #: The module of each public name, imported when the name is first read.
 _HOMES = {
-    "Chain": "chain",
-    "ChainMetrics": "metrics",
-    "DesignRule": "params",
-    "DesignSpace": "design_sets",
-    "FingerLayout": "params",
-    "HandDesignError": "exceptions",
-    "HandModel": "model",
-    "HandParameters": "hand_parameters",
-    "JointRange": "params",
-    "Mount": "params",
-    "OrientationBins": "orientation",
-    "enumerate_designs": "design_sets",
-    "evaluate_chain": "metrics",
-    "evaluate_pair": "pair_terms",
-    "generate_urdf": "urdf",
-    "paper_design_set": "design_sets",
-    "paper_normalisation_set": "design_sets",
-    "validate_urdf": "urdf",
-}
+    name: module
+    for module, names in {
+        "chain": "Chain", "design_sets": "DesignSpace enumerate_designs paper_design_set paper_normalisation_set",
+        "exceptions": "HandDesignError", "hand_parameters": "HandParameters", "metrics": "ChainMetrics evaluate_chain",
+        "model": "HandModel", "orientation": "OrientationBins", "pair_terms": "evaluate_pair",
+        "params": "DesignRule FingerLayout JointRange Mount", "urdf": "generate_urdf validate_urdf",
+    }.items()
+    for name in names.split()
+}  # fmt: skip
 
 __all__ = [
-    "Chain",
-    "ChainMetrics",
-    "DesignRule",
-    "DesignSpace",
-    "FingerLayout",
-    "HandDesignError",
-    "HandModel",
-    "HandParameters",
-    "JointRange",
-    "Mount",
-    "OrientationBins",
-    "__version__",
-    "enumerate_designs",
-    "evaluate_chain",
-    "evaluate_pair",
-    "generate_urdf",
-    "paper_design_set",
-    "paper_normalisation_set",
-    "validate_urdf",
-]
+    "Chain", "ChainMetrics", "DesignRule", "DesignSpace", "FingerLayout", "HandDesignError", "HandModel",
+    "HandParameters", "JointRange", "Mount", "OrientationBins", "__version__", "enumerate_designs", "evaluate_chain",
+    "evaluate_pair", "generate_urdf", "paper_design_set", "paper_normalisation_set", "validate_urdf",
+]  # fmt: skip
 
 
 def __getattr__(name: str) -> Any:

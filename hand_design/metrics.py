@@ -155,7 +155,8 @@ def evaluate_chain(
         sensitivity_on_manipulability=sens_grid is grid
         or _differ_in_first_joint_only(c, sens_grid, w_grid, invariance),
     )
-    bins = bins_for(sampling.bins) if sampling.bins else None
+    padded = c.pad_normal is not None or c.pad_normal_tip is not None  # the bins are built (0.1 s) only if used
+    bins = bins_for(sampling.bins) if sampling.bins and padded else None
     engine = choose_engine(sampling.engine, grid.size, collisions=mode != "none")
     options = EngineOptions(sampling.voxel_size, sampling.eps, rank, budget, bins, tested)
     w, s, voxels, r, kept, free = evaluate(engine, hand.model, c, grids, options)

@@ -54,7 +54,10 @@ def positive_int(text: str) -> int:
 
 
 #: Help of ``--engine``.
-ENGINE_HELP = "compiled (default; numpy when numba is missing), numpy or reference (Pinocchio per configuration; slow)"
+ENGINE_HELP = (
+    "compiled, numpy or reference (Pinocchio per configuration; slow); default: numpy below 1,000,000 "
+    "configurations, else compiled (numpy when numba is missing)"
+)
 #: Options several commands share, declared once: ``{name: (flags, add_argument keywords)}``.
 OPTIONS: dict[str, tuple[tuple[str, ...], dict[str, Any]]] = {
     "quiet": (("--quiet",), {"action": "store_true", "help": "no progress bars or log lines"}),
