@@ -202,7 +202,7 @@ from hand_design.engines import default_engine
 from hand_design.sampling import Sampling
 from hand_design.metrics import evaluate_chain
 hand = HandModel.from_parameters(HandParameters())
-s = Sampling.paper(thumb_step=math.radians(15), finger_step=math.radians(15))
+s = Sampling.paper(thumb_step=math.radians(15), finger_step=math.radians(15), engine=ENGINE)
 a = evaluate_chain(hand, "index", s)
 b = evaluate_chain(hand, "thumb", s)
 n = evaluate_chain(hand, "index", replace(s, engine="numpy"))
@@ -211,7 +211,7 @@ print(default_engine(), a.voxels == n.voxels, a.manipulability == n.manipulabili
 
 
 def test_missing_numba_falls_back_to_numpy_with_one_warning_line():
-    res = _run_python(_FALLBACK.format(block="sys.modules['numba'] = None  # as if not installed"))
+    res = _run_python(_FALLBACK.format(block="sys.modules['numba'] = None  # as if not installed\nENGINE = None"))
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == ["numpy", "True", "True", "True"]
     lines = res.stderr.strip().splitlines()
@@ -222,7 +222,8 @@ def test_broken_numba_falls_back_at_first_use_with_one_warning_line(tmp_path):
     """numba is found but its import fails (a broken llvmlite): the compiled engine runs the numpy one."""
     (tmp_path / "numba").mkdir()
     (tmp_path / "numba" / "__init__.py").write_text("raise OSError('libllvmlite.so: cannot open shared object')\n")
-    res = _run_python(_FALLBACK.format(block=""), pythonpath=str(tmp_path))
+    # named: grids this small would run on numpy without touching numba (engines.NUMPY_BELOW)
+    res = _run_python(_FALLBACK.format(block="ENGINE = 'compiled'"), pythonpath=str(tmp_path))
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == ["compiled", "True", "True", "True"]
     lines = res.stderr.strip().splitlines()
