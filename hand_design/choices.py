@@ -6,3 +6,6 @@ from __future__ import annotations
 ENGINES: tuple[str, ...] = ("compiled", "numpy", "reference")
 #: What a configuration must not collide with to count (:mod:`hand_design.collisions`).
 COLLISIONS: tuple[str, ...] = ("none", "palm", "self")
+#: Configurations (the position grids of an evaluation's chains, summed) below which an evaluation that names no
+#: engine runs on ``numpy`` (:func:`hand_design.engines.choose_engine`; ``benchmarks/bench_startup.py --crossover``).
+NUMPY_BELOW = 1_000_000

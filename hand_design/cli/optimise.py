@@ -11,10 +11,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from .._io import new_output, output_lock
-from ..study.optimise import check_search, run_optimise
+from ..study import optimise, run  # their functions looked up when called (tests replace them)
 from ..study.optimise_config import OptimiseConfig
 from ..study.outputs.optimise import write_optimise_outputs
-from ..study.run import run_study
 from ..study.weight_cases import WeightCase
 from .common import cache_for, check_output_dir, setup_logging
 
@@ -74,17 +73,18 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
         return 0
     setup_logging(args.quiet)
     out = Path(args.output)
-    check_search(config, args.executor)  # a search that cannot run is an error before the output folder is made
+    optimise.check_search(config, args.executor)  # a search that cannot run: an error before the folder is made
     t0 = time.perf_counter()
     with new_output(out):  # a run refused (HandDesignError) leaves no folder it made: no lock, no cache entry
         cache = cache_for(args)
         check_output_dir(out, "figures")
         with output_lock(out):
-            result = run_optimise(config, cache=cache, executor=args.executor, workers=args.workers, quiet=args.quiet)
+            where = {"executor": args.executor, "workers": args.workers}
+            result = optimise.run_optimise(config, cache=cache, **where, quiet=args.quiet)
             paper = None
             if not args.no_paper and config.source is None:  # a template's space has no paper optimum to compare
                 study = replace(config.study, cases=(WeightCase("optimise", *config.objective.weights),))
-                paper = run_study(study, cache=cache, executor=args.executor, workers=args.workers, quiet=True)
+                paper = run.run_study(study, cache=cache, executor=args.executor, workers=args.workers, quiet=True)
             written = write_optimise_outputs(result, out, paper)
     if not args.quiet:
         numbers = (result.best.objective, result.search_evaluations, result.stats.computed, result.stats.cached)

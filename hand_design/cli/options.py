@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING, Any
 
-from ..choices import COLLISIONS
+from ..choices import COLLISIONS, NUMPY_BELOW
 
 if TYPE_CHECKING:
     from ..exceptions import HandDesignError
@@ -55,7 +55,7 @@ def positive_int(text: str) -> int:
 
 #: Help of ``--engine``.
 ENGINE_HELP = (
-    "compiled, numpy or reference (Pinocchio per configuration; slow); default: numpy below 1,000,000 "
+    f"compiled, numpy or reference (Pinocchio per configuration; slow); default: numpy below {NUMPY_BELOW:,} "
     "configurations, else compiled (numpy when numba is missing)"
 )
 #: Options several commands share, declared once: ``{name: (flags, add_argument keywords)}``.

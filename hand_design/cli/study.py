@@ -13,10 +13,10 @@ from pathlib import Path
 from .._io import atomic_write_text, new_output, output_lock, remove_temporary, staging
 from ..exceptions import InvalidParameterError
 from ..params import json_text
+from ..study import run  # run.run_study looked up when called (tests replace it)
 from ..study.outputs import remove_leftovers, write_figures, write_outputs
 from ..study.outputs.tables import check_table_format
 from ..study.resolution import resolution_study
-from ..study.run import run_study
 from .common import cache_for, check_output_dir, load_config, setup_logging
 
 
@@ -39,7 +39,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         with output_lock(out):  # a second run on this folder is an error until this one ends
             remove_leftovers(out)
             where = {"executor": args.executor, "workers": args.workers, "scheduler": args.scheduler}
-            result = run_study(config, cache=cache, **where, quiet=args.quiet, with_resolution=args.resolution)
+            result = run.run_study(config, cache=cache, **where, quiet=args.quiet, with_resolution=args.resolution)
             with staging((out, out / "figures", out / "urdf")):  # every file appears at once, at the end
                 figures = write_figures(result, out / "figures")
                 written = write_outputs(result, out, figures=figures, cache=cache, table_format=args.table_format)

@@ -21,7 +21,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..chain import Chain
-from ..choices import ENGINES
+from ..choices import ENGINES, NUMPY_BELOW
 from ..exceptions import InvalidParameterError, ModelError, UnknownNameError
 from ..kinematics import ChainKinematics, jacobian_rank
 from ..typed import PinModel
@@ -64,11 +64,6 @@ def default_engine() -> str:
         return "compiled"
     _fallback_warning()
     return "numpy"
-
-
-#: Configurations (the position grids of an evaluation's chains, summed) below which an evaluation that names no
-#: engine runs on ``numpy``; measured end to end in fresh processes by ``benchmarks/bench_startup.py --crossover``.
-NUMPY_BELOW = 1_000_000
 
 
 def choose_engine(engine: str | None, configurations: int, *, collisions: bool = False) -> str:
