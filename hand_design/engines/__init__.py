@@ -5,6 +5,10 @@ in chunks) and ``reference`` (Pinocchio per configuration) give identical voxel 
 1e-12 relative (docs/method.md, "Interpretations and their parameters"); a chain with tendon bands is
 evaluated on the configurations inside them, by the reference engine's loop (batched). Without numba the default is
 ``numpy``, after one warning line, and asking for ``compiled`` is an error.
+
+When no engine is named, an evaluation smaller than :data:`NUMPY_BELOW` configurations runs on ``numpy``
+(:func:`choose_engine`): the compiled engine's first use in a process imports numba and loads its cached kernels,
+which costs more than the numpy engine needs for such a grid.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..chain import Chain
+from ..choices import ENGINES, NUMPY_BELOW
 from ..exceptions import InvalidParameterError, ModelError, UnknownNameError
 from ..kinematics import ChainKinematics, jacobian_rank
 from ..typed import PinModel
@@ -24,9 +29,6 @@ from ..voxel_accumulator import VoxelAccumulator
 from . import compiled, reference
 from . import numpy as numpy_engine
 from .base import EngineGrids, EngineOptions, EngineResult
-
-#: Evaluation engines.
-ENGINES: tuple[str, ...] = ("compiled", "numpy", "reference")
 
 log = logging.getLogger("hand_design")
 
@@ -62,6 +64,16 @@ def default_engine() -> str:
         return "compiled"
     _fallback_warning()
     return "numpy"
+
+
+def choose_engine(engine: str | None, configurations: int, *, collisions: bool = False) -> str:
+    """``engine`` if named, else ``numpy`` below :data:`NUMPY_BELOW` configurations, else :func:`default_engine`.
+
+    An evaluation that tests collisions keeps the default: the numpy engine tests them with the reference loop.
+    """
+    if engine is not None:
+        return engine
+    return "numpy" if configurations < NUMPY_BELOW and not collisions else default_engine()
 
 
 def check_engine(engine: str) -> str:
