@@ -209,3 +209,29 @@ def test_log_lines_go_to_the_stderr_of_each_call():
     finally:
         sys.stderr = old
     assert second.getvalue() == "hand-design: two\n"
+
+
+def test_a_warning_is_stated_once_per_kind_and_subject_also_from_workers(capsys):
+    """A sweep repeats a chain's warning for every design: the CLI writes it once per chain (issue 22's noise)."""
+    import logging
+
+    from hand_design.cli.common import setup_logging
+
+    setup_logging(True)
+    log = logging.getLogger("hand_design.chain_builder")
+    for value in (0.1, 0.2, 0.3):
+        log.warning("chain %r: ambiguous (mean cos %.2f)", "f1", value)
+    log.warning("chain %r: ambiguous (mean cos %.2f)", "f2", 0.4)
+    log.warning("another kind of warning about %s", "f1")
+    worker = log.makeRecord(log.name, logging.WARNING, "x", 1, "chain 'f2': ambiguous (mean cos 0.50)", None, None)
+    worker.subject = ("chain %r: ambiguous (mean cos %.2f)", "f2")  # as a worker sends it (executors._pool_worker)
+    log.handle(worker)
+    log.info("progress is not a warning")  # quiet: not written
+    assert capsys.readouterr().err.splitlines() == [
+        "hand-design: chain 'f1': ambiguous (mean cos 0.10)",
+        "hand-design: chain 'f2': ambiguous (mean cos 0.40)",
+        "hand-design: another kind of warning about f1",
+    ]
+    setup_logging(True)  # the next command states its warnings anew
+    log.warning("chain %r: ambiguous (mean cos %.2f)", "f1", 0.6)
+    assert capsys.readouterr().err == "hand-design: chain 'f1': ambiguous (mean cos 0.60)\n"

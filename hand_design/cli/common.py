@@ -65,7 +65,25 @@ def parse_int(text: str, what: str, lower: int, upper: int) -> int:
 
 
 class _StderrHandler(logging.StreamHandler):  # type: ignore[type-arg]
-    """Writes to the ``sys.stderr`` of the moment: each command's own, not the stream of an earlier call."""
+    """Writes to the ``sys.stderr`` of the moment: each command's own, not the stream of an earlier call.
+
+    A warning is written once per kind and subject (its message template and first argument, e.g. a chain name):
+    a sweep over 105 designs of one template states each chain's warning once, not for every design.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.seen: set[tuple[object, object]] = set()
+
+    def filter(self, record: logging.LogRecord) -> bool:  # type: ignore[override]
+        """Whether ``record`` is written: progress always, a warning the first time its kind and subject appear."""
+        if record.levelno >= logging.WARNING:
+            first = record.args[0] if isinstance(record.args, tuple) and record.args else None
+            key = getattr(record, "subject", None) or (str(record.msg), str(first))  # subject: from a worker
+            if key in self.seen:
+                return False
+            self.seen.add(key)
+        return super().filter(record)
 
     @property  # type: ignore[override]
     def stream(self) -> TextIO:
@@ -83,6 +101,9 @@ def setup_logging(quiet: bool) -> None:
         handler = _StderrHandler()
         handler.setFormatter(logging.Formatter(f"{PROG}: %(message)s"))
         logger.addHandler(handler)
+    for h in logger.handlers:
+        if isinstance(h, _StderrHandler):
+            h.seen.clear()  # each command states its warnings anew
     logger.setLevel(logging.WARNING if quiet else logging.INFO)
     logger.propagate = False
 

@@ -159,6 +159,11 @@ def _pool_worker(conn: Connection, parent: int) -> None:  # pragma: no cover - r
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     mp.set_start_method("spawn", force=True)
+    records: list[logging.LogRecord] = []  # the package's log lines of a job go back with its result
+    collect = logging.Handler(logging.WARNING)
+    collect.emit = records.append  # type: ignore[method-assign,assignment]
+    logging.getLogger("hand_design").addHandler(collect)
+    logging.getLogger("hand_design").propagate = False
     threading.Thread(target=_exit_with, args=(parent,), name="hand-design-parent-watch", daemon=True).start()
     conn.send(None)  # started
     while True:
@@ -169,16 +174,25 @@ def _pool_worker(conn: Connection, parent: int) -> None:  # pragma: no cover - r
         if item is None:
             return
         i, job, urdf_dir = item
+        records.clear()
         try:
-            reply: tuple[int, object, BaseException | None] = (i, evaluate_job(job, urdf_dir), None)
+            reply: tuple[int, object, BaseException | None, list[logging.LogRecord]] = (
+                i,
+                evaluate_job(job, urdf_dir),
+                None,
+                records,
+            )
         except Exception as exc:
-            reply = (i, None, exc)
+            reply = (i, None, exc, records)
+        for r in records:  # plain text, so that any argument pickles; its kind and subject kept as ``subject``
+            first = r.args[0] if isinstance(r.args, tuple) and r.args else None
+            r.subject, r.msg, r.args = (str(r.msg), str(first)), r.getMessage(), None
         try:
             conn.send(reply)
         except (BrokenPipeError, ConnectionResetError):
             return
         except Exception as exc:  # an exception that does not pickle
-            conn.send((i, None, ExecutorError(f"design {i}: {type(exc).__name__}: {exc}")))
+            conn.send((i, None, ExecutorError(f"design {i}: {type(exc).__name__}: {exc}"), []))
 
 
 def _exit_with(pid: int) -> None:  # pragma: no cover - runs in the worker processes
@@ -256,8 +270,10 @@ class WorkerPool:
             if message is None:
                 self.started[w] = True
                 return
-            i, result, error = message
+            i, result, error, records = message
             busy[w] -= 1
+            for record in records:  # logged here, through the caller's handlers (a warning stated once)
+                logging.getLogger(record.name).handle(record)
             if error is not None:
                 raise error
             done(i, *result)
