@@ -60,11 +60,12 @@ def test_house_reads_the_toy_package(tmp_path):
 
 #: In-function imports of the package's own modules (statements). The ceiling only goes down: an
 #: in-function import is for an optional or heavy dependency, not for the package's own modules.
-FUNCTION_IMPORTS_CEILING = 21
+FUNCTION_IMPORTS_CEILING = 7
 #: Physical lines of the package (issue 20: at most 16,000; issue 21, MJCF read by MuJoCo, raised it to 16,240;
-#: issue 21's tendon bands, issue 22's hardening and issue 23's collision engines to 18,140).
+#: issue 21's tendon bands, issue 22's hardening and issue 23's collision engines to 18,140; issue 23's study
+#: configs, colliding layer and pair groups, and issue 24's lazy CLI, URDF checks and xacro cache to 18,840).
 #: The ceiling only goes down, and a capability that must raise it says why in its issue note.
-PACKAGE_LINES_CEILING = 18_140
+PACKAGE_LINES_CEILING = 18_840
 
 
 def test_in_function_imports_of_the_package_stay_under_the_ceiling():

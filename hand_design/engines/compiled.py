@@ -35,10 +35,17 @@ def _compiled(name: str) -> Any:
     return getattr(_kernels, name)
 
 
+#: Grids (configurations) below this run on the calling thread: waking numba's threads costs more (1-20 ms).
+SERIAL_BELOW = 1 << 15
+
+
 @contextmanager
-def _kernel(name: str) -> Iterator[Any]:
-    """The parallel kernel ``name`` when no other parallel call is running, else its serial twin."""
-    if _PARALLEL.acquire(blocking=False):
+def _kernel(name: str, size: int, below: int = SERIAL_BELOW) -> Iterator[Any]:
+    """The parallel kernel ``name`` when no other parallel call is running, else its serial twin (same results).
+
+    ``size``: the configurations (or work items) of the call; below ``below`` the serial twin runs.
+    """
+    if size >= below and _PARALLEL.acquire(blocking=False):
         try:
             yield _compiled(f"{name}_parallel")
         finally:
@@ -73,7 +80,7 @@ def fill_voxels(kin: ChainKinematics, acc: VoxelAccumulator, eps: float, keep: n
     if keep is not None and not (np.isfinite(inner).all() and np.isfinite(trans).all()):
         raise ModelError(f"tip positions of chain {kin.chain.name!r} are not all finite numbers")
     if bins is None or masks is None:
-        with _kernel("occupancy") as run:
+        with _kernel("occupancy", len(inner) * len(trans)) as run:
             run(inner, _c(parts.outer.rotations), trans, acc.dims.astype(np.int64), bitmap, *kept)
     else:
         normals = parts.inner.normals
@@ -85,7 +92,7 @@ def fill_voxels(kin: ChainKinematics, acc: VoxelAccumulator, eps: float, keep: n
         table = (bins.directions, bins.cells, bins.offsets, bins.candidates)
         if len(masks) * bins.count <= FLAG_LIMIT:
             flags = np.zeros((len(masks), bins.count), dtype=np.uint8)  # a byte per (voxel, bin): plain stores
-            with _kernel("occupancy_bins") as run:
+            with _kernel("occupancy_bins", len(inner) * len(trans)) as run:
                 run(*args, flags, *table, *kept)
             masks |= pack_flags(flags, bins.words)
         else:  # large, sparsely filled bounds: OR bits on one thread instead of a flag array the size of the bounds
@@ -105,7 +112,7 @@ def jacobian_sums(
     col_axes = np.asarray(parts.outer.column_axes, dtype=np.int64)
     out = np.zeros((len(ax), 2))
     arrays = (_c(a) for a in (parts.inner.points, parts.inner.columns, ax, lin, org))
-    with _kernel("jacobian_sums") as run:
+    with _kernel("jacobian_sums", len(ax) * len(parts.inner.points)) as run:
         run(
             *arrays,
             col_axes,
@@ -182,11 +189,8 @@ def capsule_keep(kin: ChainKinematics, caps: ChainCapsules, memory_budget: int |
         direct = group.order == order
         mask = keep.reshape(group.outer, -1) if direct else np.ones((group.outer, group.ends.shape[1]), dtype=np.uint8)
         done = [(o, m) for o, m in done if not (set(o) <= set(group.order) and _fold(mask, group.order, m, o, shape))]
-        if group.outer * group.ends.shape[1] < SERIAL_WORK:
-            _compiled("pair_keep_serial")(*group[2:], mask)
-        else:
-            with _kernel("pair_keep") as run:
-                run(*group[2:], mask)
+        with _kernel("pair_keep", group.outer * group.ends.shape[1], SERIAL_WORK) as run:
+            run(*group[2:], mask)
         if not direct:
             done.append((group.order, mask))
     for o, m in done:
