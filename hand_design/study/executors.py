@@ -272,8 +272,9 @@ class WorkerPool:
                 return
             i, result, error, records = message
             busy[w] -= 1
-            for record in records:  # logged here, through the caller's handlers (a warning stated once)
-                logging.getLogger(record.name).handle(record)
+            for record in records:  # logged here, by the caller's levels and handlers (a warning stated once)
+                if (logger := logging.getLogger(record.name)).isEnabledFor(record.levelno):
+                    logger.handle(record)
             if error is not None:
                 raise error
             done(i, *result)
