@@ -19,7 +19,7 @@ from test_collisions import BOX_HI, BOX_LO, L1, L2, PLANAR, R
 
 from hand_design import HandModel
 from hand_design.cli import main
-from hand_design.exceptions import ConfigError
+from hand_design.exceptions import ConfigError, ModelError
 from hand_design.hand_parameters import HandParameters
 from hand_design.metrics import ChainMetrics
 from hand_design.sampling import Sampling
@@ -230,3 +230,45 @@ def test_compare_names_the_setting_and_the_free_fraction(planar, tmp_path):
     assert rows["free"]["collisions"] == "self" and int(rows["free"]["configurations"]) == len(free)
     assert float(rows["free"]["collision_free_fraction"]) == pytest.approx(len(free) / (len(free) + len(hit)))
     assert "collisions self" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_a_template_jobs_collision_meshes_are_found_beside_the_template(tmp_path):
+    """A design of a template space finds its relative collision meshes, as the same URDF loaded from beside the
+    template does; a missing one is an error unless ``skip_missing_geometry`` (which the cache key then names)."""
+    import trimesh
+
+    from hand_design.collisions import HandGeometry
+    from hand_design.metrics import evaluate_chain
+    from hand_design.study.optimise_config import OptimiseConfig
+
+    (tmp_path / "meshes").mkdir()
+    trimesh.creation.box(extents=(0.08, 0.08, 0.02)).export(tmp_path / "meshes" / "palm.stl")
+    trimesh.creation.box(extents=(0.01, 0.01, 0.03)).export(tmp_path / "meshes" / "bone.stl")
+    space = _pinch(tmp_path, 'collisions = "palm"\n')
+    template = tmp_path / "pinch2.urdf.xacro"
+    mesh = '<collision><origin xyz="0 0 {z}"/><geometry><mesh filename="meshes/{m}.stl"/></geometry></collision>'
+    text = template.read_text()
+    text = text.replace('<link name="palm"/>', f'<link name="palm">{mesh.format(z=-0.012, m="palm")}</link>')
+    for link, z in (("f_prox", 0.025), ("f_dist", 0.015)):  # palm and f_prox adjacent (the module docstring)
+        text = text.replace(f'<link name="{link}"/>', f'<link name="{link}">{mesh.format(z=z, m="bone")}</link>')
+    template.write_text(text)
+    config = OptimiseConfig.from_file(space)
+    assert config.source is not None
+    job = config.source.job({"f_prox": 0.05, "f_dist": 0.04})
+    _, metrics, _ = job.evaluate()
+    (tmp_path / "design.urdf").write_text(job.urdf_text)  # the independent path: a file beside the template
+    hand = HandModel.load(tmp_path / "design.urdf")
+    hand.collision_geometry = HandGeometry.of(hand)
+    built = config.source.spec.build(hand)
+    alone = evaluate_chain(hand, built["f_tip"], job.sampling)
+    got = metrics[config.source.spec.names.index("f_tip")]
+    assert got.collision_free_fraction == alone.collision_free_fraction < 1  # the palm box is met
+    assert got.voxels == alone.voxels and got.manipulability == alone.manipulability
+
+    (tmp_path / "meshes" / "bone.stl").unlink()
+    with pytest.raises(ModelError, match=r"bone\.stl"):
+        job.evaluate()
+    skipping = replace(job, skip_missing_geometry=True)
+    _, metrics, _ = skipping.evaluate()
+    assert metrics[config.source.spec.names.index("f_tip")].collision_free_fraction == 1.0  # no bone: nothing met
+    assert skipping.cache_key(job.urdf_text) != job.cache_key(job.urdf_text)

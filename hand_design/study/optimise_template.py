@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from .. import __version__
+from ..collisions import HandGeometry
 from ..exceptions import ConfigError
 from ..hand_metrics import chain_reach, evaluate_chains, voxel_edge
 from ..metrics import ChainMetrics
@@ -43,6 +44,8 @@ class TemplateJob:
     sampling: Sampling
     mimic: tuple[tuple[str, tuple[str, float, float]], ...] = ()
     kind: str = "design"  # its kind in the sweep's statistics
+    template: str = ""  # the template's path: collision meshes are found relative to it
+    skip_missing_geometry: bool = False
 
     def urdf(self, urdf_dir: str | None = None, *, generate: bool = True) -> str:
         """The design's URDF text (the sweep's cache look-up; nothing is generated)."""
@@ -57,12 +60,16 @@ class TemplateJob:
                 "spec": repr(self.spec),
                 "sampling": {k: repr(v) for k, v in asdict(self.sampling).items() if k != "opposition"},
                 "mimic": repr(self.mimic),
+                **({"skip_missing_geometry": True} if self.skip_missing_geometry else {}),
             }
         )
 
     def evaluate(self, urdf_dir: str | None = None) -> tuple[str, tuple[ChainMetrics, ...], None]:
         """``(cache key, metrics of every chain in spec order, None)``: what a sweep's worker returns."""
         hand = HandModel.from_urdf(self.urdf_text, mimic=dict(self.mimic) or None)
+        if self.sampling.collisions != "none":  # its meshes relative to the template, as the hand table's load does
+            hand.path = Path(self.template) if self.template else None
+            hand.collision_geometry = HandGeometry.of(hand, skip_missing=self.skip_missing_geometry)
         return self.cache_key(self.urdf_text), evaluate_spec(hand, self.spec, self.sampling), None
 
 
@@ -83,6 +90,7 @@ class TemplateSource:
     args: Mapping[str, object] = field(default_factory=dict)
     mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
     voxel_source: str = "given"
+    skip_missing_geometry: bool = False
 
     def __post_init__(self) -> None:
         if self.spec.thumb is None:
@@ -117,7 +125,9 @@ class TemplateSource:
 
     def job(self, values: Mapping[str, float]) -> TemplateJob:
         """The sweep job of the design with arguments ``values``."""
-        return TemplateJob(self.expand(values), self.spec, self.sampling, tuple(sorted(self.mimic.items())))
+        mimic = tuple(sorted(self.mimic.items()))
+        return TemplateJob(self.expand(values), self.spec, self.sampling, mimic, template=str(self.template.path),
+                           skip_missing_geometry=self.skip_missing_geometry)  # fmt: skip
 
     def resolve_voxel(self, hand: HandModel | None = None) -> TemplateSource:
         """The source with its voxel edge fixed: the given one, or the rule on the template's default arguments.
@@ -187,7 +197,12 @@ def read_template_hand(
     shared = ("engine", "bins", "opposition", "eps", "sensitivity_hold", "first_joint_invariance", "collisions")
     sampling = entry.sampling(**{k: getattr(metrics, k) for k in shared})
     source = TemplateSource(
-        XacroTemplate.read(entry.model), entry.spec(hand), sampling, args=entry.args, mimic=entry.mimic
+        XacroTemplate.read(entry.model),
+        entry.spec(hand),
+        sampling,
+        args=entry.args,
+        mimic=entry.mimic,
+        skip_missing_geometry=entry.skip_missing_geometry,
     ).resolve_voxel(hand)
     run = dict(table)
     run["model"] = str(source.template.path)
