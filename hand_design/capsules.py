@@ -122,6 +122,19 @@ class ChainCapsules:
     palm_pairs: tuple[tuple[int, int], ...]
 
 
+def approximated_links(model: PinModel, chain: Chain, tested: ChainCollisions) -> list[str]:
+    """The links whose compiled stand-ins enclose more than their geometry (sorted names).
+
+    On a moving link, an object that is not round (its enclosing capsule); on the palm, one that is neither round
+    nor a box (its bounding box).
+    """
+    objects = tested.geometry.geometryObjects
+    seg = segments(model, chain, {int(g.parentJoint) for g in objects})
+    exact = {True: ROUND, False: (*ROUND, "Box")}
+    return sorted({model.frames[g.parentFrame].name for g in objects
+                   if type(g.geometry).__name__ not in exact[seg[int(g.parentJoint)] != 0]})  # fmt: skip
+
+
 def chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> ChainCapsules:
     """The stand-ins of ``tested``'s objects on ``chain``, with the pairs ``tested`` names.
 
@@ -167,11 +180,10 @@ def _chain_capsules(model: PinModel, chain: Chain, tested: ChainCollisions) -> C
             link_of[i] = len(links)
             links.append((where[int(g.parentJoint)], g.placement.act(a), g.placement.act(b), r))
 
-    approximate = sorted({model.frames[objects[i].parentFrame].name for i in link_of
-                          if type(objects[i].geometry).__name__ not in ROUND})  # fmt: skip
+    approximate = approximated_links(model, chain, tested)
     if approximate:
         logger.warning(
-            "chain %r: the compiled engine tests enclosing capsules for the links %s (they only add collisions); "
+            "chain %r: the compiled engine tests enclosing stand-ins for the links %s (they only add collisions); "
             "engine 'reference' tests their exact geometry", chain.name, ", ".join(approximate),
         )  # fmt: skip
     for i in list(link_of):  # a stand-in within another of its link adds nothing (a bone's end spheres)

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from .capsules import approximated_links
 from .chain import Chain
 from .collisions import chain_collisions
 from .engines import EngineGrids, EngineOptions, check_engine, choose_engine, default_engine, evaluate
@@ -157,7 +158,8 @@ def evaluate_chain(
     )
     padded = c.pad_normal is not None or c.pad_normal_tip is not None  # the bins are built (0.1 s) only if used
     bins = bins_for(sampling.bins) if sampling.bins and padded else None
-    engine = choose_engine(sampling.engine, grid.size, collisions=mode != "none")
+    approximate = tested is not None and sampling.engine is None and bool(approximated_links(hand.model, c, tested))
+    engine = choose_engine(sampling.engine, grid.size, collisions=mode != "none", approximate=approximate)
     options = EngineOptions(sampling.voxel_size, sampling.eps, rank, budget, bins, tested)
     w, s, voxels, r, kept, free = evaluate(engine, hand.model, c, grids, options)
     if free is None and sampling.collisions != "none":

@@ -272,3 +272,24 @@ def test_a_template_jobs_collision_meshes_are_found_beside_the_template(tmp_path
     _, metrics, _ = skipping.evaluate()
     assert metrics[config.source.spec.names.index("f_tip")].collision_free_fraction == 1.0  # no bone: nothing met
     assert skipping.cache_key(job.urdf_text) != job.cache_key(job.urdf_text)
+
+
+def test_with_enclosing_stand_ins_a_small_evaluation_defaults_to_the_exact_answer(tmp_path):
+    """Named no engine, an evaluation whose compiled stand-ins only enclose a link (a box bone) runs on numpy, whose
+    collision test is coal's: it equals the reference engine; with exact stand-ins (spheres) it stays compiled."""
+    from hand_design.hand_metrics import evaluate_chains
+
+    boxy = PLANAR.replace(f'<sphere radius="{R}"/>', f'<box size="{2 * R} {2 * R} {2 * R}"/>')
+    assert boxy != PLANAR
+    runs = {}
+    for name, text in (("round", PLANAR), ("boxy", boxy)):
+        (tmp_path / f"{name}.urdf").write_text(text)
+        hand = HandModel.from_urdf(tmp_path / f"{name}.urdf", ["tip"])
+        for engine in (None, "reference", "compiled"):
+            s = Sampling(step=math.radians(5), voxel_size=0.005, collisions="palm", engine=engine)
+            runs[name, engine] = evaluate_chains(hand, hand.chains, s)
+    assert runs["round", None].engine == "compiled" and runs["boxy", None].engine == "numpy"
+    free = {k: ev.metrics["tip"].collision_free_fraction for k, ev in runs.items()}
+    assert free["boxy", None] == free["boxy", "reference"]
+    assert free["boxy", "compiled"] < free["boxy", "reference"] < 1  # the enclosing capsule adds collisions
+    assert runs["boxy", None].metrics["tip"].voxels == runs["boxy", "reference"].metrics["tip"].voxels

@@ -21,7 +21,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..chain import Chain
-from ..choices import ENGINES, NUMPY_BELOW
+from ..choices import ENGINES, EXACT_COLLISIONS_BELOW, NUMPY_BELOW
 from ..exceptions import InvalidParameterError, ModelError, UnknownNameError
 from ..kinematics import ChainKinematics, jacobian_rank
 from ..typed import PinModel
@@ -66,14 +66,20 @@ def default_engine() -> str:
     return "numpy"
 
 
-def choose_engine(engine: str | None, configurations: int, *, collisions: bool = False) -> str:
+def choose_engine(
+    engine: str | None, configurations: int, *, collisions: bool = False, approximate: bool = False
+) -> str:
     """``engine`` if named, else ``numpy`` below :data:`NUMPY_BELOW` configurations, else :func:`default_engine`.
 
-    An evaluation that tests collisions keeps the default: the numpy engine tests them with the reference loop.
+    An evaluation that tests collisions keeps the default (the numpy engine tests them with the reference loop),
+    unless some stand-ins of the compiled engine only enclose their links' geometry (``approximate``): then ``numpy``
+    below :data:`EXACT_COLLISIONS_BELOW` configurations, for the exact answer.
     """
     if engine is not None:
         return engine
-    return "numpy" if configurations < NUMPY_BELOW and not collisions else default_engine()
+    if collisions:
+        return "numpy" if approximate and configurations < EXACT_COLLISIONS_BELOW else default_engine()
+    return "numpy" if configurations < NUMPY_BELOW else default_engine()
 
 
 def check_engine(engine: str) -> str:
