@@ -12,15 +12,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .capsules import approximated_links
 from .chain import Chain
-from .choices import EXACT_COLLISIONS_BELOW
-from .collisions import chain_collisions
-from .engines import choose_engine
 from .exceptions import InvalidParameterError
 from .grid import JointGrid
 from .hand_result import DIMENSION_NAMES, HandMetrics
-from .metrics import ChainMetrics, chain_grids, evaluate_chain
+from .metrics import ChainMetrics, chain_grids, engine_for, evaluate_chain
 from .model import HandModel
 from .orientation import opposable_count, opposing_masks
 from .sampling import LENGTH_RANGE, Sampling, check_length
@@ -88,18 +84,7 @@ def evaluate_chains(hand: HandModel, chains: Mapping[str, Chain], sampling: Samp
     reach = {t: chain_reach(hand.model, c) for t, c in chains.items()}
     voxel, voxel_source = voxel_edge(reach, sampling)
     size = sum(g.size for g, _ in both.values())
-    tested = sampling.collisions != "none"
-    approximate = (
-        tested
-        and sampling.engine is None
-        and size < EXACT_COLLISIONS_BELOW
-        and any(
-            approximated_links(hand.model, c, t)
-            for c in chains.values()
-            if (t := chain_collisions(hand.geometry(), hand.model, c, sampling.collisions)) is not None
-        )
-    )
-    engine = choose_engine(sampling.engine, size, collisions=tested, approximate=approximate)
+    engine = engine_for(hand, tuple(chains.values()), sampling, size)
     at = replace(sampling, voxel_size=voxel, engine=engine)
     metrics = {t: evaluate_chain(hand, c, at, grid=both[t][0], sensitivity_grid=both[t][1]) for t, c in chains.items()}
     grids = {t: g for t, (g, _) in both.items()}

@@ -11,6 +11,7 @@ import numpy as np
 
 from .capsules import approximated_links
 from .chain import Chain
+from .choices import EXACT_COLLISIONS_BELOW
 from .collisions import chain_collisions
 from .engines import EngineGrids, EngineOptions, check_engine, choose_engine, default_engine, evaluate
 from .engines.compiled import fill_voxels
@@ -104,6 +105,25 @@ def chain_grids(
     return grid, JointGrid.for_chain(chain, step, only=chain.flexion, hold=sampling.sensitivity_hold, **common)
 
 
+def engine_for(hand: HandModel, chains: Sequence[Chain], sampling: Sampling, configurations: int) -> str:
+    """The engine of an evaluation of ``chains`` (:func:`~hand_design.engines.choose_engine`).
+
+    With collisions and no engine named, whether some compiled stand-in only encloses its link decides it.
+    """
+    tested = sampling.collisions != "none"
+    approximate = (
+        tested
+        and sampling.engine is None
+        and configurations < EXACT_COLLISIONS_BELOW
+        and any(
+            approximated_links(hand.model, c, t)
+            for c in chains
+            if (t := chain_collisions(hand.geometry(), hand.model, c, sampling.collisions)) is not None
+        )
+    )
+    return choose_engine(sampling.engine, configurations, collisions=tested, approximate=approximate)
+
+
 def evaluate_chain(
     hand: HandModel,
     chain: str | Chain,
@@ -158,8 +178,7 @@ def evaluate_chain(
     )
     padded = c.pad_normal is not None or c.pad_normal_tip is not None  # the bins are built (0.1 s) only if used
     bins = bins_for(sampling.bins) if sampling.bins and padded else None
-    approximate = tested is not None and sampling.engine is None and bool(approximated_links(hand.model, c, tested))
-    engine = choose_engine(sampling.engine, grid.size, collisions=mode != "none", approximate=approximate)
+    engine = engine_for(hand, (c,), sampling, grid.size)
     options = EngineOptions(sampling.voxel_size, sampling.eps, rank, budget, bins, tested)
     w, s, voxels, r, kept, free = evaluate(engine, hand.model, c, grids, options)
     if free is None and sampling.collisions != "none":
