@@ -15,7 +15,9 @@ from typing import Any
 from xml.dom import minidom
 
 from ..exceptions import ModelError, UnknownNameError, one_line
+from . import xacro_trace
 from .models import read_model
+from .xacro_trace import file_key
 
 #: File name endings of Xacro templates.
 XACRO_SUFFIXES = (".xacro",)
@@ -85,8 +87,7 @@ def _copy_document(doc: Any) -> Any:
 
 def _parsed(path: str, parse: Callable[..., Any]) -> Any:
     """A fresh copy of the DOM of file ``path``, parsed once per version of the file (bounded, regular files only)."""
-    st = os.stat(path)
-    key = (path, st.st_mtime_ns, st.st_size, st.st_ino)
+    key = file_key(path)
     doc = _PARSED.get(key)
     if doc is None:
         doc = _copy_document(parse(io.BytesIO(read_model(path)), path))  # read_model: bounded, no FIFO or device
@@ -162,7 +163,8 @@ def run_xacro(path: Path, mappings: dict[str, str]) -> str:
     """Expand the Xacro file ``path`` with ``mappings`` (mutated: xacro adds the defaults) to URDF text.
 
     The text is plain xacro's (``process_file(...).toprettyxml(indent="  ")``), byte for byte; files are parsed once
-    per process (and again when they change on disk).
+    per process (and again when they change on disk), and a template expanded again with other numbers is filled in
+    from its trace (:mod:`~hand_design.sources.xacro_trace`).
 
     Raises:
         ModelError: xacro fails, or a file it reads is no regular file or too large; the message names the file and
@@ -170,11 +172,14 @@ def run_xacro(path: Path, mappings: dict[str, str]) -> str:
 
     """
     with _XACRO_LOCK, _fast_xacro() as xacro:
-        try:
-            doc = xacro.process_file(str(path), mappings=mappings)
-        except Exception as exc:  # xacro raises bare Exceptions of several kinds
-            raise ModelError(f"xacro cannot expand {str(path)!r}: {one_line(exc) or type(exc).__name__}") from exc
-        return doc.toprettyxml(indent="  ")
+
+        def plain(args: dict[str, str]) -> str:
+            try:
+                return str(xacro.process_file(str(path), mappings=args).toprettyxml(indent="  "))
+            except Exception as exc:  # xacro raises bare Exceptions of several kinds
+                raise ModelError(f"xacro cannot expand {str(path)!r}: {one_line(exc) or type(exc).__name__}") from exc
+
+        return xacro_trace.expand(str(path), mappings, plain, xacro)
 
 
 def argument_text(value: object) -> str:
