@@ -227,14 +227,18 @@ def build_scene(
 
 
 def _free(hand: HandModel, kin: ChainKinematics, collisions: str, engine: str | None) -> np.ndarray | None:
-    """The collision-free configurations of ``kin``'s grid as ``engine`` finds them (None: none tested)."""
+    """The collision-free configurations of ``kin``'s grid as ``engine`` finds them (None: none tested).
+
+    A chain with tendon bands is tested on its flat grid (coal's test, as the numpy engine's): the compiled engine's
+    (outer placements, inner points) mask has no flat order to meet the bands' in.
+    """
     tested = None if collisions == "none" else chain_collisions(hand.geometry(), hand.model, kin.chain, collisions)
     if tested is None:
         return None
-    if (engine or default_engine()) == "compiled":
+    band = kin.chain.keep(kin.grid.values)
+    if (engine or default_engine()) == "compiled" and band is None:
         return collision_keep(hand.model, kin, tested)  # (outer placements, inner points)
     free = collision_free(hand.model, kin.chain, kin.grid, tested)  # flat, C order (Pinocchio and coal)
-    band = kin.chain.keep(kin.grid.values)
     return free if band is None else free | ~band  # outside the bands: never drawn, so never colliding
 
 
