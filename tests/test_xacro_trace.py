@@ -156,6 +156,21 @@ def test_a_changed_template_is_expanded_again(tmp_path: Path) -> None:
     assert 'velocity_x="2"' in run_xacro(path, {"finger_gap": "0.05"})
 
 
+def test_a_changed_yaml_file_is_read_again(tmp_path: Path) -> None:
+    (tmp_path / "p.yaml").write_text("k: 2.0\n")
+    path = tmp_path / "y.urdf.xacro"
+    path.write_text(
+        '<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="y"><xacro:arg name="a" default="0.1"/>'
+        '<xacro:property name="p" value="${xacro.load_yaml(\'p.yaml\')}"/>'
+        '<link name="l"><inertial><mass value="${p[\'k\'] * $(arg a)}"/></inertial></link></robot>'
+    )
+    assert [run_xacro(path, {"a": a}).count('value="0.') for a in ("0.1", "0.2", "0.3")] == [1, 1, 1]
+    (tmp_path / "p.yaml").write_text("k: 30.0\n")
+    args = {"a": "0.4"}
+    assert run_xacro(path, dict(args)) == plain(path, args)[0]
+    assert 'value="12.0"' in run_xacro(path, {"a": "0.4"})
+
+
 def test_disabled_tracing_gives_the_same_text(monkeypatch: pytest.MonkeyPatch) -> None:
     params = paper_designs(3, seed=5)
     traced = [generate_urdf(p, thumb=True, fingers=False, visuals=False) for p in params]

@@ -140,6 +140,7 @@ def _fast_xacro() -> Iterator[Any]:
         return eval(code, symbols, local)
 
     def bounded_open(file: str, *args: object, **kwargs: object) -> io.StringIO:  # load_yaml's only call
+        file_key(file)  # a trace depends on it
         return io.StringIO(read_model(file).decode("utf-8", errors="replace"))
 
     cwd = os.getcwd()
