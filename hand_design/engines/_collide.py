@@ -237,23 +237,137 @@ def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
                     keep[b, n] = 0
 
 
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _gaps(w, count, q, out):
+    """``out[m]``: the squared distance between segment m of ``w`` (6, M: start, end - start) and segment ``q``
+    (2, 3), for m < ``count``: :func:`_seg_seg2`'s branches as selects, so the loop vectorises (bit for bit the
+    same, up to the sign of zeros that are squared).
+    """  # noqa: D205
+    p2x, p2y, p2z = q[0, 0], q[0, 1], q[0, 2]
+    d2x, d2y, d2z = q[1, 0] - p2x, q[1, 1] - p2y, q[1, 2] - p2z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    de = e <= 1e-30
+    for m in range(count):
+        d1x, d1y, d1z = w[3, m], w[4, m], w[5, m]
+        rx, ry, rz = w[0, m] - p2x, w[1, m] - p2y, w[2, m] - p2z
+        a = d1x * d1x + d1y * d1y + d1z * d1z
+        f = d2x * rx + d2y * ry + d2z * rz
+        c = d1x * rx + d1y * ry + d1z * rz
+        b = d1x * d2x + d1y * d2y + d1z * d2z
+        den = a * e - b * b
+        da = a <= 1e-30
+        s = (b * f - c * e) / den
+        s = 0.0 if da or not den > 0.0 else min(max(s, 0.0), 1.0)
+        t = (b * s + f) / e
+        lo, hi = t < 0.0, t > 1.0
+        s2 = min(max(((b if hi and not de else 0.0) - c) / a, 0.0), 1.0)
+        s = s if da or not (lo or hi or de) else s2
+        t = 0.0 if de or lo else (1.0 if hi else t)
+        x = rx + d1x * s - d2x * t
+        y = ry + d1y * s - d2y * t
+        z = rz + d1z * s - d2z * t
+        out[m] = x * x + y * y + z * z
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _soa(segs):
+    """Segments (L, M, 2, 3) as (L, 6, M): start, end - start (the operands of :func:`_gaps`)."""
+    out = np.empty((segs.shape[0], 6, segs.shape[1]))
+    for i in range(segs.shape[0]):
+        for m in range(segs.shape[1]):
+            for x in range(3):
+                out[i, x, m] = segs[i, m, 0, x]
+                out[i, 3 + x, m] = segs[i, m, 1, x] - segs[i, m, 0, x]
+    return out
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _capsule_row(b, rot, trans, pts, radii, fixed, fr, pairs, caps, leaves, lsoa, ldev, keep, gap, w, idx):
+    """``keep[b, :]`` &= no capsule pair (``pairs[:caps]``) collides: each pair's leaf blocks bounded at once
+    (``lsoa``, ``ldev``: the leaves' mean segments and widenings, :func:`_bounds`), then the free points of the near
+    leaves gathered (into ``w``, ``idx``) and tested at once (``pts``: :func:`_soa` of the moving capsules).
+    """  # noqa: D205
+    q = np.empty((2, 3))
+    for k in range(caps):
+        i, j = pairs[k, 0], pairs[k, 1]
+        for e in range(2):
+            _unplace(rot[b], trans[b], fixed[j, e], q[e])
+        base = radii[i] + fr[j]
+        _gaps(lsoa[i], leaves.shape[0], q, gap)
+        count = 0
+        for leaf in range(leaves.shape[0]):
+            reach = base + ldev[i, leaf]
+            if gap[leaf] <= reach * reach:
+                for n in range(leaves[leaf, 0], leaves[leaf, 1]):
+                    if keep[b, n]:
+                        for x in range(6):
+                            w[x, count] = pts[i, x, n]
+                        idx[count] = n
+                        count += 1
+        _gaps(w, count, q, gap)
+        reach = base + 0.0
+        for m in range(count):
+            if gap[m] <= reach * reach:
+                keep[b, idx[m]] = 0
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _rows(lo, hi, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep):
+    """``keep[b, :]`` for the outer placements ``lo <= b < hi`` (``pre``: :func:`_prepare`'s arrays)."""
+    mean, dev, caps, leaves, lsoa, ldev, pts = pre
+    n = pts.shape[2]
+    gap, w, idx = np.empty(max(leaves.shape[0], n)), np.empty((6, n)), np.empty(n, np.int64)
+    for b in range(lo, hi):
+        _capsule_row(b, rot, trans, pts, radii, fixed, fr, pairs, caps, leaves, lsoa, ldev, keep, gap, w, idx)
+        if caps < pairs.shape[0]:
+            _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs[caps:], blocks, kids, mean, dev, keep)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _prepare(ends, pairs, blocks, kids):
+    """The block bounds (:func:`_bounds`), the count of capsule pairs, the leaves, their mean segments (as
+    :func:`_soa`) and widenings, and the moving capsules as :func:`_soa`.
+    """  # noqa: D205
+    mean, dev = _bounds(ends, blocks)
+    caps = 0
+    while caps < pairs.shape[0] and pairs[caps, 2] == 0:
+        caps += 1
+    sel = np.nonzero(kids[:, 0] == kids[:, 1])[0]
+    return mean, dev, caps, blocks[sel], _soa(mean[:, sel]), dev[:, sel], _soa(ends)
+
+
+#: Outer placements per chunk of the parallel loop; chunks go to whichever thread is free (a busy core holds back
+#: only its own chunk).
+CHUNK = 8
+
+
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
+def _pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
+    pre = _prepare(ends, pairs, blocks, kids)
+    for c in nb.prange((rot.shape[0] + CHUNK - 1) // CHUNK):
+        lo = c * CHUNK
+        _rows(lo, min(lo + CHUNK, rot.shape[0]), rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
+              pre, keep)  # fmt: skip
+
+
+def pair_keep_parallel(*args: np.ndarray) -> None:
     """``keep[b, n]`` set to 0 where a pair of a :class:`~hand_design.engines.pair_groups.PairGroup` collides at (b, n).
 
-    Moving capsules ``ends`` (L, N, 2, 3), ``radii`` in frame F' per inner point n; fixed capsules ``fixed``
-    (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``, ``trans[b]``;
-    ``pairs`` (moving, fixed, 0: capsule / 1: box), capsule pairs first. Only the points where ``keep`` is 1 are
-    tested; a block of the tree ``blocks``, ``kids`` whose bounding capsules reach no fixed stand-in is skipped.
+    ``args``: moving capsules ``ends`` (L, N, 2, 3), ``radii`` in frame F' per inner point n; fixed capsules
+    ``fixed`` (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``,
+    ``trans[b]``; ``pairs`` (moving, fixed, 0: capsule / 1: box), capsule pairs first; the block tree ``blocks``,
+    ``kids``; ``keep``. Only the points where ``keep`` is 1 are tested; a block whose bounding capsule reaches no
+    fixed stand-in is skipped. The chunks of outer placements are handed out one at a time.
     """
-    mean, dev = _bounds(ends, blocks)
-    for b in nb.prange(rot.shape[0]):
-        _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, mean, dev, keep)
+    old = nb.set_parallel_chunksize(1)
+    try:
+        _pair_keep_parallel(*args)
+    finally:
+        nb.set_parallel_chunksize(old)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def pair_keep_serial(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
     """:func:`pair_keep_parallel` on the calling thread."""
-    mean, dev = _bounds(ends, blocks)
-    for b in range(rot.shape[0]):
-        _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, mean, dev, keep)
+    pre = _prepare(ends, pairs, blocks, kids)
+    _rows(0, rot.shape[0], rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep)
