@@ -312,22 +312,15 @@ def _capsule_row(b, rot, trans, pts, radii, fixed, fr, pairs, caps, leaves, lsoa
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _rows(lo, hi, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep, gap, w, idx):
-    """``keep[b, :]`` for the outer placements ``lo <= b < hi`` (``pre``: :func:`_prepare`'s arrays; ``gap``, ``w``,
-    ``idx``: scratch, see :func:`_scratch`).
-    """  # noqa: D205
+def _rows(lo, hi, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep):
+    """``keep[b, :]`` for the outer placements ``lo <= b < hi`` (``pre``: :func:`_prepare`'s arrays)."""
     mean, dev, caps, leaves, lsoa, ldev, pts = pre
+    n = pts.shape[2]
+    gap, w, idx = np.empty(max(leaves.shape[0], n)), np.empty((6, n)), np.empty(n, np.int64)
     for b in range(lo, hi):
         _capsule_row(b, rot, trans, pts, radii, fixed, fr, pairs, caps, leaves, lsoa, ldev, keep, gap, w, idx)
         if caps < pairs.shape[0]:
             _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs[caps:], blocks, kids, mean, dev, keep)
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _scratch(pre, threads):
-    """Per thread: the gaps, the gathered segments and their points of :func:`_capsule_row`."""
-    n, leaves = pre[6].shape[2], pre[3].shape[0]
-    return np.empty((threads, max(leaves, n))), np.empty((threads, 6, n)), np.empty((threads, n), np.int64)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -351,11 +344,10 @@ CHUNK = 8
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def _pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
     pre = _prepare(ends, pairs, blocks, kids)
-    gap, w, idx = _scratch(pre, nb.get_num_threads())
     for c in nb.prange((rot.shape[0] + CHUNK - 1) // CHUNK):
-        lo, t = c * CHUNK, nb.get_thread_id()
+        lo = c * CHUNK
         _rows(lo, min(lo + CHUNK, rot.shape[0]), rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
-              pre, keep, gap[t], w[t], idx[t])  # fmt: skip
+              pre, keep)  # fmt: skip
 
 
 def pair_keep_parallel(*args: np.ndarray) -> None:
@@ -378,6 +370,4 @@ def pair_keep_parallel(*args: np.ndarray) -> None:
 def pair_keep_serial(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
     """:func:`pair_keep_parallel` on the calling thread."""
     pre = _prepare(ends, pairs, blocks, kids)
-    gap, w, idx = _scratch(pre, 1)
-    _rows(0, rot.shape[0], rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep, gap[0], w[0],
-          idx[0])  # fmt: skip
+    _rows(0, rot.shape[0], rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep)
