@@ -338,7 +338,7 @@ def _prepare(ends, pairs, blocks, kids):
 
 #: Outer placements per chunk of the parallel loop; chunks go to whichever thread is free (a busy core holds back
 #: only its own chunk).
-CHUNK = 8
+CHUNK = 16
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
