@@ -132,7 +132,7 @@ def run_split(
         first = w_grid.values[0].size == 1 and w_grid.values[0][0] == kin.grid.values[0][0]
         view = kin.first_sample() if first else None
         if keep is not None and view is not None:  # each point weighted by its free first-joint samples
-            w_keep = keep.reshape(kin.grid.shape[0], -1, keep.shape[1]).sum(axis=0, dtype=np.float64)
+            w_keep = keep.reshape(kin.grid.shape[0], -1, keep.shape[1]).sum(axis=0, dtype=np.int32).astype(np.float64)
         elif keep is not None:
             view, w_grid = kin, grids.positions
         w_kin = ChainKinematics(model, chain, w_grid, memory_budget=budget) if view is None else view

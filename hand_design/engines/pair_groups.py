@@ -7,6 +7,7 @@ pairs against one fixed frame over those joints' grid axes alone. See docs/metho
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Sequence
@@ -118,15 +119,17 @@ def pair_groups(kin: ChainKinematics, caps: ChainCapsules) -> list[PairGroup]:
             *(_c(np.array([b[x] for b in box], dtype=np.float64)) for x in range(3)),
             np.array([(moving.index(i), fixed.index(j), 0) for i, j in cc]
                      + [(moving.index(i), boxes.index(j), 1) for i, j in cb], dtype=np.int64).reshape(-1, 3),
-            *block_tree([shape[a] for a in inner_axes]),
+            *block_tree(tuple(shape[a] for a in inner_axes)),
         ))  # fmt: skip
     return out
 
 
-def block_tree(sizes: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+@functools.lru_cache(maxsize=64)
+def block_tree(sizes: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Blocks of the C-ordered product of axes of ``sizes``: all points, then each leading axis fixed in turn, then
     runs of at most :data:`BLOCK` along the last axis (the leaves). ``(bounds (T, 2): each block's first point and
-    end, kids (T, 2): the range of its child blocks (empty: a leaf))``, the root first.
+    end, kids (T, 2): the range of its child blocks (empty: a leaf))``, the root first; cached, so not to be
+    written to.
     """  # noqa: D205
     n = math.prod(sizes)
     levels, size = [np.array([0, n])], n
