@@ -215,10 +215,11 @@ def test_vectorised_distances_are_the_scalar_ones_bit_for_bit():
     q1[200:400] = p1[200:400] + np.array([0.5, 0.0, 0.0])
     q = np.array([[0.25, 0.0, 0.0], [1.25, 0.0, 0.0]])
     p1[400:500], q1[400:500] = q[0] + 1e-9 * rng.normal(size=(100, 3)), q[1] + 1e-9 * rng.normal(size=(100, 3))
-    w = np.ascontiguousarray(np.concatenate([p1, q1 - p1], axis=1).T)
+    w = np.ascontiguousarray(np.concatenate([p1, q1 - p1], axis=1).T.reshape(6, -1, 8).transpose(1, 0, 2))
     for fixed in (q, np.array([q[0], q[0]]), np.array([[0.3, 0.2, -0.1], [0.3, 0.2 + 1e-16, -0.1]])):
-        out = np.empty(m)
-        _gaps(w, m, fixed, out)
+        out = np.empty((m // 8, 8))
+        _gaps(w, np.arange(m // 8)[::-1].copy(), m // 8, fixed, out)  # groups of 8 lanes, in reverse
+        out = out[::-1].reshape(-1)
         d2 = fixed[1] - fixed[0]
         scalar = [_seg_seg2(*p1[k], *(q1[k] - p1[k]), *fixed[0], *d2) for k in range(m)]
         np.testing.assert_array_equal(out, scalar)

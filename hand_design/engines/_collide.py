@@ -238,102 +238,139 @@ def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _gaps(w, count, q, out):
-    """``out[m]``: the squared distance between segment m of ``w`` (6, M: start, end - start) and segment ``q``
-    (2, 3), for m < ``count``: :func:`_seg_seg2`'s branches as selects, so the loop vectorises (bit for bit the
-    same, up to the sign of zeros that are squared).
+def _gaps(w, groups, count, q, out):
+    """``out[k, m]``: the squared distance between segment ``w[groups[k], :, m]`` (``w`` (G, 6, lanes): start,
+    end - start) and segment ``q`` (2, 3), for k < ``count``: :func:`_seg_seg2`'s branches as selects, so the loop
+    over the lanes vectorises (bit for bit the same, up to the sign of zeros that are squared).
     """  # noqa: D205
     p2x, p2y, p2z = q[0, 0], q[0, 1], q[0, 2]
     d2x, d2y, d2z = q[1, 0] - p2x, q[1, 1] - p2y, q[1, 2] - p2z
     e = d2x * d2x + d2y * d2y + d2z * d2z
     de = e <= 1e-30
-    for m in range(count):
-        d1x, d1y, d1z = w[3, m], w[4, m], w[5, m]
-        rx, ry, rz = w[0, m] - p2x, w[1, m] - p2y, w[2, m] - p2z
-        a = d1x * d1x + d1y * d1y + d1z * d1z
-        f = d2x * rx + d2y * ry + d2z * rz
-        c = d1x * rx + d1y * ry + d1z * rz
-        b = d1x * d2x + d1y * d2y + d1z * d2z
-        den = a * e - b * b
-        da = a <= 1e-30
-        s = (b * f - c * e) / den
-        s = 0.0 if da or not den > 0.0 else min(max(s, 0.0), 1.0)
-        t = (b * s + f) / e
-        lo, hi = t < 0.0, t > 1.0
-        s2 = min(max(((b if hi and not de else 0.0) - c) / a, 0.0), 1.0)
-        s = s if da or not (lo or hi or de) else s2
-        t = 0.0 if de or lo else (1.0 if hi else t)
-        x = rx + d1x * s - d2x * t
-        y = ry + d1y * s - d2y * t
-        z = rz + d1z * s - d2z * t
-        out[m] = x * x + y * y + z * z
+    for k in range(count):
+        v, o = w[groups[k]], out[k]
+        for m in range(w.shape[2]):  # a count known only at run time: LLVM vectorises it, not a constant one
+            d1x, d1y, d1z = v[3, m], v[4, m], v[5, m]
+            rx, ry, rz = v[0, m] - p2x, v[1, m] - p2y, v[2, m] - p2z
+            a = d1x * d1x + d1y * d1y + d1z * d1z
+            f = d2x * rx + d2y * ry + d2z * rz
+            c = d1x * rx + d1y * ry + d1z * rz
+            b = d1x * d2x + d1y * d2y + d1z * d2z
+            den = a * e - b * b
+            da = a <= 1e-30
+            s = (b * f - c * e) / den
+            s = 0.0 if da or not den > 0.0 else min(max(s, 0.0), 1.0)
+            t = (b * s + f) / e
+            below, above = t < 0.0, t > 1.0
+            s2 = min(max(((b if above and not de else 0.0) - c) / a, 0.0), 1.0)
+            s = s if da or not (below or above or de) else s2
+            t = 0.0 if de or below else (1.0 if above else t)
+            x = rx + d1x * s - d2x * t
+            y = ry + d1y * s - d2y * t
+            z = rz + d1z * s - d2z * t
+            o[m] = x * x + y * y + z * z
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _soa(segs):
-    """Segments (L, M, 2, 3) as (L, 6, M): start, end - start (the operands of :func:`_gaps`)."""
-    out = np.empty((segs.shape[0], 6, segs.shape[1]))
+def _lanes(segs, ranges, lanes):
+    """Segments (L, M, 2, 3) in groups of ``lanes`` (L, G, 6, lanes): start, end - start (the operands of
+    :func:`_gaps`) of segments ``ranges[g, 0] <= m < ranges[g, 1]``, the rest of a group repeating its first.
+    """  # noqa: D205
+    out = np.empty((segs.shape[0], ranges.shape[0], 6, lanes))
     for i in range(segs.shape[0]):
-        for m in range(segs.shape[1]):
-            for x in range(3):
-                out[i, x, m] = segs[i, m, 0, x]
-                out[i, 3 + x, m] = segs[i, m, 1, x] - segs[i, m, 0, x]
+        for g in range(ranges.shape[0]):
+            for m in range(lanes):
+                n = ranges[g, 0] + m if ranges[g, 0] + m < ranges[g, 1] else ranges[g, 0]
+                for x in range(3):
+                    out[i, g, x, m] = segs[i, n, 0, x]
+                    out[i, g, 3 + x, m] = segs[i, n, 1, x] - segs[i, n, 0, x]
     return out
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _capsule_row(b, rot, trans, pts, radii, fixed, fr, pairs, caps, leaves, lsoa, ldev, keep, gap, w, idx):
-    """``keep[b, :]`` &= no capsule pair (``pairs[:caps]``) collides: each pair's leaf blocks bounded at once
-    (``lsoa``, ``ldev``: the leaves' mean segments and widenings, :func:`_bounds`), then the free points of the near
-    leaves gathered (into ``w``, ``idx``) and tested at once (``pts``: :func:`_soa` of the moving capsules).
+def _within(w, groups, count, q, base, dev, out, scratch):
+    """The lanes ``g * lanes + m`` of the groups ``groups[:count]`` of ``w`` (:func:`_gaps`) within ``base`` +
+    ``dev[lane]`` of segment ``q``, into ``out``; their count.
     """  # noqa: D205
+    _gaps(w, groups, count, q, scratch)
+    n = 0
+    for k in range(count):
+        for m in range(w.shape[2]):
+            lane = groups[k] * w.shape[2] + m
+            if lane < dev.shape[0] and scratch[k, m] <= (base + dev[lane]) ** 2:
+                out[n] = lane
+                n += 1
+    return n
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _capsule_row(b, rot, trans, radii, fixed, fr, pairs, pre, keep, near, up, scratch, gap):
+    """``keep[b, :]`` &= no capsule pair (``pairs[:caps]``) collides: each pair's groups of :data:`LANES` leaves
+    bounded at once, then the leaves of the near groups, then the points of the near leaves, a leaf per group of
+    lanes (``pre``: see :func:`_prepare`; ``near``, ``up``, ``scratch``, ``gap``: scratch).
+    """  # noqa: D205
+    caps, leaves, lmean, ldev, lpts, every, gmean, gdev = pre[2:]
     q = np.empty((2, 3))
     for k in range(caps):
         i, j = pairs[k, 0], pairs[k, 1]
         for e in range(2):
             _unplace(rot[b], trans[b], fixed[j, e], q[e])
         base = radii[i] + fr[j]
-        _gaps(lsoa[i], leaves.shape[0], q, gap)
-        count = 0
-        for leaf in range(leaves.shape[0]):
-            reach = base + ldev[i, leaf]
-            if gap[leaf] <= reach * reach:
-                for n in range(leaves[leaf, 0], leaves[leaf, 1]):
-                    if keep[b, n]:
-                        for x in range(6):
-                            w[x, count] = pts[i, x, n]
-                        idx[count] = n
-                        count += 1
-        _gaps(w, count, q, gap)
+        count = _within(gmean[i], every, every.shape[0], q, base, gdev[i], up, scratch)  # groups of LANES leaves
+        count = _within(lmean[i], up, count, q, base, ldev[i], near, scratch)  # their leaves
+        _gaps(lpts[i], near, count, q, gap)
         reach = base + 0.0
         for m in range(count):
-            if gap[m] <= reach * reach:
-                keep[b, idx[m]] = 0
+            lo = leaves[near[m], 0]
+            for n in range(leaves[near[m], 1] - lo):
+                if gap[m, n] <= reach * reach:
+                    keep[b, lo + n] = 0
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _rows(lo, hi, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep):
     """``keep[b, :]`` for the outer placements ``lo <= b < hi`` (``pre``: :func:`_prepare`'s arrays)."""
-    mean, dev, caps, leaves, lsoa, ldev, pts = pre
-    n = pts.shape[2]
-    gap, w, idx = np.empty(max(leaves.shape[0], n)), np.empty((6, n)), np.empty(n, np.int64)
+    mean, dev, caps, leaves = pre[:4]
+    near = np.empty(leaves.shape[0], np.int64)
+    up, scratch = np.empty(leaves.shape[0], np.int64), np.empty((leaves.shape[0], LANES))
+    gap = np.empty((leaves.shape[0], pre[6].shape[3]))
     for b in range(lo, hi):
-        _capsule_row(b, rot, trans, pts, radii, fixed, fr, pairs, caps, leaves, lsoa, ldev, keep, gap, w, idx)
+        _capsule_row(b, rot, trans, radii, fixed, fr, pairs, pre, keep, near, up, scratch, gap)
         if caps < pairs.shape[0]:
             _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs[caps:], blocks, kids, mean, dev, keep)
+
+
+#: Lanes of the groups of leaves bounded at once (the leaves' points: as many as the largest leaf).
+LANES = 8
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _prepare(ends, pairs, blocks, kids):
     """The block bounds (:func:`_bounds`), the count of capsule pairs, the leaves, their mean segments (as
-    :func:`_soa`) and widenings, and the moving capsules as :func:`_soa`.
+    :func:`_lanes`, :data:`LANES` leaves a group) and widenings, their points (as :func:`_lanes`, a leaf a group),
+    the indices of the groups of groups of leaves, and the groups' mean segments (as :func:`_lanes`) and widenings.
     """  # noqa: D205
     mean, dev = _bounds(ends, blocks)
     caps = 0
     while caps < pairs.shape[0] and pairs[caps, 2] == 0:
         caps += 1
     sel = np.nonzero(kids[:, 0] == kids[:, 1])[0]
-    return mean, dev, caps, blocks[sel], _soa(mean[:, sel]), dev[:, sel], _soa(ends)
+    leaves = blocks[sel]
+    lmean = _lanes(mean[:, sel], _runs(sel.shape[0]), LANES)
+    lpts = _lanes(ends, leaves, max(1, (leaves[:, 1] - leaves[:, 0]).max()))
+    ranges = _runs(sel.shape[0])  # the groups of leaves, as ranges of points
+    ranges[:, 0], ranges[:, 1] = leaves[ranges[:, 0], 0], leaves[ranges[:, 1] - 1, 1]
+    gmean, gdev = _bounds(ends, ranges)
+    groups = _runs(ranges.shape[0])
+    every = np.arange(groups.shape[0])
+    return mean, dev, caps, leaves, lmean, dev[:, sel], lpts, every, _lanes(gmean, groups, LANES), gdev
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _runs(count):
+    """Ranges ``[k, min(k + LANES, count))`` for k = 0, LANES, ..."""
+    starts = np.arange(0, count, LANES)
+    return np.stack((starts, np.minimum(starts + LANES, count)), axis=1)
 
 
 #: Outer placements per chunk of the parallel loop; chunks go to whichever thread is free (a busy core holds back
