@@ -3,18 +3,16 @@
 Per group of pairs (:class:`~hand_design.engines.pair_groups.PairGroup`: one moving link against stand-ins fixed in one
 frame, over the grid axes of the joints between them): ``keep[b, n]`` is 1 where configuration (outer placement
 b, inner point n) is free. Distances are exact for the stand-ins (segment-segment: Ericson 5.1.9; segment-box: the
-convex piecewise quadratic minimised on each interval between its breakpoints).
+convex piecewise quadratic minimised on each interval between its breakpoints). Capsule pairs are tested in loops
+over groups of lanes that LLVM vectorises (:func:`_gaps`: the same distances bit for bit), box pairs depth first.
 """
 
 from __future__ import annotations
 
+import os
+
 import numba as nb
 import numpy as np
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -148,20 +146,6 @@ def _bounds(ends, blocks):
     return mean, dev
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _hits(seg, n, extra, k, pairs, radii, fr, seg_f):
-    """Whether moving capsule ``seg[pairs[k, 0], n]`` grown by ``extra`` reaches pair k's fixed capsule."""
-    i, j = pairs[k, 0], pairs[k, 1]
-    reach = radii[i] + fr[j] + extra
-    gap = _seg_seg2(  # on scalars: array views would be reference-counted
-        seg[i, n, 0, 0], seg[i, n, 0, 1], seg[i, n, 0, 2], seg[i, n, 1, 0] - seg[i, n, 0, 0],
-        seg[i, n, 1, 1] - seg[i, n, 0, 1], seg[i, n, 1, 2] - seg[i, n, 0, 2], seg_f[j, 0, 0], seg_f[j, 0, 1],
-        seg_f[j, 0, 2], seg_f[j, 1, 0] - seg_f[j, 0, 0], seg_f[j, 1, 1] - seg_f[j, 0, 1],
-        seg_f[j, 1, 2] - seg_f[j, 0, 2],
-    )  # fmt: skip
-    return gap <= reach * reach
-
-
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _box_hits(seg, n, extra, k, pairs, radii, box_c, box_r, bh):
     """Whether moving capsule ``seg[pairs[k, 0], n]`` grown by ``extra`` reaches pair k's box (not inlined: the
@@ -173,29 +157,23 @@ def _box_hits(seg, n, extra, k, pairs, radii, box_c, box_r, bh):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _near(mean, dev, blk, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near, d):
-    """``near[d + 1, k]``: pair k is ``near[d, k]`` and block ``blk``'s bounding capsule reaches it; whether any is.
-
-    Pairs ``:caps`` are capsule pairs, the others box pairs.
-    """
+def _near(mean, dev, blk, pairs, radii, box_c, box_r, bh, near, d):
+    """``near[d + 1, k]``: box pair k is ``near[d, k]`` and block ``blk``'s bounding capsule reaches it; whether any
+    is.
+    """  # noqa: D205
     found = False
-    for k in range(caps):
-        near[d + 1, k] = near[d, k] and _hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, fr, seg_f)
-        found |= near[d + 1, k]
-    for k in range(caps, pairs.shape[0]):
+    for k in range(pairs.shape[0]):
         near[d + 1, k] = near[d, k] and _box_hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, box_c, box_r, bh)
         found |= near[d + 1, k]
     return found
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, mean, dev, keep):
-    """``keep[b, :]`` for outer placement ``b`` (see :func:`pair_keep_parallel`)."""
+def _box_row(b, rot, trans, ends, radii, bc, br, bh, pairs, blocks, kids, mean, dev, keep):
+    """``keep[b, :]`` &= no box pair (``pairs``) collides at outer placement ``b``, depth first over the block tree
+    ``blocks``, ``kids`` (``mean``, ``dev``: :func:`_bounds`).
+    """  # noqa: D205
     r, t = rot[b], trans[b]
-    seg_f = np.empty((fixed.shape[0], 2, 3))  # the fixed stand-ins in frame F' at this placement
-    for j in range(fixed.shape[0]):
-        for e in range(2):
-            _unplace(r, t, fixed[j, e], seg_f[j, e])
     box_c = np.empty((bc.shape[0], 3))
     box_r = np.empty((bc.shape[0], 3, 3))
     for j in range(bc.shape[0]):
@@ -203,14 +181,11 @@ def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
         for x in range(3):
             for y in range(3):
                 box_r[j, x, y] = r[0, x] * br[j, 0, y] + r[1, x] * br[j, 1, y] + r[2, x] * br[j, 2, y]
-    caps = 0
-    while caps < pairs.shape[0] and pairs[caps, 2] == 0:
-        caps += 1
     depth, x = 1, 0
     while kids[x, 0] < kids[x, 1]:
         depth, x = depth + 1, kids[x, 0]
     near = np.ones((depth + 1, pairs.shape[0]), np.bool_)  # per depth: the pairs its block reaches
-    if not _near(mean, dev, 0, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near, 0):
+    if not _near(mean, dev, 0, pairs, radii, box_c, box_r, bh, near, 0):
         return
     node = np.zeros(depth, np.int64)  # depth-first over the tree: the next child at each depth
     node[0] = kids[0, 0]
@@ -222,17 +197,14 @@ def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
             continue
         blk = node[d]
         node[d] += 1
-        if not _near(mean, dev, blk, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near, d + 1):
+        if not _near(mean, dev, blk, pairs, radii, box_c, box_r, bh, near, d + 1):
             continue
         if kids[blk, 0] < kids[blk, 1]:
             d += 1
             node[d] = kids[blk, 0]
             continue
         for n in range(blocks[blk, 0], blocks[blk, 1]):
-            for k in range(caps):
-                if keep[b, n] and near[d + 2, k] and _hits(ends, n, 0.0, k, pairs, radii, fr, seg_f):
-                    keep[b, n] = 0
-            for k in range(caps, pairs.shape[0]):
+            for k in range(pairs.shape[0]):
                 if keep[b, n] and near[d + 2, k] and _box_hits(ends, n, 0.0, k, pairs, radii, box_c, box_r, bh):
                     keep[b, n] = 0
 
@@ -337,7 +309,7 @@ def _rows(lo, hi, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks,
     for b in range(lo, hi):
         _capsule_row(b, rot, trans, radii, fixed, fr, pairs, pre, keep, near, up, scratch, gap)
         if caps < pairs.shape[0]:
-            _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs[caps:], blocks, kids, mean, dev, keep)
+            _box_row(b, rot, trans, ends, radii, bc, br, bh, pairs[caps:], blocks, kids, mean, dev, keep)
 
 
 #: Lanes of the groups of leaves bounded at once (the leaves' points: as many as the largest leaf).
@@ -394,8 +366,11 @@ def pair_keep_parallel(*args: np.ndarray) -> None:
     ``fixed`` (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``,
     ``trans[b]``; ``pairs`` (moving, fixed, 0: capsule / 1: box), capsule pairs first; the block tree ``blocks``,
     ``kids``; ``keep``. Only the points where ``keep`` is 1 are tested; a block whose bounding capsule reaches no
-    fixed stand-in is skipped. The chunks of outer placements are handed out one at a time.
+    fixed stand-in is skipped. The chunks of outer placements are handed out one at a time; on a machine whose
+    cores all run (a load average of at least the cores), on the calling thread: threads would only take turns.
     """
+    if os.getloadavg()[0] >= (os.cpu_count() or 1):
+        return pair_keep_serial(*args)
     old = nb.set_parallel_chunksize(1)
     try:
         _pair_keep_parallel(*args)
