@@ -4,7 +4,8 @@
 configurations by capsules, skip the blocks clear of every fixed stand-in and test the points of the others in
 vectorised loops. The references here test every pair at every configuration: with segment distances computed
 independently in numpy (the closest points among the interior critical point and the four end-to-segment
-projections), and with the scalar segment distance the mask is defined by, ``seg_seg2``.
+projections), and with the scalar segment distance ``seg_seg2``; the distances, bit for bit against Ericson's
+branches written here in Python floats.
 """
 
 from __future__ import annotations
@@ -204,8 +205,38 @@ def test_touching_capsules_collide_in_every_kernel():
         np.testing.assert_array_equal(got, expected)
 
 
-def test_vectorised_distances_are_the_scalar_ones_bit_for_bit():
-    from hand_design.engines._collide import _gaps, _seg_seg2
+def _ericson2(p1, d1, p2, d2):
+    """Squared distance between segments p1 p1 + d1 and p2 p2 + d2: Ericson's 5.1.9 with its branches, in Python
+    floats (IEEE doubles, one rounding per operation, in the order written).
+    """
+    r = [p1[k] - p2[k] for k in range(3)]
+    a = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
+    e = d2[0] * d2[0] + d2[1] * d2[1] + d2[2] * d2[2]
+    f = d2[0] * r[0] + d2[1] * r[1] + d2[2] * r[2]
+    s = t = 0.0
+    if a <= 1e-30 and e <= 1e-30:
+        return r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    if a <= 1e-30:
+        t = min(max(f / e, 0.0), 1.0)
+    else:
+        c = d1[0] * r[0] + d1[1] * r[1] + d1[2] * r[2]
+        if e <= 1e-30:
+            s = min(max(-c / a, 0.0), 1.0)
+        else:
+            b = d1[0] * d2[0] + d1[1] * d2[1] + d1[2] * d2[2]
+            den = a * e - b * b
+            s = min(max((b * f - c * e) / den, 0.0), 1.0) if den > 0.0 else 0.0
+            t = (b * s + f) / e
+            if t < 0.0:
+                t, s = 0.0, min(max(-c / a, 0.0), 1.0)
+            elif t > 1.0:
+                t, s = 1.0, min(max((b - c) / a, 0.0), 1.0)
+    x = [r[k] + d1[k] * s - d2[k] * t for k in range(3)]
+    return x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
+
+
+def test_vectorised_distances_are_ericsons_bit_for_bit():
+    from hand_design.engines._collide import _gaps, seg_seg2
 
     rng = np.random.default_rng(3)
     m = 4000
@@ -220,7 +251,7 @@ def test_vectorised_distances_are_the_scalar_ones_bit_for_bit():
         out = np.empty((m // 8, 8))
         _gaps(w, np.arange(m // 8)[::-1].copy(), m // 8, fixed, out)  # groups of 8 lanes, in reverse
         out = out[::-1].reshape(-1)
-        d2 = fixed[1] - fixed[0]
-        scalar = [_seg_seg2(*p1[k], *(q1[k] - p1[k]), *fixed[0], *d2) for k in range(m)]
-        np.testing.assert_array_equal(out, scalar)
+        expected = [_ericson2(p1[k], q1[k] - p1[k], fixed[0], fixed[1] - fixed[0]) for k in range(m)]
+        np.testing.assert_array_equal(out, expected)
+        np.testing.assert_array_equal([seg_seg2(p1[k], q1[k], fixed[0], fixed[1], None) for k in range(m)], expected)
         np.testing.assert_allclose(out, _seg_dist2(p1, q1, fixed[0], fixed[1]), rtol=1e-9, atol=1e-15)

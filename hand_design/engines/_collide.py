@@ -4,7 +4,7 @@ Per group of pairs (:class:`~hand_design.engines.pair_groups.PairGroup`: one mov
 frame, over the grid axes of the joints between them): ``keep[b, n]`` is 1 where configuration (outer placement
 b, inner point n) is free. Distances are exact for the stand-ins (segment-segment: Ericson 5.1.9; segment-box: the
 convex piecewise quadratic minimised on each interval between its breakpoints). Capsule pairs are tested in loops
-over groups of lanes that LLVM vectorises (:func:`_gaps`: the same distances bit for bit), box pairs depth first.
+over groups of lanes that LLVM vectorises (:func:`_gaps`), box pairs depth first.
 """
 
 from __future__ import annotations
@@ -24,32 +24,25 @@ def seg_seg2(p1, q1, p2, q2, w):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _seg_seg2(p1x, p1y, p1z, d1x, d1y, d1z, p2x, p2y, p2z, d2x, d2y, d2z):
-    """Squared distance between segments p1 p1 + d1 and p2 p2 + d2 (Ericson 5.1.9), on scalars (in registers)."""
+    """Squared distance between segments p1 p1 + d1 and p2 p2 + d2 (Ericson 5.1.9), on scalars (in registers); its
+    branches written as selects (the same results, up to the sign of zeros that are squared), so that loops over it
+    vectorise.
+    """  # noqa: D205
     rx, ry, rz = p1x - p2x, p1y - p2y, p1z - p2z
     a = d1x * d1x + d1y * d1y + d1z * d1z
     e = d2x * d2x + d2y * d2y + d2z * d2z
     f = d2x * rx + d2y * ry + d2z * rz
-    s = 0.0
-    t = 0.0
-    if a <= 1e-30 and e <= 1e-30:
-        return rx * rx + ry * ry + rz * rz
-    if a <= 1e-30:
-        t = min(max(f / e, 0.0), 1.0)
-    else:
-        c = d1x * rx + d1y * ry + d1z * rz
-        if e <= 1e-30:
-            s = min(max(-c / a, 0.0), 1.0)
-        else:
-            b = d1x * d2x + d1y * d2y + d1z * d2z
-            den = a * e - b * b
-            s = min(max((b * f - c * e) / den, 0.0), 1.0) if den > 0.0 else 0.0
-            t = (b * s + f) / e
-            if t < 0.0:
-                t = 0.0
-                s = min(max(-c / a, 0.0), 1.0)
-            elif t > 1.0:
-                t = 1.0
-                s = min(max((b - c) / a, 0.0), 1.0)
+    c = d1x * rx + d1y * ry + d1z * rz
+    b = d1x * d2x + d1y * d2y + d1z * d2z
+    den = a * e - b * b
+    da, de = a <= 1e-30, e <= 1e-30
+    s = (b * f - c * e) / den
+    s = 0.0 if da or not den > 0.0 else min(max(s, 0.0), 1.0)
+    t = (b * s + f) / e
+    below, above = t < 0.0, t > 1.0
+    s2 = min(max(((b if above and not de else 0.0) - c) / a, 0.0), 1.0)
+    s = s if da or not (below or above or de) else s2
+    t = 0.0 if de or below else (1.0 if above else t)
     x = rx + d1x * s - d2x * t
     y = ry + d1y * s - d2y * t
     z = rz + d1z * s - d2z * t
@@ -211,36 +204,15 @@ def _box_row(b, rot, trans, ends, radii, bc, br, bh, pairs, blocks, kids, mean, 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _gaps(w, groups, count, q, out):
-    """``out[k, m]``: the squared distance between segment ``w[groups[k], :, m]`` (``w`` (G, 6, lanes): start,
-    end - start) and segment ``q`` (2, 3), for k < ``count``: :func:`_seg_seg2`'s branches as selects, so the loop
-    over the lanes vectorises (bit for bit the same, up to the sign of zeros that are squared).
+    """``out[k, m]``: :func:`_seg_seg2` between segment ``w[groups[k], :, m]`` (``w`` (G, 6, lanes): start,
+    end - start) and segment ``q`` (2, 3), for k < ``count``.
     """  # noqa: D205
     p2x, p2y, p2z = q[0, 0], q[0, 1], q[0, 2]
     d2x, d2y, d2z = q[1, 0] - p2x, q[1, 1] - p2y, q[1, 2] - p2z
-    e = d2x * d2x + d2y * d2y + d2z * d2z
-    de = e <= 1e-30
     for k in range(count):
         v, o = w[groups[k]], out[k]
         for m in range(w.shape[2]):  # a count known only at run time: LLVM vectorises it, not a constant one
-            d1x, d1y, d1z = v[3, m], v[4, m], v[5, m]
-            rx, ry, rz = v[0, m] - p2x, v[1, m] - p2y, v[2, m] - p2z
-            a = d1x * d1x + d1y * d1y + d1z * d1z
-            f = d2x * rx + d2y * ry + d2z * rz
-            c = d1x * rx + d1y * ry + d1z * rz
-            b = d1x * d2x + d1y * d2y + d1z * d2z
-            den = a * e - b * b
-            da = a <= 1e-30
-            s = (b * f - c * e) / den
-            s = 0.0 if da or not den > 0.0 else min(max(s, 0.0), 1.0)
-            t = (b * s + f) / e
-            below, above = t < 0.0, t > 1.0
-            s2 = min(max(((b if above and not de else 0.0) - c) / a, 0.0), 1.0)
-            s = s if da or not (below or above or de) else s2
-            t = 0.0 if de or below else (1.0 if above else t)
-            x = rx + d1x * s - d2x * t
-            y = ry + d1y * s - d2y * t
-            z = rz + d1z * s - d2z * t
-            o[m] = x * x + y * y + z * z
+            o[m] = _seg_seg2(v[0, m], v[1, m], v[2, m], v[3, m], v[4, m], v[5, m], p2x, p2y, p2z, d2x, d2y, d2z)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
