@@ -261,7 +261,12 @@ def _capsule_row(b, rot, trans, radii, fixed, fr, pairs, pre, keep, near, up, sc
             _unplace(rot[b], trans[b], fixed[j, e], q[e])
         base = radii[i] + fr[j]
         count = _within(gmean[i], every, every.shape[0], q, base, gdev[i], up, scratch)  # groups of LANES leaves
-        count = _within(lmean[i], up, count, q, base, ldev[i], near, scratch)  # their leaves
+        found = _within(lmean[i], up, count, q, base, ldev[i], near, scratch)  # their leaves
+        count = 0
+        for m in range(found):  # those with a free point (earlier groups' masks leave whole runs)
+            if keep[b, leaves[near[m], 0] : leaves[near[m], 1]].any():
+                near[count] = near[m]
+                count += 1
         _gaps(lpts[i], near, count, q, gap)
         reach = base + 0.0
         for m in range(count):
