@@ -174,18 +174,26 @@ def _points(
 ) -> tuple[np.ndarray, tuple[int, ...]]:
     """``points`` given in ``path``'s last joint frame, in the frame its first joint hangs from, over the C-ordered
     product of its axes (N, P, 3), and these axes (leading first); built from the tip backwards, as
-    :func:`~hand_design.split_parts.shared_inner_part` builds its points.
+    :func:`~hand_design.split_parts.shared_inner_part` builds its points. Cached by value (not to be written to).
     """  # noqa: D205
-    pts, order = np.array(points, dtype=np.float64)[None], []  # type: ignore[var-annotated]
-    for p, js in zip(reversed(path), reversed(joints)):
-        if not p.held and p.axis in order:  # a mimic of an axis already there: point by point
-            k = _axis_index(order, shape, p.axis)
-            pts = np.einsum("nij,npj->npi", js.rotations[k], pts) + js.translations[k][:, None, :]
+    motions = tuple((p.held, p.axis, js.rotations.tobytes(), js.translations.tobytes()) for p, js in zip(path, joints))
+    return _expanded(np.array(points, dtype=np.float64).tobytes(), motions, shape)
+
+
+@functools.lru_cache(maxsize=16)
+def _expanded(
+    points: bytes, motions: tuple[tuple[bool, int, bytes, bytes], ...], shape: Shape
+) -> tuple[np.ndarray, tuple[int, ...]]:
+    pts, order = np.frombuffer(points).reshape(1, -1, 3).copy(), []  # type: ignore[var-annotated]
+    for held, axis, rot, trans in reversed(motions):
+        rotations, translations = np.frombuffer(rot).reshape(-1, 3, 3), np.frombuffer(trans).reshape(-1, 3)
+        if not held and axis in order:  # a mimic of an axis already there: point by point
+            k = _axis_index(order, shape, axis)
+            pts = np.einsum("nij,npj->npi", rotations[k], pts) + translations[k][:, None, :]
             continue
-        flat = _rotate_all(js.rotations, pts.reshape(-1, 3)) + js.translations[:, None, :]
-        pts = flat.reshape(-1, *pts.shape[1:])
-        if not p.held:
-            order.insert(0, p.axis)
+        pts = (_rotate_all(rotations, pts.reshape(-1, 3)) + translations[:, None, :]).reshape(-1, *pts.shape[1:])
+        if not held:
+            order.insert(0, axis)
     return pts, tuple(order)
 
 
