@@ -121,10 +121,10 @@ def _reference(group, premask, scalar=False):
 
 
 def _kernels(group, premask):
-    from hand_design.engines._collide import pair_keep_parallel, pair_keep_serial
+    from hand_design.engines._collide import _pair_keep_parallel, pair_keep_parallel, pair_keep_serial
 
     out = []
-    for run in (pair_keep_serial, pair_keep_parallel):
+    for run in (pair_keep_serial, pair_keep_parallel, _pair_keep_parallel):  # the last: threads, whatever the load
         keep = premask.copy()
         run(*[np.ascontiguousarray(a) for a in group], keep)
         out.append(keep)

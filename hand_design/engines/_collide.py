@@ -343,10 +343,11 @@ def pair_keep_parallel(*args: np.ndarray) -> None:
     ``fixed`` (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``,
     ``trans[b]``; ``pairs`` (moving, fixed, 0: capsule / 1: box), capsule pairs first; the block tree ``blocks``,
     ``kids``; ``keep``. Only the points where ``keep`` is 1 are tested; a block whose bounding capsule reaches no
-    fixed stand-in is skipped. The chunks of outer placements are handed out one at a time; on a machine whose
-    cores all run (a load average of at least the cores), on the calling thread: threads would only take turns.
+    fixed stand-in is skipped. The chunks of outer placements are handed out one at a time; on a machine with less
+    than half a core idle (the 1-minute load average, this thread included), on the calling thread: threads would
+    only take turns, at a cost.
     """
-    if os.getloadavg()[0] >= (os.cpu_count() or 1):
+    if os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5:
         return pair_keep_serial(*args)
     old = nb.set_parallel_chunksize(1)
     try:
