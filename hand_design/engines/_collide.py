@@ -336,6 +336,14 @@ def _pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, b
               pre, keep)  # fmt: skip
 
 
+def _busy() -> bool:
+    """Whether less than half a core is idle, by the 1-minute load average (False where there is none)."""
+    try:
+        return os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5
+    except (AttributeError, OSError):
+        return False
+
+
 def pair_keep_parallel(*args: np.ndarray) -> None:
     """``keep[b, n]`` set to 0 where a pair of a :class:`~hand_design.engines.pair_groups.PairGroup` collides at (b, n).
 
@@ -347,7 +355,7 @@ def pair_keep_parallel(*args: np.ndarray) -> None:
     than half a core idle (the 1-minute load average, this thread included), on the calling thread: threads would
     only take turns, at a cost.
     """
-    if os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5:
+    if _busy():
         return pair_keep_serial(*args)
     old = nb.set_parallel_chunksize(1)
     try:
