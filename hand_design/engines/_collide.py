@@ -3,18 +3,16 @@
 Per group of pairs (:class:`~hand_design.engines.pair_groups.PairGroup`: one moving link against stand-ins fixed in one
 frame, over the grid axes of the joints between them): ``keep[b, n]`` is 1 where configuration (outer placement
 b, inner point n) is free. Distances are exact for the stand-ins (segment-segment: Ericson 5.1.9; segment-box: the
-convex piecewise quadratic minimised on each interval between its breakpoints).
+convex piecewise quadratic minimised on each interval between its breakpoints). Capsule pairs are tested in loops
+over groups of lanes that LLVM vectorises (:func:`_gaps`), box pairs depth first.
 """
 
 from __future__ import annotations
 
+import os
+
 import numba as nb
 import numpy as np
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -26,32 +24,25 @@ def seg_seg2(p1, q1, p2, q2, w):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _seg_seg2(p1x, p1y, p1z, d1x, d1y, d1z, p2x, p2y, p2z, d2x, d2y, d2z):
-    """Squared distance between segments p1 p1 + d1 and p2 p2 + d2 (Ericson 5.1.9), on scalars (in registers)."""
+    """Squared distance between segments p1 p1 + d1 and p2 p2 + d2 (Ericson 5.1.9), on scalars (in registers); its
+    branches written as selects (the same results, up to the sign of zeros that are squared), so that loops over it
+    vectorise.
+    """  # noqa: D205
     rx, ry, rz = p1x - p2x, p1y - p2y, p1z - p2z
     a = d1x * d1x + d1y * d1y + d1z * d1z
     e = d2x * d2x + d2y * d2y + d2z * d2z
     f = d2x * rx + d2y * ry + d2z * rz
-    s = 0.0
-    t = 0.0
-    if a <= 1e-30 and e <= 1e-30:
-        return rx * rx + ry * ry + rz * rz
-    if a <= 1e-30:
-        t = min(max(f / e, 0.0), 1.0)
-    else:
-        c = d1x * rx + d1y * ry + d1z * rz
-        if e <= 1e-30:
-            s = min(max(-c / a, 0.0), 1.0)
-        else:
-            b = d1x * d2x + d1y * d2y + d1z * d2z
-            den = a * e - b * b
-            s = min(max((b * f - c * e) / den, 0.0), 1.0) if den > 0.0 else 0.0
-            t = (b * s + f) / e
-            if t < 0.0:
-                t = 0.0
-                s = min(max(-c / a, 0.0), 1.0)
-            elif t > 1.0:
-                t = 1.0
-                s = min(max((b - c) / a, 0.0), 1.0)
+    c = d1x * rx + d1y * ry + d1z * rz
+    b = d1x * d2x + d1y * d2y + d1z * d2z
+    den = a * e - b * b
+    da, de = a <= 1e-30, e <= 1e-30
+    s = (b * f - c * e) / den
+    s = 0.0 if da or not den > 0.0 else min(max(s, 0.0), 1.0)
+    t = (b * s + f) / e
+    below, above = t < 0.0, t > 1.0
+    s2 = min(max(((b if above and not de else 0.0) - c) / a, 0.0), 1.0)
+    s = s if da or not (below or above or de) else s2
+    t = 0.0 if de or below else (1.0 if above else t)
     x = rx + d1x * s - d2x * t
     y = ry + d1y * s - d2y * t
     z = rz + d1z * s - d2z * t
@@ -148,20 +139,6 @@ def _bounds(ends, blocks):
     return mean, dev
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _hits(seg, n, extra, k, pairs, radii, fr, seg_f):
-    """Whether moving capsule ``seg[pairs[k, 0], n]`` grown by ``extra`` reaches pair k's fixed capsule."""
-    i, j = pairs[k, 0], pairs[k, 1]
-    reach = radii[i] + fr[j] + extra
-    gap = _seg_seg2(  # on scalars: array views would be reference-counted
-        seg[i, n, 0, 0], seg[i, n, 0, 1], seg[i, n, 0, 2], seg[i, n, 1, 0] - seg[i, n, 0, 0],
-        seg[i, n, 1, 1] - seg[i, n, 0, 1], seg[i, n, 1, 2] - seg[i, n, 0, 2], seg_f[j, 0, 0], seg_f[j, 0, 1],
-        seg_f[j, 0, 2], seg_f[j, 1, 0] - seg_f[j, 0, 0], seg_f[j, 1, 1] - seg_f[j, 0, 1],
-        seg_f[j, 1, 2] - seg_f[j, 0, 2],
-    )  # fmt: skip
-    return gap <= reach * reach
-
-
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _box_hits(seg, n, extra, k, pairs, radii, box_c, box_r, bh):
     """Whether moving capsule ``seg[pairs[k, 0], n]`` grown by ``extra`` reaches pair k's box (not inlined: the
@@ -173,29 +150,23 @@ def _box_hits(seg, n, extra, k, pairs, radii, box_c, box_r, bh):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _near(mean, dev, blk, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near, d):
-    """``near[d + 1, k]``: pair k is ``near[d, k]`` and block ``blk``'s bounding capsule reaches it; whether any is.
-
-    Pairs ``:caps`` are capsule pairs, the others box pairs.
-    """
+def _near(mean, dev, blk, pairs, radii, box_c, box_r, bh, near, d):
+    """``near[d + 1, k]``: box pair k is ``near[d, k]`` and block ``blk``'s bounding capsule reaches it; whether any
+    is.
+    """  # noqa: D205
     found = False
-    for k in range(caps):
-        near[d + 1, k] = near[d, k] and _hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, fr, seg_f)
-        found |= near[d + 1, k]
-    for k in range(caps, pairs.shape[0]):
+    for k in range(pairs.shape[0]):
         near[d + 1, k] = near[d, k] and _box_hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, box_c, box_r, bh)
         found |= near[d + 1, k]
     return found
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, mean, dev, keep):
-    """``keep[b, :]`` for outer placement ``b`` (see :func:`pair_keep_parallel`)."""
+def _box_row(b, rot, trans, ends, radii, bc, br, bh, pairs, blocks, kids, mean, dev, keep):
+    """``keep[b, :]`` &= no box pair (``pairs``) collides at outer placement ``b``, depth first over the block tree
+    ``blocks``, ``kids`` (``mean``, ``dev``: :func:`_bounds`).
+    """  # noqa: D205
     r, t = rot[b], trans[b]
-    seg_f = np.empty((fixed.shape[0], 2, 3))  # the fixed stand-ins in frame F' at this placement
-    for j in range(fixed.shape[0]):
-        for e in range(2):
-            _unplace(r, t, fixed[j, e], seg_f[j, e])
     box_c = np.empty((bc.shape[0], 3))
     box_r = np.empty((bc.shape[0], 3, 3))
     for j in range(bc.shape[0]):
@@ -203,14 +174,11 @@ def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
         for x in range(3):
             for y in range(3):
                 box_r[j, x, y] = r[0, x] * br[j, 0, y] + r[1, x] * br[j, 1, y] + r[2, x] * br[j, 2, y]
-    caps = 0
-    while caps < pairs.shape[0] and pairs[caps, 2] == 0:
-        caps += 1
     depth, x = 1, 0
     while kids[x, 0] < kids[x, 1]:
         depth, x = depth + 1, kids[x, 0]
     near = np.ones((depth + 1, pairs.shape[0]), np.bool_)  # per depth: the pairs its block reaches
-    if not _near(mean, dev, 0, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near, 0):
+    if not _near(mean, dev, 0, pairs, radii, box_c, box_r, bh, near, 0):
         return
     node = np.zeros(depth, np.int64)  # depth-first over the tree: the next child at each depth
     node[0] = kids[0, 0]
@@ -222,38 +190,182 @@ def _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
             continue
         blk = node[d]
         node[d] += 1
-        if not _near(mean, dev, blk, pairs, caps, radii, fr, seg_f, box_c, box_r, bh, near, d + 1):
+        if not _near(mean, dev, blk, pairs, radii, box_c, box_r, bh, near, d + 1):
             continue
         if kids[blk, 0] < kids[blk, 1]:
             d += 1
             node[d] = kids[blk, 0]
             continue
         for n in range(blocks[blk, 0], blocks[blk, 1]):
-            for k in range(caps):
-                if keep[b, n] and near[d + 2, k] and _hits(ends, n, 0.0, k, pairs, radii, fr, seg_f):
-                    keep[b, n] = 0
-            for k in range(caps, pairs.shape[0]):
+            for k in range(pairs.shape[0]):
                 if keep[b, n] and near[d + 2, k] and _box_hits(ends, n, 0.0, k, pairs, radii, box_c, box_r, bh):
                     keep[b, n] = 0
 
 
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _gaps(w, groups, count, q, out):
+    """``out[k, m]``: :func:`_seg_seg2` between segment ``w[groups[k], :, m]`` (``w`` (G, 6, lanes): start,
+    end - start) and segment ``q`` (2, 3), for k < ``count``.
+    """  # noqa: D205
+    p2x, p2y, p2z = q[0, 0], q[0, 1], q[0, 2]
+    d2x, d2y, d2z = q[1, 0] - p2x, q[1, 1] - p2y, q[1, 2] - p2z
+    for k in range(count):
+        v, o = w[groups[k]], out[k]
+        for m in range(w.shape[2]):  # a count known only at run time: LLVM vectorises it, not a constant one
+            o[m] = _seg_seg2(v[0, m], v[1, m], v[2, m], v[3, m], v[4, m], v[5, m], p2x, p2y, p2z, d2x, d2y, d2z)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _lanes(segs, ranges, lanes):
+    """Segments (L, M, 2, 3) in groups of ``lanes`` (L, G, 6, lanes): start, end - start (the operands of
+    :func:`_gaps`) of segments ``ranges[g, 0] <= m < ranges[g, 1]``, the rest of a group repeating its first.
+    """  # noqa: D205
+    out = np.empty((segs.shape[0], ranges.shape[0], 6, lanes))
+    for i in range(segs.shape[0]):
+        for g in range(ranges.shape[0]):
+            for m in range(lanes):
+                n = ranges[g, 0] + m if ranges[g, 0] + m < ranges[g, 1] else ranges[g, 0]
+                for x in range(3):
+                    out[i, g, x, m] = segs[i, n, 0, x]
+                    out[i, g, 3 + x, m] = segs[i, n, 1, x] - segs[i, n, 0, x]
+    return out
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _within(w, groups, count, q, base, dev, out, scratch):
+    """The lanes ``g * lanes + m`` of the groups ``groups[:count]`` of ``w`` (:func:`_gaps`) within ``base`` +
+    ``dev[lane]`` of segment ``q``, into ``out``; their count.
+    """  # noqa: D205
+    _gaps(w, groups, count, q, scratch)
+    n = 0
+    for k in range(count):
+        for m in range(w.shape[2]):
+            lane = groups[k] * w.shape[2] + m
+            if lane < dev.shape[0] and scratch[k, m] <= (base + dev[lane]) ** 2:
+                out[n] = lane
+                n += 1
+    return n
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _capsule_row(b, rot, trans, radii, fixed, fr, pairs, pre, keep, near, up, scratch, gap):
+    """``keep[b, :]`` &= no capsule pair (``pairs[:caps]``) collides: each pair's groups of :data:`LANES` leaves
+    bounded at once, then the leaves of the near groups, then the points of the near leaves, a leaf per group of
+    lanes (``pre``: see :func:`_prepare`; ``near``, ``up``, ``scratch``, ``gap``: scratch).
+    """  # noqa: D205
+    caps, leaves, lmean, ldev, lpts, every, gmean, gdev = pre[2:]
+    q = np.empty((2, 3))
+    for k in range(caps):
+        i, j = pairs[k, 0], pairs[k, 1]
+        for e in range(2):
+            _unplace(rot[b], trans[b], fixed[j, e], q[e])
+        base = radii[i] + fr[j]
+        count = _within(gmean[i], every, every.shape[0], q, base, gdev[i], up, scratch)  # groups of LANES leaves
+        found = _within(lmean[i], up, count, q, base, ldev[i], near, scratch)  # their leaves
+        count = 0
+        for m in range(found):  # those with a free point (earlier groups' masks leave whole runs)
+            if keep[b, leaves[near[m], 0] : leaves[near[m], 1]].any():
+                near[count] = near[m]
+                count += 1
+        _gaps(lpts[i], near, count, q, gap)
+        reach = base + 0.0
+        for m in range(count):
+            lo = leaves[near[m], 0]
+            for n in range(leaves[near[m], 1] - lo):
+                if gap[m, n] <= reach * reach:
+                    keep[b, lo + n] = 0
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _rows(lo, hi, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep):
+    """``keep[b, :]`` for the outer placements ``lo <= b < hi`` (``pre``: :func:`_prepare`'s arrays)."""
+    mean, dev, caps, leaves = pre[:4]
+    near = np.empty(leaves.shape[0], np.int64)
+    up, scratch = np.empty(leaves.shape[0], np.int64), np.empty((leaves.shape[0], LANES))
+    gap = np.empty((leaves.shape[0], pre[6].shape[3]))
+    for b in range(lo, hi):
+        _capsule_row(b, rot, trans, radii, fixed, fr, pairs, pre, keep, near, up, scratch, gap)
+        if caps < pairs.shape[0]:
+            _box_row(b, rot, trans, ends, radii, bc, br, bh, pairs[caps:], blocks, kids, mean, dev, keep)
+
+
+#: Lanes of the groups of leaves bounded at once (the leaves' points: as many as the largest leaf).
+LANES = 8
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _prepare(ends, pairs, blocks, kids):
+    """The block bounds (:func:`_bounds`), the count of capsule pairs, the leaves, their mean segments (as
+    :func:`_lanes`, :data:`LANES` leaves a group) and widenings, their points (as :func:`_lanes`, a leaf a group),
+    the indices of the groups of groups of leaves, and the groups' mean segments (as :func:`_lanes`) and widenings.
+    """  # noqa: D205
+    mean, dev = _bounds(ends, blocks)
+    caps = 0
+    while caps < pairs.shape[0] and pairs[caps, 2] == 0:
+        caps += 1
+    sel = np.nonzero(kids[:, 0] == kids[:, 1])[0]
+    leaves = blocks[sel]
+    lmean = _lanes(mean[:, sel], _runs(sel.shape[0]), LANES)
+    lpts = _lanes(ends, leaves, max(1, (leaves[:, 1] - leaves[:, 0]).max()))
+    ranges = _runs(sel.shape[0])  # the groups of leaves, as ranges of points
+    ranges[:, 0], ranges[:, 1] = leaves[ranges[:, 0], 0], leaves[ranges[:, 1] - 1, 1]
+    gmean, gdev = _bounds(ends, ranges)
+    groups = _runs(ranges.shape[0])
+    every = np.arange(groups.shape[0])
+    return mean, dev, caps, leaves, lmean, dev[:, sel], lpts, every, _lanes(gmean, groups, LANES), gdev
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _runs(count):
+    """Ranges ``[k, min(k + LANES, count))`` for k = 0, LANES, ..."""
+    starts = np.arange(0, count, LANES)
+    return np.stack((starts, np.minimum(starts + LANES, count)), axis=1)
+
+
+#: Outer placements per chunk of the parallel loop; chunks go to whichever thread is free (a busy core holds back
+#: only its own chunk).
+CHUNK = 16
+
+
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
+def _pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
+    pre = _prepare(ends, pairs, blocks, kids)
+    for c in nb.prange((rot.shape[0] + CHUNK - 1) // CHUNK):
+        lo = c * CHUNK
+        _rows(lo, min(lo + CHUNK, rot.shape[0]), rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
+              pre, keep)  # fmt: skip
+
+
+def _busy() -> bool:
+    """Whether less than half a core is idle, by the 1-minute load average (False where there is none)."""
+    try:
+        return os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5
+    except (AttributeError, OSError):
+        return False
+
+
+def pair_keep_parallel(*args: np.ndarray) -> None:
     """``keep[b, n]`` set to 0 where a pair of a :class:`~hand_design.engines.pair_groups.PairGroup` collides at (b, n).
 
-    Moving capsules ``ends`` (L, N, 2, 3), ``radii`` in frame F' per inner point n; fixed capsules ``fixed``
-    (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``, ``trans[b]``;
-    ``pairs`` (moving, fixed, 0: capsule / 1: box), capsule pairs first. Only the points where ``keep`` is 1 are
-    tested; a block of the tree ``blocks``, ``kids`` whose bounding capsules reach no fixed stand-in is skipped.
+    ``args``: moving capsules ``ends`` (L, N, 2, 3), ``radii`` in frame F' per inner point n; fixed capsules
+    ``fixed`` (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``,
+    ``trans[b]``; ``pairs`` (moving, fixed, 0: capsule / 1: box), capsule pairs first; the block tree ``blocks``,
+    ``kids``; ``keep``. Only the points where ``keep`` is 1 are tested; a block whose bounding capsule reaches no
+    fixed stand-in is skipped. The chunks of outer placements are handed out one at a time; on a machine with less
+    than half a core idle (the 1-minute load average, this thread included), on the calling thread: threads would
+    only take turns, at a cost.
     """
-    mean, dev = _bounds(ends, blocks)
-    for b in nb.prange(rot.shape[0]):
-        _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, mean, dev, keep)
+    if _busy():
+        return pair_keep_serial(*args)
+    old = nb.set_parallel_chunksize(1)
+    try:
+        _pair_keep_parallel(*args)
+    finally:
+        nb.set_parallel_chunksize(old)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def pair_keep_serial(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
     """:func:`pair_keep_parallel` on the calling thread."""
-    mean, dev = _bounds(ends, blocks)
-    for b in range(rot.shape[0]):
-        _row(b, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, mean, dev, keep)
+    pre = _prepare(ends, pairs, blocks, kids)
+    _rows(0, rot.shape[0], rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep)

@@ -7,6 +7,7 @@ pairs against one fixed frame over those joints' grid axes alone. See docs/metho
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Sequence
@@ -118,15 +119,17 @@ def pair_groups(kin: ChainKinematics, caps: ChainCapsules) -> list[PairGroup]:
             *(_c(np.array([b[x] for b in box], dtype=np.float64)) for x in range(3)),
             np.array([(moving.index(i), fixed.index(j), 0) for i, j in cc]
                      + [(moving.index(i), boxes.index(j), 1) for i, j in cb], dtype=np.int64).reshape(-1, 3),
-            *block_tree([shape[a] for a in inner_axes]),
+            *block_tree(tuple(shape[a] for a in inner_axes)),
         ))  # fmt: skip
     return out
 
 
-def block_tree(sizes: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+@functools.lru_cache(maxsize=64)
+def block_tree(sizes: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Blocks of the C-ordered product of axes of ``sizes``: all points, then each leading axis fixed in turn, then
     runs of at most :data:`BLOCK` along the last axis (the leaves). ``(bounds (T, 2): each block's first point and
-    end, kids (T, 2): the range of its child blocks (empty: a leaf))``, the root first.
+    end, kids (T, 2): the range of its child blocks (empty: a leaf))``, the root first; cached, so not to be
+    written to.
     """  # noqa: D205
     n = math.prod(sizes)
     levels, size = [np.array([0, n])], n
@@ -171,18 +174,26 @@ def _points(
 ) -> tuple[np.ndarray, tuple[int, ...]]:
     """``points`` given in ``path``'s last joint frame, in the frame its first joint hangs from, over the C-ordered
     product of its axes (N, P, 3), and these axes (leading first); built from the tip backwards, as
-    :func:`~hand_design.split_parts.shared_inner_part` builds its points.
+    :func:`~hand_design.split_parts.shared_inner_part` builds its points. Cached by value (not to be written to).
     """  # noqa: D205
-    pts, order = np.array(points, dtype=np.float64)[None], []  # type: ignore[var-annotated]
-    for p, js in zip(reversed(path), reversed(joints)):
-        if not p.held and p.axis in order:  # a mimic of an axis already there: point by point
-            k = _axis_index(order, shape, p.axis)
-            pts = np.einsum("nij,npj->npi", js.rotations[k], pts) + js.translations[k][:, None, :]
+    motions = tuple((p.held, p.axis, js.rotations.tobytes(), js.translations.tobytes()) for p, js in zip(path, joints))
+    return _expanded(np.array(points, dtype=np.float64).tobytes(), motions, shape)
+
+
+@functools.lru_cache(maxsize=16)
+def _expanded(
+    points: bytes, motions: tuple[tuple[bool, int, bytes, bytes], ...], shape: Shape
+) -> tuple[np.ndarray, tuple[int, ...]]:
+    pts, order = np.frombuffer(points).reshape(1, -1, 3).copy(), []  # type: ignore[var-annotated]
+    for held, axis, rot, trans in reversed(motions):
+        rotations, translations = np.frombuffer(rot).reshape(-1, 3, 3), np.frombuffer(trans).reshape(-1, 3)
+        if not held and axis in order:  # a mimic of an axis already there: point by point
+            k = _axis_index(order, shape, axis)
+            pts = np.einsum("nij,npj->npi", rotations[k], pts) + translations[k][:, None, :]
             continue
-        flat = _rotate_all(js.rotations, pts.reshape(-1, 3)) + js.translations[:, None, :]
-        pts = flat.reshape(-1, *pts.shape[1:])
-        if not p.held:
-            order.insert(0, p.axis)
+        pts = (_rotate_all(rotations, pts.reshape(-1, 3)) + translations[:, None, :]).reshape(-1, *pts.shape[1:])
+        if not held:
+            order.insert(0, axis)
     return pts, tuple(order)
 
 
