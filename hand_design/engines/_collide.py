@@ -108,9 +108,10 @@ def _unplace(r, t, v, out):
         out[k] = r[0, k] * (v[0] - t[0]) + r[1, k] * (v[1] - t[1]) + r[2, k] * (v[2] - t[2])
 
 
-#: Slack (m) of the block bounds: a block is skipped only when clear of the fixed stand-ins by more than rounding,
+#: Slack (m) of the block bounds: a block is skipped only when clear of the fixed stand-ins by more than rounding
+#: (closest points of nearly parallel segments are off by ~1e-9 m; 1e-7 m costs nothing measurable),
 #: so skipping never changes a point's exact test.
-SLACK = 1e-9
+SLACK = 1e-7
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
