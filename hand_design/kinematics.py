@@ -126,8 +126,8 @@ class ChainKinematics:
     def position_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds (lo (3,), hi (3,)) enclosing every grid position (``R p_in + t``: within |p_in| of t)."""
         parts = self.parts
-        inner, trans = parts.inner.points, parts.outer.translations
-        radius = float(np.sqrt((inner**2).sum(axis=1)).max())
+        sq, trans = parts.inner.points**2, parts.outer.translations
+        radius = float(np.sqrt((sq[:, 0] + sq[:, 1] + sq[:, 2]).max()))  # sqrt is monotonic: the largest norm
         return trans.min(axis=0) - radius, trans.max(axis=0) + radius
 
     def iter_positions(self, *, scale: float = 1.0, shift: float | np.ndarray = 0.0) -> Iterator[np.ndarray]:

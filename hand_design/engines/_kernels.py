@@ -15,10 +15,17 @@ from ._collide import pair_keep_parallel, pair_keep_serial  # noqa: F401  (reach
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked):
-    """Mark the voxel of ``rot[b] @ (x, y, z)[n] + trans[b]`` for every n in ``occ`` (outside: its last byte).
+    """Mark the voxel of ``rot[b] @ (x, y, z)[n] + trans[b]`` for every n in ``occ`` (outside: its last byte)."""
+    _voxel_indices(x, y, z, rot, trans, b, dims, idx, keep, masked)
+    for n in range(x.shape[0]):
+        occ[idx[n]] = 1
 
-    Two loops: voxel indices without branches (so they vectorise), then the stores. ``masked``: a point with
-    ``keep[b, n] == 0`` is sent to the last byte too.
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _voxel_indices(x, y, z, rot, trans, b, dims, idx, keep, masked):
+    """``idx[n]``: the voxel of ``rot[b] @ (x, y, z)[n] + trans[b]`` (C order; outside the bounds: one past the last).
+
+    Without branches, so that the loop vectorises. ``masked``: a point with ``keep[b, n] == 0`` is outside too.
     """
     d0, d1, d2 = dims[0], dims[1], dims[2]
     f0, f1, f2 = float(d0), float(d1), float(d2)
@@ -39,8 +46,6 @@ def _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked):
         for n in range(x.shape[0]):
             if keep[b, n] == 0:
                 idx[n] = outside
-    for n in range(x.shape[0]):
-        occ[idx[n]] = 1
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
@@ -173,23 +178,26 @@ def jacobian_sums_serial(
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
-    """The orientation bin of direction (nx, ny, nz): :meth:`OrientationBins.assign`, one direction."""
+def _cube_cell(nx, ny, nz, cells):
+    """The cube-map cell of direction (nx, ny, nz) (:func:`~hand_design.orientation.cube_cell`), without branches."""
     ax, ay, az = abs(nx), abs(ny), abs(nz)
-    if ax >= ay and ax >= az:
-        axis, major, a, u, w = 0, nx, ax, ny, nz
-    elif ay >= az:
-        axis, major, a, u, w = 1, ny, ay, nz, nx
-    else:
-        axis, major, a, u, w = 2, nz, az, nx, ny
-    face = 2 * axis + (1 if major < 0 else 0)
+    on_x = (ax >= ay) & (ax >= az)
+    on_y = ay >= az
+    a = ax if on_x else (ay if on_y else az)
+    major = nx if on_x else (ny if on_y else nz)
+    u = ny if on_x else (nz if on_y else nx)
+    w = nz if on_x else (nx if on_y else ny)
+    face = 2 * (0 if on_x else (1 if on_y else 2)) + (1 if major < 0 else 0)
     scale = 1.0 / a if a > 0 else 0.0
-    iu = np.int64((u * scale + 1.0) * 0.5 * cells)
-    iw = np.int64((w * scale + 1.0) * 0.5 * cells)
-    iu = min(max(iu, 0), cells - 1)
-    iw = min(max(iw, 0), cells - 1)
-    cell = (face * cells + iu) * cells + iw
-    best = -np.inf if a > 0 else np.inf  # a zero vector keeps bin 0
+    iu = min(max(np.int64((u * scale + 1.0) * 0.5 * cells), 0), cells - 1)
+    iw = min(max(np.int64((w * scale + 1.0) * 0.5 * cells), 0), cells - 1)
+    return (face * cells + iu) * cells + iw
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _best_bin(nx, ny, nz, cell, dirs, offsets, cands):
+    """The candidate of ``cell`` nearest direction (nx, ny, nz); a zero vector keeps bin 0."""
+    best = -np.inf if (nx != 0) | (ny != 0) | (nz != 0) else np.inf
     out = 0
     for k in range(offsets[cell], offsets[cell + 1]):
         j = cands[k]
@@ -201,22 +209,32 @@ def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands,
-                 keep, masked):  # fmt: skip
-    """:func:`_occupy`, and a flag per (voxel, bin) of each point's normal ``rot[b] @ n`` in ``masks``.
+def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
+    """The orientation bin of direction (nx, ny, nz): :meth:`OrientationBins.assign`, one direction."""
+    return _best_bin(nx, ny, nz, _cube_cell(nx, ny, nz, cells), dirs, offsets, cands)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, masks, idx, ubins, rotated, dirs, cells, offsets,
+                 cands, keep, masked):  # fmt: skip
+    """:func:`_occupy`'s voxel indices, and a flag per (voxel, bin) of each point's normal ``rot[b] @ n`` in ``masks``.
 
     ``masks`` (voxels + 1, K) uint8 takes stores of 1, so threads may share it; each distinct inner normal
-    ``unique[inverse[n]]`` is binned once per placement.
+    ``unique[inverse[n]]`` is binned once per placement (``ubins``, ``rotated``: :func:`_bin_unique`'s scratch).
+    The voxels are marked after, from ``masks`` (:func:`_occupied_rows`).
     """
-    _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked)
-    _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands)
+    _voxel_indices(x, y, z, rot, trans, b, dims, idx, keep, masked)
+    _bin_unique(unique, rot, b, ubins, rotated, dirs, cells, offsets, cands)
     for n in range(x.shape[0]):
         masks[idx[n], ubins[inverse[n]]] = 1
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands):
-    """``ubins[d]`` = the bin of ``rot[b] @ unique[d]`` for every distinct inner normal d."""
+def _bin_unique(unique, rot, b, ubins, rotated, dirs, cells, offsets, cands):
+    """``ubins[d]`` = the bin of ``rot[b] @ unique[d]`` for every distinct inner normal d (``rotated`` (D, 3) scratch).
+
+    Two passes: the rotated normals and their cube cells (no branches, so they vectorise), then the candidates.
+    """
     r00, r01, r02 = rot[b, 0, 0], rot[b, 0, 1], rot[b, 0, 2]
     r10, r11, r12 = rot[b, 1, 0], rot[b, 1, 1], rot[b, 1, 2]
     r20, r21, r22 = rot[b, 2, 0], rot[b, 2, 1], rot[b, 2, 2]
@@ -225,22 +243,42 @@ def _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands):
         u = nx * r00 + ny * r01 + nz * r02
         v = nx * r10 + ny * r11 + nz * r12
         w = nx * r20 + ny * r21 + nz * r22
-        ubins[d] = _bin_of(u, v, w, dirs, cells, offsets, cands)
+        rotated[d, 0], rotated[d, 1], rotated[d, 2] = u, v, w
+        ubins[d] = _cube_cell(u, v, w, cells)
+    for d in range(unique.shape[0]):
+        ubins[d] = _best_bin(rotated[d, 0], rotated[d, 1], rotated[d, 2], ubins[d], dirs, offsets, cands)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _occupied_rows(masks, occ, lo, hi):
+    """``occ[v] = 1`` for every row ``lo <= v < hi`` of ``masks`` holding a flag."""
+    for v in range(lo, hi):
+        for j in range(masks.shape[1]):
+            if masks[v, j]:
+                occ[v] = 1
+                break
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def occupancy_bins_parallel(
     inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands, keep, masked
 ):
-    """:func:`occupancy_parallel` and each voxel's orientation bins as flags ``masks`` (voxels + 1, K) uint8."""
+    """:func:`occupancy_parallel` and each voxel's orientation bins as flags ``masks`` (voxels + 1, K) uint8.
+
+    ``masks`` starts with no flags: a voxel is marked in ``occ`` when its row of ``masks`` holds one.
+    """
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     for b in nb.prange(rot.shape[0]):
         idx = np.empty(x.shape[0], np.int64)
         ubins = np.empty(unique.shape[0], np.int64)
+        rotated = np.empty((unique.shape[0], 3))
         _occupy_bins(
-            x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets,
+            x, y, z, unique, inverse, rot, trans, b, dims, masks, idx, ubins, rotated, dirs, cells, offsets,
             cands, keep, masked,
         )  # fmt: skip
+    rows = 4096
+    for c in nb.prange((masks.shape[0] + rows - 1) // rows):
+        _occupied_rows(masks, occ, c * rows, min((c + 1) * rows, masks.shape[0]))
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -251,11 +289,13 @@ def occupancy_bins_serial(
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     idx = np.empty(x.shape[0], np.int64)
     ubins = np.empty(unique.shape[0], np.int64)
+    rotated = np.empty((unique.shape[0], 3))
     for b in range(rot.shape[0]):
         _occupy_bins(
-            x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets,
+            x, y, z, unique, inverse, rot, trans, b, dims, masks, idx, ubins, rotated, dirs, cells, offsets,
             cands, keep, masked,
         )  # fmt: skip
+    _occupied_rows(masks, occ, 0, masks.shape[0])
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -266,10 +306,56 @@ def occupancy_bins_or_serial(
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     idx = np.empty(x.shape[0], np.int64)
     ubins = np.empty(unique.shape[0], np.int64)
+    rotated = np.empty((unique.shape[0], 3))
     one = np.uint64(1)
     for b in range(rot.shape[0]):
         _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked)
-        _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands)
+        _bin_unique(unique, rot, b, ubins, rotated, dirs, cells, offsets, cands)
         for n in range(x.shape[0]):
             k = ubins[inverse[n]]
             masks[idx[n], k >> 6] |= one << np.uint64(k & 63)
+
+
+@nb.njit(cache=True, nogil=True)
+def _slot(bits, i, mask):
+    """The hash of row ``i`` of ``bits`` (N, 3) uint64, masked to a slot."""
+    h = (bits[i, 0] * np.uint64(0x9E3779B97F4A7C15)) ^ (bits[i, 1] * np.uint64(0xC2B2AE3D27D4EB4F))
+    h = (h ^ (bits[i, 2] * np.uint64(0x165667B19E3779F9))) ^ (h >> np.uint64(29))
+    return np.int64(h & np.uint64(mask))
+
+
+@nb.njit(cache=True, nogil=True)
+def distinct_rows(a, bits, inverse):
+    """The first row of each distinct row of ``a`` (N, 3) (first occurrences, in order); ``inverse[n]``: its number.
+
+    Rows are equal as numbers (NaN equals nothing); ``bits`` is ``(a + 0.0)`` viewed as uint64 (equal rows hash alike).
+    An open-addressing table of the groups, doubled when a quarter full.
+    """
+    first = np.empty(a.shape[0], np.int64)
+    table = np.full(64, -1, np.int64)
+    count = 0
+    for i in range(a.shape[0]):
+        mask = table.shape[0] - 1
+        slot = _slot(bits, i, mask)
+        while True:
+            g = table[slot]
+            if g < 0:
+                table[slot] = count
+                first[count] = i
+                inverse[i] = count
+                count += 1
+                break
+            j = first[g]
+            if a[j, 0] == a[i, 0] and a[j, 1] == a[i, 1] and a[j, 2] == a[i, 2]:
+                inverse[i] = g
+                break
+            slot = (slot + 1) & mask
+        if 4 * count > table.shape[0]:
+            table = np.full(2 * table.shape[0], -1, np.int64)
+            mask = table.shape[0] - 1
+            for g in range(count):
+                slot = _slot(bits, first[g], mask)
+                while table[slot] >= 0:
+                    slot = (slot + 1) & mask
+                table[slot] = g
+    return first[:count]

@@ -140,16 +140,18 @@ def pack_flags(flags: np.ndarray, words: int) -> np.ndarray:
 
 
 def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct rows of ``a`` (N, 3) and the index (N,) of each row's distinct row (``np.unique(axis=0)``, faster)."""
-    order = np.lexsort((a[:, 2], a[:, 1], a[:, 0]))
-    s = a[order]
-    new = np.empty(len(s), dtype=bool)
-    new[:1] = True
-    np.any(s[1:] != s[:-1], axis=1, out=new[1:])
-    group = np.cumsum(new) - 1
-    inverse = np.empty(len(a), dtype=np.int64)
-    inverse[order] = group
-    return np.ascontiguousarray(s[new]), inverse
+    """Distinct rows of ``a`` (N, 3) and the index (N,) of each row's distinct row (``np.unique(axis=0)``, faster).
+
+    A hash table (:func:`~hand_design.engines._kernels.distinct_rows`) finds the distinct rows; only those are sorted.
+    """
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    group = np.empty(len(a), dtype=np.int64)
+    first = _compiled("distinct_rows")(a, (a + 0.0).view(np.uint64), group)
+    rows = a[first]
+    order = np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    return rows[order], rank[group]
 
 
 #: Configurations below which a group of collision pairs is tested on the calling thread (waking the threads costs

@@ -21,6 +21,7 @@ from .design_figures import (
     resolution_plot,
     ternary_weight_map,
 )
+from .plotting import pyplot
 from .summary import summary
 from .tables import designs_csv
 from .workspace_figures import has_orientations, optimum_clouds, optimum_opposition
@@ -40,16 +41,38 @@ FIGURES: tuple[FigureJob, ...] = (
 )
 
 
-def _draw_all(result: StudyResult, d: Path, jobs: list[FigureJob]) -> None:
-    """Draw every figure; on a POSIX machine with more than one core, half of them in a forked child.
+#: CPU seconds each figure takes at the paper's defaults (measured), by which the figures are shared out.
+FIGURE_SECONDS = {
+    "designs.png": 0.8, "objectives.png": 1.0, "ratios.png": 0.3, "clouds.png": 0.4, "pareto.png": 0.35,
+    "weight_map.png": 0.25, "opposition.png": 0.7, "resolution.png": 0.3,
+}  # fmt: skip
 
-    The child exits when done or when this process is gone; whatever it did not draw is drawn here.
+
+def share_out(jobs: list[FigureJob], parts: int = 2) -> list[list[FigureJob]]:
+    """``jobs`` in ``parts`` lists of about equal :data:`FIGURE_SECONDS` (longest first, each to the least loaded)."""
+    shares: list[list[FigureJob]] = [[] for _ in range(parts)]
+    loads = [0.0] * parts
+    for job in sorted(jobs, key=lambda j: -FIGURE_SECONDS.get(j[2], 0.5)):
+        k = loads.index(min(loads))
+        shares[k].append(job)
+        loads[k] += FIGURE_SECONDS.get(job[2], 0.5)
+    return shares
+
+
+def _draw_all(result: StudyResult, d: Path, jobs: list[FigureJob]) -> None:
+    """Draw every figure; on a POSIX machine with more than one core, about half of them in a forked child.
+
+    Matplotlib is imported before the fork (once for both). The child exits when done or when this process is
+    gone; whatever it did not draw is drawn here.
     """
     output_dir(d.parent, d.name)
-    theirs = jobs[1::2] if len(jobs) > 1 and (os.cpu_count() or 1) > 1 and hasattr(os, "fork") else []
+    fork = len(jobs) > 1 and (os.cpu_count() or 1) > 1 and hasattr(os, "fork")
+    mine, theirs = share_out(jobs) if fork else (jobs, [])
+    if theirs:
+        pyplot()
     pid = _fork_drawer(result, d, theirs) if theirs else None
     try:
-        for job in jobs if pid is None else jobs[0::2]:
+        for job in jobs if pid is None else mine:
             job[1](result, d / job[2])
         status = 0 if pid is None else os.waitpid(pid, 0)[1]
     except BaseException:  # the child writes nothing more
