@@ -317,11 +317,19 @@ def occupancy_bins_or_serial(
 
 
 @nb.njit(cache=True, nogil=True)
+def _mix(h):
+    """MurmurHash3's 64-bit finaliser: every bit of ``h`` reaches every bit of the result."""
+    h ^= h >> np.uint64(33)
+    h *= np.uint64(0xFF51AFD7ED558CCD)
+    h ^= h >> np.uint64(33)
+    h *= np.uint64(0xC4CEB9FE1A85EC53)
+    return h ^ (h >> np.uint64(33))
+
+
+@nb.njit(cache=True, nogil=True)
 def _slot(bits, i, mask):
     """The hash of row ``i`` of ``bits`` (N, 3) uint64, masked to a slot."""
-    h = (bits[i, 0] * np.uint64(0x9E3779B97F4A7C15)) ^ (bits[i, 1] * np.uint64(0xC2B2AE3D27D4EB4F))
-    h = (h ^ (bits[i, 2] * np.uint64(0x165667B19E3779F9))) ^ (h >> np.uint64(29))
-    return np.int64(h & np.uint64(mask))
+    return np.int64(_mix(bits[i, 0] ^ _mix(bits[i, 1] ^ _mix(bits[i, 2]))) & np.uint64(mask))
 
 
 @nb.njit(cache=True, nogil=True)
