@@ -67,79 +67,93 @@ def occupancy_serial(inner, rot, trans, dims, occ, keep, masked):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _measures(jac, rank, total, cross):
-    """Cauchy-Binet manipulability ``total[n]`` of the 3 x m Jacobians ``jac`` (m, 3, N) (row a: column a).
+def _measures(jac, count, rank, total, cross):
+    """Cauchy-Binet manipulability ``total[n]`` of the first ``count`` 3 x m Jacobians ``jac`` (m, 3, T) (row a:
+    column a).
 
     Point by point the terms add up in the order of the one-Jacobian formula; the loops over the points vectorise.
-    ``cross`` (3, N): scratch.
-    """
-    m, n_pts = jac.shape[0], jac.shape[2]
-    total[:] = 0.0
+    ``cross`` (3, T): scratch.
+    """  # noqa: D205
+    m = jac.shape[0]
+    total[:count] = 0.0
     if rank == 1:
         for a in range(m):
-            for n in range(n_pts):
+            for n in range(count):
                 total[n] += jac[a, 0, n] * jac[a, 0, n] + jac[a, 1, n] * jac[a, 1, n] + jac[a, 2, n] * jac[a, 2, n]
     elif rank == 2 or rank == 3:
         for b in range(1 if rank == 3 else 0, m):
             for c in range(b + 1, m):
-                for n in range(n_pts):
+                for n in range(count):
                     cross[0, n] = jac[b, 1, n] * jac[c, 2, n] - jac[b, 2, n] * jac[c, 1, n]
                     cross[1, n] = jac[b, 2, n] * jac[c, 0, n] - jac[b, 0, n] * jac[c, 2, n]
                     cross[2, n] = jac[b, 0, n] * jac[c, 1, n] - jac[b, 1, n] * jac[c, 0, n]
                 if rank == 2:
-                    for n in range(n_pts):
+                    for n in range(count):
                         cx, cy, cz = cross[0, n], cross[1, n], cross[2, n]
                         total[n] += cx * cx + cy * cy + cz * cz
                     continue
                 for a in range(b):  # the triple product of columns a < b < c
-                    for n in range(n_pts):
+                    for n in range(count):
                         d = jac[a, 0, n] * cross[0, n] + jac[a, 1, n] * cross[1, n] + jac[a, 2, n] * cross[2, n]
                         total[n] += d * d
-    for n in range(n_pts):
+    for n in range(count):
         total[n] = np.sqrt(total[n])
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _jacobian_block(b, pts, cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, scratch, keep, masked):
-    """Sums over the inner points of outer placement ``b``: (sum of the measure, sum of the distal norm).
-
-    ``pts`` (3, N) and ``cols`` (c, 3, N): the inner points and columns; ``jac`` (m, 3, N) and ``scratch`` (5, N):
-    scratch. ``masked``: only over the points with ``keep[b, n] != 0``, each weighted by it.
-    """
-    m, n_pts = jac.shape[0], jac.shape[2]
-    k = m - cols.shape[0]
-    jac[:k] = 0.0
+def _jacobian_tile(b, lo, count, inner_pts, inner_cols, ax, lin, org, col_axes, jac):
+    """``jac[:, :, t]`` (m, 3, T): the Jacobian of outer placement ``b`` at inner point ``lo + t``, ``t < count``."""
+    m = jac.shape[0]
+    k = m - inner_cols.shape[1]
+    jac[:k, :, :count] = 0.0
     for e in range(ax.shape[1]):
         ox, oy, oz = org[b, e, 0], org[b, e, 1], org[b, e, 2]
         ux, uy, uz = ax[b, e, 0], ax[b, e, 1], ax[b, e, 2]
         l0, l1, l2 = lin[b, e, 0], lin[b, e, 1], lin[b, e, 2]
         a = col_axes[e]
-        for n in range(n_pts):
-            rx, ry, rz = pts[0, n] - ox, pts[1, n] - oy, pts[2, n] - oz
-            jac[a, 0, n] += l0 + (uy * rz - uz * ry)
-            jac[a, 1, n] += l1 + (uz * rx - ux * rz)
-            jac[a, 2, n] += l2 + (ux * ry - uy * rx)
-    jac[k:] = cols
+        for t in range(count):
+            rx, ry, rz = inner_pts[lo + t, 0] - ox, inner_pts[lo + t, 1] - oy, inner_pts[lo + t, 2] - oz
+            jac[a, 0, t] += l0 + (uy * rz - uz * ry)
+            jac[a, 1, t] += l1 + (uz * rx - ux * rz)
+            jac[a, 2, t] += l2 + (ux * ry - uy * rx)
+    for q in range(m - k):
+        for i in range(3):
+            for t in range(count):
+                jac[k + q, i, t] = inner_cols[lo + t, q, i]
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, scratch, keep,
+                    masked):  # fmt: skip
+    """Sums over the inner points of outer placement ``b``: (sum of the measure, sum of the distal norm).
+
+    The points go by tiles of ``jac``'s (m, 3, T) (with ``scratch`` (5, T), they stay in the cache). ``masked``:
+    only over the points with ``keep[b, n] != 0``, each weighted by it.
+    """
+    tile = jac.shape[2]
     measure, norm = scratch[0], scratch[1]
-    if want_w:
-        _measures(jac, rank, measure, scratch[2:])
-    if want_s:
-        for n in range(n_pts):
-            dx, dy, dz = jac[distal, 0, n], jac[distal, 1, n], jac[distal, 2, n]
-            norm[n] = np.sqrt(dx * dx + dy * dy + dz * dz)
     # Neumaier-compensated sums: tens of thousands of near-equal terms would otherwise drift ~1e-12
     sw, cw = 0.0, 0.0
     ss, cs = 0.0, 0.0
-    for n in range(n_pts):
-        weight = 1.0
-        if masked:
-            weight = keep[b, n]
-            if weight == 0:
-                continue
+    for lo in range(0, inner_pts.shape[0], tile):
+        count = min(tile, inner_pts.shape[0] - lo)
+        _jacobian_tile(b, lo, count, inner_pts, inner_cols, ax, lin, org, col_axes, jac)
         if want_w:
-            sw, cw = _add(sw, cw, measure[n] * weight)
+            _measures(jac, count, rank, measure, scratch[2:])
         if want_s:
-            ss, cs = _add(ss, cs, norm[n] * weight)
+            for t in range(count):
+                dx, dy, dz = jac[distal, 0, t], jac[distal, 1, t], jac[distal, 2, t]
+                norm[t] = np.sqrt(dx * dx + dy * dy + dz * dz)
+        for t in range(count):
+            weight = 1.0
+            if masked:
+                weight = keep[b, lo + t]
+                if weight == 0:
+                    continue
+            if want_w:
+                sw, cw = _add(sw, cw, measure[t] * weight)
+            if want_s:
+                ss, cs = _add(ss, cs, norm[t] * weight)
     return sw + cw, ss + cs
 
 
@@ -154,32 +168,19 @@ def _add(total, carry, x):
     return t, carry
 
 
-#: Ranges of outer placements the parallel Jacobian kernel shares out (each allocates its scratch once).
-_CHUNKS = 16
+#: Inner points per tile of the Jacobian kernels; ranges of outer placements the parallel one shares out.
+_TILE, _CHUNKS = 256, 16
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _by_point(inner_pts, inner_cols):
-    """The inner points (N, 3) and columns (N, c, 3) with the points last: (3, N) and (c, 3, N)."""
-    n_pts, c = inner_cols.shape[0], inner_cols.shape[1]
-    pts = np.empty((3, n_pts))
-    cols = np.empty((c, 3, n_pts))
-    for n in range(n_pts):
-        for i in range(3):
-            pts[i, n] = inner_pts[n, i]
-            for q in range(c):
-                cols[q, i, n] = inner_cols[n, q, i]
-    return pts, cols
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _jacobian_range(lo, hi, pts, cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out, keep, masked):
+def _jacobian_range(lo, hi, inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out, keep,
+                    masked):  # fmt: skip
     """``out[b]`` for the outer placements ``lo <= b < hi`` (one set of scratch arrays for all of them)."""
-    jac = np.empty((m, 3, pts.shape[1]))
-    scratch = np.empty((5, pts.shape[1]))
+    jac = np.empty((m, 3, _TILE))
+    scratch = np.empty((5, _TILE))
     for b in range(lo, hi):
         sw, ss = _jacobian_block(
-            b, pts, cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, scratch, keep, masked
+            b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, scratch, keep, masked
         )
         out[b, 0] = sw
         out[b, 1] = ss
@@ -193,13 +194,12 @@ def jacobian_sums_parallel(
 
     Outer column ``e`` (``lin[b, e] + ax[b, e] x (p - org[b, e])``, frame F) adds to Jacobian column ``col_axes[e]``.
     """
-    pts, cols = _by_point(inner_pts, inner_cols)
     count = ax.shape[0]
     chunks = min(count, _CHUNKS)
     for t in nb.prange(chunks):
         _jacobian_range(
-            t * count // chunks, (t + 1) * count // chunks, pts, cols, ax, lin, org, col_axes, m, rank, distal,
-            want_w, want_s, out, keep, masked,
+            t * count // chunks, (t + 1) * count // chunks, inner_pts, inner_cols, ax, lin, org, col_axes, m, rank,
+            distal, want_w, want_s, out, keep, masked,
         )  # fmt: skip
 
 
@@ -208,9 +208,8 @@ def jacobian_sums_serial(
     inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out, keep, masked
 ):
     """:func:`jacobian_sums_parallel` on the calling thread."""
-    pts, cols = _by_point(inner_pts, inner_cols)
     args = (ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out, keep, masked)
-    _jacobian_range(0, ax.shape[0], pts, cols, *args)
+    _jacobian_range(0, ax.shape[0], inner_pts, inner_cols, *args)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
