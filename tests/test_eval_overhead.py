@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hand_design.engines.compiled import unique_rows
+from hand_design.study.outputs import tables
 from hand_design.study.outputs.figures import FIGURE_SECONDS, FIGURES, share_out
 
 pytest.importorskip("numba")
@@ -65,7 +66,7 @@ def test_unique_rows_keeps_nan_rows_apart():
 def test_figures_are_shared_out_within_the_longest_first_bound():
     """Every figure drawn once; the busier share within 7/6 of the best split (Graham's bound for two)."""
     jobs = list(FIGURES)
-    mine, theirs = share_out(jobs)
+    mine, theirs = share_out(jobs, [0.0, 0.0])
     assert sorted(j[2] for j in mine + theirs) == sorted(j[2] for j in jobs)
     cost = [FIGURE_SECONDS[j[2]] for j in jobs]
     best = min(
@@ -78,3 +79,38 @@ def test_figures_are_shared_out_within_the_longest_first_bound():
     # the old split (every other figure) is worse at the measured costs
     alternate = [sum(cost[i::2]) for i in (0, 1)]
     assert max(loads) < max(alternate)
+
+
+def test_figures_shared_out_around_other_work():
+    """A process with other work first gets less drawing: each share's total within the largest figure."""
+    jobs = list(FIGURES)
+    extra = FIGURE_SECONDS["objectives.png"] + 0.5
+    mine, theirs = share_out(jobs, [extra, 0.0])
+    loads = [extra + sum(FIGURE_SECONDS[j[2]] for j in mine), sum(FIGURE_SECONDS[j[2]] for j in theirs)]
+    assert abs(loads[0] - loads[1]) <= max(FIGURE_SECONDS[j[2]] for j in jobs)
+    assert "objectives.png" in [j[2] for j in theirs]  # the longest goes to the idle process
+
+
+class _Result:
+    """Stands in for a StudyResult (any object a weak reference can point to)."""
+
+
+def test_pairs_csv_is_made_once_for_the_result_it_was_kept_for(monkeypatch):
+    made = []
+
+    def write(result, fh):
+        made.append(id(result))  # not the object: it must be free to go
+        fh.write(f"pairs of {id(result)}\n")
+
+    monkeypatch.setattr(tables, "write_pairs_csv", write)
+    a, b = _Result(), _Result()
+    first = tables.pairs_csv_bytes(a, keep=True)
+    assert first == f"pairs of {id(a)}\n".encode() and made == [id(a)]
+    assert tables.pairs_csv_bytes(b) == f"pairs of {id(b)}\n".encode() and made == [id(a), id(b)]  # another result
+    tables.pairs_csv_bytes(a, keep=True)
+    assert tables.pairs_csv_bytes(a) is not None and made == [id(a), id(b), id(a)]  # kept once, then taken
+    assert tables.pairs_csv_bytes(a) and made == [id(a), id(b), id(a), id(a)]  # taken: made again
+    tables.pairs_csv_bytes(b, keep=True)
+    assert tables._PAIRS_CSV[1]
+    del b  # its result gone, nothing is held
+    assert tables._PAIRS_CSV == [None, b""]

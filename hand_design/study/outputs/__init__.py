@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import fnmatch
 import hashlib
-import io
 import json
 import os
 import stat
@@ -33,12 +32,12 @@ from .summary import summary
 from .tables import (
     check_table_format,
     designs_csv,
+    pairs_csv_bytes,
     pairs_digest,
     pareto_csv,
     resolution_csv,
     weight_map_csv,
     write_designs_parquet,
-    write_pairs_csv,
     write_pairs_parquet,
 )
 
@@ -131,9 +130,7 @@ def _write_pairs_csv(result: StudyResult, path: Path, tables: Path | None) -> No
                 atomic_write_bytes(path, data)
                 return
             hit.unlink(missing_ok=True)
-    buf = io.StringIO(newline="\n")
-    write_pairs_csv(result, buf)
-    data = buf.getvalue().encode()
+    data = pairs_csv_bytes(result)
     atomic_write_bytes(path, data)
     if tables is not None and len(data) <= TABLE_CACHE_LIMIT:
         tables.mkdir(parents=True, exist_ok=True)

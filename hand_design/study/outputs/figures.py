@@ -23,7 +23,7 @@ from .design_figures import (
 )
 from .plotting import pyplot
 from .summary import summary
-from .tables import designs_csv
+from .tables import designs_csv, pairs_csv_bytes
 from .workspace_figures import has_orientations, optimum_clouds, optimum_opposition
 
 FigureJob = tuple[str, Callable[[StudyResult, Path], Path], str]
@@ -41,17 +41,21 @@ FIGURES: tuple[FigureJob, ...] = (
 )
 
 
-#: CPU seconds each figure takes at the paper's defaults (measured), by which the figures are shared out.
+#: CPU seconds each figure takes at the paper's defaults (measured), by which the figures are shared out; and
+#: ``pairs.csv``, which this process makes meanwhile (for :func:`~hand_design.study.outputs.write_outputs`).
 FIGURE_SECONDS = {
-    "designs.png": 0.8, "objectives.png": 1.0, "ratios.png": 0.3, "clouds.png": 0.4, "pareto.png": 0.35,
-    "weight_map.png": 0.25, "opposition.png": 0.7, "resolution.png": 0.3,
+    "designs.png": 1.1, "objectives.png": 1.35, "ratios.png": 0.37, "clouds.png": 0.53, "pareto.png": 0.48,
+    "weight_map.png": 0.38, "opposition.png": 1.13, "resolution.png": 0.4, "pairs.csv": 0.65,
 }  # fmt: skip
 
 
-def share_out(jobs: list[FigureJob], parts: int = 2) -> list[list[FigureJob]]:
-    """``jobs`` in ``parts`` lists of about equal :data:`FIGURE_SECONDS` (longest first, each to the least loaded)."""
-    shares: list[list[FigureJob]] = [[] for _ in range(parts)]
-    loads = [0.0] * parts
+def share_out(jobs: list[FigureJob], loads: list[float]) -> list[list[FigureJob]]:
+    """``jobs`` in lists of about equal :data:`FIGURE_SECONDS` plus ``loads`` (longest first, each to the least loaded).
+
+    ``loads``: the seconds each list's process has to do besides.
+    """
+    shares: list[list[FigureJob]] = [[] for _ in loads]
+    loads = list(loads)
     for job in sorted(jobs, key=lambda j: -FIGURE_SECONDS.get(j[2], 0.5)):
         k = loads.index(min(loads))
         shares[k].append(job)
@@ -59,19 +63,24 @@ def share_out(jobs: list[FigureJob], parts: int = 2) -> list[list[FigureJob]]:
     return shares
 
 
-def _draw_all(result: StudyResult, d: Path, jobs: list[FigureJob]) -> None:
+def _draw_all(
+    result: StudyResult, d: Path, jobs: list[FigureJob], meanwhile: tuple[float, Callable[[], object]] | None = None
+) -> None:
     """Draw every figure; on a POSIX machine with more than one core, about half of them in a forked child.
 
-    Matplotlib is imported before the fork (once for both). The child exits when done or when this process is
-    gone; whatever it did not draw is drawn here.
+    Matplotlib is imported before the fork (once for both). ``meanwhile`` (its seconds, a call): work for this process
+    while the child draws, the figures shared out around it. The child exits when done or when this process is gone;
+    whatever it did not draw is drawn here.
     """
     output_dir(d.parent, d.name)
     fork = len(jobs) > 1 and (os.cpu_count() or 1) > 1 and hasattr(os, "fork")
-    mine, theirs = share_out(jobs) if fork else (jobs, [])
+    mine, theirs = share_out(jobs, [0.0 if meanwhile is None else meanwhile[0], 0.0]) if fork else (jobs, [])
     if theirs:
         pyplot()
     pid = _fork_drawer(result, d, theirs) if theirs else None
     try:
+        if pid is not None and meanwhile is not None:
+            meanwhile[1]()
         for job in jobs if pid is None else mine:
             job[1](result, d / job[2])
         status = 0 if pid is None else os.waitpid(pid, 0)[1]
@@ -133,7 +142,7 @@ def write_figures(result: StudyResult, directory: str | Path) -> dict[str, str]:
         pass
     skip = {"opposition.png": not has_orientations(result), "resolution.png": result.resolution is None}
     jobs = [job for job in FIGURES if not skip.get(job[2])]
-    _draw_all(result, d, jobs)
+    _draw_all(result, d, jobs, (FIGURE_SECONDS["pairs.csv"], lambda: pairs_csv_bytes(result, keep=True)))
     figures = {title: f"{d.name}/{name}" for title, _, name in jobs}
     atomic_write_text(manifest, json.dumps({"digest": digest, "figures": figures}, indent=2) + "\n")
     return figures

@@ -9,6 +9,7 @@ import csv
 import io
 import math
 import os
+import weakref
 from collections.abc import Iterator, Sequence
 from typing import IO, Any
 
@@ -150,6 +151,29 @@ def write_pairs_csv(result: StudyResult, fh: IO[str]) -> None:
         text = [c if isinstance(c[0], str) else ["" if x != x else repr(x) for x in c] for c in block if c]
         if text:
             fh.write("\n".join(map(",".join, zip(*text))) + "\n")
+
+
+#: The last ``pairs.csv`` made by :func:`pairs_csv_bytes`: (a reference to its result, its bytes).
+_PAIRS_CSV: list[Any] = [None, b""]
+
+
+def pairs_csv_bytes(result: StudyResult, *, keep: bool = False) -> bytes:
+    """``pairs.csv`` of ``result`` (UTF-8); ``keep``: hold it for the next call on the same result, while it lives.
+
+    (The figures' writer makes it while a forked child draws, for :func:`~hand_design.study.outputs.write_outputs`.)
+    """
+    ref, data = _PAIRS_CSV
+    if ref is None or ref() is not result:
+        buf = io.StringIO(newline="\n")
+        write_pairs_csv(result, buf)
+        data = buf.getvalue().encode()
+    _PAIRS_CSV[:] = [weakref.ref(result, _forget), data] if keep else [None, b""]
+    return data
+
+
+def _forget(ref: weakref.ref) -> None:
+    if _PAIRS_CSV[0] is ref:  # its result is gone
+        _PAIRS_CSV[:] = [None, b""]
 
 
 def write_pairs_parquet(result: StudyResult, path: str | os.PathLike[str] | IO[bytes]) -> None:
