@@ -68,12 +68,10 @@ def occupancy_serial(inner, rot, trans, dims, occ, keep, masked):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _measures(jac, count, rank, total, cross):
-    """Cauchy-Binet manipulability ``total[n]`` of the first ``count`` 3 x m Jacobians ``jac`` (m, 3, T) (row a:
-    column a).
+    """Cauchy-Binet manipulability ``total[n]`` of the first ``count`` Jacobians ``jac`` (m, 3, T) (row a: column a).
 
-    Point by point the terms add up in the order of the one-Jacobian formula; the loops over the points vectorise.
-    ``cross`` (3, T): scratch.
-    """  # noqa: D205
+    Point by point in the one-Jacobian order of terms; the loops over the points vectorise (``cross`` (3, T): scratch).
+    """
     m = jac.shape[0]
     total[:count] = 0.0
     if rank == 1:
@@ -127,14 +125,12 @@ def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, dist
                     masked):  # fmt: skip
     """Sums over the inner points of outer placement ``b``: (sum of the measure, sum of the distal norm).
 
-    The points go by tiles of ``jac``'s (m, 3, T) (with ``scratch`` (5, T), they stay in the cache). ``masked``:
-    only over the points with ``keep[b, n] != 0``, each weighted by it.
+    The points go by tiles of ``jac``'s (m, 3, T), ``scratch`` (5, T). ``masked``: only over the points with
+    ``keep[b, n] != 0``, each weighted by it. Neumaier-compensated sums (plain ones of 1e4 terms drift ~1e-12).
     """
     tile = jac.shape[2]
     measure, norm = scratch[0], scratch[1]
-    # Neumaier-compensated sums: tens of thousands of near-equal terms would otherwise drift ~1e-12
-    sw, cw = 0.0, 0.0
-    ss, cs = 0.0, 0.0
+    sw = cw = ss = cs = 0.0
     for lo in range(0, inner_pts.shape[0], tile):
         count = min(tile, inner_pts.shape[0] - lo)
         _jacobian_tile(b, lo, count, inner_pts, inner_cols, ax, lin, org, col_axes, jac)
@@ -179,11 +175,9 @@ def _jacobian_range(lo, hi, inner_pts, inner_cols, ax, lin, org, col_axes, m, ra
     jac = np.empty((m, 3, _TILE))
     scratch = np.empty((5, _TILE))
     for b in range(lo, hi):
-        sw, ss = _jacobian_block(
+        out[b, 0], out[b, 1] = _jacobian_block(
             b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, scratch, keep, masked
         )
-        out[b, 0] = sw
-        out[b, 1] = ss
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
@@ -354,11 +348,10 @@ def occupancy_bins_or_serial(
 @nb.njit(cache=True, nogil=True)
 def _mix(h):
     """MurmurHash3's 64-bit finaliser: every bit of ``h`` reaches every bit of the result."""
-    h ^= h >> np.uint64(33)
-    h *= np.uint64(0xFF51AFD7ED558CCD)
-    h ^= h >> np.uint64(33)
-    h *= np.uint64(0xC4CEB9FE1A85EC53)
-    return h ^ (h >> np.uint64(33))
+    s = np.uint64(33)
+    h = (h ^ (h >> s)) * np.uint64(0xFF51AFD7ED558CCD)
+    h = (h ^ (h >> s)) * np.uint64(0xC4CEB9FE1A85EC53)
+    return h ^ (h >> s)
 
 
 @nb.njit(cache=True, nogil=True)
