@@ -64,9 +64,10 @@ FUNCTION_IMPORTS_CEILING = 7
 #: Physical lines of the package (issue 20: at most 16,000; issue 21, MJCF read by MuJoCo, raised it to 16,240;
 #: issue 21's tendon bands, issue 22's hardening and issue 23's collision engines to 18,140; issue 23's study
 #: configs, colliding layer, pair groups and exact default, and issue 24's lazy CLI, URDF checks and xacro
-#: cache to 18,880).
+#: cache to 18,880; issue 24's traced Xacro and vectorised kernels, and issue 23's vectorised collision kernels, to
+#: 19,700).
 #: The ceiling only goes down, and a capability that must raise it says why in its issue note.
-PACKAGE_LINES_CEILING = 18_880
+PACKAGE_LINES_CEILING = 19_700
 
 
 def test_in_function_imports_of_the_package_stay_under_the_ceiling():
