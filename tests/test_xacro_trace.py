@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import random
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -95,6 +96,18 @@ def test_example_templates_equal_plain_xacro(path: Path) -> None:
     assert xacro_trace._STATE.filled - filled >= 4
 
 
+def test_an_argument_structural_in_one_context_is_traced_in_another() -> None:
+    """With capsules (collision_radius > 0) the lengths decide the document; without, they are still traced."""
+    for params in paper_designs(4, seed=11):
+        generate_urdf(replace(params, collision_radius=0.04), thumb=True, fingers=False, visuals=False)
+    filled = xacro_trace._STATE.filled
+    designs = paper_designs(6, seed=12)
+    for params in designs:
+        mappings = params.xacro_arguments(thumb=True, fingers=False, visuals=False)
+        assert generate_urdf(params, thumb=True, fingers=False, visuals=False) == plain(template_path(), mappings)[0]
+    assert xacro_trace._STATE.filled - filled >= len(designs) - 2
+
+
 def test_mappings_gain_the_defaults_plain_xacro_adds() -> None:
     for a in ("0.05", "0.07", "0.03"):
         ours = {"a": a, "b": "3"}
@@ -135,11 +148,11 @@ def test_tricky_template_is_traced() -> None:
     for k in range(5):
         args = {"a": f"0.0{k + 1}", "c": f"-0.{k + 1}", "e": f"{k + 1}.5", "s": "0.5", "flag": "0", "n": "2"}
         run_xacro(TRICKY, args)
-    modes = [m for m in xacro_trace._STATE.structural if m[0] == str(TRICKY)]
-    structural = set().union(*(xacro_trace._STATE.structural[m] for m in modes))
+    found = [k for k in xacro_trace._STATE.structural if k[0][0] == str(TRICKY)]
+    structural = set().union(*(xacro_trace._STATE.structural[k] for k in found))
     # flag, n and s are tested (xacro:if, k > 0, ps > 0), fmt is formatted with '%.3f', b is read by $(eval)
     assert structural == {"flag", "n", "s", "fmt", "b"}
-    traces = [v for k, v in xacro_trace._STATE.traces.items() if k[0] in modes]
+    traces = [v for k, v in xacro_trace._STATE.traces.items() if k[0][0] == str(TRICKY)]
     assert any(v is not None for v in traces)
 
 

@@ -175,7 +175,8 @@ class _State:
         self.trace: _Trace | None = None  # the one being made
         self.filled = 0  # expansions filled in from a trace
         self.files: list[tuple[str, int, int, int]] = []  # the files it read
-        self.structural: dict[tuple[Any, ...], set[str]] = {}  # (path, non-numeric args) -> structural ones
+        #: (mode, the values of the structural arguments found before) -> arguments found structural in that context
+        self.structural: dict[tuple[Any, ...], set[str]] = {}
         self.first: dict[tuple[Any, ...], tuple[dict[str, str], str]] = {}  # key -> the plain expansion
         self.traces: dict[tuple[Any, ...], tuple[_Trace, tuple[tuple[str, int, int, int], ...]] | None] = {}
 
@@ -211,10 +212,20 @@ def _untraceable_in(exc: BaseException | None) -> _Untraceable | None:
 
 
 def _key(mode: tuple[Any, ...], mappings: dict[str, str]) -> tuple[Any, ...]:
-    """A trace's key: the mode, the structural arguments' values, the traced arguments' names."""
-    structural = _STATE.structural.setdefault(mode, set())
-    numeric = tuple(sorted(k for k, v in mappings.items() if k not in structural and _NUMBER.fullmatch(v)))
-    return mode, tuple(sorted((k, mappings[k]) for k in structural if k in mappings)), numeric
+    """A trace's key: the mode, the structural arguments' values, the traced arguments' names.
+
+    Arguments are found structural given the values of those found before (a capsule radius > 0 makes the lengths
+    structural only where it is > 0): the set grows from the mode's until no context adds to it.
+    """
+    known: set[str] = set()
+    while True:
+        context = tuple(sorted((k, mappings[k]) for k in known if k in mappings))
+        more = _STATE.structural.get((mode, context), set()) - known
+        if not more:
+            break
+        known |= more
+    numeric = tuple(sorted(k for k, v in mappings.items() if k not in known and _NUMBER.fullmatch(v)))
+    return mode, context, numeric
 
 
 def expand(path: str, mappings: dict[str, str], plain: Callable[[dict[str, str]], str], xacro: Any) -> str:
@@ -270,7 +281,7 @@ def _make(key: tuple[Any, ...], plain: Callable[..., str], xacro: Any) -> None:
             if untraceable is None:
                 _STATE.traces[key] = None
                 return
-            _STATE.structural[key[0]].update(untraceable.leaves)  # they decide the document: structural
+            _STATE.structural.setdefault(key[:2], set()).update(untraceable.leaves)  # structural, in this context
             key = _key(key[0], given)
             if not key[2]:
                 return
