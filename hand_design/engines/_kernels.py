@@ -15,10 +15,17 @@ from ._collide import pair_keep_parallel, pair_keep_serial  # noqa: F401  (reach
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked):
-    """Mark the voxel of ``rot[b] @ (x, y, z)[n] + trans[b]`` for every n in ``occ`` (outside: its last byte).
+    """Mark the voxel of ``rot[b] @ (x, y, z)[n] + trans[b]`` for every n in ``occ`` (outside: its last byte)."""
+    _voxel_indices(x, y, z, rot, trans, b, dims, idx, keep, masked)
+    for n in range(x.shape[0]):
+        occ[idx[n]] = 1
 
-    Two loops: voxel indices without branches (so they vectorise), then the stores. ``masked``: a point with
-    ``keep[b, n] == 0`` is sent to the last byte too.
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _voxel_indices(x, y, z, rot, trans, b, dims, idx, keep, masked):
+    """``idx[n]``: the voxel of ``rot[b] @ (x, y, z)[n] + trans[b]`` (C order; outside the bounds: one past the last).
+
+    Without branches, so that the loop vectorises. ``masked``: a point with ``keep[b, n] == 0`` is outside too.
     """
     d0, d1, d2 = dims[0], dims[1], dims[2]
     f0, f1, f2 = float(d0), float(d1), float(d2)
@@ -39,8 +46,6 @@ def _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked):
         for n in range(x.shape[0]):
             if keep[b, n] == 0:
                 idx[n] = outside
-    for n in range(x.shape[0]):
-        occ[idx[n]] = 1
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
@@ -62,71 +67,89 @@ def occupancy_serial(inner, rot, trans, dims, occ, keep, masked):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _measure(jac, m, rank):
-    """Cauchy-Binet manipulability of one 3 x m Jacobian given as rows ``jac[a] = column a``."""
-    total = 0.0
+def _measures(jac, count, rank, total, cross):
+    """Cauchy-Binet manipulability ``total[n]`` of the first ``count`` Jacobians ``jac`` (m, 3, T) (row a: column a).
+
+    Point by point in the one-Jacobian order of terms; the loops over the points vectorise (``cross`` (3, T): scratch).
+    """
+    m = jac.shape[0]
+    total[:count] = 0.0
     if rank == 1:
         for a in range(m):
-            total += jac[a, 0] * jac[a, 0] + jac[a, 1] * jac[a, 1] + jac[a, 2] * jac[a, 2]
-    elif rank == 2:
-        for a in range(m):
-            for b in range(a + 1, m):
-                cx = jac[a, 1] * jac[b, 2] - jac[a, 2] * jac[b, 1]
-                cy = jac[a, 2] * jac[b, 0] - jac[a, 0] * jac[b, 2]
-                cz = jac[a, 0] * jac[b, 1] - jac[a, 1] * jac[b, 0]
-                total += cx * cx + cy * cy + cz * cz
-    elif rank == 3:
-        for b in range(1, m):
+            for n in range(count):
+                total[n] += jac[a, 0, n] * jac[a, 0, n] + jac[a, 1, n] * jac[a, 1, n] + jac[a, 2, n] * jac[a, 2, n]
+    elif rank == 2 or rank == 3:
+        for b in range(1 if rank == 3 else 0, m):
             for c in range(b + 1, m):
-                cx = jac[b, 1] * jac[c, 2] - jac[b, 2] * jac[c, 1]
-                cy = jac[b, 2] * jac[c, 0] - jac[b, 0] * jac[c, 2]
-                cz = jac[b, 0] * jac[c, 1] - jac[b, 1] * jac[c, 0]
-                for a in range(b):
-                    d = jac[a, 0] * cx + jac[a, 1] * cy + jac[a, 2] * cz
-                    total += d * d
-    return np.sqrt(total)
+                for n in range(count):
+                    cross[0, n] = jac[b, 1, n] * jac[c, 2, n] - jac[b, 2, n] * jac[c, 1, n]
+                    cross[1, n] = jac[b, 2, n] * jac[c, 0, n] - jac[b, 0, n] * jac[c, 2, n]
+                    cross[2, n] = jac[b, 0, n] * jac[c, 1, n] - jac[b, 1, n] * jac[c, 0, n]
+                if rank == 2:
+                    for n in range(count):
+                        cx, cy, cz = cross[0, n], cross[1, n], cross[2, n]
+                        total[n] += cx * cx + cy * cy + cz * cz
+                    continue
+                for a in range(b):  # the triple product of columns a < b < c
+                    for n in range(count):
+                        d = jac[a, 0, n] * cross[0, n] + jac[a, 1, n] * cross[1, n] + jac[a, 2, n] * cross[2, n]
+                        total[n] += d * d
+    for n in range(count):
+        total[n] = np.sqrt(total[n])
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, keep, masked):
+def _jacobian_tile(b, lo, count, inner_pts, inner_cols, ax, lin, org, col_axes, jac):
+    """``jac[:, :, t]`` (m, 3, T): the Jacobian of outer placement ``b`` at inner point ``lo + t``, ``t < count``."""
+    m = jac.shape[0]
+    k = m - inner_cols.shape[1]
+    jac[:k, :, :count] = 0.0
+    for e in range(ax.shape[1]):
+        ox, oy, oz = org[b, e, 0], org[b, e, 1], org[b, e, 2]
+        ux, uy, uz = ax[b, e, 0], ax[b, e, 1], ax[b, e, 2]
+        l0, l1, l2 = lin[b, e, 0], lin[b, e, 1], lin[b, e, 2]
+        a = col_axes[e]
+        for t in range(count):
+            rx, ry, rz = inner_pts[lo + t, 0] - ox, inner_pts[lo + t, 1] - oy, inner_pts[lo + t, 2] - oz
+            jac[a, 0, t] += l0 + (uy * rz - uz * ry)
+            jac[a, 1, t] += l1 + (uz * rx - ux * rz)
+            jac[a, 2, t] += l2 + (ux * ry - uy * rx)
+    for q in range(m - k):
+        for i in range(3):
+            for t in range(count):
+                jac[k + q, i, t] = inner_cols[lo + t, q, i]
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _jacobian_block(b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, scratch, keep,
+                    masked):  # fmt: skip
     """Sums over the inner points of outer placement ``b``: (sum of the measure, sum of the distal norm).
 
-    ``masked``: only over the points with ``keep[b, n] != 0``, each weighted by it.
+    The points go by tiles of ``jac``'s (m, 3, T), ``scratch`` (5, T). ``masked``: only over the points with
+    ``keep[b, n] != 0``, each weighted by it. Neumaier-compensated sums (plain ones of 1e4 terms drift ~1e-12).
     """
-    m = jac.shape[0]
-    c = inner_cols.shape[1]
-    k = m - c
-    outer = ax.shape[1]
-    # Neumaier-compensated sums: tens of thousands of near-equal terms would otherwise drift ~1e-12
-    sw, cw = 0.0, 0.0
-    ss, cs = 0.0, 0.0
-    for n in range(inner_pts.shape[0]):
-        weight = 1.0
-        if masked:
-            weight = keep[b, n]
-            if weight == 0:
-                continue
-        px, py, pz = inner_pts[n, 0], inner_pts[n, 1], inner_pts[n, 2]
-        for q in range(k):
-            jac[q, 0] = 0.0
-            jac[q, 1] = 0.0
-            jac[q, 2] = 0.0
-        for e in range(outer):
-            rx, ry, rz = px - org[b, e, 0], py - org[b, e, 1], pz - org[b, e, 2]
-            ux, uy, uz = ax[b, e, 0], ax[b, e, 1], ax[b, e, 2]
-            a = col_axes[e]
-            jac[a, 0] += lin[b, e, 0] + (uy * rz - uz * ry)
-            jac[a, 1] += lin[b, e, 1] + (uz * rx - ux * rz)
-            jac[a, 2] += lin[b, e, 2] + (ux * ry - uy * rx)
-        for q in range(c):
-            jac[k + q, 0] = inner_cols[n, q, 0]
-            jac[k + q, 1] = inner_cols[n, q, 1]
-            jac[k + q, 2] = inner_cols[n, q, 2]
+    tile = jac.shape[2]
+    measure, norm = scratch[0], scratch[1]
+    sw = cw = ss = cs = 0.0
+    for lo in range(0, inner_pts.shape[0], tile):
+        count = min(tile, inner_pts.shape[0] - lo)
+        _jacobian_tile(b, lo, count, inner_pts, inner_cols, ax, lin, org, col_axes, jac)
         if want_w:
-            sw, cw = _add(sw, cw, _measure(jac, m, rank) * weight)
+            _measures(jac, count, rank, measure, scratch[2:])
         if want_s:
-            dx, dy, dz = jac[distal, 0], jac[distal, 1], jac[distal, 2]
-            ss, cs = _add(ss, cs, np.sqrt(dx * dx + dy * dy + dz * dz) * weight)
+            for t in range(count):
+                dx, dy, dz = jac[distal, 0, t], jac[distal, 1, t], jac[distal, 2, t]
+                norm[t] = np.sqrt(dx * dx + dy * dy + dz * dz)
+        for t in range(count):
+            weight = 1.0
+            if masked:
+                weight = keep[b, lo + t]
+                if weight == 0:
+                    continue
+            if want_w:
+                sw, cw = _add(sw, cw, measure[t] * weight)
+            if want_s:
+                ss, cs = _add(ss, cs, norm[t] * weight)
     return sw + cw, ss + cs
 
 
@@ -141,6 +164,22 @@ def _add(total, carry, x):
     return t, carry
 
 
+#: Inner points per tile of the Jacobian kernels; ranges of outer placements the parallel one shares out.
+_TILE, _CHUNKS = 256, 16
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _jacobian_range(lo, hi, inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out, keep,
+                    masked):  # fmt: skip
+    """``out[b]`` for the outer placements ``lo <= b < hi`` (one set of scratch arrays for all of them)."""
+    jac = np.empty((m, 3, _TILE))
+    scratch = np.empty((5, _TILE))
+    for b in range(lo, hi):
+        out[b, 0], out[b, 1] = _jacobian_block(
+            b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, scratch, keep, masked
+        )
+
+
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def jacobian_sums_parallel(
     inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out, keep, masked
@@ -149,13 +188,13 @@ def jacobian_sums_parallel(
 
     Outer column ``e`` (``lin[b, e] + ax[b, e] x (p - org[b, e])``, frame F) adds to Jacobian column ``col_axes[e]``.
     """
-    for b in nb.prange(ax.shape[0]):
-        jac = np.zeros((m, 3))
-        sw, ss = _jacobian_block(
-            b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, keep, masked
-        )
-        out[b, 0] = sw
-        out[b, 1] = ss
+    count = ax.shape[0]
+    chunks = min(count, _CHUNKS)
+    for t in nb.prange(chunks):
+        _jacobian_range(
+            t * count // chunks, (t + 1) * count // chunks, inner_pts, inner_cols, ax, lin, org, col_axes, m, rank,
+            distal, want_w, want_s, out, keep, masked,
+        )  # fmt: skip
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -163,33 +202,31 @@ def jacobian_sums_serial(
     inner_pts, inner_cols, ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out, keep, masked
 ):
     """:func:`jacobian_sums_parallel` on the calling thread."""
-    jac = np.zeros((m, 3))
-    for b in range(ax.shape[0]):
-        sw, ss = _jacobian_block(
-            b, inner_pts, inner_cols, ax, lin, org, col_axes, rank, distal, want_w, want_s, jac, keep, masked
-        )
-        out[b, 0] = sw
-        out[b, 1] = ss
+    args = (ax, lin, org, col_axes, m, rank, distal, want_w, want_s, out, keep, masked)
+    _jacobian_range(0, ax.shape[0], inner_pts, inner_cols, *args)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
-    """The orientation bin of direction (nx, ny, nz): :meth:`OrientationBins.assign`, one direction."""
+def _cube_cell(nx, ny, nz, cells):
+    """The cube-map cell of direction (nx, ny, nz) (:func:`~hand_design.orientation.cube_cell`), without branches."""
     ax, ay, az = abs(nx), abs(ny), abs(nz)
-    if ax >= ay and ax >= az:
-        axis, major, a, u, w = 0, nx, ax, ny, nz
-    elif ay >= az:
-        axis, major, a, u, w = 1, ny, ay, nz, nx
-    else:
-        axis, major, a, u, w = 2, nz, az, nx, ny
-    face = 2 * axis + (1 if major < 0 else 0)
+    on_x = (ax >= ay) & (ax >= az)
+    on_y = ay >= az
+    a = ax if on_x else (ay if on_y else az)
+    major = nx if on_x else (ny if on_y else nz)
+    u = ny if on_x else (nz if on_y else nx)
+    w = nz if on_x else (nx if on_y else ny)
+    face = 2 * (0 if on_x else (1 if on_y else 2)) + (1 if major < 0 else 0)
     scale = 1.0 / a if a > 0 else 0.0
-    iu = np.int64((u * scale + 1.0) * 0.5 * cells)
-    iw = np.int64((w * scale + 1.0) * 0.5 * cells)
-    iu = min(max(iu, 0), cells - 1)
-    iw = min(max(iw, 0), cells - 1)
-    cell = (face * cells + iu) * cells + iw
-    best = -np.inf if a > 0 else np.inf  # a zero vector keeps bin 0
+    iu = min(max(np.int64((u * scale + 1.0) * 0.5 * cells), 0), cells - 1)
+    iw = min(max(np.int64((w * scale + 1.0) * 0.5 * cells), 0), cells - 1)
+    return (face * cells + iu) * cells + iw
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _best_bin(nx, ny, nz, cell, dirs, offsets, cands):
+    """The candidate of ``cell`` nearest direction (nx, ny, nz); a zero vector keeps bin 0."""
+    best = -np.inf if (nx != 0) | (ny != 0) | (nz != 0) else np.inf
     out = 0
     for k in range(offsets[cell], offsets[cell + 1]):
         j = cands[k]
@@ -201,22 +238,32 @@ def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets, cands,
-                 keep, masked):  # fmt: skip
-    """:func:`_occupy`, and a flag per (voxel, bin) of each point's normal ``rot[b] @ n`` in ``masks``.
+def _bin_of(nx, ny, nz, dirs, cells, offsets, cands):
+    """The orientation bin of direction (nx, ny, nz): :meth:`OrientationBins.assign`, one direction."""
+    return _best_bin(nx, ny, nz, _cube_cell(nx, ny, nz, cells), dirs, offsets, cands)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _occupy_bins(x, y, z, unique, inverse, rot, trans, b, dims, masks, idx, ubins, rotated, dirs, cells, offsets,
+                 cands, keep, masked):  # fmt: skip
+    """:func:`_occupy`'s voxel indices, and a flag per (voxel, bin) of each point's normal ``rot[b] @ n`` in ``masks``.
 
     ``masks`` (voxels + 1, K) uint8 takes stores of 1, so threads may share it; each distinct inner normal
-    ``unique[inverse[n]]`` is binned once per placement.
+    ``unique[inverse[n]]`` is binned once per placement (``ubins``, ``rotated``: :func:`_bin_unique`'s scratch).
+    The voxels are marked after, from ``masks`` (:func:`_occupied_rows`).
     """
-    _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked)
-    _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands)
+    _voxel_indices(x, y, z, rot, trans, b, dims, idx, keep, masked)
+    _bin_unique(unique, rot, b, ubins, rotated, dirs, cells, offsets, cands)
     for n in range(x.shape[0]):
         masks[idx[n], ubins[inverse[n]]] = 1
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands):
-    """``ubins[d]`` = the bin of ``rot[b] @ unique[d]`` for every distinct inner normal d."""
+def _bin_unique(unique, rot, b, ubins, rotated, dirs, cells, offsets, cands):
+    """``ubins[d]`` = the bin of ``rot[b] @ unique[d]`` for every distinct inner normal d (``rotated`` (D, 3) scratch).
+
+    Two passes: the rotated normals and their cube cells (no branches, so they vectorise), then the candidates.
+    """
     r00, r01, r02 = rot[b, 0, 0], rot[b, 0, 1], rot[b, 0, 2]
     r10, r11, r12 = rot[b, 1, 0], rot[b, 1, 1], rot[b, 1, 2]
     r20, r21, r22 = rot[b, 2, 0], rot[b, 2, 1], rot[b, 2, 2]
@@ -225,22 +272,42 @@ def _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands):
         u = nx * r00 + ny * r01 + nz * r02
         v = nx * r10 + ny * r11 + nz * r12
         w = nx * r20 + ny * r21 + nz * r22
-        ubins[d] = _bin_of(u, v, w, dirs, cells, offsets, cands)
+        rotated[d, 0], rotated[d, 1], rotated[d, 2] = u, v, w
+        ubins[d] = _cube_cell(u, v, w, cells)
+    for d in range(unique.shape[0]):
+        ubins[d] = _best_bin(rotated[d, 0], rotated[d, 1], rotated[d, 2], ubins[d], dirs, offsets, cands)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _occupied_rows(masks, occ, lo, hi):
+    """``occ[v] = 1`` for every row ``lo <= v < hi`` of ``masks`` holding a flag."""
+    for v in range(lo, hi):
+        for j in range(masks.shape[1]):
+            if masks[v, j]:
+                occ[v] = 1
+                break
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def occupancy_bins_parallel(
     inner, unique, inverse, rot, trans, dims, occ, masks, dirs, cells, offsets, cands, keep, masked
 ):
-    """:func:`occupancy_parallel` and each voxel's orientation bins as flags ``masks`` (voxels + 1, K) uint8."""
+    """:func:`occupancy_parallel` and each voxel's orientation bins as flags ``masks`` (voxels + 1, K) uint8.
+
+    ``masks`` starts with no flags: a voxel is marked in ``occ`` when its row of ``masks`` holds one.
+    """
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     for b in nb.prange(rot.shape[0]):
         idx = np.empty(x.shape[0], np.int64)
         ubins = np.empty(unique.shape[0], np.int64)
+        rotated = np.empty((unique.shape[0], 3))
         _occupy_bins(
-            x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets,
+            x, y, z, unique, inverse, rot, trans, b, dims, masks, idx, ubins, rotated, dirs, cells, offsets,
             cands, keep, masked,
         )  # fmt: skip
+    rows = 4096
+    for c in nb.prange((masks.shape[0] + rows - 1) // rows):
+        _occupied_rows(masks, occ, c * rows, min((c + 1) * rows, masks.shape[0]))
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -251,11 +318,13 @@ def occupancy_bins_serial(
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     idx = np.empty(x.shape[0], np.int64)
     ubins = np.empty(unique.shape[0], np.int64)
+    rotated = np.empty((unique.shape[0], 3))
     for b in range(rot.shape[0]):
         _occupy_bins(
-            x, y, z, unique, inverse, rot, trans, b, dims, occ, masks, idx, ubins, dirs, cells, offsets,
+            x, y, z, unique, inverse, rot, trans, b, dims, masks, idx, ubins, rotated, dirs, cells, offsets,
             cands, keep, masked,
         )  # fmt: skip
+    _occupied_rows(masks, occ, 0, masks.shape[0])
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -266,10 +335,63 @@ def occupancy_bins_or_serial(
     x, y, z = inner[:, 0].copy(), inner[:, 1].copy(), inner[:, 2].copy()
     idx = np.empty(x.shape[0], np.int64)
     ubins = np.empty(unique.shape[0], np.int64)
+    rotated = np.empty((unique.shape[0], 3))
     one = np.uint64(1)
     for b in range(rot.shape[0]):
         _occupy(x, y, z, rot, trans, b, dims, occ, idx, keep, masked)
-        _bin_unique(unique, rot, b, ubins, dirs, cells, offsets, cands)
+        _bin_unique(unique, rot, b, ubins, rotated, dirs, cells, offsets, cands)
         for n in range(x.shape[0]):
             k = ubins[inverse[n]]
             masks[idx[n], k >> 6] |= one << np.uint64(k & 63)
+
+
+@nb.njit(cache=True, nogil=True)
+def _mix(h):
+    """MurmurHash3's 64-bit finaliser: every bit of ``h`` reaches every bit of the result."""
+    s = np.uint64(33)
+    h = (h ^ (h >> s)) * np.uint64(0xFF51AFD7ED558CCD)
+    h = (h ^ (h >> s)) * np.uint64(0xC4CEB9FE1A85EC53)
+    return h ^ (h >> s)
+
+
+@nb.njit(cache=True, nogil=True)
+def _slot(bits, i, mask):
+    """The hash of row ``i`` of ``bits`` (N, 3) uint64, masked to a slot."""
+    return np.int64(_mix(bits[i, 0] ^ _mix(bits[i, 1] ^ _mix(bits[i, 2]))) & np.uint64(mask))
+
+
+@nb.njit(cache=True, nogil=True)
+def distinct_rows(a, bits, inverse):
+    """The first row of each distinct row of ``a`` (N, 3) (first occurrences, in order); ``inverse[n]``: its number.
+
+    Rows are equal as numbers (NaN equals nothing); ``bits`` is ``(a + 0.0)`` viewed as uint64 (equal rows hash alike).
+    An open-addressing table of the groups, doubled when a quarter full.
+    """
+    first = np.empty(a.shape[0], np.int64)
+    table = np.full(64, -1, np.int64)
+    count = 0
+    for i in range(a.shape[0]):
+        mask = table.shape[0] - 1
+        slot = _slot(bits, i, mask)
+        while True:
+            g = table[slot]
+            if g < 0:
+                table[slot] = count
+                first[count] = i
+                inverse[i] = count
+                count += 1
+                break
+            j = first[g]
+            if a[j, 0] == a[i, 0] and a[j, 1] == a[i, 1] and a[j, 2] == a[i, 2]:
+                inverse[i] = g
+                break
+            slot = (slot + 1) & mask
+        if 4 * count > table.shape[0]:
+            table = np.full(2 * table.shape[0], -1, np.int64)
+            mask = table.shape[0] - 1
+            for g in range(count):
+                slot = _slot(bits, first[g], mask)
+                while table[slot] >= 0:
+                    slot = (slot + 1) & mask
+                table[slot] = g
+    return first[:count]
