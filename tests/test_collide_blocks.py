@@ -255,3 +255,32 @@ def test_vectorised_distances_are_ericsons_bit_for_bit():
         np.testing.assert_array_equal(out, expected)
         np.testing.assert_array_equal([seg_seg2(p1[k], q1[k], fixed[0], fixed[1], None) for k in range(m)], expected)
         np.testing.assert_allclose(out, _seg_dist2(p1, q1, fixed[0], fixed[1]), rtol=1e-9, atol=1e-15)
+
+
+def test_leaves_free_only_at_their_last_point_or_not_at_all():
+    """Leaves with no free point are skipped; one free at its last point only is still tested."""
+    rng = np.random.default_rng(7)
+    group = _group(rng)
+    blocks, kids = group[10], group[11]
+    premask = np.ones((len(group[0]), group[2].shape[1]), dtype=np.uint8)
+    for k, (lo, hi) in enumerate(blocks[kids[:, 0] == kids[:, 1]]):
+        premask[:, lo : hi if k % 2 else hi - 1] = 0  # odd leaves: all taken; even leaves: all but the last point
+    expected = _reference(group, premask)
+    assert 0 < expected.sum() < premask.sum()  # some last points collide, some stay free
+    for got in _kernels(group, premask):
+        np.testing.assert_array_equal(got, expected)
+
+
+@pytest.mark.parametrize(("chunks", "serial"), [(3, True), (4, False)])
+def test_fewer_than_four_chunks_of_placements_run_on_the_calling_thread(monkeypatch, chunks, serial):
+    from hand_design.engines import _collide
+
+    calls = []
+    monkeypatch.setattr(_collide, "_busy", lambda: False)
+    monkeypatch.setattr(_collide, "pair_keep_serial", lambda *args: calls.append(args[0].shape[0]))
+    group = _group(np.random.default_rng(3), placements=chunks * _collide.CHUNK)
+    keep = np.ones((len(group[0]), group[2].shape[1]), dtype=np.uint8)
+    _collide.pair_keep_parallel(*group, keep)
+    assert calls == ([chunks * _collide.CHUNK] if serial else [])
+    if not serial:  # the threads ran: the mask is the reference's
+        np.testing.assert_array_equal(keep, _reference(group, np.ones_like(keep)))

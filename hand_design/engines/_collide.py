@@ -265,9 +265,11 @@ def _capsule_row(b, rot, trans, radii, fixed, fr, pairs, pre, keep, near, up, sc
         found = _within(lmean[i], up, count, q, base, ldev[i], near, scratch)  # their leaves
         count = 0
         for m in range(found):  # those with a free point (earlier groups' masks leave whole runs)
-            if keep[b, leaves[near[m], 0] : leaves[near[m], 1]].any():
-                near[count] = near[m]
-                count += 1
+            n = leaves[near[m], 0]  # a loop, not the slice's any(): its view costs more than the leaf's few points
+            while n < leaves[near[m], 1] and not keep[b, n]:
+                n += 1
+            near[count] = near[m]
+            count += n < leaves[near[m], 1]
         _gaps(lpts[i], near, count, q, gap)
         reach = base + 0.0
         for m in range(count):
@@ -338,7 +340,11 @@ def _pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, b
 
 
 def _busy() -> bool:
-    """Whether less than half a core is idle, by the 1-minute load average (False where there is none)."""
+    """Whether less than half a core is idle, by the 1-minute load average (False where there is none).
+
+    Measured on the 5 deg thumb's largest group (625 placements x 9025 points, 2 cores): at load 0.7 the threads
+    take 21 ms against 27 ms on one; at load 3.7 they take 39 ms against 28 ms (each thread waits for a core).
+    """
     try:
         return os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5
     except (AttributeError, OSError):
@@ -352,11 +358,12 @@ def pair_keep_parallel(*args: np.ndarray) -> None:
     ``fixed`` (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``,
     ``trans[b]``; ``pairs`` (moving, fixed, 0: capsule / 1: box), capsule pairs first; the block tree ``blocks``,
     ``kids``; ``keep``. Only the points where ``keep`` is 1 are tested; a block whose bounding capsule reaches no
-    fixed stand-in is skipped. The chunks of outer placements are handed out one at a time; on a machine with less
-    than half a core idle (the 1-minute load average, this thread included), on the calling thread: threads would
-    only take turns, at a cost.
+    fixed stand-in is skipped. The chunks of outer placements are handed out one at a time; with fewer than four
+    chunks (two threads would wait on the slower one, and waking them costs up to 5 ms on a loaded machine), or on
+    a machine with less than half a core idle (:func:`_busy`), on the calling thread: threads would only take
+    turns, at a cost.
     """
-    if _busy():
+    if args[0].shape[0] < 4 * CHUNK or _busy():
         return pair_keep_serial(*args)
     old = nb.set_parallel_chunksize(1)
     try:
