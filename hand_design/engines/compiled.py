@@ -193,7 +193,7 @@ def capsule_keep(kin: ChainKinematics, caps: ChainCapsules, memory_budget: int |
         done = [(o, m) for o, m in done if not (set(o) <= set(group.order) and _fold(mask, group.order, m, o, shape))]
         with _kernel("pair_keep", group.outer * group.ends.shape[1], SERIAL_WORK) as run:
             run(*group[2:], mask)
-        if not direct:
+        if not direct and not mask.all():  # a group free everywhere has nothing to fold (5.6M configurations: 1 ms)
             done.append((group.order, mask))
     for o, m in done:
         _fold(keep, order, m, o, shape)
