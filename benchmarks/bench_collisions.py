@@ -3,7 +3,8 @@
 On the paper template with capsules (``collision_radius`` 0.018, the link radius) it times, medians of
 ``--repeat`` runs of ``evaluate_chain``:
 
-- the thumb at ``--step`` (default 5 deg) without collisions, and with ``self`` collisions (target: at most 3x);
+- the thumb at ``--step`` (default 5 deg) without collisions, and with ``self`` collisions (target: at most 3x),
+  as the load average picks the collision kernels' path, then on each path forced (threads, one thread);
 - the thumb at ``--ref-step`` (default 10 deg) with ``self`` collisions in the compiled engine, and a bare
   Pinocchio + coal loop on the same grid (``computeCollisions`` per configuration, what a user would write: the
   reference engine's mask, without its kinematics), timed on up to ``--sample`` configurations and scaled
@@ -29,6 +30,7 @@ import pinocchio as pin
 
 from hand_design import HandModel
 from hand_design.collisions import chain_collisions, geometry_data
+from hand_design.engines import _collide
 from hand_design.grid import JointGrid
 from hand_design.metrics import evaluate_chain
 from hand_design.sampling import Sampling
@@ -80,6 +82,7 @@ def main() -> None:
         return _median(lambda: evaluate_chain(hand, chain, sampling), args.repeat)
 
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start")
+    busy_by_load = _collide._busy
     free, coll = run(args.step, "none"), run(args.step, "self")
     size = JointGrid.for_chain(chain, math.radians(args.step)).size
     print(f"thumb at {args.step:g} deg ({size} configurations), medians of {args.repeat}:")
@@ -88,6 +91,11 @@ def main() -> None:
         f"  self collisions    {coll[0]:9.3f} s   (CPU {coll[1]:.3f} s)   ratio {coll[0] / free[0]:6.1f}x "
         f"(CPU {coll[1] / free[1]:.1f}x)   (target <= 3x)"
     )
+    for busy, path in ((False, "threads"), (True, "one thread")):  # each path of _collide's load switch, forced
+        _collide._busy = lambda busy=busy: busy
+        forced = run(args.step, "self")
+        print(f"    {path:<16} {forced[0]:9.3f} s   (CPU {forced[1]:.3f} s)   ratio {forced[0] / free[0]:6.1f}x")
+    _collide._busy = busy_by_load
     grid = JointGrid.for_chain(chain, math.radians(args.ref_step))
     compiled = run(args.ref_step, "self")[0]
     coal = _coal_loop_seconds(hand, chain, grid, args.sample) * grid.size
