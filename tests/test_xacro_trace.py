@@ -143,10 +143,12 @@ def test_tricky_template_equals_plain_xacro(args: dict[str, str]) -> None:
         assert (run_xacro(TRICKY, ours), ours) == expected
 
 
-def test_tricky_template_is_traced() -> None:
+def test_tricky_template_is_traced(monkeypatch: pytest.MonkeyPatch) -> None:
     """Of the tricky template's arguments, exactly those whose value decides the document stay structural."""
+    monkeypatch.setattr(xacro_trace, "_STATE", xacro_trace._State())  # what a fresh process learns
     for k in range(5):
-        args = {"a": f"0.0{k + 1}", "c": f"-0.{k + 1}", "e": f"{k + 1}.5", "s": "0.5", "flag": "0", "n": "2"}
+        args = {"a": f"0.0{k + 1}", "c": f"-0.{k + 1}", "e": f"{k + 1}.5", "s": "0.5", "flag": "0", "n": "2", "b": "2"}
+        args["fmt"] = "0.125"
         run_xacro(TRICKY, args)
     found = [k for k in xacro_trace._STATE.structural if k[0][0] == str(TRICKY)]
     structural = set().union(*(xacro_trace._STATE.structural[k] for k in found))

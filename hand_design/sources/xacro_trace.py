@@ -16,8 +16,8 @@ What may depend on an argument only through values, never through the document's
 - ``$(eval ...)`` reads the arguments' text: the numeric arguments it names (as words) stay structural;
   ``xacro.arg()`` gives the text as a traced value (``float(xacro.arg('l1'))`` is traced).
 
-A trace is kept only if it gives, for the design expanded just before it, exactly the text plain xacro gave; if not,
-that template and structure always expand plainly. Traces are kept per process, per template file version (its
+A trace is kept only if it gives, for the design expanded just before it (or the next one it can fill in), exactly
+the text plain xacro gave; if not, that template and structure always expand plainly. Traces are kept per process, per template file version (its
 includes' too) and per value of the structural arguments. The module only holds state; ``run_xacro`` uses it under
 xacro's lock.
 """
@@ -178,7 +178,8 @@ class _State:
         #: (mode, the values of the structural arguments found before) -> arguments found structural in that context
         self.structural: dict[tuple[Any, ...], set[str]] = {}
         self.first: dict[tuple[Any, ...], tuple[dict[str, str], str]] = {}  # key -> the plain expansion
-        self.traces: dict[tuple[Any, ...], tuple[_Trace, tuple[tuple[str, int, int, int], ...]] | None] = {}
+        #: key -> (trace, the files it read, whether it was checked against a plain expansion), or None
+        self.traces: dict[tuple[Any, ...], tuple[_Trace, tuple[tuple[str, int, int, int], ...], bool] | None] = {}
 
 
 _STATE = _State()
@@ -242,18 +243,21 @@ def expand(path: str, mappings: dict[str, str], plain: Callable[[dict[str, str]]
             _STATE.traces.clear()
         _make(key, plain, xacro)
         key = _key(mode, mappings)  # arguments found structural change this design's key
-    entry = _STATE.traces.get(key)
+    entry, filled = _STATE.traces.get(key), None
     if entry is not None and not _fresh(entry[1]):  # the template or an include changed on disk
         del _STATE.traces[key]
     elif entry is not None:
         try:
-            text = entry[0].fill(mappings)
-            _STATE.filled += 1
-            return text
+            filled = entry[0].fill(dict(mappings))
         except Exception:  # _Fallback, or a value this design's own expansion fails on: expand it plainly
             pass
+        if filled is not None and entry[2]:
+            _STATE.filled += 1
+            return entry[0].fill(mappings)
     given = dict(mappings)
     text = plain(mappings)
+    if entry is not None and filled is not None:  # not checked yet (the design before it could not be filled in)
+        _STATE.traces[key] = (entry[0], entry[1], True) if filled == text else None
     if key not in _STATE.traces:
         if len(_STATE.first) >= _MAX_TRACES:
             _STATE.first.clear()
@@ -288,10 +292,12 @@ def _make(key: tuple[Any, ...], plain: Callable[..., str], xacro: Any) -> None:
         finally:
             _STATE.trace = None
     try:
-        same = trace.fill(dict(given)) == text
+        same: bool | None = trace.fill(dict(given)) == text
+    except _Fallback:  # that design cannot be filled in: the next one that can is checked
+        same = None
     except Exception:
         same = False
-    _STATE.traces[key] = (trace, tuple(_STATE.files)) if same else None
+    _STATE.traces[key] = None if same is False else (trace, tuple(_STATE.files), bool(same))
 
 
 @contextmanager
