@@ -17,9 +17,9 @@ What may depend on an argument only through values, never through the document's
   ``xacro.arg()`` gives the text as a traced value (``float(xacro.arg('l1'))`` is traced).
 
 A trace is kept only if it gives, for the design expanded just before it (or the next one it can fill in), exactly
-the text plain xacro gave; if not, that template and structure always expand plainly. Traces are kept per process, per template file version (its
-includes' too) and per value of the structural arguments. The module only holds state; ``run_xacro`` uses it under
-xacro's lock.
+the text plain xacro gave; if not, that template and structure always expand plainly. Traces are kept per process,
+per template file version (its includes' too) and per value of the structural arguments. The module only holds
+state; ``run_xacro`` uses it under xacro's lock.
 """
 
 from __future__ import annotations
