@@ -247,13 +247,15 @@ def expand(path: str, mappings: dict[str, str], plain: Callable[[dict[str, str]]
     if entry is not None and not _fresh(entry[1]):  # the template or an include changed on disk
         del _STATE.traces[key]
     elif entry is not None:
+        copy = dict(mappings)  # filled into a copy: a design that cannot be filled in leaves the mappings as given
         try:
-            filled = entry[0].fill(dict(mappings))
+            filled = entry[0].fill(copy)
         except Exception:  # _Fallback, or a value this design's own expansion fails on: expand it plainly
             pass
         if filled is not None and entry[2]:
             _STATE.filled += 1
-            return entry[0].fill(mappings)
+            mappings.update(copy)
+            return filled
     given = dict(mappings)
     text = plain(mappings)
     if entry is not None and filled is not None:  # not checked yet (the design before it could not be filled in)
