@@ -1,11 +1,12 @@
 """The collision kernels' block culling and vectorised distances against plain loops written here.
 
-``pair_keep_serial`` / ``pair_keep_parallel`` (hand_design.engines._collide) bound blocks of consecutive
-configurations by capsules, skip the blocks clear of every fixed stand-in and test the points of the others in
-vectorised loops. The references here test every pair at every configuration: with segment distances computed
-independently in numpy (the closest points among the interior critical point and the four end-to-segment
-projections), and with the scalar segment distance ``seg_seg2``; the distances, bit for bit against Ericson's
-branches written here in Python floats.
+``pair_keep_serial`` / ``pair_keep_parallel`` (hand_design.engines._collide) bound leaf cells of nearby
+configurations (and groups of them) by capsules, skip those clear of every fixed stand-in and test the points of
+the others in vectorised loops; box pairs go depth first over blocks of consecutive configurations. The
+references here test every pair at every configuration: with segment distances computed independently in numpy
+(the closest points among the interior critical point and the four end-to-segment projections), and with the
+scalar segment distance ``seg_seg2``; the distances, bit for bit against Ericson's branches written here in Python
+floats.
 """
 
 from __future__ import annotations
@@ -77,8 +78,8 @@ def _seg_dist2(p1, q1, p2, q2):
 
 
 def _group(rng, fixed_count=3, boxes=0, placements=24):
-    """A random group: (rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids)."""
-    from hand_design.engines.pair_groups import block_tree
+    """A random group: (rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, cells, sizes)."""
+    from hand_design.engines.pair_groups import block_tree, leaf_cells
 
     ends, radii = _chain(rng)
     rot, trans = _placements(rng, placements)
@@ -92,7 +93,14 @@ def _group(rng, fixed_count=3, boxes=0, placements=24):
     bh = rng.uniform(0.005, 0.03, size=(len(bc), 3))
     pairs += [(i, k, 1) for i in range(len(radii)) for k in range(boxes)]
     blocks, kids = block_tree(SIZES)
-    return [rot, trans, ends, radii, fixed, fr, bc, br, bh, np.array(pairs, dtype=np.int64), blocks, kids]
+    return [rot, trans, ends, radii, fixed, fr, bc, br, bh, np.array(pairs, dtype=np.int64), blocks, kids,
+            *leaf_cells(SIZES, ends)]  # fmt: skip
+
+
+def _cells(group):
+    """The point indices of each leaf cell of ``group``, padding left out."""
+    cells, sizes = group[12].reshape(-1, group[12].shape[2]), group[13].reshape(-1)
+    return [cells[k, : sizes[k]] for k in range(len(sizes)) if sizes[k]]
 
 
 def _reference(group, premask, scalar=False):
@@ -151,12 +159,11 @@ def _leaf_edge(group, rng, gap):
     Returns that point.
     """
     rot, trans, ends, radii, fixed, fr = group[:6]
-    blocks, kids = group[10], group[11]
     group[9] = group[9][group[9][:, 0] == 0]  # moving capsule 0 (a segment) only
-    leaves = np.flatnonzero(kids[:, 0] == kids[:, 1])
+    cells = _cells(group)
     while True:
-        leaf = blocks[leaves[rng.integers(len(leaves))]]
-        pts = ends[0, leaf[0] : leaf[1]]
+        leaf = cells[rng.integers(len(cells))]
+        pts = ends[0, leaf]
         dev = np.linalg.norm(pts - pts.mean(axis=0), axis=-1)
         n, e = np.unravel_index(np.argmax(dev), dev.shape)
         out = pts[n, e] - pts[:, e].mean(axis=0)
@@ -169,7 +176,7 @@ def _leaf_edge(group, rng, gap):
     rot[0], trans[0] = np.eye(3), 0.0
     fixed[1] = (centre - 0.01 * across, centre + 0.01 * across)
     fixed[[0, 2]] += 10.0  # far away
-    return leaf[0] + n
+    return leaf[n]
 
 
 @pytest.mark.parametrize("gap", [-1e-9, -1e-12, 1e-9])
@@ -188,7 +195,7 @@ def test_points_just_inside_a_leaf_bound_are_tested(gap):
 
 def test_touching_capsules_collide_in_every_kernel():
     """Exactly touching capsules (dyadic coordinates: distances without rounding) count as colliding."""
-    from hand_design.engines.pair_groups import block_tree
+    from hand_design.engines.pair_groups import block_tree, leaf_cells
 
     n = SIZES[0] * SIZES[1]
     ends = np.zeros((1, n, 2, 3))
@@ -197,7 +204,8 @@ def test_touching_capsules_collide_in_every_kernel():
     fixed = np.array([[[0.25, 1.0, -1.0], [0.25, 1.0, 1.0]]])  # along z at y = 1
     blocks, kids = block_tree(SIZES)
     group = [np.eye(3)[None], np.zeros((1, 3)), ends, np.array([0.125]), fixed, np.array([0.125]),
-             np.zeros((1, 3)), np.eye(3)[None], np.ones((1, 3)), np.array([[0, 0, 0]]), blocks, kids]  # fmt: skip
+             np.zeros((1, 3)), np.eye(3)[None], np.ones((1, 3)), np.array([[0, 0, 0]]), blocks, kids,
+             *leaf_cells(SIZES, ends)]  # fmt: skip
     premask = np.ones((1, n), dtype=np.uint8)
     expected = (np.arange(n) % 8 * 0.125 < 0.75).astype(np.uint8)[None]  # free below y = 1 - 0.25
     np.testing.assert_array_equal(_reference(group, premask, scalar=True), expected)
@@ -261,10 +269,9 @@ def test_leaves_free_only_at_their_last_point_or_not_at_all():
     """Leaves with no free point are skipped; one free at its last point only is still tested."""
     rng = np.random.default_rng(7)
     group = _group(rng)
-    blocks, kids = group[10], group[11]
     premask = np.ones((len(group[0]), group[2].shape[1]), dtype=np.uint8)
-    for k, (lo, hi) in enumerate(blocks[kids[:, 0] == kids[:, 1]]):
-        premask[:, lo : hi if k % 2 else hi - 1] = 0  # odd leaves: all taken; even leaves: all but the last point
+    for k, cell in enumerate(_cells(group)):
+        premask[:, cell if k % 2 else cell[:-1]] = 0  # odd cells: all taken; even cells: all but the last point
     expected = _reference(group, premask)
     assert 0 < expected.sum() < premask.sum()  # some last points collide, some stay free
     for got in _kernels(group, premask):

@@ -114,6 +114,46 @@ def test_block_tree_partitions_the_points():
             assert (children[1:, 0] == children[:-1, 1]).all()
 
 
+@pytest.mark.parametrize(("sizes", "cell", "group"), [((3, 5, 19), (1, 2, 4), (2, 2, 2)), ((7,), (8,), (8,)),
+                                                   ((2, 9), (2, 3), (1, 1))])  # fmt: skip
+def test_cell_table_partitions_the_points_into_boxes(sizes, cell, group):
+    from hand_design.engines.pair_groups import CELL, cell_table
+
+    cells, counts = cell_table(sizes, cell, group)
+    n = math.prod(sizes)
+    assert cells.shape == (len(cells), CELL, min(math.prod(cell), CELL)) and counts.shape == cells.shape[:2]
+    points = [cells[g, k, : counts[g, k]] for g in range(len(cells)) for k in range(CELL)]
+    assert sorted(np.concatenate(points).tolist()) == list(range(n))  # every point in exactly one cell
+    assert ((cells == cells[:, :, :1]) | (np.arange(cells.shape[2]) < counts[..., None])).all()  # padding: first
+    assert (counts.sum(axis=1) > 0).all()  # no empty group
+    coords = np.array(np.unravel_index(np.arange(n), sizes)).T
+    for g in range(len(cells)):
+        members = [p for k in range(CELL) for p in cells[g, k, : counts[g, k]]]
+        span = np.ptp(coords[members], axis=0) + 1
+        assert (span <= np.multiply(cell, group)).all()  # a group is within its box
+        for k in range(CELL):
+            if counts[g, k]:
+                assert (np.ptp(coords[cells[g, k, : counts[g, k]]], axis=0) + 1 <= cell).all()
+
+
+def test_leaf_cells_run_along_the_axes_that_move_the_capsules_least():
+    """A grid whose last axis moves the capsules 50x more per step than axes 0 and 1: cells span those only (not
+    runs along the last axis, the layout of the block tree).
+    """
+    from hand_design.engines.pair_groups import leaf_cells
+
+    sizes = (6, 9, 10)
+    u, v, w = np.meshgrid(*(np.arange(s, dtype=float) for s in sizes), indexing="ij")
+    start = np.stack([0.01 * u, 0.01 * v, 0.5 * w], axis=-1).reshape(-1, 3)
+    ends = np.stack([start, start + np.array([0.0, 0.0, 0.1])], axis=1)[None]
+    cells, counts = leaf_cells(sizes, ends)
+    coords = np.array(np.unravel_index(np.arange(math.prod(sizes)), sizes)).T
+    for g, k in zip(*np.nonzero(counts), strict=True):
+        members = coords[cells[g, k, : counts[g, k]]]
+        assert np.ptp(members[:, 2]) == 0  # one value of the last axis
+    assert counts.max() == 8
+
+
 def test_collision_masks_are_checked_against_the_memory_budget(hand):
     from hand_design.engines.compiled import capsule_keep
 

@@ -3,8 +3,9 @@
 Per group of pairs (:class:`~hand_design.engines.pair_groups.PairGroup`: one moving link against stand-ins fixed in one
 frame, over the grid axes of the joints between them): ``keep[b, n]`` is 1 where configuration (outer placement
 b, inner point n) is free. Distances are exact for the stand-ins (segment-segment: Ericson 5.1.9; segment-box: the
-convex piecewise quadratic minimised on each interval between its breakpoints). Capsule pairs are tested in loops
-over groups of lanes that LLVM vectorises (:func:`_gaps`), box pairs depth first.
+convex piecewise quadratic minimised on each interval between its breakpoints). Capsule pairs are tested over leaf
+cells (small boxes of the inner grid, chosen so that their capsules lie close together) in loops over groups of
+lanes that LLVM vectorises (:func:`_gaps`), box pairs depth first over a tree of runs of points.
 """
 
 from __future__ import annotations
@@ -114,29 +115,43 @@ def _unplace(r, t, v, out):
 SLACK = 1e-7
 
 
+#: The mean of an empty point set: farther from every stand-in than any reach.
+FAR = 1e150
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _bounds(ends, blocks):
-    """Per moving capsule and block (``blocks`` (T, 2): first point, end): the mean segment (L, T, 2, 3) and the
-    largest distance of an end from its mean end (L, T): each capsule of the block lies within that distance of
+def _bound(ends, i, pts, mean):
+    """``mean`` (2, 3) := moving capsule i's mean segment over the points ``pts`` (at :data:`FAR` if none); the
+    largest distance of an end from its mean end, plus :data:`SLACK`: each capsule lies within that distance of
     the mean segment's capsule.
     """  # noqa: D205
-    mean = np.zeros((ends.shape[0], blocks.shape[0], 2, 3))
-    dev = np.zeros((ends.shape[0], blocks.shape[0]))
+    mean[:] = FAR if len(pts) == 0 else 0.0
+    dev = 0.0
+    for n in pts:
+        for e in range(2):
+            for x in range(3):
+                mean[e, x] += ends[i, n, e, x]
+    mean /= max(len(pts), 1)
+    for n in pts:
+        for e in range(2):
+            d = 0.0
+            for x in range(3):
+                d += (ends[i, n, e, x] - mean[e, x]) ** 2
+            dev = max(dev, np.sqrt(d) + SLACK)
+    return dev
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _bounds(ends, blocks, idx, count):
+    """Per moving capsule and point set (``blocks`` (T, 2): first point, end; or with T = 0, ``idx[s, :count[s]]``):
+    the mean segment (L, T or S, 2, 3) and the widening of :func:`_bound` (L, T or S).
+    """  # noqa: D205
+    sets = blocks.shape[0] if blocks.shape[0] else idx.shape[0]
+    mean, dev = np.empty((ends.shape[0], sets, 2, 3)), np.empty((ends.shape[0], sets))
     for i in range(ends.shape[0]):
-        for blk in range(blocks.shape[0]):
-            lo, hi = blocks[blk, 0], blocks[blk, 1]
-            for e in range(2):
-                for x in range(3):
-                    total = 0.0
-                    for n in range(lo, hi):
-                        total += ends[i, n, e, x]
-                    mean[i, blk, e, x] = total / (hi - lo)
-            for n in range(lo, hi):
-                for e in range(2):
-                    d = 0.0
-                    for x in range(3):
-                        d += (ends[i, n, e, x] - mean[i, blk, e, x]) ** 2
-                    dev[i, blk] = max(dev[i, blk], np.sqrt(d) + SLACK)
+        for s in range(sets):
+            pts = np.arange(blocks[s, 0], blocks[s, 1]) if blocks.shape[0] else idx[s, : count[s]]
+            dev[i, s] = _bound(ends, i, pts, mean[i, s])
     return mean, dev
 
 
@@ -217,15 +232,15 @@ def _gaps(w, groups, count, q, out):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _lanes(segs, ranges, lanes):
-    """Segments (L, M, 2, 3) in groups of ``lanes`` (L, G, 6, lanes): start, end - start (the operands of
-    :func:`_gaps`) of segments ``ranges[g, 0] <= m < ranges[g, 1]``, the rest of a group repeating its first.
+def _lanes(segs, idx, count):
+    """Segments (L, M, 2, 3) in groups of lanes (L, G, 6, lanes): start, end - start (the operands of
+    :func:`_gaps`) of segments ``idx[g, :count[g]]`` (``idx`` (G, lanes)), the rest of a group repeating its first.
     """  # noqa: D205
-    out = np.empty((segs.shape[0], ranges.shape[0], 6, lanes))
+    out = np.empty((segs.shape[0], idx.shape[0], 6, idx.shape[1]))
     for i in range(segs.shape[0]):
-        for g in range(ranges.shape[0]):
-            for m in range(lanes):
-                n = ranges[g, 0] + m if ranges[g, 0] + m < ranges[g, 1] else ranges[g, 0]
+        for g in range(idx.shape[0]):
+            for m in range(idx.shape[1]):
+                n = idx[g, m] if m < count[g] else idx[g, 0]
                 for x in range(3):
                     out[i, g, x, m] = segs[i, n, 0, x]
                     out[i, g, 3 + x, m] = segs[i, n, 1, x] - segs[i, n, 0, x]
@@ -250,79 +265,75 @@ def _within(w, groups, count, q, base, dev, out, scratch):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _capsule_row(b, rot, trans, radii, fixed, fr, pairs, pre, keep, near, up, scratch, gap):
-    """``keep[b, :]`` &= no capsule pair (``pairs[:caps]``) collides: each pair's groups of :data:`LANES` leaves
-    bounded at once, then the leaves of the near groups, then the points of the near leaves, a leaf per group of
-    lanes (``pre``: see :func:`_prepare`; ``near``, ``up``, ``scratch``, ``gap``: scratch).
+    """``keep[b, :]`` &= no capsule pair (``pairs[:caps]``) collides: each pair's groups of leaf cells bounded
+    :data:`LANES` at once, then the cells of the near groups, then the points of the near cells with a free point,
+    a cell per group of lanes (``pre``: see :func:`_prepare`; ``near``, ``up``, ``scratch``, ``gap``: scratch).
     """  # noqa: D205
-    caps, leaves, lmean, ldev, lpts, every, gmean, gdev = pre[2:]
+    caps, cells, lmean, ldev, lpts, every, gmean, gdev = pre[2:]
     q = np.empty((2, 3))
     for k in range(caps):
         i, j = pairs[k, 0], pairs[k, 1]
         for e in range(2):
             _unplace(rot[b], trans[b], fixed[j, e], q[e])
         base = radii[i] + fr[j]
-        count = _within(gmean[i], every, every.shape[0], q, base, gdev[i], up, scratch)  # groups of LANES leaves
-        found = _within(lmean[i], up, count, q, base, ldev[i], near, scratch)  # their leaves
+        count = _within(gmean[i], every, every.shape[0], q, base, gdev[i], up, scratch)  # groups of cells
+        found = _within(lmean[i], up, count, q, base, ldev[i], near, scratch)  # their cells
         count = 0
-        for m in range(found):  # those with a free point (earlier groups' masks leave whole runs)
-            n = leaves[near[m], 0]  # a loop, not the slice's any(): its view costs more than the leaf's few points
-            while n < leaves[near[m], 1] and not keep[b, n]:
-                n += 1
+        for m in range(found):  # those with a free point (earlier groups' masks leave whole cells)
+            free = 0
+            for n in range(cells.shape[1]):  # all lanes (a short cell repeats its first point): no branch
+                free |= keep[b, cells[near[m], n]]
             near[count] = near[m]
-            count += n < leaves[near[m], 1]
+            count += free != 0
         _gaps(lpts[i], near, count, q, gap)
         reach = base + 0.0
         for m in range(count):
-            lo = leaves[near[m], 0]
-            for n in range(leaves[near[m], 1] - lo):
-                if gap[m, n] <= reach * reach:
-                    keep[b, lo + n] = 0
+            for n in range(cells.shape[1]):
+                keep[b, cells[near[m], n]] &= gap[m, n] > reach * reach
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _rows(lo, hi, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep):
     """``keep[b, :]`` for the outer placements ``lo <= b < hi`` (``pre``: :func:`_prepare`'s arrays)."""
-    mean, dev, caps, leaves = pre[:4]
-    near = np.empty(leaves.shape[0], np.int64)
-    up, scratch = np.empty(leaves.shape[0], np.int64), np.empty((leaves.shape[0], LANES))
-    gap = np.empty((leaves.shape[0], pre[6].shape[3]))
+    mean, dev, caps, cells = pre[:4]
+    near, up = np.empty(cells.shape[0] + LANES, np.int64), np.empty(cells.shape[0] + LANES, np.int64)
+    scratch, gap = np.empty((cells.shape[0], LANES)), np.empty(cells.shape)
     for b in range(lo, hi):
         _capsule_row(b, rot, trans, radii, fixed, fr, pairs, pre, keep, near, up, scratch, gap)
         if caps < pairs.shape[0]:
             _box_row(b, rot, trans, ends, radii, bc, br, bh, pairs[caps:], blocks, kids, mean, dev, keep)
 
 
-#: Lanes of the groups of leaves bounded at once (the leaves' points: as many as the largest leaf).
+#: Lanes of the groups of groups of cells bounded at once.
 LANES = 8
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _prepare(ends, pairs, blocks, kids):
-    """The block bounds (:func:`_bounds`), the count of capsule pairs, the leaves, their mean segments (as
-    :func:`_lanes`, :data:`LANES` leaves a group) and widenings, their points (as :func:`_lanes`, a leaf a group),
-    the indices of the groups of groups of leaves, and the groups' mean segments (as :func:`_lanes`) and widenings.
+def _prepare(ends, pairs, blocks, kids, cells, sizes):
+    """The block tree's bounds (:func:`_bounds`, for the box pairs), the count of capsule pairs, the cells (as
+    points, one a row), their mean segments (as :func:`_lanes`, a group of cells a group of lanes) and widenings,
+    their points (as :func:`_lanes`, a cell a group), the indices of the groups of :data:`LANES` groups of cells,
+    and the groups' mean segments (as :func:`_lanes`) and widenings.
     """  # noqa: D205
-    mean, dev = _bounds(ends, blocks)
     caps = 0
     while caps < pairs.shape[0] and pairs[caps, 2] == 0:
         caps += 1
-    sel = np.nonzero(kids[:, 0] == kids[:, 1])[0]
-    leaves = blocks[sel]
-    lmean = _lanes(mean[:, sel], _runs(sel.shape[0]), LANES)
-    lpts = _lanes(ends, leaves, max(1, (leaves[:, 1] - leaves[:, 0]).max()))
-    ranges = _runs(sel.shape[0])  # the groups of leaves, as ranges of points
-    ranges[:, 0], ranges[:, 1] = leaves[ranges[:, 0], 0], leaves[ranges[:, 1] - 1, 1]
-    gmean, gdev = _bounds(ends, ranges)
-    groups = _runs(ranges.shape[0])
-    every = np.arange(groups.shape[0])
-    return mean, dev, caps, leaves, lmean, dev[:, sel], lpts, every, _lanes(gmean, groups, LANES), gdev
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _runs(count):
-    """Ranges ``[k, min(k + LANES, count))`` for k = 0, LANES, ..."""
-    starts = np.arange(0, count, LANES)
-    return np.stack((starts, np.minimum(starts + LANES, count)), axis=1)
+    none = np.zeros((0, 1), np.int64)
+    mean, dev = _bounds(ends, blocks if caps < pairs.shape[0] else blocks[:0], none, none[0])
+    g, m, p = cells.shape
+    flat, counts = cells.reshape(g * m, p), sizes.reshape(g * m)
+    lm, ldev = _bounds(ends, blocks[:0], flat, counts)
+    lmean = _lanes(lm, np.arange(g * m).reshape(g, m), np.full(g, m))
+    members = np.empty((g, m * p), np.int64)  # the points of each group of cells
+    total = np.zeros(g, np.int64)
+    for k in range(g * m):
+        members[k // m, total[k // m] : total[k // m] + counts[k]] = flat[k, : counts[k]]
+        total[k // m] += counts[k]
+    gm, gdev = _bounds(ends, blocks[:0], members, total)
+    runs = np.minimum(np.arange(-(-g // LANES) * LANES).reshape(-1, LANES), g - 1)
+    every = np.arange(runs.shape[0])
+    gmean = _lanes(gm, runs, np.minimum(g - runs[:, 0], LANES))
+    return mean, dev, caps, flat, lmean, ldev, _lanes(ends, flat, counts), every, gmean, gdev
 
 
 #: Outer placements per chunk of the parallel loop; chunks go to whichever thread is free (a busy core holds back
@@ -331,8 +342,8 @@ CHUNK = 16
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def _pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
-    pre = _prepare(ends, pairs, blocks, kids)
+def _pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, cells, sizes, keep):
+    pre = _prepare(ends, pairs, blocks, kids, cells, sizes)
     for c in nb.prange((rot.shape[0] + CHUNK - 1) // CHUNK):
         lo = c * CHUNK
         _rows(lo, min(lo + CHUNK, rot.shape[0]), rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
@@ -357,11 +368,12 @@ def pair_keep_parallel(*args: np.ndarray) -> None:
     ``args``: moving capsules ``ends`` (L, N, 2, 3), ``radii`` in frame F' per inner point n; fixed capsules
     ``fixed`` (J, 2, 3), ``fr`` and boxes ``bc``, ``br``, ``bh`` in the fixed frame, where F' is at ``rot[b]``,
     ``trans[b]``; ``pairs`` (moving, fixed, 0: capsule / 1: box), capsule pairs first; the block tree ``blocks``,
-    ``kids``; ``keep``. Only the points where ``keep`` is 1 are tested; a block whose bounding capsule reaches no
-    fixed stand-in is skipped. The chunks of outer placements are handed out one at a time; with fewer than four
-    chunks (two threads would wait on the slower one, and waking them costs up to 5 ms on a loaded machine), or on
-    a machine with less than half a core idle (:func:`_busy`), on the calling thread: threads would only take
-    turns, at a cost.
+    ``kids`` (of the box tests) and the leaf cells ``cells`` (G, M <= LANES, P), ``sizes`` (G, M) of the capsule
+    tests (:func:`~hand_design.engines.pair_groups.leaf_cells`); ``keep``. Only the points where ``keep`` is 1 are
+    tested; a block or cell whose bounding capsule reaches no fixed stand-in is skipped. The chunks of outer
+    placements are handed out one at a time; with fewer than four chunks (two threads would wait on the slower one,
+    and waking them costs up to 5 ms on a loaded machine), or on a machine with less than half a core idle
+    (:func:`_busy`), on the calling thread: threads would only take turns, at a cost.
     """
     if args[0].shape[0] < 4 * CHUNK or _busy():
         return pair_keep_serial(*args)
@@ -373,7 +385,7 @@ def pair_keep_parallel(*args: np.ndarray) -> None:
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def pair_keep_serial(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, keep):
+def pair_keep_serial(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, cells, sizes, keep):
     """:func:`pair_keep_parallel` on the calling thread."""
-    pre = _prepare(ends, pairs, blocks, kids)
+    pre = _prepare(ends, pairs, blocks, kids, cells, sizes)
     _rows(0, rot.shape[0], rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep)

@@ -32,7 +32,8 @@ class PairGroup(NamedTuple):
     ``trans`` of frame F' in the fixed frame, then its N' inner points; ``ends`` (L, N', 2, 3), ``radii``: the
     moving capsules in F'; ``fixed`` (J, 2, 3), ``fixed_radii``, ``bc``, ``br``, ``bh``: the fixed capsules and
     boxes; ``pairs`` (K, 3): (moving, fixed capsule or box, 0: capsule / 1: box), capsule pairs first; ``blocks``,
-    ``kids``: the inner points' :func:`block_tree`.
+    ``kids``: the inner points' :func:`block_tree` (the box tests); ``cells``, ``cell_sizes``: their
+    :func:`leaf_cells` (the capsule tests).
     """  # noqa: D205
 
     order: tuple[int, ...]
@@ -49,6 +50,8 @@ class PairGroup(NamedTuple):
     pairs: np.ndarray
     blocks: np.ndarray
     kids: np.ndarray
+    cells: np.ndarray
+    cell_sizes: np.ndarray
 
 
 #: The placement of a frame in itself (rotation, translation).
@@ -108,11 +111,11 @@ def pair_groups(kin: ChainKinematics, caps: ChainCapsules) -> list[PairGroup]:
         fixed = list(dict.fromkeys(j for _, j in cc))
         boxes = list(dict.fromkeys(j for _, j in cb))
         tips = [np.asarray(caps.links[i][e]) for i in moving for e in (1, 2)]
-        ends, inner_axes = _points(part[level:], samples[level:], shape, tips)
+        points, inner_axes = _points(part[level:], samples[level:], shape, tips)
+        ends = _c(np.transpose(points.reshape(len(points), len(moving), 2, 3), (1, 0, 2, 3)))
         box = [caps.boxes[j] for j in boxes] or [(np.zeros(3), np.eye(3), np.zeros(3))]
         out.append(PairGroup(  # type: ignore[call-arg]
-            (*_axes(part[:level]), *inner_axes), len(outer[0]), _c(outer[0]), _c(outer[1]),
-            _c(np.transpose(ends.reshape(len(ends), len(moving), 2, 3), (1, 0, 2, 3))),
+            (*_axes(part[:level]), *inner_axes), len(outer[0]), _c(outer[0]), _c(outer[1]), ends,
             _c([caps.links[i][3] for i in moving]),
             _c(np.array([caps.links[j][1:3] for j in fixed], dtype=np.float64).reshape(-1, 2, 3)),
             _c([caps.links[j][3] for j in fixed]),
@@ -120,6 +123,7 @@ def pair_groups(kin: ChainKinematics, caps: ChainCapsules) -> list[PairGroup]:
             np.array([(moving.index(i), fixed.index(j), 0) for i, j in cc]
                      + [(moving.index(i), boxes.index(j), 1) for i, j in cb], dtype=np.int64).reshape(-1, 3),
             *block_tree(tuple(shape[a] for a in inner_axes)),
+            *(leaf_cells(tuple(shape[a] for a in inner_axes), ends) if cc else _NO_CELLS),
         ))  # fmt: skip
     return out
 
@@ -199,3 +203,82 @@ def _expanded(
 
 def _c(values: object) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(values, dtype=np.float64))
+
+
+#: Points per leaf cell of the capsule tests, and cells per group of cells: the lanes of the kernels' loops.
+CELL = 8
+#: Points of the grid sampled (evenly in C order) for how far a step along each axis moves the capsule ends.
+_RATE_SAMPLES = 64
+#: The cells of a group without capsule pairs: none (read-only, as :func:`cell_table`'s: one compiled kernel).
+_NO_CELLS = (np.zeros((0, CELL, 1), dtype=np.int64), np.zeros((0, CELL), dtype=np.int64))
+for _a in _NO_CELLS:
+    _a.flags.writeable = False
+
+
+def leaf_cells(sizes: Shape, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The leaf cells of the capsule tests over the C-ordered inner grid of ``sizes``, for the moving capsules
+    ``ends`` (L, N, 2, 3): ``(cells (G, CELL, P): each cell's points (a short cell repeats its first), in groups,
+    sizes (G, CELL): its count of points (0: padding))``.
+
+    A cell is a box of grid steps (at most :data:`CELL` points), a group a box of cells (at most :data:`CELL`). The
+    kernels bound each by one capsule around its mean segment, so the boxes' shapes are chosen for small spreads:
+    the most points, then the least ``sum over axes ((steps - 1) * rate) ** 2``, where ``rate`` is how far a
+    capsule end moves in one step along the axis (the mean over 64 sampled points of the largest of the ends). The
+    choice affects only the work; every point is tested exactly.
+    """  # noqa: D205
+    sizes = sizes or (1,)
+    sample, step, ok = _rate_sample(sizes)
+    moved = ends[:, sample + step] - ends[:, sample]  # (L, axes, samples, 2, 3)
+    largest = np.sqrt((moved * moved).sum(-1)).max(axis=(0, 3))
+    rates = (largest * ok).sum(axis=1) / np.maximum(ok.sum(axis=1), 1)
+    cell = _box(sizes, (1,) * len(sizes), rates)
+    group = _box(tuple(-(-s // n) for s, n in zip(sizes, cell, strict=True)), cell, rates)
+    return cell_table(sizes, cell, group)
+
+
+@functools.lru_cache(maxsize=64)
+def _rate_sample(sizes: Shape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:data:`_RATE_SAMPLES` points of the grid of ``sizes`` (evenly in C order), per axis (axes, samples): the
+    points, the steps to their next along the axis, and whether they have one.
+    """  # noqa: D205
+    sample = np.linspace(0, math.prod(sizes) - 1, _RATE_SAMPLES).astype(np.int64)
+    strides = np.cumprod((1, *sizes[:0:-1]))[::-1][:, None]
+    ok = sample // strides % np.array(sizes)[:, None] < np.array(sizes)[:, None] - 1
+    return np.broadcast_to(sample, ok.shape), np.where(ok, strides, 0), ok
+
+
+def _box(limits: Shape, unit: Shape, rates: np.ndarray) -> Shape:
+    """Of :func:`_boxes` of ``limits``, the one of the least spread (see :func:`leaf_cells`), ``unit`` steps a unit."""
+    shapes = _boxes(limits)
+    return tuple(int(k) for k in shapes[np.argmin((((shapes * unit - 1) * rates) ** 2).sum(axis=1))])
+
+
+@functools.lru_cache(maxsize=64)
+def _boxes(limits: Shape) -> np.ndarray:
+    """The box shapes (steps per axis, at most ``limits``) of the most units, at most :data:`CELL`, one a row."""
+    shapes = [n for n in itertools.product(*(range(1, min(x, CELL) + 1) for x in limits)) if math.prod(n) <= CELL]
+    most = max(math.prod(n) for n in shapes)
+    return np.array([n for n in shapes if math.prod(n) == most])
+
+
+@functools.lru_cache(maxsize=64)
+def cell_table(sizes: Shape, cell: Shape, group: Shape) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`leaf_cells`' arrays for boxes of ``cell`` steps in groups of ``group`` cells (cached: not to be written
+    to). Cells and groups in C order of their boxes; boxes cut at the grid's end; empty groups left out.
+    """  # noqa: D205
+    span = [c * g for c, g in zip(cell, group, strict=True)]
+    padded = [-(-s // w) * w for s, w in zip(sizes, span, strict=True)]
+    grid = np.full(padded, -1, dtype=np.int64)
+    grid[tuple(slice(0, s) for s in sizes)] = np.arange(math.prod(sizes)).reshape(sizes)
+    split = [x for p, g, c in zip(padded, group, cell, strict=True) for x in (p // (g * c), g, c)]
+    k = len(sizes)
+    points = grid.reshape(split).transpose([*range(0, 3 * k, 3), *range(1, 3 * k, 3), *range(2, 3 * k, 3)])
+    points = points.reshape(-1, math.prod(group), math.prod(cell))
+    points = points[(points >= 0).any(axis=(1, 2))]
+    points = np.concatenate([points, np.full((len(points), CELL - points.shape[1], points.shape[2]), -1)], axis=1)
+    points = np.take_along_axis(points, np.argsort(points < 0, axis=2, kind="stable"), axis=2)  # a cell's first
+    counts = (points >= 0).sum(axis=2)
+    points = np.where(points >= 0, points, np.maximum(points[:, :, :1], 0))
+    for a in (points, counts):
+        a.flags.writeable = False
+    return np.ascontiguousarray(points), np.ascontiguousarray(counts)
