@@ -152,6 +152,22 @@ def test_masks_equal_every_pair_tested_at_every_configuration(seed):
         np.testing.assert_array_equal(_reference(group, premask, scalar=True), expected)
 
 
+@pytest.mark.parametrize("boxes", [0, 1])
+def test_few_placements_test_every_cell_unbounded(boxes):
+    """At most FEW placements x capsule pairs (here 1 x 3, and 1 x 3 with a box): cells unbounded, same masks."""
+    from hand_design.engines._collide import FEW
+
+    rng = np.random.default_rng(3)
+    group = _group(rng, boxes=boxes, placements=1)
+    group[9] = group[9][group[9][:, 0] == 0]  # moving capsule 0 only: 3 capsule pairs
+    assert len(group[0]) * int((group[9][:, 2] == 0).sum()) <= FEW
+    premask = (rng.random((1, group[2].shape[1])) > 0.15).astype(np.uint8)
+    expected = _reference(group, premask)
+    assert 0 < expected.sum() < premask.sum()
+    for got in _kernels(group, premask):
+        np.testing.assert_array_equal(got, expected)
+
+
 def _leaf_edge(group, rng, gap):
     """Place a fixed capsule (placement 0 is the identity) ``radii sum + gap`` beyond the end of the point of a leaf
     farthest from its leaf's mean end, across that direction, with the segment behind its end: the leaf's bounding

@@ -154,6 +154,27 @@ def test_leaf_cells_run_along_the_axes_that_move_the_capsules_least():
     assert counts.max() == 8
 
 
+@pytest.mark.parametrize(("dst_order", "src_order"), [((0, 1, 2, 3), (0, 1, 2)), ((0, 1, 2, 3), (2, 0)),
+                                                     ((1, 3, 0, 2), (3, 2)), ((0, 1, 2, 3), (1, 3)),
+                                                     ((0, 1, 2, 3), (3, 1, 0, 2)), ((2, 0, 1, 3), (3,)),
+                                                     ((0, 1, 2, 3), (3, 0))])  # fmt: skip
+def test_fold_ands_a_mask_over_a_subset_of_the_axes(dst_order, src_order):
+    """Both paths of _fold (one run of missing axes: the compiled loop; else numpy) against an index loop."""
+    from hand_design.engines.compiled import _fold
+
+    rng = np.random.default_rng(len(src_order))
+    shape = (3, 4, 2, 5)
+    dst = (rng.random([shape[a] for a in dst_order]) > 0.2).astype(np.uint8)
+    src = (rng.random([shape[a] for a in src_order]) > 0.3).astype(np.uint8)
+    expected = dst.copy()
+    for at in np.ndindex(*expected.shape):
+        grid = dict(zip(dst_order, at, strict=True))
+        expected[at] &= src[tuple(grid[a] for a in src_order)]
+    got = dst.reshape(shape[dst_order[0]], -1).copy()  # as capsule_keep's masks: (outer, inner)
+    assert _fold(got, dst_order, src.reshape(-1), src_order, shape)
+    np.testing.assert_array_equal(got.reshape(expected.shape), expected)
+
+
 def test_collision_masks_are_checked_against_the_memory_budget(hand):
     from hand_design.engines.compiled import capsule_keep
 

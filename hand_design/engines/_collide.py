@@ -120,38 +120,34 @@ FAR = 1e150
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _bound(ends, i, pts, mean):
-    """``mean`` (2, 3) := moving capsule i's mean segment over the points ``pts`` (at :data:`FAR` if none); the
-    largest distance of an end from its mean end, plus :data:`SLACK`: each capsule lies within that distance of
-    the mean segment's capsule.
-    """  # noqa: D205
-    mean[:] = FAR if len(pts) == 0 else 0.0
-    dev = 0.0
-    for n in pts:
-        for e in range(2):
-            for x in range(3):
-                mean[e, x] += ends[i, n, e, x]
-    mean /= max(len(pts), 1)
-    for n in pts:
-        for e in range(2):
-            d = 0.0
-            for x in range(3):
-                d += (ends[i, n, e, x] - mean[e, x]) ** 2
-            dev = max(dev, np.sqrt(d) + SLACK)
-    return dev
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _bounds(ends, blocks, idx, count):
     """Per moving capsule and point set (``blocks`` (T, 2): first point, end; or with T = 0, ``idx[s, :count[s]]``):
-    the mean segment (L, T or S, 2, 3) and the widening of :func:`_bound` (L, T or S).
+    the mean segment (L, T or S, 2, 3; at :data:`FAR` for no point) and the largest distance of an end from its
+    mean end plus :data:`SLACK` (L, T or S): each capsule of the set lies within that distance of the mean
+    segment's capsule.
     """  # noqa: D205
-    sets = blocks.shape[0] if blocks.shape[0] else idx.shape[0]
-    mean, dev = np.empty((ends.shape[0], sets, 2, 3)), np.empty((ends.shape[0], sets))
+    tree = blocks.shape[0] > 0
+    sets = blocks.shape[0] if tree else idx.shape[0]
+    mean, dev = np.empty((ends.shape[0], sets, 2, 3)), np.zeros((ends.shape[0], sets))
     for i in range(ends.shape[0]):
         for s in range(sets):
-            pts = np.arange(blocks[s, 0], blocks[s, 1]) if blocks.shape[0] else idx[s, : count[s]]
-            dev[i, s] = _bound(ends, i, pts, mean[i, s])
+            size = blocks[s, 1] - blocks[s, 0] if tree else count[s]
+            mean[i, s] = FAR if size == 0 else 0.0
+            for m in range(size):
+                n = blocks[s, 0] + m if tree else idx[s, m]
+                for e in range(2):
+                    for x in range(3):
+                        mean[i, s, e, x] += ends[i, n, e, x]
+            mean[i, s] /= max(size, 1)
+            far = 0.0  # the largest squared distance: one square root a set
+            for m in range(size):
+                n = blocks[s, 0] + m if tree else idx[s, m]
+                for e in range(2):
+                    d = 0.0
+                    for x in range(3):
+                        d += (ends[i, n, e, x] - mean[i, s, e, x]) ** 2
+                    far = max(far, d)
+            dev[i, s] = np.sqrt(far) + SLACK
     return mean, dev
 
 
@@ -167,9 +163,7 @@ def _box_hits(seg, n, extra, k, pairs, radii, box_c, box_r, bh):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _near(mean, dev, blk, pairs, radii, box_c, box_r, bh, near, d):
-    """``near[d + 1, k]``: box pair k is ``near[d, k]`` and block ``blk``'s bounding capsule reaches it; whether any
-    is.
-    """  # noqa: D205
+    """``near[d + 1, k]``: box pair k is ``near[d, k]`` and block ``blk``'s bounding capsule reaches it; any is."""
     found = False
     for k in range(pairs.shape[0]):
         near[d + 1, k] = near[d, k] and _box_hits(mean, blk, dev[pairs[k, 0], blk], k, pairs, radii, box_c, box_r, bh)
@@ -306,34 +300,49 @@ def _rows(lo, hi, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks,
 
 #: Lanes of the groups of groups of cells bounded at once.
 LANES = 8
+#: Outer placements x capsule pairs up to which every cell is tested, unbounded (9,025 points: 0.06 against 0.3 ms).
+FEW = 4
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _prepare(ends, pairs, blocks, kids, cells, sizes):
+def _prepare(ends, pairs, blocks, kids, cells, sizes, outer):
     """The block tree's bounds (:func:`_bounds`, for the box pairs), the count of capsule pairs, the cells (as
     points, one a row), their mean segments (as :func:`_lanes`, a group of cells a group of lanes) and widenings,
     their points (as :func:`_lanes`, a cell a group), the indices of the groups of :data:`LANES` groups of cells,
-    and the groups' mean segments (as :func:`_lanes`) and widenings.
+    and the groups' mean segments (as :func:`_lanes`) and widenings; with at most :data:`FEW` ``outer``
+    placements x capsule pairs, infinite widenings (every cell near: bounds would cost more than they save).
     """  # noqa: D205
     caps = 0
     while caps < pairs.shape[0] and pairs[caps, 2] == 0:
         caps += 1
-    none = np.zeros((0, 1), np.int64)
-    mean, dev = _bounds(ends, blocks if caps < pairs.shape[0] else blocks[:0], none, none[0])
+    mean, dev = _bounds(ends, blocks if caps < pairs.shape[0] else blocks[:0], kids[:0], kids[:0, 0])
     g, m, p = cells.shape
     flat, counts = cells.reshape(g * m, p), sizes.reshape(g * m)
-    lm, ldev = _bounds(ends, blocks[:0], flat, counts)
+    few = outer * caps <= FEW
+    lm, ldev = _bounds(ends, blocks[:0], flat, counts * (not few))
     lmean = _lanes(lm, np.arange(g * m).reshape(g, m), np.full(g, m))
     members = np.empty((g, m * p), np.int64)  # the points of each group of cells
     total = np.zeros(g, np.int64)
     for k in range(g * m):
-        members[k // m, total[k // m] : total[k // m] + counts[k]] = flat[k, : counts[k]]
+        for n in range(counts[k]):
+            members[k // m, total[k // m] + n] = flat[k, n]
         total[k // m] += counts[k]
-    gm, gdev = _bounds(ends, blocks[:0], members, total)
+    gm, gdev = _bounds(ends, blocks[:0], members, total * (not few))
+    if few:
+        ldev[:], gdev[:] = np.inf, np.inf
     runs = np.minimum(np.arange(-(-g // LANES) * LANES).reshape(-1, LANES), g - 1)
     every = np.arange(runs.shape[0])
     gmean = _lanes(gm, runs, np.minimum(g - runs[:, 0], LANES))
     return mean, dev, caps, flat, lmean, ldev, _lanes(ends, flat, counts), every, gmean, gdev
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def fold_keep(dst, src):
+    """``dst`` (A, M, B) &= ``src`` (A, B), broadcast over M (a mask is mostly 1: only its zeros are written)."""
+    for a in range(dst.shape[0]):
+        for b in range(dst.shape[2]):
+            if src[a, b] == 0:
+                dst[a, :, b] = 0
 
 
 #: Outer placements per chunk of the parallel loop; chunks go to whichever thread is free (a busy core holds back
@@ -343,7 +352,7 @@ CHUNK = 16
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def _pair_keep_parallel(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, cells, sizes, keep):
-    pre = _prepare(ends, pairs, blocks, kids, cells, sizes)
+    pre = _prepare(ends, pairs, blocks, kids, cells, sizes, rot.shape[0])
     for c in nb.prange((rot.shape[0] + CHUNK - 1) // CHUNK):
         lo = c * CHUNK
         _rows(lo, min(lo + CHUNK, rot.shape[0]), rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids,
@@ -387,5 +396,5 @@ def pair_keep_parallel(*args: np.ndarray) -> None:
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def pair_keep_serial(rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, cells, sizes, keep):
     """:func:`pair_keep_parallel` on the calling thread."""
-    pre = _prepare(ends, pairs, blocks, kids, cells, sizes)
+    pre = _prepare(ends, pairs, blocks, kids, cells, sizes, rot.shape[0])
     _rows(0, rot.shape[0], rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks, kids, pre, keep)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ._collide import pair_keep_parallel, pair_keep_serial  # noqa: F401  (reached through _compiled)
+from ._collide import fold_keep, pair_keep_parallel, pair_keep_serial  # noqa: F401  (reached through _compiled)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")

@@ -7,6 +7,8 @@ not allow concurrent parallel regions. Kernels are compiled on first use and cac
 
 from __future__ import annotations
 
+import math
+import re
 import threading
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -201,8 +203,18 @@ def capsule_keep(kin: ChainKinematics, caps: ChainCapsules, memory_budget: int |
 
 
 def _fold(dst: np.ndarray, dst_order: Sequence[int], src: np.ndarray, src_order: Sequence[int], shape: Shape) -> bool:
-    """``dst &= src`` broadcast, each over its grid axes (``src``'s a subset of ``dst``'s) in C order; True."""
-    view = dst.reshape([shape[a] for a in dst_order])
+    """``dst &= src`` broadcast, each over its grid axes (``src``'s a subset of ``dst``'s) in C order; True.
+
+    Where ``dst``'s axes missing from ``src`` are one run, a compiled loop over ``src``'s zeros (numpy's broadcast
+    loops run along the last axis: 2.6 ms for the 5 deg thumb's 5.6 M configurations against 0.3 ms).
+    """
     s = src.reshape([shape[a] for a in src_order]).transpose([src_order.index(a) for a in dst_order if a in src_order])
+    held = "".join("1" if a in src_order else "0" for a in dst_order)
+    run = re.fullmatch("(1*)(0+)(1*)", held)
+    if run is not None and dst.flags.c_contiguous:
+        dims = [math.prod(shape[a] for a in dst_order[x:y]) for x, y in (run.span(1), run.span(2), run.span(3))]
+        _compiled("fold_keep")(dst.reshape(dims), np.ascontiguousarray(s).reshape(dims[0], dims[2]))
+        return True
+    view = dst.reshape([shape[a] for a in dst_order])
     view &= s.reshape([shape[a] if a in src_order else 1 for a in dst_order])
     return True
