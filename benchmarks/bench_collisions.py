@@ -4,7 +4,8 @@ On the paper template with capsules (``collision_radius`` 0.018, the link radius
 ``--repeat`` runs of ``evaluate_chain``:
 
 - the thumb at ``--step`` (default 5 deg) without collisions, and with ``self`` collisions (target: at most 3x),
-  as the load average picks the collision kernels' path, then on each path forced (threads, one thread);
+  as the load average picks the collision kernels' path, then on each path forced (threads, one thread), the
+  four runs in turn (a drift of the machine's speed hits each alike);
 - the thumb at ``--ref-step`` (default 10 deg) with ``self`` collisions in the compiled engine, and a bare
   Pinocchio + coal loop on the same grid (``computeCollisions`` per configuration, what a user would write: the
   reference engine's mask, without its kinematics), timed on up to ``--sample`` configurations and scaled
@@ -39,15 +40,19 @@ from hand_design.sources.load import HandSource
 TEMPLATE = Path(__file__).parent.parent / "urdf_templates" / "hand.urdf.xacro"
 
 
-def _median(fn, repeat: int) -> tuple[float, float]:
-    """Medians of the wall time and of the process's CPU time (all threads) of ``fn``."""
-    wall, cpu = [], []
+def _medians(fns, repeat: int) -> list[tuple[float, float]]:
+    """Per function of ``fns``, the medians of its wall time and of the process's CPU time (all threads), the
+    functions run in turn ``repeat`` times: a drift of the machine's speed during the run hits each alike.
+    """
+    wall: list[list[float]] = [[] for _ in fns]
+    cpu: list[list[float]] = [[] for _ in fns]
     for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    return statistics.median(wall), statistics.median(cpu)
+        for k, fn in enumerate(fns):
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
+    return [(statistics.median(w), statistics.median(c)) for w, c in zip(wall, cpu, strict=True)]
 
 
 def _coal_loop_seconds(hand: HandModel, chain, grid: JointGrid, sample: int) -> float:
@@ -76,28 +81,35 @@ def main() -> None:
     hand = HandModel.load(HandSource(TEMPLATE, {"collision_radius": 0.018}))
     chain = hand.make_chain("thumb", "thumb_tip")
 
-    def run(step: float, mode: str) -> tuple[float, float]:
+    def evaluation(step: float, mode: str, busy: bool | None = None):
+        """One evaluation (compiled and warmed); ``busy``: force that path of _collide's load switch."""
         sampling = Sampling(step=math.radians(step), voxel_size=0.05, collisions=mode, engine="compiled")
-        evaluate_chain(hand, chain, sampling)  # compile and warm the caches
-        return _median(lambda: evaluate_chain(hand, chain, sampling), args.repeat)
+        evaluate_chain(hand, chain, sampling)
+
+        def run() -> None:
+            _collide._busy = busy_by_load if busy is None else lambda: busy
+            try:
+                evaluate_chain(hand, chain, sampling)
+            finally:
+                _collide._busy = busy_by_load
+
+        return run
 
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start")
     busy_by_load = _collide._busy
-    free, coll = run(args.step, "none"), run(args.step, "self")
+    runs = [evaluation(args.step, m, b) for m, b in (("none", None), ("self", None), ("self", False), ("self", True))]
+    free, coll, *forced = _medians(runs, args.repeat)
     size = JointGrid.for_chain(chain, math.radians(args.step)).size
-    print(f"thumb at {args.step:g} deg ({size} configurations), medians of {args.repeat}:")
+    print(f"thumb at {args.step:g} deg ({size} configurations), medians of {args.repeat}, the four runs in turn:")
     print(f"  no collisions      {free[0]:9.3f} s   (CPU {free[1]:.3f} s)")
     print(
         f"  self collisions    {coll[0]:9.3f} s   (CPU {coll[1]:.3f} s)   ratio {coll[0] / free[0]:6.1f}x "
         f"(CPU {coll[1] / free[1]:.1f}x)   (target <= 3x)"
     )
-    for busy, path in ((False, "threads"), (True, "one thread")):  # each path of _collide's load switch, forced
-        _collide._busy = lambda busy=busy: busy
-        forced = run(args.step, "self")
-        print(f"    {path:<16} {forced[0]:9.3f} s   (CPU {forced[1]:.3f} s)   ratio {forced[0] / free[0]:6.1f}x")
-    _collide._busy = busy_by_load
+    for (wall, cpu), path in zip(forced, ("threads", "one thread"), strict=True):  # each path of the switch, forced
+        print(f"    {path:<16} {wall:9.3f} s   (CPU {cpu:.3f} s)   ratio {wall / free[0]:6.1f}x")
     grid = JointGrid.for_chain(chain, math.radians(args.ref_step))
-    compiled = run(args.ref_step, "self")[0]
+    compiled = _medians([evaluation(args.ref_step, "self")], args.repeat)[0][0]
     coal = _coal_loop_seconds(hand, chain, grid, args.sample) * grid.size
     print(f"thumb at {args.ref_step:g} deg ({grid.size} configurations):")
     print(f"  compiled, self     {compiled:9.3f} s")

@@ -209,10 +209,17 @@ def _c(values: object) -> np.ndarray:
 CELL = 8
 #: Points of the grid sampled (evenly in C order) for how far a step along each axis moves the capsule ends.
 _RATE_SAMPLES = 64
-#: The cells of a group without capsule pairs: none (read-only, as :func:`cell_table`'s: one compiled kernel).
-_NO_CELLS = (np.zeros((0, CELL, 1), dtype=np.int64), np.zeros((0, CELL), dtype=np.int64))
-for _a in _NO_CELLS:
-    _a.flags.writeable = False
+
+
+def _read_only(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``arrays``, made read-only (cached, and all of one numba type: one compiled kernel)."""
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays
+
+
+#: The cells of a group without capsule pairs: none.
+_NO_CELLS = _read_only(np.zeros((0, CELL, 1), dtype=np.int64), np.zeros((0, CELL), dtype=np.int64))
 
 
 def leaf_cells(sizes: Shape, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -279,6 +286,5 @@ def cell_table(sizes: Shape, cell: Shape, group: Shape) -> tuple[np.ndarray, np.
     points = np.take_along_axis(points, np.argsort(points < 0, axis=2, kind="stable"), axis=2)  # a cell's first
     counts = (points >= 0).sum(axis=2)
     points = np.where(points >= 0, points, np.maximum(points[:, :, :1], 0))
-    for a in (points, counts):
-        a.flags.writeable = False
-    return np.ascontiguousarray(points), np.ascontiguousarray(counts)
+    out = _read_only(np.ascontiguousarray(points), np.ascontiguousarray(counts))
+    return out[0], out[1]
