@@ -300,7 +300,7 @@ def _rows(lo, hi, rot, trans, ends, radii, fixed, fr, bc, br, bh, pairs, blocks,
 
 #: Lanes of the groups of groups of cells bounded at once.
 LANES = 8
-#: Outer placements x capsule pairs up to which every cell is tested, unbounded (9,025 points: 0.06 against 0.3 ms).
+#: Outer placements x capsule pairs up to which every cell is tested, unbounded (1 x 9,025 points: 0.21 vs 0.26 ms).
 FEW = 4
 
 

@@ -206,7 +206,7 @@ def _fold(dst: np.ndarray, dst_order: Sequence[int], src: np.ndarray, src_order:
     """``dst &= src`` broadcast, each over its grid axes (``src``'s a subset of ``dst``'s) in C order; True.
 
     Where ``dst``'s axes missing from ``src`` are one run, a compiled loop over ``src``'s zeros (numpy's broadcast
-    loops run along the last axis: 2.6 ms for the 5 deg thumb's 5.6 M configurations against 0.3 ms).
+    loops run along the last axis: 2.6 ms for the 5 deg thumb's 5.6 M configurations against 0.6 ms).
     """
     s = src.reshape([shape[a] for a in src_order]).transpose([src_order.index(a) for a in dst_order if a in src_order])
     held = "".join("1" if a in src_order else "0" for a in dst_order)
